@@ -1,0 +1,13 @@
+//! Motion: BVH text → a flat skeleton and its frames → every joint's world matrix at any time.
+//!
+//! Read in this order: [`bvh`] (the file format and its errors), [`skeleton`] (joints in
+//! parent-before-child order, the rest pose), [`pose`] (the hierarchy walk, once per frame).
+#![forbid(unsafe_code)]
+
+pub mod bvh;
+pub mod pose;
+pub mod skeleton;
+
+pub use bvh::{Bvh, BvhError, Motion};
+pub use pose::{Clip, TranslationMode, Wrap};
+pub use skeleton::{Bone, Channel, EndSite, Joint, Skeleton, TranslationRule, UpAxis};

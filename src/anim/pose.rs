@@ -1,0 +1,279 @@
+//! A time → every joint's world matrix: the per-frame hierarchy walk.
+//!
+//! For each joint, in the flat parent-before-child order of [`Skeleton::joints`]:
+//!
+//! ```text
+//! local = T(translation) · R(first listed rotation) · R(second) · R(third)
+//! world = parent world · local
+//! ```
+//!
+//! This is the only CPU work a frame needs once the mesh is bound: the renderer writes these
+//! matrices (64 bytes per joint) and the vertex shader does the rest.
+
+use glam::{Mat4, Quat, Vec3};
+
+use super::bvh::{Bvh, Motion};
+use super::skeleton::{Channel, Skeleton, TranslationRule};
+
+/// How position channels are read (`--translation`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TranslationMode {
+    /// Per joint: *replace* when the channel translation lies nearer the OFFSET than zero on
+    /// average over the clip, else *add*.
+    #[default]
+    Auto,
+    /// Every joint adds its channels to its OFFSET.
+    Add,
+    /// Every joint's channels replace its OFFSET.
+    Replace,
+}
+
+impl std::str::FromStr for TranslationMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(TranslationMode::Auto),
+            "add" => Ok(TranslationMode::Add),
+            "replace" => Ok(TranslationMode::Replace),
+            _ => Err(format!("expected auto, add or replace, found \"{s}\"")),
+        }
+    }
+}
+
+/// What happens to a time outside the clip.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Wrap {
+    /// Times wrap into `[0, duration)`; `duration` is the time of the last frame, so the last
+    /// frame and the first stand at the same point of the loop.
+    #[default]
+    Loop,
+    /// Times below 0 give the first frame, above the duration the last.
+    Clamp,
+}
+
+/// A joint's local transform, split so that two of them can be blended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalTransform {
+    pub translation: Vec3,
+    pub rotation: Quat,
+}
+
+impl LocalTransform {
+    /// `T · R` as a matrix.
+    pub fn matrix(&self) -> Mat4 {
+        Mat4::from_rotation_translation(self.rotation, self.translation)
+    }
+}
+
+/// A skeleton with its motion and the translation rule each joint's position channels follow.
+#[derive(Clone, Debug)]
+pub struct Clip {
+    pub skeleton: Skeleton,
+    pub motion: Motion,
+    /// One entry per joint: `Some(rule)` for joints with position channels, `None` otherwise.
+    pub rules: Vec<Option<TranslationRule>>,
+}
+
+impl Clip {
+    /// Resolves the translation rule of every joint with position channels.
+    pub fn new(bvh: Bvh, mode: TranslationMode) -> Clip {
+        let Bvh {
+            skeleton, motion, ..
+        } = bvh;
+        let rules = resolve_rules(&skeleton, &motion, mode);
+        Clip {
+            skeleton,
+            motion,
+            rules,
+        }
+    }
+
+    /// Number of frames (at least the one the parser guarantees, unless the file had none).
+    pub fn frame_count(&self) -> usize {
+        self.motion.frame_count
+    }
+
+    /// Seconds between frames.
+    pub fn frame_time(&self) -> f64 {
+        self.motion.frame_time
+    }
+
+    /// Time of the last frame, in seconds: `(frames − 1) · frame time`.
+    pub fn duration(&self) -> f64 {
+        self.frame_count().saturating_sub(1) as f64 * self.motion.frame_time
+    }
+
+    /// The local transform of joint `j` at frame `frame` (which must be `< frame_count`).
+    pub fn local(&self, j: usize, frame: usize) -> LocalTransform {
+        let row = self.motion.row(frame);
+        local_from_channels(&self.skeleton.joints[j], self.rules[j], row)
+    }
+
+    /// World matrix of every joint at frame `frame` (clamped to the last frame), into `out`.
+    /// A clip without frames gives the rest pose.
+    pub fn world_at_frame(&self, frame: usize, out: &mut Vec<Mat4>) {
+        out.clear();
+        if self.frame_count() == 0 {
+            out.extend(self.skeleton.rest_world());
+            return;
+        }
+        let frame = frame.min(self.frame_count() - 1);
+        let row = self.motion.row(frame);
+        // POI: the hierarchy walk. Parents come first in the flat array, so one loop suffices.
+        for (j, joint) in self.skeleton.joints.iter().enumerate() {
+            let local = local_from_channels(joint, self.rules[j], row).matrix();
+            let world = match joint.parent {
+                Some(p) => out[p] * local,
+                None => local,
+            };
+            out.push(world);
+        }
+    }
+
+    /// World matrix of every joint at `seconds`, blending the two nearest frames: slerp of the
+    /// rotations, lerp of the translations. A time that falls exactly on a frame gives exactly
+    /// that frame's matrices.
+    pub fn world_at_time(&self, seconds: f64, wrap: Wrap, out: &mut Vec<Mat4>) {
+        let (a, b, t) = self.frames_around(seconds, wrap);
+        if t == 0.0 {
+            return self.world_at_frame(a, out);
+        }
+        out.clear();
+        let (ra, rb) = (self.motion.row(a), self.motion.row(b));
+        for (j, joint) in self.skeleton.joints.iter().enumerate() {
+            let la = local_from_channels(joint, self.rules[j], ra);
+            let lb = local_from_channels(joint, self.rules[j], rb);
+            let local = LocalTransform {
+                translation: la.translation.lerp(lb.translation, t),
+                rotation: la.rotation.slerp(lb.rotation, t),
+            }
+            .matrix();
+            let world = match joint.parent {
+                Some(p) => out[p] * local,
+                None => local,
+            };
+            out.push(world);
+        }
+    }
+
+    /// The frames on either side of `seconds` and the blend factor between them.
+    pub fn frames_around(&self, seconds: f64, wrap: Wrap) -> (usize, usize, f32) {
+        let n = self.frame_count();
+        if n <= 1 || !seconds.is_finite() {
+            return (0, 0, 0.0);
+        }
+        let duration = self.duration();
+        let s = match wrap {
+            Wrap::Clamp => seconds.clamp(0.0, duration),
+            Wrap::Loop => seconds.rem_euclid(duration),
+        };
+        let f = s / self.motion.frame_time;
+        let a = (f.floor() as usize).min(n - 1);
+        let t = (f - a as f64) as f32;
+        if a == n - 1 || t <= 0.0 {
+            (a, a, 0.0)
+        } else {
+            (a, a + 1, t.min(1.0))
+        }
+    }
+
+    /// World positions of every joint at frame `frame`.
+    pub fn positions_at_frame(&self, frame: usize) -> Vec<Vec3> {
+        let mut world = Vec::new();
+        self.world_at_frame(frame, &mut world);
+        world.iter().map(|m| m.w_axis.truncate()).collect()
+    }
+
+    /// Bounding box (min, max) of every joint and End Site over the whole clip (the rest pose
+    /// when there are no frames).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        let mut world = Vec::new();
+        for f in 0..self.frame_count().max(1) {
+            self.world_at_frame(f, &mut world);
+            for m in &world {
+                min = min.min(m.w_axis.truncate());
+                max = max.max(m.w_axis.truncate());
+            }
+            for p in self.skeleton.end_site_positions(&world) {
+                min = min.min(p);
+                max = max.max(p);
+            }
+        }
+        (min, max)
+    }
+}
+
+/// Builds a joint's local transform from its channel values in one motion row.
+pub fn local_from_channels(
+    joint: &crate::anim::Joint,
+    rule: Option<TranslationRule>,
+    row: &[f32],
+) -> LocalTransform {
+    let mut translation = joint.offset;
+    let mut rotation = Quat::IDENTITY;
+    let values = &row[joint.channel_start..joint.channel_start + joint.channels.len()];
+    for (&channel, &v) in joint.channels.iter().zip(values) {
+        match channel {
+            // Rotations compose in the order listed: `Zrotation Xrotation Yrotation` is Rz·Rx·Ry.
+            Channel::Xrotation => rotation *= Quat::from_rotation_x(v.to_radians()),
+            Channel::Yrotation => rotation *= Quat::from_rotation_y(v.to_radians()),
+            Channel::Zrotation => rotation *= Quat::from_rotation_z(v.to_radians()),
+            _ => match rule {
+                Some(TranslationRule::Replace) => translation[channel.axis()] = v,
+                _ => translation[channel.axis()] += v,
+            },
+        }
+    }
+    LocalTransform {
+        translation,
+        rotation,
+    }
+}
+
+/// The translation rule of each joint; see [`TranslationMode::Auto`].
+fn resolve_rules(
+    skeleton: &Skeleton,
+    motion: &Motion,
+    mode: TranslationMode,
+) -> Vec<Option<TranslationRule>> {
+    skeleton
+        .joints
+        .iter()
+        .map(|joint| {
+            if !joint.has_position_channels() {
+                return None;
+            }
+            Some(match mode {
+                TranslationMode::Add => TranslationRule::Add,
+                TranslationMode::Replace => TranslationRule::Replace,
+                TranslationMode::Auto => {
+                    // Mean distance of the channel translation to the OFFSET and to zero, over
+                    // the present channels only (an absent channel reads the same either way).
+                    let (mut to_offset, mut to_zero) = (0.0f64, 0.0f64);
+                    for f in 0..motion.frame_count {
+                        let row = motion.row(f);
+                        let (mut d_off, mut d_zero) = (0.0f64, 0.0f64);
+                        for (k, &c) in joint.channels.iter().enumerate() {
+                            if c.is_rotation() {
+                                continue;
+                            }
+                            let v = row[joint.channel_start + k] as f64;
+                            let o = joint.offset[c.axis()] as f64;
+                            d_off += (v - o) * (v - o);
+                            d_zero += v * v;
+                        }
+                        to_offset += d_off.sqrt();
+                        to_zero += d_zero.sqrt();
+                    }
+                    if to_offset < to_zero {
+                        TranslationRule::Replace
+                    } else {
+                        TranslationRule::Add
+                    }
+                }
+            })
+        })
+        .collect()
+}

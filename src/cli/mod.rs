@@ -1,0 +1,31 @@
+//! Subcommands. Each file holds one subcommand's `Args` and its `run`.
+
+use clap::{Parser, Subcommand};
+
+mod info;
+mod pose;
+
+/// Every CLI error ends the process with exit code 2 and this one line on stderr.
+pub type Error = Box<dyn std::error::Error>;
+
+#[derive(Parser)]
+#[command(name = "vkskin", version, about = "GPU skinning of BVH motion capture in explicit Vulkan")]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Describe a BVH file: joints, channels, frames, translation rules, up axis, bounds.
+    Info(info::Args),
+    /// World positions (and matrices) of every joint at chosen frames or times.
+    Pose(pose::Args),
+}
+
+pub fn run(cli: Cli) -> Result<(), Error> {
+    match cli.command {
+        Command::Info(a) => info::run(a),
+        Command::Pose(a) => pose::run(a),
+    }
+}

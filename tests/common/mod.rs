@@ -1,0 +1,33 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+/// The shared real-data folder: `$VKSKIN_ASSETS`, else `$CARGO_MANIFEST_DIR/../shared/assets`.
+/// `None` (and a printed skip notice naming `what`) when it is absent, as in a user's clone.
+pub fn assets(what: &str) -> Option<PathBuf> {
+    let dir = match std::env::var_os("VKSKIN_ASSETS") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/assets"),
+    };
+    if dir.join("bvh").is_dir() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "skipped {what}: no real data at {} (set VKSKIN_ASSETS to the shared assets folder)",
+            dir.display()
+        );
+        None
+    }
+}
+
+/// Every BVH file in the shared assets, sorted by name.
+pub fn asset_bvhs(assets: &std::path::Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(assets.join("bvh"))
+        .expect("read assets/bvh")
+        .map(|e| e.expect("dir entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
+        .collect();
+    v.sort();
+    v
+}
