@@ -275,41 +275,46 @@ impl UpAxis {
         v
     }
 
-    /// Guesses which way is up from the rest pose. A humanoid's upper body (spine, arms, neck,
-    /// head) holds more joints and bone tips than its legs, and the left and right sides cancel,
-    /// so the mean of all joints and tips, taken from the root, points up. The axis is the
-    /// largest component of that mean; a skeleton with no extent says +Y.
+    /// Guesses which way is up from the rest pose, for a humanoid in any of the usual rest
+    /// poses (T, A, arms down):
+    /// - the *lateral* axis is the one the skeleton is mirrored across: its bones' signed
+    ///   components cancel (left against right), so their sum is smallest against their size;
+    /// - of the other two, *up* is the one the rest pose spans furthest (head to feet; the
+    ///   forward axis only spans a foot's length);
+    /// - its sign: two legs hang from the root and only one spine rises, so the bones summed
+    ///   along up point down.
+    ///
+    /// A skeleton with no bones says +Y.
     pub fn guess(skeleton: &Skeleton) -> UpAxis {
         let world = skeleton.rest_world();
-        let Some(root) = skeleton.roots().next() else {
-            return UpAxis::Y;
-        };
-        let origin = world[root].w_axis.truncate();
-        let mut sum = Vec3::ZERO;
-        let mut n = 0usize;
-        for m in &world {
-            sum += m.w_axis.truncate() - origin;
-            n += 1;
+        let bones = skeleton.bones(&world);
+        let (mut size, mut signed) = (Vec3::ZERO, Vec3::ZERO);
+        for b in &bones {
+            let d = b.tail - b.head;
+            size += d.abs();
+            signed += d;
         }
-        for p in skeleton.end_site_positions(&world) {
-            sum += p - origin;
-            n += 1;
-        }
-        let mean = sum / n.max(1) as f32;
-        let abs = mean.abs();
-        if abs.max_element() <= f32::EPSILON {
+        if size.max_element() <= f32::EPSILON {
             return UpAxis::Y;
         }
-        let axis = if abs.x >= abs.y && abs.x >= abs.z {
-            0
-        } else if abs.y >= abs.z {
-            1
-        } else {
-            2
-        };
+        let symmetry = signed.abs() / size.max(Vec3::splat(f32::MIN_POSITIVE));
+        let lateral = (0..3)
+            .min_by(|&a, &b| symmetry[a].total_cmp(&symmetry[b]))
+            .unwrap_or(0);
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for b in &bones {
+            min = min.min(b.head).min(b.tail);
+            max = max.max(b.head).max(b.tail);
+        }
+        let range = max - min;
+        let axis = (0..3)
+            .filter(|&a| a != lateral)
+            .max_by(|&a, &b| range[a].total_cmp(&range[b]))
+            .unwrap_or(1);
         UpAxis {
             axis,
-            negative: mean[axis] < 0.0,
+            negative: signed[axis] > 0.0,
         }
     }
 

@@ -1,11 +1,103 @@
+//! `vkskin info FILE.bvh`: what a BVH file holds and how vkskin reads it.
+
+use std::path::PathBuf;
+
+use vkskin::anim::{Clip, TranslationMode};
+
 #[derive(clap::Args)]
 pub struct Args {
     /// The BVH file.
-    pub file: std::path::PathBuf,
+    pub file: PathBuf,
+    /// How position channels combine with OFFSET: auto, add or replace.
+    #[arg(long, default_value = "auto")]
+    pub translation: TranslationMode,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
-    let bvh = vkskin::anim::bvh::load(&args.file)?;
-    println!("{} joints", bvh.skeleton.len());
+    let clip = super::load_clip(&args.file, args.translation)?;
+    print!("{}", describe(&args.file.display().to_string(), &clip));
     Ok(())
+}
+
+fn describe(name: &str, clip: &Clip) -> String {
+    use std::fmt::Write;
+    let s = &clip.skeleton;
+    let mut out = String::new();
+    let roots = s.roots().count();
+    let _ = writeln!(out, "file:        {name}");
+    let _ = writeln!(
+        out,
+        "joints:      {} ({} root{}, {} End Sites, {} channels per frame)",
+        s.len(),
+        roots,
+        if roots == 1 { "" } else { "s" },
+        s.end_sites.len(),
+        s.channel_count()
+    );
+    let _ = writeln!(
+        out,
+        "frames:      {} at {} s ({:.3} fps), duration {:.3} s",
+        clip.frame_count(),
+        clip.frame_time(),
+        1.0 / clip.frame_time(),
+        clip.duration()
+    );
+    let up = s.guess_up();
+    let _ = writeln!(
+        out,
+        "up axis:     {} (guessed from the rest pose)",
+        up.name()
+    );
+    let (min, max) = clip.bounds();
+    let _ = writeln!(
+        out,
+        "bounds:      min [{:.3}, {:.3}, {:.3}]  max [{:.3}, {:.3}, {:.3}]  (all frames, joints and End Sites)",
+        min.x, min.y, min.z, max.x, max.y, max.z
+    );
+    let _ = writeln!(
+        out,
+        "\njoint tree (channels in file order; translation rule):"
+    );
+    let depths = s.depths();
+    let ends_per_joint = {
+        let mut v = vec![0usize; s.len()];
+        for e in &s.end_sites {
+            v[e.parent] += 1;
+        }
+        v
+    };
+    for (i, j) in s.joints.iter().enumerate() {
+        let channels: Vec<&str> = j.channels.iter().map(|c| c.name()).collect();
+        let order: String = j
+            .channels
+            .iter()
+            .filter(|c| c.is_rotation())
+            .map(|c| &c.name()[..1])
+            .collect();
+        let rule = match clip.rules[i] {
+            Some(r) => format!("; translation {}", r.name()),
+            None => String::new(),
+        };
+        let end = if ends_per_joint[i] > 0 {
+            " → End Site"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            out,
+            "{:3} {}{}{}  [{}{}]{}",
+            i,
+            "  ".repeat(depths[i]),
+            j.name,
+            end,
+            channels.join(" "),
+            if order.is_empty() {
+                String::new()
+            } else {
+                format!("; rotation order {order}")
+            },
+            rule
+        );
+    }
+    out
 }
