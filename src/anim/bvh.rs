@@ -426,7 +426,7 @@ impl<'a> Parser<'a> {
                         );
                     }
                     let mut v = [0.0f32; 3];
-                    for (k, slot) in v.iter_mut().enumerate() {
+                    for slot in v.iter_mut() {
                         let (num_at, num) = self.peek_token();
                         *slot = match parse_f32(num) {
                             Ok(x) => {
@@ -446,7 +446,7 @@ impl<'a> Parser<'a> {
                                 return Err(self.error_at(
                                     num_at,
                                     format!(
-                                        "expected 3 numbers after OFFSET, found {} (after {k})",
+                                        "expected 3 numbers after OFFSET, found {}",
                                         Self::describe(num)
                                     ),
                                 ))
@@ -773,6 +773,10 @@ impl<'a> Parser<'a> {
         let src = self.src;
         let n = src.len();
         let wanted = (declared as u128 * channels as u128).min(usize::MAX as u128) as usize;
+        if let Some(values) = parallel_rows(&src[self.pos..], channels, wanted) {
+            self.pos = n;
+            return Ok(values);
+        }
         // Never trust the declared count for the allocation: a value takes at least two bytes
         // (a digit and a separator), which bounds what the rest of the file can hold.
         let mut values = Vec::with_capacity(wanted.min((n - self.pos) / 2 + 1));
@@ -929,6 +933,80 @@ impl<'a> Parser<'a> {
     }
 }
 
+/// The fast path for large, regular files: when the motion block is one frame per line, split it
+/// at line ends and parse the pieces on all cores. Any irregularity at all (a short or long line,
+/// a bad value, a frame count that differs from the declared one) returns `None`, and the
+/// sequential loop, which knows how to explain each of them, parses the block again.
+fn parallel_rows(block: &[u8], channels: usize, wanted: usize) -> Option<Vec<f32>> {
+    const MIN_PIECE: usize = 4 << 20;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(8);
+    if threads < 2 || block.len() < 2 * MIN_PIECE {
+        return None;
+    }
+    let pieces = threads.min(block.len() / MIN_PIECE);
+    let mut bounds = vec![0usize];
+    for k in 1..pieces {
+        let guess = block.len() * k / pieces;
+        let cut = block[guess..].iter().position(|&b| b == b'\n')? + guess + 1;
+        if cut > *bounds.last()? {
+            bounds.push(cut);
+        }
+    }
+    bounds.push(block.len());
+    let results: Vec<Option<Vec<f32>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = bounds
+            .windows(2)
+            .map(|w| {
+                let piece = &block[w[0]..w[1]];
+                scope.spawn(move || whole_rows(piece, channels))
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().ok().flatten()).collect()
+    });
+    let total: usize = results.iter().map(|r| r.as_ref().map_or(usize::MAX / 16, Vec::len)).sum();
+    if total != wanted {
+        return None;
+    }
+    let mut results = results.into_iter();
+    let mut values = results.next()??;
+    values.reserve_exact(total - values.len());
+    for r in results {
+        values.extend_from_slice(&r?);
+    }
+    Some(values)
+}
+
+/// Every line of `piece` holds exactly `channels` numbers (blank lines aside), or `None`.
+fn whole_rows(piece: &[u8], channels: usize) -> Option<Vec<f32>> {
+    let n = piece.len();
+    let mut values = Vec::with_capacity(n / 8);
+    let mut i = 0;
+    let mut in_line = 0usize;
+    loop {
+        while i < n {
+            match piece[i] {
+                b' ' | b'\t' => i += 1,
+                b'\n' | b'\r' => {
+                    if in_line != 0 && in_line != channels {
+                        return None;
+                    }
+                    in_line = 0;
+                    i += 1;
+                }
+                _ => break,
+            }
+        }
+        if i >= n {
+            break;
+        }
+        let (v, len) = parse_number_prefix(&piece[i..])?;
+        values.push(v);
+        in_line += 1;
+        i += len;
+    }
+    (in_line == 0 || in_line == channels).then_some(values)
+}
+
 /// The joint name and channel name of a position within a motion row.
 fn channel_at(skeleton: &Skeleton, k: usize) -> (&str, &'static str) {
     for j in &skeleton.joints {
@@ -972,56 +1050,45 @@ const POW10: [f64; 23] = [
 /// the value and the bytes it took. `None` when it is not a plain decimal number (the caller then
 /// explains), or when it is out of f32 range.
 ///
-/// The fast path is Clinger's: a decimal mantissa of at most 15 digits times a power of ten of at
-/// most 22 is exact in f64, so one multiply or divide gives the correctly rounded value. Longer
+/// The fast path is Clinger's: a decimal mantissa below 2^53 times a power of ten of at most 22
+/// is exact in f64, so one multiply or divide gives the correctly rounded value. Longer
 /// spellings fall back to the standard library, which is always correct.
 #[inline]
 fn parse_number_prefix(b: &[u8]) -> Option<(f32, usize)> {
     let n = b.len();
     let mut i = 0;
-    let negative = match b.first() {
-        Some(b'-') => {
-            i = 1;
-            true
-        }
-        Some(b'+') => {
-            i = 1;
-            false
-        }
-        _ => false,
-    };
+    let negative = n > 0 && b[0] == b'-';
+    if n > 0 && (b[0] == b'-' || b[0] == b'+') {
+        i = 1;
+    }
+    // Up to 19 digits cannot overflow a u64; count them all, leading zeros included.
     let mut mantissa: u64 = 0;
-    let mut digits = 0u32; // significant digits in the mantissa
-    let mut any_digit = false;
-    let mut exp10: i32 = 0;
-    while i < n && b[i].is_ascii_digit() {
-        let d = (b[i] - b'0') as u64;
-        if digits < 19 {
-            mantissa = mantissa * 10 + d;
-            digits += (mantissa != 0) as u32;
-        } else {
-            exp10 += 1;
-            digits += 1;
+    let int_start = i;
+    while i < n {
+        let d = b[i].wrapping_sub(b'0');
+        if d > 9 {
+            break;
         }
-        any_digit = true;
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(d as u64);
         i += 1;
     }
+    let mut ndigits = i - int_start;
+    let mut exp10: i64 = 0;
     if i < n && b[i] == b'.' {
         i += 1;
-        while i < n && b[i].is_ascii_digit() {
-            let d = (b[i] - b'0') as u64;
-            if digits < 19 {
-                mantissa = mantissa * 10 + d;
-                digits += (mantissa != 0) as u32;
-                exp10 -= 1;
-            } else {
-                digits += 1;
+        let frac_start = i;
+        while i < n {
+            let d = b[i].wrapping_sub(b'0');
+            if d > 9 {
+                break;
             }
-            any_digit = true;
+            mantissa = mantissa.wrapping_mul(10).wrapping_add(d as u64);
             i += 1;
         }
+        exp10 = -((i - frac_start) as i64);
+        ndigits += i - frac_start;
     }
-    if !any_digit {
+    if ndigits == 0 {
         return None;
     }
     if i < n && (b[i] | 0x20) == b'e' {
@@ -1031,14 +1098,13 @@ fn parse_number_prefix(b: &[u8]) -> Option<(f32, usize)> {
             exp_negative = b[i] == b'-';
             i += 1;
         }
-        let mut e: i32 = 0;
-        let mut any = false;
+        let exp_start = i;
+        let mut e: i64 = 0;
         while i < n && b[i].is_ascii_digit() {
-            e = (e * 10 + (b[i] - b'0') as i32).min(100_000);
-            any = true;
+            e = (e * 10 + (b[i] - b'0') as i64).min(1_000_000);
             i += 1;
         }
-        if !any {
+        if i == exp_start {
             return None;
         }
         exp10 += if exp_negative { -e } else { e };
@@ -1046,7 +1112,7 @@ fn parse_number_prefix(b: &[u8]) -> Option<(f32, usize)> {
     if i < n && !is_space(b[i]) {
         return None;
     }
-    let value = if digits <= 15 && (-22..=22).contains(&exp10) {
+    let value = if ndigits <= 19 && mantissa < (1 << 53) && (-22..=22).contains(&exp10) {
         let m = mantissa as f64;
         if exp10 < 0 {
             m / POW10[(-exp10) as usize]
@@ -1056,7 +1122,7 @@ fn parse_number_prefix(b: &[u8]) -> Option<(f32, usize)> {
     } else {
         // Rare: long mantissas or large exponents.
         let text = std::str::from_utf8(&b[..i]).ok()?;
-        text.parse::<f64>().ok()?
+        text.parse::<f64>().ok()?.abs()
     };
     let value = if negative { -value } else { value };
     let v = value as f32;

@@ -217,9 +217,18 @@ pub fn local_from_channels(
     for (&channel, &v) in joint.channels.iter().zip(values) {
         match channel {
             // Rotations compose in the order listed: `Zrotation Xrotation Yrotation` is Rz·Rx·Ry.
-            Channel::Xrotation => rotation *= Quat::from_rotation_x(v.to_radians()),
-            Channel::Yrotation => rotation *= Quat::from_rotation_y(v.to_radians()),
-            Channel::Zrotation => rotation *= Quat::from_rotation_z(v.to_radians()),
+            Channel::Xrotation => {
+                let (s, c) = sin_cos_half_degrees(v);
+                rotation *= Quat::from_xyzw(s, 0.0, 0.0, c);
+            }
+            Channel::Yrotation => {
+                let (s, c) = sin_cos_half_degrees(v);
+                rotation *= Quat::from_xyzw(0.0, s, 0.0, c);
+            }
+            Channel::Zrotation => {
+                let (s, c) = sin_cos_half_degrees(v);
+                rotation *= Quat::from_xyzw(0.0, 0.0, s, c);
+            }
             _ => match rule {
                 Some(TranslationRule::Replace) => translation[channel.axis()] = v,
                 _ => translation[channel.axis()] += v,
@@ -230,6 +239,35 @@ pub fn local_from_channels(
         translation,
         rotation,
     }
+}
+
+/// `sin` and `cos` of half an angle given in degrees: what a rotation quaternion about one axis
+/// needs. This is the hot spot of the hierarchy walk (three per joint per frame), so it is the
+/// classic polynomial kernel (musl's `__sindf`/`__cosdf`, evaluated in f64 after reducing the
+/// angle to ±45°) rather than two calls into libm; it is accurate to well under an f32 ulp.
+#[inline]
+pub fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let x = degrees as f64 * (PI / 360.0);
+    let k = (x * (2.0 / PI)).round();
+    let r = x - k * FRAC_PI_2;
+    let z = r * r;
+    let sin = r
+        + r * z
+            * (-0.166_666_666_416_265_24
+                + z * (0.008_333_329_385_889_463
+                    + z * (-0.000_198_393_348_360_966_32 + z * 0.000_002_718_311_493_989_822)));
+    let cos = 1.0
+        + z * (-0.499_999_997_251_031
+            + z * (0.041_666_623_323_739_06
+                + z * (-0.001_388_676_377_460_993 + z * 0.000_024_390_448_796_277_41)));
+    let (s, c) = match (k as i64) & 3 {
+        0 => (sin, cos),
+        1 => (cos, -sin),
+        2 => (-sin, -cos),
+        _ => (-cos, sin),
+    };
+    (s as f32, c as f32)
 }
 
 /// The translation rule of each joint; see [`TranslationMode::Auto`].
@@ -276,4 +314,20 @@ fn resolve_rules(
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sin_cos_half_degrees;
+
+    #[test]
+    fn half_angle_sin_cos_matches_libm() {
+        let mut d = -1080.0f32;
+        while d <= 1080.0 {
+            let (s, c) = sin_cos_half_degrees(d);
+            let (es, ec) = (d as f64).to_radians().mul_add(0.5, 0.0).sin_cos();
+            assert!((s as f64 - es).abs() < 2e-7 && (c as f64 - ec).abs() < 2e-7, "{d}");
+            d += 0.37;
+        }
+    }
 }
