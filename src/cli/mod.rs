@@ -29,3 +29,15 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Pose(a) => pose::run(a),
     }
 }
+
+/// Loads a BVH file as a clip, printing the parser's warnings to stderr.
+pub fn load_clip(
+    path: &std::path::Path,
+    mode: vkskin::anim::TranslationMode,
+) -> Result<vkskin::anim::Clip, Error> {
+    let bvh = vkskin::anim::bvh::load(path)?;
+    for w in &bvh.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(vkskin::anim::Clip::new(bvh, mode))
+}
