@@ -5,6 +5,7 @@
 #![forbid(unsafe_code)]
 
 pub mod bvh;
+pub mod demo;
 pub mod pose;
 pub mod skeleton;
 

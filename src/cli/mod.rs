@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+mod demo_bvh;
 mod info;
 mod pose;
 
@@ -21,12 +22,15 @@ enum Command {
     Info(info::Args),
     /// World positions (and matrices) of every joint at chosen frames or times.
     Pose(pose::Args),
+    /// Write the built-in demo clip (a walk cycle vkskin makes itself) as a BVH file.
+    DemoBvh(demo_bvh::Args),
 }
 
 pub fn run(cli: Cli) -> Result<(), Error> {
     match cli.command {
         Command::Info(a) => info::run(a),
         Command::Pose(a) => pose::run(a),
+        Command::DemoBvh(a) => demo_bvh::run(a),
     }
 }
 
