@@ -26,7 +26,10 @@ fn generate(frames: usize) -> String {
                 -0.2
             );
         }
-        s += &format!("{}End Site\n{0}{{\n{0}\tOFFSET 0.000000 1.000000 0.000000\n{0}}}\n", "\t".repeat(11));
+        s += &format!(
+            "{}End Site\n{0}{{\n{0}\tOFFSET 0.000000 1.000000 0.000000\n{0}}}\n",
+            "\t".repeat(11)
+        );
         for k in (0..10).rev() {
             let _ = writeln!(s, "{}}}", "\t".repeat(k + 1));
         }
@@ -70,7 +73,10 @@ fn main() {
     }
     let size = std::fs::metadata(&path).expect("stat").len() as f64;
     let mb = size / 1e6;
-    println!("file: {} ({mb:.1} MB, 31 joints, {frames} frames)", path.display());
+    println!(
+        "file: {} ({mb:.1} MB, 31 joints, {frames} frames)",
+        path.display()
+    );
 
     // Whole job as a process would do it: read the file, parse it.
     let (ours, clip) = best_of(3, || {
@@ -107,7 +113,11 @@ fn main() {
         .filter(|p| p.exists())
     {
         let c = Clip::new(bvh::load(&real).expect("parse"), TranslationMode::Auto);
-        println!("(real file: {}, {} joints)", real.display(), c.skeleton.len());
+        println!(
+            "(real file: {}, {} joints)",
+            real.display(),
+            c.skeleton.len()
+        );
         pose_bench(&c, 20_000);
     }
 }
@@ -124,11 +134,21 @@ fn pose_bench(clip: &Clip, poses: usize) {
     });
     let (time_time, _) = best_of(5, || {
         for i in 0..poses {
-            clip.world_at_time((i % n) as f64 * clip.frame_time() * 0.99 + 1e-4, Wrap::Loop, &mut world);
+            clip.world_at_time(
+                (i % n) as f64 * clip.frame_time() * 0.99 + 1e-4,
+                Wrap::Loop,
+                &mut world,
+            );
             black_box(&world);
         }
     });
     let per = |d: Duration| d.as_secs_f64() * 1e9 / (poses * joints) as f64;
-    println!("pose   at frame  {:6.1} ns per joint per pose ({joints} joints)", per(frame_time));
-    println!("pose   at time   {:6.1} ns per joint per pose (slerp between frames)", per(time_time));
+    println!(
+        "pose   at frame  {:6.1} ns per joint per pose ({joints} joints)",
+        per(frame_time)
+    );
+    println!(
+        "pose   at time   {:6.1} ns per joint per pose (slerp between frames)",
+        per(time_time)
+    );
 }

@@ -23,8 +23,14 @@ fn err(text: &[u8]) -> bvh::BvhError {
 fn assert_err(text: &str, line: usize, needle: &str) {
     let e = err(text.as_bytes());
     assert_eq!(e.line, line, "line of: {e}");
-    assert!(e.to_string().contains(needle), "message \"{e}\" lacks \"{needle}\"");
-    assert!(e.to_string().starts_with(&format!("walk.bvh:{line}:")), "{e}");
+    assert!(
+        e.to_string().contains(needle),
+        "message \"{e}\" lacks \"{needle}\""
+    );
+    assert!(
+        e.to_string().starts_with(&format!("walk.bvh:{line}:")),
+        "{e}"
+    );
 }
 
 fn close(a: Vec3, b: Vec3) {
@@ -77,7 +83,10 @@ fn rest_pose_is_every_joint_at_its_offset() {
     close(rest[0], Vec3::ZERO);
     close(rest[1], Vec3::new(0.0, 1.0, 0.0));
     let world = c.skeleton.rest_world();
-    close(c.skeleton.end_site_positions(&world)[0], Vec3::new(0.0, 2.0, 0.0));
+    close(
+        c.skeleton.end_site_positions(&world)[0],
+        Vec3::new(0.0, 2.0, 0.0),
+    );
 }
 
 #[test]
@@ -91,7 +100,10 @@ fn hand_worked_pose() {
     close(p[1], Vec3::new(0.0, 2.0, 3.0));
     let mut world = Vec::new();
     c.world_at_frame(1, &mut world);
-    close(c.skeleton.end_site_positions(&world)[0], Vec3::new(-1.0, 2.0, 3.0));
+    close(
+        c.skeleton.end_site_positions(&world)[0],
+        Vec3::new(-1.0, 2.0, 3.0),
+    );
 }
 
 /// One root with the three rotations in `order`, a child one unit along +Y.
@@ -107,8 +119,12 @@ fn axis_matrix(axis: &str, degrees: f32) -> Mat4 {
     let (s, c) = degrees.to_radians().sin_cos();
     // Right-handed rotations written out by hand, column-major.
     match axis {
-        "X" => Mat4::from_cols_array(&[1., 0., 0., 0., 0., c, s, 0., 0., -s, c, 0., 0., 0., 0., 1.]),
-        "Y" => Mat4::from_cols_array(&[c, 0., -s, 0., 0., 1., 0., 0., s, 0., c, 0., 0., 0., 0., 1.]),
+        "X" => {
+            Mat4::from_cols_array(&[1., 0., 0., 0., 0., c, s, 0., 0., -s, c, 0., 0., 0., 0., 1.])
+        }
+        "Y" => {
+            Mat4::from_cols_array(&[c, 0., -s, 0., 0., 1., 0., 0., s, 0., c, 0., 0., 0., 0., 1.])
+        }
         _ => Mat4::from_cols_array(&[c, s, 0., 0., -s, c, 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.]),
     }
 }
@@ -155,7 +171,10 @@ fn add_and_replace_read_position_channels_differently() {
     let add = Clip::new(b(), TranslationMode::Add);
     close(add.positions_at_frame(0)[0], Vec3::new(11.0, 22.0, 33.0));
     let replace = Clip::new(b(), TranslationMode::Replace);
-    close(replace.positions_at_frame(0)[0], Vec3::new(10.0, 20.0, 30.0));
+    close(
+        replace.positions_at_frame(0)[0],
+        Vec3::new(10.0, 20.0, 30.0),
+    );
 }
 
 #[test]
@@ -163,7 +182,10 @@ fn auto_picks_the_rule_the_values_fit() {
     // Values near the OFFSET are a whole translation; values near zero are a delta.
     let near_offset = clip(&translation_rig("1.1 2.1 2.9"));
     assert_eq!(near_offset.rules[0], Some(TranslationRule::Replace));
-    close(near_offset.positions_at_frame(0)[0], Vec3::new(1.1, 2.1, 2.9));
+    close(
+        near_offset.positions_at_frame(0)[0],
+        Vec3::new(1.1, 2.1, 2.9),
+    );
     let near_zero = clip(&translation_rig("0.1 0 -0.1"));
     assert_eq!(near_zero.rules[0], Some(TranslationRule::Add));
     close(near_zero.positions_at_frame(0)[0], Vec3::new(1.1, 2.0, 2.9));
@@ -228,12 +250,19 @@ fn exporter_layouts_all_parse_the_same() {
         .replace("OFFSET", "Offset")
         .replace("Zrotation", "ZROTATION");
     let wrapped = ARM.replace("0 0 0 0 0 0 0 0 0\n", "0 0 0\n0 0 0\n\n0 0 0\n");
-    let spelled = ARM.replace("Frame Time: 0.5", "Frame Time:\t5E-001").replace("1 2 3 90", "1.0 +2 3e0 9.0e+01");
-    let colon_apart = ARM.replace("Frames: 2", "Frames : 2").replace("Frame Time: 0.5", "Frame Time : 0.5");
+    let spelled = ARM
+        .replace("Frame Time: 0.5", "Frame Time:\t5E-001")
+        .replace("1 2 3 90", "1.0 +2 3e0 9.0e+01");
+    let colon_apart = ARM
+        .replace("Frames: 2", "Frames : 2")
+        .replace("Frame Time: 0.5", "Frame Time : 0.5");
     for (name, text) in [
         ("CRLF", ARM.replace('\n', "\r\n")),
         ("CR", ARM.replace('\n', "\r")),
-        ("mixed", ARM.replacen('\n', "\r\n", 5).replacen('\n', "\r", 3)),
+        (
+            "mixed",
+            ARM.replacen('\n', "\r\n", 5).replacen('\n', "\r", 3),
+        ),
         ("tabs", ARM.replace("  ", "\t\t ")),
         ("blank lines", ARM.replace('\n', "\n\n \t\n")),
         ("same line", same_line.to_string()),
@@ -245,22 +274,34 @@ fn exporter_layouts_all_parse_the_same() {
     ] {
         let b = parse(&text);
         assert_eq!(b.skeleton.joints.len(), 2, "{name}");
-        assert_eq!(b.skeleton.joints[1].offset, reference.skeleton.joints[1].offset, "{name}");
-        assert_eq!(b.skeleton.joints[1].channels, reference.skeleton.joints[1].channels, "{name}");
+        assert_eq!(
+            b.skeleton.joints[1].offset, reference.skeleton.joints[1].offset,
+            "{name}"
+        );
+        assert_eq!(
+            b.skeleton.joints[1].channels, reference.skeleton.joints[1].channels,
+            "{name}"
+        );
         assert_eq!(b.motion, reference.motion, "{name}");
     }
 }
 
 #[test]
 fn names_keep_their_spaces_and_duplicates_warn() {
-    let text = ARM.replace("ROOT Hips", "ROOT Bip01 Pelvis").replace("JOINT Elbow", "JOINT  Bip01 L Thigh  ");
+    let text = ARM
+        .replace("ROOT Hips", "ROOT Bip01 Pelvis")
+        .replace("JOINT Elbow", "JOINT  Bip01 L Thigh  ");
     let b = parse(&text);
     assert_eq!(b.skeleton.joints[0].name, "Bip01 Pelvis");
     assert_eq!(b.skeleton.joints[1].name, "Bip01 L Thigh");
     let dup = parse(&ARM.replace("JOINT Elbow", "JOINT Hips"));
     assert_eq!(dup.skeleton.joints.len(), 2);
     assert_eq!(dup.warnings.len(), 1);
-    assert!(dup.warnings[0].contains("duplicate joint name \"Hips\""), "{:?}", dup.warnings);
+    assert!(
+        dup.warnings[0].contains("duplicate joint name \"Hips\""),
+        "{:?}",
+        dup.warnings
+    );
 }
 
 #[test]
@@ -285,7 +326,11 @@ fn a_short_file_loads_what_is_there_and_warns_with_both_counts() {
     let b = parse(&ARM.replace("Frames: 2", "Frames: 5"));
     assert_eq!(b.motion.frame_count, 2);
     assert_eq!(b.declared_frames, 5);
-    assert!(b.warnings[0].contains("Frames: 5") && b.warnings[0].contains("only 2"), "{:?}", b.warnings);
+    assert!(
+        b.warnings[0].contains("Frames: 5") && b.warnings[0].contains("only 2"),
+        "{:?}",
+        b.warnings
+    );
     // A last line cut in the middle is dropped with the same warning.
     let cut = parse(&ARM.replace("1 2 3 90 0 0 0 0 90\n", "1 2 3 90"));
     assert_eq!(cut.motion.frame_count, 1);
@@ -304,7 +349,11 @@ fn a_60000_joint_chain_parses_without_recursion() {
     let n = 60_000;
     let mut text = String::from("HIERARCHY\n");
     for i in 0..n {
-        text += if i == 0 { "ROOT j0\n{\n" } else { "JOINT j\n{\n" };
+        text += if i == 0 {
+            "ROOT j0\n{\n"
+        } else {
+            "JOINT j\n{\n"
+        };
         text += "OFFSET 0 1 0\nCHANNELS 1 Zrotation\n";
     }
     text += "End Site\n{\nOFFSET 0 1 0\n}\n";
@@ -312,7 +361,10 @@ fn a_60000_joint_chain_parses_without_recursion() {
     text += &format!("MOTION\nFrames: 1\nFrame Time: 1\n{}\n", "0 ".repeat(n));
     let c = clip(&text);
     assert_eq!(c.skeleton.len(), n);
-    close(c.positions_at_frame(0)[n - 1], Vec3::new(0.0, n as f32, 0.0));
+    close(
+        c.positions_at_frame(0)[n - 1],
+        Vec3::new(0.0, n as f32, 0.0),
+    );
 }
 
 // ---- one test per error kind, each asserting the line -----------------------------------------
@@ -359,44 +411,90 @@ fn error_offset_needs_three_numbers() {
 
 #[test]
 fn error_unknown_channel() {
-    assert_err(&ARM.replace("Zrotation Xrotation Yrotation\n    End", "Zrotation Wrotation Yrotation\n    End"), 9, "unknown channel \"Wrotation\"");
+    assert_err(
+        &ARM.replace(
+            "Zrotation Xrotation Yrotation\n    End",
+            "Zrotation Wrotation Yrotation\n    End",
+        ),
+        9,
+        "unknown channel \"Wrotation\"",
+    );
 }
 
 #[test]
 fn error_channel_count_mismatch() {
-    assert_err(&ARM.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Zrotation"), 10, "channel count mismatch");
-    assert_err(&ARM.replace("CHANNELS 3 Zrotation", "CHANNELS 2 Zrotation"), 9, "channel count mismatch");
-    assert_err(&ARM.replace("CHANNELS 3 Zrotation", "CHANNELS 7 Zrotation"), 9, "0 to 6");
+    assert_err(
+        &ARM.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Zrotation"),
+        10,
+        "channel count mismatch",
+    );
+    assert_err(
+        &ARM.replace("CHANNELS 3 Zrotation", "CHANNELS 2 Zrotation"),
+        9,
+        "channel count mismatch",
+    );
+    assert_err(
+        &ARM.replace("CHANNELS 3 Zrotation", "CHANNELS 7 Zrotation"),
+        9,
+        "0 to 6",
+    );
 }
 
 #[test]
 fn error_unbalanced_braces() {
     // One '}' too many: MOTION is fine, the stray brace is reported where it stands.
-    assert_err(&ARM.replacen("}\nMOTION", "}\n}\nMOTION", 1), 16, "closes nothing");
+    assert_err(
+        &ARM.replacen("}\nMOTION", "}\n}\nMOTION", 1),
+        16,
+        "closes nothing",
+    );
     // One '}' too few: MOTION arrives while a joint is still open.
-    assert_err(&ARM.replacen("  }\n}\nMOTION", "  }\nMOTION", 1), 15, "still open");
+    assert_err(
+        &ARM.replacen("  }\n}\nMOTION", "  }\nMOTION", 1),
+        15,
+        "still open",
+    );
     // The file ends inside the hierarchy.
     assert_err("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\n", 5, "still open");
 }
 
 #[test]
 fn error_non_finite_value() {
-    assert_err(&ARM.replace("1 2 3 90", "1 2 nan 90"), 20, "not a finite number");
-    assert_err(&ARM.replace("1 2 3 90", "1 2 1e400 90"), 20, "not a finite number");
-    assert_err(&ARM.replace("OFFSET 0 1 0\n    CHANNELS", "OFFSET 0 inf 0\n    CHANNELS"), 8, "not a finite number");
+    assert_err(
+        &ARM.replace("1 2 3 90", "1 2 nan 90"),
+        20,
+        "not a finite number",
+    );
+    assert_err(
+        &ARM.replace("1 2 3 90", "1 2 1e400 90"),
+        20,
+        "not a finite number",
+    );
+    assert_err(
+        &ARM.replace("OFFSET 0 1 0\n    CHANNELS", "OFFSET 0 inf 0\n    CHANNELS"),
+        8,
+        "not a finite number",
+    );
 }
 
 #[test]
 fn error_non_numeric_value() {
     let e = err(ARM.replace("1 2 3 90", "1 2 x3 90").as_bytes());
     assert_eq!((e.line, e.col), (20, 5));
-    assert!(e.message.contains("expected a number (frame 1, joint \"Hips\" Zposition), found \"x3\""), "{e}");
+    assert!(
+        e.message
+            .contains("expected a number (frame 1, joint \"Hips\" Zposition), found \"x3\""),
+        "{e}"
+    );
 }
 
 #[test]
 fn error_wrong_value_count_in_a_row() {
     // One frame per line, and a middle line has a value too few.
-    let text = ARM.replace("Frames: 2", "Frames: 3").replace("1 2 3 90 0 0 0 0 90\n", "1 2 3 90 0 0 0 0\n1 2 3 90 0 0 0 0 90\n");
+    let text = ARM.replace("Frames: 2", "Frames: 3").replace(
+        "1 2 3 90 0 0 0 0 90\n",
+        "1 2 3 90 0 0 0 0\n1 2 3 90 0 0 0 0 90\n",
+    );
     assert_err(&text, 20, "frame 1 has 8 values, expected 9");
     // ... or a value too many.
     let text = ARM.replace("1 2 3 90 0 0 0 0 90\n", "1 2 3 90 0 0 0 0 90 7\n");
@@ -405,30 +503,74 @@ fn error_wrong_value_count_in_a_row() {
 
 #[test]
 fn error_frame_time_must_be_positive() {
-    assert_err(&ARM.replace("Frame Time: 0.5", "Frame Time: 0"), 18, "greater than zero");
-    assert_err(&ARM.replace("Frame Time: 0.5", "Frame Time: -0.1"), 18, "greater than zero");
-    assert_err(&ARM.replace("Frame Time: 0.5", "Frame Time: fast"), 18, "expected a number of seconds");
+    assert_err(
+        &ARM.replace("Frame Time: 0.5", "Frame Time: 0"),
+        18,
+        "greater than zero",
+    );
+    assert_err(
+        &ARM.replace("Frame Time: 0.5", "Frame Time: -0.1"),
+        18,
+        "greater than zero",
+    );
+    assert_err(
+        &ARM.replace("Frame Time: 0.5", "Frame Time: fast"),
+        18,
+        "expected a number of seconds",
+    );
 }
 
 #[test]
 fn error_missing_motion_parts() {
-    assert_err(&ARM.replace("Frames: 2", "Frames: two"), 17, "whole number of frames");
-    assert_err(&ARM.replace("Frames: 2", "Count: 2"), 17, "expected \"Frames:\"");
+    assert_err(
+        &ARM.replace("Frames: 2", "Frames: two"),
+        17,
+        "whole number of frames",
+    );
+    assert_err(
+        &ARM.replace("Frames: 2", "Count: 2"),
+        17,
+        "expected \"Frames:\"",
+    );
     let hierarchy_only = &ARM[..ARM.find("MOTION").unwrap()];
     assert_err(hierarchy_only, 16, "expected MOTION");
 }
 
 #[test]
 fn error_structure() {
-    assert_err(&ARM.replace("ROOT Hips", "ROOT"), 2, "expected a joint name");
-    assert_err(&ARM.replace("JOINT Elbow\n  {", "JOINT Elbow\n  OFFSET"), 7, "expected '{'");
-    assert_err(&ARM.replace("    OFFSET 0 1 0\n    CHANNELS", "    CHANNELS"), 6, "expected OFFSET in joint \"Elbow\"");
-    assert_err(&ARM.replace("End Site", "End Zone"), 10, "expected \"Site\"");
-    assert_err(&ARM.replace("  JOINT Elbow", "  BONE Elbow"), 6, "expected JOINT, End Site");
+    assert_err(
+        &ARM.replace("ROOT Hips", "ROOT"),
+        2,
+        "expected a joint name",
+    );
+    assert_err(
+        &ARM.replace("JOINT Elbow\n  {", "JOINT Elbow\n  OFFSET"),
+        7,
+        "expected '{'",
+    );
+    assert_err(
+        &ARM.replace("    OFFSET 0 1 0\n    CHANNELS", "    CHANNELS"),
+        6,
+        "expected OFFSET in joint \"Elbow\"",
+    );
+    assert_err(
+        &ARM.replace("End Site", "End Zone"),
+        10,
+        "expected \"Site\"",
+    );
+    assert_err(
+        &ARM.replace("  JOINT Elbow", "  BONE Elbow"),
+        6,
+        "expected JOINT, End Site",
+    );
 }
 
 #[test]
 fn a_missing_file_is_one_clear_error() {
     let e = bvh::load(std::path::Path::new("/nonexistent/walk.bvh")).unwrap_err();
-    assert!(e.to_string().starts_with("/nonexistent/walk.bvh: cannot read"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/walk.bvh: cannot read"),
+        "{e}"
+    );
 }

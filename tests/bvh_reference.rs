@@ -22,7 +22,12 @@ fn every_asset_matches_the_independent_reference() {
         .unwrap();
         let clip = Clip::new(bvh::load(&path).unwrap(), TranslationMode::Auto);
 
-        let names: Vec<&str> = clip.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+        let names: Vec<&str> = clip
+            .skeleton
+            .joints
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect();
         let ref_names: Vec<&str> = reference["joints"]
             .as_array()
             .unwrap()

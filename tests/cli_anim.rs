@@ -43,7 +43,15 @@ fn info_describes_a_file() {
     let out = vkskin(&["info", &walk()]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for needle in ["21 (1 root", "73 at", "up axis:     +Y", "LeftForeArm", "rotation order ZXY", "translation add", "bounds:"] {
+    for needle in [
+        "21 (1 root",
+        "73 at",
+        "up axis:     +Y",
+        "LeftForeArm",
+        "rotation order ZXY",
+        "translation add",
+        "bounds:",
+    ] {
         assert!(text.contains(needle), "info lacks {needle:?}:\n{text}");
     }
 }
@@ -53,7 +61,11 @@ fn a_bad_file_is_one_line_on_stderr_and_exit_2() {
     let dir = std::env::temp_dir().join(format!("vkskin-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.bvh");
-    std::fs::write(&bad, "HIERARCHY\nROOT A\n{\n  OFFSET 0 0\n  CHANNELS 0\n}\n").unwrap();
+    std::fs::write(
+        &bad,
+        "HIERARCHY\nROOT A\n{\n  OFFSET 0 0\n  CHANNELS 0\n}\n",
+    )
+    .unwrap();
     for args in [
         vec!["info", bad.to_str().unwrap()],
         vec!["pose", bad.to_str().unwrap(), "--json"],
@@ -66,14 +78,32 @@ fn a_bad_file_is_one_line_on_stderr_and_exit_2() {
         assert!(out.stdout.is_empty());
     }
     let err = String::from_utf8_lossy(&vkskin(&["info", bad.to_str().unwrap()]).stderr).to_string();
-    assert!(err.contains("bad.bvh:5:3: expected 3 numbers after OFFSET, found \"CHANNELS\""), "{err}");
+    assert!(
+        err.contains("bad.bvh:5:3: expected 3 numbers after OFFSET, found \"CHANNELS\""),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn pose_json_has_the_documented_shape() {
-    let out = vkskin(&["pose", &walk(), "--frame", "0", "--frame", "10", "--time", "0.5", "--json", "--matrices"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = vkskin(&[
+        "pose",
+        &walk(),
+        "--frame",
+        "0",
+        "--frame",
+        "10",
+        "--time",
+        "0.5",
+        "--json",
+        "--matrices",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let joints = v["joints"].as_array().unwrap();
     assert_eq!(joints.len(), 21);
@@ -113,7 +143,8 @@ fn pose_on_real_files_matches_the_reference() {
     for path in common::asset_bvhs(&assets) {
         let stem = path.file_stem().unwrap().to_string_lossy().to_string();
         let reference: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(assets.join("reference").join(format!("{stem}.json"))).unwrap(),
+            &std::fs::read_to_string(assets.join("reference").join(format!("{stem}.json")))
+                .unwrap(),
         )
         .unwrap();
         // With no --frame, pose prints the reference's frames: 0, n/3, 2n/3, n-1.
@@ -124,7 +155,11 @@ fn pose_on_real_files_matches_the_reference() {
         assert_eq!(ours["translation"], reference["translation"], "{stem}");
         let rf = reference["frames"].as_object().unwrap();
         let of = ours["frames"].as_object().unwrap();
-        assert_eq!(of.keys().collect::<Vec<_>>(), rf.keys().collect::<Vec<_>>(), "{stem}");
+        assert_eq!(
+            of.keys().collect::<Vec<_>>(),
+            rf.keys().collect::<Vec<_>>(),
+            "{stem}"
+        );
         let mut scale = 0.0f64;
         for p in rf.values().flat_map(|f| f.as_array().unwrap()) {
             for k in 0..3 {

@@ -939,7 +939,9 @@ impl<'a> Parser<'a> {
 /// sequential loop, which knows how to explain each of them, parses the block again.
 fn parallel_rows(block: &[u8], channels: usize, wanted: usize) -> Option<Vec<f32>> {
     const MIN_PIECE: usize = 4 << 20;
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(8);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(8);
     if threads < 2 || block.len() < 2 * MIN_PIECE {
         return None;
     }
@@ -961,9 +963,15 @@ fn parallel_rows(block: &[u8], channels: usize, wanted: usize) -> Option<Vec<f32
                 scope.spawn(move || whole_rows(piece, channels))
             })
             .collect();
-        handles.into_iter().map(|h| h.join().ok().flatten()).collect()
+        handles
+            .into_iter()
+            .map(|h| h.join().ok().flatten())
+            .collect()
     });
-    let total: usize = results.iter().map(|r| r.as_ref().map_or(usize::MAX / 16, Vec::len)).sum();
+    let total: usize = results
+        .iter()
+        .map(|r| r.as_ref().map_or(usize::MAX / 16, Vec::len))
+        .sum();
     if total != wanted {
         return None;
     }

@@ -53,7 +53,11 @@ pub fn walk_bvh(cycles: u32) -> String {
     write_joint(&mut s, 0, 0);
     let frames_per_cycle = (CYCLE * FPS).round() as u32;
     let frames = frames_per_cycle * cycles.max(1) + 1;
-    let _ = write!(s, "MOTION\nFrames: {frames}\nFrame Time: {:.7}\n", 1.0 / FPS);
+    let _ = write!(
+        s,
+        "MOTION\nFrames: {frames}\nFrame Time: {:.7}\n",
+        1.0 / FPS
+    );
     for f in 0..frames {
         let phase = (f % frames_per_cycle) as f32 / frames_per_cycle as f32;
         let row = pose(phase);
@@ -109,7 +113,7 @@ fn pose(phase: f32) -> Vec<f32> {
     root[1] -= 95.0; // channels add to the OFFSET
     root[3] = 2.5 * swing; // sway (Zrotation)
     root[5] = 6.0 * swing; // hip twist (Yrotation)
-    // Must follow the order of `write_joint`: depth first, children in table order.
+                           // Must follow the order of `write_joint`: depth first, children in table order.
     for (i, &(name, _, _)) in JOINTS.iter().enumerate().skip(1) {
         let Some(name) = name else { continue };
         let _ = i;

@@ -10,7 +10,11 @@ mod pose;
 pub type Error = Box<dyn std::error::Error>;
 
 #[derive(Parser)]
-#[command(name = "vkskin", version, about = "GPU skinning of BVH motion capture in explicit Vulkan")]
+#[command(
+    name = "vkskin",
+    version,
+    about = "GPU skinning of BVH motion capture in explicit Vulkan"
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
