@@ -66,26 +66,47 @@ impl LocalTransform {
 }
 
 /// A skeleton with its motion and the translation rule each joint's position channels follow.
+///
+/// Treat the fields as read-only: [`Clip::new`] decodes every frame's channels into local
+/// transforms once (the trigonometry of the Euler angles is the costly part of a pose), so that
+/// the per-frame walk is only quaternion-to-matrix and one matrix product per joint.
 #[derive(Clone, Debug)]
 pub struct Clip {
     pub skeleton: Skeleton,
     pub motion: Motion,
     /// One entry per joint: `Some(rule)` for joints with position channels, `None` otherwise.
     pub rules: Vec<Option<TranslationRule>>,
+    /// Frame-major: the local transform of joint `j` at frame `f` is `locals[f * joints + j]`.
+    locals: Vec<LocalTransform>,
 }
 
 impl Clip {
-    /// Resolves the translation rule of every joint with position channels.
+    /// Resolves the translation rule of every joint with position channels, and decodes every
+    /// frame into local transforms.
     pub fn new(bvh: Bvh, mode: TranslationMode) -> Clip {
         let Bvh {
             skeleton, motion, ..
         } = bvh;
         let rules = resolve_rules(&skeleton, &motion, mode);
+        let mut locals = Vec::with_capacity(motion.frame_count * skeleton.len());
+        for f in 0..motion.frame_count {
+            let row = motion.row(f);
+            for (joint, &rule) in skeleton.joints.iter().zip(&rules) {
+                locals.push(local_from_channels(joint, rule, row));
+            }
+        }
         Clip {
             skeleton,
             motion,
             rules,
+            locals,
         }
+    }
+
+    /// The decoded local transforms of one frame, one per joint.
+    fn frame_locals(&self, frame: usize) -> &[LocalTransform] {
+        let n = self.skeleton.len();
+        &self.locals[frame * n..(frame + 1) * n]
     }
 
     /// Number of frames (at least the one the parser guarantees, unless the file had none).
@@ -105,8 +126,7 @@ impl Clip {
 
     /// The local transform of joint `j` at frame `frame` (which must be `< frame_count`).
     pub fn local(&self, j: usize, frame: usize) -> LocalTransform {
-        let row = self.motion.row(frame);
-        local_from_channels(&self.skeleton.joints[j], self.rules[j], row)
+        self.frame_locals(frame)[j]
     }
 
     /// World matrix of every joint at frame `frame` (clamped to the last frame), into `out`.
@@ -118,10 +138,10 @@ impl Clip {
             return;
         }
         let frame = frame.min(self.frame_count() - 1);
-        let row = self.motion.row(frame);
+        let locals = self.frame_locals(frame);
         // POI: the hierarchy walk. Parents come first in the flat array, so one loop suffices.
-        for (j, joint) in self.skeleton.joints.iter().enumerate() {
-            let local = local_from_channels(joint, self.rules[j], row).matrix();
+        for (joint, local) in self.skeleton.joints.iter().zip(locals) {
+            let local = local.matrix();
             let world = match joint.parent {
                 Some(p) => out[p] * local,
                 None => local,
@@ -139,10 +159,8 @@ impl Clip {
             return self.world_at_frame(a, out);
         }
         out.clear();
-        let (ra, rb) = (self.motion.row(a), self.motion.row(b));
-        for (j, joint) in self.skeleton.joints.iter().enumerate() {
-            let la = local_from_channels(joint, self.rules[j], ra);
-            let lb = local_from_channels(joint, self.rules[j], rb);
+        let (fa, fb) = (self.frame_locals(a), self.frame_locals(b));
+        for ((joint, la), lb) in self.skeleton.joints.iter().zip(fa).zip(fb) {
             let local = LocalTransform {
                 translation: la.translation.lerp(lb.translation, t),
                 rotation: la.rotation.slerp(lb.rotation, t),
@@ -249,8 +267,11 @@ pub fn local_from_channels(
 pub fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
     use std::f64::consts::{FRAC_PI_2, PI};
     let x = degrees as f64 * (PI / 360.0);
-    let k = (x * (2.0 / PI)).round();
-    let r = x - k * FRAC_PI_2;
+    // Nearest quadrant. A cast rounds toward zero in one instruction, where `f64::round` is a
+    // software routine on baseline x86-64.
+    let q = x * (2.0 / PI);
+    let k = (q + if q >= 0.0 { 0.5 } else { -0.5 }) as i64;
+    let r = x - k as f64 * FRAC_PI_2;
     let z = r * r;
     let sin = r + r
         * z
@@ -261,7 +282,7 @@ pub fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
         + z * (-0.499_999_997_251_031
             + z * (0.041_666_623_323_739_06
                 + z * (-0.001_388_676_377_460_993 + z * 0.000_024_390_448_796_277_41)));
-    let (s, c) = match (k as i64) & 3 {
+    let (s, c) = match k & 3 {
         0 => (sin, cos),
         1 => (cos, -sin),
         2 => (-sin, -cos),
