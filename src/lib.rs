@@ -7,4 +7,5 @@
 //! only the joint matrices each frame; the vertex shader does the skinning.
 
 pub mod anim;
+pub mod gpu;
 pub mod mesh;

@@ -2,9 +2,13 @@
 
 use clap::{Parser, Subcommand};
 
+mod bind;
 mod demo_bvh;
+mod devices;
 mod info;
+mod mannequin;
 mod pose;
+mod skin;
 
 /// Every CLI error ends the process with exit code 2 and this one line on stderr.
 pub type Error = Box<dyn std::error::Error>;
@@ -28,6 +32,15 @@ enum Command {
     Pose(pose::Args),
     /// Write the built-in demo clip (a walk cycle vkskin makes itself) as a BVH file.
     DemoBvh(demo_bvh::Args),
+    /// Which joint every vertex of a mesh (or the mannequin) belongs to.
+    Bind(bind::Args),
+    /// The mesh posed at a frame or time by the CPU reference skinning, as OBJ.
+    Skin(skin::Args),
+    /// A smooth closed mannequin around the rest-pose skeleton, as OBJ.
+    Mannequin(mannequin::Args),
+    /// List the Vulkan devices: index (for --device), name, type, version, geometryShader,
+    /// transformFeedback.
+    Devices(devices::Args),
 }
 
 pub fn run(cli: Cli) -> Result<(), Error> {
@@ -35,6 +48,10 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Info(a) => info::run(a),
         Command::Pose(a) => pose::run(a),
         Command::DemoBvh(a) => demo_bvh::run(a),
+        Command::Bind(a) => bind::run(a),
+        Command::Skin(a) => skin::run(a),
+        Command::Mannequin(a) => mannequin::run(a),
+        Command::Devices(a) => devices::run(a),
     }
 }
 

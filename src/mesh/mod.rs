@@ -1,6 +1,21 @@
 //! The character's skin: OBJ loading, binding each vertex to a joint, the preparation step (each
 //! vertex into its joint's space), the CPU reference skinning, and a mannequin for any skeleton.
+//!
+//! Read in this order: [`obj`] (the file: positions, triangles, groups), [`bind`] (the BVH brought
+//! into the mesh's frame, then every vertex given one joint), [`cpu_skin`] (preparation once,
+//! then per frame world vertex = joint matrix × joint-space vertex, and the flat normals: the
+//! reference the GPU is tested against), [`mannequin`] (a skin for a BVH that came without one).
+//!
+//! No Vulkan here: engines can take this module alone.
 #![forbid(unsafe_code)]
+
+pub mod bind;
+pub mod cpu_skin;
+pub mod mannequin;
+pub mod obj;
+
+pub use bind::{Alignment, BindSource, Binding, Offset, Source, VertexWeights};
+pub use obj::Mesh;
 
 /// A vertex as the GPU stores it: its position in its joint's space (the result of the
 /// preparation step) and the index of that joint. Uploaded once; the vertex shader computes
@@ -15,3 +30,48 @@ pub struct SkinVertex {
 }
 
 const _: () = assert!(std::mem::size_of::<SkinVertex>() == 16);
+
+/// Everything that can go wrong reading a mesh or a weight file, or binding one to a skeleton.
+/// Every variant names the file; parse errors also carry the 1-based line (and column for JSON).
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    /// The file could not be read or written.
+    #[error("{file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A malformed line: bad number, bad face, an index out of range, a non-finite coordinate.
+    #[error("{file}:{line}: {message}")]
+    Parse {
+        file: String,
+        line: usize,
+        message: String,
+    },
+    /// The file parsed but holds no triangle to draw.
+    #[error("{file}: no triangles ({vertices} vertices, but no face with 3 or more corners)")]
+    NoTriangles { file: String, vertices: usize },
+    /// More vertices than a `u32` index (what the GPU index buffer holds) can address.
+    #[error(
+        "{file}: {count} vertices, more than a 32-bit index can address ({})",
+        u32::MAX
+    )]
+    TooManyVertices { file: String, count: usize },
+    /// A MakeHuman `.mhw` weight file that is not the expected JSON, or that names vertices the
+    /// mesh does not have. `line` is 0 where the problem is not tied to one line.
+    #[error("{file}:{line}:{column}: {message}")]
+    Weights {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    /// A mesh and a skeleton that cannot be bound (no joints, a group binding with a vertex in
+    /// no joint's group, ...).
+    #[error("{0}")]
+    Bind(String),
+}
+
+/// Results of this layer.
+pub type Result<T, E = MeshError> = std::result::Result<T, E>;

@@ -1,0 +1,92 @@
+//! GLSL -> SPIR-V with glslang, into OUT_DIR.
+//!
+//! Every shader stage file in `shaders/` (`*.vert`, `*.geom`, `*.frag`, `*.comp`) becomes
+//! `$OUT_DIR/<file name>.spv`, e.g. `skin.vert.spv`; `src/gpu/pipeline.rs` embeds them with
+//! `include_bytes!`. Files ending `.glsl` are `#include`d pieces, not compiled alone.
+//!
+//! A shader may ask for variants with comment lines of the form
+//! `// variant: NAME -DMACRO[=VALUE] ...`; each becomes `$OUT_DIR/<file name>.NAME.spv`, compiled
+//! with those macros. That keeps a lesson in one file (`flat.geom` with and without the
+//! transform-feedback capture) instead of copies that drift apart.
+//!
+//! The compiler is `glslangValidator` on `PATH`, or `$GLSLANG_VALIDATOR`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const STAGES: &[&str] = &["vert", "geom", "frag", "comp"];
+
+fn main() {
+    let shader_dir = Path::new("shaders");
+    let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
+    let compiler = std::env::var("GLSLANG_VALIDATOR").unwrap_or_else(|_| "glslangValidator".into());
+    println!("cargo:rerun-if-env-changed=GLSLANG_VALIDATOR");
+    println!("cargo:rerun-if-changed={}", shader_dir.display());
+
+    let mut files: Vec<PathBuf> = std::fs::read_dir(shader_dir)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", shader_dir.display()))
+        .map(|entry| entry.expect("read an entry of shaders/").path())
+        .filter(|p| p.is_file())
+        .collect();
+    files.sort();
+
+    for path in &files {
+        println!("cargo:rerun-if-changed={}", path.display());
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if !STAGES.contains(&ext) {
+            continue; // an include file (or a README): compiled as part of the stages that use it
+        }
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .expect("shader names are UTF-8");
+        let source = std::fs::read_to_string(path)
+            .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+
+        compile(&compiler, path, &out_dir.join(format!("{name}.spv")), &[]);
+        for line in source.lines() {
+            let Some(rest) = line.trim().strip_prefix("// variant:") else {
+                continue;
+            };
+            let mut words = rest.split_whitespace();
+            let variant = words.next().unwrap_or_else(|| {
+                panic!(
+                    "{}: `// variant:` needs a name and -D macros",
+                    path.display()
+                )
+            });
+            let defines: Vec<&str> = words.collect();
+            let out = out_dir.join(format!("{name}.{variant}.spv"));
+            compile(&compiler, path, &out, &defines);
+        }
+    }
+}
+
+fn compile(compiler: &str, src: &Path, out: &Path, defines: &[&str]) {
+    let result = Command::new(compiler)
+        .args(["-V", "--target-env", "vulkan1.3"])
+        .args(defines)
+        .arg("-o")
+        .arg(out)
+        .arg(src)
+        .output();
+    let output = match result {
+        Ok(o) => o,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => panic!(
+            "`{compiler}` was not found, so the shaders cannot be compiled to SPIR-V. Install \
+             glslang (Debian/Ubuntu: `sudo apt-get install glslang-tools`, or run scripts/deps.sh), \
+             or point GLSLANG_VALIDATOR at the binary."
+        ),
+        Err(e) => panic!("could not run `{compiler}`: {e}"),
+    };
+    if !output.status.success() {
+        // glslang prints "ERROR: shaders/x.vert:12: ..." on stdout; show it as it is.
+        panic!(
+            "glslang failed on {} {}:\n{}{}",
+            src.display(),
+            defines.join(" "),
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+}

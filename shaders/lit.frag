@@ -1,0 +1,50 @@
+// lit.frag: light a flat-shaded facet with a key light, a fill light and ambient.
+//
+// variant: derivatives -DDERIVATIVE_NORMALS
+//
+// Inputs:  location 0 `g_world` (world position), location 1 `g_joint` (flat),
+//          location 2 `g_normal` (flat, from flat.geom). The `derivatives` variant, for devices
+//          without geometry shaders, takes its inputs straight from skin.vert and has no
+//          `g_normal`: it rebuilds the facet normal from the screen-space derivatives of the
+//          world position, which are constant across a triangle.
+//          push constants `Push` (common.glsl): lights, colour mode, ground cell size.
+// Outputs: location 0 `color`, linear RGB into an sRGB attachment.
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+
+layout(location = 0) in vec3 g_world;
+layout(location = 1) flat in uint g_joint;
+#ifndef DERIVATIVE_NORMALS
+layout(location = 2) flat in vec3 g_normal;
+#endif
+
+layout(location = 0) out vec4 color;
+
+void main() {
+#ifdef DERIVATIVE_NORMALS
+    // Vulkan's framebuffer is y-down, so this order (dFdy first) faces the viewer.
+    vec3 n = normalize(cross(dFdy(g_world), dFdx(g_world)));
+#else
+    vec3 n = g_normal;
+#endif
+    vec3 up = pc.up_cell.xyz;
+
+    vec3 base;
+    if (g_joint == GROUND_JOINT) {
+        // Checkerboard in the plane: drop the up component so the cells do not flicker where
+        // the plane sits on a cell boundary.
+        vec3 q = floor((g_world - dot(g_world, up) * up) / pc.up_cell.w);
+        base = mod(q.x + q.y + q.z, 2.0) < 0.5 ? vec3(0.42) : vec3(0.30);
+    } else if (pc.color_mode == COLOR_JOINTS) {
+        base = joint_color(g_joint);
+    } else {
+        base = vec3(0.80, 0.62, 0.48); // clay
+    }
+
+    float key = max(dot(n, pc.key_light.xyz), 0.0) * pc.key_light.w;
+    float fill = max(dot(n, pc.fill_light.xyz), 0.0) * pc.fill_light.w;
+    // A little sky from above, a little less from below: tells up from down at a glance.
+    float sky = pc.ambient * (0.75 + 0.25 * dot(n, up));
+    color = vec4(base * (key + fill + sky), 1.0);
+}

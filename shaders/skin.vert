@@ -1,0 +1,52 @@
+// skin.vert: a joint-space vertex -> world space, by its joint's matrix. This is the skinning.
+//
+// variant: static -DSTATIC_WORLD
+// variant: capture -DCAPTURE_WORLD
+//
+// Inputs:  location 0 `position` (vec3) and location 1 `joint` (uint): `vkskin::mesh::SkinVertex`,
+//            uploaded once. In the `static` variant `position` is already in world space
+//            (the static benchmark, `--skinning cpu`, and the ground plane).
+//          set 0 binding 0 `Joints`: one world_from_joint matrix per joint, `glam::Mat4`,
+//            rewritten every frame (`gpu::frame::Frame::joints`).
+//          push constants `Push` (common.glsl): the camera.
+// Outputs: location 0 `v_world` (world position), location 1 `v_joint` (flat), gl_Position.
+//          The `capture` variant also stores each world position at set 1 binding 0, so the
+//          derivative-normal path (which has no geometry stage to capture from) can be tested.
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+
+layout(location = 0) in vec3 position;
+layout(location = 1) in uint joint;
+
+#ifndef STATIC_WORLD
+// POI: the joint palette. std430 lays a mat4 out as 64 column-major bytes, exactly glam::Mat4.
+layout(std430, set = 0, binding = 0) readonly buffer Joints {
+    mat4 world_from_joint[];
+};
+#endif
+
+#ifdef CAPTURE_WORLD
+layout(std430, set = 1, binding = 0) writeonly buffer Captured {
+    vec4 captured_world[]; // indexed like the vertex buffer; vec4 keeps std430 padding explicit
+};
+#endif
+
+layout(location = 0) out vec3 v_world;
+layout(location = 1) flat out uint v_joint;
+
+void main() {
+#ifdef STATIC_WORLD
+    vec3 world = position;
+#else
+    // POI: skinning is one matrix product: the vertex was moved into its joint's space once, at
+    // bind time, so this frame's joint matrix carries it straight to world space.
+    vec3 world = (world_from_joint[joint] * vec4(position, 1.0)).xyz;
+#endif
+#ifdef CAPTURE_WORLD
+    captured_world[gl_VertexIndex] = vec4(world, 1.0);
+#endif
+    v_world = world;
+    v_joint = joint;
+    gl_Position = pc.clip_from_world * vec4(world, 1.0);
+}

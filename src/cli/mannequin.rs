@@ -1,0 +1,58 @@
+//! `vkskin mannequin FILE.bvh -o mannequin.obj [--detail N]`: a smooth closed skin around the
+//! rest-pose skeleton, turned Y-up like any OBJ, with groups named after joints.
+
+use std::path::PathBuf;
+
+use vkskin::anim::UpAxis;
+use vkskin::mesh::bind::{self, Alignment, Offset};
+use vkskin::mesh::{mannequin, obj};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The BVH file.
+    pub file: PathBuf,
+    /// The OBJ to write.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// About how many triangles (64 to 4,000,000).
+    #[arg(long, default_value_t = mannequin::DEFAULT_TRIANGLES)]
+    pub detail: usize,
+    /// The BVH's up axis, y or z (default: guessed from the rest pose). The mannequin is
+    /// written with it turned to +Y, so `skin`/`bind --mesh` find it aligned by default.
+    #[arg(long, value_parser = bind::parse_up)]
+    pub up: Option<UpAxis>,
+    /// Mesh units per BVH unit.
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f32,
+}
+
+pub fn run(args: Args) -> Result<(), super::Error> {
+    super::bind::check_detail(args.detail)?;
+    if !(args.scale.is_finite() && args.scale > 0.0) {
+        return Err(format!("--scale {} must be a positive number", args.scale).into());
+    }
+    let bvh = vkskin::anim::bvh::load(&args.file)?;
+    let skeleton = &bvh.skeleton;
+    if skeleton.is_empty() {
+        return Err(format!("{}: the BVH has no joints", args.file.display()).into());
+    }
+    let m = Alignment {
+        up: args.up,
+        scale: args.scale,
+        offset: Offset::Fixed(glam::Vec3::ZERO),
+    }
+    .mesh_from_bvh(skeleton, None);
+    let start = std::time::Instant::now();
+    let mesh = mannequin::build_in(skeleton, m, args.detail);
+    let took = start.elapsed();
+    obj::save(&args.output, &mesh, &mesh.positions, None)?;
+    println!(
+        "{}: {} vertices, {} triangles, {} groups, made in {:.0} ms",
+        args.output.display(),
+        mesh.positions.len(),
+        mesh.triangles.len(),
+        mesh.groups.len(),
+        took.as_secs_f64() * 1e3
+    );
+    Ok(())
+}

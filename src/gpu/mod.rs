@@ -1,0 +1,140 @@
+//! The GPU half: explicit Vulkan 1.3 (dynamic rendering, synchronization2) through `ash`.
+//!
+//! Joint-space vertices are uploaded once; each frame writes only the joint matrices (64 bytes
+//! each) into that frame's storage buffer, `shaders/skin.vert` skins, `shaders/flat.geom` computes
+//! each triangle's flat normal, `shaders/lit.frag` lights it. Read in this order:
+//!
+//! - [`context`]: instance, debug messenger, physical device choice, device, queue, allocator.
+//! - [`buffer`]: a buffer and its allocation; the one-time staged upload.
+//! - [`pipeline`]: shaders, layouts and the graphics pipelines.
+//! - [`target`]: the offscreen colour/depth images and readback into an [`image::RgbaImage`].
+//! - [`frame`]: per frame in flight: joints buffer, descriptor set, command buffer, fence.
+//! - [`renderer`]: setup in creation order, the per-frame loop, the capture, teardown.
+//! - [`camera`]: pure glam, a three-quarter view that frames a box, and the ground under it.
+//! - [`testing`]: a warning-counting logger and a two-joint arm, for GPU tests.
+//!
+//! ```no_run
+//! use vkskin::gpu::{Camera, Renderer, RendererOptions};
+//! # fn demo(vertices: &[vkskin::mesh::SkinVertex], indices: &[u32], joints: &[glam::Mat4])
+//! #     -> Result<(), vkskin::gpu::Error> {
+//! let mut renderer = Renderer::new(&RendererOptions::default())?;
+//! renderer.upload_mesh(vertices, indices, joints.len())?;
+//! let camera = Camera::frame_box(glam::Vec3::splat(-1.0), glam::Vec3::ONE, glam::Vec3::Y, 4.0 / 3.0);
+//! let image = renderer.render_frame(joints, &camera)?;
+//! # let _ = image;
+//! renderer.destroy();
+//! # Ok(()) }
+//! ```
+
+pub mod buffer;
+pub mod camera;
+pub mod context;
+pub mod frame;
+pub mod pipeline;
+pub mod renderer;
+pub mod target;
+pub mod testing;
+
+pub use camera::{Camera, Ground};
+pub use context::{list_devices, DeviceInfo};
+pub use frame::FrameStats;
+pub use renderer::{
+    Capture, ColorMode, FinishedFrame, NormalMode, Renderer, RendererOptions, Skinning, Stats,
+};
+
+use ash::vk;
+
+/// Everything the GPU half can fail with. Vulkan failures name the entry point.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The Vulkan loader library could not be opened.
+    #[error(
+        "could not load the Vulkan loader ({0}); run scripts/deps.sh to install it \
+         (Debian/Ubuntu: libvulkan1, plus mesa-vulkan-drivers for lavapipe, a CPU Vulkan driver)"
+    )]
+    NoLoader(String),
+    /// The loader works but reports no usable device.
+    #[error(
+        "no Vulkan 1.3 device with graphics was found{0}; run scripts/deps.sh \
+         (Debian/Ubuntu: mesa-vulkan-drivers gives lavapipe, a CPU Vulkan driver)"
+    )]
+    NoDevice(String),
+    /// `--device` named nothing in the list.
+    #[error("no Vulkan device matches `{selector}`; `vkskin devices` lists them: {available}")]
+    DeviceNotFound { selector: String, available: String },
+    /// The chosen device lacks something vkskin cannot do without.
+    #[error("device `{device}` cannot be used: {reason}")]
+    DeviceUnsuitable { device: String, reason: String },
+    /// An optional feature was asked for and the device does not have it.
+    #[error("device `{device}` lacks {feature}: {advice}")]
+    MissingFeature {
+        device: String,
+        feature: &'static str,
+        advice: &'static str,
+    },
+    /// A Vulkan call returned an error code.
+    #[error("{call} failed: {result:?}")]
+    Vk {
+        call: &'static str,
+        result: vk::Result,
+    },
+    /// gpu-allocator could not place an allocation.
+    #[error("allocating {what} failed: {source}")]
+    Alloc {
+        what: String,
+        source: gpu_allocator::AllocationError,
+    },
+    /// More joints than one storage buffer may hold on this device. Never truncated.
+    #[error(
+        "{joints} joints need {bytes} bytes of joint matrices, but `{device}` allows storage \
+         buffers of at most {max_bytes} bytes ({max_joints} joints); use a skeleton with fewer \
+         joints or another device (--device)"
+    )]
+    TooManyJoints {
+        joints: usize,
+        bytes: u64,
+        max_joints: u64,
+        max_bytes: u64,
+        device: String,
+    },
+    /// The mesh handed to `upload_mesh` is inconsistent.
+    #[error("invalid mesh: {0}")]
+    InvalidMesh(String),
+    /// A call was made that needs a mesh before one was uploaded, or with the wrong joint count.
+    #[error("{0}")]
+    Usage(String),
+}
+
+/// `Result` with [`Error`] as the default error type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Turns an `ash` result into [`Error::Vk`], naming the entry point.
+pub(crate) trait VkResultExt<T> {
+    fn vk(self, call: &'static str) -> Result<T>;
+}
+
+impl<T> VkResultExt<T> for ash::prelude::VkResult<T> {
+    fn vk(self, call: &'static str) -> Result<T> {
+        self.map_err(|result| Error::Vk { call, result })
+    }
+}
+
+/// Plain data that may be copied into GPU memory byte for byte.
+///
+/// # Safety
+/// Implementors are `#[repr(C)]` (or a primitive) with no padding bytes and no pointers.
+pub unsafe trait Plain: Copy {}
+// SAFETY: 3 × f32 + u32, repr(C), size asserted to be 16: no padding.
+unsafe impl Plain for crate::mesh::SkinVertex {}
+// SAFETY: 16 × f32 (glam's Mat4 is repr(C) columns of Vec4), 64 bytes, no padding.
+unsafe impl Plain for glam::Mat4 {}
+// SAFETY: a primitive.
+unsafe impl Plain for u32 {}
+
+/// The bytes of a slice of plain data.
+pub fn as_bytes<T: Plain>(data: &[T]) -> &[u8] {
+    // SAFETY: `T: Plain` has no padding, so every byte is initialised; the length is the slice's.
+    unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), std::mem::size_of_val(data)) }
+}
+
+const _: () = assert!(std::mem::size_of::<glam::Mat4>() == 64);

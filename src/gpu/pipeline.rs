@@ -1,0 +1,356 @@
+//! The shaders, the layouts they are bound through, and the graphics pipelines.
+//!
+//! Owns: two `VkDescriptorSetLayout`s (set 0: the joint palette; set 1: the derivative-path
+//! capture buffer), one `VkPipelineLayout` (both sets + 128 bytes of push constants), and the
+//! `VkPipeline`s: *skinned* (skin.vert → flat.geom → lit.frag), *static* (world positions in,
+//! for the static benchmark, CPU skinning and the ground plane) and *capture* (the skinned
+//! pipeline with its capture variants and the rasterizer off). `VkShaderModule`s live only
+//! while the pipelines are created.
+//!
+//! Pipelines use dynamic rendering (`VkPipelineRenderingCreateInfo` names the attachment
+//! formats; there is no render pass object).
+
+use std::io::Cursor;
+
+use ash::vk;
+
+use super::{Error, Plain, Result, VkResultExt};
+
+/// How facet normals are made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NormalMode {
+    /// `shaders/flat.geom`: normalize(cross(w1 - w0, w2 - w0)) per triangle. Needs
+    /// `geometryShader`.
+    Geometry,
+    /// `lit.frag`'s `derivatives` variant: the normal from dFdx/dFdy of the world position,
+    /// per pixel; for devices without geometry shaders (MoltenVK, some mobile GPUs).
+    Derivatives,
+}
+
+/// How the figure is coloured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ColorMode {
+    /// One clay colour: the shape, lit.
+    #[default]
+    Clay,
+    /// Each vertex tinted by its joint's hue (`--color joints`): shows the binding.
+    Joints,
+}
+
+/// The push constants of `shaders/common.glsl` (`Push`), 128 bytes: the minimum
+/// `maxPushConstantsSize` every device offers.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct PushConstants {
+    pub clip_from_world: [f32; 16],
+    pub key_light: [f32; 4],
+    pub fill_light: [f32; 4],
+    pub up_cell: [f32; 4],
+    pub ambient: f32,
+    pub color_mode: u32,
+    pub _pad: [u32; 2],
+}
+const _: () = assert!(std::mem::size_of::<PushConstants>() == 128);
+// SAFETY: repr(C), only f32/u32 fields, 128 bytes with no implicit padding (asserted above).
+unsafe impl Plain for PushConstants {}
+
+/// `shaders/common.glsl`'s `GROUND_JOINT`: vertices with this joint are the ground plane.
+pub const GROUND_JOINT: u32 = u32::MAX;
+
+/// Bytes of one transform-feedback record of `flat.geom`'s capture variant: vec3 world + vec3
+/// normal.
+pub const XFB_STRIDE: u64 = 24;
+
+macro_rules! spirv {
+    ($name:literal) => {
+        include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".spv")).as_slice()
+    };
+}
+const SKIN_VERT: &[u8] = spirv!("skin.vert");
+const SKIN_VERT_STATIC: &[u8] = spirv!("skin.vert.static");
+const SKIN_VERT_CAPTURE: &[u8] = spirv!("skin.vert.capture");
+const FLAT_GEOM: &[u8] = spirv!("flat.geom");
+const FLAT_GEOM_CAPTURE: &[u8] = spirv!("flat.geom.capture");
+const LIT_FRAG: &[u8] = spirv!("lit.frag");
+const LIT_FRAG_DERIVATIVES: &[u8] = spirv!("lit.frag.derivatives");
+
+/// What the pipelines draw into.
+#[derive(Clone, Copy, Debug)]
+pub struct Attachments {
+    pub color: vk::Format,
+    pub depth: vk::Format,
+    pub samples: vk::SampleCountFlags,
+}
+
+/// The layouts and pipelines. Destroy with [`Pipelines::destroy`].
+pub struct Pipelines {
+    /// Set 0: binding 0, the joint palette (storage buffer, vertex stage).
+    pub joints_layout: vk::DescriptorSetLayout,
+    /// Set 1: binding 0, world positions written by `skin.vert`'s capture variant.
+    pub capture_layout: vk::DescriptorSetLayout,
+    pub layout: vk::PipelineLayout,
+    pub skinned: vk::Pipeline,
+    pub static_world: vk::Pipeline,
+    /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
+    pub capture: Option<vk::Pipeline>,
+}
+
+/// Which capture the capture pipeline does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaptureKind {
+    /// Transform feedback of flat.geom's output.
+    TransformFeedback,
+    /// Storage-buffer writes of skin.vert's world positions.
+    VertexStores,
+}
+
+fn shader_module(device: &ash::Device, spv: &[u8]) -> Result<vk::ShaderModule> {
+    // read_spv copies into u32s, so the embedded bytes need no particular alignment.
+    let code = ash::util::read_spv(&mut Cursor::new(spv))
+        .map_err(|e| Error::Usage(format!("embedded SPIR-V is malformed: {e}")))?;
+    let info = vk::ShaderModuleCreateInfo::default().code(&code);
+    // SAFETY: code is SPIR-V produced by glslang in build.rs.
+    unsafe { device.create_shader_module(&info, None) }.vk("vkCreateShaderModule")
+}
+
+fn storage_set_layout(device: &ash::Device) -> Result<vk::DescriptorSetLayout> {
+    let bindings = [vk::DescriptorSetLayoutBinding::default()
+        .binding(0)
+        .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+        .descriptor_count(1)
+        .stage_flags(vk::ShaderStageFlags::VERTEX)];
+    let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
+    // SAFETY: a valid create-info.
+    unsafe { device.create_descriptor_set_layout(&info, None) }.vk("vkCreateDescriptorSetLayout")
+}
+
+impl Pipelines {
+    /// Creates the layouts and the pipelines for `normals`; the capture pipeline when
+    /// `capture` says the device can.
+    pub fn new(
+        device: &ash::Device,
+        attachments: Attachments,
+        normals: NormalMode,
+        capture: Option<CaptureKind>,
+    ) -> Result<Pipelines> {
+        let joints_layout = storage_set_layout(device)?;
+        let capture_layout = storage_set_layout(device);
+        let capture_layout = match capture_layout {
+            Ok(l) => l,
+            Err(e) => {
+                // SAFETY: unused.
+                unsafe { device.destroy_descriptor_set_layout(joints_layout, None) };
+                return Err(e);
+            }
+        };
+        let set_layouts = [joints_layout, capture_layout];
+        let push = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .size(std::mem::size_of::<PushConstants>() as u32)];
+        let info = vk::PipelineLayoutCreateInfo::default()
+            .set_layouts(&set_layouts)
+            .push_constant_ranges(&push);
+        // SAFETY: a valid create-info.
+        let layout = unsafe { device.create_pipeline_layout(&info, None) };
+        let mut p = Pipelines {
+            joints_layout,
+            capture_layout,
+            layout: vk::PipelineLayout::null(),
+            skinned: vk::Pipeline::null(),
+            static_world: vk::Pipeline::null(),
+            capture: None,
+        };
+        match layout {
+            Ok(l) => p.layout = l,
+            Err(result) => {
+                p.destroy(device);
+                return Err(Error::Vk {
+                    call: "vkCreatePipelineLayout",
+                    result,
+                });
+            }
+        }
+        if let Err(e) = p.create_pipelines(device, attachments, normals, capture) {
+            p.destroy(device);
+            return Err(e);
+        }
+        Ok(p)
+    }
+
+    fn create_pipelines(
+        &mut self,
+        device: &ash::Device,
+        attachments: Attachments,
+        normals: NormalMode,
+        capture: Option<CaptureKind>,
+    ) -> Result<()> {
+        // Only the modules this device can take: a geometry or transform-feedback module is
+        // invalid on a device that lacks (or did not enable) those features.
+        let mut modules = Vec::new();
+        let result = (|| {
+            let mut module = |spv: &[u8]| -> Result<vk::ShaderModule> {
+                let m = shader_module(device, spv)?;
+                modules.push(m);
+                Ok(m)
+            };
+            use vk::ShaderStageFlags as S;
+            let vert = module(SKIN_VERT)?;
+            let vert_static = module(SKIN_VERT_STATIC)?;
+            let (skinned, world, capture_stages) = match normals {
+                NormalMode::Geometry => {
+                    let (geom, frag) = (module(FLAT_GEOM)?, module(LIT_FRAG)?);
+                    let capture_stages = match capture {
+                        Some(CaptureKind::TransformFeedback) => Some(vec![
+                            (S::VERTEX, vert),
+                            (S::GEOMETRY, module(FLAT_GEOM_CAPTURE)?),
+                            (S::FRAGMENT, frag),
+                        ]),
+                        _ => None,
+                    };
+                    (
+                        vec![(S::VERTEX, vert), (S::GEOMETRY, geom), (S::FRAGMENT, frag)],
+                        vec![
+                            (S::VERTEX, vert_static),
+                            (S::GEOMETRY, geom),
+                            (S::FRAGMENT, frag),
+                        ],
+                        capture_stages,
+                    )
+                }
+                NormalMode::Derivatives => {
+                    let frag = module(LIT_FRAG_DERIVATIVES)?;
+                    let capture_stages = match capture {
+                        Some(CaptureKind::VertexStores) => Some(vec![
+                            (S::VERTEX, module(SKIN_VERT_CAPTURE)?),
+                            (S::FRAGMENT, frag),
+                        ]),
+                        _ => None,
+                    };
+                    (
+                        vec![(S::VERTEX, vert), (S::FRAGMENT, frag)],
+                        vec![(S::VERTEX, vert_static), (S::FRAGMENT, frag)],
+                        capture_stages,
+                    )
+                }
+            };
+            self.skinned = self.graphics(device, attachments, &skinned, false)?;
+            self.static_world = self.graphics(device, attachments, &world, false)?;
+            if let Some(stages) = capture_stages {
+                // The capture needs no pixels: rasterizer discard stops after the geometry stage.
+                self.capture = Some(self.graphics(device, attachments, &stages, true)?);
+            }
+            Ok(())
+        })();
+        for m in modules {
+            // SAFETY: pipelines keep what they need; modules may go after creation.
+            unsafe { device.destroy_shader_module(m, None) };
+        }
+        result
+    }
+
+    fn graphics(
+        &self,
+        device: &ash::Device,
+        attachments: Attachments,
+        stages: &[(vk::ShaderStageFlags, vk::ShaderModule)],
+        rasterizer_discard: bool,
+    ) -> Result<vk::Pipeline> {
+        let stage_infos: Vec<_> = stages
+            .iter()
+            .map(|&(stage, module)| {
+                vk::PipelineShaderStageCreateInfo::default()
+                    .stage(stage)
+                    .module(module)
+                    .name(c"main")
+            })
+            .collect();
+        // One vertex layout for every pipeline: vkskin::mesh::SkinVertex (16 bytes).
+        let bindings = [vk::VertexInputBindingDescription::default()
+            .binding(0)
+            .stride(std::mem::size_of::<crate::mesh::SkinVertex>() as u32)
+            .input_rate(vk::VertexInputRate::VERTEX)];
+        let attributes = [
+            vk::VertexInputAttributeDescription::default()
+                .location(0)
+                .binding(0)
+                .format(vk::Format::R32G32B32_SFLOAT)
+                .offset(std::mem::offset_of!(crate::mesh::SkinVertex, position) as u32),
+            vk::VertexInputAttributeDescription::default()
+                .location(1)
+                .binding(0)
+                .format(vk::Format::R32_UINT)
+                .offset(std::mem::offset_of!(crate::mesh::SkinVertex, joint) as u32),
+        ];
+        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+            .vertex_binding_descriptions(&bindings)
+            .vertex_attribute_descriptions(&attributes);
+        let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let viewport = vk::PipelineViewportStateCreateInfo::default()
+            .viewport_count(1)
+            .scissor_count(1);
+        // OBJ meshes are counter-clockwise seen from outside. The projection flips y so the
+        // picture is upright, and Vulkan's facing rule works in the y-down framebuffer, so
+        // counter-clockwise-from-outside still arrives as COUNTER_CLOCKWISE: cull the backs.
+        let raster = vk::PipelineRasterizationStateCreateInfo::default()
+            .rasterizer_discard_enable(rasterizer_discard)
+            .polygon_mode(vk::PolygonMode::FILL)
+            .cull_mode(vk::CullModeFlags::BACK)
+            .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+            .line_width(1.0);
+        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+            .rasterization_samples(attachments.samples);
+        let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+            .depth_test_enable(true)
+            .depth_write_enable(true)
+            .depth_compare_op(vk::CompareOp::LESS);
+        let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
+            .color_write_mask(vk::ColorComponentFlags::RGBA)];
+        let blend =
+            vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+        let color_formats = [attachments.color];
+        let mut rendering = vk::PipelineRenderingCreateInfo::default()
+            .color_attachment_formats(&color_formats)
+            .depth_attachment_format(attachments.depth);
+        let info = vk::GraphicsPipelineCreateInfo::default()
+            .stages(&stage_infos)
+            .vertex_input_state(&vertex_input)
+            .input_assembly_state(&input_assembly)
+            .viewport_state(&viewport)
+            .rasterization_state(&raster)
+            .multisample_state(&multisample)
+            .depth_stencil_state(&depth)
+            .color_blend_state(&blend)
+            .dynamic_state(&dynamic)
+            .layout(self.layout)
+            .push_next(&mut rendering);
+        // SAFETY: every pointer in info borrows locals alive for the call.
+        let pipelines =
+            unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+        match pipelines {
+            Ok(p) => Ok(p[0]),
+            Err((_, result)) => Err(Error::Vk {
+                call: "vkCreateGraphicsPipelines",
+                result,
+            }),
+        }
+    }
+
+    /// Destroys pipelines, then layouts. The GPU must be done with them.
+    pub fn destroy(self, device: &ash::Device) {
+        // SAFETY: consumed; the caller waited for the device. Null handles are ignored.
+        unsafe {
+            for p in [self.skinned, self.static_world]
+                .into_iter()
+                .chain(self.capture)
+            {
+                device.destroy_pipeline(p, None);
+            }
+            device.destroy_pipeline_layout(self.layout, None);
+            device.destroy_descriptor_set_layout(self.capture_layout, None);
+            device.destroy_descriptor_set_layout(self.joints_layout, None);
+        }
+    }
+}

@@ -1,0 +1,425 @@
+//! The offscreen render target and reading its pixels back.
+//!
+//! Owns: the colour `VkImage` (single-sample: what is read back), with 4× MSAA a multisampled
+//! colour `VkImage` that resolves into it, and a depth `VkImage`; a `VkImageView` of each, and
+//! their allocations.
+//!
+//! Teaches dynamic rendering's attachment description (`VkRenderingAttachmentInfo`, with the
+//! MSAA resolve on the colour attachment) and the synchronization2 barriers around a frame:
+//! UNDEFINED → attachment at the start (after the previous frame's copy has read it), attachment
+//! → TRANSFER_SRC at the end, then a copy into a host-visible buffer and a barrier to the host.
+
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator};
+use gpu_allocator::MemoryLocation;
+
+use super::context::Context;
+use super::{Error, Result, VkResultExt};
+
+/// Colour format: sRGB, so the shaders light in linear space and the PNG gets sRGB bytes.
+pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+/// Background, linear RGB.
+pub const CLEAR_COLOR: [f32; 4] = [0.16, 0.19, 0.24, 1.0];
+
+/// An image, its view and its memory.
+pub struct Image {
+    pub image: vk::Image,
+    pub view: vk::ImageView,
+    pub allocation: Allocation,
+}
+
+impl Image {
+    fn new(
+        ctx: &mut Context,
+        name: &str,
+        extent: vk::Extent2D,
+        format: vk::Format,
+        samples: vk::SampleCountFlags,
+        usage: vk::ImageUsageFlags,
+        aspect: vk::ImageAspectFlags,
+    ) -> Result<Image> {
+        let device = &ctx.device;
+        let info = vk::ImageCreateInfo::default()
+            .image_type(vk::ImageType::TYPE_2D)
+            .format(format)
+            .extent(vk::Extent3D {
+                width: extent.width,
+                height: extent.height,
+                depth: 1,
+            })
+            .mip_levels(1)
+            .array_layers(1)
+            .samples(samples)
+            .tiling(vk::ImageTiling::OPTIMAL)
+            .usage(usage)
+            .initial_layout(vk::ImageLayout::UNDEFINED);
+        // SAFETY: a valid create-info; destroyed on every failure path below.
+        let image = unsafe { device.create_image(&info, None) }.vk("vkCreateImage")?;
+        // SAFETY: just created from this device.
+        let requirements = unsafe { device.get_image_memory_requirements(image) };
+        let allocation = ctx.allocator.allocate(&AllocationCreateDesc {
+            name,
+            requirements,
+            location: MemoryLocation::GpuOnly,
+            linear: false,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        });
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(source) => {
+                // SAFETY: never used.
+                unsafe { device.destroy_image(image, None) };
+                return Err(Error::Alloc {
+                    what: name.to_string(),
+                    source,
+                });
+            }
+        };
+        // SAFETY: the allocation meets the image's requirements.
+        let bound =
+            unsafe { device.bind_image_memory(image, allocation.memory(), allocation.offset()) }
+                .vk("vkBindImageMemory");
+        let view = bound.and_then(|()| {
+            let view_info = vk::ImageViewCreateInfo::default()
+                .image(image)
+                .view_type(vk::ImageViewType::TYPE_2D)
+                .format(format)
+                .subresource_range(range(aspect));
+            // SAFETY: the image is bound to memory.
+            unsafe { device.create_image_view(&view_info, None) }.vk("vkCreateImageView")
+        });
+        match view {
+            Ok(view) => Ok(Image {
+                image,
+                view,
+                allocation,
+            }),
+            Err(e) => {
+                // SAFETY: never used by the GPU.
+                unsafe { device.destroy_image(image, None) };
+                let _ = ctx.allocator.free(allocation);
+                Err(e)
+            }
+        }
+    }
+
+    fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
+        // SAFETY: consumed; the caller waited for the GPU.
+        unsafe {
+            device.destroy_image_view(self.view, None);
+            device.destroy_image(self.image, None);
+        }
+        if let Err(e) = allocator.free(self.allocation) {
+            log::warn!("freeing an image's memory failed: {e}");
+        }
+    }
+}
+
+fn range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
+    vk::ImageSubresourceRange::default()
+        .aspect_mask(aspect)
+        .level_count(1)
+        .layer_count(1)
+}
+
+/// Colour (+ MSAA colour) + depth, `width × height`.
+pub struct Target {
+    pub extent: vk::Extent2D,
+    pub samples: vk::SampleCountFlags,
+    pub depth_format: vk::Format,
+    /// Single-sample colour: the MSAA resolve destination, or the attachment itself at 1×.
+    pub color: Image,
+    /// The multisampled colour attachment at 4×.
+    pub msaa_color: Option<Image>,
+    pub depth: Image,
+}
+
+impl Target {
+    /// Creates the images. `msaa` is 1 or 4.
+    pub fn new(ctx: &mut Context, width: u32, height: u32, msaa: u32) -> Result<Target> {
+        let device_name = ctx.info.name.clone();
+        if width == 0 || height == 0 {
+            return Err(Error::Usage(format!("a {width}×{height} picture is empty")));
+        }
+        let max = ctx.limits.max_image_dimension2_d;
+        if width > max || height > max {
+            return Err(Error::Usage(format!(
+                "{width}×{height} is larger than `{device_name}` allows ({max}×{max})"
+            )));
+        }
+        let samples = match msaa {
+            1 => vk::SampleCountFlags::TYPE_1,
+            4 => vk::SampleCountFlags::TYPE_4,
+            n => return Err(Error::Usage(format!("--msaa must be 1 or 4, not {n}"))),
+        };
+        let limits = &ctx.limits;
+        if !(limits.framebuffer_color_sample_counts & limits.framebuffer_depth_sample_counts)
+            .contains(samples)
+        {
+            return Err(Error::MissingFeature {
+                device: device_name,
+                feature: "4× multisampling of colour and depth",
+                advice: "use --msaa 1",
+            });
+        }
+        let format_ok = |format: vk::Format, needed: vk::FormatFeatureFlags| {
+            // SAFETY: a query on the context's physical device.
+            let props = unsafe {
+                ctx.instance
+                    .get_physical_device_format_properties(ctx.physical_device, format)
+            };
+            props.optimal_tiling_features.contains(needed)
+        };
+        if !format_ok(
+            COLOR_FORMAT,
+            vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::TRANSFER_SRC,
+        ) {
+            return Err(Error::DeviceUnsuitable {
+                device: device_name,
+                reason: "R8G8B8A8_SRGB cannot be rendered to and copied from".into(),
+            });
+        }
+        // D16_UNORM is the one depth format every device must support; prefer 32-bit float.
+        let depth_format = [vk::Format::D32_SFLOAT, vk::Format::D16_UNORM]
+            .into_iter()
+            .find(|&f| format_ok(f, vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT))
+            .unwrap_or(vk::Format::D16_UNORM);
+
+        let extent = vk::Extent2D { width, height };
+        let color = Image::new(
+            ctx,
+            "colour target",
+            extent,
+            COLOR_FORMAT,
+            vk::SampleCountFlags::TYPE_1,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+            vk::ImageAspectFlags::COLOR,
+        )?;
+        let msaa_color = if msaa > 1 {
+            let image = Image::new(
+                ctx,
+                "MSAA colour target",
+                extent,
+                COLOR_FORMAT,
+                samples,
+                vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+                vk::ImageAspectFlags::COLOR,
+            );
+            match image {
+                Ok(i) => Some(i),
+                Err(e) => {
+                    color.destroy(&ctx.device, &mut ctx.allocator);
+                    return Err(e);
+                }
+            }
+        } else {
+            None
+        };
+        let depth = Image::new(
+            ctx,
+            "depth target",
+            extent,
+            depth_format,
+            samples,
+            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            vk::ImageAspectFlags::DEPTH,
+        );
+        let depth = match depth {
+            Ok(d) => d,
+            Err(e) => {
+                color.destroy(&ctx.device, &mut ctx.allocator);
+                if let Some(m) = msaa_color {
+                    m.destroy(&ctx.device, &mut ctx.allocator);
+                }
+                return Err(e);
+            }
+        };
+        Ok(Target {
+            extent,
+            samples,
+            depth_format,
+            color,
+            msaa_color,
+            depth,
+        })
+    }
+
+    /// Bytes of one read-back picture (RGBA8, tightly packed).
+    pub fn readback_size(&self) -> vk::DeviceSize {
+        self.extent.width as u64 * self.extent.height as u64 * 4
+    }
+
+    /// Records the layout transitions into attachment layouts and `vkCmdBeginRendering`,
+    /// clearing colour and depth. Sets the viewport and scissor to the whole target.
+    pub fn begin(&self, device: &ash::Device, cmd: vk::CommandBuffer) {
+        use vk::AccessFlags2 as A;
+        use vk::PipelineStageFlags2 as S;
+        // UNDEFINED: last frame's pixels are not needed. The source scope waits for last
+        // frame's attachment writes (WAW) and its copy out of `color` (WAR).
+        let color_barrier = |image: vk::Image| {
+            vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT | S::COPY)
+                .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
+                .dst_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
+                .dst_access_mask(A::COLOR_ATTACHMENT_WRITE | A::COLOR_ATTACHMENT_READ)
+                .old_layout(vk::ImageLayout::UNDEFINED)
+                .new_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .image(image)
+                .subresource_range(range(vk::ImageAspectFlags::COLOR))
+        };
+        let mut barriers = vec![
+            color_barrier(self.color.image),
+            vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS)
+                .src_access_mask(A::DEPTH_STENCIL_ATTACHMENT_WRITE)
+                .dst_stage_mask(S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS)
+                .dst_access_mask(
+                    A::DEPTH_STENCIL_ATTACHMENT_READ | A::DEPTH_STENCIL_ATTACHMENT_WRITE,
+                )
+                .old_layout(vk::ImageLayout::UNDEFINED)
+                .new_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+                .image(self.depth.image)
+                .subresource_range(range(vk::ImageAspectFlags::DEPTH)),
+        ];
+        if let Some(msaa) = &self.msaa_color {
+            barriers.push(color_barrier(msaa.image));
+        }
+        let clear_color = vk::ClearValue {
+            color: vk::ClearColorValue {
+                float32: CLEAR_COLOR,
+            },
+        };
+        let mut color = vk::RenderingAttachmentInfo::default()
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .clear_value(clear_color);
+        color = match &self.msaa_color {
+            // 4×: draw into the multisampled image, average into `color` at the end of the
+            // pass; the samples themselves are not kept.
+            Some(msaa) => color
+                .image_view(msaa.view)
+                .store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .resolve_mode(vk::ResolveModeFlags::AVERAGE)
+                .resolve_image_view(self.color.view)
+                .resolve_image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL),
+            None => color
+                .image_view(self.color.view)
+                .store_op(vk::AttachmentStoreOp::STORE),
+        };
+        let colors = [color];
+        let depth = vk::RenderingAttachmentInfo::default()
+            .image_view(self.depth.view)
+            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .clear_value(vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
+            });
+        let area = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent: self.extent,
+        };
+        let rendering = vk::RenderingInfo::default()
+            .render_area(area)
+            .layer_count(1)
+            .color_attachments(&colors)
+            .depth_attachment(&depth);
+        // The projection flips y (see camera.rs), so the viewport is the plain one.
+        let viewport = vk::Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: self.extent.width as f32,
+            height: self.extent.height as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        // SAFETY: cmd is recording; the images outlive the submission (destroyed after idle).
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&barriers),
+            );
+            device.cmd_begin_rendering(cmd, &rendering);
+            device.cmd_set_viewport(cmd, 0, &[viewport]);
+            device.cmd_set_scissor(cmd, 0, &[area]);
+        }
+    }
+
+    /// Records `vkCmdEndRendering` and, with `readback`, the copy of the picture into that
+    /// host-visible buffer followed by a barrier that makes it visible to the host.
+    pub fn end(&self, device: &ash::Device, cmd: vk::CommandBuffer, readback: Option<vk::Buffer>) {
+        use vk::AccessFlags2 as A;
+        use vk::PipelineStageFlags2 as S;
+        // SAFETY: cmd is recording inside the rendering begun by `begin`.
+        unsafe { device.cmd_end_rendering(cmd) };
+        let Some(buffer) = readback else { return };
+        let to_copy = [vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
+            .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
+            .dst_stage_mask(S::COPY)
+            .dst_access_mask(A::TRANSFER_READ)
+            .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+            .image(self.color.image)
+            .subresource_range(range(vk::ImageAspectFlags::COLOR))];
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.extent.width,
+                height: self.extent.height,
+                depth: 1,
+            })];
+        let to_host = [vk::BufferMemoryBarrier2::default()
+            .src_stage_mask(S::COPY)
+            .src_access_mask(A::TRANSFER_WRITE)
+            .dst_stage_mask(S::HOST)
+            .dst_access_mask(A::HOST_READ)
+            .buffer(buffer)
+            .size(vk::WHOLE_SIZE)];
+        // SAFETY: cmd is recording outside rendering; buffer holds readback_size() bytes.
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&to_copy),
+            );
+            device.cmd_copy_image_to_buffer(
+                cmd,
+                self.color.image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer,
+                &region,
+            );
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
+            );
+        }
+    }
+
+    /// The read-back bytes as an image (rows top to bottom, sRGB-encoded RGBA8).
+    pub fn to_image(&self, bytes: &[u8]) -> Result<image::RgbaImage> {
+        let n = self.readback_size() as usize;
+        image::RgbaImage::from_raw(
+            self.extent.width,
+            self.extent.height,
+            bytes.get(..n).unwrap_or(bytes).to_vec(),
+        )
+        .ok_or_else(|| Error::Usage("read-back buffer is smaller than the picture".into()))
+    }
+
+    /// Destroys the images. The GPU must be done with them.
+    pub fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
+        self.depth.destroy(device, allocator);
+        if let Some(m) = self.msaa_color {
+            m.destroy(device, allocator);
+        }
+        self.color.destroy(device, allocator);
+    }
+}

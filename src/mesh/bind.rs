@@ -1,0 +1,504 @@
+//! Vertex → joint: the BVH brought into the mesh's frame, then every vertex given one joint.
+//!
+//! The mesh is never moved. A BVH may be Z-up, in other units, or off to one side of its mesh;
+//! [`Alignment`] builds one matrix `mesh_from_bvh` (rotate the BVH's up axis onto +Y, scale,
+//! translate) that is premultiplied onto every joint world matrix, rest pose and frames alike:
+//! `mesh_from_joint = mesh_from_bvh * bvh_from_joint`.
+//!
+//! Binding then gives each vertex (never each triangle) one joint, from one of three sources:
+//! OBJ groups named after joints, the nearest rest-pose bone, or a MakeHuman `.mhw` weight file
+//! (the strongest weight wins; the four strongest are kept, normalized, for later skinning modes).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use glam::{Mat4, Vec3};
+
+use super::obj::{bounds, Mesh};
+use super::{MeshError, Result};
+use crate::anim::{Skeleton, UpAxis};
+
+/// Reads an up axis as the CLI spells it: `y`, `z`, `x`, optionally signed (`-z`), any case.
+pub fn parse_up(s: &str) -> std::result::Result<UpAxis, String> {
+    let (negative, rest) = match s.as_bytes().first() {
+        Some(b'-') => (true, &s[1..]),
+        Some(b'+') => (false, &s[1..]),
+        _ => (false, s),
+    };
+    let axis = match rest.to_ascii_lowercase().as_str() {
+        "x" => 0,
+        "y" => 1,
+        "z" => 2,
+        _ => {
+            return Err(format!(
+                "expected y or z (or x, -y, -z, ...), found \"{s}\""
+            ))
+        }
+    };
+    Ok(UpAxis { axis, negative })
+}
+
+/// The rotation that turns `up` into +Y, the up axis of OBJ meshes. `+Z` → a −90° turn about X
+/// (`(x, y, z)` → `(x, z, −y)`), which is how MakeHuman's Z-up BVHs meet their Y-up meshes.
+pub fn y_up_from(up: UpAxis) -> Mat4 {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    match (up.axis, up.negative) {
+        (0, false) => Mat4::from_rotation_z(FRAC_PI_2),
+        (0, true) => Mat4::from_rotation_z(-FRAC_PI_2),
+        (1, false) => Mat4::IDENTITY,
+        (1, true) => Mat4::from_rotation_x(PI),
+        (_, false) => Mat4::from_rotation_x(-FRAC_PI_2),
+        (_, true) => Mat4::from_rotation_x(FRAC_PI_2),
+    }
+}
+
+/// Where the skeleton goes after it is turned Y-up and scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Offset {
+    /// Centre the rest skeleton on the mesh along the mesh's left–right axis, and leave the
+    /// other two axes alone. The left–right axis is the horizontal one (X or Z) along which
+    /// the rest skeleton is widest (arms out in a T- or A-pose). A body and its skeleton are
+    /// both symmetric left to right, so their bounding boxes share that centre; they are not
+    /// symmetric front to back or top to bottom (heels, soles, the skull above the head joint),
+    /// so those are not touched. For `mh2bot` this finds the 0.155 shift the files need; for
+    /// MakeHuman's hm08 mesh and the mannequin it finds (almost) nothing.
+    #[default]
+    Auto,
+    /// This translation, in mesh units (`--offset 0,0,0` or `none` for no move).
+    Fixed(Vec3),
+}
+
+impl std::str::FromStr for Offset {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "auto" => return Ok(Offset::Auto),
+            "none" => return Ok(Offset::Fixed(Vec3::ZERO)),
+            _ => {}
+        }
+        let v: Vec<f32> = s
+            .split(',')
+            .map(|w| w.trim().parse::<f32>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| format!("expected auto, none or X,Y,Z, found \"{s}\""))?;
+        match v[..] {
+            [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(Offset::Fixed(Vec3::new(x, y, z))),
+            _ => Err(format!("expected auto, none or X,Y,Z, found \"{s}\"")),
+        }
+    }
+}
+
+/// How a BVH is brought into its mesh's frame (`--up`, `--scale`, `--offset`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Alignment {
+    /// The BVH's up axis; `None` guesses it from the rest pose ([`UpAxis::guess`]).
+    pub up: Option<UpAxis>,
+    /// Mesh units per BVH unit.
+    pub scale: f32,
+    pub offset: Offset,
+}
+
+impl Default for Alignment {
+    fn default() -> Self {
+        Alignment {
+            up: None,
+            scale: 1.0,
+            offset: Offset::Auto,
+        }
+    }
+}
+
+impl Alignment {
+    /// `mesh_from_bvh = T(offset) · S(scale) · R(up → +Y)`. `mesh` is needed only by
+    /// [`Offset::Auto`]; without one (the mannequin, built around the skeleton) nothing moves.
+    pub fn mesh_from_bvh(&self, skeleton: &Skeleton, mesh: Option<&Mesh>) -> Mat4 {
+        let up = self.up.unwrap_or_else(|| skeleton.guess_up());
+        let turned = Mat4::from_scale(Vec3::splat(self.scale)) * y_up_from(up);
+        let offset = match (self.offset, mesh) {
+            (Offset::Fixed(v), _) => v,
+            (Offset::Auto, None) => Vec3::ZERO,
+            (Offset::Auto, Some(mesh)) => {
+                let (smin, smax) = bounds(&rest_points(skeleton, turned));
+                let (mmin, mmax) = mesh.bounds();
+                let axis = if smax.x - smin.x >= smax.z - smin.z {
+                    0
+                } else {
+                    2
+                };
+                let mut v = Vec3::ZERO;
+                v[axis] = (mmin[axis] + mmax[axis] - smin[axis] - smax[axis]) * 0.5;
+                v
+            }
+        };
+        Mat4::from_translation(offset) * turned
+    }
+}
+
+/// The rest-pose joints and End Sites of `skeleton`, premultiplied by `m`.
+pub fn rest_points(skeleton: &Skeleton, m: Mat4) -> Vec<Vec3> {
+    let world: Vec<Mat4> = skeleton.rest_world().iter().map(|w| m * *w).collect();
+    let mut points: Vec<Vec3> = world.iter().map(|w| w.w_axis.truncate()).collect();
+    points.extend(skeleton.end_site_positions(&world));
+    points
+}
+
+/// Where the vertex → joint map comes from (`--bind`).
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub enum BindSource {
+    /// `groups` when every vertex lies in a group named after a joint, else `nearest`.
+    #[default]
+    Auto,
+    Groups,
+    Nearest,
+    /// A MakeHuman `.mhw` file.
+    Weights(PathBuf),
+}
+
+impl std::str::FromStr for BindSource {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "auto" => Ok(BindSource::Auto),
+            "groups" => Ok(BindSource::Groups),
+            "nearest" => Ok(BindSource::Nearest),
+            _ => match s.strip_prefix("weights=") {
+                Some(f) if !f.is_empty() => Ok(BindSource::Weights(PathBuf::from(f))),
+                _ => Err(format!(
+                    "expected auto, groups, nearest or weights=FILE, found \"{s}\""
+                )),
+            },
+        }
+    }
+}
+
+/// The source a binding actually used (`auto` resolved).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    Groups,
+    Nearest,
+    Weights,
+}
+
+impl Source {
+    /// `"groups"`, `"nearest"` or `"weights"`, as the JSON spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Groups => "groups",
+            Source::Nearest => "nearest",
+            Source::Weights => "weights",
+        }
+    }
+}
+
+/// Up to four influences of one vertex, strongest first, summing to 1. Unused slots have
+/// weight 0 and repeat the strongest joint, so a shader can read all four unconditionally.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VertexWeights {
+    pub joints: [u32; 4],
+    pub weights: [f32; 4],
+}
+
+/// Every vertex's joint, and where it came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Binding {
+    /// One joint index per vertex, in the mesh's `v` order.
+    pub vertex_joint: Vec<u32>,
+    pub source: Source,
+    /// With [`Source::Weights`]: each vertex's four strongest weights, normalized.
+    pub weights: Option<Vec<VertexWeights>>,
+    /// With [`Source::Weights`]: vertices the file gives no weight on any joint of this
+    /// skeleton; they fell back to the nearest bone.
+    pub unweighted: usize,
+    /// With [`Source::Weights`]: bones of the file that the skeleton lacks (ignored).
+    pub unknown_bones: Vec<String>,
+}
+
+/// Binds every vertex of `mesh` to a joint of `skeleton`. `rest_world` is the skeleton's rest
+/// pose **in the mesh's frame** (`mesh_from_bvh * skeleton.rest_world()[j]`).
+pub fn bind(
+    mesh: &Mesh,
+    skeleton: &Skeleton,
+    rest_world: &[Mat4],
+    source: &BindSource,
+) -> Result<Binding> {
+    if skeleton.is_empty() {
+        return Err(MeshError::Bind("the skeleton has no joints".into()));
+    }
+    let plain = |vertex_joint, source| Binding {
+        vertex_joint,
+        source,
+        weights: None,
+        unweighted: 0,
+        unknown_bones: Vec::new(),
+    };
+    match source {
+        BindSource::Auto => match by_groups(mesh, skeleton) {
+            Ok(v) => Ok(plain(v, Source::Groups)),
+            Err(_) => Ok(plain(
+                by_nearest(&mesh.positions, skeleton, rest_world),
+                Source::Nearest,
+            )),
+        },
+        BindSource::Groups => by_groups(mesh, skeleton)
+            .map(|v| plain(v, Source::Groups))
+            .map_err(MeshError::Bind),
+        BindSource::Nearest => Ok(plain(
+            by_nearest(&mesh.positions, skeleton, rest_world),
+            Source::Nearest,
+        )),
+        BindSource::Weights(path) => {
+            let file = load_mhw(path)?;
+            by_weights(
+                mesh,
+                skeleton,
+                rest_world,
+                &file,
+                &path.display().to_string(),
+            )
+        }
+    }
+}
+
+/// `groups`: each vertex takes the joint named by the groups of the triangles around it; where
+/// they disagree (a vertex on a seam between two groups) the group of most of its triangles
+/// wins, ties to the first such triangle in the file. Groups not named after a joint do not
+/// vote. Fails, naming the first such vertex, when a vertex has no vote at all.
+pub fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u32>, String> {
+    let group_joint: Vec<Option<u32>> = mesh
+        .groups
+        .iter()
+        .map(|g| skeleton.find(g).map(|j| j as u32))
+        .collect();
+    // Per vertex: (joint, votes) pairs, first vote first. Most vertices see one or two groups.
+    let mut votes: Vec<Vec<(u32, u32)>> = vec![Vec::new(); mesh.positions.len()];
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let Some(j) = group_joint[mesh.triangle_group[t] as usize] else {
+            continue;
+        };
+        for &v in tri {
+            let list = &mut votes[v as usize];
+            match list.iter_mut().find(|(jj, _)| *jj == j) {
+                Some(entry) => entry.1 += 1,
+                None => list.push((j, 1)),
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(votes.len());
+    for (v, list) in votes.iter().enumerate() {
+        // max_by_key keeps the last of equal maxima; reverse so the first vote wins ties.
+        match list.iter().rev().max_by_key(|(_, n)| *n) {
+            Some(&(j, _)) => out.push(j),
+            None => {
+                return Err(format!(
+                    "vertex {} (OBJ index {}) lies in no group named after a joint (groups: {})",
+                    v,
+                    v + 1,
+                    summary_of_names(&mesh.groups)
+                ))
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn summary_of_names(names: &[String]) -> String {
+    let shown: Vec<String> = names.iter().take(5).map(|n| format!("\"{n}\"")).collect();
+    let more = names.len().saturating_sub(5);
+    if more > 0 {
+        format!("{} and {more} more", shown.join(", "))
+    } else {
+        shown.join(", ")
+    }
+}
+
+/// A bone as a segment for the nearest-bone search: a joint's bones to each child and End
+/// Site, or a single point for a joint that has neither.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Segment {
+    pub joint: u32,
+    pub head: Vec3,
+    pub tail: Vec3,
+}
+
+impl Segment {
+    /// Squared distance from `p` to the segment.
+    pub fn distance_squared(&self, p: Vec3) -> f32 {
+        let d = self.tail - self.head;
+        let len2 = d.length_squared();
+        let t = if len2 > 0.0 {
+            ((p - self.head).dot(d) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p - (self.head + d * t)).length_squared()
+    }
+}
+
+/// The segments [`by_nearest`] searches: [`Skeleton::bones`] of the pose `world`, plus a point
+/// at every joint that has no bone of its own.
+pub fn segments(skeleton: &Skeleton, world: &[Mat4]) -> Vec<Segment> {
+    let mut has_bone = vec![false; skeleton.len()];
+    let mut out: Vec<Segment> = skeleton
+        .bones(world)
+        .into_iter()
+        .map(|b| {
+            has_bone[b.joint] = true;
+            Segment {
+                joint: b.joint as u32,
+                head: b.head,
+                tail: b.tail,
+            }
+        })
+        .collect();
+    for (j, has) in has_bone.iter().enumerate() {
+        if !has {
+            let p = world[j].w_axis.truncate();
+            out.push(Segment {
+                joint: j as u32,
+                head: p,
+                tail: p,
+            });
+        }
+    }
+    out
+}
+
+/// Index into `segments` of the segment nearest `p` (the first of equals), and its squared
+/// distance. `segments` must not be empty.
+pub fn nearest_segment(segments: &[Segment], p: Vec3) -> (usize, f32) {
+    let mut best = (0, f32::INFINITY);
+    for (i, s) in segments.iter().enumerate() {
+        let d = s.distance_squared(p);
+        if d < best.1 {
+            best = (i, d);
+        }
+    }
+    best
+}
+
+/// `nearest`: each vertex takes the joint of the rest-pose bone segment nearest to it.
+pub fn by_nearest(positions: &[Vec3], skeleton: &Skeleton, rest_world: &[Mat4]) -> Vec<u32> {
+    let segs = segments(skeleton, rest_world);
+    positions
+        .iter()
+        .map(|&p| segs[nearest_segment(&segs, p).0].joint)
+        .collect()
+}
+
+/// A parsed `.mhw` file: bone name → (vertex, weight) pairs.
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
+pub struct WeightFile {
+    pub weights: HashMap<String, Vec<(u64, f32)>>,
+}
+
+/// Reads a MakeHuman `.mhw` weight file (`{"weights": {bone: [[vertex, weight], ...]}}`).
+pub fn load_mhw(path: &Path) -> Result<WeightFile> {
+    let file = path.display().to_string();
+    let text = std::fs::read(path).map_err(|source| MeshError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    parse_mhw(&text, &file)
+}
+
+/// Parses `.mhw` JSON; `file` names it in errors.
+pub fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
+    serde_json::from_slice(text).map_err(|e| MeshError::Weights {
+        file: file.to_string(),
+        line: e.line(),
+        column: e.column(),
+        message: format!(
+            "not a MakeHuman weight file ({{\"weights\": {{bone: [[vertex, weight], ...]}}}}): {e}"
+        ),
+    })
+}
+
+/// `weights=FILE`: each vertex takes its strongest joint; the four strongest are kept,
+/// normalized. A vertex with no weight on any of the skeleton's joints falls back to the
+/// nearest bone (counted in [`Binding::unweighted`]).
+pub fn by_weights(
+    mesh: &Mesh,
+    skeleton: &Skeleton,
+    rest_world: &[Mat4],
+    weights: &WeightFile,
+    file: &str,
+) -> Result<Binding> {
+    let n = mesh.positions.len();
+    let bad = |message: String| MeshError::Weights {
+        file: file.to_string(),
+        line: 0,
+        column: 0,
+        message,
+    };
+    // Bones in joint order, so that the result does not depend on the JSON map's order.
+    let mut bones: Vec<(usize, &Vec<(u64, f32)>)> = Vec::new();
+    let mut unknown_bones: Vec<String> = Vec::new();
+    for (bone, list) in &weights.weights {
+        match skeleton.find(bone) {
+            Some(j) => bones.push((j, list)),
+            None => unknown_bones.push(bone.clone()),
+        }
+    }
+    bones.sort_by_key(|(j, _)| *j);
+    unknown_bones.sort();
+
+    let mut influences: Vec<Vec<(u32, f32)>> = vec![Vec::new(); n];
+    for (j, list) in bones {
+        let name = &skeleton.joints[j].name;
+        for &(v, w) in list {
+            if v as usize >= n {
+                return Err(bad(format!(
+                    "bone \"{name}\" weights vertex {v}, but the mesh has {n} vertices (0 to {})",
+                    n.saturating_sub(1)
+                )));
+            }
+            if !w.is_finite() || w < 0.0 {
+                return Err(bad(format!(
+                    "bone \"{name}\" gives vertex {v} the weight {w}; weights must be finite \
+                     and not negative"
+                )));
+            }
+            if w > 0.0 {
+                influences[v as usize].push((j as u32, w));
+            }
+        }
+    }
+
+    let segs = segments(skeleton, rest_world);
+    let mut vertex_joint = Vec::with_capacity(n);
+    let mut kept = Vec::with_capacity(n);
+    let mut unweighted = 0;
+    for (v, list) in influences.iter_mut().enumerate() {
+        // Strongest first; equal weights keep joint order (the sort is stable).
+        list.sort_by(|a, b| b.1.total_cmp(&a.1));
+        list.truncate(4);
+        let total: f32 = list.iter().map(|(_, w)| w).sum();
+        let vw = if list.is_empty() || total <= 0.0 {
+            unweighted += 1;
+            let j = segs[nearest_segment(&segs, mesh.positions[v]).0].joint;
+            VertexWeights {
+                joints: [j; 4],
+                weights: [1.0, 0.0, 0.0, 0.0],
+            }
+        } else {
+            let mut vw = VertexWeights {
+                joints: [list[0].0; 4],
+                weights: [0.0; 4],
+            };
+            for (k, &(j, w)) in list.iter().enumerate() {
+                vw.joints[k] = j;
+                vw.weights[k] = w / total;
+            }
+            vw
+        };
+        vertex_joint.push(vw.joints[0]);
+        kept.push(vw);
+    }
+    Ok(Binding {
+        vertex_joint,
+        source: Source::Weights,
+        weights: Some(kept),
+        unweighted,
+        unknown_bones,
+    })
+}

@@ -1,0 +1,528 @@
+//! A skin for any BVH: one smooth, closed surface around the rest-pose bones.
+//!
+//! 1. **Radii.** A joint's thickness follows how much body hangs below it: `D`, the longest chain
+//!    of bones from the joint to a tip. The torso carries arms and head (large `D`), a fingertip
+//!    nothing, so `r = 0.063 · size · (D / size)^(2/3)` (a human's thigh, forearm and finger
+//!    come out at about 8, 4.5 and 1 cm on 1.75 m), clamped to `[0.004, 0.08] · size`, where
+//!    `size` is the largest extent of the rest skeleton. Every bone is a rounded cone from its
+//!    joint's radius to its child's. A bone that ends in an End Site is pulled in so that the
+//!    surface ends at the End Site. The head gets a ball of its own ([`head_ball`]). Tiny and
+//!    zero-length bones (CMU fingers, MakeHuman face joints) get tiny radii and stay inside
+//!    their parent's surface or the head.
+//! 2. **One surface.** The signed distance to each cone is blended with a polynomial smooth-min
+//!    whose width is half the cone's radius, so thick parts merge softly (shoulders, hips) and
+//!    fingers do not web together.
+//! 3. **Meshing.** Naive surface nets on a grid whose spacing is chosen for the requested
+//!    triangle count, one z-slab at a time (memory grows with one slab, not the volume, so a
+//!    million triangles are cheap). The grid is padded with outside samples, so the surface is
+//!    closed: every edge is shared by two triangles, wound consistently (counter-clockwise seen
+//!    from outside). It is centred on the skeleton, so a left–right symmetric skeleton gives a
+//!    symmetric mesh.
+//! 4. **Groups.** Each vertex belongs to the bone whose cone surface is nearest; each triangle
+//!    to the joint most of its corners belong to. Groups are named after joints, so `groups`
+//!    binding reads them back.
+
+use glam::{Mat4, Vec3};
+
+use super::bind::rest_points;
+use super::obj::{bounds, Mesh};
+use crate::anim::Skeleton;
+
+/// Triangles of the default mannequin.
+pub const DEFAULT_TRIANGLES: usize = 20_000;
+/// The most triangles [`build`] makes, whatever is asked.
+pub const MAX_TRIANGLES: usize = 4_000_000;
+
+/// One rounded cone of the mannequin: radius `r0` at `a`, `r1` at `b`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cone {
+    pub joint: u32,
+    pub a: Vec3,
+    pub b: Vec3,
+    pub r0: f32,
+    pub r1: f32,
+}
+
+impl Cone {
+    /// Distance from `p` to the cone's surface, negative inside: the distance to the axis
+    /// segment minus the radius interpolated along it. Not exact for very different radii,
+    /// but smooth, and exact where the surface is (which is all surface nets needs).
+    pub fn distance(&self, p: Vec3) -> f32 {
+        let d = self.b - self.a;
+        let len2 = d.length_squared();
+        let t = if len2 > 0.0 {
+            ((p - self.a).dot(d) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p - (self.a + d * t)).length() - (self.r0 + (self.r1 - self.r0) * t)
+    }
+
+    fn max_radius(&self) -> f32 {
+        self.r0.max(self.r1)
+    }
+}
+
+/// A mannequin for `skeleton` in its own frame with about `triangles` triangles; see the module
+/// documentation. Groups are named after joints.
+pub fn build(skeleton: &Skeleton, triangles: usize) -> Mesh {
+    build_in(skeleton, Mat4::IDENTITY, triangles)
+}
+
+/// [`build`] around the rest skeleton premultiplied by `mesh_from_bvh` (for example turned
+/// Y-up with [`super::bind::Alignment::mesh_from_bvh`]), so that the mesh is written in the
+/// frame a mesh is expected in.
+pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> Mesh {
+    let cones = cones(skeleton, mesh_from_bvh);
+    if cones.is_empty() {
+        return Mesh::default();
+    }
+    let target = triangles.clamp(64, MAX_TRIANGLES) as f32;
+    // Surface nets gives about three triangles per h² of surface; a coarse first pass measures
+    // the real constant for this figure, then the spacing is set for the target.
+    let area: f32 = cones.iter().map(cone_area).sum();
+    let probe_target = (target / 4.0).clamp(64.0, 5_000.0);
+    let h_probe = (3.0 * area / probe_target).sqrt();
+    let probe = surface_nets(&cones, h_probe, false);
+    let per_h2 = probe.triangles.len().max(1) as f32 * h_probe * h_probe;
+    let mut h = (per_h2 / target).sqrt();
+    let mut mesh = surface_nets(&cones, h, true);
+    // Thin parts thicken less at the finer spacing, so the count can fall short: one more try.
+    let ratio = mesh.triangles.len() as f32 / target;
+    if (ratio - 1.0).abs() > 0.1 {
+        h *= ratio.sqrt();
+        mesh = surface_nets(&cones, h, true);
+    }
+    assign_groups(skeleton, &cones, &mut mesh);
+    mesh
+}
+
+/// The rounded cones of a rest skeleton; see the module documentation for the radii.
+pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
+    let n = skeleton.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let world: Vec<Mat4> = skeleton
+        .rest_world()
+        .iter()
+        .map(|m| mesh_from_bvh * *m)
+        .collect();
+    let pos: Vec<Vec3> = world.iter().map(|m| m.w_axis.truncate()).collect();
+    let (lo, hi) = bounds(&rest_points(skeleton, mesh_from_bvh));
+    let mut size = (hi - lo).max_element();
+    if size <= 0.0 || !size.is_finite() {
+        size = 1.0;
+    }
+    let ends = skeleton.end_site_positions(&world);
+
+    // D: the longest chain of bones below each joint. Children come after parents, so one
+    // backward pass sees every child's D before its parent.
+    let mut chain = vec![0.0f32; n];
+    for (e, site) in skeleton.end_sites.iter().enumerate() {
+        let p = site.parent;
+        chain[p] = chain[p].max((ends[e] - pos[p]).length());
+    }
+    for c in (0..n).rev() {
+        if let Some(p) = skeleton.joints[c].parent {
+            chain[p] = chain[p].max(chain[c] + (pos[c] - pos[p]).length());
+        }
+    }
+    // The longest bone at each joint (to its parent, children, End Sites): no joint is fatter
+    // than 3/4 of it, so a root placed away from the body (MakeHuman's, behind the pelvis)
+    // does not swell into a ball. A joint with only zero-length bones has no such limit.
+    let mut longest = vec![0.0f32; n];
+    for (c, j) in skeleton.joints.iter().enumerate() {
+        if let Some(p) = j.parent {
+            let len = (pos[c] - pos[p]).length();
+            longest[p] = longest[p].max(len);
+            longest[c] = longest[c].max(len);
+        }
+    }
+    for (e, site) in skeleton.end_sites.iter().enumerate() {
+        let p = site.parent;
+        longest[p] = longest[p].max((ends[e] - pos[p]).length());
+    }
+    let radius: Vec<f32> = chain
+        .iter()
+        .zip(&longest)
+        .map(|(&d, &l)| {
+            let r = 0.063 * size * (d / size).powf(2.0 / 3.0);
+            let r = if l > 0.0 { r.min(0.75 * l) } else { r };
+            r.clamp(0.004 * size, 0.08 * size)
+        })
+        .collect();
+
+    let up = mesh_from_bvh.transform_vector3(skeleton.guess_up().vector());
+    let up = if up.length_squared() > 0.0 {
+        up.normalize()
+    } else {
+        Vec3::Y
+    };
+    let mut out = Vec::new();
+    let mut has_cone = vec![false; n];
+    for (c, j) in skeleton.joints.iter().enumerate() {
+        if let Some(p) = j.parent {
+            has_cone[p] = true;
+            out.push(Cone {
+                joint: p as u32,
+                a: pos[p],
+                b: pos[c],
+                r0: radius[p],
+                r1: radius[c],
+            });
+        }
+    }
+    for (e, site) in skeleton.end_sites.iter().enumerate() {
+        let p = site.parent;
+        has_cone[p] = true;
+        let (a, tip) = (pos[p], ends[e]);
+        let len = (tip - a).length();
+        let dir = if len > 0.0 { (tip - a) / len } else { up };
+        let r0 = radius[p];
+        let r1 = (0.7 * r0).min(0.5 * len).max(0.004 * size);
+        // Pull the tip in by its radius, so that the surface ends at the End Site.
+        let b = a + dir * (len - r1).max(0.0);
+        out.push(Cone {
+            joint: p as u32,
+            a,
+            b,
+            r0,
+            r1,
+        });
+    }
+    if let Some(head) = head_ball(skeleton, &pos, &ends, up) {
+        out.push(head);
+    }
+    for (j, has) in has_cone.iter().enumerate() {
+        if !has {
+            out.push(Cone {
+                joint: j as u32,
+                a: pos[j],
+                b: pos[j],
+                r0: radius[j],
+                r1: radius[j],
+            });
+        }
+    }
+    out
+}
+
+/// The head: a ball from the head joint to the top of the skeleton. Chains of bones do not say
+/// how big a head is (CMU's head is one short bone, MakeHuman's a fan of tiny face bones), so
+/// the topmost point (joint or End Site) is taken as the crown, the head joint is its first
+/// ancestor at least 7% of the height below it, and the ball spans the two, its radius held to
+/// 5.5–7.5% of the height (a person's head is about 6.5%). Face joints then lie inside it.
+fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Option<Cone> {
+    let height_of = |p: Vec3| p.dot(up);
+    // (height, owning joint) of every joint and End Site.
+    let points = pos.iter().enumerate().map(|(j, &p)| (p, j)).chain(
+        ends.iter()
+            .zip(&skeleton.end_sites)
+            .map(|(&p, e)| (p, e.parent)),
+    );
+    let (mut top, mut owner, mut lowest) = (Vec3::ZERO, 0usize, f32::INFINITY);
+    let mut highest = f32::NEG_INFINITY;
+    for (p, j) in points {
+        let h = height_of(p);
+        lowest = lowest.min(h);
+        if h > highest {
+            (highest, top, owner) = (h, p, j);
+        }
+    }
+    let height = highest - lowest;
+    if height.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return None;
+    }
+    let mut head = owner;
+    while highest - height_of(pos[head]) < 0.07 * height {
+        head = skeleton.joints[head].parent?;
+    }
+    let r = ((top - pos[head]).length() * 0.6).clamp(0.055 * height, 0.075 * height);
+    // Midway between head joint and crown across, and with its top at the crown.
+    let mid = (pos[head] + top) * 0.5;
+    let centre = mid + up * (height_of(top) - r - height_of(mid));
+    Some(Cone {
+        joint: head as u32,
+        a: centre,
+        b: centre,
+        r0: r,
+        r1: r,
+    })
+}
+
+/// A cone's surface area, ignoring overlaps (only the order of magnitude matters).
+fn cone_area(c: &Cone) -> f32 {
+    let len = (c.b - c.a).length();
+    std::f32::consts::PI * ((c.r0 + c.r1) * len + 2.0 * (c.r0 * c.r0 + c.r1 * c.r1))
+}
+
+/// Smooth minimum of `a` and `b` over a width `k` (polynomial, as in Quílez's
+/// "smooth minimum"): `min(a, b)` where they differ by more than `k`, rounder in between.
+fn smin(a: f32, b: f32, k: f32) -> f32 {
+    let h = (k - (a - b).abs()).max(0.0) / k;
+    a.min(b) - h * h * k * 0.25
+}
+
+/// The smooth-min width of a cone: half its radius (the larger radius halved, for cones that
+/// taper to a point).
+fn blend_width(c: &Cone) -> f32 {
+    (0.5 * c.r0.min(c.r1).max(c.max_radius() * 0.5)).max(1e-6)
+}
+
+/// A cone with the grid box it can change.
+struct Placed {
+    cone: Cone,
+    blend: f32,
+    lo: [usize; 3],
+    hi: [usize; 3],
+}
+
+/// Naive surface nets over the blended distance field, one z-slab at a time. With `full`
+/// false only the triangle count is wanted (positions are still made, but no groups).
+fn surface_nets(cones: &[Cone], h: f32, full: bool) -> Mesh {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for c in cones {
+        let c = &Cone {
+            r0: c.r0.max(0.75 * h),
+            r1: c.r1.max(0.75 * h),
+            ..*c
+        };
+        // smin can push the surface out by a quarter of the blend width.
+        let r = Vec3::splat(c.max_radius() + blend_width(c));
+        lo = lo.min(c.a.min(c.b) - r);
+        hi = hi.max(c.a.max(c.b) + r);
+    }
+    let centre = (lo + hi) * 0.5;
+    // Two samples of outside padding on every side keep the surface closed.
+    let dims: [usize; 3] =
+        std::array::from_fn(|i| (((hi[i] - lo[i]) / h).ceil() as usize + 5).max(4));
+    let origin = centre - Vec3::new(dims[0] as f32, dims[1] as f32, dims[2] as f32) * 0.5 * h
+        + Vec3::splat(0.5 * h);
+    let at = |x: usize, y: usize, z: usize| origin + Vec3::new(x as f32, y as f32, z as f32) * h;
+
+    let placed: Vec<Placed> = cones
+        .iter()
+        .map(|&cone| {
+            // A cone thinner than the grid would break into beads (or vanish): hold every
+            // radius to 0.75 h, so that only the thinnest parts (fingertips) thicken, and
+            // only at low detail.
+            let cone = Cone {
+                r0: cone.r0.max(0.75 * h),
+                r1: cone.r1.max(0.75 * h),
+                ..cone
+            };
+            let blend = blend_width(&cone);
+            // Beyond this box the cone's distance exceeds every nearby sample's by more than
+            // the blend width, so smin would leave those samples as they are.
+            let reach = Vec3::splat(cone.max_radius() + 2.0 * blend);
+            let cl = (cone.a.min(cone.b) - reach - origin) / h;
+            let ch = (cone.a.max(cone.b) + reach - origin) / h;
+            Placed {
+                cone,
+                blend,
+                lo: std::array::from_fn(|i| (cl[i].floor().max(0.0) as usize).min(dims[i] - 1)),
+                hi: std::array::from_fn(|i| (ch[i].ceil().max(0.0) as usize).min(dims[i] - 1)),
+            }
+        })
+        .collect();
+
+    let (nx, ny, nz) = (dims[0], dims[1], dims[2]);
+    // Outside, far enough that smin leaves it alone.
+    let far = h * 4.0 + placed.iter().map(|p| p.blend).fold(0.0, f32::max);
+    let layer = |z: usize, out: &mut Vec<f32>| {
+        out.clear();
+        out.resize(nx * ny, far);
+        for p in &placed {
+            if z < p.lo[2] || z > p.hi[2] {
+                continue;
+            }
+            for y in p.lo[1]..=p.hi[1] {
+                for x in p.lo[0]..=p.hi[0] {
+                    let d = p.cone.distance(at(x, y, z));
+                    let s = &mut out[y * nx + x];
+                    *s = smin(*s, d, p.blend);
+                }
+            }
+        }
+    };
+
+    let mut positions: Vec<Vec3> = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    let none = u32::MAX;
+    let cells = (nx - 1) * (ny - 1);
+    let mut prev_map = vec![none; cells];
+    let mut cur_map = vec![none; cells];
+    let (mut s0, mut s1) = (Vec::new(), Vec::new());
+    layer(0, &mut s0);
+    let cell = |x: usize, y: usize| y * (nx - 1) + x;
+    let quad = |q: [u32; 4], flip: bool, positions: &[Vec3], triangles: &mut Vec<[u32; 3]>| {
+        let [a, b, c, d] = if flip { [q[3], q[2], q[1], q[0]] } else { q };
+        let p = |i: u32| positions[i as usize];
+        // Split along the shorter diagonal.
+        if (p(a) - p(c)).length_squared() <= (p(b) - p(d)).length_squared() {
+            triangles.push([a, b, c]);
+            triangles.push([a, c, d]);
+        } else {
+            triangles.push([a, b, d]);
+            triangles.push([b, c, d]);
+        }
+    };
+
+    for z in 0..nz - 1 {
+        layer(z + 1, &mut s1);
+        std::mem::swap(&mut prev_map, &mut cur_map);
+        cur_map.fill(none);
+        // Vertices: one per cell whose corners disagree in sign, at the mean of its edge
+        // crossings.
+        for y in 0..ny - 1 {
+            for x in 0..nx - 1 {
+                let corner = |i: usize| {
+                    let (dx, dy, dz) = (i & 1, (i >> 1) & 1, (i >> 2) & 1);
+                    let s = if dz == 0 { &s0 } else { &s1 };
+                    s[(y + dy) * nx + x + dx]
+                };
+                let v: [f32; 8] = std::array::from_fn(corner);
+                let inside = v.iter().filter(|&&d| d < 0.0).count();
+                if inside == 0 || inside == 8 {
+                    continue;
+                }
+                let mut sum = Vec3::ZERO;
+                let mut n = 0.0f32;
+                for (i, j) in EDGES {
+                    let (a, b) = (v[i], v[j]);
+                    if (a < 0.0) != (b < 0.0) {
+                        let t = a / (a - b);
+                        let pa = CORNER[i];
+                        let pb = CORNER[j];
+                        sum += pa + (pb - pa) * t;
+                        n += 1.0;
+                    }
+                }
+                cur_map[cell(x, y)] = positions.len() as u32;
+                positions.push(at(x, y, z) + sum / n * h);
+            }
+        }
+        // Quads: one per sample edge whose ends disagree in sign, joining the four cells
+        // around it, wound counter-clockwise seen from outside.
+        for y in 0..ny {
+            for x in 0..nx {
+                let inside = s0[y * nx + x] < 0.0;
+                // The z edge from layer z to z + 1, between cells (x-1..x, y-1..y) of layer z.
+                if x > 0 && y > 0 && x < nx - 1 && y < ny - 1 && inside != (s1[y * nx + x] < 0.0) {
+                    let q = [
+                        cur_map[cell(x - 1, y - 1)],
+                        cur_map[cell(x, y - 1)],
+                        cur_map[cell(x, y)],
+                        cur_map[cell(x - 1, y)],
+                    ];
+                    quad(q, !inside, &positions, &mut triangles);
+                }
+                if z == 0 {
+                    continue;
+                }
+                // The x edge in layer z, between cells (y-1..y) of layers z-1 and z.
+                if x < nx - 1 && y > 0 && y < ny - 1 && inside != (s0[y * nx + x + 1] < 0.0) {
+                    let q = [
+                        prev_map[cell(x, y - 1)],
+                        prev_map[cell(x, y)],
+                        cur_map[cell(x, y)],
+                        cur_map[cell(x, y - 1)],
+                    ];
+                    quad(q, !inside, &positions, &mut triangles);
+                }
+                // The y edge in layer z, between cells (x-1..x) of layers z-1 and z.
+                if y < ny - 1 && x > 0 && x < nx - 1 && inside != (s0[(y + 1) * nx + x] < 0.0) {
+                    let q = [
+                        prev_map[cell(x - 1, y)],
+                        cur_map[cell(x - 1, y)],
+                        cur_map[cell(x, y)],
+                        prev_map[cell(x, y)],
+                    ];
+                    quad(q, !inside, &positions, &mut triangles);
+                }
+            }
+        }
+        std::mem::swap(&mut s0, &mut s1);
+    }
+    if !full {
+        positions.clear();
+    }
+    Mesh {
+        positions,
+        triangles,
+        groups: Vec::new(),
+        triangle_group: Vec::new(),
+    }
+}
+
+/// Corner `i` of a unit cell: bit 0 = x, bit 1 = y, bit 2 = z.
+const CORNER: [Vec3; 8] = [
+    Vec3::new(0.0, 0.0, 0.0),
+    Vec3::new(1.0, 0.0, 0.0),
+    Vec3::new(0.0, 1.0, 0.0),
+    Vec3::new(1.0, 1.0, 0.0),
+    Vec3::new(0.0, 0.0, 1.0),
+    Vec3::new(1.0, 0.0, 1.0),
+    Vec3::new(0.0, 1.0, 1.0),
+    Vec3::new(1.0, 1.0, 1.0),
+];
+
+/// The 12 edges of a cell, as corner pairs.
+const EDGES: [(usize, usize); 12] = [
+    (0, 1),
+    (2, 3),
+    (4, 5),
+    (6, 7),
+    (0, 2),
+    (1, 3),
+    (4, 6),
+    (5, 7),
+    (0, 4),
+    (1, 5),
+    (2, 6),
+    (3, 7),
+];
+
+/// Each vertex to the joint of the cone whose surface is nearest, each triangle to the joint of
+/// most of its corners (the first corner's on a three-way tie); triangles sorted by joint so
+/// that the OBJ has one `g` block per joint.
+fn assign_groups(skeleton: &Skeleton, cones: &[Cone], mesh: &mut Mesh) {
+    let vertex_joint: Vec<u32> = mesh
+        .positions
+        .iter()
+        .map(|&p| {
+            let mut best = (0u32, f32::INFINITY);
+            for c in cones {
+                let d = c.distance(p);
+                if d < best.1 {
+                    best = (c.joint, d);
+                }
+            }
+            best.0
+        })
+        .collect();
+    let mut tri: Vec<(u32, [u32; 3])> = mesh
+        .triangles
+        .iter()
+        .map(|&t| {
+            let [a, b, c] = t.map(|v| vertex_joint[v as usize]);
+            let j = if b == c { b } else { a };
+            (j, t)
+        })
+        .collect();
+    tri.sort_by_key(|(j, _)| *j);
+    mesh.groups.clear();
+    mesh.triangles.clear();
+    mesh.triangle_group.clear();
+    let mut last = None;
+    for (j, t) in tri {
+        if last != Some(j) {
+            mesh.groups.push(skeleton.joints[j as usize].name.clone());
+            last = Some(j);
+        }
+        mesh.triangles.push(t);
+        mesh.triangle_group.push(mesh.groups.len() as u32 - 1);
+    }
+}
