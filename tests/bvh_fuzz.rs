@@ -18,8 +18,26 @@ impl Rng {
 }
 
 const INTERESTING: &[&[u8]] = &[
-    b"{", b"}", b" ", b"\n", b"\r", b"\0", b"\xff", b"-", b".", b"e", b"9", b"1e99", b"nan",
-    b"JOINT", b"End Site", b"CHANNELS 6", b"OFFSET", b"MOTION", b"Frames: 0", b"ROOT X",
+    b"{",
+    b"}",
+    b" ",
+    b"\n",
+    b"\r",
+    b"\0",
+    b"\xff",
+    b"-",
+    b".",
+    b"e",
+    b"9",
+    b"1e99",
+    b"nan",
+    b"JOINT",
+    b"End Site",
+    b"CHANNELS 6",
+    b"OFFSET",
+    b"MOTION",
+    b"Frames: 0",
+    b"ROOT X",
 ];
 
 fn mutate(rng: &mut Rng, base: &[u8]) -> Vec<u8> {
@@ -55,10 +73,14 @@ fn random_corruption_never_panics() {
     let base = vkskin::anim::demo::walk_bvh(1);
     // Keep the motion short so each case is cheap; the hierarchy is where the variety is.
     let cut = base.find("MOTION").unwrap();
-    let short = format!("{}MOTION\nFrames: 3\nFrame Time: 0.0333\n{}", &base[..cut], {
-        let rows: Vec<&str> = base[cut..].lines().skip(3).take(3).collect();
-        rows.join("\n")
-    });
+    let short = format!(
+        "{}MOTION\nFrames: 3\nFrame Time: 0.0333\n{}",
+        &base[..cut],
+        {
+            let rows: Vec<&str> = base[cut..].lines().skip(3).take(3).collect();
+            rows.join("\n")
+        }
+    );
     let mut rng = Rng(0x2545F4914F6CDD1D);
     let (mut ok, mut errors) = (0, 0);
     for _ in 0..3000 {
