@@ -81,10 +81,14 @@ fn compile(compiler: &str, src: &Path, out: &Path, defines: &[&str]) {
     };
     if !output.status.success() {
         // glslang prints "ERROR: shaders/x.vert:12: ..." on stdout; show it as it is.
+        let variant = if defines.is_empty() {
+            String::new()
+        } else {
+            format!(" (with {})", defines.join(" "))
+        };
         panic!(
-            "glslang failed on {} {}:\n{}{}",
+            "glslang failed on {}{variant}:\n{}{}",
             src.display(),
-            defines.join(" "),
             String::from_utf8_lossy(&output.stdout),
             String::from_utf8_lossy(&output.stderr)
         );

@@ -37,7 +37,7 @@ void main() {
         vec3 q = floor((g_world - dot(g_world, up) * up) / pc.up_cell.w);
         base = mod(q.x + q.y + q.z, 2.0) < 0.5 ? vec3(0.42) : vec3(0.30);
     } else if (pc.color_mode == COLOR_JOINTS) {
-        base = joint_color(g_joint);
+        base = joint_color(g_joint); // POI: the joint each vertex was bound to (--color joints)
     } else {
         base = vec3(0.80, 0.62, 0.48); // clay
     }

@@ -9,3 +9,4 @@
 pub mod anim;
 pub mod gpu;
 pub mod mesh;
+pub mod output;

@@ -287,3 +287,42 @@ fn refuses_too_many_joints_and_bad_meshes() {
     ));
     destroy_clean(r);
 }
+
+#[test]
+fn devices_are_listed_and_chosen_by_index_or_name() {
+    CountingLogger::install();
+    let devices = vkskin::gpu::list_devices().expect("a Vulkan loader");
+    assert!(!devices.is_empty());
+    let first = &devices[0];
+    for selector in [first.index.to_string(), first.name[..4].to_lowercase()] {
+        let mut r = Renderer::new(&RendererOptions {
+            device: Some(selector.clone()),
+            skinning: Skinning::Static,
+            msaa: 1,
+            width: 32,
+            height: 32,
+            ..options()
+        })
+        .unwrap_or_else(|e| panic!("--device {selector}: {e}"));
+        assert_eq!(r.device_info().name, first.name);
+        // Static: world positions uploaded once, nothing written per frame.
+        let (vertices, indices) = arm_mesh();
+        r.upload_mesh(&vertices, &indices, 2).expect("upload");
+        let camera = Camera::frame_box(Vec3::NEG_ONE, Vec3::ONE, Vec3::Y, 1.0);
+        r.render_frame(&[], &camera).expect("render");
+        let last = r.stats().last.expect("a collected frame");
+        assert_eq!((last.bytes_written, last.draw_calls), (0, 1));
+        destroy_clean(r);
+    }
+    let missing = Renderer::new(&RendererOptions {
+        device: Some("no-such-gpu".into()),
+        ..options()
+    });
+    match missing {
+        Err(e @ Error::DeviceNotFound { .. }) => {
+            assert!(e.to_string().contains("vkskin devices"), "{e}")
+        }
+        Err(e) => panic!("expected DeviceNotFound, got {e}"),
+        Ok(_) => panic!("expected DeviceNotFound, got a renderer"),
+    }
+}

@@ -223,6 +223,25 @@ impl Clip {
     }
 }
 
+/// The times at which to sample a clip played from `start` to `end` seconds (clip time) at
+/// `fps` pictures per second of output, `speed` times as fast as captured (0.5: slow motion).
+/// With `include_end` the last time is `end` itself when the step lands on it; a looping GIF
+/// leaves it out, since it wraps back to `start`. Empty when the arguments make no sense.
+pub fn sample_times(start: f64, end: f64, fps: f64, speed: f64, include_end: bool) -> Vec<f64> {
+    if !(start.is_finite() && end.is_finite() && fps > 0.0 && speed > 0.0) || end < start {
+        return Vec::new();
+    }
+    let step = speed / fps;
+    // Rounding guards against 0.1 + 0.2 style error deciding whether the end is reached.
+    let steps = (end - start) / step;
+    let whole = (steps + 1e-9).floor();
+    let mut count = whole as usize + 1;
+    if !include_end && (steps - whole).abs() < 1e-9 && count > 1 {
+        count -= 1;
+    }
+    (0..count).map(|i| start + i as f64 * step).collect()
+}
+
 /// Builds a joint's local transform from its channel values in one motion row.
 pub fn local_from_channels(
     joint: &crate::anim::Joint,

@@ -8,6 +8,7 @@ mod devices;
 mod info;
 mod mannequin;
 mod pose;
+mod render;
 mod skin;
 
 /// Every CLI error ends the process with exit code 2 and this one line on stderr.
@@ -38,6 +39,8 @@ enum Command {
     Skin(skin::Args),
     /// A smooth closed mannequin around the rest-pose skeleton, as OBJ.
     Mannequin(mannequin::Args),
+    /// Draw the figure with the Vulkan renderer: one frame to a PNG, a clip to a GIF or PNGs.
+    Render(Box<render::Args>),
     /// List the Vulkan devices: index (for --device), name, type, version, geometryShader,
     /// transformFeedback.
     Devices(devices::Args),
@@ -51,6 +54,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Bind(a) => bind::run(a),
         Command::Skin(a) => skin::run(a),
         Command::Mannequin(a) => mannequin::run(a),
+        Command::Render(a) => render::run(*a),
         Command::Devices(a) => devices::run(a),
     }
 }

@@ -71,6 +71,8 @@ pub struct Features {
     pub vertex_stores: bool,
     /// The graphics queue can write timestamps (`timestampValidBits > 0`).
     pub timestamps: bool,
+    /// `maxTransformFeedbackBufferSize` (0 without transform feedback).
+    pub max_xfb_buffer_size: u64,
 }
 
 /// The instance, the device and the allocator. Built by [`Context::new`], torn down by
@@ -514,7 +516,16 @@ impl Context {
             transform_feedback: info.transform_feedback,
             vertex_stores: info.vertex_stores,
             timestamps: queues[queue_family as usize].timestamp_valid_bits > 0,
+            max_xfb_buffer_size: 0,
         };
+        let mut features = features;
+        if features.transform_feedback {
+            let mut xfb_props = vk::PhysicalDeviceTransformFeedbackPropertiesEXT::default();
+            let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut xfb_props);
+            // SAFETY: the device has VK_EXT_transform_feedback, so the struct is defined.
+            unsafe { instance.get_physical_device_properties2(physical_device, &mut props2) };
+            features.max_xfb_buffer_size = xfb_props.max_transform_feedback_buffer_size;
+        }
 
         // Enable what we use, and the optional features the device has.
         let core_features = vk::PhysicalDeviceFeatures::default()

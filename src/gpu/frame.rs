@@ -81,8 +81,8 @@ impl Frame {
         timestamps: bool,
         index: usize,
     ) -> Result<Frame> {
-        // Joint matrices change every frame, so they live in CpuToGpu memory, mapped for the
-        // renderer's whole life; std430 lays a mat4 out as 64 bytes, the same as glam::Mat4.
+        // POI: joint matrices change every frame, so they live in CpuToGpu memory, mapped for
+        // the renderer's whole life; std430 lays a mat4 out as 64 bytes, the same as glam::Mat4.
         let joints = Buffer::new(
             device,
             allocator,

@@ -138,3 +138,21 @@ pub fn as_bytes<T: Plain>(data: &[T]) -> &[u8] {
 }
 
 const _: () = assert!(std::mem::size_of::<glam::Mat4>() == 64);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vulkan_errors_name_the_entry_point() {
+        let e = Err::<(), _>(vk::Result::ERROR_OUT_OF_DEVICE_MEMORY).vk("vkCreateBuffer");
+        let text = e.expect_err("an error").to_string();
+        assert_eq!(text, "vkCreateBuffer failed: ERROR_OUT_OF_DEVICE_MEMORY");
+    }
+
+    #[test]
+    fn no_device_says_what_to_install() {
+        let text = Error::NoDevice(String::new()).to_string();
+        assert!(text.contains("scripts/deps.sh") && text.contains("mesa-vulkan-drivers"));
+    }
+}

@@ -114,6 +114,8 @@ fn shader_module(device: &ash::Device, spv: &[u8]) -> Result<vk::ShaderModule> {
 }
 
 fn storage_set_layout(device: &ash::Device) -> Result<vk::DescriptorSetLayout> {
+    // POI: the joint palette is a storage buffer, not a uniform buffer: its size is the
+    // skeleton's (maxStorageBufferRange allows millions of joints, maxUniformBufferRange 16 KiB).
     let bindings = [vk::DescriptorSetLayoutBinding::default()
         .binding(0)
         .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)

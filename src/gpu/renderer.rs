@@ -733,6 +733,17 @@ impl Renderer {
                 ),
             ),
         };
+        let limit = match self.normals {
+            NormalMode::Geometry => self.ctx.features.max_xfb_buffer_size,
+            NormalMode::Derivatives => self.ctx.limits.max_storage_buffer_range as u64,
+        };
+        if size > limit {
+            return Err(Error::Usage(format!(
+                "capturing {triangles} triangles needs a {size}-byte buffer, but `{}` allows \
+                 {limit}; capture a smaller mesh",
+                self.ctx.info.name
+            )));
+        }
         let out = Buffer::new(
             &self.ctx.device,
             &mut self.ctx.allocator,

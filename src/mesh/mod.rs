@@ -10,6 +10,7 @@
 #![forbid(unsafe_code)]
 
 pub mod bind;
+pub mod bounds;
 pub mod cpu_skin;
 pub mod mannequin;
 pub mod obj;
