@@ -232,14 +232,19 @@ pub fn sample_times(start: f64, end: f64, fps: f64, speed: f64, include_end: boo
         return Vec::new();
     }
     let step = speed / fps;
-    // Rounding guards against 0.1 + 0.2 style error deciding whether the end is reached.
+    // An end within a thousandth of a step of the grid counts as on it: frame times are
+    // written rounded (`0.0333333`), so frame 36 of a 30 fps clip is at 1.1999988 s, and
+    // sampling it every 0.05 s should still end on it.
     let steps = (end - start) / step;
-    let whole = (steps + 1e-9).floor();
+    let whole = (steps + 1e-3).floor();
+    let on_grid = (steps - whole).abs() < 1e-3;
     let mut count = whole as usize + 1;
-    if !include_end && (steps - whole).abs() < 1e-9 && count > 1 {
+    if !include_end && on_grid && count > 1 {
         count -= 1;
     }
-    (0..count).map(|i| start + i as f64 * step).collect()
+    (0..count)
+        .map(|i| (start + i as f64 * step).min(end))
+        .collect()
 }
 
 /// Builds a joint's local transform from its channel values in one motion row.

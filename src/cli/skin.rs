@@ -27,6 +27,18 @@ pub struct Args {
     /// The OBJ to write.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Write what the GPU pipeline itself computed (read back by transform feedback of the
+    /// geometry stage, or from the vertex stage with `--normals derivatives`), not the CPU
+    /// reference. The summary says how far the two are apart.
+    #[arg(long)]
+    pub gpu: bool,
+    /// With --gpu: the Vulkan device, an index or part of a name (`vkskin devices`).
+    #[arg(long, requires = "gpu")]
+    pub device: Option<String>,
+    /// With --gpu: geometry (the geometry shader's normals) or derivatives (the fragment-shader
+    /// path for devices without geometry shaders; its positions come from the vertex stage).
+    #[arg(long, requires = "gpu", value_parser = super::render::parse_normals)]
+    pub normals: Option<vkskin::gpu::NormalMode>,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
@@ -35,9 +47,26 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let vertices = cpu_skin::prepare(&rig.mesh, &rig.binding.vertex_joint, &rig.rest_world);
     let positions = skin_positions(&vertices, &world);
     let normals = cpu_skin::flat_normals(&positions, &rig.mesh.triangles);
+    let (positions, normals, note) = if args.gpu {
+        let (gpu_positions, gpu_normals, mut note) =
+            gpu_skin(&args, &vertices, &rig.mesh.triangles, &world, &positions)?;
+        let size = rig.mesh.size().max(f32::MIN_POSITIVE);
+        let worst = gpu_positions
+            .iter()
+            .zip(&positions)
+            .map(|(g, c)| (*g - *c).length())
+            .fold(0.0f32, f32::max);
+        note += &format!(
+            "; GPU vs CPU reference: largest difference {worst:.3e} ({:.1e} of the mesh size)",
+            worst / size
+        );
+        (gpu_positions, gpu_normals, note)
+    } else {
+        (positions, normals, "CPU reference".to_string())
+    };
     obj::save(&args.output, &rig.mesh, &positions, Some(&normals))?;
     println!(
-        "{}: {} vertices, {} triangles ({}, bound by {})",
+        "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
         args.output.display(),
         positions.len(),
         normals.len(),
@@ -45,6 +74,64 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         rig.binding.source.name()
     );
     Ok(())
+}
+
+/// Runs the skinning pipeline once on the GPU and reads back what it produced: a position per
+/// vertex (from the triangle corners that use it) and a normal per triangle. Vertices no
+/// triangle uses never reach the GPU; they keep the CPU reference position.
+fn gpu_skin(
+    args: &Args,
+    vertices: &[vkskin::mesh::SkinVertex],
+    triangles: &[[u32; 3]],
+    world: &[Mat4],
+    cpu_positions: &[Vec3],
+) -> Result<(Vec<Vec3>, Vec<Vec3>, String), super::Error> {
+    use vkskin::gpu::{Renderer, RendererOptions};
+    let indices: Vec<u32> = triangles.iter().flatten().copied().collect();
+    let mut renderer = Renderer::new(&RendererOptions {
+        device: args.device.clone(),
+        width: 64,
+        height: 64,
+        msaa: 1,
+        normals: args.normals,
+        ..RendererOptions::default()
+    })?;
+    let captured = renderer
+        .upload_mesh(vertices, &indices, world.len())
+        .and_then(|()| renderer.capture(world));
+    let path = renderer.normal_mode();
+    let messages = renderer.validation_messages();
+    renderer.destroy();
+    let capture = captured?;
+    let seen = messages.load(std::sync::atomic::Ordering::SeqCst);
+    if seen > 0 {
+        return Err(format!("the validation layer reported {seen} problem(s)").into());
+    }
+    let mut positions: Vec<Option<Vec3>> = vec![None; vertices.len()];
+    for (corner, &index) in capture.positions.iter().zip(&indices) {
+        positions[index as usize].get_or_insert(Vec3::from_array(*corner));
+    }
+    let unused = positions.iter().filter(|p| p.is_none()).count();
+    let positions: Vec<Vec3> = positions
+        .into_iter()
+        .zip(cpu_positions)
+        .map(|(g, c)| g.unwrap_or(*c))
+        .collect();
+    let normals = capture
+        .normals
+        .iter()
+        .map(|n| Vec3::from_array(*n))
+        .collect();
+    let mut note = match (path, capture.normals_from_gpu) {
+        (_, true) => "GPU: transform feedback of the geometry stage".to_string(),
+        (_, false) => "GPU: positions from the vertex stage, normals from them on the CPU \
+             (the derivative path has no per-triangle normal)"
+            .to_string(),
+    };
+    if unused > 0 {
+        note += &format!(", {unused} vertices in no triangle kept from the CPU");
+    }
+    Ok((positions, normals, note))
 }
 
 /// The joint world matrices, in the mesh's frame, of the pose the arguments ask for.
