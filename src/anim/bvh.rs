@@ -1072,27 +1072,13 @@ fn parse_number_prefix(b: &[u8]) -> Option<(f32, usize)> {
     // Up to 19 digits cannot overflow a u64; count them all, leading zeros included.
     let mut mantissa: u64 = 0;
     let int_start = i;
-    while i < n {
-        let d = b[i].wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        mantissa = mantissa.wrapping_mul(10).wrapping_add(d as u64);
-        i += 1;
-    }
+    i = digits(b, i, &mut mantissa);
     let mut ndigits = i - int_start;
     let mut exp10: i64 = 0;
     if i < n && b[i] == b'.' {
         i += 1;
         let frac_start = i;
-        while i < n {
-            let d = b[i].wrapping_sub(b'0');
-            if d > 9 {
-                break;
-            }
-            mantissa = mantissa.wrapping_mul(10).wrapping_add(d as u64);
-            i += 1;
-        }
+        i = digits(b, i, &mut mantissa);
         exp10 = -((i - frac_start) as i64);
         ndigits += i - frac_start;
     }
@@ -1139,6 +1125,61 @@ fn parse_number_prefix(b: &[u8]) -> Option<(f32, usize)> {
     }
     Some((v, i))
 }
+
+/// Appends the run of decimal digits starting at `b[i]` to `mantissa` (wrapping: the caller
+/// counts digits and takes the slow path past 19) and returns where the run ends.
+///
+/// Eight bytes at a time where the buffer allows ("SWAR": SIMD within a register): find the
+/// first non-digit with one mask and `trailing_zeros`, and turn up to eight digits into a
+/// number with three multiplies. A byte-by-byte loop mispredicts its exit once per number,
+/// because motion values vary in length; this has no loop for the common case.
+#[inline]
+fn digits(b: &[u8], mut i: usize, mantissa: &mut u64) -> usize {
+    while let Some(chunk) = b.get(i..i + 8) {
+        let mut bytes = [0u8; 8];
+        bytes.copy_from_slice(chunk);
+        // Digits become 0..9; anything else has its high bit set after adding 0x76, or had it
+        // set already. A carry only runs towards later bytes, past the first non-digit.
+        let x = u64::from_le_bytes(bytes) ^ 0x3030_3030_3030_3030;
+        let non_digit = (x.wrapping_add(0x7676_7676_7676_7676) | x) & 0x8080_8080_8080_8080;
+        let count = (non_digit.trailing_zeros() / 8) as usize;
+        if count == 0 {
+            return i;
+        }
+        // Keep the first `count` bytes, moved to the top so the rest read as leading zeros,
+        // then combine pairs, quads and octets (the first byte is the most significant digit).
+        let mut v = x << (8 * (8 - count));
+        v = (v.wrapping_mul(10) + (v >> 8)) & 0x00FF_00FF_00FF_00FF;
+        v = (v.wrapping_mul(100) + (v >> 16)) & 0x0000_FFFF_0000_FFFF;
+        v = (v.wrapping_mul(10000) + (v >> 32)) & 0xFFFF_FFFF;
+        *mantissa = mantissa.wrapping_mul(POW10_U64[count]).wrapping_add(v);
+        i += count;
+        if count < 8 {
+            return i;
+        }
+    }
+    while i < b.len() {
+        let d = b[i].wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        *mantissa = mantissa.wrapping_mul(10).wrapping_add(d as u64);
+        i += 1;
+    }
+    i
+}
+
+const POW10_U64: [u64; 9] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+];
 
 /// A whole token as an f64 (hierarchy numbers, the frame time, and explaining a bad value).
 fn parse_f64(t: &[u8]) -> Result<f64, NumberError> {
@@ -1188,6 +1229,34 @@ mod tests {
         assert_eq!(parse_f32(b"1.2.3"), Err(NumberError::NotANumber));
         assert_eq!(parse_f32(b"e5"), Err(NumberError::NotANumber));
         assert_eq!(parse_f32(b"."), Err(NumberError::NotANumber));
+    }
+
+    #[test]
+    fn digit_runs_of_every_length_and_position() {
+        for int_len in 0..21 {
+            for frac_len in 0..21 {
+                if int_len + frac_len == 0 {
+                    continue;
+                }
+                let int: String = (0..int_len)
+                    .map(|k| char::from(b'1' + (k % 9) as u8))
+                    .collect();
+                let frac: String = (0..frac_len)
+                    .map(|k| char::from(b'9' - (k % 9) as u8))
+                    .collect();
+                let text = if frac_len > 0 {
+                    format!("{int}.{frac}")
+                } else {
+                    int
+                };
+                let want = text.parse::<f64>().unwrap() as f32;
+                // Alone (the buffer ends with the number) and followed by more text.
+                assert_eq!(parse_f32(text.as_bytes()), Ok(want), "{text}");
+                let padded = format!("{text} 1.5 2.5 3.5");
+                let (v, len) = parse_number_prefix(padded.as_bytes()).unwrap();
+                assert_eq!((v, len), (want, text.len()), "{padded}");
+            }
+        }
     }
 
     #[test]
