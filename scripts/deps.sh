@@ -5,7 +5,11 @@
 # Idempotent: packages already present are left alone.
 set -euo pipefail
 
-DEBIAN_PACKAGES=(libvulkan1 mesa-vulkan-drivers glslang-tools vulkan-validationlayers vulkan-tools xvfb)
+DEBIAN_PACKAGES=(
+    libvulkan1 mesa-vulkan-drivers glslang-tools vulkan-validationlayers vulkan-tools xvfb
+    # The window viewer: winit opens these X11 libraries at run time.
+    libx11-6 libx11-xcb1 libxcursor1 libxi6 libxkbcommon-x11-0
+)
 
 missing_debian() {
     local missing=()
@@ -37,9 +41,9 @@ fi
 
 cat >&2 <<'MSG'
 deps.sh: this is not a Debian/Ubuntu system, so nothing was installed. Install these yourself:
-  Fedora:     sudo dnf install vulkan-loader mesa-vulkan-drivers glslang vulkan-validation-layers vulkan-tools xorg-x11-server-Xvfb
-  Arch:       sudo pacman -S vulkan-icd-loader vulkan-swrast glslang vulkan-validation-layers vulkan-tools xorg-server-xvfb
-  openSUSE:   sudo zypper install libvulkan1 libvulkan_lvp glslang-devel vulkan-validationlayers vulkan-tools xvfb-run
+  Fedora:     sudo dnf install vulkan-loader mesa-vulkan-drivers glslang vulkan-validation-layers vulkan-tools xorg-x11-server-Xvfb libX11 libXcursor libXi libxkbcommon-x11
+  Arch:       sudo pacman -S vulkan-icd-loader vulkan-swrast glslang vulkan-validation-layers vulkan-tools xorg-server-xvfb libx11 libxcursor libxi libxkbcommon-x11
+  openSUSE:   sudo zypper install libvulkan1 libvulkan_lvp glslang-devel vulkan-validationlayers vulkan-tools xvfb-run libX11-6 libXcursor1 libXi6 libxkbcommon-x11-0
   macOS:      brew install molten-vk vulkan-loader glslang vulkan-validationlayers  (no lavapipe; MoltenVK has no geometry shader)
 MSG
 exit 1

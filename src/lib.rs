@@ -7,6 +7,7 @@
 //! only the joint matrices each frame; the vertex shader does the skinning.
 
 pub mod anim;
+pub mod bench;
 pub mod gpu;
 pub mod mesh;
 pub mod output;

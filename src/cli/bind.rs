@@ -61,6 +61,11 @@ pub fn load_rig(args: &RigArgs) -> Result<Rig, super::Error> {
         return Err(format!("--scale {} must be a positive number", args.scale).into());
     }
     let clip = super::load_clip(&args.file, args.translation)?;
+    rig_from_clip(args, clip)
+}
+
+/// [`load_rig`] for a clip already in memory (`args.file` then only names it in messages).
+pub fn rig_from_clip(args: &RigArgs, clip: Clip) -> Result<Rig, super::Error> {
     let skeleton = &clip.skeleton;
     if skeleton.is_empty() {
         return Err(format!("{}: the BVH has no joints", args.file.display()).into());

@@ -2,7 +2,9 @@
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod bind;
+mod demo;
 mod demo_bvh;
 mod devices;
 mod info;
@@ -10,6 +12,7 @@ mod mannequin;
 mod pose;
 mod render;
 mod skin;
+mod view;
 
 /// Every CLI error ends the process with exit code 2 and this one line on stderr.
 pub type Error = Box<dyn std::error::Error>;
@@ -31,6 +34,8 @@ enum Command {
     Info(info::Args),
     /// World positions (and matrices) of every joint at chosen frames or times.
     Pose(pose::Args),
+    /// Render the built-in demo clip on the mannequin to vkskin-demo.gif: needs no files.
+    Demo(demo::Args),
     /// Write the built-in demo clip (a walk cycle vkskin makes itself) as a BVH file.
     DemoBvh(demo_bvh::Args),
     /// Which joint every vertex of a mesh (or the mannequin) belongs to.
@@ -41,21 +46,29 @@ enum Command {
     Mannequin(mannequin::Args),
     /// Draw the figure with the Vulkan renderer: one frame to a PNG, a clip to a GIF or PNGs.
     Render(Box<render::Args>),
+    /// Play the figure in a window: drag to orbit, wheel to zoom, Space to pause (see --help).
+    View(Box<view::Args>),
     /// List the Vulkan devices: index (for --device), name, type, version, geometryShader,
     /// transformFeedback.
     Devices(devices::Args),
+    /// The renderer benchmarks (issue 4): GPU skinning against static and CPU skinning, bytes
+    /// per frame, time to first frame, 10k to 1M vertices; Markdown tables on stdout.
+    Bench(bench::Args),
 }
 
 pub fn run(cli: Cli) -> Result<(), Error> {
     match cli.command {
         Command::Info(a) => info::run(a),
         Command::Pose(a) => pose::run(a),
+        Command::Demo(a) => demo::run(a),
         Command::DemoBvh(a) => demo_bvh::run(a),
         Command::Bind(a) => bind::run(a),
         Command::Skin(a) => skin::run(a),
         Command::Mannequin(a) => mannequin::run(a),
         Command::Render(a) => render::run(*a),
+        Command::View(a) => view::run(*a),
         Command::Devices(a) => devices::run(a),
+        Command::Bench(a) => bench::run(a),
     }
 }
 

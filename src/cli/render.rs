@@ -105,7 +105,7 @@ fn parse_range(s: &str) -> Result<(usize, usize), String> {
     Ok((a, b))
 }
 
-fn parse_msaa(s: &str) -> Result<u32, String> {
+pub fn parse_msaa(s: &str) -> Result<u32, String> {
     match s {
         "1" => Ok(1),
         "4" => Ok(4),
@@ -113,7 +113,7 @@ fn parse_msaa(s: &str) -> Result<u32, String> {
     }
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected WxH such as 1280x720, found \"{s}\""))?;
@@ -216,6 +216,16 @@ pub fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
 pub const UP: Vec3 = Vec3::Y;
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    // Arguments are checked before the (possibly slow) loading and binding.
+    output_kind(&args)?;
+    let started = Instant::now();
+    let rig = load_rig(&args.rig)?;
+    render_rig(&args, rig, started)
+}
+
+/// Checks the arguments that need no file, and says where the pictures go and whether they are
+/// a clip.
+fn output_kind(args: &Args) -> Result<(Target, bool), super::Error> {
     if !(args.fps > 0.0 && args.fps <= 100.0) {
         return Err(format!("--fps {}: must be above 0 and at most 100", args.fps).into());
     }
@@ -238,9 +248,12 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         }
         .into());
     }
+    Ok((target, is_clip))
+}
 
-    let started = Instant::now();
-    let rig = load_rig(&args.rig)?;
+/// Everything after loading: prepare, frame, upload once, draw every picture, write.
+pub fn render_rig(args: &Args, rig: Rig, started: Instant) -> Result<(), super::Error> {
+    let (target, is_clip) = output_kind(args)?;
     let scene = Scene::new(rig);
     let clip = &scene.rig.clip;
 
@@ -311,7 +324,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         skinning: args.skinning,
     })?;
     let result = draw(
-        &args,
+        args,
         &scene,
         &mut renderer,
         &times,

@@ -2,12 +2,17 @@
 //! choosing a physical device, the logical device and its queue, and the memory allocator.
 //!
 //! Owns: `VkInstance`, `VkDebugUtilsMessengerEXT`, `VkDevice` (and its one graphics `VkQueue`),
-//! and gpu-allocator's `Allocator`, which owns every `VkDeviceMemory`.
+//! and gpu-allocator's `Allocator`, which owns every `VkDeviceMemory`. For a window
+//! ([`Context::with_window`]) also the window's `VkSurfaceKHR`: it is made right after the
+//! instance, because the device is then chosen for being able to present to it.
 //!
 //! Vulkan is loaded at run time (`ash::Entry::load`), so a machine without a loader gets a
 //! sentence, not a link error. Validation (`VK_LAYER_KHRONOS_validation`, with synchronization
 //! validation) counts every WARNING and ERROR message into [`Context::messages`]; tests assert it
 //! stays zero through teardown, where a leaked object shows as `VUID-vkDestroyDevice-device-00378`.
+//! Headless contexts enable no window-system extension at all: surfaces are an instance
+//! extension (`VK_KHR_surface` + the platform's, from `ash_window`) and swapchains a device
+//! extension (`VK_KHR_swapchain`), both asked for only when a window is.
 
 use std::ffi::{c_void, CStr};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -16,6 +21,7 @@ use std::sync::Arc;
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use gpu_allocator::{AllocationSizes, AllocatorDebugSettings};
+use raw_window_handle::{HasDisplayHandle, HasWindowHandle, RawDisplayHandle, RawWindowHandle};
 
 use super::{Error, Result, VkResultExt};
 
@@ -69,6 +75,8 @@ pub struct Features {
     pub geometry_shader: bool,
     pub transform_feedback: bool,
     pub vertex_stores: bool,
+    /// `wideLines`: lines wider than one pixel (the bones overlay).
+    pub wide_lines: bool,
     /// The graphics queue can write timestamps (`timestampValidBits > 0`).
     pub timestamps: bool,
     /// `maxTransformFeedbackBufferSize` (0 without transform feedback).
@@ -91,6 +99,8 @@ pub struct Context {
     pub queue: vk::Queue,
     /// `VK_EXT_transform_feedback`'s commands; ash 0.38 exposes them only through `fp()`.
     pub transform_feedback: Option<ash::ext::transform_feedback::Device>,
+    /// The window's surface and `VK_KHR_surface`'s instance functions ([`Context::with_window`]).
+    pub surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
     pub allocator: Allocator,
 }
 
@@ -241,8 +251,22 @@ fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) -> R
 fn choose(
     instance: &ash::Instance,
     selector: Option<&str>,
+    surface: Option<&Surface>,
 ) -> Result<(vk::PhysicalDevice, DeviceInfo)> {
-    let all = describe_all(instance)?;
+    let mut all = describe_all(instance)?;
+    if let Some(surface) = surface {
+        for (pd, info) in &mut all {
+            if info.problem.is_none() && graphics_family(instance, *pd, Some(surface)).is_none() {
+                info.problem = Some(
+                    if device_has_extension(instance, *pd, ash::khr::swapchain::NAME) {
+                        "no graphics queue of it can present to this window".into()
+                    } else {
+                        "it lacks VK_KHR_swapchain, so it cannot present to a window".into()
+                    },
+                );
+            }
+        }
+    }
     if let Some(sel) = selector {
         let found = match sel.trim().parse::<usize>() {
             Ok(i) => all.get(i),
@@ -290,6 +314,39 @@ fn choose(
             }))
         }
     }
+}
+
+/// A window's surface while the device is chosen.
+struct Surface<'a> {
+    loader: &'a ash::khr::surface::Instance,
+    surface: vk::SurfaceKHR,
+}
+
+/// The first queue family with graphics and, for a window, presentation to its surface (and the
+/// device must then have `VK_KHR_swapchain`).
+fn graphics_family(
+    instance: &ash::Instance,
+    pd: vk::PhysicalDevice,
+    surface: Option<&Surface>,
+) -> Option<u32> {
+    if surface.is_some() && !device_has_extension(instance, pd, ash::khr::swapchain::NAME) {
+        return None;
+    }
+    // SAFETY: a query on a physical device of a live instance.
+    let queues = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+    (0..queues.len() as u32).find(|&family| {
+        queues[family as usize]
+            .queue_flags
+            .contains(vk::QueueFlags::GRAPHICS)
+            && surface.is_none_or(|s| {
+                // SAFETY: the surface and the physical device come from the same instance.
+                unsafe {
+                    s.loader
+                        .get_physical_device_surface_support(pd, family, s.surface)
+                }
+                .unwrap_or(false)
+            })
+    })
 }
 
 /// The index of the device chosen without `--device`: the best usable one, discrete before
@@ -349,6 +406,35 @@ impl Context {
     /// when the layer is not installed this logs a warning and carries on without it
     /// ([`Context::validation_active`] says which happened).
     pub fn new(device: Option<&str>, validation: bool) -> Result<Context> {
+        Self::create(device, validation, None)
+    }
+
+    /// [`Context::new`] for a window: the instance also gets the surface extensions of the
+    /// window's platform (`ash_window::enumerate_required_extensions`), the window's
+    /// `VkSurfaceKHR` is made right after the instance, only devices with a queue that can
+    /// present to it are chosen, and the device gets `VK_KHR_swapchain`. The context owns the
+    /// surface ([`Context::surface`]) and destroys it before the instance.
+    ///
+    /// # Safety
+    /// The window must outlive the context: destroy the context before dropping the window.
+    pub unsafe fn with_window(
+        device: Option<&str>,
+        validation: bool,
+        window: &(impl HasDisplayHandle + HasWindowHandle),
+    ) -> Result<Context> {
+        let handle_error = |e: raw_window_handle::HandleError| {
+            Error::Usage(format!("the window has no usable native handle: {e}"))
+        };
+        let display = window.display_handle().map_err(handle_error)?.as_raw();
+        let window = window.window_handle().map_err(handle_error)?.as_raw();
+        Self::create(device, validation, Some((display, window)))
+    }
+
+    fn create(
+        device: Option<&str>,
+        validation: bool,
+        window: Option<(RawDisplayHandle, RawWindowHandle)>,
+    ) -> Result<Context> {
         let entry = load_entry()?;
 
         // Instance, with the validation layer and its messenger when asked for.
@@ -377,6 +463,12 @@ impl Context {
             );
         if layer_present && !has_features_ext {
             log::info!("the validation layer lacks VK_EXT_validation_features: no synchronization validation");
+        }
+        if let Some((display, _)) = window {
+            // VK_KHR_surface and the platform's surface extension (xlib, xcb, wayland, win32...).
+            let needed = ash_window::enumerate_required_extensions(display)
+                .vk("ash_window::enumerate_required_extensions")?;
+            extensions.extend_from_slice(needed);
         }
         if layer_present {
             layers.push(VALIDATION_LAYER.as_ptr());
@@ -437,7 +529,37 @@ impl Context {
             None
         };
 
-        let mut ctx = match Self::create_device(&instance, device) {
+        let surface = match window {
+            None => Ok(None),
+            Some((display, window)) => {
+                let loader = ash::khr::surface::Instance::new(&entry, &instance);
+                // SAFETY: the handles are the live window's (with_window's contract: it outlives
+                // the context); the surface is destroyed before the instance.
+                unsafe { ash_window::create_surface(&entry, &instance, display, window, None) }
+                    .vk("vkCreate*SurfaceKHR")
+                    .map(|s| Some((loader, s)))
+            }
+        };
+        let destroy_surface = |surface: &Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>| {
+            if let Some((loader, s)) = surface {
+                // SAFETY: no swapchain was made from it.
+                unsafe { loader.destroy_surface(*s, None) };
+            }
+        };
+        let parts = surface.and_then(|surface| {
+            let chooser = surface.as_ref().map(|(loader, surface)| Surface {
+                loader,
+                surface: *surface,
+            });
+            match Self::create_device(&instance, device, chooser.as_ref()) {
+                Ok(parts) => Ok((parts, surface)),
+                Err(e) => {
+                    destroy_surface(&surface);
+                    Err(e)
+                }
+            }
+        });
+        let (mut ctx, surface) = match parts {
             Ok(parts) => parts,
             Err(e) => {
                 // SAFETY: only the messenger was created from the instance.
@@ -467,6 +589,7 @@ impl Context {
                 // SAFETY: nothing was created from the device yet.
                 unsafe {
                     ctx.device.destroy_device(None);
+                    destroy_surface(&surface);
                     if let Some((loader, m)) = &debug {
                         loader.destroy_debug_utils_messenger(*m, None);
                     }
@@ -492,12 +615,17 @@ impl Context {
             queue_family: ctx.queue_family,
             queue: ctx.queue,
             transform_feedback: ctx.transform_feedback,
+            surface,
             allocator,
         })
     }
 
-    fn create_device(instance: &ash::Instance, selector: Option<&str>) -> Result<DeviceParts> {
-        let (physical_device, info) = choose(instance, selector)?;
+    fn create_device(
+        instance: &ash::Instance,
+        selector: Option<&str>,
+        surface: Option<&Surface>,
+    ) -> Result<DeviceParts> {
+        let (physical_device, info) = choose(instance, selector, surface)?;
         // SAFETY: queries on a physical device of a live instance.
         let (props, queues, core) = unsafe {
             (
@@ -506,15 +634,13 @@ impl Context {
                 instance.get_physical_device_features(physical_device),
             )
         };
-        let queue_family = queues
-            .iter()
-            .position(|q| q.queue_flags.contains(vk::QueueFlags::GRAPHICS))
-            .expect("choose() only returns devices with a graphics queue")
-            as u32;
+        let queue_family = graphics_family(instance, physical_device, surface)
+            .expect("choose() only returns devices with a graphics (and present) queue");
         let features = Features {
             geometry_shader: info.geometry_shader,
             transform_feedback: info.transform_feedback,
             vertex_stores: info.vertex_stores,
+            wide_lines: core.wide_lines == vk::TRUE,
             timestamps: queues[queue_family as usize].timestamp_valid_bits > 0,
             max_xfb_buffer_size: 0,
         };
@@ -531,6 +657,7 @@ impl Context {
         let core_features = vk::PhysicalDeviceFeatures::default()
             .geometry_shader(features.geometry_shader)
             .vertex_pipeline_stores_and_atomics(features.vertex_stores)
+            .wide_lines(features.wide_lines)
             .full_draw_index_uint32(core.full_draw_index_uint32 == vk::TRUE);
         let mut v13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
@@ -549,6 +676,9 @@ impl Context {
         if features.transform_feedback {
             extensions.push(ash::ext::transform_feedback::NAME.as_ptr());
             create_info = create_info.push_next(&mut xfb);
+        }
+        if surface.is_some() {
+            extensions.push(ash::khr::swapchain::NAME.as_ptr());
         }
         // MoltenVK: a portability-subset device must have the extension enabled.
         if device_has_extension(
@@ -609,14 +739,19 @@ impl Context {
             debug,
             messages,
             device,
+            surface,
             allocator,
             ..
         } = self;
-        // SAFETY: after the wait nothing is in flight; the caller destroyed every child object.
+        // SAFETY: after the wait nothing is in flight; the caller destroyed every child object
+        // (the swapchain made from the surface included).
         unsafe {
             let _ = device.device_wait_idle();
             drop(allocator);
             device.destroy_device(None);
+            if let Some((loader, surface)) = surface {
+                loader.destroy_surface(surface, None);
+            }
             if let Some((loader, messenger)) = debug {
                 loader.destroy_debug_utils_messenger(messenger, None);
             }

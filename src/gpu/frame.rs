@@ -7,6 +7,11 @@
 //!
 //! With two frames, the CPU writes frame N+1's joints while the GPU still reads frame N's: each
 //! frame has its own buffers, and a frame's fence is waited on before any of them is rewritten.
+//!
+//! A window frame ([`SwapchainImage`]) adds two semaphores to the submission: it waits for the
+//! swapchain image to be acquired before blitting onto it, and signals when the image may be
+//! presented. Fences are for the CPU to wait on the GPU; semaphores order GPU work against the
+//! presentation engine, which the CPU never waits on.
 
 use ash::vk;
 use gpu_allocator::vulkan::Allocator;
@@ -44,6 +49,18 @@ pub struct Draw {
     pub vertex_buffer: vk::Buffer,
     pub index_buffer: vk::Buffer,
     pub index_count: u32,
+}
+
+/// A swapchain image that a frame is also copied onto, and the semaphores around it (see
+/// `gpu::window`).
+#[derive(Clone, Copy, Debug)]
+pub struct SwapchainImage {
+    pub image: vk::Image,
+    pub extent: vk::Extent2D,
+    /// Signalled by `vkAcquireNextImageKHR` when the presentation engine has let go of the image.
+    pub acquired: vk::Semaphore,
+    /// Signalled by this frame's submission; `vkQueuePresentKHR` waits on it.
+    pub rendered: vk::Semaphore,
 }
 
 /// A submitted frame not yet collected.
@@ -218,6 +235,27 @@ impl Frame {
         Ok(())
     }
 
+    /// Re-creates the read-back buffer for a picture of `size` bytes (after the target was
+    /// resized). The frame must be idle.
+    pub fn resize_readback(
+        &mut self,
+        device: &ash::Device,
+        allocator: &mut Allocator,
+        index: usize,
+        size: vk::DeviceSize,
+    ) -> Result<()> {
+        let readback = Buffer::new(
+            device,
+            allocator,
+            &format!("frame {index} read-back"),
+            size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        std::mem::replace(&mut self.readback, readback).destroy(device, allocator);
+        Ok(())
+    }
+
     /// Waits until the GPU has finished this frame (returns at once for a fresh frame).
     pub fn wait(&self, device: &ash::Device) -> Result<()> {
         // SAFETY: the fence belongs to this device.
@@ -225,7 +263,9 @@ impl Frame {
     }
 
     /// Records this frame's command buffer: timestamps around the whole frame, the target's
-    /// barriers and rendering, `draws`, and the read-back copy when asked.
+    /// barriers and rendering, `draws`, the read-back copy when asked, and the blit onto the
+    /// swapchain image of a window frame.
+    #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         device: &ash::Device,
@@ -234,6 +274,7 @@ impl Frame {
         push: &PushConstants,
         draws: &[Draw],
         read_back: bool,
+        swapchain: Option<&SwapchainImage>,
     ) -> Result<()> {
         let cmd = self.command_buffer;
         let begin = vk::CommandBufferBeginInfo::default()
@@ -255,6 +296,9 @@ impl Frame {
         target.begin(device, cmd);
         record_draws(device, cmd, layout, push, draws);
         target.end(device, cmd, read_back.then_some(self.readback.buffer));
+        if let Some(s) = swapchain {
+            target.blit_to(device, cmd, s.image, s.extent, read_back);
+        }
         // SAFETY: recording.
         unsafe {
             if let Some(q) = self.queries {
@@ -265,15 +309,39 @@ impl Frame {
         Ok(())
     }
 
-    /// Submits the recorded command buffer; the fence signals when the GPU is done.
+    /// Submits the recorded command buffer; the fence signals when the GPU is done. A window
+    /// frame waits for its image's `acquired` semaphore at the blit and signals `rendered` when
+    /// everything is done.
     pub fn submit(
         &mut self,
         device: &ash::Device,
         queue: vk::Queue,
         pending: Pending,
+        swapchain: Option<&SwapchainImage>,
     ) -> Result<()> {
         let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(self.command_buffer)];
-        let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds)];
+        // The wait stage is the blit's, the first use of the image (see Target::blit_to): the
+        // drawing itself goes ahead while the presentation engine still holds the image.
+        let waits: Vec<_> = swapchain
+            .map(|s| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(s.acquired)
+                    .stage_mask(vk::PipelineStageFlags2::BLIT)
+            })
+            .into_iter()
+            .collect();
+        let signals: Vec<_> = swapchain
+            .map(|s| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(s.rendered)
+                    .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            })
+            .into_iter()
+            .collect();
+        let submit = [vk::SubmitInfo2::default()
+            .wait_semaphore_infos(&waits)
+            .command_buffer_infos(&cmds)
+            .signal_semaphore_infos(&signals)];
         // SAFETY: the fence was waited on (the frame is idle); submission makes the CPU's
         // writes to the mapped joints buffer visible to the GPU (host writes before a submit
         // are covered by its implicit host-write memory dependency).

@@ -10,6 +10,8 @@
 //! - [`target`]: the offscreen colour/depth images and readback into an [`image::RgbaImage`].
 //! - [`frame`]: per frame in flight: joints buffer, descriptor set, command buffer, fence.
 //! - [`renderer`]: setup in creation order, the per-frame loop, the capture, teardown.
+//! - [`window`]: a window's swapchain: acquire, blit the picture onto the image, present,
+//!   recreate on resize.
 //! - [`camera`]: pure glam, a three-quarter view that frames a box, and the ground under it.
 //! - [`testing`]: a warning-counting logger and a two-joint arm, for GPU tests.
 //!
@@ -34,13 +36,15 @@ pub mod pipeline;
 pub mod renderer;
 pub mod target;
 pub mod testing;
+pub mod window;
 
 pub use camera::{Camera, Ground};
 pub use context::{list_devices, DeviceInfo};
-pub use frame::FrameStats;
+pub use frame::{FrameStats, SwapchainImage};
 pub use renderer::{
     Capture, ColorMode, FinishedFrame, NormalMode, Renderer, RendererOptions, Skinning, Stats,
 };
+pub use window::Swapchain;
 
 use ash::vk;
 

@@ -4,8 +4,9 @@
 //! capture buffer), one `VkPipelineLayout` (both sets + 128 bytes of push constants), and the
 //! `VkPipeline`s: *skinned* (skin.vert → flat.geom → lit.frag), *static* (world positions in,
 //! for the static benchmark, CPU skinning and the ground plane) and *capture* (the skinned
-//! pipeline with its capture variants and the rasterizer off). `VkShaderModule`s live only
-//! while the pipelines are created.
+//! pipeline with its capture variants and the rasterizer off) and *bones* (skin.vert → bone.frag
+//! as a line list drawn over everything: the skeleton overlay, skinned by the same joint
+//! palette as the mesh). `VkShaderModule`s live only while the pipelines are created.
 //!
 //! Pipelines use dynamic rendering (`VkPipelineRenderingCreateInfo` names the attachment
 //! formats; there is no render pass object).
@@ -73,6 +74,7 @@ const FLAT_GEOM: &[u8] = spirv!("flat.geom");
 const FLAT_GEOM_CAPTURE: &[u8] = spirv!("flat.geom.capture");
 const LIT_FRAG: &[u8] = spirv!("lit.frag");
 const LIT_FRAG_DERIVATIVES: &[u8] = spirv!("lit.frag.derivatives");
+const BONE_FRAG: &[u8] = spirv!("bone.frag");
 
 /// What the pipelines draw into.
 #[derive(Clone, Copy, Debug)]
@@ -91,8 +93,21 @@ pub struct Pipelines {
     pub layout: vk::PipelineLayout,
     pub skinned: vk::Pipeline,
     pub static_world: vk::Pipeline,
+    /// The bones overlay: line list, no depth test, drawn last.
+    pub bones: vk::Pipeline,
     /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
     pub capture: Option<vk::Pipeline>,
+}
+
+/// What a pipeline rasterizes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Raster {
+    /// Depth-tested, back-face-culled triangles.
+    Triangles,
+    /// No rasterization at all: the capture stops after the vertex or geometry stage.
+    Discard,
+    /// Lines of this width over everything: no depth test, no depth write.
+    Overlay(f32),
 }
 
 /// Which capture the capture pipeline does.
@@ -128,12 +143,14 @@ fn storage_set_layout(device: &ash::Device) -> Result<vk::DescriptorSetLayout> {
 
 impl Pipelines {
     /// Creates the layouts and the pipelines for `normals`; the capture pipeline when
-    /// `capture` says the device can.
+    /// `capture` says the device can. `line_width` is the bones overlay's (1 unless the device
+    /// has `wideLines`).
     pub fn new(
         device: &ash::Device,
         attachments: Attachments,
         normals: NormalMode,
         capture: Option<CaptureKind>,
+        line_width: f32,
     ) -> Result<Pipelines> {
         let joints_layout = storage_set_layout(device)?;
         let capture_layout = storage_set_layout(device);
@@ -160,6 +177,7 @@ impl Pipelines {
             layout: vk::PipelineLayout::null(),
             skinned: vk::Pipeline::null(),
             static_world: vk::Pipeline::null(),
+            bones: vk::Pipeline::null(),
             capture: None,
         };
         match layout {
@@ -172,7 +190,7 @@ impl Pipelines {
                 });
             }
         }
-        if let Err(e) = p.create_pipelines(device, attachments, normals, capture) {
+        if let Err(e) = p.create_pipelines(device, attachments, normals, capture, line_width) {
             p.destroy(device);
             return Err(e);
         }
@@ -185,6 +203,7 @@ impl Pipelines {
         attachments: Attachments,
         normals: NormalMode,
         capture: Option<CaptureKind>,
+        line_width: f32,
     ) -> Result<()> {
         // Only the modules this device can take: a geometry or transform-feedback module is
         // invalid on a device that lacks (or did not enable) those features.
@@ -235,11 +254,16 @@ impl Pipelines {
                     )
                 }
             };
-            self.skinned = self.graphics(device, attachments, &skinned, false)?;
-            self.static_world = self.graphics(device, attachments, &world, false)?;
+            self.skinned = self.graphics(device, attachments, &skinned, Raster::Triangles)?;
+            self.static_world = self.graphics(device, attachments, &world, Raster::Triangles)?;
+            // POI: the bones are skinned like the mesh: each line end is a joint-space point
+            // bound to a joint, carried to world space by the same joint palette.
+            let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
+            self.bones = self.graphics(device, attachments, &bones, Raster::Overlay(line_width))?;
             if let Some(stages) = capture_stages {
                 // The capture needs no pixels: rasterizer discard stops after the geometry stage.
-                self.capture = Some(self.graphics(device, attachments, &stages, true)?);
+                self.capture =
+                    Some(self.graphics(device, attachments, &stages, Raster::Discard)?);
             }
             Ok(())
         })();
@@ -255,7 +279,7 @@ impl Pipelines {
         device: &ash::Device,
         attachments: Attachments,
         stages: &[(vk::ShaderStageFlags, vk::ShaderModule)],
-        rasterizer_discard: bool,
+        raster: Raster,
     ) -> Result<vk::Pipeline> {
         let stage_infos: Vec<_> = stages
             .iter()
@@ -286,25 +310,38 @@ impl Pipelines {
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)
             .vertex_attribute_descriptions(&attributes);
-        let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
-            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let (topology, cull, line_width) = match raster {
+            Raster::Overlay(width) => (
+                vk::PrimitiveTopology::LINE_LIST,
+                vk::CullModeFlags::NONE,
+                width,
+            ),
+            Raster::Triangles | Raster::Discard => (
+                vk::PrimitiveTopology::TRIANGLE_LIST,
+                vk::CullModeFlags::BACK,
+                1.0,
+            ),
+        };
+        let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
         let viewport = vk::PipelineViewportStateCreateInfo::default()
             .viewport_count(1)
             .scissor_count(1);
         // OBJ meshes are counter-clockwise seen from outside. The projection flips y so the
         // picture is upright, and Vulkan's facing rule works in the y-down framebuffer, so
         // counter-clockwise-from-outside still arrives as COUNTER_CLOCKWISE: cull the backs.
-        let raster = vk::PipelineRasterizationStateCreateInfo::default()
-            .rasterizer_discard_enable(rasterizer_discard)
+        let rasterization = vk::PipelineRasterizationStateCreateInfo::default()
+            .rasterizer_discard_enable(raster == Raster::Discard)
             .polygon_mode(vk::PolygonMode::FILL)
-            .cull_mode(vk::CullModeFlags::BACK)
+            .cull_mode(cull)
             .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
-            .line_width(1.0);
+            .line_width(line_width);
         let multisample = vk::PipelineMultisampleStateCreateInfo::default()
             .rasterization_samples(attachments.samples);
+        // The overlay is seen through the mesh: no depth test.
+        let depth_tested = !matches!(raster, Raster::Overlay(_));
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-            .depth_test_enable(true)
-            .depth_write_enable(true)
+            .depth_test_enable(depth_tested)
+            .depth_write_enable(depth_tested)
             .depth_compare_op(vk::CompareOp::LESS);
         let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
             .color_write_mask(vk::ColorComponentFlags::RGBA)];
@@ -321,7 +358,7 @@ impl Pipelines {
             .vertex_input_state(&vertex_input)
             .input_assembly_state(&input_assembly)
             .viewport_state(&viewport)
-            .rasterization_state(&raster)
+            .rasterization_state(&rasterization)
             .multisample_state(&multisample)
             .depth_stencil_state(&depth)
             .color_blend_state(&blend)
@@ -344,7 +381,7 @@ impl Pipelines {
     pub fn destroy(self, device: &ash::Device) {
         // SAFETY: consumed; the caller waited for the device. Null handles are ignored.
         unsafe {
-            for p in [self.skinned, self.static_world]
+            for p in [self.skinned, self.static_world, self.bones]
                 .into_iter()
                 .chain(self.capture)
             {

@@ -2,10 +2,13 @@
 //!
 //! Owns, through its parts: the [`Context`], a `VkCommandPool`, a `VkDescriptorPool`, the
 //! [`Target`], the [`Pipelines`], the [`Frame`]s in flight, the mesh's device-local vertex and
-//! index buffers, and the ground plane's.
+//! index buffers, the ground plane's, and the bones overlay's.
 //!
-//! One-time work (`new`, `upload_mesh`, `set_ground`) is kept apart from per-frame work
-//! (`submit_frame`): per frame the GPU-skinning path writes only `joints × 64` bytes.
+//! One-time work (`new`, `upload_mesh`, `set_ground`, `set_bones`, `resize`) is kept apart from
+//! per-frame work (`submit_frame`): per frame the GPU-skinning path writes only `joints × 64`
+//! bytes. A window draws the same way: [`Renderer::submit_frame_to`] renders into the offscreen
+//! target as always, then blits the picture onto a swapchain image (see `gpu::window`), so a
+//! screenshot is the ordinary read-back of the very picture that was presented.
 
 use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
@@ -18,7 +21,7 @@ use image::RgbaImage;
 use super::buffer::{self, Buffer};
 use super::camera::{Camera, Ground};
 use super::context::{Context, DeviceInfo};
-use super::frame::{Draw, Frame, FrameStats, Pending, FRAMES_IN_FLIGHT};
+use super::frame::{Draw, Frame, FrameStats, Pending, SwapchainImage, FRAMES_IN_FLIGHT};
 use super::pipeline::{
     Attachments, CaptureKind, Pipelines, PushConstants, GROUND_JOINT, XFB_STRIDE,
 };
@@ -133,6 +136,13 @@ struct Mesh {
     cpu_indices: Vec<u32>,
 }
 
+/// The bones overlay's lines, device-local: two joint-space points per bone.
+struct BonesMesh {
+    vertices: Buffer,
+    indices: Buffer,
+    index_count: u32,
+}
+
 /// The ground plane's quad, device-local.
 struct GroundMesh {
     vertices: Buffer,
@@ -153,6 +163,8 @@ pub struct Renderer {
     capture_set: vk::DescriptorSet,
     mesh: Option<Mesh>,
     ground: Option<GroundMesh>,
+    bones: Option<BonesMesh>,
+    show_bones: bool,
     normals: NormalMode,
     color: ColorMode,
     skinning: Skinning,
@@ -165,7 +177,27 @@ pub struct Renderer {
 impl Renderer {
     /// Context → command pool → target → pipelines → descriptor pool → frames.
     pub fn new(options: &RendererOptions) -> Result<Renderer> {
-        let mut ctx = Context::new(options.device.as_deref(), options.validation)?;
+        let ctx = Context::new(options.device.as_deref(), options.validation)?;
+        Self::with_context(ctx, options)
+    }
+
+    /// [`Renderer::new`] for a window: the context also has the window's surface and
+    /// `VK_KHR_swapchain` ([`Context::with_window`]); `options.width × height` should be the
+    /// window's size. Build a `gpu::window::Swapchain` from it next.
+    ///
+    /// # Safety
+    /// The window must outlive the renderer: destroy the renderer before dropping the window.
+    pub unsafe fn new_for_window(
+        options: &RendererOptions,
+        window: &(impl raw_window_handle::HasDisplayHandle + raw_window_handle::HasWindowHandle),
+    ) -> Result<Renderer> {
+        // SAFETY: passed on to our caller.
+        let ctx =
+            unsafe { Context::with_window(options.device.as_deref(), options.validation, window) }?;
+        Self::with_context(ctx, options)
+    }
+
+    fn with_context(mut ctx: Context, options: &RendererOptions) -> Result<Renderer> {
         let normals = match options.normals {
             Some(NormalMode::Geometry) if !ctx.features.geometry_shader => {
                 let device = ctx.info.name.clone();
@@ -204,12 +236,15 @@ impl Renderer {
                 layout: vk::PipelineLayout::null(),
                 skinned: vk::Pipeline::null(),
                 static_world: vk::Pipeline::null(),
+                bones: vk::Pipeline::null(),
                 capture: None,
             },
             frames: Vec::new(),
             capture_set: vk::DescriptorSet::null(),
             mesh: None,
             ground: None,
+            bones: None,
+            show_bones: false,
             normals,
             color: options.color,
             skinning: options.skinning,
@@ -251,7 +286,12 @@ impl Renderer {
             depth: self.target.depth_format,
             samples: self.target.samples,
         };
-        self.pipelines = Pipelines::new(device, attachments, self.normals, capture)?;
+        let line_width = if self.ctx.features.wide_lines {
+            2.0
+        } else {
+            1.0
+        };
+        self.pipelines = Pipelines::new(device, attachments, self.normals, capture, line_width)?;
 
         // One joint-palette set per frame in flight, and one for the capture buffer.
         let sets = FRAMES_IN_FLIGHT as u32 + 1;
@@ -291,6 +331,88 @@ impl Renderer {
     /// The chosen device.
     pub fn device_info(&self) -> &DeviceInfo {
         &self.ctx.info
+    }
+
+    /// The instance, device and queue, for code that makes its own objects from them (the
+    /// window's swapchain).
+    pub fn context(&self) -> &Context {
+        &self.ctx
+    }
+
+    /// The offscreen target's size in pixels.
+    pub fn extent(&self) -> vk::Extent2D {
+        self.target.extent
+    }
+
+    /// Re-creates the offscreen target (and each frame's read-back buffer) at `width × height`,
+    /// for a window that was resized. A one-time step: waits for the device; frames in flight
+    /// are dropped. The pipelines stay: viewport and scissor are dynamic state.
+    pub fn resize(&mut self, width: u32, height: u32) -> Result<()> {
+        if self.target.extent.width == width && self.target.extent.height == height {
+            return Ok(());
+        }
+        self.drop_in_flight()?;
+        let samples = match self.target.samples {
+            vk::SampleCountFlags::TYPE_1 => 1,
+            _ => 4,
+        };
+        let target = Target::new(&mut self.ctx, width, height, samples)?;
+        std::mem::replace(&mut self.target, target)
+            .destroy(&self.ctx.device, &mut self.ctx.allocator);
+        let size = self.target.readback_size();
+        for (i, frame) in self.frames.iter_mut().enumerate() {
+            frame.resize_readback(&self.ctx.device, &mut self.ctx.allocator, i, size)?;
+        }
+        Ok(())
+    }
+
+    /// Switches between clay and joint colours from the next frame on (a push constant).
+    pub fn set_color_mode(&mut self, color: ColorMode) {
+        self.color = color;
+    }
+
+    /// The colour mode in use.
+    pub fn color_mode(&self) -> ColorMode {
+        self.color
+    }
+
+    /// Uploads (or, with `None`, removes) the bones overlay: a line list, two points per bone,
+    /// each a [`SkinVertex`] in its joint's space, skinned by the same joint palette as the mesh
+    /// (`Skinning::Gpu` only). A one-time upload: waits for the device. Shown with
+    /// [`Renderer::show_bones`].
+    pub fn set_bones(&mut self, lines: Option<&[SkinVertex]>) -> Result<()> {
+        self.drop_in_flight()?;
+        if let Some(old) = self.bones.take() {
+            old.vertices
+                .destroy(&self.ctx.device, &mut self.ctx.allocator);
+            old.indices
+                .destroy(&self.ctx.device, &mut self.ctx.allocator);
+        }
+        let Some(lines) = lines.filter(|l| l.len() >= 2) else {
+            return Ok(());
+        };
+        let count = lines.len() / 2 * 2;
+        if let Some(mesh) = &self.mesh {
+            if let Some(v) = lines.iter().find(|v| v.joint as usize >= mesh.joint_count) {
+                return Err(Error::InvalidMesh(format!(
+                    "a bone end is bound to joint {}, but the skeleton has {} joints",
+                    v.joint, mesh.joint_count
+                )));
+            }
+        }
+        let indices: Vec<u32> = (0..count as u32).collect();
+        let (v, i) = self.upload_pair("bones", &lines[..count], &indices)?;
+        self.bones = Some(BonesMesh {
+            vertices: v,
+            indices: i,
+            index_count: count as u32,
+        });
+        Ok(())
+    }
+
+    /// Draws the bones overlay (when one was uploaded) from the next frame on.
+    pub fn show_bones(&mut self, show: bool) {
+        self.show_bones = show;
     }
 
     /// The normal path in use (chosen automatically unless forced).
@@ -509,6 +631,44 @@ impl Renderer {
         camera: &Camera,
         read_back: bool,
     ) -> Result<Option<FinishedFrame>> {
+        self.submit(joints, camera, read_back, None)
+    }
+
+    /// [`Renderer::submit_frame`] for a window: the frame is also blitted onto `swapchain`'s
+    /// image, after its `acquired` semaphore, and signals its `rendered` semaphore for
+    /// `vkQueuePresentKHR`. Call [`Renderer::wait_for_free_frame`] *before* acquiring the image,
+    /// so that the acquire semaphore of this frame slot is no longer in use.
+    pub fn submit_frame_to(
+        &mut self,
+        joints: &[Mat4],
+        camera: &Camera,
+        read_back: bool,
+        swapchain: &SwapchainImage,
+    ) -> Result<Option<FinishedFrame>> {
+        self.submit(joints, camera, read_back, Some(swapchain))
+    }
+
+    /// Waits until the next frame's slot is free (the frame [`FRAMES_IN_FLIGHT`] back has
+    /// finished on the GPU) and returns that frame, collected. After this, everything the
+    /// slot's last submission waited on or signalled is idle.
+    pub fn wait_for_free_frame(&mut self) -> Result<Option<FinishedFrame>> {
+        let slot = (self.frames_submitted % FRAMES_IN_FLIGHT as u64) as usize;
+        self.collect(slot)
+    }
+
+    /// Waits for the device to go idle (before destroying objects it may still use).
+    pub fn wait_idle(&self) -> Result<()> {
+        // SAFETY: no preconditions.
+        unsafe { self.ctx.device.device_wait_idle() }.vk("vkDeviceWaitIdle")
+    }
+
+    fn submit(
+        &mut self,
+        joints: &[Mat4],
+        camera: &Camera,
+        read_back: bool,
+        swapchain: Option<&SwapchainImage>,
+    ) -> Result<Option<FinishedFrame>> {
         let no_mesh = || Error::Usage("submit_frame before upload_mesh".into());
         let joint_count = self.mesh.as_ref().ok_or_else(no_mesh)?.joint_count;
         if self.skinning != Skinning::Static && joints.len() != joint_count {
@@ -573,6 +733,16 @@ impl Renderer {
                 index_count: 6,
             });
         }
+        // Last, with no depth test: the overlay is seen through the figure.
+        if let (Some(b), true, Skinning::Gpu) = (&self.bones, self.show_bones, self.skinning) {
+            draws.push(Draw {
+                pipeline: self.pipelines.bones,
+                sets: [Some(frame.descriptor_set), None],
+                vertex_buffer: b.vertices.buffer,
+                index_buffer: b.indices.buffer,
+                index_count: b.index_count,
+            });
+        }
         let push = self.push_constants(camera);
         frame.record(
             &self.ctx.device,
@@ -581,6 +751,7 @@ impl Renderer {
             &push,
             &draws,
             read_back,
+            swapchain,
         )?;
         let stats = FrameStats {
             frame: self.frames_submitted,
@@ -592,6 +763,7 @@ impl Renderer {
             &self.ctx.device,
             self.ctx.queue,
             Pending { read_back, stats },
+            swapchain,
         )?;
         self.frames_submitted += 1;
         Ok(finished)
@@ -898,6 +1070,7 @@ impl Renderer {
             frames,
             mesh,
             ground,
+            bones,
             ..
         } = self;
         // SAFETY: after this, nothing is in flight.
@@ -905,6 +1078,10 @@ impl Renderer {
             let _ = ctx.device.device_wait_idle();
         }
         let (device, allocator) = (&ctx.device, &mut ctx.allocator);
+        if let Some(b) = bones {
+            b.indices.destroy(device, allocator);
+            b.vertices.destroy(device, allocator);
+        }
         if let Some(g) = ground {
             g.indices.destroy(device, allocator);
             g.vertices.destroy(device, allocator);

@@ -8,6 +8,8 @@
 //! MSAA resolve on the colour attachment) and the synchronization2 barriers around a frame:
 //! UNDEFINED → attachment at the start (after the previous frame's copy has read it), attachment
 //! → TRANSFER_SRC at the end, then a copy into a host-visible buffer and a barrier to the host.
+//! For a window, [`Target::blit_to`] then copies the finished picture onto the swapchain image
+//! (`vkCmdBlitImage` converts RGBA to the swapchain's BGRA) and leaves it ready to present.
 
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator};
@@ -255,10 +257,10 @@ impl Target {
         use vk::AccessFlags2 as A;
         use vk::PipelineStageFlags2 as S;
         // UNDEFINED: last frame's pixels are not needed. The source scope waits for last
-        // frame's attachment writes (WAW) and its copy out of `color` (WAR).
+        // frame's attachment writes (WAW) and its copy and blit out of `color` (WAR).
         let color_barrier = |image: vk::Image| {
             vk::ImageMemoryBarrier2::default()
-                .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT | S::COPY)
+                .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT | S::COPY | S::BLIT)
                 .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
                 .dst_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
                 .dst_access_mask(A::COLOR_ATTACHMENT_WRITE | A::COLOR_ATTACHMENT_READ)
@@ -356,10 +358,11 @@ impl Target {
         // SAFETY: cmd is recording inside the rendering begun by `begin`.
         unsafe { device.cmd_end_rendering(cmd) };
         let Some(buffer) = readback else { return };
+        // COPY and BLIT: a window frame blits the same picture after this copy.
         let to_copy = [vk::ImageMemoryBarrier2::default()
             .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
             .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
-            .dst_stage_mask(S::COPY)
+            .dst_stage_mask(S::COPY | S::BLIT)
             .dst_access_mask(A::TRANSFER_READ)
             .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
@@ -399,6 +402,91 @@ impl Target {
             device.cmd_pipeline_barrier2(
                 cmd,
                 &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
+            );
+        }
+    }
+
+    /// Records, after [`Target::end`], the blit of the finished picture onto `dst`, a swapchain
+    /// image of `dst_extent` just acquired (its old contents are discarded), and leaves `dst` in
+    /// `PRESENT_SRC_KHR`. `read_back` says whether `end` copied the picture out, which already
+    /// moved `color` to `TRANSFER_SRC_OPTIMAL`.
+    ///
+    /// The submission must wait for the image's acquire semaphore at the `BLIT` stage: this
+    /// barrier's source scope is that stage, so the layout change waits for the semaphore.
+    pub fn blit_to(
+        &self,
+        device: &ash::Device,
+        cmd: vk::CommandBuffer,
+        dst: vk::Image,
+        dst_extent: vk::Extent2D,
+        read_back: bool,
+    ) {
+        use vk::AccessFlags2 as A;
+        use vk::PipelineStageFlags2 as S;
+        let color = range(vk::ImageAspectFlags::COLOR);
+        let mut before = vec![vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(S::BLIT)
+            .dst_stage_mask(S::BLIT)
+            .dst_access_mask(A::TRANSFER_WRITE)
+            .old_layout(vk::ImageLayout::UNDEFINED)
+            .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+            .image(dst)
+            .subresource_range(color)];
+        if !read_back {
+            before.push(
+                vk::ImageMemoryBarrier2::default()
+                    .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
+                    .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
+                    .dst_stage_mask(S::BLIT)
+                    .dst_access_mask(A::TRANSFER_READ)
+                    .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                    .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+                    .image(self.color.image)
+                    .subresource_range(color),
+            );
+        }
+        let layers = vk::ImageSubresourceLayers::default()
+            .aspect_mask(vk::ImageAspectFlags::COLOR)
+            .layer_count(1);
+        let corner = |e: vk::Extent2D| vk::Offset3D {
+            x: e.width as i32,
+            y: e.height as i32,
+            z: 1,
+        };
+        // Same size after a resize; a scaled (linear-filtered) copy in between.
+        let region = [vk::ImageBlit::default()
+            .src_subresource(layers)
+            .src_offsets([vk::Offset3D::default(), corner(self.extent)])
+            .dst_subresource(layers)
+            .dst_offsets([vk::Offset3D::default(), corner(dst_extent)])];
+        // The presentation engine reads the image after the present semaphore, which the
+        // submission signals once everything here (layout change included) is done.
+        let after = [vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(S::BLIT)
+            .src_access_mask(A::TRANSFER_WRITE)
+            .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+            .new_layout(vk::ImageLayout::PRESENT_SRC_KHR)
+            .image(dst)
+            .subresource_range(color)];
+        // SAFETY: cmd is recording outside rendering; `dst` stays alive until the swapchain is
+        // recreated or destroyed, which waits for the device first.
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&before),
+            );
+            device.cmd_blit_image(
+                cmd,
+                self.color.image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &region,
+                vk::Filter::LINEAR,
+            );
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&after),
             );
         }
     }

@@ -1,0 +1,1006 @@
+//! Renderer benchmarks: the one implementation behind `cargo bench --bench render` and
+//! `vkskin bench`, so that both print figures from the same code.
+//!
+//! For each mannequin size, four renderers draw the same clip at the same camera, with no
+//! ground plane and **validation off** (`RendererOptions::validation = false`):
+//!
+//! - `gpu`: [`Skinning::Gpu`], joint-space vertices uploaded once, joints × 64 bytes per frame;
+//! - `cpu`: [`Skinning::Cpu`], the seed's path: the CPU skins every vertex and writes all of them
+//!   (16 bytes each) every frame, and the same pipeline draws them;
+//! - `static`: [`Skinning::Static`], the mesh skinned once on the CPU at the first pose and
+//!   uploaded as world positions; nothing is posed or written per frame (no palette);
+//! - `gpu, static's pose`: [`Skinning::Gpu`] again, but every frame given the first pose, so
+//!   that it draws exactly the triangles and pixels `static` draws. The frame time of the
+//!   animated figure varies with the pose (how much of the picture it covers), so this pair,
+//!   not `gpu` against `static`, isolates the cost of the palette.
+//!
+//! Each frame is posed by the hierarchy walk (60 pictures per second of clip time, blending
+//! between mocap frames) and submitted with two frames in flight, as the render loop does.
+//! After `warmup` frames, every frame records:
+//!
+//! - **frame time**: the wall time between two `submit_frame` returns; in steady state each one
+//!   waits for the frame two back, so this is the frame period the loop sustains;
+//! - **GPU time**: the renderer's timestamp queries around the frame's commands;
+//! - **pose**: wall time of the hierarchy walk (`Clip::world_at_time` and `mesh_from_bvh`);
+//! - **app CPU**: pose + the application thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`) inside
+//!   `submit_frame`: writing the joints (or skinning and writing the vertices), recording and
+//!   submitting. Waiting on the fence sleeps, so it costs no CPU time and is left out.
+//!
+//! Recording and submitting cost the same for every path, and their CPU time varies from frame
+//! to frame by tens of µs on lavapipe — far more than writing a few dozen joint matrices. So the
+//! **animation step** (pose + skinning + write) is also timed on its own, outside the loop:
+//! the same hierarchy walk, the same skinning expression as `submit_frame`'s CPU arm, and the
+//! renderer's own [`Buffer::write`] into a `CpuToGpu` buffer of the frame's size and usage.
+//!
+//! Paths take turns (`rounds` rounds of `frames / rounds` frames each), so a slow patch on a
+//! shared machine falls on all of them. Time to first frame is measured per path from
+//! `Renderer::new` to the first frame collected; the very first renderer of the process is
+//! timed on its own ("cold"), because it alone pays for loading the driver.
+
+use std::time::{Duration, Instant};
+
+use ash::vk;
+use glam::{Mat4, Vec3};
+use gpu_allocator::MemoryLocation;
+
+use crate::anim::{Clip, Wrap};
+use crate::gpu::buffer::Buffer;
+use crate::gpu::context::Context;
+use crate::gpu::{self, Camera, Renderer, RendererOptions, Skinning};
+use crate::mesh::bind::{bind, Alignment, BindSource};
+use crate::mesh::bounds::SupportPoints;
+use crate::mesh::{cpu_skin, mannequin, MeshError, SkinVertex};
+
+/// Vertex counts `cargo bench --bench render` measures.
+pub const FULL_SIZES: [usize; 4] = [10_000, 50_000, 100_000, 1_000_000];
+/// `--quick`: stop at 100k vertices (the 1M-vertex mannequin takes seconds to build).
+pub const QUICK_SIZES: [usize; 3] = [10_000, 50_000, 100_000];
+/// Pictures per second of clip time.
+pub const FPS: f64 = 60.0;
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// `--device INDEX|NAME`.
+    pub device: Option<String>,
+    pub width: u32,
+    pub height: u32,
+    /// 1 or 4.
+    pub msaa: u32,
+    /// Measured frames per path and size (split over `rounds`).
+    pub frames: usize,
+    /// Frames dropped at the start of every round (at least 2, so both frames are in flight).
+    pub warmup: usize,
+    pub rounds: usize,
+    /// Target vertex counts; the mannequin is asked for twice as many triangles.
+    pub sizes: Vec<usize>,
+}
+
+impl Default for Options {
+    /// 1280×720, 4× MSAA (the renderer's default), 30 frames in 3 rounds after 3 warm-up
+    /// frames, [`FULL_SIZES`].
+    fn default() -> Self {
+        Options {
+            device: None,
+            width: 1280,
+            height: 720,
+            msaa: 4,
+            frames: 30,
+            warmup: 3,
+            rounds: 3,
+            sizes: FULL_SIZES.to_vec(),
+        }
+    }
+}
+
+/// What a benchmark can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error(transparent)]
+    Gpu(#[from] gpu::Error),
+    #[error("{0}")]
+    Usage(String),
+}
+
+/// `Result` with [`Error`] as the default error type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// The clip and how it sits in the mesh's frame (the mannequin is built around it, Y up).
+pub struct Figure {
+    /// What the clip is called in the report.
+    pub name: String,
+    pub clip: Clip,
+    pub mesh_from_bvh: Mat4,
+    /// The rest pose in the mesh's frame.
+    pub rest_world: Vec<Mat4>,
+}
+
+impl Figure {
+    /// Brings `clip` Y-up as `vkskin render` does for a mannequin (up axis guessed, no scale,
+    /// no offset).
+    pub fn new(clip: Clip, name: &str) -> Result<Figure> {
+        if clip.skeleton.is_empty() {
+            return Err(Error::Usage(format!("{name}: the BVH has no joints")));
+        }
+        let mesh_from_bvh = Alignment::default().mesh_from_bvh(&clip.skeleton, None);
+        let rest_world = clip
+            .skeleton
+            .rest_world()
+            .iter()
+            .map(|w| mesh_from_bvh * *w)
+            .collect();
+        Ok(Figure {
+            name: name.to_string(),
+            clip,
+            mesh_from_bvh,
+            rest_world,
+        })
+    }
+
+    /// world_from_joint of every joint at `seconds` (looping), in the mesh's frame: the whole
+    /// per-frame CPU work of GPU skinning before the write.
+    pub fn joints_at(&self, seconds: f64, out: &mut Vec<Mat4>) {
+        self.clip.world_at_time(seconds, Wrap::Loop, out);
+        for m in out.iter_mut() {
+            *m = self.mesh_from_bvh * *m;
+        }
+    }
+
+    /// The clip time of picture `i`.
+    pub fn time_of(&self, i: u64) -> f64 {
+        i as f64 / FPS
+    }
+
+    /// The mannequin with about `2 × vertices` triangles, bound and prepared.
+    pub fn mannequin(&self, vertices: usize) -> Result<Scene> {
+        let started = Instant::now();
+        let skeleton = &self.clip.skeleton;
+        let mesh = mannequin::build_in(skeleton, self.mesh_from_bvh, vertices * 2);
+        let binding = bind(&mesh, skeleton, &self.rest_world, &BindSource::Auto)?;
+        let joint_space = cpu_skin::prepare(&mesh, &binding.vertex_joint, &self.rest_world);
+        let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
+        if indices.is_empty() {
+            return Err(Error::Usage(format!(
+                "{}: the mannequin has no triangles",
+                self.name
+            )));
+        }
+        // The static path's mesh: skinned once, at the first picture's pose.
+        let mut joints = Vec::new();
+        self.joints_at(self.time_of(0), &mut joints);
+        let world_vertices = cpu_skin::skin(&joint_space, &joints)
+            .iter()
+            .zip(&joint_space)
+            .map(|(p, v)| SkinVertex {
+                position: p.to_array(),
+                joint: v.joint,
+            })
+            .collect();
+        // The camera frames the figure over the whole clip, as `vkskin render` does.
+        let support = SupportPoints::new(&joint_space, skeleton.len());
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for f in 0..self.clip.frame_count().max(1) {
+            self.clip.world_at_frame(f, &mut joints);
+            for m in joints.iter_mut() {
+                *m = self.mesh_from_bvh * *m;
+            }
+            if let Some((a, b)) = support.world_box(&joints) {
+                min = min.min(a);
+                max = max.max(b);
+            }
+        }
+        Ok(Scene {
+            vertices: joint_space,
+            world_vertices,
+            indices,
+            bounds: (min, max),
+            build: started.elapsed(),
+        })
+    }
+}
+
+/// One mannequin ready to upload.
+pub struct Scene {
+    /// Joint-space vertices (the GPU and CPU paths).
+    pub vertices: Vec<SkinVertex>,
+    /// World-space vertices at the first pose (the static path).
+    pub world_vertices: Vec<SkinVertex>,
+    pub indices: Vec<u32>,
+    /// The skinned mesh's box over the whole clip.
+    pub bounds: (Vec3, Vec3),
+    /// Building, binding and preparing it.
+    pub build: Duration,
+}
+
+impl Scene {
+    pub fn triangles(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    fn camera(&self, aspect: f32) -> Camera {
+        Camera::frame_box(self.bounds.0, self.bounds.1, Vec3::Y, aspect)
+    }
+}
+
+/// Time to first frame, split into its steps.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FirstFrame {
+    /// `Renderer::new`: instance, device, pipelines (lavapipe compiles shaders later).
+    pub create: Duration,
+    /// `upload_mesh`: the one-time staged upload.
+    pub upload: Duration,
+    /// Pose, `submit_frame` and `finish` of the first frame (lavapipe compiles the shaders
+    /// here, at the first draw).
+    pub first_frame: Duration,
+}
+
+impl FirstFrame {
+    pub fn total(&self) -> Duration {
+        self.create + self.upload + self.first_frame
+    }
+}
+
+/// The median and quartiles of a sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Summary {
+    pub median: f64,
+    pub q1: f64,
+    pub q3: f64,
+    pub samples: usize,
+}
+
+impl Summary {
+    /// `None` for an empty sample.
+    pub fn of(values: &[f64]) -> Option<Summary> {
+        if values.is_empty() {
+            return None;
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            let x = q * (v.len() - 1) as f64;
+            let (lo, hi) = (x.floor() as usize, x.ceil() as usize);
+            v[lo] + (v[hi] - v[lo]) * (x - lo as f64)
+        };
+        Some(Summary {
+            median: at(0.5),
+            q1: at(0.25),
+            q3: at(0.75),
+            samples: v.len(),
+        })
+    }
+}
+
+/// A way of drawing the figure; see the module documentation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Path {
+    Gpu,
+    Cpu,
+    Static,
+    /// GPU skinning posed at the static mesh's pose every frame.
+    GpuStaticPose,
+}
+
+impl Path {
+    /// The paths, in the order they are created and reported.
+    pub const ALL: [Path; 4] = [Path::Gpu, Path::Cpu, Path::Static, Path::GpuStaticPose];
+
+    pub fn skinning(self) -> Skinning {
+        match self {
+            Path::Gpu | Path::GpuStaticPose => Skinning::Gpu,
+            Path::Cpu => Skinning::Cpu,
+            Path::Static => Skinning::Static,
+        }
+    }
+
+    /// The report's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Path::Gpu => "gpu",
+            Path::Cpu => "cpu",
+            Path::Static => "static",
+            Path::GpuStaticPose => "gpu, static's pose",
+        }
+    }
+}
+
+/// One path at one size.
+#[derive(Clone, Debug)]
+pub struct PathResult {
+    pub path: Path,
+    pub first: FirstFrame,
+    /// `FrameStats::bytes_written`, the same every frame (checked).
+    pub bytes_per_frame: u64,
+    /// Milliseconds between `submit_frame` returns.
+    pub frame_ms: Summary,
+    /// Milliseconds, from timestamp queries; `None` without timestamps.
+    pub gpu_ms: Option<Summary>,
+    /// Microseconds of hierarchy walk (zero for the static path, which poses nothing).
+    pub pose_us: Summary,
+    /// Microseconds of the application thread's CPU time inside `submit_frame`.
+    pub submit_cpu_us: Summary,
+}
+
+/// The per-frame animation work of each skinned path timed on its own, outside the render
+/// loop, with the renderer's own [`Buffer::write`] into a `CpuToGpu` buffer like the frame's.
+/// Microseconds per frame.
+#[derive(Clone, Copy, Debug)]
+pub struct AnimationStep {
+    /// The hierarchy walk alone.
+    pub pose_us: Summary,
+    /// Pose, then the joint matrices written (joints × 64 bytes).
+    pub gpu_us: Summary,
+    /// Pose, every vertex skinned, then all of them written (vertices × 16 bytes).
+    pub cpu_us: Summary,
+}
+
+/// Every path at one size.
+#[derive(Clone, Debug)]
+pub struct SizeResult {
+    /// The vertex count asked for.
+    pub target: usize,
+    pub vertices: usize,
+    pub triangles: usize,
+    pub joints: usize,
+    pub build: Duration,
+    /// gpu, cpu, static.
+    pub paths: Vec<PathResult>,
+    pub step: AnimationStep,
+}
+
+impl SizeResult {
+    pub fn path(&self, path: Path) -> Option<&PathResult> {
+        self.paths.iter().find(|p| p.path == path)
+    }
+
+    /// Microseconds of application CPU time per frame in the render loop: pose +
+    /// `submit_frame` (write, record, submit; not the fence wait).
+    pub fn app_cpu_us(&self, path: Path) -> Option<f64> {
+        let p = self.path(path)?;
+        let pose = if path == Path::Static {
+            0.0
+        } else {
+            p.pose_us.median
+        };
+        Some(pose + p.submit_cpu_us.median)
+    }
+
+    /// [`SizeResult::app_cpu_us`] beyond the static path's: the animation's share of the
+    /// loop's CPU time. Only meaningful where it stands well above the spread of
+    /// `submit_frame`'s CPU time (tens of µs on lavapipe), that is for the CPU path.
+    pub fn in_loop_animation_us(&self, path: Path) -> Option<f64> {
+        Some(self.app_cpu_us(path)? - self.app_cpu_us(Path::Static)?)
+    }
+}
+
+/// The whole run.
+#[derive(Clone, Debug)]
+pub struct Report {
+    pub figure: String,
+    pub joints: usize,
+    pub device: String,
+    pub options: Options,
+    /// The first renderer of the process (GPU path, smallest size): driver loading included.
+    pub cold: FirstFrame,
+    pub sizes: Vec<SizeResult>,
+    pub total: Duration,
+}
+
+/// The application thread's CPU time (user + system) so far. Sleeping in a fence wait does not
+/// advance it. Elsewhere than Unix, wall time (which does include waits).
+fn thread_cpu_time() -> Duration {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: clock_gettime writes one timespec into `ts`, which outlives the call.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        if rc == 0 {
+            return Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32);
+        }
+    }
+    use std::sync::OnceLock;
+    static START: OnceLock<Instant> = OnceLock::new();
+    START.get_or_init(Instant::now).elapsed()
+}
+
+/// One renderer being measured, with what it has recorded so far.
+struct PathRun {
+    path: Path,
+    renderer: Renderer,
+    first: FirstFrame,
+    /// Pictures submitted, for the clip time.
+    picture: u64,
+    bytes: Option<u64>,
+    frame_ms: Vec<f64>,
+    gpu_ms: Vec<f64>,
+    pose_us: Vec<f64>,
+    submit_cpu_us: Vec<f64>,
+}
+
+impl PathRun {
+    /// Creates the renderer, uploads, and draws the first frame, timing each step.
+    fn start(figure: &Figure, scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
+        let t = Instant::now();
+        let renderer = Renderer::new(&RendererOptions {
+            device: options.device.clone(),
+            // Validation would measure the layer, not the renderer.
+            validation: false,
+            width: options.width,
+            height: options.height,
+            msaa: options.msaa,
+            normals: None,
+            color: gpu::ColorMode::Clay,
+            skinning: path.skinning(),
+        })?;
+        let create = t.elapsed();
+        let mut run = PathRun {
+            path,
+            renderer,
+            first: FirstFrame {
+                create,
+                ..FirstFrame::default()
+            },
+            picture: 0,
+            bytes: None,
+            frame_ms: Vec::new(),
+            gpu_ms: Vec::new(),
+            pose_us: Vec::new(),
+            submit_cpu_us: Vec::new(),
+        };
+        match run.first_frame(figure, scene, options) {
+            Ok(()) => Ok(run),
+            Err(e) => {
+                run.renderer.destroy();
+                Err(e)
+            }
+        }
+    }
+
+    fn first_frame(&mut self, figure: &Figure, scene: &Scene, options: &Options) -> Result<()> {
+        let vertices = match self.path.skinning() {
+            Skinning::Static => &scene.world_vertices,
+            Skinning::Gpu | Skinning::Cpu => &scene.vertices,
+        };
+        let t = Instant::now();
+        self.renderer
+            .upload_mesh(vertices, &scene.indices, figure.clip.skeleton.len())?;
+        self.first.upload = t.elapsed();
+        let camera = scene.camera(options.width as f32 / options.height as f32);
+        let t = Instant::now();
+        let mut joints = Vec::new();
+        figure.joints_at(self.time(figure), &mut joints);
+        self.renderer.submit_frame(&joints, &camera, false)?;
+        self.renderer.finish()?;
+        self.first.first_frame = t.elapsed();
+        self.picture += 1;
+        Ok(())
+    }
+
+    /// `warmup + frames` frames with two in flight; records the last `frames`.
+    fn measure(
+        &mut self,
+        figure: &Figure,
+        camera: &Camera,
+        warmup: usize,
+        frames: usize,
+    ) -> Result<()> {
+        self.renderer.finish()?;
+        let mut joints = Vec::new();
+        // The renderer's own frame numbers of the measured frames start here.
+        let first_measured = self.renderer.stats().frames_submitted + warmup as u64;
+        let mut last_return: Option<Instant> = None;
+        let mut finished = Vec::new();
+        for k in 0..warmup + frames {
+            let pose_start = Instant::now();
+            if self.path != Path::Static {
+                figure.joints_at(self.time(figure), &mut joints);
+            }
+            let pose = pose_start.elapsed();
+            let cpu_start = thread_cpu_time();
+            let done = self.renderer.submit_frame(&joints, camera, false)?;
+            let submit_cpu = thread_cpu_time().saturating_sub(cpu_start);
+            let returned = Instant::now();
+            self.picture += 1;
+            if k >= warmup {
+                if let Some(prev) = last_return {
+                    self.frame_ms
+                        .push(returned.duration_since(prev).as_secs_f64() * 1e3);
+                }
+                self.pose_us.push(pose.as_secs_f64() * 1e6);
+                self.submit_cpu_us.push(submit_cpu.as_secs_f64() * 1e6);
+            }
+            last_return = Some(returned);
+            finished.extend(done);
+        }
+        finished.extend(self.renderer.finish()?);
+        for f in finished {
+            if f.stats.frame < first_measured {
+                continue;
+            }
+            if let Some(ms) = f.stats.gpu_ms {
+                self.gpu_ms.push(ms);
+            }
+            match self.bytes {
+                None => self.bytes = Some(f.stats.bytes_written),
+                Some(b) if b != f.stats.bytes_written => {
+                    return Err(Error::Usage(format!(
+                        "{:?}: frame {} wrote {} bytes, an earlier one {b}",
+                        self.path.name(),
+                        f.stats.frame,
+                        f.stats.bytes_written
+                    )))
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// The clip time of the next picture: moving on, or held at the static mesh's pose.
+    fn time(&self, figure: &Figure) -> f64 {
+        match self.path {
+            Path::GpuStaticPose => figure.time_of(0),
+            _ => figure.time_of(self.picture),
+        }
+    }
+
+    fn result(&self) -> Result<PathResult> {
+        let empty = || Error::Usage("no frame was measured; raise --frames".into());
+        Ok(PathResult {
+            path: self.path,
+            first: self.first,
+            bytes_per_frame: self.bytes.unwrap_or(0),
+            frame_ms: Summary::of(&self.frame_ms).ok_or_else(empty)?,
+            gpu_ms: Summary::of(&self.gpu_ms),
+            pose_us: Summary::of(&self.pose_us).ok_or_else(empty)?,
+            submit_cpu_us: Summary::of(&self.submit_cpu_us).ok_or_else(empty)?,
+        })
+    }
+}
+
+/// Measures every size of `options` for `figure`; `progress` gets a line now and then (for
+/// stderr: a 1M-vertex run takes a minute on lavapipe).
+pub fn run(figure: &Figure, options: &Options, mut progress: impl FnMut(&str)) -> Result<Report> {
+    if options.frames < options.rounds.max(1) * 2 {
+        return Err(Error::Usage(format!(
+            "--frames {}: need at least {} (two per round)",
+            options.frames,
+            options.rounds.max(1) * 2
+        )));
+    }
+    let started = Instant::now();
+    let mut options = options.clone();
+    options.warmup = options.warmup.max(2);
+    options.rounds = options.rounds.max(1);
+    let mut sizes = Vec::new();
+    let mut cold = None;
+    let mut device = String::new();
+    for &target in &options.sizes {
+        progress(&format!("{target} vertices: building the mannequin"));
+        let scene = figure.mannequin(target)?;
+        progress(&format!(
+            "{target} vertices: {} vertices, {} triangles, built in {:.2} s",
+            scene.vertices.len(),
+            scene.triangles(),
+            scene.build.as_secs_f64()
+        ));
+        if cold.is_none() {
+            // The process's first renderer pays for loading the loader, the driver and LLVM.
+            let run = PathRun::start(figure, &scene, &options, Path::Gpu)?;
+            device = run.renderer.device_info().name.clone();
+            cold = Some(run.first);
+            run.renderer.destroy();
+        }
+        sizes.push(measure_size(
+            figure,
+            &scene,
+            &options,
+            target,
+            &mut progress,
+        )?);
+    }
+    Ok(Report {
+        figure: figure.name.clone(),
+        joints: figure.clip.skeleton.len(),
+        device,
+        cold: cold.unwrap_or_default(),
+        sizes,
+        total: started.elapsed(),
+        options,
+    })
+}
+
+fn measure_size(
+    figure: &Figure,
+    scene: &Scene,
+    options: &Options,
+    target: usize,
+    progress: &mut impl FnMut(&str),
+) -> Result<SizeResult> {
+    let mut runs = Vec::new();
+    let result = (|| {
+        for path in Path::ALL {
+            let run = PathRun::start(figure, scene, options, path)?;
+            progress(&format!(
+                "{target} vertices: {}: first frame after {:.0} ms",
+                path.name(),
+                run.first.total().as_secs_f64() * 1e3
+            ));
+            runs.push(run);
+        }
+        let camera = scene.camera(options.width as f32 / options.height as f32);
+        for round in 0..options.rounds {
+            // Rounds share the frames out; the first ones take the remainder.
+            let frames = options.frames / options.rounds
+                + usize::from(round < options.frames % options.rounds);
+            for run in &mut runs {
+                run.measure(figure, &camera, options.warmup, frames)?;
+            }
+            progress(&format!(
+                "{target} vertices: round {} of {} done",
+                round + 1,
+                options.rounds
+            ));
+        }
+        runs.iter().map(PathRun::result).collect::<Result<Vec<_>>>()
+    })();
+    for run in runs {
+        run.renderer.destroy();
+    }
+    let paths = result?;
+    progress(&format!(
+        "{target} vertices: timing the animation step alone"
+    ));
+    let step = animation_step(figure, scene, options)?;
+    Ok(SizeResult {
+        target,
+        vertices: scene.vertices.len(),
+        triangles: scene.triangles(),
+        joints: figure.clip.skeleton.len(),
+        build: scene.build,
+        paths,
+        step,
+    })
+}
+
+/// Iterations of each skinned path's animation step, in [`STEP_ROUNDS`] blocks that take turns.
+const STEP_ITERATIONS: usize = 100;
+const STEP_ROUNDS: usize = 4;
+
+/// Times [`AnimationStep`]: the same pose, skinning and write the renderer's `submit_frame`
+/// does, without the recording, submission and fence wait around it (whose CPU time varies by
+/// tens of µs on lavapipe, far more than a joint write costs).
+fn animation_step(figure: &Figure, scene: &Scene, options: &Options) -> Result<AnimationStep> {
+    let mut ctx = Context::new(options.device.as_deref(), false)?;
+    let joint_count = figure.clip.skeleton.len();
+    let joints_buf = Buffer::new(
+        &ctx.device,
+        &mut ctx.allocator,
+        "bench joints",
+        (joint_count as u64 * 64).max(64),
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::CpuToGpu,
+    );
+    let vertices_buf = Buffer::new(
+        &ctx.device,
+        &mut ctx.allocator,
+        "bench CPU-skinned vertices",
+        (scene.vertices.len() as u64 * 16).max(16),
+        vk::BufferUsageFlags::VERTEX_BUFFER,
+        MemoryLocation::CpuToGpu,
+    );
+    let result = match (joints_buf, vertices_buf) {
+        (Ok(mut j), Ok(mut v)) => {
+            let r = time_steps(figure, scene, &mut j, &mut v);
+            j.destroy(&ctx.device, &mut ctx.allocator);
+            v.destroy(&ctx.device, &mut ctx.allocator);
+            r
+        }
+        (Ok(b), Err(e)) | (Err(e), Ok(b)) => {
+            b.destroy(&ctx.device, &mut ctx.allocator);
+            Err(e.into())
+        }
+        (Err(e), Err(_)) => Err(e.into()),
+    };
+    ctx.destroy();
+    result
+}
+
+fn time_steps(
+    figure: &Figure,
+    scene: &Scene,
+    joints_buf: &mut Buffer,
+    vertices_buf: &mut Buffer,
+) -> Result<AnimationStep> {
+    let (mut pose, mut gpu, mut cpu) = (Vec::new(), Vec::new(), Vec::new());
+    let mut joints = Vec::new();
+    let mut world: Vec<SkinVertex> = Vec::with_capacity(scene.vertices.len());
+    // Blocks of one kind at a time, so each runs with its own data in cache (the CPU path's
+    // megabytes would otherwise evict the walk's few kilobytes); the blocks take turns.
+    let block = STEP_ITERATIONS / STEP_ROUNDS;
+    for round in 0..STEP_ROUNDS {
+        let times = (round * block..(round + 1) * block).map(|i| figure.time_of(i as u64));
+        for t in times.clone() {
+            let start = Instant::now();
+            figure.joints_at(t, &mut joints);
+            pose.push(start.elapsed().as_secs_f64() * 1e6);
+        }
+        // GPU skinning: pose, then joints × 64 bytes (Frame::joints.write in submit_frame).
+        for t in times.clone() {
+            let start = Instant::now();
+            figure.joints_at(t, &mut joints);
+            joints_buf.write(&joints)?;
+            gpu.push(start.elapsed().as_secs_f64() * 1e6);
+        }
+        // CPU skinning: pose, every vertex moved, all written (submit_frame's Skinning::Cpu
+        // arm, the same expression).
+        for t in times {
+            let start = Instant::now();
+            figure.joints_at(t, &mut joints);
+            world.clear();
+            world.extend(scene.vertices.iter().map(|v| {
+                SkinVertex {
+                    position: joints[v.joint as usize]
+                        .transform_point3(Vec3::from(v.position))
+                        .to_array(),
+                    joint: v.joint,
+                }
+            }));
+            vertices_buf.write(&world)?;
+            cpu.push(start.elapsed().as_secs_f64() * 1e6);
+        }
+        std::hint::black_box((joints_buf.mapped()?, vertices_buf.mapped()?));
+    }
+    let none = || Error::Usage("no animation step was timed".into());
+    Ok(AnimationStep {
+        pose_us: Summary::of(&pose).ok_or_else(none)?,
+        gpu_us: Summary::of(&gpu).ok_or_else(none)?,
+        cpu_us: Summary::of(&cpu).ok_or_else(none)?,
+    })
+}
+
+/// `10k`, `100k`, `1m`, `2500`: a count with an optional k (thousand) or m (million).
+pub fn parse_count(s: &str) -> std::result::Result<usize, String> {
+    let t = s.trim().to_ascii_lowercase();
+    let (digits, scale) = match t.strip_suffix('k') {
+        Some(d) => (d, 1_000.0),
+        None => match t.strip_suffix('m') {
+            Some(d) => (d, 1_000_000.0),
+            None => (t.as_str(), 1.0),
+        },
+    };
+    match digits.parse::<f64>() {
+        Ok(v) if v.is_finite() && v * scale >= 100.0 && v * scale <= 2_000_000.0 => {
+            Ok((v * scale).round() as usize)
+        }
+        _ => Err(format!(
+            "expected a vertex count from 100 to 2m such as 10k, 100k or 1m, found \"{s}\""
+        )),
+    }
+}
+
+/// `WxH` such as `1280x720`.
+pub fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH such as 1280x720, found \"{s}\""))?;
+    let (w, h): (u32, u32) = (
+        w.parse().map_err(|_| format!("\"{w}\" is not a width"))?,
+        h.parse().map_err(|_| format!("\"{h}\" is not a height"))?,
+    );
+    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
+        return Err(format!("{w}x{h}: width and height must be 16 to 8192"));
+    }
+    Ok((w, h))
+}
+
+/// `1` or `4`.
+pub fn parse_msaa(s: &str) -> std::result::Result<u32, String> {
+    match s {
+        "1" => Ok(1),
+        "4" => Ok(4),
+        _ => Err(format!("expected 1 or 4, found \"{s}\"")),
+    }
+}
+
+fn count_name(n: usize) -> String {
+    if n >= 1_000_000 && n % 100_000 == 0 {
+        format!("{}M", n as f64 / 1e6)
+    } else if n >= 1_000 && n % 1_000 == 0 {
+        format!("{}k", n / 1_000)
+    } else {
+        n.to_string()
+    }
+}
+
+fn ratio(a: f64, b: f64) -> String {
+    if b > 0.0 && a.is_finite() {
+        format!("{:.2}×", a / b)
+    } else {
+        "n/a".into()
+    }
+}
+
+impl Report {
+    /// The report as Markdown tables, ready to paste into BENCHMARKS.md.
+    pub fn to_markdown(&self) -> String {
+        use std::fmt::Write as _;
+        let o = &self.options;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "device: {}; {}×{}, {}× MSAA, validation off, no ground plane; clip: {} ({} joints), \
+             {FPS} pictures per clip second; medians of {} frames per path and size after {} \
+             warm-up frames, two frames in flight, paths taking turns in {} rounds; {:.0} s in all{}",
+            self.device,
+            o.width,
+            o.height,
+            o.msaa,
+            self.figure,
+            self.joints,
+            o.frames,
+            o.warmup,
+            o.rounds,
+            self.total.as_secs_f64(),
+            if cfg!(debug_assertions) {
+                " — DEBUG BUILD, figures not representative"
+            } else {
+                ""
+            }
+        );
+        s += "\nThe render loop, per frame (median [first–third quartile]); app CPU = pose + `submit_frame` \
+              (write, record, submit; the fence wait sleeps and is not counted):\n\n";
+        s += "| vertices | triangles | path | frame ms | GPU ms (timestamps) | app CPU µs | bytes written |\n";
+        s += "|---:|---:|---|---:|---:|---:|---:|\n";
+        for z in &self.sizes {
+            for p in &z.paths {
+                let gpu = p
+                    .gpu_ms
+                    .map_or("n/a".to_string(), |g| format!("{:.1}", g.median));
+                let app = z
+                    .app_cpu_us(p.path)
+                    .map_or("n/a".into(), |a| format!("{a:.0}"));
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {:.1} [{:.1}–{:.1}] | {gpu} | {app} [{:.0}–{:.0}] | {} |",
+                    z.vertices,
+                    z.triangles,
+                    p.path.name(),
+                    p.frame_ms.median,
+                    p.frame_ms.q1,
+                    p.frame_ms.q3,
+                    p.submit_cpu_us.q1,
+                    p.submit_cpu_us.q3,
+                    p.bytes_per_frame
+                );
+            }
+        }
+        s += "\n(the quartiles of app CPU are those of `submit_frame` alone)\n";
+        s += "\nThe animation step alone, hot (pose + skinning + write into a `CpuToGpu` buffer \
+              with the renderer's `Buffer::write`), µs per frame, median of 100; then, from the \
+              render loop, the walk's time there (after the fence wait, caches cold) and the CPU \
+              path's share of the loop's app CPU (its app CPU − static's; the GPU path's share is \
+              below the spread of `submit_frame`):\n\n";
+        s += "| vertices | pose | GPU path: pose + joints write | CPU path: pose + skin + vertices write | CPU ÷ GPU | in the loop: pose | in the loop: CPU path − static |\n";
+        s += "|---:|---:|---:|---:|---:|---:|---:|\n";
+        for z in &self.sizes {
+            let st = &z.step;
+            let in_loop = z
+                .in_loop_animation_us(Path::Cpu)
+                .map_or("n/a".into(), |a| format!("{a:.0}"));
+            let loop_pose = z
+                .path(Path::Gpu)
+                .map_or("n/a".into(), |p| format!("{:.1}", p.pose_us.median));
+            let _ = writeln!(
+                s,
+                "| {} | {:.2} | {:.2} | {:.1} | {} | {loop_pose} | {in_loop} |",
+                z.vertices,
+                st.pose_us.median,
+                st.gpu_us.median,
+                st.cpu_us.median,
+                ratio(st.cpu_us.median, st.gpu_us.median),
+            );
+        }
+        s += "\nRatios, from the medians above (same run):\n\n";
+        s += "| vertices | triangles | skinned ÷ static frame, same pose | animated skinned ÷ static frame | CPU ÷ GPU path: animation step | CPU ÷ GPU path: app CPU in the loop | CPU ÷ GPU path: frame | CPU ÷ GPU path: bytes |\n";
+        s += "|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        for z in &self.sizes {
+            let (Some(g), Some(gs), Some(c), Some(st)) = (
+                z.path(Path::Gpu),
+                z.path(Path::GpuStaticPose),
+                z.path(Path::Cpu),
+                z.path(Path::Static),
+            ) else {
+                continue;
+            };
+            let app = match (z.app_cpu_us(Path::Cpu), z.app_cpu_us(Path::Gpu)) {
+                (Some(a), Some(b)) => ratio(a, b),
+                _ => "n/a".into(),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {app} | {} | {} |",
+                z.vertices,
+                z.triangles,
+                ratio(gs.frame_ms.median, st.frame_ms.median),
+                ratio(g.frame_ms.median, st.frame_ms.median),
+                ratio(z.step.cpu_us.median, z.step.gpu_us.median),
+                ratio(c.frame_ms.median, g.frame_ms.median),
+                ratio(c.bytes_per_frame as f64, g.bytes_per_frame as f64),
+            );
+        }
+        s += "\nTime to first frame (ms): `Renderer::new`, `upload_mesh`, first frame submitted and collected:\n\n";
+        s += "| vertices | path | create | upload | first frame | total |\n";
+        s += "|---:|---|---:|---:|---:|---:|\n";
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        if let Some(z) = self.sizes.first() {
+            let c = &self.cold;
+            let _ = writeln!(
+                s,
+                "| {} | gpu, first renderer of the process (cold) | {:.0} | {:.1} | {:.0} | {:.0} |",
+                z.vertices,
+                ms(c.create),
+                ms(c.upload),
+                ms(c.first_frame),
+                ms(c.total())
+            );
+        }
+        for z in &self.sizes {
+            for p in &z.paths {
+                let f = &p.first;
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.0} | {:.1} | {:.0} | {:.0} |",
+                    z.vertices,
+                    p.path.name(),
+                    ms(f.create),
+                    ms(f.upload),
+                    ms(f.first_frame),
+                    ms(f.total())
+                );
+            }
+        }
+        s += "\nMannequins (build + bind + prepare, once, not part of any figure above):";
+        for z in &self.sizes {
+            let _ = write!(
+                s,
+                " {} asked → {} vertices / {} triangles in {:.2} s;",
+                count_name(z.target),
+                z.vertices,
+                z.triangles,
+                z.build.as_secs_f64()
+            );
+        }
+        s.pop();
+        s += ".\n";
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_take_k_and_m() {
+        assert_eq!(parse_count("10k"), Ok(10_000));
+        assert_eq!(parse_count("1M"), Ok(1_000_000));
+        assert_eq!(parse_count("2500"), Ok(2_500));
+        assert_eq!(parse_count("1.5k"), Ok(1_500));
+        assert!(parse_count("ten").is_err());
+        assert!(parse_count("5m").is_err());
+    }
+
+    #[test]
+    fn summary_takes_quartiles() {
+        let s = Summary::of(&[4.0, 1.0, 3.0, 2.0, 5.0]).expect("non-empty");
+        assert_eq!((s.median, s.q1, s.q3, s.samples), (3.0, 2.0, 4.0, 5));
+        assert!(Summary::of(&[]).is_none());
+    }
+}

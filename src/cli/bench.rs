@@ -1,0 +1,78 @@
+//! `vkskin bench [FILE.bvh]`: the renderer benchmarks of issue 4 (GPU skinning against the same
+//! mesh drawn static and against CPU skinning; bytes per frame; time to first frame; growth
+//! from 10k to 1M vertices), printed as Markdown tables. The same code as
+//! `cargo bench --bench render`: see [`vkskin::bench`].
+
+use std::path::PathBuf;
+
+use vkskin::anim::{bvh, Clip, TranslationMode};
+use vkskin::bench::{self, Figure, Options};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The BVH to animate (default: the built-in demo walk, two cycles, so no file is needed).
+    pub file: Option<PathBuf>,
+    /// Picture size.
+    #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = bench::parse_size)]
+    pub size: (u32, u32),
+    /// Multisampling: 1 or 4.
+    #[arg(long, default_value_t = 4, value_parser = bench::parse_msaa)]
+    pub msaa: u32,
+    /// Measured frames per path and size (after the warm-up).
+    #[arg(long, default_value_t = 30)]
+    pub frames: usize,
+    /// Frames dropped before each round of measurement (at least 2).
+    #[arg(long, default_value_t = 3)]
+    pub warmup: usize,
+    /// Vertex counts of the mannequins, e.g. 10k,100k,1m (about twice as many triangles).
+    #[arg(long, value_delimiter = ',', value_parser = bench::parse_count)]
+    pub sizes: Vec<usize>,
+    /// Stop at 100k vertices (10k, 50k, 100k): the 1M-vertex mannequin takes seconds to build
+    /// and lavapipe a quarter of a second per frame.
+    #[arg(long, conflicts_with = "sizes")]
+    pub quick: bool,
+    /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
+    #[arg(long)]
+    pub device: Option<String>,
+}
+
+pub fn run(args: Args) -> Result<(), super::Error> {
+    let figure = match &args.file {
+        Some(path) => Figure::new(
+            super::load_clip(path, TranslationMode::Auto)?,
+            &path.display().to_string(),
+        )?,
+        None => {
+            let text = vkskin::anim::demo::walk_bvh(2);
+            let parsed = bvh::parse(text.as_bytes(), "demo walk")?;
+            Figure::new(
+                Clip::new(parsed, TranslationMode::Auto),
+                "the demo walk (vkskin::anim::demo::walk_bvh(2))",
+            )?
+        }
+    };
+    let sizes = if args.quick {
+        bench::QUICK_SIZES.to_vec()
+    } else if args.sizes.is_empty() {
+        bench::FULL_SIZES.to_vec()
+    } else {
+        args.sizes.clone()
+    };
+    let options = Options {
+        device: args.device.clone(),
+        width: args.size.0,
+        height: args.size.1,
+        msaa: args.msaa,
+        frames: args.frames,
+        warmup: args.warmup,
+        sizes,
+        ..Options::default()
+    };
+    if cfg!(debug_assertions) {
+        eprintln!("vkskin bench: a debug build: build with --release for figures worth keeping");
+    }
+    let report = bench::run(&figure, &options, |line| eprintln!("bench: {line}"))?;
+    use std::io::Write as _;
+    write!(std::io::stdout().lock(), "{}", report.to_markdown())?;
+    Ok(())
+}

@@ -1,0 +1,835 @@
+//! `vkskin view FILE.bvh [--mesh M.obj]`: the figure in a window, playing at the clip's real
+//! speed, to turn around with the mouse.
+//!
+//! The same flow as `render`: bind, prepare and upload once; per frame compute the joint
+//! matrices, write them, draw. The window adds winit's event loop (input, resizes) and the
+//! swapchain of `vkskin::gpu::window` (acquire, blit, present). Owns no Vulkan objects itself:
+//! the [`Renderer`] and the [`Swapchain`] do, and are destroyed here in reverse order (the
+//! swapchain, then the renderer with its context and surface) before the window is dropped.
+//!
+//! Keys: Space play/pause, ←/→ one frame back/forward (pauses), +/− speed, R restart, B bones,
+//! J joint colours, F follow, S screenshot, Esc quit. Mouse: drag orbits, right-drag pans,
+//! wheel zooms.
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use glam::{Mat4, Vec2, Vec3};
+use vkskin::anim::{Clip, Skeleton};
+use vkskin::gpu::camera::{Camera, Ground, FOV_Y_DEGREES};
+use vkskin::gpu::renderer::validation_default;
+use vkskin::gpu::{
+    ColorMode, FinishedFrame, NormalMode, Renderer, RendererOptions, Skinning, Swapchain,
+};
+use vkskin::mesh::SkinVertex;
+use winit::application::ApplicationHandler;
+use winit::dpi::PhysicalSize;
+use winit::event::{ElementState, KeyEvent, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::{Key, NamedKey};
+use winit::window::{Window, WindowId};
+
+use super::bind::{load_rig, RigArgs};
+use super::render::{parse_color, parse_msaa, parse_normals, parse_size, union, Scene, UP};
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub rig: RigArgs,
+    /// Initial window size.
+    #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Multisampling: 1 or 4.
+    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
+    pub msaa: u32,
+    /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
+    #[arg(long)]
+    pub device: Option<String>,
+    /// Flat normals from the geometry shader or from screen-space derivatives (default: the
+    /// geometry shader where the device has one).
+    #[arg(long, value_parser = parse_normals)]
+    pub normals: Option<NormalMode>,
+    /// Start with clay or joints colours (J toggles).
+    #[arg(long, default_value = "clay", value_parser = parse_color)]
+    pub color: ColorMode,
+    /// Start with the bones overlay on (B toggles).
+    #[arg(long)]
+    pub bones: bool,
+    /// Start with the camera following the figure (F toggles).
+    #[arg(long)]
+    pub follow: bool,
+    /// Playback speed (+/− change it).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// No ground plane.
+    #[arg(long)]
+    pub no_ground: bool,
+    /// For tests and scripts: present this many frames, then quit.
+    #[arg(long, value_name = "N")]
+    pub exit_after_frames: Option<u64>,
+    /// With --exit-after-frames: save the last presented picture to this PNG.
+    #[arg(long, value_name = "PNG", requires = "exit_after_frames")]
+    pub screenshot: Option<PathBuf>,
+    /// Test hook: ask the window manager for this size halfway through --exit-after-frames,
+    /// which makes the swapchain be recreated.
+    #[arg(long, value_name = "WxH", value_parser = parse_size, hide = true)]
+    pub resize_to: Option<(u32, u32)>,
+}
+
+pub fn run(args: Args) -> Result<(), super::Error> {
+    if !(args.speed > 0.0 && args.speed.is_finite()) {
+        return Err(format!("--speed {}: must be a positive number", args.speed).into());
+    }
+    if args.exit_after_frames == Some(0) {
+        return Err("--exit-after-frames must be at least 1".into());
+    }
+    let scene = Scene::new(load_rig(&args.rig)?);
+    let event_loop = EventLoop::new().map_err(|e| {
+        format!("cannot open a window ({e}); is a display available (DISPLAY or WAYLAND_DISPLAY)?")
+    })?;
+    let mut app = App::new(args, scene);
+    let ran = event_loop.run_app(&mut app);
+    // GPU objects go first (swapchain, then renderer), the window after them.
+    let clean = app.teardown();
+    ran.map_err(|e| format!("the window's event loop failed: {e}"))?;
+    if let Some(e) = app.error.take() {
+        return Err(e);
+    }
+    // The layer's messages were printed as they came (through `log`, see main.rs); any at all
+    // is a failure, as it is for `render`.
+    let clean = clean?;
+    if clean.validated && clean.messages > 0 {
+        return Err(format!(
+            "the validation layer reported {} problem(s); see the log above",
+            clean.messages
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// The bones overlay as a line list: for each bone, its two ends as points in the space of a
+/// joint, so the joint palette skins them like the mesh. A joint → child bone runs from the
+/// joint's origin to the child's origin; an End Site's from the joint's origin to its offset.
+pub fn bone_lines(skeleton: &Skeleton) -> Vec<SkinVertex> {
+    let at = |joint: usize, position: Vec3| SkinVertex {
+        position: position.to_array(),
+        joint: joint as u32,
+    };
+    let mut lines = Vec::new();
+    for (c, j) in skeleton.joints.iter().enumerate() {
+        if let Some(p) = j.parent {
+            lines.extend([at(p, Vec3::ZERO), at(c, Vec3::ZERO)]);
+        }
+    }
+    for e in &skeleton.end_sites {
+        lines.extend([at(e.parent, Vec3::ZERO), at(e.parent, e.offset)]);
+    }
+    lines
+}
+
+/// Where the clip is: time, play/pause, speed.
+struct Player {
+    seconds: f64,
+    playing: bool,
+    speed: f64,
+    /// When `seconds` was last advanced.
+    last: Instant,
+}
+
+impl Player {
+    /// Advances by the wall-clock time since the last call (a stall of more than a quarter of a
+    /// second, such as a window being dragged, counts as a quarter), looping over the clip.
+    fn tick(&mut self, duration: f64) {
+        let now = Instant::now();
+        let dt = now.duration_since(self.last).as_secs_f64().min(0.25);
+        self.last = now;
+        if self.playing {
+            self.seconds += dt * self.speed;
+        }
+        if duration > 0.0 {
+            self.seconds = self.seconds.rem_euclid(duration);
+        } else {
+            self.seconds = 0.0;
+        }
+    }
+}
+
+/// A turntable camera around a target point: azimuth round the up axis, elevation above the
+/// ground plane, distance from the target.
+#[derive(Clone, Copy, Debug)]
+struct Orbit {
+    azimuth: f32,
+    elevation: f32,
+    distance: f32,
+    target: Vec3,
+    /// Added to the target by right-drag panning (kept while following).
+    pan: Vec3,
+}
+
+impl Orbit {
+    /// The orbit that gives `Camera::frame_box`'s view.
+    fn from_camera(camera: &Camera) -> Orbit {
+        let offset = camera.eye - camera.target;
+        let dir = offset.normalize_or(Vec3::Z);
+        Orbit {
+            // Y-up: front is +Z, right is +X (see camera.rs).
+            azimuth: dir.x.atan2(dir.z),
+            elevation: dir.y.clamp(-1.0, 1.0).asin(),
+            distance: offset.length(),
+            target: camera.target,
+            pan: Vec3::ZERO,
+        }
+    }
+
+    fn direction(&self) -> Vec3 {
+        let (e, a) = (self.elevation, self.azimuth);
+        e.cos() * (a.cos() * Vec3::Z + a.sin() * Vec3::X) + e.sin() * UP
+    }
+
+    /// The camera for a picture of `aspect`; `reach` is how far past the target the scene (the
+    /// ground) goes, which sets the far plane.
+    fn camera(&self, aspect: f32, reach: f32) -> Camera {
+        let z = self.direction();
+        let target = self.target + self.pan;
+        let eye = target + z * self.distance;
+        let x = UP.cross(z).normalize();
+        let near = (self.distance * 0.01).max(1e-4);
+        let far = self.distance + reach;
+        let view = Mat4::look_at_rh(eye, target, UP);
+        let mut proj = Mat4::perspective_rh(FOV_Y_DEGREES.to_radians(), aspect, near, far);
+        proj.y_axis.y = -proj.y_axis.y; // Vulkan's y points down
+        Camera {
+            view,
+            proj,
+            eye,
+            target,
+            up: UP,
+            // The lights of Camera::frame_box, which move with the camera.
+            key_light: (UP * 0.8 - x * 0.9 + z * 0.35).normalize(),
+            fill_light: (x * 0.8 + z * 0.5 - UP * 0.2).normalize(),
+        }
+    }
+
+    /// Drag by `delta` pixels: orbit (left button) or pan (right).
+    fn drag(&mut self, delta: Vec2, pan: bool, window_height: f32) {
+        if pan {
+            // Move the target so the point under the cursor follows it.
+            let z = self.direction();
+            let x = UP.cross(z).normalize();
+            let y = z.cross(x);
+            let per_pixel =
+                2.0 * (FOV_Y_DEGREES.to_radians() * 0.5).tan() * self.distance / window_height;
+            self.pan += (-x * delta.x + y * delta.y) * per_pixel;
+        } else {
+            self.azimuth -= delta.x * 0.008;
+            self.elevation =
+                (self.elevation + delta.y * 0.008).clamp(-85f32.to_radians(), 85f32.to_radians());
+        }
+    }
+}
+
+/// What exists once the window is open.
+struct Running {
+    renderer: Renderer,
+    /// `None` while the window has no area (minimised).
+    swapchain: Option<Swapchain>,
+    /// Set by a resize or a suboptimal present: recreate before the next frame.
+    stale: bool,
+    /// Last in the struct: dropped after the GPU objects (which are destroyed explicitly).
+    window: Window,
+}
+
+/// The result of the teardown.
+struct Clean {
+    validated: bool,
+    messages: usize,
+}
+
+struct App {
+    args: Args,
+    scene: Scene,
+    file_name: String,
+    running: Option<Running>,
+    error: Option<super::Error>,
+    player: Player,
+    orbit: Orbit,
+    /// The orbit that frames the whole path, and the one that frames the figure (follow).
+    whole: Orbit,
+    follow_distance: f32,
+    follow: bool,
+    bones: bool,
+    ground: Option<Ground>,
+    /// How far the ground reaches from the figure's centre (for the far plane).
+    reach: f32,
+    joints: Vec<Mat4>,
+    cursor: Option<Vec2>,
+    orbiting: bool,
+    panning: bool,
+    /// Frames presented so far.
+    presented: u64,
+    /// Present times within the last second, for the title's fps.
+    recent: VecDeque<Instant>,
+    last_title: Instant,
+    /// Frame number → where its picture goes (S, and --screenshot).
+    screenshots: Vec<(u64, PathBuf)>,
+    /// Frames skipped because the window had no area (minimised).
+    minimised: bool,
+}
+
+impl App {
+    fn new(args: Args, scene: Scene) -> App {
+        // The camera frames the whole path; the ground lies under all of it (as `render` does).
+        let boxes = scene.frame_boxes();
+        let (min, max) = union(&boxes);
+        let aspect = args.size.0 as f32 / args.size.1 as f32;
+        let whole = Orbit::from_camera(&Camera::frame_box(min, max, UP, aspect));
+        let size = boxes
+            .iter()
+            .map(|(a, b)| *b - *a)
+            .fold(Vec3::ZERO, Vec3::max);
+        let centre = (min + max) * 0.5;
+        let follow_distance = Orbit::from_camera(&Camera::frame_box(
+            centre - size * 0.5,
+            centre + size * 0.5,
+            UP,
+            aspect,
+        ))
+        .distance;
+        let ground = Ground::under_box(min, max, UP);
+        let reach = ground.half_extent * 1.5 + (max - min).length();
+        let file_name = args.rig.file.file_name().map_or_else(
+            || args.rig.file.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        let mut app = App {
+            player: Player {
+                seconds: 0.0,
+                playing: true,
+                speed: args.speed,
+                last: Instant::now(),
+            },
+            orbit: whole,
+            whole,
+            follow_distance,
+            follow: false,
+            bones: args.bones,
+            ground: (!args.no_ground).then_some(ground),
+            reach,
+            joints: Vec::new(),
+            cursor: None,
+            orbiting: false,
+            panning: false,
+            presented: 0,
+            recent: VecDeque::new(),
+            last_title: Instant::now(),
+            screenshots: Vec::new(),
+            minimised: false,
+            running: None,
+            error: None,
+            file_name,
+            scene,
+            args,
+        };
+        if app.args.follow {
+            app.toggle_follow();
+        }
+        app
+    }
+
+    /// Opens the window and builds everything the GPU needs, once.
+    fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<(), super::Error> {
+        let (width, height) = self.args.size;
+        let attributes = Window::default_attributes()
+            .with_title(format!("vkskin — {}", self.file_name))
+            .with_inner_size(PhysicalSize::new(width, height));
+        let window = event_loop
+            .create_window(attributes)
+            .map_err(|e| format!("cannot open a window: {e}"))?;
+        let size = window.inner_size();
+        let options = RendererOptions {
+            device: self.args.device.clone(),
+            validation: validation_default(),
+            width: size.width.max(1),
+            height: size.height.max(1),
+            msaa: self.args.msaa,
+            normals: self.args.normals,
+            color: self.args.color,
+            skinning: Skinning::Gpu,
+        };
+        // SAFETY: the window outlives the renderer: `Running` keeps it, and `teardown` destroys
+        // the renderer before the window is dropped.
+        let mut renderer = unsafe { Renderer::new_for_window(&options, &window) }?;
+        let setup = (|| -> Result<Option<Swapchain>, super::Error> {
+            // POI: the one-time upload of the joint-space vertices, the triangles and the bones.
+            renderer.upload_mesh(
+                &self.scene.vertices,
+                &self.scene.indices,
+                self.scene.rig.clip.skeleton.len(),
+            )?;
+            renderer.set_ground(self.ground.as_ref())?;
+            renderer.set_bones(Some(&bone_lines(&self.scene.rig.clip.skeleton)))?;
+            renderer.show_bones(self.bones);
+            Ok(Swapchain::new(renderer.context(), size.width, size.height)?)
+        })();
+        let swapchain = match setup {
+            Ok(s) => s,
+            Err(e) => {
+                renderer.destroy();
+                return Err(e);
+            }
+        };
+        if let Some(s) = &swapchain {
+            renderer.resize(s.extent().width, s.extent().height)?;
+        }
+        println!(
+            "viewing {} on `{}`{} ({} vertices, {} triangles, {} joints)\n  Space play/pause, \
+             ←/→ step, +/− speed, R restart, B bones, J joint colours, F follow, S screenshot, \
+             Esc quit; drag orbits, right-drag pans, wheel zooms",
+            self.args.rig.file.display(),
+            renderer.device_info().name,
+            if renderer.validation_active() {
+                ", validation on"
+            } else {
+                ""
+            },
+            self.scene.vertices.len(),
+            self.scene.indices.len() / 3,
+            self.scene.rig.clip.skeleton.len()
+        );
+        self.player.last = Instant::now();
+        self.running = Some(Running {
+            renderer,
+            stale: swapchain.is_none(),
+            swapchain,
+            window,
+        });
+        Ok(())
+    }
+
+    /// One frame: wait for a free slot, acquire, pose, submit, present.
+    fn frame(&mut self, event_loop: &ActiveEventLoop) -> Result<(), super::Error> {
+        let Some(run) = self.running.as_mut() else {
+            return Ok(());
+        };
+        if run.stale {
+            // A screenshot still in flight would be dropped by the resize: collect it first.
+            for f in run.renderer.finish()? {
+                deliver(&mut self.screenshots, f)?;
+            }
+            let size = run.window.inner_size();
+            let ctx = run.renderer.context();
+            let ready = match &mut run.swapchain {
+                Some(s) => s.recreate(ctx, size.width, size.height)?,
+                None => match Swapchain::new(ctx, size.width, size.height)? {
+                    Some(s) => {
+                        run.swapchain = Some(s);
+                        true
+                    }
+                    None => false,
+                },
+            };
+            self.minimised = !ready;
+            if !ready {
+                return Ok(()); // no area: nothing to draw until the window is restored
+            }
+            let extent = run
+                .swapchain
+                .as_ref()
+                .map(|s| s.extent())
+                .unwrap_or_default();
+            run.renderer.resize(extent.width, extent.height)?;
+            run.stale = false;
+        }
+        let Some(swapchain) = run.swapchain.as_mut() else {
+            return Ok(());
+        };
+
+        // 1. The slot of the frame FRAMES_IN_FLIGHT back: its fence, so its semaphore is free.
+        if let Some(f) = run.renderer.wait_for_free_frame()? {
+            deliver(&mut self.screenshots, f)?;
+        }
+        // 2. An image to draw onto.
+        let frame_number = run.renderer.stats().frames_submitted;
+        let Some((index, image)) = swapchain.acquire(frame_number)? else {
+            run.stale = true;
+            run.window.request_redraw();
+            return Ok(());
+        };
+        // 3. The pose at this wall-clock time, and the camera.
+        let clip = &self.scene.rig.clip;
+        self.player.tick(clip.duration());
+        // POI: per frame, only the joint matrices are computed (and written by the renderer).
+        self.scene.joints_at(self.player.seconds, &mut self.joints);
+        if self.follow {
+            if let Some((a, b)) = self.scene.support.world_box(&self.joints) {
+                let c = (a + b) * 0.5;
+                self.orbit.target = Vec3::new(c.x, self.whole.target.y, c.z);
+            }
+        }
+        let extent = swapchain.extent();
+        let camera = self
+            .orbit
+            .camera(extent.width as f32 / extent.height as f32, self.reach);
+        let last = self.args.exit_after_frames == Some(self.presented + 1);
+        if last {
+            if let Some(path) = &self.args.screenshot {
+                self.screenshots.push((frame_number, path.clone()));
+            }
+        }
+        let read_back = self.screenshots.iter().any(|(f, _)| *f == frame_number);
+        if let Some(f) = run
+            .renderer
+            .submit_frame_to(&self.joints, &camera, read_back, &image)?
+        {
+            deliver(&mut self.screenshots, f)?;
+        }
+        // 4. Show it.
+        if swapchain.present(run.renderer.context(), index)? {
+            run.stale = true;
+        }
+        self.presented += 1;
+
+        // The title, a few times a second.
+        let now = Instant::now();
+        self.recent.push_back(now);
+        while self
+            .recent
+            .front()
+            .is_some_and(|t| now.duration_since(*t) > Duration::from_secs(1))
+        {
+            self.recent.pop_front();
+        }
+        if now.duration_since(self.last_title) > Duration::from_millis(250) || !self.player.playing
+        {
+            self.last_title = now;
+            let fps = self.recent.len();
+            run.window
+                .set_title(&title(&self.file_name, clip, &self.player, fps));
+        }
+
+        if let Some(n) = self.args.exit_after_frames {
+            if let (Some(size), true) = (self.args.resize_to, self.presented == n.div_ceil(2)) {
+                let _ = run
+                    .window
+                    .request_inner_size(PhysicalSize::new(size.0, size.1));
+            }
+            if self.presented >= n {
+                for f in run.renderer.finish()? {
+                    deliver(&mut self.screenshots, f)?;
+                }
+                event_loop.exit();
+            }
+        }
+        Ok(())
+    }
+
+    fn current_frame(&self) -> usize {
+        let clip = &self.scene.rig.clip;
+        ((self.player.seconds / clip.frame_time()).round() as usize)
+            .min(clip.frame_count().saturating_sub(1))
+    }
+
+    fn step(&mut self, forward: bool) {
+        let clip = &self.scene.rig.clip;
+        let n = clip.frame_count().max(1);
+        let f = self.current_frame();
+        let f = if forward {
+            (f + 1) % n
+        } else {
+            (f + n - 1) % n
+        };
+        self.player.playing = false;
+        self.player.seconds = f as f64 * clip.frame_time();
+    }
+
+    fn toggle_follow(&mut self) {
+        self.follow = !self.follow;
+        self.orbit.pan = Vec3::ZERO;
+        if self.follow {
+            self.orbit.distance = self.follow_distance;
+        } else {
+            self.orbit.distance = self.whole.distance;
+            self.orbit.target = self.whole.target;
+        }
+    }
+
+    fn key(&mut self, event: &KeyEvent, event_loop: &ActiveEventLoop) -> Result<(), super::Error> {
+        if event.state != ElementState::Pressed {
+            return Ok(());
+        }
+        let arrows = matches!(
+            event.logical_key,
+            Key::Named(NamedKey::ArrowLeft | NamedKey::ArrowRight)
+        );
+        if event.repeat && !arrows {
+            return Ok(());
+        }
+        match &event.logical_key {
+            Key::Named(NamedKey::Escape) => event_loop.exit(),
+            Key::Named(NamedKey::Space) => self.player.playing = !self.player.playing,
+            Key::Named(NamedKey::ArrowLeft) => self.step(false),
+            Key::Named(NamedKey::ArrowRight) => self.step(true),
+            Key::Character(c) => match c.to_lowercase().as_str() {
+                "+" | "=" => self.player.speed = (self.player.speed * 2.0).min(16.0),
+                "-" | "_" => self.player.speed = (self.player.speed * 0.5).max(1.0 / 16.0),
+                "r" => self.player.seconds = 0.0,
+                "b" => {
+                    self.bones = !self.bones;
+                    if let Some(run) = &mut self.running {
+                        run.renderer.show_bones(self.bones);
+                    }
+                }
+                "j" => {
+                    if let Some(run) = &mut self.running {
+                        let next = match run.renderer.color_mode() {
+                            ColorMode::Clay => ColorMode::Joints,
+                            ColorMode::Joints => ColorMode::Clay,
+                        };
+                        run.renderer.set_color_mode(next);
+                    }
+                }
+                "f" => self.toggle_follow(),
+                "s" => {
+                    let path = next_screenshot_path(Path::new("."));
+                    let frame = self
+                        .running
+                        .as_ref()
+                        .map_or(0, |r| r.renderer.stats().frames_submitted);
+                    self.screenshots.push((frame, path));
+                }
+                _ => {}
+            },
+            _ => {}
+        }
+        if let Some(run) = &self.running {
+            let fps = self.recent.len();
+            run.window.set_title(&title(
+                &self.file_name,
+                &self.scene.rig.clip,
+                &self.player,
+                fps,
+            ));
+        }
+        Ok(())
+    }
+
+    fn handle(
+        &mut self,
+        event_loop: &ActiveEventLoop,
+        event: WindowEvent,
+    ) -> Result<(), super::Error> {
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(_) => {
+                if let Some(run) = &mut self.running {
+                    run.stale = true;
+                    run.window.request_redraw();
+                }
+            }
+            WindowEvent::RedrawRequested => self.frame(event_loop)?,
+            WindowEvent::KeyboardInput { event, .. } => self.key(&event, event_loop)?,
+            WindowEvent::MouseInput { state, button, .. } => {
+                let down = state == ElementState::Pressed;
+                match button {
+                    MouseButton::Left => self.orbiting = down,
+                    MouseButton::Right | MouseButton::Middle => self.panning = down,
+                    _ => {}
+                }
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                let p = Vec2::new(position.x as f32, position.y as f32);
+                if let (Some(last), Some(run)) = (self.cursor, &self.running) {
+                    if self.orbiting || self.panning {
+                        let height = run.window.inner_size().height.max(1) as f32;
+                        self.orbit
+                            .drag(p - last, self.panning && !self.orbiting, height);
+                    }
+                }
+                self.cursor = Some(p);
+            }
+            WindowEvent::CursorLeft { .. } => self.cursor = None,
+            WindowEvent::MouseWheel { delta, .. } => {
+                let steps = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                };
+                let d = self.orbit.distance * 0.88f32.powf(steps);
+                self.orbit.distance =
+                    d.clamp(self.whole.distance * 0.02, self.whole.distance * 20.0);
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Destroys the swapchain, then the renderer (context and surface last). The window is
+    /// dropped after this.
+    fn teardown(&mut self) -> Result<Clean, super::Error> {
+        let Some(run) = self.running.take() else {
+            return Ok(Clean {
+                validated: false,
+                messages: 0,
+            });
+        };
+        let Running {
+            mut renderer,
+            swapchain,
+            window,
+            ..
+        } = run;
+        let finished = renderer.finish();
+        if let Some(s) = swapchain {
+            s.destroy(renderer.context());
+        }
+        let messages = renderer.validation_messages();
+        let validated = renderer.validation_active();
+        renderer.destroy();
+        drop(window);
+        for f in finished? {
+            deliver(&mut self.screenshots, f)?;
+        }
+        Ok(Clean {
+            validated,
+            messages: messages.load(Ordering::SeqCst),
+        })
+    }
+}
+
+/// "vkskin — walk.bvh — frame 12/239 — 0.40 s — 60 fps — paused — ×0.5".
+fn title(file_name: &str, clip: &Clip, player: &Player, fps: usize) -> String {
+    let frames = clip.frame_count().max(1);
+    let frame = ((player.seconds / clip.frame_time()).round() as usize).min(frames - 1);
+    let mut title = format!(
+        "vkskin — {file_name} — frame {frame}/{} — {:.2} s — {fps} fps",
+        frames - 1,
+        player.seconds,
+    );
+    if !player.playing {
+        title.push_str(" — paused");
+    }
+    if player.speed != 1.0 {
+        title.push_str(&format!(" — ×{}", player.speed));
+    }
+    title
+}
+
+/// Saves a finished frame's picture where a screenshot asked for it.
+fn deliver(
+    screenshots: &mut Vec<(u64, PathBuf)>,
+    frame: FinishedFrame,
+) -> Result<(), super::Error> {
+    let Some(image) = frame.image else {
+        return Ok(());
+    };
+    let mut i = 0;
+    while i < screenshots.len() {
+        if screenshots[i].0 == frame.stats.frame {
+            let (_, path) = screenshots.remove(i);
+            vkskin::output::save_png(&path, &image)?;
+            let shown = std::fs::canonicalize(&path).unwrap_or(path);
+            println!(
+                "screenshot: {} ({}x{})",
+                shown.display(),
+                image.width(),
+                image.height()
+            );
+        } else {
+            i += 1;
+        }
+    }
+    Ok(())
+}
+
+/// `vkskin-screenshot-0001.png`, or the first number not yet taken, in `dir`.
+fn next_screenshot_path(dir: &Path) -> PathBuf {
+    (1..)
+        .map(|n| dir.join(format!("vkskin-screenshot-{n:04}.png")))
+        .find(|p| !p.exists())
+        .expect("some number is free")
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.running.is_some() || self.error.is_some() {
+            return;
+        }
+        if let Err(e) = self.open(event_loop) {
+            self.error = Some(e);
+            event_loop.exit();
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        if self.error.is_some() {
+            return;
+        }
+        if let Err(e) = self.handle(event_loop, event) {
+            self.error = Some(e);
+            event_loop.exit();
+        }
+    }
+
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        // Draw continuously; FIFO presentation paces the loop to the display. Minimised, poll
+        // slowly for the window to come back.
+        let Some(run) = &self.running else { return };
+        if self.minimised {
+            event_loop.set_control_flow(ControlFlow::WaitUntil(
+                Instant::now() + Duration::from_millis(100),
+            ));
+        } else {
+            event_loop.set_control_flow(ControlFlow::Poll);
+        }
+        run.window.request_redraw();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The overlay's joint-space ends, skinned by a pose's joint matrices, are that pose's
+    /// `Skeleton::bones` (which the mesh-frame matrices of `Scene::joints_at` premultiply).
+    #[test]
+    fn bone_lines_skin_to_the_skeletons_bones() {
+        let bvh = vkskin::anim::bvh::parse(vkskin::anim::demo::walk_bvh(1).as_bytes(), "walk.bvh")
+            .expect("the demo walk parses");
+        let clip = vkskin::anim::Clip::new(bvh, vkskin::anim::TranslationMode::default());
+        let mesh_from_bvh = Mat4::from_scale_rotation_translation(
+            Vec3::splat(0.5),
+            glam::Quat::from_rotation_x(-90f32.to_radians()),
+            Vec3::new(1.0, 2.0, 3.0),
+        );
+        let mut world = Vec::new();
+        clip.world_at_frame(7, &mut world);
+        let joints: Vec<Mat4> = world.iter().map(|m| mesh_from_bvh * *m).collect();
+        let lines = bone_lines(&clip.skeleton);
+        let bones = clip.skeleton.bones(&world);
+        assert_eq!(lines.len(), bones.len() * 2);
+        for (pair, bone) in lines.chunks_exact(2).zip(&bones) {
+            let skin =
+                |v: &SkinVertex| joints[v.joint as usize].transform_point3(Vec3::from(v.position));
+            let head = mesh_from_bvh.transform_point3(bone.head);
+            let tail = mesh_from_bvh.transform_point3(bone.tail);
+            assert!(skin(&pair[0]).abs_diff_eq(head, 1e-4), "{bone:?}");
+            assert!(skin(&pair[1]).abs_diff_eq(tail, 1e-4), "{bone:?}");
+        }
+    }
+
+    #[test]
+    fn orbit_reproduces_the_framing_camera() {
+        let framed = Camera::frame_box(
+            Vec3::new(-1.0, 0.0, -0.5),
+            Vec3::new(1.0, 1.8, 0.5),
+            UP,
+            1.5,
+        );
+        let orbit = Orbit::from_camera(&framed);
+        let camera = orbit.camera(1.5, 10.0);
+        assert!(camera.eye.abs_diff_eq(framed.eye, 1e-4));
+        assert!(camera.view.abs_diff_eq(framed.view, 1e-4));
+    }
+}

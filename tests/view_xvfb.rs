@@ -1,0 +1,202 @@
+//! The window viewer under Xvfb (a virtual X server), with validation on: `vkskin view` opens a
+//! real window, presents frames through its swapchain on lavapipe, saves the last presented
+//! picture and exits cleanly, teardown included. A second run resizes the window halfway, so
+//! the swapchain (and the renderer's target) is recreated.
+//!
+//! Skipped, with a notice, where `Xvfb` is not installed (scripts/deps.sh installs it).
+//! Screenshots are written under `target/gpu-test-output/` so a person can look.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// An Xvfb server on its own display, killed when dropped (a failed assertion included).
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn on_path(program: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(program).is_file()))
+}
+
+/// Starts Xvfb on a free display near one derived from the process id (`salt` keeps the two
+/// tests of this file apart) and waits for its socket.
+fn start_xvfb(salt: u32) -> Option<Xvfb> {
+    if !on_path("Xvfb") {
+        eprintln!("skipped: Xvfb is not installed (run scripts/deps.sh)");
+        return None;
+    }
+    let base = 200 + (std::process::id() % 300) * 2 + salt;
+    for n in (base..).step_by(600).take(8) {
+        let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
+        if socket.exists() || Path::new(&format!("/tmp/.X{n}-lock")).exists() {
+            continue;
+        }
+        let child = Command::new("Xvfb")
+            .arg(format!(":{n}"))
+            .args(["-screen", "0", "800x600x24", "-nolisten", "tcp"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start Xvfb");
+        let mut server = Xvfb {
+            child,
+            display: format!(":{n}"),
+        };
+        let started = Instant::now();
+        while started.elapsed() < Duration::from_secs(10) {
+            if socket.exists() {
+                return Some(server);
+            }
+            if let Ok(Some(_)) = server.child.try_wait() {
+                break; // it lost a race for this display: try the next
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    panic!("could not start Xvfb on a free display");
+}
+
+/// Runs `vkskin view` on the display under validation and waits (at most a minute) for it.
+fn view(xvfb: &Xvfb, args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("DISPLAY", &xvfb.display)
+        .env_remove("WAYLAND_DISPLAY") // winit would prefer Wayland
+        .env("VKSKIN_VALIDATION", "1")
+        .arg("view")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run vkskin");
+    let started = Instant::now();
+    while child.try_wait().expect("wait for vkskin").is_none() {
+        if started.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().expect("vkskin's output");
+    eprintln!("{}", String::from_utf8_lossy(&out.stdout));
+    eprintln!("{}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+fn screenshot_path(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/gpu-test-output");
+    std::fs::create_dir_all(&dir).expect("create target/gpu-test-output");
+    let path = dir.join(name);
+    let _ = std::fs::remove_file(&path);
+    path
+}
+
+/// Exit 0, validation really on, not one warning or error on stderr, the screenshot reported.
+fn assert_clean(out: &Output, shot: &Path) {
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "vkskin view failed: {}", out.status);
+    assert!(
+        stdout.contains("validation on"),
+        "VK_LAYER_KHRONOS_validation must be installed for tests"
+    );
+    let problems: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.contains("warn") || l.contains("error"))
+        .collect();
+    assert!(
+        problems.is_empty(),
+        "validation or other warnings: {problems:#?}"
+    );
+    assert!(
+        stdout.contains(&format!("screenshot: {}", shot.display())),
+        "the screenshot's path is said on stdout"
+    );
+}
+
+/// Pixels of the figure: clay is warm (red well above blue); the ground is grey and the
+/// background blue-grey.
+fn figure_pixels(img: &image::RgbaImage) -> usize {
+    img.pixels()
+        .filter(|p| p[0] as i32 > p[2] as i32 + 25)
+        .count()
+}
+
+#[test]
+fn the_window_presents_the_figure_and_saves_its_last_frame() {
+    let Some(xvfb) = start_xvfb(0) else { return };
+    let shot = screenshot_path("view-walk.png");
+    let out = view(
+        &xvfb,
+        &[
+            "examples/walk.bvh",
+            "--size",
+            "320x240",
+            "--exit-after-frames",
+            "30",
+            "--screenshot",
+            shot.to_str().expect("a UTF-8 path"),
+        ],
+    );
+    assert_clean(&out, &shot);
+    let img = image::open(&shot)
+        .expect("the screenshot is a PNG")
+        .to_rgba8();
+    assert_eq!(img.dimensions(), (320, 240));
+    let figure = figure_pixels(&img);
+    // The walking figure covers a few percent of the frame (whole-path framing); 0.5% is far
+    // above what antialiased edges alone would give and far below the figure itself.
+    assert!(
+        figure > 320 * 240 / 200,
+        "only {figure} clay pixels in {}",
+        shot.display()
+    );
+    // Something besides the background: the ground.
+    let background = img.get_pixel(0, 0);
+    let other = img.pixels().filter(|p| *p != background).count();
+    assert!(other > 320 * 240 / 4, "the picture is mostly background");
+}
+
+#[test]
+fn a_resized_window_gets_a_new_swapchain() {
+    let Some(xvfb) = start_xvfb(1) else { return };
+    let shot = screenshot_path("view-resized.png");
+    let out = view(
+        &xvfb,
+        &[
+            "examples/walk.bvh",
+            "--size",
+            "320x240",
+            "--bones",
+            "--exit-after-frames",
+            "24",
+            "--resize-to",
+            "400x200",
+            "--screenshot",
+            shot.to_str().expect("a UTF-8 path"),
+        ],
+    );
+    assert_clean(&out, &shot);
+    let img = image::open(&shot)
+        .expect("the screenshot is a PNG")
+        .to_rgba8();
+    // The last frame was drawn at the new size: the swapchain and the target were recreated.
+    assert_eq!(img.dimensions(), (400, 200));
+    assert!(figure_pixels(&img) > 400 * 200 / 200, "{}", shot.display());
+    // The bones overlay is cyan: green and blue well above red.
+    let cyan = img
+        .pixels()
+        .filter(|p| p[1] as i32 > p[0] as i32 + 80 && p[2] as i32 > p[0] as i32 + 80)
+        .count();
+    assert!(cyan > 50, "only {cyan} bone pixels in {}", shot.display());
+}
