@@ -444,3 +444,28 @@ fn a_gif_of_a_real_clip_plays_at_its_real_speed() {
     );
     assert_ne!(frames[0].buffer(), frames[10].buffer());
 }
+
+#[test]
+fn the_demo_works_from_an_empty_folder() {
+    let dir = scratch("demo-empty");
+    let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args(["demo", "--quiet"])
+        .current_dir(&dir)
+        .env("VKSKIN_VALIDATION", "1")
+        .env("VKSKIN_LOG", "warn")
+        .env("VKSKIN_ASSETS", dir.join("nothing-here"))
+        .output()
+        .expect("run vkskin demo");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let gif = dir.join("vkskin-demo.gif");
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("vkskin-demo.gif"), "says where: {said}");
+    let frames = gif_frames(&gif);
+    // Two walk cycles of 1.2 s at 30 fps, looping: 72 pictures, the last before the first.
+    assert_eq!(frames.len(), 72);
+    assert_ne!(frames[0].buffer(), frames[18].buffer());
+}
