@@ -469,3 +469,28 @@ fn the_demo_works_from_an_empty_folder() {
     assert_eq!(frames.len(), 72);
     assert_ne!(frames[0].buffer(), frames[18].buffer());
 }
+
+#[test]
+fn no_vulkan_driver_is_one_sentence_pointing_to_deps_sh() {
+    for args in [
+        vec!["devices"],
+        vec!["render", "examples/walk.bvh", "-o", "unused.png"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+            .args(&args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            // The loader then finds no driver at all.
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .env("VKSKIN_LOG", "warn")
+            .output()
+            .expect("run vkskin");
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("scripts/deps.sh") && err.contains("lavapipe"),
+            "{args:?}: {err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+}

@@ -85,6 +85,10 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Draw, read back and encode one picture at a time on one thread, with no frame in
+    /// flight: only for measuring what the overlap gains (BENCHMARKS.md).
+    #[arg(long, hide = true)]
+    pub serial: bool,
 }
 
 fn parse_range(s: &str) -> Result<(usize, usize), String> {
@@ -401,6 +405,15 @@ fn draw(
     }
 
     let mut writer = ClipWriter::create(target, args.fps, args.looping)?;
+    let mut joints = Vec::new();
+    if args.serial {
+        for &t in times {
+            scene.joints_at(t, &mut joints);
+            let image = renderer.render_frame(&joints, &camera_for(&joints))?;
+            writer.push(image)?;
+        }
+        return Ok(writer.finish()?);
+    }
     let progress = if args.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -420,7 +433,6 @@ fn draw(
         }
         writer.finish()
     });
-    let mut joints = Vec::new();
     let mut send_result: Result<(), super::Error> = Ok(());
     let mut deliver = |f: vkskin::gpu::FinishedFrame| {
         if args.stats {

@@ -508,8 +508,7 @@ impl Context {
             }
         }
         // SAFETY: every pointer in create_info borrows locals that outlive the call.
-        let instance =
-            unsafe { entry.create_instance(&create_info, None) }.vk("vkCreateInstance")?;
+        let instance = instance_or_no_driver(unsafe { entry.create_instance(&create_info, None) })?;
 
         let debug = if layer_present {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
