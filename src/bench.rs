@@ -21,6 +21,10 @@
 //! - **frame time**: the wall time between two `submit_frame` returns; in steady state each one
 //!   waits for the frame two back, so this is the frame period the loop sustains;
 //! - **GPU time**: the renderer's timestamp queries around the frame's commands;
+//! - **CPU work**: the process's CPU time over the same interval, all threads together
+//!   (`CLOCK_PROCESS_CPUTIME_ID`). On lavapipe the "GPU" is threads of this process, so this is
+//!   the frame's whole cost in CPU time; unlike the frame time it hardly grows when other
+//!   programs share the cores, which makes it the steadier figure on a busy machine;
 //! - **pose**: wall time of the hierarchy walk (`Clip::world_at_time` and `mesh_from_bvh`);
 //! - **app CPU**: pose + the application thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`) inside
 //!   `submit_frame`: writing the joints (or skinning and writing the vertices), recording and
@@ -69,7 +73,8 @@ pub struct Options {
     pub msaa: u32,
     /// Measured frames per path and size (split over `rounds`).
     pub frames: usize,
-    /// Frames dropped at the start of every round (at least 2, so both frames are in flight).
+    /// Frames dropped at the start of every round (at least 3: the first interval measured is
+    /// then one where both frames were already in flight).
     pub warmup: usize,
     pub rounds: usize,
     /// Target vertex counts; the mannequin is asked for twice as many triangles.
@@ -77,7 +82,7 @@ pub struct Options {
 }
 
 impl Default for Options {
-    /// 1280×720, 4× MSAA (the renderer's default), 30 frames in 3 rounds after 3 warm-up
+    /// 1280×720, 4× MSAA (the renderer's default), 30 frames in 5 rounds after 3 warm-up
     /// frames, [`FULL_SIZES`].
     fn default() -> Self {
         Options {
@@ -87,7 +92,7 @@ impl Default for Options {
             msaa: 4,
             frames: 30,
             warmup: 3,
-            rounds: 3,
+            rounds: 5,
             sizes: FULL_SIZES.to_vec(),
         }
     }
@@ -316,6 +321,9 @@ pub struct PathResult {
     pub bytes_per_frame: u64,
     /// Milliseconds between `submit_frame` returns.
     pub frame_ms: Summary,
+    /// Milliseconds of the process's CPU time (all threads, lavapipe's included) between the
+    /// same returns: the work a frame costs, whatever else the machine is running.
+    pub work_ms: Summary,
     /// Milliseconds, from timestamp queries; `None` without timestamps.
     pub gpu_ms: Option<Summary>,
     /// Microseconds of hierarchy walk (zero for the static path, which poses nothing).
@@ -392,6 +400,23 @@ pub struct Report {
 /// The application thread's CPU time (user + system) so far. Sleeping in a fence wait does not
 /// advance it. Elsewhere than Unix, wall time (which does include waits).
 fn thread_cpu_time() -> Duration {
+    cpu_time(
+        #[cfg(unix)]
+        libc::CLOCK_THREAD_CPUTIME_ID,
+    )
+}
+
+/// The whole process's CPU time so far, every thread's: on a CPU driver such as lavapipe this
+/// includes the "GPU"'s work, and unlike wall time it does not grow when other programs take
+/// the cores. Elsewhere than Unix, wall time.
+fn process_cpu_time() -> Duration {
+    cpu_time(
+        #[cfg(unix)]
+        libc::CLOCK_PROCESS_CPUTIME_ID,
+    )
+}
+
+fn cpu_time(#[cfg(unix)] clock: libc::clockid_t) -> Duration {
     #[cfg(unix)]
     {
         let mut ts = libc::timespec {
@@ -399,7 +424,7 @@ fn thread_cpu_time() -> Duration {
             tv_nsec: 0,
         };
         // SAFETY: clock_gettime writes one timespec into `ts`, which outlives the call.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        let rc = unsafe { libc::clock_gettime(clock, &mut ts) };
         if rc == 0 {
             return Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32);
         }
@@ -418,6 +443,7 @@ struct PathRun {
     picture: u64,
     bytes: Option<u64>,
     frame_ms: Vec<f64>,
+    work_ms: Vec<f64>,
     gpu_ms: Vec<f64>,
     pose_us: Vec<f64>,
     submit_cpu_us: Vec<f64>,
@@ -449,6 +475,7 @@ impl PathRun {
             picture: 0,
             bytes: None,
             frame_ms: Vec::new(),
+            work_ms: Vec::new(),
             gpu_ms: Vec::new(),
             pose_us: Vec::new(),
             submit_cpu_us: Vec::new(),
@@ -494,7 +521,7 @@ impl PathRun {
         let mut joints = Vec::new();
         // The renderer's own frame numbers of the measured frames start here.
         let first_measured = self.renderer.stats().frames_submitted + warmup as u64;
-        let mut last_return: Option<Instant> = None;
+        let mut last_return: Option<(Instant, Duration)> = None;
         let mut finished = Vec::new();
         for k in 0..warmup + frames {
             let pose_start = Instant::now();
@@ -505,12 +532,14 @@ impl PathRun {
             let cpu_start = thread_cpu_time();
             let done = self.renderer.submit_frame(&joints, camera, false)?;
             let submit_cpu = thread_cpu_time().saturating_sub(cpu_start);
-            let returned = Instant::now();
+            let returned = (Instant::now(), process_cpu_time());
             self.picture += 1;
             if k >= warmup {
-                if let Some(prev) = last_return {
+                if let Some((wall, work)) = last_return {
                     self.frame_ms
-                        .push(returned.duration_since(prev).as_secs_f64() * 1e3);
+                        .push(returned.0.duration_since(wall).as_secs_f64() * 1e3);
+                    self.work_ms
+                        .push(returned.1.saturating_sub(work).as_secs_f64() * 1e3);
                 }
                 self.pose_us.push(pose.as_secs_f64() * 1e6);
                 self.submit_cpu_us.push(submit_cpu.as_secs_f64() * 1e6);
@@ -557,6 +586,7 @@ impl PathRun {
             first: self.first,
             bytes_per_frame: self.bytes.unwrap_or(0),
             frame_ms: Summary::of(&self.frame_ms).ok_or_else(empty)?,
+            work_ms: Summary::of(&self.work_ms).ok_or_else(empty)?,
             gpu_ms: Summary::of(&self.gpu_ms),
             pose_us: Summary::of(&self.pose_us).ok_or_else(empty)?,
             submit_cpu_us: Summary::of(&self.submit_cpu_us).ok_or_else(empty)?,
@@ -576,7 +606,7 @@ pub fn run(figure: &Figure, options: &Options, mut progress: impl FnMut(&str)) -
     }
     let started = Instant::now();
     let mut options = options.clone();
-    options.warmup = options.warmup.max(2);
+    options.warmup = options.warmup.max(3);
     options.rounds = options.rounds.max(1);
     let mut sizes = Vec::new();
     let mut cold = None;
@@ -856,8 +886,8 @@ impl Report {
         );
         s += "\nThe render loop, per frame (median [first–third quartile]); app CPU = pose + `submit_frame` \
               (write, record, submit; the fence wait sleeps and is not counted):\n\n";
-        s += "| vertices | triangles | path | frame ms | GPU ms (timestamps) | app CPU µs | bytes written |\n";
-        s += "|---:|---:|---|---:|---:|---:|---:|\n";
+        s += "| vertices | triangles | path | frame ms | GPU ms (timestamps) | CPU work ms (all threads) | app CPU µs | bytes written |\n";
+        s += "|---:|---:|---|---:|---:|---:|---:|---:|\n";
         for z in &self.sizes {
             for p in &z.paths {
                 let gpu = p
@@ -868,13 +898,16 @@ impl Report {
                     .map_or("n/a".into(), |a| format!("{a:.0}"));
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {:.1} [{:.1}–{:.1}] | {gpu} | {app} [{:.0}–{:.0}] | {} |",
+                    "| {} | {} | {} | {:.1} [{:.1}–{:.1}] | {gpu} | {:.1} [{:.1}–{:.1}] | {app} [{:.0}–{:.0}] | {} |",
                     z.vertices,
                     z.triangles,
                     p.path.name(),
                     p.frame_ms.median,
                     p.frame_ms.q1,
                     p.frame_ms.q3,
+                    p.work_ms.median,
+                    p.work_ms.q1,
+                    p.work_ms.q3,
                     p.submit_cpu_us.q1,
                     p.submit_cpu_us.q3,
                     p.bytes_per_frame
@@ -908,8 +941,8 @@ impl Report {
             );
         }
         s += "\nRatios, from the medians above (same run):\n\n";
-        s += "| vertices | triangles | skinned ÷ static frame, same pose | animated skinned ÷ static frame | CPU ÷ GPU path: animation step | CPU ÷ GPU path: app CPU in the loop | CPU ÷ GPU path: frame | CPU ÷ GPU path: bytes |\n";
-        s += "|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        s += "| vertices | triangles | skinned ÷ static, same pose: frame | same: CPU work | animated skinned ÷ static frame | CPU ÷ GPU path: animation step | CPU ÷ GPU path: app CPU in the loop | CPU ÷ GPU path: frame | same: CPU work | CPU ÷ GPU path: bytes |\n";
+        s += "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
         for z in &self.sizes {
             let (Some(g), Some(gs), Some(c), Some(st)) = (
                 z.path(Path::Gpu),
@@ -925,13 +958,15 @@ impl Report {
             };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {app} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {app} | {} | {} | {} |",
                 z.vertices,
                 z.triangles,
                 ratio(gs.frame_ms.median, st.frame_ms.median),
+                ratio(gs.work_ms.median, st.work_ms.median),
                 ratio(g.frame_ms.median, st.frame_ms.median),
                 ratio(z.step.cpu_us.median, z.step.gpu_us.median),
                 ratio(c.frame_ms.median, g.frame_ms.median),
+                ratio(c.work_ms.median, g.work_ms.median),
                 ratio(c.bytes_per_frame as f64, g.bytes_per_frame as f64),
             );
         }

@@ -21,14 +21,14 @@ pub struct Args {
     /// Measured frames per path and size (after the warm-up).
     #[arg(long, default_value_t = 30)]
     pub frames: usize,
-    /// Frames dropped before each round of measurement (at least 2).
+    /// Frames dropped before each round of measurement (at least 3).
     #[arg(long, default_value_t = 3)]
     pub warmup: usize,
     /// Vertex counts of the mannequins, e.g. 10k,100k,1m (about twice as many triangles).
     #[arg(long, value_delimiter = ',', value_parser = bench::parse_count)]
     pub sizes: Vec<usize>,
     /// Stop at 100k vertices (10k, 50k, 100k): the 1M-vertex mannequin takes seconds to build
-    /// and lavapipe a quarter of a second per frame.
+    /// and lavapipe takes half a second or more per frame at that size.
     #[arg(long, conflicts_with = "sizes")]
     pub quick: bool,
     /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
