@@ -574,3 +574,47 @@ fn a_missing_file_is_one_clear_error() {
         "{e}"
     );
 }
+
+/// A file big enough (> 8 MB) that the motion block is parsed on several threads.
+fn big_file(frames: usize, bad_frame: Option<usize>) -> String {
+    let mut text = String::from("HIERARCHY\nROOT R\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n");
+    for k in 0..30 {
+        text +=
+            &format!("JOINT J{k}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n");
+    }
+    text += "End Site\n{\nOFFSET 0 1 0\n}\n";
+    text += &"}\n".repeat(31);
+    text += &format!("MOTION\nFrames: {frames}\nFrame Time: 0.01\n");
+    for f in 0..frames {
+        let count = if Some(f) == bad_frame { 95 } else { 96 };
+        let row: Vec<String> = (0..count)
+            .map(|c| format!("{:.6}", (f * 96 + c) as f32 * 0.001 - 30.0))
+            .collect();
+        text += &row.join(" ");
+        text += "\r\n";
+    }
+    text
+}
+
+#[test]
+fn a_big_file_parses_the_same_on_several_threads() {
+    let frames = 9000;
+    let text = big_file(frames, None);
+    assert!(text.len() > 8 << 20, "{} bytes", text.len());
+    let b = parse(&text);
+    assert_eq!(b.motion.frame_count, frames);
+    for (i, v) in b.motion.values.iter().enumerate() {
+        let want: f32 = format!("{:.6}", i as f32 * 0.001 - 30.0).parse().unwrap();
+        assert_eq!(*v, want, "value {i}");
+    }
+    // A short row deep in the file is still reported at its own line.
+    let bad = 7000;
+    let e = err(big_file(frames, Some(bad)).as_bytes());
+    let header_lines = 5 + 30 * 4 + 4 + 31 + 3; // HIERARCHY..CHANNELS, joints, End Site, braces, MOTION
+    assert_eq!(e.line, header_lines + bad + 1, "{e}");
+    assert!(
+        e.message
+            .contains(&format!("frame {bad} has 95 values, expected 96")),
+        "{e}"
+    );
+}

@@ -938,14 +938,17 @@ impl<'a> Parser<'a> {
 /// a bad value, a frame count that differs from the declared one) returns `None`, and the
 /// sequential loop, which knows how to explain each of them, parses the block again.
 fn parallel_rows(block: &[u8], channels: usize, wanted: usize) -> Option<Vec<f32>> {
-    const MIN_PIECE: usize = 4 << 20;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    const MIN_PIECE: usize = 1 << 20;
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(8);
-    if threads < 2 || block.len() < 2 * MIN_PIECE {
+    if threads < 2 || block.len() < 8 * MIN_PIECE {
         return None;
     }
-    let pieces = threads.min(block.len() / MIN_PIECE);
+    // Several pieces per thread, taken from a shared counter: when another program holds one
+    // core, the other thread simply parses more pieces, instead of waiting for a fixed half.
+    let pieces = (threads * 4).min(block.len() / MIN_PIECE);
     let mut bounds = vec![0usize];
     for k in 1..pieces {
         let guess = block.len() * k / pieces;
@@ -955,31 +958,41 @@ fn parallel_rows(block: &[u8], channels: usize, wanted: usize) -> Option<Vec<f32
         }
     }
     bounds.push(block.len());
-    let results: Vec<Option<Vec<f32>>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = bounds
-            .windows(2)
-            .map(|w| {
-                let piece = &block[w[0]..w[1]];
-                scope.spawn(move || whole_rows(piece, channels))
+    let next = AtomicUsize::new(0);
+    let mut parsed: Vec<(usize, Option<Vec<f32>>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let (Some(&from), Some(&to)) = (bounds.get(k), bounds.get(k + 1)) else {
+                            return mine;
+                        };
+                        mine.push((k, whole_rows(&block[from..to], channels)));
+                    }
+                })
             })
             .collect();
-        handles
+        workers
             .into_iter()
-            .map(|h| h.join().ok().flatten())
+            .flat_map(|w| w.join().unwrap_or_default())
             .collect()
     });
-    let total: usize = results
-        .iter()
-        .map(|r| r.as_ref().map_or(usize::MAX / 16, Vec::len))
-        .sum();
+    if parsed.len() != bounds.len() - 1 {
+        return None;
+    }
+    parsed.sort_unstable_by_key(|(k, _)| *k);
+    let mut total = 0usize;
+    for (_, piece) in &parsed {
+        total += piece.as_ref()?.len();
+    }
     if total != wanted {
         return None;
     }
-    let mut results = results.into_iter();
-    let mut values = results.next()??;
-    values.reserve_exact(total - values.len());
-    for r in results {
-        values.extend_from_slice(&r?);
+    let mut values = Vec::with_capacity(total);
+    for (_, piece) in parsed {
+        values.extend_from_slice(&piece?);
     }
     Some(values)
 }
