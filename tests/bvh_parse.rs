@@ -496,6 +496,10 @@ fn error_wrong_value_count_in_a_row() {
         "1 2 3 90 0 0 0 0\n1 2 3 90 0 0 0 0 90\n",
     );
     assert_err(&text, 20, "frame 1 has 8 values, expected 9");
+    // ... or the very first line is short (the layout is still one frame per line, since the
+    // next line holds a whole frame).
+    let text = ARM.replace("0 0 0 0 0 0 0 0 0\n", "1 2 3\n0 0 0 0 0 0 0 0 0\n");
+    assert_err(&text, 19, "frame 0 has 3 values, expected 9");
     // ... or a value too many.
     let text = ARM.replace("1 2 3 90 0 0 0 0 90\n", "1 2 3 90 0 0 0 0 90 7\n");
     assert_err(&text, 20, "frame 1 has 10 values, expected 9");
@@ -617,4 +621,24 @@ fn a_big_file_parses_the_same_on_several_threads() {
             .contains(&format!("frame {bad} has 95 values, expected 96")),
         "{e}"
     );
+}
+
+#[test]
+fn many_joints_times_many_frames_stays_small_and_quick() {
+    // 600 kB of text: a 20,000-joint chain with one channel, 50,000 one-value frames. Decoding
+    // every joint of every frame would take 32 GB; the clip decodes per pose instead, and its
+    // bounds sample the frames.
+    let n = 20_000;
+    let mut text = String::from("HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 1 Zrotation\n");
+    text += &"JOINT j\n{\nOFFSET 0 1 0\n".repeat(n - 1);
+    text += "End Site\n{\nOFFSET 0 1 0\n}\n";
+    text += &"}\n".repeat(n);
+    text += "MOTION\nFrames: 50000\nFrame Time: 0.01\n";
+    text += &"90\n".repeat(50_000);
+    let c = clip(&text);
+    let p = c.positions_at_frame(49_999);
+    let tip = Vec3::new(-(n as f32 - 1.0), 0.0, 0.0);
+    assert!((p[n - 1] - tip).length() < 1e-5 * n as f32, "{}", p[n - 1]);
+    let (min, max) = c.bounds();
+    assert!(min.x <= -(n as f32) + 1.1 && max.y >= 0.0, "{min} {max}");
 }

@@ -792,8 +792,14 @@ impl<'a> Parser<'a> {
                     b' ' | b'\t' | b'\x0b' | b'\x0c' => i += 1,
                     b'\n' | b'\r' => {
                         if in_line > 0 {
-                            let per_line = *one_row_per_line
-                                .get_or_insert(in_line == channels && values.len() == channels);
+                            // The layout is decided at the first line of data: one frame per
+                            // line when it holds exactly one frame's values — or when it does
+                            // not but the next line does (then this first line is the bad one).
+                            let per_line = *one_row_per_line.get_or_insert_with(|| {
+                                values.len() == in_line
+                                    && (in_line == channels
+                                        || values_on_next_line(&src[i..]) == channels)
+                            });
                             if per_line && in_line != channels {
                                 let frame = (values.len() - in_line) / channels;
                                 return self
@@ -1026,6 +1032,22 @@ fn whole_rows(piece: &[u8], channels: usize) -> Option<Vec<f32>> {
         i += len;
     }
     (in_line == 0 || in_line == channels).then_some(values)
+}
+
+/// How many white-space separated values the next non-blank line of `rest` holds.
+fn values_on_next_line(rest: &[u8]) -> usize {
+    let start = rest
+        .iter()
+        .position(|&b| !is_space(b))
+        .unwrap_or(rest.len());
+    let end = rest[start..]
+        .iter()
+        .position(|&b| matches!(b, b'\n' | b'\r'))
+        .map_or(rest.len(), |p| start + p);
+    rest[start..end]
+        .split(|&b| b == b' ' || b == b'\t')
+        .filter(|t| !t.is_empty())
+        .count()
 }
 
 /// The joint name and channel name of a position within a motion row.

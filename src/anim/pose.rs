@@ -77,8 +77,18 @@ pub struct Clip {
     /// One entry per joint: `Some(rule)` for joints with position channels, `None` otherwise.
     pub rules: Vec<Option<TranslationRule>>,
     /// Frame-major: the local transform of joint `j` at frame `f` is `locals[f * joints + j]`.
+    /// Empty when that would take more than [`MAX_DECODED_BYTES`]; poses then decode the
+    /// channels as they go.
     locals: Vec<LocalTransform>,
 }
+
+/// The most memory [`Clip::new`] spends on decoded local transforms (32 bytes per joint per
+/// frame). Real clips need a few megabytes; a 100 MB file of 31 joints about 100 MB. A file
+/// with many joints and frames but few channels (a hostile one) is decoded per pose instead.
+pub const MAX_DECODED_BYTES: usize = 1 << 30;
+
+/// Joint poses [`Clip::bounds`] computes at most (a few tenths of a second).
+pub const BOUNDS_BUDGET: usize = 20_000_000;
 
 impl Clip {
     /// Resolves the translation rule of every joint with position channels, and decodes every
@@ -88,8 +98,11 @@ impl Clip {
             skeleton, motion, ..
         } = bvh;
         let rules = resolve_rules(&skeleton, &motion, mode);
-        let mut locals = Vec::with_capacity(motion.frame_count * skeleton.len());
-        for f in 0..motion.frame_count {
+        let entries = motion.frame_count.saturating_mul(skeleton.len());
+        let decode =
+            entries.saturating_mul(std::mem::size_of::<LocalTransform>()) <= MAX_DECODED_BYTES;
+        let mut locals = Vec::with_capacity(if decode { entries } else { 0 });
+        for f in 0..if decode { motion.frame_count } else { 0 } {
             let row = motion.row(f);
             for (joint, &rule) in skeleton.joints.iter().zip(&rules) {
                 locals.push(local_from_channels(joint, rule, row));
@@ -103,10 +116,24 @@ impl Clip {
         }
     }
 
-    /// The decoded local transforms of one frame, one per joint.
-    fn frame_locals(&self, frame: usize) -> &[LocalTransform] {
+    /// The local transforms of one frame, one per joint: decoded once in [`Clip::new`], or
+    /// now when the clip was too large to keep them all.
+    fn frame_locals(&self, frame: usize) -> std::borrow::Cow<'_, [LocalTransform]> {
         let n = self.skeleton.len();
-        &self.locals[frame * n..(frame + 1) * n]
+        match self.locals.get(frame * n..(frame + 1) * n) {
+            Some(decoded) => std::borrow::Cow::Borrowed(decoded),
+            None => {
+                let row = self.motion.row(frame);
+                std::borrow::Cow::Owned(
+                    self.skeleton
+                        .joints
+                        .iter()
+                        .zip(&self.rules)
+                        .map(|(joint, &rule)| local_from_channels(joint, rule, row))
+                        .collect(),
+                )
+            }
+        }
     }
 
     /// Number of frames (at least the one the parser guarantees, unless the file had none).
@@ -140,7 +167,7 @@ impl Clip {
         let frame = frame.min(self.frame_count() - 1);
         let locals = self.frame_locals(frame);
         // POI: the hierarchy walk. Parents come first in the flat array, so one loop suffices.
-        for (joint, local) in self.skeleton.joints.iter().zip(locals) {
+        for (joint, local) in self.skeleton.joints.iter().zip(locals.iter()) {
             let local = local.matrix();
             let world = match joint.parent {
                 Some(p) => out[p] * local,
@@ -160,7 +187,7 @@ impl Clip {
         }
         out.clear();
         let (fa, fb) = (self.frame_locals(a), self.frame_locals(b));
-        for ((joint, la), lb) in self.skeleton.joints.iter().zip(fa).zip(fb) {
+        for ((joint, la), lb) in self.skeleton.joints.iter().zip(fa.iter()).zip(fb.iter()) {
             let local = LocalTransform {
                 translation: la.translation.lerp(lb.translation, t),
                 rotation: la.rotation.slerp(lb.rotation, t),
@@ -203,12 +230,17 @@ impl Clip {
     }
 
     /// Bounding box (min, max) of every joint and End Site over the whole clip (the rest pose
-    /// when there are no frames).
+    /// when there are no frames). A clip whose frames × joints exceed [`BOUNDS_BUDGET`] is
+    /// sampled at evenly spaced frames (the first and last always), so that no file can make
+    /// this take minutes.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let mut min = Vec3::splat(f32::INFINITY);
         let mut max = Vec3::splat(f32::NEG_INFINITY);
         let mut world = Vec::new();
-        for f in 0..self.frame_count().max(1) {
+        let n = self.frame_count().max(1);
+        let stride = (n.saturating_mul(self.skeleton.len().max(1)) / BOUNDS_BUDGET).max(1);
+        let frames = (0..n).step_by(stride).chain(std::iter::once(n - 1));
+        for f in frames {
             self.world_at_frame(f, &mut world);
             for m in &world {
                 min = min.min(m.w_axis.truncate());

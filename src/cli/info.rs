@@ -19,6 +19,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     Ok(())
 }
 
+/// Tree levels shown by indentation; deeper joints print their depth.
+const MAX_INDENT: usize = 24;
+
 fn describe(name: &str, clip: &Clip) -> String {
     use std::fmt::Write;
     let s = &clip.skeleton;
@@ -78,18 +81,20 @@ fn describe(name: &str, clip: &Clip) -> String {
             Some(r) => format!("; translation {}", r.name()),
             None => String::new(),
         };
-        let end = if ends_per_joint[i] > 0 {
-            " → End Site"
-        } else {
-            ""
+        // Deep chains are shown with their depth, not with thousands of spaces.
+        let indent = |depth: usize| {
+            if depth <= MAX_INDENT {
+                "  ".repeat(depth)
+            } else {
+                format!("{}(depth {depth}) ", "  ".repeat(MAX_INDENT))
+            }
         };
         let _ = writeln!(
             out,
-            "{:3} {}{}{}  [{}{}]{}",
+            "{:3} {}{}  [{}{}]{}",
             i,
-            "  ".repeat(depths[i]),
+            indent(depths[i]),
             j.name,
-            end,
             channels.join(" "),
             if order.is_empty() {
                 String::new()
@@ -98,6 +103,9 @@ fn describe(name: &str, clip: &Clip) -> String {
             },
             rule
         );
+        for _ in 0..ends_per_joint[i] {
+            let _ = writeln!(out, "    {}End Site", indent(depths[i] + 1));
+        }
     }
     out
 }
