@@ -774,13 +774,9 @@ fn time_steps(
             let start = Instant::now();
             figure.joints_at(t, &mut joints);
             world.clear();
-            world.extend(scene.vertices.iter().map(|v| {
-                SkinVertex {
-                    position: joints[v.joint as usize]
-                        .transform_point3(Vec3::from(v.position))
-                        .to_array(),
-                    joint: v.joint,
-                }
+            world.extend(scene.vertices.iter().map(|v| SkinVertex {
+                position: crate::mesh::cpu_skin::skin_vertex(v, &joints).to_array(),
+                joint: v.joint,
             }));
             vertices_buf.write(&world)?;
             cpu.push(start.elapsed().as_secs_f64() * 1e6);

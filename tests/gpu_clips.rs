@@ -106,6 +106,10 @@ fn assert_gpu_matches_cpu(bvh: &str, extra: &[&str], frame: usize, normals: &str
         .map(|(a, b)| dist(a, b))
         .fold(0.0, f32::max);
     assert!(
+        gv.iter().chain(&gn).flatten().all(|x| x.is_finite()),
+        "{tag}: the GPU output has a NaN or infinity"
+    );
+    assert!(
         worst <= 1e-4 * size,
         "{tag}: positions differ by {worst} (mesh size {size})"
     );

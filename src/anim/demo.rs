@@ -107,29 +107,24 @@ fn pose(phase: f32) -> Vec<f32> {
     let other = (a + std::f32::consts::PI).sin();
     // Knees bend while the leg swings forward (the second half of each leg's cycle).
     let knee = |p: f32| 8.0 + 45.0 * ((p + 0.25 * TAU).sin().max(0.0)).powi(2);
-    let mut rows: Vec<[f32; 3]> = Vec::new(); // (Z, X, Y) per joint, hierarchy order
     let mut root = [0.0f32; 6];
-    root[1] = 95.0 - 2.0 + 2.0 * (2.0 * a).cos(); // bob twice per cycle (Yposition)
-    root[1] -= 95.0; // channels add to the OFFSET
+    root[1] = -2.0 + 2.0 * (2.0 * a).cos(); // bob twice per cycle (Yposition, added to OFFSET)
     root[3] = 2.5 * swing; // sway (Zrotation)
     root[5] = 6.0 * swing; // hip twist (Yrotation)
-                           // Must follow the order of `write_joint`: depth first, children in table order.
-    for (i, &(name, _, _)) in JOINTS.iter().enumerate().skip(1) {
-        let Some(name) = name else { continue };
-        let _ = i;
-        let r = match name {
+    let mut out = root.to_vec();
+    // (Zrotation, Xrotation, Yrotation) of every other joint, in the order the file lists them.
+    for index in file_order().into_iter().skip(1) {
+        let r = match JOINTS[index].0.unwrap_or_default() {
             "Spine" => [0.0, 3.0, -3.0 * swing],
             "Chest" => [-1.5 * swing, 2.0, -4.0 * swing],
             "Neck" => [0.0, -2.0, 2.0 * swing],
             "Head" => [1.0 * swing, -3.0, 3.0 * swing],
-            "LeftShoulder" | "RightShoulder" => [0.0, 0.0, 0.0],
             // Arms hang from the T-pose (about Z) and swing against the legs (about Y).
             "LeftArm" => [-72.0, 0.0, -22.0 * other],
             "RightArm" => [72.0, 0.0, -22.0 * swing],
             "LeftForeArm" => [0.0, 0.0, -(18.0 + 12.0 * other.max(0.0))],
             "RightForeArm" => [0.0, 0.0, 18.0 + 12.0 * swing.max(0.0)],
-            "LeftHand" | "RightHand" => [0.0, 0.0, 0.0],
-            // Thighs swing about X (negative X rotation lifts +Z-facing legs forward).
+            // Thighs swing about X (a negative X rotation lifts a +Z-facing leg forward).
             "LeftUpLeg" => [0.0, -28.0 * swing, 0.0],
             "RightUpLeg" => [0.0, -28.0 * other, 0.0],
             "LeftLeg" => [0.0, knee(a), 0.0],
@@ -138,39 +133,23 @@ fn pose(phase: f32) -> Vec<f32> {
             "RightFoot" => [0.0, -10.0 * (a + 0.5 + std::f32::consts::PI).sin(), 0.0],
             _ => [0.0, 0.0, 0.0],
         };
-        rows.push(r);
-    }
-    let order = hierarchy_order();
-    let mut out = root.to_vec();
-    for j in order {
-        out.extend_from_slice(&rows[j]);
+        out.extend_from_slice(&r);
     }
     out
 }
 
-/// For each joint written by [`write_joint`] (after the root), its position among the named
-/// non-root entries of [`JOINTS`] (table order), so table-ordered rows can be emitted in file
-/// order.
-fn hierarchy_order() -> Vec<usize> {
+/// Indices of the named joints of [`JOINTS`] in the order [`write_joint`] writes them
+/// (depth first, children in table order): the order of the motion channels.
+fn file_order() -> Vec<usize> {
     fn visit(index: usize, out: &mut Vec<usize>) {
+        out.push(index);
         for (child, &(name, parent, _)) in JOINTS.iter().enumerate() {
             if parent == index && name.is_some() {
-                out.push(child);
                 visit(child, out);
             }
         }
     }
-    let mut file_order = Vec::new();
-    visit(0, &mut file_order);
-    let table: Vec<usize> = JOINTS
-        .iter()
-        .enumerate()
-        .skip(1)
-        .filter(|(_, j)| j.0.is_some())
-        .map(|(i, _)| i)
-        .collect();
-    file_order
-        .iter()
-        .map(|i| table.iter().position(|t| t == i).unwrap_or(0))
-        .collect()
+    let mut order = Vec::new();
+    visit(0, &mut order);
+    order
 }

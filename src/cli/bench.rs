@@ -1,4 +1,4 @@
-//! `vkskin bench [FILE.bvh]`: the renderer benchmarks of issue 4 (GPU skinning against the same
+//! `vkskin bench [FILE.bvh]`: the renderer benchmarks (GPU skinning against the same
 //! mesh drawn static and against CPU skinning; bytes per frame; time to first frame; growth
 //! from 10k to 1M vertices), printed as Markdown tables. The same code as
 //! `cargo bench --bench render`: see [`vkskin::bench`].

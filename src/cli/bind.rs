@@ -40,6 +40,38 @@ pub struct RigArgs {
     /// How position channels combine with OFFSET: auto, add or replace.
     #[arg(long, default_value = "auto")]
     pub translation: TranslationMode,
+    /// Leave out the triangles of OBJ groups with this name (a trailing * matches any ending;
+    /// repeatable), e.g. `--hide 'helper-*' --hide 'joint-*'` for MakeHuman's base.obj.
+    #[arg(long, value_name = "GROUP")]
+    pub hide: Vec<String>,
+}
+
+/// Drops the triangles whose group matches one of `patterns` (`name` or `prefix*`). Vertices
+/// stay, so the vertex order (and every index into it) is unchanged.
+fn hide_groups(mesh: &mut Mesh, patterns: &[String], file: &str) -> Result<(), super::Error> {
+    if patterns.is_empty() {
+        return Ok(());
+    }
+    let matches = |name: &str| {
+        patterns.iter().any(|p| match p.strip_suffix('*') {
+            Some(prefix) => name.starts_with(prefix),
+            None => name == p,
+        })
+    };
+    let hidden: Vec<bool> = mesh.groups.iter().map(|g| matches(g)).collect();
+    let keep: Vec<bool> = mesh
+        .triangle_group
+        .iter()
+        .map(|&g| !hidden.get(g as usize).copied().unwrap_or(false))
+        .collect();
+    let mut k = keep.iter();
+    mesh.triangles.retain(|_| *k.next().unwrap_or(&true));
+    let mut k = keep.iter();
+    mesh.triangle_group.retain(|_| *k.next().unwrap_or(&true));
+    if mesh.triangles.is_empty() {
+        return Err(format!("{file}: --hide left no triangles").into());
+    }
+    Ok(())
 }
 
 /// A BVH clip, its mesh and the binding between them.
@@ -77,7 +109,8 @@ pub fn rig_from_clip(args: &RigArgs, clip: Clip) -> Result<Rig, super::Error> {
     };
     let (mesh, mesh_name, mesh_from_bvh) = match &args.mesh {
         Some(path) => {
-            let mesh = obj::load(path)?;
+            let mut mesh = obj::load(path)?;
+            hide_groups(&mut mesh, &args.hide, &path.display().to_string())?;
             let m = align.mesh_from_bvh(skeleton, Some(&mesh));
             (mesh, path.display().to_string(), m)
         }
@@ -104,6 +137,23 @@ pub fn rig_from_clip(args: &RigArgs, clip: Clip) -> Result<Rig, super::Error> {
             e.to_string()
         }
     })?;
+    if let BindSource::Weights(file) = &args.bind {
+        let file = file.display();
+        if binding.unweighted > 0 {
+            eprintln!(
+                "warning: {file}: {} of {} vertices have no weight on this skeleton's joints; \
+                 they are bound to the nearest bone",
+                binding.unweighted,
+                mesh.positions.len()
+            );
+        }
+        if !binding.unknown_bones.is_empty() {
+            eprintln!(
+                "warning: {file}: {} bones are not joints of the skeleton and were ignored",
+                binding.unknown_bones.len()
+            );
+        }
+    }
     Ok(Rig {
         clip,
         mesh,

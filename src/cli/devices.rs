@@ -32,5 +32,6 @@ pub fn run(_args: Args) -> Result<(), super::Error> {
                 .unwrap_or_default(),
         );
     }
+    println!("(* = the device vkskin picks when --device is not given: discrete, then integrated, then CPU)");
     Ok(())
 }

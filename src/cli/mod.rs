@@ -40,18 +40,21 @@ enum Command {
     DemoBvh(demo_bvh::Args),
     /// Which joint every vertex of a mesh (or the mannequin) belongs to.
     Bind(bind::Args),
-    /// The mesh posed at a frame or time by the CPU reference skinning, as OBJ.
+    /// The mesh posed at a frame or time, as OBJ: from the CPU reference, or with --gpu what the
+    /// GPU pipeline itself computed.
     Skin(skin::Args),
     /// A smooth closed mannequin around the rest-pose skeleton, as OBJ.
     Mannequin(mannequin::Args),
     /// Draw the figure with the Vulkan renderer: one frame to a PNG, a clip to a GIF or PNGs.
     Render(Box<render::Args>),
-    /// Play the figure in a window: drag to orbit, wheel to zoom, Space to pause (see --help).
+    /// Play the figure in a window. Left-drag orbits, right-drag pans, the wheel zooms; Space
+    /// play/pause, Left/Right step a frame, +/- speed, R restart, B bones, J joint colours,
+    /// F follow, S screenshot, Esc quits.
     View(Box<view::Args>),
     /// List the Vulkan devices: index (for --device), name, type, version, geometryShader,
     /// transformFeedback.
     Devices(devices::Args),
-    /// The renderer benchmarks (issue 4): GPU skinning against static and CPU skinning, bytes
+    /// The renderer benchmarks: GPU skinning against static and CPU skinning, bytes
     /// per frame, time to first frame, 10k to 1M vertices; Markdown tables on stdout.
     Bench(bench::Args),
 }

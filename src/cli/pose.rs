@@ -14,7 +14,7 @@ pub struct Args {
     #[arg(long = "frame")]
     pub frames: Vec<usize>,
     /// A time in seconds (repeatable), sampled between frames (clamped to the clip).
-    #[arg(long = "time")]
+    #[arg(long = "time", allow_negative_numbers = true)]
     pub times: Vec<f64>,
     /// How position channels combine with OFFSET: auto, add or replace.
     #[arg(long, default_value = "auto")]
@@ -94,11 +94,11 @@ fn to_json(clip: &Clip, samples: &[Sample], with_matrices: bool) -> String {
     let (mut frames, mut times, mut matrices, mut time_matrices) =
         (Map::new(), Map::new(), Map::new(), Map::new());
     for (key, world, is_frame) in samples {
-        let positions: Vec<[f32; 3]> = world
+        let positions: Vec<[f64; 3]> = world
             .iter()
-            .map(|m| m.w_axis.truncate().to_array())
+            .map(|m| m.w_axis.truncate().to_array().map(short))
             .collect();
-        let mats: Vec<[f32; 16]> = world.iter().map(|m| m.to_cols_array()).collect();
+        let mats: Vec<[f64; 16]> = world.iter().map(|m| m.to_cols_array().map(short)).collect();
         if *is_frame {
             frames.insert(key.clone(), json!(positions));
             matrices.insert(key.clone(), json!(mats));
@@ -123,6 +123,12 @@ fn to_json(clip: &Clip, samples: &[Sample], with_matrices: bool) -> String {
         }
     }
     Value::Object(out).to_string()
+}
+
+/// An f32 as the f64 with the same shortest decimal spelling, so JSON says `148.82938`, not
+/// the f32's exact binary value `148.82937622070312`.
+fn short(x: f32) -> f64 {
+    x.to_string().parse().unwrap_or(x as f64)
 }
 
 fn print_table(clip: &Clip, samples: &[Sample], with_matrices: bool) {

@@ -30,7 +30,7 @@ pub struct Args {
     #[arg(long, conflicts_with_all = ["time", "all", "frames", "from"])]
     pub frame: Option<usize>,
     /// The time to draw, in seconds (one picture, sampled between frames).
-    #[arg(long, conflicts_with_all = ["all", "frames", "from"])]
+    #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["all", "frames", "from"])]
     pub time: Option<f64>,
     /// Draw the whole clip.
     #[arg(long, conflicts_with_all = ["frames", "from"])]
@@ -39,10 +39,15 @@ pub struct Args {
     #[arg(long, value_name = "A..B", value_parser = parse_range)]
     pub frames: Option<(usize, usize)>,
     /// Draw the clip from this time (seconds)...
-    #[arg(long, value_name = "T0")]
+    #[arg(long, value_name = "T0", allow_negative_numbers = true)]
     pub from: Option<f64>,
     /// ... to this time (default: the end).
-    #[arg(long, value_name = "T1", requires = "from")]
+    #[arg(
+        long,
+        value_name = "T1",
+        requires = "from",
+        allow_negative_numbers = true
+    )]
     pub to: Option<f64>,
     /// Pictures per second of output; the clip is sampled at these times, blending frames.
     #[arg(long, default_value_t = 30.0)]
@@ -109,27 +114,7 @@ fn parse_range(s: &str) -> Result<(usize, usize), String> {
     Ok((a, b))
 }
 
-pub fn parse_msaa(s: &str) -> Result<u32, String> {
-    match s {
-        "1" => Ok(1),
-        "4" => Ok(4),
-        _ => Err(format!("expected 1 or 4, found \"{s}\"")),
-    }
-}
-
-pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WxH such as 1280x720, found \"{s}\""))?;
-    let (w, h): (u32, u32) = (
-        w.parse().map_err(|_| format!("\"{w}\" is not a width"))?,
-        h.parse().map_err(|_| format!("\"{h}\" is not a height"))?,
-    );
-    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
-        return Err(format!("{w}x{h}: width and height must be 16 to 8192"));
-    }
-    Ok((w, h))
-}
+pub use vkskin::bench::{parse_msaa, parse_size};
 
 pub fn parse_normals(s: &str) -> Result<NormalMode, String> {
     match s {
@@ -216,6 +201,9 @@ pub fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
     )
 }
 
+/// The most pictures one `render` makes.
+pub const MAX_PICTURES: usize = 100_000;
+
 /// The mesh's frame is Y-up (the BVH is turned into it).
 pub const UP: Vec3 = Vec3::Y;
 
@@ -237,6 +225,14 @@ fn output_kind(args: &Args) -> Result<(Target, bool), super::Error> {
         return Err(format!("--speed {}: must be a positive number", args.speed).into());
     }
     let target = Target::from_path(&args.output)?;
+    if matches!(target, Target::Gif(_)) && args.fps > 50.0 {
+        return Err(format!(
+            "--fps {}: browsers play GIF frames shorter than 2/100 s at 1/10 s, so a GIF above \
+             50 fps would play slower than real time; use --fps 50 or less, or a PNG folder",
+            args.fps
+        )
+        .into());
+    }
     let is_clip = args.all || args.frames.is_some() || args.from.is_some();
     if is_clip == matches!(target, Target::Png(_)) {
         return Err(if is_clip {
@@ -277,9 +273,21 @@ pub fn render_rig(args: &Args, rig: Rig, started: Instant) -> Result<(), super::
                 }
                 (a as f64 * ft, b as f64 * ft)
             }
-            (None, Some(t0)) => (t0, args.to.unwrap_or(clip.duration())),
+            // Past either end the clip holds its first or last frame: nothing to draw there.
+            (None, Some(t0)) => (
+                t0.clamp(0.0, clip.duration()),
+                args.to.unwrap_or(clip.duration()).min(clip.duration()),
+            ),
             (None, None) => (0.0, clip.duration()),
         };
+        let pictures = (end - start) * args.fps / args.speed;
+        if pictures.is_nan() || pictures > MAX_PICTURES as f64 {
+            return Err(format!(
+                "that is {pictures:.0} pictures, more than {MAX_PICTURES}: draw a shorter part, \
+                 or raise --speed or lower --fps"
+            )
+            .into());
+        }
         let times = sample_times(start, end, args.fps, args.speed, !args.looping);
         if times.is_empty() {
             return Err(format!("--from {start} --to {end}: nothing to draw").into());

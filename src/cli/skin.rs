@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(long)]
     pub frame: Option<usize>,
     /// The time in seconds, between frames (clamped to the clip).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub time: Option<f64>,
     /// The rest pose: gives back the input positions (to float rounding).
     #[arg(long)]
@@ -45,7 +45,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let rig = load_rig(&args.rig)?;
     let world = pose(&rig, &args)?;
     let vertices = cpu_skin::prepare(&rig.mesh, &rig.binding.vertex_joint, &rig.rest_world);
-    let positions = skin_positions(&vertices, &world);
+    let positions = cpu_skin::skin(&vertices, &world);
     let normals = cpu_skin::flat_normals(&positions, &rig.mesh.triangles);
     let (positions, normals, note) = if args.gpu {
         let (gpu_positions, gpu_normals, mut note) =
@@ -55,7 +55,8 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             .iter()
             .zip(&positions)
             .map(|(g, c)| (*g - *c).length())
-            .fold(0.0f32, f32::max);
+            // NaN wins: a NaN from the GPU must show, not vanish into max().
+            .fold(0.0f32, |a, d| if d.is_nan() { d } else { a.max(d) });
         note += &format!(
             "; GPU vs CPU reference: largest difference {worst:.3e} ({:.1e} of the mesh size)",
             worst / size
@@ -160,10 +161,4 @@ fn pose(rig: &Rig, args: &Args) -> Result<Vec<Mat4>, super::Error> {
     }
     // mesh_from_joint = mesh_from_bvh * bvh_from_joint
     Ok(world.iter().map(|w| rig.mesh_from_bvh * *w).collect())
-}
-
-/// Skinning on the CPU reference path. (The renderer issue adds `--gpu`, which takes the same
-/// vertices and matrices to the GPU here.)
-fn skin_positions(vertices: &[vkskin::mesh::SkinVertex], world: &[Mat4]) -> Vec<Vec3> {
-    cpu_skin::skin(vertices, world)
 }

@@ -462,7 +462,10 @@ impl Context {
                 ash::ext::validation_features::NAME,
             );
         if layer_present && !has_features_ext {
-            log::info!("the validation layer lacks VK_EXT_validation_features: no synchronization validation");
+            log::warn!(
+                "the validation layer lacks VK_EXT_validation_features: synchronization \
+                 validation is off (install a newer vulkan-validationlayers)"
+            );
         }
         if let Some((display, _)) = window {
             // VK_KHR_surface and the platform's surface extension (xlib, xcb, wayland, win32...).

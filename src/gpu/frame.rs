@@ -20,7 +20,7 @@ use gpu_allocator::MemoryLocation;
 use super::buffer::Buffer;
 use super::pipeline::PushConstants;
 use super::target::Target;
-use super::{as_bytes, Result, VkResultExt};
+use super::{as_bytes, Error, Result, VkResultExt};
 
 /// Frames the CPU may run ahead of the GPU.
 pub const FRAMES_IN_FLIGHT: usize = 2;
@@ -345,11 +345,20 @@ impl Frame {
         // SAFETY: the fence was waited on (the frame is idle); submission makes the CPU's
         // writes to the mapped joints buffer visible to the GPU (host writes before a submit
         // are covered by its implicit host-write memory dependency).
-        unsafe {
-            device.reset_fences(&[self.fence]).vk("vkResetFences")?;
-            device
-                .queue_submit2(queue, &submit, self.fence)
-                .vk("vkQueueSubmit2")?;
+        unsafe { device.reset_fences(&[self.fence]) }.vk("vkResetFences")?;
+        // SAFETY: as above; the command buffer was recorded by `record` for this frame.
+        if let Err(result) = unsafe { device.queue_submit2(queue, &submit, self.fence) } {
+            // Nothing will ever signal the fence just reset, and every later use of this frame
+            // starts by waiting on it: put a signalled one in its place.
+            let info = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
+            // SAFETY: the submission failed, so the GPU holds no reference to the old fence.
+            unsafe { device.destroy_fence(self.fence, None) };
+            // SAFETY: a plain create-info on a valid device.
+            self.fence = unsafe { device.create_fence(&info, None) }.vk("vkCreateFence")?;
+            return Err(Error::Vk {
+                call: "vkQueueSubmit2",
+                result,
+            });
         }
         self.pending = Some(pending);
         Ok(())

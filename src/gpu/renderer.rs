@@ -687,14 +687,13 @@ impl Renderer {
             Skinning::Gpu => frame.joints.write(joints)?,
             Skinning::Cpu => {
                 self.world_scratch.clear();
-                self.world_scratch.extend(mesh.cpu_vertices.iter().map(|v| {
-                    SkinVertex {
-                        position: joints[v.joint as usize]
-                            .transform_point3(Vec3::from(v.position))
-                            .to_array(),
+                // The seed's path: the CPU reference skins every vertex, and all of them are
+                // written; the joint index rides along for `--color joints`.
+                self.world_scratch
+                    .extend(mesh.cpu_vertices.iter().map(|v| SkinVertex {
+                        position: crate::mesh::cpu_skin::skin_vertex(v, joints).to_array(),
                         joint: v.joint,
-                    }
-                }));
+                    }));
                 match &mut frame.world_vertices {
                     Some(b) => b.write(&self.world_scratch)?,
                     None => return Err(Error::Usage("CPU skinning without its buffer".into())),
@@ -1138,7 +1137,7 @@ fn decode_capture(normals: NormalMode, bytes: &[u8], indices: &[u32]) -> Result<
                 .chunks_exact(3)
                 .map(|t| {
                     let (a, b, c) = (Vec3::from(t[0]), Vec3::from(t[1]), Vec3::from(t[2]));
-                    (b - a).cross(c - a).normalize().to_array()
+                    crate::mesh::cpu_skin::face_normal(a, b, c).to_array()
                 })
                 .collect();
             cap.normals_from_gpu = false;

@@ -108,6 +108,9 @@ pub fn arm_mesh() -> (Vec<SkinVertex>, Vec<u32>) {
     );
     v.extend(v1);
     i.extend(i1);
+    // One zero-area triangle (a corner used twice): its normal must be the zero vector on
+    // the GPU as on the CPU, never NaN.
+    i.extend([0, 1, 1]);
     (v, i)
 }
 
@@ -123,23 +126,19 @@ pub fn arm_pose(elbow_degrees: f32) -> Vec<Mat4> {
     vec![shoulder, elbow]
 }
 
-/// The CPU answer for a capture: every corner's world position (`world_from_joint[joint] *
-/// position`) and every triangle's normalize(cross(w1 - w0, w2 - w0)).
+/// The CPU answer for a capture, from the CPU reference itself ([`crate::mesh::cpu_skin`]):
+/// every corner's world position (`world_from_joint[joint] * position`) and every triangle's
+/// flat normal (zero for a zero-area triangle).
 pub fn cpu_reference(
     vertices: &[SkinVertex],
     indices: &[u32],
     joints: &[Mat4],
 ) -> (Vec<Vec3>, Vec<Vec3>) {
-    let corners: Vec<Vec3> = indices
-        .iter()
-        .map(|&i| {
-            let v = vertices[i as usize];
-            joints[v.joint as usize].transform_point3(Vec3::from(v.position))
-        })
-        .collect();
+    let world = crate::mesh::cpu_skin::skin(vertices, joints);
+    let corners: Vec<Vec3> = indices.iter().map(|&i| world[i as usize]).collect();
     let normals = corners
         .chunks_exact(3)
-        .map(|t| (t[1] - t[0]).cross(t[2] - t[0]).normalize())
+        .map(|t| crate::mesh::cpu_skin::face_normal(t[0], t[1], t[2]))
         .collect();
     (corners, normals)
 }

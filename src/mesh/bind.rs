@@ -441,6 +441,21 @@ pub fn by_weights(
     }
     bones.sort_by_key(|(j, _)| *j);
     unknown_bones.sort();
+    if bones.is_empty() {
+        let mut some: Vec<&str> = weights.weights.keys().map(String::as_str).take(5).collect();
+        some.sort();
+        return Err(MeshError::Bind(format!(
+            "{file}: none of its {} bones ({}{}) is a joint of the skeleton; is it the weight \
+             file of another rig?",
+            weights.weights.len(),
+            some.join(", "),
+            if weights.weights.len() > 5 {
+                ", ..."
+            } else {
+                ""
+            }
+        )));
+    }
 
     let mut influences: Vec<Vec<(u32, f32)>> = vec![Vec::new(); n];
     for (j, list) in bones {

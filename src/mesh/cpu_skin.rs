@@ -57,11 +57,15 @@ pub fn skin(vertices: &[SkinVertex], world: &[Mat4]) -> Vec<Vec3> {
 /// [`skin`] into a reused buffer.
 pub fn skin_into(vertices: &[SkinVertex], world: &[Mat4], out: &mut Vec<Vec3>) {
     out.clear();
-    out.extend(vertices.iter().map(|v| {
-        // POI: skinning, `world = joints[joint] * vec4(position, 1.0)` in the vertex shader.
-        let p = Vec4::new(v.position[0], v.position[1], v.position[2], 1.0);
-        (world[v.joint as usize] * p).truncate()
-    }));
+    out.extend(vertices.iter().map(|v| skin_vertex(v, world)));
+}
+
+/// One vertex's world position: its joint's world matrix times its joint-space position.
+#[inline]
+pub fn skin_vertex(v: &SkinVertex, world: &[Mat4]) -> Vec3 {
+    // POI: skinning, `world = joints[joint] * vec4(position, 1.0)` in the vertex shader.
+    let p = Vec4::new(v.position[0], v.position[1], v.position[2], 1.0);
+    (world[v.joint as usize] * p).truncate()
 }
 
 /// One normal per triangle, from the posed positions. Mirrors `shaders/flat.geom`.

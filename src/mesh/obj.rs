@@ -137,8 +137,8 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
                             max_index = (i + 1, line);
                         }
                         i
-                    } else if i < 0 && (-i) as usize <= defined {
-                        defined - (-i) as usize
+                    } else if i < 0 && i.unsigned_abs() as usize <= defined {
+                        defined - i.unsigned_abs() as usize
                     } else {
                         return Err(err(
                             line,
