@@ -257,3 +257,27 @@ fn walk_mannequin_agrees_with_the_reference_joints() {
         assert!(checked > mesh.positions.len() / 2, "{checked}");
     }
 }
+
+#[test]
+#[ignore]
+fn zz_debug_dump() {
+    let f = std::env::var("F").unwrap();
+    let bvh = vkskin::anim::bvh::load(std::path::Path::new(&f)).unwrap();
+    let sk = &bvh.skeleton;
+    let m = Alignment::default().mesh_from_bvh(sk, None);
+    let (lo, hi) = vkskin::mesh::obj::bounds(&vkskin::mesh::bind::rest_points(sk, m));
+    let size = (hi - lo).max_element();
+    eprintln!("size {size}");
+    for c in mannequin::cones(sk, m) {
+        let s = |v: Vec3| format!("({:.3} {:.3} {:.3})", v.x / size, v.y / size, v.z / size);
+        eprintln!(
+            "{:>16} {} -> {} len {:.3} r {:.4} {:.4}",
+            sk.joints[c.joint as usize].name,
+            s(c.a),
+            s(c.b),
+            (c.b - c.a).length() / size,
+            c.r0 / size,
+            c.r1 / size
+        );
+    }
+}

@@ -382,7 +382,15 @@ impl App {
             }
         };
         if let Some(s) = &swapchain {
-            renderer.resize(s.extent().width, s.extent().height)?;
+            // On failure, tear down what was made (swapchain before the renderer that owns the
+            // surface) instead of leaking it.
+            if let Err(e) = renderer.resize(s.extent().width, s.extent().height) {
+                if let Some(s) = swapchain {
+                    s.destroy(renderer.context());
+                }
+                renderer.destroy();
+                return Err(e.into());
+            }
         }
         println!(
             "viewing {} on `{}`{} ({} vertices, {} triangles, {} joints)\n  Space play/pause, \
