@@ -86,3 +86,30 @@ pub fn load_clip(
     }
     Ok(vkskin::anim::Clip::new(bvh, mode))
 }
+
+/// Refuses a frame index outside the clip, naming the file and the valid range.
+pub fn check_frame(
+    file: &std::path::Path,
+    clip: &vkskin::anim::Clip,
+    frame: usize,
+) -> Result<(), Error> {
+    let n = clip.frame_count();
+    if frame >= n.max(1) {
+        return Err(format!(
+            "{}: frame {frame} is out of range: the clip has {n} frames (0 to {})",
+            file.display(),
+            n.saturating_sub(1)
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// Refuses a time that is not a finite number of seconds.
+pub fn check_time(seconds: f64) -> Result<(), Error> {
+    if seconds.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("--time {seconds} is not a finite number of seconds").into())
+    }
+}

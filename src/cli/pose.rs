@@ -34,16 +34,11 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     if frames.is_empty() && args.times.is_empty() {
         frames = default_frames(n);
     }
-    if let Some(&bad) = frames.iter().find(|&&f| f >= n.max(1)) {
-        return Err(format!(
-            "{}: frame {bad} is out of range: the clip has {n} frames (0 to {})",
-            args.file.display(),
-            n.saturating_sub(1)
-        )
-        .into());
+    for &f in &frames {
+        super::check_frame(&args.file, &clip, f)?;
     }
-    if let Some(bad) = args.times.iter().find(|t| !t.is_finite()) {
-        return Err(format!("--time {bad} is not a finite number of seconds").into());
+    for &t in &args.times {
+        super::check_time(t)?;
     }
 
     // (key, matrices) for every requested sample, frames first.

@@ -294,21 +294,11 @@ pub fn render_rig(args: &Args, rig: Rig, started: Instant) -> Result<(), super::
         }
         times
     } else if let Some(t) = args.time {
-        if !t.is_finite() {
-            return Err(format!("--time {t} is not a finite number of seconds").into());
-        }
+        super::check_time(t)?;
         vec![t]
     } else {
         let frame = args.frame.unwrap_or(0);
-        let n = clip.frame_count();
-        if frame >= n.max(1) {
-            return Err(format!(
-                "{}: frame {frame} is out of range: the clip has {n} frames (0 to {})",
-                args.rig.file.display(),
-                n.saturating_sub(1)
-            )
-            .into());
-        }
+        super::check_frame(&args.rig.file, clip, frame)?;
         vec![frame as f64 * clip.frame_time()]
     };
 

@@ -143,20 +143,10 @@ fn pose(rig: &Rig, args: &Args) -> Result<Vec<Mat4>, super::Error> {
     let clip = &rig.clip;
     let mut world = Vec::new();
     if let Some(frame) = args.frame {
-        let n = clip.frame_count();
-        if frame >= n.max(1) {
-            return Err(format!(
-                "{}: frame {frame} is out of range: the clip has {n} frames (0 to {})",
-                args.rig.file.display(),
-                n.saturating_sub(1)
-            )
-            .into());
-        }
+        super::check_frame(&args.rig.file, clip, frame)?;
         clip.world_at_frame(frame, &mut world);
     } else if let Some(t) = args.time {
-        if !t.is_finite() {
-            return Err(format!("--time {t} is not a finite number of seconds").into());
-        }
+        super::check_time(t)?;
         clip.world_at_time(t, Wrap::Clamp, &mut world);
     }
     // mesh_from_joint = mesh_from_bvh * bvh_from_joint
