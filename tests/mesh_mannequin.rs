@@ -1,5 +1,6 @@
-//! The mannequin: one closed surface, about the asked-for triangle count, groups that `groups`
-//! binding reads back; on every shared BVH; and, posed by the CMU walk through the CPU
+//! The mannequin: closed surfaces facing outward (one piece where the limbs are apart in the rest
+//! pose), no welding of a hand to a thigh, about the asked-for triangle count, groups that
+//! `groups` binding reads back; on every shared BVH; and, posed by the CMU walk through the CPU
 //! reference, consistent with joint positions from an independent implementation (three.js).
 
 mod common;
@@ -13,7 +14,8 @@ use vkskin::mesh::cpu_skin::{prepare, skin};
 use vkskin::mesh::{mannequin, Mesh};
 
 /// Every directed edge is matched by its reverse exactly as often: closed and consistently
-/// wound. Returns the number of connected components.
+/// wound. Every connected piece encloses a positive volume (its triangles face outward).
+/// Returns the number of pieces.
 fn check_closed(mesh: &Mesh) -> usize {
     let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
     for t in &mesh.triangles {
@@ -42,6 +44,15 @@ fn check_closed(mesh: &Mesh) -> usize {
             let b = find(&mut parent, v);
             parent[b as usize] = a;
         }
+    }
+    // Signed volume of each piece: the sum of the tetrahedra from the origin to its triangles.
+    let mut volume: HashMap<u32, f64> = HashMap::new();
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|v| mesh.positions[v as usize].as_dvec3());
+        *volume.entry(find(&mut parent, t[0])).or_default() += a.dot(b.cross(c)) / 6.0;
+    }
+    for (piece, v) in &volume {
+        assert!(*v > 0.0, "piece of vertex {piece} faces inward: volume {v}");
     }
     let mut roots: Vec<u32> = (0..mesh.positions.len() as u32)
         .map(|v| find(&mut parent, v))
@@ -126,6 +137,69 @@ fn a_stick_figure_gets_one_closed_grouped_surface() {
     assert!(torso > 2.0 * wrist, "torso {torso}, wrist {wrist}");
 }
 
+/// Arms hanging down, each hand resting against (and a little into) its thigh: the hand and the
+/// thigh are far apart along the bones, so they must not be welded (a web of stretched
+/// triangles as soon as the leg or the arm moves). No triangle joins a hand or forearm vertex
+/// to a thigh or shin vertex, and every piece is closed and faces outward.
+#[test]
+fn a_hand_against_a_thigh_is_not_welded_to_it() {
+    let j = |n: &str, p: usize, x: f32, y: f32| joint(n, Some(p), Vec3::new(x, y, 0.0));
+    let joints = vec![
+        joint("hips", None, Vec3::new(0.0, 9.0, 0.0)),
+        j("l_thigh", 0, 1.0, 0.0),
+        j("l_shin", 1, 0.0, -4.0),
+        j("r_thigh", 0, -1.0, 0.0),
+        j("r_shin", 3, 0.0, -4.0),
+        j("spine", 0, 0.0, 3.0),
+        j("chest", 5, 0.0, 2.5),
+        j("neck", 6, 0.0, 0.5),
+        j("l_arm", 6, 2.0, 0.0),
+        j("l_forearm", 8, 0.0, -3.0),
+        j("l_hand", 9, -0.1, -3.0),
+        j("r_arm", 6, -2.0, 0.0),
+        j("r_forearm", 11, 0.0, -3.0),
+        j("r_hand", 12, 0.1, -3.0),
+    ];
+    let end = |parent: usize, x: f32, y: f32| EndSite {
+        parent,
+        offset: Vec3::new(x, y, 0.0),
+    };
+    let sk = Skeleton {
+        joints,
+        end_sites: vec![
+            end(2, 0.0, -4.5),
+            end(4, 0.0, -4.5),
+            end(7, 0.0, 2.5),
+            end(10, -0.2, -1.5),
+            end(13, 0.2, -1.5),
+        ],
+    };
+    let mesh = mannequin::build(&sk, mannequin::DEFAULT_TRIANGLES);
+    let pieces = check_closed(&mesh);
+    assert!(pieces >= 1);
+    let rw = sk.rest_world();
+    let b = bind(&mesh, &sk, &rw, &BindSource::Auto).unwrap();
+    assert_eq!(b.source, Source::Groups);
+    let names =
+        |list: &[&str]| -> Vec<u32> { list.iter().map(|n| sk.find(n).unwrap() as u32).collect() };
+    let arm = names(&["l_forearm", "l_hand", "r_forearm", "r_hand"]);
+    let leg = names(&["l_thigh", "l_shin", "r_thigh", "r_shin"]);
+    let mut hand_vertices = 0;
+    for t in &mesh.triangles {
+        let joints = t.map(|v| b.vertex_joint[v as usize]);
+        hand_vertices += joints.iter().filter(|j| arm.contains(j)).count();
+        assert!(
+            !(joints.iter().any(|j| arm.contains(j)) && joints.iter().any(|j| leg.contains(j))),
+            "a triangle joins arm and leg: {:?}",
+            joints.map(|j| &sk.joints[j as usize].name)
+        );
+    }
+    // The hands are still there (the wall between them and the thighs is thin).
+    assert!(hand_vertices > 100, "{hand_vertices}");
+    let (lo, hi) = mesh.bounds();
+    assert!((lo.x + hi.x).abs() < 1e-3, "{lo} {hi}");
+}
+
 #[test]
 fn detail_raises_the_triangle_count() {
     let sk = stick_figure();
@@ -151,7 +225,20 @@ fn every_shared_bvh_gets_a_mannequin() {
         let components = check_closed(&mesh);
         let n = mesh.triangles.len();
         eprintln!("{name}: {n} triangles, {components} components, {took:?}");
-        assert!(components <= 3, "{name}: {components} pieces");
+        // Limbs apart in the rest pose (T- and A-poses): one piece. Arms hanging against the
+        // body are kept apart from it by walls, which may cut a piece off.
+        let limbs_apart = [
+            "cmu_12_01_walk",
+            "cmu_03_03_daz",
+            "fair1_dab",
+            "makehuman__face",
+        ]
+        .iter()
+        .any(|n| name.contains(n));
+        if limbs_apart {
+            assert_eq!(components, 1, "{name}: {components} pieces");
+        }
+        assert!(components <= 5, "{name}: {components} pieces");
         assert!((14_000..=26_000).contains(&n), "{name}: {n} triangles");
         // Y-up: taller than deep, and the skin stays near the skeleton (no blob far off).
         let (lo, hi) = mesh.bounds();
@@ -255,29 +342,5 @@ fn walk_mannequin_agrees_with_the_reference_joints() {
             }
         }
         assert!(checked > mesh.positions.len() / 2, "{checked}");
-    }
-}
-
-#[test]
-#[ignore]
-fn zz_debug_dump() {
-    let f = std::env::var("F").unwrap();
-    let bvh = vkskin::anim::bvh::load(std::path::Path::new(&f)).unwrap();
-    let sk = &bvh.skeleton;
-    let m = Alignment::default().mesh_from_bvh(sk, None);
-    let (lo, hi) = vkskin::mesh::obj::bounds(&vkskin::mesh::bind::rest_points(sk, m));
-    let size = (hi - lo).max_element();
-    eprintln!("size {size}");
-    for c in mannequin::cones(sk, m) {
-        let s = |v: Vec3| format!("({:.3} {:.3} {:.3})", v.x / size, v.y / size, v.z / size);
-        eprintln!(
-            "{:>16} {} -> {} len {:.3} r {:.4} {:.4}",
-            sk.joints[c.joint as usize].name,
-            s(c.a),
-            s(c.b),
-            (c.b - c.a).length() / size,
-            c.r0 / size,
-            c.r1 / size
-        );
     }
 }

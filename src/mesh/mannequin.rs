@@ -1,4 +1,4 @@
-//! A skin for any BVH: one smooth, closed surface around the rest-pose bones.
+//! A skin for any BVH: smooth, closed surfaces around the rest-pose bones.
 //!
 //! 1. **Radii.** A joint's thickness follows how much body hangs below it: `D`, the longest chain
 //!    of bones from the joint to a tip. The torso carries arms and head (large `D`), a fingertip
@@ -6,21 +6,36 @@
 //!    come out at about 8, 4.5 and 1 cm on 1.75 m), clamped to `[0.004, 0.08] · size`, where
 //!    `size` is the largest extent of the rest skeleton. Every bone is a rounded cone from its
 //!    joint's radius to its child's. A bone that ends in an End Site is pulled in so that the
-//!    surface ends at the End Site. The head gets a ball of its own ([`head_ball`]). Tiny and
-//!    zero-length bones (CMU fingers, MakeHuman face joints) get tiny radii and stay inside
-//!    their parent's surface or the head.
-//! 2. **One surface.** The signed distance to each cone is blended with a polynomial smooth-min
-//!    whose width is half the cone's radius, so thick parts merge softly (shoulders, hips) and
-//!    fingers do not web together.
-//! 3. **Meshing.** Naive surface nets on a grid whose spacing is chosen for the requested
+//!    surface ends at the End Site.
+//! 2. **What is left out.** Small bones that would poke out as sticks or lumps get no cone:
+//!    - the head is one ball ([`head_ball`]) joined to the neck by a cone; the bones of the head
+//!      joint and below (MakeHuman's face, eyes, tongue; mh2bot's eyebrows) lie in it and are
+//!      left out;
+//!    - a side branch far shorter than its siblings (MakeHuman's breasts beside the spine, under
+//!      30% of the longest sibling chain) keeps the bone that leads to it but not its own bones;
+//!    - a root whose children all sit at one point away from it is a handle, not body
+//!      (MakeHuman's and mh2bot's, behind the pelvis): its bones are left out.
+//! 3. **Blended, but not welded.** The signed distance to each cone is blended with a polynomial
+//!    smooth-min whose width is half the cone's radius, so joints merge softly (shoulders, hips,
+//!    elbows, knees). Parts that touch only by accident of the rest pose (a hand against a
+//!    thigh, arms hanging down, knees together) must not: for the cone nearest a point and each
+//!    other cone near it, the way from one to the other along the bones is compared with the
+//!    straight distance between them. Where it is more than 3 to 5 times
+//!    longer, and longer than 15–30% of the skeleton's size (so not between the fingers of a
+//!    hand), the two are unrelated there: they are not blended, and an empty wall of about two
+//!    grid cells (less for thin parts) is kept between them. Bones whose ends are at most two
+//!    joints apart (a bone and its child, a neck and a collar bone) are always related. So a rest
+//!    pose with limbs against the body may give several closed pieces (a hand sunk into a
+//!    thigh is cut off); one whose limbs are apart (T-pose) gives one.
+//! 4. **Meshing.** Naive surface nets on a grid whose spacing is chosen for the requested
 //!    triangle count, one z-slab at a time (memory grows with one slab, not the volume, so a
-//!    million triangles are cheap). The grid is padded with outside samples, so the surface is
+//!    million triangles are cheap). The grid is padded with outside samples, so every piece is
 //!    closed: every edge is shared by two triangles, wound consistently (counter-clockwise seen
 //!    from outside). It is centred on the skeleton, so a left–right symmetric skeleton gives a
 //!    symmetric mesh.
-//! 4. **Groups.** Each vertex belongs to the bone whose cone surface is nearest; each triangle
+//! 5. **Groups.** Each vertex belongs to the bone whose cone surface is nearest; each triangle
 //!    to the joint most of its corners belong to. Groups are named after joints, so `groups`
-//!    binding reads them back.
+//!    binding reads them back. Joints whose bones were left out have no group.
 
 use glam::{Mat4, Vec3};
 
@@ -48,6 +63,11 @@ impl Cone {
     /// segment minus the radius interpolated along it. Not exact for very different radii,
     /// but smooth, and exact where the surface is (which is all surface nets needs).
     pub fn distance(&self, p: Vec3) -> f32 {
+        self.distance_along(p).0
+    }
+
+    /// [`Cone::distance`] and where along the axis the nearest point is (0 at `a`, 1 at `b`).
+    fn distance_along(&self, p: Vec3) -> (f32, f32) {
         let d = self.b - self.a;
         let len2 = d.length_squared();
         let t = if len2 > 0.0 {
@@ -55,7 +75,11 @@ impl Cone {
         } else {
             0.0
         };
-        (p - (self.a + d * t)).length() - (self.r0 + (self.r1 - self.r0) * t)
+        ((p - (self.a + d * t)).length() - self.radius_at(t), t)
+    }
+
+    fn radius_at(&self, t: f32) -> f32 {
+        self.r0 + (self.r1 - self.r0) * t
     }
 
     fn max_radius(&self) -> f32 {
@@ -73,35 +97,102 @@ pub fn build(skeleton: &Skeleton, triangles: usize) -> Mesh {
 /// Y-up with [`super::bind::Alignment::mesh_from_bvh`]), so that the mesh is written in the
 /// frame a mesh is expected in.
 pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> Mesh {
-    let cones = cones(skeleton, mesh_from_bvh);
-    if cones.is_empty() {
+    let body = body(skeleton, mesh_from_bvh);
+    if body.cones.is_empty() {
         return Mesh::default();
     }
     let target = triangles.clamp(64, MAX_TRIANGLES) as f32;
     // Surface nets gives about three triangles per h² of surface; a coarse first pass measures
     // the real constant for this figure, then the spacing is set for the target.
-    let area: f32 = cones.iter().map(cone_area).sum();
+    let area: f32 = body.cones.iter().map(cone_area).sum();
     let probe_target = (target / 4.0).clamp(64.0, 5_000.0);
     let h_probe = (3.0 * area / probe_target).sqrt();
-    let probe = surface_nets(&cones, h_probe, false);
+    let probe = surface_nets(&body, h_probe, false);
     let per_h2 = probe.triangles.len().max(1) as f32 * h_probe * h_probe;
     let mut h = (per_h2 / target).sqrt();
-    let mut mesh = surface_nets(&cones, h, true);
+    let mut mesh = surface_nets(&body, h, true);
     // Thin parts thicken less at the finer spacing, so the count can fall short: one more try.
     let ratio = mesh.triangles.len() as f32 / target;
     if (ratio - 1.0).abs() > 0.1 {
         h *= ratio.sqrt();
-        mesh = surface_nets(&cones, h, true);
+        mesh = surface_nets(&body, h, true);
     }
-    assign_groups(skeleton, &cones, &mut mesh);
+    assign_groups(skeleton, &body.cones, &mut mesh);
     mesh
 }
 
-/// The rounded cones of a rest skeleton; see the module documentation for the radii.
+/// The rounded cones of a rest skeleton; see the module documentation for the radii and for
+/// the bones that are left out.
 pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
+    body(skeleton, mesh_from_bvh).cones
+}
+
+/// No joint: the free end of a cone (an End Site's, the head ball's).
+const NO_JOINT: u32 = u32::MAX;
+
+/// The cones, the joints at the ends of each (`ends[i]`: at `a`, at `b` or [`NO_JOINT`]), and
+/// the distance along the bones and the number of bones between any two joints (`along[i * n +
+/// j]`, `hops[..]`), which say which parts may blend ([`Body::unrelated`]).
+struct Body {
+    cones: Vec<Cone>,
+    ends: Vec<[u32; 2]>,
+    joints: usize,
+    along: Vec<f32>,
+    hops: Vec<u16>,
+    size: f32,
+}
+
+impl Body {
+    /// How unrelated cones `i` and `j` are at the points of their axes at `ti` and `tj`
+    /// (radii `ri`, `rj` there): 0 where they may blend, 1 where a wall goes between them,
+    /// from the way along the bones against the straight distance (see the module
+    /// documentation). Bones whose ends are at most two joints apart (a bone and its child, a
+    /// neck and a collar bone), or meet through zero-length bones, always blend.
+    fn unrelated(&self, i: usize, ti: f32, ri: f32, j: usize, tj: f32, rj: f32) -> f32 {
+        let (ci, cj) = (&self.cones[i], &self.cones[j]);
+        let (li, lj) = ((ci.b - ci.a).length(), (cj.b - cj.a).length());
+        let mut path = f32::INFINITY;
+        for (ei, di) in self.ends[i].iter().zip([ti * li, (1.0 - ti) * li]) {
+            for (ej, dj) in self.ends[j].iter().zip([tj * lj, (1.0 - tj) * lj]) {
+                if *ei == NO_JOINT || *ej == NO_JOINT {
+                    continue;
+                }
+                let k = *ei as usize * self.joints + *ej as usize;
+                let t = self.along[k];
+                if t == 0.0 || self.hops[k] <= 2 {
+                    return 0.0;
+                }
+                path = path.min(di + t + dj);
+            }
+        }
+        let qi = ci.a + (ci.b - ci.a) * ti;
+        let qj = cj.a + (cj.b - cj.a) * tj;
+        let straight = (qi - qj).length().max(ri.min(rj)).max(1e-12);
+        // Parts a short way apart along the bones (the fingers of a hand) blend, as they did:
+        // at low detail a wall would leave them in crumbs.
+        smoothstep(3.0, 5.0, path / straight) * smoothstep(0.15, 0.3, path / self.size)
+    }
+}
+
+/// 0 below `lo`, 1 above `hi`, a smooth cubic between.
+fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
+    let t = ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// The cones of [`cones`] with what [`Body`] needs to keep unrelated parts apart.
+fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
     let n = skeleton.len();
+    let mut body = Body {
+        cones: Vec::new(),
+        ends: Vec::new(),
+        joints: n,
+        along: Vec::new(),
+        hops: Vec::new(),
+        size: 1.0,
+    };
     if n == 0 {
-        return Vec::new();
+        return body;
     }
     let world: Vec<Mat4> = skeleton
         .rest_world()
@@ -114,7 +205,14 @@ pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
     if size <= 0.0 || !size.is_finite() {
         size = 1.0;
     }
+    body.size = size;
     let ends = skeleton.end_site_positions(&world);
+    let children: Vec<Vec<usize>> = (0..n).map(|j| skeleton.children(j).collect()).collect();
+    let bone = |c: usize| {
+        skeleton.joints[c]
+            .parent
+            .map_or(0.0, |p| (pos[c] - pos[p]).length())
+    };
 
     // D: the longest chain of bones below each joint. Children come after parents, so one
     // backward pass sees every child's D before its parent.
@@ -125,18 +223,17 @@ pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
     }
     for c in (0..n).rev() {
         if let Some(p) = skeleton.joints[c].parent {
-            chain[p] = chain[p].max(chain[c] + (pos[c] - pos[p]).length());
+            chain[p] = chain[p].max(chain[c] + bone(c));
         }
     }
     // The longest bone at each joint (to its parent, children, End Sites): no joint is fatter
-    // than 3/4 of it, so a root placed away from the body (MakeHuman's, behind the pelvis)
-    // does not swell into a ball. A joint with only zero-length bones has no such limit.
+    // than 3/4 of it, so a root placed away from the body does not swell into a ball. A joint
+    // with only zero-length bones has no such limit.
     let mut longest = vec![0.0f32; n];
     for (c, j) in skeleton.joints.iter().enumerate() {
         if let Some(p) = j.parent {
-            let len = (pos[c] - pos[p]).length();
-            longest[p] = longest[p].max(len);
-            longest[c] = longest[c].max(len);
+            longest[p] = longest[p].max(bone(c));
+            longest[c] = longest[c].max(bone(c));
         }
     }
     for (e, site) in skeleton.end_sites.iter().enumerate() {
@@ -153,77 +250,194 @@ pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
         })
         .collect();
 
+    // The distance along the bones between two joints: from each up to their common ancestor.
+    let mut from_root = vec![0.0f32; n];
+    for c in 0..n {
+        if let Some(p) = skeleton.joints[c].parent {
+            from_root[c] = from_root[p] + bone(c);
+        }
+    }
+    let mut depth = vec![0u16; n];
+    for c in 0..n {
+        if let Some(p) = skeleton.joints[c].parent {
+            depth[c] = depth[p].saturating_add(1);
+        }
+    }
+    body.along = vec![0.0; n * n];
+    body.hops = vec![u16::MAX; n * n];
+    for i in 0..n {
+        let mut on_path = vec![false; n];
+        let mut k = Some(i);
+        while let Some(a) = k {
+            on_path[a] = true;
+            k = skeleton.joints[a].parent;
+        }
+        for j in 0..n {
+            let mut k = Some(j);
+            let mut common = None;
+            while let Some(a) = k {
+                if on_path[a] {
+                    common = Some(a);
+                    break;
+                }
+                k = skeleton.joints[a].parent;
+            }
+            if let Some(a) = common {
+                body.along[i * n + j] = from_root[i] + from_root[j] - 2.0 * from_root[a];
+                body.hops[i * n + j] = depth[i] + depth[j] - 2 * depth[a];
+            } else {
+                body.along[i * n + j] = f32::INFINITY;
+            }
+        }
+    }
+
     let up = mesh_from_bvh.transform_vector3(skeleton.guess_up().vector());
     let up = if up.length_squared() > 0.0 {
         up.normalize()
     } else {
         Vec3::Y
     };
-    let mut out = Vec::new();
-    let mut has_cone = vec![false; n];
+
+    // What is left out (see the module documentation). `hidden[j]`: no cones of joint j.
+    let mut hidden = vec![false; n];
+    let head = head_ball(skeleton, &pos, &ends, up);
+    let mut in_head = vec![false; n];
+    let mut neck = vec![false; n];
+    if let Some((head_joint, _)) = head {
+        in_head[head_joint] = true;
+        let mut k = Some(head_joint);
+        while let Some(a) = k {
+            neck[a] = true;
+            k = skeleton.joints[a].parent;
+        }
+    }
+    for c in 0..n {
+        let Some(p) = skeleton.joints[c].parent else {
+            continue;
+        };
+        in_head[c] |= in_head[p];
+        let longest_sibling = children[p]
+            .iter()
+            .filter(|&&s| s != c)
+            .map(|&s| chain[s])
+            .fold(0.0, f32::max);
+        if hidden[p] || (!neck[c] && chain[c] < 0.3 * longest_sibling) {
+            hidden[c] = true;
+        }
+    }
+    for r in skeleton.roots() {
+        let kids = &children[r];
+        if let Some(&first) = kids.first() {
+            let away = (pos[first] - pos[r]).length() > 1e-4 * size;
+            if away
+                && kids
+                    .iter()
+                    .all(|&c| (pos[c] - pos[first]).length() < 1e-4 * size)
+            {
+                hidden[r] = true;
+            }
+        }
+    }
+    // Head bones are left out only where they lie in (or near) the ball.
+    let in_ball = |j: usize, a: Vec3, b: Vec3| match head {
+        Some((_, ball)) if in_head[j] => {
+            let reach = 2.0 * ball.r0;
+            (a - ball.a).length() < reach && (b - ball.a).length() < reach
+        }
+        _ => false,
+    };
+
+    let push = |body: &mut Body, cone: Cone, b_joint: u32| {
+        body.ends.push([cone.joint, b_joint]);
+        body.cones.push(cone);
+    };
     for (c, j) in skeleton.joints.iter().enumerate() {
         if let Some(p) = j.parent {
-            has_cone[p] = true;
-            out.push(Cone {
+            if hidden[p] || in_ball(p, pos[p], pos[c]) {
+                continue;
+            }
+            let cone = Cone {
                 joint: p as u32,
                 a: pos[p],
                 b: pos[c],
                 r0: radius[p],
                 r1: radius[c],
-            });
+            };
+            push(&mut body, cone, c as u32);
         }
     }
     for (e, site) in skeleton.end_sites.iter().enumerate() {
         let p = site.parent;
-        has_cone[p] = true;
         let (a, tip) = (pos[p], ends[e]);
+        if hidden[p] || in_ball(p, a, tip) {
+            continue;
+        }
         let len = (tip - a).length();
         let dir = if len > 0.0 { (tip - a) / len } else { up };
         let r0 = radius[p];
         let r1 = (0.7 * r0).min(0.5 * len).max(0.004 * size);
         // Pull the tip in by its radius, so that the surface ends at the End Site.
         let b = a + dir * (len - r1).max(0.0);
-        out.push(Cone {
+        let cone = Cone {
             joint: p as u32,
             a,
             b,
             r0,
             r1,
-        });
+        };
+        push(&mut body, cone, NO_JOINT);
     }
-    if let Some(head) = head_ball(skeleton, &pos, &ends, up) {
-        out.push(head);
+    if let Some((head_joint, ball)) = head {
+        // The head: the ball, and a neck from the head joint into it.
+        let neck = Cone {
+            joint: head_joint as u32,
+            a: pos[head_joint],
+            b: ball.a,
+            r0: radius[head_joint].min(0.5 * ball.r0),
+            r1: 0.5 * ball.r0,
+        };
+        push(&mut body, neck, NO_JOINT);
+        push(&mut body, ball, NO_JOINT);
     }
-    for (j, has) in has_cone.iter().enumerate() {
-        if !has {
-            out.push(Cone {
+    let mut has_cone = vec![false; n];
+    for c in &body.cones {
+        has_cone[c.joint as usize] = true;
+    }
+    for j in 0..n {
+        if !has_cone[j] && !hidden[j] && !in_head[j] {
+            let cone = Cone {
                 joint: j as u32,
                 a: pos[j],
                 b: pos[j],
                 r0: radius[j],
                 r1: radius[j],
-            });
+            };
+            push(&mut body, cone, NO_JOINT);
         }
     }
-    out
+    body
 }
 
-/// The head: a ball from the head joint to the top of the skeleton. Chains of bones do not say
-/// how big a head is (CMU's head is one short bone, MakeHuman's a fan of tiny face bones), so
-/// the topmost point (joint or End Site) is taken as the crown, the head joint is its first
+/// The head: its joint and a ball from it to the top of the skeleton. Chains of bones do not
+/// say how big a head is (CMU's head is one short bone, MakeHuman's a fan of tiny face bones),
+/// so the topmost point (joint or End Site) is taken as the crown, the head joint is its first
 /// ancestor at least 7% of the height below it, and the ball spans the two, its radius held to
-/// 5.5–7.5% of the height (a person's head is about 6.5%). Face joints then lie inside it.
-fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Option<Cone> {
+/// 5.5–7.5% of the height (a person's head is about 6.5%). It is centred across on the head
+/// joint and everything below it (so a left–right symmetric head gives a centred ball) and its
+/// top is at the crown. Face joints then lie inside it.
+fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Option<(usize, Cone)> {
     let height_of = |p: Vec3| p.dot(up);
-    // (height, owning joint) of every joint and End Site.
-    let points = pos.iter().enumerate().map(|(j, &p)| (p, j)).chain(
-        ends.iter()
-            .zip(&skeleton.end_sites)
-            .map(|(&p, e)| (p, e.parent)),
-    );
+    // (point, owning joint) of every joint and End Site.
+    let points = || {
+        pos.iter().enumerate().map(|(j, &p)| (p, j)).chain(
+            ends.iter()
+                .zip(&skeleton.end_sites)
+                .map(|(&p, e)| (p, e.parent)),
+        )
+    };
     let (mut top, mut owner, mut lowest) = (Vec3::ZERO, 0usize, f32::INFINITY);
     let mut highest = f32::NEG_INFINITY;
-    for (p, j) in points {
+    for (p, j) in points() {
         let h = height_of(p);
         lowest = lowest.min(h);
         if h > highest {
@@ -239,16 +453,32 @@ fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Opti
         head = skeleton.joints[head].parent?;
     }
     let r = ((top - pos[head]).length() * 0.6).clamp(0.055 * height, 0.075 * height);
-    // Midway between head joint and crown across, and with its top at the crown.
-    let mid = (pos[head] + top) * 0.5;
+    // The joints (and End Sites) of the head, for its middle across.
+    let mut below = vec![false; pos.len()];
+    below[head] = true;
+    for (j, joint) in skeleton.joints.iter().enumerate() {
+        if let Some(p) = joint.parent {
+            below[j] |= below[p];
+        }
+    }
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for (p, j) in points() {
+        if below[j] {
+            (lo, hi) = (lo.min(p), hi.max(p));
+        }
+    }
+    let mid = (lo + hi) * 0.5;
     let centre = mid + up * (height_of(top) - r - height_of(mid));
-    Some(Cone {
-        joint: head as u32,
-        a: centre,
-        b: centre,
-        r0: r,
-        r1: r,
-    })
+    Some((
+        head,
+        Cone {
+            joint: head as u32,
+            a: centre,
+            b: centre,
+            r0: r,
+            r1: r,
+        },
+    ))
 }
 
 /// A cone's surface area, ignoring overlaps (only the order of magnitude matters).
@@ -278,9 +508,15 @@ struct Placed {
     hi: [usize; 3],
 }
 
+/// The widest wall between unrelated parts, in grid spacings of field value (the field grows
+/// by up to two per unit across a wall, so about two cells of space: enough that no cell has
+/// inside corners on both sides, which would join the pieces at a vertex).
+const WALL: f32 = 4.0;
+
 /// Naive surface nets over the blended distance field, one z-slab at a time. With `full`
 /// false only the triangle count is wanted (positions are still made, but no groups).
-fn surface_nets(cones: &[Cone], h: f32, full: bool) -> Mesh {
+fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
+    let cones = &body.cones;
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
     for c in cones {
@@ -302,6 +538,7 @@ fn surface_nets(cones: &[Cone], h: f32, full: bool) -> Mesh {
         + Vec3::splat(0.5 * h);
     let at = |x: usize, y: usize, z: usize| origin + Vec3::new(x as f32, y as f32, z as f32) * h;
 
+    let wall = WALL * h;
     let placed: Vec<Placed> = cones
         .iter()
         .map(|&cone| {
@@ -315,8 +552,8 @@ fn surface_nets(cones: &[Cone], h: f32, full: bool) -> Mesh {
             };
             let blend = blend_width(&cone);
             // Beyond this box the cone's distance exceeds every nearby sample's by more than
-            // the blend width, so smin would leave those samples as they are.
-            let reach = Vec3::splat(cone.max_radius() + 2.0 * blend);
+            // the blend width and the wall, so it changes nothing there.
+            let reach = Vec3::splat(cone.max_radius() + 2.0 * blend.max(wall));
             let cl = (cone.a.min(cone.b) - reach - origin) / h;
             let ch = (cone.a.max(cone.b) + reach - origin) / h;
             Placed {
@@ -330,21 +567,69 @@ fn surface_nets(cones: &[Cone], h: f32, full: bool) -> Mesh {
 
     let (nx, ny, nz) = (dims[0], dims[1], dims[2]);
     // Outside, far enough that smin leaves it alone.
-    let far = h * 4.0 + placed.iter().map(|p| p.blend).fold(0.0, f32::max);
-    let layer = |z: usize, out: &mut Vec<f32>| {
-        out.clear();
-        out.resize(nx * ny, far);
-        for p in &placed {
+    let far = h * 4.0 + wall + placed.iter().map(|p| p.blend).fold(0.0, f32::max);
+    // Per sample of a layer: the nearest cone (index, distance, where along its axis), then the
+    // field. First pass: the nearest cone. Second: blend in the cones related to it there, and
+    // keep a wall from those that are not.
+    let mut nearest: Vec<(u32, f32, f32)> = Vec::new();
+    let mut walls: Vec<f32> = Vec::new();
+    let mut layer = |z: usize, out: &mut Vec<f32>| {
+        nearest.clear();
+        nearest.resize(nx * ny, (u32::MAX, far, 0.0));
+        for (i, p) in placed.iter().enumerate() {
             if z < p.lo[2] || z > p.hi[2] {
                 continue;
             }
             for y in p.lo[1]..=p.hi[1] {
                 for x in p.lo[0]..=p.hi[0] {
-                    let d = p.cone.distance(at(x, y, z));
-                    let s = &mut out[y * nx + x];
-                    *s = smin(*s, d, p.blend);
+                    let (d, t) = p.cone.distance_along(at(x, y, z));
+                    let s = &mut nearest[y * nx + x];
+                    if d < s.1 {
+                        *s = (i as u32, d, t);
+                    }
                 }
             }
+        }
+        out.clear();
+        out.extend(nearest.iter().map(|s| s.1));
+        walls.clear();
+        walls.resize(nx * ny, f32::NEG_INFINITY);
+        for (i, p) in placed.iter().enumerate() {
+            if z < p.lo[2] || z > p.hi[2] {
+                continue;
+            }
+            for y in p.lo[1]..=p.hi[1] {
+                for x in p.lo[0]..=p.hi[0] {
+                    let k = y * nx + x;
+                    let (first, d1, t1) = nearest[k];
+                    // No cone comes within `far` (and so none can change it), or it is this one.
+                    if first == u32::MAX || first as usize == i {
+                        continue;
+                    }
+                    let (d, t) = p.cone.distance_along(at(x, y, z));
+                    let ahead = d - d1;
+                    if ahead >= p.blend.max(wall) {
+                        continue;
+                    }
+                    let q = &placed[first as usize].cone;
+                    let (r1, r) = (q.radius_at(t1), p.cone.radius_at(t));
+                    let u = body.unrelated(first as usize, t1, r1, i, t, r);
+                    let s = &mut out[k];
+                    if u < 1.0 {
+                        *s = smin(*s, d, p.blend * (1.0 - u));
+                    } else {
+                        *s = s.min(d);
+                    }
+                    if u > 0.0 {
+                        // Thin parts get a thinner wall, so that their middles stay inside.
+                        let g = u * wall.min(r1 + r);
+                        walls[k] = walls[k].max(g - ahead);
+                    }
+                }
+            }
+        }
+        for (s, w) in out.iter_mut().zip(&walls) {
+            *s = s.max(*w);
         }
     };
 
