@@ -64,19 +64,8 @@ pub struct Args {
     /// Picture size (default 1280x720 for a PNG, 640x360 for a clip).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
-    /// Multisampling: 1 or 4.
-    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
-    pub msaa: u32,
-    /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
-    #[arg(long)]
-    pub device: Option<String>,
-    /// Flat normals from the geometry shader or from screen-space derivatives (default: the
-    /// geometry shader where the device has one).
-    #[arg(long, value_parser = parse_normals)]
-    pub normals: Option<NormalMode>,
-    /// clay, or joints (each joint's vertices tinted by its index: a binding debugger).
-    #[arg(long, default_value = "clay", value_parser = parse_color)]
-    pub color: ColorMode,
+    #[command(flatten)]
+    pub gpu: GpuArgs,
     /// Who skins: gpu (the vertex shader), or cpu (the CPU skins and uploads every vertex every
     /// frame, for comparison).
     #[arg(long, default_value = "gpu", value_parser = parse_skinning)]
@@ -115,6 +104,41 @@ fn parse_range(s: &str) -> Result<(usize, usize), String> {
 }
 
 pub use vkskin::bench::{parse_msaa, parse_size};
+
+/// How to draw, for `render` and `view` alike.
+#[derive(clap::Args, Clone, Debug)]
+pub struct GpuArgs {
+    /// Multisampling: 1 or 4.
+    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
+    pub msaa: u32,
+    /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
+    #[arg(long)]
+    pub device: Option<String>,
+    /// Flat normals from the geometry shader or from screen-space derivatives (default: the
+    /// geometry shader where the device has one).
+    #[arg(long, value_parser = parse_normals)]
+    pub normals: Option<NormalMode>,
+    /// clay, or joints (each joint's vertices tinted by its index: a binding debugger; J toggles
+    /// it in `view`).
+    #[arg(long, default_value = "clay", value_parser = parse_color)]
+    pub color: ColorMode,
+}
+
+impl GpuArgs {
+    /// Renderer options for a picture of `width`×`height`, validation as the environment says.
+    pub fn options(&self, width: u32, height: u32, skinning: Skinning) -> RendererOptions {
+        RendererOptions {
+            device: self.device.clone(),
+            validation: vkskin::gpu::renderer::validation_default(),
+            width,
+            height,
+            msaa: self.msaa,
+            normals: self.normals,
+            color: self.color,
+            skinning,
+        }
+    }
+}
 
 pub fn parse_normals(s: &str) -> Result<NormalMode, String> {
     match s {
@@ -315,16 +339,7 @@ pub fn render_rig(args: &Args, rig: Rig, started: Instant) -> Result<(), super::
         .map(|(a, b)| *b - *a)
         .fold(Vec3::ZERO, Vec3::max);
 
-    let mut renderer = Renderer::new(&RendererOptions {
-        device: args.device.clone(),
-        validation: vkskin::gpu::renderer::validation_default(),
-        width,
-        height,
-        msaa: args.msaa,
-        normals: args.normals,
-        color: args.color,
-        skinning: args.skinning,
-    })?;
+    let mut renderer = Renderer::new(&args.gpu.options(width, height, args.skinning))?;
     let result = draw(
         args,
         &scene,

@@ -19,10 +19,7 @@ use std::time::{Duration, Instant};
 use glam::{Mat4, Vec2, Vec3};
 use vkskin::anim::{Clip, Skeleton};
 use vkskin::gpu::camera::{Camera, Ground, FOV_Y_DEGREES};
-use vkskin::gpu::renderer::validation_default;
-use vkskin::gpu::{
-    ColorMode, FinishedFrame, NormalMode, Renderer, RendererOptions, Skinning, Swapchain,
-};
+use vkskin::gpu::{ColorMode, FinishedFrame, Renderer, Skinning, Swapchain};
 use vkskin::mesh::SkinVertex;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -32,7 +29,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::bind::{load_rig, RigArgs};
-use super::render::{parse_color, parse_msaa, parse_normals, parse_size, union, Scene, UP};
+use super::render::{parse_size, union, GpuArgs, Scene, UP};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct Args {
@@ -41,19 +38,8 @@ pub struct Args {
     /// Initial window size.
     #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
     pub size: (u32, u32),
-    /// Multisampling: 1 or 4.
-    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
-    pub msaa: u32,
-    /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
-    #[arg(long)]
-    pub device: Option<String>,
-    /// Flat normals from the geometry shader or from screen-space derivatives (default: the
-    /// geometry shader where the device has one).
-    #[arg(long, value_parser = parse_normals)]
-    pub normals: Option<NormalMode>,
-    /// Start with clay or joints colours (J toggles).
-    #[arg(long, default_value = "clay", value_parser = parse_color)]
-    pub color: ColorMode,
+    #[command(flatten)]
+    pub gpu: GpuArgs,
     /// Start with the bones overlay on (B toggles).
     #[arg(long)]
     pub bones: bool,
@@ -349,16 +335,10 @@ impl App {
             .create_window(attributes)
             .map_err(|e| format!("cannot open a window: {e}"))?;
         let size = window.inner_size();
-        let options = RendererOptions {
-            device: self.args.device.clone(),
-            validation: validation_default(),
-            width: size.width.max(1),
-            height: size.height.max(1),
-            msaa: self.args.msaa,
-            normals: self.args.normals,
-            color: self.args.color,
-            skinning: Skinning::Gpu,
-        };
+        let options = self
+            .args
+            .gpu
+            .options(size.width.max(1), size.height.max(1), Skinning::Gpu);
         // SAFETY: the window outlives the renderer: `Running` keeps it, and `teardown` destroys
         // the renderer before the window is dropped.
         let mut renderer = unsafe { Renderer::new_for_window(&options, &window) }?;
