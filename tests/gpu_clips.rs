@@ -171,9 +171,10 @@ fn gpu_skinning_equals_the_cpu_reference_on_real_clips() {
 
 /// Compares a picture with its golden. Bounded by lavapipe: the same Mesa build renders the
 /// same pixels every time, but another llvmpipe version (or a real GPU) may place MSAA samples
-/// and round edge coverage differently, so up to 1% of pixels may differ by more than 48 (of
-/// 255) in some channel, and the mean difference must stay under 1.5 — a wrong pose, light or
-/// camera changes far more than that (a frame 10 frames later differs by about 10x these).
+/// and round edge coverage differently along the silhouette, so up to 0.25% of pixels (144 at
+/// 320x180) may differ by more than 48 (of 255) in some channel, and the mean difference must
+/// stay under 1.0 — a misplaced hand (a few hundred pixels), a wrong pose, light or camera
+/// changes far more than that (a frame 10 frames later differs by about 10x these).
 fn compare(name: &str, actual: &image::RgbaImage) {
     let golden_path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/golden")
@@ -212,7 +213,7 @@ fn compare(name: &str, actual: &image::RgbaImage) {
     }
     let n = (actual.width() * actual.height()) as usize;
     let mean = sum as f64 / n as f64;
-    if far as f64 > 0.01 * n as f64 || mean > 1.5 {
+    if far as f64 > 0.0025 * n as f64 || mean > 1.0 {
         panic!(
             "{name}: differs from {} (mean {mean:.2}, {far} of {n} pixels far off); actual in {}",
             golden_path.display(),

@@ -258,6 +258,10 @@ fn refuses_too_many_joints_and_bad_meshes() {
         ..options()
     })
     .expect("a Vulkan device");
+    assert!(
+        r.validation_active(),
+        "VK_LAYER_KHRONOS_validation must be installed for tests"
+    );
     let (vertices, indices) = arm_mesh();
     let too_many = r.max_joints() as usize + 1;
     match r.upload_mesh(&vertices, &indices, too_many) {
