@@ -1,0 +1,98 @@
+//! Malformed meshes never panic: random corruptions of a small OBJ (bytes flipped, deleted,
+//! duplicated, truncated) must each load or give an error naming the file, and whatever loads
+//! must prepare and skin against a skeleton.
+
+use glam::Mat4;
+use vkskin::anim::{bvh, demo, Clip, TranslationMode};
+use vkskin::mesh::{bind, cpu_skin, mannequin, obj, BindSource};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+const PIECES: &[&str] = &[
+    "f",
+    "v",
+    "vn",
+    "g",
+    "o",
+    "/",
+    "-",
+    "-9223372036854775808",
+    "99999999999",
+    "nan",
+    "1e39",
+    "\n",
+    " ",
+    "#",
+    "f 1 2",
+    "f 1/2/3 2//3 3",
+    "v 1 2",
+    "\u{0}",
+    "é",
+];
+
+#[test]
+fn random_corruption_of_an_obj_never_panics() {
+    let clip = Clip::new(
+        bvh::parse(demo::walk_bvh(1).as_bytes(), "demo").expect("demo parses"),
+        TranslationMode::Auto,
+    );
+    let rest: Vec<Mat4> = clip.skeleton.rest_world();
+    let figure = mannequin::build(&clip.skeleton, 400);
+    let base = obj::to_obj_text(&figure, &figure.positions, None);
+    // A small piece of it, so that each case is cheap.
+    let base: String = base.lines().take(120).collect::<Vec<_>>().join("\n")
+        + "\nf 1 2 3\nf -1 -2 -3\ng Hips\nf 4 5 6 7\n";
+    let mut rng = Rng(0x9E3779B97F4A7C15);
+    let (mut ok, mut errors) = (0, 0);
+    for _ in 0..2000 {
+        let mut text: Vec<char> = base.chars().collect();
+        for _ in 0..1 + rng.below(4) {
+            let at = rng.below(text.len() + 1);
+            match rng.below(4) {
+                0 if !text.is_empty() => {
+                    let end = (at + rng.below(12)).min(text.len());
+                    text.drain(at.min(end)..end);
+                }
+                1 => {
+                    let piece = PIECES[rng.below(PIECES.len())];
+                    text.splice(at..at, piece.chars());
+                }
+                2 => text.truncate(at),
+                _ => {
+                    let end = (at + rng.below(30)).min(text.len());
+                    let copy: Vec<char> = text[at.min(end)..end].to_vec();
+                    text.splice(at..at, copy);
+                }
+            }
+        }
+        let text: String = text.into_iter().collect();
+        match obj::parse(&text, "fuzz.obj") {
+            Ok(mesh) => {
+                ok += 1;
+                let binding = bind::bind(&mesh, &clip.skeleton, &rest, &BindSource::Nearest)
+                    .expect("nearest binds any mesh");
+                let vertices = cpu_skin::prepare(&mesh, &binding.vertex_joint, &rest);
+                let posed = cpu_skin::skin(&vertices, &rest);
+                let _ = cpu_skin::flat_normals(&posed, &mesh.triangles);
+            }
+            Err(e) => {
+                errors += 1;
+                let m = e.to_string();
+                assert!(m.starts_with("fuzz.obj"), "{m}");
+                assert!(!m.contains('\n'), "one line: {m}");
+            }
+        }
+    }
+    assert!(ok > 100 && errors > 100, "ok {ok}, errors {errors}");
+}
