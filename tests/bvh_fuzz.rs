@@ -2,20 +2,10 @@
 //! flipped, deleted, duplicated, truncated) must each parse or give an error, and whatever
 //! parses must pose.
 
-use vkskin::anim::{bvh, Clip, TranslationMode, Wrap};
+mod common;
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
+use common::Rng;
+use vkskin::anim::{bvh, Clip, TranslationMode, Wrap};
 
 const INTERESTING: &[&[u8]] = &[
     b"{",

@@ -306,6 +306,17 @@ fn pictures_of_real_clips_match_their_goldens() {
     );
 }
 
+/// How long the frames of a GIF play, in milliseconds.
+fn play_time_ms(frames: &[image::Frame]) -> u32 {
+    frames
+        .iter()
+        .map(|f| {
+            let (n, d) = f.delay().numer_denom_ms();
+            n / d.max(1)
+        })
+        .sum()
+}
+
 /// Frames of an animated GIF, decoded.
 fn gif_frames(path: &Path) -> Vec<image::Frame> {
     use image::AnimationDecoder;
@@ -337,13 +348,7 @@ fn a_gif_has_the_frames_its_length_and_fps_call_for() {
     ]);
     let frames = gif_frames(&gif);
     assert_eq!(frames.len(), 25);
-    let total_ms: u32 = frames
-        .iter()
-        .map(|f| {
-            let (n, d) = f.delay().numer_denom_ms();
-            n / d.max(1)
-        })
-        .sum();
+    let total_ms = play_time_ms(&frames);
     assert_eq!(total_ms, 2500, "25 pictures of 100 ms");
     assert_ne!(frames[0].buffer(), frames[5].buffer(), "the figure moves");
 
@@ -436,13 +441,7 @@ fn a_gif_of_a_real_clip_plays_at_its_real_speed() {
     ]);
     let frames = gif_frames(&gif);
     assert_eq!(frames.len(), 50);
-    let total_ms: u32 = frames
-        .iter()
-        .map(|f| {
-            let (n, d) = f.delay().numer_denom_ms();
-            n / d.max(1)
-        })
-        .sum();
+    let total_ms = play_time_ms(&frames);
     assert!(
         (total_ms as f64 - 50.0 * 1000.0 / 12.0).abs() <= 10.0,
         "{total_ms} ms"

@@ -8,7 +8,7 @@ mod common;
 use std::collections::HashMap;
 
 use glam::{Mat4, Vec3};
-use vkskin::anim::{Clip, EndSite, Joint, Skeleton, TranslationMode};
+use vkskin::anim::{Clip, EndSite, Skeleton, TranslationMode};
 use vkskin::mesh::bind::{bind, segments, Alignment, BindSource, Source};
 use vkskin::mesh::cpu_skin::{prepare, skin};
 use vkskin::mesh::{mannequin, Mesh};
@@ -62,16 +62,7 @@ fn check_closed(mesh: &Mesh) -> usize {
     roots.len()
 }
 
-fn joint(name: &str, parent: Option<usize>, offset: Vec3) -> Joint {
-    Joint {
-        name: name.into(),
-        parent,
-        offset,
-        channels: Vec::new(),
-        channel_start: 0,
-        line: 0,
-    }
-}
+use common::joint;
 
 /// A stick figure: hips, two legs, a spine, a head, two arms, with a zero-length joint.
 fn stick_figure() -> Skeleton {

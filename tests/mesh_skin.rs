@@ -4,22 +4,13 @@
 mod common;
 
 use glam::{Mat4, Quat, Vec3};
-use vkskin::anim::{Clip, EndSite, Joint, Skeleton, TranslationMode, UpAxis};
+use vkskin::anim::{Clip, EndSite, Skeleton, TranslationMode, UpAxis};
 use vkskin::mesh::bind::{bind, by_weights, parse_mhw, Alignment, BindSource, Offset, Source};
 use vkskin::mesh::cpu_skin::{flat_normals, prepare, skin};
 use vkskin::mesh::obj::parse;
 use vkskin::mesh::Mesh;
 
-fn joint(name: &str, parent: Option<usize>, offset: Vec3) -> Joint {
-    Joint {
-        name: name.into(),
-        parent,
-        offset,
-        channels: Vec::new(),
-        channel_start: 0,
-        line: 0,
-    }
-}
+use common::joint;
 
 /// A two-bone arm along +X: shoulder at the origin, elbow at x = 2, hand tip at x = 4.
 fn arm() -> Skeleton {

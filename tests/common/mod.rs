@@ -31,3 +31,33 @@ pub fn asset_bvhs(assets: &std::path::Path) -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// A joint with no channels, for hand-made skeletons.
+pub fn joint(name: &str, parent: Option<usize>, offset: glam::Vec3) -> vkskin::anim::Joint {
+    vkskin::anim::Joint {
+        name: name.into(),
+        parent,
+        offset,
+        channels: Vec::new(),
+        channel_start: 0,
+        line: 0,
+    }
+}
+
+/// A small deterministic xorshift generator for the fuzz tests (no dependency, same cases on
+/// every run).
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    /// A number in `0..n` (0 when `n` is 0).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
