@@ -9,5 +9,6 @@
 pub mod anim;
 pub mod bench;
 pub mod gpu;
+pub mod input;
 pub mod mesh;
 pub mod output;

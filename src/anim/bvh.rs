@@ -92,11 +92,11 @@ impl std::error::Error for BvhError {}
 /// Reads and parses a BVH file. Errors name the file as given.
 pub fn load(path: &Path) -> Result<Bvh, BvhError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| BvhError {
+    let bytes = crate::input::read(path).map_err(|e| BvhError {
         file: name.clone(),
         line: 0,
         col: 0,
-        message: format!("cannot read: {e}"),
+        message: e.kind.to_string(),
     })?;
     parse(&bytes, &name)
 }

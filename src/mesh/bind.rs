@@ -394,10 +394,7 @@ pub struct WeightFile {
 /// Reads a MakeHuman `.mhw` weight file (`{"weights": {bone: [[vertex, weight], ...]}}`).
 pub fn load_mhw(path: &Path) -> Result<WeightFile> {
     let file = path.display().to_string();
-    let text = std::fs::read(path).map_err(|source| MeshError::Io {
-        file: file.clone(),
-        source,
-    })?;
+    let text = crate::input::read(path).map_err(MeshError::Input)?;
     parse_mhw(&text, &file)
 }
 

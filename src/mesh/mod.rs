@@ -43,6 +43,9 @@ pub enum MeshError {
         #[source]
         source: std::io::Error,
     },
+    /// The file could not be read: missing, a folder, a device, over the size limit.
+    #[error("{0}")]
+    Input(#[from] crate::input::InputError),
     /// A malformed line: bad number, bad face, an index out of range, a non-finite coordinate.
     #[error("{file}:{line}: {message}")]
     Parse {

@@ -61,10 +61,7 @@ pub fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
 /// Reads an OBJ file.
 pub fn load(path: &Path) -> Result<Mesh> {
     let file = path.display().to_string();
-    let text = std::fs::read(path).map_err(|source| MeshError::Io {
-        file: file.clone(),
-        source,
-    })?;
+    let text = crate::input::read(path).map_err(MeshError::Input)?;
     parse(&String::from_utf8_lossy(&text), &file)
 }
 
