@@ -4,6 +4,7 @@ mod cli;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::Parser;
 
 /// Prints `log` records to stderr: vkskin's own notes at INFO (such as which device was
@@ -56,7 +57,10 @@ fn main() {
         log::set_max_level(log::LevelFilter::Info);
     }
 
-    let args = cli::Cli::parse();
+    let args = match cli::Cli::try_parse() {
+        Ok(args) => args,
+        Err(e) => usage_error(e),
+    };
     if let Err(e) = cli::run(args) {
         eprintln!("vkskin: {e}");
         std::process::exit(2);
@@ -70,4 +74,57 @@ fn main() {
         );
         std::process::exit(3);
     }
+}
+
+/// Prints a command-line mistake as one line plus the usage hint, and exits 2, as every other
+/// error does. clap's own text runs three to six lines, and for `--frame -1` it suggests
+/// `-- -1`, which would be wrong advice here: a negative number is simply not a valid value.
+/// `--help` and `--version` keep clap's output (on stdout, exit 0).
+fn usage_error(e: clap::Error) -> ! {
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        e.exit();
+    }
+    // The message: clap's first paragraph (a list of missing arguments continues on the
+    // following lines), folded into one line.
+    let text = e.render().to_string();
+    let first = text
+        .lines()
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect::<Vec<_>>()
+        .join(" ")
+        .trim_start_matches("error: ")
+        .to_string();
+    let usage = subcommand_usage();
+    let negative = match e.get(ContextKind::InvalidArg) {
+        Some(ContextValue::String(arg)) if arg.parse::<f64>().is_ok() => Some(arg.clone()),
+        _ => None,
+    };
+    let message = match negative {
+        Some(arg) => format!("unexpected argument '{arg}': negative numbers are not valid here"),
+        None => first,
+    };
+    eprintln!("vkskin: {message}");
+    eprintln!("{usage} (--help for more)");
+    std::process::exit(2);
+}
+
+/// `usage: vkskin SUBCOMMAND ...` for the subcommand named on the command line, else the
+/// top-level usage.
+fn subcommand_usage() -> String {
+    use clap::CommandFactory;
+    let mut cli = cli::Cli::command();
+    cli.build();
+    let named = std::env::args().nth(1);
+    let usage = match named.and_then(|n| cli.find_subcommand_mut(&n).cloned()) {
+        Some(mut sub) => sub.render_usage().to_string(),
+        None => cli.render_usage().to_string(),
+    };
+    let usage = usage.lines().next().unwrap_or("").trim();
+    format!("usage: {}", usage.trim_start_matches("Usage: "))
 }
