@@ -7,6 +7,9 @@
 //! world = parent world · local
 //! ```
 //!
+//! [`walk`] is that loop, the one place it is written: the rest pose, a frame and a time
+//! between frames differ only in where the local matrices come from.
+//!
 //! This is the only CPU work a frame needs once the mesh is bound: the renderer writes these
 //! matrices (64 bytes per joint) and the vertex shader does the rest.
 
@@ -166,15 +169,11 @@ impl Clip {
         }
         let frame = frame.min(self.frame_count() - 1);
         let locals = self.frame_locals(frame);
-        // POI: the hierarchy walk. Parents come first in the flat array, so one loop suffices.
-        for (joint, local) in self.skeleton.joints.iter().zip(locals.iter()) {
-            let local = local.matrix();
-            let world = match joint.parent {
-                Some(p) => out[p] * local,
-                None => local,
-            };
-            out.push(world);
-        }
+        walk(
+            &self.skeleton,
+            locals.iter().map(LocalTransform::matrix),
+            out,
+        );
     }
 
     /// World matrix of every joint at `seconds`, blending the two nearest frames: slerp of the
@@ -185,20 +184,15 @@ impl Clip {
         if t == 0.0 {
             return self.world_at_frame(a, out);
         }
-        out.clear();
         let (fa, fb) = (self.frame_locals(a), self.frame_locals(b));
-        for ((joint, la), lb) in self.skeleton.joints.iter().zip(fa.iter()).zip(fb.iter()) {
-            let local = LocalTransform {
+        let blended = fa.iter().zip(fb.iter()).map(|(la, lb)| {
+            LocalTransform {
                 translation: la.translation.lerp(lb.translation, t),
                 rotation: la.rotation.slerp(lb.rotation, t),
             }
-            .matrix();
-            let world = match joint.parent {
-                Some(p) => out[p] * local,
-                None => local,
-            };
-            out.push(world);
-        }
+            .matrix()
+        });
+        walk(&self.skeleton, blended, out);
     }
 
     /// The frames on either side of `seconds` and the blend factor between them.
@@ -253,6 +247,31 @@ impl Clip {
         }
         (min, max)
     }
+}
+
+/// The hierarchy walk: every joint's world matrix from its local matrix, into `out` (cleared
+/// first). `locals` gives one local matrix per joint, in the skeleton's order.
+///
+/// ```text
+/// world[j] = world[parent of j] · local[j]      (a root: world[j] = local[j])
+/// ```
+///
+/// The rest pose ([`Skeleton::rest_world`]), a frame ([`Clip::world_at_frame`]) and a time
+/// between frames ([`Clip::world_at_time`]) all call this one loop; they differ only in where
+/// the local matrices come from.
+pub fn walk(skeleton: &Skeleton, locals: impl IntoIterator<Item = Mat4>, out: &mut Vec<Mat4>) {
+    out.clear();
+    out.reserve(skeleton.len());
+    // POI: the hierarchy walk. Parents come first in the flat array, so one loop suffices: by
+    // the time joint j is reached, its parent's world matrix is already in `out`.
+    for (joint, local) in skeleton.joints.iter().zip(locals) {
+        let world = match joint.parent {
+            Some(p) => out[p] * local,
+            None => local,
+        };
+        out.push(world);
+    }
+    debug_assert_eq!(out.len(), skeleton.len(), "one local matrix per joint");
 }
 
 /// The times at which to sample a clip played from `start` to `end` seconds (clip time) at

@@ -187,15 +187,9 @@ impl Skeleton {
     /// Rest-pose world matrix of every joint: each joint at its OFFSET, no rotation, no channels.
     /// The rest pose is where the mesh is bound (the preparation step inverts these).
     pub fn rest_world(&self) -> Vec<Mat4> {
-        let mut world = Vec::with_capacity(self.joints.len());
-        for j in &self.joints {
-            let local = Mat4::from_translation(j.offset);
-            let m = match j.parent {
-                Some(p) => world[p] * local,
-                None => local,
-            };
-            world.push(m);
-        }
+        let mut world = Vec::new();
+        let locals = self.joints.iter().map(|j| Mat4::from_translation(j.offset));
+        super::pose::walk(self, locals, &mut world);
         world
     }
 
