@@ -2,6 +2,10 @@
 //! run) and the per-frame hierarchy walk.
 //!
 //! `cargo bench --bench anim` (add `-- --quick` for a 10 MB file). Figures go in BENCHMARKS.md.
+//!
+//! `anim --write-file` only writes the generated file and prints its path; `anim --bvh-anim FILE`
+//! only reads and parses FILE with `bvh_anim`, as a whole process, for comparing with
+//! `vkskin info FILE` under `hyperfine` (loading, issue 8).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -63,13 +67,27 @@ fn best_of<T>(runs: usize, mut f: impl FnMut() -> T) -> (Duration, T) {
 }
 
 fn main() {
-    let quick = std::env::args().any(|a| a == "--quick");
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(file) = args
+        .iter()
+        .position(|a| a == "--bvh-anim")
+        .and_then(|i| args.get(i + 1))
+    {
+        let bytes = std::fs::read(file).expect("read");
+        black_box(bvh_anim::from_bytes(&bytes).expect("bvh_anim parses"));
+        return;
+    }
+    let quick = args.iter().any(|a| a == "--quick");
     let frames = if quick { 10_000 } else { 100_000 };
     let dir = std::env::temp_dir().join("vkskin-bench");
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join(format!("cmu31_{frames}.bvh"));
     if !path.exists() {
         std::fs::write(&path, generate(frames)).expect("write the generated file");
+    }
+    if args.iter().any(|a| a == "--write-file") {
+        println!("{}", path.display());
+        return;
     }
     let size = std::fs::metadata(&path).expect("stat").len() as f64;
     let mb = size / 1e6;
@@ -103,8 +121,23 @@ fn main() {
         theirs.as_secs_f64() / ours.as_secs_f64()
     );
 
-    // The per-frame walk: every joint's world matrix at a frame, and at a time between frames.
+    // Loading: decoding every frame into local transforms, and the whole clip's bounds (what
+    // `vkskin info` computes after the parse).
+    let (decode, _) = best_of(3, || {
+        black_box(Clip::new(clip.clone(), TranslationMode::Auto))
+    });
     let clip = Clip::new(clip, TranslationMode::Auto);
+    let (bounds, _) = best_of(3, || black_box(clip.bounds()));
+    println!(
+        "load   Clip::new {:8.1} ms (decode every frame)",
+        decode.as_secs_f64() * 1e3
+    );
+    println!(
+        "load   bounds    {:8.1} ms (every frame posed)",
+        bounds.as_secs_f64() * 1e3
+    );
+
+    // The per-frame walk: every joint's world matrix at a frame, and at a time between frames.
     pose_bench(&clip, frames.min(20_000));
     if let Some(real) = std::env::var_os("VKSKIN_ASSETS")
         .map(std::path::PathBuf::from)

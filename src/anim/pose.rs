@@ -79,10 +79,14 @@ pub struct Clip {
     pub motion: Motion,
     /// One entry per joint: `Some(rule)` for joints with position channels, `None` otherwise.
     pub rules: Vec<Option<TranslationRule>>,
-    /// Frame-major: the local transform of joint `j` at frame `f` is `locals[f * joints + j]`.
-    /// Empty when that would take more than [`MAX_DECODED_BYTES`]; poses then decode the
-    /// channels as they go.
-    locals: Vec<LocalTransform>,
+    /// The decoded local transforms, in pieces of `piece_frames` frames each (the last may be
+    /// shorter), frame-major within a piece: joint `j` at frame `f` is
+    /// `locals[f / piece_frames][(f % piece_frames) * joints + j]`. Pieces, because each was
+    /// decoded by its own thread into its own allocation: joining them would copy the whole
+    /// clip once more. Empty when the whole would take more than [`MAX_DECODED_BYTES`]; poses
+    /// then decode the channels as they go.
+    locals: Vec<Vec<LocalTransform>>,
+    piece_frames: usize,
 }
 
 /// The most memory [`Clip::new`] spends on decoded local transforms (32 bytes per joint per
@@ -93,29 +97,94 @@ pub const MAX_DECODED_BYTES: usize = 1 << 30;
 /// Joint poses [`Clip::bounds`] computes at most (a few tenths of a second).
 pub const BOUNDS_BUDGET: usize = 20_000_000;
 
+/// Joint poses per piece of work that [`Clip::new`] and [`Clip::bounds`] hand to a thread:
+/// about a millisecond of work, so that a clip of a few thousand joint poses (every real file
+/// here) stays on the calling thread, and a long one is cut into enough pieces that a core
+/// taken by another program does not hold up the rest.
+const DECODE_PIECE: usize = 64 * 1024;
+
+/// `work(range)` for consecutive ranges of `piece` items covering `0..count`, in order. With more
+/// than one piece and more than one core, the pieces are taken in turn from a shared counter by
+/// one thread per core (as the parser's [`parallel`](super::bvh) rows are); otherwise they run
+/// here, one after the other. The results are the same either way.
+fn in_pieces<T: Send>(
+    count: usize,
+    piece: usize,
+    work: impl Fn(std::ops::Range<usize>) -> T + Sync,
+) -> Vec<T> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let piece = piece.max(1);
+    let pieces = count.div_ceil(piece);
+    let range = |k: usize| k * piece..((k + 1) * piece).min(count);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(8)
+        .min(pieces);
+    if threads < 2 {
+        return (0..pieces).map(|k| work(range(k))).collect();
+    }
+    let next = AtomicUsize::new(0);
+    let mut done: Vec<(usize, T)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        if k >= pieces {
+                            return mine;
+                        }
+                        mine.push((k, work(range(k))));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            // A panic in `work` is a bug; pass it on as if it had happened here.
+            .flat_map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    done.sort_unstable_by_key(|(k, _)| *k);
+    done.into_iter().map(|(_, t)| t).collect()
+}
+
 impl Clip {
     /// Resolves the translation rule of every joint with position channels, and decodes every
     /// frame into local transforms.
+    ///
+    /// The decoding is the costly part of loading a long clip (three half-angle sines and
+    /// cosines per joint per frame), so large clips are decoded on all cores: the frames are cut
+    /// into pieces that threads take in turn, each piece decoded exactly as
+    /// [`local_from_channels`] decodes one joint (the result does not depend on the thread
+    /// count; tested).
     pub fn new(bvh: Bvh, mode: TranslationMode) -> Clip {
         let Bvh {
             skeleton, motion, ..
         } = bvh;
         let rules = resolve_rules(&skeleton, &motion, mode);
-        let entries = motion.frame_count.saturating_mul(skeleton.len());
+        let joints = skeleton.len();
+        let entries = motion.frame_count.saturating_mul(joints);
         let decode =
             entries.saturating_mul(std::mem::size_of::<LocalTransform>()) <= MAX_DECODED_BYTES;
-        let mut locals = Vec::with_capacity(if decode { entries } else { 0 });
-        for f in 0..if decode { motion.frame_count } else { 0 } {
-            let row = motion.row(f);
-            for (joint, &rule) in skeleton.joints.iter().zip(&rules) {
-                locals.push(local_from_channels(joint, rule, row));
+        let frames = if decode { motion.frame_count } else { 0 };
+        let piece_frames = (DECODE_PIECE / joints.max(1)).max(1);
+        let locals = in_pieces(frames, piece_frames, |range| {
+            let mut piece = Vec::with_capacity(range.len() * joints);
+            for f in range {
+                let row = motion.row(f);
+                for (joint, &rule) in skeleton.joints.iter().zip(&rules) {
+                    piece.push(local_from_channels(joint, rule, row));
+                }
             }
-        }
+            piece
+        });
         Clip {
             skeleton,
             motion,
             rules,
             locals,
+            piece_frames,
         }
     }
 
@@ -123,7 +192,12 @@ impl Clip {
     /// now when the clip was too large to keep them all.
     fn frame_locals(&self, frame: usize) -> std::borrow::Cow<'_, [LocalTransform]> {
         let n = self.skeleton.len();
-        match self.locals.get(frame * n..(frame + 1) * n) {
+        let (piece, at) = (frame / self.piece_frames, frame % self.piece_frames);
+        match self
+            .locals
+            .get(piece)
+            .and_then(|p| p.get(at * n..(at + 1) * n))
+        {
             Some(decoded) => std::borrow::Cow::Borrowed(decoded),
             None => {
                 let row = self.motion.row(frame);
@@ -227,25 +301,38 @@ impl Clip {
     /// when there are no frames). A clip whose frames × joints exceed [`BOUNDS_BUDGET`] is
     /// sampled at evenly spaced frames (the first and last always), so that no file can make
     /// this take minutes.
+    ///
+    /// Long clips are posed on all cores (a minimum and a maximum do not depend on the order).
     pub fn bounds(&self) -> (Vec3, Vec3) {
-        let mut min = Vec3::splat(f32::INFINITY);
-        let mut max = Vec3::splat(f32::NEG_INFINITY);
-        let mut world = Vec::new();
         let n = self.frame_count().max(1);
         let stride = (n.saturating_mul(self.skeleton.len().max(1)) / BOUNDS_BUDGET).max(1);
-        let frames = (0..n).step_by(stride).chain(std::iter::once(n - 1));
-        for f in frames {
-            self.world_at_frame(f, &mut world);
-            for m in &world {
-                min = min.min(m.w_axis.truncate());
-                max = max.max(m.w_axis.truncate());
+        let frames: Vec<usize> = (0..n)
+            .step_by(stride)
+            .chain(std::iter::once(n - 1))
+            .collect();
+        let piece = (DECODE_PIECE / self.skeleton.len().max(1)).max(1);
+        let pieces = in_pieces(frames.len(), piece, |range| {
+            let mut min = Vec3::splat(f32::INFINITY);
+            let mut max = Vec3::splat(f32::NEG_INFINITY);
+            let mut world = Vec::new();
+            for &f in &frames[range] {
+                self.world_at_frame(f, &mut world);
+                for m in &world {
+                    min = min.min(m.w_axis.truncate());
+                    max = max.max(m.w_axis.truncate());
+                }
+                for e in &self.skeleton.end_sites {
+                    let p = world[e.parent].transform_point3(e.offset);
+                    min = min.min(p);
+                    max = max.max(p);
+                }
             }
-            for p in self.skeleton.end_site_positions(&world) {
-                min = min.min(p);
-                max = max.max(p);
-            }
-        }
-        (min, max)
+            (min, max)
+        });
+        pieces.into_iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(min, max), (a, b)| (min.min(a), max.max(b)),
+        )
     }
 }
 
