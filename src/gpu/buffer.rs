@@ -12,13 +12,15 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator};
 use gpu_allocator::MemoryLocation;
 
-use super::{as_bytes, Error, Plain, Result, VkResultExt};
+use super::{as_bytes, Error, MustDestroy, Plain, Result, VkResultExt};
 
-/// A `VkBuffer` bound to its own allocation. Destroy it with [`Buffer::destroy`].
+/// A `VkBuffer` bound to its own allocation. Destroy it with [`Buffer::destroy`]; one dropped
+/// without it is reported (see [`super::MustDestroy`]).
 pub struct Buffer {
-    pub buffer: vk::Buffer,
-    pub allocation: Allocation,
-    pub size: vk::DeviceSize,
+    buffer: vk::Buffer,
+    allocation: Allocation,
+    size: vk::DeviceSize,
+    guard: MustDestroy,
 }
 
 impl Buffer {
@@ -73,7 +75,18 @@ impl Buffer {
             buffer,
             allocation,
             size,
+            guard: MustDestroy::new("Buffer"),
         })
+    }
+
+    /// The `VkBuffer` handle (valid until [`Buffer::destroy`]).
+    pub fn buffer(&self) -> vk::Buffer {
+        self.buffer
+    }
+
+    /// The size asked for at creation, in bytes.
+    pub fn size(&self) -> vk::DeviceSize {
+        self.size
     }
 
     /// Copies `data` to the start of a host-visible buffer (`CpuToGpu`, `GpuToCpu`); returns
@@ -108,9 +121,16 @@ impl Buffer {
 
     /// Frees the memory and destroys the buffer. The GPU must be done with it.
     pub fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
+        let Buffer {
+            buffer,
+            allocation,
+            guard,
+            ..
+        } = self;
+        guard.defuse();
         // SAFETY: consumed, so no later use; the caller waited for the GPU.
-        unsafe { device.destroy_buffer(self.buffer, None) };
-        if let Err(e) = allocator.free(self.allocation) {
+        unsafe { device.destroy_buffer(buffer, None) };
+        if let Err(e) = allocator.free(allocation) {
             log::warn!("freeing a buffer's memory failed: {e}");
         }
     }

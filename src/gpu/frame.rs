@@ -1,12 +1,13 @@
-//! One frame in flight: write the joints, record, submit, and later wait and read back.
+//! One frame in flight of the offscreen and window harnesses: its command buffer, fence,
+//! timing queries and read-back buffer. The frame's joint palette is the pass's
+//! ([`super::pass::SkinPass::write_palette`]), one per frame slot.
 //!
-//! Owns, per frame (the renderer keeps [`FRAMES_IN_FLIGHT`] of them): the joint-palette storage
-//! buffer (host-visible, persistently mapped: `CpuToGpu`), its `VkDescriptorSet`, a
-//! `VkCommandBuffer`, a `VkFence`, a timestamp `VkQueryPool`, a read-back buffer (`GpuToCpu`) and,
-//! for `--skinning cpu`, a host-visible world-space vertex buffer.
+//! Owns, per frame (the renderer keeps [`FRAMES_IN_FLIGHT`] of them): a `VkCommandBuffer`, a
+//! `VkFence`, a timestamp `VkQueryPool` and a read-back buffer (`GpuToCpu`).
 //!
 //! With two frames, the CPU writes frame N+1's joints while the GPU still reads frame N's: each
-//! frame has its own buffers, and a frame's fence is waited on before any of them is rewritten.
+//! frame slot has its own palette, and a frame's fence is waited on before any of its memory is
+//! rewritten.
 //!
 //! A window frame ([`SwapchainImage`]) adds two semaphores to the submission: it waits for the
 //! swapchain image to be acquired before blitting onto it, and signals when the image may be
@@ -18,9 +19,8 @@ use gpu_allocator::vulkan::Allocator;
 use gpu_allocator::MemoryLocation;
 
 use super::buffer::Buffer;
-use super::pipeline::PushConstants;
 use super::target::Target;
-use super::{as_bytes, Error, Result, VkResultExt};
+use super::{Error, MustDestroy, Result, VkResultExt};
 
 /// Frames the CPU may run ahead of the GPU.
 pub const FRAMES_IN_FLIGHT: usize = 2;
@@ -38,17 +38,6 @@ pub struct FrameStats {
     /// GPU time between the first and the last command, from timestamp queries; `None` where
     /// the queue has no timestamps.
     pub gpu_ms: Option<f64>,
-}
-
-/// A draw: a pipeline, the sets it reads, and an indexed mesh.
-#[derive(Clone, Copy, Debug)]
-pub struct Draw {
-    pub pipeline: vk::Pipeline,
-    /// Descriptor sets bound from set 0 (empty for the static pipeline).
-    pub sets: [Option<vk::DescriptorSet>; 2],
-    pub vertex_buffer: vk::Buffer,
-    pub index_buffer: vk::Buffer,
-    pub index_count: u32,
 }
 
 /// A swapchain image that a frame is also copied onto, and the semaphores around it (see
@@ -70,44 +59,29 @@ pub struct Pending {
     pub stats: FrameStats,
 }
 
-/// The resources of one frame in flight.
+/// The resources of one frame in flight. Destroy with [`Frame::destroy`]; one dropped without
+/// it is reported (see [`super::MustDestroy`]).
 pub struct Frame {
-    /// The joint palette, `world_from_joint` per joint (`shaders/skin.vert`, set 0 binding 0).
-    pub joints: Buffer,
-    pub descriptor_set: vk::DescriptorSet,
-    /// World-space vertices written by the CPU each frame (`Skinning::Cpu` only).
-    pub world_vertices: Option<Buffer>,
-    pub readback: Buffer,
-    pub command_buffer: vk::CommandBuffer,
+    readback: Buffer,
+    command_buffer: vk::CommandBuffer,
     /// Signalled when the GPU has finished this frame; created signalled.
-    pub fence: vk::Fence,
-    pub queries: Option<vk::QueryPool>,
+    fence: vk::Fence,
+    queries: Option<vk::QueryPool>,
+    /// The submitted frame not yet collected, if any.
     pub pending: Option<Pending>,
+    guard: MustDestroy,
 }
 
 impl Frame {
-    /// Creates one frame's resources. `joint_bytes` sizes the joint palette.
-    #[allow(clippy::too_many_arguments)]
+    /// Creates one frame's resources, with a read-back buffer of `readback_size` bytes.
     pub fn new(
         device: &ash::Device,
         allocator: &mut Allocator,
         command_pool: vk::CommandPool,
-        descriptor_pool: vk::DescriptorPool,
-        joints_layout: vk::DescriptorSetLayout,
         readback_size: vk::DeviceSize,
         timestamps: bool,
         index: usize,
     ) -> Result<Frame> {
-        // POI: joint matrices change every frame, so they live in CpuToGpu memory, mapped for
-        // the renderer's whole life; std430 lays a mat4 out as 64 bytes, the same as glam::Mat4.
-        let joints = Buffer::new(
-            device,
-            allocator,
-            &format!("frame {index} joints"),
-            64,
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
         let readback = Buffer::new(
             device,
             allocator,
@@ -115,31 +89,16 @@ impl Frame {
             readback_size,
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
-        );
-        let readback = match readback {
-            Ok(b) => b,
-            Err(e) => {
-                joints.destroy(device, allocator);
-                return Err(e);
-            }
-        };
+        )?;
         let mut frame = Frame {
-            joints,
-            descriptor_set: vk::DescriptorSet::null(),
-            world_vertices: None,
             readback,
             command_buffer: vk::CommandBuffer::null(),
             fence: vk::Fence::null(),
             queries: None,
             pending: None,
+            guard: MustDestroy::new("Frame"),
         };
-        if let Err(e) = frame.create_objects(
-            device,
-            command_pool,
-            descriptor_pool,
-            joints_layout,
-            timestamps,
-        ) {
+        if let Err(e) = frame.create_objects(device, command_pool, timestamps) {
             frame.destroy(device, allocator, command_pool);
             return Err(e);
         }
@@ -150,18 +109,8 @@ impl Frame {
         &mut self,
         device: &ash::Device,
         command_pool: vk::CommandPool,
-        descriptor_pool: vk::DescriptorPool,
-        joints_layout: vk::DescriptorSetLayout,
         timestamps: bool,
     ) -> Result<()> {
-        let layouts = [joints_layout];
-        let alloc = vk::DescriptorSetAllocateInfo::default()
-            .descriptor_pool(descriptor_pool)
-            .set_layouts(&layouts);
-        // SAFETY: the pool was sized for every frame's set.
-        self.descriptor_set =
-            unsafe { device.allocate_descriptor_sets(&alloc) }.vk("vkAllocateDescriptorSets")?[0];
-        self.write_descriptor(device);
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(command_pool)
             .level(vk::CommandBufferLevel::PRIMARY)
@@ -180,57 +129,6 @@ impl Frame {
             // SAFETY: no preconditions.
             self.queries =
                 Some(unsafe { device.create_query_pool(&info, None) }.vk("vkCreateQueryPool")?);
-        }
-        Ok(())
-    }
-
-    /// Points the descriptor set at the current joints buffer.
-    fn write_descriptor(&self, device: &ash::Device) {
-        let info = [vk::DescriptorBufferInfo::default()
-            .buffer(self.joints.buffer)
-            .range(vk::WHOLE_SIZE)];
-        let write = [vk::WriteDescriptorSet::default()
-            .dst_set(self.descriptor_set)
-            .dst_binding(0)
-            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-            .buffer_info(&info)];
-        // SAFETY: the set is not in use by a pending command buffer (callers wait first).
-        unsafe { device.update_descriptor_sets(&write, &[]) };
-    }
-
-    /// Re-creates the joint palette for `joint_count` joints and, for CPU skinning, the
-    /// world-space vertex buffer for `cpu_vertices` vertices. The frame must be idle.
-    pub fn resize(
-        &mut self,
-        device: &ash::Device,
-        allocator: &mut Allocator,
-        index: usize,
-        joint_count: usize,
-        cpu_vertices: Option<usize>,
-    ) -> Result<()> {
-        let joints = Buffer::new(
-            device,
-            allocator,
-            &format!("frame {index} joints"),
-            (joint_count as u64 * 64).max(64),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
-        std::mem::replace(&mut self.joints, joints).destroy(device, allocator);
-        self.write_descriptor(device);
-        if let Some(old) = self.world_vertices.take() {
-            old.destroy(device, allocator);
-        }
-        if let Some(n) = cpu_vertices {
-            // Rewritten by the CPU every frame: CpuToGpu, like the joints.
-            self.world_vertices = Some(Buffer::new(
-                device,
-                allocator,
-                &format!("frame {index} CPU-skinned vertices"),
-                (n as u64 * 16).max(16),
-                vk::BufferUsageFlags::VERTEX_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?);
         }
         Ok(())
     }
@@ -263,19 +161,17 @@ impl Frame {
     }
 
     /// Records this frame's command buffer: timestamps around the whole frame, the target's
-    /// barriers and rendering, `draws`, the read-back copy when asked, and the blit onto the
-    /// swapchain image of a window frame.
-    #[allow(clippy::too_many_arguments)]
-    pub fn record(
+    /// barriers and rendering with `draws` recording inside it (the pass), the read-back copy
+    /// when asked, and the blit onto the swapchain image of a window frame. Returns what
+    /// `draws` returned.
+    pub fn record<T>(
         &self,
         device: &ash::Device,
         target: &Target,
-        layout: vk::PipelineLayout,
-        push: &PushConstants,
-        draws: &[Draw],
         read_back: bool,
         swapchain: Option<&SwapchainImage>,
-    ) -> Result<()> {
+        draws: impl FnOnce(vk::CommandBuffer) -> Result<T>,
+    ) -> Result<T> {
         let cmd = self.command_buffer;
         let begin = vk::CommandBufferBeginInfo::default()
             .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
@@ -294,8 +190,8 @@ impl Frame {
             }
         }
         target.begin(device, cmd);
-        record_draws(device, cmd, layout, push, draws);
-        target.end(device, cmd, read_back.then_some(self.readback.buffer));
+        let drawn = draws(cmd);
+        target.end(device, cmd, read_back.then_some(self.readback.buffer()));
         if let Some(s) = swapchain {
             target.blit_to(device, cmd, s.image, s.extent, read_back);
         }
@@ -306,7 +202,12 @@ impl Frame {
             }
             device.end_command_buffer(cmd).vk("vkEndCommandBuffer")?;
         }
-        Ok(())
+        drawn
+    }
+
+    /// The read-back picture's bytes, once the frame's fence has signalled.
+    pub fn readback(&self) -> Result<&[u8]> {
+        self.readback.mapped()
     }
 
     /// Submits the recorded command buffer; the fence signals when the GPU is done. A window
@@ -383,85 +284,25 @@ impl Frame {
 
     /// Destroys the frame's objects. The GPU must be done with it.
     pub fn destroy(self, device: &ash::Device, allocator: &mut Allocator, pool: vk::CommandPool) {
-        // SAFETY: consumed; the caller waited for the GPU. Null handles are ignored. The
-        // descriptor set goes with its pool.
+        let Frame {
+            readback,
+            command_buffer,
+            fence,
+            queries,
+            guard,
+            ..
+        } = self;
+        guard.defuse();
+        // SAFETY: consumed; the caller waited for the GPU. Null handles are ignored.
         unsafe {
-            if let Some(q) = self.queries {
+            if let Some(q) = queries {
                 device.destroy_query_pool(q, None);
             }
-            device.destroy_fence(self.fence, None);
-            if self.command_buffer != vk::CommandBuffer::null() {
-                device.free_command_buffers(pool, &[self.command_buffer]);
+            device.destroy_fence(fence, None);
+            if command_buffer != vk::CommandBuffer::null() {
+                device.free_command_buffers(pool, &[command_buffer]);
             }
         }
-        if let Some(b) = self.world_vertices {
-            b.destroy(device, allocator);
-        }
-        self.readback.destroy(device, allocator);
-        self.joints.destroy(device, allocator);
-    }
-}
-
-impl Draw {
-    /// Binds the pipeline, the descriptor sets and the vertex and index buffers.
-    pub fn bind(&self, device: &ash::Device, cmd: vk::CommandBuffer, layout: vk::PipelineLayout) {
-        // SAFETY: cmd is recording; every handle outlives the submission.
-        unsafe {
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
-            for (i, set) in self.sets.iter().enumerate() {
-                if let Some(set) = set {
-                    device.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::GRAPHICS,
-                        layout,
-                        i as u32,
-                        &[*set],
-                        &[],
-                    );
-                }
-            }
-            device.cmd_bind_vertex_buffers(cmd, 0, &[self.vertex_buffer], &[0]);
-            device.cmd_bind_index_buffer(cmd, self.index_buffer, 0, vk::IndexType::UINT32);
-        }
-    }
-
-    /// Draws the bound mesh once.
-    pub fn draw(&self, device: &ash::Device, cmd: vk::CommandBuffer) {
-        // SAFETY: cmd is recording inside rendering, with `bind` done.
-        unsafe { device.cmd_draw_indexed(cmd, self.index_count, 1, 0, 0, 0) };
-    }
-}
-
-/// Pushes the constants every stage reads (`shaders/common.glsl`'s `Push`).
-pub fn push_constants(
-    device: &ash::Device,
-    cmd: vk::CommandBuffer,
-    layout: vk::PipelineLayout,
-    push: &PushConstants,
-) {
-    // SAFETY: cmd is recording; the range matches the pipeline layout's.
-    unsafe {
-        device.cmd_push_constants(
-            cmd,
-            layout,
-            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-            0,
-            as_bytes(std::slice::from_ref(push)),
-        );
-    }
-}
-
-/// Records `draws` inside a rendering begun by [`Target::begin`].
-pub fn record_draws(
-    device: &ash::Device,
-    cmd: vk::CommandBuffer,
-    layout: vk::PipelineLayout,
-    push: &PushConstants,
-    draws: &[Draw],
-) {
-    push_constants(device, cmd, layout, push);
-    for d in draws {
-        d.bind(device, cmd, layout);
-        d.draw(device, cmd);
+        readback.destroy(device, allocator);
     }
 }

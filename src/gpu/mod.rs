@@ -30,8 +30,10 @@
 
 pub mod buffer;
 pub mod camera;
+pub mod capture;
 pub mod context;
 pub mod frame;
+pub mod pass;
 pub mod pipeline;
 pub mod renderer;
 pub mod target;
@@ -41,6 +43,7 @@ pub mod window;
 pub use camera::{Camera, Ground};
 pub use context::{list_devices, DeviceInfo};
 pub use frame::{FrameStats, SwapchainImage};
+pub use pass::{DeviceFeatures, PassDevice, PassOptions, SkinPass};
 pub use renderer::{
     Capture, ColorMode, FinishedFrame, NormalMode, Renderer, RendererOptions, Skinning, Stats,
 };
@@ -141,7 +144,45 @@ pub fn as_bytes<T: Plain>(data: &[T]) -> &[u8] {
     unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), std::mem::size_of_val(data)) }
 }
 
-const _: () = assert!(std::mem::size_of::<glam::Mat4>() == 64);
+/// Bytes of one joint matrix in the palette: a `glam::Mat4`, which std430 lays out the same
+/// way (`mat4 world_from_joint[]` in `shaders/skin.vert`). The whole per-frame upload of GPU
+/// skinning is `joints × JOINT_BYTES`.
+pub const JOINT_BYTES: u64 = std::mem::size_of::<glam::Mat4>() as u64;
+/// Bytes of one vertex in every vertex buffer: a [`crate::mesh::SkinVertex`] (vec3 position,
+/// uint joint).
+pub const VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::SkinVertex>() as u64;
+const _: () = assert!(JOINT_BYTES == 64);
+const _: () = assert!(VERTEX_BYTES == 16);
+
+/// Put inside every struct that owns Vulkan objects and is ended by a consuming `destroy`:
+/// such a value dropped without its `destroy` leaks them, and this says so — an error in the
+/// log (which tests count), and in debug builds a panic. `destroy` calls [`MustDestroy::defuse`].
+#[derive(Debug)]
+pub(crate) struct MustDestroy(&'static str);
+
+impl MustDestroy {
+    pub(crate) fn new(what: &'static str) -> MustDestroy {
+        MustDestroy(what)
+    }
+
+    /// The owner was destroyed properly: say nothing.
+    pub(crate) fn defuse(self) {
+        std::mem::forget(self);
+    }
+}
+
+impl Drop for MustDestroy {
+    fn drop(&mut self) {
+        log::error!(
+            "a {} was dropped without destroy(): its Vulkan objects leak",
+            self.0
+        );
+        // Not while unwinding already: a second panic would abort and hide the first.
+        if cfg!(debug_assertions) && !std::thread::panicking() {
+            panic!("a {} was dropped without destroy()", self.0);
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {

@@ -16,18 +16,20 @@ use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, 
 use gpu_allocator::MemoryLocation;
 
 use super::context::Context;
-use super::{Error, Result, VkResultExt};
+use super::{Error, MustDestroy, Result, VkResultExt};
 
 /// Colour format: sRGB, so the shaders light in linear space and the PNG gets sRGB bytes.
 pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 /// Background, linear RGB.
 pub const CLEAR_COLOR: [f32; 4] = [0.16, 0.19, 0.24, 1.0];
 
-/// An image, its view and its memory.
+/// An image, its view and its memory. Destroyed by its [`Target`]; one dropped without that is
+/// reported (see [`super::MustDestroy`]).
 pub struct Image {
-    pub image: vk::Image,
-    pub view: vk::ImageView,
-    pub allocation: Allocation,
+    image: vk::Image,
+    view: vk::ImageView,
+    allocation: Allocation,
+    guard: MustDestroy,
 }
 
 impl Image {
@@ -95,6 +97,7 @@ impl Image {
                 image,
                 view,
                 allocation,
+                guard: MustDestroy::new("Image"),
             }),
             Err(e) => {
                 // SAFETY: never used by the GPU.
@@ -105,13 +108,30 @@ impl Image {
         }
     }
 
+    /// The `VkImage` handle.
+    pub fn image(&self) -> vk::Image {
+        self.image
+    }
+
+    /// Its one `VkImageView` (the whole image).
+    pub fn view(&self) -> vk::ImageView {
+        self.view
+    }
+
     fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
+        let Image {
+            image,
+            view,
+            allocation,
+            guard,
+        } = self;
+        guard.defuse();
         // SAFETY: consumed; the caller waited for the GPU.
         unsafe {
-            device.destroy_image_view(self.view, None);
-            device.destroy_image(self.image, None);
+            device.destroy_image_view(view, None);
+            device.destroy_image(image, None);
         }
-        if let Err(e) = allocator.free(self.allocation) {
+        if let Err(e) = allocator.free(allocation) {
             log::warn!("freeing an image's memory failed: {e}");
         }
     }
@@ -126,14 +146,14 @@ fn range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
 
 /// Colour (+ MSAA colour) + depth, `width × height`.
 pub struct Target {
-    pub extent: vk::Extent2D,
-    pub samples: vk::SampleCountFlags,
-    pub depth_format: vk::Format,
+    extent: vk::Extent2D,
+    samples: vk::SampleCountFlags,
+    depth_format: vk::Format,
     /// Single-sample colour: the MSAA resolve destination, or the attachment itself at 1×.
-    pub color: Image,
+    color: Image,
     /// The multisampled colour attachment at 4×.
-    pub msaa_color: Option<Image>,
-    pub depth: Image,
+    msaa_color: Option<Image>,
+    depth: Image,
 }
 
 impl Target {
@@ -244,6 +264,21 @@ impl Target {
             msaa_color,
             depth,
         })
+    }
+
+    /// The picture's size in pixels.
+    pub fn extent(&self) -> vk::Extent2D {
+        self.extent
+    }
+
+    /// The colour and depth attachments' sample count.
+    pub fn samples(&self) -> vk::SampleCountFlags {
+        self.samples
+    }
+
+    /// The depth attachment's format (D32_SFLOAT where the device renders to it, else D16).
+    pub fn depth_format(&self) -> vk::Format {
+        self.depth_format
     }
 
     /// Bytes of one read-back picture (RGBA8, tightly packed).

@@ -1,0 +1,1052 @@
+//! The skinning pass: the part of vkskin an engine takes. It records its draws into a command
+//! buffer the caller gives it, inside the caller's own dynamic-rendering scope.
+//!
+//! Owns: the [`Pipelines`], a `VkDescriptorPool` (one joint-palette set per frame slot and one
+//! capture set), a transient `VkCommandPool` for its one-time uploads, per frame slot the joint
+//! palette (host-visible, persistently mapped) and, for `Skinning::Cpu`, a world-space vertex
+//! buffer, and the device-local vertex and index buffers of the mesh, the ground plane and the
+//! bones overlay. It does *not* own the device, the allocator, the render target, the frame's
+//! command buffer, its fences or the submit: the harness around it does (the offscreen
+//! [`super::Renderer`], the window, or your engine).
+//!
+//! One-time work ([`SkinPass::upload_mesh`], [`SkinPass::set_ground`], [`SkinPass::set_bones`])
+//! is kept apart from per-frame work: [`SkinPass::write_palette`] (joints × 64 bytes) and
+//! [`SkinPass::record`].
+//!
+//! # What the pass needs from the host (bring your own device)
+//!
+//! Build it with [`SkinPass::new`] from a [`PassDevice`] — your `ash::Instance`, physical
+//! device, `ash::Device`, a queue and its family — and a gpu-allocator [`Allocator`] you own
+//! (pass the same one to every call that takes one, and to [`SkinPass::destroy`]).
+//!
+//! - **Vulkan 1.3** with `dynamicRendering` and `synchronization2` enabled
+//!   (`VkPhysicalDeviceVulkan13Features`): the pipelines are created for dynamic rendering
+//!   (`VkPipelineRenderingCreateInfo` with your colour and depth formats and sample count); there
+//!   is no render pass object.
+//! - A queue with **graphics**; the pass submits its one-time uploads to it and waits (so do not
+//!   submit to it from another thread during an `upload_*`/`set_*` call).
+//! - **Memory**: device-local buffers for the mesh, host-visible (`CpuToGpu`) ones for the
+//!   palettes, through your allocator.
+//! - Optional, say in [`DeviceFeatures`] what you *enabled*:
+//!   - `geometryShader`: flat normals in a geometry stage; without it the same normals come from
+//!     screen-space derivatives in the fragment shader ([`NormalMode::Derivatives`]).
+//!   - `wideLines`: a 2-pixel bones overlay (1 pixel otherwise).
+//!   - `VK_EXT_transform_feedback` with `transformFeedback`: only for capture on the
+//!     geometry path (`vkskin skin --gpu`); `vertexPipelineStoresAndAtomics`: only for capture
+//!     on the derivative path.
+//!   - `fullDrawIndexUint32`: for meshes whose index values exceed 2²⁴ − 1.
+//! - **Inside your rendering scope**: a colour attachment of the format you named (sRGB: the
+//!   shaders write linear light) and a depth attachment (depth test `LESS`, cleared to 1.0);
+//!   viewport and scissor are dynamic state that *you* set (a plain, y-down viewport: the
+//!   camera's projection already flips y). [`SkinPass::record`] binds its own pipelines,
+//!   descriptor sets, vertex and index buffers and push constants: rebind yours after it.
+//! - **Synchronisation**: before [`SkinPass::write_palette`] for frame slot `s`, the GPU must be
+//!   done with the last submission that used slot `s` (wait on that frame's fence). Host writes
+//!   before `vkQueueSubmit` are visible to it without a barrier.
+
+use ash::vk;
+use glam::{Mat4, Vec3};
+use gpu_allocator::vulkan::Allocator;
+use gpu_allocator::MemoryLocation;
+
+use super::buffer::{self, Buffer};
+use super::camera::{Camera, Ground};
+use super::context::Context;
+use super::pipeline::{
+    Attachments, CaptureKind, ColorMode, NormalMode, Pipelines, PushConstants, GROUND_JOINT,
+    XFB_STRIDE,
+};
+use super::{as_bytes, Error, MustDestroy, Result, VkResultExt, JOINT_BYTES, VERTEX_BYTES};
+use crate::mesh::SkinVertex;
+
+/// Who moves the vertices each frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Skinning {
+    /// The vertex shader: joint-space vertices uploaded once, joints × 64 bytes per frame.
+    #[default]
+    Gpu,
+    /// The CPU computes every world position each frame and uploads all vertices (16 bytes
+    /// each); the GPU draws them as they are. For comparison (`--skinning cpu`).
+    Cpu,
+    /// The vertices given to `upload_mesh` are already world positions; nothing is written per
+    /// frame and the joints passed to `submit_frame` are ignored (the "static" benchmark).
+    Static,
+}
+
+/// The optional device features the caller *enabled* on its device (see the module docs).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DeviceFeatures {
+    /// `geometryShader`.
+    pub geometry_shader: bool,
+    /// `VK_EXT_transform_feedback` and its `transformFeedback` feature.
+    pub transform_feedback: bool,
+    /// `vertexPipelineStoresAndAtomics`.
+    pub vertex_stores: bool,
+    /// `wideLines`.
+    pub wide_lines: bool,
+}
+
+/// The host's Vulkan objects the pass is created from. The pass keeps a clone of the device's
+/// function table and the queue handle; the host keeps ownership of everything.
+#[derive(Clone, Copy)]
+pub struct PassDevice<'a> {
+    pub instance: &'a ash::Instance,
+    pub physical_device: vk::PhysicalDevice,
+    pub device: &'a ash::Device,
+    /// A queue with graphics, from `queue_family`.
+    pub queue: vk::Queue,
+    pub queue_family: u32,
+    /// What the device was created with.
+    pub features: DeviceFeatures,
+}
+
+impl<'a> PassDevice<'a> {
+    /// vkskin's own [`Context`] as a host, and its allocator.
+    pub fn from_context(ctx: &'a mut Context) -> (PassDevice<'a>, &'a mut Allocator) {
+        let host = PassDevice {
+            instance: &ctx.instance,
+            physical_device: ctx.physical_device,
+            device: &ctx.device,
+            queue: ctx.queue,
+            queue_family: ctx.queue_family,
+            features: DeviceFeatures {
+                geometry_shader: ctx.features.geometry_shader,
+                transform_feedback: ctx.features.transform_feedback,
+                vertex_stores: ctx.features.vertex_stores,
+                wide_lines: ctx.features.wide_lines,
+            },
+        };
+        (host, &mut ctx.allocator)
+    }
+}
+
+/// How to build a [`SkinPass`]: the caller's attachments, its frames in flight, and vkskin's
+/// drawing options.
+#[derive(Clone, Copy, Debug)]
+pub struct PassOptions {
+    /// The colour attachment's format (sRGB recommended: the shaders write linear light).
+    pub color_format: vk::Format,
+    /// The depth attachment's format.
+    pub depth_format: vk::Format,
+    /// The attachments' sample count.
+    pub samples: vk::SampleCountFlags,
+    /// How many frame slots (palettes) to keep: the caller's frames in flight.
+    pub frames_in_flight: usize,
+    /// `None`: geometry-shader normals where the device has geometry shaders, else derivatives.
+    pub normals: Option<NormalMode>,
+    pub color: ColorMode,
+    pub skinning: Skinning,
+}
+
+/// A draw: a pipeline, the sets it reads, and an indexed mesh.
+#[derive(Clone, Copy, Debug)]
+struct Draw {
+    pipeline: vk::Pipeline,
+    /// Descriptor sets bound from set 0 (empty for the static pipeline).
+    sets: [Option<vk::DescriptorSet>; 2],
+    vertex_buffer: vk::Buffer,
+    index_buffer: vk::Buffer,
+    index_count: u32,
+}
+
+impl Draw {
+    /// Binds the pipeline, the descriptor sets and the vertex and index buffers.
+    fn bind(&self, device: &ash::Device, cmd: vk::CommandBuffer, layout: vk::PipelineLayout) {
+        // SAFETY: cmd is recording; every handle outlives the submission.
+        unsafe {
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
+            for (i, set) in self.sets.iter().enumerate() {
+                if let Some(set) = set {
+                    device.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::GRAPHICS,
+                        layout,
+                        i as u32,
+                        &[*set],
+                        &[],
+                    );
+                }
+            }
+            device.cmd_bind_vertex_buffers(cmd, 0, &[self.vertex_buffer], &[0]);
+            device.cmd_bind_index_buffer(cmd, self.index_buffer, 0, vk::IndexType::UINT32);
+        }
+    }
+
+    /// Draws the bound mesh once.
+    fn draw(&self, device: &ash::Device, cmd: vk::CommandBuffer) {
+        // SAFETY: cmd is recording inside rendering, with `bind` done.
+        unsafe { device.cmd_draw_indexed(cmd, self.index_count, 1, 0, 0, 0) };
+    }
+}
+
+/// Pushes the constants every stage reads (`shaders/common.glsl`'s `Push`).
+fn push_constants(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    layout: vk::PipelineLayout,
+    push: &PushConstants,
+) {
+    // SAFETY: cmd is recording; the range matches the pipeline layout's.
+    unsafe {
+        device.cmd_push_constants(
+            cmd,
+            layout,
+            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            0,
+            as_bytes(std::slice::from_ref(push)),
+        );
+    }
+}
+
+/// One frame slot's per-frame memory.
+struct Palette {
+    /// The joint palette, `world_from_joint` per joint (`shaders/skin.vert`, set 0 binding 0).
+    joints: Buffer,
+    set: vk::DescriptorSet,
+    /// World-space vertices written by the CPU each frame (`Skinning::Cpu` only).
+    world_vertices: Option<Buffer>,
+}
+
+/// An indexed mesh in device-local memory.
+struct Uploaded {
+    vertices: Buffer,
+    indices: Buffer,
+    index_count: u32,
+}
+
+impl Uploaded {
+    fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
+        self.indices.destroy(device, allocator);
+        self.vertices.destroy(device, allocator);
+    }
+}
+
+/// The mesh as uploaded.
+struct Mesh {
+    /// Joint-space (or, for `Skinning::Static`, world-space) vertices, device-local.
+    gpu: Uploaded,
+    joint_count: usize,
+    /// The joint-space vertices, kept for `Skinning::Cpu`.
+    cpu_vertices: Vec<SkinVertex>,
+    /// The indices, kept to unpack the derivative path's per-vertex capture into corners.
+    cpu_indices: Vec<u32>,
+}
+
+/// What a capture needs: where it writes, how big, and which stage writes it.
+pub(crate) struct CaptureSpec {
+    pub size: u64,
+    pub usage: vk::BufferUsageFlags,
+    pub written: (vk::PipelineStageFlags2, vk::AccessFlags2),
+}
+
+/// The skinning pass. Build with [`SkinPass::new`], end with [`SkinPass::destroy`] (a pass
+/// dropped without it is reported: an error log, and a panic in debug builds).
+pub struct SkinPass {
+    device: ash::Device,
+    queue: vk::Queue,
+    /// For the one-time uploads only; per-frame command buffers are the host's.
+    upload_pool: vk::CommandPool,
+    pipelines: Pipelines,
+    descriptor_pool: vk::DescriptorPool,
+    palettes: Vec<Palette>,
+    /// Set 1 of the derivative-path capture.
+    capture_set: vk::DescriptorSet,
+    transform_feedback: Option<ash::ext::transform_feedback::Device>,
+    mesh: Option<Mesh>,
+    ground: Option<(Uploaded, Ground)>,
+    bones: Option<Uploaded>,
+    show_bones: bool,
+    normals: NormalMode,
+    color: ColorMode,
+    skinning: Skinning,
+    device_name: String,
+    max_storage_buffer_range: u64,
+    max_xfb_buffer_size: u64,
+    /// Scratch for CPU skinning.
+    world_scratch: Vec<SkinVertex>,
+    guard: MustDestroy,
+}
+
+impl SkinPass {
+    /// Normal mode → pipelines → descriptor pool → upload command pool → one palette per frame
+    /// slot. Fails with [`Error::MissingFeature`] when `options.normals` asks for geometry
+    /// normals on a device without `geometryShader`.
+    pub fn new(
+        host: &PassDevice,
+        allocator: &mut Allocator,
+        options: &PassOptions,
+    ) -> Result<SkinPass> {
+        // SAFETY: queries on the host's physical device.
+        let props = unsafe {
+            host.instance
+                .get_physical_device_properties(host.physical_device)
+        };
+        let device_name = props
+            .device_name_as_c_str()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|_| "the device".into());
+        let features = host.features;
+        let normals = match options.normals {
+            Some(NormalMode::Geometry) if !features.geometry_shader => {
+                return Err(Error::MissingFeature {
+                    device: device_name,
+                    feature: "geometryShader",
+                    advice: "use the derivative-normal path (--normals derivatives)",
+                });
+            }
+            Some(mode) => mode,
+            None if features.geometry_shader => NormalMode::Geometry,
+            None => {
+                log::info!(
+                    "`{device_name}` has no geometryShader: facet normals come from screen-space \
+                     derivatives of the world position instead (NormalMode::Derivatives)"
+                );
+                NormalMode::Derivatives
+            }
+        };
+        let mut max_xfb_buffer_size = 0;
+        if features.transform_feedback {
+            let mut xfb = vk::PhysicalDeviceTransformFeedbackPropertiesEXT::default();
+            let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut xfb);
+            // SAFETY: the host enabled VK_EXT_transform_feedback, so the struct is defined.
+            unsafe {
+                host.instance
+                    .get_physical_device_properties2(host.physical_device, &mut props2)
+            };
+            max_xfb_buffer_size = xfb.max_transform_feedback_buffer_size;
+        }
+        let capture = match normals {
+            NormalMode::Geometry if features.transform_feedback => {
+                Some(CaptureKind::TransformFeedback)
+            }
+            NormalMode::Derivatives if features.vertex_stores => Some(CaptureKind::VertexStores),
+            _ => None,
+        };
+        let attachments = Attachments {
+            color: options.color_format,
+            depth: options.depth_format,
+            samples: options.samples,
+        };
+        let line_width = if features.wide_lines { 2.0 } else { 1.0 };
+        let device = host.device;
+        let pipelines = Pipelines::new(device, attachments, normals, capture, line_width)?;
+        let mut pass = SkinPass {
+            device: device.clone(),
+            queue: host.queue,
+            upload_pool: vk::CommandPool::null(),
+            pipelines,
+            descriptor_pool: vk::DescriptorPool::null(),
+            palettes: Vec::new(),
+            capture_set: vk::DescriptorSet::null(),
+            transform_feedback: features
+                .transform_feedback
+                .then(|| ash::ext::transform_feedback::Device::new(host.instance, device)),
+            mesh: None,
+            ground: None,
+            bones: None,
+            show_bones: false,
+            normals,
+            color: options.color,
+            skinning: options.skinning,
+            device_name,
+            max_storage_buffer_range: props.limits.max_storage_buffer_range as u64,
+            max_xfb_buffer_size,
+            world_scratch: Vec::new(),
+            guard: MustDestroy::new("SkinPass"),
+        };
+        match pass.create_objects(host.queue_family, allocator, options.frames_in_flight) {
+            Ok(()) => Ok(pass),
+            Err(e) => {
+                pass.destroy(allocator);
+                Err(e)
+            }
+        }
+    }
+
+    fn create_objects(
+        &mut self,
+        queue_family: u32,
+        allocator: &mut Allocator,
+        frames_in_flight: usize,
+    ) -> Result<()> {
+        let device = &self.device;
+        // One joint-palette set per frame slot, and one for the capture buffer.
+        let sets = frames_in_flight as u32 + 1;
+        let sizes = [vk::DescriptorPoolSize::default()
+            .ty(vk::DescriptorType::STORAGE_BUFFER)
+            .descriptor_count(sets)];
+        let info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(sets)
+            .pool_sizes(&sizes);
+        // SAFETY: a valid create-info.
+        self.descriptor_pool =
+            unsafe { device.create_descriptor_pool(&info, None) }.vk("vkCreateDescriptorPool")?;
+        self.capture_set =
+            allocate_set(device, self.descriptor_pool, self.pipelines.capture_layout)?;
+        // TRANSIENT: its command buffers live for one upload each.
+        let info = vk::CommandPoolCreateInfo::default()
+            .flags(vk::CommandPoolCreateFlags::TRANSIENT)
+            .queue_family_index(queue_family);
+        // SAFETY: a valid create-info.
+        self.upload_pool =
+            unsafe { device.create_command_pool(&info, None) }.vk("vkCreateCommandPool")?;
+        for slot in 0..frames_in_flight {
+            // POI: joint matrices change every frame, so they live in CpuToGpu memory, mapped
+            // for the pass's whole life, one palette per frame in flight, so the CPU writes frame
+            // N+1's while the GPU still reads frame N's; std430 lays a mat4 out as 64 bytes, the
+            // same as glam::Mat4.
+            let joints = Buffer::new(
+                device,
+                allocator,
+                &format!("frame {slot} joints"),
+                JOINT_BYTES,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?;
+            let set = match allocate_set(device, self.descriptor_pool, self.pipelines.joints_layout)
+            {
+                Ok(s) => s,
+                Err(e) => {
+                    joints.destroy(device, allocator);
+                    return Err(e);
+                }
+            };
+            point_set_at(device, set, &joints);
+            self.palettes.push(Palette {
+                joints,
+                set,
+                world_vertices: None,
+            });
+        }
+        Ok(())
+    }
+
+    /// The normal path in use (chosen automatically unless forced).
+    pub fn normal_mode(&self) -> NormalMode {
+        self.normals
+    }
+
+    /// Who moves the vertices.
+    pub fn skinning(&self) -> Skinning {
+        self.skinning
+    }
+
+    /// Switches between clay and joint colours from the next `record` on (a push constant).
+    pub fn set_color_mode(&mut self, color: ColorMode) {
+        self.color = color;
+    }
+
+    /// The colour mode in use.
+    pub fn color_mode(&self) -> ColorMode {
+        self.color
+    }
+
+    /// Draws the bones overlay (when one was uploaded) from the next `record` on.
+    pub fn show_bones(&mut self, show: bool) {
+        self.show_bones = show;
+    }
+
+    /// The number of frame slots (palettes).
+    pub fn frames_in_flight(&self) -> usize {
+        self.palettes.len()
+    }
+
+    /// The most joints one frame's joint palette may hold on this device:
+    /// `maxStorageBufferRange / 64`.
+    pub fn max_joints(&self) -> u64 {
+        self.max_storage_buffer_range / JOINT_BYTES
+    }
+
+    /// (vertices, triangles, joints) of the uploaded mesh; zeros before `upload_mesh`.
+    pub fn mesh_size(&self) -> (usize, usize, usize) {
+        match &self.mesh {
+            Some(m) => (
+                (m.gpu.vertices.size() / VERTEX_BYTES) as usize,
+                m.gpu.index_count as usize / 3,
+                m.joint_count,
+            ),
+            None => (0, 0, 0),
+        }
+    }
+
+    /// Waits for the device to go idle: one-time changes replace buffers frames may still read.
+    fn idle(&self) -> Result<()> {
+        // SAFETY: no preconditions.
+        unsafe { self.device.device_wait_idle() }.vk("vkDeviceWaitIdle")
+    }
+
+    /// Uploads the mesh once: `vertices` in their joints' spaces (world space for
+    /// `Skinning::Static`), `indices` three per counter-clockwise triangle, `joint_count` the
+    /// skeleton's size; sizes every palette for `joint_count` joints. Refuses more joints than
+    /// the device allows, joint or vertex indices out of range. A one-time step: waits for the
+    /// device first (`vkDeviceWaitIdle`), because it replaces buffers earlier frames read.
+    pub fn upload_mesh(
+        &mut self,
+        allocator: &mut Allocator,
+        vertices: &[SkinVertex],
+        indices: &[u32],
+        joint_count: usize,
+    ) -> Result<()> {
+        let max_joints = self.max_joints();
+        if joint_count as u64 > max_joints {
+            return Err(Error::TooManyJoints {
+                joints: joint_count,
+                bytes: joint_count as u64 * JOINT_BYTES,
+                max_joints,
+                max_bytes: self.max_storage_buffer_range,
+                device: self.device_name.clone(),
+            });
+        }
+        if indices.len() % 3 != 0 {
+            return Err(Error::InvalidMesh(format!(
+                "{} indices is not a whole number of triangles",
+                indices.len()
+            )));
+        }
+        if let Some((i, &v)) = indices
+            .iter()
+            .enumerate()
+            .find(|(_, &v)| v as usize >= vertices.len())
+        {
+            return Err(Error::InvalidMesh(format!(
+                "index {i} is {v}, but there are {} vertices",
+                vertices.len()
+            )));
+        }
+        if self.skinning != Skinning::Static {
+            if let Some((i, v)) = vertices
+                .iter()
+                .enumerate()
+                .find(|(_, v)| v.joint as usize >= joint_count)
+            {
+                // POI: an out-of-range joint would read past the joint palette on the GPU.
+                return Err(Error::InvalidMesh(format!(
+                    "vertex {i} is bound to joint {}, but the skeleton has {joint_count} joints",
+                    v.joint
+                )));
+            }
+        }
+        if indices.len() > u32::MAX as usize {
+            return Err(Error::InvalidMesh("more than 2³² indices".into()));
+        }
+
+        self.idle()?;
+        if let Some(old) = self.mesh.take() {
+            old.gpu.destroy(&self.device, allocator);
+        }
+        let cpu_vertices = (self.skinning == Skinning::Cpu).then_some(vertices.len());
+        for slot in 0..self.palettes.len() {
+            self.resize_palette(allocator, slot, joint_count, cpu_vertices)?;
+        }
+        // POI: the joint-space vertices go to device-local memory once; frames never touch them.
+        let gpu = self.upload_pair(allocator, "mesh", vertices, indices)?;
+        self.mesh = Some(Mesh {
+            gpu,
+            joint_count,
+            cpu_vertices: if self.skinning == Skinning::Cpu {
+                vertices.to_vec()
+            } else {
+                Vec::new()
+            },
+            cpu_indices: indices.to_vec(),
+        });
+        Ok(())
+    }
+
+    /// Re-creates slot `slot`'s joint palette for `joint_count` joints and, for CPU skinning,
+    /// its world-space vertex buffer for `cpu_vertices` vertices. The device is idle.
+    fn resize_palette(
+        &mut self,
+        allocator: &mut Allocator,
+        slot: usize,
+        joint_count: usize,
+        cpu_vertices: Option<usize>,
+    ) -> Result<()> {
+        let device = &self.device;
+        let palette = &mut self.palettes[slot];
+        let joints = Buffer::new(
+            device,
+            allocator,
+            &format!("frame {slot} joints"),
+            (joint_count as u64 * JOINT_BYTES).max(JOINT_BYTES),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        std::mem::replace(&mut palette.joints, joints).destroy(device, allocator);
+        // The set is not in use: the device is idle.
+        point_set_at(device, palette.set, &palette.joints);
+        if let Some(old) = palette.world_vertices.take() {
+            old.destroy(device, allocator);
+        }
+        if let Some(n) = cpu_vertices {
+            // Rewritten by the CPU every frame: CpuToGpu, like the joints.
+            palette.world_vertices = Some(Buffer::new(
+                device,
+                allocator,
+                &format!("frame {slot} CPU-skinned vertices"),
+                (n as u64 * VERTEX_BYTES).max(VERTEX_BYTES),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?);
+        }
+        Ok(())
+    }
+
+    fn upload_pair(
+        &mut self,
+        allocator: &mut Allocator,
+        name: &str,
+        vertices: &[SkinVertex],
+        indices: &[u32],
+    ) -> Result<Uploaded> {
+        let device = &self.device;
+        let vertex_use = (
+            vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
+            vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
+        );
+        let index_use = (
+            vk::PipelineStageFlags2::INDEX_INPUT,
+            vk::AccessFlags2::INDEX_READ,
+        );
+        let v = buffer::upload(
+            device,
+            allocator,
+            self.queue,
+            self.upload_pool,
+            &format!("{name} vertices"),
+            vertices,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            vertex_use,
+        )?;
+        let i = buffer::upload(
+            device,
+            allocator,
+            self.queue,
+            self.upload_pool,
+            &format!("{name} indices"),
+            indices,
+            vk::BufferUsageFlags::INDEX_BUFFER,
+            index_use,
+        );
+        match i {
+            Ok(i) => Ok(Uploaded {
+                vertices: v,
+                indices: i,
+                index_count: indices.len() as u32,
+            }),
+            Err(e) => {
+                v.destroy(device, allocator);
+                Err(e)
+            }
+        }
+    }
+
+    /// Sets (or, with `None`, removes) the ground plane drawn under the figure. A one-time
+    /// upload: waits for the device.
+    pub fn set_ground(&mut self, allocator: &mut Allocator, ground: Option<&Ground>) -> Result<()> {
+        if self.ground.as_ref().map(|g| &g.1) == ground {
+            return Ok(());
+        }
+        self.idle()?;
+        if let Some((old, _)) = self.ground.take() {
+            old.destroy(&self.device, allocator);
+        }
+        let Some(ground) = ground else { return Ok(()) };
+        let vertices = ground.corners().map(|p| SkinVertex {
+            position: p.to_array(),
+            joint: GROUND_JOINT,
+        });
+        let quad = self.upload_pair(allocator, "ground", &vertices, &[0, 1, 2, 0, 2, 3])?;
+        self.ground = Some((quad, *ground));
+        Ok(())
+    }
+
+    /// Uploads (or, with `None`, removes) the bones overlay: a line list, two points per bone,
+    /// each a [`SkinVertex`] in its joint's space, skinned by the same joint palette as the mesh
+    /// (`Skinning::Gpu` only). A one-time upload: waits for the device. Shown with
+    /// [`SkinPass::show_bones`].
+    pub fn set_bones(
+        &mut self,
+        allocator: &mut Allocator,
+        lines: Option<&[SkinVertex]>,
+    ) -> Result<()> {
+        self.idle()?;
+        if let Some(old) = self.bones.take() {
+            old.destroy(&self.device, allocator);
+        }
+        let Some(lines) = lines.filter(|l| l.len() >= 2) else {
+            return Ok(());
+        };
+        let count = lines.len() / 2 * 2;
+        if let Some(mesh) = &self.mesh {
+            if let Some(v) = lines.iter().find(|v| v.joint as usize >= mesh.joint_count) {
+                return Err(Error::InvalidMesh(format!(
+                    "a bone end is bound to joint {}, but the skeleton has {} joints",
+                    v.joint, mesh.joint_count
+                )));
+            }
+        }
+        let indices: Vec<u32> = (0..count as u32).collect();
+        self.bones = Some(self.upload_pair(allocator, "bones", &lines[..count], &indices)?);
+        Ok(())
+    }
+
+    /// Per frame, before recording slot `slot`: writes this frame's joint palette (GPU
+    /// skinning) or its CPU-skinned vertices (CPU skinning); returns the bytes written.
+    /// `joints` are world_from_joint matrices, one per joint of `upload_mesh` (ignored for
+    /// `Skinning::Static`). The GPU must be done with slot `slot`'s last submission.
+    pub fn write_palette(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
+        let mesh = self
+            .mesh
+            .as_ref()
+            .ok_or_else(|| Error::Usage("a frame before upload_mesh".into()))?;
+        if self.skinning != Skinning::Static && joints.len() != mesh.joint_count {
+            return Err(Error::Usage(format!(
+                "{} joint matrices for a mesh bound to {} joints",
+                joints.len(),
+                mesh.joint_count
+            )));
+        }
+        let slots = self.palettes.len();
+        let palette = self.palettes.get_mut(slot).ok_or_else(|| {
+            Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
+        })?;
+        match self.skinning {
+            // POI: the whole per-frame upload of GPU skinning: 64 bytes per joint.
+            Skinning::Gpu => palette.joints.write(joints),
+            Skinning::Cpu => {
+                self.world_scratch.clear();
+                // CPU skinning, as in the original article: the CPU reference skins every
+                // vertex and all of them are written; the joint index rides along for
+                // `--color joints`.
+                self.world_scratch
+                    .extend(mesh.cpu_vertices.iter().map(|v| SkinVertex {
+                        position: crate::mesh::cpu_skin::skin_vertex(v, joints).to_array(),
+                        joint: v.joint,
+                    }));
+                match &mut palette.world_vertices {
+                    Some(b) => b.write(&self.world_scratch),
+                    None => Err(Error::Usage("CPU skinning without its buffer".into())),
+                }
+            }
+            Skinning::Static => Ok(0),
+        }
+    }
+
+    /// Writes `joints` into slot `slot`'s joint palette whatever the [`Skinning`] (the capture
+    /// always skins on the GPU).
+    pub(crate) fn write_joints(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
+        let expected = self.mesh.as_ref().map_or(0, |m| m.joint_count);
+        if joints.len() != expected {
+            return Err(Error::Usage(format!(
+                "{} joint matrices for a mesh bound to {expected} joints",
+                joints.len(),
+            )));
+        }
+        match self.palettes.get_mut(slot) {
+            Some(p) => p.joints.write(joints),
+            None => Err(Error::Usage(format!("no frame slot {slot}"))),
+        }
+    }
+
+    fn push_constants(&self, camera: &Camera) -> PushConstants {
+        let up = camera.up;
+        let cell = self.ground.as_ref().map_or(1.0, |g| g.1.cell);
+        PushConstants {
+            clip_from_world: camera.clip_from_world().to_cols_array(),
+            key_light: camera.key_light.extend(0.9).to_array(),
+            fill_light: camera.fill_light.extend(0.25).to_array(),
+            up_cell: up.extend(cell).to_array(),
+            ambient: 0.12,
+            color_mode: match self.color {
+                ColorMode::Clay => 0,
+                ColorMode::Joints => 1,
+            },
+            _pad: [0; 2],
+        }
+    }
+
+    /// Records the frame's draws into `cmd`, which is recording inside the caller's
+    /// `vkCmdBeginRendering` (with viewport and scissor set), reading slot `slot`'s palette:
+    /// the figure, the ground plane, then the bones overlay. Returns the number of draw calls.
+    pub fn record(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera) -> Result<u32> {
+        let mesh = self
+            .mesh
+            .as_ref()
+            .ok_or_else(|| Error::Usage("record before upload_mesh".into()))?;
+        let palette = self.palettes.get(slot).ok_or_else(|| {
+            Error::Usage(format!(
+                "frame slot {slot}, but the pass has {} slots",
+                self.palettes.len()
+            ))
+        })?;
+        let mut draws = Vec::with_capacity(3);
+        draws.push(match self.skinning {
+            Skinning::Gpu => Draw {
+                pipeline: self.pipelines.skinned,
+                sets: [Some(palette.set), None],
+                vertex_buffer: mesh.gpu.vertices.buffer(),
+                index_buffer: mesh.gpu.indices.buffer(),
+                index_count: mesh.gpu.index_count,
+            },
+            Skinning::Cpu | Skinning::Static => Draw {
+                pipeline: self.pipelines.static_world,
+                sets: [None, None],
+                vertex_buffer: match (&palette.world_vertices, self.skinning) {
+                    (Some(b), Skinning::Cpu) => b.buffer(),
+                    _ => mesh.gpu.vertices.buffer(),
+                },
+                index_buffer: mesh.gpu.indices.buffer(),
+                index_count: mesh.gpu.index_count,
+            },
+        });
+        if let Some((g, _)) = &self.ground {
+            draws.push(Draw {
+                pipeline: self.pipelines.static_world,
+                sets: [None, None],
+                vertex_buffer: g.vertices.buffer(),
+                index_buffer: g.indices.buffer(),
+                index_count: g.index_count,
+            });
+        }
+        // Last, with no depth test: the overlay is seen through the figure.
+        if let (Some(b), true, Skinning::Gpu) = (&self.bones, self.show_bones, self.skinning) {
+            draws.push(Draw {
+                pipeline: self.pipelines.bones,
+                sets: [Some(palette.set), None],
+                vertex_buffer: b.vertices.buffer(),
+                index_buffer: b.indices.buffer(),
+                index_count: b.index_count,
+            });
+        }
+        let layout = self.pipelines.layout;
+        push_constants(&self.device, cmd, layout, &self.push_constants(camera));
+        for d in &draws {
+            d.bind(&self.device, cmd, layout);
+            d.draw(&self.device, cmd);
+        }
+        Ok(draws.len() as u32)
+    }
+
+    /// The capture buffer [`SkinPass::record_capture`] needs for the uploaded mesh, or why the
+    /// device cannot capture.
+    pub(crate) fn capture_spec(&self) -> Result<CaptureSpec> {
+        if self.pipelines.capture.is_none() {
+            return Err(match self.normals {
+                NormalMode::Geometry => Error::MissingFeature {
+                    device: self.device_name.clone(),
+                    feature: "transformFeedback (VK_EXT_transform_feedback)",
+                    advice: "capture on the derivative-normal path instead (--normals derivatives)",
+                },
+                NormalMode::Derivatives => Error::MissingFeature {
+                    device: self.device_name.clone(),
+                    feature: "vertexPipelineStoresAndAtomics",
+                    advice: "compare the CPU reference (vkskin skin without --gpu)",
+                },
+            });
+        }
+        let mesh = self
+            .mesh
+            .as_ref()
+            .ok_or_else(|| Error::Usage("capture before upload_mesh".into()))?;
+        if self.skinning == Skinning::Static {
+            return Err(Error::Usage(
+                "capture skins on the GPU; a Skinning::Static mesh has no joint-space vertices"
+                    .into(),
+            ));
+        }
+        let triangles = mesh.gpu.index_count as u64 / 3;
+        let vertex_count = mesh.gpu.vertices.size() / VERTEX_BYTES;
+        let (size, usage, written, limit) = match self.normals {
+            NormalMode::Geometry => (
+                triangles * 3 * XFB_STRIDE,
+                vk::BufferUsageFlags::TRANSFORM_FEEDBACK_BUFFER_EXT,
+                (
+                    vk::PipelineStageFlags2::TRANSFORM_FEEDBACK_EXT,
+                    vk::AccessFlags2::TRANSFORM_FEEDBACK_WRITE_EXT,
+                ),
+                self.max_xfb_buffer_size,
+            ),
+            NormalMode::Derivatives => (
+                vertex_count * 16, // one vec4 per vertex (skin.vert's `Captured`)
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                (
+                    vk::PipelineStageFlags2::VERTEX_SHADER,
+                    vk::AccessFlags2::SHADER_STORAGE_WRITE,
+                ),
+                self.max_storage_buffer_range,
+            ),
+        };
+        if size > limit {
+            return Err(Error::Usage(format!(
+                "capturing {triangles} triangles needs a {size}-byte buffer, but `{}` allows \
+                 {limit}; capture a smaller mesh",
+                self.device_name
+            )));
+        }
+        Ok(CaptureSpec {
+            size,
+            usage,
+            written,
+        })
+    }
+
+    /// Records the capture draw of slot `slot`'s palette into `out` (sized by
+    /// [`SkinPass::capture_spec`]), inside a rendering scope: the skinning pipeline with
+    /// rasterization off, recording the geometry stage's output by transform feedback, or, on
+    /// the derivative path, `skin.vert`'s world positions by storage writes. The command
+    /// buffer must have completed before the next capture (the capture set is rewritten).
+    pub(crate) fn record_capture(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        out: &Buffer,
+    ) -> Result<()> {
+        let device = &self.device;
+        let (Some(pipeline), Some(mesh), Some(palette)) = (
+            self.pipelines.capture,
+            self.mesh.as_ref(),
+            self.palettes.get(slot),
+        ) else {
+            return Err(Error::Usage(
+                "capture without a capture pipeline or a mesh".into(),
+            ));
+        };
+        let geometry = self.normals == NormalMode::Geometry;
+        if !geometry {
+            let info = [vk::DescriptorBufferInfo::default()
+                .buffer(out.buffer())
+                .range(vk::WHOLE_SIZE)];
+            let write = [vk::WriteDescriptorSet::default()
+                .dst_set(self.capture_set)
+                .dst_binding(0)
+                .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                .buffer_info(&info)];
+            // SAFETY: the capture set is only used by captures, which wait for completion.
+            unsafe { device.update_descriptor_sets(&write, &[]) };
+        }
+        // The camera does not matter: nothing is rasterized, and capture happens before clipping.
+        let push = PushConstants {
+            clip_from_world: Mat4::IDENTITY.to_cols_array(),
+            ..self.push_constants(&Camera::frame_box(Vec3::NEG_ONE, Vec3::ONE, Vec3::Y, 1.0))
+        };
+        let draw = Draw {
+            pipeline,
+            sets: [Some(palette.set), (!geometry).then_some(self.capture_set)],
+            vertex_buffer: mesh.gpu.vertices.buffer(),
+            index_buffer: mesh.gpu.indices.buffer(),
+            index_count: mesh.gpu.index_count,
+        };
+        let layout = self.pipelines.layout;
+        push_constants(device, cmd, layout, &push);
+        // The pipeline must be bound before transform feedback begins.
+        draw.bind(device, cmd, layout);
+        match (&self.transform_feedback, geometry) {
+            (Some(xfb), true) => {
+                let fp = xfb.fp();
+                let (buffer, size) = (out.buffer(), out.size());
+                // SAFETY: cmd is recording inside rendering; `out` outlives the submission
+                // (the caller waits); it has TRANSFORM_FEEDBACK_BUFFER usage and `size` bytes.
+                unsafe {
+                    (fp.cmd_bind_transform_feedback_buffers_ext)(cmd, 0, 1, &buffer, &0u64, &size);
+                    (fp.cmd_begin_transform_feedback_ext)(
+                        cmd,
+                        0,
+                        0,
+                        std::ptr::null(),
+                        std::ptr::null(),
+                    );
+                }
+                draw.draw(device, cmd);
+                // SAFETY: matches the begin above.
+                unsafe {
+                    (fp.cmd_end_transform_feedback_ext)(
+                        cmd,
+                        0,
+                        0,
+                        std::ptr::null(),
+                        std::ptr::null(),
+                    );
+                }
+            }
+            _ => draw.draw(device, cmd),
+        }
+        Ok(())
+    }
+
+    /// The mesh's indices as uploaded (to unpack a capture into corners).
+    pub(crate) fn indices(&self) -> &[u32] {
+        self.mesh.as_ref().map_or(&[], |m| &m.cpu_indices)
+    }
+
+    /// Waits for the device, then destroys everything in reverse creation order. `allocator`
+    /// is the one the pass was created with.
+    pub fn destroy(self, allocator: &mut Allocator) {
+        let SkinPass {
+            device,
+            upload_pool,
+            pipelines,
+            descriptor_pool,
+            palettes,
+            mesh,
+            ground,
+            bones,
+            guard,
+            ..
+        } = self;
+        guard.defuse();
+        // SAFETY: after this, nothing is in flight.
+        unsafe {
+            let _ = device.device_wait_idle();
+        }
+        if let Some(b) = bones {
+            b.destroy(&device, allocator);
+        }
+        if let Some((g, _)) = ground {
+            g.destroy(&device, allocator);
+        }
+        if let Some(m) = mesh {
+            m.gpu.destroy(&device, allocator);
+        }
+        for p in palettes.into_iter().rev() {
+            if let Some(b) = p.world_vertices {
+                b.destroy(&device, allocator);
+            }
+            p.joints.destroy(&device, allocator);
+        }
+        // SAFETY: idle; the sets go with their pool; every upload command buffer was freed.
+        // Null handles (a pass that failed part-way) are ignored.
+        unsafe {
+            device.destroy_command_pool(upload_pool, None);
+            device.destroy_descriptor_pool(descriptor_pool, None);
+        }
+        pipelines.destroy(&device);
+    }
+}
+
+fn allocate_set(
+    device: &ash::Device,
+    pool: vk::DescriptorPool,
+    layout: vk::DescriptorSetLayout,
+) -> Result<vk::DescriptorSet> {
+    let layouts = [layout];
+    let alloc = vk::DescriptorSetAllocateInfo::default()
+        .descriptor_pool(pool)
+        .set_layouts(&layouts);
+    // SAFETY: the pool was sized for every set the pass allocates.
+    Ok(unsafe { device.allocate_descriptor_sets(&alloc) }.vk("vkAllocateDescriptorSets")?[0])
+}
+
+/// Points a palette's descriptor set at its joints buffer. The set must not be in use.
+fn point_set_at(device: &ash::Device, set: vk::DescriptorSet, joints: &Buffer) {
+    let info = [vk::DescriptorBufferInfo::default()
+        .buffer(joints.buffer())
+        .range(vk::WHOLE_SIZE)];
+    let write = [vk::WriteDescriptorSet::default()
+        .dst_set(set)
+        .dst_binding(0)
+        .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+        .buffer_info(&info)];
+    // SAFETY: callers only rewrite a set the GPU is not reading (fresh, or the device is idle).
+    unsafe { device.update_descriptor_sets(&write, &[]) };
+}
