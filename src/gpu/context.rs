@@ -23,7 +23,7 @@ use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use gpu_allocator::{AllocationSizes, AllocatorDebugSettings};
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle, RawDisplayHandle, RawWindowHandle};
 
-use super::{Error, Result, VkResultExt};
+use super::{Error, MustDestroy, Result, VkResultExt};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 
@@ -84,24 +84,70 @@ pub struct Features {
 }
 
 /// The instance, the device and the allocator. Built by [`Context::new`], torn down by
-/// [`Context::destroy`].
+/// [`Context::destroy`]; a context dropped without it is reported (see [`super::MustDestroy`]).
+///
+/// Fields are read through accessors: they hold the invariants teardown relies on (the
+/// allocator before the device, the device before the instance). `device` and `allocator`
+/// are still public fields because `src/bench.rs` borrows both at once; new code should use
+/// [`Context::device`] and [`Context::device_and_allocator`].
 pub struct Context {
-    pub entry: ash::Entry,
-    pub instance: ash::Instance,
+    pub(crate) entry: ash::Entry,
+    pub(crate) instance: ash::Instance,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     messages: Arc<AtomicUsize>,
-    pub physical_device: vk::PhysicalDevice,
-    pub info: DeviceInfo,
-    pub limits: vk::PhysicalDeviceLimits,
-    pub features: Features,
+    pub(crate) physical_device: vk::PhysicalDevice,
+    pub(crate) info: DeviceInfo,
+    pub(crate) limits: vk::PhysicalDeviceLimits,
+    pub(crate) features: Features,
     pub device: ash::Device,
-    pub queue_family: u32,
-    pub queue: vk::Queue,
-    /// `VK_EXT_transform_feedback`'s commands; ash 0.38 exposes them only through `fp()`.
-    pub transform_feedback: Option<ash::ext::transform_feedback::Device>,
+    pub(crate) queue_family: u32,
+    pub(crate) queue: vk::Queue,
     /// The window's surface and `VK_KHR_surface`'s instance functions ([`Context::with_window`]).
-    pub surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
+    pub(crate) surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
     pub allocator: Allocator,
+    guard: MustDestroy,
+}
+
+impl Context {
+    /// The instance.
+    pub fn instance(&self) -> &ash::Instance {
+        &self.instance
+    }
+
+    /// The chosen physical device.
+    pub fn physical_device(&self) -> vk::PhysicalDevice {
+        self.physical_device
+    }
+
+    /// The chosen device as `vkskin devices` describes it.
+    pub fn info(&self) -> &DeviceInfo {
+        &self.info
+    }
+
+    /// The physical device's limits.
+    pub fn limits(&self) -> &vk::PhysicalDeviceLimits {
+        &self.limits
+    }
+
+    /// The optional features that were enabled.
+    pub fn features(&self) -> Features {
+        self.features
+    }
+
+    /// The logical device.
+    pub fn device(&self) -> &ash::Device {
+        &self.device
+    }
+
+    /// The device and the allocator at once (most buffer calls need both).
+    pub fn device_and_allocator(&mut self) -> (&ash::Device, &mut Allocator) {
+        (&self.device, &mut self.allocator)
+    }
+
+    /// The graphics queue and its family.
+    pub fn queue(&self) -> (vk::Queue, u32) {
+        (self.queue, self.queue_family)
+    }
 }
 
 /// Loads the Vulkan loader library.
@@ -616,9 +662,9 @@ impl Context {
             device: ctx.device,
             queue_family: ctx.queue_family,
             queue: ctx.queue,
-            transform_feedback: ctx.transform_feedback,
             surface,
             allocator,
+            guard: MustDestroy::new("Context"),
         })
     }
 
@@ -696,9 +742,6 @@ impl Context {
             .vk("vkCreateDevice")?;
         // SAFETY: the family was requested with one queue.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
-        let transform_feedback = features
-            .transform_feedback
-            .then(|| ash::ext::transform_feedback::Device::new(instance, &device));
         log::info!(
             "using device {} `{}` ({}, Vulkan {}.{}.{})",
             info.index,
@@ -716,7 +759,6 @@ impl Context {
             device,
             queue_family,
             queue,
-            transform_feedback,
         })
     }
 
@@ -743,8 +785,10 @@ impl Context {
             device,
             surface,
             allocator,
+            guard,
             ..
         } = self;
+        guard.defuse();
         // SAFETY: after the wait nothing is in flight; the caller destroyed every child object
         // (the swapchain made from the surface included).
         unsafe {
@@ -773,5 +817,4 @@ struct DeviceParts {
     device: ash::Device,
     queue_family: u32,
     queue: vk::Queue,
-    transform_feedback: Option<ash::ext::transform_feedback::Device>,
 }

@@ -15,7 +15,7 @@ use std::io::Cursor;
 
 use ash::vk;
 
-use super::{Error, Plain, Result, VkResultExt};
+use super::{Error, MustDestroy, Plain, Result, VkResultExt};
 
 /// How facet normals are made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,19 +84,21 @@ pub struct Attachments {
     pub samples: vk::SampleCountFlags,
 }
 
-/// The layouts and pipelines. Destroy with [`Pipelines::destroy`].
+/// The layouts and pipelines. Destroy with [`Pipelines::destroy`]; pipelines dropped without
+/// it are reported (see [`super::MustDestroy`]).
 pub struct Pipelines {
     /// Set 0: binding 0, the joint palette (storage buffer, vertex stage).
-    pub joints_layout: vk::DescriptorSetLayout,
+    pub(crate) joints_layout: vk::DescriptorSetLayout,
     /// Set 1: binding 0, world positions written by `skin.vert`'s capture variant.
-    pub capture_layout: vk::DescriptorSetLayout,
-    pub layout: vk::PipelineLayout,
-    pub skinned: vk::Pipeline,
-    pub static_world: vk::Pipeline,
+    pub(crate) capture_layout: vk::DescriptorSetLayout,
+    pub(crate) layout: vk::PipelineLayout,
+    pub(crate) skinned: vk::Pipeline,
+    pub(crate) static_world: vk::Pipeline,
     /// The bones overlay: line list, no depth test, drawn last.
-    pub bones: vk::Pipeline,
+    pub(crate) bones: vk::Pipeline,
     /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
-    pub capture: Option<vk::Pipeline>,
+    pub(crate) capture: Option<vk::Pipeline>,
+    guard: MustDestroy,
 }
 
 /// What a pipeline rasterizes.
@@ -179,6 +181,7 @@ impl Pipelines {
             static_world: vk::Pipeline::null(),
             bones: vk::Pipeline::null(),
             capture: None,
+            guard: MustDestroy::new("Pipelines"),
         };
         match layout {
             Ok(l) => p.layout = l,
@@ -379,17 +382,25 @@ impl Pipelines {
 
     /// Destroys pipelines, then layouts. The GPU must be done with them.
     pub fn destroy(self, device: &ash::Device) {
+        let Pipelines {
+            joints_layout,
+            capture_layout,
+            layout,
+            skinned,
+            static_world,
+            bones,
+            capture,
+            guard,
+        } = self;
+        guard.defuse();
         // SAFETY: consumed; the caller waited for the device. Null handles are ignored.
         unsafe {
-            for p in [self.skinned, self.static_world, self.bones]
-                .into_iter()
-                .chain(self.capture)
-            {
+            for p in [skinned, static_world, bones].into_iter().chain(capture) {
                 device.destroy_pipeline(p, None);
             }
-            device.destroy_pipeline_layout(self.layout, None);
-            device.destroy_descriptor_set_layout(self.capture_layout, None);
-            device.destroy_descriptor_set_layout(self.joints_layout, None);
+            device.destroy_pipeline_layout(layout, None);
+            device.destroy_descriptor_set_layout(capture_layout, None);
+            device.destroy_descriptor_set_layout(joints_layout, None);
         }
     }
 }

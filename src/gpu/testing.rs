@@ -5,6 +5,7 @@
 //! `log::warn!` when the allocator is dropped, so a test without a logger would never see them.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 use glam::{Mat4, Vec3};
 
@@ -13,10 +14,13 @@ use crate::mesh::SkinVertex;
 /// Counts every `log` record at WARN or ERROR (and prints it to stderr).
 pub struct CountingLogger {
     warnings: AtomicUsize,
+    /// The text of every WARN and ERROR record, for tests that expect a particular one.
+    texts: Mutex<Vec<String>>,
 }
 
 static LOGGER: CountingLogger = CountingLogger {
     warnings: AtomicUsize::new(0),
+    texts: Mutex::new(Vec::new()),
 };
 
 impl CountingLogger {
@@ -38,6 +42,12 @@ impl CountingLogger {
     pub fn warnings(&self) -> usize {
         self.warnings.load(Ordering::SeqCst)
     }
+
+    /// How many WARN and ERROR records so far contain `needle`.
+    pub fn count_containing(&self, needle: &str) -> usize {
+        let texts = self.texts.lock().unwrap_or_else(|e| e.into_inner());
+        texts.iter().filter(|t| t.contains(needle)).count()
+    }
 }
 
 impl log::Log for CountingLogger {
@@ -48,6 +58,8 @@ impl log::Log for CountingLogger {
     fn log(&self, record: &log::Record) {
         if record.level() <= log::Level::Warn {
             self.warnings.fetch_add(1, Ordering::SeqCst);
+            let mut texts = self.texts.lock().unwrap_or_else(|e| e.into_inner());
+            texts.push(record.args().to_string());
         }
         if self.enabled(record.metadata()) {
             eprintln!("[{} {}] {}", record.level(), record.target(), record.args());
