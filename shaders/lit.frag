@@ -23,10 +23,14 @@ layout(location = 0) out vec4 color;
 
 void main() {
 #ifdef DERIVATIVE_NORMALS
-    // Vulkan's framebuffer is y-down, so this order (dFdy first) faces the viewer.
+    // Vulkan's framebuffer is y-down, so this order (dFdy first) faces the viewer, whichever
+    // way the triangle is wound: this path is two-sided by construction.
     vec3 n = normalize(cross(dFdy(g_world), dFdx(g_world)));
 #else
-    vec3 n = g_normal;
+    // POI: two-sided: seen from behind (a lone triangle, an open or inconsistently wound mesh),
+    // a face is lit as its other side, with the flipped normal. Counter-clockwise corners are
+    // the front (pipeline.rs); a closed mesh's back faces are hidden by the depth test.
+    vec3 n = gl_FrontFacing ? g_normal : -g_normal;
 #endif
     vec3 up = pc.up_cell.xyz;
 

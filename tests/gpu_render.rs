@@ -330,3 +330,78 @@ fn devices_are_listed_and_chosen_by_index_or_name() {
         Ok(_) => panic!("expected DeviceNotFound, got a renderer"),
     }
 }
+
+/// Clay pixels (lit: ambient light alone is too dark to pass [`is_figure`]).
+fn figure_pixels(img: &RgbaImage) -> usize {
+    img.pixels().filter(|p| is_figure(p)).count()
+}
+
+#[test]
+fn a_lone_triangle_is_drawn_and_lit_from_behind_too() {
+    // One triangle, counter-clockwise seen from +z: an open mesh, so the pass draws it
+    // two-sided. Turned half round about y, the camera sees its back.
+    let tri = vkskin::mesh::obj::parse("v -1 0 0\nv 1 0 0\nv 0 1.5 0\nf 1 2 3\n", "tri.obj")
+        .expect("a one-triangle OBJ");
+    let vertices: Vec<vkskin::mesh::SkinVertex> = tri
+        .positions
+        .iter()
+        .map(|p| vkskin::mesh::SkinVertex {
+            position: p.to_array(),
+            joint: 0,
+        })
+        .collect();
+    let indices: Vec<u32> = tri.triangles.iter().flatten().copied().collect();
+    for normals in [NormalMode::Geometry, NormalMode::Derivatives] {
+        CountingLogger::install();
+        let mut r = Renderer::new(&RendererOptions {
+            normals: Some(normals),
+            ..options()
+        })
+        .expect("a Vulkan device (run scripts/deps.sh)");
+        r.upload_mesh(&vertices, &indices, 1).expect("upload");
+        let camera = Camera::frame_box(
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(1.0, 1.5, 1.0),
+            Vec3::Y,
+            W as f32 / H as f32,
+        );
+        let turned = glam::Mat4::from_rotation_y(std::f32::consts::PI);
+        let front = r
+            .render_frame(&[glam::Mat4::IDENTITY], &camera)
+            .expect("render");
+        let back = r.render_frame(&[turned], &camera).expect("render");
+        save(&front, &format!("triangle-{normals:?}-a.png"));
+        let path = save(&back, &format!("triangle-{normals:?}-b.png"));
+        // Whichever side faces the camera, the triangle covers a good part of the picture and
+        // is lit by the key or fill light, not by ambient light alone.
+        let (a, b) = (figure_pixels(&front), figure_pixels(&back));
+        let enough = (W * H / 20) as usize;
+        assert!(
+            a > enough && b > enough,
+            "{normals:?}: {a} and {b} lit pixels: {}",
+            path.display()
+        );
+        destroy_clean(r);
+    }
+}
+
+#[test]
+fn closed_meshes_cull_back_faces_and_look_the_same() {
+    // The arm's two boxes are closed, but its zero-area triangle makes the mesh "open" for the
+    // closedness test: the same boxes without it are culled. Both draw the same picture.
+    let (mut r, camera) = arm_renderer(&options());
+    let two_sided = r.render_frame(&arm_pose(60.0), &camera).expect("render");
+    let (vertices, mut indices) = arm_mesh();
+    indices.truncate(indices.len() - 3);
+    r.upload_mesh(&vertices, &indices, 2).expect("upload");
+    let culled = r.render_frame(&arm_pose(60.0), &camera).expect("render");
+    let path = save(&culled, "arm-culled.png");
+    // The degenerate triangle covers no pixel, and the boxes' back faces lie behind their front
+    // faces: at most a few silhouette samples may resolve differently under 4× MSAA.
+    assert!(
+        mean_abs_diff(&two_sided, &culled) < 0.05,
+        "{}",
+        path.display()
+    );
+    destroy_clean(r);
+}

@@ -38,7 +38,8 @@
 //! - **Inside your rendering scope**: a colour attachment of the format you named (sRGB: the
 //!   shaders write linear light) and a depth attachment (depth test `LESS`, cleared to 1.0);
 //!   viewport and scissor are dynamic state that *you* set (a plain, y-down viewport: the
-//!   camera's projection already flips y). [`SkinPass::record`] binds its own pipelines,
+//!   camera's projection already flips y). The pass sets the cull mode itself (dynamic state,
+//!   core in 1.3): back faces culled for a closed, consistently wound mesh, two-sided otherwise. [`SkinPass::record`] binds its own pipelines,
 //!   descriptor sets, vertex and index buffers and push constants: rebind yours after it.
 //! - **Synchronisation**: before [`SkinPass::write_palette`] for frame slot `s`, the GPU must be
 //!   done with the last submission that used slot `s` (wait on that frame's fence). Host writes
@@ -147,6 +148,8 @@ struct Draw {
     vertex_buffer: vk::Buffer,
     index_buffer: vk::Buffer,
     index_count: u32,
+    /// The faces to cull, for pipelines that take the cull mode as dynamic state.
+    cull: Option<vk::CullModeFlags>,
 }
 
 impl Draw {
@@ -169,6 +172,9 @@ impl Draw {
             }
             device.cmd_bind_vertex_buffers(cmd, 0, &[self.vertex_buffer], &[0]);
             device.cmd_bind_index_buffer(cmd, self.index_buffer, 0, vk::IndexType::UINT32);
+            if let Some(cull) = self.cull {
+                device.cmd_set_cull_mode(cmd, cull);
+            }
         }
     }
 
@@ -212,6 +218,8 @@ struct Uploaded {
     vertices: Buffer,
     indices: Buffer,
     index_count: u32,
+    /// `BACK` for a closed, consistently wound mesh, else `NONE` (two-sided).
+    cull: vk::CullModeFlags,
 }
 
 impl Uploaded {
@@ -628,11 +636,19 @@ impl SkinPass {
             vk::BufferUsageFlags::INDEX_BUFFER,
             index_use,
         );
+        // POI: two-sided unless closed: culling back faces only hides what the depth test would
+        // hide anyway when every edge has a neighbour wound the other way.
+        let cull = if closed_and_consistent(indices) {
+            vk::CullModeFlags::BACK
+        } else {
+            vk::CullModeFlags::NONE
+        };
         match i {
             Ok(i) => Ok(Uploaded {
                 vertices: v,
                 indices: i,
                 index_count: indices.len() as u32,
+                cull,
             }),
             Err(e) => {
                 v.destroy(device, allocator);
@@ -788,6 +804,7 @@ impl SkinPass {
                 vertex_buffer: mesh.gpu.vertices.buffer(),
                 index_buffer: mesh.gpu.indices.buffer(),
                 index_count: mesh.gpu.index_count,
+                cull: Some(mesh.gpu.cull),
             },
             Skinning::Cpu | Skinning::Static => Draw {
                 pipeline: self.pipelines.static_world,
@@ -798,6 +815,7 @@ impl SkinPass {
                 },
                 index_buffer: mesh.gpu.indices.buffer(),
                 index_count: mesh.gpu.index_count,
+                cull: Some(mesh.gpu.cull),
             },
         });
         if let Some((g, _)) = &self.ground {
@@ -807,6 +825,7 @@ impl SkinPass {
                 vertex_buffer: g.vertices.buffer(),
                 index_buffer: g.indices.buffer(),
                 index_count: g.index_count,
+                cull: Some(g.cull),
             });
         }
         // Last, with no depth test: the overlay is seen through the figure.
@@ -817,6 +836,7 @@ impl SkinPass {
                 vertex_buffer: b.vertices.buffer(),
                 index_buffer: b.indices.buffer(),
                 index_count: b.index_count,
+                cull: None, // lines: a static pipeline
             });
         }
         let layout = self.pipelines.layout;
@@ -936,6 +956,7 @@ impl SkinPass {
             vertex_buffer: mesh.gpu.vertices.buffer(),
             index_buffer: mesh.gpu.indices.buffer(),
             index_count: mesh.gpu.index_count,
+            cull: None, // rasterizer discard: a static pipeline
         };
         let layout = self.pipelines.layout;
         push_constants(device, cmd, layout, &push);
@@ -1024,6 +1045,29 @@ impl SkinPass {
     }
 }
 
+/// Whether every edge of the triangles is shared by exactly two of them, wound in opposite
+/// directions: a closed surface whose faces all turn the same way, so that from outside only
+/// front faces can be seen. A lone triangle, an open mesh (a hole, a one-sided sheet), a
+/// zero-area triangle or a flipped face makes it `false`.
+fn closed_and_consistent(indices: &[u32]) -> bool {
+    if indices.is_empty() {
+        return false;
+    }
+    // Every directed edge a→b, as one number; sorted, so duplicates sit side by side and each
+    // edge's reverse is found by binary search.
+    let mut edges: Vec<u64> = indices
+        .chunks_exact(3)
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .map(|(a, b)| (a as u64) << 32 | b as u64)
+        .collect();
+    edges.sort_unstable();
+    let once = edges.windows(2).all(|w| w[0] != w[1]);
+    once && edges.iter().all(|&e| {
+        let (a, b) = (e >> 32, e & 0xFFFF_FFFF);
+        a != b && edges.binary_search(&(b << 32 | a)).is_ok()
+    })
+}
+
 fn allocate_set(
     device: &ash::Device,
     pool: vk::DescriptorPool,
@@ -1049,4 +1093,28 @@ fn point_set_at(device: &ash::Device, set: vk::DescriptorSet, joints: &Buffer) {
         .buffer_info(&info)];
     // SAFETY: callers only rewrite a set the GPU is not reading (fresh, or the device is idle).
     unsafe { device.update_descriptor_sets(&write, &[]) };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::closed_and_consistent;
+
+    #[test]
+    fn a_closed_consistent_box_is_closed_and_a_triangle_or_a_flipped_face_is_not() {
+        let (_, box_indices) =
+            crate::gpu::testing::box_mesh(glam::Vec3::ZERO, glam::Vec3::ONE, 0, 0);
+        assert!(closed_and_consistent(&box_indices));
+        assert!(!closed_and_consistent(&[0, 1, 2]));
+        assert!(!closed_and_consistent(&[]));
+        // One face turned round: its edges now run the same way as its neighbours'.
+        let mut flipped = box_indices.clone();
+        flipped.swap(0, 1);
+        assert!(!closed_and_consistent(&flipped));
+        // A hole: one triangle left out.
+        assert!(!closed_and_consistent(&box_indices[3..]));
+        // A zero-area triangle added (the arm mesh has one).
+        let mut degenerate = box_indices;
+        degenerate.extend([0, 1, 1]);
+        assert!(!closed_and_consistent(&degenerate));
+    }
 }

@@ -104,7 +104,8 @@ pub struct Pipelines {
 /// What a pipeline rasterizes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Raster {
-    /// Depth-tested, back-face-culled triangles.
+    /// Depth-tested triangles; which faces are culled is dynamic state, set per draw (see
+    /// `graphics`).
     Triangles,
     /// No rasterization at all: the capture stops after the vertex or geometry stage.
     Discard,
@@ -319,9 +320,14 @@ impl Pipelines {
                 vk::CullModeFlags::NONE,
                 width,
             ),
+            // Triangles: the cull mode set here is replaced per draw (dynamic state, core in
+            // Vulkan 1.3): back faces are culled for a closed, consistently wound mesh, whose
+            // back faces are always hidden, and drawn for any other (a lone triangle, an open or
+            // inconsistently wound OBJ), which would otherwise lose the faces it shows from
+            // behind; the fragment shader lights those with the flipped normal.
             Raster::Triangles | Raster::Discard => (
                 vk::PrimitiveTopology::TRIANGLE_LIST,
-                vk::CullModeFlags::BACK,
+                vk::CullModeFlags::NONE,
                 1.0,
             ),
         };
@@ -331,7 +337,7 @@ impl Pipelines {
             .scissor_count(1);
         // OBJ meshes are counter-clockwise seen from outside. The projection flips y so the
         // picture is upright, and Vulkan's facing rule works in the y-down framebuffer, so
-        // counter-clockwise-from-outside still arrives as COUNTER_CLOCKWISE: cull the backs.
+        // counter-clockwise-from-outside still arrives as COUNTER_CLOCKWISE: the front face.
         let rasterization = vk::PipelineRasterizationStateCreateInfo::default()
             .rasterizer_discard_enable(raster == Raster::Discard)
             .polygon_mode(vk::PolygonMode::FILL)
@@ -350,7 +356,10 @@ impl Pipelines {
             .color_write_mask(vk::ColorComponentFlags::RGBA)];
         let blend =
             vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        let mut dynamic_states = vec![vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        if raster == Raster::Triangles {
+            dynamic_states.push(vk::DynamicState::CULL_MODE);
+        }
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
         let color_formats = [attachments.color];
         let mut rendering = vk::PipelineRenderingCreateInfo::default()
