@@ -6,7 +6,7 @@
 // Outputs: the same triangle, each corner carrying the one face normal: location 0 `g_world`,
 //          location 1 `g_joint` (flat), location 2 `g_normal` (flat).
 //          The `capture` variant also records every emitted corner into transform-feedback
-//          buffer 0 as { vec3 world; vec3 normal; } (24 bytes): `gpu::renderer::Renderer::capture`.
+//          buffer 0 as { vec3 world; vec3 normal; } (24 bytes): `gpu::capture`.
 //
 // Counter-clockwise triangles (OBJ's convention) get normals that point out of the surface.
 #version 450

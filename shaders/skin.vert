@@ -7,7 +7,7 @@
 //            uploaded once. In the `static` variant `position` is already in world space
 //            (the static benchmark, `--skinning cpu`, and the ground plane).
 //          set 0 binding 0 `Joints`: one world_from_joint matrix per joint, `glam::Mat4`,
-//            rewritten every frame (`gpu::frame::Frame::joints`).
+//            rewritten every frame (`gpu::pass::SkinPass::write_palette`).
 //          push constants `Push` (common.glsl): the camera.
 // Outputs: location 0 `v_world` (world position), location 1 `v_joint` (flat), gl_Position.
 //          The `capture` variant also stores each world position at set 1 binding 0, so the

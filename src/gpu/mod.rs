@@ -8,8 +8,14 @@
 //! - [`buffer`]: a buffer and its allocation; the one-time staged upload.
 //! - [`pipeline`]: shaders, layouts and the graphics pipelines.
 //! - [`target`]: the offscreen colour/depth images and readback into an [`image::RgbaImage`].
-//! - [`frame`]: per frame in flight: joints buffer, descriptor set, command buffer, fence.
-//! - [`renderer`]: setup in creation order, the per-frame loop, the capture, teardown.
+//! - [`pass`]: **the skinning pass** — pipelines, the uploaded mesh, one joint palette per frame
+//!   in flight; records its draws into a command buffer and rendering scope the caller owns
+//!   (bring your own device: see the module's list of what it needs from the host).
+//! - [`frame`]: per frame in flight of the harnesses: command buffer, fence, timestamps,
+//!   read-back buffer.
+//! - [`renderer`]: the offscreen harness: setup in creation order, **one frame top to bottom**
+//!   ([`Renderer::frame`]), teardown.
+//! - [`capture`]: reading back what the GPU computed (`vkskin skin --gpu`).
 //! - [`window`]: a window's swapchain: acquire, blit the picture onto the image, present,
 //!   recreate on resize.
 //! - [`camera`]: pure glam, a three-quarter view that frames a box, and the ground under it.
