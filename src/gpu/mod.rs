@@ -8,8 +8,14 @@
 //! - [`buffer`]: a buffer and its allocation; the one-time staged upload.
 //! - [`pipeline`]: shaders, layouts and the graphics pipelines.
 //! - [`target`]: the offscreen colour/depth images and readback into an [`image::RgbaImage`].
-//! - [`frame`]: per frame in flight: joints buffer, descriptor set, command buffer, fence.
-//! - [`renderer`]: setup in creation order, the per-frame loop, the capture, teardown.
+//! - [`pass`]: **the skinning pass** — pipelines, the uploaded mesh, one joint palette per frame
+//!   in flight; records its draws into a command buffer and rendering scope the caller owns
+//!   (bring your own device: see the module's list of what it needs from the host).
+//! - [`frame`]: per frame in flight of the harnesses: command buffer, fence, timestamps,
+//!   read-back buffer.
+//! - [`renderer`]: the offscreen harness: setup in creation order, **one frame top to bottom**
+//!   ([`Renderer::frame`]), teardown.
+//! - [`capture`]: reading back what the GPU computed (`vkskin skin --gpu`).
 //! - [`window`]: a window's swapchain: acquire, blit the picture onto the image, present,
 //!   recreate on resize.
 //! - [`camera`]: pure glam, a three-quarter view that frames a box, and the ground under it.
@@ -30,8 +36,10 @@
 
 pub mod buffer;
 pub mod camera;
+pub mod capture;
 pub mod context;
 pub mod frame;
+pub mod pass;
 pub mod pipeline;
 pub mod renderer;
 pub mod target;
@@ -41,6 +49,7 @@ pub mod window;
 pub use camera::{Camera, Ground};
 pub use context::{list_devices, DeviceInfo};
 pub use frame::{FrameStats, SwapchainImage};
+pub use pass::{DeviceFeatures, PassDevice, PassOptions, SkinPass};
 pub use renderer::{
     Capture, ColorMode, FinishedFrame, NormalMode, Renderer, RendererOptions, Skinning, Stats,
 };
@@ -141,7 +150,45 @@ pub fn as_bytes<T: Plain>(data: &[T]) -> &[u8] {
     unsafe { std::slice::from_raw_parts(data.as_ptr().cast::<u8>(), std::mem::size_of_val(data)) }
 }
 
-const _: () = assert!(std::mem::size_of::<glam::Mat4>() == 64);
+/// Bytes of one joint matrix in the palette: a `glam::Mat4`, which std430 lays out the same
+/// way (`mat4 world_from_joint[]` in `shaders/skin.vert`). The whole per-frame upload of GPU
+/// skinning is `joints × JOINT_BYTES`.
+pub const JOINT_BYTES: u64 = std::mem::size_of::<glam::Mat4>() as u64;
+/// Bytes of one vertex in every vertex buffer: a [`crate::mesh::SkinVertex`] (vec3 position,
+/// uint joint).
+pub const VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::SkinVertex>() as u64;
+const _: () = assert!(JOINT_BYTES == 64);
+const _: () = assert!(VERTEX_BYTES == 16);
+
+/// Put inside every struct that owns Vulkan objects and is ended by a consuming `destroy`:
+/// such a value dropped without its `destroy` leaks them, and this says so — an error in the
+/// log (which tests count), and in debug builds a panic. `destroy` calls [`MustDestroy::defuse`].
+#[derive(Debug)]
+pub(crate) struct MustDestroy(&'static str);
+
+impl MustDestroy {
+    pub(crate) fn new(what: &'static str) -> MustDestroy {
+        MustDestroy(what)
+    }
+
+    /// The owner was destroyed properly: say nothing.
+    pub(crate) fn defuse(self) {
+        std::mem::forget(self);
+    }
+}
+
+impl Drop for MustDestroy {
+    fn drop(&mut self) {
+        log::error!(
+            "a {} was dropped without destroy(): its Vulkan objects leak",
+            self.0
+        );
+        // Not while unwinding already: a second panic would abort and hide the first.
+        if cfg!(debug_assertions) && !std::thread::panicking() {
+            panic!("a {} was dropped without destroy()", self.0);
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {

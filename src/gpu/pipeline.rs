@@ -15,7 +15,7 @@ use std::io::Cursor;
 
 use ash::vk;
 
-use super::{Error, Plain, Result, VkResultExt};
+use super::{Error, MustDestroy, Plain, Result, VkResultExt};
 
 /// How facet normals are made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,25 +84,28 @@ pub struct Attachments {
     pub samples: vk::SampleCountFlags,
 }
 
-/// The layouts and pipelines. Destroy with [`Pipelines::destroy`].
+/// The layouts and pipelines. Destroy with [`Pipelines::destroy`]; pipelines dropped without
+/// it are reported (see [`super::MustDestroy`]).
 pub struct Pipelines {
     /// Set 0: binding 0, the joint palette (storage buffer, vertex stage).
-    pub joints_layout: vk::DescriptorSetLayout,
+    pub(crate) joints_layout: vk::DescriptorSetLayout,
     /// Set 1: binding 0, world positions written by `skin.vert`'s capture variant.
-    pub capture_layout: vk::DescriptorSetLayout,
-    pub layout: vk::PipelineLayout,
-    pub skinned: vk::Pipeline,
-    pub static_world: vk::Pipeline,
+    pub(crate) capture_layout: vk::DescriptorSetLayout,
+    pub(crate) layout: vk::PipelineLayout,
+    pub(crate) skinned: vk::Pipeline,
+    pub(crate) static_world: vk::Pipeline,
     /// The bones overlay: line list, no depth test, drawn last.
-    pub bones: vk::Pipeline,
+    pub(crate) bones: vk::Pipeline,
     /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
-    pub capture: Option<vk::Pipeline>,
+    pub(crate) capture: Option<vk::Pipeline>,
+    guard: MustDestroy,
 }
 
 /// What a pipeline rasterizes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Raster {
-    /// Depth-tested, back-face-culled triangles.
+    /// Depth-tested triangles; which faces are culled is dynamic state, set per draw (see
+    /// `graphics`).
     Triangles,
     /// No rasterization at all: the capture stops after the vertex or geometry stage.
     Discard,
@@ -179,6 +182,7 @@ impl Pipelines {
             static_world: vk::Pipeline::null(),
             bones: vk::Pipeline::null(),
             capture: None,
+            guard: MustDestroy::new("Pipelines"),
         };
         match layout {
             Ok(l) => p.layout = l,
@@ -316,9 +320,14 @@ impl Pipelines {
                 vk::CullModeFlags::NONE,
                 width,
             ),
+            // Triangles: the cull mode set here is replaced per draw (dynamic state, core in
+            // Vulkan 1.3): back faces are culled for a closed, consistently wound mesh, whose
+            // back faces are always hidden, and drawn for any other (a lone triangle, an open or
+            // inconsistently wound OBJ), which would otherwise lose the faces it shows from
+            // behind; the fragment shader lights those with the flipped normal.
             Raster::Triangles | Raster::Discard => (
                 vk::PrimitiveTopology::TRIANGLE_LIST,
-                vk::CullModeFlags::BACK,
+                vk::CullModeFlags::NONE,
                 1.0,
             ),
         };
@@ -328,7 +337,7 @@ impl Pipelines {
             .scissor_count(1);
         // OBJ meshes are counter-clockwise seen from outside. The projection flips y so the
         // picture is upright, and Vulkan's facing rule works in the y-down framebuffer, so
-        // counter-clockwise-from-outside still arrives as COUNTER_CLOCKWISE: cull the backs.
+        // counter-clockwise-from-outside still arrives as COUNTER_CLOCKWISE: the front face.
         let rasterization = vk::PipelineRasterizationStateCreateInfo::default()
             .rasterizer_discard_enable(raster == Raster::Discard)
             .polygon_mode(vk::PolygonMode::FILL)
@@ -347,7 +356,10 @@ impl Pipelines {
             .color_write_mask(vk::ColorComponentFlags::RGBA)];
         let blend =
             vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        let mut dynamic_states = vec![vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        if raster == Raster::Triangles {
+            dynamic_states.push(vk::DynamicState::CULL_MODE);
+        }
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
         let color_formats = [attachments.color];
         let mut rendering = vk::PipelineRenderingCreateInfo::default()
@@ -379,17 +391,25 @@ impl Pipelines {
 
     /// Destroys pipelines, then layouts. The GPU must be done with them.
     pub fn destroy(self, device: &ash::Device) {
+        let Pipelines {
+            joints_layout,
+            capture_layout,
+            layout,
+            skinned,
+            static_world,
+            bones,
+            capture,
+            guard,
+        } = self;
+        guard.defuse();
         // SAFETY: consumed; the caller waited for the device. Null handles are ignored.
         unsafe {
-            for p in [self.skinned, self.static_world, self.bones]
-                .into_iter()
-                .chain(self.capture)
-            {
+            for p in [skinned, static_world, bones].into_iter().chain(capture) {
                 device.destroy_pipeline(p, None);
             }
-            device.destroy_pipeline_layout(self.layout, None);
-            device.destroy_descriptor_set_layout(self.capture_layout, None);
-            device.destroy_descriptor_set_layout(self.joints_layout, None);
+            device.destroy_pipeline_layout(layout, None);
+            device.destroy_descriptor_set_layout(capture_layout, None);
+            device.destroy_descriptor_set_layout(joints_layout, None);
         }
     }
 }
