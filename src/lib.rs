@@ -12,3 +12,4 @@ pub mod gpu;
 pub mod input;
 pub mod mesh;
 pub mod output;
+pub mod rig;

@@ -1,0 +1,641 @@
+//! A character: a BVH clip, a mesh (or the mannequin) bound to its skeleton, and the one matrix
+//! that brings the BVH into the mesh's frame. Everything a program needs between "two files"
+//! and "a palette to upload", with no Vulkan in it.
+//!
+//! ```no_run
+//! use vkskin::rig::{Rig, RigOptions};
+//! # fn demo() -> Result<(), vkskin::rig::RigError> {
+//! // The mannequin around examples/walk.bvh, up axis guessed, bound, prepared.
+//! let rig = Rig::load("examples/walk.bvh".as_ref(), &RigOptions::default())?;
+//! // Upload once: rig.vertices() (joint-space) and rig.indices().
+//! let mut palette = Vec::new();
+//! rig.palette_at_time(0.5, vkskin::anim::Wrap::Loop, &mut palette);
+//! // Per frame: write `palette` (one mesh_from_joint matrix per joint) and draw.
+//! # Ok(()) }
+//! ```
+//!
+//! The steps, in the order [`Rig::from_clip`] takes them:
+//!
+//! 1. the mesh: an OBJ (with `--hide` groups dropped), or the mannequin built around the
+//!    skeleton;
+//! 2. the alignment: `mesh_from_bvh` ([`Alignment`]: up axis onto +Y, scale, offset);
+//! 3. the binding: one joint per vertex ([`bind::bind`]), against the rest pose in the mesh's
+//!    frame;
+//! 4. the preparation: every vertex into its joint's space ([`cpu_skin::prepare`]), once.
+//!
+//! Per frame only the palette changes: [`Rig::palette_at_time`] walks the hierarchy and
+//! premultiplies `mesh_from_bvh`. That premultiply is applied here and nowhere else, so a
+//! program that takes its palette from a `Rig` cannot misplace the figure by forgetting it.
+#![forbid(unsafe_code)]
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use glam::{Mat4, Vec3};
+
+use crate::anim::{bvh, BvhError, Clip, Skeleton, TranslationMode, UpAxis, Wrap};
+use crate::mesh::bind::{self, Alignment, BindSource, Binding, Offset};
+use crate::mesh::bounds::SupportPoints;
+use crate::mesh::{cpu_skin, mannequin, obj, Mesh, MeshError, SkinVertex};
+
+/// The mesh's frame is Y-up (the BVH is turned into it).
+pub const UP: Vec3 = Vec3::Y;
+
+/// How a BVH and its mesh meet. Each field is the command-line flag of the same name
+/// (`vkskin bind --help` says more), and its errors name that flag.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigOptions {
+    /// The OBJ mesh (Y-up); `None`: the mannequin made for the skeleton.
+    pub mesh: Option<PathBuf>,
+    /// Where each vertex's joint comes from.
+    pub bind: BindSource,
+    /// The BVH's up axis; `None` guesses it from the rest pose.
+    pub up: Option<UpAxis>,
+    /// Mesh units per BVH unit.
+    pub scale: f32,
+    /// Where the turned and scaled skeleton goes.
+    pub offset: Offset,
+    /// Triangles of the mannequin (used when `mesh` is `None`).
+    pub detail: usize,
+    /// How position channels combine with OFFSET (used by [`Rig::load`]).
+    pub translation: TranslationMode,
+    /// OBJ groups whose triangles are left out: `name`, or `prefix*`.
+    pub hide: Vec<String>,
+}
+
+impl Default for RigOptions {
+    /// The mannequin, bound automatically, up axis guessed, no scale, automatic offset.
+    fn default() -> Self {
+        RigOptions {
+            mesh: None,
+            bind: BindSource::Auto,
+            up: None,
+            scale: 1.0,
+            offset: Offset::Auto,
+            detail: mannequin::DEFAULT_TRIANGLES,
+            translation: TranslationMode::Auto,
+            hide: Vec::new(),
+        }
+    }
+}
+
+impl RigOptions {
+    /// Checks what needs no file: a positive scale, a detail the mannequin can make.
+    pub fn check(&self) -> Result<(), RigError> {
+        if !(self.scale.is_finite() && self.scale > 0.0) {
+            return Err(RigError::Scale(self.scale));
+        }
+        if self.mesh.is_none() {
+            check_detail(self.detail)?;
+        }
+        Ok(())
+    }
+
+    /// The alignment part of the options.
+    pub fn alignment(&self) -> Alignment {
+        Alignment {
+            up: self.up,
+            scale: self.scale,
+            offset: self.offset,
+        }
+    }
+}
+
+/// Refuses a mannequin detail outside what [`mannequin`] makes.
+pub fn check_detail(detail: usize) -> Result<(), RigError> {
+    if (64..=mannequin::MAX_TRIANGLES).contains(&detail) {
+        Ok(())
+    } else {
+        Err(RigError::Detail(detail))
+    }
+}
+
+/// What making a [`Rig`] can fail with. One line each, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    #[error("--scale {0} must be a positive number")]
+    Scale(f32),
+    #[error("--detail {0}: the mannequin takes 64 to {max} triangles", max = mannequin::MAX_TRIANGLES)]
+    Detail(usize),
+    /// The BVH could not be read or parsed.
+    #[error(transparent)]
+    Bvh(#[from] BvhError),
+    /// The BVH has no joint to bind to.
+    #[error("{file}: the BVH has no joints")]
+    NoJoints { file: String },
+    /// The mesh could not be read.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// `hide` matched every triangle.
+    #[error("{file}: --hide left no triangles")]
+    HideLeftNothing { file: String },
+    /// The mesh and the skeleton could not be bound. `mesh` is the mesh's file (`None` for the
+    /// mannequin).
+    #[error("{}{source}", mesh.as_ref().map(|m| format!("{m}: ")).unwrap_or_default())]
+    Bind {
+        mesh: Option<String>,
+        #[source]
+        source: MeshError,
+    },
+}
+
+/// Something accepted but worth telling the user. The library never prints; a program shows
+/// these (the CLI prints `warning: ` and the text).
+#[derive(Clone, Debug, PartialEq)]
+pub enum RigWarning {
+    /// A BVH parser warning, `FILE:LINE: text` (only from [`Rig::load`]).
+    Bvh(String),
+    /// A weight file gave `count` of the mesh's `vertices` no weight on this skeleton's joints.
+    Unweighted {
+        file: String,
+        count: usize,
+        vertices: usize,
+    },
+    /// A weight file has `count` bones that are not joints of the skeleton.
+    UnknownBones { file: String, count: usize },
+}
+
+impl fmt::Display for RigWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RigWarning::Bvh(text) => f.write_str(text),
+            RigWarning::Unweighted {
+                file,
+                count,
+                vertices,
+            } => write!(
+                f,
+                "{file}: {count} of {vertices} vertices have no weight on this skeleton's \
+                 joints; they are bound to the nearest bone"
+            ),
+            RigWarning::UnknownBones { file, count } => write!(
+                f,
+                "{file}: {count} bones are not joints of the skeleton and were ignored"
+            ),
+        }
+    }
+}
+
+/// The clip's framing: the skinned figure's box over every frame, and the largest box the
+/// figure fills in any one frame (what a camera that follows it frames).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClipBounds {
+    pub min: Vec3,
+    pub max: Vec3,
+    /// The largest extent of the figure's box, per axis, over the frames.
+    pub figure_size: Vec3,
+}
+
+/// A clip, its mesh bound and prepared, and how the BVH sits in the mesh's frame.
+pub struct Rig {
+    name: String,
+    clip: Clip,
+    mesh: Mesh,
+    mesh_name: String,
+    mesh_from_bvh: Mat4,
+    rest_world: Vec<Mat4>,
+    binding: Binding,
+    vertices: Vec<SkinVertex>,
+    indices: Vec<u32>,
+    support: SupportPoints,
+    warnings: Vec<RigWarning>,
+}
+
+impl Rig {
+    /// Reads the BVH at `path` and everything `options` names, and binds them. The BVH
+    /// parser's warnings are among [`Rig::warnings`].
+    pub fn load(path: &Path, options: &RigOptions) -> Result<Rig, RigError> {
+        options.check()?;
+        let bvh = bvh::load(path)?;
+        let parser_warnings = bvh.warnings.clone();
+        let clip = Clip::new(bvh, options.translation);
+        let mut rig = Rig::from_clip(clip, &path.display().to_string(), options)?;
+        let mut warnings: Vec<RigWarning> =
+            parser_warnings.into_iter().map(RigWarning::Bvh).collect();
+        warnings.append(&mut rig.warnings);
+        rig.warnings = warnings;
+        Ok(rig)
+    }
+
+    /// [`Rig::load`] for a clip already in memory; `name` names it in messages.
+    /// (`options.translation` is not used: the clip was made with its own.)
+    pub fn from_clip(clip: Clip, name: &str, options: &RigOptions) -> Result<Rig, RigError> {
+        options.check()?;
+        let skeleton = &clip.skeleton;
+        if skeleton.is_empty() {
+            return Err(RigError::NoJoints {
+                file: name.to_string(),
+            });
+        }
+        let align = options.alignment();
+        let (mesh, mesh_name, mesh_from_bvh) = match &options.mesh {
+            Some(path) => {
+                let file = path.display().to_string();
+                let mut mesh = obj::load(path)?;
+                hide_groups(&mut mesh, &options.hide, &file)?;
+                let m = align.mesh_from_bvh(skeleton, Some(&mesh));
+                (mesh, file, m)
+            }
+            None => {
+                // The mannequin is made around the skeleton itself: there is nothing to centre
+                // on.
+                let m = align.mesh_from_bvh(skeleton, None);
+                let mesh = mannequin::build_in(skeleton, m, options.detail);
+                (mesh, "mannequin".to_string(), m)
+            }
+        };
+        let mut rest_world = skeleton.rest_world();
+        premultiply(mesh_from_bvh, &mut rest_world);
+        let binding =
+            bind::bind(&mesh, skeleton, &rest_world, &options.bind).map_err(|source| {
+                RigError::Bind {
+                    mesh: options.mesh.as_ref().map(|_| mesh_name.clone()),
+                    source,
+                }
+            })?;
+        let mut warnings = Vec::new();
+        if let BindSource::Weights(file) = &options.bind {
+            let file = file.display().to_string();
+            if binding.unweighted > 0 {
+                warnings.push(RigWarning::Unweighted {
+                    file: file.clone(),
+                    count: binding.unweighted,
+                    vertices: mesh.positions.len(),
+                });
+            }
+            if !binding.unknown_bones.is_empty() {
+                warnings.push(RigWarning::UnknownBones {
+                    file,
+                    count: binding.unknown_bones.len(),
+                });
+            }
+        }
+        // POI: preparation — joint-space vertices, computed once and uploaded once.
+        let vertices = cpu_skin::prepare(&mesh, &binding.vertex_joint, &rest_world);
+        let indices = mesh.triangles.iter().flatten().copied().collect();
+        let support = SupportPoints::new(&vertices, skeleton.len());
+        Ok(Rig {
+            name: name.to_string(),
+            clip,
+            mesh,
+            mesh_name,
+            mesh_from_bvh,
+            rest_world,
+            binding,
+            vertices,
+            indices,
+            support,
+            warnings,
+        })
+    }
+
+    /// The BVH's name in messages (its path, or what [`Rig::from_clip`] was told).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn clip(&self) -> &Clip {
+        &self.clip
+    }
+
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.clip.skeleton
+    }
+
+    /// Joints of the skeleton: the palette's length.
+    pub fn joint_count(&self) -> usize {
+        self.clip.skeleton.len()
+    }
+
+    /// The mesh as read (or made), in its own frame; hidden groups' triangles left out.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    /// The mesh's file, or `"mannequin"`.
+    pub fn mesh_name(&self) -> &str {
+        &self.mesh_name
+    }
+
+    /// `mesh_from_bvh`: what every BVH joint matrix is premultiplied by.
+    pub fn mesh_from_bvh(&self) -> Mat4 {
+        self.mesh_from_bvh
+    }
+
+    pub fn binding(&self) -> &Binding {
+        &self.binding
+    }
+
+    /// Joint-space vertices (the preparation's result), in the mesh's vertex order: upload once.
+    pub fn vertices(&self) -> &[SkinVertex] {
+        &self.vertices
+    }
+
+    /// Three indices per triangle, counter-clockwise.
+    pub fn indices(&self) -> &[u32] {
+        &self.indices
+    }
+
+    /// What was accepted but worth telling (see [`RigWarning`]).
+    pub fn warnings(&self) -> &[RigWarning] {
+        &self.warnings
+    }
+
+    /// Gives the clip back (to make another rig from it without parsing again).
+    pub fn into_clip(self) -> Clip {
+        self.clip
+    }
+
+    /// The rest pose's palette: mesh_from_joint of every joint, in the mesh's frame.
+    pub fn rest_palette(&self) -> &[Mat4] {
+        &self.rest_world
+    }
+
+    /// The palette at `seconds` (blending frames; `wrap` says what happens past the end):
+    /// mesh_from_joint of every joint, what the vertex shader multiplies the joint-space
+    /// vertices by.
+    pub fn palette_at_time(&self, seconds: f64, wrap: Wrap, out: &mut Vec<Mat4>) {
+        self.clip.world_at_time(seconds, wrap, out);
+        premultiply(self.mesh_from_bvh, out);
+    }
+
+    /// The palette at frame `frame` (clamped to the clip).
+    pub fn palette_at_frame(&self, frame: usize, out: &mut Vec<Mat4>) {
+        self.clip.world_at_frame(frame, out);
+        premultiply(self.mesh_from_bvh, out);
+    }
+
+    /// The mesh posed by `palette` on the CPU (the reference the GPU is tested against).
+    pub fn skin_on_cpu(&self, palette: &[Mat4]) -> Vec<Vec3> {
+        cpu_skin::skin(&self.vertices, palette)
+    }
+
+    /// The skinned mesh's box at the pose `palette`, without skinning every vertex; `None` for
+    /// a mesh without vertices.
+    pub fn box_at(&self, palette: &[Mat4]) -> Option<(Vec3, Vec3)> {
+        self.support.world_box(palette)
+    }
+
+    /// The skinned mesh's box at every frame of the clip (the rest pose for a clip without
+    /// frames).
+    pub fn frame_boxes(&self) -> Vec<(Vec3, Vec3)> {
+        let mut palette = Vec::new();
+        let n = self.clip.frame_count().max(1);
+        (0..n)
+            .filter_map(|f| {
+                self.palette_at_frame(f, &mut palette);
+                self.box_at(&palette)
+            })
+            .collect()
+    }
+
+    /// The figure's box over the whole clip, and the largest it is in one frame.
+    pub fn bounds(&self) -> ClipBounds {
+        let boxes = self.frame_boxes();
+        let (min, max) = union(&boxes);
+        let figure_size = boxes
+            .iter()
+            .map(|(a, b)| *b - *a)
+            .fold(Vec3::ZERO, Vec3::max);
+        ClipBounds {
+            min,
+            max,
+            figure_size,
+        }
+    }
+
+    /// The box a camera that follows the figure frames at the pose `palette`: the largest
+    /// figure box of the clip, centred on the figure over the ground, at the clip's height.
+    pub fn follow_box(&self, palette: &[Mat4], bounds: &ClipBounds) -> (Vec3, Vec3) {
+        let (a, b) = self.box_at(palette).unwrap_or((bounds.min, bounds.max));
+        let mut center = (a + b) * 0.5;
+        center.y = (bounds.min.y + bounds.max.y) * 0.5;
+        (
+            center - bounds.figure_size * 0.5,
+            center + bounds.figure_size * 0.5,
+        )
+    }
+
+    /// The bones overlay, skinned by the same palette as the mesh: see [`bone_lines`].
+    pub fn bone_lines(&self) -> Vec<SkinVertex> {
+        bone_lines(&self.clip.skeleton)
+    }
+
+    /// Vertices bound to each joint.
+    pub fn vertices_per_joint(&self) -> Vec<usize> {
+        let mut count = vec![0usize; self.joint_count()];
+        for &j in &self.binding.vertex_joint {
+            count[j as usize] += 1;
+        }
+        count
+    }
+
+    /// Vertices further than a quarter of the skeleton's size from every bone of their joint
+    /// (a sign of a wrong binding or alignment), and that distance.
+    pub fn far_vertices(&self) -> (usize, f32) {
+        let skeleton = &self.clip.skeleton;
+        let (lo, hi) = obj::bounds(&bind::rest_points(skeleton, self.mesh_from_bvh));
+        let limit = 0.25 * (hi - lo).max_element();
+        let segments = bind::segments(skeleton, &self.rest_world);
+        let far = self
+            .mesh
+            .positions
+            .iter()
+            .zip(&self.binding.vertex_joint)
+            .filter(|(&p, &j)| {
+                let d2 = segments
+                    .iter()
+                    .filter(|s| s.joint == j)
+                    .map(|s| s.distance_squared(p))
+                    .fold(f32::INFINITY, f32::min);
+                d2 > limit * limit
+            })
+            .count();
+        (far, limit)
+    }
+}
+
+/// `m * w` for every matrix: BVH world → mesh frame. The one place `mesh_from_bvh` meets the
+/// joint matrices: `mesh_from_joint = mesh_from_bvh * bvh_from_joint`.
+fn premultiply(mesh_from_bvh: Mat4, world: &mut [Mat4]) {
+    for w in world.iter_mut() {
+        *w = mesh_from_bvh * *w;
+    }
+}
+
+/// The union of boxes (an empty box, +∞ to −∞, for none).
+pub fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
+    boxes.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(a, b), (c, d)| (a.min(*c), b.max(*d)),
+    )
+}
+
+/// Drops the triangles whose group matches one of `patterns` (`name` or `prefix*`). Vertices
+/// stay, so the vertex order (and every index into it) is unchanged.
+fn hide_groups(mesh: &mut Mesh, patterns: &[String], file: &str) -> Result<(), RigError> {
+    if patterns.is_empty() {
+        return Ok(());
+    }
+    let matches = |name: &str| {
+        patterns.iter().any(|p| match p.strip_suffix('*') {
+            Some(prefix) => name.starts_with(prefix),
+            None => name == p,
+        })
+    };
+    let hidden: Vec<bool> = mesh.groups.iter().map(|g| matches(g)).collect();
+    let keep: Vec<bool> = mesh
+        .triangle_group
+        .iter()
+        .map(|&g| !hidden.get(g as usize).copied().unwrap_or(false))
+        .collect();
+    let mut k = keep.iter();
+    mesh.triangles.retain(|_| *k.next().unwrap_or(&true));
+    let mut k = keep.iter();
+    mesh.triangle_group.retain(|_| *k.next().unwrap_or(&true));
+    if mesh.triangles.is_empty() {
+        return Err(RigError::HideLeftNothing {
+            file: file.to_string(),
+        });
+    }
+    Ok(())
+}
+
+/// The bones overlay as a line list: for each bone, its two ends as points in the space of a
+/// joint, so the joint palette skins them like the mesh. A joint → child bone runs from the
+/// joint's origin to the child's origin; an End Site's from the joint's origin to its offset.
+pub fn bone_lines(skeleton: &Skeleton) -> Vec<SkinVertex> {
+    let at = |joint: usize, position: Vec3| SkinVertex {
+        position: position.to_array(),
+        joint: joint as u32,
+    };
+    let mut lines = Vec::new();
+    for (c, j) in skeleton.joints.iter().enumerate() {
+        if let Some(p) = j.parent {
+            lines.extend([at(p, Vec3::ZERO), at(c, Vec3::ZERO)]);
+        }
+    }
+    for e in &skeleton.end_sites {
+        lines.extend([at(e.parent, Vec3::ZERO), at(e.parent, e.offset)]);
+    }
+    lines
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn demo_clip() -> Clip {
+        let bvh = bvh::parse(crate::anim::demo::walk_bvh(1).as_bytes(), "walk.bvh")
+            .expect("the demo walk parses");
+        Clip::new(bvh, TranslationMode::default())
+    }
+
+    /// The overlay's joint-space ends, skinned by a pose's joint matrices, are that pose's
+    /// `Skeleton::bones` (which the mesh-frame palette premultiplies).
+    #[test]
+    fn bone_lines_skin_to_the_skeletons_bones() {
+        let clip = demo_clip();
+        let mesh_from_bvh = Mat4::from_scale_rotation_translation(
+            Vec3::splat(0.5),
+            glam::Quat::from_rotation_x(-90f32.to_radians()),
+            Vec3::new(1.0, 2.0, 3.0),
+        );
+        let mut world = Vec::new();
+        clip.world_at_frame(7, &mut world);
+        let mut joints = world.clone();
+        premultiply(mesh_from_bvh, &mut joints);
+        let lines = bone_lines(&clip.skeleton);
+        let bones = clip.skeleton.bones(&world);
+        assert_eq!(lines.len(), bones.len() * 2);
+        for (pair, bone) in lines.chunks_exact(2).zip(&bones) {
+            let skin =
+                |v: &SkinVertex| joints[v.joint as usize].transform_point3(Vec3::from(v.position));
+            let head = mesh_from_bvh.transform_point3(bone.head);
+            let tail = mesh_from_bvh.transform_point3(bone.tail);
+            assert!(skin(&pair[0]).abs_diff_eq(head, 1e-4), "{bone:?}");
+            assert!(skin(&pair[1]).abs_diff_eq(tail, 1e-4), "{bone:?}");
+        }
+    }
+
+    /// The palette is the clip's walk premultiplied by `mesh_from_bvh`, and skinning the
+    /// prepared vertices by the rest palette gives the mesh back.
+    #[test]
+    fn the_palette_is_in_the_mesh_frame() {
+        let options = RigOptions {
+            up: Some(UpAxis {
+                axis: 2,
+                negative: false,
+            }),
+            scale: 2.0,
+            detail: 500,
+            ..RigOptions::default()
+        };
+        let rig = Rig::from_clip(demo_clip(), "walk.bvh", &options).expect("the demo rigs");
+        assert_ne!(rig.mesh_from_bvh(), Mat4::IDENTITY);
+        let mut palette = Vec::new();
+        rig.palette_at_frame(3, &mut palette);
+        let mut walk = Vec::new();
+        rig.clip().world_at_frame(3, &mut walk);
+        for (p, w) in palette.iter().zip(&walk) {
+            assert!(p.abs_diff_eq(rig.mesh_from_bvh() * *w, 1e-5));
+        }
+        let rest = rig.skin_on_cpu(rig.rest_palette());
+        for (a, b) in rest.iter().zip(&rig.mesh().positions) {
+            assert!(a.abs_diff_eq(*b, 1e-3), "{a} vs {b}");
+        }
+        assert_eq!(rig.indices().len(), rig.mesh().triangles.len() * 3);
+        assert!(rig.warnings().is_empty());
+    }
+
+    #[test]
+    fn options_are_checked_before_any_work() {
+        let bad = RigOptions {
+            scale: 0.0,
+            ..RigOptions::default()
+        };
+        let e = Rig::from_clip(demo_clip(), "walk.bvh", &bad).err();
+        assert_eq!(
+            e.map(|e| e.to_string()).as_deref(),
+            Some("--scale 0 must be a positive number")
+        );
+        let bad = RigOptions {
+            detail: 10,
+            ..RigOptions::default()
+        };
+        assert!(matches!(
+            Rig::from_clip(demo_clip(), "walk.bvh", &bad),
+            Err(RigError::Detail(10))
+        ));
+    }
+
+    #[test]
+    fn an_empty_skeleton_is_an_error_naming_the_file() {
+        let clip = Clip::new(crate::anim::Bvh::default(), TranslationMode::default());
+        let e = Rig::from_clip(clip, "empty.bvh", &RigOptions::default()).err();
+        assert_eq!(
+            e.map(|e| e.to_string()).as_deref(),
+            Some("empty.bvh: the BVH has no joints")
+        );
+    }
+
+    #[test]
+    fn the_follow_box_has_the_largest_figure_size() {
+        let rig = Rig::from_clip(
+            demo_clip(),
+            "walk.bvh",
+            &RigOptions {
+                detail: 500,
+                ..RigOptions::default()
+            },
+        )
+        .expect("the demo rigs");
+        let bounds = rig.bounds();
+        assert!(bounds.min.cmplt(bounds.max).all());
+        let mut palette = Vec::new();
+        rig.palette_at_time(0.3, Wrap::Clamp, &mut palette);
+        let (a, b) = rig.follow_box(&palette, &bounds);
+        assert!((b - a).abs_diff_eq(bounds.figure_size, 1e-4));
+        assert!(((a.y + b.y) * 0.5 - (bounds.min.y + bounds.max.y) * 0.5).abs() < 1e-4);
+    }
+}
