@@ -7,7 +7,7 @@
 //! `-- --sizes 10k,1m`, `-- --size 640x360`, `-- --msaa 1`, `-- --device NAME`).
 
 use vkskin::anim::{bvh, demo, Clip, TranslationMode};
-use vkskin::bench::{self, Figure, Options};
+use vkskin::bench::{self, Options};
 
 fn main() {
     let mut options = Options::default();
@@ -42,9 +42,8 @@ fn main() {
         bvh::parse(text.as_bytes(), "demo walk").expect("the demo clip parses"),
         TranslationMode::Auto,
     );
-    let figure = Figure::new(clip, "the demo walk (vkskin::anim::demo::walk_bvh(2))")
-        .expect("the demo clip has joints");
-    let report = bench::run(&figure, &options, |line| eprintln!("bench: {line}"))
+    let name = "the demo walk (vkskin::anim::demo::walk_bvh(2))";
+    let report = bench::run(clip, name, &options, |line| eprintln!("bench: {line}"))
         .unwrap_or_else(|e| panic!("render bench: {e}"));
     print!("{}", report.to_markdown());
 }

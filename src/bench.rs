@@ -51,9 +51,8 @@ use crate::anim::{Clip, Wrap};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::{self, Camera, Renderer, RendererOptions, Skinning};
-use crate::mesh::bind::{bind, Alignment, BindSource};
-use crate::mesh::bounds::SupportPoints;
-use crate::mesh::{cpu_skin, mannequin, MeshError, SkinVertex};
+use crate::mesh::{mannequin, SkinVertex};
+use crate::rig::{Rig, RigError, RigOptions, UP};
 
 /// Vertex counts `cargo bench --bench render` measures.
 pub const FULL_SIZES: [usize; 4] = [10_000, 50_000, 100_000, 1_000_000];
@@ -102,7 +101,7 @@ impl Default for Options {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error(transparent)]
-    Mesh(#[from] MeshError),
+    Rig(#[from] RigError),
     #[error(transparent)]
     Gpu(#[from] gpu::Error),
     #[error("{0}")]
@@ -112,108 +111,18 @@ pub enum Error {
 /// `Result` with [`Error`] as the default error type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-/// The clip and how it sits in the mesh's frame (the mannequin is built around it, Y up).
-pub struct Figure {
-    /// What the clip is called in the report.
-    pub name: String,
-    pub clip: Clip,
-    pub mesh_from_bvh: Mat4,
-    /// The rest pose in the mesh's frame.
-    pub rest_world: Vec<Mat4>,
+/// The clip time of picture `i`.
+pub fn time_of(i: u64) -> f64 {
+    i as f64 / FPS
 }
 
-impl Figure {
-    /// Brings `clip` Y-up as `vkskin render` does for a mannequin (up axis guessed, no scale,
-    /// no offset).
-    pub fn new(clip: Clip, name: &str) -> Result<Figure> {
-        if clip.skeleton.is_empty() {
-            return Err(Error::Usage(format!("{name}: the BVH has no joints")));
-        }
-        let mesh_from_bvh = Alignment::default().mesh_from_bvh(&clip.skeleton, None);
-        let rest_world = clip
-            .skeleton
-            .rest_world()
-            .iter()
-            .map(|w| mesh_from_bvh * *w)
-            .collect();
-        Ok(Figure {
-            name: name.to_string(),
-            clip,
-            mesh_from_bvh,
-            rest_world,
-        })
-    }
-
-    /// world_from_joint of every joint at `seconds` (looping), in the mesh's frame: the whole
-    /// per-frame CPU work of GPU skinning before the write.
-    pub fn joints_at(&self, seconds: f64, out: &mut Vec<Mat4>) {
-        self.clip.world_at_time(seconds, Wrap::Loop, out);
-        for m in out.iter_mut() {
-            *m = self.mesh_from_bvh * *m;
-        }
-    }
-
-    /// The clip time of picture `i`.
-    pub fn time_of(&self, i: u64) -> f64 {
-        i as f64 / FPS
-    }
-
-    /// The mannequin with about `2 × vertices` triangles, bound and prepared.
-    pub fn mannequin(&self, vertices: usize) -> Result<Scene> {
-        let started = Instant::now();
-        let skeleton = &self.clip.skeleton;
-        let mesh = mannequin::build_in(skeleton, self.mesh_from_bvh, vertices * 2);
-        let binding = bind(&mesh, skeleton, &self.rest_world, &BindSource::Auto)?;
-        let joint_space = cpu_skin::prepare(&mesh, &binding.vertex_joint, &self.rest_world);
-        let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-        if indices.is_empty() {
-            return Err(Error::Usage(format!(
-                "{}: the mannequin has no triangles",
-                self.name
-            )));
-        }
-        // The static path's mesh: skinned once, at the first picture's pose.
-        let mut joints = Vec::new();
-        self.joints_at(self.time_of(0), &mut joints);
-        let world_vertices = cpu_skin::skin(&joint_space, &joints)
-            .iter()
-            .zip(&joint_space)
-            .map(|(p, v)| SkinVertex {
-                position: p.to_array(),
-                joint: v.joint,
-            })
-            .collect();
-        // The camera frames the figure over the whole clip, as `vkskin render` does.
-        let support = SupportPoints::new(&joint_space, skeleton.len());
-        let mut min = Vec3::splat(f32::INFINITY);
-        let mut max = Vec3::splat(f32::NEG_INFINITY);
-        for f in 0..self.clip.frame_count().max(1) {
-            self.clip.world_at_frame(f, &mut joints);
-            for m in joints.iter_mut() {
-                *m = self.mesh_from_bvh * *m;
-            }
-            if let Some((a, b)) = support.world_box(&joints) {
-                min = min.min(a);
-                max = max.max(b);
-            }
-        }
-        Ok(Scene {
-            vertices: joint_space,
-            world_vertices,
-            indices,
-            bounds: (min, max),
-            build: started.elapsed(),
-        })
-    }
-}
-
-/// One mannequin ready to upload.
+/// One mannequin ready to upload: the clip's [`Rig`] at one size, plus the static path's mesh.
 pub struct Scene {
-    /// Joint-space vertices (the GPU and CPU paths).
-    pub vertices: Vec<SkinVertex>,
+    /// The clip on a mannequin of about the size asked for, bound and prepared (the GPU and
+    /// CPU paths upload its joint-space vertices).
+    pub rig: Rig,
     /// World-space vertices at the first pose (the static path).
     pub world_vertices: Vec<SkinVertex>,
-    pub indices: Vec<u32>,
     /// The skinned mesh's box over the whole clip.
     pub bounds: (Vec3, Vec3),
     /// Building, binding and preparing it.
@@ -221,12 +130,59 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The mannequin with about `2 × vertices` triangles around `clip`, brought Y-up as
+    /// `vkskin render` does for a mannequin (up axis guessed, no scale, no offset).
+    pub fn new(clip: Clip, name: &str, vertices: usize) -> Result<Scene> {
+        let started = Instant::now();
+        let options = RigOptions {
+            detail: (vertices * 2).clamp(64, mannequin::MAX_TRIANGLES),
+            ..RigOptions::default()
+        };
+        let rig = Rig::from_clip(clip, name, &options)?;
+        if rig.indices().is_empty() {
+            return Err(Error::Usage(format!(
+                "{name}: the mannequin has no triangles"
+            )));
+        }
+        // The static path's mesh: skinned once, at the first picture's pose.
+        let mut joints = Vec::new();
+        rig.palette_at_time(time_of(0), Wrap::Loop, &mut joints);
+        let world_vertices = rig
+            .skin_on_cpu(&joints)
+            .iter()
+            .zip(rig.vertices())
+            .map(|(p, v)| SkinVertex {
+                position: p.to_array(),
+                joint: v.joint,
+            })
+            .collect();
+        // The camera frames the figure over the whole clip, as `vkskin render` does.
+        let bounds = rig.bounds();
+        Ok(Scene {
+            rig,
+            world_vertices,
+            bounds: (bounds.min, bounds.max),
+            build: started.elapsed(),
+        })
+    }
+
     pub fn triangles(&self) -> usize {
-        self.indices.len() / 3
+        self.rig.indices().len() / 3
+    }
+
+    /// Joint-space vertices.
+    pub fn vertices(&self) -> &[SkinVertex] {
+        self.rig.vertices()
+    }
+
+    /// world_from_joint of every joint at `seconds` (looping), in the mesh's frame: the whole
+    /// per-frame CPU work of GPU skinning before the write.
+    pub fn joints_at(&self, seconds: f64, out: &mut Vec<Mat4>) {
+        self.rig.palette_at_time(seconds, Wrap::Loop, out);
     }
 
     fn camera(&self, aspect: f32) -> Camera {
-        Camera::frame_box(self.bounds.0, self.bounds.1, Vec3::Y, aspect)
+        Camera::frame_box(self.bounds.0, self.bounds.1, UP, aspect)
     }
 }
 
@@ -451,7 +407,7 @@ struct PathRun {
 
 impl PathRun {
     /// Creates the renderer, uploads, and draws the first frame, timing each step.
-    fn start(figure: &Figure, scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
+    fn start(scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
         let t = Instant::now();
         let renderer = Renderer::new(&RendererOptions {
             device: options.device.clone(),
@@ -480,7 +436,7 @@ impl PathRun {
             pose_us: Vec::new(),
             submit_cpu_us: Vec::new(),
         };
-        match run.first_frame(figure, scene, options) {
+        match run.first_frame(scene, options) {
             Ok(()) => Ok(run),
             Err(e) => {
                 run.renderer.destroy();
@@ -489,19 +445,19 @@ impl PathRun {
         }
     }
 
-    fn first_frame(&mut self, figure: &Figure, scene: &Scene, options: &Options) -> Result<()> {
+    fn first_frame(&mut self, scene: &Scene, options: &Options) -> Result<()> {
         let vertices = match self.path.skinning() {
             Skinning::Static => &scene.world_vertices,
-            Skinning::Gpu | Skinning::Cpu => &scene.vertices,
+            Skinning::Gpu | Skinning::Cpu => scene.vertices(),
         };
         let t = Instant::now();
         self.renderer
-            .upload_mesh(vertices, &scene.indices, figure.clip.skeleton.len())?;
+            .upload_mesh(vertices, scene.rig.indices(), scene.rig.joint_count())?;
         self.first.upload = t.elapsed();
         let camera = scene.camera(options.width as f32 / options.height as f32);
         let t = Instant::now();
         let mut joints = Vec::new();
-        figure.joints_at(self.time(figure), &mut joints);
+        scene.joints_at(self.time(), &mut joints);
         self.renderer.submit_frame(&joints, &camera, false)?;
         self.renderer.finish()?;
         self.first.first_frame = t.elapsed();
@@ -512,7 +468,7 @@ impl PathRun {
     /// `warmup + frames` frames with two in flight; records the last `frames`.
     fn measure(
         &mut self,
-        figure: &Figure,
+        scene: &Scene,
         camera: &Camera,
         warmup: usize,
         frames: usize,
@@ -526,7 +482,7 @@ impl PathRun {
         for k in 0..warmup + frames {
             let pose_start = Instant::now();
             if self.path != Path::Static {
-                figure.joints_at(self.time(figure), &mut joints);
+                scene.joints_at(self.time(), &mut joints);
             }
             let pose = pose_start.elapsed();
             let cpu_start = thread_cpu_time();
@@ -572,10 +528,10 @@ impl PathRun {
     }
 
     /// The clip time of the next picture: moving on, or held at the static mesh's pose.
-    fn time(&self, figure: &Figure) -> f64 {
+    fn time(&self) -> f64 {
         match self.path {
-            Path::GpuStaticPose => figure.time_of(0),
-            _ => figure.time_of(self.picture),
+            Path::GpuStaticPose => time_of(0),
+            _ => time_of(self.picture),
         }
     }
 
@@ -594,9 +550,15 @@ impl PathRun {
     }
 }
 
-/// Measures every size of `options` for `figure`; `progress` gets a line now and then (for
-/// stderr: a 1M-vertex run takes a minute on lavapipe).
-pub fn run(figure: &Figure, options: &Options, mut progress: impl FnMut(&str)) -> Result<Report> {
+/// Measures every size of `options` for `clip` on the mannequin (`name` names it in the
+/// report); `progress` gets a line now and then (for stderr: a 1M-vertex run takes a minute on
+/// lavapipe).
+pub fn run(
+    clip: Clip,
+    name: &str,
+    options: &Options,
+    mut progress: impl FnMut(&str),
+) -> Result<Report> {
     if options.frames < options.rounds.max(1) * 2 {
         return Err(Error::Usage(format!(
             "--frames {}: need at least {} (two per round)",
@@ -611,33 +573,34 @@ pub fn run(figure: &Figure, options: &Options, mut progress: impl FnMut(&str)) -
     let mut sizes = Vec::new();
     let mut cold = None;
     let mut device = String::new();
+    let joints = clip.skeleton.len();
+    // Each size's rig takes the clip and gives it back: one parse for every size.
+    let mut clip = Some(clip);
     for &target in &options.sizes {
         progress(&format!("{target} vertices: building the mannequin"));
-        let scene = figure.mannequin(target)?;
+        let Some(this_clip) = clip.take() else {
+            break;
+        };
+        let scene = Scene::new(this_clip, name, target)?;
         progress(&format!(
             "{target} vertices: {} vertices, {} triangles, built in {:.2} s",
-            scene.vertices.len(),
+            scene.vertices().len(),
             scene.triangles(),
             scene.build.as_secs_f64()
         ));
         if cold.is_none() {
             // The process's first renderer pays for loading the loader, the driver and LLVM.
-            let run = PathRun::start(figure, &scene, &options, Path::Gpu)?;
+            let run = PathRun::start(&scene, &options, Path::Gpu)?;
             device = run.renderer.device_info().name.clone();
             cold = Some(run.first);
             run.renderer.destroy();
         }
-        sizes.push(measure_size(
-            figure,
-            &scene,
-            &options,
-            target,
-            &mut progress,
-        )?);
+        sizes.push(measure_size(&scene, &options, target, &mut progress)?);
+        clip = Some(scene.rig.into_clip());
     }
     Ok(Report {
-        figure: figure.name.clone(),
-        joints: figure.clip.skeleton.len(),
+        figure: name.to_string(),
+        joints,
         device,
         cold: cold.unwrap_or_default(),
         sizes,
@@ -647,7 +610,6 @@ pub fn run(figure: &Figure, options: &Options, mut progress: impl FnMut(&str)) -
 }
 
 fn measure_size(
-    figure: &Figure,
     scene: &Scene,
     options: &Options,
     target: usize,
@@ -656,7 +618,7 @@ fn measure_size(
     let mut runs = Vec::new();
     let result = (|| {
         for path in Path::ALL {
-            let run = PathRun::start(figure, scene, options, path)?;
+            let run = PathRun::start(scene, options, path)?;
             progress(&format!(
                 "{target} vertices: {}: first frame after {:.0} ms",
                 path.name(),
@@ -670,7 +632,7 @@ fn measure_size(
             let frames = options.frames / options.rounds
                 + usize::from(round < options.frames % options.rounds);
             for run in &mut runs {
-                run.measure(figure, &camera, options.warmup, frames)?;
+                run.measure(scene, &camera, options.warmup, frames)?;
             }
             progress(&format!(
                 "{target} vertices: round {} of {} done",
@@ -687,12 +649,12 @@ fn measure_size(
     progress(&format!(
         "{target} vertices: timing the animation step alone"
     ));
-    let step = animation_step(figure, scene, options)?;
+    let step = animation_step(scene, options)?;
     Ok(SizeResult {
         target,
-        vertices: scene.vertices.len(),
+        vertices: scene.vertices().len(),
         triangles: scene.triangles(),
-        joints: figure.clip.skeleton.len(),
+        joints: scene.rig.joint_count(),
         build: scene.build,
         paths,
         step,
@@ -706,9 +668,9 @@ const STEP_ROUNDS: usize = 4;
 /// Times [`AnimationStep`]: the same pose, skinning and write the renderer's `submit_frame`
 /// does, without the recording, submission and fence wait around it (whose CPU time varies by
 /// tens of µs on lavapipe, far more than a joint write costs).
-fn animation_step(figure: &Figure, scene: &Scene, options: &Options) -> Result<AnimationStep> {
+fn animation_step(scene: &Scene, options: &Options) -> Result<AnimationStep> {
     let mut ctx = Context::new(options.device.as_deref(), false)?;
-    let joint_count = figure.clip.skeleton.len();
+    let joint_count = scene.rig.joint_count();
     let joints_buf = Buffer::new(
         &ctx.device,
         &mut ctx.allocator,
@@ -721,13 +683,13 @@ fn animation_step(figure: &Figure, scene: &Scene, options: &Options) -> Result<A
         &ctx.device,
         &mut ctx.allocator,
         "bench CPU-skinned vertices",
-        (scene.vertices.len() as u64 * 16).max(16),
+        (scene.vertices().len() as u64 * 16).max(16),
         vk::BufferUsageFlags::VERTEX_BUFFER,
         MemoryLocation::CpuToGpu,
     );
     let result = match (joints_buf, vertices_buf) {
         (Ok(mut j), Ok(mut v)) => {
-            let r = time_steps(figure, scene, &mut j, &mut v);
+            let r = time_steps(scene, &mut j, &mut v);
             j.destroy(&ctx.device, &mut ctx.allocator);
             v.destroy(&ctx.device, &mut ctx.allocator);
             r
@@ -743,28 +705,27 @@ fn animation_step(figure: &Figure, scene: &Scene, options: &Options) -> Result<A
 }
 
 fn time_steps(
-    figure: &Figure,
     scene: &Scene,
     joints_buf: &mut Buffer,
     vertices_buf: &mut Buffer,
 ) -> Result<AnimationStep> {
     let (mut pose, mut gpu, mut cpu) = (Vec::new(), Vec::new(), Vec::new());
     let mut joints = Vec::new();
-    let mut world: Vec<SkinVertex> = Vec::with_capacity(scene.vertices.len());
+    let mut world: Vec<SkinVertex> = Vec::with_capacity(scene.vertices().len());
     // Blocks of one kind at a time, so each runs with its own data in cache (the CPU path's
     // megabytes would otherwise evict the walk's few kilobytes); the blocks take turns.
     let block = STEP_ITERATIONS / STEP_ROUNDS;
     for round in 0..STEP_ROUNDS {
-        let times = (round * block..(round + 1) * block).map(|i| figure.time_of(i as u64));
+        let times = (round * block..(round + 1) * block).map(|i| time_of(i as u64));
         for t in times.clone() {
             let start = Instant::now();
-            figure.joints_at(t, &mut joints);
+            scene.joints_at(t, &mut joints);
             pose.push(start.elapsed().as_secs_f64() * 1e6);
         }
         // GPU skinning: pose, then joints × 64 bytes (Frame::joints.write in submit_frame).
         for t in times.clone() {
             let start = Instant::now();
-            figure.joints_at(t, &mut joints);
+            scene.joints_at(t, &mut joints);
             joints_buf.write(&joints)?;
             gpu.push(start.elapsed().as_secs_f64() * 1e6);
         }
@@ -772,9 +733,9 @@ fn time_steps(
         // arm, the same expression).
         for t in times {
             let start = Instant::now();
-            figure.joints_at(t, &mut joints);
+            scene.joints_at(t, &mut joints);
             world.clear();
-            world.extend(scene.vertices.iter().map(|v| SkinVertex {
+            world.extend(scene.vertices().iter().map(|v| SkinVertex {
                 position: crate::mesh::cpu_skin::skin_vertex(v, &joints).to_array(),
                 joint: v.joint,
             }));

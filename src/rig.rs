@@ -101,6 +101,20 @@ impl RigOptions {
     }
 }
 
+/// The mannequin for `skeleton`, with `options.detail` triangles, turned and scaled as
+/// `options` say, and the `mesh_from_bvh` it was built with. It is made around the skeleton
+/// itself, so there is nothing to centre on: `options.offset` moves it only when fixed.
+pub fn mannequin_for(skeleton: &Skeleton, options: &RigOptions) -> Result<(Mesh, Mat4), RigError> {
+    check_detail(options.detail)?;
+    if skeleton.is_empty() {
+        return Err(RigError::NoJoints {
+            file: "the skeleton".to_string(),
+        });
+    }
+    let m = options.alignment().mesh_from_bvh(skeleton, None);
+    Ok((mannequin::build_in(skeleton, m, options.detail), m))
+}
+
 /// Refuses a mannequin detail outside what [`mannequin`] makes.
 pub fn check_detail(detail: usize) -> Result<(), RigError> {
     if (64..=mannequin::MAX_TRIANGLES).contains(&detail) {
@@ -237,10 +251,7 @@ impl Rig {
                 (mesh, file, m)
             }
             None => {
-                // The mannequin is made around the skeleton itself: there is nothing to centre
-                // on.
-                let m = align.mesh_from_bvh(skeleton, None);
-                let mesh = mannequin::build_in(skeleton, m, options.detail);
+                let (mesh, m) = mannequin_for(skeleton, options)?;
                 (mesh, "mannequin".to_string(), m)
             }
         };

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use vkskin::anim::{bvh, Clip, TranslationMode};
-use vkskin::bench::{self, Figure, Options};
+use vkskin::bench::{self, Options};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -37,18 +37,18 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
-    let figure = match &args.file {
-        Some(path) => Figure::new(
+    let (clip, name) = match &args.file {
+        Some(path) => (
             super::load_clip(path, TranslationMode::Auto)?,
-            &path.display().to_string(),
-        )?,
+            path.display().to_string(),
+        ),
         None => {
             let text = vkskin::anim::demo::walk_bvh(2);
             let parsed = bvh::parse(text.as_bytes(), "demo walk")?;
-            Figure::new(
+            (
                 Clip::new(parsed, TranslationMode::Auto),
-                "the demo walk (vkskin::anim::demo::walk_bvh(2))",
-            )?
+                "the demo walk (vkskin::anim::demo::walk_bvh(2))".to_string(),
+            )
         }
     };
     let sizes = if args.quick {
@@ -71,7 +71,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     if cfg!(debug_assertions) {
         eprintln!("vkskin bench: a debug build: build with --release for figures worth keeping");
     }
-    let report = bench::run(&figure, &options, |line| eprintln!("bench: {line}"))?;
+    let report = bench::run(clip, &name, &options, |line| eprintln!("bench: {line}"))?;
     use std::io::Write as _;
     write!(std::io::stdout().lock(), "{}", report.to_markdown())?;
     Ok(())

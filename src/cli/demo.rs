@@ -5,8 +5,11 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use clap::Parser;
 use vkskin::anim::{bvh, demo, Clip, TranslationMode};
+use vkskin::gpu::Skinning;
+use vkskin::rig::RigOptions;
+
+use super::render::{GpuArgs, Job, Pictures};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -14,8 +17,8 @@ pub struct Args {
     #[arg(short, long, default_value = "vkskin-demo.gif")]
     pub output: PathBuf,
     /// Picture size.
-    #[arg(long, default_value = "480x270")]
-    pub size: String,
+    #[arg(long, value_name = "WxH", default_value = "480x270", value_parser = super::render::parse_size)]
+    pub size: (u32, u32),
     /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
     #[arg(long)]
     pub device: Option<String>,
@@ -24,39 +27,32 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// `render`'s arguments, parsed as if typed, so the demo is exactly a `vkskin render` run.
-#[derive(Parser)]
-struct RenderLine {
-    #[command(flatten)]
-    render: super::render::Args,
-}
-
 pub fn run(args: Args) -> Result<(), super::Error> {
     let started = Instant::now();
-    let output = args.output.to_string_lossy().to_string();
-    let mut line = vec![
-        "vkskin",
-        "built-in demo clip",
-        "--all",
-        "--loop",
-        "--fps",
-        "30",
-        "--size",
-        &args.size,
-        "-o",
-        &output,
-    ];
-    if let Some(d) = &args.device {
-        line.extend_from_slice(&["--device", d]);
-    }
-    if args.quiet {
-        line.push("--quiet");
-    }
-    let render = RenderLine::try_parse_from(&line)?.render;
+    // Exactly `vkskin render <demo> --all --loop --fps 30 --size WxH -o OUT` on the mannequin.
+    let job = Job {
+        file: "built-in demo clip".to_string(),
+        output: args.output.clone(),
+        pictures: Pictures::All,
+        fps: 30.0,
+        speed: 1.0,
+        looping: true,
+        follow: false,
+        size: Some(args.size),
+        gpu: GpuArgs {
+            device: args.device.clone(),
+            ..GpuArgs::default()
+        },
+        skinning: Skinning::Gpu,
+        ground: true,
+        stats: false,
+        quiet: args.quiet,
+        serial: false,
+    };
     let text = demo::walk_bvh(2);
     let clip = Clip::new(bvh::parse(text.as_bytes(), "demo")?, TranslationMode::Auto);
-    let rig = super::bind::rig_from_clip(&render.rig, clip)?;
-    super::render::render_rig(&render, rig, started)?;
+    let rig = super::bind::rig_from_clip(&job.file, &RigOptions::default(), clip)?;
+    super::render::render_rig(&job, &rig, started)?;
     let shown = std::fs::canonicalize(&args.output).unwrap_or(args.output.clone());
     println!(
         "the demo is in {} (open it in a browser or image viewer)",

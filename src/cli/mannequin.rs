@@ -4,8 +4,9 @@
 use std::path::PathBuf;
 
 use vkskin::anim::UpAxis;
-use vkskin::mesh::bind::{self, Alignment, Offset};
+use vkskin::mesh::bind;
 use vkskin::mesh::{mannequin, obj};
+use vkskin::rig::{mannequin_for, RigOptions};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -27,23 +28,22 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
-    super::bind::check_detail(args.detail)?;
-    if !(args.scale.is_finite() && args.scale > 0.0) {
-        return Err(format!("--scale {} must be a positive number", args.scale).into());
-    }
+    let options = RigOptions {
+        up: args.up,
+        scale: args.scale,
+        detail: args.detail,
+        ..RigOptions::default()
+    };
+    // --detail first, then --scale, as before the library had these checks.
+    vkskin::rig::check_detail(args.detail)?;
+    options.check()?;
     let bvh = vkskin::anim::bvh::load(&args.file)?;
     let skeleton = &bvh.skeleton;
     if skeleton.is_empty() {
         return Err(format!("{}: the BVH has no joints", args.file.display()).into());
     }
-    let m = Alignment {
-        up: args.up,
-        scale: args.scale,
-        offset: Offset::Fixed(glam::Vec3::ZERO),
-    }
-    .mesh_from_bvh(skeleton, None);
     let start = std::time::Instant::now();
-    let mesh = mannequin::build_in(skeleton, m, args.detail);
+    let (mesh, _) = mannequin_for(skeleton, &options)?;
     let took = start.elapsed();
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
     println!(

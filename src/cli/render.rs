@@ -5,19 +5,18 @@
 //! The flow is the project's in miniature: bind once, prepare once (vertices into their joints'
 //! spaces), upload once; then per picture only the joint matrices are computed and written.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use glam::{Mat4, Vec3};
-use vkskin::anim::{pose::sample_times, Wrap};
+use glam::Mat4;
+use vkskin::anim::{pose::sample_times, Clip, Wrap};
 use vkskin::gpu::camera::{Camera, Ground};
 use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
-use vkskin::mesh::bounds::SupportPoints;
-use vkskin::mesh::{cpu_skin, SkinVertex};
 use vkskin::output::{self, ClipWriter, Target};
+use vkskin::rig::{Rig, UP};
 
-use super::bind::{load_rig, Rig, RigArgs};
+use super::bind::{load_rig, RigArgs};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct Args {
@@ -124,6 +123,18 @@ pub struct GpuArgs {
     pub color: ColorMode,
 }
 
+impl Default for GpuArgs {
+    /// What the flags default to: 4× MSAA, the automatic device and normals, clay.
+    fn default() -> Self {
+        GpuArgs {
+            msaa: 4,
+            device: None,
+            normals: None,
+            color: ColorMode::Clay,
+        }
+    }
+}
+
 impl GpuArgs {
     /// Renderer options for a picture of `width`×`height`, validation as the environment says.
     pub fn options(&self, width: u32, height: u32, skinning: Skinning) -> RendererOptions {
@@ -164,204 +175,206 @@ pub fn parse_skinning(s: &str) -> Result<Skinning, String> {
     }
 }
 
-/// The figure ready to draw: joint-space vertices, triangles, and how to pose it.
-pub struct Scene {
-    pub rig: Rig,
-    pub vertices: Vec<SkinVertex>,
-    pub indices: Vec<u32>,
-    pub support: SupportPoints,
-}
-
-impl Scene {
-    /// The preparation step, once: every vertex into its joint's space.
-    pub fn new(rig: Rig) -> Scene {
-        // POI: preparation — joint-space vertices, computed once and uploaded once.
-        let vertices = cpu_skin::prepare(&rig.mesh, &rig.binding.vertex_joint, &rig.rest_world);
-        let indices = rig.mesh.triangles.iter().flatten().copied().collect();
-        let support = SupportPoints::new(&vertices, rig.clip.skeleton.len());
-        Scene {
-            rig,
-            vertices,
-            indices,
-            support,
-        }
-    }
-
-    /// world_from_joint of every joint at `seconds`, in the mesh's frame.
-    pub fn joints_at(&self, seconds: f64, out: &mut Vec<Mat4>) {
-        self.rig.clip.world_at_time(seconds, Wrap::Clamp, out);
-        for m in out.iter_mut() {
-            *m = self.rig.mesh_from_bvh * *m;
-        }
-    }
-
-    /// world_from_joint of every joint at frame `frame`, in the mesh's frame.
-    pub fn joints_at_frame(&self, frame: usize, out: &mut Vec<Mat4>) {
-        self.rig.clip.world_at_frame(frame, out);
-        for m in out.iter_mut() {
-            *m = self.rig.mesh_from_bvh * *m;
-        }
-    }
-
-    /// The skinned mesh's box at every frame of the clip (the rest pose for a clip without
-    /// frames).
-    pub fn frame_boxes(&self) -> Vec<(Vec3, Vec3)> {
-        let mut joints = Vec::new();
-        let n = self.rig.clip.frame_count().max(1);
-        (0..n)
-            .filter_map(|f| {
-                self.joints_at_frame(f, &mut joints);
-                self.support.world_box(&joints)
-            })
-            .collect()
-    }
-}
-
-/// The union of boxes.
-pub fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
-    boxes.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(a, b), (c, d)| (a.min(*c), b.max(*d)),
-    )
-}
-
 /// The most pictures one `render` makes.
 pub const MAX_PICTURES: usize = 100_000;
 
-/// The mesh's frame is Y-up (the BVH is turned into it).
-pub const UP: Vec3 = Vec3::Y;
-
-pub fn run(args: Args) -> Result<(), super::Error> {
-    // Arguments are checked before the (possibly slow) loading and binding.
-    output_kind(&args)?;
-    let started = Instant::now();
-    let rig = load_rig(&args.rig)?;
-    render_rig(&args, rig, started)
+/// Which pictures to draw.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pictures {
+    /// One picture of this frame.
+    Frame(usize),
+    /// One picture at this time, blending frames.
+    Time(f64),
+    /// The whole clip.
+    All,
+    /// Frames A to B, inclusive.
+    Frames(usize, usize),
+    /// From this time to the other (default: the end).
+    Times(f64, Option<f64>),
 }
 
-/// Checks the arguments that need no file, and says where the pictures go and whether they are
-/// a clip.
-fn output_kind(args: &Args) -> Result<(Target, bool), super::Error> {
-    if !(args.fps > 0.0 && args.fps <= 100.0) {
-        return Err(format!("--fps {}: must be above 0 and at most 100", args.fps).into());
+impl Pictures {
+    pub fn is_clip(self) -> bool {
+        !matches!(self, Pictures::Frame(_) | Pictures::Time(_))
     }
-    if !(args.speed > 0.0 && args.speed.is_finite()) {
-        return Err(format!("--speed {}: must be a positive number", args.speed).into());
+}
+
+/// A render, in plain values: what `render`'s flags say, and what `demo` asks for directly.
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// The BVH's name in messages.
+    pub file: String,
+    pub output: PathBuf,
+    pub pictures: Pictures,
+    /// Pictures per second of output.
+    pub fps: f64,
+    /// Playback speed.
+    pub speed: f64,
+    /// A looping GIF (without a last picture equal to the first).
+    pub looping: bool,
+    /// The camera follows the figure.
+    pub follow: bool,
+    /// Picture size; `None`: 1280x720 for a PNG, 640x360 for a clip.
+    pub size: Option<(u32, u32)>,
+    pub gpu: GpuArgs,
+    pub skinning: Skinning,
+    pub ground: bool,
+    pub stats: bool,
+    pub quiet: bool,
+    /// One picture at a time, nothing in flight (measuring only).
+    pub serial: bool,
+}
+
+impl Args {
+    /// The flags as a [`Job`].
+    pub fn job(&self) -> Job {
+        let pictures = match (self.frames, self.from, self.all, self.time) {
+            (Some((a, b)), _, _, _) => Pictures::Frames(a, b),
+            (None, Some(t0), _, _) => Pictures::Times(t0, self.to),
+            (None, None, true, _) => Pictures::All,
+            (None, None, false, Some(t)) => Pictures::Time(t),
+            (None, None, false, None) => Pictures::Frame(self.frame.unwrap_or(0)),
+        };
+        Job {
+            file: self.rig.file.display().to_string(),
+            output: self.output.clone(),
+            pictures,
+            fps: self.fps,
+            speed: self.speed,
+            looping: self.looping,
+            follow: self.follow,
+            size: self.size,
+            gpu: self.gpu.clone(),
+            skinning: self.skinning,
+            ground: !self.no_ground,
+            stats: self.stats,
+            quiet: self.quiet,
+            serial: self.serial,
+        }
     }
-    let target = Target::from_path(&args.output)?;
-    if matches!(target, Target::Gif(_)) && args.fps > 50.0 {
+}
+
+pub fn run(args: Args) -> Result<(), super::Error> {
+    let job = args.job();
+    // Arguments are checked before the (possibly slow) loading and binding.
+    output_kind(&job)?;
+    let started = Instant::now();
+    let rig = load_rig(&args.rig)?;
+    render_rig(&job, &rig, started)
+}
+
+/// Checks the arguments that need no file, and says where the pictures go.
+fn output_kind(job: &Job) -> Result<Target, super::Error> {
+    if !(job.fps > 0.0 && job.fps <= 100.0) {
+        return Err(format!("--fps {}: must be above 0 and at most 100", job.fps).into());
+    }
+    if !(job.speed > 0.0 && job.speed.is_finite()) {
+        return Err(format!("--speed {}: must be a positive number", job.speed).into());
+    }
+    let target = Target::from_path(&job.output)?;
+    if matches!(target, Target::Gif(_)) && job.fps > 50.0 {
         return Err(format!(
             "--fps {}: browsers play GIF frames shorter than 2/100 s at 1/10 s, so a GIF above \
              50 fps would play slower than real time; use --fps 50 or less, or a PNG folder",
-            args.fps
+            job.fps
         )
         .into());
     }
-    let is_clip = args.all || args.frames.is_some() || args.from.is_some();
+    let is_clip = job.pictures.is_clip();
     if is_clip == matches!(target, Target::Png(_)) {
         return Err(if is_clip {
             format!(
                 "{}: a clip (--all, --frames, --from) needs -o out.gif or a folder (ending in /)",
-                args.output.display()
+                job.output.display()
             )
         } else {
             format!(
                 "{}: one picture goes to a .png; for a clip add --all, --frames A..B or --from T0",
-                args.output.display()
+                job.output.display()
             )
         }
         .into());
     }
-    Ok((target, is_clip))
+    Ok(target)
 }
 
-/// Everything after loading: prepare, frame, upload once, draw every picture, write.
-pub fn render_rig(args: &Args, rig: Rig, started: Instant) -> Result<(), super::Error> {
-    let (target, is_clip) = output_kind(args)?;
-    let scene = Scene::new(rig);
-    let clip = &scene.rig.clip;
-
-    // Which clip times become pictures.
-    let times: Vec<f64> = if is_clip {
-        let ft = clip.frame_time();
-        let (start, end) = match (args.frames, args.from) {
-            (Some((a, b)), _) => {
-                let last = clip.frame_count().saturating_sub(1);
-                if b > last {
-                    return Err(format!(
-                        "{}: --frames {a}..{b} is out of range: the clip has {} frames (0 to {last})",
-                        args.rig.file.display(),
-                        clip.frame_count()
-                    )
-                    .into());
-                }
-                (a as f64 * ft, b as f64 * ft)
+/// The clip times that become pictures.
+fn picture_times(job: &Job, clip: &Clip) -> Result<Vec<f64>, super::Error> {
+    let ft = clip.frame_time();
+    let (start, end) = match job.pictures {
+        Pictures::Time(t) => {
+            super::check_time(t)?;
+            return Ok(vec![t]);
+        }
+        Pictures::Frame(frame) => {
+            super::check_frame(Path::new(&job.file), clip, frame)?;
+            return Ok(vec![frame as f64 * ft]);
+        }
+        Pictures::Frames(a, b) => {
+            let last = clip.frame_count().saturating_sub(1);
+            if b > last {
+                return Err(format!(
+                    "{}: --frames {a}..{b} is out of range: the clip has {} frames (0 to {last})",
+                    job.file,
+                    clip.frame_count()
+                )
+                .into());
             }
-            // Past either end the clip holds its first or last frame: nothing to draw there.
-            (None, Some(t0)) => (
-                t0.clamp(0.0, clip.duration()),
-                args.to.unwrap_or(clip.duration()).min(clip.duration()),
-            ),
-            (None, None) => (0.0, clip.duration()),
-        };
-        let pictures = (end - start) * args.fps / args.speed;
-        if pictures.is_nan() || pictures > MAX_PICTURES as f64 {
-            return Err(format!(
-                "that is {pictures:.0} pictures, more than {MAX_PICTURES}: draw a shorter part, \
-                 or raise --speed or lower --fps"
-            )
-            .into());
+            (a as f64 * ft, b as f64 * ft)
         }
-        let times = sample_times(start, end, args.fps, args.speed, !args.looping);
-        if times.is_empty() {
-            return Err(format!("--from {start} --to {end}: nothing to draw").into());
-        }
-        times
-    } else if let Some(t) = args.time {
-        super::check_time(t)?;
-        vec![t]
-    } else {
-        let frame = args.frame.unwrap_or(0);
-        super::check_frame(&args.rig.file, clip, frame)?;
-        vec![frame as f64 * clip.frame_time()]
+        // Past either end the clip holds its first or last frame: nothing to draw there.
+        Pictures::Times(t0, t1) => (
+            t0.clamp(0.0, clip.duration()),
+            t1.unwrap_or(clip.duration()).min(clip.duration()),
+        ),
+        Pictures::All => (0.0, clip.duration()),
     };
+    let pictures = (end - start) * job.fps / job.speed;
+    if pictures.is_nan() || pictures > MAX_PICTURES as f64 {
+        return Err(format!(
+            "that is {pictures:.0} pictures, more than {MAX_PICTURES}: draw a shorter part, \
+             or raise --speed or lower --fps"
+        )
+        .into());
+    }
+    let times = sample_times(start, end, job.fps, job.speed, !job.looping);
+    if times.is_empty() {
+        return Err(format!("--from {start} --to {end}: nothing to draw").into());
+    }
+    Ok(times)
+}
+
+/// Everything after loading: frame, upload once, draw every picture, write.
+pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::Error> {
+    let target = output_kind(job)?;
+    let is_clip = job.pictures.is_clip();
+    let times = picture_times(job, rig.clip())?;
 
     // The camera frames the figure over the whole clip; the ground lies under all of it.
-    let boxes = scene.frame_boxes();
-    let (min, max) = union(&boxes);
-    let (width, height) = args
+    let bounds = rig.bounds();
+    let (width, height) = job
         .size
         .unwrap_or(if is_clip { (640, 360) } else { (1280, 720) });
     let aspect = width as f32 / height as f32;
-    let whole = Camera::frame_box(min, max, UP, aspect);
-    let follow_size = boxes
-        .iter()
-        .map(|(a, b)| *b - *a)
-        .fold(Vec3::ZERO, Vec3::max);
+    let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
 
-    let mut renderer = Renderer::new(&args.gpu.options(width, height, args.skinning))?;
+    let mut renderer = Renderer::new(&job.gpu.options(width, height, job.skinning))?;
     let result = draw(
-        args,
-        &scene,
+        job,
+        rig,
         &mut renderer,
         &times,
         &target,
-        |joints| {
-            if !args.follow {
+        |palette| {
+            if !job.follow {
                 return whole;
             }
             // Follow: the same framing size, centred on the figure, height fixed.
-            let (a, b) = scene.support.world_box(joints).unwrap_or((min, max));
-            let mut center = (a + b) * 0.5;
-            center.y = (min.y + max.y) * 0.5;
-            Camera::frame_box(
-                center - follow_size * 0.5,
-                center + follow_size * 0.5,
-                UP,
-                aspect,
-            )
+            let (a, b) = rig.follow_box(palette, &bounds);
+            Camera::frame_box(a, b, UP, aspect)
         },
-        (!args.no_ground).then(|| Ground::under_box(min, max, UP)),
+        job.ground
+            .then(|| Ground::under_box(bounds.min, bounds.max, UP)),
     );
     let messages = renderer.validation_messages();
     let validated = renderer.validation_active();
@@ -375,10 +388,10 @@ pub fn render_rig(args: &Args, rig: Rig, started: Instant) -> Result<(), super::
     }
     println!(
         "wrote {} ({count} picture{}, {width}x{height}, {} vertices, {} triangles, in {:.2} s)",
-        args.output.display(),
+        job.output.display(),
         if count == 1 { "" } else { "s" },
-        scene.vertices.len(),
-        scene.indices.len() / 3,
+        rig.vertices().len(),
+        rig.indices().len() / 3,
         started.elapsed().as_secs_f64()
     );
     Ok(())
@@ -387,8 +400,8 @@ pub fn render_rig(args: &Args, rig: Rig, started: Instant) -> Result<(), super::
 /// Uploads once, then draws every time with two frames in flight; pictures are written by
 /// another thread, so encoding overlaps rendering.
 fn draw(
-    args: &Args,
-    scene: &Scene,
+    job: &Job,
+    rig: &Rig,
     renderer: &mut Renderer,
     times: &[f64],
     target: &Target,
@@ -396,38 +409,37 @@ fn draw(
     ground: Option<Ground>,
 ) -> Result<usize, super::Error> {
     // POI: the one-time upload of the joint-space vertices and the triangles.
-    renderer.upload_mesh(
-        &scene.vertices,
-        &scene.indices,
-        scene.rig.clip.skeleton.len(),
-    )?;
+    renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
     renderer.set_ground(ground.as_ref())?;
 
     if let Target::Png(path) = target {
         let mut joints = Vec::new();
-        match (args.time, args.frame) {
-            (Some(t), _) => scene.joints_at(t, &mut joints),
-            (None, f) => scene.joints_at_frame(f.unwrap_or(0), &mut joints),
+        match job.pictures {
+            Pictures::Frame(f) => rig.palette_at_frame(f, &mut joints),
+            _ => {
+                let t = times.first().copied().unwrap_or(0.0);
+                rig.palette_at_time(t, Wrap::Clamp, &mut joints)
+            }
         }
         let image = renderer.render_frame(&joints, &camera_for(&joints))?;
-        if args.stats {
+        if job.stats {
             print_stats(renderer);
         }
         output::save_png(path, &image)?;
         return Ok(1);
     }
 
-    let mut writer = ClipWriter::create(target, args.fps, args.looping)?;
+    let mut writer = ClipWriter::create(target, job.fps, job.looping)?;
     let mut joints = Vec::new();
-    if args.serial {
+    if job.serial {
         for &t in times {
-            scene.joints_at(t, &mut joints);
+            rig.palette_at_time(t, Wrap::Clamp, &mut joints);
             let image = renderer.render_frame(&joints, &camera_for(&joints))?;
             writer.push(image)?;
         }
         return Ok(writer.finish()?);
     }
-    let progress = if args.quiet {
+    let progress = if job.quiet {
         indicatif::ProgressBar::hidden()
     } else {
         indicatif::ProgressBar::new(times.len() as u64)
@@ -448,7 +460,7 @@ fn draw(
     });
     let mut send_result: Result<(), super::Error> = Ok(());
     let mut deliver = |f: vkskin::gpu::FinishedFrame| {
-        if args.stats {
+        if job.stats {
             let s = f.stats;
             progress.suspend(|| {
                 println!(
@@ -470,7 +482,7 @@ fn draw(
     };
     for &t in times {
         // POI: per picture, only the joint matrices are computed (and written by submit_frame).
-        scene.joints_at(t, &mut joints);
+        rig.palette_at_time(t, Wrap::Clamp, &mut joints);
         let camera = camera_for(&joints);
         if let Some(done) = renderer.submit_frame(&joints, &camera, true)? {
             deliver(done);

@@ -8,7 +8,9 @@ use glam::{Mat4, Vec3};
 use vkskin::anim::Wrap;
 use vkskin::mesh::{cpu_skin, obj};
 
-use super::bind::{load_rig, Rig, RigArgs};
+use vkskin::rig::Rig;
+
+use super::bind::{load_rig, RigArgs};
 
 #[derive(clap::Args)]
 #[command(group(clap::ArgGroup::new("when").required(true).args(["frame", "time", "rest"])))]
@@ -43,14 +45,12 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), super::Error> {
     let rig = load_rig(&args.rig)?;
-    let world = pose(&rig, &args)?;
-    let vertices = cpu_skin::prepare(&rig.mesh, &rig.binding.vertex_joint, &rig.rest_world);
-    let positions = cpu_skin::skin(&vertices, &world);
-    let normals = cpu_skin::flat_normals(&positions, &rig.mesh.triangles);
+    let palette = pose(&rig, &args)?;
+    let positions = rig.skin_on_cpu(&palette);
+    let normals = cpu_skin::flat_normals(&positions, &rig.mesh().triangles);
     let (positions, normals, note) = if args.gpu {
-        let (gpu_positions, gpu_normals, mut note) =
-            gpu_skin(&args, &vertices, &rig.mesh.triangles, &world, &positions)?;
-        let size = rig.mesh.size().max(f32::MIN_POSITIVE);
+        let (gpu_positions, gpu_normals, mut note) = gpu_skin(&args, &rig, &palette, &positions)?;
+        let size = rig.mesh().size().max(f32::MIN_POSITIVE);
         let worst = gpu_positions
             .iter()
             .zip(&positions)
@@ -65,14 +65,14 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     } else {
         (positions, normals, "CPU reference".to_string())
     };
-    obj::save(&args.output, &rig.mesh, &positions, Some(&normals))?;
+    obj::save(&args.output, rig.mesh(), &positions, Some(&normals))?;
     println!(
         "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
         args.output.display(),
         positions.len(),
         normals.len(),
-        rig.mesh_name,
-        rig.binding.source.name()
+        rig.mesh_name(),
+        rig.binding().source.name()
     );
     Ok(())
 }
@@ -82,13 +82,12 @@ pub fn run(args: Args) -> Result<(), super::Error> {
 /// triangle uses never reach the GPU; they keep the CPU reference position.
 fn gpu_skin(
     args: &Args,
-    vertices: &[vkskin::mesh::SkinVertex],
-    triangles: &[[u32; 3]],
+    rig: &Rig,
     world: &[Mat4],
     cpu_positions: &[Vec3],
 ) -> Result<(Vec<Vec3>, Vec<Vec3>, String), super::Error> {
     use vkskin::gpu::{Renderer, RendererOptions};
-    let indices: Vec<u32> = triangles.iter().flatten().copied().collect();
+    let (vertices, indices) = (rig.vertices(), rig.indices());
     let mut renderer = Renderer::new(&RendererOptions {
         device: args.device.clone(),
         width: 64,
@@ -98,7 +97,7 @@ fn gpu_skin(
         ..RendererOptions::default()
     })?;
     let captured = renderer
-        .upload_mesh(vertices, &indices, world.len())
+        .upload_mesh(vertices, indices, world.len())
         .and_then(|()| renderer.capture(world));
     let path = renderer.normal_mode();
     let messages = renderer.validation_messages();
@@ -109,7 +108,7 @@ fn gpu_skin(
         return Err(format!("the validation layer reported {seen} problem(s)").into());
     }
     let mut positions: Vec<Option<Vec3>> = vec![None; vertices.len()];
-    for (corner, &index) in capture.positions.iter().zip(&indices) {
+    for (corner, &index) in capture.positions.iter().zip(indices) {
         positions[index as usize].get_or_insert(Vec3::from_array(*corner));
     }
     let unused = positions.iter().filter(|p| p.is_none()).count();
@@ -135,20 +134,18 @@ fn gpu_skin(
     Ok((positions, normals, note))
 }
 
-/// The joint world matrices, in the mesh's frame, of the pose the arguments ask for.
+/// The palette (joint matrices in the mesh's frame) of the pose the arguments ask for.
 fn pose(rig: &Rig, args: &Args) -> Result<Vec<Mat4>, super::Error> {
     if args.rest {
-        return Ok(rig.rest_world.clone());
+        return Ok(rig.rest_palette().to_vec());
     }
-    let clip = &rig.clip;
-    let mut world = Vec::new();
+    let mut palette = Vec::new();
     if let Some(frame) = args.frame {
-        super::check_frame(&args.rig.file, clip, frame)?;
-        clip.world_at_frame(frame, &mut world);
+        super::check_frame(&args.rig.file, rig.clip(), frame)?;
+        rig.palette_at_frame(frame, &mut palette);
     } else if let Some(t) = args.time {
         super::check_time(t)?;
-        clip.world_at_time(t, Wrap::Clamp, &mut world);
+        rig.palette_at_time(t, Wrap::Clamp, &mut palette);
     }
-    // mesh_from_joint = mesh_from_bvh * bvh_from_joint
-    Ok(world.iter().map(|w| rig.mesh_from_bvh * *w).collect())
+    Ok(palette)
 }

@@ -17,10 +17,10 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use glam::{Mat4, Vec2, Vec3};
-use vkskin::anim::{Clip, Skeleton};
+use vkskin::anim::{Clip, Wrap};
 use vkskin::gpu::camera::{Camera, Ground, FOV_Y_DEGREES};
 use vkskin::gpu::{ColorMode, FinishedFrame, Renderer, Skinning, Swapchain};
-use vkskin::mesh::SkinVertex;
+use vkskin::rig::{Rig, UP};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
 use winit::event::{ElementState, KeyEvent, MouseButton, MouseScrollDelta, WindowEvent};
@@ -29,7 +29,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::bind::{load_rig, RigArgs};
-use super::render::{parse_size, union, GpuArgs, Scene, UP};
+use super::render::{parse_size, GpuArgs};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct Args {
@@ -71,11 +71,11 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     if args.exit_after_frames == Some(0) {
         return Err("--exit-after-frames must be at least 1".into());
     }
-    let scene = Scene::new(load_rig(&args.rig)?);
+    let rig = load_rig(&args.rig)?;
     let event_loop = EventLoop::new().map_err(|e| {
         format!("cannot open a window ({e}); is a display available (DISPLAY or WAYLAND_DISPLAY)?")
     })?;
-    let mut app = App::new(args, scene);
+    let mut app = App::new(args, rig);
     let ran = event_loop.run_app(&mut app);
     // GPU objects go first (swapchain, then renderer), the window after them.
     let clean = app.teardown();
@@ -94,26 +94,6 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         .into());
     }
     Ok(())
-}
-
-/// The bones overlay as a line list: for each bone, its two ends as points in the space of a
-/// joint, so the joint palette skins them like the mesh. A joint → child bone runs from the
-/// joint's origin to the child's origin; an End Site's from the joint's origin to its offset.
-pub fn bone_lines(skeleton: &Skeleton) -> Vec<SkinVertex> {
-    let at = |joint: usize, position: Vec3| SkinVertex {
-        position: position.to_array(),
-        joint: joint as u32,
-    };
-    let mut lines = Vec::new();
-    for (c, j) in skeleton.joints.iter().enumerate() {
-        if let Some(p) = j.parent {
-            lines.extend([at(p, Vec3::ZERO), at(c, Vec3::ZERO)]);
-        }
-    }
-    for e in &skeleton.end_sites {
-        lines.extend([at(e.parent, Vec3::ZERO), at(e.parent, e.offset)]);
-    }
-    lines
 }
 
 /// Where the clip is: time, play/pause, speed.
@@ -236,7 +216,7 @@ struct Clean {
 
 struct App {
     args: Args,
-    scene: Scene,
+    rig: Rig,
     file_name: String,
     running: Option<Running>,
     error: Option<super::Error>,
@@ -266,16 +246,13 @@ struct App {
 }
 
 impl App {
-    fn new(args: Args, scene: Scene) -> App {
+    fn new(args: Args, rig: Rig) -> App {
         // The camera frames the whole path; the ground lies under all of it (as `render` does).
-        let boxes = scene.frame_boxes();
-        let (min, max) = union(&boxes);
+        let bounds = rig.bounds();
+        let (min, max) = (bounds.min, bounds.max);
         let aspect = args.size.0 as f32 / args.size.1 as f32;
         let whole = Orbit::from_camera(&Camera::frame_box(min, max, UP, aspect));
-        let size = boxes
-            .iter()
-            .map(|(a, b)| *b - *a)
-            .fold(Vec3::ZERO, Vec3::max);
+        let size = bounds.figure_size;
         let centre = (min + max) * 0.5;
         let follow_distance = Orbit::from_camera(&Camera::frame_box(
             centre - size * 0.5,
@@ -316,7 +293,7 @@ impl App {
             running: None,
             error: None,
             file_name,
-            scene,
+            rig,
             args,
         };
         if app.args.follow {
@@ -345,12 +322,12 @@ impl App {
         let setup = (|| -> Result<Option<Swapchain>, super::Error> {
             // POI: the one-time upload of the joint-space vertices, the triangles and the bones.
             renderer.upload_mesh(
-                &self.scene.vertices,
-                &self.scene.indices,
-                self.scene.rig.clip.skeleton.len(),
+                self.rig.vertices(),
+                self.rig.indices(),
+                self.rig.joint_count(),
             )?;
             renderer.set_ground(self.ground.as_ref())?;
-            renderer.set_bones(Some(&bone_lines(&self.scene.rig.clip.skeleton)))?;
+            renderer.set_bones(Some(&self.rig.bone_lines()))?;
             renderer.show_bones(self.bones);
             Ok(Swapchain::new(renderer.context(), size.width, size.height)?)
         })();
@@ -383,9 +360,9 @@ impl App {
             } else {
                 ""
             },
-            self.scene.vertices.len(),
-            self.scene.indices.len() / 3,
-            self.scene.rig.clip.skeleton.len()
+            self.rig.vertices().len(),
+            self.rig.indices().len() / 3,
+            self.rig.joint_count()
         );
         self.player.last = Instant::now();
         self.running = Some(Running {
@@ -447,12 +424,12 @@ impl App {
             return Ok(());
         };
         // 3. The pose at this wall-clock time, and the camera.
-        let clip = &self.scene.rig.clip;
-        self.player.tick(clip.duration());
+        self.player.tick(self.rig.clip().duration());
         // POI: per frame, only the joint matrices are computed (and written by the renderer).
-        self.scene.joints_at(self.player.seconds, &mut self.joints);
+        self.rig
+            .palette_at_time(self.player.seconds, Wrap::Clamp, &mut self.joints);
         if self.follow {
-            if let Some((a, b)) = self.scene.support.world_box(&self.joints) {
+            if let Some((a, b)) = self.rig.box_at(&self.joints) {
                 let c = (a + b) * 0.5;
                 self.orbit.target = Vec3::new(c.x, self.whole.target.y, c.z);
             }
@@ -495,7 +472,7 @@ impl App {
             self.last_title = now;
             let fps = self.recent.len();
             run.window
-                .set_title(&title(&self.file_name, clip, &self.player, fps));
+                .set_title(&title(&self.file_name, self.rig.clip(), &self.player, fps));
         }
 
         if let Some(n) = self.args.exit_after_frames {
@@ -515,13 +492,13 @@ impl App {
     }
 
     fn current_frame(&self) -> usize {
-        let clip = &self.scene.rig.clip;
+        let clip = &self.rig.clip();
         ((self.player.seconds / clip.frame_time()).round() as usize)
             .min(clip.frame_count().saturating_sub(1))
     }
 
     fn step(&mut self, forward: bool) {
-        let clip = &self.scene.rig.clip;
+        let clip = &self.rig.clip();
         let n = clip.frame_count().max(1);
         let f = self.current_frame();
         let f = if forward {
@@ -594,12 +571,8 @@ impl App {
         }
         if let Some(run) = &self.running {
             let fps = self.recent.len();
-            run.window.set_title(&title(
-                &self.file_name,
-                &self.scene.rig.clip,
-                &self.player,
-                fps,
-            ));
+            run.window
+                .set_title(&title(&self.file_name, &self.rig.clip(), &self.player, fps));
         }
         Ok(())
     }
@@ -778,34 +751,6 @@ impl ApplicationHandler for App {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The overlay's joint-space ends, skinned by a pose's joint matrices, are that pose's
-    /// `Skeleton::bones` (which the mesh-frame matrices of `Scene::joints_at` premultiply).
-    #[test]
-    fn bone_lines_skin_to_the_skeletons_bones() {
-        let bvh = vkskin::anim::bvh::parse(vkskin::anim::demo::walk_bvh(1).as_bytes(), "walk.bvh")
-            .expect("the demo walk parses");
-        let clip = vkskin::anim::Clip::new(bvh, vkskin::anim::TranslationMode::default());
-        let mesh_from_bvh = Mat4::from_scale_rotation_translation(
-            Vec3::splat(0.5),
-            glam::Quat::from_rotation_x(-90f32.to_radians()),
-            Vec3::new(1.0, 2.0, 3.0),
-        );
-        let mut world = Vec::new();
-        clip.world_at_frame(7, &mut world);
-        let joints: Vec<Mat4> = world.iter().map(|m| mesh_from_bvh * *m).collect();
-        let lines = bone_lines(&clip.skeleton);
-        let bones = clip.skeleton.bones(&world);
-        assert_eq!(lines.len(), bones.len() * 2);
-        for (pair, bone) in lines.chunks_exact(2).zip(&bones) {
-            let skin =
-                |v: &SkinVertex| joints[v.joint as usize].transform_point3(Vec3::from(v.position));
-            let head = mesh_from_bvh.transform_point3(bone.head);
-            let tail = mesh_from_bvh.transform_point3(bone.tail);
-            assert!(skin(&pair[0]).abs_diff_eq(head, 1e-4), "{bone:?}");
-            assert!(skin(&pair[1]).abs_diff_eq(tail, 1e-4), "{bone:?}");
-        }
-    }
 
     #[test]
     fn orbit_reproduces_the_framing_camera() {
