@@ -17,6 +17,10 @@ use std::process::Command;
 const STAGES: &[&str] = &["vert", "geom", "frag", "comp"];
 
 fn main() {
+    // The CPU half alone (`--no-default-features`) embeds no shader: it needs no compiler.
+    if std::env::var_os("CARGO_FEATURE_GPU").is_none() {
+        return;
+    }
     let shader_dir = Path::new("shaders");
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let compiler = std::env::var("GLSLANG_VALIDATOR").unwrap_or_else(|_| "glslangValidator".into());

@@ -7,7 +7,8 @@
 //! `-- --sizes 10k,1m`, `-- --size 640x360`, `-- --msaa 1`, `-- --device NAME`).
 
 use vkskin::anim::{bvh, demo, Clip, TranslationMode};
-use vkskin::bench::{self, Options};
+use vkskin::bench::{self, Options, VertexCount};
+use vkskin::options::{Msaa, Size};
 
 fn main() {
     let mut options = Options::default();
@@ -24,14 +25,14 @@ fn main() {
             "--sizes" => {
                 options.sizes = value("--sizes")
                     .split(',')
-                    .map(|s| bench::parse_count(s).expect("--sizes 10k,100k,1m"))
+                    .map(|s| s.parse::<VertexCount>().expect("--sizes 10k,100k,1m").0)
                     .collect()
             }
             "--size" => {
-                (options.width, options.height) =
-                    bench::parse_size(&value("--size")).expect("--size WxH")
+                let size: Size = value("--size").parse().expect("--size WxH");
+                (options.width, options.height) = (size.width, size.height)
             }
-            "--msaa" => options.msaa = bench::parse_msaa(&value("--msaa")).expect("--msaa 1|4"),
+            "--msaa" => options.msaa = value("--msaa").parse::<Msaa>().expect("--msaa 1|4").0,
             "--device" => options.device = Some(value("--device")),
             // cargo bench passes --bench to harness = false targets.
             _ => {}

@@ -752,47 +752,30 @@ fn time_steps(
     })
 }
 
-/// `10k`, `100k`, `1m`, `2500`: a count with an optional k (thousand) or m (million).
-pub fn parse_count(s: &str) -> std::result::Result<usize, String> {
-    let t = s.trim().to_ascii_lowercase();
-    let (digits, scale) = match t.strip_suffix('k') {
-        Some(d) => (d, 1_000.0),
-        None => match t.strip_suffix('m') {
-            Some(d) => (d, 1_000_000.0),
-            None => (t.as_str(), 1.0),
-        },
-    };
-    match digits.parse::<f64>() {
-        Ok(v) if v.is_finite() && v * scale >= 100.0 && v * scale <= 2_000_000.0 => {
-            Ok((v * scale).round() as usize)
+/// A mannequin size in vertices, 100 to 2m: `10k`, `100k`, `1m`, `2500` (an optional k for
+/// thousand or m for million).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VertexCount(pub usize);
+
+impl std::str::FromStr for VertexCount {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<VertexCount, String> {
+        let t = s.trim().to_ascii_lowercase();
+        let (digits, scale) = match t.strip_suffix('k') {
+            Some(d) => (d, 1_000.0),
+            None => match t.strip_suffix('m') {
+                Some(d) => (d, 1_000_000.0),
+                None => (t.as_str(), 1.0),
+            },
+        };
+        match digits.parse::<f64>() {
+            Ok(v) if v.is_finite() && v * scale >= 100.0 && v * scale <= 2_000_000.0 => {
+                Ok(VertexCount((v * scale).round() as usize))
+            }
+            _ => Err(format!(
+                "expected a vertex count from 100 to 2m such as 10k, 100k or 1m, found \"{s}\""
+            )),
         }
-        _ => Err(format!(
-            "expected a vertex count from 100 to 2m such as 10k, 100k or 1m, found \"{s}\""
-        )),
-    }
-}
-
-/// `WxH` such as `1280x720`.
-pub fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WxH such as 1280x720, found \"{s}\""))?;
-    let (w, h): (u32, u32) = (
-        w.parse().map_err(|_| format!("\"{w}\" is not a width"))?,
-        h.parse().map_err(|_| format!("\"{h}\" is not a height"))?,
-    );
-    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
-        return Err(format!("{w}x{h}: width and height must be 16 to 8192"));
-    }
-    Ok((w, h))
-}
-
-/// `1` or `4`.
-pub fn parse_msaa(s: &str) -> std::result::Result<u32, String> {
-    match s {
-        "1" => Ok(1),
-        "4" => Ok(4),
-        _ => Err(format!("expected 1 or 4, found \"{s}\"")),
     }
 }
 
@@ -981,12 +964,13 @@ mod tests {
 
     #[test]
     fn counts_take_k_and_m() {
-        assert_eq!(parse_count("10k"), Ok(10_000));
-        assert_eq!(parse_count("1M"), Ok(1_000_000));
-        assert_eq!(parse_count("2500"), Ok(2_500));
-        assert_eq!(parse_count("1.5k"), Ok(1_500));
-        assert!(parse_count("ten").is_err());
-        assert!(parse_count("5m").is_err());
+        let count = |s: &str| s.parse::<VertexCount>().map(|c| c.0);
+        assert_eq!(count("10k"), Ok(10_000));
+        assert_eq!(count("1M"), Ok(1_000_000));
+        assert_eq!(count("2500"), Ok(2_500));
+        assert_eq!(count("1.5k"), Ok(1_500));
+        assert!(count("ten").is_err());
+        assert!(count("5m").is_err());
     }
 
     #[test]

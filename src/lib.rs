@@ -7,9 +7,12 @@
 //! only the joint matrices each frame; the vertex shader does the skinning.
 
 pub mod anim;
+#[cfg(feature = "bench")]
 pub mod bench;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod input;
 pub mod mesh;
+pub mod options;
 pub mod output;
 pub mod rig;

@@ -6,18 +6,19 @@
 use std::path::PathBuf;
 
 use vkskin::anim::{bvh, Clip, TranslationMode};
-use vkskin::bench::{self, Options};
+use vkskin::bench::{self, Options, VertexCount};
+use vkskin::options::{Msaa, Size};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The BVH to animate (default: the built-in demo walk, two cycles, so no file is needed).
     pub file: Option<PathBuf>,
     /// Picture size.
-    #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = bench::parse_size)]
-    pub size: (u32, u32),
+    #[arg(long, value_name = "WxH", default_value = "1280x720")]
+    pub size: Size,
     /// Multisampling: 1 or 4.
-    #[arg(long, default_value_t = 4, value_parser = bench::parse_msaa)]
-    pub msaa: u32,
+    #[arg(long, default_value = "4")]
+    pub msaa: Msaa,
     /// Measured frames per path and size (after the warm-up).
     #[arg(long, default_value_t = 30)]
     pub frames: usize,
@@ -25,8 +26,8 @@ pub struct Args {
     #[arg(long, default_value_t = 3)]
     pub warmup: usize,
     /// Vertex counts of the mannequins, e.g. 10k,100k,1m (about twice as many triangles).
-    #[arg(long, value_delimiter = ',', value_parser = bench::parse_count)]
-    pub sizes: Vec<usize>,
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Vec<VertexCount>,
     /// Stop at 100k vertices (10k, 50k, 100k): the 1M-vertex mannequin takes seconds to build
     /// and lavapipe takes half a second or more per frame at that size.
     #[arg(long, conflicts_with = "sizes")]
@@ -56,13 +57,13 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     } else if args.sizes.is_empty() {
         bench::FULL_SIZES.to_vec()
     } else {
-        args.sizes.clone()
+        args.sizes.iter().map(|c| c.0).collect()
     };
     let options = Options {
         device: args.device.clone(),
-        width: args.size.0,
-        height: args.size.1,
-        msaa: args.msaa,
+        width: args.size.width,
+        height: args.size.height,
+        msaa: args.msaa.0,
         frames: args.frames,
         warmup: args.warmup,
         sizes,

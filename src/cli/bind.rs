@@ -26,7 +26,7 @@ pub struct RigArgs {
     pub bind: BindSource,
     /// The BVH's up axis, y or z (default: guessed from the rest pose, as `info` says). The BVH
     /// is turned so that this axis becomes the mesh's +Y.
-    #[arg(long, value_parser = vkskin::mesh::bind::parse_up)]
+    #[arg(long)]
     pub up: Option<UpAxis>,
     /// Mesh units per BVH unit.
     #[arg(long, default_value_t = 1.0)]

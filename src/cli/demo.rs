@@ -17,8 +17,8 @@ pub struct Args {
     #[arg(short, long, default_value = "vkskin-demo.gif")]
     pub output: PathBuf,
     /// Picture size.
-    #[arg(long, value_name = "WxH", default_value = "480x270", value_parser = super::render::parse_size)]
-    pub size: (u32, u32),
+    #[arg(long, default_value = "480x270")]
+    pub size: vkskin::options::Size,
     /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
     #[arg(long)]
     pub device: Option<String>,

@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 
 use vkskin::anim::UpAxis;
-use vkskin::mesh::bind;
 use vkskin::mesh::{mannequin, obj};
 use vkskin::rig::{mannequin_for, RigOptions};
 
@@ -20,7 +19,7 @@ pub struct Args {
     pub detail: usize,
     /// The BVH's up axis, y or z (default: guessed from the rest pose). The mannequin is
     /// written with it turned to +Y, so `skin`/`bind --mesh` find it aligned by default.
-    #[arg(long, value_parser = bind::parse_up)]
+    #[arg(long)]
     pub up: Option<UpAxis>,
     /// Mesh units per BVH unit.
     #[arg(long, default_value_t = 1.0)]

@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+#[cfg(feature = "bench")]
 mod bench;
 mod bind;
 mod demo;
@@ -56,6 +57,7 @@ enum Command {
     Devices(devices::Args),
     /// The renderer benchmarks: GPU skinning against static and CPU skinning, bytes
     /// per frame, time to first frame, 10k to 1M vertices; Markdown tables on stdout.
+    #[cfg(feature = "bench")]
     Bench(bench::Args),
 }
 
@@ -71,6 +73,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Render(a) => render::run(*a),
         Command::View(a) => view::run(*a),
         Command::Devices(a) => devices::run(a),
+        #[cfg(feature = "bench")]
         Command::Bench(a) => bench::run(a),
     }
 }

@@ -13,6 +13,7 @@ use glam::Mat4;
 use vkskin::anim::{pose::sample_times, Clip, Wrap};
 use vkskin::gpu::camera::{Camera, Ground};
 use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
+use vkskin::options::{Msaa, Size};
 use vkskin::output::{self, ClipWriter, Target};
 use vkskin::rig::{Rig, UP};
 
@@ -35,8 +36,8 @@ pub struct Args {
     #[arg(long, conflicts_with_all = ["frames", "from"])]
     pub all: bool,
     /// Draw the clip from frame A to frame B (inclusive), e.g. 0..120.
-    #[arg(long, value_name = "A..B", value_parser = parse_range)]
-    pub frames: Option<(usize, usize)>,
+    #[arg(long, value_name = "A..B")]
+    pub frames: Option<FrameRange>,
     /// Draw the clip from this time (seconds)...
     #[arg(long, value_name = "T0", allow_negative_numbers = true)]
     pub from: Option<f64>,
@@ -61,13 +62,13 @@ pub struct Args {
     #[arg(long)]
     pub follow: bool,
     /// Picture size (default 1280x720 for a PNG, 640x360 for a clip).
-    #[arg(long, value_name = "WxH", value_parser = parse_size)]
-    pub size: Option<(u32, u32)>,
+    #[arg(long, value_name = "WxH")]
+    pub size: Option<Size>,
     #[command(flatten)]
     pub gpu: GpuArgs,
     /// Who skins: gpu (the vertex shader), or cpu (the CPU skins and uploads every vertex every
     /// frame, for comparison).
-    #[arg(long, default_value = "gpu", value_parser = parse_skinning)]
+    #[arg(long, default_value = "gpu")]
     pub skinning: Skinning,
     /// No ground plane.
     #[arg(long)]
@@ -80,46 +81,55 @@ pub struct Args {
     pub quiet: bool,
     /// Draw, read back and encode one picture at a time on one thread, with no frame in
     /// flight: only for measuring what the overlap gains (BENCHMARKS.md).
+    #[cfg(feature = "bench")]
     #[arg(long, hide = true)]
     pub serial: bool,
 }
 
-fn parse_range(s: &str) -> Result<(usize, usize), String> {
-    let (a, b) = s
-        .split_once("..")
-        .ok_or_else(|| format!("expected A..B, found \"{s}\""))?;
-    let a = a
-        .trim()
-        .parse()
-        .map_err(|_| format!("\"{a}\" is not a frame number"))?;
-    let b = b
-        .trim()
-        .parse()
-        .map_err(|_| format!("\"{b}\" is not a frame number"))?;
-    if b < a {
-        return Err(format!("{a}..{b}: the last frame comes before the first"));
-    }
-    Ok((a, b))
+/// `--frames A..B`: frames A to B, inclusive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameRange {
+    pub first: usize,
+    pub last: usize,
 }
 
-pub use vkskin::bench::{parse_msaa, parse_size};
+impl std::str::FromStr for FrameRange {
+    type Err = String;
+    fn from_str(s: &str) -> Result<FrameRange, String> {
+        let (a, b) = s
+            .split_once("..")
+            .ok_or_else(|| format!("expected A..B, found \"{s}\""))?;
+        let a = a
+            .trim()
+            .parse()
+            .map_err(|_| format!("\"{a}\" is not a frame number"))?;
+        let b = b
+            .trim()
+            .parse()
+            .map_err(|_| format!("\"{b}\" is not a frame number"))?;
+        if b < a {
+            return Err(format!("{a}..{b}: the last frame comes before the first"));
+        }
+        Ok(FrameRange { first: a, last: b })
+    }
+}
 
 /// How to draw, for `render` and `view` alike.
 #[derive(clap::Args, Clone, Debug)]
 pub struct GpuArgs {
     /// Multisampling: 1 or 4.
-    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
-    pub msaa: u32,
+    #[arg(long, default_value = "4")]
+    pub msaa: Msaa,
     /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
     #[arg(long)]
     pub device: Option<String>,
     /// Flat normals from the geometry shader or from screen-space derivatives (default: the
     /// geometry shader where the device has one).
-    #[arg(long, value_parser = parse_normals)]
+    #[arg(long)]
     pub normals: Option<NormalMode>,
     /// clay, or joints (each joint's vertices tinted by its index: a binding debugger; J toggles
     /// it in `view`).
-    #[arg(long, default_value = "clay", value_parser = parse_color)]
+    #[arg(long, default_value = "clay")]
     pub color: ColorMode,
 }
 
@@ -127,7 +137,7 @@ impl Default for GpuArgs {
     /// What the flags default to: 4× MSAA, the automatic device and normals, clay.
     fn default() -> Self {
         GpuArgs {
-            msaa: 4,
+            msaa: Msaa::default(),
             device: None,
             normals: None,
             color: ColorMode::Clay,
@@ -143,35 +153,11 @@ impl GpuArgs {
             validation: vkskin::gpu::renderer::validation_default(),
             width,
             height,
-            msaa: self.msaa,
+            msaa: self.msaa.0,
             normals: self.normals,
             color: self.color,
             skinning,
         }
-    }
-}
-
-pub fn parse_normals(s: &str) -> Result<NormalMode, String> {
-    match s {
-        "geometry" => Ok(NormalMode::Geometry),
-        "derivatives" => Ok(NormalMode::Derivatives),
-        _ => Err(format!("expected geometry or derivatives, found \"{s}\"")),
-    }
-}
-
-pub fn parse_color(s: &str) -> Result<ColorMode, String> {
-    match s {
-        "clay" => Ok(ColorMode::Clay),
-        "joints" => Ok(ColorMode::Joints),
-        _ => Err(format!("expected clay or joints, found \"{s}\"")),
-    }
-}
-
-pub fn parse_skinning(s: &str) -> Result<Skinning, String> {
-    match s {
-        "gpu" => Ok(Skinning::Gpu),
-        "cpu" => Ok(Skinning::Cpu),
-        _ => Err(format!("expected gpu or cpu, found \"{s}\"")),
     }
 }
 
@@ -215,7 +201,7 @@ pub struct Job {
     /// The camera follows the figure.
     pub follow: bool,
     /// Picture size; `None`: 1280x720 for a PNG, 640x360 for a clip.
-    pub size: Option<(u32, u32)>,
+    pub size: Option<Size>,
     pub gpu: GpuArgs,
     pub skinning: Skinning,
     pub ground: bool,
@@ -229,7 +215,7 @@ impl Args {
     /// The flags as a [`Job`].
     pub fn job(&self) -> Job {
         let pictures = match (self.frames, self.from, self.all, self.time) {
-            (Some((a, b)), _, _, _) => Pictures::Frames(a, b),
+            (Some(r), _, _, _) => Pictures::Frames(r.first, r.last),
             (None, Some(t0), _, _) => Pictures::Times(t0, self.to),
             (None, None, true, _) => Pictures::All,
             (None, None, false, Some(t)) => Pictures::Time(t),
@@ -249,7 +235,11 @@ impl Args {
             ground: !self.no_ground,
             stats: self.stats,
             quiet: self.quiet,
+            // Benchmark scaffolding: only in a build with the `bench` feature.
+            #[cfg(feature = "bench")]
             serial: self.serial,
+            #[cfg(not(feature = "bench"))]
+            serial: false,
         }
     }
 }
@@ -352,9 +342,11 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
 
     // The camera frames the figure over the whole clip; the ground lies under all of it.
     let bounds = rig.bounds();
-    let (width, height) = job
-        .size
-        .unwrap_or(if is_clip { (640, 360) } else { (1280, 720) });
+    let Size { width, height } = job.size.unwrap_or(if is_clip {
+        Size::new(640, 360)
+    } else {
+        Size::new(1280, 720)
+    });
     let aspect = width as f32 / height as f32;
     let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
 

@@ -39,7 +39,7 @@ pub struct Args {
     pub device: Option<String>,
     /// With --gpu: geometry (the geometry shader's normals) or derivatives (the fragment-shader
     /// path for devices without geometry shaders; its positions come from the vertex stage).
-    #[arg(long, requires = "gpu", value_parser = super::render::parse_normals)]
+    #[arg(long, requires = "gpu")]
     pub normals: Option<vkskin::gpu::NormalMode>,
 }
 

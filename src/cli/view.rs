@@ -29,15 +29,17 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::bind::{load_rig, RigArgs};
-use super::render::{parse_size, GpuArgs};
+use vkskin::options::Size;
+
+use super::render::GpuArgs;
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct Args {
     #[command(flatten)]
     pub rig: RigArgs,
     /// Initial window size.
-    #[arg(long, value_name = "WxH", default_value = "1280x720", value_parser = parse_size)]
-    pub size: (u32, u32),
+    #[arg(long, value_name = "WxH", default_value = "1280x720")]
+    pub size: Size,
     #[command(flatten)]
     pub gpu: GpuArgs,
     /// Start with the bones overlay on (B toggles).
@@ -60,8 +62,8 @@ pub struct Args {
     pub screenshot: Option<PathBuf>,
     /// Test hook: ask the window manager for this size halfway through --exit-after-frames,
     /// which makes the swapchain be recreated.
-    #[arg(long, value_name = "WxH", value_parser = parse_size, hide = true)]
-    pub resize_to: Option<(u32, u32)>,
+    #[arg(long, value_name = "WxH", hide = true)]
+    pub resize_to: Option<Size>,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
@@ -250,7 +252,7 @@ impl App {
         // The camera frames the whole path; the ground lies under all of it (as `render` does).
         let bounds = rig.bounds();
         let (min, max) = (bounds.min, bounds.max);
-        let aspect = args.size.0 as f32 / args.size.1 as f32;
+        let aspect = args.size.aspect();
         let whole = Orbit::from_camera(&Camera::frame_box(min, max, UP, aspect));
         let size = bounds.figure_size;
         let centre = (min + max) * 0.5;
@@ -304,7 +306,7 @@ impl App {
 
     /// Opens the window and builds everything the GPU needs, once.
     fn open(&mut self, event_loop: &ActiveEventLoop) -> Result<(), super::Error> {
-        let (width, height) = self.args.size;
+        let Size { width, height } = self.args.size;
         let attributes = Window::default_attributes()
             .with_title(format!("vkskin — {}", self.file_name))
             .with_inner_size(PhysicalSize::new(width, height));
@@ -479,7 +481,7 @@ impl App {
             if let (Some(size), true) = (self.args.resize_to, self.presented == n.div_ceil(2)) {
                 let _ = run
                     .window
-                    .request_inner_size(PhysicalSize::new(size.0, size.1));
+                    .request_inner_size(PhysicalSize::new(size.width, size.height));
             }
             if self.presented >= n {
                 for f in run.renderer.finish()? {

@@ -35,6 +35,7 @@ pub mod frame;
 pub mod pipeline;
 pub mod renderer;
 pub mod target;
+#[cfg(feature = "testing")]
 pub mod testing;
 pub mod window;
 

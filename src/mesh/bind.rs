@@ -18,26 +18,6 @@ use super::obj::{bounds, Mesh};
 use super::{MeshError, Result};
 use crate::anim::{Skeleton, UpAxis};
 
-/// Reads an up axis as the CLI spells it: `y`, `z`, `x`, optionally signed (`-z`), any case.
-pub fn parse_up(s: &str) -> std::result::Result<UpAxis, String> {
-    let (negative, rest) = match s.as_bytes().first() {
-        Some(b'-') => (true, &s[1..]),
-        Some(b'+') => (false, &s[1..]),
-        _ => (false, s),
-    };
-    let axis = match rest.to_ascii_lowercase().as_str() {
-        "x" => 0,
-        "y" => 1,
-        "z" => 2,
-        _ => {
-            return Err(format!(
-                "expected y or z (or x, -y, -z, ...), found \"{s}\""
-            ))
-        }
-    };
-    Ok(UpAxis { axis, negative })
-}
-
 /// The rotation that turns `up` into +Y, the up axis of OBJ meshes. `+Z` → a −90° turn about X
 /// (`(x, y, z)` → `(x, z, −y)`), which is how MakeHuman's Z-up BVHs meet their Y-up meshes.
 pub fn y_up_from(up: UpAxis) -> Mat4 {
