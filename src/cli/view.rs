@@ -574,7 +574,7 @@ impl App {
         if let Some(run) = &self.running {
             let fps = self.recent.len();
             run.window
-                .set_title(&title(&self.file_name, &self.rig.clip(), &self.player, fps));
+                .set_title(&title(&self.file_name, self.rig.clip(), &self.player, fps));
         }
         Ok(())
     }
