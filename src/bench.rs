@@ -104,8 +104,23 @@ pub enum Error {
     Rig(#[from] RigError),
     #[error(transparent)]
     Gpu(#[from] gpu::Error),
-    #[error("{0}")]
-    Usage(String),
+    /// Fewer measured frames than two per round.
+    #[error("--frames {frames}: need at least {needed} (two per round)")]
+    TooFewFrames { frames: usize, needed: usize },
+    /// The mannequin came out without a triangle (a skeleton too small to skin).
+    #[error("{name}: the mannequin has no triangles")]
+    NoTriangles { name: String },
+    /// An invariant of the measurement broke: every frame of a path writes the same bytes.
+    #[error("{path:?}: frame {frame} wrote {bytes} bytes, an earlier one {earlier}")]
+    BytesChanged {
+        path: &'static str,
+        frame: u64,
+        bytes: u64,
+        earlier: u64,
+    },
+    /// A sample came out empty.
+    #[error("no {what} was measured; raise --frames")]
+    NothingMeasured { what: &'static str },
 }
 
 /// `Result` with [`Error`] as the default error type.
@@ -140,9 +155,9 @@ impl Scene {
         };
         let rig = Rig::from_clip(clip, name, &options)?;
         if rig.indices().is_empty() {
-            return Err(Error::Usage(format!(
-                "{name}: the mannequin has no triangles"
-            )));
+            return Err(Error::NoTriangles {
+                name: name.to_string(),
+            });
         }
         // The static path's mesh: skinned once, at the first picture's pose.
         let mut joints = Vec::new();
@@ -514,12 +529,12 @@ impl PathRun {
             match self.bytes {
                 None => self.bytes = Some(f.stats.bytes_written),
                 Some(b) if b != f.stats.bytes_written => {
-                    return Err(Error::Usage(format!(
-                        "{:?}: frame {} wrote {} bytes, an earlier one {b}",
-                        self.path.name(),
-                        f.stats.frame,
-                        f.stats.bytes_written
-                    )))
+                    return Err(Error::BytesChanged {
+                        path: self.path.name(),
+                        frame: f.stats.frame,
+                        bytes: f.stats.bytes_written,
+                        earlier: b,
+                    })
                 }
                 Some(_) => {}
             }
@@ -536,7 +551,7 @@ impl PathRun {
     }
 
     fn result(&self) -> Result<PathResult> {
-        let empty = || Error::Usage("no frame was measured; raise --frames".into());
+        let empty = || Error::NothingMeasured { what: "frame" };
         Ok(PathResult {
             path: self.path,
             first: self.first,
@@ -560,11 +575,10 @@ pub fn run(
     mut progress: impl FnMut(&str),
 ) -> Result<Report> {
     if options.frames < options.rounds.max(1) * 2 {
-        return Err(Error::Usage(format!(
-            "--frames {}: need at least {} (two per round)",
-            options.frames,
-            options.rounds.max(1) * 2
-        )));
+        return Err(Error::TooFewFrames {
+            frames: options.frames,
+            needed: options.rounds.max(1) * 2,
+        });
     }
     let started = Instant::now();
     let mut options = options.clone();
@@ -744,7 +758,9 @@ fn time_steps(
         }
         std::hint::black_box((joints_buf.mapped()?, vertices_buf.mapped()?));
     }
-    let none = || Error::Usage("no animation step was timed".into());
+    let none = || Error::NothingMeasured {
+        what: "animation step",
+    };
     Ok(AnimationStep {
         pose_us: Summary::of(&pose).ok_or_else(none)?,
         gpu_us: Summary::of(&gpu).ok_or_else(none)?,

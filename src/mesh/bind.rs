@@ -202,7 +202,7 @@ pub fn bind(
     source: &BindSource,
 ) -> Result<Binding> {
     if skeleton.is_empty() {
-        return Err(MeshError::Bind("the skeleton has no joints".into()));
+        return Err(BindError::NoJoints.into());
     }
     let plain = |vertex_joint, source| Binding {
         vertex_joint,
@@ -221,7 +221,7 @@ pub fn bind(
         },
         BindSource::Groups => by_groups(mesh, skeleton)
             .map(|v| plain(v, Source::Groups))
-            .map_err(MeshError::Bind),
+            .map_err(MeshError::from),
         BindSource::Nearest => Ok(plain(
             by_nearest(&mesh.positions, skeleton, rest_world),
             Source::Nearest,
@@ -239,11 +239,31 @@ pub fn bind(
     }
 }
 
+/// Why a mesh and a skeleton could not be bound (the structured part of [`MeshError::Bind`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum BindError {
+    #[error("the skeleton has no joints")]
+    NoJoints,
+    /// `groups`: vertex `vertex` (0-based) is in no group named after a joint; `groups` lists
+    /// the first few group names the mesh has.
+    #[error(
+        "vertex {vertex} (OBJ index {}) lies in no group named after a joint (groups: {groups})",
+        vertex + 1
+    )]
+    VertexInNoGroup { vertex: usize, groups: String },
+}
+
+impl From<BindError> for MeshError {
+    fn from(e: BindError) -> MeshError {
+        MeshError::Bind(e.to_string())
+    }
+}
+
 /// `groups`: each vertex takes the joint named by the groups of the triangles around it; where
 /// they disagree (a vertex on a seam between two groups) the group of most of its triangles
 /// wins, ties to the first such triangle in the file. Groups not named after a joint do not
 /// vote. Fails, naming the first such vertex, when a vertex has no vote at all.
-pub fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u32>, String> {
+pub fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u32>, BindError> {
     let group_joint: Vec<Option<u32>> = mesh
         .groups
         .iter()
@@ -269,12 +289,10 @@ pub fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u3
         match list.iter().rev().max_by_key(|(_, n)| *n) {
             Some(&(j, _)) => out.push(j),
             None => {
-                return Err(format!(
-                    "vertex {} (OBJ index {}) lies in no group named after a joint (groups: {})",
-                    v,
-                    v + 1,
-                    summary_of_names(&mesh.groups)
-                ))
+                return Err(BindError::VertexInNoGroup {
+                    vertex: v,
+                    groups: summary_of_names(&mesh.groups),
+                })
             }
         }
     }
