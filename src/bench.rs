@@ -5,8 +5,8 @@
 //! ground plane and **validation off** (`RendererOptions::validation = false`):
 //!
 //! - `gpu`: [`Skinning::Gpu`], joint-space vertices uploaded once, joints × 64 bytes per frame;
-//! - `cpu`: [`Skinning::Cpu`], the seed's path: the CPU skins every vertex and writes all of them
-//!   (16 bytes each) every frame, and the same pipeline draws them;
+//! - `cpu`: [`Skinning::Cpu`], CPU skinning as in the original article: the CPU skins every
+//!   vertex and writes all of them (16 bytes each) every frame, and the same pipeline draws them;
 //! - `static`: [`Skinning::Static`], the mesh skinned once on the CPU at the first pose and
 //!   uploaded as world positions; nothing is posed or written per frame (no palette);
 //! - `gpu, static's pose`: [`Skinning::Gpu`] again, but every frame given the first pose, so
@@ -52,7 +52,9 @@ use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::{self, Camera, Renderer, RendererOptions, Skinning};
 use crate::mesh::{mannequin, SkinVertex};
-use crate::rig::{Rig, RigError, RigOptions, UP};
+use crate::rig::{
+    Rig, RigError, RigOptions, JOINT_MATRIX_BYTES, MIN_DETAIL, SKIN_VERTEX_BYTES, UP,
+};
 
 /// Vertex counts `cargo bench --bench render` measures.
 pub const FULL_SIZES: [usize; 4] = [10_000, 50_000, 100_000, 1_000_000];
@@ -150,7 +152,7 @@ impl Scene {
     pub fn new(clip: Clip, name: &str, vertices: usize) -> Result<Scene> {
         let started = Instant::now();
         let options = RigOptions {
-            detail: (vertices * 2).clamp(64, mannequin::MAX_TRIANGLES),
+            detail: (vertices * 2).clamp(MIN_DETAIL, mannequin::MAX_TRIANGLES),
             ..RigOptions::default()
         };
         let rig = Rig::from_clip(clip, name, &options)?;
@@ -689,7 +691,7 @@ fn animation_step(scene: &Scene, options: &Options) -> Result<AnimationStep> {
         &ctx.device,
         &mut ctx.allocator,
         "bench joints",
-        (joint_count as u64 * 64).max(64),
+        (joint_count.max(1) * JOINT_MATRIX_BYTES) as u64,
         vk::BufferUsageFlags::STORAGE_BUFFER,
         MemoryLocation::CpuToGpu,
     );
@@ -697,7 +699,7 @@ fn animation_step(scene: &Scene, options: &Options) -> Result<AnimationStep> {
         &ctx.device,
         &mut ctx.allocator,
         "bench CPU-skinned vertices",
-        (scene.vertices().len() as u64 * 16).max(16),
+        (scene.vertices().len().max(1) * SKIN_VERTEX_BYTES) as u64,
         vk::BufferUsageFlags::VERTEX_BUFFER,
         MemoryLocation::CpuToGpu,
     );

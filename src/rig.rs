@@ -41,6 +41,19 @@ use crate::mesh::{cpu_skin, mannequin, obj, Mesh, MeshError, SkinVertex};
 /// The mesh's frame is Y-up (the BVH is turned into it).
 pub const UP: Vec3 = Vec3::Y;
 
+/// Bytes of one palette entry as the GPU reads it: a column-major 4×4 matrix of `f32`. A frame
+/// of GPU skinning writes `joints × JOINT_MATRIX_BYTES` and nothing else.
+pub const JOINT_MATRIX_BYTES: usize = std::mem::size_of::<Mat4>();
+const _: () = assert!(JOINT_MATRIX_BYTES == 64);
+
+/// Bytes of one [`SkinVertex`] (three `f32` and a `u32` joint index): what a frame of CPU
+/// skinning writes per vertex.
+pub const SKIN_VERTEX_BYTES: usize = std::mem::size_of::<SkinVertex>();
+const _: () = assert!(SKIN_VERTEX_BYTES == 16);
+
+/// The fewest triangles the mannequin is made with.
+pub const MIN_DETAIL: usize = 64;
+
 /// How a BVH and its mesh meet. Each field is the command-line flag of the same name
 /// (`vkskin bind --help` says more), and its errors name that flag.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,7 +130,7 @@ pub fn mannequin_for(skeleton: &Skeleton, options: &RigOptions) -> Result<(Mesh,
 
 /// Refuses a mannequin detail outside what [`mannequin`] makes.
 pub fn check_detail(detail: usize) -> Result<(), RigError> {
-    if (64..=mannequin::MAX_TRIANGLES).contains(&detail) {
+    if (MIN_DETAIL..=mannequin::MAX_TRIANGLES).contains(&detail) {
         Ok(())
     } else {
         Err(RigError::Detail(detail))
@@ -129,7 +142,10 @@ pub fn check_detail(detail: usize) -> Result<(), RigError> {
 pub enum RigError {
     #[error("--scale {0} must be a positive number")]
     Scale(f32),
-    #[error("--detail {0}: the mannequin takes 64 to {max} triangles", max = mannequin::MAX_TRIANGLES)]
+    #[error(
+        "--detail {0}: the mannequin takes {MIN_DETAIL} to {max} triangles",
+        max = mannequin::MAX_TRIANGLES
+    )]
     Detail(usize),
     /// The BVH could not be read or parsed.
     #[error(transparent)]

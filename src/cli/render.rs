@@ -15,7 +15,7 @@ use vkskin::gpu::camera::{Camera, Ground};
 use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
 use vkskin::options::{Msaa, Size};
 use vkskin::output::{self, ClipWriter, Target};
-use vkskin::rig::{Rig, UP};
+use vkskin::rig::{Rig, JOINT_MATRIX_BYTES, UP};
 
 use super::bind::{load_rig, RigArgs};
 
@@ -496,11 +496,11 @@ fn print_stats(renderer: &Renderer) {
     let stats = renderer.stats();
     if let Some(s) = stats.last {
         println!(
-            "picture {}: {} bytes written to GPU memory ({} joints × 64 = {}), {} draw call(s), GPU {}",
+            "picture {}: {} bytes written to GPU memory ({} joints × {JOINT_MATRIX_BYTES} = {}), {} draw call(s), GPU {}",
             s.frame,
             s.bytes_written,
             stats.joints,
-            stats.joints * 64,
+            stats.joints * JOINT_MATRIX_BYTES,
             s.draw_calls,
             s.gpu_ms.map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
         );
