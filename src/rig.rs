@@ -486,6 +486,7 @@ impl Rig {
 /// joint matrices: `mesh_from_joint = mesh_from_bvh * bvh_from_joint`.
 fn premultiply(mesh_from_bvh: Mat4, world: &mut [Mat4]) {
     for w in world.iter_mut() {
+        // POI: the palette in the mesh's frame — every joint matrix, rest pose and frames alike.
         *w = mesh_from_bvh * *w;
     }
 }
