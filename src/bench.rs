@@ -5,8 +5,8 @@
 //! ground plane and **validation off** (`RendererOptions::validation = false`):
 //!
 //! - `gpu`: [`Skinning::Gpu`], joint-space vertices uploaded once, joints × 64 bytes per frame;
-//! - `cpu`: [`Skinning::Cpu`], the seed's path: the CPU skins every vertex and writes all of them
-//!   (16 bytes each) every frame, and the same pipeline draws them;
+//! - `cpu`: [`Skinning::Cpu`], CPU skinning as in the original article: the CPU skins every
+//!   vertex and writes all of them (16 bytes each) every frame, and the same pipeline draws them;
 //! - `static`: [`Skinning::Static`], the mesh skinned once on the CPU at the first pose and
 //!   uploaded as world positions; nothing is posed or written per frame (no palette);
 //! - `gpu, static's pose`: [`Skinning::Gpu`] again, but every frame given the first pose, so
@@ -51,9 +51,10 @@ use crate::anim::{Clip, Wrap};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::{self, Camera, Renderer, RendererOptions, Skinning};
-use crate::mesh::bind::{bind, Alignment, BindSource};
-use crate::mesh::bounds::SupportPoints;
-use crate::mesh::{cpu_skin, mannequin, MeshError, SkinVertex};
+use crate::mesh::{mannequin, SkinVertex};
+use crate::rig::{
+    Rig, RigError, RigOptions, JOINT_MATRIX_BYTES, MIN_DETAIL, SKIN_VERTEX_BYTES, UP,
+};
 
 /// Vertex counts `cargo bench --bench render` measures.
 pub const FULL_SIZES: [usize; 4] = [10_000, 50_000, 100_000, 1_000_000];
@@ -102,118 +103,43 @@ impl Default for Options {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error(transparent)]
-    Mesh(#[from] MeshError),
+    Rig(#[from] RigError),
     #[error(transparent)]
     Gpu(#[from] gpu::Error),
-    #[error("{0}")]
-    Usage(String),
+    /// Fewer measured frames than two per round.
+    #[error("--frames {frames}: need at least {needed} (two per round)")]
+    TooFewFrames { frames: usize, needed: usize },
+    /// The mannequin came out without a triangle (a skeleton too small to skin).
+    #[error("{name}: the mannequin has no triangles")]
+    NoTriangles { name: String },
+    /// An invariant of the measurement broke: every frame of a path writes the same bytes.
+    #[error("{path:?}: frame {frame} wrote {bytes} bytes, an earlier one {earlier}")]
+    BytesChanged {
+        path: &'static str,
+        frame: u64,
+        bytes: u64,
+        earlier: u64,
+    },
+    /// A sample came out empty.
+    #[error("no {what} was measured; raise --frames")]
+    NothingMeasured { what: &'static str },
 }
 
 /// `Result` with [`Error`] as the default error type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-/// The clip and how it sits in the mesh's frame (the mannequin is built around it, Y up).
-pub struct Figure {
-    /// What the clip is called in the report.
-    pub name: String,
-    pub clip: Clip,
-    pub mesh_from_bvh: Mat4,
-    /// The rest pose in the mesh's frame.
-    pub rest_world: Vec<Mat4>,
+/// The clip time of picture `i`.
+pub fn time_of(i: u64) -> f64 {
+    i as f64 / FPS
 }
 
-impl Figure {
-    /// Brings `clip` Y-up as `vkskin render` does for a mannequin (up axis guessed, no scale,
-    /// no offset).
-    pub fn new(clip: Clip, name: &str) -> Result<Figure> {
-        if clip.skeleton.is_empty() {
-            return Err(Error::Usage(format!("{name}: the BVH has no joints")));
-        }
-        let mesh_from_bvh = Alignment::default().mesh_from_bvh(&clip.skeleton, None);
-        let rest_world = clip
-            .skeleton
-            .rest_world()
-            .iter()
-            .map(|w| mesh_from_bvh * *w)
-            .collect();
-        Ok(Figure {
-            name: name.to_string(),
-            clip,
-            mesh_from_bvh,
-            rest_world,
-        })
-    }
-
-    /// world_from_joint of every joint at `seconds` (looping), in the mesh's frame: the whole
-    /// per-frame CPU work of GPU skinning before the write.
-    pub fn joints_at(&self, seconds: f64, out: &mut Vec<Mat4>) {
-        self.clip.world_at_time(seconds, Wrap::Loop, out);
-        for m in out.iter_mut() {
-            *m = self.mesh_from_bvh * *m;
-        }
-    }
-
-    /// The clip time of picture `i`.
-    pub fn time_of(&self, i: u64) -> f64 {
-        i as f64 / FPS
-    }
-
-    /// The mannequin with about `2 × vertices` triangles, bound and prepared.
-    pub fn mannequin(&self, vertices: usize) -> Result<Scene> {
-        let started = Instant::now();
-        let skeleton = &self.clip.skeleton;
-        let mesh = mannequin::build_in(skeleton, self.mesh_from_bvh, vertices * 2);
-        let binding = bind(&mesh, skeleton, &self.rest_world, &BindSource::Auto)?;
-        let joint_space = cpu_skin::prepare(&mesh, &binding.vertex_joint, &self.rest_world);
-        let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-        if indices.is_empty() {
-            return Err(Error::Usage(format!(
-                "{}: the mannequin has no triangles",
-                self.name
-            )));
-        }
-        // The static path's mesh: skinned once, at the first picture's pose.
-        let mut joints = Vec::new();
-        self.joints_at(self.time_of(0), &mut joints);
-        let world_vertices = cpu_skin::skin(&joint_space, &joints)
-            .iter()
-            .zip(&joint_space)
-            .map(|(p, v)| SkinVertex {
-                position: p.to_array(),
-                joint: v.joint,
-            })
-            .collect();
-        // The camera frames the figure over the whole clip, as `vkskin render` does.
-        let support = SupportPoints::new(&joint_space, skeleton.len());
-        let mut min = Vec3::splat(f32::INFINITY);
-        let mut max = Vec3::splat(f32::NEG_INFINITY);
-        for f in 0..self.clip.frame_count().max(1) {
-            self.clip.world_at_frame(f, &mut joints);
-            for m in joints.iter_mut() {
-                *m = self.mesh_from_bvh * *m;
-            }
-            if let Some((a, b)) = support.world_box(&joints) {
-                min = min.min(a);
-                max = max.max(b);
-            }
-        }
-        Ok(Scene {
-            vertices: joint_space,
-            world_vertices,
-            indices,
-            bounds: (min, max),
-            build: started.elapsed(),
-        })
-    }
-}
-
-/// One mannequin ready to upload.
+/// One mannequin ready to upload: the clip's [`Rig`] at one size, plus the static path's mesh.
 pub struct Scene {
-    /// Joint-space vertices (the GPU and CPU paths).
-    pub vertices: Vec<SkinVertex>,
+    /// The clip on a mannequin of about the size asked for, bound and prepared (the GPU and
+    /// CPU paths upload its joint-space vertices).
+    pub rig: Rig,
     /// World-space vertices at the first pose (the static path).
     pub world_vertices: Vec<SkinVertex>,
-    pub indices: Vec<u32>,
     /// The skinned mesh's box over the whole clip.
     pub bounds: (Vec3, Vec3),
     /// Building, binding and preparing it.
@@ -221,12 +147,59 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The mannequin with about `2 × vertices` triangles around `clip`, brought Y-up as
+    /// `vkskin render` does for a mannequin (up axis guessed, no scale, no offset).
+    pub fn new(clip: Clip, name: &str, vertices: usize) -> Result<Scene> {
+        let started = Instant::now();
+        let options = RigOptions {
+            detail: (vertices * 2).clamp(MIN_DETAIL, mannequin::MAX_TRIANGLES),
+            ..RigOptions::default()
+        };
+        let rig = Rig::from_clip(clip, name, &options)?;
+        if rig.indices().is_empty() {
+            return Err(Error::NoTriangles {
+                name: name.to_string(),
+            });
+        }
+        // The static path's mesh: skinned once, at the first picture's pose.
+        let mut joints = Vec::new();
+        rig.palette_at_time(time_of(0), Wrap::Loop, &mut joints);
+        let world_vertices = rig
+            .skin_on_cpu(&joints)
+            .iter()
+            .zip(rig.vertices())
+            .map(|(p, v)| SkinVertex {
+                position: p.to_array(),
+                joint: v.joint,
+            })
+            .collect();
+        // The camera frames the figure over the whole clip, as `vkskin render` does.
+        let bounds = rig.bounds();
+        Ok(Scene {
+            rig,
+            world_vertices,
+            bounds: (bounds.min, bounds.max),
+            build: started.elapsed(),
+        })
+    }
+
     pub fn triangles(&self) -> usize {
-        self.indices.len() / 3
+        self.rig.indices().len() / 3
+    }
+
+    /// Joint-space vertices.
+    pub fn vertices(&self) -> &[SkinVertex] {
+        self.rig.vertices()
+    }
+
+    /// world_from_joint of every joint at `seconds` (looping), in the mesh's frame: the whole
+    /// per-frame CPU work of GPU skinning before the write.
+    pub fn joints_at(&self, seconds: f64, out: &mut Vec<Mat4>) {
+        self.rig.palette_at_time(seconds, Wrap::Loop, out);
     }
 
     fn camera(&self, aspect: f32) -> Camera {
-        Camera::frame_box(self.bounds.0, self.bounds.1, Vec3::Y, aspect)
+        Camera::frame_box(self.bounds.0, self.bounds.1, UP, aspect)
     }
 }
 
@@ -451,7 +424,7 @@ struct PathRun {
 
 impl PathRun {
     /// Creates the renderer, uploads, and draws the first frame, timing each step.
-    fn start(figure: &Figure, scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
+    fn start(scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
         let t = Instant::now();
         let renderer = Renderer::new(&RendererOptions {
             device: options.device.clone(),
@@ -480,7 +453,7 @@ impl PathRun {
             pose_us: Vec::new(),
             submit_cpu_us: Vec::new(),
         };
-        match run.first_frame(figure, scene, options) {
+        match run.first_frame(scene, options) {
             Ok(()) => Ok(run),
             Err(e) => {
                 run.renderer.destroy();
@@ -489,19 +462,19 @@ impl PathRun {
         }
     }
 
-    fn first_frame(&mut self, figure: &Figure, scene: &Scene, options: &Options) -> Result<()> {
+    fn first_frame(&mut self, scene: &Scene, options: &Options) -> Result<()> {
         let vertices = match self.path.skinning() {
             Skinning::Static => &scene.world_vertices,
-            Skinning::Gpu | Skinning::Cpu => &scene.vertices,
+            Skinning::Gpu | Skinning::Cpu => scene.vertices(),
         };
         let t = Instant::now();
         self.renderer
-            .upload_mesh(vertices, &scene.indices, figure.clip.skeleton.len())?;
+            .upload_mesh(vertices, scene.rig.indices(), scene.rig.joint_count())?;
         self.first.upload = t.elapsed();
         let camera = scene.camera(options.width as f32 / options.height as f32);
         let t = Instant::now();
         let mut joints = Vec::new();
-        figure.joints_at(self.time(figure), &mut joints);
+        scene.joints_at(self.time(), &mut joints);
         self.renderer.submit_frame(&joints, &camera, false)?;
         self.renderer.finish()?;
         self.first.first_frame = t.elapsed();
@@ -512,7 +485,7 @@ impl PathRun {
     /// `warmup + frames` frames with two in flight; records the last `frames`.
     fn measure(
         &mut self,
-        figure: &Figure,
+        scene: &Scene,
         camera: &Camera,
         warmup: usize,
         frames: usize,
@@ -526,7 +499,7 @@ impl PathRun {
         for k in 0..warmup + frames {
             let pose_start = Instant::now();
             if self.path != Path::Static {
-                figure.joints_at(self.time(figure), &mut joints);
+                scene.joints_at(self.time(), &mut joints);
             }
             let pose = pose_start.elapsed();
             let cpu_start = thread_cpu_time();
@@ -558,12 +531,12 @@ impl PathRun {
             match self.bytes {
                 None => self.bytes = Some(f.stats.bytes_written),
                 Some(b) if b != f.stats.bytes_written => {
-                    return Err(Error::Usage(format!(
-                        "{:?}: frame {} wrote {} bytes, an earlier one {b}",
-                        self.path.name(),
-                        f.stats.frame,
-                        f.stats.bytes_written
-                    )))
+                    return Err(Error::BytesChanged {
+                        path: self.path.name(),
+                        frame: f.stats.frame,
+                        bytes: f.stats.bytes_written,
+                        earlier: b,
+                    })
                 }
                 Some(_) => {}
             }
@@ -572,15 +545,15 @@ impl PathRun {
     }
 
     /// The clip time of the next picture: moving on, or held at the static mesh's pose.
-    fn time(&self, figure: &Figure) -> f64 {
+    fn time(&self) -> f64 {
         match self.path {
-            Path::GpuStaticPose => figure.time_of(0),
-            _ => figure.time_of(self.picture),
+            Path::GpuStaticPose => time_of(0),
+            _ => time_of(self.picture),
         }
     }
 
     fn result(&self) -> Result<PathResult> {
-        let empty = || Error::Usage("no frame was measured; raise --frames".into());
+        let empty = || Error::NothingMeasured { what: "frame" };
         Ok(PathResult {
             path: self.path,
             first: self.first,
@@ -594,15 +567,20 @@ impl PathRun {
     }
 }
 
-/// Measures every size of `options` for `figure`; `progress` gets a line now and then (for
-/// stderr: a 1M-vertex run takes a minute on lavapipe).
-pub fn run(figure: &Figure, options: &Options, mut progress: impl FnMut(&str)) -> Result<Report> {
+/// Measures every size of `options` for `clip` on the mannequin (`name` names it in the
+/// report); `progress` gets a line now and then (for stderr: a 1M-vertex run takes a minute on
+/// lavapipe).
+pub fn run(
+    clip: Clip,
+    name: &str,
+    options: &Options,
+    mut progress: impl FnMut(&str),
+) -> Result<Report> {
     if options.frames < options.rounds.max(1) * 2 {
-        return Err(Error::Usage(format!(
-            "--frames {}: need at least {} (two per round)",
-            options.frames,
-            options.rounds.max(1) * 2
-        )));
+        return Err(Error::TooFewFrames {
+            frames: options.frames,
+            needed: options.rounds.max(1) * 2,
+        });
     }
     let started = Instant::now();
     let mut options = options.clone();
@@ -611,33 +589,34 @@ pub fn run(figure: &Figure, options: &Options, mut progress: impl FnMut(&str)) -
     let mut sizes = Vec::new();
     let mut cold = None;
     let mut device = String::new();
+    let joints = clip.skeleton.len();
+    // Each size's rig takes the clip and gives it back: one parse for every size.
+    let mut clip = Some(clip);
     for &target in &options.sizes {
         progress(&format!("{target} vertices: building the mannequin"));
-        let scene = figure.mannequin(target)?;
+        let Some(this_clip) = clip.take() else {
+            break;
+        };
+        let scene = Scene::new(this_clip, name, target)?;
         progress(&format!(
             "{target} vertices: {} vertices, {} triangles, built in {:.2} s",
-            scene.vertices.len(),
+            scene.vertices().len(),
             scene.triangles(),
             scene.build.as_secs_f64()
         ));
         if cold.is_none() {
             // The process's first renderer pays for loading the loader, the driver and LLVM.
-            let run = PathRun::start(figure, &scene, &options, Path::Gpu)?;
+            let run = PathRun::start(&scene, &options, Path::Gpu)?;
             device = run.renderer.device_info().name.clone();
             cold = Some(run.first);
             run.renderer.destroy();
         }
-        sizes.push(measure_size(
-            figure,
-            &scene,
-            &options,
-            target,
-            &mut progress,
-        )?);
+        sizes.push(measure_size(&scene, &options, target, &mut progress)?);
+        clip = Some(scene.rig.into_clip());
     }
     Ok(Report {
-        figure: figure.name.clone(),
-        joints: figure.clip.skeleton.len(),
+        figure: name.to_string(),
+        joints,
         device,
         cold: cold.unwrap_or_default(),
         sizes,
@@ -647,7 +626,6 @@ pub fn run(figure: &Figure, options: &Options, mut progress: impl FnMut(&str)) -
 }
 
 fn measure_size(
-    figure: &Figure,
     scene: &Scene,
     options: &Options,
     target: usize,
@@ -656,7 +634,7 @@ fn measure_size(
     let mut runs = Vec::new();
     let result = (|| {
         for path in Path::ALL {
-            let run = PathRun::start(figure, scene, options, path)?;
+            let run = PathRun::start(scene, options, path)?;
             progress(&format!(
                 "{target} vertices: {}: first frame after {:.0} ms",
                 path.name(),
@@ -670,7 +648,7 @@ fn measure_size(
             let frames = options.frames / options.rounds
                 + usize::from(round < options.frames % options.rounds);
             for run in &mut runs {
-                run.measure(figure, &camera, options.warmup, frames)?;
+                run.measure(scene, &camera, options.warmup, frames)?;
             }
             progress(&format!(
                 "{target} vertices: round {} of {} done",
@@ -687,12 +665,12 @@ fn measure_size(
     progress(&format!(
         "{target} vertices: timing the animation step alone"
     ));
-    let step = animation_step(figure, scene, options)?;
+    let step = animation_step(scene, options)?;
     Ok(SizeResult {
         target,
-        vertices: scene.vertices.len(),
+        vertices: scene.vertices().len(),
         triangles: scene.triangles(),
-        joints: figure.clip.skeleton.len(),
+        joints: scene.rig.joint_count(),
         build: scene.build,
         paths,
         step,
@@ -706,14 +684,14 @@ const STEP_ROUNDS: usize = 4;
 /// Times [`AnimationStep`]: the same pose, skinning and write the renderer's `submit_frame`
 /// does, without the recording, submission and fence wait around it (whose CPU time varies by
 /// tens of µs on lavapipe, far more than a joint write costs).
-fn animation_step(figure: &Figure, scene: &Scene, options: &Options) -> Result<AnimationStep> {
+fn animation_step(scene: &Scene, options: &Options) -> Result<AnimationStep> {
     let mut ctx = Context::new(options.device.as_deref(), false)?;
-    let joint_count = figure.clip.skeleton.len();
+    let joint_count = scene.rig.joint_count();
     let joints_buf = Buffer::new(
         &ctx.device,
         &mut ctx.allocator,
         "bench joints",
-        (joint_count as u64 * 64).max(64),
+        (joint_count.max(1) * JOINT_MATRIX_BYTES) as u64,
         vk::BufferUsageFlags::STORAGE_BUFFER,
         MemoryLocation::CpuToGpu,
     );
@@ -721,13 +699,13 @@ fn animation_step(figure: &Figure, scene: &Scene, options: &Options) -> Result<A
         &ctx.device,
         &mut ctx.allocator,
         "bench CPU-skinned vertices",
-        (scene.vertices.len() as u64 * 16).max(16),
+        (scene.vertices().len().max(1) * SKIN_VERTEX_BYTES) as u64,
         vk::BufferUsageFlags::VERTEX_BUFFER,
         MemoryLocation::CpuToGpu,
     );
     let result = match (joints_buf, vertices_buf) {
         (Ok(mut j), Ok(mut v)) => {
-            let r = time_steps(figure, scene, &mut j, &mut v);
+            let r = time_steps(scene, &mut j, &mut v);
             j.destroy(&ctx.device, &mut ctx.allocator);
             v.destroy(&ctx.device, &mut ctx.allocator);
             r
@@ -743,28 +721,27 @@ fn animation_step(figure: &Figure, scene: &Scene, options: &Options) -> Result<A
 }
 
 fn time_steps(
-    figure: &Figure,
     scene: &Scene,
     joints_buf: &mut Buffer,
     vertices_buf: &mut Buffer,
 ) -> Result<AnimationStep> {
     let (mut pose, mut gpu, mut cpu) = (Vec::new(), Vec::new(), Vec::new());
     let mut joints = Vec::new();
-    let mut world: Vec<SkinVertex> = Vec::with_capacity(scene.vertices.len());
+    let mut world: Vec<SkinVertex> = Vec::with_capacity(scene.vertices().len());
     // Blocks of one kind at a time, so each runs with its own data in cache (the CPU path's
     // megabytes would otherwise evict the walk's few kilobytes); the blocks take turns.
     let block = STEP_ITERATIONS / STEP_ROUNDS;
     for round in 0..STEP_ROUNDS {
-        let times = (round * block..(round + 1) * block).map(|i| figure.time_of(i as u64));
+        let times = (round * block..(round + 1) * block).map(|i| time_of(i as u64));
         for t in times.clone() {
             let start = Instant::now();
-            figure.joints_at(t, &mut joints);
+            scene.joints_at(t, &mut joints);
             pose.push(start.elapsed().as_secs_f64() * 1e6);
         }
         // GPU skinning: pose, then joints × 64 bytes (Frame::joints.write in submit_frame).
         for t in times.clone() {
             let start = Instant::now();
-            figure.joints_at(t, &mut joints);
+            scene.joints_at(t, &mut joints);
             joints_buf.write(&joints)?;
             gpu.push(start.elapsed().as_secs_f64() * 1e6);
         }
@@ -772,9 +749,9 @@ fn time_steps(
         // arm, the same expression).
         for t in times {
             let start = Instant::now();
-            figure.joints_at(t, &mut joints);
+            scene.joints_at(t, &mut joints);
             world.clear();
-            world.extend(scene.vertices.iter().map(|v| SkinVertex {
+            world.extend(scene.vertices().iter().map(|v| SkinVertex {
                 position: crate::mesh::cpu_skin::skin_vertex(v, &joints).to_array(),
                 joint: v.joint,
             }));
@@ -783,7 +760,9 @@ fn time_steps(
         }
         std::hint::black_box((joints_buf.mapped()?, vertices_buf.mapped()?));
     }
-    let none = || Error::Usage("no animation step was timed".into());
+    let none = || Error::NothingMeasured {
+        what: "animation step",
+    };
     Ok(AnimationStep {
         pose_us: Summary::of(&pose).ok_or_else(none)?,
         gpu_us: Summary::of(&gpu).ok_or_else(none)?,
@@ -791,47 +770,30 @@ fn time_steps(
     })
 }
 
-/// `10k`, `100k`, `1m`, `2500`: a count with an optional k (thousand) or m (million).
-pub fn parse_count(s: &str) -> std::result::Result<usize, String> {
-    let t = s.trim().to_ascii_lowercase();
-    let (digits, scale) = match t.strip_suffix('k') {
-        Some(d) => (d, 1_000.0),
-        None => match t.strip_suffix('m') {
-            Some(d) => (d, 1_000_000.0),
-            None => (t.as_str(), 1.0),
-        },
-    };
-    match digits.parse::<f64>() {
-        Ok(v) if v.is_finite() && v * scale >= 100.0 && v * scale <= 2_000_000.0 => {
-            Ok((v * scale).round() as usize)
+/// A mannequin size in vertices, 100 to 2m: `10k`, `100k`, `1m`, `2500` (an optional k for
+/// thousand or m for million).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VertexCount(pub usize);
+
+impl std::str::FromStr for VertexCount {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<VertexCount, String> {
+        let t = s.trim().to_ascii_lowercase();
+        let (digits, scale) = match t.strip_suffix('k') {
+            Some(d) => (d, 1_000.0),
+            None => match t.strip_suffix('m') {
+                Some(d) => (d, 1_000_000.0),
+                None => (t.as_str(), 1.0),
+            },
+        };
+        match digits.parse::<f64>() {
+            Ok(v) if v.is_finite() && v * scale >= 100.0 && v * scale <= 2_000_000.0 => {
+                Ok(VertexCount((v * scale).round() as usize))
+            }
+            _ => Err(format!(
+                "expected a vertex count from 100 to 2m such as 10k, 100k or 1m, found \"{s}\""
+            )),
         }
-        _ => Err(format!(
-            "expected a vertex count from 100 to 2m such as 10k, 100k or 1m, found \"{s}\""
-        )),
-    }
-}
-
-/// `WxH` such as `1280x720`.
-pub fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WxH such as 1280x720, found \"{s}\""))?;
-    let (w, h): (u32, u32) = (
-        w.parse().map_err(|_| format!("\"{w}\" is not a width"))?,
-        h.parse().map_err(|_| format!("\"{h}\" is not a height"))?,
-    );
-    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
-        return Err(format!("{w}x{h}: width and height must be 16 to 8192"));
-    }
-    Ok((w, h))
-}
-
-/// `1` or `4`.
-pub fn parse_msaa(s: &str) -> std::result::Result<u32, String> {
-    match s {
-        "1" => Ok(1),
-        "4" => Ok(4),
-        _ => Err(format!("expected 1 or 4, found \"{s}\"")),
     }
 }
 
@@ -1020,12 +982,13 @@ mod tests {
 
     #[test]
     fn counts_take_k_and_m() {
-        assert_eq!(parse_count("10k"), Ok(10_000));
-        assert_eq!(parse_count("1M"), Ok(1_000_000));
-        assert_eq!(parse_count("2500"), Ok(2_500));
-        assert_eq!(parse_count("1.5k"), Ok(1_500));
-        assert!(parse_count("ten").is_err());
-        assert!(parse_count("5m").is_err());
+        let count = |s: &str| s.parse::<VertexCount>().map(|c| c.0);
+        assert_eq!(count("10k"), Ok(10_000));
+        assert_eq!(count("1M"), Ok(1_000_000));
+        assert_eq!(count("2500"), Ok(2_500));
+        assert_eq!(count("1.5k"), Ok(1_500));
+        assert!(count("ten").is_err());
+        assert!(count("5m").is_err());
     }
 
     #[test]

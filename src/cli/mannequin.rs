@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use vkskin::anim::UpAxis;
-use vkskin::mesh::bind::{self, Alignment, Offset};
 use vkskin::mesh::{mannequin, obj};
+use vkskin::rig::{mannequin_for, RigOptions};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -19,7 +19,7 @@ pub struct Args {
     pub detail: usize,
     /// The BVH's up axis, y or z (default: guessed from the rest pose). The mannequin is
     /// written with it turned to +Y, so `skin`/`bind --mesh` find it aligned by default.
-    #[arg(long, value_parser = bind::parse_up)]
+    #[arg(long)]
     pub up: Option<UpAxis>,
     /// Mesh units per BVH unit.
     #[arg(long, default_value_t = 1.0)]
@@ -27,23 +27,22 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
-    super::bind::check_detail(args.detail)?;
-    if !(args.scale.is_finite() && args.scale > 0.0) {
-        return Err(format!("--scale {} must be a positive number", args.scale).into());
-    }
+    let options = RigOptions {
+        up: args.up,
+        scale: args.scale,
+        detail: args.detail,
+        ..RigOptions::default()
+    };
+    // --detail first, then --scale, as before the library had these checks.
+    vkskin::rig::check_detail(args.detail)?;
+    options.check()?;
     let bvh = vkskin::anim::bvh::load(&args.file)?;
     let skeleton = &bvh.skeleton;
     if skeleton.is_empty() {
         return Err(format!("{}: the BVH has no joints", args.file.display()).into());
     }
-    let m = Alignment {
-        up: args.up,
-        scale: args.scale,
-        offset: Offset::Fixed(glam::Vec3::ZERO),
-    }
-    .mesh_from_bvh(skeleton, None);
     let start = std::time::Instant::now();
-    let mesh = mannequin::build_in(skeleton, m, args.detail);
+    let (mesh, _) = mannequin_for(skeleton, &options)?;
     let took = start.elapsed();
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
     println!(

@@ -43,6 +43,7 @@ pub mod pass;
 pub mod pipeline;
 pub mod renderer;
 pub mod target;
+#[cfg(feature = "testing")]
 pub mod testing;
 pub mod window;
 
