@@ -249,18 +249,19 @@ pub fn to_obj_text(mesh: &Mesh, positions: &[Vec3], face_normals: Option<&[Vec3]
     out
 }
 
-/// Writes [`to_obj_text`] to `path`.
+/// Writes [`to_obj_text`] to `path`, atomically: to a temporary file beside it, renamed into
+/// place once complete ([`crate::output::AtomicFile`]), so that a full disk or Ctrl-C leaves an
+/// older file whole.
 pub fn save(
     path: &Path,
     mesh: &Mesh,
     positions: &[Vec3],
     face_normals: Option<&[Vec3]>,
 ) -> Result<()> {
-    std::fs::write(path, to_obj_text(mesh, positions, face_normals)).map_err(|source| {
-        MeshError::Io {
-            file: path.display().to_string(),
-            source,
-        }
+    let text = to_obj_text(mesh, positions, face_normals);
+    crate::output::AtomicFile::write_file(path, text.as_bytes()).map_err(|e| MeshError::Io {
+        file: e.file,
+        source: std::io::Error::other(e.message),
     })
 }
 
