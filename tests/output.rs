@@ -101,7 +101,7 @@ fn a_gif_on_a_full_device_fails_at_finish_even_when_every_push_fitted_in_the_buf
     // flush and the trailer, whose errors `image` drops. `finish` must report them.
     let mut gif = GifWriter::new(full, 30.0, false).expect("header is buffered");
     gif.push(picture(10)).expect("buffered");
-    let e = gif.finish().err().expect("a full device");
+    let e = gif.finish().expect_err("a full device");
     assert_eq!(e.kind(), std::io::ErrorKind::StorageFull, "{e}");
 }
 
@@ -131,8 +131,7 @@ fn a_gif_on_a_full_device_fails_at_the_first_push_that_reaches_it_and_stays_fail
 fn a_png_on_a_full_device_is_an_error() {
     let Some(full) = dev_full() else { return };
     let e = output::write_png(&mut std::io::BufWriter::new(full), &picture(3))
-        .err()
-        .expect("a full device");
+        .expect_err("a full device");
     assert!(e.to_string().to_lowercase().contains("space"), "{e}");
 }
 
@@ -162,7 +161,7 @@ fn a_gif_clip_with_no_picture_is_an_error_and_keeps_the_old_file() {
     let path = dir.join("x.gif");
     std::fs::write(&path, "old").expect("old file");
     let clip = ClipWriter::create(&Target::Gif(path.clone()), 25.0, true).expect("create");
-    let e = clip.finish().err().expect("no picture");
+    let e = clip.finish().expect_err("no picture");
     assert!(e.to_string().contains("no picture"), "{e}");
     assert_eq!(std::fs::read(&path).expect("read"), b"old");
     assert_eq!(names(&dir), ["x.gif"]);
