@@ -46,6 +46,7 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    vkskin::output::install_signal_cleanup(); // Ctrl-C removes half-written outputs
     let level = std::env::var("VKSKIN_LOG").unwrap_or_default();
     let logger: &'static StderrLogger = Box::leak(Box::new(StderrLogger {
         warnings: AtomicUsize::new(0),
