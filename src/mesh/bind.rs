@@ -190,8 +190,11 @@ impl Source {
     }
 }
 
-/// Up to four influences of one vertex, strongest first, summing to 1. Unused slots have
-/// weight 0 and repeat the strongest joint, so a shader can read all four unconditionally.
+/// Up to four influences of one vertex (joint index, weight), strongest first (ties: the lower
+/// joint index first), summing to 1. Unused slots have weight 0 and repeat the strongest joint,
+/// so a shader can read all four unconditionally. Build one with
+/// [`VertexWeights::from_influences`] or [`VertexWeights::rigid`] (in [`super::blend`], with the
+/// GPU's packed form of it, [`super::blend::BlendVertex`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VertexWeights {
     pub joints: [u32; 4],

@@ -10,12 +10,14 @@
 #![forbid(unsafe_code)]
 
 pub mod bind;
+pub mod blend;
 pub mod bounds;
 pub mod cpu_skin;
 pub mod mannequin;
 pub mod obj;
 
 pub use bind::{Alignment, BindSource, Binding, Offset, Source, VertexWeights};
+pub use blend::BlendVertex;
 pub use obj::Mesh;
 
 /// A vertex as the GPU stores it: its position in its joint's space (the result of the
