@@ -413,9 +413,13 @@ pub fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
     })
 }
 
-/// `weights=FILE`: each vertex takes its strongest joint; the four strongest are kept,
-/// normalized. A vertex with no weight on any of the skeleton's joints falls back to the
-/// nearest bone (counted in [`Binding::unweighted`]).
+/// `weights=FILE`: each vertex keeps the four largest weights of joints the skeleton has,
+/// renormalised to sum to 1 ([`VertexWeights::from_influences`]: MakeHuman's sums run from 0.3
+/// to 1.7 and a vertex has up to 12 influences; equal weights at the cut go to the lower joint
+/// index in the skeleton's order), strongest first; `vertex_joint` is the strongest. A vertex
+/// with no weight on any of the skeleton's joints is bound rigidly to the nearest bone (counted
+/// in [`Binding::unweighted`]). Bones the skeleton lacks are ignored (listed in
+/// [`Binding::unknown_bones`]).
 pub fn by_weights(
     mesh: &Mesh,
     skeleton: &Skeleton,
@@ -483,30 +487,15 @@ pub fn by_weights(
     let mut vertex_joint = Vec::with_capacity(n);
     let mut kept = Vec::with_capacity(n);
     let mut unweighted = 0;
-    for (v, list) in influences.iter_mut().enumerate() {
-        // Strongest first; equal weights keep joint order (the sort is stable).
-        list.sort_by(|a, b| b.1.total_cmp(&a.1));
-        list.truncate(4);
-        let total: f32 = list.iter().map(|(_, w)| w).sum();
-        let vw = if list.is_empty() || total <= 0.0 {
-            unweighted += 1;
-            let j = segs[nearest_segment(&segs, mesh.positions[v]).0].joint;
-            VertexWeights {
-                joints: [j; 4],
-                weights: [1.0, 0.0, 0.0, 0.0],
+    for (v, list) in influences.iter().enumerate() {
+        let vw = match VertexWeights::from_influences(list) {
+            Some(vw) => vw,
+            None => {
+                unweighted += 1;
+                VertexWeights::rigid(segs[nearest_segment(&segs, mesh.positions[v]).0].joint)
             }
-        } else {
-            let mut vw = VertexWeights {
-                joints: [list[0].0; 4],
-                weights: [0.0; 4],
-            };
-            for (k, &(j, w)) in list.iter().enumerate() {
-                vw.joints[k] = j;
-                vw.weights[k] = w / total;
-            }
-            vw
         };
-        vertex_joint.push(vw.joints[0]);
+        vertex_joint.push(vw.strongest());
         kept.push(vw);
     }
     Ok(Binding {

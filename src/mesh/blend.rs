@@ -132,10 +132,10 @@ impl BlendVertex {
         }
         let mut codes = [0u16; 4];
         let mut rest = UNORM16_ONE as i32;
-        for k in 1..4 {
-            let c = (w.weights[k].clamp(0.0, 1.0) * UNORM16_ONE as f32).round() as i32;
+        for (code, &weight) in codes.iter_mut().zip(&w.weights).skip(1) {
+            let c = (weight.clamp(0.0, 1.0) * UNORM16_ONE as f32).round() as i32;
             let c = c.min(rest);
-            codes[k] = c as u16;
+            *code = c as u16;
             rest -= c;
         }
         codes[0] = rest as u16;
