@@ -6,13 +6,12 @@ mod common;
 
 use std::collections::HashMap;
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{Mat4, Vec3};
 use vkskin::anim::{Clip, Skeleton, TranslationMode};
 use vkskin::mesh::bind::{bind, Alignment, BindSource, Binding};
-use vkskin::mesh::blend::{
-    joint_from_bind, linear_palette, prepare_blend, skin_linear, BlendVertex,
-};
+use vkskin::mesh::blend::{joint_from_bind, linear_palette, prepare_blend, skin_linear};
 use vkskin::mesh::cpu_skin::{prepare, skin};
+use vkskin::mesh::dualquat::{dualquat_palette, skin_dualquat, skin_transform_is_rigid, DualQuat};
 use vkskin::mesh::{Mesh, VertexWeights};
 
 fn rest(skeleton: &Skeleton, m: Mat4) -> Vec<Mat4> {
@@ -158,4 +157,173 @@ fn makehuman_weights_keep_the_four_largest_renormalised_ties_to_the_lower_joint(
         .filter(|w| w.weights[1] > 0.0)
         .count();
     assert_eq!(two, 80, "SOURCES.md: 80 vertices with 2 influences");
+}
+
+/// The pose of `frame` in the mesh's frame.
+fn posed(r: &Rig, m: Mat4, frame: usize) -> Vec<Mat4> {
+    let mut world = Vec::new();
+    r.clip.world_at_frame(frame, &mut world);
+    world.iter().map(|w| m * *w).collect()
+}
+
+fn max_distance(a: &[Vec3], b: &[Vec3]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (*p - *q).length())
+        .fold(0.0, f32::max)
+}
+
+/// With one weight of 1, the engine formulation (bind-space vertex, palette
+/// `world_from_joint · joint_from_bind`) is the article's (joint-space vertex, palette
+/// `world_from_joint`) grouped differently, and the dual quaternion of a rigid transform moves a
+/// point as its matrix does: all three modes agree, on the real hm08 body in a real pose, with a
+/// scaled, Z-up alignment.
+#[test]
+fn rigid_linear_and_dualquat_agree_with_one_hot_weights() {
+    let Some(r) = rig("makehuman-hm08", "makehuman-assets__fight02.bvh") else {
+        return;
+    };
+    let sk = &r.clip.skeleton;
+    for scale in [1.0, 3.7] {
+        let m = Alignment {
+            scale,
+            ..Alignment::default()
+        }
+        .mesh_from_bvh(sk, Some(&r.mesh));
+        let rest_world = rest(sk, m);
+        let positions: Vec<Vec3> = r.mesh.positions.iter().map(|p| *p * scale).collect();
+        let one_hot: Vec<VertexWeights> = r
+            .binding
+            .vertex_joint
+            .iter()
+            .map(|&j| VertexWeights::rigid(j))
+            .collect();
+        let scaled_mesh = Mesh {
+            positions: positions.clone(),
+            ..r.mesh.clone()
+        };
+        let rigid = skin(
+            &prepare(&scaled_mesh, &r.binding.vertex_joint, &rest_world),
+            &posed(&r, m, 0),
+        );
+        let verts = prepare_blend(&positions, &one_hot).expect("pack");
+        let palette = linear_palette(&posed(&r, m, 0), &joint_from_bind(&rest_world));
+        let linear = skin_linear(&verts, &palette);
+        let dq = skin_dualquat(&verts, &dualquat_palette(&palette));
+        let tol = 1e-5 * scaled_mesh.size();
+        let (dl, dd) = (max_distance(&rigid, &linear), max_distance(&rigid, &dq));
+        println!(
+            "scale {scale}: rigid vs linear {dl:.2e}, rigid vs dualquat {dd:.2e} (mesh size {:.1})",
+            scaled_mesh.size()
+        );
+        assert!(dl <= tol && dd <= tol, "{dl} {dd} > {tol}");
+    }
+}
+
+/// Every palette matrix of a real clip, under an alignment that turns, scales by 10 and moves
+/// the skeleton, is a rotation plus a translation, so its dual quaternion is exact; and the
+/// skeleton bound by weights comes back to the mesh at rest in every mode.
+#[test]
+fn the_skin_transform_stays_rigid_under_a_scaled_alignment() {
+    let Some(r) = rig("makehuman2-mh2bot", "mh2bot__idle1.bvh") else {
+        return;
+    };
+    let sk = &r.clip.skeleton;
+    let m = Mat4::from_translation(Vec3::new(5.0, -3.0, 2.0))
+        * Mat4::from_scale(Vec3::splat(10.0))
+        * r.mesh_from_bvh;
+    let rest_world = rest(sk, m);
+    let bind_inv = joint_from_bind(&rest_world);
+    let mut worst = 0.0f32;
+    for f in 0..r.clip.frame_count() {
+        let palette = linear_palette(&posed(&r, m, f), &bind_inv);
+        for (j, p) in palette.iter().enumerate() {
+            worst = worst.max(skin_transform_is_rigid(p));
+            let dq = DualQuat::from_rigid(p);
+            for x in [Vec3::ZERO, Vec3::splat(10.0), Vec3::new(-30.0, 170.0, 5.0)] {
+                let d = (dq.transform_point3(x) - p.transform_point3(x)).length();
+                assert!(d < 1e-3, "frame {f} joint {j}: {d}");
+            }
+        }
+    }
+    println!("mh2bot idle1, alignment scaled by 10: palette 3×3 off orthonormal by ≤ {worst:.1e}");
+    assert!(worst < 1e-4, "{worst}");
+    // And not rigid at all if one forgets the inverse alignment: the scale stays in.
+    assert!(skin_transform_is_rigid(&(m * r.clip.skeleton.rest_world()[0])) > 1.0);
+
+    // At rest every mode gives back the (scaled) mesh, with the blended weights of the file.
+    let positions: Vec<Vec3> = r
+        .mesh
+        .positions
+        .iter()
+        .map(|p| (m * r.mesh_from_bvh.inverse()).transform_point3(*p))
+        .collect();
+    let verts = prepare_blend(&positions, r.binding.weights.as_ref().unwrap()).unwrap();
+    let palette = linear_palette(&rest_world, &bind_inv);
+    let size = r.mesh.size() * 10.0;
+    assert!(max_distance(&skin_linear(&verts, &palette), &positions) < 1e-5 * size);
+    assert!(
+        max_distance(
+            &skin_dualquat(&verts, &dualquat_palette(&palette)),
+            &positions
+        ) < 1e-5 * size
+    );
+}
+
+/// The real body posed by its own weights in both blended modes: no vertex leaves the posed
+/// skeleton's reach, and linear and dual quaternion blending differ only a little (they are
+/// the same where a vertex has one influence).
+#[test]
+fn hm08_poses_plausibly_in_both_blended_modes() {
+    let Some(r) = rig("makehuman-hm08", "makehuman-assets__fight02.bvh") else {
+        return;
+    };
+    let sk = &r.clip.skeleton;
+    let verts = prepare_blend(&r.mesh.positions, r.binding.weights.as_ref().unwrap()).unwrap();
+    let world = posed(&r, r.mesh_from_bvh, 0);
+    let palette = linear_palette(&world, &joint_from_bind(&r.rest_world));
+    let linear = skin_linear(&verts, &palette);
+    let dq = skin_dualquat(&verts, &dualquat_palette(&palette));
+    let mut pts: Vec<Vec3> = world.iter().map(|w| w.w_axis.truncate()).collect();
+    pts.extend(sk.end_site_positions(&world));
+    let (lo, hi) = vkskin::mesh::obj::bounds(&pts);
+    let grow = (hi - lo) * 0.2;
+    for (v, (a, b)) in linear.iter().zip(&dq).enumerate() {
+        for p in [a, b] {
+            assert!(
+                p.cmpge(lo - grow).all() && p.cmple(hi + grow).all(),
+                "vertex {v} at {p}"
+            );
+        }
+    }
+    // On the skin (group `body`; the helpers, such as a skirt weighted to both legs, differ
+    // more, as they should).
+    let body = r
+        .mesh
+        .groups
+        .iter()
+        .position(|g| g == "body")
+        .expect("group body") as u32;
+    let mut on_body = vec![false; verts.len()];
+    for (t, tri) in r.mesh.triangles.iter().enumerate() {
+        if r.mesh.triangle_group[t] == body {
+            for &v in tri {
+                on_body[v as usize] = true;
+            }
+        }
+    }
+    let worst = linear
+        .iter()
+        .zip(&dq)
+        .zip(&on_body)
+        .filter(|(_, &b)| b)
+        .map(|((a, b), _)| (*a - *b).length())
+        .fold(0.0, f32::max);
+    println!(
+        "hm08 fight02 body: linear vs dualquat differ by at most {worst:.3} ({:.1}% of the mesh \
+         size)",
+        100.0 * worst / r.mesh.size()
+    );
+    assert!(worst > 0.0 && worst < 0.05 * r.mesh.size());
 }

@@ -13,6 +13,7 @@ pub mod bind;
 pub mod blend;
 pub mod bounds;
 pub mod cpu_skin;
+pub mod dualquat;
 pub mod mannequin;
 pub mod obj;
 
