@@ -8,10 +8,11 @@ use std::collections::HashMap;
 
 use glam::{Mat4, Vec3};
 use vkskin::anim::{Clip, Skeleton, TranslationMode};
-use vkskin::mesh::bind::{bind, Alignment, BindSource, Binding};
-use vkskin::mesh::blend::{joint_from_bind, linear_palette, prepare_blend, skin_linear};
+use vkskin::mesh::bind::{bind, nearest_segment, segments, Alignment, BindSource, Binding};
+use vkskin::mesh::blend::{joint_from_bind, linear_palette, prepare_blend, skin_linear, BlendMode};
 use vkskin::mesh::cpu_skin::{prepare, skin};
 use vkskin::mesh::dualquat::{dualquat_palette, skin_dualquat, skin_transform_is_rigid, DualQuat};
+use vkskin::mesh::tube::{slice_area, Arm};
 use vkskin::mesh::{Mesh, VertexWeights};
 
 fn rest(skeleton: &Skeleton, m: Mat4) -> Vec<Mat4> {
@@ -326,4 +327,141 @@ fn hm08_poses_plausibly_in_both_blended_modes() {
         100.0 * worst / r.mesh.size()
     );
     assert!(worst > 0.0 && worst < 0.05 * r.mesh.size());
+}
+
+/// Cross-sections of the posed arm perpendicular to the (twist) axis: just past every ring
+/// (the ring's own polygon) and halfway between rings; (x, area / rest area), caps left out.
+/// A twist keeps every vertex's x (checked), so a plane between two rings cuts only the band
+/// of triangles between them.
+fn twist_sections(arm: &Arm, posed: &[Vec3]) -> Vec<(f32, f32)> {
+    let rest = &arm.mesh.positions;
+    for (p, q) in posed.iter().zip(rest) {
+        assert!((p.x - q.x).abs() < 1e-5, "a twist moved {q} to {p}");
+    }
+    let h = arm.ring_x(1) - arm.ring_x(0);
+    let mut out = Vec::new();
+    for k in 1..arm.rings - 2 {
+        for dx in [1e-3 * h, 0.5 * h] {
+            let o = Vec3::new(arm.ring_x(k) + dx, 0.0, 0.0);
+            let band = arm.band_triangles(k);
+            let a0 = slice_area(rest, band, o, Vec3::X);
+            let a = slice_area(posed, band, o, Vec3::X);
+            out.push((o.x, a / a0));
+        }
+    }
+    out
+}
+
+/// The twist the article warns about: the lower bone turned 0→180° about its own axis. The
+/// smallest cross-section against its rest area: linear blending follows cos²(θ/2) (half at
+/// 90°, nothing at 180°: the candy wrapper), dual quaternions keep it all, and rigid binding
+/// keeps every ring whole but pinches the one band of triangles between the last upper and
+/// the first lower ring.
+#[test]
+fn twisting_the_elbow_pinches_linear_as_cos_squared_and_not_dual_quaternions() {
+    let arm = Arm::standard();
+    println!("twist | smallest cross-section / rest: rigid, linear, dualquat | cos²(θ/2)");
+    for deg in (0..=180).step_by(15) {
+        let theta = (deg as f32).to_radians();
+        let world = arm.pose(theta, 0.0);
+        let mut row = Vec::new();
+        for mode in BlendMode::ALL {
+            let sections = twist_sections(&arm, &arm.skin(mode, &world));
+            let min = sections.iter().map(|s| s.1).fold(f32::INFINITY, f32::min);
+            row.push(min);
+            let pinched: Vec<f32> = sections
+                .iter()
+                .filter(|s| s.1 < 0.99)
+                .map(|s| s.0)
+                .collect();
+            match mode {
+                BlendMode::Rigid => {
+                    // Every pinched section lies in one band between two rings.
+                    let h = arm.ring_x(1) - arm.ring_x(0);
+                    if let (Some(first), Some(last)) = (pinched.first(), pinched.last()) {
+                        assert!(last - first < h, "{deg}°: rigid pinches {pinched:?}");
+                    }
+                }
+                BlendMode::Linear => {
+                    let expected = (theta / 2.0).cos().powi(2);
+                    assert!(
+                        (min - expected).abs() < 0.01,
+                        "{deg}°: linear {min} vs cos²(θ/2) = {expected}"
+                    );
+                }
+                BlendMode::DualQuat => assert!(min >= 0.99, "{deg}°: dualquat {min}"),
+            }
+        }
+        println!(
+            "{deg:>4}° | {:.3} {:.3} {:.3} | {:.3}",
+            row[0],
+            row[1],
+            row[2],
+            (theta / 2.0).cos().powi(2)
+        );
+        if deg == 90 {
+            assert!((row[1] - 0.5).abs() < 0.01, "linear: half the area at 90°");
+        }
+        if deg == 180 {
+            assert!(row[1] < 0.01, "linear: the candy wrapper");
+            assert!(row[0] < 0.05, "rigid: one band pinched shut");
+        }
+    }
+}
+
+/// A 90° bend: the volume kept by each mode, over the whole tube and over the elbow (the rings
+/// where the weights fade). Linear blending collapses the inside of the elbow; dual
+/// quaternions keep it, bulging slightly.
+#[test]
+fn bending_the_elbow_loses_volume_in_linear_and_bulges_slightly_in_dual_quaternions() {
+    let arm = Arm::standard();
+    let last = arm.rings - 1;
+    let h = arm.ring_x(1) - arm.ring_x(0);
+    let a = ((arm.bone - arm.blend) / h).round() as usize;
+    let b = ((arm.bone + arm.blend) / h).round() as usize;
+    let rest = &arm.mesh.positions;
+    let (whole0, elbow0) = (
+        arm.volume_between(rest, 0, last),
+        arm.volume_between(rest, a, b),
+    );
+    let world = arm.pose(0.0, std::f32::consts::FRAC_PI_2);
+    let bones = segments(&arm.skeleton, &world);
+    println!(
+        "bend 90° | volume / rest: whole tube, elbow (rings {a}..{b}) | elbow skin's distance \
+         from the bones / radius: min, max"
+    );
+    let mut kept = Vec::new();
+    for mode in BlendMode::ALL {
+        let posed = arm.skin(mode, &world);
+        let whole = arm.volume_between(&posed, 0, last) / whole0;
+        let elbow = arm.volume_between(&posed, a, b) / elbow0;
+        let (mut near, mut far) = (f32::INFINITY, 0.0f32);
+        for p in &posed[a * arm.segments..(b + 1) * arm.segments] {
+            let d = nearest_segment(&bones, *p).1.sqrt() / arm.radius;
+            (near, far) = (near.min(d), far.max(d));
+        }
+        println!(
+            "{:>8} | {whole:.4} {elbow:.4} | {near:.3} {far:.3}",
+            mode.name()
+        );
+        kept.push((whole, elbow, near, far));
+    }
+    let [rigid, linear, dq] = kept[..] else {
+        unreachable!("three modes")
+    };
+    // Rigid: the volume stays (the two halves just overlap), but the inside of the elbow cuts
+    // through the bone: the lower tube's inner side passes into the upper one.
+    assert!(rigid.2 < 0.1, "{rigid:?}");
+    // Linear: the elbow collapses toward the bone, losing over a tenth of its volume.
+    assert!(
+        linear.1 < 0.9 && linear.0 < 0.97 && linear.2 < 0.6,
+        "{linear:?}"
+    );
+    // Dual quaternions: the volume kept within 1%, the skin never closer than 2/3 of the
+    // radius to the bone, and the outside of the elbow bulging a little past the radius.
+    assert!(
+        (dq.0 - 1.0).abs() < 0.01 && (dq.1 - 1.0).abs() < 0.01,
+        "{dq:?}"
+    );
+    assert!(dq.2 > 0.65 && dq.3 > 1.05 && dq.3 < 1.3, "{dq:?}");
 }

@@ -16,6 +16,41 @@ use glam::{Mat4, Vec3, Vec4};
 use super::bind::VertexWeights;
 use super::{MeshError, Result};
 
+/// The three ways to skin (`--blend`): one joint per vertex, or up to four blended linearly or
+/// as dual quaternions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BlendMode {
+    /// One joint per vertex, joint-space vertices ([`super::cpu_skin`]): the first lesson.
+    Rigid,
+    /// Linear blend skinning of up to four joints ([`skin_linear`]).
+    Linear,
+    /// Dual quaternion skinning of up to four joints ([`super::dualquat`]).
+    DualQuat,
+}
+
+impl BlendMode {
+    pub const ALL: [BlendMode; 3] = [BlendMode::Rigid, BlendMode::Linear, BlendMode::DualQuat];
+
+    /// `"rigid"`, `"linear"` or `"dualquat"`, as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            BlendMode::Rigid => "rigid",
+            BlendMode::Linear => "linear",
+            BlendMode::DualQuat => "dualquat",
+        }
+    }
+}
+
+impl std::str::FromStr for BlendMode {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        BlendMode::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| format!("expected rigid, linear or dualquat, found \"{s}\""))
+    }
+}
+
 impl VertexWeights {
     /// One joint with weight 1: a vertex bound rigidly. With such weights every blended mode
     /// poses the vertex exactly as the rigid path does.

@@ -16,6 +16,7 @@ pub mod cpu_skin;
 pub mod dualquat;
 pub mod mannequin;
 pub mod obj;
+pub mod tube;
 
 pub use bind::{Alignment, BindSource, Binding, Offset, Source, VertexWeights};
 pub use blend::BlendVertex;
