@@ -335,3 +335,47 @@ fn walk_mannequin_agrees_with_the_reference_joints() {
         assert!(checked > mesh.positions.len() / 2, "{checked}");
     }
 }
+
+/// A chain of `n` unit bones, bending a little at every joint so that it is no straight tube
+/// (a coil: far-apart bones come near each other along the way, as in a long tail).
+fn chain(n: usize) -> Skeleton {
+    let mut joints = vec![joint("j0", None, Vec3::ZERO)];
+    for i in 1..n {
+        let a = i as f32 * 0.002;
+        joints.push(joint(
+            &format!("j{i}"),
+            Some(i - 1),
+            Vec3::new(a.cos(), 0.3, a.sin()),
+        ));
+    }
+    Skeleton {
+        joints,
+        end_sites: vec![EndSite {
+            parent: n - 1,
+            offset: Vec3::new(0.0, 1.0, 0.0),
+        }],
+    }
+}
+
+/// Issue 10: the mannequin was cubic in chain depth (a table of every joint pair, each filled
+/// by walking up the chain); a 10,001-joint chain did not finish in 300 s. Now the way along
+/// the bones is a common-ancestor question of O(log n), so a 10,000-joint chain is built like
+/// any figure: one closed piece, about the asked-for triangle count, groups named after joints.
+#[test]
+fn a_ten_thousand_joint_chain_is_built() {
+    let sk = chain(10_000);
+    let mesh = mannequin::build(&sk, mannequin::DEFAULT_TRIANGLES);
+    assert_eq!(check_closed(&mesh), 1);
+    let n = mesh.triangles.len() as f32;
+    let want = mannequin::DEFAULT_TRIANGLES as f32;
+    assert!((n / want - 1.0).abs() < 0.3, "{n} triangles for {want}");
+    assert!(mesh.groups.iter().all(|g| sk.find(g).is_some()));
+    // The surface follows the whole chain: from its root to its End Site.
+    let rest = sk.rest_positions();
+    let (lo, hi) = mesh.bounds();
+    let (slo, shi) = vkskin::mesh::obj::bounds(&rest);
+    assert!(
+        lo.y <= slo.y + 1.0 && hi.y >= shi.y,
+        "{lo} {hi} for {slo} {shi}"
+    );
+}

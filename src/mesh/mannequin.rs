@@ -111,13 +111,18 @@ pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> M
     let per_h2 = probe.triangles.len().max(1) as f32 * h_probe * h_probe;
     let mut h = (per_h2 / target).sqrt();
     let mut mesh = surface_nets(&body, h, true);
-    // Thin parts thicken less at the finer spacing, so the count can fall short: one more try.
-    let ratio = mesh.triangles.len() as f32 / target;
-    if (ratio - 1.0).abs() > 0.1 {
+    // Thin parts thicken less at the finer spacing, so the count can fall short: up to two more
+    // tries (a long thin chain needs both).
+    for _ in 0..2 {
+        let ratio = mesh.triangles.len() as f32 / target;
+        if (ratio - 1.0).abs() <= 0.1 {
+            break;
+        }
         h *= ratio.sqrt();
         mesh = surface_nets(&body, h, true);
     }
-    assign_groups(skeleton, &body.cones, &mut mesh);
+    let index = ConeIndex::new(&body.cones, near_margin(&body.cones, h));
+    assign_groups(skeleton, &body.cones, &index, &mut mesh);
     mesh
 }
 
@@ -131,15 +136,98 @@ pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
 const NO_JOINT: u32 = u32::MAX;
 
 /// The cones, the joints at the ends of each (`ends[i]`: at `a`, at `b` or [`NO_JOINT`]), and
-/// the distance along the bones and the number of bones between any two joints (`along[i * n +
-/// j]`, `hops[..]`), which say which parts may blend ([`Body::unrelated`]).
+/// the joint tree ([`Tree`]) that says how far apart two joints are along the bones, which says
+/// which parts may blend ([`Body::unrelated`]).
 struct Body {
     cones: Vec<Cone>,
     ends: Vec<[u32; 2]>,
-    joints: usize,
-    along: Vec<f32>,
-    hops: Vec<u16>,
+    tree: Tree,
     size: f32,
+}
+
+/// The joint tree, for the way along the bones between two joints: from each up to their lowest
+/// common ancestor. `up[k][j]` is joint j's ancestor 2^k generations up (binary lifting), so one
+/// question costs O(log n) steps whatever the depth. (A table of every pair, filled by walking up
+/// from each joint, was n² memory and cubic time on a long chain: 40 s for 4,000 joints.)
+struct Tree {
+    depth: Vec<u32>,
+    /// Length of the bones from the joint's root down to it. `f64`, so that a difference of two
+    /// long sums along a chain of thousands of bones keeps the length of a short bone.
+    from_root: Vec<f64>,
+    root: Vec<u32>,
+    up: Vec<Vec<u32>>,
+}
+
+impl Tree {
+    fn new(parent: &[Option<usize>], bone: impl Fn(usize) -> f32) -> Tree {
+        let n = parent.len();
+        let mut tree = Tree {
+            depth: vec![0; n],
+            from_root: vec![0.0; n],
+            root: (0..n as u32).collect(),
+            up: Vec::new(),
+        };
+        // Parents come before their children, so one forward pass sees each parent first.
+        let mut first: Vec<u32> = (0..n as u32).collect();
+        for (c, p) in parent.iter().enumerate() {
+            if let Some(p) = *p {
+                tree.depth[c] = tree.depth[p] + 1;
+                tree.from_root[c] = tree.from_root[p] + f64::from(bone(c));
+                tree.root[c] = tree.root[p];
+                first[c] = p as u32;
+            }
+        }
+        let deepest = tree.depth.iter().copied().max().unwrap_or(0);
+        tree.up.push(first);
+        while (1u64 << tree.up.len()) <= u64::from(deepest) {
+            let last = tree.up.last().expect("one level was pushed");
+            let next = last.iter().map(|&a| last[a as usize]).collect();
+            tree.up.push(next);
+        }
+        tree
+    }
+
+    /// The lowest common ancestor of `i` and `j`, or `None` in different trees.
+    fn common(&self, i: usize, j: usize) -> Option<usize> {
+        if self.root[i] != self.root[j] {
+            return None;
+        }
+        let (mut a, mut b) = if self.depth[i] >= self.depth[j] {
+            (i, j)
+        } else {
+            (j, i)
+        };
+        let mut lift = self.depth[a] - self.depth[b];
+        let mut k = 0;
+        while lift > 0 {
+            if lift & 1 == 1 {
+                a = self.up[k][a] as usize;
+            }
+            lift >>= 1;
+            k += 1;
+        }
+        if a == b {
+            return Some(a);
+        }
+        for level in self.up.iter().rev() {
+            let (x, y) = (level[a] as usize, level[b] as usize);
+            if x != y {
+                (a, b) = (x, y);
+            }
+        }
+        Some(self.up[0][a] as usize)
+    }
+
+    /// The length of the bones between joints `i` and `j` and how many bones that is; `None`
+    /// when they are in different trees.
+    fn between(&self, i: usize, j: usize) -> Option<(f32, u32)> {
+        let a = self.common(i, j)?;
+        let along = self.from_root[i] + self.from_root[j] - 2.0 * self.from_root[a];
+        Some((
+            along as f32,
+            self.depth[i] + self.depth[j] - 2 * self.depth[a],
+        ))
+    }
 }
 
 impl Body {
@@ -157,9 +245,10 @@ impl Body {
                 if *ei == NO_JOINT || *ej == NO_JOINT {
                     continue;
                 }
-                let k = *ei as usize * self.joints + *ej as usize;
-                let t = self.along[k];
-                if t == 0.0 || self.hops[k] <= 2 {
+                let Some((t, hops)) = self.tree.between(*ei as usize, *ej as usize) else {
+                    continue;
+                };
+                if t == 0.0 || hops <= 2 {
                     return 0.0;
                 }
                 path = path.min(di + t + dj);
@@ -183,12 +272,11 @@ fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
 /// The cones of [`cones`] with what [`Body`] needs to keep unrelated parts apart.
 fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
     let n = skeleton.len();
+    let parents: Vec<Option<usize>> = skeleton.joints.iter().map(|j| j.parent).collect();
     let mut body = Body {
         cones: Vec::new(),
         ends: Vec::new(),
-        joints: n,
-        along: Vec::new(),
-        hops: Vec::new(),
+        tree: Tree::new(&[], |_| 0.0),
         size: 1.0,
     };
     if n == 0 {
@@ -207,7 +295,13 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
     }
     body.size = size;
     let ends = skeleton.end_site_positions(&world);
-    let children: Vec<Vec<usize>> = (0..n).map(|j| skeleton.children(j).collect()).collect();
+    // Children lists in one pass (`Skeleton::children` scans every joint: n² on a long chain).
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (c, p) in parents.iter().enumerate() {
+        if let Some(p) = *p {
+            children[p].push(c);
+        }
+    }
     let bone = |c: usize| {
         skeleton.joints[c]
             .parent
@@ -250,46 +344,7 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
         })
         .collect();
 
-    // The distance along the bones between two joints: from each up to their common ancestor.
-    let mut from_root = vec![0.0f32; n];
-    for c in 0..n {
-        if let Some(p) = skeleton.joints[c].parent {
-            from_root[c] = from_root[p] + bone(c);
-        }
-    }
-    let mut depth = vec![0u16; n];
-    for c in 0..n {
-        if let Some(p) = skeleton.joints[c].parent {
-            depth[c] = depth[p].saturating_add(1);
-        }
-    }
-    body.along = vec![0.0; n * n];
-    body.hops = vec![u16::MAX; n * n];
-    for i in 0..n {
-        let mut on_path = vec![false; n];
-        let mut k = Some(i);
-        while let Some(a) = k {
-            on_path[a] = true;
-            k = skeleton.joints[a].parent;
-        }
-        for j in 0..n {
-            let mut k = Some(j);
-            let mut common = None;
-            while let Some(a) = k {
-                if on_path[a] {
-                    common = Some(a);
-                    break;
-                }
-                k = skeleton.joints[a].parent;
-            }
-            if let Some(a) = common {
-                body.along[i * n + j] = from_root[i] + from_root[j] - 2.0 * from_root[a];
-                body.hops[i * n + j] = depth[i] + depth[j] - 2 * depth[a];
-            } else {
-                body.along[i * n + j] = f32::INFINITY;
-            }
-        }
-    }
+    body.tree = Tree::new(&parents, bone);
 
     let up = mesh_from_bvh.transform_vector3(skeleton.guess_up().vector());
     let up = if up.length_squared() > 0.0 {
@@ -311,16 +366,25 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
             k = skeleton.joints[a].parent;
         }
     }
+    // The two longest chains below each joint, so that each child's longest sibling is one look.
+    let mut top2 = vec![(usize::MAX, 0.0f32, 0.0f32); n];
+    for (c, p) in parents.iter().enumerate() {
+        if let Some(p) = *p {
+            let t = &mut top2[p];
+            if chain[c] > t.1 {
+                *t = (c, chain[c], t.1);
+            } else {
+                t.2 = t.2.max(chain[c]);
+            }
+        }
+    }
     for c in 0..n {
         let Some(p) = skeleton.joints[c].parent else {
             continue;
         };
         in_head[c] |= in_head[p];
-        let longest_sibling = children[p]
-            .iter()
-            .filter(|&&s| s != c)
-            .map(|&s| chain[s])
-            .fold(0.0, f32::max);
+        let t = top2[p];
+        let longest_sibling = if t.0 == c { t.2 } else { t.1 };
         if hidden[p] || (!neck[c] && chain[c] < 0.3 * longest_sibling) {
             hidden[c] = true;
         }
@@ -770,23 +834,88 @@ const EDGES: [(usize, usize); 12] = [
     (3, 7),
 ];
 
+/// The cones by region of space, so that "which cones are near this point" tests a few cones,
+/// not all of them (a 10,000-joint chain has 10,000). Every cone whose surface is within
+/// `margin` of a point is among [`ConeIndex::near`]'s answer for it.
+struct ConeIndex {
+    cell: f32,
+    margin: f32,
+    buckets: std::collections::HashMap<[i32; 3], Vec<u32>>,
+}
+
+impl ConeIndex {
+    fn new(cones: &[Cone], margin: f32) -> ConeIndex {
+        let margin = margin.max(1e-6);
+        let mut index = ConeIndex {
+            cell: margin,
+            margin,
+            buckets: std::collections::HashMap::new(),
+        };
+        for (i, c) in cones.iter().enumerate() {
+            // A point outside this box is further than `margin` from the cone's surface: its
+            // distance to the axis is more than the largest radius plus the margin.
+            let grow = Vec3::splat(c.max_radius() + margin);
+            let lo = index.key(c.a.min(c.b) - grow);
+            let hi = index.key(c.a.max(c.b) + grow);
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        index.buckets.entry([x, y, z]).or_default().push(i as u32);
+                    }
+                }
+            }
+        }
+        index
+    }
+
+    fn key(&self, p: Vec3) -> [i32; 3] {
+        // Saturating float-to-int casts: a point far off lands in an edge bucket, still correct.
+        (p / self.cell).floor().to_array().map(|v| v as i32)
+    }
+
+    /// The cones that may be within `margin` of `p` (and maybe others).
+    fn near(&self, p: Vec3) -> &[u32] {
+        self.buckets.get(&self.key(p)).map_or(&[], |v| v.as_slice())
+    }
+
+    /// The cone whose surface is nearest `p`, and its distance.
+    fn nearest(&self, cones: &[Cone], p: Vec3) -> (usize, f32) {
+        let best = |list: &mut dyn Iterator<Item = usize>| {
+            let mut best = (0usize, f32::INFINITY);
+            for i in list {
+                let d = cones[i].distance(p);
+                if d < best.1 {
+                    best = (i, d);
+                }
+            }
+            best
+        };
+        let found = best(&mut self.near(p).iter().map(|&i| i as usize));
+        if found.1 <= self.margin {
+            found
+        } else {
+            // Far from every cone (cannot happen for a surface vertex): ask them all.
+            best(&mut (0..cones.len()))
+        }
+    }
+}
+
+/// How near a cone must be to count for a surface vertex, at grid spacing `h`: the surface lies
+/// within a wall and a few blend widths of its nearest cone, and a smooth weight reaches one
+/// radius further ([`cone_area`]'s cones have at most `max_radius`).
+fn near_margin(cones: &[Cone], h: f32) -> f32 {
+    let widest = cones.iter().map(Cone::max_radius).fold(0.0, f32::max);
+    2.0 * widest + (WALL + 2.0) * h
+}
+
 /// Each vertex to the joint of the cone whose surface is nearest, each triangle to the joint of
 /// most of its corners (the first corner's on a three-way tie); triangles sorted by joint so
 /// that the OBJ has one `g` block per joint.
-fn assign_groups(skeleton: &Skeleton, cones: &[Cone], mesh: &mut Mesh) {
+fn assign_groups(skeleton: &Skeleton, cones: &[Cone], index: &ConeIndex, mesh: &mut Mesh) {
     let vertex_joint: Vec<u32> = mesh
         .positions
         .iter()
-        .map(|&p| {
-            let mut best = (0u32, f32::INFINITY);
-            for c in cones {
-                let d = c.distance(p);
-                if d < best.1 {
-                    best = (c.joint, d);
-                }
-            }
-            best.0
-        })
+        .map(|&p| cones[index.nearest(cones, p).0].joint)
         .collect();
     let mut tri: Vec<(u32, [u32; 3])> = mesh
         .triangles
