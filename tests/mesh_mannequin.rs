@@ -13,21 +13,27 @@ use vkskin::mesh::bind::{bind, segments, Alignment, BindSource, Source};
 use vkskin::mesh::cpu_skin::{prepare, skin};
 use vkskin::mesh::{mannequin, Mesh};
 
-/// Every directed edge is matched by its reverse exactly as often: closed and consistently
-/// wound. Every connected piece encloses a positive volume (its triangles face outward).
-/// Returns the number of pieces.
+/// A true 2-manifold, closed and consistently wound (trimesh's `is_watertight` and
+/// `is_winding_consistent`): every edge in exactly two triangles, which run along it in
+/// opposite directions; no triangle repeats a vertex. Every connected piece encloses a positive
+/// volume (its triangles face outward). Returns the number of pieces.
 fn check_closed(mesh: &Mesh) -> usize {
     let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
     for t in &mesh.triangles {
+        assert!(
+            t[0] != t[1] && t[1] != t[2] && t[2] != t[0],
+            "degenerate triangle {t:?}"
+        );
         for k in 0..3 {
             *edges.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
         }
     }
     for (&(a, b), &n) in &edges {
-        assert_eq!(
-            edges.get(&(b, a)).copied().unwrap_or(0),
-            n,
-            "open edge {a}-{b}"
+        let back = edges.get(&(b, a)).copied().unwrap_or(0);
+        assert!(
+            n == 1 && back == 1,
+            "edge {a}-{b} is in {} triangles ({n} one way, {back} the other)",
+            n + back
         );
     }
     let mut parent: Vec<u32> = (0..mesh.positions.len() as u32).collect();
@@ -197,6 +203,16 @@ fn detail_raises_the_triangle_count() {
     let mesh = mannequin::build(&sk, 200_000);
     let n = mesh.triangles.len() as f32;
     assert!((n / 200_000.0 - 1.0).abs() < 0.3, "{n}");
+    assert_eq!(check_closed(&mesh), 1);
+}
+
+/// The demo walk (`vkskin demo`, no file needed): one piece, a true 2-manifold, facing outward.
+#[test]
+fn the_demo_walk_gets_one_manifold_piece() {
+    let bvh = vkskin::anim::bvh::parse(vkskin::anim::demo::walk_bvh(1).as_bytes(), "demo").unwrap();
+    let sk = &bvh.skeleton;
+    let m = Alignment::default().mesh_from_bvh(sk, None);
+    let mesh = mannequin::build_in(sk, m, mannequin::DEFAULT_TRIANGLES);
     assert_eq!(check_closed(&mesh), 1);
 }
 

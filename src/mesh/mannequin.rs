@@ -4,9 +4,10 @@
 //!    of bones from the joint to a tip. The torso carries arms and head (large `D`), a fingertip
 //!    nothing, so `r = 0.063 · size · (D / size)^(2/3)` (a human's thigh, forearm and finger
 //!    come out at about 8, 4.5 and 1 cm on 1.75 m), clamped to `[0.004, 0.08] · size`, where
-//!    `size` is the largest extent of the rest skeleton. Every bone is a rounded cone from its
-//!    joint's radius to its child's. A bone that ends in an End Site is pulled in so that the
-//!    surface ends at the End Site.
+//!    `size` is the largest extent of the rest skeleton. Down a limb a joint keeps at least 0.6
+//!    of its parent's radius, so hands and feet do not end in spikes. Every bone is a rounded
+//!    cone from its joint's radius to its child's. A bone that ends in an End Site keeps its
+//!    radius to a rounded end, pulled in so that the surface ends at the End Site.
 //! 2. **What is left out.** Small bones that would poke out as sticks or lumps get no cone:
 //!    - the head is one ball ([`head_ball`]) joined to the neck by a cone; the bones of the head
 //!      joint and below (MakeHuman's face, eyes, tongue; mh2bot's eyebrows) lie in it and are
@@ -18,22 +19,27 @@
 //! 3. **Blended, but not welded.** The signed distance to each cone is blended with a polynomial
 //!    smooth-min whose width is half the cone's radius, so joints merge softly (shoulders, hips,
 //!    elbows, knees). Parts that touch only by accident of the rest pose (a hand against a
-//!    thigh, arms hanging down, knees together) must not: for the cone nearest a point and each
-//!    other cone near it, the way from one to the other along the bones is compared with the
+//!    thigh, arms hanging down, knees together) must not: for the cone that owns a point (the
+//!    one it is deepest in, relative to the cone's radius: so a thin part sunk into a thick one
+//!    keeps its shape and the thick one makes room, see [`relative_depth`]) and each other cone
+//!    near it, the way from one to the other along the bones is compared with the
 //!    straight distance between them. Where it is more than 3 to 5 times
 //!    longer, and longer than 15–30% of the skeleton's size (so not between the fingers of a
 //!    hand), the two are unrelated there: they are not blended, and an empty wall of about two
 //!    grid cells (less for thin parts) is kept between them. Bones whose ends are at most two
 //!    joints apart (a bone and its child, a neck and a collar bone) are always related. So a rest
 //!    pose with limbs against the body may give several closed pieces (a hand sunk into a
-//!    thigh is cut off); one whose limbs are apart (T-pose) gives one.
-//! 4. **Meshing.** Naive surface nets on a grid whose spacing is chosen for the requested
-//!    triangle count, one z-slab at a time (memory grows with one slab, not the volume, so a
-//!    million triangles are cheap). The grid is padded with outside samples, so every piece is
-//!    closed: every edge is shared by two triangles, wound consistently (counter-clockwise seen
-//!    from outside). It is centred on the skeleton, so a left–right symmetric skeleton gives a
-//!    symmetric mesh.
-//! 5. **Groups.** Each vertex belongs to the bone whose cone surface is nearest; each triangle
+//!    thigh is a piece of its own, in a hollow of the thigh, and comes out when the arm moves);
+//!    one whose limbs are apart (T-pose) gives one.
+//! 4. **Meshing.** Marching cubes on a grid whose spacing is chosen for the requested triangle
+//!    count, one z-slab at a time (memory grows with one slab, not the volume, so a million
+//!    triangles are cheap). Each cell's surface is read from its faces, and the one ambiguous
+//!    face (two inside corners diagonally opposite) is always read the same way, inside corners
+//!    apart, so neighbouring cells agree ([`Contour::cell`]). The grid is padded with outside
+//!    samples, so the surface is a true 2-manifold: every edge in exactly two triangles, wound
+//!    consistently (counter-clockwise seen from outside), each piece closed. It is centred on
+//!    the skeleton, so a left–right symmetric skeleton gives a symmetric mesh.
+//! 5. **Groups.** Each vertex belongs to the bone whose cone owns it; each triangle
 //!    to the joint most of its corners belong to. Groups are named after joints, so `groups`
 //!    binding reads them back. Joints whose bones were left out have no group.
 
@@ -61,7 +67,7 @@ pub struct Cone {
 impl Cone {
     /// Distance from `p` to the cone's surface, negative inside: the distance to the axis
     /// segment minus the radius interpolated along it. Not exact for very different radii,
-    /// but smooth, and exact where the surface is (which is all surface nets needs).
+    /// but smooth, and exact where the surface is (which is all the meshing needs).
     pub fn distance(&self, p: Vec3) -> f32 {
         self.distance_along(p).0
     }
@@ -107,10 +113,10 @@ pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> M
     let area: f32 = body.cones.iter().map(cone_area).sum();
     let probe_target = (target / 4.0).clamp(64.0, 5_000.0);
     let h_probe = (3.0 * area / probe_target).sqrt();
-    let probe = surface_nets(&body, h_probe, false);
+    let probe = contour(&body, h_probe, false);
     let per_h2 = probe.triangles.len().max(1) as f32 * h_probe * h_probe;
     let mut h = (per_h2 / target).sqrt();
-    let mut mesh = surface_nets(&body, h, true);
+    let mut mesh = contour(&body, h, true);
     // Thin parts thicken less at the finer spacing, so the count can fall short: up to two more
     // tries (a long thin chain needs both).
     for _ in 0..2 {
@@ -119,7 +125,7 @@ pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> M
             break;
         }
         h *= ratio.sqrt();
-        mesh = surface_nets(&body, h, true);
+        mesh = contour(&body, h, true);
     }
     let index = ConeIndex::new(&body.cones, near_margin(&body.cones, h));
     assign_groups(skeleton, &body.cones, &index, &mut mesh);
@@ -334,15 +340,25 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
         let p = site.parent;
         longest[p] = longest[p].max((ends[e] - pos[p]).length());
     }
-    let radius: Vec<f32> = chain
+    let limit = |r: f32, l: f32| {
+        let r = if l > 0.0 { r.min(0.75 * l) } else { r };
+        r.clamp(0.004 * size, 0.08 * size)
+    };
+    let mut radius: Vec<f32> = chain
         .iter()
         .zip(&longest)
-        .map(|(&d, &l)| {
-            let r = 0.063 * size * (d / size).powf(2.0 / 3.0);
-            let r = if l > 0.0 { r.min(0.75 * l) } else { r };
-            r.clamp(0.004 * size, 0.08 * size)
-        })
+        .map(|(&d, &l)| limit(0.063 * size * (d / size).powf(2.0 / 3.0), l))
         .collect();
+    // Down a limb (a joint that is its parent's only child: knee, ankle, toe) the thickness
+    // falls to no less than 0.6 of the parent's per joint, so that a foot or a hand stays a
+    // foot or a hand instead of running out to a spike (`D` is small at the end of a chain).
+    for c in 0..n {
+        if let Some(p) = parents[c] {
+            if children[p].len() == 1 {
+                radius[c] = limit(radius[c].max(0.6 * radius[p]), longest[c]);
+            }
+        }
+    }
 
     body.tree = Tree::new(&parents, bone);
 
@@ -439,7 +455,8 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
         let len = (tip - a).length();
         let dir = if len > 0.0 { (tip - a) / len } else { up };
         let r0 = radius[p];
-        let r1 = (0.7 * r0).min(0.5 * len).max(0.004 * size);
+        // The end keeps the joint's thickness, rounded off (a tapered end is a spike).
+        let r1 = r0.min(0.5 * len).max(0.004 * size);
         // Pull the tip in by its radius, so that the surface ends at the End Site.
         let b = a + dir * (len - r1).max(0.0);
         let cone = Cone {
@@ -577,9 +594,9 @@ struct Placed {
 /// inside corners on both sides, which would join the pieces at a vertex).
 const WALL: f32 = 4.0;
 
-/// Naive surface nets over the blended distance field, one z-slab at a time. With `full`
+/// Marching cubes over the blended distance field, one z-slab at a time. With `full`
 /// false only the triangle count is wanted (positions are still made, but no groups).
-fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
+fn contour(body: &Body, h: f32, full: bool) -> Mesh {
     let cones = &body.cones;
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
@@ -632,14 +649,15 @@ fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
     let (nx, ny, nz) = (dims[0], dims[1], dims[2]);
     // Outside, far enough that smin leaves it alone.
     let far = h * 4.0 + wall + placed.iter().map(|p| p.blend).fold(0.0, f32::max);
-    // Per sample of a layer: the nearest cone (index, distance, where along its axis), then the
-    // field. First pass: the nearest cone. Second: blend in the cones related to it there, and
-    // keep a wall from those that are not.
-    let mut nearest: Vec<(u32, f32, f32)> = Vec::new();
+    // Per sample of a layer: the cone that owns it (index, distance, where along its axis,
+    // relative depth), then the field. First pass: the owner, the cone the sample is deepest in
+    // relative to its radius ([`relative_depth`]). Second: blend in the cones related to it
+    // there, and keep a wall from those that are not.
+    let mut nearest: Vec<(u32, f32, f32, f32)> = Vec::new();
     let mut walls: Vec<f32> = Vec::new();
     let mut layer = |z: usize, out: &mut Vec<f32>| {
         nearest.clear();
-        nearest.resize(nx * ny, (u32::MAX, far, 0.0));
+        nearest.resize(nx * ny, (u32::MAX, far, 0.0, f32::INFINITY));
         for (i, p) in placed.iter().enumerate() {
             if z < p.lo[2] || z > p.hi[2] {
                 continue;
@@ -647,9 +665,10 @@ fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
             for y in p.lo[1]..=p.hi[1] {
                 for x in p.lo[0]..=p.hi[0] {
                     let (d, t) = p.cone.distance_along(at(x, y, z));
+                    let depth = d / p.cone.radius_at(t);
                     let s = &mut nearest[y * nx + x];
-                    if d < s.1 {
-                        *s = (i as u32, d, t);
+                    if depth < s.3 {
+                        *s = (i as u32, d, t, depth);
                     }
                 }
             }
@@ -665,29 +684,29 @@ fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
             for y in p.lo[1]..=p.hi[1] {
                 for x in p.lo[0]..=p.hi[0] {
                     let k = y * nx + x;
-                    let (first, d1, t1) = nearest[k];
+                    let (first, d1, t1, depth1) = nearest[k];
                     // No cone comes within `far` (and so none can change it), or it is this one.
                     if first == u32::MAX || first as usize == i {
                         continue;
                     }
                     let (d, t) = p.cone.distance_along(at(x, y, z));
-                    let ahead = d - d1;
-                    if ahead >= p.blend.max(wall) {
-                        continue;
-                    }
                     let q = &placed[first as usize].cone;
                     let (r1, r) = (q.radius_at(t1), p.cone.radius_at(t));
+                    // How far this cone is behind the owner, in distance: across a wall the
+                    // relative depths part at a rate of about 1 / (the thinner radius).
+                    let behind = (d / r - depth1) * r1.min(r);
+                    let g = wall.min(r1 + r);
+                    if d - d1 >= p.blend && behind >= g {
+                        continue;
+                    }
                     let u = body.unrelated(first as usize, t1, r1, i, t, r);
                     let s = &mut out[k];
                     if u < 1.0 {
                         *s = smin(*s, d, p.blend * (1.0 - u));
-                    } else {
-                        *s = s.min(d);
                     }
                     if u > 0.0 {
                         // Thin parts get a thinner wall, so that their middles stay inside.
-                        let g = u * wall.min(r1 + r);
-                        walls[k] = walls[k].max(g - ahead);
+                        walls[k] = walls[k].max(u * g - behind);
                     }
                 }
             }
@@ -697,104 +716,65 @@ fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
         }
     };
 
-    let mut positions: Vec<Vec3> = Vec::new();
-    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    // Marching cubes, slab by slab. A vertex sits where the field crosses zero on a sample
+    // edge; the maps give each crossed edge of the two layers (x and y edges) and between them
+    // (z edges) its vertex, so that the cells around an edge share it.
+    let mut mesh = Contour {
+        positions: Vec::new(),
+        triangles: Vec::new(),
+    };
     let none = u32::MAX;
-    let cells = (nx - 1) * (ny - 1);
-    let mut prev_map = vec![none; cells];
-    let mut cur_map = vec![none; cells];
+    let mut x_edges = [vec![none; (nx - 1) * ny], vec![none; (nx - 1) * ny]];
+    let mut y_edges = [vec![none; nx * (ny - 1)], vec![none; nx * (ny - 1)]];
+    let mut z_edges = vec![none; nx * ny];
     let (mut s0, mut s1) = (Vec::new(), Vec::new());
     layer(0, &mut s0);
-    let cell = |x: usize, y: usize| y * (nx - 1) + x;
-    let quad = |q: [u32; 4], flip: bool, positions: &[Vec3], triangles: &mut Vec<[u32; 3]>| {
-        let [a, b, c, d] = if flip { [q[3], q[2], q[1], q[0]] } else { q };
-        let p = |i: u32| positions[i as usize];
-        // Split along the shorter diagonal.
-        if (p(a) - p(c)).length_squared() <= (p(b) - p(d)).length_squared() {
-            triangles.push([a, b, c]);
-            triangles.push([a, c, d]);
-        } else {
-            triangles.push([a, b, d]);
-            triangles.push([b, c, d]);
-        }
-    };
-
     for z in 0..nz - 1 {
         layer(z + 1, &mut s1);
-        std::mem::swap(&mut prev_map, &mut cur_map);
-        cur_map.fill(none);
-        // Vertices: one per cell whose corners disagree in sign, at the mean of its edge
-        // crossings.
+        z_edges.fill(none);
         for y in 0..ny - 1 {
             for x in 0..nx - 1 {
-                let corner = |i: usize| {
-                    let (dx, dy, dz) = (i & 1, (i >> 1) & 1, (i >> 2) & 1);
-                    let s = if dz == 0 { &s0 } else { &s1 };
-                    s[(y + dy) * nx + x + dx]
+                let value = |i: usize| {
+                    let s = if i & 4 == 0 { &s0 } else { &s1 };
+                    s[(y + ((i >> 1) & 1)) * nx + x + (i & 1)]
                 };
-                let v: [f32; 8] = std::array::from_fn(corner);
+                let v: [f32; 8] = std::array::from_fn(value);
                 let inside = v.iter().filter(|&&d| d < 0.0).count();
                 if inside == 0 || inside == 8 {
                     continue;
                 }
-                let mut sum = Vec3::ZERO;
-                let mut n = 0.0f32;
-                for (i, j) in EDGES {
-                    let (a, b) = (v[i], v[j]);
-                    if (a < 0.0) != (b < 0.0) {
-                        let t = a / (a - b);
-                        let pa = CORNER[i];
-                        let pb = CORNER[j];
-                        sum += pa + (pb - pa) * t;
-                        n += 1.0;
+                // The vertex on the cell's edge `e` (an index into EDGES), made on first use.
+                let mut vertex = |e: usize, positions: &mut Vec<Vec3>| {
+                    let (i, j) = EDGES[e];
+                    let (dx, dy, dz) = (i & 1, (i >> 1) & 1, (i >> 2) & 1);
+                    let (cx, cy) = (x + dx, y + dy);
+                    let slot = match j - i {
+                        1 => &mut x_edges[dz][cy * (nx - 1) + cx],
+                        2 => &mut y_edges[dz][cy * nx + cx],
+                        _ => &mut z_edges[cy * nx + cx],
+                    };
+                    if *slot == none {
+                        // Kept off the samples themselves, so that no two vertices coincide.
+                        let t = (v[i] / (v[i] - v[j])).clamp(0.01, 0.99);
+                        let local = CORNER[i] + (CORNER[j] - CORNER[i]) * t;
+                        *slot = positions.len() as u32;
+                        positions.push(at(x, y, z) + local * h);
                     }
-                }
-                cur_map[cell(x, y)] = positions.len() as u32;
-                positions.push(at(x, y, z) + sum / n * h);
-            }
-        }
-        // Quads: one per sample edge whose ends disagree in sign, joining the four cells
-        // around it, wound counter-clockwise seen from outside.
-        for y in 0..ny {
-            for x in 0..nx {
-                let inside = s0[y * nx + x] < 0.0;
-                // The z edge from layer z to z + 1, between cells (x-1..x, y-1..y) of layer z.
-                if x > 0 && y > 0 && x < nx - 1 && y < ny - 1 && inside != (s1[y * nx + x] < 0.0) {
-                    let q = [
-                        cur_map[cell(x - 1, y - 1)],
-                        cur_map[cell(x, y - 1)],
-                        cur_map[cell(x, y)],
-                        cur_map[cell(x - 1, y)],
-                    ];
-                    quad(q, !inside, &positions, &mut triangles);
-                }
-                if z == 0 {
-                    continue;
-                }
-                // The x edge in layer z, between cells (y-1..y) of layers z-1 and z.
-                if x < nx - 1 && y > 0 && y < ny - 1 && inside != (s0[y * nx + x + 1] < 0.0) {
-                    let q = [
-                        prev_map[cell(x, y - 1)],
-                        prev_map[cell(x, y)],
-                        cur_map[cell(x, y)],
-                        cur_map[cell(x, y - 1)],
-                    ];
-                    quad(q, !inside, &positions, &mut triangles);
-                }
-                // The y edge in layer z, between cells (x-1..x) of layers z-1 and z.
-                if y < ny - 1 && x > 0 && x < nx - 1 && inside != (s0[(y + 1) * nx + x] < 0.0) {
-                    let q = [
-                        prev_map[cell(x - 1, y)],
-                        cur_map[cell(x - 1, y)],
-                        cur_map[cell(x, y)],
-                        prev_map[cell(x, y)],
-                    ];
-                    quad(q, !inside, &positions, &mut triangles);
-                }
+                    *slot
+                };
+                mesh.cell(&v, &mut vertex);
             }
         }
         std::mem::swap(&mut s0, &mut s1);
+        x_edges.swap(0, 1);
+        y_edges.swap(0, 1);
+        x_edges[1].fill(none);
+        y_edges[1].fill(none);
     }
+    let Contour {
+        mut positions,
+        triangles,
+    } = mesh;
     if !full {
         positions.clear();
     }
@@ -804,6 +784,139 @@ fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
         groups: Vec::new(),
         triangle_group: Vec::new(),
     }
+}
+
+/// The surface being made: vertices and triangles.
+struct Contour {
+    positions: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl Contour {
+    /// The surface in one cell whose corner values `v` disagree in sign, as closed polygons
+    /// through the crossed edges (`vertex(e)`: the vertex on edge `e`).
+    ///
+    /// Each face of the cell is walked counter-clockwise seen from outside the cell; every run
+    /// of inside corners gives one directed piece of boundary, from the edge where the run
+    /// starts to the edge where it ends. Two choices make the surface a true 2-manifold:
+    /// - a face with two inside corners diagonally opposite (the classic ambiguous face) is
+    ///   always read as two runs: the inside corners kept apart. The rule looks at that face
+    ///   only, so the two cells that share it read it the same way and meet along the same
+    ///   pieces (surface nets, which joins such corners through one vertex per cell, gives edges
+    ///   in four triangles there);
+    /// - the neighbour walks the shared face the other way round, so it gets each piece
+    ///   reversed: the polygons on both sides are wound the same way (counter-clockwise seen
+    ///   from outside the body).
+    ///
+    /// Every crossed edge starts one piece and ends one, so the pieces chain into loops, one per
+    /// sheet of surface in the cell. A loop of three is a triangle; a loop of four is split
+    /// along its shorter diagonal unless that diagonal joins two edges of one face (where the
+    /// neighbour might use the same diagonal); anything else is a fan around its middle. So each
+    /// edge of the mesh is either a piece of a face (in one polygon on each side) or inside one
+    /// polygon: in exactly two triangles.
+    fn cell(&mut self, v: &[f32; 8], vertex: &mut impl FnMut(usize, &mut Vec<Vec3>) -> u32) {
+        let inside = |c: usize| v[c] < 0.0;
+        // next[e]: the crossed edge the boundary goes to from edge e.
+        let mut next = [u8::MAX; 12];
+        for face in &FACES {
+            for k in 0..4 {
+                let (prev, here) = (face[(k + 3) % 4], face[k]);
+                if inside(prev) || !inside(here) {
+                    continue;
+                }
+                // A run of inside corners starts at `here`; find where it ends.
+                let mut end = k;
+                while inside(face[(end + 1) % 4]) {
+                    end = (end + 1) % 4;
+                }
+                let from = edge_between(prev, here);
+                let to = edge_between(face[end], face[(end + 1) % 4]);
+                next[from] = to as u8;
+            }
+        }
+        let mut done = [false; 12];
+        for start in 0..12 {
+            if next[start] == u8::MAX || done[start] {
+                continue;
+            }
+            let mut ring: [usize; 12] = [0; 12];
+            let mut len = 0;
+            let mut e = start;
+            while !done[e] {
+                done[e] = true;
+                ring[len] = e;
+                len += 1;
+                e = next[e] as usize;
+            }
+            self.polygon(&ring[..len], vertex);
+        }
+    }
+
+    /// One loop of crossed edges, counter-clockwise seen from outside; see [`Contour::cell`].
+    fn polygon(&mut self, ring: &[usize], vertex: &mut impl FnMut(usize, &mut Vec<Vec3>) -> u32) {
+        let ids: Vec<u32> = ring
+            .iter()
+            .map(|&e| vertex(e, &mut self.positions))
+            .collect();
+        let p = |k: usize| self.positions[ids[k] as usize];
+        match ids.len() {
+            3 => self.triangles.push([ids[0], ids[1], ids[2]]),
+            4 => {
+                let short_02 = (p(0) - p(2)).length_squared() <= (p(1) - p(3)).length_squared();
+                let ok_02 = !share_face(ring[0], ring[2]);
+                let ok_13 = !share_face(ring[1], ring[3]);
+                if ok_02 && (short_02 || !ok_13) {
+                    self.triangles.push([ids[0], ids[1], ids[2]]);
+                    self.triangles.push([ids[0], ids[2], ids[3]]);
+                } else if ok_13 {
+                    self.triangles.push([ids[1], ids[2], ids[3]]);
+                    self.triangles.push([ids[1], ids[3], ids[0]]);
+                } else {
+                    self.fan(&ids);
+                }
+            }
+            _ => self.fan(&ids),
+        }
+    }
+
+    /// A loop as a fan of triangles around a new vertex at its middle.
+    fn fan(&mut self, ids: &[u32]) {
+        let middle = ids
+            .iter()
+            .map(|&i| self.positions[i as usize])
+            .sum::<Vec3>()
+            / ids.len() as f32;
+        let c = self.positions.len() as u32;
+        self.positions.push(middle);
+        for k in 0..ids.len() {
+            self.triangles.push([c, ids[k], ids[(k + 1) % ids.len()]]);
+        }
+    }
+}
+
+/// The faces of a unit cell: corners counter-clockwise seen from outside the cell.
+const FACES: [[usize; 4]; 6] = [
+    [0, 4, 6, 2], // x = 0
+    [1, 3, 7, 5], // x = 1
+    [0, 1, 5, 4], // y = 0
+    [2, 6, 7, 3], // y = 1
+    [0, 2, 3, 1], // z = 0
+    [4, 5, 7, 6], // z = 1
+];
+
+/// The index in [`EDGES`] of the edge between corners `a` and `b`.
+fn edge_between(a: usize, b: usize) -> usize {
+    let key = (a.min(b), a.max(b));
+    EDGES
+        .iter()
+        .position(|&e| e == key)
+        .expect("FACES walks along cell edges")
+}
+
+/// Whether edges `e` and `f` of a cell lie on one face.
+fn share_face(e: usize, f: usize) -> bool {
+    let on = |face: &[usize; 4], e: usize| face.contains(&EDGES[e].0) && face.contains(&EDGES[e].1);
+    FACES.iter().any(|face| on(face, e) && on(face, f))
 }
 
 /// Corner `i` of a unit cell: bit 0 = x, bit 1 = y, bit 2 = z.
@@ -840,6 +953,7 @@ const EDGES: [(usize, usize); 12] = [
 struct ConeIndex {
     cell: f32,
     margin: f32,
+    widest: f32,
     buckets: std::collections::HashMap<[i32; 3], Vec<u32>>,
 }
 
@@ -849,6 +963,7 @@ impl ConeIndex {
         let mut index = ConeIndex {
             cell: margin,
             margin,
+            widest: cones.iter().map(Cone::max_radius).fold(1e-6, f32::max),
             buckets: std::collections::HashMap::new(),
         };
         for (i, c) in cones.iter().enumerate() {
@@ -878,12 +993,12 @@ impl ConeIndex {
         self.buckets.get(&self.key(p)).map_or(&[], |v| v.as_slice())
     }
 
-    /// The cone whose surface is nearest `p`, and its distance.
+    /// The cone that owns `p` (the least [`relative_depth`]), and that depth.
     fn nearest(&self, cones: &[Cone], p: Vec3) -> (usize, f32) {
         let best = |list: &mut dyn Iterator<Item = usize>| {
             let mut best = (0usize, f32::INFINITY);
             for i in list {
-                let d = cones[i].distance(p);
+                let d = relative_depth(&cones[i], p);
                 if d < best.1 {
                     best = (i, d);
                 }
@@ -891,7 +1006,9 @@ impl ConeIndex {
             best
         };
         let found = best(&mut self.near(p).iter().map(|&i| i as usize));
-        if found.1 <= self.margin {
+        // A cone not among `near(p)` is further than `margin` from p: a relative depth above
+        // margin / its radius.
+        if found.1 <= self.margin / self.widest {
             found
         } else {
             // Far from every cone (cannot happen for a surface vertex): ask them all.
@@ -908,7 +1025,17 @@ fn near_margin(cones: &[Cone], h: f32) -> f32 {
     2.0 * widest + (WALL + 2.0) * h
 }
 
-/// Each vertex to the joint of the cone whose surface is nearest, each triangle to the joint of
+/// How deep `p` is in cone `c`, relative to its radius there: -1 on the axis, 0 on the surface,
+/// positive outside. The cone with the least owns the point (its group, its side of a wall):
+/// where a thin part lies in a thick unrelated one (a hand sunk into a thigh in the rest pose)
+/// the thin part keeps its shape and the thick one makes room, instead of the thin part being
+/// cut away; where they only touch, the wall is where they touch.
+fn relative_depth(c: &Cone, p: Vec3) -> f32 {
+    let (d, t) = c.distance_along(p);
+    d / c.radius_at(t).max(1e-12)
+}
+
+/// Each vertex to the joint of the cone that owns it ([`relative_depth`]), each triangle to the joint of
 /// most of its corners (the first corner's on a three-way tie); triangles sorted by joint so
 /// that the OBJ has one `g` block per joint.
 fn assign_groups(skeleton: &Skeleton, cones: &[Cone], index: &ConeIndex, mesh: &mut Mesh) {
