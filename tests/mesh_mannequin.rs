@@ -11,7 +11,7 @@ use glam::{Mat4, Vec3};
 use vkskin::anim::{Clip, EndSite, Skeleton, TranslationMode};
 use vkskin::mesh::bind::{bind, segments, Alignment, BindSource, Source};
 use vkskin::mesh::cpu_skin::{prepare, skin};
-use vkskin::mesh::{mannequin, Mesh};
+use vkskin::mesh::{mannequin, Mesh, VertexWeights};
 
 /// A true 2-manifold, closed and consistently wound (trimesh's `is_watertight` and
 /// `is_winding_consistent`): every edge in exactly two triangles, which run along it in
@@ -122,7 +122,8 @@ fn a_stick_figure_gets_one_closed_grouped_surface() {
     );
     // Left-right symmetric skeleton, symmetric grid: symmetric bounds.
     assert!((lo.x + hi.x).abs() < 1e-3, "{lo} {hi}");
-    // Thicker at the torso than at the wrist: count vertices near each bone's middle.
+    // Thicker at the torso than at the arm (which keeps its thickness to a rounded end at the
+    // fingertips): the distance from each bone's axis to the nearest vertex.
     let near = |p: Vec3| {
         mesh.positions
             .iter()
@@ -131,7 +132,7 @@ fn a_stick_figure_gets_one_closed_grouped_surface() {
     };
     let torso = near(Vec3::new(0.0, 10.5, 0.0));
     let wrist = near(Vec3::new(6.5, 14.5, 0.0));
-    assert!(torso > 2.0 * wrist, "torso {torso}, wrist {wrist}");
+    assert!(torso > 1.5 * wrist, "torso {torso}, wrist {wrist}");
 }
 
 /// Arms hanging down, each hand resting against (and a little into) its thigh: the hand and the
@@ -226,8 +227,11 @@ fn every_shared_bvh_gets_a_mannequin() {
         let sk = &bvh.skeleton;
         let m = Alignment::default().mesh_from_bvh(sk, None);
         let start = std::time::Instant::now();
-        let mesh = mannequin::build_in(sk, m, mannequin::DEFAULT_TRIANGLES);
+        let (mesh, weights) = mannequin::build_weighted(sk, m, mannequin::DEFAULT_TRIANGLES);
         let took = start.elapsed();
+        for w in &weights {
+            check_weights(w, sk.len());
+        }
         let name = path.file_name().unwrap().to_string_lossy();
         let components = check_closed(&mesh);
         let n = mesh.triangles.len();
@@ -352,16 +356,16 @@ fn walk_mannequin_agrees_with_the_reference_joints() {
     }
 }
 
-/// A chain of `n` unit bones, bending a little at every joint so that it is no straight tube
-/// (a coil: far-apart bones come near each other along the way, as in a long tail).
+/// A chain of `n` unit bones, each turned a little from the last (a tight helix: bones that are
+/// far apart along the chain lie side by side, as in a coiled tail).
 fn chain(n: usize) -> Skeleton {
     let mut joints = vec![joint("j0", None, Vec3::ZERO)];
     for i in 1..n {
-        let a = i as f32 * 0.002;
+        let a = i as f32 * 0.05;
         joints.push(joint(
             &format!("j{i}"),
             Some(i - 1),
-            Vec3::new(a.cos(), 0.3, a.sin()),
+            Vec3::new(0.9 * a.cos(), 0.3, 0.9 * a.sin()),
         ));
     }
     Skeleton {
@@ -394,4 +398,82 @@ fn a_ten_thousand_joint_chain_is_built() {
         lo.y <= slo.y + 1.0 && hi.y >= shi.y,
         "{lo} {hi} for {slo} {shi}"
     );
+}
+
+/// The weights of one vertex: up to four joints of the skeleton, weights strongest first, each
+/// in [0, 1], summing to 1; unused slots weigh 0. Returns the number of influences.
+fn check_weights(w: &VertexWeights, joints: usize) -> usize {
+    let sum: f32 = w.weights.iter().sum();
+    assert!((sum - 1.0).abs() < 1e-5, "weights sum to {sum}: {w:?}");
+    assert!(
+        w.weights.windows(2).all(|p| p[0] >= p[1]),
+        "not sorted: {w:?}"
+    );
+    assert!(w.weights.iter().all(|&x| (0.0..=1.0).contains(&x)), "{w:?}");
+    assert!(w.joints.iter().all(|&j| (j as usize) < joints), "{w:?}");
+    w.weights.iter().filter(|&&x| x > 0.0).count()
+}
+
+/// The weight of `joint` in `w` (0 when it is not among the four).
+fn weight_of(w: &VertexWeights, joint: u32) -> f32 {
+    (0..4)
+        .filter(|&k| w.joints[k] == joint)
+        .map(|k| w.weights[k])
+        .sum()
+}
+
+/// Issue 9: the mannequin's own smooth weights. Valid everywhere; the strongest joint is the
+/// rigid binding's group wherever the vertex has one influence; a vertex in the middle of the
+/// shin follows the shin alone; at the knee, thigh and shin share the vertices; and along every
+/// edge of the mesh the weights change smoothly (no vertex jumps from one bone to another).
+#[test]
+fn the_mannequin_has_smooth_weights_of_its_own() {
+    let sk = stick_figure();
+    let (mesh, weights) =
+        mannequin::build_weighted(&sk, Mat4::IDENTITY, mannequin::DEFAULT_TRIANGLES);
+    assert_eq!(weights.len(), mesh.positions.len());
+    assert_eq!(check_closed(&mesh), 1);
+    let rw = sk.rest_world();
+    let b = bind(&mesh, &sk, &rw, &BindSource::Auto).unwrap();
+    assert_eq!(b.source, Source::Groups);
+    let mut single = 0;
+    for (v, w) in weights.iter().enumerate() {
+        if check_weights(w, sk.len()) == 1 {
+            single += 1;
+            assert_eq!(b.vertex_joint[v], w.joints[0], "vertex {v}: {w:?}");
+        }
+    }
+    assert!(
+        single > mesh.positions.len() / 3,
+        "{single} single-joint vertices"
+    );
+    let shin = sk.find("l_shin").unwrap() as u32;
+    let thigh = sk.find("l_thigh").unwrap() as u32;
+    // The left shin runs from (1, 5) down to its End Site at (1, 0.5).
+    let mut middle = 0;
+    let mut shared = 0;
+    for (p, w) in mesh.positions.iter().zip(&weights) {
+        if p.x > 0.5 && (p.y - 2.75).abs() < 0.2 {
+            assert_eq!((w.joints[0], w.weights[0]), (shin, 1.0), "{p}: {w:?}");
+            middle += 1;
+        }
+        let (a, b) = (weight_of(w, thigh), weight_of(w, shin));
+        if p.x > 0.5 && (p.y - 5.0).abs() < 0.5 && a > 0.3 && b > 0.3 {
+            shared += 1;
+        }
+    }
+    assert!(
+        middle > 10 && shared > 10,
+        "{middle} mid-shin, {shared} shared at the knee"
+    );
+    let mut worst = 0.0f32;
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (wa, wb) = (&weights[t[k] as usize], &weights[t[(k + 1) % 3] as usize]);
+            for j in wa.joints.iter().chain(&wb.joints) {
+                worst = worst.max((weight_of(wa, *j) - weight_of(wb, *j)).abs());
+            }
+        }
+    }
+    assert!(worst < 0.35, "a weight jumps by {worst} along an edge");
 }

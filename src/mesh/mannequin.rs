@@ -42,10 +42,14 @@
 //! 5. **Groups.** Each vertex belongs to the bone whose cone owns it; each triangle
 //!    to the joint most of its corners belong to. Groups are named after joints, so `groups`
 //!    binding reads them back. Joints whose bones were left out have no group.
+//! 6. **Smooth weights** ([`build_weighted`]), from the same cones: a vertex near a joint is
+//!    shared by the bones that meet there, with a smooth falloff, so any BVH can bend smoothly
+//!    with linear or dual-quaternion blending; the strongest joint is always the vertex's group,
+//!    so the rigid binding is the same as without weights.
 
 use glam::{Mat4, Vec3};
 
-use super::bind::rest_points;
+use super::bind::{rest_points, VertexWeights};
 use super::obj::{bounds, Mesh};
 use crate::anim::Skeleton;
 
@@ -103,12 +107,32 @@ pub fn build(skeleton: &Skeleton, triangles: usize) -> Mesh {
 /// Y-up with [`super::bind::Alignment::mesh_from_bvh`]), so that the mesh is written in the
 /// frame a mesh is expected in.
 pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> Mesh {
+    make(skeleton, mesh_from_bvh, triangles).0
+}
+
+/// [`build_in`], and smooth weights for every vertex from the same cones ([`smooth_weights`]):
+/// up to four joints per vertex, strongest first, summing to 1, the strongest always the
+/// vertex's group (so rigid binding through `groups` is unchanged). For linear-blend and
+/// dual-quaternion skinning of a BVH that came without a mesh.
+pub fn build_weighted(
+    skeleton: &Skeleton,
+    mesh_from_bvh: Mat4,
+    triangles: usize,
+) -> (Mesh, Vec<VertexWeights>) {
+    let (mesh, body, index) = make(skeleton, mesh_from_bvh, triangles);
+    let weights = smooth_weights(&body, &index, &mesh.positions);
+    (mesh, weights)
+}
+
+/// The mesh, with the cones and their index for [`smooth_weights`].
+fn make(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> (Mesh, Body, ConeIndex) {
     let body = body(skeleton, mesh_from_bvh);
     if body.cones.is_empty() {
-        return Mesh::default();
+        let index = ConeIndex::new(&[], 1.0);
+        return (Mesh::default(), body, index);
     }
     let target = triangles.clamp(64, MAX_TRIANGLES) as f32;
-    // Surface nets gives about three triangles per h² of surface; a coarse first pass measures
+    // The mesher gives about three triangles per h² of surface; a coarse first pass measures
     // the real constant for this figure, then the spacing is set for the target.
     let area: f32 = body.cones.iter().map(cone_area).sum();
     let probe_target = (target / 4.0).clamp(64.0, 5_000.0);
@@ -129,7 +153,78 @@ pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> M
     }
     let index = ConeIndex::new(&body.cones, near_margin(&body.cones, h));
     assign_groups(skeleton, &body.cones, &index, &mut mesh);
-    mesh
+    (mesh, body, index)
+}
+
+/// Smooth weights from the cones. A vertex belongs fully to the cone that owns it (its group,
+/// [`relative_depth`]); every other cone related to that one ([`Body::unrelated`]: not a hand
+/// against a thigh) shares it as its surface comes near: weight `1 - smoothstep(0, k, d - d_own)`
+/// where `d` is the distance to each cone's surface and `k` the mean of the two radii there.
+/// So across a joint, where the cone of the bone in and the cone of the bone out meet, the
+/// vertex moves from one bone to the other over a band about 1.7 radii either side of the
+/// joint (for two cones in line, `d - d_own` reaches one radius there), and in the middle of a
+/// bone longer than that band the weight is 1 on that bone alone. A joint's weight is that of
+/// its nearest cone; the four strongest are kept, the owner's joint first, and scaled to sum
+/// to 1.
+fn smooth_weights(body: &Body, index: &ConeIndex, positions: &[Vec3]) -> Vec<VertexWeights> {
+    let cones = &body.cones;
+    positions
+        .iter()
+        .map(|&p| {
+            let (own, _) = index.nearest(cones, p);
+            let (d0, t0) = cones[own].distance_along(p);
+            let r0 = cones[own].radius_at(t0);
+            let joint = cones[own].joint;
+            // (joint, weight), the owner's first.
+            let mut list: Vec<(u32, f32)> = vec![(joint, 1.0)];
+            let widest = index.widest;
+            let mut consider = |i: usize| {
+                let c = &cones[i];
+                if i == own || c.joint == joint {
+                    return;
+                }
+                let (d, t) = c.distance_along(p);
+                let r = c.radius_at(t);
+                let k = (0.5 * (r0 + r)).max(1e-12);
+                let near = 1.0 - smoothstep(0.0, k, d - d0);
+                if near <= 0.0 {
+                    return;
+                }
+                let w = near * (1.0 - body.unrelated(own, t0, r0, i, t, r));
+                if w <= 0.0 {
+                    return;
+                }
+                match list.iter_mut().find(|(j, _)| *j == c.joint) {
+                    Some(e) => e.1 = e.1.max(w),
+                    None => list.push((c.joint, w)),
+                }
+            };
+            // Every cone within `widest` of the owner's distance is among `near(p)` when the
+            // owner is close (as for every surface vertex); else ask them all.
+            if d0 + widest <= index.margin {
+                for &i in index.near(p) {
+                    consider(i as usize);
+                }
+            } else {
+                for i in 0..cones.len() {
+                    consider(i);
+                }
+            }
+            // Strongest first; the owner (weight 1) stays first on a tie.
+            list[1..].sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            list.truncate(4);
+            let sum: f32 = list.iter().map(|e| e.1).sum();
+            let mut out = VertexWeights {
+                joints: [joint; 4],
+                weights: [0.0; 4],
+            };
+            for (k, &(j, w)) in list.iter().enumerate() {
+                out.joints[k] = j;
+                out.weights[k] = w / sum;
+            }
+            out
+        })
+        .collect()
 }
 
 /// The rounded cones of a rest skeleton; see the module documentation for the radii and for
