@@ -19,18 +19,16 @@
 //! 3. **Blended, but not welded.** The signed distance to each cone is blended with a polynomial
 //!    smooth-min whose width is half the cone's radius, so joints merge softly (shoulders, hips,
 //!    elbows, knees). Parts that touch only by accident of the rest pose (a hand against a
-//!    thigh, arms hanging down, knees together) must not: for the cone that owns a point (the
-//!    one it is deepest in, relative to the cone's radius: so a thin part sunk into a thick one
-//!    keeps its shape and the thick one makes room, see [`relative_depth`]) and each other cone
-//!    near it, the way from one to the other along the bones is compared with the
+//!    thigh, arms hanging down, knees together) must not: for the cone nearest a point and each
+//!    other cone near it, the way from one to the other along the bones is compared with the
 //!    straight distance between them. Where it is more than 3 to 5 times
 //!    longer, and longer than 15–30% of the skeleton's size (so not between the fingers of a
 //!    hand), the two are unrelated there: they are not blended, and an empty wall of about two
 //!    grid cells (less for thin parts) is kept between them. Bones whose ends are at most two
 //!    joints apart (a bone and its child, a neck and a collar bone) are always related. So a rest
 //!    pose with limbs against the body may give several closed pieces (a hand sunk into a
-//!    thigh is a piece of its own, in a hollow of the thigh, and comes out when the arm moves);
-//!    one whose limbs are apart (T-pose) gives one.
+//!    thigh is cut off: the figure needs a bind pose with the limbs apart); one whose limbs are
+//!    apart (T-pose) gives one.
 //! 4. **Meshing.** Marching cubes on a grid whose spacing is chosen for the requested triangle
 //!    count, one z-slab at a time (memory grows with one slab, not the volume, so a million
 //!    triangles are cheap). Each cell's surface is read from its faces, and the one ambiguous
@@ -39,7 +37,7 @@
 //!    samples, so the surface is a true 2-manifold: every edge in exactly two triangles, wound
 //!    consistently (counter-clockwise seen from outside), each piece closed. It is centred on
 //!    the skeleton, so a left–right symmetric skeleton gives a symmetric mesh.
-//! 5. **Groups.** Each vertex belongs to the bone whose cone owns it; each triangle
+//! 5. **Groups.** Each vertex belongs to the bone whose cone surface is nearest; each triangle
 //!    to the joint most of its corners belong to. Groups are named after joints, so `groups`
 //!    binding reads them back. Joints whose bones were left out have no group.
 //! 6. **Smooth weights** ([`build_weighted`]), from the same cones: a vertex near a joint is
@@ -156,8 +154,8 @@ fn make(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> (Mesh, Bo
     (mesh, body, index)
 }
 
-/// Smooth weights from the cones. A vertex belongs fully to the cone that owns it (its group,
-/// [`relative_depth`]); every other cone related to that one ([`Body::unrelated`]: not a hand
+/// Smooth weights from the cones. A vertex belongs fully to the cone whose surface is nearest
+/// (its group); every other cone related to that one ([`Body::unrelated`]: not a hand
 /// against a thigh) shares it as its surface comes near: weight `1 - smoothstep(0, k, d - d_own)`
 /// where `d` is the distance to each cone's surface and `k` the mean of the two radii there.
 /// So across a joint, where the cone of the bone in and the cone of the bone out meet, the
@@ -744,15 +742,14 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
     let (nx, ny, nz) = (dims[0], dims[1], dims[2]);
     // Outside, far enough that smin leaves it alone.
     let far = h * 4.0 + wall + placed.iter().map(|p| p.blend).fold(0.0, f32::max);
-    // Per sample of a layer: the cone that owns it (index, distance, where along its axis,
-    // relative depth), then the field. First pass: the owner, the cone the sample is deepest in
-    // relative to its radius ([`relative_depth`]). Second: blend in the cones related to it
-    // there, and keep a wall from those that are not.
-    let mut nearest: Vec<(u32, f32, f32, f32)> = Vec::new();
+    // Per sample of a layer: the nearest cone (index, distance, where along its axis), then the
+    // field. First pass: the nearest cone. Second: blend in the cones related to it there, and
+    // keep a wall from those that are not.
+    let mut nearest: Vec<(u32, f32, f32)> = Vec::new();
     let mut walls: Vec<f32> = Vec::new();
     let mut layer = |z: usize, out: &mut Vec<f32>| {
         nearest.clear();
-        nearest.resize(nx * ny, (u32::MAX, far, 0.0, f32::INFINITY));
+        nearest.resize(nx * ny, (u32::MAX, far, 0.0));
         for (i, p) in placed.iter().enumerate() {
             if z < p.lo[2] || z > p.hi[2] {
                 continue;
@@ -760,10 +757,9 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
             for y in p.lo[1]..=p.hi[1] {
                 for x in p.lo[0]..=p.hi[0] {
                     let (d, t) = p.cone.distance_along(at(x, y, z));
-                    let depth = d / p.cone.radius_at(t);
                     let s = &mut nearest[y * nx + x];
-                    if depth < s.3 {
-                        *s = (i as u32, d, t, depth);
+                    if d < s.1 {
+                        *s = (i as u32, d, t);
                     }
                 }
             }
@@ -779,29 +775,29 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
             for y in p.lo[1]..=p.hi[1] {
                 for x in p.lo[0]..=p.hi[0] {
                     let k = y * nx + x;
-                    let (first, d1, t1, depth1) = nearest[k];
+                    let (first, d1, t1) = nearest[k];
                     // No cone comes within `far` (and so none can change it), or it is this one.
                     if first == u32::MAX || first as usize == i {
                         continue;
                     }
                     let (d, t) = p.cone.distance_along(at(x, y, z));
-                    let q = &placed[first as usize].cone;
-                    let (r1, r) = (q.radius_at(t1), p.cone.radius_at(t));
-                    // How far this cone is behind the owner, in distance: across a wall the
-                    // relative depths part at a rate of about 1 / (the thinner radius).
-                    let behind = (d / r - depth1) * r1.min(r);
-                    let g = wall.min(r1 + r);
-                    if d - d1 >= p.blend && behind >= g {
+                    let ahead = d - d1;
+                    if ahead >= p.blend.max(wall) {
                         continue;
                     }
+                    let q = &placed[first as usize].cone;
+                    let (r1, r) = (q.radius_at(t1), p.cone.radius_at(t));
                     let u = body.unrelated(first as usize, t1, r1, i, t, r);
                     let s = &mut out[k];
                     if u < 1.0 {
                         *s = smin(*s, d, p.blend * (1.0 - u));
+                    } else {
+                        *s = s.min(d);
                     }
                     if u > 0.0 {
                         // Thin parts get a thinner wall, so that their middles stay inside.
-                        walls[k] = walls[k].max(u * g - behind);
+                        let g = u * wall.min(r1 + r);
+                        walls[k] = walls[k].max(g - ahead);
                     }
                 }
             }
@@ -1088,12 +1084,12 @@ impl ConeIndex {
         self.buckets.get(&self.key(p)).map_or(&[], |v| v.as_slice())
     }
 
-    /// The cone that owns `p` (the least [`relative_depth`]), and that depth.
+    /// The cone whose surface is nearest `p` (least signed distance), and that distance.
     fn nearest(&self, cones: &[Cone], p: Vec3) -> (usize, f32) {
         let best = |list: &mut dyn Iterator<Item = usize>| {
             let mut best = (0usize, f32::INFINITY);
             for i in list {
-                let d = relative_depth(&cones[i], p);
+                let d = cones[i].distance(p);
                 if d < best.1 {
                     best = (i, d);
                 }
@@ -1101,9 +1097,7 @@ impl ConeIndex {
             best
         };
         let found = best(&mut self.near(p).iter().map(|&i| i as usize));
-        // A cone not among `near(p)` is further than `margin` from p: a relative depth above
-        // margin / its radius.
-        if found.1 <= self.margin / self.widest {
+        if found.1 <= self.margin {
             found
         } else {
             // Far from every cone (cannot happen for a surface vertex): ask them all.
@@ -1120,17 +1114,7 @@ fn near_margin(cones: &[Cone], h: f32) -> f32 {
     2.0 * widest + (WALL + 2.0) * h
 }
 
-/// How deep `p` is in cone `c`, relative to its radius there: -1 on the axis, 0 on the surface,
-/// positive outside. The cone with the least owns the point (its group, its side of a wall):
-/// where a thin part lies in a thick unrelated one (a hand sunk into a thigh in the rest pose)
-/// the thin part keeps its shape and the thick one makes room, instead of the thin part being
-/// cut away; where they only touch, the wall is where they touch.
-fn relative_depth(c: &Cone, p: Vec3) -> f32 {
-    let (d, t) = c.distance_along(p);
-    d / c.radius_at(t).max(1e-12)
-}
-
-/// Each vertex to the joint of the cone that owns it ([`relative_depth`]), each triangle to the joint of
+/// Each vertex to the joint of the cone whose surface is nearest, each triangle to the joint of
 /// most of its corners (the first corner's on a three-way tie); triangles sorted by joint so
 /// that the OBJ has one `g` block per joint.
 fn assign_groups(skeleton: &Skeleton, cones: &[Cone], index: &ConeIndex, mesh: &mut Mesh) {
