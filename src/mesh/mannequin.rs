@@ -9,7 +9,7 @@
 //!    cone from its joint's radius to its child's. A bone that ends in an End Site keeps its
 //!    radius to a rounded end, pulled in so that the surface ends at the End Site.
 //! 2. **What is left out.** Small bones that would poke out as sticks or lumps get no cone:
-//!    - the head is one ball ([`head_ball`]) joined to the neck by a cone; the bones of the head
+//!    - the head is one ball ([`head_ball`]) on a neck at least half as thick; the bones of the head
 //!      joint and below (MakeHuman's face, eyes, tongue; mh2bot's eyebrows) lie in it and are
 //!      left out;
 //!    - a side branch far shorter than its siblings (MakeHuman's breasts beside the spine, under
@@ -467,12 +467,23 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
     let head = head_ball(skeleton, &pos, &ends, up);
     let mut in_head = vec![false; n];
     let mut neck = vec![false; n];
-    if let Some((head_joint, _)) = head {
+    if let Some((head_joint, ball)) = head {
         in_head[head_joint] = true;
         let mut k = Some(head_joint);
         while let Some(a) = k {
             neck[a] = true;
             k = skeleton.joints[a].parent;
+        }
+        // The neck: the head joint and its ancestors down to the joint where the arms branch
+        // off (the first with other children) are at least half as thick as the head, as a
+        // person's neck is (the chain rule alone makes it a stalk: little hangs below it).
+        let mut k = head_joint;
+        loop {
+            radius[k] = limit(radius[k].max(0.5 * ball.r0), longest[k]);
+            match parents[k] {
+                Some(p) if children[p].len() == 1 => k = p,
+                _ => break,
+            }
         }
     }
     // The two longest chains below each joint, so that each child's longest sibling is one look.
@@ -596,7 +607,8 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
 /// say how big a head is (CMU's head is one short bone, MakeHuman's a fan of tiny face bones),
 /// so the topmost point (joint or End Site) is taken as the crown, the head joint is its first
 /// ancestor at least 7% of the height below it, and the ball spans the two, its radius held to
-/// 5.5–7.5% of the height (a person's head is about 6.5%). It is centred across on the head
+/// 5.5–6.5% of the height (a person's head is about 6.5%, crown to chin 13%: a larger ball
+/// swallows the neck). It is centred across on the head
 /// joint and everything below it (so a left–right symmetric head gives a centred ball) and its
 /// top is at the crown. Face joints then lie inside it.
 fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Option<(usize, Cone)> {
@@ -626,7 +638,7 @@ fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Opti
     while highest - height_of(pos[head]) < 0.07 * height {
         head = skeleton.joints[head].parent?;
     }
-    let r = ((top - pos[head]).length() * 0.6).clamp(0.055 * height, 0.075 * height);
+    let r = ((top - pos[head]).length() * 0.6).clamp(0.055 * height, 0.065 * height);
     // The joints (and End Sites) of the head, for its middle across.
     let mut below = vec![false; pos.len()];
     below[head] = true;
