@@ -33,7 +33,7 @@
 //!    count, one z-slab at a time (memory grows with one slab, not the volume, so a million
 //!    triangles are cheap). Each cell's surface is read from its faces, and the one ambiguous
 //!    face (two inside corners diagonally opposite) is always read the same way, inside corners
-//!    apart, so neighbouring cells agree ([`Contour::cell`]). The grid is padded with outside
+//!    joined, so neighbouring cells agree ([`Contour::cell`]). The grid is padded with outside
 //!    samples, so the surface is a true 2-manifold: every edge in exactly two triangles, wound
 //!    consistently (counter-clockwise seen from outside), each piece closed. It is centred on
 //!    the skeleton, so a left–right symmetric skeleton gives a symmetric mesh.
@@ -903,10 +903,11 @@ impl Contour {
     /// of inside corners gives one directed piece of boundary, from the edge where the run
     /// starts to the edge where it ends. Two choices make the surface a true 2-manifold:
     /// - a face with two inside corners diagonally opposite (the classic ambiguous face) is
-    ///   always read as two runs: the inside corners kept apart. The rule looks at that face
-    ///   only, so the two cells that share it read it the same way and meet along the same
-    ///   pieces (surface nets, which joins such corners through one vertex per cell, gives edges
-    ///   in four triangles there);
+    ///   always read as one run: the inside corners joined across the face, so that a part as
+    ///   thin as the grid stays in one piece (read apart, fingertips came off as crumbs). The
+    ///   rule looks at that face only, so the two cells that share it read it the same way and
+    ///   meet along the same pieces (surface nets, with one vertex per cell whatever the cell
+    ///   holds, gives edges in four triangles there);
     /// - the neighbour walks the shared face the other way round, so it gets each piece
     ///   reversed: the polygons on both sides are wound the same way (counter-clockwise seen
     ///   from outside the body).
@@ -927,10 +928,15 @@ impl Contour {
                 if inside(prev) || !inside(here) {
                     continue;
                 }
-                // A run of inside corners starts at `here`; find where it ends.
+                // A run of inside corners starts at `here`; find where it ends. Two inside
+                // corners diagonally opposite are one run, joined across the face.
                 let mut end = k;
-                while inside(face[(end + 1) % 4]) {
-                    end = (end + 1) % 4;
+                if inside(face[(k + 2) % 4]) && !inside(face[(k + 1) % 4]) {
+                    end = (k + 2) % 4;
+                } else {
+                    while inside(face[(end + 1) % 4]) {
+                        end = (end + 1) % 4;
+                    }
                 }
                 let from = edge_between(prev, here);
                 let to = edge_between(face[end], face[(end + 1) % 4]);
