@@ -4,11 +4,12 @@
 //!    of bones from the joint to a tip. The torso carries arms and head (large `D`), a fingertip
 //!    nothing, so `r = 0.063 · size · (D / size)^(2/3)` (a human's thigh, forearm and finger
 //!    come out at about 8, 4.5 and 1 cm on 1.75 m), clamped to `[0.004, 0.08] · size`, where
-//!    `size` is the largest extent of the rest skeleton. Every bone is a rounded cone from its
-//!    joint's radius to its child's. A bone that ends in an End Site is pulled in so that the
-//!    surface ends at the End Site.
+//!    `size` is the largest extent of the rest skeleton. Down a limb a joint keeps at least 0.6
+//!    of its parent's radius, so hands and feet do not end in spikes. Every bone is a rounded
+//!    cone from its joint's radius to its child's. A bone that ends in an End Site keeps its
+//!    radius to a rounded end, pulled in so that the surface ends at the End Site.
 //! 2. **What is left out.** Small bones that would poke out as sticks or lumps get no cone:
-//!    - the head is one ball ([`head_ball`]) joined to the neck by a cone; the bones of the head
+//!    - the head is one ball ([`head_ball`]) on a neck at least half as thick; the bones of the head
 //!      joint and below (MakeHuman's face, eyes, tongue; mh2bot's eyebrows) lie in it and are
 //!      left out;
 //!    - a side branch far shorter than its siblings (MakeHuman's breasts beside the spine, under
@@ -26,20 +27,27 @@
 //!    grid cells (less for thin parts) is kept between them. Bones whose ends are at most two
 //!    joints apart (a bone and its child, a neck and a collar bone) are always related. So a rest
 //!    pose with limbs against the body may give several closed pieces (a hand sunk into a
-//!    thigh is cut off); one whose limbs are apart (T-pose) gives one.
-//! 4. **Meshing.** Naive surface nets on a grid whose spacing is chosen for the requested
-//!    triangle count, one z-slab at a time (memory grows with one slab, not the volume, so a
-//!    million triangles are cheap). The grid is padded with outside samples, so every piece is
-//!    closed: every edge is shared by two triangles, wound consistently (counter-clockwise seen
-//!    from outside). It is centred on the skeleton, so a left–right symmetric skeleton gives a
-//!    symmetric mesh.
+//!    thigh is cut off: the figure needs a bind pose with the limbs apart); one whose limbs are
+//!    apart (T-pose) gives one.
+//! 4. **Meshing.** Marching cubes on a grid whose spacing is chosen for the requested triangle
+//!    count, one z-slab at a time (memory grows with one slab, not the volume, so a million
+//!    triangles are cheap). Each cell's surface is read from its faces, and the one ambiguous
+//!    face (two inside corners diagonally opposite) is always read the same way, inside corners
+//!    joined, so neighbouring cells agree ([`Contour::cell`]). The grid is padded with outside
+//!    samples, so the surface is a true 2-manifold: every edge in exactly two triangles, wound
+//!    consistently (counter-clockwise seen from outside), each piece closed. It is centred on
+//!    the skeleton, so a left–right symmetric skeleton gives a symmetric mesh.
 //! 5. **Groups.** Each vertex belongs to the bone whose cone surface is nearest; each triangle
 //!    to the joint most of its corners belong to. Groups are named after joints, so `groups`
 //!    binding reads them back. Joints whose bones were left out have no group.
+//! 6. **Smooth weights** ([`build_weighted`]), from the same cones: a vertex near a joint is
+//!    shared by the bones that meet there, with a smooth falloff, so any BVH can bend smoothly
+//!    with linear or dual-quaternion blending; the strongest joint is always the vertex's group,
+//!    so the rigid binding is the same as without weights.
 
 use glam::{Mat4, Vec3};
 
-use super::bind::rest_points;
+use super::bind::{rest_points, VertexWeights};
 use super::obj::{bounds, Mesh};
 use crate::anim::Skeleton;
 
@@ -61,7 +69,7 @@ pub struct Cone {
 impl Cone {
     /// Distance from `p` to the cone's surface, negative inside: the distance to the axis
     /// segment minus the radius interpolated along it. Not exact for very different radii,
-    /// but smooth, and exact where the surface is (which is all surface nets needs).
+    /// but smooth, and exact where the surface is (which is all the meshing needs).
     pub fn distance(&self, p: Vec3) -> f32 {
         self.distance_along(p).0
     }
@@ -97,28 +105,124 @@ pub fn build(skeleton: &Skeleton, triangles: usize) -> Mesh {
 /// Y-up with [`super::bind::Alignment::mesh_from_bvh`]), so that the mesh is written in the
 /// frame a mesh is expected in.
 pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> Mesh {
+    make(skeleton, mesh_from_bvh, triangles).0
+}
+
+/// [`build_in`], and smooth weights for every vertex from the same cones ([`smooth_weights`]):
+/// up to four joints per vertex, strongest first, summing to 1, the strongest always the
+/// vertex's group (so rigid binding through `groups` is unchanged). For linear-blend and
+/// dual-quaternion skinning of a BVH that came without a mesh.
+pub fn build_weighted(
+    skeleton: &Skeleton,
+    mesh_from_bvh: Mat4,
+    triangles: usize,
+) -> (Mesh, Vec<VertexWeights>) {
+    let (mesh, body, index) = make(skeleton, mesh_from_bvh, triangles);
+    let weights = smooth_weights(&body, &index, &mesh.positions);
+    (mesh, weights)
+}
+
+/// The mesh, with the cones and their index for [`smooth_weights`].
+fn make(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> (Mesh, Body, ConeIndex) {
     let body = body(skeleton, mesh_from_bvh);
     if body.cones.is_empty() {
-        return Mesh::default();
+        let index = ConeIndex::new(&[], 1.0);
+        return (Mesh::default(), body, index);
     }
     let target = triangles.clamp(64, MAX_TRIANGLES) as f32;
-    // Surface nets gives about three triangles per h² of surface; a coarse first pass measures
+    // The mesher gives about three triangles per h² of surface; a coarse first pass measures
     // the real constant for this figure, then the spacing is set for the target.
     let area: f32 = body.cones.iter().map(cone_area).sum();
     let probe_target = (target / 4.0).clamp(64.0, 5_000.0);
     let h_probe = (3.0 * area / probe_target).sqrt();
-    let probe = surface_nets(&body, h_probe, false);
+    let probe = contour(&body, h_probe, false);
     let per_h2 = probe.triangles.len().max(1) as f32 * h_probe * h_probe;
     let mut h = (per_h2 / target).sqrt();
-    let mut mesh = surface_nets(&body, h, true);
-    // Thin parts thicken less at the finer spacing, so the count can fall short: one more try.
-    let ratio = mesh.triangles.len() as f32 / target;
-    if (ratio - 1.0).abs() > 0.1 {
+    let mut mesh = contour(&body, h, true);
+    // Thin parts thicken less at the finer spacing, so the count can fall short: up to two more
+    // tries (a long thin chain needs both).
+    for _ in 0..2 {
+        let ratio = mesh.triangles.len() as f32 / target;
+        if (ratio - 1.0).abs() <= 0.1 {
+            break;
+        }
         h *= ratio.sqrt();
-        mesh = surface_nets(&body, h, true);
+        mesh = contour(&body, h, true);
     }
-    assign_groups(skeleton, &body.cones, &mut mesh);
-    mesh
+    let index = ConeIndex::new(&body.cones, near_margin(&body.cones, h));
+    assign_groups(skeleton, &body.cones, &index, &mut mesh);
+    (mesh, body, index)
+}
+
+/// Smooth weights from the cones. A vertex belongs fully to the cone whose surface is nearest
+/// (its group); every other cone related to that one ([`Body::unrelated`]: not a hand
+/// against a thigh) shares it as its surface comes near: weight `1 - smoothstep(0, k, d - d_own)`
+/// where `d` is the distance to each cone's surface and `k` the mean of the two radii there.
+/// So across a joint, where the cone of the bone in and the cone of the bone out meet, the
+/// vertex moves from one bone to the other over a band about 1.7 radii either side of the
+/// joint (for two cones in line, `d - d_own` reaches one radius there), and in the middle of a
+/// bone longer than that band the weight is 1 on that bone alone. A joint's weight is that of
+/// its nearest cone; the four strongest are kept, the owner's joint first, and scaled to sum
+/// to 1.
+fn smooth_weights(body: &Body, index: &ConeIndex, positions: &[Vec3]) -> Vec<VertexWeights> {
+    let cones = &body.cones;
+    positions
+        .iter()
+        .map(|&p| {
+            let (own, _) = index.nearest(cones, p);
+            let (d0, t0) = cones[own].distance_along(p);
+            let r0 = cones[own].radius_at(t0);
+            let joint = cones[own].joint;
+            // (joint, weight), the owner's first.
+            let mut list: Vec<(u32, f32)> = vec![(joint, 1.0)];
+            let widest = index.widest;
+            let mut consider = |i: usize| {
+                let c = &cones[i];
+                if i == own || c.joint == joint {
+                    return;
+                }
+                let (d, t) = c.distance_along(p);
+                let r = c.radius_at(t);
+                let k = (0.5 * (r0 + r)).max(1e-12);
+                let near = 1.0 - smoothstep(0.0, k, d - d0);
+                if near <= 0.0 {
+                    return;
+                }
+                let w = near * (1.0 - body.unrelated(own, t0, r0, i, t, r));
+                if w <= 0.0 {
+                    return;
+                }
+                match list.iter_mut().find(|(j, _)| *j == c.joint) {
+                    Some(e) => e.1 = e.1.max(w),
+                    None => list.push((c.joint, w)),
+                }
+            };
+            // Every cone within `widest` of the owner's distance is among `near(p)` when the
+            // owner is close (as for every surface vertex); else ask them all.
+            if d0 + widest <= index.margin {
+                for &i in index.near(p) {
+                    consider(i as usize);
+                }
+            } else {
+                for i in 0..cones.len() {
+                    consider(i);
+                }
+            }
+            // Strongest first; the owner (weight 1) stays first on a tie.
+            list[1..].sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            list.truncate(4);
+            let sum: f32 = list.iter().map(|e| e.1).sum();
+            let mut out = VertexWeights {
+                joints: [joint; 4],
+                weights: [0.0; 4],
+            };
+            for (k, &(j, w)) in list.iter().enumerate() {
+                out.joints[k] = j;
+                out.weights[k] = w / sum;
+            }
+            out
+        })
+        .collect()
 }
 
 /// The rounded cones of a rest skeleton; see the module documentation for the radii and for
@@ -131,15 +235,98 @@ pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
 const NO_JOINT: u32 = u32::MAX;
 
 /// The cones, the joints at the ends of each (`ends[i]`: at `a`, at `b` or [`NO_JOINT`]), and
-/// the distance along the bones and the number of bones between any two joints (`along[i * n +
-/// j]`, `hops[..]`), which say which parts may blend ([`Body::unrelated`]).
+/// the joint tree ([`Tree`]) that says how far apart two joints are along the bones, which says
+/// which parts may blend ([`Body::unrelated`]).
 struct Body {
     cones: Vec<Cone>,
     ends: Vec<[u32; 2]>,
-    joints: usize,
-    along: Vec<f32>,
-    hops: Vec<u16>,
+    tree: Tree,
     size: f32,
+}
+
+/// The joint tree, for the way along the bones between two joints: from each up to their lowest
+/// common ancestor. `up[k][j]` is joint j's ancestor 2^k generations up (binary lifting), so one
+/// question costs O(log n) steps whatever the depth. (A table of every pair, filled by walking up
+/// from each joint, was n² memory and cubic time on a long chain: 40 s for 4,000 joints.)
+struct Tree {
+    depth: Vec<u32>,
+    /// Length of the bones from the joint's root down to it. `f64`, so that a difference of two
+    /// long sums along a chain of thousands of bones keeps the length of a short bone.
+    from_root: Vec<f64>,
+    root: Vec<u32>,
+    up: Vec<Vec<u32>>,
+}
+
+impl Tree {
+    fn new(parent: &[Option<usize>], bone: impl Fn(usize) -> f32) -> Tree {
+        let n = parent.len();
+        let mut tree = Tree {
+            depth: vec![0; n],
+            from_root: vec![0.0; n],
+            root: (0..n as u32).collect(),
+            up: Vec::new(),
+        };
+        // Parents come before their children, so one forward pass sees each parent first.
+        let mut first: Vec<u32> = (0..n as u32).collect();
+        for (c, p) in parent.iter().enumerate() {
+            if let Some(p) = *p {
+                tree.depth[c] = tree.depth[p] + 1;
+                tree.from_root[c] = tree.from_root[p] + f64::from(bone(c));
+                tree.root[c] = tree.root[p];
+                first[c] = p as u32;
+            }
+        }
+        let deepest = tree.depth.iter().copied().max().unwrap_or(0);
+        tree.up.push(first);
+        while (1u64 << tree.up.len()) <= u64::from(deepest) {
+            let last = tree.up.last().expect("one level was pushed");
+            let next = last.iter().map(|&a| last[a as usize]).collect();
+            tree.up.push(next);
+        }
+        tree
+    }
+
+    /// The lowest common ancestor of `i` and `j`, or `None` in different trees.
+    fn common(&self, i: usize, j: usize) -> Option<usize> {
+        if self.root[i] != self.root[j] {
+            return None;
+        }
+        let (mut a, mut b) = if self.depth[i] >= self.depth[j] {
+            (i, j)
+        } else {
+            (j, i)
+        };
+        let mut lift = self.depth[a] - self.depth[b];
+        let mut k = 0;
+        while lift > 0 {
+            if lift & 1 == 1 {
+                a = self.up[k][a] as usize;
+            }
+            lift >>= 1;
+            k += 1;
+        }
+        if a == b {
+            return Some(a);
+        }
+        for level in self.up.iter().rev() {
+            let (x, y) = (level[a] as usize, level[b] as usize);
+            if x != y {
+                (a, b) = (x, y);
+            }
+        }
+        Some(self.up[0][a] as usize)
+    }
+
+    /// The length of the bones between joints `i` and `j` and how many bones that is; `None`
+    /// when they are in different trees.
+    fn between(&self, i: usize, j: usize) -> Option<(f32, u32)> {
+        let a = self.common(i, j)?;
+        let along = self.from_root[i] + self.from_root[j] - 2.0 * self.from_root[a];
+        Some((
+            along as f32,
+            self.depth[i] + self.depth[j] - 2 * self.depth[a],
+        ))
+    }
 }
 
 impl Body {
@@ -157,9 +344,10 @@ impl Body {
                 if *ei == NO_JOINT || *ej == NO_JOINT {
                     continue;
                 }
-                let k = *ei as usize * self.joints + *ej as usize;
-                let t = self.along[k];
-                if t == 0.0 || self.hops[k] <= 2 {
+                let Some((t, hops)) = self.tree.between(*ei as usize, *ej as usize) else {
+                    continue;
+                };
+                if t == 0.0 || hops <= 2 {
                     return 0.0;
                 }
                 path = path.min(di + t + dj);
@@ -183,12 +371,11 @@ fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
 /// The cones of [`cones`] with what [`Body`] needs to keep unrelated parts apart.
 fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
     let n = skeleton.len();
+    let parents: Vec<Option<usize>> = skeleton.joints.iter().map(|j| j.parent).collect();
     let mut body = Body {
         cones: Vec::new(),
         ends: Vec::new(),
-        joints: n,
-        along: Vec::new(),
-        hops: Vec::new(),
+        tree: Tree::new(&[], |_| 0.0),
         size: 1.0,
     };
     if n == 0 {
@@ -207,7 +394,13 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
     }
     body.size = size;
     let ends = skeleton.end_site_positions(&world);
-    let children: Vec<Vec<usize>> = (0..n).map(|j| skeleton.children(j).collect()).collect();
+    // Children lists in one pass (`Skeleton::children` scans every joint: n² on a long chain).
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (c, p) in parents.iter().enumerate() {
+        if let Some(p) = *p {
+            children[p].push(c);
+        }
+    }
     let bone = |c: usize| {
         skeleton.joints[c]
             .parent
@@ -240,56 +433,27 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
         let p = site.parent;
         longest[p] = longest[p].max((ends[e] - pos[p]).length());
     }
-    let radius: Vec<f32> = chain
+    let limit = |r: f32, l: f32| {
+        let r = if l > 0.0 { r.min(0.75 * l) } else { r };
+        r.clamp(0.004 * size, 0.08 * size)
+    };
+    let mut radius: Vec<f32> = chain
         .iter()
         .zip(&longest)
-        .map(|(&d, &l)| {
-            let r = 0.063 * size * (d / size).powf(2.0 / 3.0);
-            let r = if l > 0.0 { r.min(0.75 * l) } else { r };
-            r.clamp(0.004 * size, 0.08 * size)
-        })
+        .map(|(&d, &l)| limit(0.063 * size * (d / size).powf(2.0 / 3.0), l))
         .collect();
+    // Down a limb (a joint that is its parent's only child: knee, ankle, toe) the thickness
+    // falls to no less than 0.6 of the parent's per joint, so that a foot or a hand stays a
+    // foot or a hand instead of running out to a spike (`D` is small at the end of a chain).
+    for c in 0..n {
+        if let Some(p) = parents[c] {
+            if children[p].len() == 1 {
+                radius[c] = limit(radius[c].max(0.6 * radius[p]), longest[c]);
+            }
+        }
+    }
 
-    // The distance along the bones between two joints: from each up to their common ancestor.
-    let mut from_root = vec![0.0f32; n];
-    for c in 0..n {
-        if let Some(p) = skeleton.joints[c].parent {
-            from_root[c] = from_root[p] + bone(c);
-        }
-    }
-    let mut depth = vec![0u16; n];
-    for c in 0..n {
-        if let Some(p) = skeleton.joints[c].parent {
-            depth[c] = depth[p].saturating_add(1);
-        }
-    }
-    body.along = vec![0.0; n * n];
-    body.hops = vec![u16::MAX; n * n];
-    for i in 0..n {
-        let mut on_path = vec![false; n];
-        let mut k = Some(i);
-        while let Some(a) = k {
-            on_path[a] = true;
-            k = skeleton.joints[a].parent;
-        }
-        for j in 0..n {
-            let mut k = Some(j);
-            let mut common = None;
-            while let Some(a) = k {
-                if on_path[a] {
-                    common = Some(a);
-                    break;
-                }
-                k = skeleton.joints[a].parent;
-            }
-            if let Some(a) = common {
-                body.along[i * n + j] = from_root[i] + from_root[j] - 2.0 * from_root[a];
-                body.hops[i * n + j] = depth[i] + depth[j] - 2 * depth[a];
-            } else {
-                body.along[i * n + j] = f32::INFINITY;
-            }
-        }
-    }
+    body.tree = Tree::new(&parents, bone);
 
     let up = mesh_from_bvh.transform_vector3(skeleton.guess_up().vector());
     let up = if up.length_squared() > 0.0 {
@@ -303,12 +467,35 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
     let head = head_ball(skeleton, &pos, &ends, up);
     let mut in_head = vec![false; n];
     let mut neck = vec![false; n];
-    if let Some((head_joint, _)) = head {
+    if let Some((head_joint, ball)) = head {
         in_head[head_joint] = true;
         let mut k = Some(head_joint);
         while let Some(a) = k {
             neck[a] = true;
             k = skeleton.joints[a].parent;
+        }
+        // The neck: the head joint and its ancestors down to the joint where the arms branch
+        // off (the first with other children) are at least half as thick as the head, as a
+        // person's neck is (the chain rule alone makes it a stalk: little hangs below it).
+        let mut k = head_joint;
+        loop {
+            radius[k] = limit(radius[k].max(0.5 * ball.r0), longest[k]);
+            match parents[k] {
+                Some(p) if children[p].len() == 1 => k = p,
+                _ => break,
+            }
+        }
+    }
+    // The two longest chains below each joint, so that each child's longest sibling is one look.
+    let mut top2 = vec![(usize::MAX, 0.0f32, 0.0f32); n];
+    for (c, p) in parents.iter().enumerate() {
+        if let Some(p) = *p {
+            let t = &mut top2[p];
+            if chain[c] > t.1 {
+                *t = (c, chain[c], t.1);
+            } else {
+                t.2 = t.2.max(chain[c]);
+            }
         }
     }
     for c in 0..n {
@@ -316,11 +503,8 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
             continue;
         };
         in_head[c] |= in_head[p];
-        let longest_sibling = children[p]
-            .iter()
-            .filter(|&&s| s != c)
-            .map(|&s| chain[s])
-            .fold(0.0, f32::max);
+        let t = top2[p];
+        let longest_sibling = if t.0 == c { t.2 } else { t.1 };
         if hidden[p] || (!neck[c] && chain[c] < 0.3 * longest_sibling) {
             hidden[c] = true;
         }
@@ -375,7 +559,8 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
         let len = (tip - a).length();
         let dir = if len > 0.0 { (tip - a) / len } else { up };
         let r0 = radius[p];
-        let r1 = (0.7 * r0).min(0.5 * len).max(0.004 * size);
+        // The end keeps the joint's thickness, rounded off (a tapered end is a spike).
+        let r1 = r0.min(0.5 * len).max(0.004 * size);
         // Pull the tip in by its radius, so that the surface ends at the End Site.
         let b = a + dir * (len - r1).max(0.0);
         let cone = Cone {
@@ -422,7 +607,8 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
 /// say how big a head is (CMU's head is one short bone, MakeHuman's a fan of tiny face bones),
 /// so the topmost point (joint or End Site) is taken as the crown, the head joint is its first
 /// ancestor at least 7% of the height below it, and the ball spans the two, its radius held to
-/// 5.5–7.5% of the height (a person's head is about 6.5%). It is centred across on the head
+/// 5.5–6.5% of the height (a person's head is about 6.5%, crown to chin 13%: a larger ball
+/// swallows the neck). It is centred across on the head
 /// joint and everything below it (so a left–right symmetric head gives a centred ball) and its
 /// top is at the crown. Face joints then lie inside it.
 fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Option<(usize, Cone)> {
@@ -452,7 +638,7 @@ fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Opti
     while highest - height_of(pos[head]) < 0.07 * height {
         head = skeleton.joints[head].parent?;
     }
-    let r = ((top - pos[head]).length() * 0.6).clamp(0.055 * height, 0.075 * height);
+    let r = ((top - pos[head]).length() * 0.6).clamp(0.055 * height, 0.065 * height);
     // The joints (and End Sites) of the head, for its middle across.
     let mut below = vec![false; pos.len()];
     below[head] = true;
@@ -513,9 +699,9 @@ struct Placed {
 /// inside corners on both sides, which would join the pieces at a vertex).
 const WALL: f32 = 4.0;
 
-/// Naive surface nets over the blended distance field, one z-slab at a time. With `full`
+/// Marching cubes over the blended distance field, one z-slab at a time. With `full`
 /// false only the triangle count is wanted (positions are still made, but no groups).
-fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
+fn contour(body: &Body, h: f32, full: bool) -> Mesh {
     let cones = &body.cones;
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
@@ -633,104 +819,65 @@ fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
         }
     };
 
-    let mut positions: Vec<Vec3> = Vec::new();
-    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    // Marching cubes, slab by slab. A vertex sits where the field crosses zero on a sample
+    // edge; the maps give each crossed edge of the two layers (x and y edges) and between them
+    // (z edges) its vertex, so that the cells around an edge share it.
+    let mut mesh = Contour {
+        positions: Vec::new(),
+        triangles: Vec::new(),
+    };
     let none = u32::MAX;
-    let cells = (nx - 1) * (ny - 1);
-    let mut prev_map = vec![none; cells];
-    let mut cur_map = vec![none; cells];
+    let mut x_edges = [vec![none; (nx - 1) * ny], vec![none; (nx - 1) * ny]];
+    let mut y_edges = [vec![none; nx * (ny - 1)], vec![none; nx * (ny - 1)]];
+    let mut z_edges = vec![none; nx * ny];
     let (mut s0, mut s1) = (Vec::new(), Vec::new());
     layer(0, &mut s0);
-    let cell = |x: usize, y: usize| y * (nx - 1) + x;
-    let quad = |q: [u32; 4], flip: bool, positions: &[Vec3], triangles: &mut Vec<[u32; 3]>| {
-        let [a, b, c, d] = if flip { [q[3], q[2], q[1], q[0]] } else { q };
-        let p = |i: u32| positions[i as usize];
-        // Split along the shorter diagonal.
-        if (p(a) - p(c)).length_squared() <= (p(b) - p(d)).length_squared() {
-            triangles.push([a, b, c]);
-            triangles.push([a, c, d]);
-        } else {
-            triangles.push([a, b, d]);
-            triangles.push([b, c, d]);
-        }
-    };
-
     for z in 0..nz - 1 {
         layer(z + 1, &mut s1);
-        std::mem::swap(&mut prev_map, &mut cur_map);
-        cur_map.fill(none);
-        // Vertices: one per cell whose corners disagree in sign, at the mean of its edge
-        // crossings.
+        z_edges.fill(none);
         for y in 0..ny - 1 {
             for x in 0..nx - 1 {
-                let corner = |i: usize| {
-                    let (dx, dy, dz) = (i & 1, (i >> 1) & 1, (i >> 2) & 1);
-                    let s = if dz == 0 { &s0 } else { &s1 };
-                    s[(y + dy) * nx + x + dx]
+                let value = |i: usize| {
+                    let s = if i & 4 == 0 { &s0 } else { &s1 };
+                    s[(y + ((i >> 1) & 1)) * nx + x + (i & 1)]
                 };
-                let v: [f32; 8] = std::array::from_fn(corner);
+                let v: [f32; 8] = std::array::from_fn(value);
                 let inside = v.iter().filter(|&&d| d < 0.0).count();
                 if inside == 0 || inside == 8 {
                     continue;
                 }
-                let mut sum = Vec3::ZERO;
-                let mut n = 0.0f32;
-                for (i, j) in EDGES {
-                    let (a, b) = (v[i], v[j]);
-                    if (a < 0.0) != (b < 0.0) {
-                        let t = a / (a - b);
-                        let pa = CORNER[i];
-                        let pb = CORNER[j];
-                        sum += pa + (pb - pa) * t;
-                        n += 1.0;
+                // The vertex on the cell's edge `e` (an index into EDGES), made on first use.
+                let mut vertex = |e: usize, positions: &mut Vec<Vec3>| {
+                    let (i, j) = EDGES[e];
+                    let (dx, dy, dz) = (i & 1, (i >> 1) & 1, (i >> 2) & 1);
+                    let (cx, cy) = (x + dx, y + dy);
+                    let slot = match j - i {
+                        1 => &mut x_edges[dz][cy * (nx - 1) + cx],
+                        2 => &mut y_edges[dz][cy * nx + cx],
+                        _ => &mut z_edges[cy * nx + cx],
+                    };
+                    if *slot == none {
+                        // Kept off the samples themselves, so that no two vertices coincide.
+                        let t = (v[i] / (v[i] - v[j])).clamp(0.01, 0.99);
+                        let local = CORNER[i] + (CORNER[j] - CORNER[i]) * t;
+                        *slot = positions.len() as u32;
+                        positions.push(at(x, y, z) + local * h);
                     }
-                }
-                cur_map[cell(x, y)] = positions.len() as u32;
-                positions.push(at(x, y, z) + sum / n * h);
-            }
-        }
-        // Quads: one per sample edge whose ends disagree in sign, joining the four cells
-        // around it, wound counter-clockwise seen from outside.
-        for y in 0..ny {
-            for x in 0..nx {
-                let inside = s0[y * nx + x] < 0.0;
-                // The z edge from layer z to z + 1, between cells (x-1..x, y-1..y) of layer z.
-                if x > 0 && y > 0 && x < nx - 1 && y < ny - 1 && inside != (s1[y * nx + x] < 0.0) {
-                    let q = [
-                        cur_map[cell(x - 1, y - 1)],
-                        cur_map[cell(x, y - 1)],
-                        cur_map[cell(x, y)],
-                        cur_map[cell(x - 1, y)],
-                    ];
-                    quad(q, !inside, &positions, &mut triangles);
-                }
-                if z == 0 {
-                    continue;
-                }
-                // The x edge in layer z, between cells (y-1..y) of layers z-1 and z.
-                if x < nx - 1 && y > 0 && y < ny - 1 && inside != (s0[y * nx + x + 1] < 0.0) {
-                    let q = [
-                        prev_map[cell(x, y - 1)],
-                        prev_map[cell(x, y)],
-                        cur_map[cell(x, y)],
-                        cur_map[cell(x, y - 1)],
-                    ];
-                    quad(q, !inside, &positions, &mut triangles);
-                }
-                // The y edge in layer z, between cells (x-1..x) of layers z-1 and z.
-                if y < ny - 1 && x > 0 && x < nx - 1 && inside != (s0[(y + 1) * nx + x] < 0.0) {
-                    let q = [
-                        prev_map[cell(x - 1, y)],
-                        cur_map[cell(x - 1, y)],
-                        cur_map[cell(x, y)],
-                        prev_map[cell(x, y)],
-                    ];
-                    quad(q, !inside, &positions, &mut triangles);
-                }
+                    *slot
+                };
+                mesh.cell(&v, &mut vertex);
             }
         }
         std::mem::swap(&mut s0, &mut s1);
+        x_edges.swap(0, 1);
+        y_edges.swap(0, 1);
+        x_edges[1].fill(none);
+        y_edges[1].fill(none);
     }
+    let Contour {
+        mut positions,
+        triangles,
+    } = mesh;
     if !full {
         positions.clear();
     }
@@ -740,6 +887,145 @@ fn surface_nets(body: &Body, h: f32, full: bool) -> Mesh {
         groups: Vec::new(),
         triangle_group: Vec::new(),
     }
+}
+
+/// The surface being made: vertices and triangles.
+struct Contour {
+    positions: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl Contour {
+    /// The surface in one cell whose corner values `v` disagree in sign, as closed polygons
+    /// through the crossed edges (`vertex(e)`: the vertex on edge `e`).
+    ///
+    /// Each face of the cell is walked counter-clockwise seen from outside the cell; every run
+    /// of inside corners gives one directed piece of boundary, from the edge where the run
+    /// starts to the edge where it ends. Two choices make the surface a true 2-manifold:
+    /// - a face with two inside corners diagonally opposite (the classic ambiguous face) is
+    ///   always read as one run: the inside corners joined across the face, so that a part as
+    ///   thin as the grid stays in one piece (read apart, fingertips came off as crumbs). The
+    ///   rule looks at that face only, so the two cells that share it read it the same way and
+    ///   meet along the same pieces (surface nets, with one vertex per cell whatever the cell
+    ///   holds, gives edges in four triangles there);
+    /// - the neighbour walks the shared face the other way round, so it gets each piece
+    ///   reversed: the polygons on both sides are wound the same way (counter-clockwise seen
+    ///   from outside the body).
+    ///
+    /// Every crossed edge starts one piece and ends one, so the pieces chain into loops, one per
+    /// sheet of surface in the cell. A loop of three is a triangle; a loop of four is split
+    /// along its shorter diagonal unless that diagonal joins two edges of one face (where the
+    /// neighbour might use the same diagonal); anything else is a fan around its middle. So each
+    /// edge of the mesh is either a piece of a face (in one polygon on each side) or inside one
+    /// polygon: in exactly two triangles.
+    fn cell(&mut self, v: &[f32; 8], vertex: &mut impl FnMut(usize, &mut Vec<Vec3>) -> u32) {
+        let inside = |c: usize| v[c] < 0.0;
+        // next[e]: the crossed edge the boundary goes to from edge e.
+        let mut next = [u8::MAX; 12];
+        for face in &FACES {
+            for k in 0..4 {
+                let (prev, here) = (face[(k + 3) % 4], face[k]);
+                if inside(prev) || !inside(here) {
+                    continue;
+                }
+                // A run of inside corners starts at `here`; find where it ends. Two inside
+                // corners diagonally opposite are one run, joined across the face.
+                let mut end = k;
+                if inside(face[(k + 2) % 4]) && !inside(face[(k + 1) % 4]) {
+                    end = (k + 2) % 4;
+                } else {
+                    while inside(face[(end + 1) % 4]) {
+                        end = (end + 1) % 4;
+                    }
+                }
+                let from = edge_between(prev, here);
+                let to = edge_between(face[end], face[(end + 1) % 4]);
+                next[from] = to as u8;
+            }
+        }
+        let mut done = [false; 12];
+        for start in 0..12 {
+            if next[start] == u8::MAX || done[start] {
+                continue;
+            }
+            let mut ring: [usize; 12] = [0; 12];
+            let mut len = 0;
+            let mut e = start;
+            while !done[e] {
+                done[e] = true;
+                ring[len] = e;
+                len += 1;
+                e = next[e] as usize;
+            }
+            self.polygon(&ring[..len], vertex);
+        }
+    }
+
+    /// One loop of crossed edges, counter-clockwise seen from outside; see [`Contour::cell`].
+    fn polygon(&mut self, ring: &[usize], vertex: &mut impl FnMut(usize, &mut Vec<Vec3>) -> u32) {
+        let ids: Vec<u32> = ring
+            .iter()
+            .map(|&e| vertex(e, &mut self.positions))
+            .collect();
+        let p = |k: usize| self.positions[ids[k] as usize];
+        match ids.len() {
+            3 => self.triangles.push([ids[0], ids[1], ids[2]]),
+            4 => {
+                let short_02 = (p(0) - p(2)).length_squared() <= (p(1) - p(3)).length_squared();
+                let ok_02 = !share_face(ring[0], ring[2]);
+                let ok_13 = !share_face(ring[1], ring[3]);
+                if ok_02 && (short_02 || !ok_13) {
+                    self.triangles.push([ids[0], ids[1], ids[2]]);
+                    self.triangles.push([ids[0], ids[2], ids[3]]);
+                } else if ok_13 {
+                    self.triangles.push([ids[1], ids[2], ids[3]]);
+                    self.triangles.push([ids[1], ids[3], ids[0]]);
+                } else {
+                    self.fan(&ids);
+                }
+            }
+            _ => self.fan(&ids),
+        }
+    }
+
+    /// A loop as a fan of triangles around a new vertex at its middle.
+    fn fan(&mut self, ids: &[u32]) {
+        let middle = ids
+            .iter()
+            .map(|&i| self.positions[i as usize])
+            .sum::<Vec3>()
+            / ids.len() as f32;
+        let c = self.positions.len() as u32;
+        self.positions.push(middle);
+        for k in 0..ids.len() {
+            self.triangles.push([c, ids[k], ids[(k + 1) % ids.len()]]);
+        }
+    }
+}
+
+/// The faces of a unit cell: corners counter-clockwise seen from outside the cell.
+const FACES: [[usize; 4]; 6] = [
+    [0, 4, 6, 2], // x = 0
+    [1, 3, 7, 5], // x = 1
+    [0, 1, 5, 4], // y = 0
+    [2, 6, 7, 3], // y = 1
+    [0, 2, 3, 1], // z = 0
+    [4, 5, 7, 6], // z = 1
+];
+
+/// The index in [`EDGES`] of the edge between corners `a` and `b`.
+fn edge_between(a: usize, b: usize) -> usize {
+    let key = (a.min(b), a.max(b));
+    EDGES
+        .iter()
+        .position(|&e| e == key)
+        .expect("FACES walks along cell edges")
+}
+
+/// Whether edges `e` and `f` of a cell lie on one face.
+fn share_face(e: usize, f: usize) -> bool {
+    let on = |face: &[usize; 4], e: usize| face.contains(&EDGES[e].0) && face.contains(&EDGES[e].1);
+    FACES.iter().any(|face| on(face, e) && on(face, f))
 }
 
 /// Corner `i` of a unit cell: bit 0 = x, bit 1 = y, bit 2 = z.
@@ -770,23 +1056,90 @@ const EDGES: [(usize, usize); 12] = [
     (3, 7),
 ];
 
+/// The cones by region of space, so that "which cones are near this point" tests a few cones,
+/// not all of them (a 10,000-joint chain has 10,000). Every cone whose surface is within
+/// `margin` of a point is among [`ConeIndex::near`]'s answer for it.
+struct ConeIndex {
+    cell: f32,
+    margin: f32,
+    widest: f32,
+    buckets: std::collections::HashMap<[i32; 3], Vec<u32>>,
+}
+
+impl ConeIndex {
+    fn new(cones: &[Cone], margin: f32) -> ConeIndex {
+        let margin = margin.max(1e-6);
+        let mut index = ConeIndex {
+            cell: margin,
+            margin,
+            widest: cones.iter().map(Cone::max_radius).fold(1e-6, f32::max),
+            buckets: std::collections::HashMap::new(),
+        };
+        for (i, c) in cones.iter().enumerate() {
+            // A point outside this box is further than `margin` from the cone's surface: its
+            // distance to the axis is more than the largest radius plus the margin.
+            let grow = Vec3::splat(c.max_radius() + margin);
+            let lo = index.key(c.a.min(c.b) - grow);
+            let hi = index.key(c.a.max(c.b) + grow);
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        index.buckets.entry([x, y, z]).or_default().push(i as u32);
+                    }
+                }
+            }
+        }
+        index
+    }
+
+    fn key(&self, p: Vec3) -> [i32; 3] {
+        // Saturating float-to-int casts: a point far off lands in an edge bucket, still correct.
+        (p / self.cell).floor().to_array().map(|v| v as i32)
+    }
+
+    /// The cones that may be within `margin` of `p` (and maybe others).
+    fn near(&self, p: Vec3) -> &[u32] {
+        self.buckets.get(&self.key(p)).map_or(&[], |v| v.as_slice())
+    }
+
+    /// The cone whose surface is nearest `p` (least signed distance), and that distance.
+    fn nearest(&self, cones: &[Cone], p: Vec3) -> (usize, f32) {
+        let best = |list: &mut dyn Iterator<Item = usize>| {
+            let mut best = (0usize, f32::INFINITY);
+            for i in list {
+                let d = cones[i].distance(p);
+                if d < best.1 {
+                    best = (i, d);
+                }
+            }
+            best
+        };
+        let found = best(&mut self.near(p).iter().map(|&i| i as usize));
+        if found.1 <= self.margin {
+            found
+        } else {
+            // Far from every cone (cannot happen for a surface vertex): ask them all.
+            best(&mut (0..cones.len()))
+        }
+    }
+}
+
+/// How near a cone must be to count for a surface vertex, at grid spacing `h`: the surface lies
+/// within a wall and a few blend widths of its nearest cone, and a smooth weight reaches one
+/// radius further ([`cone_area`]'s cones have at most `max_radius`).
+fn near_margin(cones: &[Cone], h: f32) -> f32 {
+    let widest = cones.iter().map(Cone::max_radius).fold(0.0, f32::max);
+    2.0 * widest + (WALL + 2.0) * h
+}
+
 /// Each vertex to the joint of the cone whose surface is nearest, each triangle to the joint of
 /// most of its corners (the first corner's on a three-way tie); triangles sorted by joint so
 /// that the OBJ has one `g` block per joint.
-fn assign_groups(skeleton: &Skeleton, cones: &[Cone], mesh: &mut Mesh) {
+fn assign_groups(skeleton: &Skeleton, cones: &[Cone], index: &ConeIndex, mesh: &mut Mesh) {
     let vertex_joint: Vec<u32> = mesh
         .positions
         .iter()
-        .map(|&p| {
-            let mut best = (0u32, f32::INFINITY);
-            for c in cones {
-                let d = c.distance(p);
-                if d < best.1 {
-                    best = (c.joint, d);
-                }
-            }
-            best.0
-        })
+        .map(|&p| cones[index.nearest(cones, p).0].joint)
         .collect();
     let mut tri: Vec<(u32, [u32; 3])> = mesh
         .triangles
