@@ -3,8 +3,17 @@
 //! The crate has two halves. The CPU half — [`anim`] (BVH parsing, the skeleton, the per-frame
 //! hierarchy walk) and [`mesh`] (OBJ loading, binding vertices to joints, the preparation step, the
 //! CPU reference skinning, the mannequin) — never touches Vulkan and denies `unsafe`, so an engine
-//! can take it alone. The GPU half, [`gpu`], uploads the joint-space vertices once and then writes
+//! can take it alone. The GPU half, `gpu` (a feature), uploads the joint-space vertices once and then writes
 //! only the joint matrices each frame; the vertex shader does the skinning.
+//!
+//! Between the two, [`rig`] is the character as one type: a clip, its mesh (or the mannequin)
+//! bound and prepared, and the palette at any time in the mesh's frame. `examples/offscreen.rs`
+//! uses it and the renderer to draw a BVH in about a hundred lines.
+//!
+//! Features: with none, the crate is the CPU half alone (`anim`, `mesh`, `rig`, `options`,
+//! `input`, `output`): no `ash`, `gpu-allocator`, `winit`, `clap` or `indicatif`. `gpu` adds
+//! `vkskin::gpu`; `window` the viewer's window system; `bench` the renderer benchmarks; `testing` the
+//! GPU tests' helpers; `cli` the `vkskin` program. The default is `cli` and `bench`.
 
 pub mod anim;
 #[cfg(feature = "bench")]
