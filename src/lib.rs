@@ -3,8 +3,9 @@
 //! The crate has two halves. The CPU half — [`anim`] (BVH parsing, the skeleton, the per-frame
 //! hierarchy walk) and [`mesh`] (OBJ loading, binding vertices to joints, the preparation step, the
 //! CPU reference skinning, the mannequin) — never touches Vulkan and denies `unsafe`, so an engine
-//! can take it alone. The GPU half, `gpu` (a feature), uploads the joint-space vertices once and then writes
-//! only the joint matrices each frame; the vertex shader does the skinning.
+//! can take it alone. The GPU half, `vkskin::gpu` (the `gpu` feature), uploads the joint-space
+//! vertices once and then writes only the joint matrices each frame; the vertex shader does the
+//! skinning.
 //!
 //! Between the two, [`rig`] is the character as one type: a clip, its mesh (or the mannequin)
 //! bound and prepared, and the palette at any time in the mesh's frame. `examples/offscreen.rs`
