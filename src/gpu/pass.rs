@@ -38,8 +38,8 @@
 //! - **Inside your rendering scope**: a colour attachment of the format you named (sRGB: the
 //!   shaders write linear light) and a depth attachment (depth test `LESS`, cleared to 1.0);
 //!   viewport and scissor are dynamic state that *you* set (a plain, y-down viewport: the
-//!   camera's projection already flips y). The pass sets the cull mode itself (dynamic state,
-//!   core in 1.3): back faces culled for a closed, consistently wound mesh, two-sided otherwise. [`SkinPass::record`] binds its own pipelines,
+//!   camera's projection already flips y). Back faces are culled for a closed, consistently
+//!   wound mesh and drawn (lit from behind) for any other. [`SkinPass::record`] binds its own pipelines,
 //!   descriptor sets, vertex and index buffers and push constants: rebind yours after it.
 //! - **Synchronisation**: before [`SkinPass::write_palette`] for frame slot `s`, the GPU must be
 //!   done with the last submission that used slot `s` (wait on that frame's fence). Host writes
@@ -148,8 +148,6 @@ struct Draw {
     vertex_buffer: vk::Buffer,
     index_buffer: vk::Buffer,
     index_count: u32,
-    /// The faces to cull, for pipelines that take the cull mode as dynamic state.
-    cull: Option<vk::CullModeFlags>,
 }
 
 impl Draw {
@@ -172,9 +170,6 @@ impl Draw {
             }
             device.cmd_bind_vertex_buffers(cmd, 0, &[self.vertex_buffer], &[0]);
             device.cmd_bind_index_buffer(cmd, self.index_buffer, 0, vk::IndexType::UINT32);
-            if let Some(cull) = self.cull {
-                device.cmd_set_cull_mode(cmd, cull);
-            }
         }
     }
 
@@ -218,8 +213,8 @@ struct Uploaded {
     vertices: Buffer,
     indices: Buffer,
     index_count: u32,
-    /// `BACK` for a closed, consistently wound mesh, else `NONE` (two-sided).
-    cull: vk::CullModeFlags,
+    /// A closed, consistently wound mesh: its back faces may be culled.
+    closed: bool,
 }
 
 impl Uploaded {
@@ -239,6 +234,10 @@ struct Mesh {
     /// The indices, kept to unpack the derivative path's per-vertex capture into corners.
     cpu_indices: Vec<u32>,
 }
+
+/// Bytes per vertex of the derivative-path capture: one `vec4` (skin.vert's `Captured`; a
+/// vec4, not a vec3, so std430 adds no hidden padding).
+const CAPTURED_VERTEX_BYTES: u64 = std::mem::size_of::<[f32; 4]>() as u64;
 
 /// What a capture needs: where it writes, how big, and which stage writes it.
 pub(crate) struct CaptureSpec {
@@ -638,17 +637,13 @@ impl SkinPass {
         );
         // POI: two-sided unless closed: culling back faces only hides what the depth test would
         // hide anyway when every edge has a neighbour wound the other way.
-        let cull = if closed_and_consistent(indices) {
-            vk::CullModeFlags::BACK
-        } else {
-            vk::CullModeFlags::NONE
-        };
+        let closed = closed_and_consistent(indices);
         match i {
             Ok(i) => Ok(Uploaded {
                 vertices: v,
                 indices: i,
                 index_count: indices.len() as u32,
-                cull,
+                closed,
             }),
             Err(e) => {
                 v.destroy(device, allocator);
@@ -796,18 +791,25 @@ impl SkinPass {
                 self.palettes.len()
             ))
         })?;
+        // The figure decides for the ground too, so that a closed figure draws exactly as
+        // before two-sided drawing existed (the ground is seen from above either way).
+        let p = &self.pipelines;
+        let (skinned, world) = if mesh.gpu.closed {
+            (p.skinned, p.static_world)
+        } else {
+            (p.skinned_two_sided, p.static_world_two_sided)
+        };
         let mut draws = Vec::with_capacity(3);
         draws.push(match self.skinning {
             Skinning::Gpu => Draw {
-                pipeline: self.pipelines.skinned,
+                pipeline: skinned,
                 sets: [Some(palette.set), None],
                 vertex_buffer: mesh.gpu.vertices.buffer(),
                 index_buffer: mesh.gpu.indices.buffer(),
                 index_count: mesh.gpu.index_count,
-                cull: Some(mesh.gpu.cull),
             },
             Skinning::Cpu | Skinning::Static => Draw {
-                pipeline: self.pipelines.static_world,
+                pipeline: world,
                 sets: [None, None],
                 vertex_buffer: match (&palette.world_vertices, self.skinning) {
                     (Some(b), Skinning::Cpu) => b.buffer(),
@@ -815,17 +817,15 @@ impl SkinPass {
                 },
                 index_buffer: mesh.gpu.indices.buffer(),
                 index_count: mesh.gpu.index_count,
-                cull: Some(mesh.gpu.cull),
             },
         });
         if let Some((g, _)) = &self.ground {
             draws.push(Draw {
-                pipeline: self.pipelines.static_world,
+                pipeline: world,
                 sets: [None, None],
                 vertex_buffer: g.vertices.buffer(),
                 index_buffer: g.indices.buffer(),
                 index_count: g.index_count,
-                cull: Some(g.cull),
             });
         }
         // Last, with no depth test: the overlay is seen through the figure.
@@ -836,7 +836,6 @@ impl SkinPass {
                 vertex_buffer: b.vertices.buffer(),
                 index_buffer: b.indices.buffer(),
                 index_count: b.index_count,
-                cull: None, // lines: a static pipeline
             });
         }
         let layout = self.pipelines.layout;
@@ -888,7 +887,7 @@ impl SkinPass {
                 self.max_xfb_buffer_size,
             ),
             NormalMode::Derivatives => (
-                vertex_count * 16, // one vec4 per vertex (skin.vert's `Captured`)
+                vertex_count * CAPTURED_VERTEX_BYTES,
                 vk::BufferUsageFlags::STORAGE_BUFFER,
                 (
                     vk::PipelineStageFlags2::VERTEX_SHADER,
@@ -956,7 +955,6 @@ impl SkinPass {
             vertex_buffer: mesh.gpu.vertices.buffer(),
             index_buffer: mesh.gpu.indices.buffer(),
             index_count: mesh.gpu.index_count,
-            cull: None, // rasterizer discard: a static pipeline
         };
         let layout = self.pipelines.layout;
         push_constants(device, cmd, layout, &push);
@@ -1045,27 +1043,64 @@ impl SkinPass {
     }
 }
 
-/// Whether every edge of the triangles is shared by exactly two of them, wound in opposite
-/// directions: a closed surface whose faces all turn the same way, so that from outside only
-/// front faces can be seen. A lone triangle, an open mesh (a hole, a one-sided sheet), a
-/// zero-area triangle or a flipped face makes it `false`.
+/// Whether the triangles make a closed surface whose faces all turn the same way, so that from
+/// outside only front faces can be seen: every directed edge a→b of a triangle is matched by a
+/// b→a of another (as often), and no triangle repeats a corner. A lone triangle, an open mesh
+/// (a hole, a one-sided sheet), a flipped face or a zero-area triangle make it `false`.
+///
+/// The plain way to check it sorts the edges (`closed_and_consistent_by_sorting`, the test
+/// oracle); this one adds up a hash of every edge and of every reversed edge and compares the
+/// sums, one pass and no allocation, because it runs on every upload and a million-triangle
+/// mesh should not wait a second for it. The multisets are equal exactly when the sums are,
+/// except for a chance of 2⁻⁶⁴ per mesh that an open mesh's sums collide — and then it is only
+/// drawn one-sided, as every mesh was before.
 fn closed_and_consistent(indices: &[u32]) -> bool {
+    // SplitMix64's finaliser: a good 64-bit mix of an ordered pair of indices.
+    fn hash(a: u32, b: u32) -> u64 {
+        let mut z = ((a as u64) << 32 | b as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
     if indices.is_empty() {
         return false;
     }
-    // Every directed edge a→b, as one number; sorted, so duplicates sit side by side and each
-    // edge's reverse is found by binary search.
-    let mut edges: Vec<u64> = indices
-        .chunks_exact(3)
-        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-        .map(|(a, b)| (a as u64) << 32 | b as u64)
-        .collect();
+    let (mut forward, mut backward) = (0u64, 0u64);
+    for t in indices.chunks_exact(3) {
+        let (a, b, c) = (t[0], t[1], t[2]);
+        if a == b || b == c || c == a {
+            return false;
+        }
+        forward = forward
+            .wrapping_add(hash(a, b))
+            .wrapping_add(hash(b, c))
+            .wrapping_add(hash(c, a));
+        backward = backward
+            .wrapping_add(hash(b, a))
+            .wrapping_add(hash(c, b))
+            .wrapping_add(hash(a, c));
+    }
+    forward == backward
+}
+
+/// [`closed_and_consistent`], the plain way: sort every directed edge and look each one's
+/// reverse up, counting both. The oracle the fast check is tested against.
+#[cfg(test)]
+fn closed_and_consistent_by_sorting(indices: &[u32]) -> bool {
+    if indices.is_empty() {
+        return false;
+    }
+    let mut edges: Vec<(u32, u32)> = Vec::new();
+    for t in indices.chunks_exact(3) {
+        if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
+            return false;
+        }
+        edges.extend([(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]);
+    }
+    let mut reversed: Vec<(u32, u32)> = edges.iter().map(|&(a, b)| (b, a)).collect();
     edges.sort_unstable();
-    let once = edges.windows(2).all(|w| w[0] != w[1]);
-    once && edges.iter().all(|&e| {
-        let (a, b) = (e >> 32, e & 0xFFFF_FFFF);
-        a != b && edges.binary_search(&(b << 32 | a)).is_ok()
-    })
+    reversed.sort_unstable();
+    edges == reversed
 }
 
 fn allocate_set(
@@ -1097,24 +1132,59 @@ fn point_set_at(device: &ash::Device, set: vk::DescriptorSet, joints: &Buffer) {
 
 #[cfg(test)]
 mod tests {
-    use super::closed_and_consistent;
+    use super::{closed_and_consistent, closed_and_consistent_by_sorting};
+
+    fn both(indices: &[u32]) -> bool {
+        let fast = closed_and_consistent(indices);
+        assert_eq!(
+            fast,
+            closed_and_consistent_by_sorting(indices),
+            "{indices:?}"
+        );
+        fast
+    }
 
     #[test]
     fn a_closed_consistent_box_is_closed_and_a_triangle_or_a_flipped_face_is_not() {
         let (_, box_indices) =
             crate::gpu::testing::box_mesh(glam::Vec3::ZERO, glam::Vec3::ONE, 0, 0);
-        assert!(closed_and_consistent(&box_indices));
-        assert!(!closed_and_consistent(&[0, 1, 2]));
-        assert!(!closed_and_consistent(&[]));
+        assert!(both(&box_indices));
+        assert!(!both(&[0, 1, 2]));
+        assert!(!both(&[]));
         // One face turned round: its edges now run the same way as its neighbours'.
         let mut flipped = box_indices.clone();
         flipped.swap(0, 1);
-        assert!(!closed_and_consistent(&flipped));
+        assert!(!both(&flipped));
         // A hole: one triangle left out.
-        assert!(!closed_and_consistent(&box_indices[3..]));
+        assert!(!both(&box_indices[3..]));
         // A zero-area triangle added (the arm mesh has one).
-        let mut degenerate = box_indices;
+        let mut degenerate = box_indices.clone();
         degenerate.extend([0, 1, 1]);
-        assert!(!closed_and_consistent(&degenerate));
+        assert!(!both(&degenerate));
+        // Two boxes, one drawn twice: still closed, each edge matched as often.
+        let mut twice = box_indices.clone();
+        twice.extend(&box_indices);
+        assert!(both(&twice));
+    }
+
+    #[test]
+    fn the_hashed_check_agrees_with_sorting_on_damaged_boxes() {
+        let (_, base) = crate::gpu::testing::box_mesh(glam::Vec3::ZERO, glam::Vec3::ONE, 0, 0);
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..2000 {
+            let mut indices = base.clone();
+            // Change one to three indices to something else in 0..9 (8 corners and a stranger).
+            for _ in 0..=next() % 3 {
+                let i = (next() % indices.len() as u64) as usize;
+                indices[i] = (next() % 9) as u32;
+            }
+            both(&indices);
+        }
     }
 }

@@ -92,8 +92,13 @@ pub struct Pipelines {
     /// Set 1: binding 0, world positions written by `skin.vert`'s capture variant.
     pub(crate) capture_layout: vk::DescriptorSetLayout,
     pub(crate) layout: vk::PipelineLayout,
+    /// Skinned triangles, back faces culled: for a closed, consistently wound mesh.
     pub(crate) skinned: vk::Pipeline,
+    /// World-space triangles (static, CPU-skinned, the ground), back faces culled.
     pub(crate) static_world: vk::Pipeline,
+    /// The same two drawing both faces: for any other mesh (see `graphics`).
+    pub(crate) skinned_two_sided: vk::Pipeline,
+    pub(crate) static_world_two_sided: vk::Pipeline,
     /// The bones overlay: line list, no depth test, drawn last.
     pub(crate) bones: vk::Pipeline,
     /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
@@ -104,9 +109,8 @@ pub struct Pipelines {
 /// What a pipeline rasterizes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Raster {
-    /// Depth-tested triangles; which faces are culled is dynamic state, set per draw (see
-    /// `graphics`).
-    Triangles,
+    /// Depth-tested triangles, culling these faces (`BACK` or `NONE`, see `graphics`).
+    Triangles(vk::CullModeFlags),
     /// No rasterization at all: the capture stops after the vertex or geometry stage.
     Discard,
     /// Lines of this width over everything: no depth test, no depth write.
@@ -180,6 +184,8 @@ impl Pipelines {
             layout: vk::PipelineLayout::null(),
             skinned: vk::Pipeline::null(),
             static_world: vk::Pipeline::null(),
+            skinned_two_sided: vk::Pipeline::null(),
+            static_world_two_sided: vk::Pipeline::null(),
             bones: vk::Pipeline::null(),
             capture: None,
             guard: MustDestroy::new("Pipelines"),
@@ -258,8 +264,14 @@ impl Pipelines {
                     )
                 }
             };
-            self.skinned = self.graphics(device, attachments, &skinned, Raster::Triangles)?;
-            self.static_world = self.graphics(device, attachments, &world, Raster::Triangles)?;
+            let (culled, two_sided) = (
+                Raster::Triangles(vk::CullModeFlags::BACK),
+                Raster::Triangles(vk::CullModeFlags::NONE),
+            );
+            self.skinned = self.graphics(device, attachments, &skinned, culled)?;
+            self.static_world = self.graphics(device, attachments, &world, culled)?;
+            self.skinned_two_sided = self.graphics(device, attachments, &skinned, two_sided)?;
+            self.static_world_two_sided = self.graphics(device, attachments, &world, two_sided)?;
             // POI: the bones are skinned like the mesh: each line end is a joint-space point
             // bound to a joint, carried to world space by the same joint palette.
             let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
@@ -320,12 +332,14 @@ impl Pipelines {
                 vk::CullModeFlags::NONE,
                 width,
             ),
-            // Triangles: the cull mode set here is replaced per draw (dynamic state, core in
-            // Vulkan 1.3): back faces are culled for a closed, consistently wound mesh, whose
-            // back faces are always hidden, and drawn for any other (a lone triangle, an open or
-            // inconsistently wound OBJ), which would otherwise lose the faces it shows from
-            // behind; the fragment shader lights those with the flipped normal.
-            Raster::Triangles | Raster::Discard => (
+            // Back faces are culled for a closed, consistently wound mesh, whose back faces are
+            // always hidden, and drawn for any other (a lone triangle, an open or inconsistently
+            // wound OBJ), which would otherwise lose the faces it shows from behind; the
+            // fragment shader lights those with the flipped normal. Two pipelines rather than
+            // dynamic cull state, so a closed mesh draws with exactly the state it always had
+            // and a host needs no extra dynamic state.
+            Raster::Triangles(cull) => (vk::PrimitiveTopology::TRIANGLE_LIST, cull, 1.0),
+            Raster::Discard => (
                 vk::PrimitiveTopology::TRIANGLE_LIST,
                 vk::CullModeFlags::NONE,
                 1.0,
@@ -356,10 +370,7 @@ impl Pipelines {
             .color_write_mask(vk::ColorComponentFlags::RGBA)];
         let blend =
             vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-        let mut dynamic_states = vec![vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-        if raster == Raster::Triangles {
-            dynamic_states.push(vk::DynamicState::CULL_MODE);
-        }
+        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
         let color_formats = [attachments.color];
         let mut rendering = vk::PipelineRenderingCreateInfo::default()
@@ -397,6 +408,8 @@ impl Pipelines {
             layout,
             skinned,
             static_world,
+            skinned_two_sided,
+            static_world_two_sided,
             bones,
             capture,
             guard,
@@ -404,7 +417,14 @@ impl Pipelines {
         guard.defuse();
         // SAFETY: consumed; the caller waited for the device. Null handles are ignored.
         unsafe {
-            for p in [skinned, static_world, bones].into_iter().chain(capture) {
+            let all = [
+                skinned,
+                static_world,
+                skinned_two_sided,
+                static_world_two_sided,
+                bones,
+            ];
+            for p in all.into_iter().chain(capture) {
                 device.destroy_pipeline(p, None);
             }
             device.destroy_pipeline_layout(layout, None);
