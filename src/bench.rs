@@ -738,7 +738,7 @@ fn time_steps(
             scene.joints_at(t, &mut joints);
             pose.push(start.elapsed().as_secs_f64() * 1e6);
         }
-        // GPU skinning: pose, then joints × 64 bytes (Frame::joints.write in submit_frame).
+        // GPU skinning: pose, then joints × 64 bytes (SkinPass::write_palette in Renderer::frame).
         for t in times.clone() {
             let start = Instant::now();
             scene.joints_at(t, &mut joints);

@@ -48,12 +48,13 @@ pub mod testing;
 pub mod window;
 
 pub use camera::{Camera, Ground};
+pub use capture::Capture;
 pub use context::{list_devices, DeviceInfo};
 pub use frame::{FrameStats, SwapchainImage};
+pub use pass::Skinning;
 pub use pass::{DeviceFeatures, PassDevice, PassOptions, SkinPass};
-pub use renderer::{
-    Capture, ColorMode, FinishedFrame, NormalMode, Renderer, RendererOptions, Skinning, Stats,
-};
+pub use pipeline::{ColorMode, NormalMode};
+pub use renderer::{FinishedFrame, Renderer, RendererOptions, Stats};
 pub use window::Swapchain;
 
 use ash::vk;

@@ -70,8 +70,21 @@ pub enum Skinning {
     /// each); the GPU draws them as they are. For comparison (`--skinning cpu`).
     Cpu,
     /// The vertices given to `upload_mesh` are already world positions; nothing is written per
-    /// frame and the joints passed to `submit_frame` are ignored (the "static" benchmark).
+    /// frame and the joints passed to `submit_frame` are ignored (the "static" benchmark;
+    /// only with the `bench` feature).
+    #[cfg(feature = "bench")]
     Static,
+}
+
+impl Skinning {
+    /// Whether the uploaded vertices are already world positions (the benchmark's static path).
+    fn is_static(self) -> bool {
+        #[cfg(feature = "bench")]
+        if self == Skinning::Static {
+            return true;
+        }
+        false
+    }
 }
 
 /// The optional device features the caller *enabled* on its device (see the module docs).
@@ -520,7 +533,7 @@ impl SkinPass {
                 vertices.len()
             )));
         }
-        if self.skinning != Skinning::Static {
+        if !self.skinning.is_static() {
             if let Some((i, v)) = vertices
                 .iter()
                 .enumerate()
@@ -711,7 +724,7 @@ impl SkinPass {
             .mesh
             .as_ref()
             .ok_or_else(|| Error::Usage("a frame before upload_mesh".into()))?;
-        if self.skinning != Skinning::Static && joints.len() != mesh.joint_count {
+        if !self.skinning.is_static() && joints.len() != mesh.joint_count {
             return Err(Error::Usage(format!(
                 "{} joint matrices for a mesh bound to {} joints",
                 joints.len(),
@@ -740,6 +753,7 @@ impl SkinPass {
                     None => Err(Error::Usage("CPU skinning without its buffer".into())),
                 }
             }
+            #[cfg(feature = "bench")]
             Skinning::Static => Ok(0),
         }
     }
@@ -808,7 +822,8 @@ impl SkinPass {
                 index_buffer: mesh.gpu.indices.buffer(),
                 index_count: mesh.gpu.index_count,
             },
-            Skinning::Cpu | Skinning::Static => Draw {
+            // CPU skinning (and the benchmark's static path): world-space vertices.
+            _ => Draw {
                 pipeline: world,
                 sets: [None, None],
                 vertex_buffer: match (&palette.world_vertices, self.skinning) {
@@ -868,7 +883,7 @@ impl SkinPass {
             .mesh
             .as_ref()
             .ok_or_else(|| Error::Usage("capture before upload_mesh".into()))?;
-        if self.skinning == Skinning::Static {
+        if self.skinning.is_static() {
             return Err(Error::Usage(
                 "capture skins on the GPU; a Skinning::Static mesh has no joint-space vertices"
                     .into(),

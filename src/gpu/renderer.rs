@@ -28,9 +28,8 @@ use super::target::{Target, COLOR_FORMAT};
 use super::{Error, Result, VkResultExt};
 use crate::mesh::SkinVertex;
 
-pub use super::capture::Capture;
-pub use super::pass::Skinning;
-pub use super::pipeline::{ColorMode, NormalMode};
+use super::pass::Skinning;
+use super::pipeline::{ColorMode, NormalMode};
 
 /// How to build a [`Renderer`].
 #[derive(Clone, Debug)]
