@@ -2,15 +2,24 @@
 //! the GPU path is measured against. Mannequins of 10k, 100k and 1M vertices around a stick
 //! figure, bound by groups, posed by a fresh set of joint matrices each frame.
 //!
+//! Then the three skinning modes' CPU references side by side at ~100k vertices (positions
+//! only, the palette built per frame included): rigid (joint-space vertices, one matrix), linear
+//! blend and dual quaternions (bind-space vertices, four influences each, from the four nearest
+//! bones' inverse distances: every vertex pays for all four slots, as the shader does).
+//!
 //! `cargo bench --bench cpu_skin`
 
 use std::time::{Duration, Instant};
 
 use glam::{Mat4, Quat, Vec3};
 use vkskin::anim::{EndSite, Joint, Skeleton};
-use vkskin::mesh::bind::{bind, BindSource};
+use vkskin::mesh::bind::{bind, segments, BindSource};
+use vkskin::mesh::blend::{
+    joint_from_bind, linear_palette_into, prepare_blend, skin_linear_into, BlendMode,
+};
 use vkskin::mesh::cpu_skin::{flat_normals_into, prepare, skin_into};
-use vkskin::mesh::mannequin;
+use vkskin::mesh::dualquat::{dualquat_palette_into, skin_dualquat_into};
+use vkskin::mesh::{mannequin, VertexWeights};
 
 fn joint(name: &str, parent: Option<usize>, x: f32, y: f32) -> Joint {
     Joint {
@@ -53,6 +62,79 @@ fn figure() -> Skeleton {
     }
 }
 
+/// A new pose each frame (as the renderer would write it).
+fn pose(rest: &[Mat4], frame: u64) -> Vec<Mat4> {
+    let angle = frame as f32 * 0.01;
+    rest.iter()
+        .map(|m| *m * Mat4::from_quat(Quat::from_rotation_z(angle)))
+        .collect()
+}
+
+/// Up to four influences per vertex: the joints of the four nearest bones, by inverse distance.
+fn smooth_weights(positions: &[Vec3], sk: &Skeleton, rest: &[Mat4]) -> Vec<VertexWeights> {
+    let segs = segments(sk, rest);
+    positions
+        .iter()
+        .map(|&p| {
+            let mut d: Vec<(u32, f32)> = segs
+                .iter()
+                .map(|s| (s.joint, 1.0 / (s.distance_squared(p).sqrt() + 1e-3)))
+                .collect();
+            d.sort_by(|a, b| b.1.total_cmp(&a.1));
+            VertexWeights::from_influences(&d[..4]).expect("positive weights")
+        })
+        .collect()
+}
+
+fn blend_modes(sk: &Skeleton, rest: &[Mat4]) {
+    let mesh = mannequin::build(sk, 200_000);
+    let binding = bind(&mesh, sk, rest, &BindSource::Groups).expect("mannequin groups");
+    let rigid = prepare(&mesh, &binding.vertex_joint, rest);
+    let weights = smooth_weights(&mesh.positions, sk, rest);
+    let blended = prepare_blend(&mesh.positions, &weights).expect("few joints");
+    let bind_inv = joint_from_bind(rest);
+    println!(
+        "cpu_skin: the three modes, {} vertices, positions only, palette included, one thread",
+        rigid.len()
+    );
+    let mut per_mode = Vec::new();
+    for mode in BlendMode::ALL {
+        let (mut positions, mut palette, mut dq) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut frames, mut spent) = (0u64, Duration::ZERO);
+        while spent < Duration::from_millis(700) || frames < 3 {
+            let world = pose(rest, frames);
+            let start = Instant::now();
+            match mode {
+                BlendMode::Rigid => skin_into(&rigid, &world, &mut positions),
+                BlendMode::Linear => {
+                    linear_palette_into(&world, &bind_inv, &mut palette);
+                    skin_linear_into(&blended, &palette, &mut positions);
+                }
+                BlendMode::DualQuat => {
+                    linear_palette_into(&world, &bind_inv, &mut palette);
+                    dualquat_palette_into(&palette, &mut dq);
+                    skin_dualquat_into(&blended, &dq, &mut positions);
+                }
+            }
+            spent += start.elapsed();
+            std::hint::black_box(&positions);
+            frames += 1;
+        }
+        let ms = spent.as_secs_f64() * 1e3 / frames as f64;
+        per_mode.push(ms);
+        println!(
+            "{:>9}: {:6.2} ns per vertex per frame ({ms:.3} ms per frame, {frames} frames)",
+            mode.name(),
+            ms * 1e6 / rigid.len() as f64
+        );
+    }
+    println!(
+        "linear / rigid {:.2}x, dualquat / linear {:.2}x",
+        per_mode[1] / per_mode[0],
+        per_mode[2] / per_mode[1]
+    );
+}
+
 fn main() {
     let sk = figure();
     let rest = sk.rest_world();
@@ -87,4 +169,5 @@ fn main() {
             spent.as_secs_f64() * 1e3 / frames as f64
         );
     }
+    blend_modes(&sk, &rest);
 }

@@ -14,6 +14,7 @@ pub mod blend;
 pub mod bounds;
 pub mod cpu_skin;
 pub mod dualquat;
+pub mod heat;
 pub mod mannequin;
 pub mod obj;
 pub mod tube;

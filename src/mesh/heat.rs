@@ -1,0 +1,281 @@
+//! Automatic weights for any mesh: **bone heat** (Baran & Popović, "Automatic Rigging and
+//! Animation of 3D Characters", SIGGRAPH 2007, the method behind Blender's "With Automatic
+//! Weights" and `--bind smooth`).
+//!
+//! Think of each bone as a heater glued inside the skin. A vertex is warmed by the bone nearest
+//! to it, strongly when that bone is close, and heat spreads over the surface. The steady
+//! temperature of bone `b` at every vertex is its weight:
+//!
+//! ```text
+//! (−Δ + H) · w_b = H · p_b
+//! ```
+//!
+//! - `Δ` is the surface Laplacian, from the cotangent formula: `(Δf)_i = 1/A_i · Σ_j ½(cot α_ij
+//!   + cot β_ij)(f_j − f_i)`, with `A_i` a third of the area of the triangles around vertex `i`
+//!   and `α_ij`, `β_ij` the angles opposite edge `ij`. Spreading is what makes the weights
+//!   smooth across a joint.
+//! - `H` is diagonal: `H_ii = c / d_i²`, with `d_i` the distance from vertex `i` to its nearest
+//!   bone and `c = 1` (Pinocchio's value): near bones pin the weights hard, far ones softly.
+//! - `p_b,i` is 1 when bone `b` is vertex `i`'s nearest (shared `1/k` between `k` bones at the
+//!   same distance), else 0.
+//!
+//! Multiplied by the diagonal of areas `A`, the system is `(L + A·H) · w_b = A·H · p_b`, with
+//! `L` the symmetric, positive semidefinite cotangent matrix: symmetric positive definite (each
+//! piece has some `H_ii > 0`), so one sparse Cholesky factorisation per piece serves every bone,
+//! and each bone is one pair of triangular solves. The weights of all bones at a vertex sum to 1
+//! by construction (the sum solves the same system with `p = 1`, whose solution is 1).
+//!
+//! **Visibility.** Pinocchio also asks that the bone be *visible* from the vertex (the segment
+//! from the vertex to the bone must not leave the body), so that an arm vertex that happens to
+//! lie nearer a rib than its own bone is not warmed by the rib. This implementation does **not**
+//! test visibility: every vertex is heated by its nearest bone, whatever lies between. Where that
+//! matters (a hand resting on a thigh in the rest pose), the heat of the wrong bone spreads into
+//! the vertices it reaches first; bodies in a T- or A-pose, with limbs apart, are mostly spared.
+//!
+//! **Pieces.** A mesh may be several disconnected pieces (a body and its eyes, a robot's
+//! plates). Heat does not flow between pieces, so each connected piece is its own system, solved
+//! alone. A vertex in no triangle (or only in degenerate ones) has no surface to spread heat on:
+//! it is bound rigidly to its nearest bone and counted.
+//!
+//! **The solver.** [`faer`]'s sparse Cholesky (`sp_cholesky`): pure Rust (nothing to install,
+//! builds on stable), maintained, with a fill-reducing (AMD) ordering and supernodal
+//! factorisation, so a 20,000-vertex body factors in milliseconds. `sprs` needs a second crate
+//! (`sprs-ldl`) with only a bandwidth ordering, and `nalgebra-sparse`'s Cholesky has no
+//! fill-reducing ordering at all.
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Side};
+use glam::{DVec3, Mat4};
+
+use super::bind::{nearest_segment, segments, Segment, VertexWeights};
+use super::obj::Mesh;
+use super::{MeshError, Result};
+use crate::anim::Skeleton;
+
+/// Pinocchio's heat constant `c` in `H_ii = c / d_i²`.
+pub const HEAT: f64 = 1.0;
+
+/// The weights [`weights`] found, and what it had to work around.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeatWeights {
+    /// Per vertex, in the mesh's `v` order: the four largest heat weights, renormalised.
+    pub weights: Vec<VertexWeights>,
+    /// The connected pieces solved, each alone.
+    pub pieces: usize,
+    /// Vertices in no (non-degenerate) triangle: bound rigidly to the nearest bone.
+    pub isolated: usize,
+}
+
+/// Bone-heat weights for every vertex of `mesh`, from the rest pose `rest_world` (in the mesh's
+/// frame, as [`super::bind::bind`] takes it).
+pub fn weights(mesh: &Mesh, skeleton: &Skeleton, rest_world: &[Mat4]) -> Result<HeatWeights> {
+    if skeleton.is_empty() {
+        return Err(MeshError::Bind("the skeleton has no joints".into()));
+    }
+    let n = mesh.positions.len();
+    let segs = segments(skeleton, rest_world);
+    let heat = nearest_bones(mesh, skeleton.len(), &segs);
+    let (laplacian, area) = cotangent_laplacian(mesh);
+
+    // Pieces: vertices joined by non-degenerate triangles (union–find).
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn root(parent: &mut [u32], mut v: u32) -> u32 {
+        while parent[v as usize] != v {
+            parent[v as usize] = parent[parent[v as usize] as usize];
+            v = parent[v as usize];
+        }
+        v
+    }
+    for &(i, j, _) in &laplacian {
+        let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+        if a != b {
+            parent[a.max(b) as usize] = a.min(b);
+        }
+    }
+    let mut piece_of_root = vec![u32::MAX; n];
+    let mut pieces: Vec<Vec<u32>> = Vec::new();
+    let mut isolated = 0;
+    let mut out: Vec<Option<VertexWeights>> = vec![None; n];
+    for v in 0..n as u32 {
+        if area[v as usize] <= 0.0 {
+            isolated += 1;
+            out[v as usize] = Some(VertexWeights::rigid(heat[v as usize].joints[0].0));
+            continue;
+        }
+        let r = root(&mut parent, v) as usize;
+        if piece_of_root[r] == u32::MAX {
+            piece_of_root[r] = pieces.len() as u32;
+            pieces.push(Vec::new());
+        }
+        pieces[piece_of_root[r] as usize].push(v);
+    }
+
+    // Off-diagonal entries by piece (both ends of an edge lie in the same piece).
+    let mut local = vec![u32::MAX; n];
+    let mut entries: Vec<Vec<(u32, u32, f64)>> = vec![Vec::new(); pieces.len()];
+    for verts in &pieces {
+        for (k, &v) in verts.iter().enumerate() {
+            local[v as usize] = k as u32;
+        }
+    }
+    for &(i, j, w) in &laplacian {
+        let r = root(&mut parent, i) as usize;
+        let p = piece_of_root[r] as usize;
+        entries[p].push((local[i as usize], local[j as usize], w));
+    }
+
+    for (p, verts) in pieces.iter().enumerate() {
+        solve_piece(verts, &entries[p], &area, &heat, &mut out).map_err(|e| {
+            MeshError::Bind(format!(
+                "bone heat: piece {p} ({} vertices) could not be solved: {e}",
+                verts.len()
+            ))
+        })?;
+    }
+    Ok(HeatWeights {
+        weights: out
+            .into_iter()
+            .map(|w| w.expect("every vertex is isolated or in a piece"))
+            .collect(),
+        pieces: pieces.len(),
+        isolated,
+    })
+}
+
+/// A vertex's heat source: `H_ii`, and the joints of its nearest bones with their share of `p`.
+#[derive(Clone, Debug)]
+struct Heat {
+    h: f64,
+    joints: Vec<(u32, f64)>,
+}
+
+/// Per vertex: the nearest bones (all within a relative 1e-4 of the nearest distance share the
+/// heat) and `H_ii = c / d²`. A vertex on a bone is treated as `1e-4 · mesh size` away, so `H`
+/// stays finite.
+fn nearest_bones(mesh: &Mesh, joints: usize, segs: &[Segment]) -> Vec<Heat> {
+    let floor = (1e-4 * mesh.size() as f64).max(f64::MIN_POSITIVE);
+    let mut per_joint = vec![f32::INFINITY; joints];
+    mesh.positions
+        .iter()
+        .map(|&p| {
+            per_joint.iter_mut().for_each(|d| *d = f32::INFINITY);
+            for s in segs {
+                let d = s.distance_squared(p);
+                let slot = &mut per_joint[s.joint as usize];
+                *slot = slot.min(d);
+            }
+            let best = nearest_segment(segs, p).1 as f64;
+            let limit = best * (1.0 + 1e-4) * (1.0 + 1e-4);
+            let near: Vec<u32> = (0..joints as u32)
+                .filter(|&j| (per_joint[j as usize] as f64) <= limit)
+                .collect();
+            let share = 1.0 / near.len() as f64;
+            let d = best.sqrt().max(floor);
+            Heat {
+                h: HEAT / (d * d),
+                joints: near.into_iter().map(|j| (j, share)).collect(),
+            }
+        })
+        .collect()
+}
+
+/// The cotangent matrix `L` as off-diagonal edge weights `(i, j, ½(cot α + cot β))` (one entry
+/// per triangle side, `i < j`; duplicates are summed later), and every vertex's area `A_i` (a
+/// third of its triangles' areas). Degenerate triangles (no area to speak of) are skipped.
+fn cotangent_laplacian(mesh: &Mesh) -> (Vec<(u32, u32, f64)>, Vec<f64>) {
+    let mut area = vec![0.0f64; mesh.positions.len()];
+    let mut edges = Vec::with_capacity(mesh.triangles.len() * 3);
+    let size = mesh.size() as f64;
+    let tiny = (1e-12 * size * size).max(f64::MIN_POSITIVE);
+    for tri in &mesh.triangles {
+        let p = tri.map(|i| mesh.positions[i as usize].as_dvec3());
+        let twice_area = (p[1] - p[0]).cross(p[2] - p[0]).length();
+        if twice_area <= tiny || tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
+            continue;
+        }
+        for k in 0..3 {
+            area[tri[k] as usize] += twice_area / 6.0;
+            // The side opposite corner k, and the cotangent of the angle at k.
+            let (i, j) = (tri[(k + 1) % 3], tri[(k + 2) % 3]);
+            let cot = cotangent(p[k], p[(k + 1) % 3], p[(k + 2) % 3]);
+            edges.push((i.min(j), i.max(j), 0.5 * cot));
+        }
+    }
+    (edges, area)
+}
+
+/// The cotangent of the angle at `corner` between the sides to `a` and `b`.
+fn cotangent(corner: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let (u, v) = (a - corner, b - corner);
+    u.dot(v) / u.cross(v).length()
+}
+
+/// One piece: `(L + A·H) · W = A·H · P` for every joint that heats some vertex of the piece,
+/// one factorisation, all right-hand sides at once; then each vertex's four largest weights.
+fn solve_piece(
+    verts: &[u32],
+    edges: &[(u32, u32, f64)],
+    area: &[f64],
+    heat: &[Heat],
+    out: &mut [Option<VertexWeights>],
+) -> std::result::Result<(), String> {
+    let n = verts.len();
+    // The joints heating this piece, numbered as columns.
+    let mut column_of: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    let mut columns: Vec<u32> = Vec::new();
+    for &v in verts {
+        for &(j, _) in &heat[v as usize].joints {
+            column_of.entry(j).or_insert_with(|| {
+                columns.push(j);
+                columns.len() - 1
+            });
+        }
+    }
+    // The matrix: −w on both off-diagonals of each edge, +w twice on the diagonal, A·H on it.
+    let mut triplets: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(edges.len() * 2 + n);
+    let mut diagonal: Vec<f64> = verts
+        .iter()
+        .map(|&v| area[v as usize] * heat[v as usize].h)
+        .collect();
+    for &(i, j, w) in edges {
+        triplets.push(Triplet::new(i as usize, j as usize, -w));
+        triplets.push(Triplet::new(j as usize, i as usize, -w));
+        diagonal[i as usize] += w;
+        diagonal[j as usize] += w;
+    }
+    for (k, &d) in diagonal.iter().enumerate() {
+        triplets.push(Triplet::new(k, k, d));
+    }
+    let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
+        .map_err(|e| format!("{e:?}"))?;
+    let cholesky = matrix
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| format!("not positive definite ({e:?})"))?;
+    let rhs = {
+        let mut b = Mat::<f64>::zeros(n, columns.len());
+        for (k, &v) in verts.iter().enumerate() {
+            let h = &heat[v as usize];
+            for &(j, share) in &h.joints {
+                b[(k, column_of[&j])] = area[v as usize] * h.h * share;
+            }
+        }
+        b
+    };
+    let w = cholesky.solve(&rhs);
+    let mut influences: Vec<(u32, f32)> = Vec::with_capacity(columns.len());
+    for (k, &v) in verts.iter().enumerate() {
+        influences.clear();
+        influences.extend(
+            columns
+                .iter()
+                .enumerate()
+                .map(|(c, &j)| (j, w[(k, c)] as f32)),
+        );
+        out[v as usize] = Some(
+            VertexWeights::from_influences(&influences)
+                .unwrap_or_else(|| VertexWeights::rigid(heat[v as usize].joints[0].0)),
+        );
+    }
+    Ok(())
+}
