@@ -10,10 +10,10 @@
 //! (−Δ + H) · w_b = H · p_b
 //! ```
 //!
-//! - `Δ` is the surface Laplacian, from the cotangent formula: `(Δf)_i = 1/A_i · Σ_j ½(cot α_ij
-//!   + cot β_ij)(f_j − f_i)`, with `A_i` a third of the area of the triangles around vertex `i`
-//!   and `α_ij`, `β_ij` the angles opposite edge `ij`. Spreading is what makes the weights
-//!   smooth across a joint.
+//! - `Δ` is the surface Laplacian, from the cotangent formula:
+//!   `(Δf)_i = 1/A_i · Σ_j ½(cot α_ij + cot β_ij)(f_j − f_i)`, with `A_i` a third of the area
+//!   of the triangles around vertex `i` and `α_ij`, `β_ij` the angles opposite edge `ij`.
+//!   Spreading is what makes the weights smooth across a joint.
 //! - `H` is diagonal: `H_ii = c / d_i²`, with `d_i` the distance from vertex `i` to its nearest
 //!   bone and `c = 1` (Pinocchio's value): near bones pin the weights hard, far ones softly.
 //! - `p_b,i` is 1 when bone `b` is vertex `i`'s nearest (shared `1/k` between `k` bones at the
