@@ -47,12 +47,14 @@ pub const FPS: f32 = 30.0;
 /// Seconds per walk cycle (two steps).
 pub const CYCLE: f32 = 1.2;
 
-/// The demo clip as BVH text: `cycles` walk cycles, the last frame equal to the first.
+/// The demo clip as BVH text: `cycles` walk cycles (0 is taken as 1), the last frame equal to
+/// the first. About 19 kB per cycle: the caller limits `cycles` (`demo-bvh` allows 1000).
 pub fn walk_bvh(cycles: u32) -> String {
     let mut s = String::from("HIERARCHY\n");
     write_joint(&mut s, 0, 0);
-    let frames_per_cycle = (CYCLE * FPS).round() as u32;
-    let frames = frames_per_cycle * cycles.max(1) + 1;
+    let frames_per_cycle = (CYCLE * FPS).round() as u64;
+    // In u64: 36 × u32::MAX does not fit a u32 (it wrapped to a 33-frame clip).
+    let frames = frames_per_cycle * u64::from(cycles.max(1)) + 1;
     let _ = write!(
         s,
         "MOTION\nFrames: {frames}\nFrame Time: {:.7}\n",

@@ -10,5 +10,5 @@ pub mod pose;
 pub mod skeleton;
 
 pub use bvh::{Bvh, BvhError, Motion};
-pub use pose::{Clip, TranslationMode, Wrap};
+pub use pose::{Clip, NonFinite, PoseAt, TranslationMode, Wrap};
 pub use skeleton::{Bone, Channel, EndSite, Joint, Skeleton, TranslationRule, UpAxis};

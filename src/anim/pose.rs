@@ -290,6 +290,51 @@ impl Clip {
         }
     }
 
+    /// Checks the world matrices of a pose at frame `frame` (as [`Clip::world_at_frame`] gives
+    /// them): `Err` names the first joint, in parent-before-child order, whose matrix is not
+    /// finite, and its channel values at that frame. Huge but finite channel values (`1e30`,
+    /// `3e38`) parse, but overflow in the walk; its parent is still finite, so the joint named
+    /// is the one whose own channels (or OFFSET) did it.
+    pub fn check_finite_at_frame(&self, frame: usize, world: &[Mat4]) -> Result<(), NonFinite> {
+        self.check_finite(PoseAt::Frame(frame), world)
+    }
+
+    /// [`Clip::check_finite_at_frame`] for a pose at a time, as [`Clip::world_at_time`] gives it.
+    pub fn check_finite_at_time(&self, seconds: f64, world: &[Mat4]) -> Result<(), NonFinite> {
+        self.check_finite(PoseAt::Time(seconds), world)
+    }
+
+    /// [`Clip::check_finite_at_frame`] for any pose.
+    pub fn check_finite(&self, at: PoseAt, world: &[Mat4]) -> Result<(), NonFinite> {
+        let Some(joint) = world.iter().position(|m| !m.is_finite()) else {
+            return Ok(());
+        };
+        let j = &self.skeleton.joints[joint];
+        let frame = match at {
+            PoseAt::Frame(f) => Some(f),
+            PoseAt::Time(t) => Some(self.frames_around(t, Wrap::Clamp).0),
+            PoseAt::Other => None,
+        };
+        let channels = match frame {
+            Some(f) if f < self.frame_count() => {
+                let row = self.motion.row(f);
+                j.channels
+                    .iter()
+                    .zip(&row[j.channel_start..j.channel_start + j.channels.len()])
+                    .map(|(c, v)| format!("{} {v}", c.name()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+            _ => String::new(),
+        };
+        Err(NonFinite {
+            at,
+            joint,
+            joint_name: j.name.clone(),
+            channels,
+        })
+    }
+
     /// World positions of every joint at frame `frame`.
     pub fn positions_at_frame(&self, frame: usize) -> Vec<Vec3> {
         let mut world = Vec::new();
@@ -360,6 +405,51 @@ pub fn walk(skeleton: &Skeleton, locals: impl IntoIterator<Item = Mat4>, out: &m
     }
     debug_assert_eq!(out.len(), skeleton.len(), "one local matrix per joint");
 }
+
+/// Which pose a [`NonFinite`] is about.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PoseAt {
+    Frame(usize),
+    /// Seconds into the clip.
+    Time(f64),
+    /// A pose not taken from the clip's frames (the rest pose, a bind pose given by hand).
+    Other,
+}
+
+/// A pose whose world matrix stops being finite at `joint`: see [`Clip::check_finite_at_frame`].
+/// Displays as one line: `frame 3, joint "Hips": its world matrix is not finite (...)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NonFinite {
+    pub at: PoseAt,
+    /// The first joint (in the skeleton's order) whose world matrix is not finite.
+    pub joint: usize,
+    pub joint_name: String,
+    /// The joint's channel values at that frame, `Xrotation 1e30, ...` (empty without a frame).
+    pub channels: String,
+}
+
+impl std::fmt::Display for NonFinite {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.at {
+            PoseAt::Frame(n) => write!(f, "frame {n}, ")?,
+            PoseAt::Time(t) => write!(f, "time {t} s, ")?,
+            PoseAt::Other => {}
+        }
+        let name: String = self.joint_name.chars().take(40).collect();
+        write!(
+            f,
+            "joint \"{name}\": its world matrix is not finite (channel values too large for 32-bit floats"
+        )?;
+        if self.channels.is_empty() {
+            write!(f, ")")
+        } else {
+            let channels: String = self.channels.chars().take(200).collect();
+            write!(f, "; its channels there: {channels})")
+        }
+    }
+}
+
+impl std::error::Error for NonFinite {}
 
 /// The times at which to sample a clip played from `start` to `end` seconds (clip time) at
 /// `fps` pictures per second of output, `speed` times as fast as captured (0.5: slow motion).

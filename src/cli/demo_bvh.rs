@@ -8,15 +8,27 @@ pub struct Args {
     /// Where to write the BVH file.
     #[arg(short, long, default_value = "vkskin-walk.bvh")]
     pub output: PathBuf,
-    /// Number of walk cycles (1.2 s each).
+    /// Number of walk cycles, 1.2 s each: 1 to 1000 (1000 cycles are 20 minutes, about 19 MB).
     #[arg(long, default_value_t = 2)]
-    pub cycles: u32,
+    pub cycles: u64,
 }
 
+/// Most `--cycles`: 20 minutes of walking, a 19 MB file.
+pub const MAX_CYCLES: u64 = 1000;
+
 pub fn run(args: Args) -> Result<(), super::Error> {
-    let text = vkskin::anim::demo::walk_bvh(args.cycles);
+    let cycles = match u32::try_from(args.cycles) {
+        Ok(c) if (1..=MAX_CYCLES).contains(&args.cycles) => c,
+        _ => {
+            return Err(format!(
+                "--cycles {} is out of range: give 1 to {MAX_CYCLES} walk cycles",
+                args.cycles
+            )
+            .into())
+        }
+    };
+    let text = vkskin::anim::demo::walk_bvh(cycles);
     std::fs::write(&args.output, text)
         .map_err(|e| format!("{}: cannot write: {e}", args.output.display()))?;
-    println!("wrote {}", args.output.display());
-    Ok(())
+    super::info::write_stdout(format!("wrote {}\n", args.output.display()).as_bytes())
 }

@@ -15,8 +15,23 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), super::Error> {
     let clip = super::load_clip(&args.file, args.translation)?;
-    print!("{}", describe(&args.file.display().to_string(), &clip));
-    Ok(())
+    let text = describe(&args.file.display().to_string(), &clip);
+    write_stdout(text.as_bytes())
+}
+
+/// Writes all of `bytes` to standard output and flushes it; a failure (`> /dev/full`, a closed
+/// terminal) is one error line and exit 2, never `print!`'s panic.
+pub(super) fn write_stdout(bytes: &[u8]) -> Result<(), super::Error> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)
+        .and_then(|()| out.flush())
+        .map_err(stdout_failed)
+}
+
+/// The one line for a failed write to standard output.
+pub(super) fn stdout_failed(e: std::io::Error) -> super::Error {
+    format!("cannot write to standard output: {e}").into()
 }
 
 /// Tree levels shown by indentation; deeper joints print their depth.

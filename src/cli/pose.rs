@@ -3,14 +3,17 @@
 
 use std::path::PathBuf;
 
-use serde_json::{json, Map, Value};
-use vkskin::anim::{Clip, TranslationMode, Wrap};
+use std::io::Write;
+
+use glam::Mat4;
+use vkskin::anim::{Clip, PoseAt, TranslationMode, Wrap};
 
 #[derive(clap::Args)]
 pub struct Args {
     /// The BVH file.
     pub file: PathBuf,
-    /// A frame index (repeatable). With neither --frame nor --time: frames 0, n/3, 2n/3, n-1.
+    /// A frame index (repeatable, at most 100000 --frame and --time in all). With neither
+    /// --frame nor --time: frames 0, n/3, 2n/3, n-1.
     #[arg(long = "frame")]
     pub frames: Vec<usize>,
     /// A time in seconds (repeatable), sampled between frames (clamped to the clip).
@@ -27,7 +30,17 @@ pub struct Args {
     pub matrices: bool,
 }
 
+/// Most `--frame` and `--time` values one command takes (each is one pose in the output).
+pub const MAX_SAMPLES: usize = 100_000;
+
 pub fn run(args: Args) -> Result<(), super::Error> {
+    let requested = args.frames.len() + args.times.len();
+    if requested > MAX_SAMPLES {
+        return Err(format!(
+            "{requested} --frame and --time values given; at most {MAX_SAMPLES} are allowed"
+        )
+        .into());
+    }
     let clip = super::load_clip(&args.file, args.translation)?;
     let n = clip.frame_count();
     let mut frames = args.frames.clone();
@@ -40,26 +53,32 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     for &t in &args.times {
         super::check_time(t)?;
     }
+    let samples: Vec<Sample> = frames
+        .iter()
+        .map(|&f| Sample::Frame(f))
+        .chain(args.times.iter().map(|&t| Sample::Time(t)))
+        .collect();
 
-    // (key, matrices) for every requested sample, frames first.
-    let mut samples = Vec::new();
-    for &f in &frames {
-        let mut world = Vec::new();
-        clip.world_at_frame(f, &mut world);
-        samples.push((f.to_string(), world, true));
-    }
-    for &t in &args.times {
-        let mut world = Vec::new();
-        clip.world_at_time(t, Wrap::Clamp, &mut world);
-        samples.push((t.to_string(), world, false));
+    // Every pose is checked before anything is printed, so that a clip whose values overflow
+    // gives one error line, not half an output. Poses are computed again while printing, one at
+    // a time: the output may be far larger than memory should hold (a million joints).
+    let mut world = Vec::new();
+    for s in &samples {
+        s.pose(&clip, &mut world);
+        clip.check_finite(s.at(), &world)
+            .map_err(|e| format!("{}: {e}", args.file.display()))?;
     }
 
-    if args.json {
-        println!("{}", to_json(&clip, &samples, args.matrices));
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::with_capacity(1 << 16, stdout.lock());
+    let written = if args.json {
+        write_json(&mut out, &clip, &samples, args.matrices)
     } else {
-        print_table(&clip, &samples, args.matrices);
-    }
-    Ok(())
+        write_table(&mut out, &clip, &samples, args.matrices)
+    };
+    written
+        .and_then(|()| out.flush())
+        .map_err(super::info::stdout_failed)
 }
 
 /// Frames 0, n/3, 2n/3 and n-1 (the frames the reference data uses), without repeats.
@@ -71,53 +90,139 @@ fn default_frames(n: usize) -> Vec<usize> {
     v
 }
 
-type Sample = (String, Vec<glam::Mat4>, bool);
+/// One requested pose.
+#[derive(Clone, Copy)]
+enum Sample {
+    Frame(usize),
+    Time(f64),
+}
 
-fn to_json(clip: &Clip, samples: &[Sample], with_matrices: bool) -> String {
-    let joints: Vec<&str> = clip
-        .skeleton
-        .joints
-        .iter()
-        .map(|j| j.name.as_str())
-        .collect();
-    let mut translation = Map::new();
-    for (j, rule) in clip.skeleton.joints.iter().zip(&clip.rules) {
+impl Sample {
+    fn pose(self, clip: &Clip, world: &mut Vec<Mat4>) {
+        match self {
+            Sample::Frame(f) => clip.world_at_frame(f, world),
+            Sample::Time(t) => clip.world_at_time(t, Wrap::Clamp, world),
+        }
+    }
+
+    fn at(self) -> PoseAt {
+        match self {
+            Sample::Frame(f) => PoseAt::Frame(f),
+            Sample::Time(t) => PoseAt::Time(t),
+        }
+    }
+
+    /// The key in the JSON maps and the table's heading.
+    fn key(self) -> String {
+        match self {
+            Sample::Frame(f) => f.to_string(),
+            Sample::Time(t) => t.to_string(),
+        }
+    }
+}
+
+/// The JSON, written as it is produced:
+///
+/// `{"joints":[...],"frame_count":N,"frame_time":T,"translation":{...},"frames":{...}`
+/// then `"times"` (with `--time`), `"matrices"` and `"time_matrices"` (with `--matrices`).
+///
+/// The bytes are those `serde_json` gives for the same document built in memory (tested): keys
+/// in that order, a repeated key kept at its first place, numbers spelled by `serde_json`.
+fn write_json(
+    out: &mut impl Write,
+    clip: &Clip,
+    samples: &[Sample],
+    with_matrices: bool,
+) -> std::io::Result<()> {
+    let joints = &clip.skeleton.joints;
+    out.write_all(b"{\"joints\":[")?;
+    for (i, j) in joints.iter().enumerate() {
+        if i > 0 {
+            out.write_all(b",")?;
+        }
+        serde_json::to_writer(&mut *out, &j.name)?;
+    }
+    write!(
+        out,
+        "],\"frame_count\":{},\"frame_time\":",
+        clip.frame_count()
+    )?;
+    serde_json::to_writer(&mut *out, &clip.frame_time())?;
+    // A name given to two joints is one key: the first joint's place, the last joint's rule.
+    let mut translation: Vec<(&str, &str)> = Vec::new();
+    for (j, rule) in joints.iter().zip(&clip.rules) {
         if let Some(r) = rule {
-            translation.insert(j.name.clone(), json!(r.name()));
+            match translation.iter_mut().find(|(name, _)| *name == j.name) {
+                Some(entry) => entry.1 = r.name(),
+                None => translation.push((&j.name, r.name())),
+            }
         }
     }
-    let (mut frames, mut times, mut matrices, mut time_matrices) =
-        (Map::new(), Map::new(), Map::new(), Map::new());
-    for (key, world, is_frame) in samples {
-        let positions: Vec<[f64; 3]> = world
-            .iter()
-            .map(|m| m.w_axis.truncate().to_array().map(short))
-            .collect();
-        let mats: Vec<[f64; 16]> = world.iter().map(|m| m.to_cols_array().map(short)).collect();
-        if *is_frame {
-            frames.insert(key.clone(), json!(positions));
-            matrices.insert(key.clone(), json!(mats));
-        } else {
-            times.insert(key.clone(), json!(positions));
-            time_matrices.insert(key.clone(), json!(mats));
+    out.write_all(b",\"translation\":{")?;
+    for (i, (name, rule)) in translation.iter().enumerate() {
+        if i > 0 {
+            out.write_all(b",")?;
         }
+        serde_json::to_writer(&mut *out, name)?;
+        out.write_all(b":")?;
+        serde_json::to_writer(&mut *out, rule)?;
     }
-    let mut out = Map::new();
-    out.insert("joints".into(), json!(joints));
-    out.insert("frame_count".into(), json!(clip.frame_count()));
-    out.insert("frame_time".into(), json!(clip.frame_time()));
-    out.insert("translation".into(), Value::Object(translation));
-    out.insert("frames".into(), Value::Object(frames));
+    out.write_all(b"}")?;
+
+    // Each sample once, at its first place (the same key always holds the same pose).
+    let mut seen = std::collections::HashSet::new();
+    let unique: Vec<(String, Sample)> = samples
+        .iter()
+        .map(|s| (s.key(), *s))
+        .filter(|(key, s)| seen.insert((key.clone(), matches!(s, Sample::Frame(_)))))
+        .collect();
+    let frames: Vec<&(String, Sample)> = unique
+        .iter()
+        .filter(|(_, s)| matches!(s, Sample::Frame(_)))
+        .collect();
+    let times: Vec<&(String, Sample)> = unique
+        .iter()
+        .filter(|(_, s)| matches!(s, Sample::Time(_)))
+        .collect();
+    let mut world = Vec::new();
+    let mut section = |out: &mut dyn Write,
+                       name: &str,
+                       list: &[&(String, Sample)],
+                       matrices: bool|
+     -> std::io::Result<()> {
+        write!(out, ",\"{name}\":{{")?;
+        for (i, (key, sample)) in list.iter().enumerate() {
+            if i > 0 {
+                out.write_all(b",")?;
+            }
+            serde_json::to_writer(&mut *out, key)?;
+            out.write_all(b":[")?;
+            sample.pose(clip, &mut world);
+            for (k, m) in world.iter().enumerate() {
+                if k > 0 {
+                    out.write_all(b",")?;
+                }
+                if matrices {
+                    serde_json::to_writer(&mut *out, &m.to_cols_array().map(short))?;
+                } else {
+                    serde_json::to_writer(&mut *out, &m.w_axis.truncate().to_array().map(short))?;
+                }
+            }
+            out.write_all(b"]")?;
+        }
+        out.write_all(b"}")
+    };
+    section(out, "frames", &frames, false)?;
     if !times.is_empty() {
-        out.insert("times".into(), Value::Object(times));
+        section(out, "times", &times, false)?;
     }
     if with_matrices {
-        out.insert("matrices".into(), Value::Object(matrices));
-        if !time_matrices.is_empty() {
-            out.insert("time_matrices".into(), Value::Object(time_matrices));
+        section(out, "matrices", &frames, true)?;
+        if !times.is_empty() {
+            section(out, "time_matrices", &times, true)?;
         }
     }
-    Value::Object(out).to_string()
+    out.write_all(b"}\n")
 }
 
 /// An f32 as the f64 with the same shortest decimal spelling, so JSON says `148.82938`, not
@@ -126,7 +231,12 @@ fn short(x: f32) -> f64 {
     x.to_string().parse().unwrap_or(x as f64)
 }
 
-fn print_table(clip: &Clip, samples: &[Sample], with_matrices: bool) {
+fn write_table(
+    out: &mut impl Write,
+    clip: &Clip,
+    samples: &[Sample],
+    with_matrices: bool,
+) -> std::io::Result<()> {
     let width = clip
         .skeleton
         .joints
@@ -135,24 +245,31 @@ fn print_table(clip: &Clip, samples: &[Sample], with_matrices: bool) {
         .max()
         .unwrap_or(5)
         .max(5);
-    for (key, world, is_frame) in samples {
-        if *is_frame {
-            println!("frame {key}");
-        } else {
-            println!("time {key} s");
+    let mut world = Vec::new();
+    for sample in samples {
+        match sample {
+            Sample::Frame(f) => writeln!(out, "frame {f}")?,
+            Sample::Time(t) => writeln!(out, "time {t} s")?,
         }
-        println!("  {:width$}  {:>12} {:>12} {:>12}", "joint", "x", "y", "z");
-        for (j, m) in clip.skeleton.joints.iter().zip(world) {
+        sample.pose(clip, &mut world);
+        writeln!(
+            out,
+            "  {:width$}  {:>12} {:>12} {:>12}",
+            "joint", "x", "y", "z"
+        )?;
+        for (j, m) in clip.skeleton.joints.iter().zip(&world) {
             let p = m.w_axis;
-            println!(
+            writeln!(
+                out,
                 "  {:width$}  {:12.5} {:12.5} {:12.5}",
                 j.name, p.x, p.y, p.z
-            );
+            )?;
             if with_matrices {
                 let c = m.to_cols_array();
-                println!("  {:width$}  matrix (column-major) {:?}", "", c);
+                writeln!(out, "  {:width$}  matrix (column-major) {:?}", "", c)?;
             }
         }
-        println!();
+        writeln!(out)?;
     }
+    Ok(())
 }
