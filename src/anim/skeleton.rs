@@ -243,6 +243,16 @@ impl Skeleton {
     }
 }
 
+/// What [`UpAxis::guess_in`] found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UpGuess {
+    pub up: UpAxis,
+    /// False when the guess is weak: the CLI then warns and names `--up`.
+    pub confident: bool,
+    /// Why it is not confident (empty when it is), one phrase.
+    pub doubt: String,
+}
+
 /// A signed principal axis, such as `+Y`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct UpAxis {
@@ -280,16 +290,28 @@ impl UpAxis {
     ///
     /// A skeleton with no bones says +Y.
     pub fn guess(skeleton: &Skeleton) -> UpAxis {
-        let world = skeleton.rest_world();
-        let bones = skeleton.bones(&world);
+        UpAxis::guess_in(skeleton, &skeleton.rest_world()).up
+    }
+
+    /// [`UpAxis::guess`] in a given pose (every joint's world matrix, such as the bind pose
+    /// [`Clip::bind_pose`](crate::anim::Clip::bind_pose) chose), with how sure it is. It is
+    /// not confident when the figure has hardly any width (a flat star, a lone chain), is not
+    /// clearly mirrored across one axis, when up is hardly longer than forward, or when the
+    /// bones along up do not clearly point one way.
+    pub fn guess_in(skeleton: &Skeleton, world: &[Mat4]) -> UpGuess {
+        let bones = skeleton.bones(world);
         let (mut size, mut signed) = (Vec3::ZERO, Vec3::ZERO);
         for b in &bones {
             let d = b.tail - b.head;
             size += d.abs();
             signed += d;
         }
-        if size.max_element() <= f32::EPSILON {
-            return UpAxis::Y;
+        if !(size.max_element() > f32::EPSILON) {
+            return UpGuess {
+                up: UpAxis::Y,
+                confident: false,
+                doubt: "the skeleton has no bones to judge by".to_string(),
+            };
         }
         let symmetry = signed.abs() / size.max(Vec3::splat(f32::MIN_POSITIVE));
         let lateral = (0..3)
@@ -306,9 +328,40 @@ impl UpAxis {
             .filter(|&a| a != lateral)
             .max_by(|&a, &b| range[a].total_cmp(&range[b]))
             .unwrap_or(1);
-        UpAxis {
+        let forward = 3 - lateral - axis;
+        let up = UpAxis {
             axis,
             negative: signed[axis] > 0.0,
+        };
+        let names = ["X", "Y", "Z"];
+        let next_symmetry = symmetry[axis].min(symmetry[forward]);
+        let doubt = if range[lateral] < 0.1 * range[axis] {
+            format!(
+                "the figure has hardly any width across {} ({:.3} against {:.3} along {})",
+                names[lateral], range[lateral], range[axis], names[axis]
+            )
+        } else if symmetry[lateral] > 0.5 * next_symmetry && symmetry[lateral] > 0.02 {
+            format!(
+                "the figure is not clearly mirrored across {} (left against right)",
+                names[lateral]
+            )
+        } else if range[axis] < 1.5 * range[forward] {
+            format!(
+                "its extent along {} ({:.3}) is hardly more than along {} ({:.3})",
+                names[axis], range[axis], names[forward], range[forward]
+            )
+        } else if signed[axis].abs() < 0.05 * size[axis] {
+            format!(
+                "its bones along {} do not clearly point one way",
+                names[axis]
+            )
+        } else {
+            String::new()
+        };
+        UpGuess {
+            up,
+            confident: doubt.is_empty(),
+            doubt,
         }
     }
 

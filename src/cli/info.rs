@@ -60,12 +60,24 @@ fn describe(name: &str, clip: &Clip) -> String {
         1.0 / clip.frame_time(),
         clip.duration()
     );
-    let up = s.guess_up();
-    let _ = writeln!(
-        out,
-        "up axis:     {} (guessed from the rest pose)",
-        up.name()
-    );
+    // The bind pose the binding commands choose by default, and the up axis guessed in it.
+    let bind = clip
+        .bind_pose(vkskin::anim::BindPose::Auto)
+        .expect("auto never names a frame out of range");
+    let _ = writeln!(out, "bind pose:   {} ({})", bind.name(), bind.reason);
+    let up = vkskin::anim::UpAxis::guess_in(s, &bind.world);
+    let from = match bind.frame {
+        None => "the rest pose".to_string(),
+        Some(f) => format!("frame {f}, the bind pose"),
+    };
+    let _ = writeln!(out, "up axis:     {} (guessed from {from})", up.up.name());
+    if !up.confident {
+        eprintln!(
+            "warning: {name}: the up axis guess {} is not sure: {}; give --up y or --up z to the other commands if the figure lies down",
+            up.up.name(),
+            up.doubt
+        );
+    }
     let (min, max) = clip.bounds();
     let _ = writeln!(
         out,

@@ -1,0 +1,282 @@
+//! The bind pose per clip: `auto` keeps the rest pose of every real file, and picks a frame for a
+//! skeleton written in the Rokoko / Maya-joint-orient style (every OFFSET along the joint's local
+//! +X, so the rest pose is a flat star, and constant rotations in the frames stand it up).
+
+mod common;
+
+use glam::{EulerRot, Quat, Vec3};
+use vkskin::anim::{bvh, BindPose, Clip, TranslationMode, UpAxis};
+
+/// A standing humanoid, Y up, centimetres: (name, parent, position in the world).
+const FIGURE: &[(&str, Option<usize>, [f32; 3])] = &[
+    ("Hips", None, [0.0, 95.0, 0.0]),
+    ("Spine", Some(0), [0.0, 110.0, 0.0]),
+    ("Neck", Some(1), [0.0, 150.0, 0.0]),
+    ("Head", Some(2), [0.0, 165.0, 2.0]),
+    ("LeftArm", Some(1), [18.0, 145.0, 0.0]),
+    ("LeftHand", Some(4), [70.0, 145.0, 0.0]),
+    ("RightArm", Some(1), [-18.0, 145.0, 0.0]),
+    ("RightHand", Some(6), [-70.0, 145.0, 0.0]),
+    ("LeftUpLeg", Some(0), [9.0, 90.0, 0.0]),
+    ("LeftLeg", Some(8), [9.0, 48.0, 0.0]),
+    ("LeftFoot", Some(9), [9.0, 6.0, 0.0]),
+    ("RightUpLeg", Some(0), [-9.0, 90.0, 0.0]),
+    ("RightLeg", Some(11), [-9.0, 48.0, 0.0]),
+    ("RightFoot", Some(12), [-9.0, 6.0, 0.0]),
+];
+
+/// The figure as a star-rest-pose BVH. Every bone gets its own joint whose local +X points along
+/// it: a joint with several children reaches each through a zero-OFFSET "branch" joint. Every
+/// OFFSET is (length, 0, 0); the frames' rotations (constant, in ZXY order) turn each +X onto
+/// its bone, so each frame is the standing figure.
+fn star_bvh(frames: usize) -> String {
+    use std::fmt::Write;
+    // (name, parent in the new list, OFFSET length, world direction of its +X)
+    struct J {
+        name: String,
+        parent: Option<usize>,
+        length: f32,
+        dir: Vec3,
+        end: Option<f32>,
+    }
+    let pos = |i: usize| Vec3::from_array(FIGURE[i].2);
+    let children = |i: usize| -> Vec<usize> {
+        (0..FIGURE.len())
+            .filter(|&c| FIGURE[c].1 == Some(i))
+            .collect()
+    };
+    let mut joints: Vec<J> = Vec::new();
+    // Depth-first so that the text nests; `slot` is where figure joint i's children hang.
+    fn add(
+        i: usize,
+        parent: Option<usize>,
+        length: f32,
+        joints: &mut Vec<J>,
+        pos: &dyn Fn(usize) -> Vec3,
+        children: &dyn Fn(usize) -> Vec<usize>,
+    ) {
+        let kids = children(i);
+        // A leaf's End Site continues its bone (the feet point down, the hands outwards).
+        let dir = match (kids.as_slice(), FIGURE[i].1) {
+            ([c], _) => (pos(*c) - pos(i)).normalize(),
+            ([], Some(p)) => (pos(i) - pos(p)).normalize(),
+            _ => Vec3::Y,
+        };
+        let me = joints.len();
+        let end = kids.is_empty().then_some(10.0);
+        joints.push(J {
+            name: FIGURE[i].0.to_string(),
+            parent,
+            length,
+            dir,
+            end,
+        });
+        if kids.len() == 1 {
+            add(
+                kids[0],
+                Some(me),
+                (pos(kids[0]) - pos(i)).length(),
+                joints,
+                pos,
+                children,
+            );
+        } else {
+            for c in kids {
+                let branch = joints.len();
+                joints.push(J {
+                    name: format!("{}_to_{}", FIGURE[i].0, FIGURE[c].0),
+                    parent: Some(me),
+                    length: 0.0,
+                    dir: (pos(c) - pos(i)).normalize(),
+                    end: None,
+                });
+                add(
+                    c,
+                    Some(branch),
+                    (pos(c) - pos(i)).length(),
+                    joints,
+                    pos,
+                    children,
+                );
+            }
+        }
+    }
+    add(0, None, 0.0, &mut joints, &pos, &children);
+
+    // World rotation of each joint: +X onto its direction; local = parent⁻¹ · world.
+    let world: Vec<Quat> = joints
+        .iter()
+        .map(|j| Quat::from_rotation_arc(Vec3::X, j.dir))
+        .collect();
+    let local: Vec<Quat> = joints
+        .iter()
+        .enumerate()
+        .map(|(k, j)| match j.parent {
+            Some(p) => world[p].inverse() * world[k],
+            None => world[k],
+        })
+        .collect();
+
+    let mut s = String::from("HIERARCHY\n");
+    let mut stack: Vec<usize> = Vec::new();
+    for (k, j) in joints.iter().enumerate() {
+        while let Some(&top) = stack.last() {
+            if Some(top) == j.parent {
+                break;
+            }
+            s += "}\n";
+            stack.pop();
+        }
+        let kw = if j.parent.is_none() { "ROOT" } else { "JOINT" };
+        let channels = if j.parent.is_none() {
+            "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+        } else {
+            "CHANNELS 3 Zrotation Xrotation Yrotation"
+        };
+        let _ = writeln!(
+            s,
+            "{kw} {}\n{{\nOFFSET {} 0 0\n{channels}",
+            j.name, j.length
+        );
+        if let Some(e) = j.end {
+            let _ = writeln!(s, "End Site\n{{\nOFFSET {e} 0 0\n}}");
+        }
+        stack.push(k);
+    }
+    s += &"}\n".repeat(stack.len());
+    let _ = write!(s, "MOTION\nFrames: {frames}\nFrame Time: 0.0333333\n");
+    for _ in 0..frames {
+        let mut row = vec!["0".to_string(), "95".to_string(), "0".to_string()];
+        for q in &local {
+            let (z, x, y) = q.to_euler(EulerRot::ZXY);
+            row.extend([z, x, y].map(|a| format!("{:.6}", a.to_degrees())));
+        }
+        s += &row.join(" ");
+        s += "\n";
+    }
+    s
+}
+
+fn star_clip() -> Clip {
+    let text = star_bvh(3);
+    Clip::new(
+        bvh::parse(text.as_bytes(), "star").expect("the fixture parses"),
+        TranslationMode::Auto,
+    )
+}
+
+#[test]
+fn the_fixture_stands_up_in_its_frames_and_is_a_line_at_rest() {
+    let clip = star_clip();
+    // Every figure joint lands where the figure has it, in every frame.
+    for f in 0..clip.frame_count() {
+        let p = clip.positions_at_frame(f);
+        for (name, _, want) in FIGURE {
+            let j = clip.skeleton.find(name).expect("joint");
+            assert!(
+                p[j].distance(Vec3::from_array(*want)) < 1e-2,
+                "frame {f}: {name} at {} not {want:?}",
+                p[j]
+            );
+        }
+    }
+    // At rest every joint is on the X axis.
+    for p in clip.skeleton.rest_positions() {
+        assert!(p.y.abs() < 1e-4 && p.z.abs() < 1e-4, "{p}");
+    }
+}
+
+#[test]
+fn auto_picks_a_frame_for_a_star_rest_pose() {
+    let clip = star_clip();
+    let chosen = clip.bind_pose(BindPose::Auto).unwrap();
+    assert_eq!(chosen.frame, Some(0), "{}", chosen.reason);
+    assert!(
+        chosen.reason.contains("not a plausible figure"),
+        "{}",
+        chosen.reason
+    );
+    // The up axis, guessed in the chosen pose, is +Y and sure; in the star it is not sure.
+    let up = UpAxis::guess_in(&clip.skeleton, &chosen.world);
+    assert_eq!(up.up, UpAxis::Y);
+    assert!(up.confident, "{}", up.doubt);
+    let rest = UpAxis::guess_in(&clip.skeleton, &clip.skeleton.rest_world());
+    assert!(!rest.confident);
+    // Asked for explicitly, the rest pose and a frame are given as asked.
+    assert_eq!(clip.bind_pose(BindPose::Rest).unwrap().frame, None);
+    assert_eq!(clip.bind_pose(BindPose::Frame(2)).unwrap().frame, Some(2));
+    assert!(clip.bind_pose(BindPose::Frame(3)).is_err());
+}
+
+#[test]
+fn every_real_file_keeps_the_rest_pose() {
+    let Some(assets) = common::assets("the bind pose of the real files") else {
+        return;
+    };
+    let mut files = common::asset_bvhs(&assets);
+    files.push(format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR")).into());
+    for path in files {
+        let clip = Clip::new(bvh::load(&path).unwrap(), TranslationMode::Auto);
+        let chosen = clip.bind_pose(BindPose::Auto).unwrap();
+        assert_eq!(chosen.frame, None, "{}: {}", path.display(), chosen.reason);
+        assert_eq!(chosen.world, clip.skeleton.rest_world());
+        let up = UpAxis::guess_in(&clip.skeleton, &chosen.world);
+        assert_eq!(up.up, clip.skeleton.guess_up(), "{}", path.display());
+        assert!(up.confident, "{}: {}", path.display(), up.doubt);
+    }
+}
+
+#[test]
+fn bind_pose_spellings() {
+    assert_eq!("rest".parse::<BindPose>(), Ok(BindPose::Rest));
+    assert_eq!("auto".parse::<BindPose>(), Ok(BindPose::Auto));
+    assert_eq!("frame:12".parse::<BindPose>(), Ok(BindPose::Frame(12)));
+    for bad in ["", "frame:", "frame:-1", "frame:x", "Rest", "frame 3"] {
+        assert!(bad.parse::<BindPose>().is_err(), "{bad}");
+    }
+    for p in [BindPose::Rest, BindPose::Auto, BindPose::Frame(7)] {
+        assert_eq!(p.to_string().parse::<BindPose>(), Ok(p));
+    }
+}
+
+#[test]
+fn info_says_which_bind_pose_and_warns_when_up_is_unsure() {
+    let dir = std::env::temp_dir().join(format!("vkskin-star-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("star.bvh");
+    std::fs::write(&file, star_bvh(3)).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args(["info", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("bind pose:   frame 0 (the rest pose is not a plausible figure"),
+        "{text}"
+    );
+    assert!(
+        text.contains("up axis:     +Y (guessed from frame 0, the bind pose)"),
+        "{text}"
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A lone chain: the up guess is not sure, and says so in one line naming --up.
+    std::fs::write(
+        &file,
+        "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nJOINT b\n{\nOFFSET 0 10 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET 0 10 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 0 0 0\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args(["info", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("not sure") && err.contains("--up"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
