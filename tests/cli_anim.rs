@@ -278,7 +278,7 @@ fn pose_names_the_frame_and_joint_where_the_values_overflow() {
     let dir = std::env::temp_dir().join(format!("vkskin-huge-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for (value, channel) in [("1e30", 7), ("3e38", 7), ("3e38", 0)] {
-        let mut row = vec!["0"; 9];
+        let mut row = ["0"; 9];
         row[channel] = value;
         let text = format!(
             "HIERARCHY\nROOT Hips\n{{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT Leg\n {{\n  OFFSET 3e38 -1 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {{\n   OFFSET 0 -1 0\n  }}\n }}\n}}\nMOTION\nFrames: 3\nFrame Time: 0.1\n0 0 0 0 0 0 0 0 0\n0 0 0 0 0 0 0 0 0\n{}\n",

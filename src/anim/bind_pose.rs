@@ -163,7 +163,7 @@ pub fn plausible(skeleton: &Skeleton, world: &[Mat4]) -> Result<(), String> {
     }
     let range = max - min;
     let size = range.max_element();
-    if bones.is_empty() || !(size > f32::EPSILON) {
+    if bones.is_empty() || size.is_nan() || size <= f32::EPSILON {
         return Ok(());
     }
     let mut sorted = range.to_array();

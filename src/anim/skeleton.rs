@@ -306,7 +306,8 @@ impl UpAxis {
             size += d.abs();
             signed += d;
         }
-        if !(size.max_element() > f32::EPSILON) {
+        let longest = size.max_element();
+        if longest.is_nan() || longest <= f32::EPSILON {
             return UpGuess {
                 up: UpAxis::Y,
                 confident: false,
