@@ -15,8 +15,23 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), super::Error> {
     let clip = super::load_clip(&args.file, args.translation)?;
-    print!("{}", describe(&args.file.display().to_string(), &clip));
-    Ok(())
+    let text = describe(&args.file.display().to_string(), &clip);
+    write_stdout(text.as_bytes())
+}
+
+/// Writes all of `bytes` to standard output and flushes it; a failure (`> /dev/full`, a closed
+/// terminal) is one error line and exit 2, never `print!`'s panic.
+pub(super) fn write_stdout(bytes: &[u8]) -> Result<(), super::Error> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)
+        .and_then(|()| out.flush())
+        .map_err(stdout_failed)
+}
+
+/// The one line for a failed write to standard output.
+pub(super) fn stdout_failed(e: std::io::Error) -> super::Error {
+    format!("cannot write to standard output: {e}").into()
 }
 
 /// Tree levels shown by indentation; deeper joints print their depth.
@@ -45,12 +60,24 @@ fn describe(name: &str, clip: &Clip) -> String {
         1.0 / clip.frame_time(),
         clip.duration()
     );
-    let up = s.guess_up();
-    let _ = writeln!(
-        out,
-        "up axis:     {} (guessed from the rest pose)",
-        up.name()
-    );
+    // The bind pose the binding commands choose by default, and the up axis guessed in it.
+    let bind = clip
+        .bind_pose(vkskin::anim::BindPose::Auto)
+        .expect("auto never names a frame out of range");
+    let _ = writeln!(out, "bind pose:   {} ({})", bind.name(), bind.reason);
+    let up = vkskin::anim::UpAxis::guess_in(s, &bind.world);
+    let from = match bind.frame {
+        None => "the rest pose".to_string(),
+        Some(f) => format!("frame {f}, the bind pose"),
+    };
+    let _ = writeln!(out, "up axis:     {} (guessed from {from})", up.up.name());
+    if !up.confident {
+        eprintln!(
+            "warning: {name}: the up axis guess {} is not sure: {}; give --up y or --up z to the other commands if the figure lies down",
+            up.up.name(),
+            up.doubt
+        );
+    }
     let (min, max) = clip.bounds();
     let _ = writeln!(
         out,
