@@ -125,6 +125,25 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
     Ok(bytes)
 }
 
+/// How many characters of a token from an input an error message echoes.
+pub const ECHO_CHARS: usize = 40;
+
+/// `token` as an error message may echo it: its first [`ECHO_CHARS`] characters, then `...`
+/// when it was longer, control characters shown as U+FFFD. A face with a 100,000-digit
+/// index or a megabyte-long bone name would otherwise make an error line of that size (the BVH
+/// parser shortens its tokens the same way).
+pub fn shown(token: &str) -> String {
+    let mut out: String = token
+        .chars()
+        .take(ECHO_CHARS)
+        .map(|c| if c.is_control() { '\u{FFFD}' } else { c })
+        .collect();
+    if token.chars().nth(ECHO_CHARS).is_some() {
+        out.push_str("...");
+    }
+    out
+}
+
 /// Names a file type that is neither a regular file, a folder nor a pipe.
 #[cfg(unix)]
 fn special_file(kind: &std::fs::FileType) -> Option<&'static str> {
@@ -148,6 +167,15 @@ fn special_file(_kind: &std::fs::FileType) -> Option<&'static str> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn echoed_tokens_are_short_and_printable() {
+        assert_eq!(shown("Hips"), "Hips");
+        let long = "7".repeat(100_000);
+        assert_eq!(shown(&long), format!("{}...", "7".repeat(ECHO_CHARS)));
+        assert_eq!(shown(&"é".repeat(ECHO_CHARS)), "é".repeat(ECHO_CHARS));
+        assert_eq!(shown("a\u{1b}[2Jb"), "a\u{FFFD}[2Jb");
+    }
 
     #[test]
     fn a_device_is_refused_at_once() {

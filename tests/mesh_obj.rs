@@ -1,6 +1,8 @@
 //! OBJ reading and writing, the `.mhw` reader, and the errors of both (each names the file,
 //! and the line where there is one).
 
+mod common;
+
 use glam::Vec3;
 use vkskin::mesh::bind::parse_mhw;
 use vkskin::mesh::obj::{parse, to_obj_text};
@@ -158,4 +160,119 @@ fn cli_errors_exit_2_naming_the_file() {
     assert_eq!(code, 0, "{err}");
     assert!(!err.contains("panicked"));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The one-line error `parse` gives for `bytes` read as a file.
+fn load_err(name: &str, bytes: &[u8]) -> String {
+    let dir = std::env::temp_dir().join(format!("vkskin-mesh-obj-sniff-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    let e = vkskin::mesh::obj::load(&path).unwrap_err().to_string();
+    std::fs::remove_file(&path).ok();
+    assert_eq!(e.lines().count(), 1, "{e}");
+    e
+}
+
+#[test]
+fn a_file_that_is_not_obj_says_what_it_looks_like() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let png = std::fs::read(format!("{root}/tests/golden/walk-0.png")).unwrap();
+    let e = load_err("x.png", &png);
+    assert!(e.contains("a PNG image, not OBJ text"), "{e}");
+    let e = load_err(
+        "x.glb",
+        b"glTF\x02\x00\x00\x00\xc0\x04\x00\x00\x1c\x02\x00\x00JSON{\"asset\"",
+    );
+    assert!(e.contains("a glTF binary"), "{e}");
+    let bvh = std::fs::read(format!("{root}/examples/walk.bvh")).unwrap();
+    let e = load_err("walk.obj", &bvh);
+    assert!(e.contains("walk.obj:1: this is a BVH"), "{e}");
+    let e = load_err("w.mhw", b"\n\n  {\"weights\": {\"Hips\": [[0, 1.0]]}}");
+    assert!(e.contains("w.mhw:3: this is JSON"), "{e}");
+    let e = load_err("x.bin", b"v 0 0 0\nv 1 0 0\n\x00\x01\x02\x03");
+    assert!(
+        e.contains("x.bin:3: this is binary data (byte 0x00)"),
+        "{e}"
+    );
+    let e = load_err("notes.txt", b"# my notes\nhello world\nv is for vertex\n");
+    // `v` starts a line, so it is read as OBJ, and that line is then the error.
+    assert!(e.contains("notes.txt:3:"), "{e}");
+    let e = load_err("notes.txt", b"# my notes\nhello world\nsecond line\n");
+    assert!(e.contains("notes.txt:2: not OBJ text"), "{e}");
+    assert!(e.contains("`hello`"), "{e}");
+    // A material file is text, but not geometry.
+    let e = load_err("m.mtl", b"newmtl skin\nKd 0.8 0.6 0.5\n");
+    assert!(e.contains("m.mtl:1: not OBJ text"), "{e}");
+}
+
+#[test]
+fn an_obj_with_a_comment_before_its_json_like_line_is_still_read_as_obj() {
+    // Sniffing looks at the first word only, after white space: OBJ text is never refused.
+    let m = parse("# {json?}\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "t.obj").unwrap();
+    assert_eq!(m.triangles.len(), 1);
+}
+
+#[test]
+fn huge_tokens_are_shortened_in_errors() {
+    let digits = "9".repeat(100_000);
+    let e = parse_err(&format!("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 {digits}\n"));
+    assert_eq!(line_of(&e), 4);
+    let text = e.to_string();
+    assert!(text.len() < 200, "{} bytes: {}", text.len(), &text[..200]);
+    assert!(
+        text.contains("100000 digits") && text.contains("9999..."),
+        "{text}"
+    );
+
+    let e = parse_err(&format!("v 0 {} 0\n", "x".repeat(1_000_000)));
+    assert!(e.to_string().len() < 200, "{}", &e.to_string()[..200]);
+    let e = parse_err(&format!(
+        "v 0 0 0\nv 1 0 0\nf 1 2 {}\n",
+        "q".repeat(1_000_000)
+    ));
+    assert!(e.to_string().len() < 200, "{}", &e.to_string()[..200]);
+}
+
+#[test]
+fn a_megabyte_bone_name_in_a_weight_file_gives_a_short_error() {
+    let name = "B".repeat(1 << 20);
+    // A bone whose list is not a list: serde quotes the value it found.
+    let text = format!("{{\"weights\": {{\"{name}\": \"{name}\"}}}}");
+    let e = parse_mhw(text.as_bytes(), "w.mhw").unwrap_err().to_string();
+    assert!(e.len() < 300, "{} bytes: {}", e.len(), &e[..300]);
+    assert!(e.starts_with("w.mhw:1:"), "{e}");
+
+    // Well-formed, but none of its bones is a joint: the message names a few, shortened.
+    let text = format!("{{\"weights\": {{\"{name}\": [[0, 1.0]]}}}}");
+    let weights = parse_mhw(text.as_bytes(), "w.mhw").unwrap();
+    let mesh = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "t.obj").unwrap();
+    let skeleton = vkskin::anim::Skeleton {
+        joints: vec![common::joint("Hips", None, Vec3::ZERO)],
+        ..Default::default()
+    };
+    let rest = skeleton.rest_world();
+    let e = vkskin::mesh::bind::by_weights(&mesh, &skeleton, &rest, &weights, "w.mhw")
+        .unwrap_err()
+        .to_string();
+    assert!(e.len() < 300, "{} bytes", e.len());
+    assert!(e.contains("BBBB..."), "{e}");
+}
+
+#[test]
+fn many_groups_each_keep_their_own_index() {
+    // 20,000 one-triangle groups, each used twice: the map must give a repeated name its first
+    // index (a linear search made this quadratic).
+    let mut text = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    for round in 0..2 {
+        for g in 0..20_000 {
+            text.push_str(&format!("g part{g}\nf 1 2 3\n"));
+        }
+        let _ = round;
+    }
+    let m = parse(&text, "groups.obj").unwrap();
+    assert_eq!(m.groups.len(), 20_000);
+    assert_eq!(m.triangles.len(), 40_000);
+    assert_eq!(m.triangle_group[20_000 + 123], 123);
+    assert_eq!(m.group_of(20_000 + 19_999), "part19999");
 }

@@ -399,15 +399,36 @@ pub fn load_mhw(path: &Path) -> Result<WeightFile> {
 }
 
 /// Parses `.mhw` JSON; `file` names it in errors.
+///
+/// serde_json's messages quote the value they stumbled on (`invalid type: string "..."`), which
+/// may be a megabyte-long bone name: every quoted part is shortened to
+/// [`crate::input::ECHO_CHARS`] characters, so the error stays one short line.
 pub fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
     serde_json::from_slice(text).map_err(|e| MeshError::Weights {
         file: file.to_string(),
         line: e.line(),
         column: e.column(),
         message: format!(
-            "not a MakeHuman weight file ({{\"weights\": {{bone: [[vertex, weight], ...]}}}}): {e}"
+            "not a MakeHuman weight file ({{\"weights\": {{bone: [[vertex, weight], ...]}}}}): {}",
+            shorten_quoted(&e.to_string())
         ),
     })
+}
+
+/// `message` with every `"..."` part shortened by [`crate::input::shown`].
+fn shorten_quoted(message: &str) -> String {
+    message
+        .split('"')
+        .enumerate()
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                crate::input::shown(part)
+            } else {
+                part.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\"")
 }
 
 /// `weights=FILE`: each vertex takes its strongest joint; the four strongest are kept,
@@ -439,7 +460,12 @@ pub fn by_weights(
     bones.sort_by_key(|(j, _)| *j);
     unknown_bones.sort();
     if bones.is_empty() {
-        let mut some: Vec<&str> = weights.weights.keys().map(String::as_str).take(5).collect();
+        let mut some: Vec<String> = weights
+            .weights
+            .keys()
+            .take(5)
+            .map(|b| crate::input::shown(b))
+            .collect();
         some.sort();
         return Err(MeshError::Bind(format!(
             "{file}: none of its {} bones ({}{}) is a joint of the skeleton; is it the weight \
@@ -456,7 +482,7 @@ pub fn by_weights(
 
     let mut influences: Vec<Vec<(u32, f32)>> = vec![Vec::new(); n];
     for (j, list) in bones {
-        let name = &skeleton.joints[j].name;
+        let name = crate::input::shown(&skeleton.joints[j].name);
         for &(v, w) in list {
             if v as usize >= n {
                 return Err(bad(format!(

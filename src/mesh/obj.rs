@@ -7,6 +7,7 @@
 //! triangulated as a fan from their first corner (`a b c d` → `a b c`, `a c d`), as tobj does.
 //! Everything else (`vt`, `vn`, `usemtl`, `s`, `l`, `p`, ...) is skipped.
 
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -78,7 +79,20 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
         line,
         message,
     };
+    if let Some((line, what)) = not_obj(text) {
+        return Err(err(
+            line,
+            format!("this is {what}, not OBJ text; a mesh must be a Wavefront .obj file"),
+        ));
+    }
     let mut mesh = Mesh::default();
+    // Group name → index in `mesh.groups`: a file with 200,000 `g` lines would make a linear
+    // search quadratic (59 s against 0.36 s for one group).
+    let mut group_index: HashMap<String, u32> = HashMap::new();
+    // Whether any line starts with an OBJ keyword, to tell a text file that is not OBJ at all
+    // from an OBJ with no faces.
+    let mut any_obj_line = false;
+    let mut first_word: Option<(usize, String)> = None;
     let mut current_group: Option<u32> = None;
     // The largest positive index and the line it is on: OBJ lets a face name a vertex that a
     // later `v` defines, so positive indices are checked once the whole file is read.
@@ -92,6 +106,13 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
         let Some(keyword) = words.next() else {
             continue;
         };
+        if !any_obj_line {
+            if OBJ_KEYWORDS.contains(&keyword) {
+                any_obj_line = true;
+            } else if first_word.is_none() {
+                first_word = Some((line, shown(keyword)));
+            }
+        }
         match keyword {
             "v" => {
                 let mut p = [0.0f32; 3];
@@ -102,13 +123,21 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
                     *value = word.parse::<f32>().map_err(|_| {
                         err(
                             line,
-                            format!("`{word}` is not a number (coordinate {})", axis + 1),
+                            format!(
+                                "`{}` is not a number (coordinate {})",
+                                shown(word),
+                                axis + 1
+                            ),
                         )
                     })?;
                     if !value.is_finite() {
                         return Err(err(
                             line,
-                            format!("coordinate {} is `{word}`, not a finite number", axis + 1),
+                            format!(
+                                "coordinate {} is `{}`, not a finite number",
+                                axis + 1,
+                                shown(word)
+                            ),
                         ));
                     }
                 }
@@ -124,9 +153,21 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
                 corners.clear();
                 for word in words {
                     let index_text = word.split('/').next().unwrap_or("");
-                    let i: i64 = index_text
-                        .parse()
-                        .map_err(|_| err(line, format!("`{word}` is not a vertex index")))?;
+                    let i: i64 = index_text.parse().map_err(|_| {
+                        let digits = index_text.trim_start_matches(['-', '+']);
+                        if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+                            err(
+                                line,
+                                format!(
+                                    "vertex index `{}` ({} digits) is far out of range",
+                                    shown(index_text),
+                                    digits.len()
+                                ),
+                            )
+                        } else {
+                            err(line, format!("`{}` is not a vertex index", shown(word)))
+                        }
+                    })?;
                     let defined = mesh.positions.len();
                     let index = if i > 0 {
                         let i = (i - 1) as usize;
@@ -159,7 +200,7 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
                 let group = match current_group {
                     Some(g) => g,
                     None => {
-                        let g = intern(&mut mesh.groups, "");
+                        let g = intern(&mut mesh.groups, &mut group_index, "");
                         current_group = Some(g);
                         g
                     }
@@ -172,7 +213,7 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
             }
             "g" | "o" => {
                 let name = content[keyword.len()..].trim();
-                current_group = Some(intern(&mut mesh.groups, name));
+                current_group = Some(intern(&mut mesh.groups, &mut group_index, name));
             }
             _ => {}
         }
@@ -188,6 +229,17 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
             ),
         ));
     }
+    if !any_obj_line {
+        if let Some((line, word)) = first_word {
+            return Err(err(
+                line,
+                format!(
+                    "not OBJ text: no line starts with an OBJ keyword (v, f, g, o, vt, vn, \
+                     ...); this one starts with `{word}`"
+                ),
+            ));
+        }
+    }
     if mesh.triangles.is_empty() {
         return Err(MeshError::NoTriangles {
             file: file.to_string(),
@@ -197,16 +249,72 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
     Ok(mesh)
 }
 
-/// The index of `name` in `names`, appending it when new.
-fn intern(names: &mut Vec<String>, name: &str) -> u32 {
-    let i = match names.iter().position(|n| n == name) {
-        Some(i) => i,
-        None => {
-            names.push(name.to_string());
-            names.len() - 1
+/// The index of `name` in `names`, appending it when new; `index` maps every name in `names`
+/// to its position.
+fn intern(names: &mut Vec<String>, index: &mut HashMap<String, u32>, name: &str) -> u32 {
+    if let Some(&i) = index.get(name) {
+        return i;
+    }
+    let i = names.len() as u32;
+    names.push(name.to_string());
+    index.insert(name.to_string(), i);
+    i
+}
+
+/// The keywords of OBJ geometry and material files: a text file none of whose lines starts with
+/// one is not an OBJ file.
+const OBJ_KEYWORDS: &[&str] = &[
+    "v", "vt", "vn", "vp", "f", "l", "p", "g", "o", "s", "mtllib", "usemtl", "cstype", "deg",
+    "curv", "surf",
+];
+
+/// What a file that is certainly not OBJ text looks like, and the line where that shows: a
+/// known binary format by its first bytes, other binary data by a NUL or control byte, a BVH
+/// by its first word, JSON by its first character. `None` for anything that may be OBJ.
+fn not_obj(text: &str) -> Option<(usize, String)> {
+    // The text went through `from_utf8_lossy`, so a byte that is not UTF-8 (PNG's 0x89) reads
+    // as U+FFFD.
+    let magic: &[(&str, &str)] = &[
+        ("\u{FFFD}PNG\r\n", "a PNG image"),
+        ("glTF", "a glTF binary (.glb)"),
+        ("Kaydara FBX Binary", "an FBX binary"),
+        ("GIF8", "a GIF image"),
+        ("\u{FFFD}\u{FFFD}\u{FFFD}", "binary data"),
+        ("PK\u{3}\u{4}", "a zip archive"),
+        ("\u{1f}\u{FFFD}", "gzip-compressed data (unpack it first)"),
+    ];
+    for (start, what) in magic {
+        if text.starts_with(start) {
+            return Some((1, what.to_string()));
         }
-    };
-    i as u32
+    }
+    // Binary data: a NUL or a control character other than white space in the first 4 KiB.
+    let head: String = text.chars().take(4096).collect();
+    if let Some((at, c)) = head
+        .char_indices()
+        .find(|&(_, c)| c.is_control() && !matches!(c, '\t' | '\n' | '\r' | '\u{c}' | '\u{1a}'))
+    {
+        let line = head[..at].matches('\n').count() + 1;
+        return Some((line, format!("binary data (byte 0x{:02X})", c as u32)));
+    }
+    let trimmed = text.trim_start_matches(|c: char| c.is_whitespace() || c == '\u{feff}');
+    let line = text[..text.len() - trimmed.len()].matches('\n').count() + 1;
+    let first_word = trimmed.split_ascii_whitespace().next().unwrap_or("");
+    if first_word.eq_ignore_ascii_case("HIERARCHY") {
+        return Some((
+            line,
+            "a BVH motion capture file (give it as the clip)".into(),
+        ));
+    }
+    if trimmed.starts_with('{') || trimmed.starts_with('[') {
+        return Some((line, "JSON".into()));
+    }
+    None
+}
+
+/// A token shortened for an error message.
+fn shown(token: &str) -> String {
+    crate::input::shown(token)
 }
 
 /// OBJ text for `mesh` with `positions` in place of its own (same count and order), and, when
