@@ -17,6 +17,7 @@ use std::process::Command;
 const STAGES: &[&str] = &["vert", "geom", "frag", "comp"];
 
 fn main() {
+    real_data_notice();
     let shader_dir = Path::new("shaders");
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let compiler = std::env::var("GLSLANG_VALIDATOR").unwrap_or_else(|_| "glslangValidator".into());
@@ -91,6 +92,34 @@ fn compile(compiler: &str, src: &Path, out: &Path, defines: &[&str]) {
             src.display(),
             String::from_utf8_lossy(&output.stdout),
             String::from_utf8_lossy(&output.stderr)
+        );
+    }
+}
+
+/// Makes the real-data tests' skip visible: `cargo test` captures what a passing test prints, so
+/// a skip note is never seen. When the shared assets are absent, a build warning says so and the
+/// cfg `vkskin_real_data_absent` makes `tests/real_data.rs` show a test named after the skip.
+/// Reruns when `VKSKIN_ASSETS` changes or a folder on the way to the assets gains or loses an
+/// entry (a missing path would make cargo rerun this script on every build).
+fn real_data_notice() {
+    println!("cargo:rerun-if-env-changed=VKSKIN_ASSETS");
+    println!("cargo:rustc-check-cfg=cfg(vkskin_real_data_absent)");
+    let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets it"));
+    let assets = match std::env::var_os("VKSKIN_ASSETS") {
+        Some(dir) => PathBuf::from(dir),
+        None => manifest.join("../shared/assets"),
+    };
+    for dir in [manifest.join(".."), assets.join(".."), assets.clone()] {
+        if dir.is_dir() {
+            println!("cargo:rerun-if-changed={}", dir.display());
+        }
+    }
+    if !assets.join("bvh").is_dir() {
+        println!("cargo:rustc-cfg=vkskin_real_data_absent");
+        println!(
+            "cargo:warning=no shared test data at {}: the real-data tests will skip \
+             (set VKSKIN_ASSETS to the shared assets folder)",
+            assets.display()
         );
     }
 }

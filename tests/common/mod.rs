@@ -4,10 +4,23 @@
 use std::path::PathBuf;
 
 /// The shared real-data folder: `$VKSKIN_ASSETS`, else `$CARGO_MANIFEST_DIR/../shared/assets`.
-/// `None` (and a printed skip notice naming `what`) when it is absent, as in a user's clone.
+/// `None` (and a printed skip notice naming `what`) when the default folder is absent, as in a
+/// user's clone; `tests/real_data.rs` makes that skip visible in `cargo test`'s output.
+///
+/// A `VKSKIN_ASSETS` that points nowhere panics: someone asked for the real data, so skipping
+/// would hide a typo behind a green run.
 pub fn assets(what: &str) -> Option<PathBuf> {
     let dir = match std::env::var_os("VKSKIN_ASSETS") {
-        Some(d) => PathBuf::from(d),
+        Some(d) => {
+            let dir = PathBuf::from(d);
+            assert!(
+                dir.join("bvh").is_dir(),
+                "VKSKIN_ASSETS={} has no bvh/ folder: point it at the shared assets folder, or \
+                 unset it to use ../shared/assets (needed by {what})",
+                dir.display()
+            );
+            dir
+        }
         None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/assets"),
     };
     if dir.join("bvh").is_dir() {
