@@ -114,6 +114,12 @@ fn real_data_notice() {
             println!("cargo:rerun-if-changed={}", dir.display());
         }
     }
+    if !assets.join("bvh").is_dir() && std::env::var_os("VKSKIN_ASSETS").is_some() {
+        println!(
+            "cargo:warning=VKSKIN_ASSETS={} has no bvh/ folder: the real-data tests will fail",
+            assets.display()
+        );
+    }
     if !assets.join("bvh").is_dir() {
         println!("cargo:rustc-cfg=vkskin_real_data_absent");
         println!(

@@ -23,5 +23,9 @@ fn real_data_tests_were_skipped_no_shared_assets() {
 fn real_data_is_present() {
     let assets = common::assets("real_data_is_present")
         .expect("build.rs found the shared assets; they must be there at run time too");
-    assert!(!common::asset_bvhs(&assets).is_empty(), "no BVH in {}", assets.display());
+    assert!(
+        !common::asset_bvhs(&assets).is_empty(),
+        "no BVH in {}",
+        assets.display()
+    );
 }
