@@ -33,7 +33,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 
-use crate::anim::{bvh, BvhError, Clip, Skeleton, TranslationMode, UpAxis, Wrap};
+use crate::anim::{bvh, BindPose, BvhError, Clip, Skeleton, TranslationMode, UpAxis, Wrap};
 use crate::mesh::bind::{self, Alignment, BindSource, Binding, Offset};
 use crate::mesh::bounds::SupportPoints;
 use crate::mesh::{cpu_skin, mannequin, obj, Mesh, MeshError, SkinVertex};
@@ -74,6 +74,10 @@ pub struct RigOptions {
     pub translation: TranslationMode,
     /// OBJ groups whose triangles are left out: `name`, or `prefix*`.
     pub hide: Vec<String>,
+    /// The pose the mesh is bound in. `Auto`: for the mannequin, the rest pose when it is a
+    /// plausible figure, else the first frame that is ([`Clip::bind_pose`]); an OBJ (made
+    /// for the rest pose, as MakeHuman's are) keeps the rest pose unless a frame is asked for.
+    pub bind_pose: BindPose,
 }
 
 impl Default for RigOptions {
@@ -88,6 +92,7 @@ impl Default for RigOptions {
             detail: mannequin::DEFAULT_TRIANGLES,
             translation: TranslationMode::Auto,
             hide: Vec::new(),
+            bind_pose: BindPose::Auto,
         }
     }
 }
@@ -117,15 +122,28 @@ impl RigOptions {
 /// The mannequin for `skeleton`, with `options.detail` triangles, turned and scaled as
 /// `options` say, and the `mesh_from_bvh` it was built with. It is made around the skeleton
 /// itself, so there is nothing to centre on: `options.offset` moves it only when fixed.
-pub fn mannequin_for(skeleton: &Skeleton, options: &RigOptions) -> Result<(Mesh, Mat4), RigError> {
+///
+/// `bvh_world` is the pose it is built around (every joint's world matrix in the BVH's frame:
+/// `skeleton.rest_world()`, or the bind pose [`Clip::bind_pose`] chose); the up axis is
+/// guessed in that pose.
+pub fn mannequin_for(
+    skeleton: &Skeleton,
+    bvh_world: &[Mat4],
+    options: &RigOptions,
+) -> Result<(Mesh, Mat4), RigError> {
     check_detail(options.detail)?;
     if skeleton.is_empty() {
         return Err(RigError::NoJoints {
             file: "the skeleton".to_string(),
         });
     }
-    let m = options.alignment().mesh_from_bvh(skeleton, None);
-    Ok((mannequin::build_in(skeleton, m, options.detail), m))
+    let m = options
+        .alignment()
+        .mesh_from_bvh_in(skeleton, bvh_world, None);
+    Ok((
+        mannequin::build_in_pose(skeleton, bvh_world, m, options.detail),
+        m,
+    ))
 }
 
 /// Refuses a mannequin detail outside what [`mannequin`] makes.
@@ -151,6 +169,8 @@ pub enum RigError {
     #[error(transparent)]
     Bvh(#[from] BvhError),
     /// The BVH has no joint to bind to.
+    #[error("{file}: {message} (--bind-pose)")]
+    BindPose { file: String, message: String },
     #[error("{file}: the BVH has no joints")]
     NoJoints { file: String },
     /// The mesh could not be read.
@@ -183,6 +203,12 @@ pub enum RigWarning {
     },
     /// A weight file has `count` bones that are not joints of the skeleton.
     UnknownBones { file: String, count: usize },
+    /// The up axis was guessed without confidence (in the bind pose); `--up` sets it.
+    UpUnsure {
+        file: String,
+        up: String,
+        doubt: String,
+    },
 }
 
 impl fmt::Display for RigWarning {
@@ -201,6 +227,11 @@ impl fmt::Display for RigWarning {
             RigWarning::UnknownBones { file, count } => write!(
                 f,
                 "{file}: {count} bones are not joints of the skeleton and were ignored"
+            ),
+            RigWarning::UpUnsure { file, up, doubt } => write!(
+                f,
+                "{file}: the up axis was guessed as {up}, but not with confidence ({doubt}); \
+                 set it with --up y|z if the figure lies down"
             ),
         }
     }
@@ -223,7 +254,10 @@ pub struct Rig {
     mesh: Mesh,
     mesh_name: String,
     mesh_from_bvh: Mat4,
+    /// The bind pose in the mesh's frame: the rest pose, or the frame `bind_frame`.
     rest_world: Vec<Mat4>,
+    bind_frame: Option<usize>,
+    bind_reason: String,
     binding: Binding,
     vertices: Vec<SkinVertex>,
     indices: Vec<u32>,
@@ -258,20 +292,45 @@ impl Rig {
             });
         }
         let align = options.alignment();
+        // The bind pose: an OBJ was modelled in the skeleton's rest pose, so it keeps that
+        // unless a frame is asked for; the mannequin is built around whatever pose `auto`
+        // finds to be a standing figure (a flat-star rest pose is not one).
+        let choice = match (&options.mesh, options.bind_pose) {
+            (Some(_), BindPose::Auto) => BindPose::Rest,
+            (_, choice) => choice,
+        };
+        let pose = clip
+            .bind_pose(choice)
+            .map_err(|message| RigError::BindPose {
+                file: name.to_string(),
+                message,
+            })?;
+        let mut warnings = Vec::new();
+        if options.up.is_none() {
+            let guess = UpAxis::guess_in(skeleton, &pose.world);
+            if !guess.confident {
+                warnings.push(RigWarning::UpUnsure {
+                    file: name.to_string(),
+                    up: guess.up.name(),
+                    doubt: guess.doubt,
+                });
+            }
+        }
         let (mesh, mesh_name, mesh_from_bvh) = match &options.mesh {
             Some(path) => {
                 let file = path.display().to_string();
                 let mut mesh = obj::load(path)?;
                 hide_groups(&mut mesh, &options.hide, &file)?;
-                let m = align.mesh_from_bvh(skeleton, Some(&mesh));
+                let m = align.mesh_from_bvh_in(skeleton, &pose.world, Some(&mesh));
                 (mesh, file, m)
             }
             None => {
-                let (mesh, m) = mannequin_for(skeleton, options)?;
+                let (mesh, m) = mannequin_for(skeleton, &pose.world, options)?;
                 (mesh, "mannequin".to_string(), m)
             }
         };
-        let mut rest_world = skeleton.rest_world();
+        // The bind pose's palette (the rest pose's unless the clip's rest pose was no figure).
+        let mut rest_world = pose.world.clone();
         premultiply(mesh_from_bvh, &mut rest_world);
         let binding =
             bind::bind(&mesh, skeleton, &rest_world, &options.bind).map_err(|source| {
@@ -280,7 +339,6 @@ impl Rig {
                     source,
                 }
             })?;
-        let mut warnings = Vec::new();
         if let BindSource::Weights(file) = &options.bind {
             let file = file.display().to_string();
             if binding.unweighted > 0 {
@@ -313,7 +371,14 @@ impl Rig {
             indices,
             support,
             warnings,
+            bind_frame: pose.frame,
+            bind_reason: pose.reason,
         })
+    }
+
+    /// The frame the mesh was bound in (`None`: the rest pose) and why that pose was chosen.
+    pub fn bind_pose(&self) -> (Option<usize>, &str) {
+        (self.bind_frame, &self.bind_reason)
     }
 
     /// The BVH's name in messages (its path, or what [`Rig::from_clip`] was told).
@@ -373,7 +438,8 @@ impl Rig {
         self.clip
     }
 
-    /// The rest pose's palette: mesh_from_joint of every joint, in the mesh's frame.
+    /// The bind pose's palette (the rest pose's, unless [`RigOptions::bind_pose`] chose a
+    /// frame): mesh_from_joint of every joint, in the mesh's frame.
     pub fn rest_palette(&self) -> &[Mat4] {
         &self.rest_world
     }

@@ -280,3 +280,82 @@ fn info_says_which_bind_pose_and_warns_when_up_is_unsure() {
     assert!(err.contains("not sure") && err.contains("--up"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The mannequin's vertices near `p` (within `r`), in the mesh's frame.
+fn vertices_near(rig: &vkskin::rig::Rig, p: Vec3, r: f32) -> usize {
+    rig.mesh()
+        .positions
+        .iter()
+        .filter(|v| v.distance(p) < r)
+        .count()
+}
+
+#[test]
+fn a_star_rest_pose_clip_gets_a_standing_mannequin_with_head_and_legs() {
+    use vkskin::rig::{Rig, RigOptions};
+    let clip = star_clip();
+    let rig = Rig::from_clip(clip, "star", &RigOptions::default()).expect("rig");
+    assert_eq!(rig.bind_pose().0, Some(0), "{}", rig.bind_pose().1);
+    // Bound in frame 0, the bind palette is frame 0's: skinning at frame 0 gives the mesh back.
+    let mut palette = Vec::new();
+    rig.palette_at_frame(0, &mut palette);
+    let posed = rig.skin_on_cpu(&palette);
+    let size = {
+        let (lo, hi) = rig.mesh().bounds();
+        (hi - lo).max_element()
+    };
+    for (p, v) in posed.iter().zip(&rig.mesh().positions) {
+        assert!(p.distance(*v) < 1e-4 * size, "{p} {v}");
+    }
+    // A standing figure about as tall as the skeleton (165 cm to the head joint, Y up), with
+    // skin at the head and at both feet; the rest pose's star would be a flat line.
+    let (lo, hi) = rig.mesh().bounds();
+    assert!(hi.y - lo.y > 150.0, "{lo} {hi}");
+    let world = rig.clip().positions_at_frame(0);
+    let joint = |name: &str| {
+        let j = rig.clip().skeleton.find(name).expect("joint");
+        // The rig turns the BVH into the mesh's frame: Y-up already, so only the offset moves.
+        rig.mesh_from_bvh().transform_point3(world[j])
+    };
+    for name in ["Head", "LeftFoot", "RightFoot", "LeftHand", "RightHand"] {
+        assert!(
+            vertices_near(&rig, joint(name), 15.0) > 0,
+            "no skin near {name} at {}",
+            joint(name)
+        );
+    }
+    // Asked for the rest pose, the same clip gives the flat star (no height at all).
+    let star = Rig::from_clip(
+        star_clip(),
+        "star",
+        &RigOptions {
+            bind_pose: BindPose::Rest,
+            up: Some(UpAxis::Y),
+            ..RigOptions::default()
+        },
+    )
+    .expect("rig at rest");
+    let (lo, hi) = star.mesh().bounds();
+    assert!(
+        hi.y - lo.y < 60.0,
+        "the star is no standing figure: {lo} {hi}"
+    );
+    // And the warning a star rest pose gives when the up axis must be guessed there.
+    let star_guessed = Rig::from_clip(
+        star_clip(),
+        "star",
+        &RigOptions {
+            bind_pose: BindPose::Rest,
+            ..RigOptions::default()
+        },
+    )
+    .expect("rig at rest");
+    assert!(
+        star_guessed
+            .warnings()
+            .iter()
+            .any(|w| w.to_string().contains("--up")),
+        "{:?}",
+        star_guessed.warnings()
+    );
+}

@@ -45,6 +45,11 @@ pub struct RigArgs {
     /// repeatable), e.g. `--hide 'helper-*' --hide 'joint-*'` for MakeHuman's base.obj.
     #[arg(long, value_name = "GROUP")]
     pub hide: Vec<String>,
+    /// The pose the mesh is bound in: rest, frame:N or auto. auto: for the mannequin the rest
+    /// pose when it is a plausible standing figure, else the first frame that is (`info` says
+    /// which and why); an OBJ keeps the rest pose unless a frame is given.
+    #[arg(long, default_value = "auto", value_name = "POSE")]
+    pub bind_pose: vkskin::anim::BindPose,
 }
 
 impl RigArgs {
@@ -59,6 +64,7 @@ impl RigArgs {
             detail: self.detail,
             translation: self.translation,
             hide: self.hide.clone(),
+            bind_pose: self.bind_pose,
         }
     }
 }

@@ -1,5 +1,5 @@
 //! `vkskin mannequin FILE.bvh -o mannequin.obj [--detail N]`: a smooth closed skin around the
-//! rest-pose skeleton, turned Y-up like any OBJ, with groups named after joints.
+//! skeleton in its bind pose (`--bind-pose`), turned Y-up like any OBJ, with groups named after joints.
 
 use std::path::PathBuf;
 
@@ -24,6 +24,10 @@ pub struct Args {
     /// Mesh units per BVH unit.
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
+    /// The pose the mannequin is built around: rest, frame:N or auto (the rest pose when it is
+    /// a plausible standing figure, else the first frame that is; `info` says which).
+    #[arg(long, default_value = "auto", value_name = "POSE")]
+    pub bind_pose: vkskin::anim::BindPose,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
@@ -36,13 +40,16 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     // --detail first, then --scale, as before the library had these checks.
     vkskin::rig::check_detail(args.detail)?;
     options.check()?;
-    let bvh = vkskin::anim::bvh::load(&args.file)?;
-    let skeleton = &bvh.skeleton;
+    let clip = super::load_clip(&args.file, vkskin::anim::TranslationMode::Auto)?;
+    let skeleton = &clip.skeleton;
     if skeleton.is_empty() {
         return Err(format!("{}: the BVH has no joints", args.file.display()).into());
     }
+    let pose = clip
+        .bind_pose(args.bind_pose)
+        .map_err(|e| format!("{}: {e} (--bind-pose)", args.file.display()))?;
     let start = std::time::Instant::now();
-    let (mesh, _) = mannequin_for(skeleton, &options)?;
+    let (mesh, _) = mannequin_for(skeleton, &pose.world, &options)?;
     let took = start.elapsed();
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
     println!(

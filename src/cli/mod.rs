@@ -44,7 +44,7 @@ enum Command {
     /// The mesh posed at a frame or time, as OBJ: from the CPU reference, or with --gpu what the
     /// GPU pipeline itself computed.
     Skin(skin::Args),
-    /// A smooth closed mannequin around the rest-pose skeleton, as OBJ.
+    /// A smooth closed mannequin around the skeleton in its bind pose, as OBJ.
     Mannequin(mannequin::Args),
     /// Draw the figure with the Vulkan renderer: one frame to a PNG, a clip to a GIF or PNGs.
     Render(Box<render::Args>),

@@ -92,13 +92,26 @@ impl Alignment {
     /// `mesh_from_bvh = T(offset) · S(scale) · R(up → +Y)`. `mesh` is needed only by
     /// [`Offset::Auto`]; without one (the mannequin, built around the skeleton) nothing moves.
     pub fn mesh_from_bvh(&self, skeleton: &Skeleton, mesh: Option<&Mesh>) -> Mat4 {
-        let up = self.up.unwrap_or_else(|| skeleton.guess_up());
+        self.mesh_from_bvh_in(skeleton, &skeleton.rest_world(), mesh)
+    }
+
+    /// [`Self::mesh_from_bvh`] for the skeleton in the pose `bvh_world` (the bind pose): the up
+    /// axis is guessed, and the skeleton centred, in that pose.
+    pub fn mesh_from_bvh_in(
+        &self,
+        skeleton: &Skeleton,
+        bvh_world: &[Mat4],
+        mesh: Option<&Mesh>,
+    ) -> Mat4 {
+        let up = self
+            .up
+            .unwrap_or_else(|| UpAxis::guess_in(skeleton, bvh_world).up);
         let turned = Mat4::from_scale(Vec3::splat(self.scale)) * y_up_from(up);
         let offset = match (self.offset, mesh) {
             (Offset::Fixed(v), _) => v,
             (Offset::Auto, None) => Vec3::ZERO,
             (Offset::Auto, Some(mesh)) => {
-                let (smin, smax) = bounds(&rest_points(skeleton, turned));
+                let (smin, smax) = bounds(&pose_points(skeleton, bvh_world, turned));
                 let (mmin, mmax) = mesh.bounds();
                 let axis = if smax.x - smin.x >= smax.z - smin.z {
                     0
@@ -116,7 +129,12 @@ impl Alignment {
 
 /// The rest-pose joints and End Sites of `skeleton`, premultiplied by `m`.
 pub fn rest_points(skeleton: &Skeleton, m: Mat4) -> Vec<Vec3> {
-    let world: Vec<Mat4> = skeleton.rest_world().iter().map(|w| m * *w).collect();
+    pose_points(skeleton, &skeleton.rest_world(), m)
+}
+
+/// The joints and End Sites of `skeleton` in the pose `bvh_world`, premultiplied by `m`.
+pub fn pose_points(skeleton: &Skeleton, bvh_world: &[Mat4], m: Mat4) -> Vec<Vec3> {
+    let world: Vec<Mat4> = bvh_world.iter().map(|w| m * *w).collect();
     let mut points: Vec<Vec3> = world.iter().map(|w| w.w_axis.truncate()).collect();
     points.extend(skeleton.end_site_positions(&world));
     points

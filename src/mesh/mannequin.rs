@@ -47,7 +47,7 @@
 
 use glam::{Mat4, Vec3};
 
-use super::bind::{rest_points, VertexWeights};
+use super::bind::VertexWeights;
 use super::obj::{bounds, Mesh};
 use crate::anim::Skeleton;
 
@@ -105,7 +105,28 @@ pub fn build(skeleton: &Skeleton, triangles: usize) -> Mesh {
 /// Y-up with [`super::bind::Alignment::mesh_from_bvh`]), so that the mesh is written in the
 /// frame a mesh is expected in.
 pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> Mesh {
-    make(skeleton, mesh_from_bvh, triangles).0
+    build_in_pose(skeleton, &skeleton.rest_world(), mesh_from_bvh, triangles)
+}
+
+/// [`build_in`] around the skeleton in the pose `bvh_world` (every joint's world matrix in the
+/// BVH's frame, e.g. a frame chosen as the bind pose by [`crate::anim::Clip::bind_pose`]) rather
+/// than in its rest pose: a clip whose rest pose is a flat star gets a figure built around the
+/// frame where it stands.
+pub fn build_in_pose(
+    skeleton: &Skeleton,
+    bvh_world: &[Mat4],
+    mesh_from_bvh: Mat4,
+    triangles: usize,
+) -> Mesh {
+    if bvh_world.len() != skeleton.len() {
+        log::warn!(
+            "mannequin: a pose of {} matrices for {} joints; built in the rest pose instead",
+            bvh_world.len(),
+            skeleton.len()
+        );
+        return build_in(skeleton, mesh_from_bvh, triangles);
+    }
+    make(skeleton, bvh_world, mesh_from_bvh, triangles).0
 }
 
 /// [`build_in`], and smooth weights for every vertex from the same cones ([`smooth_weights`]):
@@ -117,14 +138,19 @@ pub fn build_weighted(
     mesh_from_bvh: Mat4,
     triangles: usize,
 ) -> (Mesh, Vec<VertexWeights>) {
-    let (mesh, body, index) = make(skeleton, mesh_from_bvh, triangles);
+    let (mesh, body, index) = make(skeleton, &skeleton.rest_world(), mesh_from_bvh, triangles);
     let weights = smooth_weights(&body, &index, &mesh.positions);
     (mesh, weights)
 }
 
 /// The mesh, with the cones and their index for [`smooth_weights`].
-fn make(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> (Mesh, Body, ConeIndex) {
-    let body = body(skeleton, mesh_from_bvh);
+fn make(
+    skeleton: &Skeleton,
+    bvh_world: &[Mat4],
+    mesh_from_bvh: Mat4,
+    triangles: usize,
+) -> (Mesh, Body, ConeIndex) {
+    let body = body(skeleton, bvh_world, mesh_from_bvh);
     if body.cones.is_empty() {
         let index = ConeIndex::new(&[], 1.0);
         return (Mesh::default(), body, index);
@@ -228,7 +254,7 @@ fn smooth_weights(body: &Body, index: &ConeIndex, positions: &[Vec3]) -> Vec<Ver
 /// The rounded cones of a rest skeleton; see the module documentation for the radii and for
 /// the bones that are left out.
 pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
-    body(skeleton, mesh_from_bvh).cones
+    body(skeleton, &skeleton.rest_world(), mesh_from_bvh).cones
 }
 
 /// No joint: the free end of a cone (an End Site's, the head ball's).
@@ -369,7 +395,7 @@ fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
 }
 
 /// The cones of [`cones`] with what [`Body`] needs to keep unrelated parts apart.
-fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
+fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
     let n = skeleton.len();
     let parents: Vec<Option<usize>> = skeleton.joints.iter().map(|j| j.parent).collect();
     let mut body = Body {
@@ -381,19 +407,15 @@ fn body(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Body {
     if n == 0 {
         return body;
     }
-    let world: Vec<Mat4> = skeleton
-        .rest_world()
-        .iter()
-        .map(|m| mesh_from_bvh * *m)
-        .collect();
+    let world: Vec<Mat4> = bvh_world.iter().map(|m| mesh_from_bvh * *m).collect();
     let pos: Vec<Vec3> = world.iter().map(|m| m.w_axis.truncate()).collect();
-    let (lo, hi) = bounds(&rest_points(skeleton, mesh_from_bvh));
+    let ends = skeleton.end_site_positions(&world);
+    let (lo, hi) = bounds(&[pos.as_slice(), ends.as_slice()].concat());
     let mut size = (hi - lo).max_element();
     if size <= 0.0 || !size.is_finite() {
         size = 1.0;
     }
     body.size = size;
-    let ends = skeleton.end_site_positions(&world);
     // Children lists in one pass (`Skeleton::children` scans every joint: n² on a long chain).
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
     for (c, p) in parents.iter().enumerate() {
