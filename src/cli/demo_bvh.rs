@@ -28,7 +28,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         }
     };
     let text = vkskin::anim::demo::walk_bvh(cycles);
-    std::fs::write(&args.output, text)
-        .map_err(|e| format!("{}: cannot write: {e}", args.output.display()))?;
+    // Complete under its final name or not there: written beside it, then renamed.
+    vkskin::output::AtomicFile::write_file(&args.output, text.as_bytes())?;
     super::info::write_stdout(format!("wrote {}\n", args.output.display()).as_bytes())
 }

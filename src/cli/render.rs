@@ -466,22 +466,34 @@ fn draw(
             });
         }
         if let Some(image) = f.image {
+            // The encoder thread hangs up only when its writer failed (a full disk, say):
+            // its error is the one to report, below.
             if send.send(image).is_err() && send_result.is_ok() {
                 send_result = Err("the picture writer stopped".into());
             }
         }
         progress.inc(1);
+        send_result.is_ok()
     };
+    let mut writer_alive = true;
     for &t in times {
         // POI: per picture, only the joint matrices are computed (and written by submit_frame).
         rig.palette_at_time(t, Wrap::Clamp, &mut joints);
         let camera = camera_for(&joints);
         if let Some(done) = renderer.submit_frame(&joints, &camera, true)? {
-            deliver(done);
+            writer_alive = deliver(done);
+        }
+        // The writer's first failure stops the render at once: nothing more can be kept.
+        if !writer_alive {
+            break;
         }
     }
+    // The frames still in flight are collected in any case (the GPU is done with them before
+    // teardown), and delivered only while the writer still takes pictures.
     for done in renderer.finish()? {
-        deliver(done);
+        if writer_alive {
+            writer_alive = deliver(done);
+        }
     }
     drop(send);
     progress.finish_and_clear();
