@@ -74,6 +74,8 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     }
     let report = bench::run(clip, &name, &options, |line| eprintln!("bench: {line}"))?;
     use std::io::Write as _;
-    write!(std::io::stdout().lock(), "{}", report.to_markdown())?;
-    Ok(())
+    let mut stdout = std::io::stdout().lock();
+    write!(stdout, "{}", report.to_markdown())
+        .and_then(|()| stdout.flush())
+        .map_err(super::stdout_failed)
 }

@@ -106,19 +106,17 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             "mesh_from_bvh": rig.mesh_from_bvh().to_cols_array(),
         });
         // writeln, not println: a closed pipe (`| head`) is an error, not a panic.
-        use std::io::Write as _;
-        writeln!(std::io::stdout().lock(), "{out}")?;
-        return Ok(());
+        // A closed pipe (`| head`) or a full disk is an error, not a panic.
+        return outln!("{out}");
     }
-    print_summary(&rig);
-    Ok(())
+    print_summary(&rig)
 }
 
 /// Vertices per joint, joints with none, and vertices far from their joint's bones.
-fn print_summary(rig: &Rig) {
+fn print_summary(rig: &Rig) -> Result<(), super::Error> {
     let skeleton = rig.skeleton();
     let b = rig.binding();
-    println!(
+    outln!(
         "{}: {} vertices, {} triangles; {}: {} joints; bound by {}",
         rig.mesh_name(),
         rig.mesh().positions.len(),
@@ -126,7 +124,7 @@ fn print_summary(rig: &Rig) {
         skeleton.joints.first().map_or("", |_| "skeleton"),
         skeleton.len(),
         b.source.name()
-    );
+    )?;
     let mesh_from_bvh = rig.mesh_from_bvh();
     let t = mesh_from_bvh.w_axis.truncate();
     let scale = mesh_from_bvh.x_axis.truncate().length();
@@ -134,15 +132,15 @@ fn print_summary(rig: &Rig) {
         .inverse()
         .transform_vector3(Vec3::Y)
         .normalize_or_zero();
-    println!(
+    outln!(
         "BVH into mesh frame: up {} -> +Y, scale {scale}, offset ({}, {}, {})",
         axis_name(up),
         t.x,
         t.y,
         t.z
-    );
+    )?;
     let count = rig.vertices_per_joint();
-    println!("vertices per joint:");
+    outln!("vertices per joint:")?;
     let width = skeleton
         .joints
         .iter()
@@ -151,7 +149,7 @@ fn print_summary(rig: &Rig) {
         .unwrap_or(0);
     for (j, joint) in skeleton.joints.iter().enumerate() {
         if count[j] > 0 {
-            println!("  {:width$}  {}", joint.name, count[j]);
+            outln!("  {:width$}  {}", joint.name, count[j])?;
         }
     }
     let empty: Vec<&str> = skeleton
@@ -162,26 +160,27 @@ fn print_summary(rig: &Rig) {
         .map(|(j, _)| j.name.as_str())
         .collect();
     if !empty.is_empty() {
-        println!(
+        outln!(
             "joints without vertices ({}): {}",
             empty.len(),
             empty.join(", ")
-        );
+        )?;
     }
     let (far, limit) = rig.far_vertices();
-    println!("far vertices (more than {limit} from their joint's bones): {far}");
+    outln!("far vertices (more than {limit} from their joint's bones): {far}")?;
     if b.weights.is_some() {
-        println!(
+        outln!(
             "vertices without weights (bound to the nearest bone): {}",
             b.unweighted
-        );
+        )?;
         if !b.unknown_bones.is_empty() {
-            println!(
+            outln!(
                 "weight-file bones not in the skeleton (ignored): {}",
                 b.unknown_bones.join(", ")
-            );
+            )?;
         }
     }
+    Ok(())
 }
 
 /// `+X`, `-Z`, ... for an axis-aligned unit vector; the vector itself otherwise.

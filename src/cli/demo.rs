@@ -54,9 +54,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let rig = super::bind::rig_from_clip(&job.file, &RigOptions::default(), clip)?;
     super::render::render_rig(&job, &rig, started)?;
     let shown = std::fs::canonicalize(&args.output).unwrap_or(args.output.clone());
-    println!(
+    outln!(
         "the demo is in {} (open it in a browser or image viewer)",
         shown.display()
-    );
+    )?;
     Ok(())
 }

@@ -17,7 +17,7 @@ pub fn run(_args: Args) -> Result<(), super::Error> {
     let yes_no = |b: bool| if b { "yes" } else { "no" };
     for d in &devices {
         let (major, minor, patch) = d.api_version;
-        println!(
+        outln!(
             "{}{} {}  type: {}  Vulkan {major}.{minor}.{patch}  geometryShader: {}  \
              transformFeedback: {}{}",
             if Some(d.index) == chosen { "*" } else { " " },
@@ -30,8 +30,8 @@ pub fn run(_args: Args) -> Result<(), super::Error> {
                 .as_ref()
                 .map(|p| format!("  (unusable: {p})"))
                 .unwrap_or_default(),
-        );
+        )?;
     }
-    println!("(* = the device vkskin picks when --device is not given: discrete, then integrated, then CPU)");
+    outln!("(* = the device vkskin picks when --device is not given: discrete, then integrated, then CPU)")?;
     Ok(())
 }

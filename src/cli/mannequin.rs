@@ -45,13 +45,13 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let (mesh, _) = mannequin_for(skeleton, &options)?;
     let took = start.elapsed();
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
-    println!(
+    outln!(
         "{}: {} vertices, {} triangles, {} groups, made in {:.0} ms",
         args.output.display(),
         mesh.positions.len(),
         mesh.triangles.len(),
         mesh.groups.len(),
         took.as_secs_f64() * 1e3
-    );
+    )?;
     Ok(())
 }

@@ -2,6 +2,17 @@
 
 use clap::{Parser, Subcommand};
 
+/// `println!` that reports a failed write instead of panicking: with stdout on a full disk
+/// (`> /dev/full`) `println!` panics ("failed printing to stdout", exit 101), while this gives
+/// the command an error, printed as one line with exit 2 like every other. (A closed pipe
+/// never gets here: `main` restores SIGPIPE's default, which ends the process quietly.)
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err($crate::cli::stdout_failed)
+    }};
+}
+
 #[cfg(feature = "bench")]
 mod bench;
 mod bind;
@@ -76,6 +87,11 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         #[cfg(feature = "bench")]
         Command::Bench(a) => bench::run(a),
     }
+}
+
+/// The error of a failed write to stdout, in one line.
+pub fn stdout_failed(e: std::io::Error) -> Error {
+    format!("cannot write to stdout: {e}").into()
 }
 
 /// Loads a BVH file as a clip, printing the parser's warnings to stderr.

@@ -378,14 +378,14 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
             format!("the validation layer reported {seen} problem(s); see the log above").into(),
         );
     }
-    println!(
+    outln!(
         "wrote {} ({count} picture{}, {width}x{height}, {} vertices, {} triangles, in {:.2} s)",
         job.output.display(),
         if count == 1 { "" } else { "s" },
         rig.vertices().len(),
         rig.indices().len() / 3,
         started.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(())
 }
 
@@ -415,7 +415,7 @@ fn draw(
         }
         let image = renderer.render_frame(&joints, &camera_for(&joints))?;
         if job.stats {
-            print_stats(renderer);
+            print_stats(renderer)?;
         }
         output::save_png(path, &image)?;
         return Ok(1);
@@ -454,8 +454,8 @@ fn draw(
     let mut deliver = |f: vkskin::gpu::FinishedFrame| {
         if job.stats {
             let s = f.stats;
-            progress.suspend(|| {
-                println!(
+            let printed = progress.suspend(|| {
+                outln!(
                     "picture {}: {} bytes written, {} draw call(s), GPU {}",
                     s.frame,
                     s.bytes_written,
@@ -464,6 +464,11 @@ fn draw(
                         .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
                 )
             });
+            if let Err(e) = printed {
+                if send_result.is_ok() {
+                    send_result = Err(e);
+                }
+            }
         }
         if let Some(image) = f.image {
             if send.send(image).is_err() && send_result.is_ok() {
@@ -492,10 +497,10 @@ fn draw(
     Ok(written)
 }
 
-fn print_stats(renderer: &Renderer) {
+fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
     let stats = renderer.stats();
     if let Some(s) = stats.last {
-        println!(
+        outln!(
             "picture {}: {} bytes written to GPU memory ({} joints × {JOINT_MATRIX_BYTES} = {}), {} draw call(s), GPU {}",
             s.frame,
             s.bytes_written,
@@ -503,6 +508,7 @@ fn print_stats(renderer: &Renderer) {
             stats.joints * JOINT_MATRIX_BYTES,
             s.draw_calls,
             s.gpu_ms.map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
-        );
+        )?;
     }
+    Ok(())
 }

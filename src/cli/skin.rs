@@ -66,14 +66,14 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         (positions, normals, "CPU reference".to_string())
     };
     obj::save(&args.output, rig.mesh(), &positions, Some(&normals))?;
-    println!(
+    outln!(
         "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
         args.output.display(),
         positions.len(),
         normals.len(),
         rig.mesh_name(),
         rig.binding().source.name()
-    );
+    )?;
     Ok(())
 }
 

@@ -351,7 +351,7 @@ impl App {
                 return Err(e.into());
             }
         }
-        println!(
+        outln!(
             "viewing {} on `{}`{} ({} vertices, {} triangles, {} joints)\n  Space play/pause, \
              ←/→ step, +/− speed, R restart, B bones, J joint colours, F follow, S screenshot, \
              Esc quit; drag orbits, right-drag pans, wheel zooms",
@@ -365,7 +365,7 @@ impl App {
             self.rig.vertices().len(),
             self.rig.indices().len() / 3,
             self.rig.joint_count()
-        );
+        )?;
         self.player.last = Instant::now();
         self.running = Some(Running {
             renderer,
@@ -693,12 +693,12 @@ fn deliver(
             let (_, path) = screenshots.remove(i);
             vkskin::output::save_png(&path, &image)?;
             let shown = std::fs::canonicalize(&path).unwrap_or(path);
-            println!(
+            outln!(
                 "screenshot: {} ({}x{})",
                 shown.display(),
                 image.width(),
                 image.height()
-            );
+            )?;
         } else {
             i += 1;
         }

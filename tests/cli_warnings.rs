@@ -1,0 +1,118 @@
+//! Where the command line used to guess quietly or fail badly, as a user meets it: a full
+//! stdout, a time outside the clip, a `--hide` that matches nothing, a mesh the skeleton does
+//! not fit, an output that is a folder, a count out of its limits. Each is one line (an error
+//! with exit 2, or a `warning:` that lets the command go on).
+//!
+//! GPU commands run under the validation layer (`VKSKIN_VALIDATION=1`).
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+
+fn walk() -> String {
+    format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli_warnings-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+fn vkskin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_vkskin"));
+    c.env("VKSKIN_VALIDATION", "1").env_remove("VKSKIN_LOG");
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    vkskin().args(args).output().expect("run vkskin")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// An error as every error is: exit 2, nothing on stdout, one line on stderr. Returns it.
+fn one_line_error(args: &[&str]) -> String {
+    let out = run(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(out.stdout.is_empty(), "{args:?}: {:?}", out.stdout);
+    assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    assert!(err.starts_with("vkskin: "), "{err}");
+    err.trim_end().to_string()
+}
+
+/// The `warning:` lines of a successful run.
+fn warnings_of(args: &[&str]) -> Vec<String> {
+    let out = run(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+    err.lines()
+        .filter(|l| l.starts_with("warning: "))
+        .map(str::to_string)
+        .collect()
+}
+
+/// `> /dev/full`: one error line and exit 2, never a panic (exit 101).
+fn full_stdout(args: &[&str]) {
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full");
+    let Ok(full) = full else {
+        eprintln!("skipped the full-stdout test of {args:?}: no /dev/full here");
+        return;
+    };
+    let out = vkskin()
+        .args(args)
+        .env("VKSKIN_LOG", "warn")
+        .stdout(Stdio::from(full))
+        .output()
+        .expect("run vkskin");
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    assert!(err.contains("cannot write to stdout"), "{args:?}: {err}");
+}
+
+#[test]
+fn a_full_stdout_is_one_error_line_for_the_cpu_commands() {
+    let dir = scratch("full-cpu");
+    let obj = dir.join("m.obj");
+    let obj = obj.to_str().expect("utf-8 path");
+    full_stdout(&["bind", &walk(), "--detail", "500"]);
+    full_stdout(&["bind", &walk(), "--detail", "500", "--json"]);
+    full_stdout(&["mannequin", &walk(), "--detail", "500", "-o", obj]);
+    full_stdout(&["skin", &walk(), "--detail", "500", "--rest", "-o", obj]);
+}
+
+#[test]
+fn a_full_stdout_is_one_error_line_for_the_gpu_commands() {
+    let dir = scratch("full-gpu");
+    let png = dir.join("x.png");
+    let gif = dir.join("x.gif");
+    let (png, gif) = (
+        png.to_str().expect("utf-8 path"),
+        gif.to_str().expect("utf-8 path"),
+    );
+    full_stdout(&["devices"]);
+    let small = ["--detail", "500", "--size", "32x24"];
+    let walk = walk();
+    let mut args = vec!["render", walk.as_str(), "-o", png];
+    args.extend(small);
+    full_stdout(&args);
+    let mut args = vec![
+        "render",
+        walk.as_str(),
+        "--frames",
+        "0..2",
+        "--stats",
+        "-o",
+        gif,
+    ];
+    args.extend(small);
+    args.push("--quiet");
+    full_stdout(&args);
+    full_stdout(&["demo", "--size", "32x24", "--quiet", "-o", gif]);
+}
