@@ -116,3 +116,43 @@ fn a_full_stdout_is_one_error_line_for_the_gpu_commands() {
     full_stdout(&args);
     full_stdout(&["demo", "--size", "32x24", "--quiet", "-o", gif]);
 }
+
+/// `--time`, `--from` and `--to` follow `--frame`'s rule: a time outside the clip is an error
+/// naming the file and the valid range, never quietly clamped.
+#[test]
+fn times_outside_the_clip_are_errors_naming_the_range() {
+    let dir = scratch("times");
+    let (png, gif, obj) = (dir.join("x.png"), dir.join("x.gif"), dir.join("x.obj"));
+    let (png, gif, obj) = (
+        png.to_str().expect("utf-8"),
+        gif.to_str().expect("utf-8"),
+        obj.to_str().expect("utf-8"),
+    );
+    let walk = walk();
+    let d = ["--detail", "500"];
+    for (flags, out) in [
+        (vec!["--from", "1000"], gif),
+        (vec!["--from", "0", "--to", "1000"], gif),
+        (vec!["--from", "-0.5"], gif),
+        (vec!["--time", "1000"], png),
+        (vec!["--time", "-1"], png),
+    ] {
+        let mut args = vec!["render", walk.as_str(), "-o", out];
+        args.extend(&d);
+        args.extend(&flags);
+        let err = one_line_error(&args);
+        assert!(err.contains(&walk), "{err}");
+        assert!(err.contains(flags[flags.len() - 2]), "{err}");
+        assert!(
+            err.contains("out of range") && err.contains("times are 0 to 2.4 s"),
+            "{err}"
+        );
+    }
+    let err = one_line_error(&["render", &walk, "--from", "1", "--to", "0.5", "-o", gif]);
+    assert!(err.contains("--to comes before --from"), "{err}");
+    let err = one_line_error(&["skin", &walk, "--detail", "500", "--time", "99", "-o", obj]);
+    assert!(err.contains("--time 99 is out of range"), "{err}");
+    // The ends themselves are in the clip.
+    let out = run(&["skin", &walk, "--detail", "500", "--time", "0", "-o", obj]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+}

@@ -124,6 +124,39 @@ pub fn check_frame(
     Ok(())
 }
 
+/// Refuses a time outside the clip (0 to its duration, both ends included), naming the flag,
+/// the file and the valid range: the same rule as [`check_frame`]. Clamping quietly would
+/// draw something other than what was asked (`--from 3` on a 2.4 s clip drew one picture of
+/// the last frame).
+pub fn check_clip_time(
+    file: &std::path::Path,
+    clip: &vkskin::anim::Clip,
+    flag: &str,
+    seconds: f64,
+) -> Result<(), Error> {
+    check_time(seconds)?;
+    let duration = clip.duration();
+    // A hair of slack for times typed with fewer digits than the frame time has
+    // (`--time 2.4` on a clip of 289 frames at 1/120 s lasts 2.4000000000000004 s).
+    let slack = 1e-9 * duration.max(1.0);
+    if seconds < -slack || seconds > duration + slack {
+        return Err(format!(
+            "{}: {flag} {seconds} is out of range: the clip's times are 0 to {} s",
+            file.display(),
+            short(duration)
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// A number of seconds with at most 4 decimals and no trailing zeros (`2.4`, `0.0083`).
+fn short(seconds: f64) -> String {
+    let s = format!("{seconds:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
 /// Refuses a time that is not a finite number of seconds.
 pub fn check_time(seconds: f64) -> Result<(), Error> {
     if seconds.is_finite() {

@@ -29,7 +29,8 @@ pub struct Args {
     /// The frame to draw (one picture; default 0).
     #[arg(long, conflicts_with_all = ["time", "all", "frames", "from"])]
     pub frame: Option<usize>,
-    /// The time to draw, in seconds (one picture, sampled between frames).
+    /// The time to draw, in seconds (one picture, sampled between frames). Every time (--time,
+    /// --from, --to) must lie in the clip, 0 to its duration, as a frame must: outside is an error.
     #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["all", "frames", "from"])]
     pub time: Option<f64>,
     /// Draw the whole clip.
@@ -38,7 +39,7 @@ pub struct Args {
     /// Draw the clip from frame A to frame B (inclusive), e.g. 0..120.
     #[arg(long, value_name = "A..B")]
     pub frames: Option<FrameRange>,
-    /// Draw the clip from this time (seconds)...
+    /// Draw the clip from this time (seconds, 0 to the clip's duration)...
     #[arg(long, value_name = "T0", allow_negative_numbers = true)]
     pub from: Option<f64>,
     /// ... to this time (default: the end).
@@ -293,7 +294,7 @@ fn picture_times(job: &Job, clip: &Clip) -> Result<Vec<f64>, super::Error> {
     let ft = clip.frame_time();
     let (start, end) = match job.pictures {
         Pictures::Time(t) => {
-            super::check_time(t)?;
+            super::check_clip_time(Path::new(&job.file), clip, "--time", t)?;
             return Ok(vec![t]);
         }
         Pictures::Frame(frame) => {
@@ -312,11 +313,21 @@ fn picture_times(job: &Job, clip: &Clip) -> Result<Vec<f64>, super::Error> {
             }
             (a as f64 * ft, b as f64 * ft)
         }
-        // Past either end the clip holds its first or last frame: nothing to draw there.
-        Pictures::Times(t0, t1) => (
-            t0.clamp(0.0, clip.duration()),
-            t1.unwrap_or(clip.duration()).min(clip.duration()),
-        ),
+        // Past either end the clip holds its first or last frame: a time there is an error,
+        // as a frame past the end is, not quietly clamped.
+        Pictures::Times(t0, t1) => {
+            let file = Path::new(&job.file);
+            super::check_clip_time(file, clip, "--from", t0)?;
+            let t1 = t1.unwrap_or(clip.duration());
+            super::check_clip_time(file, clip, "--to", t1)?;
+            if t1 < t0 {
+                return Err(format!("--from {t0} --to {t1}: --to comes before --from").into());
+            }
+            (
+                t0.clamp(0.0, clip.duration()),
+                t1.clamp(0.0, clip.duration()),
+            )
+        }
         Pictures::All => (0.0, clip.duration()),
     };
     let pictures = (end - start) * job.fps / job.speed;

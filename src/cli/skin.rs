@@ -20,7 +20,8 @@ pub struct Args {
     /// The frame to pose (0-based).
     #[arg(long)]
     pub frame: Option<usize>,
-    /// The time in seconds, between frames (clamped to the clip).
+    /// The time in seconds, between frames: 0 to the clip's duration (outside is an error, as
+    /// for --frame).
     #[arg(long, allow_negative_numbers = true)]
     pub time: Option<f64>,
     /// The rest pose: gives back the input positions (to float rounding).
@@ -144,7 +145,7 @@ fn pose(rig: &Rig, args: &Args) -> Result<Vec<Mat4>, super::Error> {
         super::check_frame(&args.rig.file, rig.clip(), frame)?;
         rig.palette_at_frame(frame, &mut palette);
     } else if let Some(t) = args.time {
-        super::check_time(t)?;
+        super::check_clip_time(&args.rig.file, rig.clip(), "--time", t)?;
         rig.palette_at_time(t, Wrap::Clamp, &mut palette);
     }
     Ok(palette)
