@@ -183,6 +183,13 @@ pub enum RigWarning {
     },
     /// A weight file has `count` bones that are not joints of the skeleton.
     UnknownBones { file: String, count: usize },
+    /// A `hide` pattern matched no group of the mesh; `groups` lists those there are
+    /// (shortened by [`name_list`]).
+    HideMatchedNothing {
+        file: String,
+        pattern: String,
+        groups: String,
+    },
 }
 
 impl fmt::Display for RigWarning {
@@ -201,6 +208,14 @@ impl fmt::Display for RigWarning {
             RigWarning::UnknownBones { file, count } => write!(
                 f,
                 "{file}: {count} bones are not joints of the skeleton and were ignored"
+            ),
+            RigWarning::HideMatchedNothing {
+                file,
+                pattern,
+                groups,
+            } => write!(
+                f,
+                "{file}: --hide {pattern:?} matches no group; the groups are: {groups}"
             ),
         }
     }
@@ -258,16 +273,20 @@ impl Rig {
             });
         }
         let align = options.alignment();
+        let mut warnings = Vec::new();
         let (mesh, mesh_name, mesh_from_bvh) = match &options.mesh {
             Some(path) => {
                 let file = path.display().to_string();
                 let mut mesh = obj::load(path)?;
-                hide_groups(&mut mesh, &options.hide, &file)?;
+                hide_groups(&mut mesh, &options.hide, &file, &mut warnings)?;
                 let m = align.mesh_from_bvh(skeleton, Some(&mesh));
                 (mesh, file, m)
             }
             None => {
-                let (mesh, m) = mannequin_for(skeleton, options)?;
+                // The mannequin's groups are the joints' names, so `--hide` works on it too
+                // (`--hide 'LeftUpLeg*'`: a figure without its left leg).
+                let (mut mesh, m) = mannequin_for(skeleton, options)?;
+                hide_groups(&mut mesh, &options.hide, "mannequin", &mut warnings)?;
                 (mesh, "mannequin".to_string(), m)
             }
         };
@@ -280,7 +299,6 @@ impl Rig {
                     source,
                 }
             })?;
-        let mut warnings = Vec::new();
         if let BindSource::Weights(file) = &options.bind {
             let file = file.display().to_string();
             if binding.unweighted > 0 {
@@ -500,18 +518,35 @@ pub fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
 }
 
 /// Drops the triangles whose group matches one of `patterns` (`name` or `prefix*`). Vertices
-/// stay, so the vertex order (and every index into it) is unchanged.
-fn hide_groups(mesh: &mut Mesh, patterns: &[String], file: &str) -> Result<(), RigError> {
+/// stay, so the vertex order (and every index into it) is unchanged. A pattern that matches no
+/// group (a typo, most often) is a [`RigWarning::HideMatchedNothing`] naming the groups there are.
+fn hide_groups(
+    mesh: &mut Mesh,
+    patterns: &[String],
+    file: &str,
+    warnings: &mut Vec<RigWarning>,
+) -> Result<(), RigError> {
     if patterns.is_empty() {
         return Ok(());
     }
-    let matches = |name: &str| {
-        patterns.iter().any(|p| match p.strip_suffix('*') {
-            Some(prefix) => name.starts_with(prefix),
-            None => name == p,
-        })
+    let matches = |p: &str, name: &str| match p.strip_suffix('*') {
+        Some(prefix) => name.starts_with(prefix),
+        None => name == p,
     };
-    let hidden: Vec<bool> = mesh.groups.iter().map(|g| matches(g)).collect();
+    for p in patterns {
+        if !mesh.groups.iter().any(|g| matches(p, g)) {
+            warnings.push(RigWarning::HideMatchedNothing {
+                file: file.to_string(),
+                pattern: shorten(p),
+                groups: name_list(&mesh.groups),
+            });
+        }
+    }
+    let hidden: Vec<bool> = mesh
+        .groups
+        .iter()
+        .map(|g| patterns.iter().any(|p| matches(p, g)))
+        .collect();
     let keep: Vec<bool> = mesh
         .triangle_group
         .iter()
@@ -527,6 +562,28 @@ fn hide_groups(mesh: &mut Mesh, patterns: &[String], file: &str) -> Result<(), R
         });
     }
     Ok(())
+}
+
+/// Names for a one-line message: the first few, each shortened, and how many more there are
+/// (`Hips, Spine, ... and 40 more`); `(none)` for none.
+pub fn name_list(names: &[String]) -> String {
+    const SHOWN: usize = 12;
+    if names.is_empty() {
+        return "(none)".to_string();
+    }
+    let mut list: Vec<String> = names.iter().take(SHOWN).map(|n| shorten(n)).collect();
+    if names.len() > SHOWN {
+        list.push(format!("and {} more", names.len() - SHOWN));
+    }
+    list.join(", ")
+}
+
+/// A name as a message echoes it: the first 40 characters, then `...`.
+fn shorten(name: &str) -> String {
+    match name.char_indices().nth(40) {
+        Some((at, _)) => format!("{}...", &name[..at]),
+        None => name.to_string(),
+    }
 }
 
 /// The bones overlay as a line list: for each bone, its two ends as points in the space of a
@@ -635,6 +692,18 @@ mod tests {
             Rig::from_clip(demo_clip(), "walk.bvh", &bad),
             Err(RigError::Detail(10))
         ));
+    }
+
+    #[test]
+    fn name_lists_are_short() {
+        let names: Vec<String> = (0..20).map(|i| format!("g{i}")).collect();
+        assert_eq!(name_list(&names[..2]), "g0, g1");
+        assert!(name_list(&names).ends_with("g11, and 8 more"));
+        assert_eq!(name_list(&[]), "(none)");
+        assert_eq!(
+            name_list(&["x".repeat(1000)]),
+            format!("{}...", "x".repeat(40))
+        );
     }
 
     #[test]

@@ -156,3 +156,51 @@ fn times_outside_the_clip_are_errors_naming_the_range() {
     let out = run(&["skin", &walk, "--detail", "500", "--time", "0", "-o", obj]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
 }
+
+/// A `--hide` that matches no group is a warning listing the groups there are; on the
+/// mannequin, whose groups are the joints, it hides a joint's part of the body.
+#[test]
+fn hide_warns_when_it_matches_nothing_and_works_on_the_mannequin() {
+    let dir = scratch("hide");
+    let obj = dir.join("x.obj");
+    let obj = obj.to_str().expect("utf-8");
+    let walk = walk();
+    let w = warnings_of(&[
+        "skin", &walk, "--detail", "500", "--rest", "--hide", "Hipz", "-o", obj,
+    ]);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("mannequin: --hide \"Hipz\" matches no group") && w[0].contains("Hips, "),
+        "{w:?}"
+    );
+    // A matching pattern: no warning, and the mannequin loses those triangles.
+    let triangles = |args: &[&str]| -> usize {
+        let out = run(args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        assert!(!stderr(&out).contains("warning:"), "{}", stderr(&out));
+        let text = std::fs::read_to_string(obj).expect("the OBJ");
+        text.lines().filter(|l| l.starts_with("f ")).count()
+    };
+    let all = triangles(&["skin", &walk, "--detail", "500", "--rest", "-o", obj]);
+    let some = triangles(&[
+        "skin", &walk, "--detail", "500", "--rest", "--hide", "Left*", "-o", obj,
+    ]);
+    assert!(some < all && some > all / 3, "{some} of {all}");
+    // On an OBJ, the groups listed are the file's.
+    let mesh = dir.join("tri.obj");
+    std::fs::write(&mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\ng Hips\nf 1 2 3\n").expect("write");
+    let w = warnings_of(&[
+        "bind",
+        &walk,
+        "--mesh",
+        mesh.to_str().expect("utf-8"),
+        "--hide",
+        "helper-*",
+    ]);
+    assert!(
+        w.iter()
+            .any(|l| l
+                .contains("tri.obj: --hide \"helper-*\" matches no group; the groups are: Hips")),
+        "{w:?}"
+    );
+}

@@ -42,7 +42,9 @@ pub struct RigArgs {
     #[arg(long, default_value = "auto")]
     pub translation: TranslationMode,
     /// Leave out the triangles of OBJ groups with this name (a trailing * matches any ending;
-    /// repeatable), e.g. `--hide 'helper-*' --hide 'joint-*'` for MakeHuman's base.obj.
+    /// repeatable), e.g. `--hide 'helper-*' --hide 'joint-*'` for MakeHuman's base.obj. The
+    /// mannequin's groups are the joints' names. A pattern that matches no group is a warning
+    /// that lists the groups.
     #[arg(long, value_name = "GROUP")]
     pub hide: Vec<String>,
 }
