@@ -51,6 +51,13 @@ const _: () = assert!(JOINT_MATRIX_BYTES == 64);
 pub const SKIN_VERTEX_BYTES: usize = std::mem::size_of::<SkinVertex>();
 const _: () = assert!(SKIN_VERTEX_BYTES == 16);
 
+/// The mesh's height over its skeleton's (rest pose, joints and End Sites, in the mesh's frame)
+/// that [`Rig`] accepts without a [`RigWarning::SizeMismatch`]. A body that fits its skeleton
+/// is about as tall as it (MakeHuman's bodies and their own skeletons: 1.00 to 1.06; the soles
+/// below the ankles and the scalp above the head's End Site add a little); MakeHuman's proxy
+/// on a CMU clip is 0.66 of it, and 17 of 31 joints get no vertex.
+pub const FIT_HEIGHT: std::ops::RangeInclusive<f32> = 0.8..=1.5;
+
 /// The fewest triangles the mannequin is made with.
 pub const MIN_DETAIL: usize = 64;
 
@@ -183,6 +190,21 @@ pub enum RigWarning {
     },
     /// A weight file has `count` bones that are not joints of the skeleton.
     UnknownBones { file: String, count: usize },
+    /// The mesh does not fit the skeleton: their heights differ by more than [`FIT_HEIGHT`]
+    /// allows (a mesh in metres on a clip in centimetres), or they share less than half of the
+    /// taller one's height (MakeHuman's proxy, centred on its origin, on a CMU clip standing on
+    /// the ground). Bones fall outside the body, joints get no vertex, and the figure tears.
+    /// `ratio` is the mesh's height over the skeleton's (in the mesh's frame),
+    /// `shared` the fraction of height they share, `scale` the `--scale` that makes the sizes
+    /// agree.
+    SizeMismatch {
+        mesh: String,
+        ratio: f32,
+        shared: f32,
+        scale: f32,
+        empty_joints: usize,
+        joints: usize,
+    },
     /// A `hide` pattern matched no group of the mesh; `groups` lists those there are
     /// (shortened by [`name_list`]).
     HideMatchedNothing {
@@ -208,6 +230,21 @@ impl fmt::Display for RigWarning {
             RigWarning::UnknownBones { file, count } => write!(
                 f,
                 "{file}: {count} bones are not joints of the skeleton and were ignored"
+            ),
+            RigWarning::SizeMismatch {
+                mesh,
+                ratio,
+                shared,
+                scale,
+                empty_joints,
+                joints,
+            } => write!(
+                f,
+                "{mesh}: the mesh does not fit the skeleton (it is {ratio:.2} times the \
+                 skeleton's height, and they share {:.0}% of their height); {empty_joints} of \
+                 {joints} joints got no vertex, so the figure may tear: try --scale {scale:.4} \
+                 (mesh units per BVH unit) and --offset X,Y,Z",
+                shared * 100.0
             ),
             RigWarning::HideMatchedNothing {
                 file,
@@ -314,6 +351,16 @@ impl Rig {
                     count: binding.unknown_bones.len(),
                 });
             }
+        }
+        if options.mesh.is_some() {
+            warnings.extend(size_mismatch(
+                &mesh,
+                &mesh_name,
+                skeleton,
+                mesh_from_bvh,
+                &binding,
+                options.scale,
+            ));
         }
         // POI: preparation — joint-space vertices, computed once and uploaded once.
         let vertices = cpu_skin::prepare(&mesh, &binding.vertex_joint, &rest_world);
@@ -562,6 +609,60 @@ fn hide_groups(
         });
     }
     Ok(())
+}
+
+/// A [`RigWarning::SizeMismatch`] when the mesh (its triangles' vertices) and the rest-pose
+/// skeleton (joints and End Sites, in the mesh's frame) differ in height more than
+/// [`FIT_HEIGHT`] allows, or share less than half the taller one's height. `scale` is the `--scale` the rig was made with.
+fn size_mismatch(
+    mesh: &Mesh,
+    mesh_name: &str,
+    skeleton: &Skeleton,
+    mesh_from_bvh: Mat4,
+    binding: &Binding,
+    scale: f32,
+) -> Option<RigWarning> {
+    let mut used = vec![false; mesh.positions.len()];
+    for &i in mesh.triangles.iter().flatten() {
+        if let Some(u) = used.get_mut(i as usize) {
+            *u = true;
+        }
+    }
+    let drawn: Vec<Vec3> = mesh
+        .positions
+        .iter()
+        .zip(&used)
+        .filter(|(_, &u)| u)
+        .map(|(p, _)| *p)
+        .collect();
+    let (lo, hi) = obj::bounds(&drawn);
+    let (a, b) = obj::bounds(&bind::rest_points(skeleton, mesh_from_bvh));
+    // The mesh's frame is Y-up.
+    let (mesh_height, skeleton_height) = (hi.y - lo.y, b.y - a.y);
+    if !(mesh_height > 0.0 && skeleton_height > 0.0 && mesh_height.is_finite()) {
+        return None; // a flat mesh or skeleton: no height to compare
+    }
+    let ratio = mesh_height / skeleton_height;
+    // How much of the taller one's height the two share.
+    let shared_height = (hi.y.min(b.y) - lo.y.max(a.y)).max(0.0);
+    let shared = shared_height / (hi.y - lo.y).max(b.y - a.y).max(f32::MIN_POSITIVE);
+    if FIT_HEIGHT.contains(&ratio) && shared >= 0.5 {
+        return None;
+    }
+    let mut bound = vec![false; skeleton.len()];
+    for &j in &binding.vertex_joint {
+        if let Some(b) = bound.get_mut(j as usize) {
+            *b = true;
+        }
+    }
+    Some(RigWarning::SizeMismatch {
+        mesh: mesh_name.to_string(),
+        ratio,
+        shared,
+        scale: scale * ratio,
+        empty_joints: bound.iter().filter(|b| !**b).count(),
+        joints: skeleton.len(),
+    })
 }
 
 /// Names for a one-line message: the first few, each shortened, and how many more there are

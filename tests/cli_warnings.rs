@@ -204,3 +204,57 @@ fn hide_warns_when_it_matches_nothing_and_works_on_the_mannequin() {
         "{w:?}"
     );
 }
+
+/// A mesh whose size does not fit the skeleton is a warning naming `--scale` in every command
+/// that binds (it renders torn otherwise); a mesh that fits gets none.
+#[test]
+fn a_mesh_that_does_not_fit_the_skeleton_warns_naming_scale() {
+    let dir = scratch("fit");
+    let walk = walk();
+    // A quad a tenth of the walk's height (its skeleton is about 174 units tall).
+    let small = dir.join("small.obj");
+    std::fs::write(
+        &small,
+        "v -5 0 0\nv 5 0 0\nv 5 17.4 0\nv -5 17.4 0\nf 1 2 3 4\n",
+    )
+    .expect("write");
+    let small = small.to_str().expect("utf-8");
+    let (obj, png) = (dir.join("x.obj"), dir.join("x.png"));
+    let (obj, png) = (obj.to_str().expect("utf-8"), png.to_str().expect("utf-8"));
+    for args in [
+        vec!["bind", &walk, "--mesh", small],
+        vec!["skin", &walk, "--mesh", small, "--rest", "-o", obj],
+        vec![
+            "render", &walk, "--mesh", small, "--size", "32x24", "-o", png,
+        ],
+    ] {
+        let w = warnings_of(&args);
+        assert_eq!(w.len(), 1, "{args:?}: {w:?}");
+        assert!(
+            w[0].contains("small.obj: the mesh does not fit the skeleton (it is 0.10 times")
+                && w[0].contains("--scale 0.1000"),
+            "{w:?}"
+        );
+    }
+    // The mannequin written as an OBJ fits its own skeleton.
+    let mannequin = dir.join("m.obj");
+    let mannequin = mannequin.to_str().expect("utf-8");
+    assert!(warnings_of(&["mannequin", &walk, "--detail", "2000", "-o", mannequin]).is_empty());
+    assert!(warnings_of(&["bind", &walk, "--mesh", mannequin]).is_empty());
+    // Real data: MakeHuman's proxy on a CMU walk (16 of 31 joints get no vertex).
+    let Some(assets) = common::assets("the proxy-on-CMU fit warning") else {
+        return;
+    };
+    let clip = assets.join("bvh/pybvh__cmu_12_01_walk.bvh");
+    let proxy = assets.join("mesh/makehuman-hm08/proxy741.obj");
+    let w = warnings_of(&[
+        "bind",
+        clip.to_str().expect("utf-8"),
+        "--mesh",
+        proxy.to_str().expect("utf-8"),
+    ]);
+    assert!(
+        w.len() == 1 && w[0].contains("joints got no vertex") && w[0].contains("--scale"),
+        "{w:?}"
+    );
+}
