@@ -258,3 +258,41 @@ fn a_mesh_that_does_not_fit_the_skeleton_warns_naming_scale() {
         "{w:?}"
     );
 }
+
+/// Output names are checked before any work: a folder named like a file is called a folder,
+/// a screenshot must be a PNG, a missing folder is named.
+#[test]
+fn output_names_are_checked_first_and_a_folder_is_called_a_folder() {
+    let dir = scratch("outputs");
+    let walk = walk();
+    let isdir = dir.join("isdir.png");
+    std::fs::create_dir_all(&isdir).expect("mkdir");
+    let isdir = isdir.to_str().expect("utf-8");
+    let err = one_line_error(&["render", &walk, "-o", isdir]);
+    assert!(
+        err.contains("isdir.png: is a folder, not a .png file"),
+        "{err}"
+    );
+    let err = one_line_error(&["render", &walk, "--all", "-o", isdir]);
+    assert!(err.contains("is a folder, not a .png file"), "{err}");
+    let err = one_line_error(&["skin", &walk, "--rest", "-o", isdir]);
+    assert!(
+        err.contains("isdir.png: is a folder; name an .obj file"),
+        "{err}"
+    );
+    let err = one_line_error(&["mannequin", &walk, "-o", isdir]);
+    assert!(err.contains("is a folder"), "{err}");
+    let missing = dir.join("no/such/x.png");
+    let err = one_line_error(&["render", &walk, "-o", missing.to_str().expect("utf-8")]);
+    assert!(err.contains("is not a folder"), "{err}");
+    // Checked before the viewer opens (there need be no display for this).
+    let err = one_line_error(&[
+        "view",
+        &walk,
+        "--exit-after-frames",
+        "1",
+        "--screenshot",
+        "x.jpg",
+    ]);
+    assert!(err.contains("x.jpg: --screenshot writes PNG"), "{err}");
+}

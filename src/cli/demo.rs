@@ -49,6 +49,8 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         quiet: args.quiet,
         serial: false,
     };
+    // The output is checked before the mannequin is built.
+    super::render::output_kind(&job)?;
     let text = demo::walk_bvh(2);
     let clip = Clip::new(bvh::parse(text.as_bytes(), "demo")?, TranslationMode::Auto);
     let rig = super::bind::rig_from_clip(&job.file, &RigOptions::default(), clip)?;

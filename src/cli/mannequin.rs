@@ -36,6 +36,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     // --detail first, then --scale, as before the library had these checks.
     vkskin::rig::check_detail(args.detail)?;
     options.check()?;
+    super::check_output_file(&args.output, "an .obj file")?;
     let bvh = vkskin::anim::bvh::load(&args.file)?;
     let skeleton = &bvh.skeleton;
     if skeleton.is_empty() {

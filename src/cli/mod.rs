@@ -157,6 +157,26 @@ fn short(seconds: f64) -> String {
     s.to_string()
 }
 
+/// Refuses an output file name that cannot be written, before any work: an existing folder (a
+/// file `isdir.png` cannot replace it), or a file in a folder that does not exist. `what` names
+/// the kind of file wanted (`"an .obj file"`).
+pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error> {
+    if path.is_dir() {
+        return Err(format!("{}: is a folder; name {what}", path.display()).into());
+    }
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        if !parent.is_dir() {
+            return Err(format!(
+                "{}: cannot write there: {} is not a folder",
+                path.display(),
+                parent.display()
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
 /// Refuses a time that is not a finite number of seconds.
 pub fn check_time(seconds: f64) -> Result<(), Error> {
     if seconds.is_finite() {

@@ -255,14 +255,34 @@ pub fn run(args: Args) -> Result<(), super::Error> {
 }
 
 /// Checks the arguments that need no file, and says where the pictures go.
-fn output_kind(job: &Job) -> Result<Target, super::Error> {
+pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
     if !(job.fps > 0.0 && job.fps <= 100.0) {
         return Err(format!("--fps {}: must be above 0 and at most 100", job.fps).into());
     }
     if !(job.speed > 0.0 && job.speed.is_finite()) {
         return Err(format!("--speed {}: must be a positive number", job.speed).into());
     }
+    // An existing folder named like a file (`-o isdir.png`) is a mistake, not a PNG sequence;
+    // a folder is written into only when the name ends in / or has no extension.
+    let text = job.output.to_string_lossy();
+    let extension = job
+        .output
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    if job.output.is_dir() && !text.ends_with('/') {
+        if let Some(e) = extension.as_deref().filter(|e| ["png", "gif"].contains(e)) {
+            return Err(format!(
+                "{}: is a folder, not a .{e} file; name another file, or end the name with / \
+                 for a PNG sequence in that folder",
+                job.output.display()
+            )
+            .into());
+        }
+    }
     let target = Target::from_path(&job.output)?;
+    if let Target::Png(path) | Target::Gif(path) = &target {
+        super::check_output_file(path, "a .png or .gif file")?;
+    }
     if matches!(target, Target::Gif(_)) && job.fps > 50.0 {
         return Err(format!(
             "--fps {}: browsers play GIF frames shorter than 2/100 s at 1/10 s, so a GIF above \

@@ -45,6 +45,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    super::check_output_file(&args.output, "an .obj file")?;
     let rig = load_rig(&args.rig)?;
     let palette = pose(&rig, &args)?;
     let positions = rig.skin_on_cpu(&palette);

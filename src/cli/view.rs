@@ -73,6 +73,20 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     if args.exit_after_frames == Some(0) {
         return Err("--exit-after-frames must be at least 1".into());
     }
+    // The screenshot's name is checked before anything is played, not when it is saved.
+    if let Some(path) = &args.screenshot {
+        let png = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+        if !png {
+            return Err(format!(
+                "{}: --screenshot writes PNG: name a .png file",
+                path.display()
+            )
+            .into());
+        }
+        super::check_output_file(path, "a .png file")?;
+    }
     let rig = load_rig(&args.rig)?;
     let event_loop = EventLoop::new().map_err(|e| {
         format!("cannot open a window ({e}); is a display available (DISPLAY or WAYLAND_DISPLAY)?")
