@@ -66,7 +66,6 @@ fn full_stdout(args: &[&str]) {
     };
     let out = vkskin()
         .args(args)
-        .env("VKSKIN_LOG", "warn")
         .stdout(Stdio::from(full))
         .output()
         .expect("run vkskin");
@@ -295,4 +294,38 @@ fn output_names_are_checked_first_and_a_folder_is_called_a_folder() {
         "x.jpg",
     ]);
     assert!(err.contains("x.jpg: --screenshot writes PNG"), "{err}");
+}
+
+/// The device line is not part of an error (the full-stdout tests above see exactly one line
+/// from `render` and `demo`): it comes with `-v` or `--stats`, and never with `--quiet`.
+#[test]
+fn the_device_line_comes_with_verbose_and_never_with_quiet() {
+    let dir = scratch("device");
+    let png = dir.join("x.png");
+    let png = png.to_str().expect("utf-8");
+    let walk = walk();
+    let base = [
+        "render",
+        walk.as_str(),
+        "--detail",
+        "500",
+        "--size",
+        "32x24",
+        "-o",
+        png,
+    ];
+    let device_lines = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend(extra);
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        stderr(&out)
+            .lines()
+            .filter(|l| l.contains("using device"))
+            .count()
+    };
+    assert_eq!(device_lines(&[]), 0);
+    assert_eq!(device_lines(&["-v"]), 1);
+    assert_eq!(device_lines(&["--stats"]), 1);
+    assert_eq!(device_lines(&["--verbose", "--quiet"]), 0);
 }

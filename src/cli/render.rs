@@ -132,16 +132,22 @@ pub struct GpuArgs {
     /// it in `view`).
     #[arg(long, default_value = "clay")]
     pub color: ColorMode,
+    /// Say which Vulkan device is used (one line on stderr; `render --stats` says it too,
+    /// `--quiet` never). Without it an error is its one line, with no device line before it.
+    #[arg(short, long)]
+    pub verbose: bool,
 }
 
 impl Default for GpuArgs {
-    /// What the flags default to: 4× MSAA, the automatic device and normals, clay.
+    /// What the flags default to: 4× MSAA, the automatic device and normals, clay, quiet about
+    /// the device.
     fn default() -> Self {
         GpuArgs {
             msaa: Msaa::default(),
             device: None,
             normals: None,
             color: ColorMode::Clay,
+            verbose: false,
         }
     }
 }
@@ -382,6 +388,9 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
 
     let mut renderer = Renderer::new(&job.gpu.options(width, height, job.skinning))?;
+    if (job.gpu.verbose || job.stats) && !job.quiet {
+        eprintln!("vkskin: {}", device_line(renderer.device_info()));
+    }
     let result = draw(
         job,
         rig,
@@ -526,6 +535,17 @@ fn draw(
         .map_err(|_| "the picture writer panicked".to_string())??;
     send_result?;
     Ok(written)
+}
+
+/// `using device 0 `llvmpipe ...` (cpu, Vulkan 1.3.230)`.
+pub fn device_line(d: &vkskin::gpu::DeviceInfo) -> String {
+    let (major, minor, patch) = d.api_version;
+    format!(
+        "using device {} `{}` ({}, Vulkan {major}.{minor}.{patch})",
+        d.index,
+        d.name,
+        d.type_name()
+    )
 }
 
 fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {

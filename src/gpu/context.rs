@@ -742,7 +742,7 @@ impl Context {
             .vk("vkCreateDevice")?;
         // SAFETY: the family was requested with one queue.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
-        log::info!(
+        log::debug!(
             "using device {} `{}` ({}, Vulkan {}.{}.{})",
             info.index,
             info.name,
