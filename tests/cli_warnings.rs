@@ -329,3 +329,51 @@ fn the_device_line_comes_with_verbose_and_never_with_quiet() {
     assert_eq!(device_lines(&["--stats"]), 1);
     assert_eq!(device_lines(&["--verbose", "--quiet"]), 0);
 }
+
+/// Every count a user types has stated limits, enforced in one line before any work.
+#[test]
+fn counts_outside_their_limits_are_one_line_errors() {
+    let walk = walk();
+    let w = walk.as_str();
+    for (args, expected) in [
+        (
+            vec!["render", w, "--all", "--speed", "0", "-o", "x.gif"],
+            "--speed 0: must be 0.01 to 100",
+        ),
+        (
+            vec!["render", w, "--all", "--speed", "1000", "-o", "x.gif"],
+            "--speed 1000: must be 0.01 to 100",
+        ),
+        (
+            vec!["render", w, "--all", "--fps", "0", "-o", "x.gif"],
+            "--fps 0: must be above 0",
+        ),
+        (
+            vec!["render", w, "--all", "--fps", "101", "-o", "x/"],
+            "at most 100",
+        ),
+        (
+            vec!["render", w, "--detail", "10", "-o", "x.png"],
+            "--detail 10: the mannequin takes 64 to",
+        ),
+        (
+            vec!["view", w, "--speed", "0"],
+            "--speed 0: must be 0.01 to 100",
+        ),
+        (
+            vec!["view", w, "--exit-after-frames", "0"],
+            "--exit-after-frames 0: must be 1 to 1000000",
+        ),
+        (
+            vec!["bench", "--frames", "0"],
+            "--frames 0: must be 1 to 100000",
+        ),
+        (
+            vec!["bench", "--warmup", "1"],
+            "--warmup 1: must be 3 to 1000",
+        ),
+    ] {
+        let err = one_line_error(&args);
+        assert!(err.contains(expected), "{args:?}: {err}");
+    }
+}

@@ -13,16 +13,16 @@ use vkskin::options::{Msaa, Size};
 pub struct Args {
     /// The BVH to animate (default: the built-in demo walk, two cycles, so no file is needed).
     pub file: Option<PathBuf>,
-    /// Picture size.
+    /// Picture size, each side 16 to 8192.
     #[arg(long, value_name = "WxH", default_value = "1280x720")]
     pub size: Size,
     /// Multisampling: 1 or 4.
     #[arg(long, default_value = "4")]
     pub msaa: Msaa,
-    /// Measured frames per path and size (after the warm-up).
+    /// Measured frames per path and size (after the warm-up), 1 to 100,000.
     #[arg(long, default_value_t = 30)]
     pub frames: usize,
-    /// Frames dropped before each round of measurement (at least 3).
+    /// Frames dropped before each round of measurement, 3 to 1000.
     #[arg(long, default_value_t = 3)]
     pub warmup: usize,
     /// Vertex counts of the mannequins, e.g. 10k,100k,1m (about twice as many triangles).
@@ -38,6 +38,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    super::check_range("--frames", args.frames, 1..=100_000)?;
+    super::check_range("--warmup", args.warmup, 3..=1000)?;
     let (clip, name) = match &args.file {
         Some(path) => (
             super::load_clip(path, TranslationMode::Auto)?,

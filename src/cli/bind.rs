@@ -28,14 +28,14 @@ pub struct RigArgs {
     /// is turned so that this axis becomes the mesh's +Y.
     #[arg(long)]
     pub up: Option<UpAxis>,
-    /// Mesh units per BVH unit.
+    /// Mesh units per BVH unit (a positive number).
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
     /// Where the turned and scaled skeleton goes: auto (centred on the mesh along its left-right
     /// axis only), none, or X,Y,Z in mesh units.
     #[arg(long, default_value = "auto", allow_hyphen_values = true)]
     pub offset: Offset,
-    /// Triangles of the mannequin used when --mesh is not given.
+    /// Triangles of the mannequin used when --mesh is not given (64 to 4,000,000).
     #[arg(long, default_value_t = mannequin::DEFAULT_TRIANGLES)]
     pub detail: usize,
     /// How position channels combine with OFFSET: auto, add or replace.

@@ -16,7 +16,7 @@ pub struct Args {
     /// Where to write the GIF.
     #[arg(short, long, default_value = "vkskin-demo.gif")]
     pub output: PathBuf,
-    /// Picture size.
+    /// Picture size, each side 16 to 8192.
     #[arg(long, default_value = "480x270")]
     pub size: vkskin::options::Size,
     /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.

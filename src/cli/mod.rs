@@ -177,6 +177,28 @@ pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error
     Ok(())
 }
 
+/// Refuses a number outside its stated limits (the ones `--help` gives), in one line naming
+/// the flag: `--speed 0: must be 0.01 to 100`. A NaN is outside every range.
+pub fn check_range<T: PartialOrd + std::fmt::Display>(
+    flag: &str,
+    value: T,
+    range: std::ops::RangeInclusive<T>,
+) -> Result<(), Error> {
+    if range.contains(&value) {
+        Ok(())
+    } else {
+        Err(format!(
+            "{flag} {value}: must be {} to {}",
+            range.start(),
+            range.end()
+        )
+        .into())
+    }
+}
+
+/// Playback speeds `render` and `view` take: from a hundredth of real time to 100 times it.
+pub const SPEEDS: std::ops::RangeInclusive<f64> = 0.01..=100.0;
+
 /// Refuses a time that is not a finite number of seconds.
 pub fn check_time(seconds: f64) -> Result<(), Error> {
     if seconds.is_finite() {

@@ -50,10 +50,11 @@ pub struct Args {
         allow_negative_numbers = true
     )]
     pub to: Option<f64>,
-    /// Pictures per second of output; the clip is sampled at these times, blending frames.
+    /// Pictures per second of output, above 0 and at most 100 (50 for a GIF); the clip is
+    /// sampled at these times, blending frames. A clip is at most 100,000 pictures.
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
-    /// Playback speed: 0.5 is slow motion, 2 twice as fast.
+    /// Playback speed: 0.5 is slow motion, 2 twice as fast (0.01 to 100).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
     /// Make the GIF loop forever (and leave out a last picture equal to the first).
@@ -62,7 +63,7 @@ pub struct Args {
     /// Let the camera follow the figure over the ground instead of framing its whole path.
     #[arg(long)]
     pub follow: bool,
-    /// Picture size (default 1280x720 for a PNG, 640x360 for a clip).
+    /// Picture size, each side 16 to 8192 (default 1280x720 for a PNG, 640x360 for a clip).
     #[arg(long, value_name = "WxH")]
     pub size: Option<Size>,
     #[command(flatten)]
@@ -265,9 +266,7 @@ pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
     if !(job.fps > 0.0 && job.fps <= 100.0) {
         return Err(format!("--fps {}: must be above 0 and at most 100", job.fps).into());
     }
-    if !(job.speed > 0.0 && job.speed.is_finite()) {
-        return Err(format!("--speed {}: must be a positive number", job.speed).into());
-    }
+    super::check_range("--speed", job.speed, super::SPEEDS)?;
     // An existing folder named like a file (`-o isdir.png`) is a mistake, not a PNG sequence;
     // a folder is written into only when the name ends in / or has no extension.
     let text = job.output.to_string_lossy();

@@ -37,7 +37,7 @@ use super::render::GpuArgs;
 pub struct Args {
     #[command(flatten)]
     pub rig: RigArgs,
-    /// Initial window size.
+    /// Initial window size, each side 16 to 8192.
     #[arg(long, value_name = "WxH", default_value = "1280x720")]
     pub size: Size,
     #[command(flatten)]
@@ -48,13 +48,13 @@ pub struct Args {
     /// Start with the camera following the figure (F toggles).
     #[arg(long)]
     pub follow: bool,
-    /// Playback speed (+/− change it).
+    /// Playback speed, 0.01 to 100 (+/− change it).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
     /// No ground plane.
     #[arg(long)]
     pub no_ground: bool,
-    /// For tests and scripts: present this many frames, then quit.
+    /// For tests and scripts: present this many frames (1 to 1,000,000), then quit.
     #[arg(long, value_name = "N")]
     pub exit_after_frames: Option<u64>,
     /// With --exit-after-frames: save the last presented picture to this PNG.
@@ -66,12 +66,13 @@ pub struct Args {
     pub resize_to: Option<Size>,
 }
 
+/// The most frames `--exit-after-frames` takes.
+const MAX_FRAMES: u64 = 1_000_000;
+
 pub fn run(args: Args) -> Result<(), super::Error> {
-    if !(args.speed > 0.0 && args.speed.is_finite()) {
-        return Err(format!("--speed {}: must be a positive number", args.speed).into());
-    }
-    if args.exit_after_frames == Some(0) {
-        return Err("--exit-after-frames must be at least 1".into());
+    super::check_range("--speed", args.speed, super::SPEEDS)?;
+    if let Some(n) = args.exit_after_frames {
+        super::check_range("--exit-after-frames", n, 1..=MAX_FRAMES)?;
     }
     // The screenshot's name is checked before anything is played, not when it is saved.
     if let Some(path) = &args.screenshot {
