@@ -377,3 +377,52 @@ fn counts_outside_their_limits_are_one_line_errors() {
         assert!(err.contains(expected), "{args:?}: {err}");
     }
 }
+
+/// One picture frames the figure in its pose; `--fixed-camera` keeps the whole clip's framing,
+/// what every one-picture golden showed before (`tests/golden/cmu_12_01_walk-100-fixed.png` is
+/// the old `cmu_12_01_walk-100.png`, kept: a CMU walk travels, so its figure was about 1% of
+/// the picture).
+#[test]
+fn one_picture_frames_the_pose_and_fixed_camera_keeps_the_whole_path() {
+    let Some(assets) = common::assets("the one-picture camera test") else {
+        return;
+    };
+    let dir = scratch("camera");
+    let cmu = assets.join("bvh/pybvh__cmu_12_01_walk.bvh");
+    let render = |extra: &[&str], name: &str| {
+        let out = dir.join(name);
+        let mut args = vec!["render", cmu.to_str().expect("utf-8"), "--frame", "100"];
+        args.extend(["--size", "320x180"]);
+        args.extend(extra);
+        args.extend(["-o", out.to_str().expect("utf-8")]);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        image::open(&out).expect("png").to_rgba8()
+    };
+    let old = image::open(format!(
+        "{}/tests/golden/cmu_12_01_walk-100-fixed.png",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("golden")
+    .to_rgba8();
+    // Pixels that differ clearly.
+    let differing = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.pixels()
+            .zip(b.pixels())
+            .filter(|(p, q)| (0..3).any(|k| (p[k] as i32 - q[k] as i32).abs() > 48))
+            .count()
+    };
+    let n = (old.width() * old.height()) as usize;
+    let fixed = render(&["--fixed-camera"], "fixed.png");
+    let d = differing(&fixed, &old);
+    assert!(
+        d * 400 < n,
+        "--fixed-camera changed: {d} of {n} pixels differ"
+    );
+    let posed = render(&[], "posed.png");
+    let d = differing(&posed, &old);
+    assert!(
+        d * 100 > n,
+        "one picture still frames the whole path: {d} of {n} pixels differ"
+    );
+}

@@ -38,6 +38,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         speed: 1.0,
         looping: true,
         follow: false,
+        fixed_camera: false,
         size: Some(args.size),
         gpu: GpuArgs {
             device: args.device.clone(),

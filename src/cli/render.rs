@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use glam::Mat4;
+use glam::{Mat4, Vec3};
 use vkskin::anim::{pose::sample_times, Clip, Wrap};
 use vkskin::gpu::camera::{Camera, Ground};
 use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
 use vkskin::options::{Msaa, Size};
 use vkskin::output::{self, ClipWriter, Target};
-use vkskin::rig::{Rig, JOINT_MATRIX_BYTES, UP};
+use vkskin::rig::{ClipBounds, Rig, JOINT_MATRIX_BYTES, UP};
 
 use super::bind::{load_rig, RigArgs};
 
@@ -60,9 +60,14 @@ pub struct Args {
     /// Make the GIF loop forever (and leave out a last picture equal to the first).
     #[arg(long = "loop")]
     pub looping: bool,
-    /// Let the camera follow the figure over the ground instead of framing its whole path.
-    #[arg(long)]
+    /// Let the camera follow the figure over the ground, smoothly (the default for a clip
+    /// whose figure travels further than it is tall).
+    #[arg(long, conflicts_with = "fixed_camera")]
     pub follow: bool,
+    /// Keep the camera fixed, framing the figure's whole path over the clip (for one picture
+    /// too), instead of framing one picture's pose or following a travelling figure.
+    #[arg(long)]
+    pub fixed_camera: bool,
     /// Picture size, each side 16 to 8192 (default 1280x720 for a PNG, 640x360 for a clip).
     #[arg(long, value_name = "WxH")]
     pub size: Option<Size>,
@@ -208,6 +213,9 @@ pub struct Job {
     pub looping: bool,
     /// The camera follows the figure.
     pub follow: bool,
+    /// The camera frames the whole clip's path, fixed (today's rule before the camera
+    /// framed one pose and followed a travelling figure).
+    pub fixed_camera: bool,
     /// Picture size; `None`: 1280x720 for a PNG, 640x360 for a clip.
     pub size: Option<Size>,
     pub gpu: GpuArgs,
@@ -237,6 +245,7 @@ impl Args {
             speed: self.speed,
             looping: self.looping,
             follow: self.follow,
+            fixed_camera: self.fixed_camera,
             size: self.size,
             gpu: self.gpu.clone(),
             skinning: self.skinning,
@@ -376,7 +385,7 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     let is_clip = job.pictures.is_clip();
     let times = picture_times(job, rig.clip())?;
 
-    // The camera frames the figure over the whole clip; the ground lies under all of it.
+    // The ground lies under the whole clip; the camera follows the rule of `cameras`.
     let bounds = rig.bounds();
     let Size { width, height } = job.size.unwrap_or(if is_clip {
         Size::new(640, 360)
@@ -384,7 +393,7 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         Size::new(1280, 720)
     });
     let aspect = width as f32 / height as f32;
-    let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
+    let cameras = cameras(job, rig, &times, &bounds, aspect);
 
     let mut renderer = Renderer::new(&job.gpu.options(width, height, job.skinning))?;
     if (job.gpu.verbose || job.stats) && !job.quiet {
@@ -396,14 +405,7 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         &mut renderer,
         &times,
         &target,
-        |palette| {
-            if !job.follow {
-                return whole;
-            }
-            // Follow: the same framing size, centred on the figure, height fixed.
-            let (a, b) = rig.follow_box(palette, &bounds);
-            Camera::frame_box(a, b, UP, aspect)
-        },
+        &cameras,
         job.ground
             .then(|| Ground::under_box(bounds.min, bounds.max, UP)),
     );
@@ -428,6 +430,60 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     Ok(())
 }
 
+/// The camera of every picture, by one rule:
+///
+/// - `--fixed-camera`: the figure's whole path over the clip, the same for every picture;
+/// - one picture: the figure in that pose (a walk's figure fills the picture, rather than the
+///   1% of it that its whole path left); with `--follow`, the follow framing below;
+/// - a clip whose figure travels further than it is tall (or with `--follow`): the camera
+///   follows the figure over the ground, at the size of the largest figure box and the clip's
+///   height, its centre smoothed over a second of the clip so it glides instead of jittering
+///   with every step; any other clip: the whole path, fixed.
+fn cameras(job: &Job, rig: &Rig, times: &[f64], bounds: &ClipBounds, aspect: f32) -> Vec<Camera> {
+    let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
+    let mut palette = Vec::new();
+    let pose_at = |i: usize, palette: &mut Vec<Mat4>| match job.pictures {
+        Pictures::Frame(f) => rig.palette_at_frame(f, palette),
+        _ => rig.palette_at_time(times[i], Wrap::Clamp, palette),
+    };
+    if job.fixed_camera {
+        return vec![whole; times.len()];
+    }
+    if !job.pictures.is_clip() && !job.follow {
+        pose_at(0, &mut palette);
+        let (a, b) = rig.box_at(&palette).unwrap_or((bounds.min, bounds.max));
+        return vec![Camera::frame_box(a, b, UP, aspect)];
+    }
+    if !(job.follow || travels(bounds)) {
+        return vec![whole; times.len()];
+    }
+    // Follow: the follow box at every picture, then its centre averaged over a window of
+    // pictures covering about a second of the clip.
+    let boxes: Vec<(Vec3, Vec3)> = (0..times.len())
+        .map(|i| {
+            pose_at(i, &mut palette);
+            rig.follow_box(&palette, bounds)
+        })
+        .collect();
+    let half = ((0.5 * job.fps / job.speed).round() as usize).min(boxes.len());
+    let centres: Vec<Vec3> = boxes.iter().map(|(a, b)| (*a + *b) * 0.5).collect();
+    let half_size = bounds.figure_size * 0.5;
+    (0..boxes.len())
+        .map(|i| {
+            let window = &centres[i.saturating_sub(half)..(i + half + 1).min(centres.len())];
+            let centre = window.iter().copied().sum::<Vec3>() / window.len() as f32;
+            Camera::frame_box(centre - half_size, centre + half_size, UP, aspect)
+        })
+        .collect()
+}
+
+/// Whether the figure travels further over the ground (its path's horizontal extent beyond
+/// its own) than it is tall: then a fixed camera would show it small, and a clip follows it.
+fn travels(bounds: &ClipBounds) -> bool {
+    let travel = (bounds.max - bounds.min) - bounds.figure_size;
+    travel.x.max(travel.z) > bounds.figure_size.y
+}
+
 /// Uploads once, then draws every time with two frames in flight; pictures are written by
 /// another thread, so encoding overlaps rendering.
 fn draw(
@@ -436,7 +492,7 @@ fn draw(
     renderer: &mut Renderer,
     times: &[f64],
     target: &Target,
-    camera_for: impl Fn(&[Mat4]) -> Camera,
+    cameras: &[Camera],
     ground: Option<Ground>,
 ) -> Result<usize, super::Error> {
     // POI: the one-time upload of the joint-space vertices and the triangles.
@@ -452,7 +508,7 @@ fn draw(
                 rig.palette_at_time(t, Wrap::Clamp, &mut joints)
             }
         }
-        let image = renderer.render_frame(&joints, &camera_for(&joints))?;
+        let image = renderer.render_frame(&joints, &cameras[0])?;
         if job.stats {
             print_stats(renderer)?;
         }
@@ -463,9 +519,9 @@ fn draw(
     let mut writer = ClipWriter::create(target, job.fps, job.looping)?;
     let mut joints = Vec::new();
     if job.serial {
-        for &t in times {
+        for (&t, camera) in times.iter().zip(cameras) {
             rig.palette_at_time(t, Wrap::Clamp, &mut joints);
-            let image = renderer.render_frame(&joints, &camera_for(&joints))?;
+            let image = renderer.render_frame(&joints, camera)?;
             writer.push(image)?;
         }
         return Ok(writer.finish()?);
@@ -516,11 +572,10 @@ fn draw(
         }
         progress.inc(1);
     };
-    for &t in times {
+    for (&t, camera) in times.iter().zip(cameras) {
         // POI: per picture, only the joint matrices are computed (and written by submit_frame).
         rig.palette_at_time(t, Wrap::Clamp, &mut joints);
-        let camera = camera_for(&joints);
-        if let Some(done) = renderer.submit_frame(&joints, &camera, true)? {
+        if let Some(done) = renderer.submit_frame(&joints, camera, true)? {
             deliver(done);
         }
     }
