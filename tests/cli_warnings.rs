@@ -425,4 +425,34 @@ fn one_picture_frames_the_pose_and_fixed_camera_keeps_the_whole_path() {
         d * 100 > n,
         "one picture still frames the whole path: {d} of {n} pixels differ"
     );
+    // A clip of the walk (which travels far further than the figure is tall) follows it by
+    // default; with --fixed-camera its first picture is the old whole-path framing.
+    let first_of_clip = |extra: &[&str], name: &str| {
+        let out = dir.join(name);
+        let folder = format!("{}/", out.display());
+        let mut args = vec![
+            "render",
+            cmu.to_str().expect("utf-8"),
+            "--frames",
+            "100..103",
+        ];
+        args.extend(["--size", "320x180", "--quiet"]);
+        args.extend(extra);
+        args.extend(["-o", folder.as_str()]);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        image::open(out.join("frame_0001.png"))
+            .expect("png")
+            .to_rgba8()
+    };
+    let d = differing(&first_of_clip(&["--fixed-camera"], "fixed-clip"), &old);
+    assert!(
+        d * 400 < n,
+        "a --fixed-camera clip changed: {d} of {n} pixels differ"
+    );
+    let d = differing(&first_of_clip(&[], "followed-clip"), &old);
+    assert!(
+        d * 100 > n,
+        "the clip does not follow: {d} of {n} pixels differ"
+    );
 }
