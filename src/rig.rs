@@ -51,6 +51,13 @@ const _: () = assert!(JOINT_MATRIX_BYTES == 64);
 pub const SKIN_VERTEX_BYTES: usize = std::mem::size_of::<SkinVertex>();
 const _: () = assert!(SKIN_VERTEX_BYTES == 16);
 
+/// The mesh's height over its skeleton's (rest pose, joints and End Sites, in the mesh's frame)
+/// that [`Rig`] accepts without a [`RigWarning::SizeMismatch`]. A body that fits its skeleton
+/// is about as tall as it (MakeHuman's bodies and their own skeletons: 1.00 to 1.06; the soles
+/// below the ankles and the scalp above the head's End Site add a little); MakeHuman's proxy
+/// on a CMU clip is 0.66 of it, and 17 of 31 joints get no vertex.
+pub const FIT_HEIGHT: std::ops::RangeInclusive<f32> = 0.8..=1.5;
+
 /// The fewest triangles the mannequin is made with.
 pub const MIN_DETAIL: usize = 64;
 
@@ -209,6 +216,28 @@ pub enum RigWarning {
         up: String,
         doubt: String,
     },
+    /// The mesh does not fit the skeleton: their heights differ by more than [`FIT_HEIGHT`]
+    /// allows (a mesh in metres on a clip in centimetres), or they share less than half of the
+    /// taller one's height (MakeHuman's proxy, centred on its origin, on a CMU clip standing on
+    /// the ground). Bones fall outside the body, joints get no vertex, and the figure tears.
+    /// `ratio` is the mesh's height over the skeleton's (in the mesh's frame),
+    /// `shared` the fraction of height they share, `scale` the `--scale` that makes the sizes
+    /// agree.
+    SizeMismatch {
+        mesh: String,
+        ratio: f32,
+        shared: f32,
+        scale: f32,
+        empty_joints: usize,
+        joints: usize,
+    },
+    /// A `hide` pattern matched no group of the mesh; `groups` lists those there are
+    /// (shortened by [`name_list`]).
+    HideMatchedNothing {
+        file: String,
+        pattern: String,
+        groups: String,
+    },
 }
 
 impl fmt::Display for RigWarning {
@@ -232,6 +261,29 @@ impl fmt::Display for RigWarning {
                 f,
                 "{file}: the up axis was guessed as {up}, but not with confidence ({doubt}); \
                  set it with --up y|z if the figure lies down"
+            ),
+            RigWarning::SizeMismatch {
+                mesh,
+                ratio,
+                shared,
+                scale,
+                empty_joints,
+                joints,
+            } => write!(
+                f,
+                "{mesh}: the mesh does not fit the skeleton (it is {ratio:.2} times the \
+                 skeleton's height, and they share {:.0}% of their height); {empty_joints} of \
+                 {joints} joints got no vertex, so the figure may tear: try --scale {scale:.4} \
+                 (mesh units per BVH unit) and --offset X,Y,Z",
+                shared * 100.0
+            ),
+            RigWarning::HideMatchedNothing {
+                file,
+                pattern,
+                groups,
+            } => write!(
+                f,
+                "{file}: --hide {pattern:?} matches no group; the groups are: {groups}"
             ),
         }
     }
@@ -320,12 +372,15 @@ impl Rig {
             Some(path) => {
                 let file = path.display().to_string();
                 let mut mesh = obj::load(path)?;
-                hide_groups(&mut mesh, &options.hide, &file)?;
+                hide_groups(&mut mesh, &options.hide, &file, &mut warnings)?;
                 let m = align.mesh_from_bvh_in(skeleton, &pose.world, Some(&mesh));
                 (mesh, file, m)
             }
             None => {
-                let (mesh, m) = mannequin_for(skeleton, &pose.world, options)?;
+                // The mannequin's groups are the joints' names, so `--hide` works on it too
+                // (`--hide 'LeftUpLeg*'`: a figure without its left leg).
+                let (mut mesh, m) = mannequin_for(skeleton, &pose.world, options)?;
+                hide_groups(&mut mesh, &options.hide, "mannequin", &mut warnings)?;
                 (mesh, "mannequin".to_string(), m)
             }
         };
@@ -354,6 +409,16 @@ impl Rig {
                     count: binding.unknown_bones.len(),
                 });
             }
+        }
+        if options.mesh.is_some() {
+            warnings.extend(size_mismatch(
+                &mesh,
+                &mesh_name,
+                skeleton,
+                mesh_from_bvh,
+                &binding,
+                options.scale,
+            ));
         }
         // POI: preparation — joint-space vertices, computed once and uploaded once.
         let vertices = cpu_skin::prepare(&mesh, &binding.vertex_joint, &rest_world);
@@ -566,18 +631,35 @@ pub fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
 }
 
 /// Drops the triangles whose group matches one of `patterns` (`name` or `prefix*`). Vertices
-/// stay, so the vertex order (and every index into it) is unchanged.
-fn hide_groups(mesh: &mut Mesh, patterns: &[String], file: &str) -> Result<(), RigError> {
+/// stay, so the vertex order (and every index into it) is unchanged. A pattern that matches no
+/// group (a typo, most often) is a [`RigWarning::HideMatchedNothing`] naming the groups there are.
+fn hide_groups(
+    mesh: &mut Mesh,
+    patterns: &[String],
+    file: &str,
+    warnings: &mut Vec<RigWarning>,
+) -> Result<(), RigError> {
     if patterns.is_empty() {
         return Ok(());
     }
-    let matches = |name: &str| {
-        patterns.iter().any(|p| match p.strip_suffix('*') {
-            Some(prefix) => name.starts_with(prefix),
-            None => name == p,
-        })
+    let matches = |p: &str, name: &str| match p.strip_suffix('*') {
+        Some(prefix) => name.starts_with(prefix),
+        None => name == p,
     };
-    let hidden: Vec<bool> = mesh.groups.iter().map(|g| matches(g)).collect();
+    for p in patterns {
+        if !mesh.groups.iter().any(|g| matches(p, g)) {
+            warnings.push(RigWarning::HideMatchedNothing {
+                file: file.to_string(),
+                pattern: shorten(p),
+                groups: name_list(&mesh.groups),
+            });
+        }
+    }
+    let hidden: Vec<bool> = mesh
+        .groups
+        .iter()
+        .map(|g| patterns.iter().any(|p| matches(p, g)))
+        .collect();
     let keep: Vec<bool> = mesh
         .triangle_group
         .iter()
@@ -593,6 +675,82 @@ fn hide_groups(mesh: &mut Mesh, patterns: &[String], file: &str) -> Result<(), R
         });
     }
     Ok(())
+}
+
+/// A [`RigWarning::SizeMismatch`] when the mesh (its triangles' vertices) and the rest-pose
+/// skeleton (joints and End Sites, in the mesh's frame) differ in height more than
+/// [`FIT_HEIGHT`] allows, or share less than half the taller one's height. `scale` is the `--scale` the rig was made with.
+fn size_mismatch(
+    mesh: &Mesh,
+    mesh_name: &str,
+    skeleton: &Skeleton,
+    mesh_from_bvh: Mat4,
+    binding: &Binding,
+    scale: f32,
+) -> Option<RigWarning> {
+    let mut used = vec![false; mesh.positions.len()];
+    for &i in mesh.triangles.iter().flatten() {
+        if let Some(u) = used.get_mut(i as usize) {
+            *u = true;
+        }
+    }
+    let drawn: Vec<Vec3> = mesh
+        .positions
+        .iter()
+        .zip(&used)
+        .filter(|(_, &u)| u)
+        .map(|(p, _)| *p)
+        .collect();
+    let (lo, hi) = obj::bounds(&drawn);
+    let (a, b) = obj::bounds(&bind::rest_points(skeleton, mesh_from_bvh));
+    // The mesh's frame is Y-up.
+    let (mesh_height, skeleton_height) = (hi.y - lo.y, b.y - a.y);
+    if !(mesh_height > 0.0 && skeleton_height > 0.0 && mesh_height.is_finite()) {
+        return None; // a flat mesh or skeleton: no height to compare
+    }
+    let ratio = mesh_height / skeleton_height;
+    // How much of the taller one's height the two share.
+    let shared_height = (hi.y.min(b.y) - lo.y.max(a.y)).max(0.0);
+    let shared = shared_height / (hi.y - lo.y).max(b.y - a.y).max(f32::MIN_POSITIVE);
+    if FIT_HEIGHT.contains(&ratio) && shared >= 0.5 {
+        return None;
+    }
+    let mut bound = vec![false; skeleton.len()];
+    for &j in &binding.vertex_joint {
+        if let Some(b) = bound.get_mut(j as usize) {
+            *b = true;
+        }
+    }
+    Some(RigWarning::SizeMismatch {
+        mesh: mesh_name.to_string(),
+        ratio,
+        shared,
+        scale: scale * ratio,
+        empty_joints: bound.iter().filter(|b| !**b).count(),
+        joints: skeleton.len(),
+    })
+}
+
+/// Names for a one-line message: the first few, each shortened, and how many more there are
+/// (`Hips, Spine, ... and 40 more`); `(none)` for none.
+pub fn name_list(names: &[String]) -> String {
+    const SHOWN: usize = 12;
+    if names.is_empty() {
+        return "(none)".to_string();
+    }
+    let mut list: Vec<String> = names.iter().take(SHOWN).map(|n| shorten(n)).collect();
+    if names.len() > SHOWN {
+        list.push(format!("and {} more", names.len() - SHOWN));
+    }
+    list.join(", ")
+}
+
+/// A name as a message echoes it: the first 40 characters, then `...`.
+fn shorten(name: &str) -> String {
+    match name.char_indices().nth(40) {
+        Some((at, _)) => format!("{}...", &name[..at]),
+        None => name.to_string(),
+    }
 }
 
 /// The bones overlay as a line list: for each bone, its two ends as points in the space of a
@@ -701,6 +859,18 @@ mod tests {
             Rig::from_clip(demo_clip(), "walk.bvh", &bad),
             Err(RigError::Detail(10))
         ));
+    }
+
+    #[test]
+    fn name_lists_are_short() {
+        let names: Vec<String> = (0..20).map(|i| format!("g{i}")).collect();
+        assert_eq!(name_list(&names[..2]), "g0, g1");
+        assert!(name_list(&names).ends_with("g11, and 8 more"));
+        assert_eq!(name_list(&[]), "(none)");
+        assert_eq!(
+            name_list(&["x".repeat(1000)]),
+            format!("{}...", "x".repeat(40))
+        );
     }
 
     #[test]

@@ -28,21 +28,23 @@ pub struct RigArgs {
     /// is turned so that this axis becomes the mesh's +Y.
     #[arg(long)]
     pub up: Option<UpAxis>,
-    /// Mesh units per BVH unit.
+    /// Mesh units per BVH unit (a positive number).
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
     /// Where the turned and scaled skeleton goes: auto (centred on the mesh along its left-right
     /// axis only), none, or X,Y,Z in mesh units.
     #[arg(long, default_value = "auto", allow_hyphen_values = true)]
     pub offset: Offset,
-    /// Triangles of the mannequin used when --mesh is not given.
+    /// Triangles of the mannequin used when --mesh is not given (64 to 4,000,000).
     #[arg(long, default_value_t = mannequin::DEFAULT_TRIANGLES)]
     pub detail: usize,
     /// How position channels combine with OFFSET: auto, add or replace.
     #[arg(long, default_value = "auto")]
     pub translation: TranslationMode,
     /// Leave out the triangles of OBJ groups with this name (a trailing * matches any ending;
-    /// repeatable), e.g. `--hide 'helper-*' --hide 'joint-*'` for MakeHuman's base.obj.
+    /// repeatable), e.g. `--hide 'helper-*' --hide 'joint-*'` for MakeHuman's base.obj. The
+    /// mannequin's groups are the joints' names. A pattern that matches no group is a warning
+    /// that lists the groups.
     #[arg(long, value_name = "GROUP")]
     pub hide: Vec<String>,
     /// The pose the mesh is bound in: rest, frame:N or auto. auto: for the mannequin the rest
@@ -112,19 +114,17 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             "mesh_from_bvh": rig.mesh_from_bvh().to_cols_array(),
         });
         // writeln, not println: a closed pipe (`| head`) is an error, not a panic.
-        use std::io::Write as _;
-        writeln!(std::io::stdout().lock(), "{out}")?;
-        return Ok(());
+        // A closed pipe (`| head`) or a full disk is an error, not a panic.
+        return outln!("{out}");
     }
-    print_summary(&rig);
-    Ok(())
+    print_summary(&rig)
 }
 
 /// Vertices per joint, joints with none, and vertices far from their joint's bones.
-fn print_summary(rig: &Rig) {
+fn print_summary(rig: &Rig) -> Result<(), super::Error> {
     let skeleton = rig.skeleton();
     let b = rig.binding();
-    println!(
+    outln!(
         "{}: {} vertices, {} triangles; {}: {} joints; bound by {}",
         rig.mesh_name(),
         rig.mesh().positions.len(),
@@ -132,7 +132,7 @@ fn print_summary(rig: &Rig) {
         skeleton.joints.first().map_or("", |_| "skeleton"),
         skeleton.len(),
         b.source.name()
-    );
+    )?;
     let mesh_from_bvh = rig.mesh_from_bvh();
     let t = mesh_from_bvh.w_axis.truncate();
     let scale = mesh_from_bvh.x_axis.truncate().length();
@@ -140,15 +140,15 @@ fn print_summary(rig: &Rig) {
         .inverse()
         .transform_vector3(Vec3::Y)
         .normalize_or_zero();
-    println!(
+    outln!(
         "BVH into mesh frame: up {} -> +Y, scale {scale}, offset ({}, {}, {})",
         axis_name(up),
         t.x,
         t.y,
         t.z
-    );
+    )?;
     let count = rig.vertices_per_joint();
-    println!("vertices per joint:");
+    outln!("vertices per joint:")?;
     let width = skeleton
         .joints
         .iter()
@@ -157,7 +157,7 @@ fn print_summary(rig: &Rig) {
         .unwrap_or(0);
     for (j, joint) in skeleton.joints.iter().enumerate() {
         if count[j] > 0 {
-            println!("  {:width$}  {}", joint.name, count[j]);
+            outln!("  {:width$}  {}", joint.name, count[j])?;
         }
     }
     let empty: Vec<&str> = skeleton
@@ -168,26 +168,27 @@ fn print_summary(rig: &Rig) {
         .map(|(j, _)| j.name.as_str())
         .collect();
     if !empty.is_empty() {
-        println!(
+        outln!(
             "joints without vertices ({}): {}",
             empty.len(),
             empty.join(", ")
-        );
+        )?;
     }
     let (far, limit) = rig.far_vertices();
-    println!("far vertices (more than {limit} from their joint's bones): {far}");
+    outln!("far vertices (more than {limit} from their joint's bones): {far}")?;
     if b.weights.is_some() {
-        println!(
+        outln!(
             "vertices without weights (bound to the nearest bone): {}",
             b.unweighted
-        );
+        )?;
         if !b.unknown_bones.is_empty() {
-            println!(
+            outln!(
                 "weight-file bones not in the skeleton (ignored): {}",
                 b.unknown_bones.join(", ")
-            );
+            )?;
         }
     }
+    Ok(())
 }
 
 /// `+X`, `-Z`, ... for an axis-aligned unit vector; the vector itself otherwise.

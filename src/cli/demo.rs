@@ -16,7 +16,7 @@ pub struct Args {
     /// Where to write the GIF.
     #[arg(short, long, default_value = "vkskin-demo.gif")]
     pub output: PathBuf,
-    /// Picture size.
+    /// Picture size, each side 16 to 8192.
     #[arg(long, default_value = "480x270")]
     pub size: vkskin::options::Size,
     /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
@@ -38,6 +38,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         speed: 1.0,
         looping: true,
         follow: false,
+        fixed_camera: false,
         size: Some(args.size),
         gpu: GpuArgs {
             device: args.device.clone(),
@@ -49,14 +50,16 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         quiet: args.quiet,
         serial: false,
     };
+    // The output is checked before the mannequin is built.
+    super::render::output_kind(&job)?;
     let text = demo::walk_bvh(2);
     let clip = Clip::new(bvh::parse(text.as_bytes(), "demo")?, TranslationMode::Auto);
     let rig = super::bind::rig_from_clip(&job.file, &RigOptions::default(), clip)?;
     super::render::render_rig(&job, &rig, started)?;
     let shown = std::fs::canonicalize(&args.output).unwrap_or(args.output.clone());
-    println!(
+    outln!(
         "the demo is in {} (open it in a browser or image viewer)",
         shown.display()
-    );
+    )?;
     Ok(())
 }

@@ -40,6 +40,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     // --detail first, then --scale, as before the library had these checks.
     vkskin::rig::check_detail(args.detail)?;
     options.check()?;
+    super::check_output_file(&args.output, "an .obj file")?;
     let clip = super::load_clip(&args.file, vkskin::anim::TranslationMode::Auto)?;
     let skeleton = &clip.skeleton;
     if skeleton.is_empty() {
@@ -52,13 +53,13 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let (mesh, _) = mannequin_for(skeleton, &pose.world, &options)?;
     let took = start.elapsed();
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
-    println!(
+    outln!(
         "{}: {} vertices, {} triangles, {} groups, made in {:.0} ms",
         args.output.display(),
         mesh.positions.len(),
         mesh.triangles.len(),
         mesh.groups.len(),
         took.as_secs_f64() * 1e3
-    );
+    )?;
     Ok(())
 }

@@ -2,6 +2,17 @@
 
 use clap::{Parser, Subcommand};
 
+/// `println!` that reports a failed write instead of panicking: with stdout on a full disk
+/// (`> /dev/full`) `println!` panics ("failed printing to stdout", exit 101), while this gives
+/// the command an error, printed as one line with exit 2 like every other. (A closed pipe
+/// never gets here: `main` restores SIGPIPE's default, which ends the process quietly.)
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err($crate::cli::stdout_failed)
+    }};
+}
+
 #[cfg(feature = "bench")]
 mod bench;
 mod bind;
@@ -78,6 +89,11 @@ pub fn run(cli: Cli) -> Result<(), Error> {
     }
 }
 
+/// The error of a failed write to stdout, in one line.
+pub fn stdout_failed(e: std::io::Error) -> Error {
+    format!("cannot write to stdout: {e}").into()
+}
+
 /// Loads a BVH file as a clip, printing the parser's warnings to stderr.
 pub fn load_clip(
     path: &std::path::Path,
@@ -107,6 +123,81 @@ pub fn check_frame(
     }
     Ok(())
 }
+
+/// Refuses a time outside the clip (0 to its duration, both ends included), naming the flag,
+/// the file and the valid range: the same rule as [`check_frame`]. Clamping quietly would
+/// draw something other than what was asked (`--from 3` on a 2.4 s clip drew one picture of
+/// the last frame).
+pub fn check_clip_time(
+    file: &std::path::Path,
+    clip: &vkskin::anim::Clip,
+    flag: &str,
+    seconds: f64,
+) -> Result<(), Error> {
+    check_time(seconds)?;
+    let duration = clip.duration();
+    // A hair of slack for times typed with fewer digits than the frame time has
+    // (`--time 2.4` on a clip of 289 frames at 1/120 s lasts 2.4000000000000004 s).
+    let slack = 1e-9 * duration.max(1.0);
+    if seconds < -slack || seconds > duration + slack {
+        return Err(format!(
+            "{}: {flag} {seconds} is out of range: the clip's times are 0 to {} s",
+            file.display(),
+            short(duration)
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// A number of seconds with at most 4 decimals and no trailing zeros (`2.4`, `0.0083`).
+fn short(seconds: f64) -> String {
+    let s = format!("{seconds:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+/// Refuses an output file name that cannot be written, before any work: an existing folder (a
+/// file `isdir.png` cannot replace it), or a file in a folder that does not exist. `what` names
+/// the kind of file wanted (`"an .obj file"`).
+pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error> {
+    if path.is_dir() {
+        return Err(format!("{}: is a folder; name {what}", path.display()).into());
+    }
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        if !parent.is_dir() {
+            return Err(format!(
+                "{}: cannot write there: {} is not a folder",
+                path.display(),
+                parent.display()
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a number outside its stated limits (the ones `--help` gives), in one line naming
+/// the flag: `--speed 0: must be 0.01 to 100`. A NaN is outside every range.
+pub fn check_range<T: PartialOrd + std::fmt::Display>(
+    flag: &str,
+    value: T,
+    range: std::ops::RangeInclusive<T>,
+) -> Result<(), Error> {
+    if range.contains(&value) {
+        Ok(())
+    } else {
+        Err(format!(
+            "{flag} {value}: must be {} to {}",
+            range.start(),
+            range.end()
+        )
+        .into())
+    }
+}
+
+/// Playback speeds `render` and `view` take: from a hundredth of real time to 100 times it.
+pub const SPEEDS: std::ops::RangeInclusive<f64> = 0.01..=100.0;
 
 /// Refuses a time that is not a finite number of seconds.
 pub fn check_time(seconds: f64) -> Result<(), Error> {

@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use glam::Mat4;
+use glam::{Mat4, Vec3};
 use vkskin::anim::{pose::sample_times, Clip, Wrap};
 use vkskin::gpu::camera::{Camera, Ground};
 use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
 use vkskin::options::{Msaa, Size};
 use vkskin::output::{self, ClipWriter, Target};
-use vkskin::rig::{Rig, JOINT_MATRIX_BYTES, UP};
+use vkskin::rig::{ClipBounds, Rig, JOINT_MATRIX_BYTES, UP};
 
 use super::bind::{load_rig, RigArgs};
 
@@ -29,7 +29,8 @@ pub struct Args {
     /// The frame to draw (one picture; default 0).
     #[arg(long, conflicts_with_all = ["time", "all", "frames", "from"])]
     pub frame: Option<usize>,
-    /// The time to draw, in seconds (one picture, sampled between frames).
+    /// The time to draw, in seconds (one picture, sampled between frames). Every time (--time,
+    /// --from, --to) must lie in the clip, 0 to its duration, as a frame must: outside is an error.
     #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["all", "frames", "from"])]
     pub time: Option<f64>,
     /// Draw the whole clip.
@@ -38,7 +39,7 @@ pub struct Args {
     /// Draw the clip from frame A to frame B (inclusive), e.g. 0..120.
     #[arg(long, value_name = "A..B")]
     pub frames: Option<FrameRange>,
-    /// Draw the clip from this time (seconds)...
+    /// Draw the clip from this time (seconds, 0 to the clip's duration)...
     #[arg(long, value_name = "T0", allow_negative_numbers = true)]
     pub from: Option<f64>,
     /// ... to this time (default: the end).
@@ -49,19 +50,25 @@ pub struct Args {
         allow_negative_numbers = true
     )]
     pub to: Option<f64>,
-    /// Pictures per second of output; the clip is sampled at these times, blending frames.
+    /// Pictures per second of output, above 0 and at most 100 (50 for a GIF); the clip is
+    /// sampled at these times, blending frames. A clip is at most 100,000 pictures.
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
-    /// Playback speed: 0.5 is slow motion, 2 twice as fast.
+    /// Playback speed: 0.5 is slow motion, 2 twice as fast (0.01 to 100).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
     /// Make the GIF loop forever (and leave out a last picture equal to the first).
     #[arg(long = "loop")]
     pub looping: bool,
-    /// Let the camera follow the figure over the ground instead of framing its whole path.
-    #[arg(long)]
+    /// Let the camera follow the figure over the ground, smoothly (the default for a clip
+    /// whose figure travels further than it is tall).
+    #[arg(long, conflicts_with = "fixed_camera")]
     pub follow: bool,
-    /// Picture size (default 1280x720 for a PNG, 640x360 for a clip).
+    /// Keep the camera fixed, framing the figure's whole path over the clip (for one picture
+    /// too), instead of framing one picture's pose or following a travelling figure.
+    #[arg(long)]
+    pub fixed_camera: bool,
+    /// Picture size, each side 16 to 8192 (default 1280x720 for a PNG, 640x360 for a clip).
     #[arg(long, value_name = "WxH")]
     pub size: Option<Size>,
     #[command(flatten)]
@@ -131,16 +138,22 @@ pub struct GpuArgs {
     /// it in `view`).
     #[arg(long, default_value = "clay")]
     pub color: ColorMode,
+    /// Say which Vulkan device is used (one line on stderr; `render --stats` says it too,
+    /// `--quiet` never). Without it an error is its one line, with no device line before it.
+    #[arg(short, long)]
+    pub verbose: bool,
 }
 
 impl Default for GpuArgs {
-    /// What the flags default to: 4× MSAA, the automatic device and normals, clay.
+    /// What the flags default to: 4× MSAA, the automatic device and normals, clay, quiet about
+    /// the device.
     fn default() -> Self {
         GpuArgs {
             msaa: Msaa::default(),
             device: None,
             normals: None,
             color: ColorMode::Clay,
+            verbose: false,
         }
     }
 }
@@ -200,6 +213,9 @@ pub struct Job {
     pub looping: bool,
     /// The camera follows the figure.
     pub follow: bool,
+    /// The camera frames the whole clip's path, fixed (today's rule before the camera
+    /// framed one pose and followed a travelling figure).
+    pub fixed_camera: bool,
     /// Picture size; `None`: 1280x720 for a PNG, 640x360 for a clip.
     pub size: Option<Size>,
     pub gpu: GpuArgs,
@@ -229,6 +245,7 @@ impl Args {
             speed: self.speed,
             looping: self.looping,
             follow: self.follow,
+            fixed_camera: self.fixed_camera,
             size: self.size,
             gpu: self.gpu.clone(),
             skinning: self.skinning,
@@ -254,14 +271,32 @@ pub fn run(args: Args) -> Result<(), super::Error> {
 }
 
 /// Checks the arguments that need no file, and says where the pictures go.
-fn output_kind(job: &Job) -> Result<Target, super::Error> {
+pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
     if !(job.fps > 0.0 && job.fps <= 100.0) {
         return Err(format!("--fps {}: must be above 0 and at most 100", job.fps).into());
     }
-    if !(job.speed > 0.0 && job.speed.is_finite()) {
-        return Err(format!("--speed {}: must be a positive number", job.speed).into());
+    super::check_range("--speed", job.speed, super::SPEEDS)?;
+    // An existing folder named like a file (`-o isdir.png`) is a mistake, not a PNG sequence;
+    // a folder is written into only when the name ends in / or has no extension.
+    let text = job.output.to_string_lossy();
+    let extension = job
+        .output
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    if job.output.is_dir() && !text.ends_with('/') {
+        if let Some(e) = extension.as_deref().filter(|e| ["png", "gif"].contains(e)) {
+            return Err(format!(
+                "{}: is a folder, not a .{e} file; name another file, or end the name with / \
+                 for a PNG sequence in that folder",
+                job.output.display()
+            )
+            .into());
+        }
     }
     let target = Target::from_path(&job.output)?;
+    if let Target::Png(path) | Target::Gif(path) = &target {
+        super::check_output_file(path, "a .png or .gif file")?;
+    }
     if matches!(target, Target::Gif(_)) && job.fps > 50.0 {
         return Err(format!(
             "--fps {}: browsers play GIF frames shorter than 2/100 s at 1/10 s, so a GIF above \
@@ -293,7 +328,7 @@ fn picture_times(job: &Job, clip: &Clip) -> Result<Vec<f64>, super::Error> {
     let ft = clip.frame_time();
     let (start, end) = match job.pictures {
         Pictures::Time(t) => {
-            super::check_time(t)?;
+            super::check_clip_time(Path::new(&job.file), clip, "--time", t)?;
             return Ok(vec![t]);
         }
         Pictures::Frame(frame) => {
@@ -312,11 +347,21 @@ fn picture_times(job: &Job, clip: &Clip) -> Result<Vec<f64>, super::Error> {
             }
             (a as f64 * ft, b as f64 * ft)
         }
-        // Past either end the clip holds its first or last frame: nothing to draw there.
-        Pictures::Times(t0, t1) => (
-            t0.clamp(0.0, clip.duration()),
-            t1.unwrap_or(clip.duration()).min(clip.duration()),
-        ),
+        // Past either end the clip holds its first or last frame: a time there is an error,
+        // as a frame past the end is, not quietly clamped.
+        Pictures::Times(t0, t1) => {
+            let file = Path::new(&job.file);
+            super::check_clip_time(file, clip, "--from", t0)?;
+            let t1 = t1.unwrap_or(clip.duration());
+            super::check_clip_time(file, clip, "--to", t1)?;
+            if t1 < t0 {
+                return Err(format!("--from {t0} --to {t1}: --to comes before --from").into());
+            }
+            (
+                t0.clamp(0.0, clip.duration()),
+                t1.clamp(0.0, clip.duration()),
+            )
+        }
         Pictures::All => (0.0, clip.duration()),
     };
     let pictures = (end - start) * job.fps / job.speed;
@@ -340,7 +385,7 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     let is_clip = job.pictures.is_clip();
     let times = picture_times(job, rig.clip())?;
 
-    // The camera frames the figure over the whole clip; the ground lies under all of it.
+    // The ground lies under the whole clip; the camera follows the rule of `cameras`.
     let bounds = rig.bounds();
     let Size { width, height } = job.size.unwrap_or(if is_clip {
         Size::new(640, 360)
@@ -348,23 +393,19 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         Size::new(1280, 720)
     });
     let aspect = width as f32 / height as f32;
-    let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
+    let cameras = cameras(job, rig, &times, &bounds, aspect);
 
     let mut renderer = Renderer::new(&job.gpu.options(width, height, job.skinning))?;
+    if (job.gpu.verbose || job.stats) && !job.quiet {
+        eprintln!("vkskin: {}", device_line(renderer.device_info()));
+    }
     let result = draw(
         job,
         rig,
         &mut renderer,
         &times,
         &target,
-        |palette| {
-            if !job.follow {
-                return whole;
-            }
-            // Follow: the same framing size, centred on the figure, height fixed.
-            let (a, b) = rig.follow_box(palette, &bounds);
-            Camera::frame_box(a, b, UP, aspect)
-        },
+        &cameras,
         job.ground
             .then(|| Ground::under_box(bounds.min, bounds.max, UP)),
     );
@@ -378,15 +419,69 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
             format!("the validation layer reported {seen} problem(s); see the log above").into(),
         );
     }
-    println!(
+    outln!(
         "wrote {} ({count} picture{}, {width}x{height}, {} vertices, {} triangles, in {:.2} s)",
         job.output.display(),
         if count == 1 { "" } else { "s" },
         rig.vertices().len(),
         rig.indices().len() / 3,
         started.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(())
+}
+
+/// The camera of every picture, by one rule:
+///
+/// - `--fixed-camera`: the figure's whole path over the clip, the same for every picture;
+/// - one picture: the figure in that pose (a walk's figure fills the picture, rather than the
+///   1% of it that its whole path left); with `--follow`, the follow framing below;
+/// - a clip whose figure travels further than it is tall (or with `--follow`): the camera
+///   follows the figure over the ground, at the size of the largest figure box and the clip's
+///   height, its centre smoothed over a second of the clip so it glides instead of jittering
+///   with every step; any other clip: the whole path, fixed.
+fn cameras(job: &Job, rig: &Rig, times: &[f64], bounds: &ClipBounds, aspect: f32) -> Vec<Camera> {
+    let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
+    let mut palette = Vec::new();
+    let pose_at = |i: usize, palette: &mut Vec<Mat4>| match job.pictures {
+        Pictures::Frame(f) => rig.palette_at_frame(f, palette),
+        _ => rig.palette_at_time(times[i], Wrap::Clamp, palette),
+    };
+    if job.fixed_camera {
+        return vec![whole; times.len()];
+    }
+    if !job.pictures.is_clip() && !job.follow {
+        pose_at(0, &mut palette);
+        let (a, b) = rig.box_at(&palette).unwrap_or((bounds.min, bounds.max));
+        return vec![Camera::frame_box(a, b, UP, aspect)];
+    }
+    if !(job.follow || travels(bounds)) {
+        return vec![whole; times.len()];
+    }
+    // Follow: the follow box at every picture, then its centre averaged over a window of
+    // pictures covering about a second of the clip.
+    let boxes: Vec<(Vec3, Vec3)> = (0..times.len())
+        .map(|i| {
+            pose_at(i, &mut palette);
+            rig.follow_box(&palette, bounds)
+        })
+        .collect();
+    let half = ((0.5 * job.fps / job.speed).round() as usize).min(boxes.len());
+    let centres: Vec<Vec3> = boxes.iter().map(|(a, b)| (*a + *b) * 0.5).collect();
+    let half_size = bounds.figure_size * 0.5;
+    (0..boxes.len())
+        .map(|i| {
+            let window = &centres[i.saturating_sub(half)..(i + half + 1).min(centres.len())];
+            let centre = window.iter().copied().sum::<Vec3>() / window.len() as f32;
+            Camera::frame_box(centre - half_size, centre + half_size, UP, aspect)
+        })
+        .collect()
+}
+
+/// Whether the figure travels further over the ground (its path's horizontal extent beyond
+/// its own) than it is tall: then a fixed camera would show it small, and a clip follows it.
+fn travels(bounds: &ClipBounds) -> bool {
+    let travel = (bounds.max - bounds.min) - bounds.figure_size;
+    travel.x.max(travel.z) > bounds.figure_size.y
 }
 
 /// Uploads once, then draws every time with two frames in flight; pictures are written by
@@ -397,7 +492,7 @@ fn draw(
     renderer: &mut Renderer,
     times: &[f64],
     target: &Target,
-    camera_for: impl Fn(&[Mat4]) -> Camera,
+    cameras: &[Camera],
     ground: Option<Ground>,
 ) -> Result<usize, super::Error> {
     // POI: the one-time upload of the joint-space vertices and the triangles.
@@ -413,9 +508,9 @@ fn draw(
                 rig.palette_at_time(t, Wrap::Clamp, &mut joints)
             }
         }
-        let image = renderer.render_frame(&joints, &camera_for(&joints))?;
+        let image = renderer.render_frame(&joints, &cameras[0])?;
         if job.stats {
-            print_stats(renderer);
+            print_stats(renderer)?;
         }
         output::save_png(path, &image)?;
         return Ok(1);
@@ -424,9 +519,9 @@ fn draw(
     let mut writer = ClipWriter::create(target, job.fps, job.looping)?;
     let mut joints = Vec::new();
     if job.serial {
-        for &t in times {
+        for (&t, camera) in times.iter().zip(cameras) {
             rig.palette_at_time(t, Wrap::Clamp, &mut joints);
-            let image = renderer.render_frame(&joints, &camera_for(&joints))?;
+            let image = renderer.render_frame(&joints, camera)?;
             writer.push(image)?;
         }
         return Ok(writer.finish()?);
@@ -454,8 +549,8 @@ fn draw(
     let mut deliver = |f: vkskin::gpu::FinishedFrame| {
         if job.stats {
             let s = f.stats;
-            progress.suspend(|| {
-                println!(
+            let printed = progress.suspend(|| {
+                outln!(
                     "picture {}: {} bytes written, {} draw call(s), GPU {}",
                     s.frame,
                     s.bytes_written,
@@ -464,6 +559,11 @@ fn draw(
                         .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
                 )
             });
+            if let Err(e) = printed {
+                if send_result.is_ok() {
+                    send_result = Err(e);
+                }
+            }
         }
         if let Some(image) = f.image {
             // The encoder thread hangs up only when its writer failed (a full disk, say):
@@ -476,11 +576,10 @@ fn draw(
         send_result.is_ok()
     };
     let mut writer_alive = true;
-    for &t in times {
+    for (&t, camera) in times.iter().zip(cameras) {
         // POI: per picture, only the joint matrices are computed (and written by submit_frame).
         rig.palette_at_time(t, Wrap::Clamp, &mut joints);
-        let camera = camera_for(&joints);
-        if let Some(done) = renderer.submit_frame(&joints, &camera, true)? {
+        if let Some(done) = renderer.submit_frame(&joints, camera, true)? {
             writer_alive = deliver(done);
         }
         // The writer's first failure stops the render at once: nothing more can be kept.
@@ -504,10 +603,21 @@ fn draw(
     Ok(written)
 }
 
-fn print_stats(renderer: &Renderer) {
+/// `using device 0 `llvmpipe ...` (cpu, Vulkan 1.3.230)`.
+pub fn device_line(d: &vkskin::gpu::DeviceInfo) -> String {
+    let (major, minor, patch) = d.api_version;
+    format!(
+        "using device {} `{}` ({}, Vulkan {major}.{minor}.{patch})",
+        d.index,
+        d.name,
+        d.type_name()
+    )
+}
+
+fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
     let stats = renderer.stats();
     if let Some(s) = stats.last {
-        println!(
+        outln!(
             "picture {}: {} bytes written to GPU memory ({} joints × {JOINT_MATRIX_BYTES} = {}), {} draw call(s), GPU {}",
             s.frame,
             s.bytes_written,
@@ -515,6 +625,7 @@ fn print_stats(renderer: &Renderer) {
             stats.joints * JOINT_MATRIX_BYTES,
             s.draw_calls,
             s.gpu_ms.map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
-        );
+        )?;
     }
+    Ok(())
 }

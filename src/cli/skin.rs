@@ -20,7 +20,8 @@ pub struct Args {
     /// The frame to pose (0-based).
     #[arg(long)]
     pub frame: Option<usize>,
-    /// The time in seconds, between frames (clamped to the clip).
+    /// The time in seconds, between frames: 0 to the clip's duration (outside is an error, as
+    /// for --frame).
     #[arg(long, allow_negative_numbers = true)]
     pub time: Option<f64>,
     /// The rest pose: gives back the input positions (to float rounding).
@@ -44,6 +45,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    super::check_output_file(&args.output, "an .obj file")?;
     let rig = load_rig(&args.rig)?;
     let palette = pose(&rig, &args)?;
     let positions = rig.skin_on_cpu(&palette);
@@ -66,14 +68,14 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         (positions, normals, "CPU reference".to_string())
     };
     obj::save(&args.output, rig.mesh(), &positions, Some(&normals))?;
-    println!(
+    outln!(
         "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
         args.output.display(),
         positions.len(),
         normals.len(),
         rig.mesh_name(),
         rig.binding().source.name()
-    );
+    )?;
     Ok(())
 }
 
@@ -144,7 +146,7 @@ fn pose(rig: &Rig, args: &Args) -> Result<Vec<Mat4>, super::Error> {
         super::check_frame(&args.rig.file, rig.clip(), frame)?;
         rig.palette_at_frame(frame, &mut palette);
     } else if let Some(t) = args.time {
-        super::check_time(t)?;
+        super::check_clip_time(&args.rig.file, rig.clip(), "--time", t)?;
         rig.palette_at_time(t, Wrap::Clamp, &mut palette);
     }
     Ok(palette)

@@ -1,0 +1,458 @@
+//! Where the command line used to guess quietly or fail badly, as a user meets it: a full
+//! stdout, a time outside the clip, a `--hide` that matches nothing, a mesh the skeleton does
+//! not fit, an output that is a folder, a count out of its limits. Each is one line (an error
+//! with exit 2, or a `warning:` that lets the command go on).
+//!
+//! GPU commands run under the validation layer (`VKSKIN_VALIDATION=1`).
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+
+fn walk() -> String {
+    format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli_warnings-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+fn vkskin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_vkskin"));
+    c.env("VKSKIN_VALIDATION", "1").env_remove("VKSKIN_LOG");
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    vkskin().args(args).output().expect("run vkskin")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// An error as every error is: exit 2, nothing on stdout, one line on stderr. Returns it.
+fn one_line_error(args: &[&str]) -> String {
+    let out = run(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(out.stdout.is_empty(), "{args:?}: {:?}", out.stdout);
+    assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    assert!(err.starts_with("vkskin: "), "{err}");
+    err.trim_end().to_string()
+}
+
+/// The `warning:` lines of a successful run.
+fn warnings_of(args: &[&str]) -> Vec<String> {
+    let out = run(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+    err.lines()
+        .filter(|l| l.starts_with("warning: "))
+        .map(str::to_string)
+        .collect()
+}
+
+/// `> /dev/full`: one error line and exit 2, never a panic (exit 101).
+fn full_stdout(args: &[&str]) {
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full");
+    let Ok(full) = full else {
+        eprintln!("skipped the full-stdout test of {args:?}: no /dev/full here");
+        return;
+    };
+    let out = vkskin()
+        .args(args)
+        .stdout(Stdio::from(full))
+        .output()
+        .expect("run vkskin");
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    assert!(err.contains("cannot write to stdout"), "{args:?}: {err}");
+}
+
+#[test]
+fn a_full_stdout_is_one_error_line_for_the_cpu_commands() {
+    let dir = scratch("full-cpu");
+    let obj = dir.join("m.obj");
+    let obj = obj.to_str().expect("utf-8 path");
+    full_stdout(&["bind", &walk(), "--detail", "500"]);
+    full_stdout(&["bind", &walk(), "--detail", "500", "--json"]);
+    full_stdout(&["mannequin", &walk(), "--detail", "500", "-o", obj]);
+    full_stdout(&["skin", &walk(), "--detail", "500", "--rest", "-o", obj]);
+}
+
+#[test]
+fn a_full_stdout_is_one_error_line_for_the_gpu_commands() {
+    let dir = scratch("full-gpu");
+    let png = dir.join("x.png");
+    let gif = dir.join("x.gif");
+    let (png, gif) = (
+        png.to_str().expect("utf-8 path"),
+        gif.to_str().expect("utf-8 path"),
+    );
+    full_stdout(&["devices"]);
+    let small = ["--detail", "500", "--size", "32x24"];
+    let walk = walk();
+    let mut args = vec!["render", walk.as_str(), "-o", png];
+    args.extend(small);
+    full_stdout(&args);
+    let mut args = vec![
+        "render",
+        walk.as_str(),
+        "--frames",
+        "0..2",
+        "--stats",
+        "-o",
+        gif,
+    ];
+    args.extend(small);
+    args.push("--quiet");
+    full_stdout(&args);
+    full_stdout(&["demo", "--size", "32x24", "--quiet", "-o", gif]);
+}
+
+/// `--time`, `--from` and `--to` follow `--frame`'s rule: a time outside the clip is an error
+/// naming the file and the valid range, never quietly clamped.
+#[test]
+fn times_outside_the_clip_are_errors_naming_the_range() {
+    let dir = scratch("times");
+    let (png, gif, obj) = (dir.join("x.png"), dir.join("x.gif"), dir.join("x.obj"));
+    let (png, gif, obj) = (
+        png.to_str().expect("utf-8"),
+        gif.to_str().expect("utf-8"),
+        obj.to_str().expect("utf-8"),
+    );
+    let walk = walk();
+    let d = ["--detail", "500"];
+    for (flags, out) in [
+        (vec!["--from", "1000"], gif),
+        (vec!["--from", "0", "--to", "1000"], gif),
+        (vec!["--from", "-0.5"], gif),
+        (vec!["--time", "1000"], png),
+        (vec!["--time", "-1"], png),
+    ] {
+        let mut args = vec!["render", walk.as_str(), "-o", out];
+        args.extend(&d);
+        args.extend(&flags);
+        let err = one_line_error(&args);
+        assert!(err.contains(&walk), "{err}");
+        assert!(err.contains(flags[flags.len() - 2]), "{err}");
+        assert!(
+            err.contains("out of range") && err.contains("times are 0 to 2.4 s"),
+            "{err}"
+        );
+    }
+    let err = one_line_error(&["render", &walk, "--from", "1", "--to", "0.5", "-o", gif]);
+    assert!(err.contains("--to comes before --from"), "{err}");
+    let err = one_line_error(&["skin", &walk, "--detail", "500", "--time", "99", "-o", obj]);
+    assert!(err.contains("--time 99 is out of range"), "{err}");
+    // The ends themselves are in the clip.
+    let out = run(&["skin", &walk, "--detail", "500", "--time", "0", "-o", obj]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+}
+
+/// A `--hide` that matches no group is a warning listing the groups there are; on the
+/// mannequin, whose groups are the joints, it hides a joint's part of the body.
+#[test]
+fn hide_warns_when_it_matches_nothing_and_works_on_the_mannequin() {
+    let dir = scratch("hide");
+    let obj = dir.join("x.obj");
+    let obj = obj.to_str().expect("utf-8");
+    let walk = walk();
+    let w = warnings_of(&[
+        "skin", &walk, "--detail", "500", "--rest", "--hide", "Hipz", "-o", obj,
+    ]);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("mannequin: --hide \"Hipz\" matches no group") && w[0].contains("Hips, "),
+        "{w:?}"
+    );
+    // A matching pattern: no warning, and the mannequin loses those triangles.
+    let triangles = |args: &[&str]| -> usize {
+        let out = run(args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        assert!(!stderr(&out).contains("warning:"), "{}", stderr(&out));
+        let text = std::fs::read_to_string(obj).expect("the OBJ");
+        text.lines().filter(|l| l.starts_with("f ")).count()
+    };
+    let all = triangles(&["skin", &walk, "--detail", "500", "--rest", "-o", obj]);
+    let some = triangles(&[
+        "skin", &walk, "--detail", "500", "--rest", "--hide", "Left*", "-o", obj,
+    ]);
+    assert!(some < all && some > all / 3, "{some} of {all}");
+    // On an OBJ, the groups listed are the file's.
+    let mesh = dir.join("tri.obj");
+    std::fs::write(&mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\ng Hips\nf 1 2 3\n").expect("write");
+    let w = warnings_of(&[
+        "bind",
+        &walk,
+        "--mesh",
+        mesh.to_str().expect("utf-8"),
+        "--hide",
+        "helper-*",
+    ]);
+    assert!(
+        w.iter()
+            .any(|l| l
+                .contains("tri.obj: --hide \"helper-*\" matches no group; the groups are: Hips")),
+        "{w:?}"
+    );
+}
+
+/// A mesh whose size does not fit the skeleton is a warning naming `--scale` in every command
+/// that binds (it renders torn otherwise); a mesh that fits gets none.
+#[test]
+fn a_mesh_that_does_not_fit_the_skeleton_warns_naming_scale() {
+    let dir = scratch("fit");
+    let walk = walk();
+    // A quad a tenth of the walk's height (its skeleton is about 174 units tall).
+    let small = dir.join("small.obj");
+    std::fs::write(
+        &small,
+        "v -5 0 0\nv 5 0 0\nv 5 17.4 0\nv -5 17.4 0\nf 1 2 3 4\n",
+    )
+    .expect("write");
+    let small = small.to_str().expect("utf-8");
+    let (obj, png) = (dir.join("x.obj"), dir.join("x.png"));
+    let (obj, png) = (obj.to_str().expect("utf-8"), png.to_str().expect("utf-8"));
+    for args in [
+        vec!["bind", &walk, "--mesh", small],
+        vec!["skin", &walk, "--mesh", small, "--rest", "-o", obj],
+        vec![
+            "render", &walk, "--mesh", small, "--size", "32x24", "-o", png,
+        ],
+    ] {
+        let w = warnings_of(&args);
+        assert_eq!(w.len(), 1, "{args:?}: {w:?}");
+        assert!(
+            w[0].contains("small.obj: the mesh does not fit the skeleton (it is 0.10 times")
+                && w[0].contains("--scale 0.1000"),
+            "{w:?}"
+        );
+    }
+    // The mannequin written as an OBJ fits its own skeleton.
+    let mannequin = dir.join("m.obj");
+    let mannequin = mannequin.to_str().expect("utf-8");
+    assert!(warnings_of(&["mannequin", &walk, "--detail", "2000", "-o", mannequin]).is_empty());
+    assert!(warnings_of(&["bind", &walk, "--mesh", mannequin]).is_empty());
+    // Real data: MakeHuman's proxy on a CMU walk (16 of 31 joints get no vertex).
+    let Some(assets) = common::assets("the proxy-on-CMU fit warning") else {
+        return;
+    };
+    let clip = assets.join("bvh/pybvh__cmu_12_01_walk.bvh");
+    let proxy = assets.join("mesh/makehuman-hm08/proxy741.obj");
+    let w = warnings_of(&[
+        "bind",
+        clip.to_str().expect("utf-8"),
+        "--mesh",
+        proxy.to_str().expect("utf-8"),
+    ]);
+    assert!(
+        w.len() == 1 && w[0].contains("joints got no vertex") && w[0].contains("--scale"),
+        "{w:?}"
+    );
+}
+
+/// Output names are checked before any work: a folder named like a file is called a folder,
+/// a screenshot must be a PNG, a missing folder is named.
+#[test]
+fn output_names_are_checked_first_and_a_folder_is_called_a_folder() {
+    let dir = scratch("outputs");
+    let walk = walk();
+    let isdir = dir.join("isdir.png");
+    std::fs::create_dir_all(&isdir).expect("mkdir");
+    let isdir = isdir.to_str().expect("utf-8");
+    let err = one_line_error(&["render", &walk, "-o", isdir]);
+    assert!(
+        err.contains("isdir.png: is a folder, not a .png file"),
+        "{err}"
+    );
+    let err = one_line_error(&["render", &walk, "--all", "-o", isdir]);
+    assert!(err.contains("is a folder, not a .png file"), "{err}");
+    let err = one_line_error(&["skin", &walk, "--rest", "-o", isdir]);
+    assert!(
+        err.contains("isdir.png: is a folder; name an .obj file"),
+        "{err}"
+    );
+    let err = one_line_error(&["mannequin", &walk, "-o", isdir]);
+    assert!(err.contains("is a folder"), "{err}");
+    let missing = dir.join("no/such/x.png");
+    let err = one_line_error(&["render", &walk, "-o", missing.to_str().expect("utf-8")]);
+    assert!(err.contains("is not a folder"), "{err}");
+    // Checked before the viewer opens (there need be no display for this).
+    let err = one_line_error(&[
+        "view",
+        &walk,
+        "--exit-after-frames",
+        "1",
+        "--screenshot",
+        "x.jpg",
+    ]);
+    assert!(err.contains("x.jpg: --screenshot writes PNG"), "{err}");
+}
+
+/// The device line is not part of an error (the full-stdout tests above see exactly one line
+/// from `render` and `demo`): it comes with `-v` or `--stats`, and never with `--quiet`.
+#[test]
+fn the_device_line_comes_with_verbose_and_never_with_quiet() {
+    let dir = scratch("device");
+    let png = dir.join("x.png");
+    let png = png.to_str().expect("utf-8");
+    let walk = walk();
+    let base = [
+        "render",
+        walk.as_str(),
+        "--detail",
+        "500",
+        "--size",
+        "32x24",
+        "-o",
+        png,
+    ];
+    let device_lines = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend(extra);
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        stderr(&out)
+            .lines()
+            .filter(|l| l.contains("using device"))
+            .count()
+    };
+    assert_eq!(device_lines(&[]), 0);
+    assert_eq!(device_lines(&["-v"]), 1);
+    assert_eq!(device_lines(&["--stats"]), 1);
+    assert_eq!(device_lines(&["--verbose", "--quiet"]), 0);
+}
+
+/// Every count a user types has stated limits, enforced in one line before any work.
+#[test]
+fn counts_outside_their_limits_are_one_line_errors() {
+    let walk = walk();
+    let w = walk.as_str();
+    for (args, expected) in [
+        (
+            vec!["render", w, "--all", "--speed", "0", "-o", "x.gif"],
+            "--speed 0: must be 0.01 to 100",
+        ),
+        (
+            vec!["render", w, "--all", "--speed", "1000", "-o", "x.gif"],
+            "--speed 1000: must be 0.01 to 100",
+        ),
+        (
+            vec!["render", w, "--all", "--fps", "0", "-o", "x.gif"],
+            "--fps 0: must be above 0",
+        ),
+        (
+            vec!["render", w, "--all", "--fps", "101", "-o", "x/"],
+            "at most 100",
+        ),
+        (
+            vec!["render", w, "--detail", "10", "-o", "x.png"],
+            "--detail 10: the mannequin takes 64 to",
+        ),
+        (
+            vec!["view", w, "--speed", "0"],
+            "--speed 0: must be 0.01 to 100",
+        ),
+        (
+            vec!["view", w, "--exit-after-frames", "0"],
+            "--exit-after-frames 0: must be 1 to 1000000",
+        ),
+        (
+            vec!["bench", "--frames", "0"],
+            "--frames 0: must be 1 to 100000",
+        ),
+        (
+            vec!["bench", "--warmup", "1"],
+            "--warmup 1: must be 3 to 1000",
+        ),
+    ] {
+        let err = one_line_error(&args);
+        assert!(err.contains(expected), "{args:?}: {err}");
+    }
+}
+
+/// One picture frames the figure in its pose; `--fixed-camera` keeps the whole clip's framing,
+/// what every one-picture golden showed before (`tests/golden/cmu_12_01_walk-100-fixed.png` is
+/// the old `cmu_12_01_walk-100.png`, kept: a CMU walk travels, so its figure was about 1% of
+/// the picture).
+#[test]
+fn one_picture_frames_the_pose_and_fixed_camera_keeps_the_whole_path() {
+    let Some(assets) = common::assets("the one-picture camera test") else {
+        return;
+    };
+    let dir = scratch("camera");
+    let cmu = assets.join("bvh/pybvh__cmu_12_01_walk.bvh");
+    let render = |extra: &[&str], name: &str| {
+        let out = dir.join(name);
+        let mut args = vec!["render", cmu.to_str().expect("utf-8"), "--frame", "100"];
+        args.extend(["--size", "320x180"]);
+        args.extend(extra);
+        args.extend(["-o", out.to_str().expect("utf-8")]);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        image::open(&out).expect("png").to_rgba8()
+    };
+    let old = image::open(format!(
+        "{}/tests/golden/cmu_12_01_walk-100-fixed.png",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("golden")
+    .to_rgba8();
+    // Pixels that differ clearly.
+    let differing = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.pixels()
+            .zip(b.pixels())
+            .filter(|(p, q)| (0..3).any(|k| (p[k] as i32 - q[k] as i32).abs() > 48))
+            .count()
+    };
+    let n = (old.width() * old.height()) as usize;
+    let fixed = render(&["--fixed-camera"], "fixed.png");
+    let d = differing(&fixed, &old);
+    assert!(
+        d * 400 < n,
+        "--fixed-camera changed: {d} of {n} pixels differ"
+    );
+    let posed = render(&[], "posed.png");
+    let d = differing(&posed, &old);
+    assert!(
+        d * 100 > n,
+        "one picture still frames the whole path: {d} of {n} pixels differ"
+    );
+    // A clip of the walk (which travels far further than the figure is tall) follows it by
+    // default; with --fixed-camera its first picture is the old whole-path framing.
+    let first_of_clip = |extra: &[&str], name: &str| {
+        let out = dir.join(name);
+        let folder = format!("{}/", out.display());
+        let mut args = vec![
+            "render",
+            cmu.to_str().expect("utf-8"),
+            "--frames",
+            "100..103",
+        ];
+        args.extend(["--size", "320x180", "--quiet"]);
+        args.extend(extra);
+        args.extend(["-o", folder.as_str()]);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        image::open(out.join("frame_0001.png"))
+            .expect("png")
+            .to_rgba8()
+    };
+    let d = differing(&first_of_clip(&["--fixed-camera"], "fixed-clip"), &old);
+    assert!(
+        d * 400 < n,
+        "a --fixed-camera clip changed: {d} of {n} pixels differ"
+    );
+    let d = differing(&first_of_clip(&[], "followed-clip"), &old);
+    assert!(
+        d * 100 > n,
+        "the clip does not follow: {d} of {n} pixels differ"
+    );
+}
