@@ -383,19 +383,27 @@ fn streamed_pose_json_is_byte_for_byte_the_in_memory_document() {
         );
     }
     for file in &files {
-        let n = vkskin::anim::bvh::load(std::path::Path::new(file))
+        let motion = vkskin::anim::bvh::load(std::path::Path::new(file))
             .unwrap()
-            .motion
-            .frame_count;
+            .motion;
+        let n = motion.frame_count;
         let last = n.saturating_sub(1);
+        // Times inside the clip (a time past the end is an error, as in render): a one-frame
+        // clip has only time 0.
+        let duration = last as f64 * motion.frame_time;
+        let within = |ts: Vec<f64>| {
+            ts.into_iter()
+                .map(|t| t.min(duration))
+                .collect::<Vec<f64>>()
+        };
         for (frames, times, matrices) in [
             (
                 vec![0usize, last, 0, last / 2],
-                vec![0.05f64, 0.05, -0.0, 0.025],
+                within(vec![0.05f64, 0.05, -0.0, 0.025]),
                 true,
             ),
             (vec![last], vec![], false),
-            (vec![0], vec![0.01], false),
+            (vec![0], within(vec![0.01]), false),
         ] {
             let mut args = vec!["pose".to_string(), file.clone(), "--json".into()];
             for f in &frames {
@@ -417,4 +425,15 @@ fn streamed_pose_json_is_byte_for_byte_the_in_memory_document() {
             );
         }
     }
+}
+
+#[test]
+fn a_pose_time_outside_the_clip_is_an_error_as_in_render() {
+    let out = vkskin(&["pose", &walk(), "--time", "99"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--time 99 is out of range"), "{err}");
+    let ok = vkskin(&["pose", &walk(), "--time", "0.5"]);
+    assert_eq!(ok.status.code(), Some(0));
 }

@@ -16,7 +16,7 @@ pub struct Args {
     /// --frame nor --time: frames 0, n/3, 2n/3, n-1.
     #[arg(long = "frame")]
     pub frames: Vec<usize>,
-    /// A time in seconds (repeatable), sampled between frames (clamped to the clip).
+    /// A time in seconds (repeatable), sampled between frames; 0 to the clip's duration.
     #[arg(long = "time", allow_negative_numbers = true)]
     pub times: Vec<f64>,
     /// How position channels combine with OFFSET: auto, add or replace.
@@ -50,8 +50,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     for &f in &frames {
         super::check_frame(&args.file, &clip, f)?;
     }
+    // One rule with render and skin: a time outside the clip is an error, not clamped.
     for &t in &args.times {
-        super::check_time(t)?;
+        super::check_clip_time(&args.file, &clip, "--time", t)?;
     }
     let samples: Vec<Sample> = frames
         .iter()
