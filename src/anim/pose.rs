@@ -112,41 +112,9 @@ fn in_pieces<T: Send>(
     piece: usize,
     work: impl Fn(std::ops::Range<usize>) -> T + Sync,
 ) -> Vec<T> {
-    use std::sync::atomic::{AtomicUsize, Ordering};
     let piece = piece.max(1);
     let pieces = count.div_ceil(piece);
-    let range = |k: usize| k * piece..((k + 1) * piece).min(count);
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(8)
-        .min(pieces);
-    if threads < 2 {
-        return (0..pieces).map(|k| work(range(k))).collect();
-    }
-    let next = AtomicUsize::new(0);
-    let mut done: Vec<(usize, T)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        if k >= pieces {
-                            return mine;
-                        }
-                        mine.push((k, work(range(k))));
-                    }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            // A panic in `work` is a bug; pass it on as if it had happened here.
-            .flat_map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-            .collect()
-    });
-    done.sort_unstable_by_key(|(k, _)| *k);
-    done.into_iter().map(|(_, t)| t).collect()
+    super::pieces::each(pieces, |k| work(k * piece..((k + 1) * piece).min(count)))
 }
 
 impl Clip {

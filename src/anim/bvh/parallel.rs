@@ -11,7 +11,6 @@ use super::number::fast_prefix;
 /// a bad value, a frame count that differs from the declared one) returns `None`, and the
 /// sequential loop, which knows how to explain each of them, parses the block again.
 pub(super) fn rows(block: &[u8], channels: usize, wanted: usize) -> Option<Vec<f32>> {
-    use std::sync::atomic::{AtomicUsize, Ordering};
     const MIN_PIECE: usize = 1 << 20;
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
@@ -31,40 +30,18 @@ pub(super) fn rows(block: &[u8], channels: usize, wanted: usize) -> Option<Vec<f
         }
     }
     bounds.push(block.len());
-    let next = AtomicUsize::new(0);
-    let mut parsed: Vec<(usize, Option<Vec<f32>>)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        let (Some(&from), Some(&to)) = (bounds.get(k), bounds.get(k + 1)) else {
-                            return mine;
-                        };
-                        mine.push((k, whole_rows(&block[from..to], channels)));
-                    }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().unwrap_or_default())
-            .collect()
+    let parsed = crate::anim::pieces::each(bounds.len() - 1, |k| {
+        whole_rows(&block[bounds[k]..bounds[k + 1]], channels)
     });
-    if parsed.len() != bounds.len() - 1 {
-        return None;
-    }
-    parsed.sort_unstable_by_key(|(k, _)| *k);
     let mut total = 0usize;
-    for (_, piece) in &parsed {
+    for piece in &parsed {
         total += piece.as_ref()?.len();
     }
     if total != wanted {
         return None;
     }
     let mut values = Vec::with_capacity(total);
-    for (_, piece) in parsed {
+    for piece in parsed {
         values.extend_from_slice(&piece?);
     }
     Some(values)
