@@ -10,7 +10,7 @@
 //! figure ([`plausible`]), else the first frame that is. It returns the world matrices of the
 //! chosen pose (BVH space) and one line saying why.
 
-use glam::{Mat4, Vec3};
+use glam::Mat4;
 
 use super::pose::Clip;
 use super::skeleton::{Skeleton, UpAxis};
@@ -155,12 +155,7 @@ impl Clip {
 /// A skeleton with no bones (or all of length zero) passes: there is nothing to judge.
 pub fn plausible(skeleton: &Skeleton, world: &[Mat4]) -> Result<(), String> {
     let bones = skeleton.bones(world);
-    let mut min = Vec3::splat(f32::INFINITY);
-    let mut max = Vec3::splat(f32::NEG_INFINITY);
-    for b in &bones {
-        min = min.min(b.head).min(b.tail);
-        max = max.max(b.head).max(b.tail);
-    }
+    let (min, max) = super::skeleton::bones_box(&bones);
     let range = max - min;
     let size = range.max_element();
     if bones.is_empty() || size.is_nan() || size <= f32::EPSILON {

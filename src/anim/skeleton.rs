@@ -318,12 +318,7 @@ impl UpAxis {
         let lateral = (0..3)
             .min_by(|&a, &b| symmetry[a].total_cmp(&symmetry[b]))
             .unwrap_or(0);
-        let mut min = Vec3::splat(f32::INFINITY);
-        let mut max = Vec3::splat(f32::NEG_INFINITY);
-        for b in &bones {
-            min = min.min(b.head).min(b.tail);
-            max = max.max(b.head).max(b.tail);
-        }
+        let (min, max) = bones_box(&bones);
         let range = max - min;
         let axis = (0..3)
             .filter(|&a| a != lateral)
@@ -374,4 +369,12 @@ impl UpAxis {
             ["X", "Y", "Z"][self.axis]
         )
     }
+}
+
+/// The box around every bone's head and tail (inverted, +∞ to −∞, when there are none).
+pub fn bones_box(bones: &[Bone]) -> (Vec3, Vec3) {
+    bones.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), b| (lo.min(b.head).min(b.tail), hi.max(b.head).max(b.tail)),
+    )
 }
