@@ -138,7 +138,25 @@ pub fn build_weighted(
     mesh_from_bvh: Mat4,
     triangles: usize,
 ) -> (Mesh, Vec<VertexWeights>) {
-    let (mesh, body, index) = make(skeleton, &skeleton.rest_world(), mesh_from_bvh, triangles);
+    build_weighted_in_pose(skeleton, &skeleton.rest_world(), mesh_from_bvh, triangles)
+}
+
+/// [`build_weighted`] around the pose `bvh_world` (as [`build_in_pose`]).
+pub fn build_weighted_in_pose(
+    skeleton: &Skeleton,
+    bvh_world: &[Mat4],
+    mesh_from_bvh: Mat4,
+    triangles: usize,
+) -> (Mesh, Vec<VertexWeights>) {
+    if bvh_world.len() != skeleton.len() {
+        log::warn!(
+            "mannequin: a pose of {} matrices for {} joints; built in the rest pose instead",
+            bvh_world.len(),
+            skeleton.len()
+        );
+        return build_weighted(skeleton, mesh_from_bvh, triangles);
+    }
+    let (mesh, body, index) = make(skeleton, bvh_world, mesh_from_bvh, triangles);
     let weights = smooth_weights(&body, &index, &mesh.positions);
     (mesh, weights)
 }
