@@ -175,3 +175,34 @@ mod tests {
         assert!("2".parse::<Msaa>().is_err());
     }
 }
+
+/// `--blend rigid|linear|dualquat|auto`: a [`crate::mesh::blend::BlendMode`], or `auto`
+/// ([`crate::rig::Rig::default_blend`]: linear when weights were asked for, else rigid).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BlendChoice {
+    #[default]
+    Auto,
+    Mode(crate::mesh::blend::BlendMode),
+}
+
+impl BlendChoice {
+    /// The mode for `rig`: the one asked for, or the rig's default.
+    pub fn resolve(self, rig: &crate::rig::Rig) -> crate::mesh::blend::BlendMode {
+        match self {
+            BlendChoice::Auto => rig.default_blend(),
+            BlendChoice::Mode(m) => m,
+        }
+    }
+}
+
+impl FromStr for BlendChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<BlendChoice, String> {
+        if s == "auto" {
+            return Ok(BlendChoice::Auto);
+        }
+        s.parse()
+            .map(BlendChoice::Mode)
+            .map_err(|_| format!("expected rigid, linear, dualquat or auto, found \"{s}\""))
+    }
+}

@@ -34,8 +34,10 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec3};
 
 use crate::anim::{bvh, BindPose, BvhError, Clip, Skeleton, TranslationMode, UpAxis, Wrap};
-use crate::mesh::bind::{self, Alignment, BindSource, Binding, Offset};
+use crate::mesh::bind::{self, Alignment, BindSource, Binding, Offset, VertexWeights};
+use crate::mesh::blend::{self, BlendMode, BlendVertex};
 use crate::mesh::bounds::SupportPoints;
+use crate::mesh::dualquat::{self, DualQuat};
 use crate::mesh::{cpu_skin, mannequin, obj, Mesh, MeshError, SkinVertex};
 
 /// The mesh's frame is Y-up (the BVH is turned into it).
@@ -153,6 +155,27 @@ pub fn mannequin_for(
     ))
 }
 
+/// [`mannequin_for`] with the mannequin's own smooth weights (see
+/// [`mannequin::build_weighted_in_pose`]), for the blended modes.
+fn weighted_mannequin_for(
+    skeleton: &Skeleton,
+    bvh_world: &[Mat4],
+    options: &RigOptions,
+) -> Result<(Mesh, Mat4, Vec<VertexWeights>), RigError> {
+    check_detail(options.detail)?;
+    if skeleton.is_empty() {
+        return Err(RigError::NoJoints {
+            file: "the skeleton".to_string(),
+        });
+    }
+    let m = options
+        .alignment()
+        .mesh_from_bvh_in(skeleton, bvh_world, None);
+    let (mesh, weights) =
+        mannequin::build_weighted_in_pose(skeleton, bvh_world, m, options.detail);
+    Ok((mesh, m, weights))
+}
+
 /// Refuses a mannequin detail outside what [`mannequin`] makes.
 pub fn check_detail(detail: usize) -> Result<(), RigError> {
     if (MIN_DETAIL..=mannequin::MAX_TRIANGLES).contains(&detail) {
@@ -193,6 +216,13 @@ pub enum RigError {
         mesh: Option<String>,
         #[source]
         source: MeshError,
+    },
+    /// The blended modes' vertex format cannot hold this rig (a joint index past `u16`).
+    #[error("{mesh}: --blend {mode}: {message}; use --blend rigid")]
+    Blend {
+        mesh: String,
+        mode: &'static str,
+        message: String,
     },
 }
 
@@ -311,6 +341,15 @@ pub struct Rig {
     bind_frame: Option<usize>,
     bind_reason: String,
     binding: Binding,
+    /// Up to four joints per vertex for the blended modes: the weight file's or bone heat's,
+    /// the mannequin's own smooth weights, or else one joint of weight 1 (`binding`'s).
+    weights: Vec<VertexWeights>,
+    /// Whether the user asked for weights (`weights=FILE`, `smooth`): `--blend auto` is then
+    /// linear.
+    weighted: bool,
+    /// The inverse of every joint's bind-pose matrix in the mesh's frame (the blended palettes
+    /// multiply it in: [`blend::linear_palette`]).
+    joint_from_bind: Vec<Mat4>,
     vertices: Vec<SkinVertex>,
     indices: Vec<u32>,
     support: SupportPoints,
@@ -368,6 +407,8 @@ impl Rig {
                 });
             }
         }
+        // The mannequin's own smooth weights (an OBJ has none of its own).
+        let mut own_weights: Option<Vec<VertexWeights>> = None;
         let (mesh, mesh_name, mesh_from_bvh) = match &options.mesh {
             Some(path) => {
                 let file = path.display().to_string();
@@ -379,8 +420,10 @@ impl Rig {
             None => {
                 // The mannequin's groups are the joints' names, so `--hide` works on it too
                 // (`--hide 'LeftUpLeg*'`: a figure without its left leg).
-                let (mut mesh, m) = mannequin_for(skeleton, &pose.world, options)?;
+                let (mut mesh, m, weights) =
+                    weighted_mannequin_for(skeleton, &pose.world, options)?;
                 hide_groups(&mut mesh, &options.hide, "mannequin", &mut warnings)?;
+                own_weights = Some(weights);
                 (mesh, "mannequin".to_string(), m)
             }
         };
@@ -422,6 +465,18 @@ impl Rig {
         }
         // POI: preparation — joint-space vertices, computed once and uploaded once.
         let vertices = cpu_skin::prepare(&mesh, &binding.vertex_joint, &rest_world);
+        // The blended modes' weights: what the user asked for, else the mannequin's own, else
+        // the rigid binding as one joint of weight 1 (then every mode poses the same).
+        let weights = match (&binding.weights, own_weights) {
+            (Some(w), _) if options.bind.is_weighted() => w.clone(),
+            (_, Some(w)) if !options.bind.is_weighted() && w.len() == mesh.positions.len() => w,
+            _ => binding
+                .vertex_joint
+                .iter()
+                .map(|&j| VertexWeights::rigid(j))
+                .collect(),
+        };
+        let joint_from_bind = blend::joint_from_bind(&rest_world);
         let indices = mesh.triangles.iter().flatten().copied().collect();
         let support = SupportPoints::new(&vertices, skeleton.len());
         Ok(Rig {
@@ -432,6 +487,9 @@ impl Rig {
             mesh_from_bvh,
             rest_world,
             binding,
+            weights,
+            weighted: options.bind.is_weighted(),
+            joint_from_bind,
             vertices,
             indices,
             support,
@@ -526,6 +584,76 @@ impl Rig {
     /// The mesh posed by `palette` on the CPU (the reference the GPU is tested against).
     pub fn skin_on_cpu(&self, palette: &[Mat4]) -> Vec<Vec3> {
         cpu_skin::skin(&self.vertices, palette)
+    }
+
+    /// Up to four weighted joints per vertex, in the mesh's `v` order (see [`Rig::blend_vertices`]).
+    pub fn weights(&self) -> &[VertexWeights] {
+        &self.weights
+    }
+
+    /// What `--blend auto` means for this rig: [`BlendMode::Linear`] when weights were asked for
+    /// (`--bind weights=FILE` or `--bind smooth`), else [`BlendMode::Rigid`], the original
+    /// article's one joint per vertex (the mannequin too: it carries smooth weights for an
+    /// explicit `--blend linear|dualquat`).
+    pub fn default_blend(&self) -> BlendMode {
+        if self.weighted {
+            BlendMode::Linear
+        } else {
+            BlendMode::Rigid
+        }
+    }
+
+    /// Whether some vertex has more than one joint: without, linear and dual quaternion
+    /// skinning pose the mesh exactly as rigid skinning does.
+    pub fn has_blend_weights(&self) -> bool {
+        self.weights.iter().any(|w| w.weights[1] > 0.0)
+    }
+
+    /// The blended modes' vertices, to upload once: bind-space positions (the mesh as read,
+    /// not moved into any joint's space), four joints and four weights each.
+    pub fn blend_vertices(&self, mode: BlendMode) -> Result<Vec<BlendVertex>, RigError> {
+        blend::prepare_blend(&self.mesh.positions, &self.weights).map_err(|e| RigError::Blend {
+            mesh: self.mesh_name.clone(),
+            mode: mode.name(),
+            message: e.to_string(),
+        })
+    }
+
+    /// `joint_from_bind`: the inverse of every joint's bind-pose matrix (in the mesh's frame),
+    /// which the blended palettes fold in.
+    pub fn joint_from_bind(&self) -> &[Mat4] {
+        &self.joint_from_bind
+    }
+
+    /// The linear blend palette for the pose `palette` (a [`Rig::palette_at_time`]):
+    /// `palette[j] × joint_from_bind[j]` ([`blend::linear_palette`]).
+    pub fn linear_palette(&self, palette: &[Mat4], out: &mut Vec<Mat4>) {
+        blend::linear_palette_into(palette, &self.joint_from_bind, out);
+    }
+
+    /// The dual quaternion palette for the pose `palette` ([`dualquat::dualquat_palette`]).
+    pub fn dualquat_palette(&self, palette: &[Mat4], out: &mut Vec<DualQuat>) {
+        let mut linear = Vec::with_capacity(palette.len());
+        self.linear_palette(palette, &mut linear);
+        dualquat::dualquat_palette_into(&linear, out);
+    }
+
+    /// The mesh posed by `palette` on the CPU in `mode`: the reference each GPU mode is tested
+    /// against. Fails only where [`Rig::blend_vertices`] does.
+    pub fn skin_on_cpu_as(&self, mode: BlendMode, palette: &[Mat4]) -> Result<Vec<Vec3>, RigError> {
+        Ok(match mode {
+            BlendMode::Rigid => self.skin_on_cpu(palette),
+            BlendMode::Linear => {
+                let mut linear = Vec::new();
+                self.linear_palette(palette, &mut linear);
+                blend::skin_linear(&self.blend_vertices(mode)?, &linear)
+            }
+            BlendMode::DualQuat => {
+                let mut dq = Vec::new();
+                self.dualquat_palette(palette, &mut dq);
+                dualquat::skin_dualquat(&self.blend_vertices(mode)?, &dq)
+            }
+        })
     }
 
     /// The skinned mesh's box at the pose `palette`, without skinning every vertex; `None` for

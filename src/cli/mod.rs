@@ -207,3 +207,26 @@ pub fn check_time(seconds: f64) -> Result<(), Error> {
         Err(format!("--time {seconds} is not a finite number of seconds").into())
     }
 }
+
+/// The help text of every `--blend` flag.
+pub const BLEND_HELP: &str = "How vertices follow joints: rigid (one joint per vertex, the \
+original article's method), linear (linear blend skinning of up to four weighted joints), \
+dualquat (dual quaternion skinning of the same weights: keeps volume under twist) or auto: \
+linear with --bind weights=FILE or --bind smooth, else rigid. The mannequin carries smooth \
+weights of its own for linear and dualquat.";
+
+/// The blend mode `choice` means for `rig`, with a warning when a blended mode was asked for a
+/// rig whose every vertex has one joint (it then looks exactly like rigid).
+pub fn blend_mode(choice: vkskin::options::BlendChoice, rig: &vkskin::rig::Rig) -> vkskin::mesh::blend::BlendMode {
+    let mode = choice.resolve(rig);
+    if mode != vkskin::mesh::blend::BlendMode::Rigid && !rig.has_blend_weights() {
+        eprintln!(
+            "warning: {}: --blend {}: every vertex has one joint (bound by {}), so it poses \
+             exactly as rigid; give weights with --bind weights=FILE or --bind smooth",
+            rig.mesh_name(),
+            mode.name(),
+            rig.binding().source.name()
+        );
+    }
+    mode
+}

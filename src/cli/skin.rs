@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use glam::{Mat4, Vec3};
 use vkskin::anim::Wrap;
+use vkskin::mesh::blend::BlendMode;
 use vkskin::mesh::{cpu_skin, obj};
 
 use vkskin::rig::Rig;
@@ -42,16 +43,20 @@ pub struct Args {
     /// path for devices without geometry shaders; its positions come from the vertex stage).
     #[arg(long, requires = "gpu")]
     pub normals: Option<vkskin::gpu::NormalMode>,
+    #[arg(long, default_value = "auto", value_name = "MODE", help = super::BLEND_HELP)]
+    pub blend: vkskin::options::BlendChoice,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
     super::check_output_file(&args.output, "an .obj file")?;
     let rig = load_rig(&args.rig)?;
     let palette = pose(&rig, &args)?;
-    let positions = rig.skin_on_cpu(&palette);
+    let mode = super::blend_mode(args.blend, &rig);
+    let positions = rig.skin_on_cpu_as(mode, &palette)?;
     let normals = cpu_skin::flat_normals(&positions, &rig.mesh().triangles);
     let (positions, normals, note) = if args.gpu {
-        let (gpu_positions, gpu_normals, mut note) = gpu_skin(&args, &rig, &palette, &positions)?;
+        let (gpu_positions, gpu_normals, mut note) =
+            gpu_skin(&args, &rig, mode, &palette, &positions)?;
         let size = rig.mesh().size().max(f32::MIN_POSITIVE);
         let worst = gpu_positions
             .iter()
@@ -67,6 +72,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     } else {
         (positions, normals, "CPU reference".to_string())
     };
+    let note = format!("{} skinning; {note}", mode.name());
     obj::save(&args.output, rig.mesh(), &positions, Some(&normals))?;
     outln!(
         "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
@@ -85,6 +91,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
 fn gpu_skin(
     args: &Args,
     rig: &Rig,
+    mode: BlendMode,
     world: &[Mat4],
     cpu_positions: &[Vec3],
 ) -> Result<(Vec<Vec3>, Vec<Vec3>, String), super::Error> {
@@ -98,8 +105,17 @@ fn gpu_skin(
         normals: args.normals,
         ..RendererOptions::default()
     })?;
+    let blend_vertices = match mode {
+        BlendMode::Rigid => Vec::new(),
+        _ => rig.blend_vertices(mode)?,
+    };
     let captured = renderer
         .upload_mesh(vertices, indices, world.len())
+        .and_then(|()| match mode {
+            BlendMode::Rigid => Ok(()),
+            _ => renderer.upload_blend(&blend_vertices, rig.joint_from_bind()),
+        })
+        .and_then(|()| renderer.set_blend(mode))
         .and_then(|()| renderer.capture(world));
     let path = renderer.normal_mode();
     let messages = renderer.validation_messages();

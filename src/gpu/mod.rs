@@ -145,6 +145,10 @@ unsafe impl Plain for crate::mesh::SkinVertex {}
 unsafe impl Plain for glam::Mat4 {}
 // SAFETY: a primitive.
 unsafe impl Plain for u32 {}
+// SAFETY: 3 × f32 + 4 × u16 + 4 × u16, repr(C), size asserted to be 28: no padding.
+unsafe impl Plain for crate::mesh::blend::BlendVertex {}
+// SAFETY: 2 × [f32; 4], repr(C), size asserted to be 32: no padding.
+unsafe impl Plain for crate::mesh::dualquat::DualQuat {}
 
 /// The bytes of a slice of plain data.
 pub fn as_bytes<T: Plain>(data: &[T]) -> &[u8] {
@@ -161,6 +165,13 @@ pub const JOINT_BYTES: u64 = std::mem::size_of::<glam::Mat4>() as u64;
 pub const VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::SkinVertex>() as u64;
 const _: () = assert!(JOINT_BYTES == 64);
 const _: () = assert!(VERTEX_BYTES == 16);
+/// Bytes of one joint in the dual quaternion palette: a [`crate::mesh::dualquat::DualQuat`]
+/// (`struct DualQuat { vec4 real; vec4 dual; }` in `shaders/blend.vert`), half a matrix.
+pub const DUALQUAT_BYTES: u64 = std::mem::size_of::<crate::mesh::dualquat::DualQuat>() as u64;
+/// Bytes of one vertex of the blended modes: a [`crate::mesh::blend::BlendVertex`].
+pub const BLEND_VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::blend::BlendVertex>() as u64;
+const _: () = assert!(DUALQUAT_BYTES == 32);
+const _: () = assert!(BLEND_VERTEX_BYTES == 28);
 
 /// Put inside every struct that owns Vulkan objects and is ended by a consuming `destroy`:
 /// such a value dropped without its `destroy` leaks them, and this says so — an error in the

@@ -9,9 +9,19 @@
 //! command buffer, its fences or the submit: the harness around it does (the offscreen
 //! [`super::Renderer`], the window, or your engine).
 //!
-//! One-time work ([`SkinPass::upload_mesh`], [`SkinPass::set_ground`], [`SkinPass::set_bones`])
-//! is kept apart from per-frame work: [`SkinPass::write_palette`] (joints × 64 bytes) and
-//! [`SkinPass::record`].
+//! One-time work ([`SkinPass::upload_mesh`], [`SkinPass::upload_blend`], [`SkinPass::set_ground`],
+//! [`SkinPass::set_bones`]) is kept apart from per-frame work: [`SkinPass::write_palette`]
+//! (joints × 64 bytes, or × 32 for dual quaternions) and [`SkinPass::record`].
+//!
+//! # Three ways to skin ([`BlendMode`], [`SkinPass::set_blend`])
+//!
+//! - **rigid** (the default, the original article's method): [`SkinPass::upload_mesh`]'s
+//!   joint-space vertices, one joint each; the palette is `world_from_joint` (skin.vert).
+//! - **linear** and **dualquat**: [`SkinPass::upload_blend`]'s bind-space vertices with up to
+//!   four weighted joints, and the inverse bind matrices; per frame the pass turns the same
+//!   `world_from_joint` palette you give [`SkinPass::write_palette`] into
+//!   `world_from_joint × joint_from_bind` (linear) or its dual quaternions (blend.vert). That
+//!   is per-joint work on the CPU; nothing per vertex is written per frame in any mode.
 //!
 //! # What the pass needs from the host (bring your own device)
 //!
@@ -54,11 +64,18 @@ use super::buffer::{self, Buffer};
 use super::camera::{Camera, Ground};
 use super::context::Context;
 use super::pipeline::{
-    Attachments, CaptureKind, ColorMode, NormalMode, Pipelines, PushConstants, GROUND_JOINT,
-    XFB_STRIDE,
+    Attachments, BlendPipelines, CaptureKind, ColorMode, NormalMode, Pipelines, PushConstants,
+    GROUND_JOINT, XFB_STRIDE,
 };
-use super::{as_bytes, Error, MustDestroy, Result, VkResultExt, JOINT_BYTES, VERTEX_BYTES};
+use super::{
+    as_bytes, Error, MustDestroy, Result, VkResultExt, DUALQUAT_BYTES,
+    JOINT_BYTES, VERTEX_BYTES,
+};
+use crate::mesh::blend::{self, BlendVertex};
+use crate::mesh::dualquat::{self, DualQuat};
 use crate::mesh::SkinVertex;
+
+pub use crate::mesh::blend::BlendMode;
 
 /// Who moves the vertices each frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -214,11 +231,16 @@ fn push_constants(
 
 /// One frame slot's per-frame memory.
 struct Palette {
-    /// The joint palette, `world_from_joint` per joint (`shaders/skin.vert`, set 0 binding 0).
+    /// The joint palette (`shaders/skin.vert` and `blend.vert`, set 0 binding 0): per joint
+    /// `world_from_joint` (rigid), `world_from_joint × joint_from_bind` (linear) or its dual
+    /// quaternion (dualquat). Sized for matrices, whatever the mode.
     joints: Buffer,
     set: vk::DescriptorSet,
     /// World-space vertices written by the CPU each frame (`Skinning::Cpu` only).
     world_vertices: Option<Buffer>,
+    /// The mode the palette was last written for: drawing it in another is an error, not a
+    /// picture of matrices read as dual quaternions.
+    written: Option<BlendMode>,
 }
 
 /// An indexed mesh in device-local memory.
@@ -237,6 +259,16 @@ impl Uploaded {
     }
 }
 
+/// The blended modes' mesh ([`SkinPass::upload_blend`]).
+struct BlendMesh {
+    /// Bind-space vertices with four joints and weights, device-local.
+    vertices: Buffer,
+    /// Per joint, the inverse of its bind-pose matrix: folded into the palette per frame.
+    joint_from_bind: Vec<Mat4>,
+    /// The vertices, kept for `Skinning::Cpu`.
+    cpu_vertices: Vec<BlendVertex>,
+}
+
 /// The mesh as uploaded.
 struct Mesh {
     /// Joint-space (or, for `Skinning::Static`, world-space) vertices, device-local.
@@ -246,6 +278,17 @@ struct Mesh {
     cpu_vertices: Vec<SkinVertex>,
     /// The indices, kept to unpack the derivative path's per-vertex capture into corners.
     cpu_indices: Vec<u32>,
+    /// For the linear and dual quaternion modes.
+    blend: Option<BlendMesh>,
+}
+
+impl Mesh {
+    fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
+        if let Some(b) = self.blend {
+            b.vertices.destroy(device, allocator);
+        }
+        self.gpu.destroy(device, allocator);
+    }
 }
 
 /// Bytes per vertex of the derivative-path capture: one `vec4` (skin.vert's `Captured`; a
@@ -275,7 +318,12 @@ pub struct SkinPass {
     mesh: Option<Mesh>,
     ground: Option<(Uploaded, Ground)>,
     bones: Option<Uploaded>,
+    /// The bones overlay for the blended modes: the same lines in bind space, one joint each.
+    blend_bones: Option<Uploaded>,
+    /// The overlay's joint-space lines, kept to make `blend_bones` when a blend mesh comes.
+    bone_lines: Vec<SkinVertex>,
     show_bones: bool,
+    blend: BlendMode,
     normals: NormalMode,
     color: ColorMode,
     skinning: Skinning,
@@ -284,6 +332,10 @@ pub struct SkinPass {
     max_xfb_buffer_size: u64,
     /// Scratch for CPU skinning.
     world_scratch: Vec<SkinVertex>,
+    /// Scratch for the blended palettes.
+    linear_scratch: Vec<Mat4>,
+    dualquat_scratch: Vec<DualQuat>,
+    blend_positions: Vec<Vec3>,
     guard: MustDestroy,
 }
 
@@ -364,7 +416,10 @@ impl SkinPass {
             mesh: None,
             ground: None,
             bones: None,
+            blend_bones: None,
+            bone_lines: Vec::new(),
             show_bones: false,
+            blend: BlendMode::Rigid,
             normals,
             color: options.color,
             skinning: options.skinning,
@@ -372,6 +427,9 @@ impl SkinPass {
             max_storage_buffer_range: props.limits.max_storage_buffer_range as u64,
             max_xfb_buffer_size,
             world_scratch: Vec::new(),
+            linear_scratch: Vec::new(),
+            dualquat_scratch: Vec::new(),
+            blend_positions: Vec::new(),
             guard: MustDestroy::new("SkinPass"),
         };
         match pass.create_objects(host.queue_family, allocator, options.frames_in_flight) {
@@ -436,6 +494,7 @@ impl SkinPass {
                 joints,
                 set,
                 world_vertices: None,
+                written: None,
             });
         }
         Ok(())
@@ -552,7 +611,12 @@ impl SkinPass {
 
         self.idle()?;
         if let Some(old) = self.mesh.take() {
-            old.gpu.destroy(&self.device, allocator);
+            old.destroy(&self.device, allocator);
+        }
+        // A new mesh drops the old one's blended vertices: back to rigid until upload_blend.
+        self.blend = BlendMode::Rigid;
+        if let Some(old) = self.blend_bones.take() {
+            old.destroy(&self.device, allocator);
         }
         let cpu_vertices = (self.skinning == Skinning::Cpu).then_some(vertices.len());
         for slot in 0..self.palettes.len() {
@@ -569,8 +633,126 @@ impl SkinPass {
                 Vec::new()
             },
             cpu_indices: indices.to_vec(),
+            blend: None,
         });
         Ok(())
+    }
+
+    /// Uploads, once, the uploaded mesh's vertices for the blended modes: `vertices` in bind
+    /// space with up to four weighted joints each (one per vertex of [`SkinPass::upload_mesh`],
+    /// in the same order; the triangles are shared), and `joint_from_bind`, the inverse of every
+    /// joint's bind-pose matrix (in the frame `write_palette`'s matrices are in). Makes the
+    /// blended modes' pipelines on first use. A one-time step: waits for the device. Refuses a
+    /// joint index past the skeleton, a vertex count other than the mesh's, and weights that do
+    /// not sum to 1 (`unorm16` codes summing to 65535).
+    pub fn upload_blend(
+        &mut self,
+        allocator: &mut Allocator,
+        vertices: &[BlendVertex],
+        joint_from_bind: &[Mat4],
+    ) -> Result<()> {
+        let mesh = self
+            .mesh
+            .as_ref()
+            .ok_or_else(|| Error::Usage("upload_blend before upload_mesh".into()))?;
+        let (count, joint_count) = (
+            (mesh.gpu.vertices.size() / VERTEX_BYTES) as usize,
+            mesh.joint_count,
+        );
+        if vertices.len() != count {
+            return Err(Error::InvalidMesh(format!(
+                "{} blended vertices for a mesh of {count} vertices",
+                vertices.len()
+            )));
+        }
+        if joint_from_bind.len() != joint_count {
+            return Err(Error::InvalidMesh(format!(
+                "{} inverse bind matrices for a mesh bound to {joint_count} joints",
+                joint_from_bind.len()
+            )));
+        }
+        for (i, v) in vertices.iter().enumerate() {
+            if let Some(&j) = v.joints.iter().find(|&&j| j as usize >= joint_count) {
+                // POI: as in the rigid path, an out-of-range joint would read past the palette.
+                return Err(Error::InvalidMesh(format!(
+                    "vertex {i} is bound to joint {j}, but the skeleton has {joint_count} joints"
+                )));
+            }
+            let sum: u32 = v.weights.iter().map(|&w| w as u32).sum();
+            if sum != blend::UNORM16_ONE as u32 {
+                return Err(Error::InvalidMesh(format!(
+                    "vertex {i}'s weights sum to {sum}/65535, not 1"
+                )));
+            }
+        }
+        self.pipelines.ensure_blend(&self.device, BlendMode::Linear)?;
+        self.pipelines
+            .ensure_blend(&self.device, BlendMode::DualQuat)?;
+        self.idle()?;
+        if let Some(old) = self.mesh.as_mut().and_then(|m| m.blend.take()) {
+            old.vertices.destroy(&self.device, allocator);
+        }
+        let buffer = buffer::upload(
+            &self.device,
+            allocator,
+            self.queue,
+            self.upload_pool,
+            "blended mesh vertices",
+            vertices,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            (
+                vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
+                vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
+            ),
+        )?;
+        let skinning = self.skinning;
+        if let Some(mesh) = self.mesh.as_mut() {
+            mesh.blend = Some(BlendMesh {
+                vertices: buffer,
+                joint_from_bind: joint_from_bind.to_vec(),
+                cpu_vertices: if skinning == Skinning::Cpu {
+                    vertices.to_vec()
+                } else {
+                    Vec::new()
+                },
+            });
+        }
+        self.upload_blend_bones(allocator)
+    }
+
+    /// Chooses how the mesh is skinned from the next `write_palette` on. The blended modes
+    /// need [`SkinPass::upload_blend`] first. Cheap: the pipelines and vertices are made already.
+    pub fn set_blend(&mut self, mode: BlendMode) -> Result<()> {
+        let has_blend = self.mesh.as_ref().is_some_and(|m| m.blend.is_some());
+        if mode != BlendMode::Rigid && !has_blend {
+            return Err(Error::Usage(format!(
+                "--blend {}: the mesh has no blended vertices (upload_blend)",
+                mode.name()
+            )));
+        }
+        if mode != BlendMode::Rigid && self.skinning.is_static() {
+            return Err(Error::Usage(
+                "a Skinning::Static mesh is drawn as uploaded; it has no blend mode".into(),
+            ));
+        }
+        self.blend = mode;
+        Ok(())
+    }
+
+    /// The blend mode in use.
+    pub fn blend(&self) -> BlendMode {
+        self.blend
+    }
+
+    /// Bytes one frame's palette takes in `mode` for the uploaded mesh: joints × 64 (a matrix
+    /// each, rigid and linear) or joints × 32 (a dual quaternion each).
+    pub fn palette_bytes(&self, mode: BlendMode) -> u64 {
+        let joints = self.mesh.as_ref().map_or(0, |m| m.joint_count) as u64;
+        joints
+            * match mode {
+                BlendMode::DualQuat => DUALQUAT_BYTES,
+                _ => JOINT_BYTES,
+            }
     }
 
     /// Re-creates slot `slot`'s joint palette for `joint_count` joints and, for CPU skinning,
@@ -699,6 +881,10 @@ impl SkinPass {
             old.destroy(&self.device, allocator);
         }
         let Some(lines) = lines.filter(|l| l.len() >= 2) else {
+            self.bone_lines.clear();
+            if let Some(old) = self.blend_bones.take() {
+                old.destroy(&self.device, allocator);
+            }
             return Ok(());
         };
         let count = lines.len() / 2 * 2;
@@ -712,66 +898,212 @@ impl SkinPass {
         }
         let indices: Vec<u32> = (0..count as u32).collect();
         self.bones = Some(self.upload_pair(allocator, "bones", &lines[..count], &indices)?);
-        Ok(())
+        self.bone_lines = lines[..count].to_vec();
+        self.upload_blend_bones(allocator)
+    }
+
+    /// The bones overlay for the blended modes, whose palette takes bind-space points: each line
+    /// end moved out of its joint's space by the joint's bind matrix (the inverse of
+    /// `joint_from_bind`), with its one joint at weight 1, so that linear and dual quaternion
+    /// skinning carry it exactly as the rigid palette carries the joint-space end.
+    fn upload_blend_bones(&mut self, allocator: &mut Allocator) -> Result<()> {
+        if let Some(old) = self.blend_bones.take() {
+            old.destroy(&self.device, allocator);
+        }
+        let Some(blend) = self.mesh.as_ref().and_then(|m| m.blend.as_ref()) else {
+            return Ok(());
+        };
+        if self.bone_lines.is_empty() {
+            return Ok(());
+        }
+        let bind_from_joint: Vec<Mat4> = blend.joint_from_bind.iter().map(|m| m.inverse()).collect();
+        let mut lines = Vec::with_capacity(self.bone_lines.len());
+        for v in &self.bone_lines {
+            let bind = bind_from_joint[v.joint as usize].transform_point3(Vec3::from(v.position));
+            let one = crate::mesh::bind::VertexWeights::rigid(v.joint);
+            lines.push(BlendVertex::new(bind, &one).map_err(Error::InvalidMesh)?);
+        }
+        let indices: Vec<u32> = (0..lines.len() as u32).collect();
+        let device = &self.device;
+        let v = buffer::upload(
+            device,
+            allocator,
+            self.queue,
+            self.upload_pool,
+            "blended bones vertices",
+            &lines,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            (
+                vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
+                vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
+            ),
+        )?;
+        let i = buffer::upload(
+            device,
+            allocator,
+            self.queue,
+            self.upload_pool,
+            "blended bones indices",
+            &indices,
+            vk::BufferUsageFlags::INDEX_BUFFER,
+            (
+                vk::PipelineStageFlags2::INDEX_INPUT,
+                vk::AccessFlags2::INDEX_READ,
+            ),
+        );
+        match i {
+            Ok(i) => {
+                self.blend_bones = Some(Uploaded {
+                    vertices: v,
+                    indices: i,
+                    index_count: indices.len() as u32,
+                    closed: false,
+                });
+                Ok(())
+            }
+            Err(e) => {
+                v.destroy(device, allocator);
+                Err(e)
+            }
+        }
     }
 
     /// Per frame, before recording slot `slot`: writes this frame's joint palette (GPU
     /// skinning) or its CPU-skinned vertices (CPU skinning); returns the bytes written.
     /// `joints` are world_from_joint matrices, one per joint of `upload_mesh` (ignored for
-    /// `Skinning::Static`). The GPU must be done with slot `slot`'s last submission.
+    /// `Skinning::Static`), whatever the [`BlendMode`]: the blended modes' palettes are made
+    /// from them here. The GPU must be done with slot `slot`'s last submission.
     pub fn write_palette(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
+        match self.skinning {
+            Skinning::Gpu => self.write_joints(slot, joints),
+            Skinning::Cpu => self.write_cpu_skinned(slot, joints),
+            #[cfg(feature = "bench")]
+            Skinning::Static => {
+                let slots = self.palettes.len();
+                let palette = self.palettes.get_mut(slot).ok_or_else(|| {
+                    Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
+                })?;
+                palette.written = Some(self.blend);
+                Ok(0)
+            }
+        }
+    }
+
+    /// The palette for the blend mode into slot `slot`, whatever the [`Skinning`] (the capture
+    /// always skins on the GPU). `joints`: world_from_joint, one per joint.
+    pub(crate) fn write_joints(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
         let mesh = self
             .mesh
             .as_ref()
             .ok_or_else(|| Error::Usage("a frame before upload_mesh".into()))?;
-        if !self.skinning.is_static() && joints.len() != mesh.joint_count {
+        if joints.len() != mesh.joint_count {
             return Err(Error::Usage(format!(
                 "{} joint matrices for a mesh bound to {} joints",
                 joints.len(),
                 mesh.joint_count
             )));
         }
-        let slots = self.palettes.len();
-        let palette = self.palettes.get_mut(slot).ok_or_else(|| {
-            Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
-        })?;
-        match self.skinning {
+        let mode = self.blend;
+        let blend = mesh.blend.as_ref();
+        let palette = {
+            let slots = self.palettes.len();
+            self.palettes.get_mut(slot).ok_or_else(|| {
+                Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
+            })?
+        };
+        let bytes = match (mode, blend) {
             // POI: the whole per-frame upload of GPU skinning: 64 bytes per joint.
-            Skinning::Gpu => palette.joints.write(joints),
-            Skinning::Cpu => {
-                self.world_scratch.clear();
-                // CPU skinning, as in the original article: the CPU reference skins every
-                // vertex and all of them are written; the joint index rides along for
-                // `--color joints`.
+            (BlendMode::Rigid, _) => palette.joints.write(joints)?,
+            (BlendMode::Linear, Some(b)) => {
+                blend::linear_palette_into(joints, &b.joint_from_bind, &mut self.linear_scratch);
+                palette.joints.write(&self.linear_scratch)?
+            }
+            // POI: the dual quaternion palette is half the bytes: 32 per joint.
+            (BlendMode::DualQuat, Some(b)) => {
+                blend::linear_palette_into(joints, &b.joint_from_bind, &mut self.linear_scratch);
+                dualquat::dualquat_palette_into(&self.linear_scratch, &mut self.dualquat_scratch);
+                palette.joints.write(&self.dualquat_scratch)?
+            }
+            (_, None) => {
+                return Err(Error::Usage(
+                    "a blended mode without blended vertices (upload_blend)".into(),
+                ))
+            }
+        };
+        palette.written = Some(mode);
+        Ok(bytes)
+    }
+
+    /// CPU skinning, as in the original article (and, for the blended modes, their CPU
+    /// references): every vertex skinned here and all of them written; the (strongest) joint
+    /// index rides along for `--color joints`.
+    fn write_cpu_skinned(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
+        let mesh = self
+            .mesh
+            .as_ref()
+            .ok_or_else(|| Error::Usage("a frame before upload_mesh".into()))?;
+        if joints.len() != mesh.joint_count {
+            return Err(Error::Usage(format!(
+                "{} joint matrices for a mesh bound to {} joints",
+                joints.len(),
+                mesh.joint_count
+            )));
+        }
+        self.world_scratch.clear();
+        match (self.blend, mesh.blend.as_ref()) {
+            (BlendMode::Rigid, _) => {
                 self.world_scratch
                     .extend(mesh.cpu_vertices.iter().map(|v| SkinVertex {
                         position: crate::mesh::cpu_skin::skin_vertex(v, joints).to_array(),
                         joint: v.joint,
                     }));
-                match &mut palette.world_vertices {
-                    Some(b) => b.write(&self.world_scratch),
-                    None => Err(Error::Usage("CPU skinning without its buffer".into())),
-                }
             }
-            #[cfg(feature = "bench")]
-            Skinning::Static => Ok(0),
+            (mode, Some(b)) => {
+                blend::linear_palette_into(joints, &b.joint_from_bind, &mut self.linear_scratch);
+                if mode == BlendMode::DualQuat {
+                    dualquat::dualquat_palette_into(
+                        &self.linear_scratch,
+                        &mut self.dualquat_scratch,
+                    );
+                    dualquat::skin_dualquat_into(
+                        &b.cpu_vertices,
+                        &self.dualquat_scratch,
+                        &mut self.blend_positions,
+                    );
+                } else {
+                    blend::skin_linear_into(
+                        &b.cpu_vertices,
+                        &self.linear_scratch,
+                        &mut self.blend_positions,
+                    );
+                }
+                self.world_scratch.extend(
+                    self.blend_positions
+                        .iter()
+                        .zip(&b.cpu_vertices)
+                        .map(|(p, v)| SkinVertex {
+                            position: p.to_array(),
+                            joint: v.joints[0] as u32,
+                        }),
+                );
+            }
+            (_, None) => {
+                return Err(Error::Usage(
+                    "a blended mode without blended vertices (upload_blend)".into(),
+                ))
+            }
         }
-    }
-
-    /// Writes `joints` into slot `slot`'s joint palette whatever the [`Skinning`] (the capture
-    /// always skins on the GPU).
-    pub(crate) fn write_joints(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
-        let expected = self.mesh.as_ref().map_or(0, |m| m.joint_count);
-        if joints.len() != expected {
-            return Err(Error::Usage(format!(
-                "{} joint matrices for a mesh bound to {expected} joints",
-                joints.len(),
-            )));
-        }
-        match self.palettes.get_mut(slot) {
-            Some(p) => p.joints.write(joints),
-            None => Err(Error::Usage(format!("no frame slot {slot}"))),
-        }
+        let mode = self.blend;
+        let slots = self.palettes.len();
+        let palette = self.palettes.get_mut(slot).ok_or_else(|| {
+            Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
+        })?;
+        let bytes = match &mut palette.world_vertices {
+            Some(b) => b.write(&self.world_scratch)?,
+            None => return Err(Error::Usage("CPU skinning without its buffer".into())),
+        };
+        palette.written = Some(mode);
+        Ok(bytes)
     }
 
     fn push_constants(&self, camera: &Camera) -> PushConstants {
@@ -805,6 +1137,14 @@ impl SkinPass {
                 self.palettes.len()
             ))
         })?;
+        if palette.written != Some(self.blend) {
+            return Err(Error::Usage(format!(
+                "frame slot {slot}'s palette was written for {}, but the pass draws {}: call \
+                 write_palette after set_blend",
+                palette.written.map_or("nothing", |m| m.name()),
+                self.blend.name()
+            )));
+        }
         // The figure decides for the ground too, so that a closed figure draws exactly as
         // before two-sided drawing existed (the ground is seen from above either way).
         let p = &self.pipelines;
@@ -813,9 +1153,22 @@ impl SkinPass {
         } else {
             (p.skinned_two_sided, p.static_world_two_sided)
         };
+        // The blended modes: blend.vert over the blended vertices, and its bones overlay.
+        let blended = self.blended_parts(mesh)?;
         let mut draws = Vec::with_capacity(3);
-        draws.push(match self.skinning {
-            Skinning::Gpu => Draw {
+        draws.push(match (self.skinning, blended) {
+            (Skinning::Gpu, Some((pipelines, vertices))) => Draw {
+                pipeline: if mesh.gpu.closed {
+                    pipelines.skinned
+                } else {
+                    pipelines.skinned_two_sided
+                },
+                sets: [Some(palette.set), None],
+                vertex_buffer: vertices,
+                index_buffer: mesh.gpu.indices.buffer(),
+                index_count: mesh.gpu.index_count,
+            },
+            (Skinning::Gpu, None) => Draw {
                 pipeline: skinned,
                 sets: [Some(palette.set), None],
                 vertex_buffer: mesh.gpu.vertices.buffer(),
@@ -844,9 +1197,14 @@ impl SkinPass {
             });
         }
         // Last, with no depth test: the overlay is seen through the figure.
-        if let (Some(b), true, Skinning::Gpu) = (&self.bones, self.show_bones, self.skinning) {
+        let bones = match blended {
+            Some((pipelines, _)) => self.blend_bones.as_ref().map(|b| (pipelines.bones, b)),
+            None => self.bones.as_ref().map(|b| (self.pipelines.bones, b)),
+        };
+        if let (Some((pipeline, b)), true, Skinning::Gpu) = (bones, self.show_bones, self.skinning)
+        {
             draws.push(Draw {
-                pipeline: self.pipelines.bones,
+                pipeline,
                 sets: [Some(palette.set), None],
                 vertex_buffer: b.vertices.buffer(),
                 index_buffer: b.indices.buffer(),
@@ -860,6 +1218,22 @@ impl SkinPass {
             d.draw(&self.device, cmd);
         }
         Ok(draws.len() as u32)
+    }
+
+    /// For a blended mode: its pipelines and the blended vertex buffer; `None` for rigid.
+    fn blended_parts(&self, mesh: &Mesh) -> Result<Option<(BlendPipelines, vk::Buffer)>> {
+        let pipelines = match self.blend {
+            BlendMode::Rigid => return Ok(None),
+            BlendMode::Linear => self.pipelines.linear,
+            BlendMode::DualQuat => self.pipelines.dualquat,
+        };
+        match (pipelines, mesh.blend.as_ref()) {
+            (Some(p), Some(b)) => Ok(Some((p, b.vertices.buffer()))),
+            _ => Err(Error::Usage(format!(
+                "--blend {} without blended vertices (upload_blend)",
+                self.blend.name()
+            ))),
+        }
     }
 
     /// The capture buffer [`SkinPass::record_capture`] needs for the uploaded mesh, or why the
@@ -937,15 +1311,21 @@ impl SkinPass {
         out: &Buffer,
     ) -> Result<()> {
         let device = &self.device;
-        let (Some(pipeline), Some(mesh), Some(palette)) = (
-            self.pipelines.capture,
-            self.mesh.as_ref(),
-            self.palettes.get(slot),
-        ) else {
-            return Err(Error::Usage(
-                "capture without a capture pipeline or a mesh".into(),
-            ));
+        let (Some(mesh), Some(palette)) = (self.mesh.as_ref(), self.palettes.get(slot)) else {
+            return Err(Error::Usage("capture without a mesh".into()));
         };
+        let (pipeline, vertex_buffer) = match self.blended_parts(mesh)? {
+            Some((p, vertices)) => (p.capture, vertices),
+            None => (self.pipelines.capture, mesh.gpu.vertices.buffer()),
+        };
+        let Some(pipeline) = pipeline else {
+            return Err(Error::Usage("capture without a capture pipeline".into()));
+        };
+        if palette.written != Some(self.blend) {
+            return Err(Error::Usage(
+                "capture of a palette written for another blend mode".into(),
+            ));
+        }
         let geometry = self.normals == NormalMode::Geometry;
         if !geometry {
             let info = [vk::DescriptorBufferInfo::default()
@@ -967,7 +1347,7 @@ impl SkinPass {
         let draw = Draw {
             pipeline,
             sets: [Some(palette.set), (!geometry).then_some(self.capture_set)],
-            vertex_buffer: mesh.gpu.vertices.buffer(),
+            vertex_buffer,
             index_buffer: mesh.gpu.indices.buffer(),
             index_count: mesh.gpu.index_count,
         };
@@ -1025,6 +1405,7 @@ impl SkinPass {
             mesh,
             ground,
             bones,
+            blend_bones,
             guard,
             ..
         } = self;
@@ -1033,14 +1414,14 @@ impl SkinPass {
         unsafe {
             let _ = device.device_wait_idle();
         }
-        if let Some(b) = bones {
+        for b in [blend_bones, bones].into_iter().flatten() {
             b.destroy(&device, allocator);
         }
         if let Some((g, _)) = ground {
             g.destroy(&device, allocator);
         }
         if let Some(m) = mesh {
-            m.gpu.destroy(&device, allocator);
+            m.destroy(&device, allocator);
         }
         for p in palettes.into_iter().rev() {
             if let Some(b) = p.world_vertices {

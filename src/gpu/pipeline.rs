@@ -6,7 +6,10 @@
 //! for the static benchmark, CPU skinning and the ground plane) and *capture* (the skinned
 //! pipeline with its capture variants and the rasterizer off) and *bones* (skin.vert → bone.frag
 //! as a line list drawn over everything: the skeleton overlay, skinned by the same joint
-//! palette as the mesh). `VkShaderModule`s live only while the pipelines are created.
+//! palette as the mesh). For the blended modes (linear and dual quaternion, made the first time
+//! a mesh is uploaded for them: [`Pipelines::ensure_blend`]) the same four, with blend.vert and
+//! the 28-byte [`crate::mesh::blend::BlendVertex`] as the vertex stage and its input.
+//! `VkShaderModule`s live only while the pipelines are created.
 //!
 //! Pipelines use dynamic rendering (`VkPipelineRenderingCreateInfo` names the attachment
 //! formats; there is no render pass object).
@@ -16,6 +19,7 @@ use std::io::Cursor;
 use ash::vk;
 
 use super::{Error, MustDestroy, Plain, Result, VkResultExt};
+use crate::mesh::blend::BlendMode;
 
 /// How facet normals are made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -75,6 +79,37 @@ const FLAT_GEOM_CAPTURE: &[u8] = spirv!("flat.geom.capture");
 const LIT_FRAG: &[u8] = spirv!("lit.frag");
 const LIT_FRAG_DERIVATIVES: &[u8] = spirv!("lit.frag.derivatives");
 const BONE_FRAG: &[u8] = spirv!("bone.frag");
+const BLEND_VERT: &[u8] = spirv!("blend.vert");
+const BLEND_VERT_DUALQUAT: &[u8] = spirv!("blend.vert.dualquat");
+const BLEND_VERT_CAPTURE: &[u8] = spirv!("blend.vert.capture");
+const BLEND_VERT_DUALQUAT_CAPTURE: &[u8] = spirv!("blend.vert.dualquat_capture");
+
+/// The pipelines of one blended mode (linear or dual quaternion): the rigid path's four with
+/// blend.vert and [`crate::mesh::blend::BlendVertex`] input.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct BlendPipelines {
+    pub(crate) skinned: vk::Pipeline,
+    pub(crate) skinned_two_sided: vk::Pipeline,
+    pub(crate) bones: vk::Pipeline,
+    pub(crate) capture: Option<vk::Pipeline>,
+}
+
+impl BlendPipelines {
+    fn all(&self) -> impl Iterator<Item = vk::Pipeline> {
+        [self.skinned, self.skinned_two_sided, self.bones]
+            .into_iter()
+            .chain(self.capture)
+    }
+}
+
+/// What the vertex stage reads (binding 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum VertexInput {
+    /// [`crate::mesh::SkinVertex`], 16 bytes: position and one joint.
+    Skin,
+    /// [`crate::mesh::blend::BlendVertex`], 28 bytes: position, four joints, four weights.
+    Blend,
+}
 
 /// What the pipelines draw into.
 #[derive(Clone, Copy, Debug)]
@@ -103,7 +138,20 @@ pub struct Pipelines {
     pub(crate) bones: vk::Pipeline,
     /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
     pub(crate) capture: Option<vk::Pipeline>,
+    /// Linear blend and dual quaternion pipelines, made on first use.
+    pub(crate) linear: Option<BlendPipelines>,
+    pub(crate) dualquat: Option<BlendPipelines>,
+    /// What the pipelines were made for, to make the blended ones later.
+    made_for: MadeFor,
     guard: MustDestroy,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct MadeFor {
+    attachments: Attachments,
+    normals: NormalMode,
+    capture: Option<CaptureKind>,
+    line_width: f32,
 }
 
 /// What a pipeline rasterizes.
@@ -188,6 +236,14 @@ impl Pipelines {
             static_world_two_sided: vk::Pipeline::null(),
             bones: vk::Pipeline::null(),
             capture: None,
+            linear: None,
+            dualquat: None,
+            made_for: MadeFor {
+                attachments,
+                normals,
+                capture,
+                line_width,
+            },
             guard: MustDestroy::new("Pipelines"),
         };
         match layout {
@@ -268,18 +324,22 @@ impl Pipelines {
                 Raster::Triangles(vk::CullModeFlags::BACK),
                 Raster::Triangles(vk::CullModeFlags::NONE),
             );
-            self.skinned = self.graphics(device, attachments, &skinned, culled)?;
-            self.static_world = self.graphics(device, attachments, &world, culled)?;
-            self.skinned_two_sided = self.graphics(device, attachments, &skinned, two_sided)?;
-            self.static_world_two_sided = self.graphics(device, attachments, &world, two_sided)?;
+            let skin = VertexInput::Skin;
+            self.skinned = self.graphics(device, attachments, &skinned, culled, skin)?;
+            self.static_world = self.graphics(device, attachments, &world, culled, skin)?;
+            self.skinned_two_sided =
+                self.graphics(device, attachments, &skinned, two_sided, skin)?;
+            self.static_world_two_sided =
+                self.graphics(device, attachments, &world, two_sided, skin)?;
             // POI: the bones are skinned like the mesh: each line end is a joint-space point
             // bound to a joint, carried to world space by the same joint palette.
             let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
-            self.bones = self.graphics(device, attachments, &bones, Raster::Overlay(line_width))?;
+            let overlay = Raster::Overlay(line_width);
+            self.bones = self.graphics(device, attachments, &bones, overlay, skin)?;
             if let Some(stages) = capture_stages {
                 // The capture needs no pixels: rasterizer discard stops after the geometry stage.
                 self.capture =
-                    Some(self.graphics(device, attachments, &stages, Raster::Discard)?);
+                    Some(self.graphics(device, attachments, &stages, Raster::Discard, skin)?);
             }
             Ok(())
         })();
@@ -290,12 +350,126 @@ impl Pipelines {
         result
     }
 
+    /// The pipelines of a blended mode (`dual_quat`: dual quaternion, else linear), made the
+    /// first time they are asked for (a mesh that is only ever drawn rigidly never pays for
+    /// them); `None` for [`BlendMode::Rigid`], whose pipelines always exist.
+    pub(crate) fn ensure_blend(
+        &mut self,
+        device: &ash::Device,
+        mode: BlendMode,
+    ) -> Result<Option<BlendPipelines>> {
+        let (existing, dual_quat) = match mode {
+            BlendMode::Rigid => return Ok(None),
+            BlendMode::Linear => (self.linear, false),
+            BlendMode::DualQuat => (self.dualquat, true),
+        };
+        if let Some(p) = existing {
+            return Ok(Some(p));
+        }
+        let made = self.create_blend(device, dual_quat);
+        let slot = if dual_quat {
+            &mut self.dualquat
+        } else {
+            &mut self.linear
+        };
+        match made {
+            Ok(p) => {
+                *slot = Some(p);
+                Ok(Some(p))
+            }
+            Err((partial, e)) => {
+                for p in partial.all() {
+                    // SAFETY: never used; null handles are ignored.
+                    unsafe { device.destroy_pipeline(p, None) };
+                }
+                Err(e)
+            }
+        }
+    }
+
+    /// The blended pipelines, or what was made of them before an error.
+    fn create_blend(
+        &self,
+        device: &ash::Device,
+        dual_quat: bool,
+    ) -> std::result::Result<BlendPipelines, (BlendPipelines, Error)> {
+        let MadeFor {
+            attachments,
+            normals,
+            capture,
+            line_width,
+        } = self.made_for;
+        let mut out = BlendPipelines::default();
+        let mut modules = Vec::new();
+        let result = (|| {
+            let mut module = |spv: &[u8]| -> Result<vk::ShaderModule> {
+                let m = shader_module(device, spv)?;
+                modules.push(m);
+                Ok(m)
+            };
+            use vk::ShaderStageFlags as S;
+            let (vert_spv, capture_spv) = if dual_quat {
+                (BLEND_VERT_DUALQUAT, BLEND_VERT_DUALQUAT_CAPTURE)
+            } else {
+                (BLEND_VERT, BLEND_VERT_CAPTURE)
+            };
+            let vert = module(vert_spv)?;
+            let (skinned, capture_stages) = match normals {
+                NormalMode::Geometry => {
+                    let (geom, frag) = (module(FLAT_GEOM)?, module(LIT_FRAG)?);
+                    let capture_stages = match capture {
+                        Some(CaptureKind::TransformFeedback) => Some(vec![
+                            (S::VERTEX, vert),
+                            (S::GEOMETRY, module(FLAT_GEOM_CAPTURE)?),
+                            (S::FRAGMENT, frag),
+                        ]),
+                        _ => None,
+                    };
+                    let skinned = vec![(S::VERTEX, vert), (S::GEOMETRY, geom), (S::FRAGMENT, frag)];
+                    (skinned, capture_stages)
+                }
+                NormalMode::Derivatives => {
+                    let frag = module(LIT_FRAG_DERIVATIVES)?;
+                    let capture_stages = match capture {
+                        Some(CaptureKind::VertexStores) => {
+                            Some(vec![(S::VERTEX, module(capture_spv)?), (S::FRAGMENT, frag)])
+                        }
+                        _ => None,
+                    };
+                    (vec![(S::VERTEX, vert), (S::FRAGMENT, frag)], capture_stages)
+                }
+            };
+            let blend = VertexInput::Blend;
+            let culled = Raster::Triangles(vk::CullModeFlags::BACK);
+            let two_sided = Raster::Triangles(vk::CullModeFlags::NONE);
+            out.skinned = self.graphics(device, attachments, &skinned, culled, blend)?;
+            out.skinned_two_sided = self.graphics(device, attachments, &skinned, two_sided, blend)?;
+            let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
+            let overlay = Raster::Overlay(line_width);
+            out.bones = self.graphics(device, attachments, &bones, overlay, blend)?;
+            if let Some(stages) = capture_stages {
+                out.capture =
+                    Some(self.graphics(device, attachments, &stages, Raster::Discard, blend)?);
+            }
+            Ok(())
+        })();
+        for m in modules {
+            // SAFETY: pipelines keep what they need; modules may go after creation.
+            unsafe { device.destroy_shader_module(m, None) };
+        }
+        match result {
+            Ok(()) => Ok(out),
+            Err(e) => Err((out, e)),
+        }
+    }
+
     fn graphics(
         &self,
         device: &ash::Device,
         attachments: Attachments,
         stages: &[(vk::ShaderStageFlags, vk::ShaderModule)],
         raster: Raster,
+        input: VertexInput,
     ) -> Result<vk::Pipeline> {
         let stage_infos: Vec<_> = stages
             .iter()
@@ -306,23 +480,43 @@ impl Pipelines {
                     .name(c"main")
             })
             .collect();
-        // One vertex layout for every pipeline: vkskin::mesh::SkinVertex (16 bytes).
+        let attribute = |location: u32, format: vk::Format, offset: usize| {
+            vk::VertexInputAttributeDescription::default()
+                .location(location)
+                .binding(0)
+                .format(format)
+                .offset(offset as u32)
+        };
+        let (stride, attributes) = match input {
+            // vkskin::mesh::SkinVertex (16 bytes): skin.vert's `position` and `joint`.
+            VertexInput::Skin => {
+                use crate::mesh::SkinVertex as V;
+                (
+                    std::mem::size_of::<V>(),
+                    vec![
+                        attribute(0, vk::Format::R32G32B32_SFLOAT, std::mem::offset_of!(V, position)),
+                        attribute(1, vk::Format::R32_UINT, std::mem::offset_of!(V, joint)),
+                    ],
+                )
+            }
+            // POI: the blended vertex (28 bytes): u16 joint indices arrive as a uvec4, unorm16
+            // weights as a vec4 in 0..1 (the format does the division by 65535).
+            VertexInput::Blend => {
+                use crate::mesh::blend::BlendVertex as V;
+                (
+                    std::mem::size_of::<V>(),
+                    vec![
+                        attribute(0, vk::Format::R32G32B32_SFLOAT, std::mem::offset_of!(V, position)),
+                        attribute(1, vk::Format::R16G16B16A16_UINT, std::mem::offset_of!(V, joints)),
+                        attribute(2, vk::Format::R16G16B16A16_UNORM, std::mem::offset_of!(V, weights)),
+                    ],
+                )
+            }
+        };
         let bindings = [vk::VertexInputBindingDescription::default()
             .binding(0)
-            .stride(std::mem::size_of::<crate::mesh::SkinVertex>() as u32)
+            .stride(stride as u32)
             .input_rate(vk::VertexInputRate::VERTEX)];
-        let attributes = [
-            vk::VertexInputAttributeDescription::default()
-                .location(0)
-                .binding(0)
-                .format(vk::Format::R32G32B32_SFLOAT)
-                .offset(std::mem::offset_of!(crate::mesh::SkinVertex, position) as u32),
-            vk::VertexInputAttributeDescription::default()
-                .location(1)
-                .binding(0)
-                .format(vk::Format::R32_UINT)
-                .offset(std::mem::offset_of!(crate::mesh::SkinVertex, joint) as u32),
-        ];
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)
             .vertex_attribute_descriptions(&attributes);
@@ -412,7 +606,10 @@ impl Pipelines {
             static_world_two_sided,
             bones,
             capture,
+            linear,
+            dualquat,
             guard,
+            ..
         } = self;
         guard.defuse();
         // SAFETY: consumed; the caller waited for the device. Null handles are ignored.
@@ -424,7 +621,8 @@ impl Pipelines {
                 static_world_two_sided,
                 bones,
             ];
-            for p in all.into_iter().chain(capture) {
+            let blended = linear.into_iter().chain(dualquat).flat_map(|b| b.all());
+            for p in all.into_iter().chain(capture).chain(blended) {
                 device.destroy_pipeline(p, None);
             }
             device.destroy_pipeline_layout(layout, None);

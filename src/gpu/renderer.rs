@@ -28,7 +28,8 @@ use super::target::{Target, COLOR_FORMAT};
 use super::{Error, Result, VkResultExt};
 use crate::mesh::SkinVertex;
 
-use super::pass::Skinning;
+use super::pass::{BlendMode, Skinning};
+use crate::mesh::blend::BlendVertex;
 use super::pipeline::{ColorMode, NormalMode};
 
 /// How to build a [`Renderer`].
@@ -94,6 +95,9 @@ pub struct Stats {
     pub joints: usize,
     pub normals: NormalMode,
     pub skinning: Skinning,
+    /// How the mesh is skinned, and the bytes its palette takes per frame.
+    pub blend: BlendMode,
+    pub palette_bytes: u64,
 }
 
 /// Renders a skinned mesh offscreen. Build with [`Renderer::new`], end with
@@ -309,6 +313,26 @@ impl Renderer {
             .upload_mesh(&mut self.ctx.allocator, vertices, indices, joint_count)
     }
 
+    /// Uploads the mesh's vertices for the blended modes once (see [`SkinPass::upload_blend`]):
+    /// bind-space vertices with four weighted joints, one per vertex of `upload_mesh`, and
+    /// every joint's inverse bind matrix. Waits for the device; frames in flight are dropped.
+    pub fn upload_blend(&mut self, vertices: &[BlendVertex], joint_from_bind: &[Mat4]) -> Result<()> {
+        self.drop_in_flight()?;
+        self.pass
+            .upload_blend(&mut self.ctx.allocator, vertices, joint_from_bind)
+    }
+
+    /// Chooses rigid, linear or dual quaternion skinning from the next frame on (the blended
+    /// modes after [`Renderer::upload_blend`]).
+    pub fn set_blend(&mut self, mode: BlendMode) -> Result<()> {
+        self.pass.set_blend(mode)
+    }
+
+    /// The blend mode in use.
+    pub fn blend(&self) -> BlendMode {
+        self.pass.blend()
+    }
+
     /// Sets (or, with `None`, removes) the ground plane drawn under the figure. A one-time
     /// upload: waits for the device; frames in flight are dropped.
     pub fn set_ground(&mut self, ground: Option<&Ground>) -> Result<()> {
@@ -514,6 +538,8 @@ impl Renderer {
             joints,
             normals: self.pass.normal_mode(),
             skinning: self.pass.skinning(),
+            blend: self.pass.blend(),
+            palette_bytes: self.pass.palette_bytes(self.pass.blend()),
         }
     }
 

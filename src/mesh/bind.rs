@@ -150,6 +150,17 @@ pub enum BindSource {
     Nearest,
     /// A MakeHuman `.mhw` file.
     Weights(PathBuf),
+    /// Automatic smooth weights by bone heat ([`super::heat::weights`]), for any mesh: the way
+    /// Blender's "With Automatic Weights" binds.
+    Smooth,
+}
+
+impl BindSource {
+    /// Whether this source gives several weighted joints per vertex (`weights=FILE`, `smooth`):
+    /// then `--blend auto` blends linearly.
+    pub fn is_weighted(&self) -> bool {
+        matches!(self, BindSource::Weights(_) | BindSource::Smooth)
+    }
 }
 
 impl std::str::FromStr for BindSource {
@@ -159,10 +170,11 @@ impl std::str::FromStr for BindSource {
             "auto" => Ok(BindSource::Auto),
             "groups" => Ok(BindSource::Groups),
             "nearest" => Ok(BindSource::Nearest),
+            "smooth" => Ok(BindSource::Smooth),
             _ => match s.strip_prefix("weights=") {
                 Some(f) if !f.is_empty() => Ok(BindSource::Weights(PathBuf::from(f))),
                 _ => Err(format!(
-                    "expected auto, groups, nearest or weights=FILE, found \"{s}\""
+                    "expected auto, groups, nearest, smooth or weights=FILE, found \"{s}\""
                 )),
             },
         }
@@ -175,15 +187,18 @@ pub enum Source {
     Groups,
     Nearest,
     Weights,
+    /// Bone heat (`--bind smooth`).
+    Smooth,
 }
 
 impl Source {
-    /// `"groups"`, `"nearest"` or `"weights"`, as the JSON spells it.
+    /// `"groups"`, `"nearest"`, `"weights"` or `"smooth"`, as the JSON spells it.
     pub fn name(self) -> &'static str {
         match self {
             Source::Groups => "groups",
             Source::Nearest => "nearest",
             Source::Weights => "weights",
+            Source::Smooth => "smooth",
         }
     }
 }
@@ -205,10 +220,12 @@ pub struct Binding {
     /// One joint index per vertex, in the mesh's `v` order.
     pub vertex_joint: Vec<u32>,
     pub source: Source,
-    /// With [`Source::Weights`]: each vertex's four strongest weights, normalized.
+    /// With [`Source::Weights`] and [`Source::Smooth`]: each vertex's four strongest weights,
+    /// normalized.
     pub weights: Option<Vec<VertexWeights>>,
     /// With [`Source::Weights`]: vertices the file gives no weight on any joint of this
-    /// skeleton; they fell back to the nearest bone.
+    /// skeleton; with [`Source::Smooth`]: vertices in no triangle with an area, where heat
+    /// cannot spread. Both fell back to the nearest bone.
     pub unweighted: usize,
     /// With [`Source::Weights`]: bones of the file that the skeleton lacks (ignored).
     pub unknown_bones: Vec<String>,
@@ -256,6 +273,16 @@ pub fn bind(
                 &file,
                 &path.display().to_string(),
             )
+        }
+        BindSource::Smooth => {
+            let heat = super::heat::weights(mesh, skeleton, rest_world)?;
+            Ok(Binding {
+                vertex_joint: heat.weights.iter().map(VertexWeights::strongest).collect(),
+                source: Source::Smooth,
+                weights: Some(heat.weights),
+                unweighted: heat.isolated,
+                unknown_bones: Vec::new(),
+            })
         }
     }
 }
