@@ -45,6 +45,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             ..GpuArgs::default()
         },
         skinning: Skinning::Gpu,
+        blend: Default::default(),
         ground: true,
         stats: false,
         quiet: args.quiet,

@@ -13,6 +13,7 @@ use glam::{Mat4, Vec3};
 use vkskin::anim::{pose::sample_times, Clip, Wrap};
 use vkskin::gpu::camera::{Camera, Ground};
 use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
+use vkskin::mesh::blend::BlendMode;
 use vkskin::options::{Msaa, Size};
 use vkskin::output::{self, ClipWriter, Target};
 use vkskin::rig::{ClipBounds, Rig, JOINT_MATRIX_BYTES, UP};
@@ -77,6 +78,8 @@ pub struct Args {
     /// frame, for comparison).
     #[arg(long, default_value = "gpu")]
     pub skinning: Skinning,
+    #[arg(long, default_value = "auto", value_name = "MODE", help = super::BLEND_HELP)]
+    pub blend: vkskin::options::BlendChoice,
     /// No ground plane.
     #[arg(long)]
     pub no_ground: bool,
@@ -220,6 +223,7 @@ pub struct Job {
     pub size: Option<Size>,
     pub gpu: GpuArgs,
     pub skinning: Skinning,
+    pub blend: vkskin::options::BlendChoice,
     pub ground: bool,
     pub stats: bool,
     pub quiet: bool,
@@ -249,6 +253,7 @@ impl Args {
             size: self.size,
             gpu: self.gpu.clone(),
             skinning: self.skinning,
+            blend: self.blend,
             ground: !self.no_ground,
             stats: self.stats,
             quiet: self.quiet,
@@ -497,6 +502,7 @@ fn draw(
 ) -> Result<usize, super::Error> {
     // POI: the one-time upload of the joint-space vertices and the triangles.
     renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
+    upload_blend(renderer, rig, super::blend_mode(job.blend, rig))?;
     renderer.set_ground(ground.as_ref())?;
 
     if let Target::Png(path) = target {
@@ -614,15 +620,35 @@ pub fn device_line(d: &vkskin::gpu::DeviceInfo) -> String {
     )
 }
 
+/// For a blended mode, the one-time upload of the blended vertices (bind space, four joints
+/// and weights each) next to the rigid ones, and the switch to that mode.
+pub(super) fn upload_blend(
+    renderer: &mut Renderer,
+    rig: &Rig,
+    mode: BlendMode,
+) -> Result<(), super::Error> {
+    if mode != BlendMode::Rigid {
+        renderer.upload_blend(&rig.blend_vertices(mode)?, rig.joint_from_bind())?;
+    }
+    Ok(renderer.set_blend(mode)?)
+}
+
 fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
     let stats = renderer.stats();
     if let Some(s) = stats.last {
+        // Rigid and linear write a matrix per joint, dual quaternions half that.
+        let per_joint = match stats.blend {
+            BlendMode::DualQuat => vkskin::gpu::DUALQUAT_BYTES as usize,
+            _ => JOINT_MATRIX_BYTES,
+        };
         outln!(
-            "picture {}: {} bytes written to GPU memory ({} joints × {JOINT_MATRIX_BYTES} = {}), {} draw call(s), GPU {}",
+            "picture {}: {} bytes written to GPU memory ({} joints × {per_joint} = {}, {} \
+             skinning), {} draw call(s), GPU {}",
             s.frame,
             s.bytes_written,
             stats.joints,
-            stats.joints * JOINT_MATRIX_BYTES,
+            stats.joints * per_joint,
+            stats.blend.name(),
             s.draw_calls,
             s.gpu_ms.map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
         )?;

@@ -8,7 +8,7 @@
 //! swapchain, then the renderer with its context and surface) before the window is dropped.
 //!
 //! Keys: Space play/pause, ←/→ one frame back/forward (pauses), +/− speed, R restart, B bones,
-//! J joint colours, F follow, S screenshot, Esc quit. Mouse: drag orbits, right-drag pans,
+//! J joint colours, M blend mode (rigid → linear → dualquat), F follow, S screenshot, Esc quit. Mouse: drag orbits, right-drag pans,
 //! wheel zooms.
 
 use std::collections::VecDeque;
@@ -20,6 +20,7 @@ use glam::{Mat4, Vec2, Vec3};
 use vkskin::anim::{Clip, Wrap};
 use vkskin::gpu::camera::{Camera, Ground, FOV_Y_DEGREES};
 use vkskin::gpu::{ColorMode, FinishedFrame, Renderer, Skinning, Swapchain};
+use vkskin::mesh::blend::BlendMode;
 use vkskin::rig::{Rig, UP};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -45,6 +46,8 @@ pub struct Args {
     /// Start with the bones overlay on (B toggles).
     #[arg(long)]
     pub bones: bool,
+    #[arg(long, default_value = "auto", value_name = "MODE", help = format!("{} M cycles the modes while viewing.", super::BLEND_HELP))]
+    pub blend: vkskin::options::BlendChoice,
     /// Start with the camera following the figure (F toggles).
     #[arg(long)]
     pub follow: bool,
@@ -244,6 +247,8 @@ struct App {
     follow_distance: f32,
     follow: bool,
     bones: bool,
+    /// Rigid, linear or dual quaternion skinning (M cycles).
+    blend: BlendMode,
     ground: Option<Ground>,
     /// How far the ground reaches from the figure's centre (for the far plane).
     reach: f32,
@@ -284,7 +289,9 @@ impl App {
             || args.rig.file.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
+        let blend = super::blend_mode(args.blend, &rig);
         let mut app = App {
+            blend,
             player: Player {
                 seconds: 0.0,
                 playing: true,
@@ -346,6 +353,15 @@ impl App {
             renderer.set_ground(self.ground.as_ref())?;
             renderer.set_bones(Some(&self.rig.bone_lines()))?;
             renderer.show_bones(self.bones);
+            // The blended vertices go up whatever the first mode, so that M can switch modes
+            // without a new upload.
+            // (A rig the blended format cannot hold, past 65,536 joints, stays rigid.)
+            match self.rig.blend_vertices(self.blend) {
+                Ok(v) => renderer.upload_blend(&v, self.rig.joint_from_bind())?,
+                Err(e) if self.blend != BlendMode::Rigid => return Err(e.into()),
+                Err(_) => {}
+            }
+            renderer.set_blend(self.blend)?;
             Ok(Swapchain::new(renderer.context(), size.width, size.height)?)
         })();
         let swapchain = match setup {
@@ -368,8 +384,8 @@ impl App {
         }
         outln!(
             "viewing {} on `{}`{} ({} vertices, {} triangles, {} joints)\n  Space play/pause, \
-             ←/→ step, +/− speed, R restart, B bones, J joint colours, F follow, S screenshot, \
-             Esc quit; drag orbits, right-drag pans, wheel zooms",
+             ←/→ step, +/− speed, R restart, B bones, J joint colours, M blend mode, F follow, \
+             S screenshot, Esc quit; drag orbits, right-drag pans, wheel zooms",
             self.args.rig.file.display(),
             renderer.device_info().name,
             if renderer.validation_active() {
@@ -488,8 +504,13 @@ impl App {
         {
             self.last_title = now;
             let fps = self.recent.len();
-            run.window
-                .set_title(&title(&self.file_name, self.rig.clip(), &self.player, fps));
+            run.window.set_title(&title(
+                &self.file_name,
+                self.rig.clip(),
+                &self.player,
+                fps,
+                self.blend,
+            ));
         }
 
         if let Some(n) = self.args.exit_after_frames {
@@ -573,6 +594,20 @@ impl App {
                         run.renderer.set_color_mode(next);
                     }
                 }
+                "m" => {
+                    let next = match self.blend {
+                        BlendMode::Rigid => BlendMode::Linear,
+                        BlendMode::Linear => BlendMode::DualQuat,
+                        BlendMode::DualQuat => BlendMode::Rigid,
+                    };
+                    if let Some(run) = &mut self.running {
+                        match run.renderer.set_blend(next) {
+                            Ok(()) => self.blend = next,
+                            // Not a reason to stop viewing: say so and stay in this mode.
+                            Err(e) => eprintln!("warning: {e}"),
+                        }
+                    }
+                }
                 "f" => self.toggle_follow(),
                 "s" => {
                     let path = next_screenshot_path(Path::new("."));
@@ -588,8 +623,13 @@ impl App {
         }
         if let Some(run) = &self.running {
             let fps = self.recent.len();
-            run.window
-                .set_title(&title(&self.file_name, self.rig.clip(), &self.player, fps));
+            run.window.set_title(&title(
+                &self.file_name,
+                self.rig.clip(),
+                &self.player,
+                fps,
+                self.blend,
+            ));
         }
         Ok(())
     }
@@ -677,7 +717,7 @@ impl App {
 }
 
 /// "vkskin — walk.bvh — frame 12/239 — 0.40 s — 60 fps — paused — ×0.5".
-fn title(file_name: &str, clip: &Clip, player: &Player, fps: usize) -> String {
+fn title(file_name: &str, clip: &Clip, player: &Player, fps: usize, blend: BlendMode) -> String {
     let frames = clip.frame_count().max(1);
     let frame = ((player.seconds / clip.frame_time()).round() as usize).min(frames - 1);
     let mut title = format!(
@@ -691,6 +731,7 @@ fn title(file_name: &str, clip: &Clip, player: &Player, fps: usize) -> String {
     if player.speed != 1.0 {
         title.push_str(&format!(" — ×{}", player.speed));
     }
+    title.push_str(&format!(" — {}", blend.name()));
     title
 }
 
