@@ -276,3 +276,67 @@ fn many_groups_each_keep_their_own_index() {
     assert_eq!(m.triangle_group[20_000 + 123], 123);
     assert_eq!(m.group_of(20_000 + 19_999), "part19999");
 }
+
+/// `bind --json` gives, next to `vertex_joint`, each vertex's up-to-four `influences` and their
+/// `weights` (strongest first, summing to 1): from a weight file with several joints per vertex,
+/// and one joint of weight 1 for a rigid binding.
+#[test]
+fn bind_json_lists_influences_and_weights_per_vertex() {
+    let dir = std::env::temp_dir().join(format!("vkskin-bind-json-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let bvh = dir.join("arm.bvh");
+    std::fs::write(
+        &bvh,
+        "HIERARCHY\nROOT upper\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n \
+         JOINT lower\n {\n  OFFSET 0 1 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  \
+         End Site\n  {\n   OFFSET 0 1 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\
+         0 0 0 0 0 0\n",
+    )
+    .expect("write bvh");
+    let obj = dir.join("strip.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0.2 0\nv 0.1 0.2 0\nv 0 1 0\nv 0.1 1 0\nv 0 1.8 0\nv 0.1 1.8 0\n\
+         f 1 2 4\nf 1 4 3\nf 3 4 6\nf 3 6 5\n",
+    )
+    .expect("write obj");
+    let mhw = dir.join("strip.mhw");
+    std::fs::write(
+        &mhw,
+        r#"{"weights": {"upper": [[0, 1.0], [1, 1.0], [2, 0.3], [3, 0.5]], "lower": [[2, 0.9], [3, 0.5], [4, 2.0], [5, 1.0]]}}"#,
+    )
+    .expect("write mhw");
+    let (b, o) = (bvh.to_string_lossy(), obj.to_string_lossy());
+    let weights = format!("weights={}", mhw.display());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args(["bind", &b, "--mesh", &o, "--bind", &weights, "--json"])
+        .output()
+        .expect("run vkskin");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["vertex_joint"], serde_json::json!([0, 0, 1, 0, 1, 1]));
+    // Vertex 3: equal weights, the tie to the lower joint index (upper, 0) first.
+    assert_eq!(
+        v["influences"],
+        serde_json::json!([[0], [0], [1, 0], [0, 1], [1], [1]])
+    );
+    let w = &v["weights"];
+    assert_eq!(w[0], serde_json::json!([1.0]));
+    assert!((w[2][0].as_f64().unwrap() - 0.75).abs() < 1e-6, "{w}");
+    assert!((w[2][1].as_f64().unwrap() - 0.25).abs() < 1e-6, "{w}");
+    assert_eq!(w[3], serde_json::json!([0.5, 0.5]));
+    // A rigid binding: one joint of weight 1 per vertex.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args(["bind", &b, "--mesh", &o, "--bind", "nearest", "--json"])
+        .output()
+        .expect("run vkskin");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let influences = v["influences"].as_array().expect("array");
+    assert_eq!(influences.len(), 6);
+    for (k, i) in influences.iter().enumerate() {
+        assert_eq!(i, &serde_json::json!([v["vertex_joint"][k]]), "vertex {k}");
+        assert_eq!(v["weights"][k], serde_json::json!([1.0]));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -93,7 +93,10 @@ pub fn rig_from_clip(name: &str, options: &RigOptions, clip: Clip) -> Result<Rig
 pub struct Args {
     #[command(flatten)]
     pub rig: RigArgs,
-    /// Print JSON: {"joints": [...], "vertex_joint": [...], "source": ..., "mesh_from_bvh": [16]}.
+    /// Print JSON: {"joints": [...], "vertex_joint": [...], "influences": [[...], ...],
+    /// "weights": [[...], ...], "source": ..., "mesh_from_bvh": [16]}. vertex_joint is each
+    /// vertex's (strongest) joint; influences and weights its up to four joints, strongest
+    /// first, and their weights (summing to 1), as linear and dualquat blend them.
     #[arg(long)]
     pub json: bool,
 }
@@ -107,9 +110,21 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             .iter()
             .map(|j| j.name.as_str())
             .collect();
+        let influences: Vec<Vec<u32>> = rig
+            .weights()
+            .iter()
+            .map(|w| w.influences().map(|(j, _)| j).collect())
+            .collect();
+        let weights: Vec<Vec<f32>> = rig
+            .weights()
+            .iter()
+            .map(|w| w.influences().map(|(_, w)| w).collect())
+            .collect();
         let out = json!({
             "joints": joints,
             "vertex_joint": rig.binding().vertex_joint,
+            "influences": influences,
+            "weights": weights,
             "source": rig.binding().source.name(),
             "mesh_from_bvh": rig.mesh_from_bvh().to_cols_array(),
         });
