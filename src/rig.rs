@@ -171,8 +171,7 @@ fn weighted_mannequin_for(
     let m = options
         .alignment()
         .mesh_from_bvh_in(skeleton, bvh_world, None);
-    let (mesh, weights) =
-        mannequin::build_weighted_in_pose(skeleton, bvh_world, m, options.detail);
+    let (mesh, weights) = mannequin::build_weighted_in_pose(skeleton, bvh_world, m, options.detail);
     Ok((mesh, m, weights))
 }
 

@@ -176,7 +176,11 @@ fn rig_matches_cpu(r: &mut Renderer, rig: &Rig, name: &str, times: &[f64]) {
             let cap = r.capture(&palette).expect("capture");
             let cpu = rig.skin_on_cpu_as(mode, &palette).expect("CPU reference");
             let d = worst(&cap.positions, rig.indices(), &cpu);
-            println!("{name} {} t={t:.2}: {:.2e} of the mesh size", mode.name(), d / size);
+            println!(
+                "{name} {} t={t:.2}: {:.2e} of the mesh size",
+                mode.name(),
+                d / size
+            );
             assert!(
                 d <= 1e-4 * size,
                 "{name} {} at {t} s: GPU and CPU {d} apart (mesh size {size})",
@@ -223,15 +227,27 @@ fn the_mannequin_with_its_own_weights_poses_on_the_gpu_as_on_the_cpu_on_every_cl
             ..RigOptions::default()
         };
         let rig = Rig::load(path, &options).expect("rig");
-        let name = path.file_name().expect("name").to_string_lossy().to_string();
-        assert!(rig.has_blend_weights(), "{name}: the mannequin carries smooth weights");
+        let name = path
+            .file_name()
+            .expect("name")
+            .to_string_lossy()
+            .to_string();
+        assert!(
+            rig.has_blend_weights(),
+            "{name}: the mannequin carries smooth weights"
+        );
         assert_eq!(rig.default_blend(), BlendMode::Rigid, "{name}");
         let d = rig.clip().duration();
         // Both normal paths capture differently (transform feedback, vertex-stage stores);
         // each meets every mode, the derivative path on every other clip to keep it short.
         rig_matches_cpu(&mut geometry, &rig, &name, &[d * 0.5]);
         if k % 2 == 0 {
-            rig_matches_cpu(&mut derivatives, &rig, &format!("{name} (derivatives)"), &[d]);
+            rig_matches_cpu(
+                &mut derivatives,
+                &rig,
+                &format!("{name} (derivatives)"),
+                &[d],
+            );
         }
     }
     finish(geometry, log);

@@ -312,7 +312,11 @@ fn bind_json_lists_influences_and_weights_per_vertex() {
         .args(["bind", &b, "--mesh", &o, "--bind", &weights, "--json"])
         .output()
         .expect("run vkskin");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
     assert_eq!(v["vertex_joint"], serde_json::json!([0, 0, 1, 0, 1, 1]));
     // Vertex 3: equal weights, the tie to the lower joint index (upper, 0) first.
@@ -330,7 +334,11 @@ fn bind_json_lists_influences_and_weights_per_vertex() {
         .args(["bind", &b, "--mesh", &o, "--bind", "nearest", "--json"])
         .output()
         .expect("run vkskin");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
     let influences = v["influences"].as_array().expect("array");
     assert_eq!(influences.len(), 6);

@@ -217,7 +217,10 @@ weights of its own for linear and dualquat.";
 
 /// The blend mode `choice` means for `rig`, with a warning when a blended mode was asked for a
 /// rig whose every vertex has one joint (it then looks exactly like rigid).
-pub fn blend_mode(choice: vkskin::options::BlendChoice, rig: &vkskin::rig::Rig) -> vkskin::mesh::blend::BlendMode {
+pub fn blend_mode(
+    choice: vkskin::options::BlendChoice,
+    rig: &vkskin::rig::Rig,
+) -> vkskin::mesh::blend::BlendMode {
     let mode = choice.resolve(rig);
     if mode != vkskin::mesh::blend::BlendMode::Rigid && !rig.has_blend_weights() {
         eprintln!(

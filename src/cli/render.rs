@@ -650,7 +650,8 @@ fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
             stats.joints * per_joint,
             stats.blend.name(),
             s.draw_calls,
-            s.gpu_ms.map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
+            s.gpu_ms
+                .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
         )?;
     }
     Ok(())

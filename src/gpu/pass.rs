@@ -68,8 +68,7 @@ use super::pipeline::{
     GROUND_JOINT, XFB_STRIDE,
 };
 use super::{
-    as_bytes, Error, MustDestroy, Result, VkResultExt, DUALQUAT_BYTES,
-    JOINT_BYTES, VERTEX_BYTES,
+    as_bytes, Error, MustDestroy, Result, VkResultExt, DUALQUAT_BYTES, JOINT_BYTES, VERTEX_BYTES,
 };
 use crate::mesh::blend::{self, BlendVertex};
 use crate::mesh::dualquat::{self, DualQuat};
@@ -685,13 +684,16 @@ impl SkinPass {
                 )));
             }
         }
-        self.pipelines.ensure_blend(&self.device, BlendMode::Linear)?;
+        self.pipelines
+            .ensure_blend(&self.device, BlendMode::Linear)?;
         self.pipelines
             .ensure_blend(&self.device, BlendMode::DualQuat)?;
         self.idle()?;
         if let Some(old) = self.mesh.as_mut().and_then(|m| m.blend.take()) {
             old.vertices.destroy(&self.device, allocator);
         }
+        // POI: the blended vertices (bind space, four joints and weights) go up once, like the
+        // joint-space ones; per frame only the palette changes, in every mode.
         let buffer = buffer::upload(
             &self.device,
             allocator,
@@ -916,7 +918,8 @@ impl SkinPass {
         if self.bone_lines.is_empty() {
             return Ok(());
         }
-        let bind_from_joint: Vec<Mat4> = blend.joint_from_bind.iter().map(|m| m.inverse()).collect();
+        let bind_from_joint: Vec<Mat4> =
+            blend.joint_from_bind.iter().map(|m| m.inverse()).collect();
         let mut lines = Vec::with_capacity(self.bone_lines.len());
         for v in &self.bone_lines {
             let bind = bind_from_joint[v.joint as usize].transform_point3(Vec3::from(v.position));
@@ -1077,15 +1080,16 @@ impl SkinPass {
                         &mut self.blend_positions,
                     );
                 }
-                self.world_scratch.extend(
-                    self.blend_positions
-                        .iter()
-                        .zip(&b.cpu_vertices)
-                        .map(|(p, v)| SkinVertex {
-                            position: p.to_array(),
-                            joint: v.joints[0] as u32,
-                        }),
-                );
+                self.world_scratch
+                    .extend(
+                        self.blend_positions
+                            .iter()
+                            .zip(&b.cpu_vertices)
+                            .map(|(p, v)| SkinVertex {
+                                position: p.to_array(),
+                                joint: v.joints[0] as u32,
+                            }),
+                    );
             }
             (_, None) => {
                 return Err(Error::Usage(

@@ -443,7 +443,8 @@ impl Pipelines {
             let culled = Raster::Triangles(vk::CullModeFlags::BACK);
             let two_sided = Raster::Triangles(vk::CullModeFlags::NONE);
             out.skinned = self.graphics(device, attachments, &skinned, culled, blend)?;
-            out.skinned_two_sided = self.graphics(device, attachments, &skinned, two_sided, blend)?;
+            out.skinned_two_sided =
+                self.graphics(device, attachments, &skinned, two_sided, blend)?;
             let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
             let overlay = Raster::Overlay(line_width);
             out.bones = self.graphics(device, attachments, &bones, overlay, blend)?;
@@ -494,7 +495,11 @@ impl Pipelines {
                 (
                     std::mem::size_of::<V>(),
                     vec![
-                        attribute(0, vk::Format::R32G32B32_SFLOAT, std::mem::offset_of!(V, position)),
+                        attribute(
+                            0,
+                            vk::Format::R32G32B32_SFLOAT,
+                            std::mem::offset_of!(V, position),
+                        ),
                         attribute(1, vk::Format::R32_UINT, std::mem::offset_of!(V, joint)),
                     ],
                 )
@@ -506,9 +511,21 @@ impl Pipelines {
                 (
                     std::mem::size_of::<V>(),
                     vec![
-                        attribute(0, vk::Format::R32G32B32_SFLOAT, std::mem::offset_of!(V, position)),
-                        attribute(1, vk::Format::R16G16B16A16_UINT, std::mem::offset_of!(V, joints)),
-                        attribute(2, vk::Format::R16G16B16A16_UNORM, std::mem::offset_of!(V, weights)),
+                        attribute(
+                            0,
+                            vk::Format::R32G32B32_SFLOAT,
+                            std::mem::offset_of!(V, position),
+                        ),
+                        attribute(
+                            1,
+                            vk::Format::R16G16B16A16_UINT,
+                            std::mem::offset_of!(V, joints),
+                        ),
+                        attribute(
+                            2,
+                            vk::Format::R16G16B16A16_UNORM,
+                            std::mem::offset_of!(V, weights),
+                        ),
                     ],
                 )
             }

@@ -29,8 +29,8 @@ use super::{Error, Result, VkResultExt};
 use crate::mesh::SkinVertex;
 
 use super::pass::{BlendMode, Skinning};
-use crate::mesh::blend::BlendVertex;
 use super::pipeline::{ColorMode, NormalMode};
+use crate::mesh::blend::BlendVertex;
 
 /// How to build a [`Renderer`].
 #[derive(Clone, Debug)]
@@ -316,7 +316,11 @@ impl Renderer {
     /// Uploads the mesh's vertices for the blended modes once (see [`SkinPass::upload_blend`]):
     /// bind-space vertices with four weighted joints, one per vertex of `upload_mesh`, and
     /// every joint's inverse bind matrix. Waits for the device; frames in flight are dropped.
-    pub fn upload_blend(&mut self, vertices: &[BlendVertex], joint_from_bind: &[Mat4]) -> Result<()> {
+    pub fn upload_blend(
+        &mut self,
+        vertices: &[BlendVertex],
+        joint_from_bind: &[Mat4],
+    ) -> Result<()> {
         self.drop_in_flight()?;
         self.pass
             .upload_blend(&mut self.ctx.allocator, vertices, joint_from_bind)
