@@ -12,7 +12,11 @@
 //! - `gpu, static's pose`: [`Skinning::Gpu`] again, but every frame given the first pose, so
 //!   that it draws exactly the triangles and pixels `static` draws. The frame time of the
 //!   animated figure varies with the pose (how much of the picture it covers), so this pair,
-//!   not `gpu` against `static`, isolates the cost of the palette.
+//!   not `gpu` against `static`, isolates the cost of the palette;
+//! - `gpu, linear` and `gpu, dualquat`: GPU skinning of the mannequin's own smooth weights (up
+//!   to four joints per vertex, `shaders/blend.vert`), the palette made from the same pose as
+//!   `gpu`'s: joints × 64 bytes per frame for linear blending, joints × 32 for dual quaternions.
+//!   `gpu` is the rigid mode of the same mesh.
 //!
 //! Each frame is posed by the hierarchy walk (60 pictures per second of clip time, blending
 //! between mocap frames) and submitted with two frames in flight, as the render loop does.
@@ -51,6 +55,7 @@ use crate::anim::{Clip, Wrap};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::{self, Camera, Renderer, RendererOptions, Skinning};
+use crate::mesh::blend::BlendMode;
 use crate::mesh::{mannequin, SkinVertex};
 use crate::rig::{
     Rig, RigError, RigOptions, JOINT_MATRIX_BYTES, MIN_DETAIL, SKIN_VERTEX_BYTES, UP,
@@ -80,6 +85,9 @@ pub struct Options {
     pub rounds: usize,
     /// Target vertex counts; the mannequin is asked for twice as many triangles.
     pub sizes: Vec<usize>,
+    /// The blend modes the GPU path is measured in (`gpu` is rigid; linear and dualquat add
+    /// `gpu, linear` and `gpu, dualquat`).
+    pub blends: Vec<BlendMode>,
 }
 
 impl Default for Options {
@@ -95,6 +103,7 @@ impl Default for Options {
             warmup: 3,
             rounds: 5,
             sizes: FULL_SIZES.to_vec(),
+            blends: BlendMode::ALL.to_vec(),
         }
     }
 }
@@ -260,17 +269,37 @@ pub enum Path {
     Static,
     /// GPU skinning posed at the static mesh's pose every frame.
     GpuStaticPose,
+    /// GPU linear blend skinning of the mannequin's smooth weights.
+    Linear,
+    /// GPU dual quaternion skinning of the same weights.
+    DualQuat,
 }
 
 impl Path {
     /// The paths, in the order they are created and reported.
-    pub const ALL: [Path; 4] = [Path::Gpu, Path::Cpu, Path::Static, Path::GpuStaticPose];
+    pub const ALL: [Path; 6] = [
+        Path::Gpu,
+        Path::Cpu,
+        Path::Static,
+        Path::GpuStaticPose,
+        Path::Linear,
+        Path::DualQuat,
+    ];
 
     pub fn skinning(self) -> Skinning {
         match self {
-            Path::Gpu | Path::GpuStaticPose => Skinning::Gpu,
+            Path::Gpu | Path::GpuStaticPose | Path::Linear | Path::DualQuat => Skinning::Gpu,
             Path::Cpu => Skinning::Cpu,
             Path::Static => Skinning::Static,
+        }
+    }
+
+    /// How the GPU path blends joints.
+    pub fn blend(self) -> BlendMode {
+        match self {
+            Path::Linear => BlendMode::Linear,
+            Path::DualQuat => BlendMode::DualQuat,
+            _ => BlendMode::Rigid,
         }
     }
 
@@ -281,6 +310,8 @@ impl Path {
             Path::Cpu => "cpu",
             Path::Static => "static",
             Path::GpuStaticPose => "gpu, static's pose",
+            Path::Linear => "gpu, linear",
+            Path::DualQuat => "gpu, dualquat",
         }
     }
 }
@@ -470,6 +501,13 @@ impl PathRun {
         let t = Instant::now();
         self.renderer
             .upload_mesh(vertices, scene.rig.indices(), scene.rig.joint_count())?;
+        let blend = self.path.blend();
+        if blend != BlendMode::Rigid {
+            let blended = scene.rig.blend_vertices(blend)?;
+            self.renderer
+                .upload_blend(&blended, scene.rig.joint_from_bind())?;
+        }
+        self.renderer.set_blend(blend)?;
         self.first.upload = t.elapsed();
         let camera = scene.camera(options.width as f32 / options.height as f32);
         let t = Instant::now();
@@ -633,7 +671,10 @@ fn measure_size(
 ) -> Result<SizeResult> {
     let mut runs = Vec::new();
     let result = (|| {
-        for path in Path::ALL {
+        let paths = Path::ALL
+            .into_iter()
+            .filter(|p| p.blend() == BlendMode::Rigid || options.blends.contains(&p.blend()));
+        for path in paths {
             let run = PathRun::start(scene, options, path)?;
             progress(&format!(
                 "{target} vertices: {}: first frame after {:.0} ms",
@@ -927,6 +968,51 @@ impl Report {
                 ratio(c.work_ms.median, g.work_ms.median),
                 ratio(c.bytes_per_frame as f64, g.bytes_per_frame as f64),
             );
+        }
+        if self
+            .sizes
+            .iter()
+            .any(|z| z.path(Path::Linear).is_some() || z.path(Path::DualQuat).is_some())
+        {
+            s += "\nThe three blend modes on the GPU (same mesh, same poses; `gpu` is rigid), CPU work per \
+                  frame (all threads: on lavapipe the GPU's work too) and bytes written per frame, \
+                  with the ratios the issue bounds (linear ≤ 1.05× rigid, dualquat ≤ 1.10× linear):\n\n";
+            s += "| vertices | rigid CPU work ms | linear | dualquat | linear ÷ rigid | dualquat ÷ linear | GPU ms rigid / linear / dualquat | bytes rigid / linear / dualquat |\n";
+            s += "|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+            for z in &self.sizes {
+                let Some(g) = z.path(Path::Gpu) else {
+                    continue;
+                };
+                let (l, d) = (z.path(Path::Linear), z.path(Path::DualQuat));
+                let work = |p: Option<&PathResult>| {
+                    p.map_or("n/a".to_string(), |p| format!("{:.2}", p.work_ms.median))
+                };
+                let gpu_ms = |p: Option<&PathResult>| {
+                    p.and_then(|p| p.gpu_ms)
+                        .map_or("n/a".to_string(), |g| format!("{:.2}", g.median))
+                };
+                let bytes =
+                    |p: Option<&PathResult>| p.map_or("n/a".to_string(), |p| p.bytes_per_frame.to_string());
+                let _ = writeln!(
+                    s,
+                    "| {} | {:.2} | {} | {} | {} | {} | {} / {} / {} | {} / {} / {} |",
+                    z.vertices,
+                    g.work_ms.median,
+                    work(l),
+                    work(d),
+                    l.map_or("n/a".into(), |l| ratio(l.work_ms.median, g.work_ms.median)),
+                    match (l, d) {
+                        (Some(l), Some(d)) => ratio(d.work_ms.median, l.work_ms.median),
+                        _ => "n/a".into(),
+                    },
+                    gpu_ms(Some(g)),
+                    gpu_ms(l),
+                    gpu_ms(d),
+                    g.bytes_per_frame,
+                    bytes(l),
+                    bytes(d),
+                );
+            }
         }
         s += "\nTime to first frame (ms): `Renderer::new`, `upload_mesh`, first frame submitted and collected:\n\n";
         s += "| vertices | path | create | upload | first frame | total |\n";

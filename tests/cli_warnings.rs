@@ -456,3 +456,43 @@ fn one_picture_frames_the_pose_and_fixed_camera_keeps_the_whole_path() {
         "the clip does not follow: {d} of {n} pixels differ"
     );
 }
+
+/// `--blend linear|dualquat` on a mesh bound one joint per vertex looks exactly like rigid: a
+/// warning says so and names the flags that give weights; the mannequin (smooth weights of its
+/// own) and `--blend rigid` get none. A mode that does not exist is a one-line usage error.
+#[test]
+fn a_blended_mode_without_weights_is_a_warning_naming_the_weight_flags() {
+    let dir = scratch("blend");
+    let obj = dir.join("box.obj");
+    std::fs::write(
+        &obj,
+        "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv 0 15 0\n\
+         f 1 2 5\nf 2 3 5\nf 3 4 5\nf 4 1 5\nf 1 4 3\nf 1 3 2\n",
+    )
+    .expect("write obj");
+    let (o, out) = (obj.to_string_lossy(), dir.join("x.obj"));
+    let out = out.to_string_lossy();
+    let walk = walk();
+    let skin = |blend: &str, mesh: bool| {
+        let mut args = vec!["skin", &walk, "--frame", "3", "--blend", blend, "-o", &out];
+        if mesh {
+            args.extend(["--mesh", &o, "--scale", "0.1"]);
+        }
+        warnings_of(&args)
+    };
+    let w = skin("linear", true);
+    assert!(
+        w.iter().any(|l| l.contains("--blend linear")
+            && l.contains("one joint")
+            && l.contains("--bind smooth")),
+        "{w:?}"
+    );
+    assert!(!skin("rigid", true).iter().any(|l| l.contains("--blend")));
+    assert!(!skin("dualquat", false).iter().any(|l| l.contains("--blend")));
+    // A usage error: one line and the usage hint, exit 2.
+    let bad = run(&["skin", &walk, "--frame", "3", "--blend", "lbs", "-o", &out]);
+    let e = stderr(&bad);
+    assert_eq!(bad.status.code(), Some(2), "{e}");
+    assert!(e.lines().next().is_some_and(|l| l.contains("rigid, linear, dualquat or auto")), "{e}");
+    assert_eq!(e.lines().count(), 2, "{e}");
+}

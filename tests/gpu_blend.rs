@@ -253,3 +253,24 @@ fn the_mannequin_with_its_own_weights_poses_on_the_gpu_as_on_the_cpu_on_every_cl
     finish(geometry, log);
     finish(derivatives, log);
 }
+
+/// `--bind smooth`: bone-heat weights for a mesh that comes without any (mh2bot's OBJ, its
+/// weight file unused), blended linearly by default, and posed on the GPU as on the CPU.
+#[test]
+fn bone_heat_weights_blend_by_default_and_pose_on_the_gpu_as_on_the_cpu() {
+    let log = CountingLogger::install();
+    let Some(rig) = real_rig("mh2bot__idle1.bvh", |assets| RigOptions {
+        mesh: Some(assets.join("mesh/makehuman2-mh2bot/base.obj")),
+        bind: BindSource::Smooth,
+        ..RigOptions::default()
+    }) else {
+        return;
+    };
+    assert_eq!(rig.binding().source.name(), "smooth");
+    assert!(rig.has_blend_weights(), "heat spreads across the joints");
+    assert_eq!(rig.default_blend(), BlendMode::Linear);
+    let mut r = renderer(NormalMode::Geometry);
+    let d = rig.clip().duration();
+    rig_matches_cpu(&mut r, &rig, "mh2bot, bone heat", &[d * 0.5]);
+    finish(r, log);
+}

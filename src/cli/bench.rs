@@ -35,6 +35,11 @@ pub struct Args {
     /// The Vulkan device: an index or part of a name, as `vkskin devices` lists them.
     #[arg(long)]
     pub device: Option<String>,
+    /// The blend modes the GPU path is measured in, e.g. rigid,linear (default: rigid, linear and
+    /// dualquat, on the mannequin's own smooth weights). The gpu, cpu and static paths are rigid
+    /// and always measured.
+    #[arg(long, value_delimiter = ',', value_name = "MODES")]
+    pub blend: Vec<vkskin::mesh::blend::BlendMode>,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
@@ -69,6 +74,11 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         frames: args.frames,
         warmup: args.warmup,
         sizes,
+        blends: if args.blend.is_empty() {
+            vkskin::mesh::blend::BlendMode::ALL.to_vec()
+        } else {
+            args.blend.clone()
+        },
         ..Options::default()
     };
     if cfg!(debug_assertions) {
