@@ -991,8 +991,9 @@ impl Report {
                     p.and_then(|p| p.gpu_ms)
                         .map_or("n/a".to_string(), |g| format!("{:.2}", g.median))
                 };
-                let bytes =
-                    |p: Option<&PathResult>| p.map_or("n/a".to_string(), |p| p.bytes_per_frame.to_string());
+                let bytes = |p: Option<&PathResult>| {
+                    p.map_or("n/a".to_string(), |p| p.bytes_per_frame.to_string())
+                };
                 let _ = writeln!(
                     s,
                     "| {} | {:.2} | {} | {} | {} | {} | {} / {} / {} | {} / {} / {} |",

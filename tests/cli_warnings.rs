@@ -488,11 +488,18 @@ fn a_blended_mode_without_weights_is_a_warning_naming_the_weight_flags() {
         "{w:?}"
     );
     assert!(!skin("rigid", true).iter().any(|l| l.contains("--blend")));
-    assert!(!skin("dualquat", false).iter().any(|l| l.contains("--blend")));
+    assert!(!skin("dualquat", false)
+        .iter()
+        .any(|l| l.contains("--blend")));
     // A usage error: one line and the usage hint, exit 2.
     let bad = run(&["skin", &walk, "--frame", "3", "--blend", "lbs", "-o", &out]);
     let e = stderr(&bad);
     assert_eq!(bad.status.code(), Some(2), "{e}");
-    assert!(e.lines().next().is_some_and(|l| l.contains("rigid, linear, dualquat or auto")), "{e}");
+    assert!(
+        e.lines()
+            .next()
+            .is_some_and(|l| l.contains("rigid, linear, dualquat or auto")),
+        "{e}"
+    );
     assert_eq!(e.lines().count(), 2, "{e}");
 }

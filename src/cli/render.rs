@@ -6,17 +6,16 @@
 //! spaces), upload once; then per picture only the joint matrices are computed and written.
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
 use std::time::Instant;
 
-use glam::{Mat4, Vec3};
 use vkskin::anim::{pose::sample_times, Clip, Wrap};
 use vkskin::gpu::camera::{Camera, Ground};
+use vkskin::gpu::clip::{self, CameraRule, ClipError};
 use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
 use vkskin::mesh::blend::BlendMode;
 use vkskin::options::{Msaa, Size};
 use vkskin::output::{self, ClipWriter, Target};
-use vkskin::rig::{ClipBounds, Rig, JOINT_MATRIX_BYTES, UP};
+use vkskin::rig::{Rig, JOINT_MATRIX_BYTES, UP};
 
 use super::bind::{load_rig, RigArgs};
 
@@ -398,7 +397,7 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         Size::new(1280, 720)
     });
     let aspect = width as f32 / height as f32;
-    let cameras = cameras(job, rig, &times, &bounds, aspect);
+    let cameras = cameras(job, rig, &times, aspect);
 
     let mut renderer = Renderer::new(&job.gpu.options(width, height, job.skinning))?;
     if (job.gpu.verbose || job.stats) && !job.quiet {
@@ -435,58 +434,27 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     Ok(())
 }
 
-/// The camera of every picture, by one rule:
-///
-/// - `--fixed-camera`: the figure's whole path over the clip, the same for every picture;
-/// - one picture: the figure in that pose (a walk's figure fills the picture, rather than the
-///   1% of it that its whole path left); with `--follow`, the follow framing below;
-/// - a clip whose figure travels further than it is tall (or with `--follow`): the camera
-///   follows the figure over the ground, at the size of the largest figure box and the clip's
-///   height, its centre smoothed over a second of the clip so it glides instead of jittering
-///   with every step; any other clip: the whole path, fixed.
-fn cameras(job: &Job, rig: &Rig, times: &[f64], bounds: &ClipBounds, aspect: f32) -> Vec<Camera> {
-    let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
-    let mut palette = Vec::new();
-    let pose_at = |i: usize, palette: &mut Vec<Mat4>| match job.pictures {
-        Pictures::Frame(f) => rig.palette_at_frame(f, palette),
-        _ => rig.palette_at_time(times[i], Wrap::Clamp, palette),
+/// The camera of every picture: [`vkskin::gpu::clip::cameras`]'s rule, with the flags'
+/// settings and about half a second of the clip either side to smooth a following camera.
+fn cameras(job: &Job, rig: &Rig, times: &[f64], aspect: f32) -> Vec<Camera> {
+    let frame = match job.pictures {
+        Pictures::Frame(f) => Some(f),
+        _ => None,
     };
-    if job.fixed_camera {
-        return vec![whole; times.len()];
-    }
-    if !job.pictures.is_clip() && !job.follow {
-        pose_at(0, &mut palette);
-        let (a, b) = rig.box_at(&palette).unwrap_or((bounds.min, bounds.max));
-        return vec![Camera::frame_box(a, b, UP, aspect)];
-    }
-    if !(job.follow || travels(bounds)) {
-        return vec![whole; times.len()];
-    }
-    // Follow: the follow box at every picture, then its centre averaged over a window of
-    // pictures covering about a second of the clip.
-    let boxes: Vec<(Vec3, Vec3)> = (0..times.len())
-        .map(|i| {
-            pose_at(i, &mut palette);
-            rig.follow_box(&palette, bounds)
-        })
-        .collect();
-    let half = ((0.5 * job.fps / job.speed).round() as usize).min(boxes.len());
-    let centres: Vec<Vec3> = boxes.iter().map(|(a, b)| (*a + *b) * 0.5).collect();
-    let half_size = bounds.figure_size * 0.5;
-    (0..boxes.len())
-        .map(|i| {
-            let window = &centres[i.saturating_sub(half)..(i + half + 1).min(centres.len())];
-            let centre = window.iter().copied().sum::<Vec3>() / window.len() as f32;
-            Camera::frame_box(centre - half_size, centre + half_size, UP, aspect)
-        })
-        .collect()
-}
-
-/// Whether the figure travels further over the ground (its path's horizontal extent beyond
-/// its own) than it is tall: then a fixed camera would show it small, and a clip follows it.
-fn travels(bounds: &ClipBounds) -> bool {
-    let travel = (bounds.max - bounds.min) - bounds.figure_size;
-    travel.x.max(travel.z) > bounds.figure_size.y
+    let rule = CameraRule {
+        fixed: job.fixed_camera,
+        follow: job.follow,
+    };
+    let smoothing = (0.5 * job.fps / job.speed).round() as usize;
+    clip::cameras(
+        rig,
+        times,
+        frame,
+        job.pictures.is_clip(),
+        rule,
+        smoothing,
+        aspect,
+    )
 }
 
 /// Uploads once, then draws every time with two frames in flight; pictures are written by
@@ -543,70 +511,30 @@ fn draw(
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    // The encoder thread: GIF quantisation is the slowest step, so it runs beside rendering.
-    let (send, receive) = mpsc::sync_channel::<image::RgbaImage>(4);
-    let encoder = std::thread::spawn(move || -> Result<usize, vkskin::output::OutputError> {
-        for image in receive {
-            writer.push(image)?;
-        }
-        writer.finish()
-    });
-    let mut send_result: Result<(), super::Error> = Ok(());
-    let mut deliver = |f: vkskin::gpu::FinishedFrame| {
-        if job.stats {
-            let s = f.stats;
-            let printed = progress.suspend(|| {
-                outln!(
-                    "picture {}: {} bytes written, {} draw call(s), GPU {}",
-                    s.frame,
-                    s.bytes_written,
-                    s.draw_calls,
-                    s.gpu_ms
-                        .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
-                )
-            });
-            if let Err(e) = printed {
-                if send_result.is_ok() {
-                    send_result = Err(e);
-                }
-            }
-        }
-        if let Some(image) = f.image {
-            // The encoder thread hangs up only when its writer failed (a full disk, say):
-            // its error is the one to report, below.
-            if send.send(image).is_err() && send_result.is_ok() {
-                send_result = Err("the picture writer stopped".into());
-            }
-        }
+    let stats = job.stats;
+    let written = clip::draw_clip(renderer, rig, times, cameras, writer, |s| {
         progress.inc(1);
-        send_result.is_ok()
-    };
-    let mut writer_alive = true;
-    for (&t, camera) in times.iter().zip(cameras) {
-        // POI: per picture, only the joint matrices are computed (and written by submit_frame).
-        rig.palette_at_time(t, Wrap::Clamp, &mut joints);
-        if let Some(done) = renderer.submit_frame(&joints, camera, true)? {
-            writer_alive = deliver(done);
+        if !stats {
+            return Ok(());
         }
-        // The writer's first failure stops the render at once: nothing more can be kept.
-        if !writer_alive {
-            break;
-        }
-    }
-    // The frames still in flight are collected in any case (the GPU is done with them before
-    // teardown), and delivered only while the writer still takes pictures.
-    for done in renderer.finish()? {
-        if writer_alive {
-            writer_alive = deliver(done);
-        }
-    }
-    drop(send);
+        progress.suspend(|| {
+            outln!(
+                "picture {}: {} bytes written, {} draw call(s), GPU {}",
+                s.frame,
+                s.bytes_written,
+                s.draw_calls,
+                s.gpu_ms
+                    .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
+            )
+        })
+    });
     progress.finish_and_clear();
-    let written = encoder
-        .join()
-        .map_err(|_| "the picture writer panicked".to_string())??;
-    send_result?;
-    Ok(written)
+    written.map_err(|e| match e {
+        ClipError::Gpu(e) => e.into(),
+        ClipError::Output(e) => e.into(),
+        ClipError::Caller(e) => e,
+        ClipError::WriterPanicked => "the picture writer stopped".into(),
+    })
 }
 
 /// `using device 0 `llvmpipe ...` (cpu, Vulkan 1.3.230)`.

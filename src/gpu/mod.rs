@@ -37,6 +37,7 @@
 pub mod buffer;
 pub mod camera;
 pub mod capture;
+pub mod clip;
 pub mod context;
 pub mod frame;
 pub mod pass;
