@@ -97,7 +97,7 @@ impl Clip {
                     ));
                 }
                 let mut world = Vec::new();
-                self.world_at_frame(f, &mut world);
+                self.world_at_frame_once(f, &mut Vec::new(), &mut world);
                 Ok(ChosenPose {
                     world,
                     frame: Some(f),
@@ -118,9 +118,10 @@ impl Clip {
                 };
                 let n = self.frame_count();
                 let step = n.div_ceil(AUTO_FRAMES_TRIED).max(1);
-                let mut pose = Vec::new();
+                // Each frame tried once: decoded on its own, not the whole clip with it.
+                let (mut scratch, mut pose) = (Vec::new(), Vec::new());
                 for f in (0..n).step_by(step) {
-                    self.world_at_frame(f, &mut pose);
+                    self.world_at_frame_once(f, &mut scratch, &mut pose);
                     if plausible(&self.skeleton, &pose).is_ok() {
                         return Ok(ChosenPose {
                             world: pose,

@@ -70,37 +70,56 @@ impl LocalTransform {
 
 /// A skeleton with its motion and the translation rule each joint's position channels follow.
 ///
-/// Treat the fields as read-only: [`Clip::new`] decodes every frame's channels into local
-/// transforms once (the trigonometry of the Euler angles is the costly part of a pose), so that
-/// the per-frame walk is only quaternion-to-matrix and one matrix product per joint.
+/// Treat the fields as read-only: the first pose decodes every frame's channels into local
+/// transforms, once (the trigonometry of the Euler angles is the costly part of a pose), so
+/// that the per-frame walk after it is only quaternion-to-matrix and one matrix product per
+/// joint. [`Clip::new`] decodes at once; [`Clip::new_lazy`] leaves it to the first pose, and
+/// a program that only summarises the clip ([`Clip::bounds`], [`Clip::bind_pose`]) never
+/// stores the decoded frames at all.
 #[derive(Clone, Debug)]
 pub struct Clip {
     pub skeleton: Skeleton,
     pub motion: Motion,
     /// One entry per joint: `Some(rule)` for joints with position channels, `None` otherwise.
     pub rules: Vec<Option<TranslationRule>>,
-    /// The decoded local transforms, in pieces of `piece_frames` frames each (the last may be
-    /// shorter), frame-major within a piece: joint `j` at frame `f` is
-    /// `locals[f / piece_frames][(f % piece_frames) * joints + j]`. Pieces, because each was
-    /// decoded by its own thread into its own allocation: joining them would copy the whole
-    /// clip once more. Empty when the whole would take more than [`MAX_DECODED_BYTES`]; poses
-    /// then decode the channels as they go.
-    locals: Vec<Vec<LocalTransform>>,
+    /// Every frame's local transforms, decoded on first use (see [`Decoded`]).
+    decoded: std::sync::OnceLock<Decoded>,
+}
+
+/// The decoded local transforms, in pieces of `piece_frames` frames each (the last may be
+/// shorter), frame-major within a piece: joint `j` at frame `f` is
+/// `pieces[f / piece_frames][(f % piece_frames) * joints + j]`. Pieces, because each was
+/// decoded by its own thread into its own allocation: joining them would copy the whole clip
+/// once more. No pieces when the whole would take more than [`MAX_DECODED_BYTES`]; poses then
+/// decode the channels as they go.
+#[derive(Clone, Debug)]
+struct Decoded {
+    pieces: Vec<Vec<LocalTransform>>,
     piece_frames: usize,
 }
 
-/// The most memory [`Clip::new`] spends on decoded local transforms (32 bytes per joint per
-/// frame). Real clips need a few megabytes; a 100 MB file of 31 joints about 100 MB. A file
-/// with many joints and frames but few channels (a hostile one) is decoded per pose instead.
+impl Decoded {
+    /// The local transforms of `frame`, one per joint, when they were kept.
+    fn frame(&self, frame: usize, joints: usize) -> Option<&[LocalTransform]> {
+        let (piece, at) = (frame / self.piece_frames, frame % self.piece_frames);
+        self.pieces
+            .get(piece)
+            .and_then(|p| p.get(at * joints..(at + 1) * joints))
+    }
+}
+
+/// The most memory a clip spends on decoded local transforms (32 bytes per joint per frame).
+/// Real clips need a few megabytes; a 100 MB file of 31 joints about 100 MB. A file with many
+/// joints and frames but few channels (a hostile one) is decoded per pose instead.
 pub const MAX_DECODED_BYTES: usize = 1 << 30;
 
 /// Joint poses [`Clip::bounds`] computes at most (a few tenths of a second).
 pub const BOUNDS_BUDGET: usize = 20_000_000;
 
-/// Joint poses per piece of work that [`Clip::new`] and [`Clip::bounds`] hand to a thread:
-/// about a millisecond of work, so that a clip of a few thousand joint poses (every real file
-/// here) stays on the calling thread, and a long one is cut into enough pieces that a core
-/// taken by another program does not hold up the rest.
+/// Joint poses per piece of work that the decode and [`Clip::bounds`] hand to a thread: about
+/// a millisecond of work, so that a clip of a few thousand joint poses (every real file here)
+/// stays on the calling thread, and a long one is cut into enough pieces that a core taken by
+/// another program does not hold up the rest.
 const DECODE_PIECE: usize = 64 * 1024;
 
 /// `work(range)` for consecutive ranges of `piece` items covering `0..count`, in order. With more
@@ -119,64 +138,94 @@ fn in_pieces<T: Send>(
 
 impl Clip {
     /// Resolves the translation rule of every joint with position channels, and decodes every
-    /// frame into local transforms.
+    /// frame into local transforms (see [`Clip::decode`]).
+    pub fn new(bvh: Bvh, mode: TranslationMode) -> Clip {
+        let clip = Clip::new_lazy(bvh, mode);
+        clip.decode();
+        clip
+    }
+
+    /// [`Clip::new`] without the decoding: the first pose ([`Clip::world_at_frame`],
+    /// [`Clip::world_at_time`], [`Clip::local`]) decodes every frame, as `new` would have.
+    ///
+    /// For a program that summarises a clip rather than plays it (`vkskin info`): the bounds
+    /// and the bind-pose search visit each frame once, and on a clip that was never posed they
+    /// decode each frame as they reach it and keep nothing — on a 100 MB file, 100 MB of
+    /// decoded transforms never written and never read back. The poses are the same, bit for
+    /// bit (tested).
+    pub fn new_lazy(bvh: Bvh, mode: TranslationMode) -> Clip {
+        let Bvh {
+            skeleton, motion, ..
+        } = bvh;
+        let rules = resolve_rules(&skeleton, &motion, mode);
+        Clip {
+            skeleton,
+            motion,
+            rules,
+            decoded: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// Decodes every frame into local transforms now, unless that is done already (or the
+    /// clip is too large to keep them, see [`MAX_DECODED_BYTES`]). A player calls this before
+    /// its first frame (as [`Clip::new`] does), so that the first frame is not the slow one.
     ///
     /// The decoding is the costly part of loading a long clip (three half-angle sines and
     /// cosines per joint per frame), so large clips are decoded on all cores: the frames are cut
     /// into pieces that threads take in turn, each piece decoded exactly as
     /// [`local_from_channels`] decodes one joint (the result does not depend on the thread
     /// count; tested).
-    pub fn new(bvh: Bvh, mode: TranslationMode) -> Clip {
-        let Bvh {
-            skeleton, motion, ..
-        } = bvh;
-        let rules = resolve_rules(&skeleton, &motion, mode);
-        let joints = skeleton.len();
-        let entries = motion.frame_count.saturating_mul(joints);
-        let decode =
-            entries.saturating_mul(std::mem::size_of::<LocalTransform>()) <= MAX_DECODED_BYTES;
-        let frames = if decode { motion.frame_count } else { 0 };
-        let piece_frames = (DECODE_PIECE / joints.max(1)).max(1);
-        let locals = in_pieces(frames, piece_frames, |range| {
-            let mut piece = Vec::with_capacity(range.len() * joints);
-            for f in range {
-                let row = motion.row(f);
-                for (joint, &rule) in skeleton.joints.iter().zip(&rules) {
-                    piece.push(local_from_channels(joint, rule, row));
+    pub fn decode(&self) {
+        self.decoded();
+    }
+
+    /// Whether the frames are decoded and kept (after [`Clip::new`], [`Clip::decode`] or the
+    /// first pose of a [`Clip::new_lazy`] clip; never for a clip too large to keep).
+    pub fn is_decoded(&self) -> bool {
+        self.decoded.get().is_some_and(|d| !d.pieces.is_empty())
+    }
+
+    /// The decoded frames, decoding them on first use.
+    fn decoded(&self) -> &Decoded {
+        self.decoded.get_or_init(|| {
+            let joints = self.skeleton.len();
+            let entries = self.motion.frame_count.saturating_mul(joints);
+            let keep =
+                entries.saturating_mul(std::mem::size_of::<LocalTransform>()) <= MAX_DECODED_BYTES;
+            let frames = if keep { self.motion.frame_count } else { 0 };
+            let piece_frames = (DECODE_PIECE / joints.max(1)).max(1);
+            let pieces = in_pieces(frames, piece_frames, |range| {
+                let mut piece = Vec::with_capacity(range.len() * joints);
+                for f in range {
+                    self.decode_frame(f, &mut piece);
                 }
+                piece
+            });
+            Decoded {
+                pieces,
+                piece_frames,
             }
-            piece
-        });
-        Clip {
-            skeleton,
-            motion,
-            rules,
-            locals,
-            piece_frames,
+        })
+    }
+
+    /// Appends the local transforms of frame `frame` (`< frame_count`), one per joint, to `out`:
+    /// the one place a frame is decoded, whether it is kept or used once.
+    fn decode_frame(&self, frame: usize, out: &mut Vec<LocalTransform>) {
+        let row = self.motion.row(frame);
+        for (joint, &rule) in self.skeleton.joints.iter().zip(&self.rules) {
+            out.push(local_from_channels(joint, rule, row));
         }
     }
 
-    /// The local transforms of one frame, one per joint: decoded once in [`Clip::new`], or
-    /// now when the clip was too large to keep them all.
+    /// The local transforms of one frame, one per joint: decoded with the whole clip on first
+    /// use, or now when the clip was too large to keep them all.
     fn frame_locals(&self, frame: usize) -> std::borrow::Cow<'_, [LocalTransform]> {
-        let n = self.skeleton.len();
-        let (piece, at) = (frame / self.piece_frames, frame % self.piece_frames);
-        match self
-            .locals
-            .get(piece)
-            .and_then(|p| p.get(at * n..(at + 1) * n))
-        {
+        match self.decoded().frame(frame, self.skeleton.len()) {
             Some(decoded) => std::borrow::Cow::Borrowed(decoded),
             None => {
-                let row = self.motion.row(frame);
-                std::borrow::Cow::Owned(
-                    self.skeleton
-                        .joints
-                        .iter()
-                        .zip(&self.rules)
-                        .map(|(joint, &rule)| local_from_channels(joint, rule, row))
-                        .collect(),
-                )
+                let mut locals = Vec::with_capacity(self.skeleton.len());
+                self.decode_frame(frame, &mut locals);
+                std::borrow::Cow::Owned(locals)
             }
         }
     }
@@ -211,6 +260,38 @@ impl Clip {
         }
         let frame = frame.min(self.frame_count() - 1);
         let locals = self.frame_locals(frame);
+        walk(
+            &self.skeleton,
+            locals.iter().map(LocalTransform::matrix),
+            out,
+        );
+    }
+
+    /// [`Clip::world_at_frame`] for a pass that visits frames once (the bounds, the bind-pose
+    /// search): it never decodes the whole clip. It takes the kept transforms when the clip
+    /// has them, else decodes this one frame into `scratch`; the matrices are the same either
+    /// way, because both come from [`local_from_channels`] and the one [`walk`].
+    pub(super) fn world_at_frame_once(
+        &self,
+        frame: usize,
+        scratch: &mut Vec<LocalTransform>,
+        out: &mut Vec<Mat4>,
+    ) {
+        out.clear();
+        if self.frame_count() == 0 {
+            out.extend(self.skeleton.rest_world());
+            return;
+        }
+        let frame = frame.min(self.frame_count() - 1);
+        let kept = self.decoded.get();
+        let locals = match kept.and_then(|d| d.frame(frame, self.skeleton.len())) {
+            Some(decoded) => decoded,
+            None => {
+                scratch.clear();
+                self.decode_frame(frame, scratch);
+                scratch
+            }
+        };
         walk(
             &self.skeleton,
             locals.iter().map(LocalTransform::matrix),
@@ -316,6 +397,8 @@ impl Clip {
     /// this take minutes.
     ///
     /// Long clips are posed on all cores (a minimum and a maximum do not depend on the order).
+    /// A clip not decoded yet ([`Clip::new_lazy`]) stays so: each frame is decoded as it is
+    /// reached and dropped after its pose.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let n = self.frame_count().max(1);
         let stride = (n.saturating_mul(self.skeleton.len().max(1)) / BOUNDS_BUDGET).max(1);
@@ -327,9 +410,9 @@ impl Clip {
         let pieces = in_pieces(frames.len(), piece, |range| {
             let mut min = Vec3::splat(f32::INFINITY);
             let mut max = Vec3::splat(f32::NEG_INFINITY);
-            let mut world = Vec::new();
+            let (mut scratch, mut world) = (Vec::new(), Vec::new());
             for &f in &frames[range] {
-                self.world_at_frame(f, &mut world);
+                self.world_at_frame_once(f, &mut scratch, &mut world);
                 for m in &world {
                     min = min.min(m.w_axis.truncate());
                     max = max.max(m.w_axis.truncate());

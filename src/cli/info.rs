@@ -14,7 +14,14 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
-    let clip = super::load_clip(&args.file, args.translation)?;
+    // `load_clip` without the decode: `info` never plays the clip, it only summarises it, and
+    // the bounds and the bind-pose search decode each frame as they reach it (see
+    // `Clip::new_lazy`). On a long clip that halves the work after the parse.
+    let bvh = vkskin::anim::bvh::load(&args.file)?;
+    for w in &bvh.warnings {
+        eprintln!("warning: {w}");
+    }
+    let clip = Clip::new_lazy(bvh, args.translation);
     let text = describe(&args.file.display().to_string(), &clip);
     write_stdout(text.as_bytes())
 }

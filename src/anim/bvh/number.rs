@@ -82,18 +82,22 @@ pub(super) fn fast_prefix(b: &[u8]) -> Option<(f32, usize)> {
     if i < n && !is_space(b[i]) {
         return None;
     }
-    let value = if ndigits <= 19 && mantissa < (1 << 53) && (-22..=22).contains(&exp10) {
+    if ndigits <= 19 && mantissa < (1 << 53) && (-22..=22).contains(&exp10) {
         let m = mantissa as f64;
-        if exp10 < 0 {
+        let value = if exp10 < 0 {
             m / POW10[(-exp10) as usize]
         } else {
             m * POW10[exp10 as usize]
-        }
-    } else {
-        // Rare: long mantissas or large exponents.
-        let text = std::str::from_utf8(&b[..i]).ok()?;
-        text.parse::<f64>().ok()?.abs()
-    };
+        };
+        let value = if negative { -value } else { value };
+        // No finiteness check here: |value| ≤ 2^53 · 10^22 ≈ 9.0e37 lies inside f32's range
+        // (3.4e38). Leaving the check out matters: it is a branch on the divide's result, and
+        // the divide is the slowest step of the whole number.
+        return Some((value as f32, i));
+    }
+    // Rare: long mantissas or large exponents.
+    let text = std::str::from_utf8(&b[..i]).ok()?;
+    let value = text.parse::<f64>().ok()?.abs();
     let value = if negative { -value } else { value };
     let v = value as f32;
     if !v.is_finite() {
