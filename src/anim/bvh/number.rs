@@ -37,7 +37,7 @@ pub(super) fn plain_prefix(b: &[u8]) -> Option<(f32, usize)> {
 /// The common case is Clinger's: a decimal mantissa below 2^53 times a power of ten of at most 22
 /// is exact in f64, so one multiply or divide gives the correctly rounded value. Longer
 /// spellings fall back to the standard library, which is always correct.
-#[inline]
+#[inline(always)]
 pub(super) fn fast_prefix(b: &[u8]) -> Option<(f32, usize)> {
     let n = b.len();
     let mut i = 0;
@@ -85,15 +85,13 @@ pub(super) fn fast_prefix(b: &[u8]) -> Option<(f32, usize)> {
     if ndigits <= 19 && mantissa < (1 << 53) && (-22..=22).contains(&exp10) {
         let m = mantissa as f64;
         let value = if exp10 < 0 {
-            m / POW10[(-exp10) as usize]
+            to_f32_dividing(m, (-exp10) as usize)
         } else {
-            m * POW10[exp10 as usize]
+            (m * POW10[exp10 as usize]) as f32
         };
-        let value = if negative { -value } else { value };
         // No finiteness check here: |value| ≤ 2^53 · 10^22 ≈ 9.0e37 lies inside f32's range
-        // (3.4e38). Leaving the check out matters: it is a branch on the divide's result, and
-        // the divide is the slowest step of the whole number.
-        return Some((value as f32, i));
+        // (3.4e38).
+        return Some((if negative { -value } else { value }, i));
     }
     // Rare: long mantissas or large exponents.
     let text = std::str::from_utf8(&b[..i]).ok()?;
@@ -105,6 +103,36 @@ pub(super) fn fast_prefix(b: &[u8]) -> Option<(f32, usize)> {
     }
     Some((v, i))
 }
+
+/// `m / 10^k` rounded to the nearest f64 and then to f32 — what the standard library gives —
+/// for `m < 2^53`, `k ≤ 22`, without a divide in the common case.
+///
+/// A divide takes several times as long as a multiply, and it is the slowest step of a whole
+/// number. Multiplying by the f64 nearest `10^-k` instead is off from the correctly rounded
+/// quotient by at most three f64 units in the last place (the reciprocal and the product each
+/// round once). That error can only change the f32 result when the product lies that close to
+/// a point halfway between two f32s — where the 29 bits that the conversion to f32 drops read
+/// `1000...0` give or take a few. Then, about once in ten million values, this divides after
+/// all; everywhere else both roundings land on the same f32. (The tests compare it with the
+/// standard library on such halfway spellings too.)
+#[inline]
+fn to_f32_dividing(m: f64, k: usize) -> f32 {
+    /// The bits of an f64 mantissa that rounding to f32 drops (52 − 23), and their halfway point.
+    const DROPPED: u64 = (1 << 29) - 1;
+    const HALFWAY: u64 = 1 << 28;
+    let p = m * RECIP10[k];
+    let dropped = p.to_bits() & DROPPED;
+    if dropped.abs_diff(HALFWAY) <= 8 {
+        return (m / POW10[k]) as f32;
+    }
+    p as f32
+}
+
+/// The f64 nearest to `10^-k`, for [`to_f32_dividing`].
+const RECIP10: [f64; 23] = [
+    1e0, 1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13,
+    1e-14, 1e-15, 1e-16, 1e-17, 1e-18, 1e-19, 1e-20, 1e-21, 1e-22,
+];
 
 /// Appends the run of decimal digits starting at `b[i]` to `mantissa` (wrapping: the caller
 /// counts digits and takes the slow path past 19) and returns where the run ends.
@@ -322,6 +350,53 @@ mod tests {
             let plain = plain_prefix(row.as_bytes()).map(|(v, n)| (v.to_bits(), n));
             let fast = fast_prefix(row.as_bytes()).map(|(v, n)| (v.to_bits(), n));
             assert_eq!(fast, plain, "{row:?}");
+        }
+    }
+
+    #[test]
+    fn the_reciprocal_multiply_rounds_as_the_divide_near_f32_halfway_points() {
+        // Decimals of 16 digits within a few f64 ulps of a point halfway between two f32s
+        // (16 digits near 1 step by 1e-15, about 4.5 f64 ulps): where multiplying by 10^-k
+        // could round the other way, so the divide is taken. Built from exact halfway points
+        // `(2f + 1) · 2^-(e + 1)`, written with 16 significant digits, then nudged by one in
+        // the last digit either way.
+        let mut tried = 0;
+        for e in [1i32, 4, 10, 17, 24, 40] {
+            for f in [1u64 << 23, (1 << 23) + 1, 12_345_677, (1 << 24) - 1] {
+                let halfway = (2 * f + 1) as f64 / 2f64.powi(e + 1);
+                let text = format!("{halfway:.15e}");
+                let (digits, exp) = text.split_once('e').unwrap();
+                let m: i64 = digits.replace('.', "").parse().unwrap();
+                let exp: i32 = exp.parse().unwrap();
+                for nudge in [-1i64, 0, 1] {
+                    let t = format!("{}e{}", m + nudge, exp - 15);
+                    let plain = plain_prefix(t.as_bytes()).map(|(v, n)| (v.to_bits(), n));
+                    let fast = fast_prefix(t.as_bytes()).map(|(v, n)| (v.to_bits(), n));
+                    assert_eq!(fast, plain, "{t}");
+                    tried += 1;
+                }
+            }
+        }
+        assert_eq!(tried, 72);
+        for t in ["1.000000059604645", "1.000000059604644", "0.5000000298023224"] {
+            let plain = plain_prefix(t.as_bytes()).map(|(v, n)| (v.to_bits(), n));
+            let fast = fast_prefix(t.as_bytes()).map(|(v, n)| (v.to_bits(), n));
+            assert_eq!(fast, plain, "{t}");
+        }
+    }
+
+    #[test]
+    fn to_f32_dividing_is_the_divide() {
+        // Every exponent, mantissas of every size and many bit patterns, against m / 10^k.
+        let mut x: u64 = 0x2545F4914F6CDD1D;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let m = (x >> (11 + (x % 40))) as f64;
+            let k = (x >> 58) as usize % 23;
+            let want = (m / POW10[k]) as f32;
+            assert_eq!(to_f32_dividing(m, k).to_bits(), want.to_bits(), "{m} / 1e{k}");
         }
     }
 
