@@ -537,18 +537,12 @@ pub fn local_from_channels(
     let values = &row[joint.channel_start..joint.channel_start + joint.channels.len()];
     for (&channel, &v) in joint.channels.iter().zip(values) {
         match channel {
-            // Rotations compose in the order listed: `Zrotation Xrotation Yrotation` is Rz·Rx·Ry.
-            Channel::Xrotation => {
+            // Rotations compose in the order listed: `Zrotation Xrotation Yrotation` is Rz·Rx·Ry,
+            // that is `rotation *= Quat::from_xyzw(s, 0.0, 0.0, c)` for an X rotation, and so
+            // on. `times_axis` is that product with the zeros left out.
+            Channel::Xrotation | Channel::Yrotation | Channel::Zrotation => {
                 let (s, c) = sin_cos_half_degrees(v);
-                rotation *= Quat::from_xyzw(s, 0.0, 0.0, c);
-            }
-            Channel::Yrotation => {
-                let (s, c) = sin_cos_half_degrees(v);
-                rotation *= Quat::from_xyzw(0.0, s, 0.0, c);
-            }
-            Channel::Zrotation => {
-                let (s, c) = sin_cos_half_degrees(v);
-                rotation *= Quat::from_xyzw(0.0, 0.0, s, c);
+                rotation = times_axis(rotation, channel, s, c);
             }
             _ => match rule {
                 Some(TranslationRule::Replace) => translation[channel.axis()] = v,
@@ -560,6 +554,30 @@ pub fn local_from_channels(
         translation,
         rotation,
     }
+}
+
+/// `q · (s·axis + c)`: a quaternion times the rotation about one axis whose half-angle has sine
+/// `s` and cosine `c` — the product `q * Quat::from_xyzw(s, 0, 0, c)` (for X) with its zero
+/// terms left out. Each component of the full product sums four terms, two of which are a
+/// component of `q` times zero; leaving them out changes no value (adding zero is exact; only
+/// the sign of a component that comes out zero can differ, tested), and halves the work of the
+/// decode's products. Per axis:
+///
+/// ```text
+/// X:  (x c + w s,  y c + z s,  z c − y s,  w c − x s)
+/// Y:  (x c − z s,  y c + w s,  z c + x s,  w c − y s)
+/// Z:  (x c + y s,  y c − x s,  z c + w s,  w c − z s)
+/// ```
+#[inline]
+fn times_axis(q: Quat, axis: Channel, s: f32, c: f32) -> Quat {
+    use glam::Vec4Swizzles;
+    let v = glam::Vec4::from(q);
+    let turned = match axis {
+        Channel::Xrotation => v.wzyx() * glam::Vec4::new(s, s, -s, -s),
+        Channel::Yrotation => v.zwxy() * glam::Vec4::new(-s, s, s, -s),
+        _ => v.yxwz() * glam::Vec4::new(s, -s, s, -s),
+    };
+    Quat::from_vec4(v * c + turned)
 }
 
 /// `sin` and `cos` of half an angle given in degrees: what a rotation quaternion about one axis
@@ -585,12 +603,13 @@ pub fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
         + z * (-0.499_999_997_251_031
             + z * (0.041_666_623_323_739_06
                 + z * (-0.001_388_676_377_460_993 + z * 0.000_024_390_448_796_277_41)));
-    let (s, c) = match k & 3 {
-        0 => (sin, cos),
-        1 => (cos, -sin),
-        2 => (-sin, -cos),
-        _ => (-cos, sin),
-    };
+    // The quadrant, without branches (real angles fall in every quadrant, so a branch per
+    // value would often be mispredicted): k = 1 and 3 swap sine and cosine, and the signs go
+    // (+,+) (+,−) (−,−) (−,+) for k = 0, 1, 2, 3. The same as
+    // `match k & 3 { 0 => (sin, cos), 1 => (cos, -sin), 2 => (-sin, -cos), _ => (-cos, sin) }`.
+    let (s, c) = if k & 1 == 0 { (sin, cos) } else { (cos, sin) };
+    let s = if k & 2 == 0 { s } else { -s };
+    let c = if (k + 1) & 2 == 0 { c } else { -c };
     (s as f32, c as f32)
 }
 
@@ -642,7 +661,73 @@ fn resolve_rules(
 
 #[cfg(test)]
 mod tests {
-    use super::sin_cos_half_degrees;
+    use super::{sin_cos_half_degrees, times_axis};
+    use crate::anim::Channel;
+    use glam::Quat;
+
+    #[test]
+    fn one_axis_products_are_the_full_products() {
+        let mut x: u32 = 7;
+        let mut next = || {
+            x = x.wrapping_mul(1664525).wrapping_add(1013904223);
+            (x >> 8) as f32 / (1 << 23) as f32 - 1.0
+        };
+        for _ in 0..20_000 {
+            let q = Quat::from_xyzw(next(), next(), next(), next());
+            let (s, c) = sin_cos_half_degrees(next() * 720.0);
+            for (axis, r) in [
+                (Channel::Xrotation, Quat::from_xyzw(s, 0.0, 0.0, c)),
+                (Channel::Yrotation, Quat::from_xyzw(0.0, s, 0.0, c)),
+                (Channel::Zrotation, Quat::from_xyzw(0.0, 0.0, s, c)),
+            ] {
+                let (ours, full) = (times_axis(q, axis, s, c), q * r);
+                // Equal as numbers; bit for bit except where a component is zero (its sign).
+                assert_eq!(ours, full, "{q:?} {axis:?} {s} {c}");
+                for (a, b) in ours.to_array().iter().zip(full.to_array()) {
+                    assert!(*a == 0.0 || a.to_bits() == b.to_bits(), "{q:?} {axis:?}");
+                }
+            }
+        }
+    }
+
+    /// The quadrant step as it was written before it lost its branches.
+    fn with_a_match(degrees: f32) -> (f32, f32) {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let x = degrees as f64 * (PI / 360.0);
+        let q = x * (2.0 / PI);
+        let k = (q + if q >= 0.0 { 0.5 } else { -0.5 }) as i64;
+        let r = x - k as f64 * FRAC_PI_2;
+        let z = r * r;
+        let sin = r + r
+            * z
+            * (-0.166_666_666_416_265_24
+                + z * (0.008_333_329_385_889_463
+                    + z * (-0.000_198_393_348_360_966_32 + z * 0.000_002_718_311_493_989_822)));
+        let cos = 1.0
+            + z * (-0.499_999_997_251_031
+                + z * (0.041_666_623_323_739_06
+                    + z * (-0.001_388_676_377_460_993 + z * 0.000_024_390_448_796_277_41)));
+        let (s, c) = match k & 3 {
+            0 => (sin, cos),
+            1 => (cos, -sin),
+            2 => (-sin, -cos),
+            _ => (-cos, sin),
+        };
+        (s as f32, c as f32)
+    }
+
+    #[test]
+    fn the_branchless_quadrant_is_the_match() {
+        let bits = |(s, c): (f32, f32)| (s.to_bits(), c.to_bits());
+        let mut d = -100_000.0f32;
+        while d <= 100_000.0 {
+            assert_eq!(bits(sin_cos_half_degrees(d)), bits(with_a_match(d)), "{d}");
+            d += 1.37;
+        }
+        for d in [0.0f32, -0.0, 90.0, -90.0, 180.0, -180.0, 270.0, 360.0, 1e9, -3e38, 3e38] {
+            assert_eq!(bits(sin_cos_half_degrees(d)), bits(with_a_match(d)), "{d}");
+        }
+    }
 
     #[test]
     fn half_angle_sin_cos_matches_libm() {
