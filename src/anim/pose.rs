@@ -210,10 +210,18 @@ impl Clip {
 
     /// Appends the local transforms of frame `frame` (`< frame_count`), one per joint, to `out`:
     /// the one place a frame is decoded, whether it is kept or used once.
+    ///
+    /// The same as [`local_from_channels`] joint by joint (tested), in two loops: first the
+    /// half-angle sine and cosine of every value of the row, then the products. The sine and
+    /// cosine are two polynomials whose every step waits on the one before; in a loop of their
+    /// own, the values do not depend on each other, so the processor works on several at once
+    /// instead of waiting out each chain in turn. (Position values get them too, unused:
+    /// cheaper than a branch per value.)
     fn decode_frame(&self, frame: usize, out: &mut Vec<LocalTransform>) {
         let row = self.motion.row(frame);
+        let half: Vec<(f32, f32)> = row.iter().map(|&v| sin_cos_half_degrees(v)).collect();
         for (joint, &rule) in self.skeleton.joints.iter().zip(&self.rules) {
-            out.push(local_from_channels(joint, rule, row));
+            out.push(local_from_half_angles(joint, rule, row, |k| half[k]));
         }
     }
 
@@ -532,16 +540,28 @@ pub fn local_from_channels(
     rule: Option<TranslationRule>,
     row: &[f32],
 ) -> LocalTransform {
+    local_from_half_angles(joint, rule, row, |k| sin_cos_half_degrees(row[k]))
+}
+
+/// [`local_from_channels`], with the sine and cosine of half of value `k` of the row given by
+/// `half(k)`: the clip's decode computes a whole row of them first (see `Clip::decode_frame`).
+#[inline(always)]
+fn local_from_half_angles(
+    joint: &crate::anim::Joint,
+    rule: Option<TranslationRule>,
+    row: &[f32],
+    half: impl Fn(usize) -> (f32, f32),
+) -> LocalTransform {
     let mut translation = joint.offset;
     let mut rotation = Quat::IDENTITY;
     let values = &row[joint.channel_start..joint.channel_start + joint.channels.len()];
-    for (&channel, &v) in joint.channels.iter().zip(values) {
+    for (k, (&channel, &v)) in joint.channels.iter().zip(values).enumerate() {
         match channel {
             // Rotations compose in the order listed: `Zrotation Xrotation Yrotation` is Rz·Rx·Ry,
             // that is `rotation *= Quat::from_xyzw(s, 0.0, 0.0, c)` for an X rotation, and so
             // on. `times_axis` is that product with the zeros left out.
             Channel::Xrotation | Channel::Yrotation | Channel::Zrotation => {
-                let (s, c) = sin_cos_half_degrees(v);
+                let (s, c) = half(joint.channel_start + k);
                 rotation = times_axis(rotation, channel, s, c);
             }
             _ => match rule {
