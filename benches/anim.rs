@@ -121,10 +121,17 @@ fn main() {
         theirs.as_secs_f64() / ours.as_secs_f64()
     );
 
-    // Loading: decoding every frame into local transforms, and the whole clip's bounds (what
-    // `vkskin info` computes after the parse).
+    // Loading: decoding every frame into local transforms (a player's load), the whole clip's
+    // bounds, and what `vkskin info` does after the parse: a clip that is never decoded, its
+    // bounds and bind pose computed frame by frame (`Clip::new_lazy`). The clone of the parsed
+    // file is inside each timing, the same for all three.
     let (decode, _) = best_of(3, || {
         black_box(Clip::new(clip.clone(), TranslationMode::Auto))
+    });
+    let (summary, _) = best_of(3, || {
+        let lazy = Clip::new_lazy(clip.clone(), TranslationMode::Auto);
+        let bind = lazy.bind_pose(vkskin::anim::BindPose::Auto).expect("auto");
+        black_box((bind, lazy.bounds()))
     });
     let clip = Clip::new(clip, TranslationMode::Auto);
     let (bounds, _) = best_of(3, || black_box(clip.bounds()));
@@ -133,8 +140,12 @@ fn main() {
         decode.as_secs_f64() * 1e3
     );
     println!(
-        "load   bounds    {:8.1} ms (every frame posed)",
+        "load   bounds    {:8.1} ms (every frame posed, decoded clip)",
         bounds.as_secs_f64() * 1e3
+    );
+    println!(
+        "load   info      {:8.1} ms (Clip::new_lazy, bind pose, bounds: nothing kept)",
+        summary.as_secs_f64() * 1e3
     );
 
     // The per-frame walk: every joint's world matrix at a frame, and at a time between frames.

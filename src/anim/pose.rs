@@ -710,6 +710,63 @@ mod tests {
         }
     }
 
+    /// A clip of `frames` frames: a 6-channel root and a chain of three-channel joints, every
+    /// value different, angles in every quadrant.
+    fn clip(frames: usize, lazy: bool) -> super::Clip {
+        use std::fmt::Write;
+        let mut s = String::from("HIERARCHY\nROOT Hips\n{\nOFFSET 0 90 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n");
+        for k in 0..12 {
+            let _ = writeln!(
+                s,
+                "JOINT j{k}\n{{\nOFFSET 0.{k} 3 -0.2\nCHANNELS 3 Zrotation Yrotation Xrotation"
+            );
+        }
+        s += "End Site\n{\nOFFSET 0 1 0\n}\n";
+        s += &"}\n".repeat(13);
+        let _ = write!(s, "MOTION\nFrames: {frames}\nFrame Time: 0.01\n");
+        for f in 0..frames {
+            for c in 0..42 {
+                let _ = write!(s, "{:.4} ", ((f * 7 + c * 13) % 360) as f32 - 180.0);
+            }
+            s += "\n";
+        }
+        let bvh = crate::anim::bvh::parse(s.as_bytes(), "t").expect("parses");
+        let mode = super::TranslationMode::Auto;
+        if lazy {
+            super::Clip::new_lazy(bvh, mode)
+        } else {
+            super::Clip::new(bvh, mode)
+        }
+    }
+
+    #[test]
+    fn a_lazy_clip_summarises_without_decoding_and_poses_as_an_eager_one() {
+        use crate::anim::BindPose;
+        // Long enough for several pieces, so the bounds run on several threads.
+        let (lazy, eager) = (clip(20_000, true), clip(20_000, false));
+        assert!(eager.is_decoded() && !lazy.is_decoded());
+        assert_eq!(lazy.bounds(), eager.bounds());
+        for choice in [BindPose::Auto, BindPose::Rest, BindPose::Frame(7)] {
+            assert_eq!(lazy.bind_pose(choice), eager.bind_pose(choice), "{choice}");
+        }
+        assert!(
+            !lazy.is_decoded(),
+            "the bounds and the bind pose keep nothing"
+        );
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        lazy.world_at_time(12.345, super::Wrap::Loop, &mut a);
+        eager.world_at_time(12.345, super::Wrap::Loop, &mut b);
+        assert_eq!(a, b);
+        assert!(lazy.is_decoded(), "the first pose decodes the clip");
+        for f in [0, 1, 4_095, 4_096, 19_999] {
+            lazy.world_at_frame(f, &mut a);
+            eager.world_at_frame(f, &mut b);
+            assert_eq!(a, b, "frame {f}");
+        }
+        // And the bounds of a clip decoded after all are the same again.
+        assert_eq!(lazy.bounds(), eager.bounds());
+    }
+
     /// The quadrant step as it was written before it lost its branches.
     fn with_a_match(degrees: f32) -> (f32, f32) {
         use std::f64::consts::{FRAC_PI_2, PI};
@@ -744,7 +801,9 @@ mod tests {
             assert_eq!(bits(sin_cos_half_degrees(d)), bits(with_a_match(d)), "{d}");
             d += 1.37;
         }
-        for d in [0.0f32, -0.0, 90.0, -90.0, 180.0, -180.0, 270.0, 360.0, 1e9, -3e38, 3e38] {
+        for d in [
+            0.0f32, -0.0, 90.0, -90.0, 180.0, -180.0, 270.0, 360.0, 1e9, -3e38, 3e38,
+        ] {
             assert_eq!(bits(sin_cos_half_degrees(d)), bits(with_a_match(d)), "{d}");
         }
     }

@@ -130,8 +130,8 @@ fn to_f32_dividing(m: f64, k: usize) -> f32 {
 
 /// The f64 nearest to `10^-k`, for [`to_f32_dividing`].
 const RECIP10: [f64; 23] = [
-    1e0, 1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13,
-    1e-14, 1e-15, 1e-16, 1e-17, 1e-18, 1e-19, 1e-20, 1e-21, 1e-22,
+    1e0, 1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14,
+    1e-15, 1e-16, 1e-17, 1e-18, 1e-19, 1e-20, 1e-21, 1e-22,
 ];
 
 /// Appends the run of decimal digits starting at `b[i]` to `mantissa` (wrapping: the caller
@@ -378,7 +378,11 @@ mod tests {
             }
         }
         assert_eq!(tried, 72);
-        for t in ["1.000000059604645", "1.000000059604644", "0.5000000298023224"] {
+        for t in [
+            "1.000000059604645",
+            "1.000000059604644",
+            "0.5000000298023224",
+        ] {
             let plain = plain_prefix(t.as_bytes()).map(|(v, n)| (v.to_bits(), n));
             let fast = fast_prefix(t.as_bytes()).map(|(v, n)| (v.to_bits(), n));
             assert_eq!(fast, plain, "{t}");
@@ -396,7 +400,11 @@ mod tests {
             let m = (x >> (11 + (x % 40))) as f64;
             let k = (x >> 58) as usize % 23;
             let want = (m / POW10[k]) as f32;
-            assert_eq!(to_f32_dividing(m, k).to_bits(), want.to_bits(), "{m} / 1e{k}");
+            assert_eq!(
+                to_f32_dividing(m, k).to_bits(),
+                want.to_bits(),
+                "{m} / 1e{k}"
+            );
         }
     }
 
