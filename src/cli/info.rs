@@ -16,7 +16,8 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), super::Error> {
     // `load_clip` without the decode: `info` never plays the clip, it only summarises it, and
     // the bounds and the bind-pose search decode each frame as they reach it (see
-    // `Clip::new_lazy`). On a long clip that halves the work after the parse.
+    // `Clip::new_lazy`), keeping nothing: on the 100 MB benchmark file a third less work
+    // after the parse, and 100 MB less memory (BENCHMARKS.md, "Loading").
     let bvh = vkskin::anim::bvh::load(&args.file)?;
     for w in &bvh.warnings {
         eprintln!("warning: {w}");
