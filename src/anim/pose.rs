@@ -70,37 +70,56 @@ impl LocalTransform {
 
 /// A skeleton with its motion and the translation rule each joint's position channels follow.
 ///
-/// Treat the fields as read-only: [`Clip::new`] decodes every frame's channels into local
-/// transforms once (the trigonometry of the Euler angles is the costly part of a pose), so that
-/// the per-frame walk is only quaternion-to-matrix and one matrix product per joint.
+/// Treat the fields as read-only: the first pose decodes every frame's channels into local
+/// transforms, once (the trigonometry of the Euler angles is the costly part of a pose), so
+/// that the per-frame walk after it is only quaternion-to-matrix and one matrix product per
+/// joint. [`Clip::new`] decodes at once; [`Clip::new_lazy`] leaves it to the first pose, and
+/// a program that only summarises the clip ([`Clip::bounds`], [`Clip::bind_pose`]) never
+/// stores the decoded frames at all.
 #[derive(Clone, Debug)]
 pub struct Clip {
     pub skeleton: Skeleton,
     pub motion: Motion,
     /// One entry per joint: `Some(rule)` for joints with position channels, `None` otherwise.
     pub rules: Vec<Option<TranslationRule>>,
-    /// The decoded local transforms, in pieces of `piece_frames` frames each (the last may be
-    /// shorter), frame-major within a piece: joint `j` at frame `f` is
-    /// `locals[f / piece_frames][(f % piece_frames) * joints + j]`. Pieces, because each was
-    /// decoded by its own thread into its own allocation: joining them would copy the whole
-    /// clip once more. Empty when the whole would take more than [`MAX_DECODED_BYTES`]; poses
-    /// then decode the channels as they go.
-    locals: Vec<Vec<LocalTransform>>,
+    /// Every frame's local transforms, decoded on first use (see [`Decoded`]).
+    decoded: std::sync::OnceLock<Decoded>,
+}
+
+/// The decoded local transforms, in pieces of `piece_frames` frames each (the last may be
+/// shorter), frame-major within a piece: joint `j` at frame `f` is
+/// `pieces[f / piece_frames][(f % piece_frames) * joints + j]`. Pieces, because each was
+/// decoded by its own thread into its own allocation: joining them would copy the whole clip
+/// once more. No pieces when the whole would take more than [`MAX_DECODED_BYTES`]; poses then
+/// decode the channels as they go.
+#[derive(Clone, Debug)]
+struct Decoded {
+    pieces: Vec<Vec<LocalTransform>>,
     piece_frames: usize,
 }
 
-/// The most memory [`Clip::new`] spends on decoded local transforms (32 bytes per joint per
-/// frame). Real clips need a few megabytes; a 100 MB file of 31 joints about 100 MB. A file
-/// with many joints and frames but few channels (a hostile one) is decoded per pose instead.
+impl Decoded {
+    /// The local transforms of `frame`, one per joint, when they were kept.
+    fn frame(&self, frame: usize, joints: usize) -> Option<&[LocalTransform]> {
+        let (piece, at) = (frame / self.piece_frames, frame % self.piece_frames);
+        self.pieces
+            .get(piece)
+            .and_then(|p| p.get(at * joints..(at + 1) * joints))
+    }
+}
+
+/// The most memory a clip spends on decoded local transforms (32 bytes per joint per frame).
+/// Real clips need a few megabytes; a 100 MB file of 31 joints about 100 MB. A file with many
+/// joints and frames but few channels (a hostile one) is decoded per pose instead.
 pub const MAX_DECODED_BYTES: usize = 1 << 30;
 
 /// Joint poses [`Clip::bounds`] computes at most (a few tenths of a second).
 pub const BOUNDS_BUDGET: usize = 20_000_000;
 
-/// Joint poses per piece of work that [`Clip::new`] and [`Clip::bounds`] hand to a thread:
-/// about a millisecond of work, so that a clip of a few thousand joint poses (every real file
-/// here) stays on the calling thread, and a long one is cut into enough pieces that a core
-/// taken by another program does not hold up the rest.
+/// Joint poses per piece of work that the decode and [`Clip::bounds`] hand to a thread: about
+/// a millisecond of work, so that a clip of a few thousand joint poses (every real file here)
+/// stays on the calling thread, and a long one is cut into enough pieces that a core taken by
+/// another program does not hold up the rest.
 const DECODE_PIECE: usize = 64 * 1024;
 
 /// `work(range)` for consecutive ranges of `piece` items covering `0..count`, in order. With more
@@ -119,64 +138,102 @@ fn in_pieces<T: Send>(
 
 impl Clip {
     /// Resolves the translation rule of every joint with position channels, and decodes every
-    /// frame into local transforms.
+    /// frame into local transforms (see [`Clip::decode`]).
+    pub fn new(bvh: Bvh, mode: TranslationMode) -> Clip {
+        let clip = Clip::new_lazy(bvh, mode);
+        clip.decode();
+        clip
+    }
+
+    /// [`Clip::new`] without the decoding: the first pose ([`Clip::world_at_frame`],
+    /// [`Clip::world_at_time`], [`Clip::local`]) decodes every frame, as `new` would have.
+    ///
+    /// For a program that summarises a clip rather than plays it (`vkskin info`): the bounds
+    /// and the bind-pose search visit each frame once, and on a clip that was never posed they
+    /// decode each frame as they reach it and keep nothing — on a 100 MB file, 100 MB of
+    /// decoded transforms never written and never read back. The poses are the same, bit for
+    /// bit (tested).
+    pub fn new_lazy(bvh: Bvh, mode: TranslationMode) -> Clip {
+        let Bvh {
+            skeleton, motion, ..
+        } = bvh;
+        let rules = resolve_rules(&skeleton, &motion, mode);
+        Clip {
+            skeleton,
+            motion,
+            rules,
+            decoded: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// Decodes every frame into local transforms now, unless that is done already (or the
+    /// clip is too large to keep them, see [`MAX_DECODED_BYTES`]). A player calls this before
+    /// its first frame (as [`Clip::new`] does), so that the first frame is not the slow one.
     ///
     /// The decoding is the costly part of loading a long clip (three half-angle sines and
     /// cosines per joint per frame), so large clips are decoded on all cores: the frames are cut
     /// into pieces that threads take in turn, each piece decoded exactly as
     /// [`local_from_channels`] decodes one joint (the result does not depend on the thread
     /// count; tested).
-    pub fn new(bvh: Bvh, mode: TranslationMode) -> Clip {
-        let Bvh {
-            skeleton, motion, ..
-        } = bvh;
-        let rules = resolve_rules(&skeleton, &motion, mode);
-        let joints = skeleton.len();
-        let entries = motion.frame_count.saturating_mul(joints);
-        let decode =
-            entries.saturating_mul(std::mem::size_of::<LocalTransform>()) <= MAX_DECODED_BYTES;
-        let frames = if decode { motion.frame_count } else { 0 };
-        let piece_frames = (DECODE_PIECE / joints.max(1)).max(1);
-        let locals = in_pieces(frames, piece_frames, |range| {
-            let mut piece = Vec::with_capacity(range.len() * joints);
-            for f in range {
-                let row = motion.row(f);
-                for (joint, &rule) in skeleton.joints.iter().zip(&rules) {
-                    piece.push(local_from_channels(joint, rule, row));
+    pub fn decode(&self) {
+        self.decoded();
+    }
+
+    /// Whether the frames are decoded and kept (after [`Clip::new`], [`Clip::decode`] or the
+    /// first pose of a [`Clip::new_lazy`] clip; never for a clip too large to keep).
+    pub fn is_decoded(&self) -> bool {
+        self.decoded.get().is_some_and(|d| !d.pieces.is_empty())
+    }
+
+    /// The decoded frames, decoding them on first use.
+    fn decoded(&self) -> &Decoded {
+        self.decoded.get_or_init(|| {
+            let joints = self.skeleton.len();
+            let entries = self.motion.frame_count.saturating_mul(joints);
+            let keep =
+                entries.saturating_mul(std::mem::size_of::<LocalTransform>()) <= MAX_DECODED_BYTES;
+            let frames = if keep { self.motion.frame_count } else { 0 };
+            let piece_frames = (DECODE_PIECE / joints.max(1)).max(1);
+            let pieces = in_pieces(frames, piece_frames, |range| {
+                let mut piece = Vec::with_capacity(range.len() * joints);
+                for f in range {
+                    self.decode_frame(f, &mut piece);
                 }
+                piece
+            });
+            Decoded {
+                pieces,
+                piece_frames,
             }
-            piece
-        });
-        Clip {
-            skeleton,
-            motion,
-            rules,
-            locals,
-            piece_frames,
+        })
+    }
+
+    /// Appends the local transforms of frame `frame` (`< frame_count`), one per joint, to `out`:
+    /// the one place a frame is decoded, whether it is kept or used once.
+    ///
+    /// The same as [`local_from_channels`] joint by joint (tested), in two loops: first the
+    /// half-angle sine and cosine of every value of the row, then the products. The sine and
+    /// cosine are two polynomials whose every step waits on the one before; in a loop of their
+    /// own, the values do not depend on each other, so the processor works on several at once
+    /// instead of waiting out each chain in turn. (Position values get them too, unused:
+    /// cheaper than a branch per value.)
+    fn decode_frame(&self, frame: usize, out: &mut Vec<LocalTransform>) {
+        let row = self.motion.row(frame);
+        let half: Vec<(f32, f32)> = row.iter().map(|&v| sin_cos_half_degrees(v)).collect();
+        for (joint, &rule) in self.skeleton.joints.iter().zip(&self.rules) {
+            out.push(local_from_half_angles(joint, rule, row, |k| half[k]));
         }
     }
 
-    /// The local transforms of one frame, one per joint: decoded once in [`Clip::new`], or
-    /// now when the clip was too large to keep them all.
+    /// The local transforms of one frame, one per joint: decoded with the whole clip on first
+    /// use, or now when the clip was too large to keep them all.
     fn frame_locals(&self, frame: usize) -> std::borrow::Cow<'_, [LocalTransform]> {
-        let n = self.skeleton.len();
-        let (piece, at) = (frame / self.piece_frames, frame % self.piece_frames);
-        match self
-            .locals
-            .get(piece)
-            .and_then(|p| p.get(at * n..(at + 1) * n))
-        {
+        match self.decoded().frame(frame, self.skeleton.len()) {
             Some(decoded) => std::borrow::Cow::Borrowed(decoded),
             None => {
-                let row = self.motion.row(frame);
-                std::borrow::Cow::Owned(
-                    self.skeleton
-                        .joints
-                        .iter()
-                        .zip(&self.rules)
-                        .map(|(joint, &rule)| local_from_channels(joint, rule, row))
-                        .collect(),
-                )
+                let mut locals = Vec::with_capacity(self.skeleton.len());
+                self.decode_frame(frame, &mut locals);
+                std::borrow::Cow::Owned(locals)
             }
         }
     }
@@ -211,6 +268,38 @@ impl Clip {
         }
         let frame = frame.min(self.frame_count() - 1);
         let locals = self.frame_locals(frame);
+        walk(
+            &self.skeleton,
+            locals.iter().map(LocalTransform::matrix),
+            out,
+        );
+    }
+
+    /// [`Clip::world_at_frame`] for a pass that visits frames once (the bounds, the bind-pose
+    /// search): it never decodes the whole clip. It takes the kept transforms when the clip
+    /// has them, else decodes this one frame into `scratch`; the matrices are the same either
+    /// way, because both come from [`local_from_channels`] and the one [`walk`].
+    pub(super) fn world_at_frame_once(
+        &self,
+        frame: usize,
+        scratch: &mut Vec<LocalTransform>,
+        out: &mut Vec<Mat4>,
+    ) {
+        out.clear();
+        if self.frame_count() == 0 {
+            out.extend(self.skeleton.rest_world());
+            return;
+        }
+        let frame = frame.min(self.frame_count() - 1);
+        let kept = self.decoded.get();
+        let locals = match kept.and_then(|d| d.frame(frame, self.skeleton.len())) {
+            Some(decoded) => decoded,
+            None => {
+                scratch.clear();
+                self.decode_frame(frame, scratch);
+                scratch
+            }
+        };
         walk(
             &self.skeleton,
             locals.iter().map(LocalTransform::matrix),
@@ -316,6 +405,8 @@ impl Clip {
     /// this take minutes.
     ///
     /// Long clips are posed on all cores (a minimum and a maximum do not depend on the order).
+    /// A clip not decoded yet ([`Clip::new_lazy`]) stays so: each frame is decoded as it is
+    /// reached and dropped after its pose.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let n = self.frame_count().max(1);
         let stride = (n.saturating_mul(self.skeleton.len().max(1)) / BOUNDS_BUDGET).max(1);
@@ -327,9 +418,9 @@ impl Clip {
         let pieces = in_pieces(frames.len(), piece, |range| {
             let mut min = Vec3::splat(f32::INFINITY);
             let mut max = Vec3::splat(f32::NEG_INFINITY);
-            let mut world = Vec::new();
+            let (mut scratch, mut world) = (Vec::new(), Vec::new());
             for &f in &frames[range] {
-                self.world_at_frame(f, &mut world);
+                self.world_at_frame_once(f, &mut scratch, &mut world);
                 for m in &world {
                     min = min.min(m.w_axis.truncate());
                     max = max.max(m.w_axis.truncate());
@@ -449,23 +540,29 @@ pub fn local_from_channels(
     rule: Option<TranslationRule>,
     row: &[f32],
 ) -> LocalTransform {
+    local_from_half_angles(joint, rule, row, |k| sin_cos_half_degrees(row[k]))
+}
+
+/// [`local_from_channels`], with the sine and cosine of half of value `k` of the row given by
+/// `half(k)`: the clip's decode computes a whole row of them first (see `Clip::decode_frame`).
+#[inline(always)]
+fn local_from_half_angles(
+    joint: &crate::anim::Joint,
+    rule: Option<TranslationRule>,
+    row: &[f32],
+    half: impl Fn(usize) -> (f32, f32),
+) -> LocalTransform {
     let mut translation = joint.offset;
     let mut rotation = Quat::IDENTITY;
     let values = &row[joint.channel_start..joint.channel_start + joint.channels.len()];
-    for (&channel, &v) in joint.channels.iter().zip(values) {
+    for (k, (&channel, &v)) in joint.channels.iter().zip(values).enumerate() {
         match channel {
-            // Rotations compose in the order listed: `Zrotation Xrotation Yrotation` is Rz·Rx·Ry.
-            Channel::Xrotation => {
-                let (s, c) = sin_cos_half_degrees(v);
-                rotation *= Quat::from_xyzw(s, 0.0, 0.0, c);
-            }
-            Channel::Yrotation => {
-                let (s, c) = sin_cos_half_degrees(v);
-                rotation *= Quat::from_xyzw(0.0, s, 0.0, c);
-            }
-            Channel::Zrotation => {
-                let (s, c) = sin_cos_half_degrees(v);
-                rotation *= Quat::from_xyzw(0.0, 0.0, s, c);
+            // Rotations compose in the order listed: `Zrotation Xrotation Yrotation` is Rz·Rx·Ry,
+            // that is `rotation *= Quat::from_xyzw(s, 0.0, 0.0, c)` for an X rotation, and so
+            // on. `times_axis` is that product with the zeros left out.
+            Channel::Xrotation | Channel::Yrotation | Channel::Zrotation => {
+                let (s, c) = half(joint.channel_start + k);
+                rotation = times_axis(rotation, channel, s, c);
             }
             _ => match rule {
                 Some(TranslationRule::Replace) => translation[channel.axis()] = v,
@@ -477,6 +574,30 @@ pub fn local_from_channels(
         translation,
         rotation,
     }
+}
+
+/// `q · (s·axis + c)`: a quaternion times the rotation about one axis whose half-angle has sine
+/// `s` and cosine `c` — the product `q * Quat::from_xyzw(s, 0, 0, c)` (for X) with its zero
+/// terms left out. Each component of the full product sums four terms, two of which are a
+/// component of `q` times zero; leaving them out changes no value (adding zero is exact; only
+/// the sign of a component that comes out zero can differ, tested), and halves the work of the
+/// decode's products. Per axis:
+///
+/// ```text
+/// X:  (x c + w s,  y c + z s,  z c − y s,  w c − x s)
+/// Y:  (x c − z s,  y c + w s,  z c + x s,  w c − y s)
+/// Z:  (x c + y s,  y c − x s,  z c + w s,  w c − z s)
+/// ```
+#[inline]
+fn times_axis(q: Quat, axis: Channel, s: f32, c: f32) -> Quat {
+    use glam::Vec4Swizzles;
+    let v = glam::Vec4::from(q);
+    let turned = match axis {
+        Channel::Xrotation => v.wzyx() * glam::Vec4::new(s, s, -s, -s),
+        Channel::Yrotation => v.zwxy() * glam::Vec4::new(-s, s, s, -s),
+        _ => v.yxwz() * glam::Vec4::new(s, -s, s, -s),
+    };
+    Quat::from_vec4(v * c + turned)
 }
 
 /// `sin` and `cos` of half an angle given in degrees: what a rotation quaternion about one axis
@@ -502,12 +623,13 @@ pub fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
         + z * (-0.499_999_997_251_031
             + z * (0.041_666_623_323_739_06
                 + z * (-0.001_388_676_377_460_993 + z * 0.000_024_390_448_796_277_41)));
-    let (s, c) = match k & 3 {
-        0 => (sin, cos),
-        1 => (cos, -sin),
-        2 => (-sin, -cos),
-        _ => (-cos, sin),
-    };
+    // The quadrant, without branches (real angles fall in every quadrant, so a branch per
+    // value would often be mispredicted): k = 1 and 3 swap sine and cosine, and the signs go
+    // (+,+) (+,−) (−,−) (−,+) for k = 0, 1, 2, 3. The same as
+    // `match k & 3 { 0 => (sin, cos), 1 => (cos, -sin), 2 => (-sin, -cos), _ => (-cos, sin) }`.
+    let (s, c) = if k & 1 == 0 { (sin, cos) } else { (cos, sin) };
+    let s = if k & 2 == 0 { s } else { -s };
+    let c = if (k + 1) & 2 == 0 { c } else { -c };
     (s as f32, c as f32)
 }
 
@@ -559,7 +681,132 @@ fn resolve_rules(
 
 #[cfg(test)]
 mod tests {
-    use super::sin_cos_half_degrees;
+    use super::{sin_cos_half_degrees, times_axis};
+    use crate::anim::Channel;
+    use glam::Quat;
+
+    #[test]
+    fn one_axis_products_are_the_full_products() {
+        let mut x: u32 = 7;
+        let mut next = || {
+            x = x.wrapping_mul(1664525).wrapping_add(1013904223);
+            (x >> 8) as f32 / (1 << 23) as f32 - 1.0
+        };
+        for _ in 0..20_000 {
+            let q = Quat::from_xyzw(next(), next(), next(), next());
+            let (s, c) = sin_cos_half_degrees(next() * 720.0);
+            for (axis, r) in [
+                (Channel::Xrotation, Quat::from_xyzw(s, 0.0, 0.0, c)),
+                (Channel::Yrotation, Quat::from_xyzw(0.0, s, 0.0, c)),
+                (Channel::Zrotation, Quat::from_xyzw(0.0, 0.0, s, c)),
+            ] {
+                let (ours, full) = (times_axis(q, axis, s, c), q * r);
+                // Equal as numbers; bit for bit except where a component is zero (its sign).
+                assert_eq!(ours, full, "{q:?} {axis:?} {s} {c}");
+                for (a, b) in ours.to_array().iter().zip(full.to_array()) {
+                    assert!(*a == 0.0 || a.to_bits() == b.to_bits(), "{q:?} {axis:?}");
+                }
+            }
+        }
+    }
+
+    /// A clip of `frames` frames: a 6-channel root and a chain of three-channel joints, every
+    /// value different, angles in every quadrant.
+    fn clip(frames: usize, lazy: bool) -> super::Clip {
+        use std::fmt::Write;
+        let mut s = String::from("HIERARCHY\nROOT Hips\n{\nOFFSET 0 90 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n");
+        for k in 0..12 {
+            let _ = writeln!(
+                s,
+                "JOINT j{k}\n{{\nOFFSET 0.{k} 3 -0.2\nCHANNELS 3 Zrotation Yrotation Xrotation"
+            );
+        }
+        s += "End Site\n{\nOFFSET 0 1 0\n}\n";
+        s += &"}\n".repeat(13);
+        let _ = write!(s, "MOTION\nFrames: {frames}\nFrame Time: 0.01\n");
+        for f in 0..frames {
+            for c in 0..42 {
+                let _ = write!(s, "{:.4} ", ((f * 7 + c * 13) % 360) as f32 - 180.0);
+            }
+            s += "\n";
+        }
+        let bvh = crate::anim::bvh::parse(s.as_bytes(), "t").expect("parses");
+        let mode = super::TranslationMode::Auto;
+        if lazy {
+            super::Clip::new_lazy(bvh, mode)
+        } else {
+            super::Clip::new(bvh, mode)
+        }
+    }
+
+    #[test]
+    fn a_lazy_clip_summarises_without_decoding_and_poses_as_an_eager_one() {
+        use crate::anim::BindPose;
+        // Long enough for several pieces, so the bounds run on several threads.
+        let (lazy, eager) = (clip(20_000, true), clip(20_000, false));
+        assert!(eager.is_decoded() && !lazy.is_decoded());
+        assert_eq!(lazy.bounds(), eager.bounds());
+        for choice in [BindPose::Auto, BindPose::Rest, BindPose::Frame(7)] {
+            assert_eq!(lazy.bind_pose(choice), eager.bind_pose(choice), "{choice}");
+        }
+        assert!(
+            !lazy.is_decoded(),
+            "the bounds and the bind pose keep nothing"
+        );
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        lazy.world_at_time(12.345, super::Wrap::Loop, &mut a);
+        eager.world_at_time(12.345, super::Wrap::Loop, &mut b);
+        assert_eq!(a, b);
+        assert!(lazy.is_decoded(), "the first pose decodes the clip");
+        for f in [0, 1, 4_095, 4_096, 19_999] {
+            lazy.world_at_frame(f, &mut a);
+            eager.world_at_frame(f, &mut b);
+            assert_eq!(a, b, "frame {f}");
+        }
+        // And the bounds of a clip decoded after all are the same again.
+        assert_eq!(lazy.bounds(), eager.bounds());
+    }
+
+    /// The quadrant step as it was written before it lost its branches.
+    fn with_a_match(degrees: f32) -> (f32, f32) {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let x = degrees as f64 * (PI / 360.0);
+        let q = x * (2.0 / PI);
+        let k = (q + if q >= 0.0 { 0.5 } else { -0.5 }) as i64;
+        let r = x - k as f64 * FRAC_PI_2;
+        let z = r * r;
+        let sin = r + r
+            * z
+            * (-0.166_666_666_416_265_24
+                + z * (0.008_333_329_385_889_463
+                    + z * (-0.000_198_393_348_360_966_32 + z * 0.000_002_718_311_493_989_822)));
+        let cos = 1.0
+            + z * (-0.499_999_997_251_031
+                + z * (0.041_666_623_323_739_06
+                    + z * (-0.001_388_676_377_460_993 + z * 0.000_024_390_448_796_277_41)));
+        let (s, c) = match k & 3 {
+            0 => (sin, cos),
+            1 => (cos, -sin),
+            2 => (-sin, -cos),
+            _ => (-cos, sin),
+        };
+        (s as f32, c as f32)
+    }
+
+    #[test]
+    fn the_branchless_quadrant_is_the_match() {
+        let bits = |(s, c): (f32, f32)| (s.to_bits(), c.to_bits());
+        let mut d = -100_000.0f32;
+        while d <= 100_000.0 {
+            assert_eq!(bits(sin_cos_half_degrees(d)), bits(with_a_match(d)), "{d}");
+            d += 1.37;
+        }
+        for d in [
+            0.0f32, -0.0, 90.0, -90.0, 180.0, -180.0, 270.0, 360.0, 1e9, -3e38, 3e38,
+        ] {
+            assert_eq!(bits(sin_cos_half_degrees(d)), bits(with_a_match(d)), "{d}");
+        }
+    }
 
     #[test]
     fn half_angle_sin_cos_matches_libm() {
