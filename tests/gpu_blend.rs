@@ -197,6 +197,7 @@ fn makehuman_bodies_with_their_weights_pose_on_the_gpu_as_on_the_cpu() {
         ("makehuman-assets__fight02.bvh", "makehuman-hm08"),
         ("makehuman__face-poseunits.bvh", "makehuman-hm08"),
         ("mh2bot__idle1.bvh", "makehuman2-mh2bot"),
+        ("mh2bot__greetings.bvh", "makehuman2-mh2bot"),
     ];
     let mut r = None;
     for (bvh, mesh) in pairs {

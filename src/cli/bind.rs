@@ -20,8 +20,10 @@ pub struct RigArgs {
     /// The OBJ mesh (Y-up). Without it, the mannequin made for the BVH (see `vkskin mannequin`).
     #[arg(long)]
     pub mesh: Option<PathBuf>,
-    /// Where each vertex's joint comes from: auto, groups, nearest or weights=FILE (a MakeHuman
-    /// .mhw). auto: groups when every vertex lies in a group named after a joint, else nearest.
+    /// Where each vertex's joints come from: auto, groups, nearest, weights=FILE (a MakeHuman
+    /// .mhw: up to four weighted joints per vertex) or smooth (automatic weights by bone heat,
+    /// for any mesh). auto: groups when every vertex lies in a group named after a joint, else
+    /// nearest. weights= and smooth make --blend auto blend linearly.
     #[arg(long, default_value = "auto")]
     pub bind: BindSource,
     /// The BVH's up axis, y or z (default: guessed from the rest pose, as `info` says). The BVH
