@@ -468,7 +468,14 @@ impl Rig {
         // the rigid binding as one joint of weight 1 (then every mode poses the same).
         let weights = match (&binding.weights, own_weights) {
             (Some(w), _) if options.bind.is_weighted() => w.clone(),
-            (_, Some(w)) if !options.bind.is_weighted() && w.len() == mesh.positions.len() => w,
+            // The mannequin's own weights go with its groups (their strongest joint is the
+            // vertex's group); `--bind nearest` keeps one joint per vertex, as asked.
+            (_, Some(w))
+                if matches!(options.bind, BindSource::Auto | BindSource::Groups)
+                    && w.len() == mesh.positions.len() =>
+            {
+                w
+            }
             _ => binding
                 .vertex_joint
                 .iter()

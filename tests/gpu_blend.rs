@@ -122,6 +122,16 @@ fn the_pass_refuses_blended_drawing_it_cannot_do() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("vertex 5"), "{e}");
+    let mut weakest_first = blended.clone();
+    weakest_first[6].weights = [0, 65535, 0, 0];
+    let e = r
+        .upload_blend(&weakest_first, &joint_from_bind(&rest))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("vertex 6") && e.contains("strongest first"),
+        "{e}"
+    );
     let e = r
         .upload_blend(&blended[1..], &joint_from_bind(&rest))
         .unwrap_err()
@@ -129,7 +139,7 @@ fn the_pass_refuses_blended_drawing_it_cannot_do() {
     assert!(e.contains("blended vertices"), "{e}");
     r.upload_blend(&blended, &joint_from_bind(&rest))
         .expect("upload");
-    // Written rigid, then switched: capturing without a new palette is refused.
+    // A rigid frame, then a dual quaternion one: each writes its own palette.
     r.set_blend(BlendMode::Rigid).expect("rigid");
     let camera = vkskin::gpu::Camera::frame_box(Vec3::NEG_ONE, Vec3::ONE * 2.0, Vec3::Y, 1.0);
     r.render_frame(&arm.pose(0.5, 0.0), &camera)

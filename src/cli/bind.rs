@@ -98,7 +98,8 @@ pub struct Args {
     /// Print JSON: {"joints": [...], "vertex_joint": [...], "influences": [[...], ...],
     /// "weights": [[...], ...], "source": ..., "mesh_from_bvh": [16]}. vertex_joint is each
     /// vertex's (strongest) joint; influences and weights its up to four joints, strongest
-    /// first, and their weights (summing to 1), as linear and dualquat blend them.
+    /// first, and their weights (summing to 1); linear and dualquat blend these, rounded to
+    /// 16 bits (the GPU's `unorm16`).
     #[arg(long)]
     pub json: bool,
 }

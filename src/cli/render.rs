@@ -533,7 +533,7 @@ fn draw(
         ClipError::Gpu(e) => e.into(),
         ClipError::Output(e) => e.into(),
         ClipError::Caller(e) => e,
-        ClipError::WriterPanicked => "the picture writer stopped".into(),
+        ClipError::WriterPanicked => "the picture writer panicked (a bug: please report it)".into(),
     })
 }
 

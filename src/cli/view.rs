@@ -356,10 +356,16 @@ impl App {
             // The blended vertices go up whatever the first mode, so that M can switch modes
             // without a new upload.
             // (A rig the blended format cannot hold, past 65,536 joints, stays rigid.)
-            match self.rig.blend_vertices(self.blend) {
-                Ok(v) => renderer.upload_blend(&v, self.rig.joint_from_bind())?,
-                Err(e) if self.blend != BlendMode::Rigid => return Err(e.into()),
-                Err(_) => {}
+            let uploaded = match self.rig.blend_vertices(self.blend) {
+                Ok(v) => renderer
+                    .upload_blend(&v, self.rig.joint_from_bind())
+                    .map_err(super::Error::from),
+                Err(e) => Err(e.into()),
+            };
+            match uploaded {
+                Err(e) if self.blend != BlendMode::Rigid => return Err(e),
+                Err(e) => eprintln!("warning: {e}; the viewer stays rigid (M cannot switch)"),
+                Ok(()) => {}
             }
             renderer.set_blend(self.blend)?;
             Ok(Swapchain::new(renderer.context(), size.width, size.height)?)

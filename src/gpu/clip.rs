@@ -111,11 +111,12 @@ pub enum ClipError<E: std::fmt::Display> {
     WriterPanicked,
 }
 
-/// Draws `rig` at every time of `times` with `cameras[i]` (one per time) into `writer`, two
-/// frames in flight, and returns the pictures written. `on_frame` sees every finished frame's
-/// stats (progress, `--stats`); an error from it stops the loop and is returned. The mesh (and
-/// for a blended mode its blended vertices) must be uploaded, and the writer is finished here:
-/// its error, if any, is the one returned (a full disk), and nothing more is drawn after it.
+/// Draws `rig` at every time of `times` with `cameras[i]` (one per time, or one for all) into
+/// `writer`, two frames in flight, and returns the pictures written. `on_frame` sees every
+/// finished frame's stats (progress, `--stats`); an error from it stops the loop. The mesh (and
+/// for a blended mode its blended vertices) must be uploaded. The writer is finished here, and
+/// its first failure (a full disk) stops the drawing; the error returned is the GPU's if the
+/// GPU failed, else the writer's, else the caller's.
 pub fn draw_clip<E: std::fmt::Display>(
     renderer: &mut Renderer,
     rig: &Rig,
@@ -124,6 +125,14 @@ pub fn draw_clip<E: std::fmt::Display>(
     mut writer: ClipWriter,
     mut on_frame: impl FnMut(&FrameStats) -> Result<(), E>,
 ) -> Result<usize, ClipError<E>> {
+    if cameras.is_empty() || (cameras.len() != 1 && cameras.len() != times.len()) {
+        return Err(ClipError::Gpu(super::Error::Usage(format!(
+            "draw_clip: {} cameras for {} pictures (give one, or one per picture)",
+            cameras.len(),
+            times.len()
+        ))));
+    }
+    let camera_of = |i: usize| &cameras[i.min(cameras.len() - 1)];
     // The encoder thread: GIF quantisation is the slowest step, so it runs beside rendering.
     let (send, receive) = mpsc::sync_channel::<RgbaImage>(4);
     let encoder = std::thread::spawn(move || -> Result<usize, OutputError> {
@@ -148,10 +157,10 @@ pub fn draw_clip<E: std::fmt::Display>(
     };
     let mut joints = Vec::new();
     let mut drawn: Result<(), super::Error> = Ok(());
-    for (&t, camera) in times.iter().zip(cameras) {
+    for (i, &t) in times.iter().enumerate() {
         // POI: per picture, only the joint matrices are computed (and written by submit_frame).
         rig.palette_at_time(t, Wrap::Clamp, &mut joints);
-        match renderer.submit_frame(&joints, camera, true) {
+        match renderer.submit_frame(&joints, camera_of(i), true) {
             Ok(Some(done)) => {
                 // The writer's first failure stops the render at once.
                 if !deliver(done, &mut stopped) {

@@ -21,7 +21,8 @@
 //!   four weighted joints, and the inverse bind matrices; per frame the pass turns the same
 //!   `world_from_joint` palette you give [`SkinPass::write_palette`] into
 //!   `world_from_joint × joint_from_bind` (linear) or its dual quaternions (blend.vert). That
-//!   is per-joint work on the CPU; nothing per vertex is written per frame in any mode.
+//!   is per-joint work on the CPU; with GPU skinning nothing per vertex is written per frame in
+//!   any mode.
 //!
 //! # What the pass needs from the host (bring your own device)
 //!
@@ -617,6 +618,14 @@ impl SkinPass {
         if let Some(old) = self.blend_bones.take() {
             old.destroy(&self.device, allocator);
         }
+        // An overlay made for another skeleton would read past the new palette: it goes.
+        if self
+            .bone_lines
+            .iter()
+            .any(|v| v.joint as usize >= joint_count)
+        {
+            self.drop_bones(allocator);
+        }
         let cpu_vertices = (self.skinning == Skinning::Cpu).then_some(vertices.len());
         for slot in 0..self.palettes.len() {
             self.resize_palette(allocator, slot, joint_count, cpu_vertices)?;
@@ -683,6 +692,14 @@ impl SkinPass {
                     "vertex {i}'s weights sum to {sum}/65535, not 1"
                 )));
             }
+            // blend.vert's dual quaternion blend leans on the first weight being the largest
+            // (so at least 1/4, and the blend's length never 0): strongest first.
+            if v.weights[1..].iter().any(|&w| w > v.weights[0]) {
+                return Err(Error::InvalidMesh(format!(
+                    "vertex {i}'s weights {:?} are not strongest first",
+                    v.weights
+                )));
+            }
         }
         self.pipelines
             .ensure_blend(&self.device, BlendMode::Linear)?;
@@ -691,6 +708,15 @@ impl SkinPass {
         self.idle()?;
         if let Some(old) = self.mesh.as_mut().and_then(|m| m.blend.take()) {
             old.vertices.destroy(&self.device, allocator);
+        }
+        // Until the new ones are up, the pass is rigid, and every palette is stale: new
+        // inverse bind matrices change what a blended palette means.
+        self.blend = BlendMode::Rigid;
+        if let Some(old) = self.blend_bones.take() {
+            old.destroy(&self.device, allocator);
+        }
+        for p in &mut self.palettes {
+            p.written = None;
         }
         // POI: the blended vertices (bind space, four joints and weights) go up once, like the
         // joint-space ones; per frame only the palette changes, in every mode.
@@ -768,6 +794,8 @@ impl SkinPass {
     ) -> Result<()> {
         let device = &self.device;
         let palette = &mut self.palettes[slot];
+        // A fresh buffer holds no palette: drawing it before write_palette is refused.
+        palette.written = None;
         let joints = Buffer::new(
             device,
             allocator,
@@ -878,19 +906,9 @@ impl SkinPass {
         allocator: &mut Allocator,
         lines: Option<&[SkinVertex]>,
     ) -> Result<()> {
-        self.idle()?;
-        if let Some(old) = self.bones.take() {
-            old.destroy(&self.device, allocator);
-        }
-        let Some(lines) = lines.filter(|l| l.len() >= 2) else {
-            self.bone_lines.clear();
-            if let Some(old) = self.blend_bones.take() {
-                old.destroy(&self.device, allocator);
-            }
-            return Ok(());
-        };
-        let count = lines.len() / 2 * 2;
-        if let Some(mesh) = &self.mesh {
+        // Checked before anything is replaced, so a refusal keeps the old overlay.
+        let lines = lines.filter(|l| l.len() >= 2);
+        if let (Some(lines), Some(mesh)) = (lines, &self.mesh) {
             if let Some(v) = lines.iter().find(|v| v.joint as usize >= mesh.joint_count) {
                 return Err(Error::InvalidMesh(format!(
                     "a bone end is bound to joint {}, but the skeleton has {} joints",
@@ -898,10 +916,31 @@ impl SkinPass {
                 )));
             }
         }
+        self.idle()?;
+        self.drop_bones(allocator);
+        let Some(lines) = lines else {
+            return Ok(());
+        };
+        let count = lines.len() / 2 * 2;
         let indices: Vec<u32> = (0..count as u32).collect();
         self.bones = Some(self.upload_pair(allocator, "bones", &lines[..count], &indices)?);
         self.bone_lines = lines[..count].to_vec();
-        self.upload_blend_bones(allocator)
+        let blended = self.upload_blend_bones(allocator);
+        if blended.is_err() {
+            self.drop_bones(allocator);
+        }
+        blended
+    }
+
+    /// Removes the bones overlay, both forms. The device is idle.
+    fn drop_bones(&mut self, allocator: &mut Allocator) {
+        for old in [self.bones.take(), self.blend_bones.take()]
+            .into_iter()
+            .flatten()
+        {
+            old.destroy(&self.device, allocator);
+        }
+        self.bone_lines.clear();
     }
 
     /// The bones overlay for the blended modes, whose palette takes bind-space points: each line
@@ -922,7 +961,14 @@ impl SkinPass {
             blend.joint_from_bind.iter().map(|m| m.inverse()).collect();
         let mut lines = Vec::with_capacity(self.bone_lines.len());
         for v in &self.bone_lines {
-            let bind = bind_from_joint[v.joint as usize].transform_point3(Vec3::from(v.position));
+            let Some(m) = bind_from_joint.get(v.joint as usize) else {
+                return Err(Error::InvalidMesh(format!(
+                    "a bone end is bound to joint {}, but the skeleton has {} joints",
+                    v.joint,
+                    bind_from_joint.len()
+                )));
+            };
+            let bind = m.transform_point3(Vec3::from(v.position));
             let one = crate::mesh::bind::VertexWeights::rigid(v.joint);
             lines.push(BlendVertex::new(bind, &one).map_err(Error::InvalidMesh)?);
         }
@@ -1306,7 +1352,7 @@ impl SkinPass {
     /// Records the capture draw of slot `slot`'s palette into `out` (sized by
     /// [`SkinPass::capture_spec`]), inside a rendering scope: the skinning pipeline with
     /// rasterization off, recording the geometry stage's output by transform feedback, or, on
-    /// the derivative path, `skin.vert`'s world positions by storage writes. The command
+    /// the derivative path, the vertex stage's world positions (skin.vert's or blend.vert's) by storage writes. The command
     /// buffer must have completed before the next capture (the capture set is rewritten).
     pub(crate) fn record_capture(
         &self,

@@ -150,11 +150,15 @@ const _: () = assert!(std::mem::align_of::<BlendVertex>() == 4);
 /// Byte offsets of [`BlendVertex`]'s fields, for the vertex input description.
 pub const BLEND_VERTEX_JOINTS_OFFSET: u32 = 12;
 pub const BLEND_VERTEX_WEIGHTS_OFFSET: u32 = 20;
+const _: () =
+    assert!(std::mem::offset_of!(BlendVertex, joints) == BLEND_VERTEX_JOINTS_OFFSET as usize);
+const _: () =
+    assert!(std::mem::offset_of!(BlendVertex, weights) == BLEND_VERTEX_WEIGHTS_OFFSET as usize);
 
 impl BlendVertex {
-    /// Packs one vertex. The weights (summing to 1, as [`VertexWeights`] holds them) are rounded
-    /// to `unorm16` codes, and the rounding error of the four is given to the strongest, so the
-    /// codes sum to exactly [`UNORM16_ONE`]. Fails for a joint index past `u16`.
+    /// Packs one vertex. The weights (summing to 1, as [`VertexWeights`] holds them, strongest
+    /// first) become `unorm16` codes: the others rounded down, the strongest what is left, so
+    /// the codes sum to exactly [`UNORM16_ONE`] and the first stays the largest. Fails for a joint index past `u16`.
     pub fn new(position: Vec3, w: &VertexWeights) -> std::result::Result<Self, String> {
         let mut joints = [0u16; 4];
         for (k, &j) in w.joints.iter().enumerate() {
@@ -168,7 +172,10 @@ impl BlendVertex {
         let mut codes = [0u16; 4];
         let mut rest = UNORM16_ONE as i32;
         for (code, &weight) in codes.iter_mut().zip(&w.weights).skip(1) {
-            let c = (weight.clamp(0.0, 1.0) * UNORM16_ONE as f32).round() as i32;
+            // Rounded down, so that what is left for the strongest is never less than any
+            // other's code (rounding to nearest would give 0.5/0.5 as 32767/32768): the
+            // shaders rely on the first weight being the largest.
+            let c = (weight.clamp(0.0, 1.0) * UNORM16_ONE as f32).floor() as i32;
             let c = c.min(rest);
             *code = c as u16;
             rest -= c;
@@ -329,6 +336,10 @@ mod tests {
             assert!((a - b).abs() <= 1.0 / 65535.0);
         }
         assert!(BlendVertex::new(Vec3::ZERO, &VertexWeights::rigid(70_000)).is_err());
+        // An even split stays strongest first (rounding to nearest gave 32767, 32768).
+        let half = VertexWeights::from_influences(&[(4, 1.0), (2, 1.0)]).unwrap();
+        let v = BlendVertex::new(Vec3::ZERO, &half).unwrap();
+        assert_eq!((v.joints[0], v.weights), (2, [32768, 32767, 0, 0]));
         assert_eq!(
             BlendVertex::new(Vec3::ZERO, &VertexWeights::rigid(65_535))
                 .unwrap()
