@@ -25,9 +25,10 @@ use ash::vk;
 use super::context::Context;
 use super::frame::{SwapchainImage, FRAMES_IN_FLIGHT};
 use super::target::COLOR_FORMAT;
-use super::{Error, Result, VkResultExt};
+use super::{Error, MustDestroy, Result, VkResultExt};
 
-/// The swapchain and its semaphores. Destroy with [`Swapchain::destroy`] before the renderer.
+/// The swapchain and its semaphores. Destroy with [`Swapchain::destroy`] before the renderer
+/// (one dropped without it is reported, as every Vulkan-owning value is: see `MustDestroy`).
 pub struct Swapchain {
     loader: ash::khr::swapchain::Device,
     swapchain: vk::SwapchainKHR,
@@ -38,6 +39,7 @@ pub struct Swapchain {
     acquired: [vk::Semaphore; FRAMES_IN_FLIGHT],
     /// Signalled by a frame's submission, waited on by `vkQueuePresentKHR`; one per image.
     rendered: Vec<vk::Semaphore>,
+    guard: MustDestroy,
 }
 
 /// The surface's functions and handle, from a window context.
@@ -111,6 +113,7 @@ impl Swapchain {
             extent: vk::Extent2D::default(),
             acquired: [vk::Semaphore::null(); FRAMES_IN_FLIGHT],
             rendered: Vec::new(),
+            guard: MustDestroy::new("Swapchain"),
         };
         let created = (|| {
             for a in &mut s.acquired {
@@ -275,6 +278,7 @@ impl Swapchain {
     /// Waits for the device, then destroys the semaphores and the swapchain. Call before
     /// destroying the renderer (whose context owns the surface).
     pub fn destroy(self, ctx: &Context) {
+        self.guard.defuse();
         // SAFETY: after the wait nothing is in flight (presentation waits included: they are
         // queue operations). Null handles are ignored.
         unsafe {
