@@ -140,19 +140,28 @@ pub fn mannequin_for(
     bvh_world: &[Mat4],
     options: &RigOptions,
 ) -> Result<(Mesh, Mat4), RigError> {
+    let m = mannequin_frame(skeleton, bvh_world, options)?;
+    Ok((
+        mannequin::build_in_pose(skeleton, bvh_world, m, options.detail),
+        m,
+    ))
+}
+
+/// The checks the mannequin needs, and the `mesh_from_bvh` it is built in.
+fn mannequin_frame(
+    skeleton: &Skeleton,
+    bvh_world: &[Mat4],
+    options: &RigOptions,
+) -> Result<Mat4, RigError> {
     check_detail(options.detail)?;
     if skeleton.is_empty() {
         return Err(RigError::NoJoints {
             file: "the skeleton".to_string(),
         });
     }
-    let m = options
+    Ok(options
         .alignment()
-        .mesh_from_bvh_in(skeleton, bvh_world, None);
-    Ok((
-        mannequin::build_in_pose(skeleton, bvh_world, m, options.detail),
-        m,
-    ))
+        .mesh_from_bvh_in(skeleton, bvh_world, None))
 }
 
 /// [`mannequin_for`] with the mannequin's own smooth weights (see
@@ -162,15 +171,7 @@ fn weighted_mannequin_for(
     bvh_world: &[Mat4],
     options: &RigOptions,
 ) -> Result<(Mesh, Mat4, Vec<VertexWeights>), RigError> {
-    check_detail(options.detail)?;
-    if skeleton.is_empty() {
-        return Err(RigError::NoJoints {
-            file: "the skeleton".to_string(),
-        });
-    }
-    let m = options
-        .alignment()
-        .mesh_from_bvh_in(skeleton, bvh_world, None);
+    let m = mannequin_frame(skeleton, bvh_world, options)?;
     let (mesh, weights) = mannequin::build_weighted_in_pose(skeleton, bvh_world, m, options.detail);
     Ok((mesh, m, weights))
 }

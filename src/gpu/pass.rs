@@ -65,7 +65,7 @@ use super::buffer::{self, Buffer};
 use super::camera::{Camera, Ground};
 use super::context::Context;
 use super::pipeline::{
-    Attachments, BlendPipelines, CaptureKind, ColorMode, NormalMode, Pipelines, PushConstants,
+    Attachments, CaptureKind, ColorMode, NormalMode, Pipelines, PushConstants, SkinnedPipelines,
     GROUND_JOINT, XFB_STRIDE,
 };
 use super::{
@@ -1041,17 +1041,7 @@ impl SkinPass {
     /// The palette for the blend mode into slot `slot`, whatever the [`Skinning`] (the capture
     /// always skins on the GPU). `joints`: world_from_joint, one per joint.
     pub(crate) fn write_joints(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
-        let mesh = self
-            .mesh
-            .as_ref()
-            .ok_or_else(|| Error::Usage("a frame before upload_mesh".into()))?;
-        if joints.len() != mesh.joint_count {
-            return Err(Error::Usage(format!(
-                "{} joint matrices for a mesh bound to {} joints",
-                joints.len(),
-                mesh.joint_count
-            )));
-        }
+        let mesh = mesh_for(&self.mesh, joints)?;
         let mode = self.blend;
         let blend = mesh.blend.as_ref();
         let palette = {
@@ -1087,17 +1077,7 @@ impl SkinPass {
     /// references): every vertex skinned here and all of them written; the (strongest) joint
     /// index rides along for `--color joints`.
     fn write_cpu_skinned(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
-        let mesh = self
-            .mesh
-            .as_ref()
-            .ok_or_else(|| Error::Usage("a frame before upload_mesh".into()))?;
-        if joints.len() != mesh.joint_count {
-            return Err(Error::Usage(format!(
-                "{} joint matrices for a mesh bound to {} joints",
-                joints.len(),
-                mesh.joint_count
-            )));
-        }
+        let mesh = mesh_for(&self.mesh, joints)?;
         self.world_scratch.clear();
         match (self.blend, mesh.blend.as_ref()) {
             (BlendMode::Rigid, _) => {
@@ -1271,7 +1251,7 @@ impl SkinPass {
     }
 
     /// For a blended mode: its pipelines and the blended vertex buffer; `None` for rigid.
-    fn blended_parts(&self, mesh: &Mesh) -> Result<Option<(BlendPipelines, vk::Buffer)>> {
+    fn blended_parts(&self, mesh: &Mesh) -> Result<Option<(SkinnedPipelines, vk::Buffer)>> {
         let pipelines = match self.blend {
             BlendMode::Rigid => return Ok(None),
             BlendMode::Linear => self.pipelines.linear,
@@ -1547,6 +1527,22 @@ fn closed_and_consistent_by_sorting(indices: &[u32]) -> bool {
     edges.sort_unstable();
     reversed.sort_unstable();
     edges == reversed
+}
+
+/// The uploaded mesh, if `joints` has one matrix per joint of it. (A function of the field, not
+/// of the pass, so that the pass's other fields stay free to borrow.)
+fn mesh_for<'a>(mesh: &'a Option<Mesh>, joints: &[Mat4]) -> Result<&'a Mesh> {
+    let mesh = mesh
+        .as_ref()
+        .ok_or_else(|| Error::Usage("a frame before upload_mesh".into()))?;
+    if joints.len() != mesh.joint_count {
+        return Err(Error::Usage(format!(
+            "{} joint matrices for a mesh bound to {} joints",
+            joints.len(),
+            mesh.joint_count
+        )));
+    }
+    Ok(mesh)
 }
 
 fn allocate_set(

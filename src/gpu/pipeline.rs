@@ -84,17 +84,17 @@ const BLEND_VERT_DUALQUAT: &[u8] = spirv!("blend.vert.dualquat");
 const BLEND_VERT_CAPTURE: &[u8] = spirv!("blend.vert.capture");
 const BLEND_VERT_DUALQUAT_CAPTURE: &[u8] = spirv!("blend.vert.dualquat_capture");
 
-/// The pipelines of one blended mode (linear or dual quaternion): the rigid path's four with
-/// blend.vert and [`crate::mesh::blend::BlendVertex`] input.
+/// The pipelines of one skinning mode: rigid (skin.vert, [`crate::mesh::SkinVertex`] input) or
+/// a blended one (blend.vert, [`crate::mesh::blend::BlendVertex`] input).
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct BlendPipelines {
+pub(crate) struct SkinnedPipelines {
     pub(crate) skinned: vk::Pipeline,
     pub(crate) skinned_two_sided: vk::Pipeline,
     pub(crate) bones: vk::Pipeline,
     pub(crate) capture: Option<vk::Pipeline>,
 }
 
-impl BlendPipelines {
+impl SkinnedPipelines {
     fn all(&self) -> impl Iterator<Item = vk::Pipeline> {
         [self.skinned, self.skinned_two_sided, self.bones]
             .into_iter()
@@ -139,8 +139,8 @@ pub struct Pipelines {
     /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
     pub(crate) capture: Option<vk::Pipeline>,
     /// Linear blend and dual quaternion pipelines, made on first use.
-    pub(crate) linear: Option<BlendPipelines>,
-    pub(crate) dualquat: Option<BlendPipelines>,
+    pub(crate) linear: Option<SkinnedPipelines>,
+    pub(crate) dualquat: Option<SkinnedPipelines>,
     /// What the pipelines were made for, to make the blended ones later.
     made_for: MadeFor,
     guard: MustDestroy,
@@ -256,23 +256,59 @@ impl Pipelines {
                 });
             }
         }
-        if let Err(e) = p.create_pipelines(device, attachments, normals, capture, line_width) {
+        if let Err(e) = p.create_pipelines(device) {
             p.destroy(device);
             return Err(e);
         }
         Ok(p)
     }
 
-    fn create_pipelines(
-        &mut self,
+    /// The rigid mode's pipelines and the world-space pair, for what `made_for` says.
+    fn create_pipelines(&mut self, device: &ash::Device) -> Result<()> {
+        let (rigid, world, result) = match self.create_set(
+            device,
+            SKIN_VERT,
+            SKIN_VERT_CAPTURE,
+            VertexInput::Skin,
+            Some(SKIN_VERT_STATIC),
+        ) {
+            Ok((rigid, world)) => (rigid, world, Ok(())),
+            Err((rigid, world, e)) => (rigid, world, Err(e)),
+        };
+        // Kept even when part-way, so that `destroy` frees what was made.
+        self.skinned = rigid.skinned;
+        self.skinned_two_sided = rigid.skinned_two_sided;
+        self.bones = rigid.bones;
+        self.capture = rigid.capture;
+        [self.static_world, self.static_world_two_sided] = world;
+        result
+    }
+
+    /// The pipelines of one vertex stage: skinned (culled and two-sided), the bones overlay and
+    /// the capture, and with `static_spv` the world-space pair (static, CPU-skinned, ground).
+    /// Only the modules this device can take are made: a geometry or transform-feedback module
+    /// is invalid on a device that lacks (or did not enable) those features. On an error, what
+    /// was made so far comes back with it, to be destroyed.
+    #[allow(clippy::type_complexity)]
+    fn create_set(
+        &self,
         device: &ash::Device,
-        attachments: Attachments,
-        normals: NormalMode,
-        capture: Option<CaptureKind>,
-        line_width: f32,
-    ) -> Result<()> {
-        // Only the modules this device can take: a geometry or transform-feedback module is
-        // invalid on a device that lacks (or did not enable) those features.
+        vert_spv: &[u8],
+        capture_vert_spv: &[u8],
+        input: VertexInput,
+        static_spv: Option<&[u8]>,
+    ) -> std::result::Result<
+        (SkinnedPipelines, [vk::Pipeline; 2]),
+        (SkinnedPipelines, [vk::Pipeline; 2], Error),
+    > {
+        let MadeFor {
+            attachments,
+            normals,
+            capture,
+            line_width,
+        } = self.made_for;
+        let mut out = SkinnedPipelines::default();
+        let mut world = [vk::Pipeline::null(); 2];
         let mut modules = Vec::new();
         let result = (|| {
             let mut module = |spv: &[u8]| -> Result<vk::ShaderModule> {
@@ -281,9 +317,9 @@ impl Pipelines {
                 Ok(m)
             };
             use vk::ShaderStageFlags as S;
-            let vert = module(SKIN_VERT)?;
-            let vert_static = module(SKIN_VERT_STATIC)?;
-            let (skinned, world, capture_stages) = match normals {
+            let vert = module(vert_spv)?;
+            // The stages after the vertex stage, and the capture's.
+            let (rest, capture_stages) = match normals {
                 NormalMode::Geometry => {
                     let (geom, frag) = (module(FLAT_GEOM)?, module(LIT_FRAG)?);
                     let capture_stages = match capture {
@@ -295,12 +331,7 @@ impl Pipelines {
                         _ => None,
                     };
                     (
-                        vec![(S::VERTEX, vert), (S::GEOMETRY, geom), (S::FRAGMENT, frag)],
-                        vec![
-                            (S::VERTEX, vert_static),
-                            (S::GEOMETRY, geom),
-                            (S::FRAGMENT, frag),
-                        ],
+                        vec![(S::GEOMETRY, geom), (S::FRAGMENT, frag)],
                         capture_stages,
                     )
                 }
@@ -308,38 +339,42 @@ impl Pipelines {
                     let frag = module(LIT_FRAG_DERIVATIVES)?;
                     let capture_stages = match capture {
                         Some(CaptureKind::VertexStores) => Some(vec![
-                            (S::VERTEX, module(SKIN_VERT_CAPTURE)?),
+                            (S::VERTEX, module(capture_vert_spv)?),
                             (S::FRAGMENT, frag),
                         ]),
                         _ => None,
                     };
-                    (
-                        vec![(S::VERTEX, vert), (S::FRAGMENT, frag)],
-                        vec![(S::VERTEX, vert_static), (S::FRAGMENT, frag)],
-                        capture_stages,
-                    )
+                    (vec![(S::FRAGMENT, frag)], capture_stages)
                 }
             };
+            let with = |v: vk::ShaderModule| {
+                let mut stages = vec![(S::VERTEX, v)];
+                stages.extend(&rest);
+                stages
+            };
+            let skinned = with(vert);
             let (culled, two_sided) = (
                 Raster::Triangles(vk::CullModeFlags::BACK),
                 Raster::Triangles(vk::CullModeFlags::NONE),
             );
-            let skin = VertexInput::Skin;
-            self.skinned = self.graphics(device, attachments, &skinned, culled, skin)?;
-            self.static_world = self.graphics(device, attachments, &world, culled, skin)?;
-            self.skinned_two_sided =
-                self.graphics(device, attachments, &skinned, two_sided, skin)?;
-            self.static_world_two_sided =
-                self.graphics(device, attachments, &world, two_sided, skin)?;
-            // POI: the bones are skinned like the mesh: each line end is a joint-space point
-            // bound to a joint, carried to world space by the same joint palette.
+            out.skinned = self.graphics(device, attachments, &skinned, culled, input)?;
+            out.skinned_two_sided =
+                self.graphics(device, attachments, &skinned, two_sided, input)?;
+            if let Some(spv) = static_spv {
+                let stages = with(module(spv)?);
+                let skin = VertexInput::Skin;
+                world[0] = self.graphics(device, attachments, &stages, culled, skin)?;
+                world[1] = self.graphics(device, attachments, &stages, two_sided, skin)?;
+            }
+            // POI: the bones are skinned like the mesh: each line end is a point bound to a
+            // joint, carried to world space by the same joint palette.
             let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
             let overlay = Raster::Overlay(line_width);
-            self.bones = self.graphics(device, attachments, &bones, overlay, skin)?;
+            out.bones = self.graphics(device, attachments, &bones, overlay, input)?;
             if let Some(stages) = capture_stages {
                 // The capture needs no pixels: rasterizer discard stops after the geometry stage.
-                self.capture =
-                    Some(self.graphics(device, attachments, &stages, Raster::Discard, skin)?);
+                out.capture =
+                    Some(self.graphics(device, attachments, &stages, Raster::Discard, input)?);
             }
             Ok(())
         })();
@@ -347,7 +382,10 @@ impl Pipelines {
             // SAFETY: pipelines keep what they need; modules may go after creation.
             unsafe { device.destroy_shader_module(m, None) };
         }
-        result
+        match result {
+            Ok(()) => Ok((out, world)),
+            Err(e) => Err((out, world, e)),
+        }
     }
 
     /// The pipelines of a blended mode (`dual_quat`: dual quaternion, else linear), made the
@@ -357,7 +395,7 @@ impl Pipelines {
         &mut self,
         device: &ash::Device,
         mode: BlendMode,
-    ) -> Result<Option<BlendPipelines>> {
+    ) -> Result<Option<SkinnedPipelines>> {
         let (existing, dual_quat) = match mode {
             BlendMode::Rigid => return Ok(None),
             BlendMode::Linear => (self.linear, false),
@@ -366,7 +404,15 @@ impl Pipelines {
         if let Some(p) = existing {
             return Ok(Some(p));
         }
-        let made = self.create_blend(device, dual_quat);
+        let (vert, capture_vert) = if dual_quat {
+            (BLEND_VERT_DUALQUAT, BLEND_VERT_DUALQUAT_CAPTURE)
+        } else {
+            (BLEND_VERT, BLEND_VERT_CAPTURE)
+        };
+        let made = self
+            .create_set(device, vert, capture_vert, VertexInput::Blend, None)
+            .map(|(p, _)| p)
+            .map_err(|(p, _, e)| (p, e));
         let slot = if dual_quat {
             &mut self.dualquat
         } else {
@@ -384,83 +430,6 @@ impl Pipelines {
                 }
                 Err(e)
             }
-        }
-    }
-
-    /// The blended pipelines, or what was made of them before an error.
-    fn create_blend(
-        &self,
-        device: &ash::Device,
-        dual_quat: bool,
-    ) -> std::result::Result<BlendPipelines, (BlendPipelines, Error)> {
-        let MadeFor {
-            attachments,
-            normals,
-            capture,
-            line_width,
-        } = self.made_for;
-        let mut out = BlendPipelines::default();
-        let mut modules = Vec::new();
-        let result = (|| {
-            let mut module = |spv: &[u8]| -> Result<vk::ShaderModule> {
-                let m = shader_module(device, spv)?;
-                modules.push(m);
-                Ok(m)
-            };
-            use vk::ShaderStageFlags as S;
-            let (vert_spv, capture_spv) = if dual_quat {
-                (BLEND_VERT_DUALQUAT, BLEND_VERT_DUALQUAT_CAPTURE)
-            } else {
-                (BLEND_VERT, BLEND_VERT_CAPTURE)
-            };
-            let vert = module(vert_spv)?;
-            let (skinned, capture_stages) = match normals {
-                NormalMode::Geometry => {
-                    let (geom, frag) = (module(FLAT_GEOM)?, module(LIT_FRAG)?);
-                    let capture_stages = match capture {
-                        Some(CaptureKind::TransformFeedback) => Some(vec![
-                            (S::VERTEX, vert),
-                            (S::GEOMETRY, module(FLAT_GEOM_CAPTURE)?),
-                            (S::FRAGMENT, frag),
-                        ]),
-                        _ => None,
-                    };
-                    let skinned = vec![(S::VERTEX, vert), (S::GEOMETRY, geom), (S::FRAGMENT, frag)];
-                    (skinned, capture_stages)
-                }
-                NormalMode::Derivatives => {
-                    let frag = module(LIT_FRAG_DERIVATIVES)?;
-                    let capture_stages = match capture {
-                        Some(CaptureKind::VertexStores) => {
-                            Some(vec![(S::VERTEX, module(capture_spv)?), (S::FRAGMENT, frag)])
-                        }
-                        _ => None,
-                    };
-                    (vec![(S::VERTEX, vert), (S::FRAGMENT, frag)], capture_stages)
-                }
-            };
-            let blend = VertexInput::Blend;
-            let culled = Raster::Triangles(vk::CullModeFlags::BACK);
-            let two_sided = Raster::Triangles(vk::CullModeFlags::NONE);
-            out.skinned = self.graphics(device, attachments, &skinned, culled, blend)?;
-            out.skinned_two_sided =
-                self.graphics(device, attachments, &skinned, two_sided, blend)?;
-            let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
-            let overlay = Raster::Overlay(line_width);
-            out.bones = self.graphics(device, attachments, &bones, overlay, blend)?;
-            if let Some(stages) = capture_stages {
-                out.capture =
-                    Some(self.graphics(device, attachments, &stages, Raster::Discard, blend)?);
-            }
-            Ok(())
-        })();
-        for m in modules {
-            // SAFETY: pipelines keep what they need; modules may go after creation.
-            unsafe { device.destroy_shader_module(m, None) };
-        }
-        match result {
-            Ok(()) => Ok(out),
-            Err(e) => Err((out, e)),
         }
     }
 
