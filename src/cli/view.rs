@@ -509,14 +509,14 @@ impl App {
         if now.duration_since(self.last_title) > Duration::from_millis(250) || !self.player.playing
         {
             self.last_title = now;
-            let fps = self.recent.len();
-            run.window.set_title(&title(
+            let text = title(
                 &self.file_name,
                 self.rig.clip(),
                 &self.player,
-                fps,
+                self.recent.len(),
                 self.blend,
-            ));
+            );
+            run.window.set_title(&text);
         }
 
         if let Some(n) = self.args.exit_after_frames {
@@ -629,13 +629,14 @@ impl App {
         }
         if let Some(run) = &self.running {
             let fps = self.recent.len();
-            run.window.set_title(&title(
+            let text = title(
                 &self.file_name,
                 self.rig.clip(),
                 &self.player,
                 fps,
                 self.blend,
-            ));
+            );
+            run.window.set_title(&text);
         }
         Ok(())
     }

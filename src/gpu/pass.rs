@@ -824,11 +824,11 @@ impl SkinPass {
         Ok(())
     }
 
-    fn upload_pair(
+    fn upload_pair<V: super::Plain>(
         &mut self,
         allocator: &mut Allocator,
         name: &str,
-        vertices: &[SkinVertex],
+        vertices: &[V],
         indices: &[u32],
     ) -> Result<Uploaded> {
         let device = &self.device;
@@ -973,48 +973,8 @@ impl SkinPass {
             lines.push(BlendVertex::new(bind, &one).map_err(Error::InvalidMesh)?);
         }
         let indices: Vec<u32> = (0..lines.len() as u32).collect();
-        let device = &self.device;
-        let v = buffer::upload(
-            device,
-            allocator,
-            self.queue,
-            self.upload_pool,
-            "blended bones vertices",
-            &lines,
-            vk::BufferUsageFlags::VERTEX_BUFFER,
-            (
-                vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
-                vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
-            ),
-        )?;
-        let i = buffer::upload(
-            device,
-            allocator,
-            self.queue,
-            self.upload_pool,
-            "blended bones indices",
-            &indices,
-            vk::BufferUsageFlags::INDEX_BUFFER,
-            (
-                vk::PipelineStageFlags2::INDEX_INPUT,
-                vk::AccessFlags2::INDEX_READ,
-            ),
-        );
-        match i {
-            Ok(i) => {
-                self.blend_bones = Some(Uploaded {
-                    vertices: v,
-                    indices: i,
-                    index_count: indices.len() as u32,
-                    closed: false,
-                });
-                Ok(())
-            }
-            Err(e) => {
-                v.destroy(device, allocator);
-                Err(e)
-            }
-        }
+        self.blend_bones = Some(self.upload_pair(allocator, "blended bones", &lines, &indices)?);
+        Ok(())
     }
 
     /// Per frame, before recording slot `slot`: writes this frame's joint palette (GPU
