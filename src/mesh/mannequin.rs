@@ -291,8 +291,13 @@ struct Body {
 /// The joint tree, for the way along the bones between two joints: from each up to their lowest
 /// common ancestor. `up[k][j]` is joint j's ancestor 2^k generations up (binary lifting), so one
 /// question costs O(log n) steps whatever the depth. (A table of every pair, filled by walking up
-/// from each joint, was n² memory and cubic time on a long chain: 40 s for 4,000 joints.)
+/// from each joint, was n² memory and cubic time on a long chain: 40 s for 4,000 joints.) Most
+/// questions the mannequin asks are about two joints of one limb, one above the other; the
+/// joints numbered in depth-first order (`first`, `size`) answer those in one comparison.
 struct Tree {
+    /// A joint's number in depth-first order: its descendants are the next `size - 1` numbers.
+    first: Vec<u32>,
+    size: Vec<u32>,
     depth: Vec<u32>,
     /// Length of the bones from the joint's root down to it. `f64`, so that a difference of two
     /// long sums along a chain of thousands of bones keeps the length of a short bone.
@@ -305,6 +310,8 @@ impl Tree {
     fn new(parent: &[Option<usize>], bone: impl Fn(usize) -> f32) -> Tree {
         let n = parent.len();
         let mut tree = Tree {
+            first: vec![0; n],
+            size: vec![1; n],
             depth: vec![0; n],
             from_root: vec![0.0; n],
             root: (0..n as u32).collect(),
@@ -320,6 +327,32 @@ impl Tree {
                 first[c] = p as u32;
             }
         }
+        // Depth-first numbers without a walk: subtree sizes from the leaves up (children come
+        // after their parents), then each child takes the next free number in its parent's
+        // range, and each root the next free number after the trees before it.
+        for c in (0..n).rev() {
+            if let Some(p) = parent[c] {
+                tree.size[p] += tree.size[c];
+            }
+        }
+        let mut next_free: Vec<u32> = vec![0; n];
+        let mut next_root = 0;
+        for (c, p) in parent.iter().enumerate() {
+            let number = match *p {
+                Some(p) => {
+                    let k = next_free[p];
+                    next_free[p] += tree.size[c];
+                    k
+                }
+                None => {
+                    let k = next_root;
+                    next_root += tree.size[c];
+                    k
+                }
+            };
+            tree.first[c] = number;
+            next_free[c] = number + 1;
+        }
         let deepest = tree.depth.iter().copied().max().unwrap_or(0);
         tree.up.push(first);
         while (1u64 << tree.up.len()) <= u64::from(deepest) {
@@ -330,10 +363,21 @@ impl Tree {
         tree
     }
 
+    /// Whether `a` is `b` or one of its ancestors.
+    fn holds(&self, a: usize, b: usize) -> bool {
+        (self.first[a]..self.first[a] + self.size[a]).contains(&self.first[b])
+    }
+
     /// The lowest common ancestor of `i` and `j`, or `None` in different trees.
     fn common(&self, i: usize, j: usize) -> Option<usize> {
         if self.root[i] != self.root[j] {
             return None;
+        }
+        if self.holds(i, j) {
+            return Some(i);
+        }
+        if self.holds(j, i) {
+            return Some(j);
         }
         let (mut a, mut b) = if self.depth[i] >= self.depth[j] {
             (i, j)
@@ -373,18 +417,27 @@ impl Tree {
     }
 }
 
+/// What the bones say about a pair of cones, whatever the points on them: either they always
+/// blend, or the length along the bones between each end of one and each end of the other.
+/// [`Body::unrelated`] adds the part of each cone between the point and its end. Looking this up
+/// is the costly part (four common-ancestor questions), and it is the same for every sample
+/// where the same two cones meet, so [`contour`] keeps the last pair's.
+#[derive(Clone, Copy, Debug)]
+enum Relation {
+    /// A bone and its child, a neck and a collar bone, or bones that meet through zero-length
+    /// bones.
+    Blend,
+    /// `along[ei][ej]`: the bones between end `ei` of the one cone and end `ej` of the other
+    /// (infinite where an end is free or the two are in different trees).
+    Along([[f32; 2]; 2]),
+}
+
 impl Body {
-    /// How unrelated cones `i` and `j` are at the points of their axes at `ti` and `tj`
-    /// (radii `ri`, `rj` there): 0 where they may blend, 1 where a wall goes between them,
-    /// from the way along the bones against the straight distance (see the module
-    /// documentation). Bones whose ends are at most two joints apart (a bone and its child, a
-    /// neck and a collar bone), or meet through zero-length bones, always blend.
-    fn unrelated(&self, i: usize, ti: f32, ri: f32, j: usize, tj: f32, rj: f32) -> f32 {
-        let (ci, cj) = (&self.cones[i], &self.cones[j]);
-        let (li, lj) = ((ci.b - ci.a).length(), (cj.b - cj.a).length());
-        let mut path = f32::INFINITY;
-        for (ei, di) in self.ends[i].iter().zip([ti * li, (1.0 - ti) * li]) {
-            for (ej, dj) in self.ends[j].iter().zip([tj * lj, (1.0 - tj) * lj]) {
+    /// How cones `i` and `j` are related along the bones ([`Relation`]).
+    fn relation(&self, i: usize, j: usize) -> Relation {
+        let mut along = [[f32::INFINITY; 2]; 2];
+        for (a, ei) in self.ends[i].iter().enumerate() {
+            for (b, ej) in self.ends[j].iter().enumerate() {
                 if *ei == NO_JOINT || *ej == NO_JOINT {
                     continue;
                 }
@@ -392,9 +445,46 @@ impl Body {
                     continue;
                 };
                 if t == 0.0 || hops <= 2 {
-                    return 0.0;
+                    return Relation::Blend;
                 }
-                path = path.min(di + t + dj);
+                along[a][b] = t;
+            }
+        }
+        Relation::Along(along)
+    }
+
+    /// How unrelated cones `i` and `j` are at the points of their axes at `ti` and `tj`
+    /// (radii `ri`, `rj` there): 0 where they may blend, 1 where a wall goes between them,
+    /// from the way along the bones against the straight distance (see the module
+    /// documentation). Bones whose ends are at most two joints apart (a bone and its child, a
+    /// neck and a collar bone), or meet through zero-length bones, always blend.
+    fn unrelated(&self, i: usize, ti: f32, ri: f32, j: usize, tj: f32, rj: f32) -> f32 {
+        self.unrelated_as(self.relation(i, j), i, ti, ri, j, tj, rj)
+    }
+
+    /// [`Body::unrelated`] with the pair's [`Relation`] already known.
+    #[allow(clippy::too_many_arguments)]
+    fn unrelated_as(
+        &self,
+        relation: Relation,
+        i: usize,
+        ti: f32,
+        ri: f32,
+        j: usize,
+        tj: f32,
+        rj: f32,
+    ) -> f32 {
+        let Relation::Along(along) = relation else {
+            return 0.0;
+        };
+        let (ci, cj) = (&self.cones[i], &self.cones[j]);
+        let (li, lj) = ((ci.b - ci.a).length(), (cj.b - cj.a).length());
+        let mut path = f32::INFINITY;
+        for (row, di) in along.iter().zip([ti * li, (1.0 - ti) * li]) {
+            for (t, dj) in row.iter().zip([tj * lj, (1.0 - tj) * lj]) {
+                if t.is_finite() {
+                    path = path.min(di + t + dj);
+                }
             }
         }
         let qi = ci.a + (ci.b - ci.a) * ti;
@@ -820,6 +910,7 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
         out.extend(nearest.iter().map(|s| s.1));
         walls.clear();
         walls.resize(nx * ny, f32::NEG_INFINITY);
+        let mut last = (u32::MAX, usize::MAX, Relation::Blend);
         for (i, p) in placed.iter().enumerate() {
             if z < p.lo[2] || z > p.hi[2] {
                 continue;
@@ -839,7 +930,12 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
                     }
                     let q = &placed[first as usize].cone;
                     let (r1, r) = (q.radius_at(t1), p.cone.radius_at(t));
-                    let u = body.unrelated(first as usize, t1, r1, i, t, r);
+                    // Neighbouring samples mostly share their nearest cone: one pair's
+                    // relation serves a run of them.
+                    if last.0 != first || last.1 != i {
+                        last = (first, i, body.relation(first as usize, i));
+                    }
+                    let u = body.unrelated_as(last.2, first as usize, t1, r1, i, t, r);
                     let s = &mut out[k];
                     if u < 1.0 {
                         *s = smin(*s, d, p.blend * (1.0 - u));
@@ -1202,5 +1298,57 @@ fn assign_groups(skeleton: &Skeleton, cones: &[Cone], index: &ConeIndex, mesh: &
         }
         mesh.triangles.push(t);
         mesh.triangle_group.push(mesh.groups.len() as u32 - 1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Tree;
+
+    /// The common ancestor by the plain walk: up from `i`, the first joint that `j`'s walk
+    /// up meets.
+    fn common_by_walking(parent: &[Option<usize>], i: usize, j: usize) -> Option<usize> {
+        let mut up_from_i = vec![false; parent.len()];
+        let mut k = Some(i);
+        while let Some(a) = k {
+            up_from_i[a] = true;
+            k = parent[a];
+        }
+        let mut k = Some(j);
+        while let Some(a) = k {
+            if up_from_i[a] {
+                return Some(a);
+            }
+            k = parent[a];
+        }
+        None
+    }
+
+    /// Two trees of branches and chains (parents before children, as in a skeleton): every
+    /// pair's common ancestor and distance along the bones agree with the plain walk, through
+    /// both the depth-first shortcut (one joint above the other) and binary lifting.
+    #[test]
+    fn the_tree_finds_the_common_ancestor_of_every_pair() {
+        let mut parent = vec![None];
+        let mut seed = 7u32;
+        for c in 1..300 {
+            seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            parent.push(match c {
+                150 => None,
+                _ if seed % 4 == 0 => Some((seed as usize >> 8) % c),
+                _ => Some(c - 1),
+            });
+        }
+        let tree = Tree::new(&parent, |c| 1.0 + (c % 3) as f32);
+        for i in 0..parent.len() {
+            for j in 0..parent.len() {
+                let want = common_by_walking(&parent, i, j);
+                assert_eq!(tree.common(i, j), want, "{i} {j}");
+                if let Some(a) = want {
+                    let (_, hops) = tree.between(i, j).expect("one tree");
+                    assert_eq!(hops, tree.depth[i] + tree.depth[j] - 2 * tree.depth[a]);
+                }
+            }
+        }
     }
 }
