@@ -144,6 +144,7 @@ pub fn mannequin_for(
             file: "the skeleton".to_string(),
         });
     }
+    check_mannequin_joints(skeleton, "the skeleton")?;
     let m = options
         .alignment()
         .mesh_from_bvh_in(skeleton, bvh_world, None);
@@ -160,6 +161,18 @@ pub fn check_detail(detail: usize) -> Result<(), RigError> {
     } else {
         Err(RigError::Detail(detail))
     }
+}
+
+/// Refuses a skeleton with more joints than the mannequin is built for
+/// ([`mannequin::MAX_JOINTS`]); `file` names it in the error.
+pub fn check_mannequin_joints(skeleton: &Skeleton, file: &str) -> Result<(), RigError> {
+    if skeleton.len() <= mannequin::MAX_JOINTS {
+        return Ok(());
+    }
+    Err(RigError::TooManyJoints {
+        file: file.to_string(),
+        joints: skeleton.len(),
+    })
 }
 
 /// What making a [`Rig`] can fail with. One line each, naming the file.
@@ -180,6 +193,12 @@ pub enum RigError {
     BindPose { file: String, message: String },
     #[error("{file}: the BVH has no joints")]
     NoJoints { file: String },
+    /// Too many joints for the mannequin ([`mannequin::MAX_JOINTS`]).
+    #[error(
+        "{file}: {joints} joints; the mannequin is built for at most {max} (give a mesh with --mesh)",
+        max = mannequin::MAX_JOINTS
+    )]
+    TooManyJoints { file: String, joints: usize },
     /// The mesh could not be read.
     #[error(transparent)]
     Mesh(#[from] MeshError),
@@ -379,6 +398,7 @@ impl Rig {
             None => {
                 // The mannequin's groups are the joints' names, so `--hide` works on it too
                 // (`--hide 'LeftUpLeg*'`: a figure without its left leg).
+                check_mannequin_joints(skeleton, name)?;
                 let (mut mesh, m) = mannequin_for(skeleton, &pose.world, options)?;
                 hide_groups(&mut mesh, &options.hide, "mannequin", &mut warnings)?;
                 (mesh, "mannequin".to_string(), m)

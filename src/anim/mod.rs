@@ -7,7 +7,7 @@
 pub mod bind_pose;
 pub mod bvh;
 pub mod demo;
-mod pieces;
+pub(crate) mod pieces;
 pub mod pose;
 pub mod skeleton;
 

@@ -1,7 +1,7 @@
 //! Work cut into numbered pieces and run on all cores, the pieces taken in turn from a shared
 //! counter: when another program holds one core, the other threads simply take more pieces
-//! instead of waiting for a fixed share. Used by the parser's parallel rows and by the clip's
-//! decode and bounds.
+//! instead of waiting for a fixed share. Used by the parser's parallel rows, the clip's
+//! decode and bounds, and the mannequin's field (`mesh::mannequin`).
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -17,7 +17,8 @@ use vkskin::rig::{Rig, RigOptions};
 pub struct RigArgs {
     /// The BVH file.
     pub file: PathBuf,
-    /// The OBJ mesh (Y-up). Without it, the mannequin made for the BVH (see `vkskin mannequin`).
+    /// The OBJ mesh (Y-up). Without it, the mannequin made for the BVH (see `vkskin mannequin`;
+    /// it is made for at most 10,000 joints).
     #[arg(long)]
     pub mesh: Option<PathBuf>,
     /// Where each vertex's joint comes from: auto, groups, nearest or weights=FILE (a MakeHuman

@@ -9,7 +9,8 @@ use vkskin::rig::{mannequin_for, RigOptions};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The BVH file.
+    /// The BVH file: a skeleton of at most 10,000 joints (a bigger one needs a mesh of its own,
+    /// given to the other commands with --mesh).
     pub file: PathBuf,
     /// The OBJ to write.
     #[arg(short, long)]
@@ -46,6 +47,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     if skeleton.is_empty() {
         return Err(format!("{}: the BVH has no joints", args.file.display()).into());
     }
+    vkskin::rig::check_mannequin_joints(skeleton, &args.file.display().to_string())?;
     let pose = clip
         .bind_pose(args.bind_pose)
         .map_err(|e| format!("{}: {e} (--bind-pose)", args.file.display()))?;

@@ -30,8 +30,8 @@
 //!    thigh is cut off: the figure needs a bind pose with the limbs apart); one whose limbs are
 //!    apart (T-pose) gives one.
 //! 4. **Meshing.** Marching cubes on a grid whose spacing is chosen for the requested triangle
-//!    count, one z-slab at a time (memory grows with one slab, not the volume, so a million
-//!    triangles are cheap). Each cell's surface is read from its faces, and the one ambiguous
+//!    count, one z-slab at a time (memory grows with a few slabs, not the volume, so a million
+//!    triangles are cheap; the slabs' fields are made on all cores). Each cell's surface is read from its faces, and the one ambiguous
 //!    face (two inside corners diagonally opposite) is always read the same way, inside corners
 //!    joined, so neighbouring cells agree ([`Contour::cell`]). The grid is padded with outside
 //!    samples, so the surface is a true 2-manifold: every edge in exactly two triangles, wound
@@ -55,6 +55,11 @@ use crate::anim::Skeleton;
 pub const DEFAULT_TRIANGLES: usize = 20_000;
 /// The most triangles [`build`] makes, whatever is asked.
 pub const MAX_TRIANGLES: usize = 4_000_000;
+/// The most joints the command line (through [`crate::rig::mannequin_for`]) builds a mannequin
+/// for; a bigger skeleton needs a mesh of its own (`--mesh`). Work grows about linearly with
+/// the joints, but a long chain is the worst case (every bone's cone overlaps hundreds of
+/// others): 10,000 joints in a coil take about 10 s on one core. [`build`] itself has no limit.
+pub const MAX_JOINTS: usize = 10_000;
 
 /// One rounded cone of the mannequin: radius `r0` at `a`, `r1` at `b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -424,12 +429,17 @@ impl Tree {
 /// where the same two cones meet, so [`contour`] keeps the last pair's.
 #[derive(Clone, Copy, Debug)]
 enum Relation {
-    /// A bone and its child, a neck and a collar bone, or bones that meet through zero-length
-    /// bones.
+    /// A bone and its child, a neck and a collar bone, bones that meet through zero-length
+    /// bones, or two cones so short a way apart along the bones that no points on them can be
+    /// unrelated.
     Blend,
     /// `along[ei][ej]`: the bones between end `ei` of the one cone and end `ej` of the other
-    /// (infinite where an end is free or the two are in different trees).
-    Along([[f32; 2]; 2]),
+    /// (infinite where an end is free or the two are in different trees), and the two cones'
+    /// lengths.
+    Along {
+        along: [[f32; 2]; 2],
+        lengths: [f32; 2],
+    },
 }
 
 impl Body {
@@ -450,7 +460,21 @@ impl Body {
                 along[a][b] = t;
             }
         }
-        Relation::Along(along)
+        let (ci, cj) = (&self.cones[i], &self.cones[j]);
+        let lengths = [(ci.b - ci.a).length(), (cj.b - cj.a).length()];
+        // The way between any two points of the cones is at most the shortest way between
+        // their ends plus both lengths; where even that is within 15% of the size,
+        // `unrelated_as` gives 0 everywhere (summed in its order, so the bound holds in
+        // floating point too).
+        let shortest = along
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f32::INFINITY, f32::min);
+        if shortest.is_finite() && (lengths[0] + shortest + lengths[1]) / self.size <= 0.15 {
+            return Relation::Blend;
+        }
+        Relation::Along { along, lengths }
     }
 
     /// How unrelated cones `i` and `j` are at the points of their axes at `ti` and `tj`
@@ -474,11 +498,14 @@ impl Body {
         tj: f32,
         rj: f32,
     ) -> f32 {
-        let Relation::Along(along) = relation else {
+        let Relation::Along {
+            along,
+            lengths: [li, lj],
+        } = relation
+        else {
             return 0.0;
         };
         let (ci, cj) = (&self.cones[i], &self.cones[j]);
-        let (li, lj) = ((ci.b - ci.a).length(), (cj.b - cj.a).length());
         let mut path = f32::INFINITY;
         for (row, di) in along.iter().zip([ti * li, (1.0 - ti) * li]) {
             for (t, dj) in row.iter().zip([tj * lj, (1.0 - tj) * lj]) {
@@ -829,6 +856,10 @@ struct Placed {
 /// inside corners on both sides, which would join the pieces at a vertex).
 const WALL: f32 = 4.0;
 
+/// How many layers of the field [`contour`] makes at once, one per core: memory grows with
+/// this many layers, not with the volume.
+const LAYERS_AT_ONCE: usize = 8;
+
 /// Marching cubes over the blended distance field, one z-slab at a time. With `full`
 /// false only the triangle count is wanted (positions are still made, but no groups).
 fn contour(body: &Body, h: f32, full: bool) -> Mesh {
@@ -886,12 +917,13 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
     let far = h * 4.0 + wall + placed.iter().map(|p| p.blend).fold(0.0, f32::max);
     // Per sample of a layer: the nearest cone (index, distance, where along its axis), then the
     // field. First pass: the nearest cone. Second: blend in the cones related to it there, and
-    // keep a wall from those that are not.
-    let mut nearest: Vec<(u32, f32, f32)> = Vec::new();
-    let mut walls: Vec<f32> = Vec::new();
-    let mut layer = |z: usize, out: &mut Vec<f32>| {
-        nearest.clear();
-        nearest.resize(nx * ny, (u32::MAX, far, 0.0));
+    // keep a wall from those that are not. Layers do not depend on each other, so a few are
+    // made at a time on all cores ([`LAYERS_AT_ONCE`]).
+    const KNOWN: usize = 4096;
+    let layer = |z: usize| -> Vec<f32> {
+        let mut nearest = vec![(u32::MAX, far, 0.0f32); nx * ny];
+        let mut known = vec![(u32::MAX, u32::MAX, Relation::Blend); KNOWN];
+        let mut out = Vec::with_capacity(nx * ny);
         for (i, p) in placed.iter().enumerate() {
             if z < p.lo[2] || z > p.hi[2] {
                 continue;
@@ -906,11 +938,8 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
                 }
             }
         }
-        out.clear();
         out.extend(nearest.iter().map(|s| s.1));
-        walls.clear();
-        walls.resize(nx * ny, f32::NEG_INFINITY);
-        let mut last = (u32::MAX, usize::MAX, Relation::Blend);
+        let mut walls = vec![f32::NEG_INFINITY; nx * ny];
         for (i, p) in placed.iter().enumerate() {
             if z < p.lo[2] || z > p.hi[2] {
                 continue;
@@ -930,12 +959,14 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
                     }
                     let q = &placed[first as usize].cone;
                     let (r1, r) = (q.radius_at(t1), p.cone.radius_at(t));
-                    // Neighbouring samples mostly share their nearest cone: one pair's
-                    // relation serves a run of them.
-                    if last.0 != first || last.1 != i {
-                        last = (first, i, body.relation(first as usize, i));
+                    // The same two cones meet at many samples: their relation is looked up
+                    // once and kept (a table by the nearest cone's index, large enough for the cones that
+                    // crowd one sample on a long coiled chain).
+                    let slot = &mut known[first as usize % KNOWN];
+                    if slot.0 != first || slot.1 != i as u32 {
+                        *slot = (first, i as u32, body.relation(first as usize, i));
                     }
-                    let u = body.unrelated_as(last.2, first as usize, t1, r1, i, t, r);
+                    let u = body.unrelated_as(slot.2, first as usize, t1, r1, i, t, r);
                     let s = &mut out[k];
                     if u < 1.0 {
                         *s = smin(*s, d, p.blend * (1.0 - u));
@@ -953,6 +984,19 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
         for (s, w) in out.iter_mut().zip(&walls) {
             *s = s.max(*w);
         }
+        out
+    };
+    // The layers in order, made `LAYERS_AT_ONCE` at a time.
+    let mut made = Vec::new().into_iter();
+    let mut next_z = 0;
+    let mut next_layer = || -> Vec<f32> {
+        if made.len() == 0 {
+            let count = LAYERS_AT_ONCE.min(nz - next_z);
+            made = crate::anim::pieces::each(count, |k| layer(next_z + k)).into_iter();
+            next_z += count;
+        }
+        made.next()
+            .expect("no more layers are asked for than the grid has")
     };
 
     // Marching cubes, slab by slab. A vertex sits where the field crosses zero on a sample
@@ -966,10 +1010,9 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
     let mut x_edges = [vec![none; (nx - 1) * ny], vec![none; (nx - 1) * ny]];
     let mut y_edges = [vec![none; nx * (ny - 1)], vec![none; nx * (ny - 1)]];
     let mut z_edges = vec![none; nx * ny];
-    let (mut s0, mut s1) = (Vec::new(), Vec::new());
-    layer(0, &mut s0);
+    let mut s0 = next_layer();
     for z in 0..nz - 1 {
-        layer(z + 1, &mut s1);
+        let s1 = next_layer();
         z_edges.fill(none);
         for y in 0..ny - 1 {
             for x in 0..nx - 1 {
@@ -1004,7 +1047,7 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
                 mesh.cell(&v, &mut vertex);
             }
         }
-        std::mem::swap(&mut s0, &mut s1);
+        s0 = s1;
         x_edges.swap(0, 1);
         y_edges.swap(0, 1);
         x_edges[1].fill(none);
