@@ -6,6 +6,7 @@
 //! Skipped, with a notice, where `Xvfb` is not installed (scripts/deps.sh installs it).
 //! Screenshots are written under `target/gpu-test-output/` so a person can look.
 
+use std::io::BufRead as _;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -68,8 +69,13 @@ fn start_xvfb(salt: u32) -> Option<Xvfb> {
 
 /// Runs `vkskin view` on the display under validation and waits (at most a minute) for it.
 fn view(xvfb: &Xvfb, args: &[&str]) -> Output {
+    view_in(xvfb, Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+/// [`view`] in the folder `dir` (where the S key's screenshots go).
+fn view_in(xvfb: &Xvfb, dir: &Path, args: &[&str]) -> Output {
     let mut child = Command::new(env!("CARGO_BIN_EXE_vkskin"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(dir)
         .env("DISPLAY", &xvfb.display)
         .env_remove("WAYLAND_DISPLAY") // winit would prefer Wayland
         .env("VKSKIN_VALIDATION", "1")
@@ -199,4 +205,149 @@ fn a_resized_window_gets_a_new_swapchain() {
         .filter(|p| p[1] as i32 > p[0] as i32 + 80 && p[2] as i32 > p[0] as i32 + 80)
         .count();
     assert!(cyan > 50, "only {cyan} bone pixels in {}", shot.display());
+}
+
+fn walk_bvh() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples/walk.bvh")
+        .to_str()
+        .expect("a UTF-8 path")
+        .to_string()
+}
+
+/// The lines of stderr that are not the loader's or the layer's chatter.
+fn stderr_lines(out: &Output) -> Vec<String> {
+    String::from_utf8_lossy(&out.stderr)
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
+/// Issue 10: a screenshot that cannot be written (here the S key's, taken by a test hook, in
+/// `/proc`, where nobody can create a file, root included) is one warning, and the viewer goes
+/// on: it presents the rest of its frames and saves the last one where `--screenshot` says.
+#[test]
+fn an_unwritable_screenshot_is_one_warning_and_the_viewer_goes_on() {
+    let Some(xvfb) = start_xvfb(2) else { return };
+    let shot = screenshot_path("view-after-a-failed-screenshot.png");
+    let out = view_in(
+        &xvfb,
+        Path::new("/proc"),
+        &[
+            &walk_bvh(),
+            "--size",
+            "160x120",
+            "--exit-after-frames",
+            "12",
+            "--screenshot-at",
+            "3",
+            "--screenshot",
+            shot.to_str().expect("a UTF-8 path"),
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let lines = stderr_lines(&out);
+    assert_eq!(lines.len(), 1, "{lines:#?}");
+    assert!(
+        lines[0].starts_with("warning: ")
+            && lines[0].contains("vkskin-screenshot-0001.png")
+            && lines[0].contains("the viewer goes on"),
+        "{lines:#?}"
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains(&format!("screenshot: {}", shot.display())),
+        "the viewer went on to its last frame: {stdout}"
+    );
+    assert!(shot.exists());
+}
+
+/// The screenshot the command was asked for (`--screenshot`) is its output: failing to write
+/// it is an error, one line, exit 2.
+#[test]
+fn an_unwritable_asked_for_screenshot_is_an_error() {
+    let Some(xvfb) = start_xvfb(3) else { return };
+    let out = view(
+        &xvfb,
+        &[
+            "examples/walk.bvh",
+            "--size",
+            "160x120",
+            "--exit-after-frames",
+            "3",
+            "--screenshot",
+            "/proc/vkskin-view-test.png",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let lines = stderr_lines(&out);
+    assert_eq!(lines.len(), 1, "{lines:#?}");
+    assert!(
+        lines[0].starts_with("vkskin: ") && lines[0].contains("/proc/vkskin-view-test.png"),
+        "{lines:#?}"
+    );
+}
+
+/// Issue 10: the X server going away under a running viewer is one vkskin line and exit 2
+/// (it was Xlib's text and exit 1, or a panic in winit).
+#[test]
+fn a_lost_x_connection_is_one_line_and_exit_2() {
+    let Some(xvfb) = start_xvfb(4) else { return };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("DISPLAY", &xvfb.display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("VKSKIN_VALIDATION", "1")
+        .args(["view", "examples/walk.bvh", "--size", "160x120"])
+        .args(["--exit-after-frames", "1000000"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run vkskin");
+    // "viewing ..." comes once the window is open and the first frames are on their way.
+    let mut stdout = std::io::BufReader::new(child.stdout.take().expect("piped"));
+    let mut first = String::new();
+    stdout.read_line(&mut first).expect("vkskin's first line");
+    assert!(first.starts_with("viewing "), "{first}");
+    std::thread::sleep(Duration::from_millis(500));
+    drop(xvfb); // kills the X server
+    let started = Instant::now();
+    while child.try_wait().expect("wait for vkskin").is_none() {
+        if started.elapsed() > Duration::from_secs(30) {
+            let _ = child.kill();
+            panic!("the viewer did not end when its X server did");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().expect("vkskin's output");
+    let lines = stderr_lines(&out);
+    assert_eq!(out.status.code(), Some(2), "{lines:#?}");
+    assert_eq!(lines.len(), 1, "{lines:#?}");
+    assert!(
+        lines[0].starts_with("vkskin: ") && lines[0].contains("connection to the X server"),
+        "{lines:#?}"
+    );
+}
+
+/// Issue 10: `view` with no display at all says so in one line and names `xvfb-run`, without
+/// winit's source path. Needs no X server.
+#[test]
+fn no_display_is_one_line_naming_xvfb_run() {
+    let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .args(["view", "examples/walk.bvh"])
+        .output()
+        .expect("run vkskin");
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let lines = stderr_lines(&out);
+    assert_eq!(lines.len(), 1, "{lines:#?}");
+    assert!(
+        lines[0].starts_with("vkskin: no display") && lines[0].contains("xvfb-run"),
+        "{lines:#?}"
+    );
+    assert!(!lines[0].contains(".rs:"), "{lines:#?}");
 }

@@ -64,6 +64,10 @@ pub struct Args {
     /// which makes the swapchain be recreated.
     #[arg(long, value_name = "WxH", hide = true)]
     pub resize_to: Option<Size>,
+    /// Test hook: take a screenshot as the S key does (into the current folder) when this many
+    /// frames have been presented.
+    #[arg(long, value_name = "FRAMES", hide = true)]
+    pub screenshot_at: Option<u64>,
 }
 
 /// The most frames `--exit-after-frames` takes.
@@ -89,9 +93,10 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         super::check_output_file(path, "a .png file")?;
     }
     let rig = load_rig(&args.rig)?;
-    let event_loop = EventLoop::new().map_err(|e| {
-        format!("cannot open a window ({e}); is a display available (DISPLAY or WAYLAND_DISPLAY)?")
-    })?;
+    let event_loop = EventLoop::new().map_err(no_window)?;
+    // Xlib ends the process with exit 1 and its own text when the X server goes away; make
+    // that one vkskin line and exit 2, as a lost surface is.
+    vkskin::gpu::window::exit_on_lost_x_connection();
     let mut app = App::new(args, rig);
     let ran = event_loop.run_app(&mut app);
     // GPU objects go first (swapchain, then renderer), the window after them.
@@ -257,7 +262,7 @@ struct App {
     recent: VecDeque<Instant>,
     last_title: Instant,
     /// Frame number → where its picture goes (S, and --screenshot).
-    screenshots: Vec<(u64, PathBuf)>,
+    screenshots: Vec<Shot>,
     /// Frames skipped because the window had no area (minimised).
     minimised: bool,
 }
@@ -458,10 +463,21 @@ impl App {
         let last = self.args.exit_after_frames == Some(self.presented + 1);
         if last {
             if let Some(path) = &self.args.screenshot {
-                self.screenshots.push((frame_number, path.clone()));
+                self.screenshots.push(Shot {
+                    frame: frame_number,
+                    path: path.clone(),
+                    asked: true,
+                });
             }
         }
-        let read_back = self.screenshots.iter().any(|(f, _)| *f == frame_number);
+        if self.args.screenshot_at == Some(self.presented) {
+            self.screenshots.push(Shot {
+                frame: frame_number,
+                path: next_screenshot_path(Path::new(".")),
+                asked: false,
+            });
+        }
+        let read_back = self.screenshots.iter().any(|s| s.frame == frame_number);
         if let Some(f) = run
             .renderer
             .submit_frame_to(&self.joints, &camera, read_back, &image)?
@@ -580,7 +596,11 @@ impl App {
                         .running
                         .as_ref()
                         .map_or(0, |r| r.renderer.stats().frames_submitted);
-                    self.screenshots.push((frame, path));
+                    self.screenshots.push(Shot {
+                        frame,
+                        path,
+                        asked: false,
+                    });
                 }
                 _ => {}
             },
@@ -694,19 +714,31 @@ fn title(file_name: &str, clip: &Clip, player: &Player, fps: usize) -> String {
     title
 }
 
+/// A screenshot to take: the frame whose picture it is and where it goes.
+struct Shot {
+    frame: u64,
+    path: PathBuf,
+    /// `--screenshot`, the output the command was asked for: failing to write it is an error.
+    /// Otherwise (the S key) a failure is one warning and the viewer goes on.
+    asked: bool,
+}
+
 /// Saves a finished frame's picture where a screenshot asked for it.
-fn deliver(
-    screenshots: &mut Vec<(u64, PathBuf)>,
-    frame: FinishedFrame,
-) -> Result<(), super::Error> {
+fn deliver(screenshots: &mut Vec<Shot>, frame: FinishedFrame) -> Result<(), super::Error> {
     let Some(image) = frame.image else {
         return Ok(());
     };
     let mut i = 0;
     while i < screenshots.len() {
-        if screenshots[i].0 == frame.stats.frame {
-            let (_, path) = screenshots.remove(i);
-            vkskin::output::save_png(&path, &image)?;
+        if screenshots[i].frame == frame.stats.frame {
+            let Shot { path, asked, .. } = screenshots.remove(i);
+            if let Err(e) = vkskin::output::save_png(&path, &image) {
+                if asked {
+                    return Err(e.into());
+                }
+                eprintln!("warning: {e}; no screenshot taken, the viewer goes on");
+                continue;
+            }
             let shown = std::fs::canonicalize(&path).unwrap_or(path);
             outln!(
                 "screenshot: {} ({}x{})",
@@ -719,6 +751,31 @@ fn deliver(
         }
     }
     Ok(())
+}
+
+/// The one line for a window that cannot be opened: no display at all (say `xvfb-run`), or
+/// winit's reason without the source path it carries.
+fn no_window(e: winit::error::EventLoopError) -> super::Error {
+    let set = |name: &str| std::env::var_os(name).is_some_and(|v| !v.is_empty());
+    if !set("DISPLAY") && !set("WAYLAND_DISPLAY") && !set("WAYLAND_SOCKET") {
+        return "no display to open a window on (neither DISPLAY nor WAYLAND_DISPLAY is set); \
+                for headless use run it under a virtual X server: xvfb-run vkskin view ..."
+            .into();
+    }
+    // winit writes "os error at /path/to/winit/src/...rs:LINE: the reason".
+    let text = e.to_string();
+    let reason = match text.find(".rs:") {
+        Some(at) if text.starts_with("os error at ") => text[at + 4..]
+            .split_once(": ")
+            .map_or(text.as_str(), |(_, r)| r),
+        _ => text.as_str(),
+    };
+    let display = std::env::var("DISPLAY").unwrap_or_default();
+    format!(
+        "cannot open a window ({reason}; DISPLAY={display:?}); is the display's server running? \
+         For headless use: xvfb-run vkskin view ..."
+    )
+    .into()
 }
 
 /// `vkskin-screenshot-0001.png`, or the first number not yet taken, in `dir`.
