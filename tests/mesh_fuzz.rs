@@ -87,3 +87,20 @@ fn random_corruption_of_an_obj_never_panics() {
     }
     assert!(ok > 100 && errors > 100, "ok {ok}, errors {errors}");
 }
+
+/// Found by the `obj` fuzzer (fuzz/README.md, "Runs"): a group name with a control character
+/// past the first 4 KiB parses (only the first 4 KiB are looked at for binary data), but
+/// `to_obj_text` wrote it near the top, where the reader took vkskin's own output for binary
+/// data. Such characters are now written as U+FFFD, and the output reads back.
+#[test]
+fn a_group_name_with_a_control_character_is_written_so_that_it_reads_back() {
+    let mut text = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    text += &"# padding past the first 4 KiB\n".repeat(200);
+    text += "g a\u{1}b\nf 1 2 3\n";
+    let mesh = obj::parse(&text, "control.obj").expect("a control character after 4 KiB parses");
+    assert_eq!(mesh.groups, ["a\u{1}b"]);
+    let written = obj::to_obj_text(&mesh, &mesh.positions, None);
+    let back = obj::parse(&written, "back.obj").expect("vkskin's own OBJ output reads back");
+    assert_eq!(back.groups, ["a\u{FFFD}b"]);
+    assert_eq!(back.triangles, mesh.triangles);
+}

@@ -49,7 +49,7 @@ use glam::{Mat4, Vec3};
 
 use super::bind::VertexWeights;
 use super::obj::{bounds, Mesh};
-use crate::anim::Skeleton;
+use crate::anim::{Skeleton, UpAxis};
 
 /// Triangles of the default mannequin.
 pub const DEFAULT_TRIANGLES: usize = 20_000;
@@ -612,7 +612,9 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
 
     body.tree = Tree::new(&parents, bone);
 
-    let up = mesh_from_bvh.transform_vector3(skeleton.guess_up().vector());
+    // Up in the pose the mannequin is built in, not in the rest pose: a star rest pose's up is
+    // a guess along an arm, and the head ball went onto a hand.
+    let up = mesh_from_bvh.transform_vector3(UpAxis::guess_in(skeleton, bvh_world).up.vector());
     let up = if up.length_squared() > 0.0 {
         up.normalize()
     } else {

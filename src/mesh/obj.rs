@@ -290,10 +290,7 @@ fn not_obj(text: &str) -> Option<(usize, String)> {
     }
     // Binary data: a NUL or a control character other than white space in the first 4 KiB.
     let head: String = text.chars().take(4096).collect();
-    if let Some((at, c)) = head
-        .char_indices()
-        .find(|&(_, c)| c.is_control() && !matches!(c, '\t' | '\n' | '\r' | '\u{c}' | '\u{1a}'))
-    {
+    if let Some((at, c)) = head.char_indices().find(|&(_, c)| binary_char(c)) {
         let line = head[..at].matches('\n').count() + 1;
         return Some((line, format!("binary data (byte 0x{:02X})", c as u32)));
     }
@@ -310,6 +307,27 @@ fn not_obj(text: &str) -> Option<(usize, String)> {
         return Some((line, "JSON".into()));
     }
     None
+}
+
+/// A NUL or a control character other than white space: what [`not_obj`] takes for a sign of
+/// binary data.
+fn binary_char(c: char) -> bool {
+    c.is_control() && !matches!(c, '\t' | '\n' | '\r' | '\u{c}' | '\u{1a}')
+}
+
+/// A group name as [`to_obj_text`] writes it. A name can hold a control character (from an
+/// OBJ that had one after its first 4 KiB, or a BVH joint's name), but written early in a file
+/// it would make the file read as binary data: such characters are written as U+FFFD, the
+/// character that stands for one that could not be kept. Found by the `obj` fuzzer.
+fn written_name(name: &str) -> std::borrow::Cow<'_, str> {
+    if name.chars().any(binary_char) {
+        name.chars()
+            .map(|c| if binary_char(c) { '\u{FFFD}' } else { c })
+            .collect::<String>()
+            .into()
+    } else {
+        name.into()
+    }
 }
 
 /// A token shortened for an error message.
@@ -338,7 +356,7 @@ pub fn to_obj_text(mesh: &Mesh, positions: &[Vec3], face_normals: Option<&[Vec3]
         if g != group {
             if let Some(name) = g.and_then(|g| mesh.groups.get(g as usize)) {
                 if !name.is_empty() {
-                    let _ = writeln!(out, "g {name}");
+                    let _ = writeln!(out, "g {}", written_name(name));
                 }
             }
             group = g;
