@@ -359,3 +359,44 @@ fn a_star_rest_pose_clip_gets_a_standing_mannequin_with_head_and_legs() {
         star_guessed.warnings()
     );
 }
+
+/// The star clip's mannequin has its head ball on the neck, not on a hand: the mannequin took
+/// its up axis for the head from the rest pose (the star, where the guess runs along an arm)
+/// instead of the pose it is built in, and the crown it looked for was a hand's End Site. Built
+/// in frame 0 the figure is left–right symmetric and round at the top.
+#[test]
+fn the_star_clip_mannequin_has_its_head_on_top_and_two_like_hands() {
+    use vkskin::mesh::mannequin;
+    let clip = star_clip();
+    let pose = clip.bind_pose(BindPose::Auto).expect("a bind pose");
+    let mesh = mannequin::build_in_pose(&clip.skeleton, &pose.world, glam::Mat4::IDENTITY, 20_000);
+    let group_size = |name: &str| {
+        let g = mesh.groups.iter().position(|n| n == name);
+        let g = g.unwrap_or_else(|| panic!("no group {name}: {:?}", mesh.groups)) as u32;
+        mesh.triangle_group.iter().filter(|&&t| t == g).count()
+    };
+    let (left, right) = (group_size("LeftHand"), group_size("RightHand"));
+    assert!(
+        left.abs_diff(right) * 10 <= left.max(right),
+        "hands of {left} and {right} triangles"
+    );
+    // The head: a ball about 20 cm across above the 160 cm mark, centred over the spine.
+    let top: Vec<Vec3> = mesh
+        .positions
+        .iter()
+        .copied()
+        .filter(|p| p.y > 160.0)
+        .collect();
+    assert!(!top.is_empty());
+    let lo = top
+        .iter()
+        .fold(Vec3::splat(f32::INFINITY), |a, p| a.min(*p));
+    let hi = top
+        .iter()
+        .fold(Vec3::splat(f32::NEG_INFINITY), |a, p| a.max(*p));
+    assert!(hi.x - lo.x > 15.0, "the top is {lo} to {hi}: no head ball");
+    assert!(
+        (hi.x + lo.x).abs() < 3.0,
+        "the head is off-centre: {lo} to {hi}"
+    );
+}
