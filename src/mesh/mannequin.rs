@@ -862,6 +862,12 @@ const WALL: f32 = 4.0;
 /// this many layers, not with the volume.
 const LAYERS_AT_ONCE: usize = 8;
 
+/// The samples tested against cones (summed over the cones' boxes) from which [`contour`]
+/// shares its layers among the cores: about 60 ms of work on one (some 60 ns a sample). The
+/// demo walk's 20,000 triangles test 0.6 million, MakeHuman's 1.3 million, a 1,000-joint
+/// chain's 6 million.
+const PARALLEL_WORK: usize = 1_000_000;
+
 /// Marching cubes over the blended distance field, one z-slab at a time. With `full`
 /// false only the triangle count is wanted (positions are still made, but no groups).
 fn contour(body: &Body, h: f32, full: bool) -> Mesh {
@@ -988,12 +994,27 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
         }
         out
     };
-    // The layers in order, made `LAYERS_AT_ONCE` at a time.
+    // The layers in order, made `LAYERS_AT_ONCE` at a time when there is enough work to share
+    // (samples tested against cones; a figure of a few dozen joints has too little: waiting
+    // for a busy core costs it more than the second core gives).
+    let work: usize = placed
+        .iter()
+        .map(|p| (0..3).map(|i| p.hi[i] + 1 - p.lo[i]).product::<usize>())
+        .sum();
+    let at_once = if work >= PARALLEL_WORK {
+        LAYERS_AT_ONCE
+    } else {
+        1
+    };
+    log::debug!(
+        "mannequin: grid {nx}x{ny}x{nz} at {h}, {} cones, {work} samples tested, {at_once} layer(s) at once",
+        placed.len()
+    );
     let mut made = Vec::new().into_iter();
     let mut next_z = 0;
     let mut next_layer = || -> Vec<f32> {
         if made.len() == 0 {
-            let count = LAYERS_AT_ONCE.min(nz - next_z);
+            let count = at_once.min(nz - next_z);
             made = crate::anim::pieces::each(count, |k| layer(next_z + k)).into_iter();
             next_z += count;
         }
