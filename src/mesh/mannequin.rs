@@ -58,7 +58,7 @@ pub const MAX_TRIANGLES: usize = 4_000_000;
 /// The most joints the command line (through [`crate::rig::mannequin_for`]) builds a mannequin
 /// for; a bigger skeleton needs a mesh of its own (`--mesh`). Work grows about linearly with
 /// the joints, but a long chain is the worst case (every bone's cone overlaps hundreds of
-/// others): 10,000 joints in a coil take about 10 s on one core. [`build`] itself has no limit.
+/// others): 10,000 joints in a coil take about 7 s on one core. [`build`] itself has no limit.
 pub const MAX_JOINTS: usize = 10_000;
 
 /// One rounded cone of the mannequin: radius `r0` at `a`, `r1` at `b`.
