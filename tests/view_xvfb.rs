@@ -18,7 +18,23 @@ struct Xvfb {
 }
 
 impl Drop for Xvfb {
+    /// SIGTERM first, so that the server removes its socket and lock file (a SIGKILLed one
+    /// leaves them, and stale sockets use up the displays `start_xvfb` tries).
     fn drop(&mut self) {
+        #[cfg(unix)]
+        if let Ok(pid) = i32::try_from(self.child.id()) {
+            // SAFETY: a signal to our own child, which has not been waited for yet.
+            unsafe {
+                libc::kill(pid, libc::SIGTERM);
+            }
+            let started = Instant::now();
+            while started.elapsed() < Duration::from_secs(2) {
+                if let Ok(Some(_)) = self.child.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
@@ -347,6 +363,26 @@ fn no_display_is_one_line_naming_xvfb_run() {
     assert_eq!(lines.len(), 1, "{lines:#?}");
     assert!(
         lines[0].starts_with("vkskin: no display") && lines[0].contains("xvfb-run"),
+        "{lines:#?}"
+    );
+    assert!(!lines[0].contains(".rs:"), "{lines:#?}");
+
+    // A display that names no running server: one line, winit's reason without its source path.
+    let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("DISPLAY", ":9873")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .args(["view", "examples/walk.bvh"])
+        .output()
+        .expect("run vkskin");
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let lines = stderr_lines(&out);
+    assert_eq!(lines.len(), 1, "{lines:#?}");
+    assert!(
+        lines[0].starts_with("vkskin: cannot open a window (")
+            && lines[0].contains(":9873")
+            && lines[0].contains("xvfb-run"),
         "{lines:#?}"
     );
     assert!(!lines[0].contains(".rs:"), "{lines:#?}");
