@@ -159,6 +159,7 @@ fn mannequin_frame(
             file: "the skeleton".to_string(),
         });
     }
+    check_mannequin_joints(skeleton, "the skeleton")?;
     Ok(options
         .alignment()
         .mesh_from_bvh_in(skeleton, bvh_world, None))
@@ -185,6 +186,18 @@ pub fn check_detail(detail: usize) -> Result<(), RigError> {
     }
 }
 
+/// Refuses a skeleton with more joints than the mannequin is built for
+/// ([`mannequin::MAX_JOINTS`]); `file` names it in the error.
+pub fn check_mannequin_joints(skeleton: &Skeleton, file: &str) -> Result<(), RigError> {
+    if skeleton.len() <= mannequin::MAX_JOINTS {
+        return Ok(());
+    }
+    Err(RigError::TooManyJoints {
+        file: file.to_string(),
+        joints: skeleton.len(),
+    })
+}
+
 /// What making a [`Rig`] can fail with. One line each, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
@@ -203,6 +216,12 @@ pub enum RigError {
     BindPose { file: String, message: String },
     #[error("{file}: the BVH has no joints")]
     NoJoints { file: String },
+    /// Too many joints for the mannequin ([`mannequin::MAX_JOINTS`]).
+    #[error(
+        "{file}: {joints} joints; the mannequin is built for at most {max} (give a mesh with --mesh)",
+        max = mannequin::MAX_JOINTS
+    )]
+    TooManyJoints { file: String, joints: usize },
     /// The mesh could not be read.
     #[error(transparent)]
     Mesh(#[from] MeshError),
@@ -420,6 +439,7 @@ impl Rig {
             None => {
                 // The mannequin's groups are the joints' names, so `--hide` works on it too
                 // (`--hide 'LeftUpLeg*'`: a figure without its left leg).
+                check_mannequin_joints(skeleton, name)?;
                 let (mut mesh, m, weights) =
                     weighted_mannequin_for(skeleton, &pose.world, options)?;
                 hide_groups(&mut mesh, &options.hide, "mannequin", &mut warnings)?;

@@ -30,8 +30,8 @@
 //!    thigh is cut off: the figure needs a bind pose with the limbs apart); one whose limbs are
 //!    apart (T-pose) gives one.
 //! 4. **Meshing.** Marching cubes on a grid whose spacing is chosen for the requested triangle
-//!    count, one z-slab at a time (memory grows with one slab, not the volume, so a million
-//!    triangles are cheap). Each cell's surface is read from its faces, and the one ambiguous
+//!    count, one z-slab at a time (memory grows with a few slabs, not the volume, so a million
+//!    triangles are cheap; the slabs' fields are made on all cores). Each cell's surface is read from its faces, and the one ambiguous
 //!    face (two inside corners diagonally opposite) is always read the same way, inside corners
 //!    joined, so neighbouring cells agree ([`Contour::cell`]). The grid is padded with outside
 //!    samples, so the surface is a true 2-manifold: every edge in exactly two triangles, wound
@@ -49,12 +49,17 @@ use glam::{Mat4, Vec3};
 
 use super::bind::VertexWeights;
 use super::obj::{bounds, Mesh};
-use crate::anim::Skeleton;
+use crate::anim::{Skeleton, UpAxis};
 
 /// Triangles of the default mannequin.
 pub const DEFAULT_TRIANGLES: usize = 20_000;
 /// The most triangles [`build`] makes, whatever is asked.
 pub const MAX_TRIANGLES: usize = 4_000_000;
+/// The most joints the command line (through [`crate::rig::mannequin_for`]) builds a mannequin
+/// for; a bigger skeleton needs a mesh of its own (`--mesh`). Work grows about linearly with
+/// the joints, but a long chain is the worst case (every bone's cone overlaps hundreds of
+/// others): 10,000 joints in a coil take about 7 s on one core. [`build`] itself has no limit.
+pub const MAX_JOINTS: usize = 10_000;
 
 /// One rounded cone of the mannequin: radius `r0` at `a`, `r1` at `b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -291,8 +296,13 @@ struct Body {
 /// The joint tree, for the way along the bones between two joints: from each up to their lowest
 /// common ancestor. `up[k][j]` is joint j's ancestor 2^k generations up (binary lifting), so one
 /// question costs O(log n) steps whatever the depth. (A table of every pair, filled by walking up
-/// from each joint, was n² memory and cubic time on a long chain: 40 s for 4,000 joints.)
+/// from each joint, was n² memory and cubic time on a long chain: 40 s for 4,000 joints.) Most
+/// questions the mannequin asks are about two joints of one limb, one above the other; the
+/// joints numbered in depth-first order (`first`, `size`) answer those in one comparison.
 struct Tree {
+    /// A joint's number in depth-first order: its descendants are the next `size - 1` numbers.
+    first: Vec<u32>,
+    size: Vec<u32>,
     depth: Vec<u32>,
     /// Length of the bones from the joint's root down to it. `f64`, so that a difference of two
     /// long sums along a chain of thousands of bones keeps the length of a short bone.
@@ -305,6 +315,8 @@ impl Tree {
     fn new(parent: &[Option<usize>], bone: impl Fn(usize) -> f32) -> Tree {
         let n = parent.len();
         let mut tree = Tree {
+            first: vec![0; n],
+            size: vec![1; n],
             depth: vec![0; n],
             from_root: vec![0.0; n],
             root: (0..n as u32).collect(),
@@ -320,6 +332,32 @@ impl Tree {
                 first[c] = p as u32;
             }
         }
+        // Depth-first numbers without a walk: subtree sizes from the leaves up (children come
+        // after their parents), then each child takes the next free number in its parent's
+        // range, and each root the next free number after the trees before it.
+        for c in (0..n).rev() {
+            if let Some(p) = parent[c] {
+                tree.size[p] += tree.size[c];
+            }
+        }
+        let mut next_free: Vec<u32> = vec![0; n];
+        let mut next_root = 0;
+        for (c, p) in parent.iter().enumerate() {
+            let number = match *p {
+                Some(p) => {
+                    let k = next_free[p];
+                    next_free[p] += tree.size[c];
+                    k
+                }
+                None => {
+                    let k = next_root;
+                    next_root += tree.size[c];
+                    k
+                }
+            };
+            tree.first[c] = number;
+            next_free[c] = number + 1;
+        }
         let deepest = tree.depth.iter().copied().max().unwrap_or(0);
         tree.up.push(first);
         while (1u64 << tree.up.len()) <= u64::from(deepest) {
@@ -330,10 +368,21 @@ impl Tree {
         tree
     }
 
+    /// Whether `a` is `b` or one of its ancestors.
+    fn holds(&self, a: usize, b: usize) -> bool {
+        (self.first[a]..self.first[a] + self.size[a]).contains(&self.first[b])
+    }
+
     /// The lowest common ancestor of `i` and `j`, or `None` in different trees.
     fn common(&self, i: usize, j: usize) -> Option<usize> {
         if self.root[i] != self.root[j] {
             return None;
+        }
+        if self.holds(i, j) {
+            return Some(i);
+        }
+        if self.holds(j, i) {
+            return Some(j);
         }
         let (mut a, mut b) = if self.depth[i] >= self.depth[j] {
             (i, j)
@@ -373,18 +422,32 @@ impl Tree {
     }
 }
 
+/// What the bones say about a pair of cones, whatever the points on them: either they always
+/// blend, or the length along the bones between each end of one and each end of the other.
+/// [`Body::unrelated`] adds the part of each cone between the point and its end. Looking this up
+/// is the costly part (four common-ancestor questions), and it is the same for every sample
+/// where the same two cones meet, so [`contour`] keeps the last pair's.
+#[derive(Clone, Copy, Debug)]
+enum Relation {
+    /// A bone and its child, a neck and a collar bone, bones that meet through zero-length
+    /// bones, or two cones so short a way apart along the bones that no points on them can be
+    /// unrelated.
+    Blend,
+    /// `along[ei][ej]`: the bones between end `ei` of the one cone and end `ej` of the other
+    /// (infinite where an end is free or the two are in different trees), and the two cones'
+    /// lengths.
+    Along {
+        along: [[f32; 2]; 2],
+        lengths: [f32; 2],
+    },
+}
+
 impl Body {
-    /// How unrelated cones `i` and `j` are at the points of their axes at `ti` and `tj`
-    /// (radii `ri`, `rj` there): 0 where they may blend, 1 where a wall goes between them,
-    /// from the way along the bones against the straight distance (see the module
-    /// documentation). Bones whose ends are at most two joints apart (a bone and its child, a
-    /// neck and a collar bone), or meet through zero-length bones, always blend.
-    fn unrelated(&self, i: usize, ti: f32, ri: f32, j: usize, tj: f32, rj: f32) -> f32 {
-        let (ci, cj) = (&self.cones[i], &self.cones[j]);
-        let (li, lj) = ((ci.b - ci.a).length(), (cj.b - cj.a).length());
-        let mut path = f32::INFINITY;
-        for (ei, di) in self.ends[i].iter().zip([ti * li, (1.0 - ti) * li]) {
-            for (ej, dj) in self.ends[j].iter().zip([tj * lj, (1.0 - tj) * lj]) {
+    /// How cones `i` and `j` are related along the bones ([`Relation`]).
+    fn relation(&self, i: usize, j: usize) -> Relation {
+        let mut along = [[f32::INFINITY; 2]; 2];
+        for (a, ei) in self.ends[i].iter().enumerate() {
+            for (b, ej) in self.ends[j].iter().enumerate() {
                 if *ei == NO_JOINT || *ej == NO_JOINT {
                     continue;
                 }
@@ -392,9 +455,63 @@ impl Body {
                     continue;
                 };
                 if t == 0.0 || hops <= 2 {
-                    return 0.0;
+                    return Relation::Blend;
                 }
-                path = path.min(di + t + dj);
+                along[a][b] = t;
+            }
+        }
+        let (ci, cj) = (&self.cones[i], &self.cones[j]);
+        let lengths = [(ci.b - ci.a).length(), (cj.b - cj.a).length()];
+        // The way between any two points of the cones is at most the shortest way between
+        // their ends plus both lengths; where even that is within 15% of the size,
+        // `unrelated_as` gives 0 everywhere (summed in its order, so the bound holds in
+        // floating point too).
+        let shortest = along
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f32::INFINITY, f32::min);
+        if shortest.is_finite() && (lengths[0] + shortest + lengths[1]) / self.size <= 0.15 {
+            return Relation::Blend;
+        }
+        Relation::Along { along, lengths }
+    }
+
+    /// How unrelated cones `i` and `j` are at the points of their axes at `ti` and `tj`
+    /// (radii `ri`, `rj` there): 0 where they may blend, 1 where a wall goes between them,
+    /// from the way along the bones against the straight distance (see the module
+    /// documentation). Bones whose ends are at most two joints apart (a bone and its child, a
+    /// neck and a collar bone), or meet through zero-length bones, always blend.
+    fn unrelated(&self, i: usize, ti: f32, ri: f32, j: usize, tj: f32, rj: f32) -> f32 {
+        self.unrelated_as(self.relation(i, j), i, ti, ri, j, tj, rj)
+    }
+
+    /// [`Body::unrelated`] with the pair's [`Relation`] already known.
+    #[allow(clippy::too_many_arguments)]
+    fn unrelated_as(
+        &self,
+        relation: Relation,
+        i: usize,
+        ti: f32,
+        ri: f32,
+        j: usize,
+        tj: f32,
+        rj: f32,
+    ) -> f32 {
+        let Relation::Along {
+            along,
+            lengths: [li, lj],
+        } = relation
+        else {
+            return 0.0;
+        };
+        let (ci, cj) = (&self.cones[i], &self.cones[j]);
+        let mut path = f32::INFINITY;
+        for (row, di) in along.iter().zip([ti * li, (1.0 - ti) * li]) {
+            for (t, dj) in row.iter().zip([tj * lj, (1.0 - tj) * lj]) {
+                if t.is_finite() {
+                    path = path.min(di + t + dj);
+                }
             }
         }
         let qi = ci.a + (ci.b - ci.a) * ti;
@@ -495,7 +612,9 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
 
     body.tree = Tree::new(&parents, bone);
 
-    let up = mesh_from_bvh.transform_vector3(skeleton.guess_up().vector());
+    // Up in the pose the mannequin is built in, not in the rest pose: a star rest pose's up is
+    // a guess along an arm, and the head ball went onto a hand.
+    let up = mesh_from_bvh.transform_vector3(UpAxis::guess_in(skeleton, bvh_world).up.vector());
     let up = if up.length_squared() > 0.0 {
         up.normalize()
     } else {
@@ -739,6 +858,16 @@ struct Placed {
 /// inside corners on both sides, which would join the pieces at a vertex).
 const WALL: f32 = 4.0;
 
+/// How many layers of the field [`contour`] makes at once, one per core: memory grows with
+/// this many layers, not with the volume.
+const LAYERS_AT_ONCE: usize = 8;
+
+/// The samples tested against cones (summed over the cones' boxes) from which [`contour`]
+/// shares its layers among the cores: about 60 ms of work on one (some 60 ns a sample). The
+/// demo walk's 20,000 triangles test 0.6 million, MakeHuman's 1.3 million, a 1,000-joint
+/// chain's 6 million.
+const PARALLEL_WORK: usize = 1_000_000;
+
 /// Marching cubes over the blended distance field, one z-slab at a time. With `full`
 /// false only the triangle count is wanted (positions are still made, but no groups).
 fn contour(body: &Body, h: f32, full: bool) -> Mesh {
@@ -796,12 +925,13 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
     let far = h * 4.0 + wall + placed.iter().map(|p| p.blend).fold(0.0, f32::max);
     // Per sample of a layer: the nearest cone (index, distance, where along its axis), then the
     // field. First pass: the nearest cone. Second: blend in the cones related to it there, and
-    // keep a wall from those that are not.
-    let mut nearest: Vec<(u32, f32, f32)> = Vec::new();
-    let mut walls: Vec<f32> = Vec::new();
-    let mut layer = |z: usize, out: &mut Vec<f32>| {
-        nearest.clear();
-        nearest.resize(nx * ny, (u32::MAX, far, 0.0));
+    // keep a wall from those that are not. Layers do not depend on each other, so a few are
+    // made at a time on all cores ([`LAYERS_AT_ONCE`]).
+    const KNOWN: usize = 4096;
+    let layer = |z: usize| -> Vec<f32> {
+        let mut nearest = vec![(u32::MAX, far, 0.0f32); nx * ny];
+        let mut known = vec![(u32::MAX, u32::MAX, Relation::Blend); KNOWN];
+        let mut out = Vec::with_capacity(nx * ny);
         for (i, p) in placed.iter().enumerate() {
             if z < p.lo[2] || z > p.hi[2] {
                 continue;
@@ -816,10 +946,8 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
                 }
             }
         }
-        out.clear();
         out.extend(nearest.iter().map(|s| s.1));
-        walls.clear();
-        walls.resize(nx * ny, f32::NEG_INFINITY);
+        let mut walls = vec![f32::NEG_INFINITY; nx * ny];
         for (i, p) in placed.iter().enumerate() {
             if z < p.lo[2] || z > p.hi[2] {
                 continue;
@@ -839,7 +967,14 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
                     }
                     let q = &placed[first as usize].cone;
                     let (r1, r) = (q.radius_at(t1), p.cone.radius_at(t));
-                    let u = body.unrelated(first as usize, t1, r1, i, t, r);
+                    // The same two cones meet at many samples: their relation is looked up
+                    // once and kept (a table by the nearest cone's index, large enough for the cones that
+                    // crowd one sample on a long coiled chain).
+                    let slot = &mut known[first as usize % KNOWN];
+                    if slot.0 != first || slot.1 != i as u32 {
+                        *slot = (first, i as u32, body.relation(first as usize, i));
+                    }
+                    let u = body.unrelated_as(slot.2, first as usize, t1, r1, i, t, r);
                     let s = &mut out[k];
                     if u < 1.0 {
                         *s = smin(*s, d, p.blend * (1.0 - u));
@@ -857,6 +992,34 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
         for (s, w) in out.iter_mut().zip(&walls) {
             *s = s.max(*w);
         }
+        out
+    };
+    // The layers in order, made `LAYERS_AT_ONCE` at a time when there is enough work to share
+    // (samples tested against cones; a figure of a few dozen joints has too little: waiting
+    // for a busy core costs it more than the second core gives).
+    let work: usize = placed
+        .iter()
+        .map(|p| (0..3).map(|i| p.hi[i] + 1 - p.lo[i]).product::<usize>())
+        .sum();
+    let at_once = if work >= PARALLEL_WORK {
+        LAYERS_AT_ONCE
+    } else {
+        1
+    };
+    log::debug!(
+        "mannequin: grid {nx}x{ny}x{nz} at {h}, {} cones, {work} samples tested, {at_once} layer(s) at once",
+        placed.len()
+    );
+    let mut made = Vec::new().into_iter();
+    let mut next_z = 0;
+    let mut next_layer = || -> Vec<f32> {
+        if made.len() == 0 {
+            let count = at_once.min(nz - next_z);
+            made = crate::anim::pieces::each(count, |k| layer(next_z + k)).into_iter();
+            next_z += count;
+        }
+        made.next()
+            .expect("no more layers are asked for than the grid has")
     };
 
     // Marching cubes, slab by slab. A vertex sits where the field crosses zero on a sample
@@ -870,10 +1033,9 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
     let mut x_edges = [vec![none; (nx - 1) * ny], vec![none; (nx - 1) * ny]];
     let mut y_edges = [vec![none; nx * (ny - 1)], vec![none; nx * (ny - 1)]];
     let mut z_edges = vec![none; nx * ny];
-    let (mut s0, mut s1) = (Vec::new(), Vec::new());
-    layer(0, &mut s0);
+    let mut s0 = next_layer();
     for z in 0..nz - 1 {
-        layer(z + 1, &mut s1);
+        let s1 = next_layer();
         z_edges.fill(none);
         for y in 0..ny - 1 {
             for x in 0..nx - 1 {
@@ -908,7 +1070,7 @@ fn contour(body: &Body, h: f32, full: bool) -> Mesh {
                 mesh.cell(&v, &mut vertex);
             }
         }
-        std::mem::swap(&mut s0, &mut s1);
+        s0 = s1;
         x_edges.swap(0, 1);
         y_edges.swap(0, 1);
         x_edges[1].fill(none);
@@ -1202,5 +1364,57 @@ fn assign_groups(skeleton: &Skeleton, cones: &[Cone], index: &ConeIndex, mesh: &
         }
         mesh.triangles.push(t);
         mesh.triangle_group.push(mesh.groups.len() as u32 - 1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Tree;
+
+    /// The common ancestor by the plain walk: up from `i`, the first joint that `j`'s walk
+    /// up meets.
+    fn common_by_walking(parent: &[Option<usize>], i: usize, j: usize) -> Option<usize> {
+        let mut up_from_i = vec![false; parent.len()];
+        let mut k = Some(i);
+        while let Some(a) = k {
+            up_from_i[a] = true;
+            k = parent[a];
+        }
+        let mut k = Some(j);
+        while let Some(a) = k {
+            if up_from_i[a] {
+                return Some(a);
+            }
+            k = parent[a];
+        }
+        None
+    }
+
+    /// Two trees of branches and chains (parents before children, as in a skeleton): every
+    /// pair's common ancestor and distance along the bones agree with the plain walk, through
+    /// both the depth-first shortcut (one joint above the other) and binary lifting.
+    #[test]
+    fn the_tree_finds_the_common_ancestor_of_every_pair() {
+        let mut parent = vec![None];
+        let mut seed = 7u32;
+        for c in 1..300 {
+            seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            parent.push(match c {
+                150 => None,
+                _ if seed % 4 == 0 => Some((seed as usize >> 8) % c),
+                _ => Some(c - 1),
+            });
+        }
+        let tree = Tree::new(&parent, |c| 1.0 + (c % 3) as f32);
+        for i in 0..parent.len() {
+            for j in 0..parent.len() {
+                let want = common_by_walking(&parent, i, j);
+                assert_eq!(tree.common(i, j), want, "{i} {j}");
+                if let Some(a) = want {
+                    let (_, hops) = tree.between(i, j).expect("one tree");
+                    assert_eq!(hops, tree.depth[i] + tree.depth[j] - 2 * tree.depth[a]);
+                }
+            }
+        }
     }
 }
