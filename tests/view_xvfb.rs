@@ -387,3 +387,37 @@ fn no_display_is_one_line_naming_xvfb_run() {
     );
     assert!(!lines[0].contains(".rs:"), "{lines:#?}");
 }
+
+/// The viewer in a blended mode (`--blend dualquat`, the bones overlay on): the blended vertices
+/// and their bones overlay go up next to the rigid ones, and the figure is drawn, under
+/// validation, as in the rigid mode.
+#[test]
+fn the_viewer_draws_a_blended_mode_with_its_bones() {
+    let Some(xvfb) = start_xvfb(9) else { return };
+    let shot = screenshot_path("view-dualquat.png");
+    let out = view(
+        &xvfb,
+        &[
+            "examples/walk.bvh",
+            "--size",
+            "320x240",
+            "--blend",
+            "dualquat",
+            "--bones",
+            "--exit-after-frames",
+            "10",
+            "--screenshot",
+            shot.to_str().expect("a UTF-8 path"),
+        ],
+    );
+    assert_clean(&out, &shot);
+    let img = image::open(&shot)
+        .expect("the screenshot is a PNG")
+        .to_rgba8();
+    let figure = figure_pixels(&img);
+    assert!(
+        figure > 320 * 240 / 200,
+        "only {figure} clay pixels in {}",
+        shot.display()
+    );
+}
