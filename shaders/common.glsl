@@ -10,6 +10,8 @@ layout(push_constant) uniform Push {
     vec4 up_cell;         // xyz: the world's up axis, w: the ground checker's cell size
     float ambient;        // light that reaches every facet, so shadowed sides still read
     uint color_mode;      // COLOR_CLAY or COLOR_JOINTS
+    uvec2 crowd;          // crowd.vert only: x, the draw's first visible member; y, the
+                          // capture variants' vertices per member (0 for other draws)
 } pc;
 
 const uint COLOR_CLAY = 0u;

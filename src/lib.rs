@@ -19,6 +19,7 @@
 pub mod anim;
 #[cfg(feature = "bench")]
 pub mod bench;
+pub mod crowd;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod input;

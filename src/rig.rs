@@ -608,6 +608,19 @@ impl Rig {
         premultiply(self.mesh_from_bvh, out);
     }
 
+    /// [`Rig::palette_at_time`] for another clip on the same skeleton (a crowd's other clips):
+    /// the clip's pose in this rig's mesh frame.
+    pub fn clip_palette_at_time(&self, clip: &Clip, seconds: f64, wrap: Wrap, out: &mut Vec<Mat4>) {
+        clip.world_at_time(seconds, wrap, out);
+        premultiply(self.mesh_from_bvh, out);
+    }
+
+    /// [`Rig::palette_at_frame`] for another clip on the same skeleton.
+    pub fn clip_palette_at_frame(&self, clip: &Clip, frame: usize, out: &mut Vec<Mat4>) {
+        clip.world_at_frame(frame, out);
+        premultiply(self.mesh_from_bvh, out);
+    }
+
     /// The mesh posed by `palette` on the CPU (the reference the GPU is tested against).
     pub fn skin_on_cpu(&self, palette: &[Mat4]) -> Vec<Vec3> {
         cpu_skin::skin(&self.vertices, palette)

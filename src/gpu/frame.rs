@@ -38,6 +38,9 @@ pub struct FrameStats {
     /// GPU time between the first and the last command, from timestamp queries; `None` where
     /// the queue has no timestamps.
     pub gpu_ms: Option<f64>,
+    /// A crowd frame ([`super::Renderer::crowd_frame`]): members drawn per level of detail and
+    /// culled, as the GPU's culling pass counted them.
+    pub crowd: Option<super::crowd::CrowdCounts>,
 }
 
 /// A swapchain image that a frame is also copied onto, and the semaphores around it (see
@@ -172,6 +175,20 @@ impl Frame {
         swapchain: Option<&SwapchainImage>,
         draws: impl FnOnce(vk::CommandBuffer) -> Result<T>,
     ) -> Result<T> {
+        self.record_with(device, target, read_back, swapchain, |_| Ok(()), draws)
+    }
+
+    /// [`Frame::record`] with `before`, recorded before rendering begins (compute work such as
+    /// the crowd's culling, which cannot run inside a rendering scope).
+    pub fn record_with<T>(
+        &self,
+        device: &ash::Device,
+        target: &Target,
+        read_back: bool,
+        swapchain: Option<&SwapchainImage>,
+        before: impl FnOnce(vk::CommandBuffer) -> Result<()>,
+        draws: impl FnOnce(vk::CommandBuffer) -> Result<T>,
+    ) -> Result<T> {
         let cmd = self.command_buffer;
         let begin = vk::CommandBufferBeginInfo::default()
             .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
@@ -189,9 +206,19 @@ impl Frame {
                 device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, q, 0);
             }
         }
-        target.begin(device, cmd);
-        let drawn = draws(cmd);
-        target.end(device, cmd, read_back.then_some(self.readback.buffer()));
+        let drawn = before(cmd).and_then(|()| {
+            target.begin(device, cmd);
+            let drawn = draws(cmd);
+            target.end(device, cmd, read_back.then_some(self.readback.buffer()));
+            drawn
+        });
+        if drawn.is_err() {
+            // SAFETY: recording; a command buffer ended with an error is reset before reuse.
+            unsafe {
+                let _ = device.end_command_buffer(cmd);
+            }
+            return drawn;
+        }
         if let Some(s) = swapchain {
             target.blit_to(device, cmd, s.image, s.extent, read_back);
         }

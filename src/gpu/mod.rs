@@ -38,6 +38,7 @@ pub mod buffer;
 pub mod camera;
 pub mod capture;
 pub mod clip;
+pub mod crowd;
 pub mod context;
 pub mod frame;
 pub mod pass;

@@ -211,7 +211,7 @@ impl Draw {
 }
 
 /// Pushes the constants every stage reads (`shaders/common.glsl`'s `Push`).
-fn push_constants(
+pub(crate) fn push_constants(
     device: &ash::Device,
     cmd: vk::CommandBuffer,
     layout: vk::PipelineLayout,
@@ -226,6 +226,23 @@ fn push_constants(
             0,
             as_bytes(std::slice::from_ref(push)),
         );
+    }
+}
+
+/// The push constants for `camera`: its matrix and lights, the colour mode, the ground's
+/// checker cell (`shaders/common.glsl`'s `Push`); the crowd fields 0.
+pub(crate) fn camera_push(camera: &Camera, color: ColorMode, cell: f32) -> PushConstants {
+    PushConstants {
+        clip_from_world: camera.clip_from_world().to_cols_array(),
+        key_light: camera.key_light.extend(0.9).to_array(),
+        fill_light: camera.fill_light.extend(0.25).to_array(),
+        up_cell: camera.up.extend(cell).to_array(),
+        ambient: 0.12,
+        color_mode: match color {
+            ColorMode::Clay => 0,
+            ColorMode::Joints => 1,
+        },
+        crowd: [0; 2],
     }
 }
 
@@ -1097,20 +1114,13 @@ impl SkinPass {
     }
 
     fn push_constants(&self, camera: &Camera) -> PushConstants {
-        let up = camera.up;
         let cell = self.ground.as_ref().map_or(1.0, |g| g.1.cell);
-        PushConstants {
-            clip_from_world: camera.clip_from_world().to_cols_array(),
-            key_light: camera.key_light.extend(0.9).to_array(),
-            fill_light: camera.fill_light.extend(0.25).to_array(),
-            up_cell: up.extend(cell).to_array(),
-            ambient: 0.12,
-            color_mode: match self.color {
-                ColorMode::Clay => 0,
-                ColorMode::Joints => 1,
-            },
-            _pad: [0; 2],
-        }
+        camera_push(camera, self.color, cell)
+    }
+
+    /// The ground plane's checker cell (1 without a ground).
+    pub fn ground_cell(&self) -> f32 {
+        self.ground.as_ref().map_or(1.0, |g| g.1.cell)
     }
 
     /// Records the frame's draws into `cmd`, which is recording inside the caller's
@@ -1208,6 +1218,26 @@ impl SkinPass {
             d.draw(&self.device, cmd);
         }
         Ok(draws.len() as u32)
+    }
+
+    /// Records only the ground plane (if one is set), inside the caller's rendering scope: for
+    /// a harness that draws its figures another way (the crowd). Returns the draw calls.
+    pub fn record_ground(&self, cmd: vk::CommandBuffer, camera: &Camera) -> Result<u32> {
+        let Some((g, _)) = &self.ground else {
+            return Ok(0);
+        };
+        let layout = self.pipelines.layout;
+        push_constants(&self.device, cmd, layout, &self.push_constants(camera));
+        let draw = Draw {
+            pipeline: self.pipelines.static_world,
+            sets: [None, None],
+            vertex_buffer: g.vertices.buffer(),
+            index_buffer: g.indices.buffer(),
+            index_count: g.index_count,
+        };
+        draw.bind(&self.device, cmd, layout);
+        draw.draw(&self.device, cmd);
+        Ok(1)
     }
 
     /// For a blended mode: its pipelines and the blended vertex buffer; `None` for rigid.
@@ -1440,7 +1470,7 @@ impl SkinPass {
 /// mesh should not wait a second for it. The multisets are equal exactly when the sums are,
 /// except for a chance of 2⁻⁶⁴ per mesh that an open mesh's sums collide — and then it is only
 /// drawn one-sided, as every mesh was before.
-fn closed_and_consistent(indices: &[u32]) -> bool {
+pub(crate) fn closed_and_consistent(indices: &[u32]) -> bool {
     // SplitMix64's finaliser: a good 64-bit mix of an ordered pair of indices.
     fn hash(a: u32, b: u32) -> u64 {
         let mut z = ((a as u64) << 32 | b as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);

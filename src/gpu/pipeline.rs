@@ -53,7 +53,9 @@ pub struct PushConstants {
     pub up_cell: [f32; 4],
     pub ambient: f32,
     pub color_mode: u32,
-    pub _pad: [u32; 2],
+    /// `shaders/crowd.vert` only: where this draw's list of visible members starts, and (the
+    /// capture variants) the vertices per member; 0 for every other draw.
+    pub crowd: [u32; 2],
 }
 const _: () = assert!(std::mem::size_of::<PushConstants>() == 128);
 // SAFETY: repr(C), only f32/u32 fields, 128 bytes with no implicit padding (asserted above).
@@ -74,15 +76,35 @@ macro_rules! spirv {
 const SKIN_VERT: &[u8] = spirv!("skin.vert");
 const SKIN_VERT_STATIC: &[u8] = spirv!("skin.vert.static");
 const SKIN_VERT_CAPTURE: &[u8] = spirv!("skin.vert.capture");
-const FLAT_GEOM: &[u8] = spirv!("flat.geom");
+pub(crate) const FLAT_GEOM: &[u8] = spirv!("flat.geom");
 const FLAT_GEOM_CAPTURE: &[u8] = spirv!("flat.geom.capture");
-const LIT_FRAG: &[u8] = spirv!("lit.frag");
-const LIT_FRAG_DERIVATIVES: &[u8] = spirv!("lit.frag.derivatives");
+pub(crate) const LIT_FRAG: &[u8] = spirv!("lit.frag");
+pub(crate) const LIT_FRAG_DERIVATIVES: &[u8] = spirv!("lit.frag.derivatives");
 const BONE_FRAG: &[u8] = spirv!("bone.frag");
 const BLEND_VERT: &[u8] = spirv!("blend.vert");
 const BLEND_VERT_DUALQUAT: &[u8] = spirv!("blend.vert.dualquat");
 const BLEND_VERT_CAPTURE: &[u8] = spirv!("blend.vert.capture");
 const BLEND_VERT_DUALQUAT_CAPTURE: &[u8] = spirv!("blend.vert.dualquat_capture");
+/// The crowd's vertex stages (`gpu::crowd`): by path, mode and capture.
+pub(crate) const CROWD_VERT: [[[&[u8]; 2]; 3]; 2] = [
+    [
+        [spirv!("crowd.vert"), spirv!("crowd.vert.capture")],
+        [spirv!("crowd.vert.linear"), spirv!("crowd.vert.linear_capture")],
+        [spirv!("crowd.vert.dualquat"), spirv!("crowd.vert.dualquat_capture")],
+    ],
+    [
+        [spirv!("crowd.vert.palettes"), spirv!("crowd.vert.palettes_capture")],
+        [
+            spirv!("crowd.vert.palettes_linear"),
+            spirv!("crowd.vert.palettes_linear_capture"),
+        ],
+        [
+            spirv!("crowd.vert.palettes_dualquat"),
+            spirv!("crowd.vert.palettes_dualquat_capture"),
+        ],
+    ],
+];
+pub(crate) const CULL_COMP: &[u8] = spirv!("cull.comp");
 
 /// The pipelines of one skinning mode: rigid (skin.vert, [`crate::mesh::SkinVertex`] input) or
 /// a blended one (blend.vert, [`crate::mesh::blend::BlendVertex`] input).
@@ -104,7 +126,7 @@ impl SkinnedPipelines {
 
 /// What the vertex stage reads (binding 0).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum VertexInput {
+pub(crate) enum VertexInput {
     /// [`crate::mesh::SkinVertex`], 16 bytes: position and one joint.
     Skin,
     /// [`crate::mesh::blend::BlendVertex`], 28 bytes: position, four joints, four weights.
@@ -156,7 +178,7 @@ struct MadeFor {
 
 /// What a pipeline rasterizes.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Raster {
+pub(crate) enum Raster {
     /// Depth-tested triangles, culling these faces (`BACK` or `NONE`, see `graphics`).
     Triangles(vk::CullModeFlags),
     /// No rasterization at all: the capture stops after the vertex or geometry stage.
@@ -174,7 +196,7 @@ pub enum CaptureKind {
     VertexStores,
 }
 
-fn shader_module(device: &ash::Device, spv: &[u8]) -> Result<vk::ShaderModule> {
+pub(crate) fn shader_module(device: &ash::Device, spv: &[u8]) -> Result<vk::ShaderModule> {
     // read_spv copies into u32s, so the embedded bytes need no particular alignment.
     let code = ash::util::read_spv(&mut Cursor::new(spv))
         .map_err(|e| Error::Usage(format!("embedded SPIR-V is malformed: {e}")))?;
@@ -183,7 +205,7 @@ fn shader_module(device: &ash::Device, spv: &[u8]) -> Result<vk::ShaderModule> {
     unsafe { device.create_shader_module(&info, None) }.vk("vkCreateShaderModule")
 }
 
-fn storage_set_layout(device: &ash::Device) -> Result<vk::DescriptorSetLayout> {
+pub(crate) fn storage_set_layout(device: &ash::Device) -> Result<vk::DescriptorSetLayout> {
     // POI: the joint palette is a storage buffer, not a uniform buffer: its size is the
     // skeleton's (maxStorageBufferRange allows millions of joints, maxUniformBufferRange 16 KiB).
     let bindings = [vk::DescriptorSetLayoutBinding::default()
@@ -441,145 +463,8 @@ impl Pipelines {
         raster: Raster,
         input: VertexInput,
     ) -> Result<vk::Pipeline> {
-        let stage_infos: Vec<_> = stages
-            .iter()
-            .map(|&(stage, module)| {
-                vk::PipelineShaderStageCreateInfo::default()
-                    .stage(stage)
-                    .module(module)
-                    .name(c"main")
-            })
-            .collect();
-        let attribute = |location: u32, format: vk::Format, offset: usize| {
-            vk::VertexInputAttributeDescription::default()
-                .location(location)
-                .binding(0)
-                .format(format)
-                .offset(offset as u32)
-        };
-        let (stride, attributes) = match input {
-            // vkskin::mesh::SkinVertex (16 bytes): skin.vert's `position` and `joint`.
-            VertexInput::Skin => {
-                use crate::mesh::SkinVertex as V;
-                (
-                    std::mem::size_of::<V>(),
-                    vec![
-                        attribute(
-                            0,
-                            vk::Format::R32G32B32_SFLOAT,
-                            std::mem::offset_of!(V, position),
-                        ),
-                        attribute(1, vk::Format::R32_UINT, std::mem::offset_of!(V, joint)),
-                    ],
-                )
-            }
-            // POI: the blended vertex (28 bytes): u16 joint indices arrive as a uvec4, unorm16
-            // weights as a vec4 in 0..1 (the format does the division by 65535).
-            VertexInput::Blend => {
-                use crate::mesh::blend::BlendVertex as V;
-                (
-                    std::mem::size_of::<V>(),
-                    vec![
-                        attribute(
-                            0,
-                            vk::Format::R32G32B32_SFLOAT,
-                            std::mem::offset_of!(V, position),
-                        ),
-                        attribute(
-                            1,
-                            vk::Format::R16G16B16A16_UINT,
-                            std::mem::offset_of!(V, joints),
-                        ),
-                        attribute(
-                            2,
-                            vk::Format::R16G16B16A16_UNORM,
-                            std::mem::offset_of!(V, weights),
-                        ),
-                    ],
-                )
-            }
-        };
-        let bindings = [vk::VertexInputBindingDescription::default()
-            .binding(0)
-            .stride(stride as u32)
-            .input_rate(vk::VertexInputRate::VERTEX)];
-        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
-            .vertex_binding_descriptions(&bindings)
-            .vertex_attribute_descriptions(&attributes);
-        let (topology, cull, line_width) = match raster {
-            Raster::Overlay(width) => (
-                vk::PrimitiveTopology::LINE_LIST,
-                vk::CullModeFlags::NONE,
-                width,
-            ),
-            // Back faces are culled for a closed, consistently wound mesh, whose back faces are
-            // always hidden, and drawn for any other (a lone triangle, an open or inconsistently
-            // wound OBJ), which would otherwise lose the faces it shows from behind; the
-            // fragment shader lights those with the flipped normal. Two pipelines rather than
-            // dynamic cull state, so a closed mesh draws with exactly the state it always had
-            // and a host needs no extra dynamic state.
-            Raster::Triangles(cull) => (vk::PrimitiveTopology::TRIANGLE_LIST, cull, 1.0),
-            Raster::Discard => (
-                vk::PrimitiveTopology::TRIANGLE_LIST,
-                vk::CullModeFlags::NONE,
-                1.0,
-            ),
-        };
-        let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
-        let viewport = vk::PipelineViewportStateCreateInfo::default()
-            .viewport_count(1)
-            .scissor_count(1);
-        // OBJ meshes are counter-clockwise seen from outside. The projection flips y so the
-        // picture is upright, and Vulkan's facing rule works in the y-down framebuffer, so
-        // counter-clockwise-from-outside still arrives as COUNTER_CLOCKWISE: the front face.
-        let rasterization = vk::PipelineRasterizationStateCreateInfo::default()
-            .rasterizer_discard_enable(raster == Raster::Discard)
-            .polygon_mode(vk::PolygonMode::FILL)
-            .cull_mode(cull)
-            .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
-            .line_width(line_width);
-        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
-            .rasterization_samples(attachments.samples);
-        // The overlay is seen through the mesh: no depth test.
-        let depth_tested = !matches!(raster, Raster::Overlay(_));
-        let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-            .depth_test_enable(depth_tested)
-            .depth_write_enable(depth_tested)
-            .depth_compare_op(vk::CompareOp::LESS);
-        let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-            .color_write_mask(vk::ColorComponentFlags::RGBA)];
-        let blend =
-            vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-        let color_formats = [attachments.color];
-        let mut rendering = vk::PipelineRenderingCreateInfo::default()
-            .color_attachment_formats(&color_formats)
-            .depth_attachment_format(attachments.depth);
-        let info = vk::GraphicsPipelineCreateInfo::default()
-            .stages(&stage_infos)
-            .vertex_input_state(&vertex_input)
-            .input_assembly_state(&input_assembly)
-            .viewport_state(&viewport)
-            .rasterization_state(&rasterization)
-            .multisample_state(&multisample)
-            .depth_stencil_state(&depth)
-            .color_blend_state(&blend)
-            .dynamic_state(&dynamic)
-            .layout(self.layout)
-            .push_next(&mut rendering);
-        // SAFETY: every pointer in info borrows locals alive for the call.
-        let pipelines =
-            unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
-        match pipelines {
-            Ok(p) => Ok(p[0]),
-            Err((_, result)) => Err(Error::Vk {
-                call: "vkCreateGraphicsPipelines",
-                result,
-            }),
-        }
+        graphics_pipeline(device, self.layout, attachments, stages, raster, input)
     }
-
     /// Destroys pipelines, then layouts. The GPU must be done with them.
     pub fn destroy(self, device: &ash::Device) {
         let Pipelines {
@@ -615,5 +500,154 @@ impl Pipelines {
             device.destroy_descriptor_set_layout(capture_layout, None);
             device.destroy_descriptor_set_layout(joints_layout, None);
         }
+    }
+}
+
+/// A graphics pipeline of `stages` through `layout`, for dynamic rendering into `attachments`:
+/// what every pipeline of vkskin is (the skinning pass's and the crowd's).
+pub(crate) fn graphics_pipeline(
+    device: &ash::Device,
+    layout: vk::PipelineLayout,
+    attachments: Attachments,
+    stages: &[(vk::ShaderStageFlags, vk::ShaderModule)],
+    raster: Raster,
+    input: VertexInput,
+) -> Result<vk::Pipeline> {
+    let stage_infos: Vec<_> = stages
+        .iter()
+        .map(|&(stage, module)| {
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(stage)
+                .module(module)
+                .name(c"main")
+        })
+        .collect();
+    let attribute = |location: u32, format: vk::Format, offset: usize| {
+        vk::VertexInputAttributeDescription::default()
+            .location(location)
+            .binding(0)
+            .format(format)
+            .offset(offset as u32)
+    };
+    let (stride, attributes) = match input {
+        // vkskin::mesh::SkinVertex (16 bytes): skin.vert's `position` and `joint`.
+        VertexInput::Skin => {
+            use crate::mesh::SkinVertex as V;
+            (
+                std::mem::size_of::<V>(),
+                vec![
+                    attribute(
+                        0,
+                        vk::Format::R32G32B32_SFLOAT,
+                        std::mem::offset_of!(V, position),
+                    ),
+                    attribute(1, vk::Format::R32_UINT, std::mem::offset_of!(V, joint)),
+                ],
+            )
+        }
+        // POI: the blended vertex (28 bytes): u16 joint indices arrive as a uvec4, unorm16
+        // weights as a vec4 in 0..1 (the format does the division by 65535).
+        VertexInput::Blend => {
+            use crate::mesh::blend::BlendVertex as V;
+            (
+                std::mem::size_of::<V>(),
+                vec![
+                    attribute(
+                        0,
+                        vk::Format::R32G32B32_SFLOAT,
+                        std::mem::offset_of!(V, position),
+                    ),
+                    attribute(
+                        1,
+                        vk::Format::R16G16B16A16_UINT,
+                        std::mem::offset_of!(V, joints),
+                    ),
+                    attribute(
+                        2,
+                        vk::Format::R16G16B16A16_UNORM,
+                        std::mem::offset_of!(V, weights),
+                    ),
+                ],
+            )
+        }
+    };
+    let bindings = [vk::VertexInputBindingDescription::default()
+        .binding(0)
+        .stride(stride as u32)
+        .input_rate(vk::VertexInputRate::VERTEX)];
+    let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+        .vertex_binding_descriptions(&bindings)
+        .vertex_attribute_descriptions(&attributes);
+    let (topology, cull, line_width) = match raster {
+        Raster::Overlay(width) => (
+            vk::PrimitiveTopology::LINE_LIST,
+            vk::CullModeFlags::NONE,
+            width,
+        ),
+        // Back faces are culled for a closed, consistently wound mesh, whose back faces are
+        // always hidden, and drawn for any other (a lone triangle, an open or inconsistently
+        // wound OBJ), which would otherwise lose the faces it shows from behind; the
+        // fragment shader lights those with the flipped normal. Two pipelines rather than
+        // dynamic cull state, so a closed mesh draws with exactly the state it always had
+        // and a host needs no extra dynamic state.
+        Raster::Triangles(cull) => (vk::PrimitiveTopology::TRIANGLE_LIST, cull, 1.0),
+        Raster::Discard => (
+            vk::PrimitiveTopology::TRIANGLE_LIST,
+            vk::CullModeFlags::NONE,
+            1.0,
+        ),
+    };
+    let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
+    let viewport = vk::PipelineViewportStateCreateInfo::default()
+        .viewport_count(1)
+        .scissor_count(1);
+    // OBJ meshes are counter-clockwise seen from outside. The projection flips y so the
+    // picture is upright, and Vulkan's facing rule works in the y-down framebuffer, so
+    // counter-clockwise-from-outside still arrives as COUNTER_CLOCKWISE: the front face.
+    let rasterization = vk::PipelineRasterizationStateCreateInfo::default()
+        .rasterizer_discard_enable(raster == Raster::Discard)
+        .polygon_mode(vk::PolygonMode::FILL)
+        .cull_mode(cull)
+        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+        .line_width(line_width);
+    let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+        .rasterization_samples(attachments.samples);
+    // The overlay is seen through the mesh: no depth test.
+    let depth_tested = !matches!(raster, Raster::Overlay(_));
+    let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+        .depth_test_enable(depth_tested)
+        .depth_write_enable(depth_tested)
+        .depth_compare_op(vk::CompareOp::LESS);
+    let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
+        .color_write_mask(vk::ColorComponentFlags::RGBA)];
+    let blend =
+        vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+    let color_formats = [attachments.color];
+    let mut rendering = vk::PipelineRenderingCreateInfo::default()
+        .color_attachment_formats(&color_formats)
+        .depth_attachment_format(attachments.depth);
+    let info = vk::GraphicsPipelineCreateInfo::default()
+        .stages(&stage_infos)
+        .vertex_input_state(&vertex_input)
+        .input_assembly_state(&input_assembly)
+        .viewport_state(&viewport)
+        .rasterization_state(&rasterization)
+        .multisample_state(&multisample)
+        .depth_stencil_state(&depth)
+        .color_blend_state(&blend)
+        .dynamic_state(&dynamic)
+        .layout(layout)
+        .push_next(&mut rendering);
+    // SAFETY: every pointer in info borrows locals alive for the call.
+    let pipelines =
+        unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+    match pipelines {
+        Ok(p) => Ok(p[0]),
+        Err((_, result)) => Err(Error::Vk {
+            call: "vkCreateGraphicsPipelines",
+            result,
+        }),
     }
 }

@@ -17,9 +17,13 @@ use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
 
 use ash::vk;
-use glam::Mat4;
+use glam::{Mat4, Vec3};
+use gpu_allocator::MemoryLocation;
 use image::RgbaImage;
 
+use super::buffer::{self, Buffer};
+use super::crowd::{decode_capture, CrowdCounts, CrowdPass, CrowdSetup};
+use crate::crowd::Instance;
 use super::camera::{Camera, Ground};
 use super::context::{Context, DeviceInfo};
 use super::frame::{Frame, FrameStats, Pending, SwapchainImage, FRAMES_IN_FLIGHT};
@@ -113,6 +117,10 @@ pub struct Renderer {
     last: Option<FrameStats>,
     /// The pose of the frame being made, reused from frame to frame.
     pose: Vec<Mat4>,
+    /// What the pass was made for: a crowd pass is made for the same.
+    pass_options: PassOptions,
+    /// The crowd, once [`Renderer::set_crowd`] made one.
+    crowd: Option<CrowdPass>,
 }
 
 impl Renderer {
@@ -175,6 +183,8 @@ impl Renderer {
             frames_submitted: 0,
             last: None,
             pose: Vec::new(),
+            pass_options,
+            crowd: None,
         };
         match r.create_objects() {
             Ok(()) => Ok(r),
@@ -452,6 +462,7 @@ impl Renderer {
             bytes_written,
             draw_calls,
             gpu_ms: None,
+            crowd: None,
         };
         self.frames[slot].submit(
             &self.ctx.device,
@@ -461,6 +472,147 @@ impl Renderer {
         )?;
         self.frames_submitted += 1;
         Ok(finished)
+    }
+
+    /// Makes the crowd pass (replacing an earlier one) for this renderer's target: see
+    /// [`CrowdPass::new`]. A one-time step: waits for the device.
+    pub fn set_crowd(&mut self, setup: &CrowdSetup) -> Result<()> {
+        self.wait_idle()?;
+        // Pending crowd frames would read their counts from the new pass: collect them first.
+        self.finish()?;
+        if let Some(old) = self.crowd.take() {
+            old.destroy(&mut self.ctx.allocator);
+        }
+        let options = self.pass_options;
+        let (host, allocator) = PassDevice::from_context(&mut self.ctx);
+        self.crowd = Some(CrowdPass::new(&host, allocator, &options, setup)?);
+        Ok(())
+    }
+
+    /// The crowd pass, if [`Renderer::set_crowd`] made one (to change its culling and levels of
+    /// detail).
+    pub fn crowd_mut(&mut self) -> Option<&mut CrowdPass> {
+        self.crowd.as_mut()
+    }
+
+    pub fn crowd(&self) -> Option<&CrowdPass> {
+        self.crowd.as_ref()
+    }
+
+    /// **One crowd frame, top to bottom**: [`Renderer::frame`] for the crowd. `write` writes the
+    /// frame's members (and on the palettes path their palettes) into the slot it is given and
+    /// returns the bytes written; then the culling is recorded before rendering, the ground and
+    /// the crowd's indirect draws inside it. The [`FinishedFrame`]'s stats carry the culling's
+    /// counts.
+    pub fn crowd_frame(
+        &mut self,
+        write: impl FnOnce(&mut CrowdPass, usize) -> Result<u64>,
+        camera: &Camera,
+        read_back: bool,
+        swapchain: Option<&SwapchainImage>,
+    ) -> Result<Option<FinishedFrame>> {
+        if self.crowd.is_none() {
+            return Err(Error::Usage("crowd_frame before set_crowd".into()));
+        }
+        let slot = (self.frames_submitted % FRAMES_IN_FLIGHT as u64) as usize;
+        let finished = self.collect(slot)?;
+        let crowd = self
+            .crowd
+            .as_mut()
+            .ok_or_else(|| Error::Usage("crowd_frame before set_crowd".into()))?;
+        let bytes_written = write(crowd, slot)?;
+        let crowd = self
+            .crowd
+            .as_ref()
+            .ok_or_else(|| Error::Usage("crowd_frame before set_crowd".into()))?;
+        let frame = &self.frames[slot];
+        let pass = &self.pass;
+        let height = self.target.extent().height;
+        let cell = pass.ground_cell();
+        let draw_calls = frame.record_with(
+            &self.ctx.device,
+            &self.target,
+            read_back,
+            swapchain,
+            |cmd| crowd.prepare(cmd, slot, camera, height),
+            |cmd| Ok(pass.record_ground(cmd, camera)? + crowd.record(cmd, slot, camera, cell)?),
+        )?;
+        let stats = FrameStats {
+            frame: self.frames_submitted,
+            bytes_written,
+            draw_calls,
+            gpu_ms: None,
+            crowd: Some(CrowdCounts::default()),
+        };
+        self.frames[slot].submit(
+            &self.ctx.device,
+            self.ctx.queue,
+            Pending { read_back, stats },
+            swapchain,
+        )?;
+        self.frames_submitted += 1;
+        Ok(finished)
+    }
+
+    /// The world positions of the first `members` members of `instances` at level of detail 0,
+    /// as the crowd's vertex shader computes them (drawn once, without culling, the rasterizer
+    /// off): the test of the GPU crowd against [`crate::crowd::Crowd::palette_at`]. On the
+    /// palettes path, `palettes` are the members' palettes ([`CrowdPass::write_palettes`]).
+    pub fn crowd_capture(
+        &mut self,
+        instances: &[Instance],
+        palettes: Option<&[Mat4]>,
+        camera: &Camera,
+    ) -> Result<Vec<Vec<Vec3>>> {
+        // Collect everything in flight: slot 0 is rewritten.
+        self.finish()?;
+        let crowd = self
+            .crowd
+            .as_mut()
+            .ok_or_else(|| Error::Usage("crowd_capture before set_crowd".into()))?;
+        crowd.write_instances(0, instances)?;
+        if let Some(p) = palettes {
+            crowd.write_palettes(0, p)?;
+        }
+        let members = instances.len();
+        let size = crowd.capture_size(members)?;
+        let vertices = crowd.lod_sizes()[0].0;
+        let ctx = &mut self.ctx;
+        let out = Buffer::new(
+            &ctx.device,
+            &mut ctx.allocator,
+            "crowd capture",
+            size,
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let device = &ctx.device;
+        let target = &self.target;
+        let mut recorded = Ok(());
+        let submitted = buffer::one_time_submit(device, ctx.queue, self.command_pool, |cmd| {
+            target.begin(device, cmd);
+            recorded = crowd.record_capture(cmd, 0, members, camera, &out);
+            target.end(device, cmd, None);
+            let to_host = [vk::BufferMemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::VERTEX_SHADER)
+                .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+                .dst_access_mask(vk::AccessFlags2::HOST_READ)
+                .buffer(out.buffer())
+                .size(vk::WHOLE_SIZE)];
+            // SAFETY: recording, outside rendering.
+            unsafe {
+                device.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
+                );
+            }
+        });
+        let result = submitted
+            .and(recorded)
+            .and_then(|()| Ok(decode_capture(out.mapped()?, members, vertices)));
+        out.destroy(&ctx.device, &mut ctx.allocator);
+        result
     }
 
     /// Waits for the frame in `slot`, if one is pending, and collects its stats and picture.
@@ -473,6 +625,11 @@ impl Renderer {
         frame.pending = None;
         let mut stats = pending.stats;
         stats.gpu_ms = frame.gpu_ms(&self.ctx.device, self.ctx.limits.timestamp_period);
+        if stats.crowd.is_some() {
+            if let Some(c) = &self.crowd {
+                stats.crowd = Some(c.counts(slot)?);
+            }
+        }
         let image = if pending.read_back {
             Some(self.target.to_image(frame.readback()?)?)
         } else {
@@ -574,6 +731,7 @@ impl Renderer {
             target,
             pass,
             frames,
+            crowd,
             ..
         } = self;
         // SAFETY: after this, nothing is in flight.
@@ -585,6 +743,9 @@ impl Renderer {
         }
         // SAFETY: every command buffer from the pool was freed or finished.
         unsafe { ctx.device.destroy_command_pool(command_pool, None) };
+        if let Some(c) = crowd {
+            c.destroy(&mut ctx.allocator);
+        }
         pass.destroy(&mut ctx.allocator);
         target.destroy(&ctx.device, &mut ctx.allocator);
         ctx.destroy();

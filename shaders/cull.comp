@@ -1,0 +1,110 @@
+// cull.comp: which crowd members the frame draws, and at which level of detail. One invocation
+// per member: its clip's bounding sphere at its time, placed, against the six planes of the
+// view frustum; a member outside costs no vertex work at all. A visible member is appended to
+// its level of detail's list and counted in that level's indirect draw command, which the
+// graphics pass then draws with vkCmdDrawIndexedIndirect (instanceCount = the count).
+//
+// Inputs:  set 0 binding 0 `Instances` (as crowd.vert), binding 2 `Spheres` (per clip and baked
+//          frame: centre xyz, radius w, holding the figure up to the next frame), binding 3
+//          `Clips` (as crowd.vert).
+//          push constants: the camera, the eye, pixels per unit at unit distance, the members,
+//          the levels of detail and their thresholds.
+// Outputs: binding 1 `Visible` (level l's members at l * stride), binding 4 `Draws` (the
+//          indirect commands, instanceCount counted here from 0; the CPU writes the rest each
+//          frame) and the count of members culled.
+#version 450
+
+layout(local_size_x = 64) in;
+
+struct Instance {
+    vec4 offset_time;
+    uint clip;
+    float half_cos;
+    float half_sin;
+    uint pad;
+};
+struct ClipInfo {
+    uint first_key;
+    uint frames;
+    uint first_sphere;
+    float rate;
+    uint joints;
+    uint pad0;
+    uint pad1;
+    uint pad2;
+};
+// VkDrawIndexedIndirectCommand, 20 bytes.
+struct DrawCommand {
+    uint index_count;
+    uint instance_count;
+    uint first_index;
+    int vertex_offset;
+    uint first_instance;
+};
+
+layout(std430, set = 0, binding = 0) readonly buffer Instances {
+    Instance instances[];
+};
+layout(std430, set = 0, binding = 1) writeonly buffer Visible {
+    uint visible[];
+};
+layout(std430, set = 0, binding = 2) readonly buffer Spheres {
+    vec4 spheres[];
+};
+layout(std430, set = 0, binding = 3) readonly buffer Clips {
+    ClipInfo clips[];
+};
+layout(std430, set = 0, binding = 4) buffer Draws {
+    DrawCommand draws[3];
+    uint culled;
+};
+
+layout(push_constant) uniform Push {
+    mat4 clip_from_world;
+    vec4 eye_scale;  // xyz: the camera's position; w: pixels per unit of size at unit distance
+    uvec4 counts;    // x: members; y: levels of detail (1 to 3); z: stride of Visible per
+                     // level; w: 1 to cull, 0 to draw every member
+    vec4 lod_pixels; // x: the figure's height on screen (pixels) from which level 0 is drawn;
+                     // y: from which level 1 is; below, level 2
+} pc;
+
+vec3 rotate(vec4 q, vec3 p) {
+    return p + 2.0 * cross(q.xyz, cross(q.xyz, p) + q.w * p);
+}
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= pc.counts.x) {
+        return;
+    }
+    Instance m = instances[i];
+    ClipInfo c = clips[m.clip];
+    uint f = uint(clamp(m.offset_time.w * c.rate, 0.0, float(c.frames - 1u)));
+    vec4 s = spheres[c.first_sphere + f];
+    vec3 centre = rotate(vec4(0.0, m.half_sin, 0.0, m.half_cos), s.xyz) + m.offset_time.xyz;
+    float radius = s.w;
+
+    // POI: frustum culling. The planes are rows of clip_from_world combined (Gribb and
+    // Hartmann): a point is inside where -w <= x <= w, -w <= y <= w and 0 <= z <= w (Vulkan's
+    // depth range). A sphere is out when its centre lies more than its radius outside one.
+    if (pc.counts.w != 0u) {
+        mat4 t = transpose(pc.clip_from_world);
+        vec4 planes[6] = vec4[6](t[3] + t[0], t[3] - t[0], t[3] + t[1], t[3] - t[1], t[2],
+                                 t[3] - t[2]);
+        for (int p = 0; p < 6; ++p) {
+            float len = length(planes[p].xyz);
+            if (dot(planes[p].xyz, centre) + planes[p].w < -radius * len) {
+                atomicAdd(culled, 1u);
+                return;
+            }
+        }
+    }
+
+    // POI: level of detail by size on screen: the sphere's diameter in pixels at its distance.
+    float distance = max(length(centre - pc.eye_scale.xyz), 1e-6);
+    float pixels = 2.0 * radius * pc.eye_scale.w / distance;
+    uint lod = pixels >= pc.lod_pixels.x ? 0u : (pixels >= pc.lod_pixels.y ? 1u : 2u);
+    lod = min(lod, pc.counts.y - 1u);
+    uint slot = atomicAdd(draws[lod].instance_count, 1u);
+    visible[lod * pc.counts.z + slot] = i;
+}

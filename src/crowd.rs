@@ -1,0 +1,772 @@
+//! A crowd: one rig's mesh drawn N times, each copy (a *member*) playing one of a few clips on
+//! the same skeleton from its own start time, facing its own way, standing at its own place.
+//! The CPU half, with no Vulkan in it: where everybody stands ([`Crowd`]), what the GPU is told
+//! per member per frame ([`Instance`], 32 bytes), the clips baked once into per-frame joint
+//! transforms ([`Baked`]), and the CPU reference every GPU path is tested against
+//! ([`Crowd::palette_at`]). The GPU half is `gpu::crowd`.
+//!
+//! # Two ways to animate N characters
+//!
+//! - **Palettes** (the plain way, what `vkskin render` does for one figure, N times): per frame
+//!   the CPU walks every member's hierarchy and writes its joint palette: N × joints × 64
+//!   bytes. Any pose works: gameplay, blending between clips, ragdolls.
+//! - **Baked** (GPU Gems 3, ch. 2): every clip's skin transforms at every capture frame are
+//!   computed once and uploaded once ([`Baked`]: frames × joints × 32 bytes); per frame the CPU
+//!   writes only each member's clip, clip time and placement ([`Instance`]), and the
+//!   vertex shader samples the two baked frames around the member's time and blends them.
+//!   Bytes per frame no longer grow with the joint count; what is lost is every pose that is
+//!   not one of the baked clips.
+//!
+//! # The blend between baked frames
+//!
+//! A baked key is a rotation quaternion and a translation (with the palette's uniform scale),
+//! or, for dual quaternion skinning, the unit dual quaternion of the same transform. Between
+//! frames `f` and `f + 1` at fraction `a`, the shader takes `normalize(lerp(q_f, ±q_{f+1}, a))`
+//! (nlerp, the sign chosen so both lie in one hemisphere) and `lerp(t_f, t_{f+1}, a)` per joint
+//! — for dual quaternions the same lerp of both parts, normalised once with the blend of the
+//! four influences. Rotations are never blended as matrices component-wise (that shrinks the
+//! skin half-way through a turn). The CPU pose ([`Crowd::palette_at`], from
+//! [`crate::anim::Clip::world_at_time`]) slerps each joint's *local* rotation and walks the
+//! hierarchy; blending each joint's *world* transform instead differs by the second-order
+//! change of the pose within one frame (a joint moves along the chord of its arc): clips are
+//! baked at [`MIN_BAKE_RATE`] frames per second or more, which keeps it under 1e-4 of the
+//! figure's height for the demo walk (a unit test) and the GPU under 1e-3 on every asset clip
+//! (`tests/gpu_crowd.rs`).
+
+use glam::{Mat4, Quat, Vec3};
+
+use crate::anim::{Clip, Wrap};
+use crate::mesh::blend::BlendMode;
+use crate::mesh::dualquat::DualQuat;
+use crate::rig::{Rig, UP};
+
+/// The most members a crowd has (`--crowd`): 100,000 × a few hundred bytes of GPU memory per
+/// frame in flight is still small; beyond, a typo (`--crowd 1000000000`) would allocate gigabytes.
+pub const MAX_MEMBERS: usize = 100_000;
+
+/// How tall a figure is taken to be, in metres, to turn `--spread METRES` into mesh units: the
+/// crowd's unit is the first rig's own height in its bind pose divided by this.
+pub const FIGURE_METRES: f32 = 1.75;
+
+/// The room each member gets by default: a square of this side, in metres.
+pub const DEFAULT_SPACING_METRES: f32 = 1.6;
+
+/// Where a crowd stands and how it is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CrowdOptions {
+    /// Members, 1 to [`MAX_MEMBERS`].
+    pub count: usize,
+    /// The side of the square they stand in, in metres (see [`FIGURE_METRES`]); `None`:
+    /// [`DEFAULT_SPACING_METRES`] per member.
+    pub spread: Option<f32>,
+    /// Same seed, same crowd.
+    pub seed: u64,
+}
+
+/// What making a crowd can fail with: one line each, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum CrowdError {
+    #[error("--crowd {0}: a crowd has 1 to {MAX_MEMBERS} members")]
+    Count(usize),
+    #[error("--spread {0}: the side of the crowd's square is a positive number of metres, at most 100,000")]
+    Spread(f32),
+    #[error("{file}: not the skeleton of {first} ({message}); a crowd's clips share one skeleton")]
+    Skeleton {
+        file: String,
+        first: String,
+        message: String,
+    },
+    #[error("{mesh}: --blend {mode} needs rigid skin transforms, but {message}")]
+    NotRigid {
+        mesh: String,
+        mode: &'static str,
+        message: String,
+    },
+}
+
+/// One member: which clip, from when, facing where, standing where.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Member {
+    /// Index into the crowd's clips.
+    pub clip: usize,
+    /// Seconds into its clip at time 0.
+    pub start: f64,
+    /// Turn about the up axis (+Y), radians.
+    pub heading: f32,
+    /// Where the clip's first root position is put on the ground, mesh units (y = 0).
+    pub home: Vec3,
+}
+
+/// What the crowd needs of each clip: its timing and how its root travels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Path {
+    frames: usize,
+    frame_time: f64,
+    /// Time of the last frame (the loop's length, as [`Wrap::Loop`] has it).
+    duration: f64,
+    /// The root's position over the ground at frame 0 (y = 0), mesh units.
+    start: Vec3,
+    /// The root's travel over the ground from the first frame to the last: a looping walk
+    /// goes on from where the last loop ended instead of jumping back.
+    cycle: Vec3,
+}
+
+/// A member at one moment: what [`Instance`] carries to the GPU, unpacked.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    pub clip: usize,
+    /// Seconds into the clip, `0 ≤ s < duration` (0 for a one-frame clip).
+    pub clip_seconds: f64,
+    /// The member's turn about +Y.
+    pub rotation: Quat,
+    /// world = rotation × clip_space + offset.
+    pub offset: Vec3,
+}
+
+impl Placement {
+    /// world_from_clip: where the clip's mesh space goes.
+    pub fn matrix(&self) -> Mat4 {
+        Mat4::from_rotation_translation(self.rotation, self.offset)
+    }
+}
+
+/// One member for one frame, as the GPU reads it (`shaders/crowd.vert`'s `Instance`, std430):
+/// 32 bytes, the only per-member data written per frame on the baked path.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Instance {
+    /// xyz: the placement's offset (mesh units); w: seconds into the clip.
+    pub offset_time: [f32; 4],
+    /// The clip, an index into the baked clips.
+    pub clip: u32,
+    /// cos and sin of half the heading: the placement's rotation is the quaternion
+    /// (0, sin, 0, cos) about +Y.
+    pub half_cos: f32,
+    pub half_sin: f32,
+    pub _pad: u32,
+}
+const _: () = assert!(std::mem::size_of::<Instance>() == 32);
+
+/// Bytes of one [`Instance`].
+pub const INSTANCE_BYTES: u64 = std::mem::size_of::<Instance>() as u64;
+
+/// A small, fast, well-mixed generator (splitmix64): the crowd must be the same for a seed on
+/// every machine, and needs nothing better.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Checks that `clip` can play on `first`'s skeleton: the same joints, by name, with the same
+/// parents, in the same order.
+pub fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
+    let (a, b) = (&first.skeleton.joints, &clip.skeleton.joints);
+    if a.len() != b.len() {
+        return Err(format!("{} joints, not {}", b.len(), a.len()));
+    }
+    for (i, (ja, jb)) in a.iter().zip(b).enumerate() {
+        if ja.name != jb.name {
+            return Err(format!(
+                "joint {i} is \"{}\", not \"{}\"",
+                jb.name, ja.name
+            ));
+        }
+        if ja.parent != jb.parent {
+            return Err(format!("joint \"{}\" has another parent", jb.name));
+        }
+    }
+    Ok(())
+}
+
+/// Where everybody stands and what they play. Pure data: no GPU.
+#[derive(Clone, Debug)]
+pub struct Crowd {
+    members: Vec<Member>,
+    paths: Vec<Path>,
+    /// Mesh units per metre.
+    metre: f32,
+}
+
+impl Crowd {
+    /// Lays out `options.count` members for `rig`'s mesh, playing `clips` (the rig's own clip
+    /// is not implied: pass it). Each member gets a clip, a start time and a heading at random
+    /// (from `options.seed`), and a place on a jittered grid covering a square of side
+    /// `options.spread` metres, centred on the origin. Clips must share the rig's skeleton.
+    /// `names` name the clips in errors.
+    pub fn new(
+        rig: &Rig,
+        clips: &[&Clip],
+        names: &[String],
+        options: &CrowdOptions,
+    ) -> Result<Crowd, CrowdError> {
+        if options.count == 0 || options.count > MAX_MEMBERS {
+            return Err(CrowdError::Count(options.count));
+        }
+        if let Some(s) = options.spread {
+            if !(s.is_finite() && s > 0.0 && s <= 100_000.0) {
+                return Err(CrowdError::Spread(s));
+            }
+        }
+        for (i, clip) in clips.iter().enumerate() {
+            same_skeleton(rig.clip(), clip).map_err(|message| CrowdError::Skeleton {
+                file: names.get(i).cloned().unwrap_or_else(|| format!("clip {i}")),
+                first: rig.name().to_string(),
+                message,
+            })?;
+        }
+        let metre = figure_height(rig) / FIGURE_METRES;
+        let mut palette = Vec::new();
+        let paths = clips
+            .iter()
+            .map(|clip| {
+                let mut root_at = |frame: usize| {
+                    rig.clip_palette_at_frame(clip, frame, &mut palette);
+                    let p = palette.first().map_or(Vec3::ZERO, |m| m.w_axis.truncate());
+                    Vec3::new(p.x, 0.0, p.z)
+                };
+                let frames = clip.frame_count().max(1);
+                let start = root_at(0);
+                let cycle = root_at(frames - 1) - start;
+                Path {
+                    frames,
+                    frame_time: clip.frame_time(),
+                    duration: clip.duration(),
+                    start,
+                    cycle,
+                }
+            })
+            .collect::<Vec<_>>();
+
+        let n = options.count;
+        let side = options
+            .spread
+            .unwrap_or(DEFAULT_SPACING_METRES * (n as f32).sqrt())
+            * metre;
+        let columns = (n as f64).sqrt().ceil() as usize;
+        let rows = n.div_ceil(columns);
+        let cell = side / columns as f32;
+        let mut rng = SplitMix(options.seed ^ 0x5EED_C0DE_F00D_u64);
+        let members = (0..n)
+            .map(|k| {
+                let (c, r) = (k % columns, k / columns);
+                // The centre of its cell, moved up to 0.3 cells either way: a grid, but not a
+                // parade.
+                let jitter_x = (rng.unit() as f32 - 0.5) * 0.6;
+                let jitter_z = (rng.unit() as f32 - 0.5) * 0.6;
+                let x = (c as f32 + 0.5 + jitter_x - columns as f32 * 0.5) * cell;
+                let z = (r as f32 + 0.5 + jitter_z - rows as f32 * 0.5) * cell;
+                let clip = ((rng.unit() * paths.len() as f64) as usize).min(paths.len() - 1);
+                let start = rng.unit() * paths[clip].duration;
+                let heading = (rng.unit() * std::f64::consts::TAU) as f32;
+                Member {
+                    clip,
+                    start,
+                    heading,
+                    home: Vec3::new(x, 0.0, z),
+                }
+            })
+            .collect();
+        Ok(Crowd {
+            members,
+            paths,
+            metre,
+        })
+    }
+
+    /// Members.
+    pub fn len(&self) -> usize {
+        self.members.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.members.is_empty()
+    }
+
+    pub fn members(&self) -> &[Member] {
+        &self.members
+    }
+
+    /// Mesh units per metre (see [`FIGURE_METRES`]).
+    pub fn metre(&self) -> f32 {
+        self.metre
+    }
+
+    /// Member `i` at `seconds`: its clip time (looping) and where its clip space goes. A
+    /// looping clip whose root travels carries on from where its last loop ended.
+    pub fn placement(&self, i: usize, seconds: f64) -> Placement {
+        let m = &self.members[i];
+        let path = &self.paths[m.clip];
+        let rotation = Quat::from_axis_angle(UP, m.heading);
+        let u = m.start + seconds;
+        let (clip_seconds, loops) = if path.duration > 0.0 && u.is_finite() {
+            let loops = (u / path.duration).floor();
+            ((u - loops * path.duration).clamp(0.0, path.duration), loops)
+        } else {
+            (0.0, 0.0)
+        };
+        // Rounding can leave clip_seconds at the duration itself: that is the next loop's 0.
+        let (clip_seconds, loops) = if path.duration > 0.0 && clip_seconds >= path.duration {
+            (0.0, loops + 1.0)
+        } else {
+            (clip_seconds, loops)
+        };
+        let travelled = path.cycle * loops as f32 - path.start;
+        Placement {
+            clip: m.clip,
+            clip_seconds,
+            rotation,
+            offset: m.home + rotation * travelled,
+        }
+    }
+
+    /// Every member's [`Instance`] at `seconds`, into `out`.
+    pub fn instances_at(&self, seconds: f64, out: &mut Vec<Instance>) {
+        out.clear();
+        out.extend((0..self.members.len()).map(|i| {
+            let p = self.placement(i, seconds);
+            let (s, c) = (self.members[i].heading * 0.5).sin_cos();
+            Instance {
+                offset_time: [p.offset.x, p.offset.y, p.offset.z, p.clip_seconds as f32],
+                clip: p.clip as u32,
+                half_cos: c,
+                half_sin: s,
+                _pad: 0,
+            }
+        }));
+    }
+
+    /// The CPU pose of member `i` at `seconds`: world_from_joint of every joint, the rig's
+    /// palette for its clip at its clip time, placed. The reference the baked path is tested
+    /// against, and what the palettes path writes.
+    pub fn palette_at(
+        &self,
+        rig: &Rig,
+        clips: &[&Clip],
+        i: usize,
+        seconds: f64,
+        out: &mut Vec<Mat4>,
+    ) {
+        let p = self.placement(i, seconds);
+        rig.clip_palette_at_time(clips[p.clip], p.clip_seconds, Wrap::Clamp, out);
+        let place = p.matrix();
+        for m in out.iter_mut() {
+            *m = place * *m;
+        }
+    }
+
+    /// The box around every member at `seconds`, from each clip's per-frame spheres (`baked`).
+    pub fn box_at(&self, baked: &Baked, seconds: f64) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for i in 0..self.members.len() {
+            let p = self.placement(i, seconds);
+            let s = baked.sphere(p.clip, p.clip_seconds as f32);
+            let c = p.rotation * Vec3::new(s[0], s[1], s[2]) + p.offset;
+            lo = lo.min(c - Vec3::splat(s[3]));
+            hi = hi.max(c + Vec3::splat(s[3]));
+        }
+        (lo, hi)
+    }
+}
+
+/// The rig's height in its bind pose (mesh units), at least a tiny positive number.
+fn figure_height(rig: &Rig) -> f32 {
+    rig.box_at(rig.rest_palette())
+        .map(|(a, b)| b.y - a.y)
+        .filter(|h| h.is_finite() && *h > 0.0)
+        .unwrap_or(1.0)
+        .max(1e-6)
+}
+
+/// One baked joint transform (`shaders/crowd.vert`'s `Key`, 32 bytes).
+///
+/// Rigid and linear: `a` is the rotation quaternion (x, y, z, w) and `b` the translation
+/// (x, y, z) and the uniform scale (w): the transform p ↦ a·(b.w p)·a⁻¹ + b.xyz. Dual
+/// quaternion: `a` the real part, `b` the dual part.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Key {
+    pub a: [f32; 4],
+    pub b: [f32; 4],
+}
+const _: () = assert!(std::mem::size_of::<Key>() == 32);
+
+/// Where one clip lies in [`Baked::keys`] and [`Baked::spheres`] (`shaders/crowd.vert`'s and
+/// `cull.comp`'s `ClipInfo`, 32 bytes).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ClipInfo {
+    pub first_key: u32,
+    /// Baked frames.
+    pub frames: u32,
+    pub first_sphere: u32,
+    /// Baked frames per second: the clip's own rate, or a multiple of it of at least
+    /// [`MIN_BAKE_RATE`].
+    pub rate: f32,
+    /// Keys per frame: the skeleton's joints.
+    pub joints: u32,
+    pub _pad: [u32; 3],
+}
+const _: () = assert!(std::mem::size_of::<ClipInfo>() == 32);
+
+/// The lowest rate clips are baked at, frames per second. Blending two baked frames moves a
+/// joint along the chord of its arc rather than the arc, an error that falls with the square
+/// of the rate: a 30 fps clip baked as it is puts a swinging foot 1e-3 of the figure's height
+/// off the CPU pose half-way between frames; baked at 120 fps, 1e-4. A 120 fps capture (CMU)
+/// is baked at its own frames.
+pub const MIN_BAKE_RATE: f64 = 120.0;
+
+/// Every clip's skin transforms at every frame, computed once: what the baked path uploads.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Baked {
+    pub mode: BlendMode,
+    pub joints: usize,
+    pub clips: Vec<ClipInfo>,
+    /// Clip by clip, frame by frame, joint by joint.
+    pub keys: Vec<Key>,
+    /// Per clip and frame, a sphere (centre xyz, radius w) in the clip's mesh space holding the
+    /// skinned figure at that frame *and up to the next*: the culling pass's bounds.
+    pub spheres: Vec<[f32; 4]>,
+}
+
+impl Baked {
+    /// Bakes `clips` for `rig`'s mesh in `mode`: per frame the rig's palette
+    /// (`world_from_joint`, rigid) or the palette times `joint_from_bind` (linear, dual
+    /// quaternion), as [`Key`]s. Refuses a skin transform that is not a rotation and a
+    /// translation (a sheared `--scale`? it is uniform; a dual quaternion cannot scale at all).
+    pub fn new(rig: &Rig, clips: &[&Clip], mode: BlendMode) -> Result<Baked, CrowdError> {
+        let joints = rig.joint_count();
+        let mut out = Baked {
+            mode,
+            joints,
+            clips: Vec::with_capacity(clips.len()),
+            keys: Vec::new(),
+            spheres: Vec::new(),
+        };
+        let mut palette = Vec::new();
+        let mut linear = Vec::new();
+        for clip in clips {
+            // Sub-steps per capture frame: enough for MIN_BAKE_RATE.
+            let frame_time = clip.frame_time();
+            let steps = if frame_time > 0.0 && clip.frame_count() > 1 {
+                (MIN_BAKE_RATE * frame_time).ceil().clamp(1.0, 64.0) as usize
+            } else {
+                1
+            };
+            let frames = (clip.frame_count().max(1) - 1) * steps + 1;
+            let rate = if frame_time > 0.0 {
+                steps as f64 / frame_time
+            } else {
+                0.0
+            };
+            out.clips.push(ClipInfo {
+                first_key: out.keys.len() as u32,
+                frames: frames as u32,
+                first_sphere: out.spheres.len() as u32,
+                rate: rate as f32,
+                joints: joints as u32,
+                _pad: [0; 3],
+            });
+            out.keys.reserve(frames * joints);
+            let mut spheres = Vec::with_capacity(frames);
+            for f in 0..frames {
+                if steps == 1 {
+                    rig.clip_palette_at_frame(clip, f, &mut palette);
+                } else {
+                    let seconds = f as f64 / rate;
+                    rig.clip_palette_at_time(clip, seconds, Wrap::Clamp, &mut palette);
+                }
+                let (a, b) = rig
+                    .box_at(&palette)
+                    .unwrap_or((Vec3::ZERO, Vec3::ZERO));
+                let centre = (a + b) * 0.5;
+                spheres.push((centre, (b - a).length() * 0.5));
+                let skin: &[Mat4] = match mode {
+                    BlendMode::Rigid => &palette,
+                    _ => {
+                        rig.linear_palette(&palette, &mut linear);
+                        &linear
+                    }
+                };
+                for m in skin {
+                    out.keys.push(key_of(m, mode).map_err(|message| {
+                        CrowdError::NotRigid {
+                            mesh: rig.mesh_name().to_string(),
+                            mode: mode.name(),
+                            message,
+                        }
+                    })?);
+                }
+            }
+            // Frame f's sphere must hold every time up to frame f + 1: the union of the two.
+            for f in 0..frames {
+                let (c0, r0) = spheres[f];
+                let (c1, r1) = spheres[(f + 1).min(frames - 1)];
+                let r = r0.max(r1) + (c1 - c0).length();
+                out.spheres.push([c0.x, c0.y, c0.z, r]);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Bytes uploaded once: the keys, the spheres and the clip table.
+    pub fn bytes(&self) -> u64 {
+        (self.keys.len() * 32 + self.spheres.len() * 16 + self.clips.len() * 32) as u64
+    }
+
+    /// The baked frame position of `seconds` into `clip`, clamped to the clip, as the shader
+    /// computes it: the frame below and the fraction towards the next.
+    fn frames_around(&self, clip: usize, seconds: f32) -> (u32, u32, f32) {
+        let info = self.clips[clip];
+        let last = info.frames - 1;
+        let f = (seconds * info.rate).clamp(0.0, last as f32);
+        let f0 = (f.floor() as u32).min(last);
+        (f0, (f0 + 1).min(last), f - f0 as f32)
+    }
+
+    /// Clip `clip`'s sphere at `seconds` (that of the baked frame below it).
+    pub fn sphere(&self, clip: usize, seconds: f32) -> [f32; 4] {
+        let (f0, _, _) = self.frames_around(clip, seconds);
+        self.spheres[(self.clips[clip].first_sphere + f0) as usize]
+    }
+
+    /// The key of `joint` at `seconds` into `clip`, blended between the two baked frames around
+    /// it as `shaders/crowd.vert` does (the CPU twin of the shader's `sample_key`). For dual
+    /// quaternions the blend is not yet normalised (the shader normalises once, after the
+    /// influences are blended too).
+    pub fn sample(&self, clip: usize, seconds: f32, joint: usize) -> Key {
+        let info = self.clips[clip];
+        let (f0, f1, t) = self.frames_around(clip, seconds);
+        let at = |f: u32| self.keys[(info.first_key + f * self.joints as u32) as usize + joint];
+        let (k0, k1) = (at(f0), at(f1));
+        let dot: f32 = (0..4).map(|i| k0.a[i] * k1.a[i]).sum();
+        let s = if dot < 0.0 { -1.0 } else { 1.0 };
+        let mut a = [0.0; 4];
+        let mut b = [0.0; 4];
+        for i in 0..4 {
+            a[i] = k0.a[i] + (s * k1.a[i] - k0.a[i]) * t;
+            b[i] = match self.mode {
+                // The dual part follows the real part's sign.
+                BlendMode::DualQuat => k0.b[i] + (s * k1.b[i] - k0.b[i]) * t,
+                _ => k0.b[i] + (k1.b[i] - k0.b[i]) * t,
+            };
+        }
+        if self.mode != BlendMode::DualQuat {
+            let len = (a.iter().map(|x| x * x).sum::<f32>()).sqrt().max(1e-20);
+            a.iter_mut().for_each(|x| *x /= len);
+        }
+        Key { a, b }
+    }
+}
+
+/// A skin transform as a baked key: rotation, translation and (rigid, linear) uniform scale.
+fn key_of(m: &Mat4, mode: BlendMode) -> Result<Key, String> {
+    let (scale, rotation, translation) = m.to_scale_rotation_translation();
+    let s = scale.x;
+    // Uniform and not mirrored: anything else is not a rotation, a translation and a scale.
+    if !(s.is_finite() && s > 0.0)
+        || (scale.y - s).abs() > 1e-3 * s
+        || (scale.z - s).abs() > 1e-3 * s
+    {
+        return Err(format!("a skin transform scales by {scale}"));
+    }
+    Ok(match mode {
+        BlendMode::DualQuat => {
+            if (s - 1.0).abs() > 1e-3 {
+                return Err(format!("a skin transform scales by {s}"));
+            }
+            let d = DualQuat::from_rotation_translation(rotation, translation);
+            Key {
+                a: d.real,
+                b: d.dual,
+            }
+        }
+        _ => Key {
+            a: rotation.to_array(),
+            b: [translation.x, translation.y, translation.z, s],
+        },
+    })
+}
+
+impl Key {
+    /// The rigid/linear key as a matrix.
+    pub fn matrix(&self) -> Mat4 {
+        let q = Quat::from_array(self.a);
+        Mat4::from_scale_rotation_translation(
+            Vec3::splat(self.b[3]),
+            q,
+            Vec3::new(self.b[0], self.b[1], self.b[2]),
+        )
+    }
+
+    /// The dual quaternion key as a [`DualQuat`].
+    pub fn dualquat(&self) -> DualQuat {
+        DualQuat {
+            real: self.a,
+            dual: self.b,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::demo::walk_bvh;
+    use crate::anim::{bvh, TranslationMode};
+    use crate::rig::RigOptions;
+
+    fn walk() -> (Rig, Clip) {
+        let bvh = bvh::parse(walk_bvh(2).as_bytes(), "walk.bvh").expect("the demo walk parses");
+        let clip = Clip::new(bvh, TranslationMode::Auto);
+        let options = RigOptions {
+            detail: 2_000,
+            ..RigOptions::default()
+        };
+        let rig = Rig::from_clip(clip.clone(), "walk.bvh", &options).expect("binds");
+        (rig, clip)
+    }
+
+    #[test]
+    fn same_seed_same_crowd_and_another_seed_another() {
+        let (rig, clip) = walk();
+        let opts = CrowdOptions {
+            count: 50,
+            spread: None,
+            seed: 7,
+        };
+        let names = vec!["walk.bvh".to_string()];
+        let a = Crowd::new(&rig, &[&clip], &names, &opts).expect("a crowd");
+        let b = Crowd::new(&rig, &[&clip], &names, &opts).expect("a crowd");
+        assert_eq!(a.members(), b.members());
+        let c = Crowd::new(&rig, &[&clip], &names, &CrowdOptions { seed: 8, ..opts })
+            .expect("a crowd");
+        assert_ne!(a.members(), c.members());
+        // Everybody inside the square, at different places.
+        let side = DEFAULT_SPACING_METRES * 50f32.sqrt() * a.metre();
+        for m in a.members() {
+            assert!(m.home.x.abs() <= side && m.home.z.abs() <= side, "{m:?}");
+        }
+        for (i, m) in a.members().iter().enumerate() {
+            for n in &a.members()[i + 1..] {
+                assert!((m.home - n.home).length() > 0.1 * a.metre());
+            }
+        }
+    }
+
+    #[test]
+    fn counts_and_spreads_out_of_range_are_refused() {
+        let (rig, clip) = walk();
+        let names = vec!["walk.bvh".to_string()];
+        for (count, spread) in [(0, None), (MAX_MEMBERS + 1, None), (4, Some(0.0)), (4, Some(f32::NAN))] {
+            let o = CrowdOptions {
+                count,
+                spread,
+                seed: 1,
+            };
+            assert!(Crowd::new(&rig, &[&clip], &names, &o).is_err(), "{o:?}");
+        }
+    }
+
+    #[test]
+    fn a_looping_walk_carries_on_from_where_it_ended() {
+        let (rig, clip) = walk();
+        let names = vec!["walk.bvh".to_string()];
+        let crowd = Crowd::new(
+            &rig,
+            &[&clip],
+            &names,
+            &CrowdOptions {
+                count: 1,
+                spread: None,
+                seed: 3,
+            },
+        )
+        .expect("a crowd");
+        let d = clip.duration();
+        let start = crowd.members()[0].start;
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        // Just before and just after the loop's seam: the root moves a little, it does not jump.
+        let seam = d - start;
+        crowd.palette_at(&rig, &[&clip], 0, seam - 1e-4, &mut a);
+        crowd.palette_at(&rig, &[&clip], 0, seam + 1e-4, &mut b);
+        let jump = (a[0].w_axis - b[0].w_axis).truncate().length();
+        assert!(jump < 0.01 * crowd.metre(), "the root jumps {jump} at the seam");
+    }
+
+    #[test]
+    fn the_baked_blend_is_close_to_the_cpu_pose_between_frames() {
+        let (rig, clip) = walk();
+        for mode in [BlendMode::Rigid, BlendMode::Linear, BlendMode::DualQuat] {
+            let baked = Baked::new(&rig, &[&clip], mode).expect("bakes");
+            // The demo walk is 30 fps: baked at 120.
+            assert!((baked.clips[0].rate - 120.0).abs() < 0.01);
+            let frames = (clip.frame_count() - 1) * 4 + 1;
+            assert_eq!(baked.keys.len(), frames * rig.joint_count());
+            let mut palette = Vec::new();
+            let mut linear = Vec::new();
+            for frame in [0.0f32, 3.5, 10.25, 11.125, (clip.frame_count() - 1) as f32] {
+                let seconds = frame * clip.frame_time() as f32;
+                rig.clip_palette_at_time(&clip, seconds as f64, Wrap::Clamp, &mut palette);
+                rig.linear_palette(&palette, &mut linear);
+                let want = if mode == BlendMode::Rigid { &palette } else { &linear };
+                for (j, m) in want.iter().enumerate() {
+                    let k = baked.sample(0, seconds, j);
+                    let got = match mode {
+                        BlendMode::DualQuat => {
+                            let d = k.dualquat();
+                            let n = Quat::from_array(d.real).length();
+                            let d = DualQuat {
+                                real: d.real.map(|x| x / n),
+                                dual: d.dual.map(|x| x / n),
+                            };
+                            let p = Vec3::new(0.1, 0.2, 0.3);
+                            (d.transform_point3(p) - m.transform_point3(p)).length()
+                        }
+                        _ => {
+                            let p = Vec3::new(0.1, 0.2, 0.3);
+                            (k.matrix().transform_point3(p) - m.transform_point3(p)).length()
+                        }
+                    };
+                    // Baked at 120 fps: under 1e-4 of the figure's height.
+                    let limit = 1e-4 * figure_height(&rig);
+                    assert!(got < limit, "{mode:?} frame {frame} joint {j}: {got} > {limit}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_clip_on_another_skeleton_is_refused() {
+        let (rig, clip) = walk();
+        let mut other = clip.clone();
+        other.skeleton.joints[1].name = "Elsewhere".into();
+        let names = vec!["a.bvh".to_string(), "b.bvh".to_string()];
+        let e = Crowd::new(
+            &rig,
+            &[&clip, &other],
+            &names,
+            &CrowdOptions {
+                count: 2,
+                spread: None,
+                seed: 1,
+            },
+        )
+        .expect_err("another skeleton");
+        let text = e.to_string();
+        assert!(text.starts_with("b.bvh: "), "{text}");
+        assert!(text.contains("Elsewhere"), "{text}");
+    }
+}
