@@ -620,6 +620,120 @@ impl Key {
     }
 }
 
+/// A crowd ready to draw: its rig at every level of detail, its clips, where everybody stands,
+/// and the clips baked for one blend mode. What `vkskin render --crowd`, `view --crowd` and
+/// `bench --crowd` make once, before the first frame.
+pub struct CrowdRig {
+    /// Finest first: the rig given, then (for the mannequin) coarser mannequins on the same
+    /// skeleton and bind pose.
+    pub levels: Vec<Rig>,
+    /// The clips after the rig's own, and every clip's name.
+    more: Vec<Clip>,
+    pub names: Vec<String>,
+    pub crowd: Crowd,
+    pub baked: Baked,
+}
+
+/// The mannequin's detail at each level of detail for `detail` triangles at level 0: an eighth
+/// and a 64th of it, never below [`crate::rig::MIN_DETAIL`], levels no smaller than the one
+/// before left out.
+pub fn lod_details(detail: usize) -> Vec<usize> {
+    let mut out = vec![detail];
+    for d in [detail / 8, detail / 64] {
+        let d = d.max(crate::rig::MIN_DETAIL);
+        if out.last().is_some_and(|&last| d < last) {
+            out.push(d);
+        }
+    }
+    out
+}
+
+impl CrowdRig {
+    /// `rig` plays its own clip and `more` (named `more_names`) on `rig`'s skeleton. With `lod`
+    /// and the mannequin (no `--mesh`), coarser mannequins are made ([`lod_details`]).
+    pub fn new(
+        rig: Rig,
+        more: Vec<Clip>,
+        more_names: Vec<String>,
+        rig_options: &crate::rig::RigOptions,
+        options: &CrowdOptions,
+        lod: bool,
+        mode: BlendMode,
+    ) -> Result<CrowdRig, Box<dyn std::error::Error + Send + Sync>> {
+        let mut names = vec![rig.name().to_string()];
+        names.extend(more_names);
+        let crowd;
+        let baked;
+        {
+            let clips: Vec<&Clip> = std::iter::once(rig.clip()).chain(more.iter()).collect();
+            crowd = Crowd::new(&rig, &clips, &names, options)?;
+            baked = Baked::new(&rig, &clips, mode)?;
+        }
+        let mut levels = vec![];
+        if lod && rig_options.mesh.is_none() {
+            for d in lod_details(rig_options.detail).into_iter().skip(1) {
+                let o = crate::rig::RigOptions {
+                    detail: d,
+                    ..rig_options.clone()
+                };
+                levels.push(Rig::from_clip(rig.clip().clone(), rig.name(), &o)?);
+            }
+        }
+        levels.insert(0, rig);
+        Ok(CrowdRig {
+            levels,
+            more,
+            names,
+            crowd,
+            baked,
+        })
+    }
+
+    /// The rig at level 0.
+    pub fn rig(&self) -> &Rig {
+        &self.levels[0]
+    }
+
+    /// Every clip, the rig's own first.
+    pub fn clips(&self) -> Vec<&Clip> {
+        std::iter::once(self.levels[0].clip())
+            .chain(self.more.iter())
+            .collect()
+    }
+
+    /// The longest clip's duration: how long a crowd render lasts with `--all`.
+    pub fn duration(&self) -> f64 {
+        self.clips()
+            .iter()
+            .map(|c| c.duration())
+            .fold(0.0, f64::max)
+    }
+
+    /// The box around every member over `times` (the camera's and the ground's).
+    pub fn box_over(&self, times: &[f64]) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for &t in times.iter().chain(std::iter::once(&0.0)) {
+            let (a, b) = self.crowd.box_at(&self.baked, t);
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        (lo, hi)
+    }
+
+    /// Every member's placed palette at `seconds`, member after member, into `out` (the
+    /// palettes path's per-frame CPU work).
+    pub fn palettes_at(&self, seconds: f64, out: &mut Vec<Mat4>, scratch: &mut Vec<Mat4>) {
+        out.clear();
+        let clips = self.clips();
+        for i in 0..self.crowd.len() {
+            self.crowd
+                .palette_at(self.rig(), &clips, i, seconds, scratch);
+            out.extend_from_slice(scratch);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

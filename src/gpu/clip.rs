@@ -122,8 +122,8 @@ pub fn draw_clip<E: std::fmt::Display>(
     rig: &Rig,
     times: &[f64],
     cameras: &[Camera],
-    mut writer: ClipWriter,
-    mut on_frame: impl FnMut(&FrameStats) -> Result<(), E>,
+    writer: ClipWriter,
+    on_frame: impl FnMut(&FrameStats) -> Result<(), E>,
 ) -> Result<usize, ClipError<E>> {
     if cameras.is_empty() || (cameras.len() != 1 && cameras.len() != times.len()) {
         return Err(ClipError::Gpu(super::Error::Usage(format!(
@@ -133,6 +133,24 @@ pub fn draw_clip<E: std::fmt::Display>(
         ))));
     }
     let camera_of = |i: usize| &cameras[i.min(cameras.len() - 1)];
+    let mut joints = Vec::new();
+    draw_frames(renderer, times.len(), writer, on_frame, |renderer, i| {
+        // POI: per picture, only the joint matrices are computed (and written by submit_frame).
+        rig.palette_at_time(times[i], Wrap::Clamp, &mut joints);
+        renderer.submit_frame(&joints, camera_of(i), true)
+    })
+}
+
+/// The render loop of [`draw_clip`] for any frames: `submit(renderer, i)` submits picture `i`
+/// (of `count`) with read-back ([`Renderer::submit_frame`], [`Renderer::crowd_frame`]) and
+/// returns the frame it collected; the pictures go to `writer` on another thread, in order.
+pub fn draw_frames<E: std::fmt::Display>(
+    renderer: &mut Renderer,
+    count: usize,
+    mut writer: ClipWriter,
+    mut on_frame: impl FnMut(&FrameStats) -> Result<(), E>,
+    mut submit: impl FnMut(&mut Renderer, usize) -> super::Result<Option<super::FinishedFrame>>,
+) -> Result<usize, ClipError<E>> {
     // The encoder thread: GIF quantisation is the slowest step, so it runs beside rendering.
     let (send, receive) = mpsc::sync_channel::<RgbaImage>(4);
     let encoder = std::thread::spawn(move || -> Result<usize, OutputError> {
@@ -155,12 +173,9 @@ pub fn draw_clip<E: std::fmt::Display>(
         }
         stopped.is_none()
     };
-    let mut joints = Vec::new();
     let mut drawn: Result<(), super::Error> = Ok(());
-    for (i, &t) in times.iter().enumerate() {
-        // POI: per picture, only the joint matrices are computed (and written by submit_frame).
-        rig.palette_at_time(t, Wrap::Clamp, &mut joints);
-        match renderer.submit_frame(&joints, camera_of(i), true) {
+    for i in 0..count {
+        match submit(renderer, i) {
             Ok(Some(done)) => {
                 // The writer's first failure stops the render at once.
                 if !deliver(done, &mut stopped) {

@@ -707,9 +707,13 @@ impl Context {
             .vertex_pipeline_stores_and_atomics(features.vertex_stores)
             .wide_lines(features.wide_lines)
             .full_draw_index_uint32(core.full_draw_index_uint32 == vk::TRUE);
+        // maintenance4: glslang's Vulkan 1.3 SPIR-V gives compute shaders (the crowd's
+        // cull.comp) their workgroup size as LocalSizeId, which needs it; every Vulkan 1.3
+        // device has it.
         let mut v13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
-            .synchronization2(true);
+            .synchronization2(true)
+            .maintenance4(true);
         let mut xfb =
             vk::PhysicalDeviceTransformFeedbackFeaturesEXT::default().transform_feedback(true);
         let mut extensions = Vec::new();

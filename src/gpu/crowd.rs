@@ -21,7 +21,9 @@
 //!    `vkCmdDrawIndexedIndirect` whose instance count the GPU wrote.
 //! 4. After the frame's fence, [`CrowdPass::counts`]: members drawn per level, and culled.
 //!
-//! Needs what [`super::SkinPass`] needs, plus `vertexPipelineStoresAndAtomics` only for the
+//! Needs what [`super::SkinPass`] needs, plus Vulkan 1.3's `maintenance4` (cull.comp is
+//! compiled for Vulkan 1.3, whose SPIR-V states the workgroup size by `LocalSizeId`; every 1.3
+//! device has the feature, enable it), and `vertexPipelineStoresAndAtomics` only for the
 //! capture ([`super::Renderer::crowd_capture`], the tests' check of the GPU against the CPU).
 
 use ash::vk;
@@ -37,7 +39,7 @@ use super::pipeline::{
     VertexInput, CROWD_VERT, CULL_COMP, FLAT_GEOM, LIT_FRAG, LIT_FRAG_DERIVATIVES,
 };
 use super::{as_bytes, Error, MustDestroy, Plain, Result, VkResultExt};
-use crate::crowd::{Baked, ClipInfo, Instance, Key, INSTANCE_BYTES};
+use crate::crowd::{Baked, ClipInfo, CrowdRig, Instance, Key, INSTANCE_BYTES};
 use crate::mesh::blend::{BlendMode, BlendVertex};
 use crate::mesh::dualquat::DualQuat;
 use crate::mesh::SkinVertex;
@@ -885,7 +887,7 @@ impl CrowdPass {
             }
             device.cmd_fill_buffer(cmd, s.draws.buffer(), 60, 4, 0);
             let to_compute = [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::CLEAR)
+                .src_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
                 .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
                 .dst_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
                 .dst_access_mask(
@@ -1175,4 +1177,71 @@ pub(crate) fn decode_capture(bytes: &[u8], members: usize, vertices: usize) -> V
                 .collect()
         })
         .collect()
+}
+
+/// Makes `renderer`'s crowd pass for `scene`: every level of detail's vertices for the baked
+/// mode (`scene.baked.mode`), on `path`, for as many members as the crowd has.
+pub fn upload_crowd(
+    renderer: &mut super::Renderer,
+    scene: &CrowdRig,
+    path: CrowdPath,
+) -> Result<()> {
+    let mode = scene.baked.mode;
+    let blended: Vec<Vec<BlendVertex>> = if mode == BlendMode::Rigid {
+        Vec::new()
+    } else {
+        scene
+            .levels
+            .iter()
+            .map(|r| r.blend_vertices(mode))
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|e| Error::Usage(e.to_string()))?
+    };
+    let lods: Vec<Lod> = scene
+        .levels
+        .iter()
+        .enumerate()
+        .map(|(l, r)| Lod {
+            vertices: if mode == BlendMode::Rigid {
+                LodVertices::Rigid(r.vertices())
+            } else {
+                LodVertices::Blend(&blended[l])
+            },
+            indices: r.indices(),
+        })
+        .collect();
+    renderer.set_crowd(&CrowdSetup {
+        path,
+        baked: &scene.baked,
+        lods: &lods,
+        joint_from_bind: scene.rig().joint_from_bind(),
+        max_members: scene.crowd.len(),
+    })
+}
+
+/// Scratch for [`write_crowd`], kept from frame to frame.
+#[derive(Default)]
+pub struct CrowdScratch {
+    instances: Vec<Instance>,
+    palettes: Vec<Mat4>,
+    one: Vec<Mat4>,
+}
+
+/// The per-frame CPU work of a crowd at `seconds`, into slot `slot`: every member's
+/// [`Instance`] (32 bytes each) and, on the palettes path, every member's palette (the CPU walks
+/// every member's hierarchy). Returns the bytes written.
+pub fn write_crowd(
+    pass: &mut CrowdPass,
+    slot: usize,
+    scene: &CrowdRig,
+    seconds: f64,
+    scratch: &mut CrowdScratch,
+) -> Result<u64> {
+    scene.crowd.instances_at(seconds, &mut scratch.instances);
+    let mut bytes = pass.write_instances(slot, &scratch.instances)?;
+    if pass.path() == CrowdPath::Palettes {
+        scene.palettes_at(seconds, &mut scratch.palettes, &mut scratch.one);
+        bytes += pass.write_palettes(slot, &scratch.palettes)?;
+    }
+    Ok(bytes)
 }

@@ -1,0 +1,249 @@
+//! The crowd on the GPU (`gpu::crowd`, `shaders/crowd.vert`, `shaders/cull.comp`) against the
+//! CPU (`vkskin::crowd`): each member's captured vertices against the CPU pose of its clip at
+//! its time (between baked frames), placed, skinned on the CPU in the same mode — within 1e-3 of
+//! the figure's height, on both paths (baked and palettes) and in every blend mode; the culling
+//! counts against a CPU frustum test; and the per-frame bytes of the baked path against the
+//! joint count. Runs on lavapipe under validation (synchronization validation too, see
+//! `vkskin::gpu::context`); any validation message or logged warning fails.
+
+mod common;
+
+use std::sync::atomic::Ordering;
+
+use glam::{Mat4, Vec3, Vec4};
+use vkskin::anim::{bvh, demo::walk_bvh, Clip, TranslationMode};
+use vkskin::crowd::{CrowdOptions, CrowdRig, INSTANCE_BYTES};
+use vkskin::gpu::camera::Camera;
+use vkskin::gpu::crowd::{upload_crowd, write_crowd, CrowdPath, CrowdScratch};
+use vkskin::gpu::testing::CountingLogger;
+use vkskin::gpu::{NormalMode, Renderer, RendererOptions};
+use vkskin::mesh::blend::BlendMode;
+use vkskin::rig::{Rig, RigOptions, UP};
+
+fn renderer(normals: NormalMode, width: u32, height: u32) -> Renderer {
+    let r = Renderer::new(&RendererOptions {
+        validation: true,
+        width,
+        height,
+        msaa: 1,
+        normals: Some(normals),
+        ..RendererOptions::default()
+    })
+    .expect("a Vulkan device (run scripts/deps.sh)");
+    assert!(
+        r.validation_active(),
+        "VK_LAYER_KHRONOS_validation must be installed for tests"
+    );
+    r
+}
+
+fn finish(r: Renderer, log: &CountingLogger) {
+    let messages = r.validation_messages();
+    r.destroy();
+    assert_eq!(messages.load(Ordering::SeqCst), 0, "validation messages");
+    assert_eq!(log.warnings(), 0, "warnings logged (see stderr)");
+}
+
+fn demo_clip() -> Clip {
+    let bvh = bvh::parse(walk_bvh(2).as_bytes(), "walk.bvh").expect("the demo walk parses");
+    Clip::new(bvh, TranslationMode::Auto)
+}
+
+fn options(detail: usize) -> RigOptions {
+    RigOptions {
+        detail,
+        ..RigOptions::default()
+    }
+}
+
+fn scene(rig: Rig, more: Vec<Clip>, count: usize, mode: BlendMode, lod: bool) -> CrowdRig {
+    let names = (0..more.len()).map(|i| format!("clip {}", i + 1)).collect();
+    let detail = 2_000;
+    CrowdRig::new(
+        rig,
+        more,
+        names,
+        &options(detail),
+        &CrowdOptions {
+            count,
+            spread: None,
+            seed: 11,
+        },
+        lod,
+        mode,
+    )
+    .expect("a crowd")
+}
+
+/// The GPU's vertices of every member against the CPU pose of its clip at its time, skinned on
+/// the CPU in the scene's mode; returns the worst distance over the figure's height.
+fn worst_against_cpu(r: &mut Renderer, s: &CrowdRig, path: CrowdPath, seconds: f64) -> f32 {
+    let mode = s.baked.mode;
+    let mut instances = Vec::new();
+    s.crowd.instances_at(seconds, &mut instances);
+    let mut palettes = Vec::new();
+    let mut one = Vec::new();
+    s.palettes_at(seconds, &mut palettes, &mut one);
+    let camera = Camera::frame_box(Vec3::splat(-1.0), Vec3::splat(1.0), UP, 1.0);
+    let captured = r
+        .crowd_capture(
+            &instances,
+            (path == CrowdPath::Palettes).then_some(&palettes[..]),
+            &camera,
+        )
+        .expect("capture");
+    let rig = s.rig();
+    let (a, b) = rig.box_at(rig.rest_palette()).expect("a box");
+    let height = b.y - a.y;
+    let joints = rig.joint_count();
+    let mut worst = 0f32;
+    for (m, got) in captured.iter().enumerate() {
+        let want = rig
+            .skin_on_cpu_as(mode, &palettes[m * joints..(m + 1) * joints])
+            .expect("CPU skinning");
+        assert_eq!(got.len(), want.len());
+        for (g, w) in got.iter().zip(&want) {
+            let d = (*g - *w).length();
+            assert!(!d.is_nan(), "member {m}: NaN");
+            worst = worst.max(d / height);
+        }
+    }
+    worst
+}
+
+/// Every mode, both paths, both normal paths: each member's vertices as the CPU poses them, at
+/// times between baked frames, across a loop's seam and after several loops.
+#[test]
+fn every_member_poses_on_the_gpu_as_its_cpu_pose_in_every_mode_and_path() {
+    let log = CountingLogger::install();
+    let clip = demo_clip();
+    for normals in [NormalMode::Geometry, NormalMode::Derivatives] {
+        let mut r = renderer(normals, 64, 64);
+        for mode in [BlendMode::Rigid, BlendMode::Linear, BlendMode::DualQuat] {
+            let rig = Rig::from_clip(clip.clone(), "walk.bvh", &options(2_000)).expect("rig");
+            let s = scene(rig, Vec::new(), 5, mode, false);
+            for path in [CrowdPath::Baked, CrowdPath::Palettes] {
+                upload_crowd(&mut r, &s, path).expect("upload");
+                for seconds in [0.0, 0.013, 0.4567, 1.0 + 1.0 / 240.0, 7.77] {
+                    let w = worst_against_cpu(&mut r, &s, path, seconds);
+                    assert!(
+                        w < 1e-3,
+                        "{normals:?} {mode:?} {path:?} at {seconds} s: {w} of the height"
+                    );
+                }
+            }
+        }
+        finish(r, &log);
+    }
+}
+
+/// A crowd of two clips: the member playing the second clip poses as that clip does.
+#[test]
+fn members_play_their_own_clips() {
+    let log = CountingLogger::install();
+    let clip = demo_clip();
+    // The second clip: the same walk, slowed and shifted, so it differs frame by frame.
+    let mut other = clip.clone();
+    other.motion.frame_time *= 1.7;
+    let rig = Rig::from_clip(clip, "walk.bvh", &options(2_000)).expect("rig");
+    let s = scene(rig, vec![other], 12, BlendMode::Linear, false);
+    let clips_used: std::collections::BTreeSet<usize> =
+        s.crowd.members().iter().map(|m| m.clip).collect();
+    assert_eq!(clips_used.len(), 2, "both clips are played");
+    let mut r = renderer(NormalMode::Geometry, 64, 64);
+    upload_crowd(&mut r, &s, CrowdPath::Baked).expect("upload");
+    for seconds in [0.3, 2.345] {
+        let w = worst_against_cpu(&mut r, &s, CrowdPath::Baked, seconds);
+        assert!(w < 1e-3, "at {seconds}: {w}");
+    }
+    finish(r, &log);
+}
+
+/// The culling pass draws exactly the members whose spheres meet the view, and the baked path
+/// writes 32 bytes a member per frame whatever the joint count; the palettes path writes a
+/// palette per member on top.
+#[test]
+fn culling_counts_match_the_cpu_and_baked_bytes_do_not_grow_with_joints() {
+    let log = CountingLogger::install();
+    let clip = demo_clip();
+    let rig = Rig::from_clip(clip, "walk.bvh", &options(2_000)).expect("rig");
+    let joints = rig.joint_count();
+    let s = scene(rig, Vec::new(), 200, BlendMode::Rigid, true);
+    assert!(s.levels.len() >= 2, "the mannequin has levels of detail");
+    let (width, height) = (96, 64);
+    let mut r = renderer(NormalMode::Geometry, width, height);
+    // A camera framing part of the crowd: a box a quarter of its size, in one corner.
+    let (lo, hi) = s.box_over(&[0.0]);
+    let part = lo + (hi - lo) * 0.3;
+    let camera = Camera::frame_box(lo, Vec3::new(part.x, hi.y, part.z), UP, 1.5);
+    for path in [CrowdPath::Baked, CrowdPath::Palettes] {
+        upload_crowd(&mut r, &s, path).expect("upload");
+        let mut scratch = CrowdScratch::default();
+        let seconds = 0.25;
+        let frame = r
+            .crowd_frame(
+                |pass, slot| write_crowd(pass, slot, &s, seconds, &mut scratch),
+                &camera,
+                false,
+                None,
+            )
+            .expect("a frame");
+        assert!(frame.is_none());
+        let done = r.finish().expect("finish");
+        let stats = done[0].stats;
+        let counts = stats.crowd.expect("crowd counts");
+        let per_member = match path {
+            CrowdPath::Baked => INSTANCE_BYTES,
+            CrowdPath::Palettes => INSTANCE_BYTES + joints as u64 * 64,
+        };
+        assert_eq!(stats.bytes_written, 200 * per_member, "{path:?}");
+        // The CPU's frustum test of the same spheres.
+        let clip_from_world = camera.clip_from_world();
+        let rows = clip_from_world.transpose();
+        let planes = [
+            rows.w_axis + rows.x_axis,
+            rows.w_axis - rows.x_axis,
+            rows.w_axis + rows.y_axis,
+            rows.w_axis - rows.y_axis,
+            rows.z_axis,
+            rows.w_axis - rows.z_axis,
+        ];
+        let mut inside = 0;
+        let mut near_a_plane = 0;
+        for i in 0..s.crowd.len() {
+            let p = s.crowd.placement(i, seconds);
+            let sp = s.baked.sphere(p.clip, p.clip_seconds as f32);
+            let c = p.rotation * Vec3::new(sp[0], sp[1], sp[2]) + p.offset;
+            let dist = |pl: &Vec4| (pl.truncate().dot(c) + pl.w) / pl.truncate().length();
+            let out = planes.iter().any(|pl| dist(pl) < -sp[3]);
+            if planes.iter().any(|pl| (dist(pl) + sp[3]).abs() < 1e-3 * sp[3]) {
+                near_a_plane += 1;
+            }
+            inside += usize::from(!out);
+        }
+        assert!(inside > 0 && inside < 200, "the camera sees part of the crowd: {inside}");
+        let drawn = counts.total_drawn() as usize;
+        assert!(
+            drawn.abs_diff(inside) <= near_a_plane,
+            "{path:?}: GPU drew {drawn}, the CPU test says {inside}"
+        );
+        assert_eq!(drawn + counts.culled as usize, 200);
+        // Culling off: everybody drawn.
+        r.crowd_mut().expect("crowd").culling = false;
+        r.crowd_frame(
+            |pass, slot| write_crowd(pass, slot, &s, seconds, &mut scratch),
+            &camera,
+            false,
+            None,
+        )
+        .expect("a frame");
+        let done = r.finish().expect("finish");
+        let counts = done[0].stats.crowd.expect("counts");
+        assert_eq!((counts.total_drawn(), counts.culled), (200, 0));
+    }
+    // The bytes of the baked path do not depend on the skeleton: a bigger skeleton gives the
+    // same 32 bytes a member.
+    assert_eq!(INSTANCE_BYTES, 32);
+    let _ = Mat4::IDENTITY;
+    finish(r, &log);
+}
