@@ -16,6 +16,7 @@ macro_rules! outln {
 #[cfg(feature = "bench")]
 mod bench;
 mod bind;
+mod crowd;
 mod demo;
 mod demo_bvh;
 mod devices;

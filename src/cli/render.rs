@@ -23,6 +23,11 @@ use super::bind::{load_rig, RigArgs};
 pub struct Args {
     #[command(flatten)]
     pub rig: RigArgs,
+    /// More BVH files for the crowd to play (--crowd; on FILE's skeleton).
+    #[arg(value_name = "MORE", requires = "crowd")]
+    pub more: Vec<PathBuf>,
+    #[command(flatten)]
+    pub crowd: CrowdArgs,
     /// Where to write: a .png (one frame), a .gif, or a folder (ending in /) for a PNG sequence.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -93,6 +98,32 @@ pub struct Args {
     #[cfg(feature = "bench")]
     #[arg(long, hide = true)]
     pub serial: bool,
+}
+
+/// The crowd's flags, for `render` and `view`.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct CrowdArgs {
+    /// Draw a crowd of N characters (1 to 100,000), each playing FILE or one of MORE from its
+    /// own start time, facing its own way, in one instanced draw per level of detail.
+    #[arg(long, value_name = "N")]
+    pub crowd: Option<usize>,
+    /// The side of the square the crowd stands in, in metres (a figure is taken to be 1.75 m
+    /// tall); default 1.6 m per member (1.6 × √N).
+    #[arg(long, value_name = "METRES", requires = "crowd")]
+    pub spread: Option<f32>,
+    /// The crowd's seed: the same seed, the same crowd.
+    #[arg(long, value_name = "S", requires = "crowd")]
+    pub seed: Option<u64>,
+    /// baked (the clips baked on the GPU once; 32 bytes a member per frame) or palettes (every
+    /// member's joint palette written by the CPU each frame, for comparison).
+    #[arg(long, value_name = "PATH", default_value = "baked")]
+    pub crowd_path: vkskin::gpu::crowd::CrowdPath,
+    /// Draw every member, even those outside the view (no frustum culling).
+    #[arg(long, requires = "crowd")]
+    pub no_cull: bool,
+    /// One level of detail: the full mannequin for every member, whatever its size on screen.
+    #[arg(long, requires = "crowd")]
+    pub no_lod: bool,
 }
 
 /// `--frames A..B`: frames A to B, inclusive.
@@ -266,6 +297,9 @@ impl Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    if args.crowd.crowd.is_some() {
+        return super::crowd::render(args);
+    }
     let job = args.job();
     // Arguments are checked before the (possibly slow) loading and binding.
     output_kind(&job)?;
@@ -328,7 +362,7 @@ pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
 }
 
 /// The clip times that become pictures.
-fn picture_times(job: &Job, clip: &Clip) -> Result<Vec<f64>, super::Error> {
+pub(super) fn picture_times(job: &Job, clip: &Clip) -> Result<Vec<f64>, super::Error> {
     let ft = clip.frame_time();
     let (start, end) = match job.pictures {
         Pictures::Time(t) => {
