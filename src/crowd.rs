@@ -178,10 +178,7 @@ pub fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
     }
     for (i, (ja, jb)) in a.iter().zip(b).enumerate() {
         if ja.name != jb.name {
-            return Err(format!(
-                "joint {i} is \"{}\", not \"{}\"",
-                jb.name, ja.name
-            ));
+            return Err(format!("joint {i} is \"{}\", not \"{}\"", jb.name, ja.name));
         }
         if ja.parent != jb.parent {
             return Err(format!("joint \"{}\" has another parent", jb.name));
@@ -488,9 +485,7 @@ impl Baked {
                     let seconds = f as f64 / rate;
                     rig.clip_palette_at_time(clip, seconds, Wrap::Clamp, &mut palette);
                 }
-                let (a, b) = rig
-                    .box_at(&palette)
-                    .unwrap_or((Vec3::ZERO, Vec3::ZERO));
+                let (a, b) = rig.box_at(&palette).unwrap_or((Vec3::ZERO, Vec3::ZERO));
                 let centre = (a + b) * 0.5;
                 spheres.push((centre, (b - a).length() * 0.5));
                 let skin: &[Mat4] = match mode {
@@ -501,13 +496,12 @@ impl Baked {
                     }
                 };
                 for m in skin {
-                    out.keys.push(key_of(m, mode).map_err(|message| {
-                        CrowdError::NotRigid {
+                    out.keys
+                        .push(key_of(m, mode).map_err(|message| CrowdError::NotRigid {
                             mesh: rig.mesh_name().to_string(),
                             mode: mode.name(),
                             message,
-                        }
-                    })?);
+                        })?);
                 }
             }
             // Frame f's sphere must hold every time up to frame f + 1: the union of the two.
@@ -764,8 +758,8 @@ mod tests {
         let a = Crowd::new(&rig, &[&clip], &names, &opts).expect("a crowd");
         let b = Crowd::new(&rig, &[&clip], &names, &opts).expect("a crowd");
         assert_eq!(a.members(), b.members());
-        let c = Crowd::new(&rig, &[&clip], &names, &CrowdOptions { seed: 8, ..opts })
-            .expect("a crowd");
+        let c =
+            Crowd::new(&rig, &[&clip], &names, &CrowdOptions { seed: 8, ..opts }).expect("a crowd");
         assert_ne!(a.members(), c.members());
         // Everybody inside the square, at different places.
         let side = DEFAULT_SPACING_METRES * 50f32.sqrt() * a.metre();
@@ -783,7 +777,12 @@ mod tests {
     fn counts_and_spreads_out_of_range_are_refused() {
         let (rig, clip) = walk();
         let names = vec!["walk.bvh".to_string()];
-        for (count, spread) in [(0, None), (MAX_MEMBERS + 1, None), (4, Some(0.0)), (4, Some(f32::NAN))] {
+        for (count, spread) in [
+            (0, None),
+            (MAX_MEMBERS + 1, None),
+            (4, Some(0.0)),
+            (4, Some(f32::NAN)),
+        ] {
             let o = CrowdOptions {
                 count,
                 spread,
@@ -817,7 +816,10 @@ mod tests {
         crowd.palette_at(&rig, &[&clip], 0, seam - 1e-4, &mut a);
         crowd.palette_at(&rig, &[&clip], 0, seam + 1e-4, &mut b);
         let jump = (a[0].w_axis - b[0].w_axis).truncate().length();
-        assert!(jump < 0.01 * crowd.metre(), "the root jumps {jump} at the seam");
+        assert!(
+            jump < 0.01 * crowd.metre(),
+            "the root jumps {jump} at the seam"
+        );
     }
 
     #[test]
@@ -835,7 +837,11 @@ mod tests {
                 let seconds = frame * clip.frame_time() as f32;
                 rig.clip_palette_at_time(&clip, seconds as f64, Wrap::Clamp, &mut palette);
                 rig.linear_palette(&palette, &mut linear);
-                let want = if mode == BlendMode::Rigid { &palette } else { &linear };
+                let want = if mode == BlendMode::Rigid {
+                    &palette
+                } else {
+                    &linear
+                };
                 for (j, m) in want.iter().enumerate() {
                     let k = baked.sample(0, seconds, j);
                     let got = match mode {
@@ -856,7 +862,10 @@ mod tests {
                     };
                     // Baked at 120 fps: under 1e-4 of the figure's height.
                     let limit = 1e-4 * figure_height(&rig);
-                    assert!(got < limit, "{mode:?} frame {frame} joint {j}: {got} > {limit}");
+                    assert!(
+                        got < limit,
+                        "{mode:?} frame {frame} joint {j}: {got} > {limit}"
+                    );
                 }
             }
         }

@@ -498,3 +498,21 @@ fn no_vulkan_driver_is_one_sentence_pointing_to_deps_sh() {
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     }
 }
+
+/// A small crowd (16 members, a fixed seed, half a second in): its layout, headings, clip times,
+/// levels of detail and the ground match the golden. The pose of each member is checked against
+/// the CPU in tests/gpu_crowd.rs; this pins the whole picture.
+#[test]
+fn a_small_crowd_matches_its_golden() {
+    let dir = scratch("crowd-golden");
+    let w = walk();
+    let name = "crowd-16";
+    compare(
+        name,
+        &render_png(
+            &[&w, "--crowd", "16", "--seed", "5", "--time", "0.5"],
+            &dir,
+            name,
+        ),
+    );
+}

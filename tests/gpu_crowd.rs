@@ -133,7 +133,7 @@ fn every_member_poses_on_the_gpu_as_its_cpu_pose_in_every_mode_and_path() {
                 }
             }
         }
-        finish(r, &log);
+        finish(r, log);
     }
 }
 
@@ -156,7 +156,7 @@ fn members_play_their_own_clips() {
         let w = worst_against_cpu(&mut r, &s, CrowdPath::Baked, seconds);
         assert!(w < 1e-3, "at {seconds}: {w}");
     }
-    finish(r, &log);
+    finish(r, log);
 }
 
 /// The culling pass draws exactly the members whose spheres meet the view, and the baked path
@@ -216,12 +216,18 @@ fn culling_counts_match_the_cpu_and_baked_bytes_do_not_grow_with_joints() {
             let c = p.rotation * Vec3::new(sp[0], sp[1], sp[2]) + p.offset;
             let dist = |pl: &Vec4| (pl.truncate().dot(c) + pl.w) / pl.truncate().length();
             let out = planes.iter().any(|pl| dist(pl) < -sp[3]);
-            if planes.iter().any(|pl| (dist(pl) + sp[3]).abs() < 1e-3 * sp[3]) {
+            if planes
+                .iter()
+                .any(|pl| (dist(pl) + sp[3]).abs() < 1e-3 * sp[3])
+            {
                 near_a_plane += 1;
             }
             inside += usize::from(!out);
         }
-        assert!(inside > 0 && inside < 200, "the camera sees part of the crowd: {inside}");
+        assert!(
+            inside > 0 && inside < 200,
+            "the camera sees part of the crowd: {inside}"
+        );
         let drawn = counts.total_drawn() as usize;
         assert!(
             drawn.abs_diff(inside) <= near_a_plane,
@@ -245,5 +251,33 @@ fn culling_counts_match_the_cpu_and_baked_bytes_do_not_grow_with_joints() {
     // same 32 bytes a member.
     assert_eq!(INSTANCE_BYTES, 32);
     let _ = Mat4::IDENTITY;
-    finish(r, &log);
+    finish(r, log);
+}
+
+/// Every asset clip, on the mannequin: each member's GPU pose at times between capture frames
+/// against the CPU pose, within 1e-3 of the figure's height, rigid and dual quaternion, baked.
+#[test]
+fn every_asset_clip_poses_its_crowd_as_the_cpu_does() {
+    let Some(assets) = common::assets("the GPU crowd on every asset clip") else {
+        return;
+    };
+    let log = CountingLogger::install();
+    let mut r = renderer(NormalMode::Geometry, 64, 64);
+    for path in common::asset_bvhs(&assets) {
+        let name = path.display().to_string();
+        for mode in [BlendMode::Rigid, BlendMode::DualQuat] {
+            let rig = Rig::load(&path, &options(2_000)).expect("rig");
+            let duration = rig.clip().duration();
+            let s = scene(rig, Vec::new(), 3, mode, false);
+            upload_crowd(&mut r, &s, CrowdPath::Baked).expect("upload");
+            for seconds in [0.0123, duration * 0.37 + 0.001, duration * 1.61] {
+                let w = worst_against_cpu(&mut r, &s, CrowdPath::Baked, seconds);
+                assert!(
+                    w < 1e-3,
+                    "{name} {mode:?} at {seconds} s: {w} of the height"
+                );
+            }
+        }
+    }
+    finish(r, log);
 }

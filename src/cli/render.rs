@@ -109,7 +109,12 @@ pub struct CrowdArgs {
     pub crowd: Option<usize>,
     /// The side of the square the crowd stands in, in metres (a figure is taken to be 1.75 m
     /// tall); default 1.6 m per member (1.6 × √N).
-    #[arg(long, value_name = "METRES", requires = "crowd")]
+    #[arg(
+        long,
+        value_name = "METRES",
+        requires = "crowd",
+        allow_negative_numbers = true
+    )]
     pub spread: Option<f32>,
     /// The crowd's seed: the same seed, the same crowd.
     #[arg(long, value_name = "S", requires = "crowd")]

@@ -247,7 +247,11 @@ fn set_layout(
 fn write_set(device: &ash::Device, set: vk::DescriptorSet, buffers: &[vk::Buffer]) {
     let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
         .iter()
-        .map(|&b| [vk::DescriptorBufferInfo::default().buffer(b).range(vk::WHOLE_SIZE)])
+        .map(|&b| {
+            [vk::DescriptorBufferInfo::default()
+                .buffer(b)
+                .range(vk::WHOLE_SIZE)]
+        })
         .collect();
     let writes: Vec<_> = infos
         .iter()
@@ -652,21 +656,44 @@ impl CrowdPass {
         // Each buffer made so far is destroyed if a later one fails.
         let mut made: Vec<Buffer> = Vec::new();
         let mut make = |name: &str, size: u64, usage: vk::BufferUsageFlags, at: MemoryLocation| {
-            let b = Buffer::new(device, allocator, &format!("crowd frame {s} {name}"), size, usage, at);
+            let b = Buffer::new(
+                device,
+                allocator,
+                &format!("crowd frame {s} {name}"),
+                size,
+                usage,
+                at,
+            );
             b.map(|b| made.push(b)).map(|()| made.len() - 1)
         };
         let result = (|| {
             // POI: per frame, per member: 32 bytes of clip, time and placement.
-            make("instances", n * INSTANCE_BYTES, storage, MemoryLocation::CpuToGpu)?;
+            make(
+                "instances",
+                n * INSTANCE_BYTES,
+                storage,
+                MemoryLocation::CpuToGpu,
+            )?;
             make(
                 "draws",
                 std::mem::size_of::<Draws>() as u64,
-                storage | vk::BufferUsageFlags::INDIRECT_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                storage
+                    | vk::BufferUsageFlags::INDIRECT_BUFFER
+                    | vk::BufferUsageFlags::TRANSFER_DST,
                 MemoryLocation::GpuToCpu,
             )?;
-            make("visible", n * 4 * MAX_LODS as u64, storage, MemoryLocation::GpuOnly)?;
+            make(
+                "visible",
+                n * 4 * MAX_LODS as u64,
+                storage,
+                MemoryLocation::GpuOnly,
+            )?;
             if self.path == CrowdPath::Palettes {
-                let bytes = if self.mode == BlendMode::DualQuat { 32 } else { 64 };
+                let bytes = if self.mode == BlendMode::DualQuat {
+                    32
+                } else {
+                    64
+                };
                 make(
                     "palettes",
                     n * self.joints as u64 * bytes,
@@ -683,7 +710,8 @@ impl CrowdPass {
             return Err(e);
         }
         let mut made = made.into_iter();
-        let (Some(instances), Some(mut draws), Some(visible)) = (made.next(), made.next(), made.next())
+        let (Some(instances), Some(mut draws), Some(visible)) =
+            (made.next(), made.next(), made.next())
         else {
             return Err(Error::Usage("crowd slot buffers missing".into()));
         };
@@ -803,9 +831,9 @@ impl CrowdPass {
     }
 
     fn clip_count(&self) -> usize {
-        self.clips
-            .as_ref()
-            .map_or(0, |c| (c.size() / std::mem::size_of::<ClipInfo>() as u64) as usize)
+        self.clips.as_ref().map_or(0, |c| {
+            (c.size() / std::mem::size_of::<ClipInfo>() as u64) as usize
+        })
     }
 
     /// The palettes path: every member's world_from_joint palette for this frame, member by
@@ -821,7 +849,9 @@ impl CrowdPass {
             ));
         }
         let joints = self.joints;
-        if world_from_joint.len() % joints != 0 || world_from_joint.len() / joints > self.max_members {
+        if world_from_joint.len() % joints != 0
+            || world_from_joint.len() / joints > self.max_members
+        {
             return Err(Error::Usage(format!(
                 "{} matrices is not a whole number of {joints}-joint palettes for at most {} members",
                 world_from_joint.len(),
@@ -863,7 +893,13 @@ impl CrowdPass {
     /// Records the culling, **outside** a rendering scope: zero the instance counts, dispatch
     /// cull.comp over the slot's members, and a barrier to the indirect draws. `height` is the
     /// picture's height in pixels (for the level of detail).
-    pub fn prepare(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera, height: u32) -> Result<()> {
+    pub fn prepare(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        camera: &Camera,
+        height: u32,
+    ) -> Result<()> {
         let s = self.slot(slot)?;
         let device = &self.device;
         let pixels_per_unit =
@@ -951,7 +987,13 @@ impl CrowdPass {
     /// in the same command buffer): one indirect draw per level of detail. `cell` is the
     /// ground's checker cell (the push constants are shared with lit.frag). Returns the draw
     /// calls.
-    pub fn record(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera, cell: f32) -> Result<u32> {
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        camera: &Camera,
+        cell: f32,
+    ) -> Result<u32> {
         let s = self.slot(slot)?;
         let device = &self.device;
         let mut push = camera_push(camera, self.color, cell);
@@ -988,7 +1030,8 @@ impl CrowdPass {
     /// signalled.
     pub fn counts(&self, slot: usize) -> Result<CrowdCounts> {
         let bytes = self.slot(slot)?.draws.mapped()?;
-        let word = |i: usize| u32::from_ne_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+        let word =
+            |i: usize| u32::from_ne_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
         let mut c = CrowdCounts {
             culled: word(60),
             ..CrowdCounts::default()
@@ -1022,7 +1065,9 @@ impl CrowdPass {
         out: &Buffer,
     ) -> Result<()> {
         let s = self.slot(slot)?;
-        let pipeline = self.capture.ok_or_else(|| Error::Usage("no capture pipeline".into()))?;
+        let pipeline = self
+            .capture
+            .ok_or_else(|| Error::Usage("no capture pipeline".into()))?;
         let device = &self.device;
         write_set(device, self.capture_set, &[out.buffer()]);
         let lod = &self.lods[0];
@@ -1076,9 +1121,14 @@ impl CrowdPass {
             let _ = device.device_wait_idle();
         }
         for s in slots.into_iter().rev() {
-            for b in [Some(s.instances), s.palettes, Some(s.draws), Some(s.visible)]
-                .into_iter()
-                .flatten()
+            for b in [
+                Some(s.instances),
+                s.palettes,
+                Some(s.draws),
+                Some(s.visible),
+            ]
+            .into_iter()
+            .flatten()
             {
                 b.destroy(&device, allocator);
             }
@@ -1123,10 +1173,9 @@ fn allocate(
 /// range: on the GPU either would read past a buffer.
 fn check_lod(l: usize, lod: &Lod, mode: BlendMode, joints: usize) -> Result<()> {
     let (count, bad_joint) = match (lod.vertices, mode) {
-        (LodVertices::Rigid(v), BlendMode::Rigid) => (
-            v.len(),
-            v.iter().position(|v| v.joint as usize >= joints),
-        ),
+        (LodVertices::Rigid(v), BlendMode::Rigid) => {
+            (v.len(), v.iter().position(|v| v.joint as usize >= joints))
+        }
         (LodVertices::Blend(v), BlendMode::Linear | BlendMode::DualQuat) => (
             v.len(),
             v.iter()
@@ -1136,7 +1185,11 @@ fn check_lod(l: usize, lod: &Lod, mode: BlendMode, joints: usize) -> Result<()> 
             return Err(Error::Usage(format!(
                 "crowd level {l}: {} skinning needs {} vertices",
                 mode.name(),
-                if mode == BlendMode::Rigid { "joint-space" } else { "blended" }
+                if mode == BlendMode::Rigid {
+                    "joint-space"
+                } else {
+                    "blended"
+                }
             )))
         }
     };

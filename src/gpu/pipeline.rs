@@ -89,11 +89,20 @@ const BLEND_VERT_DUALQUAT_CAPTURE: &[u8] = spirv!("blend.vert.dualquat_capture")
 pub(crate) const CROWD_VERT: [[[&[u8]; 2]; 3]; 2] = [
     [
         [spirv!("crowd.vert"), spirv!("crowd.vert.capture")],
-        [spirv!("crowd.vert.linear"), spirv!("crowd.vert.linear_capture")],
-        [spirv!("crowd.vert.dualquat"), spirv!("crowd.vert.dualquat_capture")],
+        [
+            spirv!("crowd.vert.linear"),
+            spirv!("crowd.vert.linear_capture"),
+        ],
+        [
+            spirv!("crowd.vert.dualquat"),
+            spirv!("crowd.vert.dualquat_capture"),
+        ],
     ],
     [
-        [spirv!("crowd.vert.palettes"), spirv!("crowd.vert.palettes_capture")],
+        [
+            spirv!("crowd.vert.palettes"),
+            spirv!("crowd.vert.palettes_capture"),
+        ],
         [
             spirv!("crowd.vert.palettes_linear"),
             spirv!("crowd.vert.palettes_linear_capture"),
@@ -620,8 +629,7 @@ pub(crate) fn graphics_pipeline(
         .depth_compare_op(vk::CompareOp::LESS);
     let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
         .color_write_mask(vk::ColorComponentFlags::RGBA)];
-    let blend =
-        vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+    let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
     let color_formats = [attachments.color];

@@ -22,14 +22,14 @@ use gpu_allocator::MemoryLocation;
 use image::RgbaImage;
 
 use super::buffer::{self, Buffer};
-use super::crowd::{decode_capture, CrowdCounts, CrowdPass, CrowdSetup};
-use crate::crowd::Instance;
 use super::camera::{Camera, Ground};
 use super::context::{Context, DeviceInfo};
+use super::crowd::{decode_capture, CrowdCounts, CrowdPass, CrowdSetup};
 use super::frame::{Frame, FrameStats, Pending, SwapchainImage, FRAMES_IN_FLIGHT};
 use super::pass::{PassDevice, PassOptions, SkinPass};
 use super::target::{Target, COLOR_FORMAT};
 use super::{Error, Result, VkResultExt};
+use crate::crowd::Instance;
 use crate::mesh::SkinVertex;
 
 use super::pass::{BlendMode, Skinning};
