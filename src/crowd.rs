@@ -44,6 +44,11 @@ use crate::rig::{Rig, UP};
 /// frame in flight is still small; beyond, a typo (`--crowd 1000000000`) would allocate gigabytes.
 pub const MAX_MEMBERS: usize = 100_000;
 
+/// The most bytes of baked keys a crowd makes (256 MiB): a clip longer than that (a 100 MB
+/// capture at 30 fps, baked at 120) is refused before anything is allocated; the palettes path
+/// draws it.
+pub const MAX_BAKED_BYTES: u64 = 256 << 20;
+
 /// How tall a figure is taken to be, in metres, to turn `--spread METRES` into mesh units: the
 /// crowd's unit is the first rig's own height in its bind pose divided by this.
 pub const FIGURE_METRES: f32 = 1.75;
@@ -75,6 +80,16 @@ pub enum CrowdError {
         file: String,
         first: String,
         message: String,
+    },
+    #[error(
+        "{file}: baking {frames} frames × {joints} joints takes {bytes} bytes, more than \
+         {MAX_BAKED_BYTES}; draw a shorter clip, or use --crowd-path palettes"
+    )]
+    TooLongToBake {
+        file: String,
+        frames: u64,
+        joints: usize,
+        bytes: u64,
     },
     #[error("{mesh}: --blend {mode} needs rigid skin transforms, but {message}")]
     NotRigid {
@@ -443,7 +458,13 @@ impl Baked {
     /// (`world_from_joint`, rigid) or the palette times `joint_from_bind` (linear, dual
     /// quaternion), as [`Key`]s. Refuses a skin transform that is not a rotation and a
     /// translation (a sheared `--scale`? it is uniform; a dual quaternion cannot scale at all).
-    pub fn new(rig: &Rig, clips: &[&Clip], mode: BlendMode) -> Result<Baked, CrowdError> {
+    /// `names` name the clips in errors.
+    pub fn new(
+        rig: &Rig,
+        clips: &[&Clip],
+        names: &[String],
+        mode: BlendMode,
+    ) -> Result<Baked, CrowdError> {
         let joints = rig.joint_count();
         let mut out = Baked {
             mode,
@@ -454,14 +475,32 @@ impl Baked {
         };
         let mut palette = Vec::new();
         let mut linear = Vec::new();
-        for clip in clips {
-            // Sub-steps per capture frame: enough for MIN_BAKE_RATE.
+        // Sub-steps per capture frame: enough for MIN_BAKE_RATE.
+        let steps_of = |clip: &Clip| {
             let frame_time = clip.frame_time();
-            let steps = if frame_time > 0.0 && clip.frame_count() > 1 {
+            if frame_time > 0.0 && clip.frame_count() > 1 {
                 (MIN_BAKE_RATE * frame_time).ceil().clamp(1.0, 64.0) as usize
             } else {
                 1
-            };
+            }
+        };
+        // The whole size first: a clip too long to bake is refused before any allocation.
+        let mut total = 0u64;
+        for (i, clip) in clips.iter().enumerate() {
+            let frames = ((clip.frame_count().max(1) - 1) * steps_of(clip) + 1) as u64;
+            total += frames * joints as u64 * 32;
+            if total > MAX_BAKED_BYTES {
+                return Err(CrowdError::TooLongToBake {
+                    file: names.get(i).cloned().unwrap_or_else(|| format!("clip {i}")),
+                    frames,
+                    joints,
+                    bytes: total,
+                });
+            }
+        }
+        for clip in clips {
+            let frame_time = clip.frame_time();
+            let steps = steps_of(clip);
             let frames = (clip.frame_count().max(1) - 1) * steps + 1;
             let rate = if frame_time > 0.0 {
                 steps as f64 / frame_time
@@ -661,7 +700,7 @@ impl CrowdRig {
         {
             let clips: Vec<&Clip> = std::iter::once(rig.clip()).chain(more.iter()).collect();
             crowd = Crowd::new(&rig, &clips, &names, options)?;
-            baked = Baked::new(&rig, &clips, mode)?;
+            baked = Baked::new(&rig, &clips, &names, mode)?;
         }
         let mut levels = vec![];
         if lod && rig_options.mesh.is_none() {
@@ -826,7 +865,7 @@ mod tests {
     fn the_baked_blend_is_close_to_the_cpu_pose_between_frames() {
         let (rig, clip) = walk();
         for mode in [BlendMode::Rigid, BlendMode::Linear, BlendMode::DualQuat] {
-            let baked = Baked::new(&rig, &[&clip], mode).expect("bakes");
+            let baked = Baked::new(&rig, &[&clip], &["walk.bvh".into()], mode).expect("bakes");
             // The demo walk is 30 fps: baked at 120.
             assert!((baked.clips[0].rate - 120.0).abs() < 0.01);
             let frames = (clip.frame_count() - 1) * 4 + 1;

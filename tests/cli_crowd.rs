@@ -177,6 +177,10 @@ fn crowd_mistakes_are_one_line_with_exit_2_and_write_nothing() {
         "--skinning cpu",
     );
     refused(&["render", &w, "--seed", "3", "-o", o], "--crowd");
+    refused(
+        &["render", &w, "--crowd", "4", "--follow", "--all", "-o", o],
+        "--follow",
+    );
     // A clip on another skeleton: named, with what differs.
     let other = dir.join("other.bvh");
     std::fs::write(

@@ -59,6 +59,9 @@ pub fn render(args: Args) -> Result<(), super::Error> {
     if job.skinning != Skinning::Gpu {
         return Err("--crowd skins on the GPU: leave out --skinning cpu".into());
     }
+    if job.follow {
+        return Err("--follow: a crowd's camera is fixed, framing everybody; leave it out".into());
+    }
     let started = Instant::now();
     let scene = scene(&args.rig, &args.more, &args.crowd, args.blend)?;
     let times = picture_times(&job, scene.rig().clip())?;

@@ -53,6 +53,10 @@ unsafe impl Plain for ClipInfo {}
 // SAFETY: four f32s.
 unsafe impl Plain for [f32; 4] {}
 
+/// The most bytes of palettes one frame slot holds on the palettes path (256 MiB): 100,000
+/// members of a 163-joint skeleton would ask for a gigabyte per frame in flight.
+pub const MAX_PALETTE_BYTES: u64 = 256 << 20;
+
 /// The most levels of detail (cull.comp's `draws[3]`).
 pub const MAX_LODS: usize = 3;
 
@@ -318,6 +322,14 @@ impl CrowdPass {
             (CrowdPath::Palettes, BlendMode::DualQuat) => joints as u64 * 32,
             (CrowdPath::Palettes, _) => joints as u64 * 64,
         };
+        let palettes = setup.max_members as u64 * per_member;
+        if setup.path == CrowdPath::Palettes && palettes > MAX_PALETTE_BYTES {
+            return Err(Error::Usage(format!(
+                "{} members × {joints} joints of palettes take {palettes} bytes a frame, more \
+                 than {MAX_PALETTE_BYTES}: use the baked path, or fewer members",
+                setup.max_members
+            )));
+        }
         let biggest = (setup.max_members as u64 * per_member)
             .max(baked.keys.len() as u64 * 32)
             .max(setup.max_members as u64 * 4 * MAX_LODS as u64);
