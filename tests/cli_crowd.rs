@@ -178,7 +178,7 @@ fn crowd_mistakes_are_one_line_with_exit_2_and_write_nothing() {
     );
     refused(&["render", &w, "--seed", "3", "-o", o], "--crowd");
     refused(
-        &["render", &w, "--crowd", "4", "--follow", "--all", "-o", o],
+        &["render", &w, "--crowd", "4", "--follow", "-o", o],
         "--follow",
     );
     // A clip on another skeleton: named, with what differs.
