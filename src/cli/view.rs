@@ -1,5 +1,7 @@
 //! `vkskin view FILE.bvh [--mesh M.obj]`: the figure in a window, playing at the clip's real
-//! speed, to turn around with the mouse.
+//! speed, to turn around with the mouse. `vkskin view FILE.bvh [MORE.bvh ...] --crowd N`: a
+//! crowd of N characters instead (as `render --crowd` draws it, see `super::crowd`), drawn with
+//! [`Renderer::crowd_frame`] onto the window.
 //!
 //! The same flow as `render`: bind, prepare and upload once; per frame compute the joint
 //! matrices, write them, draw. The window adds winit's event loop (input, resizes) and the
@@ -8,8 +10,10 @@
 //! swapchain, then the renderer with its context and surface) before the window is dropped.
 //!
 //! Keys: Space play/pause, ←/→ one frame back/forward (pauses), +/− speed, R restart, B bones,
-//! J joint colours, M blend mode (rigid → linear → dualquat), F follow, S screenshot, Esc quit. Mouse: drag orbits, right-drag pans,
-//! wheel zooms.
+//! J joint colours, M blend mode (rigid → linear → dualquat), F follow, C culling (crowd), S
+//! screenshot, Esc quit. Mouse: drag orbits, right-drag pans, wheel zooms. With a crowd, B, J,
+//! M and F do nothing (the title says so): the crowd's mode and colours are set when it is
+//! uploaded, and there is no one figure to follow.
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -17,8 +21,10 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use glam::{Mat4, Vec2, Vec3};
-use vkskin::anim::{Clip, Wrap};
+use vkskin::anim::Wrap;
+use vkskin::crowd::CrowdRig;
 use vkskin::gpu::camera::{Camera, Ground, FOV_Y_DEGREES};
+use vkskin::gpu::crowd::{upload_crowd, write_crowd, CrowdPath, CrowdScratch};
 use vkskin::gpu::{ColorMode, FinishedFrame, Renderer, Skinning, Swapchain};
 use vkskin::mesh::blend::BlendMode;
 use vkskin::rig::{Rig, UP};
@@ -32,24 +38,29 @@ use winit::window::{Window, WindowId};
 use super::bind::{load_rig, RigArgs};
 use vkskin::options::Size;
 
-use super::render::GpuArgs;
+use super::render::{CrowdArgs, GpuArgs};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct Args {
     #[command(flatten)]
     pub rig: RigArgs,
+    /// More BVH files for the crowd to play (--crowd; on FILE's skeleton).
+    #[arg(value_name = "MORE", requires = "crowd")]
+    pub more: Vec<PathBuf>,
+    #[command(flatten)]
+    pub crowd: CrowdArgs,
     /// Initial window size, each side 16 to 8192.
     #[arg(long, value_name = "WxH", default_value = "1280x720")]
     pub size: Size,
     #[command(flatten)]
     pub gpu: GpuArgs,
-    /// Start with the bones overlay on (B toggles).
-    #[arg(long)]
+    /// Start with the bones overlay on (B toggles; not with --crowd).
+    #[arg(long, conflicts_with = "crowd")]
     pub bones: bool,
     #[arg(long, default_value = "auto", value_name = "MODE", help = format!("{} M cycles the modes while viewing.", super::BLEND_HELP))]
     pub blend: vkskin::options::BlendChoice,
-    /// Start with the camera following the figure (F toggles).
-    #[arg(long)]
+    /// Start with the camera following the figure (F toggles; not with --crowd).
+    #[arg(long, conflicts_with = "crowd")]
     pub follow: bool,
     /// Playback speed, 0.01 to 100 (+/− change it).
     #[arg(long, default_value_t = 1.0)]
@@ -73,6 +84,10 @@ pub struct Args {
     pub screenshot_at: Option<u64>,
 }
 
+/// A crowd's box (the camera's framing and the ground) is taken at this many intervals over the
+/// loop (every member's sphere at each of those times).
+const CROWD_BOX_SAMPLES: usize = 8;
+
 /// The most frames `--exit-after-frames` takes.
 const MAX_FRAMES: u64 = 1_000_000;
 
@@ -95,12 +110,21 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         }
         super::check_output_file(path, "a .png file")?;
     }
-    let rig = load_rig(&args.rig)?;
+    let shown = if args.crowd.crowd.is_some() {
+        let scene = super::crowd::scene(&args.rig, &args.more, &args.crowd, args.blend)?;
+        Shown::Crowd(Box::new(CrowdView {
+            scene,
+            scratch: CrowdScratch::default(),
+            path: args.crowd.crowd_path,
+        }))
+    } else {
+        Shown::Figure(load_rig(&args.rig)?)
+    };
     let event_loop = EventLoop::new().map_err(no_window)?;
     // Xlib ends the process with exit 1 and its own text when the X server goes away; make
     // that one vkskin line and exit 2, as a lost surface is.
     vkskin::gpu::window::exit_on_lost_x_connection();
-    let mut app = App::new(args, rig);
+    let mut app = App::new(args, shown);
     let ran = event_loop.run_app(&mut app);
     // GPU objects go first (swapchain, then renderer), the window after them.
     let clean = app.teardown();
@@ -222,6 +246,76 @@ impl Orbit {
     }
 }
 
+/// What the window shows: the one figure, or a crowd of them.
+enum Shown {
+    Figure(Rig),
+    Crowd(Box<CrowdView>),
+}
+
+/// A crowd in the viewer: the scene made from the flags and the per-frame scratch of
+/// [`write_crowd`].
+struct CrowdView {
+    scene: CrowdRig,
+    scratch: CrowdScratch,
+    path: CrowdPath,
+}
+
+impl Shown {
+    /// The one figure's rig, or the crowd's rig at full detail (whose clip is FILE's).
+    fn rig(&self) -> &Rig {
+        match self {
+            Shown::Figure(rig) => rig,
+            Shown::Crowd(c) => c.scene.rig(),
+        }
+    }
+
+    fn crowd(&self) -> Option<&CrowdView> {
+        match self {
+            Shown::Figure(_) => None,
+            Shown::Crowd(c) => Some(c),
+        }
+    }
+
+    /// How long the player runs before it loops: the clip's duration, or a crowd's longest
+    /// clip's.
+    fn duration(&self) -> f64 {
+        match self {
+            Shown::Figure(rig) => rig.clip().duration(),
+            Shown::Crowd(c) => c.scene.duration(),
+        }
+    }
+
+    /// The frame shown at `seconds` (of [`Shown::frames`]).
+    fn frame_at(&self, seconds: f64) -> usize {
+        let (step, frames) = self.frames();
+        ((seconds / step).round() as usize).min(frames.saturating_sub(1))
+    }
+
+    /// The step of ←/→ and the frames the title counts: FILE's frame time, and the frames of
+    /// [`Shown::duration`] at that rate.
+    fn frames(&self) -> (f64, usize) {
+        let clip = self.rig().clip();
+        let step = clip.frame_time();
+        let step = if step.is_finite() && step > 0.0 {
+            step
+        } else {
+            1.0 / 30.0
+        };
+        match self {
+            Shown::Figure(_) => (step, clip.frame_count().max(1)),
+            Shown::Crowd(c) => {
+                let frames = (c.scene.duration() / step).round();
+                let frames = if frames.is_finite() && frames >= 0.0 {
+                    frames as usize
+                } else {
+                    0
+                };
+                (step, frames.saturating_add(1))
+            }
+        }
+    }
+}
+
 /// What exists once the window is open.
 struct Running {
     renderer: Renderer,
@@ -241,7 +335,8 @@ struct Clean {
 
 struct App {
     args: Args,
-    rig: Rig,
+    shown: Shown,
+    /// FILE's name (and how many MORE a crowd plays).
     file_name: String,
     running: Option<Running>,
     error: Option<super::Error>,
@@ -270,31 +365,57 @@ struct App {
     screenshots: Vec<Shot>,
     /// Frames skipped because the window had no area (minimised).
     minimised: bool,
+    /// A key's one-line note for the title (a key that does nothing here), and when it came.
+    note: Option<(&'static str, Instant)>,
 }
 
+/// How long a key's note stays in the title.
+const NOTE_SECONDS: u64 = 3;
+
 impl App {
-    fn new(args: Args, rig: Rig) -> App {
+    fn new(args: Args, shown: Shown) -> App {
         // The camera frames the whole path; the ground lies under all of it (as `render` does).
-        let bounds = rig.bounds();
-        let (min, max) = (bounds.min, bounds.max);
+        // A crowd: everybody over the whole of the longest clip (the player's loop).
         let aspect = args.size.aspect();
-        let whole = Orbit::from_camera(&Camera::frame_box(min, max, UP, aspect));
-        let size = bounds.figure_size;
-        let centre = (min + max) * 0.5;
-        let follow_distance = Orbit::from_camera(&Camera::frame_box(
-            centre - size * 0.5,
-            centre + size * 0.5,
-            UP,
-            aspect,
-        ))
-        .distance;
+        let (min, max, whole, follow_distance) = match &shown {
+            Shown::Figure(rig) => {
+                let bounds = rig.bounds();
+                let (min, max) = (bounds.min, bounds.max);
+                let whole = Orbit::from_camera(&Camera::frame_box(min, max, UP, aspect));
+                let size = bounds.figure_size;
+                let centre = (min + max) * 0.5;
+                let follow_distance = Orbit::from_camera(&Camera::frame_box(
+                    centre - size * 0.5,
+                    centre + size * 0.5,
+                    UP,
+                    aspect,
+                ))
+                .distance;
+                (min, max, whole, follow_distance)
+            }
+            Shown::Crowd(c) => {
+                let duration = c.scene.duration();
+                let times: Vec<f64> = (0..=CROWD_BOX_SAMPLES)
+                    .map(|i| duration * i as f64 / CROWD_BOX_SAMPLES as f64)
+                    .collect();
+                let (min, max) = c.scene.box_over(&times);
+                let whole = Orbit::from_camera(&Camera::frame_box(min, max, UP, aspect));
+                (min, max, whole, whole.distance)
+            }
+        };
         let ground = Ground::under_box(min, max, UP);
         let reach = ground.half_extent * 1.5 + (max - min).length();
-        let file_name = args.rig.file.file_name().map_or_else(
+        let mut file_name = args.rig.file.file_name().map_or_else(
             || args.rig.file.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        let blend = super::blend_mode(args.blend, &rig);
+        if !args.more.is_empty() {
+            file_name.push_str(&format!(" + {} more", args.more.len()));
+        }
+        let blend = match &shown {
+            Shown::Figure(rig) => super::blend_mode(args.blend, rig),
+            Shown::Crowd(c) => c.scene.baked.mode,
+        };
         let mut app = App {
             blend,
             player: Player {
@@ -319,10 +440,11 @@ impl App {
             last_title: Instant::now(),
             screenshots: Vec::new(),
             minimised: false,
+            note: None,
             running: None,
             error: None,
             file_name,
-            rig,
+            shown,
             args,
         };
         if app.args.follow {
@@ -349,21 +471,30 @@ impl App {
         // the renderer before the window is dropped.
         let mut renderer = unsafe { Renderer::new_for_window(&options, &window) }?;
         let setup = (|| -> Result<Option<Swapchain>, super::Error> {
+            let rig = match &self.shown {
+                Shown::Figure(rig) => rig,
+                Shown::Crowd(c) => {
+                    // POI: a crowd's one-time uploads: the ground, every level of detail, the
+                    // baked clips (as `render --crowd`).
+                    renderer.set_ground(self.ground.as_ref())?;
+                    upload_crowd(&mut renderer, &c.scene, c.path)?;
+                    if let Some(pass) = renderer.crowd_mut() {
+                        pass.culling = !self.args.crowd.no_cull;
+                    }
+                    return Ok(Swapchain::new(renderer.context(), size.width, size.height)?);
+                }
+            };
             // POI: the one-time upload of the joint-space vertices, the triangles and the bones.
-            renderer.upload_mesh(
-                self.rig.vertices(),
-                self.rig.indices(),
-                self.rig.joint_count(),
-            )?;
+            renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
             renderer.set_ground(self.ground.as_ref())?;
-            renderer.set_bones(Some(&self.rig.bone_lines()))?;
+            renderer.set_bones(Some(&rig.bone_lines()))?;
             renderer.show_bones(self.bones);
             // The blended vertices go up whatever the first mode, so that M can switch modes
             // without a new upload.
             // (A rig the blended format cannot hold, past 65,536 joints, stays rigid.)
-            let uploaded = match self.rig.blend_vertices(self.blend) {
+            let uploaded = match rig.blend_vertices(self.blend) {
                 Ok(v) => renderer
-                    .upload_blend(&v, self.rig.joint_from_bind())
+                    .upload_blend(&v, rig.joint_from_bind())
                     .map_err(super::Error::from),
                 Err(e) => Err(e.into()),
             };
@@ -393,21 +524,45 @@ impl App {
                 return Err(e.into());
             }
         }
-        outln!(
-            "viewing {} on `{}`{} ({} vertices, {} triangles, {} joints)\n  Space play/pause, \
-             ←/→ step, +/− speed, R restart, B bones, J joint colours, M blend mode, F follow, \
-             S screenshot, Esc quit; drag orbits, right-drag pans, wheel zooms",
-            self.args.rig.file.display(),
-            renderer.device_info().name,
-            if renderer.validation_active() {
-                ", validation on"
-            } else {
-                ""
-            },
-            self.rig.vertices().len(),
-            self.rig.indices().len() / 3,
-            self.rig.joint_count()
-        )?;
+        let validation = if renderer.validation_active() {
+            ", validation on"
+        } else {
+            ""
+        };
+        match &self.shown {
+            Shown::Figure(rig) => outln!(
+                "viewing {} on `{}`{validation} ({} vertices, {} triangles, {} joints)\n  Space \
+                 play/pause, ←/→ step, +/− speed, R restart, B bones, J joint colours, M blend \
+                 mode, F follow, S screenshot, Esc quit; drag orbits, right-drag pans, wheel zooms",
+                self.args.rig.file.display(),
+                renderer.device_info().name,
+                rig.vertices().len(),
+                rig.indices().len() / 3,
+                rig.joint_count()
+            )?,
+            Shown::Crowd(c) => {
+                let levels: Vec<String> = c
+                    .scene
+                    .levels
+                    .iter()
+                    .map(|r| (r.indices().len() / 3).to_string())
+                    .collect();
+                outln!(
+                    "viewing a crowd of {} playing {} on `{}`{validation} ({} triangles each by \
+                     level of detail, {} joints, {} path, {}, culling {})\n  Space play/pause, \
+                     ←/→ step, +/− speed, R restart, C culling, S screenshot, Esc quit; drag \
+                     orbits, right-drag pans, wheel zooms",
+                    c.scene.crowd.len(),
+                    self.file_name,
+                    renderer.device_info().name,
+                    levels.join("/"),
+                    c.scene.rig().joint_count(),
+                    c.path.name(),
+                    self.blend.name(),
+                    if self.args.crowd.no_cull { "off" } else { "on" },
+                )?
+            }
+        }
         self.player.last = Instant::now();
         self.running = Some(Running {
             renderer,
@@ -468,14 +623,15 @@ impl App {
             return Ok(());
         };
         // 3. The pose at this wall-clock time, and the camera.
-        self.player.tick(self.rig.clip().duration());
-        // POI: per frame, only the joint matrices are computed (and written by the renderer).
-        self.rig
-            .palette_at_time(self.player.seconds, Wrap::Clamp, &mut self.joints);
-        if self.follow {
-            if let Some((a, b)) = self.rig.box_at(&self.joints) {
-                let c = (a + b) * 0.5;
-                self.orbit.target = Vec3::new(c.x, self.whole.target.y, c.z);
+        self.player.tick(self.shown.duration());
+        if let Shown::Figure(rig) = &self.shown {
+            // POI: per frame, only the joint matrices are computed (and written by the renderer).
+            rig.palette_at_time(self.player.seconds, Wrap::Clamp, &mut self.joints);
+            if self.follow {
+                if let Some((a, b)) = rig.box_at(&self.joints) {
+                    let c = (a + b) * 0.5;
+                    self.orbit.target = Vec3::new(c.x, self.whole.target.y, c.z);
+                }
             }
         }
         let extent = swapchain.extent();
@@ -500,10 +656,25 @@ impl App {
             });
         }
         let read_back = self.screenshots.iter().any(|s| s.frame == frame_number);
-        if let Some(f) = run
-            .renderer
-            .submit_frame_to(&self.joints, &camera, read_back, &image)?
-        {
+        let finished = match &mut self.shown {
+            Shown::Figure(_) => {
+                run.renderer
+                    .submit_frame_to(&self.joints, &camera, read_back, &image)?
+            }
+            Shown::Crowd(c) => {
+                // POI: per frame, per member, 32 bytes (baked path): its clip, its time, its
+                // placement; the GPU culls and draws.
+                let seconds = self.player.seconds;
+                let CrowdView { scene, scratch, .. } = &mut **c;
+                run.renderer.crowd_frame(
+                    |pass, slot| write_crowd(pass, slot, scene, seconds, scratch),
+                    &camera,
+                    read_back,
+                    Some(&image),
+                )?
+            }
+        };
+        if let Some(f) = finished {
             deliver(&mut self.screenshots, f)?;
         }
         // 4. Show it.
@@ -526,11 +697,13 @@ impl App {
         {
             self.last_title = now;
             let text = title(
+                &self.shown,
                 &self.file_name,
-                self.rig.clip(),
                 &self.player,
                 self.recent.len(),
                 self.blend,
+                self.note,
+                &run.renderer,
             );
             run.window.set_title(&text);
         }
@@ -552,14 +725,12 @@ impl App {
     }
 
     fn current_frame(&self) -> usize {
-        let clip = &self.rig.clip();
-        ((self.player.seconds / clip.frame_time()).round() as usize)
-            .min(clip.frame_count().saturating_sub(1))
+        self.shown.frame_at(self.player.seconds)
     }
 
     fn step(&mut self, forward: bool) {
-        let clip = &self.rig.clip();
-        let n = clip.frame_count().max(1);
+        let (step, frames) = self.shown.frames();
+        let n = frames.max(1);
         let f = self.current_frame();
         let f = if forward {
             (f + 1) % n
@@ -567,7 +738,21 @@ impl App {
             (f + n - 1) % n
         };
         self.player.playing = false;
-        self.player.seconds = f as f64 * clip.frame_time();
+        self.player.seconds = f as f64 * step;
+    }
+
+    /// "vkskin — walk.bvh — frame 12/239 — 0.40 s — 60 fps — paused — ×0.5 — linear"; a crowd
+    /// adds its size, path, culling and the last finished frame's drawn and culled counts.
+    fn title(&self, renderer: &Renderer) -> String {
+        title(
+            &self.shown,
+            &self.file_name,
+            &self.player,
+            self.recent.len(),
+            self.blend,
+            self.note,
+            renderer,
+        )
     }
 
     fn toggle_follow(&mut self) {
@@ -601,6 +786,26 @@ impl App {
                 "+" | "=" => self.player.speed = (self.player.speed * 2.0).min(16.0),
                 "-" | "_" => self.player.speed = (self.player.speed * 0.5).max(1.0 / 16.0),
                 "r" => self.player.seconds = 0.0,
+                // A crowd has no bones overlay, one blend mode (baked at start), the colours it
+                // was uploaded with and no one figure to follow: say so instead.
+                "b" if self.shown.crowd().is_some() => {
+                    self.note = Some(("B: no bones overlay for a crowd", Instant::now()));
+                }
+                "j" if self.shown.crowd().is_some() => {
+                    self.note = Some(("J: a crowd keeps its colours (--color)", Instant::now()));
+                }
+                "m" if self.shown.crowd().is_some() => {
+                    self.note = Some(("M: a crowd keeps its blend mode (--blend)", Instant::now()));
+                }
+                "f" if self.shown.crowd().is_some() => {
+                    self.note = Some(("F: no one figure to follow in a crowd", Instant::now()));
+                }
+                "c" => match self.running.as_mut().and_then(|r| r.renderer.crowd_mut()) {
+                    Some(pass) => pass.culling = !pass.culling,
+                    None => {
+                        self.note = Some(("C: culling is for a crowd (--crowd N)", Instant::now()))
+                    }
+                },
                 "b" => {
                     self.bones = !self.bones;
                     if let Some(run) = &mut self.running {
@@ -648,14 +853,7 @@ impl App {
             _ => {}
         }
         if let Some(run) = &self.running {
-            let fps = self.recent.len();
-            let text = title(
-                &self.file_name,
-                self.rig.clip(),
-                &self.player,
-                fps,
-                self.blend,
-            );
+            let text = self.title(&run.renderer);
             run.window.set_title(&text);
         }
         Ok(())
@@ -743,15 +941,30 @@ impl App {
     }
 }
 
-/// "vkskin — walk.bvh — frame 12/239 — 0.40 s — 60 fps — paused — ×0.5".
-fn title(file_name: &str, clip: &Clip, player: &Player, fps: usize, blend: BlendMode) -> String {
-    let frames = clip.frame_count().max(1);
-    let frame = ((player.seconds / clip.frame_time()).round() as usize).min(frames - 1);
-    let mut title = format!(
-        "vkskin — {file_name} — frame {frame}/{} — {:.2} s — {fps} fps",
-        frames - 1,
+/// "vkskin — walk.bvh — frame 12/239 — 0.40 s — 60 fps — paused — ×0.5 — linear"; a crowd adds
+/// its size, path, culling and the last finished frame's drawn and culled counts; a key's note
+/// stays for [`NOTE_SECONDS`].
+fn title(
+    shown: &Shown,
+    name: &str,
+    player: &Player,
+    fps: usize,
+    blend: BlendMode,
+    note: Option<(&str, Instant)>,
+    renderer: &Renderer,
+) -> String {
+    let (_, frames) = shown.frames();
+    let frame = shown.frame_at(player.seconds);
+    let mut title = match shown.crowd() {
+        None => format!("vkskin — {name}"),
+        Some(c) => format!("vkskin — crowd of {} — {name}", c.scene.crowd.len()),
+    };
+    title.push_str(&format!(
+        " — frame {frame}/{} — {:.2} s — {} fps",
+        frames.saturating_sub(1),
         player.seconds,
-    );
+        fps,
+    ));
     if !player.playing {
         title.push_str(" — paused");
     }
@@ -759,6 +972,29 @@ fn title(file_name: &str, clip: &Clip, player: &Player, fps: usize, blend: Blend
         title.push_str(&format!(" — ×{}", player.speed));
     }
     title.push_str(&format!(" — {}", blend.name()));
+    if let Some(c) = shown.crowd() {
+        let culling = renderer.crowd().is_some_and(|p| p.culling);
+        title.push_str(&format!(
+            " — {} path — culling {}",
+            c.path.name(),
+            if culling { "on" } else { "off" }
+        ));
+        if let Some(counts) = renderer.stats().last.and_then(|s| s.crowd) {
+            let drawn: Vec<String> = counts.drawn.iter().map(|d| d.to_string()).collect();
+            title.push_str(&format!(
+                " — drawn {} ({}) — culled {}",
+                counts.total_drawn(),
+                drawn.join("+"),
+                counts.culled
+            ));
+        }
+    }
+    if let Some((note, at)) = note {
+        if at.elapsed() < Duration::from_secs(NOTE_SECONDS) {
+            title.push_str(" — ");
+            title.push_str(note);
+        }
+    }
     title
 }
 
