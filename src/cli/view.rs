@@ -82,6 +82,40 @@ pub struct Args {
     /// frames have been presented.
     #[arg(long, value_name = "FRAMES", hide = true)]
     pub screenshot_at: Option<u64>,
+    /// Test hook: when FRAMES frames have been presented, act as if KEY had been pressed (Esc,
+    /// Space, Left, Right, or a key's character, e.g. `c`); may be given more than once.
+    #[arg(long, value_name = "FRAMES:KEY", hide = true)]
+    pub press_at: Vec<PressAt>,
+}
+
+/// `--press-at FRAMES:KEY`.
+#[derive(Clone, Debug)]
+pub struct PressAt {
+    pub frames: u64,
+    pub key: String,
+}
+
+impl std::str::FromStr for PressAt {
+    type Err = String;
+    fn from_str(s: &str) -> Result<PressAt, String> {
+        let (n, key) = s
+            .split_once(':')
+            .ok_or_else(|| format!("expected FRAMES:KEY, found \"{s}\""))?;
+        let frames = n
+            .trim()
+            .parse()
+            .map_err(|e| format!("\"{n}\" is not a frame count: {e}"))?;
+        let key = match key.trim() {
+            k @ ("Esc" | "Space" | "Left" | "Right") => k.to_string(),
+            k if k.chars().count() == 1 => k.to_lowercase(),
+            k => {
+                return Err(format!(
+                    "\"{k}\" is not a key: Esc, Space, Left, Right or one character"
+                ))
+            }
+        };
+        Ok(PressAt { frames, key })
+    }
 }
 
 /// A crowd's box (the camera's framing and the ground) is taken at this many intervals over the
@@ -367,6 +401,9 @@ struct App {
     minimised: bool,
     /// A key's one-line note for the title (a key that does nothing here), and when it came.
     note: Option<(&'static str, Instant)>,
+    /// `--press-at`: 1 + the frame count whose keys were last pressed (a frame that is not
+    /// drawn, the swapchain being out of date, comes round again: its keys are pressed once).
+    pressed: u64,
 }
 
 /// How long a key's note stays in the title.
@@ -441,6 +478,7 @@ impl App {
             screenshots: Vec::new(),
             minimised: false,
             note: None,
+            pressed: 0,
             running: None,
             error: None,
             file_name,
@@ -575,6 +613,25 @@ impl App {
 
     /// One frame: wait for a free slot, acquire, pose, submit, present.
     fn frame(&mut self, event_loop: &ActiveEventLoop) -> Result<(), super::Error> {
+        if self.running.is_none() {
+            return Ok(());
+        }
+        let presses: Vec<String> = self
+            .args
+            .press_at
+            .iter()
+            .filter(|p| p.frames == self.presented && self.pressed < self.presented + 1)
+            .map(|p| p.key.clone())
+            .collect();
+        if !presses.is_empty() {
+            self.pressed = self.presented + 1;
+            for key in &presses {
+                self.press(key, event_loop);
+            }
+            if presses.iter().any(|k| k == "Esc") {
+                return Ok(());
+            }
+        }
         let Some(run) = self.running.as_mut() else {
             return Ok(());
         };
@@ -777,12 +834,27 @@ impl App {
         if event.repeat && !arrows {
             return Ok(());
         }
-        match &event.logical_key {
-            Key::Named(NamedKey::Escape) => event_loop.exit(),
-            Key::Named(NamedKey::Space) => self.player.playing = !self.player.playing,
-            Key::Named(NamedKey::ArrowLeft) => self.step(false),
-            Key::Named(NamedKey::ArrowRight) => self.step(true),
-            Key::Character(c) => match c.to_lowercase().as_str() {
+        let name = match &event.logical_key {
+            Key::Named(NamedKey::Escape) => "Esc".to_string(),
+            Key::Named(NamedKey::Space) => "Space".to_string(),
+            Key::Named(NamedKey::ArrowLeft) => "Left".to_string(),
+            Key::Named(NamedKey::ArrowRight) => "Right".to_string(),
+            Key::Character(c) => c.to_lowercase(),
+            _ => return Ok(()),
+        };
+        self.press(&name, event_loop);
+        Ok(())
+    }
+
+    /// What a key does, by its name: "Esc", "Space", "Left", "Right", or the character in lower
+    /// case ([`App::key`], and the `--press-at` test hook).
+    fn press(&mut self, name: &str, event_loop: &ActiveEventLoop) {
+        match name {
+            "Esc" => event_loop.exit(),
+            "Space" => self.player.playing = !self.player.playing,
+            "Left" => self.step(false),
+            "Right" => self.step(true),
+            c => match c {
                 "+" | "=" => self.player.speed = (self.player.speed * 2.0).min(16.0),
                 "-" | "_" => self.player.speed = (self.player.speed * 0.5).max(1.0 / 16.0),
                 "r" => self.player.seconds = 0.0,
@@ -850,13 +922,11 @@ impl App {
                 }
                 _ => {}
             },
-            _ => {}
         }
         if let Some(run) = &self.running {
             let text = self.title(&run.renderer);
             run.window.set_title(&text);
         }
-        Ok(())
     }
 
     fn handle(
