@@ -421,3 +421,109 @@ fn the_viewer_draws_a_blended_mode_with_its_bones() {
         shot.display()
     );
 }
+
+/// `view --crowd 16` (a fixed seed): the crowd drawn onto the window's swapchain image, under
+/// validation. Keys go in through the `--press-at` hook, as a person's would: C (culling off and
+/// on again), the keys that mean nothing for a crowd (B, J, M, F: a note in the title, no
+/// error), Space, →, +, R, then S (a screenshot into the current folder) and Esc, which exits 0.
+/// The screenshot has clay-coloured figures in several places, not one.
+#[test]
+fn the_viewer_draws_a_crowd_and_its_keys_work() {
+    let Some(xvfb) = start_xvfb(11) else { return };
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/gpu-test-output/view-crowd");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create target/gpu-test-output/view-crowd");
+    let mut args = vec![
+        walk_bvh(),
+        "--crowd".into(),
+        "16".into(),
+        "--seed".into(),
+        "7".into(),
+        "--size".into(),
+        "320x240".into(),
+    ];
+    for press in [
+        "3:c", "4:b", "4:j", "5:m", "5:f", "6:c", "7:Space", "8:Right", "9:Space", "10:+", "11:r",
+        "14:s", "18:Esc",
+    ] {
+        args.push("--press-at".into());
+        args.push(press.into());
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = view_in(&xvfb, &dir, &args);
+    let shot = dir.join("vkskin-screenshot-0001.png");
+    assert_clean(&out, &shot);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.starts_with("viewing a crowd of 16 "),
+        "the first line says it is a crowd: {stdout}"
+    );
+    let lines = stderr_lines(&out);
+    assert!(lines.is_empty(), "nothing on stderr: {lines:#?}");
+    let img = image::open(&shot)
+        .expect("the screenshot is a PNG")
+        .to_rgba8();
+    assert_eq!(img.dimensions(), (320, 240));
+    let figure = figure_pixels(&img);
+    assert!(
+        figure > 320 * 240 / 100,
+        "only {figure} clay pixels in {}",
+        shot.display()
+    );
+    // Figures in more than one place: clay in at least 4 of the 8 × 6 cells of 40 × 40 pixels
+    // (one figure, framed alone, would fill one or two columns of cells).
+    let mut cells = std::collections::HashSet::new();
+    for (x, y, p) in img.enumerate_pixels() {
+        if p[0] as i32 > p[2] as i32 + 25 {
+            cells.insert((x / 40, y / 40));
+        }
+    }
+    let columns: std::collections::HashSet<u32> = cells.iter().map(|c| c.0).collect();
+    assert!(
+        cells.len() >= 4 && columns.len() >= 3,
+        "clay in only {} cells ({} columns) of {}",
+        cells.len(),
+        columns.len(),
+        shot.display()
+    );
+}
+
+/// `--crowd` and what it needs: MORE and the crowd's flags need --crowd, and the one-figure
+/// flags --bones and --follow are refused with it. Needs no X server (clap says so first).
+#[test]
+fn the_viewers_crowd_flags_are_checked() {
+    for args in [
+        &["view", "examples/walk.bvh", "examples/walk.bvh"][..],
+        &["view", "examples/walk.bvh", "--seed", "3"],
+        &["view", "examples/walk.bvh", "--crowd", "4", "--bones"],
+        &["view", "examples/walk.bvh", "--crowd", "4", "--follow"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .env_remove("WAYLAND_SOCKET")
+            .args(args)
+            .output()
+            .expect("run vkskin");
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {out:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("--crowd"),
+            "{args:?}: the error names --crowd: {stderr}"
+        );
+    }
+    // A bad count is reported before any window is opened.
+    let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .args(["view", "examples/walk.bvh", "--crowd", "0"])
+        .output()
+        .expect("run vkskin");
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let lines = stderr_lines(&out);
+    assert_eq!(lines.len(), 1, "{lines:#?}");
+    assert!(!lines[0].contains("no display"), "{lines:#?}");
+}

@@ -152,7 +152,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             path: args.crowd.crowd_path,
         }))
     } else {
-        Shown::Figure(load_rig(&args.rig)?)
+        Shown::Figure(Box::new(load_rig(&args.rig)?))
     };
     let event_loop = EventLoop::new().map_err(no_window)?;
     // Xlib ends the process with exit 1 and its own text when the X server goes away; make
@@ -282,7 +282,7 @@ impl Orbit {
 
 /// What the window shows: the one figure, or a crowd of them.
 enum Shown {
-    Figure(Rig),
+    Figure(Box<Rig>),
     Crowd(Box<CrowdView>),
 }
 
