@@ -62,7 +62,7 @@ enum Command {
     Render(Box<render::Args>),
     /// Play the figure in a window. Left-drag orbits, right-drag pans, the wheel zooms; Space
     /// play/pause, Left/Right step a frame, +/- speed, R restart, B bones, J joint colours,
-    /// F follow, S screenshot, Esc quits.
+    /// F follow, C culling (crowd), S screenshot, Esc quits.
     View(Box<view::Args>),
     /// List the Vulkan devices: index (for --device), name, type, version, geometryShader,
     /// transformFeedback.
