@@ -52,8 +52,10 @@ use glam::{Mat4, Vec3};
 use gpu_allocator::MemoryLocation;
 
 use crate::anim::{Clip, Wrap};
+use crate::crowd::{Crowd, CrowdRig, INSTANCE_BYTES};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
+use crate::gpu::crowd::{upload_crowd, write_crowd, CrowdPath, CrowdScratch, DEFAULT_LOD_PIXELS};
 use crate::gpu::{self, Camera, Renderer, RendererOptions, Skinning};
 use crate::mesh::blend::BlendMode;
 use crate::mesh::{mannequin, SkinVertex};
@@ -129,6 +131,9 @@ pub enum Error {
         bytes: u64,
         earlier: u64,
     },
+    /// The crowd could not be made (a count out of range, a clip that does not bind).
+    #[error("crowd: {0}")]
+    Crowd(String),
     /// A sample came out empty.
     #[error("no {what} was measured; raise --frames")]
     NothingMeasured { what: &'static str },
@@ -1059,6 +1064,832 @@ impl Report {
         }
         s.pop();
         s += ".\n";
+        s
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Crowds (issue 11): `vkskin bench --crowd`.
+// ---------------------------------------------------------------------------------------------
+
+/// The crowd sizes `vkskin bench --crowd` measures by default.
+pub const CROWD_COUNTS: [usize; 5] = [1, 10, 100, 1_000, 10_000];
+/// A row stops measuring after this many seconds (once it has [`CROWD_MIN_FRAMES`] frames):
+/// at 10,000 members a lavapipe frame takes up to a second.
+pub const CROWD_ROW_SECONDS: f64 = 8.0;
+/// The fewest measured frames of a row.
+pub const CROWD_MIN_FRAMES: usize = 3;
+/// The frame time that keeps 30 frames per second.
+pub const FRAME_MS_30FPS: f64 = 1e3 / 30.0;
+/// The issue's bound on the baked path's bytes per frame, per member.
+pub const BAKED_BYTES_BOUND_PER_MEMBER: u64 = 64;
+/// The issue's bound on the baked path's CPU time per frame at 10,000 members, µs.
+pub const BAKED_CPU_BOUND_US: f64 = 1_000.0;
+/// Probes of the bisection for the largest N at 30 fps, per path.
+const BISECT_PROBES: usize = 6;
+/// Measured frames per probe of the bisection (at most; the row time limit also applies).
+const BISECT_FRAMES: usize = 10;
+/// Members of the second skeleton's crowd (the bytes per member do not depend on it).
+const SECOND_SKELETON_MEMBERS: usize = 1_000;
+/// Measured frames of each of the second skeleton's rows.
+const SECOND_SKELETON_FRAMES: usize = 5;
+
+/// What `vkskin bench --crowd` measures.
+#[derive(Clone, Debug)]
+pub struct CrowdBenchOptions {
+    pub device: Option<String>,
+    pub width: u32,
+    pub height: u32,
+    pub msaa: u32,
+    /// Crowd sizes, each 1 to [`crate::crowd::MAX_MEMBERS`].
+    pub counts: Vec<usize>,
+    /// Measured frames per row at most (rows also stop after `row_seconds`).
+    pub frames: usize,
+    /// Frames dropped before each row (at least 3).
+    pub warmup: usize,
+    pub row_seconds: f64,
+    /// Also measure the largest size with a camera on part of the crowd.
+    pub part: bool,
+    /// Bisect for the largest N that keeps 30 fps, per path.
+    pub bisect: bool,
+}
+
+impl Default for CrowdBenchOptions {
+    fn default() -> Self {
+        CrowdBenchOptions {
+            device: None,
+            width: 1280,
+            height: 720,
+            msaa: 4,
+            counts: CROWD_COUNTS.to_vec(),
+            frames: 30,
+            warmup: 3,
+            row_seconds: CROWD_ROW_SECONDS,
+            part: true,
+            bisect: true,
+        }
+    }
+}
+
+/// Which camera a crowd row is drawn with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CrowdCamera {
+    /// Framing the box around every member over the row's pictures (culling culls little).
+    Whole,
+    /// Framing a corner of it, 30 % of its width and depth: most members are culled.
+    Part,
+}
+
+impl CrowdCamera {
+    pub fn name(self) -> &'static str {
+        match self {
+            CrowdCamera::Whole => "whole crowd",
+            CrowdCamera::Part => "a corner (30 %)",
+        }
+    }
+}
+
+/// One crowd size on one path with one camera.
+#[derive(Clone, Debug)]
+pub struct CrowdRow {
+    pub members: usize,
+    pub path: CrowdPath,
+    pub camera: CrowdCamera,
+    /// Frames measured (after the warm-up).
+    pub frames: usize,
+    pub frame_ms: Summary,
+    pub work_ms: Summary,
+    pub gpu_ms: Option<Summary>,
+    /// Thread CPU time of `write_crowd` (instances; on the palettes path also every member's
+    /// hierarchy walk and palette write).
+    pub write_us: Summary,
+    /// Thread CPU time of the whole `crowd_frame` call (collect, write, record, submit; the
+    /// fence wait sleeps and is not counted).
+    pub frame_cpu_us: Summary,
+    pub bytes_per_frame: u64,
+    /// Medians over the measured frames.
+    pub drawn: [f64; crate::gpu::crowd::MAX_LODS],
+    pub culled: f64,
+}
+
+impl CrowdRow {
+    pub fn bytes_per_member(&self) -> f64 {
+        self.bytes_per_frame as f64 / self.members.max(1) as f64
+    }
+}
+
+/// The same crowd bench on a second skeleton (another joint count).
+#[derive(Clone, Debug)]
+pub struct SecondSkeleton {
+    pub name: String,
+    pub joints: usize,
+    /// Its rows, or why it could not be measured (it did not bind, ...).
+    pub rows: std::result::Result<Vec<CrowdRow>, String>,
+}
+
+/// One probe of the bisection for 30 fps.
+#[derive(Clone, Debug)]
+pub struct Probe {
+    pub members: usize,
+    pub frames: usize,
+    pub frame_ms: f64,
+}
+
+/// The bisection's answer for one path.
+#[derive(Clone, Debug)]
+pub struct Bisection {
+    pub path: CrowdPath,
+    /// The largest N measured at ≤ 33.3 ms per frame (None: not even the smallest).
+    pub largest_ok: Option<usize>,
+    /// The smallest N measured above it (None: every N measured kept 30 fps).
+    pub smallest_slow: Option<usize>,
+    pub probes: Vec<Probe>,
+}
+
+/// The whole `bench --crowd` run.
+#[derive(Clone, Debug)]
+pub struct CrowdReport {
+    pub figure: String,
+    pub joints: usize,
+    pub device: String,
+    pub options: CrowdBenchOptions,
+    /// (vertices, triangles) of each level of detail, finest first.
+    pub lods: Vec<(usize, usize)>,
+    pub lod_pixels: [f32; 2],
+    pub rows: Vec<CrowdRow>,
+    pub part_rows: Vec<CrowdRow>,
+    pub bisections: Vec<Bisection>,
+    pub second: Option<SecondSkeleton>,
+    pub build: Duration,
+    pub total: Duration,
+}
+
+fn crowd_error(e: impl std::fmt::Display) -> Error {
+    Error::Crowd(e.to_string())
+}
+
+/// A crowd of `n` on `scene`'s rig and clips (the same seed for every n).
+fn set_members(scene: &mut CrowdRig, n: usize) -> Result<()> {
+    let crowd = Crowd::new(
+        scene.rig(),
+        &scene.clips(),
+        &scene.names,
+        &crate::crowd::CrowdOptions {
+            count: n,
+            spread: None,
+            seed: 1,
+        },
+    )
+    .map_err(crowd_error)?;
+    scene.crowd = crowd;
+    Ok(())
+}
+
+/// The mannequin (levels of detail on, rigid) around `clip`, a crowd of `n`.
+fn crowd_scene(clip: Clip, name: &str, n: usize) -> Result<CrowdRig> {
+    let rig_options = RigOptions::default();
+    let rig = Rig::from_clip(clip, name, &rig_options)?;
+    if rig.indices().is_empty() {
+        return Err(Error::NoTriangles {
+            name: name.to_string(),
+        });
+    }
+    CrowdRig::new(
+        rig,
+        Vec::new(),
+        Vec::new(),
+        &rig_options,
+        &crate::crowd::CrowdOptions {
+            count: n,
+            spread: None,
+            seed: 1,
+        },
+        true,
+        BlendMode::Rigid,
+    )
+    .map_err(crowd_error)
+}
+
+/// The camera of a row that draws pictures `0..pictures`.
+fn crowd_camera(scene: &CrowdRig, which: CrowdCamera, pictures: usize, aspect: f32) -> Camera {
+    let times: Vec<f64> = (0..=pictures as u64).map(time_of).collect();
+    let (lo, hi) = scene.box_over(&times);
+    match which {
+        CrowdCamera::Whole => Camera::frame_box(lo, hi, UP, aspect),
+        CrowdCamera::Part => {
+            let part = lo + (hi - lo) * 0.3;
+            Camera::frame_box(lo, Vec3::new(part.x, hi.y, part.z), UP, aspect)
+        }
+    }
+}
+
+/// Uploads `scene` on `path` and measures up to `frames` frames after `warmup` (stopping after
+/// `row_seconds` of measuring once [`CROWD_MIN_FRAMES`] are in), LOD and culling on.
+#[allow(clippy::too_many_arguments)]
+fn measure_crowd(
+    renderer: &mut Renderer,
+    scene: &CrowdRig,
+    path: CrowdPath,
+    which: CrowdCamera,
+    warmup: usize,
+    frames: usize,
+    row_seconds: f64,
+    aspect: f32,
+) -> Result<CrowdRow> {
+    upload_crowd(renderer, scene, path)?;
+    // Levels of detail at their defaults (DEFAULT_LOD_PIXELS), culling on.
+    match renderer.crowd_mut() {
+        Some(pass) => pass.culling = true,
+        None => return Err(Error::Crowd("set_crowd made no crowd pass".into())),
+    }
+    let camera = crowd_camera(scene, which, warmup + frames, aspect);
+    let mut scratch = CrowdScratch::default();
+    renderer.finish()?;
+    let first_measured = renderer.stats().frames_submitted + warmup as u64;
+    let (mut frame_ms, mut work_ms, mut write_us, mut frame_cpu_us) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut last_return: Option<(Instant, Duration)> = None;
+    let mut finished = Vec::new();
+    let mut measuring_since: Option<Instant> = None;
+    let mut measured = 0;
+    for k in 0..warmup + frames {
+        if k >= warmup {
+            let since = *measuring_since.get_or_insert_with(Instant::now);
+            if measured >= CROWD_MIN_FRAMES && since.elapsed().as_secs_f64() > row_seconds {
+                break;
+            }
+        }
+        let seconds = time_of(k as u64);
+        let mut write_cpu = Duration::ZERO;
+        let cpu_start = thread_cpu_time();
+        let done = renderer.crowd_frame(
+            |pass, slot| {
+                let start = thread_cpu_time();
+                let bytes = write_crowd(pass, slot, scene, seconds, &mut scratch);
+                write_cpu = thread_cpu_time().saturating_sub(start);
+                bytes
+            },
+            &camera,
+            false,
+            None,
+        )?;
+        let frame_cpu = thread_cpu_time().saturating_sub(cpu_start);
+        let returned = (Instant::now(), process_cpu_time());
+        if k >= warmup {
+            if let Some((wall, work)) = last_return {
+                frame_ms.push(returned.0.duration_since(wall).as_secs_f64() * 1e3);
+                work_ms.push(returned.1.saturating_sub(work).as_secs_f64() * 1e3);
+            }
+            write_us.push(write_cpu.as_secs_f64() * 1e6);
+            frame_cpu_us.push(frame_cpu.as_secs_f64() * 1e6);
+            measured += 1;
+        }
+        last_return = Some(returned);
+        finished.extend(done);
+    }
+    finished.extend(renderer.finish()?);
+    let mut gpu_ms = Vec::new();
+    let mut drawn: [Vec<f64>; crate::gpu::crowd::MAX_LODS] = Default::default();
+    let mut culled = Vec::new();
+    let mut bytes = None;
+    for f in finished {
+        if f.stats.frame < first_measured {
+            continue;
+        }
+        if let Some(ms) = f.stats.gpu_ms {
+            gpu_ms.push(ms);
+        }
+        if let Some(c) = f.stats.crowd {
+            for (d, &n) in drawn.iter_mut().zip(&c.drawn) {
+                d.push(n as f64);
+            }
+            culled.push(c.culled as f64);
+        }
+        match bytes {
+            None => bytes = Some(f.stats.bytes_written),
+            Some(b) if b != f.stats.bytes_written => {
+                return Err(Error::BytesChanged {
+                    path: path.name(),
+                    frame: f.stats.frame,
+                    bytes: f.stats.bytes_written,
+                    earlier: b,
+                })
+            }
+            Some(_) => {}
+        }
+    }
+    let empty = || Error::NothingMeasured {
+        what: "crowd frame",
+    };
+    let median = |v: &[f64]| Summary::of(v).map_or(0.0, |s| s.median);
+    Ok(CrowdRow {
+        members: scene.crowd.len(),
+        path,
+        camera: which,
+        frames: measured,
+        frame_ms: Summary::of(&frame_ms).ok_or_else(empty)?,
+        work_ms: Summary::of(&work_ms).ok_or_else(empty)?,
+        gpu_ms: Summary::of(&gpu_ms),
+        write_us: Summary::of(&write_us).ok_or_else(empty)?,
+        frame_cpu_us: Summary::of(&frame_cpu_us).ok_or_else(empty)?,
+        bytes_per_frame: bytes.unwrap_or(0),
+        drawn: [median(&drawn[0]), median(&drawn[1]), median(&drawn[2])],
+        culled: median(&culled),
+    })
+}
+
+/// Measures `options.counts` members on both crowd paths with the mannequin around `clip`
+/// (`name` names it), and optionally a crowd on `second`'s skeleton; `progress` gets a line
+/// now and then.
+pub fn run_crowd(
+    clip: Clip,
+    name: &str,
+    second: Option<(Clip, String)>,
+    options: &CrowdBenchOptions,
+    mut progress: impl FnMut(&str),
+) -> Result<CrowdReport> {
+    let started = Instant::now();
+    let mut options = options.clone();
+    options.warmup = options.warmup.max(3);
+    options.frames = options.frames.max(2);
+    if let Some(&n) = options
+        .counts
+        .iter()
+        .find(|&&n| n == 0 || n > crate::crowd::MAX_MEMBERS)
+    {
+        return Err(crowd_error(crate::crowd::CrowdError::Count(n)));
+    }
+    let mut counts = options.counts.clone();
+    counts.sort_unstable();
+    counts.dedup();
+    progress("building the mannequin and its levels of detail");
+    let first = counts.first().copied().unwrap_or(1);
+    let mut scene = crowd_scene(clip, name, first)?;
+    let build = started.elapsed();
+    let joints = scene.rig().joint_count();
+    let mut renderer = Renderer::new(&RendererOptions {
+        device: options.device.clone(),
+        validation: false,
+        width: options.width,
+        height: options.height,
+        msaa: options.msaa,
+        normals: None,
+        color: gpu::ColorMode::Clay,
+        skinning: Skinning::Gpu,
+    })?;
+    let device = renderer.device_info().name.clone();
+    let result = crowd_rows(&mut renderer, &mut scene, &counts, &options, &mut progress);
+    let (lods, lod_pixels) = renderer
+        .crowd()
+        .map_or((Vec::new(), DEFAULT_LOD_PIXELS), |c| {
+            (c.lod_sizes(), c.lod_pixels)
+        });
+    let second = match (&result, second) {
+        (Ok(_), Some((clip, second_name))) => Some(second_skeleton(
+            &mut renderer,
+            clip,
+            &second_name,
+            &options,
+            &mut progress,
+        )),
+        _ => None,
+    };
+    renderer.destroy();
+    let (rows, part_rows, bisections) = result?;
+    Ok(CrowdReport {
+        figure: name.to_string(),
+        joints,
+        device,
+        options,
+        lods,
+        lod_pixels,
+        rows,
+        part_rows,
+        bisections,
+        second,
+        build,
+        total: started.elapsed(),
+    })
+}
+
+type Rows = (Vec<CrowdRow>, Vec<CrowdRow>, Vec<Bisection>);
+
+fn crowd_rows(
+    renderer: &mut Renderer,
+    scene: &mut CrowdRig,
+    counts: &[usize],
+    options: &CrowdBenchOptions,
+    progress: &mut impl FnMut(&str),
+) -> Result<Rows> {
+    let aspect = options.width as f32 / options.height as f32;
+    let paths = [CrowdPath::Baked, CrowdPath::Palettes];
+    let mut rows = Vec::new();
+    for &n in counts {
+        set_members(scene, n)?;
+        for path in paths {
+            let row = measure_crowd(
+                renderer,
+                scene,
+                path,
+                CrowdCamera::Whole,
+                options.warmup,
+                options.frames,
+                options.row_seconds,
+                aspect,
+            )?;
+            progress(&format!(
+                "{n} members, {}: {:.1} ms per frame ({} frames)",
+                path.name(),
+                row.frame_ms.median,
+                row.frames
+            ));
+            rows.push(row);
+        }
+    }
+    let mut part_rows = Vec::new();
+    if let (true, Some(&n)) = (options.part, counts.last()) {
+        set_members(scene, n)?;
+        for path in paths {
+            let row = measure_crowd(
+                renderer,
+                scene,
+                path,
+                CrowdCamera::Part,
+                options.warmup,
+                options.frames,
+                options.row_seconds,
+                aspect,
+            )?;
+            progress(&format!(
+                "{n} members, {}, part of the crowd: {:.1} ms per frame, {} culled",
+                path.name(),
+                row.frame_ms.median,
+                row.culled
+            ));
+            part_rows.push(row);
+        }
+    }
+    let mut bisections = Vec::new();
+    if options.bisect {
+        for path in paths {
+            let mine: Vec<&CrowdRow> = rows.iter().filter(|r| r.path == path).collect();
+            let mut ok = mine
+                .iter()
+                .filter(|r| r.frame_ms.median <= FRAME_MS_30FPS)
+                .map(|r| r.members)
+                .max();
+            let mut slow = mine
+                .iter()
+                .filter(|r| r.frame_ms.median > FRAME_MS_30FPS && ok.is_none_or(|o| r.members > o))
+                .map(|r| r.members)
+                .min();
+            let mut probes = Vec::new();
+            while probes.len() < BISECT_PROBES {
+                let (lo, hi) = match (ok, slow) {
+                    (Some(lo), Some(hi)) => (lo, hi),
+                    (None, Some(hi)) if hi > 1 => (0, hi),
+                    _ => break,
+                };
+                // Geometric midpoint; stop within 10 %.
+                if hi - lo <= 1 || (lo > 0 && hi as f64 / lo as f64 <= 1.1) {
+                    break;
+                }
+                let mid = if lo == 0 {
+                    hi / 2
+                } else {
+                    ((lo as f64 * hi as f64).sqrt().round() as usize).clamp(lo + 1, hi - 1)
+                };
+                set_members(scene, mid)?;
+                let row = measure_crowd(
+                    renderer,
+                    scene,
+                    path,
+                    CrowdCamera::Whole,
+                    options.warmup,
+                    options.frames.min(BISECT_FRAMES),
+                    options.row_seconds,
+                    aspect,
+                )?;
+                progress(&format!(
+                    "30 fps bisection, {}: {mid} members, {:.1} ms per frame",
+                    path.name(),
+                    row.frame_ms.median
+                ));
+                if row.frame_ms.median <= FRAME_MS_30FPS {
+                    ok = Some(mid);
+                } else {
+                    slow = Some(mid);
+                }
+                probes.push(Probe {
+                    members: mid,
+                    frames: row.frames,
+                    frame_ms: row.frame_ms.median,
+                });
+            }
+            bisections.push(Bisection {
+                path,
+                largest_ok: ok,
+                smallest_slow: slow,
+                probes,
+            });
+        }
+    }
+    Ok((rows, part_rows, bisections))
+}
+
+fn second_skeleton(
+    renderer: &mut Renderer,
+    clip: Clip,
+    name: &str,
+    options: &CrowdBenchOptions,
+    progress: &mut impl FnMut(&str),
+) -> SecondSkeleton {
+    let joints = clip.skeleton.len();
+    progress(&format!("{name}: building its mannequin and crowd"));
+    let rows = (|| {
+        let scene = crowd_scene(clip, name, SECOND_SKELETON_MEMBERS)?;
+        let aspect = options.width as f32 / options.height as f32;
+        let mut rows = Vec::new();
+        for path in [CrowdPath::Baked, CrowdPath::Palettes] {
+            let row = measure_crowd(
+                renderer,
+                &scene,
+                path,
+                CrowdCamera::Whole,
+                options.warmup,
+                options.frames.min(SECOND_SKELETON_FRAMES),
+                options.row_seconds,
+                aspect,
+            )?;
+            progress(&format!(
+                "{name}, {} members, {}: {} bytes per frame",
+                row.members,
+                path.name(),
+                row.bytes_per_frame
+            ));
+            rows.push(row);
+        }
+        Ok::<_, Error>((rows, scene.rig().joint_count()))
+    })();
+    match rows {
+        Ok((rows, joints)) => SecondSkeleton {
+            name: name.to_string(),
+            joints,
+            rows: Ok(rows),
+        },
+        Err(e) => SecondSkeleton {
+            name: name.to_string(),
+            joints,
+            rows: Err(e.to_string()),
+        },
+    }
+}
+
+fn drawn_cell(r: &CrowdRow) -> String {
+    r.drawn
+        .iter()
+        .map(|d| format!("{d:.0}"))
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
+fn crowd_row_md(r: &CrowdRow) -> String {
+    let gpu = r
+        .gpu_ms
+        .map_or("n/a".to_string(), |g| format!("{:.1}", g.median));
+    format!(
+        "| {} | {} | {} | {} | {:.1} [{:.1}–{:.1}] | {:.1} | {gpu} | {:.1} [{:.1}–{:.1}] | {:.0} [{:.0}–{:.0}] | {:.0} | {} | {:.0} | {} | {:.0} |",
+        r.members,
+        r.path.name(),
+        r.camera.name(),
+        r.frames,
+        r.frame_ms.median,
+        r.frame_ms.q1,
+        r.frame_ms.q3,
+        if r.frame_ms.median > 0.0 { 1e3 / r.frame_ms.median } else { f64::NAN },
+        r.work_ms.median,
+        r.work_ms.q1,
+        r.work_ms.q3,
+        r.write_us.median,
+        r.write_us.q1,
+        r.write_us.q3,
+        r.frame_cpu_us.median,
+        r.bytes_per_frame,
+        r.bytes_per_member(),
+        drawn_cell(r),
+        r.culled
+    )
+}
+
+const CROWD_TABLE_HEAD: &str = "| members | path | camera | frames | frame ms [q1–q3] | fps | GPU ms (timestamps) | CPU work ms (all threads) [q1–q3] | app CPU µs: write_crowd [q1–q3] | app CPU µs: crowd_frame | bytes written | bytes / member | drawn by LOD 0 / 1 / 2 | culled |\n\
+|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+
+fn met(ok: bool) -> &'static str {
+    if ok {
+        "**met**"
+    } else {
+        "**not met**"
+    }
+}
+
+impl CrowdReport {
+    /// The report as Markdown, ready to paste into BENCHMARKS.md.
+    pub fn to_markdown(&self) -> String {
+        use std::fmt::Write as _;
+        let o = &self.options;
+        let mut s = String::new();
+        let levels: Vec<String> = self
+            .lods
+            .iter()
+            .map(|(v, t)| format!("{v} vertices / {t} triangles"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "device: {}; {}×{}, {}× MSAA, validation off, no ground plane; clip: {} ({} joints) \
+             on the mannequin, rigid skinning, {FPS} pictures per clip second; levels of detail \
+             on ({}; level 0 from {:.0} px tall, level 1 from {:.0} px), culling on; up to {} \
+             measured frames per row after {} warm-up frames, a row stopping after {:.0} s of \
+             measuring once it has {CROWD_MIN_FRAMES} (the frames column says how many), two \
+             frames in flight; one renderer, the crowd pass remade per row; {:.0} s in all \
+             (crowd rig built in {:.1} s){}",
+            self.device,
+            o.width,
+            o.height,
+            o.msaa,
+            self.figure,
+            self.joints,
+            levels.join(", "),
+            self.lod_pixels[0],
+            self.lod_pixels[1],
+            o.frames,
+            o.warmup,
+            o.row_seconds,
+            self.total.as_secs_f64(),
+            self.build.as_secs_f64(),
+            if cfg!(debug_assertions) {
+                " — DEBUG BUILD, figures not representative"
+            } else {
+                ""
+            }
+        );
+        s += "\nPer frame, medians [first–third quartile]. Camera: `Camera::frame_box` over the \
+              box of every member over the row's pictures (`CrowdRig::box_over`), so the whole \
+              crowd is in view and culling culls little. CPU work = the process's CPU time, all \
+              threads (on lavapipe the GPU's work is this process's threads). App CPU: \
+              `write_crowd` = the per-frame CPU path (baked: every member's 32-byte instance; \
+              palettes: that plus every member's hierarchy walk and palette write), thread CPU \
+              time; `crowd_frame` = the whole call (write, record, submit; the fence wait sleeps \
+              and is not counted). Drawn and culled: the GPU culling pass's counts, medians.\n\n";
+        s += CROWD_TABLE_HEAD;
+        for r in &self.rows {
+            let _ = writeln!(s, "{}", crowd_row_md(r));
+        }
+        if !self.part_rows.is_empty() {
+            s +=
+                "\nThe same with a camera on part of the crowd (`Camera::frame_box` over a corner \
+                  of the box, 30 % of its width and depth), to show the culling:\n\n";
+            s += CROWD_TABLE_HEAD;
+            for r in &self.part_rows {
+                let _ = writeln!(s, "{}", crowd_row_md(r));
+            }
+        }
+        if let Some(sec) = &self.second {
+            let _ = writeln!(
+                s,
+                "\nA second skeleton: {} ({} joints on its mannequin) against {} joints above:\n",
+                sec.name, sec.joints, self.joints
+            );
+            match &sec.rows {
+                Ok(rows) => {
+                    s += CROWD_TABLE_HEAD;
+                    for r in rows {
+                        let _ = writeln!(s, "{}", crowd_row_md(r));
+                    }
+                }
+                Err(e) => {
+                    let _ = writeln!(s, "not measured: {e}");
+                }
+            }
+        }
+        s += "\nThe issue's goals:\n\n";
+        // 1. Baked bytes.
+        let baked: Vec<&CrowdRow> = self
+            .rows
+            .iter()
+            .filter(|r| r.path == CrowdPath::Baked)
+            .collect();
+        let bytes_ok = baked
+            .iter()
+            .all(|r| r.bytes_per_frame <= BAKED_BYTES_BOUND_PER_MEMBER * r.members as u64);
+        let per_member: Vec<String> = baked
+            .iter()
+            .map(|r| {
+                format!(
+                    "{}: {} B ({:.0} B/member)",
+                    r.members,
+                    r.bytes_per_frame,
+                    r.bytes_per_member()
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "- baked bytes per frame ≤ 64 × N: {} — {} (bound 64 B/member)",
+            met(bytes_ok),
+            per_member.join(", ")
+        );
+        let pal_per_member = self
+            .rows
+            .iter()
+            .find(|r| r.path == CrowdPath::Palettes)
+            .map(|r| r.bytes_per_member());
+        let second_baked = self.second.as_ref().and_then(|sec| {
+            let rows = sec.rows.as_ref().ok()?;
+            let b = rows.iter().find(|r| r.path == CrowdPath::Baked)?;
+            let p = rows.iter().find(|r| r.path == CrowdPath::Palettes);
+            Some((
+                sec.joints,
+                b.bytes_per_member(),
+                p.map(|p| p.bytes_per_member()),
+            ))
+        });
+        let first_baked = baked.first().map(|r| r.bytes_per_member());
+        match (first_baked, second_baked) {
+            (Some(a), Some((j2, b, p2))) => {
+                let _ = writeln!(
+                    s,
+                    "- baked bytes independent of the joint count: {} — {a:.0} B/member with {} \
+                     joints, {b:.0} B/member with {j2} (palettes: {} and {} B/member)",
+                    met((a - b).abs() < 0.5),
+                    self.joints,
+                    pal_per_member.map_or("n/a".into(), |p| format!("{p:.0}")),
+                    p2.map_or("n/a".into(), |p| format!("{p:.0}")),
+                );
+            }
+            (Some(a), None) => {
+                let _ = writeln!(
+                    s,
+                    "- baked bytes independent of the joint count: {a:.0} B/member with {} joints \
+                     (the instance is {} bytes whatever the skeleton; palettes: 32 + joints × 64 = \
+                     {} B/member); no second skeleton measured",
+                    self.joints,
+                    INSTANCE_BYTES,
+                    pal_per_member.map_or("n/a".into(), |p| format!("{p:.0}")),
+                );
+            }
+            _ => {}
+        }
+        // 2. CPU time at the largest N.
+        if let Some(r) = baked.iter().max_by_key(|r| r.members) {
+            let note = if r.members == 10_000 {
+                String::new()
+            } else {
+                format!(" (measured at N = {}, not 10,000)", r.members)
+            };
+            let _ = writeln!(
+                s,
+                "- baked CPU time per frame at N = 10,000 ≤ 1 ms{note}: the app's per-frame CPU \
+                 path (`write_crowd`) {} — {:.0} µs ({:.2}× the bound); the whole `crowd_frame` \
+                 call {:.0} µs ({}); CPU work of the whole process, lavapipe's rasterizing \
+                 included, {:.1} ms ({})",
+                met(r.write_us.median <= BAKED_CPU_BOUND_US),
+                r.write_us.median,
+                r.write_us.median / BAKED_CPU_BOUND_US,
+                r.frame_cpu_us.median,
+                met(r.frame_cpu_us.median <= BAKED_CPU_BOUND_US),
+                r.work_ms.median,
+                met(r.work_ms.median * 1e3 <= BAKED_CPU_BOUND_US),
+            );
+        }
+        // 3. 30 fps.
+        for b in &self.bisections {
+            let probes: Vec<String> = b
+                .probes
+                .iter()
+                .map(|p| format!("{} → {:.1} ms ({} frames)", p.members, p.frame_ms, p.frames))
+                .collect();
+            let answer = match (b.largest_ok, b.smallest_slow) {
+                (Some(ok), Some(slow)) => {
+                    format!("largest N measured at ≤ 33.3 ms per frame: **{ok}** (N = {slow} was slower)")
+                }
+                (Some(ok), None) => {
+                    format!("every N measured kept 30 fps: **≥ {ok}** (not searched beyond)")
+                }
+                (None, Some(slow)) => format!("**none**: even N = {slow} took over 33.3 ms"),
+                (None, None) => "nothing measured".to_string(),
+            };
+            let _ = writeln!(
+                s,
+                "- largest N at 30 fps, {} path, whole crowd in view: {answer}; bisection probes \
+                 (medians): {}",
+                b.path.name(),
+                if probes.is_empty() {
+                    "none".to_string()
+                } else {
+                    probes.join(", ")
+                }
+            );
+        }
         s
     }
 }

@@ -40,6 +40,21 @@ pub struct Args {
     /// and always measured.
     #[arg(long, value_delimiter = ',', value_name = "MODES")]
     pub blend: Vec<vkskin::mesh::blend::BlendMode>,
+    /// The crowd benchmark (issue 11) instead: N members (default 1,10,100,1000,10000) on the
+    /// mannequin, both crowd paths (baked and palettes), levels of detail and culling on, a
+    /// camera over the whole crowd; then a corner of the largest crowd, and a bisection for
+    /// the largest N that keeps 30 fps. --frames is the most frames per row (a row stops after
+    /// 8 s of measuring once it has 3). Give FILE before --crowd (`bench walk.bvh --crowd`).
+    #[arg(long, value_delimiter = ',', num_args = 0..=1, value_name = "N,...",
+          default_missing_values = ["1", "10", "100", "1000", "10000"])]
+    pub crowd: Option<Vec<usize>>,
+    /// With --crowd: also a crowd of 1,000 on this BVH's skeleton (e.g. one with more joints),
+    /// to show the baked path's bytes per member do not depend on the joint count.
+    #[arg(long, requires = "crowd", value_name = "FILE.bvh")]
+    pub crowd_skeleton: Option<PathBuf>,
+    /// With --crowd: leave out the corner camera's rows and the 30 fps bisection.
+    #[arg(long, requires = "crowd")]
+    pub crowd_table_only: bool,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
@@ -59,6 +74,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             )
         }
     };
+    if let Some(counts) = &args.crowd {
+        return crowd(&args, clip, &name, counts);
+    }
     let sizes = if args.quick {
         bench::QUICK_SIZES.to_vec()
     } else if args.sizes.is_empty() {
@@ -85,6 +103,47 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         eprintln!("vkskin bench: a debug build: build with --release for figures worth keeping");
     }
     let report = bench::run(clip, &name, &options, |line| eprintln!("bench: {line}"))?;
+    use std::io::Write as _;
+    let mut stdout = std::io::stdout().lock();
+    write!(stdout, "{}", report.to_markdown())
+        .and_then(|()| stdout.flush())
+        .map_err(super::stdout_failed)
+}
+
+/// `vkskin bench --crowd`.
+fn crowd(args: &Args, clip: Clip, name: &str, counts: &[usize]) -> Result<(), super::Error> {
+    for &n in counts {
+        super::check_range("--crowd", n, 1..=vkskin::crowd::MAX_MEMBERS)?;
+    }
+    let second = match &args.crowd_skeleton {
+        Some(path) => Some((
+            super::load_clip(path, TranslationMode::Auto)?,
+            path.display().to_string(),
+        )),
+        None => None,
+    };
+    let options = bench::CrowdBenchOptions {
+        device: args.device.clone(),
+        width: args.size.width,
+        height: args.size.height,
+        msaa: args.msaa.0,
+        counts: if counts.is_empty() {
+            bench::CROWD_COUNTS.to_vec()
+        } else {
+            counts.to_vec()
+        },
+        frames: args.frames.max(2),
+        warmup: args.warmup,
+        part: !args.crowd_table_only,
+        bisect: !args.crowd_table_only,
+        ..bench::CrowdBenchOptions::default()
+    };
+    if cfg!(debug_assertions) {
+        eprintln!("vkskin bench: a debug build: build with --release for figures worth keeping");
+    }
+    let report = bench::run_crowd(clip, name, second, &options, |line| {
+        eprintln!("bench: {line}")
+    })?;
     use std::io::Write as _;
     let mut stdout = std::io::stdout().lock();
     write!(stdout, "{}", report.to_markdown())
