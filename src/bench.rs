@@ -1909,6 +1909,42 @@ mod tests {
         assert!(count("5m").is_err());
     }
 
+    /// `bench --crowd 1,2 --frames 3` on a small picture: every row measured, the baked path's
+    /// 32 bytes a member, the goals stated.
+    #[test]
+    fn crowd_bench_runs_small() {
+        let text = crate::anim::demo::walk_bvh(1);
+        let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
+        let clip = Clip::new(parsed, crate::anim::TranslationMode::Auto);
+        let options = CrowdBenchOptions {
+            width: 64,
+            height: 48,
+            msaa: 1,
+            counts: vec![2, 1],
+            frames: 3,
+            part: true,
+            bisect: true,
+            ..CrowdBenchOptions::default()
+        };
+        let report = run_crowd(clip, "demo walk", None, &options, |_| {}).expect("runs");
+        assert_eq!(report.rows.len(), 4);
+        assert_eq!(report.part_rows.len(), 2);
+        for r in &report.rows {
+            let per_member = match r.path {
+                CrowdPath::Baked => INSTANCE_BYTES,
+                CrowdPath::Palettes => INSTANCE_BYTES + report.joints as u64 * 64,
+            };
+            assert_eq!(r.bytes_per_frame, per_member * r.members as u64, "{r:?}");
+            assert!(r.frames >= CROWD_MIN_FRAMES);
+        }
+        let md = report.to_markdown();
+        assert!(
+            md.contains("baked bytes per frame ≤ 64 × N: **met**"),
+            "{md}"
+        );
+        assert!(md.contains("largest N at 30 fps, baked path"), "{md}");
+    }
+
     #[test]
     fn summary_takes_quartiles() {
         let s = Summary::of(&[4.0, 1.0, 3.0, 2.0, 5.0]).expect("non-empty");
