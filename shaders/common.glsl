@@ -1,5 +1,5 @@
 // common.glsl: the push constants every stage sees, and the joint-colour palette.
-// Included by skin.vert and lit.frag; not compiled alone.
+// Included by skin.vert, blend.vert, crowd.vert and lit.frag; not compiled alone.
 //
 // Rust twin: `gpu::pipeline::PushConstants` (128 bytes, the minimum every device allows).
 

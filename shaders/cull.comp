@@ -64,8 +64,8 @@ layout(push_constant) uniform Push {
     vec4 eye_scale;  // xyz: the camera's position; w: pixels per unit of size at unit distance
     uvec4 counts;    // x: members; y: levels of detail (1 to 3); z: stride of Visible per
                      // level; w: 1 to cull, 0 to draw every member
-    vec4 lod_pixels; // x: the figure's height on screen (pixels) from which level 0 is drawn;
-                     // y: from which level 1 is; below, level 2
+    vec4 lod_pixels; // x: the bounding sphere's diameter on screen (pixels) from which level 0
+                     // is drawn; y: from which level 1 is; below, level 2
 } pc;
 
 vec3 rotate(vec4 q, vec3 p) {

@@ -1257,7 +1257,6 @@ fn crowd_scene(clip: Clip, name: &str, n: usize) -> Result<CrowdRig> {
     CrowdRig::new(
         rig,
         Vec::new(),
-        Vec::new(),
         &rig_options,
         &crate::crowd::CrowdOptions {
             count: n,
@@ -1266,6 +1265,8 @@ fn crowd_scene(clip: Clip, name: &str, n: usize) -> Result<CrowdRig> {
         },
         true,
         BlendMode::Rigid,
+        // Keys baked: the one scene is drawn on both paths.
+        CrowdPath::Baked,
     )
     .map_err(crowd_error)
 }

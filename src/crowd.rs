@@ -9,7 +9,7 @@
 //!
 //! - **Palettes** (the plain way, what `vkskin render` does for one figure, N times): per frame
 //!   the CPU walks every member's hierarchy and writes its joint palette: N × joints × 64
-//!   bytes. Any pose works: gameplay, blending between clips, ragdolls.
+//!   bytes (× 32 as dual quaternions), on top of the 32-byte instances. Any pose works: gameplay, blending between clips, ragdolls.
 //! - **Baked** (GPU Gems 3, ch. 2): every clip's skin transforms at every capture frame are
 //!   computed once and uploaded once ([`Baked`]: frames × joints × 32 bytes); per frame the CPU
 //!   writes only each member's clip, clip time and placement ([`Instance`]), and the
@@ -44,10 +44,42 @@ use crate::rig::{Rig, UP};
 /// frame in flight is still small; beyond, a typo (`--crowd 1000000000`) would allocate gigabytes.
 pub const MAX_MEMBERS: usize = 100_000;
 
-/// The most bytes of baked keys a crowd makes (256 MiB): a clip longer than that (a 100 MB
-/// capture at 30 fps, baked at 120) is refused before anything is allocated; the palettes path
-/// draws it.
-pub const MAX_BAKED_BYTES: u64 = 256 << 20;
+/// The most bytes of baked keys a crowd makes: 128 MiB, the smallest `maxStorageBufferRange`
+/// Vulkan allows (2²⁷), so the keys fit one storage buffer on every device. A longer clip (a
+/// 100 MB capture at 30 fps, baked at 120) is refused before anything is allocated; the
+/// palettes path, which bakes no keys, draws it.
+pub const MAX_BAKED_BYTES: u64 = 128 << 20;
+
+/// How members get their poses (`--crowd-path`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CrowdPath {
+    /// Clips baked once on the GPU; per frame 32 bytes a member ([`Instance`]).
+    #[default]
+    Baked,
+    /// The plain way: per frame every member's palette, joints × 64 bytes a member (× 32 for
+    /// dual quaternions) on top of its instance, computed by the CPU.
+    Palettes,
+}
+
+impl CrowdPath {
+    pub fn name(self) -> &'static str {
+        match self {
+            CrowdPath::Baked => "baked",
+            CrowdPath::Palettes => "palettes",
+        }
+    }
+}
+
+impl std::str::FromStr for CrowdPath {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "baked" => Ok(CrowdPath::Baked),
+            "palettes" => Ok(CrowdPath::Palettes),
+            _ => Err(format!("expected baked or palettes, found \"{s}\"")),
+        }
+    }
+}
 
 /// How tall a figure is taken to be, in metres, to turn `--spread METRES` into mesh units: the
 /// crowd's unit is the first rig's own height in its bind pose divided by this.
@@ -82,15 +114,21 @@ pub enum CrowdError {
         message: String,
     },
     #[error(
-        "{file}: baking {frames} frames × {joints} joints takes {bytes} bytes, more than \
-         {MAX_BAKED_BYTES}; draw a shorter clip, or use --crowd-path palettes"
+        "{file}: {frames} baked frames × {joints} joints bring the baked clips to {mib} MiB, \
+         more than {max} MiB; draw a shorter clip, or use --crowd-path palettes",
+        mib = bytes.div_ceil(1 << 20),
+        max = MAX_BAKED_BYTES >> 20
     )]
     TooLongToBake {
         file: String,
+        /// This clip's baked frames.
         frames: u64,
         joints: usize,
+        /// Every clip's keys so far, this one's included.
         bytes: u64,
     },
+    #[error("a crowd needs at least one clip")]
+    NoClips,
     #[error("{mesh}: --blend {mode} needs rigid skin transforms, but {message}")]
     NotRigid {
         mesh: String,
@@ -185,7 +223,9 @@ impl SplitMix {
 }
 
 /// Checks that `clip` can play on `first`'s skeleton: the same joints, by name, with the same
-/// parents, in the same order.
+/// parents, in the same order. Offsets are not compared: a clip of another performer with the
+/// same joint names (CMU's subjects share them) plays with its own joint offsets on the first
+/// rig's mesh, which stretches a little where the two skeletons differ.
 pub fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
     let (a, b) = (&first.skeleton.joints, &clip.skeleton.joints);
     if a.len() != b.len() {
@@ -225,6 +265,9 @@ impl Crowd {
     ) -> Result<Crowd, CrowdError> {
         if options.count == 0 || options.count > MAX_MEMBERS {
             return Err(CrowdError::Count(options.count));
+        }
+        if clips.is_empty() {
+            return Err(CrowdError::NoClips);
         }
         if let Some(s) = options.spread {
             if !(s.is_finite() && s > 0.0 && s <= 100_000.0) {
@@ -458,12 +501,14 @@ impl Baked {
     /// (`world_from_joint`, rigid) or the palette times `joint_from_bind` (linear, dual
     /// quaternion), as [`Key`]s. Refuses a skin transform that is not a rotation and a
     /// translation (a sheared `--scale`? it is uniform; a dual quaternion cannot scale at all).
-    /// `names` name the clips in errors.
+    /// `names` name the clips in errors. Without `keys` only the spheres and the clip table are
+    /// made (all the palettes path needs: the culling's bounds).
     pub fn new(
         rig: &Rig,
         clips: &[&Clip],
         names: &[String],
         mode: BlendMode,
+        keys: bool,
     ) -> Result<Baked, CrowdError> {
         let joints = rig.joint_count();
         let mut out = Baked {
@@ -475,20 +520,25 @@ impl Baked {
         };
         let mut palette = Vec::new();
         let mut linear = Vec::new();
-        // Sub-steps per capture frame: enough for MIN_BAKE_RATE.
+        // Sub-steps per capture frame: enough for MIN_BAKE_RATE (a huge frame time is caught by
+        // the size check below, before anything is allocated).
         let steps_of = |clip: &Clip| {
             let frame_time = clip.frame_time();
             if frame_time > 0.0 && clip.frame_count() > 1 {
-                (MIN_BAKE_RATE * frame_time).ceil().clamp(1.0, 64.0) as usize
+                (MIN_BAKE_RATE * frame_time).ceil().clamp(1.0, 1e9) as usize
             } else {
                 1
             }
         };
-        // The whole size first: a clip too long to bake is refused before any allocation.
+        // The whole size first: a clip too long to bake is refused before any allocation. The
+        // spheres (16 bytes a baked frame) count too: they are made on either path.
         let mut total = 0u64;
         for (i, clip) in clips.iter().enumerate() {
-            let frames = ((clip.frame_count().max(1) - 1) * steps_of(clip) + 1) as u64;
-            total += frames * joints as u64 * 32;
+            let frames = ((clip.frame_count().max(1) - 1) as u64)
+                .saturating_mul(steps_of(clip) as u64)
+                .saturating_add(1);
+            let per_frame = if keys { joints as u64 * 32 + 16 } else { 16 };
+            total = total.saturating_add(frames.saturating_mul(per_frame));
             if total > MAX_BAKED_BYTES {
                 return Err(CrowdError::TooLongToBake {
                     file: names.get(i).cloned().unwrap_or_else(|| format!("clip {i}")),
@@ -515,7 +565,9 @@ impl Baked {
                 joints: joints as u32,
                 _pad: [0; 3],
             });
-            out.keys.reserve(frames * joints);
+            if keys {
+                out.keys.reserve(frames * joints);
+            }
             let mut spheres = Vec::with_capacity(frames);
             for f in 0..frames {
                 if steps == 1 {
@@ -527,6 +579,9 @@ impl Baked {
                 let (a, b) = rig.box_at(&palette).unwrap_or((Vec3::ZERO, Vec3::ZERO));
                 let centre = (a + b) * 0.5;
                 spheres.push((centre, (b - a).length() * 0.5));
+                if !keys {
+                    continue;
+                }
                 let skin: &[Mat4] = match mode {
                     BlendMode::Rigid => &palette,
                     _ => {
@@ -658,7 +713,7 @@ impl Key {
 /// `bench --crowd` make once, before the first frame.
 pub struct CrowdRig {
     /// Finest first: the rig given, then (for the mannequin) coarser mannequins on the same
-    /// skeleton and bind pose.
+    /// skeleton and bind pose: one low-poly prism per bone ([`lod_details`]).
     pub levels: Vec<Rig>,
     /// The clips after the rig's own, and every clip's name.
     more: Vec<Clip>,
@@ -667,13 +722,16 @@ pub struct CrowdRig {
     pub baked: Baked,
 }
 
-/// The mannequin's detail at each level of detail for `detail` triangles at level 0: an eighth
-/// and a 64th of it, never below [`crate::rig::MIN_DETAIL`], levels no smaller than the one
-/// before left out.
+/// The triangles of the mannequin's coarser levels of detail: one prism per bone
+/// ([`crate::mesh::mannequin::build_prisms_in_pose`]), with 12 sides (level 1) and 4 (level 2)
+/// for a 20-bone figure; a level-0 `--detail` below one of these leaves that level out.
+pub const LOD_PRISM_TRIANGLES: [usize; 2] = [1_000, 320];
+
+/// The mannequin's triangles at each level of detail for `detail` triangles at level 0 (the
+/// smooth surface), then the prism levels ([`LOD_PRISM_TRIANGLES`]) smaller than it.
 pub fn lod_details(detail: usize) -> Vec<usize> {
     let mut out = vec![detail];
-    for d in [detail / 8, detail / 64] {
-        let d = d.max(crate::rig::MIN_DETAIL);
+    for d in LOD_PRISM_TRIANGLES {
         if out.last().is_some_and(|&last| d < last) {
             out.push(d);
         }
@@ -682,31 +740,35 @@ pub fn lod_details(detail: usize) -> Vec<usize> {
 }
 
 impl CrowdRig {
-    /// `rig` plays its own clip and `more` (named `more_names`) on `rig`'s skeleton. With `lod`
-    /// and the mannequin (no `--mesh`), coarser mannequins are made ([`lod_details`]).
+    /// `rig` plays its own clip and `more` (each with its name for messages) on `rig`'s skeleton. With `lod`
+    /// and the mannequin (no `--mesh`), coarser mannequins are made ([`lod_details`]). For
+    /// [`CrowdPath::Baked`] the clips are baked in `mode` (and the scene can be drawn on either
+    /// path); for [`CrowdPath::Palettes`] only their bounds are (and it draws only on that path).
     pub fn new(
         rig: Rig,
-        more: Vec<Clip>,
-        more_names: Vec<String>,
+        more: Vec<(String, Clip)>,
         rig_options: &crate::rig::RigOptions,
         options: &CrowdOptions,
         lod: bool,
         mode: BlendMode,
+        path: CrowdPath,
     ) -> Result<CrowdRig, Box<dyn std::error::Error + Send + Sync>> {
         let mut names = vec![rig.name().to_string()];
+        let (more_names, more): (Vec<String>, Vec<Clip>) = more.into_iter().unzip();
         names.extend(more_names);
         let crowd;
         let baked;
         {
             let clips: Vec<&Clip> = std::iter::once(rig.clip()).chain(more.iter()).collect();
             crowd = Crowd::new(&rig, &clips, &names, options)?;
-            baked = Baked::new(&rig, &clips, &names, mode)?;
+            baked = Baked::new(&rig, &clips, &names, mode, path == CrowdPath::Baked)?;
         }
         let mut levels = vec![];
         if lod && rig_options.mesh.is_none() {
             for d in lod_details(rig_options.detail).into_iter().skip(1) {
                 let o = crate::rig::RigOptions {
                     detail: d,
+                    prisms: true,
                     ..rig_options.clone()
                 };
                 levels.push(Rig::from_clip(rig.clip().clone(), rig.name(), &o)?);
@@ -734,7 +796,8 @@ impl CrowdRig {
             .collect()
     }
 
-    /// The longest clip's duration: how long a crowd render lasts with `--all`.
+    /// The longest clip's duration: the viewer's loop. (`render --all` draws FILE's clip's
+    /// length, as for one figure.)
     pub fn duration(&self) -> f64 {
         self.clips()
             .iter()
@@ -865,7 +928,8 @@ mod tests {
     fn the_baked_blend_is_close_to_the_cpu_pose_between_frames() {
         let (rig, clip) = walk();
         for mode in [BlendMode::Rigid, BlendMode::Linear, BlendMode::DualQuat] {
-            let baked = Baked::new(&rig, &[&clip], &["walk.bvh".into()], mode).expect("bakes");
+            let baked =
+                Baked::new(&rig, &[&clip], &["walk.bvh".into()], mode, true).expect("bakes");
             // The demo walk is 30 fps: baked at 120.
             assert!((baked.clips[0].rate - 120.0).abs() < 0.01);
             let frames = (clip.frame_count() - 1) * 4 + 1;
@@ -908,6 +972,31 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A clip whose keys would pass [`MAX_BAKED_BYTES`] is refused before anything is
+    /// allocated, and still makes its bounds for the palettes path.
+    #[test]
+    fn a_clip_too_long_to_bake_is_refused_but_the_palettes_path_takes_it() {
+        // The demo walk is 30 fps with 21 joints: baked at 120, 688 bytes a baked frame; 1,700
+        // cycles of 36 frames are 61,200 frames, 244,797 baked, 168 MB.
+        let bvh = bvh::parse(walk_bvh(1_700).as_bytes(), "long.bvh").expect("parses");
+        let clip = Clip::new(bvh, TranslationMode::Auto);
+        let options = RigOptions {
+            detail: 500,
+            ..RigOptions::default()
+        };
+        let rig = Rig::from_clip(clip.clone(), "long.bvh", &options).expect("binds");
+        let names = vec!["long.bvh".to_string()];
+        let e = Baked::new(&rig, &[&clip], &names, BlendMode::Rigid, true)
+            .expect_err("too long to bake");
+        let text = e.to_string();
+        assert!(text.starts_with("long.bvh: "), "{text}");
+        assert!(text.contains("--crowd-path palettes"), "{text}");
+        let bounds = Baked::new(&rig, &[&clip], &names, BlendMode::Rigid, false)
+            .expect("the palettes path bakes only bounds");
+        assert!(bounds.keys.is_empty());
+        assert_eq!(bounds.spheres.len() as u32, bounds.clips[0].frames);
     }
 
     #[test]

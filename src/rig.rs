@@ -79,6 +79,9 @@ pub struct RigOptions {
     pub offset: Offset,
     /// Triangles of the mannequin (used when `mesh` is `None`).
     pub detail: usize,
+    /// The mannequin as one low-poly prism per bone instead of a smooth surface
+    /// ([`mannequin::build_prisms_in_pose`]): the far levels of detail of a crowd.
+    pub prisms: bool,
     /// How position channels combine with OFFSET (used by [`Rig::load`]).
     pub translation: TranslationMode,
     /// OBJ groups whose triangles are left out: `name`, or `prefix*`.
@@ -99,6 +102,7 @@ impl Default for RigOptions {
             scale: 1.0,
             offset: Offset::Auto,
             detail: mannequin::DEFAULT_TRIANGLES,
+            prisms: false,
             translation: TranslationMode::Auto,
             hide: Vec::new(),
             bind_pose: BindPose::Auto,
@@ -173,7 +177,11 @@ fn weighted_mannequin_for(
     options: &RigOptions,
 ) -> Result<(Mesh, Mat4, Vec<VertexWeights>), RigError> {
     let m = mannequin_frame(skeleton, bvh_world, options)?;
-    let (mesh, weights) = mannequin::build_weighted_in_pose(skeleton, bvh_world, m, options.detail);
+    let (mesh, weights) = if options.prisms {
+        mannequin::build_prisms_in_pose(skeleton, bvh_world, m, options.detail)
+    } else {
+        mannequin::build_weighted_in_pose(skeleton, bvh_world, m, options.detail)
+    };
     Ok((mesh, m, weights))
 }
 

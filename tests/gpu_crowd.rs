@@ -10,7 +10,7 @@ mod common;
 
 use std::sync::atomic::Ordering;
 
-use glam::{Mat4, Vec3, Vec4};
+use glam::{Vec3, Vec4};
 use vkskin::anim::{bvh, demo::walk_bvh, Clip, TranslationMode};
 use vkskin::crowd::{CrowdOptions, CrowdRig, INSTANCE_BYTES};
 use vkskin::gpu::camera::Camera;
@@ -57,12 +57,15 @@ fn options(detail: usize) -> RigOptions {
 }
 
 fn scene(rig: Rig, more: Vec<Clip>, count: usize, mode: BlendMode, lod: bool) -> CrowdRig {
-    let names = (0..more.len()).map(|i| format!("clip {}", i + 1)).collect();
+    let more = more
+        .into_iter()
+        .enumerate()
+        .map(|(i, c)| (format!("clip {}", i + 1), c))
+        .collect();
     let detail = 2_000;
     CrowdRig::new(
         rig,
         more,
-        names,
         &options(detail),
         &CrowdOptions {
             count,
@@ -71,6 +74,7 @@ fn scene(rig: Rig, more: Vec<Clip>, count: usize, mode: BlendMode, lod: bool) ->
         },
         lod,
         mode,
+        CrowdPath::Baked,
     )
     .expect("a crowd")
 }
@@ -160,8 +164,7 @@ fn members_play_their_own_clips() {
 }
 
 /// The culling pass draws exactly the members whose spheres meet the view, and the baked path
-/// writes 32 bytes a member per frame whatever the joint count; the palettes path writes a
-/// palette per member on top.
+/// writes 32 bytes a member per frame; the palettes path writes a palette per member on top.
 #[test]
 fn culling_counts_match_the_cpu_and_baked_bytes_do_not_grow_with_joints() {
     let log = CountingLogger::install();
@@ -247,10 +250,6 @@ fn culling_counts_match_the_cpu_and_baked_bytes_do_not_grow_with_joints() {
         let counts = done[0].stats.crowd.expect("counts");
         assert_eq!((counts.total_drawn(), counts.culled), (200, 0));
     }
-    // The bytes of the baked path do not depend on the skeleton: a bigger skeleton gives the
-    // same 32 bytes a member.
-    assert_eq!(INSTANCE_BYTES, 32);
-    let _ = Mat4::IDENTITY;
     finish(r, log);
 }
 
@@ -279,5 +278,71 @@ fn every_asset_clip_poses_its_crowd_as_the_cpu_does() {
             }
         }
     }
+    finish(r, log);
+}
+
+/// A chain of `joints` joints, 10 frames of a slow bend: a skeleton of any size.
+fn chain_bvh(joints: usize) -> String {
+    let mut h = String::from(
+        "HIERARCHY\nROOT j0\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition \
+        Yposition Zposition Zrotation Xrotation Yrotation\n",
+    );
+    for j in 1..joints {
+        h += &format!("JOINT j{j}\n{{\n OFFSET 0 4 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n");
+    }
+    h += "End Site\n{\n OFFSET 0 4 0\n}\n";
+    for _ in 0..joints {
+        h += "}\n";
+    }
+    h += "MOTION\nFrames: 10\nFrame Time: 0.1\n";
+    for f in 0..10 {
+        let mut row = vec!["0".to_string(), "0".to_string(), "0".to_string()];
+        for _ in 0..joints {
+            row.extend([format!("{}", f as f32 * 0.5), "0".into(), "0".into()]);
+        }
+        h += &row.join(" ");
+        h += "\n";
+    }
+    h
+}
+
+/// The baked path's bytes per frame do not grow with the joint count: 32 a member for a
+/// 12-joint and a 60-joint skeleton alike, while the palettes path writes 12 and 60 matrices.
+#[test]
+fn baked_bytes_per_frame_do_not_grow_with_the_joint_count() {
+    let log = CountingLogger::install();
+    let mut r = renderer(NormalMode::Geometry, 64, 64);
+    let camera = Camera::frame_box(Vec3::splat(-50.0), Vec3::splat(50.0), UP, 1.0);
+    let mut written = Vec::new();
+    for joints in [12, 60] {
+        let text = chain_bvh(joints);
+        let bvh = bvh::parse(text.as_bytes(), "chain.bvh").expect("the chain parses");
+        let clip = Clip::new(bvh, TranslationMode::Auto);
+        assert_eq!(clip.skeleton.len(), joints);
+        let rig = Rig::from_clip(clip, "chain.bvh", &options(2_000)).expect("rig");
+        let s = scene(rig, Vec::new(), 10, BlendMode::Rigid, true);
+        for path in [CrowdPath::Baked, CrowdPath::Palettes] {
+            upload_crowd(&mut r, &s, path).expect("upload");
+            let mut scratch = CrowdScratch::default();
+            r.crowd_frame(
+                |pass, slot| write_crowd(pass, slot, &s, 0.35, &mut scratch),
+                &camera,
+                false,
+                None,
+            )
+            .expect("a frame");
+            let done = r.finish().expect("finish");
+            written.push((joints, path, done[0].stats.bytes_written));
+        }
+    }
+    assert_eq!(
+        written,
+        vec![
+            (12, CrowdPath::Baked, 10 * 32),
+            (12, CrowdPath::Palettes, 10 * (32 + 12 * 64)),
+            (60, CrowdPath::Baked, 10 * 32),
+            (60, CrowdPath::Palettes, 10 * (32 + 60 * 64)),
+        ]
+    );
     finish(r, log);
 }

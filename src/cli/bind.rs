@@ -67,6 +67,7 @@ impl RigArgs {
             scale: self.scale,
             offset: self.offset,
             detail: self.detail,
+            prisms: false,
             translation: self.translation,
             hide: self.hide.clone(),
             bind_pose: self.bind_pose,

@@ -10,6 +10,7 @@ use vkskin::gpu::camera::{Camera, Ground};
 use vkskin::gpu::clip::{self, ClipError};
 use vkskin::gpu::crowd::{upload_crowd, write_crowd, CrowdPath, CrowdScratch};
 use vkskin::gpu::{FrameStats, Renderer, Skinning};
+use vkskin::mesh::blend::BlendMode;
 use vkskin::options::Size;
 use vkskin::output::{self, ClipWriter, Target};
 use vkskin::rig::UP;
@@ -32,9 +33,11 @@ pub fn scene(
     let rig = load_rig(args)?;
     let mut clips = Vec::with_capacity(more.len());
     for path in more {
-        clips.push(super::load_clip(path, args.translation)?);
+        clips.push((
+            path.display().to_string(),
+            super::load_clip(path, args.translation)?,
+        ));
     }
-    let names = more.iter().map(|p| p.display().to_string()).collect();
     let mode = super::blend_mode(blend, &rig);
     let options = CrowdOptions {
         count,
@@ -44,11 +47,11 @@ pub fn scene(
     CrowdRig::new(
         rig,
         clips,
-        names,
         &args.options(),
         &options,
         !crowd.no_lod,
         mode,
+        crowd.crowd_path,
     )
     .map_err(|e| -> super::Error { e.to_string().into() })
 }
@@ -148,9 +151,10 @@ fn draw(
     let joints = scene.rig().joint_count();
     let stats = job.stats;
     let path = flags.crowd_path;
+    let mode = scene.baked.mode;
     let print = move |s: &FrameStats| -> Result<(), super::Error> {
         if stats {
-            outln!("{}", stats_line(s, members, joints, path))?;
+            outln!("{}", stats_line(s, members, joints, path, mode))?;
         }
         Ok(())
     };
@@ -216,10 +220,17 @@ fn draw(
 
 /// `picture 3: 32000 bytes written (1000 members × 32, baked path), drawn 12 + 340 + 590,
 /// culled 58, 4 draw call(s), GPU 12.345 ms`.
-pub fn stats_line(s: &FrameStats, members: usize, joints: usize, path: CrowdPath) -> String {
+pub fn stats_line(
+    s: &FrameStats,
+    members: usize,
+    joints: usize,
+    path: CrowdPath,
+    mode: BlendMode,
+) -> String {
+    let per_joint = if mode == BlendMode::DualQuat { 32 } else { 64 };
     let per_member = match path {
         CrowdPath::Baked => "32".to_string(),
-        CrowdPath::Palettes => format!("(32 + {joints} joints × 64)"),
+        CrowdPath::Palettes => format!("(32 + {joints} joints × {per_joint})"),
     };
     let counts = s.crowd.unwrap_or_default();
     let drawn: Vec<String> = counts.drawn.iter().map(|d| d.to_string()).collect();

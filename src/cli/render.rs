@@ -121,7 +121,7 @@ pub struct CrowdArgs {
     pub seed: Option<u64>,
     /// baked (the clips baked on the GPU once; 32 bytes a member per frame) or palettes (every
     /// member's joint palette written by the CPU each frame, for comparison).
-    #[arg(long, value_name = "PATH", default_value = "baked")]
+    #[arg(long, value_name = "PATH", default_value = "baked", requires = "crowd")]
     pub crowd_path: vkskin::gpu::crowd::CrowdPath,
     /// Draw every member, even those outside the view (no frustum culling).
     #[arg(long, requires = "crowd")]

@@ -53,43 +53,21 @@ unsafe impl Plain for ClipInfo {}
 // SAFETY: four f32s.
 unsafe impl Plain for [f32; 4] {}
 
-/// The most bytes of palettes one frame slot holds on the palettes path (256 MiB): 100,000
-/// members of a 163-joint skeleton would ask for a gigabyte per frame in flight.
-pub const MAX_PALETTE_BYTES: u64 = 256 << 20;
+/// The most bytes of palettes one frame slot holds on the palettes path: 128 MiB, the smallest
+/// `maxStorageBufferRange` Vulkan allows (100,000 members of a 163-joint skeleton would ask for
+/// a gigabyte per frame in flight).
+pub const MAX_PALETTE_BYTES: u64 = 128 << 20;
+
+/// Bytes of one `VkDrawIndexedIndirectCommand` in [`Draws`], and where its instance count is.
+const DRAW_STRIDE: u64 = std::mem::size_of::<[u32; 5]>() as u64;
+const INSTANCE_COUNT_OFFSET: u64 = 4;
+/// Where [`Draws::culled`] is.
+const CULLED_OFFSET: u64 = std::mem::offset_of!(Draws, culled) as u64;
 
 /// The most levels of detail (cull.comp's `draws[3]`).
 pub const MAX_LODS: usize = 3;
 
-/// How members get their poses.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum CrowdPath {
-    /// Clips baked once on the GPU; per frame 32 bytes a member ([`Instance`]).
-    #[default]
-    Baked,
-    /// The plain way: per frame every member's palette, joints × 64 bytes a member (× 32 for
-    /// dual quaternions), computed by the CPU.
-    Palettes,
-}
-
-impl CrowdPath {
-    pub fn name(self) -> &'static str {
-        match self {
-            CrowdPath::Baked => "baked",
-            CrowdPath::Palettes => "palettes",
-        }
-    }
-}
-
-impl std::str::FromStr for CrowdPath {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "baked" => Ok(CrowdPath::Baked),
-            "palettes" => Ok(CrowdPath::Palettes),
-            _ => Err(format!("expected baked or palettes, found \"{s}\"")),
-        }
-    }
-}
+pub use crate::crowd::CrowdPath;
 
 /// One level of detail's mesh: the same skeleton, fewer triangles.
 #[derive(Clone, Copy, Debug)]
@@ -213,17 +191,19 @@ pub struct CrowdPass {
     color: super::ColorMode,
     /// Whether members outside the view are culled (else all are drawn).
     pub culling: bool,
-    /// The figure's size on screen, in pixels, from which level 0 and level 1 are drawn.
+    /// The bounding sphere's diameter on screen, in pixels, from which level 0 and level 1 are
+    /// drawn.
     pub lod_pixels: [f32; 2],
     linear_scratch: Vec<Mat4>,
     dualquat_scratch: Vec<DualQuat>,
     guard: MustDestroy,
 }
 
-/// Default [`CrowdPass::lod_pixels`]: the full mesh from 160 pixels (a figure a quarter of a
-/// 720-pixel picture tall), the middle level from 40, the coarsest below. At 40 pixels a figure
-/// is 40 rows of pixels: a 300-triangle mannequin is indistinguishable from a 20,000-triangle
-/// one there.
+/// Default [`CrowdPass::lod_pixels`], in pixels of the member's bounding sphere's diameter on
+/// screen (about 1.2 to 1.5 times the figure's height): the full mesh from 160 pixels (a figure
+/// about a sixth of a 720-pixel picture tall), the middle level from 40, the coarsest below. A
+/// figure 30 pixels tall is 30 rows of pixels: a 300-triangle mannequin reads as well as a
+/// 20,000-triangle one there.
 pub const DEFAULT_LOD_PIXELS: [f32; 2] = [160.0, 40.0];
 
 const SET_BINDINGS: u32 = 4;
@@ -330,13 +310,23 @@ impl CrowdPass {
                 setup.max_members
             )));
         }
-        let biggest = (setup.max_members as u64 * per_member)
-            .max(baked.keys.len() as u64 * 32)
-            .max(setup.max_members as u64 * 4 * MAX_LODS as u64);
+        if setup.path == CrowdPath::Baked && baked.keys.is_empty() {
+            return Err(Error::Usage(
+                "the baked path with clips baked without keys (made for the palettes path)".into(),
+            ));
+        }
+        let keys = baked.keys.len() as u64 * 32;
+        if setup.path == CrowdPath::Baked && keys > max_range {
+            return Err(Error::Usage(format!(
+                "the baked clips take {keys} bytes, but the device allows {max_range} in one \
+                 storage buffer: draw a shorter clip, or use --crowd-path palettes"
+            )));
+        }
+        let biggest = palettes.max(setup.max_members as u64 * 4 * MAX_LODS as u64);
         if biggest > max_range {
             return Err(Error::Usage(format!(
                 "{} members of {joints} joints need a {biggest}-byte storage buffer, but the \
-                 device allows {max_range}: draw fewer members, or use the baked path",
+                 device allows {max_range}: draw fewer members",
                 setup.max_members
             )));
         }
@@ -861,16 +851,15 @@ impl CrowdPass {
             ));
         }
         let joints = self.joints;
-        if world_from_joint.len() % joints != 0
-            || world_from_joint.len() / joints > self.max_members
-        {
+        let members = self.slot(slot)?.members as usize;
+        if world_from_joint.len() != members * joints {
             return Err(Error::Usage(format!(
-                "{} matrices is not a whole number of {joints}-joint palettes for at most {} members",
+                "{} matrices, but the slot's {members} members (write_instances first) of \
+                 {joints} joints need {}",
                 world_from_joint.len(),
-                self.max_members
+                members * joints
             )));
         }
-        self.slot(slot)?;
         let mode = self.mode;
         let jfb = &self.joint_from_bind;
         let s = &mut self.slots[slot];
@@ -914,8 +903,9 @@ impl CrowdPass {
     ) -> Result<()> {
         let s = self.slot(slot)?;
         let device = &self.device;
-        let pixels_per_unit =
-            height as f32 * 0.5 / (super::camera::FOV_Y_DEGREES.to_radians() * 0.5).tan();
+        // Pixels per unit of size at unit distance: half the picture's height times the
+        // projection's y scale (1 / tan of half the field of view), from the camera itself.
+        let pixels_per_unit = height as f32 * 0.5 * camera.proj.y_axis.y.abs();
         let push = CullPush {
             clip_from_world: camera.clip_from_world().to_cols_array(),
             eye_scale: camera.eye.extend(pixels_per_unit).to_array(),
@@ -931,9 +921,10 @@ impl CrowdPass {
         unsafe {
             // The counts start at 0 each frame: four 4-byte fills, no host write.
             for l in 0..MAX_LODS as u64 {
-                device.cmd_fill_buffer(cmd, s.draws.buffer(), l * 20 + 4, 4, 0);
+                let at = l * DRAW_STRIDE + INSTANCE_COUNT_OFFSET;
+                device.cmd_fill_buffer(cmd, s.draws.buffer(), at, 4, 0);
             }
-            device.cmd_fill_buffer(cmd, s.draws.buffer(), 60, 4, 0);
+            device.cmd_fill_buffer(cmd, s.draws.buffer(), CULLED_OFFSET, 4, 0);
             let to_compute = [vk::BufferMemoryBarrier2::default()
                 .src_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
                 .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
@@ -1032,7 +1023,13 @@ impl CrowdPass {
                 device.cmd_bind_index_buffer(cmd, lod.indices.buffer(), 0, vk::IndexType::UINT32);
                 // POI: one draw for every member at this level: the instance count is the
                 // culling pass's, read by the GPU from the buffer it wrote.
-                device.cmd_draw_indexed_indirect(cmd, s.draws.buffer(), l as u64 * 20, 1, 20);
+                device.cmd_draw_indexed_indirect(
+                    cmd,
+                    s.draws.buffer(),
+                    l as u64 * DRAW_STRIDE,
+                    1,
+                    DRAW_STRIDE as u32,
+                );
             }
         }
         Ok(self.lods.len() as u32)
@@ -1045,11 +1042,11 @@ impl CrowdPass {
         let word =
             |i: usize| u32::from_ne_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
         let mut c = CrowdCounts {
-            culled: word(60),
+            culled: word(CULLED_OFFSET as usize),
             ..CrowdCounts::default()
         };
         for l in 0..self.lods.len() {
-            c.drawn[l] = word(l * 20 + 4);
+            c.drawn[l] = word((l as u64 * DRAW_STRIDE + INSTANCE_COUNT_OFFSET) as usize);
         }
         Ok(c)
     }
@@ -1245,7 +1242,8 @@ pub(crate) fn decode_capture(bytes: &[u8], members: usize, vertices: usize) -> V
 }
 
 /// Makes `renderer`'s crowd pass for `scene`: every level of detail's vertices for the baked
-/// mode (`scene.baked.mode`), on `path`, for as many members as the crowd has.
+/// mode (`scene.baked.mode`), on `path`, for as many members as the crowd has. (A scene made for
+/// the palettes path has no baked keys, and is refused on the baked path.)
 pub fn upload_crowd(
     renderer: &mut super::Renderer,
     scene: &CrowdRig,

@@ -60,6 +60,8 @@ pub struct SwapchainImage {
 pub struct Pending {
     pub read_back: bool,
     pub stats: FrameStats,
+    /// A crowd frame: its culling counts are read back when it is collected.
+    pub crowd: bool,
 }
 
 /// The resources of one frame in flight. Destroy with [`Frame::destroy`]; one dropped without

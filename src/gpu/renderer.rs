@@ -24,7 +24,7 @@ use image::RgbaImage;
 use super::buffer::{self, Buffer};
 use super::camera::{Camera, Ground};
 use super::context::{Context, DeviceInfo};
-use super::crowd::{decode_capture, CrowdCounts, CrowdPass, CrowdSetup};
+use super::crowd::{decode_capture, CrowdPass, CrowdSetup};
 use super::frame::{Frame, FrameStats, Pending, SwapchainImage, FRAMES_IN_FLIGHT};
 use super::pass::{PassDevice, PassOptions, SkinPass};
 use super::target::{Target, COLOR_FORMAT};
@@ -467,7 +467,11 @@ impl Renderer {
         self.frames[slot].submit(
             &self.ctx.device,
             self.ctx.queue,
-            Pending { read_back, stats },
+            Pending {
+                read_back,
+                stats,
+                crowd: false,
+            },
             swapchain,
         )?;
         self.frames_submitted += 1;
@@ -475,7 +479,8 @@ impl Renderer {
     }
 
     /// Makes the crowd pass (replacing an earlier one) for this renderer's target: see
-    /// [`CrowdPass::new`]. A one-time step: waits for the device.
+    /// [`CrowdPass::new`]. A one-time step: waits for the device, and collects the frames still
+    /// in flight and drops them (pictures included: call [`Renderer::finish`] first to keep them).
     pub fn set_crowd(&mut self, setup: &CrowdSetup) -> Result<()> {
         self.wait_idle()?;
         // Pending crowd frames would read their counts from the new pass: collect them first.
@@ -542,12 +547,16 @@ impl Renderer {
             bytes_written,
             draw_calls,
             gpu_ms: None,
-            crowd: Some(CrowdCounts::default()),
+            crowd: None,
         };
         self.frames[slot].submit(
             &self.ctx.device,
             self.ctx.queue,
-            Pending { read_back, stats },
+            Pending {
+                read_back,
+                stats,
+                crowd: true,
+            },
             swapchain,
         )?;
         self.frames_submitted += 1;
@@ -557,7 +566,8 @@ impl Renderer {
     /// The world positions of the first `members` members of `instances` at level of detail 0,
     /// as the crowd's vertex shader computes them (drawn once, without culling, the rasterizer
     /// off): the test of the GPU crowd against [`crate::crowd::Crowd::palette_at`]. On the
-    /// palettes path, `palettes` are the members' palettes ([`CrowdPass::write_palettes`]).
+    /// palettes path, `palettes` are the members' palettes ([`CrowdPass::write_palettes`]). The
+    /// frames still in flight are collected first and dropped, as by [`Renderer::set_crowd`].
     pub fn crowd_capture(
         &mut self,
         instances: &[Instance],
@@ -625,7 +635,7 @@ impl Renderer {
         frame.pending = None;
         let mut stats = pending.stats;
         stats.gpu_ms = frame.gpu_ms(&self.ctx.device, self.ctx.limits.timestamp_period);
-        if stats.crowd.is_some() {
+        if pending.crowd {
             if let Some(c) = &self.crowd {
                 stats.crowd = Some(c.counts(slot)?);
             }
