@@ -231,6 +231,23 @@ pub fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
     if a.len() != b.len() {
         return Err(format!("{} joints, not {}", b.len(), a.len()));
     }
+    // The same joints and parents by name, in another order in the file: say so, rather than
+    // naming a first difference that looks like another skeleton.
+    let by_name = |j: &[crate::anim::Joint]| {
+        let mut v: Vec<(String, Option<String>)> = j
+            .iter()
+            .map(|x| (x.name.clone(), x.parent.map(|p| j[p].name.clone())))
+            .collect();
+        v.sort();
+        v
+    };
+    if a.iter().zip(b).any(|(x, y)| x.name != y.name) && by_name(a) == by_name(b) {
+        return Err(
+            "the same joints and parents, listed in another order in the file; a crowd's \
+             clips must list them in the same order"
+                .to_string(),
+        );
+    }
     for (i, (ja, jb)) in a.iter().zip(b).enumerate() {
         if ja.name != jb.name {
             return Err(format!("joint {i} is \"{}\", not \"{}\"", jb.name, ja.name));
@@ -771,7 +788,12 @@ impl CrowdRig {
                     prisms: true,
                     ..rig_options.clone()
                 };
-                levels.push(Rig::from_clip(rig.clip().clone(), rig.name(), &o)?);
+                let level = Rig::from_clip(rig.clip().clone(), rig.name(), &o)?;
+                // A skeleton of many bones gets 3-sided prisms at both levels: keep one.
+                let finer = levels.last().unwrap_or(&rig).indices().len();
+                if level.indices().len() < finer {
+                    levels.push(level);
+                }
             }
         }
         levels.insert(0, rig);

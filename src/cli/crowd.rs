@@ -67,7 +67,17 @@ pub fn render(args: Args) -> Result<(), super::Error> {
     }
     let started = Instant::now();
     let scene = scene(&args.rig, &args.more, &args.crowd, args.blend)?;
-    let times = picture_times(&job, scene.rig().clip())?;
+    // The pictures span the longest clip (`--all`, and the range `--time` and `--from` may
+    // take), named in messages.
+    let clips = scene.clips();
+    let longest = (0..clips.len())
+        .max_by(|&a, &b| clips[a].duration().total_cmp(&clips[b].duration()))
+        .unwrap_or(0);
+    let job = Job {
+        file: scene.names[longest].clone(),
+        ..job
+    };
+    let times = picture_times(&job, clips[longest])?;
     let is_clip = job.pictures.is_clip();
     let Size { width, height } = job.size.unwrap_or(if is_clip {
         Size::new(640, 360)
@@ -112,11 +122,12 @@ pub fn render(args: Args) -> Result<(), super::Error> {
         .map(|r| (r.indices().len() / 3).to_string())
         .collect();
     outln!(
-        "wrote {} ({count} picture{}, {width}x{height}, {} characters, {} triangles each{}, {} \
+        "wrote {} ({count} picture{}, {width}x{height}, {} character{}, {} triangles each{}, {} \
          path, in {:.2} s)",
         job.output.display(),
         if count == 1 { "" } else { "s" },
         scene.crowd.len(),
+        if scene.crowd.len() == 1 { "" } else { "s" },
         levels.first().map_or("0", |s| s.as_str()),
         if levels.len() > 1 {
             format!(" at full detail (levels of detail: {})", levels.join(", "))

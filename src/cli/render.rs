@@ -104,11 +104,12 @@ pub struct Args {
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct CrowdArgs {
     /// Draw a crowd of N characters (1 to 100,000), each playing FILE or one of MORE from its
-    /// own start time, facing its own way, in one instanced draw per level of detail.
+    /// own start time, facing its own way, in one instanced draw per level of detail. --all
+    /// and the times of --time and --from span the longest of the clips.
     #[arg(long, value_name = "N")]
     pub crowd: Option<usize>,
-    /// The side of the square the crowd stands in, in metres (a figure is taken to be 1.75 m
-    /// tall); default 1.6 m per member (1.6 × √N).
+    /// The side of the square the crowd stands in, in metres, above 0 and at most 100,000 (a
+    /// figure is taken to be 1.75 m tall); default 1.6 m per member (1.6 × √N).
     #[arg(
         long,
         value_name = "METRES",
@@ -116,7 +117,7 @@ pub struct CrowdArgs {
         allow_negative_numbers = true
     )]
     pub spread: Option<f32>,
-    /// The crowd's seed: the same seed, the same crowd.
+    /// The crowd's seed: the same seed, the same crowd (default 1).
     #[arg(long, value_name = "S", requires = "crowd")]
     pub seed: Option<u64>,
     /// baked (the clips baked on the GPU once; 32 bytes a member per frame) or palettes (every
