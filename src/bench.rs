@@ -1708,7 +1708,7 @@ impl CrowdReport {
             s,
             "device: {}; {}×{}, {}× MSAA, validation off, no ground plane; clip: {} ({} joints) \
              on the mannequin, rigid skinning, {FPS} pictures per clip second; levels of detail \
-             on ({}; level 0 from {:.0} px tall, level 1 from {:.0} px), culling on; up to {} \
+             on ({}; level 0 from a {:.0}-pixel bounding sphere, level 1 from {:.0}), culling on; up to {} \
              measured frames per row after {} warm-up frames, a row stopping after {:.0} s of \
              measuring once it has {CROWD_MIN_FRAMES} (the frames column says how many), two \
              frames in flight; one renderer, the crowd pass remade per row; {:.0} s in all \
