@@ -14,9 +14,10 @@
 //! 1. [`CrowdPass::write_instances`] (32 bytes a member) and, on the palettes path,
 //!    [`CrowdPass::write_palettes`] (joints × 64 bytes a member): after slot `s`'s last
 //!    submission has finished, as for [`super::SkinPass::write_palette`].
-//! 2. [`CrowdPass::prepare`], *outside* rendering: zero the instance counts of the indirect
-//!    commands, dispatch cull.comp (one invocation per member: frustum test, level of detail,
-//!    append), and a barrier from its writes to the indirect draw and the vertex shader.
+//! 2. [`CrowdPass::prepare`], *outside* rendering: reset the indirect commands (instance
+//!    counts 0), dispatch cull.comp (one invocation per member: frustum test, level of detail,
+//!    append), a barrier from its writes to the indirect draw and the vertex shader, and a copy
+//!    of the counts for the host.
 //! 3. [`CrowdPass::record`], inside your rendering scope: per level of detail one
 //!    `vkCmdDrawIndexedIndirect` whose instance count the GPU wrote.
 //! 4. After the frame's fence, [`CrowdPass::counts`]: members drawn per level, and culled.
@@ -152,9 +153,13 @@ struct Slot {
     instances: Buffer,
     /// The palettes path's palettes (host-visible), else `None`.
     palettes: Option<Buffer>,
-    /// The indirect commands and the culled count: written once by the CPU, the instance
-    /// counts zeroed and counted by the GPU every frame, read back for [`CrowdCounts`].
+    /// The indirect commands and the culled count, device-local: set by a command at the top
+    /// of every frame (each level's index count, instance counts 0), counted by the GPU.
     draws: Buffer,
+    /// A host-visible copy of `draws`, made after the culling, for [`CrowdCounts`]. (The draw
+    /// reads its commands from device-local memory: on a discrete GPU, atomics and indirect
+    /// reads through host-visible memory would cross the bus.)
+    counts: Buffer,
     /// Visible members by level of detail (device-local: only the GPU reads and writes it).
     visible: Buffer,
     set: vk::DescriptorSet,
@@ -681,7 +686,14 @@ impl CrowdPass {
                 std::mem::size_of::<Draws>() as u64,
                 storage
                     | vk::BufferUsageFlags::INDIRECT_BUFFER
+                    | vk::BufferUsageFlags::TRANSFER_SRC
                     | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuOnly,
+            )?;
+            make(
+                "counts",
+                std::mem::size_of::<Draws>() as u64,
+                vk::BufferUsageFlags::TRANSFER_DST,
                 MemoryLocation::GpuToCpu,
             )?;
             make(
@@ -690,6 +702,7 @@ impl CrowdPass {
                 storage,
                 MemoryLocation::GpuOnly,
             )?;
+
             if self.path == CrowdPath::Palettes {
                 let bytes = if self.mode == BlendMode::DualQuat {
                     32
@@ -712,35 +725,27 @@ impl CrowdPass {
             return Err(e);
         }
         let mut made = made.into_iter();
-        let (Some(instances), Some(mut draws), Some(visible)) =
-            (made.next(), made.next(), made.next())
+        let (Some(instances), Some(draws), Some(counts), Some(visible)) =
+            (made.next(), made.next(), made.next(), made.next())
         else {
             return Err(Error::Usage("crowd slot buffers missing".into()));
         };
         let palettes = made.next();
-        // The indirect commands' constant parts, once: each level's index count.
-        let mut header = Draws::default();
-        for (l, lod) in self.lods.iter().enumerate() {
-            header.commands[l] = [lod.index_count, 0, 0, 0, 0];
-        }
-        if let Err(e) = draws.write(std::slice::from_ref(&header)) {
-            for b in [Some(instances), palettes, Some(draws), Some(visible)]
-                .into_iter()
-                .flatten()
-            {
-                b.destroy(device, allocator);
-            }
-            return Err(e);
-        }
         let sets = allocate(device, self.descriptor_pool, self.set_layout).and_then(|set| {
             allocate(device, self.descriptor_pool, self.cull_set_layout).map(|c| (set, c))
         });
         let (set, cull_set) = match sets {
             Ok(s) => s,
             Err(e) => {
-                for b in [Some(instances), palettes, Some(draws), Some(visible)]
-                    .into_iter()
-                    .flatten()
+                for b in [
+                    Some(instances),
+                    palettes,
+                    Some(draws),
+                    Some(counts),
+                    Some(visible),
+                ]
+                .into_iter()
+                .flatten()
                 {
                     b.destroy(device, allocator);
                 }
@@ -768,6 +773,7 @@ impl CrowdPass {
             instances,
             palettes,
             draws,
+            counts,
             visible,
             set,
             cull_set,
@@ -919,12 +925,18 @@ impl CrowdPass {
         };
         // SAFETY: cmd is recording outside rendering; every handle outlives the submission.
         unsafe {
-            // The counts start at 0 each frame: four 4-byte fills, no host write.
-            for l in 0..MAX_LODS as u64 {
-                let at = l * DRAW_STRIDE + INSTANCE_COUNT_OFFSET;
-                device.cmd_fill_buffer(cmd, s.draws.buffer(), at, 4, 0);
+            // The commands start each frame with every level's index count and no instances:
+            // 64 bytes recorded into the command buffer (not per member).
+            let mut header = Draws::default();
+            for (l, lod) in self.lods.iter().enumerate() {
+                header.commands[l] = [lod.index_count, 0, 0, 0, 0];
             }
-            device.cmd_fill_buffer(cmd, s.draws.buffer(), CULLED_OFFSET, 4, 0);
+            device.cmd_update_buffer(
+                cmd,
+                s.draws.buffer(),
+                0,
+                as_bytes(std::slice::from_ref(&header)),
+            );
             let to_compute = [vk::BufferMemoryBarrier2::default()
                 .src_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
                 .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
@@ -963,10 +975,10 @@ impl CrowdPass {
                     .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
                     .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
                     .dst_stage_mask(
-                        vk::PipelineStageFlags2::DRAW_INDIRECT | vk::PipelineStageFlags2::HOST,
+                        vk::PipelineStageFlags2::DRAW_INDIRECT | vk::PipelineStageFlags2::COPY,
                     )
                     .dst_access_mask(
-                        vk::AccessFlags2::INDIRECT_COMMAND_READ | vk::AccessFlags2::HOST_READ,
+                        vk::AccessFlags2::INDIRECT_COMMAND_READ | vk::AccessFlags2::TRANSFER_READ,
                     )
                     .buffer(s.draws.buffer())
                     .size(vk::WHOLE_SIZE),
@@ -981,6 +993,21 @@ impl CrowdPass {
             device.cmd_pipeline_barrier2(
                 cmd,
                 &vk::DependencyInfo::default().buffer_memory_barriers(&to_draw),
+            );
+            // The counts, copied for the host to read after the frame's fence.
+            let size = std::mem::size_of::<Draws>() as u64;
+            let region = [vk::BufferCopy::default().size(size)];
+            device.cmd_copy_buffer(cmd, s.draws.buffer(), s.counts.buffer(), &region);
+            let to_host = [vk::BufferMemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::COPY)
+                .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+                .dst_access_mask(vk::AccessFlags2::HOST_READ)
+                .buffer(s.counts.buffer())
+                .size(vk::WHOLE_SIZE)];
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
             );
         }
         Ok(())
@@ -1038,7 +1065,7 @@ impl CrowdPass {
     /// What the culling decided for slot `slot`'s last frame; valid once its fence has
     /// signalled.
     pub fn counts(&self, slot: usize) -> Result<CrowdCounts> {
-        let bytes = self.slot(slot)?.draws.mapped()?;
+        let bytes = self.slot(slot)?.counts.mapped()?;
         let word =
             |i: usize| u32::from_ne_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
         let mut c = CrowdCounts {
@@ -1134,6 +1161,7 @@ impl CrowdPass {
                 Some(s.instances),
                 s.palettes,
                 Some(s.draws),
+                Some(s.counts),
                 Some(s.visible),
             ]
             .into_iter()
