@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use vkskin::crowd::{CrowdOptions, CrowdRig};
 use vkskin::gpu::camera::{Camera, Ground};
-use vkskin::gpu::clip::{self, ClipError};
+use vkskin::gpu::clip;
 use vkskin::gpu::crowd::{upload_crowd, write_crowd, CrowdPath, CrowdScratch};
 use vkskin::gpu::{FrameStats, Renderer, Skinning};
 use vkskin::mesh::blend::BlendMode;
@@ -191,17 +191,7 @@ fn draw(
     }
 
     let writer = ClipWriter::create(target, job.fps, job.looping)?;
-    let progress = if job.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(times.len() as u64)
-    };
-    progress.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} pictures  {per_sec}  {eta} left",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let progress = super::render::progress_bar(times.len(), job.quiet);
     let written = clip::draw_frames(
         renderer,
         times.len(),
@@ -221,12 +211,7 @@ fn draw(
         },
     );
     progress.finish_and_clear();
-    written.map_err(|e| match e {
-        ClipError::Gpu(e) => e.into(),
-        ClipError::Output(e) => e.into(),
-        ClipError::Caller(e) => e,
-        ClipError::WriterPanicked => "the picture writer panicked (a bug: please report it)".into(),
-    })
+    written.map_err(super::render::clip_error)
 }
 
 /// `picture 3: 32000 bytes written (1000 members × 32, baked path), drawn 12 + 340 + 590,

@@ -540,17 +540,7 @@ fn draw(
         }
         return Ok(writer.finish()?);
     }
-    let progress = if job.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(times.len() as u64)
-    };
-    progress.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} pictures  {per_sec}  {eta} left",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let progress = progress_bar(times.len(), job.quiet);
     let stats = job.stats;
     let written = clip::draw_clip(renderer, rig, times, cameras, writer, |s| {
         progress.inc(1);
@@ -569,12 +559,33 @@ fn draw(
         })
     });
     progress.finish_and_clear();
-    written.map_err(|e| match e {
+    written.map_err(clip_error)
+}
+
+/// The progress bar of a clip of `pictures` pictures (hidden with `--quiet`).
+pub(super) fn progress_bar(pictures: usize, quiet: bool) -> indicatif::ProgressBar {
+    let progress = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(pictures as u64)
+    };
+    progress.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} pictures  {per_sec}  {eta} left",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    progress
+}
+
+/// A clip's failure as the CLI's one line.
+pub(super) fn clip_error(e: ClipError<super::Error>) -> super::Error {
+    match e {
         ClipError::Gpu(e) => e.into(),
         ClipError::Output(e) => e.into(),
         ClipError::Caller(e) => e,
         ClipError::WriterPanicked => "the picture writer panicked (a bug: please report it)".into(),
-    })
+    }
 }
 
 /// `using device 0 `llvmpipe ...` (cpu, Vulkan 1.3.230)`.

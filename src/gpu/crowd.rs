@@ -34,7 +34,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::buffer::{self, Buffer};
 use super::camera::Camera;
-use super::pass::{camera_push, push_constants, PassDevice, PassOptions};
+use super::pass::{allocate_set as allocate, camera_push, push_constants, PassDevice, PassOptions};
 use super::pipeline::{
     graphics_pipeline, shader_module, storage_set_layout, Attachments, NormalMode, Raster,
     VertexInput, CROWD_VERT, CULL_COMP, FLAT_GEOM, LIT_FRAG, LIT_FRAG_DERIVATIVES,
@@ -431,10 +431,6 @@ impl CrowdPass {
 
         // POI: the one-time uploads: every level of detail, and the baked clips.
         let queue = host.queue;
-        let vertex_use = (
-            vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
-            vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
-        );
         let index_use = (
             vk::PipelineStageFlags2::INDEX_INPUT,
             vk::AccessFlags2::INDEX_READ,
@@ -446,33 +442,12 @@ impl CrowdPass {
         let pool = self.upload_pool;
         for (l, lod) in setup.lods.iter().enumerate() {
             let name = format!("crowd level {l}");
+            let upload_vertices = |allocator: &mut Allocator, data: &dyn VertexData| {
+                data.upload(device, allocator, queue, pool, &format!("{name} vertices"))
+            };
             let (vertices, vertex_count) = match lod.vertices {
-                LodVertices::Rigid(v) => (
-                    buffer::upload(
-                        device,
-                        allocator,
-                        queue,
-                        pool,
-                        &format!("{name} vertices"),
-                        v,
-                        vk::BufferUsageFlags::VERTEX_BUFFER,
-                        vertex_use,
-                    )?,
-                    v.len(),
-                ),
-                LodVertices::Blend(v) => (
-                    buffer::upload(
-                        device,
-                        allocator,
-                        queue,
-                        pool,
-                        &format!("{name} vertices"),
-                        v,
-                        vk::BufferUsageFlags::VERTEX_BUFFER,
-                        vertex_use,
-                    )?,
-                    v.len(),
-                ),
+                LodVertices::Rigid(v) => (upload_vertices(allocator, &v)?, v.len()),
+                LodVertices::Blend(v) => (upload_vertices(allocator, &v)?, v.len()),
             };
             let indices = match buffer::upload(
                 device,
@@ -1193,17 +1168,42 @@ impl CrowdPass {
     }
 }
 
-fn allocate(
-    device: &ash::Device,
-    pool: vk::DescriptorPool,
-    layout: vk::DescriptorSetLayout,
-) -> Result<vk::DescriptorSet> {
-    let layouts = [layout];
-    let info = vk::DescriptorSetAllocateInfo::default()
-        .descriptor_pool(pool)
-        .set_layouts(&layouts);
-    // SAFETY: the pool was sized for every set the crowd allocates.
-    Ok(unsafe { device.allocate_descriptor_sets(&info) }.vk("vkAllocateDescriptorSets")?[0])
+/// A level's vertices of either kind, uploaded as a vertex buffer.
+trait VertexData {
+    fn upload(
+        &self,
+        device: &ash::Device,
+        allocator: &mut Allocator,
+        queue: vk::Queue,
+        pool: vk::CommandPool,
+        name: &str,
+    ) -> Result<Buffer>;
+}
+
+impl<V: Plain> VertexData for &[V] {
+    fn upload(
+        &self,
+        device: &ash::Device,
+        allocator: &mut Allocator,
+        queue: vk::Queue,
+        pool: vk::CommandPool,
+        name: &str,
+    ) -> Result<Buffer> {
+        let vertex_use = (
+            vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
+            vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
+        );
+        buffer::upload(
+            device,
+            allocator,
+            queue,
+            pool,
+            name,
+            self,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            vertex_use,
+        )
+    }
 }
 
 /// Refuses a level of detail of the wrong kind for `mode`, or with indices or joints out of

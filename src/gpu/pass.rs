@@ -1535,7 +1535,7 @@ fn mesh_for<'a>(mesh: &'a Option<Mesh>, joints: &[Mat4]) -> Result<&'a Mesh> {
     Ok(mesh)
 }
 
-fn allocate_set(
+pub(crate) fn allocate_set(
     device: &ash::Device,
     pool: vk::DescriptorPool,
     layout: vk::DescriptorSetLayout,
@@ -1544,7 +1544,7 @@ fn allocate_set(
     let alloc = vk::DescriptorSetAllocateInfo::default()
         .descriptor_pool(pool)
         .set_layouts(&layouts);
-    // SAFETY: the pool was sized for every set the pass allocates.
+    // SAFETY: the caller's pool was sized for every set it allocates.
     Ok(unsafe { device.allocate_descriptor_sets(&alloc) }.vk("vkAllocateDescriptorSets")?[0])
 }
 

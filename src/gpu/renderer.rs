@@ -457,24 +457,7 @@ impl Renderer {
 
         // 5. Submit: the fence signals when the GPU is done; a window frame waits for the
         //    swapchain image and signals its present semaphore (src/gpu/frame.rs).
-        let stats = FrameStats {
-            frame: self.frames_submitted,
-            bytes_written,
-            draw_calls,
-            gpu_ms: None,
-            crowd: None,
-        };
-        self.frames[slot].submit(
-            &self.ctx.device,
-            self.ctx.queue,
-            Pending {
-                read_back,
-                stats,
-                crowd: false,
-            },
-            swapchain,
-        )?;
-        self.frames_submitted += 1;
+        self.submit(slot, bytes_written, draw_calls, read_back, false, swapchain)?;
         Ok(finished)
     }
 
@@ -542,24 +525,7 @@ impl Renderer {
             |cmd| crowd.prepare(cmd, slot, camera, height),
             |cmd| Ok(pass.record_ground(cmd, camera)? + crowd.record(cmd, slot, camera, cell)?),
         )?;
-        let stats = FrameStats {
-            frame: self.frames_submitted,
-            bytes_written,
-            draw_calls,
-            gpu_ms: None,
-            crowd: None,
-        };
-        self.frames[slot].submit(
-            &self.ctx.device,
-            self.ctx.queue,
-            Pending {
-                read_back,
-                stats,
-                crowd: true,
-            },
-            swapchain,
-        )?;
-        self.frames_submitted += 1;
+        self.submit(slot, bytes_written, draw_calls, read_back, true, swapchain)?;
         Ok(finished)
     }
 
@@ -623,6 +589,34 @@ impl Renderer {
             .and_then(|()| Ok(decode_capture(out.mapped()?, members, vertices)));
         out.destroy(&ctx.device, &mut ctx.allocator);
         result
+    }
+
+    /// Submits slot `slot`'s recorded frame with its stats (`crowd`: a crowd frame, whose
+    /// culling counts are read when it is collected) and counts it.
+    fn submit(
+        &mut self,
+        slot: usize,
+        bytes_written: u64,
+        draw_calls: u32,
+        read_back: bool,
+        crowd: bool,
+        swapchain: Option<&SwapchainImage>,
+    ) -> Result<()> {
+        let stats = FrameStats {
+            frame: self.frames_submitted,
+            bytes_written,
+            draw_calls,
+            gpu_ms: None,
+            crowd: None,
+        };
+        let pending = Pending {
+            read_back,
+            stats,
+            crowd,
+        };
+        self.frames[slot].submit(&self.ctx.device, self.ctx.queue, pending, swapchain)?;
+        self.frames_submitted += 1;
+        Ok(())
     }
 
     /// Waits for the frame in `slot`, if one is pending, and collects its stats and picture.
