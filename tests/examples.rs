@@ -50,3 +50,29 @@ fn own_device_renders_into_its_own_frame_under_validation() {
     assert_eq!(picture.dimensions(), (256, 192));
     let _ = std::fs::remove_file(&out);
 }
+
+#[test]
+fn the_crowd_example_draws_a_crowd_under_validation() {
+    let out = std::env::temp_dir().join(format!("vkskin-crowd-{}.png", std::process::id()));
+    let walk = format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR"));
+    let run = Command::new(example("crowd"))
+        .args([walk.as_str(), out.to_str().unwrap(), "40"])
+        .env("VKSKIN_VALIDATION", "1")
+        .output()
+        .expect("run examples/crowd");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        run.status.success(),
+        "crowd failed ({}):\n{stdout}\n{stderr}",
+        run.status
+    );
+    assert!(stderr.is_empty(), "{stderr}");
+    assert!(
+        stdout.contains("40 characters") && stdout.contains("1280 bytes written"),
+        "{stdout}"
+    );
+    let picture = image::open(&out).expect("the picture it wrote").to_rgba8();
+    assert_eq!(picture.dimensions(), (960, 540));
+    let _ = std::fs::remove_file(&out);
+}

@@ -205,16 +205,31 @@ pub fn build_prisms_in_pose(
         let u = dir.any_orthonormal_vector();
         let v = dir.cross(u);
         let base = mesh.positions.len() as u32;
-        for (centre, r) in [(cone.a, cone.r0), (cone.b, cone.r1)] {
+        // A ball (the head: a cone shorter than its radius) gets two rings across it, as a
+        // sphere's slices, so it is as tall as it is wide; a bone gets a ring at either end.
+        let r = cone.r0.max(cone.r1);
+        let ball = axis.length() < 0.5 * r;
+        let mid = (cone.a + cone.b) * 0.5;
+        let rings = if ball {
+            [(mid - dir * 0.5 * r, 0.87 * r), (mid + dir * 0.5 * r, 0.87 * r)]
+        } else {
+            [(cone.a, cone.r0), (cone.b, cone.r1)]
+        };
+        for (centre, radius) in rings {
             for i in 0..k {
                 let t = i as f32 / k as f32 * std::f32::consts::TAU;
                 mesh.positions
-                    .push(centre + (u * t.cos() + v * t.sin()) * r);
+                    .push(centre + (u * t.cos() + v * t.sin()) * radius);
             }
         }
         // Rounded-off ends: a point beyond each ring, so bones overlap at their joints.
-        mesh.positions.push(cone.a - dir * cone.r0 * 0.8);
-        mesh.positions.push(cone.b + dir * cone.r1 * 0.8);
+        if ball {
+            mesh.positions.push(mid - dir * r);
+            mesh.positions.push(mid + dir * r);
+        } else {
+            mesh.positions.push(cone.a - dir * cone.r0 * 0.8);
+            mesh.positions.push(cone.b + dir * cone.r1 * 0.8);
+        }
         let (ring0, ring1) = (base, base + k as u32);
         let (tip0, tip1) = (base + 2 * k as u32, base + 2 * k as u32 + 1);
         let group = match mesh.groups.last() {
