@@ -205,11 +205,11 @@ pub struct CrowdPass {
 }
 
 /// Default [`CrowdPass::lod_pixels`], in pixels of the member's bounding sphere's diameter on
-/// screen (about 1.2 to 1.5 times the figure's height): the full mesh from 160 pixels (a figure
-/// about a sixth of a 720-pixel picture tall), the middle level from 40, the coarsest below. A
-/// figure 30 pixels tall is 30 rows of pixels: a 300-triangle mannequin reads as well as a
-/// 20,000-triangle one there.
-pub const DEFAULT_LOD_PIXELS: [f32; 2] = [160.0, 40.0];
+/// screen (about 1.2 to 1.5 times the figure's height): the full mesh from 96 pixels (a figure
+/// about 70 pixels tall: below that the prisms' facets are a pixel or two), the 12-sided prisms
+/// from 32, the 4-sided ones below (a figure 25 pixels tall is 25 rows of pixels: a 300-triangle
+/// figure reads as well as a 20,000-triangle one there).
+pub const DEFAULT_LOD_PIXELS: [f32; 2] = [96.0, 32.0];
 
 const SET_BINDINGS: u32 = 4;
 const CULL_BINDINGS: u32 = 5;
