@@ -406,6 +406,8 @@ impl Crowd {
     /// Every member's [`Instance`] at `seconds`, into `out`.
     pub fn instances_at(&self, seconds: f64, out: &mut Vec<Instance>) {
         out.clear();
+        // POI: a crowd's whole per-frame CPU work on the baked path: per member its clip, its
+        // time in the clip and where it stands, 32 bytes; no hierarchy is walked.
         out.extend((0..self.members.len()).map(|i| {
             let p = self.placement(i, seconds);
             let (s, c) = (self.members[i].heading * 0.5).sin_cos();
@@ -586,6 +588,8 @@ impl Baked {
                 out.keys.reserve(frames * joints);
             }
             let mut spheres = Vec::with_capacity(frames);
+            // POI: the bake, once per clip: every joint's skin transform at every baked frame,
+            // as a rotation and a translation (or a dual quaternion), from the CPU's own pose.
             for f in 0..frames {
                 if steps == 1 {
                     rig.clip_palette_at_frame(clip, f, &mut palette);
