@@ -211,7 +211,10 @@ pub fn build_prisms_in_pose(
         let ball = axis.length() < 0.5 * r;
         let mid = (cone.a + cone.b) * 0.5;
         let rings = if ball {
-            [(mid - dir * 0.5 * r, 0.87 * r), (mid + dir * 0.5 * r, 0.87 * r)]
+            [
+                (mid - dir * 0.5 * r, 0.87 * r),
+                (mid + dir * 0.5 * r, 0.87 * r),
+            ]
         } else {
             [(cone.a, cone.r0), (cone.b, cone.r1)]
         };
