@@ -163,9 +163,10 @@ fn draw(
     let stats = job.stats;
     let path = flags.crowd_path;
     let mode = scene.baked.mode;
+    let levels = scene.levels.len();
     let print = move |s: &FrameStats| -> Result<(), super::Error> {
         if stats {
-            outln!("{}", stats_line(s, members, joints, path, mode))?;
+            outln!("{}", stats_line(s, members, joints, path, mode, levels))?;
         }
         Ok(())
     };
@@ -222,6 +223,7 @@ pub fn stats_line(
     joints: usize,
     path: CrowdPath,
     mode: BlendMode,
+    levels: usize,
 ) -> String {
     let per_joint = if mode == BlendMode::DualQuat { 32 } else { 64 };
     let per_member = match path {
@@ -229,7 +231,12 @@ pub fn stats_line(
         CrowdPath::Palettes => format!("(32 + {joints} joints × {per_joint})"),
     };
     let counts = s.crowd.unwrap_or_default();
-    let drawn: Vec<String> = counts.drawn.iter().map(|d| d.to_string()).collect();
+    let drawn: Vec<String> = counts
+        .drawn
+        .iter()
+        .take(levels.max(1))
+        .map(|d| d.to_string())
+        .collect();
     format!(
         "picture {}: {} bytes written ({members} members × {per_member}, {} path), drawn {} \
          (by level of detail), culled {}, {} draw call(s), GPU {}",
