@@ -11,9 +11,9 @@
 //!
 //! Keys: Space play/pause, ←/→ one frame back/forward (pauses), +/− speed, R restart, B bones,
 //! J joint colours, M blend mode (rigid → linear → dualquat), F follow, C culling (crowd), S
-//! screenshot, Esc quit. Mouse: drag orbits, right-drag pans, wheel zooms. With a crowd, B, J,
-//! M and F do nothing (the title says so): the crowd's mode and colours are set when it is
-//! uploaded, and there is no one figure to follow.
+//! screenshot, Esc quit. Mouse: drag orbits, right-drag pans, wheel zooms. With a crowd, J
+//! toggles the joint colours as for one figure, and B, M and F do nothing (the title says so):
+//! the crowd's blend mode is baked when it is uploaded, and there is no one figure to follow.
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -588,7 +588,7 @@ impl App {
                 outln!(
                     "viewing a crowd of {} playing {} on `{}`{validation} ({} triangles each by \
                      level of detail, {} joints, {} path, {}, culling {})\n  Space play/pause, \
-                     ←/→ step, +/− speed, R restart, C culling, S screenshot, Esc quit; drag \
+                     ←/→ step, +/− speed, R restart, J joint colours, C culling, S screenshot, Esc quit; drag \
                      orbits, right-drag pans, wheel zooms",
                     c.scene.crowd.len(),
                     self.file_name,
@@ -864,7 +864,13 @@ impl App {
                     self.note = Some(("B: no bones overlay for a crowd", Instant::now()));
                 }
                 "j" if self.shown.crowd().is_some() => {
-                    self.note = Some(("J: a crowd keeps its colours (--color)", Instant::now()));
+                    if let Some(pass) = self.running.as_mut().and_then(|r| r.renderer.crowd_mut()) {
+                        let next = match pass.color_mode() {
+                            ColorMode::Clay => ColorMode::Joints,
+                            ColorMode::Joints => ColorMode::Clay,
+                        };
+                        pass.set_color_mode(next);
+                    }
                 }
                 "m" if self.shown.crowd().is_some() => {
                     self.note = Some(("M: a crowd keeps its blend mode (--blend)", Instant::now()));

@@ -756,6 +756,15 @@ impl CrowdPass {
         })
     }
 
+    /// Clay, or each vertex tinted by its joint (`--color joints`), from the next frame on.
+    pub fn set_color_mode(&mut self, color: super::ColorMode) {
+        self.color = color;
+    }
+
+    pub fn color_mode(&self) -> super::ColorMode {
+        self.color
+    }
+
     pub fn path(&self) -> CrowdPath {
         self.path
     }
