@@ -193,6 +193,7 @@ pub struct CrowdPass {
     joints: usize,
     max_members: usize,
     joint_from_bind: Vec<Mat4>,
+    max_storage_buffer_range: u64,
     color: super::ColorMode,
     /// Whether members outside the view are culled (else all are drawn).
     pub culling: bool,
@@ -359,6 +360,7 @@ impl CrowdPass {
             joints,
             max_members: setup.max_members,
             joint_from_bind: setup.joint_from_bind.to_vec(),
+            max_storage_buffer_range: max_range,
             color: options.color,
             culling: true,
             lod_pixels: DEFAULT_LOD_PIXELS,
@@ -1071,7 +1073,15 @@ impl CrowdPass {
                 advice: "the crowd capture writes from the vertex stage",
             });
         }
-        Ok((members as u64 * self.lods[0].vertex_count as u64 * 16).max(16))
+        let size = (members as u64 * self.lods[0].vertex_count as u64 * 16).max(16);
+        if size > self.max_storage_buffer_range {
+            return Err(Error::Usage(format!(
+                "capturing {members} members of {} vertices needs a {size}-byte buffer, but the \
+                 device allows {}: capture fewer members",
+                self.lods[0].vertex_count, self.max_storage_buffer_range
+            )));
+        }
+        Ok(size)
     }
 
     /// Records the capture draw of slot `slot`'s first `members` members at level 0 into `out`
