@@ -6,7 +6,9 @@
 //! synced to disk. `rename` within one folder is atomic, so a reader of `walk.gif` sees the old
 //! file or the new one, never a truncated one; on an error (a full disk) the temporary file is
 //! removed and an older `walk.gif` is untouched. A signal (Ctrl-C, `kill`) removes the temporary
-//! files still open too, once [`install_signal_cleanup`] has run (see [`signal`] below).
+//! files still open too, once [`install_signal_cleanup`] has run (see [`signal`] below). What
+//! no handler can catch (SIGKILL, a power cut) leaves its temporary file behind; the next write
+//! of the same file removes it, once no process of that id runs (on Linux, by `/proc`).
 //!
 //! GIF frame delays are whole hundredths of a second, so 30 fps cannot be one constant delay
 //! (3.33 cs). Each frame gets the delay that keeps the running total closest to the true time
@@ -93,6 +95,44 @@ pub struct AtomicFile {
     committed: bool,
 }
 
+/// Removes the temporary files an earlier write of `name` in `folder` left behind when its
+/// process was killed outright (SIGKILL, a power cut: no handler runs), by the process id in
+/// their names: `.NAME.PID.N.vkskin-tmp` whose PID is no running process. Only where
+/// `/proc` says which processes run (Linux); elsewhere they stay. Failures are ignored: this is
+/// tidying, and the new write does not depend on it.
+fn remove_stale_temporaries(folder: &Path, name: &std::ffi::OsStr) {
+    let proc_fs = Path::new("/proc/self");
+    if !proc_fs.exists() {
+        return;
+    }
+    let Some(name) = name.to_str() else { return };
+    let prefix = format!(".{name}.");
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return;
+    };
+    let me = std::process::id();
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(rest) = file
+            .to_str()
+            .and_then(|f| f.strip_prefix(&prefix))
+            .and_then(|r| r.strip_suffix(".vkskin-tmp"))
+        else {
+            continue;
+        };
+        // `PID.N`, both numbers.
+        let Some((pid, n)) = rest.split_once('.') else {
+            continue;
+        };
+        let (Ok(pid), Ok(_)) = (pid.parse::<u32>(), n.parse::<u64>()) else {
+            continue;
+        };
+        if pid != me && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 impl AtomicFile {
     /// Starts writing `path`: creates `.NAME.PID.N.vkskin-tmp` in the same folder (the same
     /// file system, so the final rename is atomic). `path` itself is not touched yet.
@@ -110,6 +150,7 @@ impl AtomicFile {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
+        remove_stale_temporaries(&folder, name);
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
         let mut temp_name = std::ffi::OsString::from(".");
         temp_name.push(name);

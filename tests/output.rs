@@ -189,3 +189,39 @@ fn save_png_is_atomic_and_reads_back() {
     assert_eq!(image::open(&path).expect("read").to_rgba8(), picture(9));
     assert_eq!(names(&dir), ["one.png"]);
 }
+
+/// A write left behind by a process killed outright (SIGKILL: no handler runs) is tidied up by
+/// the next write of the same file: its process no longer runs. Another file's, or a running
+/// process's, temporary file is left alone.
+#[test]
+fn a_temporary_file_of_a_killed_process_is_removed_by_the_next_write() {
+    if !Path::new("/proc/self").exists() {
+        eprintln!("skipped: no /proc to tell which processes run");
+        return;
+    }
+    let dir = scratch("stale");
+    let path = dir.join("a.gif");
+    // A process id that runs nowhere (above Linux's pid_max), ours, and another file's.
+    let dead = dir.join(".a.gif.4294967295.0.vkskin-tmp");
+    let alive = dir.join(format!(".a.gif.{}.99.vkskin-tmp", std::process::id()));
+    let other = dir.join(".b.gif.4294967295.0.vkskin-tmp");
+    for p in [&dead, &alive, &other] {
+        std::fs::write(p, "left behind").expect("a leftover");
+    }
+    let mut out = AtomicFile::create(&path).expect("create");
+    out.write_all(b"new").expect("write");
+    out.commit().expect("commit");
+    let left = names(&dir);
+    assert!(
+        !left.contains(&".a.gif.4294967295.0.vkskin-tmp".to_string()),
+        "{left:?}"
+    );
+    assert!(
+        left.contains(&format!(".a.gif.{}.99.vkskin-tmp", std::process::id())),
+        "{left:?}"
+    );
+    assert!(
+        left.contains(&".b.gif.4294967295.0.vkskin-tmp".to_string()),
+        "{left:?}"
+    );
+}
