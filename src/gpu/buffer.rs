@@ -242,3 +242,28 @@ pub fn one_time_submit(
     unsafe { device.free_command_buffers(pool, &cmds) };
     result
 }
+
+/// Records a barrier that makes `buffer`'s writes by `written` (stage, access) visible to the
+/// host: before a fence wait and a read of its mapped memory. `cmd` is recording, outside
+/// rendering.
+pub fn barrier_to_host(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    buffer: vk::Buffer,
+    written: (vk::PipelineStageFlags2, vk::AccessFlags2),
+) {
+    let to_host = [vk::BufferMemoryBarrier2::default()
+        .src_stage_mask(written.0)
+        .src_access_mask(written.1)
+        .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+        .dst_access_mask(vk::AccessFlags2::HOST_READ)
+        .buffer(buffer)
+        .size(vk::WHOLE_SIZE)];
+    // SAFETY: the caller's command buffer is recording, outside rendering.
+    unsafe {
+        device.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
+        );
+    }
+}

@@ -5,7 +5,6 @@
 //! writes on the derivative path) and a one-time command buffer. The pass records the capture
 //! draw ([`super::pass::SkinPass`]); this harness allocates, submits, waits and decodes.
 
-use ash::vk;
 use glam::{Mat4, Vec3};
 use gpu_allocator::MemoryLocation;
 
@@ -58,20 +57,7 @@ impl Renderer {
             target.begin(device, cmd);
             recorded = pass.record_capture(cmd, 0, &out);
             target.end(device, cmd, None);
-            let to_host = [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(spec.written.0)
-                .src_access_mask(spec.written.1)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ)
-                .buffer(out.buffer())
-                .size(vk::WHOLE_SIZE)];
-            // SAFETY: recording, outside rendering.
-            unsafe {
-                device.cmd_pipeline_barrier2(
-                    cmd,
-                    &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
-                );
-            }
+            buffer::barrier_to_host(device, cmd, out.buffer(), spec.written);
         });
         let capture = submitted
             .and(recorded)

@@ -569,20 +569,11 @@ impl Renderer {
             target.begin(device, cmd);
             recorded = crowd.record_capture(cmd, 0, members, camera, &out);
             target.end(device, cmd, None);
-            let to_host = [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::VERTEX_SHADER)
-                .src_access_mask(vk::AccessFlags2::SHADER_STORAGE_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ)
-                .buffer(out.buffer())
-                .size(vk::WHOLE_SIZE)];
-            // SAFETY: recording, outside rendering.
-            unsafe {
-                device.cmd_pipeline_barrier2(
-                    cmd,
-                    &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
-                );
-            }
+            let written = (
+                vk::PipelineStageFlags2::VERTEX_SHADER,
+                vk::AccessFlags2::SHADER_STORAGE_WRITE,
+            );
+            buffer::barrier_to_host(device, cmd, out.buffer(), written);
         });
         let result = submitted
             .and(recorded)
