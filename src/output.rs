@@ -7,8 +7,9 @@
 //! file or the new one, never a truncated one; on an error (a full disk) the temporary file is
 //! removed and an older `walk.gif` is untouched. A signal (Ctrl-C, `kill`) removes the temporary
 //! files still open too, once [`install_signal_cleanup`] has run (see [`signal`] below). What
-//! no handler can catch (SIGKILL, a power cut) leaves its temporary file behind; the next write
-//! of the same file removes it, once no process of that id runs (on Linux, by `/proc`).
+//! no handler can catch (SIGKILL, a power cut) leaves its temporary file behind; a later write
+//! into the same folder removes it once it is ten minutes old and no process of its id runs
+//! (on Linux, by `/proc`; only the user's own files).
 //!
 //! GIF frame delays are whole hundredths of a second, so 30 fps cannot be one constant delay
 //! (3.33 cs). Each frame gets the delay that keeps the running total closest to the true time
@@ -95,42 +96,71 @@ pub struct AtomicFile {
     committed: bool,
 }
 
-/// Removes the temporary files an earlier write of `name` in `folder` left behind when its
-/// process was killed outright (SIGKILL, a power cut: no handler runs), by the process id in
-/// their names: `.NAME.PID.N.vkskin-tmp` whose PID is no running process. Only where
-/// `/proc` says which processes run (Linux); elsewhere they stay. Failures are ignored: this is
-/// tidying, and the new write does not depend on it.
-fn remove_stale_temporaries(folder: &Path, name: &std::ffi::OsStr) {
-    let proc_fs = Path::new("/proc/self");
-    if !proc_fs.exists() {
-        return;
-    }
-    let Some(name) = name.to_str() else { return };
-    let prefix = format!(".{name}.");
-    let Ok(entries) = std::fs::read_dir(folder) else {
-        return;
-    };
-    let me = std::process::id();
-    for entry in entries.flatten() {
-        let file = entry.file_name();
-        let Some(rest) = file
-            .to_str()
-            .and_then(|f| f.strip_prefix(&prefix))
-            .and_then(|r| r.strip_suffix(".vkskin-tmp"))
-        else {
-            continue;
+/// How old a left-behind temporary file must be before it is removed: a write in progress
+/// touches its file far more often than this.
+const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10 * 60);
+
+/// Removes the temporary files earlier writes into `folder` left behind when their process was
+/// killed outright (SIGKILL, the OOM killer, a power cut: no handler runs): every
+/// `.NAME.PID.N.vkskin-tmp` that is ours (the same user), untouched for [`STALE_AFTER`], and
+/// whose PID no running process has. Only where `/proc` says which processes run (Linux), and
+/// once per folder per process (a PNG sequence writes thousands of files into one folder).
+/// Failures are ignored: this is tidying, and the new write does not depend on it.
+fn remove_stale_temporaries(folder: &Path) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::MetadataExt;
+        static SCANNED: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+        let Ok(mut scanned) = SCANNED.lock() else {
+            return;
         };
-        // `PID.N`, both numbers.
-        let Some((pid, n)) = rest.split_once('.') else {
-            continue;
+        if scanned.iter().any(|f| f == folder) {
+            return;
+        }
+        scanned.push(folder.to_path_buf());
+        drop(scanned);
+        // Our own user: the owner of our /proc entry.
+        let Ok(me) = std::fs::metadata("/proc/self") else {
+            return;
         };
-        let (Ok(pid), Ok(_)) = (pid.parse::<u32>(), n.parse::<u64>()) else {
-            continue;
+        let Ok(entries) = std::fs::read_dir(folder) else {
+            return;
         };
-        if pid != me && !Path::new(&format!("/proc/{pid}")).exists() {
-            let _ = std::fs::remove_file(entry.path());
+        for entry in entries.flatten() {
+            let file = entry.file_name();
+            // `.NAME.PID.N.vkskin-tmp`: PID and N numbers.
+            let Some(rest) = file
+                .to_str()
+                .filter(|f| f.starts_with('.'))
+                .and_then(|f| f.strip_suffix(".vkskin-tmp"))
+            else {
+                continue;
+            };
+            let mut parts = rest.rsplitn(3, '.');
+            let (Some(n), Some(pid)) = (parts.next(), parts.next()) else {
+                continue;
+            };
+            let (Ok(pid), Ok(_)) = (pid.parse::<u32>(), n.parse::<u64>()) else {
+                continue;
+            };
+            let Ok(meta) = entry.metadata() else { continue };
+            let old = meta
+                .modified()
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age > STALE_AFTER);
+            // Only "no such process" counts as dead (not a permission error).
+            let dead = matches!(
+                std::fs::metadata(format!("/proc/{pid}")),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound
+            );
+            if meta.uid() == me.uid() && old && dead {
+                let _ = std::fs::remove_file(entry.path());
+            }
         }
     }
+    #[cfg(not(target_os = "linux"))]
+    let _ = folder;
 }
 
 impl AtomicFile {
@@ -150,19 +180,31 @@ impl AtomicFile {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
-        remove_stale_temporaries(&folder, name);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let mut temp_name = std::ffi::OsString::from(".");
-        temp_name.push(name);
-        temp_name.push(format!(".{}.{n}.vkskin-tmp", std::process::id()));
-        let temp = folder.join(temp_name);
-        // Registered before it exists, so that there is no moment when the file exists and a
-        // signal would not remove it.
-        let slot = signal::register(&temp);
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&temp);
+        remove_stale_temporaries(&folder);
+        // A name left by a killed process whose id this process now has (in a container every
+        // run may be PID 1) is taken: the next number is tried instead.
+        let mut attempt = 0;
+        let (temp, slot, file) = loop {
+            let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+            let mut temp_name = std::ffi::OsString::from(".");
+            temp_name.push(name);
+            temp_name.push(format!(".{}.{n}.vkskin-tmp", std::process::id()));
+            let temp = folder.join(temp_name);
+            // Registered before it exists, so that there is no moment when the file exists and
+            // a signal would not remove it.
+            let slot = signal::register(&temp);
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&temp);
+            match file {
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && attempt < 100 => {
+                    signal::unregister(slot);
+                    attempt += 1;
+                }
+                file => break (temp, slot, file),
+            }
+        };
         match file {
             Ok(file) => Ok(AtomicFile {
                 path: path.to_path_buf(),

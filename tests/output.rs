@@ -191,37 +191,39 @@ fn save_png_is_atomic_and_reads_back() {
 }
 
 /// A write left behind by a process killed outright (SIGKILL: no handler runs) is tidied up by
-/// the next write of the same file: its process no longer runs. Another file's, or a running
-/// process's, temporary file is left alone.
+/// a later write into the same folder once it is old and its process no longer runs; a fresh
+/// one, or a running process's, is left alone. A taken temporary name does not block a write.
 #[test]
-fn a_temporary_file_of_a_killed_process_is_removed_by_the_next_write() {
+fn a_temporary_file_of_a_killed_process_is_removed_by_a_later_write() {
     if !Path::new("/proc/self").exists() {
         eprintln!("skipped: no /proc to tell which processes run");
         return;
     }
     let dir = scratch("stale");
     let path = dir.join("a.gif");
-    // A process id that runs nowhere (above Linux's pid_max), ours, and another file's.
-    let dead = dir.join(".a.gif.4294967295.0.vkskin-tmp");
-    let alive = dir.join(format!(".a.gif.{}.99.vkskin-tmp", std::process::id()));
-    let other = dir.join(".b.gif.4294967295.0.vkskin-tmp");
-    for p in [&dead, &alive, &other] {
-        std::fs::write(p, "left behind").expect("a leftover");
+    let me = std::process::id();
+    // A process id that runs nowhere (above Linux's pid_max), twice: old and fresh; ours, old.
+    let dead_old = ".b.gif.4294967295.0.vkskin-tmp".to_string();
+    let dead_fresh = ".c.gif.4294967295.0.vkskin-tmp".to_string();
+    let alive_old = format!(".d.gif.{me}.99.vkskin-tmp");
+    let hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+    for name in [&dead_old, &dead_fresh, &alive_old] {
+        let f = std::fs::File::create(dir.join(name)).expect("a leftover");
+        if name != &dead_fresh {
+            f.set_modified(hour_ago).expect("set its time");
+        }
     }
-    let mut out = AtomicFile::create(&path).expect("create");
+    // The temporary names this process takes next are taken already (its other tests have
+    // taken fewer than 60 numbers so far).
+    for n in 0..60 {
+        let _ = std::fs::write(dir.join(format!(".a.gif.{me}.{n}.vkskin-tmp")), "taken");
+    }
+    let mut out = AtomicFile::create(&path).expect("create despite the taken names");
     out.write_all(b"new").expect("write");
     out.commit().expect("commit");
+    assert_eq!(std::fs::read_to_string(&path).expect("read"), "new");
     let left = names(&dir);
-    assert!(
-        !left.contains(&".a.gif.4294967295.0.vkskin-tmp".to_string()),
-        "{left:?}"
-    );
-    assert!(
-        left.contains(&format!(".a.gif.{}.99.vkskin-tmp", std::process::id())),
-        "{left:?}"
-    );
-    assert!(
-        left.contains(&".b.gif.4294967295.0.vkskin-tmp".to_string()),
-        "{left:?}"
-    );
+    assert!(!left.contains(&dead_old), "{left:?}");
+    assert!(left.contains(&dead_fresh), "{left:?}");
+    assert!(left.contains(&alive_old), "{left:?}");
 }

@@ -16,7 +16,7 @@ use vkskin::output::{self, ClipWriter, Target};
 use vkskin::rig::UP;
 
 use super::bind::load_rig;
-use super::render::{output_kind, picture_times, Args, CrowdArgs, Job};
+use super::render::{output_kind, picture_times, Args, CrowdArgs, Job, Pictures};
 
 /// The crowd made from the flags: the rig, the clips, the layout, the baking.
 pub fn scene(
@@ -67,17 +67,20 @@ pub fn render(args: Args) -> Result<(), super::Error> {
     }
     let started = Instant::now();
     let scene = scene(&args.rig, &args.more, &args.crowd, args.blend)?;
-    // The pictures span the longest clip (`--all`, and the range `--time` and `--from` may
-    // take), named in messages.
+    // Times (`--all`, and the range `--time` and `--from` may take) span the longest clip,
+    // named in messages as such; frames (`--frame`, `--frames`) are FILE's, at its frame rate.
     let clips = scene.clips();
-    let longest = (0..clips.len())
-        .max_by(|&a, &b| clips[a].duration().total_cmp(&clips[b].duration()))
-        .unwrap_or(0);
+    let by_time = !matches!(job.pictures, Pictures::Frame(_) | Pictures::Frames(..));
+    let clip = if by_time { scene.longest_clip() } else { 0 };
     let job = Job {
-        file: scene.names[longest].clone(),
+        file: if clip == 0 {
+            scene.names[0].clone()
+        } else {
+            format!("{} (the longest clip)", scene.names[clip])
+        },
         ..job
     };
-    let times = picture_times(&job, clips[longest])?;
+    let times = picture_times(&job, clips[clip])?;
     let is_clip = job.pictures.is_clip();
     let Size { width, height } = job.size.unwrap_or(if is_clip {
         Size::new(640, 360)

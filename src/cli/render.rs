@@ -105,7 +105,8 @@ pub struct Args {
 pub struct CrowdArgs {
     /// Draw a crowd of N characters (1 to 100,000), each playing FILE or one of MORE from its
     /// own start time, facing its own way, in one instanced draw per level of detail. --all
-    /// and the times of --time and --from span the longest of the clips.
+    /// and the times of --time and --from span the longest of the clips; --frame and --frames
+    /// are FILE's.
     #[arg(long, value_name = "N")]
     pub crowd: Option<usize>,
     /// The side of the square the crowd stands in, in metres, above 0 and at most 100,000 (a

@@ -559,13 +559,19 @@ impl CrowdRig {
             .collect()
     }
 
-    /// The longest clip's duration: the viewer's loop. (`render --all` draws FILE's clip's
-    /// length, as for one figure.)
+    /// The index of the longest clip (the first of equally long ones): the span of
+    /// `render --crowd --all` and of the viewer's loop.
+    pub fn longest_clip(&self) -> usize {
+        let clips = self.clips();
+        (0..clips.len())
+            .rev()
+            .max_by(|&a, &b| clips[a].duration().total_cmp(&clips[b].duration()))
+            .unwrap_or(0)
+    }
+
+    /// The longest clip's duration.
     pub fn duration(&self) -> f64 {
-        self.clips()
-            .iter()
-            .map(|c| c.duration())
-            .fold(0.0, f64::max)
+        self.clips()[self.longest_clip()].duration()
     }
 
     /// The box around every member over `times` (the camera's and the ground's).

@@ -883,9 +883,10 @@ impl CrowdPass {
         }
     }
 
-    /// Records the culling, **outside** a rendering scope: zero the instance counts, dispatch
-    /// cull.comp over the slot's members, and a barrier to the indirect draws. `height` is the
-    /// picture's height in pixels (for the level of detail).
+    /// Records the culling, **outside** a rendering scope: reset the indirect commands (every
+    /// level's index count, no instances), dispatch cull.comp over the slot's members, a barrier
+    /// to the indirect draws and the vertex shader, and a copy of the counts for the host.
+    /// `height` is the picture's height in pixels (for the level of detail).
     pub fn prepare(
         &self,
         cmd: vk::CommandBuffer,
@@ -954,8 +955,8 @@ impl CrowdPass {
             );
             device.cmd_dispatch(cmd, s.members.div_ceil(64), 1, 1);
             // POI: the compute pass's writes become the draw's input: the indirect commands
-            // (read by the draw itself), the visible lists (read by crowd.vert), and the counts
-            // (read back by the host after the fence).
+            // (read by the draw itself, and copied for the host below) and the visible lists
+            // (read by crowd.vert).
             let to_draw = [
                 vk::BufferMemoryBarrier2::default()
                     .src_stage_mask(vk::PipelineStageFlags2::COMPUTE_SHADER)
@@ -984,17 +985,11 @@ impl CrowdPass {
             let size = std::mem::size_of::<Draws>() as u64;
             let region = [vk::BufferCopy::default().size(size)];
             device.cmd_copy_buffer(cmd, s.draws.buffer(), s.counts.buffer(), &region);
-            let to_host = [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::COPY)
-                .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ)
-                .buffer(s.counts.buffer())
-                .size(vk::WHOLE_SIZE)];
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
+            let written = (
+                vk::PipelineStageFlags2::COPY,
+                vk::AccessFlags2::TRANSFER_WRITE,
             );
+            buffer::barrier_to_host(device, cmd, s.counts.buffer(), written);
         }
         Ok(())
     }

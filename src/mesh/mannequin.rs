@@ -183,6 +183,11 @@ pub fn build_prisms_in_pose(
     let world = if bvh_world.len() == skeleton.len() {
         bvh_world
     } else {
+        log::warn!(
+            "mannequin: a pose of {} matrices for {} joints; built in the rest pose instead",
+            bvh_world.len(),
+            skeleton.len()
+        );
         rest = skeleton.rest_world();
         &rest
     };
@@ -197,6 +202,7 @@ pub fn build_prisms_in_pose(
     order.sort_by_key(|&c| cones[c].joint);
     let mut mesh = Mesh::default();
     let mut weights = Vec::new();
+    let mut last_joint = None;
     for c in order {
         let cone = &cones[c];
         let axis = cone.b - cone.a;
@@ -205,7 +211,7 @@ pub fn build_prisms_in_pose(
         let u = dir.any_orthonormal_vector();
         let v = dir.cross(u);
         let base = mesh.positions.len() as u32;
-        // A ball (the head: a cone shorter than its radius) gets two rings across it, as a
+        // A ball (the head: a cone shorter than half its radius) gets two rings across it, as a
         // sphere's slices, so it is as tall as it is wide; a bone gets a ring at either end.
         let r = cone.r0.max(cone.r1);
         let ball = axis.length() < 0.5 * r;
@@ -235,14 +241,13 @@ pub fn build_prisms_in_pose(
         }
         let (ring0, ring1) = (base, base + k as u32);
         let (tip0, tip1) = (base + 2 * k as u32, base + 2 * k as u32 + 1);
-        let group = match mesh.groups.last() {
-            Some(g) if *g == skeleton.joints[cone.joint as usize].name => mesh.groups.len() - 1,
-            _ => {
-                mesh.groups
-                    .push(skeleton.joints[cone.joint as usize].name.clone());
-                mesh.groups.len() - 1
-            }
-        } as u32;
+        // A new group for each joint (by index: two joints may share a name).
+        if last_joint != Some(cone.joint) {
+            mesh.groups
+                .push(skeleton.joints[cone.joint as usize].name.clone());
+            last_joint = Some(cone.joint);
+        }
+        let group = mesh.groups.len() as u32 - 1;
         for i in 0..k as u32 {
             let j = (i + 1) % k as u32;
             // Counter-clockwise seen from outside: the sides, the far cap, the near cap.
@@ -1468,6 +1473,86 @@ fn assign_groups(skeleton: &Skeleton, cones: &[Cone], index: &ConeIndex, mesh: &
 #[cfg(test)]
 mod tests {
     use super::Tree;
+
+    /// The prism mannequin: every prism closed and wound outwards, every vertex in the group of
+    /// its cone's joint with weight 1 on it, the triangle budget about kept.
+    #[test]
+    fn prisms_are_closed_outward_and_grouped_by_their_joints() {
+        use glam::Vec3;
+        let bvh = crate::anim::bvh::parse(crate::anim::demo::walk_bvh(1).as_bytes(), "walk.bvh")
+            .expect("the demo walk parses");
+        let sk = bvh.skeleton;
+        let (mesh, weights) =
+            super::build_prisms_in_pose(&sk, &sk.rest_world(), glam::Mat4::IDENTITY, 1_000);
+        assert_eq!(weights.len(), mesh.positions.len());
+        assert!(
+            (500..=2_000).contains(&mesh.triangles.len()),
+            "{}",
+            mesh.triangles.len()
+        );
+        // Closed: every directed edge a→b meets a b→a.
+        let mut edges = std::collections::HashMap::new();
+        for t in &mesh.triangles {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *edges.entry((a, b)).or_insert(0i32) += 1;
+                *edges.entry((b, a)).or_insert(0i32) -= 1;
+            }
+        }
+        assert!(edges.values().all(|&n| n == 0), "an open or flipped prism");
+        // Outward: every prism is convex, so each face's normal points away from the centre
+        // of the prism it belongs to (its connected piece of the mesh).
+        let mut root: Vec<usize> = (0..mesh.positions.len()).collect();
+        fn find(root: &mut [usize], v: usize) -> usize {
+            let mut v = v;
+            while root[v] != v {
+                root[v] = root[root[v]];
+                v = root[v];
+            }
+            v
+        }
+        for t in &mesh.triangles {
+            for e in [t[1], t[2]] {
+                let (x, y) = (find(&mut root, t[0] as usize), find(&mut root, e as usize));
+                root[x] = y;
+            }
+        }
+        let mut sum = std::collections::HashMap::<usize, (Vec3, f32)>::new();
+        for (v, p) in mesh.positions.iter().enumerate() {
+            let e = sum.entry(find(&mut root, v)).or_insert((Vec3::ZERO, 0.0));
+            e.0 += *p;
+            e.1 += 1.0;
+        }
+        let mut faces = 0;
+        for t in &mesh.triangles {
+            let [a, b, c] = t.map(|v| mesh.positions[v as usize]);
+            let n = (b - a).cross(c - a);
+            if n.length() < 1e-6 * (b - a).length().max(1e-6) {
+                continue; // a zero-area face (a zero radius)
+            }
+            let (s, count) = sum[&find(&mut root, t[0] as usize)];
+            let centre = s / count;
+            assert!(
+                n.dot((a + b + c) / 3.0 - centre) > 0.0,
+                "a face turned inwards"
+            );
+            faces += 1;
+        }
+        assert!(faces > mesh.triangles.len() / 2);
+        for (v, w) in weights.iter().enumerate() {
+            assert_eq!(w.weights[0], 1.0);
+            let group = mesh
+                .triangles
+                .iter()
+                .position(|t| t.contains(&(v as u32)))
+                .map(|t| mesh.triangle_group[t]);
+            if let Some(g) = group {
+                assert_eq!(
+                    mesh.groups[g as usize],
+                    sk.joints[w.joints[0] as usize].name
+                );
+            }
+        }
+    }
 
     /// The common ancestor by the plain walk: up from `i`, the first joint that `j`'s walk
     /// up meets.
