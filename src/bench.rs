@@ -70,6 +70,27 @@ pub const QUICK_SIZES: [usize; 3] = [10_000, 50_000, 100_000];
 /// Pictures per second of clip time.
 pub const FPS: f64 = 60.0;
 
+/// A renderer for measuring: validation off (it would measure the layer, not the renderer),
+/// clay, the automatic normal path.
+fn bench_renderer(
+    device: &Option<String>,
+    width: u32,
+    height: u32,
+    msaa: u32,
+    skinning: Skinning,
+) -> Result<Renderer> {
+    Ok(Renderer::new(&RendererOptions {
+        device: device.clone(),
+        validation: false,
+        width,
+        height,
+        msaa,
+        normals: None,
+        color: gpu::ColorMode::Clay,
+        skinning,
+    })?)
+}
+
 /// What to measure.
 #[derive(Clone, Debug)]
 pub struct Options {
@@ -462,17 +483,13 @@ impl PathRun {
     /// Creates the renderer, uploads, and draws the first frame, timing each step.
     fn start(scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
         let t = Instant::now();
-        let renderer = Renderer::new(&RendererOptions {
-            device: options.device.clone(),
-            // Validation would measure the layer, not the renderer.
-            validation: false,
-            width: options.width,
-            height: options.height,
-            msaa: options.msaa,
-            normals: None,
-            color: gpu::ColorMode::Clay,
-            skinning: path.skinning(),
-        })?;
+        let renderer = bench_renderer(
+            &options.device,
+            options.width,
+            options.height,
+            options.msaa,
+            path.skinning(),
+        )?;
         let create = t.elapsed();
         let mut run = PathRun {
             path,
@@ -1428,16 +1445,13 @@ pub fn run_crowd(
     let mut scene = crowd_scene(clip, name, first)?;
     let build = started.elapsed();
     let joints = scene.rig().joint_count();
-    let mut renderer = Renderer::new(&RendererOptions {
-        device: options.device.clone(),
-        validation: false,
-        width: options.width,
-        height: options.height,
-        msaa: options.msaa,
-        normals: None,
-        color: gpu::ColorMode::Clay,
-        skinning: Skinning::Gpu,
-    })?;
+    let mut renderer = bench_renderer(
+        &options.device,
+        options.width,
+        options.height,
+        options.msaa,
+        Skinning::Gpu,
+    )?;
     let device = renderer.device_info().name.clone();
     let result = crowd_rows(&mut renderer, &mut scene, &counts, &options, &mut progress);
     let (lods, lod_pixels) = renderer
