@@ -1015,20 +1015,9 @@ impl CrowdPass {
                 self.pipelines[1]
             };
             push.crowd = [(l * self.max_members) as u32, 0];
-            push_constants(device, cmd, self.layout, &push);
-            // SAFETY: cmd is recording inside rendering; the handles outlive the submission.
+            self.bind(cmd, pipeline, &push, &[s.set], lod);
+            // SAFETY: cmd is recording inside rendering, with the level bound above.
             unsafe {
-                device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
-                device.cmd_bind_descriptor_sets(
-                    cmd,
-                    vk::PipelineBindPoint::GRAPHICS,
-                    self.layout,
-                    0,
-                    &[s.set],
-                    &[],
-                );
-                device.cmd_bind_vertex_buffers(cmd, 0, &[lod.vertices.buffer()], &[0]);
-                device.cmd_bind_index_buffer(cmd, lod.indices.buffer(), 0, vk::IndexType::UINT32);
                 // POI: one draw for every member at this level: the instance count is the
                 // culling pass's, read by the GPU from the buffer it wrote.
                 device.cmd_draw_indexed_indirect(
@@ -1041,6 +1030,33 @@ impl CrowdPass {
             }
         }
         Ok(self.lods.len() as u32)
+    }
+
+    /// Pushes `push` and binds `pipeline`, `sets` (from set 0) and level `lod`'s buffers.
+    fn bind(
+        &self,
+        cmd: vk::CommandBuffer,
+        pipeline: vk::Pipeline,
+        push: &super::pipeline::PushConstants,
+        sets: &[vk::DescriptorSet],
+        lod: &LodMesh,
+    ) {
+        let device = &self.device;
+        push_constants(device, cmd, self.layout, push);
+        // SAFETY: cmd is recording inside rendering; the handles outlive the submission.
+        unsafe {
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+            device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout,
+                0,
+                sets,
+                &[],
+            );
+            device.cmd_bind_vertex_buffers(cmd, 0, &[lod.vertices.buffer()], &[0]);
+            device.cmd_bind_index_buffer(cmd, lod.indices.buffer(), 0, vk::IndexType::UINT32);
+        }
     }
 
     /// What the culling decided for slot `slot`'s last frame; valid once its fence has
@@ -1098,21 +1114,10 @@ impl CrowdPass {
         let lod = &self.lods[0];
         let mut push = camera_push(camera, self.color, 1.0);
         push.crowd = [0, lod.vertex_count];
-        push_constants(device, cmd, self.layout, &push);
-        // SAFETY: recording inside rendering; the capture set is not in use (the caller waits
-        // for each capture).
+        // The capture set is not in use: the caller waits for each capture.
+        self.bind(cmd, pipeline, &push, &[s.set, self.capture_set], lod);
+        // SAFETY: recording inside rendering, with level 0 bound above.
         unsafe {
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
-            device.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                self.layout,
-                0,
-                &[s.set, self.capture_set],
-                &[],
-            );
-            device.cmd_bind_vertex_buffers(cmd, 0, &[lod.vertices.buffer()], &[0]);
-            device.cmd_bind_index_buffer(cmd, lod.indices.buffer(), 0, vk::IndexType::UINT32);
             device.cmd_draw_indexed(cmd, lod.index_count, members as u32, 0, 0, 0);
         }
         Ok(())
