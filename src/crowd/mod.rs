@@ -265,6 +265,9 @@ pub fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
 #[derive(Clone, Debug)]
 pub struct Crowd {
     members: Vec<Member>,
+    /// Each member's turn about +Y as a quaternion, made once: (0, sin, 0, cos) of half the
+    /// heading, what [`Instance`] carries.
+    turns: Vec<Quat>,
     paths: Vec<Path>,
     /// Mesh units per metre.
     metre: f32,
@@ -332,7 +335,7 @@ impl Crowd {
         let rows = n.div_ceil(columns);
         let cell = side / columns as f32;
         let mut rng = SplitMix(options.seed ^ 0x5EED_C0DE_F00D_u64);
-        let members = (0..n)
+        let members: Vec<Member> = (0..n)
             .map(|k| {
                 let (c, r) = (k % columns, k / columns);
                 // The centre of its cell, moved up to 0.3 cells either way: a grid, but not a
@@ -352,8 +355,13 @@ impl Crowd {
                 }
             })
             .collect();
+        let turns = members
+            .iter()
+            .map(|m| Quat::from_axis_angle(UP, m.heading))
+            .collect();
         Ok(Crowd {
             members,
+            turns,
             paths,
             metre,
         })
@@ -382,7 +390,7 @@ impl Crowd {
     pub fn placement(&self, i: usize, seconds: f64) -> Placement {
         let m = &self.members[i];
         let path = &self.paths[m.clip];
-        let rotation = Quat::from_axis_angle(UP, m.heading);
+        let rotation = self.turns[i];
         let u = m.start + seconds;
         let (clip_seconds, loops) = if path.duration > 0.0 && u.is_finite() {
             let loops = (u / path.duration).floor();
@@ -412,12 +420,11 @@ impl Crowd {
         // time in the clip and where it stands, 32 bytes; no hierarchy is walked.
         out.extend((0..self.members.len()).map(|i| {
             let p = self.placement(i, seconds);
-            let (s, c) = (self.members[i].heading * 0.5).sin_cos();
             Instance {
                 offset_time: [p.offset.x, p.offset.y, p.offset.z, p.clip_seconds as f32],
                 clip: p.clip as u32,
-                half_cos: c,
-                half_sin: s,
+                half_cos: p.rotation.w,
+                half_sin: p.rotation.y,
                 _pad: 0,
             }
         }));
