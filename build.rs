@@ -17,7 +17,13 @@ use std::process::Command;
 const STAGES: &[&str] = &["vert", "geom", "frag", "comp"];
 
 fn main() {
-    real_data_notice();
+    // What this script reads, and nothing else: the shaders (below), the compiler's name and
+    // this file. Printing any `rerun-if-changed` turns off cargo's default (rerun when any file
+    // of the package changes), so a build that changed no shader does not rerun this script
+    // and does not recompile vkskin. Never name a folder that holds `target/` (such as the
+    // checkout's parent): cargo scans a watched folder recursively, and every build writes
+    // into `target/`, so every build would look dirty.
+    println!("cargo:rerun-if-changed=build.rs");
     // The CPU half alone (`--no-default-features`) embeds no shader: it needs no compiler.
     if std::env::var_os("CARGO_FEATURE_GPU").is_none() {
         return;
@@ -96,40 +102,6 @@ fn compile(compiler: &str, src: &Path, out: &Path, defines: &[&str]) {
             src.display(),
             String::from_utf8_lossy(&output.stdout),
             String::from_utf8_lossy(&output.stderr)
-        );
-    }
-}
-
-/// Makes the real-data tests' skip visible: `cargo test` captures what a passing test prints, so
-/// a skip note is never seen. When the shared assets are absent, a build warning says so and the
-/// cfg `vkskin_real_data_absent` makes `tests/real_data.rs` show a test named after the skip.
-/// Reruns when `VKSKIN_ASSETS` changes or a folder on the way to the assets gains or loses an
-/// entry (a missing path would make cargo rerun this script on every build).
-fn real_data_notice() {
-    println!("cargo:rerun-if-env-changed=VKSKIN_ASSETS");
-    println!("cargo:rustc-check-cfg=cfg(vkskin_real_data_absent)");
-    let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets it"));
-    let assets = match std::env::var_os("VKSKIN_ASSETS") {
-        Some(dir) => PathBuf::from(dir),
-        None => manifest.join("../shared/assets"),
-    };
-    for dir in [manifest.join(".."), assets.join(".."), assets.clone()] {
-        if dir.is_dir() {
-            println!("cargo:rerun-if-changed={}", dir.display());
-        }
-    }
-    if !assets.join("bvh").is_dir() && std::env::var_os("VKSKIN_ASSETS").is_some() {
-        println!(
-            "cargo:warning=VKSKIN_ASSETS={} has no bvh/ folder: the real-data tests will fail",
-            assets.display()
-        );
-    }
-    if !assets.join("bvh").is_dir() {
-        println!("cargo:rustc-cfg=vkskin_real_data_absent");
-        println!(
-            "cargo:warning=no shared test data at {}: the real-data tests will skip \
-             (set VKSKIN_ASSETS to the shared assets folder)",
-            assets.display()
         );
     }
 }

@@ -1,31 +1,29 @@
 //! Whether the tests on real motion capture ran. They skip when the shared assets are absent
-//! (a user's clone), and `cargo test` hides what a passing test prints, so the skip is shown
-//! here as a test's name: `real_data_tests_were_skipped_no_shared_assets ... ok`. `build.rs`
-//! decides which of the two tests exists (and warns at build time too).
+//! (a user's clone), and `cargo test` hides what a passing test prints, so their skip notes are
+//! never seen. This file is a test without the test harness (`harness = false` in Cargo.toml):
+//! its `main` prints straight into `cargo test`'s output, so every run says in one line whether
+//! the real data was there. The switch lives here, at run time, not in a `cfg` that the build
+//! script sets: the library's build never depends on where the test data is.
 
 mod common;
 
-/// Shown in `cargo test`'s output when the real-data tests skipped.
-#[cfg(vkskin_real_data_absent)]
-#[test]
-fn real_data_tests_were_skipped_no_shared_assets() {
-    // Built without the assets; if they are here now, the build is stale (cargo reruns build.rs
-    // when the folder appears, so this means VKSKIN_ASSETS differs between build and run).
-    assert!(
-        common::assets("this check").is_none(),
-        "the shared assets appeared after the build: rebuild so that the real-data tests count"
-    );
-}
-
-/// The real data is found and holds the clips the tests read.
-#[cfg(not(vkskin_real_data_absent))]
-#[test]
-fn real_data_is_present() {
-    let assets = common::assets("real_data_is_present")
-        .expect("build.rs found the shared assets; they must be there at run time too");
-    assert!(
-        !common::asset_bvhs(&assets).is_empty(),
-        "no BVH in {}",
-        assets.display()
-    );
+fn main() {
+    match common::assets("the real-data tests") {
+        Some(assets) => {
+            let bvhs = common::asset_bvhs(&assets);
+            assert!(!bvhs.is_empty(), "no BVH in {}", assets.display());
+            println!(
+                "real data: {} BVH files at {}: the real-data tests ran on them",
+                bvhs.len(),
+                assets.display()
+            );
+        }
+        None => println!(
+            "real data: SKIPPED: no shared assets at {} (set VKSKIN_ASSETS to the shared \
+             assets folder); the tests that need real motion capture passed without running",
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../shared/assets")
+                .display()
+        ),
+    }
 }
