@@ -1,15 +1,19 @@
 //! Pictures and files out: one PNG, an animated GIF, a numbered PNG sequence
 //! (`DIR/frame_0001.png`), and [`AtomicFile`], through which every output of vkskin is written.
 //!
-//! **Nothing half-written under its final name.** Every output goes to a temporary file in the
-//! same folder (`.NAME.PID.N.vkskin-tmp`) and is renamed into place only once it is complete and
-//! synced to disk. `rename` within one folder is atomic, so a reader of `walk.gif` sees the old
+//! **Nothing half-written under its final name.** Every output to a file (or to a new name) goes
+//! to a temporary file in the same folder (`.NAME.PID.N.vkskin-tmp`) and is renamed into place
+//! only once it is complete and synced to disk. `rename` within one folder is atomic, so a reader of `walk.gif` sees the old
 //! file or the new one, never a truncated one; on an error (a full disk) the temporary file is
 //! removed and an older `walk.gif` is untouched. A signal (Ctrl-C, `kill`) removes the temporary
 //! files still open too, once [`install_signal_cleanup`] has run (see [`signal`] below). What
 //! no handler can catch (SIGKILL, a power cut) leaves its temporary file behind; a later write
 //! into the same folder removes it once it is ten minutes old and no process of its id runs
 //! (on Linux, by `/proc`; only the user's own files).
+//!
+//! What is not a file is not replaced: a FIFO, a device (`/dev/null`) or `/dev/stdout` is
+//! written straight through, a symlink keeps pointing where it did while its target is
+//! replaced, and a replaced file keeps its mode and owner ([`AtomicFile`] has the rules).
 //!
 //! GIF frame delays are whole hundredths of a second, so 30 fps cannot be one constant delay
 //! (3.33 cs). Each frame gets the delay that keeps the running total closest to the true time
@@ -62,6 +66,13 @@ impl Target {
         {
             Some(e) if e == "png" => Ok(Target::Png(path.to_path_buf())),
             Some(e) if e == "gif" => Ok(Target::Gif(path.to_path_buf())),
+            // Something that is there and no folder (`-o /dev/stdout`, a file `frames`): a
+            // PNG sequence cannot go there, and the format of one file cannot be guessed.
+            None if path.exists() => Err(error(
+                path,
+                "is not a folder, so it cannot hold a PNG sequence; name a .png or .gif (a \
+                 symlink such as out.gif -> /dev/stdout writes one to stdout)",
+            )),
             None => Ok(Target::Folder(path.to_path_buf())),
             Some(e) => Err(error(
                 path,
@@ -69,13 +80,100 @@ impl Target {
             )),
         }
     }
+
+    /// After a PNG sequence of `written` frames into this folder is complete: removes the
+    /// frames an older, longer sequence left past it (`frame_0051.png` ... after 50 new ones),
+    /// so that the folder holds one sequence, not the new one with the old one's tail. Returns
+    /// how many were removed; nothing to do (0) for a PNG or a GIF.
+    ///
+    /// Only names of exactly our form ([`frame_name`]: `frame_` and the number, zero-padded
+    /// to 4 digits, no other leading zero, `.png`) with a number above `written`, and only
+    /// files and symlinks (a symlink is removed, not its target): `frame_00051.png`,
+    /// `frame_51.png` or `frame_0051.PNG` are not ours and stay. Called only once the new
+    /// sequence is complete, every frame renamed into place: a render that fails or is
+    /// interrupted keeps the older sequence's tail (and its own frames written so far). A
+    /// frame that cannot be removed is an error naming it: the folder would hold two
+    /// sequences.
+    pub fn remove_older_frames(&self, written: usize) -> Result<usize, OutputError> {
+        let Target::Folder(dir) = self else {
+            return Ok(0);
+        };
+        let entries = std::fs::read_dir(dir)
+            .map_err(|e| error(dir, format!("cannot list the folder: {e}")))?;
+        let mut removed = 0;
+        for entry in entries {
+            let entry = entry.map_err(|e| error(dir, format!("cannot list the folder: {e}")))?;
+            let older = frame_number(&entry.file_name()).is_some_and(|n| n > written as u64);
+            // The entry's own type: a symlink is not followed.
+            let file = entry
+                .file_type()
+                .is_ok_and(|t| t.is_file() || t.is_symlink());
+            if older && file {
+                let path = entry.path();
+                std::fs::remove_file(&path).map_err(|e| {
+                    error(
+                        &path,
+                        format!(
+                            "cannot remove this frame of an older, longer sequence ({e}); \
+                             the {written} new frames are in place"
+                        ),
+                    )
+                })?;
+                removed += 1;
+            }
+        }
+        Ok(removed)
+    }
+}
+
+/// The name of frame `n` (from 1) of a PNG sequence: `frame_0001.png`, ..., `frame_9999.png`,
+/// `frame_10000.png`.
+pub fn frame_name(n: usize) -> String {
+    format!("frame_{n:04}.png")
+}
+
+/// The number of a [`frame_name`], or `None` for any other name (`frame_00051.png`,
+/// `frame_51.png`, `frame_+051.png`, `frame_0051.PNG`).
+fn frame_number(name: &std::ffi::OsStr) -> Option<u64> {
+    let digits = name.to_str()?.strip_prefix("frame_")?.strip_suffix(".png")?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let n: u64 = digits.parse().ok()?;
+    (format!("{n:04}") == digits).then_some(n)
 }
 
 // ---- atomic files ---------------------------------------------------------------------------
 
-/// A file being written under a temporary name beside its final one, renamed into place by
-/// [`commit`](AtomicFile::commit). Dropped without `commit` (an error, a panic), it removes the
-/// temporary file and leaves whatever was at the final name untouched.
+/// A file being written for `-o NAME`, by whichever of two ways the thing at `NAME` allows.
+///
+/// **Replaced atomically**: nothing, or a regular file, at the name (once symlinks are
+/// followed). The data goes to a temporary file beside it, `.NAME.PID.N.vkskin-tmp`, renamed
+/// over the name by [`commit`](AtomicFile::commit). Dropped without `commit` (an error, a
+/// panic), it removes the temporary file and leaves whatever was at the name untouched.
+///
+/// - A **symlink** stays a symlink: its final target is what is replaced (the temporary file
+///   goes in the target's folder, where the rename is atomic). A dangling symlink gets its
+///   target created; a symlink loop is one error line.
+/// - A replaced file keeps its **permission bits** (`rwx` for owner, group and others; not
+///   set-user/group-id, since the content is new) and, where we are allowed to (as root, or a
+///   group we are in), its **owner and group**: `chmod 600 secret.obj` stays private, and root
+///   writing a user's file leaves it that user's. A new file gets `0666 & ~umask`, as from
+///   any other program. (ACLs and extended attributes are not copied; a file with several
+///   hard links gets a fresh one under this name, the other names keep the old content.)
+/// - A temporary name fits in 255 bytes whatever the final name: a long `NAME` is shortened
+///   in the temporary name (at a character boundary).
+///
+/// **Written straight through**: a FIFO, a character or block device (`/dev/null`, a tty), or
+/// a file descriptor of this process by name (`/dev/stdout`, `/dev/stderr`, `/dev/fd/N`,
+/// `/proc/self/fd/N`, or a symlink that leads to one). These are not files that a rename could
+/// replace without breaking them (renaming over `/dev/null` as root would replace the
+/// system's), and they are the usual Unix idioms: `-o /dev/stdout | gzip`, `-o fifo`. They are
+/// opened and written, with no temporary file and no rename; a FIFO's open waits for its reader,
+/// as every writer's does. A descriptor of ours is duplicated, not opened again, so that it
+/// writes exactly where the shell pointed it (`>> log` appends; re-opening `/proc/self/fd/1`
+/// would start at byte 0 of the file). There is no older file to keep here: what was written
+/// before an error stays written, and the error is reported as for any file.
 ///
 /// ```no_run
 /// use std::io::Write;
@@ -85,15 +183,120 @@ impl Target {
 /// # Ok::<(), vkskin::output::OutputError>(())
 /// ```
 pub struct AtomicFile {
+    /// The name as given, for messages.
     path: PathBuf,
-    temp: PathBuf,
+    how: How,
     /// `None` once committed or discarded.
     file: Option<BufWriter<File>>,
-    /// Where the temporary path sits in the signal handler's registry (`None` when it was
-    /// full: the file is still written atomically, only a signal would leave it behind).
-    slot: Option<usize>,
-    /// Renamed into place: nothing to remove.
+    /// Renamed into place (or, straight through, flushed): nothing to remove.
     committed: bool,
+}
+
+/// How an [`AtomicFile`] reaches its destination.
+enum How {
+    /// A temporary file `temp` renamed over `target` (the name, symlinks followed) at commit.
+    Replace {
+        target: PathBuf,
+        temp: PathBuf,
+        /// Where `temp` sits in the signal handler's registry (`None` when it was full: the
+        /// file is still written atomically, only a signal would leave it behind).
+        slot: Option<usize>,
+    },
+    /// Opened and written as it is: nothing to rename, nothing to remove.
+    Through,
+}
+
+/// Where `-o NAME` leads once symlinks are followed: see [`AtomicFile`].
+#[derive(Debug)]
+enum Destination {
+    /// Nothing, or a regular file (`old`), at `target`: written beside it, renamed over it.
+    Replace {
+        target: PathBuf,
+        old: Option<std::fs::Metadata>,
+    },
+    /// Something that is not a regular file (a FIFO, a device): opened and written.
+    Open(PathBuf),
+    /// A file descriptor of this process, named `/dev/stdout`, `/dev/fd/N`, ...: duplicated.
+    #[cfg(unix)]
+    Descriptor(std::os::fd::RawFd),
+}
+
+/// The longest name one folder entry may have on the usual file systems (ext4, XFS, Btrfs,
+/// tmpfs: `NAME_MAX`, in bytes).
+const NAME_MAX: usize = 255;
+
+/// Symlinks followed before giving up, as the kernel does (`MAXSYMLINKS` is 40 on Linux).
+const MAX_SYMLINKS: usize = 40;
+
+/// The end of every temporary name: `.NAME.PID.N` + this.
+const TEMP_SUFFIX: &str = ".vkskin-tmp";
+
+/// The temporary name for final name `name`, process `pid`, number `n`:
+/// `.NAME.PID.N.vkskin-tmp`, with `NAME` shortened (at a UTF-8 character boundary, or at any
+/// byte for a name that is not UTF-8) so that the whole fits in [`NAME_MAX`] bytes. A final
+/// name of up to 255 bytes is allowed, so without the shortening names of 237 bytes and more
+/// could not be written at all ("File name too long"). The shortened part is only there to
+/// tell a person whose file it was; nothing maps a temporary name back to its final name.
+fn temp_name(name: &std::ffi::OsStr, pid: u32, n: u64) -> std::ffi::OsString {
+    let tail = format!(".{pid}.{n}{TEMP_SUFFIX}");
+    // At most 1 + 10 + 1 + 20 + 11 = 43 bytes of tail and the leading dot: at least 211
+    // bytes are left for NAME.
+    let room = NAME_MAX - 1 - tail.len();
+    let mut temp = std::ffi::OsString::from(".");
+    temp.push(shorten(name, room));
+    temp.push(tail);
+    temp
+}
+
+/// `name` cut to at most `room` bytes: at a character boundary when it is UTF-8.
+#[cfg(unix)]
+fn shorten(name: &std::ffi::OsStr, room: usize) -> std::ffi::OsString {
+    use std::os::unix::ffi::OsStrExt;
+    let bytes = name.as_bytes();
+    let mut end = bytes.len().min(room);
+    if let Ok(text) = std::str::from_utf8(bytes) {
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+    }
+    std::ffi::OsStr::from_bytes(&bytes[..end]).to_os_string()
+}
+
+/// `name` cut to at most `room` bytes of its UTF-8 form, at a character boundary.
+#[cfg(not(unix))]
+fn shorten(name: &std::ffi::OsStr, room: usize) -> std::ffi::OsString {
+    let text = name.to_string_lossy();
+    let mut end = text.len().min(room);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    text[..end].into()
+}
+
+/// The process id and number of a temporary name that [`temp_name`] makes, else `None`.
+/// Exactly that form, and no other: a leading dot, a non-empty `NAME`, then `.PID.N` as plain
+/// decimal numbers (digits only, no sign, no leading zero, in range) and `.vkskin-tmp`, 255
+/// bytes at most. A shortened `NAME`, or one that is not UTF-8, is recognised like any other.
+fn parse_temp_name(file: &[u8]) -> Option<(u32, u64)> {
+    let rest = file
+        .strip_prefix(b".")?
+        .strip_suffix(TEMP_SUFFIX.as_bytes())
+        .filter(|_| file.len() <= NAME_MAX)?;
+    let mut parts = rest.rsplitn(3, |&b| b == b'.');
+    let (n, pid, name) = (parts.next()?, parts.next()?, parts.next()?);
+    if name.is_empty() {
+        return None;
+    }
+    fn number<T: std::str::FromStr>(digits: &[u8]) -> Option<T> {
+        let plain = !digits.is_empty()
+            && digits.iter().all(u8::is_ascii_digit)
+            && (digits.len() == 1 || digits[0] != b'0');
+        // Digits only, so UTF-8, and `parse` only checks the range.
+        plain
+            .then(|| std::str::from_utf8(digits).ok()?.parse().ok())
+            .flatten()
+    }
+    Some((number(pid)?, number(n)?))
 }
 
 /// How old a left-behind temporary file must be before it is removed: a write in progress
@@ -102,13 +305,15 @@ const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10 * 60)
 
 /// Removes the temporary files earlier writes into `folder` left behind when their process was
 /// killed outright (SIGKILL, the OOM killer, a power cut: no handler runs): every
-/// `.NAME.PID.N.vkskin-tmp` that is ours (the same user), untouched for [`STALE_AFTER`], and
-/// whose PID no running process has. Only where `/proc` says which processes run (Linux), and
-/// once per folder per process (a PNG sequence writes thousands of files into one folder).
-/// Failures are ignored: this is tidying, and the new write does not depend on it.
+/// `.NAME.PID.N.vkskin-tmp` ([`parse_temp_name`]) that is ours (the same user), untouched for
+/// [`STALE_AFTER`], and whose PID no running process has. Only where `/proc` says which
+/// processes run (Linux), and once per folder per process (a PNG sequence writes thousands of
+/// files into one folder). Failures are ignored: this is tidying, and the new write does not
+/// depend on it.
 fn remove_stale_temporaries(folder: &Path) {
     #[cfg(target_os = "linux")]
     {
+        use std::os::unix::ffi::OsStrExt;
         use std::os::unix::fs::MetadataExt;
         static SCANNED: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
         let Ok(mut scanned) = SCANNED.lock() else {
@@ -127,20 +332,7 @@ fn remove_stale_temporaries(folder: &Path) {
             return;
         };
         for entry in entries.flatten() {
-            let file = entry.file_name();
-            // `.NAME.PID.N.vkskin-tmp`: PID and N numbers.
-            let Some(rest) = file
-                .to_str()
-                .filter(|f| f.starts_with('.'))
-                .and_then(|f| f.strip_suffix(".vkskin-tmp"))
-            else {
-                continue;
-            };
-            let mut parts = rest.rsplitn(3, '.');
-            let (Some(n), Some(pid)) = (parts.next(), parts.next()) else {
-                continue;
-            };
-            let (Ok(pid), Ok(_)) = (pid.parse::<u32>(), n.parse::<u64>()) else {
+            let Some((pid, _)) = parse_temp_name(entry.file_name().as_bytes()) else {
                 continue;
             };
             let Ok(meta) = entry.metadata() else { continue };
@@ -163,66 +355,306 @@ fn remove_stale_temporaries(folder: &Path) {
     let _ = folder;
 }
 
+/// The file descriptor of this process that `path` names, if it names one in the usual
+/// spellings: `/dev/stdout` (1), `/dev/stderr` (2), `/dev/stdin` (0), `/dev/fd/N`,
+/// `/proc/self/fd/N`, `/proc/thread-self/fd/N`, `/proc/PID/fd/N` and
+/// `/proc/PID/task/TID/fd/N` with our own PID (what the others become once their folders'
+/// symlinks are resolved).
+#[cfg(unix)]
+fn own_descriptor(path: &Path) -> Option<std::os::fd::RawFd> {
+    let text = path.to_str()?;
+    match text {
+        "/dev/stdin" => return Some(0),
+        "/dev/stdout" => return Some(1),
+        "/dev/stderr" => return Some(2),
+        _ => {}
+    }
+    let (folder, n) = text.rsplit_once('/')?;
+    let pid = std::process::id().to_string();
+    let ours = folder == "/dev/fd"
+        || folder == "/proc/self/fd"
+        || folder == "/proc/thread-self/fd"
+        || folder == format!("/proc/{pid}/fd")
+        || folder
+            .strip_prefix(&format!("/proc/{pid}/task/"))
+            .and_then(|t| t.strip_suffix("/fd"))
+            .is_some_and(|tid| !tid.is_empty() && tid.bytes().all(|b| b.is_ascii_digit()));
+    let plain = !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit());
+    if ours && plain {
+        n.parse().ok()
+    } else {
+        None
+    }
+}
+
+/// Follows `path` to its [`Destination`]: symlink by symlink (at most [`MAX_SYMLINKS`]), each
+/// relative target read from its link's folder, until a name that is our own descriptor, lies
+/// in `/proc` (the kernel's names, never replaced), or is not a symlink. The folders on the
+/// way are resolved by the kernel (`canonicalize`), so `/dev/fd/1` is seen as our
+/// `/proc/PID/fd/1`.
+fn resolve(path: &Path) -> Result<Destination, OutputError> {
+    let mut current = path.to_path_buf();
+    for _ in 0..=MAX_SYMLINKS {
+        let name = current
+            .file_name()
+            .ok_or_else(|| error(path, "names no file (it ends in `..` or is empty)"))?
+            .to_os_string();
+        // The folder with its symlinks resolved; where it cannot be (it does not exist), the
+        // name is kept as it is and the error comes from creating the file.
+        let folder = match current.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if let Ok(real) = std::fs::canonicalize(&folder) {
+            current = real.join(&name);
+        }
+        #[cfg(unix)]
+        if let Some(fd) = own_descriptor(&current) {
+            return Ok(Destination::Descriptor(fd));
+        }
+        if current.starts_with("/proc") {
+            return Ok(Destination::Open(current));
+        }
+        match std::fs::symlink_metadata(&current) {
+            Ok(meta) if meta.file_type().is_symlink() => {
+                let link = std::fs::read_link(&current)
+                    .map_err(|e| error(path, format!("cannot read the symlink: {e}")))?;
+                // `join` keeps an absolute target as it is.
+                current = current
+                    .parent()
+                    .map_or_else(|| link.clone(), |folder| folder.join(&link));
+            }
+            Ok(meta) if meta.is_file() => {
+                return Ok(Destination::Replace {
+                    target: current,
+                    old: Some(meta),
+                })
+            }
+            Ok(meta) if meta.is_dir() => {
+                return Err(error(path, "is a folder; name a file to write"));
+            }
+            Ok(_) => return Ok(Destination::Open(current)),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                return Ok(Destination::Replace {
+                    target: current,
+                    old: None,
+                })
+            }
+            Err(e) => return Err(error(path, format!("cannot write there: {e}"))),
+        }
+    }
+    Err(error(
+        path,
+        format!("more than {MAX_SYMLINKS} symlinks in a row (a symlink loop?)"),
+    ))
+}
+
+/// Refuses, before any work, a name [`AtomicFile::create`] would refuse: a folder, a symlink
+/// loop, a symlink to a folder, a name under a folder that does not exist. Creates nothing.
+pub fn check_writable(path: &Path) -> Result<(), OutputError> {
+    if let Destination::Replace { target, .. } = resolve(path)? {
+        let folder = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if !folder.is_dir() {
+            let shown = if target == path {
+                String::new()
+            } else {
+                format!(" (the symlink leads to {})", target.display())
+            };
+            return Err(error(
+                path,
+                format!("cannot write there: {} is not a folder{shown}", folder.display()),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Whether standard output is where an output is being written (`-o /dev/stdout`, or a pipe
+/// or file that both lead to): then every other line for stdout (the "wrote ..." summary)
+/// must go to stderr instead, or it would end up inside the data. Set by
+/// [`AtomicFile::create`]; never cleared.
+pub fn stdout_taken() -> bool {
+    STDOUT_TAKEN.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+static STDOUT_TAKEN: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Notes in [`STDOUT_TAKEN`] whether `file`, written straight through, is the same file as
+/// standard output: the same pipe, FIFO, socket or regular file. Not a character device: a
+/// terminal shows a summary after the data harmlessly, and `-o /dev/null > /dev/null` asks
+/// for quiet, not for the summary on stderr.
+#[cfg(unix)]
+fn note_if_stdout(file: &File) {
+    use std::os::fd::AsFd;
+    use std::os::unix::fs::{FileTypeExt, MetadataExt};
+    let Ok(stdout) = io::stdout().as_fd().try_clone_to_owned() else {
+        return;
+    };
+    let (Ok(ours), Ok(out)) = (file.metadata(), File::from(stdout).metadata()) else {
+        return;
+    };
+    if ours.dev() == out.dev() && ours.ino() == out.ino() && !ours.file_type().is_char_device() {
+        STDOUT_TAKEN.store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+/// A duplicate of our descriptor `fd`, for writing to (see [`AtomicFile`] on why not re-open).
+#[cfg(unix)]
+fn duplicate(path: &Path, fd: std::os::fd::RawFd) -> Result<File, OutputError> {
+    use std::os::fd::FromRawFd;
+    // SAFETY: F_DUPFD_CLOEXEC reads no memory; it returns a new descriptor (>= 3, closed on
+    // exec) or -1. Nothing else owns the new one, so the File may close it.
+    let copy = unsafe { libc::fcntl(fd, libc::F_DUPFD_CLOEXEC, 3) };
+    if copy < 0 {
+        let e = io::Error::last_os_error();
+        return Err(error(path, format!("cannot write: descriptor {fd}: {e}")));
+    }
+    // SAFETY: `copy` is a descriptor this process just made and nothing else owns.
+    let file = unsafe { File::from_raw_fd(copy) };
+    // SAFETY: F_GETFL reads the descriptor's flags and touches no memory.
+    let flags = unsafe { libc::fcntl(copy, libc::F_GETFL) };
+    if flags >= 0 && (flags & libc::O_ACCMODE) == libc::O_RDONLY {
+        return Err(error(
+            path,
+            format!("cannot write: descriptor {fd} is open for reading only"),
+        ));
+    }
+    Ok(file)
+}
+
+/// Makes the new file `file` look like the one it replaces, `old`: permission bits, then owner
+/// and group where allowed (see [`AtomicFile`]). The mode is set after `fchown`, which clears
+/// set-id bits and may otherwise leave the mode changed.
+#[cfg(unix)]
+fn keep_owner_and_mode(file: &File, old: &std::fs::Metadata) -> io::Result<()> {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let new = file.metadata()?;
+    if new.uid() != old.uid() || new.gid() != old.gid() {
+        // Root may give the file to anyone; its owner may change the group to one they are
+        // in. Anything else is not allowed, and not an error: the file is written either way.
+        if std::os::unix::fs::fchown(file, Some(old.uid()), Some(old.gid())).is_err() {
+            let _ = std::os::unix::fs::fchown(file, None, Some(old.gid()));
+        }
+    }
+    file.set_permissions(std::fs::Permissions::from_mode(old.mode() & 0o777))
+}
+
 impl AtomicFile {
-    /// Starts writing `path`: creates `.NAME.PID.N.vkskin-tmp` in the same folder (the same
-    /// file system, so the final rename is atomic). `path` itself is not touched yet.
+    /// Starts writing `path` (see [`AtomicFile`] for which way). To be replaced: creates the
+    /// temporary file in the folder of the name's final target (the same file system, so the
+    /// rename is atomic), with the old file's mode and owner; the name itself is not touched
+    /// yet. Straight through: opens it (a FIFO waits here for its reader).
     pub fn create(path: &Path) -> Result<AtomicFile, OutputError> {
+        let (target, old) = match resolve(path)? {
+            Destination::Replace { target, old } => (target, old),
+            Destination::Open(real) => {
+                // No create, and `truncate` only matters for a regular file (one reached
+                // through /proc): as `>` would do. FIFOs and devices ignore it.
+                let file = std::fs::OpenOptions::new()
+                    .write(true)
+                    .truncate(true)
+                    .open(&real)
+                    .map_err(|e| error(path, format!("cannot open for writing: {e}")))?;
+                return Ok(AtomicFile::through(path, file));
+            }
+            #[cfg(unix)]
+            Destination::Descriptor(fd) => {
+                let file = duplicate(path, fd)?;
+                return Ok(AtomicFile::through(path, file));
+            }
+        };
+        let (temp, slot, file) = AtomicFile::create_temporary(path, &target, old.as_ref())?;
+        #[cfg(unix)]
+        if let Some(old) = &old {
+            if let Err(e) = keep_owner_and_mode(&file, old) {
+                drop(file);
+                let _ = std::fs::remove_file(&temp);
+                signal::unregister(slot);
+                return Err(error(path, format!("cannot keep the old file's mode: {e}")));
+            }
+        }
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            how: How::Replace { target, temp, slot },
+            file: Some(BufWriter::new(file)),
+            committed: false,
+        })
+    }
+
+    fn through(path: &Path, file: File) -> AtomicFile {
+        #[cfg(unix)]
+        note_if_stdout(&file);
+        AtomicFile {
+            path: path.to_path_buf(),
+            how: How::Through,
+            file: Some(BufWriter::new(file)),
+            committed: false,
+        }
+    }
+
+    /// Creates `.NAME.PID.N.vkskin-tmp` beside `target`, registered with the signal handler.
+    /// An `old` file's permission bits are the new file's from its first moment (less the
+    /// umask), so that a private file's data is never readable by others on the way.
+    fn create_temporary(
+        path: &Path,
+        target: &Path,
+        old: Option<&std::fs::Metadata>,
+    ) -> Result<(PathBuf, Option<usize>, File), OutputError> {
         use std::sync::atomic::{AtomicU64, Ordering};
         static COUNTER: AtomicU64 = AtomicU64::new(0);
 
-        if path.is_dir() {
-            return Err(error(path, "is a folder; name a file to write"));
-        }
-        let name = path
+        let name = target
             .file_name()
             .ok_or_else(|| error(path, "names no file (it ends in `..` or is empty)"))?;
-        let folder = match path.parent() {
+        let folder = match target.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
         };
         remove_stale_temporaries(&folder);
+        let mut options = std::fs::OpenOptions::new();
+        options.write(true).create_new(true);
+        #[cfg(unix)]
+        if let Some(old) = old {
+            use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+            options.mode(old.permissions().mode() & 0o777);
+        }
+        #[cfg(not(unix))]
+        let _ = old;
         // A name left by a killed process whose id this process now has (in a container every
         // run may be PID 1) is taken: the next number is tried instead.
         let mut attempt = 0;
-        let (temp, slot, file) = loop {
+        loop {
             let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-            let mut temp_name = std::ffi::OsString::from(".");
-            temp_name.push(name);
-            temp_name.push(format!(".{}.{n}.vkskin-tmp", std::process::id()));
-            let temp = folder.join(temp_name);
+            let temp = folder.join(temp_name(name, std::process::id(), n));
             // Registered before it exists, so that there is no moment when the file exists and
             // a signal would not remove it.
             let slot = signal::register(&temp);
-            let file = std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&temp);
-            match file {
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && attempt < 100 => {
+            match options.open(&temp) {
+                Ok(file) => return Ok((temp, slot, file)),
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists && attempt < 100 => {
                     signal::unregister(slot);
                     attempt += 1;
                 }
-                file => break (temp, slot, file),
-            }
-        };
-        match file {
-            Ok(file) => Ok(AtomicFile {
-                path: path.to_path_buf(),
-                temp,
-                file: Some(BufWriter::new(file)),
-                slot,
-                committed: false,
-            }),
-            Err(e) => {
-                signal::unregister(slot);
-                Err(error(path, format!("cannot create: {e}")))
+                Err(e) => {
+                    signal::unregister(slot);
+                    return Err(error(path, format!("cannot create: {e}")));
+                }
             }
         }
     }
 
-    /// The final path.
+    /// The final path, as given to [`create`](Self::create).
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Whether this file is written straight through (a FIFO, a device, `/dev/stdout`) rather
+    /// than replaced atomically.
+    pub fn is_straight_through(&self) -> bool {
+        matches!(self.how, How::Through)
     }
 
     /// An [`OutputError`] naming the final path, for a failed `write`.
@@ -232,26 +664,37 @@ impl AtomicFile {
 
     /// Flushes, syncs the data to disk, and renames the file into place. Only after `Ok` does
     /// the final path hold the new content; on `Err` the temporary file is gone and the final
-    /// path is as it was.
+    /// path is as it was. Straight through: flushes and syncs (what cannot sync, a pipe or a
+    /// terminal, is not an error).
     pub fn commit(mut self) -> Result<(), OutputError> {
-        let writer = self.file.take().expect("an AtomicFile is committed once");
-        let result = writer
+        let Some(writer) = self.file.take() else {
+            return Err(error(&self.path, "already written (a bug: please report it)"));
+        };
+        let file = writer
             .into_inner()
-            .map_err(|e| e.into_error())
-            // The data must be on disk before the new name points at it: else a crash just
-            // after the rename can leave an empty file under the final name.
-            .and_then(|file| file.sync_all())
-            .and_then(|()| std::fs::rename(&self.temp, &self.path));
+            .map_err(|e| error(&self.path, format!("cannot write: {}", e.into_error())))?;
+        let How::Replace { target, temp, slot } = &mut self.how else {
+            self.committed = true;
+            return match file.sync_all() {
+                Err(e) if !cannot_sync(&e) => Err(error(&self.path, format!("cannot write: {e}"))),
+                _ => Ok(()),
+            };
+        };
+        // The data must be on disk before the new name points at it: else a crash just after
+        // the rename can leave an empty file under the final name.
+        let result = file
+            .sync_all()
+            .and_then(|()| std::fs::rename(&*temp, &*target));
         match result {
             Ok(()) => {
                 self.committed = true;
                 // After the rename, so that a signal in between unlinks a name that no longer
                 // exists (harmless) rather than leaving the temporary file.
-                signal::unregister(self.slot.take());
+                signal::unregister(slot.take());
                 // The rename itself reaches the disk when the folder is synced. Not every file
                 // system can sync a folder; the file is in place either way, so a failure here
                 // is not an error.
-                if let Some(folder) = self.path.parent() {
+                if let Some(folder) = target.parent() {
                     let folder = if folder.as_os_str().is_empty() {
                         Path::new(".")
                     } else {
@@ -277,19 +720,34 @@ impl AtomicFile {
     }
 }
 
+/// Whether a failed `fsync` only says that the thing cannot be synced: EINVAL for a pipe, a
+/// socket, a terminal or `/dev/null`, whose data is in the reader's hands, not on a disk.
+fn cannot_sync(e: &io::Error) -> bool {
+    #[cfg(unix)]
+    if e.raw_os_error() == Some(libc::EINVAL) {
+        return true;
+    }
+    matches!(
+        e.kind(),
+        io::ErrorKind::InvalidInput | io::ErrorKind::Unsupported
+    )
+}
+
+/// The error of a write after `commit` (which takes `self`, so there is none): a bug.
+fn committed_already() -> io::Error {
+    io::Error::other("the file was already written (a bug: please report it)")
+}
+
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         self.file
             .as_mut()
-            .expect("not yet committed (commit takes self)")
+            .ok_or_else(committed_already)?
             .write(buf)
     }
 
     fn flush(&mut self) -> io::Result<()> {
-        self.file
-            .as_mut()
-            .expect("not yet committed (commit takes self)")
-            .flush()
+        self.file.as_mut().ok_or_else(committed_already)?.flush()
     }
 }
 
@@ -303,8 +761,10 @@ impl Drop for AtomicFile {
         if let Some(writer) = self.file.take() {
             drop(writer.into_parts());
         }
-        let _ = std::fs::remove_file(&self.temp);
-        signal::unregister(self.slot.take());
+        if let How::Replace { temp, slot, .. } = &mut self.how {
+            let _ = std::fs::remove_file(&*temp);
+            signal::unregister(slot.take());
+        }
     }
 }
 
@@ -619,7 +1079,7 @@ impl ClipWriter {
                 .push(image)
                 .map_err(|e| error(path, format!("cannot write: {e}"))),
             ClipWriter::Folder { dir, written } => {
-                let path = dir.join(format!("frame_{:04}.png", *written + 1));
+                let path = dir.join(frame_name(*written + 1));
                 save_png(&path, &image)?;
                 *written += 1;
                 Ok(())
@@ -629,6 +1089,11 @@ impl ClipWriter {
 
     /// Finishes the file (the GIF's trailer, flush, sync, rename into place); returns how many
     /// pictures were written. Only `Ok` means the output is complete.
+    ///
+    /// A PNG sequence written into the folder of an older, longer one leaves that one's tail
+    /// here (`frame_0051.png` ...): [`Target::remove_older_frames`] removes it. It is the
+    /// caller's step, taken once the whole output is accepted (vkskin's `render` takes it after
+    /// the validation layer's verdict too), because a removed frame cannot come back.
     pub fn finish(self) -> Result<usize, OutputError> {
         match self {
             ClipWriter::Gif { gif, path } => {
@@ -688,5 +1153,119 @@ mod tests {
             Target::Folder("frames".into())
         );
         assert!(Target::from_path(Path::new("a.jpg")).is_err());
+    }
+
+    #[cfg(unix)]
+    fn os(bytes: &[u8]) -> std::ffi::OsString {
+        use std::os::unix::ffi::OsStrExt;
+        std::ffi::OsStr::from_bytes(bytes).to_os_string()
+    }
+
+    #[cfg(unix)]
+    fn bytes(name: &std::ffi::OsStr) -> Vec<u8> {
+        use std::os::unix::ffi::OsStrExt;
+        name.as_bytes().to_vec()
+    }
+
+    /// Every final name up to 255 bytes gets a temporary name of at most 255 bytes, which the
+    /// stale-file cleanup recognises with its process id and number; short names are whole.
+    #[cfg(unix)]
+    #[test]
+    fn temporary_names_fit_255_bytes_and_are_recognised() {
+        let ascii = "a".repeat(251) + ".obj";
+        // 'é' is two bytes: a cut must not split one.
+        let accents = "é".repeat(125) + ".obj.";
+        let mut not_utf8 = vec![0xff; 250];
+        not_utf8.extend_from_slice(b".obj");
+        let short = "walk.gif".to_string();
+        for name in [ascii.as_bytes(), accents.as_bytes(), &not_utf8, short.as_bytes()] {
+            assert!(name.len() <= 255);
+            for (pid, n) in [(1u32, 0u64), (4_294_967_295, u64::MAX), (12345, 7)] {
+                let temp = bytes(&temp_name(&os(name), pid, n));
+                assert!(temp.len() <= 255, "{} bytes", temp.len());
+                assert_eq!(parse_temp_name(&temp), Some((pid, n)));
+                if let Ok(name) = std::str::from_utf8(name) {
+                    assert!(std::str::from_utf8(&temp).is_ok(), "{name}: cut inside a character");
+                }
+            }
+        }
+        assert_eq!(
+            bytes(&temp_name(&os(b"walk.gif"), 12, 3)),
+            b".walk.gif.12.3.vkskin-tmp"
+        );
+    }
+
+    /// Only the exact form: other dot files, signed or zero-padded numbers, no name.
+    #[test]
+    fn only_our_own_temporary_names_are_recognised() {
+        for name in [
+            "walk.gif",
+            ".walk.gif",
+            ".walk.gif.12.3.vkskin-tmp~",
+            ".walk.gif.+12.3.vkskin-tmp",
+            ".walk.gif.12.+3.vkskin-tmp",
+            ".walk.gif.012.3.vkskin-tmp",
+            ".walk.gif.12.03.vkskin-tmp",
+            ".walk.gif.12..vkskin-tmp",
+            ".walk.gif.12.3a.vkskin-tmp",
+            "..12.3.vkskin-tmp",
+            ".12.3.vkskin-tmp",
+            ".walk.gif.4294967296.3.vkskin-tmp",
+            "walk.gif.12.3.vkskin-tmp",
+        ] {
+            assert_eq!(parse_temp_name(name.as_bytes()), None, "{name}");
+        }
+        assert_eq!(
+            parse_temp_name(b".walk.gif.12.0.vkskin-tmp"),
+            Some((12, 0))
+        );
+        let long = format!(".{}.1.2.vkskin-tmp", "a".repeat(240));
+        assert_eq!(parse_temp_name(long.as_bytes()), None, "over 255 bytes");
+    }
+
+    #[test]
+    fn frame_names_are_ours_exactly() {
+        for n in [1, 9, 10, 999, 9999, 10000, 123456] {
+            let name = frame_name(n);
+            assert_eq!(frame_number(name.as_ref()), Some(n as u64), "{name}");
+        }
+        assert_eq!(frame_name(51), "frame_0051.png");
+        for other in [
+            "frame_51.png",
+            "frame_00051.png",
+            "frame_010000.png",
+            "frame_+051.png",
+            "frame_0051.PNG",
+            "frame_0051.png~",
+            "Frame_0051.png",
+            "frame_.png",
+            "frame_00a1.png",
+        ] {
+            assert_eq!(frame_number(other.as_ref()), None, "{other}");
+        }
+        // Not one of ours either (we count from 1), but never above a count anyway.
+        assert_eq!(frame_number("frame_0000.png".as_ref()), Some(0));
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn our_descriptors_by_their_names() {
+        let pid = std::process::id();
+        for (name, fd) in [
+            ("/dev/stdout".to_string(), Some(1)),
+            ("/dev/stderr".to_string(), Some(2)),
+            ("/dev/fd/7".to_string(), Some(7)),
+            ("/proc/self/fd/1".to_string(), Some(1)),
+            ("/proc/thread-self/fd/2".to_string(), Some(2)),
+            (format!("/proc/{pid}/fd/1"), Some(1)),
+            (format!("/proc/{pid}/task/{pid}/fd/1"), Some(1)),
+            (format!("/proc/{}/fd/1", pid + 1), None),
+            ("/dev/fd/+1".to_string(), None),
+            ("/dev/fd/".to_string(), None),
+            ("/dev/fdx/1".to_string(), None),
+            ("/tmp/dev/stdout".to_string(), None),
+        ] {
+            assert_eq!(own_descriptor(Path::new(&name)), fd, "{name}");
+        }
     }
 }

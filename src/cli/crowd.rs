@@ -119,6 +119,8 @@ pub fn render(args: Args) -> Result<(), super::Error> {
             format!("the validation layer reported {seen} problem(s); see the log above").into(),
         );
     }
+    // Only now, the new sequence complete and accepted, does an older one's tail go.
+    let removed = target.remove_older_frames(count)?;
     let levels: Vec<String> = scene
         .levels
         .iter()
@@ -126,7 +128,7 @@ pub fn render(args: Args) -> Result<(), super::Error> {
         .collect();
     outln!(
         "wrote {} ({count} picture{}, {width}x{height}, {} character{}, {} triangles each{}, {} \
-         path, in {:.2} s)",
+         path, in {:.2} s{})",
         job.output.display(),
         if count == 1 { "" } else { "s" },
         scene.crowd.len(),
@@ -138,7 +140,8 @@ pub fn render(args: Args) -> Result<(), super::Error> {
             String::new()
         },
         args.crowd.crowd_path.name(),
-        started.elapsed().as_secs_f64()
+        started.elapsed().as_secs_f64(),
+        super::render::removed_note(removed)
     )?;
     Ok(())
 }

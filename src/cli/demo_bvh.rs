@@ -30,5 +30,6 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let text = vkskin::anim::demo::walk_bvh(cycles);
     // Complete under its final name or not there: written beside it, then renamed.
     vkskin::output::AtomicFile::write_file(&args.output, text.as_bytes())?;
-    super::info::write_stdout(format!("wrote {}\n", args.output.display()).as_bytes())
+    // outln!, not stdout directly: with `-o /dev/stdout` the line goes to stderr.
+    outln!("wrote {}", args.output.display())
 }

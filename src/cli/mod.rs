@@ -6,10 +6,17 @@ use clap::{Parser, Subcommand};
 /// (`> /dev/full`) `println!` panics ("failed printing to stdout", exit 101), while this gives
 /// the command an error, printed as one line with exit 2 like every other. (A closed pipe
 /// never gets here: `main` restores SIGPIPE's default, which ends the process quietly.)
+///
+/// When an output is being written to stdout itself (`-o /dev/stdout`), these lines go to
+/// stderr instead: in stdout they would end up inside the data (a "wrote" line after the OBJ).
 macro_rules! outln {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        writeln!(std::io::stdout().lock(), $($arg)*).map_err($crate::cli::stdout_failed)
+        if vkskin::output::stdout_taken() {
+            writeln!(std::io::stderr().lock(), $($arg)*).map_err($crate::cli::stdout_failed)
+        } else {
+            writeln!(std::io::stdout().lock(), $($arg)*).map_err($crate::cli::stdout_failed)
+        }
     }};
 }
 
@@ -159,8 +166,9 @@ fn short(seconds: f64) -> String {
 }
 
 /// Refuses an output file name that cannot be written, before any work: an existing folder (a
-/// file `isdir.png` cannot replace it), or a file in a folder that does not exist. `what` names
-/// the kind of file wanted (`"an .obj file"`).
+/// file `isdir.png` cannot replace it), a file in a folder that does not exist, a symlink loop
+/// or a symlink into a missing folder ([`vkskin::output::check_writable`]). `what` names the
+/// kind of file wanted (`"an .obj file"`).
 pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error> {
     if path.is_dir() {
         return Err(format!("{}: is a folder; name {what}", path.display()).into());
@@ -175,6 +183,7 @@ pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error
             .into());
         }
     }
+    vkskin::output::check_writable(path)?;
     Ok(())
 }
 

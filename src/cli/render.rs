@@ -464,15 +464,28 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
             format!("the validation layer reported {seen} problem(s); see the log above").into(),
         );
     }
+    // Only now, the new sequence complete and accepted, does an older one's tail go.
+    let removed = target.remove_older_frames(count)?;
     outln!(
-        "wrote {} ({count} picture{}, {width}x{height}, {} vertices, {} triangles, in {:.2} s)",
+        "wrote {} ({count} picture{}, {width}x{height}, {} vertices, {} triangles, in {:.2} s{})",
         job.output.display(),
         if count == 1 { "" } else { "s" },
         rig.vertices().len(),
         rig.indices().len() / 3,
-        started.elapsed().as_secs_f64()
+        started.elapsed().as_secs_f64(),
+        removed_note(removed)
     )?;
     Ok(())
+}
+
+/// The end of a "wrote" line for a PNG sequence that replaced a longer one: how many of the
+/// older one's frames were removed.
+pub(super) fn removed_note(removed: usize) -> String {
+    match removed {
+        0 => String::new(),
+        1 => "; removed 1 frame of an older, longer sequence".to_string(),
+        n => format!("; removed {n} frames of an older, longer sequence"),
+    }
 }
 
 /// The camera of every picture: [`vkskin::gpu::clip::cameras`]'s rule, with the flags'
