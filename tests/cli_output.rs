@@ -222,3 +222,337 @@ fn a_full_disk_makes_mannequin_exit_2_and_keeps_the_older_obj() {
     assert_eq!(std::fs::read(&obj).expect("older file"), OLD);
     assert_eq!(names(&disk.0), ["filler", "m.obj"]);
 }
+
+// ---- what is at the name: stdout, FIFOs, symlinks, long names, older PNG sequences ----------
+
+/// What a finished `vkskin` run gave: its exit status and what it printed.
+struct Ran {
+    status: std::process::ExitStatus,
+    stdout: Vec<u8>,
+    stderr: String,
+}
+
+/// Runs `command` with stdout and stderr captured; kills it after `secs` seconds (and panics),
+/// so that no test can hang on a program that waits for a reader that never comes.
+fn run_bounded(mut command: Command, secs: u64) -> Ran {
+    let mut child = command
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start vkskin");
+    let mut out = child.stdout.take().expect("stdout");
+    let mut err = child.stderr.take().expect("stderr");
+    let out = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = std::io::Read::read_to_end(&mut out, &mut v);
+        v
+    });
+    let err = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = std::io::Read::read_to_end(&mut err, &mut v);
+        String::from_utf8_lossy(&v).into_owned()
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("poll") {
+            break status;
+        }
+        if started.elapsed() > Duration::from_secs(secs) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("vkskin ran over {secs} s: killed");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    Ran {
+        status,
+        stdout: out.join().expect("stdout reader"),
+        stderr: err.join().expect("stderr reader"),
+    }
+}
+
+/// `vkskin skin walk.bvh --frame 0 -o OUT` (a CPU-only command that writes a 1-2 MB OBJ).
+fn skin_to(out: &Path) -> Command {
+    let mut c = vkskin();
+    c.args(["skin", &walk(), "--frame", "0", "-o"]).arg(out);
+    c
+}
+
+/// The OBJ `skin` writes to a regular file, to compare other outputs with.
+fn reference_obj(dir: &Path) -> Vec<u8> {
+    let path = dir.join("reference.obj");
+    let ran = run_bounded(skin_to(&path), 120);
+    assert!(ran.status.success(), "{}", ran.stderr);
+    let bytes = std::fs::read(&path).expect("reference OBJ");
+    std::fs::remove_file(&path).expect("remove reference");
+    bytes
+}
+
+/// `-o /dev/stdout` and its other spellings write the OBJ into stdout itself, and only the
+/// OBJ: the summary line goes to stderr. (Before: the name was replaced by a regular file; as
+/// root, the system's `/dev/stdout` itself. The checks run the harmless spellings first: a
+/// symlink to /dev/stdout in a scratch folder, /dev/fd/1, /proc/self/fd/1.)
+#[cfg(unix)]
+#[test]
+fn skin_to_dev_stdout_writes_the_obj_and_nothing_else_to_stdout() {
+    let dir = scratch("stdout");
+    let reference = reference_obj(&dir);
+    let link = dir.join("out.obj");
+    std::os::unix::fs::symlink("/dev/stdout", &link).expect("symlink");
+    for out in [
+        link.clone(),
+        PathBuf::from("/dev/fd/1"),
+        PathBuf::from("/proc/self/fd/1"),
+        PathBuf::from("/dev/stdout"),
+    ] {
+        let ran = run_bounded(skin_to(&out), 120);
+        assert!(
+            ran.status.success(),
+            "-o {}: {}: {}",
+            out.display(),
+            ran.status,
+            ran.stderr
+        );
+        assert!(
+            ran.stdout == reference,
+            "-o {}: stdout is not the OBJ ({} bytes, {} expected); stderr: {}",
+            out.display(),
+            ran.stdout.len(),
+            reference.len(),
+            ran.stderr
+        );
+        assert!(
+            ran.stderr.contains("vertices"),
+            "-o {}: the summary goes to stderr: {}",
+            out.display(),
+            ran.stderr
+        );
+    }
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .expect("link")
+            .file_type()
+            .is_symlink(),
+        "the symlink stays"
+    );
+    assert_eq!(names(&dir), ["out.obj"]);
+}
+
+/// `skin -o /dev/stdout | head -c 100`: the reader goes away early, and vkskin ends quietly
+/// (SIGPIPE, as other Unix tools), with no error line and no panic.
+#[cfg(unix)]
+#[test]
+fn skin_to_dev_stdout_into_a_pipe_closed_early_ends_quietly() {
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = skin_to(Path::new("/dev/stdout"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start vkskin");
+    let mut head = [0u8; 100];
+    child
+        .stdout
+        .take()
+        .expect("stdout")
+        .read_exact(&mut head)
+        .expect("the first 100 bytes");
+    // The pipe's read end is closed here (the ChildStdout was dropped).
+    assert!(head.starts_with(b"#") || head.starts_with(b"v") || head.starts_with(b"o"));
+    let started = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("poll") {
+            break s;
+        }
+        if started.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            panic!("vkskin did not end after its reader went away");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut stderr = String::new();
+    let _ = child
+        .stderr
+        .take()
+        .expect("stderr")
+        .read_to_string(&mut stderr);
+    assert!(
+        status.success() || status.signal() == Some(libc::SIGPIPE),
+        "{status}: {stderr}"
+    );
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("cannot"),
+        "{stderr}"
+    );
+}
+
+/// `skin -o FIFO` writes into the FIFO for its reader, and the FIFO stays. (Before: replaced by
+/// a regular file, exit 0, and the reader waited forever.) Every wait is bounded.
+#[cfg(unix)]
+#[test]
+fn skin_to_a_fifo_feeds_its_reader() {
+    use std::os::unix::ffi::OsStrExt;
+    use std::os::unix::fs::FileTypeExt;
+    let dir = scratch("fifo");
+    let reference = reference_obj(&dir);
+    let fifo = dir.join("pipe.obj");
+    let c = std::ffi::CString::new(fifo.as_os_str().as_bytes()).expect("path");
+    // SAFETY: a NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0, "mkfifo");
+    let (send, receive) = std::sync::mpsc::channel();
+    let reader = fifo.clone();
+    std::thread::spawn(move || {
+        let _ = send.send(std::fs::read(&reader));
+    });
+    let ran = run_bounded(skin_to(&fifo), 120);
+    let read = receive.recv_timeout(Duration::from_secs(30));
+    if read.is_err() {
+        // Release the reader blocked in open (a read-write open counts as a writer).
+        let _ = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(&fifo);
+    }
+    assert!(ran.status.success(), "{}: {}", ran.status, ran.stderr);
+    let read = read
+        .expect("the reader got its data within 30 s")
+        .expect("read the FIFO");
+    assert!(
+        read == reference,
+        "{} bytes through the FIFO",
+        read.len()
+    );
+    assert!(std::fs::symlink_metadata(&fifo)
+        .expect("fifo")
+        .file_type()
+        .is_fifo());
+    assert_eq!(names(&dir), ["pipe.obj"]);
+}
+
+/// Through the program: a symlink's target is replaced, keeping the link and the target's
+/// 0640 mode; a symlink loop is one error line, exit 2, before any work. (Before: the link was
+/// replaced by a 0644 regular file, and the loop too, exit 0.)
+#[cfg(unix)]
+#[test]
+fn skin_through_a_symlink_keeps_the_link_and_the_mode_and_a_loop_is_one_error() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("symlink");
+    let target = dir.join("target.obj");
+    std::fs::write(&target, OLD).expect("old target");
+    std::fs::set_permissions(&target, std::fs::Permissions::from_mode(0o640)).expect("chmod");
+    let link = dir.join("link.obj");
+    std::os::unix::fs::symlink("target.obj", &link).expect("symlink");
+    let ran = run_bounded(skin_to(&link), 120);
+    assert!(ran.status.success(), "{}", ran.stderr);
+    let meta = std::fs::symlink_metadata(&link).expect("link");
+    assert!(meta.file_type().is_symlink(), "the link stays a link");
+    let target_meta = std::fs::metadata(&target).expect("target");
+    assert_eq!(target_meta.permissions().mode() & 0o7777, 0o640);
+    assert!(std::fs::read_to_string(&target)
+        .expect("target")
+        .contains("\nf "));
+
+    let a = dir.join("a.obj");
+    std::os::unix::fs::symlink("b.obj", &a).expect("a -> b");
+    std::os::unix::fs::symlink("a.obj", dir.join("b.obj")).expect("b -> a");
+    let ran = run_bounded(skin_to(&a), 120);
+    assert_eq!(ran.status.code(), Some(2), "{}", ran.stderr);
+    assert_eq!(ran.stderr.trim().lines().count(), 1, "{}", ran.stderr);
+    assert!(
+        ran.stderr.contains("a.obj") && ran.stderr.contains("symlink loop"),
+        "{}",
+        ran.stderr
+    );
+    assert!(ran.stdout.is_empty());
+    assert!(std::fs::symlink_metadata(&a)
+        .expect("a")
+        .file_type()
+        .is_symlink());
+    assert_eq!(names(&dir), ["a.obj", "b.obj", "link.obj", "target.obj"]);
+}
+
+/// A 255-byte output name, the most a folder entry may have. (Before: "File name too long",
+/// for the temporary name, from 237 bytes on.)
+#[test]
+fn skin_writes_a_name_of_255_bytes() {
+    let dir = scratch("long-name");
+    let name = "p".repeat(251) + ".obj";
+    let ran = run_bounded(skin_to(&dir.join(&name)), 120);
+    assert!(ran.status.success(), "{}", ran.stderr);
+    assert_eq!(names(&dir), [name]);
+}
+
+/// `render --frames 0..2 -o frames/` into the folder of a 10-frame sequence: the new 3 frames,
+/// and the older one's 4 to 10 removed, which the "wrote" line says. A render that fails
+/// half-way (frame 2's name is taken by a folder) keeps the older tail and prints no "wrote".
+/// (Before: the tail stayed, frame_0004.png ... frame_0010.png beside the new three.)
+#[test]
+fn render_into_an_older_longer_png_sequence_removes_its_tail_only_when_complete() {
+    let dir = scratch("png-tail");
+    let frames = dir.join("frames");
+    let render = |frames: &Path| {
+        let mut c = vkskin();
+        c.args([
+            "render",
+            &walk(),
+            "--frames",
+            "0..2",
+            "--fps",
+            "30",
+            "--quiet",
+            "--size",
+            "32x24",
+            "-o",
+        ])
+        .arg(format!("{}/", frames.display()));
+        run_bounded(c, 300)
+    };
+    let old_sequence = |frames: &Path| {
+        let _ = std::fs::remove_dir_all(frames);
+        std::fs::create_dir(frames).expect("folder");
+        for n in 1..=10 {
+            std::fs::write(frames.join(format!("frame_{n:04}.png")), OLD).expect("old frame");
+        }
+        std::fs::write(frames.join("frame_00011.png"), OLD).expect("not ours");
+    };
+
+    // Failing half-way: the older tail stays.
+    old_sequence(&frames);
+    std::fs::remove_file(frames.join("frame_0002.png")).expect("remove");
+    std::fs::create_dir(frames.join("frame_0002.png")).expect("a folder in the way");
+    let ran = render(&frames);
+    let stdout = String::from_utf8_lossy(&ran.stdout);
+    assert_eq!(ran.status.code(), Some(2), "{stdout}{}", ran.stderr);
+    assert!(!stdout.contains("wrote"), "{stdout}");
+    for n in 3..=10 {
+        assert_eq!(
+            std::fs::read(frames.join(format!("frame_{n:04}.png"))).expect("older frame kept"),
+            OLD
+        );
+    }
+
+    // Complete: the tail goes, and the line says so.
+    old_sequence(&frames);
+    let ran = render(&frames);
+    let stdout = String::from_utf8_lossy(&ran.stdout);
+    assert!(ran.status.success(), "{}", ran.stderr);
+    assert!(
+        stdout.contains("wrote") && stdout.contains("removed 7 frames of an older"),
+        "{stdout}"
+    );
+    assert_eq!(
+        names(&frames),
+        [
+            "frame_0001.png",
+            "frame_00011.png",
+            "frame_0002.png",
+            "frame_0003.png"
+        ]
+    );
+    for n in 1..=3 {
+        let picture = image::open(frames.join(format!("frame_{n:04}.png"))).expect("a PNG");
+        assert_eq!((picture.width(), picture.height()), (32, 24));
+    }
+}

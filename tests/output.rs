@@ -227,3 +227,291 @@ fn a_temporary_file_of_a_killed_process_is_removed_by_a_later_write() {
     assert!(left.contains(&dead_fresh), "{left:?}");
     assert!(left.contains(&alive_old), "{left:?}");
 }
+
+// ---- what is at the name: FIFOs, devices, symlinks, modes, long names ----------------------
+
+#[cfg(unix)]
+fn c_path(path: &Path) -> std::ffi::CString {
+    use std::os::unix::ffi::OsStrExt;
+    std::ffi::CString::new(path.as_os_str().as_bytes()).expect("no NUL in a scratch path")
+}
+
+#[cfg(unix)]
+fn mkfifo(path: &Path) {
+    // SAFETY: a NUL-terminated path; mkfifo reads nothing else.
+    let rc = unsafe { libc::mkfifo(c_path(path).as_ptr(), 0o600) };
+    assert_eq!(rc, 0, "mkfifo: {}", std::io::Error::last_os_error());
+}
+
+/// Releases anyone blocked opening the FIFO at `path` (a writer waiting for a reader, or the
+/// reverse): opening a FIFO for reading and writing at once never blocks on Linux, and counts
+/// as both ends. So that a failing test ends instead of hanging.
+#[cfg(unix)]
+fn unblock_fifo(path: &Path) {
+    let _ = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(path);
+}
+
+#[cfg(unix)]
+fn file_type(path: &Path) -> std::fs::FileType {
+    std::fs::symlink_metadata(path)
+        .expect("something at the name")
+        .file_type()
+}
+
+/// A FIFO at the name is written straight through to its reader, and stays a FIFO: no
+/// temporary file, no rename over it. (Before: the FIFO was replaced by a regular file and
+/// its reader waited forever.) Every wait is bounded.
+#[cfg(unix)]
+#[test]
+fn a_fifo_is_written_straight_through_to_its_reader_and_stays_a_fifo() {
+    use std::os::unix::fs::FileTypeExt;
+    use std::time::Duration;
+    let dir = scratch("fifo");
+    let fifo = dir.join("pipe.obj");
+    mkfifo(&fifo);
+    let (send, receive) = std::sync::mpsc::channel();
+    let reader_path = fifo.clone();
+    std::thread::spawn(move || {
+        let read = std::fs::read(&reader_path);
+        let _ = send.send(read);
+    });
+    let writer_path = fifo.clone();
+    let (wsend, wreceive) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let result = AtomicFile::create(&writer_path).and_then(|mut out| {
+            let through = out.is_straight_through();
+            out.write_all(b"v 0 0 0\n").map_err(|e| out.error(e))?;
+            out.commit().map(|()| through)
+        });
+        let _ = wsend.send(result.map_err(|e| e.to_string()));
+    });
+    let wrote = wreceive.recv_timeout(Duration::from_secs(20));
+    let read = receive.recv_timeout(Duration::from_secs(20));
+    if wrote.is_err() || read.is_err() {
+        unblock_fifo(&fifo);
+    }
+    assert_eq!(
+        wrote.expect("the writer finished in 20 s"),
+        Ok(true),
+        "written straight through"
+    );
+    let read = read
+        .expect("the reader got the data in 20 s")
+        .expect("read");
+    assert_eq!(read, b"v 0 0 0\n");
+    assert!(file_type(&fifo).is_fifo(), "still a FIFO");
+    assert_eq!(names(&dir), ["pipe.obj"], "no temporary file");
+}
+
+/// A character device at the name (a copy of /dev/null, made with mknod: root only) is written
+/// through and stays a device. (Before: replaced by a regular file.)
+#[cfg(unix)]
+#[test]
+fn a_character_device_is_written_straight_through_and_stays_a_device() {
+    use std::os::unix::fs::{FileTypeExt, MetadataExt};
+    let dir = scratch("chardev");
+    let dev = dir.join("null.obj");
+    let null = std::fs::metadata("/dev/null").expect("/dev/null");
+    // SAFETY: a NUL-terminated path and plain numbers.
+    #[allow(clippy::unnecessary_cast)] // dev_t is u64 on Linux, not everywhere
+    let rc = unsafe {
+        libc::mknod(
+            c_path(&dev).as_ptr(),
+            libc::S_IFCHR | 0o666,
+            null.rdev() as libc::dev_t,
+        )
+    };
+    if rc != 0 {
+        eprintln!(
+            "skipped: cannot make a device with mknod (needs root): {}",
+            std::io::Error::last_os_error()
+        );
+        return;
+    }
+    AtomicFile::write_file(&dev, &[1u8; 100_000]).expect("written to the device");
+    let meta = std::fs::symlink_metadata(&dev).expect("still there");
+    assert!(meta.file_type().is_char_device(), "still a character device");
+    assert_eq!(meta.rdev(), null.rdev());
+    assert_eq!(names(&dir), ["null.obj"]);
+}
+
+/// A symlink stays a symlink, pointing where it did; its target is replaced (atomically, in
+/// the target's folder). A dangling one gets its target created. (Before: the link itself
+/// was replaced by a regular file.)
+#[cfg(unix)]
+#[test]
+fn a_symlink_keeps_pointing_at_its_target_which_is_replaced() {
+    let dir = scratch("symlink");
+    std::fs::create_dir(dir.join("real")).expect("target folder");
+    let target = dir.join("real/a.obj");
+    std::fs::write(&target, "old").expect("old target");
+    let link = dir.join("a.obj");
+    // A relative target, read from the link's folder; and a link to the link.
+    std::os::unix::fs::symlink("real/a.obj", &link).expect("symlink");
+    let link2 = dir.join("b.obj");
+    std::os::unix::fs::symlink(&link, &link2).expect("symlink to symlink");
+
+    AtomicFile::write_file(&link2, b"new").expect("write through two links");
+    assert!(file_type(&link).is_symlink() && file_type(&link2).is_symlink());
+    assert_eq!(
+        std::fs::read_link(&link).expect("link"),
+        Path::new("real/a.obj")
+    );
+    assert!(file_type(&target).is_file());
+    assert_eq!(std::fs::read(&target).expect("target"), b"new");
+    assert_eq!(names(&dir.join("real")), ["a.obj"], "no temporary file");
+
+    // Dangling: the target is created.
+    let dangling = dir.join("d.obj");
+    std::os::unix::fs::symlink("real/new.obj", &dangling).expect("dangling symlink");
+    AtomicFile::write_file(&dangling, b"made").expect("write through a dangling link");
+    assert!(file_type(&dangling).is_symlink());
+    assert_eq!(std::fs::read(dir.join("real/new.obj")).expect("made"), b"made");
+    assert_eq!(names(&dir), ["a.obj", "b.obj", "d.obj", "real"]);
+}
+
+/// A symlink loop is one error naming the file and saying so; nothing is created and the
+/// links stay. (Before: the link was replaced by a regular file, exit 0.)
+#[cfg(unix)]
+#[test]
+fn a_symlink_loop_is_an_error_and_leaves_the_links() {
+    let dir = scratch("symlink-loop");
+    let a = dir.join("a.obj");
+    let b = dir.join("b.obj");
+    std::os::unix::fs::symlink("b.obj", &a).expect("a -> b");
+    std::os::unix::fs::symlink("a.obj", &b).expect("b -> a");
+    for e in [
+        AtomicFile::create(&a).err().expect("a loop"),
+        output::check_writable(&a).expect_err("a loop, checked before work"),
+    ] {
+        let text = e.to_string();
+        assert!(text.contains("a.obj") && text.contains("symlink loop"), "{text}");
+        assert_eq!(text.lines().count(), 1, "{text}");
+    }
+    assert!(file_type(&a).is_symlink() && file_type(&b).is_symlink());
+    assert_eq!(names(&dir), ["a.obj", "b.obj"]);
+}
+
+/// A replaced file keeps its permission bits: a private 0600 file stays private, 0640 stays
+/// 0640. (Before: every replaced file got 0666 & ~umask, 0644 here.)
+#[cfg(unix)]
+#[test]
+fn a_replaced_file_keeps_its_mode() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("mode");
+    for mode in [0o600, 0o640, 0o604, 0o755] {
+        let path = dir.join(format!("m{mode:o}.obj"));
+        std::fs::write(&path, "old").expect("old file");
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode)).expect("chmod");
+        AtomicFile::write_file(&path, b"new").expect("replace");
+        let got = std::fs::metadata(&path).expect("new file").permissions().mode() & 0o7777;
+        assert_eq!(got, mode, "{:o} became {got:o}", mode);
+        assert_eq!(std::fs::read(&path).expect("read"), b"new");
+    }
+}
+
+/// As root, a replaced file keeps its owner and group (root writing a user's file leaves it
+/// the user's). Skipped (with a note) when not root.
+#[cfg(unix)]
+#[test]
+fn a_replaced_file_keeps_its_owner_and_group_as_root() {
+    use std::os::unix::fs::MetadataExt;
+    // SAFETY: geteuid only reads the process's credentials.
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!("skipped: keeping another user's ownership needs root");
+        return;
+    }
+    let dir = scratch("owner");
+    let path = dir.join("theirs.obj");
+    std::fs::write(&path, "old").expect("old file");
+    std::os::unix::fs::chown(&path, Some(4321), Some(8765)).expect("chown");
+    AtomicFile::write_file(&path, b"new").expect("replace");
+    let meta = std::fs::metadata(&path).expect("new file");
+    assert_eq!((meta.uid(), meta.gid()), (4321, 8765));
+    assert_eq!(std::fs::read(&path).expect("read"), b"new");
+}
+
+/// A final name of 255 bytes (the most a folder entry may have) is written: the temporary name
+/// shortens it. (Before: "File name too long" from 237 bytes on.)
+#[test]
+fn a_name_of_255_bytes_is_written() {
+    let dir = scratch("long-name");
+    for name in [
+        "a".repeat(251) + ".obj",
+        // Two-byte characters: the temporary name is cut at a character boundary.
+        "é".repeat(125) + ".obj.",
+        "b".repeat(236) + ".obj",
+    ] {
+        assert!(name.len() >= 240 && name.len() <= 255, "{}", name.len());
+        let path = dir.join(&name);
+        AtomicFile::write_file(&path, b"v 0 0 0\n").expect("a 255-byte name");
+        assert_eq!(std::fs::read(&path).expect("read"), b"v 0 0 0\n");
+        // Replacing it again works too (and leaves no temporary file).
+        AtomicFile::write_file(&path, b"v 1 1 1\n").expect("replace");
+        assert_eq!(std::fs::read(&path).expect("read"), b"v 1 1 1\n");
+        std::fs::remove_file(&path).expect("remove");
+    }
+    assert!(names(&dir).is_empty(), "{:?}", names(&dir));
+}
+
+/// A PNG sequence written into the folder of a longer one: once complete, the older one's
+/// frames past the new last one go, and only names of exactly our form. (Before: the tail
+/// stayed, `frame_0004.png` ... beside the new three.)
+#[test]
+fn an_older_longer_png_sequence_loses_its_tail_once_the_new_one_is_complete() {
+    let dir = scratch("tail");
+    let frames = dir.join("frames");
+    std::fs::create_dir(&frames).expect("folder");
+    let old = [
+        "frame_0001.png",
+        "frame_0002.png",
+        "frame_0003.png",
+        "frame_0004.png",
+        "frame_0005.png",
+        "frame_10000.png",
+    ];
+    // Not ours: other digit widths, case, extensions, a folder.
+    let others = [
+        "frame_00006.png",
+        "frame_7.png",
+        "frame_0008.PNG",
+        "frame_0009.png.txt",
+        "notes.txt",
+    ];
+    for name in old.iter().chain(&others) {
+        std::fs::write(frames.join(name), "old").expect("old frame");
+    }
+    std::fs::create_dir(frames.join("frame_0011.png")).expect("a folder named like a frame");
+    let target = Target::Folder(frames.clone());
+    let mut clip = ClipWriter::create(&target, 25.0, false).expect("create");
+    for i in 0..3 {
+        clip.push(picture(i)).expect("push");
+    }
+    // Not yet: the new sequence is not complete.
+    assert!(frames.join("frame_0005.png").exists());
+    let written = clip.finish().expect("finish");
+    assert_eq!(written, 3);
+    assert_eq!(target.remove_older_frames(written).expect("tidy"), 3);
+    let mut left: Vec<&str> = vec!["frame_0001.png", "frame_0002.png", "frame_0003.png"];
+    left.extend(others);
+    left.push("frame_0011.png");
+    left.sort();
+    assert_eq!(names(&frames), left);
+    assert_eq!(
+        image::open(frames.join("frame_0003.png"))
+            .expect("a new frame")
+            .to_rgba8(),
+        picture(2)
+    );
+    // Nothing more to remove, and nothing for a GIF or one PNG.
+    assert_eq!(target.remove_older_frames(3).expect("again"), 0);
+    assert_eq!(
+        Target::Gif(dir.join("x.gif"))
+            .remove_older_frames(1)
+            .expect("a gif"),
+        0
+    );
+}
