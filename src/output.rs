@@ -135,7 +135,10 @@ pub fn frame_name(n: usize) -> String {
 /// The number of a [`frame_name`], or `None` for any other name (`frame_00051.png`,
 /// `frame_51.png`, `frame_+051.png`, `frame_0051.PNG`).
 fn frame_number(name: &std::ffi::OsStr) -> Option<u64> {
-    let digits = name.to_str()?.strip_prefix("frame_")?.strip_suffix(".png")?;
+    let digits = name
+        .to_str()?
+        .strip_prefix("frame_")?
+        .strip_suffix(".png")?;
     if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
         return None;
     }
@@ -465,7 +468,10 @@ pub fn check_writable(path: &Path) -> Result<(), OutputError> {
             };
             return Err(error(
                 path,
-                format!("cannot write there: {} is not a folder{shown}", folder.display()),
+                format!(
+                    "cannot write there: {} is not a folder{shown}",
+                    folder.display()
+                ),
             ));
         }
     }
@@ -668,7 +674,10 @@ impl AtomicFile {
     /// terminal, is not an error).
     pub fn commit(mut self) -> Result<(), OutputError> {
         let Some(writer) = self.file.take() else {
-            return Err(error(&self.path, "already written (a bug: please report it)"));
+            return Err(error(
+                &self.path,
+                "already written (a bug: please report it)",
+            ));
         };
         let file = writer
             .into_inner()
@@ -740,10 +749,7 @@ fn committed_already() -> io::Error {
 
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.file
-            .as_mut()
-            .ok_or_else(committed_already)?
-            .write(buf)
+        self.file.as_mut().ok_or_else(committed_already)?.write(buf)
     }
 
     fn flush(&mut self) -> io::Result<()> {
@@ -1178,14 +1184,22 @@ mod tests {
         let mut not_utf8 = vec![0xff; 250];
         not_utf8.extend_from_slice(b".obj");
         let short = "walk.gif".to_string();
-        for name in [ascii.as_bytes(), accents.as_bytes(), &not_utf8, short.as_bytes()] {
+        for name in [
+            ascii.as_bytes(),
+            accents.as_bytes(),
+            not_utf8.as_slice(),
+            short.as_bytes(),
+        ] {
             assert!(name.len() <= 255);
             for (pid, n) in [(1u32, 0u64), (4_294_967_295, u64::MAX), (12345, 7)] {
                 let temp = bytes(&temp_name(&os(name), pid, n));
                 assert!(temp.len() <= 255, "{} bytes", temp.len());
                 assert_eq!(parse_temp_name(&temp), Some((pid, n)));
                 if let Ok(name) = std::str::from_utf8(name) {
-                    assert!(std::str::from_utf8(&temp).is_ok(), "{name}: cut inside a character");
+                    assert!(
+                        std::str::from_utf8(&temp).is_ok(),
+                        "{name}: cut inside a character"
+                    );
                 }
             }
         }
@@ -1215,10 +1229,7 @@ mod tests {
         ] {
             assert_eq!(parse_temp_name(name.as_bytes()), None, "{name}");
         }
-        assert_eq!(
-            parse_temp_name(b".walk.gif.12.0.vkskin-tmp"),
-            Some((12, 0))
-        );
+        assert_eq!(parse_temp_name(b".walk.gif.12.0.vkskin-tmp"), Some((12, 0)));
         let long = format!(".{}.1.2.vkskin-tmp", "a".repeat(240));
         assert_eq!(parse_temp_name(long.as_bytes()), None, "over 255 bytes");
     }

@@ -419,11 +419,7 @@ fn skin_to_a_fifo_feeds_its_reader() {
     let read = read
         .expect("the reader got its data within 30 s")
         .expect("read the FIFO");
-    assert!(
-        read == reference,
-        "{} bytes through the FIFO",
-        read.len()
-    );
+    assert!(read == reference, "{} bytes through the FIFO", read.len());
     assert!(std::fs::symlink_metadata(&fifo)
         .expect("fifo")
         .file_type()
@@ -555,4 +551,34 @@ fn render_into_an_older_longer_png_sequence_removes_its_tail_only_when_complete(
         let picture = image::open(frames.join(format!("frame_{n:04}.png"))).expect("a PNG");
         assert_eq!((picture.width(), picture.height()), (32, 24));
     }
+}
+
+/// A new file gets `0666 & ~umask`, as from any other program; a replaced one keeps its own
+/// mode, whatever the umask (here 077, which would make a new file 0600).
+#[cfg(unix)]
+#[test]
+fn skin_gives_a_new_file_the_umask_and_a_replaced_one_its_own_mode() {
+    use std::os::unix::fs::PermissionsExt;
+    use std::os::unix::process::CommandExt;
+    let dir = scratch("umask");
+    let fresh = dir.join("new.obj");
+    let kept = dir.join("kept.obj");
+    std::fs::write(&kept, OLD).expect("old file");
+    std::fs::set_permissions(&kept, std::fs::Permissions::from_mode(0o644)).expect("chmod");
+    for path in [&fresh, &kept] {
+        let mut c = skin_to(path);
+        // SAFETY: umask is async-signal-safe, and all that runs between fork and exec here.
+        unsafe {
+            c.pre_exec(|| {
+                libc::umask(0o077);
+                Ok(())
+            });
+        }
+        let ran = run_bounded(c, 120);
+        assert!(ran.status.success(), "{}", ran.stderr);
+    }
+    let mode = |p: &Path| std::fs::metadata(p).expect("file").permissions().mode() & 0o7777;
+    assert_eq!(mode(&fresh), 0o600);
+    assert_eq!(mode(&kept), 0o644);
+    assert_ne!(std::fs::read(&kept).expect("kept"), OLD, "replaced");
 }

@@ -333,7 +333,10 @@ fn a_character_device_is_written_straight_through_and_stays_a_device() {
     }
     AtomicFile::write_file(&dev, &[1u8; 100_000]).expect("written to the device");
     let meta = std::fs::symlink_metadata(&dev).expect("still there");
-    assert!(meta.file_type().is_char_device(), "still a character device");
+    assert!(
+        meta.file_type().is_char_device(),
+        "still a character device"
+    );
     assert_eq!(meta.rdev(), null.rdev());
     assert_eq!(names(&dir), ["null.obj"]);
 }
@@ -369,7 +372,10 @@ fn a_symlink_keeps_pointing_at_its_target_which_is_replaced() {
     std::os::unix::fs::symlink("real/new.obj", &dangling).expect("dangling symlink");
     AtomicFile::write_file(&dangling, b"made").expect("write through a dangling link");
     assert!(file_type(&dangling).is_symlink());
-    assert_eq!(std::fs::read(dir.join("real/new.obj")).expect("made"), b"made");
+    assert_eq!(
+        std::fs::read(dir.join("real/new.obj")).expect("made"),
+        b"made"
+    );
     assert_eq!(names(&dir), ["a.obj", "b.obj", "d.obj", "real"]);
 }
 
@@ -388,7 +394,10 @@ fn a_symlink_loop_is_an_error_and_leaves_the_links() {
         output::check_writable(&a).expect_err("a loop, checked before work"),
     ] {
         let text = e.to_string();
-        assert!(text.contains("a.obj") && text.contains("symlink loop"), "{text}");
+        assert!(
+            text.contains("a.obj") && text.contains("symlink loop"),
+            "{text}"
+        );
         assert_eq!(text.lines().count(), 1, "{text}");
     }
     assert!(file_type(&a).is_symlink() && file_type(&b).is_symlink());
@@ -407,7 +416,11 @@ fn a_replaced_file_keeps_its_mode() {
         std::fs::write(&path, "old").expect("old file");
         std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode)).expect("chmod");
         AtomicFile::write_file(&path, b"new").expect("replace");
-        let got = std::fs::metadata(&path).expect("new file").permissions().mode() & 0o7777;
+        let got = std::fs::metadata(&path)
+            .expect("new file")
+            .permissions()
+            .mode()
+            & 0o7777;
         assert_eq!(got, mode, "{:o} became {got:o}", mode);
         assert_eq!(std::fs::read(&path).expect("read"), b"new");
     }
