@@ -582,3 +582,23 @@ fn skin_gives_a_new_file_the_umask_and_a_replaced_one_its_own_mode() {
     assert_eq!(mode(&kept), 0o644);
     assert_ne!(std::fs::read(&kept).expect("kept"), OLD, "replaced");
 }
+
+/// `demo-bvh -o /dev/fd/1`: the BVH in stdout, and its "wrote" line on stderr, not inside the
+/// BVH. (Before: exit 2, "cannot create" a temporary file in /proc/self/fd.)
+#[cfg(unix)]
+#[test]
+fn demo_bvh_to_stdout_keeps_its_wrote_line_out_of_the_bvh() {
+    let mut c = vkskin();
+    c.args(["demo-bvh", "--cycles", "1", "-o", "/dev/fd/1"]);
+    let ran = run_bounded(c, 60);
+    assert!(ran.status.success(), "{}", ran.stderr);
+    let text = String::from_utf8(ran.stdout).expect("a BVH is text");
+    assert!(
+        text.starts_with("HIERARCHY"),
+        "{}",
+        &text[..text.len().min(80)]
+    );
+    assert!(!text.contains("wrote"), "the wrote line is in the data");
+    assert!(text.trim_end().lines().count() > 30);
+    assert!(ran.stderr.contains("wrote /dev/fd/1"), "{}", ran.stderr);
+}
