@@ -1,10 +1,19 @@
-//! Reading an input file whole, within a stated limit.
+//! Reading an input file whole, within a stated limit, after a look at its first bytes.
 //!
-//! Every reader of the CPU half (BVH, OBJ, `.mhw`) reads its file through [`read`], so that a
-//! path that is not a file (a folder, `/dev/urandom`, a terminal) or a file larger than the
-//! limit is refused with one line before anything large is allocated, instead of reading until
-//! the machine runs out of memory. A pipe or FIFO (`vkskin info <(zcat walk.bvh.gz)`) is read,
-//! but never past the limit.
+//! Every reader of the CPU half (BVH, OBJ, `.mhw`) reads its file through [`open`] (or [`read`],
+//! [`read_text`]), so that a path that is not a file (a folder, `/dev/urandom`, a terminal) or a
+//! file larger than the limit is refused with one line before anything large is allocated,
+//! instead of reading until the machine runs out of memory. A pipe or FIFO (`vkskin info
+//! <(zcat walk.bvh.gz)`) is read, but never past the limit.
+//!
+//! The first [`HEAD_BYTES`] are read first and looked at ([`Opened::head`]): a 2 GiB video
+//! given as a BVH is refused after 4 KiB, not after 2 GiB read into memory, and a glTF or FBX
+//! file (a character in a format vkskin does not read) is named as such with the next step to
+//! take ([`Foreign`], [`FOREIGN_NEXT_STEP`]).
+//!
+//! Names that come from outside (file names, joint and group names) can hold control
+//! characters; printed raw, an ESC would drive the user's terminal. [`escaped`] and
+//! [`shown_path`] are the one way errors and warnings print them.
 //!
 //! No Vulkan here.
 #![forbid(unsafe_code)]
@@ -25,10 +34,13 @@ pub fn max_input_bytes() -> u64 {
         .unwrap_or(DEFAULT_MAX_INPUT_BYTES)
 }
 
+/// Bytes of a file looked at before the rest is read ([`Opened::head`]).
+pub const HEAD_BYTES: usize = 4096;
+
 /// Why an input could not be read. `Display` is one line starting with the file's name.
 #[derive(Debug)]
 pub struct InputError {
-    /// The path as the user gave it.
+    /// The path as the user gave it, control characters escaped ([`shown_path`]).
     pub file: String,
     pub kind: InputErrorKind,
 }
@@ -45,6 +57,15 @@ pub enum InputErrorKind {
     NotAFile(&'static str),
     /// More bytes than the limit; `size` is the file's size where it is known in advance.
     TooLarge { limit: u64, size: Option<u64> },
+    /// A character in a format vkskin does not read (glTF, FBX).
+    Foreign(Foreign),
+    /// Not text of the kind expected: `byte` on `line` of the head is a NUL, or not UTF-8.
+    NotText {
+        kind: TextKind,
+        line: usize,
+        byte: u8,
+        utf8: bool,
+    },
 }
 
 impl fmt::Display for InputError {
@@ -73,6 +94,20 @@ impl fmt::Display for InputErrorKind {
                      (set VKSKIN_MAX_INPUT_BYTES to raise the limit)"
                 )
             }
+            InputErrorKind::Foreign(what) => write!(f, "is {what}"),
+            InputErrorKind::NotText {
+                kind,
+                line,
+                byte,
+                utf8,
+            } => {
+                let why = if *utf8 { " is not UTF-8" } else { "" };
+                write!(
+                    f,
+                    "not a text {} file: byte 0x{byte:02X} on line {line}{why}",
+                    kind.name()
+                )
+            }
         }
     }
 }
@@ -86,15 +121,194 @@ impl std::error::Error for InputError {
     }
 }
 
-/// Reads `path` whole, within [`max_input_bytes`].
-pub fn read(path: &Path) -> Result<Vec<u8>, InputError> {
-    read_limited(path, max_input_bytes())
+/// The kind of text a reader expects, for [`read_text`]'s look at the head.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TextKind {
+    /// BVH motion capture: UTF-8 text.
+    Bvh,
+    /// A MakeHuman `.mhw` weight file: JSON, so UTF-8 text.
+    Weights,
 }
 
-/// [`read`] with an explicit limit (tests use a small one).
-pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
+impl TextKind {
+    /// How a message names the kind of file.
+    pub fn name(self) -> &'static str {
+        match self {
+            TextKind::Bvh => "BVH",
+            TextKind::Weights => "weight (.mhw)",
+        }
+    }
+}
+
+/// A character in a format that vkskin does not read, as [`foreign`] recognises it. Its
+/// `Display` is what the file is and the next step to take, in one phrase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Foreign {
+    /// glTF JSON (`.gltf`: a JSON object with an `"asset"`).
+    Gltf,
+    /// Binary glTF (`.glb`: the magic `glTF`).
+    Glb,
+    /// FBX, binary (`Kaydara FBX Binary`) or ASCII (`; FBX` on its first line).
+    Fbx,
+}
+
+/// The next step for a character vkskin cannot read: the one place that says it, so that it
+/// changes in one place when glTF characters are read.
+pub const FOREIGN_NEXT_STEP: &str = "export the mesh as OBJ (Blender: File > Export > \
+Wavefront) and the animation as BVH (File > Export > Motion Capture)";
+
+impl fmt::Display for Foreign {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Foreign::Gltf => write!(
+                f,
+                "a glTF file; glTF characters are not read yet: {FOREIGN_NEXT_STEP}"
+            ),
+            Foreign::Glb => write!(
+                f,
+                "a glTF binary (.glb); glTF characters are not read yet: {FOREIGN_NEXT_STEP}"
+            ),
+            Foreign::Fbx => write!(
+                f,
+                "an FBX file; FBX is not read: import it into Blender (File > Import > FBX), \
+                 then {FOREIGN_NEXT_STEP}"
+            ),
+        }
+    }
+}
+
+/// Recognises glTF and FBX by their first bytes (`head`) or, failing that, by the file's
+/// extension (`.gltf`, `.glb`, `.fbx`, any case): either is enough, since neither can be read
+/// as BVH, OBJ or `.mhw`, and the user is better told what the file is than that its first
+/// word is not `HIERARCHY`.
+pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
+    if head.starts_with(b"glTF") {
+        return Some(Foreign::Glb);
+    }
+    if head.starts_with(b"Kaydara FBX Binary") {
+        return Some(Foreign::Fbx);
+    }
+    let text = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(head);
+    let text = &text[text.iter().take_while(|b| b.is_ascii_whitespace()).count()..];
+    if text.starts_with(b"; FBX") {
+        return Some(Foreign::Fbx);
+    }
+    // glTF JSON names its `"asset"` (required by the specification), usually first.
+    if text.starts_with(b"{") && head.windows(7).any(|w| w == b"\"asset\"") {
+        return Some(Foreign::Gltf);
+    }
+    let extension = path.extension()?.to_str()?.to_ascii_lowercase();
+    match extension.as_str() {
+        "gltf" => Some(Foreign::Gltf),
+        "glb" => Some(Foreign::Glb),
+        "fbx" => Some(Foreign::Fbx),
+        _ => None,
+    }
+}
+
+/// The first byte of `head` that text of `kind` cannot hold, and its line: a NUL, or a byte
+/// that is not UTF-8 (a character cut at the end of the head is not one: its rest is unread).
+/// Other control characters are let through: a joint may be named with one, and the name is
+/// then printed escaped ([`escaped`]).
+pub fn not_text(head: &[u8]) -> Option<(usize, u8, bool)> {
+    let line_of = |at: usize| head[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+    let valid = match std::str::from_utf8(head) {
+        Ok(_) => head.len(),
+        Err(e) if e.error_len().is_none() => e.valid_up_to(),
+        Err(e) => {
+            let at = e.valid_up_to();
+            // A NUL before the bad byte is the first sign.
+            return Some(match head[..at].iter().position(|&b| b == 0) {
+                Some(nul) => (line_of(nul), 0, false),
+                None => (line_of(at), head[at], true),
+            });
+        }
+    };
+    head[..valid]
+        .iter()
+        .position(|&b| b == 0)
+        .map(|nul| (line_of(nul), 0, false))
+}
+
+/// A file opened by [`open`], its first [`HEAD_BYTES`] read.
+pub struct Opened {
+    file: String,
+    /// The head so far; [`Opened::read_rest`] reads the rest after it.
+    bytes: Vec<u8>,
+    /// The rest of the file, at most one byte past the limit.
+    reader: std::io::Take<std::fs::File>,
+    limit: u64,
+    /// The file's size where it is known in advance (a regular file).
+    size: Option<u64>,
+}
+
+impl Opened {
+    /// The first [`HEAD_BYTES`] of the file (all of it when it is shorter).
+    pub fn head(&self) -> &[u8] {
+        &self.bytes[..self.bytes.len().min(HEAD_BYTES)]
+    }
+
+    /// The file's name as messages show it ([`shown_path`]).
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+
+    /// An error about this file.
+    pub fn error(&self, kind: InputErrorKind) -> InputError {
+        InputError {
+            file: self.file.clone(),
+            kind,
+        }
+    }
+
+    /// Refuses a head that is not text of `kind`, or that is a glTF or FBX file.
+    pub fn check_text(&self, path: &Path, kind: TextKind) -> Result<(), InputError> {
+        if let Some(what) = foreign(path, self.head()) {
+            return Err(self.error(InputErrorKind::Foreign(what)));
+        }
+        if let Some((line, byte, utf8)) = not_text(self.head()) {
+            return Err(self.error(InputErrorKind::NotText {
+                kind,
+                line,
+                byte,
+                utf8,
+            }));
+        }
+        Ok(())
+    }
+
+    /// The whole file (the head included), within the limit.
+    pub fn read_rest(mut self) -> Result<Vec<u8>, InputError> {
+        if let Some(size) = self.size {
+            self.bytes
+                .reserve_exact((size as usize).saturating_sub(self.bytes.len()));
+        }
+        let file = self.file.clone();
+        self.reader
+            .read_to_end(&mut self.bytes)
+            .map_err(|e| InputError {
+                file,
+                kind: InputErrorKind::Io(e),
+            })?;
+        if self.bytes.len() as u64 > self.limit {
+            return Err(self.error(InputErrorKind::TooLarge {
+                limit: self.limit,
+                size: None,
+            }));
+        }
+        Ok(self.bytes)
+    }
+}
+
+/// Opens `path` and reads its head, within [`max_input_bytes`].
+pub fn open(path: &Path) -> Result<Opened, InputError> {
+    open_limited(path, max_input_bytes())
+}
+
+/// [`open`] with an explicit limit (tests use a small one).
+pub fn open_limited(path: &Path, limit: u64) -> Result<Opened, InputError> {
     let fail = |kind| InputError {
-        file: path.display().to_string(),
+        file: shown_path(path),
         kind,
     };
     let meta = std::fs::metadata(path).map_err(|e| fail(InputErrorKind::Io(e)))?;
@@ -114,30 +328,88 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
     let file = std::fs::File::open(path).map_err(|e| fail(InputErrorKind::Io(e)))?;
     // A regular file's size is known; a pipe's is not, so read at most one byte past the
     // limit to tell "exactly the limit" from "more".
-    let capacity = if kind.is_file() { meta.len() } else { 0 };
-    let mut bytes = Vec::with_capacity(capacity as usize);
-    file.take(limit.saturating_add(1))
+    let mut reader = file.take(limit.saturating_add(1));
+    let mut bytes = Vec::with_capacity(HEAD_BYTES);
+    (&mut reader)
+        .take(HEAD_BYTES as u64)
         .read_to_end(&mut bytes)
         .map_err(|e| fail(InputErrorKind::Io(e)))?;
-    if bytes.len() as u64 > limit {
-        return Err(fail(InputErrorKind::TooLarge { limit, size: None }));
+    Ok(Opened {
+        file: shown_path(path),
+        bytes,
+        reader,
+        limit,
+        size: kind.is_file().then(|| meta.len()),
+    })
+}
+
+/// Reads `path` whole, within [`max_input_bytes`].
+pub fn read(path: &Path) -> Result<Vec<u8>, InputError> {
+    read_limited(path, max_input_bytes())
+}
+
+/// [`read`] with an explicit limit (tests use a small one).
+pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
+    open_limited(path, limit)?.read_rest()
+}
+
+/// Reads `path` whole, within [`max_input_bytes`], once its head has been found to be text of
+/// `kind` ([`Opened::check_text`]): a binary file is refused after [`HEAD_BYTES`], whatever its
+/// size.
+pub fn read_text(path: &Path, kind: TextKind) -> Result<Vec<u8>, InputError> {
+    let opened = open(path)?;
+    opened.check_text(path, kind)?;
+    opened.read_rest()
+}
+
+/// `name` with its control characters escaped as Rust writes them (`\t`, `\n`, `\r`,
+/// `\x1b`, `\u{9b}`), so that a file or joint name printed in a message cannot move the
+/// cursor, clear the screen or change the terminal's colours. Everything else is left as it
+/// is (a backslash too: Windows paths stay readable).
+pub fn escaped(name: &str) -> String {
+    if !name.chars().any(char::is_control) {
+        return name.to_string();
     }
-    Ok(bytes)
+    let mut out = String::with_capacity(name.len() + 8);
+    for c in name.chars() {
+        push_escaped(&mut out, c);
+    }
+    out
+}
+
+fn push_escaped(out: &mut String, c: char) {
+    use std::fmt::Write as _;
+    match c {
+        '\t' => out.push_str("\\t"),
+        '\n' => out.push_str("\\n"),
+        '\r' => out.push_str("\\r"),
+        c if (c as u32) < 0x80 && c.is_control() => {
+            let _ = write!(out, "\\x{:02x}", c as u32);
+        }
+        c if c.is_control() => {
+            let _ = write!(out, "\\u{{{:x}}}", c as u32);
+        }
+        c => out.push(c),
+    }
+}
+
+/// A path as messages show it: [`Path::display`], control characters [`escaped`].
+pub fn shown_path(path: &Path) -> String {
+    escaped(&path.display().to_string())
 }
 
 /// How many characters of a token from an input an error message echoes.
 pub const ECHO_CHARS: usize = 40;
 
 /// `token` as an error message may echo it: its first [`ECHO_CHARS`] characters, then `...`
-/// when it was longer, control characters shown as U+FFFD. A face with a 100,000-digit
-/// index or a megabyte-long bone name would otherwise make an error line of that size (the BVH
-/// parser shortens its tokens the same way).
+/// when it was longer, control characters [`escaped`]. A face with a 100,000-digit index or a
+/// megabyte-long bone name would otherwise make an error line of that size (the BVH parser
+/// shortens its tokens the same way).
 pub fn shown(token: &str) -> String {
-    let mut out: String = token
-        .chars()
-        .take(ECHO_CHARS)
-        .map(|c| if c.is_control() { '\u{FFFD}' } else { c })
-        .collect();
+    let mut out = String::new();
+    for c in token.chars().take(ECHO_CHARS) {
+        push_escaped(&mut out, c);
+    }
     if token.chars().nth(ECHO_CHARS).is_some() {
         out.push_str("...");
     }
@@ -174,7 +446,7 @@ mod tests {
         let long = "7".repeat(100_000);
         assert_eq!(shown(&long), format!("{}...", "7".repeat(ECHO_CHARS)));
         assert_eq!(shown(&"é".repeat(ECHO_CHARS)), "é".repeat(ECHO_CHARS));
-        assert_eq!(shown("a\u{1b}[2Jb"), "a\u{FFFD}[2Jb");
+        assert_eq!(shown("a\u{1b}[2Jb"), "a\\x1b[2Jb");
     }
 
     #[test]

@@ -80,7 +80,9 @@ fn main() {
 /// Prints a command-line mistake as one line plus the usage hint, and exits 2, as every other
 /// error does. clap's own text runs three to six lines, and for `--frame -1` it suggests
 /// `-- -1`, which would be wrong advice here: a negative number is simply not a valid value.
-/// `--help` and `--version` keep clap's output (on stdout, exit 0).
+/// Its "a similar argument exists" tips (`--frmae`, `rendr`) are kept, on the same line.
+/// `--help` and `--version` keep clap's output (on stdout, exit 0), and a failed write of it
+/// (`--help > /dev/full`) is an error like any other.
 fn usage_error(e: clap::Error) -> ! {
     if matches!(
         e.kind(),
@@ -88,7 +90,15 @@ fn usage_error(e: clap::Error) -> ! {
             | ErrorKind::DisplayVersion
             | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
     ) {
-        e.exit();
+        // Not `e.exit()`: it ignores a failed write and exits 0, so `vkskin --help > /dev/full`
+        // would claim success with nothing written. stdout is line-buffered: flush the rest.
+        use std::io::Write as _;
+        let printed = e.print().and_then(|()| std::io::stdout().flush());
+        if let Err(w) = printed {
+            eprintln!("vkskin: cannot write to stdout: {w}");
+            std::process::exit(2);
+        }
+        std::process::exit(e.exit_code());
     }
     // The message: clap's first paragraph (a list of missing arguments continues on the
     // following lines), folded into one line.
@@ -106,13 +116,76 @@ fn usage_error(e: clap::Error) -> ! {
         Some(ContextValue::String(arg)) if arg.parse::<f64>().is_ok() => Some(arg.clone()),
         _ => None,
     };
-    let message = match negative {
-        Some(arg) => format!("unexpected argument '{arg}': negative numbers are not valid here"),
-        None => first,
+    let message = match (negative, forgotten_output(&e)) {
+        (Some(arg), _) => {
+            format!("unexpected argument '{arg}': negative numbers are not valid here")
+        }
+        (None, Some(message)) => message,
+        (None, None) => first + &did_you_mean(&e),
     };
     eprintln!("vkskin: {message}");
     eprintln!("{usage} (--help for more)");
     std::process::exit(2);
+}
+
+/// clap's "did you mean" (`--frmae` → `--frame`, `rendr` → `render`, a value's near miss), as
+/// the end of the one line: `; a similar argument exists: '--frame'`. Empty when clap has no
+/// suggestion. clap's other tips are left out: the one for an unknown `-x` is to pass it after
+/// `--`, which is wrong advice for a mistyped flag.
+fn did_you_mean(e: &clap::Error) -> String {
+    let mut out = String::new();
+    for (kind, what) in [
+        (ContextKind::SuggestedSubcommand, "subcommand"),
+        (ContextKind::SuggestedArg, "argument"),
+        (ContextKind::SuggestedValue, "value"),
+    ] {
+        let names: Vec<String> = match e.get(kind) {
+            Some(ContextValue::String(s)) => vec![s.clone()],
+            Some(ContextValue::Strings(v)) => v.clone(),
+            _ => continue,
+        };
+        let quoted: Vec<String> = names.iter().map(|n| format!("'{n}'")).collect();
+        match quoted.len() {
+            0 => {}
+            1 => out += &format!("; a similar {what} exists: {}", quoted[0]),
+            _ => out += &format!("; similar {what}s exist: {}", quoted.join(", ")),
+        }
+    }
+    out
+}
+
+/// For `render walk.bvh out.png` (no `-o`): the second file was taken as a clip for a crowd,
+/// and clap, asked for `--output` and `--crowd`, would say that `--crowd` is required. The
+/// mistake is the missing `-o`: say that, and what became of the file.
+fn forgotten_output(e: &clap::Error) -> Option<String> {
+    if e.kind() != ErrorKind::MissingRequiredArgument {
+        return None;
+    }
+    let missing = match e.get(ContextKind::InvalidArg) {
+        Some(ContextValue::Strings(v)) => v.clone(),
+        _ => return None,
+    };
+    if !missing.iter().any(|m| m.starts_with("--output")) {
+        return None;
+    }
+    // Parse again without validation, to see what the positional arguments became.
+    use clap::CommandFactory;
+    let matches = cli::Cli::command().ignore_errors(true).try_get_matches().ok()?;
+    let (_, sub) = matches.subcommand()?;
+    if sub.value_source("crowd") == Some(clap::parser::ValueSource::CommandLine) {
+        return None; // a crowd was asked for: the files are its clips, only -o is missing
+    }
+    let more: Vec<String> = sub
+        .try_get_many::<std::path::PathBuf>("more")
+        .ok()
+        .flatten()?
+        .map(|p| vkskin::input::shown_path(p))
+        .collect();
+    let last = more.last()?;
+    Some(format!(
+        "-o is missing: to write {last}, give -o {last} (a second file after FILE is read as \
+         another clip for --crowd N)"
+    ))
 }
 
 /// `usage: vkskin SUBCOMMAND ...` for the subcommand named on the command line, else the

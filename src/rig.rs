@@ -119,6 +119,9 @@ impl RigOptions {
         if self.mesh.is_none() {
             check_detail(self.detail)?;
         }
+        if self.hide.len() > obj::MAX_HIDE_PATTERNS {
+            return Err(RigError::TooManyHides(self.hide.len()));
+        }
         Ok(())
     }
 
@@ -233,6 +236,12 @@ pub enum RigError {
     /// The mesh could not be read.
     #[error(transparent)]
     Mesh(#[from] MeshError),
+    /// More `hide` patterns than [`obj::MAX_HIDE_PATTERNS`].
+    #[error(
+        "--hide given {0} times; it takes at most {max} patterns (a trailing * matches many groups)",
+        max = obj::MAX_HIDE_PATTERNS
+    )]
+    TooManyHides(usize),
     /// `hide` matched every triangle.
     #[error("{file}: --hide left no triangles")]
     HideLeftNothing { file: String },
@@ -288,11 +297,12 @@ pub enum RigWarning {
         empty_joints: usize,
         joints: usize,
     },
-    /// A `hide` pattern matched no group of the mesh; `groups` lists those there are
-    /// (shortened by [`name_list`]).
+    /// `count` `hide` patterns matched no group of the mesh: `patterns` lists the first few,
+    /// quoted; `groups` lists the groups there are (shortened by [`name_list`]).
     HideMatchedNothing {
         file: String,
-        pattern: String,
+        patterns: String,
+        count: usize,
         groups: String,
     },
 }
@@ -336,11 +346,13 @@ impl fmt::Display for RigWarning {
             ),
             RigWarning::HideMatchedNothing {
                 file,
-                pattern,
+                patterns,
+                count,
                 groups,
             } => write!(
                 f,
-                "{file}: --hide {pattern:?} matches no group; the groups are: {groups}"
+                "{file}: --hide {patterns} {} no group; the groups are: {groups}",
+                if *count == 1 { "matches" } else { "match" }
             ),
         }
     }
@@ -391,7 +403,7 @@ impl Rig {
         let bvh = bvh::load(path)?;
         let parser_warnings = bvh.warnings.clone();
         let clip = Clip::new(bvh, options.translation);
-        let mut rig = Rig::from_clip(clip, &path.display().to_string(), options)?;
+        let mut rig = Rig::from_clip(clip, &crate::input::shown_path(path), options)?;
         let mut warnings: Vec<RigWarning> =
             parser_warnings.into_iter().map(RigWarning::Bvh).collect();
         warnings.append(&mut rig.warnings);
@@ -438,7 +450,7 @@ impl Rig {
         let mut own_weights: Option<Vec<VertexWeights>> = None;
         let (mesh, mesh_name, mesh_from_bvh) = match &options.mesh {
             Some(path) => {
-                let file = path.display().to_string();
+                let file = crate::input::shown_path(path);
                 let mut mesh = obj::load(path)?;
                 hide_groups(&mut mesh, &options.hide, &file, &mut warnings)?;
                 let m = align.mesh_from_bvh_in(skeleton, &pose.world, Some(&mesh));
@@ -466,7 +478,7 @@ impl Rig {
                 }
             })?;
         if let BindSource::Weights(file) = &options.bind {
-            let file = file.display().to_string();
+            let file = crate::input::shown_path(file);
             if binding.unweighted > 0 {
                 warnings.push(RigWarning::Unweighted {
                     file: file.clone(),
@@ -818,33 +830,21 @@ fn hide_groups(
     if patterns.is_empty() {
         return Ok(());
     }
-    let matches = |p: &str, name: &str| match p.strip_suffix('*') {
-        Some(prefix) => name.starts_with(prefix),
-        None => name == p,
-    };
-    for p in patterns {
-        if !mesh.groups.iter().any(|g| matches(p, g)) {
-            warnings.push(RigWarning::HideMatchedNothing {
-                file: file.to_string(),
-                pattern: shorten(p),
-                groups: name_list(&mesh.groups),
-            });
-        }
+    // Sorted names and binary searches, not patterns × groups ([`obj::hidden_groups`]).
+    let unmatched = obj::hide(mesh, patterns);
+    if !unmatched.is_empty() {
+        // One warning for all of them: 20,000 patterns that match nothing are one line.
+        let names: Vec<String> = unmatched
+            .iter()
+            .map(|&i| format!("\"{}\"", shorten(&patterns[i])))
+            .collect();
+        warnings.push(RigWarning::HideMatchedNothing {
+            file: file.to_string(),
+            patterns: short_list(&names, 5),
+            count: unmatched.len(),
+            groups: name_list(&mesh.groups),
+        });
     }
-    let hidden: Vec<bool> = mesh
-        .groups
-        .iter()
-        .map(|g| patterns.iter().any(|p| matches(p, g)))
-        .collect();
-    let keep: Vec<bool> = mesh
-        .triangle_group
-        .iter()
-        .map(|&g| !hidden.get(g as usize).copied().unwrap_or(false))
-        .collect();
-    let mut k = keep.iter();
-    mesh.triangles.retain(|_| *k.next().unwrap_or(&true));
-    let mut k = keep.iter();
-    mesh.triangle_group.retain(|_| *k.next().unwrap_or(&true));
     if mesh.triangles.is_empty() {
         return Err(RigError::HideLeftNothing {
             file: file.to_string(),
@@ -910,23 +910,32 @@ fn size_mismatch(
 /// Names for a one-line message: the first few, each shortened, and how many more there are
 /// (`Hips, Spine, ... and 40 more`); `(none)` for none.
 pub fn name_list(names: &[String]) -> String {
-    const SHOWN: usize = 12;
     if names.is_empty() {
         return "(none)".to_string();
     }
-    let mut list: Vec<String> = names.iter().take(SHOWN).map(|n| shorten(n)).collect();
-    if names.len() > SHOWN {
-        list.push(format!("and {} more", names.len() - SHOWN));
-    }
-    list.join(", ")
+    let shown: Vec<String> = names.iter().take(12).map(|n| shorten(n)).collect();
+    short_list(&shown, 12) + &more(names.len(), 12)
 }
 
-/// A name as a message echoes it: the first 40 characters, then `...`.
-fn shorten(name: &str) -> String {
-    match name.char_indices().nth(40) {
-        Some((at, _)) => format!("{}...", &name[..at]),
-        None => name.to_string(),
+/// The first `shown` of `items` joined by commas (the caller adds [`more`] when it cut the
+/// list itself).
+fn short_list(items: &[String], shown: usize) -> String {
+    items.iter().take(shown).cloned().collect::<Vec<_>>().join(", ") + &more(items.len(), shown)
+}
+
+/// `, and N more` when `count` is above `shown`.
+fn more(count: usize, shown: usize) -> String {
+    if count > shown {
+        format!(", and {} more", count - shown)
+    } else {
+        String::new()
     }
+}
+
+/// A name as a message echoes it: the first 40 characters, then `...`, control characters
+/// escaped ([`crate::input::shown`]).
+fn shorten(name: &str) -> String {
+    crate::input::shown(name)
 }
 
 /// The bones overlay as a line list: for each bone, its two ends as points in the space of a

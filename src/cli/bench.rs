@@ -19,7 +19,8 @@ pub struct Args {
     /// Multisampling: 1 or 4.
     #[arg(long, default_value = "4")]
     pub msaa: Msaa,
-    /// Measured frames per path and size (after the warm-up), 1 to 100,000.
+    /// Measured frames per path and size (after the warm-up), 10 to 100,000: the paths take
+    /// turns in 5 rounds of at least 2 frames. With --crowd, the most frames per row.
     #[arg(long, default_value_t = 30)]
     pub frames: usize,
     /// Frames dropped before each round of measurement, 3 to 1000.
@@ -40,7 +41,7 @@ pub struct Args {
     /// and always measured.
     #[arg(long, value_delimiter = ',', value_name = "MODES")]
     pub blend: Vec<vkskin::mesh::blend::BlendMode>,
-    /// The crowd benchmark (issue 11) instead: N members (default 1,10,100,1000,10000) on the
+    /// The crowd benchmark instead: N members (default 1,10,100,1000,10000) on the
     /// mannequin, both crowd paths (baked and palettes), levels of detail and culling on, a
     /// camera over the whole crowd; then a corner of the largest crowd, and a bisection for
     /// the largest N that keeps 30 fps. --frames is the most frames per row (a row stops after
@@ -58,12 +59,16 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
-    super::check_range("--frames", args.frames, 1..=100_000)?;
+    // The lower limit is the library's (two frames in each of the rounds the paths take
+    // turns in), checked here before any work so that --help, this check and the benchmark
+    // agree.
+    let fewest = 2 * Options::default().rounds;
+    super::check_range("--frames", args.frames, fewest..=100_000)?;
     super::check_range("--warmup", args.warmup, 3..=1000)?;
     let (clip, name) = match &args.file {
         Some(path) => (
             super::load_clip(path, TranslationMode::Auto)?,
-            path.display().to_string(),
+            vkskin::input::shown_path(path),
         ),
         None => {
             let text = vkskin::anim::demo::walk_bvh(2);
@@ -118,7 +123,7 @@ fn crowd(args: &Args, clip: Clip, name: &str, counts: &[usize]) -> Result<(), su
     let second = match &args.crowd_skeleton {
         Some(path) => Some((
             super::load_clip(path, TranslationMode::Auto)?,
-            path.display().to_string(),
+            vkskin::input::shown_path(path),
         )),
         None => None,
     };

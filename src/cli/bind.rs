@@ -27,9 +27,10 @@ pub struct RigArgs {
     /// nearest. weights= and smooth make --blend auto blend linearly.
     #[arg(long, default_value = "auto")]
     pub bind: BindSource,
-    /// The BVH's up axis, y or z (default: guessed from the rest pose, as `info` says). The BVH
-    /// is turned so that this axis becomes the mesh's +Y.
-    #[arg(long)]
+    /// The BVH's up axis: x, y or z, optionally signed (-z: up is the BVH's -Z); default:
+    /// guessed from the rest pose, as `info` says (it can guess any of the six). The BVH is
+    /// turned so that this axis becomes the mesh's +Y.
+    #[arg(long, allow_hyphen_values = true)]
     pub up: Option<UpAxis>,
     /// Mesh units per BVH unit (a positive number).
     #[arg(long, default_value_t = 1.0)]
@@ -46,8 +47,8 @@ pub struct RigArgs {
     pub translation: TranslationMode,
     /// Leave out the triangles of OBJ groups with this name (a trailing * matches any ending;
     /// repeatable), e.g. `--hide 'helper-*' --hide 'joint-*'` for MakeHuman's base.obj. The
-    /// mannequin's groups are the joints' names. A pattern that matches no group is a warning
-    /// that lists the groups.
+    /// mannequin's groups are the joints' names. At most 1,000 patterns; those that match no
+    /// group are one warning that lists the groups.
     #[arg(long, value_name = "GROUP")]
     pub hide: Vec<String>,
     /// The pose the mesh is bound in: rest, frame:N or auto. auto: for the mannequin the rest
@@ -81,7 +82,7 @@ pub fn load_rig(args: &RigArgs) -> Result<Rig, super::Error> {
     // The options first: a bad --scale is reported before a slow load.
     options.check()?;
     let clip = super::load_clip(&args.file, args.translation)?;
-    rig_from_clip(&args.file.display().to_string(), &options, clip)
+    rig_from_clip(&vkskin::input::shown_path(&args.file), &options, clip)
 }
 
 /// [`load_rig`] for a clip already in memory (`name` only names it in messages).
@@ -169,23 +170,24 @@ fn print_summary(rig: &Rig) -> Result<(), super::Error> {
     )?;
     let count = rig.vertices_per_joint();
     outln!("vertices per joint:")?;
-    let width = skeleton
+    // Names escaped (`--json` leaves that to JSON's own escapes): a joint named with an ESC
+    // would drive the terminal.
+    let names: Vec<String> = skeleton
         .joints
         .iter()
-        .map(|j| j.name.len())
-        .max()
-        .unwrap_or(0);
-    for (j, joint) in skeleton.joints.iter().enumerate() {
+        .map(|j| vkskin::input::escaped(&j.name))
+        .collect();
+    let width = names.iter().map(|n| n.chars().count()).max().unwrap_or(0);
+    for (j, name) in names.iter().enumerate() {
         if count[j] > 0 {
-            outln!("  {:width$}  {}", joint.name, count[j])?;
+            outln!("  {:width$}  {}", name, count[j])?;
         }
     }
-    let empty: Vec<&str> = skeleton
-        .joints
+    let empty: Vec<&str> = names
         .iter()
         .zip(&count)
         .filter(|(_, &c)| c == 0)
-        .map(|(j, _)| j.name.as_str())
+        .map(|(n, _)| n.as_str())
         .collect();
     if !empty.is_empty() {
         outln!(
@@ -204,7 +206,11 @@ fn print_summary(rig: &Rig) -> Result<(), super::Error> {
         if !b.unknown_bones.is_empty() {
             outln!(
                 "weight-file bones not in the skeleton (ignored): {}",
-                b.unknown_bones.join(", ")
+                b.unknown_bones
+                    .iter()
+                    .map(|b| vkskin::input::escaped(b))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )?;
         }
     }

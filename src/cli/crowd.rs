@@ -34,7 +34,7 @@ pub fn scene(
     let mut clips = Vec::with_capacity(more.len());
     for path in more {
         clips.push((
-            path.display().to_string(),
+            vkskin::input::shown_path(path),
             super::load_clip(path, args.translation)?,
         ));
     }

@@ -23,7 +23,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         eprintln!("warning: {w}");
     }
     let clip = Clip::new_lazy(bvh, args.translation);
-    let text = describe(&args.file.display().to_string(), &clip);
+    let text = describe(&vkskin::input::shown_path(&args.file), &clip);
     write_stdout(text.as_bytes())
 }
 
@@ -124,12 +124,13 @@ fn describe(name: &str, clip: &Clip) -> String {
                 format!("{}(depth {depth}) ", "  ".repeat(MAX_INDENT))
             }
         };
+        // The name escaped: a joint named with an ESC would drive the terminal.
         let _ = writeln!(
             out,
             "{:3} {}{}  [{}{}]{}",
             i,
             indent(depths[i]),
-            j.name,
+            vkskin::input::escaped(&j.name),
             channels.join(" "),
             if order.is_empty() {
                 String::new()

@@ -18,9 +18,10 @@ pub struct Args {
     /// About how many triangles (64 to 4,000,000).
     #[arg(long, default_value_t = mannequin::DEFAULT_TRIANGLES)]
     pub detail: usize,
-    /// The BVH's up axis, y or z (default: guessed from the rest pose). The mannequin is
-    /// written with it turned to +Y, so `skin`/`bind --mesh` find it aligned by default.
-    #[arg(long)]
+    /// The BVH's up axis: x, y or z, optionally signed (-z: up is the BVH's -Z); default:
+    /// guessed from the rest pose. The mannequin is written with it turned to +Y, so
+    /// `skin`/`bind --mesh` find it aligned by default.
+    #[arg(long, allow_hyphen_values = true)]
     pub up: Option<UpAxis>,
     /// Mesh units per BVH unit.
     #[arg(long, default_value_t = 1.0)]
@@ -45,12 +46,12 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let clip = super::load_clip(&args.file, vkskin::anim::TranslationMode::Auto)?;
     let skeleton = &clip.skeleton;
     if skeleton.is_empty() {
-        return Err(format!("{}: the BVH has no joints", args.file.display()).into());
+        return Err(format!("{}: the BVH has no joints", vkskin::input::shown_path(&args.file)).into());
     }
-    vkskin::rig::check_mannequin_joints(skeleton, &args.file.display().to_string())?;
+    vkskin::rig::check_mannequin_joints(skeleton, &vkskin::input::shown_path(&args.file))?;
     let pose = clip
         .bind_pose(args.bind_pose)
-        .map_err(|e| format!("{}: {e} (--bind-pose)", args.file.display()))?;
+        .map_err(|e| format!("{}: {e} (--bind-pose)", vkskin::input::shown_path(&args.file)))?;
     let start = std::time::Instant::now();
     let (mesh, _) = mannequin_for(skeleton, &pose.world, &options)?;
     let took = start.elapsed();

@@ -117,7 +117,7 @@ pub fn check_frame(
     if frame >= n.max(1) {
         return Err(format!(
             "{}: frame {frame} is out of range: the clip has {n} frames (0 to {})",
-            file.display(),
+            vkskin::input::shown_path(file),
             n.saturating_sub(1)
         )
         .into());
@@ -143,7 +143,7 @@ pub fn check_clip_time(
     if seconds < -slack || seconds > duration + slack {
         return Err(format!(
             "{}: {flag} {seconds} is out of range: the clip's times are 0 to {} s",
-            file.display(),
+            vkskin::input::shown_path(file),
             short(duration)
         )
         .into());
@@ -217,20 +217,50 @@ linear with --bind weights=FILE or --bind smooth, else rigid. The mannequin carr
 weights of its own for linear and dualquat.";
 
 /// The blend mode `choice` means for `rig`, with a warning when a blended mode was asked for a
-/// rig whose every vertex has one joint (it then looks exactly like rigid).
+/// rig whose every vertex has one joint (it then looks exactly like rigid). The warning says
+/// why the weights came out rigid, and recommends the weight flags only when neither was given:
+/// after `--bind smooth`, "give weights with --bind smooth" would send the user round in a
+/// circle.
 pub fn blend_mode(
     choice: vkskin::options::BlendChoice,
     rig: &vkskin::rig::Rig,
 ) -> vkskin::mesh::blend::BlendMode {
+    use vkskin::mesh::bind::Source;
     let mode = choice.resolve(rig);
-    if mode != vkskin::mesh::blend::BlendMode::Rigid && !rig.has_blend_weights() {
-        eprintln!(
-            "warning: {}: --blend {}: every vertex has one joint (bound by {}), so it poses \
-             exactly as rigid; give weights with --bind weights=FILE or --bind smooth",
-            rig.mesh_name(),
-            mode.name(),
-            rig.binding().source.name()
-        );
+    if mode == vkskin::mesh::blend::BlendMode::Rigid || rig.has_blend_weights() {
+        return mode;
     }
+    let binding = rig.binding();
+    let vertices = rig.mesh().positions.len();
+    let (why, advice) = match binding.source {
+        Source::Smooth => {
+            let why = if rig.skeleton().len() == 1 {
+                "bone heat on a skeleton of one joint".to_string()
+            } else if binding.unweighted >= vertices {
+                "bone heat found no triangle with an area to spread over, so every vertex took \
+                 its nearest bone"
+                    .to_string()
+            } else {
+                "bone heat gave every vertex one bone: each connected piece of the mesh lies \
+                 nearest one bone, and heat does not flow between pieces"
+                    .to_string()
+            };
+            (why, "")
+        }
+        Source::Weights => (
+            "the weight file gives every vertex one joint of this skeleton".to_string(),
+            "; --bind smooth computes blended weights",
+        ),
+        other => (
+            format!("bound by {}", other.name()),
+            "; give weights with --bind weights=FILE or --bind smooth",
+        ),
+    };
+    eprintln!(
+        "warning: {}: --blend {}: every vertex has one joint ({why}), so it poses exactly as \
+         rigid{advice}",
+        rig.mesh_name(),
+        mode.name(),
+    );
     mode
 }

@@ -67,7 +67,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     for s in &samples {
         s.pose(&clip, &mut world);
         clip.check_finite(s.at(), &world)
-            .map_err(|e| format!("{}: {e}", args.file.display()))?;
+            .map_err(|e| format!("{}: {e}", vkskin::input::shown_path(&args.file)))?;
     }
 
     let stdout = std::io::stdout();
@@ -238,11 +238,17 @@ fn write_table(
     samples: &[Sample],
     with_matrices: bool,
 ) -> std::io::Result<()> {
-    let width = clip
+    // Names escaped: a joint named with an ESC would drive the terminal (`--json` leaves
+    // that to JSON's own escapes).
+    let names: Vec<String> = clip
         .skeleton
         .joints
         .iter()
-        .map(|j| j.name.chars().count())
+        .map(|j| vkskin::input::escaped(&j.name))
+        .collect();
+    let width = names
+        .iter()
+        .map(|n| n.chars().count())
         .max()
         .unwrap_or(5)
         .max(5);
@@ -258,12 +264,12 @@ fn write_table(
             "  {:width$}  {:>12} {:>12} {:>12}",
             "joint", "x", "y", "z"
         )?;
-        for (j, m) in clip.skeleton.joints.iter().zip(&world) {
+        for (name, m) in names.iter().zip(&world) {
             let p = m.w_axis;
             writeln!(
                 out,
                 "  {:width$}  {:12.5} {:12.5} {:12.5}",
-                j.name, p.x, p.y, p.z
+                name, p.x, p.y, p.z
             )?;
             if with_matrices {
                 let c = m.to_cols_array();

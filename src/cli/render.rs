@@ -279,7 +279,7 @@ impl Args {
             (None, None, false, None) => Pictures::Frame(self.frame.unwrap_or(0)),
         };
         Job {
-            file: self.rig.file.display().to_string(),
+            file: vkskin::input::shown_path(&self.rig.file),
             output: self.output.clone(),
             pictures,
             fps: self.fps,

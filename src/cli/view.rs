@@ -138,7 +138,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         if !png {
             return Err(format!(
                 "{}: --screenshot writes PNG: name a .png file",
-                path.display()
+                vkskin::input::shown_path(path)
             )
             .into());
         }
@@ -572,7 +572,7 @@ impl App {
                 "viewing {} on `{}`{validation} ({} vertices, {} triangles, {} joints)\n  Space \
                  play/pause, ←/→ step, +/− speed, R restart, B bones, J joint colours, M blend \
                  mode, F follow, S screenshot, Esc quit; drag orbits, right-drag pans, wheel zooms",
-                self.args.rig.file.display(),
+                vkskin::input::shown_path(&self.args.rig.file),
                 renderer.device_info().name,
                 rig.vertices().len(),
                 rig.indices().len() / 3,

@@ -271,7 +271,7 @@ pub fn bind(
                 skeleton,
                 rest_world,
                 &file,
-                &path.display().to_string(),
+                &crate::input::shown_path(path),
             )
         }
         BindSource::Smooth => {
@@ -439,8 +439,9 @@ pub struct WeightFile {
 
 /// Reads a MakeHuman `.mhw` weight file (`{"weights": {bone: [[vertex, weight], ...]}}`).
 pub fn load_mhw(path: &Path) -> Result<WeightFile> {
-    let file = path.display().to_string();
-    let text = crate::input::read(path).map_err(MeshError::Input)?;
+    let file = crate::input::shown_path(path);
+    let text = crate::input::read_text(path, crate::input::TextKind::Weights)
+        .map_err(MeshError::Input)?;
     parse_mhw(&text, &file)
 }
 
@@ -450,6 +451,9 @@ pub fn load_mhw(path: &Path) -> Result<WeightFile> {
 /// may be a megabyte-long bone name: every quoted part is shortened to
 /// [`crate::input::ECHO_CHARS`] characters, so the error stays one short line.
 pub fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
+    // A UTF-8 byte order mark (Windows editors write one) is not JSON: serde_json stops at it
+    // ("expected value at line 1 column 1"). Skip it, as the BVH and OBJ readers do.
+    let text = text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text);
     serde_json::from_slice(text).map_err(|e| MeshError::Weights {
         file: file.to_string(),
         line: e.line(),

@@ -56,6 +56,34 @@ use crate::anim::Skeleton;
 /// Pinocchio's heat constant `c` in `H_ii = c / d_i²`.
 pub const HEAT: f64 = 1.0;
 
+/// The most vertices bone heat takes: a vertex budget, checked before anything is allocated.
+///
+/// What a vertex costs, measured (`/usr/bin/time -f %M vkskin bind walk.bvh --bind smooth
+/// --detail N` against `--bind nearest`, on the walk's 21 joints): 1.35 KB a vertex at 48,562
+/// vertices, 1.64 KB at 194,480, 1.72 KB at 776,000, growing slowly as the factor's fill-in
+/// does (the issue's 1.96M vertices took 4.0 GB). Of that, 16 bytes per vertex and heating
+/// joint are the dense right-hand sides and solutions ([`DENSE_BYTES`]); the rest is the sparse
+/// matrix, its Cholesky factor and the per-vertex heat. A million vertices is then about 2 GB
+/// on a CMU skeleton (31 joints) and 4 GB on MakeHuman's 163: room to spare on a 24 GB
+/// machine, and 15 to 20 s of solving. A body needs far fewer (MakeHuman's has 13,380; a
+/// million-vertex mesh is a scan, whose weights are better made in a modelling program).
+pub const MAX_VERTICES: usize = 1_000_000;
+
+/// Bytes per vertex besides the dense columns, rounded up from the measurements of
+/// [`MAX_VERTICES`].
+pub const SPARSE_BYTES: usize = 2048;
+
+/// Bytes per vertex and heating joint: one `f64` of the right-hand side, one of the solution.
+pub const DENSE_BYTES: usize = 16;
+
+/// The most memory one piece's solve may take, by [`SPARSE_BYTES`] and [`DENSE_BYTES`]: a
+/// skeleton of many joints makes the dense columns the larger part (a piece of 100,000
+/// vertices heated by 10,000 joints would need 16 GB).
+pub const MAX_BYTES: usize = 4 << 30;
+
+/// The alternatives a refusal names.
+const INSTEAD: &str = "use --bind nearest, or --bind weights=FILE with weights made elsewhere";
+
 /// The weights [`weights`] found, and what it had to work around.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeatWeights {
@@ -74,6 +102,13 @@ pub fn weights(mesh: &Mesh, skeleton: &Skeleton, rest_world: &[Mat4]) -> Result<
         return Err(MeshError::Bind("the skeleton has no joints".into()));
     }
     let n = mesh.positions.len();
+    // The vertex budget, before anything of the size of the mesh is allocated.
+    if n > MAX_VERTICES {
+        return Err(MeshError::Bind(format!(
+            "--bind smooth: {n} vertices, more than bone heat takes ({MAX_VERTICES}; it needs \
+             at least 2 KB of memory a vertex); {INSTEAD}"
+        )));
+    }
     let segs = segments(skeleton, rest_world);
     let heat = nearest_bones(mesh, skeleton.len(), &segs);
     let (laplacian, area) = cotangent_laplacian(mesh);
@@ -125,6 +160,30 @@ pub fn weights(mesh: &Mesh, skeleton: &Skeleton, rest_world: &[Mat4]) -> Result<
         entries[p].push((local[i as usize], local[j as usize], w));
     }
 
+    // The memory budget, piece by piece (they are solved one after the other), before the
+    // piece's matrix is made: its dense columns grow with the joints that heat it.
+    let mut heating = vec![false; skeleton.len()];
+    for verts in &pieces {
+        heating.iter_mut().for_each(|h| *h = false);
+        for &v in verts {
+            for &(j, _) in &heat[v as usize].joints {
+                heating[j as usize] = true;
+            }
+        }
+        let joints = heating.iter().filter(|&&h| h).count();
+        let bytes = verts
+            .len()
+            .saturating_mul(SPARSE_BYTES.saturating_add(DENSE_BYTES.saturating_mul(joints)));
+        if bytes > MAX_BYTES {
+            return Err(MeshError::Bind(format!(
+                "--bind smooth: a piece of {} vertices heated by {joints} joints would need \
+                 about {:.1} GB, more than bone heat's {} GB; {INSTEAD}",
+                verts.len(),
+                bytes as f64 / f64::from(1u32 << 30),
+                MAX_BYTES >> 30
+            )));
+        }
+    }
     for (p, verts) in pieces.iter().enumerate() {
         solve_piece(verts, &entries[p], &area, &heat, &mut out).map_err(|e| {
             MeshError::Bind(format!(

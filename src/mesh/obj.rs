@@ -14,6 +14,7 @@ use std::path::Path;
 use glam::Vec3;
 
 use super::{MeshError, Result};
+use crate::input::InputErrorKind;
 
 /// A triangle mesh as the file gave it.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -48,6 +49,93 @@ impl Mesh {
     }
 }
 
+/// The most `--hide` patterns one command takes ([`hidden_groups`]): far more than any real
+/// use (MakeHuman's base mesh needs two), few enough that the warning naming those that match
+/// nothing stays one short line.
+pub const MAX_HIDE_PATTERNS: usize = 1000;
+
+/// Which groups `patterns` hide, and which patterns hide none. A pattern is a group's name, or
+/// a prefix and `*` (`helper-*`) for every name that starts so. Returns one flag per group of
+/// `groups`, and the indices into `patterns` of those that match no group, in order.
+///
+/// Patterns × groups compared one by one would be quadratic: 20,000 patterns on an OBJ with a
+/// million groups took 47 s. Instead the names are sorted once, and each pattern is two binary
+/// searches: the names that start with a prefix are one run of the sorted list (a name that
+/// does not start with it sorts before them all or after them all), so a pattern matches the
+/// run `[lo, hi)`, found without visiting it. The runs are marked in a difference array (+1 at
+/// `lo`, −1 at `hi`), whose running sum is then positive exactly on the hidden names:
+/// O((patterns + groups) · log groups) in all, however much the runs overlap.
+pub fn hidden_groups(groups: &[String], patterns: &[String]) -> (Vec<bool>, Vec<usize>) {
+    let mut sorted: Vec<usize> = (0..groups.len()).collect();
+    sorted.sort_unstable_by(|&a, &b| groups[a].cmp(&groups[b]));
+    let name = |k: usize| groups[sorted[k]].as_str();
+    let mut marks = vec![0i64; groups.len() + 1];
+    let mut unmatched = Vec::new();
+    for (i, p) in patterns.iter().enumerate() {
+        let (lo, hi) = match p.strip_suffix('*') {
+            Some(prefix) => {
+                let lo = partition_point(groups.len(), |k| name(k) < prefix);
+                let hi = partition_point(groups.len(), |k| {
+                    name(k) < prefix || name(k).starts_with(prefix)
+                });
+                (lo, hi)
+            }
+            None => {
+                let lo = partition_point(groups.len(), |k| name(k) < p.as_str());
+                let hi = partition_point(groups.len(), |k| name(k) <= p.as_str());
+                (lo, hi)
+            }
+        };
+        if lo < hi {
+            marks[lo] += 1;
+            marks[hi] -= 1;
+        } else {
+            unmatched.push(i);
+        }
+    }
+    let mut hidden = vec![false; groups.len()];
+    let mut depth = 0i64;
+    for (k, &g) in sorted.iter().enumerate() {
+        depth += marks[k];
+        hidden[g] = depth > 0;
+    }
+    (hidden, unmatched)
+}
+
+/// The first `k` in `0..n` for which `before(k)` is false (`n` if none), for a `before` that
+/// is true up to some point and false after it.
+fn partition_point(n: usize, before: impl Fn(usize) -> bool) -> usize {
+    let (mut lo, mut hi) = (0, n);
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if before(mid) {
+            lo = mid + 1;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// Leaves out the triangles of the groups that `patterns` hide ([`hidden_groups`]); returns
+/// the indices of the patterns that hide nothing.
+pub fn hide(mesh: &mut Mesh, patterns: &[String]) -> Vec<usize> {
+    if patterns.is_empty() {
+        return Vec::new();
+    }
+    let (hidden, unmatched) = hidden_groups(&mesh.groups, patterns);
+    let keep: Vec<bool> = mesh
+        .triangle_group
+        .iter()
+        .map(|&g| !hidden.get(g as usize).copied().unwrap_or(false))
+        .collect();
+    let mut k = keep.iter();
+    mesh.triangles.retain(|_| *k.next().unwrap_or(&true));
+    let mut k = keep.iter();
+    mesh.triangle_group.retain(|_| *k.next().unwrap_or(&true));
+    unmatched
+}
+
 /// Axis-aligned bounds of points; `(0, 0)` for none.
 pub fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
     if points.is_empty() {
@@ -59,10 +147,22 @@ pub fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
     )
 }
 
-/// Reads an OBJ file.
+/// Reads an OBJ file. Its first 4 KiB are looked at before the rest is read: a binary file, a
+/// glTF or FBX character or a BVH given as the mesh is refused then, whatever its size.
 pub fn load(path: &Path) -> Result<Mesh> {
-    let file = path.display().to_string();
-    let text = crate::input::read(path).map_err(MeshError::Input)?;
+    let opened = crate::input::open(path).map_err(MeshError::Input)?;
+    let file = opened.file().to_string();
+    if let Some(what) = crate::input::foreign(path, opened.head()) {
+        return Err(opened.error(InputErrorKind::Foreign(what)).into());
+    }
+    if let Some((line, message)) = not_obj(&String::from_utf8_lossy(opened.head())) {
+        return Err(MeshError::Parse {
+            file,
+            line,
+            message,
+        });
+    }
+    let text = opened.read_rest().map_err(MeshError::Input)?;
     parse(&String::from_utf8_lossy(&text), &file)
 }
 
@@ -79,12 +179,13 @@ fn parse_with_limit(text: &str, file: &str, max_vertices: usize) -> Result<Mesh>
         line,
         message,
     };
-    if let Some((line, what)) = not_obj(text) {
-        return Err(err(
-            line,
-            format!("this is {what}, not OBJ text; a mesh must be a Wavefront .obj file"),
-        ));
+    if let Some((line, message)) = not_obj(text) {
+        return Err(err(line, message));
     }
+    // A UTF-8 byte order mark (Windows editors write one) is not part of the first line: left
+    // there, it glues onto the first keyword (`\u{feff}v`), which then matches nothing, and the
+    // first vertex is lost: every face and weight index after it would be off by one.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut mesh = Mesh::default();
     // Group name → index in `mesh.groups`: a file with 200,000 `g` lines would make a linear
     // search quadratic (59 s against 0.36 s for one group).
@@ -269,15 +370,21 @@ const OBJ_KEYWORDS: &[&str] = &[
 ];
 
 /// What a file that is certainly not OBJ text looks like, and the line where that shows: a
-/// known binary format by its first bytes, other binary data by a NUL or control byte, a BVH
-/// by its first word, JSON by its first character. `None` for anything that may be OBJ.
+/// glTF or FBX character ([`crate::input::foreign`]), another known binary format by its first
+/// bytes, other binary data by a NUL or control byte, a BVH by its first word, JSON by its
+/// first character. The message says so, in one phrase; `None` for anything that may be OBJ.
+///
+/// A byte that is not UTF-8 alone is not taken for binary data: a Latin-1 comment (`# Créé
+/// par ...`) is still text, and the reader reads it with U+FFFD in its place.
 fn not_obj(text: &str) -> Option<(usize, String)> {
+    if let Some(what) = crate::input::foreign(Path::new(""), text.as_bytes()) {
+        return Some((1, format!("this is {what}")));
+    }
+    let not_obj = |what: &str| format!("this is {what}, not OBJ text; a mesh must be a Wavefront .obj file");
     // The text went through `from_utf8_lossy`, so a byte that is not UTF-8 (PNG's 0x89) reads
     // as U+FFFD.
     let magic: &[(&str, &str)] = &[
         ("\u{FFFD}PNG\r\n", "a PNG image"),
-        ("glTF", "a glTF binary (.glb)"),
-        ("Kaydara FBX Binary", "an FBX binary"),
         ("GIF8", "a GIF image"),
         ("\u{FFFD}\u{FFFD}\u{FFFD}", "binary data"),
         ("PK\u{3}\u{4}", "a zip archive"),
@@ -285,14 +392,17 @@ fn not_obj(text: &str) -> Option<(usize, String)> {
     ];
     for (start, what) in magic {
         if text.starts_with(start) {
-            return Some((1, what.to_string()));
+            return Some((1, not_obj(what)));
         }
     }
     // Binary data: a NUL or a control character other than white space in the first 4 KiB.
     let head: String = text.chars().take(4096).collect();
     if let Some((at, c)) = head.char_indices().find(|&(_, c)| binary_char(c)) {
         let line = head[..at].matches('\n').count() + 1;
-        return Some((line, format!("binary data (byte 0x{:02X})", c as u32)));
+        return Some((
+            line,
+            not_obj(&format!("binary data (byte 0x{:02X})", c as u32)),
+        ));
     }
     let trimmed = text.trim_start_matches(|c: char| c.is_whitespace() || c == '\u{feff}');
     let line = text[..text.len() - trimmed.len()].matches('\n').count() + 1;
@@ -300,11 +410,11 @@ fn not_obj(text: &str) -> Option<(usize, String)> {
     if first_word.eq_ignore_ascii_case("HIERARCHY") {
         return Some((
             line,
-            "a BVH motion capture file (give it as the clip)".into(),
+            not_obj("a BVH motion capture file (give it as the clip)"),
         ));
     }
     if trimmed.starts_with('{') || trimmed.starts_with('[') {
-        return Some((line, "JSON".into()));
+        return Some((line, not_obj("JSON")));
     }
     None
 }

@@ -82,12 +82,16 @@ impl Parser<'_> {
                         ));
                     }
                     let index = skeleton.joints.len();
+                    // Names are echoed through `shown`: shortened, and with control
+                    // characters escaped, so that a name holding an ESC cannot drive the
+                    // terminal the message is printed on.
+                    let echoed = crate::input::shown(name);
                     if let Some(&first) = names.get(name) {
                         let first_line = skeleton.joints[first].line;
                         self.warn_at(
                             at,
                             format!(
-                                "duplicate joint name \"{name}\" (first at line {first_line}); both are kept"
+                                "duplicate joint name \"{echoed}\" (first at line {first_line}); both are kept"
                             ),
                         );
                     } else {
@@ -102,7 +106,7 @@ impl Parser<'_> {
                         channel_start,
                         line,
                     });
-                    self.expect_brace_open(&format!("the joint name \"{name}\""))?;
+                    self.expect_brace_open(&format!("the joint name \"{echoed}\""))?;
                     stack.push(Open {
                         joint: Some(index),
                         at,
@@ -289,7 +293,10 @@ impl Parser<'_> {
                     };
                     if !open.offset_seen {
                         let what = match open.joint {
-                            Some(j) => format!("joint \"{}\"", skeleton.joints[j].name),
+                            Some(j) => format!(
+                                "joint \"{}\"",
+                                crate::input::shown(&skeleton.joints[j].name)
+                            ),
                             None => "End Site".to_string(),
                         };
                         return Err(self.error_at(

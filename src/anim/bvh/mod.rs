@@ -108,10 +108,14 @@ impl fmt::Display for BvhError {
 
 impl std::error::Error for BvhError {}
 
-/// Reads and parses a BVH file. Errors name the file as given.
+/// Reads and parses a BVH file. Errors name the file as given (control characters escaped).
+///
+/// The file's first 4 KiB are looked at before the rest is read ([`crate::input::read_text`]):
+/// a binary file (a NUL, a byte that is not UTF-8) or a glTF or FBX character is refused then,
+/// whatever its size.
 pub fn load(path: &Path) -> Result<Bvh, BvhError> {
-    let name = path.display().to_string();
-    let bytes = crate::input::read(path).map_err(|e| BvhError {
+    let name = crate::input::shown_path(path);
+    let bytes = crate::input::read_text(path, crate::input::TextKind::Bvh).map_err(|e| BvhError {
         file: name.clone(),
         line: 0,
         col: 0,
@@ -253,12 +257,8 @@ impl Parser<'_> {
         {
             return format!("binary data (byte 0x{b:02X}): this does not look like a BVH file");
         }
-        let text = String::from_utf8_lossy(token);
-        let short: String = text.chars().take(40).collect();
-        if short.len() < text.len() {
-            format!("\"{short}...\"")
-        } else {
-            format!("\"{short}\"")
-        }
+        // `shown`: the first 40 characters, `...` when there were more, any other control
+        // character (U+0085, U+009B, ...) escaped.
+        format!("\"{}\"", crate::input::shown(&String::from_utf8_lossy(token)))
     }
 }
