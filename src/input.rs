@@ -450,6 +450,82 @@ mod tests {
     }
 
     #[test]
+    fn control_characters_are_escaped_and_nothing_else() {
+        assert_eq!(escaped("Hips"), "Hips");
+        assert_eq!(escaped("Bip01 L Thigh é"), "Bip01 L Thigh é");
+        assert_eq!(escaped("a\u{1b}[2Jb"), "a\\x1b[2Jb");
+        assert_eq!(escaped("tab\there\nnew\rcr\u{7f}"), "tab\\there\\nnew\\rcr\\x7f");
+        assert_eq!(escaped("c1\u{9b}"), "c1\\u{9b}");
+        assert_eq!(escaped("C:\\walk.bvh"), "C:\\walk.bvh");
+        assert_eq!(
+            shown_path(Path::new("x\u{1b}.bvh")),
+            "x\\x1b.bvh".to_string()
+        );
+    }
+
+    #[test]
+    fn the_head_says_binary_gltf_or_fbx() {
+        assert_eq!(not_text(b"HIERARCHY\nROOT Hips\n"), None);
+        assert_eq!(not_text(b"a\nb\n\x00c"), Some((3, 0, false)));
+        assert_eq!(not_text(b"a\n\xff\x00"), Some((2, 0xff, true)));
+        assert_eq!(not_text(b"a\x00\n\xff"), Some((1, 0, false)));
+        // A character cut at the end of the head is not an error: its rest is unread.
+        assert_eq!(not_text("né".as_bytes().split_at(2).0), None);
+        // A control character other than NUL is text (a joint may be named with one).
+        assert_eq!(not_text(b"ROOT a\x1bb\n"), None);
+        let none = Path::new("x.bvh");
+        assert_eq!(foreign(none, b"glTF\x02\x00"), Some(Foreign::Glb));
+        assert_eq!(foreign(none, b"Kaydara FBX Binary  \x00"), Some(Foreign::Fbx));
+        assert_eq!(foreign(none, b"\xEF\xBB\xBF  ; FBX 7.4.0 project file"), Some(Foreign::Fbx));
+        assert_eq!(foreign(none, b"{\n \"asset\": {}}"), Some(Foreign::Gltf));
+        assert_eq!(foreign(none, b"{\"weights\": {}}"), None);
+        assert_eq!(foreign(none, b"HIERARCHY"), None);
+        assert_eq!(foreign(Path::new("a.GLB"), b""), Some(Foreign::Glb));
+        assert_eq!(foreign(Path::new("a.gltf"), b""), Some(Foreign::Gltf));
+        assert_eq!(foreign(Path::new("a.fbx"), b""), Some(Foreign::Fbx));
+        assert!(Foreign::Gltf.to_string().contains(FOREIGN_NEXT_STEP));
+    }
+
+    /// The head is looked at before the rest is read: a binary file is refused after 4 KiB,
+    /// not after all of it. A pipe shows it: its writer sends 4 KiB of NULs and then holds the
+    /// pipe open; reading it whole would wait for the writer to finish.
+    #[cfg(unix)]
+    #[test]
+    fn a_binary_head_is_refused_before_the_rest_is_read() {
+        let dir = std::env::temp_dir().join(format!("vkskin-input-fifo-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let fifo = dir.join("video.bvh");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            eprintln!("skipped: mkfifo failed");
+            return;
+        }
+        let path = fifo.clone();
+        let (done, wait) = std::sync::mpsc::channel::<()>();
+        let writer = std::thread::spawn(move || {
+            use std::io::Write as _;
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&path)
+                .expect("open the pipe");
+            f.write_all(&[0u8; HEAD_BYTES]).expect("write the head");
+            // Hold the pipe open until the reader is done, or 20 s at most.
+            let _ = wait.recv_timeout(std::time::Duration::from_secs(20));
+        });
+        let started = std::time::Instant::now();
+        let e = read_text(&fifo, TextKind::Bvh).expect_err("a binary head");
+        let seconds = started.elapsed().as_secs_f64();
+        let _ = done.send(());
+        writer.join().expect("the writer");
+        std::fs::remove_dir_all(&dir).ok();
+        assert!(
+            e.to_string().contains("not a text BVH file: byte 0x00 on line 1"),
+            "{e}"
+        );
+        assert!(seconds < 10.0, "waited {seconds} s for the rest");
+    }
+
+    #[test]
     fn a_device_is_refused_at_once() {
         let e = read(Path::new("/dev/zero")).expect_err("a device");
         assert!(e.to_string().contains("character device"), "{e}");

@@ -8,7 +8,7 @@ use std::str::FromStr;
 
 use crate::anim::UpAxis;
 
-/// An up axis as the CLI spells it: `y`, `z`, `x`, optionally signed (`-z`), any case.
+/// An up axis as the CLI spells it: `x`, `y` or `z`, optionally signed (`-z`), any case.
 impl FromStr for UpAxis {
     type Err = String;
     fn from_str(s: &str) -> Result<UpAxis, String> {
@@ -23,7 +23,7 @@ impl FromStr for UpAxis {
             "z" => 2,
             _ => {
                 return Err(format!(
-                    "expected y or z (or x, -y, -z, ...), found \"{s}\""
+                    "expected x, y or z, optionally signed (-z), found \"{s}\""
                 ))
             }
         };

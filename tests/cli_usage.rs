@@ -53,3 +53,115 @@ fn help_and_version_still_print_to_stdout_and_succeed() {
         assert!(!out.stdout.is_empty(), "{args:?}");
     }
 }
+
+fn walk() -> String {
+    format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// clap's "did you mean" tips used to be cut with the rest of its text: they stay, on the one
+/// line.
+#[test]
+fn a_near_miss_keeps_clap_s_suggestion_on_the_same_line() {
+    let walk = walk();
+    let (msg, _) = usage_error(&["render", &walk, "--frmae", "3", "-o", "x.png"]);
+    assert!(
+        msg.contains("'--frmae'") && msg.contains("a similar argument exists: '--frame'"),
+        "{msg}"
+    );
+    let (msg, _) = usage_error(&["rendr", &walk]);
+    assert!(
+        msg.contains("'rendr'") && msg.contains("a similar subcommand exists: 'render'"),
+        "{msg}"
+    );
+    // No suggestion, no tip (and never clap's `-- --bogus`).
+    let (msg, _) = usage_error(&["render", &walk, "--bogus", "-o", "x.png"]);
+    assert!(!msg.contains("similar") && !msg.contains("-- --bogus"), "{msg}");
+}
+
+/// `render walk.bvh out.png`: the second file was taken for a crowd's clip, and the error was
+/// that `--crowd` is required. The mistake is the missing `-o`.
+#[test]
+fn a_forgotten_o_is_named_as_such_not_as_a_missing_crowd() {
+    let walk = walk();
+    let (msg, usage) = usage_error(&["render", &walk, "out.png"]);
+    assert!(msg.contains("-o is missing") && msg.contains("-o out.png"), "{msg}");
+    assert!(!msg.contains("--crowd <N>"), "{msg}");
+    assert!(usage.starts_with("usage: vkskin render "), "{usage}");
+    // Without a second file it is clap's own message.
+    let (msg, _) = usage_error(&["render", &walk]);
+    assert!(msg.contains("--output <OUTPUT>"), "{msg}");
+}
+
+/// `--help > /dev/full` claimed success (exit 0) with nothing written.
+#[test]
+fn help_to_a_full_disk_is_an_error() {
+    let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+        eprintln!("skipped: no /dev/full here");
+        return;
+    };
+    for args in [&["--help"][..], &["render", "--help"], &["--version"]] {
+        let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+            .args(args)
+            .stdout(full.try_clone().expect("dup /dev/full"))
+            .output()
+            .expect("run vkskin");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains("cannot write to stdout"), "{args:?}: {err}");
+    }
+}
+
+/// The help texts speak to users: no tracker numbers (`bench --help` said "(issue 11)"), and
+/// what they state is what the program does.
+#[test]
+fn help_texts_name_no_issue_numbers_and_state_the_real_limits() {
+    let mut commands: Vec<Vec<&str>> = vec![vec!["--help"]];
+    for sub in [
+        "info", "pose", "demo", "demo-bvh", "bind", "skin", "mannequin", "render", "view",
+        "devices", "bench",
+    ] {
+        commands.push(vec![sub, "--help"]);
+    }
+    for args in &commands {
+        let out = vkskin(args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}");
+        let text = String::from_utf8_lossy(&out.stdout).to_lowercase();
+        assert!(!text.contains("issue"), "{args:?} names a tracker issue:\n{text}");
+    }
+    // `bench --frames`: the help and the check agree (it said 1 and refused under 10).
+    let help = String::from_utf8_lossy(&vkskin(&["bench", "--help"]).stdout).into_owned();
+    assert!(help.contains("10 to 100,000"), "{help}");
+    let out = vkskin(&["bench", "--frames", "9"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--frames 9: must be 10 to 100000"), "{err}");
+    // `--up`: every axis the program takes is documented, signed ones included.
+    for sub in ["bind", "mannequin", "skin", "render"] {
+        let help = String::from_utf8_lossy(&vkskin(&[sub, "--help"]).stdout).into_owned();
+        assert!(help.contains("x, y or z, optionally signed"), "{sub}: {help}");
+    }
+}
+
+/// `--up x` and `--up -z` do what the help says: x was taken without a word in the help, and
+/// `-z` was refused as an unknown flag.
+#[test]
+fn every_up_axis_is_taken_as_documented() {
+    let walk = walk();
+    for (up, shown) in [("x", "+X"), ("-z", "-Z"), ("y", "+Y"), ("-Y", "-Y")] {
+        let out = vkskin(&["bind", &walk, "--detail", "500", "--up", up]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "--up {up}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            text.contains(&format!("BVH into mesh frame: up {shown} -> +Y")),
+            "--up {up}: {text}"
+        );
+    }
+    let (msg, _) = usage_error(&["bind", &walk, "--up", "w"]);
+    assert!(msg.contains("expected"), "{msg}");
+}

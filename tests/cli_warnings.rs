@@ -366,7 +366,7 @@ fn counts_outside_their_limits_are_one_line_errors() {
         ),
         (
             vec!["bench", "--frames", "0"],
-            "--frames 0: must be 1 to 100000",
+            "--frames 0: must be 10 to 100000",
         ),
         (
             vec!["bench", "--warmup", "1"],
@@ -502,4 +502,204 @@ fn a_blended_mode_without_weights_is_a_warning_naming_the_weight_flags() {
         "{e}"
     );
     assert_eq!(e.lines().count(), 2, "{e}");
+}
+
+/// `--hide` is bounded: at most 1,000 patterns (a one-line error beyond), and the patterns that
+/// match nothing are one warning line, not one line each (20,000 patterns gave 20,000 lines).
+#[test]
+fn hide_patterns_are_bounded_and_the_unmatched_are_one_warning() {
+    let dir = scratch("hide-many");
+    let obj = dir.join("x.obj");
+    let obj = obj.to_str().expect("utf-8");
+    let walk = walk();
+    let mut args: Vec<String> = ["skin", &walk, "--detail", "500", "--rest", "-o", obj]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for i in 0..1000 {
+        args.push("--hide".into());
+        args.push(format!("nothing-{i}"));
+    }
+    // One of them matches: its triangles go, and it is not among the unmatched.
+    args.push("--hide".into());
+    args.push("Left*".into());
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let err = one_line_error(&refs);
+    assert!(
+        err.contains("--hide given 1001 times; it takes at most 1000 patterns"),
+        "{err}"
+    );
+    let refs: Vec<&str> = refs
+        .iter()
+        .enumerate()
+        .filter(|&(k, _)| k < 7 || k > 8) // drop one pattern: 1000 in all
+        .map(|(_, a)| *a)
+        .collect();
+    let w = warnings_of(&refs);
+    assert_eq!(w.len(), 1, "{}", w.join("\n"));
+    assert!(
+        w[0].contains("mannequin: --hide \"nothing-1\", \"nothing-2\"")
+            && w[0].contains(", and 994 more match no group; the groups are: Hips, "),
+        "{}",
+        w[0]
+    );
+    assert!(!w[0].contains("Left*"), "{}", w[0]);
+}
+
+/// A one-joint BVH standing in a small tent of triangles.
+fn one_joint_rig(dir: &std::path::Path) -> (String, String) {
+    let bvh = dir.join("one.bvh");
+    std::fs::write(
+        &bvh,
+        "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n \
+         End Site\n {\n  OFFSET 0 10 0\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n0 0 0\n0 0 10\n",
+    )
+    .expect("write bvh");
+    let obj = dir.join("tent.obj");
+    std::fs::write(
+        &obj,
+        "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv 0 10 0\n\
+         f 1 2 5\nf 2 3 5\nf 3 4 5\nf 4 1 5\nf 1 4 3\nf 1 3 2\n",
+    )
+    .expect("write obj");
+    (
+        bvh.to_string_lossy().into_owned(),
+        obj.to_string_lossy().into_owned(),
+    )
+}
+
+/// `--bind smooth` whose weights came out one joint per vertex (a skeleton of one joint) used
+/// to be told "give weights with ... --bind smooth": the warning now says why they are rigid,
+/// and does not recommend the flag that was given.
+#[test]
+fn smooth_weights_that_came_out_rigid_are_explained_not_recommended() {
+    let dir = scratch("smooth-rigid");
+    let (bvh, obj) = one_joint_rig(&dir);
+    let out = dir.join("x.obj");
+    let w = warnings_of(&[
+        "skin",
+        &bvh,
+        "--mesh",
+        &obj,
+        "--bind",
+        "smooth",
+        "--frame",
+        "1",
+        "-o",
+        out.to_str().expect("utf-8"),
+    ]);
+    let line = w
+        .iter()
+        .find(|l| l.contains("--blend linear"))
+        .unwrap_or_else(|| panic!("no blend warning: {w:?}"));
+    assert!(
+        line.contains("every vertex has one joint") && line.contains("skeleton of one joint"),
+        "{line}"
+    );
+    assert!(!line.contains("--bind smooth"), "{line}");
+}
+
+/// Bone heat has a vertex budget: a mesh over it is refused in one line naming the file, the
+/// count and the alternatives, before the solve allocates anything (1.96M vertices took 4 GB).
+#[test]
+fn smooth_binding_refuses_a_mesh_over_its_vertex_budget() {
+    let dir = scratch("smooth-budget");
+    let obj = dir.join("scan.obj");
+    let vertices = 1_000_001;
+    let mut text = String::with_capacity(vertices * 8 + 16);
+    for i in 0..vertices {
+        text += if i % 2 == 0 { "v 0 0 0\n" } else { "v 1 9 0\n" };
+    }
+    text += "v 0 1 0\nf 1 2 3\n";
+    std::fs::write(&obj, text).expect("write obj");
+    let (bvh, _) = one_joint_rig(&dir);
+    let obj = obj.to_str().expect("utf-8");
+    let err = one_line_error(&["bind", &bvh, "--mesh", obj, "--bind", "smooth"]);
+    assert!(
+        err.contains("scan.obj: --bind smooth: 1000002 vertices, more than bone heat takes (1000000")
+            && err.contains("--bind nearest")
+            && err.contains("weights=FILE"),
+        "{err}"
+    );
+}
+
+/// glTF and FBX files, as the mesh or as the clip, are named as such with the next step, by
+/// their content or their extension.
+#[test]
+fn gltf_and_fbx_files_are_named_with_the_next_step() {
+    let dir = scratch("foreign");
+    let walk = walk();
+    let gltf = dir.join("character.gltf");
+    std::fs::write(&gltf, "{\n  \"asset\": {\"version\": \"2.0\"},\n  \"nodes\": []\n}\n").expect("write");
+    let glb = dir.join("character.bin");
+    std::fs::write(&glb, b"glTF\x02\x00\x00\x00\xc0\x04\x00\x00JSON{\"asset\"").expect("write");
+    let fbx = dir.join("walk.txt");
+    std::fs::write(&fbx, "; FBX 7.4.0 project file\nFBXHeaderExtension:  {\n}\n").expect("write");
+    let fbx_binary = dir.join("walk.fbx");
+    std::fs::write(&fbx_binary, b"Kaydara FBX Binary  \x00\x1a\x00").expect("write");
+    let named = dir.join("empty.FBX");
+    std::fs::write(&named, "").expect("write");
+    let s = |p: &std::path::Path| p.to_str().expect("utf-8").to_string();
+    for (args, name, what) in [
+        (vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&gltf)], "character.gltf", "a glTF file"),
+        (vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&glb)], "character.bin", "a glTF binary"),
+        (vec!["info".to_string(), s(&gltf)], "character.gltf", "a glTF file"),
+        (vec!["info".to_string(), s(&glb)], "character.bin", "a glTF binary"),
+        (vec!["info".to_string(), s(&fbx)], "walk.txt", "an FBX file"),
+        (vec!["info".to_string(), s(&fbx_binary)], "walk.fbx", "an FBX file"),
+        (vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&named)], "empty.FBX", "an FBX file"),
+    ] {
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let err = one_line_error(&refs);
+        assert!(err.contains(&format!("{name}: is {what}")), "{args:?}: {err}");
+        assert!(
+            err.contains("export the mesh as OBJ (Blender: File > Export > Wavefront) and the animation as BVH"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// A binary file given as the clip is refused on its first 4 KiB, as "not a text BVH file".
+#[test]
+fn a_binary_clip_is_not_a_text_bvh_file() {
+    let dir = scratch("binary");
+    let bin = dir.join("video.bvh");
+    let mut bytes = b"HIERARCHY\nROOT Hips\n".to_vec();
+    bytes.extend(std::iter::repeat_n(0u8, 1 << 20));
+    std::fs::write(&bin, &bytes).expect("write");
+    let err = one_line_error(&["info", bin.to_str().expect("utf-8")]);
+    assert!(
+        err.contains("video.bvh: not a text BVH file: byte 0x00 on line 3"),
+        "{err}"
+    );
+}
+
+/// Control characters in file and joint names are printed escaped, never raw: an ESC in a
+/// message would drive the terminal.
+#[test]
+fn control_characters_in_names_are_printed_escaped() {
+    let dir = scratch("escapes");
+    // A missing file whose name holds an ESC and a tab.
+    let missing = dir.join("evil\u{1b}[2J\tname.bvh");
+    let err = one_line_error(&["info", missing.to_str().expect("utf-8")]);
+    assert!(err.contains("evil\\x1b[2J\\tname.bvh: cannot read"), "{err}");
+    assert!(!err.contains('\u{1b}'), "{err:?}");
+    // A joint whose name holds an ESC, in `info`'s tree and in a warning.
+    let bvh = dir.join("joint.bvh");
+    std::fs::write(
+        &bvh,
+        "HIERARCHY\nROOT Hi\u{1b}[31mps\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n \
+         JOINT Hi\u{1b}[31mps\n {\n  OFFSET 0 5 0\n  End Site\n  {\n   OFFSET 0 5 0\n  }\n }\n}\n\
+         MOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n",
+    )
+    .expect("write");
+    let out = run(&["info", bvh.to_str().expect("utf-8")]);
+    let (stdout, err) = (String::from_utf8_lossy(&out.stdout), stderr(&out));
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(!stdout.contains('\u{1b}') && !err.contains('\u{1b}'), "{stdout:?} {err:?}");
+    assert!(stdout.contains("Hi\\x1b[31mps  [Zrotation"), "{stdout}");
+    assert!(
+        err.contains("duplicate joint name \"Hi\\x1b[31mps\""),
+        "{err}"
+    );
 }

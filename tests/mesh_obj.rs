@@ -348,3 +348,100 @@ fn bind_json_lists_influences_and_weights_per_vertex() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// An OBJ that starts with a UTF-8 byte order mark lost its first vertex (`\u{feff}v` is no
+/// keyword), so every face and weight index after it was off by one, silently.
+#[test]
+fn a_byte_order_mark_does_not_lose_the_first_vertex() {
+    let plain = "v 5 6 7\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 2 3 4\nf 1 2 3\n";
+    let with_bom = format!("\u{feff}{plain}");
+    let a = parse(plain, "plain.obj").unwrap();
+    let b = parse(&with_bom, "bom.obj").unwrap();
+    assert_eq!(b.positions.len(), 4);
+    assert_eq!(b.positions[0], Vec3::new(5.0, 6.0, 7.0));
+    assert_eq!(a, b);
+    // The same through the file reader.
+    let dir = std::env::temp_dir().join(format!("vkskin-mesh-obj-bom-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bom.obj");
+    std::fs::write(&path, with_bom.as_bytes()).unwrap();
+    assert_eq!(vkskin::mesh::obj::load(&path).unwrap(), a);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A `.mhw` with a byte order mark was "not a MakeHuman weight file" (JSON has no BOM).
+#[test]
+fn a_weight_file_with_a_byte_order_mark_reads() {
+    let json = b"{\"weights\": {\"Hips\": [[0, 1.0], [2, 0.5]]}}";
+    let mut with_bom = b"\xEF\xBB\xBF".to_vec();
+    with_bom.extend_from_slice(json);
+    let a = parse_mhw(json, "w.mhw").unwrap();
+    let b = parse_mhw(&with_bom, "bom.mhw").unwrap();
+    assert_eq!(a, b);
+    assert_eq!(b.weights["Hips"], vec![(0, 1.0), (2, 0.5)]);
+}
+
+/// `--hide`'s matching, by sorted names and binary searches, agrees with the plain rule (a name
+/// equal to the pattern, or starting with its prefix before `*`) on names and patterns that
+/// overlap every way.
+#[test]
+fn hidden_groups_match_the_plain_rule() {
+    use vkskin::mesh::obj::hidden_groups;
+    let mut rng = common::Rng(0x1234_5678);
+    let alphabet = ["a", "b", "ab", "", "-", "é"];
+    let word = |rng: &mut common::Rng| -> String {
+        (0..rng.below(4)).map(|_| alphabet[rng.below(alphabet.len())]).collect()
+    };
+    for _ in 0..300 {
+        let mut groups: Vec<String> = (0..rng.below(30)).map(|_| word(&mut rng)).collect();
+        groups.sort();
+        groups.dedup(); // a mesh's group names are distinct
+        // Shuffle back out of order.
+        for i in (1..groups.len()).rev() {
+            let j = rng.below(i + 1);
+            groups.swap(i, j);
+        }
+        let patterns: Vec<String> = (0..rng.below(8))
+            .map(|_| {
+                let w = word(&mut rng);
+                if rng.below(2) == 0 {
+                    w + "*"
+                } else {
+                    w
+                }
+            })
+            .collect();
+        let matches = |p: &str, g: &str| match p.strip_suffix('*') {
+            Some(prefix) => g.starts_with(prefix),
+            None => g == p,
+        };
+        let (hidden, unmatched) = hidden_groups(&groups, &patterns);
+        let want_hidden: Vec<bool> = groups
+            .iter()
+            .map(|g| patterns.iter().any(|p| matches(p, g)))
+            .collect();
+        let want_unmatched: Vec<usize> = (0..patterns.len())
+            .filter(|&i| !groups.iter().any(|g| matches(&patterns[i], g)))
+            .collect();
+        assert_eq!(hidden, want_hidden, "{groups:?} {patterns:?}");
+        assert_eq!(unmatched, want_unmatched, "{groups:?} {patterns:?}");
+    }
+}
+
+/// 20,000 patterns on a million groups took 47 s (patterns × groups); sorted names and binary
+/// searches make it a sort and 40,000 searches.
+#[test]
+fn hidden_groups_is_not_patterns_times_groups() {
+    use vkskin::mesh::obj::hidden_groups;
+    let groups: Vec<String> = (0..1_000_000).map(|i| format!("group-{i}")).collect();
+    let mut patterns: Vec<String> = (0..10_000).map(|i| format!("nothing-{i}")).collect();
+    patterns.extend((0..10_000).map(|i| format!("group-{}*", i * 7)));
+    let started = std::time::Instant::now();
+    let (hidden, unmatched) = hidden_groups(&groups, &patterns);
+    let seconds = started.elapsed().as_secs_f64();
+    assert_eq!(unmatched, (0..10_000).collect::<Vec<_>>());
+    assert!(hidden[0] && hidden[7] && hidden[70] && hidden[700_000] && !hidden[1]);
+    // Patterns × groups is 2e10 comparisons: minutes. This is well under a second in a release
+    // build; the bound leaves room for a slow, shared machine.
+    assert!(seconds < 10.0, "{seconds} s");
+}
