@@ -339,7 +339,7 @@ pub fn open_limited(path: &Path, limit: u64) -> Result<Opened, InputError> {
         bytes,
         reader,
         limit,
-        size: kind.is_file().then(|| meta.len()),
+        size: kind.is_file().then_some(meta.len()),
     })
 }
 
@@ -454,7 +454,10 @@ mod tests {
         assert_eq!(escaped("Hips"), "Hips");
         assert_eq!(escaped("Bip01 L Thigh é"), "Bip01 L Thigh é");
         assert_eq!(escaped("a\u{1b}[2Jb"), "a\\x1b[2Jb");
-        assert_eq!(escaped("tab\there\nnew\rcr\u{7f}"), "tab\\there\\nnew\\rcr\\x7f");
+        assert_eq!(
+            escaped("tab\there\nnew\rcr\u{7f}"),
+            "tab\\there\\nnew\\rcr\\x7f"
+        );
         assert_eq!(escaped("c1\u{9b}"), "c1\\u{9b}");
         assert_eq!(escaped("C:\\walk.bvh"), "C:\\walk.bvh");
         assert_eq!(
@@ -475,8 +478,14 @@ mod tests {
         assert_eq!(not_text(b"ROOT a\x1bb\n"), None);
         let none = Path::new("x.bvh");
         assert_eq!(foreign(none, b"glTF\x02\x00"), Some(Foreign::Glb));
-        assert_eq!(foreign(none, b"Kaydara FBX Binary  \x00"), Some(Foreign::Fbx));
-        assert_eq!(foreign(none, b"\xEF\xBB\xBF  ; FBX 7.4.0 project file"), Some(Foreign::Fbx));
+        assert_eq!(
+            foreign(none, b"Kaydara FBX Binary  \x00"),
+            Some(Foreign::Fbx)
+        );
+        assert_eq!(
+            foreign(none, b"\xEF\xBB\xBF  ; FBX 7.4.0 project file"),
+            Some(Foreign::Fbx)
+        );
         assert_eq!(foreign(none, b"{\n \"asset\": {}}"), Some(Foreign::Gltf));
         assert_eq!(foreign(none, b"{\"weights\": {}}"), None);
         assert_eq!(foreign(none, b"HIERARCHY"), None);
@@ -519,7 +528,8 @@ mod tests {
         writer.join().expect("the writer");
         std::fs::remove_dir_all(&dir).ok();
         assert!(
-            e.to_string().contains("not a text BVH file: byte 0x00 on line 1"),
+            e.to_string()
+                .contains("not a text BVH file: byte 0x00 on line 1"),
             "{e}"
         );
         assert!(seconds < 10.0, "waited {seconds} s for the rest");

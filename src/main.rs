@@ -170,7 +170,10 @@ fn forgotten_output(e: &clap::Error) -> Option<String> {
     }
     // Parse again without validation, to see what the positional arguments became.
     use clap::CommandFactory;
-    let matches = cli::Cli::command().ignore_errors(true).try_get_matches().ok()?;
+    let matches = cli::Cli::command()
+        .ignore_errors(true)
+        .try_get_matches()
+        .ok()?;
     let (_, sub) = matches.subcommand()?;
     if sub.value_source("crowd") == Some(clap::parser::ValueSource::CommandLine) {
         return None; // a crowd was asked for: the files are its clips, only -o is missing

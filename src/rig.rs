@@ -920,7 +920,13 @@ pub fn name_list(names: &[String]) -> String {
 /// The first `shown` of `items` joined by commas (the caller adds [`more`] when it cut the
 /// list itself).
 fn short_list(items: &[String], shown: usize) -> String {
-    items.iter().take(shown).cloned().collect::<Vec<_>>().join(", ") + &more(items.len(), shown)
+    items
+        .iter()
+        .take(shown)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ")
+        + &more(items.len(), shown)
 }
 
 /// `, and N more` when `count` is above `shown`.

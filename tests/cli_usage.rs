@@ -75,7 +75,10 @@ fn a_near_miss_keeps_clap_s_suggestion_on_the_same_line() {
     );
     // No suggestion, no tip (and never clap's `-- --bogus`).
     let (msg, _) = usage_error(&["render", &walk, "--bogus", "-o", "x.png"]);
-    assert!(!msg.contains("similar") && !msg.contains("-- --bogus"), "{msg}");
+    assert!(
+        !msg.contains("similar") && !msg.contains("-- --bogus"),
+        "{msg}"
+    );
 }
 
 /// `render walk.bvh out.png`: the second file was taken for a crowd's clip, and the error was
@@ -84,7 +87,10 @@ fn a_near_miss_keeps_clap_s_suggestion_on_the_same_line() {
 fn a_forgotten_o_is_named_as_such_not_as_a_missing_crowd() {
     let walk = walk();
     let (msg, usage) = usage_error(&["render", &walk, "out.png"]);
-    assert!(msg.contains("-o is missing") && msg.contains("-o out.png"), "{msg}");
+    assert!(
+        msg.contains("-o is missing") && msg.contains("-o out.png"),
+        "{msg}"
+    );
     assert!(!msg.contains("--crowd <N>"), "{msg}");
     assert!(usage.starts_with("usage: vkskin render "), "{usage}");
     // Without a second file it is clap's own message.
@@ -118,8 +124,17 @@ fn help_to_a_full_disk_is_an_error() {
 fn help_texts_name_no_issue_numbers_and_state_the_real_limits() {
     let mut commands: Vec<Vec<&str>> = vec![vec!["--help"]];
     for sub in [
-        "info", "pose", "demo", "demo-bvh", "bind", "skin", "mannequin", "render", "view",
-        "devices", "bench",
+        "info",
+        "pose",
+        "demo",
+        "demo-bvh",
+        "bind",
+        "skin",
+        "mannequin",
+        "render",
+        "view",
+        "devices",
+        "bench",
     ] {
         commands.push(vec![sub, "--help"]);
     }
@@ -127,7 +142,10 @@ fn help_texts_name_no_issue_numbers_and_state_the_real_limits() {
         let out = vkskin(args);
         assert_eq!(out.status.code(), Some(0), "{args:?}");
         let text = String::from_utf8_lossy(&out.stdout).to_lowercase();
-        assert!(!text.contains("issue"), "{args:?} names a tracker issue:\n{text}");
+        assert!(
+            !text.contains("issue"),
+            "{args:?} names a tracker issue:\n{text}"
+        );
     }
     // `bench --frames`: the help and the check agree (it said 1 and refused under 10).
     let help = String::from_utf8_lossy(&vkskin(&["bench", "--help"]).stdout).into_owned();
@@ -139,7 +157,10 @@ fn help_texts_name_no_issue_numbers_and_state_the_real_limits() {
     // `--up`: every axis the program takes is documented, signed ones included.
     for sub in ["bind", "mannequin", "skin", "render"] {
         let help = String::from_utf8_lossy(&vkskin(&[sub, "--help"]).stdout).into_owned();
-        assert!(help.contains("x, y or z, optionally signed"), "{sub}: {help}");
+        assert!(
+            help.contains("x, y or z, optionally signed"),
+            "{sub}: {help}"
+        );
     }
 }
 

@@ -532,7 +532,7 @@ fn hide_patterns_are_bounded_and_the_unmatched_are_one_warning() {
     let refs: Vec<&str> = refs
         .iter()
         .enumerate()
-        .filter(|&(k, _)| k < 7 || k > 8) // drop one pattern: 1000 in all
+        .filter(|&(k, _)| !(7..=8).contains(&k)) // drop one pattern: 1000 in all
         .map(|(_, a)| *a)
         .collect();
     let w = warnings_of(&refs);
@@ -616,8 +616,9 @@ fn smooth_binding_refuses_a_mesh_over_its_vertex_budget() {
     let obj = obj.to_str().expect("utf-8");
     let err = one_line_error(&["bind", &bvh, "--mesh", obj, "--bind", "smooth"]);
     assert!(
-        err.contains("scan.obj: --bind smooth: 1000002 vertices, more than bone heat takes (1000000")
-            && err.contains("--bind nearest")
+        err.contains(
+            "scan.obj: --bind smooth: 1000002 vertices, more than bone heat takes (1000000"
+        ) && err.contains("--bind nearest")
             && err.contains("weights=FILE"),
         "{err}"
     );
@@ -630,28 +631,63 @@ fn gltf_and_fbx_files_are_named_with_the_next_step() {
     let dir = scratch("foreign");
     let walk = walk();
     let gltf = dir.join("character.gltf");
-    std::fs::write(&gltf, "{\n  \"asset\": {\"version\": \"2.0\"},\n  \"nodes\": []\n}\n").expect("write");
+    std::fs::write(
+        &gltf,
+        "{\n  \"asset\": {\"version\": \"2.0\"},\n  \"nodes\": []\n}\n",
+    )
+    .expect("write");
     let glb = dir.join("character.bin");
     std::fs::write(&glb, b"glTF\x02\x00\x00\x00\xc0\x04\x00\x00JSON{\"asset\"").expect("write");
     let fbx = dir.join("walk.txt");
-    std::fs::write(&fbx, "; FBX 7.4.0 project file\nFBXHeaderExtension:  {\n}\n").expect("write");
+    std::fs::write(
+        &fbx,
+        "; FBX 7.4.0 project file\nFBXHeaderExtension:  {\n}\n",
+    )
+    .expect("write");
     let fbx_binary = dir.join("walk.fbx");
     std::fs::write(&fbx_binary, b"Kaydara FBX Binary  \x00\x1a\x00").expect("write");
     let named = dir.join("empty.FBX");
     std::fs::write(&named, "").expect("write");
     let s = |p: &std::path::Path| p.to_str().expect("utf-8").to_string();
     for (args, name, what) in [
-        (vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&gltf)], "character.gltf", "a glTF file"),
-        (vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&glb)], "character.bin", "a glTF binary"),
-        (vec!["info".to_string(), s(&gltf)], "character.gltf", "a glTF file"),
-        (vec!["info".to_string(), s(&glb)], "character.bin", "a glTF binary"),
+        (
+            vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&gltf)],
+            "character.gltf",
+            "a glTF file",
+        ),
+        (
+            vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&glb)],
+            "character.bin",
+            "a glTF binary",
+        ),
+        (
+            vec!["info".to_string(), s(&gltf)],
+            "character.gltf",
+            "a glTF file",
+        ),
+        (
+            vec!["info".to_string(), s(&glb)],
+            "character.bin",
+            "a glTF binary",
+        ),
         (vec!["info".to_string(), s(&fbx)], "walk.txt", "an FBX file"),
-        (vec!["info".to_string(), s(&fbx_binary)], "walk.fbx", "an FBX file"),
-        (vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&named)], "empty.FBX", "an FBX file"),
+        (
+            vec!["info".to_string(), s(&fbx_binary)],
+            "walk.fbx",
+            "an FBX file",
+        ),
+        (
+            vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&named)],
+            "empty.FBX",
+            "an FBX file",
+        ),
     ] {
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         let err = one_line_error(&refs);
-        assert!(err.contains(&format!("{name}: is {what}")), "{args:?}: {err}");
+        assert!(
+            err.contains(&format!("{name}: is {what}")),
+            "{args:?}: {err}"
+        );
         assert!(
             err.contains("export the mesh as OBJ (Blender: File > Export > Wavefront) and the animation as BVH"),
             "{args:?}: {err}"
@@ -682,7 +718,10 @@ fn control_characters_in_names_are_printed_escaped() {
     // A missing file whose name holds an ESC and a tab.
     let missing = dir.join("evil\u{1b}[2J\tname.bvh");
     let err = one_line_error(&["info", missing.to_str().expect("utf-8")]);
-    assert!(err.contains("evil\\x1b[2J\\tname.bvh: cannot read"), "{err}");
+    assert!(
+        err.contains("evil\\x1b[2J\\tname.bvh: cannot read"),
+        "{err}"
+    );
     assert!(!err.contains('\u{1b}'), "{err:?}");
     // A joint whose name holds an ESC, in `info`'s tree and in a warning.
     let bvh = dir.join("joint.bvh");
@@ -696,7 +735,10 @@ fn control_characters_in_names_are_printed_escaped() {
     let out = run(&["info", bvh.to_str().expect("utf-8")]);
     let (stdout, err) = (String::from_utf8_lossy(&out.stdout), stderr(&out));
     assert_eq!(out.status.code(), Some(0), "{err}");
-    assert!(!stdout.contains('\u{1b}') && !err.contains('\u{1b}'), "{stdout:?} {err:?}");
+    assert!(
+        !stdout.contains('\u{1b}') && !err.contains('\u{1b}'),
+        "{stdout:?} {err:?}"
+    );
     assert!(stdout.contains("Hi\\x1b[31mps  [Zrotation"), "{stdout}");
     assert!(
         err.contains("duplicate joint name \"Hi\\x1b[31mps\""),

@@ -390,13 +390,15 @@ fn hidden_groups_match_the_plain_rule() {
     let mut rng = common::Rng(0x1234_5678);
     let alphabet = ["a", "b", "ab", "", "-", "é"];
     let word = |rng: &mut common::Rng| -> String {
-        (0..rng.below(4)).map(|_| alphabet[rng.below(alphabet.len())]).collect()
+        (0..rng.below(4))
+            .map(|_| alphabet[rng.below(alphabet.len())])
+            .collect()
     };
     for _ in 0..300 {
         let mut groups: Vec<String> = (0..rng.below(30)).map(|_| word(&mut rng)).collect();
         groups.sort();
         groups.dedup(); // a mesh's group names are distinct
-        // Shuffle back out of order.
+                        // Shuffle back out of order.
         for i in (1..groups.len()).rev() {
             let j = rng.below(i + 1);
             groups.swap(i, j);

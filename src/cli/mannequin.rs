@@ -46,12 +46,19 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let clip = super::load_clip(&args.file, vkskin::anim::TranslationMode::Auto)?;
     let skeleton = &clip.skeleton;
     if skeleton.is_empty() {
-        return Err(format!("{}: the BVH has no joints", vkskin::input::shown_path(&args.file)).into());
+        return Err(format!(
+            "{}: the BVH has no joints",
+            vkskin::input::shown_path(&args.file)
+        )
+        .into());
     }
     vkskin::rig::check_mannequin_joints(skeleton, &vkskin::input::shown_path(&args.file))?;
-    let pose = clip
-        .bind_pose(args.bind_pose)
-        .map_err(|e| format!("{}: {e} (--bind-pose)", vkskin::input::shown_path(&args.file)))?;
+    let pose = clip.bind_pose(args.bind_pose).map_err(|e| {
+        format!(
+            "{}: {e} (--bind-pose)",
+            vkskin::input::shown_path(&args.file)
+        )
+    })?;
     let start = std::time::Instant::now();
     let (mesh, _) = mannequin_for(skeleton, &pose.world, &options)?;
     let took = start.elapsed();

@@ -440,8 +440,8 @@ pub struct WeightFile {
 /// Reads a MakeHuman `.mhw` weight file (`{"weights": {bone: [[vertex, weight], ...]}}`).
 pub fn load_mhw(path: &Path) -> Result<WeightFile> {
     let file = crate::input::shown_path(path);
-    let text = crate::input::read_text(path, crate::input::TextKind::Weights)
-        .map_err(MeshError::Input)?;
+    let text =
+        crate::input::read_text(path, crate::input::TextKind::Weights).map_err(MeshError::Input)?;
     parse_mhw(&text, &file)
 }
 

@@ -380,7 +380,8 @@ fn not_obj(text: &str) -> Option<(usize, String)> {
     if let Some(what) = crate::input::foreign(Path::new(""), text.as_bytes()) {
         return Some((1, format!("this is {what}")));
     }
-    let not_obj = |what: &str| format!("this is {what}, not OBJ text; a mesh must be a Wavefront .obj file");
+    let not_obj =
+        |what: &str| format!("this is {what}, not OBJ text; a mesh must be a Wavefront .obj file");
     // The text went through `from_utf8_lossy`, so a byte that is not UTF-8 (PNG's 0x89) reads
     // as U+FFFD.
     let magic: &[(&str, &str)] = &[

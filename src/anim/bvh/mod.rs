@@ -115,12 +115,13 @@ impl std::error::Error for BvhError {}
 /// whatever its size.
 pub fn load(path: &Path) -> Result<Bvh, BvhError> {
     let name = crate::input::shown_path(path);
-    let bytes = crate::input::read_text(path, crate::input::TextKind::Bvh).map_err(|e| BvhError {
-        file: name.clone(),
-        line: 0,
-        col: 0,
-        message: e.kind.to_string(),
-    })?;
+    let bytes =
+        crate::input::read_text(path, crate::input::TextKind::Bvh).map_err(|e| BvhError {
+            file: name.clone(),
+            line: 0,
+            col: 0,
+            message: e.kind.to_string(),
+        })?;
     parse(&bytes, &name)
 }
 
@@ -259,6 +260,9 @@ impl Parser<'_> {
         }
         // `shown`: the first 40 characters, `...` when there were more, any other control
         // character (U+0085, U+009B, ...) escaped.
-        format!("\"{}\"", crate::input::shown(&String::from_utf8_lossy(token)))
+        format!(
+            "\"{}\"",
+            crate::input::shown(&String::from_utf8_lossy(token))
+        )
     }
 }
