@@ -5,7 +5,7 @@
 //!
 //! `anim --write-file` only writes the generated file and prints its path; `anim --bvh-anim FILE`
 //! only reads and parses FILE with `bvh_anim`, as a whole process, for comparing with
-//! `vkskin info FILE` under `hyperfine` (loading, issue 8).
+//! `vkskin info FILE` under `hyperfine` (BENCHMARKS.md, "Loading").
 
 use std::hint::black_box;
 use std::path::Path;

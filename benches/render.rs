@@ -1,4 +1,4 @@
-//! The renderer benchmarks of issue 4, through the same code as `vkskin bench`
+//! The renderer benchmarks, through the same code as `vkskin bench`
 //! ([`vkskin::bench`]): the demo walk on mannequins of 10k, 50k (≈ 100k triangles), 100k and
 //! 1M vertices, GPU skinning against the same mesh drawn static and against CPU skinning, at
 //! 1280×720 with 4× MSAA, validation off. Prints Markdown tables for BENCHMARKS.md.

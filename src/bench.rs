@@ -1086,7 +1086,7 @@ impl Report {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Crowds (issue 11): `vkskin bench --crowd`.
+// Crowds: `vkskin bench --crowd`.
 // ---------------------------------------------------------------------------------------------
 
 /// The crowd sizes `vkskin bench --crowd` measures by default.

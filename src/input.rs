@@ -206,10 +206,10 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
     }
 }
 
-/// The first byte of `head` that text of `kind` cannot hold, and its line: a NUL, or a byte
-/// that is not UTF-8 (a character cut at the end of the head is not one: its rest is unread).
-/// Other control characters are let through: a joint may be named with one, and the name is
-/// then printed escaped ([`escaped`]).
+/// The first byte of `head` that BVH or JSON text cannot hold, its line, and whether it is
+/// there for not being UTF-8: a NUL, or a byte that is not UTF-8 (a character cut at the end of
+/// the head is not one: its rest is unread). Other control characters are let through: a joint
+/// may be named with one, and the name is then printed escaped ([`escaped`]).
 pub fn not_text(head: &[u8]) -> Option<(usize, u8, bool)> {
     let line_of = |at: usize| head[..at].iter().filter(|&&b| b == b'\n').count() + 1;
     let valid = match std::str::from_utf8(head) {

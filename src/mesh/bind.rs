@@ -348,7 +348,11 @@ pub fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u3
 }
 
 fn summary_of_names(names: &[String]) -> String {
-    let shown: Vec<String> = names.iter().take(5).map(|n| format!("\"{n}\"")).collect();
+    let shown: Vec<String> = names
+        .iter()
+        .take(5)
+        .map(|n| format!("\"{}\"", crate::input::shown(n)))
+        .collect();
     let more = names.len().saturating_sub(5);
     if more > 0 {
         format!("{} and {more} more", shown.join(", "))
