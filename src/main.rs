@@ -95,7 +95,7 @@ fn usage_error(e: clap::Error) -> ! {
         use std::io::Write as _;
         let printed = e.print().and_then(|()| std::io::stdout().flush());
         if let Err(w) = printed {
-            eprintln!("vkskin: cannot write to stdout: {w}");
+            eprintln!("vkskin: cannot write to standard output: {w}");
             std::process::exit(2);
         }
         std::process::exit(e.exit_code());

@@ -99,7 +99,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
 
 /// The error of a failed write to stdout, in one line.
 pub fn stdout_failed(e: std::io::Error) -> Error {
-    format!("cannot write to stdout: {e}").into()
+    format!("cannot write to standard output: {e}").into()
 }
 
 /// Loads a BVH file as a clip, printing the parser's warnings to stderr.
