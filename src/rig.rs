@@ -33,7 +33,9 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 
-use crate::anim::{bvh, BindPose, BvhError, Clip, Skeleton, TranslationMode, UpAxis, Wrap};
+use crate::anim::{
+    bvh, BindPose, BvhError, Clip, NonFinite, PoseAt, Skeleton, TranslationMode, UpAxis, Wrap,
+};
 use crate::mesh::bind::{self, Alignment, BindSource, Binding, Offset, VertexWeights};
 use crate::mesh::blend::{self, BlendMode, BlendVertex};
 use crate::mesh::bounds::SupportPoints;
@@ -62,6 +64,19 @@ pub const FIT_HEIGHT: std::ops::RangeInclusive<f32> = 0.8..=1.5;
 
 /// The fewest triangles the mannequin is made with.
 pub const MIN_DETAIL: usize = 64;
+
+/// `--scale` (mesh units per BVH unit): a millionth to a million. Wide enough for any change of
+/// units (millimetres to kilometres is 1e6), narrow enough that the scaled skeleton and its
+/// inverse bind matrices stay finite in `f32`: `--scale 1e13` made a determinant of 1e39 (an
+/// infinite inverse, NaN in every vertex of `skin --rest`), `--scale 1e-30` one of 1e-90.
+pub const SCALES: std::ops::RangeInclusive<f32> = 1e-6..=1e6;
+
+/// The sizes (the largest extent of the skeleton in the mesh's frame, after `--scale`) the
+/// mannequin is built for: 1e-12 to 1e12 mesh units. The mannequin itself is made at the same
+/// relative detail at any size (`mesh::mannequin` works in units of the skeleton's own size),
+/// but below and above this the mesh's own numbers leave `f32`'s comfortable range: a triangle's
+/// squared edge (1e-24 to 1e24 here) must stay a normal number for the normals and the binding.
+pub const MANNEQUIN_SIZES: std::ops::RangeInclusive<f32> = 1e-12..=1e12;
 
 /// How a BVH and its mesh meet. Each field is the command-line flag of the same name
 /// (`vkskin bind --help` says more), and its errors name that flag.
@@ -113,7 +128,8 @@ impl Default for RigOptions {
 impl RigOptions {
     /// Checks what needs no file: a positive scale, a detail the mannequin can make.
     pub fn check(&self) -> Result<(), RigError> {
-        if !(self.scale.is_finite() && self.scale > 0.0) {
+        // A NaN is outside every range.
+        if !SCALES.contains(&self.scale) {
             return Err(RigError::Scale(self.scale));
         }
         if self.mesh.is_none() {
@@ -139,12 +155,16 @@ impl RigOptions {
 /// `bvh_world` is the pose it is built around (every joint's world matrix in the BVH's frame:
 /// `skeleton.rest_world()`, or the bind pose [`Clip::bind_pose`] chose); the up axis is
 /// guessed in that pose.
+///
+/// `file` names the skeleton's file in the errors: a skeleton too small or too large for the
+/// mannequin ([`MANNEQUIN_SIZES`]) or a pose that is not finite.
 pub fn mannequin_for(
     skeleton: &Skeleton,
     bvh_world: &[Mat4],
     options: &RigOptions,
+    file: &str,
 ) -> Result<(Mesh, Mat4), RigError> {
-    let m = mannequin_frame(skeleton, bvh_world, options)?;
+    let m = mannequin_frame(skeleton, bvh_world, options, file)?;
     Ok((
         mannequin::build_in_pose(skeleton, bvh_world, m, options.detail),
         m,
@@ -156,17 +176,61 @@ fn mannequin_frame(
     skeleton: &Skeleton,
     bvh_world: &[Mat4],
     options: &RigOptions,
+    file: &str,
 ) -> Result<Mat4, RigError> {
     check_detail(options.detail)?;
     if skeleton.is_empty() {
         return Err(RigError::NoJoints {
-            file: "the skeleton".to_string(),
+            file: file.to_string(),
         });
     }
-    check_mannequin_joints(skeleton, "the skeleton")?;
-    Ok(options
+    check_mannequin_joints(skeleton, file)?;
+    let m = options
         .alignment()
-        .mesh_from_bvh_in(skeleton, bvh_world, None))
+        .mesh_from_bvh_in(skeleton, bvh_world, None);
+    check_mannequin_size(skeleton, bvh_world, m, options.scale, file)?;
+    Ok(m)
+}
+
+/// Refuses a skeleton whose joints (and End Sites), in the pose `bvh_world` brought into the
+/// mesh's frame by `mesh_from_bvh`, are not all finite, or whose size is outside
+/// [`MANNEQUIN_SIZES`]: the mannequin's grid is sized relative to that size, and a size that
+/// is not a comfortable `f32` gives no figure. `scale` is only named in the message.
+pub fn check_mannequin_size(
+    skeleton: &Skeleton,
+    bvh_world: &[Mat4],
+    mesh_from_bvh: Mat4,
+    scale: f32,
+    file: &str,
+) -> Result<(), RigError> {
+    let world: Vec<Mat4> = bvh_world.iter().map(|w| mesh_from_bvh * *w).collect();
+    let mut points: Vec<Vec3> = world.iter().map(|w| w.w_axis.truncate()).collect();
+    if let Some(j) = points.iter().position(|p| !p.is_finite()) {
+        return Err(RigError::Size {
+            file: file.to_string(),
+            message: format!(
+                "joint \"{}\" is not a finite point at --scale {scale} (its OFFSETs or channel \
+                 values are too large for 32-bit floats)",
+                shorten(&skeleton.joints[j].name)
+            ),
+        });
+    }
+    points.extend(skeleton.end_site_positions(&world));
+    let (lo, hi) = obj::bounds(&points);
+    let size = (hi - lo).max_element();
+    if !MANNEQUIN_SIZES.contains(&size) {
+        // An End Site (the only points left unchecked) that overflowed gives an infinite size.
+        return Err(RigError::Size {
+            file: file.to_string(),
+            message: format!(
+                "the skeleton is {size:e} mesh units across at --scale {scale}; the mannequin is \
+                 built for {:e} to {:e} (change --scale, or give a mesh with --mesh)",
+                MANNEQUIN_SIZES.start(),
+                MANNEQUIN_SIZES.end()
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// [`mannequin_for`] with the mannequin's own smooth weights (see
@@ -175,8 +239,9 @@ fn weighted_mannequin_for(
     skeleton: &Skeleton,
     bvh_world: &[Mat4],
     options: &RigOptions,
+    file: &str,
 ) -> Result<(Mesh, Mat4, Vec<VertexWeights>), RigError> {
-    let m = mannequin_frame(skeleton, bvh_world, options)?;
+    let m = mannequin_frame(skeleton, bvh_world, options, file)?;
     let (mesh, weights) = if options.prisms {
         mannequin::build_prisms_in_pose(skeleton, bvh_world, m, options.detail)
     } else {
@@ -209,8 +274,20 @@ pub fn check_mannequin_joints(skeleton: &Skeleton, file: &str) -> Result<(), Rig
 /// What making a [`Rig`] can fail with. One line each, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
-    #[error("--scale {0} must be a positive number")]
+    #[error("--scale {0}: must be 1e-6 to 1e6 (mesh units per BVH unit)")]
     Scale(f32),
+    /// The skeleton cannot get a mannequin at this size ([`check_mannequin_size`]), or is not
+    /// finite in the mesh's frame.
+    #[error("{file}: {message}")]
+    Size { file: String, message: String },
+    /// A pose (the bind pose, or one a command asks for) whose joint matrices are not finite:
+    /// values that parse but overflow `f32` in the walk ([`crate::anim::NonFinite`]).
+    #[error("{file}: {source}")]
+    Pose {
+        file: String,
+        #[source]
+        source: NonFinite,
+    },
     #[error(
         "--detail {0}: the mannequin takes {MIN_DETAIL} to {max} triangles",
         max = mannequin::MAX_TRIANGLES
@@ -423,6 +500,14 @@ impl Rig {
                 file: name.to_string(),
                 message,
             })?;
+        // The bind pose is every vertex's reference: one that overflowed would put NaN in
+        // every binding (`--bind-pose frame:N` on a frame of 3e38 degrees).
+        let at = pose.frame.map_or(PoseAt::Other, PoseAt::Frame);
+        clip.check_finite(at, &pose.world)
+            .map_err(|source| RigError::Pose {
+                file: name.to_string(),
+                source,
+            })?;
         let mut warnings = Vec::new();
         if options.up.is_none() {
             let guess = UpAxis::guess_in(skeleton, &pose.world);
@@ -449,7 +534,7 @@ impl Rig {
                 // (`--hide 'LeftUpLeg*'`: a figure without its left leg).
                 check_mannequin_joints(skeleton, name)?;
                 let (mut mesh, m, weights) =
-                    weighted_mannequin_for(skeleton, &pose.world, options)?;
+                    weighted_mannequin_for(skeleton, &pose.world, options, name)?;
                 hide_groups(&mut mesh, &options.hide, "mannequin", &mut warnings)?;
                 own_weights = Some(weights);
                 (mesh, "mannequin".to_string(), m)
@@ -458,6 +543,18 @@ impl Rig {
         // The bind pose's palette (the rest pose's unless the clip's rest pose was no figure).
         let mut rest_world = pose.world.clone();
         premultiply(mesh_from_bvh, &mut rest_world);
+        // Scaled, it must still be finite (and so must its inverse, which `SCALES` keeps).
+        if let Some(j) = rest_world.iter().position(|m| !m.is_finite()) {
+            return Err(RigError::Size {
+                file: name.to_string(),
+                message: format!(
+                    "joint \"{}\" is not finite in the mesh's frame at --scale {} (its \
+                     OFFSETs are too large for 32-bit floats at this scale)",
+                    shorten(&skeleton.joints[j].name),
+                    options.scale
+                ),
+            });
+        }
         let binding =
             bind::bind(&mesh, skeleton, &rest_world, &options.bind).map_err(|source| {
                 RigError::Bind {
@@ -627,6 +724,50 @@ impl Rig {
     pub fn clip_palette_at_frame(&self, clip: &Clip, frame: usize, out: &mut Vec<Mat4>) {
         clip.world_at_frame(frame, out);
         premultiply(self.mesh_from_bvh, out);
+    }
+
+    /// Refuses a palette (of this rig's clip, at `at`) whose matrices are not finite, naming
+    /// the file, the frame or time and the first such joint: a channel value that parses but
+    /// overflows (a rotation of 3e38 degrees) must stop a command in one line, not reach an
+    /// OBJ or a picture as NaN.
+    pub fn check_palette(&self, at: PoseAt, palette: &[Mat4]) -> Result<(), RigError> {
+        self.clip
+            .check_finite(at, palette)
+            .map_err(|source| RigError::Pose {
+                file: self.name.clone(),
+                source,
+            })
+    }
+
+    /// [`Rig::palette_at_frame`], checked by [`Rig::check_palette`].
+    pub fn checked_palette_at_frame(
+        &self,
+        frame: usize,
+        out: &mut Vec<Mat4>,
+    ) -> Result<(), RigError> {
+        self.palette_at_frame(frame, out);
+        self.check_palette(PoseAt::Frame(frame), out)
+    }
+
+    /// [`Rig::palette_at_time`] (clamped to the clip, as the commands pose), checked by
+    /// [`Rig::check_palette`].
+    pub fn checked_palette_at_time(
+        &self,
+        seconds: f64,
+        out: &mut Vec<Mat4>,
+    ) -> Result<(), RigError> {
+        self.palette_at_time(seconds, Wrap::Clamp, out);
+        self.check_palette(PoseAt::Time(seconds), out)
+    }
+
+    /// Checks every frame's palette ([`Rig::check_palette`]): for a player, which may show any
+    /// of them (and the times between, whose matrices blend two checked frames' transforms).
+    pub fn check_every_frame(&self) -> Result<(), RigError> {
+        let mut palette = Vec::new();
+        for f in 0..self.clip.frame_count() {
+            self.checked_palette_at_frame(f, &mut palette)?;
+        }
+        Ok(())
     }
 
     /// The mesh posed by `palette` on the CPU (the reference the GPU is tested against).
@@ -1025,7 +1166,7 @@ mod tests {
         let e = Rig::from_clip(demo_clip(), "walk.bvh", &bad).err();
         assert_eq!(
             e.map(|e| e.to_string()).as_deref(),
-            Some("--scale 0 must be a positive number")
+            Some("--scale 0: must be 1e-6 to 1e6 (mesh units per BVH unit)")
         );
         let bad = RigOptions {
             detail: 10,

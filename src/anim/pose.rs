@@ -495,9 +495,14 @@ impl std::fmt::Display for NonFinite {
             PoseAt::Other => {}
         }
         let name: String = self.joint_name.chars().take(40).collect();
+        // Without a frame only the OFFSETs made the pose (the rest pose): they are the cause.
+        let cause = match self.at {
+            PoseAt::Other => "OFFSETs",
+            _ => "channel values",
+        };
         write!(
             f,
-            "joint \"{name}\": its world matrix is not finite (channel values too large for 32-bit floats"
+            "joint \"{name}\": its world matrix is not finite ({cause} too large for 32-bit floats"
         )?;
         if self.channels.is_empty() {
             write!(f, ")")

@@ -52,7 +52,12 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         .bind_pose(args.bind_pose)
         .map_err(|e| format!("{}: {e} (--bind-pose)", args.file.display()))?;
     let start = std::time::Instant::now();
-    let (mesh, _) = mannequin_for(skeleton, &pose.world, &options)?;
+    let (mesh, _) = mannequin_for(
+        skeleton,
+        &pose.world,
+        &options,
+        &args.file.display().to_string(),
+    )?;
     let took = start.elapsed();
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
     outln!(

@@ -429,6 +429,17 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     let target = output_kind(job)?;
     let is_clip = job.pictures.is_clip();
     let times = picture_times(job, rig.clip())?;
+    // Every picture's pose is checked before the device starts: a frame whose values overflow
+    // is one line naming it, not a figure drawn with parts missing.
+    let mut palette = Vec::new();
+    match job.pictures {
+        Pictures::Frame(f) => rig.checked_palette_at_frame(f, &mut palette)?,
+        _ => {
+            for &t in &times {
+                rig.checked_palette_at_time(t, &mut palette)?;
+            }
+        }
+    }
 
     // The ground lies under the whole clip; the camera follows the rule of `cameras`.
     let bounds = rig.bounds();

@@ -5,7 +5,6 @@
 use std::path::PathBuf;
 
 use glam::{Mat4, Vec3};
-use vkskin::anim::Wrap;
 use vkskin::mesh::blend::BlendMode;
 use vkskin::mesh::{cpu_skin, obj};
 
@@ -73,6 +72,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         (positions, normals, "CPU reference".to_string())
     };
     let note = format!("{} skinning; {note}", mode.name());
+    check_finite_output(rig.mesh_name(), &positions)?;
     obj::save(&args.output, rig.mesh(), &positions, Some(&normals))?;
     outln!(
         "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
@@ -83,6 +83,21 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         rig.binding().source.name()
     )?;
     Ok(())
+}
+
+/// Refuses posed positions that are not finite (a mesh vertex times a finite but large joint
+/// matrix can still overflow), naming the mesh and the first such vertex: no NaN reaches the OBJ.
+fn check_finite_output(mesh: &str, positions: &[Vec3]) -> Result<(), super::Error> {
+    match positions.iter().position(|p| !p.is_finite()) {
+        None => Ok(()),
+        Some(v) => Err(format!(
+            "{mesh}: vertex {} posed is not finite ({}): the pose or the mesh is too large for \
+             32-bit floats",
+            v + 1,
+            positions[v]
+        )
+        .into()),
+    }
 }
 
 /// Runs the skinning pipeline once on the GPU and reads back what it produced: a position per
@@ -158,12 +173,13 @@ fn pose(rig: &Rig, args: &Args) -> Result<Vec<Mat4>, super::Error> {
         return Ok(rig.rest_palette().to_vec());
     }
     let mut palette = Vec::new();
+    // Checked as `pose` checks: a frame whose values overflow is one line, not NaN in the OBJ.
     if let Some(frame) = args.frame {
         super::check_frame(&args.rig.file, rig.clip(), frame)?;
-        rig.palette_at_frame(frame, &mut palette);
+        rig.checked_palette_at_frame(frame, &mut palette)?;
     } else if let Some(t) = args.time {
         super::check_clip_time(&args.rig.file, rig.clip(), "--time", t)?;
-        rig.palette_at_time(t, Wrap::Clamp, &mut palette);
+        rig.checked_palette_at_time(t, &mut palette)?;
     }
     Ok(palette)
 }

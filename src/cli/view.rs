@@ -152,7 +152,10 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             path: args.crowd.crowd_path,
         }))
     } else {
-        Shown::Figure(Box::new(load_rig(&args.rig)?))
+        let rig = load_rig(&args.rig)?;
+        // The player may show any frame: all are checked first, as `render` checks its own.
+        rig.check_every_frame()?;
+        Shown::Figure(Box::new(rig))
     };
     let event_loop = EventLoop::new().map_err(no_window)?;
     // Xlib ends the process with exit 1 and its own text when the X server goes away; make

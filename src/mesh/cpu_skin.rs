@@ -9,10 +9,14 @@
 //! | [`skin`]        | `shaders/skin.vert`: `world = joints[joint] * vec4(position, 1)` |
 //! | [`flat_normals`]| `shaders/flat.geom`: `normalize(cross(p1 - p0, p2 - p0))`        |
 //!
-//! A degenerate triangle (zero area, or so small that its cross product's squared length is
-//! below `f32::MIN_POSITIVE`, where GPUs flush to zero) gets the **zero normal**, never NaN:
-//! it is lit by the ambient term only. The shader must test the same way:
-//! `float l2 = dot(n, n); n = l2 > 1.17549435e-38 ? n * inversesqrt(l2) : vec3(0.0);`
+//! A degenerate triangle (zero area, or so thin that the cross product of its edges, scaled
+//! so that their largest component is in [0.5, 1), has a squared length below
+//! `f32::MIN_POSITIVE`, where GPUs flush to zero) gets the **zero normal**, never NaN: it is
+//! lit by the ambient term only. The scaling ([`face_normal`]) keeps huge and tiny triangles
+//! from overflowing or underflowing. The shader must do the same:
+//! `int e; frexp(max(max3(abs(e1)), max3(abs(e2))), e); n = cross(ldexp(e1, ivec3(-e)),
+//! ldexp(e2, ivec3(-e))); float l2 = dot(n, n); n = l2 > 1.17549435e-38 ? n * inversesqrt(l2)
+//! : vec3(0.0);`
 
 use glam::{Mat4, Vec3, Vec4};
 
@@ -89,9 +93,27 @@ pub fn flat_normals_into(positions: &[Vec3], triangles: &[[u32; 3]], out: &mut V
 }
 
 /// `normalize(cross(p1 − p0, p2 − p0))`, or zero for a degenerate triangle.
+///
+/// The two edges are first scaled by the power of two that brings their largest component
+/// to [0.5, 1) (`frexp`'s convention). The cross product multiplies two lengths and its
+/// squared length four, so in `f32` a triangle with legs of 1e20 overflowed (`inf / inf`:
+/// a NaN normal) and one with legs of 1e-10 underflowed (the zero normal of a degenerate one).
+/// Scaling by a power of two is exact, so wherever the plain formula neither overflows nor
+/// underflows the result is the same, bit for bit; only the triangles it broke change. A
+/// triangle with an infinite or NaN corner (which no checked input gives) gets zero.
 pub fn face_normal(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
     // POI: the flat normal, recomputed every frame from the skinned corners.
-    let n = (p1 - p0).cross(p2 - p0);
+    let (e1, e2) = (p1 - p0, p2 - p0);
+    let largest = e1.abs().max(e2.abs()).max_element();
+    if !largest.is_finite() {
+        return Vec3::ZERO;
+    }
+    // `largest` = m · 2^e with m in [0.5, 1): e from the exponent bits (a subnormal or zero
+    // counts as the smallest normal exponent, so it is scaled up as far as that goes).
+    let biased = ((largest.to_bits() >> 23) & 0xff).max(1) as i32;
+    let e = biased - 126;
+    let scale = f32::from_bits(((127 - e).clamp(1, 253) as u32) << 23);
+    let n = (e1 * scale).cross(e2 * scale);
     let l2 = n.dot(n);
     if l2 > f32::MIN_POSITIVE {
         n * (1.0 / l2.sqrt())

@@ -131,7 +131,9 @@ pub fn build_in_pose(
         );
         return build_in(skeleton, mesh_from_bvh, triangles);
     }
-    make(skeleton, bvh_world, mesh_from_bvh, triangles).0
+    let (mut mesh, _, _, unit) = make(skeleton, bvh_world, mesh_from_bvh, triangles);
+    unit.restore(&mut mesh);
+    mesh
 }
 
 /// [`build_in`], and smooth weights for every vertex from the same cones ([`smooth_weights`]):
@@ -161,8 +163,10 @@ pub fn build_weighted_in_pose(
         );
         return build_weighted(skeleton, mesh_from_bvh, triangles);
     }
-    let (mesh, body, index) = make(skeleton, bvh_world, mesh_from_bvh, triangles);
+    let (mut mesh, body, index, unit) = make(skeleton, bvh_world, mesh_from_bvh, triangles);
+    // The weights are made where the cones are, in the unit frame ([`UnitFrame`]).
     let weights = smooth_weights(&body, &index, &mesh.positions);
+    unit.restore(&mut mesh);
     (mesh, weights)
 }
 
@@ -269,17 +273,84 @@ pub fn build_prisms_in_pose(
     (mesh, weights)
 }
 
-/// The mesh, with the cones and their index for [`smooth_weights`].
+/// The frame the smooth mannequin is made in: the mesh's frame scaled by a power of two, so
+/// that the skeleton is 1 to 2 units across, whatever its size.
+///
+/// Why: the meshing has a few absolute floors (a blend width of at least 1e-6, a distance of
+/// at least 1e-12, so that nothing divides by zero), harmless on a figure 1.8 m tall but the
+/// whole figure on one of 1e-9 m, where the grid then spanned the floors, not the figure:
+/// billions of samples, memory without bound. A skeleton of 1e-20 made the spacing underflow
+/// to zero (a grid of `usize::MAX` samples: `capacity overflow`), and one of 3e19 overflowed
+/// the area (`inf`). In the unit frame every size is relative to the skeleton's own, so a
+/// skeleton of 1e-9 m, 1.8 m or 1e9 m gets the same grid for the same `--detail`.
+///
+/// A power of two, because scaling by one is exact in floating point (only the exponent
+/// changes): for a skeleton of ordinary size the mesh is the same, bit for bit, as one made
+/// without it, and scaling back gives the positions exactly.
+#[derive(Clone, Copy, Debug)]
+struct UnitFrame {
+    /// 2^-e: mesh units → unit frame.
+    to_unit: f32,
+    /// 2^e: back.
+    back: f32,
+}
+
+impl UnitFrame {
+    /// The power of two that brings `size` to [1, 2) (as near as a normal `f32` power of two
+    /// can: between 2^-126 and 2^126).
+    fn for_size(size: f32) -> UnitFrame {
+        let e = if size.is_finite() && size > 0.0 {
+            size.log2().floor() as i32
+        } else {
+            0
+        }
+        .clamp(-126, 126);
+        let power = |p: i32| f32::from_bits(((127 + p) as u32) << 23);
+        UnitFrame {
+            to_unit: power(-e),
+            back: power(e),
+        }
+    }
+
+    /// The mesh made in the unit frame, back in the mesh's frame.
+    fn restore(self, mesh: &mut Mesh) {
+        if self.back != 1.0 {
+            for p in &mut mesh.positions {
+                *p *= self.back;
+            }
+        }
+    }
+}
+
+/// The mesh, with the cones and their index for [`smooth_weights`], all in the unit frame
+/// ([`UnitFrame`]; [`UnitFrame::restore`] brings the mesh back).
 fn make(
     skeleton: &Skeleton,
     bvh_world: &[Mat4],
     mesh_from_bvh: Mat4,
     triangles: usize,
-) -> (Mesh, Body, ConeIndex) {
-    let body = body(skeleton, bvh_world, mesh_from_bvh);
-    if body.cones.is_empty() {
+) -> (Mesh, Body, ConeIndex, UnitFrame) {
+    let mut body = body(skeleton, bvh_world, mesh_from_bvh);
+    let unit = UnitFrame::for_size(body.size);
+    if unit.to_unit != 1.0 {
+        body = self::body(
+            skeleton,
+            bvh_world,
+            Mat4::from_scale(Vec3::splat(unit.to_unit)) * mesh_from_bvh,
+        );
+    }
+    // A non-finite joint (a pose that overflowed) would size the grid from infinities: no
+    // figure. Callers check poses first ([`crate::rig`] refuses them in one line).
+    let finite = body.cones.iter().all(|c| {
+        c.a.is_finite() && c.b.is_finite() && c.r0.is_finite() && c.r1.is_finite()
+    });
+    if body.cones.is_empty() || !finite {
+        if !finite {
+            log::warn!("mannequin: the skeleton has a joint that is not finite; no mesh made");
+        }
+        body.cones.clear();
         let index = ConeIndex::new(&[], 1.0);
-        return (Mesh::default(), body, index);
+        return (Mesh::default(), body, index, unit);
     }
     let target = triangles.clamp(64, MAX_TRIANGLES) as f32;
     // The mesher gives about three triangles per h² of surface; a coarse first pass measures

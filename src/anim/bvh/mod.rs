@@ -47,6 +47,8 @@ mod number;
 mod parallel;
 mod tokens;
 
+pub use motion::FRAME_TIMES;
+
 use super::skeleton::Skeleton;
 
 /// The motion block: `frame_count` rows of `channels` values each, frame-major.

@@ -10,6 +10,12 @@ use super::tokens::is_space;
 use super::{parallel, BvhError, Motion, Parser, Speed};
 use crate::anim::skeleton::Skeleton;
 
+/// The frame times a file may give, in seconds: from a microsecond (a million frames a second;
+/// real capture runs at 24 to 120, fast systems at a few thousand) to an hour. Outside, the
+/// number is a mistake rather than a clip: `1e-320` made `info` print `inf fps`, and times
+/// past the end of a clip of such frames are meaningless.
+pub const FRAME_TIMES: std::ops::RangeInclusive<f64> = 1e-6..=3600.0;
+
 /// How many values `declared` frames hold (saturating: the count is only ever a bound).
 fn values_wanted(declared: u64, channels: usize) -> usize {
     (declared as u128 * channels as u128).min(usize::MAX as u128) as usize
@@ -38,6 +44,14 @@ impl Parser<'_> {
         }
         let (n_at, n_tok) = self.token();
         let declared: u64 = match std::str::from_utf8(n_tok).ok().and_then(|s| s.parse().ok()) {
+            // No real file declares none (every one here has at least one frame), and a clip
+            // without frames has no pose to show: every command would have to invent one.
+            Some(0) => {
+                return Err(self.error_at(
+                    n_at,
+                    "\"Frames: 0\": a clip needs at least one frame".to_string(),
+                ))
+            }
             Some(n) => n,
             None => {
                 return Err(self.error_at(
@@ -77,11 +91,21 @@ impl Parser<'_> {
         }
         let (ft_at, ft_tok) = self.token();
         let frame_time = match parse_f64(ft_tok) {
-            Ok(v) if v > 0.0 => v,
-            Ok(v) => {
+            Ok(v) if FRAME_TIMES.contains(&v) => v,
+            Ok(v) if v <= 0.0 => {
                 return Err(self.error_at(
                     ft_at,
                     format!("frame time must be greater than zero, found {v}"),
+                ))
+            }
+            Ok(v) => {
+                return Err(self.error_at(
+                    ft_at,
+                    format!(
+                        "frame time {v} s is outside {} to {} s (real files use 1/120 to 1/24 s)",
+                        FRAME_TIMES.start(),
+                        FRAME_TIMES.end()
+                    ),
                 ))
             }
             Err(NumberError::NonFinite) => {
@@ -144,6 +168,14 @@ impl Parser<'_> {
             }
         };
         let frame_count = values.len() / channels;
+        if frame_count == 0 {
+            // Cut off before the first frame was complete: nothing to pose (see `Frames: 0`).
+            let end = self.src.len();
+            return Err(self.error_at(
+                end,
+                format!("the file ends before frame 0 is complete (\"Frames: {declared}\" declared): a clip needs at least one frame"),
+            ));
+        }
         Ok((
             Motion {
                 frame_time,
