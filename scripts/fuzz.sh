@@ -41,9 +41,47 @@ seed() { # TARGET: copies the real files of its kind into the corpus, once
     esac
 }
 
+# Issue 19's extreme numbers, as seeds the fuzzer starts from (it mutates around them): a
+# skeleton of 1e-20 and one of 1e-9 (the mannequin's grid), an OFFSET of 3e19 and of 3e38, a
+# rotation of 3e38 degrees, frame times of 1e-320 and 1e300, `Frames: 0`; a triangle with legs
+# of 1e20 and one of 1e-20 (the flat normal).
+extreme() { # TARGET: writes the extreme-number seeds into its corpus (always, they are tiny)
+    local dir="corpus/$1"
+    case "$1" in
+        bvh)
+            # figure UNIT FOREARM_OFFSET LAST_ROTATION FRAMES FRAME_TIME
+            figure() {
+                local u="$1"
+                printf 'HIERARCHY\nROOT Hips\n{\nOFFSET 0 %s 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n' "$u"
+                printf 'JOINT Spine\n{\nOFFSET 0 %s 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n' "$u"
+                printf 'JOINT Head\n{\nOFFSET 0 %s 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET 0 %s 0\n}\n}\n' "$u" "$u"
+                printf 'JOINT Arm\n{\nOFFSET %s 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET %s 0 0\n}\n}\n}\n' "$2" "$u"
+                printf 'JOINT Leg\n{\nOFFSET 0 -%s 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET 0 -%s 0\n}\n}\n}\n' "$u" "$u"
+                printf 'MOTION\nFrames: %s\nFrame Time: %s\n' "$4" "$5"
+                printf '0 %s 0 0 0 0 0 0 0 0 0 0 %s 0 0 0 0 0\n' "$u" "$3"
+            }
+            figure 1 1 0 1 0.0333333 > "$dir/extreme-normal.bvh"
+            figure 1e-20 1e-20 0 1 0.0333333 > "$dir/extreme-size-1e-20.bvh"
+            figure 1e-9 1e-9 0 1 0.0333333 > "$dir/extreme-size-1e-9.bvh"
+            figure 1 3e19 0 1 0.0333333 > "$dir/extreme-offset-3e19.bvh"
+            figure 1 3e38 0 1 0.0333333 > "$dir/extreme-offset-3e38.bvh"
+            figure 1 1 3e38 1 0.0333333 > "$dir/extreme-rotation-3e38.bvh"
+            figure 1 1 0 1 1e-320 > "$dir/extreme-frame-time-1e-320.bvh"
+            figure 1 1 0 1 1e300 > "$dir/extreme-frame-time-1e300.bvh"
+            figure 1 1 0 0 0.0333333 > "$dir/extreme-frames-0.bvh" ;;
+        obj)
+            printf 'v 0 0 0\nv 1e20 0 0\nv 0 1e20 0\nf 1 2 3\n' > "$dir/extreme-legs-1e20.obj"
+            printf 'v 0 0 0\nv 1e-20 0 0\nv 0 1e-20 0\nf 1 2 3\n' > "$dir/extreme-legs-1e-20.obj"
+            printf 'v -3e38 0 0\nv 3e38 0 0\nv 0 3e38 0\nf 1 2 3\n' > "$dir/extreme-legs-3e38.obj" ;;
+        mhw)
+            printf '{"weights": {"root": [[0, 1e38], [1, 1e-38]], "spine": [[1, 3e38], [2, 1e-320]]}}' > "$dir/extreme-weights.mhw" ;;
+    esac
+}
+
 failed=()
 for t in "${targets[@]}"; do
     seed "$t"
+    extreme "$t"
     mkdir -p "artifacts/$t"
     echo "== $t: ${seconds} s (full log: fuzz/artifacts/$t/fuzz.log)"
     # -max_len: the real seeds are up to a few MB; libFuzzer mutates the first max_len bytes.

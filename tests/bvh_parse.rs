@@ -524,6 +524,52 @@ fn error_frame_time_must_be_positive() {
     );
 }
 
+/// Issue 19: a frame time must lie in `bvh::FRAME_TIMES` (1e-320 s made `info` print `inf
+/// fps`); the ends are accepted, beyond them is one error at the number.
+#[test]
+fn error_frame_time_out_of_range() {
+    for bad in ["1e-320", "1e-7", "3601", "1e300"] {
+        assert_err(
+            &ARM.replace("Frame Time: 0.5", &format!("Frame Time: {bad}")),
+            18,
+            "is outside",
+        );
+    }
+    for (text, seconds) in [("0.000001", 1e-6), ("3600", 3600.0), ("1", 1.0)] {
+        let b = parse(&ARM.replace("Frame Time: 0.5", &format!("Frame Time: {text}")));
+        assert_eq!(b.motion.frame_time, seconds);
+        assert!(bvh::FRAME_TIMES.contains(&seconds));
+    }
+}
+
+/// Issue 19: `Frames: 0` is refused at the count ("a clip needs at least one frame"), with or
+/// without channels, and so is a file cut off before its first frame is complete (it gave a
+/// clip of no frames that every command then posed as the rest pose).
+#[test]
+fn error_a_clip_without_frames() {
+    let none = ARM
+        .replace("Frames: 2", "Frames: 0")
+        .replace("0 0 0 0 0 0 0 0 0\n1 2 3 90 0 0 0 0 90\n", "");
+    assert_err(&none, 17, "a clip needs at least one frame");
+    assert_err(
+        &ARM.replace("Frames: 2", "Frames: 0"),
+        17,
+        "a clip needs at least one frame",
+    );
+    let no_channels = "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\nMOTION\nFrames: 0\nFrame Time: 0.1\n";
+    assert_err(no_channels, 11, "a clip needs at least one frame");
+    // Cut inside frame 0, or right after the header.
+    let cut = &ARM[..ARM.find("0 0 0 0 0 0 0 0 0").unwrap() + 6];
+    assert_err(cut, 19, "a clip needs at least one frame");
+    let cut = &ARM[..ARM.find("0 0 0 0 0 0 0 0 0").unwrap()];
+    assert_err(cut, 19, "a clip needs at least one frame");
+    // A file cut inside frame 1 still loads frame 0, with its warning.
+    let cut = &ARM[..ARM.find("1 2 3 90").unwrap() + 4];
+    let b = parse(cut);
+    assert_eq!(b.motion.frame_count, 1);
+    assert_eq!(b.warnings.len(), 1, "{:?}", b.warnings);
+}
+
 #[test]
 fn error_missing_motion_parts() {
     assert_err(

@@ -477,3 +477,72 @@ fn the_mannequin_has_smooth_weights_of_its_own() {
     }
     assert!(worst < 0.35, "a weight jumps by {worst} along an edge");
 }
+
+/// `build` on another thread, failing the test (not hanging it) after `seconds`.
+fn build_within(sk: Skeleton, triangles: usize, seconds: u64) -> Mesh {
+    let (send, receive) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = send.send(mannequin::build(&sk, triangles));
+    });
+    receive
+        .recv_timeout(std::time::Duration::from_secs(seconds))
+        .unwrap_or_else(|e| panic!("the mannequin was not made within {seconds} s ({e})"))
+}
+
+/// `skeleton` with every OFFSET (and End Site) times `s`.
+fn scaled(skeleton: &Skeleton, s: f32) -> Skeleton {
+    let mut sk = skeleton.clone();
+    for j in &mut sk.joints {
+        j.offset *= s;
+    }
+    for e in &mut sk.end_sites {
+        e.offset *= s;
+    }
+    sk
+}
+
+/// Issue 19: the grid is sized from the detail relative to the skeleton's own size, so a
+/// skeleton of any size gets the same mannequin, scaled. Before, a skeleton 1e-9 times the size
+/// (every sample floor then spanning the figure) grew memory without bound, one of 1e-20
+/// panicked with `capacity overflow` (a spacing of zero), and one of 1e19 overflowed the area.
+#[test]
+fn the_mannequin_is_the_same_at_any_size() {
+    let sk = stick_figure();
+    let detail = 4_000;
+    let base = build_within(sk.clone(), detail, 60);
+    let (lo, hi) = vkskin::mesh::obj::bounds(&base.positions);
+    for s in [1e-20f32, 1e-9, 1e-3, 1e9, 1e19] {
+        let mesh = build_within(scaled(&sk, s), detail, 60);
+        let (n, n0) = (mesh.triangles.len() as f32, base.triangles.len() as f32);
+        assert!((n / n0 - 1.0).abs() < 0.1, "{s}: {n} triangles against {n0}");
+        assert!(mesh.positions.iter().all(|p| p.is_finite()), "{s}");
+        assert_eq!(check_closed(&mesh), 1, "{s}");
+        let (a, b) = vkskin::mesh::obj::bounds(&mesh.positions);
+        assert!(
+            (a / s - lo).length() < 0.02 * (hi - lo).length()
+                && (b / s - hi).length() < 0.02 * (hi - lo).length(),
+            "{s}: box {a}..{b}, at size 1 {lo}..{hi}"
+        );
+    }
+    // A power of two scales exactly: the very same mesh, every position times it.
+    let s = 2f32.powi(-40);
+    let mesh = build_within(scaled(&sk, s), detail, 60);
+    assert_eq!(mesh.triangles, base.triangles);
+    assert_eq!(mesh.groups, base.groups);
+    for (p, q) in mesh.positions.iter().zip(&base.positions) {
+        assert_eq!(*p, *q * s);
+    }
+}
+
+/// A skeleton with a joint that is not finite (a pose that overflowed) gets no mesh rather
+/// than a grid sized from infinities; the rig refuses such a pose before (tests/extreme_numbers.rs).
+#[test]
+fn a_skeleton_that_is_not_finite_gets_an_empty_mannequin_at_once() {
+    for bad in [f32::INFINITY, f32::NAN, 3e38] {
+        let mut sk = stick_figure();
+        sk.joints[2].offset.x = bad;
+        sk.joints[4].offset.x = -bad;
+        let mesh = build_within(sk, 4_000, 60);
+        assert!(mesh.positions.iter().all(|p| p.is_finite()), "{bad}");
+    }
+}

@@ -235,3 +235,44 @@ fn mh2bot_poses_plausibly() {
         }
     }
 }
+
+/// Issue 19: the flat normal of a huge or a tiny triangle is its direction, not NaN (legs of
+/// 1e20 overflowed the cross product: `vn 0 0 NaN`) nor the zero normal (legs of 1e-15
+/// underflowed it), and the same triangle at any size gets the same normal. Degenerate ones
+/// still get the zero normal, and infinite corners give zero rather than NaN.
+#[test]
+fn flat_normals_of_huge_and_tiny_triangles_are_unit_and_size_independent() {
+    use vkskin::mesh::cpu_skin::face_normal;
+    let (a, b, c) = (
+        Vec3::new(0.3, -0.2, 0.1),
+        Vec3::new(1.7, 0.4, -0.6),
+        Vec3::new(-0.2, 1.1, 0.9),
+    );
+    let unit = face_normal(a, b, c);
+    assert!((unit.length() - 1.0).abs() < 1e-6, "{unit}");
+    for size in [1e-30f32, 1e-20, 1e-15, 1e-10, 1e10, 1e20, 1e30, 1e37] {
+        let n = face_normal(a * size, b * size, c * size);
+        assert!(n.is_finite(), "{size}: {n}");
+        assert!(
+            (n - unit).length() < 1e-5,
+            "{size}: {n} against {unit} at size 1"
+        );
+        // Through flat_normals too (what `skin` writes as `vn`).
+        let flat = flat_normals(&[a * size, b * size, c * size], &[[0, 1, 2]]);
+        assert_eq!(flat, vec![n]);
+    }
+    // The triangle the issue wrote: legs of 1e20 along X and Y face +Z.
+    let big = face_normal(Vec3::ZERO, Vec3::X * 1e20, Vec3::Y * 1e20);
+    assert_eq!(big, Vec3::Z);
+    // A power-of-two size gives the very same bits (scaling by one is exact).
+    assert_eq!(face_normal(a * 1024.0, b * 1024.0, c * 1024.0), unit);
+    // Degenerate: a point, a line, a line of huge length.
+    let p = Vec3::new(1e20, 2e20, -3e20);
+    assert_eq!(face_normal(p, p, p), Vec3::ZERO);
+    assert_eq!(face_normal(Vec3::ZERO, p, p * 2.0), Vec3::ZERO);
+    assert_eq!(face_normal(Vec3::ZERO, Vec3::X, Vec3::X * 2.0), Vec3::ZERO);
+    // Edges that overflow (corners at ±3e38) or infinite corners: zero, never NaN.
+    let huge = Vec3::new(3e38, 0.0, 0.0);
+    assert_eq!(face_normal(-huge, huge, Vec3::Y), Vec3::ZERO);
+    assert_eq!(face_normal(Vec3::ZERO, Vec3::INFINITY, Vec3::Y), Vec3::ZERO);
+}

@@ -31,7 +31,7 @@ pub struct RigArgs {
     /// is turned so that this axis becomes the mesh's +Y.
     #[arg(long)]
     pub up: Option<UpAxis>,
-    /// Mesh units per BVH unit (a positive number).
+    /// Mesh units per BVH unit, 1e-6 to 1e6.
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
     /// Where the turned and scaled skeleton goes: auto (centred on the mesh along its left-right

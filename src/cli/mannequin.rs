@@ -22,7 +22,7 @@ pub struct Args {
     /// written with it turned to +Y, so `skin`/`bind --mesh` find it aligned by default.
     #[arg(long)]
     pub up: Option<UpAxis>,
-    /// Mesh units per BVH unit.
+    /// Mesh units per BVH unit, 1e-6 to 1e6.
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
     /// The pose the mannequin is built around: rest, frame:N or auto (the rest pose when it is

@@ -341,11 +341,17 @@ fn make(
     }
     // A non-finite joint (a pose that overflowed) would size the grid from infinities: no
     // figure. Callers check poses first ([`crate::rig`] refuses them in one line).
-    let finite = body.cones.iter().all(|c| {
-        c.a.is_finite() && c.b.is_finite() && c.r0.is_finite() && c.r1.is_finite()
-    });
+    let (lo, hi) = body.cones.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), c| (lo.min(c.a.min(c.b)), hi.max(c.a.max(c.b))),
+    );
+    let finite = (hi - lo).is_finite()
+        && body
+            .cones
+            .iter()
+            .all(|c| c.a.is_finite() && c.b.is_finite() && c.r0.is_finite() && c.r1.is_finite());
     if body.cones.is_empty() || !finite {
-        if !finite {
+        if !body.cones.is_empty() {
             log::warn!("mannequin: the skeleton has a joint that is not finite; no mesh made");
         }
         body.cones.clear();

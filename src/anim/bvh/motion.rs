@@ -102,7 +102,8 @@ impl Parser<'_> {
                 return Err(self.error_at(
                     ft_at,
                     format!(
-                        "frame time {v} s is outside {} to {} s (real files use 1/120 to 1/24 s)",
+                        "frame time {} is outside {:e} to {} s (real files use 1/120 to 1/24 s)",
+                        Self::describe(ft_tok),
                         FRAME_TIMES.start(),
                         FRAME_TIMES.end()
                     ),
