@@ -204,8 +204,9 @@ pub fn check_mannequin_size(
     file: &str,
 ) -> Result<(), RigError> {
     let world: Vec<Mat4> = bvh_world.iter().map(|w| mesh_from_bvh * *w).collect();
-    let mut points: Vec<Vec3> = world.iter().map(|w| w.w_axis.truncate()).collect();
-    if let Some(j) = points.iter().position(|p| !p.is_finite()) {
+    // The whole matrix: a rotation that overflowed leaves the joint's own position finite but
+    // not its bones (nor `min`/`max`, which pass over a NaN).
+    if let Some(j) = world.iter().position(|m| !m.is_finite()) {
         return Err(RigError::Size {
             file: file.to_string(),
             message: format!(
@@ -215,11 +216,12 @@ pub fn check_mannequin_size(
             ),
         });
     }
+    let mut points: Vec<Vec3> = world.iter().map(|w| w.w_axis.truncate()).collect();
     points.extend(skeleton.end_site_positions(&world));
     let (lo, hi) = obj::bounds(&points);
     let size = (hi - lo).max_element();
-    if !MANNEQUIN_SIZES.contains(&size) {
-        // An End Site (the only points left unchecked) that overflowed gives an infinite size.
+    // An End Site that overflowed (the only points not checked above) makes the size infinite.
+    if !(MANNEQUIN_SIZES.contains(&size) && points.iter().all(|p| p.is_finite())) {
         return Err(RigError::Size {
             file: file.to_string(),
             message: format!(

@@ -380,7 +380,7 @@ fn make(
     }
     let index = ConeIndex::new(&body.cones, near_margin(&body.cones, h));
     assign_groups(skeleton, &body.cones, &index, &mut mesh);
-    (mesh, body, index)
+    (mesh, body, index, unit)
 }
 
 /// Smooth weights from the cones. A vertex belongs fully to the cone whose surface is nearest

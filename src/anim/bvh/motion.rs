@@ -98,7 +98,7 @@ impl Parser<'_> {
                     format!("frame time must be greater than zero, found {v}"),
                 ))
             }
-            Ok(v) => {
+            Ok(_) => {
                 return Err(self.error_at(
                     ft_at,
                     format!(
