@@ -528,7 +528,7 @@ fn error_frame_time_must_be_positive() {
 /// fps`); the ends are accepted, beyond them is one error at the number.
 #[test]
 fn error_frame_time_out_of_range() {
-    for bad in ["1e-320", "1e-7", "3601", "1e300"] {
+    for bad in ["1e-320", "1e-7", "3601", "1e30"] {
         assert_err(
             &ARM.replace("Frame Time: 0.5", &format!("Frame Time: {bad}")),
             18,

@@ -125,7 +125,13 @@ fn figure(unit: f64, forearm: &str, last: &str) -> String {
     };
     joint("JOINT", "LeftForeArm", forearm, 2, Some(o(0.25, 0.0)));
     joint("JOINT", "RightArm", o(-0.2, 0.25), 0, None);
-    joint("JOINT", "RightForeArm", o(-0.3, 0.0), 3, Some(o(-0.25, 0.0)));
+    joint(
+        "JOINT",
+        "RightForeArm",
+        o(-0.3, 0.0),
+        3,
+        Some(o(-0.25, 0.0)),
+    );
     joint("JOINT", "LeftUpLeg", o(0.1, -0.05), 0, None);
     joint("JOINT", "LeftLeg", o(0.0, -0.45), 2, Some(o(0.0, -0.45)));
     joint("JOINT", "RightUpLeg", o(-0.1, -0.05), 0, None);
@@ -239,7 +245,9 @@ fn scale_out_of_range_is_one_line_naming_the_flag() {
     for scale in ["1e-6", "1e6"] {
         let run = vkskin_within(
             LIMIT,
-            &["skin", &bvh, "--rest", "--scale", scale, "-o", &obj, "--detail", "500"],
+            &[
+                "skin", &bvh, "--rest", "--scale", scale, "-o", &obj, "--detail", "500",
+            ],
         );
         assert_eq!(run.code, Some(0), "{scale}: {}", run.stderr);
         let text = std::fs::read_to_string(&obj).expect("the OBJ");
@@ -257,12 +265,19 @@ fn a_pose_that_overflows_is_refused_by_every_command() {
     let obj = scratch("rot3e38.obj");
     let png = scratch("rot3e38.png");
     let gif = scratch("rot3e38.gif");
-    let pose = one_error_line(&vkskin_within(LIMIT, &["pose", &bvh, "--frame", "2"]), "pose");
+    let pose = one_error_line(
+        &vkskin_within(LIMIT, &["pose", &bvh, "--frame", "2"]),
+        "pose",
+    );
     assert!(pose.contains("frame 2, joint \"LeftForeArm\""), "{pose}");
     for args in [
         vec!["skin", &bvh, "--frame", "2", "-o", &obj],
-        vec!["skin", &bvh, "--frame", "2", "--blend", "linear", "-o", &obj],
-        vec!["skin", &bvh, "--frame", "2", "--blend", "dualquat", "-o", &obj],
+        vec![
+            "skin", &bvh, "--frame", "2", "--blend", "linear", "-o", &obj,
+        ],
+        vec![
+            "skin", &bvh, "--frame", "2", "--blend", "dualquat", "-o", &obj,
+        ],
         vec!["skin", &bvh, "--frame", "2", "--gpu", "-o", &obj],
         vec!["skin", &bvh, "--time", "0.0666666", "-o", &obj],
         vec!["render", &bvh, "--frame", "2", "-o", &png],
@@ -299,8 +314,8 @@ fn a_huge_triangle_gets_a_finite_normal() {
     let run = vkskin_within(
         LIMIT,
         &[
-            "skin", &bvh, "--rest", "--mesh", &mesh, "--bind", "nearest", "--offset", "none",
-            "-o", &obj,
+            "skin", &bvh, "--rest", "--mesh", &mesh, "--bind", "nearest", "--offset", "none", "-o",
+            &obj,
         ],
     );
     assert_eq!(run.code, Some(0), "{}", run.stderr);

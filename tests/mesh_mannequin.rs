@@ -514,7 +514,10 @@ fn the_mannequin_is_the_same_at_any_size() {
     for s in [1e-20f32, 1e-9, 1e-3, 1e9, 1e19] {
         let mesh = build_within(scaled(&sk, s), detail, 60);
         let (n, n0) = (mesh.triangles.len() as f32, base.triangles.len() as f32);
-        assert!((n / n0 - 1.0).abs() < 0.1, "{s}: {n} triangles against {n0}");
+        assert!(
+            (n / n0 - 1.0).abs() < 0.1,
+            "{s}: {n} triangles against {n0}"
+        );
         assert!(mesh.positions.iter().all(|p| p.is_finite()), "{s}");
         assert_eq!(check_closed(&mesh), 1, "{s}");
         let (a, b) = vkskin::mesh::obj::bounds(&mesh.positions);

@@ -52,7 +52,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         .bind_pose(args.bind_pose)
         .map_err(|e| format!("{}: {e} (--bind-pose)", args.file.display()))?;
     // A frame whose values overflow is named as `pose` names it.
-    let at = pose.frame.map_or(vkskin::anim::PoseAt::Other, vkskin::anim::PoseAt::Frame);
+    let at = pose
+        .frame
+        .map_or(vkskin::anim::PoseAt::Other, vkskin::anim::PoseAt::Frame);
     clip.check_finite(at, &pose.world)
         .map_err(|e| format!("{}: {e}", args.file.display()))?;
     let start = std::time::Instant::now();
