@@ -72,7 +72,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         (positions, normals, "CPU reference".to_string())
     };
     let note = format!("{} skinning; {note}", mode.name());
-    check_finite_output(rig.mesh_name(), &positions)?;
+    check_finite_output(rig.mesh_name(), &positions, &normals)?;
     obj::save(&args.output, rig.mesh(), &positions, Some(&normals))?;
     outln!(
         "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
@@ -85,19 +85,33 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     Ok(())
 }
 
-/// Refuses posed positions that are not finite (a mesh vertex times a finite but large joint
-/// matrix can still overflow), naming the mesh and the first such vertex: no NaN reaches the OBJ.
-fn check_finite_output(mesh: &str, positions: &[Vec3]) -> Result<(), super::Error> {
-    match positions.iter().position(|p| !p.is_finite()) {
-        None => Ok(()),
-        Some(v) => Err(format!(
+/// Refuses posed positions or face normals that are not finite (a mesh vertex times a finite
+/// but large joint matrix can still overflow; a GPU may compute a normal another way), naming
+/// the mesh and the first such vertex or triangle (1-based, as OBJ counts): no NaN reaches the
+/// OBJ.
+fn check_finite_output(
+    mesh: &str,
+    positions: &[Vec3],
+    normals: &[Vec3],
+) -> Result<(), super::Error> {
+    if let Some(v) = positions.iter().position(|p| !p.is_finite()) {
+        return Err(format!(
             "{mesh}: vertex {} posed is not finite ({}): the pose or the mesh is too large for \
              32-bit floats",
             v + 1,
             positions[v]
         )
-        .into()),
+        .into());
     }
+    if let Some(t) = normals.iter().position(|n| !n.is_finite()) {
+        return Err(format!(
+            "{mesh}: the normal of triangle {} is not finite ({})",
+            t + 1,
+            normals[t]
+        )
+        .into());
+    }
+    Ok(())
 }
 
 /// Runs the skinning pipeline once on the GPU and reads back what it produced: a position per

@@ -1048,23 +1048,52 @@ const LAYERS_AT_ONCE: usize = 8;
 /// chain's 6 million.
 const PARALLEL_WORK: usize = 1_000_000;
 
+/// The most samples in one layer of [`contour`]'s grid (about 20 bytes each, a few layers at
+/// once), and in the whole grid (each visited once): a backstop far above what any detail
+/// asks for.
+const MAX_LAYER_SAMPLES: usize = 1 << 24;
+const MAX_GRID_SAMPLES: usize = 1 << 35;
+
 /// Marching cubes over the blended distance field, one z-slab at a time. With `full`
 /// false only the triangle count is wanted (positions are still made, but no groups).
 fn contour(body: &Body, h: f32, full: bool) -> Mesh {
     let cones = &body.cones;
-    let mut lo = Vec3::splat(f32::INFINITY);
-    let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    for c in cones {
-        let c = &Cone {
-            r0: c.r0.max(0.75 * h),
-            r1: c.r1.max(0.75 * h),
-            ..*c
-        };
-        // smin can push the surface out by a quarter of the blend width.
-        let r = Vec3::splat(c.max_radius() + blend_width(c));
-        lo = lo.min(c.a.min(c.b) - r);
-        hi = hi.max(c.a.max(c.b) + r);
+    let bounds_at = |h: f32| {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for c in cones {
+            let c = &Cone {
+                r0: c.r0.max(0.75 * h),
+                r1: c.r1.max(0.75 * h),
+                ..*c
+            };
+            // smin can push the surface out by a quarter of the blend width.
+            let r = Vec3::splat(c.max_radius() + blend_width(c));
+            lo = lo.min(c.a.min(c.b) - r);
+            hi = hi.max(c.a.max(c.b) + r);
+        }
+        (lo, hi)
+    };
+    let (mut lo, mut hi) = bounds_at(h);
+    // A backstop: the spacing comes from the detail ([`make`], in the unit frame), so a grid
+    // stays within these bounds for any figure (a 4,000,000-triangle human is about
+    // 1,600 × 600 samples a layer); should a spacing ever come out too fine, or not be a
+    // number, it is coarsened to fit (or nothing is made) rather than allocating without bound.
+    let extent = hi - lo;
+    if !(h.is_finite() && h > 0.0 && extent.is_finite()) {
+        log::warn!("mannequin: a grid spacing of {h} over {extent}; no mesh made");
+        return Mesh::default();
     }
+    let fits = (extent.x * extent.y / MAX_LAYER_SAMPLES as f32)
+        .sqrt()
+        .max((extent.x * extent.y * extent.z / MAX_GRID_SAMPLES as f32).cbrt());
+    let h = if h < fits {
+        log::warn!("mannequin: grid spacing {h} raised to {fits} to bound the grid");
+        (lo, hi) = bounds_at(fits);
+        fits
+    } else {
+        h
+    };
     let centre = (lo + hi) * 0.5;
     // Two samples of outside padding on every side keep the surface closed.
     let dims: [usize; 3] =
@@ -1676,5 +1705,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The grid's backstop: a spacing that is not a positive number makes no grid at all (a
+    /// spacing of zero once meant a grid of `usize::MAX` samples), at once.
+    #[test]
+    fn a_spacing_that_is_not_a_positive_number_makes_no_grid() {
+        let bvh = crate::anim::bvh::parse(crate::anim::demo::walk_bvh(1).as_bytes(), "walk.bvh")
+            .expect("the demo walk parses");
+        let sk = bvh.skeleton;
+        let body = super::body(&sk, &sk.rest_world(), glam::Mat4::IDENTITY);
+        let start = std::time::Instant::now();
+        for h in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            let mesh = super::contour(&body, h, true);
+            assert!(mesh.triangles.is_empty(), "{h}");
+            assert!(mesh.positions.iter().all(|p| p.is_finite()), "{h}");
+        }
+        assert!(start.elapsed().as_secs() < 30, "{:?}", start.elapsed());
     }
 }

@@ -46,10 +46,15 @@ impl Arm {
     /// Builds the arm: `rings` rings of `segments` vertices from `x = 0` to `x = 2·bone`.
     ///
     /// # Panics
-    /// With fewer than 2 rings or 3 segments, or a non-positive size.
+    /// With fewer than 2 rings or 3 segments, or a size that is not a positive finite number
+    /// (an infinite bone gave NaN positions; a NaN one fails `> 0` but an infinite one passes).
     pub fn new(bone: f32, radius: f32, blend: f32, rings: usize, segments: usize) -> Arm {
         assert!(rings >= 2 && segments >= 3, "a tube needs 2 rings of 3");
-        assert!(bone > 0.0 && radius > 0.0 && blend > 0.0, "positive sizes");
+        let sizes = [bone, radius, blend];
+        assert!(
+            sizes.iter().all(|&s| s > 0.0 && s.is_finite()),
+            "positive finite sizes"
+        );
         let joint = |name: &str, parent, x| Joint {
             name: name.into(),
             parent,
