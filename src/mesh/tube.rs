@@ -233,3 +233,18 @@ pub fn slice_area(positions: &[Vec3], triangles: &[[u32; 3]], origin: Vec3, norm
     }
     (twice * 0.5).abs() as f32
 }
+
+#[cfg(test)]
+mod tests {
+    /// An infinite size is refused as a NaN or negative one is (it passed `> 0` and made NaN
+    /// positions).
+    #[test]
+    fn sizes_must_be_finite() {
+        for (bone, radius, blend) in [(f32::INFINITY, 0.2, 0.3), (1.0, f32::INFINITY, 0.3)] {
+            let made = std::panic::catch_unwind(|| super::Arm::new(bone, radius, blend, 3, 4));
+            assert!(made.is_err(), "{bone} {radius} {blend}");
+        }
+        let arm = super::Arm::new(1.0, 0.2, 0.3, 3, 4);
+        assert!(arm.mesh.positions.iter().all(|p| p.is_finite()));
+    }
+}
