@@ -405,14 +405,28 @@ impl fmt::Display for RigWarning {
                 scale,
                 empty_joints,
                 joints,
-            } => write!(
-                f,
-                "{mesh}: the mesh does not fit the skeleton (it is {ratio:.2} times the \
-                 skeleton's height, and they share {:.0}% of their height); {empty_joints} of \
-                 {joints} joints got no vertex, so the figure may tear: try --scale {scale:.4} \
-                 (mesh units per BVH unit) and --offset X,Y,Z",
-                shared * 100.0
-            ),
+            } => {
+                write!(
+                    f,
+                    "{mesh}: the mesh does not fit the skeleton (it is {ratio:.2} times the \
+                     skeleton's height, and they share {:.0}% of their height); {empty_joints} \
+                     of {joints} joints got no vertex, so the figure may tear: ",
+                    shared * 100.0
+                )?;
+                // A suggestion --scale would refuse is no help (a mesh 1e20 units tall).
+                if SCALES.contains(scale) {
+                    write!(
+                        f,
+                        "try --scale {scale:.4} (mesh units per BVH unit) and --offset X,Y,Z"
+                    )
+                } else {
+                    write!(
+                        f,
+                        "--scale would have to be {scale:.1e}, outside its 1e-6 to 1e6: check \
+                         the mesh's units"
+                    )
+                }
+            }
             RigWarning::HideMatchedNothing {
                 file,
                 pattern,

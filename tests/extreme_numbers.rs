@@ -319,6 +319,12 @@ fn a_huge_triangle_gets_a_finite_normal() {
         ],
     );
     assert_eq!(run.code, Some(0), "{}", run.stderr);
+    // The size warning does not suggest a --scale that --scale refuses.
+    assert!(
+        run.stderr.contains("outside its 1e-6 to 1e6") && !run.stderr.contains("try --scale"),
+        "{}",
+        run.stderr
+    );
     let text = std::fs::read_to_string(&obj).expect("the OBJ");
     let normals: Vec<&str> = text.lines().filter(|l| l.starts_with("vn ")).collect();
     assert_eq!(normals.len(), 2, "{text}");
