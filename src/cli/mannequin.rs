@@ -23,7 +23,7 @@ pub struct Args {
     /// `skin`/`bind --mesh` find it aligned by default.
     #[arg(long, allow_hyphen_values = true)]
     pub up: Option<UpAxis>,
-    /// Mesh units per BVH unit.
+    /// Mesh units per BVH unit, 1e-6 to 1e6.
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
     /// The pose the mannequin is built around: rest, frame:N or auto (the rest pose when it is
@@ -52,15 +52,24 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         )
         .into());
     }
-    vkskin::rig::check_mannequin_joints(skeleton, &vkskin::input::shown_path(&args.file))?;
-    let pose = clip.bind_pose(args.bind_pose).map_err(|e| {
-        format!(
-            "{}: {e} (--bind-pose)",
-            vkskin::input::shown_path(&args.file)
-        )
-    })?;
+    let shown = vkskin::input::shown_path(&args.file);
+    vkskin::rig::check_mannequin_joints(skeleton, &shown)?;
+    let pose = clip
+        .bind_pose(args.bind_pose)
+        .map_err(|e| format!("{shown}: {e} (--bind-pose)"))?;
+    // A frame whose values overflow is named as `pose` names it.
+    let at = pose
+        .frame
+        .map_or(vkskin::anim::PoseAt::Other, vkskin::anim::PoseAt::Frame);
+    clip.check_finite(at, &pose.world)
+        .map_err(|e| format!("{shown}: {e}"))?;
     let start = std::time::Instant::now();
-    let (mesh, _) = mannequin_for(skeleton, &pose.world, &options)?;
+    let (mesh, _) = mannequin_for(
+        skeleton,
+        &pose.world,
+        &options,
+        &shown,
+    )?;
     let took = start.elapsed();
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
     outln!(

@@ -5,7 +5,6 @@
 use std::path::PathBuf;
 
 use glam::{Mat4, Vec3};
-use vkskin::anim::Wrap;
 use vkskin::mesh::blend::BlendMode;
 use vkskin::mesh::{cpu_skin, obj};
 
@@ -73,6 +72,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         (positions, normals, "CPU reference".to_string())
     };
     let note = format!("{} skinning; {note}", mode.name());
+    check_finite_output(rig.mesh_name(), &positions, &normals)?;
     obj::save(&args.output, rig.mesh(), &positions, Some(&normals))?;
     outln!(
         "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
@@ -82,6 +82,35 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         rig.mesh_name(),
         rig.binding().source.name()
     )?;
+    Ok(())
+}
+
+/// Refuses posed positions or face normals that are not finite (a mesh vertex times a finite
+/// but large joint matrix can still overflow; a GPU may compute a normal another way), naming
+/// the mesh and the first such vertex or triangle (1-based, as OBJ counts): no NaN reaches the
+/// OBJ.
+fn check_finite_output(
+    mesh: &str,
+    positions: &[Vec3],
+    normals: &[Vec3],
+) -> Result<(), super::Error> {
+    if let Some(v) = positions.iter().position(|p| !p.is_finite()) {
+        return Err(format!(
+            "{mesh}: vertex {} posed is not finite ({}): the pose or the mesh is too large for \
+             32-bit floats",
+            v + 1,
+            positions[v]
+        )
+        .into());
+    }
+    if let Some(t) = normals.iter().position(|n| !n.is_finite()) {
+        return Err(format!(
+            "{mesh}: the normal of triangle {} is not finite ({})",
+            t + 1,
+            normals[t]
+        )
+        .into());
+    }
     Ok(())
 }
 
@@ -158,12 +187,13 @@ fn pose(rig: &Rig, args: &Args) -> Result<Vec<Mat4>, super::Error> {
         return Ok(rig.rest_palette().to_vec());
     }
     let mut palette = Vec::new();
+    // Checked as `pose` checks: a frame whose values overflow is one line, not NaN in the OBJ.
     if let Some(frame) = args.frame {
         super::check_frame(&args.rig.file, rig.clip(), frame)?;
-        rig.palette_at_frame(frame, &mut palette);
+        rig.checked_palette_at_frame(frame, &mut palette)?;
     } else if let Some(t) = args.time {
         super::check_clip_time(&args.rig.file, rig.clip(), "--time", t)?;
-        rig.palette_at_time(t, Wrap::Clamp, &mut palette);
+        rig.checked_palette_at_time(t, &mut palette)?;
     }
     Ok(palette)
 }

@@ -46,10 +46,15 @@ impl Arm {
     /// Builds the arm: `rings` rings of `segments` vertices from `x = 0` to `x = 2·bone`.
     ///
     /// # Panics
-    /// With fewer than 2 rings or 3 segments, or a non-positive size.
+    /// With fewer than 2 rings or 3 segments, or a size that is not a positive finite number
+    /// (an infinite bone gave NaN positions; a NaN one fails `> 0` but an infinite one passes).
     pub fn new(bone: f32, radius: f32, blend: f32, rings: usize, segments: usize) -> Arm {
         assert!(rings >= 2 && segments >= 3, "a tube needs 2 rings of 3");
-        assert!(bone > 0.0 && radius > 0.0 && blend > 0.0, "positive sizes");
+        let sizes = [bone, radius, blend];
+        assert!(
+            sizes.iter().all(|&s| s > 0.0 && s.is_finite()),
+            "positive finite sizes"
+        );
         let joint = |name: &str, parent, x| Joint {
             name: name.into(),
             parent,
@@ -227,4 +232,19 @@ pub fn slice_area(positions: &[Vec3], triangles: &[[u32; 3]], origin: Vec3, norm
         }
     }
     (twice * 0.5).abs() as f32
+}
+
+#[cfg(test)]
+mod tests {
+    /// An infinite size is refused as a NaN or negative one is (it passed `> 0` and made NaN
+    /// positions).
+    #[test]
+    fn sizes_must_be_finite() {
+        for (bone, radius, blend) in [(f32::INFINITY, 0.2, 0.3), (1.0, f32::INFINITY, 0.3)] {
+            let made = std::panic::catch_unwind(|| super::Arm::new(bone, radius, blend, 3, 4));
+            assert!(made.is_err(), "{bone} {radius} {blend}");
+        }
+        let arm = super::Arm::new(1.0, 0.2, 0.3, 3, 4);
+        assert!(arm.mesh.positions.iter().all(|p| p.is_finite()));
+    }
 }
