@@ -10,6 +10,8 @@
 //
 // Counter-clockwise triangles (OBJ's convention) get normals that point out of the surface.
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "normal.glsl"
 
 layout(triangles) in;
 layout(triangle_strip, max_vertices = 3) out;
@@ -30,11 +32,9 @@ layout(location = 1) flat out uint g_joint;
 void main() {
     // POI: the skinned corners are only known after skinning, so the flat normal is computed
     // here, per frame, from the world positions, never stored with the mesh.
-    vec3 n = cross(v_world[1] - v_world[0], v_world[2] - v_world[0]);
-    // A zero-area triangle has no direction: it gets the zero normal, never NaN, exactly as
-    // the CPU reference (src/mesh/cpu_skin.rs, face_normal) does. 1.17549435e-38 is FLT_MIN.
-    float l2 = dot(n, n);
-    vec3 normal = l2 > 1.17549435e-38 ? n * inversesqrt(l2) : vec3(0.0);
+    // normalize(cross(w1 - w0, w2 - w0)), safe for any size and the zero normal for a
+    // zero-area triangle, exactly as the CPU reference does (normal.glsl says how).
+    vec3 normal = flat_normal(v_world[1] - v_world[0], v_world[2] - v_world[0]);
     for (int i = 0; i < 3; ++i) {
         gl_Position = gl_in[i].gl_Position;
         g_world = v_world[i];

@@ -12,6 +12,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
+#include "normal.glsl"
 
 layout(location = 0) in vec3 g_world;
 layout(location = 1) flat in uint g_joint;
@@ -25,7 +26,7 @@ void main() {
 #ifdef DERIVATIVE_NORMALS
     // Vulkan's framebuffer is y-down, so this order (dFdy first) faces the viewer, whichever
     // way the triangle is wound: this path is two-sided by construction.
-    vec3 n = normalize(cross(dFdy(g_world), dFdx(g_world)));
+    vec3 n = flat_normal(dFdy(g_world), dFdx(g_world));
 #else
     // POI: two-sided: seen from behind (a lone triangle, an open or inconsistently wound mesh),
     // a face is lit as its other side, with the flipped normal. Counter-clockwise corners are

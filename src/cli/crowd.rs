@@ -129,7 +129,7 @@ pub fn render(args: Args) -> Result<(), super::Error> {
     outln!(
         "wrote {} ({count} picture{}, {width}x{height}, {} character{}, {} triangles each{}, {} \
          path, in {:.2} s{})",
-        job.output.display(),
+        vkskin::input::shown_path(&job.output),
         if count == 1 { "" } else { "s" },
         scene.crowd.len(),
         if scene.crowd.len() == 1 { "" } else { "s" },

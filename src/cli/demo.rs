@@ -60,7 +60,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let shown = std::fs::canonicalize(&args.output).unwrap_or(args.output.clone());
     outln!(
         "the demo is in {} (open it in a browser or image viewer)",
-        shown.display()
+        vkskin::input::shown_path(&shown)
     )?;
     Ok(())
 }

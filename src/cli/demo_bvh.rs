@@ -31,5 +31,5 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     // Complete under its final name or not there: written beside it, then renamed.
     vkskin::output::AtomicFile::write_file(&args.output, text.as_bytes())?;
     // outln!, not stdout directly: with `-o /dev/stdout` the line goes to stderr.
-    outln!("wrote {}", args.output.display())
+    outln!("wrote {}", vkskin::input::shown_path(&args.output))
 }

@@ -74,7 +74,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
     outln!(
         "{}: {} vertices, {} triangles, {} groups, made in {:.0} ms",
-        args.output.display(),
+        vkskin::input::shown_path(&args.output),
         mesh.positions.len(),
         mesh.triangles.len(),
         mesh.groups.len(),

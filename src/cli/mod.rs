@@ -171,14 +171,14 @@ fn short(seconds: f64) -> String {
 /// kind of file wanted (`"an .obj file"`).
 pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error> {
     if path.is_dir() {
-        return Err(format!("{}: is a folder; name {what}", path.display()).into());
+        return Err(format!("{}: is a folder; name {what}", vkskin::input::shown_path(&path)).into());
     }
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         if !parent.is_dir() {
             return Err(format!(
                 "{}: cannot write there: {} is not a folder",
-                path.display(),
-                parent.display()
+                vkskin::input::shown_path(&path),
+                vkskin::input::shown_path(&parent)
             )
             .into());
         }

@@ -333,7 +333,7 @@ pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
             return Err(format!(
                 "{}: is a folder, not a .{e} file; name another file, or end the name with / \
                  for a PNG sequence in that folder",
-                job.output.display()
+                vkskin::input::shown_path(&job.output)
             )
             .into());
         }
@@ -355,12 +355,12 @@ pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
         return Err(if is_clip {
             format!(
                 "{}: a clip (--all, --frames, --from) needs -o out.gif or a folder (ending in /)",
-                job.output.display()
+                vkskin::input::shown_path(&job.output)
             )
         } else {
             format!(
                 "{}: one picture goes to a .png; for a clip add --all, --frames A..B or --from T0",
-                job.output.display()
+                vkskin::input::shown_path(&job.output)
             )
         }
         .into());
@@ -479,7 +479,7 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     let removed = target.remove_older_frames(count)?;
     outln!(
         "wrote {} ({count} picture{}, {width}x{height}, {} vertices, {} triangles, in {:.2} s{})",
-        job.output.display(),
+        vkskin::input::shown_path(&job.output),
         if count == 1 { "" } else { "s" },
         rig.vertices().len(),
         rig.indices().len() / 3,

@@ -76,7 +76,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     obj::save(&args.output, rig.mesh(), &positions, Some(&normals))?;
     outln!(
         "{}: {} vertices, {} triangles ({}, bound by {}; {note})",
-        args.output.display(),
+        vkskin::input::shown_path(&args.output),
         positions.len(),
         normals.len(),
         rig.mesh_name(),

@@ -1105,7 +1105,7 @@ fn deliver(screenshots: &mut Vec<Shot>, frame: FinishedFrame) -> Result<(), supe
             let shown = std::fs::canonicalize(&path).unwrap_or(path);
             outln!(
                 "screenshot: {} ({}x{})",
-                shown.display(),
+                vkskin::input::shown_path(&shown),
                 image.width(),
                 image.height()
             )?;

@@ -102,24 +102,36 @@ pub fn flat_normals_into(positions: &[Vec3], triangles: &[[u32; 3]], out: &mut V
 /// underflows the result is the same, bit for bit; only the triangles it broke change. A
 /// triangle with an infinite or NaN corner (which no checked input gives) gets zero.
 pub fn face_normal(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
-    // POI: the flat normal, recomputed every frame from the skinned corners.
+    // POI: the flat normal, recomputed every frame from the skinned corners (the GPU's is
+    // `flat_normal` in shaders/normal.glsl, line for line).
     let (e1, e2) = (p1 - p0, p2 - p0);
     let largest = e1.abs().max(e2.abs()).max_element();
     if !largest.is_finite() {
         return Vec3::ZERO;
     }
-    // `largest` = m · 2^e with m in [0.5, 1): e from the exponent bits (a subnormal or zero
-    // counts as the smallest normal exponent, so it is scaled up as far as that goes).
-    let biased = ((largest.to_bits() >> 23) & 0xff).max(1) as i32;
-    let e = biased - 126;
-    let scale = f32::from_bits(((127 - e).clamp(1, 253) as u32) << 23);
-    let n = (e1 * scale).cross(e2 * scale);
+    let e = frexp_exponent(largest); // largest = m · 2^e, m in [0.5, 1)
+    let n = ldexp(e1, -e).cross(ldexp(e2, -e));
     let l2 = n.dot(n);
     if l2 > f32::MIN_POSITIVE {
         n * (1.0 / l2.sqrt())
     } else {
         Vec3::ZERO
     }
+}
+
+/// GLSL's `frexp` exponent of a finite `x`: the `e` with `x = m · 2^e`, `|m|` in [0.5, 1).
+/// Read from the float's exponent bits; zero and subnormals count as the smallest normal
+/// exponent (they are then scaled up as far as one power of two allows, which is enough to
+/// tell a tiny triangle from a degenerate one).
+fn frexp_exponent(x: f32) -> i32 {
+    let biased = ((x.to_bits() >> 23) & 0xff).max(1) as i32;
+    biased - 126
+}
+
+/// GLSL's `ldexp(v, e)`: `v · 2^e`, exact (only the exponent changes) while the result stays
+/// a normal float. `e` is clamped so that the factor itself is one.
+fn ldexp(v: Vec3, e: i32) -> Vec3 {
+    v * f32::from_bits(((e + 127).clamp(1, 254) as u32) << 23)
 }
 
 #[cfg(test)]
