@@ -31,6 +31,8 @@ fn vkskin_within(seconds: u64, args: &[&str]) -> Run {
         // `view` must fail on our check, not find a display.
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
+        // A GPU command runs under the validation layer; any message fails it (exit 3).
+        .env("VKSKIN_VALIDATION", "1")
         .stdin(Stdio::null())
         .stdout(std::fs::File::create(&out_path).expect("stdout file"))
         .stderr(std::fs::File::create(&err_path).expect("stderr file"))
@@ -302,7 +304,23 @@ fn a_pose_that_overflows_is_refused_by_every_command() {
     assert_eq!(run.code, Some(0), "{}", run.stderr);
 }
 
-/// A triangle with legs of 1e20 gets a unit normal in the posed OBJ, not `vn 0 0 NaN`.
+/// The `vn` lines of a posed OBJ.
+fn normals_of(obj: &str) -> Vec<[f32; 3]> {
+    let text = std::fs::read_to_string(obj).expect("the OBJ");
+    text.lines()
+        .filter_map(|l| l.strip_prefix("vn "))
+        .map(|n| {
+            let v: Vec<f32> = n
+                .split_whitespace()
+                .map(|x| x.parse().expect("a number"))
+                .collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+/// A triangle with legs of 1e20 gets a unit normal in the posed OBJ, not `vn 0 0 NaN`: on the
+/// CPU, and on the GPU (`skin --gpu` captures what flat.geom computed), the same one.
 #[test]
 fn a_huge_triangle_gets_a_finite_normal() {
     let bvh = write("huge-tri.bvh", &figure(1.0, "", "0"));
@@ -311,13 +329,11 @@ fn a_huge_triangle_gets_a_finite_normal() {
         "v 0 1 0\nv 1e20 1 0\nv 0 1e20 0\nv 0 1 1\nv 1 1 1\nv 0 2 1\nf 1 2 3\nf 4 5 6\n",
     );
     let obj = scratch("huge-tri.obj");
-    let run = vkskin_within(
-        LIMIT,
-        &[
-            "skin", &bvh, "--rest", "--mesh", &mesh, "--bind", "nearest", "--offset", "none", "-o",
-            &obj,
-        ],
-    );
+    let gpu_obj = scratch("huge-tri-gpu.obj");
+    let common = [
+        "skin", &bvh, "--rest", "--mesh", &mesh, "--bind", "nearest", "--offset", "none",
+    ];
+    let run = vkskin_within(LIMIT, &[&common[..], &["-o", &obj]].concat());
     assert_eq!(run.code, Some(0), "{}", run.stderr);
     // The size warning does not suggest a --scale that --scale refuses.
     assert!(
@@ -325,17 +341,20 @@ fn a_huge_triangle_gets_a_finite_normal() {
         "{}",
         run.stderr
     );
-    let text = std::fs::read_to_string(&obj).expect("the OBJ");
-    let normals: Vec<&str> = text.lines().filter(|l| l.starts_with("vn ")).collect();
-    assert_eq!(normals.len(), 2, "{text}");
-    for n in normals {
-        let v: Vec<f32> = n[3..]
-            .split_whitespace()
-            .map(|x| x.parse().expect("a number"))
-            .collect();
-        assert!(v.iter().all(|x| x.is_finite()), "{n}");
-        let len = v.iter().map(|x| x * x).sum::<f32>().sqrt();
-        assert!((len - 1.0).abs() < 1e-4, "{n}");
+    let cpu = normals_of(&obj);
+    assert_eq!(cpu.len(), 2, "{cpu:?}");
+    for n in &cpu {
+        assert!(n.iter().all(|x| x.is_finite()), "{n:?}");
+        let len = n.iter().map(|x| x * x).sum::<f32>().sqrt();
+        assert!((len - 1.0).abs() < 1e-4, "{n:?}");
+    }
+    let run = vkskin_within(LIMIT, &[&common[..], &["--gpu", "-o", &gpu_obj]].concat());
+    assert_eq!(run.code, Some(0), "skin --gpu: {}", run.stderr);
+    let gpu = normals_of(&gpu_obj);
+    assert_eq!(gpu.len(), cpu.len(), "{gpu:?}");
+    for (g, c) in gpu.iter().zip(&cpu) {
+        let d = (0..3).map(|i| (g[i] - c[i]).abs()).fold(0.0, f32::max);
+        assert!(d < 1e-4, "GPU normal {g:?} against the CPU's {c:?}");
     }
 }
 
