@@ -267,11 +267,21 @@ pub enum RigWarning {
     },
     /// A weight file has `count` bones that are not joints of the skeleton.
     UnknownBones { file: String, count: usize },
-    /// The up axis was guessed without confidence (in the bind pose); `--up` sets it.
+    /// The up axis was guessed without confidence (in the bind pose); `--up` sets it, or a
+    /// bind pose where the figure stands: `frame` is the one to suggest
+    /// ([`Clip::suggested_bind_frame`]).
     UpUnsure {
         file: String,
         up: String,
         doubt: String,
+        frame: Option<usize>,
+    },
+    /// `--bind-pose auto` kept a rest pose that is no plausible figure (`why`), because no
+    /// frame it tried was one either; `frame` is the one to suggest.
+    NotAFigure {
+        file: String,
+        why: String,
+        frame: Option<usize>,
     },
     /// The mesh does not fit the skeleton: their heights differ by more than [`FIT_HEIGHT`]
     /// allows (a mesh in metres on a clip in centimetres), or they share less than half of the
@@ -314,10 +324,22 @@ impl fmt::Display for RigWarning {
                 f,
                 "{file}: {count} bones are not joints of the skeleton and were ignored"
             ),
-            RigWarning::UpUnsure { file, up, doubt } => write!(
+            RigWarning::UpUnsure {
+                file,
+                up,
+                doubt,
+                frame,
+            } => write!(
                 f,
                 "{file}: the up axis was guessed as {up}, but not with confidence ({doubt}); \
-                 set it with --up y|z if the figure lies down"
+                 if the figure lies down, set {}",
+                figure_fixes(*frame)
+            ),
+            RigWarning::NotAFigure { file, why, frame } => write!(
+                f,
+                "{file}: the rest pose is not a plausible figure ({why}) and no frame tried is \
+                 either; if the figure looks wrong, set {}",
+                figure_fixes(*frame)
             ),
             RigWarning::SizeMismatch {
                 mesh,
@@ -343,6 +365,16 @@ impl fmt::Display for RigWarning {
                 "{file}: --hide {pattern:?} matches no group; the groups are: {groups}"
             ),
         }
+    }
+}
+
+/// The two fixes for a figure that lies down or looks wrong, as the warnings name them: the up
+/// axis, and a bind pose where the figure stands (`frame`, from
+/// [`Clip::suggested_bind_frame`]; a clip without frames has only the first).
+pub fn figure_fixes(frame: Option<usize>) -> String {
+    match frame {
+        Some(f) => format!("--up y|z, or --bind-pose frame:{f} (bind in a frame where it stands)"),
+        None => "--up y|z".to_string(),
     }
 }
 
@@ -424,6 +456,13 @@ impl Rig {
                 message,
             })?;
         let mut warnings = Vec::new();
+        if let Some(why) = &pose.doubt {
+            warnings.push(RigWarning::NotAFigure {
+                file: name.to_string(),
+                why: why.clone(),
+                frame: clip.suggested_bind_frame(),
+            });
+        }
         if options.up.is_none() {
             let guess = UpAxis::guess_in(skeleton, &pose.world);
             if !guess.confident {
@@ -431,6 +470,7 @@ impl Rig {
                     file: name.to_string(),
                     up: guess.up.name(),
                     doubt: guess.doubt,
+                    frame: clip.suggested_bind_frame(),
                 });
             }
         }

@@ -400,3 +400,447 @@ fn the_star_clip_mannequin_has_its_head_on_top_and_two_like_hands() {
         "the head is off-centre: {lo} to {hi}"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Star clips made from real ones.
+//
+// A Rokoko or Maya-style exporter writes each joint's OFFSET in a frame turned so that the
+// joint's local +X runs along its bone (a "joint orient"), and the frames' rotations carry the
+// turn. The figure moves exactly as before; only the zero-rotation pose changes: every chain
+// runs straight along +X, a broom or a line lying on its side. `star_of` re-writes any clip that
+// way, so that `auto` is tested on real skeletons, not only on a hand-made one.
+// ---------------------------------------------------------------------------------------------
+
+/// How [`star_of`] turns the joints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum StarStyle {
+    /// Maya's joint orient: each joint's +X turned onto its first child (else its first End
+    /// Site), whose OFFSET becomes (length, 0, 0); its other children's OFFSETs are whatever
+    /// they come to in the turned frame. The rest pose is a broom: every chain along +X.
+    Orient,
+    /// Every OFFSET along +X: a joint with several children (or End Sites) reaches each
+    /// through a zero-OFFSET branch joint turned towards it. The rest pose is one line.
+    Branches,
+}
+
+/// What a joint's bone points at: a child joint, or an End Site (by index).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Item {
+    Child(usize),
+    End(usize),
+}
+
+/// What a joint of the star file stands for.
+#[derive(Clone, Copy, Debug)]
+enum StarJoint {
+    /// Joint `j` of the original.
+    Orig(usize),
+    /// A zero-OFFSET joint under original joint `j`, turned towards one of its items.
+    Branch,
+}
+
+/// `clip` re-written with every OFFSET in its joint's turned frame (see [`StarStyle`]), as
+/// BVH text for vkskin's own parser, each original joint keeping its rotation order, with the
+/// frames' rotations compensating so that every joint is where the original has it in every
+/// frame. Returns the text and, per joint of the new file, the original joint it stands for
+/// (`None` for a branch joint). `None` when a non-root joint's translation moves over the clip
+/// (that would need position channels, and the add/replace guess could read them either way).
+fn star_of(clip: &Clip, style: StarStyle) -> Option<(String, Vec<Option<usize>>)> {
+    use glam::{DQuat, DVec3};
+    use std::fmt::Write;
+    let s = &clip.skeleton;
+    let n = s.len();
+    let frames = clip.frame_count();
+    let size = {
+        let (lo, hi) = clip.bounds();
+        (hi - lo).max_element().max(1e-6)
+    };
+    for (j, joint) in s.joints.iter().enumerate() {
+        if joint.parent.is_some() && joint.has_position_channels() {
+            for f in 0..frames {
+                if clip.local(j, f).translation.distance(joint.offset) > 1e-5 * size {
+                    return None;
+                }
+            }
+        }
+    }
+    // Each joint's children with a non-zero OFFSET, then its End Sites with one: the things its
+    // bones point at ("items"), as (offset, Child(c) or End(e)).
+    let mut items: Vec<Vec<(DVec3, Item)>> = vec![Vec::new(); n];
+    for (c, joint) in s.joints.iter().enumerate() {
+        if let Some(p) = joint.parent {
+            if joint.offset.length() > 1e-6 * size {
+                items[p].push((joint.offset.as_dvec3(), Item::Child(c)));
+            }
+        }
+    }
+    for (i, e) in s.end_sites.iter().enumerate() {
+        if e.offset.length() > 1e-6 * size {
+            items[e.parent].push((e.offset.as_dvec3(), Item::End(i)));
+        }
+    }
+    // C_j: the turn of joint j's frame (new world rotation = old world rotation · C_j).
+    let branched = |j: usize| style == StarStyle::Branches && items[j].len() >= 2;
+    let turn: Vec<DQuat> = (0..n)
+        .map(|j| match items[j].first() {
+            Some((o, _)) if !branched(j) => DQuat::from_rotation_arc(DVec3::X, o.normalize()),
+            _ => DQuat::IDENTITY,
+        })
+        .collect();
+    let order_of = |j: usize| -> (glam::EulerRot, [&'static str; 3]) {
+        use glam::EulerRot::*;
+        let rot: String = s.joints[j]
+            .channels
+            .iter()
+            .filter(|c| c.is_rotation())
+            .map(|c| &c.name()[..1])
+            .collect();
+        let r = match rot.as_str() {
+            "XYZ" => XYZ,
+            "XZY" => XZY,
+            "YXZ" => YXZ,
+            "YZX" => YZX,
+            "ZYX" => ZYX,
+            _ => ZXY,
+        };
+        let names = match r {
+            XYZ => ["Xrotation", "Yrotation", "Zrotation"],
+            XZY => ["Xrotation", "Zrotation", "Yrotation"],
+            YXZ => ["Yrotation", "Xrotation", "Zrotation"],
+            YZX => ["Yrotation", "Zrotation", "Xrotation"],
+            ZYX => ["Zrotation", "Yrotation", "Xrotation"],
+            _ => ["Zrotation", "Xrotation", "Yrotation"],
+        };
+        (r, names)
+    };
+
+    // The new joints in file order: what each stands for, its parent, its constant turn K (new
+    // world = old world of the original joint it hangs on · K), its OFFSET and rotation order.
+    struct New {
+        what: StarJoint,
+        parent: Option<usize>,
+        k: DQuat,
+        offset: DVec3,
+        order: (glam::EulerRot, [&'static str; 3]),
+        position: bool,
+    }
+    let mut out: Vec<New> = Vec::new();
+    let mut text = String::from("HIERARCHY\n");
+    #[allow(clippy::too_many_arguments)]
+    fn visit(
+        j: usize,
+        parent: Option<usize>,
+        k_parent: DQuat,
+        s: &vkskin::anim::Skeleton,
+        items: &[Vec<(DVec3, Item)>],
+        turn: &[DQuat],
+        branched: &dyn Fn(usize) -> bool,
+        order_of: &dyn Fn(usize) -> (glam::EulerRot, [&'static str; 3]),
+        out: &mut Vec<New>,
+        text: &mut String,
+    ) {
+        let joint = &s.joints[j];
+        let root = joint.parent.is_none();
+        // A root with position channels gets OFFSET 0 and its whole translation in them, so
+        // that `add` and `replace` read it alike.
+        let position = root && joint.has_position_channels();
+        let offset = if position {
+            DVec3::ZERO
+        } else if root {
+            joint.offset.as_dvec3()
+        } else {
+            k_parent.inverse() * joint.offset.as_dvec3()
+        };
+        let me = out.len();
+        let order = order_of(j);
+        out.push(New {
+            what: StarJoint::Orig(j),
+            parent,
+            k: turn[j],
+            offset,
+            order,
+            position,
+        });
+        let kw = if root { "ROOT" } else { "JOINT" };
+        let ch = if position {
+            format!("CHANNELS 6 Xposition Yposition Zposition {}", order.1.join(" "))
+        } else {
+            format!("CHANNELS 3 {}", order.1.join(" "))
+        };
+        let _ = writeln!(
+            text,
+            "{kw} {}\n{{\nOFFSET {:.6} {:.6} {:.6}\n{ch}",
+            joint.name, offset.x, offset.y, offset.z
+        );
+        let k = turn[j];
+        let end_site = |text: &mut String, o: DVec3| {
+            let _ = writeln!(text, "End Site\n{{\nOFFSET {:.6} {:.6} {:.6}\n}}", o.x, o.y, o.z);
+        };
+        // Zero-OFFSET children and End Sites hang on the joint itself.
+        for (c, cj) in s.joints.iter().enumerate().skip(j + 1) {
+            if cj.parent == Some(j) && !items[j].iter().any(|(_, i)| *i == Item::Child(c)) {
+                visit(c, Some(me), k, s, items, turn, branched, order_of, out, text);
+            }
+        }
+        for (i, e) in s.end_sites.iter().enumerate().filter(|(_, e)| e.parent == j) {
+            if !items[j].iter().any(|(_, it)| *it == Item::End(i)) {
+                end_site(text, k.inverse() * e.offset.as_dvec3());
+            }
+        }
+        for (o, item) in &items[j] {
+            if branched(j) {
+                let a = DQuat::from_rotation_arc(DVec3::X, o.normalize());
+                let b = out.len();
+                out.push(New {
+                    what: StarJoint::Branch,
+                    parent: Some(me),
+                    k: k * a,
+                    offset: DVec3::ZERO,
+                    order: order_of(j),
+                    position: false,
+                });
+                let _ = writeln!(
+                    text,
+                    "JOINT {}_branch{b}\n{{\nOFFSET 0 0 0\nCHANNELS 3 {}",
+                    joint.name,
+                    order_of(j).1.join(" ")
+                );
+                match item {
+                    Item::Child(c) => {
+                        visit(*c, Some(b), k * a, s, items, turn, branched, order_of, out, text)
+                    }
+                    Item::End(_) => end_site(text, (k * a).inverse() * *o),
+                }
+                text.push_str("}\n");
+            } else {
+                match item {
+                    Item::Child(c) => {
+                        visit(*c, Some(me), k, s, items, turn, branched, order_of, out, text)
+                    }
+                    Item::End(_) => end_site(text, k.inverse() * *o),
+                }
+            }
+        }
+        text.push_str("}\n");
+    }
+    for r in s.roots().collect::<Vec<_>>() {
+        visit(r, None, DQuat::IDENTITY, s, &items, &turn, &branched, &order_of, &mut out, &mut text);
+    }
+    let _ = write!(
+        text,
+        "MOTION\nFrames: {frames}\nFrame Time: {}\n",
+        clip.frame_time()
+    );
+    for f in 0..frames {
+        let mut row: Vec<String> = Vec::new();
+        for nj in &out {
+            // The local rotation: K_parent⁻¹ · (old local) · K, where the old local is the
+            // original joint's (identity for a branch: it turns, it does not move).
+            let (old, translation) = match nj.what {
+                StarJoint::Orig(j) => {
+                    let l = clip.local(j, f);
+                    (l.rotation.as_dquat(), l.translation.as_dvec3())
+                }
+                StarJoint::Branch => (DQuat::IDENTITY, DVec3::ZERO),
+            };
+            let k_parent = nj.parent.map_or(DQuat::IDENTITY, |p| out[p].k);
+            let local = (k_parent.inverse() * old * nj.k).normalize();
+            if nj.position {
+                row.extend(translation.to_array().map(|v| format!("{v:.6}")));
+            }
+            let (a, b, c) = local.to_euler(nj.order.0);
+            row.extend([a, b, c].map(|v| format!("{:.6}", v.to_degrees())));
+        }
+        text += &row.join(" ");
+        text.push('\n');
+    }
+    let map = out
+        .iter()
+        .map(|nj| match nj.what {
+            StarJoint::Orig(j) => Some(j),
+            StarJoint::Branch => None,
+        })
+        .collect();
+    Some((text, map))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Enclosure: the mannequin is built around the bones of the bind pose, so every joint of that
+// pose must lie inside it. A joint outside is a bone with no body at its end: a hand cut off by
+// the wall between a hand and the thigh it was sunk in, a handle root with no cone, a fingertip
+// thinner than the grid.
+// ---------------------------------------------------------------------------------------------
+
+/// Whether `p` is inside the closed triangle mesh, by ray parity: a ray from `p` crosses a
+/// closed surface an odd number of times when `p` is inside. Three rays in skew directions vote,
+/// so that a ray grazing an edge or a vertex (counted twice or not at all) cannot decide alone.
+fn inside_mesh(mesh: &vkskin::mesh::Mesh, p: Vec3) -> bool {
+    let dirs = [
+        Vec3::new(0.5377, 0.7071, 0.4594),
+        Vec3::new(-0.3123, 0.1971, 0.9293),
+        Vec3::new(0.8012, -0.5532, 0.2279),
+    ];
+    let votes = dirs
+        .iter()
+        .filter(|d| {
+            let d = d.normalize();
+            let crossings = mesh
+                .triangles
+                .iter()
+                .filter(|t| {
+                    let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+                    // Möller–Trumbore: the ray p + s·d meets the triangle at s > 0.
+                    let (e1, e2) = (b - a, c - a);
+                    let q = d.cross(e2);
+                    let det = e1.dot(q);
+                    if det.abs() < 1e-12 {
+                        return false;
+                    }
+                    let inv = 1.0 / det;
+                    let tv = p - a;
+                    let u = tv.dot(q) * inv;
+                    if !(0.0..=1.0).contains(&u) {
+                        return false;
+                    }
+                    let r = tv.cross(e1);
+                    let v = d.dot(r) * inv;
+                    if v < 0.0 || u + v > 1.0 {
+                        return false;
+                    }
+                    e2.dot(r) * inv > 0.0
+                })
+                .count();
+            crossings % 2 == 1
+        })
+        .count();
+    votes >= 2
+}
+
+/// The joints of `clip`'s automatic bind pose that lie outside the mannequin built in that
+/// pose, by name.
+fn joints_outside(clip: &Clip) -> Vec<String> {
+    use vkskin::mesh::mannequin;
+    let pose = clip.bind_pose(BindPose::Auto).expect("auto");
+    let mesh = mannequin::build_in_pose(
+        &clip.skeleton,
+        &pose.world,
+        glam::Mat4::IDENTITY,
+        mannequin::DEFAULT_TRIANGLES,
+    );
+    pose.world
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| !inside_mesh(&mesh, m.w_axis.truncate()))
+        .map(|(j, _)| clip.skeleton.joints[j].name.clone())
+        .collect()
+}
+
+/// The repository's walk and every shared clip.
+fn real_clips() -> Vec<(String, Clip)> {
+    let mut files = vec![std::path::PathBuf::from(format!(
+        "{}/examples/walk.bvh",
+        env!("CARGO_MANIFEST_DIR")
+    ))];
+    if let Some(assets) = common::assets("the real clips' bind poses") {
+        files.extend(common::asset_bvhs(&assets));
+    }
+    files
+        .into_iter()
+        .map(|p| {
+            let clip = Clip::new(bvh::load(&p).expect("a real clip parses"), TranslationMode::Auto);
+            (p.file_name().unwrap().to_string_lossy().into_owned(), clip)
+        })
+        .collect()
+}
+
+#[test]
+fn every_real_mannequin_encloses_every_joint_of_its_bind_pose() {
+    let mut failures = Vec::new();
+    for (name, clip) in real_clips() {
+        let outside = joints_outside(&clip);
+        if !outside.is_empty() {
+            failures.push(format!("{name}: {} outside: {outside:?}", outside.len()));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The star version of `clip`, parsed back by vkskin, with the map from its joints to the
+/// original's.
+fn star_clip_of(clip: &Clip, style: StarStyle) -> Option<(String, Clip, Vec<Option<usize>>)> {
+    let (text, map) = star_of(clip, style)?;
+    let star = Clip::new(
+        bvh::parse(text.as_bytes(), "star").expect("the star text parses"),
+        TranslationMode::Auto,
+    );
+    Some((text, star, map))
+}
+
+/// The figure's size: the largest extent of the clip's box.
+fn clip_size(clip: &Clip) -> f32 {
+    let (lo, hi) = clip.bounds();
+    (hi - lo).max_element()
+}
+
+#[test]
+fn star_versions_of_real_clips_move_exactly_as_the_originals() {
+    for (name, clip) in real_clips() {
+        for style in [StarStyle::Orient, StarStyle::Branches] {
+            let Some((_, star, map)) = star_clip_of(&clip, style) else {
+                eprintln!("{name}: a non-root translation moves; no star version");
+                continue;
+            };
+            let size = clip_size(&clip);
+            // In every frame, every original joint is where it was.
+            for f in 0..clip.frame_count() {
+                let (want, got) = (clip.positions_at_frame(f), star.positions_at_frame(f));
+                for (k, j) in map.iter().enumerate() {
+                    if let Some(j) = *j {
+                        assert!(
+                            got[k].distance(want[j]) < 1e-4 * size,
+                            "{name} {style:?} frame {f}: {} at {} not {}",
+                            clip.skeleton.joints[j].name,
+                            got[k],
+                            want[j]
+                        );
+                    }
+                }
+            }
+            // At rest: every OFFSET along +X (Branches), or at least each joint's first bone
+            // (Orient), so that each chain runs along +X.
+            if style == StarStyle::Branches {
+                for j in star.skeleton.joints.iter().filter(|j| j.parent.is_some()) {
+                    let o = j.offset;
+                    assert!(o.y.abs() + o.z.abs() < 1e-4 * size && o.x >= 0.0, "{name}: {o}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn auto_picks_a_frame_for_the_star_version_of_every_real_clip() {
+    for (name, clip) in real_clips() {
+        for style in [StarStyle::Orient, StarStyle::Branches] {
+            let Some((_, star, map)) = star_clip_of(&clip, style) else {
+                continue;
+            };
+            let chosen = star.bind_pose(BindPose::Auto).unwrap();
+            let Some(f) = chosen.frame else {
+                panic!("{name} {style:?}: kept the star rest pose: {}", chosen.reason);
+            };
+            assert!(chosen.reason.contains("not a plausible figure"), "{}", chosen.reason);
+            // The frame chosen is the original's frame: the same figure, standing the same way.
+            let want = clip.positions_at_frame(f);
+            let size = clip_size(&clip);
+            for (k, j) in map.iter().enumerate() {
+                if let Some(j) = *j {
+                    assert!(chosen.world[k].w_axis.truncate().distance(want[j]) < 1e-4 * size);
+                }
+            }
+            // And the up axis guessed there is the original's, with confidence.
+            let up = UpAxis::guess_in(&star.skeleton, &chosen.world);
+            assert_eq!(up.up, clip.skeleton.guess_up(), "{name} {style:?}: {}", up.doubt);
+        }
+    }
+}

@@ -63,6 +63,10 @@ pub struct ChosenPose {
     pub frame: Option<usize>,
     /// One line: why this pose (`the rest pose is a plausible figure`, ...).
     pub reason: String,
+    /// Why the pose is no plausible figure, when [`BindPose::Auto`] kept the rest pose anyway
+    /// (no frame it tried was one either): the programs warn, naming `--bind-pose frame:N`.
+    /// `None` when the pose is plausible, or was asked for.
+    pub doubt: Option<String>,
 }
 
 impl ChosenPose {
@@ -88,6 +92,7 @@ impl Clip {
                 world: rest(),
                 frame: None,
                 reason: "the rest pose, as asked".to_string(),
+                doubt: None,
             }),
             BindPose::Frame(f) => {
                 if f >= self.frame_count() {
@@ -102,6 +107,7 @@ impl Clip {
                     world,
                     frame: Some(f),
                     reason: format!("frame {f}, as asked"),
+                    doubt: None,
                 })
             }
             BindPose::Auto => {
@@ -112,25 +118,20 @@ impl Clip {
                             world,
                             frame: None,
                             reason: "the rest pose is a plausible figure".to_string(),
+                            doubt: None,
                         })
                     }
                     Err(why) => why,
                 };
-                let n = self.frame_count();
-                let step = n.div_ceil(AUTO_FRAMES_TRIED).max(1);
-                // Each frame tried once: decoded on its own, not the whole clip with it.
-                let (mut scratch, mut pose) = (Vec::new(), Vec::new());
-                for f in (0..n).step_by(step) {
-                    self.world_at_frame_once(f, &mut scratch, &mut pose);
-                    if plausible(&self.skeleton, &pose).is_ok() {
-                        return Ok(ChosenPose {
-                            world: pose,
-                            frame: Some(f),
-                            reason: format!(
-                                "the rest pose is not a plausible figure ({why_not}); frame {f} is"
-                            ),
-                        });
-                    }
+                if let Some((f, pose)) = self.first_frame_where(|_| true) {
+                    return Ok(ChosenPose {
+                        world: pose,
+                        frame: Some(f),
+                        reason: format!(
+                            "the rest pose is not a plausible figure ({why_not}); frame {f} is"
+                        ),
+                        doubt: None,
+                    });
                 }
                 Ok(ChosenPose {
                     world,
@@ -138,9 +139,42 @@ impl Clip {
                     reason: format!(
                         "the rest pose is not a plausible figure ({why_not}), but no frame is either; kept the rest pose"
                     ),
+                    doubt: Some(why_not),
                 })
             }
         }
+    }
+}
+
+impl Clip {
+    /// The first of the frames [`BindPose::Auto`] tries (at most [`AUTO_FRAMES_TRIED`], evenly
+    /// spaced) that is a [`plausible`] figure and passes `also`, with its pose. Each frame is
+    /// decoded on its own, not the whole clip with it, so `info` on a long clip stays fast.
+    fn first_frame_where(&self, also: impl Fn(&[Mat4]) -> bool) -> Option<(usize, Vec<Mat4>)> {
+        let n = self.frame_count();
+        let step = n.div_ceil(AUTO_FRAMES_TRIED).max(1);
+        let (mut scratch, mut pose) = (Vec::new(), Vec::new());
+        for f in (0..n).step_by(step) {
+            self.world_at_frame_once(f, &mut scratch, &mut pose);
+            if plausible(&self.skeleton, &pose).is_ok() && also(&pose) {
+                return Some((f, pose));
+            }
+        }
+        None
+    }
+
+    /// The frame to name in a warning about a doubtful figure (`--bind-pose frame:N`): the
+    /// first frame `auto` tries that is a plausible figure whose up axis is guessed with
+    /// confidence ([`UpAxis::guess_in`]), else the first plausible one, else frame 0. `None`
+    /// for a clip without frames. Bounded work, as `auto`'s search.
+    pub fn suggested_bind_frame(&self) -> Option<usize> {
+        if self.frame_count() == 0 {
+            return None;
+        }
+        let sure = |pose: &[Mat4]| UpAxis::guess_in(&self.skeleton, pose).confident;
+        self.first_frame_where(sure)
+            .or_else(|| self.first_frame_where(|_| true))
+            .map_or(Some(0), |(f, _)| Some(f))
     }
 }
 
@@ -161,6 +195,14 @@ pub fn plausible(skeleton: &Skeleton, world: &[Mat4]) -> Result<(), String> {
     let size = range.max_element();
     if bones.is_empty() || size.is_nan() || size <= f32::EPSILON {
         return Ok(());
+    }
+    let along_x = share_along_x(&bones);
+    if along_x >= STAR_SHARE {
+        return Err(format!(
+            "{:.0}% of its bone length runs exactly along X: a star, every OFFSET written along \
+             the joint's local +X",
+            along_x * 100.0
+        ));
     }
     let mut sorted = range.to_array();
     sorted.sort_by(f32::total_cmp);
@@ -210,6 +252,43 @@ pub fn plausible(skeleton: &Skeleton, world: &[Mat4]) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+/// The share of the bone length, at and above which a pose whose bones run along the X axis is
+/// a star, not a figure ([`share_along_x`]).
+pub const STAR_SHARE: f32 = 0.6;
+
+/// How close to the X axis a bone must run to count as along it: the cosine of 1°.
+const ALONG_X_COS: f32 = 0.99985;
+
+/// The share of the bones' total length that runs along the X axis (either way, within 1°).
+///
+/// Why this finds a star: an exporter that writes every OFFSET along the joint's local +X
+/// (Rokoko; Maya's joint orients, where a mirrored side may run along −X) puts, in the
+/// zero-rotation pose where every local frame is the world's, every bone of a chain on the
+/// world X axis: most of the length, whatever the other checks see (the branches off the spine
+/// and the hips still spread the chains apart, so the pose is no line, and it can be as tall as
+/// it is long). A real figure never has most of its length exactly on one horizontal axis: in a
+/// T-pose with X across, the arms, a third of it; the legs hang along up. Exactly: a mocap
+/// frame's bones are never within 1° of an axis all at once.
+pub fn share_along_x(bones: &[super::skeleton::Bone]) -> f32 {
+    let (mut along, mut total) = (0.0f32, 0.0f32);
+    for b in bones {
+        let d = b.tail - b.head;
+        let len = d.length();
+        if !len.is_finite() || len <= 0.0 {
+            continue;
+        }
+        total += len;
+        if d.x.abs() >= ALONG_X_COS * len {
+            along += len;
+        }
+    }
+    if total > 0.0 {
+        along / total
+    } else {
+        0.0
+    }
 }
 
 /// The joint whose bone ends where bone `i` starts (the parent of `bones[i].joint`).

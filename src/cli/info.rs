@@ -79,11 +79,27 @@ fn describe(name: &str, clip: &Clip) -> String {
         Some(f) => format!("frame {f}, the bind pose"),
     };
     let _ = writeln!(out, "up axis:     {} (guessed from {from})", up.up.name());
+    // One warning line for a doubtful figure, whichever the doubts: both fixes named, the
+    // frame a concrete one (a star rest pose lies down whatever `--up` says; a frame where the
+    // figure stands fixes it).
+    let mut doubts = Vec::new();
+    if let Some(why) = &bind.doubt {
+        doubts.push(format!(
+            "the rest pose is not a plausible figure ({why}) and no frame tried is either"
+        ));
+    }
     if !up.confident {
-        eprintln!(
-            "warning: {name}: the up axis guess {} is not sure: {}; give --up y or --up z to the other commands if the figure lies down",
+        doubts.push(format!(
+            "the up axis guess {} is not sure: {}",
             up.up.name(),
             up.doubt
+        ));
+    }
+    if !doubts.is_empty() {
+        eprintln!(
+            "warning: {name}: {}; if the figure lies down or looks wrong, give the other commands {}",
+            doubts.join("; "),
+            vkskin::rig::figure_fixes(clip.suggested_bind_frame())
         );
     }
     let (min, max) = clip.bounds();
