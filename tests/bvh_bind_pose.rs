@@ -208,21 +208,54 @@ fn auto_picks_a_frame_for_a_star_rest_pose() {
     assert!(clip.bind_pose(BindPose::Frame(3)).is_err());
 }
 
+/// The shared clips whose rest pose has the hands hanging against the thighs (arms straight
+/// down, CMU style): the mannequin's wall between unrelated parts cut those hands off.
+const HANDS_ON_THIGHS: &[&str] = &[
+    "animateddrawings__cmu1_jumping_jacks.bvh",
+    "pybvh__bvh_test2.bvh",
+];
+
 #[test]
-fn every_real_file_keeps_the_rest_pose() {
+fn every_real_file_keeps_the_rest_pose_unless_its_hands_lie_on_its_thighs() {
+    use vkskin::anim::bind_pose::touching;
     let Some(assets) = common::assets("the bind pose of the real files") else {
         return;
     };
     let mut files = common::asset_bvhs(&assets);
     files.push(format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR")).into());
     for path in files {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
         let clip = Clip::new(bvh::load(&path).unwrap(), TranslationMode::Auto);
         let chosen = clip.bind_pose(BindPose::Auto).unwrap();
-        assert_eq!(chosen.frame, None, "{}: {}", path.display(), chosen.reason);
-        assert_eq!(chosen.world, clip.skeleton.rest_world());
+        let rest = clip.skeleton.rest_world();
+        if HANDS_ON_THIGHS.contains(&name.as_str()) {
+            // Bound in the first frame tried whose limbs are apart, said why.
+            assert!(touching(&clip.skeleton, &rest).is_some(), "{name}");
+            let Some(f) = chosen.frame else {
+                panic!("{name}: {}", chosen.reason);
+            };
+            assert!(
+                chosen.reason.contains("limbs against the body"),
+                "{name}: {}",
+                chosen.reason
+            );
+            assert_eq!(touching(&clip.skeleton, &chosen.world), None, "{name}");
+            for earlier in 0..f {
+                let mut w = Vec::new();
+                clip.world_at_frame(earlier, &mut w);
+                assert!(touching(&clip.skeleton, &w).is_some(), "{name}: {earlier}");
+            }
+        } else {
+            assert_eq!(chosen.frame, None, "{name}: {}", chosen.reason);
+            assert_eq!(chosen.world, rest);
+            assert_eq!(
+                chosen.reason, "the rest pose is a plausible figure",
+                "{name}"
+            );
+        }
         let up = UpAxis::guess_in(&clip.skeleton, &chosen.world);
-        assert_eq!(up.up, clip.skeleton.guess_up(), "{}", path.display());
-        assert!(up.confident, "{}: {}", path.display(), up.doubt);
+        assert_eq!(up.up, clip.skeleton.guess_up(), "{name}");
+        assert!(up.confident, "{name}: {}", up.doubt);
     }
 }
 
@@ -719,19 +752,46 @@ fn inside_mesh(mesh: &vkskin::mesh::Mesh, p: Vec3) -> bool {
 /// The joints of `clip`'s automatic bind pose that lie outside the mannequin built in that
 /// pose, by name.
 fn joints_outside(clip: &Clip) -> Vec<String> {
+    joints_outside_at(clip, vkskin::mesh::mannequin::DEFAULT_TRIANGLES)
+}
+
+/// [`joints_outside`] for a mannequin of `triangles` triangles.
+fn joints_outside_at(clip: &Clip, triangles: usize) -> Vec<String> {
     use vkskin::mesh::mannequin;
     let pose = clip.bind_pose(BindPose::Auto).expect("auto");
-    let mesh = mannequin::build_in_pose(
-        &clip.skeleton,
-        &pose.world,
-        glam::Mat4::IDENTITY,
-        mannequin::DEFAULT_TRIANGLES,
-    );
+    let mesh = mannequin::build_in_pose(&clip.skeleton, &pose.world, glam::Mat4::IDENTITY, triangles);
+    let size = {
+        let (lo, hi) = mesh.bounds();
+        (hi - lo).max_element()
+    };
+    // Each joint outside, with how far it is from the nearest vertex (a percent of the size),
+    // so that a failure says whether a joint is just out or far from any body.
+    // A handle root is no body (see `mannequin`, "What is left out": a root whose children all
+    // sit at one point away from it, MakeHuman's and mh2bot's behind the pelvis): it has no
+    // skin to be inside, and moves the body through its children.
+    let s = &clip.skeleton;
+    let at = |j: usize| pose.world[j].w_axis.truncate();
+    let handle = |j: usize| {
+        let kids: Vec<usize> = s.children(j).collect();
+        s.joints[j].parent.is_none()
+            && !kids.is_empty()
+            && at(kids[0]).distance(at(j)) > 1e-4 * size
+            && kids.iter().all(|&c| at(c).distance(at(kids[0])) < 1e-4 * size)
+    };
     pose.world
         .iter()
         .enumerate()
+        .filter(|&(j, _)| !handle(j))
         .filter(|(_, m)| !inside_mesh(&mesh, m.w_axis.truncate()))
-        .map(|(j, _)| clip.skeleton.joints[j].name.clone())
+        .map(|(j, m)| {
+            let p = m.w_axis.truncate();
+            let d = mesh
+                .positions
+                .iter()
+                .map(|v| v.distance(p))
+                .fold(f32::INFINITY, f32::min);
+            format!("{} ({:.1}%)", clip.skeleton.joints[j].name, 100.0 * d / size)
+        })
         .collect()
 }
 
@@ -758,6 +818,8 @@ fn every_real_mannequin_encloses_every_joint_of_its_bind_pose() {
     let mut failures = Vec::new();
     for (name, clip) in real_clips() {
         let outside = joints_outside(&clip);
+        let chosen = clip.bind_pose(BindPose::Auto).expect("auto");
+        eprintln!("{name}: {}: {}", chosen.name(), chosen.reason);
         if !outside.is_empty() {
             failures.push(format!("{name}: {} outside: {outside:?}", outside.len()));
         }
@@ -838,9 +900,24 @@ fn auto_picks_a_frame_for_the_star_version_of_every_real_clip() {
                     assert!(chosen.world[k].w_axis.truncate().distance(want[j]) < 1e-4 * size);
                 }
             }
-            // And the up axis guessed there is the original's, with confidence.
+            // And the up axis guessed there is the one guessed in the original's frame (the
+            // branch joints add only bones of no length).
             let up = UpAxis::guess_in(&star.skeleton, &chosen.world);
-            assert_eq!(up.up, clip.skeleton.guess_up(), "{name} {style:?}: {}", up.doubt);
+            let mut original = Vec::new();
+            clip.world_at_frame(f, &mut original);
+            let want = UpAxis::guess_in(&clip.skeleton, &original);
+            assert_eq!(up.up, want.up, "{name} {style:?}: {}", up.doubt);
+        }
+    }
+}
+
+#[test]
+fn zz_debug_toes() {
+    for (name, clip) in real_clips() {
+        if name.starts_with("makehuman-assets") {
+            for t in [20_000, 80_000, 300_000] {
+                eprintln!("{name} {t}: {:?}", joints_outside_at(&clip, t));
+            }
         }
     }
 }

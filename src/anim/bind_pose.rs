@@ -112,18 +112,51 @@ impl Clip {
             }
             BindPose::Auto => {
                 let world = rest();
-                let why_not = match plausible(&self.skeleton, &world) {
-                    Ok(()) => {
-                        return Ok(ChosenPose {
-                            world,
-                            frame: None,
-                            reason: "the rest pose is a plausible figure".to_string(),
-                            doubt: None,
-                        })
-                    }
+                // The rest pose when it is a figure with its limbs apart; else the first frame
+                // tried that is; else the rest pose when it is a figure whose limbs only touch
+                // (better than a frame where they touch too); else the first frame that is a
+                // figure at all; else the rest pose, with the doubt said.
+                let sk = &self.skeleton;
+                let apart = |pose: &[Mat4]| touching(sk, pose).is_none();
+                let why_not = match plausible(sk, &world) {
+                    Ok(()) => match touching(sk, &world) {
+                        None => {
+                            return Ok(ChosenPose {
+                                world,
+                                frame: None,
+                                reason: "the rest pose is a plausible figure".to_string(),
+                                doubt: None,
+                            })
+                        }
+                        Some(contact) => {
+                            if let Some((f, pose)) = self.first_frame_where(apart) {
+                                return Ok(ChosenPose {
+                                    world: pose,
+                                    frame: Some(f),
+                                    reason: format!(
+                                        "the rest pose has limbs against the body ({contact}); \
+                                         frame {f} is a plausible figure with them apart"
+                                    ),
+                                    doubt: None,
+                                });
+                            }
+                            return Ok(ChosenPose {
+                                world,
+                                frame: None,
+                                reason: format!(
+                                    "the rest pose is a plausible figure, its limbs against the \
+                                     body ({contact}) as in every frame tried"
+                                ),
+                                doubt: None,
+                            });
+                        }
+                    },
                     Err(why) => why,
                 };
-                if let Some((f, pose)) = self.first_frame_where(|_| true) {
+                let found = self
+                    .first_frame_where(apart)
+                    .or_else(|| self.first_frame_where(|_| true));
+                if let Some((f, pose)) = found {
                     return Ok(ChosenPose {
                         world: pose,
                         frame: Some(f),
@@ -221,13 +254,24 @@ pub fn plausible(skeleton: &Skeleton, world: &[Mat4]) -> Result<(), String> {
         .filter(|(_, b)| b.head.distance(b.tail) > 2.0 * eps)
         .collect();
     if long.len() <= 2000 {
-        let parent = |i: usize| bone_parent_joint(skeleton, &bones, i);
+        // A joint at the very place of its parent (a zero-length bone: CMU's hip joints, a
+        // branch joint that only turns) stands for that parent here, so that two bones out of
+        // one place count as siblings however many such joints are strung between.
+        let pos: Vec<_> = world.iter().map(|m| m.w_axis.truncate()).collect();
+        let place = |mut j: usize| {
+            while let Some(p) = skeleton.joints[j].parent {
+                if pos[p].distance(pos[j]) > 1e-6 * size {
+                    break;
+                }
+                j = p;
+            }
+            j
+        };
+        let parent = |i: usize| bone_parent_joint(skeleton, &bones, i).map(place);
         for (a, (ia, ba)) in long.iter().enumerate() {
             for (ib, bb) in &long[a + 1..] {
-                if ba.joint == bb.joint
-                    || parent(*ia) == Some(bb.joint)
-                    || parent(*ib) == Some(ba.joint)
-                {
+                let (ja, jb) = (place(ba.joint), place(bb.joint));
+                if ja == jb || parent(*ia) == Some(jb) || parent(*ib) == Some(ja) {
                     continue; // siblings, or one continues the other
                 }
                 let same = ba.head.distance(bb.head) < eps && ba.tail.distance(bb.tail) < eps;
@@ -289,6 +333,137 @@ pub fn share_along_x(bones: &[super::skeleton::Bone]) -> f32 {
     } else {
         0.0
     }
+}
+
+/// How close (against the figure's size) a joint or End Site may come to the axis of a bone far
+/// from it along the bones before the two count as against each other ([`touching`]): a
+/// thigh's radius (8 cm on 1.75 m, 4.5%) and a little.
+pub const CONTACT: f32 = 0.06;
+
+/// The shortest bone, against the figure's size, that [`touching`] takes as a part a limb can
+/// lie against.
+const LONG_BONE: f32 = 0.08;
+
+/// Above this many bones [`touching`] does not look (it compares every point with every bone).
+const CONTACT_MAX_BONES: usize = 2000;
+
+/// Whether a limb lies against an unrelated part of the body, and where (one phrase), or
+/// `None`: a joint or End Site within [`CONTACT`] of the figure's size from the axis of a bone
+/// that is far from it along the bones — the way from one to the other along the bones more
+/// than five times the straight distance and more than 30% of the size, the mannequin's own
+/// test for parts that touch only by accident of the pose (`mesh::mannequin`, "Blended, but
+/// not welded"). A hand hanging against a thigh is one (CMU's jumping jacks at rest); the
+/// fingers of one hand, a knee against its own hip, are not.
+///
+/// Why the bind pose cares: the mannequin keeps such parts apart by a wall, and a hand sunk
+/// into a thigh is cut off by it; bound with the limbs apart, every part gets its own body.
+pub fn touching(skeleton: &Skeleton, world: &[Mat4]) -> Option<String> {
+    let bones = skeleton.bones(world);
+    if bones.is_empty() || bones.len() > CONTACT_MAX_BONES || world.len() != skeleton.len() {
+        return None;
+    }
+    let (min, max) = super::skeleton::bones_box(&bones);
+    let size = (max - min).max_element();
+    if !size.is_finite() || size <= f32::EPSILON {
+        return None;
+    }
+    let n = skeleton.len();
+    let pos: Vec<_> = world.iter().map(|m| m.w_axis.truncate()).collect();
+    // The way along the bones from each joint to its root, and its depth: the way between two
+    // joints is theirs less twice their common ancestor's.
+    let (mut from_root, mut depth) = (vec![0.0f32; n], vec![0usize; n]);
+    for (j, joint) in skeleton.joints.iter().enumerate() {
+        if let Some(p) = joint.parent {
+            from_root[j] = from_root[p] + pos[j].distance(pos[p]);
+            depth[j] = depth[p] + 1;
+        }
+    }
+    // The way between two joints along the bones, or `None` when they are in different trees
+    // or at most two joints apart (a joint and its grandchild, two siblings: always related, as
+    // in the mannequin, however long their bones).
+    let between = |mut a: usize, mut b: usize| -> Option<(f32, usize)> {
+        let (fa, fb) = (from_root[a], from_root[b]);
+        let (da, db) = (depth[a], depth[b]);
+        while depth[a] > depth[b] {
+            a = skeleton.joints[a].parent?;
+        }
+        while depth[b] > depth[a] {
+            b = skeleton.joints[b].parent?;
+        }
+        while a != b {
+            a = skeleton.joints[a].parent?;
+            b = skeleton.joints[b].parent?;
+        }
+        (da + db - 2 * depth[a] > 2).then(|| (fa + fb - 2.0 * from_root[a], a))
+    };
+    // Every point: (where, the joint it is or hangs from, the way from that joint to it, and
+    // for an End Site its own bone, which it is the end of).
+    let joint_bones = bones.len() - skeleton.end_sites.len();
+    let points = pos.iter().enumerate().map(|(j, &p)| (p, j, 0.0, None)).chain(
+        skeleton.end_sites.iter().enumerate().map(|(e, site)| {
+            let p = world[site.parent].transform_point3(site.offset);
+            (p, site.parent, p.distance(pos[site.parent]), Some(joint_bones + e))
+        }),
+    );
+    // The bone's far end as a joint, when it is one (an End Site's bone has none).
+    let mut child_of_bone = Vec::with_capacity(bones.len());
+    for (c, joint) in skeleton.joints.iter().enumerate() {
+        if joint.parent.is_some() {
+            child_of_bone.push(Some(c));
+        }
+    }
+    child_of_bone.resize(bones.len(), None);
+    let reach = CONTACT * size;
+    for (p, k, extra, own) in points {
+        for (b, bone) in bones.iter().enumerate() {
+            if own == Some(b) {
+                continue;
+            }
+            // Only a long bone is a part a limb can lie against (a thigh, a shin, an arm, a
+            // long spine bone): the short bones of a face or a hand, all within a few percent
+            // of each other, are the mannequin's head ball or one hand.
+            let axis = bone.tail - bone.head;
+            let len2 = axis.length_squared();
+            if len2 < (LONG_BONE * size).powi(2) {
+                continue;
+            }
+            let t = ((p - bone.head).dot(axis) / len2).clamp(0.0, 1.0);
+            let straight = p.distance(bone.head + axis * t);
+            if straight >= reach {
+                continue;
+            }
+            let len = len2.sqrt();
+            let Some((to_head, common)) = between(k, bone.joint) else {
+                continue; // related, or another tree
+            };
+            // An End Site's bone has no joint at its tail: the way is through its head.
+            let to_tail = match child_of_bone[b] {
+                Some(c) => match between(k, c) {
+                    Some((w, _)) => w + (1.0 - t) * len,
+                    None => continue,
+                },
+                None => f32::INFINITY,
+            };
+            let way = (to_head + t * len).min(to_tail) + extra;
+            // The point must hang a long way below the joint where its way meets the bone's
+            // (a hand, down its arm from the spine): a face's joints, a fan of bones from the
+            // head, are near each other along the bones however they are strung.
+            let hang = from_root[k] - from_root[common] + extra;
+            if way > 5.0 * straight && way > 0.3 * size && hang > 0.3 * size {
+                let what = |j: usize| short_name(&skeleton.joints[j].name);
+                let point = if extra > 0.0 {
+                    format!("the End Site of \"{}\"", what(k))
+                } else {
+                    format!("\"{}\"", what(k))
+                };
+                return Some(format!(
+                    "{point} against the bone of \"{}\"",
+                    what(bone.joint)
+                ));
+            }
+        }
+    }
+    None
 }
 
 /// The joint whose bone ends where bone `i` starts (the parent of `bones[i].joint`).

@@ -845,6 +845,34 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
         };
         push(&mut body, neck, NO_JOINT);
         push(&mut body, ball, NO_JOINT);
+        // The face: a joint of the head whose bones were left out for lying near the ball but
+        // that is not in it (lips, a tongue, eyes and brows stand out of a round head) gets a
+        // short cone out to it from the ball's centre, so that the head still holds every
+        // joint it is bound to (and a face that moves, moves its own skin). Only the joints the
+        // ball misses: a ball that holds them all is left as it was.
+        let mut covered = vec![false; n];
+        for (c, ends) in body.cones.iter().zip(&body.ends) {
+            for (&e, at) in ends.iter().zip([c.a, c.b]) {
+                if e != NO_JOINT && at == pos[e as usize] {
+                    covered[e as usize] = true;
+                }
+            }
+        }
+        for j in 0..n {
+            if in_head[j] && !covered[j] && (pos[j] - ball.a).length() > 0.9 * ball.r0 {
+                let face = Cone {
+                    joint: j as u32,
+                    a: ball.a,
+                    b: pos[j],
+                    r0: 0.3 * ball.r0,
+                    r1: 0.15 * ball.r0,
+                };
+                // From the head (the ball's centre stands for its joint) to the face joint:
+                // so it always blends with the ball and the other face cones, never walled off.
+                body.ends.push([head_joint as u32, j as u32]);
+                body.cones.push(face);
+            }
+        }
     }
     let mut has_cone = vec![false; n];
     for c in &body.cones {
