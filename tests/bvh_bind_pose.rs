@@ -911,13 +911,3 @@ fn auto_picks_a_frame_for_the_star_version_of_every_real_clip() {
     }
 }
 
-#[test]
-fn zz_debug_toes() {
-    for (name, clip) in real_clips() {
-        if name.starts_with("makehuman-assets") {
-            for t in [20_000, 80_000, 300_000] {
-                eprintln!("{name} {t}: {:?}", joints_outside_at(&clip, t));
-            }
-        }
-    }
-}

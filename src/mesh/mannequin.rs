@@ -394,7 +394,17 @@ struct Body {
     ends: Vec<[u32; 2]>,
     tree: Tree,
     size: f32,
+    /// Every joint's position (the mesh's frame), for [`COMPACT`].
+    joints_at: Vec<Vec3>,
 }
+
+/// Two cones whose bones meet at a joint within this share of the figure's size of every end
+/// of both are parts of one compact limb end (the toes of a foot, the fingers of a hand, a
+/// face) and always blend. The way along the bones alone does not say so: MakeHuman's toes
+/// hang from the ankle on metatarsals a seventh of the height long, so the way from one toe
+/// tip to the next is more than 15% of the size, and the wall kept between them cut the middle
+/// toes away (joints left outside the mannequin).
+const COMPACT: f32 = 0.2;
 
 /// The joint tree, for the way along the bones between two joints: from each up to their lowest
 /// common ancestor. `up[k][j]` is joint j's ancestor 2^k generations up (binary lifting), so one
@@ -564,6 +574,19 @@ impl Body {
             }
         }
         let (ci, cj) = (&self.cones[i], &self.cones[j]);
+        let meet = self
+            .tree
+            .common(self.ends[i][0] as usize, self.ends[j][0] as usize)
+            .and_then(|c| self.joints_at.get(c));
+        if let Some(&at) = meet {
+            let reach = COMPACT * self.size;
+            if [ci.a, ci.b, cj.a, cj.b]
+                .iter()
+                .all(|p| p.distance(at) <= reach)
+            {
+                return Relation::Blend;
+            }
+        }
         let lengths = [(ci.b - ci.a).length(), (cj.b - cj.a).length()];
         // The way between any two points of the cones is at most the shortest way between
         // their ends plus both lengths; where even that is within 15% of the size,
@@ -641,6 +664,7 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
         ends: Vec::new(),
         tree: Tree::new(&[], |_| 0.0),
         size: 1.0,
+        joints_at: Vec::new(),
     };
     if n == 0 {
         return body;
@@ -648,6 +672,7 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
     let world: Vec<Mat4> = bvh_world.iter().map(|m| mesh_from_bvh * *m).collect();
     let pos: Vec<Vec3> = world.iter().map(|m| m.w_axis.truncate()).collect();
     let ends = skeleton.end_site_positions(&world);
+    body.joints_at = pos.clone();
     let (lo, hi) = bounds(&[pos.as_slice(), ends.as_slice()].concat());
     let mut size = (hi - lo).max_element();
     if size <= 0.0 || !size.is_finite() {
