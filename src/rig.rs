@@ -276,10 +276,12 @@ pub enum RigWarning {
         doubt: String,
         frame: Option<usize>,
     },
-    /// `--bind-pose auto` kept a rest pose that is no plausible figure (`why`), because no
-    /// frame it tried was one either; `frame` is the one to suggest.
+    /// The bind pose (`pose`: `rest`, `frame N`) is no plausible figure (`why`): asked for, or
+    /// the rest pose `--bind-pose auto` kept because no frame it tried was one either; `frame`
+    /// is the one to suggest.
     NotAFigure {
         file: String,
+        pose: String,
         why: String,
         frame: Option<usize>,
     },
@@ -335,10 +337,15 @@ impl fmt::Display for RigWarning {
                  if the figure lies down, set {}",
                 figure_fixes(*frame)
             ),
-            RigWarning::NotAFigure { file, why, frame } => write!(
+            RigWarning::NotAFigure {
+                file,
+                pose,
+                why,
+                frame,
+            } => write!(
                 f,
-                "{file}: the rest pose is not a plausible figure ({why}) and no frame tried is \
-                 either; if the figure looks wrong, set {}",
+                "{file}: the bind pose ({pose}) is not a plausible figure ({why}); if the figure \
+                 lies down or looks wrong, set {}",
                 figure_fixes(*frame)
             ),
             RigWarning::SizeMismatch {
@@ -456,14 +463,15 @@ impl Rig {
                 message,
             })?;
         let mut warnings = Vec::new();
+        // One warning for a doubtful figure: that it is none, else that its up axis is unsure.
         if let Some(why) = &pose.doubt {
             warnings.push(RigWarning::NotAFigure {
                 file: name.to_string(),
+                pose: pose.name(),
                 why: why.clone(),
                 frame: clip.suggested_bind_frame(),
             });
-        }
-        if options.up.is_none() {
+        } else if options.up.is_none() {
             let guess = UpAxis::guess_in(skeleton, &pose.world);
             if !guess.confident {
                 warnings.push(RigWarning::UpUnsure {

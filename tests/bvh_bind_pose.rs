@@ -911,3 +911,117 @@ fn auto_picks_a_frame_for_the_star_version_of_every_real_clip() {
     }
 }
 
+
+/// The repository's walk as a star clip, written to a file of its own.
+fn star_walk_file(style: StarStyle, tag: &str) -> (std::path::PathBuf, Clip) {
+    let walk = Clip::new(
+        bvh::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/walk.bvh"))).unwrap(),
+        TranslationMode::Auto,
+    );
+    let (text, star, _) = star_clip_of(&walk, style).expect("the walk has no moving joint");
+    let dir = std::env::temp_dir().join(format!("vkskin-star-walk-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("star_walk.bvh");
+    std::fs::write(&file, text).unwrap();
+    (file, star)
+}
+
+fn vkskin(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The Rokoko clip, as the walk re-written Maya-style: `info` used to call its rest
+/// pose "a plausible figure" and warn that `--up y` might help (it made it worse); now it
+/// binds in frame 0, says why, and has nothing to warn about.
+#[test]
+fn info_on_a_star_walk_binds_in_a_frame_and_says_why() {
+    let (file, _) = star_walk_file(StarStyle::Orient, "info");
+    let out = vkskin(&["info", file.to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("bind pose:   frame 0 (the rest pose is not a plausible figure (")
+            && text.contains("runs exactly along X"),
+        "{text}"
+    );
+    assert!(
+        text.contains("up axis:     +Y (guessed from frame 0, the bind pose)"),
+        "{text}"
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let _ = std::fs::remove_dir_all(file.parent().unwrap());
+}
+
+/// Every warning about a figure that may lie down names a concrete `--bind-pose frame:N`
+/// besides `--up`: here the star rest pose, asked for, where the up axis cannot be told.
+#[test]
+fn warnings_about_a_doubtful_figure_name_a_bind_frame() {
+    let (file, star) = star_walk_file(StarStyle::Orient, "warn");
+    let out = vkskin(&["bind", file.to_str().unwrap(), "--bind-pose", "rest"]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("--up y|z") && err.contains("--bind-pose frame:0"),
+        "{err}"
+    );
+    assert_eq!(star.suggested_bind_frame(), Some(0));
+    // The library's warning says the same.
+    use vkskin::rig::{Rig, RigOptions};
+    let rig = Rig::from_clip(
+        star,
+        "star",
+        &RigOptions {
+            bind_pose: BindPose::Rest,
+            ..RigOptions::default()
+        },
+    )
+    .unwrap();
+    let texts: Vec<String> = rig.warnings().iter().map(|w| w.to_string()).collect();
+    assert!(
+        texts.iter().any(|w| w.contains("--bind-pose frame:0")),
+        "{texts:?}"
+    );
+    // A lone chain (no figure at rest nor in its one frame): `info` names frame 0 too.
+    std::fs::write(
+        &file,
+        "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nJOINT b\n{\nOFFSET 0 10 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET 0 10 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 0 0 0\n",
+    )
+    .unwrap();
+    let out = vkskin(&["info", file.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("not a plausible figure") && err.contains("--bind-pose frame:0"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(file.parent().unwrap());
+}
+
+/// The star walk's mannequin stands: bound in frame 0, about as tall as the walk's own, Y up,
+/// and skinning frame 0 gives the mesh back.
+#[test]
+fn a_star_walk_gets_a_standing_mannequin() {
+    use vkskin::rig::{Rig, RigOptions};
+    let (file, star) = star_walk_file(StarStyle::Orient, "rig");
+    let rig = Rig::from_clip(star, "star", &RigOptions::default()).unwrap();
+    assert_eq!(rig.bind_pose().0, Some(0), "{}", rig.bind_pose().1);
+    assert!(rig.warnings().is_empty(), "{:?}", rig.warnings());
+    let (lo, hi) = rig.mesh().bounds();
+    // The walk stands about 1.75 m tall, Y up; the star would be a thin broom.
+    assert!(hi.y - lo.y > 150.0, "{lo} {hi}");
+    assert!(hi.x - lo.x < 120.0 && hi.z - lo.z < 120.0, "{lo} {hi}");
+    let mut palette = Vec::new();
+    rig.palette_at_frame(0, &mut palette);
+    for (p, v) in rig.skin_on_cpu(&palette).iter().zip(&rig.mesh().positions) {
+        assert!(p.distance(*v) < 1e-2, "{p} {v}");
+    }
+    let _ = std::fs::remove_dir_all(file.parent().unwrap());
+}

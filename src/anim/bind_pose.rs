@@ -63,9 +63,9 @@ pub struct ChosenPose {
     pub frame: Option<usize>,
     /// One line: why this pose (`the rest pose is a plausible figure`, ...).
     pub reason: String,
-    /// Why the pose is no plausible figure, when [`BindPose::Auto`] kept the rest pose anyway
-    /// (no frame it tried was one either): the programs warn, naming `--bind-pose frame:N`.
-    /// `None` when the pose is plausible, or was asked for.
+    /// Why the pose is no plausible figure ([`plausible`]): a pose asked for that is none, or
+    /// the rest pose [`BindPose::Auto`] kept because no frame it tried was one either. The
+    /// programs warn, naming `--bind-pose frame:N`. `None` when the pose is a plausible figure.
     pub doubt: Option<String>,
 }
 
@@ -88,12 +88,16 @@ impl Clip {
     pub fn bind_pose(&self, choice: BindPose) -> Result<ChosenPose, String> {
         let rest = || self.skeleton.rest_world();
         match choice {
-            BindPose::Rest => Ok(ChosenPose {
-                world: rest(),
-                frame: None,
-                reason: "the rest pose, as asked".to_string(),
-                doubt: None,
-            }),
+            BindPose::Rest => {
+                let world = rest();
+                let doubt = plausible(&self.skeleton, &world).err();
+                Ok(ChosenPose {
+                    world,
+                    frame: None,
+                    reason: "the rest pose, as asked".to_string(),
+                    doubt,
+                })
+            }
             BindPose::Frame(f) => {
                 if f >= self.frame_count() {
                     return Err(format!(
@@ -103,11 +107,12 @@ impl Clip {
                 }
                 let mut world = Vec::new();
                 self.world_at_frame_once(f, &mut Vec::new(), &mut world);
+                let doubt = plausible(&self.skeleton, &world).err();
                 Ok(ChosenPose {
                     world,
                     frame: Some(f),
                     reason: format!("frame {f}, as asked"),
-                    doubt: None,
+                    doubt,
                 })
             }
             BindPose::Auto => {
