@@ -548,12 +548,11 @@ fn star_of(clip: &Clip, style: StarStyle) -> Option<(String, Vec<Option<usize>>)
     };
 
     // The new joints in file order: what each stands for, its parent, its constant turn K (new
-    // world = old world of the original joint it hangs on · K), its OFFSET and rotation order.
+    // world = old world of the original joint it hangs on · K) and its rotation order.
     struct New {
         what: StarJoint,
         parent: Option<usize>,
         k: DQuat,
-        offset: DVec3,
         order: (glam::EulerRot, [&'static str; 3]),
         position: bool,
     }
@@ -590,13 +589,15 @@ fn star_of(clip: &Clip, style: StarStyle) -> Option<(String, Vec<Option<usize>>)
             what: StarJoint::Orig(j),
             parent,
             k: turn[j],
-            offset,
             order,
             position,
         });
         let kw = if root { "ROOT" } else { "JOINT" };
         let ch = if position {
-            format!("CHANNELS 6 Xposition Yposition Zposition {}", order.1.join(" "))
+            format!(
+                "CHANNELS 6 Xposition Yposition Zposition {}",
+                order.1.join(" ")
+            )
         } else {
             format!("CHANNELS 3 {}", order.1.join(" "))
         };
@@ -607,15 +608,35 @@ fn star_of(clip: &Clip, style: StarStyle) -> Option<(String, Vec<Option<usize>>)
         );
         let k = turn[j];
         let end_site = |text: &mut String, o: DVec3| {
-            let _ = writeln!(text, "End Site\n{{\nOFFSET {:.6} {:.6} {:.6}\n}}", o.x, o.y, o.z);
+            let _ = writeln!(
+                text,
+                "End Site\n{{\nOFFSET {:.6} {:.6} {:.6}\n}}",
+                o.x, o.y, o.z
+            );
         };
         // Zero-OFFSET children and End Sites hang on the joint itself.
         for (c, cj) in s.joints.iter().enumerate().skip(j + 1) {
             if cj.parent == Some(j) && !items[j].iter().any(|(_, i)| *i == Item::Child(c)) {
-                visit(c, Some(me), k, s, items, turn, branched, order_of, out, text);
+                visit(
+                    c,
+                    Some(me),
+                    k,
+                    s,
+                    items,
+                    turn,
+                    branched,
+                    order_of,
+                    out,
+                    text,
+                );
             }
         }
-        for (i, e) in s.end_sites.iter().enumerate().filter(|(_, e)| e.parent == j) {
+        for (i, e) in s
+            .end_sites
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| e.parent == j)
+        {
             if !items[j].iter().any(|(_, it)| *it == Item::End(i)) {
                 end_site(text, k.inverse() * e.offset.as_dvec3());
             }
@@ -628,7 +649,6 @@ fn star_of(clip: &Clip, style: StarStyle) -> Option<(String, Vec<Option<usize>>)
                     what: StarJoint::Branch,
                     parent: Some(me),
                     k: k * a,
-                    offset: DVec3::ZERO,
                     order: order_of(j),
                     position: false,
                 });
@@ -639,17 +659,35 @@ fn star_of(clip: &Clip, style: StarStyle) -> Option<(String, Vec<Option<usize>>)
                     order_of(j).1.join(" ")
                 );
                 match item {
-                    Item::Child(c) => {
-                        visit(*c, Some(b), k * a, s, items, turn, branched, order_of, out, text)
-                    }
+                    Item::Child(c) => visit(
+                        *c,
+                        Some(b),
+                        k * a,
+                        s,
+                        items,
+                        turn,
+                        branched,
+                        order_of,
+                        out,
+                        text,
+                    ),
                     Item::End(_) => end_site(text, (k * a).inverse() * *o),
                 }
                 text.push_str("}\n");
             } else {
                 match item {
-                    Item::Child(c) => {
-                        visit(*c, Some(me), k, s, items, turn, branched, order_of, out, text)
-                    }
+                    Item::Child(c) => visit(
+                        *c,
+                        Some(me),
+                        k,
+                        s,
+                        items,
+                        turn,
+                        branched,
+                        order_of,
+                        out,
+                        text,
+                    ),
                     Item::End(_) => end_site(text, k.inverse() * *o),
                 }
             }
@@ -657,7 +695,18 @@ fn star_of(clip: &Clip, style: StarStyle) -> Option<(String, Vec<Option<usize>>)
         text.push_str("}\n");
     }
     for r in s.roots().collect::<Vec<_>>() {
-        visit(r, None, DQuat::IDENTITY, s, &items, &turn, &branched, &order_of, &mut out, &mut text);
+        visit(
+            r,
+            None,
+            DQuat::IDENTITY,
+            s,
+            &items,
+            &turn,
+            &branched,
+            &order_of,
+            &mut out,
+            &mut text,
+        );
     }
     let _ = write!(
         text,
@@ -709,7 +758,7 @@ fn star_of(clip: &Clip, style: StarStyle) -> Option<(String, Vec<Option<usize>>)
 /// so that a ray grazing an edge or a vertex (counted twice or not at all) cannot decide alone.
 fn inside_mesh(mesh: &vkskin::mesh::Mesh, p: Vec3) -> bool {
     let dirs = [
-        Vec3::new(0.5377, 0.7071, 0.4594),
+        Vec3::new(0.5377, 0.7013, 0.4594),
         Vec3::new(-0.3123, 0.1971, 0.9293),
         Vec3::new(0.8012, -0.5532, 0.2279),
     ];
@@ -759,7 +808,8 @@ fn joints_outside(clip: &Clip) -> Vec<String> {
 fn joints_outside_at(clip: &Clip, triangles: usize) -> Vec<String> {
     use vkskin::mesh::mannequin;
     let pose = clip.bind_pose(BindPose::Auto).expect("auto");
-    let mesh = mannequin::build_in_pose(&clip.skeleton, &pose.world, glam::Mat4::IDENTITY, triangles);
+    let mesh =
+        mannequin::build_in_pose(&clip.skeleton, &pose.world, glam::Mat4::IDENTITY, triangles);
     let size = {
         let (lo, hi) = mesh.bounds();
         (hi - lo).max_element()
@@ -776,7 +826,9 @@ fn joints_outside_at(clip: &Clip, triangles: usize) -> Vec<String> {
         s.joints[j].parent.is_none()
             && !kids.is_empty()
             && at(kids[0]).distance(at(j)) > 1e-4 * size
-            && kids.iter().all(|&c| at(c).distance(at(kids[0])) < 1e-4 * size)
+            && kids
+                .iter()
+                .all(|&c| at(c).distance(at(kids[0])) < 1e-4 * size)
     };
     pose.world
         .iter()
@@ -790,7 +842,11 @@ fn joints_outside_at(clip: &Clip, triangles: usize) -> Vec<String> {
                 .iter()
                 .map(|v| v.distance(p))
                 .fold(f32::INFINITY, f32::min);
-            format!("{} ({:.1}%)", clip.skeleton.joints[j].name, 100.0 * d / size)
+            format!(
+                "{} ({:.1}%)",
+                clip.skeleton.joints[j].name,
+                100.0 * d / size
+            )
         })
         .collect()
 }
@@ -807,7 +863,10 @@ fn real_clips() -> Vec<(String, Clip)> {
     files
         .into_iter()
         .map(|p| {
-            let clip = Clip::new(bvh::load(&p).expect("a real clip parses"), TranslationMode::Auto);
+            let clip = Clip::new(
+                bvh::load(&p).expect("a real clip parses"),
+                TranslationMode::Auto,
+            );
             (p.file_name().unwrap().to_string_lossy().into_owned(), clip)
         })
         .collect()
@@ -873,7 +932,10 @@ fn star_versions_of_real_clips_move_exactly_as_the_originals() {
             if style == StarStyle::Branches {
                 for j in star.skeleton.joints.iter().filter(|j| j.parent.is_some()) {
                     let o = j.offset;
-                    assert!(o.y.abs() + o.z.abs() < 1e-4 * size && o.x >= 0.0, "{name}: {o}");
+                    assert!(
+                        o.y.abs() + o.z.abs() < 1e-4 * size && o.x >= 0.0,
+                        "{name}: {o}"
+                    );
                 }
             }
         }
@@ -889,9 +951,16 @@ fn auto_picks_a_frame_for_the_star_version_of_every_real_clip() {
             };
             let chosen = star.bind_pose(BindPose::Auto).unwrap();
             let Some(f) = chosen.frame else {
-                panic!("{name} {style:?}: kept the star rest pose: {}", chosen.reason);
+                panic!(
+                    "{name} {style:?}: kept the star rest pose: {}",
+                    chosen.reason
+                );
             };
-            assert!(chosen.reason.contains("not a plausible figure"), "{}", chosen.reason);
+            assert!(
+                chosen.reason.contains("not a plausible figure"),
+                "{}",
+                chosen.reason
+            );
             // The frame chosen is the original's frame: the same figure, standing the same way.
             let want = clip.positions_at_frame(f);
             let size = clip_size(&clip);
@@ -911,11 +980,14 @@ fn auto_picks_a_frame_for_the_star_version_of_every_real_clip() {
     }
 }
 
-
 /// The repository's walk as a star clip, written to a file of its own.
 fn star_walk_file(style: StarStyle, tag: &str) -> (std::path::PathBuf, Clip) {
     let walk = Clip::new(
-        bvh::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/walk.bvh"))).unwrap(),
+        bvh::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/examples/walk.bvh"
+        )))
+        .unwrap(),
         TranslationMode::Auto,
     );
     let (text, star, _) = star_clip_of(&walk, style).expect("the walk has no moving joint");
@@ -1023,5 +1095,19 @@ fn a_star_walk_gets_a_standing_mannequin() {
     for (p, v) in rig.skin_on_cpu(&palette).iter().zip(&rig.mesh().positions) {
         assert!(p.distance(*v) < 1e-2, "{p} {v}");
     }
+    let _ = std::fs::remove_dir_all(file.parent().unwrap());
+}
+
+/// Not a check: writes the star walk (Maya-style) to `$VKSKIN_STAR_WALK`, to look at it with
+/// `vkskin render` (`cargo test --release --test bvh_bind_pose -- --ignored write_star_walk`).
+#[test]
+#[ignore]
+fn write_star_walk() {
+    let Some(to) = std::env::var_os("VKSKIN_STAR_WALK") else {
+        eprintln!("set VKSKIN_STAR_WALK to the file to write");
+        return;
+    };
+    let (file, _) = star_walk_file(StarStyle::Orient, "write");
+    std::fs::copy(&file, to).unwrap();
     let _ = std::fs::remove_dir_all(file.parent().unwrap());
 }

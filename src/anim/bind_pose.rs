@@ -2,13 +2,31 @@
 //!
 //! The usual answer is the rest pose: every joint at its OFFSET, no rotation. Most exporters
 //! write a T-pose there. Some (Rokoko, Maya-style rigs with joint orients) write every OFFSET
-//! along the joint's local +X axis instead: the zero-rotation pose is then a flat star, every
-//! bone on one line, and it is the frames' large constant rotations that stand the figure up.
-//! Bound in that star, a mesh (or the mannequin, built around the bones) is nonsense.
+//! along the joint's local +X axis instead: in the zero-rotation pose every local frame is the
+//! world's, so every chain runs straight along world X — one line, or a broom of parallel
+//! chains where the branches off the hips and the chest keep their offsets — and it is the
+//! frames' large constant rotations that stand the figure up. Bound in that star, a mesh (or
+//! the mannequin, built around the bones) lies on the ground, torn, without head or legs.
 //!
-//! [`Clip::bind_pose`] chooses: with [`BindPose::Auto`], the rest pose when it is a plausible
-//! figure ([`plausible`]), else the first frame that is. It returns the world matrices of the
-//! chosen pose (BVH space) and one line saying why.
+//! A rest pose can also be a figure and still a poor one to build the mannequin in: arms hanging
+//! straight down with the hands against the thighs (CMU's conversions) put a hand inside a thigh,
+//! and the mannequin's wall between parts that touch only by accident cuts that hand off.
+//!
+//! [`Clip::bind_pose`] chooses: with [`BindPose::Auto`],
+//! 1. the rest pose when it is a plausible figure ([`plausible`]) with its limbs apart
+//!    ([`touching`]);
+//! 2. else the first frame tried (at most [`AUTO_FRAMES_TRIED`], evenly spaced, so that a long
+//!    clip costs no more than a short one) that is both;
+//! 3. else, the rest pose being a figure whose limbs only touch, the rest pose (a frame whose
+//!    limbs touch too is no better, and the rest pose is what exporters meant);
+//! 4. else the first frame tried that is a plausible figure at all;
+//! 5. else the rest pose, with the doubt said ([`ChosenPose::doubt`]): the programs warn,
+//!    naming `--up` and a concrete `--bind-pose frame:N` ([`Clip::suggested_bind_frame`]).
+//!
+//! The first, not the best, frame: the first frame of a capture is usually its calibration
+//! pose, and a choice that does not depend on the rest of the clip is one a user can predict
+//! and repeat (`info` prints it, `--bind-pose frame:N` gives it back). It returns the world
+//! matrices of the chosen pose (BVH space) and one line saying why.
 
 use glam::Mat4;
 
@@ -22,7 +40,8 @@ pub enum BindPose {
     Rest,
     /// Frame `N` of the clip.
     Frame(usize),
-    /// The rest pose when it is a plausible figure, else the first frame that is.
+    /// The rest pose when it is a plausible figure with its limbs apart, else the first frame
+    /// that is (see the module documentation for the whole order).
     #[default]
     Auto,
 }
@@ -218,12 +237,18 @@ impl Clip {
 
 /// Whether a pose looks like a figure one can bind a mesh in, or why not (one phrase):
 ///
+/// - it is no star: less than [`STAR_SHARE`] of its bone length runs exactly (within 1°) along
+///   the X axis ([`share_along_x`]) — the rest pose of an exporter that writes every OFFSET
+///   along the joint's local +X does, whatever the checks below see;
 /// - its bones spread in 3D: the points (joints and End Sites) span a second axis at least a
-///   tenth as far as the first — a flat star spans one line;
+///   tenth as far as the first — a star of branch joints spans one line;
 /// - no two bones that do not share a joint lie on top of each other (both ends within a
 ///   half-percent of the figure's size) — left and right legs folded onto one line do;
 /// - a clear vertical extent: along the up axis guessed in this pose, at least half the
 ///   figure's largest extent.
+///
+/// Limbs against the body are not judged here ([`touching`]): such a pose is a figure, only a
+/// poorer one to build the mannequin in.
 ///
 /// A skeleton with no bones (or all of length zero) passes: there is nothing to judge.
 pub fn plausible(skeleton: &Skeleton, world: &[Mat4]) -> Result<(), String> {
@@ -349,8 +374,10 @@ pub const CONTACT: f32 = 0.06;
 /// lie against.
 const LONG_BONE: f32 = 0.08;
 
-/// Above this many bones [`touching`] does not look (it compares every point with every bone).
-const CONTACT_MAX_BONES: usize = 2000;
+/// Above this many bones [`touching`] does not look: it compares every point with every bone,
+/// for each frame `auto` tries (500 bones: about 50 million comparisons over 200 frames, a
+/// tenth of a second; real rigs have a few hundred bones at most, MakeHuman's 212).
+const CONTACT_MAX_BONES: usize = 500;
 
 /// Whether a limb lies against an unrelated part of the body, and where (one phrase), or
 /// `None`: a joint or End Site within [`CONTACT`] of the figure's size from the axis of a bone
@@ -404,12 +431,19 @@ pub fn touching(skeleton: &Skeleton, world: &[Mat4]) -> Option<String> {
     // Every point: (where, the joint it is or hangs from, the way from that joint to it, and
     // for an End Site its own bone, which it is the end of).
     let joint_bones = bones.len() - skeleton.end_sites.len();
-    let points = pos.iter().enumerate().map(|(j, &p)| (p, j, 0.0, None)).chain(
-        skeleton.end_sites.iter().enumerate().map(|(e, site)| {
+    let points = pos
+        .iter()
+        .enumerate()
+        .map(|(j, &p)| (p, j, 0.0, None))
+        .chain(skeleton.end_sites.iter().enumerate().map(|(e, site)| {
             let p = world[site.parent].transform_point3(site.offset);
-            (p, site.parent, p.distance(pos[site.parent]), Some(joint_bones + e))
-        }),
-    );
+            (
+                p,
+                site.parent,
+                p.distance(pos[site.parent]),
+                Some(joint_bones + e),
+            )
+        }));
     // The bone's far end as a joint, when it is one (an End Site's bone has none).
     let mut child_of_bone = Vec::with_capacity(bones.len());
     for (c, joint) in skeleton.joints.iter().enumerate() {

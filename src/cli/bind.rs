@@ -51,8 +51,8 @@ pub struct RigArgs {
     #[arg(long, value_name = "GROUP")]
     pub hide: Vec<String>,
     /// The pose the mesh is bound in: rest, frame:N or auto. auto: for the mannequin the rest
-    /// pose when it is a plausible standing figure, else the first frame that is (`info` says
-    /// which and why); an OBJ keeps the rest pose unless a frame is given.
+    /// pose when it is a plausible standing figure with its limbs apart, else the first frame
+    /// that is (`info` says which and why); an OBJ keeps the rest pose unless a frame is given.
     #[arg(long, default_value = "auto", value_name = "POSE")]
     pub bind_pose: vkskin::anim::BindPose,
 }

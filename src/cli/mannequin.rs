@@ -26,7 +26,8 @@ pub struct Args {
     #[arg(long, default_value_t = 1.0)]
     pub scale: f32,
     /// The pose the mannequin is built around: rest, frame:N or auto (the rest pose when it is
-    /// a plausible standing figure, else the first frame that is; `info` says which).
+    /// a plausible standing figure with its limbs apart, else the first frame that is; `info`
+    /// says which).
     #[arg(long, default_value = "auto", value_name = "POSE")]
     pub bind_pose: vkskin::anim::BindPose,
 }

@@ -11,7 +11,9 @@
 //! 2. **What is left out.** Small bones that would poke out as sticks or lumps get no cone:
 //!    - the head is one ball ([`head_ball`]) on a neck at least half as thick; the bones of the head
 //!      joint and below (MakeHuman's face, eyes, tongue; mh2bot's eyebrows) lie in it and are
-//!      left out;
+//!      left out; a joint of theirs that stands out of the ball (lips, eyes, brows: a face is
+//!      not round) gets a short cone out to it from the ball's centre, so that the mannequin
+//!      still holds every joint it is bound to;
 //!    - a side branch far shorter than its siblings (MakeHuman's breasts beside the spine, under
 //!      30% of the longest sibling chain) keeps the bone that leads to it but not its own bones;
 //!    - a root whose children all sit at one point away from it is a handle, not body
@@ -23,12 +25,15 @@
 //!    other cone near it, the way from one to the other along the bones is compared with the
 //!    straight distance between them. Where it is more than 3 to 5 times
 //!    longer, and longer than 15–30% of the skeleton's size (so not between the fingers of a
-//!    hand), the two are unrelated there: they are not blended, and an empty wall of about two
+//!    hand), the two are unrelated there — unless both lie within a fifth of the size of the
+//!    joint where their bones meet ([`COMPACT`]: the toes of a foot, strung from the ankle on
+//!    long metatarsals, are far apart along the bones but one foot) — and are not blended: an empty wall of about two
 //!    grid cells (less for thin parts) is kept between them. Bones whose ends are at most two
 //!    joints apart (a bone and its child, a neck and a collar bone) are always related. So a rest
 //!    pose with limbs against the body may give several closed pieces (a hand sunk into a
-//!    thigh is cut off: the figure needs a bind pose with the limbs apart); one whose limbs are
-//!    apart (T-pose) gives one.
+//!    thigh is cut off: the figure needs a bind pose with the limbs apart, which
+//!    `--bind-pose auto` looks for, `anim::bind_pose::touching`); one whose limbs are apart
+//!    (T-pose) gives one.
 //! 4. **Meshing.** Marching cubes on a grid whose spacing is chosen for the requested triangle
 //!    count, one z-slab at a time (memory grows with a few slabs, not the volume, so a million
 //!    triangles are cheap; the slabs' fields are made on all cores). Each cell's surface is read from its faces, and the one ambiguous
