@@ -888,20 +888,34 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
                 }
             }
         }
+        let first_face = body.cones.len();
         for j in 0..n {
-            if in_head[j] && !covered[j] && (pos[j] - ball.a).length() > 0.9 * ball.r0 {
-                let face = Cone {
-                    joint: j as u32,
-                    a: ball.a,
-                    b: pos[j],
-                    r0: 0.3 * ball.r0,
-                    r1: 0.15 * ball.r0,
-                };
-                // From the head (the ball's centre stands for its joint) to the face joint:
-                // so it always blends with the ball and the other face cones, never walled off.
-                body.ends.push([head_joint as u32, j as u32]);
-                body.cones.push(face);
+            let out = pos[j] - ball.a;
+            let len = out.length();
+            if !in_head[j] || covered[j] || len <= 0.9 * ball.r0 {
+                continue;
             }
+            // A joint well inside the cone of a neighbour (a lip's many joints) needs none of
+            // its own: fewer cones crowding the head, which every sample there tests.
+            if body.cones[first_face..]
+                .iter()
+                .any(|c| c.distance(pos[j]) < -0.5 * c.r1)
+            {
+                continue;
+            }
+            // From inside the ball (so that it grows out of it) rather than from its centre:
+            // a shorter cone, in fewer samples' way.
+            let face = Cone {
+                joint: j as u32,
+                a: ball.a + out * (0.6 * ball.r0 / len),
+                b: pos[j],
+                r0: 0.3 * ball.r0,
+                r1: 0.15 * ball.r0,
+            };
+            // Its ends are the head joint (the ball stands for it) and the face joint: so it
+            // always blends with the ball and the other face cones, never walled off.
+            body.ends.push([head_joint as u32, j as u32]);
+            body.cones.push(face);
         }
     }
     let mut has_cone = vec![false; n];
