@@ -875,11 +875,10 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
         };
         push(&mut body, neck, NO_JOINT);
         push(&mut body, ball, NO_JOINT);
-        // The face: a joint of the head whose bones were left out for lying near the ball but
-        // that is not in it (lips, a tongue, eyes and brows stand out of a round head) gets a
-        // short cone out to it from the ball's centre, so that the head still holds every
-        // joint it is bound to (and a face that moves, moves its own skin). Only the joints the
-        // ball misses: a ball that holds them all is left as it was.
+        // The face: joints of the head whose bones were left out for lying near the ball but
+        // that are not in it (lips, a tongue, eyes and brows stand out of a round head) get a
+        // cone out to them from the ball, so that the head still holds every joint it is bound
+        // to. Only the joints the ball misses: a ball that holds them all is left as it was.
         let mut covered = vec![false; n];
         for (c, ends) in body.cones.iter().zip(&body.ends) {
             for (&e, at) in ends.iter().zip([c.a, c.b]) {
@@ -888,32 +887,67 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
                 }
             }
         }
-        let first_face = body.cones.len();
-        for j in 0..n {
-            let out = pos[j] - ball.a;
-            let len = out.length();
-            if !in_head[j] || covered[j] || len <= 0.9 * ball.r0 {
-                continue;
+        let out: Vec<usize> = (0..n)
+            .filter(|&j| in_head[j] && !covered[j] && (pos[j] - ball.a).length() > 0.9 * ball.r0)
+            .collect();
+        // First one cone for them all, a face: from the ball's centre (its radius there) out
+        // towards their middle, just long enough to reach each and just wide enough to hold
+        // each, at most as wide as the ball (a jaw, a brow). One cone, because every sample
+        // of the head tests every cone there: thirty small ones, one per lip and eyelid joint,
+        // made the head the costliest part of the figure.
+        let margin = 0.1 * ball.r0;
+        if !out.is_empty() {
+            let middle = out.iter().map(|&j| pos[j]).sum::<Vec3>() / out.len() as f32;
+            let dir = (middle - ball.a).try_normalize().unwrap_or(up);
+            let reach = out
+                .iter()
+                .map(|&j| (pos[j] - ball.a).dot(dir))
+                .fold(0.0f32, f32::max);
+            if reach > 0.0 {
+                let wide = out
+                    .iter()
+                    .filter_map(|&j| {
+                        let along = (pos[j] - ball.a).dot(dir);
+                        let t = along / reach;
+                        let off = (pos[j] - (ball.a + dir * along)).length();
+                        // r0 + t·(r1 − r0) ≥ off + margin at this joint's place on the axis.
+                        (t > 1e-3).then(|| ball.r0 + (off + margin - ball.r0) / t)
+                    })
+                    .fold(0.3 * ball.r0, f32::max)
+                    .min(ball.r0);
+                let face = Cone {
+                    joint: head_joint as u32,
+                    a: ball.a,
+                    b: ball.a + dir * reach,
+                    r0: ball.r0,
+                    r1: wide,
+                };
+                // Its ends are the head joint's (the ball stands for it): so it always blends
+                // with the ball and what else hangs in the head, never walled off.
+                body.ends.push([head_joint as u32, NO_JOINT]);
+                body.cones.push(face);
             }
-            // A joint well inside the cone of a neighbour (a lip's many joints) needs none of
-            // its own: fewer cones crowding the head, which every sample there tests.
+        }
+        // Then a short cone of its own for a joint that face does not hold (one far to a side).
+        let first_face = body.cones.len().saturating_sub(1);
+        for &j in &out {
             if body.cones[first_face..]
                 .iter()
-                .any(|c| c.distance(pos[j]) < -0.5 * c.r1)
+                .any(|c| c.distance(pos[j]) < -margin)
             {
                 continue;
             }
+            let to = pos[j] - ball.a;
+            let len = to.length();
             // From inside the ball (so that it grows out of it) rather than from its centre:
             // a shorter cone, in fewer samples' way.
             let face = Cone {
                 joint: j as u32,
-                a: ball.a + out * (0.6 * ball.r0 / len),
+                a: ball.a + to * (0.6 * ball.r0 / len),
                 b: pos[j],
                 r0: 0.3 * ball.r0,
                 r1: 0.15 * ball.r0,
             };
-            // Its ends are the head joint (the ball stands for it) and the face joint: so it
-            // always blends with the ball and the other face cones, never walled off.
             body.ends.push([head_joint as u32, j as u32]);
             body.cones.push(face);
         }
