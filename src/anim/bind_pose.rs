@@ -375,8 +375,8 @@ pub const CONTACT: f32 = 0.06;
 const LONG_BONE: f32 = 0.08;
 
 /// Above this many bones [`touching`] does not look: it compares every point with every bone,
-/// for each frame `auto` tries (500 bones: about 50 million comparisons over 200 frames, a
-/// tenth of a second; real rigs have a few hundred bones at most, MakeHuman's 212).
+/// for each frame `auto` tries (500 bones: at most 50 million comparisons over 200 frames, a
+/// fraction of a second; real rigs have a few hundred bones at most, MakeHuman's 212).
 const CONTACT_MAX_BONES: usize = 500;
 
 /// Whether a limb lies against an unrelated part of the body, and where (one phrase), or
@@ -384,8 +384,11 @@ const CONTACT_MAX_BONES: usize = 500;
 /// that is far from it along the bones — the way from one to the other along the bones more
 /// than five times the straight distance and more than 30% of the size, the mannequin's own
 /// test for parts that touch only by accident of the pose (`mesh::mannequin`, "Blended, but
-/// not welded"). A hand hanging against a thigh is one (CMU's jumping jacks at rest); the
-/// fingers of one hand, a knee against its own hip, are not.
+/// not welded") — and the point hanging more than 30% of the size below the joint where the
+/// two ways meet. Only bones of at least [`LONG_BONE`] of the size count, and two joints at
+/// most two bones apart are always related. A hand hanging against a thigh is one (CMU's
+/// jumping jacks at rest); the fingers of one hand, a knee against its own hip, a face's fan
+/// of bones, siblings that start at one place (mh2bot's shoulders and neck) are not.
 ///
 /// Why the bind pose cares: the mannequin keeps such parts apart by a wall, and a hand sunk
 /// into a thigh is cut off by it; bound with the limbs apart, every part gets its own body.
