@@ -1111,3 +1111,71 @@ fn write_star_walk() {
     std::fs::copy(&file, to).unwrap();
     let _ = std::fs::remove_dir_all(file.parent().unwrap());
 }
+
+/// A hand-made figure, 170 units tall, with the arms hanging straight down (`down`) or held
+/// out (a T-pose): positions in the world, turned into OFFSETs.
+fn figure_with_arms(down: bool) -> vkskin::anim::Skeleton {
+    let hand = |x: f32| {
+        if down {
+            [x, 78.0, 0.0]
+        } else {
+            [x * 5.0, 145.0, 0.0]
+        }
+    };
+    let elbow = |x: f32| {
+        if down {
+            [x, 115.0, 0.0]
+        } else {
+            [x * 3.0, 145.0, 0.0]
+        }
+    };
+    let at: &[(&str, Option<usize>, [f32; 3])] = &[
+        ("Hips", None, [0.0, 95.0, 0.0]),
+        ("Spine", Some(0), [0.0, 110.0, 0.0]),
+        ("Neck", Some(1), [0.0, 150.0, 0.0]),
+        ("Head", Some(2), [0.0, 170.0, 0.0]),
+        ("LeftArm", Some(1), [16.0, 145.0, 0.0]),
+        ("LeftElbow", Some(4), elbow(16.0)),
+        ("LeftHand", Some(5), hand(14.0)),
+        ("RightArm", Some(1), [-16.0, 145.0, 0.0]),
+        ("RightElbow", Some(7), elbow(-16.0)),
+        ("RightHand", Some(8), hand(-14.0)),
+        ("LeftUpLeg", Some(0), [9.0, 90.0, 0.0]),
+        ("LeftLeg", Some(10), [9.0, 48.0, 0.0]),
+        ("LeftFoot", Some(11), [9.0, 6.0, 0.0]),
+        ("RightUpLeg", Some(0), [-9.0, 90.0, 0.0]),
+        ("RightLeg", Some(13), [-9.0, 48.0, 0.0]),
+        ("RightFoot", Some(14), [-9.0, 6.0, 0.0]),
+    ];
+    let joints = at
+        .iter()
+        .map(|&(name, parent, p)| {
+            let from = parent.map_or(Vec3::ZERO, |q| Vec3::from_array(at[q].2));
+            common::joint(name, parent, Vec3::from_array(p) - from)
+        })
+        .collect();
+    vkskin::anim::Skeleton {
+        joints,
+        end_sites: Vec::new(),
+    }
+}
+
+/// `touching` finds hands hanging against the thighs (5 units off a thigh's axis, 3% of the
+/// height), and nothing in a T-pose: no clip's rest pose is needed to see it.
+#[test]
+fn hands_against_the_thighs_are_touching_and_a_t_pose_is_not() {
+    use vkskin::anim::bind_pose::{plausible, touching};
+    let down = figure_with_arms(true);
+    let contact = touching(&down, &down.rest_world());
+    assert!(
+        contact
+            .as_deref()
+            .is_some_and(|c| c.contains("Hand") && c.contains("UpLeg")),
+        "{contact:?}"
+    );
+    // Still a figure: the limbs touching only make it a poorer pose to build the mannequin in.
+    assert_eq!(plausible(&down, &down.rest_world()), Ok(()));
+    let t = figure_with_arms(false);
+    assert_eq!(touching(&t, &t.rest_world()), None);
+    assert_eq!(plausible(&t, &t.rest_world()), Ok(()));
+}
