@@ -11,7 +11,9 @@
 //! 2. **What is left out.** Small bones that would poke out as sticks or lumps get no cone:
 //!    - the head is one ball ([`head_ball`]) on a neck at least half as thick; the bones of the head
 //!      joint and below (MakeHuman's face, eyes, tongue; mh2bot's eyebrows) lie in it and are
-//!      left out;
+//!      left out; a joint of theirs that stands out of the ball (lips, eyes, brows: a face is
+//!      not round) gets a short cone out to it from the ball's centre, so that the mannequin
+//!      still holds every joint it is bound to;
 //!    - a side branch far shorter than its siblings (MakeHuman's breasts beside the spine, under
 //!      30% of the longest sibling chain) keeps the bone that leads to it but not its own bones;
 //!    - a root whose children all sit at one point away from it is a handle, not body
@@ -23,12 +25,15 @@
 //!    other cone near it, the way from one to the other along the bones is compared with the
 //!    straight distance between them. Where it is more than 3 to 5 times
 //!    longer, and longer than 15–30% of the skeleton's size (so not between the fingers of a
-//!    hand), the two are unrelated there: they are not blended, and an empty wall of about two
+//!    hand), the two are unrelated there — unless both lie within a fifth of the size of the
+//!    joint where their bones meet ([`COMPACT`]: the toes of a foot, strung from the ankle on
+//!    long metatarsals, are far apart along the bones but one foot) — and are not blended: an empty wall of about two
 //!    grid cells (less for thin parts) is kept between them. Bones whose ends are at most two
 //!    joints apart (a bone and its child, a neck and a collar bone) are always related. So a rest
 //!    pose with limbs against the body may give several closed pieces (a hand sunk into a
-//!    thigh is cut off: the figure needs a bind pose with the limbs apart); one whose limbs are
-//!    apart (T-pose) gives one.
+//!    thigh is cut off: the figure needs a bind pose with the limbs apart, which
+//!    `--bind-pose auto` looks for, `anim::bind_pose::touching`); one whose limbs are apart
+//!    (T-pose) gives one.
 //! 4. **Meshing.** Marching cubes on a grid whose spacing is chosen for the requested triangle
 //!    count, one z-slab at a time (memory grows with a few slabs, not the volume, so a million
 //!    triangles are cheap; the slabs' fields are made on all cores). Each cell's surface is read from its faces, and the one ambiguous
@@ -471,7 +476,17 @@ struct Body {
     ends: Vec<[u32; 2]>,
     tree: Tree,
     size: f32,
+    /// Every joint's position (the mesh's frame), for [`COMPACT`].
+    joints_at: Vec<Vec3>,
 }
+
+/// Two cones whose bones meet at a joint within this share of the figure's size of every end
+/// of both are parts of one compact limb end (the toes of a foot, the fingers of a hand, a
+/// face) and always blend. The way along the bones alone does not say so: MakeHuman's toes
+/// hang from the ankle on metatarsals a seventh of the height long, so the way from one toe
+/// tip to the next is more than 15% of the size, and the wall kept between them cut the middle
+/// toes away (joints left outside the mannequin).
+const COMPACT: f32 = 0.2;
 
 /// The joint tree, for the way along the bones between two joints: from each up to their lowest
 /// common ancestor. `up[k][j]` is joint j's ancestor 2^k generations up (binary lifting), so one
@@ -641,6 +656,19 @@ impl Body {
             }
         }
         let (ci, cj) = (&self.cones[i], &self.cones[j]);
+        let meet = self
+            .tree
+            .common(self.ends[i][0] as usize, self.ends[j][0] as usize)
+            .and_then(|c| self.joints_at.get(c));
+        if let Some(&at) = meet {
+            let reach = COMPACT * self.size;
+            if [ci.a, ci.b, cj.a, cj.b]
+                .iter()
+                .all(|p| p.distance(at) <= reach)
+            {
+                return Relation::Blend;
+            }
+        }
         let lengths = [(ci.b - ci.a).length(), (cj.b - cj.a).length()];
         // The way between any two points of the cones is at most the shortest way between
         // their ends plus both lengths; where even that is within 15% of the size,
@@ -718,6 +746,7 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
         ends: Vec::new(),
         tree: Tree::new(&[], |_| 0.0),
         size: 1.0,
+        joints_at: Vec::new(),
     };
     if n == 0 {
         return body;
@@ -725,6 +754,7 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
     let world: Vec<Mat4> = bvh_world.iter().map(|m| mesh_from_bvh * *m).collect();
     let pos: Vec<Vec3> = world.iter().map(|m| m.w_axis.truncate()).collect();
     let ends = skeleton.end_site_positions(&world);
+    body.joints_at = pos.clone();
     let (lo, hi) = bounds(&[pos.as_slice(), ends.as_slice()].concat());
     let mut size = (hi - lo).max_element();
     if size <= 0.0 || !size.is_finite() {
@@ -922,6 +952,82 @@ fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
         };
         push(&mut body, neck, NO_JOINT);
         push(&mut body, ball, NO_JOINT);
+        // The face: joints of the head whose bones were left out for lying near the ball but
+        // that are not in it (lips, a tongue, eyes and brows stand out of a round head) get a
+        // cone out to them from the ball, so that the head still holds every joint it is bound
+        // to. Only the joints the ball misses: a ball that holds them all is left as it was.
+        let mut covered = vec![false; n];
+        for (c, ends) in body.cones.iter().zip(&body.ends) {
+            for (&e, at) in ends.iter().zip([c.a, c.b]) {
+                if e != NO_JOINT && at == pos[e as usize] {
+                    covered[e as usize] = true;
+                }
+            }
+        }
+        let out: Vec<usize> = (0..n)
+            .filter(|&j| in_head[j] && !covered[j] && (pos[j] - ball.a).length() > 0.9 * ball.r0)
+            .collect();
+        // First one cone for them all, a face: from the ball's centre (its radius there) out
+        // towards their middle, just long enough to reach each and just wide enough to hold
+        // each, at most as wide as the ball (a jaw, a brow). One cone, because every sample
+        // of the head tests every cone there: thirty small ones, one per lip and eyelid joint,
+        // made the head the costliest part of the figure.
+        let margin = 0.1 * ball.r0;
+        if !out.is_empty() {
+            let middle = out.iter().map(|&j| pos[j]).sum::<Vec3>() / out.len() as f32;
+            let dir = (middle - ball.a).try_normalize().unwrap_or(up);
+            let reach = out
+                .iter()
+                .map(|&j| (pos[j] - ball.a).dot(dir))
+                .fold(0.0f32, f32::max);
+            if reach > 0.0 {
+                let wide = out
+                    .iter()
+                    .filter_map(|&j| {
+                        let along = (pos[j] - ball.a).dot(dir);
+                        let t = along / reach;
+                        let off = (pos[j] - (ball.a + dir * along)).length();
+                        // r0 + t·(r1 − r0) ≥ off + margin at this joint's place on the axis.
+                        (t > 1e-3).then(|| ball.r0 + (off + margin - ball.r0) / t)
+                    })
+                    .fold(0.3 * ball.r0, f32::max)
+                    .min(ball.r0);
+                let face = Cone {
+                    joint: head_joint as u32,
+                    a: ball.a,
+                    b: ball.a + dir * reach,
+                    r0: ball.r0,
+                    r1: wide,
+                };
+                // Its ends are the head joint's (the ball stands for it): so it always blends
+                // with the ball and what else hangs in the head, never walled off.
+                body.ends.push([head_joint as u32, NO_JOINT]);
+                body.cones.push(face);
+            }
+        }
+        // Then a short cone of its own for a joint that face does not hold (one far to a side).
+        let first_face = body.cones.len().saturating_sub(1);
+        for &j in &out {
+            if body.cones[first_face..]
+                .iter()
+                .any(|c| c.distance(pos[j]) < -margin)
+            {
+                continue;
+            }
+            let to = pos[j] - ball.a;
+            let len = to.length();
+            // From inside the ball (so that it grows out of it) rather than from its centre:
+            // a shorter cone, in fewer samples' way.
+            let face = Cone {
+                joint: j as u32,
+                a: ball.a + to * (0.6 * ball.r0 / len),
+                b: pos[j],
+                r0: 0.3 * ball.r0,
+                r1: 0.15 * ball.r0,
+            };
+            body.ends.push([head_joint as u32, j as u32]);
+            body.cones.push(face);
+        }
     }
     let mut has_cone = vec![false; n];
     for c in &body.cones {
