@@ -193,8 +193,10 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
     if text.starts_with(b"; FBX") {
         return Some(Foreign::Fbx);
     }
-    // glTF JSON names its `"asset"` (required by the specification), usually first.
-    if text.starts_with(b"{") && head.windows(7).any(|w| w == b"\"asset\"") {
+    // glTF JSON names its `"asset"` object (required by the specification), usually first:
+    // `"asset": {`, so that another JSON file with a key of that name (a weight file) is not
+    // taken for one.
+    if text.starts_with(b"{") && names_an_asset_object(text) {
         return Some(Foreign::Gltf);
     }
     let extension = path.extension()?.to_str()?.to_ascii_lowercase();
@@ -204,6 +206,20 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
         "fbx" => Some(Foreign::Fbx),
         _ => None,
     }
+}
+
+/// Whether JSON text has a key `"asset"` whose value is an object (`"asset" : {`).
+fn names_an_asset_object(text: &[u8]) -> bool {
+    const KEY: &[u8] = b"\"asset\"";
+    (0..text.len().saturating_sub(KEY.len() - 1))
+        .filter(|&at| text[at..].starts_with(KEY))
+        .any(|at| {
+            let mut rest = text[at + KEY.len()..]
+                .iter()
+                .copied()
+                .filter(|b| !b.is_ascii_whitespace());
+            rest.next() == Some(b':') && rest.next() == Some(b'{')
+        })
 }
 
 /// The first byte of `head` that BVH or JSON text cannot hold, its line, and whether it is
@@ -488,6 +504,15 @@ mod tests {
         );
         assert_eq!(foreign(none, b"{\n \"asset\": {}}"), Some(Foreign::Gltf));
         assert_eq!(foreign(none, b"{\"weights\": {}}"), None);
+        // Another JSON file with an "asset" key that is not glTF's object (a weight file).
+        assert_eq!(
+            foreign(none, b"{\"asset\": \"robot\", \"weights\": {}}"),
+            None
+        );
+        assert_eq!(
+            foreign(none, b"{\"asset\"\n  :\t{\"version\": \"2.0\"}}"),
+            Some(Foreign::Gltf)
+        );
         assert_eq!(foreign(none, b"HIERARCHY"), None);
         assert_eq!(foreign(Path::new("a.GLB"), b""), Some(Foreign::Glb));
         assert_eq!(foreign(Path::new("a.gltf"), b""), Some(Foreign::Gltf));

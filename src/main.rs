@@ -158,6 +158,20 @@ fn did_you_mean(e: &clap::Error) -> String {
 /// and clap, asked for `--output` and `--crowd`, would say that `--crowd` is required. The
 /// mistake is the missing `-o`: say that, and what became of the file.
 fn forgotten_output(e: &clap::Error) -> Option<String> {
+    // `skin walk.bvh out.obj`, `mannequin walk.bvh M.obj`: a second file where the command
+    // takes one, and the command writes an output.
+    if e.kind() == ErrorKind::UnknownArgument {
+        let Some(ContextValue::String(arg)) = e.get(ContextKind::InvalidArg) else {
+            return None;
+        };
+        if arg.starts_with('-') || !subcommand_takes_output() {
+            return None;
+        }
+        let shown = vkskin::input::escaped(arg);
+        return Some(format!(
+            "-o is missing: to write {shown}, give -o {shown} (the command reads one file)"
+        ));
+    }
     if e.kind() != ErrorKind::MissingRequiredArgument {
         return None;
     }
@@ -189,6 +203,16 @@ fn forgotten_output(e: &clap::Error) -> Option<String> {
         "-o is missing: to write {last}, give -o {last} (a second file after FILE is read as \
          another clip for --crowd N)"
     ))
+}
+
+/// Whether the subcommand named on the command line has an `-o`/`--output`.
+fn subcommand_takes_output() -> bool {
+    use clap::CommandFactory;
+    let cli = cli::Cli::command();
+    std::env::args()
+        .nth(1)
+        .and_then(|n| cli.find_subcommand(&n).cloned())
+        .is_some_and(|sub| sub.get_arguments().any(|a| a.get_id() == "output"))
 }
 
 /// `usage: vkskin SUBCOMMAND ...` for the subcommand named on the command line, else the

@@ -223,6 +223,15 @@ pub fn check_mannequin_size(
     points.extend(skeleton.end_site_positions(&world));
     let (lo, hi) = obj::bounds(&points);
     let size = (hi - lo).max_element();
+    if size == 0.0 {
+        // No --scale helps here: every OFFSET is zero.
+        return Err(RigError::Size {
+            file: file.to_string(),
+            message: "every joint and End Site lies at one point (all OFFSETs are zero): there \
+                      is no figure to build a mannequin around (give a mesh with --mesh)"
+                .to_string(),
+        });
+    }
     // An End Site that overflowed (the only points not checked above) makes the size infinite.
     if !(MANNEQUIN_SIZES.contains(&size) && points.iter().all(|p| p.is_finite())) {
         return Err(RigError::Size {
@@ -625,9 +634,13 @@ impl Rig {
                 file: name.to_string(),
                 message: format!(
                     "joint \"{}\" is not finite in the mesh's frame at --scale {} (its \
-                     OFFSETs are too large for 32-bit floats at this scale)",
+                     {} too large for 32-bit floats at this scale)",
                     shorten(&skeleton.joints[j].name),
-                    options.scale
+                    options.scale,
+                    match pose.frame {
+                        Some(f) => format!("OFFSETs or frame {f}'s channel values are"),
+                        None => "OFFSETs are".to_string(),
+                    }
                 ),
             });
         }

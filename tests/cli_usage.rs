@@ -98,6 +98,31 @@ fn a_forgotten_o_is_named_as_such_not_as_a_missing_crowd() {
     assert!(msg.contains("--output <OUTPUT>"), "{msg}");
 }
 
+/// The same mistake on the commands that take one file: `skin walk.bvh out.obj` said only
+/// "unexpected argument 'out.obj' found".
+#[test]
+fn a_forgotten_o_on_a_one_file_command_is_named_too() {
+    let walk = walk();
+    for (args, file) in [
+        (
+            vec!["skin", walk.as_str(), "out.obj", "--frame", "0"],
+            "out.obj",
+        ),
+        (vec!["mannequin", walk.as_str(), "M.obj"], "M.obj"),
+        (vec!["demo-bvh", "x.bvh"], "x.bvh"),
+    ] {
+        let (msg, usage) = usage_error(&args);
+        assert!(
+            msg.contains("-o is missing") && msg.contains(&format!("-o {file}")),
+            "{args:?}: {msg}"
+        );
+        assert!(usage.starts_with("usage: vkskin "), "{usage}");
+    }
+    // A command without -o keeps clap's message.
+    let (msg, _) = usage_error(&["info", &walk, "extra.bvh"]);
+    assert!(msg.contains("unexpected argument 'extra.bvh'"), "{msg}");
+}
+
 /// `--help > /dev/full` claimed success (exit 0) with nothing written.
 #[test]
 fn help_to_a_full_disk_is_an_error() {
@@ -114,7 +139,10 @@ fn help_to_a_full_disk_is_an_error() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
-        assert!(err.contains("cannot write to standard output"), "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write to standard output"),
+            "{args:?}: {err}"
+        );
     }
 }
 

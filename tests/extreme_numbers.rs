@@ -264,6 +264,7 @@ fn scale_out_of_range_is_one_line_naming_the_flag() {
 #[test]
 fn a_pose_that_overflows_is_refused_by_every_command() {
     let bvh = write("rot3e38.bvh", &figure(1.0, "", "3e38"));
+    let good = write("rot3e38-good.bvh", &figure(1.0, "", "0"));
     let obj = scratch("rot3e38.obj");
     let png = scratch("rot3e38.png");
     let gif = scratch("rot3e38.gif");
@@ -288,6 +289,23 @@ fn a_pose_that_overflows_is_refused_by_every_command() {
         vec!["view", &bvh],
         vec!["bind", &bvh, "--bind-pose", "frame:2"],
         vec!["mannequin", &bvh, "--bind-pose", "frame:2", "-o", &obj],
+        // A crowd plays every frame of every clip, on both paths, in a window too.
+        vec!["render", &bvh, "--crowd", "4", "--all", "-o", &gif],
+        vec![
+            "render",
+            &bvh,
+            "--crowd",
+            "4",
+            "--all",
+            "--crowd-path",
+            "palettes",
+            "-o",
+            &gif,
+        ],
+        vec![
+            "render", &good, &bvh, "--crowd", "4", "--frame", "0", "-o", &png,
+        ],
+        vec!["view", &good, &bvh, "--crowd", "4"],
     ] {
         for p in [&obj, &png, &gif] {
             let _ = std::fs::remove_file(p);
@@ -395,4 +413,26 @@ fn frame_time_and_frame_count_have_ranges() {
     let run = vkskin_within(LIMIT, &["info", &write("ft-good.bvh", &good)]);
     assert_eq!(run.code, Some(0), "{}", run.stderr);
     assert!(!run.stdout.contains("inf fps"), "{}", run.stdout);
+}
+
+/// A skeleton whose every OFFSET is zero has no size: no `--scale` helps, so the message must
+/// not suggest one (it said "0e0 mesh units across ... change --scale").
+#[test]
+fn a_skeleton_of_zero_size_is_named_as_such() {
+    let bvh = write(
+        "zero-size.bvh",
+        "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n \
+         JOINT b\n {\n  OFFSET 0 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  \
+         {\n   OFFSET 0 0 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 0 0 0\n",
+    );
+    let obj = scratch("zero-size.obj");
+    let err = one_error_line(
+        &vkskin_within(LIMIT, &["mannequin", &bvh, "-o", &obj]),
+        "mannequin",
+    );
+    assert!(
+        err.contains(&bvh) && err.contains("all OFFSETs are zero") && !err.contains("--scale"),
+        "{err}"
+    );
+    assert!(!Path::new(&obj).exists());
 }

@@ -361,6 +361,17 @@ impl Clip {
         self.check_finite(PoseAt::Time(seconds), world)
     }
 
+    /// [`Clip::check_finite_at_frame`] for every frame: for a command that may show any of them
+    /// (a crowd plays every frame of every clip; the times between blend two checked frames).
+    pub fn check_every_frame(&self) -> Result<(), NonFinite> {
+        let mut world = Vec::new();
+        for frame in 0..self.frame_count() {
+            self.world_at_frame(frame, &mut world);
+            self.check_finite_at_frame(frame, &world)?;
+        }
+        Ok(())
+    }
+
     /// [`Clip::check_finite_at_frame`] for any pose.
     pub fn check_finite(&self, at: PoseAt, world: &[Mat4]) -> Result<(), NonFinite> {
         let Some(joint) = world.iter().position(|m| !m.is_finite()) else {

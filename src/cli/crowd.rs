@@ -31,12 +31,17 @@ pub fn scene(
         return Err(vkskin::crowd::CrowdError::Count(count).into());
     }
     let rig = load_rig(args)?;
+    // Every member may show any frame of any clip: a frame whose values overflow (a rotation
+    // of 3e38) is one line naming its file, frame and joint, before any bake or device work,
+    // as in `render` and `view` without a crowd.
+    rig.check_every_frame()?;
     let mut clips = Vec::with_capacity(more.len());
     for path in more {
-        clips.push((
-            vkskin::input::shown_path(path),
-            super::load_clip(path, args.translation)?,
-        ));
+        let name = vkskin::input::shown_path(path);
+        let clip = super::load_clip(path, args.translation)?;
+        clip.check_every_frame()
+            .map_err(|e| format!("{name}: {e}"))?;
+        clips.push((name, clip));
     }
     let mode = super::blend_mode(blend, &rig);
     let options = CrowdOptions {
