@@ -173,7 +173,7 @@ pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error
     if path.is_dir() {
         return Err(format!(
             "{}: is a folder; name {what}",
-            vkskin::input::shown_path(&path)
+            vkskin::input::shown_path(path)
         )
         .into());
     }
@@ -181,8 +181,8 @@ pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error
         if !parent.is_dir() {
             return Err(format!(
                 "{}: cannot write there: {} is not a folder",
-                vkskin::input::shown_path(&path),
-                vkskin::input::shown_path(&parent)
+                vkskin::input::shown_path(path),
+                vkskin::input::shown_path(parent)
             )
             .into());
         }
