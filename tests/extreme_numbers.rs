@@ -436,3 +436,20 @@ fn a_skeleton_of_zero_size_is_named_as_such() {
     );
     assert!(!Path::new(&obj).exists());
 }
+
+/// A joint's name is the file's text: in the one line about an overflowing pose, an escape
+/// character in it is shown as `\x1b`, never sent to the terminal raw.
+#[test]
+fn the_overflowing_joint_is_named_with_control_characters_escaped() {
+    let bvh = write(
+        "rot3e38-esc.bvh",
+        &figure(1.0, "", "3e38").replace("JOINT LeftForeArm", "JOINT Left\u{1b}[2JForeArm"),
+    );
+    let obj = scratch("rot3e38-esc.obj");
+    let err = one_error_line(
+        &vkskin_within(LIMIT, &["skin", &bvh, "--frame", "2", "-o", &obj]),
+        "skin",
+    );
+    assert!(err.contains("Left\\x1b[2JForeArm"), "{err}");
+    assert!(!err.contains('\u{1b}'), "{err:?}");
+}

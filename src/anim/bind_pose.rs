@@ -517,6 +517,8 @@ fn bone_parent_joint(
     skeleton.joints[bones[i].joint].parent
 }
 
+/// A joint's name for a message: at most 40 characters, control characters escaped (it is
+/// the file's text, and goes to a terminal).
 fn short_name(name: &str) -> String {
-    name.chars().take(40).collect()
+    crate::input::escaped(&name.chars().take(40).collect::<String>())
 }

@@ -144,9 +144,12 @@ pub fn check_clip_time(
 ) -> Result<(), Error> {
     check_time(seconds)?;
     let duration = clip.duration();
-    // A hair of slack for times typed with fewer digits than the frame time has
-    // (`--time 2.4` on a clip of 289 frames at 1/120 s lasts 2.4000000000000004 s).
-    let slack = 1e-9 * duration.max(1.0);
+    // Slack for times typed with fewer digits than the frame time has: the duration as this
+    // message and `info` print it (4 decimals) must be accepted (`--time 2.4` on a clip of 72
+    // frames at 0.0333333 s, which lasts 2.3999976 s), but never half a frame or more, so a
+    // time accepted past the end is still the last frame (the pose there is clamped to it).
+    let printed = 5e-5_f64.min(clip.frame_time() / 2.0);
+    let slack = (1e-9 * duration.max(1.0)).max(printed);
     if seconds < -slack || seconds > duration + slack {
         return Err(format!(
             "{}: {flag} {seconds} is out of range: the clip's times are 0 to {} s",
@@ -158,11 +161,19 @@ pub fn check_clip_time(
     Ok(())
 }
 
-/// A number of seconds with at most 4 decimals and no trailing zeros (`2.4`, `0.0083`).
+/// A number of seconds with at most 4 decimals and no trailing zeros (`2.4`, `0.0083`), or
+/// 4 significant digits below a hundredth (`7.2e-5`), where 4 decimals would round away the
+/// very digits that tell the limit.
 fn short(seconds: f64) -> String {
-    let s = format!("{seconds:.4}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
+    let trim = |s: &str| s.trim_end_matches('0').trim_end_matches('.').to_string();
+    if seconds != 0.0 && seconds.abs() < 0.01 {
+        let s = format!("{seconds:.3e}");
+        return match s.split_once('e') {
+            Some((mantissa, exponent)) => format!("{}e{exponent}", trim(mantissa)),
+            None => s,
+        };
+    }
+    trim(&format!("{seconds:.4}"))
 }
 
 /// Refuses an output file name that cannot be written, before any work: an existing folder (a

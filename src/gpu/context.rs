@@ -329,7 +329,7 @@ fn choose(
                 .collect::<Vec<_>>()
                 .join(", ");
             return Err(Error::DeviceNotFound {
-                selector: sel.to_string(),
+                selector: crate::input::escaped(sel),
                 available: if available.is_empty() {
                     "none".into()
                 } else {
