@@ -672,6 +672,7 @@ impl Rig {
                 &mesh,
                 &mesh_name,
                 skeleton,
+                &pose.world,
                 mesh_from_bvh,
                 &binding,
                 options.scale,
@@ -998,7 +999,8 @@ impl Rig {
     /// (a sign of a wrong binding or alignment), and that distance.
     pub fn far_vertices(&self) -> (usize, f32) {
         let skeleton = &self.clip.skeleton;
-        let (lo, hi) = obj::bounds(&bind::rest_points(skeleton, self.mesh_from_bvh));
+        // The skeleton's size in the pose the mesh is bound in (already in the mesh's frame).
+        let (lo, hi) = obj::bounds(&bind::pose_points(skeleton, &self.rest_world, Mat4::IDENTITY));
         let limit = 0.25 * (hi - lo).max_element();
         let segments = bind::segments(skeleton, &self.rest_world);
         let far = self
@@ -1071,13 +1073,14 @@ fn hide_groups(
     Ok(())
 }
 
-/// A [`RigWarning::SizeMismatch`] when the mesh (its triangles' vertices) and the rest-pose
-/// skeleton (joints and End Sites, in the mesh's frame) differ in height more than
+/// A [`RigWarning::SizeMismatch`] when the mesh (its triangles' vertices) and the skeleton in
+/// its bind pose `bvh_world` (joints and End Sites, in the mesh's frame) differ in height more than
 /// [`FIT_HEIGHT`] allows, or share less than half the taller one's height. `scale` is the `--scale` the rig was made with.
 fn size_mismatch(
     mesh: &Mesh,
     mesh_name: &str,
     skeleton: &Skeleton,
+    bvh_world: &[Mat4],
     mesh_from_bvh: Mat4,
     binding: &Binding,
     scale: f32,
@@ -1096,7 +1099,9 @@ fn size_mismatch(
         .map(|(p, _)| *p)
         .collect();
     let (lo, hi) = obj::bounds(&drawn);
-    let (a, b) = obj::bounds(&bind::rest_points(skeleton, mesh_from_bvh));
+    // In the pose the mesh is bound in: a star rest pose (Rokoko) bound in a frame is as tall
+    // as that frame's figure, not as its flat star.
+    let (a, b) = obj::bounds(&bind::pose_points(skeleton, bvh_world, mesh_from_bvh));
     // The mesh's frame is Y-up.
     let (mesh_height, skeleton_height) = (hi.y - lo.y, b.y - a.y);
     if !(mesh_height > 0.0 && skeleton_height > 0.0 && mesh_height.is_finite()) {

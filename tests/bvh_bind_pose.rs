@@ -1179,3 +1179,30 @@ fn hands_against_the_thighs_are_touching_and_a_t_pose_is_not() {
     assert_eq!(touching(&t, &t.rest_world()), None);
     assert_eq!(plausible(&t, &t.rest_world()), Ok(()));
 }
+
+/// The walk's own mannequin, given as `--mesh` to the star walk: it fits, as it fits the walk.
+/// The fit check measured the skeleton in its rest pose, the flat star, and warned that the mesh
+/// was 1.3 (or, bound in frame 0, 9.9) times its height, with a `--scale` that broke the figure.
+#[test]
+fn a_mesh_made_for_the_walk_fits_the_star_walk_bound_in_a_frame() {
+    let (file, _) = star_walk_file(StarStyle::Orient, "fit");
+    let dir = file.parent().unwrap().to_path_buf();
+    let mesh = dir.join("walk_mannequin.obj");
+    let walk = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/walk.bvh");
+    let out = vkskin(&["mannequin", walk, "-o", mesh.to_str().unwrap()]);
+    assert!(out.status.success());
+    for extra in [&[][..], &["--bind-pose", "frame:0"][..]] {
+        let mut args = vec![
+            "bind",
+            file.to_str().unwrap(),
+            "--mesh",
+            mesh.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let out = vkskin(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {err}");
+        assert!(!err.contains("--scale"), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
