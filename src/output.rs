@@ -2,18 +2,23 @@
 //! (`DIR/frame_0001.png`), and [`AtomicFile`], through which every output of vkskin is written.
 //!
 //! **Nothing half-written under its final name.** Every output to a file (or to a new name) goes
-//! to a temporary file in the same folder (`.NAME.PID.N.vkskin-tmp`) and is renamed into place
+//! to a temporary file in the same folder (`.NAME.PID.N.nsNS.vkskin-tmp`) and is renamed into place
 //! only once it is complete and synced to disk. `rename` within one folder is atomic, so a reader of `walk.gif` sees the old
 //! file or the new one, never a truncated one; on an error (a full disk) the temporary file is
 //! removed and an older `walk.gif` is untouched. A signal (Ctrl-C, `kill`) removes the temporary
 //! files still open too, once [`install_signal_cleanup`] has run (see [`signal`] below). What
 //! no handler can catch (SIGKILL, a power cut) leaves its temporary file behind; a later write
 //! into the same folder removes it once it is ten minutes old and no process of its id runs
-//! (on Linux, by `/proc`; only the user's own files).
+//! (on Linux, by `/proc`, and only in our own PID namespace, which the name records: a writer
+//! in another container on a shared volume is not in our `/proc`; only the user's own files).
 //!
 //! What is not a file is not replaced: a FIFO, a device (`/dev/null`) or `/dev/stdout` is
 //! written straight through, a symlink keeps pointing where it did while its target is
 //! replaced, and a replaced file keeps its mode and owner ([`AtomicFile`] has the rules).
+//!
+//! A PNG sequence leaves a manifest, `.vkskin-sequence`, so that the next, shorter sequence
+//! into the same folder removes the older one's tail, and only frames vkskin provably wrote,
+//! never a user's own `frame_0051.png` ([`Target::remove_older_frames`]).
 //!
 //! GIF frame delays are whole hundredths of a second, so 30 fps cannot be one constant delay
 //! (3.33 cs). Each frame gets the delay that keeps the running total closest to the true time
@@ -82,48 +87,175 @@ impl Target {
     }
 
     /// After a PNG sequence of `written` frames into this folder is complete: removes the
-    /// frames an older, longer sequence left past it (`frame_0051.png` ... after 50 new ones),
-    /// so that the folder holds one sequence, not the new one with the old one's tail. Returns
-    /// how many were removed; nothing to do (0) for a PNG or a GIF.
+    /// frames an **earlier vkskin sequence** left past it (`frame_0051.png` ... after 50 new
+    /// ones), so that the folder holds one sequence, not the new one with the old one's tail;
+    /// then records the new sequence in the folder's manifest. Returns how many frames were
+    /// removed; nothing to do (0) for a PNG or a GIF.
     ///
-    /// Only names of exactly our form ([`frame_name`]: `frame_` and the number, zero-padded
-    /// to 4 digits, no other leading zero, `.png`) with a number above `written`, and only
-    /// files and symlinks (a symlink is removed, not its target): `frame_00051.png`,
-    /// `frame_51.png` or `frame_0051.PNG` are not ours and stay. Called only once the new
-    /// sequence is complete, every frame renamed into place: a render that fails or is
-    /// interrupted keeps the older sequence's tail (and its own frames written so far). A
-    /// frame that cannot be removed is an error naming it: the folder would hold two
-    /// sequences.
+    /// **Only frames provably ours.** `frame_%04d.png` is also what `ffmpeg -i x.mp4
+    /// frame_%04d.png` writes, so a name proves nothing: `-o ./` in a folder of a user's own
+    /// frames must not delete them. Each complete sequence therefore leaves a manifest,
+    /// [`SEQUENCE_MANIFEST`] (`.vkskin-sequence`, written atomically), listing its frames with
+    /// what identifies each file (inode, size, modification time). The next complete sequence
+    /// into the folder removes only frames above its own count that the manifest lists *and*
+    /// that are still exactly the file it recorded (a regular file: not a symlink or a
+    /// folder): a frame the user has replaced or edited since is theirs, and stays. No
+    /// manifest (a user's folder, a sequence from an older vkskin), or one that cannot be
+    /// read, or not exactly our format: nothing is removed.
+    ///
+    /// Called only once the new sequence is complete, every frame renamed into place: a
+    /// render that fails or is interrupted removes nothing and leaves the old manifest as it
+    /// was (its tail frames still match it, so the next complete render removes them). A
+    /// frame that cannot be removed is an error naming it, before the new manifest is
+    /// written, so that the next complete render tries again.
     pub fn remove_older_frames(&self, written: usize) -> Result<usize, OutputError> {
         let Target::Folder(dir) = self else {
             return Ok(0);
         };
-        let entries = std::fs::read_dir(dir)
-            .map_err(|e| error(dir, format!("cannot list the folder: {e}")))?;
+        let manifest = dir.join(SEQUENCE_MANIFEST);
         let mut removed = 0;
-        for entry in entries {
-            let entry = entry.map_err(|e| error(dir, format!("cannot list the folder: {e}")))?;
-            let older = frame_number(&entry.file_name()).is_some_and(|n| n > written as u64);
-            // The entry's own type: a symlink is not followed.
-            let file = entry
-                .file_type()
-                .is_ok_and(|t| t.is_file() || t.is_symlink());
-            if older && file {
-                let path = entry.path();
-                std::fs::remove_file(&path).map_err(|e| {
-                    error(
-                        &path,
-                        format!(
-                            "cannot remove this frame of an older, longer sequence ({e}); \
-                             the {written} new frames are in place"
-                        ),
-                    )
-                })?;
-                removed += 1;
+        for (n, recorded) in read_manifest(&manifest) {
+            if n <= written as u64 {
+                continue;
             }
+            let path = dir.join(frame_name(n as usize));
+            // `symlink_metadata`: a symlink put there since is not followed, and not ours.
+            let same = std::fs::symlink_metadata(&path)
+                .is_ok_and(|meta| meta.is_file() && FrameStamp::of(&meta) == recorded);
+            if !same {
+                continue;
+            }
+            std::fs::remove_file(&path).map_err(|e| {
+                error(
+                    &path,
+                    format!(
+                        "cannot remove this frame of an older, longer sequence ({e}); the \
+                         {written} new frames are in place"
+                    ),
+                )
+            })?;
+            removed += 1;
         }
+        write_manifest(dir, &manifest, written)?;
         Ok(removed)
     }
+}
+
+/// The manifest a complete PNG sequence leaves in its folder: which frames vkskin wrote, so
+/// that the next sequence removes those and no one else's ([`Target::remove_older_frames`]).
+///
+/// A text file: a first line `vkskin-sequence 1`, a line `pattern frame_%04d.png`, a line
+/// `frames N`, then one line per frame that is a regular file, `NUMBER INODE SIZE SECONDS
+/// NANOSECONDS` (the modification time since 1970).
+pub const SEQUENCE_MANIFEST: &str = ".vkskin-sequence";
+
+/// The first line of a [`SEQUENCE_MANIFEST`]: the format and its version.
+const MANIFEST_HEADER: &str = "vkskin-sequence 1";
+
+/// The names a manifest's frames have, as [`frame_name`] makes them.
+const MANIFEST_PATTERN: &str = "pattern frame_%04d.png";
+
+/// A manifest larger than this is not one we wrote (a million frames take about 50 MB): it is
+/// not read, so a strange file cannot make us allocate without bound.
+const MANIFEST_MAX_BYTES: u64 = 64 << 20;
+
+/// What tells one frame file from another with the same name: its inode (a file renamed over
+/// it, as every writer that writes atomically does, has another), its size and its
+/// modification time to the nanosecond (an edit in place changes these).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct FrameStamp {
+    inode: u64,
+    size: u64,
+    seconds: i64,
+    nanos: u32,
+}
+
+impl FrameStamp {
+    fn of(meta: &std::fs::Metadata) -> FrameStamp {
+        #[cfg(unix)]
+        let inode = std::os::unix::fs::MetadataExt::ino(meta);
+        #[cfg(not(unix))]
+        let inode = 0;
+        let (seconds, nanos) = match meta
+            .modified()
+            .map(|t| t.duration_since(std::time::UNIX_EPOCH))
+        {
+            Ok(Ok(d)) => (d.as_secs() as i64, d.subsec_nanos()),
+            // Before 1970, or no time at all: a stamp no file of ours has.
+            _ => (-1, 0),
+        };
+        FrameStamp {
+            inode,
+            size: meta.len(),
+            seconds,
+            nanos,
+        }
+    }
+}
+
+/// The frames a [`SEQUENCE_MANIFEST`] lists, with their stamps; empty when there is none or
+/// it is not exactly our format (then nothing is provably ours).
+fn read_manifest(path: &Path) -> Vec<(u64, FrameStamp)> {
+    use std::io::Read;
+    let Ok(file) = File::open(path) else {
+        return Vec::new();
+    };
+    let mut text = String::new();
+    if file
+        .take(MANIFEST_MAX_BYTES + 1)
+        .read_to_string(&mut text)
+        .is_err()
+        || text.len() as u64 > MANIFEST_MAX_BYTES
+    {
+        return Vec::new();
+    }
+    parse_manifest(&text).unwrap_or_default()
+}
+
+/// The frames of a manifest's text, or `None` when any line is not as [`write_manifest`]
+/// writes it: the header, the pattern, the count, then frames numbered 1 to the count in
+/// increasing order (frames that were not regular files are left out).
+fn parse_manifest(text: &str) -> Option<Vec<(u64, FrameStamp)>> {
+    let mut lines = text.lines();
+    if lines.next()? != MANIFEST_HEADER || lines.next()? != MANIFEST_PATTERN {
+        return None;
+    }
+    let count: u64 = lines.next()?.strip_prefix("frames ")?.parse().ok()?;
+    let mut frames = Vec::new();
+    let mut last = 0;
+    for line in lines {
+        let mut fields = line.split(' ');
+        let mut next = || fields.next().filter(|f| !f.is_empty());
+        let n: u64 = next()?.parse().ok()?;
+        let stamp = FrameStamp {
+            inode: next()?.parse().ok()?,
+            size: next()?.parse().ok()?,
+            seconds: next()?.parse().ok()?,
+            nanos: next()?.parse().ok()?,
+        };
+        if next().is_some() || n <= last || n > count {
+            return None;
+        }
+        last = n;
+        frames.push((n, stamp));
+    }
+    Some(frames)
+}
+
+/// Records the complete sequence of `written` frames in `dir` in its manifest, atomically.
+fn write_manifest(dir: &Path, manifest: &Path, written: usize) -> Result<(), OutputError> {
+    use std::fmt::Write as _;
+    let mut text = format!("{MANIFEST_HEADER}\n{MANIFEST_PATTERN}\nframes {written}\n");
+    for n in 1..=written {
+        let Ok(meta) = std::fs::symlink_metadata(dir.join(frame_name(n))) else {
+            continue;
+        };
+        if meta.is_file() {
+            let s = FrameStamp::of(&meta);
+            let _ = writeln!(text, "{n} {} {} {} {}", s.inode, s.size, s.seconds, s.nanos);
+        }
+    }
+    AtomicFile::write_file(manifest, text.as_bytes())
 }
 
 /// The name of frame `n` (from 1) of a PNG sequence: `frame_0001.png`, ..., `frame_9999.png`,
@@ -132,26 +264,12 @@ pub fn frame_name(n: usize) -> String {
     format!("frame_{n:04}.png")
 }
 
-/// The number of a [`frame_name`], or `None` for any other name (`frame_00051.png`,
-/// `frame_51.png`, `frame_+051.png`, `frame_0051.PNG`).
-fn frame_number(name: &std::ffi::OsStr) -> Option<u64> {
-    let digits = name
-        .to_str()?
-        .strip_prefix("frame_")?
-        .strip_suffix(".png")?;
-    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    let n: u64 = digits.parse().ok()?;
-    (format!("{n:04}") == digits).then_some(n)
-}
-
 // ---- atomic files ---------------------------------------------------------------------------
 
 /// A file being written for `-o NAME`, by whichever of two ways the thing at `NAME` allows.
 ///
 /// **Replaced atomically**: nothing, or a regular file, at the name (once symlinks are
-/// followed). The data goes to a temporary file beside it, `.NAME.PID.N.vkskin-tmp`, renamed
+/// followed). The data goes to a temporary file beside it, `.NAME.PID.N.nsNS.vkskin-tmp`, renamed
 /// over the name by [`commit`](AtomicFile::commit). Dropped without `commit` (an error, a
 /// panic), it removes the temporary file and leaves whatever was at the name untouched.
 ///
@@ -161,8 +279,10 @@ fn frame_number(name: &std::ffi::OsStr) -> Option<u64> {
 /// - A replaced file keeps its **permission bits** (`rwx` for owner, group and others; not
 ///   set-user/group-id, since the content is new) and, where we are allowed to (as root, or a
 ///   group we are in), its **owner and group**: `chmod 600 secret.obj` stays private, and root
-///   writing a user's file leaves it that user's. A new file gets `0666 & ~umask`, as from
-///   any other program. (ACLs and extended attributes are not copied; a file with several
+///   writing a user's file leaves it that user's. Where the group cannot be kept (we are not
+///   in it), the new file is in our group and loses the group's permission bits (`0640`
+///   becomes `0600`): what was granted to the old group is not granted to ours
+///   ([`kept_mode`]). A new file gets `0666 & ~umask`, as from any other program. (ACLs and extended attributes are not copied; a file with several
 ///   hard links gets a fresh one under this name, the other names keep the old content.)
 /// - A temporary name fits in 255 bytes whatever the final name: a long `NAME` is shortened
 ///   in the temporary name (at a character boundary).
@@ -234,21 +354,45 @@ const MAX_SYMLINKS: usize = 40;
 /// The end of every temporary name: `.NAME.PID.N` + this.
 const TEMP_SUFFIX: &str = ".vkskin-tmp";
 
-/// The temporary name for final name `name`, process `pid`, number `n`:
-/// `.NAME.PID.N.vkskin-tmp`, with `NAME` shortened (at a UTF-8 character boundary, or at any
-/// byte for a name that is not UTF-8) so that the whole fits in [`NAME_MAX`] bytes. A final
-/// name of up to 255 bytes is allowed, so without the shortening names of 237 bytes and more
-/// could not be written at all ("File name too long"). The shortened part is only there to
-/// tell a person whose file it was; nothing maps a temporary name back to its final name.
-fn temp_name(name: &std::ffi::OsStr, pid: u32, n: u64) -> std::ffi::OsString {
-    let tail = format!(".{pid}.{n}{TEMP_SUFFIX}");
-    // At most 1 + 10 + 1 + 20 + 11 = 43 bytes of tail and the leading dot: at least 211
+/// The temporary name for final name `name`, process `pid`, number `n`, in the PID namespace
+/// `ns` ([`pid_namespace`]): `.NAME.PID.N.nsNS.vkskin-tmp` (`NS` in lowercase hex), or
+/// `.NAME.PID.N.vkskin-tmp` where the namespace is not known. `NAME` is shortened (at a UTF-8
+/// character boundary, or at any byte for a name that is not UTF-8) so that the whole fits in
+/// [`NAME_MAX`] bytes. A final name of up to 255 bytes is allowed, so without the shortening
+/// names of 237 bytes and more could not be written at all ("File name too long"). The
+/// shortened part is only there to tell a person whose file it was; nothing maps a temporary
+/// name back to its final name.
+///
+/// **Why the namespace.** A PID means something only in its PID namespace: two containers
+/// sharing a volume each have a process 1, and a writer in the other container is in no
+/// `/proc` of ours, so it would look dead to [`remove_stale_temporaries`]. With the namespace
+/// in the name, a temporary file is judged dead only by a process of the same namespace.
+fn temp_name(name: &std::ffi::OsStr, pid: u32, n: u64, ns: Option<u64>) -> std::ffi::OsString {
+    let tag = ns.map_or_else(String::new, |ns| format!(".ns{ns:x}"));
+    let tail = format!(".{pid}.{n}{tag}{TEMP_SUFFIX}");
+    // At most 1 + 10 + 1 + 20 + 19 + 11 = 62 bytes of tail and the leading dot: at least 192
     // bytes are left for NAME.
     let room = NAME_MAX - 1 - tail.len();
     let mut temp = std::ffi::OsString::from(".");
     temp.push(shorten(name, room));
     temp.push(tail);
     temp
+}
+
+/// The identity of this process's PID namespace: the inode of `/proc/self/ns/pid` (what
+/// `readlink` shows as `pid:[4026531836]`), read once. `None` where there is no such file
+/// (not Linux, no `/proc`): then temporary names carry no namespace.
+fn pid_namespace() -> Option<u64> {
+    static NS: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+    *NS.get_or_init(|| {
+        #[cfg(target_os = "linux")]
+        {
+            use std::os::unix::fs::MetadataExt;
+            std::fs::metadata("/proc/self/ns/pid").ok().map(|m| m.ino())
+        }
+        #[cfg(not(target_os = "linux"))]
+        None
+    })
 }
 
 /// `name` cut to at most `room` bytes: at a character boundary when it is UTF-8.
@@ -276,30 +420,44 @@ fn shorten(name: &std::ffi::OsStr, room: usize) -> std::ffi::OsString {
     text[..end].into()
 }
 
-/// The process id and number of a temporary name that [`temp_name`] makes, else `None`.
+/// The process id, number and PID namespace (`None`: a name without one, as vkskin wrote
+/// them before it tagged names) of a temporary name that [`temp_name`] makes, else `None`.
 /// Exactly that form, and no other: a leading dot, a non-empty `NAME`, then `.PID.N` as plain
-/// decimal numbers (digits only, no sign, no leading zero, in range) and `.vkskin-tmp`, 255
-/// bytes at most. A shortened `NAME`, or one that is not UTF-8, is recognised like any other.
-fn parse_temp_name(file: &[u8]) -> Option<(u32, u64)> {
-    let rest = file
+/// decimal numbers (digits only, no sign, no leading zero, in range), optionally `.nsNS` with
+/// `NS` plain lowercase hex (no leading zero, in range), and `.vkskin-tmp`, 255 bytes at most.
+/// A shortened `NAME`, or one that is not UTF-8, is recognised like any other. The forms do
+/// not overlap: `N` is digits only, the tag starts with `ns`.
+fn parse_temp_name(file: &[u8]) -> Option<(u32, u64, Option<u64>)> {
+    let mut rest = file
         .strip_prefix(b".")?
         .strip_suffix(TEMP_SUFFIX.as_bytes())
         .filter(|_| file.len() <= NAME_MAX)?;
+    fn plain(digits: &[u8], digit: fn(&u8) -> bool) -> bool {
+        !digits.is_empty() && digits.iter().all(digit) && (digits.len() == 1 || digits[0] != b'0')
+    }
+    let mut ns = None;
+    if let Some(dot) = rest.iter().rposition(|&b| b == b'.') {
+        if let Some(hex) = rest[dot + 1..].strip_prefix(b"ns") {
+            let lower_hex = |b: &u8| b.is_ascii_digit() || (b'a'..=b'f').contains(b);
+            if !plain(hex, lower_hex) {
+                return None;
+            }
+            ns = Some(u64::from_str_radix(std::str::from_utf8(hex).ok()?, 16).ok()?);
+            rest = &rest[..dot];
+        }
+    }
     let mut parts = rest.rsplitn(3, |&b| b == b'.');
     let (n, pid, name) = (parts.next()?, parts.next()?, parts.next()?);
     if name.is_empty() {
         return None;
     }
     fn number<T: std::str::FromStr>(digits: &[u8]) -> Option<T> {
-        let plain = !digits.is_empty()
-            && digits.iter().all(u8::is_ascii_digit)
-            && (digits.len() == 1 || digits[0] != b'0');
         // Digits only, so UTF-8, and `parse` only checks the range.
-        plain
+        plain(digits, u8::is_ascii_digit)
             .then(|| std::str::from_utf8(digits).ok()?.parse().ok())
             .flatten()
     }
-    Some((number(pid)?, number(n)?))
+    Some((number(pid)?, number(n)?, ns))
 }
 
 /// How old a left-behind temporary file must be before it is removed: a write in progress
@@ -308,8 +466,9 @@ const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(10 * 60)
 
 /// Removes the temporary files earlier writes into `folder` left behind when their process was
 /// killed outright (SIGKILL, the OOM killer, a power cut: no handler runs): every
-/// `.NAME.PID.N.vkskin-tmp` ([`parse_temp_name`]) that is ours (the same user), untouched for
-/// [`STALE_AFTER`], and whose PID no running process has. Only where `/proc` says which
+/// `.NAME.PID.N.nsNS.vkskin-tmp` ([`parse_temp_name`]) that is ours (the same user), untouched
+/// for [`STALE_AFTER`], of our PID namespace (see [`temp_name`]; a name without one, from an
+/// older vkskin, counts as ours), and whose PID no running process has. Only where `/proc` says which
 /// processes run (Linux), and once per folder per process (a PNG sequence writes thousands of
 /// files into one folder). Failures are ignored: this is tidying, and the new write does not
 /// depend on it.
@@ -335,9 +494,15 @@ fn remove_stale_temporaries(folder: &Path) {
             return;
         };
         for entry in entries.flatten() {
-            let Some((pid, _)) = parse_temp_name(entry.file_name().as_bytes()) else {
+            let Some((pid, _, ns)) = parse_temp_name(entry.file_name().as_bytes()) else {
                 continue;
             };
+            // A PID of another namespace (another container on the same volume) says nothing
+            // about our /proc; a name without a namespace (an older vkskin's) is judged by
+            // ours, as before.
+            if ns.is_some() && ns != pid_namespace() {
+                continue;
+            }
             let Ok(meta) = entry.metadata() else { continue };
             let old = meta
                 .modified()
@@ -545,7 +710,31 @@ fn keep_owner_and_mode(file: &File, old: &std::fs::Metadata) -> io::Result<()> {
             let _ = std::os::unix::fs::fchown(file, None, Some(old.gid()));
         }
     }
-    file.set_permissions(std::fs::Permissions::from_mode(old.mode() & 0o777))
+    // Which group the file has now, whatever the calls above did (or a set-group-id folder).
+    let group_kept = file.metadata()?.gid() == old.gid();
+    file.set_permissions(std::fs::Permissions::from_mode(kept_mode(
+        old.mode(),
+        group_kept,
+    )))
+}
+
+/// The permission bits a replaced file's successor gets: the old file's `rwx` bits (no
+/// set-id or sticky bit: the content is new), less the group's bits when the group could not
+/// be kept (`group_kept` false: we are not root and not in the old file's group, so the new
+/// file is in our group instead).
+///
+/// **Why the group's bits go then.** They were granted to the *old* group. Under our group
+/// they would grant the same to other people: a `0640` file of group `payroll`, rewritten by
+/// a user outside `payroll`, would otherwise become readable by that user's group. The
+/// owner's and others' bits mean the same whoever the group is, so they stay: `0640` becomes
+/// `0600`, `0664` becomes `0604`.
+fn kept_mode(old_mode: u32, group_kept: bool) -> u32 {
+    let bits = old_mode & 0o777;
+    if group_kept {
+        bits
+    } else {
+        bits & !0o070
+    }
 }
 
 impl AtomicFile {
@@ -601,9 +790,10 @@ impl AtomicFile {
         }
     }
 
-    /// Creates `.NAME.PID.N.vkskin-tmp` beside `target`, registered with the signal handler.
-    /// An `old` file's permission bits are the new file's from its first moment (less the
-    /// umask), so that a private file's data is never readable by others on the way.
+    /// Creates `.NAME.PID.N.nsNS.vkskin-tmp` beside `target`, registered with the signal handler.
+    /// An `old` file's permission bits, less the group's, are the new file's from its first
+    /// moment (less the umask), so that a private file's data is never readable by others on
+    /// the way; the group's come back once the group is known to be kept.
     fn create_temporary(
         path: &Path,
         target: &Path,
@@ -622,10 +812,12 @@ impl AtomicFile {
         remove_stale_temporaries(&folder);
         let mut options = std::fs::OpenOptions::new();
         options.write(true).create_new(true);
+        // Without the group's bits until `keep_owner_and_mode` knows whether the old group
+        // could be kept: the file starts in our group, where they would grant too much.
         #[cfg(unix)]
         if let Some(old) = old {
             use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
-            options.mode(old.permissions().mode() & 0o777);
+            options.mode(kept_mode(old.permissions().mode(), false));
         }
         #[cfg(not(unix))]
         let _ = old;
@@ -634,7 +826,7 @@ impl AtomicFile {
         let mut attempt = 0;
         loop {
             let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-            let temp = folder.join(temp_name(name, std::process::id(), n));
+            let temp = folder.join(temp_name(name, std::process::id(), n, pid_namespace()));
             // Registered before it exists, so that there is no moment when the file exists and
             // a signal would not remove it.
             let slot = signal::register(&temp);
@@ -1174,7 +1366,8 @@ mod tests {
     }
 
     /// Every final name up to 255 bytes gets a temporary name of at most 255 bytes, which the
-    /// stale-file cleanup recognises with its process id and number; short names are whole.
+    /// stale-file cleanup recognises with its process id, number and PID namespace (or none);
+    /// short names are whole.
     #[cfg(unix)]
     #[test]
     fn temporary_names_fit_255_bytes_and_are_recognised() {
@@ -1192,24 +1385,31 @@ mod tests {
         ] {
             assert!(name.len() <= 255);
             for (pid, n) in [(1u32, 0u64), (4_294_967_295, u64::MAX), (12345, 7)] {
-                let temp = bytes(&temp_name(&os(name), pid, n));
-                assert!(temp.len() <= 255, "{} bytes", temp.len());
-                assert_eq!(parse_temp_name(&temp), Some((pid, n)));
-                if let Ok(name) = std::str::from_utf8(name) {
-                    assert!(
-                        std::str::from_utf8(&temp).is_ok(),
-                        "{name}: cut inside a character"
-                    );
+                for ns in [None, Some(0), Some(4_026_531_836), Some(u64::MAX)] {
+                    let temp = bytes(&temp_name(&os(name), pid, n, ns));
+                    assert!(temp.len() <= 255, "{} bytes", temp.len());
+                    assert_eq!(parse_temp_name(&temp), Some((pid, n, ns)));
+                    if let Ok(name) = std::str::from_utf8(name) {
+                        assert!(
+                            std::str::from_utf8(&temp).is_ok(),
+                            "{name}: cut inside a character"
+                        );
+                    }
                 }
             }
         }
         assert_eq!(
-            bytes(&temp_name(&os(b"walk.gif"), 12, 3)),
+            bytes(&temp_name(&os(b"walk.gif"), 12, 3, None)),
             b".walk.gif.12.3.vkskin-tmp"
+        );
+        assert_eq!(
+            bytes(&temp_name(&os(b"walk.gif"), 12, 3, Some(0xeffffffc))),
+            b".walk.gif.12.3.nseffffffc.vkskin-tmp"
         );
     }
 
-    /// Only the exact form: other dot files, signed or zero-padded numbers, no name.
+    /// Only the exact form: other dot files, signed or zero-padded numbers, no name, a
+    /// namespace tag that is not plain lowercase hex.
     #[test]
     fn only_our_own_temporary_names_are_recognised() {
         for name in [
@@ -1226,36 +1426,99 @@ mod tests {
             ".12.3.vkskin-tmp",
             ".walk.gif.4294967296.3.vkskin-tmp",
             "walk.gif.12.3.vkskin-tmp",
+            ".walk.gif.12.3.ns.vkskin-tmp",
+            ".walk.gif.12.3.nsEF.vkskin-tmp",
+            ".walk.gif.12.3.ns0ef.vkskin-tmp",
+            ".walk.gif.12.3.nsefg.vkskin-tmp",
+            ".walk.gif.12.3.ns+ef.vkskin-tmp",
+            ".walk.gif.12.3.ns10000000000000000.vkskin-tmp",
+            ".walk.gif.12.nsef.vkskin-tmp",
+            "..12.3.nsef.vkskin-tmp",
+            ".nsef.vkskin-tmp",
         ] {
             assert_eq!(parse_temp_name(name.as_bytes()), None, "{name}");
         }
-        assert_eq!(parse_temp_name(b".walk.gif.12.0.vkskin-tmp"), Some((12, 0)));
+        assert_eq!(
+            parse_temp_name(b".walk.gif.12.0.vkskin-tmp"),
+            Some((12, 0, None))
+        );
+        assert_eq!(
+            parse_temp_name(b".walk.gif.12.0.ns0.vkskin-tmp"),
+            Some((12, 0, Some(0)))
+        );
+        assert_eq!(
+            parse_temp_name(b".walk.gif.12.0.nsffffffffffffffff.vkskin-tmp"),
+            Some((12, 0, Some(u64::MAX)))
+        );
+        // A name whose own part looks like a tag is still a name.
+        assert_eq!(
+            parse_temp_name(b".x.nsef.12.0.vkskin-tmp"),
+            Some((12, 0, None))
+        );
         let long = format!(".{}.1.2.vkskin-tmp", "a".repeat(240));
         assert_eq!(parse_temp_name(long.as_bytes()), None, "over 255 bytes");
     }
 
+    /// The group's permission bits go when the group could not be kept, and nothing else
+    /// changes; set-id and sticky bits never carry over.
     #[test]
-    fn frame_names_are_ours_exactly() {
-        for n in [1, 9, 10, 999, 9999, 10000, 123456] {
-            let name = frame_name(n);
-            assert_eq!(frame_number(name.as_ref()), Some(n as u64), "{name}");
-        }
-        assert_eq!(frame_name(51), "frame_0051.png");
-        for other in [
-            "frame_51.png",
-            "frame_00051.png",
-            "frame_010000.png",
-            "frame_+051.png",
-            "frame_0051.PNG",
-            "frame_0051.png~",
-            "Frame_0051.png",
-            "frame_.png",
-            "frame_00a1.png",
+    fn a_mode_loses_the_group_bits_only_when_the_group_is_not_kept() {
+        for (old, kept, lost) in [
+            (0o640, 0o640, 0o600),
+            (0o664, 0o664, 0o604),
+            (0o750, 0o750, 0o700),
+            (0o777, 0o777, 0o707),
+            (0o600, 0o600, 0o600),
+            (0o100644, 0o644, 0o604),
+            (0o6755, 0o755, 0o705),
+            (0o1777, 0o777, 0o707),
         ] {
-            assert_eq!(frame_number(other.as_ref()), None, "{other}");
+            assert_eq!(kept_mode(old, true), kept, "{old:o} kept");
+            assert_eq!(kept_mode(old, false), lost, "{old:o} lost");
         }
-        // Not one of ours either (we count from 1), but never above a count anyway.
-        assert_eq!(frame_number("frame_0000.png".as_ref()), Some(0));
+    }
+
+    #[test]
+    fn frame_names() {
+        assert_eq!(frame_name(1), "frame_0001.png");
+        assert_eq!(frame_name(51), "frame_0051.png");
+        assert_eq!(frame_name(9999), "frame_9999.png");
+        assert_eq!(frame_name(10000), "frame_10000.png");
+    }
+
+    /// A manifest is read back exactly as written, and anything else is not a manifest (so
+    /// nothing is removed): another header or pattern, frames out of order or above the count,
+    /// a missing or extra field.
+    #[test]
+    fn manifests_parse_only_in_our_exact_form() {
+        let head = format!("{MANIFEST_HEADER}\n{MANIFEST_PATTERN}\n");
+        let good = format!("{head}frames 3\n1 10 20 30 40\n3 11 21 -1 0\n");
+        let stamp = |inode, size, seconds, nanos| FrameStamp {
+            inode,
+            size,
+            seconds,
+            nanos,
+        };
+        assert_eq!(
+            parse_manifest(&good),
+            Some(vec![(1, stamp(10, 20, 30, 40)), (3, stamp(11, 21, -1, 0))])
+        );
+        assert_eq!(parse_manifest(&format!("{head}frames 0\n")), Some(vec![]));
+        for bad in [
+            String::new(),
+            "vkskin-sequence 2\npattern frame_%04d.png\nframes 1\n1 1 1 1 1\n".to_string(),
+            "vkskin-sequence 1\npattern img_%04d.png\nframes 1\n1 1 1 1 1\n".to_string(),
+            format!("{head}frames x\n"),
+            format!("{head}frames 1\n2 1 1 1 1\n"),
+            format!("{head}frames 3\n2 1 1 1 1\n1 1 1 1 1\n"),
+            format!("{head}frames 3\n1 1 1 1 1\n1 1 1 1 1\n"),
+            format!("{head}frames 1\n1 1 1 1\n"),
+            format!("{head}frames 1\n1 1 1 1 1 1\n"),
+            format!("{head}frames 1\n1  1 1 1 1\n"),
+            format!("{head}frames 1\n1 -1 1 1 1\n"),
+        ] {
+            assert_eq!(parse_manifest(&bad), None, "{bad:?}");
+        }
     }
 
     #[cfg(unix)]
