@@ -191,14 +191,22 @@ fn save_png_is_atomic_and_reads_back() {
 }
 
 /// A write left behind by a process killed outright (SIGKILL: no handler runs) is tidied up by
-/// a later write into the same folder once it is old and its process no longer runs; a fresh
-/// one, or a running process's, is left alone. A taken temporary name does not block a write.
+/// a later write into the same folder once it is old and its process no longer runs in our PID
+/// namespace; a fresh one, a running process's, or one of another PID namespace (a container
+/// sharing the folder, whose processes our /proc does not show) is left alone. A name without
+/// a namespace (an older vkskin's) is judged as before. A taken temporary name does not block
+/// a write. (Before the namespace tag: another namespace's writer looked dead.)
+#[cfg(unix)]
 #[test]
 fn a_temporary_file_of_a_killed_process_is_removed_by_a_later_write() {
+    use std::os::unix::fs::MetadataExt;
     if !Path::new("/proc/self").exists() {
         eprintln!("skipped: no /proc to tell which processes run");
         return;
     }
+    let ns = std::fs::metadata("/proc/self/ns/pid")
+        .expect("our PID namespace")
+        .ino();
     let dir = scratch("stale");
     let path = dir.join("a.gif");
     let me = std::process::id();
@@ -206,8 +214,19 @@ fn a_temporary_file_of_a_killed_process_is_removed_by_a_later_write() {
     let dead_old = ".b.gif.4294967295.0.vkskin-tmp".to_string();
     let dead_fresh = ".c.gif.4294967295.0.vkskin-tmp".to_string();
     let alive_old = format!(".d.gif.{me}.99.vkskin-tmp");
+    // The same, tagged with our namespace and with another one.
+    let dead_old_ours = format!(".e.gif.4294967295.0.ns{ns:x}.vkskin-tmp");
+    let alive_old_ours = format!(".f.gif.{me}.99.ns{ns:x}.vkskin-tmp");
+    let dead_old_elsewhere = format!(".g.gif.4294967295.0.ns{:x}.vkskin-tmp", ns ^ 1);
     let hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
-    for name in [&dead_old, &dead_fresh, &alive_old] {
+    for name in [
+        &dead_old,
+        &dead_fresh,
+        &alive_old,
+        &dead_old_ours,
+        &alive_old_ours,
+        &dead_old_elsewhere,
+    ] {
         let f = std::fs::File::create(dir.join(name)).expect("a leftover");
         if name != &dead_fresh {
             f.set_modified(hour_ago).expect("set its time");
@@ -216,7 +235,8 @@ fn a_temporary_file_of_a_killed_process_is_removed_by_a_later_write() {
     // The temporary names this process takes next are taken already (its other tests have
     // taken fewer than 60 numbers so far).
     for n in 0..60 {
-        let _ = std::fs::write(dir.join(format!(".a.gif.{me}.{n}.vkskin-tmp")), "taken");
+        let taken = format!(".a.gif.{me}.{n}.ns{ns:x}.vkskin-tmp");
+        let _ = std::fs::write(dir.join(taken), "taken");
     }
     let mut out = AtomicFile::create(&path).expect("create despite the taken names");
     out.write_all(b"new").expect("write");
@@ -224,8 +244,11 @@ fn a_temporary_file_of_a_killed_process_is_removed_by_a_later_write() {
     assert_eq!(std::fs::read_to_string(&path).expect("read"), "new");
     let left = names(&dir);
     assert!(!left.contains(&dead_old), "{left:?}");
+    assert!(!left.contains(&dead_old_ours), "{left:?}");
     assert!(left.contains(&dead_fresh), "{left:?}");
     assert!(left.contains(&alive_old), "{left:?}");
+    assert!(left.contains(&alive_old_ours), "{left:?}");
+    assert!(left.contains(&dead_old_elsewhere), "{left:?}");
 }
 
 // ---- what is at the name: FIFOs, devices, symlinks, modes, long names ----------------------
@@ -447,6 +470,65 @@ fn a_replaced_file_keeps_its_owner_and_group_as_root() {
     assert_eq!(std::fs::read(&path).expect("read"), b"new");
 }
 
+/// The environment variable that makes this test binary, run again as `nobody`, replace one
+/// file and exit (see the test below).
+const CHILD_REPLACES: &str = "VKSKIN_TEST_CHILD_REPLACES";
+
+/// A user who is not in a file's group replaces it (the folder lets them): the group cannot
+/// be kept, so the new file, in the user's own group, loses the group's bits: `0640` becomes
+/// `0600`, not `0640` readable by the user's group. Run as root, which makes the file of group
+/// 8765 and runs this test binary again as `nobody` (uid and gid 65534, no other groups).
+/// Skipped (with a note) when not root. (Before: 0640 under the other group.)
+#[cfg(unix)]
+#[test]
+fn a_file_whose_group_cannot_be_kept_loses_the_group_bits() {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    use std::os::unix::process::CommandExt;
+    if let Some(path) = std::env::var_os(CHILD_REPLACES) {
+        // The child, as nobody: replace the file, and say by the exit status how it went.
+        let code = match AtomicFile::write_file(Path::new(&path), b"new") {
+            Ok(()) => 0,
+            Err(e) => {
+                eprintln!("{e}");
+                3
+            }
+        };
+        std::process::exit(code);
+    }
+    // SAFETY: geteuid only reads the process's credentials.
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!("skipped: making a file of a group another user is not in needs root");
+        return;
+    }
+    let dir = scratch("lost-group");
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o777)).expect("chmod");
+    for (mode, expected) in [(0o640, 0o600), (0o664, 0o604), (0o606, 0o606)] {
+        let path = dir.join(format!("g{mode:o}.obj"));
+        std::fs::write(&path, "old").expect("old file");
+        std::os::unix::fs::chown(&path, Some(0), Some(8765)).expect("chown");
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode)).expect("chmod");
+        let status = std::process::Command::new(std::env::current_exe().expect("this test"))
+            .args([
+                "--exact",
+                "a_file_whose_group_cannot_be_kept_loses_the_group_bits",
+                "--test-threads=1",
+            ])
+            .env(CHILD_REPLACES, &path)
+            // The harness's lines only; the child's own error, if any, comes on stderr.
+            .stdout(std::process::Stdio::null())
+            .uid(65534)
+            .gid(65534)
+            .status()
+            .expect("run the child as nobody");
+        assert!(status.success(), "the child: {status}");
+        let meta = std::fs::metadata(&path).expect("new file");
+        assert_eq!(std::fs::read(&path).expect("read"), b"new");
+        assert_eq!((meta.uid(), meta.gid()), (65534, 65534), "the child's own");
+        let got = meta.permissions().mode() & 0o7777;
+        assert_eq!(got, expected, "{mode:o} became {got:o}");
+    }
+}
+
 /// A final name of 255 bytes (the most a folder entry may have) is written: the temporary name
 /// shortens it. (Before: "File name too long" from 237 bytes on.)
 #[test]
@@ -470,61 +552,141 @@ fn a_name_of_255_bytes_is_written() {
     assert!(names(&dir).is_empty(), "{:?}", names(&dir));
 }
 
-/// A PNG sequence written into the folder of a longer one: once complete, the older one's
-/// frames past the new last one go, and only names of exactly our form. (Before: the tail
-/// stayed, `frame_0004.png` ... beside the new three.)
+/// Writes a complete PNG sequence of `count` pictures (shades from `shade`) into `frames`
+/// and takes the step after it, as `render` does; returns how many older frames went.
+fn complete_sequence(frames: &Path, count: u8, shade: u8) -> usize {
+    let target = Target::Folder(frames.to_path_buf());
+    let mut clip = ClipWriter::create(&target, 25.0, false).expect("create");
+    for i in 0..count {
+        clip.push(picture(shade + i)).expect("push");
+    }
+    let written = clip.finish().expect("finish");
+    assert_eq!(written, count as usize);
+    target.remove_older_frames(written).expect("tidy")
+}
+
+/// A folder of the user's own `frame_NNNN.png` (what `ffmpeg ... frame_%04d.png` writes), with
+/// no manifest of ours: a shorter sequence into it removes none of them. (Before: every
+/// `frame_NNNN.png` above the new count was deleted, 4 of the user's files here.)
 #[test]
-fn an_older_longer_png_sequence_loses_its_tail_once_the_new_one_is_complete() {
-    let dir = scratch("tail");
-    let frames = dir.join("frames");
-    std::fs::create_dir(&frames).expect("folder");
-    let old = [
+fn a_users_own_frames_are_never_removed() {
+    let frames = scratch("users-frames");
+    for n in 1..=6 {
+        std::fs::write(frames.join(format!("frame_{n:04}.png")), "the user's").expect("frame");
+    }
+    assert_eq!(complete_sequence(&frames, 2, 0), 0);
+    for n in 3..=6 {
+        let name = format!("frame_{n:04}.png");
+        assert_eq!(
+            std::fs::read_to_string(frames.join(&name)).expect("kept"),
+            "the user's",
+            "{name}"
+        );
+    }
+    assert_eq!(
+        image::open(frames.join("frame_0002.png"))
+            .expect("a new frame")
+            .to_rgba8(),
+        picture(1)
+    );
+    assert!(names(&frames).contains(&output::SEQUENCE_MANIFEST.to_string()));
+}
+
+/// An earlier vkskin sequence of 6 frames, then one of 3: frames 4 to 6 go, except the one the
+/// user replaced since (frame 5, a new file under the name) or edited in place (frame 6); a
+/// name not of our form, or a file that merely looks like a frame, is never touched. Then a
+/// sequence of 1 removes frames 2 and 3 of the 3-frame one: each sequence's manifest is the
+/// next one's proof.
+#[test]
+fn an_earlier_sequences_tail_goes_but_not_a_frame_the_user_replaced() {
+    let frames = scratch("tail");
+    assert_eq!(complete_sequence(&frames, 6, 0), 0);
+    let others = ["frame_00007.png", "frame_0008.PNG", "notes.txt"];
+    for name in others {
+        std::fs::write(frames.join(name), "other").expect("other file");
+    }
+    std::fs::write(frames.join("frame_0009.png"), "not in the manifest").expect("frame 9");
+    // Replaced by a new file (a rename over it, as most programs save) ...
+    let theirs = frames.join("theirs.png");
+    std::fs::write(&theirs, "the user's frame 5").expect("write");
+    std::fs::rename(&theirs, frames.join("frame_0005.png")).expect("replace");
+    // ... and overwritten in place (same inode: its size and time tell).
+    std::fs::write(frames.join("frame_0006.png"), "the user's frame 6").expect("edit");
+
+    assert_eq!(complete_sequence(&frames, 3, 100), 1, "only frame 4");
+    let mut left = vec![
         "frame_0001.png",
         "frame_0002.png",
         "frame_0003.png",
-        "frame_0004.png",
         "frame_0005.png",
-        "frame_10000.png",
+        "frame_0006.png",
+        "frame_0009.png",
+        output::SEQUENCE_MANIFEST,
     ];
-    // Not ours: other digit widths, case, extensions, a folder.
-    let others = [
-        "frame_00006.png",
-        "frame_7.png",
-        "frame_0008.PNG",
-        "frame_0009.png.txt",
-        "notes.txt",
-    ];
-    for name in old.iter().chain(&others) {
-        std::fs::write(frames.join(name), "old").expect("old frame");
-    }
-    std::fs::create_dir(frames.join("frame_0011.png")).expect("a folder named like a frame");
-    let target = Target::Folder(frames.clone());
-    let mut clip = ClipWriter::create(&target, 25.0, false).expect("create");
-    for i in 0..3 {
-        clip.push(picture(i)).expect("push");
-    }
-    // Not yet: the new sequence is not complete.
-    assert!(frames.join("frame_0005.png").exists());
-    let written = clip.finish().expect("finish");
-    assert_eq!(written, 3);
-    assert_eq!(target.remove_older_frames(written).expect("tidy"), 3);
-    let mut left: Vec<&str> = vec!["frame_0001.png", "frame_0002.png", "frame_0003.png"];
     left.extend(others);
-    left.push("frame_0011.png");
     left.sort();
     assert_eq!(names(&frames), left);
+    assert_eq!(
+        std::fs::read_to_string(frames.join("frame_0005.png")).expect("kept"),
+        "the user's frame 5"
+    );
+    assert_eq!(
+        std::fs::read_to_string(frames.join("frame_0006.png")).expect("kept"),
+        "the user's frame 6"
+    );
     assert_eq!(
         image::open(frames.join("frame_0003.png"))
             .expect("a new frame")
             .to_rgba8(),
-        picture(2)
+        picture(102)
     );
+
+    assert_eq!(complete_sequence(&frames, 1, 50), 2, "frames 2 and 3");
+    assert!(!frames.join("frame_0002.png").exists());
+    assert!(!frames.join("frame_0003.png").exists());
+    assert!(frames.join("frame_0005.png").exists());
     // Nothing more to remove, and nothing for a GIF or one PNG.
-    assert_eq!(target.remove_older_frames(3).expect("again"), 0);
+    assert_eq!(complete_sequence(&frames, 1, 50), 0);
+    let gif = Target::Gif(frames.join("x.gif"));
+    assert_eq!(gif.remove_older_frames(1).expect("a gif"), 0);
+}
+
+/// A new sequence that fails or is interrupted (dropped before `finish`, or finished but not
+/// accepted) removes nothing, and the older manifest stays valid: its tail goes with the next
+/// complete sequence.
+#[test]
+fn an_interrupted_sequence_removes_nothing_and_keeps_the_older_manifest() {
+    let frames = scratch("interrupted");
+    assert_eq!(complete_sequence(&frames, 5, 0), 0);
+    let manifest = frames.join(output::SEQUENCE_MANIFEST);
+    let before = std::fs::read(&manifest).expect("a manifest");
+    {
+        let target = Target::Folder(frames.clone());
+        let mut clip = ClipWriter::create(&target, 25.0, false).expect("create");
+        clip.push(picture(200)).expect("push");
+        clip.push(picture(201)).expect("push");
+        // Dropped: the render failed here.
+    }
     assert_eq!(
-        Target::Gif(dir.join("x.gif"))
-            .remove_older_frames(1)
-            .expect("a gif"),
-        0
+        std::fs::read(&manifest).expect("the older manifest"),
+        before
     );
+    for n in 1..=5 {
+        assert!(frames.join(format!("frame_{n:04}.png")).exists(), "{n}");
+    }
+    assert_eq!(
+        image::open(frames.join("frame_0004.png"))
+            .expect("an older frame")
+            .to_rgba8(),
+        picture(3)
+    );
+    // The next complete sequence removes the older tail, frames 3 to 5.
+    assert_eq!(complete_sequence(&frames, 2, 10), 3);
+    let mut left = vec![
+        "frame_0001.png",
+        "frame_0002.png",
+        output::SEQUENCE_MANIFEST,
+    ];
+    left.sort();
+    assert_eq!(names(&frames), left);
 }
