@@ -480,21 +480,25 @@ fn skin_writes_a_name_of_255_bytes() {
     assert_eq!(names(&dir), [name]);
 }
 
-/// `render --frames 0..2 -o frames/` into the folder of a 10-frame sequence: the new 3 frames,
-/// and the older one's 4 to 10 removed, which the "wrote" line says. A render that fails
-/// half-way (frame 2's name is taken by a folder) keeps the older tail and prints no "wrote".
-/// (Before: the tail stayed, frame_0004.png ... frame_0010.png beside the new three.)
+/// `render --frames 0..2 -o frames/` into a folder of the user's own 10 frames (no manifest of
+/// ours: `ffmpeg ... frame_%04d.png` writes these names): frames 4 to 10 are theirs and stay,
+/// and the "wrote" line removes nothing. (Before: all 7 were deleted.)
+///
+/// Into the folder of an earlier 10-frame `render`: a render that fails half-way (frame 2's
+/// name is taken by a folder) keeps the older tail and prints no "wrote"; the next complete
+/// one removes the tail, 4 to 10, less the frame the user replaced since (frame 7), and the
+/// "wrote" line says so.
 #[test]
-fn render_into_an_older_longer_png_sequence_removes_its_tail_only_when_complete() {
+fn render_into_an_older_longer_png_sequence_removes_only_its_own_tail_when_complete() {
     let dir = scratch("png-tail");
     let frames = dir.join("frames");
-    let render = |frames: &Path| {
+    let render = |frames: &Path, range: &str| {
         let mut c = vkskin();
         c.args([
             "render",
             &walk(),
             "--frames",
-            "0..2",
+            range,
             "--fps",
             "30",
             "--quiet",
@@ -505,50 +509,70 @@ fn render_into_an_older_longer_png_sequence_removes_its_tail_only_when_complete(
         .arg(format!("{}/", frames.display()));
         run_bounded(c, 300)
     };
-    let old_sequence = |frames: &Path| {
-        let _ = std::fs::remove_dir_all(frames);
-        std::fs::create_dir(frames).expect("folder");
-        for n in 1..=10 {
-            std::fs::write(frames.join(format!("frame_{n:04}.png")), OLD).expect("old frame");
-        }
-        std::fs::write(frames.join("frame_00011.png"), OLD).expect("not ours");
-    };
+    let frame = |n: u32| frames.join(format!("frame_{n:04}.png"));
+
+    // The user's own frames: none removed.
+    std::fs::create_dir(&frames).expect("folder");
+    for n in 1..=10 {
+        std::fs::write(frame(n), OLD).expect("the user's frame");
+    }
+    let ran = render(&frames, "0..2");
+    let stdout = String::from_utf8_lossy(&ran.stdout);
+    assert!(ran.status.success(), "{}", ran.stderr);
+    assert!(
+        stdout.contains("wrote") && !stdout.contains("removed"),
+        "{stdout}"
+    );
+    for n in 4..=10 {
+        assert_eq!(std::fs::read(frame(n)).expect("the user's frame kept"), OLD);
+    }
+
+    // An earlier vkskin sequence of 10 frames.
+    std::fs::remove_dir_all(&frames).expect("clear");
+    let ran = render(&frames, "0..9");
+    assert!(ran.status.success(), "{}", ran.stderr);
+    let earlier: Vec<Vec<u8>> = (1..=10)
+        .map(|n| std::fs::read(frame(n)).expect("a frame"))
+        .collect();
 
     // Failing half-way: the older tail stays.
-    old_sequence(&frames);
-    std::fs::remove_file(frames.join("frame_0002.png")).expect("remove");
-    std::fs::create_dir(frames.join("frame_0002.png")).expect("a folder in the way");
-    let ran = render(&frames);
+    std::fs::remove_file(frame(2)).expect("remove");
+    std::fs::create_dir(frame(2)).expect("a folder in the way");
+    let ran = render(&frames, "0..2");
     let stdout = String::from_utf8_lossy(&ran.stdout);
     assert_eq!(ran.status.code(), Some(2), "{stdout}{}", ran.stderr);
     assert!(!stdout.contains("wrote"), "{stdout}");
     for n in 3..=10 {
         assert_eq!(
-            std::fs::read(frames.join(format!("frame_{n:04}.png"))).expect("older frame kept"),
-            OLD
+            std::fs::read(frame(n)).expect("older frame kept"),
+            earlier[n as usize - 1]
         );
     }
 
-    // Complete: the tail goes, and the line says so.
-    old_sequence(&frames);
-    let ran = render(&frames);
+    // Complete: the tail goes but for the frame the user replaced, and the line says so.
+    std::fs::remove_dir(frame(2)).expect("clear the way");
+    std::fs::remove_file(frame(7)).expect("remove");
+    std::fs::write(frame(7), OLD).expect("the user's frame 7");
+    let ran = render(&frames, "0..2");
     let stdout = String::from_utf8_lossy(&ran.stdout);
     assert!(ran.status.success(), "{}", ran.stderr);
     assert!(
-        stdout.contains("wrote") && stdout.contains("removed 7 frames of an older"),
+        stdout.contains("wrote") && stdout.contains("removed 6 frames of an older"),
         "{stdout}"
     );
     assert_eq!(
         names(&frames),
         [
+            ".vkskin-sequence",
             "frame_0001.png",
-            "frame_00011.png",
             "frame_0002.png",
-            "frame_0003.png"
+            "frame_0003.png",
+            "frame_0007.png"
         ]
     );
+    assert_eq!(std::fs::read(frame(7)).expect("the user's frame 7"), OLD);
     for n in 1..=3 {
-        let picture = image::open(frames.join(format!("frame_{n:04}.png"))).expect("a PNG");
+        let picture = image::open(frame(n)).expect("a PNG");
         assert_eq!((picture.width(), picture.height()), (32, 24));
     }
 }
