@@ -114,10 +114,7 @@ fn help_to_a_full_disk_is_an_error() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
-        assert!(
-            err.contains("cannot write to standard output"),
-            "{args:?}: {err}"
-        );
+        assert!(err.contains("cannot write to standard output"), "{args:?}: {err}");
     }
 }
 

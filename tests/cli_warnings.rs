@@ -72,10 +72,7 @@ fn full_stdout(args: &[&str]) {
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
     assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
-    assert!(
-        err.contains("cannot write to standard output"),
-        "{args:?}: {err}"
-    );
+    assert!(err.contains("cannot write to standard output"), "{args:?}: {err}");
 }
 
 #[test]

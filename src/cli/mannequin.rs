@@ -65,7 +65,12 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     clip.check_finite(at, &pose.world)
         .map_err(|e| format!("{shown}: {e}"))?;
     let start = std::time::Instant::now();
-    let (mesh, _) = mannequin_for(skeleton, &pose.world, &options, &shown)?;
+    let (mesh, _) = mannequin_for(
+        skeleton,
+        &pose.world,
+        &options,
+        &shown,
+    )?;
     let took = start.elapsed();
     obj::save(&args.output, &mesh, &mesh.positions, None)?;
     outln!(

@@ -171,11 +171,7 @@ fn short(seconds: f64) -> String {
 /// kind of file wanted (`"an .obj file"`).
 pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error> {
     if path.is_dir() {
-        return Err(format!(
-            "{}: is a folder; name {what}",
-            vkskin::input::shown_path(&path)
-        )
-        .into());
+        return Err(format!("{}: is a folder; name {what}", vkskin::input::shown_path(&path)).into());
     }
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         if !parent.is_dir() {
