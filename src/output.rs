@@ -107,11 +107,17 @@ impl Target {
     /// render that fails or is interrupted removes nothing and leaves the old manifest as it
     /// was (its tail frames still match it, so the next complete render removes them). A
     /// frame that cannot be removed is an error naming it, before the new manifest is
-    /// written, so that the next complete render tries again.
+    /// written, so that the next complete render tries again; so is a manifest that cannot be
+    /// written (a full disk: the frames are in place, but the next sequence would keep their
+    /// tail). `written` 0 does nothing.
     pub fn remove_older_frames(&self, written: usize) -> Result<usize, OutputError> {
         let Target::Folder(dir) = self else {
             return Ok(0);
         };
+        // No frame written is no sequence: the older one, manifest and all, stays as it is.
+        if written == 0 {
+            return Ok(0);
+        }
         let manifest = dir.join(SEQUENCE_MANIFEST);
         let mut removed = 0;
         for (n, recorded) in read_manifest(&manifest) {
@@ -1289,7 +1295,9 @@ impl ClipWriter {
     /// pictures were written. Only `Ok` means the output is complete.
     ///
     /// A PNG sequence written into the folder of an older, longer one leaves that one's tail
-    /// here (`frame_0051.png` ...): [`Target::remove_older_frames`] removes it. It is the
+    /// here (`frame_0051.png` ...): [`Target::remove_older_frames`] removes it (only frames
+    /// the folder's manifest proves vkskin's) and records this sequence in the manifest, so
+    /// that the next one can tell these frames from a user's. It is the
     /// caller's step, taken once the whole output is accepted (vkskin's `render` takes it after
     /// the validation layer's verdict too), because a removed frame cannot come back.
     pub fn finish(self) -> Result<usize, OutputError> {

@@ -680,6 +680,13 @@ fn an_interrupted_sequence_removes_nothing_and_keeps_the_older_manifest() {
             .to_rgba8(),
         picture(3)
     );
+    // A sequence of no frame is none: nothing goes, the manifest stays.
+    let target = Target::Folder(frames.clone());
+    assert_eq!(target.remove_older_frames(0).expect("nothing"), 0);
+    assert_eq!(
+        std::fs::read(&manifest).expect("the older manifest"),
+        before
+    );
     // The next complete sequence removes the older tail, frames 3 to 5.
     assert_eq!(complete_sequence(&frames, 2, 10), 3);
     let mut left = vec![
