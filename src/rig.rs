@@ -1000,7 +1000,11 @@ impl Rig {
     pub fn far_vertices(&self) -> (usize, f32) {
         let skeleton = &self.clip.skeleton;
         // The skeleton's size in the pose the mesh is bound in (already in the mesh's frame).
-        let (lo, hi) = obj::bounds(&bind::pose_points(skeleton, &self.rest_world, Mat4::IDENTITY));
+        let (lo, hi) = obj::bounds(&bind::pose_points(
+            skeleton,
+            &self.rest_world,
+            Mat4::IDENTITY,
+        ));
         let limit = 0.25 * (hi - lo).max_element();
         let segments = bind::segments(skeleton, &self.rest_world);
         let far = self

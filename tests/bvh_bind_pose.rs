@@ -1180,7 +1180,8 @@ fn hands_against_the_thighs_are_touching_and_a_t_pose_is_not() {
     assert_eq!(plausible(&t, &t.rest_world()), Ok(()));
 }
 
-/// The walk's own mannequin, given as `--mesh` to the star walk: it fits, as it fits the walk.
+/// The walk's own mannequin, given as `--mesh` to the star walk bound in frame 0: it fits, as
+/// it fits the walk.
 /// The fit check measured the skeleton in its rest pose, the flat star, and warned that the mesh
 /// was 1.3 (or, bound in frame 0, 9.9) times its height, with a `--scale` that broke the figure.
 #[test]
@@ -1191,18 +1192,19 @@ fn a_mesh_made_for_the_walk_fits_the_star_walk_bound_in_a_frame() {
     let walk = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/walk.bvh");
     let out = vkskin(&["mannequin", walk, "-o", mesh.to_str().unwrap()]);
     assert!(out.status.success());
-    for extra in [&[][..], &["--bind-pose", "frame:0"][..]] {
-        let mut args = vec![
-            "bind",
-            file.to_str().unwrap(),
-            "--mesh",
-            mesh.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let out = vkskin(&args);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success(), "{args:?}: {err}");
-        assert!(!err.contains("--scale"), "{args:?}: {err}");
-    }
+    // (Without --bind-pose an OBJ is bound in the rest pose, the star, which it does not fit:
+    // that case warns, and the first warning names --bind-pose frame:0.)
+    let args = [
+        "bind",
+        file.to_str().unwrap(),
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--bind-pose",
+        "frame:0",
+    ];
+    let out = vkskin(&args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{args:?}: {err}");
+    assert!(!err.contains("--scale"), "{args:?}: {err}");
     let _ = std::fs::remove_dir_all(dir);
 }
