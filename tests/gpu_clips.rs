@@ -405,9 +405,11 @@ fn a_gif_has_the_frames_its_length_and_fps_call_for() {
         .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
         .collect();
     names.sort();
+    // The frames, and the manifest that lets a later, shorter sequence remove their tail.
     assert_eq!(
         names,
         [
+            ".vkskin-sequence",
             "frame_0001.png",
             "frame_0002.png",
             "frame_0003.png",
