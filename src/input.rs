@@ -316,6 +316,48 @@ impl Opened {
     }
 }
 
+/// Bytes read at a time by [`Opened::read_text_rest`].
+pub const CHUNK_BYTES: usize = 1 << 20;
+
+impl Opened {
+    /// The rest of a text file, read [`CHUNK_BYTES`] at a time up to and including its first
+    /// NUL byte, within the limit. Text holds no NUL, so the NUL is where the text ends: a real
+    /// BVH followed by a 2 GiB tail of zeros (a disk image cut short, a file `truncate`d
+    /// larger) costs the memory of its text, not of the file, and takes no longer than the
+    /// text to read. The NUL itself is kept, so that the parser sees what it saw when it read
+    /// the whole file: after the declared frames, the warning that data follows them (`data
+    /// after the 73 declared frames is ignored (starting with binary data (byte 0x00) ...`);
+    /// within them, the same error as before.
+    pub fn read_text_rest(mut self) -> Result<Vec<u8>, InputError> {
+        if let Some(nul) = self.bytes.iter().position(|&b| b == 0) {
+            self.bytes.truncate(nul + 1);
+            return Ok(self.bytes);
+        }
+        let mut chunk = vec![0u8; CHUNK_BYTES];
+        loop {
+            let n = match self.reader.read(&mut chunk) {
+                Ok(0) => break,
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(self.error(InputErrorKind::Io(e))),
+            };
+            let read = &chunk[..n];
+            if let Some(nul) = read.iter().position(|&b| b == 0) {
+                self.bytes.extend_from_slice(&read[..=nul]);
+                break;
+            }
+            self.bytes.extend_from_slice(read);
+        }
+        if self.bytes.len() as u64 > self.limit {
+            return Err(self.error(InputErrorKind::TooLarge {
+                limit: self.limit,
+                size: None,
+            }));
+        }
+        Ok(self.bytes)
+    }
+}
+
 /// Opens `path` and reads its head, within [`max_input_bytes`].
 pub fn open(path: &Path) -> Result<Opened, InputError> {
     open_limited(path, max_input_bytes())
@@ -371,11 +413,12 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
 
 /// Reads `path` whole, within [`max_input_bytes`], once its head has been found to be text of
 /// `kind` ([`Opened::check_text`]): a binary file is refused after [`HEAD_BYTES`], whatever its
-/// size.
+/// size, and a text followed by binary data is read up to its first NUL
+/// ([`Opened::read_text_rest`]).
 pub fn read_text(path: &Path, kind: TextKind) -> Result<Vec<u8>, InputError> {
     let opened = open(path)?;
     opened.check_text(path, kind)?;
-    opened.read_rest()
+    opened.read_text_rest()
 }
 
 /// `name` with its control characters escaped as Rust writes them (`\t`, `\n`, `\r`,

@@ -34,6 +34,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    super::check_not_an_input(&args.output, &[&args.file])?;
+    super::check_obj_name("mannequin", &args.output)?;
     let options = RigOptions {
         up: args.up,
         scale: args.scale,

@@ -277,3 +277,88 @@ pub fn blend_mode(
     );
     mode
 }
+
+/// The files a [`bind::RigArgs`] reads: the clip, the mesh (`--mesh`) and the weight file
+/// (`--bind weights=FILE`), for [`check_not_an_input`].
+pub fn rig_inputs(rig: &bind::RigArgs) -> Vec<&std::path::Path> {
+    let mut inputs = vec![rig.file.as_path()];
+    inputs.extend(rig.mesh.as_deref());
+    if let vkskin::mesh::bind::BindSource::Weights(path) = &rig.bind {
+        inputs.push(path.as_path());
+    }
+    inputs
+}
+
+/// Refuses an output that is one of the command's inputs, before any work: `skin c.bvh -o
+/// c.bvh` read the clip and then replaced it with an OBJ, and the clip was gone. The same file
+/// is found however it is named (`./c.bvh`, a symlink to it, a hard link): by device and inode
+/// where the output exists (the file a path names once symlinks are followed), else by the
+/// two paths made absolute. A missing output cannot be an input.
+pub fn check_not_an_input(
+    output: &std::path::Path,
+    inputs: &[&std::path::Path],
+) -> Result<(), Error> {
+    for input in inputs {
+        if same_file(output, input) {
+            return Err(format!(
+                "{}: -o names an input of this command ({}): writing it would replace what is \
+                 being read; name another file",
+                vkskin::input::shown_path(output),
+                vkskin::input::shown_path(input)
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// Whether two paths name the same existing file, symlinks followed.
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
+        return false;
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        ma.dev() == mb.dev() && ma.ino() == mb.ino()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (ma, mb);
+        match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        }
+    }
+}
+
+/// Refuses an OBJ command's output named like another kind of file (`skin ... -o x.png`):
+/// the file would hold OBJ text under a name that every other program reads as an image, a
+/// clip or a weight file. Any other name (no extension, `.txt`, `/dev/stdout`) is the user's
+/// choice and stays allowed.
+pub fn check_obj_name(command: &str, output: &std::path::Path) -> Result<(), Error> {
+    const OTHER_KINDS: &[&str] = &["png", "gif", "bvh", "glb", "gltf", "mhw"];
+    let extension = output
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match extension {
+        Some(e) if OTHER_KINDS.contains(&e.as_str()) => Err(format!(
+            "{}: {command} writes OBJ: name a .obj file",
+            vkskin::input::shown_path(output)
+        )
+        .into()),
+        _ => Ok(()),
+    }
+}
+
+/// A number from the input as a message prints it: as `{}` writes it when that is short (`2.5`,
+/// `0.001`), in scientific notation beyond 1e6 or below 1e-4 (`1.7241379e36`, `1e-20`), so that
+/// a line stays readable whatever number the user typed or the file held.
+pub fn compact(x: f64) -> String {
+    let a = x.abs();
+    if x.is_finite() && a != 0.0 && !(1e-4..=1e6).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}

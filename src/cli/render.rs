@@ -304,6 +304,10 @@ impl Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    // Before anything is read: `-o` naming one of the inputs would replace it.
+    let mut inputs = super::rig_inputs(&args.rig);
+    inputs.extend(args.more.iter().map(PathBuf::as_path));
+    super::check_not_an_input(&args.output, &inputs)?;
     if args.crowd.crowd.is_some() {
         return super::crowd::render(args);
     }

@@ -47,6 +47,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    super::check_not_an_input(&args.output, &super::rig_inputs(&args.rig))?;
+    super::check_obj_name("skin", &args.output)?;
     super::check_output_file(&args.output, "an .obj file")?;
     let rig = load_rig(&args.rig)?;
     let palette = pose(&rig, &args)?;
