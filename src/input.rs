@@ -59,6 +59,9 @@ pub enum InputErrorKind {
     TooLarge { limit: u64, size: Option<u64> },
     /// A character in a format vkskin does not read (glTF, FBX).
     Foreign(Foreign),
+    /// An OBJ mesh where a BVH clip was expected ([`looks_like_obj`]); `file` names it in the
+    /// advice (`give it as --mesh m.obj`).
+    ObjNotBvh { file: String },
     /// Not text of the kind expected: `byte` on `line` of the head is a NUL, or not UTF-8.
     NotText {
         kind: TextKind,
@@ -95,6 +98,10 @@ impl fmt::Display for InputErrorKind {
                 )
             }
             InputErrorKind::Foreign(what) => write!(f, "is {what}"),
+            InputErrorKind::ObjNotBvh { file } => write!(
+                f,
+                "an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"
+            ),
             InputErrorKind::NotText {
                 kind,
                 line,
@@ -208,6 +215,33 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
     }
 }
 
+/// Whether a file given as a BVH clip is an OBJ mesh: its name ends in `.obj` (any case), or
+/// the first line of its head that is neither blank nor a `#` comment starts with an OBJ
+/// keyword (`v`, `vn`, `vt`, `f`, `o`, `g`, `s`, `mtllib`, `usemtl`). A head that starts with
+/// `HIERARCHY` is a BVH whatever its name. `render m.obj -o a.png` said only `expected
+/// HIERARCHY ... found "#"`, which does not tell the user that the mesh went where the clip
+/// goes.
+pub fn looks_like_obj(path: &Path, head: &[u8]) -> bool {
+    const KEYWORDS: &[&str] = &["v", "vn", "vt", "f", "o", "g", "s", "mtllib", "usemtl"];
+    let text = String::from_utf8_lossy(head);
+    let text = text.trim_start_matches('\u{feff}');
+    let mut lines = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'));
+    let first_word = lines
+        .next()
+        .and_then(|l| l.split_ascii_whitespace().next())
+        .unwrap_or("");
+    if first_word.eq_ignore_ascii_case("HIERARCHY") {
+        return false;
+    }
+    let named_obj = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    named_obj || KEYWORDS.contains(&first_word)
+}
+
 /// Whether JSON text has a key `"asset"` whose value is an object (`"asset" : {`).
 fn names_an_asset_object(text: &[u8]) -> bool {
     const KEY: &[u8] = b"\"asset\"";
@@ -281,6 +315,11 @@ impl Opened {
     pub fn check_text(&self, path: &Path, kind: TextKind) -> Result<(), InputError> {
         if let Some(what) = foreign(path, self.head()) {
             return Err(self.error(InputErrorKind::Foreign(what)));
+        }
+        if kind == TextKind::Bvh && looks_like_obj(path, self.head()) {
+            return Err(self.error(InputErrorKind::ObjNotBvh {
+                file: self.file.clone(),
+            }));
         }
         if let Some((line, byte, utf8)) = not_text(self.head()) {
             return Err(self.error(InputErrorKind::NotText {
@@ -475,6 +514,19 @@ pub fn shown(token: &str) -> String {
     out
 }
 
+/// A number from an input (a file's value, a flag's) as a message prints it: as `{}` writes it
+/// when that is short (`2.5`, `0.001`), in scientific notation beyond 1e6 or below 1e-4
+/// (`-1e300`, `1.7241379e36`, `1e-20`), so that an error line stays one readable line
+/// whatever number the user typed or the file held (`{}` writes `-1e300` as 301 digits).
+pub fn compact(x: f64) -> String {
+    let a = x.abs();
+    if x.is_finite() && a != 0.0 && !(1e-4..=1e6).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// Names a file type that is neither a regular file, a folder nor a pipe.
 #[cfg(unix)]
 fn special_file(kind: &std::fs::FileType) -> Option<&'static str> {
@@ -561,6 +613,13 @@ mod tests {
         assert_eq!(foreign(Path::new("a.gltf"), b""), Some(Foreign::Gltf));
         assert_eq!(foreign(Path::new("a.fbx"), b""), Some(Foreign::Fbx));
         assert!(Foreign::Gltf.to_string().contains(FOREIGN_NEXT_STEP));
+        // An OBJ given as the clip: by its name, or by its first lines after comments.
+        assert!(looks_like_obj(Path::new("m.OBJ"), b""));
+        assert!(looks_like_obj(none, b"# Blender\n\nmtllib m.mtl\no Cube\n"));
+        assert!(looks_like_obj(none, b"v 0 0 0\nv 1 0 0\n"));
+        assert!(!looks_like_obj(Path::new("w.obj"), b"HIERARCHY\nROOT Hips\n"));
+        assert!(!looks_like_obj(none, b"HIERARCHY\nROOT Hips\n"));
+        assert!(!looks_like_obj(none, b"# a comment\nROOT Hips\n"));
     }
 
     /// The head is looked at before the rest is read: a binary file is refused after 4 KiB,
@@ -601,6 +660,16 @@ mod tests {
             "{e}"
         );
         assert!(seconds < 10.0, "waited {seconds} s for the rest");
+    }
+
+    #[test]
+    fn numbers_in_messages_are_compact() {
+        assert_eq!(compact(2.5), "2.5");
+        assert_eq!(compact(0.001), "0.001");
+        assert_eq!(compact(-1e300), "-1e300");
+        assert_eq!(compact(1e-20), "1e-20");
+        assert_eq!(compact(0.0), "0");
+        assert_eq!(compact(f64::INFINITY), "inf");
     }
 
     #[test]

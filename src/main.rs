@@ -58,7 +58,7 @@ fn main() {
         log::set_max_level(log::LevelFilter::Info);
     }
 
-    let args = match cli::Cli::try_parse() {
+    let args = match cli::Cli::try_parse_from(help_help(std::env::args_os().collect())) {
         Ok(args) => args,
         Err(e) => usage_error(e),
     };
@@ -121,7 +121,10 @@ fn usage_error(e: clap::Error) -> ! {
             format!("unexpected argument '{arg}': negative numbers are not valid here")
         }
         (None, Some(message)) => message,
-        (None, None) => first + &did_you_mean(&e),
+        (None, None) => match not_a_command(&e) {
+            Some(message) => message,
+            None => whole_number(&e, first) + &did_you_mean(&e),
+        },
     };
     eprintln!("vkskin: {message}");
     eprintln!("{usage} (--help for more)");
@@ -228,4 +231,64 @@ fn subcommand_usage() -> String {
     };
     let usage = usage.lines().next().unwrap_or("").trim();
     format!("usage: {}", usage.trim_start_matches("Usage: "))
+}
+
+/// `vkskin help --help` (or `help render --help`): clap's `help` takes subcommand names only,
+/// and said "unrecognized subcommand '--help'". Asking for help about help is asking for help:
+/// the `--help` is dropped, so that `help` prints what it prints without it.
+fn help_help(mut args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    if args.get(1).is_some_and(|a| a == "help") {
+        let mut kept = args.drain(..2).collect::<Vec<_>>();
+        kept.extend(args.into_iter().filter(|a| a != "--help" && a != "-h"));
+        return kept;
+    }
+    args
+}
+
+/// `vkskin walk.bvh`: a file where the subcommand goes (an existing file, or a name ending in
+/// `.bvh`) is named as such, with the two commands a user most likely meant; clap said only
+/// "unrecognized subcommand 'walk.bvh'".
+fn not_a_command(e: &clap::Error) -> Option<String> {
+    if e.kind() != ErrorKind::InvalidSubcommand {
+        return None;
+    }
+    let Some(ContextValue::String(arg)) = e.get(ContextKind::InvalidSubcommand) else {
+        return None;
+    };
+    let path = std::path::Path::new(arg);
+    let bvh = path
+        .extension()
+        .is_some_and(|x| x.eq_ignore_ascii_case("bvh"));
+    if !bvh && !path.is_file() {
+        return None;
+    }
+    let shown = vkskin::input::escaped(arg);
+    Some(format!(
+        "'{shown}' is not a command: try vkskin info {shown} or vkskin render {shown} -o out.png"
+    ))
+}
+
+/// A whole number that did not parse (`--frame 1e3`, `--cycles 2.5`): clap passes on the
+/// standard library's "invalid digit found in string", which says nothing of what is wanted.
+/// The line says it: a whole number, and for frames that they are counted 0, 1, 2, ...
+fn whole_number(e: &clap::Error, first: String) -> String {
+    const RUST_TEXTS: [&str; 2] = [
+        "invalid digit found in string",
+        "number too large to fit in target type",
+    ];
+    if e.kind() != ErrorKind::ValueValidation || !RUST_TEXTS.iter().any(|t| first.contains(t)) {
+        return first;
+    }
+    let frames = matches!(
+        e.get(ContextKind::InvalidArg),
+        Some(ContextValue::String(arg)) if arg.starts_with("--frame")
+    );
+    let wanted = if frames {
+        "expected a whole frame number (0, 1, 2, ...)"
+    } else {
+        "expected a whole number"
+    };
+    RUST_TEXTS
+        .iter()
+        .fold(first, |text, rust| text.replace(rust, wanted))
 }

@@ -748,3 +748,92 @@ fn control_characters_in_names_are_printed_escaped() {
         "{err}"
     );
 }
+
+/// `-o` naming one of the command's inputs is refused before any work, however the input is
+/// named (the same path, a symlink to it); the input is left as it was. An OBJ command given
+/// an image, clip, glTF or weight file name is refused too; other names are the user's.
+#[test]
+fn an_output_that_is_an_input_is_refused_and_the_input_kept() {
+    let dir = scratch("output-is-input");
+    let clip = dir.join("c.bvh");
+    std::fs::copy(walk(), &clip).expect("copy the clip");
+    let before = std::fs::read(&clip).expect("read");
+    let clip_s = clip.to_str().expect("utf-8");
+    let mesh = dir.join("m.obj");
+    let mesh_s = mesh.to_str().expect("utf-8");
+    let made = run(&["mannequin", clip_s, "--detail", "200", "-o", mesh_s]);
+    assert_eq!(made.status.code(), Some(0), "{}", stderr(&made));
+    let mesh_before = std::fs::read(&mesh).expect("read");
+    let link = dir.join("link");
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&clip, &link).expect("symlink");
+    let link_s = link.to_str().expect("utf-8");
+    let weights = dir.join("w.mhw");
+    std::fs::write(&weights, b"{\"weights\": {}}").expect("write");
+    let weights_s = weights.to_str().expect("utf-8");
+    let bind_weights = format!("weights={weights_s}");
+    for args in [
+        vec!["skin", clip_s, "--frame", "0", "-o", link_s],
+        vec!["mannequin", clip_s, "-o", link_s],
+        vec!["skin", clip_s, "--mesh", mesh_s, "--rest", "-o", mesh_s],
+        vec!["skin", clip_s, "--bind", &bind_weights, "--rest", "-o", weights_s],
+        vec!["render", clip_s, "--mesh", mesh_s, "-o", mesh_s],
+        vec!["render", clip_s, clip_s, "--crowd", "2", "-o", link_s],
+    ] {
+        let err = one_line_error(&args);
+        assert!(err.contains("-o names an input"), "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read(&clip).expect("read"), before);
+    assert_eq!(std::fs::read(&mesh).expect("read"), mesh_before);
+    for name in ["x.png", "x.GIF", "x.bvh", "x.glb", "x.gltf", "x.mhw"] {
+        let out = dir.join(name);
+        let out = out.to_str().expect("utf-8");
+        for command in ["skin", "mannequin"] {
+            let mut args = vec![command, clip_s, "-o", out];
+            if command == "skin" {
+                args.push("--rest");
+            }
+            let err = one_line_error(&args);
+            assert!(
+                err.contains(&format!("{command} writes OBJ: name a .obj file")),
+                "{err}"
+            );
+        }
+    }
+    let txt = dir.join("x.txt");
+    let out = run(&["mannequin", clip_s, "--detail", "200", "-o", txt.to_str().expect("utf-8")]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+}
+
+/// A real clip followed by a 1 GiB tail of zeros (sparse: it takes no disk) is read up to its
+/// first NUL, not whole: `info` warns about the data after the frames, as it did, but in
+/// moments and in the memory of the text (the child runs under a 512 MB address-space limit;
+/// reading the whole file needed 1 GiB).
+#[cfg(unix)]
+#[test]
+fn a_clip_with_a_huge_tail_of_zeros_is_read_up_to_its_first_nul() {
+    let dir = scratch("huge-tail");
+    let clip = dir.join("t.bvh");
+    std::fs::copy(walk(), &clip).expect("copy the clip");
+    let file = std::fs::OpenOptions::new().write(true).open(&clip).expect("open");
+    file.set_len(1 << 30).expect("a sparse tail");
+    drop(file);
+    let started = std::time::Instant::now();
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 512000 && exec \"$0\" info \"$1\"")
+        .arg(env!("CARGO_BIN_EXE_vkskin"))
+        .arg(&clip)
+        .output()
+        .expect("run vkskin");
+    let seconds = started.elapsed().as_secs_f64();
+    let err = stderr(&out);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("data after the 73 declared frames is ignored")
+            && err.contains("byte 0x00"),
+        "{err}"
+    );
+    assert!(seconds < 20.0, "took {seconds} s");
+}

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use vkskin::anim::pose::BOUNDS_BUDGET;
 use vkskin::anim::{Clip, TranslationMode};
 
 #[derive(clap::Args)]
@@ -62,11 +63,11 @@ fn describe(name: &str, clip: &Clip) -> String {
     );
     let _ = writeln!(
         out,
-        "frames:      {} at {} s ({:.3} fps), duration {:.3} s",
+        "frames:      {} at {} s ({} fps), duration {} s",
         clip.frame_count(),
         clip.frame_time(),
-        1.0 / clip.frame_time(),
-        clip.duration()
+        three(1.0 / clip.frame_time()),
+        three(clip.duration())
     );
     // The bind pose the binding commands choose by default, and the up axis guessed in it.
     let bind = clip
@@ -102,11 +103,24 @@ fn describe(name: &str, clip: &Clip) -> String {
             vkskin::rig::figure_fixes(clip.suggested_bind_frame())
         );
     }
+    // A frame whose values overflow (a rotation of 3e38) has no place to be: the bounds leave
+    // it out. Say so, naming the first such frame and joint as `pose` does, rather than let
+    // the bounds quietly describe a different clip from the one in the file.
+    if let Err(e) = first_non_finite(clip) {
+        eprintln!(
+            "warning: {name}: {e}; the bounds leave out the frames that are not finite"
+        );
+    }
     let (min, max) = clip.bounds();
     let _ = writeln!(
         out,
-        "bounds:      min [{:.3}, {:.3}, {:.3}]  max [{:.3}, {:.3}, {:.3}]  (all frames, joints and End Sites)",
-        min.x, min.y, min.z, max.x, max.y, max.z
+        "bounds:      min [{}, {}, {}]  max [{}, {}, {}]  (all frames, joints and End Sites)",
+        three(min.x.into()),
+        three(min.y.into()),
+        three(min.z.into()),
+        three(max.x.into()),
+        three(max.y.into()),
+        three(max.z.into())
     );
     let _ = writeln!(
         out,
@@ -160,4 +174,30 @@ fn describe(name: &str, clip: &Clip) -> String {
         }
     }
     out
+}
+
+/// A number as `info` prints it: three decimals as it always has (`30.000`, `-1.234`), but
+/// with four significant digits in scientific notation where three decimals would hide it
+/// (`1.000e-6` s, not `0.000`; `2.778e-4` fps for a frame time of an hour) or stretch it to
+/// forty digits (`3.400e38`). Zero stays `0.000`.
+fn three(x: f64) -> String {
+    let a = x.abs();
+    if x.is_finite() && a != 0.0 && !(1e-3..1e9).contains(&a) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
+/// The first frame (at most [`BOUNDS_BUDGET`] joint poses in all, sampled as
+/// `Clip::bounds` samples a long clip) whose pose is not finite, as `pose` names it.
+fn first_non_finite(clip: &Clip) -> Result<(), vkskin::anim::NonFinite> {
+    let n = clip.frame_count();
+    let stride = (n.saturating_mul(clip.skeleton.len().max(1)) / BOUNDS_BUDGET).max(1);
+    let mut world = Vec::new();
+    for frame in (0..n).step_by(stride).chain(n.checked_sub(1)) {
+        clip.world_at_frame(frame, &mut world);
+        clip.check_finite_at_frame(frame, &world)?;
+    }
+    Ok(())
 }

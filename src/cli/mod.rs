@@ -351,14 +351,3 @@ pub fn check_obj_name(command: &str, output: &std::path::Path) -> Result<(), Err
     }
 }
 
-/// A number from the input as a message prints it: as `{}` writes it when that is short (`2.5`,
-/// `0.001`), in scientific notation beyond 1e6 or below 1e-4 (`1.7241379e36`, `1e-20`), so that
-/// a line stays readable whatever number the user typed or the file held.
-pub fn compact(x: f64) -> String {
-    let a = x.abs();
-    if x.is_finite() && a != 0.0 && !(1e-4..=1e6).contains(&a) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}

@@ -145,15 +145,15 @@ impl std::str::FromStr for FrameRange {
     fn from_str(s: &str) -> Result<FrameRange, String> {
         let (a, b) = s
             .split_once("..")
-            .ok_or_else(|| format!("expected A..B, found \"{s}\""))?;
+            .ok_or_else(|| format!("expected A..B, whole frame numbers, found \"{s}\""))?;
         let a = a
             .trim()
             .parse()
-            .map_err(|_| format!("\"{a}\" is not a frame number"))?;
+            .map_err(|_| format!("\"{a}\" is not a whole frame number (A..B)"))?;
         let b = b
             .trim()
             .parse()
-            .map_err(|_| format!("\"{b}\" is not a frame number"))?;
+            .map_err(|_| format!("\"{b}\" is not a whole frame number (A..B)"))?;
         if b < a {
             return Err(format!("{a}..{b}: the last frame comes before the first"));
         }

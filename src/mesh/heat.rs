@@ -187,7 +187,8 @@ pub fn weights(mesh: &Mesh, skeleton: &Skeleton, rest_world: &[Mat4]) -> Result<
     for (p, verts) in pieces.iter().enumerate() {
         solve_piece(verts, &entries[p], &area, &heat, &mut out).map_err(|e| {
             MeshError::Bind(format!(
-                "bone heat: piece {p} ({} vertices) could not be solved: {e}",
+                "--bind smooth: piece {p} of the mesh ({} vertices) could not be solved: {e}; \
+                 use --bind nearest, or remove or merge the degenerate triangles",
                 verts.len()
             ))
         })?;
@@ -307,10 +308,16 @@ fn solve_piece(
         triplets.push(Triplet::new(k, k, d));
     }
     let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
-        .map_err(|e| format!("{e:?}"))?;
-    let cholesky = matrix
-        .sp_cholesky(Side::Lower)
-        .map_err(|e| format!("not positive definite ({e:?})"))?;
+        .map_err(|_| "its matrix could not be built".to_string())?;
+    // Cholesky fails on a piece whose matrix is not positive definite: in exact arithmetic
+    // it always is, but a triangle so thin that it is nearly a line has cotangent weights so
+    // large that rounding leaves a pivot at zero or below. That is the mesh's shape, not a
+    // bug the user can report usefully: say it in words (faer's `NonPositivePivot { index }`
+    // means nothing to them), and the way round it.
+    let cholesky = matrix.sp_cholesky(Side::Lower).map_err(|_| {
+        "it has triangles so thin (degenerate) that bone heat cannot solve for it"
+            .to_string()
+    })?;
     let rhs = {
         let mut b = Mat::<f64>::zeros(n, columns.len());
         for (k, &v) in verts.iter().enumerate() {

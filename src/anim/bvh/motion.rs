@@ -95,7 +95,10 @@ impl Parser<'_> {
             Ok(v) if v <= 0.0 => {
                 return Err(self.error_at(
                     ft_at,
-                    format!("frame time must be greater than zero, found {v}"),
+                    format!(
+                        "frame time must be greater than zero, found {}",
+                        crate::input::compact(v)
+                    ),
                 ))
             }
             Ok(_) => {
