@@ -617,7 +617,10 @@ mod tests {
         assert!(looks_like_obj(Path::new("m.OBJ"), b""));
         assert!(looks_like_obj(none, b"# Blender\n\nmtllib m.mtl\no Cube\n"));
         assert!(looks_like_obj(none, b"v 0 0 0\nv 1 0 0\n"));
-        assert!(!looks_like_obj(Path::new("w.obj"), b"HIERARCHY\nROOT Hips\n"));
+        assert!(!looks_like_obj(
+            Path::new("w.obj"),
+            b"HIERARCHY\nROOT Hips\n"
+        ));
         assert!(!looks_like_obj(none, b"HIERARCHY\nROOT Hips\n"));
         assert!(!looks_like_obj(none, b"# a comment\nROOT Hips\n"));
     }
@@ -670,6 +673,30 @@ mod tests {
         assert_eq!(compact(1e-20), "1e-20");
         assert_eq!(compact(0.0), "0");
         assert_eq!(compact(f64::INFINITY), "inf");
+    }
+
+    /// Text is read up to and including its first NUL after the head, across chunk
+    /// boundaries: what follows it is never read (a sparse 1 GiB tail costs nothing).
+    #[test]
+    fn text_is_read_up_to_its_first_nul() {
+        let dir = std::env::temp_dir().join(format!("vkskin-input-nul-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("tail.bvh");
+        for text_len in [HEAD_BYTES + 10, CHUNK_BYTES + 7] {
+            let mut bytes = vec![b'a'; text_len];
+            bytes.extend_from_slice(b"\0rest\0");
+            std::fs::write(&path, &bytes).expect("write");
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&path)
+                .expect("open");
+            file.set_len(1 << 30).expect("a sparse tail");
+            drop(file);
+            let read = read_text(&path, TextKind::Bvh).expect("text");
+            assert_eq!(read.len(), text_len + 1);
+            assert_eq!(read.last(), Some(&0));
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

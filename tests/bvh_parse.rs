@@ -517,6 +517,12 @@ fn error_frame_time_must_be_positive() {
         18,
         "greater than zero",
     );
+    // A huge number from the file is echoed compactly, not as 31 digits.
+    assert_err(
+        &ARM.replace("Frame Time: 0.5", "Frame Time: -1e30"),
+        18,
+        "greater than zero, found -1e30",
+    );
     assert_err(
         &ARM.replace("Frame Time: 0.5", "Frame Time: fast"),
         18,

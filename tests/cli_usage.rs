@@ -214,3 +214,45 @@ fn every_up_axis_is_taken_as_documented() {
     let (msg, _) = usage_error(&["bind", &walk, "--up", "w"]);
     assert!(msg.contains("expected"), "{msg}");
 }
+
+/// `vkskin walk.bvh` said "unrecognized subcommand" with no hint; `help --help` said
+/// "unrecognized subcommand '--help'"; `--frame 1e3` said "invalid digit found in string".
+#[test]
+fn a_file_as_the_command_help_help_and_whole_numbers_are_explained() {
+    let walk = walk();
+    let (msg, _) = usage_error(&["walk.bvh"]);
+    assert!(
+        msg.contains(
+            "'walk.bvh' is not a command: try vkskin info walk.bvh or vkskin render \
+                      walk.bvh -o out.png"
+        ),
+        "{msg}"
+    );
+    // An existing file, whatever its name.
+    let manifest = format!("{}/Cargo.toml", env!("CARGO_MANIFEST_DIR"));
+    let (msg, _) = usage_error(&[&manifest]);
+    assert!(msg.contains("is not a command: try vkskin info"), "{msg}");
+    // Not a file and not .bvh: clap's own line.
+    let (msg, _) = usage_error(&["frobnicate"]);
+    assert!(!msg.contains("is not a command"), "{msg}");
+    for args in [&["help", "--help"][..], &["help", "render", "--help"]] {
+        let out = vkskin(args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("Usage: vkskin"),
+            "{args:?}"
+        );
+    }
+    let (msg, _) = usage_error(&["pose", &walk, "--frame", "1e3"]);
+    assert!(
+        msg.contains("expected a whole frame number") && !msg.contains("invalid digit"),
+        "{msg}"
+    );
+    let (msg, _) = usage_error(&["demo-bvh", "--cycles", "2.5"]);
+    assert!(
+        msg.contains("expected a whole number") && !msg.contains("invalid digit"),
+        "{msg}"
+    );
+    let (msg, _) = usage_error(&["render", &walk, "--frames", "1e3", "-o", "x.png"]);
+    assert!(msg.contains("A..B, whole frame numbers"), "{msg}");
+}

@@ -776,7 +776,15 @@ fn an_output_that_is_an_input_is_refused_and_the_input_kept() {
         vec!["skin", clip_s, "--frame", "0", "-o", link_s],
         vec!["mannequin", clip_s, "-o", link_s],
         vec!["skin", clip_s, "--mesh", mesh_s, "--rest", "-o", mesh_s],
-        vec!["skin", clip_s, "--bind", &bind_weights, "--rest", "-o", weights_s],
+        vec![
+            "skin",
+            clip_s,
+            "--bind",
+            &bind_weights,
+            "--rest",
+            "-o",
+            weights_s,
+        ],
         vec!["render", clip_s, "--mesh", mesh_s, "-o", mesh_s],
         vec!["render", clip_s, clip_s, "--crowd", "2", "-o", link_s],
     ] {
@@ -801,7 +809,14 @@ fn an_output_that_is_an_input_is_refused_and_the_input_kept() {
         }
     }
     let txt = dir.join("x.txt");
-    let out = run(&["mannequin", clip_s, "--detail", "200", "-o", txt.to_str().expect("utf-8")]);
+    let out = run(&[
+        "mannequin",
+        clip_s,
+        "--detail",
+        "200",
+        "-o",
+        txt.to_str().expect("utf-8"),
+    ]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
 }
 
@@ -815,7 +830,10 @@ fn a_clip_with_a_huge_tail_of_zeros_is_read_up_to_its_first_nul() {
     let dir = scratch("huge-tail");
     let clip = dir.join("t.bvh");
     std::fs::copy(walk(), &clip).expect("copy the clip");
-    let file = std::fs::OpenOptions::new().write(true).open(&clip).expect("open");
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(&clip)
+        .expect("open");
     file.set_len(1 << 30).expect("a sparse tail");
     drop(file);
     let started = std::time::Instant::now();
@@ -831,9 +849,143 @@ fn a_clip_with_a_huge_tail_of_zeros_is_read_up_to_its_first_nul() {
     std::fs::remove_dir_all(&dir).ok();
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(
-        err.contains("data after the 73 declared frames is ignored")
-            && err.contains("byte 0x00"),
+        err.contains("data after the 73 declared frames is ignored") && err.contains("byte 0x00"),
         "{err}"
     );
     assert!(seconds < 20.0, "took {seconds} s");
+}
+
+/// An OBJ given where the clip goes is named as one, with the fix, whether its name says so or
+/// only its first lines (after `#` comments); clap-level parsing said `expected HIERARCHY ...
+/// found "#"`.
+#[test]
+fn an_obj_given_as_the_clip_is_named_with_the_fix() {
+    let dir = scratch("obj-as-clip");
+    let mesh = dir.join("m.obj");
+    std::fs::write(
+        &mesh,
+        "# made by hand\n\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .expect("write");
+    let text = dir.join("m.txt");
+    std::fs::copy(&mesh, &text).expect("copy");
+    for (file, png) in [(&mesh, "a.png"), (&text, "b.png")] {
+        let file = file.to_str().expect("utf-8");
+        let png = dir.join(png);
+        let err = one_line_error(&["render", file, "-o", png.to_str().expect("utf-8")]);
+        assert!(
+            err.contains(&format!(
+                "{file}: an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"
+            )),
+            "{err}"
+        );
+        let err = one_line_error(&["info", file]);
+        assert!(err.contains("an OBJ mesh, not a BVH clip"), "{err}");
+    }
+}
+
+/// Bone heat on a piece of nearly collinear triangles fails its factorisation: the message was
+/// faer's debug text (`Numeric(NonPositivePivot { index: 4 })`); it is a sentence naming the
+/// mesh and the way round.
+#[test]
+fn bone_heat_on_degenerate_triangles_says_what_to_do() {
+    let dir = scratch("heat-degenerate");
+    let mesh = dir.join("thin.obj");
+    std::fs::write(
+        &mesh,
+        "v 0 0 0\nv 0 1.7 0\nv 0.3 1 0\n\
+         v 0.0 0.9999999864464444 0.0999999999985573\n\
+         v 0.1 1.0000000050232594 0.10000000000401332\n\
+         v 0.2 1.000000000001643 0.09999999996351978\n\
+         v 0.30000000000000004 1.00000000223719 0.0999999916338287\n\
+         f 1 2 3\nf 4 5 6\nf 5 6 7\nf 4 5 6\nf 5 6 7\nf 4 5 7\nf 4 6 7\n",
+    )
+    .expect("write");
+    let mesh = mesh.to_str().expect("utf-8");
+    let out = dir.join("o.obj");
+    let out = run(&[
+        "skin",
+        &walk(),
+        "--mesh",
+        mesh,
+        "--bind",
+        "smooth",
+        "--rest",
+        "-o",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("vkskin: "))
+        .expect("an error line");
+    assert!(
+        line.contains(mesh) && line.contains("degenerate") && line.contains("--bind nearest"),
+        "{line}"
+    );
+    assert!(!line.contains("Pivot") && !line.contains('{'), "{line}");
+}
+
+/// A clip with a skeleton and a frame time far from ordinary: `info` printed `duration 0.000
+/// s`, `(0.000 fps)` and bounds of all `0.000`. They carry significant digits now, and an
+/// ordinary clip's lines are as they were.
+#[test]
+fn info_prints_tiny_and_huge_numbers_with_significant_digits() {
+    let dir = scratch("info-digits");
+    let tiny = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+                JOINT Leg\n{\nOFFSET 0 -1e-9 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+                End Site\n{\nOFFSET 0 -1e-9 0\n}\n}\n}\nMOTION\nFrames: 2\n\
+                Frame Time: FT\n0 0 0 0 0 0\n0 0 0 10 0 0\n";
+    let info = |name: &str, frame_time: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, tiny.replace("FT", frame_time)).expect("write");
+        let out = run(&["info", path.to_str().expect("utf-8")]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let fast = info("fast.bvh", "0.000001");
+    assert!(fast.contains("duration 1.000e-6 s"), "{fast}");
+    assert!(
+        fast.contains("min [0.000, -2.000e-9, 0.000]  max [1.736e-10, 0.000, 0.000]"),
+        "{fast}"
+    );
+    let slow = info("slow.bvh", "3600");
+    assert!(slow.contains("(2.778e-4 fps)"), "{slow}");
+    let out = run(&["info", &walk()]);
+    let walk = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        walk.contains("(30.000 fps), duration 2.400 s")
+            && walk.contains("bounds:      min [-39.538, -5.167, -46.085]"),
+        "{walk}"
+    );
+}
+
+/// A frame whose rotation overflows (3e38) left the bounds quietly, exit 0 and no word: `info`
+/// now warns, naming the frame and joint as `pose` does, and that the bounds leave it out.
+#[test]
+fn info_warns_of_a_frame_that_is_not_finite() {
+    let dir = scratch("info-overflow");
+    let path = dir.join("big.bvh");
+    std::fs::write(
+        &path,
+        "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+         JOINT Leg\n{\nOFFSET 0 -1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+         End Site\n{\nOFFSET 0 -1 0\n}\n}\n}\nMOTION\nFrames: 2\nFrame Time: 0.04\n\
+         0 0 0 3e38 3e38 0\n0 0 0 10 0 0\n",
+    )
+    .expect("write");
+    let warnings = warnings_of(&["info", path.to_str().expect("utf-8")]);
+    let warning = warnings
+        .iter()
+        .find(|w| w.contains("not finite"))
+        .unwrap_or_else(|| panic!("no warning: {warnings:?}"));
+    assert!(
+        warning.contains("frame 0, joint \"Leg\"")
+            && warning.contains("the bounds leave out the frames that are not finite"),
+        "{warning}"
+    );
+    // An ordinary clip has no such warning.
+    let walk = warnings_of(&["info", &walk()]);
+    assert!(walk.iter().all(|w| !w.contains("not finite")), "{walk:?}");
 }

@@ -107,9 +107,7 @@ fn describe(name: &str, clip: &Clip) -> String {
     // it out. Say so, naming the first such frame and joint as `pose` does, rather than let
     // the bounds quietly describe a different clip from the one in the file.
     if let Err(e) = first_non_finite(clip) {
-        eprintln!(
-            "warning: {name}: {e}; the bounds leave out the frames that are not finite"
-        );
+        eprintln!("warning: {name}: {e}; the bounds leave out the frames that are not finite");
     }
     let (min, max) = clip.bounds();
     let _ = writeln!(

@@ -35,7 +35,6 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), super::Error> {
     super::check_not_an_input(&args.output, &[&args.file])?;
-    super::check_obj_name("mannequin", &args.output)?;
     let options = RigOptions {
         up: args.up,
         scale: args.scale,
@@ -46,6 +45,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     vkskin::rig::check_detail(args.detail)?;
     options.check()?;
     super::check_output_file(&args.output, "an .obj file")?;
+    super::check_obj_name("mannequin", &args.output)?;
     let clip = super::load_clip(&args.file, vkskin::anim::TranslationMode::Auto)?;
     let skeleton = &clip.skeleton;
     if skeleton.is_empty() {

@@ -350,4 +350,3 @@ pub fn check_obj_name(command: &str, output: &std::path::Path) -> Result<(), Err
         _ => Ok(()),
     }
 }
-

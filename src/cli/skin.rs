@@ -48,8 +48,8 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), super::Error> {
     super::check_not_an_input(&args.output, &super::rig_inputs(&args.rig))?;
-    super::check_obj_name("skin", &args.output)?;
     super::check_output_file(&args.output, "an .obj file")?;
+    super::check_obj_name("skin", &args.output)?;
     let rig = load_rig(&args.rig)?;
     let palette = pose(&rig, &args)?;
     let mode = super::blend_mode(args.blend, &rig);

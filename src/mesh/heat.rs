@@ -315,8 +315,7 @@ fn solve_piece(
     // bug the user can report usefully: say it in words (faer's `NonPositivePivot { index }`
     // means nothing to them), and the way round it.
     let cholesky = matrix.sp_cholesky(Side::Lower).map_err(|_| {
-        "it has triangles so thin (degenerate) that bone heat cannot solve for it"
-            .to_string()
+        "it has triangles so thin (degenerate) that bone heat cannot solve for it".to_string()
     })?;
     let rhs = {
         let mut b = Mat::<f64>::zeros(n, columns.len());
