@@ -59,6 +59,9 @@ pub enum InputErrorKind {
     TooLarge { limit: u64, size: Option<u64> },
     /// A character in a format vkskin does not read (glTF, FBX).
     Foreign(Foreign),
+    /// An OBJ mesh where a BVH clip was expected ([`looks_like_obj`]); `file` names it in the
+    /// advice (`give it as --mesh m.obj`).
+    ObjNotBvh { file: String },
     /// Not text of the kind expected: `byte` on `line` of the head is a NUL, or not UTF-8.
     NotText {
         kind: TextKind,
@@ -95,6 +98,10 @@ impl fmt::Display for InputErrorKind {
                 )
             }
             InputErrorKind::Foreign(what) => write!(f, "is {what}"),
+            InputErrorKind::ObjNotBvh { file } => write!(
+                f,
+                "an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"
+            ),
             InputErrorKind::NotText {
                 kind,
                 line,
@@ -208,6 +215,33 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
     }
 }
 
+/// Whether a file given as a BVH clip is an OBJ mesh: its name ends in `.obj` (any case), or
+/// the first line of its head that is neither blank nor a `#` comment starts with an OBJ
+/// keyword (`v`, `vn`, `vt`, `f`, `o`, `g`, `s`, `mtllib`, `usemtl`). A head that starts with
+/// `HIERARCHY` is a BVH whatever its name. `render m.obj -o a.png` said only `expected
+/// HIERARCHY ... found "#"`, which does not tell the user that the mesh went where the clip
+/// goes.
+pub fn looks_like_obj(path: &Path, head: &[u8]) -> bool {
+    const KEYWORDS: &[&str] = &["v", "vn", "vt", "f", "o", "g", "s", "mtllib", "usemtl"];
+    let text = String::from_utf8_lossy(head);
+    let text = text.trim_start_matches('\u{feff}');
+    let mut lines = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'));
+    let first_word = lines
+        .next()
+        .and_then(|l| l.split_ascii_whitespace().next())
+        .unwrap_or("");
+    if first_word.eq_ignore_ascii_case("HIERARCHY") {
+        return false;
+    }
+    let named_obj = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    named_obj || KEYWORDS.contains(&first_word)
+}
+
 /// Whether JSON text has a key `"asset"` whose value is an object (`"asset" : {`).
 fn names_an_asset_object(text: &[u8]) -> bool {
     const KEY: &[u8] = b"\"asset\"";
@@ -282,6 +316,11 @@ impl Opened {
         if let Some(what) = foreign(path, self.head()) {
             return Err(self.error(InputErrorKind::Foreign(what)));
         }
+        if kind == TextKind::Bvh && looks_like_obj(path, self.head()) {
+            return Err(self.error(InputErrorKind::ObjNotBvh {
+                file: self.file.clone(),
+            }));
+        }
         if let Some((line, byte, utf8)) = not_text(self.head()) {
             return Err(self.error(InputErrorKind::NotText {
                 kind,
@@ -306,6 +345,48 @@ impl Opened {
                 file,
                 kind: InputErrorKind::Io(e),
             })?;
+        if self.bytes.len() as u64 > self.limit {
+            return Err(self.error(InputErrorKind::TooLarge {
+                limit: self.limit,
+                size: None,
+            }));
+        }
+        Ok(self.bytes)
+    }
+}
+
+/// Bytes read at a time by [`Opened::read_text_rest`].
+pub const CHUNK_BYTES: usize = 1 << 20;
+
+impl Opened {
+    /// The rest of a text file, read [`CHUNK_BYTES`] at a time up to and including its first
+    /// NUL byte, within the limit. Text holds no NUL, so the NUL is where the text ends: a real
+    /// BVH followed by a 2 GiB tail of zeros (a disk image cut short, a file `truncate`d
+    /// larger) costs the memory of its text, not of the file, and takes no longer than the
+    /// text to read. The NUL itself is kept, so that the parser sees what it saw when it read
+    /// the whole file: after the declared frames, the warning that data follows them (`data
+    /// after the 73 declared frames is ignored (starting with binary data (byte 0x00) ...`);
+    /// within them, the same error as before.
+    pub fn read_text_rest(mut self) -> Result<Vec<u8>, InputError> {
+        if let Some(nul) = self.bytes.iter().position(|&b| b == 0) {
+            self.bytes.truncate(nul + 1);
+            return Ok(self.bytes);
+        }
+        let mut chunk = vec![0u8; CHUNK_BYTES];
+        loop {
+            let n = match self.reader.read(&mut chunk) {
+                Ok(0) => break,
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(self.error(InputErrorKind::Io(e))),
+            };
+            let read = &chunk[..n];
+            if let Some(nul) = read.iter().position(|&b| b == 0) {
+                self.bytes.extend_from_slice(&read[..=nul]);
+                break;
+            }
+            self.bytes.extend_from_slice(read);
+        }
         if self.bytes.len() as u64 > self.limit {
             return Err(self.error(InputErrorKind::TooLarge {
                 limit: self.limit,
@@ -371,11 +452,12 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
 
 /// Reads `path` whole, within [`max_input_bytes`], once its head has been found to be text of
 /// `kind` ([`Opened::check_text`]): a binary file is refused after [`HEAD_BYTES`], whatever its
-/// size.
+/// size, and a text followed by binary data is read up to its first NUL
+/// ([`Opened::read_text_rest`]).
 pub fn read_text(path: &Path, kind: TextKind) -> Result<Vec<u8>, InputError> {
     let opened = open(path)?;
     opened.check_text(path, kind)?;
-    opened.read_rest()
+    opened.read_text_rest()
 }
 
 /// `name` with its control characters escaped as Rust writes them (`\t`, `\n`, `\r`,
@@ -430,6 +512,19 @@ pub fn shown(token: &str) -> String {
         out.push_str("...");
     }
     out
+}
+
+/// A number from an input (a file's value, a flag's) as a message prints it: as `{}` writes it
+/// when that is short (`2.5`, `0.001`), in scientific notation beyond 1e6 or below 1e-4
+/// (`-1e300`, `1.7241379e36`, `1e-20`), so that an error line stays one readable line
+/// whatever number the user typed or the file held (`{}` writes `-1e300` as 301 digits).
+pub fn compact(x: f64) -> String {
+    let a = x.abs();
+    if x.is_finite() && a != 0.0 && !(1e-4..=1e6).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 /// Names a file type that is neither a regular file, a folder nor a pipe.
@@ -518,6 +613,16 @@ mod tests {
         assert_eq!(foreign(Path::new("a.gltf"), b""), Some(Foreign::Gltf));
         assert_eq!(foreign(Path::new("a.fbx"), b""), Some(Foreign::Fbx));
         assert!(Foreign::Gltf.to_string().contains(FOREIGN_NEXT_STEP));
+        // An OBJ given as the clip: by its name, or by its first lines after comments.
+        assert!(looks_like_obj(Path::new("m.OBJ"), b""));
+        assert!(looks_like_obj(none, b"# Blender\n\nmtllib m.mtl\no Cube\n"));
+        assert!(looks_like_obj(none, b"v 0 0 0\nv 1 0 0\n"));
+        assert!(!looks_like_obj(
+            Path::new("w.obj"),
+            b"HIERARCHY\nROOT Hips\n"
+        ));
+        assert!(!looks_like_obj(none, b"HIERARCHY\nROOT Hips\n"));
+        assert!(!looks_like_obj(none, b"# a comment\nROOT Hips\n"));
     }
 
     /// The head is looked at before the rest is read: a binary file is refused after 4 KiB,
@@ -558,6 +663,40 @@ mod tests {
             "{e}"
         );
         assert!(seconds < 10.0, "waited {seconds} s for the rest");
+    }
+
+    #[test]
+    fn numbers_in_messages_are_compact() {
+        assert_eq!(compact(2.5), "2.5");
+        assert_eq!(compact(0.001), "0.001");
+        assert_eq!(compact(-1e300), "-1e300");
+        assert_eq!(compact(1e-20), "1e-20");
+        assert_eq!(compact(0.0), "0");
+        assert_eq!(compact(f64::INFINITY), "inf");
+    }
+
+    /// Text is read up to and including its first NUL after the head, across chunk
+    /// boundaries: what follows it is never read (a sparse 1 GiB tail costs nothing).
+    #[test]
+    fn text_is_read_up_to_its_first_nul() {
+        let dir = std::env::temp_dir().join(format!("vkskin-input-nul-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("tail.bvh");
+        for text_len in [HEAD_BYTES + 10, CHUNK_BYTES + 7] {
+            let mut bytes = vec![b'a'; text_len];
+            bytes.extend_from_slice(b"\0rest\0");
+            std::fs::write(&path, &bytes).expect("write");
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&path)
+                .expect("open");
+            file.set_len(1 << 30).expect("a sparse tail");
+            drop(file);
+            let read = read_text(&path, TextKind::Bvh).expect("text");
+            assert_eq!(read.len(), text_len + 1);
+            assert_eq!(read.last(), Some(&0));
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -748,3 +748,244 @@ fn control_characters_in_names_are_printed_escaped() {
         "{err}"
     );
 }
+
+/// `-o` naming one of the command's inputs is refused before any work, however the input is
+/// named (the same path, a symlink to it); the input is left as it was. An OBJ command given
+/// an image, clip, glTF or weight file name is refused too; other names are the user's.
+#[test]
+fn an_output_that_is_an_input_is_refused_and_the_input_kept() {
+    let dir = scratch("output-is-input");
+    let clip = dir.join("c.bvh");
+    std::fs::copy(walk(), &clip).expect("copy the clip");
+    let before = std::fs::read(&clip).expect("read");
+    let clip_s = clip.to_str().expect("utf-8");
+    let mesh = dir.join("m.obj");
+    let mesh_s = mesh.to_str().expect("utf-8");
+    let made = run(&["mannequin", clip_s, "--detail", "200", "-o", mesh_s]);
+    assert_eq!(made.status.code(), Some(0), "{}", stderr(&made));
+    let mesh_before = std::fs::read(&mesh).expect("read");
+    let link = dir.join("link");
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&clip, &link).expect("symlink");
+    let link_s = link.to_str().expect("utf-8");
+    let weights = dir.join("w.mhw");
+    std::fs::write(&weights, b"{\"weights\": {}}").expect("write");
+    let weights_s = weights.to_str().expect("utf-8");
+    let bind_weights = format!("weights={weights_s}");
+    for args in [
+        vec!["skin", clip_s, "--frame", "0", "-o", link_s],
+        vec!["mannequin", clip_s, "-o", link_s],
+        vec!["skin", clip_s, "--mesh", mesh_s, "--rest", "-o", mesh_s],
+        vec![
+            "skin",
+            clip_s,
+            "--bind",
+            &bind_weights,
+            "--rest",
+            "-o",
+            weights_s,
+        ],
+        vec!["render", clip_s, "--mesh", mesh_s, "-o", mesh_s],
+        vec!["render", clip_s, clip_s, "--crowd", "2", "-o", link_s],
+    ] {
+        let err = one_line_error(&args);
+        assert!(err.contains("-o names an input"), "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read(&clip).expect("read"), before);
+    assert_eq!(std::fs::read(&mesh).expect("read"), mesh_before);
+    for name in ["x.png", "x.GIF", "x.bvh", "x.glb", "x.gltf", "x.mhw"] {
+        let out = dir.join(name);
+        let out = out.to_str().expect("utf-8");
+        for command in ["skin", "mannequin"] {
+            let mut args = vec![command, clip_s, "-o", out];
+            if command == "skin" {
+                args.push("--rest");
+            }
+            let err = one_line_error(&args);
+            assert!(
+                err.contains(&format!("{command} writes OBJ: name a .obj file")),
+                "{err}"
+            );
+        }
+    }
+    let txt = dir.join("x.txt");
+    let out = run(&[
+        "mannequin",
+        clip_s,
+        "--detail",
+        "200",
+        "-o",
+        txt.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+}
+
+/// A real clip followed by a 1 GiB tail of zeros (sparse: it takes no disk) is read up to its
+/// first NUL, not whole: `info` warns about the data after the frames, as it did, but in
+/// moments and in the memory of the text (the child runs under a 512 MB address-space limit;
+/// reading the whole file needed 1 GiB).
+#[cfg(unix)]
+#[test]
+fn a_clip_with_a_huge_tail_of_zeros_is_read_up_to_its_first_nul() {
+    let dir = scratch("huge-tail");
+    let clip = dir.join("t.bvh");
+    std::fs::copy(walk(), &clip).expect("copy the clip");
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(&clip)
+        .expect("open");
+    file.set_len(1 << 30).expect("a sparse tail");
+    drop(file);
+    let started = std::time::Instant::now();
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 512000 && exec \"$0\" info \"$1\"")
+        .arg(env!("CARGO_BIN_EXE_vkskin"))
+        .arg(&clip)
+        .output()
+        .expect("run vkskin");
+    let seconds = started.elapsed().as_secs_f64();
+    let err = stderr(&out);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("data after the 73 declared frames is ignored") && err.contains("byte 0x00"),
+        "{err}"
+    );
+    assert!(seconds < 20.0, "took {seconds} s");
+}
+
+/// An OBJ given where the clip goes is named as one, with the fix, whether its name says so or
+/// only its first lines (after `#` comments); clap-level parsing said `expected HIERARCHY ...
+/// found "#"`.
+#[test]
+fn an_obj_given_as_the_clip_is_named_with_the_fix() {
+    let dir = scratch("obj-as-clip");
+    let mesh = dir.join("m.obj");
+    std::fs::write(
+        &mesh,
+        "# made by hand\n\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .expect("write");
+    let text = dir.join("m.txt");
+    std::fs::copy(&mesh, &text).expect("copy");
+    for (file, png) in [(&mesh, "a.png"), (&text, "b.png")] {
+        let file = file.to_str().expect("utf-8");
+        let png = dir.join(png);
+        let err = one_line_error(&["render", file, "-o", png.to_str().expect("utf-8")]);
+        assert!(
+            err.contains(&format!(
+                "{file}: an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"
+            )),
+            "{err}"
+        );
+        let err = one_line_error(&["info", file]);
+        assert!(err.contains("an OBJ mesh, not a BVH clip"), "{err}");
+    }
+}
+
+/// Bone heat on a piece of nearly collinear triangles fails its factorisation: the message was
+/// faer's debug text (`Numeric(NonPositivePivot { index: 4 })`); it is a sentence naming the
+/// mesh and the way round.
+#[test]
+fn bone_heat_on_degenerate_triangles_says_what_to_do() {
+    let dir = scratch("heat-degenerate");
+    let mesh = dir.join("thin.obj");
+    std::fs::write(
+        &mesh,
+        "v 0 0 0\nv 0 1.7 0\nv 0.3 1 0\n\
+         v 0.0 0.9999999864464444 0.0999999999985573\n\
+         v 0.1 1.0000000050232594 0.10000000000401332\n\
+         v 0.2 1.000000000001643 0.09999999996351978\n\
+         v 0.30000000000000004 1.00000000223719 0.0999999916338287\n\
+         f 1 2 3\nf 4 5 6\nf 5 6 7\nf 4 5 6\nf 5 6 7\nf 4 5 7\nf 4 6 7\n",
+    )
+    .expect("write");
+    let mesh = mesh.to_str().expect("utf-8");
+    let out = dir.join("o.obj");
+    let out = run(&[
+        "skin",
+        &walk(),
+        "--mesh",
+        mesh,
+        "--bind",
+        "smooth",
+        "--rest",
+        "-o",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("vkskin: "))
+        .expect("an error line");
+    assert!(
+        line.contains(mesh) && line.contains("degenerate") && line.contains("--bind nearest"),
+        "{line}"
+    );
+    assert!(!line.contains("Pivot") && !line.contains('{'), "{line}");
+}
+
+/// A clip with a skeleton and a frame time far from ordinary: `info` printed `duration 0.000
+/// s`, `(0.000 fps)` and bounds of all `0.000`. They carry significant digits now, and an
+/// ordinary clip's lines are as they were.
+#[test]
+fn info_prints_tiny_and_huge_numbers_with_significant_digits() {
+    let dir = scratch("info-digits");
+    let tiny = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+                JOINT Leg\n{\nOFFSET 0 -1e-9 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+                End Site\n{\nOFFSET 0 -1e-9 0\n}\n}\n}\nMOTION\nFrames: 2\n\
+                Frame Time: FT\n0 0 0 0 0 0\n0 0 0 10 0 0\n";
+    let info = |name: &str, frame_time: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, tiny.replace("FT", frame_time)).expect("write");
+        let out = run(&["info", path.to_str().expect("utf-8")]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let fast = info("fast.bvh", "0.000001");
+    assert!(fast.contains("duration 1.000e-6 s"), "{fast}");
+    assert!(
+        fast.contains("min [0.000, -2.000e-9, 0.000]  max [1.736e-10, 0.000, 0.000]"),
+        "{fast}"
+    );
+    let slow = info("slow.bvh", "3600");
+    assert!(slow.contains("(2.778e-4 fps)"), "{slow}");
+    let out = run(&["info", &walk()]);
+    let walk = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        walk.contains("(30.000 fps), duration 2.400 s")
+            && walk.contains("bounds:      min [-39.538, -5.167, -46.085]"),
+        "{walk}"
+    );
+}
+
+/// A frame whose rotation overflows (3e38) left the bounds quietly, exit 0 and no word: `info`
+/// now warns, naming the frame and joint as `pose` does, and that the bounds leave it out.
+#[test]
+fn info_warns_of_a_frame_that_is_not_finite() {
+    let dir = scratch("info-overflow");
+    let path = dir.join("big.bvh");
+    std::fs::write(
+        &path,
+        "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+         JOINT Leg\n{\nOFFSET 0 -1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+         End Site\n{\nOFFSET 0 -1 0\n}\n}\n}\nMOTION\nFrames: 2\nFrame Time: 0.04\n\
+         0 0 0 3e38 3e38 0\n0 0 0 10 0 0\n",
+    )
+    .expect("write");
+    let warnings = warnings_of(&["info", path.to_str().expect("utf-8")]);
+    let warning = warnings
+        .iter()
+        .find(|w| w.contains("not finite"))
+        .unwrap_or_else(|| panic!("no warning: {warnings:?}"));
+    assert!(
+        warning.contains("frame 0, joint \"Leg\"")
+            && warning.contains("the bounds leave out the frames that are not finite"),
+        "{warning}"
+    );
+    // An ordinary clip has no such warning.
+    let walk = warnings_of(&["info", &walk()]);
+    assert!(walk.iter().all(|w| !w.contains("not finite")), "{walk:?}");
+}
