@@ -514,6 +514,17 @@ pub fn shown(token: &str) -> String {
     out
 }
 
+/// [`compact`] for an `f32`, with the digits an `f32` has: through `f64`, `1e30` would print
+/// as `1.0000000150474662e30`.
+pub fn compact_f32(x: f32) -> String {
+    let a = x.abs();
+    if x.is_finite() && a != 0.0 && !(1e-4..=1e6).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// A number from an input (a file's value, a flag's) as a message prints it: as `{}` writes it
 /// when that is short (`2.5`, `0.001`), in scientific notation beyond 1e6 or below 1e-4
 /// (`-1e300`, `1.7241379e36`, `1e-20`), so that an error line stays one readable line

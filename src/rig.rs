@@ -288,7 +288,7 @@ pub fn check_mannequin_joints(skeleton: &Skeleton, file: &str) -> Result<(), Rig
 /// What making a [`Rig`] can fail with. One line each, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
-    #[error("--scale {0}: must be 1e-6 to 1e6 (mesh units per BVH unit)")]
+    #[error("--scale {}: must be 1e-6 to 1e6 (mesh units per BVH unit)", crate::input::compact_f32(*.0))]
     Scale(f32),
     /// The skeleton cannot get a mannequin at this size ([`check_mannequin_size`]), or is not
     /// finite in the mesh's frame.
@@ -456,9 +456,10 @@ impl fmt::Display for RigWarning {
             } => {
                 write!(
                     f,
-                    "{mesh}: the mesh does not fit the skeleton (it is {ratio:.2} times the \
+                    "{mesh}: the mesh does not fit the skeleton (it is {} times the \
                      skeleton's height, and they share {:.0}% of their height); {empty_joints} \
                      of {joints} joints got no vertex, so the figure may tear: ",
+                    ratio_text(*ratio),
                     shared * 100.0
                 )?;
                 // A suggestion --scale would refuse is no help (a mesh 1e20 units tall).
@@ -1132,6 +1133,16 @@ fn size_mismatch(
         empty_joints: bound.iter().filter(|b| !**b).count(),
         joints: skeleton.len(),
     })
+}
+
+/// A height ratio for a message: two decimals, or the compact form when it is huge or tiny
+/// (a mesh 1e37 times the skeleton's height printed 38 digits).
+fn ratio_text(ratio: f32) -> String {
+    if (1e-2..1e6).contains(&ratio) {
+        format!("{ratio:.2}")
+    } else {
+        crate::input::compact_f32(ratio)
+    }
 }
 
 /// Names for a one-line message: the first few, each shortened, and how many more there are

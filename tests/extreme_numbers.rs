@@ -240,6 +240,10 @@ fn scale_out_of_range_is_one_line_naming_the_flag() {
             let err = one_error_line(&vkskin_within(LIMIT, &args), &format!("{args:?}"));
             assert!(err.contains("--scale"), "{err}");
             assert!(err.contains("1e-6 to 1e6"), "{err}");
+            // The value as typed, compact: not `--scale 0.0000000001` or 19 digits.
+            if scale.contains('e') {
+                assert!(err.contains(&format!("--scale {scale}")), "{err}");
+            }
             assert!(!Path::new(&obj).exists(), "{args:?} wrote an OBJ");
         }
     }

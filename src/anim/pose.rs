@@ -389,7 +389,7 @@ impl Clip {
                 j.channels
                     .iter()
                     .zip(&row[j.channel_start..j.channel_start + j.channels.len()])
-                    .map(|(c, v)| format!("{} {v}", c.name()))
+                    .map(|(c, v)| format!("{} {}", c.name(), crate::input::compact_f32(*v)))
                     .collect::<Vec<_>>()
                     .join(", ")
             }

@@ -152,8 +152,9 @@ pub fn check_clip_time(
     let slack = (1e-9 * duration.max(1.0)).max(printed);
     if seconds < -slack || seconds > duration + slack {
         return Err(format!(
-            "{}: {flag} {seconds} is out of range: the clip's times are 0 to {} s",
+            "{}: {flag} {} is out of range: the clip's times are 0 to {} s",
             vkskin::input::shown_path(file),
+            vkskin::input::compact(seconds),
             short(duration)
         )
         .into());

@@ -162,7 +162,8 @@ pub fn load(path: &Path) -> Result<Mesh> {
             message,
         });
     }
-    let text = opened.read_rest().map_err(MeshError::Input)?;
+    // Read up to the first NUL (a text file followed by a huge binary tail costs its text).
+    let text = opened.read_text_rest().map_err(MeshError::Input)?;
     parse(&String::from_utf8_lossy(&text), &file)
 }
 
