@@ -41,9 +41,11 @@ pub struct OutputError {
     pub message: String,
 }
 
+/// The name is shown as [`crate::input::shown_path`] shows it: a control character in a file
+/// name (an escape sequence, a newline) is printed escaped, never raw to the terminal.
 fn error(file: &Path, message: impl ToString) -> OutputError {
     OutputError {
-        file: file.display().to_string(),
+        file: crate::input::shown_path(file),
         message: message.to_string(),
     }
 }
@@ -71,12 +73,16 @@ impl Target {
         {
             Some(e) if e == "png" => Ok(Target::Png(path.to_path_buf())),
             Some(e) if e == "gif" => Ok(Target::Gif(path.to_path_buf())),
-            // Something that is there and no folder (`-o /dev/stdout`, a file `frames`): a
-            // PNG sequence cannot go there, and the format of one file cannot be guessed.
-            None if path.exists() => Err(error(
+            // Something that is there and no folder (`-o /dev/full`, a FIFO, `/dev/stdout`, a
+            // file `frames`), or `-` (standard output): the format of a picture cannot be
+            // guessed from such a name, and a PNG sequence needs a folder. The message is for
+            // one picture and for a clip alike, since this does not know which is asked for.
+            None if path.exists() || text == "-" => Err(error(
                 path,
-                "is not a folder, so it cannot hold a PNG sequence; name a .png or .gif (a \
-                 symlink such as out.gif -> /dev/stdout writes one to stdout)",
+                "has no .png or .gif extension to choose the picture format, and is no folder \
+                 for a PNG sequence; name a .png (one picture), a .gif or a folder ending in / \
+                 (a clip); for a device, a FIFO or stdout, use a symlink with the extension, \
+                 such as out.png -> /dev/full or out.gif -> /dev/stdout",
             )),
             None => Ok(Target::Folder(path.to_path_buf())),
             Some(e) => Err(error(
@@ -270,6 +276,182 @@ pub fn frame_name(n: usize) -> String {
     format!("frame_{n:04}.png")
 }
 
+// ---- a PNG sequence as a whole -------------------------------------------------------------
+
+/// The `NAME` in a staging folder's temporary name: `.vkskin-seq.PID.N.nsNS.vkskin-tmp`.
+const STAGING_NAME: &str = "vkskin-seq";
+
+/// An output being written, which for a PNG sequence is staged: the frames go into a hidden
+/// folder inside `DIR`, `DIR/.vkskin-seq.PID.N.nsNS.vkskin-tmp/`, and move into `DIR` only at
+/// [`commit`](Staging::commit), once the whole sequence is complete and accepted. Dropped
+/// without `commit` (an error, a panic), the staging folder and everything in it goes; so it
+/// does on SIGINT, SIGTERM or SIGHUP once [`install_signal_cleanup`] has run. An older
+/// sequence in `DIR` is untouched either way, every frame of it.
+///
+/// **Why stage a whole sequence.** Each frame written straight into `DIR` replaced the older
+/// sequence's frame of the same number as it went (atomically, one file at a time): a render
+/// stopped half-way left the new frames 1 to 40 and the old 41 to 100, a mixed sequence that
+/// is neither. A folder cannot be replaced atomically the way a file can (renaming a folder
+/// over a non-empty one fails, and `DIR` may hold the user's other files), so the frames wait
+/// together beside their final names, on the same file system, where each `rename` into place
+/// is atomic and fast: the one moment the folder is mixed is the few milliseconds of those
+/// renames, during which a signal waits until they are done ([`commit`](Staging::commit)).
+/// Killed outright (SIGKILL, no handler runs), a render leaves its staging folder; a later
+/// write into `DIR` removes it once it is ten minutes old and its process is gone, as it
+/// does a left-behind temporary file ([`remove_stale_temporaries`]).
+///
+/// **Disk use.** While it is written, a sequence needs room for itself *and* the older one it
+/// replaces: the older frames go only once the new ones are complete. A render that does not
+/// fit fails with "no space left", the older sequence whole.
+///
+/// A PNG or a GIF needs no staging ([`AtomicFile`] already replaces it as a whole):
+/// [`target`](Staging::target) is then the target itself.
+///
+/// ```no_run
+/// use vkskin::output::{ClipWriter, Staging, Target};
+/// let staging = Staging::begin(&Target::Folder("frames/".into()))?;
+/// let mut clip = ClipWriter::create(staging.target(), 25.0, false)?;
+/// # let picture = image::RgbaImage::new(1, 1);
+/// clip.push(picture)?;
+/// let written = clip.finish()?;
+/// staging.commit(written)?; // only now do the frames appear in frames/
+/// # Ok::<(), vkskin::output::OutputError>(())
+/// ```
+pub struct Staging {
+    /// What `-o` named.
+    target: Target,
+    /// `Target::Folder` of the staging folder, or `target` again when nothing is staged.
+    staged: Target,
+    /// The staging folder and its slot in the signal handler's registry; `None` for a PNG
+    /// or a GIF, and once committed or removed.
+    folder: Option<(PathBuf, Option<usize>)>,
+    /// `DIR` did not exist and was made for this sequence: a sequence that fails removes it
+    /// again (if nothing else went into it meanwhile).
+    made_dir: bool,
+}
+
+impl Staging {
+    /// Starts the output of `target`: for a folder, creates it (if need be) and the staging
+    /// folder inside it, and removes what a killed render left there (see [`Staging`]).
+    pub fn begin(target: &Target) -> Result<Staging, OutputError> {
+        let Target::Folder(dir) = target else {
+            return Ok(Staging {
+                target: target.clone(),
+                staged: target.clone(),
+                folder: None,
+                made_dir: false,
+            });
+        };
+        let made_dir = !dir.exists();
+        std::fs::create_dir_all(dir)
+            .map_err(|e| error(dir, format!("cannot create the folder: {e}")))?;
+        remove_stale_temporaries(dir);
+        // A name a killed process of our id left is taken: the next number is tried, as for
+        // a temporary file.
+        let mut attempt = 0;
+        let (folder, slot) = loop {
+            let n = TEMP_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let name = temp_name(
+                STAGING_NAME.as_ref(),
+                std::process::id(),
+                n,
+                pid_namespace(),
+            );
+            let folder = dir.join(name);
+            // Registered before it exists, as a temporary file is.
+            let slot = signal::register_folder(&folder);
+            match std::fs::create_dir(&folder) {
+                Ok(()) => break (folder, slot),
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists && attempt < 100 => {
+                    signal::unregister_folder(slot);
+                    attempt += 1;
+                }
+                Err(e) => {
+                    signal::unregister_folder(slot);
+                    if made_dir {
+                        let _ = std::fs::remove_dir(dir);
+                    }
+                    return Err(error(
+                        dir,
+                        format!("cannot create a folder for the new frames in it: {e}"),
+                    ));
+                }
+            }
+        };
+        Ok(Staging {
+            target: target.clone(),
+            staged: Target::Folder(folder.clone()),
+            folder: Some((folder, slot)),
+            made_dir,
+        })
+    }
+
+    /// Where to write: the staging folder for a PNG sequence, else `-o`'s own target.
+    pub fn target(&self) -> &Target {
+        &self.staged
+    }
+
+    /// The sequence of `written` frames is complete and accepted: moves its frames from the
+    /// staging folder into place, removes the staging folder, then the older sequence's tail
+    /// and writes the manifest ([`Target::remove_older_frames`]). Returns how many older
+    /// frames were removed; 0, and nothing done, for a PNG or a GIF. `written` 0 is no
+    /// sequence: the staging folder goes and the older sequence stays as it is.
+    ///
+    /// A signal (Ctrl-C) during the moves waits until this is done, then ends the process as
+    /// it would have: stopping half-way would leave the very mixed sequence staging avoids.
+    pub fn commit(mut self, written: usize) -> Result<usize, OutputError> {
+        let Some((folder, slot)) = self.folder.take() else {
+            return Ok(0);
+        };
+        let Target::Folder(dir) = &self.target else {
+            return Ok(0);
+        };
+        // Put back, so that an error below (or `written` 0) removes the staging folder.
+        self.folder = Some((folder.clone(), slot));
+        if written == 0 {
+            return Ok(0);
+        }
+        let _deferred = signal::defer();
+        for n in 1..=written {
+            let name = frame_name(n);
+            let to = dir.join(&name);
+            std::fs::rename(folder.join(&name), &to).map_err(|e| {
+                error(
+                    &to,
+                    format!(
+                        "cannot move this new frame into place ({e}); {} of the {written} new \
+                         frames are in place, the older sequence is mixed with them",
+                        n - 1
+                    ),
+                )
+            })?;
+        }
+        // The renames reach the disk when the folder is synced (not every file system can).
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        self.folder = None;
+        let _ = std::fs::remove_dir(&folder);
+        signal::unregister_folder(slot);
+        self.target.remove_older_frames(written)
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        let Some((folder, slot)) = self.folder.take() else {
+            return;
+        };
+        // Removed before the handler forgets it, so that a signal meanwhile removes it too.
+        let _ = std::fs::remove_dir_all(&folder);
+        signal::unregister_folder(slot);
+        if let (true, Target::Folder(dir)) = (self.made_dir, &self.target) {
+            // Only if empty: nothing of ours is left in it, and nothing of anyone else's goes.
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+}
+
 // ---- atomic files ---------------------------------------------------------------------------
 
 /// A file being written for `-o NAME`, by whichever of two ways the thing at `NAME` allows.
@@ -359,6 +541,9 @@ const MAX_SYMLINKS: usize = 40;
 
 /// The end of every temporary name: `.NAME.PID.N` + this.
 const TEMP_SUFFIX: &str = ".vkskin-tmp";
+
+/// The `N` of the next temporary name this process makes (files and staging folders alike).
+static TEMP_COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// The temporary name for final name `name`, process `pid`, number `n`, in the PID namespace
 /// `ns` ([`pid_namespace`]): `.NAME.PID.N.nsNS.vkskin-tmp` (`NS` in lowercase hex), or
@@ -521,12 +706,48 @@ fn remove_stale_temporaries(folder: &Path) {
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound
             );
             if meta.uid() == me.uid() && old && dead {
-                let _ = std::fs::remove_file(entry.path());
+                if meta.is_dir() {
+                    remove_stale_staging(&entry.path(), entry.file_name().as_bytes());
+                } else {
+                    let _ = std::fs::remove_file(entry.path());
+                }
             }
         }
     }
     #[cfg(not(target_os = "linux"))]
     let _ = folder;
+}
+
+/// Removes a PNG sequence's staging folder ([`Staging`]) that a killed render left behind,
+/// once [`remove_stale_temporaries`] has found it ours, old and its process gone: a folder
+/// named `.vkskin-seq.PID.N.nsNS.vkskin-tmp` (a folder of another temporary name is not one
+/// of ours), and in it only our frames (`frame_0001.png` ...) and temporary files, regular
+/// files only. What else someone put there stays, and so does the folder then.
+#[cfg(target_os = "linux")]
+fn remove_stale_staging(folder: &Path, name: &[u8]) {
+    use std::os::unix::ffi::OsStrExt;
+    if !name.starts_with(format!(".{STAGING_NAME}.").as_bytes()) {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let ours = is_frame_name(file.as_bytes()) || parse_temp_name(file.as_bytes()).is_some();
+        if ours && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+    let _ = std::fs::remove_dir(folder);
+}
+
+/// Whether `name` is one that [`frame_name`] makes: `frame_`, four digits or more, `.png`.
+#[cfg(target_os = "linux")]
+fn is_frame_name(name: &[u8]) -> bool {
+    name.strip_prefix(b"frame_")
+        .and_then(|rest| rest.strip_suffix(b".png"))
+        .is_some_and(|digits| digits.len() >= 4 && digits.iter().all(u8::is_ascii_digit))
 }
 
 /// The file descriptor of this process that `path` names, if it names one in the usual
@@ -567,6 +788,12 @@ fn own_descriptor(path: &Path) -> Option<std::os::fd::RawFd> {
 /// way are resolved by the kernel (`canonicalize`), so `/dev/fd/1` is seen as our
 /// `/proc/PID/fd/1`.
 fn resolve(path: &Path) -> Result<Destination, OutputError> {
+    // `-o -` is standard output, as for most Unix tools (`-o /dev/stdout` is the same);
+    // without this it would write a file named `-`.
+    #[cfg(unix)]
+    if path.as_os_str() == "-" {
+        return Ok(Destination::Descriptor(1));
+    }
     let mut current = path.to_path_buf();
     for _ in 0..=MAX_SYMLINKS {
         let name = current
@@ -635,13 +862,16 @@ pub fn check_writable(path: &Path) -> Result<(), OutputError> {
             let shown = if target == path {
                 String::new()
             } else {
-                format!(" (the symlink leads to {})", target.display())
+                format!(
+                    " (the symlink leads to {})",
+                    crate::input::shown_path(&target)
+                )
             };
             return Err(error(
                 path,
                 format!(
                     "cannot write there: {} is not a folder{shown}",
-                    folder.display()
+                    crate::input::shown_path(folder)
                 ),
             ));
         }
@@ -805,9 +1035,6 @@ impl AtomicFile {
         target: &Path,
         old: Option<&std::fs::Metadata>,
     ) -> Result<(PathBuf, Option<usize>, File), OutputError> {
-        use std::sync::atomic::{AtomicU64, Ordering};
-        static COUNTER: AtomicU64 = AtomicU64::new(0);
-
         let name = target
             .file_name()
             .ok_or_else(|| error(path, "names no file (it ends in `..` or is empty)"))?;
@@ -831,7 +1058,7 @@ impl AtomicFile {
         // run may be PID 1) is taken: the next number is tried instead.
         let mut attempt = 0;
         loop {
-            let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+            let n = TEMP_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let temp = folder.join(temp_name(name, std::process::id(), n, pid_namespace()));
             // Registered before it exists, so that there is no moment when the file exists and
             // a signal would not remove it.
@@ -1001,7 +1228,7 @@ mod signal {
     use std::os::unix::ffi::OsStrExt;
     use std::path::Path;
     use std::ptr::null_mut;
-    use std::sync::atomic::{AtomicPtr, Ordering};
+    use std::sync::atomic::{AtomicBool, AtomicI32, AtomicPtr, Ordering};
 
     /// Temporary files open at once that a signal removes: vkskin has one or two at a time.
     const SLOTS: usize = 64;
@@ -1036,13 +1263,162 @@ mod signal {
         }
     }
 
+    /// A PNG sequence's staging folder (see [`super::Staging`]) as the handler empties it:
+    /// the folder's path, then room for `/frame_NNNN.png` and a NUL, so that the handler can
+    /// form each frame's path in place, without allocating.
+    struct Folder {
+        /// The folder's path, then `/`, then [`NAME_ROOM`] bytes.
+        bytes: Box<[u8]>,
+        /// The length of the folder's path.
+        len: usize,
+    }
+
+    /// `frame_` + up to 20 digits + `.png` + NUL.
+    const NAME_ROOM: usize = 6 + 20 + 4 + 1;
+
+    /// Staging folders at once that a signal removes: vkskin writes one sequence at a time.
+    const FOLDER_SLOTS: usize = 4;
+
+    static FOLDERS: [AtomicPtr<Folder>; FOLDER_SLOTS] =
+        [const { AtomicPtr::new(null_mut()) }; FOLDER_SLOTS];
+
+    /// A signal that arrived while [`defer`] held it back: 0 for none.
+    static PENDING: AtomicI32 = AtomicI32::new(0);
+
+    /// Whether a signal now waits (see [`defer`]).
+    static DEFERRING: AtomicBool = AtomicBool::new(false);
+
+    /// Records the staging folder `path` for the handler, which then removes its frames
+    /// (`frame_0001.png` ...) and the folder; `None` when the table is full or the path holds
+    /// a NUL (the sequence is still staged; only a signal would leave the folder behind, for
+    /// the stale cleanup).
+    pub(super) fn register_folder(path: &Path) -> Option<usize> {
+        let path = path.as_os_str().as_bytes();
+        if path.contains(&0) {
+            return None;
+        }
+        let mut bytes = vec![0u8; path.len() + 1 + NAME_ROOM].into_boxed_slice();
+        bytes[..path.len()].copy_from_slice(path);
+        bytes[path.len()] = b'/';
+        let folder = Box::into_raw(Box::new(Folder {
+            bytes,
+            len: path.len(),
+        }));
+        for (i, slot) in FOLDERS.iter().enumerate() {
+            if slot
+                .compare_exchange(null_mut(), folder, Ordering::SeqCst, Ordering::SeqCst)
+                .is_ok()
+            {
+                return Some(i);
+            }
+        }
+        // SAFETY: `folder` came from `Box::into_raw` above and was stored nowhere.
+        drop(unsafe { Box::from_raw(folder) });
+        None
+    }
+
+    /// Forgets folder slot `slot` (ownership passes by `swap`, as for the paths).
+    pub(super) fn unregister_folder(slot: Option<usize>) {
+        let Some(i) = slot else { return };
+        let p = FOLDERS[i].swap(null_mut(), Ordering::SeqCst);
+        if !p.is_null() {
+            // SAFETY: only `register_folder` stores pointers, each from `Box::into_raw`, and
+            // the swap made this thread its only owner.
+            drop(unsafe { Box::from_raw(p) });
+        }
+    }
+
+    /// Holds SIGINT, SIGTERM and SIGHUP back until the guard is dropped, which then acts on
+    /// one that came meanwhile (the cleanup, and the exit). For the few milliseconds in
+    /// which a sequence's frames move into place: stopped half-way, they would leave the
+    /// folder mixed. A flag the handler reads rather than a signal mask, since a process
+    /// signal goes to any thread that does not block it (the GPU driver has threads too).
+    pub(super) fn defer() -> Deferred {
+        DEFERRING.store(true, Ordering::SeqCst);
+        Deferred
+    }
+
+    pub(super) struct Deferred;
+
+    impl Drop for Deferred {
+        fn drop(&mut self) {
+            DEFERRING.store(false, Ordering::SeqCst);
+            let pending = PENDING.swap(0, Ordering::SeqCst);
+            if pending != 0 {
+                on_signal(pending);
+            }
+        }
+    }
+
+    /// Writes `frame_{n:04}.png` and a NUL into `out` (at least [`NAME_ROOM`] bytes), without
+    /// allocating: the handler's [`super::frame_name`].
+    fn put_frame_name(out: &mut [u8], n: usize) {
+        let mut digits = [0u8; 20];
+        let (mut len, mut rest) = (0, n);
+        while rest > 0 || len < 4 {
+            digits[len] = b'0' + (rest % 10) as u8;
+            rest /= 10;
+            len += 1;
+        }
+        out[..6].copy_from_slice(b"frame_");
+        for i in 0..len {
+            out[6 + i] = digits[len - 1 - i];
+        }
+        out[6 + len..6 + len + 5].copy_from_slice(b".png\0");
+    }
+
+    /// Removes the frames of a staging folder, then the folder. The frames are numbered from
+    /// 1 without a gap (written in order), so the sweep stops after a run of names that were
+    /// not there; a frame another thread moves in meanwhile makes `rmdir` fail, and a second
+    /// sweep takes it.
+    ///
+    /// SAFETY: `folder` is a [`Folder`] this handler owns.
+    unsafe fn empty_folder(folder: *mut Folder) {
+        // SAFETY: see the function's contract; nothing else holds it.
+        let folder = unsafe { &mut *folder };
+        let len = folder.len;
+        for _ in 0..2 {
+            let (mut n, mut missed) = (1, 0);
+            while missed < 64 {
+                put_frame_name(&mut folder.bytes[len + 1..], n);
+                // SAFETY: a NUL-terminated path in memory this handler owns.
+                if unsafe { libc::unlink(folder.bytes.as_ptr().cast()) } == 0 {
+                    missed = 0;
+                } else {
+                    missed += 1;
+                }
+                n += 1;
+            }
+            folder.bytes[len] = 0;
+            // SAFETY: the folder's path, NUL-terminated now.
+            let done = unsafe { libc::rmdir(folder.bytes.as_ptr().cast()) } == 0;
+            folder.bytes[len] = b'/';
+            if done {
+                break;
+            }
+        }
+    }
+
     extern "C" fn on_signal(signal: libc::c_int) {
+        if DEFERRING.load(Ordering::SeqCst) {
+            PENDING.store(signal, Ordering::SeqCst);
+            return;
+        }
+        // The temporary files first: a frame's, inside a staging folder, is one of them.
         for slot in &TEMP_PATHS {
             let p = slot.swap(null_mut(), Ordering::SeqCst);
             if !p.is_null() {
                 // SAFETY: a NUL-terminated path that this handler now owns and never frees;
                 // unlink is async-signal-safe.
                 unsafe { libc::unlink(p) };
+            }
+        }
+        for slot in &FOLDERS {
+            let p = slot.swap(null_mut(), Ordering::SeqCst);
+            if !p.is_null() {
+                // SAFETY: the swap made this handler its owner; it is never freed (we exit).
+                // unlink and rmdir are async-signal-safe.
+                unsafe { empty_folder(p) };
             }
         }
         // SAFETY: `_exit` is async-signal-safe (`exit` is not: it runs atexit handlers and
@@ -1058,6 +1434,9 @@ mod signal {
                 let mut action: libc::sigaction = std::mem::zeroed();
                 action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
                 libc::sigemptyset(&mut action.sa_mask);
+                // A deferred signal (see `defer`) returns to the interrupted call: restarted,
+                // not failed with EINTR.
+                action.sa_flags = libc::SA_RESTART;
                 libc::sigaction(signal, &action, std::ptr::null_mut());
             }
         }
@@ -1071,6 +1450,11 @@ mod signal {
         None
     }
     pub(super) fn unregister(_: Option<usize>) {}
+    pub(super) fn register_folder(_: &std::path::Path) -> Option<usize> {
+        None
+    }
+    pub(super) fn unregister_folder(_: Option<usize>) {}
+    pub(super) fn defer() {}
     pub(super) fn install() {}
 }
 

@@ -104,13 +104,16 @@ pub fn render(args: Args) -> Result<(), super::Error> {
             super::render::device_line(renderer.device_info())
         );
     }
+    // A PNG sequence is written into a staging folder and moved into place only below, once
+    // complete and accepted: an older sequence stays whole until then (see `Staging`).
+    let staging = output::Staging::begin(&target)?;
     let result = draw(
         &job,
         &args.crowd,
         &scene,
         &mut renderer,
         &times,
-        &target,
+        staging.target(),
         &camera,
         ground,
     );
@@ -124,8 +127,9 @@ pub fn render(args: Args) -> Result<(), super::Error> {
             format!("the validation layer reported {seen} problem(s); see the log above").into(),
         );
     }
-    // Only now, the new sequence complete and accepted, does an older one's tail go.
-    let removed = target.remove_older_frames(count)?;
+    // Only now, the new sequence complete and accepted, do its frames move into place and an
+    // older one's tail go.
+    let removed = staging.commit(count)?;
     let levels: Vec<String> = scene
         .levels
         .iter()

@@ -455,12 +455,15 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     if (job.gpu.verbose || job.stats) && !job.quiet {
         eprintln!("vkskin: {}", device_line(renderer.device_info()));
     }
+    // A PNG sequence is written into a staging folder and moved into place only below, once
+    // complete and accepted: an older sequence stays whole until then (see `Staging`).
+    let staging = output::Staging::begin(&target)?;
     let result = draw(
         job,
         rig,
         &mut renderer,
         &times,
-        &target,
+        staging.target(),
         &cameras,
         job.ground
             .then(|| Ground::under_box(bounds.min, bounds.max, UP)),
@@ -475,8 +478,9 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
             format!("the validation layer reported {seen} problem(s); see the log above").into(),
         );
     }
-    // Only now, the new sequence complete and accepted, does an older one's tail go.
-    let removed = target.remove_older_frames(count)?;
+    // Only now, the new sequence complete and accepted, do its frames move into place and an
+    // older one's tail go.
+    let removed = staging.commit(count)?;
     outln!(
         "wrote {} ({count} picture{}, {width}x{height}, {} vertices, {} triangles, in {:.2} s{})",
         vkskin::input::shown_path(&job.output),
