@@ -411,6 +411,18 @@ impl Staging {
         if written == 0 {
             return Ok(0);
         }
+        // A folder under a frame's name would stop the moves half-way (a file cannot be
+        // renamed over a folder): refused before the first one, the older sequence whole.
+        for n in 1..=written {
+            let to = dir.join(frame_name(n));
+            if std::fs::symlink_metadata(&to).is_ok_and(|m| m.is_dir()) {
+                return Err(error(
+                    &to,
+                    "is a folder, so the new frame cannot take its name; nothing was moved, \
+                     the older sequence is as it was",
+                ));
+            }
+        }
         let _deferred = signal::defer();
         for n in 1..=written {
             let name = frame_name(n);

@@ -554,15 +554,158 @@ fn a_name_of_255_bytes_is_written() {
 
 /// Writes a complete PNG sequence of `count` pictures (shades from `shade`) into `frames`
 /// and takes the step after it, as `render` does; returns how many older frames went.
+///
+/// Staged, as `render` writes it ([`output::Staging`]): the callers' exact listings of the
+/// folder afterwards also show that no staging folder is left.
 fn complete_sequence(frames: &Path, count: u8, shade: u8) -> usize {
     let target = Target::Folder(frames.to_path_buf());
-    let mut clip = ClipWriter::create(&target, 25.0, false).expect("create");
+    let staging = output::Staging::begin(&target).expect("stage");
+    let mut clip = ClipWriter::create(staging.target(), 25.0, false).expect("create");
     for i in 0..count {
         clip.push(picture(shade + i)).expect("push");
     }
     let written = clip.finish().expect("finish");
     assert_eq!(written, count as usize);
-    target.remove_older_frames(written).expect("tidy")
+    staging.commit(written).expect("commit")
+}
+
+/// The files of `dir` and their bytes, sorted by name.
+fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    names(dir)
+        .into_iter()
+        .map(|n| {
+            let bytes = std::fs::read(dir.join(&n)).expect("read");
+            (n, bytes)
+        })
+        .collect()
+}
+
+/// A staged sequence, longer than the older one, is invisible in the folder until `commit`
+/// but for its one hidden staging folder; dropped (the render failed, or panicked), it leaves
+/// the folder exactly as it was, every older frame byte for byte. A staged sequence of 0
+/// frames is none. (Before staging, each new frame replaced the older one of its number as it
+/// was written: a render stopped after 5 left 5 new frames and the old 6 to 8.)
+#[test]
+fn a_staged_sequence_appears_only_at_commit_and_a_dropped_one_leaves_the_older_whole() {
+    let frames = scratch("staged");
+    assert_eq!(complete_sequence(&frames, 8, 0), 0);
+    let before = contents(&frames);
+    {
+        let staging = output::Staging::begin(&Target::Folder(frames.clone())).expect("stage");
+        let Target::Folder(stage) = staging.target().clone() else {
+            panic!("a folder is staged in a folder");
+        };
+        assert_eq!(stage.parent(), Some(frames.as_path()));
+        let mut clip = ClipWriter::create(staging.target(), 25.0, false).expect("create");
+        for i in 0..12 {
+            clip.push(picture(100 + i)).expect("push");
+        }
+        assert_eq!(clip.finish().expect("finish"), 12);
+        assert_eq!(names(&stage).len(), 12, "the new frames wait in the staging folder");
+        assert_eq!(
+            contents_but_folders(&frames),
+            before,
+            "nothing in place before commit"
+        );
+        assert_eq!(names(&frames).len(), before.len() + 1);
+        // Dropped without commit.
+    }
+    assert_eq!(contents(&frames), before);
+    let staging = output::Staging::begin(&Target::Folder(frames.clone())).expect("stage");
+    assert_eq!(staging.commit(0).expect("no sequence"), 0);
+    assert_eq!(contents(&frames), before);
+
+    // A folder that did not exist, made for a sequence that fails, goes again.
+    let new = frames.join("new");
+    drop(output::Staging::begin(&Target::Folder(new.clone())).expect("stage"));
+    assert!(!new.exists());
+}
+
+/// A folder in the way of one new frame stops the commit before any frame moves: the older
+/// sequence is whole (not new frames 1 and 2 with the old 3 to 5), and the error names it.
+#[test]
+fn a_folder_under_a_frames_name_stops_the_commit_before_anything_moves() {
+    let frames = scratch("staged-blocked");
+    assert_eq!(complete_sequence(&frames, 5, 0), 0);
+    std::fs::remove_file(frames.join("frame_0003.png")).expect("remove");
+    std::fs::create_dir(frames.join("frame_0003.png")).expect("a folder in the way");
+    let before = contents_but_folders(&frames);
+    let staging = output::Staging::begin(&Target::Folder(frames.clone())).expect("stage");
+    let mut clip = ClipWriter::create(staging.target(), 25.0, false).expect("create");
+    for i in 0..5 {
+        clip.push(picture(50 + i)).expect("push");
+    }
+    let written = clip.finish().expect("finish");
+    let e = staging.commit(written).expect_err("a folder in the way").to_string();
+    assert!(e.contains("frame_0003.png") && e.contains("folder"), "{e}");
+    assert_eq!(contents_but_folders(&frames), before);
+    assert_eq!(names(&frames).len(), 6, "{:?}", names(&frames));
+}
+
+/// [`contents`] of the regular files only.
+fn contents_but_folders(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    names(dir)
+        .into_iter()
+        .filter(|n| dir.join(n).is_file())
+        .map(|n| {
+            let bytes = std::fs::read(dir.join(&n)).expect("read");
+            (n, bytes)
+        })
+        .collect()
+}
+
+/// A staging folder left by a render killed outright (SIGKILL: no handler runs) goes with
+/// the next sequence into the folder, by the rules of a left-behind temporary file: ours,
+/// untouched for ten minutes, its process gone, of our PID namespace. In it, only our frames
+/// and temporary files go: a file someone put there stays, and so then does the folder. A
+/// fresh one, or a folder of another temporary name, is left alone. (Before: a left-behind
+/// staging folder was never removed: `remove_file` does not remove a folder.)
+#[cfg(unix)]
+#[test]
+fn a_staging_folder_of_a_killed_render_is_removed_by_a_later_sequence() {
+    use std::os::unix::fs::MetadataExt;
+    if !Path::new("/proc/self").exists() {
+        eprintln!("skipped: no /proc to tell which processes run");
+        return;
+    }
+    let ns = std::fs::metadata("/proc/self/ns/pid")
+        .expect("our PID namespace")
+        .ino();
+    let frames = scratch("stale-staging");
+    let hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+    let dead = |n: u32| format!(".vkskin-seq.4294967295.{n}.ns{ns:x}.vkskin-tmp");
+    let make = |name: &str, files: &[&str], old: bool| {
+        let folder = frames.join(name);
+        std::fs::create_dir(&folder).expect("a left-behind folder");
+        for f in files {
+            std::fs::write(folder.join(f), "left behind").expect("a file in it");
+        }
+        if old {
+            std::fs::File::open(&folder)
+                .expect("open the folder")
+                .set_modified(hour_ago)
+                .expect("set its time");
+        }
+    };
+    let ours = [
+        "frame_0001.png",
+        "frame_0002.png",
+        ".frame_0003.png.4294967295.7.vkskin-tmp",
+    ];
+    make(&dead(0), &ours, true);
+    make(&dead(1), &["frame_0001.png", "notes.txt"], true);
+    make(&dead(2), &ours, false);
+    let other = ".x.gif.4294967295.3.vkskin-tmp".to_string();
+    make(&other, &["frame_0001.png"], true);
+
+    assert_eq!(complete_sequence(&frames, 1, 0), 0);
+    let left = names(&frames);
+    assert!(!left.contains(&dead(0)), "{left:?}");
+    assert!(left.contains(&dead(1)), "{left:?}");
+    assert_eq!(names(&frames.join(dead(1))), ["notes.txt"]);
+    assert!(left.contains(&dead(2)), "{left:?}");
+    assert_eq!(names(&frames.join(dead(2))).len(), 3);
+    assert!(left.contains(&other), "{left:?}");
 }
 
 /// A folder of the user's own `frame_NNNN.png` (what `ffmpeg ... frame_%04d.png` writes), with
