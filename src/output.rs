@@ -61,7 +61,9 @@ pub enum Target {
 
 impl Target {
     /// `x.png` → one PNG, `x.gif` → GIF, a path ending in `/`, an existing folder or a name
-    /// without extension → a PNG sequence in that folder.
+    /// without extension → a PNG sequence in that folder. Refused, in one line that says what
+    /// to name instead: another extension, `-` (standard output, which gives no format) and
+    /// something there without an extension that is no folder (`/dev/full`, a FIFO).
     pub fn from_path(path: &Path) -> Result<Target, OutputError> {
         let text = path.to_string_lossy();
         if text.ends_with('/') || path.is_dir() {
@@ -73,11 +75,19 @@ impl Target {
         {
             Some(e) if e == "png" => Ok(Target::Png(path.to_path_buf())),
             Some(e) if e == "gif" => Ok(Target::Gif(path.to_path_buf())),
+            // `-` is stdout for a text output ([`resolve`]); a picture's format cannot be
+            // told from it (vkskin has no `--format`: the extension is the format).
+            None if text == "-" => Err(error(
+                path,
+                "standard output gives no picture format; to write a picture to stdout, name \
+                 a symlink with the extension, such as out.png -> /dev/stdout (one picture) \
+                 or out.gif -> /dev/stdout (a clip)",
+            )),
             // Something that is there and no folder (`-o /dev/full`, a FIFO, `/dev/stdout`, a
-            // file `frames`), or `-` (standard output): the format of a picture cannot be
-            // guessed from such a name, and a PNG sequence needs a folder. The message is for
-            // one picture and for a clip alike, since this does not know which is asked for.
-            None if path.exists() || text == "-" => Err(error(
+            // file `frames`): the format of a picture cannot be guessed from such a name, and
+            // a PNG sequence needs a folder. The message is for one picture and for a clip
+            // alike, since this does not know which is asked for.
+            None if path.exists() => Err(error(
                 path,
                 "has no .png or .gif extension to choose the picture format, and is no folder \
                  for a PNG sequence; name a .png (one picture), a .gif or a folder ending in / \
@@ -87,7 +97,10 @@ impl Target {
             None => Ok(Target::Folder(path.to_path_buf())),
             Some(e) => Err(error(
                 path,
-                format!("cannot write .{e}: name a .png, a .gif, or a folder (ending in /)"),
+                format!(
+                    "cannot write .{}: name a .png, a .gif, or a folder (ending in /)",
+                    crate::input::escaped(&e)
+                ),
             )),
         }
     }
@@ -1755,6 +1768,25 @@ mod tests {
             Target::Folder("frames".into())
         );
         assert!(Target::from_path(Path::new("a.jpg")).is_err());
+    }
+
+    /// `-` is no picture target (it would have been a folder named `-`), and a name in an
+    /// error shows its control characters escaped, never raw (an escape sequence in a file
+    /// name would reach the terminal).
+    #[test]
+    fn dash_is_no_picture_target_and_error_names_are_escaped() {
+        let e = Target::from_path(Path::new("-"))
+            .expect_err("no format")
+            .to_string();
+        assert!(e.starts_with("-: ") && e.contains("symlink"), "{e}");
+        let e = Target::from_path(Path::new("q\u{1b}x.j\u{7}g"))
+            .expect_err("jpg")
+            .to_string();
+        assert!(!e.chars().any(char::is_control), "{e:?}");
+        assert!(
+            e.starts_with("q\\x1bx.j\\x07g: ") && e.contains(".j\\x07g:"),
+            "{e}"
+        );
     }
 
     #[cfg(unix)]

@@ -626,3 +626,220 @@ fn demo_bvh_to_stdout_keeps_its_wrote_line_out_of_the_bvh() {
     assert!(text.trim_end().lines().count() > 30);
     assert!(ran.stderr.contains("wrote /dev/fd/1"), "{}", ran.stderr);
 }
+
+/// The regular files of `dir` and their bytes, sorted by name.
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    names(dir)
+        .into_iter()
+        .filter(|n| dir.join(n).is_file())
+        .map(|n| {
+            let bytes = std::fs::read(dir.join(&n)).expect("read");
+            (n, bytes)
+        })
+        .collect()
+}
+
+/// An older 20-frame PNG sequence, then a longer render into its folder stopped by `signal`
+/// once its staging folder holds a frame: exit 128 + the signal, no "wrote", the older
+/// sequence and its manifest byte for byte what they were, and nothing of the new one left
+/// (no staging folder, no temporary file). (Before: each new frame replaced the older one of
+/// its number as it was written, so the stopped render left new frames mixed with the old.)
+#[cfg(unix)]
+fn killed_mid_sequence(name: &str, signal: libc::c_int, code: i32) {
+    let dir = scratch(name);
+    let frames = dir.join("seq");
+    let slash = format!("{}/", frames.display());
+    let older = run_bounded(
+        {
+            let mut c = vkskin();
+            c.args([
+                "render",
+                &walk(),
+                "--frames",
+                "0..19",
+                "--size",
+                "80x60",
+                "--quiet",
+                "-o",
+            ])
+            .arg(&slash);
+            c
+        },
+        300,
+    );
+    assert!(older.status.success(), "{}", older.stderr);
+    let before = files(&frames);
+    assert_eq!(before.len(), 21, "20 frames and the manifest");
+
+    let mut child = vkskin()
+        .args([
+            "render",
+            &walk(),
+            "--all",
+            "--fps",
+            "50",
+            "--size",
+            "640x480",
+            "--quiet",
+            "-o",
+        ])
+        .arg(&slash)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start vkskin");
+    let started = Instant::now();
+    let stage = loop {
+        let stage = std::fs::read_dir(&frames)
+            .expect("read dir")
+            .map(|e| e.expect("entry").path())
+            .find(|p| p.is_dir());
+        if let Some(s) = stage.filter(|s| {
+            std::fs::read_dir(s).is_ok_and(|mut d| {
+                d.any(|e| e.is_ok_and(|e| e.file_name().to_string_lossy().starts_with("frame_")))
+            })
+        }) {
+            break s;
+        }
+        if let Some(status) = child.try_wait().expect("poll") {
+            panic!("the render ended ({status}) before it staged a frame; make it longer");
+        }
+        if started.elapsed() > Duration::from_secs(300) {
+            let _ = child.kill();
+            panic!("no staged frame after 300 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert!(
+        stage
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with(".vkskin-seq.")),
+        "{}",
+        stage.display()
+    );
+    // SAFETY: sending a signal to our own child, whose pid is valid until we wait for it.
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, signal) }, 0);
+    let out = child.wait_with_output().expect("wait");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(code),
+        "status {}; stderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!stdout.contains("wrote"), "{stdout}");
+    assert!(!stage.exists(), "{} was left behind", stage.display());
+    assert!(files(&frames) == before, "the older sequence changed");
+    assert_eq!(names(&frames).len(), 21, "{:?}", names(&frames));
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_mid_png_sequence_leaves_the_older_sequence_whole_and_nothing_new() {
+    killed_mid_sequence("seq-sigint", libc::SIGINT, 130);
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_mid_png_sequence_leaves_the_older_sequence_whole_and_nothing_new() {
+    killed_mid_sequence("seq-sigterm", libc::SIGTERM, 143);
+}
+
+/// `-o -` is standard output, as for most Unix tools: `skin` writes the OBJ there (the summary
+/// to stderr) and no file named `-`. A picture has no format to take from `-`: one line, exit
+/// 2, nothing created. (Before: a file `-` for `skin`, and a folder `-` for `render`'s clip.)
+#[cfg(unix)]
+#[test]
+fn dash_is_stdout_for_text_and_refused_for_pictures() {
+    let dir = scratch("dash");
+    let reference = reference_obj(&dir);
+    let mut c = skin_to(Path::new("-"));
+    c.current_dir(&dir);
+    let ran = run_bounded(c, 120);
+    assert!(ran.status.success(), "{}", ran.stderr);
+    assert!(
+        ran.stdout == reference,
+        "stdout is not the OBJ; {}",
+        ran.stderr
+    );
+    assert!(ran.stderr.contains("vertices"), "{}", ran.stderr);
+    assert!(names(&dir).is_empty(), "{:?}", names(&dir));
+    for pictures in [["--frame", "0"], ["--frames", "0..3"]] {
+        let mut c = vkskin();
+        c.args(["render", &walk()])
+            .args(pictures)
+            .args(["-o", "-"])
+            .current_dir(&dir);
+        let ran = run_bounded(c, 120);
+        assert_eq!(ran.status.code(), Some(2), "{}", ran.stderr);
+        assert_eq!(ran.stderr.lines().count(), 1, "{}", ran.stderr);
+        assert!(
+            ran.stderr.contains("-: ") && ran.stderr.contains("symlink"),
+            "{}",
+            ran.stderr
+        );
+        assert!(ran.stdout.is_empty());
+        assert!(names(&dir).is_empty(), "{:?}", names(&dir));
+    }
+}
+
+/// A file name with a control character (an escape sequence) is shown escaped in an output
+/// error, never raw: `q\x1bx.jpg`, and a missing folder `no\x1bpe`. (Before: the ESC byte went
+/// to the terminal as it was.)
+#[test]
+fn output_errors_show_control_characters_escaped() {
+    let dir = scratch("escaped");
+    let mut c = vkskin();
+    c.args(["render", &walk(), "--frame", "0", "-o", "q\u{1b}x.jpg"])
+        .current_dir(&dir);
+    let ran = run_bounded(c, 120);
+    assert_eq!(ran.status.code(), Some(2), "{}", ran.stderr);
+    assert!(!ran.stderr.contains('\u{1b}'), "{:?}", ran.stderr);
+    assert!(ran.stderr.contains("q\\x1bx.jpg: "), "{}", ran.stderr);
+    let mut c = skin_to(Path::new("no\u{1b}pe/x.obj"));
+    c.current_dir(&dir);
+    let ran = run_bounded(c, 120);
+    assert_eq!(ran.status.code(), Some(2), "{}", ran.stderr);
+    assert!(!ran.stderr.contains('\u{1b}'), "{:?}", ran.stderr);
+    assert!(
+        ran.stderr.contains("no\\x1bpe/x.obj: ") && ran.stderr.contains("no\\x1bpe is not"),
+        "{}",
+        ran.stderr
+    );
+}
+
+/// One picture to a name without an extension that is there and no folder (`/dev/full`, a
+/// FIFO) is told what to name, not that the name "cannot hold a PNG sequence", which it never
+/// asked for: a .png for one picture, and a symlink with the extension for a device.
+#[cfg(unix)]
+#[test]
+fn one_picture_to_a_device_without_extension_is_told_what_to_name() {
+    let dir = scratch("no-extension");
+    let fifo = dir.join("fifo");
+    mkfifo_at(&fifo);
+    for out in [PathBuf::from("/dev/full"), fifo] {
+        if !out.exists() {
+            continue;
+        }
+        let mut c = vkskin();
+        c.args(["render", &walk(), "--frame", "0", "-o"]).arg(&out);
+        let ran = run_bounded(c, 120);
+        assert_eq!(ran.status.code(), Some(2), "{}", ran.stderr);
+        assert_eq!(ran.stderr.lines().count(), 1, "{}", ran.stderr);
+        assert!(!ran.stderr.contains("cannot hold"), "{}", ran.stderr);
+        assert!(
+            ran.stderr.contains("a .png (one picture)") && ran.stderr.contains("symlink"),
+            "{}",
+            ran.stderr
+        );
+    }
+}
+
+#[cfg(unix)]
+fn mkfifo_at(path: &Path) {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(path.as_os_str().as_bytes()).expect("no NUL");
+    // SAFETY: a NUL-terminated path; mkfifo reads nothing else.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0, "mkfifo");
+}

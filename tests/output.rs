@@ -601,7 +601,11 @@ fn a_staged_sequence_appears_only_at_commit_and_a_dropped_one_leaves_the_older_w
             clip.push(picture(100 + i)).expect("push");
         }
         assert_eq!(clip.finish().expect("finish"), 12);
-        assert_eq!(names(&stage).len(), 12, "the new frames wait in the staging folder");
+        assert_eq!(
+            names(&stage).len(),
+            12,
+            "the new frames wait in the staging folder"
+        );
         assert_eq!(
             contents_but_folders(&frames),
             before,
@@ -636,7 +640,10 @@ fn a_folder_under_a_frames_name_stops_the_commit_before_anything_moves() {
         clip.push(picture(50 + i)).expect("push");
     }
     let written = clip.finish().expect("finish");
-    let e = staging.commit(written).expect_err("a folder in the way").to_string();
+    let e = staging
+        .commit(written)
+        .expect_err("a folder in the way")
+        .to_string();
     assert!(e.contains("frame_0003.png") && e.contains("folder"), "{e}");
     assert_eq!(contents_but_folders(&frames), before);
     assert_eq!(names(&frames).len(), 6, "{:?}", names(&frames));
