@@ -12,9 +12,14 @@
 //! (on Linux, by `/proc`, and only in our own PID namespace, which the name records: a writer
 //! in another container on a shared volume is not in our `/proc`; only the user's own files).
 //!
-//! What is not a file is not replaced: a FIFO, a device (`/dev/null`) or `/dev/stdout` is
-//! written straight through, a symlink keeps pointing where it did while its target is
+//! What is not a file is not replaced: a FIFO, a device (`/dev/null`) or `/dev/stdout` (or
+//! `-`, standard output as for most Unix tools) is written straight through, a symlink keeps pointing where it did while its target is
 //! replaced, and a replaced file keeps its mode and owner ([`AtomicFile`] has the rules).
+//!
+//! **A PNG sequence as a whole.** Its frames are written into a hidden staging folder inside
+//! `DIR` and moved into place together once the sequence is complete and accepted
+//! ([`Staging`]): a render that fails or is stopped (Ctrl-C) leaves the older sequence whole,
+//! not new frames mixed with old ones. It needs room for both sequences while it is written.
 //!
 //! A PNG sequence leaves a manifest, `.vkskin-sequence`, so that the next, shorter sequence
 //! into the same folder removes the older one's tail, and only frames vkskin provably wrote,
@@ -332,8 +337,8 @@ const STAGING_NAME: &str = "vkskin-seq";
 /// ```
 pub struct Staging {
     /// What `-o` named.
-    target: Target,
-    /// `Target::Folder` of the staging folder, or `target` again when nothing is staged.
+    named: Target,
+    /// `Target::Folder` of the staging folder, or `named` again when nothing is staged.
     staged: Target,
     /// The staging folder and its slot in the signal handler's registry; `None` for a PNG
     /// or a GIF, and once committed or removed.
@@ -349,7 +354,7 @@ impl Staging {
     pub fn begin(target: &Target) -> Result<Staging, OutputError> {
         let Target::Folder(dir) = target else {
             return Ok(Staging {
-                target: target.clone(),
+                named: target.clone(),
                 staged: target.clone(),
                 folder: None,
                 made_dir: false,
@@ -392,7 +397,7 @@ impl Staging {
             }
         };
         Ok(Staging {
-            target: target.clone(),
+            named: target.clone(),
             staged: Target::Folder(folder.clone()),
             folder: Some((folder, slot)),
             made_dir,
@@ -416,7 +421,7 @@ impl Staging {
         let Some((folder, slot)) = self.folder.take() else {
             return Ok(0);
         };
-        let Target::Folder(dir) = &self.target else {
+        let Target::Folder(dir) = &self.named else {
             return Ok(0);
         };
         // Put back, so that an error below (or `written` 0) removes the staging folder.
@@ -458,7 +463,7 @@ impl Staging {
         self.folder = None;
         let _ = std::fs::remove_dir(&folder);
         signal::unregister_folder(slot);
-        self.target.remove_older_frames(written)
+        self.named.remove_older_frames(written)
     }
 }
 
@@ -470,7 +475,7 @@ impl Drop for Staging {
         // Removed before the handler forgets it, so that a signal meanwhile removes it too.
         let _ = std::fs::remove_dir_all(&folder);
         signal::unregister_folder(slot);
-        if let (true, Target::Folder(dir)) = (self.made_dir, &self.target) {
+        if let (true, Target::Folder(dir)) = (self.made_dir, &self.named) {
             // Only if empty: nothing of ours is left in it, and nothing of anyone else's goes.
             let _ = std::fs::remove_dir(dir);
         }
@@ -502,7 +507,7 @@ impl Drop for Staging {
 ///
 /// **Written straight through**: a FIFO, a character or block device (`/dev/null`, a tty), or
 /// a file descriptor of this process by name (`/dev/stdout`, `/dev/stderr`, `/dev/fd/N`,
-/// `/proc/self/fd/N`, or a symlink that leads to one). These are not files that a rename could
+/// `/proc/self/fd/N`, or a symlink that leads to one; `-` is standard output). These are not files that a rename could
 /// replace without breaking them (renaming over `/dev/null` as root would replace the
 /// system's), and they are the usual Unix idioms: `-o /dev/stdout | gzip`, `-o fifo`. They are
 /// opened and written, with no temporary file and no rename; a FIFO's open waits for its reader,
@@ -552,7 +557,8 @@ enum Destination {
     },
     /// Something that is not a regular file (a FIFO, a device): opened and written.
     Open(PathBuf),
-    /// A file descriptor of this process, named `/dev/stdout`, `/dev/fd/N`, ...: duplicated.
+    /// A file descriptor of this process, named `/dev/stdout`, `/dev/fd/N`, ... or `-`
+    /// (standard output): duplicated.
     #[cfg(unix)]
     Descriptor(std::os::fd::RawFd),
 }
@@ -1245,8 +1251,13 @@ pub fn install_signal_cleanup() {
 /// writer frees what it got back. So the handler can run on any thread at any moment without
 /// reading freed memory.
 ///
+/// A PNG sequence's staging folder is registered whole, not frame by frame (a sequence has
+/// thousands of frames, the table 64 slots): the handler forms each frame's path in a buffer
+/// allocated at registration, unlinks `frame_0001.png` onwards, then removes the folder.
+///
 /// The one window left: a handler on another thread unlinks a slot's path just before a writer
-/// creates that file, and exits a few microseconds later. The file would then survive.
+/// creates that file, and exits a few microseconds later. The file would then survive (a
+/// staging folder then too, since it is not empty; the stale cleanup takes both later).
 #[cfg(unix)]
 mod signal {
     use std::ffi::CString;
@@ -1644,7 +1655,9 @@ impl<W: Write> GifWriter<W> {
 }
 
 /// A sequence of pictures being written: a GIF, or a folder of PNGs. Each PNG, and the GIF as
-/// a whole, appears under its final name only when complete.
+/// a whole, appears under its final name only when complete. A PNG sequence as a whole is
+/// atomic only when written into a [`Staging`] folder (as `render` and `crowd` do): straight
+/// into `DIR`, each frame replaces an older one's as it is written.
 pub enum ClipWriter {
     Gif {
         gif: Box<GifWriter<AtomicFile>>,
@@ -1704,7 +1717,8 @@ impl ClipWriter {
     /// pictures were written. Only `Ok` means the output is complete.
     ///
     /// A PNG sequence written into the folder of an older, longer one leaves that one's tail
-    /// here (`frame_0051.png` ...): [`Target::remove_older_frames`] removes it (only frames
+    /// here (`frame_0051.png` ...): [`Staging::commit`] moves the new frames into place, then
+    /// [`Target::remove_older_frames`] removes that tail (only frames
     /// the folder's manifest proves vkskin's) and records this sequence in the manifest, so
     /// that the next one can tell these frames from a user's. It is the
     /// caller's step, taken once the whole output is accepted (vkskin's `render` takes it after

@@ -485,7 +485,7 @@ fn skin_writes_a_name_of_255_bytes() {
 /// and the "wrote" line removes nothing. (Before: all 7 were deleted.)
 ///
 /// Into the folder of an earlier 10-frame `render`: a render that fails half-way (frame 2's
-/// name is taken by a folder) keeps the older tail and prints no "wrote"; the next complete
+/// name is taken by a folder) keeps the older sequence, every frame, and prints no "wrote"; the next complete
 /// one removes the tail, 4 to 10, less the frame the user replaced since (frame 7), and the
 /// "wrote" line says so.
 #[test]
@@ -542,10 +542,12 @@ fn render_into_an_older_longer_png_sequence_removes_only_its_own_tail_when_compl
     let stdout = String::from_utf8_lossy(&ran.stdout);
     assert_eq!(ran.status.code(), Some(2), "{stdout}{}", ran.stderr);
     assert!(!stdout.contains("wrote"), "{stdout}");
-    for n in 3..=10 {
+    // Frame 1 too: the new frames wait in the staging folder, and none moves when one cannot.
+    for n in (1..=10).filter(|&n| n != 2) {
         assert_eq!(
             std::fs::read(frame(n)).expect("older frame kept"),
-            earlier[n as usize - 1]
+            earlier[n as usize - 1],
+            "frame {n}"
         );
     }
 
