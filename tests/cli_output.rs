@@ -485,9 +485,9 @@ fn skin_writes_a_name_of_255_bytes() {
 /// and the "wrote" line removes nothing. (Before: all 7 were deleted.)
 ///
 /// Into the folder of an earlier 10-frame `render`: a render that fails half-way (frame 2's
-/// name is taken by a folder) keeps the older sequence, every frame, and prints no "wrote"; the next complete
-/// one removes the tail, 4 to 10, less the frame the user replaced since (frame 7), and the
-/// "wrote" line says so.
+/// name is taken by a folder) keeps the older sequence, every frame, and prints no "wrote";
+/// the next complete one removes the tail, 4 to 10, less the frame the user replaced since
+/// (frame 7), and the "wrote" line says so.
 #[test]
 fn render_into_an_older_longer_png_sequence_removes_only_its_own_tail_when_complete() {
     let dir = scratch("png-tail");
