@@ -517,12 +517,7 @@ pub fn shown(token: &str) -> String {
 /// [`compact`] for an `f32`, with the digits an `f32` has: through `f64`, `1e30` would print
 /// as `1.0000000150474662e30`.
 pub fn compact_f32(x: f32) -> String {
-    let a = x.abs();
-    if x.is_finite() && a != 0.0 && !(1e-4..=1e6).contains(&a) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
+    compact_as(x, f64::from(x))
 }
 
 /// A number from an input (a file's value, a flag's) as a message prints it: as `{}` writes it
@@ -530,8 +525,13 @@ pub fn compact_f32(x: f32) -> String {
 /// (`-1e300`, `1.7241379e36`, `1e-20`), so that an error line stays one readable line
 /// whatever number the user typed or the file held (`{}` writes `-1e300` as 301 digits).
 pub fn compact(x: f64) -> String {
-    let a = x.abs();
-    if x.is_finite() && a != 0.0 && !(1e-4..=1e6).contains(&a) {
+    compact_as(x, x)
+}
+
+/// `x` written by [`compact`]'s rule, judged by its `value`.
+fn compact_as<T: std::fmt::Display + std::fmt::LowerExp>(x: T, value: f64) -> String {
+    let a = value.abs();
+    if value.is_finite() && a != 0.0 && !(1e-4..=1e6).contains(&a) {
         format!("{x:e}")
     } else {
         format!("{x}")

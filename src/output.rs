@@ -1275,17 +1275,21 @@ mod signal {
     /// Records `path` for the handler; `None` when the table is full or the path holds a NUL.
     pub(super) fn register(path: &Path) -> Option<usize> {
         let c = CString::new(path.as_os_str().as_bytes()).ok()?.into_raw();
-        for (i, slot) in TEMP_PATHS.iter().enumerate() {
-            if slot
-                .compare_exchange(null_mut(), c, Ordering::SeqCst, Ordering::SeqCst)
-                .is_ok()
-            {
-                return Some(i);
-            }
+        let slot = claim(&TEMP_PATHS, c);
+        if slot.is_none() {
+            // SAFETY: `c` came from `CString::into_raw` above and was stored nowhere.
+            drop(unsafe { CString::from_raw(c) });
         }
-        // SAFETY: `c` came from `CString::into_raw` above and was stored nowhere.
-        drop(unsafe { CString::from_raw(c) });
-        None
+        slot
+    }
+
+    /// Stores `p` in the first empty slot of `slots` (the handler reads them): that slot's
+    /// index, or `None` when every slot is taken.
+    fn claim<T>(slots: &[AtomicPtr<T>], p: *mut T) -> Option<usize> {
+        slots.iter().position(|slot| {
+            slot.compare_exchange(null_mut(), p, Ordering::SeqCst, Ordering::SeqCst)
+                .is_ok()
+        })
     }
 
     /// Forgets slot `slot`. When the handler already took its path, the process is exiting.
@@ -1340,17 +1344,12 @@ mod signal {
             bytes,
             len: path.len(),
         }));
-        for (i, slot) in FOLDERS.iter().enumerate() {
-            if slot
-                .compare_exchange(null_mut(), folder, Ordering::SeqCst, Ordering::SeqCst)
-                .is_ok()
-            {
-                return Some(i);
-            }
+        let slot = claim(&FOLDERS, folder);
+        if slot.is_none() {
+            // SAFETY: `folder` came from `Box::into_raw` above and was stored nowhere.
+            drop(unsafe { Box::from_raw(folder) });
         }
-        // SAFETY: `folder` came from `Box::into_raw` above and was stored nowhere.
-        drop(unsafe { Box::from_raw(folder) });
-        None
+        slot
     }
 
     /// Forgets folder slot `slot` (ownership passes by `swap`, as for the paths).
