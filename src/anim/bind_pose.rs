@@ -56,7 +56,7 @@ impl std::str::FromStr for BindPose {
                 Some(Ok(n)) => Ok(BindPose::Frame(n)),
                 _ => Err(format!(
                     "expected rest, frame:N (a frame number) or auto, found \"{}\"",
-                    s.chars().take(40).collect::<String>()
+                    crate::input::shown(s)
                 )),
             },
         }
@@ -517,8 +517,8 @@ fn bone_parent_joint(
     skeleton.joints[bones[i].joint].parent
 }
 
-/// A joint's name for a message: at most 40 characters, control characters escaped (it is
-/// the file's text, and goes to a terminal).
+/// A joint's name for a message: [`crate::input::shown`] (shortened, control characters
+/// escaped: it is the file's text, and goes to a terminal).
 fn short_name(name: &str) -> String {
-    crate::input::escaped(&name.chars().take(40).collect::<String>())
+    crate::input::shown(name)
 }

@@ -505,8 +505,8 @@ impl std::fmt::Display for NonFinite {
             PoseAt::Time(t) => write!(f, "time {t} s, ")?,
             PoseAt::Other => {}
         }
-        // A joint name is the file's text: control characters are shown escaped.
-        let name = crate::input::escaped(&self.joint_name.chars().take(40).collect::<String>());
+        // A joint name is the file's text: shortened, control characters escaped.
+        let name = crate::input::shown(&self.joint_name);
         // Without a frame only the OFFSETs made the pose (the rest pose): they are the cause.
         let cause = match self.at {
             PoseAt::Other => "OFFSETs",
