@@ -9,6 +9,8 @@
 //!
 //! Every render runs under the validation layer (`VKSKIN_VALIDATION=1`).
 
+mod common;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -33,16 +35,6 @@ fn vkskin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_vkskin"));
     c.env("VKSKIN_VALIDATION", "1").env("VKSKIN_LOG", "warn");
     c
-}
-
-/// The names in `dir`, sorted.
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .expect("read scratch dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// An older output that must survive: not a GIF at all, so any change shows.
@@ -107,7 +99,7 @@ fn killed_mid_render(name: &str, signal: libc::c_int, code: i32) {
         "x.gif changed"
     );
     assert!(!temp.exists(), "{} was left behind", temp.display());
-    assert_eq!(names(&dir), ["x.gif"]);
+    assert_eq!(common::names(&dir), ["x.gif"]);
 }
 
 #[cfg(unix)]
@@ -199,7 +191,7 @@ fn a_full_disk_makes_render_exit_2_without_wrote_and_keeps_the_older_gif() {
         "the error names the file: {stderr}"
     );
     assert_eq!(std::fs::read(&gif).expect("older file"), OLD);
-    assert_eq!(names(&disk.0), ["filler", "x.gif"]);
+    assert_eq!(common::names(&disk.0), ["filler", "x.gif"]);
 }
 
 #[test]
@@ -220,7 +212,7 @@ fn a_full_disk_makes_mannequin_exit_2_and_keeps_the_older_obj() {
     assert!(stderr.contains("m.obj"), "{stderr}");
     assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
     assert_eq!(std::fs::read(&obj).expect("older file"), OLD);
-    assert_eq!(names(&disk.0), ["filler", "m.obj"]);
+    assert_eq!(common::names(&disk.0), ["filler", "m.obj"]);
 }
 
 // ---- what is at the name: stdout, FIFOs, symlinks, long names, older PNG sequences ----------
@@ -336,7 +328,7 @@ fn skin_to_dev_stdout_writes_the_obj_and_nothing_else_to_stdout() {
             .is_symlink(),
         "the symlink stays"
     );
-    assert_eq!(names(&dir), ["out.obj"]);
+    assert_eq!(common::names(&dir), ["out.obj"]);
 }
 
 /// `skin -o /dev/stdout | head -c 100`: the reader goes away early, and vkskin ends quietly
@@ -424,7 +416,7 @@ fn skin_to_a_fifo_feeds_its_reader() {
         .expect("fifo")
         .file_type()
         .is_fifo());
-    assert_eq!(names(&dir), ["pipe.obj"]);
+    assert_eq!(common::names(&dir), ["pipe.obj"]);
 }
 
 /// Through the program: a symlink's target is replaced, keeping the link and the target's
@@ -466,7 +458,10 @@ fn skin_through_a_symlink_keeps_the_link_and_the_mode_and_a_loop_is_one_error() 
         .expect("a")
         .file_type()
         .is_symlink());
-    assert_eq!(names(&dir), ["a.obj", "b.obj", "link.obj", "target.obj"]);
+    assert_eq!(
+        common::names(&dir),
+        ["a.obj", "b.obj", "link.obj", "target.obj"]
+    );
 }
 
 /// A 255-byte output name, the most a folder entry may have. (Before: "File name too long",
@@ -477,7 +472,7 @@ fn skin_writes_a_name_of_255_bytes() {
     let name = "p".repeat(251) + ".obj";
     let ran = run_bounded(skin_to(&dir.join(&name)), 120);
     assert!(ran.status.success(), "{}", ran.stderr);
-    assert_eq!(names(&dir), [name]);
+    assert_eq!(common::names(&dir), [name]);
 }
 
 /// `render --frames 0..2 -o frames/` into a folder of the user's own 10 frames (no manifest of
@@ -563,7 +558,7 @@ fn render_into_an_older_longer_png_sequence_removes_only_its_own_tail_when_compl
         "{stdout}"
     );
     assert_eq!(
-        names(&frames),
+        common::names(&frames),
         [
             ".vkskin-sequence",
             "frame_0001.png",
@@ -629,18 +624,6 @@ fn demo_bvh_to_stdout_keeps_its_wrote_line_out_of_the_bvh() {
     assert!(ran.stderr.contains("wrote /dev/fd/1"), "{}", ran.stderr);
 }
 
-/// The regular files of `dir` and their bytes, sorted by name.
-fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    names(dir)
-        .into_iter()
-        .filter(|n| dir.join(n).is_file())
-        .map(|n| {
-            let bytes = std::fs::read(dir.join(&n)).expect("read");
-            (n, bytes)
-        })
-        .collect()
-}
-
 /// An older 20-frame PNG sequence, then a longer render into its folder stopped by `signal`
 /// once its staging folder holds a frame: exit 128 + the signal, no "wrote", the older
 /// sequence and its manifest byte for byte what they were, and nothing of the new one left
@@ -670,7 +653,7 @@ fn killed_mid_sequence(name: &str, signal: libc::c_int, code: i32) {
         300,
     );
     assert!(older.status.success(), "{}", older.stderr);
-    let before = files(&frames);
+    let before = common::files(&frames);
     assert_eq!(before.len(), 21, "20 frames and the manifest");
 
     let mut child = vkskin()
@@ -732,8 +715,16 @@ fn killed_mid_sequence(name: &str, signal: libc::c_int, code: i32) {
     );
     assert!(!stdout.contains("wrote"), "{stdout}");
     assert!(!stage.exists(), "{} was left behind", stage.display());
-    assert!(files(&frames) == before, "the older sequence changed");
-    assert_eq!(names(&frames).len(), 21, "{:?}", names(&frames));
+    assert!(
+        common::files(&frames) == before,
+        "the older sequence changed"
+    );
+    assert_eq!(
+        common::names(&frames).len(),
+        21,
+        "{:?}",
+        common::names(&frames)
+    );
 }
 
 #[cfg(unix)]
@@ -766,7 +757,7 @@ fn dash_is_stdout_for_text_and_refused_for_pictures() {
         ran.stderr
     );
     assert!(ran.stderr.contains("vertices"), "{}", ran.stderr);
-    assert!(names(&dir).is_empty(), "{:?}", names(&dir));
+    assert!(common::names(&dir).is_empty(), "{:?}", common::names(&dir));
     for pictures in [["--frame", "0"], ["--frames", "0..3"]] {
         let mut c = vkskin();
         c.args(["render", &walk()])
@@ -782,7 +773,7 @@ fn dash_is_stdout_for_text_and_refused_for_pictures() {
             ran.stderr
         );
         assert!(ran.stdout.is_empty());
-        assert!(names(&dir).is_empty(), "{:?}", names(&dir));
+        assert!(common::names(&dir).is_empty(), "{:?}", common::names(&dir));
     }
 }
 

@@ -4,6 +4,8 @@
 //! `/dev/full` accepts `open` and fails every `write` with ENOSPC, like a disk that has just
 //! filled: the one place a test can make the trailer's write fail.
 
+mod common;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -17,14 +19,18 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The names in `dir`, sorted.
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .expect("read scratch dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
+/// The inode of our PID namespace, which the temporary names carry; `None` without `/proc`.
+#[cfg(unix)]
+fn our_pid_namespace() -> Option<u64> {
+    use std::os::unix::fs::MetadataExt;
+    if !Path::new("/proc/self").exists() {
+        return None;
+    }
+    Some(
+        std::fs::metadata("/proc/self/ns/pid")
+            .expect("our PID namespace")
+            .ino(),
+    )
 }
 
 fn picture(shade: u8) -> RgbaImage {
@@ -52,15 +58,15 @@ fn a_committed_file_replaces_the_old_one_and_leaves_no_temporary_file() {
     out.write_all(b"new, ").expect("write");
     assert_eq!(std::fs::read_to_string(&path).expect("read"), "old");
     assert_eq!(
-        names(&dir).len(),
+        common::names(&dir).len(),
         2,
         "the temporary file sits beside: {:?}",
-        names(&dir)
+        common::names(&dir)
     );
     out.write_all(b"whole").expect("write");
     out.commit().expect("commit");
     assert_eq!(std::fs::read_to_string(&path).expect("read"), "new, whole");
-    assert_eq!(names(&dir), ["a.obj"]);
+    assert_eq!(common::names(&dir), ["a.obj"]);
 }
 
 #[test]
@@ -72,12 +78,12 @@ fn a_file_dropped_unfinished_leaves_the_old_one_untouched() {
     out.write_all(&[7u8; 100_000]).expect("write");
     drop(out);
     assert_eq!(std::fs::read_to_string(&path).expect("read"), "old");
-    assert_eq!(names(&dir), ["a.gif"]);
+    assert_eq!(common::names(&dir), ["a.gif"]);
 
     // No older file: none afterwards either.
     let fresh = dir.join("b.png");
     drop(AtomicFile::create(&fresh).expect("create"));
-    assert_eq!(names(&dir), ["a.gif"]);
+    assert_eq!(common::names(&dir), ["a.gif"]);
 }
 
 #[test]
@@ -146,7 +152,7 @@ fn a_gif_clip_appears_only_at_finish_and_reads_back() {
     }
     assert_eq!(std::fs::read(&path).expect("read"), b"old");
     assert_eq!(clip.finish().expect("finish"), 3);
-    assert_eq!(names(&dir), ["x.gif"]);
+    assert_eq!(common::names(&dir), ["x.gif"]);
     let decoder = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(
         std::fs::File::open(&path).expect("open"),
     ))
@@ -164,7 +170,7 @@ fn a_gif_clip_with_no_picture_is_an_error_and_keeps_the_old_file() {
     let e = clip.finish().expect_err("no picture");
     assert!(e.to_string().contains("no picture"), "{e}");
     assert_eq!(std::fs::read(&path).expect("read"), b"old");
-    assert_eq!(names(&dir), ["x.gif"]);
+    assert_eq!(common::names(&dir), ["x.gif"]);
 }
 
 #[test]
@@ -175,7 +181,7 @@ fn a_png_folder_holds_only_complete_frames() {
         ClipWriter::create(&Target::Folder(frames.clone()), 25.0, false).expect("create");
     clip.push(picture(1)).expect("push");
     clip.push(picture(2)).expect("push");
-    assert_eq!(names(&frames), ["frame_0001.png", "frame_0002.png"]);
+    assert_eq!(common::names(&frames), ["frame_0001.png", "frame_0002.png"]);
     assert_eq!(clip.finish().expect("finish"), 2);
     let first = image::open(frames.join("frame_0001.png")).expect("a PNG");
     assert_eq!(first.to_rgba8(), picture(1));
@@ -187,7 +193,7 @@ fn save_png_is_atomic_and_reads_back() {
     let path = dir.join("one.png");
     output::save_png(&path, &picture(9)).expect("save");
     assert_eq!(image::open(&path).expect("read").to_rgba8(), picture(9));
-    assert_eq!(names(&dir), ["one.png"]);
+    assert_eq!(common::names(&dir), ["one.png"]);
 }
 
 /// A write left behind by a process killed outright (SIGKILL: no handler runs) is tidied up by
@@ -199,14 +205,10 @@ fn save_png_is_atomic_and_reads_back() {
 #[cfg(unix)]
 #[test]
 fn a_temporary_file_of_a_killed_process_is_removed_by_a_later_write() {
-    use std::os::unix::fs::MetadataExt;
-    if !Path::new("/proc/self").exists() {
+    let Some(ns) = our_pid_namespace() else {
         eprintln!("skipped: no /proc to tell which processes run");
         return;
-    }
-    let ns = std::fs::metadata("/proc/self/ns/pid")
-        .expect("our PID namespace")
-        .ino();
+    };
     let dir = scratch("stale");
     let path = dir.join("a.gif");
     let me = std::process::id();
@@ -242,7 +244,7 @@ fn a_temporary_file_of_a_killed_process_is_removed_by_a_later_write() {
     out.write_all(b"new").expect("write");
     out.commit().expect("commit");
     assert_eq!(std::fs::read_to_string(&path).expect("read"), "new");
-    let left = names(&dir);
+    let left = common::names(&dir);
     assert!(!left.contains(&dead_old), "{left:?}");
     assert!(!left.contains(&dead_old_ours), "{left:?}");
     assert!(left.contains(&dead_fresh), "{left:?}");
@@ -326,7 +328,7 @@ fn a_fifo_is_written_straight_through_to_its_reader_and_stays_a_fifo() {
         .expect("read");
     assert_eq!(read, b"v 0 0 0\n");
     assert!(file_type(&fifo).is_fifo(), "still a FIFO");
-    assert_eq!(names(&dir), ["pipe.obj"], "no temporary file");
+    assert_eq!(common::names(&dir), ["pipe.obj"], "no temporary file");
 }
 
 /// A character device at the name (a copy of /dev/null, made with mknod: root only) is written
@@ -361,7 +363,7 @@ fn a_character_device_is_written_straight_through_and_stays_a_device() {
         "still a character device"
     );
     assert_eq!(meta.rdev(), null.rdev());
-    assert_eq!(names(&dir), ["null.obj"]);
+    assert_eq!(common::names(&dir), ["null.obj"]);
 }
 
 /// A symlink stays a symlink, pointing where it did; its target is replaced (atomically, in
@@ -388,7 +390,11 @@ fn a_symlink_keeps_pointing_at_its_target_which_is_replaced() {
     );
     assert!(file_type(&target).is_file());
     assert_eq!(std::fs::read(&target).expect("target"), b"new");
-    assert_eq!(names(&dir.join("real")), ["a.obj"], "no temporary file");
+    assert_eq!(
+        common::names(&dir.join("real")),
+        ["a.obj"],
+        "no temporary file"
+    );
 
     // Dangling: the target is created.
     let dangling = dir.join("d.obj");
@@ -399,7 +405,7 @@ fn a_symlink_keeps_pointing_at_its_target_which_is_replaced() {
         std::fs::read(dir.join("real/new.obj")).expect("made"),
         b"made"
     );
-    assert_eq!(names(&dir), ["a.obj", "b.obj", "d.obj", "real"]);
+    assert_eq!(common::names(&dir), ["a.obj", "b.obj", "d.obj", "real"]);
 }
 
 /// A symlink loop is one error naming the file and saying so; nothing is created and the
@@ -424,7 +430,7 @@ fn a_symlink_loop_is_an_error_and_leaves_the_links() {
         assert_eq!(text.lines().count(), 1, "{text}");
     }
     assert!(file_type(&a).is_symlink() && file_type(&b).is_symlink());
-    assert_eq!(names(&dir), ["a.obj", "b.obj"]);
+    assert_eq!(common::names(&dir), ["a.obj", "b.obj"]);
 }
 
 /// A replaced file keeps its permission bits: a private 0600 file stays private, 0640 stays
@@ -549,7 +555,7 @@ fn a_name_of_255_bytes_is_written() {
         assert_eq!(std::fs::read(&path).expect("read"), b"v 1 1 1\n");
         std::fs::remove_file(&path).expect("remove");
     }
-    assert!(names(&dir).is_empty(), "{:?}", names(&dir));
+    assert!(common::names(&dir).is_empty(), "{:?}", common::names(&dir));
 }
 
 /// Writes a complete PNG sequence of `count` pictures (shades from `shade`) into `frames`
@@ -571,7 +577,7 @@ fn complete_sequence(frames: &Path, count: u8, shade: u8) -> usize {
 
 /// The files of `dir` and their bytes, sorted by name.
 fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    names(dir)
+    common::names(dir)
         .into_iter()
         .map(|n| {
             let bytes = std::fs::read(dir.join(&n)).expect("read");
@@ -602,16 +608,16 @@ fn a_staged_sequence_appears_only_at_commit_and_a_dropped_one_leaves_the_older_w
         }
         assert_eq!(clip.finish().expect("finish"), 12);
         assert_eq!(
-            names(&stage).len(),
+            common::names(&stage).len(),
             12,
             "the new frames wait in the staging folder"
         );
         assert_eq!(
-            contents_but_folders(&frames),
+            common::files(&frames),
             before,
             "nothing in place before commit"
         );
-        assert_eq!(names(&frames).len(), before.len() + 1);
+        assert_eq!(common::names(&frames).len(), before.len() + 1);
         // Dropped without commit.
     }
     assert_eq!(contents(&frames), before);
@@ -633,7 +639,7 @@ fn a_folder_under_a_frames_name_stops_the_commit_before_anything_moves() {
     assert_eq!(complete_sequence(&frames, 5, 0), 0);
     std::fs::remove_file(frames.join("frame_0003.png")).expect("remove");
     std::fs::create_dir(frames.join("frame_0003.png")).expect("a folder in the way");
-    let before = contents_but_folders(&frames);
+    let before = common::files(&frames);
     let staging = output::Staging::begin(&Target::Folder(frames.clone())).expect("stage");
     let mut clip = ClipWriter::create(staging.target(), 25.0, false).expect("create");
     for i in 0..5 {
@@ -645,20 +651,13 @@ fn a_folder_under_a_frames_name_stops_the_commit_before_anything_moves() {
         .expect_err("a folder in the way")
         .to_string();
     assert!(e.contains("frame_0003.png") && e.contains("folder"), "{e}");
-    assert_eq!(contents_but_folders(&frames), before);
-    assert_eq!(names(&frames).len(), 6, "{:?}", names(&frames));
-}
-
-/// [`contents`] of the regular files only.
-fn contents_but_folders(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    names(dir)
-        .into_iter()
-        .filter(|n| dir.join(n).is_file())
-        .map(|n| {
-            let bytes = std::fs::read(dir.join(&n)).expect("read");
-            (n, bytes)
-        })
-        .collect()
+    assert_eq!(common::files(&frames), before);
+    assert_eq!(
+        common::names(&frames).len(),
+        6,
+        "{:?}",
+        common::names(&frames)
+    );
 }
 
 /// A staging folder left by a render killed outright (SIGKILL: no handler runs) goes with
@@ -670,14 +669,10 @@ fn contents_but_folders(dir: &Path) -> Vec<(String, Vec<u8>)> {
 #[cfg(unix)]
 #[test]
 fn a_staging_folder_of_a_killed_render_is_removed_by_a_later_sequence() {
-    use std::os::unix::fs::MetadataExt;
-    if !Path::new("/proc/self").exists() {
+    let Some(ns) = our_pid_namespace() else {
         eprintln!("skipped: no /proc to tell which processes run");
         return;
-    }
-    let ns = std::fs::metadata("/proc/self/ns/pid")
-        .expect("our PID namespace")
-        .ino();
+    };
     let frames = scratch("stale-staging");
     let hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
     let dead = |n: u32| format!(".vkskin-seq.4294967295.{n}.ns{ns:x}.vkskin-tmp");
@@ -706,12 +701,12 @@ fn a_staging_folder_of_a_killed_render_is_removed_by_a_later_sequence() {
     make(&other, &["frame_0001.png"], true);
 
     assert_eq!(complete_sequence(&frames, 1, 0), 0);
-    let left = names(&frames);
+    let left = common::names(&frames);
     assert!(!left.contains(&dead(0)), "{left:?}");
     assert!(left.contains(&dead(1)), "{left:?}");
-    assert_eq!(names(&frames.join(dead(1))), ["notes.txt"]);
+    assert_eq!(common::names(&frames.join(dead(1))), ["notes.txt"]);
     assert!(left.contains(&dead(2)), "{left:?}");
-    assert_eq!(names(&frames.join(dead(2))).len(), 3);
+    assert_eq!(common::names(&frames.join(dead(2))).len(), 3);
     assert!(left.contains(&other), "{left:?}");
 }
 
@@ -739,7 +734,7 @@ fn a_users_own_frames_are_never_removed() {
             .to_rgba8(),
         picture(1)
     );
-    assert!(names(&frames).contains(&output::SEQUENCE_MANIFEST.to_string()));
+    assert!(common::names(&frames).contains(&output::SEQUENCE_MANIFEST.to_string()));
 }
 
 /// An earlier vkskin sequence of 6 frames, then one of 3: frames 4 to 6 go, except the one the
@@ -775,7 +770,7 @@ fn an_earlier_sequences_tail_goes_but_not_a_frame_the_user_replaced() {
     ];
     left.extend(others);
     left.sort();
-    assert_eq!(names(&frames), left);
+    assert_eq!(common::names(&frames), left);
     assert_eq!(
         std::fs::read_to_string(frames.join("frame_0005.png")).expect("kept"),
         "the user's frame 5"
@@ -845,5 +840,5 @@ fn an_interrupted_sequence_removes_nothing_and_keeps_the_older_manifest() {
         output::SEQUENCE_MANIFEST,
     ];
     left.sort();
-    assert_eq!(names(&frames), left);
+    assert_eq!(common::names(&frames), left);
 }
