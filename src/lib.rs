@@ -19,6 +19,7 @@
 pub mod anim;
 #[cfg(feature = "bench")]
 pub mod bench;
+pub mod character;
 pub mod crowd;
 #[cfg(feature = "gpu")]
 pub mod gpu;
@@ -26,4 +27,5 @@ pub mod input;
 pub mod mesh;
 pub mod options;
 pub mod output;
+pub mod retarget;
 pub mod rig;
