@@ -135,6 +135,8 @@ pub enum TextKind {
     Bvh,
     /// A MakeHuman `.mhw` weight file: JSON, so UTF-8 text.
     Weights,
+    /// A MakeHuman `.mhskel` rig, or a `--map` file: JSON.
+    Json,
 }
 
 impl TextKind {
@@ -143,6 +145,7 @@ impl TextKind {
         match self {
             TextKind::Bvh => "BVH",
             TextKind::Weights => "weight (.mhw)",
+            TextKind::Json => "JSON",
         }
     }
 }

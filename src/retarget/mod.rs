@@ -1,9 +1,521 @@
 //! Retargeting: a clip made for one skeleton played on another, with other names, proportions
 //! and rest poses.
 //!
-//! Read in this order: [`humanoid`] (which joint of a skeleton is which humanoid bone).
+//! Read in this order: [`humanoid`] (which joint of a skeleton is which humanoid bone), then
+//! [`Retarget`] here (the rest-pose alignment, computed once, and the per-frame step), then
+//! [`Retarget::clip`] (a whole clip, as a new clip on the target's skeleton).
+//!
+//! ## The algebra
+//! Both skeletons are in BVH form: a joint's rest pose is a position with no rotation (a
+//! character's loaders make theirs so, see [`crate::character`]). Then VRM 1.0's formula,
+//! `local_B = L_B · W_B⁻¹ · (W_A · L_A⁻¹ · local_A · W_A⁻¹) · W_B`, has every rest rotation `W`,
+//! `L` equal to the identity, and says: give the target the source's *world* rotations. That
+//! holds only when the two rest poses are the same posture, and they are not (the CMU clips
+//! stand in a T-pose, MakeHuman's body and many characters in an A-pose). So, per mapped bone,
+//! first the rest-pose difference:
+//!
+//! ```text
+//! S_b = the shortest rotation taking the target's rest bone direction d_B onto the source's,
+//!       G · d_A ("bend, not twist": a swing, no turn about the bone)
+//! W_b(t) = G · W_a(t) · G⁻¹ · S_b        the target bone's world rotation at frame t
+//! local_b(t) = W_parent(b)(t)⁻¹ · W_b(t)
+//! ```
+//!
+//! where `G` is one rotation from the source's frame to the target's (its up and left axes onto
+//! the target's). Then `W_b(t) · d_B = G · W_a(t) · d_A`: each target bone points where the
+//! source's points, whatever the two rest postures, and only rotations are written, so every
+//! target bone keeps its length. The bone direction is measured from a joint to its next mapped
+//! joint (upper arm → lower arm), so a twist joint between them on either side (MakeHuman's
+//! `upperarm02`) changes nothing; a last correction per frame swings the bone onto the source's
+//! actual joint-to-joint direction, which a rotated twist joint of the source would otherwise
+//! bend.
+//!
+//! Source joints with no target (CMU's `LowerBack`, `Neck1`) are folded in for free: world
+//! rotations already contain them. Target joints with no source keep their rest rotation (they
+//! turn with their parent). The hips move by the source's hips' path times the legs' length
+//! ratio, turned by `G`, and the whole clip is lifted so that the character's feet are as high
+//! above its rest pose's feet as the clip's are above its own.
 //!
 //! No Vulkan here.
 #![forbid(unsafe_code)]
 
 pub mod humanoid;
+
+use glam::{DQuat, Mat3, Mat4, Quat, Vec3};
+
+use crate::anim::pose::LocalTransform;
+use crate::anim::{Bvh, Clip, Motion, Skeleton, TranslationMode};
+
+/// The joints of one skeleton that [`Retarget`] measures it by: where the legs and spine meet,
+/// the head, and each leg's three joints (left first).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Landmarks {
+    pub hips: usize,
+    pub head: usize,
+    /// Upper leg, lower leg, foot; `[0]` left, `[1]` right.
+    pub legs: [[usize; 3]; 2],
+    /// The toes, where mapped (the lowest point of a foot in most poses).
+    pub toes: [Option<usize>; 2],
+}
+
+/// Why two skeletons cannot be matched.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct RetargetError(pub String);
+
+/// The rest-pose alignment of a source skeleton onto a target skeleton, computed once
+/// ([`Retarget::new`]); [`Retarget::pose`] then retargets one frame, [`Retarget::clip`] a clip.
+#[derive(Clone, Debug)]
+pub struct Retarget {
+    target: Skeleton,
+    /// Per target joint: its source joint.
+    source_of: Vec<Option<usize>>,
+    /// Per target joint: (target joint, source joint) its bone direction is measured to.
+    toward: Vec<Option<(usize, usize)>>,
+    /// Per target joint: the rest swing `S_b` (for an unmapped joint, unused).
+    swing: Vec<Quat>,
+    /// Source frame → target frame.
+    g: Quat,
+    /// Target lengths per source length (the legs' ratio).
+    scale: f32,
+    /// The target's up axis (unit, one of ±X, ±Y, ±Z).
+    up: Vec3,
+    source_hips: usize,
+    source_hips_rest: Vec3,
+    target_hips_rest: Vec3,
+    /// Target rest hips position minus the target root's: where the root goes is the hips'
+    /// place minus this (the joints above the hips keep their rest rotation).
+    target_landmarks: Landmarks,
+    source_landmarks: Landmarks,
+    /// The target's rest world positions.
+    target_rest: Vec<Vec3>,
+    source_rest: Vec<Vec3>,
+    /// Lift along `up`, from [`Retarget::ground_for`].
+    lift: f32,
+    /// Per target joint: whether it is an ancestor of the hips.
+    above_hips: Vec<bool>,
+    /// The root above the target's hips (or the hips), and the rest offsets from it to them.
+    root: usize,
+    root_to_hips: Vec3,
+}
+
+/// The nearest of the six signed axes to `v`.
+fn snap(v: Vec3) -> Vec3 {
+    let a = v.abs();
+    let axis = if a.x >= a.y && a.x >= a.z {
+        Vec3::X * v.x.signum()
+    } else if a.y >= a.z {
+        Vec3::Y * v.y.signum()
+    } else {
+        Vec3::Z * v.z.signum()
+    };
+    axis
+}
+
+/// The frame (left, up, forward) of a figure from its landmarks, each axis snapped to the
+/// nearest signed axis: real rigs stand axis-aligned, and snapping keeps a slightly leaning rest
+/// spine from tilting the whole clip.
+fn figure_frame(rest: &[Vec3], l: &Landmarks) -> Result<Mat3, RetargetError> {
+    let up = snap(rest[l.head] - rest[l.hips]);
+    let side = rest[l.legs[0][0]] - rest[l.legs[1][0]];
+    let side = side - up * side.dot(up);
+    if side.length_squared() == 0.0 || !side.is_finite() || up == Vec3::ZERO {
+        return Err(RetargetError(
+            "the hips are not wider than a point: cannot tell left from right".into(),
+        ));
+    }
+    let left = snap(side);
+    let forward = left.cross(up);
+    Ok(Mat3::from_cols(left, up, forward))
+}
+
+/// Sum of the leg bones' lengths, averaged over both legs.
+fn leg_length(rest: &[Vec3], l: &Landmarks) -> f32 {
+    l.legs
+        .iter()
+        .map(|[a, b, c]| rest[*a].distance(rest[*b]) + rest[*b].distance(rest[*c]))
+        .sum::<f32>()
+        / 2.0
+}
+
+fn is_ancestor(skeleton: &Skeleton, ancestor: usize, mut j: usize) -> bool {
+    while let Some(p) = skeleton.joints[j].parent {
+        if p == ancestor {
+            return true;
+        }
+        j = p;
+    }
+    false
+}
+
+impl Retarget {
+    /// The alignment of `source` (at its rest positions `source_rest`) onto `target` (at
+    /// `target_rest`). `pairs` are (target joint, source joint); `prefer(target joint)` ranks
+    /// the candidates for a bone's direction (lower first: the spine before the legs at the
+    /// hips, the middle finger at the hand).
+    pub fn new(
+        source: &Skeleton,
+        source_rest: &[Vec3],
+        source_landmarks: Landmarks,
+        target: &Skeleton,
+        target_rest: &[Vec3],
+        target_landmarks: Landmarks,
+        pairs: &[(usize, usize)],
+        prefer: impl Fn(usize) -> u32,
+    ) -> Result<Retarget, RetargetError> {
+        let n = target.len();
+        let mut source_of = vec![None; n];
+        for &(t, s) in pairs {
+            source_of[t] = Some(s);
+        }
+        let fs = figure_frame(source_rest, &source_landmarks)?;
+        let ft = figure_frame(target_rest, &target_landmarks)?;
+        let g = Quat::from_mat3(&(ft * fs.transpose())).normalize();
+        let (ls, lt) = (
+            leg_length(source_rest, &source_landmarks),
+            leg_length(target_rest, &target_landmarks),
+        );
+        if !(ls > 0.0 && lt > 0.0 && (lt / ls).is_finite()) {
+            return Err(RetargetError("a skeleton's legs have no length".into()));
+        }
+        // Each mapped joint's direction: toward its nearest mapped descendant whose source is
+        // a descendant of its own source (the preferred one where there are several).
+        let mut toward = vec![None; n];
+        let mut swing = vec![Quat::IDENTITY; n];
+        for t in 0..n {
+            let Some(s) = source_of[t] else { continue };
+            let mut best: Option<(u32, usize, usize)> = None;
+            for c in t + 1..n {
+                let Some(sc) = source_of[c] else { continue };
+                if !is_ancestor(target, t, c) || !is_ancestor(source, s, sc) {
+                    continue;
+                }
+                // Nearest: no mapped joint between t and c.
+                let mut k = target.joints[c].parent;
+                let mut nearest = true;
+                while let Some(p) = k {
+                    if p == t {
+                        break;
+                    }
+                    if source_of[p].is_some() {
+                        nearest = false;
+                        break;
+                    }
+                    k = target.joints[p].parent;
+                }
+                let (dt, ds) = (
+                    target_rest[c] - target_rest[t],
+                    source_rest[sc] - source_rest[s],
+                );
+                if !nearest || dt.length_squared() == 0.0 || ds.length_squared() == 0.0 {
+                    continue;
+                }
+                let rank = prefer(c);
+                if best.is_none_or(|(r, _, _)| rank < r) {
+                    best = Some((rank, c, sc));
+                }
+            }
+            toward[t] = best.map(|(_, c, sc)| (c, sc));
+        }
+        // The swings, parents first: a joint with no direction of its own (a hand without
+        // fingers) takes its nearest mapped ancestor's, so it keeps its rest angle to it.
+        for t in 0..n {
+            swing[t] = match (source_of[t], toward[t]) {
+                (Some(s), Some((c, sc))) => {
+                    let dt = (target_rest[c] - target_rest[t]).normalize();
+                    let ds = (g * (source_rest[sc] - source_rest[s])).normalize();
+                    Quat::from_rotation_arc(dt, ds)
+                }
+                _ => {
+                    let mut k = target.joints[t].parent;
+                    let mut found = Quat::IDENTITY;
+                    while let Some(p) = k {
+                        if source_of[p].is_some() {
+                            found = swing[p];
+                            break;
+                        }
+                        k = target.joints[p].parent;
+                    }
+                    found
+                }
+            };
+        }
+        let mut above_hips = vec![false; n];
+        let (mut root, mut root_to_hips) = (target_landmarks.hips, Vec3::ZERO);
+        while let Some(p) = target.joints[root].parent {
+            root_to_hips += target.joints[root].offset;
+            above_hips[p] = true;
+            root = p;
+        }
+        Ok(Retarget {
+            above_hips,
+            root,
+            root_to_hips,
+            target: target.clone(),
+            source_of,
+            toward,
+            swing,
+            g,
+            scale: lt / ls,
+            up: ft.y_axis,
+            source_hips: source_landmarks.hips,
+            source_hips_rest: source_rest[source_landmarks.hips],
+            target_hips_rest: target_rest[target_landmarks.hips],
+            target_landmarks,
+            source_landmarks,
+            target_rest: target_rest.to_vec(),
+            source_rest: source_rest.to_vec(),
+            lift: 0.0,
+        })
+    }
+
+    /// The target skeleton.
+    pub fn target(&self) -> &Skeleton {
+        &self.target
+    }
+
+    /// Target lengths per source length (the legs' ratio), which scales the hips' path.
+    pub fn scale(&self) -> f32 {
+        self.scale
+    }
+
+    /// The rotation from the source's frame to the target's.
+    pub fn global_rotation(&self) -> Quat {
+        self.g
+    }
+
+    /// The source joint of every target joint.
+    pub fn sources(&self) -> &[Option<usize>] {
+        &self.source_of
+    }
+
+    /// One frame: the target's local transforms (into `out`, one per target joint) from the
+    /// source's world matrices `source_world` at that frame. Per target joint a few quaternion
+    /// products; nothing per vertex.
+    pub fn pose(&self, source_world: &[Mat4], out: &mut Vec<LocalTransform>) {
+        // POI: retargeting one frame — the source's world rotations, turned into the target's
+        // frame and swung by the rest-pose difference, become the target's world rotations.
+        let n = self.target.len();
+        out.clear();
+        let mut world_rot: Vec<Quat> = Vec::with_capacity(n);
+        let rot = |m: &Mat4| Quat::from_mat3(&Mat3::from_mat4(*m)).normalize();
+        let pos = |m: &Mat4| m.w_axis.truncate();
+        for t in 0..n {
+            let parent = self.target.joints[t].parent;
+            let parent_rot = parent.map_or(Quat::IDENTITY, |p| world_rot[p]);
+            let w = match self.source_of[t] {
+                // The hips' ancestors (a handle root above them) keep the rest rotation.
+                _ if self.above_hips[t] => Quat::IDENTITY,
+                Some(s) => {
+                    let mut q = (self.g * rot(&source_world[s]) * self.g.conjugate()
+                        * self.swing[t])
+                        .normalize();
+                    if let Some((c, sc)) = self.toward[t] {
+                        // Onto the source's actual direction (a rotated twist joint between s
+                        // and sc bends it away from W_a · d_A).
+                        let want = self.g * (pos(&source_world[sc]) - pos(&source_world[s]));
+                        let have = q * (self.target_rest[c] - self.target_rest[t]);
+                        if want.length_squared() > 0.0 && have.length_squared() > 0.0 {
+                            q = (Quat::from_rotation_arc(have.normalize(), want.normalize())
+                                * q)
+                                .normalize();
+                        }
+                    }
+                    q
+                }
+                None => parent_rot,
+            };
+            world_rot.push(w);
+            out.push(LocalTransform {
+                translation: self.target.joints[t].offset,
+                rotation: (parent_rot.conjugate() * w).normalize(),
+            });
+        }
+        // The hips' place: the source's, relative to its rest, scaled and turned, from the
+        // target's rest, then lifted onto the ground. The joints above the hips keep their
+        // rest rotation (identity), so the root goes where the hips must be minus the rest
+        // offsets in between (any rotation of the source's joints above its hips is already in
+        // the hips' own world rotation).
+        let moved = self.g * (pos(&source_world[self.source_hips]) - self.source_hips_rest);
+        let hips = self.target_hips_rest + moved * self.scale + self.up * self.lift;
+        out[self.root].translation = hips - self.root_to_hips;
+    }
+
+    /// How high the target's feet are above its rest feet, at a pose.
+    fn lowest_foot(&self, world: &[Mat4], l: &Landmarks, up: Vec3, g: Quat) -> f32 {
+        let mut low = f32::INFINITY;
+        for side in 0..2 {
+            for j in [Some(l.legs[side][2]), l.toes[side]].into_iter().flatten() {
+                low = low.min((g * world[j].w_axis.truncate()).dot(up));
+            }
+        }
+        low
+    }
+
+    /// Sets the lift so that over `clip`, the target's lowest foot comes as high above its
+    /// rest feet as the source's lowest foot above the source's rest feet (times the scale):
+    /// feet that touch the ground in the clip touch it on the character.
+    pub fn ground_for(&mut self, clip: &Clip) {
+        self.lift = 0.0;
+        let frames = clip.frame_count().max(1);
+        let step = frames.div_ceil(2000).max(1);
+        let (mut world, mut locals, mut target_world) = (Vec::new(), Vec::new(), Vec::new());
+        let up = self.up;
+        let rest_w: Vec<Mat4> = self
+            .source_rest
+            .iter()
+            .map(|&p| Mat4::from_translation(p))
+            .collect();
+        let source_rest_low = self.lowest_foot(&rest_w, &self.source_landmarks, up, self.g);
+        let trest_w: Vec<Mat4> = self
+            .target_rest
+            .iter()
+            .map(|&p| Mat4::from_translation(p))
+            .collect();
+        let target_rest_low =
+            self.lowest_foot(&trest_w, &self.target_landmarks, up, Quat::IDENTITY);
+        let (mut source_low, mut target_low) = (f32::INFINITY, f32::INFINITY);
+        for f in (0..frames).step_by(step) {
+            clip.world_at_frame(f, &mut world);
+            self.pose(&world, &mut locals);
+            crate::anim::pose::walk(
+                &self.target,
+                locals.iter().map(LocalTransform::matrix),
+                &mut target_world,
+            );
+            source_low = source_low.min(self.lowest_foot(&world, &self.source_landmarks, up, self.g));
+            target_low = target_low.min(self.lowest_foot(
+                &target_world,
+                &self.target_landmarks,
+                up,
+                Quat::IDENTITY,
+            ));
+        }
+        let want = target_rest_low + (source_low - source_rest_low) * self.scale;
+        if (want - target_low).is_finite() {
+            self.lift = want - target_low;
+        }
+    }
+
+    /// The whole clip on the target's skeleton: the same frames and frame time, each frame's
+    /// channels the Euler angles (in the target's `Zrotation Yrotation Xrotation` order) of
+    /// [`Retarget::pose`], the root's position channels its place. Call
+    /// [`Retarget::ground_for`] first for the feet.
+    pub fn clip(&self, clip: &Clip) -> Clip {
+        let frames = clip.frame_count();
+        let channels = self.target.channel_count();
+        let mut values = Vec::with_capacity(frames * channels);
+        let (mut world, mut locals) = (Vec::new(), Vec::new());
+        for f in 0..frames {
+            clip.world_at_frame(f, &mut world);
+            self.pose(&world, &mut locals);
+            push_channels(&self.target, &locals, &mut values);
+        }
+        let bvh = Bvh {
+            skeleton: self.target.clone(),
+            motion: Motion {
+                frame_time: clip.frame_time(),
+                frame_count: frames,
+                channels,
+                values,
+            },
+            declared_frames: frames as u64,
+            warnings: Vec::new(),
+        };
+        Clip::new(bvh, TranslationMode::Replace)
+    }
+}
+
+/// One frame's channel values for a BVH-form skeleton (position channels: the local
+/// translation, replacing OFFSET; rotation channels: the Euler angles of the local rotation in
+/// the order the joint lists them), appended to `out`.
+pub fn push_channels(skeleton: &Skeleton, locals: &[LocalTransform], out: &mut Vec<f32>) {
+    use crate::anim::Channel::*;
+    for (joint, local) in skeleton.joints.iter().zip(locals) {
+        let rotations: Vec<_> = joint
+            .channels
+            .iter()
+            .filter(|c| c.is_rotation())
+            .copied()
+            .collect();
+        let angles = euler_degrees(local.rotation, &rotations);
+        let mut r = angles.iter();
+        for c in &joint.channels {
+            match c {
+                Xposition => out.push(local.translation.x),
+                Yposition => out.push(local.translation.y),
+                Zposition => out.push(local.translation.z),
+                _ => out.push(r.next().copied().unwrap_or(0.0)),
+            }
+        }
+    }
+}
+
+/// The angles, in degrees, of `q` as the product of rotations about the axes `order` lists
+/// (`[Zrotation, Yrotation, Xrotation]`: q = Rz · Ry · Rx, as the BVH reader composes them).
+/// Three distinct axes only (what every BVH-form skeleton here has); anything else gives zeros.
+/// In f64, so that a rotation near the gimbal lock keeps its precision.
+pub fn euler_degrees(q: Quat, order: &[crate::anim::Channel]) -> [f32; 3] {
+    use crate::anim::Channel::*;
+    use glam::EulerRot;
+    let rot = match order {
+        [Xrotation, Yrotation, Zrotation] => EulerRot::XYZ,
+        [Xrotation, Zrotation, Yrotation] => EulerRot::XZY,
+        [Yrotation, Xrotation, Zrotation] => EulerRot::YXZ,
+        [Yrotation, Zrotation, Xrotation] => EulerRot::YZX,
+        [Zrotation, Xrotation, Yrotation] => EulerRot::ZXY,
+        [Zrotation, Yrotation, Xrotation] => EulerRot::ZYX,
+        _ => return [0.0; 3],
+    };
+    let q = DQuat::from_xyzw(q.x as f64, q.y as f64, q.z as f64, q.w as f64).normalize();
+    let (a, b, c) = q.to_euler(rot);
+    [
+        a.to_degrees() as f32,
+        b.to_degrees() as f32,
+        c.to_degrees() as f32,
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::Channel::*;
+
+    /// glam's `EulerRot::ZYX` is `Rz(a) · Ry(b) · Rx(c)`, the BVH reader's order for
+    /// `Zrotation Yrotation Xrotation`: the angles read back give the rotation.
+    #[test]
+    fn euler_angles_read_back_through_the_bvh_decode() {
+        let orders = [
+            [Zrotation, Yrotation, Xrotation],
+            [Zrotation, Xrotation, Yrotation],
+            [Xrotation, Yrotation, Zrotation],
+            [Yrotation, Xrotation, Zrotation],
+        ];
+        for (i, order) in orders.iter().enumerate() {
+            for k in 0..50 {
+                let t = (i * 50 + k) as f32;
+                let q = Quat::from_euler(
+                    glam::EulerRot::XYZ,
+                    (t * 0.37).sin() * 3.0,
+                    (t * 0.71).cos() * 1.5,
+                    (t * 1.3).sin() * 3.0,
+                )
+                .normalize();
+                let angles = euler_degrees(q, order);
+                let joint = crate::anim::Joint {
+                    name: "j".into(),
+                    parent: None,
+                    offset: Vec3::ZERO,
+                    channels: order.to_vec(),
+                    channel_start: 0,
+                    line: 0,
+                };
+                let back = crate::anim::pose::local_from_channels(&joint, None, &angles).rotation;
+                assert!(
+                    back.dot(q).abs() > 1.0 - 1e-6,
+                    "{order:?} {q:?} -> {angles:?} -> {back:?}"
+                );
+            }
+        }
+    }
+}

@@ -46,6 +46,7 @@ mod motion;
 mod number;
 mod parallel;
 mod tokens;
+pub mod write;
 
 pub use motion::FRAME_TIMES;
 
