@@ -217,7 +217,10 @@ fn joint_point(
     let list = rig.joints.get(name).ok_or_else(|| {
         CharacterError::invalid(
             file,
-            format!("joint \"{}\" is named by a bone but not listed", shown(name)),
+            format!(
+                "joint \"{}\" is named by a bone but not listed",
+                shown(name)
+            ),
         )
     })?;
     let mut sum = glam::DVec3::ZERO;
@@ -347,16 +350,15 @@ fn weights(
                 .map_err(|e| {
                     CharacterError::invalid(
                         file,
-                        format!("has no weights_file, and its reference rig could not be read: {e}"),
+                        format!(
+                            "has no weights_file, and its reference rig could not be read: {e}"
+                        ),
                     )
                 })?;
             let Some(w) = &default.weights_file else {
                 return Err(CharacterError::invalid(
                     file,
-                    format!(
-                        "has no weights_file, nor has {}",
-                        shown_path(&default_path)
-                    ),
+                    format!("has no weights_file, nor has {}", shown_path(&default_path)),
                 ));
             };
             weights_path = dir.join(w);
@@ -392,10 +394,7 @@ fn weights(
     if !weights_path.exists() {
         return Err(CharacterError::invalid(
             file,
-            format!(
-                "its weight file {} is not there",
-                shown_path(&weights_path)
-            ),
+            format!("its weight file {} is not there", shown_path(&weights_path)),
         ));
     }
     let wf = crate::mesh::bind::load_mhw(&weights_path)?;

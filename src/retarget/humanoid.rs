@@ -232,10 +232,7 @@ impl Bone {
 
     /// The bone of a role on a side (`None` for a sided role without a side and the reverse).
     fn of(kind: Kind, side: Option<Side>) -> Option<Bone> {
-        Bone::ALL
-            .iter()
-            .copied()
-            .find(|b| b.kind() == (kind, side))
+        Bone::ALL.iter().copied().find(|b| b.kind() == (kind, side))
     }
 }
 
@@ -337,7 +334,10 @@ const WEAK: u32 = 1;
 const SIDED: &[(&str, &[(Kind, u32)])] = &[
     // `LeftShoulder` is the clavicle in most files and the upper arm in anatomical ones: the
     // chain decides (module doc, step 4).
-    ("shoulder", &[(Kind::Shoulder, STRONG), (Kind::UpperArm, WEAK)]),
+    (
+        "shoulder",
+        &[(Kind::Shoulder, STRONG), (Kind::UpperArm, WEAK)],
+    ),
     ("collar", &[(Kind::Shoulder, STRONG)]),
     ("collarbone", &[(Kind::Shoulder, STRONG)]),
     ("clavicle", &[(Kind::Shoulder, STRONG)]),
@@ -396,7 +396,16 @@ const UNSIDED: &[(&str, &[(Kind, u32)])] = &[
 /// `Bip01`, VRoid's `J_Bip_`, Mixamo's namespace when a loader dropped its colon
 /// (`mixamorigHips`). Namespaces with a colon (`mixamorig:`, `Armature|`) go whole.
 const PREFIXES: &[&str] = &[
-    "mixamorig", "def-", "def_", "org-", "org_", "mch-", "bip001", "bip01", "j_bip_", "j_adj_",
+    "mixamorig",
+    "def-",
+    "def_",
+    "org-",
+    "org_",
+    "mch-",
+    "bip001",
+    "bip01",
+    "j_bip_",
+    "j_adj_",
 ];
 
 /// A name as the tables compare it: lower-case; a namespace before the last `:` or `|` and the
@@ -976,13 +985,21 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         }
     };
     for (i, r) in arm_roles.iter().enumerate() {
-        let side = Some(if i == left_arm { Side::Left } else { Side::Right });
+        let side = Some(if i == left_arm {
+            Side::Left
+        } else {
+            Side::Right
+        });
         for (kind, j) in ARM.iter().zip(r) {
             map.set(Bone::of(*kind, side)?, *j);
         }
     }
     for (i, r) in leg_roles.iter().enumerate() {
-        let side = Some(if i == left_leg { Side::Left } else { Side::Right });
+        let side = Some(if i == left_leg {
+            Side::Left
+        } else {
+            Side::Right
+        });
         for (kind, j) in LEG.iter().zip(r) {
             map.set(Bone::of(*kind, side)?, *j);
         }

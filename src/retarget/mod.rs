@@ -180,9 +180,12 @@ impl Retarget {
         }
         // Each mapped joint's direction: toward its nearest mapped descendant whose source is
         // a descendant of its own source (the preferred one where there are several).
-        let mut toward = vec![None; n];
+        // Children before parents, so that a joint can borrow its candidate's own direction
+        // where its source segment has no length: CMU's `LowerBack` sits exactly on `Hips`, so
+        // the hips' direction is measured on to the source's next joint up the spine.
+        let mut toward: Vec<Option<(usize, usize)>> = vec![None; n];
         let mut swing = vec![Quat::IDENTITY; n];
-        for t in 0..n {
+        for t in (0..n).rev() {
             let Some(s) = source_of[t] else { continue };
             let mut best: Option<(u32, usize, usize)> = None;
             for c in t + 1..n {
@@ -203,16 +206,25 @@ impl Retarget {
                     }
                     k = target.joints[p].parent;
                 }
-                let (dt, ds) = (
-                    target_rest[c] - target_rest[t],
-                    source_rest[sc] - source_rest[s],
-                );
-                if !nearest || dt.length_squared() == 0.0 || ds.length_squared() == 0.0 {
+                if !nearest || target_rest[c] == target_rest[t] {
                     continue;
                 }
+                // The source point: sc, or on along sc's own direction while it is still at s.
+                let mut to = Some(sc);
+                let mut via = c;
+                while let Some(p) = to {
+                    if source_rest[p] != source_rest[s] {
+                        break;
+                    }
+                    to = toward[via].map(|(c2, p2)| {
+                        via = c2;
+                        p2
+                    });
+                }
+                let Some(to) = to else { continue };
                 let rank = prefer(c);
                 if best.is_none_or(|(r, _, _)| rank < r) {
-                    best = Some((rank, c, sc));
+                    best = Some((rank, c, to));
                 }
             }
             toward[t] = best.map(|(_, c, sc)| (c, sc));
@@ -307,17 +319,16 @@ impl Retarget {
                 // The hips' ancestors (a handle root above them) keep the rest rotation.
                 _ if self.above_hips[t] => Quat::IDENTITY,
                 Some(s) => {
-                    let mut q = (self.g * rot(&source_world[s]) * self.g.conjugate()
-                        * self.swing[t])
-                        .normalize();
+                    let mut q =
+                        (self.g * rot(&source_world[s]) * self.g.conjugate() * self.swing[t])
+                            .normalize();
                     if let Some((c, sc)) = self.toward[t] {
                         // Onto the source's actual direction (a rotated twist joint between s
                         // and sc bends it away from W_a · d_A).
                         let want = self.g * (pos(&source_world[sc]) - pos(&source_world[s]));
                         let have = q * (self.target_rest[c] - self.target_rest[t]);
                         if want.length_squared() > 0.0 && have.length_squared() > 0.0 {
-                            q = (Quat::from_rotation_arc(have.normalize(), want.normalize())
-                                * q)
+                            q = (Quat::from_rotation_arc(have.normalize(), want.normalize()) * q)
                                 .normalize();
                         }
                     }
@@ -383,7 +394,8 @@ impl Retarget {
                 locals.iter().map(LocalTransform::matrix),
                 &mut target_world,
             );
-            source_low = source_low.min(self.lowest_foot(&world, &self.source_landmarks, up, self.g));
+            source_low =
+                source_low.min(self.lowest_foot(&world, &self.source_landmarks, up, self.g));
             target_low = target_low.min(self.lowest_foot(
                 &target_world,
                 &self.target_landmarks,
@@ -518,4 +530,356 @@ mod tests {
             }
         }
     }
+}
+
+/// `--retarget`: whether a clip for another skeleton is retargeted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Retargeting {
+    /// Humanoid bones matched by name and structure ([`humanoid::find`]), the rest by name.
+    #[default]
+    Auto,
+    /// No matching: the clip's skeleton must be the character's, joint for joint (by name and
+    /// parent); the first joint that differs is named.
+    Off,
+}
+
+impl std::str::FromStr for Retargeting {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(Retargeting::Auto),
+            "off" => Ok(Retargeting::Off),
+            _ => Err(format!("expected auto or off, found \"{s}\"")),
+        }
+    }
+}
+
+/// A `--map FILE.json`: source joint name → target joint name (`null`: leave that source joint
+/// unmapped), overriding what the names and the structure found.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UserMap {
+    /// The file, as messages name it.
+    pub file: String,
+    pub pairs: Vec<(String, Option<String>)>,
+}
+
+impl UserMap {
+    /// Reads a map file: one JSON object of strings (or `null`s).
+    pub fn load(path: &std::path::Path) -> Result<UserMap, RetargetError> {
+        let file = crate::input::shown_path(path);
+        let text = crate::input::read_text(path, crate::input::TextKind::Json)
+            .map_err(|e| RetargetError(e.to_string()))?;
+        UserMap::parse(&text, &file)
+    }
+
+    /// [`UserMap::load`] for bytes in memory.
+    pub fn parse(text: &[u8], file: &str) -> Result<UserMap, RetargetError> {
+        let text = text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text);
+        let value: serde_json::Value = serde_json::from_slice(text).map_err(|e| {
+            RetargetError(format!("{file}:{}:{}: not JSON: {e}", e.line(), e.column()))
+        })?;
+        let object = value.as_object().ok_or_else(|| {
+            RetargetError(format!(
+                "{file}: expected a JSON object of source joint → target joint names, such as \
+                 {{\"LeftArm\": \"upper_arm.L\"}}"
+            ))
+        })?;
+        let mut pairs = Vec::with_capacity(object.len());
+        for (k, v) in object {
+            let to = match v {
+                serde_json::Value::String(s) => Some(s.clone()),
+                serde_json::Value::Null => None,
+                other => {
+                    return Err(RetargetError(format!(
+                        "{file}: \"{}\" maps to {}, not a joint name (or null)",
+                        crate::input::shown(k),
+                        crate::input::shown(&other.to_string())
+                    )))
+                }
+            };
+            pairs.push((k.clone(), to));
+        }
+        Ok(UserMap {
+            file: file.to_string(),
+            pairs,
+        })
+    }
+}
+
+/// How [`onto`] matches two skeletons.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RetargetOptions {
+    pub mode: Retargeting,
+    pub map: Option<UserMap>,
+}
+
+/// What [`between`] matched, for `vkskin map` and `-v`.
+#[derive(Clone, Debug)]
+pub struct Matching {
+    pub source: humanoid::HumanoidMap,
+    pub target: humanoid::HumanoidMap,
+    /// (target joint, source joint), every pair the retargeting uses.
+    pub pairs: Vec<(usize, usize)>,
+}
+
+fn landmarks(map: &humanoid::HumanoidMap) -> Option<Landmarks> {
+    use humanoid::Bone::*;
+    Some(Landmarks {
+        hips: map.get(Hips)?,
+        head: map.get(Head)?,
+        legs: [
+            [
+                map.get(LeftUpperLeg)?,
+                map.get(LeftLowerLeg)?,
+                map.get(LeftFoot)?,
+            ],
+            [
+                map.get(RightUpperLeg)?,
+                map.get(RightLowerLeg)?,
+                map.get(RightFoot)?,
+            ],
+        ],
+        toes: [map.get(LeftToes), map.get(RightToes)],
+    })
+}
+
+/// The nearest ancestor of `j` (or `j`) for which `mapped` holds.
+fn mapped_ancestor(
+    skeleton: &Skeleton,
+    mut j: usize,
+    mapped: impl Fn(usize) -> bool,
+) -> Option<usize> {
+    loop {
+        j = skeleton.joints[j].parent?;
+        if mapped(j) {
+            return Some(j);
+        }
+    }
+}
+
+/// Matches `source` onto `target` (each at its rest positions) and makes the alignment.
+/// `source_file` and `target_file` name them in errors.
+#[allow(clippy::too_many_arguments)]
+pub fn between(
+    source: &Skeleton,
+    source_rest: &[Vec3],
+    source_file: &str,
+    target: &Skeleton,
+    target_rest: &[Vec3],
+    target_file: &str,
+    options: &RetargetOptions,
+) -> Result<(Retarget, Matching), RetargetError> {
+    use humanoid::Bone;
+    let mut hs = humanoid::find(source, source_rest);
+    let mut ht = humanoid::find(target, target_rest);
+    let mut source_used = vec![false; source.len()];
+    let mut target_of_source: Vec<Option<usize>> = vec![None; source.len()];
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    let mut target_taken = vec![false; target.len()];
+    if options.mode == Retargeting::Off {
+        // Joint for joint: same count, same names, same parents.
+        for (i, t) in target.joints.iter().enumerate() {
+            let s = source.joints.get(i);
+            let same = s.is_some_and(|s| {
+                s.name == t.name
+                    && s.parent.map(|p| &source.joints[p].name)
+                        == t.parent.map(|p| &target.joints[p].name)
+            });
+            if !same {
+                return Err(RetargetError(format!(
+                    "--retarget off: {source_file} and {target_file} differ at joint {} (\"{}\" \
+                     against \"{}\"); leave --retarget auto to retarget",
+                    i + 1,
+                    s.map_or("none".into(), |s| crate::input::shown(&s.name)),
+                    crate::input::shown(&t.name)
+                )));
+            }
+            pairs.push((i, i));
+        }
+        if source.len() != target.len() {
+            return Err(RetargetError(format!(
+                "--retarget off: {source_file} has {} joints and {target_file} {}",
+                source.len(),
+                target.len()
+            )));
+        }
+    } else {
+        // The user's pairs first: each fills the bone it is on the other side.
+        let mut user_pairs = Vec::new();
+        if let Some(map) = &options.map {
+            let mut seen_target: std::collections::HashMap<usize, &str> = Default::default();
+            for (from, to) in &map.pairs {
+                let s = source.find(from).ok_or_else(|| {
+                    RetargetError(format!(
+                        "{}: \"{}\" is no joint of {source_file}",
+                        map.file,
+                        crate::input::shown(from)
+                    ))
+                })?;
+                source_used[s] = true; // decided by the user, mapped or not
+                let Some(to) = to else {
+                    if let Some(b) = hs.bone_of(s) {
+                        hs.set(b, None);
+                    }
+                    continue;
+                };
+                let t = target.find(to).ok_or_else(|| {
+                    RetargetError(format!(
+                        "{}: \"{}\" is no joint of {target_file}",
+                        map.file,
+                        crate::input::shown(to)
+                    ))
+                })?;
+                if let Some(other) = seen_target.insert(t, from) {
+                    return Err(RetargetError(format!(
+                        "{}: \"{}\" and \"{}\" both map to \"{}\"; a target joint takes one source",
+                        map.file,
+                        crate::input::shown(other),
+                        crate::input::shown(from),
+                        crate::input::shown(to)
+                    )));
+                }
+                match (hs.bone_of(s), ht.bone_of(t)) {
+                    (Some(b), _) => {
+                        if let Some(old) = ht.bone_of(t) {
+                            ht.set(old, None);
+                        }
+                        ht.set(b, Some(t));
+                    }
+                    (None, Some(b)) => hs.set(b, Some(s)),
+                    (None, None) => user_pairs.push((t, s)),
+                }
+            }
+        }
+        for (map, skeleton, file) in [(&hs, source, source_file), (&ht, target, target_file)] {
+            humanoid::require(map, skeleton).map_err(|e| RetargetError(format!("{file}: {e}")))?;
+        }
+        for &b in Bone::ALL {
+            if let (Some(t), Some(s)) = (ht.get(b), hs.get(b)) {
+                if !target_taken[t] {
+                    pairs.push((t, s));
+                    target_taken[t] = true;
+                    source_used[s] = true;
+                }
+            }
+        }
+        for (t, s) in user_pairs {
+            if !target_taken[t] {
+                pairs.push((t, s));
+                target_taken[t] = true;
+            }
+        }
+        // Then the joints both skeletons name alike (fingers, face, twist joints of one rig
+        // family), where they hang in the same place: below the same matched joint.
+        for &(t, s) in &pairs {
+            target_of_source[s] = Some(t);
+        }
+        for t in 0..target.len() {
+            if target_taken[t] {
+                continue;
+            }
+            let Some(s) = source.find(&target.joints[t].name) else {
+                continue;
+            };
+            if source_used[s] {
+                continue;
+            }
+            let ta = mapped_ancestor(target, t, |j| target_taken[j]);
+            let sa = mapped_ancestor(source, s, |j| source_used[j]);
+            let agree = match (ta, sa) {
+                (Some(ta), Some(sa)) => target_of_source[sa] == Some(ta),
+                (None, None) => true,
+                _ => false,
+            };
+            if agree {
+                pairs.push((t, s));
+                target_taken[t] = true;
+                source_used[s] = true;
+                target_of_source[s] = Some(t);
+            }
+        }
+    }
+    let ls = landmarks(&hs).ok_or_else(|| {
+        RetargetError(format!(
+            "{source_file}: no hips, head and legs found to measure the skeleton by; give --map FILE.json"
+        ))
+    })?;
+    let lt = landmarks(&ht).ok_or_else(|| {
+        RetargetError(format!(
+            "{target_file}: no hips, head and legs found to measure the skeleton by; give --map FILE.json"
+        ))
+    })?;
+    // A bone's direction: up the spine first, then the other humanoid bones, then the rest.
+    let prefer = |c: usize| match ht.bone_of(c) {
+        Some(Bone::Spine | Bone::Chest | Bone::UpperChest | Bone::Neck | Bone::Head) => 0,
+        Some(_) => 1,
+        None => 2,
+    };
+    let retarget = Retarget::new(
+        source,
+        source_rest,
+        ls,
+        target,
+        target_rest,
+        lt,
+        &pairs,
+        prefer,
+    )
+    .map_err(|e| RetargetError(format!("{source_file} onto {target_file}: {e}")))?;
+    Ok((
+        retarget,
+        Matching {
+            source: hs,
+            target: ht,
+            pairs,
+        },
+    ))
+}
+
+/// The BVH form of a skeleton: the same joints and rest positions, six channels on each root
+/// and `Zrotation Yrotation Xrotation` on every other joint (so that every rotation can be
+/// written), as [`crate::character::bvh_skeleton`] makes a character's.
+pub fn bvh_form(skeleton: &Skeleton) -> Skeleton {
+    let rest = skeleton.rest_positions();
+    let joints: Vec<crate::character::BindJoint> = skeleton
+        .joints
+        .iter()
+        .zip(&rest)
+        .map(|(j, &p)| crate::character::BindJoint {
+            name: j.name.clone(),
+            parent: j.parent,
+            position: p,
+        })
+        .collect();
+    let world = skeleton.rest_world();
+    let tips: Vec<(usize, Vec3)> = skeleton
+        .end_sites
+        .iter()
+        .map(|e| (e.parent, world[e.parent].transform_point3(e.offset)))
+        .collect();
+    crate::character::bvh_skeleton(&joints, &tips)
+}
+
+/// `clip` retargeted onto `target` (a BVH-form skeleton, [`bvh_form`]): the new clip, ready to
+/// play on the target, and what was matched.
+pub fn onto(
+    clip: &Clip,
+    clip_file: &str,
+    target: &Skeleton,
+    target_file: &str,
+    options: &RetargetOptions,
+) -> Result<(Clip, Matching), RetargetError> {
+    let source_rest = clip.skeleton.rest_positions();
+    let target_rest = target.rest_positions();
+    let (mut retarget, matching) = between(
+        &clip.skeleton,
+        &source_rest,
+        clip_file,
+        target,
+        &target_rest,
+        target_file,
+        options,
+    )?;
+    retarget.ground_for(clip);
+    Ok((retarget.clip(clip), matching))
 }

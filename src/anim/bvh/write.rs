@@ -69,7 +69,11 @@ fn write_joint(
     order.push(j);
     let joint = &skeleton.joints[j];
     let indent = "\t".repeat(depth);
-    let keyword = if joint.parent.is_none() { "ROOT" } else { "JOINT" };
+    let keyword = if joint.parent.is_none() {
+        "ROOT"
+    } else {
+        "JOINT"
+    };
     let offset = if joint.parent.is_none() {
         glam::Vec3::ZERO
     } else {
