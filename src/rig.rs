@@ -105,6 +105,15 @@ pub struct RigOptions {
     /// plausible figure, else the first frame that is ([`Clip::bind_pose`]); an OBJ (made
     /// for the rest pose, as MakeHuman's are) keeps the rest pose unless a frame is asked for.
     pub bind_pose: BindPose,
+    /// The character's rig for an OBJ `mesh` (`--skeleton`): a MakeHuman `.mhskel`, or a BVH
+    /// whose rest pose is the mesh's. With it, or with a `.glb`/`.gltf`/`.mhskel` as `mesh`, the
+    /// mesh is a [`crate::character::Character`] and the clip is retargeted onto it.
+    pub skeleton: Option<PathBuf>,
+    /// `--retarget auto|off` and `--map FILE.json`.
+    pub retarget: crate::retarget::Retargeting,
+    pub map: Option<PathBuf>,
+    /// glTF: the node whose skinned mesh to take (`--node`).
+    pub node: Option<String>,
 }
 
 impl Default for RigOptions {
@@ -121,6 +130,10 @@ impl Default for RigOptions {
             translation: TranslationMode::Auto,
             hide: Vec::new(),
             bind_pose: BindPose::Auto,
+            skeleton: None,
+            retarget: crate::retarget::Retargeting::Auto,
+            map: None,
+            node: None,
         }
     }
 }
@@ -139,6 +152,16 @@ impl RigOptions {
             return Err(RigError::TooManyHides(self.hide.len()));
         }
         Ok(())
+    }
+
+    /// Whether the mesh is a character of its own skeleton (a `.glb`, `.gltf` or `.mhskel`
+    /// mesh, or `--skeleton`), which the clip is retargeted onto.
+    pub fn is_character(&self) -> bool {
+        self.skeleton.is_some()
+            || self
+                .mesh
+                .as_deref()
+                .is_some_and(crate::character::is_character_file)
     }
 
     /// The alignment part of the options.
@@ -288,6 +311,12 @@ pub fn check_mannequin_joints(skeleton: &Skeleton, file: &str) -> Result<(), Rig
 /// What making a [`Rig`] can fail with. One line each, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
+    /// A character that could not be read ([`crate::character`]).
+    #[error("{0}")]
+    Character(#[from] crate::character::CharacterError),
+    /// A clip that could not be retargeted onto the character ([`crate::retarget`]).
+    #[error("{0}")]
+    Retarget(#[from] crate::retarget::RetargetError),
     #[error("--scale {}: must be 1e-6 to 1e6 (mesh units per BVH unit)", crate::input::compact_f32(*.0))]
     Scale(f32),
     /// The skeleton cannot get a mannequin at this size ([`check_mannequin_size`]), or is not
@@ -354,6 +383,8 @@ pub enum RigError {
 /// these (the CLI prints `warning: ` and the text).
 #[derive(Clone, Debug, PartialEq)]
 pub enum RigWarning {
+    /// A character loader's warning, one line naming the file.
+    Character(String),
     /// A BVH parser warning, `FILE:LINE: text` (only from [`Rig::load`]).
     Bvh(String),
     /// A weight file gave `count` of the mesh's `vertices` no weight on this skeleton's joints.
@@ -410,6 +441,7 @@ pub enum RigWarning {
 impl fmt::Display for RigWarning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            RigWarning::Character(w) => write!(f, "{w}"),
             RigWarning::Bvh(text) => f.write_str(text),
             RigWarning::Unweighted {
                 file,
@@ -557,6 +589,10 @@ impl Rig {
     /// (`options.translation` is not used: the clip was made with its own.)
     pub fn from_clip(clip: Clip, name: &str, options: &RigOptions) -> Result<Rig, RigError> {
         options.check()?;
+        if options.is_character() {
+            let character = load_character(options)?;
+            return Rig::from_character(clip, name, character, options);
+        }
         let skeleton = &clip.skeleton;
         if skeleton.is_empty() {
             return Err(RigError::NoJoints {
@@ -719,6 +755,91 @@ impl Rig {
             warnings,
             bind_frame: pose.frame,
             bind_reason: pose.reason,
+        })
+    }
+
+    /// `clip` on `character`: retargeted onto its skeleton (unless the clip is made for it,
+    /// joint for joint), and the character's own weights bound in its bind pose. The rig's clip
+    /// is then the retargeted one, on the character's skeleton, in the character's frame.
+    pub fn from_character(
+        clip: Clip,
+        name: &str,
+        mut character: crate::character::Character,
+        options: &RigOptions,
+    ) -> Result<Rig, RigError> {
+        if clip.skeleton.is_empty() {
+            return Err(RigError::NoJoints {
+                file: name.to_string(),
+            });
+        }
+        clip.check_every_frame().map_err(|source| RigError::Pose {
+            file: name.to_string(),
+            source,
+        })?;
+        let mut warnings: Vec<RigWarning> = character
+            .warnings
+            .drain(..)
+            .map(RigWarning::Character)
+            .collect();
+        for note in &character.notes {
+            log::info!("{note}");
+        }
+        hide_groups(
+            &mut character.mesh,
+            &options.hide,
+            &character.name,
+            &mut warnings,
+        )?;
+        let retarget = crate::retarget::RetargetOptions {
+            mode: options.retarget,
+            map: options
+                .map
+                .as_deref()
+                .map(crate::retarget::UserMap::load)
+                .transpose()?,
+        };
+        let (clip, _) =
+            crate::retarget::onto(&clip, name, &character.skeleton, &character.name, &retarget)?;
+        clip.check_every_frame().map_err(|source| RigError::Pose {
+            file: name.to_string(),
+            source,
+        })?;
+        let crate::character::Character {
+            name: mesh_name,
+            skeleton,
+            mesh,
+            weights,
+            ..
+        } = character;
+        let rest_world = skeleton.rest_world();
+        let vertex_joint: Vec<u32> = weights.iter().map(VertexWeights::strongest).collect();
+        let vertices = cpu_skin::prepare(&mesh, &vertex_joint, &rest_world);
+        let joint_from_bind = blend::joint_from_bind(&rest_world);
+        let indices = mesh.triangles.iter().flatten().copied().collect();
+        let support = SupportPoints::new(&vertices, skeleton.len());
+        Ok(Rig {
+            name: name.to_string(),
+            clip,
+            mesh,
+            mesh_name,
+            mesh_from_bvh: Mat4::IDENTITY,
+            rest_world,
+            binding: Binding {
+                vertex_joint,
+                source: crate::mesh::Source::Weights,
+                weights: Some(weights.clone()),
+                unweighted: 0,
+                unknown_bones: Vec::new(),
+            },
+            weights,
+            weighted: true,
+            joint_from_bind,
+            vertices,
+            indices,
+            support,
+            warnings,
+            bind_frame: None,
+            bind_reason: "the character's own bind pose".to_string(),
         })
     }
 
@@ -1041,6 +1162,107 @@ pub fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(a, b), (c, d)| (a.min(*c), b.max(*d)),
     )
+}
+
+/// The character `options` name: a `.glb`/`.gltf`/`.mhskel` mesh, or an OBJ mesh with its
+/// `--skeleton` (a `.mhskel`, or a BVH whose rest pose the mesh was modelled in).
+pub fn load_character(options: &RigOptions) -> Result<crate::character::Character, RigError> {
+    use crate::character::{self, CharacterError, CharacterOptions};
+    let mesh = options.mesh.as_deref();
+    match (options.skeleton.as_deref(), mesh) {
+        (None, Some(m)) => Ok(character::load(
+            m,
+            &CharacterOptions {
+                node: options.node.clone(),
+                mesh: None,
+            },
+        )?),
+        (Some(s), m) => match character::extension(s).as_deref() {
+            Some("mhskel") => Ok(character::mhskel::load(s, m)?),
+            Some("bvh") => {
+                let Some(m) = m else {
+                    return Err(RigError::Character(CharacterError::invalid(
+                        &crate::input::shown_path(s),
+                        "a BVH --skeleton needs the OBJ it rigs: give --mesh M.obj",
+                    )));
+                };
+                obj_on_bvh_skeleton(m, s, options)
+            }
+            _ => Err(RigError::Character(CharacterError::invalid(
+                &crate::input::shown_path(s),
+                "--skeleton takes a MakeHuman .mhskel or a .bvh",
+            ))),
+        },
+        (None, None) => Err(RigError::Character(CharacterError::invalid(
+            "--mesh",
+            "no character given",
+        ))),
+    }
+}
+
+/// An OBJ and the BVH skeleton it was modelled around: the skeleton's rest pose brought into
+/// the mesh's frame as `options` align it (`--up`, `--scale`, `--offset`), and every vertex bound
+/// as `--bind` says. The BVH's motion is not used: only its rest pose.
+fn obj_on_bvh_skeleton(
+    mesh_path: &Path,
+    skeleton_path: &Path,
+    options: &RigOptions,
+) -> Result<crate::character::Character, RigError> {
+    let bvh = crate::anim::bvh::load(skeleton_path)?;
+    let skeleton = crate::retarget::bvh_form(&bvh.skeleton);
+    if skeleton.is_empty() {
+        return Err(RigError::NoJoints {
+            file: crate::input::shown_path(skeleton_path),
+        });
+    }
+    let mesh = obj::load(mesh_path)?;
+    let rest = skeleton.rest_world();
+    let m = options
+        .alignment()
+        .mesh_from_bvh_in(&skeleton, &rest, Some(&mesh));
+    let joints: Vec<crate::character::BindJoint> = skeleton
+        .joints
+        .iter()
+        .zip(&rest)
+        .map(|(j, w)| crate::character::BindJoint {
+            name: j.name.clone(),
+            parent: j.parent,
+            position: m.transform_point3(w.w_axis.truncate()),
+        })
+        .collect();
+    let tips: Vec<(usize, Vec3)> = skeleton
+        .end_sites
+        .iter()
+        .map(|e| {
+            (
+                e.parent,
+                m.transform_point3(rest[e.parent].transform_point3(e.offset)),
+            )
+        })
+        .collect();
+    let skeleton = crate::character::bvh_skeleton(&joints, &tips);
+    let rest = skeleton.rest_world();
+    let binding =
+        bind::bind(&mesh, &skeleton, &rest, &options.bind).map_err(|source| RigError::Bind {
+            mesh: Some(crate::input::shown_path(mesh_path)),
+            source,
+        })?;
+    let weights = match binding.weights {
+        Some(w) => w,
+        None => binding
+            .vertex_joint
+            .iter()
+            .map(|&j| VertexWeights::rigid(j))
+            .collect(),
+    };
+    Ok(crate::character::Character {
+        name: crate::input::shown_path(mesh_path),
+        skeleton,
+        mesh,
+        weights,
+        warnings: Vec::new(),
+        notes: Vec::new(),
+    })
 }
 
 /// Drops the triangles whose group matches one of `patterns` (`name` or `prefix*`). Vertices

@@ -17,10 +17,29 @@ use vkskin::rig::{Rig, RigOptions};
 pub struct RigArgs {
     /// The BVH file.
     pub file: PathBuf,
-    /// The OBJ mesh (Y-up). Without it, the mannequin made for the BVH (see `vkskin mannequin`;
-    /// it is made for at most 10,000 joints).
+    /// The mesh: an OBJ (Y-up), or a character with a skeleton of its own — a skinned glTF
+    /// (.glb, or .gltf with its .bin) or a MakeHuman rig (.mhskel, over the base.obj beside
+    /// it), which the clip is retargeted onto. Without it, the mannequin made for the BVH (see
+    /// `vkskin mannequin`; it is made for at most 10,000 joints).
     #[arg(long)]
     pub mesh: Option<PathBuf>,
+    /// The OBJ's rig: a MakeHuman .mhskel (its weights_file gives the weights), or a BVH whose
+    /// rest pose the mesh was modelled in (--bind says how vertices find joints). The clip is
+    /// retargeted onto it.
+    #[arg(long, value_name = "FILE")]
+    pub skeleton: Option<PathBuf>,
+    /// When the clip's skeleton is not the character's: auto (match the humanoid bones by name
+    /// and structure, align the rest poses, scale the hips' path by the legs' ratio) or off
+    /// (refuse, naming the first joint that differs).
+    #[arg(long, default_value = "auto", value_name = "MODE")]
+    pub retarget: vkskin::retarget::Retargeting,
+    /// A JSON object of clip joint → character joint names ({"LeftArm": "upper_arm.L"}; null
+    /// leaves a joint out) that overrides what retargeting matched.
+    #[arg(long, value_name = "FILE.json")]
+    pub map: Option<PathBuf>,
+    /// glTF: the node whose skinned mesh to draw (default: the first node with a skin).
+    #[arg(long, value_name = "NAME")]
+    pub node: Option<String>,
     /// Where each vertex's joints come from: auto, groups, nearest, weights=FILE (a MakeHuman
     /// .mhw: up to four weighted joints per vertex) or smooth (automatic weights by bone heat,
     /// for any mesh). auto: groups when every vertex lies in a group named after a joint, else
@@ -72,6 +91,10 @@ impl RigArgs {
             translation: self.translation,
             hide: self.hide.clone(),
             bind_pose: self.bind_pose,
+            skeleton: self.skeleton.clone(),
+            retarget: self.retarget,
+            map: self.map.clone(),
+            node: self.node.clone(),
         }
     }
 }

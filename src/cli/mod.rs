@@ -295,6 +295,8 @@ pub fn blend_mode(
 pub fn rig_inputs(rig: &bind::RigArgs) -> Vec<&std::path::Path> {
     let mut inputs = vec![rig.file.as_path()];
     inputs.extend(rig.mesh.as_deref());
+    inputs.extend(rig.skeleton.as_deref());
+    inputs.extend(rig.map.as_deref());
     if let vkskin::mesh::bind::BindSource::Weights(path) = &rig.bind {
         inputs.push(path.as_path());
     }
