@@ -31,6 +31,7 @@ mod info;
 mod mannequin;
 mod pose;
 mod render;
+mod retarget;
 mod skin;
 mod view;
 
@@ -71,6 +72,11 @@ enum Command {
     /// play/pause, Left/Right step a frame, +/- speed, R restart, B bones, J joint colours,
     /// F follow, C culling (crowd), S screenshot, Esc quits.
     View(Box<view::Args>),
+    /// The humanoid bones (VRM 1.0 names) found in a clip or a character, and which are missing.
+    Map(retarget::MapArgs),
+    /// Put a clip on another skeleton (a .glb/.gltf or .mhskel character, or another BVH's rest
+    /// pose) and write it as BVH, for any tool.
+    Retarget(retarget::RetargetArgs),
     /// List the Vulkan devices: index (for --device), name, type, version, geometryShader,
     /// transformFeedback.
     Devices(devices::Args),
@@ -91,6 +97,8 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::Mannequin(a) => mannequin::run(a),
         Command::Render(a) => render::run(*a),
         Command::View(a) => view::run(*a),
+        Command::Map(a) => retarget::run_map(a),
+        Command::Retarget(a) => retarget::run_retarget(a),
         Command::Devices(a) => devices::run(a),
         #[cfg(feature = "bench")]
         Command::Bench(a) => bench::run(a),

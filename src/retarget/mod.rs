@@ -86,10 +86,8 @@ pub struct Retarget {
     /// Target rest hips position minus the target root's: where the root goes is the hips'
     /// place minus this (the joints above the hips keep their rest rotation).
     target_landmarks: Landmarks,
-    source_landmarks: Landmarks,
     /// The target's rest world positions.
     target_rest: Vec<Vec3>,
-    source_rest: Vec<Vec3>,
     /// Lift along `up`, from [`Retarget::ground_for`].
     lift: f32,
     /// Per target joint: whether it is an ancestor of the hips.
@@ -274,9 +272,7 @@ impl Retarget {
             source_hips_rest: source_rest[source_landmarks.hips],
             target_hips_rest: target_rest[target_landmarks.hips],
             target_landmarks,
-            source_landmarks,
             target_rest: target_rest.to_vec(),
-            source_rest: source_rest.to_vec(),
             lift: 0.0,
         })
     }
@@ -353,39 +349,33 @@ impl Retarget {
     }
 
     /// How high the target's feet are above its rest feet, at a pose.
-    fn lowest_foot(&self, world: &[Mat4], l: &Landmarks, up: Vec3, g: Quat) -> f32 {
+    fn lowest_foot(world: &[Mat4], l: &Landmarks, up: Vec3) -> f32 {
         let mut low = f32::INFINITY;
         for side in 0..2 {
             for j in [Some(l.legs[side][2]), l.toes[side]].into_iter().flatten() {
-                low = low.min((g * world[j].w_axis.truncate()).dot(up));
+                low = low.min(world[j].w_axis.truncate().dot(up));
             }
         }
         low
     }
 
-    /// Sets the lift so that over `clip`, the target's lowest foot comes as high above its
-    /// rest feet as the source's lowest foot above the source's rest feet (times the scale):
-    /// feet that touch the ground in the clip touch it on the character.
+    /// Sets the lift so that over `clip`, the target's lowest foot comes down exactly to the
+    /// height of its feet in its bind pose (the character's ground): a clip whose feet touch
+    /// the ground touches it on the character, and every height above it is the clip's times
+    /// the scale (the hips' path is scaled, so a jump is as high, in leg lengths).
     pub fn ground_for(&mut self, clip: &Clip) {
         self.lift = 0.0;
         let frames = clip.frame_count().max(1);
         let step = frames.div_ceil(2000).max(1);
         let (mut world, mut locals, mut target_world) = (Vec::new(), Vec::new(), Vec::new());
         let up = self.up;
-        let rest_w: Vec<Mat4> = self
-            .source_rest
-            .iter()
-            .map(|&p| Mat4::from_translation(p))
-            .collect();
-        let source_rest_low = self.lowest_foot(&rest_w, &self.source_landmarks, up, self.g);
         let trest_w: Vec<Mat4> = self
             .target_rest
             .iter()
             .map(|&p| Mat4::from_translation(p))
             .collect();
-        let target_rest_low =
-            self.lowest_foot(&trest_w, &self.target_landmarks, up, Quat::IDENTITY);
-        let (mut source_low, mut target_low) = (f32::INFINITY, f32::INFINITY);
+        let target_rest_low = Retarget::lowest_foot(&trest_w, &self.target_landmarks, up);
+        let mut target_low = f32::INFINITY;
         for f in (0..frames).step_by(step) {
             clip.world_at_frame(f, &mut world);
             self.pose(&world, &mut locals);
@@ -394,18 +384,17 @@ impl Retarget {
                 locals.iter().map(LocalTransform::matrix),
                 &mut target_world,
             );
-            source_low =
-                source_low.min(self.lowest_foot(&world, &self.source_landmarks, up, self.g));
-            target_low = target_low.min(self.lowest_foot(
+            target_low = target_low.min(Retarget::lowest_foot(
                 &target_world,
                 &self.target_landmarks,
                 up,
-                Quat::IDENTITY,
             ));
         }
-        let want = target_rest_low + (source_low - source_rest_low) * self.scale;
-        if (want - target_low).is_finite() {
-            self.lift = want - target_low;
+        // A BVH's rest pose stands wherever its root's OFFSET puts it (the CMU files have
+        // the hips at the origin and the feet below it), so the clip's ground is taken to be
+        // its lowest foot over the clip, and the character's its feet in its bind pose.
+        if (target_rest_low - target_low).is_finite() {
+            self.lift = target_rest_low - target_low;
         }
     }
 
