@@ -788,32 +788,42 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         }
     }
 
-    // Step 3: the branch joint.
+    // Step 3: the branch joint: the first joint up the spine with two branches long enough to
+    // be arms (20 % of the size; the breasts of MakeHuman's `spine02` are not).
     let mut branch = spine_root;
-    let arm_roots = loop {
-        let br = t.substantial(branch, 0.08 * size);
+    let arms = loop {
+        let mut br = t.substantial(branch, 0.2 * size);
         match br.len() {
-            0 | 2 => return None,
+            0 => return None,
             1 => branch = br[0],
-            _ => break br,
+            _ => {
+                br.sort_by(|&a, &b| t.reach(branch, b).total_cmp(&t.reach(branch, a)));
+                break br;
+            }
         }
     };
     let centroid = |c: usize| -> Vec3 {
         let s = t.subtree(c);
         s.iter().map(|&k| pos[k]).sum::<Vec3>() / s.len() as f32
     };
-    let neck_root = *arm_roots.iter().max_by(|&&a, &&b| {
-        (centroid(a) - pos[branch])
-            .dot(up)
-            .total_cmp(&(centroid(b) - pos[branch]).dot(up))
-    })?;
-    let mut arms: Vec<usize> = arm_roots
+    // The neck is the branch going most up; the arms the two longest of the others (a long neck
+    // may reach as far as an arm, so the one going up is taken out first).
+    let rises = |c: usize| (centroid(c) - pos[branch]).dot(up);
+    let neck_root = t.kids[branch]
         .iter()
         .copied()
-        .filter(|&c| c != neck_root)
+        .filter(|&c| t.reach(branch, c) >= 0.04 * size)
+        .max_by(|&a, &b| rises(a).total_cmp(&rises(b)))
+        .filter(|&c| arms.len() > 2 || !arms.contains(&c));
+    let arms: Vec<usize> = arms
+        .iter()
+        .copied()
+        .filter(|&c| Some(c) != neck_root)
+        .take(2)
         .collect();
-    arms.sort_by(|&a, &b| t.reach(branch, b).total_cmp(&t.reach(branch, a)));
-    arms.truncate(2);
+    if arms.len() < 2 {
+        return None;
+    }
     let arms: Vec<Limb> = arms
         .iter()
         .map(|&c| {
@@ -850,10 +860,9 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         map.set(Bone::Chest, Some(spine[k - 2]));
         map.set(Bone::UpperChest, Some(spine[k - 1]));
     }
-    let mut walk = vec![neck_root];
+    let mut walk: Vec<usize> = neck_root.into_iter().collect();
     let mut head = None;
-    loop {
-        let j = *walk.last()?;
+    while let Some(&j) = walk.last() {
         if names[j].strength(Kind::Head) > 0 {
             head = Some(j);
             break;
@@ -901,10 +910,12 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         .collect();
     let toes = |foot: Option<usize>, known: bool| -> Option<usize> {
         let f = foot?;
+        // Numbered toes count from the big toe (MakeHuman's `toe1-1.L`): the smallest name.
         let named = t.kids[f]
             .iter()
             .copied()
-            .find(|&c| names[c].strength(Kind::Toes) > 0);
+            .filter(|&c| names[c].strength(Kind::Toes) > 0)
+            .min_by_key(|&c| normalized(&skeleton.joints[c].name));
         named.or_else(|| (!known && t.kids[f].len() == 1).then(|| t.kids[f][0]))
     };
 
