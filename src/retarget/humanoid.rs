@@ -25,8 +25,8 @@
 //! 3. Up the spine, the first joint with three or more branches reaching 8 % of the size is where
 //!    the arms and the neck leave (the *branch joint*). Of its branches, the one going most up is
 //!    the neck; the two longest others are the arms.
-//! 4. Each limb is a *chain*: the path from the branch joint to the arm's farthest joint (a
-//!    fingertip), or from the hips to the leg's lowest joint. Its joints' names propose roles
+//! 4. Each limb is a *chain*: the path from the branch joint to the arm's joint farthest along
+//!    the bones (a fingertip), or from the hips to the leg's lowest joint. Its joints' names propose roles
 //!    (`shoulder` proposes the clavicle strongly and the upper arm weakly, `shldr` the upper arm,
 //!    `wrist` and `hand` the hand, ...), and the roles shoulder → upper arm → lower arm → hand
 //!    (upper leg → lower leg → foot) are given to joints *in that order along the chain*, as many
@@ -51,9 +51,10 @@
 //!    Without toes, the arm on the side of a leg is paired with it, and the names (`Left*`, `l*`,
 //!    `*.L`, `Bip01 L *` ...) vote which pair is left; no votes either way gives left to +X.
 //!
-//! When the structure is not humanoid enough for steps 1-3 (no fork, no arms), every bone is
-//! taken from the names alone: the first joint, in file order, whose name proposes it strongly.
-//! [`require`] then names what is still missing.
+//! When the structure is not humanoid enough for steps 1-3 (no fork, no arms), or the skeleton
+//! has more than [`STRUCTURE_MAX_JOINTS`] joints, every bone is taken from the names alone: the
+//! first joint, in file order, whose name proposes it strongly. [`require`] then names what is
+//! still missing.
 //!
 //! No Vulkan here.
 #![forbid(unsafe_code)]
@@ -232,10 +233,7 @@ impl Bone {
 
     /// The bone of a role on a side (`None` for a sided role without a side and the reverse).
     fn of(kind: Kind, side: Option<Side>) -> Option<Bone> {
-        Bone::ALL
-            .iter()
-            .copied()
-            .find(|b| b.kind() == (kind, side))
+        Bone::ALL.iter().copied().find(|b| b.kind() == (kind, side))
     }
 }
 
@@ -337,7 +335,10 @@ const WEAK: u32 = 1;
 const SIDED: &[(&str, &[(Kind, u32)])] = &[
     // `LeftShoulder` is the clavicle in most files and the upper arm in anatomical ones: the
     // chain decides (module doc, step 4).
-    ("shoulder", &[(Kind::Shoulder, STRONG), (Kind::UpperArm, WEAK)]),
+    (
+        "shoulder",
+        &[(Kind::Shoulder, STRONG), (Kind::UpperArm, WEAK)],
+    ),
     ("collar", &[(Kind::Shoulder, STRONG)]),
     ("collarbone", &[(Kind::Shoulder, STRONG)]),
     ("clavicle", &[(Kind::Shoulder, STRONG)]),
@@ -396,7 +397,17 @@ const UNSIDED: &[(&str, &[(Kind, u32)])] = &[
 /// `Bip01`, VRoid's `J_Bip_`, Mixamo's namespace when a loader dropped its colon
 /// (`mixamorigHips`). Namespaces with a colon (`mixamorig:`, `Armature|`) go whole.
 const PREFIXES: &[&str] = &[
-    "mixamorig", "def-", "def_", "org-", "org_", "mch-", "bip001", "bip01", "j_bip_", "j_adj_",
+    "mixamorig",
+    "def-",
+    "def_",
+    "org-",
+    "org_",
+    "mch-",
+    "bip001",
+    "bip01",
+    "j_bip_c_",
+    "j_bip_",
+    "j_adj_",
 ];
 
 /// A name as the tables compare it: lower-case; a namespace before the last `:` or `|` and the
@@ -475,6 +486,15 @@ fn side_word(t: &str) -> Option<Side> {
 /// the stem in the tables.
 fn guess(name: &str) -> NameGuess {
     let (_, mut toks) = tokens(name);
+    // A trailing number token is a segment count (Rigify's twist `upper_arm.L.001`, Godot's
+    // `spine.001`): it comes after the side, so it goes first.
+    while toks.len() > 1
+        && toks
+            .last()
+            .is_some_and(|t| t.bytes().all(|b| b.is_ascii_digit()))
+    {
+        toks.pop();
+    }
     let mut side = None;
     if let Some(s) = toks.last().and_then(|t| side_word(t)) {
         if toks.len() > 1 {
@@ -655,11 +675,31 @@ fn by_shape(chain: &[usize], pos: &[Vec3]) -> [Option<usize>; 4] {
     ]
 }
 
+/// The joint below `c` (or `c`) farthest from it along the bones, the sum of the segments: a
+/// fingertip for an arm, whatever the pose. (Straight-line distance from the branch joint is not
+/// enough: with the arms hanging down, the elbow can be farther from the chest than the hand.)
+fn farthest_along(t: &Tree, c: usize) -> usize {
+    let mut best = (c, 0.0f32);
+    let mut stack = vec![(c, 0.0f32)];
+    while let Some((j, d)) = stack.pop() {
+        if d > best.1 {
+            best = (j, d);
+        }
+        for &k in &t.kids[j] {
+            stack.push((k, d + t.pos[k].distance(t.pos[j])));
+        }
+    }
+    best.0
+}
+
 /// One limb found by structure: its chain, and the joint whose position says its side.
 struct Limb {
     chain: Vec<usize>,
     end: usize,
 }
+
+/// Above this many joints, [`find`] goes by names alone (see there).
+pub const STRUCTURE_MAX_JOINTS: usize = 4096;
 
 /// Finds the humanoid bones of `skeleton` (module doc): names propose, structure decides.
 /// `positions` are world positions per joint in the rest pose (or a chosen bind pose); when
@@ -673,6 +713,12 @@ pub fn find(skeleton: &Skeleton, positions: &[Vec3]) -> HumanoidMap {
         &rest
     };
     let names: Vec<NameGuess> = skeleton.joints.iter().map(|j| guess(&j.name)).collect();
+    // The structural steps measure branches by walking them, up to (joints)² steps on a long
+    // chain; a humanoid has a few hundred joints at most, so a huge skeleton (the parser
+    // accepts a million) is read by its names alone rather than taking minutes.
+    if skeleton.len() > STRUCTURE_MAX_JOINTS {
+        return by_names(&names);
+    }
     structural(skeleton, pos, &names).unwrap_or_else(|| by_names(&names))
 }
 
@@ -776,7 +822,9 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
     if legs.len() < 2 {
         return None;
     }
-    // A named pelvis right above, at the same place and alone there (Biped).
+    // A named pelvis right above, at the same place and alone there (Biped). The legs still
+    // start at the fork.
+    let fork = hips;
     while let Some(p) = t.parent[hips] {
         if t.kids[p].len() == 1
             && names[p].strength(Kind::Hips) > 0
@@ -827,7 +875,7 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
     let arms: Vec<Limb> = arms
         .iter()
         .map(|&c| {
-            let end = farthest(branch, c);
+            let end = farthest_along(&t, c);
             Limb {
                 chain: t.path(branch, end),
                 end,
@@ -837,7 +885,7 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
     let legs: Vec<Limb> = legs
         .iter()
         .map(|&end| Limb {
-            chain: t.path(hips, end),
+            chain: t.path(fork, end),
             end,
         })
         .collect();
@@ -987,13 +1035,21 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         }
     };
     for (i, r) in arm_roles.iter().enumerate() {
-        let side = Some(if i == left_arm { Side::Left } else { Side::Right });
+        let side = Some(if i == left_arm {
+            Side::Left
+        } else {
+            Side::Right
+        });
         for (kind, j) in ARM.iter().zip(r) {
             map.set(Bone::of(*kind, side)?, *j);
         }
     }
     for (i, r) in leg_roles.iter().enumerate() {
-        let side = Some(if i == left_leg { Side::Left } else { Side::Right });
+        let side = Some(if i == left_leg {
+            Side::Left
+        } else {
+            Side::Right
+        });
         for (kind, j) in LEG.iter().zip(r) {
             map.set(Bone::of(*kind, side)?, *j);
         }
