@@ -525,41 +525,62 @@ fn rigify_deform_names_with_twist_segments() {
     );
 }
 
-/// The Godot male base mesh's joints (its glb, as the lead's loader will give them): `spine` is
-/// the hips, with the tiny `pelvis.L/R` beside the thighs; `spine.005` is the head.
+/// The Godot male base mesh's joints, names, parents and rest positions as its glb gives them
+/// (world positions rounded to 0.01): `spine` is the hips, with the tiny `pelvis.L/R` beside the
+/// thighs; `spine.005` is the head. It is in an A-pose (the arms hang about 57° down), Y up,
+/// facing +X, so its left is at -Z: only the toes say which way it faces.
 #[test]
 fn godot_base_mesh_names() {
-    let y = |v: f32| vec3(0.0, v, 0.0);
-    let mut rows = vec![
-        row("spine", None, y(1.0)),
-        row("spine.001", Some("spine"), y(1.1)),
-        row("spine.002", Some("spine.001"), y(1.25)),
-        row("spine.003", Some("spine.002"), y(1.4)),
-        row("spine.004", Some("spine.003"), y(1.5)),
-        row("spine.005", Some("spine.004"), y(1.58)),
+    #[rustfmt::skip]
+    const CENTRAL: &[(&str, Option<&str>, [f32; 3])] = &[
+        ("spine", None, [0.01, -0.08, 0.0]),
+        ("spine.001", Some("spine"), [0.03, 0.07, 0.0]),
+        ("spine.002", Some("spine.001"), [0.04, 0.29, 0.0]),
+        ("spine.003", Some("spine.002"), [0.03, 0.47, 0.0]),
+        ("spine.004", Some("spine.003"), [-0.01, 0.65, 0.0]),
+        ("spine.005", Some("spine.004"), [-0.01, 0.71, 0.0]),
     ];
-    for (s, x) in [("L", 1.0f32), ("R", -1.0)] {
-        let n = |p: &str| format!("{p}.{s}");
-        rows.push(row(&n("pelvis"), Some("spine"), vec3(0.03 * x, 1.0, 0.02)));
-        for (part, parent, at) in [
-            ("shoulder", "spine.003", vec3(0.03 * x, 1.42, 0.0)),
-            ("upper_arm", "shoulder", vec3(0.17 * x, 1.42, 0.0)),
-            ("forearm", "upper_arm", vec3(0.45 * x, 1.42, 0.0)),
-            ("hand", "forearm", vec3(0.7 * x, 1.42, 0.0)),
-            ("thumb.01", "hand", vec3(0.74 * x, 1.41, 0.04)),
-            ("f_index.01", "hand", vec3(0.8 * x, 1.42, 0.02)),
-            ("thigh", "spine", vec3(0.1 * x, 0.97, 0.0)),
-            ("shin", "thigh", vec3(0.1 * x, 0.52, 0.0)),
-            ("foot", "shin", vec3(0.1 * x, 0.08, 0.0)),
-            ("toe", "foot", vec3(0.1 * x, 0.02, 0.13)),
-            ("heel.02", "foot", vec3(0.1 * x, 0.0, -0.05)),
-        ] {
-            let p = if parent.starts_with("spine") {
-                parent.to_owned()
+    // The left side; the right one is its mirror in z.
+    #[rustfmt::skip]
+    const LEFT: &[(&str, &str, [f32; 3])] = &[
+        ("shoulder", "spine.003", [0.09, 0.61, -0.02]),
+        ("upper_arm", "shoulder", [-0.03, 0.58, -0.2]),
+        ("forearm", "upper_arm", [-0.01, 0.31, -0.37]),
+        ("hand", "forearm", [0.03, 0.12, -0.51]),
+        ("f_index.01", "hand", [0.07, 0.02, -0.57]),
+        ("f_index.02", "f_index.01", [0.08, -0.02, -0.57]),
+        ("f_index.03", "f_index.02", [0.08, -0.05, -0.57]),
+        ("thumb.01", "hand", [0.06, 0.08, -0.51]),
+        ("thumb.02", "thumb.01", [0.08, 0.04, -0.51]),
+        ("thumb.03", "thumb.02", [0.09, 0.01, -0.51]),
+        ("f_middle.01", "hand", [0.05, 0.02, -0.57]),
+        ("f_middle.02", "f_middle.01", [0.06, -0.03, -0.58]),
+        ("f_middle.03", "f_middle.02", [0.06, -0.06, -0.57]),
+        ("f_ring.01", "hand", [0.03, 0.02, -0.57]),
+        ("f_ring.02", "f_ring.01", [0.03, -0.03, -0.57]),
+        ("f_ring.03", "f_ring.02", [0.03, -0.06, -0.57]),
+        ("f_pinky.01", "hand", [0.0, 0.01, -0.57]),
+        ("f_pinky.02", "f_pinky.01", [0.0, -0.01, -0.56]),
+        ("f_pinky.03", "f_pinky.02", [0.0, -0.03, -0.56]),
+        ("pelvis", "spine", [0.01, -0.08, 0.0]),
+        ("thigh", "spine", [0.02, -0.02, -0.1]),
+        ("shin", "thigh", [0.0, -0.41, -0.09]),
+        ("foot", "shin", [-0.02, -0.91, -0.07]),
+        ("toe", "foot", [0.09, -0.98, -0.07]),
+        ("heel.02", "foot", [-0.05, -1.0, -0.03]),
+    ];
+    let mut rows: Vec<_> = CENTRAL
+        .iter()
+        .map(|&(n, p, a)| row(n, p, Vec3::from(a)))
+        .collect();
+    for (s, zs) in [("L", 1.0f32), ("R", -1.0)] {
+        for &(n, p, [x, y, z]) in LEFT {
+            let p = if p.starts_with("spine") {
+                p.to_owned()
             } else {
-                n(parent)
+                format!("{p}.{s}")
             };
-            rows.push(row(&n(part), Some(&p), at));
+            rows.push(row(&format!("{n}.{s}"), Some(&p), vec3(x, y, z * zs)));
         }
     }
     let sk = build(&rows);
@@ -589,6 +610,24 @@ fn godot_base_mesh_names() {
     }
     let expected: Vec<(&str, &str)> = expected.iter().map(|(b, j)| (*b, j.as_str())).collect();
     check("godot", &sk, &map, &expected);
+    // Its names also say left = -Z; named the other way round, the toes still decide.
+    let swapped: Vec<_> = rows
+        .iter()
+        .map(|(n, p, a)| {
+            let flip = |n: &str| {
+                n.replace(".L", ".tmp")
+                    .replace(".R", ".L")
+                    .replace(".tmp", ".R")
+            };
+            (flip(n), p.as_deref().map(flip), *a)
+        })
+        .collect();
+    let sk2 = build(&swapped);
+    let map2 = find(&sk2);
+    for &(b, _) in &expected {
+        let b = Bone::from_name(b).expect("bone");
+        assert_eq!(map2.get(b), map.get(b), "swapped godot: {}", b.name());
+    }
 }
 
 /// MakeHuman's default (hm08) rig, Z up and in an A-pose: `root` is the hips, the legs hang from
@@ -621,11 +660,8 @@ fn makehuman_default_rig_with_twists_and_an_a_pose() {
                 p = n(part);
             }
         };
-        chain(
-            "spine02",
-            &[("breast", vec3(0.5 * x, -0.6, 3.6))],
-            &mut rows,
-        );
+        // As in the file: the breast joints sit where spine01 does (their End Sites stick out).
+        chain("spine02", &[("breast", z(4.37))], &mut rows);
         chain(
             "spine01",
             &[
@@ -979,86 +1015,33 @@ fn bone_names_and_parents() {
 /// - the MakeHuman rigs: `root` is the hips in hm08 but a handle in mh2bot (`lowerbody` is the
 ///   hips there); hm08's twist joints (`upperarm02.L`, `lowerleg02.L`) and `shoulder01.L` stay
 ///   unmapped; the big toe `toe1-1.L` is the toes.
+#[rustfmt::skip]
 const REAL: &[(&str, [&str; 22])] = &[
     (
         "animateddrawings__cmu1_jumping_jacks.bvh",
         [
-            "Hips",
-            "lowerback",
-            "Chest",
-            "Chest2",
-            "lowerneck",
-            "Head",
-            "LeftCollar",
-            "LeftShoulder",
-            "LeftElbow",
-            "LeftWrist",
-            "RightCollar",
-            "RightShoulder",
-            "RightElbow",
-            "RightWrist",
-            "LeftHip",
-            "LeftKnee",
-            "LeftAnkle",
-            "LeftToe",
-            "RightHip",
-            "RightKnee",
-            "RightAnkle",
-            "RightToe",
+            "Hips", "lowerback", "Chest", "Chest2", "lowerneck", "Head", "LeftCollar",
+            "LeftShoulder", "LeftElbow", "LeftWrist", "RightCollar", "RightShoulder", "RightElbow",
+            "RightWrist", "LeftHip", "LeftKnee", "LeftAnkle", "LeftToe", "RightHip", "RightKnee",
+            "RightAnkle", "RightToe",
         ],
     ),
     (
         "animateddrawings__fair1_dab.bvh",
         [
-            "Hips",
-            "Spine",
-            "Spine2",
-            "Spine3",
-            "Neck",
-            "Head",
-            "LeftShoulder",
-            "LeftArm",
-            "LeftForeArm",
-            "LeftHand",
-            "RightShoulder",
-            "RightArm",
-            "RightForeArm",
-            "RightHand",
-            "LeftUpLeg",
-            "LeftLeg",
-            "LeftFoot",
-            "LeftToeBase",
-            "RightUpLeg",
-            "RightLeg",
-            "RightFoot",
-            "RightToeBase",
+            "Hips", "Spine", "Spine2", "Spine3", "Neck", "Head", "LeftShoulder", "LeftArm",
+            "LeftForeArm", "LeftHand", "RightShoulder", "RightArm", "RightForeArm", "RightHand",
+            "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg",
+            "RightFoot", "RightToeBase",
         ],
     ),
     (
         "makehuman-assets__fight02.bvh",
         [
-            "root",
-            "spine05",
-            "spine02",
-            "spine01",
-            "neck01",
-            "head",
-            "clavicle.L",
-            "upperarm01.L",
-            "lowerarm01.L",
-            "wrist.L",
-            "clavicle.R",
-            "upperarm01.R",
-            "lowerarm01.R",
-            "wrist.R",
-            "upperleg01.L",
-            "lowerleg01.L",
-            "foot.L",
-            "toe1-1.L",
-            "upperleg01.R",
-            "lowerleg01.R",
-            "foot.R",
-            "toe1-1.R",
+            "root", "spine05", "spine02", "spine01", "neck01", "head", "clavicle.L", "upperarm01.L",
+            "lowerarm01.L", "wrist.L", "clavicle.R", "upperarm01.R", "lowerarm01.R", "wrist.R",
+            "upperleg01.L", "lowerleg01.L", "foot.L", "toe1-1.L", "upperleg01.R", "lowerleg01.R",
+            "foot.R", "toe1-1.R",
         ],
     ),
     (
@@ -1072,136 +1055,44 @@ const REAL: &[(&str, [&str; 22])] = &[
     (
         "makehuman__face-poseunits.bvh",
         [
-            "root",
-            "spine05",
-            "spine02",
-            "spine01",
-            "neck01",
-            "head",
-            "clavicle.L",
-            "upperarm01.L",
-            "lowerarm01.L",
-            "wrist.L",
-            "clavicle.R",
-            "upperarm01.R",
-            "lowerarm01.R",
-            "wrist.R",
-            "upperleg01.L",
-            "lowerleg01.L",
-            "foot.L",
-            "toe1-1.L",
-            "upperleg01.R",
-            "lowerleg01.R",
-            "foot.R",
-            "toe1-1.R",
+            "root", "spine05", "spine02", "spine01", "neck01", "head", "clavicle.L", "upperarm01.L",
+            "lowerarm01.L", "wrist.L", "clavicle.R", "upperarm01.R", "lowerarm01.R", "wrist.R",
+            "upperleg01.L", "lowerleg01.L", "foot.L", "toe1-1.L", "upperleg01.R", "lowerleg01.R",
+            "foot.R", "toe1-1.R",
         ],
     ),
     (
         "mh2bot__greetings.bvh",
         [
-            "lowerbody",
-            "upperbody",
-            "-",
-            "-",
-            "neck",
-            "head",
-            "shoulder.L",
-            "upperarm.L",
-            "forearm.L",
-            "hand.L",
-            "shoulder.R",
-            "upperarm.R",
-            "forearm.R",
-            "hand.R",
-            "upperleg.L",
-            "lowerleg.L",
-            "foot.L",
-            "toe1.1.L",
-            "upperleg.R",
-            "lowerleg.R",
-            "foot.R",
-            "toe1.1.R",
+            "lowerbody", "upperbody", "-", "-", "neck", "head", "shoulder.L", "upperarm.L",
+            "forearm.L", "hand.L", "shoulder.R", "upperarm.R", "forearm.R", "hand.R", "upperleg.L",
+            "lowerleg.L", "foot.L", "toe1.1.L", "upperleg.R", "lowerleg.R", "foot.R", "toe1.1.R",
         ],
     ),
     (
         "mh2bot__idle1.bvh",
         [
-            "lowerbody",
-            "upperbody",
-            "-",
-            "-",
-            "neck",
-            "head",
-            "shoulder.L",
-            "upperarm.L",
-            "forearm.L",
-            "hand.L",
-            "shoulder.R",
-            "upperarm.R",
-            "forearm.R",
-            "hand.R",
-            "upperleg.L",
-            "lowerleg.L",
-            "foot.L",
-            "toe1.1.L",
-            "upperleg.R",
-            "lowerleg.R",
-            "foot.R",
-            "toe1.1.R",
+            "lowerbody", "upperbody", "-", "-", "neck", "head", "shoulder.L", "upperarm.L",
+            "forearm.L", "hand.L", "shoulder.R", "upperarm.R", "forearm.R", "hand.R", "upperleg.L",
+            "lowerleg.L", "foot.L", "toe1.1.L", "upperleg.R", "lowerleg.R", "foot.R", "toe1.1.R",
         ],
     ),
     (
         "pybvh__bvh_test2.bvh",
         [
-            "Hips",
-            "Chest",
-            "Chest3",
-            "Chest4",
-            "Neck",
-            "Head",
-            "LeftCollar",
-            "LeftShoulder",
-            "LeftElbow",
-            "LeftWrist",
-            "RightCollar",
-            "RightShoulder",
-            "RightElbow",
-            "RightWrist",
-            "LeftHip",
-            "LeftKnee",
-            "LeftAnkle",
-            "LeftToe",
-            "RightHip",
-            "RightKnee",
-            "RightAnkle",
+            "Hips", "Chest", "Chest3", "Chest4", "Neck", "Head", "LeftCollar", "LeftShoulder",
+            "LeftElbow", "LeftWrist", "RightCollar", "RightShoulder", "RightElbow", "RightWrist",
+            "LeftHip", "LeftKnee", "LeftAnkle", "LeftToe", "RightHip", "RightKnee", "RightAnkle",
             "RightToe",
         ],
     ),
     (
         "pybvh__cmu_12_01_walk.bvh",
         [
-            "Hips",
-            "LowerBack",
-            "Spine",
-            "Spine1",
-            "Neck",
-            "Head",
-            "LeftShoulder",
-            "LeftArm",
-            "LeftForeArm",
-            "LeftHand",
-            "RightShoulder",
-            "RightArm",
-            "RightForeArm",
-            "RightHand",
-            "LeftUpLeg",
-            "LeftLeg",
-            "LeftFoot",
-            "LeftToeBase",
-            "RightUpLeg",
-            "RightLeg",
-            "RightFoot",
-            "RightToeBase",
+            "Hips", "LowerBack", "Spine", "Spine1", "Neck", "Head", "LeftShoulder", "LeftArm",
+            "LeftForeArm", "LeftHand", "RightShoulder", "RightArm", "RightForeArm", "RightHand",
+            "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg",
+            "RightFoot", "RightToeBase",
         ],
     ),
 ];
