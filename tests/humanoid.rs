@@ -1128,3 +1128,148 @@ fn every_shared_bvh_has_its_humanoid_bones() {
         }
     }
 }
+
+/// CMU ASF names (`lclavicle`, `lhumerus`, `lradius`, `lwrist`, `lhand`, `lfemur`, `ltibia`):
+/// the side is one glued letter. `lwrist` is the hand: the joint at the wrist, whose rotation
+/// turns the hand; `lhand` below it is the ASF's finger base, not the hand.
+#[test]
+fn cmu_asf_names_with_a_glued_side_letter() {
+    let side = |p: Part, left: bool| {
+        let part = match p {
+            Part::Shoulder => "clavicle",
+            Part::UpperArm => "humerus",
+            Part::LowerArm => "radius",
+            Part::Hand => "wrist",
+            Part::Finger => "hand",
+            Part::UpperLeg => "femur",
+            Part::LowerLeg => "tibia",
+            Part::Foot => "foot",
+            Part::Toes => "toes",
+        };
+        Some(format!("{}{part}", if left { "l" } else { "r" }))
+    };
+    let rows = standard(
+        "root",
+        &["lowerback", "upperback", "thorax"],
+        "lowerneck",
+        "head",
+        &side,
+        false,
+    );
+    check_standard(
+        "asf",
+        &rows,
+        &[
+            ("hips", "root"),
+            ("spine", "lowerback"),
+            ("chest", "upperback"),
+            ("upperChest", "thorax"),
+            ("neck", "lowerneck"),
+            ("head", "head"),
+        ],
+        &side,
+        false,
+    );
+}
+
+/// Random trees with names from every table, zero and non-finite offsets: no panic, every mapped
+/// joint exists, and no joint is two bones.
+#[test]
+fn random_skeletons_never_panic_nor_map_a_joint_twice() {
+    const NAMES: &[&str] = &[
+        "Hips",
+        "hip",
+        "root",
+        "Spine",
+        "Spine1",
+        "chest",
+        "Neck",
+        "Head",
+        "LeftShoulder",
+        "RightShoulder",
+        "LeftArm",
+        "RightArm",
+        "lShldr",
+        "rForeArm",
+        "LeftHand",
+        "hand.R",
+        "upper_arm.L",
+        "thigh.R",
+        "LeftUpLeg",
+        "RightLeg",
+        "lfoot",
+        "Bip01 L Toe0",
+        "LeftToeBase",
+        "mixamorig:LeftForeArm",
+        "DEF-shin.L",
+        "x",
+        "",
+        "L",
+        "left",
+        "toe1-1.R",
+        "pelvis.L",
+    ];
+    let mut rng = common::Rng(0x9e37_79b9_7f4a_7c15);
+    for case in 0..300 {
+        let n = 1 + rng.below(60);
+        let mut sk = Skeleton::default();
+        for i in 0..n {
+            let parent = (i > 0 && rng.below(8) != 0).then(|| rng.below(i));
+            let mut c = || match rng.below(12) {
+                0 => 0.0,
+                1 if case % 17 == 0 => f32::NAN,
+                _ => rng.below(200) as f32 / 10.0 - 10.0,
+            };
+            let offset = vec3(c(), c(), c());
+            let name = NAMES[rng.below(NAMES.len())];
+            sk.joints.push(common::joint(name, parent, offset));
+        }
+        let map = find(&sk);
+        let mut seen = std::collections::HashSet::new();
+        for (b, j) in map.bones() {
+            assert!(j < n, "case {case}: {} -> {j}", b.name());
+            assert!(
+                seen.insert(j),
+                "case {case}: joint {j} is two bones: {:?}",
+                humanoid::describe(&map, &sk)
+            );
+            assert_eq!(map.bone_of(j), Some(b));
+        }
+        let _ = humanoid::require(&map, &sk);
+        assert_eq!(humanoid::describe(&map, &sk).len(), Bone::ALL.len());
+    }
+}
+
+/// A skeleton far beyond any humanoid (a 200,000-joint chain, which the BVH parser accepts) is
+/// read by names alone, at once, rather than walked branch by branch for minutes.
+#[test]
+fn a_huge_skeleton_is_read_by_names_in_linear_time() {
+    let mut sk = Skeleton::default();
+    for i in 0..200_000usize {
+        let name = match i {
+            0 => "Hips".to_owned(),
+            7 => "Head".to_owned(),
+            _ => format!("j{i}"),
+        };
+        sk.joints
+            .push(common::joint(&name, i.checked_sub(1), vec3(0.0, 1.0, 0.0)));
+    }
+    let t = std::time::Instant::now();
+    let map = find(&sk);
+    assert_eq!(map.get(Bone::Hips), Some(0));
+    assert_eq!(map.get(Bone::Head), Some(7));
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(20),
+        "{:?}",
+        t.elapsed()
+    );
+    // Just under the limit, the structural walk still finishes quickly.
+    sk.joints.truncate(humanoid::STRUCTURE_MAX_JOINTS);
+    let t = std::time::Instant::now();
+    let _ = find(&sk);
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(20),
+        "{:?}",
+        t.elapsed()
+    );
+}

@@ -816,15 +816,16 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
             .min_by(|&a, &b| pos[a].dot(up).total_cmp(&pos[b].dot(up)))
             .unwrap_or(c)
     };
-    let mut legs: Vec<usize> = leg_roots.iter().map(|&(_, c)| lowest(c)).collect();
-    legs.sort_by(|&a, &b| pos[a].dot(up).total_cmp(&pos[b].dot(up)));
+    // Each leg as (the joint it hangs from, its lowest joint): its chain starts below the fork,
+    // so two legs split out of one pelvis branch share no joint.
+    let mut legs: Vec<(usize, usize)> = leg_roots.iter().map(|&(f, c)| (f, lowest(c))).collect();
+    legs.sort_by(|a, b| pos[a.1].dot(up).total_cmp(&pos[b.1].dot(up)));
     legs.truncate(2);
     if legs.len() < 2 {
         return None;
     }
     // A named pelvis right above, at the same place and alone there (Biped). The legs still
     // start at the fork.
-    let fork = hips;
     while let Some(p) = t.parent[hips] {
         if t.kids[p].len() == 1
             && names[p].strength(Kind::Hips) > 0
@@ -884,8 +885,8 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         .collect();
     let legs: Vec<Limb> = legs
         .iter()
-        .map(|&end| Limb {
-            chain: t.path(fork, end),
+        .map(|&(from, end)| Limb {
+            chain: t.path(from, end),
             end,
         })
         .collect();
