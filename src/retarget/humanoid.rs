@@ -25,8 +25,8 @@
 //! 3. Up the spine, the first joint with three or more branches reaching 8 % of the size is where
 //!    the arms and the neck leave (the *branch joint*). Of its branches, the one going most up is
 //!    the neck; the two longest others are the arms.
-//! 4. Each limb is a *chain*: the path from the branch joint to the arm's farthest joint (a
-//!    fingertip), or from the hips to the leg's lowest joint. Its joints' names propose roles
+//! 4. Each limb is a *chain*: the path from the branch joint to the arm's joint farthest along
+//!    the bones (a fingertip), or from the hips to the leg's lowest joint. Its joints' names propose roles
 //!    (`shoulder` proposes the clavicle strongly and the upper arm weakly, `shldr` the upper arm,
 //!    `wrist` and `hand` the hand, ...), and the roles shoulder → upper arm → lower arm → hand
 //!    (upper leg → lower leg → foot) are given to joints *in that order along the chain*, as many
@@ -51,9 +51,10 @@
 //!    Without toes, the arm on the side of a leg is paired with it, and the names (`Left*`, `l*`,
 //!    `*.L`, `Bip01 L *` ...) vote which pair is left; no votes either way gives left to +X.
 //!
-//! When the structure is not humanoid enough for steps 1-3 (no fork, no arms), every bone is
-//! taken from the names alone: the first joint, in file order, whose name proposes it strongly.
-//! [`require`] then names what is still missing.
+//! When the structure is not humanoid enough for steps 1-3 (no fork, no arms), or the skeleton
+//! has more than [`STRUCTURE_MAX_JOINTS`] joints, every bone is taken from the names alone: the
+//! first joint, in file order, whose name proposes it strongly. [`require`] then names what is
+//! still missing.
 //!
 //! No Vulkan here.
 #![forbid(unsafe_code)]
@@ -404,6 +405,7 @@ const PREFIXES: &[&str] = &[
     "mch-",
     "bip001",
     "bip01",
+    "j_bip_c_",
     "j_bip_",
     "j_adj_",
 ];
@@ -484,6 +486,15 @@ fn side_word(t: &str) -> Option<Side> {
 /// the stem in the tables.
 fn guess(name: &str) -> NameGuess {
     let (_, mut toks) = tokens(name);
+    // A trailing number token is a segment count (Rigify's twist `upper_arm.L.001`, Godot's
+    // `spine.001`): it comes after the side, so it goes first.
+    while toks.len() > 1
+        && toks
+            .last()
+            .is_some_and(|t| t.bytes().all(|b| b.is_ascii_digit()))
+    {
+        toks.pop();
+    }
     let mut side = None;
     if let Some(s) = toks.last().and_then(|t| side_word(t)) {
         if toks.len() > 1 {
@@ -664,11 +675,31 @@ fn by_shape(chain: &[usize], pos: &[Vec3]) -> [Option<usize>; 4] {
     ]
 }
 
+/// The joint below `c` (or `c`) farthest from it along the bones, the sum of the segments: a
+/// fingertip for an arm, whatever the pose. (Straight-line distance from the branch joint is not
+/// enough: with the arms hanging down, the elbow can be farther from the chest than the hand.)
+fn farthest_along(t: &Tree, c: usize) -> usize {
+    let mut best = (c, 0.0f32);
+    let mut stack = vec![(c, 0.0f32)];
+    while let Some((j, d)) = stack.pop() {
+        if d > best.1 {
+            best = (j, d);
+        }
+        for &k in &t.kids[j] {
+            stack.push((k, d + t.pos[k].distance(t.pos[j])));
+        }
+    }
+    best.0
+}
+
 /// One limb found by structure: its chain, and the joint whose position says its side.
 struct Limb {
     chain: Vec<usize>,
     end: usize,
 }
+
+/// Above this many joints, [`find`] goes by names alone (see there).
+pub const STRUCTURE_MAX_JOINTS: usize = 4096;
 
 /// Finds the humanoid bones of `skeleton` (module doc): names propose, structure decides.
 /// `positions` are world positions per joint in the rest pose (or a chosen bind pose); when
@@ -682,6 +713,12 @@ pub fn find(skeleton: &Skeleton, positions: &[Vec3]) -> HumanoidMap {
         &rest
     };
     let names: Vec<NameGuess> = skeleton.joints.iter().map(|j| guess(&j.name)).collect();
+    // The structural steps measure branches by walking them, up to (joints)² steps on a long
+    // chain; a humanoid has a few hundred joints at most, so a huge skeleton (the parser
+    // accepts a million) is read by its names alone rather than taking minutes.
+    if skeleton.len() > STRUCTURE_MAX_JOINTS {
+        return by_names(&names);
+    }
     structural(skeleton, pos, &names).unwrap_or_else(|| by_names(&names))
 }
 
@@ -779,13 +816,16 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
             .min_by(|&a, &b| pos[a].dot(up).total_cmp(&pos[b].dot(up)))
             .unwrap_or(c)
     };
-    let mut legs: Vec<usize> = leg_roots.iter().map(|&(_, c)| lowest(c)).collect();
-    legs.sort_by(|&a, &b| pos[a].dot(up).total_cmp(&pos[b].dot(up)));
+    // Each leg as (the joint it hangs from, its lowest joint): its chain starts below the fork,
+    // so two legs split out of one pelvis branch share no joint.
+    let mut legs: Vec<(usize, usize)> = leg_roots.iter().map(|&(f, c)| (f, lowest(c))).collect();
+    legs.sort_by(|a, b| pos[a.1].dot(up).total_cmp(&pos[b.1].dot(up)));
     legs.truncate(2);
     if legs.len() < 2 {
         return None;
     }
-    // A named pelvis right above, at the same place and alone there (Biped).
+    // A named pelvis right above, at the same place and alone there (Biped). The legs still
+    // start at the fork.
     while let Some(p) = t.parent[hips] {
         if t.kids[p].len() == 1
             && names[p].strength(Kind::Hips) > 0
@@ -797,36 +837,46 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         }
     }
 
-    // Step 3: the branch joint.
+    // Step 3: the branch joint: the first joint up the spine with two branches long enough to
+    // be arms (20 % of the size; the breasts of MakeHuman's `spine02` are not).
     let mut branch = spine_root;
-    let arm_roots = loop {
-        let br = t.substantial(branch, 0.08 * size);
+    let arms = loop {
+        let mut br = t.substantial(branch, 0.2 * size);
         match br.len() {
-            0 | 2 => return None,
+            0 => return None,
             1 => branch = br[0],
-            _ => break br,
+            _ => {
+                br.sort_by(|&a, &b| t.reach(branch, b).total_cmp(&t.reach(branch, a)));
+                break br;
+            }
         }
     };
     let centroid = |c: usize| -> Vec3 {
         let s = t.subtree(c);
         s.iter().map(|&k| pos[k]).sum::<Vec3>() / s.len() as f32
     };
-    let neck_root = *arm_roots.iter().max_by(|&&a, &&b| {
-        (centroid(a) - pos[branch])
-            .dot(up)
-            .total_cmp(&(centroid(b) - pos[branch]).dot(up))
-    })?;
-    let mut arms: Vec<usize> = arm_roots
+    // The neck is the branch going most up; the arms the two longest of the others (a long neck
+    // may reach as far as an arm, so the one going up is taken out first).
+    let rises = |c: usize| (centroid(c) - pos[branch]).dot(up);
+    let neck_root = t.kids[branch]
         .iter()
         .copied()
-        .filter(|&c| c != neck_root)
+        .filter(|&c| t.reach(branch, c) >= 0.04 * size)
+        .max_by(|&a, &b| rises(a).total_cmp(&rises(b)))
+        .filter(|&c| arms.len() > 2 || !arms.contains(&c));
+    let arms: Vec<usize> = arms
+        .iter()
+        .copied()
+        .filter(|&c| Some(c) != neck_root)
+        .take(2)
         .collect();
-    arms.sort_by(|&a, &b| t.reach(branch, b).total_cmp(&t.reach(branch, a)));
-    arms.truncate(2);
+    if arms.len() < 2 {
+        return None;
+    }
     let arms: Vec<Limb> = arms
         .iter()
         .map(|&c| {
-            let end = farthest(branch, c);
+            let end = farthest_along(&t, c);
             Limb {
                 chain: t.path(branch, end),
                 end,
@@ -835,8 +885,8 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         .collect();
     let legs: Vec<Limb> = legs
         .iter()
-        .map(|&end| Limb {
-            chain: t.path(hips, end),
+        .map(|&(from, end)| Limb {
+            chain: t.path(from, end),
             end,
         })
         .collect();
@@ -859,10 +909,9 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         map.set(Bone::Chest, Some(spine[k - 2]));
         map.set(Bone::UpperChest, Some(spine[k - 1]));
     }
-    let mut walk = vec![neck_root];
+    let mut walk: Vec<usize> = neck_root.into_iter().collect();
     let mut head = None;
-    loop {
-        let j = *walk.last()?;
+    while let Some(&j) = walk.last() {
         if names[j].strength(Kind::Head) > 0 {
             head = Some(j);
             break;
@@ -910,10 +959,12 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
         .collect();
     let toes = |foot: Option<usize>, known: bool| -> Option<usize> {
         let f = foot?;
+        // Numbered toes count from the big toe (MakeHuman's `toe1-1.L`): the smallest name.
         let named = t.kids[f]
             .iter()
             .copied()
-            .find(|&c| names[c].strength(Kind::Toes) > 0);
+            .filter(|&c| names[c].strength(Kind::Toes) > 0)
+            .min_by_key(|&c| normalized(&skeleton.joints[c].name));
         named.or_else(|| (!known && t.kids[f].len() == 1).then(|| t.kids[f][0]))
     };
 
