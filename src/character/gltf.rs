@@ -553,7 +553,7 @@ impl<'a> Doc<'a> {
     fn view(&self, i: usize, what: &str) -> Result<(&[u8], Option<usize>), CharacterError> {
         let view = self.root.buffer_views.get(i).ok_or_else(|| {
             self.fail(format!(
-                "{what}: bufferViews[{i}] does not exist (the file has {})",
+                "{what}: bufferViews[{i}] does not exist (the file has {} bufferViews)",
                 self.root.buffer_views.len()
             ))
         })?;
@@ -592,7 +592,7 @@ impl<'a> Doc<'a> {
         let name = acc_name(what, i);
         let acc = self.root.accessors.get(i).ok_or_else(|| {
             self.fail(format!(
-                "{what}: accessors[{i}] does not exist (the file has {})",
+                "{what}: accessors[{i}] does not exist (the file has {} accessors)",
                 self.root.accessors.len()
             ))
         })?;
@@ -1241,7 +1241,13 @@ impl<'a> Doc<'a> {
                     }
                 }
                 if influences.len() > 4 {
-                    dropped += 1;
+                    // More than four *different* joints (a joint listed twice is added up).
+                    let mut js: Vec<u32> = influences.iter().map(|x| x.0).collect();
+                    js.sort_unstable();
+                    js.dedup();
+                    if js.len() > 4 {
+                        dropped += 1;
+                    }
                 }
                 let Some(vw) = VertexWeights::from_influences(&influences) else {
                     return Err(self.fail(format!(

@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+pub mod gltf;
+
 /// The shared real-data folder: `$VKSKIN_ASSETS`, else `$CARGO_MANIFEST_DIR/../shared/assets`.
 /// `None` (and a printed skip notice naming `what`) when the default folder is absent, as in a
 /// user's clone; `tests/real_data.rs` makes that skip visible in `cargo test`'s output.
