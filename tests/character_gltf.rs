@@ -1008,7 +1008,10 @@ fn the_godot_man() {
     assert!((left - right).abs() < 1.0, "{left} {right}");
     // Not a T-pose (as SOURCES.md says) but an A-pose: the bind pose (and the file's node pose,
     // which is the same here) has the upper arms about 57° below horizontal.
-    assert!((50.0..65.0).contains(&left), "upper arm {left}° below horizontal");
+    assert!(
+        (50.0..65.0).contains(&left),
+        "upper arm {left}° below horizontal"
+    );
     // Every weight valid and normalised; the rest palette gives back the input.
     let rest = c.skeleton.rest_world();
     let verts = prepare_blend(&c.mesh.positions, &c.weights).expect("blend vertices");

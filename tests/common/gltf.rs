@@ -358,8 +358,8 @@ pub fn strip(s: &Strip) -> Gltf {
     let mut skin = json!({"name": "Rig", "joints": skin_joints});
     if s.ibms {
         let mut m = Vec::new();
-        for slot_k in 0..n {
-            let k = skin_joints[slot_k] - 1;
+        for &node in &skin_joints {
+            let k = node - 1;
             let inv = glam::Mat4::from_translation(glam::Vec3::new(0.0, -(k as f32) * s.bone, 0.0));
             m.extend_from_slice(&inv.to_cols_array());
         }
@@ -382,5 +382,61 @@ pub fn strip(s: &Strip) -> Gltf {
             g.json["scenes"][0]["nodes"] = json!([a]);
         }
     }
+    g
+}
+
+/// A larger character for the benchmark: `rows × cols` vertices in a vertical grid (two
+/// triangles per cell), skinned to a chain of `joints` joints, each vertex half on the two
+/// joints nearest its height. Node 0 is the mesh node, nodes 1..=joints the chain.
+pub fn grid(rows: usize, cols: usize, joints: usize) -> Gltf {
+    assert!(rows >= 2 && cols >= 2 && joints >= 2);
+    let mut g = Gltf::new();
+    let height = joints as f32;
+    let mut pos = Vec::with_capacity(rows * cols);
+    let (mut j, mut w) = (Vec::new(), Vec::new());
+    for r in 0..rows {
+        let y = height * r as f32 / (rows - 1) as f32;
+        let k = (y as usize).min(joints - 1);
+        let k1 = (k + 1).min(joints - 1);
+        let f = y - k as f32;
+        for c in 0..cols {
+            pos.push([c as f32 / cols as f32, y, 0.0]);
+            j.extend([k as u32, k1 as u32, 0, 0]);
+            w.extend([1.0 - f * 0.5, f * 0.5, 0.0, 0.0]);
+        }
+    }
+    let mut idx = Vec::with_capacity(6 * rows * cols);
+    for r in 0..rows as u32 - 1 {
+        for c in 0..cols as u32 - 1 {
+            let a = r * cols as u32 + c;
+            let (b, cc, d) = (a + 1, a + cols as u32, a + cols as u32 + 1);
+            idx.extend([a, b, d, a, d, cc]);
+        }
+    }
+    let p = g.positions(&pos);
+    let ja = g.uints(&j, UNSIGNED_SHORT, "VEC4");
+    let wa = g.weights(&w, UNSIGNED_BYTE);
+    let ia = g.uints(&idx, UNSIGNED_INT, "SCALAR");
+    g.json["meshes"] = json!([{"name": "grid", "primitives": [
+        {"attributes": {"POSITION": p, "JOINTS_0": ja, "WEIGHTS_0": wa}, "indices": ia}]}]);
+    g.node(json!({"name": "Grid", "mesh": 0, "skin": 0}));
+    let mut m = Vec::new();
+    for k in 0..joints {
+        let mut node = json!({"name": format!("j{k}")});
+        if k > 0 {
+            node["translation"] = json!([0.0, 1.0, 0.0]);
+        }
+        if k + 1 < joints {
+            node["children"] = json!([k + 2]);
+        }
+        g.node(node);
+        m.extend(
+            glam::Mat4::from_translation(glam::Vec3::new(0.0, -(k as f32), 0.0)).to_cols_array(),
+        );
+    }
+    let ibm = g.f32s(&m, "MAT4");
+    g.json["skins"] =
+        json!([{"joints": (1..=joints).collect::<Vec<_>>(), "inverseBindMatrices": ibm}]);
+    g.json["scenes"][0]["nodes"] = json!([0, 1]);
     g
 }
