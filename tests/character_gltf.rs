@@ -1043,3 +1043,68 @@ fn the_godot_man_reads_the_same_from_its_bytes() {
     .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(a, b);
 }
+
+/// A joint whose parent node is not a joint hangs from its nearest joint ancestor; a joint
+/// with no joint ancestor is a second root (kept as such: the skeleton allows several).
+#[test]
+fn non_joint_nodes_between_joints_and_a_second_root() {
+    let mut gl = strip(&Strip::default());
+    // j0 -> helper (not a joint) -> j1, the same rest positions.
+    let helper = gl.node(json!({"name": "helper", "translation": [0.0, 0.5, 0.0],
+                                "children": [2]}));
+    gl.json["nodes"][1]["children"] = json!([helper]);
+    gl.json["nodes"][2]["translation"] = json!([0.0, 0.5, 0.0]);
+    // A prop bone at x = 2 under a group node of the scene, in the same skin.
+    let prop = gl.node(json!({"name": "prop", "translation": [2.0, 0.0, 0.0]}));
+    let group = gl.node(json!({"name": "Props", "children": [prop]}));
+    gl.json["scenes"][0]["nodes"] = json!([0, 1, group]);
+    gl.json["skins"][0]["joints"] = json!([1, 2, prop]);
+    let mut m = Vec::new();
+    for y in [0.0, -1.0] {
+        m.extend(Mat4::from_translation(Vec3::new(0.0, y, 0.0)).to_cols_array());
+    }
+    m.extend(Mat4::from_translation(Vec3::new(-2.0, 0.0, 0.0)).to_cols_array());
+    let a = gl.f32s(&m, "MAT4");
+    gl.json["skins"][0]["inverseBindMatrices"] = json!(a);
+    let c = read(&gl);
+    let sk = &c.skeleton;
+    let names: Vec<&str> = sk.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["j0", "j1", "prop"]);
+    assert_eq!(
+        sk.joints[1].parent,
+        Some(0),
+        "j1 under j0 through the helper"
+    );
+    let roots: Vec<usize> = sk.roots().collect();
+    assert_eq!(roots, [0, 2]);
+    let p = c.joint_positions();
+    assert!(close(p[1], Vec3::new(0.0, 1.0, 0.0)), "{}", p[1]);
+    assert!(close(p[2], Vec3::new(2.0, 0.0, 0.0)), "{}", p[2]);
+    check_strip(
+        &read(&strip(&Strip::default())),
+        &Strip::default(),
+        Mat4::IDENTITY,
+    );
+    assert_positions(
+        &c.mesh.positions,
+        &read(&strip(&Strip::default())).mesh.positions,
+    );
+}
+
+/// Unnamed, duplicate and control-character joint names become distinct, printable names.
+#[test]
+fn joint_names_are_distinct_and_printable() {
+    let mut gl = strip(&Strip {
+        joints: 3,
+        ..Strip::default()
+    });
+    gl.json["nodes"][1]
+        .as_object_mut()
+        .expect("node")
+        .remove("name");
+    gl.json["nodes"][2]["name"] = json!("arm\u{1b}[2J");
+    gl.json["nodes"][3]["name"] = json!("arm\u{1b}[2J");
+    let c = read(&gl);
+    let names: Vec<&str> = c.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["node1", "arm_[2J", "arm_[2J.node3"]);
+}

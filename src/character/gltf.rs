@@ -316,6 +316,7 @@ fn alternatives(list: &[ComponentType]) -> String {
 
 /// One component as `f32`: a float as it is, an integer normalized (`normalized`: to 0..=1 or
 /// -1..=1, as glTF and Vulkan define it) or as its value.
+#[inline(always)]
 fn to_f32(c: ComponentType, normalized: bool, b: &[u8]) -> f32 {
     match (c, normalized) {
         (ComponentType::F32, _) => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
@@ -335,6 +336,7 @@ fn to_f32(c: ComponentType, normalized: bool, b: &[u8]) -> f32 {
 }
 
 /// One unsigned integer component (the callers allow only unsigned types).
+#[inline(always)]
 fn to_u32(c: ComponentType, _normalized: bool, b: &[u8]) -> u32 {
     match c {
         ComponentType::U8 => b[0] as u32,
@@ -355,6 +357,38 @@ impl<T> MapValid<T> for Checked<T> {
             Checked::Invalid => Checked::Invalid,
         }
     }
+}
+
+/// [`VertexWeights::from_influences`] for at most four influences, with its rules (a joint
+/// listed twice added up; strongest first, ties to the lower joint; renormalised in `f64`;
+/// unused slots weight 0 on the strongest joint), without its per-vertex allocation: this is
+/// the common case, once per vertex, and the allocation was a third of the loading time of a
+/// 100,000-vertex mesh. The caller has dropped weights that are not above 0.
+fn four_or_fewer(influences: &[(u32, f32)]) -> Option<VertexWeights> {
+    let mut list = [(0u32, 0.0f64); 4];
+    let mut n = 0;
+    for &(j, w) in influences.iter().take(4) {
+        match list[..n].iter_mut().find(|(jj, _)| *jj == j) {
+            Some(entry) => entry.1 += w as f64,
+            None => {
+                list[n] = (j, w as f64);
+                n += 1;
+            }
+        }
+    }
+    let list = &mut list[..n];
+    list.sort_unstable_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    let total: f64 = list.iter().map(|(_, w)| w).sum();
+    let &(strongest, _) = list.first()?;
+    let mut vw = VertexWeights {
+        joints: [strongest; 4],
+        weights: [0.0; 4],
+    };
+    for (k, &(j, w)) in list.iter().enumerate() {
+        vw.joints[k] = j;
+        vw.weights[k] = (w / total) as f32;
+    }
+    Some(vw)
 }
 
 /// A local node transform, checked finite.
@@ -587,7 +621,7 @@ impl<'a> Doc<'a> {
         what: &str,
         ty: Type,
         allowed: &[ComponentType],
-        conv: fn(ComponentType, bool, &[u8]) -> T,
+        conv: impl Fn(ComponentType, bool, &[u8]) -> T + Copy,
     ) -> Result<Vec<T>, CharacterError> {
         let name = acc_name(what, i);
         let acc = self.root.accessors.get(i).ok_or_else(|| {
@@ -653,10 +687,16 @@ impl<'a> Doc<'a> {
                 // Checked above: every element lies within `bytes`.
                 let (count, offset) = (count as usize, offset as usize);
                 out = Vec::with_capacity(count * n);
-                for e in 0..count {
-                    let base = offset + e * stride;
-                    let element = &bytes[base..base + elem];
-                    out.extend(element.chunks_exact(csize).map(|b| conv(ct, normalized, b)));
+                if stride == elem {
+                    // Tightly packed (the common case): one run of components.
+                    let run = &bytes[offset..offset + count * elem];
+                    out.extend(run.chunks_exact(csize).map(|b| conv(ct, normalized, b)));
+                } else {
+                    for e in 0..count {
+                        let base = offset + e * stride;
+                        let element = &bytes[base..base + elem];
+                        out.extend(element.chunks_exact(csize).map(|b| conv(ct, normalized, b)));
+                    }
                 }
             }
             None => {
@@ -689,7 +729,7 @@ impl<'a> Doc<'a> {
         normalized: bool,
         n: usize,
         out: &mut [T],
-        conv: fn(ComponentType, bool, &[u8]) -> T,
+        conv: impl Fn(ComponentType, bool, &[u8]) -> T,
     ) -> Result<(), CharacterError> {
         let k = sparse.count.0;
         if k > count {
@@ -1249,7 +1289,12 @@ impl<'a> Doc<'a> {
                         dropped += 1;
                     }
                 }
-                let Some(vw) = VertexWeights::from_influences(&influences) else {
+                let vw = if influences.len() <= 4 {
+                    four_or_fewer(&influences)
+                } else {
+                    VertexWeights::from_influences(&influences)
+                };
+                let Some(vw) = vw else {
                     return Err(self.fail(format!(
                         "{at}: vertex {v} has all its weights 0 (WEIGHTS_0): it follows no joint"
                     )));
