@@ -493,7 +493,15 @@ fn a_lines_primitive_is_skipped_with_a_warning() {
 #[test]
 fn two_primitives_are_merged() {
     let mut gl = strip(&Strip::default());
-    let p = gl.json["meshes"][0]["primitives"][0].clone();
+    // A second primitive with accessors of its own (copies, over the same views).
+    let mut p = gl.json["meshes"][0]["primitives"][0].clone();
+    for attr in ["POSITION", "JOINTS_0", "WEIGHTS_0"] {
+        let a = p["attributes"][attr].as_u64().expect("index") as usize;
+        let copy = gl.json["accessors"][a].clone();
+        let accessors = gl.json["accessors"].as_array_mut().expect("accessors");
+        accessors.push(copy);
+        p["attributes"][attr] = json!(accessors.len() - 1);
+    }
     gl.json["meshes"][0]["primitives"]
         .as_array_mut()
         .expect("primitives")
@@ -1107,4 +1115,57 @@ fn joint_names_are_distinct_and_printable() {
     let c = read(&gl);
     let names: Vec<&str> = c.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
     assert_eq!(names, ["node1", "arm_[2J", "arm_[2J.node3"]);
+}
+
+/// Primitives sharing one vertex array share it when merged; many accessors over the same
+/// bytes cannot make the loader decode far more than the file holds.
+#[test]
+fn shared_vertex_accessors_and_amplification() {
+    let mut gl = strip(&Strip::default());
+    let p = gl.json["meshes"][0]["primitives"][0].clone();
+    let prims = gl.json["meshes"][0]["primitives"]
+        .as_array_mut()
+        .expect("primitives");
+    prims.push(p.clone());
+    let c = read(&gl);
+    assert_eq!(c.mesh.positions.len(), 6, "the shared vertices once");
+    assert_eq!(c.mesh.triangles.len(), 8);
+    assert_eq!(c.mesh.triangles[4], c.mesh.triangles[0]);
+
+    // One 1.2 MB POSITION view, then 2,000 accessors over it, each its own primitive.
+    let mut gl = strip(&Strip::default());
+    let n = 99_999;
+    let big = gl.f32s(&vec![0.0; 3 * n], "VEC3");
+    let j = gl.uints(&vec![0; 4 * n], g::UNSIGNED_BYTE, "VEC4");
+    let w = gl.f32s(&[1.0, 0.0, 0.0, 0.0].repeat(n), "VEC4");
+    let mut prims = Vec::new();
+    for _ in 0..2000 {
+        let mut a = gl.json["accessors"][big].clone();
+        a["count"] = json!(n);
+        let k = gl.json["accessors"].as_array().expect("accessors").len();
+        gl.json["accessors"]
+            .as_array_mut()
+            .expect("accessors")
+            .push(a);
+        prims.push(json!({"attributes": {"POSITION": k, "JOINTS_0": j, "WEIGHTS_0": w}}));
+    }
+    gl.json["meshes"][0]["primitives"] = json!(prims);
+    let e = error(&gl);
+    assert!(
+        e.contains("the same data is reused too many times over"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_json_error_echoing_a_hostile_string_is_one_short_line() {
+    let mut gl = strip(&Strip::default());
+    gl.json["accessors"][0]["count"] = json!(format!("x\n\u{1b}[2J{}", "y".repeat(100_000)));
+    let e = error(&gl);
+    assert!(
+        e.starts_with("t.glb: not glTF 2.0 JSON (the GLB's JSON chunk): invalid type"),
+        "{e}"
+    );
+    assert!(e.len() < 400, "{e}");
+    assert!(!e.contains('\u{1b}'), "{e}");
 }

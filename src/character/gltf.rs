@@ -75,7 +75,7 @@
 #![forbid(unsafe_code)]
 
 use std::borrow::Cow;
-use std::cell::OnceCell;
+use std::cell::{Cell, OnceCell};
 use std::path::{Component, Path};
 
 use glam::{Mat4, Quat, Vec3};
@@ -115,12 +115,13 @@ pub fn parse(
     let (json, blob) = split_container(bytes).map_err(fail)?;
     let root: Root = gltf::json::deserialize::from_slice(json).map_err(|e| {
         fail(format!(
-            "not glTF 2.0 JSON ({}): {e}",
+            "not glTF 2.0 JSON ({}): {}",
             if blob.is_some() {
                 "the GLB's JSON chunk"
             } else {
                 "a .gltf file is JSON"
-            }
+            },
+            serde_message(&e.to_string())
         ))
     })?;
     if !root.asset.version.starts_with("2.") {
@@ -137,8 +138,25 @@ pub fn parse(
         dir,
         buffers: (0..root.buffers.len()).map(|_| OnceCell::new()).collect(),
         file_bytes: bytes.len() as u64,
+        loaded_bytes: Cell::new(0),
+        read_bytes: Cell::new(0),
     };
     doc.character(node)
+}
+
+/// A JSON error as a message may show it: serde echoes the offending string (`invalid type:
+/// string "...", expected u32`), which may hold a newline or an ESC, or be a megabyte long, so
+/// it is escaped and, past 200 characters, cut in the middle (the end says where: `at line 1
+/// column 30`).
+fn serde_message(e: &str) -> String {
+    let e = crate::input::escaped(e);
+    let chars: Vec<char> = e.chars().collect();
+    if chars.len() <= 200 {
+        return e;
+    }
+    let head: String = chars[..140].iter().collect();
+    let tail: String = chars[chars.len() - 50..].iter().collect();
+    format!("{head} ... {tail}")
 }
 
 /// Splits a GLB into its JSON chunk and its BIN chunk; glTF JSON is returned whole, with no
@@ -255,7 +273,18 @@ struct Doc<'a> {
     /// The size of the glTF file, the bound on what an accessor without a buffer view may
     /// claim (see [`Doc::components`]).
     file_bytes: u64,
+    /// Bytes of external buffers and `data:` URIs loaded so far.
+    loaded_bytes: Cell<u64>,
+    /// Bytes of accessor elements read so far (see [`READ_FACTOR`]).
+    read_bytes: Cell<u64>,
 }
+
+/// How many times over the input's bytes the accessors may read, in all. Each accessor is
+/// checked against the bytes really there, but many accessors (or primitives) may point at the
+/// same bytes: a 10 KiB JSON listing 1,000 primitives over one 10 MB vertex buffer would decode
+/// 10 GB. A real file reads its bytes about once (primitives that share their vertex accessors
+/// are read once, see `read_mesh`), so four times over, plus 1 MiB, refuses only such files.
+pub const READ_FACTOR: u64 = 4;
 
 /// An accessor's name in messages: `what (accessors[i])`.
 fn acc_name(what: &str, i: usize) -> String {
@@ -335,13 +364,14 @@ fn to_f32(c: ComponentType, normalized: bool, b: &[u8]) -> f32 {
     }
 }
 
-/// One unsigned integer component (the callers allow only unsigned types).
+/// One unsigned integer component (the callers allow only unsigned types; any other is read
+/// by its size, never out of its bytes).
 #[inline(always)]
 fn to_u32(c: ComponentType, _normalized: bool, b: &[u8]) -> u32 {
     match c {
-        ComponentType::U8 => b[0] as u32,
-        ComponentType::U16 => u16::from_le_bytes([b[0], b[1]]) as u32,
-        _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+        ComponentType::U8 | ComponentType::I8 => b[0] as u32,
+        ComponentType::U16 | ComponentType::I16 => u16::from_le_bytes([b[0], b[1]]) as u32,
+        ComponentType::U32 | ComponentType::F32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
     }
 }
 
@@ -544,6 +574,10 @@ impl<'a> Doc<'a> {
                 data.len()
             )));
         }
+        if let Cow::Owned(v) = &data {
+            self.loaded_bytes
+                .set(self.loaded_bytes.get() + v.len() as u64);
+        }
         // `want` <= data.len(), so it fits a usize.
         let want = want as usize;
         Ok(match data {
@@ -553,6 +587,24 @@ impl<'a> Doc<'a> {
                 Cow::Owned(v)
             }
         })
+    }
+
+    /// Counts `bytes` more of accessor elements read, refused past the budget
+    /// ([`READ_FACTOR`]).
+    fn charge(&self, name: &str, bytes: u64) -> Result<(), CharacterError> {
+        let read = self.read_bytes.get().saturating_add(bytes);
+        let budget = READ_FACTOR
+            .saturating_mul(self.file_bytes.saturating_add(self.loaded_bytes.get()))
+            .saturating_add(1 << 20);
+        if read > budget {
+            return Err(self.fail(format!(
+                "{name}: the accessors read add up to {read} bytes, more than {READ_FACTOR} \
+                 times the file's and its buffers' bytes: the same data is reused too many \
+                 times over"
+            )));
+        }
+        self.read_bytes.set(read);
+        Ok(())
     }
 
     /// An external buffer's relative path, refused when it is absolute, climbs out with `..`
@@ -684,6 +736,7 @@ impl<'a> Doc<'a> {
                         bv.value()
                     )));
                 }
+                self.charge(&name, count * elem as u64)?;
                 // Checked above: every element lies within `bytes`.
                 let (count, offset) = (count as usize, offset as usize);
                 out = Vec::with_capacity(count * n);
@@ -708,6 +761,7 @@ impl<'a> Doc<'a> {
                         self.file_bytes
                     )));
                 }
+                self.charge(&name, count * elem as u64)?;
                 out = vec![T::default(); count as usize * n];
             }
         }
@@ -1173,6 +1227,8 @@ impl<'a> Doc<'a> {
         let flip = a.determinant() < 0.0;
         let mut dropped = 0usize;
         let mut skipped = Vec::new();
+        let mut shared: std::collections::HashMap<Vec<usize>, (usize, usize)> =
+            std::collections::HashMap::new();
         for (pi, prim) in mesh.primitives.iter().enumerate() {
             let at = format!("meshes[{mi}].primitives[{pi}]");
             match prim.mode {
@@ -1197,31 +1253,8 @@ impl<'a> Doc<'a> {
             let Some(pos_i) = attr(Semantic::Positions) else {
                 return Err(self.fail(format!("{at}: no POSITION attribute")));
             };
-            let pos = self.components(
-                pos_i,
-                &format!("{at}: POSITION"),
-                Type::Vec3,
-                // F32 in core glTF; the integer types with KHR_mesh_quantization.
-                &[F32, I8, U8, I16, U16],
-                to_f32,
-            )?;
-            let nv = pos.len() / 3;
-            let base = out.positions.len();
-            if base + nv > u32::MAX as usize {
-                return Err(self.fail(format!("{at}: more than 2^32 vertices in all")));
-            }
-            for (v, p) in pos.chunks_exact(3).enumerate() {
-                let p = Vec3::new(p[0], p[1], p[2]);
-                if !p.is_finite() {
-                    return Err(
-                        self.fail(format!("{at}: POSITION of vertex {v} is not finite ({p})"))
-                    );
-                }
-                out.positions.push(a.transform_point3(p));
-            }
-
             // Influences from every JOINTS_n/WEIGHTS_n set.
-            let mut sets = Vec::new();
+            let mut pairs = Vec::new();
             for set in 0u32.. {
                 let (j, w) = (attr(Semantic::Joints(set)), attr(Semantic::Weights(set)));
                 let (j, w) = match (j, w) {
@@ -1240,67 +1273,107 @@ impl<'a> Doc<'a> {
                         return Err(self.fail(format!("{at}: JOINTS_{set} without WEIGHTS_{set}")))
                     }
                 };
-                let jn = format!("{at}: JOINTS_{set}");
-                let wn = format!("{at}: WEIGHTS_{set}");
-                let jv = self.components(j, &jn, Type::Vec4, &[U8, U16], to_u32)?;
-                let wv = self.components(w, &wn, Type::Vec4, &[F32, U8, U16], |c, _, b| {
-                    to_f32(c, true, b)
-                })?;
-                for (name, len) in [(&jn, jv.len()), (&wn, wv.len())] {
-                    if len / 4 != nv {
-                        return Err(self.fail(format!(
-                            "{name} has {} elements, POSITION has {nv}",
-                            len / 4
-                        )));
-                    }
-                }
-                sets.push((set, jv, wv));
+                pairs.push((set, j, w));
             }
-            let mut influences: Vec<(u32, f32)> = Vec::with_capacity(4 * sets.len());
-            for v in 0..nv {
-                influences.clear();
-                for (set, jv, wv) in &sets {
-                    for c in 0..4 {
-                        let (j, w) = (jv[v * 4 + c], wv[v * 4 + c]);
-                        if !(w.is_finite() && w >= 0.0) {
+            // Primitives that share their vertex accessors (one vertex array, several index
+            // lists: one per material) share their vertices here too, read once.
+            let key: Vec<usize> = std::iter::once(pos_i)
+                .chain(pairs.iter().flat_map(|&(_, j, w)| [j, w]))
+                .collect();
+            let (base, nv) = match shared.get(&key) {
+                Some(&range) => range,
+                None => {
+                    let pos = self.components(
+                        pos_i,
+                        &format!("{at}: POSITION"),
+                        Type::Vec3,
+                        // F32 in core glTF; the integer types with KHR_mesh_quantization.
+                        &[F32, I8, U8, I16, U16],
+                        to_f32,
+                    )?;
+                    let nv = pos.len() / 3;
+                    let base = out.positions.len();
+                    if base + nv > u32::MAX as usize {
+                        return Err(self.fail(format!("{at}: more than 2^32 vertices in all")));
+                    }
+                    for (v, p) in pos.chunks_exact(3).enumerate() {
+                        let p = Vec3::new(p[0], p[1], p[2]);
+                        if !p.is_finite() {
                             return Err(self.fail(format!(
-                                "{at}: WEIGHTS_{set} of vertex {v} is {w}; weights must be \
-                                 finite and at least 0"
+                                "{at}: POSITION of vertex {v} is not finite ({p})"
                             )));
                         }
-                        if w == 0.0 {
-                            continue;
+                        out.positions.push(a.transform_point3(p));
+                    }
+
+                    let mut sets = Vec::new();
+                    for &(set, j, w) in &pairs {
+                        let jn = format!("{at}: JOINTS_{set}");
+                        let wn = format!("{at}: WEIGHTS_{set}");
+                        let jv = self.components(j, &jn, Type::Vec4, &[U8, U16], to_u32)?;
+                        let wv =
+                            self.components(w, &wn, Type::Vec4, &[F32, U8, U16], |c, _, b| {
+                                to_f32(c, true, b)
+                            })?;
+                        for (name, len) in [(&jn, jv.len()), (&wn, wv.len())] {
+                            if len / 4 != nv {
+                                return Err(self.fail(format!(
+                                    "{name} has {} elements, POSITION has {nv}",
+                                    len / 4
+                                )));
+                            }
                         }
-                        let Some(&new) = new_of.get(j as usize) else {
+                        sets.push((set, jv, wv));
+                    }
+                    let mut influences: Vec<(u32, f32)> = Vec::with_capacity(4 * sets.len());
+                    for v in 0..nv {
+                        influences.clear();
+                        for (set, jv, wv) in &sets {
+                            for c in 0..4 {
+                                let (j, w) = (jv[v * 4 + c], wv[v * 4 + c]);
+                                if !(w.is_finite() && w >= 0.0) {
+                                    return Err(self.fail(format!(
+                                        "{at}: WEIGHTS_{set} of vertex {v} is {w}; weights must be \
+                                         finite and at least 0"
+                                    )));
+                                }
+                                if w == 0.0 {
+                                    continue;
+                                }
+                                let Some(&new) = new_of.get(j as usize) else {
+                                    return Err(self.fail(format!(
+                                        "{at}: JOINTS_{set} of vertex {v} is {j}, but skins[{si}] has \
+                                         {nj} joints"
+                                    )));
+                                };
+                                influences.push((new, w));
+                            }
+                        }
+                        if influences.len() > 4 {
+                            // More than four *different* joints (a joint listed twice is added up).
+                            let mut js: Vec<u32> = influences.iter().map(|x| x.0).collect();
+                            js.sort_unstable();
+                            js.dedup();
+                            if js.len() > 4 {
+                                dropped += 1;
+                            }
+                        }
+                        let vw = if influences.len() <= 4 {
+                            four_or_fewer(&influences)
+                        } else {
+                            VertexWeights::from_influences(&influences)
+                        };
+                        let Some(vw) = vw else {
                             return Err(self.fail(format!(
-                                "{at}: JOINTS_{set} of vertex {v} is {j}, but skins[{si}] has \
-                                 {nj} joints"
+                                "{at}: vertex {v} has all its weights 0 (WEIGHTS_0): it follows no joint"
                             )));
                         };
-                        influences.push((new, w));
+                        weights.push(vw);
                     }
+                    shared.insert(key, (base, nv));
+                    (base, nv)
                 }
-                if influences.len() > 4 {
-                    // More than four *different* joints (a joint listed twice is added up).
-                    let mut js: Vec<u32> = influences.iter().map(|x| x.0).collect();
-                    js.sort_unstable();
-                    js.dedup();
-                    if js.len() > 4 {
-                        dropped += 1;
-                    }
-                }
-                let vw = if influences.len() <= 4 {
-                    four_or_fewer(&influences)
-                } else {
-                    VertexWeights::from_influences(&influences)
-                };
-                let Some(vw) = vw else {
-                    return Err(self.fail(format!(
-                        "{at}: vertex {v} has all its weights 0 (WEIGHTS_0): it follows no joint"
-                    )));
-                };
-                weights.push(vw);
-            }
+            };
 
             // Triangles (absent indices: every three vertices in order).
             let idx: Vec<u32> = match prim.indices {
