@@ -90,6 +90,11 @@ pub struct Retarget {
     target_rest: Vec<Vec3>,
     /// Lift along `up`, from [`Retarget::ground_for`].
     lift: f32,
+    /// The target's joints from just below the hips to the head, and (with the hips) which
+    /// joints the spine's turn applies to.
+    spine_chain: Vec<usize>,
+    in_spine: Vec<bool>,
+    source_head: usize,
     /// Per target joint: whether it is an ancestor of the hips.
     above_hips: Vec<bool>,
     /// The root above the target's hips (or the hips), and the rest offsets from it to them.
@@ -257,7 +262,29 @@ impl Retarget {
             above_hips[p] = true;
             root = p;
         }
+        let mut spine_chain = Vec::new();
+        let mut j = target_landmarks.head;
+        while j != target_landmarks.hips {
+            spine_chain.push(j);
+            match target.joints[j].parent {
+                Some(p) => j = p,
+                None => {
+                    return Err(RetargetError(
+                        "the head does not hang from the hips".to_string(),
+                    ))
+                }
+            }
+        }
+        spine_chain.reverse();
+        let mut in_spine = vec![false; n];
+        in_spine[target_landmarks.hips] = true;
+        for &j in &spine_chain {
+            in_spine[j] = true;
+        }
         Ok(Retarget {
+            spine_chain,
+            in_spine,
+            source_head: source_landmarks.head,
             above_hips,
             root,
             root_to_hips,
@@ -333,9 +360,41 @@ impl Retarget {
                 None => parent_rot,
             };
             world_rot.push(w);
+        }
+        // The spine as a whole: each mapped segment points where the source's does, but two
+        // spines cut into segments at different places bend differently as a whole (MakeHuman's
+        // five vertebrae and three neck joints against CMU's three and two): the hips → head
+        // direction of a bowed fighting stance came out 15° off. One turn of the whole chain
+        // (hips to head, and what hangs from it unmapped) puts the head where the source's is,
+        // seen from the hips; the arms' and legs' own rotations are kept, so their directions
+        // stay exact.
+        let mut p = Vec3::ZERO;
+        for &j in &self.spine_chain {
+            if let Some(parent) = self.target.joints[j].parent {
+                p += world_rot[parent] * self.target.joints[j].offset;
+            }
+        }
+        let want =
+            self.g * (pos(&source_world[self.source_head]) - pos(&source_world[self.source_hips]));
+        if p.length_squared() > 0.0 && want.length_squared() > 0.0 {
+            let turn = Quat::from_rotation_arc(p.normalize(), want.normalize());
+            for t in 0..n {
+                if self.in_spine[t] {
+                    world_rot[t] = (turn * world_rot[t]).normalize();
+                } else if self.source_of[t].is_none() && !self.above_hips[t] {
+                    if let Some(parent) = self.target.joints[t].parent {
+                        world_rot[t] = world_rot[parent];
+                    }
+                }
+            }
+        }
+        for t in 0..n {
+            let parent_rot = self.target.joints[t]
+                .parent
+                .map_or(Quat::IDENTITY, |p| world_rot[p]);
             out.push(LocalTransform {
                 translation: self.target.joints[t].offset,
-                rotation: (parent_rot.conjugate() * w).normalize(),
+                rotation: (parent_rot.conjugate() * world_rot[t]).normalize(),
             });
         }
         // The hips' place: the source's, relative to its rest, scaled and turned, from the
