@@ -162,22 +162,21 @@ pub enum Foreign {
     Fbx,
 }
 
-/// The next step for a character vkskin cannot read: the one place that says it, so that it
-/// changes in one place when glTF characters are read.
-pub const FOREIGN_NEXT_STEP: &str = "export the mesh as OBJ (Blender: File > Export > \
-Wavefront) and the animation as BVH (File > Export > Motion Capture)";
+/// The next step for a character in a format vkskin cannot read (FBX): the one place that says
+/// it.
+pub const FOREIGN_NEXT_STEP: &str = "export the character as glTF (File > Export > glTF 2.0) \
+and the animation as BVH (File > Export > Motion Capture)";
+
+/// What to do with a glTF file given where a clip or an OBJ was expected.
+pub const GLTF_NEXT_STEP: &str = "a character, not a clip or an OBJ mesh: give it as --mesh \
+beside a BVH clip, named .glb or .gltf (`vkskin map` lists its humanoid bones; glTF animations \
+are not read yet)";
 
 impl fmt::Display for Foreign {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Foreign::Gltf => write!(
-                f,
-                "a glTF file; glTF characters are not read yet: {FOREIGN_NEXT_STEP}"
-            ),
-            Foreign::Glb => write!(
-                f,
-                "a glTF binary (.glb); glTF characters are not read yet: {FOREIGN_NEXT_STEP}"
-            ),
+            Foreign::Gltf => write!(f, "a glTF file, {GLTF_NEXT_STEP}"),
+            Foreign::Glb => write!(f, "a glTF binary (.glb), {GLTF_NEXT_STEP}"),
             Foreign::Fbx => write!(
                 f,
                 "an FBX file; FBX is not read: import it into Blender (File > Import > FBX), \

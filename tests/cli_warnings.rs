@@ -654,11 +654,6 @@ fn gltf_and_fbx_files_are_named_with_the_next_step() {
     let s = |p: &std::path::Path| p.to_str().expect("utf-8").to_string();
     for (args, name, what) in [
         (
-            vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&gltf)],
-            "character.gltf",
-            "a glTF file",
-        ),
-        (
             vec!["bind".to_string(), walk.clone(), "--mesh".into(), s(&glb)],
             "character.bin",
             "a glTF binary",
@@ -691,10 +686,12 @@ fn gltf_and_fbx_files_are_named_with_the_next_step() {
             err.contains(&format!("{name}: is {what}")),
             "{args:?}: {err}"
         );
-        assert!(
-            err.contains("export the mesh as OBJ (Blender: File > Export > Wavefront) and the animation as BVH"),
-            "{args:?}: {err}"
-        );
+        let next = if what.starts_with("an FBX") {
+            "export the character as glTF (File > Export > glTF 2.0) and the animation as BVH"
+        } else {
+            "a character, not a clip or an OBJ mesh: give it as --mesh beside a BVH clip"
+        };
+        assert!(err.contains(next), "{args:?}: {err}");
     }
 }
 
