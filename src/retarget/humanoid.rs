@@ -22,22 +22,26 @@
 //!    the arms and the head); the others hold the **legs** (one branch holding both is split at
 //!    its first fork). *Up* is the opposite of the mean direction from the hips to the farthest
 //!    joint of each leg.
-//! 3. Up the spine, the first joint with three or more branches reaching 8 % of the size is where
-//!    the arms and the neck leave (the *branch joint*). Of its branches, the one going most up is
-//!    the neck; the two longest others are the arms.
+//! 3. Up the spine, the first joint with two branches long enough to be arms (reaching 20 % of
+//!    the size: MakeHuman's breasts on `spine02` are not) is where the arms and the neck leave
+//!    (the *branch joint*). Of its branches reaching 4 %, the one going most up (its joints'
+//!    mean) is the neck; the two longest others are the arms.
 //! 4. Each limb is a *chain*: the path from the branch joint to the arm's joint farthest along
-//!    the bones (a fingertip), or from the hips to the leg's lowest joint. Its joints' names propose roles
-//!    (`shoulder` proposes the clavicle strongly and the upper arm weakly, `shldr` the upper arm,
-//!    `wrist` and `hand` the hand, ...), and the roles shoulder → upper arm → lower arm → hand
-//!    (upper leg → lower leg → foot) are given to joints *in that order along the chain*, as many
-//!    as possible, then the strongest, then the earliest. So `LeftCollar, LeftShoulder, LeftElbow`
-//!    makes `LeftShoulder` the upper arm (the clavicle is taken), while `LeftShoulder, LeftArm`
-//!    makes it the clavicle; twist joints between (`upperarm02.L`) stay unmapped, and a finger on
-//!    the chain past the hand never becomes the hand. A chain with no name known at all (an
-//!    unknown rig) falls back to the shape: its two longest segments start at the upper and lower
-//!    arm (leg), the hand (foot) is where the second ends, the shoulder is the chain's first joint
-//!    when it comes before the upper arm. The toes are the foot's first child named like a toe
-//!    (or its only child in an unknown rig).
+//!    the bones (a fingertip; with the arms hanging, the elbow may be farther from the chest in a
+//!    straight line), or from where the leg hangs to its lowest joint. Its joints' names propose
+//!    roles (`shoulder` proposes the clavicle strongly and the upper arm weakly, `shldr` the upper
+//!    arm, `wrist` and `hand` the hand, ...), and the roles shoulder → upper arm → lower arm →
+//!    hand (upper leg → lower leg → foot) are given to joints *in that order along the chain*, as
+//!    many as possible, then the strongest names, then the earliest joints. So `LeftCollar,
+//!    LeftShoulder, LeftElbow` makes `LeftShoulder` the upper arm (the clavicle is taken), while
+//!    `LeftShoulder, LeftArm` makes it the clavicle; twist joints after the bone they twist
+//!    (`upperarm02.L`, Rigify's `upper_arm.L.001`) stay unmapped, and a finger on the chain past
+//!    the hand never becomes the hand. A chain with no name known at all (an unknown rig) falls
+//!    back to the shape: its two longest segments start at the upper and lower arm (leg), the
+//!    hand (foot) is where the second ends, and the chain's first joint is the shoulder when it
+//!    comes before the upper arm. The toes are the foot's child named like a toe (the smallest
+//!    name when there are several, `toe1-1.L` being the big toe), or its only child in an
+//!    unknown rig.
 //! 5. The spine chain is structural: from the hips to the branch joint, its first joint is the
 //!    spine, the branch joint the upper chest and the one before it the chest (two joints: spine
 //!    and chest; one: spine). A branch joint named `neck` (Biped) is the neck and is left out of
@@ -414,13 +418,11 @@ const PREFIXES: &[&str] = &[
 /// [`PREFIXES`] dropped; separators (`. _ : -` and spaces) dropped. `"mixamorig:LeftArm"` →
 /// `"leftarm"`, `"DEF-upper_arm.L"` → `"upperarml"`, `"Bip01 L Thigh"` → `"lthigh"`.
 pub fn normalized(name: &str) -> String {
-    let (_, tokens) = tokens(name);
-    tokens.concat()
+    tokens(name).concat()
 }
 
-/// The name's lower-case tokens (split at separators) after the prefixes, and whether the
-/// original had any separator-split token at all.
-fn tokens(name: &str) -> (bool, Vec<String>) {
+/// The name's lower-case tokens (split at separators) after the namespace and the prefixes.
+fn tokens(name: &str) -> Vec<String> {
     let lower = name.to_lowercase();
     let mut s = lower.as_str();
     if let Some(i) = s.rfind([':', '|']) {
@@ -437,12 +439,10 @@ fn tokens(name: &str) -> (bool, Vec<String>) {
             }
         }
     }
-    let tokens: Vec<String> = s
-        .split(['.', '_', ':', '-', ' ', '\t'])
+    s.split(['.', '_', ':', '-', ' ', '\t'])
         .filter(|t| !t.is_empty())
         .map(str::to_owned)
-        .collect();
-    (tokens.len() > 1, tokens)
+        .collect()
 }
 
 /// `s` without its trailing digits (`upperarm01` → `upperarm`, `spine001` → `spine`).
@@ -485,7 +485,7 @@ fn side_word(t: &str) -> Option<Side> {
 /// as in `lShldr` and `lfemur`, `*.L`, `*_L`, `L_*`, `Bip01 L *`, three.js's `upper_armL`), then
 /// the stem in the tables.
 fn guess(name: &str) -> NameGuess {
-    let (_, mut toks) = tokens(name);
+    let mut toks = tokens(name);
     // A trailing number token is a segment count (Rigify's twist `upper_arm.L.001`, Godot's
     // `spine.001`): it comes after the side, so it goes first.
     while toks.len() > 1
