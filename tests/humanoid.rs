@@ -1273,3 +1273,34 @@ fn a_huge_skeleton_is_read_by_names_in_linear_time() {
         t.elapsed()
     );
 }
+
+/// Anatomical names without a collar joint (`LeftShoulder, LeftElbow, LeftWrist` straight from
+/// the chest): `LeftShoulder` is the upper arm, as the arm needs one and the shoulder is
+/// optional. Before the required bones counted first, it became the shoulder, and the figure
+/// had no upper arms.
+#[test]
+fn left_shoulder_without_a_collar_is_the_upper_arm() {
+    let side = |p: Part, left: bool| {
+        let part = match p {
+            Part::Shoulder => return None,
+            Part::UpperArm => "Shoulder",
+            Part::LowerArm => "Elbow",
+            Part::Hand => "Wrist",
+            Part::Finger => "Fingers",
+            Part::UpperLeg => "Hip",
+            Part::LowerLeg => "Knee",
+            Part::Foot => "Ankle",
+            Part::Toes => "Toe",
+        };
+        Some(format!("{}{part}", if left { "Left" } else { "Right" }))
+    };
+    let rows = standard("Hips", &["Chest", "Chest2"], "Neck", "Head", &side, false);
+    let central = [
+        ("hips", "Hips"),
+        ("spine", "Chest"),
+        ("chest", "Chest2"),
+        ("neck", "Neck"),
+        ("head", "Head"),
+    ];
+    check_standard("anatomical, no collar", &rows, &central, &side, false);
+}

@@ -31,8 +31,9 @@
 //!    straight line), or from where the leg hangs to its lowest joint. Its joints' names propose
 //!    roles (`shoulder` proposes the clavicle strongly and the upper arm weakly, `shldr` the upper
 //!    arm, `wrist` and `hand` the hand, ...), and the roles shoulder → upper arm → lower arm →
-//!    hand (upper leg → lower leg → foot) are given to joints *in that order along the chain*, as
-//!    many as possible, then the strongest names, then the earliest joints. So `LeftCollar,
+//!    hand (upper leg → lower leg → foot) are given to joints *in that order along the chain*:
+//!    the most required ones, then the most, then the strongest names, then the earliest joints.
+//!    So `LeftCollar,
 //!    LeftShoulder, LeftElbow` makes `LeftShoulder` the upper arm (the clavicle is taken), while
 //!    `LeftShoulder, LeftArm` makes it the clavicle; twist joints after the bone they twist
 //!    (`upperarm02.L`, Rigify's `upper_arm.L.001`) stay unmapped, and a finger on the chain past
@@ -607,14 +608,16 @@ impl Tree<'_> {
     }
 }
 
-/// Gives `roles` to joints of `chain`, in order along it (module doc, step 4): the most roles,
-/// then the strongest names, then the earliest joints. `None` where a role found no joint.
+/// Gives `roles` to joints of `chain`, in order along it (module doc, step 4): the most required
+/// roles (an arm without a clavicle named `LeftShoulder, LeftElbow` has its upper arm, not an
+/// optional shoulder, at `LeftShoulder`), then the most roles, then the strongest names, then
+/// the earliest joints. `None` where a role found no joint.
 fn assign(chain: &[usize], names: &[NameGuess], roles: &[Kind]) -> Vec<Option<usize>> {
     // best[i][r] = the best score for chain[i..] and roles[r..], with the choice made.
-    type Score = (usize, u32, i64);
+    type Score = (usize, usize, u32, i64);
     let m = chain.len();
     let n = roles.len();
-    let mut best = vec![vec![((0usize, 0u32, 0i64), false); n + 1]; m + 1];
+    let mut best = vec![vec![((0usize, 0usize, 0u32, 0i64), false); n + 1]; m + 1];
     for i in (0..m).rev() {
         for r in (0..n).rev() {
             // Skip this joint, or skip this role, or give the role to this joint.
@@ -623,7 +626,8 @@ fn assign(chain: &[usize], names: &[NameGuess], roles: &[Kind]) -> Vec<Option<us
             let s = names[chain[i]].strength(roles[r]);
             let take: Option<Score> = (s > 0).then(|| {
                 let t = best[i + 1][r + 1].0;
-                (t.0 + 1, t.1 + s, t.2 - i as i64)
+                let required = usize::from(!matches!(roles[r], Kind::Shoulder | Kind::Toes));
+                (t.0 + required, t.1 + 1, t.2 + s, t.3 - i as i64)
             });
             let mut pick = (skip_joint, false);
             if skip_role > pick.0 {
