@@ -1304,3 +1304,31 @@ fn left_shoulder_without_a_collar_is_the_upper_arm() {
     ];
     check_standard("anatomical, no collar", &rows, &central, &side, false);
 }
+
+/// Both legs under one `Pelvis` joint beside the spine: the hips are still where legs and spine
+/// meet (`Hips`), the legs are split at the pelvis, and the pelvis itself is no bone.
+#[test]
+fn legs_under_one_pelvis_joint() {
+    let cg = |p: Part, left: bool| {
+        Some(format!(
+            "{}{}",
+            if left { "Left" } else { "Right" },
+            cgspeed_part(p)
+        ))
+    };
+    let mut rows = standard("Hips", &["Spine", "Spine1"], "Neck", "Head", &cg, false);
+    rows.insert(1, row("Pelvis", Some("Hips"), vec3(0.0, 0.98, 0.0)));
+    for r in &mut rows {
+        if r.0.ends_with("UpLeg") {
+            r.1 = Some("Pelvis".to_owned());
+        }
+    }
+    let central = [
+        ("hips", "Hips"),
+        ("spine", "Spine"),
+        ("chest", "Spine1"),
+        ("neck", "Neck"),
+        ("head", "Head"),
+    ];
+    check_standard("pelvis", &rows, &central, &cg, false);
+}
