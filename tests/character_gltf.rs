@@ -1169,3 +1169,72 @@ fn a_json_error_echoing_a_hostile_string_is_one_short_line() {
     assert!(e.len() < 400, "{e}");
     assert!(!e.contains('\u{1b}'), "{e}");
 }
+
+/// Every number of the strip's JSON, one at a time, set to hostile values (0, -1, past the
+/// arrays, u32 and u64 extremes, NaN-free huge floats): never a panic, always one line.
+#[test]
+fn hostile_numbers_in_every_json_field_never_panic() {
+    fn leaves(v: &serde_json::Value, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    path.push(k.clone());
+                    leaves(x, path, out);
+                    path.pop();
+                }
+            }
+            serde_json::Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    path.push(i.to_string());
+                    leaves(x, path, out);
+                    path.pop();
+                }
+            }
+            serde_json::Value::Number(_) => out.push(path.clone()),
+            _ => {}
+        }
+    }
+    let gl = strip(&Strip {
+        joints: 3,
+        ..Strip::default()
+    });
+    let mut full = gl.json.clone();
+    full["buffers"] = json!([{"byteLength": gl.bin.len()}]);
+    let mut paths = Vec::new();
+    leaves(&full, &mut Vec::new(), &mut paths);
+    assert!(paths.len() > 50, "{}", paths.len());
+    let values = [
+        json!(0),
+        json!(1),
+        json!(-1),
+        json!(7),
+        json!(255),
+        json!(65_536),
+        json!(u32::MAX),
+        json!(u64::MAX),
+        json!(1e38),
+        json!(-1e38),
+        json!(0.5),
+    ];
+    for path in &paths {
+        for v in &values {
+            let mut j = full.clone();
+            let mut at = &mut j;
+            for k in path {
+                at = match k.parse::<usize>() {
+                    Ok(i) if at.is_array() => &mut at[i],
+                    _ => &mut at[k.as_str()],
+                };
+            }
+            *at = v.clone();
+            let bytes = g::glb(&serde_json::to_vec(&j).expect("json"), &gl.bin);
+            if let Err(e) = parse(&bytes, FILE, None, None) {
+                let e = e.to_string();
+                assert!(
+                    !e.contains('\n') && e.starts_with("t.glb: "),
+                    "{path:?} = {v}: {e}"
+                );
+            }
+        }
+    }
+}

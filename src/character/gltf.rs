@@ -61,6 +61,12 @@
 //!   integer weights are read as normalized whatever their `normalized` flag says (they are
 //!   renormalised anyway). A joint index past the skin is an error where its weight is above 0,
 //!   and ignored where the weight is 0 (exporters pad unused slots).
+//! - **Joint names** are the nodes' names; an unnamed joint is `node<index>`, a name used twice
+//!   gets `.node<index>` added the second time (clips and retargeting find joints by name), and
+//!   control characters become `_` (a name must not break a BVH line or drive a terminal).
+//! - **Primitives** are merged in order; primitives that share their vertex accessors (one
+//!   vertex array, an index list per material) share their vertices, read once. Each primitive
+//!   is a group of the [`Mesh`], named `meshes[m].primitives[p]`.
 //! - **Sparse accessors** are read (a base of zeros or of the buffer view, then the listed
 //!   elements replaced).
 //! - **External buffers**: a relative path below the `.gltf`'s folder (percent-escapes decoded),
@@ -70,8 +76,13 @@
 //!   of materials, textures and lights change nothing vkskin reads and are accepted; Draco,
 //!   meshopt and any other are refused, named.
 //!
+//! - **Notes** (`Character::notes`): what was ignored (materials, textures, images,
+//!   animations, cameras, morph targets) in one line, and the other skinned nodes not read.
+//!
 //! No panic on hostile input: every count a file claims is checked against the bytes that are
-//! really there before anything is allocated by it.
+//! really there before anything is allocated by it, and all the accessors read together may not
+//! decode more than [`READ_FACTOR`] times the input's bytes (many accessors over the same bytes
+//! would otherwise multiply a small file into gigabytes).
 #![forbid(unsafe_code)]
 
 use std::borrow::Cow;
