@@ -561,7 +561,7 @@ fn not_gltf_at_all() {
     );
     let e = error_of(b"{\"hello\": 1}", None);
     assert!(
-        e.starts_with("t.glb: not glTF 2.0 JSON (a .gltf file is JSON): missing field `asset`"),
+        e.starts_with("t.glb: not glTF 2.0 JSON: missing field `asset`"),
         "{e}"
     );
     let e = error_of(br#"{"asset": {"version": "1.0"}}"#, None);
@@ -1237,4 +1237,32 @@ fn hostile_numbers_in_every_json_field_never_panic() {
             }
         }
     }
+}
+
+#[test]
+fn a_folder_or_a_missing_file_is_one_line() {
+    let dir = scratch("folder.glb");
+    let e = load(&dir, None).unwrap_err().to_string();
+    assert_eq!(e, format!("{}: is a folder, not a file", dir.display()));
+    let e = load(&dir.join("none.glb"), None).unwrap_err().to_string();
+    assert!(
+        e.starts_with(&format!(
+            "{}: cannot read: ",
+            dir.join("none.glb").display()
+        )),
+        "{e}"
+    );
+    // A .bin that is a folder.
+    let gl = strip(&Strip::default());
+    std::fs::write(dir.join("s.gltf"), gl.gltf_json("sub")).expect("write");
+    std::fs::create_dir_all(dir.join("sub")).expect("mkdir");
+    let e = load(&dir.join("s.gltf"), None).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "{}: buffers[0]: {}: is a folder, not a file",
+            dir.join("s.gltf").display(),
+            dir.join("sub").display()
+        )
+    );
 }

@@ -125,13 +125,13 @@ pub fn parse(
     let fail = |message: String| CharacterError::invalid(file, message);
     let (json, blob) = split_container(bytes).map_err(fail)?;
     let root: Root = gltf::json::deserialize::from_slice(json).map_err(|e| {
+        let part = if blob.is_some() {
+            " (the GLB's JSON chunk)"
+        } else {
+            ""
+        };
         fail(format!(
-            "not glTF 2.0 JSON ({}): {}",
-            if blob.is_some() {
-                "the GLB's JSON chunk"
-            } else {
-                "a .gltf file is JSON"
-            },
+            "not glTF 2.0 JSON{part}: {}",
             serde_message(&e.to_string())
         ))
     })?;
