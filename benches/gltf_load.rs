@@ -15,14 +15,23 @@ use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-fn best_of<T>(runs: usize, mut f: impl FnMut() -> T) -> Duration {
-    let mut best = Duration::MAX;
+/// The best of `runs` timings of `a` and of `b`, run alternately, so that a busy machine (the
+/// shared build machine is one) slows both alike rather than whichever ran second.
+fn best_of_each<A, B>(
+    runs: usize,
+    mut a: impl FnMut() -> A,
+    mut b: impl FnMut() -> B,
+) -> (Duration, Duration) {
+    let (mut best_a, mut best_b) = (Duration::MAX, Duration::MAX);
     for _ in 0..runs {
         let t = Instant::now();
-        black_box(f());
-        best = best.min(t.elapsed());
+        black_box(a());
+        best_a = best_a.min(t.elapsed());
+        let t = Instant::now();
+        black_box(b());
+        best_b = best_b.min(t.elapsed());
     }
-    best
+    (best_a, best_b)
 }
 
 /// What the `gltf` crate reads of the same file: every accessor vkskin reads, into vectors.
@@ -59,10 +68,11 @@ fn with_gltf_crate(bytes: &[u8]) -> usize {
 
 fn compare(what: &str, bytes: &[u8], runs: usize) {
     let c = vkskin::character::gltf::parse(bytes, what, None, None).expect("vkskin reads it");
-    let ours = best_of(runs, || {
-        vkskin::character::gltf::parse(bytes, what, None, None)
-    });
-    let theirs = best_of(runs, || with_gltf_crate(bytes));
+    let (ours, theirs) = best_of_each(
+        runs,
+        || vkskin::character::gltf::parse(bytes, what, None, None),
+        || with_gltf_crate(bytes),
+    );
     println!(
         "{what}: {} bytes, {} vertices, {} triangles, {} joints: vkskin {:.3} ms, gltf crate \
          (from_slice + accessors) {:.3} ms, ratio {:.2}",
@@ -88,5 +98,5 @@ fn main() {
     }
     // 400 × 250 = 100,000 vertices, 64 joints.
     let big = gltf_gen::grid(400, 250, 64).glb();
-    compare("generated 100k-vertex glb", &big, 20);
+    compare("generated 100k-vertex glb", &big, 40);
 }

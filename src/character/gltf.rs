@@ -1307,6 +1307,8 @@ impl<'a> Doc<'a> {
                     if base + nv > u32::MAX as usize {
                         return Err(self.fail(format!("{at}: more than 2^32 vertices in all")));
                     }
+                    out.positions.reserve(nv);
+                    weights.reserve(nv);
                     for (v, p) in pos.chunks_exact(3).enumerate() {
                         let p = Vec3::new(p[0], p[1], p[2]);
                         if !p.is_finite() {
@@ -1414,6 +1416,8 @@ impl<'a> Doc<'a> {
             }
             let group = out.groups.len() as u32;
             out.groups.push(at.clone());
+            out.triangles.reserve(idx.len() / 3);
+            out.triangle_group.reserve(idx.len() / 3);
             for t in idx.chunks_exact(3) {
                 let b = base as u32;
                 let tri = if flip {
