@@ -1273,3 +1273,62 @@ fn a_huge_skeleton_is_read_by_names_in_linear_time() {
         t.elapsed()
     );
 }
+
+/// Anatomical names without a collar joint (`LeftShoulder, LeftElbow, LeftWrist` straight from
+/// the chest): `LeftShoulder` is the upper arm, as the arm needs one and the shoulder is
+/// optional. Before the required bones counted first, it became the shoulder, and the figure
+/// had no upper arms.
+#[test]
+fn left_shoulder_without_a_collar_is_the_upper_arm() {
+    let side = |p: Part, left: bool| {
+        let part = match p {
+            Part::Shoulder => return None,
+            Part::UpperArm => "Shoulder",
+            Part::LowerArm => "Elbow",
+            Part::Hand => "Wrist",
+            Part::Finger => "Fingers",
+            Part::UpperLeg => "Hip",
+            Part::LowerLeg => "Knee",
+            Part::Foot => "Ankle",
+            Part::Toes => "Toe",
+        };
+        Some(format!("{}{part}", if left { "Left" } else { "Right" }))
+    };
+    let rows = standard("Hips", &["Chest", "Chest2"], "Neck", "Head", &side, false);
+    let central = [
+        ("hips", "Hips"),
+        ("spine", "Chest"),
+        ("chest", "Chest2"),
+        ("neck", "Neck"),
+        ("head", "Head"),
+    ];
+    check_standard("anatomical, no collar", &rows, &central, &side, false);
+}
+
+/// Both legs under one `Pelvis` joint beside the spine: the hips are still where legs and spine
+/// meet (`Hips`), the legs are split at the pelvis, and the pelvis itself is no bone.
+#[test]
+fn legs_under_one_pelvis_joint() {
+    let cg = |p: Part, left: bool| {
+        Some(format!(
+            "{}{}",
+            if left { "Left" } else { "Right" },
+            cgspeed_part(p)
+        ))
+    };
+    let mut rows = standard("Hips", &["Spine", "Spine1"], "Neck", "Head", &cg, false);
+    rows.insert(1, row("Pelvis", Some("Hips"), vec3(0.0, 0.98, 0.0)));
+    for r in &mut rows {
+        if r.0.ends_with("UpLeg") {
+            r.1 = Some("Pelvis".to_owned());
+        }
+    }
+    let central = [
+        ("hips", "Hips"),
+        ("spine", "Spine"),
+        ("chest", "Spine1"),
+        ("neck", "Neck"),
+        ("head", "Head"),
+    ];
+    check_standard("pelvis", &rows, &central, &cg, false);
+}
