@@ -34,7 +34,19 @@ impl Camera {
     /// for most BVH files, `Vec3::Z` for some); "front" is +Z for Y-up and -Y for Z-up.
     pub fn frame_box(min: Vec3, max: Vec3, up: Vec3, aspect: f32) -> Camera {
         let up = up.try_normalize().unwrap_or(Vec3::Y);
-        let (front, right) = front_right(up);
+        let (front, _) = front_right(up);
+        Camera::frame_box_facing(min, max, up, front, aspect)
+    }
+
+    /// [`Camera::frame_box`] for a figure that faces `front` (a character that faces +X, as
+    /// the Godot man does, is seen from its front too). `front` is made perpendicular to `up`;
+    /// one along `up` falls back to `frame_box`'s.
+    pub fn frame_box_facing(min: Vec3, max: Vec3, up: Vec3, front: Vec3, aspect: f32) -> Camera {
+        let up = up.try_normalize().unwrap_or(Vec3::Y);
+        let front = (front - up * front.dot(up))
+            .try_normalize()
+            .unwrap_or_else(|| front_right(up).0);
+        let right = up.cross(front).normalize();
         let (az, el) = (35f32.to_radians(), 20f32.to_radians());
         let dir = (el.cos() * (az.cos() * front + az.sin() * right) + el.sin() * up).normalize();
         let target = (min + max) * 0.5;
