@@ -28,7 +28,10 @@ fn main() -> ExitCode {
     let result = if args.len() >= 4 {
         run(&args)
     } else {
-        Err("usage: characters CLIP.bvh FRAME OUT.png CHARACTER... (mannequin, .glb, .mhskel)".into())
+        Err(
+            "usage: characters CLIP.bvh FRAME OUT.png CHARACTER... (mannequin, .glb, .mhskel)"
+                .into(),
+        )
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -78,7 +81,10 @@ fn run(args: &[String]) -> Result<(), Error> {
             let (min, max) = rig.box_at(&world).ok_or("no vertices")?;
             let camera = Camera::frame_box_facing(min, max, UP, facing(&rig), w as f32 / h as f32);
             renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
-            renderer.upload_blend(&rig.blend_vertices(BlendMode::Linear)?, rig.joint_from_bind())?;
+            renderer.upload_blend(
+                &rig.blend_vertices(BlendMode::Linear)?,
+                rig.joint_from_bind(),
+            )?;
             renderer.set_blend(BlendMode::Linear)?;
             renderer.set_ground(Some(&Ground::under_box(min, max, UP)))?;
             let tile = renderer.render_frame(&world, &camera)?;
@@ -94,6 +100,11 @@ fn run(args: &[String]) -> Result<(), Error> {
         return Err(format!("the validation layer reported {seen} problem(s)").into());
     }
     picture.save(&out)?;
-    println!("{}: {}x{}", out.display(), picture.width(), picture.height());
+    println!(
+        "{}: {}x{}",
+        out.display(),
+        picture.width(),
+        picture.height()
+    );
     Ok(())
 }

@@ -625,7 +625,8 @@ mod tests {
         assert_eq!(foreign(Path::new("a.GLB"), b""), Some(Foreign::Glb));
         assert_eq!(foreign(Path::new("a.gltf"), b""), Some(Foreign::Gltf));
         assert_eq!(foreign(Path::new("a.fbx"), b""), Some(Foreign::Fbx));
-        assert!(Foreign::Gltf.to_string().contains(FOREIGN_NEXT_STEP));
+        assert!(Foreign::Gltf.to_string().contains(GLTF_NEXT_STEP));
+        assert!(Foreign::Fbx.to_string().contains(FOREIGN_NEXT_STEP));
         // An OBJ given as the clip: by its name, or by its first lines after comments.
         assert!(looks_like_obj(Path::new("m.OBJ"), b""));
         assert!(looks_like_obj(none, b"# Blender\n\nmtllib m.mtl\no Cube\n"));

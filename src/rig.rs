@@ -781,8 +781,9 @@ impl Rig {
             .drain(..)
             .map(RigWarning::Character)
             .collect();
+        // What the file held that vkskin ignores: only with `-v` (or `VKSKIN_LOG=info`).
         for note in &character.notes {
-            log::info!("{note}");
+            log::debug!("{note}");
         }
         hide_groups(
             &mut character.mesh,

@@ -964,12 +964,15 @@ impl<'a> Doc<'a> {
             }
             None => skinned.first().copied().ok_or_else(|| {
                 let with_mesh = nodes.iter().filter(|n| n.mesh.is_some()).count();
+                let count = |n: usize, one: &str, many: &str| {
+                    format!("{n} {}", if n == 1 { one } else { many })
+                };
                 self.fail(format!(
-                    "no skinned mesh: no node has both a mesh and a skin (the file has {} \
-                     meshes, {with_mesh} nodes with a mesh but no skin, and {} skins); export \
-                     the mesh with its armature",
-                    self.root.meshes.len(),
-                    self.root.skins.len()
+                    "no skinned mesh: no node has both a mesh and a skin (the file has {}, {} \
+                     with a mesh but no skin, and {}); export the mesh with its armature",
+                    count(self.root.meshes.len(), "mesh", "meshes"),
+                    count(with_mesh, "node", "nodes"),
+                    count(self.root.skins.len(), "skin", "skins")
                 ))
             }),
         }

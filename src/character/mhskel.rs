@@ -195,9 +195,22 @@ fn parents_first(bones: &[BoneEntry], file: &str) -> Result<Vec<usize>, Characte
         stack.extend(children[i].iter().rev());
     }
     if order.len() != bones.len() {
-        let stuck = (0..bones.len())
-            .find(|i| !order.contains(i))
-            .map_or(String::new(), |i| shown(&bones[i].name));
+        // A bone not reached hangs from a loop, or is in one: walk up its parents until a bone
+        // repeats; that bone is in the loop (one hanging below it is not named).
+        let mut reached = vec![false; bones.len()];
+        for &i in &order {
+            reached[i] = true;
+        }
+        let mut at = (0..bones.len()).find(|&i| !reached[i]).unwrap_or(0);
+        let mut seen = vec![false; bones.len()];
+        while !seen[at] {
+            seen[at] = true;
+            match parent[at] {
+                Some(p) => at = p,
+                None => break,
+            }
+        }
+        let stuck = shown(&bones[at].name);
         return Err(CharacterError::invalid(
             file,
             format!("the bones' parents form a loop (bone \"{stuck}\" is its own ancestor)"),
@@ -346,7 +359,8 @@ fn weights(
             // A reference rig: the default rig beside it says which weight file, and whose
             // parent each of its bones is (for the bones no bone of this rig names).
             let default_path = dir.join("default.mhskel");
-            let default = parse_rig(&read_json(&default_path)?, &shown_path(&default_path))
+            let default = read_json(&default_path)
+                .and_then(|v| parse_rig(&v, &shown_path(&default_path)))
                 .map_err(|e| {
                     CharacterError::invalid(
                         file,

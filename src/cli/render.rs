@@ -315,6 +315,10 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     // Arguments are checked before the (possibly slow) loading and binding.
     output_kind(&job)?;
     let started = Instant::now();
+    if args.gpu.verbose {
+        // The character loaders' details (what a glTF held that is ignored).
+        log::set_max_level(log::LevelFilter::Debug);
+    }
     let rig = load_rig(&args.rig)?;
     render_rig(&job, &rig, started)
 }

@@ -33,8 +33,9 @@
 //! Source joints with no target (CMU's `LowerBack`, `Neck1`) are folded in for free: world
 //! rotations already contain them. Target joints with no source keep their rest rotation (they
 //! turn with their parent). The hips move by the source's hips' path times the legs' length
-//! ratio, turned by `G`, and the whole clip is lifted so that the character's feet are as high
-//! above its rest pose's feet as the clip's are above its own.
+//! ratio, turned by `G`, and the whole clip is lifted so that the character's lowest foot over the
+//! clip comes down to its feet in its bind pose (its ground) — unless the clip is made for the
+//! target's skeleton itself, which then plays exactly as it is.
 //!
 //! No Vulkan here.
 #![forbid(unsafe_code)]
@@ -105,14 +106,13 @@ pub struct Retarget {
 /// The nearest of the six signed axes to `v`.
 fn snap(v: Vec3) -> Vec3 {
     let a = v.abs();
-    let axis = if a.x >= a.y && a.x >= a.z {
+    if a.x >= a.y && a.x >= a.z {
         Vec3::X * v.x.signum()
     } else if a.y >= a.z {
         Vec3::Y * v.y.signum()
     } else {
         Vec3::Z * v.z.signum()
-    };
-    axis
+    }
 }
 
 /// The frame (left, up, forward) of a figure from its landmarks, each axis snapped to the
@@ -156,6 +156,7 @@ impl Retarget {
     /// `target_rest`). `pairs` are (target joint, source joint); `prefer(target joint)` ranks
     /// the candidates for a bone's direction (lower first: the spine before the legs at the
     /// hips, the middle finger at the hand).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         source: &Skeleton,
         source_rest: &[Vec3],
@@ -908,6 +909,21 @@ pub fn bvh_form(skeleton: &Skeleton) -> Skeleton {
     crate::character::bvh_skeleton(&joints, &tips)
 }
 
+/// Whether two skeletons are the same joint for joint: names, parents and rest offsets (to
+/// 1e-6 of the skeleton's size).
+fn same_skeleton(a: &Skeleton, b: &Skeleton) -> bool {
+    let size = b
+        .joints
+        .iter()
+        .map(|j| j.offset.length())
+        .fold(0.0f32, f32::max)
+        .max(f32::MIN_POSITIVE);
+    a.len() == b.len()
+        && a.joints.iter().zip(&b.joints).all(|(x, y)| {
+            x.name == y.name && x.parent == y.parent && x.offset.distance(y.offset) <= 1e-6 * size
+        })
+}
+
 /// `clip` retargeted onto `target` (a BVH-form skeleton, [`bvh_form`]): the new clip, ready to
 /// play on the target, and what was matched.
 pub fn onto(
@@ -928,6 +944,10 @@ pub fn onto(
         target_file,
         options,
     )?;
-    retarget.ground_for(clip);
+    // A clip made for this very skeleton (or `--retarget off`) plays exactly as it is: its own
+    // feet are where its author put them, even where they dip below the rest pose's.
+    if options.mode == Retargeting::Auto && !same_skeleton(&clip.skeleton, target) {
+        retarget.ground_for(clip);
+    }
     Ok((retarget.clip(clip), matching))
 }
