@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+pub mod character;
 pub mod gltf;
 
 /// The shared real-data folder: `$VKSKIN_ASSETS`, else `$CARGO_MANIFEST_DIR/../shared/assets`.
