@@ -467,12 +467,11 @@ pub fn measure(
     }
     let r = fit_rotation(&pairs);
     let angle = |(a, b): &(DVec3, DVec3)| (r * *a).dot(*b).clamp(-1.0, 1.0).acos().to_degrees();
-    for k in 0..9 {
+    for (k, bone) in target_bones.iter().enumerate() {
         let mut e: Vec<f64> = pairs.iter().skip(k).step_by(9).map(angle).collect();
         e.sort_by(f64::total_cmp);
         eprintln!(
-            "  {name} {:?}: median {:.3}° max {:.3}°",
-            target_bones[k],
+            "  {name} {bone:?}: median {:.3}° max {:.3}°",
             percentile(&e, 0.5),
             e[e.len() - 1]
         );
