@@ -554,3 +554,38 @@ fn renders_a_glb_character() {
     let png = std::fs::read(dir.join("x.png")).expect("x.png");
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "a PNG");
 }
+
+/// `--retarget off` onto the clip's own skeleton should write the clip's own motion (the same
+/// joint positions every frame), but the whole clip comes out 2.58 higher: `onto` still runs
+/// `Retarget::ground_for`, which puts the lowest foot over the clip (the walk's toes dip 2.58
+/// below their rest height) at the rest feet's height.
+#[test]
+#[ignore = "BUG: src/retarget/mod.rs ground_for lifts the walk onto its own skeleton by 2.58, even with --retarget off"]
+fn retarget_off_onto_the_same_skeleton_keeps_every_joint() {
+    let dir = scratch("off-same");
+    ok(
+        &dir,
+        &[
+            "retarget",
+            "walk.bvh",
+            "--to",
+            "walk.bvh",
+            "-o",
+            "same.bvh",
+            "--retarget",
+            "off",
+        ],
+    );
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).expect("read");
+    let (_, want) = ch::positions(&read("walk.bvh"), "walk.bvh");
+    let (s, got) = ch::positions(&read("same.bvh"), "same.bvh");
+    for (f, (a, b)) in want.iter().zip(&got).enumerate() {
+        for (j, (p, q)) in a.iter().zip(b).enumerate() {
+            assert!(
+                p.distance(*q) < 0.01,
+                "frame {f}, {}: {q}, the walk's {p}",
+                s.joints[j].name
+            );
+        }
+    }
+}
