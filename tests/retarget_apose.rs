@@ -278,3 +278,50 @@ fn a_mannequin_character_in_an_a_pose_walks() {
         }
     }
 }
+
+/// The A-pose character turned: facing +X (a quarter turn about Y), and Z-up (as many BVH
+/// files and 3ds Max rigs are). The fitted global rotation takes the turn out of the
+/// directions; the retargeter must find it itself (its frame from the landmarks).
+#[test]
+fn a_turned_and_a_z_up_character_still_match() {
+    let (text, clip) = ch::walk();
+    for (what, turn) in [
+        (
+            "facing +X",
+            glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2),
+        ),
+        (
+            "Z up",
+            glam::Quat::from_rotation_x(std::f32::consts::FRAC_PI_2),
+        ),
+    ] {
+        let pose = APose::default();
+        let (mut joints, mut tips) = ch::apose_joints(&pose);
+        for j in &mut joints {
+            j.position = turn * j.position;
+        }
+        for t in &mut tips {
+            t.1 = turn * t.1;
+        }
+        let target = vkskin::character::bvh_skeleton(&joints, &tips);
+        let (out, _) = retarget::onto(
+            &clip,
+            "walk.bvh",
+            &target,
+            what,
+            &RetargetOptions::default(),
+        )
+        .unwrap_or_else(|e| panic!("{what}: {e}"));
+        let written = bvh::write::write(&out.skeleton, &out.motion);
+        let m = ch::measure(
+            &text,
+            &ch::CMU,
+            &target,
+            &written,
+            &ch::bones(pose.naming),
+            &[],
+            what,
+        );
+        m.check();
+    }
+}
