@@ -10,9 +10,7 @@ use clap::Parser;
 /// Prints `log` records to stderr: vkskin's own notes at INFO (such as which device was
 /// chosen, or that facet normals come from derivatives on a device without geometry shaders),
 /// everything else (the validation layer, gpu-allocator's leak report) at WARN and above.
-/// `VKSKIN_LOG=warn` quiets vkskin's notes; `VKSKIN_LOG=info` shows everyone's, and vkskin's
-/// DEBUG details too (what a character file held that vkskin ignores), which `render -v` and
-/// `view -v` also show.
+/// `VKSKIN_LOG=warn` quiets vkskin's notes; `VKSKIN_LOG=info` shows everyone's.
 struct StderrLogger {
     warnings: AtomicUsize,
     everyone_at_info: bool,
@@ -22,7 +20,7 @@ struct StderrLogger {
 impl log::Log for StderrLogger {
     fn enabled(&self, m: &log::Metadata) -> bool {
         m.level() <= log::Level::Warn
-            || (self.everyone_at_info && m.level() <= log::Level::Info)
+            || self.everyone_at_info
             || (self.own_at_info && m.target().starts_with("vkskin"))
     }
 
@@ -57,11 +55,7 @@ fn main() {
         own_at_info: level != "warn",
     }));
     if log::set_logger(logger).is_ok() {
-        log::set_max_level(if level == "info" {
-            log::LevelFilter::Debug
-        } else {
-            log::LevelFilter::Info
-        });
+        log::set_max_level(log::LevelFilter::Info);
     }
 
     let args = match cli::Cli::try_parse_from(help_help(std::env::args_os().collect())) {

@@ -567,6 +567,9 @@ pub struct Rig {
     indices: Vec<u32>,
     support: SupportPoints,
     warnings: Vec<RigWarning>,
+    /// What a character file held that vkskin ignores (textures, materials, MakeHuman's
+    /// helper geometry hidden), one line each; `render -v` prints them.
+    notes: Vec<String>,
 }
 
 impl Rig {
@@ -755,6 +758,7 @@ impl Rig {
             warnings,
             bind_frame: pose.frame,
             bind_reason: pose.reason,
+            notes: Vec::new(),
         })
     }
 
@@ -781,10 +785,8 @@ impl Rig {
             .drain(..)
             .map(RigWarning::Character)
             .collect();
-        // What the file held that vkskin ignores: only with `-v` (or `VKSKIN_LOG=info`).
-        for note in &character.notes {
-            log::debug!("{note}");
-        }
+        // What the file held that vkskin ignores: `render -v` and `view -v` print them.
+        let notes = std::mem::take(&mut character.notes);
         hide_groups(
             &mut character.mesh,
             &options.hide,
@@ -841,12 +843,19 @@ impl Rig {
             warnings,
             bind_frame: None,
             bind_reason: "the character's own bind pose".to_string(),
+            notes,
         })
     }
 
     /// The frame the mesh was bound in (`None`: the rest pose) and why that pose was chosen.
     pub fn bind_pose(&self) -> (Option<usize>, &str) {
         (self.bind_frame, &self.bind_reason)
+    }
+
+    /// What the character file held that vkskin ignores, one line each (empty for an OBJ or
+    /// the mannequin).
+    pub fn notes(&self) -> &[String] {
+        &self.notes
     }
 
     /// The BVH's name in messages (its path, or what [`Rig::from_clip`] was told).

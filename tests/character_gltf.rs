@@ -607,8 +607,8 @@ fn no_skinned_mesh() {
         .remove("skin");
     assert_eq!(
         error(&gl),
-        "t.glb: no skinned mesh: no node has both a mesh and a skin (the file has 1 meshes, 1 \
-         nodes with a mesh but no skin, and 1 skins); export the mesh with its armature"
+        "t.glb: no skinned mesh: no node has both a mesh and a skin (the file has 1 mesh, 1 \
+         node with a mesh but no skin, and 1 skin); export the mesh with its armature"
     );
 }
 

@@ -452,7 +452,6 @@ fn the_makehuman_rigs_of_the_shared_assets_load() {
 /// ancestors b4 → b3 → b2 → b1 → b3 loop, is called "its own ancestor"; and for `b0` its own
 /// parent, `b5` again.
 #[test]
-#[ignore = "BUG: src/character/mhskel.rs parents_first names a bone below the loop as its own ancestor"]
 fn a_parent_loop_names_a_bone_of_the_loop() {
     let mut rig = rig_json(Some("weights.mhw"));
     rig["bones"]["b1"]["parent"] = json!("b3");
@@ -474,7 +473,6 @@ fn a_parent_loop_names_a_bone_of_the_loop() {
 /// `read_json(&default_path)` returns the bare read error first ("default.mhskel: cannot read:
 /// No such file or directory"), which does not say which rig wanted it.
 #[test]
-#[ignore = "BUG: src/character/mhskel.rs weights(): a missing default.mhskel is not named as the reference rig's"]
 fn a_reference_rig_without_its_default_rig_says_why_it_is_needed() {
     let dir = write_rig("reference-alone", &rig_json(Some("weights.mhw")));
     let reference = json!({

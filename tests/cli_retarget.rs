@@ -560,7 +560,6 @@ fn renders_a_glb_character() {
 /// `Retarget::ground_for`, which puts the lowest foot over the clip (the walk's toes dip 2.58
 /// below their rest height) at the rest feet's height.
 #[test]
-#[ignore = "BUG: src/retarget/mod.rs ground_for lifts the walk onto its own skeleton by 2.58, even with --retarget off"]
 fn retarget_off_onto_the_same_skeleton_keeps_every_joint() {
     let dir = scratch("off-same");
     ok(

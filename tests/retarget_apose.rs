@@ -210,7 +210,6 @@ fn the_walk_onto_its_own_skeleton_is_the_walk_lifted_onto_its_ground() {
 /// keeping the clip's own height above its rest feet (times the scale), as the module
 /// documentation of `src/retarget/mod.rs` says it does.
 #[test]
-#[ignore = "BUG: retarget::Retarget::ground_for lifts a clip onto its own skeleton by 2.58 (src/retarget/mod.rs)"]
 fn the_walk_onto_its_own_skeleton_is_the_walk() {
     walk_onto_itself(false);
 }

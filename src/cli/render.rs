@@ -315,11 +315,13 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     // Arguments are checked before the (possibly slow) loading and binding.
     output_kind(&job)?;
     let started = Instant::now();
-    if args.gpu.verbose {
-        // The character loaders' details (what a glTF held that is ignored).
-        log::set_max_level(log::LevelFilter::Debug);
-    }
     let rig = load_rig(&args.rig)?;
+    if args.gpu.verbose && !args.quiet {
+        // What a character file held that vkskin ignores (textures, materials, ...).
+        for note in rig.notes() {
+            eprintln!("vkskin: info: {note}");
+        }
+    }
     render_rig(&job, &rig, started)
 }
 

@@ -152,10 +152,12 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             path: args.crowd.crowd_path,
         }))
     } else {
-        if args.gpu.verbose {
-            log::set_max_level(log::LevelFilter::Debug);
-        }
         let rig = load_rig(&args.rig)?;
+        if args.gpu.verbose {
+            for note in rig.notes() {
+                eprintln!("vkskin: info: {note}");
+            }
+        }
         // The player may show any frame: all are checked first, as `render` checks its own.
         rig.check_every_frame()?;
         Shown::Figure(Box::new(rig))

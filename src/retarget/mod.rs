@@ -73,8 +73,14 @@ pub struct Retarget {
     source_of: Vec<Option<usize>>,
     /// Per target joint: (target joint, source joint) its bone direction is measured to.
     toward: Vec<Option<(usize, usize)>>,
-    /// Per target joint: the rest swing `S_b` (for an unmapped joint, unused).
-    swing: Vec<Quat>,
+    /// Per target joint: `G⁻¹ · S_b`, the rest swing (for an unmapped joint, unused) after the
+    /// turn back into the source's frame.
+    unturn_swing: Vec<Quat>,
+    /// Per target joint: whether the per-frame swing onto the source's actual direction can
+    /// change anything. It cannot when the source's end of the bone is a direct child with no
+    /// position channels: then its direction *is* `W_a · d_A`, which the target bone already
+    /// follows exactly, and the correction (two square roots, an arc) is skipped.
+    correct: Vec<bool>,
     /// Source frame → target frame.
     g: Quat,
     /// Target lengths per source length (the legs' ratio).
@@ -282,7 +288,18 @@ impl Retarget {
         for &j in &spine_chain {
             in_spine[j] = true;
         }
+        let unturn_swing = swing.iter().map(|&sw| g.conjugate() * sw).collect();
+        let correct = (0..n)
+            .map(|t| match (source_of[t], toward[t]) {
+                (Some(s), Some((_, sc))) => {
+                    source.joints[sc].parent != Some(s) || source.joints[sc].has_position_channels()
+                }
+                _ => false,
+            })
+            .collect();
         Ok(Retarget {
+            unturn_swing,
+            correct,
             spine_chain,
             in_spine,
             source_head: source_landmarks.head,
@@ -292,7 +309,6 @@ impl Retarget {
             target: target.clone(),
             source_of,
             toward,
-            swing,
             g,
             scale: lt / ls,
             up: ft.y_axis,
@@ -343,10 +359,9 @@ impl Retarget {
                 // The hips' ancestors (a handle root above them) keep the rest rotation.
                 _ if self.above_hips[t] => Quat::IDENTITY,
                 Some(s) => {
-                    let mut q =
-                        (self.g * rot(&source_world[s]) * self.g.conjugate() * self.swing[t])
-                            .normalize();
-                    if let Some((c, sc)) = self.toward[t] {
+                    // G · W_a · G⁻¹ · S_b, with G⁻¹ · S_b computed once.
+                    let mut q = (self.g * rot(&source_world[s]) * self.unturn_swing[t]).normalize();
+                    if let (Some((c, sc)), true) = (self.toward[t], self.correct[t]) {
                         // Onto the source's actual direction (a rotated twist joint between s
                         // and sc bends it away from W_a · d_A).
                         let want = self.g * (pos(&source_world[sc]) - pos(&source_world[s]));
