@@ -18,6 +18,10 @@
 //! and prints (b)/(a) per joint (the goal's ratio) and per frame, and (c)/(a) per frame (what
 //! retargeting adds to a player's CPU frame).
 //!
+//! `-- --breakdown` times, instead, the steps of `Retarget::pose` one at a time (a Mat4 → Quat
+//! conversion, a normalized product, the swing correction, the per-frame allocation), for
+//! finding where its time goes.
+//!
 //! The pairs: the built-in demo walk onto an A-pose, renamed (Mixamo-style), re-proportioned
 //! copy of its own skeleton built in memory (always), and, when the shared assets are there,
 //! the CMU walk onto the Godot male base mesh (`character::load` of its .glb).
@@ -70,7 +74,11 @@ fn apose_of(source: &Skeleton) -> Skeleton {
             // The upper arm's own offset (shoulder → upper arm) stays: the arm turns about it.
             _ if j.name == "LeftArm" || j.name == "RightArm" => Chain::Arm(0.0),
             Some((Chain::Arm(_), _)) => {
-                let side = if j.name.starts_with("Left") { -1.0 } else { 1.0 };
+                let side = if j.name.starts_with("Left") {
+                    -1.0
+                } else {
+                    1.0
+                };
                 Chain::Arm(side)
             }
             Some((Chain::Leg, _) | (_, "LeftUpLeg" | "RightUpLeg")) => Chain::Leg,
@@ -226,8 +234,141 @@ fn pair(what: &str, clip: &Clip, target: &Skeleton, quick: bool) {
     );
 }
 
+/// What `Retarget::pose`'s steps cost one at a time, on the demo walk's own world matrices and
+/// local rotations (every joint of every frame), in ns per call: the evidence for
+/// BENCHMARKS.md's "why". The calls are independent (each result goes to its own slot), so a
+/// figure is the step's throughput cost; inside `pose` each joint runs its steps one after the
+/// other, so the latencies of their square roots and divisions add up on top.
+fn breakdown(clip: &Clip, quick: bool) {
+    let frames = clip.frame_count();
+    let n = clip.skeleton.len();
+    let mut mats: Vec<Mat4> = Vec::with_capacity(frames * n);
+    let mut w = Vec::new();
+    for f in 0..frames {
+        clip.world_at_frame(f, &mut w);
+        mats.extend_from_slice(&w);
+    }
+    // The same frames' local rotations, for world rotations as products of quaternions.
+    let locals: Vec<Quat> = (0..frames)
+        .flat_map(|f| (0..n).map(move |j| (f, j)))
+        .map(|(f, j)| clip.local(j, f).rotation)
+        .collect();
+    let parents: Vec<Option<usize>> = clip.skeleton.joints.iter().map(|j| j.parent).collect();
+    let repeats = if quick { 5 } else { 11 };
+    let passes = 200;
+    let calls = passes * mats.len();
+    let g = Quat::from_rotation_y(0.3);
+    let s = Quat::from_rotation_z(0.2);
+    let rot = |m: &Mat4| Quat::from_mat3(&glam::Mat3::from_mat4(*m));
+    let mut out = vec![Quat::IDENTITY; mats.len()];
+    println!(
+        "pose's steps one at a time ({} matrices of the demo walk, {calls} calls a run, median of {repeats}):",
+        mats.len()
+    );
+    let mut step = |name: &str, f: &dyn Fn(usize) -> Quat| {
+        let t = runs(repeats, || {
+            for _ in 0..passes {
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = f(k);
+                }
+                black_box(&out);
+            }
+        });
+        println!("  {name:<72} {:6.1} ns", t.0 * 1e9 / calls as f64);
+    };
+    step("Mat4 -> Quat: Quat::from_mat3(&Mat3::from_mat4(m))", &|k| {
+        rot(&mats[k])
+    });
+    step("  the same + normalize (pose's `rot`)", &|k| {
+        rot(&mats[k]).normalize()
+    });
+    step("Quat::normalize", &|k| locals[k].normalize());
+    step("quaternion product", &|k| locals[k] * g);
+    step(
+        "G * W * G^-1 * S_b + normalize (pose's mapped joint)",
+        &|k| (g * locals[k] * g.conjugate() * s).normalize(),
+    );
+    step(
+        "  the same with G^-1 * S_b precomputed, no normalize",
+        &|k| g * locals[k] * s,
+    );
+    let have_want = |k: usize| {
+        let m = &mats[k];
+        (
+            locals[k] * m.x_axis.truncate(),
+            m.w_axis.truncate() - mats[k / n * n].w_axis.truncate() + Vec3::Y,
+        )
+    };
+    step(
+        "correction: 2 Vec3 normalize + from_rotation_arc + product + normalize",
+        &|k| {
+            let (have, want) = have_want(k);
+            (Quat::from_rotation_arc(have.normalize(), want.normalize()) * locals[k]).normalize()
+        },
+    );
+    step(
+        "  the same as (a x b, |a||b| + a.b) normalized once, then the product",
+        &|k| {
+            let (have, want) = have_want(k);
+            let c = have.cross(want);
+            let w = (have.length_squared() * want.length_squared()).sqrt() + have.dot(want);
+            Quat::from_xyzw(c.x, c.y, c.z, w).normalize() * locals[k]
+        },
+    );
+    step("  only the vectors of the correction (have, want)", &|k| {
+        let (have, want) = have_want(k);
+        Quat::from_xyzw(have.x, have.y, want.x, want.y)
+    });
+    // The world rotations of a whole frame, as pose gets them (converted from the walk's
+    // matrices) and as the walk could hand them over (products of the local quaternions, the
+    // parent's first: a dependent chain down each limb).
+    let mut wq = vec![Quat::IDENTITY; n];
+    let t_prod = runs(repeats, || {
+        for _ in 0..passes {
+            for f in 0..frames {
+                for j in 0..n {
+                    let p = parents[j].map_or(Quat::IDENTITY, |p| wq[p]);
+                    wq[j] = p * locals[f * n + j];
+                }
+                black_box(&wq);
+            }
+        }
+    });
+    let t_conv = runs(repeats, || {
+        for _ in 0..passes {
+            for f in 0..frames {
+                for j in 0..n {
+                    wq[j] = rot(&mats[f * n + j]).normalize();
+                }
+                black_box(&wq);
+            }
+        }
+    });
+    println!(
+        "  {:<72} {:6.1} ns",
+        "a frame's world rotations, per joint: from the matrices (pose's way)",
+        t_conv.0 * 1e9 / calls as f64
+    );
+    println!(
+        "  {:<72} {:6.1} ns",
+        "  as products of the local quaternions down the tree (the walk's way)",
+        t_prod.0 * 1e9 / calls as f64
+    );
+    let t_alloc = runs(repeats, || {
+        for _ in 0..passes * frames {
+            let v: Vec<Quat> = Vec::with_capacity(black_box(n));
+            black_box(&v);
+        }
+    });
+    println!(
+        "  {:<72} {:6.1} ns per frame",
+        format!("Vec::<Quat>::with_capacity({n}) and its drop (pose's world_rot)"),
+        t_alloc.0 * 1e9 / (passes * frames) as f64
+    );
+}
+
 fn main() {
-    // `cargo bench` passes `--bench`; only `--quick` is read.
+    // `cargo bench` passes `--bench`; only `--quick` and `--breakdown` are read.
     let quick = std::env::args().any(|a| a == "--quick");
     let walk_clip = Clip::new(
         bvh::parse(demo::walk_bvh(2).as_bytes(), "demo walk").expect("the demo walk parses"),
@@ -240,10 +381,17 @@ fn main() {
         &apose,
         quick,
     );
+    if std::env::args().any(|a| a == "--breakdown") {
+        breakdown(&walk_clip, quick);
+        return;
+    }
     if let Some(a) = assets() {
         let cmu = a.join("bvh/pybvh__cmu_12_01_walk.bvh");
         let godot = a.join("mesh/godot-male-base-mesh/male_base_mesh.glb");
-        match (bvh::load(&cmu), vkskin::character::load(&godot, &Default::default())) {
+        match (
+            bvh::load(&cmu),
+            vkskin::character::load(&godot, &Default::default()),
+        ) {
             (Ok(b), Ok(c)) => pair(
                 "CMU 12_01 walk -> Godot male base mesh",
                 &Clip::new(b, TranslationMode::Auto),
