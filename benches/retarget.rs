@@ -209,6 +209,32 @@ fn pair(what: &str, clip: &Clip, target: &Skeleton, quick: bool) {
             black_box(&target_world);
         }
     });
+    // `VKSKIN_RETARGET_DUMP=FILE`: every frame's target joint positions, one line per frame,
+    // appended to FILE; for checking that a faster `pose` still gives the same poses (compare
+    // the files of two builds).
+    if let Some(file) = std::env::var_os("VKSKIN_RETARGET_DUMP") {
+        use std::io::Write;
+        let mut text = String::new();
+        for w in &source_world {
+            rt.pose(w, &mut locals);
+            walk(
+                target,
+                locals.iter().map(LocalTransform::matrix),
+                &mut target_world,
+            );
+            for m in &target_world {
+                let p = m.w_axis;
+                text += &format!("{} {} {} ", p.x, p.y, p.z);
+            }
+            text += "\n";
+        }
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&file)
+            .and_then(|mut f| f.write_all(text.as_bytes()))
+            .expect("write the dump");
+    }
     let ns = |t: f64| t * 1e9 / per_run as f64; // per frame
     let show = |name: &str, (m, lo, hi): (f64, f64, f64), joints: usize, whose: &str| {
         println!(
