@@ -127,8 +127,8 @@ fn the_measures_see_a_copied_clip_on_an_a_pose() {
 }
 
 /// The walk onto its own skeleton (in BVH form: other channel orders): every joint, every
-/// frame, where the walk has it, after `lift` along +Y (0 for the strict test).
-fn walk_onto_itself(allow_lift: bool) {
+/// frame, where the walk has it.
+fn walk_onto_itself() {
     let (_, clip) = ch::walk();
     let target = retarget::bvh_form(&clip.skeleton);
     let (out, _) = retarget::onto(
@@ -144,23 +144,18 @@ fn walk_onto_itself(allow_lift: bool) {
     let (s, got) = ch::positions(&written, "out.bvh");
     assert_eq!(s.len(), clip.skeleton.len());
     assert_eq!(want.len(), got.len());
-    let rest = clip.skeleton.rest_positions();
     let height = {
-        let (lo, hi) = rest
+        let (lo, hi) = clip
+            .skeleton
+            .rest_positions()
             .iter()
             .fold((Vec3::MAX, Vec3::MIN), |(a, b), &p| (a.min(p), b.max(p)));
         (hi - lo).max_element()
     };
-    // The one lift the whole clip may have: the hips' at frame 0.
-    let lift = if allow_lift {
-        Vec3::Y * (got[0][0].y - want[0][0].y)
-    } else {
-        Vec3::ZERO
-    };
     let mut worst = (0.0f32, 0, 0);
     for (f, (a, b)) in want.iter().zip(&got).enumerate() {
         for (j, (p, q)) in a.iter().zip(b).enumerate() {
-            let d = (*p + lift).distance(*q);
+            let d = p.distance(*q);
             if d > worst.0 {
                 worst = (d, f, j);
             }
@@ -168,7 +163,7 @@ fn walk_onto_itself(allow_lift: bool) {
     }
     assert!(
         worst.0 <= 1e-3 * height,
-        "the walk onto itself (lift {lift}) moves joint {} at frame {} by {} ({} there, the \
+        "the walk onto itself moves joint {} at frame {} by {} ({} there, the \
          walk's {})",
         s.joints[worst.2].name,
         worst.1,
@@ -176,42 +171,14 @@ fn walk_onto_itself(allow_lift: bool) {
         got[worst.1][worst.2],
         want[worst.1][worst.2]
     );
-    if allow_lift {
-        // The lift is the one `Retarget::ground_for` documents: the lowest foot over the
-        // clip put at the rest feet's height.
-        let feet = ["LeftFoot", "LeftToe", "RightFoot", "RightToe"].map(|n| ch::find(&s, n));
-        let low = |frames: &[Vec<Vec3>]| {
-            frames
-                .iter()
-                .flat_map(|p| feet.iter().map(|&j| p[j].y))
-                .fold(f32::INFINITY, f32::min)
-        };
-        let rest_low = feet
-            .iter()
-            .map(|&j| rest[j].y)
-            .fold(f32::INFINITY, f32::min);
-        assert!(
-            (lift.y - (rest_low - low(&want))).abs() <= 1e-3 * height,
-            "lift {lift}, the walk's lowest foot {} under its rest feet {rest_low}",
-            low(&want)
-        );
-    }
 }
 
-/// Up to one vertical lift, the walk onto itself is the walk.
-#[test]
-fn the_walk_onto_its_own_skeleton_is_the_walk_lifted_onto_its_ground() {
-    walk_onto_itself(true);
-}
-
-/// The walk onto its own skeleton should give the walk back exactly, but the whole clip comes
-/// out 2.58 units higher: the walk's toes dip 2.58 below their rest height at frame 0, and
-/// `Retarget::ground_for` puts the clip's lowest foot at the character's rest feet, instead of
-/// keeping the clip's own height above its rest feet (times the scale), as the module
-/// documentation of `src/retarget/mod.rs` says it does.
+/// The walk onto its own skeleton gives the walk back exactly: no lift onto the rest feet,
+/// although the walk's toes dip 2.58 below their rest height at frame 0 (the first version
+/// lifted the whole clip by that much).
 #[test]
 fn the_walk_onto_its_own_skeleton_is_the_walk() {
-    walk_onto_itself(false);
+    walk_onto_itself();
 }
 
 /// A mannequin on the A-pose skeleton as a `Character` (mesh + smooth weights), and the walk

@@ -12,25 +12,11 @@ mod common;
 
 use std::path::Path;
 
-use glam::{DMat3, DVec3, Mat4, Vec3};
+use common::character::{self as ch, Bones, CMU};
 use vkskin::anim::{bvh, Clip, Skeleton, TranslationMode};
+use vkskin::retarget::humanoid::{self, Bone};
 use vkskin::retarget::{self, RetargetOptions};
 
-/// The bones measured, as (from, to) joint names, in the order: left upper arm, left forearm,
-/// right upper arm, right forearm, left thigh, left shin, right thigh, right shin, hips → head.
-type Bones = [(&'static str, &'static str); 9];
-
-const CMU: Bones = [
-    ("LeftArm", "LeftForeArm"),
-    ("LeftForeArm", "LeftHand"),
-    ("RightArm", "RightForeArm"),
-    ("RightForeArm", "RightHand"),
-    ("LeftUpLeg", "LeftLeg"),
-    ("LeftLeg", "LeftFoot"),
-    ("RightUpLeg", "RightLeg"),
-    ("RightLeg", "RightFoot"),
-    ("Hips", "Head"),
-];
 const DAZ: Bones = [
     ("lShldr", "lForeArm"),
     ("lForeArm", "lHand"),
@@ -87,58 +73,27 @@ const ANATOMICAL: Bones = [
     ("Hips", "Head"),
 ];
 
-/// Every frame's joint positions of a BVH text, as any reader would place them.
-fn positions(text: &str, file: &str) -> (Skeleton, Vec<Vec<Vec3>>) {
-    let clip = Clip::new(
-        bvh::parse(text.as_bytes(), file).expect("parse"),
-        TranslationMode::Auto,
-    );
-    let mut world: Vec<Mat4> = Vec::new();
-    let frames = (0..clip.frame_count())
-        .map(|f| {
-            clip.world_at_frame(f, &mut world);
-            world.iter().map(|m| m.w_axis.truncate()).collect()
-        })
-        .collect();
-    (clip.skeleton.clone(), frames)
-}
-
-fn find(skeleton: &Skeleton, name: &str) -> usize {
-    skeleton
-        .find(name)
-        .unwrap_or_else(|| panic!("no joint {name}"))
-}
-
-/// The rotation R minimising Σ |R·a − b|² over the pairs (Kabsch, by the polar decomposition
-/// of the correlation matrix, computed by iteration: no SVD dependency).
-fn fit_rotation(pairs: &[(DVec3, DVec3)]) -> DMat3 {
-    let mut m = DMat3::ZERO;
-    for (a, b) in pairs {
-        m += DMat3::from_cols(*b * a.x, *b * a.y, *b * a.z);
-    }
-    // Polar decomposition: R = M (MᵀM)^(-1/2), by Newton's iteration R ← (R + R⁻ᵀ)/2.
-    let mut r = m;
-    for _ in 0..100 {
-        let inv_t = r.inverse().transpose();
-        r = (r + inv_t) * 0.5;
-    }
-    r
-}
-
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    let k = ((sorted.len() - 1) as f64 * p).round() as usize;
-    sorted[k]
-}
-
-/// Retargets `clip_file` onto `target` and checks the three measures; returns the direction
-/// errors' (median, p95, max) in degrees.
+/// Retargets the clip at `source_path` onto `target`, writes it as BVH, reads it back and
+/// checks the issue's measures ([`ch::measure`]: from the two files' joint positions only).
 fn check_pair(
     source_path: &Path,
     source_bones: &Bones,
     target: &Skeleton,
     target_name: &str,
     target_bones: &Bones,
-) -> (f64, f64, f64) {
+) {
+    // The target's feet and toes as the retargeter finds them: its ground is their rest height.
+    let map = humanoid::find(target, &target.rest_positions());
+    let feet: Vec<&str> = [
+        Bone::LeftFoot,
+        Bone::LeftToes,
+        Bone::RightFoot,
+        Bone::RightToes,
+    ]
+    .iter()
+    .filter_map(|&b| map.get(b))
+    .map(|j| target.joints[j].name.as_str())
+    .collect();
     let source_text = std::fs::read_to_string(source_path).expect("read");
     let source_name = source_path.display().to_string();
     let clip = Clip::new(
@@ -153,124 +108,30 @@ fn check_pair(
         &RetargetOptions::default(),
     )
     .unwrap_or_else(|e| panic!("{e}"));
-    let written = bvh::write::write(&out.skeleton, &out.motion);
-    let (ss, sp) = positions(&source_text, &source_name);
-    let (ts, tp) = positions(&written, "retargeted.bvh");
-    assert_eq!(sp.len(), tp.len(), "same frames");
     assert_eq!(out.frame_time(), clip.frame_time(), "same frame time");
-
-    let dirs = |s: &Skeleton, p: &[Vec3], bones: &Bones| -> Vec<DVec3> {
-        bones
-            .iter()
-            .map(|(a, b)| (p[find(s, b)] - p[find(s, a)]).as_dvec3().normalize())
-            .collect()
-    };
-    let mut pairs = Vec::new();
-    for f in 0..sp.len() {
-        let (a, b) = (
-            dirs(&ss, &sp[f], source_bones),
-            dirs(&ts, &tp[f], target_bones),
-        );
-        pairs.extend(a.into_iter().zip(b));
-    }
-    let r = fit_rotation(&pairs);
-    let mut errors: Vec<f64> = pairs
-        .iter()
-        .map(|(a, b)| (r * *a).dot(*b).clamp(-1.0, 1.0).acos().to_degrees())
-        .collect();
-    for k in 0..9 {
-        let mut e: Vec<f64> = pairs
-            .iter()
-            .skip(k)
-            .step_by(9)
-            .map(|(a, b)| (r * *a).dot(*b).clamp(-1.0, 1.0).acos().to_degrees())
-            .collect();
-        e.sort_by(f64::total_cmp);
-        eprintln!(
-            "  {:?}: median {:.3}° max {:.3}°",
-            target_bones[k],
-            percentile(&e, 0.5),
-            e[e.len() - 1]
-        );
-    }
-    errors.sort_by(f64::total_cmp);
-    let (median, p95, max) = (
-        percentile(&errors, 0.5),
-        percentile(&errors, 0.95),
-        errors[errors.len() - 1],
+    let written = bvh::write::write(&out.skeleton, &out.motion);
+    let m = ch::measure(
+        &source_text,
+        source_bones,
+        target,
+        &written,
+        target_bones,
+        &feet,
+        &format!("{source_name} -> {target_name}"),
     );
-
-    // Bone lengths: every joint's distance to its parent, over the frames.
-    for j in 0..ts.len() {
-        let Some(p) = ts.joints[j].parent else {
-            continue;
-        };
-        let rest = tp[0][j].distance(tp[0][p]);
-        for frame in &tp {
-            let l = frame[j].distance(frame[p]);
-            assert!(
-                (l - rest).abs() <= 1e-4 * rest.max(1e-3) + 1e-5,
-                "{source_name} -> {target_name}: bone {} changes length: {rest} -> {l}",
-                ts.joints[j].name
-            );
-        }
-    }
-
-    // The hips' path: target − its start = k · R · (source − its start), k fitted.
-    let (sh, th) = (find(&ss, source_bones[8].0), find(&ts, target_bones[8].0));
-    let (s0, t0) = (sp[0][sh].as_dvec3(), tp[0][th].as_dvec3());
-    let (mut num, mut den) = (0.0, 0.0);
-    for f in 0..sp.len() {
-        let a = r * (sp[f][sh].as_dvec3() - s0);
-        let b = tp[f][th].as_dvec3() - t0;
-        num += a.dot(b);
-        den += a.dot(a);
-    }
-    let leg = |s: &Skeleton, p: &[Vec3], bones: &Bones| -> f64 {
-        [4, 5, 6, 7]
-            .iter()
-            .map(|&k| {
-                let (a, b) = bones[k];
-                p[find(s, a)].distance(p[find(s, b)]) as f64
-            })
-            .sum::<f64>()
-            / 2.0
-    };
-    let ratio = leg(&ts, &tp[0], target_bones) / leg(&ss, &sp[0], source_bones);
-    let height = {
-        let (lo, hi) = tp[0].iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), &p| {
-            (lo.min(p), hi.max(p))
-        });
-        (hi - lo).max_element() as f64
-    };
-    if den > 1e-12 {
-        let k = num / den;
-        assert!(
-            (k / ratio - 1.0).abs() <= 0.15,
-            "{source_name} -> {target_name}: the hips' path is scaled {k}, the legs' ratio is {ratio}"
-        );
-        let worst = (0..sp.len())
-            .map(|f| {
-                let a = r * (sp[f][sh].as_dvec3() - s0) * k;
-                let b = tp[f][th].as_dvec3() - t0;
-                (a - b).length()
-            })
-            .fold(0.0, f64::max);
-        assert!(
-            worst <= 0.05 * height,
-            "{source_name} -> {target_name}: the hips' path is off by {worst} (height {height})"
-        );
-    }
     eprintln!(
-        "{source_name} -> {target_name}: directions median {median:.3}°, p95 {p95:.3}°, max \
-         {max:.3}°; legs' ratio {ratio:.3}; {} frames",
-        sp.len()
+        "{}: directions median {:.3}°, p95 {:.3}°, max {:.3}°; legs' ratio {:.3}",
+        m.name, m.median, m.p95, m.max, m.legs_ratio
     );
+    m.check();
+    // The character's lowest foot over the clip comes down to its feet in its bind pose.
     assert!(
-        median <= 1.0 && p95 <= 3.0 && max <= 10.0,
-        "{source_name} -> {target_name}: directions median {median}°, p95 {p95}°, max {max}°"
+        (m.lowest_foot - m.rest_foot).abs() <= 1e-3 * m.height,
+        "{}: the lowest foot {} against the rest feet {}",
+        m.name,
+        m.lowest_foot,
+        m.rest_foot
     );
-    (median, p95, max)
 }
 
 fn character(assets: &Path, file: &str) -> (Skeleton, String) {

@@ -350,7 +350,10 @@ impl Retarget {
         let n = self.target.len();
         out.clear();
         let mut world_rot: Vec<Quat> = Vec::with_capacity(n);
-        let rot = |m: &Mat4| Quat::from_mat3(&Mat3::from_mat4(*m)).normalize();
+        // A world matrix of a BVH pose is a rotation and a translation: its 3×3 part is
+        // orthonormal, so the quaternion is unit to rounding (the locals are normalised once,
+        // at the end, rather than every product on the way).
+        let rot = |m: &Mat4| Quat::from_mat3(&Mat3::from_mat4(*m));
         let pos = |m: &Mat4| m.w_axis.truncate();
         for t in 0..n {
             let parent = self.target.joints[t].parent;
@@ -360,7 +363,7 @@ impl Retarget {
                 _ if self.above_hips[t] => Quat::IDENTITY,
                 Some(s) => {
                     // G · W_a · G⁻¹ · S_b, with G⁻¹ · S_b computed once.
-                    let mut q = (self.g * rot(&source_world[s]) * self.unturn_swing[t]).normalize();
+                    let mut q = self.g * rot(&source_world[s]) * self.unturn_swing[t];
                     if let (Some((c, sc)), true) = (self.toward[t], self.correct[t]) {
                         // Onto the source's actual direction (a rotated twist joint between s
                         // and sc bends it away from W_a · d_A).
