@@ -408,12 +408,19 @@ impl Retarget {
             }
         }
         for t in 0..n {
-            let parent_rot = self.target.joints[t]
-                .parent
-                .map_or(Quat::IDENTITY, |p| world_rot[p]);
+            // A joint with no source turns with its parent: its local rotation is exactly the
+            // rest's, the identity (no product to round, nothing to normalise).
+            let rotation = if self.source_of[t].is_none() || self.above_hips[t] {
+                Quat::IDENTITY
+            } else {
+                let parent_rot = self.target.joints[t]
+                    .parent
+                    .map_or(Quat::IDENTITY, |p| world_rot[p]);
+                (parent_rot.conjugate() * world_rot[t]).normalize()
+            };
             out.push(LocalTransform {
                 translation: self.target.joints[t].offset,
-                rotation: (parent_rot.conjugate() * world_rot[t]).normalize(),
+                rotation,
             });
         }
         // The hips' place: the source's, relative to its rest, scaled and turned, from the
