@@ -417,19 +417,7 @@ fn four_or_fewer(influences: &[(u32, f32)]) -> Option<VertexWeights> {
             }
         }
     }
-    let list = &mut list[..n];
-    list.sort_unstable_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-    let total: f64 = list.iter().map(|(_, w)| w).sum();
-    let &(strongest, _) = list.first()?;
-    let mut vw = VertexWeights {
-        joints: [strongest; 4],
-        weights: [0.0; 4],
-    };
-    for (k, &(j, w)) in list.iter().enumerate() {
-        vw.joints[k] = j;
-        vw.weights[k] = (w / total) as f32;
-    }
-    Some(vw)
+    VertexWeights::strongest_four(&mut list[..n])
 }
 
 /// A local node transform, checked finite.

@@ -80,9 +80,16 @@ impl VertexWeights {
                 None => list.push((j, w as f64)),
             }
         }
-        // Strongest first; among equals the lower joint index first.
+        VertexWeights::strongest_four(&mut list)
+    }
+
+    /// The last steps of [`VertexWeights::from_influences`], for a list of distinct joints with
+    /// weights above 0 (in `f64`), in any order: sorted strongest first (among equals the lower
+    /// joint index first), cut to four, renormalised. `None` for an empty list. (The glTF
+    /// reader calls it on a list of its own, kept on the stack.)
+    pub fn strongest_four(list: &mut [(u32, f64)]) -> Option<Self> {
         list.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-        list.truncate(4);
+        let list = &list[..list.len().min(4)];
         // In f64: four weights near f32::MAX must not overflow to an infinite total.
         let total: f64 = list.iter().map(|(_, w)| w).sum();
         let &(strongest, _) = list.first()?;
