@@ -446,7 +446,7 @@ fn retarget_off_names_the_first_joint_that_differs() {
     );
     assert!(err.contains("walk.bvh"), "{err}");
     assert!(
-        err.contains("mixamorig:Hips") && err.contains("\"Hips\""),
+        err.contains("its joint \"mixamorig:Hips\" is not in the clip"),
         "{err}"
     );
     // The same skeleton joint for joint passes with --retarget off.

@@ -69,6 +69,8 @@ pub struct RetargetError(pub String);
 #[derive(Clone, Debug)]
 pub struct Retarget {
     target: Skeleton,
+    /// The same rig on both sides ([`Retarget::copy`]): every joint's motion copied.
+    copy: bool,
     /// Per target joint: its source joint.
     source_of: Vec<Option<usize>>,
     /// Per target joint: (target joint, source joint) its bone direction is measured to.
@@ -172,6 +174,7 @@ impl Retarget {
         target_landmarks: Landmarks,
         pairs: &[(usize, usize)],
         prefer: impl Fn(usize) -> u32,
+        own_swing: impl Fn(usize) -> bool,
     ) -> Result<Retarget, RetargetError> {
         let n = target.len();
         let mut source_of = vec![None; n];
@@ -239,11 +242,15 @@ impl Retarget {
             }
             toward[t] = best.map(|(_, c, sc)| (c, sc));
         }
-        // The swings, parents first: a joint with no direction of its own (a hand without
-        // fingers) takes its nearest mapped ancestor's, so it keeps its rest angle to it.
+        // The swings, parents first. Only the limbs' long bones get one of their own
+        // (`own_swing`): their rest directions are the posture (T against A). Every other joint
+        // (the hips, the spine, the clavicles, hands, feet, fingers, the face) takes its nearest
+        // mapped ancestor's, so it keeps its own rest angle to it and turns as the source's turns
+        // from its rest: a MakeHuman jaw whose rest points another way than the clip's keeps its
+        // own, and the character's face at the clip's rest is its own face.
         for t in 0..n {
             swing[t] = match (source_of[t], toward[t]) {
-                (Some(s), Some((c, sc))) => {
+                (Some(s), Some((c, sc))) if own_swing(t) => {
                     let dt = (target_rest[c] - target_rest[t]).normalize();
                     let ds = (g * (source_rest[sc] - source_rest[s])).normalize();
                     Quat::from_rotation_arc(dt, ds)
@@ -283,21 +290,24 @@ impl Retarget {
             }
         }
         spine_chain.reverse();
+        // The joints the spine's turn applies to: from the first above the hips to the one
+        // below the head (the hips keep theirs, or the thighs would shear against the pelvis;
+        // the head keeps its own, which is the source's).
         let mut in_spine = vec![false; n];
-        in_spine[target_landmarks.hips] = true;
-        for &j in &spine_chain {
+        for &j in spine_chain.iter().take(spine_chain.len().saturating_sub(1)) {
             in_spine[j] = true;
         }
         let unturn_swing = swing.iter().map(|&sw| g.conjugate() * sw).collect();
         let correct = (0..n)
             .map(|t| match (source_of[t], toward[t]) {
-                (Some(s), Some((_, sc))) => {
+                (Some(s), Some((_, sc))) if own_swing(t) => {
                     source.joints[sc].parent != Some(s) || source.joints[sc].has_position_channels()
                 }
                 _ => false,
             })
             .collect();
         Ok(Retarget {
+            copy: false,
             unturn_swing,
             correct,
             spine_chain,
@@ -319,6 +329,83 @@ impl Retarget {
             target_rest: target_rest.to_vec(),
             lift: 0.0,
         })
+    }
+
+    /// The same rig on both sides ([`same_structure`]): every joint's motion copied, turned
+    /// into the target's frame by the rotation that best takes the source's rest joints onto
+    /// the target's (a Z-up MakeHuman BVH onto its Y-up `.mhskel`), `local_b = G · local_a ·
+    /// G⁻¹`, and the roots' places the source's turned and scaled by the skeletons' size ratio.
+    /// No rest-pose swing, no lift: the rig's own posture is the clip's, and a clip for this
+    /// very skeleton comes back unchanged.
+    pub fn copy(
+        source_rest: &[Vec3],
+        target: &Skeleton,
+        target_rest: &[Vec3],
+        pairs: &[(usize, usize)],
+    ) -> Retarget {
+        let n = target.len();
+        let mut source_of = vec![None; n];
+        for &(t, s) in pairs {
+            source_of[t] = Some(s);
+        }
+        let centre = |points: &mut dyn Iterator<Item = Vec3>| {
+            let (sum, count) = points.fold((Vec3::ZERO, 0usize), |(s, c), p| (s + p, c + 1));
+            sum / count.max(1) as f32
+        };
+        let cs = centre(&mut pairs.iter().map(|&(_, s)| source_rest[s]));
+        let ct = centre(&mut pairs.iter().map(|&(t, _)| target_rest[t]));
+        let g = best_rotation(
+            pairs
+                .iter()
+                .map(|&(t, s)| (source_rest[s] - cs, target_rest[t] - ct)),
+        );
+        let spread = |points: &mut dyn Iterator<Item = f32>| points.sum::<f32>();
+        let (ss, st) = (
+            spread(
+                &mut pairs
+                    .iter()
+                    .map(|&(_, s)| source_rest[s].distance_squared(cs)),
+            ),
+            spread(
+                &mut pairs
+                    .iter()
+                    .map(|&(t, _)| target_rest[t].distance_squared(ct)),
+            ),
+        );
+        let scale = if ss > 0.0 && st > 0.0 {
+            (st / ss).sqrt()
+        } else {
+            1.0
+        };
+        let landmarks = Landmarks {
+            hips: 0,
+            head: 0,
+            legs: [[0; 3]; 2],
+            toes: [None; 2],
+        };
+        Retarget {
+            copy: true,
+            unturn_swing: vec![g.conjugate(); n],
+            correct: vec![false; n],
+            spine_chain: Vec::new(),
+            in_spine: vec![false; n],
+            source_head: 0,
+            above_hips: vec![false; n],
+            root: 0,
+            root_to_hips: Vec3::ZERO,
+            target: target.clone(),
+            source_of,
+            toward: vec![None; n],
+            g,
+            scale,
+            up: Vec3::Y,
+            source_hips: 0,
+            source_hips_rest: Vec3::ZERO,
+            target_hips_rest: Vec3::ZERO,
+            target_landmarks: landmarks,
+            target_rest: target_rest.to_vec(),
+            lift: 0.0,
+        }
     }
 
     /// The target skeleton.
@@ -387,16 +474,7 @@ impl Retarget {
         // (hips to head, and what hangs from it unmapped) puts the head where the source's is,
         // seen from the hips; the arms' and legs' own rotations are kept, so their directions
         // stay exact.
-        let mut p = Vec3::ZERO;
-        for &j in &self.spine_chain {
-            if let Some(parent) = self.target.joints[j].parent {
-                p += world_rot[parent] * self.target.joints[j].offset;
-            }
-        }
-        let want =
-            self.g * (pos(&source_world[self.source_head]) - pos(&source_world[self.source_hips]));
-        if p.length_squared() > 0.0 && want.length_squared() > 0.0 {
-            let turn = Quat::from_rotation_arc(p.normalize(), want.normalize());
+        if let Some(turn) = self.spine_turn(source_world, &world_rot) {
             for t in 0..n {
                 if self.in_spine[t] {
                     world_rot[t] = (turn * world_rot[t]).normalize();
@@ -428,9 +506,53 @@ impl Retarget {
         // rest rotation (identity), so the root goes where the hips must be minus the rest
         // offsets in between (any rotation of the source's joints above its hips is already in
         // the hips' own world rotation).
+        if self.copy {
+            // Each root where the source's is, turned and scaled.
+            for (t, joint) in self.target.joints.iter().enumerate() {
+                if let (None, Some(s)) = (joint.parent, self.source_of[t]) {
+                    out[t].translation = self.g * pos(&source_world[s]) * self.scale;
+                }
+            }
+            return;
+        }
         let moved = self.g * (pos(&source_world[self.source_hips]) - self.source_hips_rest);
         let hips = self.target_hips_rest + moved * self.scale + self.up * self.lift;
         out[self.root].translation = hips - self.root_to_hips;
+    }
+
+    /// The one turn of the spine (about its first joint above the hips) that puts the head on
+    /// the source's hips → head direction, seen from the hips. With `a` the hips → first spine
+    /// joint (fixed: the hips keep their rotation) and `b` the first spine joint → head, the
+    /// head must land at `t·ŵ` for the unit direction `ŵ` wanted: `|t·ŵ − a| = |b|` gives `t`
+    /// (the far root of the quadratic), and the turn is the arc from `b` to `t·ŵ − a`. `None`
+    /// where there is nothing to turn or no such point (a head nearer the hips than the spine
+    /// allows).
+    fn spine_turn(&self, source_world: &[Mat4], world_rot: &[Quat]) -> Option<Quat> {
+        let chain = &self.spine_chain;
+        let (&first, rest) = chain.split_first()?;
+        if rest.is_empty() {
+            return None;
+        }
+        let offset = |j: usize| {
+            let parent = self.target.joints[j].parent.unwrap_or(j);
+            world_rot[parent] * self.target.joints[j].offset
+        };
+        let a = offset(first);
+        let b: Vec3 = rest.iter().map(|&j| offset(j)).sum();
+        let pos = |m: &Mat4| m.w_axis.truncate();
+        let want = (self.g
+            * (pos(&source_world[self.source_head]) - pos(&source_world[self.source_hips])))
+        .try_normalize()?;
+        let ab = a.dot(want);
+        let disc = ab * ab - a.length_squared() + b.length_squared();
+        if disc < 0.0 || b.length_squared() == 0.0 {
+            return None;
+        }
+        let c = want * (ab + disc.sqrt()) - a;
+        Some(Quat::from_rotation_arc(
+            b.try_normalize()?,
+            c.try_normalize()?,
+        ))
     }
 
     /// How high the target's feet are above its rest feet, at a pose.
@@ -750,34 +872,39 @@ pub fn between(
     let mut target_of_source: Vec<Option<usize>> = vec![None; source.len()];
     let mut pairs: Vec<(usize, usize)> = Vec::new();
     let mut target_taken = vec![false; target.len()];
-    if options.mode == Retargeting::Off {
-        // Joint for joint: same count, same names, same parents.
-        for (i, t) in target.joints.iter().enumerate() {
-            let s = source.joints.get(i);
-            let same = s.is_some_and(|s| {
-                s.name == t.name
-                    && s.parent.map(|p| &source.joints[p].name)
-                        == t.parent.map(|p| &target.joints[p].name)
-            });
-            if !same {
-                return Err(RetargetError(format!(
-                    "--retarget off: {source_file} and {target_file} differ at joint {} (\"{}\" \
-                     against \"{}\"); leave --retarget auto to retarget",
-                    i + 1,
-                    s.map_or("none".into(), |s| crate::input::shown(&s.name)),
-                    crate::input::shown(&t.name)
-                )));
-            }
-            pairs.push((i, i));
+    // The same rig on both sides (the same joint names under the same parents, in any order):
+    // every joint is paired with its namesake and its motion copied (see `Retarget::copy`).
+    let by_name = same_structure(source, target);
+    if options.mode == Retargeting::Off || (by_name.is_ok() && options.map.is_none()) {
+        if options.map.is_some() {
+            return Err(RetargetError(
+                "--map has no use with --retarget off (the clip's joints are the character's, \
+                 joint for joint)"
+                    .into(),
+            ));
         }
-        if source.len() != target.len() {
-            return Err(RetargetError(format!(
-                "--retarget off: {source_file} has {} joints and {target_file} {}",
-                source.len(),
-                target.len()
-            )));
-        }
-    } else {
+        let pairs = by_name.map_err(|joint| {
+            RetargetError(format!(
+                "--retarget off: {source_file} is not made for {target_file}: its joint \
+                 \"{}\" {}; leave --retarget auto to retarget",
+                crate::input::shown(&target.joints[joint].name),
+                match source.find(&target.joints[joint].name) {
+                    None => "is not in the clip".to_string(),
+                    Some(_) => "hangs from another parent in the clip".to_string(),
+                }
+            ))
+        })?;
+        let retarget = Retarget::copy(source_rest, target, target_rest, &pairs);
+        return Ok((
+            retarget,
+            Matching {
+                source: hs,
+                target: ht,
+                pairs,
+            },
+        ));
+    }
+    {
         // The user's pairs first: each fills the bone it is on the other side.
         let mut user_pairs = Vec::new();
         if let Some(map) = &options.map {
@@ -898,6 +1025,22 @@ pub fn between(
         lt,
         &pairs,
         prefer,
+        // The limbs' long bones: their rest directions are the posture (T against A).
+        |t| {
+            matches!(
+                ht.bone_of(t),
+                Some(
+                    Bone::LeftUpperArm
+                        | Bone::LeftLowerArm
+                        | Bone::RightUpperArm
+                        | Bone::RightLowerArm
+                        | Bone::LeftUpperLeg
+                        | Bone::LeftLowerLeg
+                        | Bone::RightUpperLeg
+                        | Bone::RightLowerLeg
+                )
+            )
+        },
     )
     .map_err(|e| RetargetError(format!("{source_file} onto {target_file}: {e}")))?;
     Ok((
@@ -934,19 +1077,65 @@ pub fn bvh_form(skeleton: &Skeleton) -> Skeleton {
     crate::character::bvh_skeleton(&joints, &tips)
 }
 
-/// Whether two skeletons are the same joint for joint: names, parents and rest offsets (to
-/// 1e-6 of the skeleton's size).
-fn same_skeleton(a: &Skeleton, b: &Skeleton) -> bool {
-    let size = b
+/// The (target joint, source joint) pairs when the two skeletons are one rig: as many joints,
+/// each target joint's name in the source under a parent of the same name (in any order: a
+/// MakeHuman BVH lists a joint's children in another order than its `.mhskel`). Else the first
+/// target joint that is not so.
+fn same_structure(source: &Skeleton, target: &Skeleton) -> Result<Vec<(usize, usize)>, usize> {
+    let index: std::collections::HashMap<&str, usize> = source
         .joints
         .iter()
-        .map(|j| j.offset.length())
-        .fold(0.0f32, f32::max)
-        .max(f32::MIN_POSITIVE);
-    a.len() == b.len()
-        && a.joints.iter().zip(&b.joints).all(|(x, y)| {
-            x.name == y.name && x.parent == y.parent && x.offset.distance(y.offset) <= 1e-6 * size
-        })
+        .enumerate()
+        .map(|(i, j)| (j.name.as_str(), i))
+        .collect();
+    fn parent_name(s: &Skeleton, p: Option<usize>) -> Option<&str> {
+        p.map(|p| s.joints[p].name.as_str())
+    }
+    let mut pairs = Vec::with_capacity(target.len());
+    for (t, joint) in target.joints.iter().enumerate() {
+        match index.get(joint.name.as_str()) {
+            Some(&s)
+                if parent_name(source, source.joints[s].parent)
+                    == parent_name(target, joint.parent) =>
+            {
+                pairs.push((t, s))
+            }
+            _ => return Err(t),
+        }
+    }
+    if source.len() != target.len() || index.len() != source.len() {
+        // A joint of the clip the character lacks (or a name used twice).
+        return Err(target.len().saturating_sub(1));
+    }
+    Ok(pairs)
+}
+
+/// The rotation `R` that best takes each `a` onto its `b` (least squares: Kabsch's problem),
+/// as the orthogonal factor of the polar decomposition of `Σ b·aᵀ`, by Newton's iteration
+/// `R ← (R + R⁻ᵀ)/2`. The identity where the points do not pin a rotation down (all in a
+/// line, or a mirror fits best).
+fn best_rotation(pairs: impl Iterator<Item = (Vec3, Vec3)>) -> Quat {
+    let mut m = glam::DMat3::ZERO;
+    for (a, b) in pairs {
+        let (a, b) = (a.as_dvec3(), b.as_dvec3());
+        m += glam::DMat3::from_cols(b * a.x, b * a.y, b * a.z);
+    }
+    if !(m.determinant()
+        > 1e-12
+            * m.to_cols_array()
+                .iter()
+                .map(|x| x * x)
+                .sum::<f64>()
+                .powf(1.5))
+    {
+        return Quat::IDENTITY;
+    }
+    let mut r = m;
+    for _ in 0..60 {
+        r = (r + r.inverse().transpose()) * 0.5;
+    }
+    let q = glam::DQuat::from_mat3(&r).normalize();
+    Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32)
 }
 
 /// `clip` retargeted onto `target` (a BVH-form skeleton, [`bvh_form`]): the new clip, ready to
@@ -969,9 +1158,9 @@ pub fn onto(
         target_file,
         options,
     )?;
-    // A clip made for this very skeleton (or `--retarget off`) plays exactly as it is: its own
-    // feet are where its author put them, even where they dip below the rest pose's.
-    if options.mode == Retargeting::Auto && !same_skeleton(&clip.skeleton, target) {
+    // A clip made for this very rig plays as it is: its own feet are where its author put
+    // them, even where they dip below the rest pose's.
+    if !retarget.copy {
         retarget.ground_for(clip);
     }
     Ok((retarget.clip(clip), matching))
