@@ -1120,14 +1120,9 @@ fn best_rotation(pairs: impl Iterator<Item = (Vec3, Vec3)>) -> Quat {
         let (a, b) = (a.as_dvec3(), b.as_dvec3());
         m += glam::DMat3::from_cols(b * a.x, b * a.y, b * a.z);
     }
-    if !(m.determinant()
-        > 1e-12
-            * m.to_cols_array()
-                .iter()
-                .map(|x| x * x)
-                .sum::<f64>()
-                .powf(1.5))
-    {
+    let size: f64 = m.to_cols_array().iter().map(|x| x * x).sum();
+    let det = m.determinant();
+    if det.is_nan() || det <= 1e-12 * size.powf(1.5) {
         return Quat::IDENTITY;
     }
     let mut r = m;
