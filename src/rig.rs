@@ -151,6 +151,70 @@ impl RigOptions {
         if self.hide.len() > obj::MAX_HIDE_PATTERNS {
             return Err(RigError::TooManyHides(self.hide.len()));
         }
+        self.check_character_flags()
+    }
+
+    /// Refuses a flag that would be silently ignored: the retargeting flags without a
+    /// character, the placing and binding flags with one (a character carries its own frame
+    /// and weights; the clip is retargeted onto it, not placed in it).
+    fn check_character_flags(&self) -> Result<(), RigError> {
+        let refuse = |message: String| Err(RigError::Flags(message));
+        let mesh = self.mesh.as_deref();
+        let mesh_is_character = mesh.is_some_and(crate::character::is_character_file);
+        if !self.is_character() {
+            for (flag, given) in [
+                ("--map", self.map.is_some()),
+                ("--node", self.node.is_some()),
+                (
+                    "--retarget off",
+                    self.retarget == crate::retarget::Retargeting::Off,
+                ),
+            ] {
+                if given {
+                    return refuse(format!(
+                        "{flag} applies to a character of its own skeleton (--mesh C.glb, \
+                         C.gltf or R.mhskel, or --skeleton): without one the mesh is made for \
+                         the clip"
+                    ));
+                }
+            }
+            return Ok(());
+        }
+        if let (true, Some(_)) = (mesh_is_character, &self.skeleton) {
+            return refuse(format!(
+                "--skeleton gives an OBJ its rig, but {} is a character with a skeleton of its \
+                 own: leave --skeleton out",
+                crate::input::shown_path(mesh.unwrap_or(Path::new("")))
+            ));
+        }
+        let gltf = mesh.and_then(crate::character::extension);
+        if self.node.is_some() && !matches!(gltf.as_deref(), Some("glb" | "gltf")) {
+            return refuse("--node names a node of a glTF mesh (--mesh C.glb or C.gltf)".into());
+        }
+        // An OBJ with a BVH skeleton is placed as an OBJ is (`--up`, `--scale`, `--offset`,
+        // `--bind`); every other character is its own frame and weights.
+        let bvh_skeleton = self
+            .skeleton
+            .as_deref()
+            .and_then(crate::character::extension)
+            .is_some_and(|e| e == "bvh");
+        if !bvh_skeleton {
+            for (flag, given) in [
+                ("--up", self.up.is_some()),
+                ("--scale", self.scale != 1.0),
+                ("--offset", self.offset != Offset::Auto),
+                ("--bind", self.bind != BindSource::Auto),
+                ("--bind-pose", self.bind_pose != BindPose::Auto),
+            ] {
+                if given {
+                    return refuse(format!(
+                        "{flag} does not apply to a character with a skeleton of its own: it is \
+                         drawn in its own frame with its own weights, and the clip is \
+                         retargeted onto it"
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 
@@ -311,6 +375,9 @@ pub fn check_mannequin_joints(skeleton: &Skeleton, file: &str) -> Result<(), Rig
 /// What making a [`Rig`] can fail with. One line each, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
+    /// Flags that do not go together (one that would be silently ignored).
+    #[error("{0}")]
+    Flags(String),
     /// A character that could not be read ([`crate::character`]).
     #[error("{0}")]
     Character(#[from] crate::character::CharacterError),
@@ -834,8 +901,10 @@ impl Rig {
                 unweighted: 0,
                 unknown_bones: Vec::new(),
             },
+            // Linear by default when some vertex has several joints (a rigid binding of an OBJ
+            // on a BVH skeleton stays rigid, with no warning that weights change nothing).
+            weighted: weights.iter().any(|w| w.weights[1] > 0.0),
             weights,
-            weighted: true,
             joint_from_bind,
             vertices,
             indices,

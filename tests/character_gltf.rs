@@ -110,12 +110,23 @@ fn a_two_joint_strip_in_glb() {
     // The root has six channels, the other joint three (BVH form).
     assert_eq!(c.skeleton.joints[0].channels.len(), 6);
     assert_eq!(c.skeleton.joints[1].channels.len(), 3);
-    // One end site, half the parent bone past the leaf.
+    // One end site past the leaf, along its bone, as far as the vertices it carries reach
+    // (the top of the strip), and at least half the parent bone.
     assert_eq!(c.skeleton.end_sites.len(), 1);
     assert_eq!(c.skeleton.end_sites[0].parent, 1);
+    let joint = c.joint_positions()[1];
+    let reach = c
+        .mesh
+        .positions
+        .iter()
+        .zip(&c.weights)
+        .filter(|(_, w)| w.strongest() == 1)
+        .map(|(p, _)| p.y - joint.y)
+        .fold(0.0f32, f32::max);
+    assert!(reach >= 0.5, "the strip reaches {reach} past its top joint");
     assert!(close(
         c.skeleton.end_sites[0].offset,
-        Vec3::new(0.0, 0.5, 0.0)
+        Vec3::new(0.0, reach, 0.0)
     ));
 }
 

@@ -588,3 +588,76 @@ fn retarget_off_onto_the_same_skeleton_keeps_every_joint() {
         }
     }
 }
+
+/// A flag that would be silently ignored is refused, in one line naming it, before any work:
+/// the placing and binding flags with a character (it has its own frame and weights), the
+/// retargeting flags without one, and `--skeleton` with a character mesh.
+#[test]
+fn flags_that_do_not_apply_are_refused() {
+    let dir = scratch("flags");
+    write(&dir, "map.json", r#"{"LeftArm": "mixamorig:LeftArm"}"#);
+    let with_glb = |extra: &[&str]| {
+        let mut args = vec!["skin", "walk.bvh", "--mesh", "apose.glb", "--frame", "1"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", "posed.obj"]);
+        args.iter().map(|s| s.to_string()).collect::<Vec<String>>()
+    };
+    for (extra, flag) in [
+        (vec!["--scale", "2"], "--scale"),
+        (vec!["--up", "z"], "--up"),
+        (vec!["--offset", "1,2,3"], "--offset"),
+        (vec!["--bind", "nearest"], "--bind"),
+        (vec!["--bind-pose", "rest"], "--bind-pose"),
+        (vec!["--skeleton", "walk.bvh"], "--skeleton"),
+    ] {
+        let args = with_glb(&extra);
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let err = refused(&dir, &refs, flag, "posed.obj");
+        assert!(
+            err.contains("character") || err.contains("apose.glb"),
+            "{extra:?}: {err}"
+        );
+    }
+    for (extra, flag) in [
+        (vec!["--map", "map.json"], "--map"),
+        (vec!["--node", "mesh"], "--node"),
+        (vec!["--retarget", "off"], "--retarget off"),
+    ] {
+        let mut args = vec!["skin", "walk.bvh", "--frame", "1"];
+        args.extend_from_slice(&extra);
+        args.extend_from_slice(&["-o", "posed.obj"]);
+        let err = refused(&dir, &args, flag, "posed.obj");
+        assert!(err.contains("applies to a character"), "{extra:?}: {err}");
+    }
+}
+
+/// A map's mistakes are the map's: a joint given twice is refused, and a pair that takes a
+/// required bone away names the map file, not only the skeleton left without it.
+#[test]
+fn a_map_that_breaks_the_matching_is_named() {
+    let dir = scratch("mapblame");
+    write(
+        &dir,
+        "twice.json",
+        r#"{"LeftArm": "mixamorig:LeftArm", "LeftArm": "mixamorig:RightArm"}"#,
+    );
+    let err = refused(
+        &dir,
+        &[
+            "retarget", "walk.bvh", "--to", "apose.glb", "--map", "twice.json", "-o", "out.bvh",
+        ],
+        "twice.json",
+        "out.bvh",
+    );
+    assert!(err.contains("\"LeftArm\" is given twice"), "{err}");
+    write(&dir, "away.json", r#"{"LeftArm": "mixamorig:LeftUpLeg"}"#);
+    let err = refused(
+        &dir,
+        &[
+            "retarget", "walk.bvh", "--to", "apose.glb", "--map", "away.json", "-o", "out.bvh",
+        ],
+        "away.json",
+        "out.bvh",
+    );
+    assert!(err.contains("missing"), "{err}");
+}

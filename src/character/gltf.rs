@@ -51,9 +51,12 @@
 //! - **Joint order**: parents first, depth first (each joint's children in `skin.joints`
 //!   order), so that a BVH written from it nests as the glTF hierarchy does; the `JOINTS_n`
 //!   indices are remapped to that order.
-//! - **End sites**: a leaf joint with a parent gets a tip half its parent bone's length further
-//!   along the parent → joint direction (a leaf at its parent's position, and a lone root, get
-//!   none). glTF has no end sites; the tip only draws the last bone of a chain.
+//! - **End sites**: a leaf joint with a parent gets a tip along the parent → joint direction,
+//!   as far as the vertices it carries reach (the head's tip at the top of the head: the Godot
+//!   man's head joint sits at the base of the skull, 3 cm above the neck's), and at least half
+//!   its parent bone's length (a leaf at its parent's position, and a lone root, get none).
+//!   glTF has no end sites; the tip draws the last bone of a chain (a mannequin made from a
+//!   retargeted BVH has a head because of it).
 //! - **Primitive modes**: `TRIANGLES` is read; any other mode (points, lines, strips, fans) is
 //!   skipped with one warning; a mesh left with no triangle primitive is an error.
 //! - **Weights**: finite and non-negative or an error; renormalised to sum to 1; up to four
@@ -418,6 +421,51 @@ fn four_or_fewer(influences: &[(u32, f32)]) -> Option<VertexWeights> {
         }
     }
     VertexWeights::strongest_four(&mut list[..n])
+}
+
+/// The End Sites of the leaf joints (see the module's notes): along the parent → joint
+/// direction, as far as the vertices whose strongest joint it is reach, at least half the
+/// parent bone.
+fn leaf_tips(
+    joints: &[BindJoint],
+    positions: &[Vec3],
+    weights: &[VertexWeights],
+) -> Vec<(usize, Vec3)> {
+    let mut has_child = vec![false; joints.len()];
+    for j in joints {
+        if let Some(p) = j.parent {
+            has_child[p] = true;
+        }
+    }
+    let mut reach = vec![0.0f32; joints.len()];
+    let dir: Vec<Option<Vec3>> = joints
+        .iter()
+        .map(|j| {
+            let p = j.parent?;
+            (j.position - joints[p].position).try_normalize()
+        })
+        .collect();
+    for (v, w) in positions.iter().zip(weights) {
+        let j = w.strongest() as usize;
+        let leaf = has_child.get(j) == Some(&false);
+        if let (true, Some(d)) = (leaf, dir.get(j).copied().flatten()) {
+            let along = (*v - joints[j].position).dot(d);
+            if along.is_finite() {
+                reach[j] = reach[j].max(along);
+            }
+        }
+    }
+    joints
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !has_child[*i])
+        .filter_map(|(i, j)| {
+            let p = j.parent?;
+            let bone = j.position.distance(joints[p].position);
+            let d = dir[i]?;
+            Some((i, j.position + d * reach[i].max(0.5 * bone)))
+        })
+        .collect()
 }
 
 /// A local node transform, checked finite.
@@ -1138,27 +1186,10 @@ impl<'a> Doc<'a> {
                 position,
             });
         }
-        // End sites: half the parent bone on past each leaf.
-        let mut has_child = vec![false; nj];
-        for j in &joints {
-            if let Some(p) = j.parent {
-                has_child[p] = true;
-            }
-        }
-        let tips: Vec<(usize, Vec3)> = joints
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| !has_child[*i])
-            .filter_map(|(i, j)| {
-                let p = j.parent?;
-                let d = j.position - joints[p].position;
-                (d.length() > 0.0).then(|| (i, j.position + 0.5 * d))
-            })
-            .collect();
-
         let mut warnings = Vec::new();
         let (mesh_out, weights) =
             self.read_mesh(mi, mesh, &a, nj, &new_of, skin_index.value(), &mut warnings)?;
+        let tips = leaf_tips(&joints, &mesh_out.positions, &weights);
         let skeleton = bvh_skeleton(&joints, &tips);
 
         let mut notes = Vec::new();

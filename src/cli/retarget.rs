@@ -158,10 +158,11 @@ pub fn run_retarget(args: RetargetArgs) -> Result<(), super::Error> {
         .map_err(|e| format!("{source} onto {target_name}: {e}"))?;
     let text = vkskin::anim::bvh::write::write(&out.skeleton, &out.motion);
     vkskin::output::AtomicFile::write_file(&args.output, text.as_bytes())?;
+    let frames = out.frame_count();
     outln!(
-        "wrote {} ({} frames of {} joints; {} of them driven by the clip)",
+        "wrote {} ({frames} frame{} of {} joints; {} of them matched to the clip's)",
         vkskin::input::shown_path(&args.output),
-        out.frame_count(),
+        if frames == 1 { "" } else { "s" },
         out.skeleton.len(),
         matching.pairs.len()
     )

@@ -92,8 +92,7 @@ pub struct Retarget {
     source_hips: usize,
     source_hips_rest: Vec3,
     target_hips_rest: Vec3,
-    /// Target rest hips position minus the target root's: where the root goes is the hips'
-    /// place minus this (the joints above the hips keep their rest rotation).
+    /// The target's hips, head, legs and toes (the feet for [`Retarget::ground_for`]).
     target_landmarks: Landmarks,
     /// The target's rest world positions.
     target_rest: Vec<Vec3>,
@@ -127,12 +126,22 @@ fn snap(v: Vec3) -> Vec3 {
 /// nearest signed axis: real rigs stand axis-aligned, and snapping keeps a slightly leaning rest
 /// spine from tilting the whole clip.
 fn figure_frame(rest: &[Vec3], l: &Landmarks) -> Result<Mat3, RetargetError> {
-    let up = snap(rest[l.head] - rest[l.hips]);
+    let rise = rest[l.head] - rest[l.hips];
+    if rise.length_squared() == 0.0 || !rise.is_finite() {
+        return Err(RetargetError(
+            "the head sits on the hips in the rest pose: cannot tell up (is the rest pose a \
+             standing figure? `vkskin info` says)"
+                .into(),
+        ));
+    }
+    let up = snap(rise);
     let side = rest[l.legs[0][0]] - rest[l.legs[1][0]];
     let side = side - up * side.dot(up);
-    if side.length_squared() == 0.0 || !side.is_finite() || up == Vec3::ZERO {
+    if side.length_squared() == 0.0 || !side.is_finite() {
         return Err(RetargetError(
-            "the hips are not wider than a point: cannot tell left from right".into(),
+            "the hips are not wider than a point in the rest pose: cannot tell left from \
+             right (is the rest pose a standing figure? `vkskin info` says)"
+                .into(),
         ));
     }
     let left = snap(side);
@@ -163,7 +172,8 @@ impl Retarget {
     /// The alignment of `source` (at its rest positions `source_rest`) onto `target` (at
     /// `target_rest`). `pairs` are (target joint, source joint); `prefer(target joint)` ranks
     /// the candidates for a bone's direction (lower first: the spine before the legs at the
-    /// hips, the middle finger at the hand).
+    /// hips); `own_swing(target joint)` says which joints get a rest swing of their own (the
+    /// limbs' long bones; the others keep their rest angle to their nearest mapped ancestor).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         source: &Skeleton,
@@ -555,7 +565,7 @@ impl Retarget {
         ))
     }
 
-    /// How high the target's feet are above its rest feet, at a pose.
+    /// The height along `up` of the lowest foot or toe joint at a pose.
     fn lowest_foot(world: &[Mat4], l: &Landmarks, up: Vec3) -> f32 {
         let mut low = f32::INFINITY;
         for side in 0..2 {
@@ -572,8 +582,8 @@ impl Retarget {
     /// the scale (the hips' path is scaled, so a jump is as high, in leg lengths).
     pub fn ground_for(&mut self, clip: &Clip) {
         self.lift = 0.0;
+        // Every frame: a foot that touches the ground once must not be missed.
         let frames = clip.frame_count().max(1);
-        let step = frames.div_ceil(2000).max(1);
         let (mut world, mut locals, mut target_world) = (Vec::new(), Vec::new(), Vec::new());
         let up = self.up;
         let trest_w: Vec<Mat4> = self
@@ -583,7 +593,7 @@ impl Retarget {
             .collect();
         let target_rest_low = Retarget::lowest_foot(&trest_w, &self.target_landmarks, up);
         let mut target_low = f32::INFINITY;
-        for f in (0..frames).step_by(step) {
+        for f in 0..frames {
             clip.world_at_frame(f, &mut world);
             self.pose(&world, &mut locals);
             crate::anim::pose::walk(
@@ -728,6 +738,16 @@ mod tests {
     }
 }
 
+/// The most joints a skeleton may have to be retargeted (from or onto): far more than any
+/// character (MakeHuman's default rig has 163), few enough that the matching, which looks at
+/// pairs of joints along their chains, stays well under a second.
+pub const MAX_JOINTS: usize = 10_000;
+
+/// The most channel values a retargeted clip may hold (frames × the target's channels): 512 MiB
+/// of `f32`, more than an hour at 120 fps of a 163-joint rig; a bigger one is refused in one
+/// line rather than allocated.
+pub const MAX_VALUES: usize = 1 << 27;
+
 /// `--retarget`: whether a clip for another skeleton is retargeted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Retargeting {
@@ -771,17 +791,36 @@ impl UserMap {
     /// [`UserMap::load`] for bytes in memory.
     pub fn parse(text: &[u8], file: &str) -> Result<UserMap, RetargetError> {
         let text = text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text);
-        let value: serde_json::Value = serde_json::from_slice(text).map_err(|e| {
-            RetargetError(format!("{file}:{}:{}: not JSON: {e}", e.line(), e.column()))
-        })?;
-        let object = value.as_object().ok_or_else(|| {
+        // Read as a list of entries, in order, so that a joint given twice is seen (a JSON
+        // object read into a map keeps only the last).
+        let entries: Entries = serde_json::from_slice(text).map_err(|e| {
+            let what = match e.classify() {
+                serde_json::error::Category::Data => {
+                    "expected a JSON object of source joint \
+                                                      → target joint names, such as \
+                                                      {\"LeftArm\": \"upper_arm.L\"}"
+                }
+                _ => "not JSON",
+            };
             RetargetError(format!(
-                "{file}: expected a JSON object of source joint → target joint names, such as \
-                 {{\"LeftArm\": \"upper_arm.L\"}}"
+                "{file}:{}:{}: {what}: {}",
+                e.line(),
+                e.column(),
+                crate::input::shown(&e.to_string())
             ))
         })?;
+        let mut seen = std::collections::HashSet::new();
+        for (k, _) in &entries.0 {
+            if !seen.insert(k.as_str()) {
+                return Err(RetargetError(format!(
+                    "{file}: \"{}\" is given twice; a clip joint maps to one joint",
+                    crate::input::shown(k)
+                )));
+            }
+        }
+        let object = entries.0;
         let mut pairs = Vec::with_capacity(object.len());
-        for (k, v) in object {
+        for (k, v) in &object {
             let to = match v {
                 serde_json::Value::String(s) => Some(s.clone()),
                 serde_json::Value::Null => None,
@@ -799,6 +838,32 @@ impl UserMap {
             file: file.to_string(),
             pairs,
         })
+    }
+}
+
+/// A JSON object's entries in order, duplicates kept.
+struct Entries(Vec<(String, serde_json::Value)>);
+
+impl<'de> serde::Deserialize<'de> for Entries {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = Entries;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON object of joint names")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut m: A,
+            ) -> Result<Entries, A::Error> {
+                let mut entries = Vec::new();
+                while let Some(entry) = m.next_entry::<String, serde_json::Value>()? {
+                    entries.push(entry);
+                }
+                Ok(Entries(entries))
+            }
+        }
+        d.deserialize_map(Visit)
     }
 }
 
@@ -866,6 +931,14 @@ pub fn between(
     options: &RetargetOptions,
 ) -> Result<(Retarget, Matching), RetargetError> {
     use humanoid::Bone;
+    for (skeleton, file) in [(source, source_file), (target, target_file)] {
+        if skeleton.len() > MAX_JOINTS {
+            return Err(RetargetError(format!(
+                "{file}: {} joints, more than the {MAX_JOINTS} vkskin retargets",
+                skeleton.len()
+            )));
+        }
+    }
     let mut hs = humanoid::find(source, source_rest);
     let mut ht = humanoid::find(target, target_rest);
     let mut source_used = vec![false; source.len()];
@@ -953,7 +1026,18 @@ pub fn between(
             }
         }
         for (map, skeleton, file) in [(&hs, source, source_file), (&ht, target, target_file)] {
-            humanoid::require(map, skeleton).map_err(|e| RetargetError(format!("{file}: {e}")))?;
+            humanoid::require(map, skeleton).map_err(|e| {
+                RetargetError(match &options.map {
+                    // The map's pairs made it so: say which file did.
+                    Some(m) => format!(
+                        "{file}: {} once {} is applied (its pairs take bones from where the \
+                         names put them)",
+                        e.trim_end_matches("; give --map FILE.json"),
+                        m.file
+                    ),
+                    None => format!("{file}: {e}"),
+                })
+            })?;
         }
         for &b in Bone::ALL {
             if let (Some(t), Some(s)) = (ht.get(b), hs.get(b)) {
@@ -1142,6 +1226,16 @@ pub fn onto(
     target_file: &str,
     options: &RetargetOptions,
 ) -> Result<(Clip, Matching), RetargetError> {
+    let values = clip.frame_count().checked_mul(target.channel_count());
+    if values.is_none_or(|v| v > MAX_VALUES) {
+        return Err(RetargetError(format!(
+            "{clip_file} onto {target_file}: {} frames of {} channels are more than the {} \
+             values vkskin retargets at once; cut the clip",
+            clip.frame_count(),
+            target.channel_count(),
+            MAX_VALUES
+        )));
+    }
     let source_rest = clip.skeleton.rest_positions();
     let target_rest = target.rest_positions();
     let (mut retarget, matching) = between(
