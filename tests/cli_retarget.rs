@@ -644,7 +644,14 @@ fn a_map_that_breaks_the_matching_is_named() {
     let err = refused(
         &dir,
         &[
-            "retarget", "walk.bvh", "--to", "apose.glb", "--map", "twice.json", "-o", "out.bvh",
+            "retarget",
+            "walk.bvh",
+            "--to",
+            "apose.glb",
+            "--map",
+            "twice.json",
+            "-o",
+            "out.bvh",
         ],
         "twice.json",
         "out.bvh",
@@ -654,7 +661,14 @@ fn a_map_that_breaks_the_matching_is_named() {
     let err = refused(
         &dir,
         &[
-            "retarget", "walk.bvh", "--to", "apose.glb", "--map", "away.json", "-o", "out.bvh",
+            "retarget",
+            "walk.bvh",
+            "--to",
+            "apose.glb",
+            "--map",
+            "away.json",
+            "-o",
+            "out.bvh",
         ],
         "away.json",
         "out.bvh",

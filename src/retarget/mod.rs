@@ -11,8 +11,9 @@
 //! `local_B = L_B · W_B⁻¹ · (W_A · L_A⁻¹ · local_A · W_A⁻¹) · W_B`, has every rest rotation `W`,
 //! `L` equal to the identity, and says: give the target the source's *world* rotations. That
 //! holds only when the two rest poses are the same posture, and they are not (the CMU clips
-//! stand in a T-pose, MakeHuman's body and many characters in an A-pose). So, per mapped bone,
-//! first the rest-pose difference:
+//! stand in a T-pose, MakeHuman's body and many characters in an A-pose). So, for the limbs'
+//! long bones (upper and lower arms and legs: their rest directions *are* the posture), first the
+//! rest-pose difference:
 //!
 //! ```text
 //! S_b = the shortest rotation taking the target's rest bone direction d_B onto the source's,
@@ -22,20 +23,35 @@
 //! ```
 //!
 //! where `G` is one rotation from the source's frame to the target's (its up and left axes onto
-//! the target's). Then `W_b(t) · d_B = G · W_a(t) · d_A`: each target bone points where the
+//! the target's). Why it works, in one line: `S_b · d_B` points along `G · d_A`, so
+//! `W_b(t) · d_B = G · W_a(t) · G⁻¹ · G · d_A = G · W_a(t) · d_A`: each limb bone points where the
 //! source's points, whatever the two rest postures, and only rotations are written, so every
-//! target bone keeps its length. The bone direction is measured from a joint to its next mapped
-//! joint (upper arm → lower arm), so a twist joint between them on either side (MakeHuman's
-//! `upperarm02`) changes nothing; a last correction per frame swings the bone onto the source's
-//! actual joint-to-joint direction, which a rotated twist joint of the source would otherwise
-//! bend.
+//! target bone keeps its length. The twist about the bone is the source's, carried on from the
+//! shortest swing at rest (a swing of nearly 180°, a bone pointing the other way at rest, has no
+//! one shortest axis; glam picks one). The bone direction is measured from a joint to its next
+//! mapped joint (upper arm → lower arm), so a twist joint between them on either side
+//! (MakeHuman's `upperarm02`) changes nothing; a last correction per frame swings the bone onto
+//! the source's actual joint-to-joint direction, which a rotated twist joint of the source would
+//! otherwise bend.
 //!
-//! Source joints with no target (CMU's `LowerBack`, `Neck1`) are folded in for free: world
+//! Every other mapped joint (hips, spine, neck, head, clavicles, hands, feet, and joints matched
+//! by name: fingers, the face) takes the swing of its nearest mapped ancestor instead of one of
+//! its own: it keeps its own rest angle to that ancestor and turns as the source's joint turns
+//! from its rest. A MakeHuman jaw whose rest points elsewhere than the clip's keeps its own, and
+//! a clavicle resting 8° down is not lifted to a CMU clavicle's 12° up.
+//!
+//! The spine then gets one turn about its first joint above the hips, which puts the head on
+//! the source's hips → head direction ([`Retarget::spine_turn`]): two spines cut into segments
+//! at different places bend differently as a whole.
+//!
+//! Source joints with no target (CMU's `Neck1`, `LeftHipJoint`) are folded in for free: world
 //! rotations already contain them. Target joints with no source keep their rest rotation (they
 //! turn with their parent). The hips move by the source's hips' path times the legs' length
 //! ratio, turned by `G`, and the whole clip is lifted so that the character's lowest foot over the
-//! clip comes down to its feet in its bind pose (its ground) — unless the clip is made for the
-//! target's skeleton itself, which then plays exactly as it is.
+//! clip comes down to its feet in its bind pose (its ground).
+//!
+//! A clip made for the target's own rig (the same names under the same parents) is not
+//! retargeted but copied ([`Retarget::copy`]): no swing, no lift, so its rest is the rig's rest.
 //!
 //! No Vulkan here.
 #![forbid(unsafe_code)]
