@@ -41,7 +41,7 @@
 //! a clavicle resting 8° down is not lifted to a CMU clavicle's 12° up.
 //!
 //! The spine then gets one turn about its first joint above the hips, which puts the head on
-//! the source's hips → head direction ([`Retarget::spine_turn`]): two spines cut into segments
+//! the source's hips → head direction (`Retarget::spine_turn`): two spines cut into segments
 //! at different places bend differently as a whole.
 //!
 //! Source joints with no target (CMU's `Neck1`, `LeftHipJoint`) are folded in for free: world
