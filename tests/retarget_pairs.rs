@@ -229,3 +229,45 @@ fn fight02_onto_the_cmu_walks_skeleton() {
         &CMU,
     );
 }
+
+/// A clip made for the character's own rig is copied, not retargeted: MakeHuman's
+/// `face-poseunits.bvh` (Z-up, its joints listed in another order than the `.mhskel`'s) at its
+/// first frame, which is its rest pose, puts the hm08 body in its own rest pose, face and all,
+/// up to one shift of the whole (the two files' origins). The first version swung every bone to
+/// the clip's rest directions and tore the jaw.
+#[test]
+fn a_makehuman_clip_on_its_own_rig_keeps_the_rest_mesh() {
+    use vkskin::mesh::blend::BlendMode;
+    use vkskin::rig::{Rig, RigOptions};
+    let Some(a) = common::assets("face-poseunits on hm08") else {
+        return;
+    };
+    let options = RigOptions {
+        mesh: Some(a.join("mesh/makehuman-hm08/default.mhskel")),
+        ..RigOptions::default()
+    };
+    let rig = Rig::load(&a.join("bvh/makehuman__face-poseunits.bvh"), &options)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut palette = Vec::new();
+    rig.palette_at_frame(0, &mut palette);
+    let posed = rig
+        .skin_on_cpu_as(BlendMode::Linear, &palette)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let rest = &rig.mesh().positions;
+    let shift = posed
+        .iter()
+        .zip(rest)
+        .map(|(p, r)| *p - *r)
+        .sum::<glam::Vec3>()
+        / rest.len() as f32;
+    let worst = posed
+        .iter()
+        .zip(rest)
+        .map(|(p, r)| (*p - *r - shift).length())
+        .fold(0.0f32, f32::max);
+    let size = rig.mesh().size();
+    assert!(
+        worst <= 1e-3 * size,
+        "a vertex moves {worst} besides the shift {shift} (mesh size {size})"
+    );
+}

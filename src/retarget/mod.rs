@@ -380,11 +380,7 @@ impl Retarget {
         };
         let cs = centre(&mut pairs.iter().map(|&(_, s)| source_rest[s]));
         let ct = centre(&mut pairs.iter().map(|&(t, _)| target_rest[t]));
-        let g = best_rotation(
-            pairs
-                .iter()
-                .map(|&(t, s)| (source_rest[s] - cs, target_rest[t] - ct)),
-        );
+        let g = fitted_rotation(source_rest, target_rest, pairs);
         let spread = |points: &mut dyn Iterator<Item = f32>| points.sum::<f32>();
         let (ss, st) = (
             spread(
@@ -964,7 +960,13 @@ pub fn between(
     // The same rig on both sides (the same joint names under the same parents, in any order):
     // every joint is paired with its namesake and its motion copied (see `Retarget::copy`).
     let by_name = same_structure(source, target);
-    if options.mode == Retargeting::Off || (by_name.is_ok() && options.map.is_none()) {
+    // One rig in one posture: copied. One rig (the same names) in another posture (an A-pose
+    // copy of a T-pose skeleton) is retargeted like any other pair.
+    let same_posture = match &by_name {
+        Ok(pairs) => same_posture(source_rest, target_rest, pairs, &hs, &ht),
+        Err(_) => false,
+    };
+    if options.mode == Retargeting::Off || (same_posture && options.map.is_none()) {
         if options.map.is_some() {
             return Err(RetargetError(
                 "--map has no use with --retarget off (the clip's joints are the character's, \
@@ -1208,6 +1210,63 @@ fn same_structure(source: &Skeleton, target: &Skeleton) -> Result<Vec<(usize, us
         return Err(target.len().saturating_sub(1));
     }
     Ok(pairs)
+}
+
+/// The most a limb bone's rest direction may differ between two skeletons of one rig for a
+/// clip to be copied rather than retargeted.
+pub const SAME_POSTURE_DEGREES: f32 = 10.0;
+
+/// Whether two skeletons of one rig (`pairs` by name) stand in one posture: each of the limbs'
+/// long bones (upper and lower arms and legs, as the humanoid maps find them) points the same
+/// way at rest, within [`SAME_POSTURE_DEGREES`], once the source is turned by the rotation that
+/// best fits its rest joints onto the target's. A rig with no humanoid limbs has nothing that
+/// could be in another posture by design, and counts as the same.
+fn same_posture(
+    source_rest: &[Vec3],
+    target_rest: &[Vec3],
+    pairs: &[(usize, usize)],
+    hs: &humanoid::HumanoidMap,
+    ht: &humanoid::HumanoidMap,
+) -> bool {
+    use humanoid::Bone::*;
+    let g = fitted_rotation(source_rest, target_rest, pairs);
+    let limbs = [
+        (LeftUpperArm, LeftLowerArm),
+        (LeftLowerArm, LeftHand),
+        (RightUpperArm, RightLowerArm),
+        (RightLowerArm, RightHand),
+        (LeftUpperLeg, LeftLowerLeg),
+        (LeftLowerLeg, LeftFoot),
+        (RightUpperLeg, RightLowerLeg),
+        (RightLowerLeg, RightFoot),
+    ];
+    let cos = SAME_POSTURE_DEGREES.to_radians().cos();
+    limbs.iter().all(
+        |&(a, b)| match (ht.get(a), ht.get(b), hs.get(a), hs.get(b)) {
+            (Some(ta), Some(tb), Some(sa), Some(sb)) => {
+                let dt = (target_rest[tb] - target_rest[ta]).normalize_or_zero();
+                let ds = (g * (source_rest[sb] - source_rest[sa])).normalize_or_zero();
+                dt.dot(ds) >= cos
+            }
+            _ => true,
+        },
+    )
+}
+
+/// The rotation that best takes the source's rest joints (about their centre) onto the
+/// target's, for pairs of one rig.
+fn fitted_rotation(source_rest: &[Vec3], target_rest: &[Vec3], pairs: &[(usize, usize)]) -> Quat {
+    let centre = |points: &mut dyn Iterator<Item = Vec3>| {
+        let (sum, count) = points.fold((Vec3::ZERO, 0usize), |(s, c), p| (s + p, c + 1));
+        sum / count.max(1) as f32
+    };
+    let cs = centre(&mut pairs.iter().map(|&(_, s)| source_rest[s]));
+    let ct = centre(&mut pairs.iter().map(|&(t, _)| target_rest[t]));
+    best_rotation(
+        pairs
+            .iter()
+            .map(|&(t, s)| (source_rest[s] - cs, target_rest[t] - ct)),
+    )
 }
 
 /// The rotation `R` that best takes each `a` onto its `b` (least squares: Kabsch's problem),
