@@ -870,8 +870,10 @@ impl Rig {
         };
         let (clip, _) =
             crate::retarget::onto(&clip, name, &character.skeleton, &character.name, &retarget)?;
+        // A pose that overflows now comes from the pair (a character of 1e38 metres), not from
+        // the clip alone, which was checked above: name both.
         clip.check_every_frame().map_err(|source| RigError::Pose {
-            file: name.to_string(),
+            file: format!("{name} on {}", character.name),
             source,
         })?;
         let crate::character::Character {

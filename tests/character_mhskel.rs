@@ -341,6 +341,13 @@ fn bad_rigs_are_one_line_naming_the_file() {
     // A weights_file that is not there.
     let dir = write_rig("no-mhw", &rig_json(Some("missing.mhw")));
     error(&dir, "rig.mhskel", None, "missing.mhw");
+
+    // A weights_file outside the rig's folder, even one that exists, is not read.
+    for outside in ["../no-mhw/weights.mhw", "/etc/passwd"] {
+        let dir = write_rig("outside-mhw", &rig_json(Some(outside)));
+        let e = error(&dir, "rig.mhskel", None, "rig.mhskel");
+        assert!(e.contains("is not a file beside the rig"), "{outside}: {e}");
+    }
 }
 
 /// The base mesh can be given (`--mesh`) instead of the base.obj beside the rig.

@@ -334,6 +334,28 @@ pub fn load(path: &Path, mesh: Option<&Path>) -> Result<Character, CharacterErro
     })
 }
 
+/// A file the rig names (`weights_file`), which must lie beside it: a plain relative name, no
+/// `..`, no absolute path (a rig from the internet must not make vkskin read
+/// `/home/you/.ssh/...` as a weight file).
+fn beside<'a>(name: &'a str, file: &str) -> Result<&'a Path, CharacterError> {
+    let path = Path::new(name);
+    if name.is_empty()
+        || !path
+            .components()
+            .all(|c| matches!(c, std::path::Component::Normal(_)))
+    {
+        return Err(CharacterError::invalid(
+            file,
+            format!(
+                "weights_file \"{}\" is not a file beside the rig (a name, with no .. and no \
+                 absolute path)",
+                shown(name)
+            ),
+        ));
+    }
+    Ok(path)
+}
+
 /// Every vertex's four strongest weights, from the rig's weight file or, for a reference rig,
 /// from the default rig's.
 fn weights(
@@ -350,7 +372,7 @@ fn weights(
     let weights_path;
     match &rig.weights_file {
         Some(w) => {
-            weights_path = dir.join(w);
+            weights_path = dir.join(beside(w, file)?);
             for (j, joint) in skeleton.joints.iter().enumerate() {
                 take.insert(joint.name.clone(), j as u32);
             }
@@ -375,7 +397,7 @@ fn weights(
                     format!("has no weights_file, nor has {}", shown_path(&default_path)),
                 ));
             };
-            weights_path = dir.join(w);
+            weights_path = dir.join(beside(w, &shown_path(&default_path))?);
             for (j, joint) in skeleton.joints.iter().enumerate() {
                 if let Some(b) = rig.bones.iter().find(|b| b.name == joint.name) {
                     for r in &b.weights_from {
