@@ -142,7 +142,7 @@ fn runs(n: usize, mut f: impl FnMut()) -> (f64, f64, f64) {
 fn pair(what: &str, clip: &Clip, target: &Skeleton, quick: bool) {
     let source_rest = clip.skeleton.rest_positions();
     let target_rest = target.rest_positions();
-    let (mut rt, matching) = retarget::between(
+    let (rt, matching) = retarget::between(
         &clip.skeleton,
         &source_rest,
         "source",
@@ -152,7 +152,6 @@ fn pair(what: &str, clip: &Clip, target: &Skeleton, quick: bool) {
         &RetargetOptions::default(),
     )
     .unwrap_or_else(|e| panic!("{what}: {e}"));
-    rt.ground_for(clip);
     let rt: Retarget = rt;
     let (js, jt, frames) = (clip.skeleton.len(), target.len(), clip.frame_count());
     // Enough frames per run that a run takes tens of milliseconds: the clip is played over and

@@ -557,7 +557,7 @@ fn renders_a_glb_character() {
 
 /// `--retarget off` onto the clip's own skeleton should write the clip's own motion (the same
 /// joint positions every frame), but the whole clip comes out 2.58 higher: `onto` still runs
-/// `Retarget::ground_for`, which puts the lowest foot over the clip (the walk's toes dip 2.58
+/// `Retarget::onto_ground`, which puts the lowest foot over the clip (the walk's toes dip 2.58
 /// below their rest height) at the rest feet's height.
 #[test]
 fn retarget_off_onto_the_same_skeleton_keeps_every_joint() {

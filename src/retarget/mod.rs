@@ -108,12 +108,10 @@ pub struct Retarget {
     source_hips: usize,
     source_hips_rest: Vec3,
     target_hips_rest: Vec3,
-    /// The target's hips, head, legs and toes (the feet for [`Retarget::ground_for`]).
+    /// The target's hips, head, legs and toes (the feet for [`Retarget::onto_ground`]).
     target_landmarks: Landmarks,
     /// The target's rest world positions.
     target_rest: Vec<Vec3>,
-    /// Lift along `up`, from [`Retarget::ground_for`].
-    lift: f32,
     /// The target's joints from just below the hips to the head, and (with the hips) which
     /// joints the spine's turn applies to.
     spine_chain: Vec<usize>,
@@ -353,7 +351,6 @@ impl Retarget {
             target_hips_rest: target_rest[target_landmarks.hips],
             target_landmarks,
             target_rest: target_rest.to_vec(),
-            lift: 0.0,
         })
     }
 
@@ -426,7 +423,6 @@ impl Retarget {
             target_hips_rest: Vec3::ZERO,
             target_landmarks: landmarks,
             target_rest: target_rest.to_vec(),
-            lift: 0.0,
         }
     }
 
@@ -538,7 +534,7 @@ impl Retarget {
             return;
         }
         let moved = self.g * (pos(&source_world[self.source_hips]) - self.source_hips_rest);
-        let hips = self.target_hips_rest + moved * self.scale + self.up * self.lift;
+        let hips = self.target_hips_rest + moved * self.scale;
         out[self.root].translation = hips - self.root_to_hips;
     }
 
@@ -588,49 +584,64 @@ impl Retarget {
         low
     }
 
-    /// Sets the lift so that over `clip`, the target's lowest foot comes down exactly to the
-    /// height of its feet in its bind pose (the character's ground): a clip whose feet touch
-    /// the ground touches it on the character, and every height above it is the clip's times
-    /// the scale (the hips' path is scaled, so a jump is as high, in leg lengths).
-    pub fn ground_for(&mut self, clip: &Clip) {
-        self.lift = 0.0;
-        // Every frame: a foot that touches the ground once must not be missed.
-        let frames = clip.frame_count().max(1);
-        let (mut world, mut locals, mut target_world) = (Vec::new(), Vec::new(), Vec::new());
+    /// `out` (what [`Retarget::clip`] made) lifted along the target's up axis so that over the
+    /// clip its lowest foot comes down exactly to the height of its feet in its bind pose (the
+    /// character's ground): a clip whose feet touch the ground touches it on the character, and
+    /// every height above it is the clip's times the scale (the hips' path is scaled, so a jump
+    /// is as high, in leg lengths). Only the root's position channels change; the poses are not
+    /// computed again.
+    pub fn onto_ground(&self, out: Clip) -> Clip {
         let up = self.up;
-        let trest_w: Vec<Mat4> = self
+        let rest: Vec<Mat4> = self
             .target_rest
             .iter()
             .map(|&p| Mat4::from_translation(p))
             .collect();
-        let target_rest_low = Retarget::lowest_foot(&trest_w, &self.target_landmarks, up);
-        let mut target_low = f32::INFINITY;
-        for f in 0..frames {
-            clip.world_at_frame(f, &mut world);
-            self.pose(&world, &mut locals);
-            crate::anim::pose::walk(
-                &self.target,
-                locals.iter().map(LocalTransform::matrix),
-                &mut target_world,
-            );
-            target_low = target_low.min(Retarget::lowest_foot(
-                &target_world,
-                &self.target_landmarks,
-                up,
-            ));
+        let rest_low = Retarget::lowest_foot(&rest, &self.target_landmarks, up);
+        // Every frame: a foot that touches the ground once must not be missed.
+        let mut world = Vec::new();
+        let mut low = f32::INFINITY;
+        for f in 0..out.frame_count() {
+            out.world_at_frame(f, &mut world);
+            low = low.min(Retarget::lowest_foot(&world, &self.target_landmarks, up));
         }
-        // A BVH's rest pose stands wherever its root's OFFSET puts it (the CMU files have
-        // the hips at the origin and the feet below it), so the clip's ground is taken to be
-        // its lowest foot over the clip, and the character's its feet in its bind pose.
-        if (target_rest_low - target_low).is_finite() {
-            self.lift = target_rest_low - target_low;
+        // A BVH's rest pose stands wherever its root's OFFSET puts it (the CMU files have the
+        // hips at the origin and the feet below it), so the clip's ground is taken to be its
+        // lowest foot over the clip, and the character's its feet in its bind pose.
+        let lift = up * (rest_low - low);
+        if !lift.is_finite() || lift == Vec3::ZERO {
+            return out;
         }
+        let Clip {
+            skeleton,
+            mut motion,
+            ..
+        } = out;
+        let root = &skeleton.joints[self.root];
+        for f in 0..motion.frame_count {
+            let row = f * motion.channels + root.channel_start;
+            for (k, c) in root.channels.iter().enumerate() {
+                if !c.is_rotation() {
+                    motion.values[row + k] += lift[c.axis()];
+                }
+            }
+        }
+        let frames = motion.frame_count;
+        Clip::new(
+            Bvh {
+                skeleton,
+                motion,
+                declared_frames: frames as u64,
+                warnings: Vec::new(),
+            },
+            TranslationMode::Replace,
+        )
     }
 
     /// The whole clip on the target's skeleton: the same frames and frame time, each frame's
     /// channels the Euler angles (in the target's `Zrotation Yrotation Xrotation` order) of
-    /// [`Retarget::pose`], the root's position channels its place. Call
-    /// [`Retarget::ground_for`] first for the feet.
+    /// [`Retarget::pose`], the root's position channels its place. [`Retarget::onto_ground`]
+    /// then puts its feet on the character's ground.
     pub fn clip(&self, clip: &Clip) -> Clip {
         let frames = clip.frame_count();
         let channels = self.target.channel_count();
@@ -1313,7 +1324,7 @@ pub fn onto(
     }
     let source_rest = clip.skeleton.rest_positions();
     let target_rest = target.rest_positions();
-    let (mut retarget, matching) = between(
+    let (retarget, matching) = between(
         &clip.skeleton,
         &source_rest,
         clip_file,
@@ -1324,8 +1335,9 @@ pub fn onto(
     )?;
     // A clip made for this very rig plays as it is: its own feet are where its author put
     // them, even where they dip below the rest pose's.
-    if !retarget.copy {
-        retarget.ground_for(clip);
+    let out = retarget.clip(clip);
+    if retarget.copy {
+        return Ok((out, matching));
     }
-    Ok((retarget.clip(clip), matching))
+    Ok((retarget.onto_ground(out), matching))
 }
