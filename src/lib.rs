@@ -21,6 +21,7 @@ pub mod anim;
 pub mod bench;
 pub mod character;
 pub mod crowd;
+pub mod export;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod input;

@@ -258,6 +258,35 @@ impl Clip {
         self.frame_locals(frame)[j]
     }
 
+    /// The local transforms of frame `frame` (which must be `< frame_count`), one per joint: the
+    /// kept ones when the clip is decoded (no copy), else this frame decoded now.
+    pub fn locals_at_frame(&self, frame: usize) -> std::borrow::Cow<'_, [LocalTransform]> {
+        self.frame_locals(frame)
+    }
+
+    /// The local transforms of every joint at `seconds`, into `out`: the two nearest frames
+    /// blended exactly as [`Clip::world_at_time`] blends them (slerp of the rotations, lerp of
+    /// the translations), so that walking these gives that function's matrices. A clip without
+    /// frames gives the rest pose (OFFSETs, no rotation).
+    pub fn locals_at_time(&self, seconds: f64, wrap: Wrap, out: &mut Vec<LocalTransform>) {
+        out.clear();
+        if self.frame_count() == 0 {
+            out.extend(self.skeleton.joints.iter().map(|j| LocalTransform {
+                translation: j.offset,
+                rotation: Quat::IDENTITY,
+            }));
+            return;
+        }
+        let (a, b, t) = self.frames_around(seconds, wrap);
+        let fa = self.frame_locals(a);
+        if t == 0.0 {
+            out.extend_from_slice(&fa);
+            return;
+        }
+        let fb = self.frame_locals(b);
+        out.extend(fa.iter().zip(fb.iter()).map(|(la, lb)| blend(la, lb, t)));
+    }
+
     /// World matrix of every joint at frame `frame` (clamped to the last frame), into `out`.
     /// A clip without frames gives the rest pose.
     pub fn world_at_frame(&self, frame: usize, out: &mut Vec<Mat4>) {
@@ -316,13 +345,10 @@ impl Clip {
             return self.world_at_frame(a, out);
         }
         let (fa, fb) = (self.frame_locals(a), self.frame_locals(b));
-        let blended = fa.iter().zip(fb.iter()).map(|(la, lb)| {
-            LocalTransform {
-                translation: la.translation.lerp(lb.translation, t),
-                rotation: la.rotation.slerp(lb.rotation, t),
-            }
-            .matrix()
-        });
+        let blended = fa
+            .iter()
+            .zip(fb.iter())
+            .map(|(la, lb)| blend(la, lb, t).matrix());
         walk(&self.skeleton, blended, out);
     }
 
@@ -474,6 +500,16 @@ pub fn walk(skeleton: &Skeleton, locals: impl IntoIterator<Item = Mat4>, out: &m
         out.push(world);
     }
     debug_assert_eq!(out.len(), skeleton.len(), "one local matrix per joint");
+}
+
+/// `a` and `b` blended at `t` (0: `a`, 1: `b`): slerp of the rotations (glam's, which takes the
+/// shorter way round), lerp of the translations. What a glTF LINEAR sampler does between two
+/// keys, so an exported clip plays the same between its frames.
+fn blend(a: &LocalTransform, b: &LocalTransform, t: f32) -> LocalTransform {
+    LocalTransform {
+        translation: a.translation.lerp(b.translation, t),
+        rotation: a.rotation.slerp(b.rotation, t),
+    }
 }
 
 /// Which pose a [`NonFinite`] is about.

@@ -27,6 +27,7 @@ mod crowd;
 mod demo;
 mod demo_bvh;
 mod devices;
+mod export;
 mod info;
 mod mannequin;
 mod pose;
@@ -77,6 +78,10 @@ enum Command {
     /// Put a clip on another skeleton (a .glb/.gltf or .mhskel character, or another BVH's rest
     /// pose) and write it as BVH, for any tool.
     Retarget(retarget::RetargetArgs),
+    /// Write the skinned, animated character as glTF 2.0 (.glb or .gltf + .bin) for any engine,
+    /// the Khronos validator, three.js or Blender: the joints as nodes, the mesh with its skin,
+    /// the clip as one animation.
+    Export(Box<export::Args>),
     /// List the Vulkan devices: index (for --device), name, type, version, geometryShader,
     /// transformFeedback.
     Devices(devices::Args),
@@ -99,6 +104,7 @@ pub fn run(cli: Cli) -> Result<(), Error> {
         Command::View(a) => view::run(*a),
         Command::Map(a) => retarget::run_map(a),
         Command::Retarget(a) => retarget::run_retarget(a),
+        Command::Export(a) => export::run(*a),
         Command::Devices(a) => devices::run(a),
         #[cfg(feature = "bench")]
         Command::Bench(a) => bench::run(a),
