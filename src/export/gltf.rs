@@ -319,29 +319,18 @@ impl<'a> Plan<'a> {
         // Which joints the animation moves: a rotation channel for every joint whose BVH
         // channels turn it, a translation channel where some key puts the joint somewhere
         // else than its rest translation (the root's path; a constant translation is the
-        // node's own).
-        let mut rotates: Vec<bool> = skeleton
+        // node's own). Only joints with position channels can move.
+        let rotates: Vec<bool> = skeleton
             .joints
             .iter()
-            .map(|j| j.channels.iter().any(|c| c.is_rotation()))
+            .map(|j| count > 0 && j.channels.iter().any(|c| c.is_rotation()))
             .collect();
-        let mut moves = vec![false; joints];
-        if count > 0 {
-            let candidates: Vec<usize> = (0..joints).filter(|&j| clip.rules[j].is_some()).collect();
-            if !candidates.is_empty() {
-                let mut scratch = Vec::new();
-                for k in 0..count {
-                    let locals = locals_at_key(clip, key_times, k, &mut scratch);
-                    for &j in &candidates {
-                        moves[j] |= locals[j].translation != rest[j].translation;
-                    }
-                }
-            }
-        } else {
-            rotates.iter_mut().for_each(|r| *r = false);
-        }
+        let candidates: Vec<usize> = (0..joints)
+            .filter(|&j| count > 0 && clip.rules[j].is_some())
+            .collect();
 
-        // The budget, before any allocation: every byte the buffer will hold.
+        // The budget, before any allocation and before the keys are visited: every byte the
+        // buffer can hold (a translation channel counted for every joint that may move).
         let vertices = if options.skeleton_only {
             0
         } else {
@@ -363,8 +352,7 @@ impl<'a> Plan<'a> {
         } else {
             UNSIGNED_INT
         };
-        let channel_count =
-            rotates.iter().filter(|&&r| r).count() + moves.iter().filter(|&&m| m).count();
+        let channel_count = rotates.iter().filter(|&&r| r).count() + candidates.len();
         let joint_bytes = if joint_component == UNSIGNED_BYTE {
             4
         } else {
@@ -396,6 +384,17 @@ impl<'a> Plan<'a> {
             return Err(ExportError::TooLarge(format!(
                 "{file}: {vertices} vertices; glTF indices are 32-bit"
             )));
+        }
+        check_key_times(key_times, clip.frame_time(), file)?;
+        let mut moves = vec![false; joints];
+        if !candidates.is_empty() {
+            let mut scratch = Vec::new();
+            for k in 0..count {
+                let locals = locals_at_key(clip, key_times, k, &mut scratch);
+                for &j in &candidates {
+                    moves[j] |= locals[j].translation != rest[j].translation;
+                }
+            }
         }
 
         let mut layout = Layout::default();
@@ -498,8 +497,8 @@ impl<'a> Plan<'a> {
             accessors.len() - 1
         };
 
-        // Nodes: the Armature first, then the joints in the skeleton's order (parents first),
-        // then the mesh's node.
+        // Nodes: the Armature first, then the joints in the skeleton's order (parents first,
+        // node j + 1 for joint j), then the End Sites, then the mesh's node.
         let armature_name = unique_name("Armature", skeleton);
         let mut nodes: Vec<Value> = Vec::with_capacity(skeleton.len() + 2);
         let mut armature = json!({ "name": armature_name });
@@ -515,6 +514,18 @@ impl<'a> Plan<'a> {
                 None => roots.push(j + 1),
             }
         }
+        // The End Sites, after the joints: nodes of their own under their joint, not joints
+        // of the skin (nothing is bound to them), so that the last bone of every chain keeps
+        // its length — a skeleton-only export is the whole BVH, head tops and toe tips
+        // included, and a viewer that draws bones can draw the last ones.
+        let mut end_nodes = Vec::with_capacity(skeleton.end_sites.len());
+        for (e, end) in skeleton.end_sites.iter().enumerate() {
+            let index = skeleton.len() + 1 + e;
+            children[end.parent].push(index);
+            let mut node = json!({ "name": format!("{}_end", skeleton.joints[end.parent].name) });
+            trs_into(&mut node, end.offset, Quat::IDENTITY, Vec3::ONE);
+            end_nodes.push(node);
+        }
         for (j, joint) in skeleton.joints.iter().enumerate() {
             let mut node = json!({ "name": joint.name });
             let rest = self.rest[j];
@@ -524,6 +535,7 @@ impl<'a> Plan<'a> {
             }
             nodes.push(node);
         }
+        nodes.extend(end_nodes);
         nodes[0]["children"] = json!(roots);
         let mut scene_nodes = vec![0];
 
@@ -876,6 +888,28 @@ fn key_times(clip: &Clip, keys: Keys, file: &str) -> Result<KeyTimes, ExportErro
             })
         }
     }
+}
+
+/// Refuses keys that 32-bit float seconds cannot keep apart: glTF stores key times as f32,
+/// strictly increasing, and near the last key two keys one step apart must still round to two
+/// different f32 values (the step there is `ulp`, which grows with the time).
+fn check_key_times(keys: KeyTimes, frame_time: f64, file: &str) -> Result<(), ExportError> {
+    let (step, count) = match keys {
+        KeyTimes::None => return Ok(()),
+        KeyTimes::Frames { count, .. } => (frame_time, count),
+        KeyTimes::Times { fps, count, .. } => (1.0 / fps, count),
+    };
+    if count < 2 {
+        return Ok(());
+    }
+    let last = keys.relative(count - 1, frame_time) as f32;
+    let ulp = f64::from(f32::from_bits(last.to_bits() + 1) - last);
+    if ulp * 2.0 > step {
+        return Err(ExportError::TooLarge(format!(
+            "{file}: {count} keys {step} s apart: past {last} s, 32-bit float seconds (glTF's key              times) are {ulp} s apart and cannot keep the keys apart: export fewer frames              (--frames A..B, --from/--to) or a lower --fps"
+        )));
+    }
+    Ok(())
 }
 
 fn too_many_keys(file: &str, keys: f64) -> ExportError {
