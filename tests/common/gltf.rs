@@ -440,3 +440,45 @@ pub fn grid(rows: usize, cols: usize, joints: usize) -> Gltf {
     g.json["scenes"][0]["nodes"] = json!([0, 1]);
     g
 }
+
+// ---- Animations (tests/gltf_clients.rs) ---------------------------------------------------
+
+/// One animation channel for [`Gltf::animation`]: `node`'s `path` (`"translation"`,
+/// `"rotation"` or `"scale"`) keyed at `times` (seconds, strictly increasing) with `values`
+/// (3 floats a key, 4 for a rotation quaternion x y z w), sampled with `interpolation`
+/// (`"LINEAR"` or `"STEP"`).
+#[derive(Clone, Debug)]
+pub struct Channel {
+    pub node: usize,
+    pub path: &'static str,
+    pub interpolation: &'static str,
+    pub times: Vec<f32>,
+    pub values: Vec<f32>,
+}
+
+impl Gltf {
+    /// A new animation named `name` with one sampler per channel (each its own input accessor,
+    /// with the `min`/`max` the spec requires of sampler inputs); its index.
+    pub fn animation(&mut self, name: &str, channels: &[Channel]) -> usize {
+        let mut samplers = Vec::new();
+        let mut chans = Vec::new();
+        for (i, c) in channels.iter().enumerate() {
+            let input = self.f32s(&c.times, "SCALAR");
+            let lo = c.times.iter().copied().fold(f32::MAX, f32::min);
+            let hi = c.times.iter().copied().fold(f32::MIN, f32::max);
+            self.json["accessors"][input]["min"] = json!([lo]);
+            self.json["accessors"][input]["max"] = json!([hi]);
+            let ty = if c.path == "rotation" { "VEC4" } else { "VEC3" };
+            let output = self.f32s(&c.values, ty);
+            samplers.push(json!({"input": input, "output": output, "interpolation": c.interpolation}));
+            chans.push(json!({"sampler": i, "target": {"node": c.node, "path": c.path}}));
+        }
+        if self.json.get("animations").is_none() {
+            self.json["animations"] = json!([]);
+        }
+        self.push(
+            "animations",
+            json!({"name": name, "samplers": samplers, "channels": chans}),
+        )
+    }
+}

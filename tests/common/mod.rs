@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 pub mod character;
 pub mod gltf;
+pub mod gltf_check;
 
 /// The shared real-data folder: `$VKSKIN_ASSETS`, else `$CARGO_MANIFEST_DIR/../shared/assets`.
 /// `None` (and a printed skip notice naming `what`) when the default folder is absent, as in a

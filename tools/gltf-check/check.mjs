@@ -128,8 +128,20 @@ async function validate(validator, file, bytes) {
 // `fetch(new Request(url))`, url = the resource path we give GLTFLoader.parse + the buffer's
 // URI. This minimal shim answers file: URLs from the disk and leaves every other URL (data:
 // URIs, which node's fetch handles) to the real fetch. GLTFLoader needs no other global in
-// node for files without images: TextDecoder exists, and it checks `navigator` and
+// node for files without images but one: FileLoader reports download progress with
+// `new ProgressEvent(...)`, which node 20 lacks (node has `Event`), so a minimal ProgressEvent
+// is defined where there is none. TextDecoder exists, and GLTFLoader checks `navigator` and
 // `createImageBitmap` with typeof.
+if (typeof globalThis.ProgressEvent === 'undefined') {
+    globalThis.ProgressEvent = class ProgressEvent extends Event {
+        constructor(type, init = {}) {
+            super(type);
+            this.lengthComputable = init.lengthComputable === true;
+            this.loaded = init.loaded ?? 0;
+            this.total = init.total ?? 0;
+        }
+    };
+}
 const realFetch = globalThis.fetch;
 globalThis.fetch = async (input, init) => {
     const url = typeof input === 'string' ? input : input.url;
