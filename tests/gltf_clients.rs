@@ -134,7 +134,10 @@ fn skinned(t: f64) -> Vec<Vec3> {
 
 fn close(a: [f32; 3], b: Vec3, what: &str) {
     let d = (Vec3::from(a) - b).length();
-    assert!(d < 1e-5, "{what}: three.js {a:?}, by hand {b:?} ({d} apart)");
+    assert!(
+        d < 1e-5,
+        "{what}: three.js {a:?}, by hand {b:?} ({d} apart)"
+    );
 }
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
@@ -224,8 +227,14 @@ fn the_mesh_node_transform_warns_and_moves_nothing() {
     let file = write(&dir, "moved.glb", &g.glb());
     let r = c.check(&file, &TIMES, true);
     assert_eq!(r.validator.errors, 0, "{:?}", r.validator.messages);
-    assert!(!r.validator.with_code("NODE_SKINNED_MESH_LOCAL_TRANSFORMS").is_empty());
-    assert!(!r.validator.with_code("NODE_SKINNED_MESH_NON_ROOT").is_empty());
+    assert!(!r
+        .validator
+        .with_code("NODE_SKINNED_MESH_LOCAL_TRANSFORMS")
+        .is_empty());
+    assert!(!r
+        .validator
+        .with_code("NODE_SKINNED_MESH_NON_ROOT")
+        .is_empty());
     let err = std::panic::catch_unwind(|| r.validator.assert_clean(&file))
         .expect_err("warnings are not clean");
     let msg = err.downcast_ref::<String>().expect("a formatted panic");
@@ -238,7 +247,9 @@ fn the_mesh_node_transform_warns_and_moves_nothing() {
     }
     // The vertices are exactly the clean file's; only Body's own position moved.
     let (s, q, t) = armature();
-    let body = (Mat4::from_scale_rotation_translation(s, q, t) * own).w_axis.truncate();
+    let body = (Mat4::from_scale_rotation_translation(s, q, t) * own)
+        .w_axis
+        .truncate();
     r.three.assert_loaded(&file);
     assert_poses(&r, body);
 }
@@ -262,7 +273,10 @@ fn weights_that_do_not_sum_to_one_are_an_error() {
     let err = std::panic::catch_unwind(|| r.validator.assert_clean(&file))
         .expect_err("an error is not clean");
     let msg = err.downcast_ref::<String>().expect("a formatted panic");
-    assert!(msg.contains("error ACCESSOR_WEIGHTS_NON_NORMALIZED"), "{msg}");
+    assert!(
+        msg.contains("error ACCESSOR_WEIGHTS_NON_NORMALIZED"),
+        "{msg}"
+    );
     // three.js renormalises the weights and plays on: only the validator catches this.
     assert_eq!(r.three.error, None);
 }
@@ -287,7 +301,10 @@ fn an_inverse_bind_matrix_with_a_bad_last_row_is_an_error() {
     let r = c.check(&file, &[0.0], false);
     let m = r.validator.with_code("ACCESSOR_INVALID_IBM");
     assert!(!m.is_empty(), "{:?}", r.validator.messages);
-    assert_eq!(m[0].pointer.as_deref(), Some("/skins/0/inverseBindMatrices"));
+    assert_eq!(
+        m[0].pointer.as_deref(),
+        Some("/skins/0/inverseBindMatrices")
+    );
     // Element 19 = matrix 1's component 3 (column-major: column 0, row 3).
     assert!(m[0].message.contains("index 19"), "{}", m[0].message);
     assert!(r.validator.errors >= 1);
@@ -313,7 +330,11 @@ fn a_gltf_with_its_bin_beside_it_reads_like_the_glb() {
     std::fs::remove_file(dir.join("wave data.bin")).expect("remove");
     let r = c.check(&file, &[0.0], true);
     assert!(r.validator.errors >= 1, "{:?}", r.validator.messages);
-    assert!(!r.validator.with_code("IO_ERROR").is_empty(), "{:?}", r.validator.messages);
+    assert!(
+        !r.validator.with_code("IO_ERROR").is_empty(),
+        "{:?}",
+        r.validator.messages
+    );
     assert!(r.three.error.is_some());
     assert!(r.three.poses.is_empty());
 }
@@ -333,7 +354,11 @@ fn a_file_without_animations_is_checked_in_its_rest_pose() {
     for i in 0..2 {
         let nodes = r.three.node_positions(i);
         for (k, w) in joint_worlds(0.0).iter().enumerate() {
-            close(nodes[k + 1].expect("joint"), w.w_axis.truncate(), "rest joint");
+            close(
+                nodes[k + 1].expect("joint"),
+                w.w_axis.truncate(),
+                "rest joint",
+            );
         }
         for (&got, want) in r.three.vertices(i).iter().zip(skinned(0.0)) {
             close(got, want, "rest vertex");

@@ -470,7 +470,8 @@ impl Gltf {
             self.json["accessors"][input]["max"] = json!([hi]);
             let ty = if c.path == "rotation" { "VEC4" } else { "VEC3" };
             let output = self.f32s(&c.values, ty);
-            samplers.push(json!({"input": input, "output": output, "interpolation": c.interpolation}));
+            samplers
+                .push(json!({"input": input, "output": output, "interpolation": c.interpolation}));
             chans.push(json!({"sampler": i, "target": {"node": c.node, "path": c.path}}));
         }
         if self.json.get("animations").is_none() {

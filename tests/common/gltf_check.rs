@@ -66,7 +66,8 @@ pub fn clients(what: &str) -> Option<Clients> {
             node_version,
         }),
         Err(why) => {
-            let required = std::env::var_os("VKSKIN_REQUIRE_CLIENTS").is_some_and(|v| !v.is_empty());
+            let required =
+                std::env::var_os("VKSKIN_REQUIRE_CLIENTS").is_some_and(|v| !v.is_empty());
             assert!(
                 !required,
                 "VKSKIN_REQUIRE_CLIENTS is set but the glTF clients cannot run ({why}): run \
@@ -274,7 +275,11 @@ impl Three {
     /// Panics with three.js's error where it could not load (or play) the file.
     pub fn assert_loaded(&self, file: &Path) {
         if let Some(e) = &self.error {
-            panic!("three.js r{} could not load {}: {e}", self.version, file.display());
+            panic!(
+                "three.js r{} could not load {}: {e}",
+                self.version,
+                file.display()
+            );
         }
     }
 
