@@ -377,3 +377,34 @@ fn not_a_gltf_is_a_report_not_a_harness_failure() {
     assert!(r.validator.errors >= 1, "{:?}", r.validator.messages);
     assert!(r.three.error.is_some());
 }
+
+#[test]
+fn a_non_indexed_primitive_keeps_its_vertex_order() {
+    let Some(c) = clients("a_non_indexed_primitive_keeps_its_vertex_order") else {
+        return;
+    };
+    // A triangle list without indices: its POSITION accessor repeats vertices, three per
+    // triangle. In the rest pose (each joint where its IBM says it was bound, no armature)
+    // skinning gives back each position as it is, so vertex i must be the accessor's i-th.
+    let s = Strip {
+        joints: JOINTS,
+        indexed: false,
+        ..Strip::default()
+    };
+    let g = gltf::strip(&s);
+    let dir = scratch("non-indexed");
+    let file = write(&dir, "list.glb", &g.glb());
+    let r = c.check(&file, &[0.0], true);
+    r.assert_clean(&file);
+    let pos = gltf::strip_positions(&s);
+    let want: Vec<Vec3> = gltf::strip_triangles(&s)
+        .iter()
+        .flatten()
+        .map(|&i| Vec3::from(pos[i as usize]))
+        .collect();
+    let got = r.three.vertices(0);
+    assert_eq!(got.len(), want.len());
+    for (n, (&got, &want)) in got.iter().zip(&want).enumerate() {
+        close(got, want, &format!("vertex {n}"));
+    }
+}

@@ -50,7 +50,8 @@ function parseArgs(argv) {
         };
         if (a === '--times') {
             const v = value();
-            args.times = v === '' ? [] : v.split(',').map((s) => Number(s));
+            // Number('') is 0: an empty piece ("1,,2") must be an error, not a time.
+            args.times = v === '' ? [] : v.split(',').map((s) => (s.trim() === '' ? NaN : Number(s)));
             if (args.times.some((t) => !Number.isFinite(t))) fail(`--times ${v}: not a list of finite seconds`);
         } else if (a === '--animation') {
             const v = value();
