@@ -90,9 +90,12 @@ def main():
     action = arms[0].animation_data.action if arms[0].animation_data else None
     if action is None:
         fail(f"{src}: the import made no animation")
-    # Export exactly the keyed frames: the importer sets frame_end one past the last key.
+    # Export exactly the keyed frames: the importer sets frame_end one past the last key, and
+    # action.frame_range stretches a one-key action to two frames; the curves' own ranges do not.
     scene = bpy.context.scene
-    first, last = (int(round(f)) for f in action.frame_range)
+    ranges = [fc.range() for fc in action.fcurves]
+    first = int(round(min(r[0] for r in ranges)))
+    last = int(round(max(r[1] for r in ranges)))
     scene.frame_start, scene.frame_end = first, last
     t1 = time.perf_counter()
 
