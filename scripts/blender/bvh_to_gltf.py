@@ -25,10 +25,19 @@ beside OUT and renamed, so OUT is never half written.
 
 import builtins
 import os
+import re
 import sys
 import time
 
 import bpy
+
+
+def short(e):
+    """One line for an exception: an operator's RuntimeError carries Blender's whole traceback,
+    whose last 'SomethingError: ...' line is the cause."""
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    causes = [ln for ln in lines if re.match(r"^[A-Za-z_.]*(Error|Exception): ", ln)]
+    return (causes[-1] if causes else (lines[0] if lines else type(e).__name__))[:300]
 
 
 def fail(msg):
@@ -79,7 +88,7 @@ def main():
             update_scene_duration=True,  # else the exporter clips to the factory 1..250 frames
         )
     except Exception as e:  # the importer raises on malformed files (IndexError, ValueError, ...)
-        fail(f"{src}: Blender's BVH importer failed: {type(e).__name__}: {e}")
+        fail(f"{src}: Blender's BVH importer failed: {short(e)}")
     finally:
         builtins.open = real_open
     if result != {"FINISHED"}:
@@ -113,7 +122,7 @@ def main():
     except Exception as e:
         if os.path.exists(tmp):
             os.remove(tmp)
-        fail(f"{out}: Blender's glTF exporter failed: {type(e).__name__}: {e}")
+        fail(f"{out}: Blender's glTF exporter failed: {short(e)}")
     t2 = time.perf_counter()
     print(
         f"bvh_to_gltf: {src} -> {out}: {len(arms[0].data.bones)} bones, frames {first}..{last} "

@@ -42,6 +42,11 @@ the order of their glTF indices (only those an index refers to; merge_vertices i
 default), primitive after primitive, so for one indexed primitive whose every vertex is used the
 order is the file's.
 
+Debian's blender 3.4 with Debian's numpy 1.24: the importer's mesh code uses `np.bool`, an alias
+of Python's bool that numpy 1.24 removed (AttributeError on any mesh with normals). We put the
+alias back, `numpy.bool = bool`, in this process only: exactly what numpy <= 1.23 had, and Blender's
+files stay untouched. (Blender's BVH path has the same kind of patch for open()'s 'rU'.)
+
 Bad input: one line on stderr naming the file or the flag, exit code 2.
 """
 
@@ -49,10 +54,19 @@ import argparse
 import json
 import math
 import os
+import re
 import struct
 import sys
 
 import bpy
+
+
+def short(e):
+    """One line for an exception: an operator's RuntimeError carries Blender's whole traceback,
+    whose last 'SomethingError: ...' line is the cause."""
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    causes = [ln for ln in lines if re.match(r"^[A-Za-z_.]*(Error|Exception): ", ln)]
+    return (causes[-1] if causes else (lines[0] if lines else type(e).__name__))[:300]
 
 
 def fail(msg):
@@ -132,6 +146,12 @@ def number(text, flag):
 
 def main():
     a = parse_args()
+    try:
+        import numpy
+    except ImportError:
+        fail("Blender's glTF add-on needs numpy: apt-get install python3-numpy")
+    if "bool" not in vars(numpy):
+        numpy.bool = bool  # removed in numpy 1.24 (back in 2.0); Blender 3.4's importer uses it
     path = os.path.abspath(a.file)
     if not os.path.isfile(path):
         fail(f"{path}: no such file")
@@ -167,7 +187,7 @@ def main():
     try:
         result = bpy.ops.import_scene.gltf(filepath=path, bone_heuristic=a.bone_heuristic)
     except Exception as e:
-        fail(f"{path}: Blender's glTF importer failed: {type(e).__name__}: {e}")
+        fail(f"{path}: Blender's glTF importer failed: {short(e)}")
     if result != {"FINISHED"}:
         fail(f"{path}: Blender's glTF importer returned {sorted(result)}")
 
