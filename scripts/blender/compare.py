@@ -10,6 +10,13 @@ the figure's size (the largest extent of REF's joints' bounding box at one key, 
 compared keys: for a standing figure, its height from the feet's joints to the head joint). --scale S multiplies the
 file units into --unit (e.g. --scale 5.644 --unit cm for CMU's 1/0.45-inch units).
 
+`vkskin pose` answers in the BVH's own frame; `vkskin export` writes the character's frame: the BVH
+turned so that its up axis is +Y, scaled by --scale, moved by --offset (see `vkskin skin --help`).
+--turn UP (x, -x, y, -y, z, -z: the BVH's up axis, as `vkskin info` guessed it), --ref-scale S and
+--ref-offset X,Y,Z put REF into that frame first, with the same turns as vkskin's y_up_from
+(+Z up: (x, y, z) -> (x, z, -y)). The mean difference vector is printed too: a constant offset
+between the two shows there, not hidden in the max.
+
 vertices: REF.obj is `vkskin skin CLIP.bvh --frame N -o REF.obj` (same mesh as the GLB's);
 compares REF's vertices with the evaluated vertices of BLENDER.json's mesh I (default 0) at frame
 key N, index by index when the counts agree (the importer keeps glTF's order), and also as sets:
@@ -59,6 +66,32 @@ def stats(d):
     return float(np.max(d)), float(np.median(d))
 
 
+# vkskin's y_up_from (src/mesh/bind.rs): the rotation that turns the BVH's up axis into +Y.
+TURNS = {
+    "x": [[0, -1, 0], [1, 0, 0], [0, 0, 1]],  # 90 deg about Z: +X -> +Y
+    "-x": [[0, 1, 0], [-1, 0, 0], [0, 0, 1]],
+    "y": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+    "-y": [[1, 0, 0], [0, -1, 0], [0, 0, -1]],  # 180 deg about X
+    "z": [[1, 0, 0], [0, 0, 1], [0, -1, 0]],  # -90 deg about X: (x, y, z) -> (x, z, -y)
+    "-z": [[1, 0, 0], [0, 0, -1], [0, 1, 0]],
+}
+
+
+def to_character(a, r):
+    m = np.array(TURNS[a.turn.lower().lstrip("+")], dtype=np.float64)
+    return (r @ m.T) * a.ref_scale + np.array(a.ref_offset, dtype=np.float64)
+
+
+def offset3(text):
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r}: not X,Y,Z")
+    return v
+
+
 def joints(a):
     ref, bl = load_json(a.ref), load_json(a.blender)
     names = ref.get("joints") or fail(f"{a.ref}: no 'joints'")
@@ -73,7 +106,7 @@ def joints(a):
     for kind in ("frames", "times"):
         for key, pos in (ref.get(kind) or {}).items():
             if key in (bl.get(kind) or {}):
-                r = np.array(pos, dtype=np.float64)[[i for i, _ in common]]
+                r = to_character(a, np.array(pos, dtype=np.float64)[[i for i, _ in common]])
                 b = np.array(bl[kind][key], dtype=np.float64)[[j for _, j in common]]
                 pairs.append((f"{kind[:-1]} {key}", r, b))
     if not pairs:
@@ -95,6 +128,8 @@ def joints(a):
         worst = names[common[int(np.argmax(d))][0]]
         print(f"  {label:>12}: max {mx * s:.4g} {unit} ({worst}), median {md * s:.4g} {unit}; "
               f"max {100 * mx / size:.3g}% of the size")
+    mean = np.mean(np.concatenate([b - r for _, r, b in pairs]), axis=0) * s
+    print(f"  mean difference (Blender - ref): [{mean[0]:.4g}, {mean[1]:.4g}, {mean[2]:.4g}] {unit}")
     mx, md = stats(np.concatenate(alld))
     print(f"  {'all':>12}: max {mx * s:.4g} {unit}, median {md * s:.4g} {unit}; "
           f"max {100 * mx / size:.3g}% of the size, median {100 * md / size:.3g}%")
@@ -140,6 +175,9 @@ def main():
     j = sub.add_parser("joints")
     j.add_argument("ref")
     j.add_argument("blender")
+    j.add_argument("--turn", default="y", choices=sorted(TURNS) + ["+x", "+y", "+z"])
+    j.add_argument("--ref-scale", type=float, default=1.0)
+    j.add_argument("--ref-offset", type=offset3, default=[0.0, 0.0, 0.0])
     v = sub.add_parser("vertices")
     v.add_argument("ref")
     v.add_argument("blender")
