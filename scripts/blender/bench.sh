@@ -5,7 +5,8 @@
 #   scripts/blender/bench.sh [VKSKIN] [RUNS]
 #
 # VKSKIN: the vkskin binary (default target/release/vkskin; "none" times Blender alone).
-# RUNS: runs per command (default 3; one warm-up run each first, so the page cache is warm for both:
+# RUNS: at least this many runs per command (default 3: Blender gets about that many, vkskin as
+# many as fit in hyperfine's 3 s; one warm-up run each first, so the page cache is warm for both:
 # Blender's first run after boot reads ~600 MB of its own files and is slower than any later one).
 # Also times Blender doing nothing (start-up and quit) to show how much of its time is start-up.
 # Needs: apt-get install -y --no-install-recommends blender python3-numpy hyperfine
@@ -33,6 +34,6 @@ if [ "$vk" != none ]; then
   cmds+=(-n vkskin-walk "$vk export $walk -o $out/walk_vkskin.glb"
          -n vkskin-fight02 "$vk export $fight -o $out/fight02_vkskin.glb")
 fi
-hyperfine --warmup 1 --runs "$runs" --export-markdown "$out/bench.md" "${cmds[@]}" >&2
+hyperfine --warmup 1 --min-runs "$runs" --export-markdown "$out/bench.md" "${cmds[@]}" >&2
 cat "$out/bench.md"
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
