@@ -114,6 +114,10 @@ pub struct RigOptions {
     pub map: Option<PathBuf>,
     /// glTF: the node whose skinned mesh to take (`--node`).
     pub node: Option<String>,
+    /// No mannequin (when `mesh` is `None`): the rig is the skeleton alone, with an empty mesh,
+    /// placed as the mannequin would be. For what needs only the joints (`vkskin export
+    /// --skeleton-only`), without the tens of milliseconds the mannequin takes to build.
+    pub skeleton_only: bool,
 }
 
 impl Default for RigOptions {
@@ -134,6 +138,7 @@ impl Default for RigOptions {
             retarget: crate::retarget::Retargeting::Auto,
             map: None,
             node: None,
+            skeleton_only: false,
         }
     }
 }
@@ -720,6 +725,11 @@ impl Rig {
                 hide_groups(&mut mesh, &options.hide, &file, &mut warnings)?;
                 let m = align.mesh_from_bvh_in(skeleton, &pose.world, Some(&mesh));
                 (mesh, file, m)
+            }
+            None if options.skeleton_only => {
+                let m = mannequin_frame(skeleton, &pose.world, options, name)?;
+                own_weights = Some(Vec::new());
+                (Mesh::default(), "no mesh".to_string(), m)
             }
             None => {
                 // The mannequin's groups are the joints' names, so `--hide` works on it too

@@ -259,13 +259,24 @@ impl Clip {
     }
 
     /// The local transforms of frame `frame` (which must be `< frame_count`), one per joint: the
-    /// kept ones when the clip is decoded (no copy), else this frame decoded now.
+    /// kept ones when the clip is decoded (no copy), else this frame decoded now — a clip made
+    /// with [`Clip::new_lazy`] stays undecoded, so a pass over every frame (an export) keeps one
+    /// frame at a time, not the whole clip.
     pub fn locals_at_frame(&self, frame: usize) -> std::borrow::Cow<'_, [LocalTransform]> {
-        self.frame_locals(frame)
+        let joints = self.skeleton.len();
+        match self.decoded.get().and_then(|d| d.frame(frame, joints)) {
+            Some(kept) => std::borrow::Cow::Borrowed(kept),
+            None => {
+                let mut locals = Vec::with_capacity(joints);
+                self.decode_frame(frame, &mut locals);
+                std::borrow::Cow::Owned(locals)
+            }
+        }
     }
 
-    /// The local transforms of every joint at `seconds`, into `out`: the two nearest frames
-    /// blended exactly as [`Clip::world_at_time`] blends them (slerp of the rotations, lerp of
+    /// The local transforms of every joint at `seconds`, into `out` (decoding only the two frames
+    /// it needs when the clip is not decoded): the two nearest frames blended exactly as
+    /// [`Clip::world_at_time`] blends them (slerp of the rotations, lerp of
     /// the translations), so that walking these gives that function's matrices. A clip without
     /// frames gives the rest pose (OFFSETs, no rotation).
     pub fn locals_at_time(&self, seconds: f64, wrap: Wrap, out: &mut Vec<LocalTransform>) {
@@ -278,12 +289,12 @@ impl Clip {
             return;
         }
         let (a, b, t) = self.frames_around(seconds, wrap);
-        let fa = self.frame_locals(a);
+        let fa = self.locals_at_frame(a);
         if t == 0.0 {
             out.extend_from_slice(&fa);
             return;
         }
-        let fb = self.frame_locals(b);
+        let fb = self.locals_at_frame(b);
         out.extend(fa.iter().zip(fb.iter()).map(|(la, lb)| blend(la, lb, t)));
     }
 

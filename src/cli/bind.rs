@@ -95,6 +95,7 @@ impl RigArgs {
             retarget: self.retarget,
             map: self.map.clone(),
             node: self.node.clone(),
+            skeleton_only: false,
         }
     }
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use vkskin::export::{self, ExportOptions, Keys};
 use vkskin::mesh::blend::BlendMode;
 
-use super::bind::{load_rig, RigArgs};
+use super::bind::RigArgs;
 use super::render::FrameRange;
 
 #[derive(clap::Args)]
@@ -58,7 +58,21 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     if let Some(fps) = args.fps {
         super::check_range("--fps", fps, 0.1..=1000.0)?;
     }
-    let rig = load_rig(&args.rig)?;
+    // Without a mesh to export, the mannequin is not built at all. The clip is not decoded
+    // ahead: the export visits each frame once or twice, decoding it as it goes, so a long clip
+    // costs its channel values and the output, not 32 bytes more per joint per frame.
+    let options = vkskin::rig::RigOptions {
+        skeleton_only: args.skeleton_only && args.rig.mesh.is_none(),
+        ..args.rig.options()
+    };
+    options.check()?;
+    let bvh = vkskin::anim::bvh::load(&args.rig.file)?;
+    for w in &bvh.warnings {
+        eprintln!("warning: {w}");
+    }
+    let clip = vkskin::anim::Clip::new_lazy(bvh, args.rig.translation);
+    let rig =
+        super::bind::rig_from_clip(&vkskin::input::shown_path(&args.rig.file), &options, clip)?;
     let clip = rig.clip();
     let file = Path::new(&args.rig.file);
     let mode = match args.blend {
