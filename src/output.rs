@@ -1176,6 +1176,20 @@ impl AtomicFile {
         }
     }
 
+    /// Commits `files` in order as one step as far as signals go: a SIGINT, SIGTERM or SIGHUP
+    /// that comes meanwhile waits until all are in place (then cleans up and exits as it would
+    /// have). For an output of several files that only make sense together, a `.gltf` and its
+    /// `.bin`: stopped between the two renames, the older `.gltf` would name a new `.bin`. (The
+    /// wait lasts as long as the files take to reach the disk.) On an error the files not yet
+    /// committed are removed, and those already renamed stay.
+    pub fn commit_all(files: Vec<AtomicFile>) -> Result<(), OutputError> {
+        let _deferred = signal::defer();
+        for file in files {
+            file.commit()?;
+        }
+        Ok(())
+    }
+
     /// Writes `bytes` to `path` atomically: [`create`](Self::create), write, [`commit`](Self::commit).
     pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         let mut out = AtomicFile::create(path)?;

@@ -212,7 +212,8 @@ fn output_format(path: &Path) -> Result<Format, super::Error> {
 
 /// Writes the `.gltf` and its `.bin` so that neither name ever holds half a file: both are
 /// written in full to temporary names first; then the `.bin` is renamed into place, then the
-/// `.gltf`. A failure before the renames leaves both older files as they were.
+/// `.gltf`, with signals held back between the two. A failure before the renames leaves both
+/// older files as they were.
 fn write_pair(gltf: &Path, json: &[u8], bin: &Path, data: &[u8]) -> Result<(), super::Error> {
     let mut bin_file = vkskin::output::AtomicFile::create(bin)?;
     bin_file
@@ -222,8 +223,7 @@ fn write_pair(gltf: &Path, json: &[u8], bin: &Path, data: &[u8]) -> Result<(), s
     gltf_file
         .write_all(json)
         .map_err(|e| gltf_file.error(format!("cannot write: {e}")))?;
-    bin_file.commit()?;
-    gltf_file.commit()?;
+    vkskin::output::AtomicFile::commit_all(vec![bin_file, gltf_file])?;
     Ok(())
 }
 
