@@ -867,6 +867,19 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
         gltf["buffers"][0]["byteLength"].as_u64().expect("length")
     );
 
+    // --skeleton-only builds no mannequin, but places the skeleton as the full export does.
+    let out = vkskin(&dir, &["export", "walk.bvh", "--skeleton-only", "-o", "bones.glb"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let bones = glb_json(&std::fs::read(dir.join("bones.glb")).expect("read"));
+    let full = glb_json(&std::fs::read(dir.join("walk.glb")).expect("read"));
+    assert!(bones.get("meshes").is_none() && bones.get("skins").is_none());
+    assert_eq!(bones["nodes"][0], full["nodes"][0], "the same Armature");
+    assert_eq!(
+        bones["animations"][0]["channels"], full["animations"][0]["channels"],
+        "the same channels"
+    );
+    std::fs::remove_file(dir.join("bones.glb")).expect("remove");
+
     // Refusals: the older walk.glb stays as it was.
     refused(
         &dir,
