@@ -205,6 +205,8 @@ struct Plan<'a> {
     file: String,
     /// The scene's and the animation's name.
     name: String,
+    /// The mesh's (and its node's) name: the mesh file's stem, or `mannequin`.
+    mesh_name: String,
     blend: BlendMode,
     /// Node index of every joint (the `Armature` node is 0, then the joints in order).
     rest: Vec<LocalTransform>,
@@ -445,6 +447,9 @@ impl<'a> Plan<'a> {
             clip,
             file: file.to_string(),
             name: options.name.clone(),
+            mesh_name: std::path::Path::new(rig.mesh_name())
+                .file_stem()
+                .map_or_else(|| "mesh".to_string(), |s| s.to_string_lossy().into_owned()),
             blend: options.blend,
             rest,
             armature,
@@ -569,7 +574,7 @@ impl<'a> Plan<'a> {
             );
             let ibm_acc = accessor(ibms, FLOAT, skeleton.len(), "MAT4", json!({}));
             let mesh_node = nodes.len();
-            let mesh_name = "mesh";
+            let mesh_name = self.mesh_name.as_str();
             nodes.push(json!({ "name": mesh_name, "mesh": 0, "skin": 0 }));
             // A skinned mesh's node is a root of the scene: the specification ignores its
             // transform and the validator warns when it has a parent.
