@@ -867,6 +867,16 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
         gltf["buffers"][0]["byteLength"].as_u64().expect("length")
     );
 
+    // A character whose skeleton cannot be mapped onto (a chain of three joints, no humanoid
+    // bones): one line naming it, nothing written.
+    let chain = common::gltf::strip(&common::gltf::Strip::default()).glb();
+    std::fs::write(dir.join("chain.glb"), chain).expect("write");
+    refused(
+        &dir,
+        &["export", "walk.bvh", "--mesh", "chain.glb", "-o", "walk.glb"],
+        "chain.glb",
+    );
+
     // --skeleton-only builds no mannequin, but places the skeleton as the full export does.
     let out = vkskin(&dir, &["export", "walk.bvh", "--skeleton-only", "-o", "bones.glb"]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
