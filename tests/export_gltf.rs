@@ -465,6 +465,53 @@ fn z_up_resampled_parts_and_no_root_motion_export_clean() {
     );
 }
 
+/// An OBJ given as --mesh: bound by its groups (rigid) and by bone heat (`--bind smooth`,
+/// weighted), both clean and both as vkskin skins them.
+#[test]
+fn an_obj_mesh_exports_clean_rigid_and_weighted() {
+    let dir = scratch("obj");
+    std::fs::write(dir.join("walk.bvh"), walk_text()).expect("write");
+    let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .current_dir(&dir)
+        .args([
+            "mannequin",
+            "walk.bvh",
+            "--detail",
+            "3000",
+            "-o",
+            "body.obj",
+        ])
+        .output()
+        .expect("run vkskin");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let mut rigs = Vec::new();
+    for bind in [
+        vkskin::mesh::BindSource::Auto,
+        vkskin::mesh::BindSource::Smooth,
+    ] {
+        let options = RigOptions {
+            mesh: Some(dir.join("body.obj")),
+            bind,
+            ..RigOptions::default()
+        };
+        let rig = rig_of(clip_of(&walk_text(), "walk.bvh"), "walk.bvh", &options);
+        rigs.push(rig);
+    }
+    assert!(!rigs[0].has_blend_weights(), "groups: one joint a vertex");
+    assert!(rigs[1].has_blend_weights(), "bone heat: several");
+    let Some(clients) = clients("an_obj_mesh_exports_clean_rigid_and_weighted") else {
+        return;
+    };
+    for (rig, name) in rigs.iter().zip(["groups", "smooth"]) {
+        let blend = blend_of(rig);
+        let (bytes, _) =
+            export_glb(rig, &ExportOptions::all_frames(rig.clip(), blend, name)).expect("export");
+        let file = dir.join(format!("{name}.glb"));
+        std::fs::write(&file, &bytes).expect("write");
+        check_with_clients(&clients, &file, rig, blend, &times(rig.clip()), 0.0, true);
+    }
+}
+
 /// `--skeleton-only`: joints and animation, no mesh, no skin; `--rest`: no animation, and
 /// three.js shows the mesh as it was bound.
 #[test]
@@ -873,12 +920,22 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
     std::fs::write(dir.join("chain.glb"), chain).expect("write");
     refused(
         &dir,
-        &["export", "walk.bvh", "--mesh", "chain.glb", "-o", "walk.glb"],
+        &[
+            "export",
+            "walk.bvh",
+            "--mesh",
+            "chain.glb",
+            "-o",
+            "walk.glb",
+        ],
         "chain.glb",
     );
 
     // --skeleton-only builds no mannequin, but places the skeleton as the full export does.
-    let out = vkskin(&dir, &["export", "walk.bvh", "--skeleton-only", "-o", "bones.glb"]);
+    let out = vkskin(
+        &dir,
+        &["export", "walk.bvh", "--skeleton-only", "-o", "bones.glb"],
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let bones = glb_json(&std::fs::read(dir.join("bones.glb")).expect("read"));
     let full = glb_json(&std::fs::read(dir.join("walk.glb")).expect("read"));
