@@ -529,7 +529,13 @@ fn skeleton_only_and_rest_exports() {
     let (bytes, written) = export_glb(&rig, &skeleton).expect("export");
     assert_eq!(written.vertices, 0);
     let json = glb_json(&bytes);
-    assert!(json.get("meshes").is_none() && json.get("skins").is_none());
+    assert!(json.get("meshes").is_none(), "no mesh");
+    // A skin all the same (joints and inverse bind matrices), as Blender writes a BVH: Blender
+    // makes an armature of a skin, and of bare nodes only empties.
+    assert_eq!(
+        json["skins"][0]["joints"].as_array().expect("joints").len(),
+        rig.joint_count()
+    );
     let end_sites = rig.skeleton().end_sites.len();
     assert_eq!(
         json["nodes"].as_array().expect("nodes").len(),
@@ -939,7 +945,7 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let bones = glb_json(&std::fs::read(dir.join("bones.glb")).expect("read"));
     let full = glb_json(&std::fs::read(dir.join("walk.glb")).expect("read"));
-    assert!(bones.get("meshes").is_none() && bones.get("skins").is_none());
+    assert!(bones.get("meshes").is_none() && bones.get("skins").is_some());
     assert_eq!(bones["nodes"][0], full["nodes"][0], "the same Armature");
     assert_eq!(
         bones["animations"][0]["channels"], full["animations"][0]["channels"],
@@ -993,10 +999,11 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
         "missing.bvh",
     );
     // A folder that cannot be written (a file system that takes no new files).
-    let out = vkskin(&dir, &["export", "walk.bvh", "-o", "/proc/walk.glb"]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert_eq!(stderr(&out).lines().count(), 1, "{}", stderr(&out));
-    assert!(stderr(&out).contains("/proc/walk.glb"), "{}", stderr(&out));
+    refused(
+        &dir,
+        &["export", "walk.bvh", "-o", "/proc/walk.glb"],
+        "/proc/walk.glb",
+    );
 
     // A clip too long for glTF: 29 hours (30 frames an hour apart) at 1000 keys a second is
     // more keys than an export takes, and at 100 keys a second more than f32 seconds keep
@@ -1021,4 +1028,109 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
         &["export", "long.bvh", "-o", "walk.glb", "--fps", "100"],
         "32-bit float",
     );
+}
+
+/// Every node name is given once (joints first, as written; a later one that is taken gets
+/// `.1`, `.2`, …), so that an engine binding the animation by name cannot mix two joints up; and
+/// keys from --from/--to whose end falls a hair past a key do not make two keys one f32 apart.
+#[test]
+fn node_names_are_unique_and_close_ends_merge() {
+    let text = "HIERARCHY\nROOT Leg\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition \
+                Zposition Zrotation Yrotation Xrotation\n  JOINT Leg\n  {\n    OFFSET 0 1 0\n    \
+                CHANNELS 3 Zrotation Yrotation Xrotation\n    JOINT Leg_end\n    {\n      OFFSET 0 1 0\n      \
+                CHANNELS 3 Zrotation Yrotation Xrotation\n      End Site\n      {\n        OFFSET 0 1 0\n      \
+                }\n    }\n    End Site\n    {\n      OFFSET 1 0 0\n    }\n  }\n}\nMOTION\nFrames: 3\n\
+                Frame Time: 0.1\n0 0 0 0 0 0 0 0 0 0 0 0\n0 0 0 0 0 0 10 0 0 0 0 0\n0 0 0 0 0 0 20 0 0 5 0 0\n";
+    let rig = rig_of(clip_of(text, "dup.bvh"), "dup.bvh", &RigOptions::default());
+    let (bytes, _) = export_glb(
+        &rig,
+        &ExportOptions::all_frames(rig.clip(), BlendMode::Linear, "dup"),
+    )
+    .expect("export");
+    let json = glb_json(&bytes);
+    let names: Vec<&str> = json["nodes"]
+        .as_array()
+        .expect("nodes")
+        .iter()
+        .map(|n| n["name"].as_str().expect("name"))
+        .collect();
+    let mut unique = names.clone();
+    unique.sort_unstable();
+    unique.dedup();
+    assert_eq!(unique.len(), names.len(), "{names:?}");
+    assert_eq!(&names[1..4], &["Leg", "Leg.1", "Leg_end"], "{names:?}");
+
+    let walk = rig_of(
+        clip_of(&walk_text(), "walk.bvh"),
+        "walk.bvh",
+        &RigOptions::default(),
+    );
+    let ft = walk.clip().frame_time();
+    let options = ExportOptions {
+        keys: Keys::Times {
+            start: 0.0,
+            end: 4.0 * ft + 1e-7,
+            fps: 1.0 / ft,
+        },
+        ..ExportOptions::all_frames(walk.clip(), BlendMode::Linear, "near")
+    };
+    let (_, written) = export_glb(&walk, &options).expect("an end a hair past a key is that key");
+    assert_eq!(written.keys, 5);
+}
+
+/// The command's own cases: the buffer of an input .gltf is an input too; a .gltf written
+/// through a symlink gets its .bin beside the file it really is; a figure far from a metre tall
+/// gets a warning with the --scale that fixes it.
+#[test]
+fn the_command_protects_inputs_and_follows_links() {
+    let dir = scratch("cli2");
+    std::fs::write(dir.join("walk.bvh"), walk_text()).expect("write");
+    let ok = |args: &[&str]| {
+        let out = vkskin(&dir, args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", stderr(&out));
+        out
+    };
+    ok(&["export", "walk.bvh", "--rest", "-o", "char.gltf"]);
+    std::fs::copy(dir.join("char.gltf"), dir.join("mine.gltf")).expect("copy");
+    // mine.gltf reads char.bin: writing char.gltf (and so char.bin) would replace it.
+    refused(
+        &dir,
+        &[
+            "export",
+            "walk.bvh",
+            "--mesh",
+            "mine.gltf",
+            "-o",
+            "char.gltf",
+        ],
+        "char.bin",
+    );
+    std::fs::create_dir(dir.join("real")).expect("mkdir");
+    std::fs::write(dir.join("real/t.gltf"), "old").expect("write");
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink("real/t.gltf", dir.join("link.gltf")).expect("symlink");
+        ok(&["export", "walk.bvh", "--frames", "0..3", "-o", "link.gltf"]);
+        assert!(
+            dir.join("real/t.bin").is_file(),
+            "the .bin beside the link's target"
+        );
+        assert!(!dir.join("link.bin").exists());
+        assert!(std::fs::symlink_metadata(dir.join("link.gltf"))
+            .expect("link")
+            .file_type()
+            .is_symlink());
+    }
+    let out = ok(&["export", "walk.bvh", "--frames", "0..0", "-o", "one.glb"]);
+    let line = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(line.contains("; 1 key in "), "{line}");
+    // The built-in walk is in centimetres: a warning that names the scale; at --scale 0.01 it is
+    // in metres, and there is none.
+    let err = stderr(&out);
+    assert!(
+        err.contains("glTF's unit is the metre") && err.contains("--scale 0.0096"),
+        "{err}"
+    );
+    let out = ok(&["export", "walk.bvh", "--scale", "0.01", "-o", "metres.glb"]);
+    assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
 }

@@ -48,11 +48,34 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<(), super::Error> {
     let format = output_format(&args.output)?;
-    super::check_not_an_input(&args.output, &super::rig_inputs(&args.rig))?;
+    // What the command reads: the clip, the mesh, the weights — and the buffers an input .gltf
+    // names, which are inputs too (`--mesh mine.gltf -o char.gltf`, where mine.gltf reads
+    // char.bin, would otherwise replace the character's own data while reading it).
+    let inputs = super::rig_inputs(&args.rig);
+    let buffers: Vec<PathBuf> = inputs.iter().flat_map(|p| gltf_buffers(p)).collect();
+    let mut all_inputs = inputs.clone();
+    all_inputs.extend(buffers.iter().map(PathBuf::as_path));
+    super::check_not_an_input(&args.output, &all_inputs)?;
     super::check_output_file(&args.output, "a .glb or .gltf file")?;
-    let bin_path = args.output.with_extension("bin");
+    // The .bin goes beside the file the .gltf name finally is (a symlink's target), since the
+    // .gltf names it by a path relative to itself.
+    let is_link = std::fs::symlink_metadata(&args.output).is_ok_and(|m| m.file_type().is_symlink());
+    let bin_path = if is_link {
+        std::fs::canonicalize(&args.output).unwrap_or_else(|_| args.output.clone())
+    } else {
+        args.output.clone()
+    }
+    .with_extension("bin");
     if format == Format::Gltf {
-        super::check_not_an_input(&bin_path, &super::rig_inputs(&args.rig))?;
+        super::check_not_an_input(&bin_path, &all_inputs)?;
+        if bin_path.is_dir() {
+            return Err(format!(
+                "{}: its buffer would be {}, which is a folder",
+                vkskin::input::shown_path(&args.output),
+                vkskin::input::shown_path(&bin_path)
+            )
+            .into());
+        }
         super::check_output_file(&bin_path, "a .bin file")?;
     }
     if let Some(fps) = args.fps {
@@ -75,6 +98,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         super::bind::rig_from_clip(&vkskin::input::shown_path(&args.rig.file), &options, clip)?;
     let clip = rig.clip();
     let file = Path::new(&args.rig.file);
+    warn_units(&rig, &options, &args.output);
     let mode = match args.blend {
         vkskin::options::BlendChoice::Auto if rig.has_blend_weights() => BlendMode::Linear,
         vkskin::options::BlendChoice::Auto => BlendMode::Rigid,
@@ -110,7 +134,11 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             let t1 = args.to.unwrap_or(clip.duration());
             super::check_clip_time(file, clip, "--to", t1)?;
             if t1 < t0 {
-                return Err(format!("--from {t0} --to {t1}: --to comes before --from").into());
+                return Err(format!(
+                    "{}: --from {t0} --to {t1}: --to comes before --from",
+                    vkskin::input::shown_path(file)
+                )
+                .into());
             }
             let d = clip.duration();
             Keys::Times {
@@ -147,23 +175,20 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             written
         }
         Format::Gltf => {
-            let bin_name = bin_path
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let (json, bin, written) = export::export_gltf(&rig, &options, &uri_escape(&bin_name))?;
+            let bin_name = bin_path.file_name().unwrap_or_default();
+            let (json, bin, written) = export::export_gltf(&rig, &options, &uri_escape(bin_name))?;
             write_pair(&args.output, &json, &bin_path, &bin)?;
             written
         }
     };
+    let joints = plural(written.joints, "joint");
     let what = if args.skeleton_only {
-        format!("{} joints, no mesh", written.joints)
+        format!("{joints}, no mesh")
     } else {
         format!(
-            "{} joints, {} vertices, {} triangles, {} skinning",
-            written.joints,
-            written.vertices,
-            written.triangles,
+            "{joints}, {}, {}, {} skinning",
+            plural(written.vertices, "vertex"),
+            plural(written.triangles, "triangle"),
             mode.name()
         )
     };
@@ -171,10 +196,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         "no animation".to_string()
     } else {
         format!(
-            "{} key{} in {} channels",
-            written.keys,
-            if written.keys == 1 { "" } else { "s" },
-            written.channels
+            "{} in {}",
+            plural(written.keys, "key"),
+            plural(written.channels, "channel")
         )
     };
     let also = match format {
@@ -185,6 +209,36 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         "wrote {}{also} ({what}; {motion})",
         vkskin::input::shown_path(&args.output)
     )
+}
+
+/// glTF's unit is the metre, and a figure in a clip's own units (CMU's are about 5.6 cm,
+/// MakeHuman's decimetres, many files' centimetres) is a giant in every engine: one warning
+/// with the `--scale` that makes it a figure of about 1.7 m. Not for a character (`--mesh
+/// X.glb`, `.mhskel`), which keeps its own units, and `--scale` would be refused with it.
+fn warn_units(rig: &vkskin::rig::Rig, options: &vkskin::rig::RigOptions, output: &Path) {
+    if options.is_character() {
+        return;
+    }
+    let points: Vec<glam::Vec3> = if rig.mesh().positions.is_empty() {
+        // No mesh: the joints and the bone tips (the head's End Site is the top of the head).
+        let world = rig.rest_palette();
+        let mut p: Vec<glam::Vec3> = world.iter().map(|m| m.w_axis.truncate()).collect();
+        p.extend(rig.skeleton().end_site_positions(world));
+        p
+    } else {
+        rig.mesh().positions.clone()
+    };
+    let (lo, hi) = vkskin::mesh::obj::bounds(&points);
+    let height = hi.y - lo.y;
+    if height.is_finite() && height > 0.0 && !(0.3..=3.0).contains(&height) {
+        eprintln!(
+            "warning: {}: the figure is {} units tall, and glTF's unit is the metre: --scale {} \
+             makes it about 1.7 m",
+            vkskin::input::shown_path(output),
+            vkskin::input::compact_f32(height),
+            vkskin::input::compact_f32(1.7 / height * options.scale)
+        );
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -227,11 +281,83 @@ fn write_pair(gltf: &Path, json: &[u8], bin: &Path, data: &[u8]) -> Result<(), s
     Ok(())
 }
 
-/// A file name as a URI reference: the characters a URI cannot hold as they are, percent-encoded
-/// (`my walk.bin` → `my%20walk.bin`), as glTF's `uri` must be.
-fn uri_escape(name: &str) -> String {
-    let mut out = String::with_capacity(name.len());
-    for b in name.bytes() {
+/// `1 joint`, `31 joints`, `9713 vertices`.
+fn plural(n: usize, one: &str) -> String {
+    match (n, one) {
+        (1, _) => format!("1 {one}"),
+        (_, "vertex") => format!("{n} vertices"),
+        _ => format!("{n} {one}s"),
+    }
+}
+
+/// The buffer files a `.gltf` input names (relative `uri`s that are not `data:`), as paths
+/// beside it; none for any other file, or a `.gltf` that cannot be read (its reader says why).
+fn gltf_buffers(path: &Path) -> Vec<PathBuf> {
+    let is_gltf = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf"));
+    let Some(json) = is_gltf
+        .then(|| std::fs::read(path).ok())
+        .flatten()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+    else {
+        return Vec::new();
+    };
+    let dir = path.parent().unwrap_or(Path::new(""));
+    json["buffers"]
+        .as_array()
+        .map(|buffers| {
+            buffers
+                .iter()
+                .filter_map(|b| b["uri"].as_str())
+                .filter(|uri| !uri.starts_with("data:"))
+                .map(|uri| dir.join(percent_decode(uri)))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// `%XX` escapes decoded (as a glTF reader resolves a `uri`); anything else kept.
+fn percent_decode(uri: &str) -> PathBuf {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            if let (Some(h), Some(l)) = (hex(bytes[i + 1]), hex(bytes[i + 2])) {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(bytes[i]);
+        i += 1;
+    }
+    bytes_path(out)
+}
+
+#[cfg(unix)]
+fn bytes_path(bytes: Vec<u8>) -> PathBuf {
+    use std::os::unix::ffi::OsStringExt;
+    PathBuf::from(std::ffi::OsString::from_vec(bytes))
+}
+
+#[cfg(not(unix))]
+fn bytes_path(bytes: Vec<u8>) -> PathBuf {
+    PathBuf::from(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// A file name as a URI reference: every byte a URI cannot hold as it is, percent-encoded
+/// (`my walk.bin` → `my%20walk.bin`; a name that is not UTF-8 keeps its own bytes), as glTF's
+/// `uri` must be.
+fn uri_escape(name: &std::ffi::OsStr) -> String {
+    #[cfg(unix)]
+    let bytes = std::os::unix::ffi::OsStrExt::as_bytes(name).to_vec();
+    #[cfg(not(unix))]
+    let bytes = name.to_string_lossy().into_owned().into_bytes();
+    let mut out = String::with_capacity(bytes.len());
+    for b in bytes {
         if b.is_ascii_alphanumeric() || b"-._~!$&'()*+,;=@".contains(&b) {
             out.push(b as char);
         } else {

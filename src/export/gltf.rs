@@ -133,7 +133,9 @@ pub fn export_glb(rig: &Rig, options: &ExportOptions) -> Result<(Vec<u8>, Writte
     let mut json = serde_json::to_vec(&plan.document(None)).map_err(json_error)?;
     // Chunks are 4-byte aligned: JSON is padded with spaces, BIN with zeros.
     json.resize(json.len().next_multiple_of(4), b' ');
-    let bin_len = plan.layout.len;
+    // The BIN chunk is padded to 4 bytes too; the buffer's byteLength (in the JSON) is the
+    // data's own length, which the chunk may exceed by up to 3 bytes.
+    let bin_len = plan.layout.len.next_multiple_of(4);
     let total = 12 + 8 + json.len() + 8 + bin_len;
     if total as u64 > u32::MAX as u64 {
         return Err(plan.too_large(total as u64));
@@ -150,7 +152,7 @@ pub fn export_glb(rig: &Rig, options: &ExportOptions) -> Result<(Vec<u8>, Writte
     out.extend_from_slice(b"BIN\0");
     let start = out.len();
     out.resize(total, 0);
-    plan.fill(rig, &mut out[start..])?;
+    plan.fill(rig, &mut out[start..start + plan.layout.len])?;
     Ok((out, plan.written))
 }
 
@@ -208,15 +210,19 @@ struct Plan<'a> {
     /// The mesh's (and its node's) name: the mesh file's stem, or `mannequin`.
     mesh_name: String,
     blend: BlendMode,
-    /// Node index of every joint (the `Armature` node is 0, then the joints in order).
+    /// Every joint's node transform: its local transform in the bind pose.
     rest: Vec<LocalTransform>,
     armature: Option<(Vec3, Quat, Vec3)>,
     /// The clip-relative second of every key (empty: no animation).
     key_times: KeyTimes,
     channels: Vec<Channel>,
     layout: Layout,
-    /// Views of the mesh data (positions, joints, weights, indices, inverse bind matrices).
-    mesh_views: Option<[usize; 5]>,
+    /// Views of the mesh data (positions, joints, weights, indices); `None` for a skeleton
+    /// alone.
+    mesh_views: Option<[usize; 4]>,
+    /// The view of the inverse bind matrices: the skin is written with or without a mesh
+    /// (Blender makes an armature of a skin; of bare nodes, empties).
+    ibm_view: usize,
     joint_component: u32,
     index_component: u32,
     times_view: Option<usize>,
@@ -368,10 +374,8 @@ impl<'a> Plan<'a> {
         let mesh_bytes = if options.skeleton_only {
             0
         } else {
-            vertices as u64 * (12 + joint_bytes + 16)
-                + triangles as u64 * 3 * index_bytes
-                + joints as u64 * 64
-        };
+            vertices as u64 * (12 + joint_bytes + 16) + triangles as u64 * 3 * index_bytes
+        } + joints as u64 * 64;
         let key_bytes = count as u64 * (4 + 16 * channel_count as u64);
         let total = mesh_bytes + key_bytes + 4 * 8;
         if total > MAX_BUFFER_BYTES {
@@ -409,9 +413,9 @@ impl<'a> Plan<'a> {
                     triangles * 3 * index_bytes as usize,
                     Some(ELEMENT_ARRAY_BUFFER),
                 ),
-                layout.view(joints * 64, None),
             ]
         });
+        let ibm_view = layout.view(joints * 64, None);
         let times_view = (count > 0).then(|| layout.view(count * 4, None));
         let mut channels = Vec::with_capacity(channel_count);
         for j in 0..joints {
@@ -464,6 +468,7 @@ impl<'a> Plan<'a> {
             channels,
             layout,
             mesh_views,
+            ibm_view,
             joint_component,
             index_component,
             times_view,
@@ -503,10 +508,18 @@ impl<'a> Plan<'a> {
         };
 
         // Nodes: the Armature first, then the joints in the skeleton's order (parents first,
-        // node j + 1 for joint j), then the End Sites, then the mesh's node.
-        let armature_name = unique_name("Armature", skeleton);
+        // node j + 1 for joint j), then the End Sites, then the mesh's node. Every name is
+        // unique (glTF allows two nodes one name, but an engine that binds an animation by
+        // name or path would mix them up): the joints keep theirs, first come first, and a
+        // later one that is taken gets `.1`, `.2`, … as Blender does.
+        let mut names = Names::default();
+        let joint_names: Vec<String> = skeleton
+            .joints
+            .iter()
+            .map(|j| names.claim(&j.name))
+            .collect();
         let mut nodes: Vec<Value> = Vec::with_capacity(skeleton.len() + 2);
-        let mut armature = json!({ "name": armature_name });
+        let mut armature = json!({ "name": names.claim("Armature") });
         if let Some((t, r, s)) = self.armature {
             trs_into(&mut armature, t, r, s);
         }
@@ -527,12 +540,13 @@ impl<'a> Plan<'a> {
         for (e, end) in skeleton.end_sites.iter().enumerate() {
             let index = skeleton.len() + 1 + e;
             children[end.parent].push(index);
-            let mut node = json!({ "name": format!("{}_end", skeleton.joints[end.parent].name) });
+            let name = names.claim(&format!("{}_end", joint_names[end.parent]));
+            let mut node = json!({ "name": name });
             trs_into(&mut node, end.offset, Quat::IDENTITY, Vec3::ONE);
             end_nodes.push(node);
         }
-        for (j, joint) in skeleton.joints.iter().enumerate() {
-            let mut node = json!({ "name": joint.name });
+        for (j, name) in joint_names.iter().enumerate() {
+            let mut node = json!({ "name": name });
             let rest = self.rest[j];
             trs_into(&mut node, rest.translation, rest.rotation, Vec3::ONE);
             if !children[j].is_empty() {
@@ -553,7 +567,21 @@ impl<'a> Plan<'a> {
             }),
         );
 
-        if let Some([positions, joints, weights, indices, ibms]) = self.mesh_views {
+        // The skin: the joints (nodes 1..=J, in the skeleton's order, so JOINTS_0's index is
+        // the joint's index) and their inverse bind matrices.
+        let ibm_acc = accessor(self.ibm_view, FLOAT, skeleton.len(), "MAT4", json!({}));
+        let skeleton_root = if roots.len() == 1 { roots[0] } else { 0 };
+        document.insert(
+            "skins".into(),
+            json!([{
+                "name": self.name,
+                "inverseBindMatrices": ibm_acc,
+                "joints": (1..=skeleton.len()).collect::<Vec<_>>(),
+                "skeleton": skeleton_root,
+            }]),
+        );
+
+        if let Some([positions, joints, weights, indices]) = self.mesh_views {
             let (lo, hi) = self.position_bounds;
             let w = &self.written;
             let position = accessor(
@@ -572,9 +600,8 @@ impl<'a> Plan<'a> {
                 "SCALAR",
                 json!({}),
             );
-            let ibm_acc = accessor(ibms, FLOAT, skeleton.len(), "MAT4", json!({}));
             let mesh_node = nodes.len();
-            let mesh_name = self.mesh_name.as_str();
+            let mesh_name = names.claim(&self.mesh_name);
             nodes.push(json!({ "name": mesh_name, "mesh": 0, "skin": 0 }));
             // A skinned mesh's node is a root of the scene: the specification ignores its
             // transform and the validator warns when it has a parent.
@@ -606,16 +633,6 @@ impl<'a> Plan<'a> {
                         "metallicFactor": 0.0,
                         "roughnessFactor": 0.8,
                     },
-                }]),
-            );
-            let skeleton_root = if roots.len() == 1 { roots[0] } else { 0 };
-            document.insert(
-                "skins".into(),
-                json!([{
-                    "name": self.name,
-                    "inverseBindMatrices": ibm_acc,
-                    "joints": (1..=skeleton.len()).collect::<Vec<_>>(),
-                    "skeleton": skeleton_root,
                 }]),
             );
         }
@@ -687,19 +704,19 @@ impl<'a> Plan<'a> {
 
     /// Writes every view's bytes into `bin` (which is `layout.len` long).
     fn fill(&self, rig: &Rig, bin: &mut [u8]) -> Result<(), ExportError> {
-        let view = |_: &[u8], v: usize| -> std::ops::Range<usize> {
+        let view = |v: usize| -> std::ops::Range<usize> {
             let (offset, len, _) = self.layout.views[v];
             offset..offset + len
         };
-        if let Some([positions, joints, weights, indices, ibms]) = self.mesh_views {
+        if let Some([positions, joints, weights, indices]) = self.mesh_views {
             let mesh = rig.mesh();
-            let r = view(bin, positions);
+            let r = view(positions);
             put_f32s(
                 &mut bin[r],
                 mesh.positions.iter().flat_map(|p| p.to_array()),
             );
             let (joint_ids, joint_weights) = self.influences(rig);
-            let r = view(bin, joints);
+            let r = view(joints);
             let out = &mut bin[r];
             if self.joint_component == UNSIGNED_BYTE {
                 for (o, &j) in out.iter_mut().zip(joint_ids.iter().flatten()) {
@@ -710,9 +727,9 @@ impl<'a> Plan<'a> {
                     o.copy_from_slice(&(j as u16).to_le_bytes());
                 }
             }
-            let r = view(bin, weights);
+            let r = view(weights);
             put_f32s(&mut bin[r], joint_weights.iter().flatten().copied());
-            let r = view(bin, indices);
+            let r = view(indices);
             let out = &mut bin[r];
             let all = mesh.triangles.iter().flatten();
             if self.index_component == UNSIGNED_SHORT {
@@ -724,18 +741,18 @@ impl<'a> Plan<'a> {
                     o.copy_from_slice(&i.to_le_bytes());
                 }
             }
-            let r = view(bin, ibms);
-            put_f32s(
-                &mut bin[r],
-                rig.joint_from_bind()
-                    .iter()
-                    .flat_map(|m| inverse_bind_matrix(*m).to_cols_array()),
-            );
         }
+        let r = view(self.ibm_view);
+        put_f32s(
+            &mut bin[r],
+            rig.joint_from_bind()
+                .iter()
+                .flat_map(|m| inverse_bind_matrix(*m).to_cols_array()),
+        );
         if let Some(times) = self.times_view {
             let count = self.key_times.count();
             let frame_time = self.clip.frame_time();
-            let r = view(bin, times);
+            let r = view(times);
             let out = &mut bin[r];
             let mut previous = f32::NEG_INFINITY;
             for (k, o) in out.chunks_exact_mut(4).enumerate() {
@@ -876,14 +893,15 @@ fn key_times(clip: &Clip, keys: Keys, file: &str) -> Result<KeyTimes, ExportErro
                      {duration} s)"
                 )));
             }
-            // Keys every 1/fps s from the start; the end gets a key of its own unless one
-            // falls on it (within a millionth of a key).
+            // Keys every 1/fps s from the start; the end gets a key of its own unless the last
+            // of those falls within a thousandth of a key of it (that key then moves onto the
+            // end: two keys so close would be one in f32 seconds).
             let span = (end - start) * fps;
             if span + 2.0 > MAX_KEYS as f64 {
                 return Err(too_many_keys(file, span));
             }
-            let whole = (span + 1e-6).floor();
-            let lands = (span - whole).abs() <= 1e-6;
+            let whole = (span + 1e-3).floor();
+            let lands = (span - whole).abs() <= 1e-3;
             let count = whole as usize + if lands { 1 } else { 2 };
             Ok(KeyTimes::Times {
                 start,
@@ -911,8 +929,23 @@ fn check_key_times(keys: KeyTimes, frame_time: f64, file: &str) -> Result<(), Ex
     let ulp = f64::from(f32::from_bits(last.to_bits() + 1) - last);
     if ulp * 2.0 > step {
         return Err(ExportError::TooLarge(format!(
-            "{file}: {count} keys {step} s apart: past {last} s, 32-bit float seconds (glTF's key              times) are {ulp} s apart and cannot keep the keys apart: export fewer frames              (--frames A..B, --from/--to) or a lower --fps"
+            "{file}: {count} keys {step} s apart: past {last} s, 32-bit float seconds (glTF's \
+             key times) are {ulp} s apart and cannot keep the keys apart: export fewer frames \
+             (--frames A..B, --from/--to) or a lower --fps"
         )));
+    }
+    // Then every key, exactly as `fill` will write them (a few nanoseconds a key).
+    let mut previous = f32::NEG_INFINITY;
+    for k in 0..count {
+        let t = keys.relative(k, frame_time) as f32;
+        if t <= previous {
+            return Err(ExportError::TooLarge(format!(
+                "{file}: keys {} and {k} both fall at {t} s in 32-bit float seconds (glTF's key \
+                 times): export fewer frames or a lower --fps",
+                k - 1
+            )));
+        }
+        previous = t;
     }
     Ok(())
 }
@@ -936,9 +969,10 @@ fn inverse_bind_matrix(m: Mat4) -> Mat4 {
     m
 }
 
-/// `mesh_from_bvh` as a node's translation, rotation and scale, when it is one (it always is:
-/// `--up`, `--scale` and `--offset` make a turn, a uniform scale and a shift); `None` for the
-/// identity fields left out: `Some` with identity parts is fine too.
+/// `mesh_from_bvh` as the Armature node's translation, rotation and scale. It always is one
+/// (`--up`, `--scale` and `--offset` make a turn, a uniform scale and a shift), but a node can
+/// hold nothing else, so it is checked: `None` when it is not (an error). `Some(None)` for the
+/// identity: the node then has no transform at all.
 fn armature_trs(m: Mat4) -> Option<Option<(Vec3, Quat, Vec3)>> {
     if m == Mat4::IDENTITY {
         return Some(None);
@@ -981,17 +1015,24 @@ fn exact(v: Vec3) -> [f64; 3] {
     v.to_array().map(f64::from)
 }
 
-/// `base`, or `base.1`, `base.2`, … when a joint already has that name (glTF allows two nodes
-/// one name, but tools that bind animations by name do not).
-fn unique_name(base: &str, skeleton: &crate::anim::Skeleton) -> String {
-    let taken = |n: &str| skeleton.joints.iter().any(|j| j.name == n);
-    if !taken(base) {
-        return base.to_string();
+/// The node names given so far, so that each is given once: [`Names::claim`].
+#[derive(Default)]
+struct Names(std::collections::HashSet<String>);
+
+impl Names {
+    /// `base`, or `base.1`, `base.2`, … when `base` is taken.
+    fn claim(&mut self, base: &str) -> String {
+        let name = if self.0.contains(base) {
+            (1..)
+                .map(|k| format!("{base}.{k}"))
+                .find(|n| !self.0.contains(n))
+                .unwrap_or_else(|| base.to_string())
+        } else {
+            base.to_string()
+        };
+        self.0.insert(name.clone());
+        name
     }
-    (1..)
-        .map(|k| format!("{base}.{k}"))
-        .find(|n| !taken(n))
-        .unwrap_or_else(|| base.to_string())
 }
 
 fn put_f32s(out: &mut [u8], values: impl IntoIterator<Item = f32>) {
