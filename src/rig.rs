@@ -876,6 +876,61 @@ impl Rig {
             file: format!("{name} on {}", character.name),
             source,
         })?;
+        Ok(Rig::on_character(clip, name, character, warnings, notes))
+    }
+
+    /// `clip` on `character` when the clip *is* on the character's own skeleton (a glTF's own
+    /// animation, [`crate::character::gltf::animation`]): played exactly as it is, with no
+    /// retargeting, no fitted rotation and no lift, so the pose drawn is the clip's. The clip's
+    /// joints must be the character's (names, parents, OFFSETs), in the same order; they may
+    /// have more channels (position channels on a translated joint). Of `options`, only `hide`
+    /// applies.
+    pub fn from_character_clip(
+        clip: Clip,
+        name: &str,
+        mut character: crate::character::Character,
+        options: &RigOptions,
+    ) -> Result<Rig, RigError> {
+        let (a, b) = (&clip.skeleton.joints, &character.skeleton.joints);
+        let differs = a.len() != b.len()
+            || a.iter()
+                .zip(b)
+                .any(|(x, y)| x.name != y.name || x.parent != y.parent || x.offset != y.offset);
+        if clip.skeleton.is_empty() || differs {
+            return Err(RigError::Retarget(crate::retarget::RetargetError(format!(
+                "{name}: the clip is not on the skeleton of {} (joints, parents or OFFSETs \
+                 differ): it must be retargeted",
+                character.name
+            ))));
+        }
+        clip.check_every_frame().map_err(|source| RigError::Pose {
+            file: name.to_string(),
+            source,
+        })?;
+        let mut warnings: Vec<RigWarning> = character
+            .warnings
+            .drain(..)
+            .map(RigWarning::Character)
+            .collect();
+        let notes = std::mem::take(&mut character.notes);
+        hide_groups(
+            &mut character.mesh,
+            &options.hide,
+            &character.name,
+            &mut warnings,
+        )?;
+        Ok(Rig::on_character(clip, name, character, warnings, notes))
+    }
+
+    /// The rig of a clip already on `character`'s skeleton: the character's own weights, bound
+    /// in its bind pose (the skeleton's rest pose), in its own frame.
+    fn on_character(
+        clip: Clip,
+        name: &str,
+        character: crate::character::Character,
+        warnings: Vec<RigWarning>,
+        notes: Vec<String>,
+    ) -> Rig {
         let crate::character::Character {
             name: mesh_name,
             skeleton,
@@ -889,7 +944,7 @@ impl Rig {
         let joint_from_bind = blend::joint_from_bind(&rest_world);
         let indices = mesh.triangles.iter().flatten().copied().collect();
         let support = SupportPoints::new(&vertices, skeleton.len());
-        Ok(Rig {
+        Rig {
             name: name.to_string(),
             clip,
             mesh,
@@ -915,7 +970,7 @@ impl Rig {
             bind_frame: None,
             bind_reason: "the character's own bind pose".to_string(),
             notes,
-        })
+        }
     }
 
     /// The frame the mesh was bound in (`None`: the rest pose) and why that pose was chosen.

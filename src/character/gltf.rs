@@ -88,6 +88,9 @@
 //! would otherwise multiply a small file into gigabytes).
 #![forbid(unsafe_code)]
 
+#[path = "gltf_anim.rs"]
+pub mod animation;
+
 use std::borrow::Cow;
 use std::cell::{Cell, OnceCell};
 use std::path::{Component, Path};
@@ -125,6 +128,35 @@ pub fn parse(
     dir: Option<&Path>,
     node: Option<&str>,
 ) -> Result<Character, CharacterError> {
+    let (root, blob) = read_root(bytes, file)?;
+    with_doc(bytes, &root, blob, file, dir, |doc| doc.character(node))
+}
+
+/// Runs `f` on the document of `root` (deserialised from `bytes`, with the GLB's `blob`), its
+/// buffers loaded on first use. [`parse`] and [`animation::parse`] share it.
+fn with_doc<'a, R>(
+    bytes: &'a [u8],
+    root: &'a Root,
+    blob: Option<&'a [u8]>,
+    file: &'a str,
+    dir: Option<&'a Path>,
+    f: impl FnOnce(&Doc<'a>) -> Result<R, CharacterError>,
+) -> Result<R, CharacterError> {
+    let doc = Doc {
+        file,
+        root,
+        blob,
+        dir,
+        buffers: (0..root.buffers.len()).map(|_| OnceCell::new()).collect(),
+        file_bytes: bytes.len() as u64,
+        loaded_bytes: Cell::new(0),
+        read_bytes: Cell::new(0),
+    };
+    f(&doc)
+}
+
+/// The root `Root` of `bytes` (and its GLB blob), checked as [`parse`] checks it.
+fn read_root<'a>(bytes: &'a [u8], file: &str) -> Result<(Root, Option<&'a [u8]>), CharacterError> {
     let fail = |message: String| CharacterError::invalid(file, message);
     let (json, blob) = split_container(bytes).map_err(fail)?;
     let root: Root = gltf::json::deserialize::from_slice(json).map_err(|e| {
@@ -145,17 +177,7 @@ pub fn parse(
         )));
     }
     check_extensions(&root).map_err(fail)?;
-    let doc = Doc {
-        file,
-        root: &root,
-        blob,
-        dir,
-        buffers: (0..root.buffers.len()).map(|_| OnceCell::new()).collect(),
-        file_bytes: bytes.len() as u64,
-        loaded_bytes: Cell::new(0),
-        read_bytes: Cell::new(0),
-    };
-    doc.character(node)
+    Ok((root, blob))
 }
 
 /// A JSON error as a message may show it: serde echoes the offending string (`invalid type:
@@ -273,6 +295,19 @@ fn check_extensions(root: &Root) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+/// What the animation reader needs of the skin the character was read from, in the
+/// character's joint order (`joint_nodes[j]` is the node of `skeleton.joints[j]`).
+struct Skin {
+    joint_nodes: Vec<usize>,
+    /// Each joint's inverse bind matrix.
+    ibm: Vec<Mat4>,
+    /// The mesh space into the scene's world frame (see the module's notes): the character's
+    /// frame is `A` of the mesh space.
+    a: Mat4,
+    /// Every node's parent node.
+    parent: Vec<Option<usize>>,
 }
 
 /// The document being read, with its buffers (loaded on first use: a `.gltf` whose texture
@@ -1028,6 +1063,16 @@ impl<'a> Doc<'a> {
     }
 
     fn character(&self, node_name: Option<&str>) -> Result<Character, CharacterError> {
+        self.character_and_skin(node_name, false).map(|(c, _)| c)
+    }
+
+    /// The character and its skin as [`animation`] needs it; `animations_read`: the file's
+    /// animations are read (so the notes do not list them as ignored).
+    fn character_and_skin(
+        &self,
+        node_name: Option<&str>,
+        animations_read: bool,
+    ) -> Result<(Character, Skin), CharacterError> {
         let root = self.root;
         let parent = self.parents()?;
         let node_i = self.choose_node(node_name)?;
@@ -1213,7 +1258,9 @@ impl<'a> Doc<'a> {
         ignored.extend(count(root.materials.len(), "material"));
         ignored.extend(count(root.textures.len(), "texture"));
         ignored.extend(count(root.images.len(), "image"));
-        ignored.extend(count(root.animations.len(), "animation"));
+        if !animations_read {
+            ignored.extend(count(root.animations.len(), "animation"));
+        }
         ignored.extend(count(root.cameras.len(), "camera"));
         if mesh.primitives.iter().any(|p| p.targets.is_some()) {
             ignored.push(format!("morph targets of meshes[{mi}]"));
@@ -1237,14 +1284,23 @@ impl<'a> Doc<'a> {
             ));
         }
 
-        Ok(Character {
-            name: self.file.to_string(),
-            skeleton,
-            mesh: mesh_out,
-            weights,
-            warnings,
-            notes,
-        })
+        let skin_out = Skin {
+            joint_nodes: order.iter().map(|&k| skin.joints[k].value()).collect(),
+            ibm: order.iter().map(|&k| ibm[k]).collect(),
+            a,
+            parent,
+        };
+        Ok((
+            Character {
+                name: self.file.to_string(),
+                skeleton,
+                mesh: mesh_out,
+                weights,
+                warnings,
+                notes,
+            },
+            skin_out,
+        ))
     }
 
     /// The mesh's triangle primitives merged, in world space (`a`), with their weights remapped
