@@ -293,7 +293,9 @@ impl Track {
                         -2.0 * u3 + 3.0 * u2,
                         (u3 - u2) * gap,
                     ];
-                    std::array::from_fn(|c| h[0] * vk[c] + h[1] * bk[c] + h[2] * vn[c] + h[3] * an[c])
+                    std::array::from_fn(|c| {
+                        h[0] * vk[c] + h[1] * bk[c] + h[2] * vn[c] + h[3] * an[c]
+                    })
                 }
             }
         };
@@ -423,10 +425,7 @@ fn read_tracks(
             )));
         }
         if let Some(e) = values.iter().position(|v| !v.is_finite()) {
-            return Err(doc.fail(format!(
-                "{output}: element {} is not finite",
-                e / width
-            )));
+            return Err(doc.fail(format!("{output}: element {} is not finite", e / width)));
         }
         let track = Track {
             path,
@@ -523,7 +522,11 @@ fn rotation_of(m: DMat3) -> (DQuat, f64) {
         // Scaled (or sheared): the axes' stretch factors, as the column lengths of M show.
         for c in 0..3 {
             let len = m.col(c).length();
-            let f = if len >= 1.0 { len } else { 1.0 / len.max(1e-300) };
+            let f = if len >= 1.0 {
+                len
+            } else {
+                1.0 / len.max(1e-300)
+            };
             if f > factor {
                 factor = f;
             }
@@ -753,10 +756,13 @@ fn sample(
     }
 
     // The scale warning: one, for the joint scaled most.
+    // The first joint (parents first) of the largest factor: a scaled joint's children
+    // inherit its scale, and the one to name is the one the animation scales.
+    let largest = scale.iter().copied().fold(1.0f64, f64::max);
     if let Some((j, &f)) = scale
         .iter()
         .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
+        .find(|(_, &f)| f >= largest * (1.0 - 1e-9))
         .filter(|(_, &f)| f > 1.0 + 1e-4)
     {
         character.warnings.push(format!(

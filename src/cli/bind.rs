@@ -15,8 +15,15 @@ use vkskin::rig::{Rig, RigOptions};
 /// The options that say which mesh goes with the BVH and how they meet.
 #[derive(clap::Args, Clone, Debug)]
 pub struct RigArgs {
-    /// The BVH file.
+    /// The clip: a BVH file, or a glTF character (.glb/.gltf) playing its own animation (see
+    /// --animation). A glTF FILE without --mesh is both the character and the clip, played
+    /// exactly as the file moves it; with --mesh (or --skeleton) its animation is a clip like a
+    /// BVH's, retargeted onto that character.
     pub file: PathBuf,
+    /// glTF FILE: the animation to play, by name or index (default: the first; a file with
+    /// none shows its node pose as one frame).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
     /// The mesh: an OBJ (Y-up), or a character with a skeleton of its own — a skinned glTF
     /// (.glb, or .gltf with its .bin) or a MakeHuman rig (.mhskel, over the base.obj beside
     /// it), which the clip is retargeted onto. Without it, the mannequin made for the BVH (see
@@ -101,11 +108,66 @@ impl RigArgs {
 
 /// Reads everything [`RigArgs`] names and binds it, printing the warnings.
 pub fn load_rig(args: &RigArgs) -> Result<Rig, super::Error> {
-    let options = args.options();
-    // The options first: a bad --scale is reported before a slow load.
+    let mut options = args.options();
+    let name = vkskin::input::shown_path(&args.file);
+    if !super::is_gltf(&args.file) {
+        if args.animation.is_some() {
+            return Err(format!(
+                "--animation picks an animation of a glTF FILE (.glb or .gltf); {name} is not one"
+            )
+            .into());
+        }
+        // The options first: a bad --scale is reported before a slow load.
+        options.check()?;
+        let clip = super::load_clip(&args.file, args.translation)?;
+        return rig_from_clip(&name, &options, clip);
+    }
+    // A glTF clip carries its own translation rule (positions replace OFFSETs where the
+    // animation moves a joint).
+    if args.translation != TranslationMode::Auto {
+        return Err(format!(
+            "--translation applies to a BVH FILE; {name}'s animation says where its joints are"
+        )
+        .into());
+    }
+    let choice = super::animation_choice(&args.animation);
+    if options.mesh.is_some() || options.skeleton.is_some() {
+        // Another character: the glTF's animation is a clip like any other, retargeted onto it
+        // (`--node` names the node of the --mesh glTF).
+        options.check()?;
+        let animated = vkskin::character::gltf::animation::load(&args.file, None, &choice)?;
+        for w in &animated.character.warnings {
+            eprintln!("warning: {w}");
+        }
+        return rig_from_clip(&name, &options, animated.clip);
+    }
+    // The file is the character: its own animation on its own skeleton, copied exactly.
+    for (flag, given) in [
+        ("--map", options.map.is_some()),
+        (
+            "--retarget off",
+            options.retarget == vkskin::retarget::Retargeting::Off,
+        ),
+    ] {
+        if given {
+            return Err(format!(
+                "{flag} applies when a clip is retargeted onto another character (--mesh); \
+                 {name} plays its own animation on its own skeleton"
+            )
+            .into());
+        }
+    }
+    // As a character mesh: the placing and binding flags (--up, --scale, --bind, ...) are
+    // refused as they are for `--mesh C.glb`, and --node is allowed.
+    options.mesh = Some(args.file.clone());
     options.check()?;
-    let clip = super::load_clip(&args.file, args.translation)?;
-    rig_from_clip(&vkskin::input::shown_path(&args.file), &options, clip)
+    let animated =
+        vkskin::character::gltf::animation::load(&args.file, options.node.as_deref(), &choice)?;
+    let rig = Rig::from_character_clip(animated.clip, &name, animated.character, &options)?;
+    for w in rig.warnings() {
+        eprintln!("warning: {w}");
+    }
+    Ok(rig)
 }
 
 /// [`load_rig`] for a clip already in memory (`name` only names it in messages).

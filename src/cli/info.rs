@@ -7,14 +7,31 @@ use vkskin::anim::{Clip, TranslationMode};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The BVH file.
+    /// The BVH file, or a glTF character (.glb/.gltf): its animation as a clip on its
+    /// skeleton.
     pub file: PathBuf,
+    /// glTF FILE: the animation, by name or index (default: the first).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+    /// glTF FILE: the node whose skinned mesh gives the skeleton (default: the first).
+    #[arg(long, value_name = "NAME")]
+    pub node: Option<String>,
     /// How position channels combine with OFFSET: auto, add or replace.
     #[arg(long, default_value = "auto")]
     pub translation: TranslationMode,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    if super::is_gltf(&args.file) || args.animation.is_some() || args.node.is_some() {
+        let clip = super::load_any_clip(
+            &args.file,
+            args.translation,
+            &args.animation,
+            args.node.as_deref(),
+        )?;
+        let text = describe(&vkskin::input::shown_path(&args.file), &clip);
+        return write_stdout(text.as_bytes());
+    }
     // `load_clip` without the decode: `info` never plays the clip, it only summarises it, and
     // the bounds and the bind-pose search decode each frame as they reach it (see
     // `Clip::new_lazy`), keeping nothing: on the 100 MB benchmark file a third less work

@@ -122,6 +122,58 @@ pub fn load_clip(
     Ok(vkskin::anim::Clip::new(bvh, mode))
 }
 
+/// Whether `path` names a glTF file (`.glb` or `.gltf`), whose animation is the clip.
+pub fn is_gltf(path: &std::path::Path) -> bool {
+    matches!(
+        vkskin::character::extension(path).as_deref(),
+        Some("glb" | "gltf")
+    )
+}
+
+/// `--animation` as the glTF reader takes it.
+pub fn animation_choice(
+    animation: &Option<String>,
+) -> vkskin::character::gltf::animation::AnimationChoice {
+    use vkskin::character::gltf::animation::AnimationChoice;
+    match animation {
+        Some(a) => AnimationChoice::Named(a.clone()),
+        None => AnimationChoice::First,
+    }
+}
+
+/// The clip of a BVH file, or of a glTF file's animation (`animation`, `node` as
+/// `--animation`, `--node` say) on its character's skeleton, printing the warnings; `-v`
+/// notes are not printed. `mode` applies to a BVH only.
+pub fn load_any_clip(
+    path: &std::path::Path,
+    mode: vkskin::anim::TranslationMode,
+    animation: &Option<String>,
+    node: Option<&str>,
+) -> Result<vkskin::anim::Clip, Error> {
+    let name = vkskin::input::shown_path(path);
+    if !is_gltf(path) {
+        if animation.is_some() || node.is_some() {
+            return Err(format!(
+                "--animation and --node apply to a glTF FILE (.glb or .gltf); {name} is not one"
+            )
+            .into());
+        }
+        return load_clip(path, mode);
+    }
+    if mode != vkskin::anim::TranslationMode::Auto {
+        return Err(format!(
+            "--translation applies to a BVH FILE; {name}'s animation says where its joints are"
+        )
+        .into());
+    }
+    let animated =
+        vkskin::character::gltf::animation::load(path, node, &animation_choice(animation))?;
+    for w in &animated.character.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(animated.clip)
+}
+
 /// Refuses a frame index outside the clip, naming the file and the valid range.
 pub fn check_frame(
     file: &std::path::Path,

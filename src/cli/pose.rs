@@ -10,8 +10,15 @@ use vkskin::anim::{Clip, PoseAt, TranslationMode, Wrap};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The BVH file.
+    /// The BVH file, or a glTF character (.glb/.gltf): its animation's joints, in the
+    /// character's frame (its joint order, parents first).
     pub file: PathBuf,
+    /// glTF FILE: the animation, by name or index (default: the first).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+    /// glTF FILE: the node whose skinned mesh gives the skeleton (default: the first).
+    #[arg(long, value_name = "NAME")]
+    pub node: Option<String>,
     /// A frame index (repeatable, at most 100000 --frame and --time in all). With neither
     /// --frame nor --time: frames 0, n/3, 2n/3, n-1.
     #[arg(long = "frame")]
@@ -41,7 +48,12 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         )
         .into());
     }
-    let clip = super::load_clip(&args.file, args.translation)?;
+    let clip = super::load_any_clip(
+        &args.file,
+        args.translation,
+        &args.animation,
+        args.node.as_deref(),
+    )?;
     let n = clip.frame_count();
     let mut frames = args.frames.clone();
     if frames.is_empty() && args.times.is_empty() {

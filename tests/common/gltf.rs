@@ -440,3 +440,75 @@ pub fn grid(rows: usize, cols: usize, joints: usize) -> Gltf {
     g.json["scenes"][0]["nodes"] = json!([0, 1]);
     g
 }
+
+// ---- Animations (tests/gltf_animation.rs) ----
+
+/// One animation channel for [`Gltf::animation`]: the node, the path (`translation`,
+/// `rotation`, `scale`, `weights`), the interpolation (`LINEAR`, `STEP`, `CUBICSPLINE`), the key
+/// times and the output values, flat (VEC4 for rotations, SCALAR for weights, else VEC3;
+/// `CUBICSPLINE`: in-tangent, value, out-tangent per key).
+#[derive(Clone, Debug)]
+pub struct AnimChannel {
+    pub node: usize,
+    pub path: &'static str,
+    pub interpolation: &'static str,
+    pub times: Vec<f32>,
+    pub values: Vec<f32>,
+}
+
+impl AnimChannel {
+    pub fn new(node: usize, path: &'static str, times: &[f32], values: &[f32]) -> AnimChannel {
+        AnimChannel {
+            node,
+            path,
+            interpolation: "LINEAR",
+            times: times.to_vec(),
+            values: values.to_vec(),
+        }
+    }
+
+    pub fn with(mut self, interpolation: &'static str) -> AnimChannel {
+        self.interpolation = interpolation;
+        self
+    }
+}
+
+/// The accessor type of an animation path's output.
+pub fn anim_output_type(path: &str) -> &'static str {
+    match path {
+        "rotation" => "VEC4",
+        "weights" => "SCALAR",
+        _ => "VEC3",
+    }
+}
+
+impl Gltf {
+    /// Appends an animation named `name` (`None`: unnamed) with one sampler per channel, in
+    /// order (channel `i` uses sampler `i`); its index. The input accessors carry the `min`
+    /// and `max` glTF requires.
+    pub fn animation(&mut self, name: Option<&str>, channels: &[AnimChannel]) -> usize {
+        let mut samplers = Vec::new();
+        let mut chans = Vec::new();
+        for (i, c) in channels.iter().enumerate() {
+            let input = self.f32s(&c.times, "SCALAR");
+            if !c.times.is_empty() {
+                let lo = c.times.iter().copied().fold(f32::INFINITY, f32::min);
+                let hi = c.times.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                self.json["accessors"][input]["min"] = json!([lo]);
+                self.json["accessors"][input]["max"] = json!([hi]);
+            }
+            let output = self.f32s(&c.values, anim_output_type(c.path));
+            samplers
+                .push(json!({"input": input, "output": output, "interpolation": c.interpolation}));
+            chans.push(json!({"sampler": i, "target": {"node": c.node, "path": c.path}}));
+        }
+        let mut anim = json!({"channels": chans, "samplers": samplers});
+        if let Some(name) = name {
+            anim["name"] = json!(name);
+        }
+        if self.json.get("animations").is_none() {
+            self.json["animations"] = json!([]);
+        }
+        self.push("animations", anim)
+    }
+}
