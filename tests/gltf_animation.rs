@@ -55,8 +55,11 @@ fn still(times: &[f32]) -> AnimChannel {
     AnimChannel::new(1, "translation", times, &values)
 }
 
-/// Every node's world matrix with `set` (node, path, value) replacing the JSON's own TRS.
-fn node_worlds(g: &Gltf, set: &[(usize, &str, Vec<f32>)]) -> Vec<Mat4> {
+/// One node property's value at a key time: (node, path, value).
+type Set = (usize, &'static str, Vec<f32>);
+
+/// Every node's world matrix with `set` replacing the JSON's own TRS.
+fn node_worlds(g: &Gltf, set: &[Set]) -> Vec<Mat4> {
     let nodes = g.json["nodes"].as_array().expect("nodes").clone();
     let n = nodes.len();
     let mut parent = vec![None; n];
@@ -756,7 +759,15 @@ fn flags_that_do_not_apply_to_a_gltf_file_are_refused() {
     let _ = bvh;
     let out = run(
         &dir,
-        &["skin", "walk.bvh", "--rest", "--animation", "0", "-o", "x.obj"],
+        &[
+            "skin",
+            "walk.bvh",
+            "--rest",
+            "--animation",
+            "0",
+            "-o",
+            "x.obj",
+        ],
     );
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(2), "{err}");
@@ -765,7 +776,7 @@ fn flags_that_do_not_apply_to_a_gltf_file_are_refused() {
 
 /// The animated test file of the CLI tests: j0 moves and turns, j1 slides and turns, j2 turns;
 /// keys every 0.25 s over a second.
-fn animated() -> (Gltf, Vec<Vec<(usize, &'static str, Vec<f32>)>>) {
+fn animated() -> (Gltf, Vec<Vec<Set>>) {
     let mut g = three();
     let times = grid(0.25, 1.0);
     let mut keys = Vec::new();

@@ -786,7 +786,7 @@ fn sample(
             } else {
                 "keys off one grid: resampled"
             },
-            crate::input::compact(t_max),
+            short_seconds(t_max),
             if count == 1 { "" } else { "s" }
         ),
         None => format!(
@@ -821,4 +821,10 @@ fn sampler_of_track(doc: &Doc, ai: usize, needed: &[bool], i: usize) -> Option<u
         })
         .nth(i)
         .map(|ch| ch.sampler.value())
+}
+
+/// Seconds with at most four decimals, trailing zeros dropped (`4.3583`, `1`).
+fn short_seconds(s: f64) -> String {
+    let t = format!("{s:.4}");
+    t.trim_end_matches('0').trim_end_matches('.').to_string()
 }
