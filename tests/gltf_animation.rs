@@ -907,3 +907,75 @@ fn the_godot_base_mesh_is_its_node_pose() {
         );
     }
 }
+
+/// A skeleton-only file (no mesh, no skin: Blender's export of a BVH): the clip is the
+/// animated nodes' common root and its descendants, unanimated leaves End Sites, and the
+/// parent above it (an `Armature` with a turn and a scale) still moves it.
+#[test]
+fn a_skeleton_only_file_is_a_clip_on_its_node_tree() {
+    let mut g = Gltf::new();
+    let arm = g.node(json!({"name": "Armature", "children": [1],
+        "rotation": q(Vec3::X, -90.0), "scale": [0.01, 0.01, 0.01]}));
+    let hips = g.node(json!({"name": "Hips", "children": [2, 4], "translation": [0.0, 0.0, 90.0]}));
+    let spine = g.node(json!({"name": "Spine", "children": [3], "translation": [0.0, 0.0, 40.0]}));
+    let head = g.node(json!({"name": "HeadTip", "translation": [0.0, 0.0, 30.0]}));
+    let leg = g.node(json!({"name": "Leg", "translation": [10.0, 0.0, -40.0]}));
+    g.json["scenes"][0]["nodes"] = json!([arm]);
+    let times = [0.0, 0.5, 1.0];
+    let hips_t = [0.0, 0.0, 90.0, 5.0, 0.0, 88.0, 10.0, 3.0, 90.0];
+    let spine_r = [q(Vec3::Y, 0.0), q(Vec3::Y, 20.0), q(Vec3::X, 35.0)].concat();
+    let leg_r = [q(Vec3::Z, 0.0), q(Vec3::X, -30.0), q(Vec3::X, 30.0)].concat();
+    g.animation(
+        Some("Walk"),
+        &[
+            AnimChannel::new(hips, "translation", &times, &hips_t),
+            AnimChannel::new(spine, "rotation", &times, &spine_r),
+            AnimChannel::new(leg, "rotation", &times, &leg_r),
+        ],
+    );
+    let a = read(&g);
+    assert!(a.skeleton_only);
+    assert!(a.character.mesh.positions.is_empty());
+    let names: Vec<&str> = a
+        .clip
+        .skeleton
+        .joints
+        .iter()
+        .map(|j| j.name.as_str())
+        .collect();
+    assert_eq!(names, ["Hips", "Spine", "Leg"]);
+    assert_eq!(a.clip.skeleton.end_sites.len(), 1, "the head's tip");
+    assert_eq!(a.clip.frame_count(), 3);
+    for k in 0..3 {
+        let worlds = node_worlds(
+            &g,
+            &[
+                (hips, "translation", hips_t[3 * k..3 * k + 3].to_vec()),
+                (spine, "rotation", spine_r[4 * k..4 * k + 4].to_vec()),
+                (leg, "rotation", leg_r[4 * k..4 * k + 4].to_vec()),
+            ],
+        );
+        for (name, p) in clip_positions(&a.clip, k) {
+            let node = [hips, spine, leg][names.iter().position(|n| *n == name).expect("joint")];
+            let want = worlds[node].w_axis.truncate();
+            assert!(
+                p.distance(want) < 1e-5 * 1.6,
+                "key {k}, {name}: {p}, the file's {want}"
+            );
+        }
+        // The End Site rides on the spine.
+        let mut world = Vec::new();
+        a.clip.world_at_frame(k, &mut world);
+        let tip = a.clip.skeleton.end_site_positions(&world)[0];
+        assert!(
+            tip.distance(worlds[head].w_axis.truncate()) < 2e-5,
+            "key {k}: tip {tip}"
+        );
+    }
+    // Through the CLI: pose plays it; render dresses it in the mannequin.
+    let dir = scratch("skeleton-only");
+    std::fs::write(dir.join("walk.glb"), g.glb()).expect("write");
+    let (out, _) = ok(&dir, &["pose", "walk.glb", "--json", "--frame", "2"]);
+    let v: Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["joints"], json!(["Hips", "Spine", "Leg"]));
+}

@@ -572,6 +572,24 @@ fn percent_decode(uri: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
+/// The joint name of node `n` (see the module's notes): its name, control characters made
+/// `_`; `node<n>` when it has none; `.node<n>` added to a name already in `seen`.
+fn joint_name(root: &Root, n: usize, seen: &mut std::collections::HashSet<String>) -> String {
+    let mut name: String = match root.nodes[n].name.as_deref() {
+        Some(s) if !s.trim().is_empty() => s
+            .chars()
+            .map(|c| if c.is_control() { '_' } else { c })
+            .collect(),
+        _ => format!("node{n}"),
+    };
+    // Joint names must tell joints apart (clips and retargeting find joints by name).
+    if !seen.insert(name.clone()) {
+        name = format!("{name}.node{n}");
+        seen.insert(name.clone());
+    }
+    name
+}
+
 /// A node's name in messages: `nodes[3] "Body"`.
 fn node_label(root: &Root, i: usize) -> String {
     match root.nodes.get(i).and_then(|n| n.name.as_deref()) {
@@ -1219,18 +1237,7 @@ impl<'a> Doc<'a> {
         let mut joints = Vec::with_capacity(nj);
         for &k in &order {
             let n = skin.joints[k].value();
-            let mut name: String = match root.nodes[n].name.as_deref() {
-                Some(s) if !s.trim().is_empty() => s
-                    .chars()
-                    .map(|c| if c.is_control() { '_' } else { c })
-                    .collect(),
-                _ => format!("node{n}"),
-            };
-            // Joint names must tell joints apart (clips and retargeting find joints by name).
-            if !names_seen.insert(name.clone()) {
-                name = format!("{name}.node{n}");
-                names_seen.insert(name.clone());
-            }
+            let name = joint_name(root, n, &mut names_seen);
             let position = a.transform_point3(bind[k].w_axis.truncate());
             if !position.is_finite() {
                 return Err(self.fail(format!(

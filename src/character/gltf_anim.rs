@@ -65,6 +65,7 @@ use gltf::json::animation::{Interpolation, Property};
 use gltf::json::validation::Checked;
 
 use super::{node_label, read_root, to_f32, with_doc, Doc, Skin};
+
 use crate::anim::{Bvh, Channel, Clip, Motion, Skeleton, TranslationMode};
 use crate::character::{Character, CharacterError};
 use crate::input::shown;
@@ -108,6 +109,9 @@ pub struct Animated {
     pub clip: Clip,
     /// The animation played (`animations[0] "Walk"`), `None` when the file has none.
     pub animation: Option<String>,
+    /// A skeleton-only file (no skinned mesh, see [`parse`]): the character is its node tree
+    /// alone, with an empty mesh and no weights, for a program to dress (the mannequin).
+    pub skeleton_only: bool,
 }
 
 /// Reads the character of `path` (the skinned mesh of `node`, as [`super::load`] does) and the
@@ -134,14 +138,163 @@ pub fn parse(
     let (root, blob) = read_root(bytes, file)?;
     with_doc(bytes, &root, blob, file, dir, |doc| {
         let index = choose(doc, choice)?;
-        let (mut character, skin) = doc.character_and_skin(node, true)?;
+        // A skeleton-only file (Blender's export of a BVH, `vkskin export --skeleton-only`):
+        // animations but no node with a skinned mesh.
+        let skinned = root
+            .nodes
+            .iter()
+            .any(|n| n.mesh.is_some() && n.skin.is_some());
+        let skeleton_only = !skinned && node.is_none() && index.is_some();
+        let (mut character, skin) = match (skeleton_only, index) {
+            (true, Some(ai)) => node_tree(doc, ai)?,
+            _ => doc.character_and_skin(node, true)?,
+        };
         let (clip, label) = sample(doc, index, &mut character, &skin)?;
         Ok(Animated {
             character,
             clip,
             animation: label,
+            skeleton_only,
         })
     })
+}
+
+/// The skeleton of a skeleton-only file: the animated nodes' common root and its descendants,
+/// in the file's node pose (their world positions are the rest positions), as if skinned there:
+/// each joint's IBM the inverse of its world matrix, the character's frame the scene's. A
+/// descendant that is a leaf no channel moves is an End Site, not a joint (an exporter's bone
+/// tip); the root's ancestors still move it, as over a skin.
+fn node_tree(doc: &Doc, ai: usize) -> Result<(Character, Skin), CharacterError> {
+    let root = doc.root;
+    let parent = doc.parents()?;
+    let anim = &root.animations[ai];
+    let label = animation_label(doc, ai);
+    let mut animated = vec![false; root.nodes.len()];
+    for (ci, ch) in anim.channels.iter().enumerate() {
+        let n = ch.target.node.value();
+        if n >= root.nodes.len() {
+            return Err(doc.fail(format!(
+                "animations[{ai}].channels[{ci}].target.node is {n}, but the file has {} nodes",
+                root.nodes.len()
+            )));
+        }
+        if !matches!(ch.target.path, Checked::Valid(Property::MorphTargetWeights)) {
+            animated[n] = true;
+        }
+    }
+    // The common root: the deepest node on every animated node's path up.
+    let path_up = |mut n: usize| {
+        let mut v = vec![n];
+        while let Some(p) = parent[n] {
+            v.push(p);
+            n = p;
+        }
+        v.reverse();
+        v
+    };
+    let mut common: Option<Vec<usize>> = None;
+    let mut first = None;
+    for n in (0..root.nodes.len()).filter(|&n| animated[n]) {
+        let up = path_up(n);
+        common = Some(match common {
+            None => {
+                first = Some(n);
+                up
+            }
+            Some(c) => {
+                let k = c.iter().zip(&up).take_while(|(a, b)| a == b).count();
+                if k == 0 {
+                    return Err(doc.fail(format!(
+                        "{label} moves {} and {}, which share no ancestor, and the file has no \
+                         skinned mesh: no one skeleton to play it on",
+                        node_label(root, first.unwrap_or(0)),
+                        node_label(root, n)
+                    )));
+                }
+                c[..k].to_vec()
+            }
+        });
+    }
+    let Some(top) = common.and_then(|c| c.last().copied()) else {
+        return Err(doc.fail(format!(
+            "{label} moves no node, and the file has no skinned mesh: nothing to play"
+        )));
+    };
+    // Parents first, depth first, in children order; unanimated leaves are End Sites.
+    let children = |n: usize| -> Vec<usize> {
+        root.nodes[n]
+            .children
+            .iter()
+            .flatten()
+            .map(|c| c.value())
+            .collect()
+    };
+    let (mut order, mut tips_of) = (Vec::new(), Vec::new());
+    let mut stack = vec![top];
+    while let Some(n) = stack.pop() {
+        let kids = children(n);
+        if n != top && kids.is_empty() && !animated[n] {
+            tips_of.push(n);
+            continue;
+        }
+        if order.len() >= super::MAX_JOINTS {
+            return Err(doc.fail(format!(
+                "{label}: the skeleton below {} has more than {} joints",
+                node_label(root, top),
+                super::MAX_JOINTS
+            )));
+        }
+        order.push(n);
+        stack.extend(kids.into_iter().rev());
+    }
+    let mut index_of = vec![None; root.nodes.len()];
+    for (j, &n) in order.iter().enumerate() {
+        index_of[n] = Some(j);
+    }
+    let mut seen = std::collections::HashSet::new();
+    let (mut joints, mut ibm) = (Vec::with_capacity(order.len()), Vec::new());
+    for &n in &order {
+        let world = doc.world(n, &parent)?;
+        let inverse = world.inverse();
+        if world.determinant() == 0.0 || !inverse.is_finite() {
+            return Err(doc.fail(format!(
+                "{}: its world transform is singular (a scale of 0): no rest pose to play from",
+                node_label(root, n)
+            )));
+        }
+        ibm.push(inverse);
+        joints.push(super::BindJoint {
+            name: super::joint_name(root, n, &mut seen),
+            parent: parent[n].and_then(|p| index_of[p]).filter(|_| n != top),
+            position: world.w_axis.truncate(),
+        });
+    }
+    let mut tips = Vec::new();
+    for &n in &tips_of {
+        if let Some(j) = parent[n].and_then(|p| index_of[p]) {
+            tips.push((j, doc.world(n, &parent)?.w_axis.truncate()));
+        }
+    }
+    let character = Character {
+        name: doc.file.to_string(),
+        skeleton: super::bvh_skeleton(&joints, &tips),
+        mesh: crate::mesh::Mesh::default(),
+        weights: Vec::new(),
+        warnings: Vec::new(),
+        notes: vec![format!(
+            "{}: no skinned mesh: {label} played on the node tree below {} ({} joints)",
+            doc.file,
+            node_label(root, top),
+            order.len()
+        )],
+    };
+    let skin = Skin {
+        joint_nodes: order,
+        ibm,
+        a: glam::Mat4::IDENTITY,
+        parent,
+    };
+    Ok((character, skin))
 }
 
 /// `animations[i] "Name"` (or without the name).

@@ -157,12 +157,21 @@ pub fn load_rig(args: &RigArgs) -> Result<Rig, super::Error> {
             .into());
         }
     }
+    let animated =
+        vkskin::character::gltf::animation::load(&args.file, options.node.as_deref(), &choice)?;
+    if animated.skeleton_only {
+        // No skinned mesh (a skeleton-only export): the clip on its node tree, dressed in the
+        // mannequin like a BVH's, with the mannequin's flags.
+        options.check()?;
+        for w in &animated.character.warnings {
+            eprintln!("warning: {w}");
+        }
+        return rig_from_clip(&name, &options, animated.clip);
+    }
     // As a character mesh: the placing and binding flags (--up, --scale, --bind, ...) are
     // refused as they are for `--mesh C.glb`, and --node is allowed.
     options.mesh = Some(args.file.clone());
     options.check()?;
-    let animated =
-        vkskin::character::gltf::animation::load(&args.file, options.node.as_deref(), &choice)?;
     let rig = Rig::from_character_clip(animated.clip, &name, animated.character, &options)?;
     for w in rig.warnings() {
         eprintln!("warning: {w}");
