@@ -979,3 +979,47 @@ fn a_skeleton_only_file_is_a_clip_on_its_node_tree() {
     let v: Value = serde_json::from_str(&out).expect("json");
     assert_eq!(v["joints"], json!(["Hips", "Spine", "Leg"]));
 }
+
+/// A chain of 50,000 nodes (a skeleton-only file, the two ends animated) reads in linear time:
+/// no walk up the chain from every node.
+#[test]
+fn a_deep_chain_reads_quickly() {
+    let mut g = Gltf::new();
+    let n = 50_000;
+    for k in 0..n {
+        let mut node = json!({"translation": [0.0, 0.001, 0.0]});
+        if k + 1 < n {
+            node["children"] = json!([k + 1]);
+        }
+        g.node(node);
+    }
+    g.json["scenes"][0]["nodes"] = json!([0]);
+    g.animation(
+        None,
+        &[
+            AnimChannel::new(
+                0,
+                "rotation",
+                &[0.0, 1.0],
+                &[q(Vec3::Z, 0.0), q(Vec3::Z, 90.0)].concat(),
+            ),
+            AnimChannel::new(
+                n - 1,
+                "rotation",
+                &[0.0, 1.0],
+                &[q(Vec3::Z, 0.0), q(Vec3::Z, 9.0)].concat(),
+            ),
+        ],
+    );
+    let started = std::time::Instant::now();
+    let a = read(&g);
+    assert_eq!(a.clip.skeleton.len(), n);
+    assert_eq!(a.clip.frame_count(), 2);
+    // The last joint: the chain turned 90° about Z at its root (which stands 0.001 up), 50
+    // units long; within what 50,000 `f32` sums of a thousandth keep (about 0.02).
+    let p = clip_positions(&a.clip, 1)[n - 1].1;
+    let want = Vec3::new(-((n - 1) as f32) * 0.001, 0.001, 0.0);
+    assert!(p.distance(want) < 0.05, "{p} vs {want}");
+    let took = started.elapsed();
+    assert!(took.as_secs_f64() < 20.0, "{took:?}");
+}

@@ -182,42 +182,42 @@ fn node_tree(doc: &Doc, ai: usize) -> Result<(Character, Skin), CharacterError> 
             animated[n] = true;
         }
     }
-    // The common root: the deepest node on every animated node's path up.
-    let path_up = |mut n: usize| {
-        let mut v = vec![n];
-        while let Some(p) = parent[n] {
-            v.push(p);
-            n = p;
+    // The common root: the deepest node whose subtree holds every animated node. Each node's
+    // count of animated nodes below it (itself included), deepest nodes first, in one pass.
+    let depth = depths(&parent);
+    let total = animated.iter().filter(|&&a| a).count();
+    let mut by_depth: Vec<usize> = (0..root.nodes.len()).collect();
+    by_depth.sort_unstable_by_key(|&n| std::cmp::Reverse(depth[n]));
+    let mut below: Vec<usize> = animated.iter().map(|&a| a as usize).collect();
+    for &n in &by_depth {
+        if let Some(p) = parent[n] {
+            below[p] += below[n];
         }
-        v.reverse();
-        v
-    };
-    let mut common: Option<Vec<usize>> = None;
-    let mut first = None;
-    for n in (0..root.nodes.len()).filter(|&n| animated[n]) {
-        let up = path_up(n);
-        common = Some(match common {
-            None => {
-                first = Some(n);
-                up
-            }
-            Some(c) => {
-                let k = c.iter().zip(&up).take_while(|(a, b)| a == b).count();
-                if k == 0 {
-                    return Err(doc.fail(format!(
-                        "{label} moves {} and {}, which share no ancestor, and the file has no \
-                         skinned mesh: no one skeleton to play it on",
-                        node_label(root, first.unwrap_or(0)),
-                        node_label(root, n)
-                    )));
-                }
-                c[..k].to_vec()
-            }
-        });
     }
-    let Some(top) = common.and_then(|c| c.last().copied()) else {
+    let top = (0..root.nodes.len())
+        .filter(|&n| total > 0 && below[n] == total)
+        .max_by_key(|&n| depth[n]);
+    let Some(top) = top else {
+        if total == 0 {
+            return Err(doc.fail(format!(
+                "{label} moves no node, and the file has no skinned mesh: nothing to play"
+            )));
+        }
+        // Two animated nodes under different roots.
+        let tree = |mut n: usize| {
+            while let Some(p) = parent[n] {
+                n = p;
+            }
+            n
+        };
+        let mut moved = (0..root.nodes.len()).filter(|&n| animated[n]);
+        let a = moved.next().unwrap_or(0);
+        let b = moved.find(|&n| tree(n) != tree(a)).unwrap_or(a);
         return Err(doc.fail(format!(
-            "{label} moves no node, and the file has no skinned mesh: nothing to play"
+            "{label} moves {} and {}, which share no ancestor, and the file has no skinned \
+             mesh: no one skeleton to play it on",
+            node_label(root, a),
+            node_label(root, b)
         )));
     };
     // Parents first, depth first, in children order; unanimated leaves are End Sites.
@@ -251,10 +251,30 @@ fn node_tree(doc: &Doc, ai: usize) -> Result<(Character, Skin), CharacterError> 
     for (j, &n) in order.iter().enumerate() {
         index_of[n] = Some(j);
     }
+    // World matrices down the tree from `top`'s (one walk up from it, then one product per
+    // node: a walk up from every joint would be quadratic in a deep chain).
+    let mut world_of: Vec<Option<glam::Mat4>> = vec![None; root.nodes.len()];
+    let top_world = doc.world(top, &parent)?;
+    let mut world_at = |n: usize| -> Result<glam::Mat4, CharacterError> {
+        let w = match (n == top, parent[n].and_then(|p| world_of[p])) {
+            (false, Some(pw)) => {
+                pw * super::local_transform(&root.nodes[n], n).map_err(|e| doc.fail(e))?
+            }
+            _ => top_world,
+        };
+        if !w.is_finite() {
+            return Err(doc.fail(format!(
+                "{}: its world transform is not finite",
+                node_label(root, n)
+            )));
+        }
+        world_of[n] = Some(w);
+        Ok(w)
+    };
     let mut seen = std::collections::HashSet::new();
     let (mut joints, mut ibm) = (Vec::with_capacity(order.len()), Vec::new());
     for &n in &order {
-        let world = doc.world(n, &parent)?;
+        let world = world_at(n)?;
         let inverse = world.inverse();
         if world.determinant() == 0.0 || !inverse.is_finite() {
             return Err(doc.fail(format!(
@@ -272,7 +292,7 @@ fn node_tree(doc: &Doc, ai: usize) -> Result<(Character, Skin), CharacterError> 
     let mut tips = Vec::new();
     for &n in &tips_of {
         if let Some(j) = parent[n].and_then(|p| index_of[p]) {
-            tips.push((j, doc.world(n, &parent)?.w_axis.truncate()));
+            tips.push((j, world_at(n)?.w_axis.truncate()));
         }
     }
     let character = Character {
@@ -458,6 +478,35 @@ impl Track {
             v
         }
     }
+}
+
+/// Every node's depth (0 for a root), in one pass: a walk up from each node stops at the first
+/// node already known, so a chain of 65,536 nodes costs 65,536 steps, not their square.
+fn depths(parent: &[Option<usize>]) -> Vec<usize> {
+    let mut depth: Vec<Option<usize>> = vec![None; parent.len()];
+    let mut walk = Vec::new();
+    for start in 0..parent.len() {
+        let mut at = start;
+        walk.clear();
+        // `parents` refused cycles, so this ends.
+        let base = loop {
+            if let Some(d) = depth[at] {
+                break d;
+            }
+            walk.push(at);
+            match parent[at] {
+                Some(p) => at = p,
+                None => break usize::MAX,
+            }
+        };
+        // `base` is the depth of the node the walk stopped at; usize::MAX: it went past a root.
+        let mut d = base.wrapping_add(1);
+        for &n in walk.iter().rev() {
+            depth[n] = Some(d);
+            d += 1;
+        }
+    }
+    depth.into_iter().map(|d| d.unwrap_or(0)).collect()
 }
 
 /// A node's local transform as the animation sees it: TRS (animated or not), or the file's
@@ -715,17 +764,10 @@ fn sample(
         }
     }
     // Parents first: by depth.
-    let depth = |mut k: usize| {
-        let mut d = 0usize;
-        while let Some(p) = skin.parent[k] {
-            d += 1;
-            k = p;
-        }
-        d
-    };
+    let depth = depths(&skin.parent);
     let mut order: Vec<(usize, usize)> = (0..nodes)
         .filter(|&k| needed[k])
-        .map(|k| (depth(k), k))
+        .map(|k| (depth[k], k))
         .collect();
     order.sort_unstable();
     let order: Vec<usize> = order.into_iter().map(|(_, k)| k).collect();
@@ -780,7 +822,10 @@ fn sample(
         .fold(0.0f64, f64::max);
     let (dt, frames_f, on_grid) = frame_plan(&tracks, t_max);
     let label = index.map(|i| animation_label(doc, i));
-    if frames_f * joints as f64 > MAX_JOINT_POSES as f64 {
+    // The work per frame is one pose of every node that moves the skeleton (the joints and
+    // their ancestors): that is what the budget counts.
+    let posed = order.len().max(joints);
+    if frames_f * posed as f64 > MAX_JOINT_POSES as f64 {
         // Name the sampler whose last key is the latest.
         let ai = index.unwrap_or(0);
         let which = tracks
@@ -791,9 +836,9 @@ fn sample(
                 format!("animations[{ai}].samplers[{s}].input")
             });
         return Err(doc.fail(format!(
-            "{which}: the last key at {t_max} s makes {frames_f:.0} frames at {:.4} fps of {joints} \
-             joints; vkskin samples at most {MAX_JOINT_POSES} joint poses (frames × joints) \
-             from one animation",
+            "{which}: the last key at {t_max} s makes {frames_f:.0} frames at {:.4} fps of {posed} \
+             nodes; vkskin samples at most {MAX_JOINT_POSES} joint poses (frames × the joints \
+             and the nodes above them) from one animation",
             1.0 / dt
         )));
     }
