@@ -1023,3 +1023,82 @@ fn a_deep_chain_reads_quickly() {
     let took = started.elapsed();
     assert!(took.as_secs_f64() < 20.0, "{took:?}");
 }
+
+/// `Rig::from_character_clip` plays the clip as it is: its palette is the clip's own joint
+/// matrices (no retargeting, no turn, no lift), and the mesh it skins (linear blend) is where
+/// glTF's own skinning puts it. A clip on another skeleton is refused.
+#[test]
+fn the_rig_plays_the_clip_exactly() {
+    use vkskin::mesh::blend::BlendMode;
+    use vkskin::rig::{Rig, RigOptions};
+    let (g, keys) = animated();
+    let a = read(&g);
+    let rig = Rig::from_character_clip(
+        a.clip.clone(),
+        FILE,
+        a.character.clone(),
+        &RigOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let s = Strip {
+        joints: 3,
+        ..Strip::default()
+    };
+    for k in [1, 3] {
+        let (mut palette, mut world) = (Vec::new(), Vec::new());
+        rig.palette_at_frame(k, &mut palette);
+        a.clip.world_at_frame(k, &mut world);
+        assert_eq!(palette, world, "frame {k}: the clip's own matrices");
+        let got = rig
+            .skin_on_cpu_as(BlendMode::Linear, &palette)
+            .expect("linear skinning");
+        let worlds = node_worlds(&g, &keys[k]);
+        for (v, (p, w)) in common::gltf::strip_positions(&s)
+            .iter()
+            .zip(common::gltf::strip_influences(&s))
+            .enumerate()
+        {
+            let mut want = Vec3::ZERO;
+            for (j, wt) in w {
+                let ibm = Mat4::from_translation(Vec3::new(0.0, -(j as f32), 0.0));
+                want += (worlds[j + 1] * ibm).transform_point3(Vec3::from_array(*p)) * wt;
+            }
+            assert!(
+                got[v].distance(want) < 1e-4,
+                "frame {k}, vertex {v}: {} vs {want}",
+                got[v]
+            );
+        }
+    }
+    // A clip on another skeleton: refused, naming it.
+    let mut other = a.clip.clone();
+    other.skeleton.joints[2].name = "x".into();
+    let e = Rig::from_character_clip(other, FILE, a.character.clone(), &RigOptions::default())
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(e.contains("not on the skeleton"), "{e}");
+}
+
+/// FILE.glb with --mesh: its animation is a clip like a BVH's, on that character (here the
+/// same file: a copy onto its own rig).
+#[test]
+fn a_glb_clip_onto_another_mesh() {
+    let dir = scratch("onto");
+    let (g, _) = animated();
+    std::fs::write(dir.join("dance.glb"), g.glb()).expect("write");
+    ok(
+        &dir,
+        &[
+            "skin",
+            "dance.glb",
+            "--mesh",
+            "dance.glb",
+            "--frame",
+            "2",
+            "-o",
+            "b.obj",
+        ],
+    );
+    assert!(dir.join("b.obj").exists());
+}

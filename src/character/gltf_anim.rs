@@ -500,10 +500,8 @@ fn depths(parent: &[Option<usize>]) -> Vec<usize> {
             }
         };
         // `base` is the depth of the node the walk stopped at; usize::MAX: it went past a root.
-        let mut d = base.wrapping_add(1);
-        for &n in walk.iter().rev() {
+        for (d, &n) in (base.wrapping_add(1)..).zip(walk.iter().rev()) {
             depth[n] = Some(d);
-            d += 1;
         }
     }
     depth.into_iter().map(|d| d.unwrap_or(0)).collect()

@@ -46,7 +46,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     options.check()?;
     super::check_output_file(&args.output, "an .obj file")?;
     super::check_obj_name("mannequin", &args.output)?;
-    let clip = super::load_clip(&args.file, vkskin::anim::TranslationMode::Auto)?;
+    let clip = super::load_any_clip(&args.file, vkskin::anim::TranslationMode::Auto, &None, None)?;
     let skeleton = &clip.skeleton;
     if skeleton.is_empty() {
         return Err(format!(
