@@ -169,8 +169,8 @@ and the animation as BVH (File > Export > Motion Capture)";
 
 /// What to do with a glTF file given where a clip or an OBJ was expected.
 pub const GLTF_NEXT_STEP: &str = "a character, not a clip or an OBJ mesh: give it as --mesh \
-beside a BVH clip, named .glb or .gltf (`vkskin map` lists its humanoid bones; glTF animations \
-are not read yet)";
+beside a BVH clip, named .glb or .gltf, or as the FILE of render, view, skin, bind, pose or \
+info, which play its own animation (`vkskin map` lists its humanoid bones)";
 
 impl fmt::Display for Foreign {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

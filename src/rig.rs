@@ -984,6 +984,13 @@ impl Rig {
         &self.notes
     }
 
+    /// Puts `notes` before the rig's own: what the clip's file said (a glTF animation's frames
+    /// and what it ignored) when the clip came from elsewhere than the character.
+    pub fn add_notes(&mut self, mut notes: Vec<String>) {
+        notes.append(&mut self.notes);
+        self.notes = notes;
+    }
+
     /// The BVH's name in messages (its path, or what [`Rig::from_clip`] was told).
     pub fn name(&self) -> &str {
         &self.name

@@ -658,8 +658,17 @@ fn gltf_and_fbx_files_are_named_with_the_next_step() {
             "character.bin",
             "a glTF binary",
         ),
+        // (`info` reads a `.gltf` as a character playing its own animation; `retarget`
+        // takes a BVH clip.)
         (
-            vec!["info".to_string(), s(&gltf)],
+            vec![
+                "retarget".to_string(),
+                s(&gltf),
+                "--to".into(),
+                walk.clone(),
+                "-o".into(),
+                s(&dir.join("out.bvh")),
+            ],
             "character.gltf",
             "a glTF file",
         ),

@@ -139,7 +139,9 @@ pub fn load_rig(args: &RigArgs) -> Result<Rig, super::Error> {
         for w in &animated.character.warnings {
             eprintln!("warning: {w}");
         }
-        return rig_from_clip(&name, &options, animated.clip);
+        let mut rig = rig_from_clip(&name, &options, animated.clip)?;
+        rig.add_notes(animated.character.notes);
+        return Ok(rig);
     }
     // The file is the character: its own animation on its own skeleton, copied exactly.
     for (flag, given) in [
@@ -166,7 +168,9 @@ pub fn load_rig(args: &RigArgs) -> Result<Rig, super::Error> {
         for w in &animated.character.warnings {
             eprintln!("warning: {w}");
         }
-        return rig_from_clip(&name, &options, animated.clip);
+        let mut rig = rig_from_clip(&name, &options, animated.clip)?;
+        rig.add_notes(animated.character.notes);
+        return Ok(rig);
     }
     // As a character mesh: the placing and binding flags (--up, --scale, --bind, ...) are
     // refused as they are for `--mesh C.glb`, and --node is allowed.
