@@ -18,7 +18,7 @@
 
 mod common;
 
-use common::gltf::{self, Channel, Gltf, Strip};
+use common::gltf::{self, AnimChannel as Channel, Gltf, Strip};
 use common::gltf_check::{Clients, Report};
 use glam::{Mat4, Quat, Vec3};
 use serde_json::json;
@@ -66,7 +66,7 @@ fn character() -> Gltf {
     g.json["scenes"][0]["nodes"] = json!([0, arm]);
     let q = Quat::from_rotation_z(TURN);
     g.animation(
-        "wave",
+        Some("wave"),
         &[
             Channel {
                 node: 1,
