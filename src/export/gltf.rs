@@ -86,7 +86,7 @@ impl ExportOptions {
 }
 
 /// An export that cannot be written. Displays as one line naming the clip.
-#[derive(Clone, Debug, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum ExportError {
     /// More than a glTF file (or this program's budget) holds.
     #[error("{0}")]
@@ -94,6 +94,9 @@ pub enum ExportError {
     /// Options or data the format cannot express.
     #[error("{0}")]
     Invalid(String),
+    /// The character and the clip could not be bound ([`export_character_glb`]).
+    #[error(transparent)]
+    Rig(#[from] crate::rig::RigError),
 }
 
 /// What an export holds, for the command's summary line.
@@ -154,6 +157,20 @@ pub fn export_glb(rig: &Rig, options: &ExportOptions) -> Result<(Vec<u8>, Writte
     out.resize(total, 0);
     plan.fill(rig, &mut out[start..start + plan.layout.len])?;
     Ok((out, plan.written))
+}
+
+/// `clip` on `character` as a binary glTF: the clip retargeted onto the character's skeleton
+/// (unless it was made for it), bound with the character's own weights, and exported — what
+/// `vkskin export CLIP.bvh --mesh CHARACTER` does, for a program that holds both already.
+/// `name` names the clip in messages.
+pub fn export_character_glb(
+    clip: Clip,
+    name: &str,
+    character: crate::character::Character,
+    options: &ExportOptions,
+) -> Result<(Vec<u8>, Written), ExportError> {
+    let rig = Rig::from_character(clip, name, character, &crate::rig::RigOptions::default())?;
+    export_glb(&rig, options)
 }
 
 /// The rig as `.gltf` JSON and the `.bin` it names (`bin_uri`, relative to the JSON file; the

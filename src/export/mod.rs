@@ -7,4 +7,6 @@
 
 pub mod gltf;
 
-pub use gltf::{export_glb, export_gltf, ExportError, ExportOptions, Keys, Written};
+pub use gltf::{
+    export_character_glb, export_glb, export_gltf, ExportError, ExportOptions, Keys, Written,
+};
