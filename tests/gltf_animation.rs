@@ -1102,3 +1102,30 @@ fn a_glb_clip_onto_another_mesh() {
     );
     assert!(dir.join("b.obj").exists());
 }
+
+/// Finite keys whose products overflow (a translation of 3e38 under a parent scaled by 10)
+/// are one line naming the animation, the joint and the frame, not NaN channels.
+#[test]
+fn an_overflowing_pose_is_one_line() {
+    let mut g = three();
+    g.animation(
+        None,
+        &[
+            AnimChannel::new(1, "scale", &[0.0, 1.0], &[1.0, 1.0, 1.0, 10.0, 10.0, 10.0]),
+            AnimChannel::new(
+                2,
+                "translation",
+                &[0.0, 1.0],
+                &[0.0, 1.0, 0.0, 0.0, 3e38, 0.0],
+            ),
+        ],
+    );
+    let e = parse(&g.glb(), FILE, None, None, &AnimationChoice::First)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(
+        e.starts_with("t.glb: animations[0]: joint \"j1\" is not finite at frame 1"),
+        "{e}"
+    );
+}

@@ -81,6 +81,8 @@
 //!
 //! - **Notes** (`Character::notes`): what was ignored (materials, textures, images,
 //!   animations, cameras, morph targets) in one line, and the other skinned nodes not read.
+//!   The animations are read by [`animation`] when the file is the clip as well as the
+//!   character (`vkskin render C.glb`): a clip on this same BVH-form skeleton.
 //!
 //! No panic on hostile input: every count a file claims is checked against the bytes that are
 //! really there before anything is allocated by it, and all the accessors read together may not

@@ -948,6 +948,20 @@ fn sample(
                     _ => angles.next().unwrap_or(0.0).to_degrees() as f32,
                 });
             }
+            // Finite keys can still overflow, in the products or as `f32` (a translation of
+            // 3e38 under a scale of 10): one line, not infinite channels.
+            if !values[values.len() - joint.channels.len()..]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(doc.fail(format!(
+                    "{}: joint \"{}\" is not finite at frame {f} ({} s): the animation's \
+                     values overflow 32-bit floats",
+                    label.as_deref().unwrap_or("the node pose"),
+                    shown(&joint.name),
+                    short_seconds(f as f64 * dt)
+                )));
+            }
         }
     }
 

@@ -3,7 +3,8 @@
 //! another skeleton reaches it through [`crate::retarget`].
 //!
 //! Read in this order: [`Character`] (what every loader makes), [`gltf`] (a skinned glTF 2.0
-//! mesh, `.glb` or `.gltf`), [`mhskel`] (a MakeHuman rig over its base mesh).
+//! mesh, `.glb` or `.gltf`) and [`gltf::animation`] (its own animation, as a clip on its
+//! skeleton), [`mhskel`] (a MakeHuman rig over its base mesh).
 //!
 //! One convention for every loader, the BVH's own: a joint's rest (bind) pose is its position
 //! alone, with no rotation. A glTF joint's bind orientation is dropped — the skin deforms the
