@@ -715,7 +715,7 @@ fn bad_animations_are_one_line_naming_the_object() {
     // An interpolation glTF does not define.
     let mut g = one_channel(&[0.0], &r(0.0), "LINEAR");
     g.json["animations"][0]["samplers"][0]["interpolation"] = json!("BEZIER");
-    refused(&g, &[], "animations[0]");
+    refused(&g, &[], "animations[0].samplers[0].interpolation");
     // A zero quaternion.
     refused(
         &one_channel(&[0.0], &[0.0; 4], "LINEAR"),
