@@ -449,24 +449,65 @@ fn scale_is_one_warning_naming_the_animation_joint_and_factor() {
 #[test]
 fn uneven_keys_are_resampled() {
     let mut g = three();
-    let times = [0.0, 0.3, 0.7];
-    let values = [q(Vec3::Z, 0.0), q(Vec3::Z, 30.0), q(Vec3::Z, 70.0)].concat();
+    // 0.3 and 0.71 s share no grid of a few steps: resampled, at RESAMPLE_FPS_FINE (a clip this
+    // short is far within the budget), the last frame stretched onto the last key.
+    let times = [0.0, 0.3, 0.71];
+    let values = [q(Vec3::Z, 0.0), q(Vec3::Z, 30.0), q(Vec3::Z, 71.0)].concat();
     g.animation(None, &[AnimChannel::new(2, "rotation", &times, &values)]);
     let a = read(&g);
-    assert_eq!(a.clip.frame_count(), 43);
+    let fps = vkskin::character::gltf::animation::RESAMPLE_FPS_FINE;
+    let steps = (0.71 * fps).ceil();
+    assert_eq!(a.clip.frame_count(), steps as usize + 1);
     assert!(
-        (a.clip.duration() - 0.7).abs() < 1e-6,
+        (a.clip.duration() - 0.71).abs() < 1e-6,
         "{}",
         a.clip.duration()
     );
-    assert!((a.clip.frame_time() - 1.0 / 60.0).abs() < 1e-6);
-    // Frame 18 is 0.3 s: key 1; frame 30 is 0.5 s, halfway from key 1 to key 2: 50°.
-    for (frame, degrees) in [(18, 30.0), (30, 50.0), (42, 70.0)] {
-        let worlds = node_worlds(&g, &[(2, "rotation", q(Vec3::Z, degrees).to_vec())]);
+    assert!((a.clip.frame_time() - 0.71 / steps).abs() < 1e-9);
+    // 100° a second throughout, so every frame is exact: frame f at f · dt s is at 100 f dt °.
+    let dt = a.clip.frame_time();
+    for frame in [0, 1, 144, 200, steps as usize] {
+        let degrees = 100.0 * frame as f64 * dt;
+        let worlds = node_worlds(&g, &[(2, "rotation", q(Vec3::Z, degrees as f32).to_vec())]);
         assert_frame(&a.clip, frame, &worlds, 2.0);
     }
     assert!(
         a.character.notes.iter().any(|n| n.contains("resampled")),
+        "{:?}",
+        a.character.notes
+    );
+}
+
+/// Keys on a grid of 24 fps and, later in the clip, on the same grid shifted by four fifths of
+/// a frame (Khronos' Fox runs so) lie on one grid five times finer: those are the frames, so
+/// every key is a frame. (At the smallest gap alone, 1/24 s, they were resampled, and the fox's
+/// keys were 2 % of its height off.)
+#[test]
+fn keys_on_offset_grids_find_the_finer_grid() {
+    let mut g = three();
+    let a_times: Vec<f32> = (0..=6).map(|k| k as f32 / 24.0).collect();
+    let b_times: Vec<f32> = (8..=12).map(|k| (k as f32 + 0.8) / 24.0).collect();
+    let a_values: Vec<f32> = a_times.iter().flat_map(|t| q(Vec3::Z, t * 90.0)).collect();
+    let b_values: Vec<f32> = b_times.iter().flat_map(|t| q(Vec3::X, t * 45.0)).collect();
+    g.animation(
+        None,
+        &[
+            AnimChannel::new(2, "rotation", &a_times, &a_values),
+            AnimChannel::new(3, "rotation", &b_times, &b_values),
+        ],
+    );
+    let a = read(&g);
+    assert!(
+        (a.clip.frame_time() - 1.0 / 120.0).abs() < 1e-7,
+        "{}",
+        a.clip.frame_time()
+    );
+    assert_eq!(a.clip.frame_count(), 65);
+    assert!(
+        a.character
+            .notes
+            .iter()
+            .any(|n| n.contains("keys' own frames")),
         "{:?}",
         a.character.notes
     );

@@ -26,9 +26,10 @@
 //! - **Frames.** When every key time of every channel lies on one grid `k · dt` (within 1% of
 //!   a frame), `dt` the smallest gap between two key times, the clip's frames are that grid: a
 //!   file exported from a clip (`vkskin export`) comes back with its own frames, each key a
-//!   frame. Otherwise (keys at uneven times, a grid finer than [`MAX_GRID_FPS`]) the animation
-//!   is resampled at [`RESAMPLE_FPS`], the frame time stretched a little so that the last frame
-//!   falls on the last key. Frame 0 is time 0, the last frame the last key time of any channel.
+//!   frame (or a grid a few times finer that every key lies on). Otherwise (keys at uneven
+//!   times, a grid finer than [`MAX_GRID_FPS`]) the animation is resampled at
+//!   [`RESAMPLE_FPS_FINE`] (lower, down to [`RESAMPLE_FPS`], when the clip is too long for that),
+//!   the frame time stretched a little so that the last frame falls on the last key. Frame 0 is time 0, the last frame the last key time of any channel.
 //! - **Before the first key** a channel holds its first key's value, **after the last** its
 //!   last (the specification's rule; three.js does the same). A node no channel moves keeps its
 //!   TRS (or `matrix`) from the file.
@@ -74,8 +75,16 @@ use crate::input::shown;
 /// Mixamo rig for 36 minutes at 60 fps. The channel values then take at most 200 MB.
 pub const MAX_JOINT_POSES: usize = 1 << 23;
 
-/// The frame rate of a resampled animation (keys off one grid).
+/// The lowest frame rate of a resampled animation (keys off one grid): one that would take more
+/// than [`MAX_JOINT_POSES`] even at this rate is refused.
 pub const RESAMPLE_FPS: f64 = 60.0;
+
+/// The frame rate a resampled animation gets when the budget allows (else half, a quarter, …,
+/// down to [`RESAMPLE_FPS`]). A clip's frames are blended linearly, so near a key of the file
+/// that falls between two frames the pose is off by about the change of velocity at the key
+/// times a quarter of a frame: at 60 fps a fast run (Khronos' Fox) was 2 % of its height away
+/// from the file at its keys, at 480 fps a quarter of a percent.
+pub const RESAMPLE_FPS_FINE: f64 = 480.0;
 
 /// The finest key grid taken as the clip's frames: a smallest gap between keys below
 /// a thousandth of a second is exporter jitter, not a frame rate.
@@ -674,7 +683,7 @@ fn read_tracks(
 
 /// The frames: (frame time, frame count, whether the keys' own grid). `t_max` is the last key
 /// time of all; `times` every track's keys.
-fn frame_plan(tracks: &[(usize, Track)], t_max: f64) -> (f64, f64, bool) {
+fn frame_plan(tracks: &[(usize, Track)], t_max: f64, posed: usize) -> (f64, f64, bool) {
     if t_max <= 0.0 {
         return (1.0 / RESAMPLE_FPS, 1.0, true);
     }
@@ -692,8 +701,14 @@ fn frame_plan(tracks: &[(usize, Track)], t_max: f64) -> (f64, f64, bool) {
         .windows(2)
         .map(|w| w[1] - w[0])
         .fold(f64::INFINITY, f64::min);
-    if gap.is_finite() && gap >= 1.0 / MAX_GRID_FPS {
-        let n = (t_max / gap).round().max(1.0);
+    // The grid of the smallest gap, or a finer one it divides into (two channels keyed at 24
+    // fps, one a fifth of a frame after the other, lie on one grid of 120 fps).
+    for k in 1..=8 {
+        let step = gap / k as f64;
+        if !(step.is_finite() && step >= 1.0 / MAX_GRID_FPS) {
+            break;
+        }
+        let n = (t_max / step).round().max(1.0);
         let dt = t_max / n;
         let on_grid = all.iter().all(|&t| {
             let f = t / dt;
@@ -703,7 +718,12 @@ fn frame_plan(tracks: &[(usize, Track)], t_max: f64) -> (f64, f64, bool) {
             return (dt, n + 1.0, true);
         }
     }
-    let n = (t_max * RESAMPLE_FPS - 1e-9).ceil().max(1.0);
+    // Off every grid: as fine as the budget allows, from RESAMPLE_FPS_FINE down.
+    let mut fps = RESAMPLE_FPS_FINE;
+    while fps > RESAMPLE_FPS && (t_max * fps + 1.0) * posed.max(1) as f64 > MAX_JOINT_POSES as f64 {
+        fps /= 2.0;
+    }
+    let n = (t_max * fps.max(RESAMPLE_FPS) - 1e-9).ceil().max(1.0);
     (t_max / n, n + 1.0, false)
 }
 
@@ -818,11 +838,11 @@ fn sample(
         .iter()
         .map(|(_, t)| t.times[t.times.len() - 1] as f64)
         .fold(0.0f64, f64::max);
-    let (dt, frames_f, on_grid) = frame_plan(&tracks, t_max);
-    let label = index.map(|i| animation_label(doc, i));
     // The work per frame is one pose of every node that moves the skeleton (the joints and
     // their ancestors): that is what the budget counts.
     let posed = order.len().max(joints);
+    let (dt, frames_f, on_grid) = frame_plan(&tracks, t_max, posed);
+    let label = index.map(|i| animation_label(doc, i));
     if frames_f * posed as f64 > MAX_JOINT_POSES as f64 {
         // Name the sampler whose last key is the latest.
         let ai = index.unwrap_or(0);
