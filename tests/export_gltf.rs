@@ -1133,4 +1133,10 @@ fn the_command_protects_inputs_and_follows_links() {
     );
     let out = ok(&["export", "walk.bvh", "--scale", "0.01", "-o", "metres.glb"]);
     assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
+    // `info` on the export: a character in its own frame, not the mannequin's bind-pose search.
+    let out = ok(&["info", "metres.glb"]);
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(text.contains("bind pose:   the file's own"), "{text}");
+    assert!(text.contains("up axis:     +Y (glTF's)"), "{text}");
+    assert!(stderr(&out).is_empty(), "{}", stderr(&out));
 }

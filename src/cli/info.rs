@@ -29,7 +29,19 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             &args.animation,
             args.node.as_deref(),
         )?;
-        let text = describe(&vkskin::input::shown_path(&args.file), &clip);
+        // A skinned glTF is a character in its own frame, bound by its inverse bind matrices:
+        // the bind-pose search and the up-axis guess are the mannequin's, not its. (A glTF of
+        // joints alone is played with the mannequin, like a BVH, and gets them.)
+        let skinned = super::is_gltf(&args.file)
+            && vkskin::character::load(
+                &args.file,
+                &vkskin::character::CharacterOptions {
+                    node: args.node.clone(),
+                    mesh: None,
+                },
+            )
+            .is_ok_and(|c| !c.mesh.positions.is_empty());
+        let text = describe(&vkskin::input::shown_path(&args.file), &clip, skinned);
         return write_stdout(text.as_bytes());
     }
     // `load_clip` without the decode: `info` never plays the clip, it only summarises it, and
@@ -41,7 +53,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         eprintln!("warning: {w}");
     }
     let clip = Clip::new_lazy(bvh, args.translation);
-    let text = describe(&vkskin::input::shown_path(&args.file), &clip);
+    let text = describe(&vkskin::input::shown_path(&args.file), &clip, false);
     write_stdout(text.as_bytes())
 }
 
@@ -63,7 +75,10 @@ pub(super) fn stdout_failed(e: std::io::Error) -> super::Error {
 /// Tree levels shown by indentation; deeper joints print their depth.
 const MAX_INDENT: usize = 24;
 
-fn describe(name: &str, clip: &Clip) -> String {
+/// The summary `info` prints. `character`: the clip is a skinned glTF's own animation, drawn in
+/// the file's frame with its own bind pose, so the bind-pose and up-axis lines say that instead
+/// of what the mannequin would choose.
+fn describe(name: &str, clip: &Clip, character: bool) -> String {
     use std::fmt::Write;
     let s = &clip.skeleton;
     let mut out = String::new();
@@ -86,7 +101,23 @@ fn describe(name: &str, clip: &Clip) -> String {
         three(1.0 / clip.frame_time()),
         three(clip.duration())
     );
-    // The bind pose the binding commands choose by default, and the up axis guessed in it.
+    if character {
+        let _ = writeln!(
+            out,
+            "bind pose:   the file's own (its inverse bind matrices: a character in its own frame)"
+        );
+        let _ = writeln!(out, "up axis:     +Y (glTF's)");
+    } else {
+        bind_and_up(&mut out, name, clip);
+    }
+    describe_rest(out, name, clip)
+}
+
+/// The bind pose the binding commands choose by default for the mannequin, and the up axis
+/// guessed in it, with one warning when either is in doubt.
+fn bind_and_up(out: &mut String, name: &str, clip: &Clip) {
+    use std::fmt::Write;
+    let s = &clip.skeleton;
     let bind = clip
         .bind_pose(vkskin::anim::BindPose::Auto)
         .expect("auto never names a frame out of range");
@@ -120,6 +151,12 @@ fn describe(name: &str, clip: &Clip) -> String {
             vkskin::rig::figure_fixes(clip.suggested_bind_frame())
         );
     }
+}
+
+/// The rest of the summary: the bounds, the translation rules, the joint tree.
+fn describe_rest(mut out: String, name: &str, clip: &Clip) -> String {
+    use std::fmt::Write;
+    let s = &clip.skeleton;
     // A frame whose values overflow (a rotation of 3e38) has no place to be: the bounds leave
     // it out. Say so, naming the first such frame and joint as `pose` does, rather than let
     // the bounds quietly describe a different clip from the one in the file.
