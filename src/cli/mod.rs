@@ -338,6 +338,14 @@ pub fn blend_mode(
             };
             (why, "")
         }
+        Source::Weights
+            if vkskin::character::is_character_file(std::path::Path::new(rig.mesh_name())) =>
+        {
+            (
+                "the character's own weights give every vertex one joint".to_string(),
+                "",
+            )
+        }
         Source::Weights => (
             "the weight file gives every vertex one joint of this skeleton".to_string(),
             "; --bind smooth computes blended weights",
