@@ -356,6 +356,28 @@ fn weighted_mannequin_for(
     Ok((mesh, m, weights))
 }
 
+/// The character's warnings (as the rig's), its notes (what the file held that vkskin ignores:
+/// `render -v` and `view -v` print them), and `--hide` applied to its mesh: what both ways of
+/// putting a clip on a character start with.
+fn take_character_messages(
+    character: &mut crate::character::Character,
+    options: &RigOptions,
+) -> Result<(Vec<RigWarning>, Vec<String>), RigError> {
+    let mut warnings: Vec<RigWarning> = character
+        .warnings
+        .drain(..)
+        .map(RigWarning::Character)
+        .collect();
+    let notes = std::mem::take(&mut character.notes);
+    hide_groups(
+        &mut character.mesh,
+        &options.hide,
+        &character.name,
+        &mut warnings,
+    )?;
+    Ok((warnings, notes))
+}
+
 /// Refuses a mannequin detail outside what [`mannequin`] makes.
 pub fn check_detail(detail: usize) -> Result<(), RigError> {
     if (MIN_DETAIL..=mannequin::MAX_TRIANGLES).contains(&detail) {
@@ -857,19 +879,7 @@ impl Rig {
             file: name.to_string(),
             source,
         })?;
-        let mut warnings: Vec<RigWarning> = character
-            .warnings
-            .drain(..)
-            .map(RigWarning::Character)
-            .collect();
-        // What the file held that vkskin ignores: `render -v` and `view -v` print them.
-        let notes = std::mem::take(&mut character.notes);
-        hide_groups(
-            &mut character.mesh,
-            &options.hide,
-            &character.name,
-            &mut warnings,
-        )?;
+        let (warnings, notes) = take_character_messages(&mut character, options)?;
         let retarget = crate::retarget::RetargetOptions {
             mode: options.retarget,
             map: options
@@ -917,18 +927,7 @@ impl Rig {
             file: name.to_string(),
             source,
         })?;
-        let mut warnings: Vec<RigWarning> = character
-            .warnings
-            .drain(..)
-            .map(RigWarning::Character)
-            .collect();
-        let notes = std::mem::take(&mut character.notes);
-        hide_groups(
-            &mut character.mesh,
-            &options.hide,
-            &character.name,
-            &mut warnings,
-        )?;
+        let (warnings, notes) = take_character_messages(&mut character, options)?;
         Ok(Rig::on_character(clip, name, character, warnings, notes))
     }
 

@@ -401,67 +401,36 @@ fn z_up_resampled_parts_and_no_root_motion_export_clean() {
     let Some(clients) = clients("z_up_resampled_parts_and_no_root_motion_export_clean") else {
         return;
     };
-    let file = dir.join("zup.glb");
-    std::fs::write(&file, &bytes).expect("write");
-    check_with_clients(
-        &clients,
-        &file,
-        &zup,
-        BlendMode::Linear,
-        &times(zup.clip()),
-        0.0,
-        true,
-    );
-    let file = dir.join("staged.glb");
-    std::fs::write(&file, &staged_bytes).expect("write");
-    check_with_clients(
-        &clients,
-        &file,
-        &staged,
-        BlendMode::Linear,
-        &times(staged.clip()),
-        0.0,
-        true,
-    );
-    let file = dir.join("still.glb");
-    std::fs::write(&file, &still_bytes).expect("write");
-    check_with_clients(
-        &clients,
-        &file,
-        &still,
-        BlendMode::Linear,
-        &times(still.clip()),
-        0.0,
-        true,
-    );
-    let file = dir.join("part.glb");
-    std::fs::write(&file, &part_bytes).expect("write");
+    // Each file written, then checked with the linear weights at its clip's times (or these,
+    // `offset` seconds into the clip).
+    let check = |name: &str, bytes: &[u8], rig: &Rig, at: Option<(&[f64], f64)>| {
+        let file = dir.join(name);
+        std::fs::write(&file, bytes).expect("write");
+        let all = times(rig.clip());
+        let (at, offset) = at.unwrap_or((&all, 0.0));
+        check_with_clients(&clients, &file, rig, BlendMode::Linear, at, offset, true);
+    };
+    check("zup.glb", &bytes, &zup, None);
+    check("staged.glb", &staged_bytes, &staged, None);
+    check("still.glb", &still_bytes, &still, None);
     let part_times = [10.0 * ft, 17.5 * ft, 40.0 * ft];
-    check_with_clients(
-        &clients,
-        &file,
+    check(
+        "part.glb",
+        &part_bytes,
         &walk,
-        BlendMode::Linear,
-        &part_times,
-        10.0 * ft,
-        true,
+        Some((&part_times, 10.0 * ft)),
     );
     // Resampled keys: three.js between two of them blends two blends, so it is compared at the
     // keys themselves (0.25 s + k/24).
-    let file = dir.join("resampled.glb");
-    std::fs::write(&file, &resampled_bytes).expect("write");
     let key_times: Vec<f64> = [0, 1, 7, 18]
         .iter()
         .map(|&k| 0.25 + k as f64 / 24.0)
         .collect();
-    check_with_clients(
-        &clients,
-        &file,
+    check(
+        "resampled.glb",
+        &resampled_bytes,
         &walk,
-        BlendMode::Linear,
-        &key_times,
-        0.25,
-        true,
+        Some((&key_times, 0.25)),
     );
 }
 
