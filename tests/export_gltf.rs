@@ -1102,6 +1102,36 @@ fn the_command_protects_inputs_and_follows_links() {
     );
     let out = ok(&["export", "walk.bvh", "--scale", "0.01", "-o", "metres.glb"]);
     assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
+    // An export exported again (a glTF FILE plays its own animation): the same poses, and no
+    // units warning (a character keeps its own units; --scale does not apply to it).
+    let out = ok(&["export", "metres.glb", "-o", "again.glb"]);
+    assert!(stderr(&out).is_empty(), "{}", stderr(&out));
+    let pose = |file: &str| {
+        let out = ok(&["pose", file, "--frame", "17", "--json"]);
+        let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+        v["frames"]["17"].clone()
+    };
+    let (a, b) = (pose("metres.glb"), pose("again.glb"));
+    let points = |v: &Value| -> Vec<f64> {
+        v.as_array()
+            .expect("joints")
+            .iter()
+            .flat_map(|p| {
+                p.as_array()
+                    .expect("xyz")
+                    .iter()
+                    .map(|x| x.as_f64().expect("n"))
+            })
+            .collect()
+    };
+    let (a, b) = (points(&a), points(&b));
+    assert_eq!(a.len(), b.len());
+    // The same to float rounding (the figure is about 1.8 m tall).
+    assert!(
+        a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5),
+        "{a:?} vs {b:?}"
+    );
+
     // `info` on the export: a character in its own frame, not the mannequin's bind-pose search.
     let out = ok(&["info", "metres.glb"]);
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
