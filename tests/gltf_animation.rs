@@ -432,7 +432,7 @@ fn scale_is_one_warning_naming_the_animation_joint_and_factor() {
     assert!(w.starts_with("t.glb: "), "{w}");
     assert!(w.contains("animations[0] \"Grow\""), "{w}");
     assert!(w.contains("\"j1\""), "{w}");
-    assert!(w.contains("2.5000"), "{w}");
+    assert!(w.contains("by a factor of up to 2.5)"), "{w}");
     // The joints keep the file's places: j2 is 2.5 above j1.
     let worlds = node_worlds(&g, &[(2, "scale", vec![2.5; 3])]);
     assert_frame(&a.clip, 1, &worlds, 3.5);
@@ -1169,4 +1169,31 @@ fn an_overflowing_pose_is_one_line() {
         e.starts_with("t.glb: animations[0]: joint \"j1\" is not finite at frame 1"),
         "{e}"
     );
+}
+
+/// An index past 32 bits is refused, naming it: the `gltf` crate reads indices as `value as
+/// u32`, so `"node": 4294967298` was quietly node 2 (a channel moving the wrong joint). And
+/// `--animation -1` is one line too (it was clap's two, taking -1 for a flag).
+#[test]
+fn indices_past_32_bits_are_refused_not_wrapped() {
+    let mut g = one_channel(
+        &[0.0, 1.0],
+        &[q(Vec3::Z, 0.0), q(Vec3::Z, 30.0)].concat(),
+        "LINEAR",
+    );
+    g.json["animations"][0]["channels"][0]["target"]["node"] = json!(4_294_967_298u64);
+    refused(
+        &g,
+        &[],
+        "/animations/0/channels/0/target/node: 4294967298 is not an index",
+    );
+    let mut g = three();
+    g.json["skins"][0]["joints"][1] = json!(4_294_967_297u64);
+    refused(&g, &[], "/skins/0/joints/1");
+    let g = one_channel(
+        &[0.0, 1.0],
+        &[q(Vec3::Z, 0.0), q(Vec3::Z, 30.0)].concat(),
+        "LINEAR",
+    );
+    refused(&g, &["--animation", "-1"], "--animation -1");
 }

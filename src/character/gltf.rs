@@ -161,6 +161,7 @@ fn with_doc<'a, R>(
 fn read_root<'a>(bytes: &'a [u8], file: &str) -> Result<(Root, Option<&'a [u8]>), CharacterError> {
     let fail = |message: String| CharacterError::invalid(file, message);
     let (json, blob) = split_container(bytes).map_err(fail)?;
+    check_indices(json).map_err(fail)?;
     let root: Root = gltf::json::deserialize::from_slice(json).map_err(|e| {
         let part = if blob.is_some() {
             " (the GLB's JSON chunk)"
@@ -180,6 +181,108 @@ fn read_root<'a>(bytes: &'a [u8], file: &str) -> Result<(Root, Option<&'a [u8]>)
     }
     check_extensions(&root).map_err(fail)?;
     Ok((root, blob))
+}
+
+/// The keys whose numbers are indices into another array of the document (and the arrays of
+/// indices: `joints`, `children`, `nodes`).
+const INDEX_KEYS: &[&str] = &[
+    "node",
+    "sampler",
+    "input",
+    "output",
+    "mesh",
+    "skin",
+    "skeleton",
+    "bufferView",
+    "buffer",
+    "indices",
+    "material",
+    "inverseBindMatrices",
+    "scene",
+    "camera",
+    "source",
+    "index",
+    "POSITION",
+    "NORMAL",
+    "JOINTS_0",
+    "JOINTS_1",
+    "WEIGHTS_0",
+    "WEIGHTS_1",
+    "joints",
+    "children",
+    "nodes",
+];
+
+/// Refuses an index past 32 bits anywhere in the document, naming it by its JSON pointer. The
+/// `gltf` crate reads every index as `value as u32`, so `"node": 4294967298` would quietly be
+/// node 2 (seen: an animation channel moving the wrong joint with no error).
+fn check_indices(json: &[u8]) -> Result<(), String> {
+    // A number past u32 is a whole number of ten digits or more; most files have none, and a
+    // scan of the bytes for one costs a few microseconds where a second parse of the JSON would
+    // cost as much as the first (on the Godot man, 0.2 ms more: BENCHMARKS.md).
+    if !has_long_integer(json) {
+        return Ok(());
+    }
+    // A document that is not JSON is reported by the real parse, with its own message.
+    let Ok(value) = serde_json::from_slice::<serde_json::Value>(json) else {
+        return Ok(());
+    };
+    fn walk(v: &serde_json::Value, key: Option<&str>, path: &mut String) -> Result<(), String> {
+        use serde_json::Value;
+        let is_index = key.is_some_and(|k| INDEX_KEYS.contains(&k));
+        match v {
+            // (A negative or fractional one fails the real parse, with its own message.)
+            Value::Number(n) if is_index && n.as_u64().is_some_and(|u| u > u32::MAX as u64) => {
+                Err(format!("{path}: {n} is not an index (0 to {})", u32::MAX))
+            }
+            Value::Array(items) => {
+                for (i, item) in items.iter().enumerate() {
+                    let len = path.len();
+                    path.push_str(&format!("/{i}"));
+                    // The elements of an index array are indices; of any other, objects.
+                    walk(item, if is_index { key } else { None }, path)?;
+                    path.truncate(len);
+                }
+                Ok(())
+            }
+            Value::Object(map) => {
+                for (k, item) in map {
+                    let len = path.len();
+                    path.push('/');
+                    path.push_str(&crate::input::escaped(k));
+                    walk(item, Some(k), path)?;
+                    path.truncate(len);
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+    walk(&value, None, &mut String::new())
+}
+
+/// Whether `json` holds a run of ten or more digits that is a whole number: not part of a
+/// fraction or an exponent (`0.0000000001`, `1e1234567890`), not followed by one.
+fn has_long_integer(json: &[u8]) -> bool {
+    let mut i = 0;
+    while i < json.len() {
+        if !json[i].is_ascii_digit() {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < json.len() && json[i].is_ascii_digit() {
+            i += 1;
+        }
+        let before = start.checked_sub(1).map(|k| json[k]);
+        let after = json.get(i).copied();
+        let fraction = matches!(before, Some(b'.' | b'e' | b'E' | b'+'))
+            || matches!(before, Some(b'-')) && start >= 2 && matches!(json[start - 2], b'e' | b'E');
+        if i - start >= 10 && !fraction && !matches!(after, Some(b'.' | b'e' | b'E')) {
+            return true;
+        }
+    }
+    false
 }
 
 /// A JSON error as a message may show it: serde echoes the offending string (`invalid type:

@@ -71,9 +71,11 @@ use crate::anim::{Bvh, Channel, Clip, Motion, Skeleton, TranslationMode};
 use crate::character::{Character, CharacterError};
 use crate::input::shown;
 
-/// The most joint poses (frames × joints) one animation is sampled into: 8 Mi, a 65-joint
-/// Mixamo rig for 36 minutes at 60 fps. The channel values then take at most 200 MB.
-pub const MAX_JOINT_POSES: usize = 1 << 23;
+/// The most joint poses (frames × joints) one animation is sampled into: 4 Mi, a 65-joint
+/// Mixamo rig for 18 minutes at 60 fps. The channel values then take at most 100 MB, and the
+/// sampling a few seconds at worst (a 4 KB file whose keys are a millisecond apart over half an
+/// hour, with scaled joints, took 12 s at twice this).
+pub const MAX_JOINT_POSES: usize = 1 << 22;
 
 /// The lowest frame rate of a resampled animation (keys off one grid): one that would take more
 /// than [`MAX_JOINT_POSES`] even at this rate is refused.
@@ -996,13 +998,14 @@ fn sample(
         .filter(|(_, &f)| f > 1.0 + 1e-4)
     {
         character.warnings.push(format!(
-            "{}: {} scales joint \"{}\" (by a factor of up to {:.4}); vkskin plays rotations \
+            "{}: {} scales joint \"{}\" (by a factor of up to {}); vkskin plays rotations \
              and positions only: the joints keep the file's places, the mesh around them its \
              size",
             doc.file,
             label.as_deref().unwrap_or("the node pose"),
             shown(&skeleton.joints[j].name),
-            f
+            // Compact: a scale of 0 makes a factor of 1e300, not 300 digits.
+            crate::input::compact(f)
         ));
     }
     let count = translated.iter().filter(|&&t| t).count();

@@ -22,7 +22,7 @@ pub struct RigArgs {
     pub file: PathBuf,
     /// glTF FILE: the animation to play, by name or index (default: the first; a file with
     /// none shows its node pose as one frame).
-    #[arg(long, value_name = "NAME|INDEX")]
+    #[arg(long, value_name = "NAME|INDEX", allow_hyphen_values = true)]
     pub animation: Option<String>,
     /// The mesh: an OBJ (Y-up), or a character with a skeleton of its own — a skinned glTF
     /// (.glb, or .gltf with its .bin) or a MakeHuman rig (.mhskel, over the base.obj beside

@@ -11,7 +11,7 @@ pub struct Args {
     /// skeleton.
     pub file: PathBuf,
     /// glTF FILE: the animation, by name or index (default: the first).
-    #[arg(long, value_name = "NAME|INDEX")]
+    #[arg(long, value_name = "NAME|INDEX", allow_hyphen_values = true)]
     pub animation: Option<String>,
     /// glTF FILE: the node whose skinned mesh gives the skeleton (default: the first).
     #[arg(long, value_name = "NAME")]
