@@ -109,7 +109,17 @@ impl RigArgs {
 
 /// Reads everything [`RigArgs`] names and binds it, printing the warnings.
 pub fn load_rig(args: &RigArgs) -> Result<Rig, super::Error> {
-    let mut options = args.options();
+    load_rig_with(args, args.options(), false)
+}
+
+/// [`load_rig`] with `options` in place of the flags' own (a command's additions to them), and a
+/// BVH clip made lazily when `lazy` ([`vkskin::anim::Clip::new_lazy`]: for a command that visits
+/// each frame once, as `export` does, and needs no decoded frames kept).
+pub fn load_rig_with(
+    args: &RigArgs,
+    mut options: RigOptions,
+    lazy: bool,
+) -> Result<Rig, super::Error> {
     let name = vkskin::input::shown_path(&args.file);
     if !super::is_gltf(&args.file) {
         if args.animation.is_some() {
@@ -120,7 +130,12 @@ pub fn load_rig(args: &RigArgs) -> Result<Rig, super::Error> {
         }
         // The options first: a bad --scale is reported before a slow load.
         options.check()?;
-        let clip = super::load_clip(&args.file, args.translation)?;
+        let bvh = super::load_bvh(&args.file)?;
+        let clip = if lazy {
+            Clip::new_lazy(bvh, args.translation)
+        } else {
+            Clip::new(bvh, args.translation)
+        };
         return rig_from_clip(&name, &options, clip);
     }
     // A glTF clip carries its own translation rule (positions replace OFFSETs where the

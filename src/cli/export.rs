@@ -84,29 +84,11 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     // Without a mesh to export, the mannequin is not built at all. The clip is not decoded
     // ahead: the export visits each frame once or twice, decoding it as it goes, so a long clip
     // costs its channel values and the output, not 32 bytes more per joint per frame.
-    // A glTF FILE (its own animation, re-exported) goes the way every command reads one.
     let options = vkskin::rig::RigOptions {
         skeleton_only: args.skeleton_only && args.rig.mesh.is_none(),
         ..args.rig.options()
     };
-    let rig = if super::is_gltf(&args.rig.file) {
-        super::bind::load_rig(&args.rig)?
-    } else {
-        if args.rig.animation.is_some() {
-            return Err(format!(
-                "--animation picks an animation of a glTF FILE (.glb or .gltf); {} is not one",
-                vkskin::input::shown_path(&args.rig.file)
-            )
-            .into());
-        }
-        options.check()?;
-        let bvh = vkskin::anim::bvh::load(&args.rig.file)?;
-        for w in &bvh.warnings {
-            eprintln!("warning: {w}");
-        }
-        let clip = vkskin::anim::Clip::new_lazy(bvh, args.rig.translation);
-        super::bind::rig_from_clip(&vkskin::input::shown_path(&args.rig.file), &options, clip)?
-    };
+    let rig = super::bind::load_rig_with(&args.rig, options.clone(), true)?;
     let clip = rig.clip();
     let file = Path::new(&args.rig.file);
     if !super::is_gltf(&args.rig.file) {

@@ -22,8 +22,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
-    if super::is_gltf(&args.file) || args.animation.is_some() || args.node.is_some() {
-        let clip = super::load_any_clip(
+    if super::is_gltf(&args.file) {
+        let animated = super::load_gltf_clip(
             &args.file,
             args.translation,
             &args.animation,
@@ -32,27 +32,28 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         // A skinned glTF is a character in its own frame, bound by its inverse bind matrices:
         // the bind-pose search and the up-axis guess are the mannequin's, not its. (A glTF of
         // joints alone is played with the mannequin, like a BVH, and gets them.)
-        let skinned = super::is_gltf(&args.file)
-            && vkskin::character::load(
-                &args.file,
-                &vkskin::character::CharacterOptions {
-                    node: args.node.clone(),
-                    mesh: None,
-                },
-            )
-            .is_ok_and(|c| !c.mesh.positions.is_empty());
-        let text = describe(&vkskin::input::shown_path(&args.file), &clip, skinned);
+        let skinned = !animated.skeleton_only;
+        let text = describe(
+            &vkskin::input::shown_path(&args.file),
+            &animated.clip,
+            skinned,
+        );
         return write_stdout(text.as_bytes());
+    }
+    if args.animation.is_some() || args.node.is_some() {
+        // Not a glTF: the one line that says these flags are a glTF's.
+        super::load_any_clip(
+            &args.file,
+            args.translation,
+            &args.animation,
+            args.node.as_deref(),
+        )?;
     }
     // `load_clip` without the decode: `info` never plays the clip, it only summarises it, and
     // the bounds and the bind-pose search decode each frame as they reach it (see
     // `Clip::new_lazy`), keeping nothing: on the 100 MB benchmark file a third less work
     // after the parse, and 100 MB less memory (BENCHMARKS.md, "Loading").
-    let bvh = vkskin::anim::bvh::load(&args.file)?;
-    for w in &bvh.warnings {
-        eprintln!("warning: {w}");
-    }
-    let clip = Clip::new_lazy(bvh, args.translation);
+    let clip = Clip::new_lazy(super::load_bvh(&args.file)?, args.translation);
     let text = describe(&vkskin::input::shown_path(&args.file), &clip, false);
     write_stdout(text.as_bytes())
 }

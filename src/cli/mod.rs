@@ -121,11 +121,18 @@ pub fn load_clip(
     path: &std::path::Path,
     mode: vkskin::anim::TranslationMode,
 ) -> Result<vkskin::anim::Clip, Error> {
+    Ok(vkskin::anim::Clip::new(load_bvh(path)?, mode))
+}
+
+/// Parses a BVH file, printing the parser's warnings to stderr; for a command that makes the
+/// clip lazily ([`vkskin::anim::Clip::new_lazy`]: `info`, `export`, which visit each frame once
+/// and keep no decoded frames).
+pub fn load_bvh(path: &std::path::Path) -> Result<vkskin::anim::Bvh, Error> {
     let bvh = vkskin::anim::bvh::load(path)?;
     for w in &bvh.warnings {
         eprintln!("warning: {w}");
     }
-    Ok(vkskin::anim::Clip::new(bvh, mode))
+    Ok(bvh)
 }
 
 /// Whether `path` names a glTF file (`.glb` or `.gltf`), whose animation is the clip.
@@ -166,9 +173,20 @@ pub fn load_any_clip(
         }
         return load_clip(path, mode);
     }
+    Ok(load_gltf_clip(path, mode, animation, node)?.clip)
+}
+
+/// A glTF FILE's animation as a clip, with the character it is on, printing its warnings.
+pub fn load_gltf_clip(
+    path: &std::path::Path,
+    mode: vkskin::anim::TranslationMode,
+    animation: &Option<String>,
+    node: Option<&str>,
+) -> Result<vkskin::character::gltf::animation::Animated, Error> {
     if mode != vkskin::anim::TranslationMode::Auto {
         return Err(format!(
-            "--translation applies to a BVH FILE; {name}'s animation says where its joints are"
+            "--translation applies to a BVH FILE; {}'s animation says where its joints are",
+            vkskin::input::shown_path(path)
         )
         .into());
     }
@@ -177,7 +195,7 @@ pub fn load_any_clip(
     for w in &animated.character.warnings {
         eprintln!("warning: {w}");
     }
-    Ok(animated.clip)
+    Ok(animated)
 }
 
 /// Refuses a frame index outside the clip, naming the file and the valid range.
