@@ -1,0 +1,126 @@
+//! The [`Rig`] itself: what it holds once made (the clip, the mesh and its name, `mesh_from_bvh`,
+//! the bind pose, the binding and weights, the joint-space vertices and indices) and the
+//! getters for it.
+//!
+//! Read next: [`super::load`], how a rig is made from a clip and a mesh.
+
+use glam::Mat4;
+
+use super::error::RigWarning;
+use crate::anim::{Clip, Skeleton};
+use crate::mesh::bind::{Binding, VertexWeights};
+use crate::mesh::bounds::SupportPoints;
+use crate::mesh::{Mesh, SkinVertex};
+
+/// A clip, its mesh bound and prepared, and how the BVH sits in the mesh's frame.
+pub struct Rig {
+    pub(super) name: String,
+    pub(super) clip: Clip,
+    pub(super) mesh: Mesh,
+    pub(super) mesh_name: String,
+    pub(super) mesh_from_bvh: Mat4,
+    /// The bind pose in the mesh's frame: the rest pose, or the frame `bind_frame`.
+    pub(super) rest_world: Vec<Mat4>,
+    pub(super) bind_frame: Option<usize>,
+    pub(super) bind_reason: String,
+    pub(super) binding: Binding,
+    /// Up to four joints per vertex for the blended modes: the weight file's or bone heat's,
+    /// the mannequin's own smooth weights, or else one joint of weight 1 (`binding`'s).
+    pub(super) weights: Vec<VertexWeights>,
+    /// Whether the user asked for weights (`weights=FILE`, `smooth`): `--blend auto` is then
+    /// linear.
+    pub(super) weighted: bool,
+    /// The inverse of every joint's bind-pose matrix in the mesh's frame (the blended palettes
+    /// multiply it in: [`blend::linear_palette`]).
+    pub(super) joint_from_bind: Vec<Mat4>,
+    pub(super) vertices: Vec<SkinVertex>,
+    pub(super) indices: Vec<u32>,
+    pub(super) support: SupportPoints,
+    pub(super) warnings: Vec<RigWarning>,
+    /// What a character file held that vkskin ignores (textures, materials, MakeHuman's
+    /// helper geometry hidden), one line each; `render -v` prints them.
+    pub(super) notes: Vec<String>,
+}
+
+impl Rig {
+    /// The frame the mesh was bound in (`None`: the rest pose) and why that pose was chosen.
+    pub fn bind_pose(&self) -> (Option<usize>, &str) {
+        (self.bind_frame, &self.bind_reason)
+    }
+
+    /// What the character file held that vkskin ignores, one line each (empty for an OBJ or
+    /// the mannequin).
+    pub fn notes(&self) -> &[String] {
+        &self.notes
+    }
+
+    /// Puts `notes` before the rig's own: what the clip's file said (a glTF animation's frames
+    /// and what it ignored) when the clip came from elsewhere than the character.
+    pub fn add_notes(&mut self, mut notes: Vec<String>) {
+        notes.append(&mut self.notes);
+        self.notes = notes;
+    }
+
+    /// The BVH's name in messages (its path, or what [`Rig::from_clip`] was told).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn clip(&self) -> &Clip {
+        &self.clip
+    }
+
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.clip.skeleton
+    }
+
+    /// Joints of the skeleton: the palette's length.
+    pub fn joint_count(&self) -> usize {
+        self.clip.skeleton.len()
+    }
+
+    /// The mesh as read (or made), in its own frame; hidden groups' triangles left out.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    /// The mesh's file, or `"mannequin"`.
+    pub fn mesh_name(&self) -> &str {
+        &self.mesh_name
+    }
+
+    /// `mesh_from_bvh`: what every BVH joint matrix is premultiplied by.
+    pub fn mesh_from_bvh(&self) -> Mat4 {
+        self.mesh_from_bvh
+    }
+
+    pub fn binding(&self) -> &Binding {
+        &self.binding
+    }
+
+    /// Joint-space vertices (the preparation's result), in the mesh's vertex order: upload once.
+    pub fn vertices(&self) -> &[SkinVertex] {
+        &self.vertices
+    }
+
+    /// Three indices per triangle, counter-clockwise.
+    pub fn indices(&self) -> &[u32] {
+        &self.indices
+    }
+
+    /// What was accepted but worth telling (see [`RigWarning`]).
+    pub fn warnings(&self) -> &[RigWarning] {
+        &self.warnings
+    }
+
+    /// Gives the clip back (to make another rig from it without parsing again).
+    pub fn into_clip(self) -> Clip {
+        self.clip
+    }
+
+    /// The bind pose's palette (the rest pose's, unless [`RigOptions::bind_pose`] chose a
+    /// frame): mesh_from_joint of every joint, in the mesh's frame.
+    pub fn rest_palette(&self) -> &[Mat4] {
+        &self.rest_world
+    }
+}
