@@ -1,0 +1,235 @@
+//! The renderer report as Markdown: the tables of `BENCHMARKS.md`, and the sentences that say
+//! what they show.
+//!
+//! Read next: `crowd.rs`, the crowd benchmark.
+
+use std::time::Duration;
+
+use super::paths::Path;
+use super::results::{PathResult, Report};
+use super::FPS;
+
+fn count_name(n: usize) -> String {
+    if n >= 1_000_000 && n % 100_000 == 0 {
+        format!("{}M", n as f64 / 1e6)
+    } else if n >= 1_000 && n % 1_000 == 0 {
+        format!("{}k", n / 1_000)
+    } else {
+        n.to_string()
+    }
+}
+
+fn ratio(a: f64, b: f64) -> String {
+    if b > 0.0 && a.is_finite() {
+        format!("{:.2}×", a / b)
+    } else {
+        "n/a".into()
+    }
+}
+
+impl Report {
+    /// The report as Markdown tables, ready to paste into BENCHMARKS.md.
+    pub fn to_markdown(&self) -> String {
+        use std::fmt::Write as _;
+        let o = &self.options;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "device: {}; {}×{}, {}× MSAA, validation off, no ground plane; clip: {} ({} joints), \
+             {FPS} pictures per clip second; medians of {} frames per path and size after {} \
+             warm-up frames, two frames in flight, paths taking turns in {} rounds; {:.0} s in all{}",
+            self.device,
+            o.width,
+            o.height,
+            o.msaa,
+            self.figure,
+            self.joints,
+            o.frames,
+            o.warmup,
+            o.rounds,
+            self.total.as_secs_f64(),
+            if cfg!(debug_assertions) {
+                " — DEBUG BUILD, figures not representative"
+            } else {
+                ""
+            }
+        );
+        s += "\nThe render loop, per frame (median [first–third quartile]); app CPU = pose + `submit_frame` \
+              (write, record, submit; the fence wait sleeps and is not counted):\n\n";
+        s += "| vertices | triangles | path | frame ms | GPU ms (timestamps) | CPU work ms (all threads) | app CPU µs | bytes written |\n";
+        s += "|---:|---:|---|---:|---:|---:|---:|---:|\n";
+        for z in &self.sizes {
+            for p in &z.paths {
+                let gpu = p
+                    .gpu_ms
+                    .map_or("n/a".to_string(), |g| format!("{:.1}", g.median));
+                let app = z
+                    .app_cpu_us(p.path)
+                    .map_or("n/a".into(), |a| format!("{a:.0}"));
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {:.1} [{:.1}–{:.1}] | {gpu} | {:.1} [{:.1}–{:.1}] | {app} [{:.0}–{:.0}] | {} |",
+                    z.vertices,
+                    z.triangles,
+                    p.path.name(),
+                    p.frame_ms.median,
+                    p.frame_ms.q1,
+                    p.frame_ms.q3,
+                    p.work_ms.median,
+                    p.work_ms.q1,
+                    p.work_ms.q3,
+                    p.submit_cpu_us.q1,
+                    p.submit_cpu_us.q3,
+                    p.bytes_per_frame
+                );
+            }
+        }
+        s += "\n(the quartiles of app CPU are those of `submit_frame` alone)\n";
+        s += "\nThe animation step alone, hot (pose + skinning + write into a `CpuToGpu` buffer \
+              with the renderer's `Buffer::write`), µs per frame, median of 100; then, from the \
+              render loop, the walk's time there (after the fence wait, caches cold) and the CPU \
+              path's share of the loop's app CPU (its app CPU − static's; the GPU path's share is \
+              below the spread of `submit_frame`):\n\n";
+        s += "| vertices | pose | GPU path: pose + joints write | CPU path: pose + skin + vertices write | CPU ÷ GPU | in the loop: pose | in the loop: CPU path − static |\n";
+        s += "|---:|---:|---:|---:|---:|---:|---:|\n";
+        for z in &self.sizes {
+            let st = &z.step;
+            let in_loop = z
+                .in_loop_animation_us(Path::Cpu)
+                .map_or("n/a".into(), |a| format!("{a:.0}"));
+            let loop_pose = z
+                .path(Path::Gpu)
+                .map_or("n/a".into(), |p| format!("{:.1}", p.pose_us.median));
+            let _ = writeln!(
+                s,
+                "| {} | {:.2} | {:.2} | {:.1} | {} | {loop_pose} | {in_loop} |",
+                z.vertices,
+                st.pose_us.median,
+                st.gpu_us.median,
+                st.cpu_us.median,
+                ratio(st.cpu_us.median, st.gpu_us.median),
+            );
+        }
+        s += "\nRatios, from the medians above (same run):\n\n";
+        s += "| vertices | triangles | skinned ÷ static, same pose: frame | same: CPU work | animated skinned ÷ static frame | CPU ÷ GPU path: animation step | CPU ÷ GPU path: app CPU in the loop | CPU ÷ GPU path: frame | same: CPU work | CPU ÷ GPU path: bytes |\n";
+        s += "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        for z in &self.sizes {
+            let (Some(g), Some(gs), Some(c), Some(st)) = (
+                z.path(Path::Gpu),
+                z.path(Path::GpuStaticPose),
+                z.path(Path::Cpu),
+                z.path(Path::Static),
+            ) else {
+                continue;
+            };
+            let app = match (z.app_cpu_us(Path::Cpu), z.app_cpu_us(Path::Gpu)) {
+                (Some(a), Some(b)) => ratio(a, b),
+                _ => "n/a".into(),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {app} | {} | {} | {} |",
+                z.vertices,
+                z.triangles,
+                ratio(gs.frame_ms.median, st.frame_ms.median),
+                ratio(gs.work_ms.median, st.work_ms.median),
+                ratio(g.frame_ms.median, st.frame_ms.median),
+                ratio(z.step.cpu_us.median, z.step.gpu_us.median),
+                ratio(c.frame_ms.median, g.frame_ms.median),
+                ratio(c.work_ms.median, g.work_ms.median),
+                ratio(c.bytes_per_frame as f64, g.bytes_per_frame as f64),
+            );
+        }
+        if self
+            .sizes
+            .iter()
+            .any(|z| z.path(Path::Linear).is_some() || z.path(Path::DualQuat).is_some())
+        {
+            s += "\nThe three blend modes on the GPU (same mesh, same poses; `gpu` is rigid), CPU work per \
+                  frame (all threads: on lavapipe the GPU's work too) and bytes written per frame, \
+                  with the ratios the issue bounds (linear ≤ 1.05× rigid, dualquat ≤ 1.10× linear):\n\n";
+            s += "| vertices | rigid CPU work ms | linear | dualquat | linear ÷ rigid | dualquat ÷ linear | GPU ms rigid / linear / dualquat | bytes rigid / linear / dualquat |\n";
+            s += "|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+            for z in &self.sizes {
+                let Some(g) = z.path(Path::Gpu) else {
+                    continue;
+                };
+                let (l, d) = (z.path(Path::Linear), z.path(Path::DualQuat));
+                let work = |p: Option<&PathResult>| {
+                    p.map_or("n/a".to_string(), |p| format!("{:.2}", p.work_ms.median))
+                };
+                let gpu_ms = |p: Option<&PathResult>| {
+                    p.and_then(|p| p.gpu_ms)
+                        .map_or("n/a".to_string(), |g| format!("{:.2}", g.median))
+                };
+                let bytes = |p: Option<&PathResult>| {
+                    p.map_or("n/a".to_string(), |p| p.bytes_per_frame.to_string())
+                };
+                let _ = writeln!(
+                    s,
+                    "| {} | {:.2} | {} | {} | {} | {} | {} / {} / {} | {} / {} / {} |",
+                    z.vertices,
+                    g.work_ms.median,
+                    work(l),
+                    work(d),
+                    l.map_or("n/a".into(), |l| ratio(l.work_ms.median, g.work_ms.median)),
+                    match (l, d) {
+                        (Some(l), Some(d)) => ratio(d.work_ms.median, l.work_ms.median),
+                        _ => "n/a".into(),
+                    },
+                    gpu_ms(Some(g)),
+                    gpu_ms(l),
+                    gpu_ms(d),
+                    g.bytes_per_frame,
+                    bytes(l),
+                    bytes(d),
+                );
+            }
+        }
+        s += "\nTime to first frame (ms): `Renderer::new`, `upload_mesh`, first frame submitted and collected:\n\n";
+        s += "| vertices | path | create | upload | first frame | total |\n";
+        s += "|---:|---|---:|---:|---:|---:|\n";
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        if let Some(z) = self.sizes.first() {
+            let c = &self.cold;
+            let _ = writeln!(
+                s,
+                "| {} | gpu, first renderer of the process (cold) | {:.0} | {:.1} | {:.0} | {:.0} |",
+                z.vertices,
+                ms(c.create),
+                ms(c.upload),
+                ms(c.first_frame),
+                ms(c.total())
+            );
+        }
+        for z in &self.sizes {
+            for p in &z.paths {
+                let f = &p.first;
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.0} | {:.1} | {:.0} | {:.0} |",
+                    z.vertices,
+                    p.path.name(),
+                    ms(f.create),
+                    ms(f.upload),
+                    ms(f.first_frame),
+                    ms(f.total())
+                );
+            }
+        }
+        s += "\nMannequins (build + bind + prepare, once, not part of any figure above):";
+        for z in &self.sizes {
+            let _ = write!(
+                s,
+                " {} asked → {} vertices / {} triangles in {:.2} s;",
+                count_name(z.target),
+                z.vertices,
+                z.triangles,
+                z.build.as_secs_f64()
+            );
+        }
+        s.pop();
+        s += ".\n";
+        s
+    }
+}

@@ -1,0 +1,109 @@
+//! What a renderer benchmark measures ([`Options`]: device, picture, frames, rounds, sizes,
+//! blend modes; [`VertexCount`], a size as the command line writes it) and what it can fail
+//! with ([`Error`]).
+//!
+//! Read next: `scene.rs`, the figure that is measured.
+
+use super::FULL_SIZES;
+use crate::gpu;
+use crate::mesh::blend::BlendMode;
+use crate::rig::RigError;
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// `--device INDEX|NAME`.
+    pub device: Option<String>,
+    pub width: u32,
+    pub height: u32,
+    /// 1 or 4.
+    pub msaa: u32,
+    /// Measured frames per path and size (split over `rounds`).
+    pub frames: usize,
+    /// Frames dropped at the start of every round (at least 3: the first interval measured is
+    /// then one where both frames were already in flight).
+    pub warmup: usize,
+    pub rounds: usize,
+    /// Target vertex counts; the mannequin is asked for twice as many triangles.
+    pub sizes: Vec<usize>,
+    /// The blend modes the GPU path is measured in (`gpu` is rigid; linear and dualquat add
+    /// `gpu, linear` and `gpu, dualquat`).
+    pub blends: Vec<BlendMode>,
+}
+
+impl Default for Options {
+    /// 1280×720, 4× MSAA (the renderer's default), 30 frames in 5 rounds after 3 warm-up
+    /// frames, [`FULL_SIZES`].
+    fn default() -> Self {
+        Options {
+            device: None,
+            width: 1280,
+            height: 720,
+            msaa: 4,
+            frames: 30,
+            warmup: 3,
+            rounds: 5,
+            sizes: FULL_SIZES.to_vec(),
+            blends: BlendMode::ALL.to_vec(),
+        }
+    }
+}
+
+/// What a benchmark can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error(transparent)]
+    Gpu(#[from] gpu::Error),
+    /// Fewer measured frames than two per round.
+    #[error("--frames {frames}: need at least {needed} (two per round)")]
+    TooFewFrames { frames: usize, needed: usize },
+    /// The mannequin came out without a triangle (a skeleton too small to skin).
+    #[error("{name}: the mannequin has no triangles")]
+    NoTriangles { name: String },
+    /// An invariant of the measurement broke: every frame of a path writes the same bytes.
+    #[error("{path:?}: frame {frame} wrote {bytes} bytes, an earlier one {earlier}")]
+    BytesChanged {
+        path: &'static str,
+        frame: u64,
+        bytes: u64,
+        earlier: u64,
+    },
+    /// The crowd could not be made (a count out of range, a clip that does not bind).
+    #[error("crowd: {0}")]
+    Crowd(String),
+    /// A sample came out empty.
+    #[error("no {what} was measured; raise --frames")]
+    NothingMeasured { what: &'static str },
+}
+
+/// `Result` with [`Error`] as the default error type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A mannequin size in vertices, 100 to 2m: `10k`, `100k`, `1m`, `2500` (an optional k for
+/// thousand or m for million).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VertexCount(pub usize);
+
+impl std::str::FromStr for VertexCount {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<VertexCount, String> {
+        let t = s.trim().to_ascii_lowercase();
+        let (digits, scale) = match t.strip_suffix('k') {
+            Some(d) => (d, 1_000.0),
+            None => match t.strip_suffix('m') {
+                Some(d) => (d, 1_000_000.0),
+                None => (t.as_str(), 1.0),
+            },
+        };
+        match digits.parse::<f64>() {
+            Ok(v) if v.is_finite() && v * scale >= 100.0 && v * scale <= 2_000_000.0 => {
+                Ok(VertexCount((v * scale).round() as usize))
+            }
+            _ => Err(format!(
+                "expected a vertex count from 100 to 2m such as 10k, 100k or 1m, found \"{s}\""
+            )),
+        }
+    }
+}

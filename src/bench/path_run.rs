@@ -1,0 +1,199 @@
+//! One renderer being measured: made with validation off, its mesh uploaded and its first
+//! frame drawn (each step timed), then frames posed and submitted with two in flight, each
+//! interval's frame, GPU, CPU-work, pose and submit times recorded.
+//!
+//! Read next: `clocks.rs`, the CPU clocks it reads.
+
+use std::time::{Duration, Instant};
+
+use super::clocks::{process_cpu_time, thread_cpu_time};
+use super::options::{Error, Options, Result};
+use super::paths::Path;
+use super::results::{FirstFrame, PathResult, Summary};
+use super::scene::{time_of, Scene};
+use crate::gpu::{self, Camera, Renderer, RendererOptions, Skinning};
+use crate::mesh::blend::BlendMode;
+
+/// A renderer for measuring: validation off (it would measure the layer, not the renderer),
+/// clay, the automatic normal path.
+pub(super) fn bench_renderer(
+    device: &Option<String>,
+    width: u32,
+    height: u32,
+    msaa: u32,
+    skinning: Skinning,
+) -> Result<Renderer> {
+    Ok(Renderer::new(&RendererOptions {
+        device: device.clone(),
+        validation: false,
+        width,
+        height,
+        msaa,
+        normals: None,
+        color: gpu::ColorMode::Clay,
+        skinning,
+    })?)
+}
+
+/// One renderer being measured, with what it has recorded so far.
+pub(super) struct PathRun {
+    pub(super) path: Path,
+    pub(super) renderer: Renderer,
+    pub(super) first: FirstFrame,
+    /// Pictures submitted, for the clip time.
+    picture: u64,
+    pub(super) bytes: Option<u64>,
+    pub(super) frame_ms: Vec<f64>,
+    pub(super) work_ms: Vec<f64>,
+    pub(super) gpu_ms: Vec<f64>,
+    pub(super) pose_us: Vec<f64>,
+    pub(super) submit_cpu_us: Vec<f64>,
+}
+
+impl PathRun {
+    /// Creates the renderer, uploads, and draws the first frame, timing each step.
+    pub(super) fn start(scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
+        let t = Instant::now();
+        let renderer = bench_renderer(
+            &options.device,
+            options.width,
+            options.height,
+            options.msaa,
+            path.skinning(),
+        )?;
+        let create = t.elapsed();
+        let mut run = PathRun {
+            path,
+            renderer,
+            first: FirstFrame {
+                create,
+                ..FirstFrame::default()
+            },
+            picture: 0,
+            bytes: None,
+            frame_ms: Vec::new(),
+            work_ms: Vec::new(),
+            gpu_ms: Vec::new(),
+            pose_us: Vec::new(),
+            submit_cpu_us: Vec::new(),
+        };
+        match run.first_frame(scene, options) {
+            Ok(()) => Ok(run),
+            Err(e) => {
+                run.renderer.destroy();
+                Err(e)
+            }
+        }
+    }
+
+    pub(super) fn first_frame(&mut self, scene: &Scene, options: &Options) -> Result<()> {
+        let vertices = match self.path.skinning() {
+            Skinning::Static => &scene.world_vertices,
+            Skinning::Gpu | Skinning::Cpu => scene.vertices(),
+        };
+        let t = Instant::now();
+        self.renderer
+            .upload_mesh(vertices, scene.rig.indices(), scene.rig.joint_count())?;
+        let blend = self.path.blend();
+        if blend != BlendMode::Rigid {
+            let blended = scene.rig.blend_vertices(blend)?;
+            self.renderer
+                .upload_blend(&blended, scene.rig.joint_from_bind())?;
+        }
+        self.renderer.set_blend(blend)?;
+        self.first.upload = t.elapsed();
+        let camera = scene.camera(options.width as f32 / options.height as f32);
+        let t = Instant::now();
+        let mut joints = Vec::new();
+        scene.joints_at(self.time(), &mut joints);
+        self.renderer.submit_frame(&joints, &camera, false)?;
+        self.renderer.finish()?;
+        self.first.first_frame = t.elapsed();
+        self.picture += 1;
+        Ok(())
+    }
+
+    /// `warmup + frames` frames with two in flight; records the last `frames`.
+    pub(super) fn measure(
+        &mut self,
+        scene: &Scene,
+        camera: &Camera,
+        warmup: usize,
+        frames: usize,
+    ) -> Result<()> {
+        self.renderer.finish()?;
+        let mut joints = Vec::new();
+        // The renderer's own frame numbers of the measured frames start here.
+        let first_measured = self.renderer.stats().frames_submitted + warmup as u64;
+        let mut last_return: Option<(Instant, Duration)> = None;
+        let mut finished = Vec::new();
+        for k in 0..warmup + frames {
+            let pose_start = Instant::now();
+            if self.path != Path::Static {
+                scene.joints_at(self.time(), &mut joints);
+            }
+            let pose = pose_start.elapsed();
+            let cpu_start = thread_cpu_time();
+            let done = self.renderer.submit_frame(&joints, camera, false)?;
+            let submit_cpu = thread_cpu_time().saturating_sub(cpu_start);
+            let returned = (Instant::now(), process_cpu_time());
+            self.picture += 1;
+            if k >= warmup {
+                if let Some((wall, work)) = last_return {
+                    self.frame_ms
+                        .push(returned.0.duration_since(wall).as_secs_f64() * 1e3);
+                    self.work_ms
+                        .push(returned.1.saturating_sub(work).as_secs_f64() * 1e3);
+                }
+                self.pose_us.push(pose.as_secs_f64() * 1e6);
+                self.submit_cpu_us.push(submit_cpu.as_secs_f64() * 1e6);
+            }
+            last_return = Some(returned);
+            finished.extend(done);
+        }
+        finished.extend(self.renderer.finish()?);
+        for f in finished {
+            if f.stats.frame < first_measured {
+                continue;
+            }
+            if let Some(ms) = f.stats.gpu_ms {
+                self.gpu_ms.push(ms);
+            }
+            match self.bytes {
+                None => self.bytes = Some(f.stats.bytes_written),
+                Some(b) if b != f.stats.bytes_written => {
+                    return Err(Error::BytesChanged {
+                        path: self.path.name(),
+                        frame: f.stats.frame,
+                        bytes: f.stats.bytes_written,
+                        earlier: b,
+                    })
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// The clip time of the next picture: moving on, or held at the static mesh's pose.
+    fn time(&self) -> f64 {
+        match self.path {
+            Path::GpuStaticPose => time_of(0),
+            _ => time_of(self.picture),
+        }
+    }
+
+    pub(super) fn result(&self) -> Result<PathResult> {
+        let empty = || Error::NothingMeasured { what: "frame" };
+        Ok(PathResult {
+            path: self.path,
+            first: self.first,
+            bytes_per_frame: self.bytes.unwrap_or(0),
+            frame_ms: Summary::of(&self.frame_ms).ok_or_else(empty)?,
+            work_ms: Summary::of(&self.work_ms).ok_or_else(empty)?,
+            gpu_ms: Summary::of(&self.gpu_ms),
+            pose_us: Summary::of(&self.pose_us).ok_or_else(empty)?,
+            submit_cpu_us: Summary::of(&self.submit_cpu_us).ok_or_else(empty)?,
+        })
+    }
+}
