@@ -48,19 +48,20 @@
 //! Read in this order:
 //!
 //! - `options.rs`: what to measure ([`Options`], [`VertexCount`]) and what can fail ([`Error`]).
-//! - `scene.rs`: one mannequin ready to upload ([`Scene`]) at one size.
-//! - `paths.rs`: the ways of drawing it ([`Path`]), each a renderer's [`Skinning`](crate::gpu::Skinning) and blend.
-//! - `run.rs`: [`run`], every size and every path, taking turns.
+//! - `scene.rs`: one mannequin ready to upload (`Scene`) at one size.
+//! - `paths.rs`: the ways of drawing it (`Path`), each a renderer's [`Skinning`](crate::gpu::Skinning) and blend.
+//! - `sizes.rs`: [`run`], every size and every path, taking turns.
 //! - `path_run.rs`: one renderer being measured: first frame, then the timed frames.
 //! - `clocks.rs`: the thread's and the process's CPU time.
 //! - `step.rs`: the animation step (pose, skinning, write) timed on its own.
-//! - `results.rs`: what a run measured ([`Report`], [`SizeResult`], [`PathResult`], [`Summary`]).
+//! - `results.rs`: what a run measured ([`Report`], `SizeResult`, `PathResult`, `Summary`).
 //! - `markdown.rs`: the report as the tables of `BENCHMARKS.md`.
 //! - `crowd.rs`: `vkskin bench --crowd`: its options and results.
 //! - `crowd_measure.rs`: one crowd row: the crowd made, posed, drawn and timed.
 //! - `crowd_run.rs`: [`run_crowd`], every count and camera, the bisection for 30 fps, a second
 //!   skeleton.
 //! - `crowd_markdown.rs`: the crowd report as tables.
+#![warn(missing_docs)]
 
 mod clocks;
 mod crowd;
@@ -72,28 +73,22 @@ mod options;
 mod path_run;
 mod paths;
 mod results;
-mod run;
 mod scene;
+mod sizes;
 mod step;
 
-pub use crowd::{
-    Bisection, CrowdBenchOptions, CrowdCamera, CrowdReport, CrowdRow, Probe, SecondSkeleton,
-    BAKED_BYTES_BOUND_PER_MEMBER, BAKED_CPU_BOUND_US, CROWD_COUNTS, CROWD_MIN_FRAMES,
-    CROWD_ROW_SECONDS, FRAME_MS_30FPS,
-};
+pub use crowd::{CrowdBenchOptions, CrowdReport, CROWD_COUNTS};
 pub use crowd_run::run_crowd;
 pub use options::{Error, Options, Result, VertexCount};
-pub use paths::Path;
-pub use results::{AnimationStep, FirstFrame, PathResult, Report, SizeResult, Summary};
-pub use run::run;
-pub use scene::{time_of, Scene};
+pub use results::Report;
+pub use sizes::run;
 
 /// Vertex counts `cargo bench --bench render` measures.
 pub const FULL_SIZES: [usize; 4] = [10_000, 50_000, 100_000, 1_000_000];
 /// `--quick`: stop at 100k vertices (the 1M-vertex mannequin takes seconds to build).
 pub const QUICK_SIZES: [usize; 3] = [10_000, 50_000, 100_000];
 /// Pictures per second of clip time.
-pub const FPS: f64 = 60.0;
+pub(crate) const FPS: f64 = 60.0;
 
 #[cfg(test)]
 mod tests;

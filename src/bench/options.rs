@@ -14,7 +14,9 @@ use crate::rig::RigError;
 pub struct Options {
     /// `--device INDEX|NAME`.
     pub device: Option<String>,
+    /// The picture's width in pixels.
     pub width: u32,
+    /// The picture's height in pixels.
     pub height: u32,
     /// 1 or 4.
     pub msaa: u32,
@@ -23,6 +25,7 @@ pub struct Options {
     /// Frames dropped at the start of every round (at least 3: the first interval measured is
     /// then one where both frames were already in flight).
     pub warmup: usize,
+    /// Rounds the paths take turns in.
     pub rounds: usize,
     /// Target vertex counts; the mannequin is asked for twice as many triangles.
     pub sizes: Vec<usize>,
@@ -52,22 +55,36 @@ impl Default for Options {
 /// What a benchmark can fail with.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
+    /// The clip could not be put on the mannequin.
     #[error(transparent)]
     Rig(#[from] RigError),
+    /// The renderer failed (no device, a Vulkan call, ...).
     #[error(transparent)]
     Gpu(#[from] gpu::Error),
     /// Fewer measured frames than two per round.
     #[error("--frames {frames}: need at least {needed} (two per round)")]
-    TooFewFrames { frames: usize, needed: usize },
+    TooFewFrames {
+        /// The frames asked for.
+        frames: usize,
+        /// The fewest that give two per round.
+        needed: usize,
+    },
     /// The mannequin came out without a triangle (a skeleton too small to skin).
     #[error("{name}: the mannequin has no triangles")]
-    NoTriangles { name: String },
+    NoTriangles {
+        /// The clip's name.
+        name: String,
+    },
     /// An invariant of the measurement broke: every frame of a path writes the same bytes.
     #[error("{path:?}: frame {frame} wrote {bytes} bytes, an earlier one {earlier}")]
     BytesChanged {
+        /// The path's name.
         path: &'static str,
+        /// The frame that wrote a different count.
         frame: u64,
+        /// What it wrote.
         bytes: u64,
+        /// What the earlier frames wrote.
         earlier: u64,
     },
     /// The crowd could not be made (a count out of range, a clip that does not bind).
@@ -75,7 +92,10 @@ pub enum Error {
     Crowd(String),
     /// A sample came out empty.
     #[error("no {what} was measured; raise --frames")]
-    NothingMeasured { what: &'static str },
+    NothingMeasured {
+        /// What came out empty (frame times, GPU times, ...).
+        what: &'static str,
+    },
 }
 
 /// `Result` with [`Error`] as the default error type.

@@ -1,14 +1,14 @@
 //! The ways of drawing the figure that a run compares ([`Path`]): each is a renderer's
 //! skinning and a blend mode; see the module documentation for what each isolates.
 //!
-//! Read next: `run.rs`.
+//! Read next: `sizes.rs`.
 
 use crate::gpu::Skinning;
 use crate::mesh::blend::BlendMode;
 
 /// A way of drawing the figure; see the module documentation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Path {
+pub(crate) enum Path {
     Gpu,
     Cpu,
     Static,
@@ -22,7 +22,7 @@ pub enum Path {
 
 impl Path {
     /// The paths, in the order they are created and reported.
-    pub const ALL: [Path; 6] = [
+    pub(crate) const ALL: [Path; 6] = [
         Path::Gpu,
         Path::Cpu,
         Path::Static,
@@ -31,7 +31,7 @@ impl Path {
         Path::DualQuat,
     ];
 
-    pub fn skinning(self) -> Skinning {
+    pub(crate) fn skinning(self) -> Skinning {
         match self {
             Path::Gpu | Path::GpuStaticPose | Path::Linear | Path::DualQuat => Skinning::Gpu,
             Path::Cpu => Skinning::Cpu,
@@ -40,7 +40,7 @@ impl Path {
     }
 
     /// How the GPU path blends joints.
-    pub fn blend(self) -> BlendMode {
+    pub(crate) fn blend(self) -> BlendMode {
         match self {
             Path::Linear => BlendMode::Linear,
             Path::DualQuat => BlendMode::DualQuat,
@@ -49,7 +49,7 @@ impl Path {
     }
 
     /// The report's name.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Path::Gpu => "gpu",
             Path::Cpu => "cpu",

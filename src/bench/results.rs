@@ -10,34 +10,34 @@ use super::paths::Path;
 
 /// Time to first frame, split into its steps.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct FirstFrame {
+pub(crate) struct FirstFrame {
     /// `Renderer::new`: instance, device, pipelines (lavapipe compiles shaders later).
-    pub create: Duration,
+    pub(crate) create: Duration,
     /// `upload_mesh`: the one-time staged upload.
-    pub upload: Duration,
+    pub(crate) upload: Duration,
     /// Pose, `submit_frame` and `finish` of the first frame (lavapipe compiles the shaders
     /// here, at the first draw).
-    pub first_frame: Duration,
+    pub(crate) first_frame: Duration,
 }
 
 impl FirstFrame {
-    pub fn total(&self) -> Duration {
+    pub(crate) fn total(&self) -> Duration {
         self.create + self.upload + self.first_frame
     }
 }
 
 /// The median and quartiles of a sample.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Summary {
-    pub median: f64,
-    pub q1: f64,
-    pub q3: f64,
-    pub samples: usize,
+pub(crate) struct Summary {
+    pub(crate) median: f64,
+    pub(crate) q1: f64,
+    pub(crate) q3: f64,
+    pub(crate) samples: usize,
 }
 
 impl Summary {
     /// `None` for an empty sample.
-    pub fn of(values: &[f64]) -> Option<Summary> {
+    pub(crate) fn of(values: &[f64]) -> Option<Summary> {
         if values.is_empty() {
             return None;
         }
@@ -59,59 +59,58 @@ impl Summary {
 
 /// One path at one size.
 #[derive(Clone, Debug)]
-pub struct PathResult {
-    pub path: Path,
-    pub first: FirstFrame,
+pub(crate) struct PathResult {
+    pub(crate) path: Path,
+    pub(crate) first: FirstFrame,
     /// `FrameStats::bytes_written`, the same every frame (checked).
-    pub bytes_per_frame: u64,
+    pub(crate) bytes_per_frame: u64,
     /// Milliseconds between `submit_frame` returns.
-    pub frame_ms: Summary,
+    pub(crate) frame_ms: Summary,
     /// Milliseconds of the process's CPU time (all threads, lavapipe's included) between the
     /// same returns: the work a frame costs, whatever else the machine is running.
-    pub work_ms: Summary,
+    pub(crate) work_ms: Summary,
     /// Milliseconds, from timestamp queries; `None` without timestamps.
-    pub gpu_ms: Option<Summary>,
+    pub(crate) gpu_ms: Option<Summary>,
     /// Microseconds of hierarchy walk (zero for the static path, which poses nothing).
-    pub pose_us: Summary,
+    pub(crate) pose_us: Summary,
     /// Microseconds of the application thread's CPU time inside `submit_frame`.
-    pub submit_cpu_us: Summary,
+    pub(crate) submit_cpu_us: Summary,
 }
 
 /// The per-frame animation work of each skinned path timed on its own, outside the render
-/// loop, with the renderer's own [`Buffer::write`] into a `CpuToGpu` buffer like the frame's.
+/// loop, with the renderer's own [`Buffer::write`](crate::gpu::buffer::Buffer::write) into a `CpuToGpu` buffer like the frame's.
 /// Microseconds per frame.
 #[derive(Clone, Copy, Debug)]
-pub struct AnimationStep {
+pub(crate) struct AnimationStep {
     /// The hierarchy walk alone.
-    pub pose_us: Summary,
+    pub(crate) pose_us: Summary,
     /// Pose, then the joint matrices written (joints × 64 bytes).
-    pub gpu_us: Summary,
+    pub(crate) gpu_us: Summary,
     /// Pose, every vertex skinned, then all of them written (vertices × 16 bytes).
-    pub cpu_us: Summary,
+    pub(crate) cpu_us: Summary,
 }
 
 /// Every path at one size.
 #[derive(Clone, Debug)]
-pub struct SizeResult {
+pub(crate) struct SizeResult {
     /// The vertex count asked for.
-    pub target: usize,
-    pub vertices: usize,
-    pub triangles: usize,
-    pub joints: usize,
-    pub build: Duration,
+    pub(crate) target: usize,
+    pub(crate) vertices: usize,
+    pub(crate) triangles: usize,
+    pub(crate) build: Duration,
     /// gpu, cpu, static.
-    pub paths: Vec<PathResult>,
-    pub step: AnimationStep,
+    pub(crate) paths: Vec<PathResult>,
+    pub(crate) step: AnimationStep,
 }
 
 impl SizeResult {
-    pub fn path(&self, path: Path) -> Option<&PathResult> {
+    pub(crate) fn path(&self, path: Path) -> Option<&PathResult> {
         self.paths.iter().find(|p| p.path == path)
     }
 
     /// Microseconds of application CPU time per frame in the render loop: pose +
     /// `submit_frame` (write, record, submit; not the fence wait).
-    pub fn app_cpu_us(&self, path: Path) -> Option<f64> {
+    pub(crate) fn app_cpu_us(&self, path: Path) -> Option<f64> {
         let p = self.path(path)?;
         let pose = if path == Path::Static {
             0.0
@@ -124,7 +123,7 @@ impl SizeResult {
     /// [`SizeResult::app_cpu_us`] beyond the static path's: the animation's share of the
     /// loop's CPU time. Only meaningful where it stands well above the spread of
     /// `submit_frame`'s CPU time (tens of µs on lavapipe), that is for the CPU path.
-    pub fn in_loop_animation_us(&self, path: Path) -> Option<f64> {
+    pub(crate) fn in_loop_animation_us(&self, path: Path) -> Option<f64> {
         Some(self.app_cpu_us(path)? - self.app_cpu_us(Path::Static)?)
     }
 }
@@ -132,12 +131,12 @@ impl SizeResult {
 /// The whole run.
 #[derive(Clone, Debug)]
 pub struct Report {
-    pub figure: String,
-    pub joints: usize,
-    pub device: String,
-    pub options: Options,
+    pub(crate) figure: String,
+    pub(crate) joints: usize,
+    pub(crate) device: String,
+    pub(crate) options: Options,
     /// The first renderer of the process (GPU path, smallest size): driver loading included.
-    pub cold: FirstFrame,
-    pub sizes: Vec<SizeResult>,
-    pub total: Duration,
+    pub(crate) cold: FirstFrame,
+    pub(crate) sizes: Vec<SizeResult>,
+    pub(crate) total: Duration,
 }

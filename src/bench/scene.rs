@@ -15,27 +15,27 @@ use crate::mesh::{mannequin, SkinVertex};
 use crate::rig::{Rig, RigOptions, MIN_DETAIL, UP};
 
 /// The clip time of picture `i`.
-pub fn time_of(i: u64) -> f64 {
+pub(crate) fn time_of(i: u64) -> f64 {
     i as f64 / FPS
 }
 
 /// One mannequin ready to upload: the clip's [`Rig`] at one size, plus the static path's mesh.
-pub struct Scene {
+pub(crate) struct Scene {
     /// The clip on a mannequin of about the size asked for, bound and prepared (the GPU and
     /// CPU paths upload its joint-space vertices).
-    pub rig: Rig,
+    pub(crate) rig: Rig,
     /// World-space vertices at the first pose (the static path).
-    pub world_vertices: Vec<SkinVertex>,
+    pub(crate) world_vertices: Vec<SkinVertex>,
     /// The skinned mesh's box over the whole clip.
-    pub bounds: (Vec3, Vec3),
+    pub(crate) bounds: (Vec3, Vec3),
     /// Building, binding and preparing it.
-    pub build: Duration,
+    pub(crate) build: Duration,
 }
 
 impl Scene {
     /// The mannequin with about `2 × vertices` triangles around `clip`, brought Y-up as
     /// `vkskin render` does for a mannequin (up axis guessed, no scale, no offset).
-    pub fn new(clip: Clip, name: &str, vertices: usize) -> Result<Scene> {
+    pub(crate) fn new(clip: Clip, name: &str, vertices: usize) -> Result<Scene> {
         let started = Instant::now();
         let options = RigOptions {
             detail: (vertices * 2).clamp(MIN_DETAIL, mannequin::MAX_TRIANGLES),
@@ -69,18 +69,18 @@ impl Scene {
         })
     }
 
-    pub fn triangles(&self) -> usize {
+    pub(crate) fn triangles(&self) -> usize {
         self.rig.indices().len() / 3
     }
 
     /// Joint-space vertices.
-    pub fn vertices(&self) -> &[SkinVertex] {
+    pub(crate) fn vertices(&self) -> &[SkinVertex] {
         self.rig.vertices()
     }
 
     /// world_from_joint of every joint at `seconds` (looping), in the mesh's frame: the whole
     /// per-frame CPU work of GPU skinning before the write.
-    pub fn joints_at(&self, seconds: f64, out: &mut Vec<Mat4>) {
+    pub(crate) fn joints_at(&self, seconds: f64, out: &mut Vec<Mat4>) {
         self.rig.palette_at_time(seconds, Wrap::Loop, out);
     }
 

@@ -11,7 +11,9 @@ use super::parts::Rig;
 /// figure fills in any one frame (what a camera that follows it frames).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClipBounds {
+    /// The low corner of the box over every frame (mesh frame).
     pub min: Vec3,
+    /// Its high corner.
     pub max: Vec3,
     /// The largest extent of the figure's box, per axis, over the frames.
     pub figure_size: Vec3,
@@ -66,7 +68,7 @@ impl Rig {
 }
 
 /// The union of boxes (an empty box, +∞ to −∞, for none).
-pub fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
+pub(crate) fn union(boxes: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
     boxes.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(a, b), (c, d)| (a.min(*c), b.max(*d)),

@@ -166,7 +166,9 @@ impl Rig {
 
 /// The character `options` name: a `.glb`/`.gltf`/`.mhskel` mesh, or an OBJ mesh with its
 /// `--skeleton` (a `.mhskel`, or a BVH whose rest pose the mesh was modelled in).
-pub fn load_character(options: &RigOptions) -> Result<crate::character::Character, RigError> {
+pub(crate) fn load_character(
+    options: &RigOptions,
+) -> Result<crate::character::Character, RigError> {
     use crate::character::{self, CharacterError, CharacterOptions};
     let mesh = options.mesh.as_deref();
     match (options.skeleton.as_deref(), mesh) {

@@ -12,7 +12,7 @@ use super::options::SCALES;
 use crate::anim::{BvhError, NonFinite};
 use crate::mesh::{mannequin, obj, MeshError};
 
-/// What making a [`Rig`] can fail with. One line each, naming the file.
+/// What making a [`Rig`](super::Rig) can fail with. One line each, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
     /// Flags that do not go together (one that would be silently ignored).
@@ -24,20 +24,29 @@ pub enum RigError {
     /// A clip that could not be retargeted onto the character ([`crate::retarget`]).
     #[error("{0}")]
     Retarget(#[from] crate::retarget::RetargetError),
+    /// A scale (mesh units per BVH unit) outside 1e-6 to 1e6, where the scaled skeleton and its
+    /// inverse bind matrices would not stay finite in `f32`.
     #[error("--scale {}: must be 1e-6 to 1e6 (mesh units per BVH unit)", crate::input::compact_f32(*.0))]
     Scale(f32),
-    /// The skeleton cannot get a mannequin at this size ([`check_mannequin_size`]), or is not
-    /// finite in the mesh's frame.
+    /// The skeleton cannot get a mannequin at this size, or is not finite in the mesh's frame.
     #[error("{file}: {message}")]
-    Size { file: String, message: String },
+    Size {
+        /// The clip's file.
+        file: String,
+        /// What is wrong with its size.
+        message: String,
+    },
     /// A pose (the bind pose, or one a command asks for) whose joint matrices are not finite:
     /// values that parse but overflow `f32` in the walk ([`crate::anim::NonFinite`]).
     #[error("{file}: {source}")]
     Pose {
+        /// The clip's file.
         file: String,
+        /// The frame or time, and the first joint that is not finite.
         #[source]
         source: NonFinite,
     },
+    /// A mannequin detail (triangles) outside what the mannequin makes.
     #[error(
         "--detail {0}: the mannequin takes {MIN_DETAIL} to {max} triangles",
         max = mannequin::MAX_TRIANGLES
@@ -46,17 +55,31 @@ pub enum RigError {
     /// The BVH could not be read or parsed.
     #[error(transparent)]
     Bvh(#[from] BvhError),
-    /// The BVH has no joint to bind to.
+    /// The bind pose asked for cannot be had (a frame past the clip's end, ...).
     #[error("{file}: {message} (--bind-pose)")]
-    BindPose { file: String, message: String },
+    BindPose {
+        /// The clip's file.
+        file: String,
+        /// Why the pose cannot be had.
+        message: String,
+    },
+    /// The BVH has no joint to bind to.
     #[error("{file}: the BVH has no joints")]
-    NoJoints { file: String },
+    NoJoints {
+        /// The clip's (or the skeleton's) file.
+        file: String,
+    },
     /// Too many joints for the mannequin ([`mannequin::MAX_JOINTS`]).
     #[error(
         "{file}: {joints} joints; the mannequin is built for at most {max} (give a mesh with --mesh)",
         max = mannequin::MAX_JOINTS
     )]
-    TooManyJoints { file: String, joints: usize },
+    TooManyJoints {
+        /// The clip's file.
+        file: String,
+        /// Its joint count.
+        joints: usize,
+    },
     /// The mesh could not be read.
     #[error(transparent)]
     Mesh(#[from] MeshError),
@@ -68,20 +91,27 @@ pub enum RigError {
     TooManyHides(usize),
     /// `hide` matched every triangle.
     #[error("{file}: --hide left no triangles")]
-    HideLeftNothing { file: String },
-    /// The mesh and the skeleton could not be bound. `mesh` is the mesh's file (`None` for the
-    /// mannequin).
+    HideLeftNothing {
+        /// The mesh's file, or `mannequin`.
+        file: String,
+    },
+    /// The mesh and the skeleton could not be bound.
     #[error("{}{source}", mesh.as_ref().map(|m| format!("{m}: ")).unwrap_or_default())]
     Bind {
+        /// The mesh's file (`None` for the mannequin).
         mesh: Option<String>,
+        /// Why they could not be bound.
         #[source]
         source: MeshError,
     },
     /// The blended modes' vertex format cannot hold this rig (a joint index past `u16`).
     #[error("{mesh}: --blend {mode}: {message}; use --blend rigid")]
     Blend {
+        /// The mesh's file, or `mannequin`.
         mesh: String,
+        /// The blend mode's name (`linear`, `dualquat`).
         mode: &'static str,
+        /// What the vertex format cannot hold.
         message: String,
     },
 }
@@ -92,55 +122,76 @@ pub enum RigError {
 pub enum RigWarning {
     /// A character loader's warning, one line naming the file.
     Character(String),
-    /// A BVH parser warning, `FILE:LINE: text` (only from [`Rig::load`]).
+    /// A BVH parser warning, `FILE:LINE: text` (only from [`Rig::load`](super::Rig::load)).
     Bvh(String),
-    /// A weight file gave `count` of the mesh's `vertices` no weight on this skeleton's joints.
+    /// A weight file gave some of the mesh's vertices no weight on this skeleton's joints.
     Unweighted {
+        /// The weight file.
         file: String,
+        /// Vertices without a weight (bound to the nearest bone instead).
         count: usize,
+        /// The mesh's vertices.
         vertices: usize,
     },
-    /// A weight file has `count` bones that are not joints of the skeleton.
-    UnknownBones { file: String, count: usize },
+    /// A weight file names bones that are not joints of the skeleton.
+    UnknownBones {
+        /// The weight file.
+        file: String,
+        /// Bones that are not joints (ignored).
+        count: usize,
+    },
     /// The up axis was guessed without confidence (in the bind pose); `--up` sets it, or a
-    /// bind pose where the figure stands: `frame` is the one to suggest
-    /// ([`Clip::suggested_bind_frame`]).
+    /// bind pose where the figure stands.
     UpUnsure {
+        /// The clip's file.
         file: String,
+        /// The axis guessed (`+Y`, `+Z`, ...).
         up: String,
+        /// Why the guess is unsure.
         doubt: String,
+        /// A frame where the figure stands, to suggest as the bind pose
+        /// ([`Clip::suggested_bind_frame`](crate::anim::Clip::suggested_bind_frame)).
         frame: Option<usize>,
     },
-    /// The bind pose (`pose`: `rest`, `frame N`) is no plausible figure (`why`): asked for, or
-    /// the rest pose `--bind-pose auto` kept because no frame it tried was one either; `frame`
-    /// is the one to suggest.
+    /// The bind pose is no plausible figure: asked for, or the rest pose `--bind-pose auto`
+    /// kept because no frame it tried was one either.
     NotAFigure {
+        /// The clip's file.
         file: String,
+        /// The pose: `rest`, `frame N`.
         pose: String,
+        /// Why it is no plausible figure.
         why: String,
+        /// A frame to suggest as the bind pose instead.
         frame: Option<usize>,
     },
-    /// The mesh does not fit the skeleton: their heights differ by more than [`FIT_HEIGHT`]
-    /// allows (a mesh in metres on a clip in centimetres), or they share less than half of the
+    /// The mesh does not fit the skeleton: their heights differ by more than 0.8 to 1.5 times
+    /// (a mesh in metres on a clip in centimetres), or they share less than half of the
     /// taller one's height (MakeHuman's proxy, centred on its origin, on a CMU clip standing on
     /// the ground). Bones fall outside the body, joints get no vertex, and the figure tears.
-    /// `ratio` is the mesh's height over the skeleton's (in the mesh's frame),
-    /// `shared` the fraction of height they share, `scale` the `--scale` that makes the sizes
-    /// agree.
     SizeMismatch {
+        /// The mesh's file.
         mesh: String,
+        /// The mesh's height over the skeleton's (in the mesh's frame).
         ratio: f32,
+        /// The fraction of the taller one's height the two share.
         shared: f32,
+        /// The scale (mesh units per BVH unit) that makes the sizes agree.
         scale: f32,
+        /// Joints that got no vertex.
         empty_joints: usize,
+        /// The skeleton's joints.
         joints: usize,
     },
-    /// `count` `hide` patterns matched no group of the mesh: `patterns` lists the first few,
-    /// quoted; `groups` lists the groups there are (shortened by [`name_list`]).
+    /// `hide` patterns that matched no group of the mesh (a typo, most often).
     HideMatchedNothing {
+        /// The mesh's file, or `mannequin`.
         file: String,
+        /// The first few of them, quoted.
         patterns: String,
+        /// How many there are.
         count: usize,
+        /// The groups the mesh has, the first few, shortened.
         groups: String,
     },
 }
@@ -231,7 +282,7 @@ impl fmt::Display for RigWarning {
 
 /// The two fixes for a figure that lies down or looks wrong, as the warnings name them: the up
 /// axis, and a bind pose where the figure stands (`frame`, from
-/// [`Clip::suggested_bind_frame`]; a clip without frames has only the first).
+/// [`Clip::suggested_bind_frame`](crate::anim::Clip::suggested_bind_frame); a clip without frames has only the first).
 pub fn figure_fixes(frame: Option<usize>) -> String {
     match frame {
         Some(f) => format!("--up y|z, or --bind-pose frame:{f} (bind in a frame where it stands)"),

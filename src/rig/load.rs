@@ -27,7 +27,7 @@ use crate::mesh::{cpu_skin, obj, Mesh};
 /// is about as tall as it (MakeHuman's bodies and their own skeletons: 1.00 to 1.06; the soles
 /// below the ankles and the scalp above the head's End Site add a little); MakeHuman's proxy
 /// on a CMU clip is 0.66 of it, and 17 of 31 joints get no vertex.
-pub const FIT_HEIGHT: std::ops::RangeInclusive<f32> = 0.8..=1.5;
+pub(crate) const FIT_HEIGHT: std::ops::RangeInclusive<f32> = 0.8..=1.5;
 
 impl Rig {
     /// Reads the BVH at `path` and everything `options` names, and binds them. The BVH

@@ -14,25 +14,25 @@ use crate::mesh::bind::VertexWeights;
 use crate::mesh::{mannequin, obj, Mesh};
 
 /// The fewest triangles the mannequin is made with.
-pub const MIN_DETAIL: usize = 64;
+pub(crate) const MIN_DETAIL: usize = 64;
 
 /// The sizes (the largest extent of the skeleton in the mesh's frame, after `--scale`) the
 /// mannequin is built for: 1e-12 to 1e12 mesh units. The mannequin itself is made at the same
 /// relative detail at any size (`mesh::mannequin` works in units of the skeleton's own size),
 /// but below and above this the mesh's own numbers leave `f32`'s comfortable range: a triangle's
 /// squared edge (1e-24 to 1e24 here) must stay a normal number for the normals and the binding.
-pub const MANNEQUIN_SIZES: std::ops::RangeInclusive<f32> = 1e-12..=1e12;
+pub(crate) const MANNEQUIN_SIZES: std::ops::RangeInclusive<f32> = 1e-12..=1e12;
 
 /// The mannequin for `skeleton`, with `options.detail` triangles, turned and scaled as
 /// `options` say, and the `mesh_from_bvh` it was built with. It is made around the skeleton
 /// itself, so there is nothing to centre on: `options.offset` moves it only when fixed.
 ///
 /// `bvh_world` is the pose it is built around (every joint's world matrix in the BVH's frame:
-/// `skeleton.rest_world()`, or the bind pose [`Clip::bind_pose`] chose); the up axis is
+/// `skeleton.rest_world()`, or the bind pose [`Clip::bind_pose`](crate::anim::Clip::bind_pose) chose); the up axis is
 /// guessed in that pose.
 ///
 /// `file` names the skeleton's file in the errors: a skeleton too small or too large for the
-/// mannequin ([`MANNEQUIN_SIZES`]) or a pose that is not finite.
+/// mannequin (1e-12 to 1e12 mesh units across) or a pose that is not finite.
 pub fn mannequin_for(
     skeleton: &Skeleton,
     bvh_world: &[Mat4],
@@ -71,7 +71,7 @@ pub(super) fn mannequin_frame(
 /// mesh's frame by `mesh_from_bvh`, are not all finite, or whose size is outside
 /// [`MANNEQUIN_SIZES`]: the mannequin's grid is sized relative to that size, and a size that
 /// is not a comfortable `f32` gives no figure. `scale` is only named in the message.
-pub fn check_mannequin_size(
+pub(crate) fn check_mannequin_size(
     skeleton: &Skeleton,
     bvh_world: &[Mat4],
     mesh_from_bvh: Mat4,

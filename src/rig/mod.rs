@@ -44,6 +44,7 @@
 //! - `error.rs`: [`RigError`] and [`RigWarning`].
 //! - `names.rs`: names and lists as messages quote them.
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 use glam::{Mat4, Vec3};
 
@@ -62,16 +63,11 @@ mod palette;
 mod parts;
 
 pub use bones::bone_lines;
-pub use bounds::{union, ClipBounds};
-pub use character::load_character;
+pub use bounds::ClipBounds;
 pub use error::{figure_fixes, RigError, RigWarning};
-pub use load::FIT_HEIGHT;
-pub use mannequin_skin::{
-    check_detail, check_mannequin_joints, check_mannequin_size, mannequin_for, MANNEQUIN_SIZES,
-    MIN_DETAIL,
-};
-pub use names::name_list;
-pub use options::{RigOptions, SCALES};
+pub(crate) use mannequin_skin::MIN_DETAIL;
+pub use mannequin_skin::{check_detail, check_mannequin_joints, mannequin_for};
+pub use options::RigOptions;
 pub use parts::Rig;
 
 /// The mesh's frame is Y-up (the BVH is turned into it).
@@ -84,7 +80,7 @@ const _: () = assert!(JOINT_MATRIX_BYTES == 64);
 
 /// Bytes of one [`SkinVertex`] (three `f32` and a `u32` joint index): what a frame of CPU
 /// skinning writes per vertex.
-pub const SKIN_VERTEX_BYTES: usize = std::mem::size_of::<SkinVertex>();
+pub(crate) const SKIN_VERTEX_BYTES: usize = std::mem::size_of::<SkinVertex>();
 const _: () = assert!(SKIN_VERTEX_BYTES == 16);
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 
 /// Names for a one-line message: the first few, each shortened, and how many more there are
 /// (`Hips, Spine, ... and 40 more`); `(none)` for none.
-pub fn name_list(names: &[String]) -> String {
+pub(crate) fn name_list(names: &[String]) -> String {
     if names.is_empty() {
         return "(none)".to_string();
     }

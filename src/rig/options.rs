@@ -15,7 +15,7 @@ use crate::mesh::{mannequin, obj};
 /// units (millimetres to kilometres is 1e6), narrow enough that the scaled skeleton and its
 /// inverse bind matrices stay finite in `f32`: `--scale 1e13` made a determinant of 1e39 (an
 /// infinite inverse, NaN in every vertex of `skin --rest`), `--scale 1e-30` one of 1e-90.
-pub const SCALES: std::ops::RangeInclusive<f32> = 1e-6..=1e6;
+pub(crate) const SCALES: std::ops::RangeInclusive<f32> = 1e-6..=1e6;
 
 /// How a BVH and its mesh meet. Each field is the command-line flag of the same name
 /// (`vkskin bind --help` says more), and its errors name that flag.
@@ -36,20 +36,21 @@ pub struct RigOptions {
     /// The mannequin as one low-poly prism per bone instead of a smooth surface
     /// ([`mannequin::build_prisms_in_pose`]): the far levels of detail of a crowd.
     pub prisms: bool,
-    /// How position channels combine with OFFSET (used by [`Rig::load`]).
+    /// How position channels combine with OFFSET (used by [`Rig::load`](super::Rig::load)).
     pub translation: TranslationMode,
     /// OBJ groups whose triangles are left out: `name`, or `prefix*`.
     pub hide: Vec<String>,
     /// The pose the mesh is bound in. `Auto`: for the mannequin, the rest pose when it is a
-    /// plausible figure, else the first frame that is ([`Clip::bind_pose`]); an OBJ (made
+    /// plausible figure, else the first frame that is ([`Clip::bind_pose`](crate::anim::Clip::bind_pose)); an OBJ (made
     /// for the rest pose, as MakeHuman's are) keeps the rest pose unless a frame is asked for.
     pub bind_pose: BindPose,
     /// The character's rig for an OBJ `mesh` (`--skeleton`): a MakeHuman `.mhskel`, or a BVH
     /// whose rest pose is the mesh's. With it, or with a `.glb`/`.gltf`/`.mhskel` as `mesh`, the
     /// mesh is a [`crate::character::Character`] and the clip is retargeted onto it.
     pub skeleton: Option<PathBuf>,
-    /// `--retarget auto|off` and `--map FILE.json`.
+    /// Whether a clip is retargeted onto the character (`--retarget auto|off`).
     pub retarget: crate::retarget::Retargeting,
+    /// A JSON file mapping the clip's joints onto the character's (`--map FILE.json`).
     pub map: Option<PathBuf>,
     /// glTF: the node whose skinned mesh to take (`--node`).
     pub node: Option<String>,

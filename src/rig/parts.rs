@@ -31,7 +31,7 @@ pub struct Rig {
     /// linear.
     pub(super) weighted: bool,
     /// The inverse of every joint's bind-pose matrix in the mesh's frame (the blended palettes
-    /// multiply it in: [`blend::linear_palette`]).
+    /// multiply it in: [`blend::linear_palette`](crate::mesh::blend::linear_palette)).
     pub(super) joint_from_bind: Vec<Mat4>,
     pub(super) vertices: Vec<SkinVertex>,
     pub(super) indices: Vec<u32>,
@@ -66,10 +66,12 @@ impl Rig {
         &self.name
     }
 
+    /// The clip the rig plays (for a character, the clip retargeted onto its skeleton).
     pub fn clip(&self) -> &Clip {
         &self.clip
     }
 
+    /// The clip's skeleton: the joints the palette has one matrix for.
     pub fn skeleton(&self) -> &Skeleton {
         &self.clip.skeleton
     }
@@ -94,6 +96,7 @@ impl Rig {
         self.mesh_from_bvh
     }
 
+    /// Which joint each vertex is bound to, and where that came from.
     pub fn binding(&self) -> &Binding {
         &self.binding
     }
@@ -118,7 +121,7 @@ impl Rig {
         self.clip
     }
 
-    /// The bind pose's palette (the rest pose's, unless [`RigOptions::bind_pose`] chose a
+    /// The bind pose's palette (the rest pose's, unless [`RigOptions::bind_pose`](super::RigOptions::bind_pose) chose a
     /// frame): mesh_from_joint of every joint, in the mesh's frame.
     pub fn rest_palette(&self) -> &[Mat4] {
         &self.rest_world

@@ -1,12 +1,12 @@
 //! `vkskin view FILE.bvh [--mesh M.obj]`: the figure in a window, playing at the clip's real
 //! speed, to turn around with the mouse. `vkskin view FILE.bvh [MORE.bvh ...] --crowd N`: a
 //! crowd of N characters instead (as `render --crowd` draws it, see `crate::cli::crowd`), drawn with
-//! [`Renderer::crowd_frame`] onto the window.
+//! [`Renderer::crowd_frame`](vkskin::gpu::Renderer::crowd_frame) onto the window.
 //!
 //! The same flow as `render`: bind, prepare and upload once; per frame compute the joint
 //! matrices, write them, draw. The window adds winit's event loop (input, resizes) and the
 //! swapchain of `vkskin::gpu::window` (acquire, blit, present). Owns no Vulkan objects itself:
-//! the [`Renderer`] and the [`Swapchain`] do, and are destroyed here in reverse order (the
+//! the [`Renderer`](vkskin::gpu::Renderer) and the [`Swapchain`](vkskin::gpu::Swapchain) do, and are destroyed here in reverse order (the
 //! swapchain, then the renderer with its context and surface) before the window is dropped.
 //!
 //! Keys: Space play/pause, ←/→ one frame back/forward (pauses), +/− speed, R restart, B bones,

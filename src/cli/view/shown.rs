@@ -14,7 +14,7 @@ pub(super) enum Shown {
 }
 
 /// A crowd in the viewer: the scene made from the flags and the per-frame scratch of
-/// [`write_crowd`].
+/// [`write_crowd`](vkskin::gpu::crowd::write_crowd).
 pub(super) struct CrowdView {
     pub(super) scene: CrowdRig,
     pub(super) scratch: CrowdScratch,

@@ -11,12 +11,6 @@ use super::tree::Tree;
 use crate::anim::{Skeleton, UpAxis};
 use crate::mesh::obj::bounds;
 
-/// The rounded cones of a rest skeleton; see the module documentation for the radii and for
-/// the bones that are left out.
-pub fn cones(skeleton: &Skeleton, mesh_from_bvh: Mat4) -> Vec<Cone> {
-    body(skeleton, &skeleton.rest_world(), mesh_from_bvh).cones
-}
-
 /// No joint: the free end of a cone (an End Site's, the head ball's).
 pub(super) const NO_JOINT: u32 = u32::MAX;
 
@@ -28,11 +22,12 @@ pub(super) struct Body {
     pub(super) ends: Vec<[u32; 2]>,
     pub(super) tree: Tree,
     pub(super) size: f32,
-    /// Every joint's position (the mesh's frame), for [`COMPACT`].
+    /// Every joint's position (the mesh's frame), for `COMPACT` (in `related.rs`).
     pub(super) joints_at: Vec<Vec3>,
 }
 
-/// The cones of [`cones`] with what [`Body`] needs to keep unrelated parts apart.
+/// The rounded cones of a skeleton in the pose `bvh_world` (see the module documentation for
+/// the radii and for the bones that are left out), with what [`Body`] needs to keep unrelated parts apart.
 pub(super) fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4) -> Body {
     let n = skeleton.len();
     let parents: Vec<Option<usize>> = skeleton.joints.iter().map(|j| j.parent).collect();

@@ -7,19 +7,19 @@ use glam::Vec3;
 
 /// One rounded cone of the mannequin: radius `r0` at `a`, `r1` at `b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Cone {
-    pub joint: u32,
-    pub a: Vec3,
-    pub b: Vec3,
-    pub r0: f32,
-    pub r1: f32,
+pub(crate) struct Cone {
+    pub(crate) joint: u32,
+    pub(crate) a: Vec3,
+    pub(crate) b: Vec3,
+    pub(crate) r0: f32,
+    pub(crate) r1: f32,
 }
 
 impl Cone {
     /// Distance from `p` to the cone's surface, negative inside: the distance to the axis
     /// segment minus the radius interpolated along it. Not exact for very different radii,
     /// but smooth, and exact where the surface is (which is all the meshing needs).
-    pub fn distance(&self, p: Vec3) -> f32 {
+    pub(crate) fn distance(&self, p: Vec3) -> f32 {
         self.distance_along(p).0
     }
 

@@ -80,7 +80,7 @@ impl ConeIndex {
 
 /// How near a cone must be to count for a surface vertex, at grid spacing `h`: the surface lies
 /// within a wall and a few blend widths of its nearest cone, and a smooth weight reaches one
-/// radius further ([`cone_area`]'s cones have at most `max_radius`).
+/// radius further ([`cone_area`](super::cone::cone_area)'s cones have at most `max_radius`).
 pub(super) fn near_margin(cones: &[Cone], h: f32) -> f32 {
     let widest = cones.iter().map(Cone::max_radius).fold(0.0, f32::max);
     2.0 * widest + (WALL + 2.0) * h

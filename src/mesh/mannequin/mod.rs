@@ -53,9 +53,9 @@
 //!
 //! Read in this order:
 //!
-//! - `build.rs`: the entry points ([`build`], [`build_in_pose`], [`build_weighted`], ...), the
+//! - `make.rs`: the entry points ([`build`], [`build_in_pose`], [`build_weighted`], ...), the
 //!   unit frame every size is made in, and `make`, the steps below in order.
-//! - `cone.rs`: [`Cone`], one rounded cone: its distance, its radius along the bone.
+//! - `cone.rs`: `Cone`, one rounded cone: its distance, its radius along the bone.
 //! - `body.rs`: step 1 and 2, the cones of a skeleton: radii, the bones left out, the head ball.
 //! - `tree.rs`: the joint tree, the way along the bones between two joints (binary lifting).
 //! - `related.rs`: step 3, which cones may blend and which keep a wall between them.
@@ -64,21 +64,20 @@
 //! - `groups.rs`: step 5, each vertex to the nearest cone's joint (a grid of cones).
 //! - `weights.rs`: step 6, the smooth weights.
 //! - `prisms.rs`: the low-poly alternative, one prism per bone, for a crowd's far levels.
+#![warn(missing_docs)]
 
 mod body;
-mod build;
 mod cells;
 mod cone;
 mod contour;
 mod groups;
+mod make;
 mod prisms;
 mod related;
 mod tree;
 mod weights;
 
-pub use body::cones;
-pub use build::{build, build_in, build_in_pose, build_weighted, build_weighted_in_pose};
-pub use cone::Cone;
+pub use make::{build, build_in, build_in_pose, build_weighted, build_weighted_in_pose};
 pub use prisms::build_prisms_in_pose;
 
 /// Triangles of the default mannequin.

@@ -10,7 +10,7 @@ use crate::anim::Skeleton;
 use crate::mesh::bind::VertexWeights;
 use crate::mesh::obj::Mesh;
 
-/// The coarsest mannequin: one closed, low-poly prism per cone of the smooth one ([`build`]),
+/// The coarsest mannequin: one closed, low-poly prism per cone of the smooth one ([`build`](fn@crate::mesh::mannequin::build)),
 /// each a ring of `k` sides at either end of the cone's axis (radius `r0` and `r1`) and a point
 /// beyond each end, about `triangles` triangles in all (4k a cone, k from 3 to 24), every
 /// vertex in its cone's joint's group, with weight 1 on that joint. For the far levels of detail

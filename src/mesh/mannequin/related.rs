@@ -18,7 +18,7 @@ const COMPACT: f32 = 0.2;
 /// blend, or the length along the bones between each end of one and each end of the other.
 /// [`Body::unrelated`] adds the part of each cone between the point and its end. Looking this up
 /// is the costly part (four common-ancestor questions), and it is the same for every sample
-/// where the same two cones meet, so [`contour`] keeps the last pair's.
+/// where the same two cones meet, so [`contour`](super::contour::contour) keeps the last pair's.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Relation {
     /// A bone and its child, a neck and a collar bone, bones that meet through zero-length

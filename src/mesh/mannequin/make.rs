@@ -23,7 +23,7 @@ pub fn build(skeleton: &Skeleton, triangles: usize) -> Mesh {
 }
 
 /// [`build`] around the rest skeleton premultiplied by `mesh_from_bvh` (for example turned
-/// Y-up with [`super::bind::Alignment::mesh_from_bvh`]), so that the mesh is written in the
+/// Y-up with [`Alignment::mesh_from_bvh`](crate::mesh::bind::Alignment::mesh_from_bvh)), so that the mesh is written in the
 /// frame a mesh is expected in.
 pub fn build_in(skeleton: &Skeleton, mesh_from_bvh: Mat4, triangles: usize) -> Mesh {
     build_in_pose(skeleton, &skeleton.rest_world(), mesh_from_bvh, triangles)
@@ -52,7 +52,7 @@ pub fn build_in_pose(
     mesh
 }
 
-/// [`build_in`], and smooth weights for every vertex from the same cones ([`smooth_weights`]):
+/// [`build_in`], and smooth weights for every vertex from the same cones (`smooth_weights` in `weights.rs`):
 /// up to four joints per vertex, strongest first, summing to 1, the strongest always the
 /// vertex's group (so rigid binding through `groups` is unchanged). For linear-blend and
 /// dual-quaternion skinning of a BVH that came without a mesh.

@@ -120,7 +120,6 @@ fn measure_size(
         target,
         vertices: scene.vertices().len(),
         triangles: scene.triangles(),
-        joints: scene.rig.joint_count(),
         build: scene.build,
         paths,
         step,
