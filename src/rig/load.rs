@@ -3,7 +3,8 @@
 //! dropped), the alignment `mesh_from_bvh`, the binding, the preparation; then the warnings
 //! about a mesh that does not fit its skeleton.
 //!
-//! Read next: [`super::character`], the other way a rig is made.
+//! Read next: [`super::mannequin_skin`], the mesh when none is given; then [`super::character`],
+//! the other way a rig is made.
 
 use std::path::Path;
 

@@ -2,7 +2,7 @@
 //! and the checks it needs first (a detail it can make, a joint count and a size it is built
 //! for, a pose that is finite). The surface itself is [`crate::mesh::mannequin`]'s.
 //!
-//! Read next: [`super::load`], step 1 of [`super::Rig::from_clip`].
+//! Read next: [`super::character`].
 
 use glam::{Mat4, Vec3};
 

@@ -1,7 +1,7 @@
 //! [`RigOptions`]: how a BVH and its mesh meet (the mesh, the binding, the up axis, the scale
 //! and offset, the mannequin's detail, the character flags), and the checks that need no file.
 //!
-//! Read next: [`super::load`], which takes these options step by step.
+//! Read next: [`super::parts`], the rig these options make.
 
 use std::path::{Path, PathBuf};
 

@@ -2,11 +2,13 @@
 //! it; the bones left out (the head and what lies in it, short side branches, a root handle);
 //! the head as one ball. The result is a `Body`: cones, the joints at their ends, the tree.
 //!
-//! Read next: `tree.rs`, how far apart two joints are along the bones.
+//! Read next: `head.rs`, the head ball; then `tree.rs`, how far apart two joints are along the
+//! bones.
 
 use glam::{Mat4, Vec3};
 
 use super::cone::Cone;
+use super::head::head_ball;
 use super::tree::Tree;
 use crate::anim::{Skeleton, UpAxis};
 use crate::mesh::obj::bounds;
@@ -336,68 +338,4 @@ pub(super) fn body(skeleton: &Skeleton, bvh_world: &[Mat4], mesh_from_bvh: Mat4)
         }
     }
     body
-}
-
-/// The head: its joint and a ball from it to the top of the skeleton. Chains of bones do not
-/// say how big a head is (CMU's head is one short bone, MakeHuman's a fan of tiny face bones),
-/// so the topmost point (joint or End Site) is taken as the crown, the head joint is its first
-/// ancestor at least 7% of the height below it, and the ball spans the two, its radius held to
-/// 5.5–6.5% of the height (a person's head is about 6.5%, crown to chin 13%: a larger ball
-/// swallows the neck). It is centred across on the head
-/// joint and everything below it (so a left–right symmetric head gives a centred ball) and its
-/// top is at the crown. Face joints then lie inside it.
-fn head_ball(skeleton: &Skeleton, pos: &[Vec3], ends: &[Vec3], up: Vec3) -> Option<(usize, Cone)> {
-    let height_of = |p: Vec3| p.dot(up);
-    // (point, owning joint) of every joint and End Site.
-    let points = || {
-        pos.iter().enumerate().map(|(j, &p)| (p, j)).chain(
-            ends.iter()
-                .zip(&skeleton.end_sites)
-                .map(|(&p, e)| (p, e.parent)),
-        )
-    };
-    let (mut top, mut owner, mut lowest) = (Vec3::ZERO, 0usize, f32::INFINITY);
-    let mut highest = f32::NEG_INFINITY;
-    for (p, j) in points() {
-        let h = height_of(p);
-        lowest = lowest.min(h);
-        if h > highest {
-            (highest, top, owner) = (h, p, j);
-        }
-    }
-    let height = highest - lowest;
-    if height.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-        return None;
-    }
-    let mut head = owner;
-    while highest - height_of(pos[head]) < 0.07 * height {
-        head = skeleton.joints[head].parent?;
-    }
-    let r = ((top - pos[head]).length() * 0.6).clamp(0.055 * height, 0.065 * height);
-    // The joints (and End Sites) of the head, for its middle across.
-    let mut below = vec![false; pos.len()];
-    below[head] = true;
-    for (j, joint) in skeleton.joints.iter().enumerate() {
-        if let Some(p) = joint.parent {
-            below[j] |= below[p];
-        }
-    }
-    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for (p, j) in points() {
-        if below[j] {
-            (lo, hi) = (lo.min(p), hi.max(p));
-        }
-    }
-    let mid = (lo + hi) * 0.5;
-    let centre = mid + up * (height_of(top) - r - height_of(mid));
-    Some((
-        head,
-        Cone {
-            joint: head as u32,
-            a: centre,
-            b: centre,
-            r0: r,
-            r1: r,
-        },
-    ))
 }

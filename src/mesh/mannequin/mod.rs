@@ -57,6 +57,7 @@
 //!   unit frame every size is made in, and `make`, the steps below in order.
 //! - `cone.rs`: `Cone`, one rounded cone: its distance, its radius along the bone.
 //! - `body.rs`: step 1 and 2, the cones of a skeleton: radii, the bones left out, the head ball.
+//! - `head.rs`: the head ball, the one part not made of bone cones.
 //! - `tree.rs`: the joint tree, the way along the bones between two joints (binary lifting).
 //! - `related.rs`: step 3, which cones may blend and which keep a wall between them.
 //! - `contour.rs`: step 4, the blended distance field, one z-slab at a time.
@@ -71,6 +72,7 @@ mod cells;
 mod cone;
 mod contour;
 mod groups;
+mod head;
 mod make;
 mod prisms;
 mod related;
