@@ -65,6 +65,8 @@ mod parts;
 pub use bones::bone_lines;
 pub use bounds::ClipBounds;
 pub use error::{figure_fixes, RigError, RigWarning};
+// The benchmarks size their mannequins within it.
+#[cfg(feature = "bench")]
 pub(crate) use mannequin_skin::MIN_DETAIL;
 pub use mannequin_skin::{check_detail, check_mannequin_joints, mannequin_for};
 pub use options::RigOptions;
