@@ -31,6 +31,17 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
+// skinning.glsl: the blends and the rotations; in the PALETTES variants also its palette
+// block, here at binding 2 (one whole palette per member, indexed member * joints + joint).
+#ifdef PALETTES
+#define VKSKIN_PALETTE_BINDING 2
+#ifdef DUAL_QUAT
+#define VKSKIN_DUALQUAT
+#endif
+#else
+#define VKSKIN_NO_PALETTE
+#endif
+#include "skinning.glsl"
 
 layout(location = 0) in vec3 position;
 #ifdef BLEND
@@ -61,15 +72,9 @@ struct Key {
     vec4 b;
 };
 
-#ifdef PALETTES
-layout(std430, set = 0, binding = 2) readonly buffer Palettes {
-#ifdef DUAL_QUAT
-    Key palettes[]; // per member, per joint: (real, dual), placed
-#else
-    mat4 palettes[]; // per member, per joint: world_from_joint (x joint_from_bind), placed
-#endif
-};
-#else
+#ifndef PALETTES
+// (PALETTES: skinning.glsl's block, per member, per joint: world_from_joint, x joint_from_bind
+// for linear, or its dual quaternion; already placed.)
 layout(std430, set = 0, binding = 2) readonly buffer Keys {
     Key keys[];
 };
@@ -97,11 +102,6 @@ layout(std430, set = 1, binding = 0) writeonly buffer Captured {
 
 layout(location = 0) out vec3 v_world;
 layout(location = 1) flat out uint v_joint;
-
-// q p q*, for a unit quaternion q = (xyz, w).
-vec3 rotate(vec4 q, vec3 p) {
-    return p + 2.0 * cross(q.xyz, cross(q.xyz, p) + q.w * p);
-}
 
 #ifndef PALETTES
 // Where this member is in its clip: the key index of the baked frame below its time, the
@@ -145,13 +145,6 @@ Key sample_key(Frames fr, uint j) {
 }
 #endif
 
-#ifdef DUAL_QUAT
-// The point p moved by the unit dual quaternion (real, dual), as blend.vert.
-vec3 dq_transform(vec4 real, vec4 dual, vec3 p) {
-    return rotate(real, p) + 2.0 * (real.w * dual.xyz - dual.w * real.xyz + cross(real.xyz, dual.xyz));
-}
-#endif
-
 void main() {
 #ifdef CAPTURE_WORLD
     uint member = gl_InstanceIndex;
@@ -163,55 +156,40 @@ void main() {
 #ifdef PALETTES
     // The plain way: this member's own palette, written by the CPU this frame, placed.
     uint base = member * clips[0].joints;
+    const vec3 no_normal = vec3(0.0, 0.0, 1.0); // flat normals come from the triangle
 #ifdef DUAL_QUAT
-    Key d0 = palettes[base + joints.x];
-    Key d1 = palettes[base + joints.y];
-    Key d2 = palettes[base + joints.z];
-    Key d3 = palettes[base + joints.w];
-    float w1 = dot(d0.a, d1.a) < 0.0 ? -weights.y : weights.y;
-    float w2 = dot(d0.a, d2.a) < 0.0 ? -weights.z : weights.z;
-    float w3 = dot(d0.a, d3.a) < 0.0 ? -weights.w : weights.w;
-    vec4 real = weights.x * d0.a + w1 * d1.a + w2 * d2.a + w3 * d3.a;
-    vec4 dual = weights.x * d0.b + w1 * d1.b + w2 * d2.b + w3 * d3.b;
-    float len = length(real);
-    world = dq_transform(real / len, dual / len, position);
+    world = skin_dualquat(position, no_normal, joints + uvec4(base), weights).position;
 #elif defined(BLEND)
-    mat4 skin = weights.x * palettes[base + joints.x] + weights.y * palettes[base + joints.y]
-              + weights.z * palettes[base + joints.z] + weights.w * palettes[base + joints.w];
-    world = (skin * vec4(position, 1.0)).xyz;
+    world = skin_linear(position, no_normal, joints + uvec4(base), weights).position;
 #else
-    world = (palettes[base + joint] * vec4(position, 1.0)).xyz;
+    world = skin_rigid(position, base + joint);
 #endif
 #else
     // The baked way: the member's two baked frames, blended, then placed.
     Frames fr = frames_at(m);
 #ifdef DUAL_QUAT
-    Key d0 = sample_key(fr, joints.x);
-    Key d1 = sample_key(fr, joints.y);
-    Key d2 = sample_key(fr, joints.z);
-    Key d3 = sample_key(fr, joints.w);
-    float w1 = dot(d0.a, d1.a) < 0.0 ? -weights.y : weights.y;
-    float w2 = dot(d0.a, d2.a) < 0.0 ? -weights.z : weights.z;
-    float w3 = dot(d0.a, d3.a) < 0.0 ? -weights.w : weights.w;
-    vec4 real = weights.x * d0.a + w1 * d1.a + w2 * d2.a + w3 * d3.a;
-    vec4 dual = weights.x * d0.b + w1 * d1.b + w2 * d2.b + w3 * d3.b;
-    float len = length(real);
-    vec3 local = dq_transform(real / len, dual / len, position);
+    Key k0 = sample_key(fr, joints.x);
+    Key k1 = sample_key(fr, joints.y);
+    Key k2 = sample_key(fr, joints.z);
+    Key k3 = sample_key(fr, joints.w);
+    DualQuat d = vkskin_dualquat_blend(DualQuat(k0.a, k0.b), DualQuat(k1.a, k1.b),
+                                       DualQuat(k2.a, k2.b), DualQuat(k3.a, k3.b), weights);
+    vec3 local = vkskin_dualquat_point(d, position);
 #elif defined(BLEND)
     // Linear blend: the weighted sum of the four transformed points (the same as the weighted
     // sum of their matrices applied once).
     vec3 local = vec3(0.0);
     for (int i = 0; i < 4; ++i) {
         Key k = sample_key(fr, joints[i]);
-        local += weights[i] * (rotate(k.a, k.b.w * position) + k.b.xyz);
+        local += weights[i] * (vkskin_rotate(k.a, k.b.w * position) + k.b.xyz);
     }
 #else
     Key k = sample_key(fr, joint);
-    vec3 local = rotate(k.a, k.b.w * position) + k.b.xyz;
+    vec3 local = vkskin_rotate(k.a, k.b.w * position) + k.b.xyz;
 #endif
     // POI: the placement, per member: a turn about +Y and an offset over the ground.
     vec4 place = vec4(0.0, m.half_sin, 0.0, m.half_cos);
-    world = rotate(place, local) + m.offset_time.xyz;
+    world = vkskin_rotate(place, local) + m.offset_time.xyz;
 #endif
 #ifdef CAPTURE_WORLD
     captured_world[member * pc.crowd.y + gl_VertexIndex] = vec4(world, 1.0);

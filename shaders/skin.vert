@@ -6,8 +6,8 @@
 // Inputs:  location 0 `position` (vec3) and location 1 `joint` (uint): `vkskin::mesh::SkinVertex`,
 //            uploaded once. In the `static` variant `position` is already in world space
 //            (the static benchmark, `--skinning cpu`, and the ground plane).
-//          set 0 binding 0 `Joints`: one world_from_joint matrix per joint, `glam::Mat4`,
-//            rewritten every frame (`gpu::pass::SkinPass::write_palette`).
+//          set 0 binding 0, skinning.glsl's palette: one world_from_joint matrix per joint,
+//            `glam::Mat4`, rewritten every frame (`gpu::pass::SkinPass::write_palette`).
 //          push constants `Push` (common.glsl): the camera.
 // Outputs: location 0 `v_world` (world position), location 1 `v_joint` (flat), gl_Position.
 //          The `capture` variant also stores each world position at set 1 binding 0, so the
@@ -15,16 +15,12 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
+#ifndef STATIC_WORLD
+#include "skinning.glsl" // the palette block (set 0, binding 0) and skin_rigid
+#endif
 
 layout(location = 0) in vec3 position;
 layout(location = 1) in uint joint;
-
-#ifndef STATIC_WORLD
-// POI: the joint palette. std430 lays a mat4 out as 64 column-major bytes, exactly glam::Mat4.
-layout(std430, set = 0, binding = 0) readonly buffer Joints {
-    mat4 world_from_joint[];
-};
-#endif
 
 #ifdef CAPTURE_WORLD
 layout(std430, set = 1, binding = 0) writeonly buffer Captured {
@@ -39,9 +35,8 @@ void main() {
 #ifdef STATIC_WORLD
     vec3 world = position;
 #else
-    // POI: skinning is one matrix product: the vertex was moved into its joint's space once, at
-    // bind time, so this frame's joint matrix carries it straight to world space.
-    vec3 world = (world_from_joint[joint] * vec4(position, 1.0)).xyz;
+    // Skinning is one matrix product (skinning.glsl, skin_rigid).
+    vec3 world = skin_rigid(position, joint);
 #endif
 #ifdef CAPTURE_WORLD
     captured_world[gl_VertexIndex] = vec4(world, 1.0);
