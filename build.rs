@@ -10,6 +10,15 @@
 //! transform-feedback capture) instead of copies that drift apart.
 //!
 //! The compiler is `glslangValidator` on `PATH`, or `$GLSLANG_VALIDATOR`.
+//!
+//! The examples' own shaders (`examples/shaders/`: a host's pipeline, `examples/own_shader.rs`)
+//! are compiled the same way, with `-I shaders` so that `#include "skinning.glsl"` finds vkskin's
+//! include as a host's build would (its glslang pointed at a copy of it). They are compiled only
+//! with the `testing` feature, which the examples and tests always have (the dev-dependency on
+//! vkskin turns it on) and a crate depending on vkskin does not: a dependent's build compiles
+//! only the shaders the library embeds. Every shader in `shaders/` is embedded by the `gpu`
+//! feature alone (`src/gpu/pipeline.rs`: the static and capture variants too, for the ground,
+//! `Skinning::Cpu` and `Renderer::capture`), so none is skipped there.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -34,9 +43,20 @@ fn main() {
     println!("cargo:rerun-if-env-changed=GLSLANG_VALIDATOR");
     println!("cargo:rerun-if-changed={}", shader_dir.display());
 
-    let mut files: Vec<PathBuf> = std::fs::read_dir(shader_dir)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", shader_dir.display()))
-        .map(|entry| entry.expect("read an entry of shaders/").path())
+    compile_folder(&compiler, shader_dir, &out_dir, &[]);
+    if std::env::var_os("CARGO_FEATURE_TESTING").is_some() {
+        let host_dir = Path::new("examples/shaders");
+        println!("cargo:rerun-if-changed={}", host_dir.display());
+        let include = format!("-I{}", shader_dir.display());
+        compile_folder(&compiler, host_dir, &out_dir, &[include.as_str()]);
+    }
+}
+
+/// Every stage file of `dir` (and its variants) into `out_dir`, with `flags` (`-I` folders).
+fn compile_folder(compiler: &str, dir: &Path, out_dir: &Path, flags: &[&str]) {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()))
+        .map(|entry| entry.expect("read an entry of a shader folder").path())
         .filter(|p| p.is_file())
         .collect();
     files.sort();
@@ -54,7 +74,7 @@ fn main() {
         let source = std::fs::read_to_string(path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
 
-        compile(&compiler, path, &out_dir.join(format!("{name}.spv")), &[]);
+        compile(compiler, path, &out_dir.join(format!("{name}.spv")), flags);
         for line in source.lines() {
             let Some(rest) = line.trim().strip_prefix("// variant:") else {
                 continue;
@@ -66,9 +86,9 @@ fn main() {
                     path.display()
                 )
             });
-            let defines: Vec<&str> = words.collect();
+            let defines: Vec<&str> = flags.iter().copied().chain(words).collect();
             let out = out_dir.join(format!("{name}.{variant}.spv"));
-            compile(&compiler, path, &out, &defines);
+            compile(compiler, path, &out, &defines);
         }
     }
 }

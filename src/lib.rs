@@ -30,3 +30,4 @@ pub mod options;
 pub mod output;
 pub mod retarget;
 pub mod rig;
+pub mod skin;
