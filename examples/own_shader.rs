@@ -26,7 +26,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use ash::vk;
-use glam::Mat4;
+use glam::{Mat4, Vec3};
 use gpu_allocator::vulkan::{
     Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc,
 };
@@ -35,7 +35,7 @@ use vkskin::anim::Wrap;
 use vkskin::gpu::{Camera, NormalMode, Renderer, RendererOptions};
 use vkskin::mesh::blend::BlendMode;
 use vkskin::rig::{Rig, RigOptions, UP};
-use vkskin::skin::{AttributeFormat, Pose, SkinInputs, SkinPalette};
+use vkskin::skin::{self, AttributeFormat, Pose, SkinInputs, SkinPalette};
 
 const WIDTH: u32 = 320;
 const HEIGHT: u32 = 240;
@@ -51,7 +51,18 @@ const AMBIENT: f32 = 0.12;
 const SLOTS: usize = 2;
 
 const VERT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/own_shader.vert.spv"));
-const VERT_DUALQUAT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/own_shader.vert.dualquat.spv"));
+const VERT_DUALQUAT: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/own_shader.vert.dualquat.spv"));
+/// The check's variants: the same, also storing every skinned normal (set 1 binding 3).
+const VERT_NORMALS: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/own_shader.vert.normals.spv"));
+const VERT_DUALQUAT_NORMALS: &[u8] = include_bytes!(concat!(
+    env!("OUT_DIR"),
+    "/own_shader.vert.dualquat_normals.spv"
+));
+/// The largest difference allowed between a normal from skinning.glsl and the CPU's (unit
+/// vectors; the capture tests' 1e-4).
+const NORMAL_TOLERANCE: f32 = 1e-4;
 const FRAG: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/own_shader.frag.spv"));
 
 type Error = Box<dyn std::error::Error>;
@@ -103,7 +114,9 @@ pub fn run(mut args: impl Iterator<Item = String>) -> Result<bool, Error> {
             },
             "--bench" => {
                 let n = args.next().ok_or("--bench needs a frame count")?;
-                bench = n.parse().map_err(|_| format!("--bench {n}: not a frame count"))?;
+                bench = n
+                    .parse()
+                    .map_err(|_| format!("--bench {n}: not a frame count"))?;
             }
             _ if arg.starts_with('-') => return Err(format!("unknown option {arg}").into()),
             _ => out = Some(arg),
@@ -137,10 +150,21 @@ pub fn run(mut args: impl Iterator<Item = String>) -> Result<bool, Error> {
     })?;
     let result = (|| -> Result<bool, Error> {
         renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
-        renderer.upload_blend(&rig.blend_vertices(BlendMode::Linear)?, rig.joint_from_bind())?;
+        renderer.upload_blend(
+            &rig.blend_vertices(BlendMode::Linear)?,
+            rig.joint_from_bind(),
+        )?;
         let mut host = Host::new(validation)?;
-        let outcome =
-            compare_and_time(&mut host, &mut renderer, &rig, &modes, &pose, &camera, bench, out);
+        let outcome = compare_and_time(
+            &mut host,
+            &mut renderer,
+            &rig,
+            &modes,
+            &pose,
+            &camera,
+            bench,
+            out,
+        );
         host.destroy();
         outcome
     })();
@@ -152,7 +176,10 @@ pub fn run(mut args: impl Iterator<Item = String>) -> Result<bool, Error> {
         eprintln!("own_shader: {messages} validation messages");
         ok = false;
     }
-    println!("own_shader: validation {}", if validation { "on" } else { "off" });
+    println!(
+        "own_shader: validation {}",
+        if validation { "on" } else { "off" }
+    );
     Ok(ok)
 }
 
@@ -175,7 +202,18 @@ fn compare_and_time(
         let inputs = rig.skin_inputs(mode)?;
         let mut palette = rig.skin_palette(mode, pose);
         host.upload(&inputs, palette.bytes().len())?;
-        let mine = host.draw(mode, camera, &[palette.bytes()], true)?;
+        // Drawn with the normal-storing variant where the device can store from a vertex
+        // shader: its picture is the plain one's.
+        let capture = host.can_capture;
+        let mine = host.draw(mode, capture, camera, &[palette.bytes()], true)?;
+        if capture {
+            let worst = normals_against_cpu(host, rig, mode, pose)?;
+            println!(
+                "own_shader: {}: skinned normals within {worst:.1e} of the CPU's",
+                mode.name()
+            );
+            ok &= worst <= NORMAL_TOLERANCE;
+        }
 
         renderer.set_blend(mode)?;
         let theirs = renderer.render_frame(pose.world_from_joint(), camera)?;
@@ -184,7 +222,10 @@ fn compare_and_time(
             .zip(theirs.pixels())
             .filter(|(a, b)| a != b)
             .count();
-        let drawn = mine.pixels().filter(|p| p.0 != theirs.get_pixel(0, 0).0).count();
+        let drawn = mine
+            .pixels()
+            .filter(|p| p.0 != theirs.get_pixel(0, 0).0)
+            .count();
         if let Some(prefix) = &out {
             let path = format!("{prefix}-{}.png", mode.name());
             mine.save(&path)?;
@@ -213,7 +254,7 @@ fn compare_and_time(
                 .collect();
             let bytes: Vec<&[u8]> = palettes.iter().map(|p| p.bytes()).collect();
             let start = Instant::now();
-            host.draw(mode, camera, &bytes, false)?;
+            host.draw(mode, false, camera, &bytes, false)?;
             let own = start.elapsed().as_secs_f64() / bench as f64;
             let start = Instant::now();
             for p in &poses {
@@ -232,6 +273,33 @@ fn compare_and_time(
         }
     }
     Ok(ok)
+}
+
+/// The largest distance between skinning.glsl's normals (of a bind-space +Z at every vertex)
+/// and the CPU's (`vkskin::skin::skin_linear_normal`, `skin_dualquat_normal`).
+fn normals_against_cpu(host: &Host, rig: &Rig, mode: BlendMode, pose: &Pose) -> Result<f32, Error> {
+    let vertices = rig.blend_vertices(mode)?;
+    let gpu = host.captured_normals(vertices.len())?;
+    let cpu: Vec<Vec3> = if mode == BlendMode::DualQuat {
+        let mut palette = Vec::new();
+        rig.dualquat_palette(pose.world_from_joint(), &mut palette);
+        vertices
+            .iter()
+            .map(|v| skin::skin_dualquat_normal(v, Vec3::Z, &palette))
+            .collect()
+    } else {
+        let mut palette = Vec::new();
+        rig.linear_palette(pose.world_from_joint(), &mut palette);
+        vertices
+            .iter()
+            .map(|v| skin::skin_linear_normal(v, Vec3::Z, &palette))
+            .collect()
+    };
+    Ok(gpu
+        .iter()
+        .zip(&cpu)
+        .map(|(g, c)| (*g - *c).abs().max_element())
+        .fold(0.0, f32::max))
 }
 
 /// A buffer with its memory from the host's allocator.
@@ -272,7 +340,11 @@ struct Host {
     vertices: Option<Buffer>,
     indices: Option<Buffer>,
     index_count: u32,
-    pipelines: Vec<(BlendMode, vk::Pipeline)>,
+    /// By mode and whether it stores the normals.
+    pipelines: Vec<(BlendMode, bool, vk::Pipeline)>,
+    /// `vertexPipelineStoresAndAtomics`: the normal check's variants can run.
+    can_capture: bool,
+    normals: Option<Buffer>,
 }
 
 impl Host {
@@ -336,6 +408,11 @@ impl Host {
                 (props.api_version >= vk::API_VERSION_1_3).then_some((pd, family as u32))
             })
             .ok_or("no Vulkan 1.3 device with a graphics queue")?;
+        // SAFETY: a query on that device.
+        let available = unsafe { instance.get_physical_device_features(physical_device) };
+        let can_capture = available.vertex_pipeline_stores_and_atomics == vk::TRUE;
+        let core =
+            vk::PhysicalDeviceFeatures::default().vertex_pipeline_stores_and_atomics(can_capture);
         let mut v13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
             .synchronization2(true);
@@ -345,6 +422,7 @@ impl Host {
             .queue_priorities(&priorities)];
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queues)
+            .enabled_features(&core)
             .push_next(&mut v13);
         // SAFETY: the create-info borrows locals that outlive the call.
         let device = unsafe { instance.create_device(physical_device, &device_info, None) }?;
@@ -381,6 +459,8 @@ impl Host {
             indices: None,
             index_count: 0,
             pipelines: Vec::new(),
+            can_capture,
+            normals: None,
         };
         // From here on `destroy` frees whatever was made, on every path.
         if let Err(e) = host.make_objects(family) {
@@ -391,11 +471,24 @@ impl Host {
     }
 
     fn allocator(&mut self) -> &mut Allocator {
-        self.allocator.as_mut().expect("the allocator lives until destroy")
+        self.allocator
+            .as_mut()
+            .expect("the allocator lives until destroy")
     }
 
     fn buffer(&mut self, size: u64, usage: vk::BufferUsageFlags) -> Result<Buffer, Error> {
-        let info = vk::BufferCreateInfo::default().size(size.max(4)).usage(usage);
+        self.buffer_in(size, usage, MemoryLocation::CpuToGpu)
+    }
+
+    fn buffer_in(
+        &mut self,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Buffer, Error> {
+        let info = vk::BufferCreateInfo::default()
+            .size(size.max(4))
+            .usage(usage);
         // SAFETY: a valid create-info; destroyed in `destroy`.
         let buffer = unsafe { self.device.create_buffer(&info, None) }?;
         // SAFETY: a buffer of this device.
@@ -405,7 +498,7 @@ impl Host {
         let allocation = self.allocator().allocate(&AllocationCreateDesc {
             name: "own_shader buffer",
             requirements,
-            location: MemoryLocation::CpuToGpu,
+            location,
             linear: true,
             allocation_scheme: AllocationScheme::GpuAllocatorManaged,
         })?;
@@ -421,7 +514,11 @@ impl Host {
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
             .format(format)
-            .extent(vk::Extent3D { width: WIDTH, height: HEIGHT, depth: 1 })
+            .extent(vk::Extent3D {
+                width: WIDTH,
+                height: HEIGHT,
+                depth: 1,
+            })
             .mip_levels(1)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
@@ -438,7 +535,10 @@ impl Host {
             allocation_scheme: AllocationScheme::GpuAllocatorManaged,
         })?;
         // SAFETY: the allocation meets the image's requirements.
-        unsafe { self.device.bind_image_memory(image, allocation.memory(), allocation.offset()) }?;
+        unsafe {
+            self.device
+                .bind_image_memory(image, allocation.memory(), allocation.offset())
+        }?;
         let view_info = vk::ImageViewCreateInfo::default()
             .image(image)
             .view_type(vk::ImageViewType::TYPE_2D)
@@ -446,7 +546,11 @@ impl Host {
             .subresource_range(range(aspect(format)));
         // SAFETY: the image is bound to memory.
         let view = unsafe { self.device.create_image_view(&view_info, None) }?;
-        Ok(Image { image, view, allocation })
+        Ok(Image {
+            image,
+            view,
+            allocation,
+        })
     }
 
     /// Target, command buffers, fences, the two set layouts, the pipeline layout, the sets and
@@ -480,11 +584,15 @@ impl Host {
                 .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
                 .descriptor_count(1)
                 .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)];
-            let palette = [vk::DescriptorSetLayoutBinding::default()
-                .binding(2)
-                .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::VERTEX)];
+            let storage = |binding| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(binding)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::VERTEX)
+            };
+            // Binding 3: the check's captured normals (only its variants use it).
+            let palette = [storage(2), storage(3)];
             for (k, bindings) in [&camera[..], &palette[..]].into_iter().enumerate() {
                 let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(bindings);
                 self.set_layouts[k] = d.create_descriptor_set_layout(&info, None)?;
@@ -492,8 +600,14 @@ impl Host {
             let info = vk::PipelineLayoutCreateInfo::default().set_layouts(&self.set_layouts);
             self.layout = d.create_pipeline_layout(&info, None)?;
             let sizes = [
-                vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: SLOTS as u32 },
-                vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: SLOTS as u32 },
+                vk::DescriptorPoolSize {
+                    ty: vk::DescriptorType::UNIFORM_BUFFER,
+                    descriptor_count: SLOTS as u32,
+                },
+                vk::DescriptorPoolSize {
+                    ty: vk::DescriptorType::STORAGE_BUFFER,
+                    descriptor_count: 2 * SLOTS as u32,
+                },
             ];
             let info = vk::DescriptorPoolCreateInfo::default()
                 .max_sets(2 * SLOTS as u32)
@@ -509,7 +623,9 @@ impl Host {
         }
         for slot in 0..SLOTS {
             let buffer = self.buffer(FRAME_BYTES, vk::BufferUsageFlags::UNIFORM_BUFFER)?;
-            let info = [vk::DescriptorBufferInfo::default().buffer(buffer.buffer).range(vk::WHOLE_SIZE)];
+            let info = [vk::DescriptorBufferInfo::default()
+                .buffer(buffer.buffer)
+                .range(vk::WHOLE_SIZE)];
             let write = vk::WriteDescriptorSet::default()
                 .dst_set(self.sets[slot][0])
                 .dst_binding(0)
@@ -519,9 +635,17 @@ impl Host {
             unsafe { self.device.update_descriptor_sets(&[write], &[]) };
             self.frame_buffers.push(buffer);
         }
-        for (mode, vert) in [(BlendMode::Linear, VERT), (BlendMode::DualQuat, VERT_DUALQUAT)] {
+        let mut shaders = vec![
+            (BlendMode::Linear, false, VERT),
+            (BlendMode::DualQuat, false, VERT_DUALQUAT),
+        ];
+        if self.can_capture {
+            shaders.push((BlendMode::Linear, true, VERT_NORMALS));
+            shaders.push((BlendMode::DualQuat, true, VERT_DUALQUAT_NORMALS));
+        }
+        for (mode, capture, vert) in shaders {
             let pipeline = self.pipeline(vert)?;
-            self.pipelines.push((mode, pipeline));
+            self.pipelines.push((mode, capture, pipeline));
         }
         Ok(())
     }
@@ -533,7 +657,9 @@ impl Host {
         let module = |bytes: &[u8]| -> Result<vk::ShaderModule, Error> {
             let code = ash::util::read_spv(&mut Cursor::new(bytes))?;
             // SAFETY: valid SPIR-V from glslang; destroyed below.
-            Ok(unsafe { d.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&code), None) }?)
+            Ok(unsafe {
+                d.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&code), None)
+            }?)
         };
         let (vs, fs) = (module(vert)?, module(FRAG)?);
         let stages = [
@@ -548,7 +674,9 @@ impl Host {
         ];
         // The vertex layout, as vkskin::skin describes it (the blended modes': 28 bytes).
         let layout = BLEND_LAYOUT;
-        let bindings = [vk::VertexInputBindingDescription::default().binding(0).stride(layout.0)];
+        let bindings = [vk::VertexInputBindingDescription::default()
+            .binding(0)
+            .stride(layout.0)];
         let attributes: Vec<_> = layout
             .1
             .iter()
@@ -581,7 +709,8 @@ impl Host {
             .depth_compare_op(vk::CompareOp::LESS);
         let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
             .color_write_mask(vk::ColorComponentFlags::RGBA)];
-        let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+        let blend =
+            vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
         let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
         let formats = [COLOR_FORMAT];
@@ -623,26 +752,50 @@ impl Host {
         }
         self.wait_idle()?;
         self.free_mesh();
-        let mut vertices = self.buffer(inputs.vertex_bytes().len() as u64, vk::BufferUsageFlags::VERTEX_BUFFER)?;
+        let mut vertices = self.buffer(
+            inputs.vertex_bytes().len() as u64,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+        )?;
         write(&mut vertices, inputs.vertex_bytes())?;
         self.vertices = Some(vertices);
-        let index_bytes: Vec<u8> = inputs.indices().iter().flat_map(|i| i.to_ne_bytes()).collect();
-        let mut indices = self.buffer(index_bytes.len() as u64, vk::BufferUsageFlags::INDEX_BUFFER)?;
+        let index_bytes: Vec<u8> = inputs
+            .indices()
+            .iter()
+            .flat_map(|i| i.to_ne_bytes())
+            .collect();
+        let mut indices =
+            self.buffer(index_bytes.len() as u64, vk::BufferUsageFlags::INDEX_BUFFER)?;
         write(&mut indices, &index_bytes)?;
         self.indices = Some(indices);
         self.index_count = inputs.indices().len() as u32;
+        let normals_size = inputs.vertex_count() as u64 * 16;
+        let normals = self.buffer_in(
+            normals_size,
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::GpuToCpu,
+        )?;
         for slot in 0..SLOTS {
             let buffer = self.buffer(palette_bytes as u64, vk::BufferUsageFlags::STORAGE_BUFFER)?;
-            let info = [vk::DescriptorBufferInfo::default().buffer(buffer.buffer).range(vk::WHOLE_SIZE)];
-            let write = vk::WriteDescriptorSet::default()
-                .dst_set(self.sets[slot][1])
-                .dst_binding(2)
-                .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                .buffer_info(&info);
+            let infos = [
+                [vk::DescriptorBufferInfo::default()
+                    .buffer(buffer.buffer)
+                    .range(vk::WHOLE_SIZE)],
+                [vk::DescriptorBufferInfo::default()
+                    .buffer(normals.buffer)
+                    .range(vk::WHOLE_SIZE)],
+            ];
+            let writes = [2, 3].map(|binding| {
+                vk::WriteDescriptorSet::default()
+                    .dst_set(self.sets[slot][1])
+                    .dst_binding(binding)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .buffer_info(&infos[binding as usize - 2])
+            });
             // SAFETY: the device is idle, so the set is not in use.
-            unsafe { self.device.update_descriptor_sets(&[write], &[]) };
+            unsafe { self.device.update_descriptor_sets(&writes, &[]) };
             self.palettes.push(buffer);
         }
+        self.normals = Some(normals);
         Ok(())
     }
 
@@ -651,6 +804,7 @@ impl Host {
     fn draw(
         &mut self,
         mode: BlendMode,
+        capture: bool,
         camera: &Camera,
         palettes: &[&[u8]],
         read_back: bool,
@@ -658,8 +812,8 @@ impl Host {
         let pipeline = self
             .pipelines
             .iter()
-            .find(|(m, _)| *m == mode)
-            .map(|&(_, p)| p)
+            .find(|&&(m, c, _)| (m, c) == (mode, capture))
+            .map(|&(_, _, p)| p)
             .ok_or("no pipeline for this mode")?;
         let frame = frame_uniform(camera);
         for (i, palette) in palettes.iter().enumerate() {
@@ -695,8 +849,14 @@ impl Host {
     fn record(&self, slot: usize, pipeline: vk::Pipeline, read_back: bool) -> Result<(), Error> {
         use vk::AccessFlags2 as A;
         use vk::PipelineStageFlags2 as S;
-        let (color, depth) = (self.color.as_ref().ok_or("no target")?, self.depth.as_ref().ok_or("no depth")?);
-        let (vertices, indices) = (self.vertices.as_ref().ok_or("no mesh")?, self.indices.as_ref().ok_or("no mesh")?);
+        let (color, depth) = (
+            self.color.as_ref().ok_or("no target")?,
+            self.depth.as_ref().ok_or("no depth")?,
+        );
+        let (vertices, indices) = (
+            self.vertices.as_ref().ok_or("no mesh")?,
+            self.indices.as_ref().ok_or("no mesh")?,
+        );
         let cmd = self.cmds[slot];
         // The previous frame (other slot) may still be drawing into the same attachments or
         // copying out of them: wait for those stages before overwriting.
@@ -714,7 +874,9 @@ impl Host {
                 .src_stage_mask(S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS)
                 .src_access_mask(A::DEPTH_STENCIL_ATTACHMENT_WRITE)
                 .dst_stage_mask(S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS)
-                .dst_access_mask(A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::DEPTH_STENCIL_ATTACHMENT_READ)
+                .dst_access_mask(
+                    A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::DEPTH_STENCIL_ATTACHMENT_READ,
+                )
                 .old_layout(vk::ImageLayout::UNDEFINED)
                 .new_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
                 .image(depth.image)
@@ -725,18 +887,26 @@ impl Host {
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: CLEAR } })];
+            .clear_value(vk::ClearValue {
+                color: vk::ClearColorValue { float32: CLEAR },
+            })];
         let depth_attachment = vk::RenderingAttachmentInfo::default()
             .image_view(depth.view)
             .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::DONT_CARE)
             .clear_value(vk::ClearValue {
-                depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 },
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
             });
         let area = vk::Rect2D {
             offset: vk::Offset2D::default(),
-            extent: vk::Extent2D { width: WIDTH, height: HEIGHT },
+            extent: vk::Extent2D {
+                width: WIDTH,
+                height: HEIGHT,
+            },
         };
         let rendering = vk::RenderingInfo::default()
             .render_area(area)
@@ -752,18 +922,29 @@ impl Host {
             max_depth: 1.0,
         };
         let d = &self.device;
-        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        let begin = vk::CommandBufferBeginInfo::default()
+            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
         // SAFETY: the slot's fence was waited on, so its command buffer is free; every object
         // named lives until the frame's fence is waited on.
         unsafe {
             d.begin_command_buffer(cmd, &begin)?;
-            d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_attachments));
+            d.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&to_attachments),
+            );
             d.cmd_begin_rendering(cmd, &rendering);
             d.cmd_set_viewport(cmd, 0, &[viewport]);
             d.cmd_set_scissor(cmd, 0, &[area]);
             // POI: the host's draw: its pipeline, its sets, vkskin's buffers. That is the port.
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.layout, 0, &self.sets[slot], &[]);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout,
+                0,
+                &self.sets[slot],
+                &[],
+            );
             d.cmd_bind_vertex_buffers(cmd, 0, &[vertices.buffer], &[0]);
             d.cmd_bind_index_buffer(cmd, indices.buffer, 0, vk::IndexType::UINT32);
             d.cmd_draw_indexed(cmd, self.index_count, 1, 0, 0, 0);
@@ -781,25 +962,62 @@ impl Host {
                 .image(color.image)
                 .subresource_range(range(vk::ImageAspectFlags::COLOR))];
             let region = [vk::BufferImageCopy::default()
-                .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1))
-                .image_extent(vk::Extent3D { width: WIDTH, height: HEIGHT, depth: 1 })];
-            let to_host = [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(S::COPY)
-                .src_access_mask(A::TRANSFER_WRITE)
+                .image_subresource(
+                    vk::ImageSubresourceLayers::default()
+                        .aspect_mask(vk::ImageAspectFlags::COLOR)
+                        .layer_count(1),
+                )
+                .image_extent(vk::Extent3D {
+                    width: WIDTH,
+                    height: HEIGHT,
+                    depth: 1,
+                })];
+            // The picture's copy and the vertex stage's stores (the normal check), for the host.
+            let to_host = [vk::MemoryBarrier2::default()
+                .src_stage_mask(S::COPY | S::VERTEX_SHADER)
+                .src_access_mask(A::TRANSFER_WRITE | A::SHADER_STORAGE_WRITE)
                 .dst_stage_mask(S::HOST)
-                .dst_access_mask(A::HOST_READ)
-                .buffer(readback.buffer)
-                .size(vk::WHOLE_SIZE)];
+                .dst_access_mask(A::HOST_READ)];
             // SAFETY: as above.
             unsafe {
-                d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().image_memory_barriers(&to_copy));
-                d.cmd_copy_image_to_buffer(cmd, color.image, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, readback.buffer, &region);
-                d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&to_host));
+                d.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&to_copy),
+                );
+                d.cmd_copy_image_to_buffer(
+                    cmd,
+                    color.image,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    readback.buffer,
+                    &region,
+                );
+                d.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().memory_barriers(&to_host),
+                );
             }
         }
         // SAFETY: recording into this command buffer.
         unsafe { d.end_command_buffer(cmd) }?;
         Ok(())
+    }
+
+    /// The normals the last capturing draw stored, one per vertex.
+    fn captured_normals(&self, count: usize) -> Result<Vec<Vec3>, Error> {
+        let bytes = self
+            .normals
+            .as_ref()
+            .and_then(|b| b.allocation.mapped_slice())
+            .ok_or("no captured normals")?;
+        let floats: Vec<f32> = bytes
+            .chunks_exact(4)
+            .map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        Ok(floats
+            .chunks_exact(4)
+            .take(count)
+            .map(|v| Vec3::new(v[0], v[1], v[2]))
+            .collect())
     }
 
     fn wait_idle(&self) -> Result<(), Error> {
@@ -822,6 +1040,7 @@ impl Host {
         let mut old: Vec<Buffer> = self.palettes.drain(..).collect();
         old.extend(self.vertices.take());
         old.extend(self.indices.take());
+        old.extend(self.normals.take());
         for b in old {
             self.free_buffer(b);
         }
@@ -841,7 +1060,7 @@ impl Host {
         let d = &self.device;
         // SAFETY: every frame was waited on; each handle is this host's (null ones are ignored).
         unsafe {
-            for &(_, p) in &self.pipelines {
+            for &(_, _, p) in &self.pipelines {
                 d.destroy_pipeline(p, None);
             }
             d.destroy_pipeline_layout(self.layout, None);
@@ -865,7 +1084,7 @@ impl Host {
             }
         }
         drop(self.allocator.take()); // before the device: its Drop frees the device memory
-        // SAFETY: every child object is destroyed.
+                                     // SAFETY: every child object is destroyed.
         unsafe {
             self.device.destroy_device(None);
             if let Some((loader, messenger)) = self.debug.take() {

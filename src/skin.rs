@@ -428,7 +428,11 @@ mod tests {
                 AttributeFormat::U32 => 4,
                 AttributeFormat::U16x4 | AttributeFormat::Unorm16x4 => 8,
             };
-            assert_eq!(last.offset + last_bytes, stride, "{mode:?}: no padding at the end");
+            assert_eq!(
+                last.offset + last_bytes,
+                stride,
+                "{mode:?}: no padding at the end"
+            );
             let palette = rig.skin_palette(mode, &pose);
             assert_eq!(SkinPalette::joint_bytes(mode), joint_bytes);
             assert_eq!(palette.joint_count(), j);
@@ -442,7 +446,11 @@ mod tests {
         let inputs = rig.skin_inputs(BlendMode::Rigid).expect("inputs");
         let palette = mat4s(rig.skin_palette(BlendMode::Rigid, &rig.rest_pose()).bytes());
         let floats = f32s(inputs.vertex_bytes());
-        let size = rig.mesh().positions.iter().fold(0f32, |a, p| a.max(p.abs().max_element()));
+        let size = rig
+            .mesh()
+            .positions
+            .iter()
+            .fold(0f32, |a, p| a.max(p.abs().max_element()));
         for (k, bind) in rig.mesh().positions.iter().enumerate() {
             // What skin_rigid computes, from the bytes alone.
             let word = &inputs.vertex_bytes()[k * 16 + 12..k * 16 + 16];
@@ -477,7 +485,9 @@ mod tests {
         // The palette skins the bind-space vertices as the CPU reference does.
         let blended = rig.blend_vertices(BlendMode::Linear).expect("vertices");
         let ours = blend::skin_linear(&blended, &linear);
-        let reference = rig.skin_on_cpu_as(BlendMode::Linear, pose.world_from_joint()).expect("cpu");
+        let reference = rig
+            .skin_on_cpu_as(BlendMode::Linear, pose.world_from_joint())
+            .expect("cpu");
         assert_eq!(ours, reference);
     }
 
@@ -506,7 +516,10 @@ mod tests {
             // A tiny bind-space triangle at the vertex, moved with the vertex's own weights.
             let p = v.position();
             let size = p.length().max(1.0) * 1e-3;
-            let (a, b) = (Vec3::new(size, 0.3 * size, 0.0), Vec3::new(-0.2 * size, 0.1 * size, size));
+            let (a, b) = (
+                Vec3::new(size, 0.3 * size, 0.0),
+                Vec3::new(-0.2 * size, 0.1 * size, size),
+            );
             let normal = a.cross(b).normalize();
             let moved = |q: Vec3| {
                 let mut u = *v;
