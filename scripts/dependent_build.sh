@@ -1,15 +1,19 @@
 #!/usr/bin/env bash
 # What a crate that depends on vkskin sees of vkskin's build: a temporary crate depending on
 # this checkout by path (`default-features = false, features = ["gpu"]`, as an engine would),
-# built, then built again with no change. Reports the time of each build, whether the second
-# rebuilt vkskin (`cargo build -v` prints `Fresh vkskin` when it did not), and every `warning:`
-# line that comes from vkskin (the goal: none; a warning of a dependency shows in every build of
+# built, then built again with no change, then again after touching a file of vkskin that the
+# library does not read (README.md: the issue's build.rs watched the checkout's parent folder, so
+# any such change, and every build's own output, made vkskin rebuild). Reports the time of each
+# build, whether the rebuilds rebuilt vkskin (`cargo build -v` prints `Fresh vkskin` when they
+# did not, and reruns no build script), and every `warning:` line that comes from vkskin (the goal: none; a warning of a dependency shows in every build of
 # every crate above it).
 #
 #   scripts/dependent_build.sh            # reuses target/dep-check (compiled dependencies kept)
 #   scripts/dependent_build.sh --empty    # from an empty target folder: the whole cold build
 #
-# CARGO_TARGET_DIR overrides the target folder. Exit 0 when the rebuild was fresh and vkskin
+# The first run in a new target folder compiles every dependency (ash, gpu-allocator, glam,
+# image, gltf, faer...): that is the cold build. CARGO_TARGET_DIR overrides the target folder.
+# Exit 0 when the rebuilds were fresh and vkskin
 # printed no warning, 1 otherwise, 2 when a build failed.
 set -euo pipefail
 
@@ -67,14 +71,22 @@ echo "first build:  ${t1} s ($(grep -c '^ *Compiling' "$first_log" || true) crat
 t2=$(build "$second_log")
 echo "second build (no change): ${t2} s ($(grep -c '^ *Compiling' "$second_log" || true) crates compiled)"
 
+touch "$here/README.md"
+third_log="$crate/third.log"
+t3=$(build "$third_log")
+echo "third build (vkskin's README.md touched): ${t3} s"
+
 status=0
-if grep -q 'Fresh vkskin' "$second_log"; then
-    echo "vkskin on the rebuild: Fresh (not rebuilt, build script not rerun)"
-else
-    echo "vkskin on the rebuild: REBUILT"
-    grep -E 'Compiling vkskin|Running .*build-script|Dirty vkskin' "$second_log" || true
-    status=1
-fi
+for log in "$second_log" "$third_log"; do
+    name=$([[ "$log" == "$second_log" ]] && echo "no change" || echo "README touched")
+    if grep -q 'Fresh vkskin' "$log" && ! grep -qE 'Compiling vkskin v|Running .*vkskin.*build-script' "$log"; then
+        echo "vkskin on the rebuild ($name): Fresh (not rebuilt, build script not rerun)"
+    else
+        echo "vkskin on the rebuild ($name): REBUILT"
+        grep -E 'Compiling vkskin v|Running .*build-script|Dirty vkskin' "$log" || true
+        status=1
+    fi
+done
 # Warnings from vkskin: its build script's `cargo:warning` lines show as `warning: vkskin@...`;
 # rustc warnings of a path dependency show with its file names.
 warnings=$(grep -E '^warning' "$first_log" | grep -Ei 'vkskin' | grep -v 'vkskin-dependent' || true)
