@@ -62,3 +62,50 @@ fn build_script_prints_no_warning() {
     let warnings: Vec<&str> = text.lines().filter(|l| l.contains("warning=")).collect();
     assert!(warnings.is_empty(), "build.rs warned: {warnings:?}");
 }
+
+/// Every `.rs` file under `dir`, as text.
+fn sources_under(dir: &Path, out: &mut String) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            sources_under(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push_str(&std::fs::read_to_string(&path).unwrap_or_default());
+        }
+    }
+}
+
+#[test]
+fn every_compiled_shader_is_embedded_somewhere() {
+    // A shader compiled for nothing costs every build (a dependent's too) its glslang run: each
+    // `.spv` in OUT_DIR is named by the library (`spirv!("skin.vert.static")`) or an example
+    // (`include_bytes!(concat!(env!("OUT_DIR"), "/own_shader.vert.spv"))`).
+    let (out_dir, _) = build_script_output();
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut sources = String::new();
+    sources_under(&manifest.join("src"), &mut sources);
+    sources_under(&manifest.join("examples"), &mut sources);
+    let mut compiled = 0;
+    for entry in std::fs::read_dir(&out_dir)
+        .expect("OUT_DIR lists")
+        .flatten()
+    {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name.strip_suffix(".spv") else {
+            continue;
+        };
+        compiled += 1;
+        assert!(
+            sources.contains(&format!("\"{stem}\"")) || sources.contains(&format!("/{name}\"")),
+            "{name} is compiled but nothing embeds it"
+        );
+    }
+    assert!(
+        compiled > 20,
+        "only {compiled} shaders in {}",
+        out_dir.display()
+    );
+}
