@@ -233,7 +233,7 @@ impl Rig {
         let mut bytes = Vec::new();
         let vertex_count = match mode {
             BlendMode::Rigid => {
-                bytes.reserve(self.vertices().len() * std::mem::size_of::<SkinVertex>());
+                bytes.reserve(std::mem::size_of_val(self.vertices()));
                 for v in self.vertices() {
                     push_f32s(&mut bytes, &v.position);
                     bytes.extend_from_slice(&v.joint.to_ne_bytes());
@@ -242,7 +242,7 @@ impl Rig {
             }
             BlendMode::Linear | BlendMode::DualQuat => {
                 let vertices = self.blend_vertices(mode)?;
-                bytes.reserve(vertices.len() * std::mem::size_of::<BlendVertex>());
+                bytes.reserve(std::mem::size_of_val(vertices.as_slice()));
                 for v in &vertices {
                     push_f32s(&mut bytes, &v.position);
                     for c in v.joints.iter().chain(&v.weights) {
