@@ -7,6 +7,14 @@
 //! checks that the two pictures are the same, pixel for pixel, for linear and dual quaternion
 //! skinning.
 //!
+//! **Where the port is.** Most of this file is the Vulkan any engine already has (instance,
+//! device, images, barriers, teardown). The skinning itself is four places: the palette's
+//! binding in the host's own set layout (`Host::make_objects`, at the `POI`), the vertex input
+//! from `SkinInputs::attributes` (`Host::pipeline`), the one-time upload of
+//! `SkinInputs::vertex_bytes` (`Host::upload`), and per frame one write of
+//! `SkinPalette::bytes` before the draw (`Host::draw`); the vertex shader is
+//! `examples/shaders/own_shader.vert`, whose skinning is one call.
+//!
 //! ```sh
 //! cargo run --release --example own_shader [-- [--blend linear|dualquat] [--bench N] [OUT]]
 //! ```
