@@ -57,6 +57,8 @@ const FILL: f32 = 0.25;
 const AMBIENT: f32 = 0.12;
 /// Frames in flight in the benchmark, as vkskin's renderer has.
 const SLOTS: usize = 2;
+/// `--bench`: rounds of N frames each, in turn.
+const BENCH_ROUNDS: usize = 5;
 
 const VERT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/own_shader.vert.spv"));
 const VERT_DUALQUAT: &[u8] =
@@ -118,7 +120,10 @@ pub fn run(mut args: impl Iterator<Item = String>) -> Result<bool, Error> {
             "--blend" => match args.next().as_deref() {
                 Some("linear") => modes = vec![BlendMode::Linear],
                 Some("dualquat") => modes = vec![BlendMode::DualQuat],
-                other => return Err(format!("--blend linear|dualquat, not {other:?}").into()),
+                other => {
+                    let got = other.unwrap_or("nothing");
+                    return Err(format!("--blend linear|dualquat, not {got}").into());
+                }
             },
             "--bench" => {
                 let n = args.next().ok_or("--bench needs a frame count")?;
@@ -253,26 +258,32 @@ fn compare_and_time(
             let poses: Vec<_> = (0..bench)
                 .map(|i| rig.pose_at_time(i as f64 * frame_time, Wrap::Loop))
                 .collect();
-            let palettes: Vec<SkinPalette> = poses
-                .iter()
-                .map(|p| {
-                    rig.skin_palette_into(p, &mut palette);
-                    palette.clone()
-                })
-                .collect();
-            let bytes: Vec<&[u8]> = palettes.iter().map(|p| p.bytes()).collect();
-            let start = Instant::now();
-            host.draw(mode, false, camera, &bytes, false)?;
-            let own = start.elapsed().as_secs_f64() / bench as f64;
-            let start = Instant::now();
-            for p in &poses {
-                renderer.submit_frame(p.world_from_joint(), camera, false)?;
+            // Rounds taken in turn, the best of each kept: on a shared machine the slowest
+            // runs measure the neighbours, not the pipelines.
+            let (mut own, mut pass) = (f64::INFINITY, f64::INFINITY);
+            for _ in 0..BENCH_ROUNDS {
+                // The palettes are made in the timed part, as the pass makes its own per frame.
+                let start = Instant::now();
+                let palettes: Vec<SkinPalette> = poses
+                    .iter()
+                    .map(|p| {
+                        rig.skin_palette_into(p, &mut palette);
+                        palette.clone()
+                    })
+                    .collect();
+                let bytes: Vec<&[u8]> = palettes.iter().map(|p| p.bytes()).collect();
+                host.draw(mode, false, camera, &bytes, false)?;
+                own = own.min(start.elapsed().as_secs_f64() / bench as f64);
+                let start = Instant::now();
+                for p in &poses {
+                    renderer.submit_frame(p.world_from_joint(), camera, false)?;
+                }
+                renderer.finish()?;
+                pass = pass.min(start.elapsed().as_secs_f64() / bench as f64);
             }
-            renderer.finish()?;
-            let pass = start.elapsed().as_secs_f64() / bench as f64;
             println!(
-                "own_shader: {}: {bench} frames: own pipeline {:.3} ms/frame, vkskin's pass \
-                 {:.3} ms/frame: own / pass = {:.3}",
+                "own_shader: {}: {bench} frames, best of {BENCH_ROUNDS} rounds: own pipeline \
+                 {:.3} ms/frame, vkskin's pass {:.3} ms/frame: own / pass = {:.3}",
                 mode.name(),
                 own * 1e3,
                 pass * 1e3,
