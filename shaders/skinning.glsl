@@ -51,12 +51,71 @@ struct Skinned {
     vec3 normal;
 };
 
-// ---- The math, on values (no buffer) --------------------------------------------------------
+// Which palette block the including shader gets (with it skin_rigid and skin_linear, or
+// skin_dualquat): a palette holds matrices or dual quaternions, never both; none at all with
+// VKSKIN_NO_PALETTE, where only the math on values is left.
+#if !defined(VKSKIN_NO_PALETTE) && !defined(VKSKIN_DUALQUAT)
+#define VKSKIN_MATRIX_PALETTE
+#endif
+#if !defined(VKSKIN_NO_PALETTE) && defined(VKSKIN_DUALQUAT)
+#define VKSKIN_DUALQUAT_PALETTE
+#endif
 
 // q v q*, for a unit quaternion q = (xyz, w).
 vec3 vkskin_rotate(vec4 q, vec3 v) {
     return v + 2.0 * cross(q.xyz, cross(q.xyz, v) + q.w * v);
 }
+
+// ---- 1. Rigid: one joint per vertex, joint-space vertices ----------------------------------
+
+#ifdef VKSKIN_MATRIX_PALETTE
+// POI: the joint palette. std430 lays a mat4 out as 64 column-major bytes, exactly glam::Mat4:
+// rigid, world_from_joint; linear, world_from_joint(t) * joint_from_bind.
+layout(std430, set = VKSKIN_PALETTE_SET, binding = VKSKIN_PALETTE_BINDING) readonly buffer VkskinPalette {
+    mat4 vkskin_palette[];
+};
+
+// POI: skinning is one matrix product: the vertex was moved into its joint's space once, at
+// bind time, so this frame's joint matrix carries it straight to world space.
+vec3 skin_rigid(vec3 position, uint joint) {
+    return (vkskin_palette[joint] * vec4(position, 1.0)).xyz;
+}
+
+// A joint-space normal under rigid skinning: the joint's rotation (its uniform scale, if the
+// alignment has one, is removed by the normalize).
+vec3 skin_rigid_normal(vec3 normal, uint joint) {
+    return normalize(mat3(vkskin_palette[joint]) * normal);
+}
+#endif
+
+// ---- 2. Linear blend skinning: up to four joints, bind-space vertices -----------------------
+
+// POI: linear blend skinning: the weighted sum of the joints' skin matrices, then one
+// product with the bind-space vertex (the same as summing four transformed points).
+mat4 vkskin_linear_blend(mat4 m0, mat4 m1, mat4 m2, mat4 m3, vec4 weights) {
+    return weights.x * m0 + weights.y * m1 + weights.z * m2 + weights.w * m3;
+}
+
+// POI: the normal under a blended matrix: its cofactor matrix, not the matrix itself. A blend
+// of rotations is not a rotation (it shrinks and shears under twist), so mat3(skin) would tilt
+// a normal off the surface. The cofactor is the inverse-transpose times det: the normalize
+// removes det, no division is needed (safe at a collapsed elbow, where det -> 0), and it is
+// exactly what the skinned surface's own tangents give: cross(M a, M b) = cofactor(M) cross(a, b).
+vec3 vkskin_cofactor_normal(mat3 m, vec3 normal) {
+    mat3 cofactor = mat3(cross(m[1], m[2]), cross(m[2], m[0]), cross(m[0], m[1]));
+    return normalize(cofactor * normal);
+}
+
+#ifdef VKSKIN_MATRIX_PALETTE
+// Linear blend skinning of a bind-space vertex and its normal.
+Skinned skin_linear(vec3 position, vec3 normal, uvec4 joints, vec4 weights) {
+    mat4 skin = vkskin_linear_blend(vkskin_palette[joints.x], vkskin_palette[joints.y],
+                                    vkskin_palette[joints.z], vkskin_palette[joints.w], weights);
+    return Skinned((skin * vec4(position, 1.0)).xyz, vkskin_cofactor_normal(mat3(skin), normal));
+}
+#endif
+
+// ---- 3. Dual quaternion skinning: the same inputs, a rigid blend ----------------------------
 
 // The point p moved by the unit dual quaternion d: rotate, then translate.
 vec3 vkskin_dualquat_point(DualQuat d, vec3 p) {
@@ -79,26 +138,7 @@ DualQuat vkskin_dualquat_blend(DualQuat d0, DualQuat d1, DualQuat d2, DualQuat d
     return DualQuat(real / len, dual / len);
 }
 
-// POI: linear blend skinning: the weighted sum of the joints' skin matrices, then one
-// product with the bind-space vertex (the same as summing four transformed points).
-mat4 vkskin_linear_blend(mat4 m0, mat4 m1, mat4 m2, mat4 m3, vec4 weights) {
-    return weights.x * m0 + weights.y * m1 + weights.z * m2 + weights.w * m3;
-}
-
-// POI: the normal under a blended matrix: its cofactor matrix, not the matrix itself. A blend
-// of rotations is not a rotation (it shrinks and shears under twist), so mat3(skin) would tilt
-// a normal off the surface. The cofactor is the inverse-transpose times det: the normalize
-// removes det, no division is needed (safe at a collapsed elbow, where det -> 0), and it is
-// exactly what the skinned surface's own tangents give: cross(M a, M b) = cofactor(M) cross(a, b).
-vec3 vkskin_cofactor_normal(mat3 m, vec3 normal) {
-    mat3 cofactor = mat3(cross(m[1], m[2]), cross(m[2], m[0]), cross(m[0], m[1]));
-    return normalize(cofactor * normal);
-}
-
-#ifndef VKSKIN_NO_PALETTE
-// ---- The palette block and the three modes --------------------------------------------------
-
-#ifdef VKSKIN_DUALQUAT
+#ifdef VKSKIN_DUALQUAT_PALETTE
 layout(std430, set = VKSKIN_PALETTE_SET, binding = VKSKIN_PALETTE_BINDING) readonly buffer VkskinPalette {
     DualQuat vkskin_palette[]; // per joint: the skin transform as a unit dual quaternion
 };
@@ -110,32 +150,6 @@ Skinned skin_dualquat(vec3 position, vec3 normal, uvec4 joints, vec4 weights) {
                                        vkskin_palette[joints.z], vkskin_palette[joints.w], weights);
     return Skinned(vkskin_dualquat_point(d, position), normalize(vkskin_rotate(d.real, normal)));
 }
-#else
-// POI: the joint palette. std430 lays a mat4 out as 64 column-major bytes, exactly glam::Mat4:
-// rigid, world_from_joint; linear, world_from_joint(t) * joint_from_bind.
-layout(std430, set = VKSKIN_PALETTE_SET, binding = VKSKIN_PALETTE_BINDING) readonly buffer VkskinPalette {
-    mat4 vkskin_palette[];
-};
-
-// POI: skinning is one matrix product: the vertex was moved into its joint's space once, at
-// bind time, so this frame's joint matrix carries it straight to world space.
-vec3 skin_rigid(vec3 position, uint joint) {
-    return (vkskin_palette[joint] * vec4(position, 1.0)).xyz;
-}
-
-// A joint-space normal under rigid skinning: the joint's rotation (its uniform scale, if the
-// alignment has one, is removed by the normalize).
-vec3 skin_rigid_normal(vec3 normal, uint joint) {
-    return normalize(mat3(vkskin_palette[joint]) * normal);
-}
-
-// Linear blend skinning of a bind-space vertex and its normal.
-Skinned skin_linear(vec3 position, vec3 normal, uvec4 joints, vec4 weights) {
-    mat4 skin = vkskin_linear_blend(vkskin_palette[joints.x], vkskin_palette[joints.y],
-                                    vkskin_palette[joints.z], vkskin_palette[joints.w], weights);
-    return Skinned((skin * vec4(position, 1.0)).xyz, vkskin_cofactor_normal(mat3(skin), normal));
-}
 #endif
-#endif // VKSKIN_NO_PALETTE
 
 #endif // VKSKIN_SKINNING_GLSL
