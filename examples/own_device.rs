@@ -321,19 +321,18 @@ fn run() -> Result<bool, Error> {
         &host,
         &mut allocator,
         &PassOptions {
-            color_format: COLOR_FORMAT,
+            color_formats: vec![COLOR_FORMAT],
             depth_format,
-            samples: vk::SampleCountFlags::TYPE_1,
             frames_in_flight: 1,
-            normals: None,
             color: ColorMode::Clay,
             skinning: Skinning::Gpu,
+            ..PassOptions::default()
         },
     )?;
     pass.upload_mesh(&mut allocator, &vertices, &indices, joints.len())?;
 
     // --- One frame: palette write, the program's own recording with the pass inside, submit.
-    pass.write_palette(0, &joints)?;
+    pass.write_palette(&mut allocator, 0, &joints)?;
     record(&device, cmd, &color, &depth, readback, |cmd| {
         pass.record(cmd, 0, &camera).map(|_| ())
     })?;

@@ -42,7 +42,7 @@ impl Renderer {
         // Frame slot 0's palette is free once its fence has signalled (its picture stays
         // pending).
         frame0.wait(&ctx.device)?;
-        pass.write_joints(0, joints)?;
+        pass.write_joints(&mut ctx.allocator, 0, joints)?;
         let out = Buffer::new(
             &ctx.device,
             &mut ctx.allocator,

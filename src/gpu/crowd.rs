@@ -34,7 +34,9 @@ use gpu_allocator::MemoryLocation;
 
 use super::buffer::{self, Buffer};
 use super::camera::Camera;
-use super::pass::{allocate_set as allocate, camera_push, push_constants, PassDevice, PassOptions};
+use super::pass::{
+    allocate_set as allocate, push_constants, view_push, DepthConvention, PassDevice, PassOptions,
+};
 use super::pipeline::{
     graphics_pipeline, shader_module, storage_set_layout, Attachments, NormalMode, Raster,
     VertexInput, CROWD_VERT, CULL_COMP, FLAT_GEOM, LIT_FRAG, LIT_FRAG_DERIVATIVES,
@@ -202,6 +204,8 @@ pub struct CrowdPass {
     pub lod_pixels: [f32; 2],
     linear_scratch: Vec<Mat4>,
     dualquat_scratch: Vec<DualQuat>,
+    /// The host's depth convention (the draws' camera follows it).
+    depth: DepthConvention,
     guard: MustDestroy,
 }
 
@@ -366,6 +370,7 @@ impl CrowdPass {
             lod_pixels: DEFAULT_LOD_PIXELS,
             linear_scratch: Vec::new(),
             dualquat_scratch: Vec::new(),
+            depth: options.depth,
             guard: MustDestroy::new("CrowdPass"),
         };
         match pass.create(host, allocator, options, setup) {
@@ -551,11 +556,8 @@ impl CrowdPass {
         } else {
             VertexInput::Blend
         };
-        let attachments = Attachments {
-            color: options.color_format,
-            depth: options.depth_format,
-            samples: options.samples,
-        };
+        let attachments = Attachments::from_options(options);
+        let attachments = &attachments;
         let mut modules = Vec::new();
         let result = (|| {
             let mut module = |spv: &[u8]| -> Result<vk::ShaderModule> {
@@ -1007,7 +1009,12 @@ impl CrowdPass {
     ) -> Result<u32> {
         let s = self.slot(slot)?;
         let device = &self.device;
-        let mut push = camera_push(camera, self.color, cell);
+        let mut push = view_push(
+            &camera.view_for(self.depth),
+            &camera.lighting(),
+            self.color,
+            cell,
+        );
         for (l, lod) in self.lods.iter().enumerate() {
             let pipeline = if lod.closed {
                 self.pipelines[0]
@@ -1112,7 +1119,12 @@ impl CrowdPass {
         let device = &self.device;
         write_set(device, self.capture_set, &[out.buffer()]);
         let lod = &self.lods[0];
-        let mut push = camera_push(camera, self.color, 1.0);
+        let mut push = view_push(
+            &camera.view_for(self.depth),
+            &camera.lighting(),
+            self.color,
+            1.0,
+        );
         push.crowd = [0, lod.vertex_count];
         // The capture set is not in use: the caller waits for each capture.
         self.bind(cmd, pipeline, &push, &[s.set, self.capture_set], lod);
@@ -1123,7 +1135,9 @@ impl CrowdPass {
         Ok(())
     }
 
-    /// Destroys everything, after waiting for the device.
+    /// Destroys everything in reverse creation order. It does not wait: **the host must have
+    /// waited for every frame that used the crowd pass** (each frame slot's fence, or
+    /// `vkDeviceWaitIdle` at teardown) before calling it.
     pub fn destroy(self, allocator: &mut Allocator) {
         let CrowdPass {
             device,
@@ -1146,10 +1160,6 @@ impl CrowdPass {
             ..
         } = self;
         guard.defuse();
-        // SAFETY: after this, nothing is in flight.
-        unsafe {
-            let _ = device.device_wait_idle();
-        }
         for s in slots.into_iter().rev() {
             for b in [
                 Some(s.instances),
@@ -1171,7 +1181,8 @@ impl CrowdPass {
             l.indices.destroy(&device, allocator);
             l.vertices.destroy(&device, allocator);
         }
-        // SAFETY: idle; null handles (a pass that failed part-way) are ignored.
+        // SAFETY: the host waited for every frame that used the pass (see above); null handles
+        // (a pass that failed part-way) are ignored.
         unsafe {
             for p in pipelines.into_iter().chain(capture).chain([cull]) {
                 device.destroy_pipeline(p, None);

@@ -54,7 +54,9 @@ pub use capture::Capture;
 pub use context::{list_devices, DeviceInfo};
 pub use frame::{FrameStats, SwapchainImage};
 pub use pass::Skinning;
-pub use pass::{DeviceFeatures, PassDevice, PassOptions, SkinPass};
+pub use pass::{
+    DepthConvention, DeviceFeatures, Lighting, PassDevice, PassOptions, SkinPass, View,
+};
 pub use pipeline::{ColorMode, NormalMode};
 pub use renderer::{FinishedFrame, Renderer, RendererOptions, Stats};
 pub use window::Swapchain;
@@ -113,6 +115,14 @@ pub enum Error {
         max_joints: u64,
         max_bytes: u64,
         device: String,
+    },
+    /// A format in [`PassOptions`] that the device cannot use the way the pass would.
+    #[error("device `{device}` cannot use {format} as {usage}")]
+    UnsupportedFormat {
+        device: String,
+        /// The format, as `ash` names it (`BC1_RGBA_SRGB_BLOCK`).
+        format: String,
+        usage: &'static str,
     },
     /// The mesh handed to `upload_mesh` is inconsistent.
     #[error("invalid mesh: {0}")]
@@ -177,7 +187,9 @@ const _: () = assert!(BLEND_VERTEX_BYTES == 28);
 
 /// Put inside every struct that owns Vulkan objects and is ended by a consuming `destroy`:
 /// such a value dropped without its `destroy` leaks them, and this says so — an error in the
-/// log (which tests count), and in debug builds a panic. `destroy` calls [`MustDestroy::defuse`].
+/// log (which tests count). It never panics: a value is most often dropped that way on a
+/// host's error path (`SkinPass::new(..)?` then a later `?`), and a panic there would hide the
+/// host's real error behind exit 101. `destroy` calls [`MustDestroy::defuse`].
 #[derive(Debug)]
 pub(crate) struct MustDestroy(&'static str);
 
@@ -198,10 +210,6 @@ impl Drop for MustDestroy {
             "a {} was dropped without destroy(): its Vulkan objects leak",
             self.0
         );
-        // Not while unwinding already: a second panic would abort and hide the first.
-        if cfg!(debug_assertions) && !std::thread::panicking() {
-            panic!("a {} was dropped without destroy()", self.0);
-        }
     }
 }
 

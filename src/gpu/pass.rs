@@ -79,6 +79,7 @@ pub use crate::mesh::blend::BlendMode;
 
 /// Who moves the vertices each frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Skinning {
     /// The vertex shader: joint-space vertices uploaded once, joints × 64 bytes per frame.
     #[default]
@@ -87,20 +88,16 @@ pub enum Skinning {
     /// each); the GPU draws them as they are. For comparison (`--skinning cpu`).
     Cpu,
     /// The vertices given to `upload_mesh` are already world positions; nothing is written per
-    /// frame and the joints passed to `submit_frame` are ignored (the "static" benchmark;
-    /// only with the `bench` feature).
-    #[cfg(feature = "bench")]
+    /// frame and the joints passed to `write_palette` are ignored: the benchmark's baseline
+    /// (what drawing costs with no skinning at all). Always present, so that turning on the
+    /// `bench` feature adds no variant (features stay additive).
     Static,
 }
 
 impl Skinning {
     /// Whether the uploaded vertices are already world positions (the benchmark's static path).
     fn is_static(self) -> bool {
-        #[cfg(feature = "bench")]
-        if self == Skinning::Static {
-            return true;
-        }
-        false
+        self == Skinning::Static
     }
 }
 
@@ -151,22 +148,192 @@ impl<'a> PassDevice<'a> {
     }
 }
 
-/// How to build a [`SkinPass`]: the caller's attachments, its frames in flight, and vkskin's
-/// drawing options.
-#[derive(Clone, Copy, Debug)]
+/// How to build a [`SkinPass`]: the render state of the host's frame (attachments, depth
+/// convention, culling, multiview, pipeline cache), its frames in flight, and vkskin's drawing
+/// options. Start from [`PassOptions::default`] (today's vkskin: one sRGB colour target, a
+/// `D32_SFLOAT` depth target tested `LESS` against a 1.0 clear, two frames in flight) and set
+/// what your frame differs in:
+///
+/// ```no_run
+/// # use ash::vk;
+/// let options = vkskin::gpu::PassOptions {
+///     color_formats: vec![vk::Format::B8G8R8A8_SRGB, vk::Format::R32_UINT],
+///     depth_format: vk::Format::D24_UNORM_S8_UINT,
+///     stencil_format: vk::Format::D24_UNORM_S8_UINT,
+///     depth: vkskin::gpu::DepthConvention::ReverseZ,
+///     ..Default::default()
+/// };
+/// ```
+///
+/// The struct is deliberately *not* `#[non_exhaustive]`: that would forbid the
+/// `..Default::default()` form outside vkskin, the way hosts write options. A new field comes
+/// with a default that keeps today's behaviour.
+#[derive(Clone, Debug)]
 pub struct PassOptions {
-    /// The colour attachment's format (sRGB recommended: the shaders write linear light).
-    pub color_format: vk::Format,
-    /// The depth attachment's format.
+    /// One format per colour attachment of the host's rendering scope, in order (sRGB
+    /// recommended for attachment 0: the shaders write linear light). The pass draws into
+    /// attachment 0 only: every other attachment's colour write mask is 0, so it keeps what the
+    /// host drew. At least one.
+    pub color_formats: Vec<vk::Format>,
+    /// The depth attachment's format (`UNDEFINED`: the scope has none, and nothing is
+    /// depth-tested). A depth-stencil format (`D24_UNORM_S8_UINT`, `D32_SFLOAT_S8_UINT`) goes
+    /// here *and* in `stencil_format` when the scope has the stencil aspect attached too.
     pub depth_format: vk::Format,
+    /// The stencil attachment's format, `UNDEFINED` (the default) when the scope has none. The
+    /// pass never tests or writes stencil; the pipelines must only name the format, or every
+    /// draw in a scope with a stencil attachment is invalid
+    /// (`VUID-vkCmdDrawIndexed-pStencilAttachment-06182`).
+    pub stencil_format: vk::Format,
+    /// How depth is compared and cleared: [`DepthConvention::Standard`] (`LESS`, clear 1.0) or
+    /// [`DepthConvention::ReverseZ`] (`GREATER`, clear 0.0). [`Camera`] follows it.
+    pub depth: DepthConvention,
+    /// `None` (the default): vkskin's rule, back faces culled for a closed, consistently wound
+    /// mesh and none for any other. `Some(mode)`: that cull mode for every triangle the pass
+    /// draws (counter-clockwise triangles are front faces).
+    pub cull: Option<vk::CullModeFlags>,
+    /// `VkPipelineRenderingCreateInfo::viewMask` for multiview rendering (the device's
+    /// `multiview` feature must be on); 0, the default, for none. Every view sees the same
+    /// `clip_from_world`.
+    pub view_mask: u32,
+    /// The host's `VkPipelineCache`, used for every pipeline the pass makes (null: none). The
+    /// host keeps it alive while the pass is built and while [`SkinPass::upload_blend`] runs
+    /// (the blended pipelines are made then), and does not use it from another thread then.
+    pub pipeline_cache: vk::PipelineCache,
     /// The attachments' sample count.
     pub samples: vk::SampleCountFlags,
-    /// How many frame slots (palettes) to keep: the caller's frames in flight.
+    /// How many frame slots (palettes) to keep: the caller's frames in flight (1 to 64).
     pub frames_in_flight: usize,
     /// `None`: geometry-shader normals where the device has geometry shaders, else derivatives.
     pub normals: Option<NormalMode>,
+    /// Clay or joint colours (a push constant; [`SkinPass::set_color_mode`] changes it later).
     pub color: ColorMode,
+    /// Who moves the vertices.
     pub skinning: Skinning,
+}
+
+impl Default for PassOptions {
+    /// One `R8G8B8A8_SRGB` colour and one `D32_SFLOAT` depth attachment, one sample, standard
+    /// depth, the closed-mesh culling rule, no multiview, no cache, two frames in flight,
+    /// automatic normals, clay, GPU skinning.
+    fn default() -> Self {
+        PassOptions {
+            color_formats: vec![vk::Format::R8G8B8A8_SRGB],
+            depth_format: vk::Format::D32_SFLOAT,
+            stencil_format: vk::Format::UNDEFINED,
+            depth: DepthConvention::Standard,
+            cull: None,
+            view_mask: 0,
+            pipeline_cache: vk::PipelineCache::null(),
+            samples: vk::SampleCountFlags::TYPE_1,
+            frames_in_flight: 2,
+            normals: None,
+            color: ColorMode::Clay,
+            skinning: Skinning::Gpu,
+        }
+    }
+}
+
+/// How the host's frame compares and clears depth. The pass's pipelines use the compare op;
+/// the host clears its depth attachment to [`DepthConvention::clear_depth`]; a view-projection
+/// made by [`Camera`] follows it ([`Camera::clip_from_world_for`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum DepthConvention {
+    /// Near is 0, far is 1: `LESS`, cleared to 1.0 (vkskin's own harnesses).
+    #[default]
+    Standard,
+    /// Reverse-Z, near is 1, far is 0: `GREATER`, cleared to 0.0. With a floating-point depth
+    /// buffer it spreads precision evenly over distance (floats are densest near 0, where the
+    /// far distances land).
+    ReverseZ,
+}
+
+impl DepthConvention {
+    /// The depth test's compare op.
+    pub fn compare_op(self) -> vk::CompareOp {
+        match self {
+            DepthConvention::Standard => vk::CompareOp::LESS,
+            DepthConvention::ReverseZ => vk::CompareOp::GREATER,
+        }
+    }
+
+    /// The value the host clears its depth attachment to.
+    pub fn clear_depth(self) -> f32 {
+        match self {
+            DepthConvention::Standard => 1.0,
+            DepthConvention::ReverseZ => 0.0,
+        }
+    }
+
+    /// `clip_from_world` (made for 0..1 depth, near at 0) turned to this convention: for
+    /// reverse-Z, z' = w − z, which puts near at 1 and far at 0 and leaves x, y and w (so the
+    /// picture) exactly as they were.
+    pub fn convert(self, clip_from_world: Mat4) -> Mat4 {
+        match self {
+            DepthConvention::Standard => clip_from_world,
+            DepthConvention::ReverseZ => {
+                let flip = Mat4::from_cols(
+                    glam::Vec4::X,
+                    glam::Vec4::Y,
+                    glam::Vec4::new(0.0, 0.0, -1.0, 0.0),
+                    glam::Vec4::new(0.0, 0.0, 1.0, 1.0),
+                );
+                flip * clip_from_world
+            }
+        }
+    }
+}
+
+/// The view the pass draws with: what [`SkinPass::record_view`] takes instead of a
+/// [`Camera`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// clip_from_world = clip_from_view × view_from_world, in the host's depth convention
+    /// and Vulkan's y-down clip space.
+    pub clip_from_world: Mat4,
+    /// The world's up axis (unit): the clay shading's sky-to-ground hemisphere light.
+    pub up: Vec3,
+}
+
+/// The lights of vkskin's clay shading (`shaders/lit.frag`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lighting {
+    /// Unit direction towards the key light, world space.
+    pub key: Vec3,
+    /// The key light's strength (0.9 in vkskin's harnesses).
+    pub key_strength: f32,
+    /// Unit direction towards the fill light, world space.
+    pub fill: Vec3,
+    /// The fill light's strength (0.25).
+    pub fill_strength: f32,
+    /// Light from everywhere (0.12).
+    pub ambient: f32,
+}
+
+impl Camera {
+    /// The camera's view for [`SkinPass::record_view`], its projection turned to `depth`.
+    pub fn view_for(&self, depth: DepthConvention) -> View {
+        View {
+            clip_from_world: self.clip_from_world_for(depth),
+            up: self.up,
+        }
+    }
+
+    /// [`Camera::clip_from_world`] in the depth convention `depth`.
+    pub fn clip_from_world_for(&self, depth: DepthConvention) -> Mat4 {
+        depth.convert(self.clip_from_world())
+    }
+
+    /// The camera's key and fill lights with vkskin's strengths.
+    pub fn lighting(&self) -> Lighting {
+        Lighting {
+            key: self.key_light,
+            key_strength: 0.9,
+            fill: self.fill_light,
+            fill_strength: 0.25,
+            ambient: 0.12,
+        }
+    }
 }
 
 /// A draw: a pipeline, the sets it reads, and an indexed mesh.
@@ -229,21 +396,36 @@ pub(crate) fn push_constants(
     }
 }
 
-/// The push constants for `camera`: its matrix and lights, the colour mode, the ground's
-/// checker cell (`shaders/common.glsl`'s `Push`); the crowd fields 0.
-pub(crate) fn camera_push(camera: &Camera, color: ColorMode, cell: f32) -> PushConstants {
+/// The push constants for `view` and `lights`, the colour mode and the ground's checker cell
+/// (`shaders/common.glsl`'s `Push`); the crowd fields 0.
+pub(crate) fn view_push(
+    view: &View,
+    lights: &Lighting,
+    color: ColorMode,
+    cell: f32,
+) -> PushConstants {
     PushConstants {
-        clip_from_world: camera.clip_from_world().to_cols_array(),
-        key_light: camera.key_light.extend(0.9).to_array(),
-        fill_light: camera.fill_light.extend(0.25).to_array(),
-        up_cell: camera.up.extend(cell).to_array(),
-        ambient: 0.12,
+        clip_from_world: view.clip_from_world.to_cols_array(),
+        key_light: lights.key.extend(lights.key_strength).to_array(),
+        fill_light: lights.fill.extend(lights.fill_strength).to_array(),
+        up_cell: view.up.extend(cell).to_array(),
+        ambient: lights.ambient,
         color_mode: match color {
             ColorMode::Clay => 0,
             ColorMode::Joints => 1,
         },
         crowd: [0; 2],
     }
+}
+
+/// A buffer a one-time change replaced while frames in flight may still read it: kept until
+/// every frame slot has been written again ([`SkinPass::write_palette`]), which the host does
+/// only after waiting that slot's fence, so by then no submitted frame can use it (kajiya's
+/// way of retiring a resource after its frame, instead of idling the device).
+struct Retired {
+    buffer: Buffer,
+    /// Bit `s` set: slot `s` has not been written since the buffer was retired.
+    slots_left: u64,
 }
 
 /// One frame slot's per-frame memory.
@@ -258,6 +440,10 @@ struct Palette {
     /// The mode the palette was last written for: drawing it in another is an error, not a
     /// picture of matrices read as dual quaternions.
     written: Option<BlendMode>,
+    /// What the uploaded mesh needs of this slot: joints, and (CPU skinning) vertices. An
+    /// upload only records it; the slot's buffers are remade to fit when the slot is next
+    /// written, after the host waited its fence, so no frame in flight loses its palette.
+    wanted: (usize, Option<usize>),
 }
 
 /// An indexed mesh in device-local memory.
@@ -320,7 +506,7 @@ pub(crate) struct CaptureSpec {
 }
 
 /// The skinning pass. Build with [`SkinPass::new`], end with [`SkinPass::destroy`] (a pass
-/// dropped without it is reported: an error log, and a panic in debug builds).
+/// dropped without it is reported as a leak in the log, at error level; it never panics).
 pub struct SkinPass {
     device: ash::Device,
     queue: vk::Queue,
@@ -353,6 +539,10 @@ pub struct SkinPass {
     linear_scratch: Vec<Mat4>,
     dualquat_scratch: Vec<DualQuat>,
     blend_positions: Vec<Vec3>,
+    /// Buffers replaced by one-time changes, kept until no frame in flight can read them.
+    garbage: Vec<Retired>,
+    /// The host's depth convention: [`SkinPass::record`]'s camera follows it.
+    depth: DepthConvention,
     guard: MustDestroy,
 }
 
@@ -374,6 +564,7 @@ impl SkinPass {
             .device_name_as_c_str()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|_| "the device".into());
+        check_render_state(host, options, &device_name)?;
         let features = host.features;
         let normals = match options.normals {
             Some(NormalMode::Geometry) if !features.geometry_shader => {
@@ -411,11 +602,7 @@ impl SkinPass {
             NormalMode::Derivatives if features.vertex_stores => Some(CaptureKind::VertexStores),
             _ => None,
         };
-        let attachments = Attachments {
-            color: options.color_format,
-            depth: options.depth_format,
-            samples: options.samples,
-        };
+        let attachments = Attachments::from_options(options);
         let line_width = if features.wide_lines { 2.0 } else { 1.0 };
         let device = host.device;
         let pipelines = Pipelines::new(device, attachments, normals, capture, line_width)?;
@@ -447,6 +634,8 @@ impl SkinPass {
             linear_scratch: Vec::new(),
             dualquat_scratch: Vec::new(),
             blend_positions: Vec::new(),
+            garbage: Vec::new(),
+            depth: options.depth,
             guard: MustDestroy::new("SkinPass"),
         };
         match pass.create_objects(host.queue_family, allocator, options.frames_in_flight) {
@@ -512,6 +701,7 @@ impl SkinPass {
                 set,
                 world_vertices: None,
                 written: None,
+                wanted: (1, None),
             });
         }
         Ok(())
@@ -565,10 +755,54 @@ impl SkinPass {
         }
     }
 
-    /// Waits for the device to go idle: one-time changes replace buffers frames may still read.
-    fn idle(&self) -> Result<()> {
-        // SAFETY: no preconditions.
-        unsafe { self.device.device_wait_idle() }.vk("vkDeviceWaitIdle")
+    /// Keeps `buffer`, which frames in flight may still read, until every slot was written
+    /// again (see [`Retired`]): a one-time change never waits for the device.
+    fn retire(&mut self, buffer: Buffer) {
+        let slots = self.palettes.len();
+        let slots_left = if slots >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << slots) - 1
+        };
+        self.garbage.push(Retired { buffer, slots_left });
+    }
+
+    fn retire_uploaded(&mut self, uploaded: Uploaded) {
+        self.retire(uploaded.indices);
+        self.retire(uploaded.vertices);
+    }
+
+    fn retire_mesh(&mut self, mesh: Mesh) {
+        if let Some(b) = mesh.blend {
+            self.retire(b.vertices);
+        }
+        self.retire_uploaded(mesh.gpu);
+    }
+
+    /// The host waited slot `slot`'s fence and is about to write it: what was retired before
+    /// every slot came round again is freed now, and the slot's palette (and CPU-skinned
+    /// vertex buffer) is remade if the uploaded mesh needs another size. Nothing the GPU may
+    /// still read is touched: the slot's own last frame is done, and retired buffers go only
+    /// once every slot's last frame since they were retired is.
+    fn begin_slot(&mut self, allocator: &mut Allocator, slot: usize) -> Result<()> {
+        let slots = self.palettes.len();
+        if slot >= slots {
+            return Err(Error::Usage(format!(
+                "frame slot {slot}, but the pass has {slots} slots"
+            )));
+        }
+        let bit = 1u64 << slot;
+        let mut kept = Vec::with_capacity(self.garbage.len());
+        for mut r in std::mem::take(&mut self.garbage) {
+            r.slots_left &= !bit;
+            if r.slots_left == 0 {
+                r.buffer.destroy(&self.device, allocator);
+            } else {
+                kept.push(r);
+            }
+        }
+        self.garbage = kept;
+        self.resize_palette(allocator, slot)
     }
 
     /// Uploads the mesh once: `vertices` in their joints' spaces (world space for
@@ -626,14 +860,16 @@ impl SkinPass {
             return Err(Error::InvalidMesh("more than 2³² indices".into()));
         }
 
-        self.idle()?;
+        // POI: the joint-space vertices go to device-local memory once; frames never touch them.
+        let gpu = self.upload_pair(allocator, "mesh", vertices, indices)?;
+        // The old mesh may still be read by frames in flight: retired, not destroyed.
         if let Some(old) = self.mesh.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_mesh(old);
         }
         // A new mesh drops the old one's blended vertices: back to rigid until upload_blend.
         self.blend = BlendMode::Rigid;
         if let Some(old) = self.blend_bones.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         // An overlay made for another skeleton would read past the new palette: it goes.
         if self
@@ -641,14 +877,14 @@ impl SkinPass {
             .iter()
             .any(|v| v.joint as usize >= joint_count)
         {
-            self.drop_bones(allocator);
+            self.drop_bones();
         }
+        // Every palette is stale, and is remade to the new size when its slot is next written.
         let cpu_vertices = (self.skinning == Skinning::Cpu).then_some(vertices.len());
-        for slot in 0..self.palettes.len() {
-            self.resize_palette(allocator, slot, joint_count, cpu_vertices)?;
+        for p in &mut self.palettes {
+            p.written = None;
+            p.wanted = (joint_count, cpu_vertices);
         }
-        // POI: the joint-space vertices go to device-local memory once; frames never touch them.
-        let gpu = self.upload_pair(allocator, "mesh", vertices, indices)?;
         self.mesh = Some(Mesh {
             gpu,
             joint_count,
@@ -722,15 +958,14 @@ impl SkinPass {
             .ensure_blend(&self.device, BlendMode::Linear)?;
         self.pipelines
             .ensure_blend(&self.device, BlendMode::DualQuat)?;
-        self.idle()?;
         if let Some(old) = self.mesh.as_mut().and_then(|m| m.blend.take()) {
-            old.vertices.destroy(&self.device, allocator);
+            self.retire(old.vertices);
         }
         // Until the new ones are up, the pass is rigid, and every palette is stale: new
         // inverse bind matrices change what a blended palette means.
         self.blend = BlendMode::Rigid;
         if let Some(old) = self.blend_bones.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         for p in &mut self.palettes {
             p.written = None;
@@ -800,43 +1035,46 @@ impl SkinPass {
             }
     }
 
-    /// Re-creates slot `slot`'s joint palette for `joint_count` joints and, for CPU skinning,
-    /// its world-space vertex buffer for `cpu_vertices` vertices. The device is idle.
-    fn resize_palette(
-        &mut self,
-        allocator: &mut Allocator,
-        slot: usize,
-        joint_count: usize,
-        cpu_vertices: Option<usize>,
-    ) -> Result<()> {
+    /// Remakes slot `slot`'s joint palette and, for CPU skinning, its world-space vertex buffer
+    /// when they do not have the size the uploaded mesh needs (`Palette::wanted`). The host
+    /// has waited the slot's fence ([`SkinPass::begin_slot`]): its buffers and set are free.
+    fn resize_palette(&mut self, allocator: &mut Allocator, slot: usize) -> Result<()> {
         let device = &self.device;
         let palette = &mut self.palettes[slot];
-        // A fresh buffer holds no palette: drawing it before write_palette is refused.
-        palette.written = None;
-        let joints = Buffer::new(
-            device,
-            allocator,
-            &format!("frame {slot} joints"),
-            (joint_count as u64 * JOINT_BYTES).max(JOINT_BYTES),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
-        std::mem::replace(&mut palette.joints, joints).destroy(device, allocator);
-        // The set is not in use: the device is idle.
-        point_set_at(device, palette.set, &palette.joints);
-        if let Some(old) = palette.world_vertices.take() {
-            old.destroy(device, allocator);
-        }
-        if let Some(n) = cpu_vertices {
-            // Rewritten by the CPU every frame: CpuToGpu, like the joints.
-            palette.world_vertices = Some(Buffer::new(
+        let (joint_count, cpu_vertices) = palette.wanted;
+        let joint_bytes = (joint_count as u64 * JOINT_BYTES).max(JOINT_BYTES);
+        if palette.joints.size() != joint_bytes {
+            // A fresh buffer holds no palette: drawing it before write_palette is refused.
+            palette.written = None;
+            let joints = Buffer::new(
                 device,
                 allocator,
-                &format!("frame {slot} CPU-skinned vertices"),
-                (n as u64 * VERTEX_BYTES).max(VERTEX_BYTES),
-                vk::BufferUsageFlags::VERTEX_BUFFER,
+                &format!("frame {slot} joints"),
+                joint_bytes,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::CpuToGpu,
-            )?);
+            )?;
+            std::mem::replace(&mut palette.joints, joints).destroy(device, allocator);
+            // The set is not in use: the slot's last frame is done.
+            point_set_at(device, palette.set, &palette.joints);
+        }
+        let vertex_bytes = cpu_vertices.map(|n| (n as u64 * VERTEX_BYTES).max(VERTEX_BYTES));
+        if palette.world_vertices.as_ref().map(|b| b.size()) != vertex_bytes {
+            palette.written = None;
+            if let Some(old) = palette.world_vertices.take() {
+                old.destroy(device, allocator);
+            }
+            if let Some(bytes) = vertex_bytes {
+                // Rewritten by the CPU every frame: CpuToGpu, like the joints.
+                palette.world_vertices = Some(Buffer::new(
+                    device,
+                    allocator,
+                    &format!("frame {slot} CPU-skinned vertices"),
+                    bytes,
+                    vk::BufferUsageFlags::VERTEX_BUFFER,
+                    MemoryLocation::CpuToGpu,
+                )?);
+            }
         }
         Ok(())
     }
@@ -900,9 +1138,8 @@ impl SkinPass {
         if self.ground.as_ref().map(|g| &g.1) == ground {
             return Ok(());
         }
-        self.idle()?;
         if let Some((old, _)) = self.ground.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         let Some(ground) = ground else { return Ok(()) };
         let vertices = ground.corners().map(|p| SkinVertex {
@@ -933,8 +1170,7 @@ impl SkinPass {
                 )));
             }
         }
-        self.idle()?;
-        self.drop_bones(allocator);
+        self.drop_bones();
         let Some(lines) = lines else {
             return Ok(());
         };
@@ -944,18 +1180,18 @@ impl SkinPass {
         self.bone_lines = lines[..count].to_vec();
         let blended = self.upload_blend_bones(allocator);
         if blended.is_err() {
-            self.drop_bones(allocator);
+            self.drop_bones();
         }
         blended
     }
 
-    /// Removes the bones overlay, both forms. The device is idle.
-    fn drop_bones(&mut self, allocator: &mut Allocator) {
+    /// Removes the bones overlay, both forms (retired: frames in flight may draw it).
+    fn drop_bones(&mut self) {
         for old in [self.bones.take(), self.blend_bones.take()]
             .into_iter()
             .flatten()
         {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         self.bone_lines.clear();
     }
@@ -966,7 +1202,7 @@ impl SkinPass {
     /// skinning carry it exactly as the rigid palette carries the joint-space end.
     fn upload_blend_bones(&mut self, allocator: &mut Allocator) -> Result<()> {
         if let Some(old) = self.blend_bones.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         let Some(blend) = self.mesh.as_ref().and_then(|m| m.blend.as_ref()) else {
             return Ok(());
@@ -998,13 +1234,25 @@ impl SkinPass {
     /// skinning) or its CPU-skinned vertices (CPU skinning); returns the bytes written.
     /// `joints` are world_from_joint matrices, one per joint of `upload_mesh` (ignored for
     /// `Skinning::Static`), whatever the [`BlendMode`]: the blended modes' palettes are made
-    /// from them here. The GPU must be done with slot `slot`'s last submission.
-    pub fn write_palette(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
+    /// from them here.
+    ///
+    /// The GPU must be done with slot `slot`'s last submission (the host waited that frame's
+    /// fence): this is also where the pass frees what one-time changes retired and remakes the
+    /// slot's buffers for a new mesh, so `allocator` is the pass's.
+    pub fn write_palette(
+        &mut self,
+        allocator: &mut Allocator,
+        slot: usize,
+        joints: &[Mat4],
+    ) -> Result<u64> {
         match self.skinning {
-            Skinning::Gpu => self.write_joints(slot, joints),
-            Skinning::Cpu => self.write_cpu_skinned(slot, joints),
-            #[cfg(feature = "bench")]
+            Skinning::Gpu => self.write_joints(allocator, slot, joints),
+            Skinning::Cpu => {
+                self.begin_slot(allocator, slot)?;
+                self.write_cpu_skinned(slot, joints)
+            }
             Skinning::Static => {
+                self.begin_slot(allocator, slot)?;
                 let slots = self.palettes.len();
                 let palette = self.palettes.get_mut(slot).ok_or_else(|| {
                     Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
@@ -1016,8 +1264,16 @@ impl SkinPass {
     }
 
     /// The palette for the blend mode into slot `slot`, whatever the [`Skinning`] (the capture
-    /// always skins on the GPU). `joints`: world_from_joint, one per joint.
-    pub(crate) fn write_joints(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
+    /// always skins on the GPU). `joints`: world_from_joint, one per joint. The slot is free
+    /// (see [`SkinPass::write_palette`]).
+    pub(crate) fn write_joints(
+        &mut self,
+        allocator: &mut Allocator,
+        slot: usize,
+        joints: &[Mat4],
+    ) -> Result<u64> {
+        mesh_for(&self.mesh, joints)?;
+        self.begin_slot(allocator, slot)?;
         let mesh = mesh_for(&self.mesh, joints)?;
         let mode = self.blend;
         let blend = mesh.blend.as_ref();
@@ -1113,9 +1369,37 @@ impl SkinPass {
         Ok(bytes)
     }
 
-    fn push_constants(&self, camera: &Camera) -> PushConstants {
+    fn push_constants(&self, view: &View, lights: &Lighting) -> PushConstants {
         let cell = self.ground.as_ref().map_or(1.0, |g| g.1.cell);
-        camera_push(camera, self.color, cell)
+        view_push(view, lights, self.color, cell)
+    }
+
+    /// The descriptor set layouts of the pass's pipelines: set 0, the joint palette (one
+    /// storage buffer at binding 0, vertex stage), and set 1, the derivative path's capture
+    /// buffer (the same shape). For a host that binds its own sets around the pass's draws or
+    /// makes pipelines compatible with its layout.
+    pub fn descriptor_set_layouts(&self) -> [vk::DescriptorSetLayout; 2] {
+        [self.pipelines.joints_layout, self.pipelines.capture_layout]
+    }
+
+    /// The pipeline layout of every pipeline the pass binds: the two sets of
+    /// [`SkinPass::descriptor_set_layouts`] and [`SkinPass::push_constant_range`].
+    pub fn pipeline_layout(&self) -> vk::PipelineLayout {
+        self.pipelines.layout
+    }
+
+    /// The push-constant range of [`SkinPass::pipeline_layout`]: 128 bytes
+    /// (`shaders/common.glsl`'s `Push`), vertex and fragment stages. [`SkinPass::record`]
+    /// overwrites it: push yours again after it.
+    pub fn push_constant_range(&self) -> vk::PushConstantRange {
+        vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .size(std::mem::size_of::<PushConstants>() as u32)
+    }
+
+    /// The depth convention the pass was made for.
+    pub fn depth_convention(&self) -> DepthConvention {
+        self.depth
     }
 
     /// The ground plane's checker cell (1 without a ground).
@@ -1123,10 +1407,24 @@ impl SkinPass {
         self.ground.as_ref().map_or(1.0, |g| g.1.cell)
     }
 
+    /// [`SkinPass::record_view`] with vkskin's [`Camera`]: its view in the pass's depth
+    /// convention, and its lights.
+    pub fn record(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera) -> Result<u32> {
+        self.record_view(cmd, slot, &camera.view_for(self.depth), &camera.lighting())
+    }
+
     /// Records the frame's draws into `cmd`, which is recording inside the caller's
     /// `vkCmdBeginRendering` (with viewport and scissor set), reading slot `slot`'s palette:
-    /// the figure, the ground plane, then the bones overlay. Returns the number of draw calls.
-    pub fn record(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera) -> Result<u32> {
+    /// the figure, the ground plane, then the bones overlay, seen through `view` (the host's
+    /// view-projection, in the depth convention the pass was made for) and lit by `lights`.
+    /// Returns the number of draw calls.
+    pub fn record_view(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        view: &View,
+        lights: &Lighting,
+    ) -> Result<u32> {
         let mesh = self
             .mesh
             .as_ref()
@@ -1212,7 +1510,12 @@ impl SkinPass {
             });
         }
         let layout = self.pipelines.layout;
-        push_constants(&self.device, cmd, layout, &self.push_constants(camera));
+        push_constants(
+            &self.device,
+            cmd,
+            layout,
+            &self.push_constants(view, lights),
+        );
         for d in &draws {
             d.bind(&self.device, cmd, layout);
             d.draw(&self.device, cmd);
@@ -1227,7 +1530,8 @@ impl SkinPass {
             return Ok(0);
         };
         let layout = self.pipelines.layout;
-        push_constants(&self.device, cmd, layout, &self.push_constants(camera));
+        let push = self.push_constants(&camera.view_for(self.depth), &camera.lighting());
+        push_constants(&self.device, cmd, layout, &push);
         let draw = Draw {
             pipeline: self.pipelines.static_world,
             sets: [None, None],
@@ -1360,9 +1664,10 @@ impl SkinPass {
             unsafe { device.update_descriptor_sets(&write, &[]) };
         }
         // The camera does not matter: nothing is rasterized, and capture happens before clipping.
+        let camera = Camera::frame_box(Vec3::NEG_ONE, Vec3::ONE, Vec3::Y, 1.0);
         let push = PushConstants {
             clip_from_world: Mat4::IDENTITY.to_cols_array(),
-            ..self.push_constants(&Camera::frame_box(Vec3::NEG_ONE, Vec3::ONE, Vec3::Y, 1.0))
+            ..self.push_constants(&camera.view_for(self.depth), &camera.lighting())
         };
         let draw = Draw {
             pipeline,
@@ -1413,8 +1718,11 @@ impl SkinPass {
         self.mesh.as_ref().map_or(&[], |m| &m.cpu_indices)
     }
 
-    /// Waits for the device, then destroys everything in reverse creation order. `allocator`
+    /// Destroys everything in reverse creation order, retired buffers included. `allocator`
     /// is the one the pass was created with.
+    ///
+    /// It does not wait: **the host must have waited for every frame that used the pass** (each
+    /// frame slot's fence, or `vkDeviceWaitIdle` at teardown) before calling it.
     pub fn destroy(self, allocator: &mut Allocator) {
         let SkinPass {
             device,
@@ -1426,13 +1734,13 @@ impl SkinPass {
             ground,
             bones,
             blend_bones,
+            garbage,
             guard,
             ..
         } = self;
         guard.defuse();
-        // SAFETY: after this, nothing is in flight.
-        unsafe {
-            let _ = device.device_wait_idle();
+        for r in garbage {
+            r.buffer.destroy(&device, allocator);
         }
         for b in [blend_bones, bones].into_iter().flatten() {
             b.destroy(&device, allocator);
@@ -1449,14 +1757,79 @@ impl SkinPass {
             }
             p.joints.destroy(&device, allocator);
         }
-        // SAFETY: idle; the sets go with their pool; every upload command buffer was freed.
-        // Null handles (a pass that failed part-way) are ignored.
+        // SAFETY: the host waited for every frame that used the pass (see above); the sets go
+        // with their pool; every upload command buffer was freed. Null handles (a pass that
+        // failed part-way) are ignored.
         unsafe {
             device.destroy_command_pool(upload_pool, None);
             device.destroy_descriptor_pool(descriptor_pool, None);
         }
         pipelines.destroy(&device);
     }
+}
+
+/// Refuses a render state the device cannot draw with, before anything is made: a colour
+/// format it cannot render to, a depth or stencil format it cannot use as such, depth and
+/// stencil formats that differ (dynamic rendering draws both aspects from one image), no
+/// colour attachment, or a frame-slot count outside 1..=64.
+fn check_render_state(host: &PassDevice, options: &PassOptions, device: &str) -> Result<()> {
+    let unsupported = |format: vk::Format, usage: &'static str| Error::UnsupportedFormat {
+        device: device.to_owned(),
+        format: format!("{format:?}"),
+        usage,
+    };
+    let features = |format: vk::Format| {
+        // SAFETY: a query on the host's physical device.
+        unsafe {
+            host.instance
+                .get_physical_device_format_properties(host.physical_device, format)
+        }
+        .optimal_tiling_features
+    };
+    if options.color_formats.is_empty() {
+        return Err(Error::Usage(
+            "PassOptions::color_formats is empty: the pass draws into colour attachment 0".into(),
+        ));
+    }
+    if !(1..=64).contains(&options.frames_in_flight) {
+        return Err(Error::Usage(format!(
+            "{} frames in flight: the pass keeps 1 to 64 frame slots",
+            options.frames_in_flight
+        )));
+    }
+    for &f in &options.color_formats {
+        if f == vk::Format::UNDEFINED
+            || !features(f).contains(vk::FormatFeatureFlags::COLOR_ATTACHMENT)
+        {
+            return Err(unsupported(f, "a colour attachment"));
+        }
+    }
+    let aspects = |f: vk::Format| match f {
+        vk::Format::D16_UNORM | vk::Format::X8_D24_UNORM_PACK32 | vk::Format::D32_SFLOAT => {
+            (true, false)
+        }
+        vk::Format::S8_UINT => (false, true),
+        vk::Format::D16_UNORM_S8_UINT
+        | vk::Format::D24_UNORM_S8_UINT
+        | vk::Format::D32_SFLOAT_S8_UINT => (true, true),
+        _ => (false, false),
+    };
+    let usable =
+        |f: vk::Format| features(f).contains(vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT);
+    let (depth, stencil) = (options.depth_format, options.stencil_format);
+    if depth != vk::Format::UNDEFINED && !(aspects(depth).0 && usable(depth)) {
+        return Err(unsupported(depth, "a depth attachment"));
+    }
+    if stencil != vk::Format::UNDEFINED && !(aspects(stencil).1 && usable(stencil)) {
+        return Err(unsupported(stencil, "a stencil attachment"));
+    }
+    if depth != vk::Format::UNDEFINED && stencil != vk::Format::UNDEFINED && depth != stencil {
+        return Err(Error::Usage(format!(
+            "depth format {depth:?} and stencil format {stencil:?} differ: with both, they are \
+             one depth-stencil image's format"
+        )));
+    }
+    Ok(())
 }
 
 /// Whether the triangles make a closed surface whose faces all turn the same way, so that from
@@ -1558,7 +1931,8 @@ fn point_set_at(device: &ash::Device, set: vk::DescriptorSet, joints: &Buffer) {
         .dst_binding(0)
         .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
         .buffer_info(&info)];
-    // SAFETY: callers only rewrite a set the GPU is not reading (fresh, or the device is idle).
+    // SAFETY: callers only rewrite a set the GPU is not reading (fresh, or its slot's last frame
+    // is done).
     unsafe { device.update_descriptor_sets(&write, &[]) };
 }
 

@@ -142,12 +142,44 @@ pub(crate) enum VertexInput {
     Blend,
 }
 
-/// What the pipelines draw into.
-#[derive(Clone, Copy, Debug)]
+/// What the pipelines draw into, and the render state the host's frame decides: made from
+/// [`super::PassOptions`] by [`Attachments::from_options`].
+#[derive(Clone, Debug)]
 pub struct Attachments {
-    pub color: vk::Format,
+    /// One format per colour attachment of the host's rendering scope. The pass's fragment
+    /// stage writes attachment 0; every other attachment gets a colour write mask of 0 (the
+    /// pass leaves it as the host's other draws wrote it).
+    pub colors: Vec<vk::Format>,
+    /// `UNDEFINED` when the scope has no depth attachment.
     pub depth: vk::Format,
+    /// `UNDEFINED` when the scope has no stencil attachment (the pass never tests or writes
+    /// stencil; the format only has to match the host's attachment).
+    pub stencil: vk::Format,
     pub samples: vk::SampleCountFlags,
+    /// `LESS` (depth cleared to 1.0) or, reverse-Z, `GREATER` (cleared to 0.0).
+    pub depth_compare: vk::CompareOp,
+    /// `None`: the closed-mesh rule (back faces culled for a closed mesh, none otherwise).
+    pub cull: Option<vk::CullModeFlags>,
+    /// `VkPipelineRenderingCreateInfo::viewMask` (multiview; 0: none).
+    pub view_mask: u32,
+    /// The host's pipeline cache, or null.
+    pub cache: vk::PipelineCache,
+}
+
+impl Attachments {
+    /// The render state `options` name.
+    pub fn from_options(options: &super::PassOptions) -> Attachments {
+        Attachments {
+            colors: options.color_formats.clone(),
+            depth: options.depth_format,
+            stencil: options.stencil_format,
+            samples: options.samples,
+            depth_compare: options.depth.compare_op(),
+            cull: options.cull,
+            view_mask: options.view_mask,
+            cache: options.pipeline_cache,
+        }
+    }
 }
 
 /// The layouts and pipelines. Destroy with [`Pipelines::destroy`]; pipelines dropped without
@@ -177,7 +209,7 @@ pub struct Pipelines {
     guard: MustDestroy,
 }
 
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct MadeFor {
     attachments: Attachments,
     normals: NormalMode,
@@ -337,7 +369,8 @@ impl Pipelines {
             normals,
             capture,
             line_width,
-        } = self.made_for;
+        } = self.made_for.clone();
+        let attachments = &attachments;
         let mut out = SkinnedPipelines::default();
         let mut world = [vk::Pipeline::null(); 2];
         let mut modules = Vec::new();
@@ -467,7 +500,7 @@ impl Pipelines {
     fn graphics(
         &self,
         device: &ash::Device,
-        attachments: Attachments,
+        attachments: &Attachments,
         stages: &[(vk::ShaderStageFlags, vk::ShaderModule)],
         raster: Raster,
         input: VertexInput,
@@ -517,7 +550,7 @@ impl Pipelines {
 pub(crate) fn graphics_pipeline(
     device: &ash::Device,
     layout: vk::PipelineLayout,
-    attachments: Attachments,
+    attachments: &Attachments,
     stages: &[(vk::ShaderStageFlags, vk::ShaderModule)],
     raster: Raster,
     input: VertexInput,
@@ -599,7 +632,12 @@ pub(crate) fn graphics_pipeline(
         // fragment shader lights those with the flipped normal. Two pipelines rather than
         // dynamic cull state, so a closed mesh draws with exactly the state it always had
         // and a host needs no extra dynamic state.
-        Raster::Triangles(cull) => (vk::PrimitiveTopology::TRIANGLE_LIST, cull, 1.0),
+        // A host that names its own cull mode gets it for every triangle pipeline.
+        Raster::Triangles(cull) => (
+            vk::PrimitiveTopology::TRIANGLE_LIST,
+            attachments.cull.unwrap_or(cull),
+            1.0,
+        ),
         Raster::Discard => (
             vk::PrimitiveTopology::TRIANGLE_LIST,
             vk::CullModeFlags::NONE,
@@ -626,16 +664,28 @@ pub(crate) fn graphics_pipeline(
     let depth = vk::PipelineDepthStencilStateCreateInfo::default()
         .depth_test_enable(depth_tested)
         .depth_write_enable(depth_tested)
-        .depth_compare_op(vk::CompareOp::LESS);
-    let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::RGBA)];
+        .depth_compare_op(attachments.depth_compare);
+    // Attachment 0 is the pass's; the host's other colour attachments are left alone (a write
+    // mask of 0), so a G-buffer or an ID target beside the picture keeps what the host drew.
+    let blend_attachments: Vec<_> = (0..attachments.colors.len())
+        .map(|i| {
+            vk::PipelineColorBlendAttachmentState::default().color_write_mask(if i == 0 {
+                vk::ColorComponentFlags::RGBA
+            } else {
+                vk::ColorComponentFlags::empty()
+            })
+        })
+        .collect();
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-    let color_formats = [attachments.color];
+    // POI: the pipeline names the host's attachments exactly (every colour format, depth and
+    // stencil), as dynamic rendering requires of every draw inside the host's scope.
     let mut rendering = vk::PipelineRenderingCreateInfo::default()
-        .color_attachment_formats(&color_formats)
-        .depth_attachment_format(attachments.depth);
+        .view_mask(attachments.view_mask)
+        .color_attachment_formats(&attachments.colors)
+        .depth_attachment_format(attachments.depth)
+        .stencil_attachment_format(attachments.stencil);
     let info = vk::GraphicsPipelineCreateInfo::default()
         .stages(&stage_infos)
         .vertex_input_state(&vertex_input)
@@ -648,9 +698,9 @@ pub(crate) fn graphics_pipeline(
         .dynamic_state(&dynamic)
         .layout(layout)
         .push_next(&mut rendering);
-    // SAFETY: every pointer in info borrows locals alive for the call.
-    let pipelines =
-        unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) };
+    // SAFETY: every pointer in info borrows locals alive for the call; the cache is null or
+    // the host's, which it keeps alive and does not use from another thread meanwhile.
+    let pipelines = unsafe { device.create_graphics_pipelines(attachments.cache, &[info], None) };
     match pipelines {
         Ok(p) => Ok(p[0]),
         Err((_, result)) => Err(Error::Vk {

@@ -156,13 +156,14 @@ impl Renderer {
         };
         // The pass is made for the target's formats, as an engine makes it for its own.
         let pass_options = PassOptions {
-            color_format: COLOR_FORMAT,
+            color_formats: vec![COLOR_FORMAT],
             depth_format: target.depth_format(),
             samples: target.samples(),
             frames_in_flight: FRAMES_IN_FLIGHT,
             normals: options.normals,
             color: options.color,
             skinning: options.skinning,
+            ..PassOptions::default()
         };
         let (host, allocator) = PassDevice::from_context(&mut ctx);
         let pass = match SkinPass::new(&host, allocator, &pass_options) {
@@ -440,7 +441,9 @@ impl Renderer {
         // 3. Palette write: joints × 64 bytes into this slot's mapped storage buffer
         //    (src/gpu/pass.rs). No copy command and no barrier: the submit below makes host
         //    writes visible to the GPU.
-        let bytes_written = self.pass.write_palette(slot, &self.pose)?;
+        let bytes_written = self
+            .pass
+            .write_palette(&mut self.ctx.allocator, slot, &self.pose)?;
 
         // 4. Record: begin the command buffer, begin rendering into the offscreen target
         //    (src/gpu/target.rs), let the pass record its draws inside, end rendering, copy the
@@ -471,7 +474,7 @@ impl Renderer {
         if let Some(old) = self.crowd.take() {
             old.destroy(&mut self.ctx.allocator);
         }
-        let options = self.pass_options;
+        let options = self.pass_options.clone();
         let (host, allocator) = PassDevice::from_context(&mut self.ctx);
         self.crowd = Some(CrowdPass::new(&host, allocator, &options, setup)?);
         Ok(())
