@@ -1,8 +1,11 @@
-//! Bring your own device: this program makes its own Vulkan instance, device, queue, allocator,
-//! colour and depth images, command buffer and fence — as an engine would — and vkskin's
-//! [`SkinPass`] records the skinned figure inside the program's own `vkCmdBeginRendering`. The
-//! picture is then read back and checked: the figure is where the camera puts it, the corners
-//! are the clear colour.
+//! Bring your own device: this program is the engine. It makes its own Vulkan instance, device,
+//! queue, allocator, attachments (a colour target, a second colour target beside it, a
+//! depth-stencil target), command buffers and fences — two frames in flight — and vkskin's
+//! [`SkinPass`] records the skinned figure inside the program's own `vkCmdBeginRendering`,
+//! thirty frames of the walk: the first half with linear blend skinning, the second with dual
+//! quaternions. The pictures are then checked: the figure is where the camera puts it, the
+//! corners are the clear colour, and the second colour target is untouched (the pass draws
+//! into attachment 0 only).
 //!
 //! ```sh
 //! cargo run --release --example own_device [-- picture.png]
@@ -10,27 +13,37 @@
 //!
 //! Validation (`VK_LAYER_KHRONOS_validation`, with synchronization validation) is on in debug
 //! builds and with `VKSKIN_VALIDATION=1`; any WARNING or ERROR message fails the run. Exit code 0:
-//! the picture is right; 1: it is not, or validation spoke; 2: something failed on the way.
+//! the pictures are right; 1: they are not, or validation spoke; 2: something failed on the way.
+//!
+//! Read [`run`] top to bottom: CPU half, instance and device, attachments, per-frame objects,
+//! the pass, the frame loop, teardown. [`record`] is one frame's command buffer.
 
 use std::ffi::c_void;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use ash::vk;
-use glam::{Mat4, Vec3};
+use glam::Vec3;
 use gpu_allocator::vulkan::AllocatorCreateDesc;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator};
 use gpu_allocator::MemoryLocation;
-use vkskin::anim::{bvh, Clip, TranslationMode};
-use vkskin::gpu::{Camera, ColorMode, DeviceFeatures, PassDevice, PassOptions, SkinPass, Skinning};
-use vkskin::mesh::bind::{self, Alignment, BindSource};
-use vkskin::mesh::{cpu_skin, mannequin};
+use vkskin::gpu::{Camera, DepthConvention, DeviceFeatures, PassDevice, PassOptions, SkinPass};
+use vkskin::mesh::blend::BlendMode;
+use vkskin::rig::{Rig, RigOptions};
 
 const WIDTH: u32 = 256;
 const HEIGHT: u32 = 192;
 const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+/// The second colour target: what an engine keeps beside the picture (an ID or a G-buffer
+/// target). The pass leaves it alone.
+const SECOND_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
 /// Cleared to black, so every pixel the pass drew is told apart from the background.
 const CLEAR: [f32; 4] = [0.0, 0.0, 0.0, 1.0];
+/// The second target's clear colour, which must survive the pass: (64, 128, 192, 255).
+const SECOND_CLEAR: [f32; 4] = [64.0 / 255.0, 128.0 / 255.0, 192.0 / 255.0, 1.0];
+const FRAMES_IN_FLIGHT: usize = 2;
+/// Frames drawn: the first half linear, the second dual quaternion.
+const FRAMES: usize = 30;
 
 type Error = Box<dyn std::error::Error>;
 
@@ -55,14 +68,127 @@ unsafe extern "system" fn on_message(
     vk::FALSE
 }
 
+#[allow(dead_code)] // main is not used where tests/gpu_host.rs compiles this file as a module
 fn main() -> ExitCode {
-    match run() {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::from(1),
+    let validation = match std::env::var("VKSKIN_VALIDATION").as_deref() {
+        Ok("1") => true,
+        Ok("0") => false,
+        _ => cfg!(debug_assertions),
+    };
+    let options = HostOptions {
+        validation,
+        ..HostOptions::default()
+    };
+    let run = match run(&options) {
+        Ok(run) => run,
         Err(e) => {
             eprintln!("own_device: {e}");
-            ExitCode::from(2)
+            return ExitCode::from(2);
         }
+    };
+    if let Some(path) = std::env::args().nth(1) {
+        if let Err(e) = run.pictures[run.pictures.len() - 1].0.save(&path) {
+            eprintln!("own_device: {path}: {e}");
+            return ExitCode::from(2);
+        }
+        println!("wrote {path}");
+    }
+    let problems = run.problems();
+    for p in &problems {
+        eprintln!("own_device: {p}");
+    }
+    if !problems.is_empty() {
+        return ExitCode::from(1);
+    }
+    println!(
+        "own_device: the pass drew {FRAMES} frames, {FRAMES_IN_FLIGHT} in flight, linear then \
+         dual quaternion, into this program's own frame ({} with stencil and a second colour \
+         target; {} joints, {} triangles; validation {})",
+        format!("{:?}", run.depth_stencil_format),
+        run.joints,
+        run.triangles,
+        if validation { "on, silent" } else { "off" }
+    );
+    ExitCode::SUCCESS
+}
+
+/// What the host varies (tests/gpu_host.rs runs it several ways).
+#[derive(Clone, Debug)]
+pub struct HostOptions {
+    pub validation: bool,
+    /// The depth convention of the host's frame: the pass follows it.
+    pub depth: DepthConvention,
+    /// Make the pass's pipelines through a pipeline cache of the host's.
+    pub pipeline_cache: bool,
+}
+
+impl Default for HostOptions {
+    fn default() -> Self {
+        HostOptions {
+            validation: true,
+            depth: DepthConvention::Standard,
+            pipeline_cache: true,
+        }
+    }
+}
+
+/// What came out of a run.
+pub struct HostRun {
+    /// The last frame of each blend mode: (picture, second colour target, mode, frame).
+    pub pictures: Vec<(image::RgbaImage, image::RgbaImage, BlendMode, usize)>,
+    /// Where the hips (joint 0) land in each of `pictures`, in pixels.
+    pub hips: Vec<(u32, u32)>,
+    /// Validation WARNING and ERROR messages.
+    pub messages: usize,
+    /// Bytes in the host's pipeline cache after the pass made its pipelines (0 without one).
+    pub cache_bytes: usize,
+    pub depth_stencil_format: vk::Format,
+    pub joints: usize,
+    pub triangles: usize,
+}
+
+impl HostRun {
+    /// What is wrong with the pictures, one sentence each; empty when they are right.
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for ((picture, second, mode, frame), &(hx, hy)) in self.pictures.iter().zip(&self.hips) {
+            let name = format!("frame {frame} ({})", mode.name());
+            let drawn = picture.pixels().filter(|p| p.0[..3] != [0, 0, 0]).count();
+            if drawn < (WIDTH * HEIGHT / 50) as usize {
+                out.push(format!(
+                    "{name}: only {drawn} pixels differ from the clear colour"
+                ));
+            }
+            // Clay is warm: red well above blue.
+            let hip = picture.get_pixel(hx.min(WIDTH - 1), hy.min(HEIGHT - 1)).0;
+            if (hip[0] as i32) < hip[2] as i32 + 25 {
+                out.push(format!(
+                    "{name}: the pixel at the hips ({hx}, {hy}) is {hip:?}, not clay"
+                ));
+            }
+            let corners = [
+                (0, 0),
+                (WIDTH - 1, 0),
+                (0, HEIGHT - 1),
+                (WIDTH - 1, HEIGHT - 1),
+            ];
+            if let Some((x, y)) = corners
+                .into_iter()
+                .find(|&(x, y)| picture.get_pixel(x, y).0[..3] != [0, 0, 0])
+            {
+                out.push(format!("{name}: corner ({x}, {y}) is not the clear colour"));
+            }
+            if let Some(p) = second.pixels().find(|p| p.0 != [64, 128, 192, 255]) {
+                out.push(format!(
+                    "{name}: the second colour target was written ({:?}): the pass must leave it",
+                    p.0
+                ));
+            }
+        }
+        if self.messages > 0 {
+            out.push(format!("{} validation messages", self.messages));
+        }
+        out
     }
 }
 
@@ -123,41 +249,37 @@ fn make_image(
     })
 }
 
-fn run() -> Result<bool, Error> {
-    let validation = match std::env::var("VKSKIN_VALIDATION").as_deref() {
-        Ok("1") => true,
-        Ok("0") => false,
-        _ => cfg!(debug_assertions),
-    };
+/// One frame in flight's own objects: its command buffer, the fence its submit signals, and
+/// the buffer both colour targets are copied into for the host to read.
+struct FrameSlot {
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    readback: vk::Buffer,
+    memory: Allocation,
+    /// The frame last submitted from this slot, and its blend mode.
+    pending: Option<(usize, BlendMode)>,
+}
 
-    // --- The CPU half: clip, mannequin, binding, preparation, one pose. -------------------
+/// Bytes of one colour target (4 bytes a pixel); the read-back buffer holds two.
+const TARGET_BYTES: u64 = (WIDTH * HEIGHT * 4) as u64;
+
+/// The whole host: see the module docs.
+pub fn run(options: &HostOptions) -> Result<HostRun, Error> {
+    // --- The CPU half: the walk on the mannequin, through vkskin's Rig. ----------------------
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/walk.bvh");
-    let clip = Clip::new(
-        bvh::load(std::path::Path::new(file))?,
-        TranslationMode::Auto,
-    );
-    let skeleton = &clip.skeleton;
-    let mesh_from_bvh = Alignment::default().mesh_from_bvh(skeleton, None);
-    let mesh = mannequin::build_in(skeleton, mesh_from_bvh, 20_000);
-    let rest_world: Vec<Mat4> = skeleton
-        .rest_world()
-        .iter()
-        .map(|w| mesh_from_bvh * *w)
-        .collect();
-    let binding = bind::bind(&mesh, skeleton, &rest_world, &BindSource::Auto)?;
-    let vertices = cpu_skin::prepare(&mesh, &binding.vertex_joint, &rest_world);
-    let indices: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
-    let mut joints = Vec::new();
-    clip.world_at_frame(clip.frame_count() / 3, &mut joints);
-    for m in &mut joints {
-        *m = mesh_from_bvh * *m;
+    let rig = Rig::load(std::path::Path::new(file), &RigOptions::default())?;
+    let linear = rig.blend_vertices(BlendMode::Linear)?;
+    // The clip's frames spread over the thirty frames drawn.
+    let clip_frame = |frame: usize| frame * rig.clip().frame_count().max(1) / FRAMES;
+    // A camera that frames the whole walk, so that every frame's figure is inside the picture.
+    let mut palette = Vec::new();
+    let (mut min, mut max) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for frame in 0..FRAMES {
+        rig.palette_at_frame(clip_frame(frame), &mut palette);
+        if let Some((lo, hi)) = rig.box_at(&palette) {
+            (min, max) = (min.min(lo), max.max(hi));
+        }
     }
-    let world = cpu_skin::skin(&vertices, &joints);
-    let (min, max) = world
-        .iter()
-        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(*p), hi.max(*p))
-        });
     let camera = Camera::frame_box(min, max, Vec3::Y, WIDTH as f32 / HEIGHT as f32);
 
     // --- The program's own Vulkan: instance, device, queue, allocator. --------------------
@@ -182,16 +304,17 @@ fn run() -> Result<bool, Error> {
         )
         .pfn_user_callback(Some(on_message));
     let mut instance_info = vk::InstanceCreateInfo::default().application_info(&app);
-    if validation {
+    if options.validation {
         instance_info = instance_info
             .enabled_layer_names(&layers)
             .enabled_extension_names(&extensions)
             .push_next(&mut messenger_info)
             .push_next(&mut features);
     }
+    let messages_before = MESSAGES.load(Ordering::SeqCst);
     // SAFETY: the create-info borrows locals that outlive the call.
     let instance = unsafe { entry.create_instance(&instance_info, None) }?;
-    let debug = if validation {
+    let debug = if options.validation {
         let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
         let info = vk::DebugUtilsMessengerCreateInfoEXT {
             p_next: std::ptr::null(),
@@ -211,6 +334,7 @@ fn run() -> Result<bool, Error> {
         .find_map(|pd| {
             // SAFETY: queries on a physical device of this instance.
             let props = unsafe { instance.get_physical_device_properties(pd) };
+            // SAFETY: as above.
             let queues = unsafe { instance.get_physical_device_queue_family_properties(pd) };
             let family = queues
                 .iter()
@@ -221,9 +345,15 @@ fn run() -> Result<bool, Error> {
     // SAFETY: a query on that device.
     let available = unsafe { instance.get_physical_device_features(physical_device) };
     let geometry_shader = available.geometry_shader == vk::TRUE;
+    if available.independent_blend != vk::TRUE {
+        return Err("the device lacks independentBlend (needed for a second colour target)".into());
+    }
     // What the pass needs: Vulkan 1.3's dynamic rendering and synchronization2; a geometry
-    // shader if there is one (flat normals in a geometry stage; derivatives otherwise).
-    let core = vk::PhysicalDeviceFeatures::default().geometry_shader(geometry_shader);
+    // shader if there is one (flat normals in a geometry stage; derivatives otherwise); and,
+    // with a second colour target, independentBlend (the pass writes attachment 0 only).
+    let core = vk::PhysicalDeviceFeatures::default()
+        .geometry_shader(geometry_shader)
+        .independent_blend(true);
     let mut v13 = vk::PhysicalDeviceVulkan13Features::default()
         .dynamic_rendering(true)
         .synchronization2(true);
@@ -248,24 +378,35 @@ fn run() -> Result<bool, Error> {
         allocation_sizes: Default::default(),
     })?;
 
-    // --- The program's own render target, read-back buffer, command buffer and fence. ------
-    // SAFETY: a query on the physical device.
-    let depth_ok = |f| unsafe {
-        instance
-            .get_physical_device_format_properties(physical_device, f)
+    // --- The program's own attachments: colour, a second colour, depth-stencil. -------------
+    // A depth-stencil format, as most engines have one (for outlines, portals, decals): the
+    // pass must be made for its stencil aspect too. Every device has one of these two.
+    let depth_stencil_ok = |f| {
+        // SAFETY: a query on the physical device.
+        unsafe { instance.get_physical_device_format_properties(physical_device, f) }
             .optimal_tiling_features
             .contains(vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT)
     };
-    let depth_format = if depth_ok(vk::Format::D32_SFLOAT) {
-        vk::Format::D32_SFLOAT
-    } else {
-        vk::Format::D16_UNORM
-    };
+    let depth_format = [
+        vk::Format::D24_UNORM_S8_UINT,
+        vk::Format::D32_SFLOAT_S8_UINT,
+    ]
+    .into_iter()
+    .find(|&f| depth_stencil_ok(f))
+    .ok_or("neither D24_UNORM_S8_UINT nor D32_SFLOAT_S8_UINT is a depth-stencil format here")?;
+    let colour_usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC;
     let color = make_image(
         &device,
         &mut allocator,
         COLOR_FORMAT,
-        vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+        colour_usage,
+        vk::ImageAspectFlags::COLOR,
+    )?;
+    let second = make_image(
+        &device,
+        &mut allocator,
+        SECOND_FORMAT,
+        colour_usage,
         vk::ImageAspectFlags::COLOR,
     )?;
     let depth = make_image(
@@ -273,39 +414,58 @@ fn run() -> Result<bool, Error> {
         &mut allocator,
         depth_format,
         vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
-        vk::ImageAspectFlags::DEPTH,
+        vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL,
     )?;
-    let readback_size = (WIDTH * HEIGHT * 4) as u64;
-    let info = vk::BufferCreateInfo::default()
-        .size(readback_size)
-        .usage(vk::BufferUsageFlags::TRANSFER_DST);
-    // SAFETY: a valid create-info.
-    let readback = unsafe { device.create_buffer(&info, None) }?;
-    let readback_memory = allocator.allocate(&AllocationCreateDesc {
-        name: "own_device read-back",
-        // SAFETY: a buffer of this device.
-        requirements: unsafe { device.get_buffer_memory_requirements(readback) },
-        location: MemoryLocation::GpuToCpu,
-        linear: true,
-        allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-    })?;
-    // SAFETY: the allocation meets the buffer's requirements.
-    unsafe {
-        device.bind_buffer_memory(readback, readback_memory.memory(), readback_memory.offset())
-    }?;
-    let pool_info = vk::CommandPoolCreateInfo::default().queue_family_index(queue_family);
-    // SAFETY: valid create-infos.
-    let pool = unsafe { device.create_command_pool(&pool_info, None) }?;
-    let alloc = vk::CommandBufferAllocateInfo::default()
-        .command_pool(pool)
-        .level(vk::CommandBufferLevel::PRIMARY)
-        .command_buffer_count(1);
-    // SAFETY: a valid pool.
-    let cmd = unsafe { device.allocate_command_buffers(&alloc) }?[0];
-    // SAFETY: no preconditions.
-    let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }?;
 
-    // --- vkskin's pass, made for this program's device and attachments. --------------------
+    // --- Per frame in flight: command buffer, fence, read-back buffer. -------------------
+    let pool_info = vk::CommandPoolCreateInfo::default()
+        .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER)
+        .queue_family_index(queue_family);
+    // SAFETY: a valid create-info.
+    let pool = unsafe { device.create_command_pool(&pool_info, None) }?;
+    let mut slots = Vec::new();
+    for _ in 0..FRAMES_IN_FLIGHT {
+        let alloc = vk::CommandBufferAllocateInfo::default()
+            .command_pool(pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        // SAFETY: a valid pool.
+        let cmd = unsafe { device.allocate_command_buffers(&alloc) }?[0];
+        // Signalled at birth, so the first wait on each slot returns at once.
+        let info = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
+        // SAFETY: a valid create-info.
+        let fence = unsafe { device.create_fence(&info, None) }?;
+        let info = vk::BufferCreateInfo::default()
+            .size(2 * TARGET_BYTES)
+            .usage(vk::BufferUsageFlags::TRANSFER_DST);
+        // SAFETY: a valid create-info.
+        let readback = unsafe { device.create_buffer(&info, None) }?;
+        let memory = allocator.allocate(&AllocationCreateDesc {
+            name: "own_device read-back",
+            // SAFETY: a buffer of this device.
+            requirements: unsafe { device.get_buffer_memory_requirements(readback) },
+            location: MemoryLocation::GpuToCpu,
+            linear: true,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        })?;
+        // SAFETY: the allocation meets the buffer's requirements.
+        unsafe { device.bind_buffer_memory(readback, memory.memory(), memory.offset()) }?;
+        slots.push(FrameSlot {
+            cmd,
+            fence,
+            readback,
+            memory,
+            pending: None,
+        });
+    }
+    let cache = if options.pipeline_cache {
+        // SAFETY: a valid create-info (an empty cache).
+        unsafe { device.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default(), None) }?
+    } else {
+        vk::PipelineCache::null()
+    };
+
+    // --- vkskin's pass, made for this program's device, attachments and frames in flight. --
     let host = PassDevice {
         instance: &instance,
         physical_device,
@@ -314,6 +474,7 @@ fn run() -> Result<bool, Error> {
         queue_family,
         features: DeviceFeatures {
             geometry_shader,
+            independent_blend: true,
             ..DeviceFeatures::default()
         },
     };
@@ -321,48 +482,140 @@ fn run() -> Result<bool, Error> {
         &host,
         &mut allocator,
         &PassOptions {
-            color_formats: vec![COLOR_FORMAT],
+            color_formats: vec![COLOR_FORMAT, SECOND_FORMAT],
             depth_format,
-            frames_in_flight: 1,
-            color: ColorMode::Clay,
-            skinning: Skinning::Gpu,
+            stencil_format: depth_format,
+            depth: options.depth,
+            pipeline_cache: cache,
+            frames_in_flight: FRAMES_IN_FLIGHT,
             ..PassOptions::default()
         },
     )?;
-    pass.upload_mesh(&mut allocator, &vertices, &indices, joints.len())?;
+    // One-time uploads: the joint-space vertices (rigid), then the bind-space blended ones.
+    // They are submitted to our queue with a fence of the pass's own, before any frame.
+    pass.upload_mesh(
+        &mut allocator,
+        rig.vertices(),
+        rig.indices(),
+        rig.joint_count(),
+    )?;
+    pass.upload_blend(&mut allocator, &linear, rig.joint_from_bind())?;
 
-    // --- One frame: palette write, the program's own recording with the pass inside, submit.
-    pass.write_palette(&mut allocator, 0, &joints)?;
-    record(&device, cmd, &color, &depth, readback, |cmd| {
-        pass.record(cmd, 0, &camera).map(|_| ())
-    })?;
-    let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
-    let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds)];
-    // SAFETY: the command buffer is recorded; everything it uses lives until the wait.
-    unsafe {
-        device.queue_submit2(queue, &submit, fence)?;
-        device.wait_for_fences(&[fence], true, u64::MAX)?;
+    // --- The frames: wait the slot's fence, write its palette, record, submit. -------------
+    let mut pictures = Vec::new();
+    let mut read = |slot: &mut FrameSlot| -> Result<(), Error> {
+        if let Some((frame, mode)) = slot.pending.take() {
+            let bytes = slot
+                .memory
+                .mapped_slice()
+                .ok_or("the read-back buffer is not host-visible")?;
+            let target = |i: u64| {
+                let range = (i * TARGET_BYTES) as usize..((i + 1) * TARGET_BYTES) as usize;
+                image::RgbaImage::from_raw(WIDTH, HEIGHT, bytes[range].to_vec())
+                    .ok_or("short read-back")
+            };
+            pictures.push((target(0)?, target(1)?, mode, frame));
+        }
+        Ok(())
+    };
+    for frame in 0..FRAMES {
+        let slot_index = frame % FRAMES_IN_FLIGHT;
+        let slot = &mut slots[slot_index];
+        // 1. The GPU is done with this slot's last frame: its palette, command buffer and
+        //    read-back buffer may be rewritten.
+        // SAFETY: a fence of this device.
+        unsafe { device.wait_for_fences(&[slot.fence], true, u64::MAX) }?;
+        read(slot)?;
+        // SAFETY: waited on above, so not in use by a pending submit.
+        unsafe { device.reset_fences(&[slot.fence]) }?;
+        // 2. The pose: first half linear blend skinning, second half dual quaternions.
+        let mode = if frame < FRAMES / 2 {
+            BlendMode::Linear
+        } else {
+            BlendMode::DualQuat
+        };
+        if frame == FRAMES / 2 {
+            // A one-time change while frames are in flight, as an engine streams a mesh in:
+            // the pass does not wait for the device; it keeps the buffers it replaces until
+            // every frame slot has come round again (our fences say when).
+            pass.upload_blend(&mut allocator, &linear, rig.joint_from_bind())?;
+        }
+        pass.set_blend(mode)?;
+        rig.palette_at_frame(clip_frame(frame), &mut palette);
+        pass.write_palette(&mut allocator, slot_index, &palette)?;
+        // 3. Record: our barriers and rendering scope, the pass's draws inside.
+        let targets = [&color, &second, &depth];
+        record(
+            &device,
+            slot.cmd,
+            targets,
+            options.depth,
+            slot.readback,
+            |cmd| pass.record(cmd, slot_index, &camera).map(|_| ()),
+        )?;
+        // 4. Submit, signalling the slot's fence.
+        let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(slot.cmd)];
+        let submit = [vk::SubmitInfo2::default().command_buffer_infos(&cmds)];
+        // SAFETY: the command buffer is recorded; everything it uses lives until its fence.
+        unsafe { device.queue_submit2(queue, &submit, slot.fence) }?;
+        slot.pending = Some((frame, mode));
     }
-    let pixels = readback_memory
-        .mapped_slice()
-        .ok_or("the read-back buffer is not host-visible")?[..readback_size as usize]
-        .to_vec();
+    // The frames still in flight, oldest first.
+    for k in 0..FRAMES_IN_FLIGHT {
+        let slot = &mut slots[(FRAMES + k) % FRAMES_IN_FLIGHT];
+        // SAFETY: a fence of this device.
+        unsafe { device.wait_for_fences(&[slot.fence], true, u64::MAX) }?;
+        read(slot)?;
+    }
+    // Keep the last picture of each mode.
+    pictures.sort_by_key(|p| p.3);
+    let mut last: Vec<_> = Vec::new();
+    for p in pictures {
+        if p.3 == FRAMES / 2 - 1 || p.3 == FRAMES - 1 {
+            last.push(p);
+        }
+    }
+    let clip_from_world = camera.clip_from_world();
+    let hips = last
+        .iter()
+        .map(|p| {
+            rig.palette_at_frame(clip_frame(p.3), &mut palette);
+            let hips = clip_from_world * palette[0].w_axis.truncate().extend(1.0);
+            (
+                ((hips.x / hips.w * 0.5 + 0.5) * WIDTH as f32) as u32,
+                ((hips.y / hips.w * 0.5 + 0.5) * HEIGHT as f32) as u32,
+            )
+        })
+        .collect();
+    let cache_bytes = if cache != vk::PipelineCache::null() {
+        // SAFETY: the host's cache, not in use by another thread.
+        unsafe { device.get_pipeline_cache_data(cache) }?.len()
+    } else {
+        0
+    };
 
-    // --- Teardown, in reverse: the pass, the program's objects, the allocator, the device. --
+    // --- Teardown, in reverse. Every fence was waited on above: nothing is in flight, so
+    //     the pass (which does not wait itself) may go first. --------------------------------
     pass.destroy(&mut allocator);
-    // SAFETY: the fence was waited on, so nothing is in flight.
+    // SAFETY: nothing is in flight (every fence waited on above).
     unsafe {
-        device.destroy_fence(fence, None);
+        device.destroy_pipeline_cache(cache, None);
+        for s in &slots {
+            device.destroy_fence(s.fence, None);
+            device.destroy_buffer(s.readback, None);
+        }
         device.destroy_command_pool(pool, None);
-        device.destroy_buffer(readback, None);
-        for image in [&color, &depth] {
+        for image in [&color, &second, &depth] {
             device.destroy_image_view(image.view, None);
             device.destroy_image(image.image, None);
         }
     }
-    allocator.free(readback_memory)?;
-    allocator.free(color.allocation)?;
-    allocator.free(depth.allocation)?;
+    for s in slots {
+        allocator.free(s.memory)?;
+    }
+    for image in [color, second, depth] {
+        allocator.free(image.allocation)?;
+    }
     drop(allocator); // before the device: its Drop frees the device memory
                      // SAFETY: every child object is destroyed.
     unsafe {
@@ -372,70 +625,26 @@ fn run() -> Result<bool, Error> {
         }
         instance.destroy_instance(None);
     }
-
-    // --- The check. --------------------------------------------------------------------------
-    let picture = image::RgbaImage::from_raw(WIDTH, HEIGHT, pixels).ok_or("short read-back")?;
-    if let Some(path) = std::env::args().nth(1) {
-        picture.save(&path)?;
-        println!("wrote {path}");
-    }
-    let is_clear = |x: u32, y: u32| picture.get_pixel(x, y).0[..3] == [0, 0, 0];
-    let drawn = picture.pixels().filter(|p| p.0[..3] != [0, 0, 0]).count();
-    // The hips (joint 0) through the camera: Vulkan clip space, a plain y-down viewport.
-    let hips = camera.clip_from_world() * joints[0].w_axis.truncate().extend(1.0);
-    let (hx, hy) = (
-        ((hips.x / hips.w * 0.5 + 0.5) * WIDTH as f32) as u32,
-        ((hips.y / hips.w * 0.5 + 0.5) * HEIGHT as f32) as u32,
-    );
-    let hip = picture.get_pixel(hx.min(WIDTH - 1), hy.min(HEIGHT - 1)).0;
-    let corners = [
-        (0, 0),
-        (WIDTH - 1, 0),
-        (0, HEIGHT - 1),
-        (WIDTH - 1, HEIGHT - 1),
-    ];
-    let mut ok = true;
-    let mut fail = |what: String| {
-        eprintln!("own_device: {what}");
-        ok = false;
-    };
-    if drawn < (WIDTH * HEIGHT / 50) as usize {
-        fail(format!("only {drawn} pixels differ from the clear colour"));
-    }
-    // Clay is warm: red well above blue.
-    if (hip[0] as i32) < hip[2] as i32 + 25 {
-        fail(format!(
-            "the pixel at the hips ({hx}, {hy}) is {hip:?}, not clay"
-        ));
-    }
-    if let Some((x, y)) = corners.into_iter().find(|&(x, y)| !is_clear(x, y)) {
-        fail(format!("corner ({x}, {y}) is not the clear colour"));
-    }
-    let messages = MESSAGES.load(Ordering::SeqCst);
-    if messages > 0 {
-        fail(format!("{messages} validation messages"));
-    }
-    if ok {
-        println!(
-            "own_device: the pass drew {drawn} of {} pixels into this program's own frame \
-             ({} joints, {} triangles; validation {})",
-            WIDTH * HEIGHT,
-            joints.len(),
-            indices.len() / 3,
-            if validation { "on, silent" } else { "off" }
-        );
-    }
-    Ok(ok)
+    Ok(HostRun {
+        pictures: last,
+        hips,
+        messages: MESSAGES.load(Ordering::SeqCst) - messages_before,
+        cache_bytes,
+        depth_stencil_format: depth_format,
+        joints: rig.joint_count(),
+        triangles: rig.indices().len() / 3,
+    })
 }
 
-/// The program's own command buffer: attachments into their layouts, `vkCmdBeginRendering`,
-/// viewport and scissor, then `draw` (vkskin's pass), `vkCmdEndRendering`, and the copy of the
-/// picture into `readback` for the host.
+/// One frame's command buffer, the program's own: attachments into their layouts,
+/// `vkCmdBeginRendering` with two colour attachments and a depth-stencil one, viewport and
+/// scissor, then `draw` (vkskin's pass), `vkCmdEndRendering`, and the copy of both colour
+/// targets into `readback` for the host.
 fn record(
     device: &ash::Device,
     cmd: vk::CommandBuffer,
-    color: &Image,
-    depth: &Image,
+    [color, second, depth]: [&Image; 3],
+    convention: DepthConvention,
     readback: vk::Buffer,
     draw: impl FnOnce(vk::CommandBuffer) -> Result<(), vkskin::gpu::Error>,
 ) -> Result<(), Error> {
@@ -447,38 +656,57 @@ fn record(
             .level_count(1)
             .layer_count(1)
     };
-    let to_attachments = [
+    // UNDEFINED: the last frame's contents are not needed. The source scopes wait for the
+    // previous frame (still in flight) to be done writing and copying the same images: its
+    // attachment writes (write-after-write) and its copies out (write-after-read).
+    let colour_barrier = |image: vk::Image| {
         vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT | S::COPY)
+            .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
             .dst_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
             .dst_access_mask(A::COLOR_ATTACHMENT_WRITE)
             .old_layout(vk::ImageLayout::UNDEFINED)
             .new_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .image(color.image)
-            .subresource_range(range(vk::ImageAspectFlags::COLOR)),
+            .image(image)
+            .subresource_range(range(vk::ImageAspectFlags::COLOR))
+    };
+    let fragment_tests = S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS;
+    let depth_access = A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::DEPTH_STENCIL_ATTACHMENT_READ;
+    let to_attachments = [
+        colour_barrier(color.image),
+        colour_barrier(second.image),
         vk::ImageMemoryBarrier2::default()
-            .dst_stage_mask(S::EARLY_FRAGMENT_TESTS | S::LATE_FRAGMENT_TESTS)
-            .dst_access_mask(A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::DEPTH_STENCIL_ATTACHMENT_READ)
+            .src_stage_mask(fragment_tests)
+            .src_access_mask(A::DEPTH_STENCIL_ATTACHMENT_WRITE)
+            .dst_stage_mask(fragment_tests)
+            .dst_access_mask(depth_access)
             .old_layout(vk::ImageLayout::UNDEFINED)
-            .new_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+            .new_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
             .image(depth.image)
-            .subresource_range(range(vk::ImageAspectFlags::DEPTH)),
+            .subresource_range(range(
+                vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL,
+            )),
     ];
-    let colors = [vk::RenderingAttachmentInfo::default()
-        .image_view(color.view)
-        .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-        .load_op(vk::AttachmentLoadOp::CLEAR)
-        .store_op(vk::AttachmentStoreOp::STORE)
-        .clear_value(vk::ClearValue {
-            color: vk::ClearColorValue { float32: CLEAR },
-        })];
-    let depth_attachment = vk::RenderingAttachmentInfo::default()
+    let attachment = |image: &Image, clear: [f32; 4]| {
+        vk::RenderingAttachmentInfo::default()
+            .image_view(image.view)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue {
+                color: vk::ClearColorValue { float32: clear },
+            })
+    };
+    let colors = [attachment(color, CLEAR), attachment(second, SECOND_CLEAR)];
+    // The depth clear follows the frame's convention: 1.0 for LESS, 0.0 for reverse-Z.
+    let depth_stencil = vk::RenderingAttachmentInfo::default()
         .image_view(depth.view)
-        .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+        .image_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
         .load_op(vk::AttachmentLoadOp::CLEAR)
         .store_op(vk::AttachmentStoreOp::DONT_CARE)
         .clear_value(vk::ClearValue {
             depth_stencil: vk::ClearDepthStencilValue {
-                depth: 1.0,
+                depth: convention.clear_depth(),
                 stencil: 0,
             },
         });
@@ -489,11 +717,13 @@ fn record(
             height: HEIGHT,
         },
     };
+    // The same image is the depth and the stencil attachment, as with any combined format.
     let rendering = vk::RenderingInfo::default()
         .render_area(area)
         .layer_count(1)
         .color_attachments(&colors)
-        .depth_attachment(&depth_attachment);
+        .depth_attachment(&depth_stencil)
+        .stencil_attachment(&depth_stencil);
     let viewport = vk::Viewport {
         x: 0.0,
         y: 0.0,
@@ -502,26 +732,31 @@ fn record(
         min_depth: 0.0,
         max_depth: 1.0,
     };
-    let to_copy = [vk::ImageMemoryBarrier2::default()
-        .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
-        .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
-        .dst_stage_mask(S::COPY)
-        .dst_access_mask(A::TRANSFER_READ)
-        .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-        .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
-        .image(color.image)
-        .subresource_range(range(vk::ImageAspectFlags::COLOR))];
-    let region = [vk::BufferImageCopy::default()
-        .image_subresource(
-            vk::ImageSubresourceLayers::default()
-                .aspect_mask(vk::ImageAspectFlags::COLOR)
-                .layer_count(1),
-        )
-        .image_extent(vk::Extent3D {
-            width: WIDTH,
-            height: HEIGHT,
-            depth: 1,
-        })];
+    let to_copy = [color.image, second.image].map(|image| {
+        vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
+            .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
+            .dst_stage_mask(S::COPY)
+            .dst_access_mask(A::TRANSFER_READ)
+            .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+            .image(image)
+            .subresource_range(range(vk::ImageAspectFlags::COLOR))
+    });
+    let region = |offset: u64| {
+        [vk::BufferImageCopy::default()
+            .buffer_offset(offset)
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: WIDTH,
+                height: HEIGHT,
+                depth: 1,
+            })]
+    };
     let to_host = [vk::BufferMemoryBarrier2::default()
         .src_stage_mask(S::COPY)
         .src_access_mask(A::TRANSFER_WRITE)
@@ -531,7 +766,8 @@ fn record(
         .size(vk::WHOLE_SIZE)];
     let begin =
         vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
-    // SAFETY: a fresh command buffer; every object it names lives until the fence is waited on.
+    // SAFETY: the slot's fence was waited on, so the command buffer is not pending; every object
+    // it names lives until that fence is waited on again.
     unsafe {
         device.begin_command_buffer(cmd, &begin)?;
         device.cmd_pipeline_barrier2(
@@ -551,13 +787,15 @@ fn record(
             cmd,
             &vk::DependencyInfo::default().image_memory_barriers(&to_copy),
         );
-        device.cmd_copy_image_to_buffer(
-            cmd,
-            color.image,
-            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-            readback,
-            &region,
-        );
+        for (i, image) in [color, second].into_iter().enumerate() {
+            device.cmd_copy_image_to_buffer(
+                cmd,
+                image.image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                readback,
+                &region(i as u64 * TARGET_BYTES),
+            );
+        }
         device.cmd_pipeline_barrier2(
             cmd,
             &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),

@@ -112,6 +112,10 @@ pub struct DeviceFeatures {
     pub vertex_stores: bool,
     /// `wideLines`.
     pub wide_lines: bool,
+    /// `independentBlend`: needed for more than one colour attachment, since the pass writes
+    /// attachment 0 and gives the others a colour write mask of 0 (without the feature every
+    /// attachment's blend state must be the same).
+    pub independent_blend: bool,
 }
 
 /// The host's Vulkan objects the pass is created from. The pass keeps a clone of the device's
@@ -142,6 +146,8 @@ impl<'a> PassDevice<'a> {
                 transform_feedback: ctx.features.transform_feedback,
                 vertex_stores: ctx.features.vertex_stores,
                 wide_lines: ctx.features.wide_lines,
+                // vkskin's own harnesses draw into one colour attachment.
+                independent_blend: false,
             },
         };
         (host, &mut ctx.allocator)
@@ -1796,6 +1802,14 @@ fn check_render_state(host: &PassDevice, options: &PassOptions, device: &str) ->
             "{} frames in flight: the pass keeps 1 to 64 frame slots",
             options.frames_in_flight
         )));
+    }
+    if options.color_formats.len() > 1 && !host.features.independent_blend {
+        return Err(Error::MissingFeature {
+            device: device.to_owned(),
+            feature: "independentBlend",
+            advice: "enable it on the device (it leaves the other colour attachments unwritten) \
+                     or give the pass one colour format",
+        });
     }
     for &f in &options.color_formats {
         if f == vk::Format::UNDEFINED
