@@ -1,5 +1,6 @@
 //! A Vulkan object dropped without its `destroy` is reported, not silently leaked: an error in
-//! the log in release builds (what `cargo test --release` runs) and a panic in debug builds.
+//! the log, in every build. Never a panic: objects are dropped that way on a host's error path,
+//! and a panic there would hide the host's own error (exit 101).
 //! This test leaks on purpose, so it lives in its own test binary: the validation layer's and
 //! gpu-allocator's complaints at teardown are expected here and fail no other test.
 
@@ -22,9 +23,9 @@ fn a_buffer_dropped_without_destroy_is_reported() {
     )
     .expect("a buffer");
     let before = log.count_containing("a Buffer was dropped without destroy()");
-    // In debug builds the drop panics (after logging); in release it only logs.
+    // Debug builds used to panic here (after logging); no build does now.
     let dropped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(buffer)));
-    assert_eq!(dropped.is_err(), cfg!(debug_assertions));
+    assert!(dropped.is_ok(), "dropping a leaked buffer panicked");
     assert_eq!(
         log.count_containing("a Buffer was dropped without destroy()"),
         before + 1,
