@@ -102,9 +102,9 @@ fn main() -> ExitCode {
     }
     println!(
         "own_device: the pass drew {FRAMES} frames, {FRAMES_IN_FLIGHT} in flight, linear then \
-         dual quaternion, into this program's own frame ({} with stencil and a second colour \
+         dual quaternion, into this program's own frame ({:?} with stencil and a second colour \
          target; {} joints, {} triangles; validation {})",
-        format!("{:?}", run.depth_stencil_format),
+        run.depth_stencil_format,
         run.joints,
         run.triangles,
         if validation { "on, silent" } else { "off" }

@@ -10,10 +10,13 @@ use std::sync::Mutex;
 
 use ash::vk;
 use glam::Vec3;
+use vkskin::gpu::buffer::Buffer;
 use vkskin::gpu::context::Context;
 use vkskin::gpu::target::{Target, COLOR_FORMAT};
 use vkskin::gpu::testing::{arm_mesh, arm_pose, CountingLogger};
-use vkskin::gpu::{Camera, DepthConvention, Error, Ground, PassDevice, PassOptions, SkinPass};
+use vkskin::gpu::{
+    Camera, DepthConvention, Error, Ground, PassDevice, PassOptions, Shading, SkinPass,
+};
 
 #[allow(dead_code)]
 #[path = "../examples/own_device.rs"]
@@ -191,6 +194,7 @@ fn submit_frame(
     pass: &SkinPass,
     slot: usize,
     camera: &Camera,
+    readback: Option<&Buffer>,
 ) -> (vk::CommandPool, vk::Fence) {
     let device = ctx.device();
     let (queue, family) = ctx.queue();
@@ -214,7 +218,7 @@ fn submit_frame(
             .expect("begin");
         target.begin(device, cmd);
         pass.record(cmd, slot, camera).expect("record");
-        target.end(device, cmd, None);
+        target.end(device, cmd, readback.map(|b| b.buffer()));
         device.end_command_buffer(cmd).expect("end");
         let fence = device
             .create_fence(&vk::FenceCreateInfo::default(), None)
@@ -250,7 +254,7 @@ fn a_removal_while_a_frame_is_in_flight_keeps_the_buffer_until_every_slot_came_r
     let camera = Camera::frame_box(min, max, Vec3::Y, 4.0 / 3.0);
     pass.write_palette(allocator, 0, &arm_pose(30.0))
         .expect("slot 0");
-    let (pool, fence) = submit_frame(&ctx, &target, &pass, 0, &camera);
+    let (pool, fence) = submit_frame(&ctx, &target, &pass, 0, &camera, None);
     // The frame reads the ground's buffers; removing the ground now must not destroy them
     // (VUID-vkDestroyBuffer-buffer-00922, a buffer in use), nor wait for the device.
     let (_, allocator) = ctx.device_and_allocator();
@@ -276,4 +280,110 @@ fn a_removal_while_a_frame_is_in_flight_keeps_the_buffer_until_every_slot_came_r
     target.destroy(device, allocator);
     ctx.destroy();
     assert_eq!(messages.load(Ordering::SeqCst), 0, "validation messages");
+}
+
+/// One frame of the arm drawn by a pass made with `options` into vkskin's offscreen target
+/// (64×48, one sample), read back: the picture, and the validation messages of the whole run.
+fn draw_arm(options: PassOptions) -> (image::RgbaImage, usize) {
+    let mut ctx = context();
+    let messages = ctx.messages();
+    let target = Target::new(&mut ctx, 64, 48, 1).expect("a target");
+    let options = PassOptions {
+        color_formats: vec![COLOR_FORMAT],
+        depth_format: target.depth_format(),
+        samples: target.samples(),
+        ..options
+    };
+    let (host, allocator) = PassDevice::from_context(&mut ctx);
+    let mut pass = SkinPass::new(&host, allocator, &options).expect("a pass");
+    let (vertices, indices) = arm_mesh();
+    pass.upload_mesh(allocator, &vertices, &indices, 2)
+        .expect("the arm");
+    pass.write_palette(allocator, 0, &arm_pose(30.0))
+        .expect("slot 0");
+    let (device, allocator) = ctx.device_and_allocator();
+    let readback = Buffer::new(
+        device,
+        allocator,
+        "read-back",
+        target.readback_size(),
+        vk::BufferUsageFlags::TRANSFER_DST,
+        gpu_allocator::MemoryLocation::GpuToCpu,
+    )
+    .expect("a read-back buffer");
+    let camera = Camera::frame_box(
+        Vec3::new(-0.7, 0.6, -0.4),
+        Vec3::new(1.2, 2.2, 0.4),
+        Vec3::Y,
+        4.0 / 3.0,
+    );
+    let (pool, fence) = submit_frame(&ctx, &target, &pass, 0, &camera, Some(&readback));
+    let device = ctx.device().clone();
+    // SAFETY (test): the fence of the submit above.
+    unsafe { device.wait_for_fences(&[fence], true, u64::MAX) }.expect("the frame");
+    let picture = target
+        .to_image(readback.mapped().expect("mapped"))
+        .expect("a picture");
+    // SAFETY (test): the frame is done.
+    unsafe {
+        device.destroy_fence(fence, None);
+        device.destroy_command_pool(pool, None);
+    }
+    let (device, allocator) = ctx.device_and_allocator();
+    readback.destroy(device, allocator);
+    pass.destroy(allocator);
+    target.destroy(device, allocator);
+    ctx.destroy();
+    (picture, messages.load(Ordering::SeqCst))
+}
+
+/// Pixels unlike the top-left one (the clear colour).
+fn drawn(picture: &image::RgbaImage) -> usize {
+    let background = picture.get_pixel(0, 0).0;
+    picture.pixels().filter(|p| p.0 != background).count()
+}
+
+#[test]
+fn depth_only_shading_writes_no_colour_and_validates() {
+    let _one = lock();
+    let (clay, messages) = draw_arm(PassOptions::default());
+    assert_eq!(messages, 0, "validation messages");
+    assert!(
+        drawn(&clay) > 100,
+        "the clay arm covers {} pixels",
+        drawn(&clay)
+    );
+    let (depth_only, messages) = draw_arm(PassOptions {
+        shading: Shading::DepthOnly,
+        ..PassOptions::default()
+    });
+    assert_eq!(messages, 0, "validation messages");
+    assert_eq!(drawn(&depth_only), 0, "a depth-only pass wrote colour");
+}
+
+#[test]
+fn the_hosts_fragment_shader_replaces_the_clay_lighting() {
+    let _one = lock();
+    // A host's shader for the derivative path's inputs (world position, joint): vkskin's own
+    // bones colour, which paints every fragment one cyan.
+    let cyan = include_bytes!(concat!(env!("OUT_DIR"), "/bone.frag.spv")).to_vec();
+    let is_cyan = |p: &image::Rgba<u8>| p.0[0] < 120 && p.0[1] > 200 && p.0[2] > 230;
+    let derivatives = PassOptions {
+        normals: Some(vkskin::gpu::NormalMode::Derivatives),
+        ..PassOptions::default()
+    };
+    let (clay, messages) = draw_arm(derivatives.clone());
+    assert_eq!(messages, 0, "validation messages");
+    assert_eq!(clay.pixels().filter(|p| is_cyan(p)).count(), 0);
+    let (host, messages) = draw_arm(PassOptions {
+        shading: Shading::Host(cyan),
+        ..derivatives
+    });
+    assert_eq!(messages, 0, "validation messages");
+    let cyan_pixels = host.pixels().filter(|p| is_cyan(p)).count();
+    assert_eq!(
+        cyan_pixels,
+        drawn(&clay),
+        "every pixel the arm covers is the host's cyan"
+    );
 }

@@ -324,7 +324,12 @@ fn devices_are_listed_and_chosen_by_index_or_name() {
     });
     match missing {
         Err(e @ Error::DeviceNotFound { .. }) => {
-            assert!(e.to_string().contains("vkskin devices"), "{e}")
+            // The library states the problem and the choices; the program adds its flag hint.
+            let text = e.to_string();
+            assert!(
+                text.contains("no-such-gpu") && text.contains("devices are"),
+                "{e}"
+            )
         }
         Err(e) => panic!("expected DeviceNotFound, got {e}"),
         Ok(_) => panic!("expected DeviceNotFound, got a renderer"),

@@ -539,7 +539,7 @@ impl CrowdPass {
             return Err(Error::MissingFeature {
                 device: "the device".into(),
                 feature: "geometryShader",
-                advice: "use the derivative-normal path (--normals derivatives)",
+                advice: "use the derivative-normal path (NormalMode::Derivatives)",
             });
         }
         let path = match self.path {

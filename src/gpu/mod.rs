@@ -57,7 +57,7 @@ pub use pass::Skinning;
 pub use pass::{
     DepthConvention, DeviceFeatures, Lighting, PassDevice, PassOptions, SkinPass, View,
 };
-pub use pipeline::{ColorMode, NormalMode};
+pub use pipeline::{ColorMode, NormalMode, Shading};
 pub use renderer::{FinishedFrame, Renderer, RendererOptions, Stats};
 pub use window::Swapchain;
 
@@ -78,8 +78,8 @@ pub enum Error {
          (Debian/Ubuntu: mesa-vulkan-drivers gives lavapipe, a CPU Vulkan driver)"
     )]
     NoDevice(String),
-    /// `--device` named nothing in the list.
-    #[error("no Vulkan device matches `{selector}`; `vkskin devices` lists them: {available}")]
+    /// The device selector (an index or part of a name) named nothing in the list.
+    #[error("no Vulkan device matches `{selector}`; the devices are: {available}")]
     DeviceNotFound { selector: String, available: String },
     /// The chosen device lacks something vkskin cannot do without.
     #[error("device `{device}` cannot be used: {reason}")]
@@ -107,7 +107,7 @@ pub enum Error {
     #[error(
         "{joints} joints need {bytes} bytes of joint matrices, but `{device}` allows storage \
          buffers of at most {max_bytes} bytes ({max_joints} joints); use a skeleton with fewer \
-         joints or another device (--device)"
+         joints or a device with a larger maxStorageBufferRange"
     )]
     TooManyJoints {
         joints: usize,

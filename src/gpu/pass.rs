@@ -64,6 +64,7 @@ use gpu_allocator::MemoryLocation;
 use super::buffer::{self, Buffer};
 use super::camera::{Camera, Ground};
 use super::context::Context;
+pub use super::pipeline::Shading;
 use super::pipeline::{
     Attachments, CaptureKind, ColorMode, NormalMode, Pipelines, PushConstants, SkinnedPipelines,
     GROUND_JOINT, XFB_STRIDE,
@@ -215,6 +216,10 @@ pub struct PassOptions {
     pub color: ColorMode,
     /// Who moves the vertices.
     pub skinning: Skinning,
+    /// The fragment stage: vkskin's clay lighting (the default), the host's own fragment
+    /// shader, or depth only. The crowd pass always shades clay (it takes only `DepthOnly`'s
+    /// "no colour writes").
+    pub shading: Shading,
 }
 
 impl Default for PassOptions {
@@ -235,6 +240,7 @@ impl Default for PassOptions {
             normals: None,
             color: ColorMode::Clay,
             skinning: Skinning::Gpu,
+            shading: Shading::Clay,
         }
     }
 }
@@ -577,7 +583,7 @@ impl SkinPass {
                 return Err(Error::MissingFeature {
                     device: device_name,
                     feature: "geometryShader",
-                    advice: "use the derivative-normal path (--normals derivatives)",
+                    advice: "use the derivative-normal path (NormalMode::Derivatives)",
                 });
             }
             Some(mode) => mode,
@@ -1012,7 +1018,7 @@ impl SkinPass {
         let has_blend = self.mesh.as_ref().is_some_and(|m| m.blend.is_some());
         if mode != BlendMode::Rigid && !has_blend {
             return Err(Error::Usage(format!(
-                "--blend {}: the mesh has no blended vertices (upload_blend)",
+                "blend mode {}: the mesh has no blended vertices (upload_blend first)",
                 mode.name()
             )));
         }
@@ -1560,7 +1566,7 @@ impl SkinPass {
         match (pipelines, mesh.blend.as_ref()) {
             (Some(p), Some(b)) => Ok(Some((p, b.vertices.buffer()))),
             _ => Err(Error::Usage(format!(
-                "--blend {} without blended vertices (upload_blend)",
+                "blend mode {} without blended vertices (upload_blend first)",
                 self.blend.name()
             ))),
         }
@@ -1574,12 +1580,13 @@ impl SkinPass {
                 NormalMode::Geometry => Error::MissingFeature {
                     device: self.device_name.clone(),
                     feature: "transformFeedback (VK_EXT_transform_feedback)",
-                    advice: "capture on the derivative-normal path instead (--normals derivatives)",
+                    advice:
+                        "capture on the derivative-normal path instead (NormalMode::Derivatives)",
                 },
                 NormalMode::Derivatives => Error::MissingFeature {
                     device: self.device_name.clone(),
                     feature: "vertexPipelineStoresAndAtomics",
-                    advice: "compare the CPU reference (vkskin skin without --gpu)",
+                    advice: "compare with the CPU reference (mesh::cpu_skin) instead",
                 },
             });
         }

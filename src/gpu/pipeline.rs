@@ -164,6 +164,26 @@ pub struct Attachments {
     pub view_mask: u32,
     /// The host's pipeline cache, or null.
     pub cache: vk::PipelineCache,
+    /// The fragment stage of the skinned and world-space pipelines.
+    pub shading: Shading,
+}
+
+/// What the pass's fragment stage does ([`super::PassOptions::shading`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Shading {
+    /// vkskin's clay (or joint-colour) lighting, `shaders/lit.frag`, and its checker ground.
+    #[default]
+    Clay,
+    /// The host's own fragment shader, SPIR-V (entry point `main`), in lit.frag's place: it
+    /// receives what lit.frag receives — location 0 `vec3` world position, location 1 `flat
+    /// uint` joint, and on the geometry-normal path location 2 `flat vec3` facet normal (from
+    /// flat.geom) — and may read the 128-byte push block (`shaders/common.glsl`'s `Push`). It
+    /// writes colour attachment 0. A shader that leaves an input unread makes validation warn
+    /// (`OutputNotConsumed`): declare every input of the path.
+    Host(Vec<u8>),
+    /// No fragment shader and no colour writes: only depth (a depth pre-pass, a shadow map).
+    DepthOnly,
 }
 
 impl Attachments {
@@ -178,6 +198,7 @@ impl Attachments {
             cull: options.cull,
             view_mask: options.view_mask,
             cache: options.pipeline_cache,
+            shading: options.shading.clone(),
         }
     }
 }
@@ -240,7 +261,7 @@ pub enum CaptureKind {
 pub(crate) fn shader_module(device: &ash::Device, spv: &[u8]) -> Result<vk::ShaderModule> {
     // read_spv copies into u32s, so the embedded bytes need no particular alignment.
     let code = ash::util::read_spv(&mut Cursor::new(spv))
-        .map_err(|e| Error::Usage(format!("embedded SPIR-V is malformed: {e}")))?;
+        .map_err(|e| Error::Usage(format!("SPIR-V is malformed: {e}")))?;
     let info = vk::ShaderModuleCreateInfo::default().code(&code);
     // SAFETY: code is SPIR-V produced by glslang in build.rs.
     unsafe { device.create_shader_module(&info, None) }.vk("vkCreateShaderModule")
@@ -410,6 +431,21 @@ impl Pipelines {
                     };
                     (vec![(S::FRAGMENT, frag)], capture_stages)
                 }
+            };
+            // The host's choice of fragment stage (the capture keeps lit.frag: with the
+            // rasterizer off it never runs).
+            let rest: Vec<_> = match &attachments.shading {
+                Shading::Clay => rest,
+                Shading::Host(spv) => {
+                    let host = module(spv)?;
+                    rest.into_iter()
+                        .map(|(s, m)| if s == S::FRAGMENT { (s, host) } else { (s, m) })
+                        .collect()
+                }
+                Shading::DepthOnly => rest
+                    .into_iter()
+                    .filter(|(s, _)| *s != S::FRAGMENT)
+                    .collect(),
             };
             let with = |v: vk::ShaderModule| {
                 let mut stages = vec![(S::VERTEX, v)];
@@ -667,13 +703,17 @@ pub(crate) fn graphics_pipeline(
         .depth_compare_op(attachments.depth_compare);
     // Attachment 0 is the pass's; the host's other colour attachments are left alone (a write
     // mask of 0), so a G-buffer or an ID target beside the picture keeps what the host drew.
+    // Depth only: no colour at all.
+    let depth_only = attachments.shading == Shading::DepthOnly;
     let blend_attachments: Vec<_> = (0..attachments.colors.len())
         .map(|i| {
-            vk::PipelineColorBlendAttachmentState::default().color_write_mask(if i == 0 {
-                vk::ColorComponentFlags::RGBA
-            } else {
-                vk::ColorComponentFlags::empty()
-            })
+            vk::PipelineColorBlendAttachmentState::default().color_write_mask(
+                if i == 0 && !depth_only {
+                    vk::ColorComponentFlags::RGBA
+                } else {
+                    vk::ColorComponentFlags::empty()
+                },
+            )
         })
         .collect();
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);

@@ -172,7 +172,11 @@ impl Target {
         let samples = match msaa {
             1 => vk::SampleCountFlags::TYPE_1,
             4 => vk::SampleCountFlags::TYPE_4,
-            n => return Err(Error::Usage(format!("--msaa must be 1 or 4, not {n}"))),
+            n => {
+                return Err(Error::Usage(format!(
+                    "the MSAA sample count must be 1 or 4, not {n}"
+                )))
+            }
         };
         let limits = &ctx.limits;
         if !(limits.framebuffer_color_sample_counts & limits.framebuffer_depth_sample_counts)
@@ -181,7 +185,7 @@ impl Target {
             return Err(Error::MissingFeature {
                 device: device_name,
                 feature: "4× multisampling of colour and depth",
-                advice: "use --msaa 1",
+                advice: "use one sample (no MSAA)",
             });
         }
         let format_ok = |format: vk::Format, needed: vk::FormatFeatureFlags| {
