@@ -32,29 +32,54 @@
 //!
 //! - **Vulkan 1.3** with `dynamicRendering` and `synchronization2` enabled
 //!   (`VkPhysicalDeviceVulkan13Features`): the pipelines are created for dynamic rendering
-//!   (`VkPipelineRenderingCreateInfo` with your colour and depth formats and sample count); there
-//!   is no render pass object.
-//! - A queue with **graphics**; the pass submits its one-time uploads to it and waits (so do not
-//!   submit to it from another thread during an `upload_*`/`set_*` call).
+//!   (`VkPipelineRenderingCreateInfo` with your colour, depth and stencil formats, sample count
+//!   and view mask); there is no render pass object.
+//! - A queue with **graphics**; the pass submits its one-time uploads to it (a staging copy)
+//!   with a fence of its own and waits for that fence only — never for the device — so do not
+//!   submit to the queue from another thread during an `upload_*`/`set_*` call. (That fence
+//!   also follows every earlier submission to the queue, so an upload does block the CPU until
+//!   the queue has drained: upload at load time, not every frame.)
 //! - **Memory**: device-local buffers for the mesh, host-visible (`CpuToGpu`) ones for the
 //!   palettes, through your allocator.
 //! - Optional, say in [`DeviceFeatures`] what you *enabled*:
 //!   - `geometryShader`: flat normals in a geometry stage; without it the same normals come from
 //!     screen-space derivatives in the fragment shader ([`NormalMode::Derivatives`]).
 //!   - `wideLines`: a 2-pixel bones overlay (1 pixel otherwise).
+//!   - `independentBlend`: for more than one colour attachment.
 //!   - `VK_EXT_transform_feedback` with `transformFeedback`: only for capture on the
-//!     geometry path (`vkskin skin --gpu`); `vertexPipelineStoresAndAtomics`: only for capture
-//!     on the derivative path.
+//!     geometry path; `vertexPipelineStoresAndAtomics`: only for capture on the derivative
+//!     path.
 //!   - `fullDrawIndexUint32`: for meshes whose index values exceed 2²⁴ − 1.
-//! - **Inside your rendering scope**: a colour attachment of the format you named (sRGB: the
-//!   shaders write linear light) and a depth attachment (depth test `LESS`, cleared to 1.0);
-//!   viewport and scissor are dynamic state that *you* set (a plain, y-down viewport: the
-//!   camera's projection already flips y). Back faces are culled for a closed, consistently
-//!   wound mesh and drawn (lit from behind) for any other. [`SkinPass::record`] binds its own pipelines,
-//!   descriptor sets, vertex and index buffers and push constants: rebind yours after it.
-//! - **Synchronisation**: before [`SkinPass::write_palette`] for frame slot `s`, the GPU must be
-//!   done with the last submission that used slot `s` (wait on that frame's fence). Host writes
-//!   before `vkQueueSubmit` are visible to it without a barrier.
+//! - **Your frame's render state**, named in [`PassOptions`] and checked against the device by
+//!   [`SkinPass::new`]: your colour formats (any count: the pass writes attachment 0 and leaves
+//!   the others' contents alone), depth and stencil formats (a depth-stencil format goes in
+//!   both), sample count, depth convention ([`DepthConvention`]: `LESS` against a 1.0 clear,
+//!   or reverse-Z `GREATER` against 0.0), cull mode (default: back faces culled for a closed,
+//!   consistently wound mesh, none for any other), view mask and pipeline cache; and the
+//!   fragment stage ([`Shading`]: vkskin's clay lighting, your own fragment shader, or depth
+//!   only). Viewport and scissor are dynamic state that *you* set (a plain, y-down viewport:
+//!   the view-projection flips y). [`SkinPass::record`] binds its own pipelines, descriptor
+//!   sets, vertex and index buffers and push constants (layouts:
+//!   [`SkinPass::pipeline_layout`], [`SkinPass::descriptor_set_layouts`]): rebind yours after
+//!   it.
+//! - **A view**: [`SkinPass::record_view`] takes your `clip_from_world` ([`View`]) and the
+//!   lights ([`Lighting`]); [`SkinPass::record`] takes them from vkskin's [`Camera`].
+//!
+//! # Synchronisation and lifetime: the host's fences decide
+//!
+//! - Before [`SkinPass::write_palette`] for frame slot `s`, the GPU must be done with the last
+//!   submission that used slot `s` (wait on that frame's fence). Host writes before
+//!   `vkQueueSubmit` are visible to it without a barrier.
+//! - One-time changes ([`SkinPass::upload_mesh`], [`SkinPass::upload_blend`],
+//!   [`SkinPass::set_ground`], [`SkinPass::set_bones`]) may come while frames are in flight:
+//!   the buffers they replace are *retired*, not destroyed (kajiya's way): each is freed when
+//!   every frame slot has been written again by `write_palette`, which you do only after
+//!   waiting that slot's fence — so no frame that could read it is still running. A new mesh's
+//!   palette sizes are applied the same way, slot by slot. Nothing in the pass calls
+//!   `vkDeviceWaitIdle`.
+//! - [`SkinPass::destroy`] does not wait either: call it after you waited for every frame that
+//!   used the pass (all your fences, or `vkDeviceWaitIdle` at teardown). A pass dropped
+//!   without `destroy` (on an error path) logs the leak at error level and never panics.
 
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -65,6 +90,9 @@ use super::buffer::{self, Buffer};
 use super::camera::{Camera, Ground};
 use super::context::Context;
 pub use super::pipeline::Shading;
+
+mod closed;
+mod options;
 use super::pipeline::{
     Attachments, CaptureKind, ColorMode, NormalMode, Pipelines, PushConstants, SkinnedPipelines,
     GROUND_JOINT, XFB_STRIDE,
@@ -75,6 +103,9 @@ use super::{
 use crate::mesh::blend::{self, BlendVertex};
 use crate::mesh::dualquat::{self, DualQuat};
 use crate::mesh::SkinVertex;
+pub(crate) use closed::closed_and_consistent;
+pub(crate) use options::check_render_state;
+pub use options::{DepthConvention, Lighting, PassOptions, View};
 
 pub use crate::mesh::blend::BlendMode;
 
@@ -152,199 +183,6 @@ impl<'a> PassDevice<'a> {
             },
         };
         (host, &mut ctx.allocator)
-    }
-}
-
-/// How to build a [`SkinPass`]: the render state of the host's frame (attachments, depth
-/// convention, culling, multiview, pipeline cache), its frames in flight, and vkskin's drawing
-/// options. Start from [`PassOptions::default`] (today's vkskin: one sRGB colour target, a
-/// `D32_SFLOAT` depth target tested `LESS` against a 1.0 clear, two frames in flight) and set
-/// what your frame differs in:
-///
-/// ```no_run
-/// # use ash::vk;
-/// let options = vkskin::gpu::PassOptions {
-///     color_formats: vec![vk::Format::B8G8R8A8_SRGB, vk::Format::R32_UINT],
-///     depth_format: vk::Format::D24_UNORM_S8_UINT,
-///     stencil_format: vk::Format::D24_UNORM_S8_UINT,
-///     depth: vkskin::gpu::DepthConvention::ReverseZ,
-///     ..Default::default()
-/// };
-/// ```
-///
-/// The struct is deliberately *not* `#[non_exhaustive]`: that would forbid the
-/// `..Default::default()` form outside vkskin, the way hosts write options. A new field comes
-/// with a default that keeps today's behaviour.
-#[derive(Clone, Debug)]
-pub struct PassOptions {
-    /// One format per colour attachment of the host's rendering scope, in order (sRGB
-    /// recommended for attachment 0: the shaders write linear light). The pass draws into
-    /// attachment 0 only: every other attachment's colour write mask is 0, so it keeps what the
-    /// host drew. At least one.
-    pub color_formats: Vec<vk::Format>,
-    /// The depth attachment's format (`UNDEFINED`: the scope has none, and nothing is
-    /// depth-tested). A depth-stencil format (`D24_UNORM_S8_UINT`, `D32_SFLOAT_S8_UINT`) goes
-    /// here *and* in `stencil_format` when the scope has the stencil aspect attached too.
-    pub depth_format: vk::Format,
-    /// The stencil attachment's format, `UNDEFINED` (the default) when the scope has none. The
-    /// pass never tests or writes stencil; the pipelines must only name the format, or every
-    /// draw in a scope with a stencil attachment is invalid
-    /// (`VUID-vkCmdDrawIndexed-pStencilAttachment-06182`).
-    pub stencil_format: vk::Format,
-    /// How depth is compared and cleared: [`DepthConvention::Standard`] (`LESS`, clear 1.0) or
-    /// [`DepthConvention::ReverseZ`] (`GREATER`, clear 0.0). [`Camera`] follows it.
-    pub depth: DepthConvention,
-    /// `None` (the default): vkskin's rule, back faces culled for a closed, consistently wound
-    /// mesh and none for any other. `Some(mode)`: that cull mode for every triangle the pass
-    /// draws (counter-clockwise triangles are front faces).
-    pub cull: Option<vk::CullModeFlags>,
-    /// `VkPipelineRenderingCreateInfo::viewMask` for multiview rendering (the device's
-    /// `multiview` feature must be on); 0, the default, for none. Every view sees the same
-    /// `clip_from_world`.
-    pub view_mask: u32,
-    /// The host's `VkPipelineCache`, used for every pipeline the pass makes (null: none). The
-    /// host keeps it alive while the pass is built and while [`SkinPass::upload_blend`] runs
-    /// (the blended pipelines are made then), and does not use it from another thread then.
-    pub pipeline_cache: vk::PipelineCache,
-    /// The attachments' sample count.
-    pub samples: vk::SampleCountFlags,
-    /// How many frame slots (palettes) to keep: the caller's frames in flight (1 to 64).
-    pub frames_in_flight: usize,
-    /// `None`: geometry-shader normals where the device has geometry shaders, else derivatives.
-    pub normals: Option<NormalMode>,
-    /// Clay or joint colours (a push constant; [`SkinPass::set_color_mode`] changes it later).
-    pub color: ColorMode,
-    /// Who moves the vertices.
-    pub skinning: Skinning,
-    /// The fragment stage: vkskin's clay lighting (the default), the host's own fragment
-    /// shader, or depth only. The crowd pass always shades clay (it takes only `DepthOnly`'s
-    /// "no colour writes").
-    pub shading: Shading,
-}
-
-impl Default for PassOptions {
-    /// One `R8G8B8A8_SRGB` colour and one `D32_SFLOAT` depth attachment, one sample, standard
-    /// depth, the closed-mesh culling rule, no multiview, no cache, two frames in flight,
-    /// automatic normals, clay, GPU skinning.
-    fn default() -> Self {
-        PassOptions {
-            color_formats: vec![vk::Format::R8G8B8A8_SRGB],
-            depth_format: vk::Format::D32_SFLOAT,
-            stencil_format: vk::Format::UNDEFINED,
-            depth: DepthConvention::Standard,
-            cull: None,
-            view_mask: 0,
-            pipeline_cache: vk::PipelineCache::null(),
-            samples: vk::SampleCountFlags::TYPE_1,
-            frames_in_flight: 2,
-            normals: None,
-            color: ColorMode::Clay,
-            skinning: Skinning::Gpu,
-            shading: Shading::Clay,
-        }
-    }
-}
-
-/// How the host's frame compares and clears depth. The pass's pipelines use the compare op;
-/// the host clears its depth attachment to [`DepthConvention::clear_depth`]; a view-projection
-/// made by [`Camera`] follows it ([`Camera::clip_from_world_for`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum DepthConvention {
-    /// Near is 0, far is 1: `LESS`, cleared to 1.0 (vkskin's own harnesses).
-    #[default]
-    Standard,
-    /// Reverse-Z, near is 1, far is 0: `GREATER`, cleared to 0.0. With a floating-point depth
-    /// buffer it spreads precision evenly over distance (floats are densest near 0, where the
-    /// far distances land).
-    ReverseZ,
-}
-
-impl DepthConvention {
-    /// The depth test's compare op.
-    pub fn compare_op(self) -> vk::CompareOp {
-        match self {
-            DepthConvention::Standard => vk::CompareOp::LESS,
-            DepthConvention::ReverseZ => vk::CompareOp::GREATER,
-        }
-    }
-
-    /// The value the host clears its depth attachment to.
-    pub fn clear_depth(self) -> f32 {
-        match self {
-            DepthConvention::Standard => 1.0,
-            DepthConvention::ReverseZ => 0.0,
-        }
-    }
-
-    /// `clip_from_world` (made for 0..1 depth, near at 0) turned to this convention: for
-    /// reverse-Z, z' = w − z, which puts near at 1 and far at 0 and leaves x, y and w (so the
-    /// picture) exactly as they were.
-    pub fn convert(self, clip_from_world: Mat4) -> Mat4 {
-        match self {
-            DepthConvention::Standard => clip_from_world,
-            DepthConvention::ReverseZ => {
-                let flip = Mat4::from_cols(
-                    glam::Vec4::X,
-                    glam::Vec4::Y,
-                    glam::Vec4::new(0.0, 0.0, -1.0, 0.0),
-                    glam::Vec4::new(0.0, 0.0, 1.0, 1.0),
-                );
-                flip * clip_from_world
-            }
-        }
-    }
-}
-
-/// The view the pass draws with: what [`SkinPass::record_view`] takes instead of a
-/// [`Camera`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct View {
-    /// clip_from_world = clip_from_view × view_from_world, in the host's depth convention
-    /// and Vulkan's y-down clip space.
-    pub clip_from_world: Mat4,
-    /// The world's up axis (unit): the clay shading's sky-to-ground hemisphere light.
-    pub up: Vec3,
-}
-
-/// The lights of vkskin's clay shading (`shaders/lit.frag`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Lighting {
-    /// Unit direction towards the key light, world space.
-    pub key: Vec3,
-    /// The key light's strength (0.9 in vkskin's harnesses).
-    pub key_strength: f32,
-    /// Unit direction towards the fill light, world space.
-    pub fill: Vec3,
-    /// The fill light's strength (0.25).
-    pub fill_strength: f32,
-    /// Light from everywhere (0.12).
-    pub ambient: f32,
-}
-
-impl Camera {
-    /// The camera's view for [`SkinPass::record_view`], its projection turned to `depth`.
-    pub fn view_for(&self, depth: DepthConvention) -> View {
-        View {
-            clip_from_world: self.clip_from_world_for(depth),
-            up: self.up,
-        }
-    }
-
-    /// [`Camera::clip_from_world`] in the depth convention `depth`.
-    pub fn clip_from_world_for(&self, depth: DepthConvention) -> Mat4 {
-        depth.convert(self.clip_from_world())
-    }
-
-    /// The camera's key and fill lights with vkskin's strengths.
-    pub fn lighting(&self) -> Lighting {
-        Lighting {
-            key: self.key_light,
-            key_strength: 0.9,
-            fill: self.fill_light,
-            fill_strength: 0.25,
-            ambient: 0.12,
-        }
     }
 }
 
@@ -819,9 +657,9 @@ impl SkinPass {
 
     /// Uploads the mesh once: `vertices` in their joints' spaces (world space for
     /// `Skinning::Static`), `indices` three per counter-clockwise triangle, `joint_count` the
-    /// skeleton's size; sizes every palette for `joint_count` joints. Refuses more joints than
-    /// the device allows, joint or vertex indices out of range. A one-time step: waits for the
-    /// device first (`vkDeviceWaitIdle`), because it replaces buffers earlier frames read.
+    /// skeleton's size (each slot's palette is resized when the slot is next written). Refuses more joints than
+    /// the device allows, joint or vertex indices out of range. A one-time step that may come
+    /// while frames are in flight: the buffers it replaces are retired (see the module docs).
     pub fn upload_mesh(
         &mut self,
         allocator: &mut Allocator,
@@ -915,7 +753,7 @@ impl SkinPass {
     /// space with up to four weighted joints each (one per vertex of [`SkinPass::upload_mesh`],
     /// in the same order; the triangles are shared), and `joint_from_bind`, the inverse of every
     /// joint's bind-pose matrix (in the frame `write_palette`'s matrices are in). Makes the
-    /// blended modes' pipelines on first use. A one-time step: waits for the device. Refuses a
+    /// blended modes' pipelines on first use. A one-time step; what it replaces is retired. Refuses a
     /// joint index past the skeleton, a vertex count other than the mesh's, and weights that do
     /// not sum to 1 (`unorm16` codes summing to 65535).
     pub fn upload_blend(
@@ -1145,7 +983,7 @@ impl SkinPass {
     }
 
     /// Sets (or, with `None`, removes) the ground plane drawn under the figure. A one-time
-    /// upload: waits for the device.
+    /// upload; the old plane is retired.
     pub fn set_ground(&mut self, allocator: &mut Allocator, ground: Option<&Ground>) -> Result<()> {
         if self.ground.as_ref().map(|g| &g.1) == ground {
             return Ok(());
@@ -1165,7 +1003,7 @@ impl SkinPass {
 
     /// Uploads (or, with `None`, removes) the bones overlay: a line list, two points per bone,
     /// each a [`SkinVertex`] in its joint's space, skinned by the same joint palette as the mesh
-    /// (`Skinning::Gpu` only). A one-time upload: waits for the device. Shown with
+    /// (`Skinning::Gpu` only). A one-time upload; the old plane is retired. Shown with
     /// [`SkinPass::show_bones`].
     pub fn set_bones(
         &mut self,
@@ -1781,138 +1619,6 @@ impl SkinPass {
     }
 }
 
-/// Refuses a render state the device cannot draw with, before anything is made: a colour
-/// format it cannot render to, a depth or stencil format it cannot use as such, depth and
-/// stencil formats that differ (dynamic rendering draws both aspects from one image), no
-/// colour attachment, or a frame-slot count outside 1..=64.
-fn check_render_state(host: &PassDevice, options: &PassOptions, device: &str) -> Result<()> {
-    let unsupported = |format: vk::Format, usage: &'static str| Error::UnsupportedFormat {
-        device: device.to_owned(),
-        format: format!("{format:?}"),
-        usage,
-    };
-    let features = |format: vk::Format| {
-        // SAFETY: a query on the host's physical device.
-        unsafe {
-            host.instance
-                .get_physical_device_format_properties(host.physical_device, format)
-        }
-        .optimal_tiling_features
-    };
-    if options.color_formats.is_empty() {
-        return Err(Error::Usage(
-            "PassOptions::color_formats is empty: the pass draws into colour attachment 0".into(),
-        ));
-    }
-    if !(1..=64).contains(&options.frames_in_flight) {
-        return Err(Error::Usage(format!(
-            "{} frames in flight: the pass keeps 1 to 64 frame slots",
-            options.frames_in_flight
-        )));
-    }
-    if options.color_formats.len() > 1 && !host.features.independent_blend {
-        return Err(Error::MissingFeature {
-            device: device.to_owned(),
-            feature: "independentBlend",
-            advice: "enable it on the device (it leaves the other colour attachments unwritten) \
-                     or give the pass one colour format",
-        });
-    }
-    for &f in &options.color_formats {
-        if f == vk::Format::UNDEFINED
-            || !features(f).contains(vk::FormatFeatureFlags::COLOR_ATTACHMENT)
-        {
-            return Err(unsupported(f, "a colour attachment"));
-        }
-    }
-    let aspects = |f: vk::Format| match f {
-        vk::Format::D16_UNORM | vk::Format::X8_D24_UNORM_PACK32 | vk::Format::D32_SFLOAT => {
-            (true, false)
-        }
-        vk::Format::S8_UINT => (false, true),
-        vk::Format::D16_UNORM_S8_UINT
-        | vk::Format::D24_UNORM_S8_UINT
-        | vk::Format::D32_SFLOAT_S8_UINT => (true, true),
-        _ => (false, false),
-    };
-    let usable =
-        |f: vk::Format| features(f).contains(vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT);
-    let (depth, stencil) = (options.depth_format, options.stencil_format);
-    if depth != vk::Format::UNDEFINED && !(aspects(depth).0 && usable(depth)) {
-        return Err(unsupported(depth, "a depth attachment"));
-    }
-    if stencil != vk::Format::UNDEFINED && !(aspects(stencil).1 && usable(stencil)) {
-        return Err(unsupported(stencil, "a stencil attachment"));
-    }
-    if depth != vk::Format::UNDEFINED && stencil != vk::Format::UNDEFINED && depth != stencil {
-        return Err(Error::Usage(format!(
-            "depth format {depth:?} and stencil format {stencil:?} differ: with both, they are \
-             one depth-stencil image's format"
-        )));
-    }
-    Ok(())
-}
-
-/// Whether the triangles make a closed surface whose faces all turn the same way, so that from
-/// outside only front faces can be seen: every directed edge a→b of a triangle is matched by a
-/// b→a of another (as often), and no triangle repeats a corner. A lone triangle, an open mesh
-/// (a hole, a one-sided sheet), a flipped face or a zero-area triangle make it `false`.
-///
-/// The plain way to check it sorts the edges (`closed_and_consistent_by_sorting`, the test
-/// oracle); this one adds up a hash of every edge and of every reversed edge and compares the
-/// sums, one pass and no allocation, because it runs on every upload and a million-triangle
-/// mesh should not wait a second for it. The multisets are equal exactly when the sums are,
-/// except for a chance of 2⁻⁶⁴ per mesh that an open mesh's sums collide — and then it is only
-/// drawn one-sided, as every mesh was before.
-pub(crate) fn closed_and_consistent(indices: &[u32]) -> bool {
-    // SplitMix64's finaliser: a good 64-bit mix of an ordered pair of indices.
-    fn hash(a: u32, b: u32) -> u64 {
-        let mut z = ((a as u64) << 32 | b as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    if indices.is_empty() {
-        return false;
-    }
-    let (mut forward, mut backward) = (0u64, 0u64);
-    for t in indices.chunks_exact(3) {
-        let (a, b, c) = (t[0], t[1], t[2]);
-        if a == b || b == c || c == a {
-            return false;
-        }
-        forward = forward
-            .wrapping_add(hash(a, b))
-            .wrapping_add(hash(b, c))
-            .wrapping_add(hash(c, a));
-        backward = backward
-            .wrapping_add(hash(b, a))
-            .wrapping_add(hash(c, b))
-            .wrapping_add(hash(a, c));
-    }
-    forward == backward
-}
-
-/// [`closed_and_consistent`], the plain way: sort every directed edge and look each one's
-/// reverse up, counting both. The oracle the fast check is tested against.
-#[cfg(test)]
-fn closed_and_consistent_by_sorting(indices: &[u32]) -> bool {
-    if indices.is_empty() {
-        return false;
-    }
-    let mut edges: Vec<(u32, u32)> = Vec::new();
-    for t in indices.chunks_exact(3) {
-        if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
-            return false;
-        }
-        edges.extend([(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]);
-    }
-    let mut reversed: Vec<(u32, u32)> = edges.iter().map(|&(a, b)| (b, a)).collect();
-    edges.sort_unstable();
-    reversed.sort_unstable();
-    edges == reversed
-}
-
 /// The uploaded mesh, if `joints` has one matrix per joint of it. (A function of the field, not
 /// of the pass, so that the pass's other fields stay free to borrow.)
 fn mesh_for<'a>(mesh: &'a Option<Mesh>, joints: &[Mat4]) -> Result<&'a Mesh> {
@@ -1955,63 +1661,4 @@ fn point_set_at(device: &ash::Device, set: vk::DescriptorSet, joints: &Buffer) {
     // SAFETY: callers only rewrite a set the GPU is not reading (fresh, or its slot's last frame
     // is done).
     unsafe { device.update_descriptor_sets(&write, &[]) };
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{closed_and_consistent, closed_and_consistent_by_sorting};
-
-    fn both(indices: &[u32]) -> bool {
-        let fast = closed_and_consistent(indices);
-        assert_eq!(
-            fast,
-            closed_and_consistent_by_sorting(indices),
-            "{indices:?}"
-        );
-        fast
-    }
-
-    #[test]
-    fn a_closed_consistent_box_is_closed_and_a_triangle_or_a_flipped_face_is_not() {
-        let (_, box_indices) =
-            crate::gpu::testing::box_mesh(glam::Vec3::ZERO, glam::Vec3::ONE, 0, 0);
-        assert!(both(&box_indices));
-        assert!(!both(&[0, 1, 2]));
-        assert!(!both(&[]));
-        // One face turned round: its edges now run the same way as its neighbours'.
-        let mut flipped = box_indices.clone();
-        flipped.swap(0, 1);
-        assert!(!both(&flipped));
-        // A hole: one triangle left out.
-        assert!(!both(&box_indices[3..]));
-        // A zero-area triangle added (the arm mesh has one).
-        let mut degenerate = box_indices.clone();
-        degenerate.extend([0, 1, 1]);
-        assert!(!both(&degenerate));
-        // Two boxes, one drawn twice: still closed, each edge matched as often.
-        let mut twice = box_indices.clone();
-        twice.extend(&box_indices);
-        assert!(both(&twice));
-    }
-
-    #[test]
-    fn the_hashed_check_agrees_with_sorting_on_damaged_boxes() {
-        let (_, base) = crate::gpu::testing::box_mesh(glam::Vec3::ZERO, glam::Vec3::ONE, 0, 0);
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for _ in 0..2000 {
-            let mut indices = base.clone();
-            // Change one to three indices to something else in 0..9 (8 corners and a stranger).
-            for _ in 0..=next() % 3 {
-                let i = (next() % indices.len() as u64) as usize;
-                indices[i] = (next() % 9) as u32;
-            }
-            both(&indices);
-        }
-    }
 }
