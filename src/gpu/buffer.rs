@@ -15,7 +15,7 @@ use gpu_allocator::MemoryLocation;
 use super::{as_bytes, Error, MustDestroy, Plain, Result, VkResultExt};
 
 /// A `VkBuffer` bound to its own allocation. Destroy it with [`Buffer::destroy`]; one dropped
-/// without it is reported (see [`super::MustDestroy`]).
+/// without it is reported (an error in the log, never a panic).
 pub struct Buffer {
     buffer: vk::Buffer,
     allocation: Allocation,

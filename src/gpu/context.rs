@@ -84,7 +84,7 @@ pub struct Features {
 }
 
 /// The instance, the device and the allocator. Built by [`Context::new`], torn down by
-/// [`Context::destroy`]; a context dropped without it is reported (see [`super::MustDestroy`]).
+/// [`Context::destroy`]; a context dropped without it is reported (an error in the log, never a panic).
 ///
 /// Fields are read through accessors: they hold the invariants teardown relies on (the
 /// allocator before the device, the device before the instance). `device` and `allocator`

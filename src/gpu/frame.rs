@@ -65,7 +65,7 @@ pub struct Pending {
 }
 
 /// The resources of one frame in flight. Destroy with [`Frame::destroy`]; one dropped without
-/// it is reported (see [`super::MustDestroy`]).
+/// it is reported (an error in the log, never a panic).
 pub struct Frame {
     readback: Buffer,
     command_buffer: vk::CommandBuffer,

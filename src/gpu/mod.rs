@@ -19,7 +19,7 @@
 //! - [`window`]: a window's swapchain: acquire, blit the picture onto the image, present,
 //!   recreate on resize.
 //! - [`camera`]: pure glam, a three-quarter view that frames a box, and the ground under it.
-//! - [`testing`]: a warning-counting logger and a two-joint arm, for GPU tests.
+//! - `testing` (feature `testing`): a warning-counting logger and a two-joint arm, for GPU tests.
 //!
 //! ```no_run
 //! use vkskin::gpu::{Camera, Renderer, RendererOptions};

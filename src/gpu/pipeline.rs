@@ -7,7 +7,7 @@
 //! pipeline with its capture variants and the rasterizer off) and *bones* (skin.vert → bone.frag
 //! as a line list drawn over everything: the skeleton overlay, skinned by the same joint
 //! palette as the mesh). For the blended modes (linear and dual quaternion, made the first time
-//! a mesh is uploaded for them: [`Pipelines::ensure_blend`]) the same four, with blend.vert and
+//! a mesh is uploaded for them: `Pipelines::ensure_blend`) the same four, with blend.vert and
 //! the 28-byte [`crate::mesh::blend::BlendVertex`] as the vertex stage and its input.
 //! `VkShaderModule`s live only while the pipelines are created.
 //!
@@ -204,7 +204,7 @@ impl Attachments {
 }
 
 /// The layouts and pipelines. Destroy with [`Pipelines::destroy`]; pipelines dropped without
-/// it are reported (see [`super::MustDestroy`]).
+/// it are reported (an error in the log, never a panic).
 pub struct Pipelines {
     /// Set 0: binding 0, the joint palette (storage buffer, vertex stage).
     pub(crate) joints_layout: vk::DescriptorSetLayout,

@@ -24,7 +24,7 @@ pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 pub const CLEAR_COLOR: [f32; 4] = [0.16, 0.19, 0.24, 1.0];
 
 /// An image, its view and its memory. Destroyed by its [`Target`]; one dropped without that is
-/// reported (see [`super::MustDestroy`]).
+/// reported (an error in the log, never a panic).
 pub struct Image {
     image: vk::Image,
     view: vk::ImageView,
