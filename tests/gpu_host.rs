@@ -387,3 +387,25 @@ fn the_hosts_fragment_shader_replaces_the_clay_lighting() {
         "every pixel the arm covers is the host's cyan"
     );
 }
+
+#[test]
+fn the_hosts_cull_mode_replaces_the_closed_mesh_rule() {
+    let _one = lock();
+    // The arm is not closed (it has a zero-area triangle), so vkskin's rule draws it two-sided:
+    // naming NONE gives the same picture, and culling both faces leaves nothing.
+    let (rule, messages) = draw_arm(PassOptions::default());
+    assert_eq!(messages, 0, "validation messages");
+    let (none, messages) = draw_arm(PassOptions {
+        cull: Some(vk::CullModeFlags::NONE),
+        ..PassOptions::default()
+    });
+    assert_eq!(messages, 0, "validation messages");
+    assert!(drawn(&rule) > 100);
+    assert_eq!(rule, none, "NONE is what the rule chose for an open mesh");
+    let (both, messages) = draw_arm(PassOptions {
+        cull: Some(vk::CullModeFlags::FRONT_AND_BACK),
+        ..PassOptions::default()
+    });
+    assert_eq!(messages, 0, "validation messages");
+    assert_eq!(drawn(&both), 0, "culling both faces still drew the arm");
+}
