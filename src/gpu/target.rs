@@ -24,7 +24,7 @@ pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 pub const CLEAR_COLOR: [f32; 4] = [0.16, 0.19, 0.24, 1.0];
 
 /// An image, its view and its memory. Destroyed by its [`Target`]; one dropped without that is
-/// reported (see [`super::MustDestroy`]).
+/// reported (an error in the log, never a panic).
 pub struct Image {
     image: vk::Image,
     view: vk::ImageView,
@@ -172,7 +172,11 @@ impl Target {
         let samples = match msaa {
             1 => vk::SampleCountFlags::TYPE_1,
             4 => vk::SampleCountFlags::TYPE_4,
-            n => return Err(Error::Usage(format!("--msaa must be 1 or 4, not {n}"))),
+            n => {
+                return Err(Error::Usage(format!(
+                    "the MSAA sample count must be 1 or 4, not {n}"
+                )))
+            }
         };
         let limits = &ctx.limits;
         if !(limits.framebuffer_color_sample_counts & limits.framebuffer_depth_sample_counts)
@@ -181,7 +185,7 @@ impl Target {
             return Err(Error::MissingFeature {
                 device: device_name,
                 feature: "4× multisampling of colour and depth",
-                advice: "use --msaa 1",
+                advice: "use one sample (no MSAA)",
             });
         }
         let format_ok = |format: vk::Format, needed: vk::FormatFeatureFlags| {

@@ -32,29 +32,54 @@
 //!
 //! - **Vulkan 1.3** with `dynamicRendering` and `synchronization2` enabled
 //!   (`VkPhysicalDeviceVulkan13Features`): the pipelines are created for dynamic rendering
-//!   (`VkPipelineRenderingCreateInfo` with your colour and depth formats and sample count); there
-//!   is no render pass object.
-//! - A queue with **graphics**; the pass submits its one-time uploads to it and waits (so do not
-//!   submit to it from another thread during an `upload_*`/`set_*` call).
+//!   (`VkPipelineRenderingCreateInfo` with your colour, depth and stencil formats, sample count
+//!   and view mask); there is no render pass object.
+//! - A queue with **graphics**; the pass submits its one-time uploads to it (a staging copy)
+//!   with a fence of its own and waits for that fence only — never for the device — so do not
+//!   submit to the queue from another thread during an `upload_*`/`set_*` call. (That fence
+//!   also follows every earlier submission to the queue, so an upload does block the CPU until
+//!   the queue has drained: upload at load time, not every frame.)
 //! - **Memory**: device-local buffers for the mesh, host-visible (`CpuToGpu`) ones for the
 //!   palettes, through your allocator.
 //! - Optional, say in [`DeviceFeatures`] what you *enabled*:
 //!   - `geometryShader`: flat normals in a geometry stage; without it the same normals come from
 //!     screen-space derivatives in the fragment shader ([`NormalMode::Derivatives`]).
 //!   - `wideLines`: a 2-pixel bones overlay (1 pixel otherwise).
+//!   - `independentBlend`: for more than one colour attachment.
 //!   - `VK_EXT_transform_feedback` with `transformFeedback`: only for capture on the
-//!     geometry path (`vkskin skin --gpu`); `vertexPipelineStoresAndAtomics`: only for capture
-//!     on the derivative path.
+//!     geometry path; `vertexPipelineStoresAndAtomics`: only for capture on the derivative
+//!     path.
 //!   - `fullDrawIndexUint32`: for meshes whose index values exceed 2²⁴ − 1.
-//! - **Inside your rendering scope**: a colour attachment of the format you named (sRGB: the
-//!   shaders write linear light) and a depth attachment (depth test `LESS`, cleared to 1.0);
-//!   viewport and scissor are dynamic state that *you* set (a plain, y-down viewport: the
-//!   camera's projection already flips y). Back faces are culled for a closed, consistently
-//!   wound mesh and drawn (lit from behind) for any other. [`SkinPass::record`] binds its own pipelines,
-//!   descriptor sets, vertex and index buffers and push constants: rebind yours after it.
-//! - **Synchronisation**: before [`SkinPass::write_palette`] for frame slot `s`, the GPU must be
-//!   done with the last submission that used slot `s` (wait on that frame's fence). Host writes
-//!   before `vkQueueSubmit` are visible to it without a barrier.
+//! - **Your frame's render state**, named in [`PassOptions`] and checked against the device by
+//!   [`SkinPass::new`]: your colour formats (any count: the pass writes attachment 0 and leaves
+//!   the others' contents alone), depth and stencil formats (a depth-stencil format goes in
+//!   both), sample count, depth convention ([`DepthConvention`]: `LESS` against a 1.0 clear,
+//!   or reverse-Z `GREATER` against 0.0), cull mode (default: back faces culled for a closed,
+//!   consistently wound mesh, none for any other), view mask and pipeline cache; and the
+//!   fragment stage ([`Shading`]: vkskin's clay lighting, your own fragment shader, or depth
+//!   only). Viewport and scissor are dynamic state that *you* set (a plain, y-down viewport:
+//!   the view-projection flips y). [`SkinPass::record`] binds its own pipelines, descriptor
+//!   sets, vertex and index buffers and push constants (layouts:
+//!   [`SkinPass::pipeline_layout`], [`SkinPass::descriptor_set_layouts`]): rebind yours after
+//!   it.
+//! - **A view**: [`SkinPass::record_view`] takes your `clip_from_world` ([`View`]) and the
+//!   lights ([`Lighting`]); [`SkinPass::record`] takes them from vkskin's [`Camera`].
+//!
+//! # Synchronisation and lifetime: the host's fences decide
+//!
+//! - Before [`SkinPass::write_palette`] for frame slot `s`, the GPU must be done with the last
+//!   submission that used slot `s` (wait on that frame's fence). Host writes before
+//!   `vkQueueSubmit` are visible to it without a barrier.
+//! - One-time changes ([`SkinPass::upload_mesh`], [`SkinPass::upload_blend`],
+//!   [`SkinPass::set_ground`], [`SkinPass::set_bones`]) may come while frames are in flight:
+//!   the buffers they replace are *retired*, not destroyed (kajiya's way): each is freed when
+//!   every frame slot has been written again by `write_palette`, which you do only after
+//!   waiting that slot's fence — so no frame that could read it is still running. A new mesh's
+//!   palette sizes are applied the same way, slot by slot. Nothing in the pass calls
+//!   `vkDeviceWaitIdle`.
+//! - [`SkinPass::destroy`] does not wait either: call it after you waited for every frame that
+//!   used the pass (all your fences, or `vkDeviceWaitIdle` at teardown). A pass dropped
+//!   without `destroy` (on an error path) logs the leak at error level and never panics.
 
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -64,6 +89,10 @@ use gpu_allocator::MemoryLocation;
 use super::buffer::{self, Buffer};
 use super::camera::{Camera, Ground};
 use super::context::Context;
+pub use super::pipeline::Shading;
+
+mod closed;
+mod options;
 use super::pipeline::{
     Attachments, CaptureKind, ColorMode, NormalMode, Pipelines, PushConstants, SkinnedPipelines,
     GROUND_JOINT, XFB_STRIDE,
@@ -74,11 +103,15 @@ use super::{
 use crate::mesh::blend::{self, BlendVertex};
 use crate::mesh::dualquat::{self, DualQuat};
 use crate::mesh::SkinVertex;
+pub(crate) use closed::closed_and_consistent;
+pub(crate) use options::check_render_state;
+pub use options::{DepthConvention, Lighting, PassOptions, View};
 
 pub use crate::mesh::blend::BlendMode;
 
 /// Who moves the vertices each frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Skinning {
     /// The vertex shader: joint-space vertices uploaded once, joints × 64 bytes per frame.
     #[default]
@@ -87,20 +120,16 @@ pub enum Skinning {
     /// each); the GPU draws them as they are. For comparison (`--skinning cpu`).
     Cpu,
     /// The vertices given to `upload_mesh` are already world positions; nothing is written per
-    /// frame and the joints passed to `submit_frame` are ignored (the "static" benchmark;
-    /// only with the `bench` feature).
-    #[cfg(feature = "bench")]
+    /// frame and the joints passed to `write_palette` are ignored: the benchmark's baseline
+    /// (what drawing costs with no skinning at all). Always present, so that turning on the
+    /// `bench` feature adds no variant (features stay additive).
     Static,
 }
 
 impl Skinning {
     /// Whether the uploaded vertices are already world positions (the benchmark's static path).
     fn is_static(self) -> bool {
-        #[cfg(feature = "bench")]
-        if self == Skinning::Static {
-            return true;
-        }
-        false
+        self == Skinning::Static
     }
 }
 
@@ -115,6 +144,10 @@ pub struct DeviceFeatures {
     pub vertex_stores: bool,
     /// `wideLines`.
     pub wide_lines: bool,
+    /// `independentBlend`: needed for more than one colour attachment, since the pass writes
+    /// attachment 0 and gives the others a colour write mask of 0 (without the feature every
+    /// attachment's blend state must be the same).
+    pub independent_blend: bool,
 }
 
 /// The host's Vulkan objects the pass is created from. The pass keeps a clone of the device's
@@ -145,28 +178,12 @@ impl<'a> PassDevice<'a> {
                 transform_feedback: ctx.features.transform_feedback,
                 vertex_stores: ctx.features.vertex_stores,
                 wide_lines: ctx.features.wide_lines,
+                // vkskin's own harnesses draw into one colour attachment.
+                independent_blend: false,
             },
         };
         (host, &mut ctx.allocator)
     }
-}
-
-/// How to build a [`SkinPass`]: the caller's attachments, its frames in flight, and vkskin's
-/// drawing options.
-#[derive(Clone, Copy, Debug)]
-pub struct PassOptions {
-    /// The colour attachment's format (sRGB recommended: the shaders write linear light).
-    pub color_format: vk::Format,
-    /// The depth attachment's format.
-    pub depth_format: vk::Format,
-    /// The attachments' sample count.
-    pub samples: vk::SampleCountFlags,
-    /// How many frame slots (palettes) to keep: the caller's frames in flight.
-    pub frames_in_flight: usize,
-    /// `None`: geometry-shader normals where the device has geometry shaders, else derivatives.
-    pub normals: Option<NormalMode>,
-    pub color: ColorMode,
-    pub skinning: Skinning,
 }
 
 /// A draw: a pipeline, the sets it reads, and an indexed mesh.
@@ -229,21 +246,36 @@ pub(crate) fn push_constants(
     }
 }
 
-/// The push constants for `camera`: its matrix and lights, the colour mode, the ground's
-/// checker cell (`shaders/common.glsl`'s `Push`); the crowd fields 0.
-pub(crate) fn camera_push(camera: &Camera, color: ColorMode, cell: f32) -> PushConstants {
+/// The push constants for `view` and `lights`, the colour mode and the ground's checker cell
+/// (`shaders/common.glsl`'s `Push`); the crowd fields 0.
+pub(crate) fn view_push(
+    view: &View,
+    lights: &Lighting,
+    color: ColorMode,
+    cell: f32,
+) -> PushConstants {
     PushConstants {
-        clip_from_world: camera.clip_from_world().to_cols_array(),
-        key_light: camera.key_light.extend(0.9).to_array(),
-        fill_light: camera.fill_light.extend(0.25).to_array(),
-        up_cell: camera.up.extend(cell).to_array(),
-        ambient: 0.12,
+        clip_from_world: view.clip_from_world.to_cols_array(),
+        key_light: lights.key.extend(lights.key_strength).to_array(),
+        fill_light: lights.fill.extend(lights.fill_strength).to_array(),
+        up_cell: view.up.extend(cell).to_array(),
+        ambient: lights.ambient,
         color_mode: match color {
             ColorMode::Clay => 0,
             ColorMode::Joints => 1,
         },
         crowd: [0; 2],
     }
+}
+
+/// A buffer a one-time change replaced while frames in flight may still read it: kept until
+/// every frame slot has been written again ([`SkinPass::write_palette`]), which the host does
+/// only after waiting that slot's fence, so by then no submitted frame can use it (kajiya's
+/// way of retiring a resource after its frame, instead of idling the device).
+struct Retired {
+    buffer: Buffer,
+    /// Bit `s` set: slot `s` has not been written since the buffer was retired.
+    slots_left: u64,
 }
 
 /// One frame slot's per-frame memory.
@@ -258,6 +290,10 @@ struct Palette {
     /// The mode the palette was last written for: drawing it in another is an error, not a
     /// picture of matrices read as dual quaternions.
     written: Option<BlendMode>,
+    /// What the uploaded mesh needs of this slot: joints, and (CPU skinning) vertices. An
+    /// upload only records it; the slot's buffers are remade to fit when the slot is next
+    /// written, after the host waited its fence, so no frame in flight loses its palette.
+    wanted: (usize, Option<usize>),
 }
 
 /// An indexed mesh in device-local memory.
@@ -320,7 +356,7 @@ pub(crate) struct CaptureSpec {
 }
 
 /// The skinning pass. Build with [`SkinPass::new`], end with [`SkinPass::destroy`] (a pass
-/// dropped without it is reported: an error log, and a panic in debug builds).
+/// dropped without it is reported as a leak in the log, at error level; it never panics).
 pub struct SkinPass {
     device: ash::Device,
     queue: vk::Queue,
@@ -353,6 +389,10 @@ pub struct SkinPass {
     linear_scratch: Vec<Mat4>,
     dualquat_scratch: Vec<DualQuat>,
     blend_positions: Vec<Vec3>,
+    /// Buffers replaced by one-time changes, kept until no frame in flight can read them.
+    garbage: Vec<Retired>,
+    /// The host's depth convention: [`SkinPass::record`]'s camera follows it.
+    depth: DepthConvention,
     guard: MustDestroy,
 }
 
@@ -374,13 +414,14 @@ impl SkinPass {
             .device_name_as_c_str()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|_| "the device".into());
+        check_render_state(host, options, &device_name)?;
         let features = host.features;
         let normals = match options.normals {
             Some(NormalMode::Geometry) if !features.geometry_shader => {
                 return Err(Error::MissingFeature {
                     device: device_name,
                     feature: "geometryShader",
-                    advice: "use the derivative-normal path (--normals derivatives)",
+                    advice: "use the derivative-normal path (NormalMode::Derivatives)",
                 });
             }
             Some(mode) => mode,
@@ -411,11 +452,7 @@ impl SkinPass {
             NormalMode::Derivatives if features.vertex_stores => Some(CaptureKind::VertexStores),
             _ => None,
         };
-        let attachments = Attachments {
-            color: options.color_format,
-            depth: options.depth_format,
-            samples: options.samples,
-        };
+        let attachments = Attachments::from_options(options);
         let line_width = if features.wide_lines { 2.0 } else { 1.0 };
         let device = host.device;
         let pipelines = Pipelines::new(device, attachments, normals, capture, line_width)?;
@@ -447,6 +484,8 @@ impl SkinPass {
             linear_scratch: Vec::new(),
             dualquat_scratch: Vec::new(),
             blend_positions: Vec::new(),
+            garbage: Vec::new(),
+            depth: options.depth,
             guard: MustDestroy::new("SkinPass"),
         };
         match pass.create_objects(host.queue_family, allocator, options.frames_in_flight) {
@@ -512,6 +551,7 @@ impl SkinPass {
                 set,
                 world_vertices: None,
                 written: None,
+                wanted: (1, None),
             });
         }
         Ok(())
@@ -565,17 +605,61 @@ impl SkinPass {
         }
     }
 
-    /// Waits for the device to go idle: one-time changes replace buffers frames may still read.
-    fn idle(&self) -> Result<()> {
-        // SAFETY: no preconditions.
-        unsafe { self.device.device_wait_idle() }.vk("vkDeviceWaitIdle")
+    /// Keeps `buffer`, which frames in flight may still read, until every slot was written
+    /// again (see [`Retired`]): a one-time change never waits for the device.
+    fn retire(&mut self, buffer: Buffer) {
+        let slots = self.palettes.len();
+        let slots_left = if slots >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << slots) - 1
+        };
+        self.garbage.push(Retired { buffer, slots_left });
+    }
+
+    fn retire_uploaded(&mut self, uploaded: Uploaded) {
+        self.retire(uploaded.indices);
+        self.retire(uploaded.vertices);
+    }
+
+    fn retire_mesh(&mut self, mesh: Mesh) {
+        if let Some(b) = mesh.blend {
+            self.retire(b.vertices);
+        }
+        self.retire_uploaded(mesh.gpu);
+    }
+
+    /// The host waited slot `slot`'s fence and is about to write it: what was retired before
+    /// every slot came round again is freed now, and the slot's palette (and CPU-skinned
+    /// vertex buffer) is remade if the uploaded mesh needs another size. Nothing the GPU may
+    /// still read is touched: the slot's own last frame is done, and retired buffers go only
+    /// once every slot's last frame since they were retired is.
+    fn begin_slot(&mut self, allocator: &mut Allocator, slot: usize) -> Result<()> {
+        let slots = self.palettes.len();
+        if slot >= slots {
+            return Err(Error::Usage(format!(
+                "frame slot {slot}, but the pass has {slots} slots"
+            )));
+        }
+        let bit = 1u64 << slot;
+        let mut kept = Vec::with_capacity(self.garbage.len());
+        for mut r in std::mem::take(&mut self.garbage) {
+            r.slots_left &= !bit;
+            if r.slots_left == 0 {
+                r.buffer.destroy(&self.device, allocator);
+            } else {
+                kept.push(r);
+            }
+        }
+        self.garbage = kept;
+        self.resize_palette(allocator, slot)
     }
 
     /// Uploads the mesh once: `vertices` in their joints' spaces (world space for
     /// `Skinning::Static`), `indices` three per counter-clockwise triangle, `joint_count` the
-    /// skeleton's size; sizes every palette for `joint_count` joints. Refuses more joints than
-    /// the device allows, joint or vertex indices out of range. A one-time step: waits for the
-    /// device first (`vkDeviceWaitIdle`), because it replaces buffers earlier frames read.
+    /// skeleton's size (each slot's palette is resized when the slot is next written). Refuses more joints than
+    /// the device allows, joint or vertex indices out of range. A one-time step that may come
+    /// while frames are in flight: the buffers it replaces are retired (see the module docs).
     pub fn upload_mesh(
         &mut self,
         allocator: &mut Allocator,
@@ -626,14 +710,16 @@ impl SkinPass {
             return Err(Error::InvalidMesh("more than 2³² indices".into()));
         }
 
-        self.idle()?;
+        // POI: the joint-space vertices go to device-local memory once; frames never touch them.
+        let gpu = self.upload_pair(allocator, "mesh", vertices, indices)?;
+        // The old mesh may still be read by frames in flight: retired, not destroyed.
         if let Some(old) = self.mesh.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_mesh(old);
         }
         // A new mesh drops the old one's blended vertices: back to rigid until upload_blend.
         self.blend = BlendMode::Rigid;
         if let Some(old) = self.blend_bones.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         // An overlay made for another skeleton would read past the new palette: it goes.
         if self
@@ -641,14 +727,14 @@ impl SkinPass {
             .iter()
             .any(|v| v.joint as usize >= joint_count)
         {
-            self.drop_bones(allocator);
+            self.drop_bones();
         }
+        // Every palette is stale, and is remade to the new size when its slot is next written.
         let cpu_vertices = (self.skinning == Skinning::Cpu).then_some(vertices.len());
-        for slot in 0..self.palettes.len() {
-            self.resize_palette(allocator, slot, joint_count, cpu_vertices)?;
+        for p in &mut self.palettes {
+            p.written = None;
+            p.wanted = (joint_count, cpu_vertices);
         }
-        // POI: the joint-space vertices go to device-local memory once; frames never touch them.
-        let gpu = self.upload_pair(allocator, "mesh", vertices, indices)?;
         self.mesh = Some(Mesh {
             gpu,
             joint_count,
@@ -667,7 +753,7 @@ impl SkinPass {
     /// space with up to four weighted joints each (one per vertex of [`SkinPass::upload_mesh`],
     /// in the same order; the triangles are shared), and `joint_from_bind`, the inverse of every
     /// joint's bind-pose matrix (in the frame `write_palette`'s matrices are in). Makes the
-    /// blended modes' pipelines on first use. A one-time step: waits for the device. Refuses a
+    /// blended modes' pipelines on first use. A one-time step; what it replaces is retired. Refuses a
     /// joint index past the skeleton, a vertex count other than the mesh's, and weights that do
     /// not sum to 1 (`unorm16` codes summing to 65535).
     pub fn upload_blend(
@@ -722,15 +808,14 @@ impl SkinPass {
             .ensure_blend(&self.device, BlendMode::Linear)?;
         self.pipelines
             .ensure_blend(&self.device, BlendMode::DualQuat)?;
-        self.idle()?;
         if let Some(old) = self.mesh.as_mut().and_then(|m| m.blend.take()) {
-            old.vertices.destroy(&self.device, allocator);
+            self.retire(old.vertices);
         }
         // Until the new ones are up, the pass is rigid, and every palette is stale: new
         // inverse bind matrices change what a blended palette means.
         self.blend = BlendMode::Rigid;
         if let Some(old) = self.blend_bones.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         for p in &mut self.palettes {
             p.written = None;
@@ -771,7 +856,7 @@ impl SkinPass {
         let has_blend = self.mesh.as_ref().is_some_and(|m| m.blend.is_some());
         if mode != BlendMode::Rigid && !has_blend {
             return Err(Error::Usage(format!(
-                "--blend {}: the mesh has no blended vertices (upload_blend)",
+                "blend mode {}: the mesh has no blended vertices (upload_blend first)",
                 mode.name()
             )));
         }
@@ -800,43 +885,46 @@ impl SkinPass {
             }
     }
 
-    /// Re-creates slot `slot`'s joint palette for `joint_count` joints and, for CPU skinning,
-    /// its world-space vertex buffer for `cpu_vertices` vertices. The device is idle.
-    fn resize_palette(
-        &mut self,
-        allocator: &mut Allocator,
-        slot: usize,
-        joint_count: usize,
-        cpu_vertices: Option<usize>,
-    ) -> Result<()> {
+    /// Remakes slot `slot`'s joint palette and, for CPU skinning, its world-space vertex buffer
+    /// when they do not have the size the uploaded mesh needs (`Palette::wanted`). The host
+    /// has waited the slot's fence ([`SkinPass::begin_slot`]): its buffers and set are free.
+    fn resize_palette(&mut self, allocator: &mut Allocator, slot: usize) -> Result<()> {
         let device = &self.device;
         let palette = &mut self.palettes[slot];
-        // A fresh buffer holds no palette: drawing it before write_palette is refused.
-        palette.written = None;
-        let joints = Buffer::new(
-            device,
-            allocator,
-            &format!("frame {slot} joints"),
-            (joint_count as u64 * JOINT_BYTES).max(JOINT_BYTES),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
-        std::mem::replace(&mut palette.joints, joints).destroy(device, allocator);
-        // The set is not in use: the device is idle.
-        point_set_at(device, palette.set, &palette.joints);
-        if let Some(old) = palette.world_vertices.take() {
-            old.destroy(device, allocator);
-        }
-        if let Some(n) = cpu_vertices {
-            // Rewritten by the CPU every frame: CpuToGpu, like the joints.
-            palette.world_vertices = Some(Buffer::new(
+        let (joint_count, cpu_vertices) = palette.wanted;
+        let joint_bytes = (joint_count as u64 * JOINT_BYTES).max(JOINT_BYTES);
+        if palette.joints.size() != joint_bytes {
+            // A fresh buffer holds no palette: drawing it before write_palette is refused.
+            palette.written = None;
+            let joints = Buffer::new(
                 device,
                 allocator,
-                &format!("frame {slot} CPU-skinned vertices"),
-                (n as u64 * VERTEX_BYTES).max(VERTEX_BYTES),
-                vk::BufferUsageFlags::VERTEX_BUFFER,
+                &format!("frame {slot} joints"),
+                joint_bytes,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
                 MemoryLocation::CpuToGpu,
-            )?);
+            )?;
+            std::mem::replace(&mut palette.joints, joints).destroy(device, allocator);
+            // The set is not in use: the slot's last frame is done.
+            point_set_at(device, palette.set, &palette.joints);
+        }
+        let vertex_bytes = cpu_vertices.map(|n| (n as u64 * VERTEX_BYTES).max(VERTEX_BYTES));
+        if palette.world_vertices.as_ref().map(|b| b.size()) != vertex_bytes {
+            palette.written = None;
+            if let Some(old) = palette.world_vertices.take() {
+                old.destroy(device, allocator);
+            }
+            if let Some(bytes) = vertex_bytes {
+                // Rewritten by the CPU every frame: CpuToGpu, like the joints.
+                palette.world_vertices = Some(Buffer::new(
+                    device,
+                    allocator,
+                    &format!("frame {slot} CPU-skinned vertices"),
+                    bytes,
+                    vk::BufferUsageFlags::VERTEX_BUFFER,
+                    MemoryLocation::CpuToGpu,
+                )?);
+            }
         }
         Ok(())
     }
@@ -895,14 +983,13 @@ impl SkinPass {
     }
 
     /// Sets (or, with `None`, removes) the ground plane drawn under the figure. A one-time
-    /// upload: waits for the device.
+    /// upload; the old plane is retired.
     pub fn set_ground(&mut self, allocator: &mut Allocator, ground: Option<&Ground>) -> Result<()> {
         if self.ground.as_ref().map(|g| &g.1) == ground {
             return Ok(());
         }
-        self.idle()?;
         if let Some((old, _)) = self.ground.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         let Some(ground) = ground else { return Ok(()) };
         let vertices = ground.corners().map(|p| SkinVertex {
@@ -916,7 +1003,7 @@ impl SkinPass {
 
     /// Uploads (or, with `None`, removes) the bones overlay: a line list, two points per bone,
     /// each a [`SkinVertex`] in its joint's space, skinned by the same joint palette as the mesh
-    /// (`Skinning::Gpu` only). A one-time upload: waits for the device. Shown with
+    /// (`Skinning::Gpu` only). A one-time upload; the old plane is retired. Shown with
     /// [`SkinPass::show_bones`].
     pub fn set_bones(
         &mut self,
@@ -933,8 +1020,7 @@ impl SkinPass {
                 )));
             }
         }
-        self.idle()?;
-        self.drop_bones(allocator);
+        self.drop_bones();
         let Some(lines) = lines else {
             return Ok(());
         };
@@ -944,18 +1030,18 @@ impl SkinPass {
         self.bone_lines = lines[..count].to_vec();
         let blended = self.upload_blend_bones(allocator);
         if blended.is_err() {
-            self.drop_bones(allocator);
+            self.drop_bones();
         }
         blended
     }
 
-    /// Removes the bones overlay, both forms. The device is idle.
-    fn drop_bones(&mut self, allocator: &mut Allocator) {
+    /// Removes the bones overlay, both forms (retired: frames in flight may draw it).
+    fn drop_bones(&mut self) {
         for old in [self.bones.take(), self.blend_bones.take()]
             .into_iter()
             .flatten()
         {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         self.bone_lines.clear();
     }
@@ -966,7 +1052,7 @@ impl SkinPass {
     /// skinning carry it exactly as the rigid palette carries the joint-space end.
     fn upload_blend_bones(&mut self, allocator: &mut Allocator) -> Result<()> {
         if let Some(old) = self.blend_bones.take() {
-            old.destroy(&self.device, allocator);
+            self.retire_uploaded(old);
         }
         let Some(blend) = self.mesh.as_ref().and_then(|m| m.blend.as_ref()) else {
             return Ok(());
@@ -998,13 +1084,25 @@ impl SkinPass {
     /// skinning) or its CPU-skinned vertices (CPU skinning); returns the bytes written.
     /// `joints` are world_from_joint matrices, one per joint of `upload_mesh` (ignored for
     /// `Skinning::Static`), whatever the [`BlendMode`]: the blended modes' palettes are made
-    /// from them here. The GPU must be done with slot `slot`'s last submission.
-    pub fn write_palette(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
+    /// from them here.
+    ///
+    /// The GPU must be done with slot `slot`'s last submission (the host waited that frame's
+    /// fence): this is also where the pass frees what one-time changes retired and remakes the
+    /// slot's buffers for a new mesh, so `allocator` is the pass's.
+    pub fn write_palette(
+        &mut self,
+        allocator: &mut Allocator,
+        slot: usize,
+        joints: &[Mat4],
+    ) -> Result<u64> {
         match self.skinning {
-            Skinning::Gpu => self.write_joints(slot, joints),
-            Skinning::Cpu => self.write_cpu_skinned(slot, joints),
-            #[cfg(feature = "bench")]
+            Skinning::Gpu => self.write_joints(allocator, slot, joints),
+            Skinning::Cpu => {
+                self.begin_slot(allocator, slot)?;
+                self.write_cpu_skinned(slot, joints)
+            }
             Skinning::Static => {
+                self.begin_slot(allocator, slot)?;
                 let slots = self.palettes.len();
                 let palette = self.palettes.get_mut(slot).ok_or_else(|| {
                     Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
@@ -1016,8 +1114,16 @@ impl SkinPass {
     }
 
     /// The palette for the blend mode into slot `slot`, whatever the [`Skinning`] (the capture
-    /// always skins on the GPU). `joints`: world_from_joint, one per joint.
-    pub(crate) fn write_joints(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
+    /// always skins on the GPU). `joints`: world_from_joint, one per joint. The slot is free
+    /// (see [`SkinPass::write_palette`]).
+    pub(crate) fn write_joints(
+        &mut self,
+        allocator: &mut Allocator,
+        slot: usize,
+        joints: &[Mat4],
+    ) -> Result<u64> {
+        mesh_for(&self.mesh, joints)?;
+        self.begin_slot(allocator, slot)?;
         let mesh = mesh_for(&self.mesh, joints)?;
         let mode = self.blend;
         let blend = mesh.blend.as_ref();
@@ -1113,9 +1219,37 @@ impl SkinPass {
         Ok(bytes)
     }
 
-    fn push_constants(&self, camera: &Camera) -> PushConstants {
+    fn push_constants(&self, view: &View, lights: &Lighting) -> PushConstants {
         let cell = self.ground.as_ref().map_or(1.0, |g| g.1.cell);
-        camera_push(camera, self.color, cell)
+        view_push(view, lights, self.color, cell)
+    }
+
+    /// The descriptor set layouts of the pass's pipelines: set 0, the joint palette (one
+    /// storage buffer at binding 0, vertex stage), and set 1, the derivative path's capture
+    /// buffer (the same shape). For a host that binds its own sets around the pass's draws or
+    /// makes pipelines compatible with its layout.
+    pub fn descriptor_set_layouts(&self) -> [vk::DescriptorSetLayout; 2] {
+        [self.pipelines.joints_layout, self.pipelines.capture_layout]
+    }
+
+    /// The pipeline layout of every pipeline the pass binds: the two sets of
+    /// [`SkinPass::descriptor_set_layouts`] and [`SkinPass::push_constant_range`].
+    pub fn pipeline_layout(&self) -> vk::PipelineLayout {
+        self.pipelines.layout
+    }
+
+    /// The push-constant range of [`SkinPass::pipeline_layout`]: 128 bytes
+    /// (`shaders/common.glsl`'s `Push`), vertex and fragment stages. [`SkinPass::record`]
+    /// overwrites it: push yours again after it.
+    pub fn push_constant_range(&self) -> vk::PushConstantRange {
+        vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .size(std::mem::size_of::<PushConstants>() as u32)
+    }
+
+    /// The depth convention the pass was made for.
+    pub fn depth_convention(&self) -> DepthConvention {
+        self.depth
     }
 
     /// The ground plane's checker cell (1 without a ground).
@@ -1123,10 +1257,24 @@ impl SkinPass {
         self.ground.as_ref().map_or(1.0, |g| g.1.cell)
     }
 
+    /// [`SkinPass::record_view`] with vkskin's [`Camera`]: its view in the pass's depth
+    /// convention, and its lights.
+    pub fn record(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera) -> Result<u32> {
+        self.record_view(cmd, slot, &camera.view_for(self.depth), &camera.lighting())
+    }
+
     /// Records the frame's draws into `cmd`, which is recording inside the caller's
     /// `vkCmdBeginRendering` (with viewport and scissor set), reading slot `slot`'s palette:
-    /// the figure, the ground plane, then the bones overlay. Returns the number of draw calls.
-    pub fn record(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera) -> Result<u32> {
+    /// the figure, the ground plane, then the bones overlay, seen through `view` (the host's
+    /// view-projection, in the depth convention the pass was made for) and lit by `lights`.
+    /// Returns the number of draw calls.
+    pub fn record_view(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        view: &View,
+        lights: &Lighting,
+    ) -> Result<u32> {
         let mesh = self
             .mesh
             .as_ref()
@@ -1212,7 +1360,12 @@ impl SkinPass {
             });
         }
         let layout = self.pipelines.layout;
-        push_constants(&self.device, cmd, layout, &self.push_constants(camera));
+        push_constants(
+            &self.device,
+            cmd,
+            layout,
+            &self.push_constants(view, lights),
+        );
         for d in &draws {
             d.bind(&self.device, cmd, layout);
             d.draw(&self.device, cmd);
@@ -1227,7 +1380,8 @@ impl SkinPass {
             return Ok(0);
         };
         let layout = self.pipelines.layout;
-        push_constants(&self.device, cmd, layout, &self.push_constants(camera));
+        let push = self.push_constants(&camera.view_for(self.depth), &camera.lighting());
+        push_constants(&self.device, cmd, layout, &push);
         let draw = Draw {
             pipeline: self.pipelines.static_world,
             sets: [None, None],
@@ -1250,7 +1404,7 @@ impl SkinPass {
         match (pipelines, mesh.blend.as_ref()) {
             (Some(p), Some(b)) => Ok(Some((p, b.vertices.buffer()))),
             _ => Err(Error::Usage(format!(
-                "--blend {} without blended vertices (upload_blend)",
+                "blend mode {} without blended vertices (upload_blend first)",
                 self.blend.name()
             ))),
         }
@@ -1264,12 +1418,13 @@ impl SkinPass {
                 NormalMode::Geometry => Error::MissingFeature {
                     device: self.device_name.clone(),
                     feature: "transformFeedback (VK_EXT_transform_feedback)",
-                    advice: "capture on the derivative-normal path instead (--normals derivatives)",
+                    advice:
+                        "capture on the derivative-normal path instead (NormalMode::Derivatives)",
                 },
                 NormalMode::Derivatives => Error::MissingFeature {
                     device: self.device_name.clone(),
                     feature: "vertexPipelineStoresAndAtomics",
-                    advice: "compare the CPU reference (vkskin skin without --gpu)",
+                    advice: "compare with the CPU reference (mesh::cpu_skin) instead",
                 },
             });
         }
@@ -1360,9 +1515,10 @@ impl SkinPass {
             unsafe { device.update_descriptor_sets(&write, &[]) };
         }
         // The camera does not matter: nothing is rasterized, and capture happens before clipping.
+        let camera = Camera::frame_box(Vec3::NEG_ONE, Vec3::ONE, Vec3::Y, 1.0);
         let push = PushConstants {
             clip_from_world: Mat4::IDENTITY.to_cols_array(),
-            ..self.push_constants(&Camera::frame_box(Vec3::NEG_ONE, Vec3::ONE, Vec3::Y, 1.0))
+            ..self.push_constants(&camera.view_for(self.depth), &camera.lighting())
         };
         let draw = Draw {
             pipeline,
@@ -1413,8 +1569,11 @@ impl SkinPass {
         self.mesh.as_ref().map_or(&[], |m| &m.cpu_indices)
     }
 
-    /// Waits for the device, then destroys everything in reverse creation order. `allocator`
+    /// Destroys everything in reverse creation order, retired buffers included. `allocator`
     /// is the one the pass was created with.
+    ///
+    /// It does not wait: **the host must have waited for every frame that used the pass** (each
+    /// frame slot's fence, or `vkDeviceWaitIdle` at teardown) before calling it.
     pub fn destroy(self, allocator: &mut Allocator) {
         let SkinPass {
             device,
@@ -1426,13 +1585,13 @@ impl SkinPass {
             ground,
             bones,
             blend_bones,
+            garbage,
             guard,
             ..
         } = self;
         guard.defuse();
-        // SAFETY: after this, nothing is in flight.
-        unsafe {
-            let _ = device.device_wait_idle();
+        for r in garbage {
+            r.buffer.destroy(&device, allocator);
         }
         for b in [blend_bones, bones].into_iter().flatten() {
             b.destroy(&device, allocator);
@@ -1449,74 +1608,15 @@ impl SkinPass {
             }
             p.joints.destroy(&device, allocator);
         }
-        // SAFETY: idle; the sets go with their pool; every upload command buffer was freed.
-        // Null handles (a pass that failed part-way) are ignored.
+        // SAFETY: the host waited for every frame that used the pass (see above); the sets go
+        // with their pool; every upload command buffer was freed. Null handles (a pass that
+        // failed part-way) are ignored.
         unsafe {
             device.destroy_command_pool(upload_pool, None);
             device.destroy_descriptor_pool(descriptor_pool, None);
         }
         pipelines.destroy(&device);
     }
-}
-
-/// Whether the triangles make a closed surface whose faces all turn the same way, so that from
-/// outside only front faces can be seen: every directed edge a→b of a triangle is matched by a
-/// b→a of another (as often), and no triangle repeats a corner. A lone triangle, an open mesh
-/// (a hole, a one-sided sheet), a flipped face or a zero-area triangle make it `false`.
-///
-/// The plain way to check it sorts the edges (`closed_and_consistent_by_sorting`, the test
-/// oracle); this one adds up a hash of every edge and of every reversed edge and compares the
-/// sums, one pass and no allocation, because it runs on every upload and a million-triangle
-/// mesh should not wait a second for it. The multisets are equal exactly when the sums are,
-/// except for a chance of 2⁻⁶⁴ per mesh that an open mesh's sums collide — and then it is only
-/// drawn one-sided, as every mesh was before.
-pub(crate) fn closed_and_consistent(indices: &[u32]) -> bool {
-    // SplitMix64's finaliser: a good 64-bit mix of an ordered pair of indices.
-    fn hash(a: u32, b: u32) -> u64 {
-        let mut z = ((a as u64) << 32 | b as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    if indices.is_empty() {
-        return false;
-    }
-    let (mut forward, mut backward) = (0u64, 0u64);
-    for t in indices.chunks_exact(3) {
-        let (a, b, c) = (t[0], t[1], t[2]);
-        if a == b || b == c || c == a {
-            return false;
-        }
-        forward = forward
-            .wrapping_add(hash(a, b))
-            .wrapping_add(hash(b, c))
-            .wrapping_add(hash(c, a));
-        backward = backward
-            .wrapping_add(hash(b, a))
-            .wrapping_add(hash(c, b))
-            .wrapping_add(hash(a, c));
-    }
-    forward == backward
-}
-
-/// [`closed_and_consistent`], the plain way: sort every directed edge and look each one's
-/// reverse up, counting both. The oracle the fast check is tested against.
-#[cfg(test)]
-fn closed_and_consistent_by_sorting(indices: &[u32]) -> bool {
-    if indices.is_empty() {
-        return false;
-    }
-    let mut edges: Vec<(u32, u32)> = Vec::new();
-    for t in indices.chunks_exact(3) {
-        if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
-            return false;
-        }
-        edges.extend([(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]);
-    }
-    let mut reversed: Vec<(u32, u32)> = edges.iter().map(|&(a, b)| (b, a)).collect();
-    edges.sort_unstable();
-    reversed.sort_unstable();
-    edges == reversed
 }
 
 /// The uploaded mesh, if `joints` has one matrix per joint of it. (A function of the field, not
@@ -1558,65 +1658,7 @@ fn point_set_at(device: &ash::Device, set: vk::DescriptorSet, joints: &Buffer) {
         .dst_binding(0)
         .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
         .buffer_info(&info)];
-    // SAFETY: callers only rewrite a set the GPU is not reading (fresh, or the device is idle).
+    // SAFETY: callers only rewrite a set the GPU is not reading (fresh, or its slot's last frame
+    // is done).
     unsafe { device.update_descriptor_sets(&write, &[]) };
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{closed_and_consistent, closed_and_consistent_by_sorting};
-
-    fn both(indices: &[u32]) -> bool {
-        let fast = closed_and_consistent(indices);
-        assert_eq!(
-            fast,
-            closed_and_consistent_by_sorting(indices),
-            "{indices:?}"
-        );
-        fast
-    }
-
-    #[test]
-    fn a_closed_consistent_box_is_closed_and_a_triangle_or_a_flipped_face_is_not() {
-        let (_, box_indices) =
-            crate::gpu::testing::box_mesh(glam::Vec3::ZERO, glam::Vec3::ONE, 0, 0);
-        assert!(both(&box_indices));
-        assert!(!both(&[0, 1, 2]));
-        assert!(!both(&[]));
-        // One face turned round: its edges now run the same way as its neighbours'.
-        let mut flipped = box_indices.clone();
-        flipped.swap(0, 1);
-        assert!(!both(&flipped));
-        // A hole: one triangle left out.
-        assert!(!both(&box_indices[3..]));
-        // A zero-area triangle added (the arm mesh has one).
-        let mut degenerate = box_indices.clone();
-        degenerate.extend([0, 1, 1]);
-        assert!(!both(&degenerate));
-        // Two boxes, one drawn twice: still closed, each edge matched as often.
-        let mut twice = box_indices.clone();
-        twice.extend(&box_indices);
-        assert!(both(&twice));
-    }
-
-    #[test]
-    fn the_hashed_check_agrees_with_sorting_on_damaged_boxes() {
-        let (_, base) = crate::gpu::testing::box_mesh(glam::Vec3::ZERO, glam::Vec3::ONE, 0, 0);
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        for _ in 0..2000 {
-            let mut indices = base.clone();
-            // Change one to three indices to something else in 0..9 (8 corners and a stranger).
-            for _ in 0..=next() % 3 {
-                let i = (next() % indices.len() as u64) as usize;
-                indices[i] = (next() % 9) as u32;
-            }
-            both(&indices);
-        }
-    }
 }
