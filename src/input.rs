@@ -22,16 +22,23 @@ use std::fmt;
 use std::io::Read;
 use std::path::Path;
 
-/// The largest input read by default: 2 GiB. `VKSKIN_MAX_INPUT_BYTES` overrides it.
+/// The largest input read by default: 2 GiB ([`set_max_input_bytes`] changes it).
 pub const DEFAULT_MAX_INPUT_BYTES: u64 = 2 << 30;
 
-/// The limit in force: `VKSKIN_MAX_INPUT_BYTES` when it is set to a whole number of bytes,
-/// else [`DEFAULT_MAX_INPUT_BYTES`].
+/// The limit in force, process-wide: [`DEFAULT_MAX_INPUT_BYTES`] until [`set_max_input_bytes`].
+static MAX_INPUT_BYTES: std::sync::atomic::AtomicU64 =
+    std::sync::atomic::AtomicU64::new(DEFAULT_MAX_INPUT_BYTES);
+
+/// The limit in force: [`DEFAULT_MAX_INPUT_BYTES`], or what [`set_max_input_bytes`] set.
 pub fn max_input_bytes() -> u64 {
-    std::env::var("VKSKIN_MAX_INPUT_BYTES")
-        .ok()
-        .and_then(|s| s.trim().parse::<u64>().ok())
-        .unwrap_or(DEFAULT_MAX_INPUT_BYTES)
+    MAX_INPUT_BYTES.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Sets the limit of every later read, for the whole process. The library reads no
+/// environment variable: the `vkskin` program calls this with `VKSKIN_MAX_INPUT_BYTES`, an
+/// engine with whatever its own settings say.
+pub fn set_max_input_bytes(limit: u64) {
+    MAX_INPUT_BYTES.store(limit, std::sync::atomic::Ordering::Relaxed);
 }
 
 /// Bytes of a file looked at before the rest is read ([`Opened::head`]).

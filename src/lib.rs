@@ -14,7 +14,9 @@
 //! Features: with none, the crate is the CPU half alone (`anim`, `mesh`, `rig`, `options`,
 //! `input`, `output`): no `ash`, `gpu-allocator`, `winit`, `clap` or `indicatif`. `gpu` adds
 //! `vkskin::gpu`; `window` the viewer's window system; `bench` the renderer benchmarks; `testing` the
-//! GPU tests' helpers; `cli` the `vkskin` program. The default is `cli` and `bench`.
+//! GPU tests' helpers; `heat` bone heat (`mesh::heat`, through faer: most of the CPU half's
+//! dependencies, so it is optional; without it bone heat is refused at run time); `cli` the
+//! `vkskin` program (with `heat`). The default is `cli` and `bench`.
 
 pub mod anim;
 #[cfg(feature = "bench")]
@@ -30,3 +32,13 @@ pub mod options;
 pub mod output;
 pub mod retarget;
 pub mod rig;
+
+/// The `ash` vkskin is built against. The GPU half takes and returns its types (`ash::Device`,
+/// `vk::CommandBuffer`, ...): use this one, `vkskin::ash`, not your own pin of the crate, and
+/// the versions cannot drift apart.
+#[cfg(feature = "gpu")]
+pub use ash;
+/// The `gpu-allocator` vkskin is built against (its `Allocator` is what the GPU half allocates
+/// from): use this one, `vkskin::gpu_allocator`, not your own pin of the crate.
+#[cfg(feature = "gpu")]
+pub use gpu_allocator;

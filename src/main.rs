@@ -47,7 +47,14 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    vkskin::output::install_signal_cleanup(); // Ctrl-C removes half-written outputs
+    install_signal_cleanup(); // Ctrl-C removes half-written outputs
+    // The input limit is the library's setting; the environment variable is the program's.
+    if let Some(limit) = std::env::var("VKSKIN_MAX_INPUT_BYTES")
+        .ok()
+        .and_then(|s| s.trim().parse::<u64>().ok())
+    {
+        vkskin::input::set_max_input_bytes(limit);
+    }
     let level = std::env::var("VKSKIN_LOG").unwrap_or_default();
     let logger: &'static StderrLogger = Box::leak(Box::new(StderrLogger {
         warnings: AtomicUsize::new(0),
@@ -74,6 +81,39 @@ fn main() {
             "vkskin: {warnings} warning(s) were logged under VKSKIN_VALIDATION=1 (see above)"
         );
         std::process::exit(3);
+    }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP, removes every temporary output still open
+/// ([`vkskin::output::remove_temporaries_on_signal`]), then exits with 128 + the signal's number
+/// (130, 143, 129), as a shell reports a process it stopped. The handler is the program's, not
+/// the library's: a process has one handler per signal, and which one is its program's choice
+/// (an engine using vkskin keeps its own).
+fn install_signal_cleanup() {
+    #[cfg(unix)]
+    {
+        extern "C" fn on_signal(signal: libc::c_int) {
+            // `false`: a PNG sequence's frames are moving into place; the library raises the
+            // signal again once they are, and this handler runs a second time.
+            if vkskin::output::remove_temporaries_on_signal(signal) {
+                // SAFETY: `_exit` is async-signal-safe (`exit` is not: it runs atexit handlers
+                // and flushes stdio, which may hold locks the interrupted code held).
+                unsafe { libc::_exit(128 + signal) };
+            }
+        }
+        for signal in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+            // SAFETY: a zeroed sigaction is a valid "no flags, empty mask" value; the handler
+            // does only async-signal-safe work (see `remove_temporaries_on_signal`).
+            unsafe {
+                let mut action: libc::sigaction = std::mem::zeroed();
+                action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
+                libc::sigemptyset(&mut action.sa_mask);
+                // A deferred signal returns to the interrupted call: restarted, not failed with
+                // EINTR.
+                action.sa_flags = libc::SA_RESTART;
+                libc::sigaction(signal, &action, std::ptr::null_mut());
+            }
+        }
     }
 }
 

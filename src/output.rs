@@ -6,7 +6,8 @@
 //! only once it is complete and synced to disk. `rename` within one folder is atomic, so a reader of `walk.gif` sees the old
 //! file or the new one, never a truncated one; on an error (a full disk) the temporary file is
 //! removed and an older `walk.gif` is untouched. A signal (Ctrl-C, `kill`) removes the temporary
-//! files still open too, once [`install_signal_cleanup`] has run (see [`signal`] below). What
+//! files still open too, where the program's signal handler calls [`remove_temporaries_on_signal`]
+//! (the library installs no handler of its own; the `vkskin` program does). What
 //! no handler can catch (SIGKILL, a power cut) leaves its temporary file behind; a later write
 //! into the same folder removes it once it is ten minutes old and no process of its id runs
 //! (on Linux, by `/proc`, and only in our own PID namespace, which the name records: a writer
@@ -303,7 +304,8 @@ const STAGING_NAME: &str = "vkskin-seq";
 /// folder inside `DIR`, `DIR/.vkskin-seq.PID.N.nsNS.vkskin-tmp/`, and move into `DIR` only at
 /// [`commit`](Staging::commit), once the whole sequence is complete and accepted. Dropped
 /// without `commit` (an error, a panic), the staging folder and everything in it goes; so it
-/// does on SIGINT, SIGTERM or SIGHUP once [`install_signal_cleanup`] has run. An older
+/// does on SIGINT, SIGTERM or SIGHUP where the program's handler calls
+/// [`remove_temporaries_on_signal`]. An older
 /// sequence in `DIR` is untouched either way, every frame of it.
 ///
 /// **Why stage a whole sequence.** Each frame written straight into `DIR` replaced the older
@@ -1244,14 +1246,26 @@ impl Drop for AtomicFile {
     }
 }
 
-/// Removes every temporary file still open when SIGINT, SIGTERM or SIGHUP arrives, then exits
-/// with 128 + the signal's number (130, 143, 129), as a shell reports a process it stopped.
-/// Older files under the final names are untouched. Call it once, early in `main`.
-pub fn install_signal_cleanup() {
-    signal::install();
+/// What a program's SIGINT, SIGTERM or SIGHUP handler calls to remove every temporary file
+/// and staging folder still open: older files under the final names are untouched. The
+/// library installs no handler itself (a process's signal handling is its program's choice;
+/// the `vkskin` program installs one in `main` and exits with 128 + the signal's number, as a
+/// shell reports a process it stopped). Without one, outputs are still atomic: a signal then
+/// leaves a temporary file beside the final name, never a half-written final file, and a later
+/// write into the folder removes it once it is stale.
+///
+/// Async-signal-safe (lock-free loads and swaps, `unlink`, `rmdir`; no allocation). Returns
+/// `true` when the files are gone and the handler should end the process (with `_exit`, not
+/// `exit`). Returns `false`, removing nothing, when the signal came while a PNG sequence's
+/// frames move into place ([`Staging::commit`]): the handler should then just return; the
+/// signal is raised again on the committing thread once the frames are in place, and reaches
+/// the handler a second time.
+pub fn remove_temporaries_on_signal(signal: i32) -> bool {
+    signal::on_signal(signal)
 }
 
-/// The signal handler and the registry of temporary paths it removes.
+/// The registry of temporary paths a signal handler removes (the program's handler, through
+/// [`remove_temporaries_on_signal`]).
 ///
 /// **Why a registry the handler unlinks, not a flag the writers check.** A flag only works where
 /// a writer is running to see it: a render blocked in the GPU driver, or waiting on the encoder
@@ -1394,7 +1408,11 @@ mod signal {
             DEFERRING.store(false, Ordering::SeqCst);
             let pending = PENDING.swap(0, Ordering::SeqCst);
             if pending != 0 {
-                on_signal(pending);
+                // Raised again, now that the frames are in place: the program's handler (the
+                // library installs none) runs on this thread, removes what is left and exits.
+                // SAFETY: `raise` has no preconditions beyond a valid signal number, and
+                // `pending` is one a handler was called with.
+                unsafe { libc::raise(pending) };
             }
         }
     }
@@ -1448,47 +1466,30 @@ mod signal {
         }
     }
 
-    extern "C" fn on_signal(signal: libc::c_int) {
+    /// [`super::remove_temporaries_on_signal`]: `false` while a commit defers the signal.
+    pub(super) fn on_signal(signal: libc::c_int) -> bool {
         if DEFERRING.load(Ordering::SeqCst) {
             PENDING.store(signal, Ordering::SeqCst);
-            return;
+            return false;
         }
         // The temporary files first: a frame's, inside a staging folder, is one of them.
         for slot in &TEMP_PATHS {
             let p = slot.swap(null_mut(), Ordering::SeqCst);
             if !p.is_null() {
-                // SAFETY: a NUL-terminated path that this handler now owns and never frees;
-                // unlink is async-signal-safe.
+                // SAFETY: a NUL-terminated path that the handler now owns and never frees (the
+                // process ends); unlink is async-signal-safe.
                 unsafe { libc::unlink(p) };
             }
         }
         for slot in &FOLDERS {
             let p = slot.swap(null_mut(), Ordering::SeqCst);
             if !p.is_null() {
-                // SAFETY: the swap made this handler its owner; it is never freed (we exit).
-                // unlink and rmdir are async-signal-safe.
+                // SAFETY: the swap made the handler its owner; it is never freed (the process
+                // ends). unlink and rmdir are async-signal-safe.
                 unsafe { empty_folder(p) };
             }
         }
-        // SAFETY: `_exit` is async-signal-safe (`exit` is not: it runs atexit handlers and
-        // flushes stdio, which may hold locks the interrupted code held).
-        unsafe { libc::_exit(128 + signal) };
-    }
-
-    pub(super) fn install() {
-        for signal in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
-            // SAFETY: a zeroed sigaction is a valid "no flags, empty mask" value; the handler
-            // does only async-signal-safe work (see the module's comment).
-            unsafe {
-                let mut action: libc::sigaction = std::mem::zeroed();
-                action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
-                libc::sigemptyset(&mut action.sa_mask);
-                // A deferred signal (see `defer`) returns to the interrupted call: restarted,
-                // not failed with EINTR.
-                action.sa_flags = libc::SA_RESTART;
-                libc::sigaction(signal, &action, std::ptr::null_mut());
-            }
-        }
+        true
     }
 }
 
@@ -1504,7 +1505,9 @@ mod signal {
     }
     pub(super) fn unregister_folder(_: Option<usize>) {}
     pub(super) fn defer() {}
-    pub(super) fn install() {}
+    pub(super) fn on_signal(_: i32) -> bool {
+        true
+    }
 }
 
 // ---- pictures -------------------------------------------------------------------------------

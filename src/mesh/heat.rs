@@ -37,20 +37,30 @@
 //! alone. A vertex in no triangle (or only in degenerate ones) has no surface to spread heat on:
 //! it is bound rigidly to its nearest bone and counted.
 //!
-//! **The solver.** [`faer`]'s sparse Cholesky (`sp_cholesky`): pure Rust (nothing to install,
+//! **The solver.** `faer`'s sparse Cholesky (`sp_cholesky`): pure Rust (nothing to install,
 //! builds on stable), maintained, with a fill-reducing (AMD) ordering and supernodal
 //! factorisation, so a 20,000-vertex body factors in milliseconds. `sprs` needs a second crate
 //! (`sprs-ldl`) with only a bandwidth ordering, and `nalgebra-sparse`'s Cholesky has no
-//! fill-reducing ordering at all.
+//! fill-reducing ordering at all. faer is also most of the CPU half's dependency tree, so it is
+//! behind the `heat` feature (the program turns it on): without it [`weights`] answers
+//! [`HeatError::Unavailable`], and everything else here (the budgets, the error) still builds, so
+//! code that offers bone heat compiles either way.
 
+#[cfg(feature = "heat")]
 use faer::linalg::solvers::Solve;
+#[cfg(feature = "heat")]
 use faer::sparse::{SparseColMat, Triplet};
+#[cfg(feature = "heat")]
 use faer::{Mat, Side};
-use glam::{DVec3, Mat4};
+#[cfg(feature = "heat")]
+use glam::DVec3;
+use glam::Mat4;
 
-use super::bind::{nearest_segment, segments, Segment, VertexWeights};
+#[cfg(feature = "heat")]
+use super::bind::{nearest_segment, segments, Segment};
+use super::bind::VertexWeights;
 use super::obj::Mesh;
-use super::{MeshError, Result};
+use super::Result;
 use crate::anim::Skeleton;
 
 /// Pinocchio's heat constant `c` in `H_ii = c / d_i²`.
@@ -81,8 +91,62 @@ pub const DENSE_BYTES: usize = 16;
 /// vertices heated by 10,000 joints would need 16 GB).
 pub const MAX_BYTES: usize = 4 << 30;
 
-/// The alternatives a refusal names.
-const INSTEAD: &str = "use --bind nearest, or --bind weights=FILE with weights made elsewhere";
+/// Why bone heat refused a mesh, or could not solve it. The texts state the problem and the way
+/// round it in the library's terms; the program adds its flags (`--bind smooth`, `--bind
+/// nearest`) to them, so no command-line flag is named here.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum HeatError {
+    /// This build of vkskin has no bone heat: it was built without the `heat` feature.
+    #[error(
+        "bone heat is not built in (vkskin was built without its `heat` feature); bind to the \
+         nearest bones, or with weights made elsewhere"
+    )]
+    Unavailable,
+    /// More vertices than [`MAX_VERTICES`], refused before anything of the mesh's size is
+    /// allocated.
+    #[error(
+        "{vertices} vertices, more than bone heat takes ({MAX_VERTICES}; it needs at least 2 KB \
+         of memory a vertex)"
+    )]
+    TooManyVertices {
+        /// The mesh's vertex count.
+        vertices: usize,
+    },
+    /// One connected piece whose solve would need more than [`MAX_BYTES`].
+    #[error(
+        "a piece of {vertices} vertices heated by {joints} joints would need about {:.1} GB, \
+         more than bone heat's {} GB",
+        *bytes as f64 / f64::from(1u32 << 30),
+        MAX_BYTES >> 30
+    )]
+    TooMuchMemory {
+        /// The piece's vertices.
+        vertices: usize,
+        /// The joints whose bones heat some vertex of the piece.
+        joints: usize,
+        /// The estimated memory, by [`SPARSE_BYTES`] and [`DENSE_BYTES`].
+        bytes: usize,
+    },
+    /// A piece whose system could not be solved (triangles so thin that rounding breaks the
+    /// factorisation).
+    #[error("piece {piece} of the mesh ({vertices} vertices) could not be solved: {reason}")]
+    Unsolved {
+        /// The piece's number, in the order of its first vertex.
+        piece: usize,
+        /// The piece's vertices.
+        vertices: usize,
+        /// What went wrong, in words.
+        reason: String,
+    },
+}
+
+/// Bone heat without its solver (a build without the `heat` feature): always
+/// [`HeatError::Unavailable`].
+#[cfg(not(feature = "heat"))]
+pub fn weights(_mesh: &Mesh, _skeleton: &Skeleton, _rest_world: &[Mat4]) -> Result<HeatWeights> {
+    Err(HeatError::Unavailable.into())
+}
 
 /// The weights [`weights`] found, and what it had to work around.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,17 +161,15 @@ pub struct HeatWeights {
 
 /// Bone-heat weights for every vertex of `mesh`, from the rest pose `rest_world` (in the mesh's
 /// frame, as [`super::bind::bind`] takes it).
+#[cfg(feature = "heat")]
 pub fn weights(mesh: &Mesh, skeleton: &Skeleton, rest_world: &[Mat4]) -> Result<HeatWeights> {
     if skeleton.is_empty() {
-        return Err(MeshError::Bind("the skeleton has no joints".into()));
+        return Err(super::MeshError::Bind("the skeleton has no joints".into()));
     }
     let n = mesh.positions.len();
     // The vertex budget, before anything of the size of the mesh is allocated.
     if n > MAX_VERTICES {
-        return Err(MeshError::Bind(format!(
-            "--bind smooth: {n} vertices, more than bone heat takes ({MAX_VERTICES}; it needs \
-             at least 2 KB of memory a vertex); {INSTEAD}"
-        )));
+        return Err(HeatError::TooManyVertices { vertices: n }.into());
     }
     let segs = segments(skeleton, rest_world);
     let heat = nearest_bones(mesh, skeleton.len(), &segs);
@@ -175,22 +237,21 @@ pub fn weights(mesh: &Mesh, skeleton: &Skeleton, rest_world: &[Mat4]) -> Result<
             .len()
             .saturating_mul(SPARSE_BYTES.saturating_add(DENSE_BYTES.saturating_mul(joints)));
         if bytes > MAX_BYTES {
-            return Err(MeshError::Bind(format!(
-                "--bind smooth: a piece of {} vertices heated by {joints} joints would need \
-                 about {:.1} GB, more than bone heat's {} GB; {INSTEAD}",
-                verts.len(),
-                bytes as f64 / f64::from(1u32 << 30),
-                MAX_BYTES >> 30
-            )));
+            return Err(HeatError::TooMuchMemory {
+                vertices: verts.len(),
+                joints,
+                bytes,
+            }
+            .into());
         }
     }
     for (p, verts) in pieces.iter().enumerate() {
-        solve_piece(verts, &entries[p], &area, &heat, &mut out).map_err(|e| {
-            MeshError::Bind(format!(
-                "--bind smooth: piece {p} of the mesh ({} vertices) could not be solved: {e}; \
-                 use --bind nearest, or remove or merge the degenerate triangles",
-                verts.len()
-            ))
+        solve_piece(verts, &entries[p], &area, &heat, &mut out).map_err(|reason| {
+            HeatError::Unsolved {
+                piece: p,
+                vertices: verts.len(),
+                reason,
+            }
         })?;
     }
     Ok(HeatWeights {
@@ -203,6 +264,7 @@ pub fn weights(mesh: &Mesh, skeleton: &Skeleton, rest_world: &[Mat4]) -> Result<
     })
 }
 
+#[cfg(feature = "heat")]
 /// A vertex's heat source: `H_ii`, and the joints of its nearest bones with their share of `p`.
 #[derive(Clone, Debug)]
 struct Heat {
@@ -210,6 +272,7 @@ struct Heat {
     joints: Vec<(u32, f64)>,
 }
 
+#[cfg(feature = "heat")]
 /// Per vertex: the nearest bones (all within a relative 1e-4 of the nearest distance share the
 /// heat) and `H_ii = c / d²`. A vertex on a bone is treated as `1e-4 · mesh size` away, so `H`
 /// stays finite.
@@ -240,6 +303,7 @@ fn nearest_bones(mesh: &Mesh, joints: usize, segs: &[Segment]) -> Vec<Heat> {
         .collect()
 }
 
+#[cfg(feature = "heat")]
 /// The cotangent matrix `L` as off-diagonal edge weights `(i, j, ½(cot α + cot β))` (one entry
 /// per triangle side, `i < j`; duplicates are summed later), and every vertex's area `A_i` (a
 /// third of its triangles' areas). Degenerate triangles (no area to speak of) are skipped.
@@ -265,12 +329,14 @@ fn cotangent_laplacian(mesh: &Mesh) -> (Vec<(u32, u32, f64)>, Vec<f64>) {
     (edges, area)
 }
 
+#[cfg(feature = "heat")]
 /// The cotangent of the angle at `corner` between the sides to `a` and `b`.
 fn cotangent(corner: DVec3, a: DVec3, b: DVec3) -> f64 {
     let (u, v) = (a - corner, b - corner);
     u.dot(v) / u.cross(v).length()
 }
 
+#[cfg(feature = "heat")]
 /// One piece: `(L + A·H) · W = A·H · P` for every joint that heats some vertex of the piece,
 /// one factorisation, all right-hand sides at once; then each vertex's four largest weights.
 fn solve_piece(

@@ -40,6 +40,7 @@ const _: () = assert!(std::mem::size_of::<SkinVertex>() == 16);
 /// Everything that can go wrong reading a mesh or a weight file, or binding one to a skeleton.
 /// Every variant names the file; parse errors also carry the 1-based line (and column for JSON).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum MeshError {
     /// The file could not be read or written.
     #[error("{file}: {source}")]
@@ -80,6 +81,9 @@ pub enum MeshError {
     /// no joint's group, ...).
     #[error("{0}")]
     Bind(String),
+    /// Bone heat ([`heat::weights`]) refused the mesh or could not solve it.
+    #[error("{0}")]
+    Heat(#[from] heat::HeatError),
 }
 
 /// Results of this layer.
