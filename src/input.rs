@@ -98,17 +98,14 @@ impl fmt::Display for InputErrorKind {
                     Some(s) => format!("{s} bytes"),
                     None => "more than that".to_string(),
                 };
-                write!(
-                    f,
-                    "too large ({size}); inputs are limited to {limit} bytes \
-                     (set VKSKIN_MAX_INPUT_BYTES to raise the limit)"
-                )
+                // The way to raise the limit is the program's (an environment variable, an
+                // option), so it is the program that says it.
+                write!(f, "too large ({size}); inputs are limited to {limit} bytes")
             }
             InputErrorKind::Foreign(what) => write!(f, "is {what}"),
-            InputErrorKind::ObjNotBvh { file } => write!(
-                f,
-                "an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"
-            ),
+            InputErrorKind::ObjNotBvh { .. } => {
+                write!(f, "an OBJ mesh, not a BVH clip: give it as the mesh of a BVH clip")
+            }
             InputErrorKind::NotText {
                 kind,
                 line,
@@ -174,10 +171,11 @@ pub enum Foreign {
 pub const FOREIGN_NEXT_STEP: &str = "export the character as glTF (File > Export > glTF 2.0) \
 and the animation as BVH (File > Export > Motion Capture)";
 
-/// What to do with a glTF file given where a clip or an OBJ was expected.
-pub const GLTF_NEXT_STEP: &str = "a character, not a clip or an OBJ mesh: give it as --mesh \
-beside a BVH clip, named .glb or .gltf, or as the FILE of render, view, skin, bind, pose or \
-info, which play its own animation (`vkskin map` lists its humanoid bones)";
+/// What to do with a glTF file given where a clip or an OBJ was expected, in the library's
+/// terms (the program says it with its commands and flags).
+pub const GLTF_NEXT_STEP: &str = "a character, not a clip or an OBJ mesh: load it as a \
+character (`character::load`), named .glb or .gltf, with its own animation or beside a BVH \
+clip";
 
 impl fmt::Display for Foreign {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

@@ -70,7 +70,8 @@ fn main() {
         Err(e) => usage_error(e),
     };
     if let Err(e) = cli::run(args) {
-        eprintln!("vkskin: {e}");
+        // The library's line, with the flags the program knows put back in (`cli::hint`).
+        eprintln!("vkskin: {}", cli::hint::message(&*e));
         std::process::exit(2);
     }
     // Under validation (as the tests run it), a warning anywhere — a leaked allocation reported

@@ -343,11 +343,15 @@ fn choose(doc: &Doc, choice: &AnimationChoice) -> Result<Option<usize>, Characte
         AnimationChoice::First => return Ok((!anims.is_empty()).then_some(0)),
         AnimationChoice::Named(text) => text,
     };
+    // The program names its flag (`--animation`) in front of these; the library says what was
+    // asked for and what is there.
+    let refuse = |choice: String, problem: String| CharacterError::Animation {
+        file: doc.file.to_string(),
+        choice,
+        problem,
+    };
     if anims.is_empty() {
-        return Err(doc.fail(format!(
-            "--animation {}: the file has no animations",
-            shown(text)
-        )));
+        return Err(refuse(shown(text), "the file has no animations".into()));
     }
     if let Some(i) = anims
         .iter()
@@ -359,12 +363,15 @@ fn choose(doc: &Doc, choice: &AnimationChoice) -> Result<Option<usize>, Characte
         if i < anims.len() {
             return Ok(Some(i));
         }
-        return Err(doc.fail(format!(
-            "--animation {i}: the file has {} animation{} (0 to {})",
-            anims.len(),
-            if anims.len() == 1 { "" } else { "s" },
-            anims.len() - 1
-        )));
+        return Err(refuse(
+            i.to_string(),
+            format!(
+                "the file has {} animation{} (0 to {})",
+                anims.len(),
+                if anims.len() == 1 { "" } else { "s" },
+                anims.len() - 1
+            ),
+        ));
     }
     let names: Vec<String> = (0..anims.len().min(12))
         .map(|i| animation_label(doc, i))
@@ -374,11 +381,13 @@ fn choose(doc: &Doc, choice: &AnimationChoice) -> Result<Option<usize>, Characte
     } else {
         String::new()
     };
-    Err(doc.fail(format!(
-        "--animation {}: no animation has that name; the animations are: {}{more}",
+    Err(refuse(
         shown(text),
-        names.join(", ")
-    )))
+        format!(
+            "no animation has that name; the animations are: {}{more}",
+            names.join(", ")
+        ),
+    ))
 }
 
 /// Which property a track drives.

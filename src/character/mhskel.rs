@@ -261,13 +261,10 @@ pub fn load(path: &Path, mesh: Option<&Path>) -> Result<Character, CharacterErro
     let rig = parse_rig(&read_json(path)?, &file)?;
     let mesh_path: PathBuf = mesh.map_or_else(|| dir.join("base.obj"), Path::to_path_buf);
     if mesh.is_none() && !mesh_path.exists() {
-        return Err(CharacterError::invalid(
-            &file,
-            format!(
-                "its base mesh {} is not there; give the mesh with --mesh BASE.obj",
-                shown_path(&mesh_path)
-            ),
-        ));
+        return Err(CharacterError::NoBaseMesh {
+            file,
+            mesh: shown_path(&mesh_path),
+        });
     }
     let mesh_file = shown_path(&mesh_path);
     let mut body = obj::load(&mesh_path)?;

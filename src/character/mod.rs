@@ -70,6 +70,7 @@ pub struct CharacterOptions {
 /// Why a character could not be read. Every message is one line naming the file (and, for
 /// glTF, the object: `meshes[0].primitives[1]: ...`).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CharacterError {
     #[error("{0}")]
     Input(#[from] crate::input::InputError),
@@ -77,7 +78,31 @@ pub enum CharacterError {
     Mesh(#[from] crate::mesh::MeshError),
     /// A file that parsed but is not a character vkskin can use.
     #[error("{file}: {message}")]
-    Invalid { file: String, message: String },
+    Invalid {
+        /// The file, as [`crate::input::shown_path`] shows it.
+        file: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A MakeHuman rig given without its mesh, and no `base.obj` beside it.
+    #[error("{file}: its base mesh {mesh} is not there; give the mesh's path")]
+    NoBaseMesh {
+        /// The `.mhskel` file.
+        file: String,
+        /// Where its mesh was looked for.
+        mesh: String,
+    },
+    /// The animation asked for ([`gltf::animation::AnimationChoice::Named`]) is not in the
+    /// file.
+    #[error("{file}: animation {choice}: {problem}")]
+    Animation {
+        /// The glTF file.
+        file: String,
+        /// The name or index asked for, control characters escaped.
+        choice: String,
+        /// Why it is not there (and what is).
+        problem: String,
+    },
 }
 
 impl CharacterError {

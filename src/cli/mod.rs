@@ -28,6 +28,7 @@ mod demo;
 mod demo_bvh;
 mod devices;
 mod export;
+pub mod hint;
 mod info;
 mod mannequin;
 mod pose;

@@ -102,39 +102,57 @@ pub struct CrowdOptions {
     pub seed: u64,
 }
 
-/// What making a crowd can fail with: one line each, naming the file.
+/// What making a crowd can fail with: one line each, naming the file. The texts name no
+/// command-line flag (the program adds `--crowd`, `--spread`, `--blend` and `--crowd-path` to
+/// them).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CrowdError {
-    #[error("--crowd {0}: a crowd has 1 to {MAX_MEMBERS} members")]
+    /// A member count outside 1 to [`MAX_MEMBERS`].
+    #[error("{0} members: a crowd has 1 to {MAX_MEMBERS}")]
     Count(usize),
-    #[error("--spread {0}: the side of the crowd's square is a positive number of metres, at most 100,000")]
+    /// A spread ([`CrowdOptions::spread`]) that is not a positive number of metres, at most
+    /// 100,000.
+    #[error("a spread of {0}: the side of the crowd's square is a positive number of metres, at most 100,000")]
     Spread(f32),
+    /// A clip whose skeleton is not the first clip's.
     #[error("{file}: not the skeleton of {first} ({message}); a crowd's clips share one skeleton")]
     Skeleton {
+        /// The clip refused.
         file: String,
+        /// The first clip, whose skeleton the crowd has.
         first: String,
+        /// What differs.
         message: String,
     },
+    /// The baked path's keys would pass [`MAX_BAKED_BYTES`].
     #[error(
         "{file}: {frames} baked frames × {joints} joints bring the baked clips to {mib} MiB, \
-         more than {max} MiB; draw a shorter clip, or use --crowd-path palettes",
+         more than {max} MiB; draw a shorter clip, or draw the crowd by its palettes",
         mib = bytes.div_ceil(1 << 20),
         max = MAX_BAKED_BYTES >> 20
     )]
     TooLongToBake {
+        /// The clip that passed the budget.
         file: String,
         /// This clip's baked frames.
         frames: u64,
+        /// The skeleton's joints.
         joints: usize,
         /// Every clip's keys so far, this one's included.
         bytes: u64,
     },
+    /// No clip at all.
     #[error("a crowd needs at least one clip")]
     NoClips,
-    #[error("{mesh}: --blend {mode} needs rigid skin transforms, but {message}")]
+    /// A blended mode on the baked path, for a mesh whose skin is not rigid.
+    #[error("{mesh}: {mode} blending needs rigid skin transforms, but {message}")]
     NotRigid {
+        /// The mesh's file.
         mesh: String,
+        /// The blend mode's name (`linear`, `dualquat`).
         mode: &'static str,
+        /// Why the skin is not rigid.
         message: String,
     },
 }
@@ -769,7 +787,8 @@ mod tests {
             .expect_err("too long to bake");
         let text = e.to_string();
         assert!(text.starts_with("long.bvh: "), "{text}");
-        assert!(text.contains("--crowd-path palettes"), "{text}");
+        assert!(text.contains("or draw the crowd by its palettes"), "{text}");
+        assert!(!text.contains("--"), "names no flag: {text}");
         let bounds = Baked::new(&rig, &[&clip], &names, BlendMode::Rigid, false)
             .expect("the palettes path bakes only bounds");
         assert!(bounds.keys.is_empty());

@@ -85,8 +85,10 @@ impl ExportOptions {
     }
 }
 
-/// An export that cannot be written. Displays as one line naming the clip.
+/// An export that cannot be written. Displays as one line naming the clip, and no command-line
+/// flag (the program puts `--blend`, `--frames`, `--fps` into the advice).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ExportError {
     /// More than a glTF file (or this program's budget) holds.
     #[error("{0}")]
@@ -94,6 +96,15 @@ pub enum ExportError {
     /// Options or data the format cannot express.
     #[error("{0}")]
     Invalid(String),
+    /// Dual quaternion blending, which glTF skins cannot express (they blend linearly).
+    #[error(
+        "{file}: glTF skins blend linearly (the specification has no dual quaternion skinning); \
+         export with linear or rigid blending"
+    )]
+    DualQuat {
+        /// The character's name ([`crate::rig::Rig::name`]).
+        file: String,
+    },
     /// The character and the clip could not be bound ([`export_character_glb`]).
     #[error(transparent)]
     Rig(#[from] crate::rig::RigError),
@@ -298,10 +309,9 @@ impl<'a> Plan<'a> {
         let skeleton = &clip.skeleton;
         let file = rig.name();
         if options.blend == BlendMode::DualQuat {
-            return Err(ExportError::Invalid(format!(
-                "{file}: --blend dualquat: glTF skins blend linearly (the specification has no \
-                 dual quaternion skinning); use --blend linear or rigid"
-            )));
+            return Err(ExportError::DualQuat {
+                file: file.to_string(),
+            });
         }
         let joints = skeleton.len();
         if joints == 0 {
@@ -398,8 +408,8 @@ impl<'a> Plan<'a> {
         if total > MAX_BUFFER_BYTES {
             return Err(ExportError::TooLarge(format!(
                 "{file}: {count} keys × {channel_count} channels and {vertices} vertices make a \
-                 {} buffer; a glTF file holds at most 4 GiB: export fewer frames (--frames A..B, \
-                 --from/--to) or fewer keys (--fps)",
+                 {} buffer; a glTF file holds at most 4 GiB: export fewer frames \
+                 or fewer keys (a lower key rate)",
                 bytes_text(total)
             )));
         }
@@ -496,7 +506,7 @@ impl<'a> Plan<'a> {
     fn too_large(&self, bytes: u64) -> ExportError {
         ExportError::TooLarge(format!(
             "{}: the export would be {}; a .glb holds at most 4 GiB: export fewer frames \
-             (--frames A..B, --from/--to) or fewer keys (--fps)",
+             or fewer keys (a lower key rate)",
             self.clip_name(),
             bytes_text(bytes)
         ))
@@ -784,7 +794,7 @@ impl<'a> Plan<'a> {
                     return Err(ExportError::TooLarge(format!(
                         "{}: keys {} and {} both fall at {t} s in 32-bit float seconds: the clip \
                          is too long for glTF's key times at this rate; export fewer frames or \
-                         a lower --fps",
+                         at a lower key rate",
                         self.clip_name(),
                         k - 1,
                         k
@@ -952,7 +962,7 @@ fn check_key_times(keys: KeyTimes, frame_time: f64, file: &str) -> Result<(), Ex
         return Err(ExportError::TooLarge(format!(
             "{file}: {count} keys {step} s apart: past {last} s, 32-bit float seconds (glTF's \
              key times) are {ulp} s apart and cannot keep the keys apart: export fewer frames \
-             (--frames A..B, --from/--to) or a lower --fps"
+             over a shorter time, or at a lower key rate"
         )));
     }
     // Then every key, exactly as `fill` will write them (a few nanoseconds a key).
@@ -962,7 +972,7 @@ fn check_key_times(keys: KeyTimes, frame_time: f64, file: &str) -> Result<(), Ex
         if t <= previous {
             return Err(ExportError::TooLarge(format!(
                 "{file}: keys {} and {k} both fall at {t} s in 32-bit float seconds (glTF's key \
-                 times): export fewer frames or a lower --fps",
+                 times): export fewer frames or at a lower key rate",
                 k - 1
             )));
         }
@@ -974,7 +984,7 @@ fn check_key_times(keys: KeyTimes, frame_time: f64, file: &str) -> Result<(), Ex
 fn too_many_keys(file: &str, keys: f64) -> ExportError {
     ExportError::TooLarge(format!(
         "{file}: {keys:.0} keys; an export takes at most {MAX_KEYS} (glTF's key times are 32-bit \
-         floats): export fewer frames or a lower --fps"
+         floats): export fewer frames or at a lower key rate"
     ))
 }
 

@@ -1084,7 +1084,7 @@ pub fn require(map: &HumanoidMap, skeleton: &Skeleton) -> Result<(), String> {
     }
     let missing: Vec<&str> = missing.iter().map(|b| b.name()).collect();
     Err(format!(
-        "no humanoid skeleton: missing {} (joints named {}); give --map FILE.json",
+        "no humanoid skeleton: missing {} (joints named {}); give a map of its humanoid bones",
         missing.join(", "),
         if named.is_empty() {
             "none".to_owned()

@@ -75,7 +75,9 @@ pub struct Landmarks {
     pub toes: [Option<usize>; 2],
 }
 
-/// Why two skeletons cannot be matched.
+/// Why two skeletons cannot be matched: one line naming the files, and no command-line flag
+/// (the program says `--map`, `--retarget` where the line speaks of a humanoid map or of
+/// retargeting off).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{0}")]
 pub struct RetargetError(pub String);
@@ -980,15 +982,15 @@ pub fn between(
     if options.mode == Retargeting::Off || (same_posture && options.map.is_none()) {
         if options.map.is_some() {
             return Err(RetargetError(
-                "--map has no use with --retarget off (the clip's joints are the character's, \
-                 joint for joint)"
+                "a humanoid map has no use with retargeting off (the clip's joints are the \
+                 character's, joint for joint)"
                     .into(),
             ));
         }
         let pairs = by_name.map_err(|joint| {
             RetargetError(format!(
-                "--retarget off: {source_file} is not made for {target_file}: its joint \
-                 \"{}\" {}; leave --retarget auto to retarget",
+                "with retargeting off, {source_file} is not made for {target_file}: its joint \
+                 \"{}\" {}; retarget it instead",
                 crate::input::shown(&target.joints[joint].name),
                 match source.find(&target.joints[joint].name) {
                     None => "is not in the clip".to_string(),
@@ -1061,7 +1063,7 @@ pub fn between(
                     Some(m) => format!(
                         "{file}: {} once {} is applied (its pairs take bones from where the \
                          names put them)",
-                        e.trim_end_matches("; give --map FILE.json"),
+                        e.trim_end_matches("; give a map of its humanoid bones"),
                         m.file
                     ),
                     None => format!("{file}: {e}"),
@@ -1115,12 +1117,12 @@ pub fn between(
     }
     let ls = landmarks(&hs).ok_or_else(|| {
         RetargetError(format!(
-            "{source_file}: no hips, head and legs found to measure the skeleton by; give --map FILE.json"
+            "{source_file}: no hips, head and legs found to measure the skeleton by; give a map of its humanoid bones"
         ))
     })?;
     let lt = landmarks(&ht).ok_or_else(|| {
         RetargetError(format!(
-            "{target_file}: no hips, head and legs found to measure the skeleton by; give --map FILE.json"
+            "{target_file}: no hips, head and legs found to measure the skeleton by; give a map of its humanoid bones"
         ))
     })?;
     // A bone's direction: up the spine first, then the other humanoid bones, then the rest.

@@ -1,0 +1,176 @@
+//! The program's last word on an error: the library's one line, with the command-line flags put
+//! back in.
+//!
+//! **Why the library names no flag.** `vkskin::crowd` cannot know that its member count came
+//! from `--crowd`: an engine calling it has no such flag, and an error telling its user to "use
+//! --crowd-path palettes" would send them looking for a command line that is not there. So the
+//! library states the problem ("a spread of -3: the side of the crowd's square is a positive
+//! number of metres"), and the program, which knows which flag set what, says it in its own
+//! terms ("--spread -3: ...").
+//!
+//! **How.** An error reaches `main` wrapped (a `RigError` around a `MeshError` around a
+//! `HeatError`), and each wrapper adds its own words (the file's name in front). So [`message`]
+//! takes the whole line as the library prints it, walks the chain of sources, and for each error
+//! it has a hint for, replaces that error's own text, where it appears in the line, with the
+//! program's version of it. Errors without a hint, and wrappers the program does not know, pass
+//! through unchanged.
+
+use std::error::Error as StdError;
+
+use vkskin::character::CharacterError;
+use vkskin::crowd::{CrowdError, MAX_MEMBERS};
+use vkskin::export::gltf::ExportError;
+use vkskin::input::{Foreign, InputError, InputErrorKind, GLTF_NEXT_STEP};
+use vkskin::mesh::heat::HeatError;
+use vkskin::retarget::RetargetError;
+
+/// The next step for a glTF file given where a clip or an OBJ was expected, in the program's
+/// commands and flags (the library's [`GLTF_NEXT_STEP`] says it in library terms).
+const GLTF_NEXT_STEP_CLI: &str = "a character, not a clip or an OBJ mesh: give it as --mesh \
+beside a BVH clip, named .glb or .gltf, or as the FILE of render, view, skin, bind, pose or \
+info, which play its own animation (`vkskin map` lists its humanoid bones)";
+
+/// What bone heat's refusals offer instead, with the flags.
+const HEAT_INSTEAD: &str = "use --bind nearest, or --bind weights=FILE with weights made elsewhere";
+
+/// `e`'s one line as the program prints it (after `vkskin: `).
+pub fn message(e: &(dyn StdError + 'static)) -> String {
+    let mut line = e.to_string();
+    let mut next: Option<&(dyn StdError + 'static)> = Some(e);
+    // A chain is a handful of errors long; the bound only guards against a source loop.
+    for _ in 0..32 {
+        let Some(err) = next else { break };
+        if let Some((plain, hinted)) = hint(err) {
+            if plain != hinted {
+                line = line.replacen(&plain, &hinted, 1);
+            }
+        }
+        next = err.source();
+    }
+    line
+}
+
+/// The error's own text and the program's version of it, for the errors the program has words
+/// for.
+fn hint(e: &(dyn StdError + 'static)) -> Option<(String, String)> {
+    let plain = e.to_string();
+    let hinted = if let Some(e) = e.downcast_ref::<HeatError>() {
+        heat(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<CrowdError>() {
+        crowd(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<InputError>() {
+        input(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<CharacterError>() {
+        character(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<ExportError>() {
+        export(e, &plain)
+    } else if e.downcast_ref::<RetargetError>().is_some() {
+        retarget(&plain)
+    } else {
+        return None;
+    };
+    Some((plain, hinted))
+}
+
+fn heat(e: &HeatError, plain: &str) -> String {
+    match e {
+        HeatError::TooManyVertices { .. } | HeatError::TooMuchMemory { .. } => {
+            format!("--bind smooth: {plain}; {HEAT_INSTEAD}")
+        }
+        HeatError::Unsolved { .. } => format!(
+            "--bind smooth: {plain}; use --bind nearest, or remove or merge the degenerate \
+             triangles"
+        ),
+        _ => format!("--bind smooth: {plain}"),
+    }
+}
+
+fn crowd(e: &CrowdError, plain: &str) -> String {
+    match e {
+        CrowdError::Count(n) => format!("--crowd {n}: a crowd has 1 to {MAX_MEMBERS} members"),
+        CrowdError::Spread(s) => plain.replacen(&format!("a spread of {s}:"), &format!("--spread {s}:"), 1),
+        CrowdError::TooLongToBake { .. } => plain.replacen(
+            "or draw the crowd by its palettes",
+            "or use --crowd-path palettes",
+            1,
+        ),
+        CrowdError::NotRigid {
+            mesh,
+            mode,
+            message,
+        } => format!("{mesh}: --blend {mode} needs rigid skin transforms, but {message}"),
+        _ => plain.to_string(),
+    }
+}
+
+fn input(e: &InputError, plain: &str) -> String {
+    match &e.kind {
+        InputErrorKind::TooLarge { .. } => {
+            format!("{plain} (set VKSKIN_MAX_INPUT_BYTES to raise the limit)")
+        }
+        InputErrorKind::ObjNotBvh { file } => format!(
+            "{}: an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip",
+            e.file
+        ),
+        InputErrorKind::Foreign(Foreign::Gltf | Foreign::Glb) => {
+            plain.replacen(GLTF_NEXT_STEP, GLTF_NEXT_STEP_CLI, 1)
+        }
+        _ => plain.to_string(),
+    }
+}
+
+fn character(e: &CharacterError, plain: &str) -> String {
+    match e {
+        CharacterError::NoBaseMesh { file, mesh } => format!(
+            "{file}: its base mesh {mesh} is not there; give the mesh with --mesh BASE.obj"
+        ),
+        CharacterError::Animation {
+            file,
+            choice,
+            problem,
+        } => format!("{file}: --animation {choice}: {problem}"),
+        _ => plain.to_string(),
+    }
+}
+
+fn export(e: &ExportError, plain: &str) -> String {
+    match e {
+        ExportError::DualQuat { file } => format!(
+            "{file}: --blend dualquat: glTF skins blend linearly (the specification has no \
+             dual quaternion skinning); use --blend linear or rigid"
+        ),
+        ExportError::TooLarge(_) => [
+            (
+                "export fewer frames or fewer keys (a lower key rate)",
+                "export fewer frames (--frames A..B, --from/--to) or fewer keys (--fps)",
+            ),
+            (
+                "export fewer frames over a shorter time, or at a lower key rate",
+                "export fewer frames (--frames A..B, --from/--to) or a lower --fps",
+            ),
+            (
+                "export fewer frames or at a lower key rate",
+                "export fewer frames or a lower --fps",
+            ),
+        ]
+        .iter()
+        .fold(plain.to_string(), |text, (from, to)| text.replacen(from, to, 1)),
+        _ => plain.to_string(),
+    }
+}
+
+/// A retargeting error is one line of text (`RetargetError` is a string), so its hints are its
+/// phrases: each names, in the library's words, what a flag sets.
+fn retarget(plain: &str) -> String {
+    [
+        ("; give a map of its humanoid bones", "; give --map FILE.json"),
+        (
+            "a humanoid map has no use with retargeting off",
+            "--map has no use with --retarget off",
+        ),
+        ("with retargeting off, ", "--retarget off: "),
+        ("; retarget it instead", "; leave --retarget auto to retarget"),
+    ]
+    .iter()
+    .fold(plain.to_string(), |text, (from, to)| text.replacen(from, to, 1))
+}
