@@ -228,7 +228,7 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
 /// `HIERARCHY` is a BVH whatever its name. `render m.obj -o a.png` said only `expected
 /// HIERARCHY ... found "#"`, which does not tell the user that the mesh went where the clip
 /// goes.
-pub fn looks_like_obj(path: &Path, head: &[u8]) -> bool {
+pub(crate) fn looks_like_obj(path: &Path, head: &[u8]) -> bool {
     const KEYWORDS: &[&str] = &["v", "vn", "vt", "f", "o", "g", "s", "mtllib", "usemtl"];
     let text = String::from_utf8_lossy(head);
     let text = text.trim_start_matches('\u{feff}');
@@ -267,7 +267,7 @@ fn names_an_asset_object(text: &[u8]) -> bool {
 /// there for not being UTF-8: a NUL, or a byte that is not UTF-8 (a character cut at the end of
 /// the head is not one: its rest is unread). Other control characters are let through: a joint
 /// may be named with one, and the name is then printed escaped ([`escaped`]).
-pub fn not_text(head: &[u8]) -> Option<(usize, u8, bool)> {
+pub(crate) fn not_text(head: &[u8]) -> Option<(usize, u8, bool)> {
     let line_of = |at: usize| head[..at].iter().filter(|&&b| b == b'\n').count() + 1;
     let valid = match std::str::from_utf8(head) {
         Ok(_) => head.len(),
@@ -363,7 +363,7 @@ impl Opened {
 }
 
 /// Bytes read at a time by [`Opened::read_text_rest`].
-pub const CHUNK_BYTES: usize = 1 << 20;
+pub(crate) const CHUNK_BYTES: usize = 1 << 20;
 
 impl Opened {
     /// The rest of a text file, read [`CHUNK_BYTES`] at a time up to and including its first
@@ -410,7 +410,7 @@ pub fn open(path: &Path) -> Result<Opened, InputError> {
 }
 
 /// [`open`] with an explicit limit (tests use a small one).
-pub fn open_limited(path: &Path, limit: u64) -> Result<Opened, InputError> {
+pub(crate) fn open_limited(path: &Path, limit: u64) -> Result<Opened, InputError> {
     let fail = |kind| InputError {
         file: shown_path(path),
         kind,
@@ -453,7 +453,7 @@ pub fn read(path: &Path) -> Result<Vec<u8>, InputError> {
 }
 
 /// [`read`] with an explicit limit (tests use a small one).
-pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
+pub(crate) fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
     open_limited(path, limit)?.read_rest()
 }
 
@@ -461,7 +461,7 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
 /// `kind` ([`Opened::check_text`]): a binary file is refused after [`HEAD_BYTES`], whatever its
 /// size, and a text followed by binary data is read up to its first NUL
 /// ([`Opened::read_text_rest`]).
-pub fn read_text(path: &Path, kind: TextKind) -> Result<Vec<u8>, InputError> {
+pub(crate) fn read_text(path: &Path, kind: TextKind) -> Result<Vec<u8>, InputError> {
     let opened = open(path)?;
     opened.check_text(path, kind)?;
     opened.read_text_rest()
@@ -504,7 +504,7 @@ pub fn shown_path(path: &Path) -> String {
 }
 
 /// How many characters of a token from an input an error message echoes.
-pub const ECHO_CHARS: usize = 40;
+pub(crate) const ECHO_CHARS: usize = 40;
 
 /// `token` as an error message may echo it: its first [`ECHO_CHARS`] characters, then `...`
 /// when it was longer, control characters [`escaped`]. A face with a 100,000-digit index or a

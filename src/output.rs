@@ -291,7 +291,7 @@ fn write_manifest(dir: &Path, manifest: &Path, written: usize) -> Result<(), Out
 
 /// The name of frame `n` (from 1) of a PNG sequence: `frame_0001.png`, ..., `frame_9999.png`,
 /// `frame_10000.png`.
-pub fn frame_name(n: usize) -> String {
+pub(crate) fn frame_name(n: usize) -> String {
     format!("frame_{n:04}.png")
 }
 
@@ -1514,7 +1514,7 @@ mod signal {
 
 /// Delay of GIF frame `i` (0-based) in hundredths of a second at `fps`, so that frame `i` ends
 /// at the hundredth nearest to its true end time.
-pub fn gif_delay_cs(i: usize, fps: f64) -> u32 {
+pub(crate) fn gif_delay_cs(i: usize, fps: f64) -> u32 {
     let end = |k: usize| (k as f64 * 100.0 / fps).round() as i64;
     (end(i + 1) - end(i)).max(1) as u32
 }

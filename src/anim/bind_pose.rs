@@ -100,7 +100,7 @@ impl ChosenPose {
 
 /// How many frames [`BindPose::Auto`] looks at, at most, before giving up on finding a
 /// plausible one (evenly spaced over the clip when it is longer).
-pub const AUTO_FRAMES_TRIED: usize = 200;
+pub(crate) const AUTO_FRAMES_TRIED: usize = 200;
 
 impl Clip {
     /// The bind pose for this clip; see [`BindPose`]. `Err` only for a frame out of range.
@@ -330,7 +330,7 @@ pub fn plausible(skeleton: &Skeleton, world: &[Mat4]) -> Result<(), String> {
 
 /// The share of the bone length, at and above which a pose whose bones run along the X axis is
 /// a star, not a figure ([`share_along_x`]).
-pub const STAR_SHARE: f32 = 0.6;
+pub(crate) const STAR_SHARE: f32 = 0.6;
 
 /// How close to the X axis a bone must run to count as along it: the cosine of 1°.
 const ALONG_X_COS: f32 = 0.99985;
@@ -345,7 +345,7 @@ const ALONG_X_COS: f32 = 0.99985;
 /// it is long). A real figure never has most of its length exactly on one horizontal axis: in a
 /// T-pose with X across, the arms, a third of it; the legs hang along up. Exactly: a mocap
 /// frame's bones are never within 1° of an axis all at once.
-pub fn share_along_x(bones: &[super::skeleton::Bone]) -> f32 {
+pub(crate) fn share_along_x(bones: &[super::skeleton::Bone]) -> f32 {
     let (mut along, mut total) = (0.0f32, 0.0f32);
     for b in bones {
         let d = b.tail - b.head;
@@ -368,7 +368,7 @@ pub fn share_along_x(bones: &[super::skeleton::Bone]) -> f32 {
 /// How close (against the figure's size) a joint or End Site may come to the axis of a bone far
 /// from it along the bones before the two count as against each other ([`touching`]): a
 /// thigh's radius (8 cm on 1.75 m, 4.5%) and a little.
-pub const CONTACT: f32 = 0.06;
+pub(crate) const CONTACT: f32 = 0.06;
 
 /// The shortest bone, against the figure's size, that [`touching`] takes as a part a limb can
 /// lie against.

@@ -45,7 +45,7 @@ const JOINTS: &[(Option<&str>, usize, [f32; 3])] = &[
 /// Frames per second of the demo clip.
 pub const FPS: f32 = 30.0;
 /// Seconds per walk cycle (two steps).
-pub const CYCLE: f32 = 1.2;
+pub(crate) const CYCLE: f32 = 1.2;
 
 /// The demo clip as BVH text: `cycles` walk cycles (0 is taken as 1), the last frame equal to
 /// the first. About 19 kB per cycle: the caller limits `cycles` (`demo-bvh` allows 1000).

@@ -111,7 +111,7 @@ impl Decoded {
 /// The most memory a clip spends on decoded local transforms (32 bytes per joint per frame).
 /// Real clips need a few megabytes; a 100 MB file of 31 joints about 100 MB. A file with many
 /// joints and frames but few channels (a hostile one) is decoded per pose instead.
-pub const MAX_DECODED_BYTES: usize = 1 << 30;
+pub(crate) const MAX_DECODED_BYTES: usize = 1 << 30;
 
 /// Joint poses [`Clip::bounds`] computes at most (a few tenths of a second).
 pub const BOUNDS_BUDGET: usize = 20_000_000;
@@ -669,7 +669,7 @@ fn times_axis(q: Quat, axis: Channel, s: f32, c: f32) -> Quat {
 /// classic polynomial kernel (musl's `__sindf`/`__cosdf`, evaluated in f64 after reducing the
 /// angle to ±45°) rather than two calls into libm; it is accurate to well under an f32 ulp.
 #[inline]
-pub fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
+pub(crate) fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
     use std::f64::consts::{FRAC_PI_2, PI};
     let x = degrees as f64 * (PI / 360.0);
     // Nearest quadrant. A cast rounds toward zero in one instruction, where `f64::round` is a

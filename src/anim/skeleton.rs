@@ -372,7 +372,7 @@ impl UpAxis {
 }
 
 /// The box around every bone's head and tail (inverted, +∞ to −∞, when there are none).
-pub fn bones_box(bones: &[Bone]) -> (Vec3, Vec3) {
+pub(crate) fn bones_box(bones: &[Bone]) -> (Vec3, Vec3) {
     bones.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(lo, hi), b| (lo.min(b.head).min(b.tail), hi.max(b.head).max(b.tail)),

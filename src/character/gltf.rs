@@ -438,7 +438,7 @@ struct Doc<'a> {
 /// same bytes: a 10 KiB JSON listing 1,000 primitives over one 10 MB vertex buffer would decode
 /// 10 GB. A real file reads its bytes about once (primitives that share their vertex accessors
 /// are read once, see `read_mesh`), so four times over, plus 1 MiB, refuses only such files.
-pub const READ_FACTOR: u64 = 4;
+pub(crate) const READ_FACTOR: u64 = 4;
 
 /// An accessor's name in messages: `what (accessors[i])`.
 fn acc_name(what: &str, i: usize) -> String {

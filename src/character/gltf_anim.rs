@@ -75,11 +75,11 @@ use crate::input::shown;
 /// Mixamo rig for 18 minutes at 60 fps. The channel values then take at most 100 MB, and the
 /// sampling a few seconds at worst (a 4 KB file whose keys are a millisecond apart over half an
 /// hour, with scaled joints, took 12 s at twice this).
-pub const MAX_JOINT_POSES: usize = 1 << 22;
+pub(crate) const MAX_JOINT_POSES: usize = 1 << 22;
 
 /// The lowest frame rate of a resampled animation (keys off one grid): one that would take more
 /// than [`MAX_JOINT_POSES`] even at this rate is refused.
-pub const RESAMPLE_FPS: f64 = 60.0;
+pub(crate) const RESAMPLE_FPS: f64 = 60.0;
 
 /// The frame rate a resampled animation gets when the budget allows (else half, a quarter, …,
 /// down to [`RESAMPLE_FPS`]). A clip's frames are blended linearly, so near a key of the file
@@ -90,7 +90,7 @@ pub const RESAMPLE_FPS_FINE: f64 = 480.0;
 
 /// The finest key grid taken as the clip's frames: a smallest gap between keys below
 /// a thousandth of a second is exporter jitter, not a frame rate.
-pub const MAX_GRID_FPS: f64 = 1000.0;
+pub(crate) const MAX_GRID_FPS: f64 = 1000.0;
 
 /// Which of the file's animations to play (`--animation NAME|INDEX`).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]

@@ -27,10 +27,10 @@ use crate::input::{shown, shown_path};
 use crate::mesh::{obj, VertexWeights};
 
 /// The groups of MakeHuman's base mesh that are not skin, hidden on load.
-pub const HELPER_GROUPS: [&str; 2] = ["helper-*", "joint-*"];
+pub(crate) const HELPER_GROUPS: [&str; 2] = ["helper-*", "joint-*"];
 
 /// The most bones a rig may have (MakeHuman's default has 163).
-pub const MAX_BONES: usize = 10_000;
+pub(crate) const MAX_BONES: usize = 10_000;
 
 /// One bone as the file gives it.
 struct BoneEntry {

@@ -17,6 +17,7 @@
 
 use std::error::Error as StdError;
 
+use vkskin::anim::bvh::BvhError;
 use vkskin::character::CharacterError;
 use vkskin::crowd::{CrowdError, MAX_MEMBERS};
 use vkskin::export::gltf::ExportError;
@@ -60,6 +61,8 @@ fn hint(e: &(dyn StdError + 'static)) -> Option<(String, String)> {
         crowd(e, &plain)
     } else if let Some(e) = e.downcast_ref::<InputError>() {
         input(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<BvhError>() {
+        bvh(e, &plain)
     } else if let Some(e) = e.downcast_ref::<CharacterError>() {
         character(e, &plain)
     } else if let Some(e) = e.downcast_ref::<ExportError>() {
@@ -105,18 +108,40 @@ fn crowd(e: &CrowdError, plain: &str) -> String {
 
 fn input(e: &InputError, plain: &str) -> String {
     match &e.kind {
-        InputErrorKind::TooLarge { .. } => {
-            format!("{plain} (set VKSKIN_MAX_INPUT_BYTES to raise the limit)")
-        }
-        InputErrorKind::ObjNotBvh { file } => format!(
-            "{}: an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip",
-            e.file
-        ),
-        InputErrorKind::Foreign(Foreign::Gltf | Foreign::Glb) => {
-            plain.replacen(GLTF_NEXT_STEP, GLTF_NEXT_STEP_CLI, 1)
+        InputErrorKind::ObjNotBvh { file } => input_phrases(plain, file),
+        InputErrorKind::TooLarge { .. } | InputErrorKind::Foreign(Foreign::Gltf | Foreign::Glb) => {
+            input_phrases(plain, &e.file)
         }
         _ => plain.to_string(),
     }
+}
+
+/// A BVH file that could not be read keeps only the reader's words (`BvhError` is a message
+/// with a place), so its hints are the phrases of [`InputErrorKind`]'s texts.
+fn bvh(e: &BvhError, plain: &str) -> String {
+    if e.line == 0 {
+        input_phrases(plain, &e.file)
+    } else {
+        plain.to_string()
+    }
+}
+
+/// The input layer's phrases with the program's words: the glTF next step in commands and
+/// flags, the OBJ as `--mesh FILE`, and the environment variable that raises the size limit.
+fn input_phrases(plain: &str, file: &str) -> String {
+    let mut text = plain.replacen(GLTF_NEXT_STEP, GLTF_NEXT_STEP_CLI, 1).replacen(
+        "an OBJ mesh, not a BVH clip: give it as the mesh of a BVH clip",
+        &format!("an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"),
+        1,
+    );
+    if let Some(at) = text.find("; inputs are limited to ") {
+        // The limit's number ends the library's sentence: the hint goes right after it.
+        let end = text[at..]
+            .find(" bytes")
+            .map_or(text.len(), |i| at + i + " bytes".len());
+        text.insert_str(end, " (set VKSKIN_MAX_INPUT_BYTES to raise the limit)");
+    }
+    text
 }
 
 fn character(e: &CharacterError, plain: &str) -> String {

@@ -246,7 +246,7 @@ impl SplitMix {
 /// parents, in the same order. Offsets are not compared: a clip of another performer with the
 /// same joint names (CMU's subjects share them) plays with its own joint offsets on the first
 /// rig's mesh, which stretches a little where the two skeletons differ.
-pub fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
+pub(crate) fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
     let (a, b) = (&first.skeleton.joints, &clip.skeleton.joints);
     if a.len() != b.len() {
         return Err(format!("{} joints, not {}", b.len(), a.len()));
@@ -508,11 +508,11 @@ pub struct CrowdRig {
 /// The triangles of the mannequin's coarser levels of detail: one prism per bone
 /// ([`crate::mesh::mannequin::build_prisms_in_pose`]), with 12 sides (level 1) and 4 (level 2)
 /// for a 20-bone figure; a level-0 `--detail` below one of these leaves that level out.
-pub const LOD_PRISM_TRIANGLES: [usize; 2] = [1_000, 320];
+pub(crate) const LOD_PRISM_TRIANGLES: [usize; 2] = [1_000, 320];
 
 /// The mannequin's triangles at each level of detail for `detail` triangles at level 0 (the
 /// smooth surface), then the prism levels ([`LOD_PRISM_TRIANGLES`]) smaller than it.
-pub fn lod_details(detail: usize) -> Vec<usize> {
+pub(crate) fn lod_details(detail: usize) -> Vec<usize> {
     let mut out = vec![detail];
     for d in LOD_PRISM_TRIANGLES {
         if out.last().is_some_and(|&last| d < last) {

@@ -126,11 +126,11 @@ pub struct Written {
 /// JavaScript and 32-bit readers most engines' importers sit on index buffers with 32 bits
 /// too. The same limit holds for `.gltf` + `.bin`, so a file does not become unreadable
 /// because of the container it was asked in.
-pub const MAX_BUFFER_BYTES: u64 = u32::MAX as u64 - 64 * 1024 * 1024;
+pub(crate) const MAX_BUFFER_BYTES: u64 = u32::MAX as u64 - 64 * 1024 * 1024;
 
 /// The most keys an animation gets: f32 key times one frame apart must stay strictly
 /// increasing (glTF stores times as 32-bit floats), and this is far beyond any real clip.
-pub const MAX_KEYS: u64 = 1 << 26;
+pub(crate) const MAX_KEYS: u64 = 1 << 26;
 
 /// glTF's component type codes.
 const FLOAT: u32 = 5126;

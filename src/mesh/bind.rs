@@ -20,7 +20,7 @@ use crate::anim::{Skeleton, UpAxis};
 
 /// The rotation that turns `up` into +Y, the up axis of OBJ meshes. `+Z` → a −90° turn about X
 /// (`(x, y, z)` → `(x, z, −y)`), which is how MakeHuman's Z-up BVHs meet their Y-up meshes.
-pub fn y_up_from(up: UpAxis) -> Mat4 {
+pub(crate) fn y_up_from(up: UpAxis) -> Mat4 {
     use std::f32::consts::{FRAC_PI_2, PI};
     match (up.axis, up.negative) {
         (0, false) => Mat4::from_rotation_z(FRAC_PI_2),
@@ -125,11 +125,6 @@ impl Alignment {
         };
         Mat4::from_translation(offset) * turned
     }
-}
-
-/// The rest-pose joints and End Sites of `skeleton`, premultiplied by `m`.
-pub fn rest_points(skeleton: &Skeleton, m: Mat4) -> Vec<Vec3> {
-    pose_points(skeleton, &skeleton.rest_world(), m)
 }
 
 /// The joints and End Sites of `skeleton` in the pose `bvh_world`, premultiplied by `m`.
@@ -289,7 +284,7 @@ pub fn bind(
 
 /// Why a mesh and a skeleton could not be bound (the structured part of [`MeshError::Bind`]).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-pub enum BindError {
+pub(crate) enum BindError {
     #[error("the skeleton has no joints")]
     NoJoints,
     /// `groups`: vertex `vertex` (0-based) is in no group named after a joint; `groups` lists
@@ -311,7 +306,7 @@ impl From<BindError> for MeshError {
 /// they disagree (a vertex on a seam between two groups) the group of most of its triangles
 /// wins, ties to the first such triangle in the file. Groups not named after a joint do not
 /// vote. Fails, naming the first such vertex, when a vertex has no vote at all.
-pub fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u32>, BindError> {
+pub(crate) fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u32>, BindError> {
     let group_joint: Vec<Option<u32>> = mesh
         .groups
         .iter()
@@ -427,7 +422,7 @@ pub fn nearest_segment(segments: &[Segment], p: Vec3) -> (usize, f32) {
 }
 
 /// `nearest`: each vertex takes the joint of the rest-pose bone segment nearest to it.
-pub fn by_nearest(positions: &[Vec3], skeleton: &Skeleton, rest_world: &[Mat4]) -> Vec<u32> {
+pub(crate) fn by_nearest(positions: &[Vec3], skeleton: &Skeleton, rest_world: &[Mat4]) -> Vec<u32> {
     let segs = segments(skeleton, rest_world);
     positions
         .iter()

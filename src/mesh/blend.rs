@@ -155,8 +155,8 @@ const _: () = assert!(std::mem::size_of::<BlendVertex>() == 28);
 const _: () = assert!(std::mem::align_of::<BlendVertex>() == 4);
 
 /// Byte offsets of [`BlendVertex`]'s fields, for the vertex input description.
-pub const BLEND_VERTEX_JOINTS_OFFSET: u32 = 12;
-pub const BLEND_VERTEX_WEIGHTS_OFFSET: u32 = 20;
+pub(crate) const BLEND_VERTEX_JOINTS_OFFSET: u32 = 12;
+pub(crate) const BLEND_VERTEX_WEIGHTS_OFFSET: u32 = 20;
 const _: () =
     assert!(std::mem::offset_of!(BlendVertex, joints) == BLEND_VERTEX_JOINTS_OFFSET as usize);
 const _: () =
@@ -290,7 +290,7 @@ pub fn skin_linear_into(vertices: &[BlendVertex], palette: &[Mat4], out: &mut Ve
 /// is not a rotation: that is where LBS loses volume ("candy wrapper" under twist, a collapsed
 /// elbow under bend; tests/mesh_blend.rs measures both).
 #[inline]
-pub fn skin_linear_vertex(v: &BlendVertex, palette: &[Mat4]) -> Vec3 {
+pub(crate) fn skin_linear_vertex(v: &BlendVertex, palette: &[Mat4]) -> Vec3 {
     let w = v.weights();
     let j = v.joints;
     // POI: linear blend skinning, Σ wᵢ · palette[jᵢ], then one product with the bind-space vertex.

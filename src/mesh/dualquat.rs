@@ -148,7 +148,7 @@ pub fn skin_dualquat_into(vertices: &[BlendVertex], palette: &[DualQuat], out: &
 /// with the strongest one, so `dot(real, d0.real) ≥ w.x · 1`, and the strongest weight of four
 /// that sum to 1 is at least 1/4.
 #[inline]
-pub fn skin_dualquat_vertex(v: &BlendVertex, palette: &[DualQuat]) -> Vec3 {
+pub(crate) fn skin_dualquat_vertex(v: &BlendVertex, palette: &[DualQuat]) -> Vec3 {
     let w = v.weights();
     let j = v.joints;
     let d0 = &palette[j[0] as usize];

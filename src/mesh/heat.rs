@@ -64,7 +64,7 @@ use super::Result;
 use crate::anim::Skeleton;
 
 /// Pinocchio's heat constant `c` in `H_ii = c / d_i²`.
-pub const HEAT: f64 = 1.0;
+pub(crate) const HEAT: f64 = 1.0;
 
 /// The most vertices bone heat takes: a vertex budget, checked before anything is allocated.
 ///

@@ -66,7 +66,7 @@ use crate::anim::{Bvh, Clip, Motion, Skeleton, TranslationMode};
 /// The joints of one skeleton that [`Retarget`] measures it by: where the legs and spine meet,
 /// the head, and each leg's three joints (left first).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Landmarks {
+pub(crate) struct Landmarks {
     pub hips: usize,
     pub head: usize,
     /// Upper leg, lower leg, foot; `[0]` left, `[1]` right.
@@ -83,7 +83,7 @@ pub struct Landmarks {
 pub struct RetargetError(pub String);
 
 /// The rest-pose alignment of a source skeleton onto a target skeleton, computed once
-/// ([`Retarget::new`]); [`Retarget::pose`] then retargets one frame, [`Retarget::clip`] a clip.
+/// ([`between`], [`onto`]); [`Retarget::pose`] then retargets one frame, [`Retarget::clip`] a clip.
 #[derive(Clone, Debug)]
 pub struct Retarget {
     target: Skeleton,
@@ -191,7 +191,7 @@ impl Retarget {
     /// hips); `own_swing(target joint)` says which joints get a rest swing of their own (the
     /// limbs' long bones; the others keep their rest angle to their nearest mapped ancestor).
     #[allow(clippy::too_many_arguments)]
-    pub fn new(
+    pub(crate) fn new(
         source: &Skeleton,
         source_rest: &[Vec3],
         source_landmarks: Landmarks,
@@ -672,7 +672,7 @@ impl Retarget {
 /// One frame's channel values for a BVH-form skeleton (position channels: the local
 /// translation, replacing OFFSET; rotation channels: the Euler angles of the local rotation in
 /// the order the joint lists them), appended to `out`.
-pub fn push_channels(skeleton: &Skeleton, locals: &[LocalTransform], out: &mut Vec<f32>) {
+pub(crate) fn push_channels(skeleton: &Skeleton, locals: &[LocalTransform], out: &mut Vec<f32>) {
     use crate::anim::Channel::*;
     for (joint, local) in skeleton.joints.iter().zip(locals) {
         let rotations: Vec<_> = joint
@@ -698,7 +698,7 @@ pub fn push_channels(skeleton: &Skeleton, locals: &[LocalTransform], out: &mut V
 /// (`[Zrotation, Yrotation, Xrotation]`: q = Rz · Ry · Rx, as the BVH reader composes them).
 /// Three distinct axes only (what every BVH-form skeleton here has); anything else gives zeros.
 /// In f64, so that a rotation near the gimbal lock keeps its precision.
-pub fn euler_degrees(q: Quat, order: &[crate::anim::Channel]) -> [f32; 3] {
+pub(crate) fn euler_degrees(q: Quat, order: &[crate::anim::Channel]) -> [f32; 3] {
     use crate::anim::Channel::*;
     use glam::EulerRot;
     let rot = match order {
@@ -771,7 +771,7 @@ pub const MAX_JOINTS: usize = 10_000;
 /// The most channel values a retargeted clip may hold (frames × the target's channels): 512 MiB
 /// of `f32`, more than an hour at 120 fps of a 163-joint rig; a bigger one is refused in one
 /// line rather than allocated.
-pub const MAX_VALUES: usize = 1 << 27;
+pub(crate) const MAX_VALUES: usize = 1 << 27;
 
 /// `--retarget`: whether a clip for another skeleton is retargeted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -1227,7 +1227,7 @@ fn same_structure(source: &Skeleton, target: &Skeleton) -> Result<Vec<(usize, us
 
 /// The most a limb bone's rest direction may differ between two skeletons of one rig for a
 /// clip to be copied rather than retargeted.
-pub const SAME_POSTURE_DEGREES: f32 = 10.0;
+pub(crate) const SAME_POSTURE_DEGREES: f32 = 10.0;
 
 /// Whether two skeletons of one rig (`pairs` by name) stand in one posture: each of the limbs'
 /// long bones (upper and lower arms and legs, as the humanoid maps find them) points the same

@@ -112,7 +112,7 @@ fn write_joint(
 /// spaces stay ("Bip01 L Thigh"), but a line break, a tab, a brace or another control
 /// character would end or break the structure; each becomes `_`. An empty name becomes
 /// `joint`.
-pub fn written_name(name: &str) -> String {
+pub(crate) fn written_name(name: &str) -> String {
     let name: String = name
         .trim()
         .chars()
