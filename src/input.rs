@@ -49,6 +49,7 @@ pub const HEAD_BYTES: usize = 4096;
 pub struct InputError {
     /// The path as the user gave it, control characters escaped ([`shown_path`]).
     pub file: String,
+    /// What was wrong.
     pub kind: InputErrorKind,
 }
 

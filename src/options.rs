@@ -34,7 +34,9 @@ impl FromStr for UpAxis {
 /// A picture size, `WxH` such as `1280x720`, each side 16 to 8192 pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Size {
+    /// Pixels across.
     pub width: u32,
+    /// Pixels down.
     pub height: u32,
 }
 
@@ -42,6 +44,7 @@ impl Size {
     /// The smallest and largest side.
     pub const SIDES: std::ops::RangeInclusive<u32> = 16..=8192;
 
+    /// A size, unchecked (parsing `WxH` checks [`Size::SIDES`]).
     pub fn new(width: u32, height: u32) -> Size {
         Size { width, height }
     }

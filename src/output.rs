@@ -43,7 +43,9 @@ use image::{Delay, ExtendedColorType, Frame, ImageEncoder, RgbaImage};
 #[derive(Debug, thiserror::Error)]
 #[error("{file}: {message}")]
 pub struct OutputError {
+    /// The file, as [`crate::input::shown_path`] shows it.
     pub file: String,
+    /// What went wrong.
     pub message: String,
 }
 

@@ -178,3 +178,29 @@ fn makehuman_heat_weights_agree_with_the_artists_mostly() {
         assert!(related as f64 > floor * n as f64, "{related} of {n}");
     }
 }
+
+/// A refusal is a structured error, and its text names no command-line flag: an engine calling
+/// `heat::weights` has no `--bind` (the program adds its flags, tests/cli_warnings.rs pins them).
+#[test]
+fn a_refusal_is_structured_and_names_no_flag() {
+    let arm = Arm::new(1.0, 0.2, 0.3, 11, 8);
+    let rest = arm.skeleton.rest_world();
+    let n = heat::MAX_VERTICES + 1;
+    let mesh = Mesh {
+        positions: vec![Vec3::ZERO; n],
+        triangles: vec![[0, 1, 2]],
+        groups: vec!["all".into()],
+        triangle_group: vec![0],
+    };
+    let e = heat::weights(&mesh, &arm.skeleton, &rest).expect_err("over the budget");
+    assert!(
+        matches!(
+            e,
+            vkskin::mesh::MeshError::Heat(heat::HeatError::TooManyVertices { vertices }) if vertices == n
+        ),
+        "{e:?}"
+    );
+    let text = e.to_string();
+    assert!(text.starts_with(&format!("{n} vertices, more than bone heat takes")), "{text}");
+    assert!(!text.contains("--"), "{text}");
+}

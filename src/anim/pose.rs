@@ -57,7 +57,9 @@ pub enum Wrap {
 /// A joint's local transform, split so that two of them can be blended.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LocalTransform {
+    /// The offset from the parent joint (the rest offset, or the position channels).
     pub translation: Vec3,
+    /// The rotation channels, composed in the file's channel order.
     pub rotation: Quat,
 }
 
@@ -78,7 +80,9 @@ impl LocalTransform {
 /// stores the decoded frames at all.
 #[derive(Clone, Debug)]
 pub struct Clip {
+    /// The joints, parents first, and the End Sites.
     pub skeleton: Skeleton,
+    /// Frame time and every frame's channel values, as the file has them.
     pub motion: Motion,
     /// One entry per joint: `Some(rule)` for joints with position channels, `None` otherwise.
     pub rules: Vec<Option<TranslationRule>>,
@@ -537,9 +541,11 @@ pub enum PoseAt {
 /// Displays as one line: `frame 3, joint "Hips": its world matrix is not finite (...)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NonFinite {
+    /// The frame (or time) of the pose.
     pub at: PoseAt,
     /// The first joint (in the skeleton's order) whose world matrix is not finite.
     pub joint: usize,
+    /// That joint's name, control characters escaped.
     pub joint_name: String,
     /// The joint's channel values at that frame, `Xrotation 1e30, ...` (empty without a frame).
     pub channels: String,

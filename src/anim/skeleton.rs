@@ -121,15 +121,20 @@ pub struct EndSite {
 /// to `joint`, because that joint's rotation is what moves it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bone {
+    /// The joint whose rotation moves the bone.
     pub joint: usize,
+    /// The joint's rest position, world space.
     pub head: Vec3,
+    /// The child's (or End Site's) rest position, world space.
     pub tail: Vec3,
 }
 
 /// Joints in a flat array, parents before children, plus the End Sites.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Skeleton {
+    /// Parents before children: `joints[i].parent < i`.
     pub joints: Vec<Joint>,
+    /// The leaf ends (`End Site` blocks), each hanging from a joint.
     pub end_sites: Vec<EndSite>,
 }
 
@@ -246,6 +251,7 @@ impl Skeleton {
 /// What [`UpAxis::guess_in`] found.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct UpGuess {
+    /// The axis guessed.
     pub up: UpAxis,
     /// False when the guess is weak: the CLI then warns and names `--up`.
     pub confident: bool,
@@ -263,10 +269,12 @@ pub struct UpAxis {
 }
 
 impl UpAxis {
+    /// +Y up (most BVH files).
     pub const Y: UpAxis = UpAxis {
         axis: 1,
         negative: false,
     };
+    /// +Z up (some exporters, 3ds Max among them).
     pub const Z: UpAxis = UpAxis {
         axis: 2,
         negative: false,

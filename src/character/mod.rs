@@ -106,6 +106,7 @@ pub enum CharacterError {
 }
 
 impl CharacterError {
+    /// A [`CharacterError::Invalid`] naming `file`.
     pub fn invalid(file: &str, message: impl Into<String>) -> CharacterError {
         CharacterError::Invalid {
             file: file.to_string(),
@@ -142,8 +143,11 @@ pub fn load(path: &Path, options: &CharacterOptions) -> Result<Character, Charac
 /// the same list, smaller than its own) and bind-pose world position.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BindJoint {
+    /// The joint's name in the file.
     pub name: String,
+    /// Its parent, an index into the same list smaller than its own; `None` for a root.
     pub parent: Option<usize>,
+    /// Its bind-pose position, in the character's space.
     pub position: Vec3,
 }
 

@@ -19,7 +19,9 @@ use crate::rig::Rig;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Key {
+    /// Rigid and linear: the rotation quaternion (x, y, z, w); dual quaternion: the real part.
     pub a: [f32; 4],
+    /// Rigid and linear: the translation (xyz) and the uniform scale (w); dual quaternion: the dual part.
     pub b: [f32; 4],
 }
 const _: () = assert!(std::mem::size_of::<Key>() == 32);
@@ -29,15 +31,18 @@ const _: () = assert!(std::mem::size_of::<Key>() == 32);
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ClipInfo {
+    /// The clip's first key in [`Baked::keys`].
     pub first_key: u32,
     /// Baked frames.
     pub frames: u32,
+    /// The clip's first bounding sphere in [`Baked::spheres`].
     pub first_sphere: u32,
     /// Baked frames per second: the clip's own rate, or a multiple of it of at least
     /// [`MIN_BAKE_RATE`].
     pub rate: f32,
     /// Keys per frame: the skeleton's joints.
     pub joints: u32,
+    /// To 32 bytes, std430's alignment of the struct.
     pub _pad: [u32; 3],
 }
 const _: () = assert!(std::mem::size_of::<ClipInfo>() == 32);
@@ -52,8 +57,11 @@ pub const MIN_BAKE_RATE: f64 = 120.0;
 /// Every clip's skin transforms at every frame, computed once: what the baked path uploads.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Baked {
+    /// The blend mode the keys are for.
     pub mode: BlendMode,
+    /// Keys per frame: the skeleton's joints.
     pub joints: usize,
+    /// Where each clip lies in the keys and spheres.
     pub clips: Vec<ClipInfo>,
     /// Clip by clip, frame by frame, joint by joint.
     pub keys: Vec<Key>,

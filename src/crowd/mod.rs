@@ -64,6 +64,7 @@ pub enum CrowdPath {
 }
 
 impl CrowdPath {
+    /// `"baked"` or `"palettes"`.
     pub fn name(self) -> &'static str {
         match self {
             CrowdPath::Baked => "baked",
@@ -187,6 +188,7 @@ struct Path {
 /// A member at one moment: what [`Instance`] carries to the GPU, unpacked.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
+    /// The member's clip, an index into the crowd's clips.
     pub clip: usize,
     /// Seconds into the clip, `0 ≤ s < duration` (0 for a one-frame clip).
     pub clip_seconds: f64,
@@ -215,7 +217,9 @@ pub struct Instance {
     /// cos and sin of half the heading: the placement's rotation is the quaternion
     /// (0, sin, 0, cos) about +Y.
     pub half_cos: f32,
+    /// Sine of half the heading.
     pub half_sin: f32,
+    /// To 32 bytes.
     pub _pad: u32,
 }
 const _: () = assert!(std::mem::size_of::<Instance>() == 32);
@@ -390,10 +394,12 @@ impl Crowd {
         self.members.len()
     }
 
+    /// No members (a crowd always has one; for clippy's `len` rule).
     pub fn is_empty(&self) -> bool {
         self.members.is_empty()
     }
 
+    /// Every member, in the order of the instances.
     pub fn members(&self) -> &[Member] {
         &self.members
     }
@@ -496,12 +502,15 @@ fn figure_height(rig: &Rig) -> f32 {
 /// `bench --crowd` make once, before the first frame.
 pub struct CrowdRig {
     /// Finest first: the rig given, then (for the mannequin) coarser mannequins on the same
-    /// skeleton and bind pose: one low-poly prism per bone ([`lod_details`]).
+    /// skeleton and bind pose: one low-poly prism per bone.
     pub levels: Vec<Rig>,
     /// The clips after the rig's own, and every clip's name.
     more: Vec<Clip>,
+    /// Every clip's name, the rig's own first.
     pub names: Vec<String>,
+    /// The members and where they stand.
     pub crowd: Crowd,
+    /// The clips baked for the GPU (bounds only on the palettes path).
     pub baked: Baked,
 }
 

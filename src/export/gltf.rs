@@ -56,6 +56,7 @@ pub enum Keys {
 /// What [`export_glb`] and [`export_gltf`] write.
 #[derive(Clone, Debug)]
 pub struct ExportOptions {
+    /// Which frames or times become the animation's keys.
     pub keys: Keys,
     /// [`BlendMode::Rigid`] (each vertex follows one joint with weight 1) or
     /// [`BlendMode::Linear`] (the rig's four strongest weights). glTF has no dual quaternion
@@ -113,8 +114,11 @@ pub enum ExportError {
 /// What an export holds, for the command's summary line.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Written {
+    /// Joints written as nodes.
     pub joints: usize,
+    /// Vertices of the mesh (0 for a skeleton only).
     pub vertices: usize,
+    /// Triangles of the mesh.
     pub triangles: usize,
     /// Keys of the animation (0 with [`ExportOptions::rest`]).
     pub keys: usize,

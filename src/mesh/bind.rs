@@ -75,6 +75,7 @@ pub struct Alignment {
     pub up: Option<UpAxis>,
     /// Mesh units per BVH unit.
     pub scale: f32,
+    /// Where the skeleton goes in the mesh's frame.
     pub offset: Offset,
 }
 
@@ -205,7 +206,9 @@ impl Source {
 /// GPU's packed form of it, [`super::blend::BlendVertex`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VertexWeights {
+    /// Joint indices, strongest first.
     pub joints: [u32; 4],
+    /// Their weights, summing to 1.
     pub weights: [f32; 4],
 }
 
@@ -214,6 +217,7 @@ pub struct VertexWeights {
 pub struct Binding {
     /// One joint index per vertex, in the mesh's `v` order.
     pub vertex_joint: Vec<u32>,
+    /// How the joints were chosen.
     pub source: Source,
     /// With [`Source::Weights`] and [`Source::Smooth`]: each vertex's four strongest weights,
     /// normalized.
@@ -360,8 +364,11 @@ fn summary_of_names(names: &[String]) -> String {
 /// Site, or a single point for a joint that has neither.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
+    /// The joint the bone belongs to.
     pub joint: u32,
+    /// The segment's start (the joint).
     pub head: Vec3,
+    /// Its end (a child or End Site; the head again for a point).
     pub tail: Vec3,
 }
 
@@ -433,6 +440,7 @@ pub(crate) fn by_nearest(positions: &[Vec3], skeleton: &Skeleton, rest_world: &[
 /// A parsed `.mhw` file: bone name → (vertex, weight) pairs.
 #[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
 pub struct WeightFile {
+    /// Bone name → (vertex index, weight) pairs.
     pub weights: HashMap<String, Vec<(u64, f32)>>,
 }
 

@@ -29,6 +29,7 @@ pub enum BlendMode {
 }
 
 impl BlendMode {
+    /// Every mode, in the order of their cost.
     pub const ALL: [BlendMode; 3] = [BlendMode::Rigid, BlendMode::Linear, BlendMode::DualQuat];
 
     /// `"rigid"`, `"linear"` or `"dualquat"`, as the command line spells it.
@@ -146,6 +147,7 @@ pub const UNORM16_ONE: u16 = u16::MAX;
 pub struct BlendVertex {
     /// Bind-space position.
     pub position: [f32; 3],
+    /// The four joint indices (`uint16`), strongest first.
     pub joints: [u16; 4],
     /// `unorm16`: weight = code / 65535.
     pub weights: [u16; 4],

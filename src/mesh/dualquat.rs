@@ -30,7 +30,9 @@ use super::blend::BlendVertex;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DualQuat {
+    /// The rotation quaternion (x, y, z, w).
     pub real: [f32; 4],
+    /// Half the translation times the rotation, as a quaternion (x, y, z, w).
     pub dual: [f32; 4],
 }
 

@@ -410,3 +410,18 @@ fn solve_piece(
     }
     Ok(())
 }
+
+#[cfg(all(test, not(feature = "heat")))]
+mod tests {
+    use super::*;
+    use crate::mesh::MeshError;
+
+    /// Without the `heat` feature (`cargo test --lib --no-default-features`), bone heat is an
+    /// error a caller can match, not a compile error.
+    #[test]
+    fn without_the_heat_feature_bone_heat_is_unavailable() {
+        let mesh = Mesh::default();
+        let e = weights(&mesh, &Skeleton::default(), &[]).expect_err("no solver");
+        assert!(matches!(e, MeshError::Heat(HeatError::Unavailable)), "{e:?}");
+    }
+}

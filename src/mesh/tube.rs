@@ -22,17 +22,23 @@ use crate::anim::{EndSite, Joint, Skeleton};
 /// so that it encloses a volume.
 #[derive(Clone, Debug)]
 pub struct Arm {
+    /// Two joints: the upper bone at the origin, the elbow at `x = bone`.
     pub skeleton: Skeleton,
+    /// The closed tube.
     pub mesh: Mesh,
     /// Per vertex: the upper and the lower joint, the lower's weight rising smoothly from 0 at
     /// `x = bone − blend` to 1 at `x = bone + blend`.
     pub weights: Vec<VertexWeights>,
+    /// Each bone's length.
     pub bone: f32,
+    /// The tube's radius.
     pub radius: f32,
+    /// Half the length of the weights' blend about the elbow.
     pub blend: f32,
     /// Rings along the tube, `segments` vertices each (ring `k`'s vertices are
     /// `k·segments ..`), then the two cap centres.
     pub rings: usize,
+    /// Vertices per ring.
     pub segments: usize,
 }
 

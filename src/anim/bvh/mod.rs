@@ -75,7 +75,9 @@ impl Motion {
 /// A parsed BVH file.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
+    /// The joints, parents first, and the End Sites.
     pub skeleton: Skeleton,
+    /// The `MOTION` section: frame time and every frame's channel values.
     pub motion: Motion,
     /// The `Frames:` count the file declared.
     pub declared_frames: u64,
@@ -87,11 +89,13 @@ pub struct Bvh {
 /// message` when no position applies, such as a missing file).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct BvhError {
+    /// The file, as [`crate::input::shown_path`] shows it.
     pub file: String,
     /// 1-based; 0 when the error is not about a place in the text.
     pub line: usize,
     /// 1-based, in characters.
     pub col: usize,
+    /// What is wrong there, one phrase.
     pub message: String,
 }
 
