@@ -8,8 +8,8 @@
 # - undocumented: public items without a doc comment (rustdoc's `missing_docs` lint), by the
 #   file's module.
 #
-# Usage: scripts/api_count.sh [FEATURES]   (default: gpu,heat, what an engine builds with;
-# `default,testing` for everything). Builds the docs without the default features, so `bench`
+# Usage: [API_COUNT_LIST=1] scripts/api_count.sh [FEATURES]   (default: gpu,heat, what an engine builds with;
+# `default,testing` for everything). API_COUNT_LIST=1 lists the undocumented items too. Builds the docs without the default features, so `bench`
 # and `testing` count only when named. Needs python3. The issue's goal (issue 17): at most 60
 # items outside `cli` that an engine uses, each documented.
 set -euo pipefail
@@ -57,5 +57,8 @@ print(f"vkskin public API (features: {features})")
 print(f"{'module':<14} {'items':>6} {'methods':>8} {'undocumented':>13}")
 for m in modules:
     print(f"{m:<14} {items[m]:>6} {methods[m]:>8} {undocumented[m]:>13}")
+if os.environ.get("API_COUNT_LIST"):
+    for m in re.finditer(r"missing documentation for ([^\n]*)\n\s*--> (src/[^\n]*)", open(log).read()):
+        print(f"undocumented: {m.group(2)}: {m.group(1)}")
 print(f"{'total':<14} {sum(items.values()):>6} {sum(methods.values()):>8} {sum(undocumented.values()):>13}")
 EOF

@@ -192,11 +192,12 @@ impl fmt::Display for Foreign {
     }
 }
 
+crate::testing_pub! {
 /// Recognises glTF and FBX by their first bytes (`head`) or, failing that, by the file's
 /// extension (`.gltf`, `.glb`, `.fbx`, any case): either is enough, since neither can be read
 /// as BVH, OBJ or `.mhw`, and the user is better told what the file is than that its first
 /// word is not `HIERARCHY`.
-pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
+fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
     if head.starts_with(b"glTF") {
         return Some(Foreign::Glb);
     }
@@ -221,6 +222,7 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
         "fbx" => Some(Foreign::Fbx),
         _ => None,
     }
+}
 }
 
 /// Whether a file given as a BVH clip is an OBJ mesh: its name ends in `.obj` (any case), or

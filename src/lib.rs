@@ -18,6 +18,25 @@
 //! dependencies, so it is optional; without it bone heat is refused at run time); `cli` the
 //! `vkskin` program (with `heat`). The default is `cli` and `bench`.
 
+/// Declares an item `pub` when the `testing` feature is on (the tests and benchmarks turn it
+/// on, see `[dev-dependencies]`) and `pub(crate)` otherwise: a helper that the tests reach but
+/// an engine has no use for (a second parser kept as the fast one's oracle, a weight-file
+/// reader the binding calls for you), kept out of the API an engine sees. Written around the
+/// item, whose own visibility is left out: `testing_pub! { /// Doc. fn helper() {} }`.
+macro_rules! testing_pub {
+    ($(#[$attr:meta])* $kw:ident $($rest:tt)*) => {
+        $(#[$attr])*
+        #[cfg(feature = "testing")]
+        pub $kw $($rest)*
+
+        $(#[$attr])*
+        #[cfg(not(feature = "testing"))]
+        #[allow(dead_code)]
+        pub(crate) $kw $($rest)*
+    };
+}
+pub(crate) use testing_pub;
+
 pub mod anim;
 #[cfg(feature = "bench")]
 pub mod bench;

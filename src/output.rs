@@ -174,13 +174,15 @@ impl Target {
     }
 }
 
+crate::testing_pub! {
 /// The manifest a complete PNG sequence leaves in its folder: which frames vkskin wrote, so
 /// that the next sequence removes those and no one else's ([`Target::remove_older_frames`]).
 ///
 /// A text file: a first line `vkskin-sequence 1`, a line `pattern frame_%04d.png`, a line
 /// `frames N`, then one line per frame that is a regular file, `NUMBER INODE SIZE SECONDS
 /// NANOSECONDS` (the modification time since 1970).
-pub const SEQUENCE_MANIFEST: &str = ".vkskin-sequence";
+const SEQUENCE_MANIFEST: &str = ".vkskin-sequence";
+}
 
 /// The first line of a [`SEQUENCE_MANIFEST`]: the format and its version.
 const MANIFEST_HEADER: &str = "vkskin-sequence 1";
@@ -1521,9 +1523,10 @@ pub(crate) fn gif_delay_cs(i: usize, fps: f64) -> u32 {
     (end(i + 1) - end(i)).max(1) as u32
 }
 
+crate::testing_pub! {
 /// Encodes `image` as PNG into `out`, and flushes it: a buffered writer dropped unflushed would
 /// throw the error of its last write away.
-pub fn write_png<W: Write>(out: &mut W, image: &RgbaImage) -> image::ImageResult<()> {
+fn write_png<W: Write>(out: &mut W, image: &RgbaImage) -> image::ImageResult<()> {
     PngEncoder::new(&mut *out).write_image(
         image.as_raw(),
         image.width(),
@@ -1532,6 +1535,7 @@ pub fn write_png<W: Write>(out: &mut W, image: &RgbaImage) -> image::ImageResult
     )?;
     out.flush()?;
     Ok(())
+}
 }
 
 /// Saves one PNG, atomically (see [`AtomicFile`]).

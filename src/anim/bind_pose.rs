@@ -379,6 +379,7 @@ const LONG_BONE: f32 = 0.08;
 /// fraction of a second; real rigs have a few hundred bones at most, MakeHuman's 212).
 const CONTACT_MAX_BONES: usize = 500;
 
+crate::testing_pub! {
 /// Whether a limb lies against an unrelated part of the body, and where (one phrase), or
 /// `None`: a joint or End Site within [`CONTACT`] of the figure's size from the axis of a bone
 /// that is far from it along the bones — the way from one to the other along the bones more
@@ -392,7 +393,7 @@ const CONTACT_MAX_BONES: usize = 500;
 ///
 /// Why the bind pose cares: the mannequin keeps such parts apart by a wall, and a hand sunk
 /// into a thigh is cut off by it; bound with the limbs apart, every part gets its own body.
-pub fn touching(skeleton: &Skeleton, world: &[Mat4]) -> Option<String> {
+fn touching(skeleton: &Skeleton, world: &[Mat4]) -> Option<String> {
     let bones = skeleton.bones(world);
     if bones.is_empty() || bones.len() > CONTACT_MAX_BONES || world.len() != skeleton.len() {
         return None;
@@ -506,6 +507,7 @@ pub fn touching(skeleton: &Skeleton, world: &[Mat4]) -> Option<String> {
         }
     }
     None
+}
 }
 
 /// The joint whose bone ends where bone `i` starts (the parent of `bones[i].joint`).

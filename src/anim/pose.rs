@@ -604,13 +604,15 @@ pub fn sample_times(start: f64, end: f64, fps: f64, speed: f64, include_end: boo
         .collect()
 }
 
+crate::testing_pub! {
 /// Builds a joint's local transform from its channel values in one motion row.
-pub fn local_from_channels(
+fn local_from_channels(
     joint: &crate::anim::Joint,
     rule: Option<TranslationRule>,
     row: &[f32],
 ) -> LocalTransform {
     local_from_half_angles(joint, rule, row, |k| sin_cos_half_degrees(row[k]))
+}
 }
 
 /// [`local_from_channels`], with the sine and cosine of half of value `k` of the row given by

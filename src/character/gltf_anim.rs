@@ -81,12 +81,14 @@ pub(crate) const MAX_JOINT_POSES: usize = 1 << 22;
 /// than [`MAX_JOINT_POSES`] even at this rate is refused.
 pub(crate) const RESAMPLE_FPS: f64 = 60.0;
 
+crate::testing_pub! {
 /// The frame rate a resampled animation gets when the budget allows (else half, a quarter, …,
 /// down to [`RESAMPLE_FPS`]). A clip's frames are blended linearly, so near a key of the file
 /// that falls between two frames the pose is off by about the change of velocity at the key
 /// times a quarter of a frame: at 60 fps a fast run (Khronos' Fox) was 2 % of its height away
 /// from the file at its keys, at 480 fps a quarter of a percent.
-pub const RESAMPLE_FPS_FINE: f64 = 480.0;
+const RESAMPLE_FPS_FINE: f64 = 480.0;
+}
 
 /// The finest key grid taken as the clip's frames: a smallest gap between keys below
 /// a thousandth of a second is exporter jitter, not a frame rate.

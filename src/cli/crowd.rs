@@ -58,7 +58,9 @@ pub fn scene(
         mode,
         crowd.crowd_path,
     )
-    .map_err(|e| -> super::Error { e.to_string().into() })
+    // Kept as the error it is (not flattened to its text), so that `hint` finds the
+    // `CrowdError` in it and names the flags.
+    .map_err(|e| -> super::Error { e })
 }
 
 pub fn render(args: Args) -> Result<(), super::Error> {

@@ -415,9 +415,10 @@ pub fn segments(skeleton: &Skeleton, world: &[Mat4]) -> Vec<Segment> {
     out
 }
 
+crate::testing_pub! {
 /// Index into `segments` of the segment nearest `p` (the first of equals), and its squared
 /// distance. `segments` must not be empty.
-pub fn nearest_segment(segments: &[Segment], p: Vec3) -> (usize, f32) {
+fn nearest_segment(segments: &[Segment], p: Vec3) -> (usize, f32) {
     let mut best = (0, f32::INFINITY);
     for (i, s) in segments.iter().enumerate() {
         let d = s.distance_squared(p);
@@ -426,6 +427,7 @@ pub fn nearest_segment(segments: &[Segment], p: Vec3) -> (usize, f32) {
         }
     }
     best
+}
 }
 
 /// `nearest`: each vertex takes the joint of the rest-pose bone segment nearest to it.
@@ -437,27 +439,32 @@ pub(crate) fn by_nearest(positions: &[Vec3], skeleton: &Skeleton, rest_world: &[
         .collect()
 }
 
+crate::testing_pub! {
 /// A parsed `.mhw` file: bone name → (vertex, weight) pairs.
 #[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
-pub struct WeightFile {
+struct WeightFile {
     /// Bone name → (vertex index, weight) pairs.
     pub weights: HashMap<String, Vec<(u64, f32)>>,
 }
+}
 
+crate::testing_pub! {
 /// Reads a MakeHuman `.mhw` weight file (`{"weights": {bone: [[vertex, weight], ...]}}`).
-pub fn load_mhw(path: &Path) -> Result<WeightFile> {
+fn load_mhw(path: &Path) -> Result<WeightFile> {
     let file = crate::input::shown_path(path);
     let text =
         crate::input::read_text(path, crate::input::TextKind::Weights).map_err(MeshError::Input)?;
     parse_mhw(&text, &file)
 }
+}
 
+crate::testing_pub! {
 /// Parses `.mhw` JSON; `file` names it in errors.
 ///
 /// serde_json's messages quote the value they stumbled on (`invalid type: string "..."`), which
 /// may be a megabyte-long bone name: every quoted part is shortened to
 /// [`crate::input::ECHO_CHARS`] characters, so the error stays one short line.
-pub fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
+fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
     // A UTF-8 byte order mark (Windows editors write one) is not JSON: serde_json stops at it
     // ("expected value at line 1 column 1"). Skip it, as the BVH and OBJ readers do.
     let text = text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text);
@@ -470,6 +477,7 @@ pub fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
             shorten_quoted(&e.to_string())
         ),
     })
+}
 }
 
 /// `message` with every `"..."` part shortened by [`crate::input::shown`].
@@ -488,6 +496,7 @@ fn shorten_quoted(message: &str) -> String {
         .join("\"")
 }
 
+crate::testing_pub! {
 /// `weights=FILE`: each vertex keeps the four largest weights of joints the skeleton has,
 /// renormalised to sum to 1 ([`VertexWeights::from_influences`]: MakeHuman's sums run from 0.3
 /// to 1.7 and a vertex has up to 12 influences; equal weights at the cut go to the lower joint
@@ -495,7 +504,7 @@ fn shorten_quoted(message: &str) -> String {
 /// with no weight on any of the skeleton's joints is bound rigidly to the nearest bone (counted
 /// in [`Binding::unweighted`]). Bones the skeleton lacks are ignored (listed in
 /// [`Binding::unknown_bones`]).
-pub fn by_weights(
+fn by_weights(
     mesh: &Mesh,
     skeleton: &Skeleton,
     rest_world: &[Mat4],
@@ -585,4 +594,5 @@ pub fn by_weights(
         unweighted,
         unknown_bones,
     })
+}
 }

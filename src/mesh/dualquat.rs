@@ -80,9 +80,10 @@ impl DualQuat {
     }
 }
 
+crate::testing_pub! {
 /// How far a matrix is from a rotation plus a translation: the largest deviation of its upper
 /// 3×3 from orthonormal with determinant +1 (`|MᵀM − I|` entries and `|det − 1|`).
-pub fn skin_transform_is_rigid(m: &Mat4) -> f32 {
+fn skin_transform_is_rigid(m: &Mat4) -> f32 {
     let r = Mat3::from_mat4(*m);
     let g = r.transpose() * r - Mat3::IDENTITY;
     let worst = g
@@ -90,6 +91,7 @@ pub fn skin_transform_is_rigid(m: &Mat4) -> f32 {
         .iter()
         .fold(0.0f32, |a, &x| a.max(x.abs()));
     worst.max((r.determinant() - 1.0).abs())
+}
 }
 
 /// Per frame: the dual quaternion palette, from the linear blend palette

@@ -447,11 +447,12 @@ fn shown(token: &str) -> String {
     crate::input::shown(token)
 }
 
+crate::testing_pub! {
 /// OBJ text for `mesh` with `positions` in place of its own (same count and order), and, when
 /// given, one normal per triangle written as `vn` and referenced as `f a//n b//n c//n`. Groups
 /// are written as `g` lines wherever the group changes. Numbers are written in Rust's shortest
 /// round-trip form, so reading the file back gives the same `f32`s.
-pub fn to_obj_text(mesh: &Mesh, positions: &[Vec3], face_normals: Option<&[Vec3]>) -> String {
+fn to_obj_text(mesh: &Mesh, positions: &[Vec3], face_normals: Option<&[Vec3]>) -> String {
     let mut out = String::with_capacity(positions.len() * 40 + mesh.triangles.len() * 60);
     out.push_str("# written by vkskin\n");
     for p in positions {
@@ -485,6 +486,7 @@ pub fn to_obj_text(mesh: &Mesh, positions: &[Vec3], face_normals: Option<&[Vec3]
         }
     }
     out
+}
 }
 
 /// Writes [`to_obj_text`] to `path`, atomically: to a temporary file beside it, renamed into

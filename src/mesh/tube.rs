@@ -211,11 +211,12 @@ impl Arm {
     }
 }
 
+crate::testing_pub! {
 /// The area of the cross-section of a closed, consistently wound triangle mesh by the plane
 /// through `origin` with unit normal `normal`: each triangle that the plane cuts gives one
 /// segment, oriented by the winding, and the segments' shoelace sum is the area enclosed
 /// (the absolute value: the loop's direction depends on the normal's side).
-pub fn slice_area(positions: &[Vec3], triangles: &[[u32; 3]], origin: Vec3, normal: Vec3) -> f32 {
+fn slice_area(positions: &[Vec3], triangles: &[[u32; 3]], origin: Vec3, normal: Vec3) -> f32 {
     let mut twice = 0.0f64;
     for tri in triangles {
         let p = tri.map(|i| positions[i as usize] - origin);
@@ -238,6 +239,7 @@ pub fn slice_area(positions: &[Vec3], triangles: &[[u32; 3]], origin: Vec3, norm
         }
     }
     (twice * 0.5).abs() as f32
+}
 }
 
 #[cfg(test)]

@@ -702,8 +702,10 @@ struct Limb {
     end: usize,
 }
 
+crate::testing_pub! {
 /// Above this many joints, [`find`] goes by names alone (see there).
-pub const STRUCTURE_MAX_JOINTS: usize = 4096;
+const STRUCTURE_MAX_JOINTS: usize = 4096;
+}
 
 /// Finds the humanoid bones of `skeleton` (module doc): names propose, structure decides.
 /// `positions` are world positions per joint in the rest pose (or a chosen bind pose); when
@@ -1063,10 +1065,11 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
     Some(map)
 }
 
+crate::testing_pub! {
 /// `Ok` when every required bone is mapped, else the one line the CLI prints (the caller puts
 /// the file first): `no humanoid skeleton: missing leftHand, rightHand (joints named Hips, Spine,
 /// ...); give --map FILE.json`.
-pub fn require(map: &HumanoidMap, skeleton: &Skeleton) -> Result<(), String> {
+fn require(map: &HumanoidMap, skeleton: &Skeleton) -> Result<(), String> {
     let missing = map.missing_required();
     if missing.is_empty() {
         return Ok(());
@@ -1092,6 +1095,7 @@ pub fn require(map: &HumanoidMap, skeleton: &Skeleton) -> Result<(), String> {
             named.join(", ")
         }
     ))
+}
 }
 
 /// Every bone and the name of its joint (`None` when unmapped), in [`Bone::ALL`] order, as

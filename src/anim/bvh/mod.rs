@@ -137,12 +137,14 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<Bvh, BvhError> {
     parse_with(bytes, file, Speed::Fast)
 }
 
+crate::testing_pub! {
 /// The same parse as [`parse`] with both optimisations off: one thread, and the standard
 /// library's float parser for every value. It exists to be read first and to check [`parse`]
 /// against (the results are identical, bit for bit, warnings and errors included); it is several
 /// times slower on large files.
-pub fn parse_plain(bytes: &[u8], file: &str) -> Result<Bvh, BvhError> {
+fn parse_plain(bytes: &[u8], file: &str) -> Result<Bvh, BvhError> {
     parse_with(bytes, file, Speed::Plain)
+}
 }
 
 /// Which implementation of the motion block to use.
