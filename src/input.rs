@@ -55,6 +55,7 @@ pub struct InputError {
 
 /// What was wrong with the path.
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum InputErrorKind {
     /// The operating system's error (missing file, no permission, ...).
     Io(std::io::Error),
@@ -64,17 +65,29 @@ pub enum InputErrorKind {
     /// end.
     NotAFile(&'static str),
     /// More bytes than the limit; `size` is the file's size where it is known in advance.
-    TooLarge { limit: u64, size: Option<u64> },
+    TooLarge {
+        /// The limit in force ([`max_input_bytes`]).
+        limit: u64,
+        /// The file's size, where it is known before reading.
+        size: Option<u64>,
+    },
     /// A character in a format vkskin does not read (glTF, FBX).
     Foreign(Foreign),
     /// An OBJ mesh where a BVH clip was expected ([`looks_like_obj`]); `file` names it in the
     /// advice (`give it as --mesh m.obj`).
-    ObjNotBvh { file: String },
+    ObjNotBvh {
+        /// The file, as [`shown_path`] shows it.
+        file: String,
+    },
     /// Not text of the kind expected: `byte` on `line` of the head is a NUL, or not UTF-8.
     NotText {
+        /// The kind of text expected.
         kind: TextKind,
+        /// The 1-based line of the head the byte is on.
         line: usize,
+        /// The byte.
         byte: u8,
+        /// Whether the byte breaks UTF-8 (else it is a NUL).
         utf8: bool,
     },
 }

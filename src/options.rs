@@ -183,8 +183,10 @@ mod tests {
 /// ([`crate::rig::Rig::default_blend`]: linear when weights were asked for, else rigid).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum BlendChoice {
+    /// The rig's own choice ([`crate::rig::Rig::default_blend`]).
     #[default]
     Auto,
+    /// This mode.
     Mode(crate::mesh::blend::BlendMode),
 }
 

@@ -61,7 +61,9 @@ fn error(file: &Path, message: impl ToString) -> OutputError {
 /// What `-o` names.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Target {
+    /// One PNG (`x.png`).
     Png(PathBuf),
+    /// An animated GIF (`x.gif`).
     Gif(PathBuf),
     /// A folder for `frame_0001.png`, `frame_0002.png`, ...
     Folder(PathBuf),
@@ -1681,12 +1683,18 @@ impl<W: Write> GifWriter<W> {
 /// atomic only when written into a [`Staging`] folder (as `render` and `crowd` do): straight
 /// into `DIR`, each frame replaces an older one's as it is written.
 pub enum ClipWriter {
+    /// Frames into one GIF.
     Gif {
+        /// The encoder, writing through an [`AtomicFile`].
         gif: Box<GifWriter<AtomicFile>>,
+        /// The GIF's final path.
         path: PathBuf,
     },
+    /// Frames as `frame_0001.png`, ... into a folder.
     Folder {
+        /// The folder (a staging folder when the sequence is staged).
         dir: PathBuf,
+        /// Frames written so far.
         written: usize,
     },
 }

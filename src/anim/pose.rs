@@ -530,6 +530,7 @@ fn blend(a: &LocalTransform, b: &LocalTransform, t: f32) -> LocalTransform {
 /// Which pose a [`NonFinite`] is about.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PoseAt {
+    /// A frame of the clip, 0-based.
     Frame(usize),
     /// Seconds into the clip.
     Time(f64),

@@ -11,11 +11,17 @@ use glam::{Mat4, Vec3};
 /// One of the six BVH channel kinds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Channel {
+    /// Translation along the joint's parent's X axis.
     Xposition,
+    /// Translation along Y.
     Yposition,
+    /// Translation along Z.
     Zposition,
+    /// Rotation about X, in degrees.
     Xrotation,
+    /// Rotation about Y, in degrees.
     Yrotation,
+    /// Rotation about Z, in degrees.
     Zrotation,
 }
 

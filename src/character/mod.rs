@@ -72,8 +72,10 @@ pub struct CharacterOptions {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum CharacterError {
+    /// The file (or a buffer it names) could not be read.
     #[error("{0}")]
     Input(#[from] crate::input::InputError),
+    /// The character's mesh could not be read (a MakeHuman rig's OBJ).
     #[error("{0}")]
     Mesh(#[from] crate::mesh::MeshError),
     /// A file that parsed but is not a character vkskin can use.

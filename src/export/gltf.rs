@@ -47,10 +47,22 @@ use crate::rig::Rig;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Keys {
     /// The clip's own frames `first..=last`, a key each, `frame time` apart: exact, no blending.
-    Frames { first: usize, last: usize },
+    Frames {
+        /// The first frame, 0-based.
+        first: usize,
+        /// The last frame, included.
+        last: usize,
+    },
     /// Every `1/fps` seconds from `start`, and `end` itself, blending the clip's frames as
     /// [`Clip::world_at_time`] does (the times in seconds of the clip, 0 to its duration).
-    Times { start: f64, end: f64, fps: f64 },
+    Times {
+        /// The first key's time, seconds.
+        start: f64,
+        /// The last key's time, seconds.
+        end: f64,
+        /// Keys per second.
+        fps: f64,
+    },
 }
 
 /// What [`export_glb`] and [`export_gltf`] write.

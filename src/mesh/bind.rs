@@ -138,11 +138,14 @@ pub fn pose_points(skeleton: &Skeleton, bvh_world: &[Mat4], m: Mat4) -> Vec<Vec3
 
 /// Where the vertex → joint map comes from (`--bind`).
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum BindSource {
     /// `groups` when every vertex lies in a group named after a joint, else `nearest`.
     #[default]
     Auto,
+    /// Each vertex takes the joint its OBJ group (`g`) is named after.
     Groups,
+    /// Each vertex takes the joint of the rest-pose bone nearest to it.
     Nearest,
     /// A MakeHuman `.mhw` file.
     Weights(PathBuf),
@@ -179,9 +182,13 @@ impl std::str::FromStr for BindSource {
 
 /// The source a binding actually used (`auto` resolved).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Source {
+    /// By the OBJ's groups ([`BindSource::Groups`]).
     Groups,
+    /// By the nearest bone ([`BindSource::Nearest`]).
     Nearest,
+    /// By a weight file ([`BindSource::Weights`]).
     Weights,
     /// Bone heat (`--bind smooth`).
     Smooth,

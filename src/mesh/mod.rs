@@ -31,7 +31,9 @@ pub use obj::Mesh;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SkinVertex {
+    /// The position in its joint's space (the preparation step's result).
     pub position: [f32; 3],
+    /// The joint's index: which palette matrix moves the vertex.
     pub joint: u32,
 }
 
@@ -45,7 +47,9 @@ pub enum MeshError {
     /// The file could not be read or written.
     #[error("{file}: {source}")]
     Io {
+        /// The file.
         file: String,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
@@ -55,26 +59,43 @@ pub enum MeshError {
     /// A malformed line: bad number, bad face, an index out of range, a non-finite coordinate.
     #[error("{file}:{line}: {message}")]
     Parse {
+        /// The file.
         file: String,
+        /// The 1-based line.
         line: usize,
+        /// What is wrong with it.
         message: String,
     },
     /// The file parsed but holds no triangle to draw.
     #[error("{file}: no triangles ({vertices} vertices, but no face with 3 or more corners)")]
-    NoTriangles { file: String, vertices: usize },
+    NoTriangles {
+        /// The file.
+        file: String,
+        /// The vertices it has.
+        vertices: usize,
+    },
     /// More vertices than a `u32` index (what the GPU index buffer holds) can address.
     #[error(
         "{file}: {count} vertices, more than a 32-bit index can address ({})",
         u32::MAX
     )]
-    TooManyVertices { file: String, count: usize },
+    TooManyVertices {
+        /// The file.
+        file: String,
+        /// Its vertex count.
+        count: usize,
+    },
     /// A MakeHuman `.mhw` weight file that is not the expected JSON, or that names vertices the
     /// mesh does not have. `line` is 0 where the problem is not tied to one line.
     #[error("{file}:{line}:{column}: {message}")]
     Weights {
+        /// The weight file.
         file: String,
+        /// The 1-based line (0: not tied to one).
         line: usize,
+        /// The 1-based column.
         column: usize,
+        /// What is wrong.
         message: String,
     },
     /// A mesh and a skeleton that cannot be bound (no joints, a group binding with a vertex in

@@ -70,27 +70,49 @@ use glam::Vec3;
 /// A VRM 1.0 humanoid bone (the body; fingers, eyes and jaw are not mapped).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Bone {
+    /// VRM's `hips`: the hips.
     Hips,
+    /// VRM's `spine`: the spine.
     Spine,
+    /// VRM's `chest`: the chest.
     Chest,
+    /// VRM's `upperChest`: the upper chest.
     UpperChest,
+    /// VRM's `neck`: the neck.
     Neck,
+    /// VRM's `head`: the head.
     Head,
+    /// VRM's `leftShoulder`: the left shoulder.
     LeftShoulder,
+    /// VRM's `leftUpperArm`: the left upper arm.
     LeftUpperArm,
+    /// VRM's `leftLowerArm`: the left lower arm.
     LeftLowerArm,
+    /// VRM's `leftHand`: the left hand.
     LeftHand,
+    /// VRM's `rightShoulder`: the right shoulder.
     RightShoulder,
+    /// VRM's `rightUpperArm`: the right upper arm.
     RightUpperArm,
+    /// VRM's `rightLowerArm`: the right lower arm.
     RightLowerArm,
+    /// VRM's `rightHand`: the right hand.
     RightHand,
+    /// VRM's `leftUpperLeg`: the left upper leg.
     LeftUpperLeg,
+    /// VRM's `leftLowerLeg`: the left lower leg.
     LeftLowerLeg,
+    /// VRM's `leftFoot`: the left foot.
     LeftFoot,
+    /// VRM's `leftToes`: the left toes.
     LeftToes,
+    /// VRM's `rightUpperLeg`: the right upper leg.
     RightUpperLeg,
+    /// VRM's `rightLowerLeg`: the right lower leg.
     RightLowerLeg,
+    /// VRM's `rightFoot`: the right foot.
     RightFoot,
+    /// VRM's `rightToes`: the right toes.
     RightToes,
 }
 

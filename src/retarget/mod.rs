@@ -801,6 +801,7 @@ impl std::str::FromStr for Retargeting {
 pub struct UserMap {
     /// The file, as messages name it.
     pub file: String,
+    /// (target joint, source joint) names; `None` leaves the target joint unmapped.
     pub pairs: Vec<(String, Option<String>)>,
 }
 
@@ -895,14 +896,18 @@ impl<'de> serde::Deserialize<'de> for Entries {
 /// How [`onto`] matches two skeletons.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RetargetOptions {
+    /// Retarget, or copy joint for joint.
     pub mode: Retargeting,
+    /// Pairs given by hand, over the names' guesses.
     pub map: Option<UserMap>,
 }
 
 /// What [`between`] matched, for `vkskin map` and `-v`.
 #[derive(Clone, Debug)]
 pub struct Matching {
+    /// The humanoid bones found in the clip's skeleton.
     pub source: humanoid::HumanoidMap,
+    /// The humanoid bones found in the character's skeleton.
     pub target: humanoid::HumanoidMap,
     /// (target joint, source joint), every pair the retargeting uses.
     pub pairs: Vec<(usize, usize)>,
