@@ -1,7 +1,7 @@
 //! Reading an input file whole, within a stated limit, after a look at its first bytes.
 //!
 //! Every reader of the CPU half (BVH, OBJ, `.mhw`) reads its file through [`open`] (or [`read`],
-//! [`read_text`]), so that a path that is not a file (a folder, `/dev/urandom`, a terminal) or a
+//! `read_text`), so that a path that is not a file (a folder, `/dev/urandom`, a terminal) or a
 //! file larger than the limit is refused with one line before anything large is allocated,
 //! instead of reading until the machine runs out of memory. A pipe or FIFO (`vkskin info
 //! <(zcat walk.bvh.gz)`) is read, but never past the limit.
@@ -73,7 +73,7 @@ pub enum InputErrorKind {
     },
     /// A character in a format vkskin does not read (glTF, FBX).
     Foreign(Foreign),
-    /// An OBJ mesh where a BVH clip was expected ([`looks_like_obj`]); `file` names it in the
+    /// An OBJ mesh where a BVH clip was expected (`looks_like_obj`); `file` names it in the
     /// advice (`give it as --mesh m.obj`).
     ObjNotBvh {
         /// The file, as [`shown_path`] shows it.
@@ -146,7 +146,7 @@ impl std::error::Error for InputError {
     }
 }
 
-/// The kind of text a reader expects, for [`read_text`]'s look at the head.
+/// The kind of text a reader expects, for `read_text`'s look at the head.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TextKind {
     /// BVH motion capture: UTF-8 text.
@@ -168,7 +168,7 @@ impl TextKind {
     }
 }
 
-/// A character in a format that vkskin does not read, as [`foreign`] recognises it. Its
+/// A character in a format that vkskin does not read, as `foreign` recognises it. Its
 /// `Display` is what the file is and the next step to take, in one phrase.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Foreign {
@@ -382,7 +382,7 @@ impl Opened {
 pub(crate) const CHUNK_BYTES: usize = 1 << 20;
 
 impl Opened {
-    /// The rest of a text file, read [`CHUNK_BYTES`] at a time up to and including its first
+    /// The rest of a text file, read `CHUNK_BYTES` at a time up to and including its first
     /// NUL byte, within the limit. Text holds no NUL, so the NUL is where the text ends: a real
     /// BVH followed by a 2 GiB tail of zeros (a disk image cut short, a file `truncate`d
     /// larger) costs the memory of its text, not of the file, and takes no longer than the
@@ -522,7 +522,7 @@ pub fn shown_path(path: &Path) -> String {
 /// How many characters of a token from an input an error message echoes.
 pub(crate) const ECHO_CHARS: usize = 40;
 
-/// `token` as an error message may echo it: its first [`ECHO_CHARS`] characters, then `...`
+/// `token` as an error message may echo it: its first `ECHO_CHARS` characters, then `...`
 /// when it was longer, control characters [`escaped`]. A face with a 100,000-digit index or a
 /// megabyte-long bone name would otherwise make an error line of that size (the BVH parser
 /// shortens its tokens the same way).

@@ -124,7 +124,7 @@ impl Target {
     /// **Only frames provably ours.** `frame_%04d.png` is also what `ffmpeg -i x.mp4
     /// frame_%04d.png` writes, so a name proves nothing: `-o ./` in a folder of a user's own
     /// frames must not delete them. Each complete sequence therefore leaves a manifest,
-    /// [`SEQUENCE_MANIFEST`] (`.vkskin-sequence`, written atomically), listing its frames with
+    /// `SEQUENCE_MANIFEST` (`.vkskin-sequence`, written atomically), listing its frames with
     /// what identifies each file (inode, size, modification time). The next complete sequence
     /// into the folder removes only frames above its own count that the manifest lists *and*
     /// that are still exactly the file it recorded (a regular file: not a symlink or a
@@ -324,7 +324,7 @@ const STAGING_NAME: &str = "vkskin-seq";
 /// renames, during which a signal waits until they are done ([`commit`](Staging::commit)).
 /// Killed outright (SIGKILL, no handler runs), a render leaves its staging folder; a later
 /// write into `DIR` removes it once it is ten minutes old and its process is gone, as it
-/// does a left-behind temporary file ([`remove_stale_temporaries`]).
+/// does a left-behind temporary file (`remove_stale_temporaries`).
 ///
 /// **Disk use.** While it is written, a sequence needs room for itself *and* the older one it
 /// replaces: the older frames go only once the new ones are complete. A render that does not
@@ -508,7 +508,7 @@ impl Drop for Staging {
 ///   writing a user's file leaves it that user's. Where the group cannot be kept (we are not
 ///   in it), the new file is in our group and loses the group's permission bits (`0640`
 ///   becomes `0600`): what was granted to the old group is not granted to ours
-///   ([`kept_mode`]). A new file gets `0666 & ~umask`, as from any other program. (ACLs and extended attributes are not copied; a file with several
+///   (`kept_mode`). A new file gets `0666 & ~umask`, as from any other program. (ACLs and extended attributes are not copied; a file with several
 ///   hard links gets a fresh one under this name, the other names keep the old content.)
 /// - A temporary name fits in 255 bytes whatever the final name: a long `NAME` is shortened
 ///   in the temporary name (at a character boundary).

@@ -14,8 +14,8 @@
 //!
 //! [`Clip::bind_pose`] chooses: with [`BindPose::Auto`],
 //! 1. the rest pose when it is a plausible figure ([`plausible`]) with its limbs apart
-//!    ([`touching`]);
-//! 2. else the first frame tried (at most [`AUTO_FRAMES_TRIED`], evenly spaced, so that a long
+//!    (`touching`);
+//! 2. else the first frame tried (at most `AUTO_FRAMES_TRIED`, evenly spaced, so that a long
 //!    clip costs no more than a short one) that is both;
 //! 3. else, the rest pose being a figure whose limbs only touch, the rest pose (a frame whose
 //!    limbs touch too is no better, and the rest pose is what exporters meant);
@@ -237,8 +237,8 @@ impl Clip {
 
 /// Whether a pose looks like a figure one can bind a mesh in, or why not (one phrase):
 ///
-/// - it is no star: less than [`STAR_SHARE`] of its bone length runs exactly (within 1°) along
-///   the X axis ([`share_along_x`]) — the rest pose of an exporter that writes every OFFSET
+/// - it is no star: less than `STAR_SHARE` of its bone length runs exactly (within 1°) along
+///   the X axis (`share_along_x`) — the rest pose of an exporter that writes every OFFSET
 ///   along the joint's local +X does, whatever the checks below see;
 /// - its bones spread in 3D: the points (joints and End Sites) span a second axis at least a
 ///   tenth as far as the first — a star of branch joints spans one line;
@@ -247,7 +247,7 @@ impl Clip {
 /// - a clear vertical extent: along the up axis guessed in this pose, at least half the
 ///   figure's largest extent.
 ///
-/// Limbs against the body are not judged here ([`touching`]): such a pose is a figure, only a
+/// Limbs against the body are not judged here (`touching`): such a pose is a figure, only a
 /// poorer one to build the mannequin in.
 ///
 /// A skeleton with no bones (or all of length zero) passes: there is nothing to judge.
@@ -381,12 +381,12 @@ const CONTACT_MAX_BONES: usize = 500;
 
 crate::testing_pub! {
 /// Whether a limb lies against an unrelated part of the body, and where (one phrase), or
-/// `None`: a joint or End Site within [`CONTACT`] of the figure's size from the axis of a bone
+/// `None`: a joint or End Site within `CONTACT` of the figure's size from the axis of a bone
 /// that is far from it along the bones — the way from one to the other along the bones more
 /// than five times the straight distance and more than 30% of the size, the mannequin's own
 /// test for parts that touch only by accident of the pose (`mesh::mannequin`, "Blended, but
 /// not welded") — and the point hanging more than 30% of the size below the joint where the
-/// two ways meet. Only bones of at least [`LONG_BONE`] of the size count, and two joints at
+/// two ways meet. Only bones of at least `LONG_BONE` of the size count, and two joints at
 /// most two bones apart are always related. A hand hanging against a thigh is one (CMU's
 /// jumping jacks at rest); the fingers of one hand, a knee against its own hip, a face's fan
 /// of bones, siblings that start at one place (mh2bot's shoulders and neck) are not.

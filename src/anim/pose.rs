@@ -171,13 +171,13 @@ impl Clip {
     }
 
     /// Decodes every frame into local transforms now, unless that is done already (or the
-    /// clip is too large to keep them, see [`MAX_DECODED_BYTES`]). A player calls this before
+    /// clip is too large to keep them, see `MAX_DECODED_BYTES`). A player calls this before
     /// its first frame (as [`Clip::new`] does), so that the first frame is not the slow one.
     ///
     /// The decoding is the costly part of loading a long clip (three half-angle sines and
     /// cosines per joint per frame), so large clips are decoded on all cores: the frames are cut
     /// into pieces that threads take in turn, each piece decoded exactly as
-    /// [`local_from_channels`] decodes one joint (the result does not depend on the thread
+    /// `local_from_channels` decodes one joint (the result does not depend on the thread
     /// count; tested).
     pub fn decode(&self) {
         self.decoded();

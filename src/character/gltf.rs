@@ -86,7 +86,7 @@
 //!
 //! No panic on hostile input: every count a file claims is checked against the bytes that are
 //! really there before anything is allocated by it, and all the accessors read together may not
-//! decode more than [`READ_FACTOR`] times the input's bytes (many accessors over the same bytes
+//! decode more than `READ_FACTOR` times the input's bytes (many accessors over the same bytes
 //! would otherwise multiply a small file into gigabytes).
 #![forbid(unsafe_code)]
 

@@ -27,8 +27,8 @@
 //!   a frame), `dt` the smallest gap between two key times, the clip's frames are that grid: a
 //!   file exported from a clip (`vkskin export`) comes back with its own frames, each key a
 //!   frame (or a grid a few times finer that every key lies on). Otherwise (keys at uneven
-//!   times, a grid finer than [`MAX_GRID_FPS`]) the animation is resampled at
-//!   [`RESAMPLE_FPS_FINE`] (lower, down to [`RESAMPLE_FPS`], when the clip is too long for that),
+//!   times, a grid finer than `MAX_GRID_FPS`) the animation is resampled at
+//!   `RESAMPLE_FPS_FINE` (lower, down to `RESAMPLE_FPS`, when the clip is too long for that),
 //!   the frame time stretched a little so that the last frame falls on the last key. Frame 0 is time 0, the last frame the last key time of any channel.
 //! - **Before the first key** a channel holds its first key's value, **after the last** its
 //!   last (the specification's rule; three.js does the same). A node no channel moves keeps its
@@ -54,7 +54,7 @@
 //! ...`): key times that are not finite, negative or decreasing, a sampler with no key, an
 //! output whose count is not the input's (three times it for `CUBICSPLINE`), an accessor of the
 //! wrong type, a channel naming a node or sampler that does not exist, and an animation that
-//! would sample more than [`MAX_JOINT_POSES`] joint poses (checked before anything is
+//! would sample more than `MAX_JOINT_POSES` joint poses (checked before anything is
 //! allocated by it: a `max` time of 1e9 s is one line, not 60 billion frames).
 #![forbid(unsafe_code)]
 
@@ -83,7 +83,7 @@ pub(crate) const RESAMPLE_FPS: f64 = 60.0;
 
 crate::testing_pub! {
 /// The frame rate a resampled animation gets when the budget allows (else half, a quarter, …,
-/// down to [`RESAMPLE_FPS`]). A clip's frames are blended linearly, so near a key of the file
+/// down to `RESAMPLE_FPS`). A clip's frames are blended linearly, so near a key of the file
 /// that falls between two frames the pose is off by about the change of velocity at the key
 /// times a quarter of a frame: at 60 fps a fast run (Khronos' Fox) was 2 % of its height away
 /// from the file at its keys, at 480 fps a quarter of a percent.

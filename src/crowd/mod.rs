@@ -533,7 +533,7 @@ pub(crate) fn lod_details(detail: usize) -> Vec<usize> {
 
 impl CrowdRig {
     /// `rig` plays its own clip and `more` (each with its name for messages) on `rig`'s skeleton. With `lod`
-    /// and the mannequin (no `--mesh`), coarser mannequins are made ([`lod_details`]). For
+    /// and the mannequin (no `--mesh`), coarser mannequins are made (`lod_details`). For
     /// [`CrowdPath::Baked`] the clips are baked in `mode` (and the scene can be drawn on either
     /// path); for [`CrowdPath::Palettes`] only their bounds are (and it draws only on that path).
     pub fn new(

@@ -393,7 +393,7 @@ impl Segment {
     }
 }
 
-/// The segments [`by_nearest`] searches: [`Skeleton::bones`] of the pose `world`, plus a point
+/// The segments `by_nearest` searches: [`Skeleton::bones`] of the pose `world`, plus a point
 /// at every joint that has no bone of its own.
 pub fn segments(skeleton: &Skeleton, world: &[Mat4]) -> Vec<Segment> {
     let mut has_bone = vec![false; skeleton.len()];
@@ -470,7 +470,7 @@ crate::testing_pub! {
 ///
 /// serde_json's messages quote the value they stumbled on (`invalid type: string "..."`), which
 /// may be a megabyte-long bone name: every quoted part is shortened to
-/// [`crate::input::ECHO_CHARS`] characters, so the error stays one short line.
+/// `crate::input::ECHO_CHARS` characters, so the error stays one short line.
 fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
     // A UTF-8 byte order mark (Windows editors write one) is not JSON: serde_json stops at it
     // ("expected value at line 1 column 1"). Skip it, as the BVH and OBJ readers do.

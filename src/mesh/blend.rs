@@ -9,7 +9,7 @@
 //! |-----------------------|---------------------------------------------------------------------|
 //! | [`BlendVertex`]       | its vertex input: bind-space position, 4 joints, 4 weights           |
 //! | [`linear_palette`]    | (per frame, on the CPU: the palette it reads)                        |
-//! | [`skin_linear_vertex`]| `world = (w.x·joints[j.x] + … + w.w·joints[j.w]) * vec4(position, 1)`|
+//! | `skin_linear_vertex`| `world = (w.x·joints[j.x] + … + w.w·joints[j.w]) * vec4(position, 1)`|
 
 use glam::{Mat4, Vec3, Vec4};
 

@@ -11,7 +11,7 @@
 //! | here                    | on the GPU                                                     |
 //! |-------------------------|----------------------------------------------------------------|
 //! | [`dualquat_palette`]    | (per frame, on the CPU: the palette, 8 floats per joint)       |
-//! | [`skin_dualquat_vertex`]| flip, blend, normalise, transform (the GLSL is next to it)      |
+//! | `skin_dualquat_vertex`| flip, blend, normalise, transform (the GLSL is next to it)      |
 //!
 //! The vertices are the blended modes' [`BlendVertex`]: the same upload as linear blending;
 //! only the palette differs, and it is half the bytes (32 per joint instead of 64).
@@ -57,7 +57,7 @@ impl DualQuat {
 
     /// The dual quaternion of a rigid matrix (rotation + translation, no scale): the rotation
     /// from its upper 3×3, the translation from its last column. The caller guarantees the
-    /// matrix is rigid; [`skin_transform_is_rigid`] tells how far from rigid one is.
+    /// matrix is rigid; `skin_transform_is_rigid` tells how far from rigid one is.
     pub fn from_rigid(m: &Mat4) -> Self {
         let rotation = Quat::from_mat3(&Mat3::from_mat4(*m)).normalize();
         Self::from_rotation_translation(rotation, m.w_axis.truncate())

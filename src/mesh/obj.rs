@@ -489,7 +489,7 @@ fn to_obj_text(mesh: &Mesh, positions: &[Vec3], face_normals: Option<&[Vec3]>) -
 }
 }
 
-/// Writes [`to_obj_text`] to `path`, atomically: to a temporary file beside it, renamed into
+/// Writes `to_obj_text` to `path`, atomically: to a temporary file beside it, renamed into
 /// place once complete ([`crate::output::AtomicFile`]), so that a full disk or Ctrl-C leaves an
 /// older file whole.
 pub fn save(

@@ -57,8 +57,8 @@
 //!    `*.L`, `Bip01 L *` ...) vote which pair is left; no votes either way gives left to +X.
 //!
 //! When the structure is not humanoid enough for steps 1-3 (no fork, no arms), or the skeleton
-//! has more than [`STRUCTURE_MAX_JOINTS`] joints, every bone is taken from the names alone: the
-//! first joint, in file order, whose name proposes it strongly. [`require`] then names what is
+//! has more than `STRUCTURE_MAX_JOINTS` joints, every bone is taken from the names alone: the
+//! first joint, in file order, whose name proposes it strongly. `require` then names what is
 //! still missing.
 //!
 //! No Vulkan here.
@@ -438,7 +438,7 @@ const PREFIXES: &[&str] = &[
 ];
 
 /// A name as the tables compare it: lower-case; a namespace before the last `:` or `|` and the
-/// [`PREFIXES`] dropped; separators (`. _ : -` and spaces) dropped. `"mixamorig:LeftArm"` →
+/// `PREFIXES` dropped; separators (`. _ : -` and spaces) dropped. `"mixamorig:LeftArm"` →
 /// `"leftarm"`, `"DEF-upper_arm.L"` → `"upperarml"`, `"Bip01 L Thigh"` → `"lthigh"`.
 pub fn normalized(name: &str) -> String {
     tokens(name).concat()

@@ -356,7 +356,7 @@ impl Retarget {
         })
     }
 
-    /// The same rig on both sides ([`same_structure`]): every joint's motion copied, turned
+    /// The same rig on both sides (`same_structure`): every joint's motion copied, turned
     /// into the target's frame by the rotation that best takes the source's rest joints onto
     /// the target's (a Z-up MakeHuman BVH onto its Y-up `.mhskel`), `local_b = G · local_a ·
     /// G⁻¹`, and the roots' places the source's turned and scaled by the skeletons' size ratio.

@@ -24,17 +24,17 @@
 //!
 //! Read the stages in order; each is one file:
 //!
-//! 1. [`tokens`]: white space, tokens, joint names (this file holds the types, the entry points
+//! 1. `tokens`: white space, tokens, joint names (this file holds the types, the entry points
 //!    and the positions for messages);
-//! 2. [`hierarchy`]: `HIERARCHY` → [`Skeleton`] (joints, channels, End Sites);
-//! 3. [`motion`]: `MOTION` → the values, one row per frame, read by one plain sequential loop
+//! 2. `hierarchy`: `HIERARCHY` → [`Skeleton`] (joints, channels, End Sites);
+//! 3. `motion`: `MOTION` → the values, one row per frame, read by one plain sequential loop
 //!    that explains every irregularity;
-//! 4. [`number`]: one number token → `f32`, first the plain version (the standard library),
+//! 4. `number`: one number token → `f32`, first the plain version (the standard library),
 //!    then the fast one the motion loop uses.
 //!
 //! The motion block is most of every file, so it has two optimisations, each behind the plain
-//! version it must agree with: the fast number parser ([`number`], SWAR digit runs) and, for
-//! large regular files, the rows split across threads ([`parallel`]). [`parse_plain`] is the
+//! version it must agree with: the fast number parser (`number`, SWAR digit runs) and, for
+//! large regular files, the rows split across threads (`parallel`). `parse_plain` is the
 //! parser with both turned off — a single thread and the standard library's float parser — and
 //! the tests check that [`parse`] gives bit-identical results on every file they have.
 
@@ -117,7 +117,7 @@ impl std::error::Error for BvhError {}
 
 /// Reads and parses a BVH file. Errors name the file as given (control characters escaped).
 ///
-/// The file's first 4 KiB are looked at before the rest is read ([`crate::input::read_text`]):
+/// The file's first 4 KiB are looked at before the rest is read (`crate::input::read_text`):
 /// a binary file (a NUL, a byte that is not UTF-8) or a glTF or FBX character is refused then,
 /// whatever its size.
 pub fn load(path: &Path) -> Result<Bvh, BvhError> {
