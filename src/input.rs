@@ -118,7 +118,10 @@ impl fmt::Display for InputErrorKind {
             }
             InputErrorKind::Foreign(what) => write!(f, "is {what}"),
             InputErrorKind::ObjNotBvh { .. } => {
-                write!(f, "an OBJ mesh, not a BVH clip: give it as the mesh of a BVH clip")
+                write!(
+                    f,
+                    "an OBJ mesh, not a BVH clip: give it as the mesh of a BVH clip"
+                )
             }
             InputErrorKind::NotText {
                 kind,

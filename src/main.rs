@@ -48,7 +48,7 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     install_signal_cleanup(); // Ctrl-C removes half-written outputs
-    // The input limit is the library's setting; the environment variable is the program's.
+                              // The input limit is the library's setting; the environment variable is the program's.
     if let Some(limit) = std::env::var("VKSKIN_MAX_INPUT_BYTES")
         .ok()
         .and_then(|s| s.trim().parse::<u64>().ok())

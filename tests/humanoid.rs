@@ -891,7 +891,10 @@ fn missing_hands_are_named_in_one_line() {
         err.starts_with("no humanoid skeleton: missing leftHand, rightHand (joints named Hips, "),
         "{err}"
     );
-    assert!(err.ends_with("more); give a map of its humanoid bones"), "{err}");
+    assert!(
+        err.ends_with("more); give a map of its humanoid bones"),
+        "{err}"
+    );
 }
 
 /// Not a figure at all (one chain): the names alone, and `require` lists the rest.

@@ -201,6 +201,9 @@ fn a_refusal_is_structured_and_names_no_flag() {
         "{e:?}"
     );
     let text = e.to_string();
-    assert!(text.starts_with(&format!("{n} vertices, more than bone heat takes")), "{text}");
+    assert!(
+        text.starts_with(&format!("{n} vertices, more than bone heat takes")),
+        "{text}"
+    );
     assert!(!text.contains("--"), "{text}");
 }

@@ -91,7 +91,9 @@ fn heat(e: &HeatError, plain: &str) -> String {
 fn crowd(e: &CrowdError, plain: &str) -> String {
     match e {
         CrowdError::Count(n) => format!("--crowd {n}: a crowd has 1 to {MAX_MEMBERS} members"),
-        CrowdError::Spread(s) => plain.replacen(&format!("a spread of {s}:"), &format!("--spread {s}:"), 1),
+        CrowdError::Spread(s) => {
+            plain.replacen(&format!("a spread of {s}:"), &format!("--spread {s}:"), 1)
+        }
         CrowdError::TooLongToBake { .. } => plain.replacen(
             "or draw the crowd by its palettes",
             "or use --crowd-path palettes",
@@ -129,11 +131,13 @@ fn bvh(e: &BvhError, plain: &str) -> String {
 /// The input layer's phrases with the program's words: the glTF next step in commands and
 /// flags, the OBJ as `--mesh FILE`, and the environment variable that raises the size limit.
 fn input_phrases(plain: &str, file: &str) -> String {
-    let mut text = plain.replacen(GLTF_NEXT_STEP, GLTF_NEXT_STEP_CLI, 1).replacen(
-        "an OBJ mesh, not a BVH clip: give it as the mesh of a BVH clip",
-        &format!("an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"),
-        1,
-    );
+    let mut text = plain
+        .replacen(GLTF_NEXT_STEP, GLTF_NEXT_STEP_CLI, 1)
+        .replacen(
+            "an OBJ mesh, not a BVH clip: give it as the mesh of a BVH clip",
+            &format!("an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"),
+            1,
+        );
     if let Some(at) = text.find("; inputs are limited to ") {
         // The limit's number ends the library's sentence: the hint goes right after it.
         let end = text[at..]
@@ -146,9 +150,9 @@ fn input_phrases(plain: &str, file: &str) -> String {
 
 fn character(e: &CharacterError, plain: &str) -> String {
     match e {
-        CharacterError::NoBaseMesh { file, mesh } => format!(
-            "{file}: its base mesh {mesh} is not there; give the mesh with --mesh BASE.obj"
-        ),
+        CharacterError::NoBaseMesh { file, mesh } => {
+            format!("{file}: its base mesh {mesh} is not there; give the mesh with --mesh BASE.obj")
+        }
         CharacterError::Animation {
             file,
             choice,
@@ -179,7 +183,9 @@ fn export(e: &ExportError, plain: &str) -> String {
             ),
         ]
         .iter()
-        .fold(plain.to_string(), |text, (from, to)| text.replacen(from, to, 1)),
+        .fold(plain.to_string(), |text, (from, to)| {
+            text.replacen(from, to, 1)
+        }),
         _ => plain.to_string(),
     }
 }
@@ -188,14 +194,22 @@ fn export(e: &ExportError, plain: &str) -> String {
 /// phrases: each names, in the library's words, what a flag sets.
 fn retarget(plain: &str) -> String {
     [
-        ("; give a map of its humanoid bones", "; give --map FILE.json"),
+        (
+            "; give a map of its humanoid bones",
+            "; give --map FILE.json",
+        ),
         (
             "a humanoid map has no use with retargeting off",
             "--map has no use with --retarget off",
         ),
         ("with retargeting off, ", "--retarget off: "),
-        ("; retarget it instead", "; leave --retarget auto to retarget"),
+        (
+            "; retarget it instead",
+            "; leave --retarget auto to retarget",
+        ),
     ]
     .iter()
-    .fold(plain.to_string(), |text, (from, to)| text.replacen(from, to, 1))
+    .fold(plain.to_string(), |text, (from, to)| {
+        text.replacen(from, to, 1)
+    })
 }

@@ -317,7 +317,10 @@ impl From<BindError> for MeshError {
 /// they disagree (a vertex on a seam between two groups) the group of most of its triangles
 /// wins, ties to the first such triangle in the file. Groups not named after a joint do not
 /// vote. Fails, naming the first such vertex, when a vertex has no vote at all.
-pub(crate) fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u32>, BindError> {
+pub(crate) fn by_groups(
+    mesh: &Mesh,
+    skeleton: &Skeleton,
+) -> std::result::Result<Vec<u32>, BindError> {
     let group_joint: Vec<Option<u32>> = mesh
         .groups
         .iter()

@@ -56,9 +56,9 @@ use faer::{Mat, Side};
 use glam::DVec3;
 use glam::Mat4;
 
+use super::bind::VertexWeights;
 #[cfg(feature = "heat")]
 use super::bind::{nearest_segment, segments, Segment};
-use super::bind::VertexWeights;
 use super::obj::Mesh;
 use super::Result;
 use crate::anim::Skeleton;
@@ -422,6 +422,9 @@ mod tests {
     fn without_the_heat_feature_bone_heat_is_unavailable() {
         let mesh = Mesh::default();
         let e = weights(&mesh, &Skeleton::default(), &[]).expect_err("no solver");
-        assert!(matches!(e, MeshError::Heat(HeatError::Unavailable)), "{e:?}");
+        assert!(
+            matches!(e, MeshError::Heat(HeatError::Unavailable)),
+            "{e:?}"
+        );
     }
 }
