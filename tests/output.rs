@@ -340,8 +340,8 @@ fn a_character_device_is_written_straight_through_and_stays_a_device() {
     let dir = scratch("chardev");
     let dev = dir.join("null.obj");
     let null = std::fs::metadata("/dev/null").expect("/dev/null");
-    // SAFETY: a NUL-terminated path and plain numbers.
     #[allow(clippy::unnecessary_cast)] // dev_t is u64 on Linux, not everywhere
+    // SAFETY: a NUL-terminated path and plain numbers.
     let rc = unsafe {
         libc::mknod(
             c_path(&dev).as_ptr(),
