@@ -283,11 +283,13 @@ fn a_reference_rig_takes_the_default_rigs_weights() {
 
 #[test]
 fn bad_rigs_are_one_line_naming_the_file() {
-    // No base.obj beside the rig: says how to give it.
+    // No base.obj beside the rig: says what to give, in the library's words (the program adds
+    // `--mesh BASE.obj`; a library error names no flag).
     let dir = write_rig("no-base", &rig_json(Some("weights.mhw")));
     std::fs::remove_file(dir.join("base.obj")).expect("remove");
     let e = error(&dir, "rig.mhskel", None, "rig.mhskel");
-    assert!(e.contains("--mesh") && e.contains("base.obj"), "{e}");
+    assert!(e.contains("give the mesh's path") && e.contains("base.obj"), "{e}");
+    assert!(!e.contains("--"), "{e}");
 
     // A vertex index past the mesh.
     let mut rig = rig_json(Some("weights.mhw"));
