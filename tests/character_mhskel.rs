@@ -288,7 +288,10 @@ fn bad_rigs_are_one_line_naming_the_file() {
     let dir = write_rig("no-base", &rig_json(Some("weights.mhw")));
     std::fs::remove_file(dir.join("base.obj")).expect("remove");
     let e = error(&dir, "rig.mhskel", None, "rig.mhskel");
-    assert!(e.contains("give the mesh's path") && e.contains("base.obj"), "{e}");
+    assert!(
+        e.contains("give the mesh's path") && e.contains("base.obj"),
+        "{e}"
+    );
     assert!(!e.contains("--"), "{e}");
 
     // A vertex index past the mesh.

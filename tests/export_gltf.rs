@@ -933,7 +933,9 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
         &[
             "export", "walk.bvh", "-o", "walk.glb", "--blend", "dualquat",
         ],
-        "dual quaternion",
+        // The library says it without flags (`ExportError::DualQuat`); the program names them.
+        "walk.bvh: --blend dualquat: glTF skins blend linearly (the specification has no dual \
+         quaternion skinning); use --blend linear or rigid",
     );
     refused(
         &dir,

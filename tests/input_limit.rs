@@ -16,7 +16,10 @@ fn the_limit_is_set_by_the_caller_not_by_the_environment() {
     // (One test in this binary: no other thread reads the environment meanwhile.)
     std::env::set_var("VKSKIN_MAX_INPUT_BYTES", "4");
     assert_eq!(input::max_input_bytes(), input::DEFAULT_MAX_INPUT_BYTES);
-    assert_eq!(input::read(&file).expect("within the default limit").len(), 10);
+    assert_eq!(
+        input::read(&file).expect("within the default limit").len(),
+        10
+    );
 
     // The caller's setting is what counts.
     input::set_max_input_bytes(4);

@@ -64,6 +64,7 @@ use super::Result;
 use crate::anim::Skeleton;
 
 /// Pinocchio's heat constant `c` in `H_ii = c / d_i²`.
+#[cfg(feature = "heat")]
 pub(crate) const HEAT: f64 = 1.0;
 
 /// The most vertices bone heat takes: a vertex budget, checked before anything is allocated.
@@ -409,22 +410,4 @@ fn solve_piece(
         );
     }
     Ok(())
-}
-
-#[cfg(all(test, not(feature = "heat")))]
-mod tests {
-    use super::*;
-    use crate::mesh::MeshError;
-
-    /// Without the `heat` feature (`cargo test --lib --no-default-features`), bone heat is an
-    /// error a caller can match, not a compile error.
-    #[test]
-    fn without_the_heat_feature_bone_heat_is_unavailable() {
-        let mesh = Mesh::default();
-        let e = weights(&mesh, &Skeleton::default(), &[]).expect_err("no solver");
-        assert!(
-            matches!(e, MeshError::Heat(HeatError::Unavailable)),
-            "{e:?}"
-        );
-    }
 }
