@@ -933,9 +933,10 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
         &[
             "export", "walk.bvh", "-o", "walk.glb", "--blend", "dualquat",
         ],
-        // The library says it without flags (`ExportError::DualQuat`); the program names them.
-        "walk.bvh: --blend dualquat: glTF skins blend linearly (the specification has no dual \
-         quaternion skinning); use --blend linear or rigid",
+        // The program's own check, with its flags (the library's `ExportError::DualQuat` says
+        // it without them).
+        "--blend dualquat: glTF skins blend linearly (the specification has no dual quaternion \
+         skinning); use --blend linear or rigid",
     );
     refused(
         &dir,
