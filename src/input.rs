@@ -1,7 +1,7 @@
 //! Reading an input file whole, within a stated limit, after a look at its first bytes.
 //!
 //! Every reader of the CPU half (BVH, OBJ, `.mhw`) reads its file through [`open`] (or [`read`],
-//! [`read_text`]), so that a path that is not a file (a folder, `/dev/urandom`, a terminal) or a
+//! `read_text`), so that a path that is not a file (a folder, `/dev/urandom`, a terminal) or a
 //! file larger than the limit is refused with one line before anything large is allocated,
 //! instead of reading until the machine runs out of memory. A pipe or FIFO (`vkskin info
 //! <(zcat walk.bvh.gz)`) is read, but never past the limit.
@@ -22,16 +22,23 @@ use std::fmt;
 use std::io::Read;
 use std::path::Path;
 
-/// The largest input read by default: 2 GiB. `VKSKIN_MAX_INPUT_BYTES` overrides it.
+/// The largest input read by default: 2 GiB ([`set_max_input_bytes`] changes it).
 pub const DEFAULT_MAX_INPUT_BYTES: u64 = 2 << 30;
 
-/// The limit in force: `VKSKIN_MAX_INPUT_BYTES` when it is set to a whole number of bytes,
-/// else [`DEFAULT_MAX_INPUT_BYTES`].
+/// The limit in force, process-wide: [`DEFAULT_MAX_INPUT_BYTES`] until [`set_max_input_bytes`].
+static MAX_INPUT_BYTES: std::sync::atomic::AtomicU64 =
+    std::sync::atomic::AtomicU64::new(DEFAULT_MAX_INPUT_BYTES);
+
+/// The limit in force: [`DEFAULT_MAX_INPUT_BYTES`], or what [`set_max_input_bytes`] set.
 pub fn max_input_bytes() -> u64 {
-    std::env::var("VKSKIN_MAX_INPUT_BYTES")
-        .ok()
-        .and_then(|s| s.trim().parse::<u64>().ok())
-        .unwrap_or(DEFAULT_MAX_INPUT_BYTES)
+    MAX_INPUT_BYTES.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Sets the limit of every later read, for the whole process. The library reads no
+/// environment variable: the `vkskin` program calls this with `VKSKIN_MAX_INPUT_BYTES`, an
+/// engine with whatever its own settings say.
+pub fn set_max_input_bytes(limit: u64) {
+    MAX_INPUT_BYTES.store(limit, std::sync::atomic::Ordering::Relaxed);
 }
 
 /// Bytes of a file looked at before the rest is read ([`Opened::head`]).
@@ -42,11 +49,13 @@ pub const HEAD_BYTES: usize = 4096;
 pub struct InputError {
     /// The path as the user gave it, control characters escaped ([`shown_path`]).
     pub file: String,
+    /// What was wrong.
     pub kind: InputErrorKind,
 }
 
 /// What was wrong with the path.
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum InputErrorKind {
     /// The operating system's error (missing file, no permission, ...).
     Io(std::io::Error),
@@ -56,17 +65,29 @@ pub enum InputErrorKind {
     /// end.
     NotAFile(&'static str),
     /// More bytes than the limit; `size` is the file's size where it is known in advance.
-    TooLarge { limit: u64, size: Option<u64> },
+    TooLarge {
+        /// The limit in force ([`max_input_bytes`]).
+        limit: u64,
+        /// The file's size, where it is known before reading.
+        size: Option<u64>,
+    },
     /// A character in a format vkskin does not read (glTF, FBX).
     Foreign(Foreign),
-    /// An OBJ mesh where a BVH clip was expected ([`looks_like_obj`]); `file` names it in the
+    /// An OBJ mesh where a BVH clip was expected (`looks_like_obj`); `file` names it in the
     /// advice (`give it as --mesh m.obj`).
-    ObjNotBvh { file: String },
+    ObjNotBvh {
+        /// The file, as [`shown_path`] shows it.
+        file: String,
+    },
     /// Not text of the kind expected: `byte` on `line` of the head is a NUL, or not UTF-8.
     NotText {
+        /// The kind of text expected.
         kind: TextKind,
+        /// The 1-based line of the head the byte is on.
         line: usize,
+        /// The byte.
         byte: u8,
+        /// Whether the byte breaks UTF-8 (else it is a NUL).
         utf8: bool,
     },
 }
@@ -91,17 +112,17 @@ impl fmt::Display for InputErrorKind {
                     Some(s) => format!("{s} bytes"),
                     None => "more than that".to_string(),
                 };
-                write!(
-                    f,
-                    "too large ({size}); inputs are limited to {limit} bytes \
-                     (set VKSKIN_MAX_INPUT_BYTES to raise the limit)"
-                )
+                // The way to raise the limit is the program's (an environment variable, an
+                // option), so it is the program that says it.
+                write!(f, "too large ({size}); inputs are limited to {limit} bytes")
             }
             InputErrorKind::Foreign(what) => write!(f, "is {what}"),
-            InputErrorKind::ObjNotBvh { file } => write!(
-                f,
-                "an OBJ mesh, not a BVH clip: give it as --mesh {file} with a BVH clip"
-            ),
+            InputErrorKind::ObjNotBvh { .. } => {
+                write!(
+                    f,
+                    "an OBJ mesh, not a BVH clip: give it as the mesh of a BVH clip"
+                )
+            }
             InputErrorKind::NotText {
                 kind,
                 line,
@@ -128,7 +149,7 @@ impl std::error::Error for InputError {
     }
 }
 
-/// The kind of text a reader expects, for [`read_text`]'s look at the head.
+/// The kind of text a reader expects, for `read_text`'s look at the head.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TextKind {
     /// BVH motion capture: UTF-8 text.
@@ -150,7 +171,7 @@ impl TextKind {
     }
 }
 
-/// A character in a format that vkskin does not read, as [`foreign`] recognises it. Its
+/// A character in a format that vkskin does not read, as `foreign` recognises it. Its
 /// `Display` is what the file is and the next step to take, in one phrase.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Foreign {
@@ -167,10 +188,11 @@ pub enum Foreign {
 pub const FOREIGN_NEXT_STEP: &str = "export the character as glTF (File > Export > glTF 2.0) \
 and the animation as BVH (File > Export > Motion Capture)";
 
-/// What to do with a glTF file given where a clip or an OBJ was expected.
-pub const GLTF_NEXT_STEP: &str = "a character, not a clip or an OBJ mesh: give it as --mesh \
-beside a BVH clip, named .glb or .gltf, or as the FILE of render, view, skin, bind, pose or \
-info, which play its own animation (`vkskin map` lists its humanoid bones)";
+/// What to do with a glTF file given where a clip or an OBJ was expected, in the library's
+/// terms (the program says it with its commands and flags).
+pub const GLTF_NEXT_STEP: &str = "a character, not a clip or an OBJ mesh: load it as a \
+character (`character::load`), named .glb or .gltf, with its own animation or beside a BVH \
+clip";
 
 impl fmt::Display for Foreign {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -186,11 +208,12 @@ impl fmt::Display for Foreign {
     }
 }
 
+crate::testing_pub! {
 /// Recognises glTF and FBX by their first bytes (`head`) or, failing that, by the file's
 /// extension (`.gltf`, `.glb`, `.fbx`, any case): either is enough, since neither can be read
 /// as BVH, OBJ or `.mhw`, and the user is better told what the file is than that its first
 /// word is not `HIERARCHY`.
-pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
+fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
     if head.starts_with(b"glTF") {
         return Some(Foreign::Glb);
     }
@@ -216,6 +239,7 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
         _ => None,
     }
 }
+}
 
 /// Whether a file given as a BVH clip is an OBJ mesh: its name ends in `.obj` (any case), or
 /// the first line of its head that is neither blank nor a `#` comment starts with an OBJ
@@ -223,7 +247,7 @@ pub fn foreign(path: &Path, head: &[u8]) -> Option<Foreign> {
 /// `HIERARCHY` is a BVH whatever its name. `render m.obj -o a.png` said only `expected
 /// HIERARCHY ... found "#"`, which does not tell the user that the mesh went where the clip
 /// goes.
-pub fn looks_like_obj(path: &Path, head: &[u8]) -> bool {
+pub(crate) fn looks_like_obj(path: &Path, head: &[u8]) -> bool {
     const KEYWORDS: &[&str] = &["v", "vn", "vt", "f", "o", "g", "s", "mtllib", "usemtl"];
     let text = String::from_utf8_lossy(head);
     let text = text.trim_start_matches('\u{feff}');
@@ -262,7 +286,7 @@ fn names_an_asset_object(text: &[u8]) -> bool {
 /// there for not being UTF-8: a NUL, or a byte that is not UTF-8 (a character cut at the end of
 /// the head is not one: its rest is unread). Other control characters are let through: a joint
 /// may be named with one, and the name is then printed escaped ([`escaped`]).
-pub fn not_text(head: &[u8]) -> Option<(usize, u8, bool)> {
+pub(crate) fn not_text(head: &[u8]) -> Option<(usize, u8, bool)> {
     let line_of = |at: usize| head[..at].iter().filter(|&&b| b == b'\n').count() + 1;
     let valid = match std::str::from_utf8(head) {
         Ok(_) => head.len(),
@@ -358,10 +382,10 @@ impl Opened {
 }
 
 /// Bytes read at a time by [`Opened::read_text_rest`].
-pub const CHUNK_BYTES: usize = 1 << 20;
+pub(crate) const CHUNK_BYTES: usize = 1 << 20;
 
 impl Opened {
-    /// The rest of a text file, read [`CHUNK_BYTES`] at a time up to and including its first
+    /// The rest of a text file, read `CHUNK_BYTES` at a time up to and including its first
     /// NUL byte, within the limit. Text holds no NUL, so the NUL is where the text ends: a real
     /// BVH followed by a 2 GiB tail of zeros (a disk image cut short, a file `truncate`d
     /// larger) costs the memory of its text, not of the file, and takes no longer than the
@@ -405,7 +429,7 @@ pub fn open(path: &Path) -> Result<Opened, InputError> {
 }
 
 /// [`open`] with an explicit limit (tests use a small one).
-pub fn open_limited(path: &Path, limit: u64) -> Result<Opened, InputError> {
+pub(crate) fn open_limited(path: &Path, limit: u64) -> Result<Opened, InputError> {
     let fail = |kind| InputError {
         file: shown_path(path),
         kind,
@@ -448,7 +472,7 @@ pub fn read(path: &Path) -> Result<Vec<u8>, InputError> {
 }
 
 /// [`read`] with an explicit limit (tests use a small one).
-pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
+pub(crate) fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
     open_limited(path, limit)?.read_rest()
 }
 
@@ -456,7 +480,7 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
 /// `kind` ([`Opened::check_text`]): a binary file is refused after [`HEAD_BYTES`], whatever its
 /// size, and a text followed by binary data is read up to its first NUL
 /// ([`Opened::read_text_rest`]).
-pub fn read_text(path: &Path, kind: TextKind) -> Result<Vec<u8>, InputError> {
+pub(crate) fn read_text(path: &Path, kind: TextKind) -> Result<Vec<u8>, InputError> {
     let opened = open(path)?;
     opened.check_text(path, kind)?;
     opened.read_text_rest()
@@ -499,9 +523,9 @@ pub fn shown_path(path: &Path) -> String {
 }
 
 /// How many characters of a token from an input an error message echoes.
-pub const ECHO_CHARS: usize = 40;
+pub(crate) const ECHO_CHARS: usize = 40;
 
-/// `token` as an error message may echo it: its first [`ECHO_CHARS`] characters, then `...`
+/// `token` as an error message may echo it: its first `ECHO_CHARS` characters, then `...`
 /// when it was longer, control characters [`escaped`]. A face with a 100,000-digit index or a
 /// megabyte-long bone name would otherwise make an error line of that size (the BVH parser
 /// shortens its tokens the same way).

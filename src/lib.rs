@@ -14,7 +14,28 @@
 //! Features: with none, the crate is the CPU half alone (`anim`, `mesh`, `rig`, `options`,
 //! `input`, `output`): no `ash`, `gpu-allocator`, `winit`, `clap` or `indicatif`. `gpu` adds
 //! `vkskin::gpu`; `window` the viewer's window system; `bench` the renderer benchmarks; `testing` the
-//! GPU tests' helpers; `cli` the `vkskin` program. The default is `cli` and `bench`.
+//! GPU tests' helpers; `heat` bone heat (`mesh::heat`, through faer: most of the CPU half's
+//! dependencies, so it is optional; without it bone heat is refused at run time); `cli` the
+//! `vkskin` program (with `heat`). The default is `cli` and `bench`.
+
+/// Declares an item `pub` when the `testing` feature is on (the tests and benchmarks turn it
+/// on, see `[dev-dependencies]`) and `pub(crate)` otherwise: a helper that the tests reach but
+/// an engine has no use for (a second parser kept as the fast one's oracle, a weight-file
+/// reader the binding calls for you), kept out of the API an engine sees. Written around the
+/// item, whose own visibility is left out: `testing_pub! { /// Doc. fn helper() {} }`.
+macro_rules! testing_pub {
+    ($(#[$attr:meta])* $kw:ident $($rest:tt)*) => {
+        $(#[$attr])*
+        #[cfg(feature = "testing")]
+        pub $kw $($rest)*
+
+        $(#[$attr])*
+        #[cfg(not(feature = "testing"))]
+        #[allow(dead_code)]
+        pub(crate) $kw $($rest)*
+    };
+}
+pub(crate) use testing_pub;
 
 pub mod anim;
 #[cfg(feature = "bench")]
@@ -31,3 +52,13 @@ pub mod output;
 pub mod retarget;
 pub mod rig;
 pub mod skin;
+
+/// The `ash` vkskin is built against. The GPU half takes and returns its types (`ash::Device`,
+/// `vk::CommandBuffer`, ...): use this one, `vkskin::ash`, not your own pin of the crate, and
+/// the versions cannot drift apart.
+#[cfg(feature = "gpu")]
+pub use ash;
+/// The `gpu-allocator` vkskin is built against (its `Allocator` is what the GPU half allocates
+/// from): use this one, `vkskin::gpu_allocator`, not your own pin of the crate.
+#[cfg(feature = "gpu")]
+pub use gpu_allocator;

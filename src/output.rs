@@ -6,7 +6,8 @@
 //! only once it is complete and synced to disk. `rename` within one folder is atomic, so a reader of `walk.gif` sees the old
 //! file or the new one, never a truncated one; on an error (a full disk) the temporary file is
 //! removed and an older `walk.gif` is untouched. A signal (Ctrl-C, `kill`) removes the temporary
-//! files still open too, once [`install_signal_cleanup`] has run (see [`signal`] below). What
+//! files still open too, where the program's signal handler calls [`remove_temporaries_on_signal`]
+//! (the library installs no handler of its own; the `vkskin` program does). What
 //! no handler can catch (SIGKILL, a power cut) leaves its temporary file behind; a later write
 //! into the same folder removes it once it is ten minutes old and no process of its id runs
 //! (on Linux, by `/proc`, and only in our own PID namespace, which the name records: a writer
@@ -42,7 +43,9 @@ use image::{Delay, ExtendedColorType, Frame, ImageEncoder, RgbaImage};
 #[derive(Debug, thiserror::Error)]
 #[error("{file}: {message}")]
 pub struct OutputError {
+    /// The file, as [`crate::input::shown_path`] shows it.
     pub file: String,
+    /// What went wrong.
     pub message: String,
 }
 
@@ -58,7 +61,9 @@ fn error(file: &Path, message: impl ToString) -> OutputError {
 /// What `-o` names.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Target {
+    /// One PNG (`x.png`).
     Png(PathBuf),
+    /// An animated GIF (`x.gif`).
     Gif(PathBuf),
     /// A folder for `frame_0001.png`, `frame_0002.png`, ...
     Folder(PathBuf),
@@ -119,7 +124,7 @@ impl Target {
     /// **Only frames provably ours.** `frame_%04d.png` is also what `ffmpeg -i x.mp4
     /// frame_%04d.png` writes, so a name proves nothing: `-o ./` in a folder of a user's own
     /// frames must not delete them. Each complete sequence therefore leaves a manifest,
-    /// [`SEQUENCE_MANIFEST`] (`.vkskin-sequence`, written atomically), listing its frames with
+    /// `SEQUENCE_MANIFEST` (`.vkskin-sequence`, written atomically), listing its frames with
     /// what identifies each file (inode, size, modification time). The next complete sequence
     /// into the folder removes only frames above its own count that the manifest lists *and*
     /// that are still exactly the file it recorded (a regular file: not a symlink or a
@@ -171,13 +176,15 @@ impl Target {
     }
 }
 
+crate::testing_pub! {
 /// The manifest a complete PNG sequence leaves in its folder: which frames vkskin wrote, so
 /// that the next sequence removes those and no one else's ([`Target::remove_older_frames`]).
 ///
 /// A text file: a first line `vkskin-sequence 1`, a line `pattern frame_%04d.png`, a line
 /// `frames N`, then one line per frame that is a regular file, `NUMBER INODE SIZE SECONDS
 /// NANOSECONDS` (the modification time since 1970).
-pub const SEQUENCE_MANIFEST: &str = ".vkskin-sequence";
+const SEQUENCE_MANIFEST: &str = ".vkskin-sequence";
+}
 
 /// The first line of a [`SEQUENCE_MANIFEST`]: the format and its version.
 const MANIFEST_HEADER: &str = "vkskin-sequence 1";
@@ -290,7 +297,7 @@ fn write_manifest(dir: &Path, manifest: &Path, written: usize) -> Result<(), Out
 
 /// The name of frame `n` (from 1) of a PNG sequence: `frame_0001.png`, ..., `frame_9999.png`,
 /// `frame_10000.png`.
-pub fn frame_name(n: usize) -> String {
+pub(crate) fn frame_name(n: usize) -> String {
     format!("frame_{n:04}.png")
 }
 
@@ -303,7 +310,8 @@ const STAGING_NAME: &str = "vkskin-seq";
 /// folder inside `DIR`, `DIR/.vkskin-seq.PID.N.nsNS.vkskin-tmp/`, and move into `DIR` only at
 /// [`commit`](Staging::commit), once the whole sequence is complete and accepted. Dropped
 /// without `commit` (an error, a panic), the staging folder and everything in it goes; so it
-/// does on SIGINT, SIGTERM or SIGHUP once [`install_signal_cleanup`] has run. An older
+/// does on SIGINT, SIGTERM or SIGHUP where the program's handler calls
+/// [`remove_temporaries_on_signal`]. An older
 /// sequence in `DIR` is untouched either way, every frame of it.
 ///
 /// **Why stage a whole sequence.** Each frame written straight into `DIR` replaced the older
@@ -316,7 +324,7 @@ const STAGING_NAME: &str = "vkskin-seq";
 /// renames, during which a signal waits until they are done ([`commit`](Staging::commit)).
 /// Killed outright (SIGKILL, no handler runs), a render leaves its staging folder; a later
 /// write into `DIR` removes it once it is ten minutes old and its process is gone, as it
-/// does a left-behind temporary file ([`remove_stale_temporaries`]).
+/// does a left-behind temporary file (`remove_stale_temporaries`).
 ///
 /// **Disk use.** While it is written, a sequence needs room for itself *and* the older one it
 /// replaces: the older frames go only once the new ones are complete. A render that does not
@@ -500,7 +508,7 @@ impl Drop for Staging {
 ///   writing a user's file leaves it that user's. Where the group cannot be kept (we are not
 ///   in it), the new file is in our group and loses the group's permission bits (`0640`
 ///   becomes `0600`): what was granted to the old group is not granted to ours
-///   ([`kept_mode`]). A new file gets `0666 & ~umask`, as from any other program. (ACLs and extended attributes are not copied; a file with several
+///   (`kept_mode`). A new file gets `0666 & ~umask`, as from any other program. (ACLs and extended attributes are not copied; a file with several
 ///   hard links gets a fresh one under this name, the other names keep the old content.)
 /// - A temporary name fits in 255 bytes whatever the final name: a long `NAME` is shortened
 ///   in the temporary name (at a character boundary).
@@ -1244,14 +1252,26 @@ impl Drop for AtomicFile {
     }
 }
 
-/// Removes every temporary file still open when SIGINT, SIGTERM or SIGHUP arrives, then exits
-/// with 128 + the signal's number (130, 143, 129), as a shell reports a process it stopped.
-/// Older files under the final names are untouched. Call it once, early in `main`.
-pub fn install_signal_cleanup() {
-    signal::install();
+/// What a program's SIGINT, SIGTERM or SIGHUP handler calls to remove every temporary file
+/// and staging folder still open: older files under the final names are untouched. The
+/// library installs no handler itself (a process's signal handling is its program's choice;
+/// the `vkskin` program installs one in `main` and exits with 128 + the signal's number, as a
+/// shell reports a process it stopped). Without one, outputs are still atomic: a signal then
+/// leaves a temporary file beside the final name, never a half-written final file, and a later
+/// write into the folder removes it once it is stale.
+///
+/// Async-signal-safe (lock-free loads and swaps, `unlink`, `rmdir`; no allocation). Returns
+/// `true` when the files are gone and the handler should end the process (with `_exit`, not
+/// `exit`). Returns `false`, removing nothing, when the signal came while a PNG sequence's
+/// frames move into place ([`Staging::commit`]): the handler should then just return; the
+/// signal is raised again on the committing thread once the frames are in place, and reaches
+/// the handler a second time.
+pub fn remove_temporaries_on_signal(signal: i32) -> bool {
+    signal::on_signal(signal)
 }
 
-/// The signal handler and the registry of temporary paths it removes.
+/// The registry of temporary paths a signal handler removes (the program's handler, through
+/// [`remove_temporaries_on_signal`]).
 ///
 /// **Why a registry the handler unlinks, not a flag the writers check.** A flag only works where
 /// a writer is running to see it: a render blocked in the GPU driver, or waiting on the encoder
@@ -1394,7 +1414,11 @@ mod signal {
             DEFERRING.store(false, Ordering::SeqCst);
             let pending = PENDING.swap(0, Ordering::SeqCst);
             if pending != 0 {
-                on_signal(pending);
+                // Raised again, now that the frames are in place: the program's handler (the
+                // library installs none) runs on this thread, removes what is left and exits.
+                // SAFETY: `raise` has no preconditions beyond a valid signal number, and
+                // `pending` is one a handler was called with.
+                unsafe { libc::raise(pending) };
             }
         }
     }
@@ -1448,47 +1472,30 @@ mod signal {
         }
     }
 
-    extern "C" fn on_signal(signal: libc::c_int) {
+    /// [`super::remove_temporaries_on_signal`]: `false` while a commit defers the signal.
+    pub(super) fn on_signal(signal: libc::c_int) -> bool {
         if DEFERRING.load(Ordering::SeqCst) {
             PENDING.store(signal, Ordering::SeqCst);
-            return;
+            return false;
         }
         // The temporary files first: a frame's, inside a staging folder, is one of them.
         for slot in &TEMP_PATHS {
             let p = slot.swap(null_mut(), Ordering::SeqCst);
             if !p.is_null() {
-                // SAFETY: a NUL-terminated path that this handler now owns and never frees;
-                // unlink is async-signal-safe.
+                // SAFETY: a NUL-terminated path that the handler now owns and never frees (the
+                // process ends); unlink is async-signal-safe.
                 unsafe { libc::unlink(p) };
             }
         }
         for slot in &FOLDERS {
             let p = slot.swap(null_mut(), Ordering::SeqCst);
             if !p.is_null() {
-                // SAFETY: the swap made this handler its owner; it is never freed (we exit).
-                // unlink and rmdir are async-signal-safe.
+                // SAFETY: the swap made the handler its owner; it is never freed (the process
+                // ends). unlink and rmdir are async-signal-safe.
                 unsafe { empty_folder(p) };
             }
         }
-        // SAFETY: `_exit` is async-signal-safe (`exit` is not: it runs atexit handlers and
-        // flushes stdio, which may hold locks the interrupted code held).
-        unsafe { libc::_exit(128 + signal) };
-    }
-
-    pub(super) fn install() {
-        for signal in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
-            // SAFETY: a zeroed sigaction is a valid "no flags, empty mask" value; the handler
-            // does only async-signal-safe work (see the module's comment).
-            unsafe {
-                let mut action: libc::sigaction = std::mem::zeroed();
-                action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
-                libc::sigemptyset(&mut action.sa_mask);
-                // A deferred signal (see `defer`) returns to the interrupted call: restarted,
-                // not failed with EINTR.
-                action.sa_flags = libc::SA_RESTART;
-                libc::sigaction(signal, &action, std::ptr::null_mut());
-            }
-        }
+        true
     }
 }
 
@@ -1504,21 +1511,24 @@ mod signal {
     }
     pub(super) fn unregister_folder(_: Option<usize>) {}
     pub(super) fn defer() {}
-    pub(super) fn install() {}
+    pub(super) fn on_signal(_: i32) -> bool {
+        true
+    }
 }
 
 // ---- pictures -------------------------------------------------------------------------------
 
 /// Delay of GIF frame `i` (0-based) in hundredths of a second at `fps`, so that frame `i` ends
 /// at the hundredth nearest to its true end time.
-pub fn gif_delay_cs(i: usize, fps: f64) -> u32 {
+pub(crate) fn gif_delay_cs(i: usize, fps: f64) -> u32 {
     let end = |k: usize| (k as f64 * 100.0 / fps).round() as i64;
     (end(i + 1) - end(i)).max(1) as u32
 }
 
+crate::testing_pub! {
 /// Encodes `image` as PNG into `out`, and flushes it: a buffered writer dropped unflushed would
 /// throw the error of its last write away.
-pub fn write_png<W: Write>(out: &mut W, image: &RgbaImage) -> image::ImageResult<()> {
+fn write_png<W: Write>(out: &mut W, image: &RgbaImage) -> image::ImageResult<()> {
     PngEncoder::new(&mut *out).write_image(
         image.as_raw(),
         image.width(),
@@ -1527,6 +1537,7 @@ pub fn write_png<W: Write>(out: &mut W, image: &RgbaImage) -> image::ImageResult
     )?;
     out.flush()?;
     Ok(())
+}
 }
 
 /// Saves one PNG, atomically (see [`AtomicFile`]).
@@ -1672,12 +1683,18 @@ impl<W: Write> GifWriter<W> {
 /// atomic only when written into a [`Staging`] folder (as `render` and `crowd` do): straight
 /// into `DIR`, each frame replaces an older one's as it is written.
 pub enum ClipWriter {
+    /// Frames into one GIF.
     Gif {
+        /// The encoder, writing through an [`AtomicFile`].
         gif: Box<GifWriter<AtomicFile>>,
+        /// The GIF's final path.
         path: PathBuf,
     },
+    /// Frames as `frame_0001.png`, ... into a folder.
     Folder {
+        /// The folder (a staging folder when the sequence is staged).
         dir: PathBuf,
+        /// Frames written so far.
         written: usize,
     },
 }

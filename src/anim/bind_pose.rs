@@ -14,8 +14,8 @@
 //!
 //! [`Clip::bind_pose`] chooses: with [`BindPose::Auto`],
 //! 1. the rest pose when it is a plausible figure ([`plausible`]) with its limbs apart
-//!    ([`touching`]);
-//! 2. else the first frame tried (at most [`AUTO_FRAMES_TRIED`], evenly spaced, so that a long
+//!    (`touching`);
+//! 2. else the first frame tried (at most `AUTO_FRAMES_TRIED`, evenly spaced, so that a long
 //!    clip costs no more than a short one) that is both;
 //! 3. else, the rest pose being a figure whose limbs only touch, the rest pose (a frame whose
 //!    limbs touch too is no better, and the rest pose is what exporters meant);
@@ -100,7 +100,7 @@ impl ChosenPose {
 
 /// How many frames [`BindPose::Auto`] looks at, at most, before giving up on finding a
 /// plausible one (evenly spaced over the clip when it is longer).
-pub const AUTO_FRAMES_TRIED: usize = 200;
+pub(crate) const AUTO_FRAMES_TRIED: usize = 200;
 
 impl Clip {
     /// The bind pose for this clip; see [`BindPose`]. `Err` only for a frame out of range.
@@ -237,8 +237,8 @@ impl Clip {
 
 /// Whether a pose looks like a figure one can bind a mesh in, or why not (one phrase):
 ///
-/// - it is no star: less than [`STAR_SHARE`] of its bone length runs exactly (within 1°) along
-///   the X axis ([`share_along_x`]) — the rest pose of an exporter that writes every OFFSET
+/// - it is no star: less than `STAR_SHARE` of its bone length runs exactly (within 1°) along
+///   the X axis (`share_along_x`) — the rest pose of an exporter that writes every OFFSET
 ///   along the joint's local +X does, whatever the checks below see;
 /// - its bones spread in 3D: the points (joints and End Sites) span a second axis at least a
 ///   tenth as far as the first — a star of branch joints spans one line;
@@ -247,7 +247,7 @@ impl Clip {
 /// - a clear vertical extent: along the up axis guessed in this pose, at least half the
 ///   figure's largest extent.
 ///
-/// Limbs against the body are not judged here ([`touching`]): such a pose is a figure, only a
+/// Limbs against the body are not judged here (`touching`): such a pose is a figure, only a
 /// poorer one to build the mannequin in.
 ///
 /// A skeleton with no bones (or all of length zero) passes: there is nothing to judge.
@@ -330,7 +330,7 @@ pub fn plausible(skeleton: &Skeleton, world: &[Mat4]) -> Result<(), String> {
 
 /// The share of the bone length, at and above which a pose whose bones run along the X axis is
 /// a star, not a figure ([`share_along_x`]).
-pub const STAR_SHARE: f32 = 0.6;
+pub(crate) const STAR_SHARE: f32 = 0.6;
 
 /// How close to the X axis a bone must run to count as along it: the cosine of 1°.
 const ALONG_X_COS: f32 = 0.99985;
@@ -345,7 +345,7 @@ const ALONG_X_COS: f32 = 0.99985;
 /// it is long). A real figure never has most of its length exactly on one horizontal axis: in a
 /// T-pose with X across, the arms, a third of it; the legs hang along up. Exactly: a mocap
 /// frame's bones are never within 1° of an axis all at once.
-pub fn share_along_x(bones: &[super::skeleton::Bone]) -> f32 {
+pub(crate) fn share_along_x(bones: &[super::skeleton::Bone]) -> f32 {
     let (mut along, mut total) = (0.0f32, 0.0f32);
     for b in bones {
         let d = b.tail - b.head;
@@ -368,7 +368,7 @@ pub fn share_along_x(bones: &[super::skeleton::Bone]) -> f32 {
 /// How close (against the figure's size) a joint or End Site may come to the axis of a bone far
 /// from it along the bones before the two count as against each other ([`touching`]): a
 /// thigh's radius (8 cm on 1.75 m, 4.5%) and a little.
-pub const CONTACT: f32 = 0.06;
+pub(crate) const CONTACT: f32 = 0.06;
 
 /// The shortest bone, against the figure's size, that [`touching`] takes as a part a limb can
 /// lie against.
@@ -379,20 +379,21 @@ const LONG_BONE: f32 = 0.08;
 /// fraction of a second; real rigs have a few hundred bones at most, MakeHuman's 212).
 const CONTACT_MAX_BONES: usize = 500;
 
+crate::testing_pub! {
 /// Whether a limb lies against an unrelated part of the body, and where (one phrase), or
-/// `None`: a joint or End Site within [`CONTACT`] of the figure's size from the axis of a bone
+/// `None`: a joint or End Site within `CONTACT` of the figure's size from the axis of a bone
 /// that is far from it along the bones — the way from one to the other along the bones more
 /// than five times the straight distance and more than 30% of the size, the mannequin's own
 /// test for parts that touch only by accident of the pose (`mesh::mannequin`, "Blended, but
 /// not welded") — and the point hanging more than 30% of the size below the joint where the
-/// two ways meet. Only bones of at least [`LONG_BONE`] of the size count, and two joints at
+/// two ways meet. Only bones of at least `LONG_BONE` of the size count, and two joints at
 /// most two bones apart are always related. A hand hanging against a thigh is one (CMU's
 /// jumping jacks at rest); the fingers of one hand, a knee against its own hip, a face's fan
 /// of bones, siblings that start at one place (mh2bot's shoulders and neck) are not.
 ///
 /// Why the bind pose cares: the mannequin keeps such parts apart by a wall, and a hand sunk
 /// into a thigh is cut off by it; bound with the limbs apart, every part gets its own body.
-pub fn touching(skeleton: &Skeleton, world: &[Mat4]) -> Option<String> {
+fn touching(skeleton: &Skeleton, world: &[Mat4]) -> Option<String> {
     let bones = skeleton.bones(world);
     if bones.is_empty() || bones.len() > CONTACT_MAX_BONES || world.len() != skeleton.len() {
         return None;
@@ -506,6 +507,7 @@ pub fn touching(skeleton: &Skeleton, world: &[Mat4]) -> Option<String> {
         }
     }
     None
+}
 }
 
 /// The joint whose bone ends where bone `i` starts (the parent of `bones[i].joint`).

@@ -57,7 +57,9 @@ pub enum Wrap {
 /// A joint's local transform, split so that two of them can be blended.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LocalTransform {
+    /// The offset from the parent joint (the rest offset, or the position channels).
     pub translation: Vec3,
+    /// The rotation channels, composed in the file's channel order.
     pub rotation: Quat,
 }
 
@@ -78,7 +80,9 @@ impl LocalTransform {
 /// stores the decoded frames at all.
 #[derive(Clone, Debug)]
 pub struct Clip {
+    /// The joints, parents first, and the End Sites.
     pub skeleton: Skeleton,
+    /// Frame time and every frame's channel values, as the file has them.
     pub motion: Motion,
     /// One entry per joint: `Some(rule)` for joints with position channels, `None` otherwise.
     pub rules: Vec<Option<TranslationRule>>,
@@ -111,7 +115,7 @@ impl Decoded {
 /// The most memory a clip spends on decoded local transforms (32 bytes per joint per frame).
 /// Real clips need a few megabytes; a 100 MB file of 31 joints about 100 MB. A file with many
 /// joints and frames but few channels (a hostile one) is decoded per pose instead.
-pub const MAX_DECODED_BYTES: usize = 1 << 30;
+pub(crate) const MAX_DECODED_BYTES: usize = 1 << 30;
 
 /// Joint poses [`Clip::bounds`] computes at most (a few tenths of a second).
 pub const BOUNDS_BUDGET: usize = 20_000_000;
@@ -167,13 +171,13 @@ impl Clip {
     }
 
     /// Decodes every frame into local transforms now, unless that is done already (or the
-    /// clip is too large to keep them, see [`MAX_DECODED_BYTES`]). A player calls this before
+    /// clip is too large to keep them, see `MAX_DECODED_BYTES`). A player calls this before
     /// its first frame (as [`Clip::new`] does), so that the first frame is not the slow one.
     ///
     /// The decoding is the costly part of loading a long clip (three half-angle sines and
     /// cosines per joint per frame), so large clips are decoded on all cores: the frames are cut
     /// into pieces that threads take in turn, each piece decoded exactly as
-    /// [`local_from_channels`] decodes one joint (the result does not depend on the thread
+    /// `local_from_channels` decodes one joint (the result does not depend on the thread
     /// count; tested).
     pub fn decode(&self) {
         self.decoded();
@@ -526,6 +530,7 @@ fn blend(a: &LocalTransform, b: &LocalTransform, t: f32) -> LocalTransform {
 /// Which pose a [`NonFinite`] is about.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PoseAt {
+    /// A frame of the clip, 0-based.
     Frame(usize),
     /// Seconds into the clip.
     Time(f64),
@@ -537,9 +542,11 @@ pub enum PoseAt {
 /// Displays as one line: `frame 3, joint "Hips": its world matrix is not finite (...)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NonFinite {
+    /// The frame (or time) of the pose.
     pub at: PoseAt,
     /// The first joint (in the skeleton's order) whose world matrix is not finite.
     pub joint: usize,
+    /// That joint's name, control characters escaped.
     pub joint_name: String,
     /// The joint's channel values at that frame, `Xrotation 1e30, ...` (empty without a frame).
     pub channels: String,
@@ -598,13 +605,15 @@ pub fn sample_times(start: f64, end: f64, fps: f64, speed: f64, include_end: boo
         .collect()
 }
 
+crate::testing_pub! {
 /// Builds a joint's local transform from its channel values in one motion row.
-pub fn local_from_channels(
+fn local_from_channels(
     joint: &crate::anim::Joint,
     rule: Option<TranslationRule>,
     row: &[f32],
 ) -> LocalTransform {
     local_from_half_angles(joint, rule, row, |k| sin_cos_half_degrees(row[k]))
+}
 }
 
 /// [`local_from_channels`], with the sine and cosine of half of value `k` of the row given by
@@ -669,7 +678,7 @@ fn times_axis(q: Quat, axis: Channel, s: f32, c: f32) -> Quat {
 /// classic polynomial kernel (musl's `__sindf`/`__cosdf`, evaluated in f64 after reducing the
 /// angle to ±45°) rather than two calls into libm; it is accurate to well under an f32 ulp.
 #[inline]
-pub fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
+pub(crate) fn sin_cos_half_degrees(degrees: f32) -> (f32, f32) {
     use std::f64::consts::{FRAC_PI_2, PI};
     let x = degrees as f64 * (PI / 360.0);
     // Nearest quadrant. A cast rounds toward zero in one instruction, where `f64::round` is a

@@ -11,11 +11,17 @@ use glam::{Mat4, Vec3};
 /// One of the six BVH channel kinds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Channel {
+    /// Translation along the joint's parent's X axis.
     Xposition,
+    /// Translation along Y.
     Yposition,
+    /// Translation along Z.
     Zposition,
+    /// Rotation about X, in degrees.
     Xrotation,
+    /// Rotation about Y, in degrees.
     Yrotation,
+    /// Rotation about Z, in degrees.
     Zrotation,
 }
 
@@ -121,15 +127,20 @@ pub struct EndSite {
 /// to `joint`, because that joint's rotation is what moves it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bone {
+    /// The joint whose rotation moves the bone.
     pub joint: usize,
+    /// The joint's rest position, world space.
     pub head: Vec3,
+    /// The child's (or End Site's) rest position, world space.
     pub tail: Vec3,
 }
 
 /// Joints in a flat array, parents before children, plus the End Sites.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Skeleton {
+    /// Parents before children: `joints[i].parent < i`.
     pub joints: Vec<Joint>,
+    /// The leaf ends (`End Site` blocks), each hanging from a joint.
     pub end_sites: Vec<EndSite>,
 }
 
@@ -246,6 +257,7 @@ impl Skeleton {
 /// What [`UpAxis::guess_in`] found.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct UpGuess {
+    /// The axis guessed.
     pub up: UpAxis,
     /// False when the guess is weak: the CLI then warns and names `--up`.
     pub confident: bool,
@@ -263,10 +275,12 @@ pub struct UpAxis {
 }
 
 impl UpAxis {
+    /// +Y up (most BVH files).
     pub const Y: UpAxis = UpAxis {
         axis: 1,
         negative: false,
     };
+    /// +Z up (some exporters, 3ds Max among them).
     pub const Z: UpAxis = UpAxis {
         axis: 2,
         negative: false,
@@ -372,7 +386,7 @@ impl UpAxis {
 }
 
 /// The box around every bone's head and tail (inverted, +∞ to −∞, when there are none).
-pub fn bones_box(bones: &[Bone]) -> (Vec3, Vec3) {
+pub(crate) fn bones_box(bones: &[Bone]) -> (Vec3, Vec3) {
     bones.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(lo, hi), b| (lo.min(b.head).min(b.tail), hi.max(b.head).max(b.tail)),

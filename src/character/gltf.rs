@@ -86,7 +86,7 @@
 //!
 //! No panic on hostile input: every count a file claims is checked against the bytes that are
 //! really there before anything is allocated by it, and all the accessors read together may not
-//! decode more than [`READ_FACTOR`] times the input's bytes (many accessors over the same bytes
+//! decode more than `READ_FACTOR` times the input's bytes (many accessors over the same bytes
 //! would otherwise multiply a small file into gigabytes).
 #![forbid(unsafe_code)]
 
@@ -438,7 +438,7 @@ struct Doc<'a> {
 /// same bytes: a 10 KiB JSON listing 1,000 primitives over one 10 MB vertex buffer would decode
 /// 10 GB. A real file reads its bytes about once (primitives that share their vertex accessors
 /// are read once, see `read_mesh`), so four times over, plus 1 MiB, refuses only such files.
-pub const READ_FACTOR: u64 = 4;
+pub(crate) const READ_FACTOR: u64 = 4;
 
 /// An accessor's name in messages: `what (accessors[i])`.
 fn acc_name(what: &str, i: usize) -> String {

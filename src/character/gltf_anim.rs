@@ -27,8 +27,8 @@
 //!   a frame), `dt` the smallest gap between two key times, the clip's frames are that grid: a
 //!   file exported from a clip (`vkskin export`) comes back with its own frames, each key a
 //!   frame (or a grid a few times finer that every key lies on). Otherwise (keys at uneven
-//!   times, a grid finer than [`MAX_GRID_FPS`]) the animation is resampled at
-//!   [`RESAMPLE_FPS_FINE`] (lower, down to [`RESAMPLE_FPS`], when the clip is too long for that),
+//!   times, a grid finer than `MAX_GRID_FPS`) the animation is resampled at
+//!   `RESAMPLE_FPS_FINE` (lower, down to `RESAMPLE_FPS`, when the clip is too long for that),
 //!   the frame time stretched a little so that the last frame falls on the last key. Frame 0 is time 0, the last frame the last key time of any channel.
 //! - **Before the first key** a channel holds its first key's value, **after the last** its
 //!   last (the specification's rule; three.js does the same). A node no channel moves keeps its
@@ -54,7 +54,7 @@
 //! ...`): key times that are not finite, negative or decreasing, a sampler with no key, an
 //! output whose count is not the input's (three times it for `CUBICSPLINE`), an accessor of the
 //! wrong type, a channel naming a node or sampler that does not exist, and an animation that
-//! would sample more than [`MAX_JOINT_POSES`] joint poses (checked before anything is
+//! would sample more than `MAX_JOINT_POSES` joint poses (checked before anything is
 //! allocated by it: a `max` time of 1e9 s is one line, not 60 billion frames).
 #![forbid(unsafe_code)]
 
@@ -75,22 +75,24 @@ use crate::input::shown;
 /// Mixamo rig for 18 minutes at 60 fps. The channel values then take at most 100 MB, and the
 /// sampling a few seconds at worst (a 4 KB file whose keys are a millisecond apart over half an
 /// hour, with scaled joints, took 12 s at twice this).
-pub const MAX_JOINT_POSES: usize = 1 << 22;
+pub(crate) const MAX_JOINT_POSES: usize = 1 << 22;
 
 /// The lowest frame rate of a resampled animation (keys off one grid): one that would take more
 /// than [`MAX_JOINT_POSES`] even at this rate is refused.
-pub const RESAMPLE_FPS: f64 = 60.0;
+pub(crate) const RESAMPLE_FPS: f64 = 60.0;
 
+crate::testing_pub! {
 /// The frame rate a resampled animation gets when the budget allows (else half, a quarter, …,
-/// down to [`RESAMPLE_FPS`]). A clip's frames are blended linearly, so near a key of the file
+/// down to `RESAMPLE_FPS`). A clip's frames are blended linearly, so near a key of the file
 /// that falls between two frames the pose is off by about the change of velocity at the key
 /// times a quarter of a frame: at 60 fps a fast run (Khronos' Fox) was 2 % of its height away
 /// from the file at its keys, at 480 fps a quarter of a percent.
-pub const RESAMPLE_FPS_FINE: f64 = 480.0;
+const RESAMPLE_FPS_FINE: f64 = 480.0;
+}
 
 /// The finest key grid taken as the clip's frames: a smallest gap between keys below
 /// a thousandth of a second is exporter jitter, not a frame rate.
-pub const MAX_GRID_FPS: f64 = 1000.0;
+pub(crate) const MAX_GRID_FPS: f64 = 1000.0;
 
 /// Which of the file's animations to play (`--animation NAME|INDEX`).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -343,11 +345,15 @@ fn choose(doc: &Doc, choice: &AnimationChoice) -> Result<Option<usize>, Characte
         AnimationChoice::First => return Ok((!anims.is_empty()).then_some(0)),
         AnimationChoice::Named(text) => text,
     };
+    // The program names its flag (`--animation`) in front of these; the library says what was
+    // asked for and what is there.
+    let refuse = |choice: String, problem: String| CharacterError::Animation {
+        file: doc.file.to_string(),
+        choice,
+        problem,
+    };
     if anims.is_empty() {
-        return Err(doc.fail(format!(
-            "--animation {}: the file has no animations",
-            shown(text)
-        )));
+        return Err(refuse(shown(text), "the file has no animations".into()));
     }
     if let Some(i) = anims
         .iter()
@@ -359,12 +365,15 @@ fn choose(doc: &Doc, choice: &AnimationChoice) -> Result<Option<usize>, Characte
         if i < anims.len() {
             return Ok(Some(i));
         }
-        return Err(doc.fail(format!(
-            "--animation {i}: the file has {} animation{} (0 to {})",
-            anims.len(),
-            if anims.len() == 1 { "" } else { "s" },
-            anims.len() - 1
-        )));
+        return Err(refuse(
+            i.to_string(),
+            format!(
+                "the file has {} animation{} (0 to {})",
+                anims.len(),
+                if anims.len() == 1 { "" } else { "s" },
+                anims.len() - 1
+            ),
+        ));
     }
     let names: Vec<String> = (0..anims.len().min(12))
         .map(|i| animation_label(doc, i))
@@ -374,11 +383,13 @@ fn choose(doc: &Doc, choice: &AnimationChoice) -> Result<Option<usize>, Characte
     } else {
         String::new()
     };
-    Err(doc.fail(format!(
-        "--animation {}: no animation has that name; the animations are: {}{more}",
+    Err(refuse(
         shown(text),
-        names.join(", ")
-    )))
+        format!(
+            "no animation has that name; the animations are: {}{more}",
+            names.join(", ")
+        ),
+    ))
 }
 
 /// Which property a track drives.

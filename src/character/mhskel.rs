@@ -27,10 +27,10 @@ use crate::input::{shown, shown_path};
 use crate::mesh::{obj, VertexWeights};
 
 /// The groups of MakeHuman's base mesh that are not skin, hidden on load.
-pub const HELPER_GROUPS: [&str; 2] = ["helper-*", "joint-*"];
+pub(crate) const HELPER_GROUPS: [&str; 2] = ["helper-*", "joint-*"];
 
 /// The most bones a rig may have (MakeHuman's default has 163).
-pub const MAX_BONES: usize = 10_000;
+pub(crate) const MAX_BONES: usize = 10_000;
 
 /// One bone as the file gives it.
 struct BoneEntry {
@@ -261,13 +261,10 @@ pub fn load(path: &Path, mesh: Option<&Path>) -> Result<Character, CharacterErro
     let rig = parse_rig(&read_json(path)?, &file)?;
     let mesh_path: PathBuf = mesh.map_or_else(|| dir.join("base.obj"), Path::to_path_buf);
     if mesh.is_none() && !mesh_path.exists() {
-        return Err(CharacterError::invalid(
-            &file,
-            format!(
-                "its base mesh {} is not there; give the mesh with --mesh BASE.obj",
-                shown_path(&mesh_path)
-            ),
-        ));
+        return Err(CharacterError::NoBaseMesh {
+            file,
+            mesh: shown_path(&mesh_path),
+        });
     }
     let mesh_file = shown_path(&mesh_path);
     let mut body = obj::load(&mesh_path)?;

@@ -64,6 +64,7 @@ pub enum CrowdPath {
 }
 
 impl CrowdPath {
+    /// `"baked"` or `"palettes"`.
     pub fn name(self) -> &'static str {
         match self {
             CrowdPath::Baked => "baked",
@@ -102,39 +103,57 @@ pub struct CrowdOptions {
     pub seed: u64,
 }
 
-/// What making a crowd can fail with: one line each, naming the file.
+/// What making a crowd can fail with: one line each, naming the file. The texts name no
+/// command-line flag (the program adds `--crowd`, `--spread`, `--blend` and `--crowd-path` to
+/// them).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CrowdError {
-    #[error("--crowd {0}: a crowd has 1 to {MAX_MEMBERS} members")]
+    /// A member count outside 1 to [`MAX_MEMBERS`].
+    #[error("{0} members: a crowd has 1 to {MAX_MEMBERS}")]
     Count(usize),
-    #[error("--spread {0}: the side of the crowd's square is a positive number of metres, at most 100,000")]
+    /// A spread ([`CrowdOptions::spread`]) that is not a positive number of metres, at most
+    /// 100,000.
+    #[error("a spread of {0}: the side of the crowd's square is a positive number of metres, at most 100,000")]
     Spread(f32),
+    /// A clip whose skeleton is not the first clip's.
     #[error("{file}: not the skeleton of {first} ({message}); a crowd's clips share one skeleton")]
     Skeleton {
+        /// The clip refused.
         file: String,
+        /// The first clip, whose skeleton the crowd has.
         first: String,
+        /// What differs.
         message: String,
     },
+    /// The baked path's keys would pass [`MAX_BAKED_BYTES`].
     #[error(
         "{file}: {frames} baked frames × {joints} joints bring the baked clips to {mib} MiB, \
-         more than {max} MiB; draw a shorter clip, or use --crowd-path palettes",
+         more than {max} MiB; draw a shorter clip, or draw the crowd by its palettes",
         mib = bytes.div_ceil(1 << 20),
         max = MAX_BAKED_BYTES >> 20
     )]
     TooLongToBake {
+        /// The clip that passed the budget.
         file: String,
         /// This clip's baked frames.
         frames: u64,
+        /// The skeleton's joints.
         joints: usize,
         /// Every clip's keys so far, this one's included.
         bytes: u64,
     },
+    /// No clip at all.
     #[error("a crowd needs at least one clip")]
     NoClips,
-    #[error("{mesh}: --blend {mode} needs rigid skin transforms, but {message}")]
+    /// A blended mode on the baked path, for a mesh whose skin is not rigid.
+    #[error("{mesh}: {mode} blending needs rigid skin transforms, but {message}")]
     NotRigid {
+        /// The mesh's file.
         mesh: String,
+        /// The blend mode's name (`linear`, `dualquat`).
         mode: &'static str,
+        /// Why the skin is not rigid.
         message: String,
     },
 }
@@ -169,6 +188,7 @@ struct Path {
 /// A member at one moment: what [`Instance`] carries to the GPU, unpacked.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
+    /// The member's clip, an index into the crowd's clips.
     pub clip: usize,
     /// Seconds into the clip, `0 ≤ s < duration` (0 for a one-frame clip).
     pub clip_seconds: f64,
@@ -197,7 +217,9 @@ pub struct Instance {
     /// cos and sin of half the heading: the placement's rotation is the quaternion
     /// (0, sin, 0, cos) about +Y.
     pub half_cos: f32,
+    /// Sine of half the heading.
     pub half_sin: f32,
+    /// To 32 bytes.
     pub _pad: u32,
 }
 const _: () = assert!(std::mem::size_of::<Instance>() == 32);
@@ -228,7 +250,7 @@ impl SplitMix {
 /// parents, in the same order. Offsets are not compared: a clip of another performer with the
 /// same joint names (CMU's subjects share them) plays with its own joint offsets on the first
 /// rig's mesh, which stretches a little where the two skeletons differ.
-pub fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
+pub(crate) fn same_skeleton(first: &Clip, clip: &Clip) -> Result<(), String> {
     let (a, b) = (&first.skeleton.joints, &clip.skeleton.joints);
     if a.len() != b.len() {
         return Err(format!("{} joints, not {}", b.len(), a.len()));
@@ -372,10 +394,12 @@ impl Crowd {
         self.members.len()
     }
 
+    /// No members (a crowd always has one; for clippy's `len` rule).
     pub fn is_empty(&self) -> bool {
         self.members.is_empty()
     }
 
+    /// Every member, in the order of the instances.
     pub fn members(&self) -> &[Member] {
         &self.members
     }
@@ -478,23 +502,26 @@ fn figure_height(rig: &Rig) -> f32 {
 /// `bench --crowd` make once, before the first frame.
 pub struct CrowdRig {
     /// Finest first: the rig given, then (for the mannequin) coarser mannequins on the same
-    /// skeleton and bind pose: one low-poly prism per bone ([`lod_details`]).
+    /// skeleton and bind pose: one low-poly prism per bone.
     pub levels: Vec<Rig>,
     /// The clips after the rig's own, and every clip's name.
     more: Vec<Clip>,
+    /// Every clip's name, the rig's own first.
     pub names: Vec<String>,
+    /// The members and where they stand.
     pub crowd: Crowd,
+    /// The clips baked for the GPU (bounds only on the palettes path).
     pub baked: Baked,
 }
 
 /// The triangles of the mannequin's coarser levels of detail: one prism per bone
 /// ([`crate::mesh::mannequin::build_prisms_in_pose`]), with 12 sides (level 1) and 4 (level 2)
 /// for a 20-bone figure; a level-0 `--detail` below one of these leaves that level out.
-pub const LOD_PRISM_TRIANGLES: [usize; 2] = [1_000, 320];
+pub(crate) const LOD_PRISM_TRIANGLES: [usize; 2] = [1_000, 320];
 
 /// The mannequin's triangles at each level of detail for `detail` triangles at level 0 (the
 /// smooth surface), then the prism levels ([`LOD_PRISM_TRIANGLES`]) smaller than it.
-pub fn lod_details(detail: usize) -> Vec<usize> {
+pub(crate) fn lod_details(detail: usize) -> Vec<usize> {
     let mut out = vec![detail];
     for d in LOD_PRISM_TRIANGLES {
         if out.last().is_some_and(|&last| d < last) {
@@ -506,7 +533,7 @@ pub fn lod_details(detail: usize) -> Vec<usize> {
 
 impl CrowdRig {
     /// `rig` plays its own clip and `more` (each with its name for messages) on `rig`'s skeleton. With `lod`
-    /// and the mannequin (no `--mesh`), coarser mannequins are made ([`lod_details`]). For
+    /// and the mannequin (no `--mesh`), coarser mannequins are made (`lod_details`). For
     /// [`CrowdPath::Baked`] the clips are baked in `mode` (and the scene can be drawn on either
     /// path); for [`CrowdPath::Palettes`] only their bounds are (and it draws only on that path).
     pub fn new(
@@ -769,7 +796,8 @@ mod tests {
             .expect_err("too long to bake");
         let text = e.to_string();
         assert!(text.starts_with("long.bvh: "), "{text}");
-        assert!(text.contains("--crowd-path palettes"), "{text}");
+        assert!(text.contains("or draw the crowd by its palettes"), "{text}");
+        assert!(!text.contains("--"), "names no flag: {text}");
         let bounds = Baked::new(&rig, &[&clip], &names, BlendMode::Rigid, false)
             .expect("the palettes path bakes only bounds");
         assert!(bounds.keys.is_empty());

@@ -47,15 +47,28 @@ use crate::rig::Rig;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Keys {
     /// The clip's own frames `first..=last`, a key each, `frame time` apart: exact, no blending.
-    Frames { first: usize, last: usize },
+    Frames {
+        /// The first frame, 0-based.
+        first: usize,
+        /// The last frame, included.
+        last: usize,
+    },
     /// Every `1/fps` seconds from `start`, and `end` itself, blending the clip's frames as
     /// [`Clip::world_at_time`] does (the times in seconds of the clip, 0 to its duration).
-    Times { start: f64, end: f64, fps: f64 },
+    Times {
+        /// The first key's time, seconds.
+        start: f64,
+        /// The last key's time, seconds.
+        end: f64,
+        /// Keys per second.
+        fps: f64,
+    },
 }
 
 /// What [`export_glb`] and [`export_gltf`] write.
 #[derive(Clone, Debug)]
 pub struct ExportOptions {
+    /// Which frames or times become the animation's keys.
     pub keys: Keys,
     /// [`BlendMode::Rigid`] (each vertex follows one joint with weight 1) or
     /// [`BlendMode::Linear`] (the rig's four strongest weights). glTF has no dual quaternion
@@ -85,8 +98,10 @@ impl ExportOptions {
     }
 }
 
-/// An export that cannot be written. Displays as one line naming the clip.
+/// An export that cannot be written. Displays as one line naming the clip, and no command-line
+/// flag (the program puts `--blend`, `--frames`, `--fps` into the advice).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ExportError {
     /// More than a glTF file (or this program's budget) holds.
     #[error("{0}")]
@@ -94,6 +109,15 @@ pub enum ExportError {
     /// Options or data the format cannot express.
     #[error("{0}")]
     Invalid(String),
+    /// Dual quaternion blending, which glTF skins cannot express (they blend linearly).
+    #[error(
+        "{file}: glTF skins blend linearly (the specification has no dual quaternion skinning); \
+         export with linear or rigid blending"
+    )]
+    DualQuat {
+        /// The character's name ([`crate::rig::Rig::name`]).
+        file: String,
+    },
     /// The character and the clip could not be bound ([`export_character_glb`]).
     #[error(transparent)]
     Rig(#[from] crate::rig::RigError),
@@ -102,8 +126,11 @@ pub enum ExportError {
 /// What an export holds, for the command's summary line.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Written {
+    /// Joints written as nodes.
     pub joints: usize,
+    /// Vertices of the mesh (0 for a skeleton only).
     pub vertices: usize,
+    /// Triangles of the mesh.
     pub triangles: usize,
     /// Keys of the animation (0 with [`ExportOptions::rest`]).
     pub keys: usize,
@@ -115,11 +142,11 @@ pub struct Written {
 /// JavaScript and 32-bit readers most engines' importers sit on index buffers with 32 bits
 /// too. The same limit holds for `.gltf` + `.bin`, so a file does not become unreadable
 /// because of the container it was asked in.
-pub const MAX_BUFFER_BYTES: u64 = u32::MAX as u64 - 64 * 1024 * 1024;
+pub(crate) const MAX_BUFFER_BYTES: u64 = u32::MAX as u64 - 64 * 1024 * 1024;
 
 /// The most keys an animation gets: f32 key times one frame apart must stay strictly
 /// increasing (glTF stores times as 32-bit floats), and this is far beyond any real clip.
-pub const MAX_KEYS: u64 = 1 << 26;
+pub(crate) const MAX_KEYS: u64 = 1 << 26;
 
 /// glTF's component type codes.
 const FLOAT: u32 = 5126;
@@ -298,10 +325,9 @@ impl<'a> Plan<'a> {
         let skeleton = &clip.skeleton;
         let file = rig.name();
         if options.blend == BlendMode::DualQuat {
-            return Err(ExportError::Invalid(format!(
-                "{file}: --blend dualquat: glTF skins blend linearly (the specification has no \
-                 dual quaternion skinning); use --blend linear or rigid"
-            )));
+            return Err(ExportError::DualQuat {
+                file: file.to_string(),
+            });
         }
         let joints = skeleton.len();
         if joints == 0 {
@@ -398,8 +424,8 @@ impl<'a> Plan<'a> {
         if total > MAX_BUFFER_BYTES {
             return Err(ExportError::TooLarge(format!(
                 "{file}: {count} keys × {channel_count} channels and {vertices} vertices make a \
-                 {} buffer; a glTF file holds at most 4 GiB: export fewer frames (--frames A..B, \
-                 --from/--to) or fewer keys (--fps)",
+                 {} buffer; a glTF file holds at most 4 GiB: export fewer frames \
+                 or fewer keys (a lower key rate)",
                 bytes_text(total)
             )));
         }
@@ -496,7 +522,7 @@ impl<'a> Plan<'a> {
     fn too_large(&self, bytes: u64) -> ExportError {
         ExportError::TooLarge(format!(
             "{}: the export would be {}; a .glb holds at most 4 GiB: export fewer frames \
-             (--frames A..B, --from/--to) or fewer keys (--fps)",
+             or fewer keys (a lower key rate)",
             self.clip_name(),
             bytes_text(bytes)
         ))
@@ -784,7 +810,7 @@ impl<'a> Plan<'a> {
                     return Err(ExportError::TooLarge(format!(
                         "{}: keys {} and {} both fall at {t} s in 32-bit float seconds: the clip \
                          is too long for glTF's key times at this rate; export fewer frames or \
-                         a lower --fps",
+                         at a lower key rate",
                         self.clip_name(),
                         k - 1,
                         k
@@ -952,7 +978,7 @@ fn check_key_times(keys: KeyTimes, frame_time: f64, file: &str) -> Result<(), Ex
         return Err(ExportError::TooLarge(format!(
             "{file}: {count} keys {step} s apart: past {last} s, 32-bit float seconds (glTF's \
              key times) are {ulp} s apart and cannot keep the keys apart: export fewer frames \
-             (--frames A..B, --from/--to) or a lower --fps"
+             over a shorter time, or at a lower key rate"
         )));
     }
     // Then every key, exactly as `fill` will write them (a few nanoseconds a key).
@@ -962,7 +988,7 @@ fn check_key_times(keys: KeyTimes, frame_time: f64, file: &str) -> Result<(), Ex
         if t <= previous {
             return Err(ExportError::TooLarge(format!(
                 "{file}: keys {} and {k} both fall at {t} s in 32-bit float seconds (glTF's key \
-                 times): export fewer frames or a lower --fps",
+                 times): export fewer frames or at a lower key rate",
                 k - 1
             )));
         }
@@ -974,7 +1000,7 @@ fn check_key_times(keys: KeyTimes, frame_time: f64, file: &str) -> Result<(), Ex
 fn too_many_keys(file: &str, keys: f64) -> ExportError {
     ExportError::TooLarge(format!(
         "{file}: {keys:.0} keys; an export takes at most {MAX_KEYS} (glTF's key times are 32-bit \
-         floats): export fewer frames or a lower --fps"
+         floats): export fewer frames or at a lower key rate"
     ))
 }
 

@@ -20,7 +20,7 @@ use crate::anim::{Skeleton, UpAxis};
 
 /// The rotation that turns `up` into +Y, the up axis of OBJ meshes. `+Z` → a −90° turn about X
 /// (`(x, y, z)` → `(x, z, −y)`), which is how MakeHuman's Z-up BVHs meet their Y-up meshes.
-pub fn y_up_from(up: UpAxis) -> Mat4 {
+pub(crate) fn y_up_from(up: UpAxis) -> Mat4 {
     use std::f32::consts::{FRAC_PI_2, PI};
     match (up.axis, up.negative) {
         (0, false) => Mat4::from_rotation_z(FRAC_PI_2),
@@ -75,6 +75,7 @@ pub struct Alignment {
     pub up: Option<UpAxis>,
     /// Mesh units per BVH unit.
     pub scale: f32,
+    /// Where the skeleton goes in the mesh's frame.
     pub offset: Offset,
 }
 
@@ -127,11 +128,6 @@ impl Alignment {
     }
 }
 
-/// The rest-pose joints and End Sites of `skeleton`, premultiplied by `m`.
-pub fn rest_points(skeleton: &Skeleton, m: Mat4) -> Vec<Vec3> {
-    pose_points(skeleton, &skeleton.rest_world(), m)
-}
-
 /// The joints and End Sites of `skeleton` in the pose `bvh_world`, premultiplied by `m`.
 pub fn pose_points(skeleton: &Skeleton, bvh_world: &[Mat4], m: Mat4) -> Vec<Vec3> {
     let world: Vec<Mat4> = bvh_world.iter().map(|w| m * *w).collect();
@@ -142,11 +138,14 @@ pub fn pose_points(skeleton: &Skeleton, bvh_world: &[Mat4], m: Mat4) -> Vec<Vec3
 
 /// Where the vertex → joint map comes from (`--bind`).
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum BindSource {
     /// `groups` when every vertex lies in a group named after a joint, else `nearest`.
     #[default]
     Auto,
+    /// Each vertex takes the joint its OBJ group (`g`) is named after.
     Groups,
+    /// Each vertex takes the joint of the rest-pose bone nearest to it.
     Nearest,
     /// A MakeHuman `.mhw` file.
     Weights(PathBuf),
@@ -183,9 +182,13 @@ impl std::str::FromStr for BindSource {
 
 /// The source a binding actually used (`auto` resolved).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Source {
+    /// By the OBJ's groups ([`BindSource::Groups`]).
     Groups,
+    /// By the nearest bone ([`BindSource::Nearest`]).
     Nearest,
+    /// By a weight file ([`BindSource::Weights`]).
     Weights,
     /// Bone heat (`--bind smooth`).
     Smooth,
@@ -210,7 +213,9 @@ impl Source {
 /// GPU's packed form of it, [`super::blend::BlendVertex`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VertexWeights {
+    /// Joint indices, strongest first.
     pub joints: [u32; 4],
+    /// Their weights, summing to 1.
     pub weights: [f32; 4],
 }
 
@@ -219,6 +224,7 @@ pub struct VertexWeights {
 pub struct Binding {
     /// One joint index per vertex, in the mesh's `v` order.
     pub vertex_joint: Vec<u32>,
+    /// How the joints were chosen.
     pub source: Source,
     /// With [`Source::Weights`] and [`Source::Smooth`]: each vertex's four strongest weights,
     /// normalized.
@@ -289,7 +295,7 @@ pub fn bind(
 
 /// Why a mesh and a skeleton could not be bound (the structured part of [`MeshError::Bind`]).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-pub enum BindError {
+pub(crate) enum BindError {
     #[error("the skeleton has no joints")]
     NoJoints,
     /// `groups`: vertex `vertex` (0-based) is in no group named after a joint; `groups` lists
@@ -311,7 +317,10 @@ impl From<BindError> for MeshError {
 /// they disagree (a vertex on a seam between two groups) the group of most of its triangles
 /// wins, ties to the first such triangle in the file. Groups not named after a joint do not
 /// vote. Fails, naming the first such vertex, when a vertex has no vote at all.
-pub fn by_groups(mesh: &Mesh, skeleton: &Skeleton) -> std::result::Result<Vec<u32>, BindError> {
+pub(crate) fn by_groups(
+    mesh: &Mesh,
+    skeleton: &Skeleton,
+) -> std::result::Result<Vec<u32>, BindError> {
     let group_joint: Vec<Option<u32>> = mesh
         .groups
         .iter()
@@ -365,8 +374,11 @@ fn summary_of_names(names: &[String]) -> String {
 /// Site, or a single point for a joint that has neither.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
+    /// The joint the bone belongs to.
     pub joint: u32,
+    /// The segment's start (the joint).
     pub head: Vec3,
+    /// Its end (a child or End Site; the head again for a point).
     pub tail: Vec3,
 }
 
@@ -384,7 +396,7 @@ impl Segment {
     }
 }
 
-/// The segments [`by_nearest`] searches: [`Skeleton::bones`] of the pose `world`, plus a point
+/// The segments `by_nearest` searches: [`Skeleton::bones`] of the pose `world`, plus a point
 /// at every joint that has no bone of its own.
 pub fn segments(skeleton: &Skeleton, world: &[Mat4]) -> Vec<Segment> {
     let mut has_bone = vec![false; skeleton.len()];
@@ -413,9 +425,10 @@ pub fn segments(skeleton: &Skeleton, world: &[Mat4]) -> Vec<Segment> {
     out
 }
 
+crate::testing_pub! {
 /// Index into `segments` of the segment nearest `p` (the first of equals), and its squared
 /// distance. `segments` must not be empty.
-pub fn nearest_segment(segments: &[Segment], p: Vec3) -> (usize, f32) {
+fn nearest_segment(segments: &[Segment], p: Vec3) -> (usize, f32) {
     let mut best = (0, f32::INFINITY);
     for (i, s) in segments.iter().enumerate() {
         let d = s.distance_squared(p);
@@ -425,9 +438,10 @@ pub fn nearest_segment(segments: &[Segment], p: Vec3) -> (usize, f32) {
     }
     best
 }
+}
 
 /// `nearest`: each vertex takes the joint of the rest-pose bone segment nearest to it.
-pub fn by_nearest(positions: &[Vec3], skeleton: &Skeleton, rest_world: &[Mat4]) -> Vec<u32> {
+pub(crate) fn by_nearest(positions: &[Vec3], skeleton: &Skeleton, rest_world: &[Mat4]) -> Vec<u32> {
     let segs = segments(skeleton, rest_world);
     positions
         .iter()
@@ -435,26 +449,32 @@ pub fn by_nearest(positions: &[Vec3], skeleton: &Skeleton, rest_world: &[Mat4]) 
         .collect()
 }
 
+crate::testing_pub! {
 /// A parsed `.mhw` file: bone name → (vertex, weight) pairs.
 #[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
-pub struct WeightFile {
+struct WeightFile {
+    /// Bone name → (vertex index, weight) pairs.
     pub weights: HashMap<String, Vec<(u64, f32)>>,
 }
+}
 
+crate::testing_pub! {
 /// Reads a MakeHuman `.mhw` weight file (`{"weights": {bone: [[vertex, weight], ...]}}`).
-pub fn load_mhw(path: &Path) -> Result<WeightFile> {
+fn load_mhw(path: &Path) -> Result<WeightFile> {
     let file = crate::input::shown_path(path);
     let text =
         crate::input::read_text(path, crate::input::TextKind::Weights).map_err(MeshError::Input)?;
     parse_mhw(&text, &file)
 }
+}
 
+crate::testing_pub! {
 /// Parses `.mhw` JSON; `file` names it in errors.
 ///
 /// serde_json's messages quote the value they stumbled on (`invalid type: string "..."`), which
 /// may be a megabyte-long bone name: every quoted part is shortened to
-/// [`crate::input::ECHO_CHARS`] characters, so the error stays one short line.
-pub fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
+/// `crate::input::ECHO_CHARS` characters, so the error stays one short line.
+fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
     // A UTF-8 byte order mark (Windows editors write one) is not JSON: serde_json stops at it
     // ("expected value at line 1 column 1"). Skip it, as the BVH and OBJ readers do.
     let text = text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text);
@@ -467,6 +487,7 @@ pub fn parse_mhw(text: &[u8], file: &str) -> Result<WeightFile> {
             shorten_quoted(&e.to_string())
         ),
     })
+}
 }
 
 /// `message` with every `"..."` part shortened by [`crate::input::shown`].
@@ -485,6 +506,7 @@ fn shorten_quoted(message: &str) -> String {
         .join("\"")
 }
 
+crate::testing_pub! {
 /// `weights=FILE`: each vertex keeps the four largest weights of joints the skeleton has,
 /// renormalised to sum to 1 ([`VertexWeights::from_influences`]: MakeHuman's sums run from 0.3
 /// to 1.7 and a vertex has up to 12 influences; equal weights at the cut go to the lower joint
@@ -492,7 +514,7 @@ fn shorten_quoted(message: &str) -> String {
 /// with no weight on any of the skeleton's joints is bound rigidly to the nearest bone (counted
 /// in [`Binding::unweighted`]). Bones the skeleton lacks are ignored (listed in
 /// [`Binding::unknown_bones`]).
-pub fn by_weights(
+fn by_weights(
     mesh: &Mesh,
     skeleton: &Skeleton,
     rest_world: &[Mat4],
@@ -582,4 +604,5 @@ pub fn by_weights(
         unweighted,
         unknown_bones,
     })
+}
 }

@@ -9,7 +9,7 @@
 //! |-----------------------|---------------------------------------------------------------------|
 //! | [`BlendVertex`]       | its vertex input: bind-space position, 4 joints, 4 weights           |
 //! | [`linear_palette`]    | (per frame, on the CPU: the palette it reads)                        |
-//! | [`skin_linear_vertex`]| `world = (w.x·joints[j.x] + … + w.w·joints[j.w]) * vec4(position, 1)`|
+//! | `skin_linear_vertex`| `world = (w.x·joints[j.x] + … + w.w·joints[j.w]) * vec4(position, 1)`|
 
 use glam::{Mat4, Vec3, Vec4};
 
@@ -29,6 +29,7 @@ pub enum BlendMode {
 }
 
 impl BlendMode {
+    /// Every mode, in the order of their cost.
     pub const ALL: [BlendMode; 3] = [BlendMode::Rigid, BlendMode::Linear, BlendMode::DualQuat];
 
     /// `"rigid"`, `"linear"` or `"dualquat"`, as the command line spells it.
@@ -146,6 +147,7 @@ pub const UNORM16_ONE: u16 = u16::MAX;
 pub struct BlendVertex {
     /// Bind-space position.
     pub position: [f32; 3],
+    /// The four joint indices (`uint16`), strongest first.
     pub joints: [u16; 4],
     /// `unorm16`: weight = code / 65535.
     pub weights: [u16; 4],
@@ -155,8 +157,8 @@ const _: () = assert!(std::mem::size_of::<BlendVertex>() == 28);
 const _: () = assert!(std::mem::align_of::<BlendVertex>() == 4);
 
 /// Byte offsets of [`BlendVertex`]'s fields, for the vertex input description.
-pub const BLEND_VERTEX_JOINTS_OFFSET: u32 = 12;
-pub const BLEND_VERTEX_WEIGHTS_OFFSET: u32 = 20;
+pub(crate) const BLEND_VERTEX_JOINTS_OFFSET: u32 = 12;
+pub(crate) const BLEND_VERTEX_WEIGHTS_OFFSET: u32 = 20;
 const _: () =
     assert!(std::mem::offset_of!(BlendVertex, joints) == BLEND_VERTEX_JOINTS_OFFSET as usize);
 const _: () =
@@ -290,7 +292,7 @@ pub fn skin_linear_into(vertices: &[BlendVertex], palette: &[Mat4], out: &mut Ve
 /// is not a rotation: that is where LBS loses volume ("candy wrapper" under twist, a collapsed
 /// elbow under bend; tests/mesh_blend.rs measures both).
 #[inline]
-pub fn skin_linear_vertex(v: &BlendVertex, palette: &[Mat4]) -> Vec3 {
+pub(crate) fn skin_linear_vertex(v: &BlendVertex, palette: &[Mat4]) -> Vec3 {
     let w = v.weights();
     let j = v.joints;
     // POI: linear blend skinning, Σ wᵢ · palette[jᵢ], then one product with the bind-space vertex.

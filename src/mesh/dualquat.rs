@@ -11,7 +11,7 @@
 //! | here                    | on the GPU                                                     |
 //! |-------------------------|----------------------------------------------------------------|
 //! | [`dualquat_palette`]    | (per frame, on the CPU: the palette, 8 floats per joint)       |
-//! | [`skin_dualquat_vertex`]| flip, blend, normalise, transform (the GLSL is next to it)      |
+//! | `skin_dualquat_vertex`| flip, blend, normalise, transform (the GLSL is next to it)      |
 //!
 //! The vertices are the blended modes' [`BlendVertex`]: the same upload as linear blending;
 //! only the palette differs, and it is half the bytes (32 per joint instead of 64).
@@ -30,7 +30,9 @@ use super::blend::BlendVertex;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DualQuat {
+    /// The rotation quaternion (x, y, z, w).
     pub real: [f32; 4],
+    /// Half the translation times the rotation, as a quaternion (x, y, z, w).
     pub dual: [f32; 4],
 }
 
@@ -55,7 +57,7 @@ impl DualQuat {
 
     /// The dual quaternion of a rigid matrix (rotation + translation, no scale): the rotation
     /// from its upper 3×3, the translation from its last column. The caller guarantees the
-    /// matrix is rigid; [`skin_transform_is_rigid`] tells how far from rigid one is.
+    /// matrix is rigid; `skin_transform_is_rigid` tells how far from rigid one is.
     pub fn from_rigid(m: &Mat4) -> Self {
         let rotation = Quat::from_mat3(&Mat3::from_mat4(*m)).normalize();
         Self::from_rotation_translation(rotation, m.w_axis.truncate())
@@ -78,9 +80,10 @@ impl DualQuat {
     }
 }
 
+crate::testing_pub! {
 /// How far a matrix is from a rotation plus a translation: the largest deviation of its upper
 /// 3×3 from orthonormal with determinant +1 (`|MᵀM − I|` entries and `|det − 1|`).
-pub fn skin_transform_is_rigid(m: &Mat4) -> f32 {
+fn skin_transform_is_rigid(m: &Mat4) -> f32 {
     let r = Mat3::from_mat4(*m);
     let g = r.transpose() * r - Mat3::IDENTITY;
     let worst = g
@@ -88,6 +91,7 @@ pub fn skin_transform_is_rigid(m: &Mat4) -> f32 {
         .iter()
         .fold(0.0f32, |a, &x| a.max(x.abs()));
     worst.max((r.determinant() - 1.0).abs())
+}
 }
 
 /// Per frame: the dual quaternion palette, from the linear blend palette
@@ -148,7 +152,7 @@ pub fn skin_dualquat_into(vertices: &[BlendVertex], palette: &[DualQuat], out: &
 /// with the strongest one, so `dot(real, d0.real) ≥ w.x · 1`, and the strongest weight of four
 /// that sum to 1 is at least 1/4.
 #[inline]
-pub fn skin_dualquat_vertex(v: &BlendVertex, palette: &[DualQuat]) -> Vec3 {
+pub(crate) fn skin_dualquat_vertex(v: &BlendVertex, palette: &[DualQuat]) -> Vec3 {
     let w = v.weights();
     let j = v.joints;
     let d0 = &palette[j[0] as usize];

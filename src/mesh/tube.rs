@@ -22,17 +22,23 @@ use crate::anim::{EndSite, Joint, Skeleton};
 /// so that it encloses a volume.
 #[derive(Clone, Debug)]
 pub struct Arm {
+    /// Two joints: the upper bone at the origin, the elbow at `x = bone`.
     pub skeleton: Skeleton,
+    /// The closed tube.
     pub mesh: Mesh,
     /// Per vertex: the upper and the lower joint, the lower's weight rising smoothly from 0 at
     /// `x = bone − blend` to 1 at `x = bone + blend`.
     pub weights: Vec<VertexWeights>,
+    /// Each bone's length.
     pub bone: f32,
+    /// The tube's radius.
     pub radius: f32,
+    /// Half the length of the weights' blend about the elbow.
     pub blend: f32,
     /// Rings along the tube, `segments` vertices each (ring `k`'s vertices are
     /// `k·segments ..`), then the two cap centres.
     pub rings: usize,
+    /// Vertices per ring.
     pub segments: usize,
 }
 
@@ -205,11 +211,12 @@ impl Arm {
     }
 }
 
+crate::testing_pub! {
 /// The area of the cross-section of a closed, consistently wound triangle mesh by the plane
 /// through `origin` with unit normal `normal`: each triangle that the plane cuts gives one
 /// segment, oriented by the winding, and the segments' shoelace sum is the area enclosed
 /// (the absolute value: the loop's direction depends on the normal's side).
-pub fn slice_area(positions: &[Vec3], triangles: &[[u32; 3]], origin: Vec3, normal: Vec3) -> f32 {
+fn slice_area(positions: &[Vec3], triangles: &[[u32; 3]], origin: Vec3, normal: Vec3) -> f32 {
     let mut twice = 0.0f64;
     for tri in triangles {
         let p = tri.map(|i| positions[i as usize] - origin);
@@ -232,6 +239,7 @@ pub fn slice_area(positions: &[Vec3], triangles: &[[u32; 3]], origin: Vec3, norm
         }
     }
     (twice * 0.5).abs() as f32
+}
 }
 
 #[cfg(test)]

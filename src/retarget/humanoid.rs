@@ -57,8 +57,8 @@
 //!    `*.L`, `Bip01 L *` ...) vote which pair is left; no votes either way gives left to +X.
 //!
 //! When the structure is not humanoid enough for steps 1-3 (no fork, no arms), or the skeleton
-//! has more than [`STRUCTURE_MAX_JOINTS`] joints, every bone is taken from the names alone: the
-//! first joint, in file order, whose name proposes it strongly. [`require`] then names what is
+//! has more than `STRUCTURE_MAX_JOINTS` joints, every bone is taken from the names alone: the
+//! first joint, in file order, whose name proposes it strongly. `require` then names what is
 //! still missing.
 //!
 //! No Vulkan here.
@@ -70,27 +70,49 @@ use glam::Vec3;
 /// A VRM 1.0 humanoid bone (the body; fingers, eyes and jaw are not mapped).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Bone {
+    /// VRM's `hips`: the hips.
     Hips,
+    /// VRM's `spine`: the spine.
     Spine,
+    /// VRM's `chest`: the chest.
     Chest,
+    /// VRM's `upperChest`: the upper chest.
     UpperChest,
+    /// VRM's `neck`: the neck.
     Neck,
+    /// VRM's `head`: the head.
     Head,
+    /// VRM's `leftShoulder`: the left shoulder.
     LeftShoulder,
+    /// VRM's `leftUpperArm`: the left upper arm.
     LeftUpperArm,
+    /// VRM's `leftLowerArm`: the left lower arm.
     LeftLowerArm,
+    /// VRM's `leftHand`: the left hand.
     LeftHand,
+    /// VRM's `rightShoulder`: the right shoulder.
     RightShoulder,
+    /// VRM's `rightUpperArm`: the right upper arm.
     RightUpperArm,
+    /// VRM's `rightLowerArm`: the right lower arm.
     RightLowerArm,
+    /// VRM's `rightHand`: the right hand.
     RightHand,
+    /// VRM's `leftUpperLeg`: the left upper leg.
     LeftUpperLeg,
+    /// VRM's `leftLowerLeg`: the left lower leg.
     LeftLowerLeg,
+    /// VRM's `leftFoot`: the left foot.
     LeftFoot,
+    /// VRM's `leftToes`: the left toes.
     LeftToes,
+    /// VRM's `rightUpperLeg`: the right upper leg.
     RightUpperLeg,
+    /// VRM's `rightLowerLeg`: the right lower leg.
     RightLowerLeg,
+    /// VRM's `rightFoot`: the right foot.
     RightFoot,
+    /// VRM's `rightToes`: the right toes.
     RightToes,
 }
 
@@ -416,7 +438,7 @@ const PREFIXES: &[&str] = &[
 ];
 
 /// A name as the tables compare it: lower-case; a namespace before the last `:` or `|` and the
-/// [`PREFIXES`] dropped; separators (`. _ : -` and spaces) dropped. `"mixamorig:LeftArm"` →
+/// `PREFIXES` dropped; separators (`. _ : -` and spaces) dropped. `"mixamorig:LeftArm"` →
 /// `"leftarm"`, `"DEF-upper_arm.L"` → `"upperarml"`, `"Bip01 L Thigh"` → `"lthigh"`.
 pub fn normalized(name: &str) -> String {
     tokens(name).concat()
@@ -702,8 +724,10 @@ struct Limb {
     end: usize,
 }
 
+crate::testing_pub! {
 /// Above this many joints, [`find`] goes by names alone (see there).
-pub const STRUCTURE_MAX_JOINTS: usize = 4096;
+const STRUCTURE_MAX_JOINTS: usize = 4096;
+}
 
 /// Finds the humanoid bones of `skeleton` (module doc): names propose, structure decides.
 /// `positions` are world positions per joint in the rest pose (or a chosen bind pose); when
@@ -1063,10 +1087,11 @@ fn structural(skeleton: &Skeleton, pos: &[Vec3], names: &[NameGuess]) -> Option<
     Some(map)
 }
 
+crate::testing_pub! {
 /// `Ok` when every required bone is mapped, else the one line the CLI prints (the caller puts
 /// the file first): `no humanoid skeleton: missing leftHand, rightHand (joints named Hips, Spine,
 /// ...); give --map FILE.json`.
-pub fn require(map: &HumanoidMap, skeleton: &Skeleton) -> Result<(), String> {
+fn require(map: &HumanoidMap, skeleton: &Skeleton) -> Result<(), String> {
     let missing = map.missing_required();
     if missing.is_empty() {
         return Ok(());
@@ -1084,7 +1109,7 @@ pub fn require(map: &HumanoidMap, skeleton: &Skeleton) -> Result<(), String> {
     }
     let missing: Vec<&str> = missing.iter().map(|b| b.name()).collect();
     Err(format!(
-        "no humanoid skeleton: missing {} (joints named {}); give --map FILE.json",
+        "no humanoid skeleton: missing {} (joints named {}); give a map of its humanoid bones",
         missing.join(", "),
         if named.is_empty() {
             "none".to_owned()
@@ -1092,6 +1117,7 @@ pub fn require(map: &HumanoidMap, skeleton: &Skeleton) -> Result<(), String> {
             named.join(", ")
         }
     ))
+}
 }
 
 /// Every bone and the name of its joint (`None` when unmapped), in [`Bone::ALL`] order, as

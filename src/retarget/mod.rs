@@ -66,7 +66,7 @@ use crate::anim::{Bvh, Clip, Motion, Skeleton, TranslationMode};
 /// The joints of one skeleton that [`Retarget`] measures it by: where the legs and spine meet,
 /// the head, and each leg's three joints (left first).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Landmarks {
+pub(crate) struct Landmarks {
     pub hips: usize,
     pub head: usize,
     /// Upper leg, lower leg, foot; `[0]` left, `[1]` right.
@@ -75,13 +75,15 @@ pub struct Landmarks {
     pub toes: [Option<usize>; 2],
 }
 
-/// Why two skeletons cannot be matched.
+/// Why two skeletons cannot be matched: one line naming the files, and no command-line flag
+/// (the program says `--map`, `--retarget` where the line speaks of a humanoid map or of
+/// retargeting off).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{0}")]
 pub struct RetargetError(pub String);
 
 /// The rest-pose alignment of a source skeleton onto a target skeleton, computed once
-/// ([`Retarget::new`]); [`Retarget::pose`] then retargets one frame, [`Retarget::clip`] a clip.
+/// ([`between`], [`onto`]); [`Retarget::pose`] then retargets one frame, [`Retarget::clip`] a clip.
 #[derive(Clone, Debug)]
 pub struct Retarget {
     target: Skeleton,
@@ -189,7 +191,7 @@ impl Retarget {
     /// hips); `own_swing(target joint)` says which joints get a rest swing of their own (the
     /// limbs' long bones; the others keep their rest angle to their nearest mapped ancestor).
     #[allow(clippy::too_many_arguments)]
-    pub fn new(
+    pub(crate) fn new(
         source: &Skeleton,
         source_rest: &[Vec3],
         source_landmarks: Landmarks,
@@ -354,7 +356,7 @@ impl Retarget {
         })
     }
 
-    /// The same rig on both sides ([`same_structure`]): every joint's motion copied, turned
+    /// The same rig on both sides (`same_structure`): every joint's motion copied, turned
     /// into the target's frame by the rotation that best takes the source's rest joints onto
     /// the target's (a Z-up MakeHuman BVH onto its Y-up `.mhskel`), `local_b = G · local_a ·
     /// G⁻¹`, and the roots' places the source's turned and scaled by the skeletons' size ratio.
@@ -670,7 +672,7 @@ impl Retarget {
 /// One frame's channel values for a BVH-form skeleton (position channels: the local
 /// translation, replacing OFFSET; rotation channels: the Euler angles of the local rotation in
 /// the order the joint lists them), appended to `out`.
-pub fn push_channels(skeleton: &Skeleton, locals: &[LocalTransform], out: &mut Vec<f32>) {
+pub(crate) fn push_channels(skeleton: &Skeleton, locals: &[LocalTransform], out: &mut Vec<f32>) {
     use crate::anim::Channel::*;
     for (joint, local) in skeleton.joints.iter().zip(locals) {
         let rotations: Vec<_> = joint
@@ -696,7 +698,7 @@ pub fn push_channels(skeleton: &Skeleton, locals: &[LocalTransform], out: &mut V
 /// (`[Zrotation, Yrotation, Xrotation]`: q = Rz · Ry · Rx, as the BVH reader composes them).
 /// Three distinct axes only (what every BVH-form skeleton here has); anything else gives zeros.
 /// In f64, so that a rotation near the gimbal lock keeps its precision.
-pub fn euler_degrees(q: Quat, order: &[crate::anim::Channel]) -> [f32; 3] {
+pub(crate) fn euler_degrees(q: Quat, order: &[crate::anim::Channel]) -> [f32; 3] {
     use crate::anim::Channel::*;
     use glam::EulerRot;
     let rot = match order {
@@ -769,7 +771,7 @@ pub const MAX_JOINTS: usize = 10_000;
 /// The most channel values a retargeted clip may hold (frames × the target's channels): 512 MiB
 /// of `f32`, more than an hour at 120 fps of a 163-joint rig; a bigger one is refused in one
 /// line rather than allocated.
-pub const MAX_VALUES: usize = 1 << 27;
+pub(crate) const MAX_VALUES: usize = 1 << 27;
 
 /// `--retarget`: whether a clip for another skeleton is retargeted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -799,6 +801,7 @@ impl std::str::FromStr for Retargeting {
 pub struct UserMap {
     /// The file, as messages name it.
     pub file: String,
+    /// (target joint, source joint) names; `None` leaves the target joint unmapped.
     pub pairs: Vec<(String, Option<String>)>,
 }
 
@@ -893,14 +896,18 @@ impl<'de> serde::Deserialize<'de> for Entries {
 /// How [`onto`] matches two skeletons.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RetargetOptions {
+    /// Retarget, or copy joint for joint.
     pub mode: Retargeting,
+    /// Pairs given by hand, over the names' guesses.
     pub map: Option<UserMap>,
 }
 
 /// What [`between`] matched, for `vkskin map` and `-v`.
 #[derive(Clone, Debug)]
 pub struct Matching {
+    /// The humanoid bones found in the clip's skeleton.
     pub source: humanoid::HumanoidMap,
+    /// The humanoid bones found in the character's skeleton.
     pub target: humanoid::HumanoidMap,
     /// (target joint, source joint), every pair the retargeting uses.
     pub pairs: Vec<(usize, usize)>,
@@ -980,15 +987,15 @@ pub fn between(
     if options.mode == Retargeting::Off || (same_posture && options.map.is_none()) {
         if options.map.is_some() {
             return Err(RetargetError(
-                "--map has no use with --retarget off (the clip's joints are the character's, \
-                 joint for joint)"
+                "a humanoid map has no use with retargeting off (the clip's joints are the \
+                 character's, joint for joint)"
                     .into(),
             ));
         }
         let pairs = by_name.map_err(|joint| {
             RetargetError(format!(
-                "--retarget off: {source_file} is not made for {target_file}: its joint \
-                 \"{}\" {}; leave --retarget auto to retarget",
+                "with retargeting off, {source_file} is not made for {target_file}: its joint \
+                 \"{}\" {}; retarget it instead",
                 crate::input::shown(&target.joints[joint].name),
                 match source.find(&target.joints[joint].name) {
                     None => "is not in the clip".to_string(),
@@ -1061,7 +1068,7 @@ pub fn between(
                     Some(m) => format!(
                         "{file}: {} once {} is applied (its pairs take bones from where the \
                          names put them)",
-                        e.trim_end_matches("; give --map FILE.json"),
+                        e.trim_end_matches("; give a map of its humanoid bones"),
                         m.file
                     ),
                     None => format!("{file}: {e}"),
@@ -1115,12 +1122,12 @@ pub fn between(
     }
     let ls = landmarks(&hs).ok_or_else(|| {
         RetargetError(format!(
-            "{source_file}: no hips, head and legs found to measure the skeleton by; give --map FILE.json"
+            "{source_file}: no hips, head and legs found to measure the skeleton by; give a map of its humanoid bones"
         ))
     })?;
     let lt = landmarks(&ht).ok_or_else(|| {
         RetargetError(format!(
-            "{target_file}: no hips, head and legs found to measure the skeleton by; give --map FILE.json"
+            "{target_file}: no hips, head and legs found to measure the skeleton by; give a map of its humanoid bones"
         ))
     })?;
     // A bone's direction: up the spine first, then the other humanoid bones, then the rest.
@@ -1225,7 +1232,7 @@ fn same_structure(source: &Skeleton, target: &Skeleton) -> Result<Vec<(usize, us
 
 /// The most a limb bone's rest direction may differ between two skeletons of one rig for a
 /// clip to be copied rather than retargeted.
-pub const SAME_POSTURE_DEGREES: f32 = 10.0;
+pub(crate) const SAME_POSTURE_DEGREES: f32 = 10.0;
 
 /// Whether two skeletons of one rig (`pairs` by name) stand in one posture: each of the limbs'
 /// long bones (upper and lower arms and legs, as the humanoid maps find them) points the same

@@ -24,17 +24,17 @@
 //!
 //! Read the stages in order; each is one file:
 //!
-//! 1. [`tokens`]: white space, tokens, joint names (this file holds the types, the entry points
+//! 1. `tokens`: white space, tokens, joint names (this file holds the types, the entry points
 //!    and the positions for messages);
-//! 2. [`hierarchy`]: `HIERARCHY` → [`Skeleton`] (joints, channels, End Sites);
-//! 3. [`motion`]: `MOTION` → the values, one row per frame, read by one plain sequential loop
+//! 2. `hierarchy`: `HIERARCHY` → [`Skeleton`] (joints, channels, End Sites);
+//! 3. `motion`: `MOTION` → the values, one row per frame, read by one plain sequential loop
 //!    that explains every irregularity;
-//! 4. [`number`]: one number token → `f32`, first the plain version (the standard library),
+//! 4. `number`: one number token → `f32`, first the plain version (the standard library),
 //!    then the fast one the motion loop uses.
 //!
 //! The motion block is most of every file, so it has two optimisations, each behind the plain
-//! version it must agree with: the fast number parser ([`number`], SWAR digit runs) and, for
-//! large regular files, the rows split across threads ([`parallel`]). [`parse_plain`] is the
+//! version it must agree with: the fast number parser (`number`, SWAR digit runs) and, for
+//! large regular files, the rows split across threads (`parallel`). `parse_plain` is the
 //! parser with both turned off — a single thread and the standard library's float parser — and
 //! the tests check that [`parse`] gives bit-identical results on every file they have.
 
@@ -75,7 +75,9 @@ impl Motion {
 /// A parsed BVH file.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
+    /// The joints, parents first, and the End Sites.
     pub skeleton: Skeleton,
+    /// The `MOTION` section: frame time and every frame's channel values.
     pub motion: Motion,
     /// The `Frames:` count the file declared.
     pub declared_frames: u64,
@@ -87,11 +89,13 @@ pub struct Bvh {
 /// message` when no position applies, such as a missing file).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct BvhError {
+    /// The file, as [`crate::input::shown_path`] shows it.
     pub file: String,
     /// 1-based; 0 when the error is not about a place in the text.
     pub line: usize,
     /// 1-based, in characters.
     pub col: usize,
+    /// What is wrong there, one phrase.
     pub message: String,
 }
 
@@ -113,7 +117,7 @@ impl std::error::Error for BvhError {}
 
 /// Reads and parses a BVH file. Errors name the file as given (control characters escaped).
 ///
-/// The file's first 4 KiB are looked at before the rest is read ([`crate::input::read_text`]):
+/// The file's first 4 KiB are looked at before the rest is read (`crate::input::read_text`):
 /// a binary file (a NUL, a byte that is not UTF-8) or a glTF or FBX character is refused then,
 /// whatever its size.
 pub fn load(path: &Path) -> Result<Bvh, BvhError> {
@@ -133,12 +137,14 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<Bvh, BvhError> {
     parse_with(bytes, file, Speed::Fast)
 }
 
+crate::testing_pub! {
 /// The same parse as [`parse`] with both optimisations off: one thread, and the standard
 /// library's float parser for every value. It exists to be read first and to check [`parse`]
 /// against (the results are identical, bit for bit, warnings and errors included); it is several
 /// times slower on large files.
-pub fn parse_plain(bytes: &[u8], file: &str) -> Result<Bvh, BvhError> {
+fn parse_plain(bytes: &[u8], file: &str) -> Result<Bvh, BvhError> {
     parse_with(bytes, file, Speed::Plain)
+}
 }
 
 /// Which implementation of the motion block to use.
