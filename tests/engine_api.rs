@@ -9,7 +9,7 @@ macro_rules! engine_api {
     ($($first:ident $(:: $rest:ident)*),* $(,)?) => {
         #[allow(unused_imports)]
         mod imports {
-            $(use vkskin::$first $(:: $rest)*;)*
+            $(use vkskin::$first $(:: $rest)* as _;)*
         }
         const ITEMS: &[&str] = &[$(concat!(stringify!($first) $(, "::", stringify!($rest))*)),*];
     };
