@@ -596,7 +596,7 @@ impl Host {
                 let info = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
                 self.fences.push(d.create_fence(&info, None)?);
             }
-            // POI: the host's own layout: skinning.glsl's palette wherever the host wants it,
+            // the host's own layout: skinning.glsl's palette wherever the host wants it,
             // here set 1 binding 2 (VKSKIN_PALETTE_SET / VKSKIN_PALETTE_BINDING in the shader).
             let camera = [vk::DescriptorSetLayoutBinding::default()
                 .binding(0)
@@ -954,7 +954,7 @@ impl Host {
             d.cmd_begin_rendering(cmd, &rendering);
             d.cmd_set_viewport(cmd, 0, &[viewport]);
             d.cmd_set_scissor(cmd, 0, &[area]);
-            // POI: the host's draw: its pipeline, its sets, vkskin's buffers. That is the port.
+            // the host's draw: its pipeline, its sets, vkskin's buffers. That is the port.
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
             d.cmd_bind_descriptor_sets(
                 cmd,

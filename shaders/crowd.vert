@@ -125,7 +125,7 @@ Frames frames_at(Instance m) {
     return fr;
 }
 
-// POI: the baked blend. Two neighbouring baked frames of joint j, blended at fraction t: the
+// POI 29: the baked blend. Two neighbouring baked frames of joint j, blended at fraction t: the
 // rotations by nlerp (the second flipped into the first's hemisphere, so they do not cancel),
 // the translations (and scales) by lerp. For dual quaternions the same lerp of both parts;
 // the normalisation waits until the influences are blended too.
@@ -187,7 +187,7 @@ void main() {
     Key k = sample_key(fr, joint);
     vec3 local = vkskin_rotate(k.a, k.b.w * position) + k.b.xyz;
 #endif
-    // POI: the placement, per member: a turn about +Y and an offset over the ground.
+    // the placement, per member: a turn about +Y and an offset over the ground.
     vec4 place = vec4(0.0, m.half_sin, 0.0, m.half_cos);
     world = vkskin_rotate(place, local) + m.offset_time.xyz;
 #endif

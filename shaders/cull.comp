@@ -84,7 +84,7 @@ void main() {
     vec3 centre = rotate(vec4(0.0, m.half_sin, 0.0, m.half_cos), s.xyz) + m.offset_time.xyz;
     float radius = s.w;
 
-    // POI: frustum culling. The planes are rows of clip_from_world combined (Gribb and
+    // POI 30: frustum culling. The planes are rows of clip_from_world combined (Gribb and
     // Hartmann): a point is inside where -w <= x <= w, -w <= y <= w and 0 <= z <= w (Vulkan's
     // depth range). A sphere is out when its centre lies more than its radius outside one.
     if (pc.counts.w != 0u) {
@@ -100,7 +100,7 @@ void main() {
         }
     }
 
-    // POI: level of detail by size on screen: the sphere's diameter in pixels at its distance.
+    // level of detail by size on screen: the sphere's diameter in pixels at its distance.
     float distance = max(length(centre - pc.eye_scale.xyz), 1e-6);
     float pixels = 2.0 * radius * pc.eye_scale.w / distance;
     uint lod = pixels >= pc.lod_pixels.x ? 0u : (pixels >= pc.lod_pixels.y ? 1u : 2u);

@@ -30,7 +30,7 @@ layout(location = 2) flat out vec3 g_normal;
 layout(location = 1) flat out uint g_joint;
 
 void main() {
-    // POI: the skinned corners are only known after skinning, so the flat normal is computed
+    // POI 12: the skinned corners are only known after skinning, so the flat normal is computed
     // here, per frame, from the world positions, never stored with the mesh.
     // normalize(cross(w1 - w0, w2 - w0)), safe for any size and the zero normal for a
     // zero-area triangle, exactly as the CPU reference does (normal.glsl says how).

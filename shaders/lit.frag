@@ -28,7 +28,7 @@ void main() {
     // way the triangle is wound: this path is two-sided by construction.
     vec3 n = flat_normal(dFdy(g_world), dFdx(g_world));
 #else
-    // POI: two-sided: seen from behind (a lone triangle, an open or inconsistently wound mesh),
+    // POI 13: two-sided: seen from behind (a lone triangle, an open or inconsistently wound mesh),
     // a face is lit as its other side, with the flipped normal. Counter-clockwise corners are
     // the front (pipeline.rs); a closed mesh's back faces are hidden by the depth test.
     vec3 n = gl_FrontFacing ? g_normal : -g_normal;
@@ -42,7 +42,7 @@ void main() {
         vec3 q = floor((g_world - dot(g_world, up) * up) / pc.up_cell.w);
         base = mod(q.x + q.y + q.z, 2.0) < 0.5 ? vec3(0.42) : vec3(0.30);
     } else if (pc.color_mode == COLOR_JOINTS) {
-        base = joint_color(g_joint); // POI: the joint each vertex was bound to (--color joints)
+        base = joint_color(g_joint); // the joint each vertex was bound to (--color joints)
     } else {
         base = vec3(0.80, 0.62, 0.48); // clay
     }

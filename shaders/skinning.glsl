@@ -69,13 +69,13 @@ vec3 vkskin_rotate(vec4 q, vec3 v) {
 // ---- 1. Rigid: one joint per vertex, joint-space vertices ----------------------------------
 
 #ifdef VKSKIN_MATRIX_PALETTE
-// POI: the joint palette. std430 lays a mat4 out as 64 column-major bytes, exactly glam::Mat4:
+// POI 10: the joint palette. std430 lays a mat4 out as 64 column-major bytes, exactly glam::Mat4:
 // rigid, world_from_joint; linear, world_from_joint(t) * joint_from_bind.
 layout(std430, set = VKSKIN_PALETTE_SET, binding = VKSKIN_PALETTE_BINDING) readonly buffer VkskinPalette {
     mat4 vkskin_palette[];
 };
 
-// POI: skinning is one matrix product: the vertex was moved into its joint's space once, at
+// POI 11: skinning is one matrix product: the vertex was moved into its joint's space once, at
 // bind time, so this frame's joint matrix carries it straight to world space.
 vec3 skin_rigid(vec3 position, uint joint) {
     return (vkskin_palette[joint] * vec4(position, 1.0)).xyz;
@@ -90,13 +90,13 @@ vec3 skin_rigid_normal(vec3 normal, uint joint) {
 
 // ---- 2. Linear blend skinning: up to four joints, bind-space vertices -----------------------
 
-// POI: linear blend skinning: the weighted sum of the joints' skin matrices, then one
+// POI 21: linear blend skinning: the weighted sum of the joints' skin matrices, then one
 // product with the bind-space vertex (the same as summing four transformed points).
 mat4 vkskin_linear_blend(mat4 m0, mat4 m1, mat4 m2, mat4 m3, vec4 weights) {
     return weights.x * m0 + weights.y * m1 + weights.z * m2 + weights.w * m3;
 }
 
-// POI: the normal under a blended matrix: its cofactor matrix, not the matrix itself. A blend
+// POI 22: the normal under a blended matrix: its cofactor matrix, not the matrix itself. A blend
 // of rotations is not a rotation (it shrinks and shears under twist), so mat3(skin) would tilt
 // a normal off the surface. The cofactor is the inverse-transpose times det: the normalize
 // removes det, no division is needed (safe at a collapsed elbow, where det -> 0), and it is
@@ -123,7 +123,7 @@ vec3 vkskin_dualquat_point(DualQuat d, vec3 p) {
          + 2.0 * (d.real.w * d.dual.xyz - d.dual.w * d.real.xyz + cross(d.real.xyz, d.dual.xyz));
 }
 
-// POI: dual quaternion skinning (Kavan's DLB). q and -q are the same rotation: flip every
+// POI 23: dual quaternion skinning (Kavan's DLB). q and -q are the same rotation: flip every
 // influence into the hemisphere of the strongest before blending, or two nearly equal
 // rotations would cancel out. Then normalise the blend (both parts by the real part's length:
 // never zero, since every flipped term leans toward d0.real and weights.x >= 1/4). The result

@@ -58,6 +58,10 @@ pub const SKINNING_GLSL: &str = include_str!("../shaders/skinning.glsl");
 /// The name the shaders include it by: `#include "skinning.glsl"`.
 pub const SKINNING_GLSL_NAME: &str = "skinning.glsl";
 
+// POI 25: a pose is not a skin palette. A pose says where the joints are; the palette is what
+// the shader multiplies by, and it differs per blend mode (the pose itself for joint-space
+// vertices, pose × joint_from_bind for bind-space ones, its dual quaternions): two types, so
+// a host cannot bind one where the other belongs.
 /// Where the joints are: `world_from_joint` for every joint, in the mesh's frame (the space
 /// vkskin draws in). Not what the shader reads: make a [`SkinPalette`] from it.
 #[derive(Clone, Debug, Default, PartialEq)]

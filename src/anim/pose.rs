@@ -505,7 +505,7 @@ impl Clip {
 pub fn walk(skeleton: &Skeleton, locals: impl IntoIterator<Item = Mat4>, out: &mut Vec<Mat4>) {
     out.clear();
     out.reserve(skeleton.len());
-    // POI: the hierarchy walk. Parents come first in the flat array, so one loop suffices: by
+    // POI 1: the hierarchy walk. Parents come first in the flat array, so one loop suffices: by
     // the time joint j is reached, its parent's world matrix is already in `out`.
     for (joint, local) in skeleton.joints.iter().zip(locals) {
         let world = match joint.parent {

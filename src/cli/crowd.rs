@@ -94,7 +94,7 @@ pub fn render(args: Args) -> Result<(), super::Error> {
     } else {
         Size::new(1280, 720)
     });
-    // POI: one fixed camera over everybody's whole path, and the ground under it.
+    // one fixed camera over everybody's whole path, and the ground under it.
     let (lo, hi) = scene.box_over(&times);
     let camera = Camera::frame_box(lo, hi, UP, width as f32 / height as f32);
     let ground = job.ground.then(|| Ground::under_box(lo, hi, UP));
@@ -168,7 +168,7 @@ fn draw(
     camera: &Camera,
     ground: Option<Ground>,
 ) -> Result<usize, super::Error> {
-    // POI: the one-time uploads: the ground, every level of detail, the baked clips.
+    // the one-time uploads: the ground, every level of detail, the baked clips.
     renderer.set_ground(ground.as_ref())?;
     upload_crowd(renderer, scene, flags.crowd_path)?;
     if let Some(pass) = renderer.crowd_mut() {
@@ -219,7 +219,7 @@ fn draw(
             progress.suspend(|| print(s))
         },
         |renderer, i| {
-            // POI: per picture, per member, 32 bytes: its clip, its time, its placement.
+            // per picture, per member, 32 bytes: its clip, its time, its placement.
             renderer.crowd_frame(
                 |pass, slot| write_crowd(pass, slot, scene, times[i], &mut scratch),
                 camera,

@@ -547,7 +547,7 @@ fn draw(
     cameras: &[Camera],
     ground: Option<Ground>,
 ) -> Result<usize, super::Error> {
-    // POI: the one-time upload of the joint-space vertices and the triangles.
+    // POI 5: the one-time upload of the joint-space vertices and the triangles.
     renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
     upload_blend(renderer, rig, super::blend_mode(job.blend, rig))?;
     renderer.set_ground(ground.as_ref())?;

@@ -143,7 +143,7 @@ impl Baked {
                 out.keys.reserve(frames * joints);
             }
             let mut spheres = Vec::with_capacity(frames);
-            // POI: the bake, once per clip: every joint's skin transform at every baked frame,
+            // POI 27: the bake, once per clip: every joint's skin transform at every baked frame,
             // as a rotation and a translation (or a dual quaternion), from the CPU's own pose.
             for f in 0..frames {
                 if steps == 1 {

@@ -440,7 +440,7 @@ impl Crowd {
     /// Every member's [`Instance`] at `seconds`, into `out`.
     pub fn instances_at(&self, seconds: f64, out: &mut Vec<Instance>) {
         out.clear();
-        // POI: a crowd's whole per-frame CPU work on the baked path: per member its clip, its
+        // POI 28: a crowd's whole per-frame CPU work on the baked path: per member its clip, its
         // time in the clip and where it stands, 32 bytes; no hierarchy is walked.
         out.extend((0..self.members.len()).map(|i| {
             let p = self.placement(i, seconds);

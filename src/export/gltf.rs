@@ -785,7 +785,7 @@ impl<'a> Plan<'a> {
                 }
             }
         }
-        // POI: glTF's skin is this project's linear blend written down: the inverse bind
+        // POI 33: glTF's skin is this project's linear blend written down: the inverse bind
         // matrices are `joint_from_bind` (the preparation's inverse of each bind-pose matrix),
         // the joints' animated world matrices the palette, so a viewer's `Σ w · jointWorld ·
         // IBM · v` is `Σ w · palette · joint_from_bind · v`, vertex for vertex.

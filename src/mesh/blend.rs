@@ -261,7 +261,7 @@ pub fn linear_palette(world: &[Mat4], joint_from_bind: &[Mat4]) -> Vec<Mat4> {
 pub fn linear_palette_into(world: &[Mat4], joint_from_bind: &[Mat4], out: &mut Vec<Mat4>) {
     assert_eq!(world.len(), joint_from_bind.len(), "one matrix per joint");
     out.clear();
-    // POI: the blended palette, world_from_joint(t) × joint_from_bind: the inverse rest matrix
+    // POI 19: the blended palette, world_from_joint(t) × joint_from_bind: the inverse rest matrix
     // moves from the vertices into the palette.
     out.extend(world.iter().zip(joint_from_bind).map(|(w, b)| *w * *b));
 }
@@ -295,7 +295,7 @@ pub fn skin_linear_into(vertices: &[BlendVertex], palette: &[Mat4], out: &mut Ve
 pub(crate) fn skin_linear_vertex(v: &BlendVertex, palette: &[Mat4]) -> Vec3 {
     let w = v.weights();
     let j = v.joints;
-    // POI: linear blend skinning, Σ wᵢ · palette[jᵢ], then one product with the bind-space vertex.
+    // linear blend skinning, Σ wᵢ · palette[jᵢ], then one product with the bind-space vertex.
     let skin = palette[j[0] as usize] * w[0]
         + palette[j[1] as usize] * w[1]
         + palette[j[2] as usize] * w[2]

@@ -38,7 +38,7 @@ pub fn prepare(mesh: &Mesh, vertex_joint: &[u32], rest_world: &[Mat4]) -> Vec<Sk
         vertex_joint.len(),
         "one joint per vertex"
     );
-    // POI: preparation. Inverting once per joint, not once per vertex.
+    // POI 2: preparation. Inverting once per joint, not once per vertex.
     let joint_from_mesh: Vec<Mat4> = rest_world.iter().map(|m| m.inverse()).collect();
     mesh.positions
         .iter()
@@ -67,7 +67,7 @@ pub fn skin_into(vertices: &[SkinVertex], world: &[Mat4], out: &mut Vec<Vec3>) {
 /// One vertex's world position: its joint's world matrix times its joint-space position.
 #[inline]
 pub fn skin_vertex(v: &SkinVertex, world: &[Mat4]) -> Vec3 {
-    // POI: skinning, `world = joints[joint] * vec4(position, 1.0)` in the vertex shader.
+    // POI 14: skinning, `world = joints[joint] * vec4(position, 1.0)` in the vertex shader.
     let p = Vec4::new(v.position[0], v.position[1], v.position[2], 1.0);
     (world[v.joint as usize] * p).truncate()
 }
@@ -102,7 +102,7 @@ pub fn flat_normals_into(positions: &[Vec3], triangles: &[[u32; 3]], out: &mut V
 /// underflows the result is the same, bit for bit; only the triangles it broke change. A
 /// triangle with an infinite or NaN corner (which no checked input gives) gets zero.
 pub fn face_normal(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
-    // POI: the flat normal, recomputed every frame from the skinned corners (the GPU's is
+    // the flat normal, recomputed every frame from the skinned corners (the GPU's is
     // `flat_normal` in shaders/normal.glsl, line for line).
     let (e1, e2) = (p1 - p0, p2 - p0);
     let largest = e1.abs().max(e2.abs()).max_element();

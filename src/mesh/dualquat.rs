@@ -115,7 +115,7 @@ pub fn dualquat_palette(linear_palette: &[Mat4]) -> Vec<DualQuat> {
 /// [`dualquat_palette`] into a reused buffer.
 pub fn dualquat_palette_into(linear_palette: &[Mat4], out: &mut Vec<DualQuat>) {
     out.clear();
-    // POI: the dual quaternion palette: per joint the unit dual quaternion of the same skin
+    // the dual quaternion palette: per joint the unit dual quaternion of the same skin
     // transform, 8 floats (half a mat4).
     out.extend(linear_palette.iter().map(DualQuat::from_rigid));
 }
@@ -157,7 +157,7 @@ pub(crate) fn skin_dualquat_vertex(v: &BlendVertex, palette: &[DualQuat]) -> Vec
     let j = v.joints;
     let d0 = &palette[j[0] as usize];
     let r0 = Vec4::from_array(d0.real);
-    // POI: dual quaternion skinning: flip into the strongest influence's hemisphere, blend.
+    // POI 20: dual quaternion skinning: flip into the strongest influence's hemisphere, blend.
     let mut real = r0 * w[0];
     let mut dual = Vec4::from_array(d0.dual) * w[0];
     for k in 1..4 {
@@ -167,7 +167,7 @@ pub(crate) fn skin_dualquat_vertex(v: &BlendVertex, palette: &[DualQuat]) -> Vec
         real += r * s;
         dual += Vec4::from_array(d.dual) * s;
     }
-    // POI: normalise the blend (both parts by the real part's length), then transform.
+    // normalise the blend (both parts by the real part's length), then transform.
     let len = real.length();
     transform(real / len, dual / len, v.position())
 }

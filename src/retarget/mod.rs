@@ -452,7 +452,7 @@ impl Retarget {
     /// source's world matrices `source_world` at that frame. Per target joint a few quaternion
     /// products; nothing per vertex.
     pub fn pose(&self, source_world: &[Mat4], out: &mut Vec<LocalTransform>) {
-        // POI: retargeting one frame — the source's world rotations, turned into the target's
+        // POI 32: retargeting one frame — the source's world rotations, turned into the target's
         // frame and swung by the rest-pose difference, become the target's world rotations.
         let n = self.target.len();
         out.clear();

@@ -181,7 +181,7 @@ impl Rig {
                 options.scale,
             ));
         }
-        // POI: preparation — joint-space vertices, computed once and uploaded once.
+        // POI 3: preparation — joint-space vertices, computed once and uploaded once.
         let vertices = cpu_skin::prepare(&mesh, &binding.vertex_joint, &rest_world);
         // The blended modes' weights: what the user asked for, else the mannequin's own, else
         // the rigid binding as one joint of weight 1 (then every mode poses the same).

@@ -94,7 +94,7 @@ impl Rig {
 /// joint matrices: `mesh_from_joint = mesh_from_bvh * bvh_from_joint`.
 pub(super) fn premultiply(mesh_from_bvh: Mat4, world: &mut [Mat4]) {
     for w in world.iter_mut() {
-        // POI: the palette in the mesh's frame — every joint matrix, rest pose and frames alike.
+        // POI 4: the palette in the mesh's frame — every joint matrix, rest pose and frames alike.
         *w = mesh_from_bvh * *w;
     }
 }

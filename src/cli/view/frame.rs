@@ -91,7 +91,7 @@ impl App {
         // 3. The pose at this wall-clock time, and the camera.
         self.player.tick(self.shown.duration());
         if let Shown::Figure(rig) = &self.shown {
-            // POI: per frame, only the joint matrices are computed (and written by the renderer).
+            // POI 17: per frame, only the joint matrices are computed (and written by the renderer).
             rig.palette_at_time(self.player.seconds, Wrap::Clamp, &mut self.joints);
             if self.follow {
                 if let Some((a, b)) = rig.box_at(&self.joints) {
@@ -128,7 +128,7 @@ impl App {
                     .submit_frame_to(&self.joints, &camera, read_back, &image)?
             }
             Shown::Crowd(c) => {
-                // POI: per frame, per member, 32 bytes (baked path): its clip, its time, its
+                // per frame, per member, 32 bytes (baked path): its clip, its time, its
                 // placement; the GPU culls and draws.
                 let seconds = self.player.seconds;
                 let CrowdView { scene, scratch, .. } = &mut **c;

@@ -40,7 +40,7 @@ impl App {
             let rig = match &self.shown {
                 Shown::Figure(rig) => rig,
                 Shown::Crowd(c) => {
-                    // POI: a crowd's one-time uploads: the ground, every level of detail, the
+                    // a crowd's one-time uploads: the ground, every level of detail, the
                     // baked clips (as `render --crowd`).
                     renderer.set_ground(self.ground.as_ref())?;
                     upload_crowd(&mut renderer, &c.scene, c.path)?;
@@ -50,7 +50,7 @@ impl App {
                     return Ok(Swapchain::new(renderer.context(), size.width, size.height)?);
                 }
             };
-            // POI: the one-time upload of the joint-space vertices, the triangles and the bones.
+            // the one-time upload of the joint-space vertices, the triangles and the bones.
             renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
             renderer.set_ground(self.ground.as_ref())?;
             renderer.set_bones(Some(&rig.bone_lines()))?;
