@@ -584,7 +584,7 @@ impl Host {
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
-        // SAFETY (this block): valid create-infos on a live device; all destroyed in `destroy`.
+        // SAFETY: (this whole block) valid create-infos on a live device; all destroyed in `destroy`.
         unsafe {
             self.pool = d.create_command_pool(&pool_info, None)?;
             let alloc = vk::CommandBufferAllocateInfo::default()
