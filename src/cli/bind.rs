@@ -194,7 +194,7 @@ pub fn load_rig_with(
     options.check()?;
     let rig = Rig::from_character_clip(animated.clip, &name, animated.character, &options)?;
     for w in rig.warnings() {
-        eprintln!("warning: {w}");
+        eprintln!("warning: {}", super::hint::warning(w));
     }
     Ok(rig)
 }
@@ -203,7 +203,7 @@ pub fn load_rig_with(
 pub fn rig_from_clip(name: &str, options: &RigOptions, clip: Clip) -> Result<Rig, super::Error> {
     let rig = Rig::from_clip(clip, name, options)?;
     for w in rig.warnings() {
-        eprintln!("warning: {w}");
+        eprintln!("warning: {}", super::hint::warning(w));
     }
     Ok(rig)
 }

@@ -21,9 +21,12 @@ use vkskin::anim::bvh::BvhError;
 use vkskin::character::CharacterError;
 use vkskin::crowd::{CrowdError, MAX_MEMBERS};
 use vkskin::export::gltf::ExportError;
-use vkskin::input::{Foreign, InputError, InputErrorKind, GLTF_NEXT_STEP};
+use vkskin::gpu::Error as GpuError;
+use vkskin::input::{compact_f32, Foreign, InputError, InputErrorKind, GLTF_NEXT_STEP};
 use vkskin::mesh::heat::HeatError;
+use vkskin::mesh::obj::MAX_HIDE_PATTERNS;
 use vkskin::retarget::RetargetError;
+use vkskin::rig::{Ignored, RigError, RigOption, RigWarning};
 
 /// The next step for a glTF file given where a clip or an OBJ was expected, in the program's
 /// commands and flags (the library's [`GLTF_NEXT_STEP`] says it in library terms).
@@ -67,6 +70,10 @@ fn hint(e: &(dyn StdError + 'static)) -> Option<(String, String)> {
         character(e, &plain)
     } else if let Some(e) = e.downcast_ref::<ExportError>() {
         export(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<RigError>() {
+        rig(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<GpuError>() {
+        gpu(e, &plain)
     } else if e.downcast_ref::<RetargetError>().is_some() {
         retarget(&plain)
     } else {
@@ -158,6 +165,21 @@ fn character(e: &CharacterError, plain: &str) -> String {
             choice,
             problem,
         } => format!("{file}: --animation {choice}: {problem}"),
+        // `load_character`'s refusals of a skeleton (`src/rig/character.rs`).
+        CharacterError::Invalid { .. } => [
+            (
+                "a BVH skeleton needs the OBJ mesh it rigs (RigOptions::mesh)",
+                "a BVH --skeleton needs the OBJ it rigs: give --mesh M.obj",
+            ),
+            (
+                "a skeleton is a MakeHuman .mhskel or a .bvh",
+                "--skeleton takes a MakeHuman .mhskel or a .bvh",
+            ),
+        ]
+        .iter()
+        .fold(plain.to_string(), |text, (from, to)| {
+            text.replacen(from, to, 1)
+        }),
         _ => plain.to_string(),
     }
 }
@@ -212,4 +234,178 @@ fn retarget(plain: &str) -> String {
     .fold(plain.to_string(), |text, (from, to)| {
         text.replacen(from, to, 1)
     })
+}
+
+/// The flag that sets each option a [`RigError::Ignored`] names.
+fn flag(option: RigOption) -> &'static str {
+    match option {
+        RigOption::Map => "--map",
+        RigOption::Node => "--node",
+        RigOption::RetargetOff => "--retarget off",
+        RigOption::Skeleton => "--skeleton",
+        RigOption::Up => "--up",
+        RigOption::Scale => "--scale",
+        RigOption::Offset => "--offset",
+        RigOption::Bind => "--bind",
+        RigOption::BindPose => "--bind-pose",
+    }
+}
+
+/// The rig's errors. Most variants carry every field of their text, so the program writes
+/// its line whole; the few that carry a free message (`Size`) get their phrases replaced.
+/// Every variant is listed, so that a new one is a decision here and not a flagless line.
+fn rig(e: &RigError, plain: &str) -> String {
+    match e {
+        RigError::Ignored { option, reason } => {
+            let flag = flag(*option);
+            match reason {
+                Ignored::NoCharacter => format!(
+                    "{flag} applies to a character of its own skeleton (--mesh C.glb, C.gltf or \
+                     R.mhskel, or --skeleton): without one the mesh is made for the clip"
+                ),
+                Ignored::OwnSkeleton { mesh } => format!(
+                    "{flag} gives an OBJ its rig, but {mesh} is a character with a skeleton of \
+                     its own: leave {flag} out"
+                ),
+                Ignored::NotGltf => {
+                    format!("{flag} names a node of a glTF mesh (--mesh C.glb or C.gltf)")
+                }
+                Ignored::OwnFrame => format!(
+                    "{flag} does not apply to a character with a skeleton of its own: it is \
+                     drawn in its own frame with its own weights, and the clip is retargeted \
+                     onto it"
+                ),
+            }
+        }
+        RigError::Scale(s) => format!(
+            "--scale {}: must be 1e-6 to 1e6 (mesh units per BVH unit)",
+            compact_f32(*s)
+        ),
+        RigError::Detail(n) => plain.replacen(
+            &format!("a mannequin detail of {n} triangles (RigOptions::detail)"),
+            &format!("--detail {n}"),
+            1,
+        ),
+        RigError::BindPose { file, message } => format!("{file}: {message} (--bind-pose)"),
+        RigError::TooManyJoints { .. } => plain.replacen(
+            "(give a mesh of its own)",
+            "(give a mesh with --mesh)",
+            1,
+        ),
+        RigError::TooManyHides(n) => format!(
+            "--hide given {n} times; it takes at most {MAX_HIDE_PATTERNS} patterns (a trailing \
+             * matches many groups)"
+        ),
+        RigError::HideLeftNothing { file } => format!("{file}: --hide left no triangles"),
+        RigError::Blend {
+            mesh,
+            mode,
+            message,
+        } => format!("{mesh}: --blend {mode}: {message}; use --blend rigid"),
+        RigError::Size { .. } => [
+            ("at a scale of ", "at --scale "),
+            (
+                "(change the scale, or give a mesh of its own)",
+                "(change --scale, or give a mesh with --mesh)",
+            ),
+            ("(give a mesh of its own)", "(give a mesh with --mesh)"),
+        ]
+        .iter()
+        .fold(plain.to_string(), |text, (from, to)| {
+            text.replacen(from, to, 1)
+        }),
+        // No flag in these: a file's problem, or a wrapper whose source has its own hint.
+        RigError::Character(_)
+        | RigError::Retarget(_)
+        | RigError::Pose { .. }
+        | RigError::Bvh(_)
+        | RigError::NoJoints { .. }
+        | RigError::Mesh(_)
+        | RigError::Bind { .. } => plain.to_string(),
+    }
+}
+
+/// A rig's warning as the program prints it (after `warning: `): the library's text with the
+/// flags put back in, as [`message`] does for errors.
+pub fn warning(w: &RigWarning) -> String {
+    let plain = w.to_string();
+    match w {
+        RigWarning::UpUnsure { frame, .. } | RigWarning::NotAFigure { frame, .. } => plain
+            .replacen(
+                &vkskin::rig::figure_fixes(*frame),
+                &figure_fixes(*frame),
+                1,
+            ),
+        RigWarning::SizeMismatch { scale, .. } => {
+            let library = vkskin::rig::size_fix(*scale);
+            // The library suggests a scale only where its options would take it.
+            let program = if library.starts_with("try ") {
+                format!("try --scale {scale:.4} (mesh units per BVH unit) and --offset X,Y,Z")
+            } else {
+                format!(
+                    "--scale would have to be {scale:.1e}, outside its 1e-6 to 1e6: check the \
+                     mesh's units"
+                )
+            };
+            plain.replacen(&library, &program, 1)
+        }
+        RigWarning::HideMatchedNothing {
+            file,
+            patterns,
+            count,
+            groups,
+        } => format!(
+            "{file}: --hide {patterns} {} no group; the groups are: {groups}",
+            if *count == 1 { "matches" } else { "match" }
+        ),
+        RigWarning::Character(_)
+        | RigWarning::Bvh(_)
+        | RigWarning::Unweighted { .. }
+        | RigWarning::UnknownBones { .. } => plain,
+    }
+}
+
+/// The two fixes for a figure that lies down or looks wrong, in flags: the up axis, and a bind
+/// pose where the figure stands (the library's [`vkskin::rig::figure_fixes`] in its words).
+pub fn figure_fixes(frame: Option<usize>) -> String {
+    match frame {
+        Some(f) => format!("--up y|z, or --bind-pose frame:{f} (bind in a frame where it stands)"),
+        None => "--up y|z".to_string(),
+    }
+}
+
+/// The GPU half's errors: the library names its own API (`NormalMode::Derivatives`,
+/// `mesh::cpu_skin`); the program names its commands and flags.
+fn gpu(e: &GpuError, plain: &str) -> String {
+    match e {
+        GpuError::DeviceNotFound { .. } => plain.replacen(
+            "; the devices are: ",
+            "; `vkskin devices` lists them: ",
+            1,
+        ),
+        GpuError::TooManyJoints { .. } => plain.replacen(
+            "or a device with a larger maxStorageBufferRange",
+            "or another device (--device)",
+            1,
+        ),
+        GpuError::MissingFeature { advice, .. } => {
+            let program = match *advice {
+                "compare with the CPU reference (mesh::cpu_skin) instead" => {
+                    "compare the CPU reference (vkskin skin without --gpu)".to_string()
+                }
+                "use one sample (no MSAA)" => "use --msaa 1".to_string(),
+                other => other.replace("(NormalMode::Derivatives)", "(--normals derivatives)"),
+            };
+            plain.replacen(advice, &program, 1)
+        }
+        GpuError::Usage(_) => {
+            let text = match plain.strip_prefix("blend mode ") {
+                Some(rest) => format!("--blend {rest}"),
+                None => plain.to_string(),
+            };
+            text.replacen("(upload_blend first)", "(upload_blend)", 1)
+                .replacen("the MSAA sample count must be", "--msaa must be", 1)
+        }
+        _ => plain.to_string(),
+    }
 }

@@ -149,7 +149,7 @@ fn bind_and_up(out: &mut String, name: &str, clip: &Clip) {
         eprintln!(
             "warning: {name}: {}; if the figure lies down or looks wrong, give the other commands {}",
             doubts.join("; "),
-            vkskin::rig::figure_fixes(clip.suggested_bind_frame())
+            super::hint::figure_fixes(clip.suggested_bind_frame())
         );
     }
 }

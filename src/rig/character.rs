@@ -185,19 +185,19 @@ pub(crate) fn load_character(
                 let Some(m) = m else {
                     return Err(RigError::Character(CharacterError::invalid(
                         &crate::input::shown_path(s),
-                        "a BVH --skeleton needs the OBJ it rigs: give --mesh M.obj",
+                        "a BVH skeleton needs the OBJ mesh it rigs (RigOptions::mesh)",
                     )));
                 };
                 obj_on_bvh_skeleton(m, s, options)
             }
             _ => Err(RigError::Character(CharacterError::invalid(
                 &crate::input::shown_path(s),
-                "--skeleton takes a MakeHuman .mhskel or a .bvh",
+                "a skeleton is a MakeHuman .mhskel or a .bvh",
             ))),
         },
         (None, None) => Err(RigError::Character(CharacterError::invalid(
-            "--mesh",
-            "no character given",
+            "RigOptions",
+            "no character given: neither a mesh nor a skeleton",
         ))),
     }
 }

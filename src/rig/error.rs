@@ -2,6 +2,12 @@
 //! the file) and what it accepts but is worth telling ([`RigWarning`]). The library never
 //! prints: a program shows these.
 //!
+//! **No command-line flag in these texts.** An engine calling the library has no `--scale`
+//! to give, so each text states the problem in the library's words, naming the
+//! [`RigOptions`](super::RigOptions) field where that helps (`RigOptions::scale`). The
+//! program (`src/cli/hint.rs`), which knows which flag set which field, prints its own line
+//! with the flag; the variants carry the fields it needs to write that line.
+//!
 //! Read next: [`super::names`], how the messages shorten the names they quote.
 
 use std::fmt;
@@ -15,9 +21,15 @@ use crate::mesh::{mannequin, obj, MeshError};
 /// What making a [`Rig`](super::Rig) can fail with. One line each, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
-    /// Flags that do not go together (one that would be silently ignored).
-    #[error("{0}")]
-    Flags(String),
+    /// An option that does not go with the others and would be silently ignored: a
+    /// character's option without a character, or a placing option with one.
+    #[error("{}", ignored_text(*.option, .reason))]
+    Ignored {
+        /// The option given.
+        option: RigOption,
+        /// Why it does not apply.
+        reason: Ignored,
+    },
     /// A character that could not be read ([`crate::character`]).
     #[error("{0}")]
     Character(#[from] crate::character::CharacterError),
@@ -26,7 +38,10 @@ pub enum RigError {
     Retarget(#[from] crate::retarget::RetargetError),
     /// A scale (mesh units per BVH unit) outside 1e-6 to 1e6, where the scaled skeleton and its
     /// inverse bind matrices would not stay finite in `f32`.
-    #[error("--scale {}: must be 1e-6 to 1e6 (mesh units per BVH unit)", crate::input::compact_f32(*.0))]
+    #[error(
+        "a scale of {} (RigOptions::scale): must be 1e-6 to 1e6 mesh units per BVH unit",
+        crate::input::compact_f32(*.0)
+    )]
     Scale(f32),
     /// The skeleton cannot get a mannequin at this size, or is not finite in the mesh's frame.
     #[error("{file}: {message}")]
@@ -48,7 +63,8 @@ pub enum RigError {
     },
     /// A mannequin detail (triangles) outside what the mannequin makes.
     #[error(
-        "--detail {0}: the mannequin takes {MIN_DETAIL} to {max} triangles",
+        "a mannequin detail of {0} triangles (RigOptions::detail): the mannequin takes \
+         {MIN_DETAIL} to {max} triangles",
         max = mannequin::MAX_TRIANGLES
     )]
     Detail(usize),
@@ -56,7 +72,7 @@ pub enum RigError {
     #[error(transparent)]
     Bvh(#[from] BvhError),
     /// The bind pose asked for cannot be had (a frame past the clip's end, ...).
-    #[error("{file}: {message} (--bind-pose)")]
+    #[error("{file}: {message} (the bind pose asked for, RigOptions::bind_pose)")]
     BindPose {
         /// The clip's file.
         file: String,
@@ -71,7 +87,8 @@ pub enum RigError {
     },
     /// Too many joints for the mannequin ([`mannequin::MAX_JOINTS`]).
     #[error(
-        "{file}: {joints} joints; the mannequin is built for at most {max} (give a mesh with --mesh)",
+        "{file}: {joints} joints; the mannequin is built for at most {max} (give a mesh of its \
+         own)",
         max = mannequin::MAX_JOINTS
     )]
     TooManyJoints {
@@ -85,12 +102,13 @@ pub enum RigError {
     Mesh(#[from] MeshError),
     /// More `hide` patterns than [`obj::MAX_HIDE_PATTERNS`].
     #[error(
-        "--hide given {0} times; it takes at most {max} patterns (a trailing * matches many groups)",
+        "{0} hide patterns (RigOptions::hide); at most {max} are taken (a trailing * matches \
+         many groups)",
         max = obj::MAX_HIDE_PATTERNS
     )]
     TooManyHides(usize),
     /// `hide` matched every triangle.
-    #[error("{file}: --hide left no triangles")]
+    #[error("{file}: hiding the groups the hide patterns match left no triangles")]
     HideLeftNothing {
         /// The mesh's file, or `mannequin`.
         file: String,
@@ -105,7 +123,7 @@ pub enum RigError {
         source: MeshError,
     },
     /// The blended modes' vertex format cannot hold this rig (a joint index past `u16`).
-    #[error("{mesh}: --blend {mode}: {message}; use --blend rigid")]
+    #[error("{mesh}: the {mode} blend mode: {message}; use rigid skinning (BlendMode::Rigid)")]
     Blend {
         /// The mesh's file, or `mannequin`.
         mesh: String,
@@ -252,19 +270,7 @@ impl fmt::Display for RigWarning {
                     ratio_text(*ratio),
                     shared * 100.0
                 )?;
-                // A suggestion --scale would refuse is no help (a mesh 1e20 units tall).
-                if SCALES.contains(scale) {
-                    write!(
-                        f,
-                        "try --scale {scale:.4} (mesh units per BVH unit) and --offset X,Y,Z"
-                    )
-                } else {
-                    write!(
-                        f,
-                        "--scale would have to be {scale:.1e}, outside its 1e-6 to 1e6: check \
-                         the mesh's units"
-                    )
-                }
+                f.write_str(&size_fix(*scale))
             }
             RigWarning::HideMatchedNothing {
                 file,
@@ -273,7 +279,12 @@ impl fmt::Display for RigWarning {
                 groups,
             } => write!(
                 f,
-                "{file}: --hide {patterns} {} no group; the groups are: {groups}",
+                "{file}: the hide {} {patterns} {} no group; the groups are: {groups}",
+                if *count == 1 {
+                    "pattern"
+                } else {
+                    "patterns"
+                },
                 if *count == 1 { "matches" } else { "match" }
             ),
         }
@@ -285,7 +296,102 @@ impl fmt::Display for RigWarning {
 /// [`Clip::suggested_bind_frame`](crate::anim::Clip::suggested_bind_frame); a clip without frames has only the first).
 pub fn figure_fixes(frame: Option<usize>) -> String {
     match frame {
-        Some(f) => format!("--up y|z, or --bind-pose frame:{f} (bind in a frame where it stands)"),
-        None => "--up y|z".to_string(),
+        Some(f) => format!(
+            "the up axis to Y or Z (RigOptions::up), or the bind pose to frame {f}, where it \
+             stands (RigOptions::bind_pose)"
+        ),
+        None => "the up axis to Y or Z (RigOptions::up)".to_string(),
+    }
+}
+
+/// A [`RigWarning::SizeMismatch`]'s advice: the scale that makes the sizes agree, or, when
+/// that scale is outside what [`RigOptions::scale`](super::RigOptions::scale) takes (a mesh
+/// 1e20 units tall), the units to check.
+pub fn size_fix(scale: f32) -> String {
+    // A suggestion the options would refuse is no help.
+    if SCALES.contains(&scale) {
+        format!(
+            "try a scale of {scale:.4} mesh units per BVH unit (RigOptions::scale) and an offset \
+             (RigOptions::offset)"
+        )
+    } else {
+        format!(
+            "the scale (RigOptions::scale) would have to be {scale:.1e}, outside its 1e-6 to \
+             1e6: check the mesh's units"
+        )
+    }
+}
+
+/// An option of [`RigOptions`](super::RigOptions) that a [`RigError::Ignored`] names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RigOption {
+    /// `RigOptions::map`: a humanoid map of the character's bones.
+    Map,
+    /// `RigOptions::node`: the node of a glTF mesh.
+    Node,
+    /// `RigOptions::retarget` set to [`Retargeting::Off`](crate::retarget::Retargeting::Off).
+    RetargetOff,
+    /// `RigOptions::skeleton`: the skeleton an OBJ is rigged with.
+    Skeleton,
+    /// `RigOptions::up`: the clip's up axis.
+    Up,
+    /// `RigOptions::scale`, other than 1.
+    Scale,
+    /// `RigOptions::offset`, other than `Auto`.
+    Offset,
+    /// `RigOptions::bind`, other than `Auto`.
+    Bind,
+    /// `RigOptions::bind_pose`, other than `Auto`.
+    BindPose,
+}
+
+impl fmt::Display for RigOption {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            RigOption::Map => "a humanoid map (RigOptions::map)",
+            RigOption::Node => "a node (RigOptions::node)",
+            RigOption::RetargetOff => "retargeting off (RigOptions::retarget)",
+            RigOption::Skeleton => "a skeleton (RigOptions::skeleton)",
+            RigOption::Up => "an up axis (RigOptions::up)",
+            RigOption::Scale => "a scale (RigOptions::scale)",
+            RigOption::Offset => "an offset (RigOptions::offset)",
+            RigOption::Bind => "a binding (RigOptions::bind)",
+            RigOption::BindPose => "a bind pose (RigOptions::bind_pose)",
+        })
+    }
+}
+
+/// Why a [`RigError::Ignored`]'s option does not apply.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Ignored {
+    /// The option applies to a character of its own skeleton, and there is none.
+    NoCharacter,
+    /// A skeleton for a mesh that is a character with a skeleton of its own.
+    OwnSkeleton {
+        /// The character's file, shortened.
+        mesh: String,
+    },
+    /// A node for a mesh that is not glTF.
+    NotGltf,
+    /// A placing or binding option for a character of its own skeleton, which is drawn in
+    /// its own frame with its own weights.
+    OwnFrame,
+}
+
+fn ignored_text(option: RigOption, reason: &Ignored) -> String {
+    match reason {
+        Ignored::NoCharacter => format!(
+            "{option} applies to a character of its own skeleton (a glTF or MakeHuman mesh, or \
+             a skeleton given with the mesh): without one the mesh is made for the clip"
+        ),
+        Ignored::OwnSkeleton { mesh } => format!(
+            "{option} gives an OBJ its rig, but {mesh} is a character with a skeleton of its \
+             own: leave the skeleton out"
+        ),
+        Ignored::NotGltf => format!("{option} names a node of a glTF mesh (.glb or .gltf)"),
+        Ignored::OwnFrame => format!(
+            "{option} does not apply to a character with a skeleton of its own: it is drawn in \
+             its own frame with its own weights, and the clip is retargeted onto it"
+        ),
     }
 }

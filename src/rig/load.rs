@@ -136,7 +136,7 @@ impl Rig {
             return Err(RigError::Size {
                 file: name.to_string(),
                 message: format!(
-                    "joint \"{}\" is not finite in the mesh's frame at --scale {} (its \
+                    "joint \"{}\" is not finite in the mesh's frame at a scale of {} (its \
                      {} too large for 32-bit floats at this scale)",
                     shorten(&skeleton.joints[j].name),
                     options.scale,

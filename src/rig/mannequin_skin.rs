@@ -85,7 +85,7 @@ pub(crate) fn check_mannequin_size(
         return Err(RigError::Size {
             file: file.to_string(),
             message: format!(
-                "joint \"{}\" is not a finite point at --scale {scale} (its OFFSETs or channel \
+                "joint \"{}\" is not a finite point at a scale of {scale} (its OFFSETs or channel \
                  values are too large for 32-bit floats)",
                 shorten(&skeleton.joints[j].name)
             ),
@@ -96,11 +96,11 @@ pub(crate) fn check_mannequin_size(
     let (lo, hi) = obj::bounds(&points);
     let size = (hi - lo).max_element();
     if size == 0.0 {
-        // No --scale helps here: every OFFSET is zero.
+        // No scale helps here: every OFFSET is zero.
         return Err(RigError::Size {
             file: file.to_string(),
             message: "every joint and End Site lies at one point (all OFFSETs are zero): there \
-                      is no figure to build a mannequin around (give a mesh with --mesh)"
+                      is no figure to build a mannequin around (give a mesh of its own)"
                 .to_string(),
         });
     }
@@ -109,8 +109,8 @@ pub(crate) fn check_mannequin_size(
         return Err(RigError::Size {
             file: file.to_string(),
             message: format!(
-                "the skeleton is {size:e} mesh units across at --scale {scale}; the mannequin is \
-                 built for {:e} to {:e} (change --scale, or give a mesh with --mesh)",
+                "the skeleton is {size:e} mesh units across at a scale of {scale}; the mannequin is \
+                 built for {:e} to {:e} (change the scale, or give a mesh of its own)",
                 MANNEQUIN_SIZES.start(),
                 MANNEQUIN_SIZES.end()
             ),

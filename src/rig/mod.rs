@@ -64,7 +64,7 @@ mod parts;
 
 pub use bones::bone_lines;
 pub use bounds::ClipBounds;
-pub use error::{figure_fixes, RigError, RigWarning};
+pub use error::{figure_fixes, size_fix, Ignored, RigError, RigOption, RigWarning};
 // The benchmarks size their mannequins within it.
 #[cfg(feature = "bench")]
 pub(crate) use mannequin_skin::MIN_DETAIL;

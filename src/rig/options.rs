@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::error::RigError;
+use super::error::{Ignored, RigError, RigOption};
 use super::mannequin_skin::check_detail;
 use crate::anim::{BindPose, TranslationMode, UpAxis};
 use crate::mesh::bind::{Alignment, BindSource, Offset};
@@ -103,60 +103,53 @@ impl RigOptions {
     /// character, the placing and binding flags with one (a character carries its own frame
     /// and weights; the clip is retargeted onto it, not placed in it).
     fn check_character_flags(&self) -> Result<(), RigError> {
-        let refuse = |message: String| Err(RigError::Flags(message));
+        let refuse = |option: RigOption, reason: Ignored| Err(RigError::Ignored { option, reason });
         let mesh = self.mesh.as_deref();
         let mesh_is_character = mesh.is_some_and(crate::character::is_character_file);
         if !self.is_character() {
-            for (flag, given) in [
-                ("--map", self.map.is_some()),
-                ("--node", self.node.is_some()),
+            for (option, given) in [
+                (RigOption::Map, self.map.is_some()),
+                (RigOption::Node, self.node.is_some()),
                 (
-                    "--retarget off",
+                    RigOption::RetargetOff,
                     self.retarget == crate::retarget::Retargeting::Off,
                 ),
             ] {
                 if given {
-                    return refuse(format!(
-                        "{flag} applies to a character of its own skeleton (--mesh C.glb, \
-                         C.gltf or R.mhskel, or --skeleton): without one the mesh is made for \
-                         the clip"
-                    ));
+                    return refuse(option, Ignored::NoCharacter);
                 }
             }
             return Ok(());
         }
         if let (true, Some(_)) = (mesh_is_character, &self.skeleton) {
-            return refuse(format!(
-                "--skeleton gives an OBJ its rig, but {} is a character with a skeleton of its \
-                 own: leave --skeleton out",
-                crate::input::shown_path(mesh.unwrap_or(Path::new("")))
-            ));
+            return refuse(
+                RigOption::Skeleton,
+                Ignored::OwnSkeleton {
+                    mesh: crate::input::shown_path(mesh.unwrap_or(Path::new(""))),
+                },
+            );
         }
         let gltf = mesh.and_then(crate::character::extension);
         if self.node.is_some() && !matches!(gltf.as_deref(), Some("glb" | "gltf")) {
-            return refuse("--node names a node of a glTF mesh (--mesh C.glb or C.gltf)".into());
+            return refuse(RigOption::Node, Ignored::NotGltf);
         }
-        // An OBJ with a BVH skeleton is placed as an OBJ is (`--up`, `--scale`, `--offset`,
-        // `--bind`); every other character is its own frame and weights.
+        // An OBJ with a BVH skeleton is placed as an OBJ is (`up`, `scale`, `offset`, `bind`);
+        // every other character is its own frame and weights.
         let bvh_skeleton = self
             .skeleton
             .as_deref()
             .and_then(crate::character::extension)
             .is_some_and(|e| e == "bvh");
         if !bvh_skeleton {
-            for (flag, given) in [
-                ("--up", self.up.is_some()),
-                ("--scale", self.scale != 1.0),
-                ("--offset", self.offset != Offset::Auto),
-                ("--bind", self.bind != BindSource::Auto),
-                ("--bind-pose", self.bind_pose != BindPose::Auto),
+            for (option, given) in [
+                (RigOption::Up, self.up.is_some()),
+                (RigOption::Scale, self.scale != 1.0),
+                (RigOption::Offset, self.offset != Offset::Auto),
+                (RigOption::Bind, self.bind != BindSource::Auto),
+                (RigOption::BindPose, self.bind_pose != BindPose::Auto),
             ] {
                 if given {
-                    return refuse(format!(
-                        "{flag} does not apply to a character with a skeleton of its own: it is \
-                         drawn in its own frame with its own weights, and the clip is \
-                         retargeted onto it"
-                    ));
+                    return refuse(option, Ignored::OwnFrame);
                 }
             }
         }

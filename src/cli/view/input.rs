@@ -151,7 +151,9 @@ impl App {
                         match run.renderer.set_blend(next) {
                             Ok(()) => self.blend = next,
                             // Not a reason to stop viewing: say so and stay in this mode.
-                            Err(e) => eprintln!("warning: {e}"),
+                            Err(e) => {
+                                eprintln!("warning: {}", crate::cli::hint::message(&e))
+                            }
                         }
                     }
                 }

@@ -66,7 +66,10 @@ impl App {
             };
             match uploaded {
                 Err(e) if self.blend != BlendMode::Rigid => return Err(e),
-                Err(e) => eprintln!("warning: {e}; the viewer stays rigid (M cannot switch)"),
+                Err(e) => eprintln!(
+                    "warning: {}; the viewer stays rigid (M cannot switch)",
+                    crate::cli::hint::message(&*e)
+                ),
                 Ok(()) => {}
             }
             renderer.set_blend(self.blend)?;
