@@ -387,7 +387,8 @@ fn a_star_rest_pose_clip_gets_a_standing_mannequin_with_head_and_legs() {
         star_guessed
             .warnings()
             .iter()
-            .any(|w| w.to_string().contains("--up")),
+            // The library names the option's field; the program prints `--up` (cli_warnings).
+            .any(|w| w.to_string().contains("RigOptions::up")),
         "{:?}",
         star_guessed.warnings()
     );
@@ -1045,7 +1046,7 @@ fn warnings_about_a_doubtful_figure_name_a_bind_frame() {
         "{err}"
     );
     assert_eq!(star.suggested_bind_frame(), Some(0));
-    // The library's warning says the same.
+    // The library's warning says the same, in its own words (the option's field, no flag).
     use vkskin::rig::{Rig, RigOptions};
     let rig = Rig::from_clip(
         star,
@@ -1058,7 +1059,9 @@ fn warnings_about_a_doubtful_figure_name_a_bind_frame() {
     .unwrap();
     let texts: Vec<String> = rig.warnings().iter().map(|w| w.to_string()).collect();
     assert!(
-        texts.iter().any(|w| w.contains("--bind-pose frame:0")),
+        texts
+            .iter()
+            .any(|w| w.contains("the bind pose to frame 0") && !w.contains("--")),
         "{texts:?}"
     );
     // A lone chain (no figure at rest nor in its one frame): `info` names frame 0 too.

@@ -631,6 +631,50 @@ fn flags_that_do_not_apply_are_refused() {
     }
 }
 
+/// The library's refusals name no flag (an engine calling it has none); the program prints its
+/// own line with the flag (`src/cli/hint.rs`). Pinned whole, as the program prints them.
+#[test]
+fn the_refusals_of_options_are_printed_with_their_flags() {
+    let dir = scratch("hinted");
+    write(&dir, "map.json", r#"{"LeftArm": "mixamorig:LeftArm"}"#);
+    write(&dir, "rig.txt", "not a skeleton");
+    for (extra, line) in [
+        (
+            vec!["--mesh", "apose.glb", "--scale", "2"],
+            "--scale does not apply to a character with a skeleton of its own: it is drawn in \
+             its own frame with its own weights, and the clip is retargeted onto it",
+        ),
+        (
+            vec!["--mesh", "apose.glb", "--skeleton", "walk.bvh"],
+            "--skeleton gives an OBJ its rig, but apose.glb is a character with a skeleton of \
+             its own: leave --skeleton out",
+        ),
+        (
+            vec!["--map", "map.json"],
+            "--map applies to a character of its own skeleton (--mesh C.glb, C.gltf or \
+             R.mhskel, or --skeleton): without one the mesh is made for the clip",
+        ),
+        (
+            vec!["--skeleton", "rig.txt"],
+            "rig.txt: --skeleton takes a MakeHuman .mhskel or a .bvh",
+        ),
+        (
+            vec!["--skeleton", "walk.bvh"],
+            "walk.bvh: a BVH --skeleton needs the OBJ it rigs: give --mesh M.obj",
+        ),
+        (
+            vec!["--scale", "0"],
+            "--scale 0: must be 1e-6 to 1e6 (mesh units per BVH unit)",
+        ),
+    ] {
+        let mut args = vec!["skin", "walk.bvh", "--frame", "1"];
+        args.extend_from_slice(&extra);
+        args.extend_from_slice(&["-o", "posed.obj"]);
+        let err = refused(&dir, &args, "--", "posed.obj");
+        assert_eq!(err, format!("vkskin: {line}"), "{extra:?}");
+    }
+}
+
 /// A map's mistakes are the map's: a joint given twice is refused, and a pair that takes a
 /// required bone away names the map file, not only the skeleton left without it.
 #[test]

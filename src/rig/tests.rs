@@ -191,7 +191,9 @@ fn rig_texts_name_no_command_line_flag() {
             .expect_err("a size the mannequin refuses")
     };
     let rig_err = |options: RigOptions| {
-        Rig::from_clip(demo_clip(), "walk.bvh", &options).expect_err("options it refuses")
+        Rig::from_clip(demo_clip(), "walk.bvh", &options)
+            .err()
+            .expect("options it refuses")
     };
     let character = |skeleton: Option<&str>| {
         super::character::load_character(&RigOptions {
