@@ -501,6 +501,36 @@ fn no_vulkan_driver_is_one_sentence_pointing_to_deps_sh() {
     }
 }
 
+/// The library's `DeviceNotFound` lists the devices in its own words; the program's line names
+/// its `devices` command instead (`src/cli/hint.rs`). Refused before anything is drawn.
+#[test]
+fn a_device_that_is_not_there_points_to_vkskin_devices() {
+    let dir = scratch("no-such-device");
+    let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args([
+            "render",
+            "examples/walk.bvh",
+            "--device",
+            "no-such-gpu",
+            "-o",
+        ])
+        .arg(dir.join("unused.png"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("VKSKIN_LOG", "warn")
+        .output()
+        .expect("run vkskin");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with(
+            "vkskin: no Vulkan device matches `no-such-gpu`; `vkskin devices` lists them: 0: "
+        ),
+        "{err}"
+    );
+    assert!(!dir.join("unused.png").exists());
+}
+
 /// A small crowd (16 members, a fixed seed, half a second in): its layout, headings, clip times,
 /// levels of detail and the ground match the golden. The pose of each member is checked against
 /// the CPU in tests/gpu_crowd.rs; this pins the whole picture.

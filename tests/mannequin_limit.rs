@@ -65,6 +65,7 @@ fn a_skeleton_over_the_limit_gets_no_mannequin_but_one_line_naming_mesh() {
     assert!(err.contains(bvh_name), "{err}");
     assert!(err.contains(&format!("{n} joints")), "{err}");
     assert!(err.contains("10000") && err.contains("--mesh"), "{err}");
+    assert!(err.trim_end().ends_with("(give a mesh with --mesh)"), "{err}");
     assert!(!obj.exists(), "nothing is written");
 
     // bind, skin and render build the mannequin through the rig: the same line.
@@ -133,7 +134,8 @@ fn the_limit_is_at_max_joints_exactly() {
         .to_string();
     assert_eq!(
         err,
-        "over.bvh: 10001 joints; the mannequin is built for at most 10000 (give a mesh with --mesh)"
+        // The library's words; the program says `--mesh` (the test above).
+        "over.bvh: 10001 joints; the mannequin is built for at most 10000 (give a mesh of its own)"
     );
 }
 

@@ -409,3 +409,146 @@ fn gpu(e: &GpuError, plain: &str) -> String {
         _ => plain.to_string(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The program's lines for library errors that name no flag: the flag comes back, and the
+    //! rest of the library's text stays.
+
+    use super::*;
+
+    #[test]
+    fn gpu_errors_get_the_programs_flags() {
+        let missing = |feature, advice| GpuError::MissingFeature {
+            device: "llvmpipe".to_string(),
+            feature,
+            advice,
+        };
+        let cases = [
+            (
+                missing(
+                    "geometryShader",
+                    "use the derivative-normal path (NormalMode::Derivatives)",
+                ),
+                "device `llvmpipe` lacks geometryShader: use the derivative-normal path \
+                 (--normals derivatives)",
+            ),
+            (
+                missing(
+                    "transformFeedback (VK_EXT_transform_feedback)",
+                    "compare with the CPU reference (mesh::cpu_skin) instead",
+                ),
+                "device `llvmpipe` lacks transformFeedback (VK_EXT_transform_feedback): compare \
+                 the CPU reference (vkskin skin without --gpu)",
+            ),
+            (
+                missing(
+                    "4× multisampling of colour and depth",
+                    "use one sample (no MSAA)",
+                ),
+                "device `llvmpipe` lacks 4× multisampling of colour and depth: use --msaa 1",
+            ),
+            (
+                GpuError::Usage(
+                    "blend mode linear: the mesh has no blended vertices (upload_blend first)"
+                        .to_string(),
+                ),
+                "--blend linear: the mesh has no blended vertices (upload_blend)",
+            ),
+            (
+                GpuError::Usage("the MSAA sample count must be 1 or 4, not 2".to_string()),
+                "--msaa must be 1 or 4, not 2",
+            ),
+            (
+                GpuError::TooManyJoints {
+                    joints: 9,
+                    bytes: 576,
+                    max_joints: 8,
+                    max_bytes: 512,
+                    device: "tiny".to_string(),
+                },
+                "9 joints need 576 bytes of joint matrices, but `tiny` allows storage buffers of \
+                 at most 512 bytes (8 joints); use a skeleton with fewer joints or another \
+                 device (--device)",
+            ),
+        ];
+        for (e, line) in cases {
+            assert!(!e.to_string().contains("--"), "{e}");
+            assert_eq!(message(&e), line);
+        }
+    }
+
+    #[test]
+    fn rig_errors_and_warnings_get_the_programs_flags() {
+        let cases = [
+            (RigError::Detail(10), "--detail 10: the mannequin takes 64 to 4000000 triangles"),
+            (
+                RigError::TooManyHides(1001),
+                "--hide given 1001 times; it takes at most 1000 patterns (a trailing * matches \
+                 many groups)",
+            ),
+            (
+                RigError::HideLeftNothing {
+                    file: "m.obj".to_string(),
+                },
+                "m.obj: --hide left no triangles",
+            ),
+            (
+                RigError::BindPose {
+                    file: "walk.bvh".to_string(),
+                    message: "frame 99 is past the clip's 10 frames".to_string(),
+                },
+                "walk.bvh: frame 99 is past the clip's 10 frames (--bind-pose)",
+            ),
+            (
+                RigError::Ignored {
+                    option: RigOption::Node,
+                    reason: Ignored::NotGltf,
+                },
+                "--node names a node of a glTF mesh (--mesh C.glb or C.gltf)",
+            ),
+            (
+                RigError::Size {
+                    file: "walk.bvh".to_string(),
+                    message: "the skeleton is 1e20 mesh units across at a scale of 2; the \
+                              mannequin is built for 1e-12 to 1e12 (change the scale, or give a \
+                              mesh of its own)"
+                        .to_string(),
+                },
+                "walk.bvh: the skeleton is 1e20 mesh units across at --scale 2; the mannequin is \
+                 built for 1e-12 to 1e12 (change --scale, or give a mesh with --mesh)",
+            ),
+        ];
+        for (e, line) in cases {
+            assert!(!e.to_string().contains("--"), "{e}");
+            assert_eq!(message(&e), line);
+        }
+        let w = RigWarning::UpUnsure {
+            file: "walk.bvh".to_string(),
+            up: "+Y".to_string(),
+            doubt: "a flat figure".to_string(),
+            frame: Some(7),
+        };
+        assert_eq!(
+            warning(&w),
+            "walk.bvh: the up axis was guessed as +Y, but not with confidence (a flat figure); \
+             if the figure lies down, set --up y|z, or --bind-pose frame:7 (bind in a frame \
+             where it stands)"
+        );
+        let w = RigWarning::SizeMismatch {
+            mesh: "m.obj".to_string(),
+            ratio: 1e20,
+            shared: 0.0,
+            scale: 1e20,
+            empty_joints: 5,
+            joints: 20,
+        };
+        assert!(
+            warning(&w).ends_with(
+                "--scale would have to be 1.0e20, outside its 1e-6 to 1e6: check the mesh's units"
+            ),
+            "{}",
+            warning(&w)
+        );
+    }
+}
