@@ -65,7 +65,10 @@ fn a_skeleton_over_the_limit_gets_no_mannequin_but_one_line_naming_mesh() {
     assert!(err.contains(bvh_name), "{err}");
     assert!(err.contains(&format!("{n} joints")), "{err}");
     assert!(err.contains("10000") && err.contains("--mesh"), "{err}");
-    assert!(err.trim_end().ends_with("(give a mesh with --mesh)"), "{err}");
+    assert!(
+        err.trim_end().ends_with("(give a mesh with --mesh)"),
+        "{err}"
+    );
     assert!(!obj.exists(), "nothing is written");
 
     // bind, skin and render build the mannequin through the rig: the same line.

@@ -287,11 +287,9 @@ fn rig(e: &RigError, plain: &str) -> String {
             1,
         ),
         RigError::BindPose { file, message } => format!("{file}: {message} (--bind-pose)"),
-        RigError::TooManyJoints { .. } => plain.replacen(
-            "(give a mesh of its own)",
-            "(give a mesh with --mesh)",
-            1,
-        ),
+        RigError::TooManyJoints { .. } => {
+            plain.replacen("(give a mesh of its own)", "(give a mesh with --mesh)", 1)
+        }
         RigError::TooManyHides(n) => format!(
             "--hide given {n} times; it takes at most {MAX_HIDE_PATTERNS} patterns (a trailing \
              * matches many groups)"
@@ -330,12 +328,9 @@ fn rig(e: &RigError, plain: &str) -> String {
 pub fn warning(w: &RigWarning) -> String {
     let plain = w.to_string();
     match w {
-        RigWarning::UpUnsure { frame, .. } | RigWarning::NotAFigure { frame, .. } => plain
-            .replacen(
-                &vkskin::rig::figure_fixes(*frame),
-                &figure_fixes(*frame),
-                1,
-            ),
+        RigWarning::UpUnsure { frame, .. } | RigWarning::NotAFigure { frame, .. } => {
+            plain.replacen(&vkskin::rig::figure_fixes(*frame), &figure_fixes(*frame), 1)
+        }
         RigWarning::SizeMismatch { scale, .. } => {
             let library = vkskin::rig::size_fix(*scale);
             // The library suggests a scale only where its options would take it.
@@ -378,11 +373,9 @@ pub fn figure_fixes(frame: Option<usize>) -> String {
 /// `mesh::cpu_skin`); the program names its commands and flags.
 fn gpu(e: &GpuError, plain: &str) -> String {
     match e {
-        GpuError::DeviceNotFound { .. } => plain.replacen(
-            "; the devices are: ",
-            "; `vkskin devices` lists them: ",
-            1,
-        ),
+        GpuError::DeviceNotFound { .. } => {
+            plain.replacen("; the devices are: ", "; `vkskin devices` lists them: ", 1)
+        }
         GpuError::TooManyJoints { .. } => plain.replacen(
             "or a device with a larger maxStorageBufferRange",
             "or another device (--device)",
@@ -481,7 +474,10 @@ mod tests {
     #[test]
     fn rig_errors_and_warnings_get_the_programs_flags() {
         let cases = [
-            (RigError::Detail(10), "--detail 10: the mannequin takes 64 to 4000000 triangles"),
+            (
+                RigError::Detail(10),
+                "--detail 10: the mannequin takes 64 to 4000000 triangles",
+            ),
             (
                 RigError::TooManyHides(1001),
                 "--hide given 1001 times; it takes at most 1000 patterns (a trailing * matches \

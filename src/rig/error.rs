@@ -280,11 +280,7 @@ impl fmt::Display for RigWarning {
             } => write!(
                 f,
                 "{file}: the hide {} {patterns} {} no group; the groups are: {groups}",
-                if *count == 1 {
-                    "pattern"
-                } else {
-                    "patterns"
-                },
+                if *count == 1 { "pattern" } else { "patterns" },
                 if *count == 1 { "matches" } else { "match" }
             ),
         }
