@@ -13,7 +13,10 @@
 //! takes the whole line as the library prints it, walks the chain of sources, and for each error
 //! it has a hint for, replaces that error's own text, where it appears in the line, with the
 //! program's version of it. Errors without a hint, and wrappers the program does not know, pass
-//! through unchanged.
+//! through unchanged. The rig's errors ([`RigError`]) carry the fields of their text, so their
+//! lines are written whole here; its warnings go through [`warning`] the same way; the GPU
+//! half's ([`GpuError`]) name the library's API (`NormalMode::Derivatives`), which becomes the
+//! flag (`--normals derivatives`).
 
 use std::error::Error as StdError;
 
@@ -49,9 +52,29 @@ pub fn message(e: &(dyn StdError + 'static)) -> String {
                 line = line.replacen(&plain, &hinted, 1);
             }
         }
-        next = err.source();
+        next = transparent(err).or_else(|| err.source());
     }
     line
+}
+
+/// The error inside a wrapper that is `#[error(transparent)]`: its text is the inner error's,
+/// and its `source()` is the inner error's source, which would skip the inner error itself
+/// (a `RigError::Scale` inside an `ExportError::Rig` would keep the library's words).
+fn transparent<'a>(e: &'a (dyn StdError + 'static)) -> Option<&'a (dyn StdError + 'static)> {
+    if let Some(ExportError::Rig(inner)) = e.downcast_ref::<ExportError>() {
+        return Some(inner);
+    }
+    #[cfg(feature = "bench")]
+    match e.downcast_ref::<vkskin::bench::Error>() {
+        Some(vkskin::bench::Error::Rig(inner)) => return Some(inner),
+        Some(vkskin::bench::Error::Gpu(inner)) => return Some(inner),
+        _ => {}
+    }
+    match e.downcast_ref::<RigError>() {
+        Some(RigError::Bvh(inner)) => Some(inner),
+        Some(RigError::Mesh(inner)) => Some(inner),
+        _ => None,
+    }
 }
 
 /// The error's own text and the program's version of it, for the errors the program has words
@@ -519,6 +542,11 @@ mod tests {
             assert!(!e.to_string().contains("--"), "{e}");
             assert_eq!(message(&e), line);
         }
+        // Inside a transparent wrapper (its `source()` skips the rig's error) the same line.
+        let wrapped = ExportError::Rig(RigError::HideLeftNothing {
+            file: "m.obj".to_string(),
+        });
+        assert_eq!(message(&wrapped), "m.obj: --hide left no triangles");
         let w = RigWarning::UpUnsure {
             file: "walk.bvh".to_string(),
             up: "+Y".to_string(),
