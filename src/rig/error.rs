@@ -158,8 +158,8 @@ pub enum RigWarning {
         /// Bones that are not joints (ignored).
         count: usize,
     },
-    /// The up axis was guessed without confidence (in the bind pose); `--up` sets it, or a
-    /// bind pose where the figure stands.
+    /// The up axis was guessed without confidence (in the bind pose); `RigOptions::up` sets
+    /// it, or a bind pose where the figure stands.
     UpUnsure {
         /// The clip's file.
         file: String,
@@ -171,7 +171,7 @@ pub enum RigWarning {
         /// ([`Clip::suggested_bind_frame`](crate::anim::Clip::suggested_bind_frame)).
         frame: Option<usize>,
     },
-    /// The bind pose is no plausible figure: asked for, or the rest pose `--bind-pose auto`
+    /// The bind pose is no plausible figure: asked for, or the rest pose `BindPose::Auto`
     /// kept because no frame it tried was one either.
     NotAFigure {
         /// The clip's file.
