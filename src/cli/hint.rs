@@ -421,6 +421,13 @@ fn gpu(e: &GpuError, plain: &str) -> String {
             };
             text.replacen("(upload_blend first)", "(upload_blend)", 1)
                 .replacen("the MSAA sample count must be", "--msaa must be", 1)
+                // The crowd's baked path too long for one buffer, in `CrowdError`'s words
+                // (src/gpu/crowd.rs still names the flag itself; then this changes nothing).
+                .replacen(
+                    "or draw the crowd by its palettes",
+                    "or use --crowd-path palettes",
+                    1,
+                )
         }
         _ => plain.to_string(),
     }
