@@ -13,7 +13,10 @@
 //! takes the whole line as the library prints it, walks the chain of sources, and for each error
 //! it has a hint for, replaces that error's own text, where it appears in the line, with the
 //! program's version of it. Errors without a hint, and wrappers the program does not know, pass
-//! through unchanged.
+//! through unchanged. The rig's errors ([`RigError`]) carry the fields of their text, so their
+//! lines are written whole here; its warnings go through [`warning`] the same way; the GPU
+//! half's ([`GpuError`]) name the library's API (`NormalMode::Derivatives`), which becomes the
+//! flag (`--normals derivatives`).
 
 use std::error::Error as StdError;
 
@@ -21,9 +24,12 @@ use vkskin::anim::bvh::BvhError;
 use vkskin::character::CharacterError;
 use vkskin::crowd::{CrowdError, MAX_MEMBERS};
 use vkskin::export::gltf::ExportError;
-use vkskin::input::{Foreign, InputError, InputErrorKind, GLTF_NEXT_STEP};
+use vkskin::gpu::Error as GpuError;
+use vkskin::input::{compact_f32, Foreign, InputError, InputErrorKind, GLTF_NEXT_STEP};
 use vkskin::mesh::heat::HeatError;
+use vkskin::mesh::obj::MAX_HIDE_PATTERNS;
 use vkskin::retarget::RetargetError;
+use vkskin::rig::{Ignored, RigError, RigOption, RigWarning};
 
 /// The next step for a glTF file given where a clip or an OBJ was expected, in the program's
 /// commands and flags (the library's [`GLTF_NEXT_STEP`] says it in library terms).
@@ -46,9 +52,29 @@ pub fn message(e: &(dyn StdError + 'static)) -> String {
                 line = line.replacen(&plain, &hinted, 1);
             }
         }
-        next = err.source();
+        next = transparent(err).or_else(|| err.source());
     }
     line
+}
+
+/// The error inside a wrapper that is `#[error(transparent)]`: its text is the inner error's,
+/// and its `source()` is the inner error's source, which would skip the inner error itself
+/// (a `RigError::Scale` inside an `ExportError::Rig` would keep the library's words).
+fn transparent<'a>(e: &'a (dyn StdError + 'static)) -> Option<&'a (dyn StdError + 'static)> {
+    if let Some(ExportError::Rig(inner)) = e.downcast_ref::<ExportError>() {
+        return Some(inner);
+    }
+    #[cfg(feature = "bench")]
+    match e.downcast_ref::<vkskin::bench::Error>() {
+        Some(vkskin::bench::Error::Rig(inner)) => return Some(inner),
+        Some(vkskin::bench::Error::Gpu(inner)) => return Some(inner),
+        _ => {}
+    }
+    match e.downcast_ref::<RigError>() {
+        Some(RigError::Bvh(inner)) => Some(inner),
+        Some(RigError::Mesh(inner)) => Some(inner),
+        _ => None,
+    }
 }
 
 /// The error's own text and the program's version of it, for the errors the program has words
@@ -67,6 +93,10 @@ fn hint(e: &(dyn StdError + 'static)) -> Option<(String, String)> {
         character(e, &plain)
     } else if let Some(e) = e.downcast_ref::<ExportError>() {
         export(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<RigError>() {
+        rig(e, &plain)
+    } else if let Some(e) = e.downcast_ref::<GpuError>() {
+        gpu(e, &plain)
     } else if e.downcast_ref::<RetargetError>().is_some() {
         retarget(&plain)
     } else {
@@ -158,6 +188,21 @@ fn character(e: &CharacterError, plain: &str) -> String {
             choice,
             problem,
         } => format!("{file}: --animation {choice}: {problem}"),
+        // `load_character`'s refusals of a skeleton (`src/rig/character.rs`).
+        CharacterError::Invalid { .. } => [
+            (
+                "a BVH skeleton needs the OBJ mesh it rigs (RigOptions::mesh)",
+                "a BVH --skeleton needs the OBJ it rigs: give --mesh M.obj",
+            ),
+            (
+                "a skeleton is a MakeHuman .mhskel or a .bvh",
+                "--skeleton takes a MakeHuman .mhskel or a .bvh",
+            ),
+        ]
+        .iter()
+        .fold(plain.to_string(), |text, (from, to)| {
+            text.replacen(from, to, 1)
+        }),
         _ => plain.to_string(),
     }
 }
@@ -212,4 +257,329 @@ fn retarget(plain: &str) -> String {
     .fold(plain.to_string(), |text, (from, to)| {
         text.replacen(from, to, 1)
     })
+}
+
+/// The flag that sets each option a [`RigError::Ignored`] names.
+fn flag(option: RigOption) -> &'static str {
+    match option {
+        RigOption::Map => "--map",
+        RigOption::Node => "--node",
+        RigOption::RetargetOff => "--retarget off",
+        RigOption::Skeleton => "--skeleton",
+        RigOption::Up => "--up",
+        RigOption::Scale => "--scale",
+        RigOption::Offset => "--offset",
+        RigOption::Bind => "--bind",
+        RigOption::BindPose => "--bind-pose",
+    }
+}
+
+/// The rig's errors. Most variants carry every field of their text, so the program writes
+/// its line whole; the few that carry a free message (`Size`) get their phrases replaced.
+/// Every variant is listed, so that a new one is a decision here and not a flagless line.
+fn rig(e: &RigError, plain: &str) -> String {
+    match e {
+        RigError::Ignored { option, reason } => {
+            let flag = flag(*option);
+            match reason {
+                Ignored::NoCharacter => format!(
+                    "{flag} applies to a character of its own skeleton (--mesh C.glb, C.gltf or \
+                     R.mhskel, or --skeleton): without one the mesh is made for the clip"
+                ),
+                Ignored::OwnSkeleton { mesh } => format!(
+                    "{flag} gives an OBJ its rig, but {mesh} is a character with a skeleton of \
+                     its own: leave {flag} out"
+                ),
+                Ignored::NotGltf => {
+                    format!("{flag} names a node of a glTF mesh (--mesh C.glb or C.gltf)")
+                }
+                Ignored::OwnFrame => format!(
+                    "{flag} does not apply to a character with a skeleton of its own: it is \
+                     drawn in its own frame with its own weights, and the clip is retargeted \
+                     onto it"
+                ),
+            }
+        }
+        RigError::Scale(s) => format!(
+            "--scale {}: must be 1e-6 to 1e6 (mesh units per BVH unit)",
+            compact_f32(*s)
+        ),
+        RigError::Detail(n) => plain.replacen(
+            &format!("a mannequin detail of {n} triangles (RigOptions::detail)"),
+            &format!("--detail {n}"),
+            1,
+        ),
+        RigError::BindPose { file, message } => format!("{file}: {message} (--bind-pose)"),
+        RigError::TooManyJoints { .. } => {
+            plain.replacen("(give a mesh of its own)", "(give a mesh with --mesh)", 1)
+        }
+        RigError::TooManyHides(n) => format!(
+            "--hide given {n} times; it takes at most {MAX_HIDE_PATTERNS} patterns (a trailing \
+             * matches many groups)"
+        ),
+        RigError::HideLeftNothing { file } => format!("{file}: --hide left no triangles"),
+        RigError::Blend {
+            mesh,
+            mode,
+            message,
+        } => format!("{mesh}: --blend {mode}: {message}; use --blend rigid"),
+        RigError::Size { .. } => [
+            ("at a scale of ", "at --scale "),
+            (
+                "(change the scale, or give a mesh of its own)",
+                "(change --scale, or give a mesh with --mesh)",
+            ),
+            ("(give a mesh of its own)", "(give a mesh with --mesh)"),
+        ]
+        .iter()
+        .fold(plain.to_string(), |text, (from, to)| {
+            text.replacen(from, to, 1)
+        }),
+        // No flag in these: a file's problem, or a wrapper whose source has its own hint.
+        RigError::Character(_)
+        | RigError::Retarget(_)
+        | RigError::Pose { .. }
+        | RigError::Bvh(_)
+        | RigError::NoJoints { .. }
+        | RigError::Mesh(_)
+        | RigError::Bind { .. } => plain.to_string(),
+    }
+}
+
+/// A rig's warning as the program prints it (after `warning: `): the library's text with the
+/// flags put back in, as [`message`] does for errors.
+pub fn warning(w: &RigWarning) -> String {
+    let plain = w.to_string();
+    match w {
+        RigWarning::UpUnsure { frame, .. } | RigWarning::NotAFigure { frame, .. } => {
+            plain.replacen(&vkskin::rig::figure_fixes(*frame), &figure_fixes(*frame), 1)
+        }
+        RigWarning::SizeMismatch { scale, .. } => {
+            let library = vkskin::rig::size_fix(*scale);
+            // The library suggests a scale only where its options would take it.
+            let program = if library.starts_with("try ") {
+                format!("try --scale {scale:.4} (mesh units per BVH unit) and --offset X,Y,Z")
+            } else {
+                format!(
+                    "--scale would have to be {scale:.1e}, outside its 1e-6 to 1e6: check the \
+                     mesh's units"
+                )
+            };
+            plain.replacen(&library, &program, 1)
+        }
+        RigWarning::HideMatchedNothing {
+            file,
+            patterns,
+            count,
+            groups,
+        } => format!(
+            "{file}: --hide {patterns} {} no group; the groups are: {groups}",
+            if *count == 1 { "matches" } else { "match" }
+        ),
+        RigWarning::Character(_)
+        | RigWarning::Bvh(_)
+        | RigWarning::Unweighted { .. }
+        | RigWarning::UnknownBones { .. } => plain,
+    }
+}
+
+/// The two fixes for a figure that lies down or looks wrong, in flags: the up axis, and a bind
+/// pose where the figure stands (the library's [`vkskin::rig::figure_fixes`] in its words).
+pub fn figure_fixes(frame: Option<usize>) -> String {
+    match frame {
+        Some(f) => format!("--up y|z, or --bind-pose frame:{f} (bind in a frame where it stands)"),
+        None => "--up y|z".to_string(),
+    }
+}
+
+/// The GPU half's errors: the library names its own API (`NormalMode::Derivatives`,
+/// `mesh::cpu_skin`); the program names its commands and flags.
+fn gpu(e: &GpuError, plain: &str) -> String {
+    match e {
+        GpuError::DeviceNotFound { .. } => {
+            plain.replacen("; the devices are: ", "; `vkskin devices` lists them: ", 1)
+        }
+        GpuError::TooManyJoints { .. } => plain.replacen(
+            "or a device with a larger maxStorageBufferRange",
+            "or another device (--device)",
+            1,
+        ),
+        GpuError::MissingFeature { advice, .. } => {
+            let program = match *advice {
+                "compare with the CPU reference (mesh::cpu_skin) instead" => {
+                    "compare the CPU reference (vkskin skin without --gpu)".to_string()
+                }
+                "use one sample (no MSAA)" => "use --msaa 1".to_string(),
+                other => other.replace("(NormalMode::Derivatives)", "(--normals derivatives)"),
+            };
+            plain.replacen(advice, &program, 1)
+        }
+        GpuError::Usage(_) => {
+            let text = match plain.strip_prefix("blend mode ") {
+                Some(rest) => format!("--blend {rest}"),
+                None => plain.to_string(),
+            };
+            text.replacen("(upload_blend first)", "(upload_blend)", 1)
+                .replacen("the MSAA sample count must be", "--msaa must be", 1)
+                // The crowd's baked path too long for one buffer, in `CrowdError`'s words
+                // (src/gpu/crowd.rs still names the flag itself; then this changes nothing).
+                .replacen(
+                    "or draw the crowd by its palettes",
+                    "or use --crowd-path palettes",
+                    1,
+                )
+        }
+        _ => plain.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The program's lines for library errors that name no flag: the flag comes back, and the
+    //! rest of the library's text stays.
+
+    use super::*;
+
+    #[test]
+    fn gpu_errors_get_the_programs_flags() {
+        let missing = |feature, advice| GpuError::MissingFeature {
+            device: "llvmpipe".to_string(),
+            feature,
+            advice,
+        };
+        let cases = [
+            (
+                missing(
+                    "geometryShader",
+                    "use the derivative-normal path (NormalMode::Derivatives)",
+                ),
+                "device `llvmpipe` lacks geometryShader: use the derivative-normal path \
+                 (--normals derivatives)",
+            ),
+            (
+                missing(
+                    "transformFeedback (VK_EXT_transform_feedback)",
+                    "compare with the CPU reference (mesh::cpu_skin) instead",
+                ),
+                "device `llvmpipe` lacks transformFeedback (VK_EXT_transform_feedback): compare \
+                 the CPU reference (vkskin skin without --gpu)",
+            ),
+            (
+                missing(
+                    "4× multisampling of colour and depth",
+                    "use one sample (no MSAA)",
+                ),
+                "device `llvmpipe` lacks 4× multisampling of colour and depth: use --msaa 1",
+            ),
+            (
+                GpuError::Usage(
+                    "blend mode linear: the mesh has no blended vertices (upload_blend first)"
+                        .to_string(),
+                ),
+                "--blend linear: the mesh has no blended vertices (upload_blend)",
+            ),
+            (
+                GpuError::Usage("the MSAA sample count must be 1 or 4, not 2".to_string()),
+                "--msaa must be 1 or 4, not 2",
+            ),
+            (
+                GpuError::TooManyJoints {
+                    joints: 9,
+                    bytes: 576,
+                    max_joints: 8,
+                    max_bytes: 512,
+                    device: "tiny".to_string(),
+                },
+                "9 joints need 576 bytes of joint matrices, but `tiny` allows storage buffers of \
+                 at most 512 bytes (8 joints); use a skeleton with fewer joints or another \
+                 device (--device)",
+            ),
+        ];
+        for (e, line) in cases {
+            assert!(!e.to_string().contains("--"), "{e}");
+            assert_eq!(message(&e), line);
+        }
+    }
+
+    #[test]
+    fn rig_errors_and_warnings_get_the_programs_flags() {
+        let cases = [
+            (
+                RigError::Detail(10),
+                "--detail 10: the mannequin takes 64 to 4000000 triangles",
+            ),
+            (
+                RigError::TooManyHides(1001),
+                "--hide given 1001 times; it takes at most 1000 patterns (a trailing * matches \
+                 many groups)",
+            ),
+            (
+                RigError::HideLeftNothing {
+                    file: "m.obj".to_string(),
+                },
+                "m.obj: --hide left no triangles",
+            ),
+            (
+                RigError::BindPose {
+                    file: "walk.bvh".to_string(),
+                    message: "frame 99 is past the clip's 10 frames".to_string(),
+                },
+                "walk.bvh: frame 99 is past the clip's 10 frames (--bind-pose)",
+            ),
+            (
+                RigError::Ignored {
+                    option: RigOption::Node,
+                    reason: Ignored::NotGltf,
+                },
+                "--node names a node of a glTF mesh (--mesh C.glb or C.gltf)",
+            ),
+            (
+                RigError::Size {
+                    file: "walk.bvh".to_string(),
+                    message: "the skeleton is 1e20 mesh units across at a scale of 2; the \
+                              mannequin is built for 1e-12 to 1e12 (change the scale, or give a \
+                              mesh of its own)"
+                        .to_string(),
+                },
+                "walk.bvh: the skeleton is 1e20 mesh units across at --scale 2; the mannequin is \
+                 built for 1e-12 to 1e12 (change --scale, or give a mesh with --mesh)",
+            ),
+        ];
+        for (e, line) in cases {
+            assert!(!e.to_string().contains("--"), "{e}");
+            assert_eq!(message(&e), line);
+        }
+        // Inside a transparent wrapper (its `source()` skips the rig's error) the same line.
+        let wrapped = ExportError::Rig(RigError::HideLeftNothing {
+            file: "m.obj".to_string(),
+        });
+        assert_eq!(message(&wrapped), "m.obj: --hide left no triangles");
+        let w = RigWarning::UpUnsure {
+            file: "walk.bvh".to_string(),
+            up: "+Y".to_string(),
+            doubt: "a flat figure".to_string(),
+            frame: Some(7),
+        };
+        assert_eq!(
+            warning(&w),
+            "walk.bvh: the up axis was guessed as +Y, but not with confidence (a flat figure); \
+             if the figure lies down, set --up y|z, or --bind-pose frame:7 (bind in a frame \
+             where it stands)"
+        );
+        let w = RigWarning::SizeMismatch {
+            mesh: "m.obj".to_string(),
+            ratio: 1e20,
+            shared: 0.0,
+            scale: 1e20,
+            empty_joints: 5,
+            joints: 20,
+        };
+        assert!(
+            warning(&w).ends_with(
+                "--scale would have to be 1.0e20, outside its 1e-6 to 1e6: check the mesh's units"
+            ),
+            "{}",
+            warning(&w)
+        );
+    }
 }
