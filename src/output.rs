@@ -24,7 +24,7 @@
 //!
 //! A PNG sequence leaves a manifest, `.vkskin-sequence`, so that the next, shorter sequence
 //! into the same folder removes the older one's tail, and only frames vkskin provably wrote,
-//! never a user's own `frame_0051.png` ([`Target::remove_older_frames`]).
+//! never a user's own `frame_0051.png` ([`OutputPath::remove_older_frames`]).
 //!
 //! GIF frame delays are whole hundredths of a second, so 30 fps cannot be one constant delay
 //! (3.33 cs). Each frame gets the delay that keeps the running total closest to the true time
@@ -60,7 +60,7 @@ fn error(file: &Path, message: impl ToString) -> OutputError {
 
 /// What `-o` names.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Target {
+pub enum OutputPath {
     /// One PNG (`x.png`).
     Png(PathBuf),
     /// An animated GIF (`x.gif`).
@@ -69,22 +69,22 @@ pub enum Target {
     Folder(PathBuf),
 }
 
-impl Target {
+impl OutputPath {
     /// `x.png` → one PNG, `x.gif` → GIF, a path ending in `/`, an existing folder or a name
     /// without extension → a PNG sequence in that folder. Refused, in one line that says what
     /// to name instead: another extension, `-` (standard output, which gives no format) and
     /// something there without an extension that is no folder (`/dev/full`, a FIFO).
-    pub fn from_path(path: &Path) -> Result<Target, OutputError> {
+    pub fn from_path(path: &Path) -> Result<OutputPath, OutputError> {
         let text = path.to_string_lossy();
         if text.ends_with('/') || path.is_dir() {
-            return Ok(Target::Folder(path.to_path_buf()));
+            return Ok(OutputPath::Folder(path.to_path_buf()));
         }
         match path
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase())
         {
-            Some(e) if e == "png" => Ok(Target::Png(path.to_path_buf())),
-            Some(e) if e == "gif" => Ok(Target::Gif(path.to_path_buf())),
+            Some(e) if e == "png" => Ok(OutputPath::Png(path.to_path_buf())),
+            Some(e) if e == "gif" => Ok(OutputPath::Gif(path.to_path_buf())),
             // `-` is stdout for a text output ([`resolve`]); a picture's format cannot be
             // told from it (vkskin has no `--format`: the extension is the format).
             None if text == "-" => Err(error(
@@ -104,7 +104,7 @@ impl Target {
                  (a clip); for a device, a FIFO or stdout, use a symlink with the extension, \
                  such as out.png -> /dev/full or out.gif -> /dev/stdout",
             )),
-            None => Ok(Target::Folder(path.to_path_buf())),
+            None => Ok(OutputPath::Folder(path.to_path_buf())),
             Some(e) => Err(error(
                 path,
                 format!(
@@ -140,7 +140,7 @@ impl Target {
     /// written (a full disk: the frames are in place, but the next sequence would keep their
     /// tail). `written` 0 does nothing.
     pub fn remove_older_frames(&self, written: usize) -> Result<usize, OutputError> {
-        let Target::Folder(dir) = self else {
+        let OutputPath::Folder(dir) = self else {
             return Ok(0);
         };
         // No frame written is no sequence: the older one, manifest and all, stays as it is.
@@ -178,7 +178,7 @@ impl Target {
 
 crate::testing_pub! {
 /// The manifest a complete PNG sequence leaves in its folder: which frames vkskin wrote, so
-/// that the next sequence removes those and no one else's ([`Target::remove_older_frames`]).
+/// that the next sequence removes those and no one else's ([`OutputPath::remove_older_frames`]).
 ///
 /// A text file: a first line `vkskin-sequence 1`, a line `pattern frame_%04d.png`, a line
 /// `frames N`, then one line per frame that is a regular file, `NUMBER INODE SIZE SECONDS
@@ -334,8 +334,8 @@ const STAGING_NAME: &str = "vkskin-seq";
 /// [`target`](Staging::target) is then the target itself.
 ///
 /// ```no_run
-/// use vkskin::output::{ClipWriter, Staging, Target};
-/// let staging = Staging::begin(&Target::Folder("frames/".into()))?;
+/// use vkskin::output::{ClipWriter, Staging, OutputPath};
+/// let staging = Staging::begin(&OutputPath::Folder("frames/".into()))?;
 /// let mut clip = ClipWriter::create(staging.target(), 25.0, false)?;
 /// # let picture = image::RgbaImage::new(1, 1);
 /// clip.push(picture)?;
@@ -345,9 +345,9 @@ const STAGING_NAME: &str = "vkskin-seq";
 /// ```
 pub struct Staging {
     /// What `-o` named.
-    named: Target,
-    /// `Target::Folder` of the staging folder, or `named` again when nothing is staged.
-    staged: Target,
+    named: OutputPath,
+    /// `OutputPath::Folder` of the staging folder, or `named` again when nothing is staged.
+    staged: OutputPath,
     /// The staging folder and its slot in the signal handler's registry; `None` for a PNG
     /// or a GIF, and once committed or removed.
     folder: Option<(PathBuf, Option<usize>)>,
@@ -359,8 +359,8 @@ pub struct Staging {
 impl Staging {
     /// Starts the output of `target`: for a folder, creates it (if need be) and the staging
     /// folder inside it, and removes what a killed render left there (see [`Staging`]).
-    pub fn begin(target: &Target) -> Result<Staging, OutputError> {
-        let Target::Folder(dir) = target else {
+    pub fn begin(target: &OutputPath) -> Result<Staging, OutputError> {
+        let OutputPath::Folder(dir) = target else {
             return Ok(Staging {
                 named: target.clone(),
                 staged: target.clone(),
@@ -406,20 +406,20 @@ impl Staging {
         };
         Ok(Staging {
             named: target.clone(),
-            staged: Target::Folder(folder.clone()),
+            staged: OutputPath::Folder(folder.clone()),
             folder: Some((folder, slot)),
             made_dir,
         })
     }
 
     /// Where to write: the staging folder for a PNG sequence, else `-o`'s own target.
-    pub fn target(&self) -> &Target {
+    pub fn target(&self) -> &OutputPath {
         &self.staged
     }
 
     /// The sequence of `written` frames is complete and accepted: moves its frames from the
     /// staging folder into place, removes the staging folder, then the older sequence's tail
-    /// and writes the manifest ([`Target::remove_older_frames`]). Returns how many older
+    /// and writes the manifest ([`OutputPath::remove_older_frames`]). Returns how many older
     /// frames were removed; 0, and nothing done, for a PNG or a GIF. `written` 0 is no
     /// sequence: the staging folder goes and the older sequence stays as it is.
     ///
@@ -429,7 +429,7 @@ impl Staging {
         let Some((folder, slot)) = self.folder.take() else {
             return Ok(0);
         };
-        let Target::Folder(dir) = &self.named else {
+        let OutputPath::Folder(dir) = &self.named else {
             return Ok(0);
         };
         // Put back, so that an error below (or `written` 0) removes the staging folder.
@@ -483,7 +483,7 @@ impl Drop for Staging {
         // Removed before the handler forgets it, so that a signal meanwhile removes it too.
         let _ = std::fs::remove_dir_all(&folder);
         signal::unregister_folder(slot);
-        if let (true, Target::Folder(dir)) = (self.made_dir, &self.named) {
+        if let (true, OutputPath::Folder(dir)) = (self.made_dir, &self.named) {
             // Only if empty: nothing of ours is left in it, and nothing of anyone else's goes.
             let _ = std::fs::remove_dir(dir);
         }
@@ -1702,9 +1702,9 @@ pub enum ClipWriter {
 impl ClipWriter {
     /// Starts a GIF (looping forever when `looping`, else played once) or a PNG sequence.
     /// An older GIF at the path stays as it is until [`finish`](Self::finish) succeeds.
-    pub fn create(target: &Target, fps: f64, looping: bool) -> Result<ClipWriter, OutputError> {
+    pub fn create(target: &OutputPath, fps: f64, looping: bool) -> Result<ClipWriter, OutputError> {
         match target {
-            Target::Gif(path) => {
+            OutputPath::Gif(path) => {
                 let file = AtomicFile::create(path)?;
                 let gif = GifWriter::new(file, fps, looping).map_err(|e| error(path, e))?;
                 Ok(ClipWriter::Gif {
@@ -1712,7 +1712,7 @@ impl ClipWriter {
                     path: path.clone(),
                 })
             }
-            Target::Folder(dir) => {
+            OutputPath::Folder(dir) => {
                 std::fs::create_dir_all(dir)
                     .map_err(|e| error(dir, format!("cannot create the folder: {e}")))?;
                 Ok(ClipWriter::Folder {
@@ -1720,7 +1720,7 @@ impl ClipWriter {
                     written: 0,
                 })
             }
-            Target::Png(path) => Err(error(
+            OutputPath::Png(path) => Err(error(
                 path,
                 "a clip needs -o out.gif or a folder (ending in /), not one .png",
             )),
@@ -1748,7 +1748,7 @@ impl ClipWriter {
     ///
     /// A PNG sequence written into the folder of an older, longer one leaves that one's tail
     /// here (`frame_0051.png` ...): [`Staging::commit`] moves the new frames into place, then
-    /// [`Target::remove_older_frames`] removes that tail (only frames
+    /// [`OutputPath::remove_older_frames`] removes that tail (only frames
     /// the folder's manifest proves vkskin's) and records this sequence in the manifest, so
     /// that the next one can tell these frames from a user's. It is the
     /// caller's step, taken once the whole output is accepted (vkskin's `render` takes it after
@@ -1796,22 +1796,22 @@ mod tests {
     #[test]
     fn targets() {
         assert_eq!(
-            Target::from_path(Path::new("a.png")).unwrap(),
-            Target::Png("a.png".into())
+            OutputPath::from_path(Path::new("a.png")).unwrap(),
+            OutputPath::Png("a.png".into())
         );
         assert_eq!(
-            Target::from_path(Path::new("a.GIF")).unwrap(),
-            Target::Gif("a.GIF".into())
+            OutputPath::from_path(Path::new("a.GIF")).unwrap(),
+            OutputPath::Gif("a.GIF".into())
         );
         assert_eq!(
-            Target::from_path(Path::new("frames/")).unwrap(),
-            Target::Folder("frames/".into())
+            OutputPath::from_path(Path::new("frames/")).unwrap(),
+            OutputPath::Folder("frames/".into())
         );
         assert_eq!(
-            Target::from_path(Path::new("frames")).unwrap(),
-            Target::Folder("frames".into())
+            OutputPath::from_path(Path::new("frames")).unwrap(),
+            OutputPath::Folder("frames".into())
         );
-        assert!(Target::from_path(Path::new("a.jpg")).is_err());
+        assert!(OutputPath::from_path(Path::new("a.jpg")).is_err());
     }
 
     /// `-` is no picture target (it would have been a folder named `-`), and a name in an
@@ -1819,11 +1819,11 @@ mod tests {
     /// name would reach the terminal).
     #[test]
     fn dash_is_no_picture_target_and_error_names_are_escaped() {
-        let e = Target::from_path(Path::new("-"))
+        let e = OutputPath::from_path(Path::new("-"))
             .expect_err("no format")
             .to_string();
         assert!(e.starts_with("-: ") && e.contains("symlink"), "{e}");
-        let e = Target::from_path(Path::new("q\u{1b}x.j\u{7}g"))
+        let e = OutputPath::from_path(Path::new("q\u{1b}x.j\u{7}g"))
             .expect_err("jpg")
             .to_string();
         assert!(!e.chars().any(char::is_control), "{e:?}");

@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use image::{Rgba, RgbaImage};
-use vkskin::output::{self, AtomicFile, ClipWriter, GifWriter, Target};
+use vkskin::output::{self, AtomicFile, ClipWriter, GifWriter, OutputPath};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("output-{name}"));
@@ -146,7 +146,7 @@ fn a_gif_clip_appears_only_at_finish_and_reads_back() {
     let dir = scratch("gif");
     let path = dir.join("x.gif");
     std::fs::write(&path, "old").expect("old file");
-    let mut clip = ClipWriter::create(&Target::Gif(path.clone()), 25.0, true).expect("create");
+    let mut clip = ClipWriter::create(&OutputPath::Gif(path.clone()), 25.0, true).expect("create");
     for i in 0..3 {
         clip.push(picture(i * 80)).expect("push");
     }
@@ -166,7 +166,7 @@ fn a_gif_clip_with_no_picture_is_an_error_and_keeps_the_old_file() {
     let dir = scratch("gif-empty");
     let path = dir.join("x.gif");
     std::fs::write(&path, "old").expect("old file");
-    let clip = ClipWriter::create(&Target::Gif(path.clone()), 25.0, true).expect("create");
+    let clip = ClipWriter::create(&OutputPath::Gif(path.clone()), 25.0, true).expect("create");
     let e = clip.finish().expect_err("no picture");
     assert!(e.to_string().contains("no picture"), "{e}");
     assert_eq!(std::fs::read(&path).expect("read"), b"old");
@@ -178,7 +178,7 @@ fn a_png_folder_holds_only_complete_frames() {
     let dir = scratch("folder");
     let frames = dir.join("frames");
     let mut clip =
-        ClipWriter::create(&Target::Folder(frames.clone()), 25.0, false).expect("create");
+        ClipWriter::create(&OutputPath::Folder(frames.clone()), 25.0, false).expect("create");
     clip.push(picture(1)).expect("push");
     clip.push(picture(2)).expect("push");
     assert_eq!(common::names(&frames), ["frame_0001.png", "frame_0002.png"]);
@@ -564,7 +564,7 @@ fn a_name_of_255_bytes_is_written() {
 /// Staged, as `render` writes it ([`output::Staging`]): the callers' exact listings of the
 /// folder afterwards also show that no staging folder is left.
 fn complete_sequence(frames: &Path, count: u8, shade: u8) -> usize {
-    let target = Target::Folder(frames.to_path_buf());
+    let target = OutputPath::Folder(frames.to_path_buf());
     let staging = output::Staging::begin(&target).expect("stage");
     let mut clip = ClipWriter::create(staging.target(), 25.0, false).expect("create");
     for i in 0..count {
@@ -597,8 +597,8 @@ fn a_staged_sequence_appears_only_at_commit_and_a_dropped_one_leaves_the_older_w
     assert_eq!(complete_sequence(&frames, 8, 0), 0);
     let before = contents(&frames);
     {
-        let staging = output::Staging::begin(&Target::Folder(frames.clone())).expect("stage");
-        let Target::Folder(stage) = staging.target().clone() else {
+        let staging = output::Staging::begin(&OutputPath::Folder(frames.clone())).expect("stage");
+        let OutputPath::Folder(stage) = staging.target().clone() else {
             panic!("a folder is staged in a folder");
         };
         assert_eq!(stage.parent(), Some(frames.as_path()));
@@ -621,13 +621,13 @@ fn a_staged_sequence_appears_only_at_commit_and_a_dropped_one_leaves_the_older_w
         // Dropped without commit.
     }
     assert_eq!(contents(&frames), before);
-    let staging = output::Staging::begin(&Target::Folder(frames.clone())).expect("stage");
+    let staging = output::Staging::begin(&OutputPath::Folder(frames.clone())).expect("stage");
     assert_eq!(staging.commit(0).expect("no sequence"), 0);
     assert_eq!(contents(&frames), before);
 
     // A folder that did not exist, made for a sequence that fails, goes again.
     let new = frames.join("new");
-    drop(output::Staging::begin(&Target::Folder(new.clone())).expect("stage"));
+    drop(output::Staging::begin(&OutputPath::Folder(new.clone())).expect("stage"));
     assert!(!new.exists());
 }
 
@@ -640,7 +640,7 @@ fn a_folder_under_a_frames_name_stops_the_commit_before_anything_moves() {
     std::fs::remove_file(frames.join("frame_0003.png")).expect("remove");
     std::fs::create_dir(frames.join("frame_0003.png")).expect("a folder in the way");
     let before = common::files(&frames);
-    let staging = output::Staging::begin(&Target::Folder(frames.clone())).expect("stage");
+    let staging = output::Staging::begin(&OutputPath::Folder(frames.clone())).expect("stage");
     let mut clip = ClipWriter::create(staging.target(), 25.0, false).expect("create");
     for i in 0..5 {
         clip.push(picture(50 + i)).expect("push");
@@ -792,7 +792,7 @@ fn an_earlier_sequences_tail_goes_but_not_a_frame_the_user_replaced() {
     assert!(frames.join("frame_0005.png").exists());
     // Nothing more to remove, and nothing for a GIF or one PNG.
     assert_eq!(complete_sequence(&frames, 1, 50), 0);
-    let gif = Target::Gif(frames.join("x.gif"));
+    let gif = OutputPath::Gif(frames.join("x.gif"));
     assert_eq!(gif.remove_older_frames(1).expect("a gif"), 0);
 }
 
@@ -806,7 +806,7 @@ fn an_interrupted_sequence_removes_nothing_and_keeps_the_older_manifest() {
     let manifest = frames.join(output::SEQUENCE_MANIFEST);
     let before = std::fs::read(&manifest).expect("a manifest");
     {
-        let target = Target::Folder(frames.clone());
+        let target = OutputPath::Folder(frames.clone());
         let mut clip = ClipWriter::create(&target, 25.0, false).expect("create");
         clip.push(picture(200)).expect("push");
         clip.push(picture(201)).expect("push");
@@ -826,7 +826,7 @@ fn an_interrupted_sequence_removes_nothing_and_keeps_the_older_manifest() {
         picture(3)
     );
     // A sequence of no frame is none: nothing goes, the manifest stays.
-    let target = Target::Folder(frames.clone());
+    let target = OutputPath::Folder(frames.clone());
     assert_eq!(target.remove_older_frames(0).expect("nothing"), 0);
     assert_eq!(
         std::fs::read(&manifest).expect("the older manifest"),

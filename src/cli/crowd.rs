@@ -12,7 +12,7 @@ use vkskin::gpu::crowd::{upload_crowd, write_crowd, CrowdPath, CrowdScratch};
 use vkskin::gpu::{FrameStats, Renderer, Skinning};
 use vkskin::mesh::blend::BlendMode;
 use vkskin::options::Size;
-use vkskin::output::{self, ClipWriter, Target};
+use vkskin::output::{self, ClipWriter, OutputPath};
 use vkskin::rig::UP;
 
 use super::bind::load_rig;
@@ -164,7 +164,7 @@ fn draw(
     scene: &CrowdRig,
     renderer: &mut Renderer,
     times: &[f64],
-    target: &Target,
+    target: &OutputPath,
     camera: &Camera,
     ground: Option<Ground>,
 ) -> Result<usize, super::Error> {
@@ -188,7 +188,7 @@ fn draw(
         Ok(())
     };
 
-    if let Target::Png(path) = target {
+    if let OutputPath::Png(path) = target {
         let t = times.first().copied().unwrap_or(0.0);
         renderer.crowd_frame(
             |pass, slot| write_crowd(pass, slot, scene, t, &mut scratch),

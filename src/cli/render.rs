@@ -14,7 +14,7 @@ use vkskin::gpu::clip::{self, CameraRule, ClipError};
 use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
 use vkskin::mesh::blend::BlendMode;
 use vkskin::options::{Msaa, Size};
-use vkskin::output::{self, ClipWriter, Target};
+use vkskin::output::{self, ClipWriter, OutputPath};
 use vkskin::rig::{Rig, JOINT_MATRIX_BYTES, UP};
 
 use super::bind::{load_rig, RigArgs};
@@ -326,7 +326,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
 }
 
 /// Checks the arguments that need no file, and says where the pictures go.
-pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
+pub(super) fn output_kind(job: &Job) -> Result<OutputPath, super::Error> {
     if !(job.fps > 0.0 && job.fps <= 100.0) {
         return Err(format!("--fps {}: must be above 0 and at most 100", job.fps).into());
     }
@@ -348,11 +348,11 @@ pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
             .into());
         }
     }
-    let target = Target::from_path(&job.output)?;
-    if let Target::Png(path) | Target::Gif(path) = &target {
+    let target = OutputPath::from_path(&job.output)?;
+    if let OutputPath::Png(path) | OutputPath::Gif(path) = &target {
         super::check_output_file(path, "a .png or .gif file")?;
     }
-    if matches!(target, Target::Gif(_)) && job.fps > 50.0 {
+    if matches!(target, OutputPath::Gif(_)) && job.fps > 50.0 {
         return Err(format!(
             "--fps {}: browsers play GIF frames shorter than 2/100 s at 1/10 s, so a GIF above \
              50 fps would play slower than real time; use --fps 50 or less, or a PNG folder",
@@ -361,7 +361,7 @@ pub(super) fn output_kind(job: &Job) -> Result<Target, super::Error> {
         .into());
     }
     let is_clip = job.pictures.is_clip();
-    if is_clip == matches!(target, Target::Png(_)) {
+    if is_clip == matches!(target, OutputPath::Png(_)) {
         return Err(if is_clip {
             format!(
                 "{}: a clip (--all, --frames, --from) needs -o out.gif or a folder (ending in /)",
@@ -543,7 +543,7 @@ fn draw(
     rig: &Rig,
     renderer: &mut Renderer,
     times: &[f64],
-    target: &Target,
+    target: &OutputPath,
     cameras: &[Camera],
     ground: Option<Ground>,
 ) -> Result<usize, super::Error> {
@@ -552,7 +552,7 @@ fn draw(
     upload_blend(renderer, rig, super::blend_mode(job.blend, rig))?;
     renderer.set_ground(ground.as_ref())?;
 
-    if let Target::Png(path) = target {
+    if let OutputPath::Png(path) = target {
         let mut joints = Vec::new();
         match job.pictures {
             Pictures::Frame(f) => rig.palette_at_frame(f, &mut joints),
