@@ -9,7 +9,7 @@
 //!
 //! **Where the port is.** Most of this file is the Vulkan any engine already has (instance,
 //! device, images, barriers, teardown). The skinning itself is four places: the palette's
-//! binding in the host's own set layout (`Host::make_objects`, at the `POI`), the vertex input
+//! binding in the host's own set layout (`Host::make_objects`), the vertex input
 //! from `SkinInputs::attributes` (`Host::pipeline`), the one-time upload of
 //! `SkinInputs::vertex_bytes` (`Host::upload`), and per frame one write of
 //! `SkinPalette::bytes` before the draw (`Host::draw`); the vertex shader is
@@ -596,7 +596,7 @@ impl Host {
                 let info = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
                 self.fences.push(d.create_fence(&info, None)?);
             }
-            // the host's own layout: skinning.glsl's palette wherever the host wants it,
+            // The port, 1 of 4: the host's own layout, skinning.glsl's palette wherever the host wants it,
             // here set 1 binding 2 (VKSKIN_PALETTE_SET / VKSKIN_PALETTE_BINDING in the shader).
             let camera = [vk::DescriptorSetLayoutBinding::default()
                 .binding(0)
