@@ -596,8 +596,8 @@ impl Host {
                 let info = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
                 self.fences.push(d.create_fence(&info, None)?);
             }
-            // The port, 1 of 4: the host's own layout, skinning.glsl's palette wherever the host wants it,
-            // here set 1 binding 2 (VKSKIN_PALETTE_SET / VKSKIN_PALETTE_BINDING in the shader).
+            // The port, 1 of 4: the host's own layout, skinning.glsl's palette wherever the
+            // host wants it, here set 1 binding 2 (VKSKIN_PALETTE_SET / _BINDING in the shader).
             let camera = [vk::DescriptorSetLayoutBinding::default()
                 .binding(0)
                 .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
