@@ -1,0 +1,295 @@
+//! Recording into the host's command buffer, inside its rendering scope: which pipeline, sets
+//! and buffers each draw binds ([`Draw`]), the push constants (`shaders/common.glsl`'s
+//! `Push`), the layouts a host needs to bind around the pass, and [`SkinPass::record_view`].
+//! Read next: `capture.rs` (the same draw with rasterization off).
+
+use ash::vk;
+
+use super::super::camera::Camera;
+use super::super::pipeline::{ColorMode, PushConstants, SkinnedPipelines};
+use super::super::{as_bytes, Error, Result};
+use super::upload::Mesh;
+use super::{DepthConvention, Lighting, SkinPass, Skinning, View};
+use crate::mesh::blend::BlendMode;
+
+/// A draw: a pipeline, the sets it reads, and an indexed mesh.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Draw {
+    pub(super) pipeline: vk::Pipeline,
+    /// Descriptor sets bound from set 0 (empty for the static pipeline).
+    pub(super) sets: [Option<vk::DescriptorSet>; 2],
+    pub(super) vertex_buffer: vk::Buffer,
+    pub(super) index_buffer: vk::Buffer,
+    pub(super) index_count: u32,
+}
+
+impl Draw {
+    /// Binds the pipeline, the descriptor sets and the vertex and index buffers.
+    pub(super) fn bind(
+        &self,
+        device: &ash::Device,
+        cmd: vk::CommandBuffer,
+        layout: vk::PipelineLayout,
+    ) {
+        // SAFETY: cmd is recording; every handle outlives the submission.
+        unsafe {
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
+            for (i, set) in self.sets.iter().enumerate() {
+                if let Some(set) = set {
+                    device.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::GRAPHICS,
+                        layout,
+                        i as u32,
+                        &[*set],
+                        &[],
+                    );
+                }
+            }
+            device.cmd_bind_vertex_buffers(cmd, 0, &[self.vertex_buffer], &[0]);
+            device.cmd_bind_index_buffer(cmd, self.index_buffer, 0, vk::IndexType::UINT32);
+        }
+    }
+
+    /// Draws the bound mesh once.
+    pub(super) fn draw(&self, device: &ash::Device, cmd: vk::CommandBuffer) {
+        // SAFETY: cmd is recording inside rendering, with `bind` done.
+        unsafe { device.cmd_draw_indexed(cmd, self.index_count, 1, 0, 0, 0) };
+    }
+}
+
+/// Pushes the constants every stage reads (`shaders/common.glsl`'s `Push`).
+pub(crate) fn push_constants(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    layout: vk::PipelineLayout,
+    push: &PushConstants,
+) {
+    // SAFETY: cmd is recording; the range matches the pipeline layout's.
+    unsafe {
+        device.cmd_push_constants(
+            cmd,
+            layout,
+            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            0,
+            as_bytes(std::slice::from_ref(push)),
+        );
+    }
+}
+
+/// The push constants for `view` and `lights`, the colour mode and the ground's checker cell
+/// (`shaders/common.glsl`'s `Push`); the crowd fields 0.
+pub(crate) fn view_push(
+    view: &View,
+    lights: &Lighting,
+    color: ColorMode,
+    cell: f32,
+) -> PushConstants {
+    PushConstants {
+        clip_from_world: view.clip_from_world.to_cols_array(),
+        key_light: lights.key.extend(lights.key_strength).to_array(),
+        fill_light: lights.fill.extend(lights.fill_strength).to_array(),
+        up_cell: view.up.extend(cell).to_array(),
+        ambient: lights.ambient,
+        color_mode: match color {
+            ColorMode::Clay => 0,
+            ColorMode::Joints => 1,
+        },
+        crowd: [0; 2],
+    }
+}
+impl SkinPass {
+    pub(super) fn push_constants(&self, view: &View, lights: &Lighting) -> PushConstants {
+        let cell = self.ground.as_ref().map_or(1.0, |g| g.1.cell);
+        view_push(view, lights, self.color, cell)
+    }
+
+    /// The descriptor set layouts of the pass's pipelines: set 0, the joint palette (one
+    /// storage buffer at binding 0, vertex stage), and set 1, the derivative path's capture
+    /// buffer (the same shape). For a host that binds its own sets around the pass's draws or
+    /// makes pipelines compatible with its layout.
+    pub fn descriptor_set_layouts(&self) -> [vk::DescriptorSetLayout; 2] {
+        [self.pipelines.joints_layout, self.pipelines.capture_layout]
+    }
+
+    /// The pipeline layout of every pipeline the pass binds: the two sets of
+    /// [`SkinPass::descriptor_set_layouts`] and [`SkinPass::push_constant_range`].
+    pub fn pipeline_layout(&self) -> vk::PipelineLayout {
+        self.pipelines.layout
+    }
+
+    /// The push-constant range of [`SkinPass::pipeline_layout`]: 128 bytes
+    /// (`shaders/common.glsl`'s `Push`), vertex and fragment stages. [`SkinPass::record`]
+    /// overwrites it: push yours again after it.
+    pub fn push_constant_range(&self) -> vk::PushConstantRange {
+        vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .size(std::mem::size_of::<PushConstants>() as u32)
+    }
+
+    /// The depth convention the pass was made for.
+    pub fn depth_convention(&self) -> DepthConvention {
+        self.depth
+    }
+
+    /// The ground plane's checker cell (1 without a ground).
+    pub fn ground_cell(&self) -> f32 {
+        self.ground.as_ref().map_or(1.0, |g| g.1.cell)
+    }
+
+    /// [`SkinPass::record_view`] with vkskin's [`Camera`]: its view in the pass's depth
+    /// convention, and its lights.
+    pub fn record(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera) -> Result<u32> {
+        self.record_view(cmd, slot, &camera.view_for(self.depth), &camera.lighting())
+    }
+
+    /// Records the frame's draws into `cmd`, which is recording inside the caller's
+    /// `vkCmdBeginRendering` (with viewport and scissor set), reading slot `slot`'s palette:
+    /// the figure, the ground plane, then the bones overlay, seen through `view` (the host's
+    /// view-projection, in the depth convention the pass was made for) and lit by `lights`.
+    /// Returns the number of draw calls.
+    pub fn record_view(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        view: &View,
+        lights: &Lighting,
+    ) -> Result<u32> {
+        let mesh = self
+            .mesh
+            .as_ref()
+            .ok_or_else(|| Error::Usage("record before upload_mesh".into()))?;
+        let palette = self.palettes.get(slot).ok_or_else(|| {
+            Error::Usage(format!(
+                "frame slot {slot}, but the pass has {} slots",
+                self.palettes.len()
+            ))
+        })?;
+        if palette.written != Some(self.blend) {
+            return Err(Error::Usage(format!(
+                "frame slot {slot}'s palette was written for {}, but the pass draws {}: call \
+                 write_palette after set_blend",
+                palette.written.map_or("nothing", |m| m.name()),
+                self.blend.name()
+            )));
+        }
+        // The figure decides for the ground too, so that a closed figure draws exactly as
+        // before two-sided drawing existed (the ground is seen from above either way).
+        let p = &self.pipelines;
+        let (skinned, world) = if mesh.gpu.closed {
+            (p.skinned, p.static_world)
+        } else {
+            (p.skinned_two_sided, p.static_world_two_sided)
+        };
+        // The blended modes: blend.vert over the blended vertices, and its bones overlay.
+        let blended = self.blended_parts(mesh)?;
+        let mut draws = Vec::with_capacity(3);
+        draws.push(match (self.skinning, blended) {
+            (Skinning::Gpu, Some((pipelines, vertices))) => Draw {
+                pipeline: if mesh.gpu.closed {
+                    pipelines.skinned
+                } else {
+                    pipelines.skinned_two_sided
+                },
+                sets: [Some(palette.set), None],
+                vertex_buffer: vertices,
+                index_buffer: mesh.gpu.indices.buffer(),
+                index_count: mesh.gpu.index_count,
+            },
+            (Skinning::Gpu, None) => Draw {
+                pipeline: skinned,
+                sets: [Some(palette.set), None],
+                vertex_buffer: mesh.gpu.vertices.buffer(),
+                index_buffer: mesh.gpu.indices.buffer(),
+                index_count: mesh.gpu.index_count,
+            },
+            // CPU skinning (and the benchmark's static path): world-space vertices.
+            _ => Draw {
+                pipeline: world,
+                sets: [None, None],
+                vertex_buffer: match (&palette.world_vertices, self.skinning) {
+                    (Some(b), Skinning::Cpu) => b.buffer(),
+                    _ => mesh.gpu.vertices.buffer(),
+                },
+                index_buffer: mesh.gpu.indices.buffer(),
+                index_count: mesh.gpu.index_count,
+            },
+        });
+        if let Some((g, _)) = &self.ground {
+            draws.push(Draw {
+                pipeline: world,
+                sets: [None, None],
+                vertex_buffer: g.vertices.buffer(),
+                index_buffer: g.indices.buffer(),
+                index_count: g.index_count,
+            });
+        }
+        // Last, with no depth test: the overlay is seen through the figure.
+        let bones = match blended {
+            Some((pipelines, _)) => self.blend_bones.as_ref().map(|b| (pipelines.bones, b)),
+            None => self.bones.as_ref().map(|b| (self.pipelines.bones, b)),
+        };
+        if let (Some((pipeline, b)), true, Skinning::Gpu) = (bones, self.show_bones, self.skinning)
+        {
+            draws.push(Draw {
+                pipeline,
+                sets: [Some(palette.set), None],
+                vertex_buffer: b.vertices.buffer(),
+                index_buffer: b.indices.buffer(),
+                index_count: b.index_count,
+            });
+        }
+        let layout = self.pipelines.layout;
+        push_constants(
+            &self.device,
+            cmd,
+            layout,
+            &self.push_constants(view, lights),
+        );
+        for d in &draws {
+            d.bind(&self.device, cmd, layout);
+            d.draw(&self.device, cmd);
+        }
+        Ok(draws.len() as u32)
+    }
+
+    /// Records only the ground plane (if one is set), inside the caller's rendering scope: for
+    /// a harness that draws its figures another way (the crowd). Returns the draw calls.
+    pub fn record_ground(&self, cmd: vk::CommandBuffer, camera: &Camera) -> Result<u32> {
+        let Some((g, _)) = &self.ground else {
+            return Ok(0);
+        };
+        let layout = self.pipelines.layout;
+        let push = self.push_constants(&camera.view_for(self.depth), &camera.lighting());
+        push_constants(&self.device, cmd, layout, &push);
+        let draw = Draw {
+            pipeline: self.pipelines.static_world,
+            sets: [None, None],
+            vertex_buffer: g.vertices.buffer(),
+            index_buffer: g.indices.buffer(),
+            index_count: g.index_count,
+        };
+        draw.bind(&self.device, cmd, layout);
+        draw.draw(&self.device, cmd);
+        Ok(1)
+    }
+
+    /// For a blended mode: its pipelines and the blended vertex buffer; `None` for rigid.
+    pub(super) fn blended_parts(
+        &self,
+        mesh: &Mesh,
+    ) -> Result<Option<(SkinnedPipelines, vk::Buffer)>> {
+        let pipelines = match self.blend {
+            BlendMode::Rigid => return Ok(None),
+            BlendMode::Linear => self.pipelines.linear,
+            BlendMode::DualQuat => self.pipelines.dualquat,
+        };
+        match (pipelines, mesh.blend.as_ref()) {
+            (Some(p), Some(b)) => Ok(Some((p, b.vertices.buffer()))),
+            _ => Err(Error::Usage(format!(
+                "blend mode {} without blended vertices (upload_blend first)",
+                self.blend.name()
+            ))),
+        }
+    }
+}
