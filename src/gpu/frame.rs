@@ -19,7 +19,6 @@ use gpu_allocator::vulkan::Allocator;
 use gpu_allocator::MemoryLocation;
 
 use super::buffer::Buffer;
-use super::target::Target;
 use super::{Error, MustDestroy, Result, VkResultExt};
 
 /// Frames the CPU may run ahead of the GPU.
@@ -165,32 +164,9 @@ impl Frame {
         unsafe { device.wait_for_fences(&[self.fence], true, u64::MAX) }.vk("vkWaitForFences")
     }
 
-    /// Records this frame's command buffer: timestamps around the whole frame, the target's
-    /// barriers and rendering with `draws` recording inside it (the pass), the read-back copy
-    /// when asked, and the blit onto the swapchain image of a window frame. Returns what
-    /// `draws` returned.
-    pub fn record<T>(
-        &self,
-        device: &ash::Device,
-        target: &Target,
-        read_back: bool,
-        swapchain: Option<&SwapchainImage>,
-        draws: impl FnOnce(vk::CommandBuffer) -> Result<T>,
-    ) -> Result<T> {
-        self.record_with(device, target, read_back, swapchain, |_| Ok(()), draws)
-    }
-
-    /// [`Frame::record`] with `before`, recorded before rendering begins (compute work such as
-    /// the crowd's culling, which cannot run inside a rendering scope).
-    pub fn record_with<T>(
-        &self,
-        device: &ash::Device,
-        target: &Target,
-        read_back: bool,
-        swapchain: Option<&SwapchainImage>,
-        before: impl FnOnce(vk::CommandBuffer) -> Result<()>,
-        draws: impl FnOnce(vk::CommandBuffer) -> Result<T>,
-    ) -> Result<T> {
+    /// Begins this frame's command buffer (the fence was waited on, so it is not pending) and
+    /// writes the first timestamp. Returns the command buffer, recording.
+    pub fn begin_commands(&self, device: &ash::Device) -> Result<vk::CommandBuffer> {
         let cmd = self.command_buffer;
         let begin = vk::CommandBufferBeginInfo::default()
             .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
@@ -208,30 +184,34 @@ impl Frame {
                 device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, q, 0);
             }
         }
-        let drawn = before(cmd).and_then(|()| {
-            target.begin(device, cmd);
-            let drawn = draws(cmd);
-            target.end(device, cmd, read_back.then_some(self.readback.buffer()));
-            drawn
-        });
-        if drawn.is_err() {
-            // SAFETY: recording; a command buffer ended with an error is reset before reuse.
-            unsafe {
-                let _ = device.end_command_buffer(cmd);
-            }
-            return drawn;
-        }
-        if let Some(s) = swapchain {
-            target.blit_to(device, cmd, s.image, s.extent, read_back);
-        }
-        // SAFETY: recording.
+        Ok(cmd)
+    }
+
+    /// Writes the last timestamp and ends the command buffer: it is ready for
+    /// [`Frame::submit`].
+    pub fn end_commands(&self, device: &ash::Device) -> Result<()> {
+        let cmd = self.command_buffer;
+        // SAFETY: recording, begun by begin_commands.
         unsafe {
             if let Some(q) = self.queries {
                 device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::BOTTOM_OF_PIPE, q, 1);
             }
-            device.end_command_buffer(cmd).vk("vkEndCommandBuffer")?;
+            device.end_command_buffer(cmd).vk("vkEndCommandBuffer")
         }
-        drawn
+    }
+
+    /// Ends a command buffer whose recording failed part-way; it is never submitted (the next
+    /// [`Frame::begin_commands`] resets it).
+    pub fn abandon_commands(&self, device: &ash::Device) {
+        // SAFETY: recording; a command buffer ended with an error is reset before reuse.
+        unsafe {
+            let _ = device.end_command_buffer(self.command_buffer);
+        }
+    }
+
+    /// The host-visible buffer the picture is copied into ([`super::target::Target::copy_to`]).
+    pub fn readback_buffer(&self) -> vk::Buffer {
+        self.readback.buffer()
     }
 
     /// The read-back picture's bytes, once the frame's fence has signalled.
@@ -276,7 +256,7 @@ impl Frame {
         // writes to the mapped joints buffer visible to the GPU (host writes before a submit
         // are covered by its implicit host-write memory dependency).
         unsafe { device.reset_fences(&[self.fence]) }.vk("vkResetFences")?;
-        // SAFETY: as above; the command buffer was recorded by `record` for this frame.
+        // SAFETY: as above; the command buffer was ended by `end_commands`.
         if let Err(result) = unsafe { device.queue_submit2(queue, &submit, self.fence) } {
             // Nothing will ever signal the fence just reset, and every later use of this frame
             // starts by waiting on it: put a signalled one in its place.

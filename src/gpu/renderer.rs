@@ -428,7 +428,7 @@ impl Renderer {
         read_back: bool,
         swapchain: Option<&SwapchainImage>,
     ) -> Result<Option<FinishedFrame>> {
-        // POI: the per-frame path in one place: wait, pose, palette write, record, submit.
+        // POI: the per-frame path in one place, in the order the GPU sees it.
         // 1. Wait for this frame slot: the GPU must be done with the frame that last used it
         //    (its fence), before its palette and command buffer are rewritten. Collect it.
         let slot = (self.frames_submitted % FRAMES_IN_FLIGHT as u64) as usize;
@@ -439,27 +439,49 @@ impl Renderer {
         pose(&mut self.pose);
 
         // 3. Palette write: joints × 64 bytes into this slot's mapped storage buffer
-        //    (src/gpu/pass.rs). No copy command and no barrier: the submit below makes host
-        //    writes visible to the GPU.
+        //    (src/gpu/pass/palette.rs). No copy command and no barrier: the submit below makes
+        //    host writes visible to the GPU.
         let bytes_written = self
             .pass
             .write_palette(&mut self.ctx.allocator, slot, &self.pose)?;
 
-        // 4. Record: begin the command buffer, begin rendering into the offscreen target
-        //    (src/gpu/target.rs), let the pass record its draws inside, end rendering, copy the
-        //    picture out for read-back, blit it onto the window's image.
-        let frame = &self.frames[slot];
-        let pass = &self.pass;
-        let draw_calls = frame.record(
-            &self.ctx.device,
-            &self.target,
-            read_back,
-            swapchain,
-            |cmd| pass.record(cmd, slot, camera),
-        )?;
+        // 4. Begin the slot's command buffer (reset: its last submission is done, step 1).
+        let device = &self.ctx.device;
+        let (frame, target) = (&self.frames[slot], &self.target);
+        let cmd = frame.begin_commands(device)?;
 
-        // 5. Submit: the fence signals when the GPU is done; a window frame waits for the
-        //    swapchain image and signals its present semaphore (src/gpu/frame.rs).
+        // 5. Barriers: colour and depth into attachment layouts, after the last frame's
+        //    attachment writes, copy and blit out of them (src/gpu/target.rs, hazard by hazard).
+        target.to_attachments(device, cmd);
+
+        // 6. Begin rendering: clear colour and depth, set the viewport and scissor.
+        target.begin_rendering(device, cmd);
+
+        // 7. The pass records its draws inside our rendering scope (src/gpu/pass/record.rs).
+        let drawn = self.pass.record(cmd, slot, camera);
+
+        // 8. End rendering (always, so that a failed record still leaves a well-formed buffer).
+        target.end_rendering(device, cmd);
+        let draw_calls = match drawn {
+            Ok(n) => n,
+            Err(e) => {
+                frame.abandon_commands(device);
+                return Err(e);
+            }
+        };
+
+        // 9. Copy out: the picture into the slot's read-back buffer, and for a window onto the
+        //    acquired swapchain image; then the last timestamp and the end of the buffer.
+        if read_back {
+            target.copy_to(device, cmd, frame.readback_buffer());
+        }
+        if let Some(s) = swapchain {
+            target.blit_to(device, cmd, s.image, s.extent, read_back);
+        }
+        frame.end_commands(device)?;
+
+        // 10. Submit: the fence signals when the GPU is done; a window frame waits for the
+        //     swapchain image and signals its present semaphore (src/gpu/frame.rs).
         self.submit(slot, bytes_written, draw_calls, read_back, false, swapchain)?;
         Ok(finished)
     }
@@ -516,18 +538,36 @@ impl Renderer {
             .crowd
             .as_ref()
             .ok_or_else(|| Error::Usage("crowd_frame before set_crowd".into()))?;
-        let frame = &self.frames[slot];
-        let pass = &self.pass;
-        let height = self.target.extent().height;
-        let cell = pass.ground_cell();
-        let draw_calls = frame.record_with(
-            &self.ctx.device,
-            &self.target,
-            read_back,
-            swapchain,
-            |cmd| crowd.prepare(cmd, slot, camera, height),
-            |cmd| Ok(pass.record_ground(cmd, camera)? + crowd.record(cmd, slot, camera, cell)?),
-        )?;
+        // The steps of Renderer::frame, with the culling before rendering (compute work cannot
+        // run inside a rendering scope).
+        let device = &self.ctx.device;
+        let (frame, target, pass) = (&self.frames[slot], &self.target, &self.pass);
+        let cmd = frame.begin_commands(device)?;
+        if let Err(e) = crowd.prepare(cmd, slot, camera, target.extent().height) {
+            frame.abandon_commands(device);
+            return Err(e);
+        }
+        target.to_attachments(device, cmd);
+        target.begin_rendering(device, cmd);
+        let drawn = pass.record_ground(cmd, camera).and_then(|g| {
+            let members = crowd.record(cmd, slot, camera, pass.ground_cell())?;
+            Ok(g + members)
+        });
+        target.end_rendering(device, cmd);
+        let draw_calls = match drawn {
+            Ok(n) => n,
+            Err(e) => {
+                frame.abandon_commands(device);
+                return Err(e);
+            }
+        };
+        if read_back {
+            target.copy_to(device, cmd, frame.readback_buffer());
+        }
+        if let Some(s) = swapchain {
+            target.blit_to(device, cmd, s.image, s.extent, read_back);
+        }
+        frame.end_commands(device)?;
         self.submit(slot, bytes_written, draw_calls, read_back, true, swapchain)?;
         Ok(finished)
     }

@@ -290,9 +290,16 @@ impl Target {
         self.extent.width as u64 * self.extent.height as u64 * 4
     }
 
-    /// Records the layout transitions into attachment layouts and `vkCmdBeginRendering`,
-    /// clearing colour and depth. Sets the viewport and scissor to the whole target.
+    /// [`Target::to_attachments`] then [`Target::begin_rendering`]: the start of a frame's
+    /// drawing, for a harness that needs no step of its own in between.
     pub fn begin(&self, device: &ash::Device, cmd: vk::CommandBuffer) {
+        self.to_attachments(device, cmd);
+        self.begin_rendering(device, cmd);
+    }
+
+    /// Records the barriers that move the colour and depth images into attachment layouts,
+    /// after whatever the previous frame did with them (the hazards, one by one, below).
+    pub fn to_attachments(&self, device: &ash::Device, cmd: vk::CommandBuffer) {
         use vk::AccessFlags2 as A;
         use vk::PipelineStageFlags2 as S;
         // UNDEFINED: last frame's pixels are not needed. The source scope waits for last
@@ -325,6 +332,18 @@ impl Target {
         if let Some(msaa) = &self.msaa_color {
             barriers.push(color_barrier(msaa.image));
         }
+        // SAFETY: cmd is recording outside rendering; the images outlive the submission.
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&barriers),
+            );
+        }
+    }
+
+    /// Records `vkCmdBeginRendering` into the attachments (after [`Target::to_attachments`]),
+    /// clearing colour and depth, and sets the viewport and scissor to the whole target.
+    pub fn begin_rendering(&self, device: &ash::Device, cmd: vk::CommandBuffer) {
         let clear_color = vk::ClearValue {
             color: vk::ClearColorValue {
                 float32: CLEAR_COLOR,
@@ -377,26 +396,35 @@ impl Target {
             min_depth: 0.0,
             max_depth: 1.0,
         };
-        // SAFETY: cmd is recording; the images outlive the submission (destroyed after idle).
+        // SAFETY: cmd is recording, the attachments are in their layouts (to_attachments); the
+        // images outlive the submission (destroyed after idle).
         unsafe {
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&barriers),
-            );
             device.cmd_begin_rendering(cmd, &rendering);
             device.cmd_set_viewport(cmd, 0, &[viewport]);
             device.cmd_set_scissor(cmd, 0, &[area]);
         }
     }
 
-    /// Records `vkCmdEndRendering` and, with `readback`, the copy of the picture into that
-    /// host-visible buffer followed by a barrier that makes it visible to the host.
+    /// [`Target::end_rendering`] and, with `readback`, [`Target::copy_to`].
     pub fn end(&self, device: &ash::Device, cmd: vk::CommandBuffer, readback: Option<vk::Buffer>) {
+        self.end_rendering(device, cmd);
+        if let Some(buffer) = readback {
+            self.copy_to(device, cmd, buffer);
+        }
+    }
+
+    /// Records `vkCmdEndRendering`.
+    pub fn end_rendering(&self, device: &ash::Device, cmd: vk::CommandBuffer) {
+        // SAFETY: cmd is recording inside the rendering begun by `begin_rendering`.
+        unsafe { device.cmd_end_rendering(cmd) };
+    }
+
+    /// Records, after [`Target::end_rendering`], the copy of the picture into `buffer`
+    /// (host-visible, [`Target::readback_size`] bytes) followed by a barrier that makes it
+    /// visible to the host.
+    pub fn copy_to(&self, device: &ash::Device, cmd: vk::CommandBuffer, buffer: vk::Buffer) {
         use vk::AccessFlags2 as A;
         use vk::PipelineStageFlags2 as S;
-        // SAFETY: cmd is recording inside the rendering begun by `begin`.
-        unsafe { device.cmd_end_rendering(cmd) };
-        let Some(buffer) = readback else { return };
         // COPY and BLIT: a window frame blits the same picture after this copy.
         let to_copy = [vk::ImageMemoryBarrier2::default()
             .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
