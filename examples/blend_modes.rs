@@ -101,6 +101,8 @@ fn twist(out: &PathBuf) -> Result<(), Error> {
     let mut renderer = Renderer::new(&RendererOptions {
         width: w,
         height: h,
+        // VKSKIN_VALIDATION=1 turns the validation layer on: the program reads it, not the library.
+        validation: vkskin::gpu::testing::validation_from_env(),
         ..RendererOptions::default()
     })?;
     let mut cells = Vec::new();
@@ -153,6 +155,8 @@ fn body(args: &[String]) -> Result<(), Error> {
     let mut renderer = Renderer::new(&RendererOptions {
         width: w,
         height: h,
+        // VKSKIN_VALIDATION=1 turns the validation layer on: the program reads it, not the library.
+        validation: vkskin::gpu::testing::validation_from_env(),
         ..RendererOptions::default()
     })?;
     let cells: Vec<_> = BlendMode::ALL

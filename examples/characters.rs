@@ -65,6 +65,8 @@ fn run(args: &[String]) -> Result<(), Error> {
     let mut renderer = Renderer::new(&RendererOptions {
         width: w,
         height: h,
+        // VKSKIN_VALIDATION=1 turns the validation layer on: the program reads it, not the library.
+        validation: vkskin::gpu::testing::validation_from_env(),
         ..RendererOptions::default()
     })?;
     let characters = &args[3..];

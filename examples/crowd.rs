@@ -79,6 +79,8 @@ pub fn run(mut args: impl Iterator<Item = OsString>) -> Result<(), Box<dyn std::
     let mut renderer = Renderer::new(&RendererOptions {
         width: WIDTH,
         height: HEIGHT,
+        // VKSKIN_VALIDATION=1 turns the validation layer on: the program reads it, not the library.
+        validation: vkskin::gpu::testing::validation_from_env(),
         ..RendererOptions::default()
     })?;
     let mut scratch = CrowdScratch::default();

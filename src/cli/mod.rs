@@ -29,6 +29,7 @@ mod demo_bvh;
 mod devices;
 mod export;
 mod info;
+mod lost_x;
 mod mannequin;
 mod pose;
 mod render;

@@ -203,7 +203,7 @@ impl GpuArgs {
     pub fn options(&self, width: u32, height: u32, skinning: Skinning) -> RendererOptions {
         RendererOptions {
             device: self.device.clone(),
-            validation: vkskin::gpu::renderer::validation_default(),
+            validation: validation_from_env(),
             width,
             height,
             msaa: self.msaa.0,
@@ -673,4 +673,14 @@ fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
         )?;
     }
     Ok(())
+}
+
+/// Validation on in debug builds and whenever `VKSKIN_VALIDATION=1` (`=0` turns it off): the
+/// program's reading of its environment (the library takes `RendererOptions::validation`).
+pub fn validation_from_env() -> bool {
+    match std::env::var("VKSKIN_VALIDATION").as_deref() {
+        Ok("1") => true,
+        Ok("0") => false,
+        _ => cfg!(debug_assertions),
+    }
 }

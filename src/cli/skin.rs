@@ -134,6 +134,7 @@ fn gpu_skin(
         height: 64,
         msaa: 1,
         normals: args.normals,
+        validation: super::render::validation_from_env(),
         ..RendererOptions::default()
     })?;
     let blend_vertices = match mode {

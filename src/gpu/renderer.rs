@@ -59,7 +59,9 @@ impl Default for RendererOptions {
     fn default() -> Self {
         RendererOptions {
             device: None,
-            validation: validation_default(),
+            // The library reads no environment variable: the program (VKSKIN_VALIDATION in
+            // src/cli) or the test decides, and says so here.
+            validation: cfg!(debug_assertions),
             width: 1280,
             height: 720,
             msaa: 4,
@@ -67,15 +69,6 @@ impl Default for RendererOptions {
             color: ColorMode::Clay,
             skinning: Skinning::Gpu,
         }
-    }
-}
-
-/// Validation on in debug builds and whenever `VKSKIN_VALIDATION=1` (`=0` turns it off).
-pub fn validation_default() -> bool {
-    match std::env::var("VKSKIN_VALIDATION").as_deref() {
-        Ok("1") => true,
-        Ok("0") => false,
-        _ => cfg!(debug_assertions),
     }
 }
 

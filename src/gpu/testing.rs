@@ -154,3 +154,14 @@ pub fn cpu_reference(
         .collect();
     (corners, normals)
 }
+
+/// For tests and examples: validation on in debug builds and whenever `VKSKIN_VALIDATION=1`
+/// (`=0` turns it off). The library itself reads no environment variable
+/// (`RendererOptions::validation` says); vkskin's program reads the same variable.
+pub fn validation_from_env() -> bool {
+    match std::env::var("VKSKIN_VALIDATION").as_deref() {
+        Ok("1") => true,
+        Ok("0") => false,
+        _ => cfg!(debug_assertions),
+    }
+}

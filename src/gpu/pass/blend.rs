@@ -9,7 +9,7 @@ use gpu_allocator::vulkan::Allocator;
 use super::super::buffer;
 use super::super::{Error, Result, VERTEX_BYTES};
 use super::upload::BlendMesh;
-use super::{SkinPass, Skinning};
+use super::{MeshId, SkinPass, Skinning};
 use crate::mesh::blend::{self, BlendMode, BlendVertex};
 
 impl SkinPass {
@@ -26,7 +26,19 @@ impl SkinPass {
         vertices: &[BlendVertex],
         joint_from_bind: &[Mat4],
     ) -> Result<()> {
-        let mesh = self
+        self.upload_blend_for(MeshId::FIRST, allocator, vertices, joint_from_bind)
+    }
+
+    /// [`SkinPass::upload_blend`] for mesh `mesh` ([`SkinPass::add_mesh`]).
+    pub fn upload_blend_for(
+        &mut self,
+        mesh: MeshId,
+        allocator: &mut Allocator,
+        vertices: &[BlendVertex],
+        joint_from_bind: &[Mat4],
+    ) -> Result<()> {
+        let m = self.index(mesh)?;
+        let mesh = self.meshes[m]
             .mesh
             .as_ref()
             .ok_or_else(|| Error::Usage("upload_blend before upload_mesh".into()))?;
@@ -72,16 +84,18 @@ impl SkinPass {
             .ensure_blend(&self.device, BlendMode::Linear)?;
         self.pipelines
             .ensure_blend(&self.device, BlendMode::DualQuat)?;
-        if let Some(old) = self.mesh.as_mut().and_then(|m| m.blend.take()) {
+        if let Some(old) = self.meshes[m].mesh.as_mut().and_then(|m| m.blend.take()) {
             self.retire(old.vertices);
         }
-        // Until the new ones are up, the pass is rigid, and every palette is stale: new
+        // Until the new ones are up, the mesh is rigid, and every palette is stale: new
         // inverse bind matrices change what a blended palette means.
-        self.blend = BlendMode::Rigid;
-        if let Some(old) = self.blend_bones.take() {
-            self.retire_uploaded(old);
+        self.meshes[m].blend = BlendMode::Rigid;
+        if m == 0 {
+            if let Some(old) = self.blend_bones.take() {
+                self.retire_uploaded(old);
+            }
         }
-        for p in &mut self.palettes {
+        for p in &mut self.meshes[m].palettes {
             p.written = None;
         }
         // POI: the blended vertices (bind space, four joints and weights) go up once, like the
@@ -100,7 +114,7 @@ impl SkinPass {
             ),
         )?;
         let skinning = self.skinning;
-        if let Some(mesh) = self.mesh.as_mut() {
+        if let Some(mesh) = self.meshes[m].mesh.as_mut() {
             mesh.blend = Some(BlendMesh {
                 vertices: buffer,
                 joint_from_bind: joint_from_bind.to_vec(),
@@ -111,13 +125,26 @@ impl SkinPass {
                 },
             });
         }
-        self.upload_blend_bones(allocator)
+        // The bones overlay rides on the first mesh's palette.
+        if m == 0 {
+            self.upload_blend_bones(allocator)?;
+        }
+        Ok(())
     }
 
     /// Chooses how the mesh is skinned from the next `write_palette` on. The blended modes
     /// need [`SkinPass::upload_blend`] first. Cheap: the pipelines and vertices are made already.
     pub fn set_blend(&mut self, mode: BlendMode) -> Result<()> {
-        let has_blend = self.mesh.as_ref().is_some_and(|m| m.blend.is_some());
+        self.set_mesh_blend(MeshId::FIRST, mode)
+    }
+
+    /// [`SkinPass::set_blend`] for mesh `mesh`: each mesh has its own mode.
+    pub fn set_mesh_blend(&mut self, mesh: MeshId, mode: BlendMode) -> Result<()> {
+        let m = self.index(mesh)?;
+        let has_blend = self.meshes[m]
+            .mesh
+            .as_ref()
+            .is_some_and(|m| m.blend.is_some());
         if mode != BlendMode::Rigid && !has_blend {
             return Err(Error::Usage(format!(
                 "blend mode {}: the mesh has no blended vertices (upload_blend first)",
@@ -129,13 +156,13 @@ impl SkinPass {
                 "a Skinning::Static mesh is drawn as uploaded; it has no blend mode".into(),
             ));
         }
-        self.blend = mode;
+        self.meshes[m].blend = mode;
         Ok(())
     }
 
-    /// The blend mode in use.
+    /// The first mesh's blend mode.
     pub fn blend(&self) -> BlendMode {
-        self.blend
+        self.meshes[0].blend
     }
 
     /// The bones overlay for the blended modes, whose palette takes bind-space points: each line
@@ -146,7 +173,7 @@ impl SkinPass {
         if let Some(old) = self.blend_bones.take() {
             self.retire_uploaded(old);
         }
-        let Some(blend) = self.mesh.as_ref().and_then(|m| m.blend.as_ref()) else {
+        let Some(blend) = self.meshes[0].mesh.as_ref().and_then(|m| m.blend.as_ref()) else {
             return Ok(());
         };
         if self.bone_lines.is_empty() {

@@ -41,7 +41,7 @@ impl SkinPass {
                 },
             });
         }
-        let mesh = self
+        let mesh = self.meshes[0]
             .mesh
             .as_ref()
             .ok_or_else(|| Error::Usage("capture before upload_mesh".into()))?;
@@ -99,17 +99,18 @@ impl SkinPass {
         out: &Buffer,
     ) -> Result<()> {
         let device = &self.device;
-        let (Some(mesh), Some(palette)) = (self.mesh.as_ref(), self.palettes.get(slot)) else {
+        let state = &self.meshes[0];
+        let (Some(mesh), Some(palette)) = (state.mesh.as_ref(), state.palettes.get(slot)) else {
             return Err(Error::Usage("capture without a mesh".into()));
         };
-        let (pipeline, vertex_buffer) = match self.blended_parts(mesh)? {
+        let (pipeline, vertex_buffer) = match self.blended_parts(mesh, state.blend)? {
             Some((p, vertices)) => (p.capture, vertices),
             None => (self.pipelines.capture, mesh.gpu.vertices.buffer()),
         };
         let Some(pipeline) = pipeline else {
             return Err(Error::Usage("capture without a capture pipeline".into()));
         };
-        if palette.written != Some(self.blend) {
+        if palette.written != Some(state.blend) {
             return Err(Error::Usage(
                 "capture of a palette written for another blend mode".into(),
             ));
@@ -179,6 +180,6 @@ impl SkinPass {
 
     /// The mesh's indices as uploaded (to unpack a capture into corners).
     pub(crate) fn indices(&self) -> &[u32] {
-        self.mesh.as_ref().map_or(&[], |m| &m.cpu_indices)
+        self.meshes[0].mesh.as_ref().map_or(&[], |m| &m.cpu_indices)
     }
 }

@@ -92,15 +92,14 @@
 use ash::vk;
 use glam::{Mat4, Vec3};
 use gpu_allocator::vulkan::Allocator;
-use gpu_allocator::MemoryLocation;
 
-use super::buffer::Buffer;
 use super::camera::Ground;
 pub use super::pipeline::Shading;
 
 mod blend;
 mod capture;
 mod closed;
+mod meshes;
 mod device;
 mod options;
 mod overlay;
@@ -117,10 +116,11 @@ pub use device::{DeviceFeatures, PassDevice, Skinning};
 pub(crate) use options::check_render_state;
 pub use options::{DepthConvention, Lighting, PassOptions, View};
 pub(crate) use palette::allocate_set;
-use palette::{point_set_at, Palette};
+use meshes::MeshState;
+pub use meshes::MeshId;
 pub(crate) use record::{push_constants, view_push};
 use retire::Retired;
-use upload::{Mesh, Uploaded};
+use upload::Uploaded;
 
 pub use crate::mesh::blend::BlendMode;
 
@@ -132,12 +132,15 @@ pub struct SkinPass {
     /// For the one-time uploads only; per-frame command buffers are the host's.
     upload_pool: vk::CommandPool,
     pipelines: Pipelines,
+    /// The capture set's pool (each mesh has its own for its palettes' sets).
     descriptor_pool: vk::DescriptorPool,
-    palettes: Vec<Palette>,
+    /// The meshes, the first always there ([`MeshId::FIRST`]), each with its palettes.
+    meshes: Vec<MeshState>,
+    /// Frame slots: palettes per mesh.
+    frames: usize,
     /// Set 1 of the derivative-path capture.
     capture_set: vk::DescriptorSet,
     transform_feedback: Option<ash::ext::transform_feedback::Device>,
-    mesh: Option<Mesh>,
     ground: Option<(Uploaded, Ground)>,
     bones: Option<Uploaded>,
     /// The bones overlay for the blended modes: the same lines in bind space, one joint each.
@@ -145,7 +148,6 @@ pub struct SkinPass {
     /// The overlay's joint-space lines, kept to make `blend_bones` when a blend mesh comes.
     bone_lines: Vec<SkinVertex>,
     show_bones: bool,
-    blend: BlendMode,
     normals: NormalMode,
     color: ColorMode,
     skinning: Skinning,
@@ -231,18 +233,17 @@ impl SkinPass {
             upload_pool: vk::CommandPool::null(),
             pipelines,
             descriptor_pool: vk::DescriptorPool::null(),
-            palettes: Vec::new(),
+            meshes: Vec::new(),
+            frames: options.frames_in_flight,
             capture_set: vk::DescriptorSet::null(),
             transform_feedback: features
                 .transform_feedback
                 .then(|| ash::ext::transform_feedback::Device::new(host.instance, device)),
-            mesh: None,
             ground: None,
             bones: None,
             blend_bones: None,
             bone_lines: Vec::new(),
             show_bones: false,
-            blend: BlendMode::Rigid,
             normals,
             color: options.color,
             skinning: options.skinning,
@@ -273,13 +274,12 @@ impl SkinPass {
         frames_in_flight: usize,
     ) -> Result<()> {
         let device = &self.device;
-        // One joint-palette set per frame slot, and one for the capture buffer.
-        let sets = frames_in_flight as u32 + 1;
+        // The capture buffer's set; each mesh's palettes have a pool of their own (meshes.rs).
         let sizes = [vk::DescriptorPoolSize::default()
             .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(sets)];
+            .descriptor_count(1)];
         let info = vk::DescriptorPoolCreateInfo::default()
-            .max_sets(sets)
+            .max_sets(1)
             .pool_sizes(&sizes);
         // SAFETY: a valid create-info.
         self.descriptor_pool =
@@ -293,36 +293,9 @@ impl SkinPass {
         // SAFETY: a valid create-info.
         self.upload_pool =
             unsafe { device.create_command_pool(&info, None) }.vk("vkCreateCommandPool")?;
-        for slot in 0..frames_in_flight {
-            // POI: joint matrices change every frame, so they live in CpuToGpu memory, mapped
-            // for the pass's whole life, one palette per frame in flight, so the CPU writes frame
-            // N+1's while the GPU still reads frame N's; std430 lays a mat4 out as 64 bytes, the
-            // same as glam::Mat4.
-            let joints = Buffer::new(
-                device,
-                allocator,
-                &format!("frame {slot} joints"),
-                JOINT_BYTES,
-                vk::BufferUsageFlags::STORAGE_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?;
-            let set = match allocate_set(device, self.descriptor_pool, self.pipelines.joints_layout)
-            {
-                Ok(s) => s,
-                Err(e) => {
-                    joints.destroy(device, allocator);
-                    return Err(e);
-                }
-            };
-            point_set_at(device, set, &joints);
-            self.palettes.push(Palette {
-                joints,
-                set,
-                world_vertices: None,
-                written: None,
-                wanted: (1, None),
-            });
-        }
+        // The first mesh's palettes, one per frame slot (its vertices come with upload_mesh).
+        let first = MeshState::new(device, allocator, self.pipelines.joints_layout, frames_in_flight)?;
+        self.meshes.push(first);
         Ok(())
     }
 
@@ -353,7 +326,7 @@ impl SkinPass {
 
     /// The number of frame slots (palettes).
     pub fn frames_in_flight(&self) -> usize {
-        self.palettes.len()
+        self.frames
     }
 
     /// The most joints one frame's joint palette may hold on this device:
@@ -373,8 +346,7 @@ impl SkinPass {
             upload_pool,
             pipelines,
             descriptor_pool,
-            palettes,
-            mesh,
+            meshes,
             ground,
             bones,
             blend_bones,
@@ -392,14 +364,8 @@ impl SkinPass {
         if let Some((g, _)) = ground {
             g.destroy(&device, allocator);
         }
-        if let Some(m) = mesh {
+        for m in meshes.into_iter().rev() {
             m.destroy(&device, allocator);
-        }
-        for p in palettes.into_iter().rev() {
-            if let Some(b) = p.world_vertices {
-                b.destroy(&device, allocator);
-            }
-            p.joints.destroy(&device, allocator);
         }
         // SAFETY: the host waited for every frame that used the pass (see above); the sets go
         // with their pool; every upload command buffer was freed. Null handles (a pass that

@@ -40,7 +40,7 @@ impl SkinPass {
     ) -> Result<()> {
         // Checked before anything is replaced, so a refusal keeps the old overlay.
         let lines = lines.filter(|l| l.len() >= 2);
-        if let (Some(lines), Some(mesh)) = (lines, &self.mesh) {
+        if let (Some(lines), Some(mesh)) = (lines, &self.meshes[0].mesh) {
             if let Some(v) = lines.iter().find(|v| v.joint as usize >= mesh.joint_count) {
                 return Err(Error::InvalidMesh(format!(
                     "a bone end is bound to joint {}, but the skeleton has {} joints",

@@ -11,7 +11,7 @@ use gpu_allocator::MemoryLocation;
 use super::super::buffer::Buffer;
 use super::super::{Error, Result, VkResultExt, DUALQUAT_BYTES, JOINT_BYTES, VERTEX_BYTES};
 use super::upload::Mesh;
-use super::{SkinPass, Skinning};
+use super::{MeshId, SkinPass, Skinning};
 use crate::mesh::blend::{self, BlendMode};
 use crate::mesh::dualquat;
 use crate::mesh::SkinVertex;
@@ -81,7 +81,7 @@ impl SkinPass {
     /// Bytes one frame's palette takes in `mode` for the uploaded mesh: joints × 64 (a matrix
     /// each, rigid and linear) or joints × 32 (a dual quaternion each).
     pub fn palette_bytes(&self, mode: BlendMode) -> u64 {
-        let joints = self.mesh.as_ref().map_or(0, |m| m.joint_count) as u64;
+        let joints = self.meshes[0].mesh.as_ref().map_or(0, |m| m.joint_count) as u64;
         joints
             * match mode {
                 BlendMode::DualQuat => DUALQUAT_BYTES,
@@ -89,12 +89,17 @@ impl SkinPass {
             }
     }
 
-    /// Remakes slot `slot`'s joint palette and, for CPU skinning, its world-space vertex buffer
+    /// Remakes mesh `i`'s slot `slot` joint palette and, for CPU skinning, its world-space vertex buffer
     /// when they do not have the size the uploaded mesh needs (`Palette::wanted`). The host
     /// has waited the slot's fence ([`SkinPass::begin_slot`]): its buffers and set are free.
-    pub(super) fn resize_palette(&mut self, allocator: &mut Allocator, slot: usize) -> Result<()> {
+    pub(super) fn resize_palette(
+        &mut self,
+        allocator: &mut Allocator,
+        i: usize,
+        slot: usize,
+    ) -> Result<()> {
         let device = &self.device;
-        let palette = &mut self.palettes[slot];
+        let palette = &mut self.meshes[i].palettes[slot];
         let (joint_count, cpu_vertices) = palette.wanted;
         let joint_bytes = (joint_count as u64 * JOINT_BYTES).max(JOINT_BYTES);
         if palette.joints.size() != joint_bytes {
@@ -148,19 +153,33 @@ impl SkinPass {
         slot: usize,
         joints: &[Mat4],
     ) -> Result<u64> {
+        self.write_mesh_palette(allocator, MeshId::FIRST, slot, joints)
+    }
+
+    /// [`SkinPass::write_palette`] for mesh `mesh` ([`SkinPass::add_mesh`]): its own pose,
+    /// into its own palette of slot `slot`. Every mesh drawn in a frame is written for it.
+    pub fn write_mesh_palette(
+        &mut self,
+        allocator: &mut Allocator,
+        mesh: MeshId,
+        slot: usize,
+        joints: &[Mat4],
+    ) -> Result<u64> {
+        let i = self.index(mesh)?;
         match self.skinning {
-            Skinning::Gpu => self.write_joints(allocator, slot, joints),
+            Skinning::Gpu => self.write_joints_of(allocator, i, slot, joints),
             Skinning::Cpu => {
-                self.begin_slot(allocator, slot)?;
-                self.write_cpu_skinned(slot, joints)
+                self.begin_slot(allocator, i, slot)?;
+                self.write_cpu_skinned(i, slot, joints)
             }
             Skinning::Static => {
-                self.begin_slot(allocator, slot)?;
-                let slots = self.palettes.len();
-                let palette = self.palettes.get_mut(slot).ok_or_else(|| {
+                self.begin_slot(allocator, i, slot)?;
+                let state = &mut self.meshes[i];
+                let slots = state.palettes.len();
+                let palette = state.palettes.get_mut(slot).ok_or_else(|| {
                     Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
                 })?;
-                palette.written = Some(self.blend);
+                palette.written = Some(state.blend);
                 Ok(0)
             }
         }
@@ -175,14 +194,26 @@ impl SkinPass {
         slot: usize,
         joints: &[Mat4],
     ) -> Result<u64> {
-        mesh_for(&self.mesh, joints)?;
-        self.begin_slot(allocator, slot)?;
-        let mesh = mesh_for(&self.mesh, joints)?;
-        let mode = self.blend;
+        self.write_joints_of(allocator, 0, slot, joints)
+    }
+
+    /// [`SkinPass::write_joints`] for mesh `i`.
+    fn write_joints_of(
+        &mut self,
+        allocator: &mut Allocator,
+        i: usize,
+        slot: usize,
+        joints: &[Mat4],
+    ) -> Result<u64> {
+        mesh_for(&self.meshes[i].mesh, joints)?;
+        self.begin_slot(allocator, i, slot)?;
+        let state = &mut self.meshes[i];
+        let mesh = mesh_for(&state.mesh, joints)?;
+        let mode = state.blend;
         let blend = mesh.blend.as_ref();
         let palette = {
-            let slots = self.palettes.len();
-            self.palettes.get_mut(slot).ok_or_else(|| {
+            let slots = state.palettes.len();
+            state.palettes.get_mut(slot).ok_or_else(|| {
                 Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
             })?
         };
@@ -212,10 +243,16 @@ impl SkinPass {
     /// CPU skinning, as in the original article (and, for the blended modes, their CPU
     /// references): every vertex skinned here and all of them written; the (strongest) joint
     /// index rides along for `--color joints`.
-    pub(super) fn write_cpu_skinned(&mut self, slot: usize, joints: &[Mat4]) -> Result<u64> {
-        let mesh = mesh_for(&self.mesh, joints)?;
+    pub(super) fn write_cpu_skinned(
+        &mut self,
+        i: usize,
+        slot: usize,
+        joints: &[Mat4],
+    ) -> Result<u64> {
+        let state = &mut self.meshes[i];
+        let mesh = mesh_for(&state.mesh, joints)?;
         self.world_scratch.clear();
-        match (self.blend, mesh.blend.as_ref()) {
+        match (state.blend, mesh.blend.as_ref()) {
             (BlendMode::Rigid, _) => {
                 self.world_scratch
                     .extend(mesh.cpu_vertices.iter().map(|v| SkinVertex {
@@ -259,9 +296,9 @@ impl SkinPass {
                 ))
             }
         }
-        let mode = self.blend;
-        let slots = self.palettes.len();
-        let palette = self.palettes.get_mut(slot).ok_or_else(|| {
+        let mode = state.blend;
+        let slots = state.palettes.len();
+        let palette = state.palettes.get_mut(slot).ok_or_else(|| {
             Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
         })?;
         let bytes = match &mut palette.world_vertices {

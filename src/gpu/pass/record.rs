@@ -9,7 +9,7 @@ use super::super::camera::Camera;
 use super::super::pipeline::{ColorMode, PushConstants, SkinnedPipelines};
 use super::super::{as_bytes, Error, Result};
 use super::upload::Mesh;
-use super::{DepthConvention, Lighting, SkinPass, Skinning, View};
+use super::{DepthConvention, Lighting, MeshId, SkinPass, Skinning, View};
 use crate::mesh::blend::BlendMode;
 
 /// A draw: a pipeline, the sets it reads, and an indexed mesh.
@@ -98,6 +98,17 @@ pub(crate) fn view_push(
         crowd: [0; 2],
     }
 }
+/// One mesh's draw and what the draws after it need ([`SkinPass::record_view`]).
+struct Figure {
+    draw: Draw,
+    /// The static pipeline the mesh's closed-mesh rule picks (the ground uses it).
+    world: vk::Pipeline,
+    /// The blended modes' pipelines and vertices (`None`: rigid).
+    blended: Option<(SkinnedPipelines, vk::Buffer)>,
+    /// The palette's set (the bones overlay reads it).
+    palette_set: vk::DescriptorSet,
+}
+
 impl SkinPass {
     pub(super) fn push_constants(&self, view: &View, lights: &Lighting) -> PushConstants {
         let cell = self.ground.as_ref().map_or(1.0, |g| g.1.cell);
@@ -145,9 +156,9 @@ impl SkinPass {
 
     /// Records the frame's draws into `cmd`, which is recording inside the caller's
     /// `vkCmdBeginRendering` (with viewport and scissor set), reading slot `slot`'s palette:
-    /// the figure, the ground plane, then the bones overlay, seen through `view` (the host's
+    /// the first mesh, the ground plane, then the bones overlay, seen through `view` (the host's
     /// view-projection, in the depth convention the pass was made for) and lit by `lights`.
-    /// Returns the number of draw calls.
+    /// Returns the number of draw calls. Other meshes: [`SkinPass::record_mesh`].
     pub fn record_view(
         &self,
         cmd: vk::CommandBuffer,
@@ -155,22 +166,95 @@ impl SkinPass {
         view: &View,
         lights: &Lighting,
     ) -> Result<u32> {
-        let mesh = self
+        let figure = self.figure(0, slot)?;
+        let palette_set = figure.palette_set;
+        let (world, blended) = (figure.world, figure.blended);
+        let mut draws = Vec::with_capacity(3);
+        draws.push(figure.draw);
+        if let Some((g, _)) = &self.ground {
+            draws.push(Draw {
+                pipeline: world,
+                sets: [None, None],
+                vertex_buffer: g.vertices.buffer(),
+                index_buffer: g.indices.buffer(),
+                index_count: g.index_count,
+            });
+        }
+        // Last, with no depth test: the overlay is seen through the figure.
+        let bones = match blended {
+            Some((pipelines, _)) => self.blend_bones.as_ref().map(|b| (pipelines.bones, b)),
+            None => self.bones.as_ref().map(|b| (self.pipelines.bones, b)),
+        };
+        if let (Some((pipeline, b)), true, Skinning::Gpu) = (bones, self.show_bones, self.skinning)
+        {
+            draws.push(Draw {
+                pipeline,
+                sets: [Some(palette_set), None],
+                vertex_buffer: b.vertices.buffer(),
+                index_buffer: b.indices.buffer(),
+                index_count: b.index_count,
+            });
+        }
+        let layout = self.pipelines.layout;
+        push_constants(
+            &self.device,
+            cmd,
+            layout,
+            &self.push_constants(view, lights),
+        );
+        for d in &draws {
+            d.bind(&self.device, cmd, layout);
+            d.draw(&self.device, cmd);
+        }
+        Ok(draws.len() as u32)
+    }
+
+    /// Records mesh `mesh` alone ([`SkinPass::add_mesh`]; no ground, no bones overlay) into
+    /// `cmd`, inside the caller's rendering scope, reading its palette of slot `slot` (written by
+    /// [`SkinPass::write_mesh_palette`]). Several meshes share one scope: record each in turn.
+    /// Returns the draw calls (1).
+    pub fn record_mesh(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        mesh: MeshId,
+        view: &View,
+        lights: &Lighting,
+    ) -> Result<u32> {
+        let figure = self.figure(self.index(mesh)?, slot)?;
+        let layout = self.pipelines.layout;
+        push_constants(
+            &self.device,
+            cmd,
+            layout,
+            &self.push_constants(view, lights),
+        );
+        figure.draw.bind(&self.device, cmd, layout);
+        figure.draw.draw(&self.device, cmd);
+        Ok(1)
+    }
+
+    /// Mesh `i`'s draw from its palette of slot `slot`, after checking the palette was written
+    /// for the mesh's blend mode; with the static pipeline its closed-mesh rule picks (the
+    /// ground's) and its blended pipelines.
+    fn figure(&self, i: usize, slot: usize) -> Result<Figure> {
+        let state = &self.meshes[i];
+        let mesh = state
             .mesh
             .as_ref()
             .ok_or_else(|| Error::Usage("record before upload_mesh".into()))?;
-        let palette = self.palettes.get(slot).ok_or_else(|| {
+        let palette = state.palettes.get(slot).ok_or_else(|| {
             Error::Usage(format!(
                 "frame slot {slot}, but the pass has {} slots",
-                self.palettes.len()
+                state.palettes.len()
             ))
         })?;
-        if palette.written != Some(self.blend) {
+        if palette.written != Some(state.blend) {
             return Err(Error::Usage(format!(
                 "frame slot {slot}'s palette was written for {}, but the pass draws {}: call \
                  write_palette after set_blend",
                 palette.written.map_or("nothing", |m| m.name()),
-                self.blend.name()
+                state.blend.name()
             )));
         }
         // The figure decides for the ground too, so that a closed figure draws exactly as
@@ -182,9 +266,8 @@ impl SkinPass {
             (p.skinned_two_sided, p.static_world_two_sided)
         };
         // The blended modes: blend.vert over the blended vertices, and its bones overlay.
-        let blended = self.blended_parts(mesh)?;
-        let mut draws = Vec::with_capacity(3);
-        draws.push(match (self.skinning, blended) {
+        let blended = self.blended_parts(mesh, state.blend)?;
+        let draw = match (self.skinning, blended) {
             (Skinning::Gpu, Some((pipelines, vertices))) => Draw {
                 pipeline: if mesh.gpu.closed {
                     pipelines.skinned
@@ -214,43 +297,13 @@ impl SkinPass {
                 index_buffer: mesh.gpu.indices.buffer(),
                 index_count: mesh.gpu.index_count,
             },
-        });
-        if let Some((g, _)) = &self.ground {
-            draws.push(Draw {
-                pipeline: world,
-                sets: [None, None],
-                vertex_buffer: g.vertices.buffer(),
-                index_buffer: g.indices.buffer(),
-                index_count: g.index_count,
-            });
-        }
-        // Last, with no depth test: the overlay is seen through the figure.
-        let bones = match blended {
-            Some((pipelines, _)) => self.blend_bones.as_ref().map(|b| (pipelines.bones, b)),
-            None => self.bones.as_ref().map(|b| (self.pipelines.bones, b)),
         };
-        if let (Some((pipeline, b)), true, Skinning::Gpu) = (bones, self.show_bones, self.skinning)
-        {
-            draws.push(Draw {
-                pipeline,
-                sets: [Some(palette.set), None],
-                vertex_buffer: b.vertices.buffer(),
-                index_buffer: b.indices.buffer(),
-                index_count: b.index_count,
-            });
-        }
-        let layout = self.pipelines.layout;
-        push_constants(
-            &self.device,
-            cmd,
-            layout,
-            &self.push_constants(view, lights),
-        );
-        for d in &draws {
-            d.bind(&self.device, cmd, layout);
-            d.draw(&self.device, cmd);
-        }
-        Ok(draws.len() as u32)
+        Ok(Figure {
+            draw,
+            world,
+            blended,
+            palette_set: palette.set,
+        })
     }
 
     /// Records only the ground plane (if one is set), inside the caller's rendering scope: for
@@ -278,8 +331,9 @@ impl SkinPass {
     pub(super) fn blended_parts(
         &self,
         mesh: &Mesh,
+        mode: BlendMode,
     ) -> Result<Option<(SkinnedPipelines, vk::Buffer)>> {
-        let pipelines = match self.blend {
+        let pipelines = match mode {
             BlendMode::Rigid => return Ok(None),
             BlendMode::Linear => self.pipelines.linear,
             BlendMode::DualQuat => self.pipelines.dualquat,
@@ -288,7 +342,7 @@ impl SkinPass {
             (Some(p), Some(b)) => Ok(Some((p, b.vertices.buffer()))),
             _ => Err(Error::Usage(format!(
                 "blend mode {} without blended vertices (upload_blend first)",
-                self.blend.name()
+                mode.name()
             ))),
         }
     }

@@ -22,7 +22,7 @@ impl SkinPass {
     /// Keeps `buffer`, which frames in flight may still read, until every slot was written
     /// again (see [`Retired`]): a one-time change never waits for the device.
     pub(super) fn retire(&mut self, buffer: Buffer) {
-        let slots = self.palettes.len();
+        let slots = self.frames;
         let slots_left = if slots >= 64 {
             u64::MAX
         } else {
@@ -43,13 +43,20 @@ impl SkinPass {
         self.retire_uploaded(mesh.gpu);
     }
 
-    /// The host waited slot `slot`'s fence and is about to write it: what was retired before
-    /// every slot came round again is freed now, and the slot's palette (and CPU-skinned
-    /// vertex buffer) is remade if the uploaded mesh needs another size. Nothing the GPU may
+    /// The host waited slot `slot`'s fence and is about to write it (for mesh `i`): what was
+    /// retired before every slot came round again is freed now, and the mesh's palette of the
+    /// slot (and CPU-skinned vertex buffer) is remade if its mesh needs another size. (Any
+    /// mesh's write of slot `slot` frees retired buffers: the host waited the slot's fence
+    /// before writing any of them.) Nothing the GPU may
     /// still read is touched: the slot's own last frame is done, and retired buffers go only
     /// once every slot's last frame since they were retired is.
-    pub(super) fn begin_slot(&mut self, allocator: &mut Allocator, slot: usize) -> Result<()> {
-        let slots = self.palettes.len();
+    pub(super) fn begin_slot(
+        &mut self,
+        allocator: &mut Allocator,
+        i: usize,
+        slot: usize,
+    ) -> Result<()> {
+        let slots = self.frames;
         if slot >= slots {
             return Err(Error::Usage(format!(
                 "frame slot {slot}, but the pass has {slots} slots"
@@ -66,6 +73,6 @@ impl SkinPass {
             }
         }
         self.garbage = kept;
-        self.resize_palette(allocator, slot)
+        self.resize_palette(allocator, i, slot)
     }
 }

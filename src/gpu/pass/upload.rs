@@ -8,7 +8,7 @@ use gpu_allocator::vulkan::Allocator;
 
 use super::super::buffer::{self, Buffer};
 use super::super::{Error, Result, JOINT_BYTES, VERTEX_BYTES};
-use super::{closed_and_consistent, SkinPass, Skinning};
+use super::{closed_and_consistent, MeshId, SkinPass, Skinning};
 use crate::mesh::blend::{BlendMode, BlendVertex};
 use crate::mesh::SkinVertex;
 
@@ -62,7 +62,7 @@ impl Mesh {
 impl SkinPass {
     /// (vertices, triangles, joints) of the uploaded mesh; zeros before `upload_mesh`.
     pub fn mesh_size(&self) -> (usize, usize, usize) {
-        match &self.mesh {
+        match &self.meshes[0].mesh {
             Some(m) => (
                 (m.gpu.vertices.size() / VERTEX_BYTES) as usize,
                 m.gpu.index_count as usize / 3,
@@ -84,6 +84,21 @@ impl SkinPass {
         indices: &[u32],
         joint_count: usize,
     ) -> Result<()> {
+        self.replace_mesh(MeshId::FIRST, allocator, vertices, indices, joint_count)
+    }
+
+    /// [`SkinPass::upload_mesh`] for mesh `mesh`: its vertices, indices and skeleton replaced
+    /// (what it had is retired), back to rigid until its blended vertices come. The bones
+    /// overlay belongs to the first mesh.
+    pub fn replace_mesh(
+        &mut self,
+        mesh: MeshId,
+        allocator: &mut Allocator,
+        vertices: &[SkinVertex],
+        indices: &[u32],
+        joint_count: usize,
+    ) -> Result<()> {
+        let m = self.index(mesh)?;
         let max_joints = self.max_joints();
         if joint_count as u64 > max_joints {
             return Err(Error::TooManyJoints {
@@ -130,29 +145,31 @@ impl SkinPass {
         // POI: the joint-space vertices go to device-local memory once; frames never touch them.
         let gpu = self.upload_pair(allocator, "mesh", vertices, indices)?;
         // The old mesh may still be read by frames in flight: retired, not destroyed.
-        if let Some(old) = self.mesh.take() {
+        if let Some(old) = self.meshes[m].mesh.take() {
             self.retire_mesh(old);
         }
         // A new mesh drops the old one's blended vertices: back to rigid until upload_blend.
-        self.blend = BlendMode::Rigid;
-        if let Some(old) = self.blend_bones.take() {
-            self.retire_uploaded(old);
-        }
-        // An overlay made for another skeleton would read past the new palette: it goes.
-        if self
-            .bone_lines
-            .iter()
-            .any(|v| v.joint as usize >= joint_count)
-        {
-            self.drop_bones();
+        self.meshes[m].blend = BlendMode::Rigid;
+        if m == 0 {
+            if let Some(old) = self.blend_bones.take() {
+                self.retire_uploaded(old);
+            }
+            // An overlay made for another skeleton would read past the new palette: it goes.
+            if self
+                .bone_lines
+                .iter()
+                .any(|v| v.joint as usize >= joint_count)
+            {
+                self.drop_bones();
+            }
         }
         // Every palette is stale, and is remade to the new size when its slot is next written.
         let cpu_vertices = (self.skinning == Skinning::Cpu).then_some(vertices.len());
-        for p in &mut self.palettes {
+        for p in &mut self.meshes[m].palettes {
             p.written = None;
             p.wanted = (joint_count, cpu_vertices);
         }
-        self.mesh = Some(Mesh {
+        self.meshes[m].mesh = Some(Mesh {
             gpu,
             joint_count,
             cpu_vertices: if self.skinning == Skinning::Cpu {
