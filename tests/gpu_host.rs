@@ -12,6 +12,7 @@ use ash::vk;
 use glam::Vec3;
 use vkskin::gpu::buffer::Buffer;
 use vkskin::gpu::context::Context;
+use vkskin::gpu::pass::MeshId;
 use vkskin::gpu::target::{Target, COLOR_FORMAT};
 use vkskin::gpu::testing::{arm_mesh, arm_pose, CountingLogger};
 use vkskin::gpu::{
@@ -196,6 +197,18 @@ fn submit_frame(
     camera: &Camera,
     readback: Option<&Buffer>,
 ) -> (vk::CommandPool, vk::Fence) {
+    submit_with(ctx, target, readback, &|cmd| {
+        pass.record(cmd, slot, camera).expect("record");
+    })
+}
+
+/// [`submit_frame`] with the draws `draw` records inside the target's rendering scope.
+fn submit_with(
+    ctx: &Context,
+    target: &Target,
+    readback: Option<&Buffer>,
+    draw: &dyn Fn(vk::CommandBuffer),
+) -> (vk::CommandPool, vk::Fence) {
     let device = ctx.device();
     let (queue, family) = ctx.queue();
     // SAFETY (test): valid create-infos; everything is waited for and destroyed below.
@@ -217,7 +230,7 @@ fn submit_frame(
             .begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())
             .expect("begin");
         target.begin(device, cmd);
-        pass.record(cmd, slot, camera).expect("record");
+        draw(cmd);
         target.end(device, cmd, readback.map(|b| b.buffer()));
         device.end_command_buffer(cmd).expect("end");
         let fence = device
@@ -408,4 +421,121 @@ fn the_hosts_cull_mode_replaces_the_closed_mesh_rule() {
     });
     assert_eq!(messages, 0, "validation messages");
     assert_eq!(drawn(&both), 0, "culling both faces still drew the arm");
+}
+
+/// Two arms on one pass, each its own mesh with its own pose (the first moved left with its
+/// elbow at 30°, the second right at 90°), recorded with `record_mesh` as `draw` says (first,
+/// second) in one rendering scope: the picture and the run's validation messages.
+fn two_arms(draw: (bool, bool)) -> (image::RgbaImage, usize) {
+    let mut ctx = context();
+    let messages = ctx.messages();
+    let target = Target::new(&mut ctx, 160, 80, 1).expect("a target");
+    let options = PassOptions {
+        color_formats: vec![COLOR_FORMAT],
+        depth_format: target.depth_format(),
+        samples: target.samples(),
+        ..PassOptions::default()
+    };
+    let (host, allocator) = PassDevice::from_context(&mut ctx);
+    let mut pass = SkinPass::new(&host, allocator, &options).expect("a pass");
+    let (vertices, indices) = arm_mesh();
+    pass.upload_mesh(allocator, &vertices, &indices, 2)
+        .expect("the first arm");
+    let second = pass
+        .add_mesh(allocator, &vertices, &indices, 2)
+        .expect("the second arm");
+    assert_ne!(second, MeshId::FIRST);
+    assert_eq!(pass.mesh_count(), 2);
+    let moved = |by: f32, pose: Vec<glam::Mat4>| -> Vec<glam::Mat4> {
+        let m = glam::Mat4::from_translation(Vec3::new(by, 0.0, 0.0));
+        pose.into_iter().map(|j| m * j).collect()
+    };
+    pass.write_mesh_palette(allocator, MeshId::FIRST, 0, &moved(-1.2, arm_pose(30.0)))
+        .expect("the first arm's palette");
+    pass.write_mesh_palette(allocator, second, 0, &moved(1.2, arm_pose(90.0)))
+        .expect("the second arm's palette");
+    let (device, allocator) = ctx.device_and_allocator();
+    let readback = Buffer::new(
+        device,
+        allocator,
+        "read-back",
+        target.readback_size(),
+        vk::BufferUsageFlags::TRANSFER_DST,
+        gpu_allocator::MemoryLocation::GpuToCpu,
+    )
+    .expect("a read-back buffer");
+    let camera = Camera::frame_box(
+        Vec3::new(-2.0, 0.4, -0.5),
+        Vec3::new(2.0, 2.4, 0.5),
+        Vec3::Y,
+        2.0,
+    );
+    let (view, lights) = (camera.view_for(pass.depth_convention()), camera.lighting());
+    let (pool, fence) = submit_with(&ctx, &target, Some(&readback), &|cmd| {
+        for (mesh, on) in [(MeshId::FIRST, draw.0), (second, draw.1)] {
+            if on {
+                pass.record_mesh(cmd, 0, mesh, &view, &lights)
+                    .expect("record_mesh");
+            }
+        }
+    });
+    let device = ctx.device().clone();
+    // SAFETY (test): the fence of the submit above.
+    unsafe { device.wait_for_fences(&[fence], true, u64::MAX) }.expect("the frame");
+    let picture = target
+        .to_image(readback.mapped().expect("mapped"))
+        .expect("a picture");
+    // SAFETY (test): the frame is done.
+    unsafe {
+        device.destroy_fence(fence, None);
+        device.destroy_command_pool(pool, None);
+    }
+    let (device, allocator) = ctx.device_and_allocator();
+    readback.destroy(device, allocator);
+    pass.destroy(allocator);
+    target.destroy(device, allocator);
+    ctx.destroy();
+    (picture, messages.load(Ordering::SeqCst))
+}
+
+#[test]
+fn two_meshes_with_their_own_poses_draw_in_one_rendering_scope() {
+    let _one = lock();
+    let (first, m1) = two_arms((true, false));
+    let (second, m2) = two_arms((false, true));
+    let (both, m3) = two_arms((true, true));
+    assert_eq!((m1, m2, m3), (0, 0, 0), "validation messages");
+    let background = both.get_pixel(0, 0).0;
+    let covered = |p: &image::RgbaImage, x: u32, y: u32| p.get_pixel(x, y).0 != background;
+    let (mut in_first, mut in_second) = (0, 0);
+    for (x, y, pixel) in both.enumerate_pixels() {
+        // Each arm on its own side, and the picture of both is each arm's where it covers.
+        if covered(&first, x, y) {
+            assert!(
+                !covered(&second, x, y),
+                "the arms overlap at ({x}, {y}): move them apart"
+            );
+            assert_eq!(pixel, first.get_pixel(x, y), "the first arm at ({x}, {y})");
+            in_first += 1;
+        } else if covered(&second, x, y) {
+            assert_eq!(
+                pixel,
+                second.get_pixel(x, y),
+                "the second arm at ({x}, {y})"
+            );
+            in_second += 1;
+        } else {
+            assert_eq!(
+                pixel.0, background,
+                "a pixel neither arm covers at ({x}, {y})"
+            );
+        }
+    }
+    assert!(in_first > 100, "the first arm covers {in_first} pixels");
+    assert!(in_second > 100, "the second arm covers {in_second} pixels");
+    // Their own poses: the second arm (elbow at 90°) is not the first one moved over.
+    assert_ne!(
+        in_first, in_second,
+        "both arms cover as many pixels: the same pose?"
+    );
 }

@@ -55,7 +55,7 @@ pub use context::{list_devices, DeviceInfo};
 pub use frame::{FrameStats, SwapchainImage};
 pub use pass::Skinning;
 pub use pass::{
-    DepthConvention, DeviceFeatures, Lighting, PassDevice, PassOptions, SkinPass, View,
+    DepthConvention, DeviceFeatures, Lighting, MeshId, PassDevice, PassOptions, SkinPass, View,
 };
 pub use pipeline::{ColorMode, NormalMode, Shading};
 pub use renderer::{FinishedFrame, Renderer, RendererOptions, Stats};

@@ -1,6 +1,6 @@
 //! The capture: the skinning draw with rasterization off, writing what the vertex (or geometry)
-//! stage made into a buffer, so that the tests compare the GPU's skinning with the CPU's. The
-//! last file of the pass.
+//! stage made into a buffer, so that the tests compare the GPU's skinning with the CPU's.
+//! Read next: `meshes.rs` (several meshes on one pass).
 
 use ash::vk;
 use glam::{Mat4, Vec3};

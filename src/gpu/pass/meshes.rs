@@ -4,7 +4,7 @@
 //! sets a frame in flight reads). The first mesh ([`MeshId::FIRST`]) always exists: the
 //! single-mesh calls (`upload_mesh`, `write_palette`, `record` ...) are about it. Meshes are
 //! added and replaced, never removed, so a pool lives as long as the pass. Read next:
-//! `upload.rs` (what goes into a mesh).
+//! `closed.rs` (when a mesh's back faces may be culled), the last file of the pass.
 
 use ash::vk;
 use gpu_allocator::vulkan::Allocator;

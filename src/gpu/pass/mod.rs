@@ -13,6 +13,15 @@
 //! [`SkinPass::set_bones`]) is kept apart from per-frame work: [`SkinPass::write_palette`]
 //! (joints × 64 bytes, or × 32 for dual quaternions) and [`SkinPass::record`].
 //!
+//! # Several meshes ([`MeshId`])
+//!
+//! The single-mesh calls are about the first mesh ([`MeshId::FIRST`]). [`SkinPass::add_mesh`]
+//! adds another, with its own vertices, indices, blended vertices ([`SkinPass::upload_blend_for`]),
+//! blend mode ([`SkinPass::set_mesh_blend`]), closed-mesh cull rule and, per frame slot, its own
+//! palette ([`SkinPass::write_mesh_palette`]); [`SkinPass::record_mesh`] draws it, in the same
+//! rendering scope as the others. The ground and the bones overlay stay with the first mesh's
+//! [`SkinPass::record`]. Meshes are replaced ([`SkinPass::replace_mesh`]), never removed.
+//!
 //! # Three ways to skin ([`BlendMode`], [`SkinPass::set_blend`])
 //!
 //! - **rigid** (the default, the original article's method): [`SkinPass::upload_mesh`]'s
@@ -87,7 +96,8 @@
 //! (the host's render state), `device.rs` (what it is built from), `upload.rs` (the mesh goes
 //! up once), `blend.rs` (the blended modes), `overlay.rs` (ground and bones), `retire.rs`
 //! (replacing without waiting), `palette.rs` (the per-frame write), `record.rs` (the draws),
-//! `capture.rs` (the GPU's skinning read back), and `closed.rs` (when back faces may go).
+//! `capture.rs` (the GPU's skinning read back), `meshes.rs` (several meshes, each with its
+//! palettes) and `closed.rs` (when back faces may go).
 
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -99,8 +109,8 @@ pub use super::pipeline::Shading;
 mod blend;
 mod capture;
 mod closed;
-mod meshes;
 mod device;
+mod meshes;
 mod options;
 mod overlay;
 mod palette;
@@ -113,11 +123,11 @@ use crate::mesh::dualquat::DualQuat;
 use crate::mesh::SkinVertex;
 pub(crate) use closed::closed_and_consistent;
 pub use device::{DeviceFeatures, PassDevice, Skinning};
+pub use meshes::MeshId;
+use meshes::MeshState;
 pub(crate) use options::check_render_state;
 pub use options::{DepthConvention, Lighting, PassOptions, View};
 pub(crate) use palette::allocate_set;
-use meshes::MeshState;
-pub use meshes::MeshId;
 pub(crate) use record::{push_constants, view_push};
 use retire::Retired;
 use upload::Uploaded;
@@ -294,7 +304,12 @@ impl SkinPass {
         self.upload_pool =
             unsafe { device.create_command_pool(&info, None) }.vk("vkCreateCommandPool")?;
         // The first mesh's palettes, one per frame slot (its vertices come with upload_mesh).
-        let first = MeshState::new(device, allocator, self.pipelines.joints_layout, frames_in_flight)?;
+        let first = MeshState::new(
+            device,
+            allocator,
+            self.pipelines.joints_layout,
+            frames_in_flight,
+        )?;
         self.meshes.push(first);
         Ok(())
     }
