@@ -15,9 +15,7 @@ use vkskin::gpu::context::Context;
 use vkskin::gpu::pass::MeshId;
 use vkskin::gpu::target::{Target, COLOR_FORMAT};
 use vkskin::gpu::testing::{arm_mesh, arm_pose, CountingLogger};
-use vkskin::gpu::{
-    Camera, DepthConvention, Error, Ground, PassDevice, PassOptions, Shading, SkinPass,
-};
+use vkskin::gpu::{Camera, DepthConvention, Error, PassDevice, PassOptions, Shading, SkinPass};
 
 #[allow(dead_code)]
 #[path = "../examples/own_device.rs"]
@@ -262,24 +260,30 @@ fn a_removal_while_a_frame_is_in_flight_keeps_the_buffer_until_every_slot_came_r
     pass.upload_mesh(allocator, &vertices, &indices, 2)
         .expect("the arm");
     let (min, max) = (Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.5, 2.0, 1.0));
-    pass.set_ground(allocator, Some(&Ground::under_box(min, max, Vec3::Y)))
-        .expect("a ground");
+    // A bones overlay, shown: the frame below reads its buffers.
+    let bone = |x: f32, joint: u32| vkskin::mesh::SkinVertex {
+        position: [x, 0.0, 0.0],
+        joint,
+    };
+    let lines = [bone(0.0, 0), bone(1.0, 0), bone(0.0, 1), bone(0.9, 1)];
+    pass.set_bones(allocator, Some(&lines)).expect("the bones");
+    pass.show_bones(true);
     let camera = Camera::frame_box(min, max, Vec3::Y, 4.0 / 3.0);
     pass.write_palette(allocator, 0, &arm_pose(30.0))
         .expect("slot 0");
     let (pool, fence) = submit_frame(&ctx, &target, &pass, 0, &camera, None);
-    // The frame reads the ground's buffers; removing the ground now must not destroy them
+    // The frame reads the overlay's buffers; removing the overlay now must not destroy them
     // (VUID-vkDestroyBuffer-buffer-00922, a buffer in use), nor wait for the device.
     let (_, allocator) = ctx.device_and_allocator();
-    pass.set_ground(allocator, None).expect("no ground");
+    pass.set_bones(allocator, None).expect("no bones");
     // Slot 1 comes round: its fence (none yet) is done; slot 0's frame is still in flight,
-    // so the ground stays.
+    // so the overlay stays.
     pass.write_palette(allocator, 1, &arm_pose(40.0))
         .expect("slot 1");
     let device = ctx.device().clone();
     // SAFETY (test): the fence of the submit above.
     unsafe { device.wait_for_fences(&[fence], true, u64::MAX) }.expect("the frame");
-    // Slot 0 comes round after its fence: now the ground goes.
+    // Slot 0 comes round after its fence: now the overlay goes.
     let (_, allocator) = ctx.device_and_allocator();
     pass.write_palette(allocator, 0, &arm_pose(50.0))
         .expect("slot 0 again");

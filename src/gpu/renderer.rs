@@ -26,14 +26,14 @@ use super::camera::{Camera, Ground};
 use super::context::{Context, DeviceInfo};
 use super::crowd::{decode_capture, CrowdPass, CrowdSetup};
 use super::frame::{Frame, FrameStats, Pending, SwapchainImage, FRAMES_IN_FLIGHT};
-use super::pass::{PassDevice, PassOptions, SkinPass};
+use super::pass::{MeshId, PassDevice, PassOptions, SkinPass};
 use super::target::{Target, COLOR_FORMAT};
 use super::{Error, Result, VkResultExt};
 use crate::crowd::Instance;
 use crate::mesh::SkinVertex;
 
 use super::pass::{BlendMode, Skinning};
-use super::pipeline::{ColorMode, NormalMode};
+use super::pipeline::{ColorMode, NormalMode, GROUND_JOINT};
 use crate::mesh::blend::BlendVertex;
 
 /// How to build a [`Renderer`].
@@ -114,6 +114,29 @@ pub struct Renderer {
     pass_options: PassOptions,
     /// The crowd, once [`Renderer::set_crowd`] made one.
     crowd: Option<CrowdPass>,
+    /// The checker ground under the figure: the harness's picture, not the pass's
+    /// ([`Renderer::set_ground`]).
+    ground: Option<GroundQuad>,
+}
+
+/// The ground plane's quad in device-local memory (world-space vertices with
+/// `GROUND_JOINT`, two triangles) and the plane it was made for.
+struct GroundQuad {
+    vertices: Buffer,
+    indices: Buffer,
+    ground: Ground,
+}
+
+impl GroundQuad {
+    /// The quad's vertex and index buffers and index count, for `SkinPass::record_world`.
+    fn mesh(&self) -> (vk::Buffer, vk::Buffer, u32) {
+        (self.vertices.buffer(), self.indices.buffer(), 6)
+    }
+
+    fn destroy(self, device: &ash::Device, allocator: &mut gpu_allocator::vulkan::Allocator) {
+        self.indices.destroy(device, allocator);
+        self.vertices.destroy(device, allocator);
+    }
 }
 
 impl Renderer {
@@ -179,6 +202,7 @@ impl Renderer {
             pose: Vec::new(),
             pass_options,
             crowd: None,
+            ground: None,
         };
         match r.create_objects() {
             Ok(()) => Ok(r),
@@ -344,8 +368,80 @@ impl Renderer {
     /// Sets (or, with `None`, removes) the ground plane drawn under the figure. A one-time
     /// upload: waits for the device; frames in flight are dropped.
     pub fn set_ground(&mut self, ground: Option<&Ground>) -> Result<()> {
+        if self.ground.as_ref().map(|g| &g.ground) == ground {
+            return Ok(());
+        }
+        // The frames in flight may read the old quad: waited for, then it goes.
         self.drop_in_flight()?;
-        self.pass.set_ground(&mut self.ctx.allocator, ground)
+        let ctx = &mut self.ctx;
+        if let Some(old) = self.ground.take() {
+            old.destroy(&ctx.device, &mut ctx.allocator);
+        }
+        let Some(ground) = ground else { return Ok(()) };
+        let vertices = ground.corners().map(|p| SkinVertex {
+            position: p.to_array(),
+            joint: GROUND_JOINT,
+        });
+        let v = buffer::upload(
+            &ctx.device,
+            &mut ctx.allocator,
+            ctx.queue,
+            self.command_pool,
+            "ground vertices",
+            &vertices,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            (
+                vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
+                vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
+            ),
+        )?;
+        let i = buffer::upload(
+            &ctx.device,
+            &mut ctx.allocator,
+            ctx.queue,
+            self.command_pool,
+            "ground indices",
+            &[0u32, 1, 2, 0, 2, 3],
+            vk::BufferUsageFlags::INDEX_BUFFER,
+            (
+                vk::PipelineStageFlags2::INDEX_INPUT,
+                vk::AccessFlags2::INDEX_READ,
+            ),
+        );
+        match i {
+            Ok(i) => {
+                self.ground = Some(GroundQuad {
+                    vertices: v,
+                    indices: i,
+                    ground: *ground,
+                });
+                Ok(())
+            }
+            Err(e) => {
+                v.destroy(&ctx.device, &mut ctx.allocator);
+                Err(e)
+            }
+        }
+    }
+
+    /// Records the checker ground (if set) with the pass's world-space pipeline: `like_first`
+    /// culls it as the pass culls its first mesh (so a closed figure's picture is what it was
+    /// before two-sided drawing existed). Returns the draw calls (0 or 1).
+    fn record_ground(&self, cmd: vk::CommandBuffer, camera: &Camera, like_first: bool) -> u32 {
+        let Some(g) = &self.ground else { return 0 };
+        self.pass.record_world(
+            cmd,
+            g.mesh(),
+            &camera.view_for(self.pass.depth_convention()),
+            &camera.lighting(),
+            g.ground.cell,
+            like_first,
+        )
+    }
+
+    /// The ground's checker cell (1 without a ground).
+    fn ground_cell(&self) -> f32 {
+        self.ground.as_ref().map_or(1.0, |g| g.ground.cell)
     }
 
     /// Waits for every frame in flight and forgets it (its picture is not read).
@@ -450,8 +546,20 @@ impl Renderer {
         // 6. Begin rendering: clear colour and depth, set the viewport and scissor.
         target.begin_rendering(device, cmd);
 
-        // 7. The pass records its draws inside our rendering scope (src/gpu/pass/record.rs).
-        let drawn = self.pass.record(cmd, slot, camera);
+        // 7. The draws, inside our rendering scope: the pass's figure (src/gpu/pass/record.rs),
+        //    our checker ground, then the pass's bones overlay (seen through both).
+        let (view, lights) = (
+            camera.view_for(self.pass.depth_convention()),
+            camera.lighting(),
+        );
+        let drawn = self
+            .pass
+            .record_mesh(cmd, slot, MeshId::FIRST, &view, &lights)
+            .and_then(|figure| {
+                let ground = self.record_ground(cmd, camera, true);
+                let bones = self.pass.record_bones(cmd, slot, &view, &lights)?;
+                Ok(figure + ground + bones)
+            });
 
         // 8. End rendering (always, so that a failed record still leaves a well-formed buffer).
         target.end_rendering(device, cmd);
@@ -534,7 +642,7 @@ impl Renderer {
         // The steps of Renderer::frame, with the culling before rendering (compute work cannot
         // run inside a rendering scope).
         let device = &self.ctx.device;
-        let (frame, target, pass) = (&self.frames[slot], &self.target, &self.pass);
+        let (frame, target) = (&self.frames[slot], &self.target);
         let cmd = frame.begin_commands(device)?;
         if let Err(e) = crowd.prepare(cmd, slot, camera, target.extent().height) {
             frame.abandon_commands(device);
@@ -542,10 +650,10 @@ impl Renderer {
         }
         target.to_attachments(device, cmd);
         target.begin_rendering(device, cmd);
-        let drawn = pass.record_ground(cmd, camera).and_then(|g| {
-            let members = crowd.record(cmd, slot, camera, pass.ground_cell())?;
-            Ok(g + members)
-        });
+        let ground = self.record_ground(cmd, camera, false);
+        let drawn = crowd
+            .record(cmd, slot, camera, self.ground_cell())
+            .map(|members| ground + members);
         target.end_rendering(device, cmd);
         let draw_calls = match drawn {
             Ok(n) => n,
@@ -763,6 +871,7 @@ impl Renderer {
             pass,
             frames,
             crowd,
+            ground,
             ..
         } = self;
         // SAFETY: after this, nothing is in flight.
@@ -776,6 +885,9 @@ impl Renderer {
         unsafe { ctx.device.destroy_command_pool(command_pool, None) };
         if let Some(c) = crowd {
             c.destroy(&mut ctx.allocator);
+        }
+        if let Some(g) = ground {
+            g.destroy(&ctx.device, &mut ctx.allocator);
         }
         pass.destroy(&mut ctx.allocator);
         target.destroy(&ctx.device, &mut ctx.allocator);

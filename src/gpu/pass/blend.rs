@@ -1,6 +1,6 @@
 //! The blended modes (linear and dual quaternion): their bind-space vertices and inverse bind
 //! matrices ([`SkinPass::upload_blend`]), the choice of mode, and the bones overlay moved into
-//! bind space for them. Read next: `overlay.rs` (ground and bones).
+//! bind space for them. Read next: `overlay.rs` (the bones overlay).
 
 use ash::vk;
 use glam::{Mat4, Vec3};

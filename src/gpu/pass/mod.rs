@@ -1,15 +1,16 @@
 //! The skinning pass: the part of vkskin an engine takes. It records its draws into a command
 //! buffer the caller gives it, inside the caller's own dynamic-rendering scope.
 //!
-//! Owns: the [`Pipelines`], a `VkDescriptorPool` (one joint-palette set per frame slot and one
-//! capture set), a transient `VkCommandPool` for its one-time uploads, per frame slot the joint
-//! palette (host-visible, persistently mapped) and, for `Skinning::Cpu`, a world-space vertex
-//! buffer, and the device-local vertex and index buffers of the mesh, the ground plane and the
-//! bones overlay. It does *not* own the device, the allocator, the render target, the frame's
-//! command buffer, its fences or the submit: the harness around it does (the offscreen
+//! Owns: the [`Pipelines`], a `VkDescriptorPool` (the capture set), a transient `VkCommandPool`
+//! for its one-time uploads, per mesh a descriptor pool and per frame slot its joint palette
+//! (host-visible, persistently mapped) and, for `Skinning::Cpu`, a world-space vertex buffer,
+//! and the device-local vertex and index buffers of the meshes and the bones overlay (the
+//! checker ground is the harness's: [`super::Renderer::set_ground`]). It does *not* own the
+//! device, the allocator, the render target, the frame's command buffer, its fences or the
+//! submit: the harness around it does (the offscreen
 //! [`super::Renderer`], the window, or your engine).
 //!
-//! One-time work ([`SkinPass::upload_mesh`], [`SkinPass::upload_blend`], [`SkinPass::set_ground`],
+//! One-time work ([`SkinPass::upload_mesh`], [`SkinPass::upload_blend`],
 //! [`SkinPass::set_bones`]) is kept apart from per-frame work: [`SkinPass::write_palette`]
 //! (joints × 64 bytes, or × 32 for dual quaternions) and [`SkinPass::record`].
 //!
@@ -19,8 +20,8 @@
 //! adds another, with its own vertices, indices, blended vertices ([`SkinPass::upload_blend_for`]),
 //! blend mode ([`SkinPass::set_mesh_blend`]), closed-mesh cull rule and, per frame slot, its own
 //! palette ([`SkinPass::write_mesh_palette`]); [`SkinPass::record_mesh`] draws it, in the same
-//! rendering scope as the others. The ground and the bones overlay stay with the first mesh's
-//! [`SkinPass::record`]. Meshes are replaced ([`SkinPass::replace_mesh`]), never removed.
+//! rendering scope as the others. The bones overlay stays with the first mesh
+//! ([`SkinPass::record_bones`], part of [`SkinPass::record`]). Meshes are replaced ([`SkinPass::replace_mesh`]), never removed.
 //!
 //! # Three ways to skin ([`BlendMode`], [`SkinPass::set_blend`])
 //!
@@ -80,7 +81,7 @@
 //!   submission that used slot `s` (wait on that frame's fence). Host writes before
 //!   `vkQueueSubmit` are visible to it without a barrier.
 //! - One-time changes ([`SkinPass::upload_mesh`], [`SkinPass::upload_blend`],
-//!   [`SkinPass::set_ground`], [`SkinPass::set_bones`]) may come while frames are in flight:
+//!   [`SkinPass::set_bones`]) may come while frames are in flight:
 //!   the buffers they replace are *retired*, not destroyed (kajiya's way): each is freed when
 //!   every frame slot has been written again by `write_palette`, which you do only after
 //!   waiting that slot's fence — so no frame that could read it is still running. A new mesh's
@@ -94,7 +95,7 @@
 //!
 //! This file (the pass's fields, [`SkinPass::new`], [`SkinPass::destroy`]), then `options.rs`
 //! (the host's render state), `device.rs` (what it is built from), `upload.rs` (the mesh goes
-//! up once), `blend.rs` (the blended modes), `overlay.rs` (ground and bones), `retire.rs`
+//! up once), `blend.rs` (the blended modes), `overlay.rs` (the bones overlay), `retire.rs`
 //! (replacing without waiting), `palette.rs` (the per-frame write), `record.rs` (the draws),
 //! `capture.rs` (the GPU's skinning read back), `meshes.rs` (several meshes, each with its
 //! palettes) and `closed.rs` (when back faces may go).
@@ -103,7 +104,6 @@ use ash::vk;
 use glam::{Mat4, Vec3};
 use gpu_allocator::vulkan::Allocator;
 
-use super::camera::Ground;
 pub use super::pipeline::Shading;
 
 mod blend;
@@ -151,7 +151,6 @@ pub struct SkinPass {
     /// Set 1 of the derivative-path capture.
     capture_set: vk::DescriptorSet,
     transform_feedback: Option<ash::ext::transform_feedback::Device>,
-    ground: Option<(Uploaded, Ground)>,
     bones: Option<Uploaded>,
     /// The bones overlay for the blended modes: the same lines in bind space, one joint each.
     blend_bones: Option<Uploaded>,
@@ -249,7 +248,6 @@ impl SkinPass {
             transform_feedback: features
                 .transform_feedback
                 .then(|| ash::ext::transform_feedback::Device::new(host.instance, device)),
-            ground: None,
             bones: None,
             blend_bones: None,
             bone_lines: Vec::new(),
@@ -362,7 +360,6 @@ impl SkinPass {
             pipelines,
             descriptor_pool,
             meshes,
-            ground,
             bones,
             blend_bones,
             garbage,
@@ -375,9 +372,6 @@ impl SkinPass {
         }
         for b in [blend_bones, bones].into_iter().flatten() {
             b.destroy(&device, allocator);
-        }
-        if let Some((g, _)) = ground {
-            g.destroy(&device, allocator);
         }
         for m in meshes.into_iter().rev() {
             m.destroy(&device, allocator);

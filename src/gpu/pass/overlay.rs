@@ -1,34 +1,14 @@
-//! What the pass draws besides the figure: the ground plane and the bones overlay (a line list
-//! skinned by the figure's palette). Read next: `retire.rs` (what a replacement keeps alive).
+//! What the pass draws besides the figure: the bones overlay (a line list skinned by the first
+//! mesh's palette). (The checker ground is the harness's: `Renderer::set_ground`.) Read next:
+//! `retire.rs` (what a replacement keeps alive).
 
 use gpu_allocator::vulkan::Allocator;
 
-use super::super::camera::Ground;
-use super::super::pipeline::GROUND_JOINT;
 use super::super::{Error, Result};
 use super::SkinPass;
 use crate::mesh::SkinVertex;
 
 impl SkinPass {
-    /// Sets (or, with `None`, removes) the ground plane drawn under the figure. A one-time
-    /// upload; the old plane is retired.
-    pub fn set_ground(&mut self, allocator: &mut Allocator, ground: Option<&Ground>) -> Result<()> {
-        if self.ground.as_ref().map(|g| &g.1) == ground {
-            return Ok(());
-        }
-        if let Some((old, _)) = self.ground.take() {
-            self.retire_uploaded(old);
-        }
-        let Some(ground) = ground else { return Ok(()) };
-        let vertices = ground.corners().map(|p| SkinVertex {
-            position: p.to_array(),
-            joint: GROUND_JOINT,
-        });
-        let quad = self.upload_pair(allocator, "ground", &vertices, &[0, 1, 2, 0, 2, 3])?;
-        self.ground = Some((quad, *ground));
-        Ok(())
-    }
-
     /// Uploads (or, with `None`, removes) the bones overlay: a line list, two points per bone,
     /// each a [`SkinVertex`] in its joint's space, skinned by the same joint palette as the mesh
     /// (`Skinning::Gpu` only). A one-time upload; the old plane is retired. Shown with

@@ -98,11 +98,9 @@ pub(crate) fn view_push(
         crowd: [0; 2],
     }
 }
-/// One mesh's draw and what the draws after it need ([`SkinPass::record_view`]).
+/// One mesh's draw and what the bones overlay after it needs ([`SkinPass::record_bones`]).
 struct Figure {
     draw: Draw,
-    /// The static pipeline the mesh's closed-mesh rule picks (the ground uses it).
-    world: vk::Pipeline,
     /// The blended modes' pipelines and vertices (`None`: rigid).
     blended: Option<(SkinnedPipelines, vk::Buffer)>,
     /// The palette's set (the bones overlay reads it).
@@ -111,8 +109,8 @@ struct Figure {
 
 impl SkinPass {
     pub(super) fn push_constants(&self, view: &View, lights: &Lighting) -> PushConstants {
-        let cell = self.ground.as_ref().map_or(1.0, |g| g.1.cell);
-        view_push(view, lights, self.color, cell)
+        // The cell is the checker ground's (lit.frag's ground branch): not the pass's to draw.
+        view_push(view, lights, self.color, 1.0)
     }
 
     /// The descriptor set layouts of the pass's pipelines: set 0, the joint palette (one
@@ -143,11 +141,6 @@ impl SkinPass {
         self.depth
     }
 
-    /// The ground plane's checker cell (1 without a ground).
-    pub fn ground_cell(&self) -> f32 {
-        self.ground.as_ref().map_or(1.0, |g| g.1.cell)
-    }
-
     /// [`SkinPass::record_view`] with vkskin's [`Camera`]: its view in the pass's depth
     /// convention, and its lights.
     pub fn record(&self, cmd: vk::CommandBuffer, slot: usize, camera: &Camera) -> Result<u32> {
@@ -166,35 +159,39 @@ impl SkinPass {
         view: &View,
         lights: &Lighting,
     ) -> Result<u32> {
-        let figure = self.figure(0, slot)?;
-        let palette_set = figure.palette_set;
-        let (world, blended) = (figure.world, figure.blended);
-        let mut draws = Vec::with_capacity(3);
-        draws.push(figure.draw);
-        if let Some((g, _)) = &self.ground {
-            draws.push(Draw {
-                pipeline: world,
-                sets: [None, None],
-                vertex_buffer: g.vertices.buffer(),
-                index_buffer: g.indices.buffer(),
-                index_count: g.index_count,
-            });
+        let drawn = self.record_mesh(cmd, slot, MeshId::FIRST, view, lights)?;
+        Ok(drawn + self.record_bones(cmd, slot, view, lights)?)
+    }
+
+    /// Records the bones overlay (when one is uploaded and shown, GPU skinning only) with the
+    /// first mesh's palette of slot `slot`, inside the caller's rendering scope, after the
+    /// figure and whatever the host draws around it: with no depth test, it is seen through
+    /// everything drawn before it. Returns the draw calls (0 or 1).
+    pub fn record_bones(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        view: &View,
+        lights: &Lighting,
+    ) -> Result<u32> {
+        if !self.show_bones || self.skinning != Skinning::Gpu {
+            return Ok(0);
         }
-        // Last, with no depth test: the overlay is seen through the figure.
-        let bones = match blended {
+        let figure = self.figure(0, slot)?;
+        let bones = match figure.blended {
             Some((pipelines, _)) => self.blend_bones.as_ref().map(|b| (pipelines.bones, b)),
             None => self.bones.as_ref().map(|b| (self.pipelines.bones, b)),
         };
-        if let (Some((pipeline, b)), true, Skinning::Gpu) = (bones, self.show_bones, self.skinning)
-        {
-            draws.push(Draw {
-                pipeline,
-                sets: [Some(palette_set), None],
-                vertex_buffer: b.vertices.buffer(),
-                index_buffer: b.indices.buffer(),
-                index_count: b.index_count,
-            });
-        }
+        let Some((pipeline, b)) = bones else {
+            return Ok(0);
+        };
+        let draw = Draw {
+            pipeline,
+            sets: [Some(figure.palette_set), None],
+            vertex_buffer: b.vertices.buffer(),
+            index_buffer: b.indices.buffer(),
+            index_count: b.index_count,
+        };
         let layout = self.pipelines.layout;
         push_constants(
             &self.device,
@@ -202,11 +199,9 @@ impl SkinPass {
             layout,
             &self.push_constants(view, lights),
         );
-        for d in &draws {
-            d.bind(&self.device, cmd, layout);
-            d.draw(&self.device, cmd);
-        }
-        Ok(draws.len() as u32)
+        draw.bind(&self.device, cmd, layout);
+        draw.draw(&self.device, cmd);
+        Ok(1)
     }
 
     /// Records mesh `mesh` alone ([`SkinPass::add_mesh`]; no ground, no bones overlay) into
@@ -257,8 +252,7 @@ impl SkinPass {
                 state.blend.name()
             )));
         }
-        // The figure decides for the ground too, so that a closed figure draws exactly as
-        // before two-sided drawing existed (the ground is seen from above either way).
+        // Back faces culled only for a closed, consistently wound mesh (closed.rs).
         let p = &self.pipelines;
         let (skinned, world) = if mesh.gpu.closed {
             (p.skinned, p.static_world)
@@ -300,31 +294,45 @@ impl SkinPass {
         };
         Ok(Figure {
             draw,
-            world,
             blended,
             palette_set: palette.set,
         })
     }
 
-    /// Records only the ground plane (if one is set), inside the caller's rendering scope: for
-    /// a harness that draws its figures another way (the crowd). Returns the draw calls.
-    pub fn record_ground(&self, cmd: vk::CommandBuffer, camera: &Camera) -> Result<u32> {
-        let Some((g, _)) = &self.ground else {
-            return Ok(0);
+    /// For vkskin's harness (its checker ground, `Renderer::set_ground`): one world-space
+    /// triangle mesh (`SkinVertex`es already in world space) drawn with the pass's static
+    /// pipeline, culled like the first mesh (`like_first`) or back faces culled, with `cell` as
+    /// the checker's cell (lit.frag's ground branch). Returns the draw calls (1).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn record_world(
+        &self,
+        cmd: vk::CommandBuffer,
+        (vertex_buffer, index_buffer, index_count): (vk::Buffer, vk::Buffer, u32),
+        view: &View,
+        lights: &Lighting,
+        cell: f32,
+        like_first: bool,
+    ) -> u32 {
+        let p = &self.pipelines;
+        let closed = self.meshes[0].mesh.as_ref().is_none_or(|m| m.gpu.closed);
+        let pipeline = if like_first && !closed {
+            p.static_world_two_sided
+        } else {
+            p.static_world
         };
-        let layout = self.pipelines.layout;
-        let push = self.push_constants(&camera.view_for(self.depth), &camera.lighting());
+        let layout = p.layout;
+        let push = view_push(view, lights, self.color, cell);
         push_constants(&self.device, cmd, layout, &push);
         let draw = Draw {
-            pipeline: self.pipelines.static_world,
+            pipeline,
             sets: [None, None],
-            vertex_buffer: g.vertices.buffer(),
-            index_buffer: g.indices.buffer(),
-            index_count: g.index_count,
+            vertex_buffer,
+            index_buffer,
+            index_count,
         };
         draw.bind(&self.device, cmd, layout);
         draw.draw(&self.device, cmd);
-        Ok(1)
+        1
     }
 
     /// For a blended mode: its pipelines and the blended vertex buffer; `None` for rigid.
