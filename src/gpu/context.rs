@@ -459,7 +459,7 @@ impl Context {
     /// window's platform (`ash_window::enumerate_required_extensions`), the window's
     /// `VkSurfaceKHR` is made right after the instance, only devices with a queue that can
     /// present to it are chosen, and the device gets `VK_KHR_swapchain`. The context owns the
-    /// surface ([`Context::surface`]) and destroys it before the instance.
+    /// surface (`Context::surface`) and destroys it before the instance.
     ///
     /// # Safety
     /// The window must outlive the context: destroy the context before dropping the window.

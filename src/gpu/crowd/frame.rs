@@ -19,7 +19,8 @@ use crate::mesh::dualquat::DualQuat;
 impl CrowdPass {
     /// Writes this frame's members into slot `slot` (the GPU must be done with the slot's last
     /// frame). Returns the bytes written: 32 a member. Refuses more members than
-    /// [`CrowdSetup::max_members`] and a clip index past the baked clips.
+    /// [`CrowdSetup::max_members`](super::CrowdSetup::max_members) and a clip index past the
+    /// baked clips.
     pub fn write_instances(&mut self, slot: usize, instances: &[Instance]) -> Result<u64> {
         if instances.len() > self.max_members {
             return Err(Error::Usage(format!(

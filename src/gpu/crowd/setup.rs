@@ -44,7 +44,7 @@ pub struct CrowdSetup<'a> {
     pub max_members: usize,
 }
 
-/// What the culling pass decided for one frame ([`CrowdPass::counts`]).
+/// What the culling pass decided for one frame ([`CrowdPass::counts`](super::CrowdPass::counts)).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct CrowdCounts {
     /// Members drawn at each level of detail, finest first.

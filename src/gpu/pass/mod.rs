@@ -17,11 +17,12 @@
 //! # Several meshes ([`MeshId`])
 //!
 //! The single-mesh calls are about the first mesh ([`MeshId::FIRST`]). [`SkinPass::add_mesh`]
-//! adds another, with its own vertices, indices, blended vertices ([`SkinPass::upload_blend_for`]),
-//! blend mode ([`SkinPass::set_mesh_blend`]), closed-mesh cull rule and, per frame slot, its own
-//! palette ([`SkinPass::write_mesh_palette`]); [`SkinPass::record_mesh`] draws it, in the same
-//! rendering scope as the others. The bones overlay stays with the first mesh
-//! ([`SkinPass::record_bones`], part of [`SkinPass::record`]). Meshes are replaced ([`SkinPass::replace_mesh`]), never removed.
+//! adds another, with its own vertices, indices, blended vertices
+//! ([`SkinPass::upload_blend_for`]), blend mode ([`SkinPass::set_mesh_blend`]), closed-mesh
+//! cull rule and, per frame slot, its own palette ([`SkinPass::write_mesh_palette`]);
+//! [`SkinPass::record_mesh`] draws it, in the same rendering scope as the others. The bones
+//! overlay stays with the first mesh ([`SkinPass::record_bones`], part of
+//! [`SkinPass::record`]). Meshes are replaced ([`SkinPass::replace_mesh`]), never removed.
 //!
 //! # Three ways to skin ([`BlendMode`], [`SkinPass::set_blend`])
 //!
@@ -73,7 +74,8 @@
 //!   [`SkinPass::pipeline_layout`], [`SkinPass::descriptor_set_layouts`]): rebind yours after
 //!   it.
 //! - **A view**: [`SkinPass::record_view`] takes your `clip_from_world` ([`View`]) and the
-//!   lights ([`Lighting`]); [`SkinPass::record`] takes them from vkskin's [`Camera`].
+//!   lights ([`Lighting`]); [`SkinPass::record`] takes them from vkskin's
+//!   [`Camera`](super::Camera).
 //!
 //! # Synchronisation and lifetime: the host's fences decide
 //!
