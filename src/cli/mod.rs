@@ -30,6 +30,7 @@ mod devices;
 mod export;
 pub mod hint;
 mod info;
+mod lost_x;
 mod mannequin;
 mod pose;
 mod render;

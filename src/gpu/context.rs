@@ -425,8 +425,6 @@ unsafe extern "system" fn on_message(
     }
     // SAFETY: the layer passes a valid callback-data struct for the duration of the call.
     let (id, text) = match unsafe { data.as_ref() } {
-        // SAFETY: the struct's message pointers are null or NUL-terminated strings the layer
-        // keeps alive for the call, which is what the `_as_c_str` readers need.
         Some(d) => unsafe {
             (
                 d.message_id_name_as_c_str()
@@ -461,7 +459,7 @@ impl Context {
     /// window's platform (`ash_window::enumerate_required_extensions`), the window's
     /// `VkSurfaceKHR` is made right after the instance, only devices with a queue that can
     /// present to it are chosen, and the device gets `VK_KHR_swapchain`. The context owns the
-    /// surface (its `surface` field) and destroys it before the instance.
+    /// surface (`Context::surface`) and destroys it before the instance.
     ///
     /// # Safety
     /// The window must outlive the context: destroy the context before dropping the window.

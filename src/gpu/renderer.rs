@@ -26,14 +26,14 @@ use super::camera::{Camera, Ground};
 use super::context::{Context, DeviceInfo};
 use super::crowd::{decode_capture, CrowdPass, CrowdSetup};
 use super::frame::{Frame, FrameStats, Pending, SwapchainImage, FRAMES_IN_FLIGHT};
-use super::pass::{PassDevice, PassOptions, SkinPass};
+use super::pass::{MeshId, PassDevice, PassOptions, SkinPass};
 use super::target::{Target, COLOR_FORMAT};
 use super::{Error, Result, VkResultExt};
 use crate::crowd::Instance;
 use crate::mesh::SkinVertex;
 
 use super::pass::{BlendMode, Skinning};
-use super::pipeline::{ColorMode, NormalMode};
+use super::pipeline::{ColorMode, NormalMode, GROUND_JOINT};
 use crate::mesh::blend::BlendVertex;
 
 /// How to build a [`Renderer`].
@@ -59,7 +59,9 @@ impl Default for RendererOptions {
     fn default() -> Self {
         RendererOptions {
             device: None,
-            validation: validation_default(),
+            // The library reads no environment variable: the program (VKSKIN_VALIDATION in
+            // src/cli) or the test decides, and says so here.
+            validation: cfg!(debug_assertions),
             width: 1280,
             height: 720,
             msaa: 4,
@@ -67,15 +69,6 @@ impl Default for RendererOptions {
             color: ColorMode::Clay,
             skinning: Skinning::Gpu,
         }
-    }
-}
-
-/// Validation on in debug builds and whenever `VKSKIN_VALIDATION=1` (`=0` turns it off).
-pub fn validation_default() -> bool {
-    match std::env::var("VKSKIN_VALIDATION").as_deref() {
-        Ok("1") => true,
-        Ok("0") => false,
-        _ => cfg!(debug_assertions),
     }
 }
 
@@ -121,6 +114,29 @@ pub struct Renderer {
     pass_options: PassOptions,
     /// The crowd, once [`Renderer::set_crowd`] made one.
     crowd: Option<CrowdPass>,
+    /// The checker ground under the figure: the harness's picture, not the pass's
+    /// ([`Renderer::set_ground`]).
+    ground: Option<GroundQuad>,
+}
+
+/// The ground plane's quad in device-local memory (world-space vertices with
+/// `GROUND_JOINT`, two triangles) and the plane it was made for.
+struct GroundQuad {
+    vertices: Buffer,
+    indices: Buffer,
+    ground: Ground,
+}
+
+impl GroundQuad {
+    /// The quad's vertex and index buffers and index count, for `SkinPass::record_world`.
+    fn mesh(&self) -> (vk::Buffer, vk::Buffer, u32) {
+        (self.vertices.buffer(), self.indices.buffer(), 6)
+    }
+
+    fn destroy(self, device: &ash::Device, allocator: &mut gpu_allocator::vulkan::Allocator) {
+        self.indices.destroy(device, allocator);
+        self.vertices.destroy(device, allocator);
+    }
 }
 
 impl Renderer {
@@ -186,6 +202,7 @@ impl Renderer {
             pose: Vec::new(),
             pass_options,
             crowd: None,
+            ground: None,
         };
         match r.create_objects() {
             Ok(()) => Ok(r),
@@ -351,8 +368,80 @@ impl Renderer {
     /// Sets (or, with `None`, removes) the ground plane drawn under the figure. A one-time
     /// upload: waits for the device; frames in flight are dropped.
     pub fn set_ground(&mut self, ground: Option<&Ground>) -> Result<()> {
+        if self.ground.as_ref().map(|g| &g.ground) == ground {
+            return Ok(());
+        }
+        // The frames in flight may read the old quad: waited for, then it goes.
         self.drop_in_flight()?;
-        self.pass.set_ground(&mut self.ctx.allocator, ground)
+        let ctx = &mut self.ctx;
+        if let Some(old) = self.ground.take() {
+            old.destroy(&ctx.device, &mut ctx.allocator);
+        }
+        let Some(ground) = ground else { return Ok(()) };
+        let vertices = ground.corners().map(|p| SkinVertex {
+            position: p.to_array(),
+            joint: GROUND_JOINT,
+        });
+        let v = buffer::upload(
+            &ctx.device,
+            &mut ctx.allocator,
+            ctx.queue,
+            self.command_pool,
+            "ground vertices",
+            &vertices,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            (
+                vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
+                vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
+            ),
+        )?;
+        let i = buffer::upload(
+            &ctx.device,
+            &mut ctx.allocator,
+            ctx.queue,
+            self.command_pool,
+            "ground indices",
+            &[0u32, 1, 2, 0, 2, 3],
+            vk::BufferUsageFlags::INDEX_BUFFER,
+            (
+                vk::PipelineStageFlags2::INDEX_INPUT,
+                vk::AccessFlags2::INDEX_READ,
+            ),
+        );
+        match i {
+            Ok(i) => {
+                self.ground = Some(GroundQuad {
+                    vertices: v,
+                    indices: i,
+                    ground: *ground,
+                });
+                Ok(())
+            }
+            Err(e) => {
+                v.destroy(&ctx.device, &mut ctx.allocator);
+                Err(e)
+            }
+        }
+    }
+
+    /// Records the checker ground (if set) with the pass's world-space pipeline: `like_first`
+    /// culls it as the pass culls its first mesh (so a closed figure's picture is what it was
+    /// before two-sided drawing existed). Returns the draw calls (0 or 1).
+    fn record_ground(&self, cmd: vk::CommandBuffer, camera: &Camera, like_first: bool) -> u32 {
+        let Some(g) = &self.ground else { return 0 };
+        self.pass.record_world(
+            cmd,
+            g.mesh(),
+            &camera.view_for(self.pass.depth_convention()),
+            &camera.lighting(),
+            g.ground.cell,
+            like_first,
+        )
+    }
+
+    /// The ground's checker cell (1 without a ground).
+    fn ground_cell(&self) -> f32 {
+        self.ground.as_ref().map_or(1.0, |g| g.ground.cell)
     }
 
     /// Waits for every frame in flight and forgets it (its picture is not read).
@@ -428,7 +517,7 @@ impl Renderer {
         read_back: bool,
         swapchain: Option<&SwapchainImage>,
     ) -> Result<Option<FinishedFrame>> {
-        // POI: the per-frame path in one place: wait, pose, palette write, record, submit.
+        // POI: the per-frame path in one place, in the order the GPU sees it.
         // 1. Wait for this frame slot: the GPU must be done with the frame that last used it
         //    (its fence), before its palette and command buffer are rewritten. Collect it.
         let slot = (self.frames_submitted % FRAMES_IN_FLIGHT as u64) as usize;
@@ -439,27 +528,61 @@ impl Renderer {
         pose(&mut self.pose);
 
         // 3. Palette write: joints × 64 bytes into this slot's mapped storage buffer
-        //    (src/gpu/pass.rs). No copy command and no barrier: the submit below makes host
-        //    writes visible to the GPU.
+        //    (src/gpu/pass/palette.rs). No copy command and no barrier: the submit below makes
+        //    host writes visible to the GPU.
         let bytes_written = self
             .pass
             .write_palette(&mut self.ctx.allocator, slot, &self.pose)?;
 
-        // 4. Record: begin the command buffer, begin rendering into the offscreen target
-        //    (src/gpu/target.rs), let the pass record its draws inside, end rendering, copy the
-        //    picture out for read-back, blit it onto the window's image.
-        let frame = &self.frames[slot];
-        let pass = &self.pass;
-        let draw_calls = frame.record(
-            &self.ctx.device,
-            &self.target,
-            read_back,
-            swapchain,
-            |cmd| pass.record(cmd, slot, camera),
-        )?;
+        // 4. Begin the slot's command buffer (reset: its last submission is done, step 1).
+        let device = &self.ctx.device;
+        let (frame, target) = (&self.frames[slot], &self.target);
+        let cmd = frame.begin_commands(device)?;
 
-        // 5. Submit: the fence signals when the GPU is done; a window frame waits for the
-        //    swapchain image and signals its present semaphore (src/gpu/frame.rs).
+        // 5. Barriers: colour and depth into attachment layouts, after the last frame's
+        //    attachment writes, copy and blit out of them (src/gpu/target.rs, hazard by hazard).
+        target.to_attachments(device, cmd);
+
+        // 6. Begin rendering: clear colour and depth, set the viewport and scissor.
+        target.begin_rendering(device, cmd);
+
+        // 7. The draws, inside our rendering scope: the pass's figure (src/gpu/pass/record.rs),
+        //    our checker ground, then the pass's bones overlay (seen through both).
+        let (view, lights) = (
+            camera.view_for(self.pass.depth_convention()),
+            camera.lighting(),
+        );
+        let drawn = self
+            .pass
+            .record_mesh(cmd, slot, MeshId::FIRST, &view, &lights)
+            .and_then(|figure| {
+                let ground = self.record_ground(cmd, camera, true);
+                let bones = self.pass.record_bones(cmd, slot, &view, &lights)?;
+                Ok(figure + ground + bones)
+            });
+
+        // 8. End rendering (always, so that a failed record still leaves a well-formed buffer).
+        target.end_rendering(device, cmd);
+        let draw_calls = match drawn {
+            Ok(n) => n,
+            Err(e) => {
+                frame.abandon_commands(device);
+                return Err(e);
+            }
+        };
+
+        // 9. Copy out: the picture into the slot's read-back buffer, and for a window onto the
+        //    acquired swapchain image; then the last timestamp and the end of the buffer.
+        if read_back {
+            target.copy_to(device, cmd, frame.readback_buffer());
+        }
+        if let Some(s) = swapchain {
+            target.blit_to(device, cmd, s.image, s.extent, read_back);
+        }
+        frame.end_commands(device)?;
+
+        // 10. Submit: the fence signals when the GPU is done; a window frame waits for the
+        //     swapchain image and signals its present semaphore (src/gpu/frame.rs).
         self.submit(slot, bytes_written, draw_calls, read_back, false, swapchain)?;
         Ok(finished)
     }
@@ -516,18 +639,36 @@ impl Renderer {
             .crowd
             .as_ref()
             .ok_or_else(|| Error::Usage("crowd_frame before set_crowd".into()))?;
-        let frame = &self.frames[slot];
-        let pass = &self.pass;
-        let height = self.target.extent().height;
-        let cell = pass.ground_cell();
-        let draw_calls = frame.record_with(
-            &self.ctx.device,
-            &self.target,
-            read_back,
-            swapchain,
-            |cmd| crowd.prepare(cmd, slot, camera, height),
-            |cmd| Ok(pass.record_ground(cmd, camera)? + crowd.record(cmd, slot, camera, cell)?),
-        )?;
+        // The steps of Renderer::frame, with the culling before rendering (compute work cannot
+        // run inside a rendering scope).
+        let device = &self.ctx.device;
+        let (frame, target) = (&self.frames[slot], &self.target);
+        let cmd = frame.begin_commands(device)?;
+        if let Err(e) = crowd.prepare(cmd, slot, camera, target.extent().height) {
+            frame.abandon_commands(device);
+            return Err(e);
+        }
+        target.to_attachments(device, cmd);
+        target.begin_rendering(device, cmd);
+        let ground = self.record_ground(cmd, camera, false);
+        let drawn = crowd
+            .record(cmd, slot, camera, self.ground_cell())
+            .map(|members| ground + members);
+        target.end_rendering(device, cmd);
+        let draw_calls = match drawn {
+            Ok(n) => n,
+            Err(e) => {
+                frame.abandon_commands(device);
+                return Err(e);
+            }
+        };
+        if read_back {
+            target.copy_to(device, cmd, frame.readback_buffer());
+        }
+        if let Some(s) = swapchain {
+            target.blit_to(device, cmd, s.image, s.extent, read_back);
+        }
+        frame.end_commands(device)?;
         self.submit(slot, bytes_written, draw_calls, read_back, true, swapchain)?;
         Ok(finished)
     }
@@ -730,6 +871,7 @@ impl Renderer {
             pass,
             frames,
             crowd,
+            ground,
             ..
         } = self;
         // SAFETY: after this, nothing is in flight.
@@ -743,6 +885,9 @@ impl Renderer {
         unsafe { ctx.device.destroy_command_pool(command_pool, None) };
         if let Some(c) = crowd {
             c.destroy(&mut ctx.allocator);
+        }
+        if let Some(g) = ground {
+            g.destroy(&ctx.device, &mut ctx.allocator);
         }
         pass.destroy(&mut ctx.allocator);
         target.destroy(&ctx.device, &mut ctx.allocator);
