@@ -209,7 +209,7 @@ fn submit_with(
 ) -> (vk::CommandPool, vk::Fence) {
     let device = ctx.device();
     let (queue, family) = ctx.queue();
-    // SAFETY (test): valid create-infos; everything is waited for and destroyed below.
+    // SAFETY: (test) valid create-infos; everything is waited for and destroyed below.
     unsafe {
         let pool = device
             .create_command_pool(
@@ -281,14 +281,14 @@ fn a_removal_while_a_frame_is_in_flight_keeps_the_buffer_until_every_slot_came_r
     pass.write_palette(allocator, 1, &arm_pose(40.0))
         .expect("slot 1");
     let device = ctx.device().clone();
-    // SAFETY (test): the fence of the submit above.
+    // SAFETY: (test) the fence of the submit above.
     unsafe { device.wait_for_fences(&[fence], true, u64::MAX) }.expect("the frame");
     // Slot 0 comes round after its fence: now the overlay goes.
     let (_, allocator) = ctx.device_and_allocator();
     pass.write_palette(allocator, 0, &arm_pose(50.0))
         .expect("slot 0 again");
     pass.destroy(allocator);
-    // SAFETY (test): the frame is done.
+    // SAFETY: (test) the frame is done.
     unsafe {
         device.destroy_fence(fence, None);
         device.destroy_command_pool(pool, None);
@@ -336,12 +336,12 @@ fn draw_arm(options: PassOptions) -> (image::RgbaImage, usize) {
     );
     let (pool, fence) = submit_frame(&ctx, &target, &pass, 0, &camera, Some(&readback));
     let device = ctx.device().clone();
-    // SAFETY (test): the fence of the submit above.
+    // SAFETY: (test) the fence of the submit above.
     unsafe { device.wait_for_fences(&[fence], true, u64::MAX) }.expect("the frame");
     let picture = target
         .to_image(readback.mapped().expect("mapped"))
         .expect("a picture");
-    // SAFETY (test): the frame is done.
+    // SAFETY: (test) the frame is done.
     unsafe {
         device.destroy_fence(fence, None);
         device.destroy_command_pool(pool, None);
@@ -484,12 +484,12 @@ fn two_arms(draw: (bool, bool)) -> (image::RgbaImage, usize) {
         }
     });
     let device = ctx.device().clone();
-    // SAFETY (test): the fence of the submit above.
+    // SAFETY: (test) the fence of the submit above.
     unsafe { device.wait_for_fences(&[fence], true, u64::MAX) }.expect("the frame");
     let picture = target
         .to_image(readback.mapped().expect("mapped"))
         .expect("a picture");
-    // SAFETY (test): the frame is done.
+    // SAFETY: (test) the frame is done.
     unsafe {
         device.destroy_fence(fence, None);
         device.destroy_command_pool(pool, None);

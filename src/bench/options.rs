@@ -62,7 +62,7 @@ pub enum Error {
     #[error(transparent)]
     Gpu(#[from] gpu::Error),
     /// Fewer measured frames than two per round.
-    #[error("--frames {frames}: need at least {needed} (two per round)")]
+    #[error("{frames} frames (Options::frames): need at least {needed}, two per round")]
     TooFewFrames {
         /// The frames asked for.
         frames: usize,
@@ -91,7 +91,7 @@ pub enum Error {
     #[error("crowd: {0}")]
     Crowd(String),
     /// A sample came out empty.
-    #[error("no {what} was measured; raise --frames")]
+    #[error("no {what} was measured; measure more frames (Options::frames)")]
     NothingMeasured {
         /// What came out empty (frame times, GPU times, ...).
         what: &'static str,

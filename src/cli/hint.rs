@@ -100,9 +100,28 @@ fn hint(e: &(dyn StdError + 'static)) -> Option<(String, String)> {
     } else if e.downcast_ref::<RetargetError>().is_some() {
         retarget(&plain)
     } else {
-        return None;
+        return bench(e, plain);
     };
     Some((plain, hinted))
+}
+
+/// The benchmark's refusals of too few frames, with `--frames`.
+#[cfg(feature = "bench")]
+fn bench(e: &(dyn StdError + 'static), plain: String) -> Option<(String, String)> {
+    use vkskin::bench::Error;
+    let hinted = match e.downcast_ref::<Error>()? {
+        Error::TooFewFrames { frames, needed } => {
+            format!("--frames {frames}: need at least {needed} (two per round)")
+        }
+        Error::NothingMeasured { what } => format!("no {what} was measured; raise --frames"),
+        _ => return None,
+    };
+    Some((plain, hinted))
+}
+
+#[cfg(not(feature = "bench"))]
+fn bench(_: &(dyn StdError + 'static), _: String) -> Option<(String, String)> {
+    None
 }
 
 fn heat(e: &HeatError, plain: &str) -> String {
@@ -581,5 +600,18 @@ mod tests {
             "{}",
             warning(&w)
         );
+    }
+
+    #[cfg(feature = "bench")]
+    #[test]
+    fn bench_refusals_get_frames_back() {
+        let e = vkskin::bench::Error::TooFewFrames {
+            frames: 4,
+            needed: 10,
+        };
+        assert!(!e.to_string().contains("--"), "{e}");
+        assert_eq!(message(&e), "--frames 4: need at least 10 (two per round)");
+        let e = vkskin::bench::Error::NothingMeasured { what: "frame" };
+        assert_eq!(message(&e), "no frame was measured; raise --frames");
     }
 }

@@ -77,7 +77,7 @@ fn decode(normals: NormalMode, bytes: &[u8], indices: &[u32]) -> Result<Capture>
     let mut cap = Capture::default();
     match normals {
         NormalMode::Geometry => {
-            // POI: transform feedback records every corner flat.geom emitted: world, normal.
+            // POI 16: transform feedback records every corner flat.geom emitted: world, normal.
             let records: Vec<&[f32]> = floats.chunks_exact(6).take(triangles * 3).collect();
             if records.len() < triangles * 3 {
                 return Err(Error::Usage(

@@ -135,7 +135,7 @@ pub fn draw_clip<E: std::fmt::Display>(
     let camera_of = |i: usize| &cameras[i.min(cameras.len() - 1)];
     let mut joints = Vec::new();
     draw_frames(renderer, times.len(), writer, on_frame, |renderer, i| {
-        // POI: per picture, only the joint matrices are computed (and written by submit_frame).
+        // per picture, only the joint matrices are computed (and written by submit_frame).
         rig.palette_at_time(times[i], Wrap::Clamp, &mut joints);
         renderer.submit_frame(&joints, camera_of(i), true)
     })

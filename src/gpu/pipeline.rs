@@ -268,7 +268,7 @@ pub(crate) fn shader_module(device: &ash::Device, spv: &[u8]) -> Result<vk::Shad
 }
 
 pub(crate) fn storage_set_layout(device: &ash::Device) -> Result<vk::DescriptorSetLayout> {
-    // POI: the joint palette is a storage buffer, not a uniform buffer: its size is the
+    // POI 8: the joint palette is a storage buffer, not a uniform buffer: its size is the
     // skeleton's (maxStorageBufferRange allows millions of joints, maxUniformBufferRange 16 KiB).
     let bindings = [vk::DescriptorSetLayoutBinding::default()
         .binding(0)
@@ -466,7 +466,7 @@ impl Pipelines {
                 world[0] = self.graphics(device, attachments, &stages, culled, skin)?;
                 world[1] = self.graphics(device, attachments, &stages, two_sided, skin)?;
             }
-            // POI: the bones are skinned like the mesh: each line end is a point bound to a
+            // POI 18: the bones are skinned like the mesh: each line end is a point bound to a
             // joint, carried to world space by the same joint palette.
             let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
             let overlay = Raster::Overlay(line_width);
@@ -623,7 +623,7 @@ pub(crate) fn graphics_pipeline(
                 ],
             )
         }
-        // POI: the blended vertex (28 bytes): u16 joint indices arrive as a uvec4, unorm16
+        // POI 24: the blended vertex (28 bytes): u16 joint indices arrive as a uvec4, unorm16
         // weights as a vec4 in 0..1 (the format does the division by 65535).
         VertexInput::Blend => {
             use crate::mesh::blend::BlendVertex as V;
@@ -719,7 +719,7 @@ pub(crate) fn graphics_pipeline(
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-    // POI: the pipeline names the host's attachments exactly (every colour format, depth and
+    // POI 26: the pipeline names the host's attachments exactly (every colour format, depth and
     // stencil), as dynamic rendering requires of every draw inside the host's scope.
     let mut rendering = vk::PipelineRenderingCreateInfo::default()
         .view_mask(attachments.view_mask)

@@ -517,7 +517,7 @@ impl Renderer {
         read_back: bool,
         swapchain: Option<&SwapchainImage>,
     ) -> Result<Option<FinishedFrame>> {
-        // POI: the per-frame path in one place, in the order the GPU sees it.
+        // POI 15: the per-frame path in one place, in the order the GPU sees it.
         // 1. Wait for this frame slot: the GPU must be done with the frame that last used it
         //    (its fence), before its palette and command buffer are rewritten. Collect it.
         let slot = (self.frames_submitted % FRAMES_IN_FLIGHT as u64) as usize;

@@ -96,7 +96,7 @@ pub fn run(args: Args) -> Result<(), crate::cli::Error> {
     let event_loop = EventLoop::new().map_err(no_window)?;
     // Xlib ends the process with exit 1 and its own text when the X server goes away; make
     // that one vkskin line and exit 2, as a lost surface is.
-    vkskin::gpu::window::exit_on_lost_x_connection();
+    crate::cli::lost_x::exit_on_lost_x_connection();
     let mut app = App::new(args, shown);
     let ran = event_loop.run_app(&mut app);
     // GPU objects go first (swapchain, then renderer), the window after them.

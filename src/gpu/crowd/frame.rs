@@ -176,7 +176,7 @@ impl CrowdPass {
                 as_bytes(std::slice::from_ref(&push)),
             );
             device.cmd_dispatch(cmd, s.members.div_ceil(64), 1, 1);
-            // POI: the compute pass's writes become the draw's input: the indirect commands
+            // POI 31: the compute pass's writes become the draw's input: the indirect commands
             // (read by the draw itself, and copied for the host below) and the visible lists
             // (read by crowd.vert).
             let to_draw = [
@@ -245,7 +245,7 @@ impl CrowdPass {
             self.bind(cmd, pipeline, &push, &[s.set], lod);
             // SAFETY: cmd is recording inside rendering, with the level bound above.
             unsafe {
-                // POI: one draw for every member at this level: the instance count is the
+                // one draw for every member at this level: the instance count is the
                 // culling pass's, read by the GPU from the buffer it wrote.
                 device.cmd_draw_indexed_indirect(
                     cmd,

@@ -100,7 +100,7 @@ impl CrowdPass {
             unsafe { device.create_descriptor_pool(&info, None) }.vk("vkCreateDescriptorPool")?;
         self.capture_set = allocate(device, self.descriptor_pool, self.capture_layout)?;
 
-        // POI: the one-time uploads: every level of detail, and the baked clips.
+        // the one-time uploads: every level of detail, and the baked clips.
         let queue = host.queue;
         let index_use = (
             vk::PipelineStageFlags2::INDEX_INPUT,
@@ -214,7 +214,7 @@ impl CrowdPass {
             b.map(|b| made.push(b)).map(|()| made.len() - 1)
         };
         let result = (|| {
-            // POI: per frame, per member: 32 bytes of clip, time and placement.
+            // per frame, per member: 32 bytes of clip, time and placement.
             make(
                 "instances",
                 n * INSTANCE_BYTES,

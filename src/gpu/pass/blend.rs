@@ -60,7 +60,7 @@ impl SkinPass {
         }
         for (i, v) in vertices.iter().enumerate() {
             if let Some(&j) = v.joints.iter().find(|&&j| j as usize >= joint_count) {
-                // POI: as in the rigid path, an out-of-range joint would read past the palette.
+                // as in the rigid path, an out-of-range joint would read past the palette.
                 return Err(Error::InvalidMesh(format!(
                     "vertex {i} is bound to joint {j}, but the skeleton has {joint_count} joints"
                 )));
@@ -98,7 +98,7 @@ impl SkinPass {
         for p in &mut self.meshes[m].palettes {
             p.written = None;
         }
-        // POI: the blended vertices (bind space, four joints and weights) go up once, like the
+        // the blended vertices (bind space, four joints and weights) go up once, like the
         // joint-space ones; per frame only the palette changes, in every mode.
         let buffer = buffer::upload(
             &self.device,

@@ -79,7 +79,7 @@ impl MeshState {
         frames: usize,
     ) -> Result<()> {
         for slot in 0..frames {
-            // POI: joint matrices change every frame, so they live in CpuToGpu memory, mapped
+            // POI 7: joint matrices change every frame, so they live in CpuToGpu memory, mapped
             // for the pass's whole life, one palette per frame in flight, so the CPU writes frame
             // N+1's while the GPU still reads frame N's; std430 lays a mat4 out as 64 bytes, the
             // same as glam::Mat4.

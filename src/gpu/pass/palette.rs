@@ -218,13 +218,13 @@ impl SkinPass {
             })?
         };
         let bytes = match (mode, blend) {
-            // POI: the whole per-frame upload of GPU skinning: 64 bytes per joint.
+            // POI 9: the whole per-frame upload of GPU skinning: 64 bytes per joint.
             (BlendMode::Rigid, _) => palette.joints.write(joints)?,
             (BlendMode::Linear, Some(b)) => {
                 blend::linear_palette_into(joints, &b.joint_from_bind, &mut self.linear_scratch);
                 palette.joints.write(&self.linear_scratch)?
             }
-            // POI: the dual quaternion palette is half the bytes: 32 per joint.
+            // the dual quaternion palette is half the bytes: 32 per joint.
             (BlendMode::DualQuat, Some(b)) => {
                 blend::linear_palette_into(joints, &b.joint_from_bind, &mut self.linear_scratch);
                 dualquat::dualquat_palette_into(&self.linear_scratch, &mut self.dualquat_scratch);

@@ -131,7 +131,7 @@ impl SkinPass {
                 .enumerate()
                 .find(|(_, v)| v.joint as usize >= joint_count)
             {
-                // POI: an out-of-range joint would read past the joint palette on the GPU.
+                // an out-of-range joint would read past the joint palette on the GPU.
                 return Err(Error::InvalidMesh(format!(
                     "vertex {i} is bound to joint {}, but the skeleton has {joint_count} joints",
                     v.joint
@@ -142,7 +142,7 @@ impl SkinPass {
             return Err(Error::InvalidMesh("more than 2³² indices".into()));
         }
 
-        // POI: the joint-space vertices go to device-local memory once; frames never touch them.
+        // POI 6: the joint-space vertices go to device-local memory once; frames never touch them.
         let gpu = self.upload_pair(allocator, "mesh", vertices, indices)?;
         // The old mesh may still be read by frames in flight: retired, not destroyed.
         if let Some(old) = self.meshes[m].mesh.take() {
@@ -219,7 +219,7 @@ impl SkinPass {
             vk::BufferUsageFlags::INDEX_BUFFER,
             index_use,
         );
-        // POI: two-sided unless closed: culling back faces only hides what the depth test would
+        // two-sided unless closed: culling back faces only hides what the depth test would
         // hide anyway when every edge has a neighbour wound the other way.
         let closed = closed_and_consistent(indices);
         match i {
