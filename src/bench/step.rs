@@ -15,7 +15,8 @@ use super::scene::{time_of, Scene};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::mesh::SkinVertex;
-use crate::rig::{JOINT_MATRIX_BYTES, SKIN_VERTEX_BYTES};
+use crate::gpu::JOINT_BYTES;
+use crate::rig::SKIN_VERTEX_BYTES;
 
 /// Iterations of each skinned path's animation step, in [`STEP_ROUNDS`] blocks that take turns.
 const STEP_ITERATIONS: usize = 100;
@@ -31,7 +32,7 @@ pub(super) fn animation_step(scene: &Scene, options: &Options) -> Result<Animati
         &ctx.device,
         &mut ctx.allocator,
         "bench joints",
-        (joint_count.max(1) * JOINT_MATRIX_BYTES) as u64,
+        joint_count.max(1) as u64 * JOINT_BYTES,
         vk::BufferUsageFlags::STORAGE_BUFFER,
         MemoryLocation::CpuToGpu,
     );

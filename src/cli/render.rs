@@ -15,7 +15,7 @@ use vkskin::gpu::{ColorMode, NormalMode, Renderer, RendererOptions, Skinning};
 use vkskin::mesh::blend::BlendMode;
 use vkskin::options::{Msaa, Size};
 use vkskin::output::{self, ClipWriter, OutputPath};
-use vkskin::rig::{Rig, JOINT_MATRIX_BYTES, UP};
+use vkskin::rig::{Rig, UP};
 
 use super::bind::{load_rig, RigArgs};
 
@@ -655,10 +655,7 @@ fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
     let stats = renderer.stats();
     if let Some(s) = stats.last {
         // Rigid and linear write a matrix per joint, dual quaternions half that.
-        let per_joint = match stats.blend {
-            BlendMode::DualQuat => vkskin::gpu::DUALQUAT_BYTES as usize,
-            _ => JOINT_MATRIX_BYTES,
-        };
+        let per_joint = vkskin::skin::SkinPalette::joint_bytes(stats.blend);
         outln!(
             "picture {}: {} bytes written to GPU memory ({} joints × {per_joint} = {}, {} \
              skinning), {} draw call(s), GPU {}",

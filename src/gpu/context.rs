@@ -71,7 +71,7 @@ impl DeviceInfo {
 
 /// Optional device features that vkskin enabled because the device has them.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Features {
+pub(crate) struct Features {
     pub geometry_shader: bool,
     pub transform_feedback: bool,
     pub vertex_stores: bool,
@@ -127,11 +127,6 @@ impl Context {
     /// The physical device's limits.
     pub fn limits(&self) -> &vk::PhysicalDeviceLimits {
         &self.limits
-    }
-
-    /// The optional features that were enabled.
-    pub fn features(&self) -> Features {
-        self.features
     }
 
     /// The logical device.

@@ -171,17 +171,17 @@ pub fn as_bytes<T: Plain>(data: &[T]) -> &[u8] {
 /// Bytes of one joint matrix in the palette: a `glam::Mat4`, which std430 lays out the same
 /// way (`mat4 world_from_joint[]` in `shaders/skin.vert`). The whole per-frame upload of GPU
 /// skinning is `joints × JOINT_BYTES`.
-pub const JOINT_BYTES: u64 = std::mem::size_of::<glam::Mat4>() as u64;
+pub(crate) const JOINT_BYTES: u64 = std::mem::size_of::<glam::Mat4>() as u64;
 /// Bytes of one vertex in every vertex buffer: a [`crate::mesh::SkinVertex`] (vec3 position,
 /// uint joint).
-pub const VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::SkinVertex>() as u64;
+pub(crate) const VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::SkinVertex>() as u64;
 const _: () = assert!(JOINT_BYTES == 64);
 const _: () = assert!(VERTEX_BYTES == 16);
 /// Bytes of one joint in the dual quaternion palette: a [`crate::mesh::dualquat::DualQuat`]
 /// (`struct DualQuat { vec4 real; vec4 dual; }` in `shaders/blend.vert`), half a matrix.
-pub const DUALQUAT_BYTES: u64 = std::mem::size_of::<crate::mesh::dualquat::DualQuat>() as u64;
+pub(crate) const DUALQUAT_BYTES: u64 = std::mem::size_of::<crate::mesh::dualquat::DualQuat>() as u64;
 /// Bytes of one vertex of the blended modes: a [`crate::mesh::blend::BlendVertex`].
-pub const BLEND_VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::blend::BlendVertex>() as u64;
+pub(crate) const BLEND_VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::blend::BlendVertex>() as u64;
 const _: () = assert!(DUALQUAT_BYTES == 32);
 const _: () = assert!(BLEND_VERTEX_BYTES == 28);
 

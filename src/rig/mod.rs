@@ -46,7 +46,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
-use glam::{Mat4, Vec3};
+use glam::Vec3;
 
 use crate::mesh::SkinVertex;
 
@@ -75,10 +75,6 @@ pub use parts::Rig;
 /// The mesh's frame is Y-up (the BVH is turned into it).
 pub const UP: Vec3 = Vec3::Y;
 
-/// Bytes of one palette entry as the GPU reads it: a column-major 4×4 matrix of `f32`. A frame
-/// of GPU skinning writes `joints × JOINT_MATRIX_BYTES` and nothing else.
-pub const JOINT_MATRIX_BYTES: usize = std::mem::size_of::<Mat4>();
-const _: () = assert!(JOINT_MATRIX_BYTES == 64);
 
 /// Bytes of one [`SkinVertex`] (three `f32` and a `u32` joint index): what a frame of CPU
 /// skinning writes per vertex.
