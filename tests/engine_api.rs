@@ -52,7 +52,11 @@ fn readme_items() -> Vec<String> {
         for span in line.split('`').skip(1).step_by(2) {
             let path = span.strip_prefix("vkskin::").unwrap_or(span);
             let is_path = path.contains("::") || path == "ash" || path == "gpu_allocator";
-            if is_path && path.chars().all(|c| c.is_alphanumeric() || c == '_' || c == ':') {
+            if is_path
+                && path
+                    .chars()
+                    .all(|c| c.is_alphanumeric() || c == '_' || c == ':')
+            {
                 items.push(path.to_string());
             }
         }
@@ -66,7 +70,10 @@ fn the_readme_lists_exactly_the_items_imported_here() {
     let mut here: Vec<String> = ITEMS.iter().map(|s| s.to_string()).collect();
     readme.sort();
     here.sort();
-    assert_eq!(readme, here, "README's engine API list against this file's imports");
+    assert_eq!(
+        readme, here,
+        "README's engine API list against this file's imports"
+    );
 }
 
 #[test]

@@ -176,7 +176,11 @@ fn the_lists_code_quotes_are_the_code_as_it_is() {
             })
             .collect();
         for path in &files {
-            assert!(path.exists(), "item {n} names {}, which is not there", path.display());
+            assert!(
+                path.exists(),
+                "item {n} names {}, which is not there",
+                path.display()
+            );
         }
         let sources: Vec<String> = files
             .iter()

@@ -14,8 +14,8 @@ use super::results::{AnimationStep, Summary};
 use super::scene::{time_of, Scene};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
-use crate::mesh::SkinVertex;
 use crate::gpu::JOINT_BYTES;
+use crate::mesh::SkinVertex;
 use crate::rig::SKIN_VERTEX_BYTES;
 
 /// Iterations of each skinned path's animation step, in [`STEP_ROUNDS`] blocks that take turns.

@@ -420,6 +420,8 @@ unsafe extern "system" fn on_message(
     }
     // SAFETY: the layer passes a valid callback-data struct for the duration of the call.
     let (id, text) = match unsafe { data.as_ref() } {
+        // SAFETY: the struct's message pointers are null or NUL-terminated strings the layer
+        // keeps alive for the call, which is what the `_as_c_str` readers need.
         Some(d) => unsafe {
             (
                 d.message_id_name_as_c_str()

@@ -179,9 +179,11 @@ const _: () = assert!(JOINT_BYTES == 64);
 const _: () = assert!(VERTEX_BYTES == 16);
 /// Bytes of one joint in the dual quaternion palette: a [`crate::mesh::dualquat::DualQuat`]
 /// (`struct DualQuat { vec4 real; vec4 dual; }` in `shaders/blend.vert`), half a matrix.
-pub(crate) const DUALQUAT_BYTES: u64 = std::mem::size_of::<crate::mesh::dualquat::DualQuat>() as u64;
+pub(crate) const DUALQUAT_BYTES: u64 =
+    std::mem::size_of::<crate::mesh::dualquat::DualQuat>() as u64;
 /// Bytes of one vertex of the blended modes: a [`crate::mesh::blend::BlendVertex`].
-pub(crate) const BLEND_VERTEX_BYTES: u64 = std::mem::size_of::<crate::mesh::blend::BlendVertex>() as u64;
+pub(crate) const BLEND_VERTEX_BYTES: u64 =
+    std::mem::size_of::<crate::mesh::blend::BlendVertex>() as u64;
 const _: () = assert!(DUALQUAT_BYTES == 32);
 const _: () = assert!(BLEND_VERTEX_BYTES == 28);
 

@@ -75,7 +75,6 @@ pub use parts::Rig;
 /// The mesh's frame is Y-up (the BVH is turned into it).
 pub const UP: Vec3 = Vec3::Y;
 
-
 /// Bytes of one [`SkinVertex`] (three `f32` and a `u32` joint index): what a frame of CPU
 /// skinning writes per vertex.
 pub(crate) const SKIN_VERTEX_BYTES: usize = std::mem::size_of::<SkinVertex>();
