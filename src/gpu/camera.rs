@@ -12,7 +12,9 @@ pub struct Camera {
     pub view: Mat4,
     /// clip_from_view: Vulkan clip space (y down, depth 0..1).
     pub proj: Mat4,
+    /// The camera's position (world).
     pub eye: Vec3,
+    /// The point it looks at (world).
     pub target: Vec3,
     /// The world's up axis (unit).
     pub up: Vec3,
@@ -122,6 +124,7 @@ fn front_right(up: Vec3) -> (Vec3, Vec3) {
 pub struct Ground {
     /// Height of the plane along `up`: the box's lowest point along `up`.
     pub height: f32,
+    /// The world's up axis (unit): the plane's normal.
     pub up: Vec3,
     /// The plane's centre (under the box's centre).
     pub center: Vec3,

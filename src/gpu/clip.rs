@@ -101,12 +101,16 @@ pub fn travels(bounds: &ClipBounds) -> bool {
 /// What [`draw_clip`] can fail with: the GPU, the writer, or the caller's own `on_frame`.
 #[derive(Debug, thiserror::Error)]
 pub enum ClipError<E: std::fmt::Display> {
+    /// The GPU half failed.
     #[error(transparent)]
     Gpu(#[from] super::Error),
+    /// The picture writer failed.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The caller's `on_frame` returned this error.
     #[error("{0}")]
     Caller(E),
+    /// The thread writing the pictures panicked.
     #[error("the picture writer panicked")]
     WriterPanicked,
 }

@@ -32,10 +32,13 @@ const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 pub struct DeviceInfo {
     /// Position in the loader's enumeration order; what `--device INDEX` means.
     pub index: usize,
+    /// The driver's name for it (`deviceName`).
     pub name: String,
+    /// Discrete, integrated, virtual or CPU.
     pub device_type: vk::PhysicalDeviceType,
     /// (major, minor, patch) of the device's Vulkan version.
     pub api_version: (u32, u32, u32),
+    /// The `geometryShader` feature (geometry-shader normals).
     pub geometry_shader: bool,
     /// `VK_EXT_transform_feedback` with its `transformFeedback` feature (GPU capture).
     pub transform_feedback: bool,
@@ -99,11 +102,13 @@ pub struct Context {
     pub(crate) info: DeviceInfo,
     pub(crate) limits: vk::PhysicalDeviceLimits,
     pub(crate) features: Features,
+    /// The logical device; the context owns it and destroys it last.
     pub device: ash::Device,
     pub(crate) queue_family: u32,
     pub(crate) queue: vk::Queue,
     /// The window's surface and `VK_KHR_surface`'s instance functions ([`Context::with_window`]).
     pub(crate) surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
+    /// gpu-allocator's allocator for the device's memory; every buffer and image comes from it.
     pub allocator: Allocator,
     guard: MustDestroy,
 }

@@ -33,6 +33,7 @@ pub struct FrameStats {
     /// skins (whatever the vertex count), vertices × 16 when the CPU skins, 0 for a static mesh.
     /// Push constants (128 bytes, recorded into the command buffer) are not counted.
     pub bytes_written: u64,
+    /// Draw commands recorded for the frame (figure, ground, bones; or the crowd's).
     pub draw_calls: u32,
     /// GPU time between the first and the last command, from timestamp queries; `None` where
     /// the queue has no timestamps.
@@ -46,7 +47,9 @@ pub struct FrameStats {
 /// `gpu::window`).
 #[derive(Clone, Copy, Debug)]
 pub struct SwapchainImage {
+    /// The swapchain's image; the presentation engine owns it.
     pub image: vk::Image,
+    /// Its size in pixels.
     pub extent: vk::Extent2D,
     /// Signalled by `vkAcquireNextImageKHR` when the presentation engine has let go of the image.
     pub acquired: vk::Semaphore,
@@ -57,7 +60,9 @@ pub struct SwapchainImage {
 /// A submitted frame not yet collected.
 #[derive(Clone, Copy, Debug)]
 pub struct Pending {
+    /// Whether the picture is read back when the frame is collected.
     pub read_back: bool,
+    /// The frame's statistics so far; GPU time and crowd counts come at collection.
     pub stats: FrameStats,
     /// A crowd frame: its culling counts are read back when it is collected.
     pub crowd: bool,

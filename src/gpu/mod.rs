@@ -80,27 +80,44 @@ pub enum Error {
     NoDevice(String),
     /// The device selector (an index or part of a name) named nothing in the list.
     #[error("no Vulkan device matches `{selector}`; the devices are: {available}")]
-    DeviceNotFound { selector: String, available: String },
+    DeviceNotFound {
+        /// The selector (`--device`), escaped for printing.
+        selector: String,
+        /// The devices there are, for the message (`none` when there are none).
+        available: String,
+    },
     /// The chosen device lacks something vkskin cannot do without.
     #[error("device `{device}` cannot be used: {reason}")]
-    DeviceUnsuitable { device: String, reason: String },
+    DeviceUnsuitable {
+        /// The device's name.
+        device: String,
+        /// What it lacks.
+        reason: String,
+    },
     /// An optional feature was asked for and the device does not have it.
     #[error("device `{device}` lacks {feature}: {advice}")]
     MissingFeature {
+        /// The device's name.
         device: String,
+        /// The Vulkan feature or extension it lacks.
         feature: &'static str,
+        /// Why it is needed, or what to do instead.
         advice: &'static str,
     },
     /// A Vulkan call returned an error code.
     #[error("{call} failed: {result:?}")]
     Vk {
+        /// The Vulkan entry point that failed (`vkCreateDevice`).
         call: &'static str,
+        /// The error code it returned.
         result: vk::Result,
     },
     /// gpu-allocator could not place an allocation.
     #[error("allocating {what} failed: {source}")]
     Alloc {
+        /// What the allocation was for.
         what: String,
+        /// gpu-allocator's error.
         source: gpu_allocator::AllocationError,
     },
     /// More joints than one storage buffer may hold on this device. Never truncated.
@@ -110,18 +127,25 @@ pub enum Error {
          joints or a device with a larger maxStorageBufferRange"
     )]
     TooManyJoints {
+        /// The skeleton's joint count.
         joints: usize,
+        /// Bytes its joint matrices take.
         bytes: u64,
+        /// The most joints the device's storage buffers hold.
         max_joints: u64,
+        /// The device's `maxStorageBufferRange`, in bytes.
         max_bytes: u64,
+        /// The device's name.
         device: String,
     },
     /// A format in [`PassOptions`] that the device cannot use the way the pass would.
     #[error("device `{device}` cannot use {format} as {usage}")]
     UnsupportedFormat {
+        /// The device's name.
         device: String,
         /// The format, as `ash` names it (`BC1_RGBA_SRGB_BLOCK`).
         format: String,
+        /// What the pass would use it as (`a colour attachment`, `a depth attachment`).
         usage: &'static str,
     },
     /// The mesh handed to `upload_mesh` is inconsistent.

@@ -47,11 +47,17 @@ pub enum ColorMode {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct PushConstants {
+    /// The camera, projection × view (Vulkan clip space: y down, z 0..1); column-major.
     pub clip_from_world: [f32; 16],
+    /// xyz: unit direction towards the key light (world); w: its strength.
     pub key_light: [f32; 4],
+    /// xyz: unit direction towards the fill light (world); w: its strength.
     pub fill_light: [f32; 4],
+    /// xyz: the world's up axis; w: the ground checker's cell size.
     pub up_cell: [f32; 4],
+    /// Light that reaches every facet, so shadowed sides still read.
     pub ambient: f32,
+    /// `COLOR_CLAY` or `COLOR_JOINTS` of `shaders/common.glsl` ([`ColorMode`]).
     pub color_mode: u32,
     /// `shaders/crowd.vert` only: where this draw's list of visible members starts, and (the
     /// capture variants) the vertices per member; 0 for every other draw.
@@ -155,6 +161,7 @@ pub struct Attachments {
     /// `UNDEFINED` when the scope has no stencil attachment (the pass never tests or writes
     /// stencil; the format only has to match the host's attachment).
     pub stencil: vk::Format,
+    /// The attachments' sample count: the pipelines' rasterization samples.
     pub samples: vk::SampleCountFlags,
     /// `LESS` (depth cleared to 1.0) or, reverse-Z, `GREATER` (cleared to 0.0).
     pub depth_compare: vk::CompareOp,

@@ -43,13 +43,17 @@ pub struct RendererOptions {
     pub device: Option<String>,
     /// Load `VK_LAYER_KHRONOS_validation` (with synchronization validation).
     pub validation: bool,
+    /// Width of the picture, in pixels.
     pub width: u32,
+    /// Height of the picture, in pixels.
     pub height: u32,
     /// 1 or 4.
     pub msaa: u32,
     /// `None`: geometry-shader normals where the device has geometry shaders, else derivatives.
     pub normals: Option<NormalMode>,
+    /// Clay, or each vertex tinted by its joint (`--color`).
     pub color: ColorMode,
+    /// Who skins the mesh: the GPU, the CPU, or nobody (`--skinning`).
     pub skinning: Skinning,
 }
 
@@ -75,6 +79,7 @@ impl Default for RendererOptions {
 /// A frame collected after the GPU finished it.
 #[derive(Debug)]
 pub struct FinishedFrame {
+    /// The frame's statistics, its GPU time and crowd counts filled in.
     pub stats: FrameStats,
     /// The picture, when the frame was submitted with `read_back`.
     pub image: Option<RgbaImage>,
@@ -87,13 +92,19 @@ pub struct Stats {
     pub frames_submitted: u64,
     /// The most recently collected frame.
     pub last: Option<FrameStats>,
+    /// Vertices of the uploaded mesh.
     pub vertices: usize,
+    /// Triangles of the uploaded mesh.
     pub triangles: usize,
+    /// Joints of its skeleton.
     pub joints: usize,
+    /// How facet normals are made (the resolved [`RendererOptions::normals`]).
     pub normals: NormalMode,
+    /// Who skins the mesh ([`RendererOptions::skinning`]).
     pub skinning: Skinning,
-    /// How the mesh is skinned, and the bytes its palette takes per frame.
+    /// How the mesh is skinned: one rigid joint, linear blend or dual quaternions.
     pub blend: BlendMode,
+    /// The bytes its palette takes per frame: joints × 64 (× 32 for dual quaternions).
     pub palette_bytes: u64,
 }
 
@@ -609,6 +620,7 @@ impl Renderer {
         self.crowd.as_mut()
     }
 
+    /// The crowd pass, if [`Renderer::set_crowd`] made one.
     pub fn crowd(&self) -> Option<&CrowdPass> {
         self.crowd.as_ref()
     }

@@ -246,18 +246,22 @@ impl CrowdPass {
         self.color = color;
     }
 
+    /// Clay or joint colours ([`CrowdPass::set_color_mode`]).
     pub fn color_mode(&self) -> super::ColorMode {
         self.color
     }
 
+    /// How members get their poses: the path the pass was made for ([`CrowdSetup::path`]).
     pub fn path(&self) -> CrowdPath {
         self.path
     }
 
+    /// How the members are skinned: the mode the clips were baked in (`baked.mode`).
     pub fn mode(&self) -> BlendMode {
         self.mode
     }
 
+    /// The most members a frame may have ([`CrowdSetup::max_members`]).
     pub fn max_members(&self) -> usize {
         self.max_members
     }

@@ -22,15 +22,19 @@ pub enum LodVertices<'a> {
     Blend(&'a [BlendVertex]),
 }
 
+/// One level of detail: its vertices and its triangle list.
 #[derive(Clone, Copy, Debug)]
 pub struct Lod<'a> {
+    /// The mesh's vertices, in the form the crowd's mode skins.
     pub vertices: LodVertices<'a>,
+    /// Three indices into `vertices` per triangle.
     pub indices: &'a [u32],
 }
 
 /// What a crowd pass is made for.
 #[derive(Clone, Copy, Debug)]
 pub struct CrowdSetup<'a> {
+    /// How members get their poses: baked clips, or palettes the CPU computes each frame.
     pub path: CrowdPath,
     /// The clips, baked in the mode the members are skinned in (`baked.mode`). On the palettes
     /// path only the spheres and the clip table are used (the culling's bounds).
@@ -49,10 +53,12 @@ pub struct CrowdSetup<'a> {
 pub struct CrowdCounts {
     /// Members drawn at each level of detail, finest first.
     pub drawn: [u32; MAX_LODS],
+    /// Members left out: their bounding sphere lies outside the view.
     pub culled: u32,
 }
 
 impl CrowdCounts {
+    /// Members drawn, all levels of detail together.
     pub fn total_drawn(&self) -> u32 {
         self.drawn.iter().sum()
     }

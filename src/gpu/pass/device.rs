@@ -52,11 +52,15 @@ pub struct DeviceFeatures {
 /// function table and the queue handle; the host keeps ownership of everything.
 #[derive(Clone, Copy)]
 pub struct PassDevice<'a> {
+    /// The host's instance.
     pub instance: &'a ash::Instance,
+    /// The physical device the host's device was created on.
     pub physical_device: vk::PhysicalDevice,
+    /// The host's logical device; the pass keeps a clone of its function table.
     pub device: &'a ash::Device,
     /// A queue with graphics, from `queue_family`.
     pub queue: vk::Queue,
+    /// The family of `queue`; the pass's command pools are created for it.
     pub queue_family: u32,
     /// What the device was created with.
     pub features: DeviceFeatures,
