@@ -159,6 +159,9 @@ pub fn run(mut args: impl Iterator<Item = String>) -> Result<bool, Error> {
         height: HEIGHT,
         msaa: 1,
         normals: Some(NormalMode::Derivatives),
+        // The host times nothing on the GPU either: a timestamp on lavapipe waits for the work
+        // before it, and the benchmark would measure that instead of the two pipelines.
+        timestamps: false,
         ..RendererOptions::default()
     })?;
     let result = (|| -> Result<bool, Error> {

@@ -177,6 +177,18 @@ fn two_frames_in_flight_write_only_the_joints() {
         last.gpu_ms.is_some_and(|ms| ms > 0.0),
         "timestamps on lavapipe"
     );
+    {
+        // Without timestamps the frames are the same pictures, with no GPU time.
+        let (mut untimed, _) = arm_renderer(&RendererOptions {
+            timestamps: false,
+            ..options()
+        });
+        let image = untimed.render_frame(&poses[3], &camera).expect("render");
+        assert_eq!(image, images[3].1, "the same picture without timestamps");
+        let stats = untimed.stats().last.expect("a collected frame");
+        assert_eq!(stats.gpu_ms, None, "no timestamps, no GPU time");
+        untimed.destroy();
+    }
 
     // Without read-back: submit_frame streams, returning the frame two back.
     assert!(r

@@ -32,6 +32,7 @@ pub(super) fn bench_renderer(
         normals: None,
         color: gpu::ColorMode::Clay,
         skinning,
+        timestamps: true,
     })?)
 }
 

@@ -210,6 +210,7 @@ impl GpuArgs {
             normals: self.normals,
             color: self.color,
             skinning,
+            timestamps: true,
         }
     }
 }

@@ -55,6 +55,11 @@ pub struct RendererOptions {
     pub color: ColorMode,
     /// Who skins the mesh: the GPU, the CPU, or nobody (`--skinning`).
     pub skinning: Skinning,
+    /// Time every frame on the GPU with two timestamp queries ([`FrameStats::gpu_ms`], `--stats`)
+    /// where the queue can. Off, frames carry no GPU time: on lavapipe a timestamp waits for the
+    /// work before it, which costs the overlap of two frames in flight (BENCHMARKS.md, "The port
+    /// kit"), so a throughput measurement turns it off.
+    pub timestamps: bool,
 }
 
 impl Default for RendererOptions {
@@ -72,6 +77,7 @@ impl Default for RendererOptions {
             normals: None,
             color: ColorMode::Clay,
             skinning: Skinning::Gpu,
+            timestamps: true,
         }
     }
 }
@@ -174,6 +180,8 @@ impl Renderer {
     }
 
     fn with_context(mut ctx: Context, options: &RendererOptions) -> Result<Renderer> {
+        // No timestamps asked for: the frames are made without their query pools.
+        ctx.features.timestamps &= options.timestamps;
         let target = match Target::new(&mut ctx, options.width, options.height, options.msaa) {
             Ok(t) => t,
             Err(e) => {
