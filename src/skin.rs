@@ -317,17 +317,16 @@ impl Rig {
                     push_f32s(bytes, &m.to_cols_array());
                 }
             }
+            // Joint by joint, the products of `mesh::blend::linear_palette_into` (and their
+            // `DualQuat::from_rigid`), straight into the bytes: no scratch palette per frame.
             BlendMode::Linear => {
-                let mut linear = Vec::with_capacity(pose.joint_count());
-                self.linear_palette(pose.world_from_joint(), &mut linear);
-                for m in &linear {
-                    push_f32s(bytes, &m.to_cols_array());
+                for (w, b) in pose.world_from_joint().iter().zip(self.joint_from_bind()) {
+                    push_f32s(bytes, &(*w * *b).to_cols_array());
                 }
             }
             BlendMode::DualQuat => {
-                let mut dq = Vec::with_capacity(pose.joint_count());
-                self.dualquat_palette(pose.world_from_joint(), &mut dq);
-                for d in &dq {
+                for (w, b) in pose.world_from_joint().iter().zip(self.joint_from_bind()) {
+                    let d = DualQuat::from_rigid(&(*w * *b));
                     push_f32s(bytes, &d.real);
                     push_f32s(bytes, &d.dual);
                 }

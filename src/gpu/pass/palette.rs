@@ -205,6 +205,7 @@ impl SkinPass {
         slot: usize,
         joints: &[Mat4],
     ) -> Result<u64> {
+        // The joint count is checked before the slot is begun, so a wrong one changes nothing.
         mesh_for(&self.meshes[i].mesh, joints)?;
         self.begin_slot(allocator, i, slot)?;
         let state = &mut self.meshes[i];
