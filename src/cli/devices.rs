@@ -4,6 +4,14 @@
 //! whether it has `geometryShader` (flat normals from `shaders/flat.geom`; else the derivative
 //! path) and `transformFeedback` (the GPU capture behind `vkskin skin --gpu`). The device the
 //! automatic choice would take (discrete, then integrated, then CPU) is marked `*`.
+//!
+//! Under each usable device, its limits for a skeleton: the most joints ([`DeviceInfo::max_joints`]:
+//! what one palette binding holds, and the blended modes' 16-bit joint indices), and the
+//! influences per vertex each path keeps.
+//!
+//! [`DeviceInfo::max_joints`]: vkskin::gpu::DeviceInfo::max_joints
+
+use vkskin::mesh::blend::BlendMode;
 
 #[derive(clap::Args)]
 pub struct Args {}
@@ -31,7 +39,43 @@ pub fn run(_args: Args) -> Result<(), super::Error> {
                 .map(|p| format!("  (unusable: {p})"))
                 .unwrap_or_default(),
         )?;
+        if d.problem.is_none() {
+            outln!(
+                "    limits: joints {} (rigid), {} (linear, dualquat: 16-bit indices); \
+                 maxStorageBufferRange {} bytes; influences per vertex: 4 strongest, renormalised",
+                group(d.max_joints(BlendMode::Rigid)),
+                group(
+                    d.max_joints(BlendMode::Linear)
+                        .min(d.max_joints(BlendMode::DualQuat))
+                ),
+                group(d.max_storage_buffer_range),
+            )?;
+        }
     }
     outln!("(* = the device vkskin picks when --device is not given: discrete, then integrated, then CPU)")?;
     Ok(())
+}
+
+/// 134217728 → "134,217,728": limits are read by people.
+fn group(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn groups_of_three() {
+        assert_eq!(super::group(0), "0");
+        assert_eq!(super::group(999), "999");
+        assert_eq!(super::group(1000), "1,000");
+        assert_eq!(super::group(134217728), "134,217,728");
+    }
 }

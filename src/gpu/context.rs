@@ -44,6 +44,10 @@ pub struct DeviceInfo {
     pub transform_feedback: bool,
     /// `vertexPipelineStoresAndAtomics` (GPU capture on the derivative-normal path).
     pub vertex_stores: bool,
+    /// `maxStorageBufferRange`: the most bytes one storage-buffer binding may see. The joint
+    /// palette is one such binding, so it bounds the joints a skeleton may have on the GPU
+    /// paths ([`DeviceInfo::max_joints`]).
+    pub max_storage_buffer_range: u64,
     /// Why vkskin cannot use it, if it cannot.
     pub problem: Option<String>,
 }
@@ -57,6 +61,21 @@ impl DeviceInfo {
             vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual",
             vk::PhysicalDeviceType::CPU => "cpu",
             _ => "other",
+        }
+    }
+
+    /// The most joints a skeleton may have on this device's GPU paths in `mode`: what one
+    /// frame's palette may hold (`maxStorageBufferRange` over 64 bytes a matrix, 32 a dual
+    /// quaternion: [`crate::skin::SkinPalette::joint_bytes`]), and for the blended modes no
+    /// more than their 16-bit joint indices name (65,536: [`crate::mesh::blend::BlendVertex`]).
+    /// The vertex-shader and the compute paths read the same palette, so they share it.
+    pub fn max_joints(&self, mode: crate::mesh::blend::BlendMode) -> u64 {
+        use crate::mesh::blend::BlendMode;
+        let palette =
+            self.max_storage_buffer_range / crate::skin::SkinPalette::joint_bytes(mode) as u64;
+        match mode {
+            BlendMode::Rigid => palette,
+            BlendMode::Linear | BlendMode::DualQuat => palette.min(u16::MAX as u64 + 1),
         }
     }
 
@@ -288,6 +307,7 @@ fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) -> R
         geometry_shader: core.geometry_shader == vk::TRUE,
         transform_feedback: has_xfb_ext && xfb.transform_feedback == vk::TRUE,
         vertex_stores: core.vertex_pipeline_stores_and_atomics == vk::TRUE,
+        max_storage_buffer_range: props.limits.max_storage_buffer_range as u64,
         problem,
     })
 }
