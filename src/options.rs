@@ -135,14 +135,15 @@ mod gpu_options {
         }
     }
 
-    /// `gpu` or `cpu` (the benchmark's static path is not an option a user picks).
+    /// `gpu`, `compute` or `cpu` (the benchmark's static path is not an option a user picks).
     impl FromStr for Skinning {
         type Err = String;
         fn from_str(s: &str) -> Result<Skinning, String> {
             match s {
                 "gpu" => Ok(Skinning::Gpu),
                 "cpu" => Ok(Skinning::Cpu),
-                _ => Err(format!("expected gpu or cpu, found \"{s}\"")),
+                "compute" => Ok(Skinning::Compute),
+                _ => Err(format!("expected gpu, compute or cpu, found \"{s}\"")),
             }
         }
     }

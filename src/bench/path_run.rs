@@ -90,7 +90,7 @@ impl PathRun {
     pub(super) fn first_frame(&mut self, scene: &Scene, options: &Options) -> Result<()> {
         let vertices = match self.path.skinning() {
             Skinning::Static => &scene.world_vertices,
-            Skinning::Gpu | Skinning::Cpu => scene.vertices(),
+            Skinning::Gpu | Skinning::Cpu | Skinning::Compute => scene.vertices(),
         };
         let t = Instant::now();
         self.renderer

@@ -78,8 +78,9 @@ pub struct Args {
     pub size: Option<Size>,
     #[command(flatten)]
     pub gpu: GpuArgs,
-    /// Who skins: gpu (the vertex shader), or cpu (the CPU skins and uploads every vertex every
-    /// frame, for comparison).
+    /// Who skins: gpu (the vertex shader), compute (a compute pass skins every vertex once per
+    /// frame and a plain vertex shader draws it: no geometry stage), or cpu (the CPU skins and
+    /// uploads every vertex every frame, for comparison).
     #[arg(long, default_value = "gpu")]
     pub skinning: Skinning,
     #[arg(long, default_value = "auto", value_name = "MODE", help = super::BLEND_HELP)]

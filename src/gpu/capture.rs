@@ -5,10 +5,12 @@
 //! writes on the derivative path) and a one-time command buffer. The pass records the capture
 //! draw ([`super::pass::SkinPass`]); this harness allocates, submits, waits and decodes.
 
+use ash::vk;
 use glam::{Mat4, Vec3};
 use gpu_allocator::MemoryLocation;
 
 use super::buffer::{self, Buffer};
+use super::pass::Skinning;
 use super::pipeline::NormalMode;
 use super::renderer::Renderer;
 use super::{Error, Result};
@@ -35,8 +37,12 @@ impl Renderer {
     /// stores each world position into a buffer (needs `vertexPipelineStoresAndAtomics`); the
     /// normals are then computed on the CPU from those positions, since that path's normals only
     /// exist per pixel. Always skins on the GPU, whatever [`super::Skinning`] the renderer
-    /// draws with.
+    /// draws with. Compute path ([`Skinning::Compute`]): the skin cache itself, read back (the
+    /// positions skin.comp wrote, the normals face_normals.comp wrote: both from the GPU).
     pub fn capture(&mut self, joints: &[Mat4]) -> Result<Capture> {
+        if self.pass().skinning() == Skinning::Compute {
+            return self.capture_cache(joints);
+        }
         let (ctx, pool, target, pass, frame0) = self.capture_parts();
         let spec = pass.capture_spec()?;
         // Frame slot 0's palette is free once its fence has signalled (its picture stays
@@ -62,6 +68,68 @@ impl Renderer {
         let capture = submitted
             .and(recorded)
             .and_then(|()| decode(pass.normal_mode(), out.mapped()?, pass.indices()));
+        out.destroy(&ctx.device, &mut ctx.allocator);
+        capture
+    }
+}
+
+impl Renderer {
+    /// The compute path's capture: slot 0's skin cache, dispatched for `joints` and copied out.
+    fn capture_cache(&mut self, joints: &[Mat4]) -> Result<Capture> {
+        let (ctx, pool, _, pass, frame0) = self.capture_parts();
+        // Frame slot 0's palette and skin cache are free once its fence has signalled.
+        frame0.wait(&ctx.device)?;
+        pass.write_palette(&mut ctx.allocator, 0, joints)?;
+        let out = Buffer::new(
+            &ctx.device,
+            &mut ctx.allocator,
+            "skin cache capture",
+            pass.skin_cache_bytes(),
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let device = &ctx.device;
+        let mut recorded = Ok(0);
+        let submitted = buffer::one_time_submit(device, ctx.queue, pool, |cmd| {
+            recorded = pass
+                .record_skinning(cmd, 0)
+                .and_then(|()| pass.record_cache_copy(cmd, 0, &out));
+            buffer::barrier_to_host(
+                device,
+                cmd,
+                out.buffer(),
+                (
+                    vk::PipelineStageFlags2::COPY,
+                    vk::AccessFlags2::TRANSFER_WRITE,
+                ),
+            );
+        });
+        let capture = submitted.and(recorded).and_then(|split| {
+            let bytes = out.mapped()?;
+            let split = (split as usize).min(bytes.len());
+            let floats = |b: &[u8]| -> Vec<[f32; 3]> {
+                b.chunks_exact(12)
+                    .map(|c| {
+                        let f = |k: usize| f32::from_ne_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
+                        [f(0), f(4), f(8)]
+                    })
+                    .collect()
+            };
+            let world = floats(&bytes[..split]);
+            let triangles = pass.indices().len() / 3;
+            Ok(Capture {
+                positions: pass
+                    .indices()
+                    .iter()
+                    .map(|&i| world.get(i as usize).copied().unwrap_or([f32::NAN; 3]))
+                    .collect(),
+                normals: floats(&bytes[split..])
+                    .into_iter()
+                    .take(triangles)
+                    .collect(),
+                normals_from_gpu: true,
+            })
+        });
         out.destroy(&ctx.device, &mut ctx.allocator);
         capture
     }

@@ -53,10 +53,10 @@ pub use camera::{Camera, Ground};
 pub use capture::Capture;
 pub use context::{list_devices, DeviceInfo};
 pub use frame::{FrameStats, SwapchainImage};
-pub use pass::Skinning;
 pub use pass::{
     DepthConvention, DeviceFeatures, Lighting, MeshId, PassDevice, PassOptions, SkinPass, View,
 };
+pub use pass::{SecondInfluences, Skinning};
 pub use pipeline::{ColorMode, NormalMode, Shading};
 pub use renderer::{FinishedFrame, Renderer, RendererOptions, Stats};
 pub use window::Swapchain;

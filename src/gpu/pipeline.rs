@@ -146,6 +146,9 @@ pub(crate) enum VertexInput {
     Skin,
     /// [`crate::mesh::blend::BlendVertex`], 28 bytes: position, four joints, four weights.
     Blend,
+    /// Nothing: the vertex shader pulls its inputs from storage buffers (the compute path's
+    /// `cache.vert`).
+    Pulled,
 }
 
 /// What the pipelines draw into, and the render state the host's frame decides: made from
@@ -655,13 +658,18 @@ pub(crate) fn graphics_pipeline(
                 ],
             )
         }
+        VertexInput::Pulled => (0, Vec::new()),
     };
-    let bindings = [vk::VertexInputBindingDescription::default()
-        .binding(0)
-        .stride(stride as u32)
-        .input_rate(vk::VertexInputRate::VERTEX)];
+    let bindings: &[_] = if input == VertexInput::Pulled {
+        &[]
+    } else {
+        &[vk::VertexInputBindingDescription::default()
+            .binding(0)
+            .stride(stride as u32)
+            .input_rate(vk::VertexInputRate::VERTEX)]
+    };
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
-        .vertex_binding_descriptions(&bindings)
+        .vertex_binding_descriptions(bindings)
         .vertex_attribute_descriptions(&attributes);
     let (topology, cull, line_width) = match raster {
         Raster::Overlay(width) => (

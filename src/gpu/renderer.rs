@@ -557,6 +557,12 @@ impl Renderer {
         let device = &self.ctx.device;
         let (frame, target) = (&self.frames[slot], &self.target);
         let cmd = frame.begin_commands(device)?;
+        // 4b. The compute path's dispatches (skin once, then the facet normals), outside the
+        //     rendering scope; a no-op on the other paths (src/gpu/pass/compute.rs).
+        if let Err(e) = self.pass.record_skinning(cmd, slot) {
+            frame.abandon_commands(device);
+            return Err(e);
+        }
 
         // 5. Barriers: colour and depth into attachment layouts, after the last frame's
         //    attachment writes, copy and blit out of them (src/gpu/target.rs, hazard by hazard).

@@ -85,6 +85,9 @@ impl SkinPass {
         self.pipelines
             .ensure_blend(&self.device, BlendMode::DualQuat)?;
         if let Some(old) = self.meshes[m].mesh.as_mut().and_then(|m| m.blend.take()) {
+            if let Some(s) = old.second {
+                self.retire(s);
+            }
             self.retire(old.vertices);
         }
         // Until the new ones are up, the mesh is rigid, and every palette is stale: new
@@ -100,6 +103,7 @@ impl SkinPass {
         }
         // the blended vertices (bind space, four joints and weights) go up once, like the
         // joint-space ones; per frame only the palette changes, in every mode.
+        let (storage, stages, access) = self.compute_reads();
         let buffer = buffer::upload(
             &self.device,
             allocator,
@@ -107,10 +111,10 @@ impl SkinPass {
             self.upload_pool,
             "blended mesh vertices",
             vertices,
-            vk::BufferUsageFlags::VERTEX_BUFFER,
+            vk::BufferUsageFlags::VERTEX_BUFFER | storage,
             (
-                vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
-                vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
+                vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT | stages,
+                vk::AccessFlags2::VERTEX_ATTRIBUTE_READ | access,
             ),
         )?;
         let skinning = self.skinning;
@@ -123,6 +127,7 @@ impl SkinPass {
                 } else {
                     Vec::new()
                 },
+                second: None,
             });
         }
         // The bones overlay rides on the first mesh's palette.

@@ -22,6 +22,12 @@ pub enum Skinning {
     /// (what drawing costs with no skinning at all). Always present, so that turning on the
     /// `bench` feature adds no variant (features stay additive).
     Static,
+    /// A compute pass skins every vertex once per frame into a device-local buffer (the skin
+    /// cache, one per frame in flight), a second writes one flat normal per triangle, and a
+    /// plain vertex shader draws from them: no geometry stage, so the geometry path's flat
+    /// normals on any device (`--skinning compute`; `compute.rs`). The host records
+    /// [`super::SkinPass::record_skinning`] before its rendering scope.
+    Compute,
 }
 
 impl Skinning {

@@ -99,7 +99,8 @@
 //! (the host's render state), `device.rs` (what it is built from), `upload.rs` (the mesh goes
 //! up once), `blend.rs` (the blended modes), `overlay.rs` (the bones overlay), `retire.rs`
 //! (replacing without waiting), `palette.rs` (the per-frame write), `record.rs` (the draws),
-//! `capture.rs` (the GPU's skinning read back), `meshes.rs` (several meshes, each with its
+//! `capture.rs` (the GPU's skinning read back), `compute.rs` (skin once in a compute pass,
+//! draw with a plain vertex shader), `meshes.rs` (several meshes, each with its
 //! palettes) and `closed.rs` (when back faces may go).
 
 use ash::vk;
@@ -111,6 +112,7 @@ pub use super::pipeline::Shading;
 mod blend;
 mod capture;
 mod closed;
+mod compute;
 mod device;
 mod meshes;
 mod options;
@@ -124,6 +126,7 @@ use super::{Error, MustDestroy, Result, VkResultExt, JOINT_BYTES};
 use crate::mesh::dualquat::DualQuat;
 use crate::mesh::SkinVertex;
 pub(crate) use closed::closed_and_consistent;
+pub use compute::SecondInfluences;
 pub use device::{DeviceFeatures, PassDevice, Skinning};
 pub use meshes::MeshId;
 use meshes::MeshState;
@@ -173,6 +176,8 @@ pub struct SkinPass {
     blend_positions: Vec<Vec3>,
     /// Buffers replaced by one-time changes, kept until no frame in flight can read them.
     garbage: Vec<Retired>,
+    /// The compute path's pipelines and skin caches (`Skinning::Compute` only; compute.rs).
+    compute: Option<compute::ComputeState>,
     /// The host's depth convention: [`SkinPass::record`]'s camera follows it.
     depth: DepthConvention,
     guard: MustDestroy,
@@ -235,6 +240,7 @@ impl SkinPass {
             _ => None,
         };
         let attachments = Attachments::from_options(options);
+        let compute_attachments = attachments.clone();
         let line_width = if features.wide_lines { 2.0 } else { 1.0 };
         let device = host.device;
         let pipelines = Pipelines::new(device, attachments, normals, capture, line_width)?;
@@ -265,10 +271,14 @@ impl SkinPass {
             dualquat_scratch: Vec::new(),
             blend_positions: Vec::new(),
             garbage: Vec::new(),
+            compute: None,
             depth: options.depth,
             guard: MustDestroy::new("SkinPass"),
         };
-        match pass.create_objects(host.queue_family, allocator, options.frames_in_flight) {
+        let made = pass
+            .create_objects(host.queue_family, allocator, options.frames_in_flight)
+            .and_then(|()| pass.create_compute(&compute_attachments));
+        match made {
             Ok(()) => Ok(pass),
             Err(e) => {
                 pass.destroy(allocator);
@@ -365,10 +375,14 @@ impl SkinPass {
             bones,
             blend_bones,
             garbage,
+            compute,
             guard,
             ..
         } = self;
         guard.defuse();
+        if let Some(c) = compute {
+            c.destroy(&device, allocator);
+        }
         for r in garbage {
             r.buffer.destroy(&device, allocator);
         }

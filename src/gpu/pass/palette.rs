@@ -168,6 +168,13 @@ impl SkinPass {
         let i = self.index(mesh)?;
         match self.skinning {
             Skinning::Gpu => self.write_joints_of(allocator, i, slot, joints),
+            // The same palette, read by skin.comp; then the slot's skin cache is pointed at
+            // this frame's buffers (compute.rs).
+            Skinning::Compute => {
+                let bytes = self.write_joints_of(allocator, i, slot, joints)?;
+                self.prepare_cache(allocator, i, slot)?;
+                Ok(bytes)
+            }
             Skinning::Cpu => {
                 self.begin_slot(allocator, i, slot)?;
                 self.write_cpu_skinned(i, slot, joints)

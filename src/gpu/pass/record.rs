@@ -163,7 +163,7 @@ impl SkinPass {
         Ok(drawn + self.record_bones(cmd, slot, view, lights)?)
     }
 
-    /// Records the bones overlay (when one is uploaded and shown, GPU skinning only) with the
+    /// Records the bones overlay (when one is uploaded and shown, GPU and compute skinning) with the
     /// first mesh's palette of slot `slot`, inside the caller's rendering scope, after the
     /// figure and whatever the host draws around it: with no depth test, it is seen through
     /// everything drawn before it. Returns the draw calls (0 or 1).
@@ -174,7 +174,7 @@ impl SkinPass {
         view: &View,
         lights: &Lighting,
     ) -> Result<u32> {
-        if !self.show_bones || self.skinning != Skinning::Gpu {
+        if !self.show_bones || !matches!(self.skinning, Skinning::Gpu | Skinning::Compute) {
             return Ok(0);
         }
         let figure = self.figure(0, slot)?;
@@ -216,6 +216,10 @@ impl SkinPass {
         view: &View,
         lights: &Lighting,
     ) -> Result<u32> {
+        if self.skinning == Skinning::Compute {
+            // The skin cache that record_skinning filled, drawn by cache.vert (compute.rs).
+            return self.record_cached(cmd, self.index(mesh)?, slot, view, lights);
+        }
         let figure = self.figure(self.index(mesh)?, slot)?;
         let layout = self.pipelines.layout;
         push_constants(

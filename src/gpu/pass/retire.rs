@@ -38,6 +38,9 @@ impl SkinPass {
 
     pub(super) fn retire_mesh(&mut self, mesh: Mesh) {
         if let Some(b) = mesh.blend {
+            if let Some(s) = b.second {
+                self.retire(s);
+            }
             self.retire(b.vertices);
         }
         self.retire_uploaded(mesh.gpu);

@@ -36,6 +36,9 @@ pub(super) struct BlendMesh {
     pub(super) joint_from_bind: Vec<Mat4>,
     /// The vertices, kept for `Skinning::Cpu`.
     pub(super) cpu_vertices: Vec<BlendVertex>,
+    /// Influences 4..7 per vertex (`JOINTS_1`/`WEIGHTS_1`), device-local: read by the compute
+    /// path's eight-influence blends only ([`SkinPass::upload_blend8`]).
+    pub(super) second: Option<Buffer>,
 }
 
 /// The mesh as uploaded.
@@ -54,6 +57,9 @@ pub(super) struct Mesh {
 impl Mesh {
     pub(super) fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
         if let Some(b) = self.blend {
+            if let Some(s) = b.second {
+                s.destroy(device, allocator);
+            }
             b.vertices.destroy(device, allocator);
         }
         self.gpu.destroy(device, allocator);
@@ -183,6 +189,27 @@ impl SkinPass {
         Ok(())
     }
 
+    /// What the compute path adds to a mesh buffer's upload: storage-buffer usage, and its
+    /// readers (skin.comp, face_normals.comp and cache.vert read vertices and indices as
+    /// storage buffers) in the copy's barrier. Nothing on the other paths.
+    pub(super) fn compute_reads(
+        &self,
+    ) -> (
+        vk::BufferUsageFlags,
+        vk::PipelineStageFlags2,
+        vk::AccessFlags2,
+    ) {
+        if self.skinning == Skinning::Compute {
+            (
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::VERTEX_SHADER,
+                vk::AccessFlags2::SHADER_STORAGE_READ,
+            )
+        } else {
+            Default::default()
+        }
+    }
+
     pub(super) fn upload_pair<V: super::super::Plain>(
         &mut self,
         allocator: &mut Allocator,
@@ -191,13 +218,14 @@ impl SkinPass {
         indices: &[u32],
     ) -> Result<Uploaded> {
         let device = &self.device;
+        let (storage, stages, access) = self.compute_reads();
         let vertex_use = (
-            vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT,
-            vk::AccessFlags2::VERTEX_ATTRIBUTE_READ,
+            vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT | stages,
+            vk::AccessFlags2::VERTEX_ATTRIBUTE_READ | access,
         );
         let index_use = (
-            vk::PipelineStageFlags2::INDEX_INPUT,
-            vk::AccessFlags2::INDEX_READ,
+            vk::PipelineStageFlags2::INDEX_INPUT | stages,
+            vk::AccessFlags2::INDEX_READ | access,
         );
         let v = buffer::upload(
             device,
@@ -206,7 +234,7 @@ impl SkinPass {
             self.upload_pool,
             &format!("{name} vertices"),
             vertices,
-            vk::BufferUsageFlags::VERTEX_BUFFER,
+            vk::BufferUsageFlags::VERTEX_BUFFER | storage,
             vertex_use,
         )?;
         let i = buffer::upload(
@@ -216,7 +244,7 @@ impl SkinPass {
             self.upload_pool,
             &format!("{name} indices"),
             indices,
-            vk::BufferUsageFlags::INDEX_BUFFER,
+            vk::BufferUsageFlags::INDEX_BUFFER | storage,
             index_use,
         );
         // two-sided unless closed: culling back faces only hides what the depth test would

@@ -1,0 +1,381 @@
+//! The compute skinning path (`Skinning::Compute`, `--skinning compute`): skin.comp skins every
+//! vertex into the skin cache, face_normals.comp writes one flat normal per triangle, and
+//! cache.vert draws them with no geometry stage.
+//!
+//! - Its pictures equal the geometry-shader path's within the golden tolerance, in rigid,
+//!   linear and dual quaternion skinning (the demo's mannequin with its smooth weights).
+//! - On a device without geometry shaders (forced here as every test does it:
+//!   `NormalMode::Derivatives`) it draws the same flat normals: its picture is the geometry
+//!   device's compute picture, pixel for pixel.
+//! - The skin cache, read back (`Renderer::capture` on this path), equals the CPU reference:
+//!   positions ≤ 1e-4 of the mesh's size, normals ≤ 1e-4.
+//!
+//! Runs on lavapipe under validation (synchronization validation included); any validation
+//! message or logged warning fails. Pictures are written under `target/gpu-test-output/`.
+
+mod common;
+
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+
+use glam::{Mat4, Vec3};
+use image::RgbaImage;
+use vkskin::anim::Wrap;
+use vkskin::gpu::testing::{arm_mesh, arm_pose, cpu_reference, CountingLogger};
+use vkskin::gpu::{Camera, Ground, NormalMode, Renderer, RendererOptions, Skinning};
+use vkskin::mesh::bind::BindSource;
+use vkskin::mesh::blend::BlendMode;
+use vkskin::mesh::cpu_skin::face_normal;
+use vkskin::rig::{Rig, RigOptions};
+
+const W: u32 = 160;
+const H: u32 = 120;
+
+fn renderer(skinning: Skinning, normals: NormalMode, msaa: u32) -> Renderer {
+    CountingLogger::install();
+    let r = Renderer::new(&RendererOptions {
+        validation: true,
+        width: W,
+        height: H,
+        msaa,
+        normals: Some(normals),
+        skinning,
+        ..RendererOptions::default()
+    })
+    .expect("a Vulkan device (run scripts/deps.sh)");
+    assert!(
+        r.validation_active(),
+        "VK_LAYER_KHRONOS_validation must be installed for tests"
+    );
+    r
+}
+
+/// Destroys the renderer; neither the validation layer nor the log may have said anything.
+fn finish(r: Renderer) {
+    let messages = r.validation_messages();
+    r.destroy();
+    assert_eq!(messages.load(Ordering::SeqCst), 0, "validation messages");
+    assert_eq!(
+        CountingLogger::install().warnings(),
+        0,
+        "warnings logged (see stderr)"
+    );
+}
+
+fn save(img: &RgbaImage, name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/gpu-test-output");
+    std::fs::create_dir_all(&dir).expect("create target/gpu-test-output");
+    let path = dir.join(name);
+    img.save(&path).expect("write PNG");
+    path
+}
+
+/// The golden pictures' tolerance (tests/gpu_clips.rs, `compare`): at most 0.25 % of the
+/// pixels more than 48 (of 255) apart in some channel, and a mean difference under 1.0.
+fn assert_same_picture(a: &RgbaImage, b: &RgbaImage, what: &str) {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let (mut sum, mut far) = (0u64, 0usize);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        let d = (0..3)
+            .map(|k| (p[k] as i32 - q[k] as i32).unsigned_abs())
+            .max()
+            .unwrap_or(0);
+        sum += d as u64;
+        far += (d > 48) as usize;
+    }
+    let n = (a.width() * a.height()) as usize;
+    let mean = sum as f64 / n as f64;
+    println!("{what}: mean {mean:.3}, {far} of {n} pixels far off");
+    assert!(
+        far as f64 <= 0.0025 * n as f64 && mean <= 1.0,
+        "{what}: mean {mean:.2}, {far} of {n} pixels far off: {} vs {}",
+        save(a, &format!("{what}-a.png")).display(),
+        save(b, &format!("{what}-b.png")).display()
+    );
+}
+
+/// Clay is warm (red well above blue); the ground is grey and the background blue-grey.
+fn figure_pixels(img: &RgbaImage) -> usize {
+    img.pixels()
+        .filter(|p| p[0] as i32 > p[2] as i32 + 25)
+        .count()
+}
+
+/// The demo's figure (the mannequin with its own smooth weights, examples/walk.bvh).
+fn demo_rig() -> Rig {
+    let walk = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/walk.bvh");
+    let rig = Rig::load(&walk, &RigOptions::default()).expect("the demo rig");
+    assert!(
+        rig.has_blend_weights(),
+        "the mannequin carries smooth weights"
+    );
+    rig
+}
+
+/// Uploads `rig` (joint-space and blended vertices) and its ground; returns the camera that
+/// frames its pose at `t`.
+fn upload(r: &mut Renderer, rig: &Rig, t: f64, ground: bool) -> (Camera, Vec<Mat4>) {
+    r.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())
+        .expect("upload");
+    let blended = rig.blend_vertices(BlendMode::Linear).expect("u16 joints");
+    r.upload_blend(&blended, rig.joint_from_bind())
+        .expect("upload the blended vertices");
+    let mut palette = Vec::new();
+    rig.palette_at_time(t, Wrap::Clamp, &mut palette);
+    let cpu = rig
+        .skin_on_cpu_as(BlendMode::Rigid, &palette)
+        .expect("CPU reference");
+    let (min, max) = cpu
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(*p), hi.max(*p))
+        });
+    if ground {
+        r.set_ground(Some(&Ground::under_box(min, max, Vec3::Y)))
+            .expect("ground");
+    }
+    (
+        Camera::frame_box(min, max, Vec3::Y, W as f32 / H as f32),
+        palette,
+    )
+}
+
+#[test]
+fn compute_pictures_equal_the_geometry_path_in_every_mode() {
+    let rig = demo_rig();
+    let t = rig.clip().duration() * 0.4;
+    let mut geometry = renderer(Skinning::Gpu, NormalMode::Geometry, 4);
+    let mut compute = renderer(Skinning::Compute, NormalMode::Geometry, 4);
+    let (camera, palette) = upload(&mut geometry, &rig, t, true);
+    upload(&mut compute, &rig, t, true);
+    assert_eq!(compute.pass().skinning(), Skinning::Compute);
+    for mode in BlendMode::ALL {
+        geometry.set_blend(mode).expect("blend mode");
+        compute.set_blend(mode).expect("blend mode");
+        let a = geometry.render_frame(&palette, &camera).expect("render");
+        let b = compute.render_frame(&palette, &camera).expect("render");
+        assert!(
+            figure_pixels(&b) > 500,
+            "the compute picture shows the figure: {}",
+            save(&b, "compute-figure.png").display()
+        );
+        assert_same_picture(&a, &b, &format!("compute-{}", mode.name()));
+        // The palette is all the CPU writes per frame, as on the vertex path.
+        let written = compute.stats().last.expect("a frame").bytes_written;
+        assert_eq!(
+            written,
+            compute.pass().palette_bytes(mode),
+            "{}",
+            mode.name()
+        );
+    }
+    // Frames in flight: several frames of a clip, each slot's cache written and read in turn.
+    let mut p = Vec::new();
+    for k in 0..5 {
+        rig.palette_at_time(t + k as f64 * 0.05, Wrap::Clamp, &mut p);
+        compute.submit_frame(&p, &camera, false).expect("frame");
+    }
+    compute.finish().expect("finish");
+    finish(geometry);
+    finish(compute);
+}
+
+#[test]
+fn without_geometry_shaders_compute_draws_the_geometry_paths_flat_normals() {
+    let rig = demo_rig();
+    let t = rig.clip().duration() * 0.7;
+    // A device forced to the derivative path has no geometry stage in any pipeline: what a
+    // device without `geometryShader` gets. The compute path never needed one.
+    let mut without = renderer(Skinning::Compute, NormalMode::Derivatives, 1);
+    let mut with = renderer(Skinning::Compute, NormalMode::Geometry, 1);
+    let mut geometry = renderer(Skinning::Gpu, NormalMode::Geometry, 1);
+    let mut derivatives = renderer(Skinning::Gpu, NormalMode::Derivatives, 1);
+    // No ground: the ground's own pipeline lights it by derivatives on that device.
+    let (camera, palette) = upload(&mut without, &rig, t, false);
+    upload(&mut with, &rig, t, false);
+    upload(&mut geometry, &rig, t, false);
+    upload(&mut derivatives, &rig, t, false);
+    assert_eq!(without.normal_mode(), NormalMode::Derivatives);
+    for mode in [BlendMode::Rigid, BlendMode::DualQuat] {
+        for r in [&mut without, &mut with, &mut geometry, &mut derivatives] {
+            r.set_blend(mode).expect("blend mode");
+        }
+        let a = without.render_frame(&palette, &camera).expect("render");
+        let b = with.render_frame(&palette, &camera).expect("render");
+        let g = geometry.render_frame(&palette, &camera).expect("render");
+        let d = derivatives.render_frame(&palette, &camera).expect("render");
+        // The same normals from the same buffers: the same pixels, not merely close ones
+        // (derivative normals differ along every facet edge, where a 2×2 quad straddles two).
+        let differing = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+        let derivative_edges = d.pixels().zip(g.pixels()).filter(|(p, q)| p != q).count();
+        println!(
+            "{}: {differing} pixels differ (derivative path: {derivative_edges})",
+            mode.name()
+        );
+        assert_eq!(
+            differing,
+            0,
+            "compute without geometry shaders: {}",
+            save(&a, "compute-no-geometry.png").display()
+        );
+        assert_same_picture(&g, &a, &format!("compute-no-geometry-{}", mode.name()));
+        // The skin cache is read back the same way on this device.
+        let cap = without.capture(&palette).expect("capture");
+        assert!(cap.normals_from_gpu, "the normals are face_normals.comp's");
+    }
+    for r in [without, with, geometry, derivatives] {
+        finish(r);
+    }
+}
+
+/// The worst distance between a captured corner and the CPU's vertex, and between a captured
+/// facet normal and `mesh::cpu_skin::face_normal` of the captured corners: the CPU reference's
+/// normal math on the GPU's positions. (Against the CPU's own corners a real mesh's tiniest
+/// triangles, a fraction of a millimetre across, turn a position difference of 1e-7 into a
+/// normal difference of 1e-3: that measures the triangle's conditioning, not the shader. The
+/// arm's normals are compared with the CPU's corners' directly.)
+fn worst(cap: &vkskin::gpu::Capture, indices: &[u32], cpu: &[Vec3]) -> (f32, f32) {
+    assert_eq!(cap.positions.len(), indices.len());
+    assert_eq!(cap.normals.len(), indices.len() / 3);
+    let nan_max = |a: f32, d: f32| {
+        if d.is_nan() || a.is_nan() {
+            f32::NAN
+        } else {
+            a.max(d)
+        }
+    };
+    let p = cap
+        .positions
+        .iter()
+        .zip(indices)
+        .map(|(g, &i)| (Vec3::from(*g) - cpu[i as usize]).length())
+        .fold(0.0, nan_max);
+    let n = cap
+        .normals
+        .iter()
+        .zip(cap.positions.chunks_exact(3))
+        .map(|(g, t)| {
+            let c = face_normal(Vec3::from(t[0]), Vec3::from(t[1]), Vec3::from(t[2]));
+            (Vec3::from(*g) - c).abs().max_element()
+        })
+        .fold(0.0, nan_max);
+    (p, n)
+}
+
+#[test]
+fn the_skin_cache_equals_the_cpu_reference() {
+    // The arm of tests/gpu_capture.rs, rigid: the positions and normals of the CPU reference.
+    let mut r = renderer(Skinning::Compute, NormalMode::Geometry, 1);
+    let (vertices, indices) = arm_mesh();
+    r.upload_mesh(&vertices, &indices, 2).expect("upload");
+    // 12 bytes a vertex (its position) and 12 a triangle (its normal), per frame slot.
+    let expected = 12 * (vertices.len() + indices.len() / 3) as u64;
+    assert_eq!(r.pass().skin_cache_bytes(), expected);
+    for elbow in [0.0, 75.0] {
+        let joints = arm_pose(elbow);
+        let cap = r.capture(&joints).expect("capture");
+        let (corners, normals) = cpu_reference(&vertices, &indices, &joints);
+        assert!(cap.normals_from_gpu);
+        for (k, (g, c)) in cap.positions.iter().zip(&corners).enumerate() {
+            let d = (Vec3::from(*g) - *c).abs().max_element();
+            assert!(d <= 2e-4, "elbow {elbow}: corner {k}: {g:?} vs {c}");
+        }
+        for (t, (g, c)) in cap.normals.iter().zip(&normals).enumerate() {
+            let d = (Vec3::from(*g) - *c).abs().max_element();
+            assert!(d <= 1e-4, "elbow {elbow}: triangle {t}: {g:?} vs {c}");
+        }
+    }
+    finish(r);
+
+    // The demo's mannequin, every mode, three times of the clip.
+    let rig = demo_rig();
+    let mut r = renderer(Skinning::Compute, NormalMode::Geometry, 1);
+    rig_matches_cpu(&mut r, &rig, "mannequin");
+    finish(r);
+}
+
+/// Captures `rig` at three times of its clip in every mode against the CPU reference.
+fn rig_matches_cpu(r: &mut Renderer, rig: &Rig, name: &str) {
+    upload(r, rig, 0.0, false);
+    let size = rig.mesh().size();
+    let d = rig.clip().duration();
+    let mut palette = Vec::new();
+    for mode in BlendMode::ALL {
+        r.set_blend(mode).expect("blend mode");
+        for t in [0.0, d * 0.37, d] {
+            rig.palette_at_time(t, Wrap::Clamp, &mut palette);
+            let cap = r.capture(&palette).expect("capture");
+            let cpu = rig.skin_on_cpu_as(mode, &palette).expect("CPU reference");
+            let (p, n) = worst(&cap, rig.indices(), &cpu);
+            println!(
+                "{name} {} t={t:.2}: positions {:.2e} of the size, normals {n:.2e}",
+                mode.name(),
+                p / size
+            );
+            assert!(
+                p <= 1e-4 * size,
+                "{name} {} at {t} s: positions {p} apart (size {size})",
+                mode.name()
+            );
+            assert!(
+                n <= 1e-4,
+                "{name} {} at {t} s: normals {n} apart",
+                mode.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn makehuman_bodies_skin_in_the_cache_as_on_the_cpu() {
+    let Some(assets) = common::assets("the compute path on real meshes") else {
+        return;
+    };
+    let mut r = renderer(Skinning::Compute, NormalMode::Geometry, 1);
+    for (bvh, mesh) in [
+        ("makehuman-assets__fight02.bvh", "makehuman-hm08"),
+        ("mh2bot__idle1.bvh", "makehuman2-mh2bot"),
+    ] {
+        let dir = assets.join("mesh").join(mesh);
+        let rig = Rig::load(
+            &assets.join("bvh").join(bvh),
+            &RigOptions {
+                mesh: Some(dir.join("base.obj")),
+                bind: BindSource::Weights(dir.join("default_weights.mhw")),
+                ..RigOptions::default()
+            },
+        )
+        .expect("rig");
+        rig_matches_cpu(&mut r, &rig, mesh);
+        let (v, t, _) = r.pass().mesh_size();
+        let bytes = r.pass().skin_cache_bytes();
+        println!(
+            "{mesh}: {v} vertices, {t} triangles: skin cache {bytes} bytes a frame slot, {:.1} \
+             bytes per vertex",
+            bytes as f64 / v as f64
+        );
+        assert_eq!(bytes, 12 * (v + t) as u64);
+    }
+    finish(r);
+}
+
+#[test]
+fn compute_skinning_is_refused_where_it_cannot_draw() {
+    let mut r = renderer(Skinning::Compute, NormalMode::Geometry, 1);
+    let (vertices, indices) = arm_mesh();
+    r.upload_mesh(&vertices, &indices, 2).expect("upload");
+    // A wrong joint count changes nothing and says so.
+    let e = r
+        .render_frame(
+            &arm_pose(10.0)[..1],
+            &Camera::frame_box(Vec3::NEG_ONE, Vec3::ONE, Vec3::Y, 1.0),
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("1 joint matrices"), "{e}");
+    // The other paths' pass has no skin cache, and record_skinning is a no-op there.
+    finish(r);
+    let g = renderer(Skinning::Gpu, NormalMode::Geometry, 1);
+    assert_eq!(g.pass().skin_cache_bytes(), 0);
+    finish(g);
+}
