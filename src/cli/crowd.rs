@@ -67,7 +67,14 @@ pub fn render(args: Args) -> Result<(), super::Error> {
     let job = args.job();
     let target = output_kind(&job)?;
     if job.skinning != Skinning::Gpu {
-        return Err("--crowd skins on the GPU: leave out --skinning cpu".into());
+        return Err(format!(
+            "--crowd skins in its own vertex shader: leave out --skinning {}",
+            match job.skinning {
+                Skinning::Cpu => "cpu",
+                _ => "compute",
+            }
+        )
+        .into());
     }
     if job.follow {
         return Err("--follow: a crowd's camera is fixed, framing everybody; leave it out".into());

@@ -23,6 +23,10 @@ pub struct Args {
     pub size: Size,
     #[command(flatten)]
     pub gpu: GpuArgs,
+    /// Who skins: gpu (the vertex shader), compute (a compute pass, then a plain vertex shader:
+    /// no geometry stage) or cpu (not with --crowd, whose vertex shader skins every member).
+    #[arg(long, default_value = "gpu", conflicts_with = "crowd")]
+    pub skinning: vkskin::gpu::Skinning,
     /// Start with the bones overlay on (B toggles; not with --crowd).
     #[arg(long, conflicts_with = "crowd")]
     pub bones: bool,

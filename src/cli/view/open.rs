@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use vkskin::gpu::crowd::upload_crowd;
-use vkskin::gpu::{Renderer, Skinning, Swapchain};
+use vkskin::gpu::{Renderer, Swapchain};
 use vkskin::mesh::blend::BlendMode;
 use winit::dpi::PhysicalSize;
 use winit::event_loop::ActiveEventLoop;
@@ -29,10 +29,10 @@ impl App {
             .create_window(attributes)
             .map_err(|e| format!("cannot open a window: {e}"))?;
         let size = window.inner_size();
-        let options = self
-            .args
-            .gpu
-            .options(size.width.max(1), size.height.max(1), Skinning::Gpu);
+        let options =
+            self.args
+                .gpu
+                .options(size.width.max(1), size.height.max(1), self.args.skinning);
         // SAFETY: the window outlives the renderer: `Running` keeps it, and `teardown` destroys
         // the renderer before the window is dropped.
         let mut renderer = unsafe { Renderer::new_for_window(&options, &window) }?;
