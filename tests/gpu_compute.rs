@@ -373,9 +373,166 @@ fn compute_skinning_is_refused_where_it_cannot_draw() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("1 joint matrices"), "{e}");
+    // Eight influences need as many second sets as vertices.
+    let blended = vec![
+        vkskin::mesh::blend::BlendVertex::new(
+            Vec3::ZERO,
+            &vkskin::mesh::bind::VertexWeights::rigid(0)
+        )
+        .expect("vertex");
+        vertices.len()
+    ];
+    let e = r
+        .upload_blend8(&blended, &[], &[Mat4::IDENTITY; 2])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("second influence sets"), "{e}");
     // The other paths' pass has no skin cache, and record_skinning is a no-op there.
     finish(r);
-    let g = renderer(Skinning::Gpu, NormalMode::Geometry, 1);
+    let mut g = renderer(Skinning::Gpu, NormalMode::Geometry, 1);
     assert_eq!(g.pass().skin_cache_bytes(), 0);
+    g.upload_mesh(&vertices, &indices, 2).expect("upload");
+    let e = g
+        .upload_blend8(
+            &blended,
+            &vec![Default::default(); vertices.len()],
+            &[Mat4::IDENTITY; 2],
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("compute path only"), "{e}");
     finish(g);
+}
+
+/// Every influence of hm08's weight file, per vertex, on `rig`'s joints (what the binding cut
+/// to four).
+fn all_influences(rig: &Rig, mhw: &std::path::Path) -> Vec<Vec<(u32, f32)>> {
+    let file = vkskin::mesh::bind::load_mhw(mhw).expect("weights");
+    let mut influences = vec![Vec::new(); rig.vertices().len()];
+    for (bone, list) in &file.weights {
+        let Some(j) = rig.skeleton().find(bone) else {
+            continue;
+        };
+        for &(v, w) in list {
+            if w > 0.0 {
+                influences[v as usize].push((j as u32, w));
+            }
+        }
+    }
+    influences
+}
+
+/// Eight influences on the compute path: the GPU's linear and dual quaternion blends of eight
+/// equal the CPU's (`mesh::blend8`) ≤ 1e-4 of the size; and what keeping four (the vertex
+/// path) and eight lose against every influence of the file, on the hm08 body.
+#[test]
+fn eight_influences_skin_as_the_cpu_and_lose_less_than_four() {
+    use vkskin::mesh::blend::{linear_palette, skin_linear};
+    use vkskin::mesh::blend8::{skin_dualquat8, skin_linear8, skin_linear_all, Influences8};
+    use vkskin::mesh::dualquat::dualquat_palette;
+    let Some(assets) = common::assets("eight influences on hm08") else {
+        return;
+    };
+    let dir = assets.join("mesh/makehuman-hm08");
+    let mhw = dir.join("default_weights.mhw");
+    let mut r = renderer(Skinning::Compute, NormalMode::Geometry, 1);
+    let mut lost = (0.0f32, 0.0f32);
+    for bvh in [
+        "makehuman-assets__fight02.bvh",
+        "makehuman__face-poseunits.bvh",
+    ] {
+        let rig = Rig::load(
+            &assets.join("bvh").join(bvh),
+            &RigOptions {
+                mesh: Some(dir.join("base.obj")),
+                bind: BindSource::Weights(mhw.clone()),
+                ..RigOptions::default()
+            },
+        )
+        .expect("rig");
+        let influences = all_influences(&rig, &mhw);
+        let most = influences.iter().map(Vec::len).max().unwrap_or(0);
+        let over_four = influences.iter().filter(|l| l.len() > 4).count();
+        let over_eight = influences.iter().filter(|l| l.len() > 8).count();
+        let four = rig.blend_vertices(BlendMode::Linear).expect("u16 joints");
+        let kept = rig.binding().weights.as_ref().expect("weights");
+        let (first, second): (Vec<_>, Vec<_>) = influences
+            .iter()
+            .zip(kept)
+            .zip(&four)
+            .map(|((list, k), v)| {
+                Influences8::from_influences(list)
+                    .unwrap_or_else(|| Influences8::from_four(k))
+                    .pack(v.position())
+                    .expect("u16 joints")
+            })
+            .unzip();
+        println!(
+            "{bvh}: {} vertices, up to {most} influences; {over_four} have more than 4, \
+             {over_eight} more than 8",
+            influences.len()
+        );
+        assert!(
+            most > 8 && over_four > 0,
+            "hm08 has more than four influences"
+        );
+        r.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())
+            .expect("upload");
+        r.upload_blend8(&first, &second, rig.joint_from_bind())
+            .expect("eight influences");
+        let size = rig.mesh().size();
+        let positions: Vec<Vec3> = four.iter().map(|v| v.position()).collect();
+        let d = rig.clip().duration();
+        let mut world = Vec::new();
+        for t in [0.0, d * 0.25, d * 0.5, d] {
+            rig.palette_at_time(t, Wrap::Clamp, &mut world);
+            let linear = linear_palette(&world, rig.joint_from_bind());
+            for mode in [BlendMode::Linear, BlendMode::DualQuat] {
+                r.set_blend(mode).expect("blend");
+                let cap = r.capture(&world).expect("capture");
+                let cpu = match mode {
+                    BlendMode::DualQuat => {
+                        skin_dualquat8(&first, &second, &dualquat_palette(&linear))
+                    }
+                    _ => skin_linear8(&first, &second, &linear),
+                };
+                let (p, n) = worst(&cap, rig.indices(), &cpu);
+                assert!(
+                    p <= 1e-4 * size,
+                    "{bvh} {} t={t}: eight influences {p} apart (size {size})",
+                    mode.name()
+                );
+                assert!(n <= 1e-4, "{bvh} {} t={t}: normals {n} apart", mode.name());
+            }
+            // What four and eight lose against every influence (linear blending).
+            let fallback = &rig.binding().vertex_joint;
+            let all = skin_linear_all(&positions, &influences, fallback, &linear);
+            let with_four = skin_linear(&four, &linear);
+            let with_eight = skin_linear8(&first, &second, &linear);
+            let far = |a: &[Vec3]| {
+                a.iter()
+                    .zip(&all)
+                    .map(|(p, q)| (*p - *q).length())
+                    .fold(0.0f32, f32::max)
+            };
+            let (e4, e8) = (far(&with_four), far(&with_eight));
+            println!(
+                "{bvh} t={t:.2}: max distance from all influences: four {e4:.4} ({:.2e} of the \
+                 size {size:.2}), eight {e8:.4} ({:.2e})",
+                e4 / size,
+                e8 / size
+            );
+            assert!(e8 <= e4, "eight lose no more than four");
+            lost = (lost.0.max(e4), lost.1.max(e8));
+        }
+    }
+    println!(
+        "hm08 worst: four {:.4}, eight {:.4} (mesh units)",
+        lost.0, lost.1
+    );
+    assert!(
+        lost.0 > 0.0 && lost.1 < lost.0,
+        "four lose something, eight less"
+    );
+    finish(r);
 }

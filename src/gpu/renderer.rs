@@ -373,6 +373,19 @@ impl Renderer {
             .upload_blend(&mut self.ctx.allocator, vertices, joint_from_bind)
     }
 
+    /// [`Renderer::upload_blend`] with eight influences a vertex, for `Skinning::Compute`
+    /// (see [`SkinPass::upload_blend8`]). Waits for the device; frames in flight are dropped.
+    pub fn upload_blend8(
+        &mut self,
+        vertices: &[BlendVertex],
+        second: &[super::pass::SecondInfluences],
+        joint_from_bind: &[Mat4],
+    ) -> Result<()> {
+        self.drop_in_flight()?;
+        self.pass
+            .upload_blend8(&mut self.ctx.allocator, vertices, second, joint_from_bind)
+    }
+
     /// Chooses rigid, linear or dual quaternion skinning from the next frame on (the blended
     /// modes after [`Renderer::upload_blend`]).
     pub fn set_blend(&mut self, mode: BlendMode) -> Result<()> {

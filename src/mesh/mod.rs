@@ -11,6 +11,7 @@
 
 pub mod bind;
 pub mod blend;
+pub mod blend8;
 pub mod bounds;
 pub mod cpu_skin;
 pub mod dualquat;

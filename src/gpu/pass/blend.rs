@@ -9,7 +9,7 @@ use gpu_allocator::vulkan::Allocator;
 use super::super::buffer;
 use super::super::{Error, Result, VERTEX_BYTES};
 use super::upload::BlendMesh;
-use super::{MeshId, SkinPass, Skinning};
+use super::{MeshId, SecondInfluences, SkinPass, Skinning};
 use crate::mesh::blend::{self, BlendMode, BlendVertex};
 
 impl SkinPass {
@@ -37,6 +37,52 @@ impl SkinPass {
         vertices: &[BlendVertex],
         joint_from_bind: &[Mat4],
     ) -> Result<()> {
+        self.upload_blend_with(mesh, allocator, vertices, None, joint_from_bind)
+    }
+
+    /// [`SkinPass::upload_blend`] with **eight influences** a vertex, for the compute path
+    /// ([`Skinning::Compute`] only: the vertex shaders read four): the first four in
+    /// `vertices`, influences 4..7 in `second` (one per vertex; glTF's `JOINTS_1`/`WEIGHTS_1`),
+    /// all eight `unorm16` codes summing to 65535, the first the largest
+    /// ([`crate::mesh::blend8::Influences8::pack`] makes them). Linear and dual quaternion
+    /// skinning then blend all eight (`shaders/skin.comp`'s `EIGHT` variants).
+    pub fn upload_blend8(
+        &mut self,
+        allocator: &mut Allocator,
+        vertices: &[BlendVertex],
+        second: &[SecondInfluences],
+        joint_from_bind: &[Mat4],
+    ) -> Result<()> {
+        if self.skinning != Skinning::Compute {
+            return Err(Error::Usage(
+                "eight influences a vertex are read by the compute path only (Skinning::Compute)"
+                    .into(),
+            ));
+        }
+        if second.len() != vertices.len() {
+            return Err(Error::InvalidMesh(format!(
+                "{} second influence sets for {} blended vertices",
+                second.len(),
+                vertices.len()
+            )));
+        }
+        self.upload_blend_with(
+            MeshId::FIRST,
+            allocator,
+            vertices,
+            Some(second),
+            joint_from_bind,
+        )
+    }
+
+    fn upload_blend_with(
+        &mut self,
+        mesh: MeshId,
+        allocator: &mut Allocator,
+        vertices: &[BlendVertex],
+        second: Option<&[SecondInfluences]>,
+        joint_from_bind: &[Mat4],
+    ) -> Result<()> {
         let m = self.index(mesh)?;
         let mesh = self.meshes[m]
             .mesh
@@ -58,14 +104,20 @@ impl SkinPass {
                 joint_from_bind.len()
             )));
         }
+        let none = SecondInfluences::default();
         for (i, v) in vertices.iter().enumerate() {
-            if let Some(&j) = v.joints.iter().find(|&&j| j as usize >= joint_count) {
+            let s = second.and_then(|s| s.get(i)).unwrap_or(&none);
+            let joints = v
+                .joints
+                .iter()
+                .chain(second.map_or(&[][..], |_| &s.joints[..]));
+            if let Some(&j) = joints.into_iter().find(|&&j| j as usize >= joint_count) {
                 // as in the rigid path, an out-of-range joint would read past the palette.
                 return Err(Error::InvalidMesh(format!(
                     "vertex {i} is bound to joint {j}, but the skeleton has {joint_count} joints"
                 )));
             }
-            let sum: u32 = v.weights.iter().map(|&w| w as u32).sum();
+            let sum: u32 = v.weights.iter().chain(&s.weights).map(|&w| w as u32).sum();
             if sum != blend::UNORM16_ONE as u32 {
                 return Err(Error::InvalidMesh(format!(
                     "vertex {i}'s weights sum to {sum}/65535, not 1"
@@ -73,7 +125,11 @@ impl SkinPass {
             }
             // blend.vert's dual quaternion blend leans on the first weight being the largest
             // (so at least 1/4, and the blend's length never 0): strongest first.
-            if v.weights[1..].iter().any(|&w| w > v.weights[0]) {
+            if v.weights[1..]
+                .iter()
+                .chain(&s.weights)
+                .any(|&w| w > v.weights[0])
+            {
                 return Err(Error::InvalidMesh(format!(
                     "vertex {i}'s weights {:?} are not strongest first",
                     v.weights
@@ -117,6 +173,25 @@ impl SkinPass {
                 vk::AccessFlags2::VERTEX_ATTRIBUTE_READ | access,
             ),
         )?;
+        let second = match second {
+            Some(s) => match buffer::upload(
+                &self.device,
+                allocator,
+                self.queue,
+                self.upload_pool,
+                "second influences",
+                s,
+                storage,
+                (stages, access),
+            ) {
+                Ok(b) => Some(b),
+                Err(e) => {
+                    buffer.destroy(&self.device, allocator);
+                    return Err(e);
+                }
+            },
+            None => None,
+        };
         let skinning = self.skinning;
         if let Some(mesh) = self.meshes[m].mesh.as_mut() {
             mesh.blend = Some(BlendMesh {
@@ -127,7 +202,7 @@ impl SkinPass {
                 } else {
                     Vec::new()
                 },
-                second: None,
+                second,
             });
         }
         // The bones overlay rides on the first mesh's palette.

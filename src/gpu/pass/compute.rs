@@ -63,17 +63,7 @@ pub(crate) const NORMAL_BYTES: u64 = 12;
 /// Bytes per vertex of the second set of four influences (`JOINTS_1`/`WEIGHTS_1`).
 pub(crate) const SECOND_BYTES: u64 = 16;
 
-/// The second set of four influences of a vertex, for eight in all (glTF's `JOINTS_1` and
-/// `WEIGHTS_1`): joints 4..7 and their `unorm16` weights, weakest last. With the first four of
-/// its [`crate::mesh::blend::BlendVertex`], the eight weights sum to 1 (65535).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct SecondInfluences {
-    /// Joint indices 4..7 (`uint16`).
-    pub joints: [u16; 4],
-    /// `unorm16` weights 4..7.
-    pub weights: [u16; 4],
-}
+pub use crate::mesh::blend8::SecondInfluences;
 const _: () = assert!(std::mem::size_of::<SecondInfluences>() as u64 == SECOND_BYTES);
 // SAFETY: repr(C), u16 fields only, 16 bytes with no padding (asserted above).
 unsafe impl super::super::Plain for SecondInfluences {}
