@@ -446,14 +446,28 @@ fn eight_influences_skin_as_the_cpu_and_lose_less_than_four() {
             &RigOptions {
                 mesh: Some(dir.join("base.obj")),
                 bind: BindSource::Weights(mhw.clone()),
+                // The body as the README renders it: the helper geometry hidden.
+                hide: vec!["helper-*".into(), "joint-*".into()],
                 ..RigOptions::default()
             },
         )
         .expect("rig");
         let influences = all_influences(&rig, &mhw);
-        let most = influences.iter().map(Vec::len).max().unwrap_or(0);
-        let over_four = influences.iter().filter(|l| l.len() > 4).count();
-        let over_eight = influences.iter().filter(|l| l.len() > 8).count();
+        // The body's vertices: those of its visible triangles.
+        let mut shown = vec![false; influences.len()];
+        for &i in rig.indices() {
+            shown[i as usize] = true;
+        }
+        let body = || {
+            influences
+                .iter()
+                .zip(&shown)
+                .filter(|(_, &s)| s)
+                .map(|(l, _)| l)
+        };
+        let most = body().map(Vec::len).max().unwrap_or(0);
+        let over_four = body().filter(|l| l.len() > 4).count();
+        let over_eight = body().filter(|l| l.len() > 8).count();
         let four = rig.blend_vertices(BlendMode::Linear).expect("u16 joints");
         let kept = rig.binding().weights.as_ref().expect("weights");
         let (first, second): (Vec<_>, Vec<_>) = influences
@@ -468,9 +482,9 @@ fn eight_influences_skin_as_the_cpu_and_lose_less_than_four() {
             })
             .unzip();
         println!(
-            "{bvh}: {} vertices, up to {most} influences; {over_four} have more than 4, \
+            "{bvh}: {} body vertices, up to {most} influences; {over_four} have more than 4, \
              {over_eight} more than 8",
-            influences.len()
+            body().count()
         );
         assert!(
             most > 8 && over_four > 0,
@@ -512,7 +526,9 @@ fn eight_influences_skin_as_the_cpu_and_lose_less_than_four() {
             let far = |a: &[Vec3]| {
                 a.iter()
                     .zip(&all)
-                    .map(|(p, q)| (*p - *q).length())
+                    .zip(&shown)
+                    .filter(|(_, &s)| s)
+                    .map(|((p, q), _)| (*p - *q).length())
                     .fold(0.0f32, f32::max)
             };
             let (e4, e8) = (far(&with_four), far(&with_eight));
