@@ -186,6 +186,54 @@ impl Report {
                 );
             }
         }
+        if self.sizes.iter().any(|z| z.path(Path::Compute).is_some()) {
+            s += "\nWho makes the flat normals, and where the skinning runs (same mesh, same poses, \
+                  rigid unless named): the geometry shader (`gpu`), screen-space derivatives \
+                  (`gpu, derivatives`), or a compute pass that skins every vertex once into the skin \
+                  cache and writes one normal per triangle, drawn by a plain vertex shader \
+                  (`compute`); frame and CPU work per frame (medians), the compute ÷ geometry \
+                  ratios, and the skin cache's bytes (per frame slot; per vertex):\n\n";
+            s += "| vertices | path | frame ms | CPU work ms | GPU ms | frame ÷ gpu | CPU work ÷ gpu | skin cache bytes | per vertex |\n";
+            s += "|---:|---|---:|---:|---:|---:|---:|---:|---:|\n";
+            for z in &self.sizes {
+                let Some(g) = z.path(Path::Gpu) else {
+                    continue;
+                };
+                let rows = [
+                    Path::Gpu,
+                    Path::Derivatives,
+                    Path::Compute,
+                    Path::Linear,
+                    Path::ComputeLinear,
+                    Path::DualQuat,
+                    Path::ComputeDualQuat,
+                ];
+                for p in rows.into_iter().filter_map(|p| z.path(p)) {
+                    let gpu_ms = p
+                        .gpu_ms
+                        .map_or("n/a".to_string(), |g| format!("{:.2}", g.median));
+                    let per_vertex = if p.skin_cache_bytes == 0 {
+                        "–".to_string()
+                    } else {
+                        format!(
+                            "{:.1}",
+                            p.skin_cache_bytes as f64 / z.vertices.max(1) as f64
+                        )
+                    };
+                    let _ = writeln!(
+                        s,
+                        "| {} | {} | {:.2} | {:.2} | {gpu_ms} | {} | {} | {} | {per_vertex} |",
+                        z.vertices,
+                        p.path.name(),
+                        p.frame_ms.median,
+                        p.work_ms.median,
+                        ratio(p.frame_ms.median, g.frame_ms.median),
+                        ratio(p.work_ms.median, g.work_ms.median),
+                        p.skin_cache_bytes,
+                    );
+                }
+            }
+        }
         s += "\nTime to first frame (ms): `Renderer::new`, `upload_mesh`, first frame submitted and collected:\n\n";
         s += "| vertices | path | create | upload | first frame | total |\n";
         s += "|---:|---|---:|---:|---:|---:|\n";

@@ -23,13 +23,25 @@ pub(super) fn bench_renderer(
     msaa: u32,
     skinning: Skinning,
 ) -> Result<Renderer> {
+    bench_renderer_with(device, width, height, msaa, skinning, None)
+}
+
+/// [`bench_renderer`] with a normal path (`None`: the device's choice).
+pub(super) fn bench_renderer_with(
+    device: &Option<String>,
+    width: u32,
+    height: u32,
+    msaa: u32,
+    skinning: Skinning,
+    normals: Option<gpu::NormalMode>,
+) -> Result<Renderer> {
     Ok(Renderer::new(&RendererOptions {
         device: device.clone(),
         validation: false,
         width,
         height,
         msaa,
-        normals: None,
+        normals,
         color: gpu::ColorMode::Clay,
         skinning,
         timestamps: true,
@@ -55,12 +67,13 @@ impl PathRun {
     /// Creates the renderer, uploads, and draws the first frame, timing each step.
     pub(super) fn start(scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
         let t = Instant::now();
-        let renderer = bench_renderer(
+        let renderer = bench_renderer_with(
             &options.device,
             options.width,
             options.height,
             options.msaa,
             path.skinning(),
+            path.normals(),
         )?;
         let create = t.elapsed();
         let mut run = PathRun {
@@ -195,6 +208,7 @@ impl PathRun {
             gpu_ms: Summary::of(&self.gpu_ms),
             pose_us: Summary::of(&self.pose_us).ok_or_else(empty)?,
             submit_cpu_us: Summary::of(&self.submit_cpu_us).ok_or_else(empty)?,
+            skin_cache_bytes: self.renderer.pass().skin_cache_bytes(),
         })
     }
 }

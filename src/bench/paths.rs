@@ -3,7 +3,7 @@
 //!
 //! Read next: `sizes.rs`.
 
-use crate::gpu::Skinning;
+use crate::gpu::{NormalMode, Skinning};
 use crate::mesh::blend::BlendMode;
 
 /// A way of drawing the figure; see the module documentation.
@@ -18,22 +18,38 @@ pub(crate) enum Path {
     Linear,
     /// GPU dual quaternion skinning of the same weights.
     DualQuat,
+    /// GPU skinning with the derivative normals (no geometry stage).
+    Derivatives,
+    /// Compute skinning: one dispatch skins, one makes the facet normals, a plain vertex
+    /// shader draws (`Skinning::Compute`), rigid.
+    Compute,
+    /// Compute skinning, linear blend.
+    ComputeLinear,
+    /// Compute skinning, dual quaternions.
+    ComputeDualQuat,
 }
 
 impl Path {
     /// The paths, in the order they are created and reported.
-    pub(crate) const ALL: [Path; 6] = [
+    pub(crate) const ALL: [Path; 10] = [
         Path::Gpu,
         Path::Cpu,
         Path::Static,
         Path::GpuStaticPose,
         Path::Linear,
         Path::DualQuat,
+        Path::Derivatives,
+        Path::Compute,
+        Path::ComputeLinear,
+        Path::ComputeDualQuat,
     ];
 
     pub(crate) fn skinning(self) -> Skinning {
         match self {
-            Path::Gpu | Path::GpuStaticPose | Path::Linear | Path::DualQuat => Skinning::Gpu,
+            Path::Gpu | Path::GpuStaticPose | Path::Linear | Path::DualQuat | Path::Derivatives => {
+                Skinning::Gpu
+            }
+            Path::Compute | Path::ComputeLinear | Path::ComputeDualQuat => Skinning::Compute,
             Path::Cpu => Skinning::Cpu,
             Path::Static => Skinning::Static,
         }
@@ -42,10 +58,16 @@ impl Path {
     /// How the GPU path blends joints.
     pub(crate) fn blend(self) -> BlendMode {
         match self {
-            Path::Linear => BlendMode::Linear,
-            Path::DualQuat => BlendMode::DualQuat,
+            Path::Linear | Path::ComputeLinear => BlendMode::Linear,
+            Path::DualQuat | Path::ComputeDualQuat => BlendMode::DualQuat,
             _ => BlendMode::Rigid,
         }
+    }
+
+    /// The normal path asked for: derivatives for [`Path::Derivatives`], the device's choice
+    /// (the geometry shader where there is one) for the others.
+    pub(crate) fn normals(self) -> Option<NormalMode> {
+        (self == Path::Derivatives).then_some(NormalMode::Derivatives)
     }
 
     /// The report's name.
@@ -57,6 +79,10 @@ impl Path {
             Path::GpuStaticPose => "gpu, static's pose",
             Path::Linear => "gpu, linear",
             Path::DualQuat => "gpu, dualquat",
+            Path::Derivatives => "gpu, derivatives",
+            Path::Compute => "compute",
+            Path::ComputeLinear => "compute, linear",
+            Path::ComputeDualQuat => "compute, dualquat",
         }
     }
 }

@@ -75,6 +75,9 @@ pub(crate) struct PathResult {
     pub(crate) pose_us: Summary,
     /// Microseconds of the application thread's CPU time inside `submit_frame`.
     pub(crate) submit_cpu_us: Summary,
+    /// The compute path's skin cache, bytes per frame slot (`SkinPass::skin_cache_bytes`; 0
+    /// on the other paths).
+    pub(crate) skin_cache_bytes: u64,
 }
 
 /// The per-frame animation work of each skinned path timed on its own, outside the render
