@@ -9,8 +9,8 @@
 //
 // Inputs:  set 0 binding 1, the source vertices (for the joint: `SkinVertex`'s, or the
 //            strongest of `BlendVertex`'s in the `blended` variant, for --color joints);
-//          binding 2, skinned positions; binding 3, the indices; binding 4, the facet normals
-//          (skin.comp and face_normals.comp's outputs).
+//          binding 2, skinned positions; binding 3, the indices; binding 4, the facet normals,
+//          octahedral in 2 floats (skin.comp and face_normals.comp's outputs).
 //          push constants `Push` (common.glsl): the camera.
 // Outputs: exactly flat.geom's, so lit.frag (its geometry variant) takes them unchanged:
 //          location 0 `g_world`, location 1 `g_joint` (flat), location 2 `g_normal` (flat).
@@ -18,6 +18,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
+#include "octahedral.glsl"
 
 layout(std430, set = 0, binding = 1) readonly buffer Source {
     uint source[];
@@ -49,6 +50,6 @@ void main() {
     g_joint = source[4 * v + 3];
 #endif
     g_world = world;
-    g_normal = vec3(normals[3 * t], normals[3 * t + 1], normals[3 * t + 2]);
+    g_normal = oct_decode(vec2(normals[2 * t], normals[2 * t + 1]));
     gl_Position = pc.clip_from_world * vec4(world, 1.0);
 }

@@ -5,10 +5,12 @@
 //
 // Inputs:  set 0 binding 2, the skinned positions (3 floats a vertex); binding 3, the indices
 //          (3 a counter-clockwise triangle); push constants: the vertex and triangle counts.
-// Outputs: set 0 binding 4, one unit normal per triangle, 3 floats (12 bytes).
+// Outputs: set 0 binding 4, one unit normal per triangle, octahedral in 2 floats (8 bytes,
+//          octahedral.glsl).
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "normal.glsl"
+#include "octahedral.glsl"
 
 layout(local_size_x = 64) in;
 
@@ -40,7 +42,7 @@ void main() {
     }
     vec3 p0 = corner(3 * t);
     vec3 n = flat_normal(corner(3 * t + 1) - p0, corner(3 * t + 2) - p0);
-    normals[3 * t] = n.x;
-    normals[3 * t + 1] = n.y;
-    normals[3 * t + 2] = n.z;
+    vec2 o = oct_encode(n);
+    normals[2 * t] = o.x;
+    normals[2 * t + 1] = o.y;
 }

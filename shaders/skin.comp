@@ -19,6 +19,7 @@
 //            as u16 pairs then unorm16 weights as pairs (glTF's JOINTS_1 / WEIGHTS_1).
 //          push constants: the vertex and triangle counts.
 // Outputs: set 0 binding 2, the world position of every vertex, 3 floats each (12 bytes).
+// The set's other bindings (compute.rs): 3 the indices, 4 the facet normals (face_normals.comp).
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #ifdef DUAL_QUAT

@@ -268,8 +268,8 @@ fn the_skin_cache_equals_the_cpu_reference() {
     let mut r = renderer(Skinning::Compute, NormalMode::Geometry, 1);
     let (vertices, indices) = arm_mesh();
     r.upload_mesh(&vertices, &indices, 2).expect("upload");
-    // 12 bytes a vertex (its position) and 12 a triangle (its normal), per frame slot.
-    let expected = 12 * (vertices.len() + indices.len() / 3) as u64;
+    // 12 bytes a vertex (its position) and 8 a triangle (its normal, octahedral), per slot.
+    let expected = 12 * vertices.len() as u64 + 8 * (indices.len() / 3) as u64;
     assert_eq!(r.pass().skin_cache_bytes(), expected);
     for elbow in [0.0, 75.0] {
         let joints = arm_pose(elbow);
@@ -291,6 +291,13 @@ fn the_skin_cache_equals_the_cpu_reference() {
     let rig = demo_rig();
     let mut r = renderer(Skinning::Compute, NormalMode::Geometry, 1);
     rig_matches_cpu(&mut r, &rig, "mannequin");
+    let (v, _, _) = r.pass().mesh_size();
+    let bytes = r.pass().skin_cache_bytes();
+    println!(
+        "mannequin: skin cache {bytes} bytes a frame slot, {:.1} a vertex",
+        bytes as f64 / v as f64
+    );
+    assert!(bytes <= 32 * v as u64, "at most 32 bytes a vertex");
     finish(r);
 }
 
@@ -354,7 +361,8 @@ fn makehuman_bodies_skin_in_the_cache_as_on_the_cpu() {
              bytes per vertex",
             bytes as f64 / v as f64
         );
-        assert_eq!(bytes, 12 * (v + t) as u64);
+        assert_eq!(bytes, 12 * v as u64 + 8 * t as u64);
+        assert!(bytes <= 32 * v as u64, "at most 32 bytes a vertex");
     }
     finish(r);
 }

@@ -123,9 +123,14 @@ impl Renderer {
                     .iter()
                     .map(|&i| world.get(i as usize).copied().unwrap_or([f32::NAN; 3]))
                     .collect(),
-                normals: floats(&bytes[split..])
-                    .into_iter()
+                // Octahedral: two floats a triangle (shaders/octahedral.glsl).
+                normals: bytes[split..]
+                    .chunks_exact(8)
                     .take(triangles)
+                    .map(|c| {
+                        let f = |k: usize| f32::from_ne_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
+                        super::pass::oct_decode([f(0), f(4)])
+                    })
                     .collect(),
                 normals_from_gpu: true,
             })

@@ -16,7 +16,7 @@
 //! picture) reads the one skinned buffer instead of skinning again.
 //!
 //! Owns, per mesh ([`MeshCache`]): a descriptor pool and per frame slot a descriptor set and
-//! two device-local buffers (the skin cache: 12 bytes a vertex, 12 a triangle,
+//! two device-local buffers (the skin cache: 12 bytes a vertex, 8 a triangle,
 //! [`SkinPass::skin_cache_bytes`]); and once ([`ComputePipelines`]) the set layout, two
 //! pipeline layouts (compute, draw) and the pipelines. A slot's buffers and set are only touched
 //! when the host writes that slot's palette, after waiting its fence, so no frame in flight
@@ -59,7 +59,9 @@ const GROUP: u32 = 64;
 const MAX_GROUPS_X: u32 = 65535;
 /// Bytes of the skin cache per vertex (a packed vec3 position) and per triangle (its normal).
 pub(crate) const POSITION_BYTES: u64 = 12;
-pub(crate) const NORMAL_BYTES: u64 = 12;
+/// Octahedral, two f32 (`shaders/octahedral.glsl`): 8 bytes, not a vec3's 12, keeps the cache
+/// under 32 bytes a vertex on a closed mesh (about two triangles a vertex: 12 + 2 × 8 = 28).
+pub(crate) const NORMAL_BYTES: u64 = 8;
 /// Bytes per vertex of the second set of four influences (`JOINTS_1`/`WEIGHTS_1`).
 pub(crate) const SECOND_BYTES: u64 = 16;
 
@@ -219,7 +221,8 @@ pub(super) struct CacheSlot {
     set: vk::DescriptorSet,
     /// Packed world positions, 12 bytes a vertex (skin.comp writes, the rest read).
     positions: Option<Buffer>,
-    /// One flat normal per triangle, 12 bytes (face_normals.comp writes, cache.vert reads).
+    /// One flat normal per triangle, octahedral, 8 bytes (face_normals.comp writes, cache.vert
+    /// reads).
     normals: Option<Buffer>,
     /// Vertices and triangles the set was last pointed for.
     counts: [u32; 2],
@@ -347,7 +350,7 @@ impl SkinPass {
     }
 
     /// Bytes of one frame slot's skin cache for the first mesh: 12 per vertex (its skinned
-    /// position, three f32) + 12 per triangle (its flat normal), in the current blend mode;
+    /// position, three f32) + 8 per triangle (its flat normal, octahedral in two f32);
     /// 0 on the other paths. The cache is one per frame in flight.
     pub fn skin_cache_bytes(&self) -> u64 {
         if self.skinning != Skinning::Compute {
@@ -680,6 +683,19 @@ impl SkinPass {
         }
         Ok(pb)
     }
+}
+
+/// `shaders/octahedral.glsl`'s `oct_decode`, for the capture: two floats back to a unit
+/// normal (the zero normal from the (2, 2) it is stored as).
+pub(crate) fn oct_decode(p: [f32; 2]) -> [f32; 3] {
+    if p[0] > 1.5 {
+        return [0.0; 3];
+    }
+    let mut v = glam::Vec3::new(p[0], p[1], 1.0 - p[0].abs() - p[1].abs());
+    let t = (-v.z).max(0.0);
+    v.x += if v.x >= 0.0 { -t } else { t };
+    v.y += if v.y >= 0.0 { -t } else { t };
+    v.normalize().to_array()
 }
 
 /// A memory barrier from the compute stage's storage writes to `dst`'s accesses.

@@ -126,6 +126,7 @@ use super::{Error, MustDestroy, Result, VkResultExt, JOINT_BYTES};
 use crate::mesh::dualquat::DualQuat;
 use crate::mesh::SkinVertex;
 pub(crate) use closed::closed_and_consistent;
+pub(crate) use compute::oct_decode;
 pub use compute::SecondInfluences;
 pub use device::{DeviceFeatures, PassDevice, Skinning};
 pub use meshes::MeshId;
