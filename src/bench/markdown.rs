@@ -193,6 +193,11 @@ impl Report {
                   cache and writes one normal per triangle, drawn by a plain vertex shader \
                   (`compute`); frame and CPU work per frame (medians), the compute ÷ geometry \
                   ratios, and the skin cache's bytes (per frame slot; per vertex):\n\n";
+            let _ = writeln!(
+                s,
+                "Draws of the figure per frame (`--passes`): {}.\n",
+                o.passes
+            );
             s += "| vertices | path | frame ms | CPU work ms | GPU ms | frame ÷ gpu | CPU work ÷ gpu | skin cache bytes | per vertex |\n";
             s += "|---:|---|---:|---:|---:|---:|---:|---:|---:|\n";
             for z in &self.sizes {

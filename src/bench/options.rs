@@ -32,6 +32,12 @@ pub struct Options {
     /// The blend modes the GPU path is measured in (`gpu` is rigid; linear and dualquat add
     /// `gpu, linear` and `gpu, dualquat`).
     pub blends: Vec<BlendMode>,
+    /// Draws of the skinned figure per frame (`--passes N`, at least 1): the first shaded, the
+    /// other N − 1 with the same pipeline rejected by the depth test (equal depth against
+    /// `LESS`), so they cost what a depth pre-pass or a shadow pass over the mesh costs in
+    /// vertex work and rasterization. The vertex path skins again in each; the compute path
+    /// reads its skin cache.
+    pub passes: u32,
 }
 
 impl Default for Options {
@@ -48,6 +54,7 @@ impl Default for Options {
             rounds: 5,
             sizes: FULL_SIZES.to_vec(),
             blends: BlendMode::ALL.to_vec(),
+            passes: 1,
         }
     }
 }

@@ -76,6 +76,8 @@ impl PathRun {
             path.normals(),
         )?;
         let create = t.elapsed();
+        let mut renderer = renderer;
+        renderer.set_passes(options.passes);
         let mut run = PathRun {
             path,
             renderer,

@@ -41,6 +41,11 @@ pub struct Args {
     /// and always measured.
     #[arg(long, value_delimiter = ',', value_name = "MODES")]
     pub blend: Vec<vkskin::mesh::blend::BlendMode>,
+    /// Draws of the figure per frame, 1 to 16: the first shaded, the others rejected by the depth
+    /// test, standing for a depth pre-pass or shadow passes over the same skinned mesh (the
+    /// vertex path skins again in each, the compute path reads its skin cache).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=16))]
+    pub passes: u32,
     /// The crowd benchmark instead: N members (default 1,10,100,1000,10000) on the
     /// mannequin, both crowd paths (baked and palettes), levels of detail and culling on, a
     /// camera over the whole crowd; then a corner of the largest crowd, and a bisection for
@@ -102,6 +107,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         } else {
             args.blend.clone()
         },
+        passes: args.passes,
         ..Options::default()
     };
     if cfg!(debug_assertions) {

@@ -134,6 +134,8 @@ pub struct Renderer {
     /// The checker ground under the figure: the harness's picture, not the pass's
     /// ([`Renderer::set_ground`]).
     ground: Option<GroundQuad>,
+    /// Draws of the figure per frame ([`Renderer::set_passes`]).
+    passes: u32,
 }
 
 /// The ground plane's quad in device-local memory (world-space vertices with
@@ -222,6 +224,7 @@ impl Renderer {
             pass_options,
             crowd: None,
             ground: None,
+            passes: 1,
         };
         match r.create_objects() {
             Ok(()) => Ok(r),
@@ -384,6 +387,15 @@ impl Renderer {
         self.drop_in_flight()?;
         self.pass
             .upload_blend8(&mut self.ctx.allocator, vertices, second, joint_from_bind)
+    }
+
+    /// Draws the figure `passes` times a frame (at least 1; the benchmark's `--passes`): the
+    /// extra draws use the same pipeline and are rejected by the depth test, so they stand for
+    /// a depth pre-pass or a shadow pass over the same skinned mesh. The vertex path skins in
+    /// each; the compute path skins once ([`SkinPass::record_skinning`]) and every draw reads
+    /// the skin cache.
+    pub fn set_passes(&mut self, passes: u32) {
+        self.passes = passes.max(1);
     }
 
     /// Chooses rigid, linear or dual quaternion skinning from the next frame on (the blended
@@ -593,7 +605,12 @@ impl Renderer {
         let drawn = self
             .pass
             .record_mesh(cmd, slot, MeshId::FIRST, &view, &lights)
-            .and_then(|figure| {
+            .and_then(|mut figure| {
+                for _ in 1..self.passes {
+                    figure += self
+                        .pass
+                        .record_mesh(cmd, slot, MeshId::FIRST, &view, &lights)?;
+                }
                 let ground = self.record_ground(cmd, camera, true);
                 let bones = self.pass.record_bones(cmd, slot, &view, &lights)?;
                 Ok(figure + ground + bones)

@@ -37,20 +37,20 @@ use crate::mesh::blend::BlendMode;
 
 macro_rules! spv {
     ($name:literal) => {
-        include_bytes!(concat!(env!("OUT_DIR"), "/", $name)).as_slice()
+        include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".spv")).as_slice()
     };
 }
 /// skin.comp by mode: rigid, linear, dual quaternion, then the eight-influence blends.
 const SKIN_COMP: [&[u8]; 5] = [
-    spv!("skin.comp.spv"),
-    spv!("skin.comp.linear.spv"),
-    spv!("skin.comp.dualquat.spv"),
-    spv!("skin.comp.linear8.spv"),
-    spv!("skin.comp.dualquat8.spv"),
+    spv!("skin.comp"),
+    spv!("skin.comp.linear"),
+    spv!("skin.comp.dualquat"),
+    spv!("skin.comp.linear8"),
+    spv!("skin.comp.dualquat8"),
 ];
-const FACE_NORMALS_COMP: &[u8] = spv!("face_normals.comp.spv");
+const FACE_NORMALS_COMP: &[u8] = spv!("face_normals.comp");
 /// cache.vert for `SkinVertex` sources (rigid) and `BlendVertex` sources (blended).
-const CACHE_VERT: [&[u8]; 2] = [spv!("cache.vert.spv"), spv!("cache.vert.blended.spv")];
+const CACHE_VERT: [&[u8]; 2] = [spv!("cache.vert"), spv!("cache.vert.blended")];
 
 /// skin.comp's and face_normals.comp's `local_size_x`.
 const GROUP: u32 = 64;
