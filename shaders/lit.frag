@@ -1,6 +1,8 @@
 // lit.frag: light a flat-shaded facet with a key light, a fill light and ambient.
 //
 // variant: derivatives -DDERIVATIVE_NORMALS
+// variant: shadows -DSHADOWS
+// variant: derivatives_shadows -DDERIVATIVE_NORMALS -DSHADOWS
 //
 // Inputs:  location 0 `g_world` (world position), location 1 `g_joint` (flat),
 //          location 2 `g_normal` (flat, from flat.geom). The `derivatives` variant, for devices
@@ -8,11 +10,16 @@
 //          `g_normal`: it rebuilds the facet normal from the screen-space derivatives of the
 //          world position, which are constant across a triangle.
 //          push constants `Push` (common.glsl): lights, colour mode, ground cell size.
+//          The `shadows` variants also read the key light's shadow map at set 2
+//          (shadow.glsl); without them the shader is exactly what it was before shadows.
 // Outputs: location 0 `color`, linear RGB into an sRGB attachment.
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "normal.glsl"
+#ifdef SHADOWS
+#include "shadow.glsl"
+#endif
 
 layout(location = 0) in vec3 g_world;
 layout(location = 1) flat in uint g_joint;
@@ -48,6 +55,9 @@ void main() {
     }
 
     float key = max(dot(n, pc.key_light.xyz), 0.0) * pc.key_light.w;
+#ifdef SHADOWS
+    key *= key_visibility(g_world, n); // the key light only: fill and sky are not shadowed
+#endif
     float fill = max(dot(n, pc.fill_light.xyz), 0.0) * pc.fill_light.w;
     // A little sky from above, a little less from below: tells up from down at a glance.
     float sky = pc.ambient * (0.75 + 0.25 * dot(n, up));

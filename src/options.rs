@@ -105,6 +105,34 @@ impl fmt::Display for Msaa {
     }
 }
 
+/// `--shadows on|off`: shadows from the key light, or none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shadows(pub bool);
+
+impl Default for Shadows {
+    /// On: the commands draw shadows where the device can.
+    fn default() -> Self {
+        Shadows(true)
+    }
+}
+
+impl FromStr for Shadows {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shadows, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "on" => Ok(Shadows(true)),
+            "off" => Ok(Shadows(false)),
+            _ => Err(format!("expected on or off, found \"{s}\"")),
+        }
+    }
+}
+
+impl fmt::Display for Shadows {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(if self.0 { "on" } else { "off" })
+    }
+}
+
 #[cfg(feature = "gpu")]
 mod gpu_options {
     use std::str::FromStr;

@@ -395,7 +395,7 @@ fn one_picture_frames_the_pose_and_fixed_camera_keeps_the_whole_path() {
     let render = |extra: &[&str], name: &str| {
         let out = dir.join(name);
         let mut args = vec!["render", cmu.to_str().expect("utf-8"), "--frame", "100"];
-        args.extend(["--size", "320x180"]);
+        args.extend(["--size", "320x180", "--shadows", "off"]);
         args.extend(extra);
         args.extend(["-o", out.to_str().expect("utf-8")]);
         let o = run(&args);

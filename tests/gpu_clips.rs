@@ -226,6 +226,9 @@ fn render_png(args: &[&str], dir: &Path, name: &str) -> image::RgbaImage {
     let out = dir.join(format!("{name}.png"));
     let mut all = vec!["render"];
     all.extend_from_slice(args);
+    // The goldens here are the pictures without shadows (the same pictures they always were:
+    // lit.frag without its `shadows` variant); tests/gpu_shadows.rs has the shadowed ones.
+    all.extend_from_slice(&["--shadows", "off"]);
     all.extend_from_slice(&["--size", "320x180", "-o", out.to_str().unwrap()]);
     vkskin(&all);
     image::open(&out).expect("read png").to_rgba8()

@@ -52,6 +52,7 @@ pub fn run_crowd(
         options.height,
         options.msaa,
         Skinning::Gpu,
+        false,
     )?;
     let device = renderer.device_info().name.clone();
     let result = crowd_rows(&mut renderer, &mut scene, &counts, &options, &mut progress);

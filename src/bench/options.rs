@@ -32,6 +32,9 @@ pub struct Options {
     /// The blend modes the GPU path is measured in (`gpu` is rigid; linear and dualquat add
     /// `gpu, linear` and `gpu, dualquat`).
     pub blends: Vec<BlendMode>,
+    /// Draw every frame with the key light's shadow map (`--shadows on`; off by default, so
+    /// the tables compare with the ones before shadows).
+    pub shadows: bool,
 }
 
 impl Default for Options {
@@ -48,6 +51,7 @@ impl Default for Options {
             rounds: 5,
             sizes: FULL_SIZES.to_vec(),
             blends: BlendMode::ALL.to_vec(),
+            shadows: false,
         }
     }
 }

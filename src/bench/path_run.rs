@@ -22,6 +22,7 @@ pub(super) fn bench_renderer(
     height: u32,
     msaa: u32,
     skinning: Skinning,
+    shadows: bool,
 ) -> Result<Renderer> {
     Ok(Renderer::new(&RendererOptions {
         device: device.clone(),
@@ -33,6 +34,7 @@ pub(super) fn bench_renderer(
         color: gpu::ColorMode::Clay,
         skinning,
         timestamps: true,
+        shadows,
     })?)
 }
 
@@ -61,6 +63,7 @@ impl PathRun {
             options.height,
             options.msaa,
             path.skinning(),
+            options.shadows,
         )?;
         let create = t.elapsed();
         let mut run = PathRun {

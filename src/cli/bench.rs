@@ -56,6 +56,10 @@ pub struct Args {
     /// With --crowd: leave out the corner camera's rows and the 30 fps bisection.
     #[arg(long, requires = "crowd")]
     pub crowd_table_only: bool,
+    /// Every frame with the key light's shadow map (on), or without (off, the default: the
+    /// tables of BENCHMARKS.md before shadows).
+    #[arg(long, default_value = "off", value_name = "on|off")]
+    pub shadows: vkskin::options::Shadows,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
@@ -102,6 +106,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         } else {
             args.blend.clone()
         },
+        shadows: args.shadows.0,
         ..Options::default()
     };
     if cfg!(debug_assertions) {

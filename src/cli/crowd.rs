@@ -106,6 +106,7 @@ pub fn render(args: Args) -> Result<(), super::Error> {
             super::render::device_line(renderer.device_info())
         );
     }
+    super::render::shadows_note(&renderer, job.quiet);
     // A PNG sequence is written into a staging folder and moved into place only below, once
     // complete and accepted: an older sequence stays whole until then (see `Staging`).
     let staging = output::Staging::begin(&target)?;

@@ -178,6 +178,10 @@ pub struct GpuArgs {
     /// it in `view`).
     #[arg(long, default_value = "clay")]
     pub color: ColorMode,
+    /// Shadows from the key light: on (where the device can draw them; one line on stderr
+    /// says so where it cannot) or off.
+    #[arg(long, default_value = "on", value_name = "on|off")]
+    pub shadows: vkskin::options::Shadows,
     /// Say which Vulkan device is used (one line on stderr; `render --stats` says it too,
     /// `--quiet` never). Without it an error is its one line, with no device line before it.
     #[arg(short, long)]
@@ -193,6 +197,7 @@ impl Default for GpuArgs {
             device: None,
             normals: None,
             color: ColorMode::Clay,
+            shadows: vkskin::options::Shadows::default(),
             verbose: false,
         }
     }
@@ -211,6 +216,7 @@ impl GpuArgs {
             color: self.color,
             skinning,
             timestamps: true,
+            shadows: self.shadows.0,
         }
     }
 }
@@ -466,6 +472,9 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     if (job.gpu.verbose || job.stats) && !job.quiet {
         eprintln!("vkskin: {}", device_line(renderer.device_info()));
     }
+    shadows_note(&renderer, job.quiet);
+    // The shadow map is fitted to the whole clip's box (and its shadow on the ground).
+    renderer.set_shadow_casters(bounds.min, bounds.max);
     // A PNG sequence is written into a staging folder and moved into place only below, once
     // complete and accepted: an older sequence stays whole until then (see `Staging`).
     let staging = output::Staging::begin(&target)?;
@@ -502,6 +511,14 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         removed_note(removed)
     )?;
     Ok(())
+}
+
+/// The one stderr line of `--shadows on` on a device that cannot draw them (for `render`,
+/// `view` and `crowd`).
+pub(super) fn shadows_note(renderer: &Renderer, quiet: bool) {
+    if let (Some(why), false) = (renderer.shadows_off_reason(), quiet) {
+        eprintln!("vkskin: drawing without shadows: {why}");
+    }
 }
 
 /// The end of a "wrote" line for a PNG sequence that replaced a longer one: how many of the

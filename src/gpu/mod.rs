@@ -44,6 +44,7 @@ pub mod frame;
 pub mod pass;
 pub mod pipeline;
 pub mod renderer;
+pub mod shadow;
 pub mod target;
 #[cfg(feature = "testing")]
 pub mod testing;

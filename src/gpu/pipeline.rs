@@ -86,6 +86,9 @@ pub(crate) const FLAT_GEOM: &[u8] = spirv!("flat.geom");
 const FLAT_GEOM_CAPTURE: &[u8] = spirv!("flat.geom.capture");
 pub(crate) const LIT_FRAG: &[u8] = spirv!("lit.frag");
 pub(crate) const LIT_FRAG_DERIVATIVES: &[u8] = spirv!("lit.frag.derivatives");
+/// lit.frag with the key light's shadow map (set 2, `shaders/shadow.glsl`), per normal path.
+pub(crate) const LIT_FRAG_SHADOWS: &[u8] = spirv!("lit.frag.shadows");
+pub(crate) const LIT_FRAG_DERIVATIVES_SHADOWS: &[u8] = spirv!("lit.frag.derivatives_shadows");
 const BONE_FRAG: &[u8] = spirv!("bone.frag");
 const BLEND_VERT: &[u8] = spirv!("blend.vert");
 const BLEND_VERT_DUALQUAT: &[u8] = spirv!("blend.vert.dualquat");
@@ -129,13 +132,24 @@ pub(crate) struct SkinnedPipelines {
     pub(crate) skinned_two_sided: vk::Pipeline,
     pub(crate) bones: vk::Pipeline,
     pub(crate) capture: Option<vk::Pipeline>,
+    /// The shadow map's depth-only draw of this vertex stage (null without shadows):
+    /// `gpu::shadow`.
+    pub(crate) depth: vk::Pipeline,
+    /// The same for world-space vertices (static and CPU skinning; the rigid set only).
+    pub(crate) depth_world: vk::Pipeline,
 }
 
 impl SkinnedPipelines {
     fn all(&self) -> impl Iterator<Item = vk::Pipeline> {
-        [self.skinned, self.skinned_two_sided, self.bones]
-            .into_iter()
-            .chain(self.capture)
+        [
+            self.skinned,
+            self.skinned_two_sided,
+            self.bones,
+            self.depth,
+            self.depth_world,
+        ]
+        .into_iter()
+        .chain(self.capture)
     }
 }
 
@@ -173,6 +187,9 @@ pub struct Attachments {
     pub cache: vk::PipelineCache,
     /// The fragment stage of the skinned and world-space pipelines.
     pub shading: Shading,
+    /// Clay shading reads the key light's shadow map (set 2, [`super::shadow`]), and the
+    /// depth-only pipelines that draw the map are made.
+    pub shadows: bool,
 }
 
 /// What the pass's fragment stage does ([`super::PassOptions::shading`]).
@@ -206,6 +223,7 @@ impl Attachments {
             view_mask: options.view_mask,
             cache: options.pipeline_cache,
             shading: options.shading.clone(),
+            shadows: options.shadows,
         }
     }
 }
@@ -217,6 +235,9 @@ pub struct Pipelines {
     pub(crate) joints_layout: vk::DescriptorSetLayout,
     /// Set 1: binding 0, world positions written by `skin.vert`'s capture variant.
     pub(crate) capture_layout: vk::DescriptorSetLayout,
+    /// Set 2: the key light's shadow map and its matrix (`gpu::shadow`), read by lit.frag's
+    /// `shadows` variants.
+    pub(crate) shadow_layout: vk::DescriptorSetLayout,
     pub(crate) layout: vk::PipelineLayout,
     /// Skinned triangles, back faces culled: for a closed, consistently wound mesh.
     pub(crate) skinned: vk::Pipeline,
@@ -229,6 +250,9 @@ pub struct Pipelines {
     pub(crate) bones: vk::Pipeline,
     /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
     pub(crate) capture: Option<vk::Pipeline>,
+    /// The shadow map's depth-only draws, skinned and world-space (null without shadows).
+    pub(crate) depth: vk::Pipeline,
+    pub(crate) depth_world: vk::Pipeline,
     /// Linear blend and dual quaternion pipelines, made on first use.
     pub(crate) linear: Option<SkinnedPipelines>,
     pub(crate) dualquat: Option<SkinnedPipelines>,
@@ -254,6 +278,8 @@ pub(crate) enum Raster {
     Discard,
     /// Lines of this width over everything: no depth test, no depth write.
     Overlay(f32),
+    /// The shadow map's triangles: both faces, with a slope-scaled depth bias (`gpu::shadow`).
+    Shadow,
 }
 
 /// Which capture the capture pipeline does.
@@ -308,7 +334,20 @@ impl Pipelines {
                 return Err(e);
             }
         };
-        let set_layouts = [joints_layout, capture_layout];
+        let shadow_layout = match super::shadow::shadow_set_layout(device) {
+            Ok(l) => l,
+            Err(e) => {
+                // SAFETY: unused.
+                unsafe {
+                    device.destroy_descriptor_set_layout(capture_layout, None);
+                    device.destroy_descriptor_set_layout(joints_layout, None);
+                }
+                return Err(e);
+            }
+        };
+        // Set 2 is in every layout, shadows or not: a pipeline that does not read it does not
+        // need it bound, and one layout keeps every pipeline of the pass compatible.
+        let set_layouts = [joints_layout, capture_layout, shadow_layout];
         let push = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
             .size(std::mem::size_of::<PushConstants>() as u32)];
@@ -320,6 +359,7 @@ impl Pipelines {
         let mut p = Pipelines {
             joints_layout,
             capture_layout,
+            shadow_layout,
             layout: vk::PipelineLayout::null(),
             skinned: vk::Pipeline::null(),
             static_world: vk::Pipeline::null(),
@@ -327,6 +367,8 @@ impl Pipelines {
             static_world_two_sided: vk::Pipeline::null(),
             bones: vk::Pipeline::null(),
             capture: None,
+            depth: vk::Pipeline::null(),
+            depth_world: vk::Pipeline::null(),
             linear: None,
             dualquat: None,
             made_for: MadeFor {
@@ -371,6 +413,8 @@ impl Pipelines {
         self.skinned_two_sided = rigid.skinned_two_sided;
         self.bones = rigid.bones;
         self.capture = rigid.capture;
+        self.depth = rigid.depth;
+        self.depth_world = rigid.depth_world;
         [self.static_world, self.static_world_two_sided] = world;
         result
     }
@@ -414,6 +458,13 @@ impl Pipelines {
             let (rest, capture_stages) = match normals {
                 NormalMode::Geometry => {
                     let (geom, frag) = (module(FLAT_GEOM)?, module(LIT_FRAG)?);
+                    // With shadows, the drawn pipelines read the map (set 2); the capture
+                    // keeps the plain lit.frag (its rasterizer is off, and it binds no set 2).
+                    let lit = if attachments.shadows {
+                        module(LIT_FRAG_SHADOWS)?
+                    } else {
+                        frag
+                    };
                     let capture_stages = match capture {
                         Some(CaptureKind::TransformFeedback) => Some(vec![
                             (S::VERTEX, vert),
@@ -423,12 +474,17 @@ impl Pipelines {
                         _ => None,
                     };
                     (
-                        vec![(S::GEOMETRY, geom), (S::FRAGMENT, frag)],
+                        vec![(S::GEOMETRY, geom), (S::FRAGMENT, lit)],
                         capture_stages,
                     )
                 }
                 NormalMode::Derivatives => {
                     let frag = module(LIT_FRAG_DERIVATIVES)?;
+                    let lit = if attachments.shadows {
+                        module(LIT_FRAG_DERIVATIVES_SHADOWS)?
+                    } else {
+                        frag
+                    };
                     let capture_stages = match capture {
                         Some(CaptureKind::VertexStores) => Some(vec![
                             (S::VERTEX, module(capture_vert_spv)?),
@@ -436,7 +492,7 @@ impl Pipelines {
                         ]),
                         _ => None,
                     };
-                    (vec![(S::FRAGMENT, frag)], capture_stages)
+                    (vec![(S::FRAGMENT, lit)], capture_stages)
                 }
             };
             // The host's choice of fragment stage (the capture keeps lit.frag: with the
@@ -467,11 +523,27 @@ impl Pipelines {
             out.skinned = self.graphics(device, attachments, &skinned, culled, input)?;
             out.skinned_two_sided =
                 self.graphics(device, attachments, &skinned, two_sided, input)?;
-            if let Some(spv) = static_spv {
-                let stages = with(module(spv)?);
+            let static_vert = match static_spv {
+                Some(spv) => Some(module(spv)?),
+                None => None,
+            };
+            if let Some(v) = static_vert {
+                let stages = with(v);
                 let skin = VertexInput::Skin;
                 world[0] = self.graphics(device, attachments, &stages, culled, skin)?;
                 world[1] = self.graphics(device, attachments, &stages, two_sided, skin)?;
+            }
+            if attachments.shadows {
+                // The shadow map's draws: the same vertex stage and nothing after it (the
+                // depth is all the map keeps), into the map's own format, one sample.
+                let map = super::shadow::depth_attachments(attachments.cache);
+                let (shadow, vertex_only) = (Raster::Shadow, [(S::VERTEX, vert)]);
+                out.depth = self.graphics(device, &map, &vertex_only, shadow, input)?;
+                if let Some(v) = static_vert {
+                    let world_only = [(S::VERTEX, v)];
+                    let skin = VertexInput::Skin;
+                    out.depth_world = self.graphics(device, &map, &world_only, shadow, skin)?;
+                }
             }
             // POI 18: the bones are skinned like the mesh: each line end is a point bound to a
             // joint, carried to world space by the same joint palette.
@@ -562,8 +634,11 @@ impl Pipelines {
             static_world_two_sided,
             bones,
             capture,
+            depth,
+            depth_world,
             linear,
             dualquat,
+            shadow_layout,
             guard,
             ..
         } = self;
@@ -576,12 +651,15 @@ impl Pipelines {
                 skinned_two_sided,
                 static_world_two_sided,
                 bones,
+                depth,
+                depth_world,
             ];
             let blended = linear.into_iter().chain(dualquat).flat_map(|b| b.all());
             for p in all.into_iter().chain(capture).chain(blended) {
                 device.destroy_pipeline(p, None);
             }
             device.destroy_pipeline_layout(layout, None);
+            device.destroy_descriptor_set_layout(shadow_layout, None);
             device.destroy_descriptor_set_layout(capture_layout, None);
             device.destroy_descriptor_set_layout(joints_layout, None);
         }
@@ -686,6 +764,12 @@ pub(crate) fn graphics_pipeline(
             vk::CullModeFlags::NONE,
             1.0,
         ),
+        // Both faces: an open mesh (and a closed one seen edge-on) still blocks the light.
+        Raster::Shadow => (
+            vk::PrimitiveTopology::TRIANGLE_LIST,
+            vk::CullModeFlags::NONE,
+            1.0,
+        ),
     };
     let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
     let viewport = vk::PipelineViewportStateCreateInfo::default()
@@ -700,6 +784,16 @@ pub(crate) fn graphics_pipeline(
         .cull_mode(cull)
         .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
         .line_width(line_width);
+    // The shadow map's slope-scaled bias: a triangle steep to the light is pushed further away,
+    // by a fixed multiple of its depth slope, so that it does not shadow itself (gpu::shadow).
+    let rasterization = if raster == Raster::Shadow {
+        rasterization
+            .depth_bias_enable(true)
+            .depth_bias_constant_factor(super::shadow::BIAS_CONSTANT)
+            .depth_bias_slope_factor(super::shadow::BIAS_SLOPE)
+    } else {
+        rasterization
+    };
     let multisample = vk::PipelineMultisampleStateCreateInfo::default()
         .rasterization_samples(attachments.samples);
     // The overlay is seen through the mesh: no depth test.

@@ -26,7 +26,8 @@ use super::camera::{Camera, Ground};
 use super::context::{Context, DeviceInfo};
 use super::crowd::{decode_capture, CrowdPass, CrowdSetup};
 use super::frame::{Frame, FrameStats, Pending, SwapchainImage, FRAMES_IN_FLIGHT};
-use super::pass::{MeshId, PassDevice, PassOptions, SkinPass};
+use super::pass::{MeshId, PassDevice, PassOptions, SkinPass, View};
+use super::shadow::{self, ShadowMaps};
 use super::target::{Target, COLOR_FORMAT};
 use super::{Error, Result, VkResultExt};
 use crate::crowd::Instance;
@@ -60,6 +61,11 @@ pub struct RendererOptions {
     /// work before it, which costs the overlap of two frames in flight (BENCHMARKS.md, "The port
     /// kit"), so a throughput measurement turns it off.
     pub timestamps: bool,
+    /// Shadows from the key light (`--shadows`): a shadow map drawn before each frame
+    /// (`gpu::shadow`) where the device can draw and sample `D32_SFLOAT`; where it cannot, the
+    /// renderer draws without them and [`Renderer::shadows_off_reason`] says why. Off (the
+    /// library's default), every picture is exactly what it was before shadows.
+    pub shadows: bool,
 }
 
 impl Default for RendererOptions {
@@ -78,6 +84,7 @@ impl Default for RendererOptions {
             color: ColorMode::Clay,
             skinning: Skinning::Gpu,
             timestamps: true,
+            shadows: false,
         }
     }
 }
@@ -134,6 +141,12 @@ pub struct Renderer {
     /// The checker ground under the figure: the harness's picture, not the pass's
     /// ([`Renderer::set_ground`]).
     ground: Option<GroundQuad>,
+    /// The key light's shadow maps, one per frame slot, when shadows are on.
+    shadows: Option<ShadowMaps>,
+    /// Why shadows were asked for and are off (the device cannot), for one line of the CLI.
+    shadows_off: Option<String>,
+    /// The box the shadow map is fitted to ([`Renderer::set_shadow_casters`]).
+    casters: Option<(Vec3, Vec3)>,
 }
 
 /// The ground plane's quad in device-local memory (world-space vertices with
@@ -189,6 +202,14 @@ impl Renderer {
                 return Err(e);
             }
         };
+        // Shadows where the device can draw and sample the map's format.
+        let (shadows, shadows_off, linear) = match options.shadows {
+            false => (false, None, false),
+            true => match shadow::shadow_support(ctx.instance(), ctx.physical_device()) {
+                Ok(linear) => (true, None, linear),
+                Err(why) => (false, Some(why), false),
+            },
+        };
         // The pass is made for the target's formats, as an engine makes it for its own.
         let pass_options = PassOptions {
             color_formats: vec![COLOR_FORMAT],
@@ -198,6 +219,7 @@ impl Renderer {
             normals: options.normals,
             color: options.color,
             skinning: options.skinning,
+            shadows,
             ..PassOptions::default()
         };
         let (host, allocator) = PassDevice::from_context(&mut ctx);
@@ -222,8 +244,11 @@ impl Renderer {
             pass_options,
             crowd: None,
             ground: None,
+            shadows: None,
+            shadows_off,
+            casters: None,
         };
-        match r.create_objects() {
+        match r.create_objects(shadows.then_some(linear)) {
             Ok(()) => Ok(r),
             Err(e) => {
                 r.destroy();
@@ -232,7 +257,8 @@ impl Renderer {
         }
     }
 
-    fn create_objects(&mut self) -> Result<()> {
+    /// `shadows`: make the shadow maps, their sampler filtering linearly or not.
+    fn create_objects(&mut self, shadows: Option<bool>) -> Result<()> {
         let device = &self.ctx.device;
         // One pool for the frames' command buffers and the capture's; frames reset theirs
         // individually.
@@ -253,7 +279,106 @@ impl Renderer {
             )?;
             self.frames.push(frame);
         }
+        if let Some(linear) = shadows {
+            let layout = self.pass.shadow_set_layout();
+            let maps = ShadowMaps::new(
+                &mut self.ctx,
+                layout,
+                FRAMES_IN_FLIGHT,
+                shadow::DEFAULT_SHADOW_SIZE,
+                linear,
+            )?;
+            self.shadows = Some(maps);
+        }
         Ok(())
+    }
+
+    /// Whether frames are drawn with shadows.
+    pub fn shadows(&self) -> bool {
+        self.shadows.is_some()
+    }
+
+    /// When [`RendererOptions::shadows`] asked for shadows and the device cannot draw them:
+    /// the sentence saying why.
+    pub fn shadows_off_reason(&self) -> Option<&str> {
+        self.shadows_off.as_deref()
+    }
+
+    /// The box (world space) that holds everything that casts a shadow: the clip's bounds
+    /// (`Rig::bounds`). The shadow map is fitted to it and to where its shadow falls on the
+    /// ground, every frame, along that frame's key light. Without it the map is fitted to the
+    /// box the ground was made for (`Ground::under_box`: a radius a quarter of its half-extent,
+    /// as tall as it is wide), or to a 2 m cube at the origin without a ground.
+    pub fn set_shadow_casters(&mut self, min: Vec3, max: Vec3) {
+        self.casters = Some((min, max));
+    }
+
+    /// The casters' box: the one set, or one guessed from the ground.
+    fn caster_box(&self) -> (Vec3, Vec3) {
+        if let Some(b) = self.casters {
+            return b;
+        }
+        match &self.ground {
+            Some(g) => {
+                let g = &g.ground;
+                let r = g.half_extent / Ground::SCALE;
+                let side = Vec3::splat(r);
+                (g.center - side, g.center + side + g.up * r)
+            }
+            None => (Vec3::splat(-1.0), Vec3::ONE),
+        }
+    }
+
+    /// Step 4½ of [`Renderer::frame`]: with shadows, the key light's map for slot `slot`,
+    /// recorded before the main rendering scope (its own scope, its own barriers): the light
+    /// fitted to the casters, the figure drawn depth-only. Returns the bytes written (the
+    /// light's block) and the draw calls.
+    /// `figure`: draw the first mesh into the map (a crowd frame's map holds nothing yet: its
+    /// ground is lit by the key light everywhere).
+    fn record_shadow_map(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        camera: &Camera,
+        figure: bool,
+    ) -> Result<(u64, u32)> {
+        let casters = self.caster_box();
+        let ground = self.ground.as_ref().map(|g| g.ground);
+        let Some(maps) = self.shadows.as_mut() else {
+            return Ok((0, 0));
+        };
+        let (light_from_world, bytes) =
+            maps.write_light(slot, camera.key_light, casters, ground.as_ref())?;
+        let light = View {
+            clip_from_world: light_from_world,
+            up: camera.up,
+        };
+        let device = &self.ctx.device;
+        maps.begin(device, cmd, slot);
+        let drawn = match figure {
+            true => self.pass.record_depth(cmd, slot, MeshId::FIRST, &light),
+            false => Ok(0),
+        };
+        maps.end(device, cmd, slot);
+        Ok((bytes, drawn?))
+    }
+
+    /// With shadows, binds slot `slot`'s set 2 (the map and the light) for the lit draws of
+    /// the main scope: it stays bound while the pass binds its pipelines and sets 0 and 1,
+    /// all through the same pipeline layout.
+    fn bind_shadow_set(&self, cmd: vk::CommandBuffer, slot: usize) {
+        let Some(maps) = &self.shadows else { return };
+        // SAFETY: cmd is recording; the set and layout outlive the submission.
+        unsafe {
+            self.ctx.device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.pass.pipeline_layout(),
+                2,
+                &[maps.set(slot)],
+                &[],
+            );
+        }
     }
 
     /// The chosen device.
@@ -554,16 +679,29 @@ impl Renderer {
             .write_palette(&mut self.ctx.allocator, slot, &self.pose)?;
 
         // 4. Begin the slot's command buffer (reset: its last submission is done, step 1).
+        let cmd = self.frames[slot].begin_commands(&self.ctx.device)?;
+
+        // 4½. With shadows: the key light's shadow map, in a rendering scope of its own before
+        //     the picture's (src/gpu/shadow.rs: the light's fit, the barriers hazard by hazard).
+        let (light_bytes, shadow_draws) = match self.record_shadow_map(cmd, slot, camera, true) {
+            Ok(n) => n,
+            Err(e) => {
+                self.frames[slot].abandon_commands(&self.ctx.device);
+                return Err(e);
+            }
+        };
+        let bytes_written = bytes_written + light_bytes;
         let device = &self.ctx.device;
         let (frame, target) = (&self.frames[slot], &self.target);
-        let cmd = frame.begin_commands(device)?;
 
         // 5. Barriers: colour and depth into attachment layouts, after the last frame's
         //    attachment writes, copy and blit out of them (src/gpu/target.rs, hazard by hazard).
         target.to_attachments(device, cmd);
 
-        // 6. Begin rendering: clear colour and depth, set the viewport and scissor.
+        // 6. Begin rendering: clear colour and depth, set the viewport and scissor; with
+        //    shadows, bind the map for the lit draws (set 2).
         target.begin_rendering(device, cmd);
+        self.bind_shadow_set(cmd, slot);
 
         // 7. The draws, inside our rendering scope: the pass's figure (src/gpu/pass/record.rs),
         //    our checker ground, then the pass's bones overlay (seen through both).
@@ -577,7 +715,7 @@ impl Renderer {
             .and_then(|figure| {
                 let ground = self.record_ground(cmd, camera, true);
                 let bones = self.pass.record_bones(cmd, slot, &view, &lights)?;
-                Ok(figure + ground + bones)
+                Ok(shadow_draws + figure + ground + bones)
             });
 
         // 8. End rendering (always, so that a failed record still leaves a well-formed buffer).
@@ -655,6 +793,17 @@ impl Renderer {
             .as_mut()
             .ok_or_else(|| Error::Usage("crowd_frame before set_crowd".into()))?;
         let bytes_written = write(crowd, slot)?;
+        let cmd = self.frames[slot].begin_commands(&self.ctx.device)?;
+        // The ground is drawn with the pass's pipelines, which with shadows read set 2: the
+        // map goes through its scope and barriers, empty.
+        let light_bytes = match self.record_shadow_map(cmd, slot, camera, false) {
+            Ok((bytes, _)) => bytes,
+            Err(e) => {
+                self.frames[slot].abandon_commands(&self.ctx.device);
+                return Err(e);
+            }
+        };
+        let bytes_written = bytes_written + light_bytes;
         let crowd = self
             .crowd
             .as_ref()
@@ -663,13 +812,13 @@ impl Renderer {
         // run inside a rendering scope).
         let device = &self.ctx.device;
         let (frame, target) = (&self.frames[slot], &self.target);
-        let cmd = frame.begin_commands(device)?;
         if let Err(e) = crowd.prepare(cmd, slot, camera, target.extent().height) {
             frame.abandon_commands(device);
             return Err(e);
         }
         target.to_attachments(device, cmd);
         target.begin_rendering(device, cmd);
+        self.bind_shadow_set(cmd, slot);
         let ground = self.record_ground(cmd, camera, false);
         let drawn = crowd
             .record(cmd, slot, camera, self.ground_cell())
@@ -892,6 +1041,7 @@ impl Renderer {
             frames,
             crowd,
             ground,
+            shadows,
             ..
         } = self;
         // SAFETY: after this, nothing is in flight.
@@ -908,6 +1058,9 @@ impl Renderer {
         }
         if let Some(g) = ground {
             g.destroy(&ctx.device, &mut ctx.allocator);
+        }
+        if let Some(s) = shadows {
+            s.destroy(&ctx.device, &mut ctx.allocator);
         }
         pass.destroy(&mut ctx.allocator);
         target.destroy(&ctx.device, &mut ctx.allocator);

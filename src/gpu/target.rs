@@ -33,7 +33,8 @@ pub struct Image {
 }
 
 impl Image {
-    fn new(
+    /// A device-local 2D image of one mip level and layer, and its view of `aspect`.
+    pub(crate) fn new(
         ctx: &mut Context,
         name: &str,
         extent: vk::Extent2D,
@@ -118,7 +119,7 @@ impl Image {
         self.view
     }
 
-    fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
+    pub(crate) fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
         let Image {
             image,
             view,

@@ -36,6 +36,7 @@ impl App {
         // SAFETY: the window outlives the renderer: `Running` keeps it, and `teardown` destroys
         // the renderer before the window is dropped.
         let mut renderer = unsafe { Renderer::new_for_window(&options, &window) }?;
+        crate::cli::render::shadows_note(&renderer, false);
         let setup = (|| -> Result<Option<Swapchain>, crate::cli::Error> {
             let rig = match &self.shown {
                 Shown::Figure(rig) => rig,
@@ -53,6 +54,8 @@ impl App {
             // the one-time upload of the joint-space vertices, the triangles and the bones.
             renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
             renderer.set_ground(self.ground.as_ref())?;
+            let bounds = rig.bounds();
+            renderer.set_shadow_casters(bounds.min, bounds.max);
             renderer.set_bones(Some(&rig.bone_lines()))?;
             renderer.show_bones(self.bones);
             // The blended vertices go up whatever the first mode, so that M can switch modes

@@ -100,7 +100,7 @@
 //! up once), `blend.rs` (the blended modes), `overlay.rs` (the bones overlay), `retire.rs`
 //! (replacing without waiting), `palette.rs` (the per-frame write), `record.rs` (the draws),
 //! `capture.rs` (the GPU's skinning read back), `meshes.rs` (several meshes, each with its
-//! palettes) and `closed.rs` (when back faces may go).
+//! palettes), `closed.rs` (when back faces may go) and `depth.rs` (the shadow map's draws).
 
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -111,6 +111,7 @@ pub use super::pipeline::Shading;
 mod blend;
 mod capture;
 mod closed;
+mod depth;
 mod device;
 mod meshes;
 mod options;

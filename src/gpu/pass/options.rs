@@ -76,6 +76,12 @@ pub struct PassOptions {
     /// shader, or depth only. The crowd pass always shades clay (it takes only `DepthOnly`'s
     /// "no colour writes").
     pub shading: Shading,
+    /// Shadows from the key light (`false` by default): the clay pipelines read a shadow map
+    /// at set 2 (`shaders/shadow.glsl`; layout: [`SkinPass::shadow_set_layout`](super::SkinPass::shadow_set_layout)),
+    /// which the host binds before the draws, and the pass makes the depth-only pipelines that
+    /// draw the map ([`SkinPass::record_depth`](super::SkinPass::record_depth)). Off, every
+    /// pipeline is exactly what it was before shadows existed.
+    pub shadows: bool,
 }
 
 impl Default for PassOptions {
@@ -97,6 +103,7 @@ impl Default for PassOptions {
             color: ColorMode::Clay,
             skinning: Skinning::Gpu,
             shading: Shading::Clay,
+            shadows: false,
         }
     }
 }

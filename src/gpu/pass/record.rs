@@ -99,12 +99,12 @@ pub(crate) fn view_push(
     }
 }
 /// One mesh's draw and what the bones overlay after it needs ([`SkinPass::record_bones`]).
-struct Figure {
-    draw: Draw,
+pub(super) struct Figure {
+    pub(super) draw: Draw,
     /// The blended modes' pipelines and vertices (`None`: rigid).
-    blended: Option<(SkinnedPipelines, vk::Buffer)>,
+    pub(super) blended: Option<(SkinnedPipelines, vk::Buffer)>,
     /// The palette's set (the bones overlay reads it).
-    palette_set: vk::DescriptorSet,
+    pub(super) palette_set: vk::DescriptorSet,
 }
 
 impl SkinPass {
@@ -232,7 +232,7 @@ impl SkinPass {
     /// Mesh `i`'s draw from its palette of slot `slot`, after checking the palette was written
     /// for the mesh's blend mode; with the static pipeline its closed-mesh rule picks (the
     /// ground's) and its blended pipelines.
-    fn figure(&self, i: usize, slot: usize) -> Result<Figure> {
+    pub(super) fn figure(&self, i: usize, slot: usize) -> Result<Figure> {
         let state = &self.meshes[i];
         let mesh = state
             .mesh

@@ -1,0 +1,266 @@
+//! Shadows from the key light (issue 18), as a user runs them (`vkskin render --shadows on|off`),
+//! always under the validation layer with synchronization validation (`VKSKIN_VALIDATION=1`:
+//! the binary exits non-zero on any validation message or logged warning, so every render here
+//! is also a hazard check of the shadow pass's barriers).
+//!
+//! - The ground where the figure's shadow falls is darker with shadows than without, and
+//!   nothing gets brighter; the ground far from the figure is unchanged.
+//! - The figure shadows itself: some of its own clay is darker with shadows.
+//! - A clip drawn with two frames in flight (one shadow map per slot) validates.
+//! - `--shadows off` draws today's golden; `--shadows on` matches `walk-9-shadows.png`.
+//! - `--shadows maybe` is one line naming the flag, exit 2.
+//!
+//! On a mismatch the actual picture is written under `target/golden-actual/`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args(args)
+        .env("VKSKIN_VALIDATION", "1")
+        .env("VKSKIN_LOG", "warn")
+        .output()
+        .expect("run vkskin")
+}
+
+fn vkskin(args: &[&str]) -> Output {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "vkskin {args:?} failed ({}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("gpu_shadows-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+fn walk() -> String {
+    format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `render WALK --frame 9 --size 320x180` with `extra` flags, read back.
+fn render(extra: &[&str], dir: &Path, name: &str) -> image::RgbaImage {
+    let out = dir.join(format!("{name}.png"));
+    let w = walk();
+    let mut args = vec!["render", w.as_str(), "--frame", "9", "--size", "320x180"];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["-o", out.to_str().expect("utf-8")]);
+    vkskin(&args);
+    image::open(&out).expect("read png").to_rgba8()
+}
+
+/// The golden pictures' tolerance (as tests/gpu_clips.rs): at most 0.25 % of the pixels more
+/// than 48 (of 255) apart in any channel, and a mean difference of at most 1 — bounded by
+/// lavapipe's rasterization at triangle edges, not by the shading.
+fn compare(name: &str, actual: &image::RgbaImage) {
+    let golden_path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/golden")
+        .join(format!("{name}.png"));
+    if std::env::var_os("VKSKIN_BLESS").is_some() {
+        actual.save(&golden_path).expect("write golden");
+        eprintln!("blessed {}", golden_path.display());
+        return;
+    }
+    let golden = image::open(&golden_path)
+        .unwrap_or_else(|e| panic!("{}: {e} (VKSKIN_BLESS=1 writes it)", golden_path.display()))
+        .to_rgba8();
+    let save_actual = || {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/golden-actual");
+        std::fs::create_dir_all(&dir).expect("target dir");
+        let p = dir.join(format!("{name}.png"));
+        actual.save(&p).expect("write actual");
+        p
+    };
+    assert_eq!(
+        golden.dimensions(),
+        actual.dimensions(),
+        "{name}: actual in {}",
+        save_actual().display()
+    );
+    let (mut sum, mut far) = (0u64, 0usize);
+    for (a, g) in actual.pixels().zip(golden.pixels()) {
+        let d = (0..3)
+            .map(|k| (a[k] as i32 - g[k] as i32).unsigned_abs())
+            .max()
+            .unwrap_or(0);
+        sum += d as u64;
+        far += (d > 48) as usize;
+    }
+    let n = (actual.width() * actual.height()) as usize;
+    let mean = sum as f64 / n as f64;
+    assert!(
+        far as f64 <= 0.0025 * n as f64 && mean <= 1.0,
+        "{name}: differs from {} (mean {mean:.2}, {far} of {n} pixels far off); actual in {}",
+        golden_path.display(),
+        save_actual().display()
+    );
+}
+
+/// Clay is warm (red well above blue); the ground is grey (the channels within a few levels).
+fn is_clay(p: &image::Rgba<u8>) -> bool {
+    p[0] as i32 > p[2] as i32 + 25
+}
+fn is_ground(p: &image::Rgba<u8>) -> bool {
+    let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+    (r - g).abs() <= 3 && (g - b).abs() <= 3 && r > 40
+}
+
+/// How much darker `on` is than `off` at a pixel (the largest channel drop; negative: brighter).
+fn darkening(on: &image::Rgba<u8>, off: &image::Rgba<u8>) -> i32 {
+    (0..3)
+        .map(|k| off[k] as i32 - on[k] as i32)
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn the_figure_shadows_the_ground_and_itself_and_nothing_gets_brighter() {
+    let dir = scratch("on-off");
+    let off = render(&["--shadows", "off"], &dir, "off");
+    let on = render(&["--shadows", "on"], &dir, "on");
+    let (w, h) = on.dimensions();
+    let mut ground_darker = Vec::new();
+    let mut clay_darker = 0;
+    for (x, y, p) in on.enumerate_pixels() {
+        let q = off.get_pixel(x, y);
+        let d = darkening(p, q);
+        // Shadows only take light away: no pixel gets brighter (a level of rounding allowed).
+        assert!(
+            d >= -1,
+            "({x}, {y}) is brighter with shadows: {p:?} vs {q:?}"
+        );
+        if d >= 10 && is_ground(q) {
+            ground_darker.push((x, y));
+        }
+        if d >= 10 && is_clay(q) {
+            clay_darker += 1;
+        }
+    }
+    // The shadow on the ground: a patch of pixels, next to the figure's feet, that the key
+    // light no longer reaches (the key light is 0.9 of the light there, the ground keeps the
+    // fill and sky). 320x180: the figure covers about 3,000 pixels.
+    assert!(
+        ground_darker.len() > 300,
+        "only {} ground pixels darker with shadows (pictures in {})",
+        ground_darker.len(),
+        dir.display()
+    );
+    // The key light comes from the camera's upper left: the shadow falls to the right of
+    // where it would if the light were straight above, and below the figure's middle.
+    let figure: Vec<(u32, u32)> = off
+        .enumerate_pixels()
+        .filter(|(_, _, p)| is_clay(p))
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    let mid_y = figure.iter().map(|p| p.1 as f64).sum::<f64>() / figure.len() as f64;
+    let shadow_y =
+        ground_darker.iter().map(|p| p.1 as f64).sum::<f64>() / ground_darker.len() as f64;
+    assert!(
+        shadow_y > mid_y,
+        "the shadow (mean row {shadow_y:.0}) is above the figure's middle ({mid_y:.0})"
+    );
+    // The figure shadows itself (an arm on the body, the body on the far leg).
+    assert!(
+        clay_darker > 40,
+        "only {clay_darker} pixels of the figure are darker with shadows (pictures in {})",
+        dir.display()
+    );
+    // Far from the figure (the picture's left and right tenths, where no shadow can reach at
+    // this light), the ground is exactly as it was.
+    for (x, y, p) in on.enumerate_pixels() {
+        if x < w / 10 || x >= w - w / 10 {
+            assert_eq!(
+                p,
+                off.get_pixel(x, y),
+                "({x}, {y}) changed, far from the figure"
+            );
+        }
+    }
+    let _ = h;
+}
+
+#[test]
+fn shadows_off_draws_todays_golden_and_on_draws_the_shadow_golden() {
+    let dir = scratch("goldens");
+    compare("walk-9", &render(&["--shadows", "off"], &dir, "walk-9"));
+    compare("walk-9-shadows", &render(&[], &dir, "walk-9-shadows"));
+    compare(
+        "walk-9-derivatives-shadows",
+        &render(
+            &["--normals", "derivatives"],
+            &dir,
+            "walk-9-derivatives-shadows",
+        ),
+    );
+}
+
+#[test]
+fn a_clip_with_two_frames_in_flight_and_shadows_validates() {
+    // Six pictures through two frame slots, each with its own shadow map: every slot is
+    // reused while the other frame is in flight. VKSKIN_VALIDATION=1 turns on synchronization
+    // validation; any hazard fails the run.
+    let dir = scratch("in-flight");
+    let out = dir.join("frames/");
+    let out_s = format!("{}/", out.display());
+    let w = walk();
+    vkskin(&[
+        "render",
+        &w,
+        "--frames",
+        "0..5",
+        "--size",
+        "160x90",
+        "--shadows",
+        "on",
+        "--quiet",
+        "-o",
+        &out_s,
+    ]);
+    let pictures = std::fs::read_dir(&out).expect("frames folder").count();
+    assert_eq!(pictures, 6, "six pictures in {}", out.display());
+}
+
+#[test]
+fn the_cpu_and_blended_paths_cast_the_same_shadow() {
+    // The depth-only draws exist for every vertex stage: CPU skinning (world-space vertices)
+    // and linear blending draw the same walk, so their shadows match the GPU rigid one's.
+    let dir = scratch("paths");
+    let gpu = render(&[], &dir, "gpu");
+    let cpu = render(&["--skinning", "cpu"], &dir, "cpu");
+    let off = render(&["--shadows", "off"], &dir, "off");
+    let shadowed = |img: &image::RgbaImage| {
+        img.pixels()
+            .zip(off.pixels())
+            .filter(|(p, q)| darkening(p, q) >= 10)
+            .count()
+    };
+    let (g, c) = (shadowed(&gpu), shadowed(&cpu));
+    assert!(g > 300, "gpu: {g} pixels in shadow");
+    assert!(
+        (g as i64 - c as i64).abs() < (g as i64) / 20 + 20,
+        "gpu {g} vs cpu {c} shadowed pixels (pictures in {})",
+        dir.display()
+    );
+}
+
+#[test]
+fn a_bad_shadows_value_is_one_line_and_exit_2() {
+    let w = walk();
+    let out = run(&["render", &w, "--shadows", "maybe", "-o", "never.png"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(
+        stderr.contains("--shadows") && stderr.contains("maybe"),
+        "names the flag and the value: {stderr}"
+    );
+    assert!(!Path::new("never.png").exists());
+}
