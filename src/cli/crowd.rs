@@ -107,6 +107,8 @@ pub fn render(args: Args) -> Result<(), super::Error> {
         );
     }
     super::render::shadows_note(&renderer, job.quiet);
+    // The shadow map holds everybody's whole path (and its shadow on the ground).
+    renderer.set_shadow_casters(lo, hi);
     // A PNG sequence is written into a staging folder and moved into place only below, once
     // complete and accepted: an older sequence stays whole until then (see `Staging`).
     let staging = output::Staging::begin(&target)?;

@@ -333,8 +333,7 @@ impl Renderer {
     /// recorded before the main rendering scope (its own scope, its own barriers): the light
     /// fitted to the casters, the figure drawn depth-only. Returns the bytes written (the
     /// light's block) and the draw calls.
-    /// `figure`: draw the first mesh into the map (a crowd frame's map holds nothing yet: its
-    /// ground is lit by the key light everywhere).
+    /// `figure`: the casters are the first mesh, else the crowd's members (after their culling).
     fn record_shadow_map(
         &mut self,
         cmd: vk::CommandBuffer,
@@ -355,9 +354,10 @@ impl Renderer {
         };
         let device = &self.ctx.device;
         maps.begin(device, cmd, slot);
-        let drawn = match figure {
-            true => self.pass.record_depth(cmd, slot, MeshId::FIRST, &light),
-            false => Ok(0),
+        let drawn = match (figure, &self.crowd) {
+            (true, _) => self.pass.record_depth(cmd, slot, MeshId::FIRST, &light),
+            (false, Some(crowd)) => crowd.record_depth(cmd, slot, &light),
+            (false, None) => Ok(0),
         };
         maps.end(device, cmd, slot);
         Ok((bytes, drawn?))
@@ -794,10 +794,21 @@ impl Renderer {
             .ok_or_else(|| Error::Usage("crowd_frame before set_crowd".into()))?;
         let bytes_written = write(crowd, slot)?;
         let cmd = self.frames[slot].begin_commands(&self.ctx.device)?;
-        // The ground is drawn with the pass's pipelines, which with shadows read set 2: the
-        // map goes through its scope and barriers, empty.
-        let light_bytes = match self.record_shadow_map(cmd, slot, camera, false) {
-            Ok((bytes, _)) => bytes,
+        let crowd = self
+            .crowd
+            .as_ref()
+            .ok_or_else(|| Error::Usage("crowd_frame before set_crowd".into()))?;
+        // The steps of Renderer::frame, with the culling before rendering (compute work cannot
+        // run inside a rendering scope).
+        let device = &self.ctx.device;
+        if let Err(e) = crowd.prepare(cmd, slot, camera, self.target.extent().height) {
+            self.frames[slot].abandon_commands(device);
+            return Err(e);
+        }
+        // With shadows, the members' shadow map, after the culling (the depth draws are the
+        // same indirect draws, and prepare's barrier covers them too).
+        let (light_bytes, shadow_draws) = match self.record_shadow_map(cmd, slot, camera, false) {
+            Ok(n) => n,
             Err(e) => {
                 self.frames[slot].abandon_commands(&self.ctx.device);
                 return Err(e);
@@ -808,21 +819,18 @@ impl Renderer {
             .crowd
             .as_ref()
             .ok_or_else(|| Error::Usage("crowd_frame before set_crowd".into()))?;
-        // The steps of Renderer::frame, with the culling before rendering (compute work cannot
-        // run inside a rendering scope).
         let device = &self.ctx.device;
         let (frame, target) = (&self.frames[slot], &self.target);
-        if let Err(e) = crowd.prepare(cmd, slot, camera, target.extent().height) {
-            frame.abandon_commands(device);
-            return Err(e);
-        }
         target.to_attachments(device, cmd);
         target.begin_rendering(device, cmd);
         self.bind_shadow_set(cmd, slot);
         let ground = self.record_ground(cmd, camera, false);
+        if let Some(maps) = &self.shadows {
+            crowd.bind_shadow_set(cmd, maps.set(slot));
+        }
         let drawn = crowd
             .record(cmd, slot, camera, self.ground_cell())
-            .map(|members| ground + members);
+            .map(|members| shadow_draws + ground + members);
         target.end_rendering(device, cmd);
         let draw_calls = match drawn {
             Ok(n) => n,

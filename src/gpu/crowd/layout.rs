@@ -7,7 +7,8 @@ use ash::vk;
 use super::super::pass::{PassDevice, PassOptions};
 use super::super::pipeline::{
     graphics_pipeline, shader_module, Attachments, NormalMode, Raster, VertexInput, CROWD_VERT,
-    CULL_COMP, FLAT_GEOM, LIT_FRAG, LIT_FRAG_DERIVATIVES,
+    CULL_COMP, FLAT_GEOM, LIT_FRAG, LIT_FRAG_DERIVATIVES, LIT_FRAG_DERIVATIVES_SHADOWS,
+    LIT_FRAG_SHADOWS,
 };
 use super::super::{Error, Plain, Result, VkResultExt};
 use super::{CrowdPass, CrowdPath, MAX_LODS};
@@ -137,11 +138,25 @@ impl CrowdPass {
             match normals {
                 NormalMode::Geometry => {
                     stages.push((S::GEOMETRY, module(FLAT_GEOM)?));
-                    stages.push((S::FRAGMENT, module(LIT_FRAG)?));
+                    let lit = [LIT_FRAG, LIT_FRAG_SHADOWS][options.shadows as usize];
+                    stages.push((S::FRAGMENT, module(lit)?));
                 }
                 NormalMode::Derivatives => {
-                    stages.push((S::FRAGMENT, module(LIT_FRAG_DERIVATIVES)?));
+                    let lit = [LIT_FRAG_DERIVATIVES, LIT_FRAG_DERIVATIVES_SHADOWS]
+                        [options.shadows as usize];
+                    stages.push((S::FRAGMENT, module(lit)?));
                 }
+            }
+            if options.shadows {
+                // The members' shadows: crowd.vert alone into the shadow map (gpu::shadow).
+                self.depth_pipeline = graphics_pipeline(
+                    device,
+                    self.layout,
+                    &super::super::shadow::depth_attachments(options.pipeline_cache),
+                    &[(S::VERTEX, vert)],
+                    Raster::Shadow,
+                    input,
+                )?;
             }
             for (i, cull) in [vk::CullModeFlags::BACK, vk::CullModeFlags::NONE]
                 .into_iter()

@@ -51,6 +51,7 @@ mod harness;
 mod layout;
 mod resources;
 mod setup;
+mod shadow;
 pub(crate) use capture::decode_capture;
 pub use harness::{upload_crowd, write_crowd, CrowdScratch};
 use resources::{LodMesh, Slot};
@@ -83,12 +84,16 @@ pub struct CrowdPass {
     descriptor_pool: vk::DescriptorPool,
     set_layout: vk::DescriptorSetLayout,
     capture_layout: vk::DescriptorSetLayout,
+    /// Set 2: the key light's shadow map (`gpu::shadow`), read with shadows on.
+    shadow_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
     cull_set_layout: vk::DescriptorSetLayout,
     cull_layout: vk::PipelineLayout,
     /// Back faces culled, and both faces drawn (for an open mesh).
     pipelines: [vk::Pipeline; 2],
     capture: Option<vk::Pipeline>,
+    /// The shadow map's depth-only draw of crowd.vert (null without shadows): `shadow.rs`.
+    depth_pipeline: vk::Pipeline,
     cull: vk::Pipeline,
     lods: Vec<LodMesh>,
     keys: Option<Buffer>,
@@ -206,11 +211,13 @@ impl CrowdPass {
             descriptor_pool: vk::DescriptorPool::null(),
             set_layout: vk::DescriptorSetLayout::null(),
             capture_layout: vk::DescriptorSetLayout::null(),
+            shadow_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
             cull_set_layout: vk::DescriptorSetLayout::null(),
             cull_layout: vk::PipelineLayout::null(),
             pipelines: [vk::Pipeline::null(); 2],
             capture: None,
+            depth_pipeline: vk::Pipeline::null(),
             cull: vk::Pipeline::null(),
             lods: Vec::new(),
             keys: None,
@@ -293,11 +300,13 @@ impl CrowdPass {
             descriptor_pool,
             set_layout,
             capture_layout,
+            shadow_layout,
             layout,
             cull_set_layout,
             cull_layout,
             pipelines,
             capture,
+            depth_pipeline,
             cull,
             lods,
             keys,
@@ -332,12 +341,17 @@ impl CrowdPass {
         // SAFETY: the host waited for every frame that used the pass (see above); null handles
         // (a pass that failed part-way) are ignored.
         unsafe {
-            for p in pipelines.into_iter().chain(capture).chain([cull]) {
+            for p in pipelines
+                .into_iter()
+                .chain(capture)
+                .chain([depth_pipeline, cull])
+            {
                 device.destroy_pipeline(p, None);
             }
             device.destroy_pipeline_layout(cull_layout, None);
             device.destroy_pipeline_layout(layout, None);
             device.destroy_descriptor_set_layout(cull_set_layout, None);
+            device.destroy_descriptor_set_layout(shadow_layout, None);
             device.destroy_descriptor_set_layout(capture_layout, None);
             device.destroy_descriptor_set_layout(set_layout, None);
             device.destroy_descriptor_pool(descriptor_pool, None);

@@ -58,7 +58,10 @@ impl CrowdPass {
         self.set_layout = set_layout(device, SET_BINDINGS, S::VERTEX)?;
         self.capture_layout = storage_set_layout(device)?;
         self.cull_set_layout = set_layout(device, CULL_BINDINGS, S::COMPUTE)?;
-        let set_layouts = [self.set_layout, self.capture_layout];
+        // Set 2: the key light's shadow map, as the skinning pass's (gpu::shadow); defined
+        // alike, so the harness's set made with the pass's layout binds here too.
+        self.shadow_layout = super::super::shadow::shadow_set_layout(device)?;
+        let set_layouts = [self.set_layout, self.capture_layout, self.shadow_layout];
         let push = [vk::PushConstantRange::default()
             .stage_flags(S::VERTEX | S::FRAGMENT)
             .size(128)];
