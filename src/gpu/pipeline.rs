@@ -1,7 +1,8 @@
 //! The shaders, the layouts they are bound through, and the graphics pipelines.
 //!
-//! Owns: two `VkDescriptorSetLayout`s (set 0: the joint palette; set 1: the derivative-path
-//! capture buffer), one `VkPipelineLayout` (both sets + 128 bytes of push constants), and the
+//! Owns: three `VkDescriptorSetLayout`s (set 0: the joint palette; set 1: the derivative-path
+//! capture buffer; set 2: the key light's shadow map, `gpu::shadow`), one `VkPipelineLayout`
+//! (the three sets + 128 bytes of push constants), and the
 //! `VkPipeline`s: *skinned* (skin.vert → flat.geom → lit.frag), *static* (world positions in,
 //! for the static benchmark, CPU skinning and the ground plane) and *capture* (the skinned
 //! pipeline with its capture variants and the rasterizer off) and *bones* (skin.vert → bone.frag
@@ -9,7 +10,10 @@
 //! palette as the mesh). For the blended modes (linear and dual quaternion, made the first time
 //! a mesh is uploaded for them: `Pipelines::ensure_blend`) the same four, with blend.vert and
 //! the 28-byte [`crate::mesh::blend::BlendVertex`] as the vertex stage and its input.
-//! `VkShaderModule`s live only while the pipelines are created.
+//! With shadows ([`Attachments::shadows`]) the drawn pipelines take lit.frag's `shadows`
+//! variant, and each vertex stage also gets a *depth* pipeline (the vertex stage alone, into the
+//! shadow map's format, both faces, a slope-scaled depth bias). `VkShaderModule`s live only
+//! while the pipelines are created.
 //!
 //! Pipelines use dynamic rendering (`VkPipelineRenderingCreateInfo` names the attachment
 //! formats; there is no render pass object).

@@ -3,8 +3,9 @@
 //!
 //! Owns, through its parts: the [`Context`] (instance, device, queue, allocator), a
 //! `VkCommandPool`, the [`Target`] (colour, MSAA colour and depth images), the [`SkinPass`]
-//! (pipelines, the uploaded mesh, the per-frame palettes) and the [`Frame`]s in flight (command
-//! buffer, fence, timestamps, read-back buffer each).
+//! (pipelines, the uploaded mesh, the per-frame palettes), the [`Frame`]s in flight (command
+//! buffer, fence, timestamps, read-back buffer each) and, with [`RendererOptions::shadows`], the
+//! key light's shadow maps (`gpu::shadow`, one per frame slot).
 //!
 //! One-time work (`new`, `upload_mesh`, `set_ground`, `set_bones`, `resize`) is kept apart from
 //! per-frame work (`frame`, `submit_frame`): per frame the GPU-skinning path writes only

@@ -259,7 +259,7 @@ impl ShadowMaps {
         } else {
             vk::Filter::NEAREST
         };
-        // POI 32: a comparison sampler: the texture lookup returns the fraction of the (up to
+        // A comparison sampler: the texture lookup returns the fraction of the (up to
         // four, with LINEAR) nearest texels whose stored depth passes `ref <= stored`, not the
         // depth itself. Clamped at the edges; the shader treats outside the map as lit.
         let info = vk::SamplerCreateInfo::default()

@@ -3,7 +3,8 @@
 //! [`super::SkinPass`]. The CPU half (where everybody stands, the baking) is [`crate::crowd`].
 //!
 //! Owns: its layouts and pipelines (crowd.vert with flat.geom / lit.frag as the skinning pass
-//! has them, and cull.comp), a descriptor pool, a transient command pool for its uploads, the
+//! has them, and cull.comp; with shadows, crowd.vert depth-only for the shadow map:
+//! `shadow.rs`), a descriptor pool, a transient command pool for its uploads, the
 //! level-of-detail meshes and the baked clips (device-local, uploaded once), and per frame slot
 //! the members' [`Instance`]s (and on the palettes path their palettes), the indirect draw
 //! commands and the visible lists. Not the device, the allocator, the frame's command buffer or

@@ -76,6 +76,12 @@
 //! - **A view**: [`SkinPass::record_view`] takes your `clip_from_world` ([`View`]) and the
 //!   lights ([`Lighting`]); [`SkinPass::record`] takes them from vkskin's
 //!   [`Camera`](super::Camera).
+//! - **Shadows** ([`PassOptions::shadows`], off by default): the pass also makes depth-only
+//!   pipelines, and [`SkinPass::record_depth`] draws the figure into *your* shadow map's
+//!   rendering scope (a `D32_SFLOAT` depth attachment alone), seen from your light; its clay
+//!   draws then read set 2 ([`SkinPass::shadow_set_layout`]: your map through a comparison
+//!   sampler, and the light's block), which you bind before them. vkskin's harness does all of
+//!   it in `gpu::shadow`.
 //!
 //! # Synchronisation and lifetime: the host's fences decide
 //!

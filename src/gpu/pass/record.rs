@@ -122,7 +122,8 @@ impl SkinPass {
     }
 
     /// The pipeline layout of every pipeline the pass binds: the two sets of
-    /// [`SkinPass::descriptor_set_layouts`] and [`SkinPass::push_constant_range`].
+    /// [`SkinPass::descriptor_set_layouts`], set 2 ([`SkinPass::shadow_set_layout`], read
+    /// only by a pass made with shadows) and [`SkinPass::push_constant_range`].
     pub fn pipeline_layout(&self) -> vk::PipelineLayout {
         self.pipelines.layout
     }
