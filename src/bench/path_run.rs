@@ -105,6 +105,9 @@ impl PathRun {
                 .upload_blend(&blended, scene.rig.joint_from_bind())?;
         }
         self.renderer.set_blend(blend)?;
+        // With --shadows on, the map is fitted to the clip's box (there is no ground here).
+        self.renderer
+            .set_shadow_casters(scene.bounds.0, scene.bounds.1);
         self.first.upload = t.elapsed();
         let camera = scene.camera(options.width as f32 / options.height as f32);
         let t = Instant::now();

@@ -428,7 +428,9 @@ impl Pipelines {
     /// Only the modules this device can take are made: a geometry or transform-feedback module
     /// is invalid on a device that lacks (or did not enable) those features. On an error, what
     /// was made so far comes back with it, to be destroyed.
-    #[allow(clippy::type_complexity)]
+    // The error carries what was made (seven handles with the depth pipelines) so that it is
+    // freed: a one-time path, where the size of the Result costs nothing.
+    #[allow(clippy::type_complexity, clippy::result_large_err)]
     fn create_set(
         &self,
         device: &ash::Device,
