@@ -81,12 +81,15 @@ fn a_thousand_characters_go_to_a_gif() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    // 6 pictures, each 1000 × 32 bytes on the baked path, and every member drawn or culled.
+    // 6 pictures, each 1000 × 32 bytes on the baked path (and, shadows being on by default,
+    // the key light's 96-byte block), and every member drawn or culled.
     let pictures: Vec<&str> = text.lines().filter(|l| l.starts_with("picture ")).collect();
     assert_eq!(pictures.len(), 6, "{text}");
     for p in &pictures {
         assert!(
-            p.contains(": 32000 bytes written (1000 members × 32, baked path)"),
+            p.contains(
+                ": 32096 bytes written (1000 members × 32, baked path + 96 for the shadow light)"
+            ),
             "{p}"
         );
     }
@@ -137,12 +140,14 @@ fn the_palettes_path_writes_every_palette_and_draws_the_same_crowd() {
             .and_then(|s| s.rsplit(' ').nth(1))
             .and_then(|s| s.parse().ok())
             .unwrap_or_else(|| panic!("{text}"));
-        // The demo walk has 21 joints: 9 × 32 baked, 9 × (32 + 21 × 64) palettes.
-        let want = if path == "baked" {
-            9 * 32
-        } else {
-            9 * (32 + 21 * 64)
-        };
+        // The demo walk has 21 joints: 9 × 32 baked, 9 × (32 + 21 × 64) palettes; and with
+        // shadows (the default) the key light's 96-byte block.
+        let want = 96
+            + if path == "baked" {
+                9 * 32
+            } else {
+                9 * (32 + 21 * 64)
+            };
         assert_eq!(bytes, want, "{path}: {text}");
         pictures.push(image::open(&out).expect("png").to_rgba8());
     }

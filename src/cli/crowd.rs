@@ -184,9 +184,13 @@ fn draw(
     let path = flags.crowd_path;
     let mode = scene.baked.mode;
     let levels = scene.levels.len();
+    // With shadows a frame also writes the key light's block: said after the path.
+    let note = super::render::shadow_bytes_note(renderer);
     let print = move |s: &FrameStats| -> Result<(), super::Error> {
         if stats {
-            outln!("{}", stats_line(s, members, joints, path, mode, levels))?;
+            let line = stats_line(s, members, joints, path, mode, levels);
+            let line = line.replacen(" path)", &format!(" path{note})"), 1);
+            outln!("{line}")?;
         }
         Ok(())
     };

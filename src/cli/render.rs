@@ -513,6 +513,17 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     Ok(())
 }
 
+/// With shadows, the `--stats` note of the key light's block written every frame (its matrix
+/// follows the camera's light): `" + 96 for the shadow light"`.
+pub(super) fn shadow_bytes_note(renderer: &Renderer) -> String {
+    if renderer.shadows() {
+        let bytes = std::mem::size_of::<vkskin::gpu::shadow::ShadowLight>();
+        format!(" + {bytes} for the shadow light")
+    } else {
+        String::new()
+    }
+}
+
 /// The one stderr line of `--shadows on` on a device that cannot draw them (for `render`,
 /// `view` and `crowd`).
 pub(super) fn shadows_note(renderer: &Renderer, quiet: bool) {
@@ -675,12 +686,13 @@ fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
         // Rigid and linear write a matrix per joint, dual quaternions half that.
         let per_joint = vkskin::skin::SkinPalette::joint_bytes(stats.blend);
         outln!(
-            "picture {}: {} bytes written to GPU memory ({} joints × {per_joint} = {}, {} \
+            "picture {}: {} bytes written to GPU memory ({} joints × {per_joint} = {}{}, {} \
              skinning), {} draw call(s), GPU {}",
             s.frame,
             s.bytes_written,
             stats.joints,
             stats.joints * per_joint,
+            shadow_bytes_note(renderer),
             stats.blend.name(),
             s.draw_calls,
             s.gpu_ms
