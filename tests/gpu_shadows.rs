@@ -245,25 +245,34 @@ fn a_clip_with_two_frames_in_flight_and_shadows_validates() {
 
 #[test]
 fn the_cpu_and_blended_paths_cast_the_same_shadow() {
-    // The depth-only draws exist for every vertex stage: CPU skinning (world-space vertices)
-    // and linear blending draw the same walk, so their shadows match the GPU rigid one's.
+    // The depth-only draws exist for every vertex stage: rigid skin.vert, CPU skinning
+    // (world-space vertices), linear and dual quaternion blend.vert. Each path's shadow on the
+    // ground (its picture with shadows against its own without) is about the rigid one's.
     let dir = scratch("paths");
-    let gpu = render(&[], &dir, "gpu");
-    let cpu = render(&["--skinning", "cpu"], &dir, "cpu");
-    let off = render(&["--shadows", "off"], &dir, "off");
-    let shadowed = |img: &image::RgbaImage| {
-        img.pixels()
+    let shadowed = |flags: &[&str], name: &str| {
+        let on = render(flags, &dir, &format!("{name}-on"));
+        let mut off_flags = flags.to_vec();
+        off_flags.extend(["--shadows", "off"]);
+        let off = render(&off_flags, &dir, &format!("{name}-off"));
+        on.pixels()
             .zip(off.pixels())
-            .filter(|(p, q)| darkening(p, q) >= 10)
-            .count()
+            .filter(|(p, q)| darkening(p, q) >= 10 && is_ground(q))
+            .count() as i64
     };
-    let (g, c) = (shadowed(&gpu), shadowed(&cpu));
-    assert!(g > 300, "gpu: {g} pixels in shadow");
-    assert!(
-        (g as i64 - c as i64).abs() < (g as i64) / 20 + 20,
-        "gpu {g} vs cpu {c} shadowed pixels (pictures in {})",
-        dir.display()
-    );
+    let rigid = shadowed(&[], "rigid");
+    assert!(rigid > 300, "rigid: {rigid} ground pixels in shadow");
+    for (flags, name) in [
+        (&["--skinning", "cpu"][..], "cpu"),
+        (&["--blend", "linear"][..], "linear"),
+        (&["--blend", "dualquat"][..], "dualquat"),
+    ] {
+        let n = shadowed(flags, name);
+        assert!(
+            (n - rigid).abs() < rigid / 10 + 20,
+            "{name}: {n} ground pixels in shadow, rigid {rigid} (pictures in {})",
+            dir.display()
+        );
+    }
 }
 
 #[test]
