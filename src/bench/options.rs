@@ -38,6 +38,9 @@ pub struct Options {
     /// vertex work and rasterization. The vertex path skins again in each; the compute path
     /// reads its skin cache.
     pub passes: u32,
+    /// Draw every frame with the key light's shadow map (`--shadows on`; off by default, so
+    /// the tables compare with the ones before shadows).
+    pub shadows: bool,
 }
 
 impl Default for Options {
@@ -55,6 +58,7 @@ impl Default for Options {
             sizes: FULL_SIZES.to_vec(),
             blends: BlendMode::ALL.to_vec(),
             passes: 1,
+            shadows: false,
         }
     }
 }

@@ -22,8 +22,9 @@ pub(super) fn bench_renderer(
     height: u32,
     msaa: u32,
     skinning: Skinning,
+    shadows: bool,
 ) -> Result<Renderer> {
-    bench_renderer_with(device, width, height, msaa, skinning, None)
+    bench_renderer_with(device, width, height, msaa, skinning, shadows, None)
 }
 
 /// [`bench_renderer`] with a normal path (`None`: the device's choice).
@@ -33,6 +34,7 @@ pub(super) fn bench_renderer_with(
     height: u32,
     msaa: u32,
     skinning: Skinning,
+    shadows: bool,
     normals: Option<gpu::NormalMode>,
 ) -> Result<Renderer> {
     Ok(Renderer::new(&RendererOptions {
@@ -45,6 +47,7 @@ pub(super) fn bench_renderer_with(
         color: gpu::ColorMode::Clay,
         skinning,
         timestamps: true,
+        shadows,
     })?)
 }
 
@@ -73,6 +76,7 @@ impl PathRun {
             options.height,
             options.msaa,
             path.skinning(),
+            options.shadows,
             path.normals(),
         )?;
         let create = t.elapsed();
@@ -117,6 +121,9 @@ impl PathRun {
                 .upload_blend(&blended, scene.rig.joint_from_bind())?;
         }
         self.renderer.set_blend(blend)?;
+        // With --shadows on, the map is fitted to the clip's box (there is no ground here).
+        self.renderer
+            .set_shadow_casters(scene.bounds.0, scene.bounds.1);
         self.first.upload = t.elapsed();
         let camera = scene.camera(options.width as f32 / options.height as f32);
         let t = Instant::now();

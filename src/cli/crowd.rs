@@ -113,6 +113,9 @@ pub fn render(args: Args) -> Result<(), super::Error> {
             super::render::device_line(renderer.device_info())
         );
     }
+    super::render::shadows_note(&renderer, job.quiet);
+    // The shadow map holds everybody's whole path (and its shadow on the ground).
+    renderer.set_shadow_casters(lo, hi);
     // A PNG sequence is written into a staging folder and moved into place only below, once
     // complete and accepted: an older sequence stays whole until then (see `Staging`).
     let staging = output::Staging::begin(&target)?;
@@ -188,9 +191,13 @@ fn draw(
     let path = flags.crowd_path;
     let mode = scene.baked.mode;
     let levels = scene.levels.len();
+    // With shadows a frame also writes the key light's block: said after the path.
+    let note = super::render::shadow_bytes_note(renderer);
     let print = move |s: &FrameStats| -> Result<(), super::Error> {
         if stats {
-            outln!("{}", stats_line(s, members, joints, path, mode, levels))?;
+            let line = stats_line(s, members, joints, path, mode, levels);
+            let line = line.replacen(" path)", &format!(" path{note})"), 1);
+            outln!("{line}")?;
         }
         Ok(())
     };

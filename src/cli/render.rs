@@ -179,6 +179,10 @@ pub struct GpuArgs {
     /// it in `view`).
     #[arg(long, default_value = "clay")]
     pub color: ColorMode,
+    /// Shadows from the key light: on (where the device can draw them; one line on stderr
+    /// says so where it cannot) or off.
+    #[arg(long, default_value = "on", value_name = "on|off")]
+    pub shadows: vkskin::options::Shadows,
     /// Say which Vulkan device is used (one line on stderr; `render --stats` says it too,
     /// `--quiet` never). Without it an error is its one line, with no device line before it.
     #[arg(short, long)]
@@ -194,6 +198,7 @@ impl Default for GpuArgs {
             device: None,
             normals: None,
             color: ColorMode::Clay,
+            shadows: vkskin::options::Shadows::default(),
             verbose: false,
         }
     }
@@ -212,6 +217,7 @@ impl GpuArgs {
             color: self.color,
             skinning,
             timestamps: true,
+            shadows: self.shadows.0,
         }
     }
 }
@@ -467,6 +473,9 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     if (job.gpu.verbose || job.stats) && !job.quiet {
         eprintln!("vkskin: {}", device_line(renderer.device_info()));
     }
+    shadows_note(&renderer, job.quiet);
+    // The shadow map is fitted to the whole clip's box (and its shadow on the ground).
+    renderer.set_shadow_casters(bounds.min, bounds.max);
     // A PNG sequence is written into a staging folder and moved into place only below, once
     // complete and accepted: an older sequence stays whole until then (see `Staging`).
     let staging = output::Staging::begin(&target)?;
@@ -503,6 +512,25 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         removed_note(removed)
     )?;
     Ok(())
+}
+
+/// With shadows, the `--stats` note of the key light's block written every frame (its matrix
+/// follows the camera's light): `" + 96 for the shadow light"`.
+pub(super) fn shadow_bytes_note(renderer: &Renderer) -> String {
+    if renderer.shadows() {
+        let bytes = std::mem::size_of::<vkskin::gpu::shadow::ShadowLight>();
+        format!(" + {bytes} for the shadow light")
+    } else {
+        String::new()
+    }
+}
+
+/// The one stderr line of `--shadows on` on a device that cannot draw them (for `render`,
+/// `view` and `crowd`).
+pub(super) fn shadows_note(renderer: &Renderer, quiet: bool) {
+    if let (Some(why), false) = (renderer.shadows_off_reason(), quiet) {
+        eprintln!("vkskin: drawing without shadows: {why}");
+    }
 }
 
 /// The end of a "wrote" line for a PNG sequence that replaced a longer one: how many of the
@@ -659,12 +687,13 @@ fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
         // Rigid and linear write a matrix per joint, dual quaternions half that.
         let per_joint = vkskin::skin::SkinPalette::joint_bytes(stats.blend);
         outln!(
-            "picture {}: {} bytes written to GPU memory ({} joints × {per_joint} = {}, {} \
+            "picture {}: {} bytes written to GPU memory ({} joints × {per_joint} = {}{}, {} \
              skinning), {} draw call(s), GPU {}",
             s.frame,
             s.bytes_written,
             stats.joints,
             stats.joints * per_joint,
+            shadow_bytes_note(renderer),
             stats.blend.name(),
             s.draw_calls,
             s.gpu_ms

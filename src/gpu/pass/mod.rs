@@ -76,6 +76,12 @@
 //! - **A view**: [`SkinPass::record_view`] takes your `clip_from_world` ([`View`]) and the
 //!   lights ([`Lighting`]); [`SkinPass::record`] takes them from vkskin's
 //!   [`Camera`](super::Camera).
+//! - **Shadows** ([`PassOptions::shadows`], off by default): the pass also makes depth-only
+//!   pipelines, and [`SkinPass::record_depth`] draws the figure into *your* shadow map's
+//!   rendering scope (a `D32_SFLOAT` depth attachment alone), seen from your light; its clay
+//!   draws then read set 2 ([`SkinPass::shadow_set_layout`]: your map through a comparison
+//!   sampler, and the light's block), which you bind before them. vkskin's harness does all of
+//!   it in `gpu::shadow`.
 //!
 //! # Synchronisation and lifetime: the host's fences decide
 //!
@@ -101,7 +107,7 @@
 //! (replacing without waiting), `palette.rs` (the per-frame write), `record.rs` (the draws),
 //! `capture.rs` (the GPU's skinning read back), `compute.rs` (skin once in a compute pass,
 //! draw with a plain vertex shader), `meshes.rs` (several meshes, each with its
-//! palettes) and `closed.rs` (when back faces may go).
+//! palettes), `closed.rs` (when back faces may go) and `depth.rs` (the shadow map's draws).
 
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -113,6 +119,7 @@ mod blend;
 mod capture;
 mod closed;
 mod compute;
+mod depth;
 mod device;
 mod meshes;
 mod options;
