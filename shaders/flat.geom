@@ -1,12 +1,15 @@
 // flat.geom: each triangle's face normal, normalize(cross(w1 - w0, w2 - w0)), in world space.
 //
 // variant: capture -DCAPTURE_XFB
+// variant: motion -DMOTION_VECTORS
 //
 // Inputs:  the three corners from skin.vert: location 0 `v_world`, location 1 `v_joint`.
 // Outputs: the same triangle, each corner carrying the one face normal: location 0 `g_world`,
 //          location 1 `g_joint` (flat), location 2 `g_normal` (flat).
 //          The `capture` variant also records every emitted corner into transform-feedback
 //          buffer 0 as { vec3 world; vec3 normal; } (24 bytes): `gpu::capture`.
+//          The `motion` variant passes on the vertex stage's locations 3 and 4 (the pixel
+//          positions now and the frame before, motion.glsl), corner by corner.
 //
 // Counter-clockwise triangles (OBJ's convention) get normals that point out of the surface.
 #version 450
@@ -18,6 +21,12 @@ layout(triangle_strip, max_vertices = 3) out;
 
 layout(location = 0) in vec3 v_world[];
 layout(location = 1) flat in uint v_joint[];
+#ifdef MOTION_VECTORS
+layout(location = 3) in vec3 v_pixel_now[];
+layout(location = 4) in vec3 v_pixel_before[];
+layout(location = 3) out vec3 g_pixel_now;
+layout(location = 4) out vec3 g_pixel_before;
+#endif
 
 #ifdef CAPTURE_XFB
 layout(xfb_buffer = 0, xfb_stride = 24) out;
@@ -40,6 +49,10 @@ void main() {
         g_world = v_world[i];
         g_joint = v_joint[i];
         g_normal = normal;
+#ifdef MOTION_VECTORS
+        g_pixel_now = v_pixel_now[i];
+        g_pixel_before = v_pixel_before[i];
+#endif
         EmitVertex();
     }
     EndPrimitive();

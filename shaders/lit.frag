@@ -1,6 +1,8 @@
 // lit.frag: light a flat-shaded facet with a key light, a fill light and ambient.
 //
 // variant: derivatives -DDERIVATIVE_NORMALS
+// variant: motion -DMOTION_VECTORS
+// variant: derivatives_motion -DDERIVATIVE_NORMALS -DMOTION_VECTORS
 //
 // Inputs:  location 0 `g_world` (world position), location 1 `g_joint` (flat),
 //          location 2 `g_normal` (flat, from flat.geom). The `derivatives` variant, for devices
@@ -8,7 +10,9 @@
 //          `g_normal`: it rebuilds the facet normal from the screen-space derivatives of the
 //          world position, which are constant across a triangle.
 //          push constants `Push` (common.glsl): lights, colour mode, ground cell size.
-// Outputs: location 0 `color`, linear RGB into an sRGB attachment.
+// Outputs: location 0 `color`, linear RGB into an sRGB attachment. The `motion` variants also
+//          write location 1, the screen-space velocity in pixels (now minus the frame before,
+//          x right, y down) into an RG16F or RG32F attachment, from inputs 3 and 4 (motion.glsl).
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
@@ -21,6 +25,11 @@ layout(location = 2) flat in vec3 g_normal;
 #endif
 
 layout(location = 0) out vec4 color;
+#ifdef MOTION_VECTORS
+layout(location = 3) in vec3 g_pixel_now;
+layout(location = 4) in vec3 g_pixel_before;
+layout(location = 1) out vec2 velocity;
+#endif
 
 void main() {
 #ifdef DERIVATIVE_NORMALS
@@ -52,4 +61,8 @@ void main() {
     // A little sky from above, a little less from below: tells up from down at a glance.
     float sky = pc.ambient * (0.75 + 0.25 * dot(n, up));
     color = vec4(base * (key + fill + sky), 1.0);
+#ifdef MOTION_VECTORS
+    // The perspective divide of motion.glsl's pixel positions, per fragment.
+    velocity = g_pixel_now.xy / g_pixel_now.z - g_pixel_before.xy / g_pixel_before.z;
+#endif
 }

@@ -39,6 +39,8 @@ use image::codecs::gif::{GifEncoder, Repeat};
 use image::codecs::png::PngEncoder;
 use image::{Delay, ExtendedColorType, Frame, ImageEncoder, RgbaImage};
 
+pub mod motion;
+
 /// Writing pictures failed; the message names the file.
 #[derive(Debug, thiserror::Error)]
 #[error("{file}: {message}")]
@@ -463,6 +465,18 @@ impl Staging {
                     ),
                 )
             })?;
+            // `--motion-vectors`: the frame's motion picture, staged beside it, goes with it.
+            let motion = motion::motion_name(n);
+            let staged = folder.join(&motion);
+            if staged.is_file() {
+                let to = dir.join(&motion);
+                std::fs::rename(&staged, &to).map_err(|e| {
+                    error(
+                        &to,
+                        format!("cannot move this motion picture into place ({e})"),
+                    )
+                })?;
+            }
         }
         // The renames reach the disk when the folder is synced (not every file system can).
         if let Ok(d) = File::open(dir) {
@@ -784,7 +798,9 @@ fn remove_stale_staging(folder: &Path, name: &[u8]) {
 /// Whether `name` is one that [`frame_name`] makes: `frame_`, four digits or more, `.png`.
 #[cfg(target_os = "linux")]
 fn is_frame_name(name: &[u8]) -> bool {
+    // A staged motion picture (`motion_0001.png`, `--motion-vectors`) is ours too.
     name.strip_prefix(b"frame_")
+        .or_else(|| name.strip_prefix(b"motion_"))
         .and_then(|rest| rest.strip_suffix(b".png"))
         .is_some_and(|digits| digits.len() >= 4 && digits.iter().all(u8::is_ascii_digit))
 }

@@ -110,6 +110,28 @@ impl Buffer {
         Ok(bytes.len() as u64)
     }
 
+    /// Copies `bytes` into a host-visible buffer at byte `offset` (a buffer that holds two
+    /// things, as a motion block holds a camera and a palette); returns the bytes written. The
+    /// GPU must not be reading it, as for [`Buffer::write`].
+    pub fn write_at(&mut self, offset: u64, bytes: &[u8]) -> Result<u64> {
+        let mapped = self.allocation.mapped_slice_mut().ok_or_else(|| {
+            Error::Usage("write_at() on a buffer that is not host-visible".into())
+        })?;
+        let start = offset as usize;
+        let end = start
+            .checked_add(bytes.len())
+            .filter(|&e| e <= mapped.len());
+        let Some(end) = end else {
+            return Err(Error::Usage(format!(
+                "write_at() of {} bytes at {offset} into a {}-byte buffer",
+                bytes.len(),
+                mapped.len()
+            )));
+        };
+        mapped[start..end].copy_from_slice(bytes);
+        Ok(bytes.len() as u64)
+    }
+
     /// The mapped bytes of a host-visible buffer, `size` long.
     pub fn mapped(&self) -> Result<&[u8]> {
         let mapped = self

@@ -41,6 +41,7 @@ pub mod clip;
 pub mod context;
 pub mod crowd;
 pub mod frame;
+pub mod motion;
 pub mod pass;
 pub mod pipeline;
 pub mod renderer;

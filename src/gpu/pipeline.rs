@@ -91,6 +91,18 @@ const BLEND_VERT: &[u8] = spirv!("blend.vert");
 const BLEND_VERT_DUALQUAT: &[u8] = spirv!("blend.vert.dualquat");
 const BLEND_VERT_CAPTURE: &[u8] = spirv!("blend.vert.capture");
 const BLEND_VERT_DUALQUAT_CAPTURE: &[u8] = spirv!("blend.vert.dualquat_capture");
+/// The motion-vector variants (`PassOptions::motion_vectors`, `gpu::motion`): the same
+/// stages, which also carry the previous frame's pixel position to lit.frag's location 1.
+const SKIN_VERT_MOTION: &[u8] = spirv!("skin.vert.motion");
+const SKIN_VERT_STATIC_MOTION: &[u8] = spirv!("skin.vert.static_motion");
+const SKIN_VERT_CAPTURE_MOTION: &[u8] = spirv!("skin.vert.capture_motion");
+const BLEND_VERT_MOTION: &[u8] = spirv!("blend.vert.motion");
+const BLEND_VERT_DUALQUAT_MOTION: &[u8] = spirv!("blend.vert.dualquat_motion");
+const BLEND_VERT_CAPTURE_MOTION: &[u8] = spirv!("blend.vert.capture_motion");
+const BLEND_VERT_DUALQUAT_CAPTURE_MOTION: &[u8] = spirv!("blend.vert.dualquat_capture_motion");
+const FLAT_GEOM_MOTION: &[u8] = spirv!("flat.geom.motion");
+const LIT_FRAG_MOTION: &[u8] = spirv!("lit.frag.motion");
+const LIT_FRAG_DERIVATIVES_MOTION: &[u8] = spirv!("lit.frag.derivatives_motion");
 /// The crowd's vertex stages (`gpu::crowd`): by path, mode and capture.
 pub(crate) const CROWD_VERT: [[[&[u8]; 2]; 3]; 2] = [
     [
@@ -129,6 +141,8 @@ pub(crate) struct SkinnedPipelines {
     pub(crate) skinned_two_sided: vk::Pipeline,
     pub(crate) bones: vk::Pipeline,
     pub(crate) capture: Option<vk::Pipeline>,
+    /// With motion vectors on the derivative path: the capture of per-vertex velocities.
+    pub(crate) capture_motion: Option<vk::Pipeline>,
 }
 
 impl SkinnedPipelines {
@@ -136,6 +150,7 @@ impl SkinnedPipelines {
         [self.skinned, self.skinned_two_sided, self.bones]
             .into_iter()
             .chain(self.capture)
+            .chain(self.capture_motion)
     }
 }
 
@@ -173,6 +188,9 @@ pub struct Attachments {
     pub cache: vk::PipelineCache,
     /// The fragment stage of the skinned and world-space pipelines.
     pub shading: Shading,
+    /// Motion vectors ([`super::PassOptions::motion_vectors`]): the skinned and world-space
+    /// pipelines also write colour attachment 1 (the velocity, `gpu::motion`).
+    pub motion: bool,
 }
 
 /// What the pass's fragment stage does ([`super::PassOptions::shading`]).
@@ -206,6 +224,7 @@ impl Attachments {
             view_mask: options.view_mask,
             cache: options.pipeline_cache,
             shading: options.shading.clone(),
+            motion: options.motion_vectors,
         }
     }
 }
@@ -229,6 +248,8 @@ pub struct Pipelines {
     pub(crate) bones: vk::Pipeline,
     /// `None` when the device cannot capture on this normal path (see `Renderer::capture`).
     pub(crate) capture: Option<vk::Pipeline>,
+    /// The per-vertex velocity capture (motion vectors, derivative path only).
+    pub(crate) capture_motion: Option<vk::Pipeline>,
     /// Linear blend and dual quaternion pipelines, made on first use.
     pub(crate) linear: Option<SkinnedPipelines>,
     pub(crate) dualquat: Option<SkinnedPipelines>,
@@ -308,12 +329,20 @@ impl Pipelines {
                 return Err(e);
             }
         };
-        let set_layouts = [joints_layout, capture_layout];
+        // With motion vectors, set 3 is the previous frame's camera and palette
+        // (shaders/motion.glsl): a storage buffer at binding 0 for the vertex stage, the joint
+        // palette's very shape, so its layout serves. Set 2 is not read by these pipelines; it
+        // only has to exist in the layout (a placeholder of the same shape).
+        let set_layouts: &[vk::DescriptorSetLayout] = if attachments.motion {
+            &[joints_layout, capture_layout, capture_layout, joints_layout]
+        } else {
+            &[joints_layout, capture_layout]
+        };
         let push = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
             .size(std::mem::size_of::<PushConstants>() as u32)];
         let info = vk::PipelineLayoutCreateInfo::default()
-            .set_layouts(&set_layouts)
+            .set_layouts(set_layouts)
             .push_constant_ranges(&push);
         // SAFETY: a valid create-info.
         let layout = unsafe { device.create_pipeline_layout(&info, None) };
@@ -327,6 +356,7 @@ impl Pipelines {
             static_world_two_sided: vk::Pipeline::null(),
             bones: vk::Pipeline::null(),
             capture: None,
+            capture_motion: None,
             linear: None,
             dualquat: None,
             made_for: MadeFor {
@@ -358,10 +388,10 @@ impl Pipelines {
     fn create_pipelines(&mut self, device: &ash::Device) -> Result<()> {
         let (rigid, world, result) = match self.create_set(
             device,
-            SKIN_VERT,
-            SKIN_VERT_CAPTURE,
+            [SKIN_VERT, SKIN_VERT_CAPTURE],
+            [SKIN_VERT_MOTION, SKIN_VERT_CAPTURE_MOTION],
             VertexInput::Skin,
-            Some(SKIN_VERT_STATIC),
+            Some([SKIN_VERT_STATIC, SKIN_VERT_STATIC_MOTION]),
         ) {
             Ok((rigid, world)) => (rigid, world, Ok(())),
             Err((rigid, world, e)) => (rigid, world, Err(e)),
@@ -371,12 +401,16 @@ impl Pipelines {
         self.skinned_two_sided = rigid.skinned_two_sided;
         self.bones = rigid.bones;
         self.capture = rigid.capture;
+        self.capture_motion = rigid.capture_motion;
         [self.static_world, self.static_world_two_sided] = world;
         result
     }
 
     /// The pipelines of one vertex stage: skinned (culled and two-sided), the bones overlay and
     /// the capture, and with `static_spv` the world-space pair (static, CPU-skinned, ground).
+    /// Each SPIR-V pair is (drawing, capture) or (plain, motion): with motion vectors the
+    /// skinned and world-space pipelines take the motion variants, and the bones overlay and
+    /// the position capture keep the plain ones (they write no velocity).
     /// Only the modules this device can take are made: a geometry or transform-feedback module
     /// is invalid on a device that lacks (or did not enable) those features. On an error, what
     /// was made so far comes back with it, to be destroyed.
@@ -384,10 +418,10 @@ impl Pipelines {
     fn create_set(
         &self,
         device: &ash::Device,
-        vert_spv: &[u8],
-        capture_vert_spv: &[u8],
+        [vert_spv, capture_vert_spv]: [&[u8]; 2],
+        [motion_vert_spv, capture_motion_spv]: [&[u8]; 2],
         input: VertexInput,
-        static_spv: Option<&[u8]>,
+        static_spv: Option<[&[u8]; 2]>,
     ) -> std::result::Result<
         (SkinnedPipelines, [vk::Pipeline; 2]),
         (SkinnedPipelines, [vk::Pipeline; 2], Error),
@@ -409,34 +443,61 @@ impl Pipelines {
                 Ok(m)
             };
             use vk::ShaderStageFlags as S;
-            let vert = module(vert_spv)?;
+            let motion = attachments.motion;
+            let plain_vert = module(vert_spv)?;
+            // With motion vectors the drawing stages are the motion variants; `plain_vert`
+            // stays for the bones overlay and the capture of positions.
+            let vert = if motion {
+                module(motion_vert_spv)?
+            } else {
+                plain_vert
+            };
+            let mut capture_motion_stages = None;
             // The stages after the vertex stage, and the capture's.
             let (rest, capture_stages) = match normals {
                 NormalMode::Geometry => {
-                    let (geom, frag) = (module(FLAT_GEOM)?, module(LIT_FRAG)?);
+                    let frag = module(LIT_FRAG)?;
+                    let (geom, draw_frag) = if motion {
+                        (module(FLAT_GEOM_MOTION)?, module(LIT_FRAG_MOTION)?)
+                    } else {
+                        (module(FLAT_GEOM)?, frag)
+                    };
                     let capture_stages = match capture {
                         Some(CaptureKind::TransformFeedback) => Some(vec![
-                            (S::VERTEX, vert),
+                            (S::VERTEX, plain_vert),
                             (S::GEOMETRY, module(FLAT_GEOM_CAPTURE)?),
                             (S::FRAGMENT, frag),
                         ]),
                         _ => None,
                     };
                     (
-                        vec![(S::GEOMETRY, geom), (S::FRAGMENT, frag)],
+                        vec![(S::GEOMETRY, geom), (S::FRAGMENT, draw_frag)],
                         capture_stages,
                     )
                 }
                 NormalMode::Derivatives => {
                     let frag = module(LIT_FRAG_DERIVATIVES)?;
+                    let draw_frag = if motion {
+                        module(LIT_FRAG_DERIVATIVES_MOTION)?
+                    } else {
+                        frag
+                    };
                     let capture_stages = match capture {
-                        Some(CaptureKind::VertexStores) => Some(vec![
-                            (S::VERTEX, module(capture_vert_spv)?),
-                            (S::FRAGMENT, frag),
-                        ]),
+                        Some(CaptureKind::VertexStores) => {
+                            if motion {
+                                capture_motion_stages = Some(vec![
+                                    (S::VERTEX, module(capture_motion_spv)?),
+                                    (S::FRAGMENT, draw_frag),
+                                ]);
+                            }
+                            Some(vec![
+                                (S::VERTEX, module(capture_vert_spv)?),
+                                (S::FRAGMENT, frag),
+                            ])
+                        }
                         _ => None,
                     };
-                    (vec![(S::FRAGMENT, frag)], capture_stages)
+                    (vec![(S::FRAGMENT, draw_frag)], capture_stages)
                 }
             };
             // The host's choice of fragment stage (the capture keeps lit.frag: with the
@@ -467,20 +528,24 @@ impl Pipelines {
             out.skinned = self.graphics(device, attachments, &skinned, culled, input)?;
             out.skinned_two_sided =
                 self.graphics(device, attachments, &skinned, two_sided, input)?;
-            if let Some(spv) = static_spv {
-                let stages = with(module(spv)?);
+            if let Some([plain, moving]) = static_spv {
+                let stages = with(module(if motion { moving } else { plain })?);
                 let skin = VertexInput::Skin;
                 world[0] = self.graphics(device, attachments, &stages, culled, skin)?;
                 world[1] = self.graphics(device, attachments, &stages, two_sided, skin)?;
             }
             // POI 18: the bones are skinned like the mesh: each line end is a point bound to a
             // joint, carried to world space by the same joint palette.
-            let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
+            let bones = [(S::VERTEX, plain_vert), (S::FRAGMENT, module(BONE_FRAG)?)];
             let overlay = Raster::Overlay(line_width);
             out.bones = self.graphics(device, attachments, &bones, overlay, input)?;
             if let Some(stages) = capture_stages {
                 // The capture needs no pixels: rasterizer discard stops after the geometry stage.
                 out.capture =
+                    Some(self.graphics(device, attachments, &stages, Raster::Discard, input)?);
+            }
+            if let Some(stages) = capture_motion_stages {
+                out.capture_motion =
                     Some(self.graphics(device, attachments, &stages, Raster::Discard, input)?);
             }
             Ok(())
@@ -511,13 +576,22 @@ impl Pipelines {
         if let Some(p) = existing {
             return Ok(Some(p));
         }
-        let (vert, capture_vert) = if dual_quat {
-            (BLEND_VERT_DUALQUAT, BLEND_VERT_DUALQUAT_CAPTURE)
+        let (plain, motion) = if dual_quat {
+            (
+                [BLEND_VERT_DUALQUAT, BLEND_VERT_DUALQUAT_CAPTURE],
+                [
+                    BLEND_VERT_DUALQUAT_MOTION,
+                    BLEND_VERT_DUALQUAT_CAPTURE_MOTION,
+                ],
+            )
         } else {
-            (BLEND_VERT, BLEND_VERT_CAPTURE)
+            (
+                [BLEND_VERT, BLEND_VERT_CAPTURE],
+                [BLEND_VERT_MOTION, BLEND_VERT_CAPTURE_MOTION],
+            )
         };
         let made = self
-            .create_set(device, vert, capture_vert, VertexInput::Blend, None)
+            .create_set(device, plain, motion, VertexInput::Blend, None)
             .map(|(p, _)| p)
             .map_err(|(p, _, e)| (p, e));
         let slot = if dual_quat {
@@ -562,6 +636,7 @@ impl Pipelines {
             static_world_two_sided,
             bones,
             capture,
+            capture_motion,
             linear,
             dualquat,
             guard,
@@ -578,7 +653,12 @@ impl Pipelines {
                 bones,
             ];
             let blended = linear.into_iter().chain(dualquat).flat_map(|b| b.all());
-            for p in all.into_iter().chain(capture).chain(blended) {
+            for p in all
+                .into_iter()
+                .chain(capture)
+                .chain(capture_motion)
+                .chain(blended)
+            {
                 device.destroy_pipeline(p, None);
             }
             device.destroy_pipeline_layout(layout, None);
@@ -712,11 +792,16 @@ pub(crate) fn graphics_pipeline(
     // mask of 0), so a G-buffer or an ID target beside the picture keeps what the host drew.
     // Depth only: no colour at all.
     let depth_only = attachments.shading == Shading::DepthOnly;
+    // With motion vectors, attachment 1 is the velocity (R and G), written by the triangles'
+    // fragment stage (lit.frag's `motion` variants); the bones overlay writes none.
+    let velocity = attachments.motion && matches!(raster, Raster::Triangles(_));
     let blend_attachments: Vec<_> = (0..attachments.colors.len())
         .map(|i| {
             vk::PipelineColorBlendAttachmentState::default().color_write_mask(
                 if i == 0 && !depth_only {
                     vk::ColorComponentFlags::RGBA
+                } else if i == 1 && velocity {
+                    vk::ColorComponentFlags::R | vk::ColorComponentFlags::G
                 } else {
                     vk::ColorComponentFlags::empty()
                 },

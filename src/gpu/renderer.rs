@@ -26,6 +26,7 @@ use super::camera::{Camera, Ground};
 use super::context::{Context, DeviceInfo};
 use super::crowd::{decode_capture, CrowdPass, CrowdSetup};
 use super::frame::{Frame, FrameStats, Pending, SwapchainImage, FRAMES_IN_FLIGHT};
+use super::motion::{MotionField, MotionFormat, MotionReadback};
 use super::pass::{MeshId, PassDevice, PassOptions, SkinPass};
 use super::target::{Target, COLOR_FORMAT};
 use super::{Error, Result, VkResultExt};
@@ -89,6 +90,9 @@ pub struct FinishedFrame {
     pub stats: FrameStats,
     /// The picture, when the frame was submitted with `read_back`.
     pub image: Option<RgbaImage>,
+    /// Its velocities, when it was submitted with `read_back` by a renderer made with
+    /// motion vectors ([`Renderer::new_with_motion`]).
+    pub motion: Option<MotionField>,
 }
 
 /// A summary for `--stats` and benchmarks.
@@ -134,6 +138,8 @@ pub struct Renderer {
     /// The checker ground under the figure: the harness's picture, not the pass's
     /// ([`Renderer::set_ground`]).
     ground: Option<GroundQuad>,
+    /// Motion vectors: the velocity read-back per frame slot ([`Renderer::new_with_motion`]).
+    motion: Option<MotionReadback>,
 }
 
 /// The ground plane's quad in device-local memory (world-space vertices with
@@ -160,7 +166,15 @@ impl Renderer {
     /// Context → target → pass → command pool → frames.
     pub fn new(options: &RendererOptions) -> Result<Renderer> {
         let ctx = Context::new(options.device.as_deref(), options.validation)?;
-        Self::with_context(ctx, options)
+        Self::with_context(ctx, options, None)
+    }
+
+    /// [`Renderer::new`] with motion vectors (`gpu::motion`): a second colour target of
+    /// `format` that every frame writes its velocities into, read back with the picture
+    /// ([`FinishedFrame::motion`]). GPU skinning only; no crowd.
+    pub fn new_with_motion(options: &RendererOptions, format: MotionFormat) -> Result<Renderer> {
+        let ctx = Context::new(options.device.as_deref(), options.validation)?;
+        Self::with_context(ctx, options, Some(format))
     }
 
     /// [`Renderer::new`] for a window: the context also has the window's surface and
@@ -176,13 +190,19 @@ impl Renderer {
         // SAFETY: passed on to our caller.
         let ctx =
             unsafe { Context::with_window(options.device.as_deref(), options.validation, window) }?;
-        Self::with_context(ctx, options)
+        Self::with_context(ctx, options, None)
     }
 
-    fn with_context(mut ctx: Context, options: &RendererOptions) -> Result<Renderer> {
+    fn with_context(
+        mut ctx: Context,
+        options: &RendererOptions,
+        motion: Option<MotionFormat>,
+    ) -> Result<Renderer> {
         // No timestamps asked for: the frames are made without their query pools.
         ctx.features.timestamps &= options.timestamps;
-        let target = match Target::new(&mut ctx, options.width, options.height, options.msaa) {
+        let (width, height) = (options.width, options.height);
+        let formats = motion.map(MotionFormat::format);
+        let target = match Target::with_motion(&mut ctx, width, height, options.msaa, formats) {
             Ok(t) => t,
             Err(e) => {
                 ctx.destroy();
@@ -191,7 +211,9 @@ impl Renderer {
         };
         // The pass is made for the target's formats, as an engine makes it for its own.
         let pass_options = PassOptions {
-            color_formats: vec![COLOR_FORMAT],
+            // Motion vectors: the velocity is colour attachment 1.
+            color_formats: std::iter::once(COLOR_FORMAT).chain(formats).collect(),
+            motion_vectors: motion.is_some(),
             depth_format: target.depth_format(),
             samples: target.samples(),
             frames_in_flight: FRAMES_IN_FLIGHT,
@@ -222,8 +244,9 @@ impl Renderer {
             pass_options,
             crowd: None,
             ground: None,
+            motion: None,
         };
-        match r.create_objects() {
+        match r.create_objects(motion) {
             Ok(()) => Ok(r),
             Err(e) => {
                 r.destroy();
@@ -232,7 +255,7 @@ impl Renderer {
         }
     }
 
-    fn create_objects(&mut self) -> Result<()> {
+    fn create_objects(&mut self, motion: Option<MotionFormat>) -> Result<()> {
         let device = &self.ctx.device;
         // One pool for the frames' command buffers and the capture's; frames reset theirs
         // individually.
@@ -253,7 +276,26 @@ impl Renderer {
             )?;
             self.frames.push(frame);
         }
+        if let Some(format) = motion {
+            let size = self.target.motion_readback_size();
+            self.motion = Some(MotionReadback::new(
+                &mut self.ctx,
+                format,
+                FRAMES_IN_FLIGHT,
+                size,
+            )?);
+        }
         Ok(())
+    }
+
+    /// Whether frames carry motion vectors ([`Renderer::new_with_motion`]).
+    pub fn motion_format(&self) -> Option<MotionFormat> {
+        self.motion.as_ref().map(|m| m.format)
+    }
+
+    /// Forgets the previous pose and camera: the next frame has zero motion (a cut).
+    pub fn reset_motion(&mut self) {
+        self.pass.reset_motion();
     }
 
     /// The chosen device.
@@ -290,12 +332,17 @@ impl Renderer {
             vk::SampleCountFlags::TYPE_1 => 1,
             _ => 4,
         };
-        let target = Target::new(&mut self.ctx, width, height, samples)?;
+        let motion = self.target.motion_format();
+        let target = Target::with_motion(&mut self.ctx, width, height, samples, motion)?;
         std::mem::replace(&mut self.target, target)
             .destroy(&self.ctx.device, &mut self.ctx.allocator);
         let size = self.target.readback_size();
         for (i, frame) in self.frames.iter_mut().enumerate() {
             frame.resize_readback(&self.ctx.device, &mut self.ctx.allocator, i, size)?;
+        }
+        if let Some(m) = &mut self.motion {
+            let size = self.target.motion_readback_size();
+            m.resize(&mut self.ctx, FRAMES_IN_FLIGHT, size)?;
         }
         Ok(())
     }
@@ -448,8 +495,11 @@ impl Renderer {
     /// before two-sided drawing existed). Returns the draw calls (0 or 1).
     fn record_ground(&self, cmd: vk::CommandBuffer, camera: &Camera, like_first: bool) -> u32 {
         let Some(g) = &self.ground else { return 0 };
+        // The slot being recorded (counted when it is submitted): its motion block, if any.
+        let slot = (self.frames_submitted % FRAMES_IN_FLIGHT as u64) as usize;
         self.pass.record_world(
             cmd,
+            slot,
             g.mesh(),
             &camera.view_for(self.pass.depth_convention()),
             &camera.lighting(),
@@ -549,9 +599,16 @@ impl Renderer {
         // 3. Palette write: joints × 64 bytes into this slot's mapped storage buffer
         //    (src/gpu/pass/palette.rs). No copy command and no barrier: the submit below makes
         //    host writes visible to the GPU.
-        let bytes_written = self
-            .pass
-            .write_palette(&mut self.ctx.allocator, slot, &self.pose)?;
+        let mut bytes_written =
+            self.pass
+                .write_palette(&mut self.ctx.allocator, slot, &self.pose)?;
+        // 3b. Motion vectors: the camera the frame before had, into this slot (gpu::motion).
+        if self.motion.is_some() {
+            let e = self.target.extent();
+            let viewport = [0.0, 0.0, e.width as f32, e.height as f32];
+            let view = camera.view_for(self.pass.depth_convention());
+            bytes_written += self.pass.write_motion_view(slot, &view, viewport)?;
+        }
 
         // 4. Begin the slot's command buffer (reset: its last submission is done, step 1).
         let device = &self.ctx.device;
@@ -594,6 +651,9 @@ impl Renderer {
         //    acquired swapchain image; then the last timestamp and the end of the buffer.
         if read_back {
             target.copy_to(device, cmd, frame.readback_buffer());
+            if let Some(m) = &self.motion {
+                target.copy_motion_to(device, cmd, m.buffers[slot].buffer());
+            }
         }
         if let Some(s) = swapchain {
             target.blit_to(device, cmd, s.image, s.extent, read_back);
@@ -610,6 +670,11 @@ impl Renderer {
     /// [`CrowdPass::new`]. A one-time step: waits for the device, and collects the frames still
     /// in flight and drops them (pictures included: call [`Renderer::finish`] first to keep them).
     pub fn set_crowd(&mut self, setup: &CrowdSetup) -> Result<()> {
+        if self.motion.is_some() {
+            return Err(Error::Usage(
+                "the crowd draws no motion vectors: make the renderer with Renderer::new".into(),
+            ));
+        }
         self.wait_idle()?;
         // Pending crowd frames would read their counts from the new pass: collect them first.
         self.finish()?;
@@ -794,8 +859,22 @@ impl Renderer {
         } else {
             None
         };
+        let motion = match (&self.motion, pending.read_back) {
+            (Some(m), true) => {
+                let e = self.target.extent();
+                Some(
+                    m.format
+                        .decode(e.width, e.height, m.buffers[slot].mapped()?)?,
+                )
+            }
+            _ => None,
+        };
         self.last = Some(stats);
-        Ok(Some(FinishedFrame { stats, image }))
+        Ok(Some(FinishedFrame {
+            stats,
+            image,
+            motion,
+        }))
     }
 
     /// Waits for every frame still in flight and returns them, oldest first.
@@ -892,6 +971,7 @@ impl Renderer {
             frames,
             crowd,
             ground,
+            motion,
             ..
         } = self;
         // SAFETY: after this, nothing is in flight.
@@ -908,6 +988,9 @@ impl Renderer {
         }
         if let Some(g) = ground {
             g.destroy(&ctx.device, &mut ctx.allocator);
+        }
+        if let Some(m) = motion {
+            m.destroy(&mut ctx);
         }
         pass.destroy(&mut ctx.allocator);
         target.destroy(&ctx.device, &mut ctx.allocator);

@@ -154,11 +154,89 @@ pub struct Target {
     /// The multisampled colour attachment at 4×.
     msaa_color: Option<Image>,
     depth: Image,
+    /// Motion vectors (`gpu::motion`): the velocity attachment (colour attachment 1), its
+    /// single-sample image (what is read back) and at 4× the multisampled one, and its format.
+    motion: Option<(Image, Option<Image>, vk::Format)>,
 }
 
 impl Target {
     /// Creates the images. `msaa` is 1 or 4.
     pub fn new(ctx: &mut Context, width: u32, height: u32, msaa: u32) -> Result<Target> {
+        Self::with_motion(ctx, width, height, msaa, None)
+    }
+
+    /// [`Target::new`] with, for `Some(format)` (`R16G16_SFLOAT` or `R32G32_SFLOAT`), a
+    /// velocity attachment beside the colour one (`gpu::motion`).
+    pub fn with_motion(
+        ctx: &mut Context,
+        width: u32,
+        height: u32,
+        msaa: u32,
+        motion: Option<vk::Format>,
+    ) -> Result<Target> {
+        let mut target = Self::colour_and_depth(ctx, width, height, msaa)?;
+        if let Some(format) = motion {
+            match target.make_motion(ctx, format) {
+                Ok(m) => target.motion = Some(m),
+                Err(e) => {
+                    target.destroy(&ctx.device, &mut ctx.allocator);
+                    return Err(e);
+                }
+            }
+        }
+        Ok(target)
+    }
+
+    /// The velocity images for `format`, sampled as the colour attachment is.
+    fn make_motion(
+        &self,
+        ctx: &mut Context,
+        format: vk::Format,
+    ) -> Result<(Image, Option<Image>, vk::Format)> {
+        // SAFETY: a query on the context's physical device.
+        let props = unsafe {
+            ctx.instance
+                .get_physical_device_format_properties(ctx.physical_device, format)
+        };
+        let needed =
+            vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::TRANSFER_SRC;
+        if !props.optimal_tiling_features.contains(needed) {
+            return Err(Error::DeviceUnsuitable {
+                device: ctx.info.name.clone(),
+                reason: format!("{format:?} cannot be rendered to and copied from"),
+            });
+        }
+        let single = Image::new(
+            ctx,
+            "motion target",
+            self.extent,
+            format,
+            vk::SampleCountFlags::TYPE_1,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+            vk::ImageAspectFlags::COLOR,
+        )?;
+        if self.samples == vk::SampleCountFlags::TYPE_1 {
+            return Ok((single, None, format));
+        }
+        let msaa = Image::new(
+            ctx,
+            "MSAA motion target",
+            self.extent,
+            format,
+            self.samples,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+            vk::ImageAspectFlags::COLOR,
+        );
+        match msaa {
+            Ok(m) => Ok((single, Some(m), format)),
+            Err(e) => {
+                single.destroy(&ctx.device, &mut ctx.allocator);
+                Err(e)
+            }
+        }
+    }
+
+    fn colour_and_depth(ctx: &mut Context, width: u32, height: u32, msaa: u32) -> Result<Target> {
         let device_name = ctx.info.name.clone();
         if width == 0 || height == 0 {
             return Err(Error::Usage(format!("a {width}×{height} picture is empty")));
@@ -267,7 +345,23 @@ impl Target {
             color,
             msaa_color,
             depth,
+            motion: None,
         })
+    }
+
+    /// The velocity attachment's format, if the target has one.
+    pub fn motion_format(&self) -> Option<vk::Format> {
+        self.motion.as_ref().map(|m| m.2)
+    }
+
+    /// Bytes of one read-back velocity picture (tightly packed), 0 without one.
+    pub fn motion_readback_size(&self) -> vk::DeviceSize {
+        let texel = match self.motion_format() {
+            Some(vk::Format::R32G32_SFLOAT) => 8,
+            Some(_) => 4,
+            None => 0,
+        };
+        self.extent.width as u64 * self.extent.height as u64 * texel
     }
 
     /// The picture's size in pixels.
@@ -332,6 +426,14 @@ impl Target {
         if let Some(msaa) = &self.msaa_color {
             barriers.push(color_barrier(msaa.image));
         }
+        // The velocity images: the same hazards as the colour's (last frame's writes, copy).
+        if let Some((single, msaa, _)) = &self.motion {
+            barriers.extend(
+                std::iter::once(single)
+                    .chain(msaa)
+                    .map(|i| color_barrier(i.image)),
+            );
+        }
         // SAFETY: cmd is recording outside rendering; the images outlive the submission.
         unsafe {
             device.cmd_pipeline_barrier2(
@@ -366,7 +468,28 @@ impl Target {
                 .image_view(self.color.view)
                 .store_op(vk::AttachmentStoreOp::STORE),
         };
-        let colors = [color];
+        // Motion vectors: attachment 1, cleared to zero velocity (what the background keeps).
+        let motion = self.motion.as_ref().map(|(single, msaa, _)| {
+            let a = vk::RenderingAttachmentInfo::default()
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .clear_value(vk::ClearValue {
+                    color: vk::ClearColorValue { float32: [0.0; 4] },
+                });
+            match msaa {
+                // A float format resolves by AVERAGE only: an edge pixel gets the mean.
+                Some(m) => a
+                    .image_view(m.view)
+                    .store_op(vk::AttachmentStoreOp::DONT_CARE)
+                    .resolve_mode(vk::ResolveModeFlags::AVERAGE)
+                    .resolve_image_view(single.view)
+                    .resolve_image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL),
+                None => a
+                    .image_view(single.view)
+                    .store_op(vk::AttachmentStoreOp::STORE),
+            }
+        });
+        let colors: Vec<_> = std::iter::once(color).chain(motion).collect();
         let depth = vk::RenderingAttachmentInfo::default()
             .image_view(self.depth.view)
             .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
@@ -462,6 +585,65 @@ impl Target {
             device.cmd_copy_image_to_buffer(
                 cmd,
                 self.color.image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer,
+                &region,
+            );
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
+            );
+        }
+    }
+
+    /// Records, after [`Target::end_rendering`], the copy of the velocity picture into `buffer`
+    /// (host-visible, [`Target::motion_readback_size`] bytes) and a barrier to the host; nothing
+    /// without a velocity attachment. The next frame's [`Target::to_attachments`] waits for
+    /// the copy (its COPY source stage) before the image is written again.
+    pub fn copy_motion_to(&self, device: &ash::Device, cmd: vk::CommandBuffer, buffer: vk::Buffer) {
+        use vk::AccessFlags2 as A;
+        use vk::PipelineStageFlags2 as S;
+        let Some((single, _, _)) = &self.motion else {
+            return;
+        };
+        // RAW: the velocity written (or resolved) as an attachment, then read by the copy.
+        let to_copy = [vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
+            .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
+            .dst_stage_mask(S::COPY)
+            .dst_access_mask(A::TRANSFER_READ)
+            .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+            .image(single.image)
+            .subresource_range(range(vk::ImageAspectFlags::COLOR))];
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.extent.width,
+                height: self.extent.height,
+                depth: 1,
+            })];
+        // RAW again: the copy's writes, then the host's reads after the fence.
+        let to_host = [vk::BufferMemoryBarrier2::default()
+            .src_stage_mask(S::COPY)
+            .src_access_mask(A::TRANSFER_WRITE)
+            .dst_stage_mask(S::HOST)
+            .dst_access_mask(A::HOST_READ)
+            .buffer(buffer)
+            .size(vk::WHOLE_SIZE)];
+        // SAFETY: cmd is recording outside rendering; buffer holds motion_readback_size() bytes.
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&to_copy),
+            );
+            device.cmd_copy_image_to_buffer(
+                cmd,
+                single.image,
                 vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
                 buffer,
                 &region,
@@ -571,6 +753,12 @@ impl Target {
 
     /// Destroys the images. The GPU must be done with them.
     pub fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
+        if let Some((single, msaa, _)) = self.motion {
+            if let Some(m) = msaa {
+                m.destroy(device, allocator);
+            }
+            single.destroy(device, allocator);
+        }
         self.depth.destroy(device, allocator);
         if let Some(m) = self.msaa_color {
             m.destroy(device, allocator);

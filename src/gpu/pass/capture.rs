@@ -136,7 +136,12 @@ impl SkinPass {
         };
         let draw = Draw {
             pipeline,
-            sets: [Some(palette.set), (!geometry).then_some(self.capture_set)],
+            sets: [
+                Some(palette.set),
+                (!geometry).then_some(self.capture_set),
+                None,
+                None,
+            ],
             vertex_buffer,
             index_buffer: mesh.gpu.indices.buffer(),
             index_count: mesh.gpu.index_count,

@@ -36,7 +36,10 @@ pub(super) struct MeshState {
     /// One per frame slot.
     pub(super) palettes: Vec<Palette>,
     pub(super) blend: BlendMode,
-    /// The palettes' descriptor sets come from here (`frames` sets).
+    /// Motion vectors: the last palette written, to be the next frame's previous one.
+    pub(super) history: super::motion::History,
+    /// The palettes' descriptor sets come from here (`frames` sets, twice that with motion
+    /// vectors).
     pool: vk::DescriptorPool,
 }
 
@@ -48,12 +51,15 @@ impl MeshState {
         allocator: &mut Allocator,
         joints_layout: vk::DescriptorSetLayout,
         frames: usize,
+        motion: bool,
     ) -> Result<MeshState> {
+        // With motion vectors each slot has a second set (set 3) of the joint set's shape.
+        let sets = frames as u32 * if motion { 2 } else { 1 };
         let sizes = [vk::DescriptorPoolSize::default()
             .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(frames as u32)];
+            .descriptor_count(sets)];
         let info = vk::DescriptorPoolCreateInfo::default()
-            .max_sets(frames as u32)
+            .max_sets(sets)
             .pool_sizes(&sizes);
         // SAFETY: a valid create-info.
         let pool =
@@ -62,9 +68,10 @@ impl MeshState {
             mesh: None,
             palettes: Vec::with_capacity(frames),
             blend: BlendMode::Rigid,
+            history: super::motion::History::default(),
             pool,
         };
-        if let Err(e) = state.make_palettes(device, allocator, joints_layout, frames) {
+        if let Err(e) = state.make_palettes(device, allocator, joints_layout, frames, motion) {
             state.destroy(device, allocator);
             return Err(e);
         }
@@ -77,6 +84,7 @@ impl MeshState {
         allocator: &mut Allocator,
         joints_layout: vk::DescriptorSetLayout,
         frames: usize,
+        motion: bool,
     ) -> Result<()> {
         for slot in 0..frames {
             // POI 7: joint matrices change every frame, so they live in CpuToGpu memory, mapped
@@ -103,9 +111,18 @@ impl MeshState {
                 joints,
                 set,
                 world_vertices: None,
+                motion: None,
+                motion_set: vk::DescriptorSet::null(),
                 written: None,
                 wanted: (1, None),
             });
+            if motion {
+                let last = self.palettes.len() - 1;
+                let motion_set = allocate_set(device, self.pool, joints_layout)?;
+                let palette = &mut self.palettes[last];
+                palette.motion_set = motion_set;
+                super::motion::resize_motion(device, allocator, palette, slot, 1)?;
+            }
         }
         Ok(())
     }
@@ -117,6 +134,9 @@ impl MeshState {
         }
         for p in self.palettes.into_iter().rev() {
             if let Some(b) = p.world_vertices {
+                b.destroy(device, allocator);
+            }
+            if let Some(b) = p.motion {
                 b.destroy(device, allocator);
             }
             p.joints.destroy(device, allocator);
@@ -144,6 +164,7 @@ impl SkinPass {
             allocator,
             self.pipelines.joints_layout,
             self.frames,
+            self.motion,
         )?;
         self.meshes.push(state);
         let id = MeshId(self.meshes.len() - 1);

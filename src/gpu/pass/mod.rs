@@ -113,6 +113,7 @@ mod capture;
 mod closed;
 mod device;
 mod meshes;
+mod motion;
 mod options;
 mod overlay;
 mod palette;
@@ -175,6 +176,10 @@ pub struct SkinPass {
     garbage: Vec<Retired>,
     /// The host's depth convention: [`SkinPass::record`]'s camera follows it.
     depth: DepthConvention,
+    /// Motion vectors ([`PassOptions::motion_vectors`]) and the last view given to
+    /// [`SkinPass::write_motion_view`], the next frame's previous camera.
+    motion: bool,
+    previous_view: Option<Mat4>,
     guard: MustDestroy,
 }
 
@@ -266,6 +271,8 @@ impl SkinPass {
             blend_positions: Vec::new(),
             garbage: Vec::new(),
             depth: options.depth,
+            motion: options.motion_vectors,
+            previous_view: None,
             guard: MustDestroy::new("SkinPass"),
         };
         match pass.create_objects(host.queue_family, allocator, options.frames_in_flight) {
@@ -309,6 +316,7 @@ impl SkinPass {
             allocator,
             self.pipelines.joints_layout,
             frames_in_flight,
+            self.motion,
         )?;
         self.meshes.push(first);
         Ok(())

@@ -76,6 +76,15 @@ pub struct PassOptions {
     /// shader, or depth only. The crowd pass always shades clay (it takes only `DepthOnly`'s
     /// "no colour writes").
     pub shading: Shading,
+    /// Motion vectors (`gpu::motion`): colour attachment 1 (`R16G16_SFLOAT`, or
+    /// `R32G32_SFLOAT` for exact values) receives each pixel's screen-space velocity in pixels,
+    /// now minus the frame before (x right, y down), from the figure and from the world-space
+    /// draws (the ground: camera motion only). Each frame slot then also keeps a copy of the
+    /// previous frame's palette (set 3), and the host calls
+    /// [`SkinPass::write_motion_view`](super::SkinPass::write_motion_view) each frame after
+    /// `write_palette`. GPU skinning and vkskin's clay shading only. Default `false`: one
+    /// attachment written, as before.
+    pub motion_vectors: bool,
 }
 
 impl Default for PassOptions {
@@ -97,6 +106,7 @@ impl Default for PassOptions {
             color: ColorMode::Clay,
             skinning: Skinning::Gpu,
             shading: Shading::Clay,
+            motion_vectors: false,
         }
     }
 }
@@ -271,6 +281,7 @@ pub(crate) fn check_render_state(
     if stencil != vk::Format::UNDEFINED && !(aspects(stencil).1 && usable(stencil)) {
         return Err(unsupported(stencil, "a stencil attachment"));
     }
+    super::motion::check_motion_state(options)?;
     if depth != vk::Format::UNDEFINED && stencil != vk::Format::UNDEFINED && depth != stencil {
         return Err(Error::Usage(format!(
             "depth format {depth:?} and stencil format {stencil:?} differ: with both, they are \

@@ -9,7 +9,9 @@ use gpu_allocator::vulkan::Allocator;
 use gpu_allocator::MemoryLocation;
 
 use super::super::buffer::Buffer;
-use super::super::{Error, Result, VkResultExt, DUALQUAT_BYTES, JOINT_BYTES, VERTEX_BYTES};
+use super::super::{
+    as_bytes, Error, Result, VkResultExt, DUALQUAT_BYTES, JOINT_BYTES, VERTEX_BYTES,
+};
 use super::upload::Mesh;
 use super::{MeshId, SkinPass, Skinning};
 use crate::mesh::blend::{self, BlendMode};
@@ -25,6 +27,10 @@ pub(super) struct Palette {
     pub(super) set: vk::DescriptorSet,
     /// World-space vertices written by the CPU each frame (`Skinning::Cpu` only).
     pub(super) world_vertices: Option<Buffer>,
+    /// With motion vectors: the previous frame's camera and a copy of its palette (set 3,
+    /// `shaders/motion.glsl`; `motion.rs` says why a copy), and its set (null without).
+    pub(super) motion: Option<Buffer>,
+    pub(super) motion_set: vk::DescriptorSet,
     /// The mode the palette was last written for: drawing it in another is an error, not a
     /// picture of matrices read as dual quaternions.
     pub(super) written: Option<BlendMode>,
@@ -117,6 +123,7 @@ impl SkinPass {
             // The set is not in use: the slot's last frame is done.
             point_set_at(device, palette.set, &palette.joints);
         }
+        super::motion::resize_motion(device, allocator, palette, slot, joint_count)?;
         let vertex_bytes = cpu_vertices.map(|n| (n as u64 * VERTEX_BYTES).max(VERTEX_BYTES));
         if palette.world_vertices.as_ref().map(|b| b.size()) != vertex_bytes {
             palette.written = None;
@@ -218,7 +225,7 @@ impl SkinPass {
                 Error::Usage(format!("frame slot {slot}, but the pass has {slots} slots"))
             })?
         };
-        let bytes = match (mode, blend) {
+        let mut bytes = match (mode, blend) {
             // POI 9: the whole per-frame upload of GPU skinning: 64 bytes per joint.
             (BlendMode::Rigid, _) => palette.joints.write(joints)?,
             (BlendMode::Linear, Some(b)) => {
@@ -237,6 +244,15 @@ impl SkinPass {
                 ))
             }
         };
+        // Motion vectors: this slot also keeps the palette the frame before had (motion.rs).
+        if palette.motion.is_some() {
+            let current = match mode {
+                BlendMode::Rigid => as_bytes(joints),
+                BlendMode::Linear => as_bytes(&self.linear_scratch),
+                BlendMode::DualQuat => as_bytes(&self.dualquat_scratch),
+            };
+            bytes += super::motion::keep_previous(palette, &mut state.history, current, mode)?;
+        }
         palette.written = Some(mode);
         Ok(bytes)
     }

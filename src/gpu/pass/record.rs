@@ -16,8 +16,9 @@ use crate::mesh::blend::BlendMode;
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Draw {
     pub(super) pipeline: vk::Pipeline,
-    /// Descriptor sets bound from set 0 (empty for the static pipeline).
-    pub(super) sets: [Option<vk::DescriptorSet>; 2],
+    /// Descriptor sets bound from set 0 (empty for the static pipeline); set 3 is the motion
+    /// block (`motion.rs`), set 2 is never the pass's.
+    pub(super) sets: [Option<vk::DescriptorSet>; 4],
     pub(super) vertex_buffer: vk::Buffer,
     pub(super) index_buffer: vk::Buffer,
     pub(super) index_count: u32,
@@ -187,7 +188,7 @@ impl SkinPass {
         };
         let draw = Draw {
             pipeline,
-            sets: [Some(figure.palette_set), None],
+            sets: [Some(figure.palette_set), None, None, None],
             vertex_buffer: b.vertices.buffer(),
             index_buffer: b.indices.buffer(),
             index_count: b.index_count,
@@ -261,6 +262,8 @@ impl SkinPass {
         };
         // The blended modes: blend.vert over the blended vertices, and its bones overlay.
         let blended = self.blended_parts(mesh, state.blend)?;
+        // Motion vectors: the slot's previous camera and palette (set 3).
+        let motion_set = self.motion.then_some(palette.motion_set);
         let draw = match (self.skinning, blended) {
             (Skinning::Gpu, Some((pipelines, vertices))) => Draw {
                 pipeline: if mesh.gpu.closed {
@@ -268,14 +271,14 @@ impl SkinPass {
                 } else {
                     pipelines.skinned_two_sided
                 },
-                sets: [Some(palette.set), None],
+                sets: [Some(palette.set), None, None, motion_set],
                 vertex_buffer: vertices,
                 index_buffer: mesh.gpu.indices.buffer(),
                 index_count: mesh.gpu.index_count,
             },
             (Skinning::Gpu, None) => Draw {
                 pipeline: skinned,
-                sets: [Some(palette.set), None],
+                sets: [Some(palette.set), None, None, motion_set],
                 vertex_buffer: mesh.gpu.vertices.buffer(),
                 index_buffer: mesh.gpu.indices.buffer(),
                 index_count: mesh.gpu.index_count,
@@ -283,7 +286,7 @@ impl SkinPass {
             // CPU skinning (and the benchmark's static path): world-space vertices.
             _ => Draw {
                 pipeline: world,
-                sets: [None, None],
+                sets: [None, None, None, motion_set],
                 vertex_buffer: match (&palette.world_vertices, self.skinning) {
                     (Some(b), Skinning::Cpu) => b.buffer(),
                     _ => mesh.gpu.vertices.buffer(),
@@ -302,11 +305,14 @@ impl SkinPass {
     /// For vkskin's harness (its checker ground, `Renderer::set_ground`): one world-space
     /// triangle mesh (`SkinVertex`es already in world space) drawn with the pass's static
     /// pipeline, culled like the first mesh (`like_first`) or back faces culled, with `cell` as
-    /// the checker's cell (lit.frag's ground branch). Returns the draw calls (1).
+    /// the checker's cell (lit.frag's ground branch). Returns the draw calls (1). With motion
+    /// vectors it reads the previous camera of the first mesh's slot `slot` (camera motion
+    /// only: the world-space vertices stay where they are).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn record_world(
         &self,
         cmd: vk::CommandBuffer,
+        slot: usize,
         (vertex_buffer, index_buffer, index_count): (vk::Buffer, vk::Buffer, u32),
         view: &View,
         lights: &Lighting,
@@ -323,9 +329,13 @@ impl SkinPass {
         let layout = p.layout;
         let push = view_push(view, lights, self.color, cell);
         push_constants(&self.device, cmd, layout, &push);
+        let motion_set = match self.meshes[0].palettes.get(slot) {
+            Some(p) if self.motion => Some(p.motion_set),
+            _ => None,
+        };
         let draw = Draw {
             pipeline,
-            sets: [None, None],
+            sets: [None, None, None, motion_set],
             vertex_buffer,
             index_buffer,
             index_count,
