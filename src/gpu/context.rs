@@ -80,6 +80,9 @@ pub(crate) struct Features {
     pub vertex_stores: bool,
     /// `wideLines`: lines wider than one pixel (the bones overlay).
     pub wide_lines: bool,
+    /// `independentBlend`: a second colour attachment with its own write mask (the motion
+    /// vectors' velocity target, `gpu::motion`).
+    pub independent_blend: bool,
     /// The graphics queue can write timestamps (`timestampValidBits > 0`).
     pub timestamps: bool,
     /// `maxTransformFeedbackBufferSize` (0 without transform feedback).
@@ -691,6 +694,7 @@ impl Context {
             transform_feedback: info.transform_feedback,
             vertex_stores: info.vertex_stores,
             wide_lines: core.wide_lines == vk::TRUE,
+            independent_blend: core.independent_blend == vk::TRUE,
             timestamps: queues[queue_family as usize].timestamp_valid_bits > 0,
             max_xfb_buffer_size: 0,
         };
@@ -708,6 +712,7 @@ impl Context {
             .geometry_shader(features.geometry_shader)
             .vertex_pipeline_stores_and_atomics(features.vertex_stores)
             .wide_lines(features.wide_lines)
+            .independent_blend(features.independent_blend)
             .full_draw_index_uint32(core.full_draw_index_uint32 == vk::TRUE);
         // maintenance4: glslang's Vulkan 1.3 SPIR-V gives compute shaders (the crowd's
         // cull.comp) their workgroup size as LocalSizeId, which needs it; every Vulkan 1.3

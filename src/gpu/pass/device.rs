@@ -80,8 +80,9 @@ impl<'a> PassDevice<'a> {
                 transform_feedback: ctx.features.transform_feedback,
                 vertex_stores: ctx.features.vertex_stores,
                 wide_lines: ctx.features.wide_lines,
-                // vkskin's own harnesses draw into one colour attachment.
-                independent_blend: false,
+                // vkskin's own harnesses draw into one colour attachment, or two with motion
+                // vectors (gpu::motion), which need it.
+                independent_blend: ctx.features.independent_blend,
             },
         };
         (host, &mut ctx.allocator)
