@@ -213,9 +213,10 @@ fn a_real_character_moves_on_the_gpu_as_on_the_cpu() {
     let camera = Camera::frame_box(b.min, b.max, Vec3::Y, W as f32 / H as f32);
     let (mut before, mut now) = (Vec::new(), Vec::new());
     let ft = rig.clip().frame_time();
+    let n = rig.clip().frame_count().saturating_sub(4);
     for mode in BlendMode::ALL {
         r.set_blend(mode).expect("blend mode");
-        for frame in [0usize, 20, 60] {
+        for frame in [0, n / 3, 2 * n / 3] {
             rig.palette_at_time(frame as f64 * ft, Wrap::Clamp, &mut before);
             rig.palette_at_time((frame + 3) as f64 * ft, Wrap::Clamp, &mut now);
             let gpu = r
@@ -228,8 +229,13 @@ fn a_real_character_moves_on_the_gpu_as_on_the_cpu() {
                 &camera,
             );
             let d = worst(&gpu, &cpu);
-            println!("idle1 {} frame {frame}: {d:.2e} px", mode.name());
+            let largest = cpu.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
+            println!(
+                "idle1 {} frame {frame}: {d:.2e} px of {largest:.2} px",
+                mode.name()
+            );
             assert!(d <= 1e-3, "{} frame {frame}: {d} px off", mode.name());
+            assert!(largest > 0.01, "frame {frame}: the figure moved only {largest} px");
         }
     }
     finish(r, log);
