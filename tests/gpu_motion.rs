@@ -235,7 +235,10 @@ fn a_real_character_moves_on_the_gpu_as_on_the_cpu() {
                 mode.name()
             );
             assert!(d <= 1e-3, "{} frame {frame}: {d} px off", mode.name());
-            assert!(largest > 0.01, "frame {frame}: the figure moved only {largest} px");
+            assert!(
+                largest > 0.01,
+                "frame {frame}: the figure moved only {largest} px"
+            );
         }
     }
     finish(r, log);
@@ -475,4 +478,109 @@ fn what_has_no_motion_vectors_is_refused_in_one_line() {
     assert_eq!(f.stats.bytes_written, 2 * 64);
     finish(plain, log);
     finish(r, log);
+}
+
+fn vkskin() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_vkskin"));
+    c.env("VKSKIN_VALIDATION", "1").env("VKSKIN_LOG", "warn");
+    c
+}
+
+fn walk() -> String {
+    format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `render --motion-vectors -o DIR/` writes motion_NNNN.png beside every frame_NNNN.png, of the
+/// same size; the first is black (no picture before it), a later one is not (the walk moves).
+#[test]
+fn render_writes_a_motion_picture_beside_every_frame() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gpu_motion-cli");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = vkskin()
+        .args([
+            "render",
+            &walk(),
+            "--frames",
+            "0..5",
+            "--size",
+            "64x48",
+            "--quiet",
+        ])
+        .arg("--motion-vectors")
+        .arg("-o")
+        .arg(format!("{}/", dir.display()))
+        .output()
+        .expect("runs vkskin");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("the folder")
+        .map(|e| {
+            e.expect("an entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .filter(|n| !n.starts_with('.'))
+        .collect();
+    names.sort();
+    let frames: Vec<&String> = names.iter().filter(|n| n.starts_with("frame_")).collect();
+    let motions: Vec<&String> = names.iter().filter(|n| n.starts_with("motion_")).collect();
+    assert!(frames.len() >= 2, "{names:?}");
+    assert_eq!(frames.len(), motions.len(), "{names:?}");
+    let mut moving = 0;
+    for (i, (f, m)) in frames.iter().zip(&motions).enumerate() {
+        assert_eq!(&f["frame_".len()..], &m["motion_".len()..], "{names:?}");
+        let frame = image::open(dir.join(f)).expect("a PNG").to_rgba8();
+        let motion = image::open(dir.join(m)).expect("a PNG").to_rgba8();
+        assert_eq!(frame.dimensions(), motion.dimensions());
+        let lit = motion.pixels().filter(|p| p.0[..3] != [0, 0, 0]).count();
+        if i == 0 {
+            assert_eq!(lit, 0, "the first motion picture is black");
+        } else if lit > 0 {
+            moving += 1;
+        }
+    }
+    assert!(moving > 0, "no later motion picture shows motion");
+}
+
+/// `--motion-vectors` where it cannot be: one line naming why, exit 2, nothing written.
+#[test]
+fn motion_vectors_without_a_folder_or_gpu_skinning_are_refused() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gpu_motion-refused");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let cases: [(&[&str], &str, &str); 4] = [
+        (&["--all"], "x.gif", "name a folder"),
+        (&["--frame", "0"], "x.png", "name a folder"),
+        (&["--all", "--skinning", "cpu"], "seq/", "--skinning cpu"),
+        (&["--all", "--crowd", "3"], "crowd/", "crowd"),
+    ];
+    for (flags, output, says) in cases {
+        let out = vkskin()
+            .args([
+                "render",
+                &walk(),
+                "--size",
+                "32x32",
+                "--quiet",
+                "--motion-vectors",
+            ])
+            .args(flags)
+            .arg("-o")
+            .arg(dir.join(output))
+            .output()
+            .expect("runs vkskin");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}: {err}");
+        assert!(
+            err.contains(says) && err.trim().lines().count() == 1,
+            "{flags:?}: {err}"
+        );
+    }
+    let left: Vec<_> = std::fs::read_dir(&dir).expect("the folder").collect();
+    assert!(left.is_empty(), "something was written: {left:?}");
 }

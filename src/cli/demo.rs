@@ -48,6 +48,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         blend: Default::default(),
         ground: true,
         stats: false,
+        motion_vectors: false,
         quiet: args.quiet,
         serial: false,
     };

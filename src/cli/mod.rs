@@ -32,6 +32,7 @@ pub mod hint;
 mod info;
 mod lost_x;
 mod mannequin;
+mod motion;
 mod pose;
 mod render;
 mod retarget;

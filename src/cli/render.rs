@@ -87,6 +87,12 @@ pub struct Args {
     /// No ground plane.
     #[arg(long)]
     pub no_ground: bool,
+    /// Beside each frame_NNNN.png of a PNG sequence (-o DIR/), write motion_NNNN.png: every
+    /// pixel's screen-space velocity since the picture before, direction as hue, speed as
+    /// brightness (its square root, full at 8 pixels per picture; zero motion is black). GPU
+    /// skinning only.
+    #[arg(long)]
+    pub motion_vectors: bool,
     /// Print, per picture, the bytes written to GPU memory, draw calls and GPU time.
     #[arg(long)]
     pub stats: bool,
@@ -267,6 +273,8 @@ pub struct Job {
     pub quiet: bool,
     /// One picture at a time, nothing in flight (measuring only).
     pub serial: bool,
+    /// `--motion-vectors`: a motion PNG beside each frame of a PNG sequence.
+    pub motion_vectors: bool,
 }
 
 impl Args {
@@ -295,6 +303,7 @@ impl Args {
             ground: !self.no_ground,
             stats: self.stats,
             quiet: self.quiet,
+            motion_vectors: self.motion_vectors,
             // Benchmark scaffolding: only in a build with the `bench` feature.
             #[cfg(feature = "bench")]
             serial: self.serial,
@@ -310,6 +319,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     inputs.extend(args.more.iter().map(PathBuf::as_path));
     super::check_not_an_input(&args.output, &inputs)?;
     if args.crowd.crowd.is_some() {
+        if args.motion_vectors {
+            return Err("--motion-vectors: the crowd draws no motion vectors; leave it out".into());
+        }
         return super::crowd::render(args);
     }
     let job = args.job();
@@ -353,6 +365,7 @@ pub(super) fn output_kind(job: &Job) -> Result<OutputPath, super::Error> {
     if let OutputPath::Png(path) | OutputPath::Gif(path) = &target {
         super::check_output_file(path, "a .png or .gif file")?;
     }
+    super::motion::check(job, &target)?;
     if matches!(target, OutputPath::Gif(_)) && job.fps > 50.0 {
         return Err(format!(
             "--fps {}: browsers play GIF frames shorter than 2/100 s at 1/10 s, so a GIF above \
@@ -462,7 +475,12 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     let aspect = width as f32 / height as f32;
     let cameras = cameras(job, rig, &times, aspect);
 
-    let mut renderer = Renderer::new(&job.gpu.options(width, height, job.skinning))?;
+    let options = job.gpu.options(width, height, job.skinning);
+    let mut renderer = if job.motion_vectors {
+        Renderer::new_with_motion(&options, vkskin::gpu::motion::MotionFormat::Rg16Float)?
+    } else {
+        Renderer::new(&options)?
+    };
     if (job.gpu.verbose || job.stats) && !job.quiet {
         eprintln!("vkskin: {}", device_line(renderer.device_info()));
     }
@@ -570,6 +588,9 @@ fn draw(
         return Ok(1);
     }
 
+    if job.motion_vectors {
+        return super::motion::draw(job, rig, renderer, times, target, cameras);
+    }
     let mut writer = ClipWriter::create(target, job.fps, job.looping)?;
     let mut joints = Vec::new();
     if job.serial {

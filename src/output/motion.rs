@@ -11,14 +11,16 @@
 //!
 //! **The picture.** Direction is hue, magnitude is brightness: the hue is the angle of
 //! (x, −y), so that it reads as on a maths plot with y up — red is moving right, chartreuse
-//! (90°) up, cyan (180°) left, violet (270°) down; the brightness grows linearly from black at
-//! 0 to full at [`FULL_BRIGHTNESS_PIXELS`] pixels per picture and stays full beyond. Zero
-//! motion is black. Fully saturated, opaque.
+//! (90°) up, cyan (180°) left, violet (270°) down; the brightness is the square root of the
+//! speed over [`FULL_BRIGHTNESS_PIXELS`] (8 pixels per picture), full from there on: 2 pixels
+//! is half brightness, ½ pixel a quarter. The root lifts the slow motion a figure mostly has
+//! (a walk at 640×360 moves a pixel or two per picture) out of the dark. Zero motion is
+//! black. Fully saturated, opaque.
 
 use image::{Rgba, RgbaImage};
 
 /// The speed, in pixels per picture, that the visualisation shows at full brightness.
-pub const FULL_BRIGHTNESS_PIXELS: f32 = 16.0;
+pub const FULL_BRIGHTNESS_PIXELS: f32 = 8.0;
 
 /// The name of motion picture `n` (from 1) of a PNG sequence, beside `frame_name(n)`:
 /// `motion_0001.png`.
@@ -76,7 +78,7 @@ pub fn velocity_color([x, y]: [f32; 2], full: f32) -> Rgba<u8> {
     if !speed.is_finite() || speed == 0.0 || !(full > 0.0) {
         return Rgba([0, 0, 0, 255]);
     }
-    let value = (speed / full).min(1.0);
+    let value = (speed / full).min(1.0).sqrt();
     // Hue in sixths of a turn, 0..6, of the angle of (x, -y): y down in the picture, up here.
     let turn = (-y).atan2(x).rem_euclid(std::f32::consts::TAU) / std::f32::consts::TAU;
     let h = turn * 6.0;
@@ -108,9 +110,9 @@ mod tests {
         assert_eq!(velocity_color([0.0, -16.0], 16.0), Rgba([128, 255, 0, 255]));
         assert_eq!(velocity_color([-16.0, 0.0], 16.0), Rgba([0, 255, 255, 255]));
         assert_eq!(velocity_color([0.0, 16.0], 16.0), Rgba([128, 0, 255, 255]));
-        // Half the full speed: half the brightness; beyond it: full.
-        assert_eq!(velocity_color([8.0, 0.0], 16.0), Rgba([128, 0, 0, 255]));
-        assert_eq!(velocity_color([100.0, 0.0], 16.0), Rgba([255, 0, 0, 255]));
+        // A quarter of the full speed: half the brightness (the square root); beyond: full.
+        assert_eq!(velocity_color([2.0, 0.0], 8.0), Rgba([128, 0, 0, 255]));
+        assert_eq!(velocity_color([100.0, 0.0], 8.0), Rgba([255, 0, 0, 255]));
     }
 
     #[test]
@@ -125,6 +127,7 @@ mod tests {
         assert_eq!(field.at(2, 0), None);
         assert_eq!(field.max_speed(), 4.0);
         let image = field.to_image(4.0);
+        assert_eq!(image.get_pixel(1, 0), &Rgba([128, 0, 0, 255]));
         assert_eq!(image.get_pixel(0, 0), &Rgba([0, 0, 0, 255]));
         assert_eq!(image.get_pixel(1, 1), &Rgba([0, 255, 255, 255]));
         assert_eq!(motion_name(7), "motion_0007.png");
