@@ -1,7 +1,8 @@
 //! `vkskin render ... --motion-vectors -o DIR/`: beside each `DIR/frame_NNNN.png`, its motion
-//! picture `DIR/motion_NNNN.png` (`vkskin::output::motion`: direction as hue, speed as
-//! brightness, the square root of the speed, full at 8 pixels per picture; zero motion black). The velocities are read back
-//! from the renderer's second colour target (`vkskin::gpu::motion`, RG16F) with each picture.
+//! picture `DIR/motion_NNNN.png` (`vkskin::output::motion`: direction as hue, brightness the
+//! square root of the speed, full at 8 pixels per picture; zero motion black). The velocities
+//! are read back from the renderer's second colour target (`vkskin::gpu::motion`, RG16F) with
+//! each picture.
 //!
 //! Both kinds of PNG go into the sequence's staging folder, each written atomically, and move
 //! into place together when the sequence is complete (`output::Staging::commit`). Only a PNG

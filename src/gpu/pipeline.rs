@@ -414,7 +414,8 @@ impl Pipelines {
     /// Only the modules this device can take are made: a geometry or transform-feedback module
     /// is invalid on a device that lacks (or did not enable) those features. On an error, what
     /// was made so far comes back with it, to be destroyed.
-    #[allow(clippy::type_complexity)]
+    // A failed set hands back what it made, to be destroyed: large, but only on that path.
+    #[allow(clippy::type_complexity, clippy::result_large_err)]
     fn create_set(
         &self,
         device: &ash::Device,

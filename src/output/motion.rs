@@ -75,7 +75,7 @@ impl MotionField {
 /// One velocity's colour (see [`MotionField::to_image`]).
 pub fn velocity_color([x, y]: [f32; 2], full: f32) -> Rgba<u8> {
     let speed = x.hypot(y);
-    if !speed.is_finite() || speed == 0.0 || !(full > 0.0) {
+    if !speed.is_finite() || speed == 0.0 || full.is_nan() || full <= 0.0 {
         return Rgba([0, 0, 0, 255]);
     }
     let value = (speed / full).min(1.0).sqrt();
