@@ -584,3 +584,57 @@ fn motion_vectors_without_a_folder_or_gpu_skinning_are_refused() {
     let left: Vec<_> = std::fs::read_dir(&dir).expect("the folder").collect();
     assert!(left.is_empty(), "something was written: {left:?}");
 }
+
+/// The cost of motion vectors (BENCHMARKS.md): the walk at 640×360, 4× MSAA, GPU time per frame
+/// from timestamps, median of 60 frames, with and without, no read-back. Not a check: run with
+/// `cargo test --release --test gpu_motion -- --ignored --nocapture motion_cost`.
+#[test]
+#[ignore]
+fn motion_cost() {
+    let rig = vkskin::rig::Rig::load(
+        std::path::Path::new(&walk()),
+        &vkskin::rig::RigOptions::default(),
+    )
+    .expect("the walk");
+    let b = rig.bounds();
+    let options = RendererOptions {
+        width: 640,
+        height: 360,
+        msaa: 4,
+        ..RendererOptions::default()
+    };
+    let camera = Camera::frame_box(b.min, b.max, Vec3::Y, 640.0 / 360.0);
+    let ground = Ground::under_box(b.min, b.max, Vec3::Y);
+    for round in 0..3 {
+        for motion in [false, true] {
+            let mut r = if motion {
+                Renderer::new_with_motion(&options, MotionFormat::Rg16Float)
+            } else {
+                Renderer::new(&options)
+            }
+            .expect("a renderer");
+            r.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())
+                .expect("upload");
+            r.set_ground(Some(&ground)).expect("ground");
+            let mut joints = Vec::new();
+            let mut ms = Vec::new();
+            let ft = rig.clip().frame_time();
+            for i in 0..70 {
+                rig.palette_at_time(i as f64 * ft, Wrap::Loop, &mut joints);
+                if let Some(f) = r.submit_frame(&joints, &camera, false).expect("a frame") {
+                    ms.extend(f.stats.gpu_ms);
+                }
+            }
+            let bytes = r.stats().last.map_or(0, |s| s.bytes_written);
+            r.destroy();
+            ms.drain(..ms.len().min(8));
+            ms.sort_by(f64::total_cmp);
+            println!(
+                "round {round} motion {motion}: median {:.2} ms GPU over {} frames, {bytes} bytes \
+                 written per frame",
+                ms[ms.len() / 2],
+                ms.len()
+            );
+        }
+    }
+}

@@ -100,7 +100,8 @@
 //! up once), `blend.rs` (the blended modes), `overlay.rs` (the bones overlay), `retire.rs`
 //! (replacing without waiting), `palette.rs` (the per-frame write), `record.rs` (the draws),
 //! `capture.rs` (the GPU's skinning read back), `meshes.rs` (several meshes, each with its
-//! palettes) and `closed.rs` (when back faces may go).
+//! palettes), `closed.rs` (when back faces may go) and `motion.rs` (motion vectors: the
+//! previous frame's palette and camera kept per slot, [`PassOptions::motion_vectors`]).
 
 use ash::vk;
 use glam::{Mat4, Vec3};

@@ -123,7 +123,10 @@ impl SkinPass {
     }
 
     /// The pipeline layout of every pipeline the pass binds: the two sets of
-    /// [`SkinPass::descriptor_set_layouts`] and [`SkinPass::push_constant_range`].
+    /// [`SkinPass::descriptor_set_layouts`] and [`SkinPass::push_constant_range`]; with
+    /// motion vectors ([`super::PassOptions::motion_vectors`]) also set 3, the motion block (a
+    /// storage buffer at binding 0, vertex stage: set 0's shape), and set 2, unused by the
+    /// pass, of the same shape.
     pub fn pipeline_layout(&self) -> vk::PipelineLayout {
         self.pipelines.layout
     }
