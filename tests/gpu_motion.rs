@@ -469,6 +469,20 @@ fn what_has_no_motion_vectors_is_refused_in_one_line() {
         .expect_err("the geometry path captures no velocities")
         .to_string();
     assert!(e.contains("Derivatives"), "{e}");
+    // The bones overlay writes no velocity (its pipeline leaves attachment 1 alone): drawn over
+    // a moving figure, it changes nothing there and validation stays quiet.
+    let bone = |x: f32| vkskin::mesh::SkinVertex {
+        position: [x, 0.0, 0.0],
+        joint: 0,
+    };
+    r.set_bones(Some(&[bone(0.0), bone(1.0)])).expect("bones");
+    r.show_bones(true);
+    let frames: Vec<_> = [0.0f32, 0.3]
+        .iter()
+        .map(|&t| (arm.pose(t, 0.2), camera))
+        .collect();
+    let pictures = render(&mut r, &frames);
+    assert!(pictures[1].1.max_speed() > 0.5, "the twist shows");
     // A renderer without motion vectors carries none, and its frames are as before.
     let mut plain = Renderer::new(&options(NormalMode::Geometry, 1)).expect("a renderer");
     let _ = arm_renderer(&mut plain);
