@@ -80,7 +80,7 @@ void main() {
     vec3 world = skin_linear(position, no_normal, joints, weights).position;
 #endif
 #ifdef MOTION_VECTORS
-    // skin.vert's motion (POI 36), blended: this frame's palette and last frame's, one code.
+    // skin.vert's motion (POI 34), blended: this frame's palette and last frame's, one code.
     vec3 now = motion_blend(vkskin_palette[joints.x], vkskin_palette[joints.y],
                             vkskin_palette[joints.z], vkskin_palette[joints.w], position, weights);
     vec3 before = motion_blend(motion.previous_palette[joints.x], motion.previous_palette[joints.y],
