@@ -483,6 +483,15 @@ fn what_has_no_motion_vectors_is_refused_in_one_line() {
         .collect();
     let pictures = render(&mut r, &frames);
     assert!(pictures[1].1.max_speed() > 0.5, "the twist shows");
+    // A resized target has velocities of its new size.
+    r.resize(48, 40).expect("resize");
+    let pictures = render(&mut r, &frames);
+    let field = &pictures[1].1;
+    assert_eq!(
+        (field.width, field.height, field.velocity.len()),
+        (48, 40, 48 * 40)
+    );
+    assert!(field.max_speed() > 0.2, "the twist shows after the resize");
     // A renderer without motion vectors carries none, and its frames are as before.
     let mut plain = Renderer::new(&options(NormalMode::Geometry, 1)).expect("a renderer");
     let _ = arm_renderer(&mut plain);
