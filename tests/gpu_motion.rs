@@ -642,22 +642,39 @@ fn motion_cost() {
             let mut joints = Vec::new();
             let mut ms = Vec::new();
             let ft = rig.clip().frame_time();
+            // On lavapipe the "GPU" is this process's threads: its CPU time is the work done,
+            // less disturbed than wall time by other processes on a shared machine.
+            let cpu_before = cpu_seconds();
             for i in 0..70 {
                 rig.palette_at_time(i as f64 * ft, Wrap::Loop, &mut joints);
                 if let Some(f) = r.submit_frame(&joints, &camera, false).expect("a frame") {
                     ms.extend(f.stats.gpu_ms);
                 }
             }
+            r.finish().expect("the frames in flight");
+            let cpu_ms = (cpu_seconds() - cpu_before) * 1000.0 / 70.0;
             let bytes = r.stats().last.map_or(0, |s| s.bytes_written);
             r.destroy();
             ms.drain(..ms.len().min(8));
             ms.sort_by(f64::total_cmp);
             println!(
-                "round {round} motion {motion}: median {:.2} ms GPU over {} frames, {bytes} bytes \
-                 written per frame",
+                "round {round} motion {motion}: median {:.2} ms GPU over {} frames, {cpu_ms:.2} ms \
+                 process CPU per frame, {bytes} bytes written per frame",
                 ms[ms.len() / 2],
                 ms.len()
             );
         }
     }
+}
+
+/// User and system CPU time of this process so far, in seconds.
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage fills the struct it is given.
+    let usage = unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut u);
+        u
+    };
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(usage.ru_utime) + t(usage.ru_stime)
 }
