@@ -3,6 +3,10 @@
 // variant: derivatives -DDERIVATIVE_NORMALS
 // variant: shadows -DSHADOWS
 // variant: derivatives_shadows -DDERIVATIVE_NORMALS -DSHADOWS
+// variant: motion -DMOTION_VECTORS
+// variant: derivatives_motion -DDERIVATIVE_NORMALS -DMOTION_VECTORS
+// variant: shadows_motion -DSHADOWS -DMOTION_VECTORS
+// variant: derivatives_shadows_motion -DDERIVATIVE_NORMALS -DSHADOWS -DMOTION_VECTORS
 //
 // Inputs:  location 0 `g_world` (world position), location 1 `g_joint` (flat),
 //          location 2 `g_normal` (flat, from flat.geom). The `derivatives` variant, for devices
@@ -12,7 +16,9 @@
 //          push constants `Push` (common.glsl): lights, colour mode, ground cell size.
 //          The `shadows` variants also read the key light's shadow map at set 2
 //          (shadow.glsl); without them the shader is exactly what it was before shadows.
-// Outputs: location 0 `color`, linear RGB into an sRGB attachment.
+// Outputs: location 0 `color`, linear RGB into an sRGB attachment. The `motion` variants also
+//          write location 1, the screen-space velocity in pixels (now minus the frame before,
+//          x right, y down) into an RG16F or RG32F attachment, from inputs 3 and 4 (motion.glsl).
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
@@ -28,6 +34,11 @@ layout(location = 2) flat in vec3 g_normal;
 #endif
 
 layout(location = 0) out vec4 color;
+#ifdef MOTION_VECTORS
+layout(location = 3) in vec3 g_pixel_now;
+layout(location = 4) in vec3 g_pixel_before;
+layout(location = 1) out vec2 velocity;
+#endif
 
 void main() {
 #ifdef DERIVATIVE_NORMALS
@@ -62,4 +73,8 @@ void main() {
     // A little sky from above, a little less from below: tells up from down at a glance.
     float sky = pc.ambient * (0.75 + 0.25 * dot(n, up));
     color = vec4(base * (key + fill + sky), 1.0);
+#ifdef MOTION_VECTORS
+    // The perspective divide of motion.glsl's pixel positions, per fragment.
+    velocity = g_pixel_now.xy / g_pixel_now.z - g_pixel_before.xy / g_pixel_before.z;
+#endif
 }

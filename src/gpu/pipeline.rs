@@ -98,6 +98,37 @@ const BLEND_VERT: &[u8] = spirv!("blend.vert");
 const BLEND_VERT_DUALQUAT: &[u8] = spirv!("blend.vert.dualquat");
 const BLEND_VERT_CAPTURE: &[u8] = spirv!("blend.vert.capture");
 const BLEND_VERT_DUALQUAT_CAPTURE: &[u8] = spirv!("blend.vert.dualquat_capture");
+/// The motion-vector variants (`PassOptions::motion_vectors`, `gpu::motion`): the same
+/// stages, which also carry the previous frame's pixel position to lit.frag's location 1.
+const SKIN_VERT_MOTION: &[u8] = spirv!("skin.vert.motion");
+const SKIN_VERT_STATIC_MOTION: &[u8] = spirv!("skin.vert.static_motion");
+const SKIN_VERT_CAPTURE_MOTION: &[u8] = spirv!("skin.vert.capture_motion");
+const BLEND_VERT_MOTION: &[u8] = spirv!("blend.vert.motion");
+const BLEND_VERT_DUALQUAT_MOTION: &[u8] = spirv!("blend.vert.dualquat_motion");
+const BLEND_VERT_CAPTURE_MOTION: &[u8] = spirv!("blend.vert.capture_motion");
+const BLEND_VERT_DUALQUAT_CAPTURE_MOTION: &[u8] = spirv!("blend.vert.dualquat_capture_motion");
+const FLAT_GEOM_MOTION: &[u8] = spirv!("flat.geom.motion");
+const LIT_FRAG_MOTION: &[u8] = spirv!("lit.frag.motion");
+const LIT_FRAG_DERIVATIVES_MOTION: &[u8] = spirv!("lit.frag.derivatives_motion");
+const LIT_FRAG_SHADOWS_MOTION: &[u8] = spirv!("lit.frag.shadows_motion");
+const LIT_FRAG_DERIVATIVES_SHADOWS_MOTION: &[u8] =
+    spirv!("lit.frag.derivatives_shadows_motion");
+
+/// The lit.frag variant a drawn pipeline takes: by normal path, with the key light's shadow
+/// map or not, with motion vectors or not (eight, each compiled by build.rs).
+fn lit_frag(normals: NormalMode, shadows: bool, motion: bool) -> &'static [u8] {
+    let derivatives = normals == NormalMode::Derivatives;
+    match (derivatives, shadows, motion) {
+        (false, false, false) => LIT_FRAG,
+        (false, true, false) => LIT_FRAG_SHADOWS,
+        (false, false, true) => LIT_FRAG_MOTION,
+        (false, true, true) => LIT_FRAG_SHADOWS_MOTION,
+        (true, false, false) => LIT_FRAG_DERIVATIVES,
+        (true, true, false) => LIT_FRAG_DERIVATIVES_SHADOWS,
+        (true, false, true) => LIT_FRAG_DERIVATIVES_MOTION,
+        (true, true, true) => LIT_FRAG_DERIVATIVES_SHADOWS_MOTION,
+    }
+}
 /// The crowd's vertex stages (`gpu::crowd`): by path, mode and capture.
 pub(crate) const CROWD_VERT: [[[&[u8]; 2]; 3]; 2] = [
     [
@@ -141,6 +172,8 @@ pub(crate) struct SkinnedPipelines {
     pub(crate) depth: vk::Pipeline,
     /// The same for world-space vertices (static and CPU skinning; the rigid set only).
     pub(crate) depth_world: vk::Pipeline,
+    /// With motion vectors on the derivative path: the capture of per-vertex velocities.
+    pub(crate) capture_motion: Option<vk::Pipeline>,
 }
 
 impl SkinnedPipelines {
@@ -154,6 +187,7 @@ impl SkinnedPipelines {
         ]
         .into_iter()
         .chain(self.capture)
+        .chain(self.capture_motion)
     }
 }
 
@@ -197,6 +231,9 @@ pub struct Attachments {
     /// Clay shading reads the key light's shadow map (set 2, [`super::shadow`]), and the
     /// depth-only pipelines that draw the map are made.
     pub shadows: bool,
+    /// Motion vectors ([`super::PassOptions::motion_vectors`]): the skinned and world-space
+    /// pipelines also write colour attachment 1 (the velocity, `gpu::motion`).
+    pub motion: bool,
 }
 
 /// What the pass's fragment stage does ([`super::PassOptions::shading`]).
@@ -231,6 +268,7 @@ impl Attachments {
             cache: options.pipeline_cache,
             shading: options.shading.clone(),
             shadows: options.shadows,
+            motion: options.motion_vectors,
         }
     }
 }
@@ -260,6 +298,8 @@ pub struct Pipelines {
     /// The shadow map's depth-only draws, skinned and world-space (null without shadows).
     pub(crate) depth: vk::Pipeline,
     pub(crate) depth_world: vk::Pipeline,
+    /// The per-vertex velocity capture (motion vectors, derivative path only).
+    pub(crate) capture_motion: Option<vk::Pipeline>,
     /// Linear blend and dual quaternion pipelines, made on first use.
     pub(crate) linear: Option<SkinnedPipelines>,
     pub(crate) dualquat: Option<SkinnedPipelines>,
@@ -354,12 +394,19 @@ impl Pipelines {
         };
         // Set 2 is in every layout, shadows or not: a pipeline that does not read it does not
         // need it bound, and one layout keeps every pipeline of the pass compatible.
-        let set_layouts = [joints_layout, capture_layout, shadow_layout];
+        // With motion vectors, set 3 is the previous frame's camera and palette
+        // (shaders/motion.glsl): a storage buffer at binding 0 for the vertex stage, the joint
+        // palette's very shape, so its layout serves.
+        let set_layouts: &[vk::DescriptorSetLayout] = if attachments.motion {
+            &[joints_layout, capture_layout, shadow_layout, joints_layout]
+        } else {
+            &[joints_layout, capture_layout, shadow_layout]
+        };
         let push = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
             .size(std::mem::size_of::<PushConstants>() as u32)];
         let info = vk::PipelineLayoutCreateInfo::default()
-            .set_layouts(&set_layouts)
+            .set_layouts(set_layouts)
             .push_constant_ranges(&push);
         // SAFETY: a valid create-info.
         let layout = unsafe { device.create_pipeline_layout(&info, None) };
@@ -376,6 +423,7 @@ impl Pipelines {
             capture: None,
             depth: vk::Pipeline::null(),
             depth_world: vk::Pipeline::null(),
+            capture_motion: None,
             linear: None,
             dualquat: None,
             made_for: MadeFor {
@@ -407,10 +455,10 @@ impl Pipelines {
     fn create_pipelines(&mut self, device: &ash::Device) -> Result<()> {
         let (rigid, world, result) = match self.create_set(
             device,
-            SKIN_VERT,
-            SKIN_VERT_CAPTURE,
+            [SKIN_VERT, SKIN_VERT_CAPTURE],
+            [SKIN_VERT_MOTION, SKIN_VERT_CAPTURE_MOTION],
             VertexInput::Skin,
-            Some(SKIN_VERT_STATIC),
+            Some([SKIN_VERT_STATIC, SKIN_VERT_STATIC_MOTION]),
         ) {
             Ok((rigid, world)) => (rigid, world, Ok(())),
             Err((rigid, world, e)) => (rigid, world, Err(e)),
@@ -422,12 +470,16 @@ impl Pipelines {
         self.capture = rigid.capture;
         self.depth = rigid.depth;
         self.depth_world = rigid.depth_world;
+        self.capture_motion = rigid.capture_motion;
         [self.static_world, self.static_world_two_sided] = world;
         result
     }
 
     /// The pipelines of one vertex stage: skinned (culled and two-sided), the bones overlay and
     /// the capture, and with `static_spv` the world-space pair (static, CPU-skinned, ground).
+    /// Each SPIR-V pair is (drawing, capture) or (plain, motion): with motion vectors the
+    /// skinned and world-space pipelines take the motion variants, and the bones overlay and
+    /// the position capture keep the plain ones (they write no velocity).
     /// Only the modules this device can take are made: a geometry or transform-feedback module
     /// is invalid on a device that lacks (or did not enable) those features. On an error, what
     /// was made so far comes back with it, to be destroyed.
@@ -437,10 +489,10 @@ impl Pipelines {
     fn create_set(
         &self,
         device: &ash::Device,
-        vert_spv: &[u8],
-        capture_vert_spv: &[u8],
+        [vert_spv, capture_vert_spv]: [&[u8]; 2],
+        [motion_vert_spv, capture_motion_spv]: [&[u8]; 2],
         input: VertexInput,
-        static_spv: Option<&[u8]>,
+        static_spv: Option<[&[u8]; 2]>,
     ) -> std::result::Result<
         (SkinnedPipelines, [vk::Pipeline; 2]),
         (SkinnedPipelines, [vk::Pipeline; 2], Error),
@@ -462,46 +514,63 @@ impl Pipelines {
                 Ok(m)
             };
             use vk::ShaderStageFlags as S;
-            let vert = module(vert_spv)?;
+            let motion = attachments.motion;
+            let plain_vert = module(vert_spv)?;
+            // With motion vectors the drawing stages are the motion variants; `plain_vert`
+            // stays for the bones overlay and the capture of positions.
+            let vert = if motion {
+                module(motion_vert_spv)?
+            } else {
+                plain_vert
+            };
+            let mut capture_motion_stages = None;
             // The stages after the vertex stage, and the capture's.
             let (rest, capture_stages) = match normals {
                 NormalMode::Geometry => {
-                    let (geom, frag) = (module(FLAT_GEOM)?, module(LIT_FRAG)?);
-                    // With shadows, the drawn pipelines read the map (set 2); the capture
-                    // keeps the plain lit.frag (its rasterizer is off, and it binds no set 2).
-                    let lit = if attachments.shadows {
-                        module(LIT_FRAG_SHADOWS)?
-                    } else {
-                        frag
-                    };
+                    let frag = module(LIT_FRAG)?;
+                    // With shadows, the drawn pipelines read the map (set 2), with motion
+                    // vectors they write attachment 1; the capture keeps the plain lit.frag
+                    // (its rasterizer is off, and it binds neither).
+                    let (geom, draw_frag) = (
+                        module(if motion { FLAT_GEOM_MOTION } else { FLAT_GEOM })?,
+                        module(lit_frag(normals, attachments.shadows, motion))?,
+                    );
                     let capture_stages = match capture {
                         Some(CaptureKind::TransformFeedback) => Some(vec![
-                            (S::VERTEX, vert),
+                            (S::VERTEX, plain_vert),
                             (S::GEOMETRY, module(FLAT_GEOM_CAPTURE)?),
                             (S::FRAGMENT, frag),
                         ]),
                         _ => None,
                     };
                     (
-                        vec![(S::GEOMETRY, geom), (S::FRAGMENT, lit)],
+                        vec![(S::GEOMETRY, geom), (S::FRAGMENT, draw_frag)],
                         capture_stages,
                     )
                 }
                 NormalMode::Derivatives => {
                     let frag = module(LIT_FRAG_DERIVATIVES)?;
-                    let lit = if attachments.shadows {
-                        module(LIT_FRAG_DERIVATIVES_SHADOWS)?
+                    let draw_frag = if attachments.shadows || motion {
+                        module(lit_frag(normals, attachments.shadows, motion))?
                     } else {
                         frag
                     };
                     let capture_stages = match capture {
-                        Some(CaptureKind::VertexStores) => Some(vec![
-                            (S::VERTEX, module(capture_vert_spv)?),
-                            (S::FRAGMENT, frag),
-                        ]),
+                        Some(CaptureKind::VertexStores) => {
+                            if motion {
+                                capture_motion_stages = Some(vec![
+                                    (S::VERTEX, module(capture_motion_spv)?),
+                                    (S::FRAGMENT, draw_frag),
+                                ]);
+                            }
+                            Some(vec![
+                                (S::VERTEX, module(capture_vert_spv)?),
+                                (S::FRAGMENT, frag),
+                            ])
+                        }
                         _ => None,
                     };
-                    (vec![(S::FRAGMENT, lit)], capture_stages)
+                    (vec![(S::FRAGMENT, draw_frag)], capture_stages)
                 }
             };
             // The host's choice of fragment stage (the capture keeps lit.frag: with the
@@ -532,12 +601,18 @@ impl Pipelines {
             out.skinned = self.graphics(device, attachments, &skinned, culled, input)?;
             out.skinned_two_sided =
                 self.graphics(device, attachments, &skinned, two_sided, input)?;
-            let static_vert = match static_spv {
-                Some(spv) => Some(module(spv)?),
+            // The world-space vertex stage (static, CPU-skinned, ground): its motion variant
+            // for the picture, the plain one for the shadow map's depth draw.
+            let static_verts = match static_spv {
+                Some([plain, moving]) => {
+                    let plain = module(plain)?;
+                    let moving = if motion { module(moving)? } else { plain };
+                    Some((plain, moving))
+                }
                 None => None,
             };
-            if let Some(v) = static_vert {
-                let stages = with(v);
+            if let Some((_, moving)) = static_verts {
+                let stages = with(moving);
                 let skin = VertexInput::Skin;
                 world[0] = self.graphics(device, attachments, &stages, culled, skin)?;
                 world[1] = self.graphics(device, attachments, &stages, two_sided, skin)?;
@@ -546,9 +621,9 @@ impl Pipelines {
                 // The shadow map's draws: the same vertex stage and nothing after it (the
                 // depth is all the map keeps), into the map's own format, one sample.
                 let map = super::shadow::depth_attachments(attachments.cache);
-                let (shadow, vertex_only) = (Raster::Shadow, [(S::VERTEX, vert)]);
+                let (shadow, vertex_only) = (Raster::Shadow, [(S::VERTEX, plain_vert)]);
                 out.depth = self.graphics(device, &map, &vertex_only, shadow, input)?;
-                if let Some(v) = static_vert {
+                if let Some((v, _)) = static_verts {
                     let world_only = [(S::VERTEX, v)];
                     let skin = VertexInput::Skin;
                     out.depth_world = self.graphics(device, &map, &world_only, shadow, skin)?;
@@ -556,12 +631,16 @@ impl Pipelines {
             }
             // POI 18: the bones are skinned like the mesh: each line end is a point bound to a
             // joint, carried to world space by the same joint palette.
-            let bones = [(S::VERTEX, vert), (S::FRAGMENT, module(BONE_FRAG)?)];
+            let bones = [(S::VERTEX, plain_vert), (S::FRAGMENT, module(BONE_FRAG)?)];
             let overlay = Raster::Overlay(line_width);
             out.bones = self.graphics(device, attachments, &bones, overlay, input)?;
             if let Some(stages) = capture_stages {
                 // The capture needs no pixels: rasterizer discard stops after the geometry stage.
                 out.capture =
+                    Some(self.graphics(device, attachments, &stages, Raster::Discard, input)?);
+            }
+            if let Some(stages) = capture_motion_stages {
+                out.capture_motion =
                     Some(self.graphics(device, attachments, &stages, Raster::Discard, input)?);
             }
             Ok(())
@@ -592,13 +671,22 @@ impl Pipelines {
         if let Some(p) = existing {
             return Ok(Some(p));
         }
-        let (vert, capture_vert) = if dual_quat {
-            (BLEND_VERT_DUALQUAT, BLEND_VERT_DUALQUAT_CAPTURE)
+        let (plain, motion) = if dual_quat {
+            (
+                [BLEND_VERT_DUALQUAT, BLEND_VERT_DUALQUAT_CAPTURE],
+                [
+                    BLEND_VERT_DUALQUAT_MOTION,
+                    BLEND_VERT_DUALQUAT_CAPTURE_MOTION,
+                ],
+            )
         } else {
-            (BLEND_VERT, BLEND_VERT_CAPTURE)
+            (
+                [BLEND_VERT, BLEND_VERT_CAPTURE],
+                [BLEND_VERT_MOTION, BLEND_VERT_CAPTURE_MOTION],
+            )
         };
         let made = self
-            .create_set(device, vert, capture_vert, VertexInput::Blend, None)
+            .create_set(device, plain, motion, VertexInput::Blend, None)
             .map(|(p, _)| p)
             .map_err(|(p, _, e)| (p, e));
         let slot = if dual_quat {
@@ -645,6 +733,7 @@ impl Pipelines {
             capture,
             depth,
             depth_world,
+            capture_motion,
             linear,
             dualquat,
             shadow_layout,
@@ -664,7 +753,12 @@ impl Pipelines {
                 depth_world,
             ];
             let blended = linear.into_iter().chain(dualquat).flat_map(|b| b.all());
-            for p in all.into_iter().chain(capture).chain(blended) {
+            for p in all
+                .into_iter()
+                .chain(capture)
+                .chain(capture_motion)
+                .chain(blended)
+            {
                 device.destroy_pipeline(p, None);
             }
             device.destroy_pipeline_layout(layout, None);
@@ -820,11 +914,16 @@ pub(crate) fn graphics_pipeline(
     // mask of 0), so a G-buffer or an ID target beside the picture keeps what the host drew.
     // Depth only: no colour at all.
     let depth_only = attachments.shading == Shading::DepthOnly;
+    // With motion vectors, attachment 1 is the velocity (R and G), written by the triangles'
+    // fragment stage (lit.frag's `motion` variants); the bones overlay writes none.
+    let velocity = attachments.motion && matches!(raster, Raster::Triangles(_));
     let blend_attachments: Vec<_> = (0..attachments.colors.len())
         .map(|i| {
             vk::PipelineColorBlendAttachmentState::default().color_write_mask(
                 if i == 0 && !depth_only {
                     vk::ColorComponentFlags::RGBA
+                } else if i == 1 && velocity {
+                    vk::ColorComponentFlags::R | vk::ColorComponentFlags::G
                 } else {
                     vk::ColorComponentFlags::empty()
                 },

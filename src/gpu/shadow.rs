@@ -116,6 +116,7 @@ pub(crate) fn depth_attachments(cache: vk::PipelineCache) -> Attachments {
         cache,
         shading: Shading::DepthOnly,
         shadows: false,
+        motion: false,
     }
 }
 

@@ -107,7 +107,9 @@
 //! (replacing without waiting), `palette.rs` (the per-frame write), `record.rs` (the draws),
 //! `capture.rs` (the GPU's skinning read back), `compute.rs` (skin once in a compute pass,
 //! draw with a plain vertex shader), `meshes.rs` (several meshes, each with its
-//! palettes), `closed.rs` (when back faces may go) and `depth.rs` (the shadow map's draws).
+//! palettes), `closed.rs` (when back faces may go), `depth.rs` (the shadow map's draws) and
+//! `motion.rs` (motion vectors: the previous frame's palette and camera kept per slot,
+//! [`PassOptions::motion_vectors`]).
 
 use ash::vk;
 use glam::{Mat4, Vec3};
@@ -122,6 +124,7 @@ mod compute;
 mod depth;
 mod device;
 mod meshes;
+mod motion;
 mod options;
 mod overlay;
 mod palette;
@@ -188,6 +191,10 @@ pub struct SkinPass {
     compute: Option<compute::ComputeState>,
     /// The host's depth convention: [`SkinPass::record`]'s camera follows it.
     depth: DepthConvention,
+    /// Motion vectors ([`PassOptions::motion_vectors`]) and the last view given to
+    /// [`SkinPass::write_motion_view`], the next frame's previous camera.
+    motion: bool,
+    previous_view: Option<Mat4>,
     guard: MustDestroy,
 }
 
@@ -281,6 +288,8 @@ impl SkinPass {
             garbage: Vec::new(),
             compute: None,
             depth: options.depth,
+            motion: options.motion_vectors,
+            previous_view: None,
             guard: MustDestroy::new("SkinPass"),
         };
         let made = pass
@@ -327,6 +336,7 @@ impl SkinPass {
             allocator,
             self.pipelines.joints_layout,
             frames_in_flight,
+            self.motion,
         )?;
         self.meshes.push(first);
         Ok(())

@@ -82,6 +82,15 @@ pub struct PassOptions {
     /// draw the map ([`SkinPass::record_depth`](super::SkinPass::record_depth)). Off, every
     /// pipeline is exactly what it was before shadows existed.
     pub shadows: bool,
+    /// Motion vectors (`gpu::motion`): colour attachment 1 (`R16G16_SFLOAT`, or
+    /// `R32G32_SFLOAT` for exact values) receives each pixel's screen-space velocity in pixels,
+    /// now minus the frame before (x right, y down), from the figure and from the world-space
+    /// draws (the ground: camera motion only). Each frame slot then also keeps a copy of the
+    /// previous frame's palette (set 3), and the host calls
+    /// [`SkinPass::write_motion_view`](super::SkinPass::write_motion_view) each frame after
+    /// `write_palette`. GPU skinning and vkskin's clay shading only. Default `false`: one
+    /// attachment written, as before.
+    pub motion_vectors: bool,
 }
 
 impl Default for PassOptions {
@@ -104,6 +113,7 @@ impl Default for PassOptions {
             skinning: Skinning::Gpu,
             shading: Shading::Clay,
             shadows: false,
+            motion_vectors: false,
         }
     }
 }
@@ -278,6 +288,7 @@ pub(crate) fn check_render_state(
     if stencil != vk::Format::UNDEFINED && !(aspects(stencil).1 && usable(stencil)) {
         return Err(unsupported(stencil, "a stencil attachment"));
     }
+    super::motion::check_motion_state(options)?;
     if depth != vk::Format::UNDEFINED && stencil != vk::Format::UNDEFINED && depth != stencil {
         return Err(Error::Usage(format!(
             "depth format {depth:?} and stencil format {stencil:?} differ: with both, they are \
