@@ -72,7 +72,8 @@ fn save(img: &RgbaImage, name: &str) -> PathBuf {
 
 /// The golden pictures' tolerance (tests/gpu_clips.rs, `compare`): at most 0.25 % of the
 /// pixels more than 48 (of 255) apart in some channel, and a mean difference under 1.0.
-fn assert_same_picture(a: &RgbaImage, b: &RgbaImage, what: &str) {
+/// Returns the mean difference.
+fn assert_same_picture(a: &RgbaImage, b: &RgbaImage, what: &str) -> f64 {
     assert_eq!(a.dimensions(), b.dimensions());
     let (mut sum, mut far) = (0u64, 0usize);
     for (p, q) in a.pixels().zip(b.pixels()) {
@@ -92,6 +93,7 @@ fn assert_same_picture(a: &RgbaImage, b: &RgbaImage, what: &str) {
         save(a, &format!("{what}-a.png")).display(),
         save(b, &format!("{what}-b.png")).display()
     );
+    mean
 }
 
 /// Clay is warm (red well above blue); the ground is grey and the background blue-grey.
@@ -159,7 +161,11 @@ fn compute_pictures_equal_the_geometry_path_in_every_mode() {
             "the compute picture shows the figure: {}",
             save(&b, "compute-figure.png").display()
         );
-        assert_same_picture(&a, &b, &format!("compute-{}", mode.name()));
+        let mean = assert_same_picture(&a, &b, &format!("compute-{}", mode.name()));
+        // The golden bound is made for other drivers' edge pixels; on one device the two paths
+        // run the same f32 math (lavapipe: the same pixels). Swapping two of skin.comp's linear
+        // weights stays within the golden bound at this size (mean 0.45) but not within this.
+        assert!(mean <= 0.1, "compute-{}: mean {mean:.3}", mode.name());
         // The palette is all the CPU writes per frame, as on the vertex path.
         let written = compute.stats().last.expect("a frame").bytes_written;
         assert_eq!(
