@@ -24,6 +24,14 @@
 //! overlay stays with the first mesh ([`SkinPass::record_bones`], part of
 //! [`SkinPass::record`]). Meshes are replaced ([`SkinPass::replace_mesh`]), never removed.
 //!
+//! # Where the vertices are skinned ([`Skinning`])
+//!
+//! In the vertex shader (`Gpu`, the default), on the CPU (`Cpu`, for comparison), or once per
+//! frame in a compute pass (`Compute`, `compute.rs`): skin.comp writes the skin cache,
+//! face_normals.comp one flat normal per triangle, and a plain vertex shader draws from them
+//! with no geometry stage, so every draw of the mesh in a frame reads the same skinned buffer.
+//! The compute path also takes eight influences a vertex ([`SkinPass::upload_blend8`]).
+//!
 //! # Three ways to skin ([`BlendMode`], [`SkinPass::set_blend`])
 //!
 //! - **rigid** (the default, the original article's method): [`SkinPass::upload_mesh`]'s
@@ -82,6 +90,10 @@
 //! - Before [`SkinPass::write_palette`] for frame slot `s`, the GPU must be done with the last
 //!   submission that used slot `s` (wait on that frame's fence). Host writes before
 //!   `vkQueueSubmit` are visible to it without a barrier.
+//! - [`Skinning::Compute`]: after writing slot `s`'s palettes, record
+//!   [`SkinPass::record_skinning`] for slot `s` into the frame's command buffer **before**
+//!   `vkCmdBeginRendering` (compute work cannot run inside a rendering scope); it ends with the
+//!   barrier that makes the skin cache visible to the draws. It is a no-op on the other paths.
 //! - One-time changes ([`SkinPass::upload_mesh`], [`SkinPass::upload_blend`],
 //!   [`SkinPass::set_bones`]) may come while frames are in flight:
 //!   the buffers they replace are *retired*, not destroyed (kajiya's way): each is freed when
