@@ -566,3 +566,42 @@ fn eight_influences_skin_as_the_cpu_and_lose_less_than_four() {
     );
     finish(r);
 }
+
+/// `render --skinning compute` draws the demo's picture as `--skinning gpu` does (under
+/// validation, no warning), and an unknown value is one line naming the choices.
+#[test]
+fn render_takes_skinning_compute() {
+    use std::process::Command;
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gpu_compute-cli");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let walk = format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR"));
+    let run = |skinning: &str| {
+        let png = dir.join(format!("walk-{skinning}.png"));
+        let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+            .args(["render", &walk, "--frame", "20", "--size", "320x180"])
+            .args(["--skinning", skinning, "-o"])
+            .arg(&png)
+            .env("VKSKIN_VALIDATION", "1")
+            .env("VKSKIN_LOG", "warn")
+            .output()
+            .expect("run vkskin");
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        (out.status.code(), err, png)
+    };
+    let (code, err, gpu) = run("gpu");
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err, compute) = run("compute");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("WARN") && !err.contains("rror"), "{err}");
+    let a = image::open(&gpu).expect("png").to_rgba8();
+    let b = image::open(&compute).expect("png").to_rgba8();
+    let mean = assert_same_picture(&a, &b, "cli-compute");
+    assert!(mean <= 0.1, "mean {mean}");
+    let (code, err, _) = run("compute-shader");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("expected gpu, compute or cpu") && err.trim().lines().count() <= 2,
+        "{err}"
+    );
+}
