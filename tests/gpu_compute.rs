@@ -72,7 +72,8 @@ fn save(img: &RgbaImage, name: &str) -> PathBuf {
 
 /// The golden pictures' tolerance (tests/gpu_clips.rs, `compare`): at most 0.25 % of the
 /// pixels more than 48 (of 255) apart in some channel, and a mean difference under 1.0.
-fn assert_same_picture(a: &RgbaImage, b: &RgbaImage, what: &str) {
+/// Returns the mean difference.
+fn assert_same_picture(a: &RgbaImage, b: &RgbaImage, what: &str) -> f64 {
     assert_eq!(a.dimensions(), b.dimensions());
     let (mut sum, mut far) = (0u64, 0usize);
     for (p, q) in a.pixels().zip(b.pixels()) {
@@ -92,6 +93,7 @@ fn assert_same_picture(a: &RgbaImage, b: &RgbaImage, what: &str) {
         save(a, &format!("{what}-a.png")).display(),
         save(b, &format!("{what}-b.png")).display()
     );
+    mean
 }
 
 /// Clay is warm (red well above blue); the ground is grey and the background blue-grey.
@@ -159,7 +161,11 @@ fn compute_pictures_equal_the_geometry_path_in_every_mode() {
             "the compute picture shows the figure: {}",
             save(&b, "compute-figure.png").display()
         );
-        assert_same_picture(&a, &b, &format!("compute-{}", mode.name()));
+        let mean = assert_same_picture(&a, &b, &format!("compute-{}", mode.name()));
+        // The golden bound is made for other drivers' edge pixels; on one device the two paths
+        // run the same f32 math (lavapipe: the same pixels). Swapping two of skin.comp's linear
+        // weights stays within the golden bound at this size (mean 0.45) but not within this.
+        assert!(mean <= 0.1, "compute-{}: mean {mean:.3}", mode.name());
         // The palette is all the CPU writes per frame, as on the vertex path.
         let written = compute.stats().last.expect("a frame").bytes_written;
         assert_eq!(
@@ -559,4 +565,43 @@ fn eight_influences_skin_as_the_cpu_and_lose_less_than_four() {
         "four lose something, eight less"
     );
     finish(r);
+}
+
+/// `render --skinning compute` draws the demo's picture as `--skinning gpu` does (under
+/// validation, no warning), and an unknown value is one line naming the choices.
+#[test]
+fn render_takes_skinning_compute() {
+    use std::process::Command;
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gpu_compute-cli");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let walk = format!("{}/examples/walk.bvh", env!("CARGO_MANIFEST_DIR"));
+    let run = |skinning: &str| {
+        let png = dir.join(format!("walk-{skinning}.png"));
+        let out = Command::new(env!("CARGO_BIN_EXE_vkskin"))
+            .args(["render", &walk, "--frame", "20", "--size", "320x180"])
+            .args(["--skinning", skinning, "-o"])
+            .arg(&png)
+            .env("VKSKIN_VALIDATION", "1")
+            .env("VKSKIN_LOG", "warn")
+            .output()
+            .expect("run vkskin");
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        (out.status.code(), err, png)
+    };
+    let (code, err, gpu) = run("gpu");
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err, compute) = run("compute");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("WARN") && !err.contains("rror"), "{err}");
+    let a = image::open(&gpu).expect("png").to_rgba8();
+    let b = image::open(&compute).expect("png").to_rgba8();
+    let mean = assert_same_picture(&a, &b, "cli-compute");
+    assert!(mean <= 0.1, "mean {mean}");
+    let (code, err, _) = run("compute-shader");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("expected gpu, compute or cpu") && err.trim().lines().count() <= 2,
+        "{err}"
+    );
 }
