@@ -20,7 +20,7 @@ layout(set = 2, binding = 1) uniform ShadowLight {
                            // depth units of one texel
 } shadow_light;
 
-// POI 34: a shadow test is one comparison of two depths seen from the light: this point's, and
+// POI 35: a shadow test is one comparison of two depths seen from the light: this point's, and
 // the nearest the light saw along the same ray. The percentage-closer filter (PCF) averages 3x3
 // such comparisons (each one already 2x2 with a LINEAR comparison sampler), so the edge is a
 // soft ramp, not stair steps of map texels.

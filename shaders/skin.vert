@@ -61,7 +61,7 @@ void main() {
     vec3 world = skin_rigid(position, joint);
 #endif
 #ifdef MOTION_VECTORS
-    // POI 34: the same vertex through last frame's palette and camera; both sides computed by
+    // POI 36: the same vertex through last frame's palette and camera; both sides computed by
     // the same code, so a vertex that did not move gets a velocity of exactly zero.
 #ifdef STATIC_WORLD
     vec3 now = position, before = position;
