@@ -1,17 +1,29 @@
-//! The box a skinned mesh fills at any pose, without skinning every vertex.
+//! The box a skinned mesh fills at any pose, without skinning every vertex: two answers to
+//! two questions.
 //!
-//! Framing a clip needs the skinned mesh's bounding box at every frame. Skinning all vertices
-//! for every frame would cost as much as the whole CPU path; instead, for each joint, keep the
-//! handful of its joint-space vertices that lie furthest along 26 directions (the box's faces,
-//! edges and corners). A rigid motion of a joint moves its vertices together, so the box of
-//! those few points, moved by the joint's matrix, is the box of all of them to within a small
-//! margin — exact along the principal directions.
+//! - **Does anything of the figure lie outside this box?** ([`SkinBounds`]) Culling must never
+//!   drop a figure that shows, so its box must *contain* every skinned vertex. Per joint, the
+//!   box (in that joint's space) of every vertex it moves, computed once at bind time; per
+//!   frame J box transforms give the posed figure's box in the mode being drawn. It is larger
+//!   than the exact box (a box turned inside a box), by a few per cent on the shared clips
+//!   (tests/skinned_bounds.rs measures it).
+//! - **Where does a camera look?** ([`SupportPoints`]) Framing wants the figure's own box, not
+//!   a safe one: for each joint, the handful of its joint-space vertices that lie furthest along
+//!   26 directions (the box's faces, edges and corners). A rigid motion of a joint moves its
+//!   vertices together, so the box of those few points, moved by the joint's matrix, is the box
+//!   of all of them to within a small margin from inside, exact along the principal
+//!   directions. The golden pictures are framed by it.
 
-use glam::{Mat4, Vec3};
+use std::collections::HashMap;
 
-use super::SkinVertex;
+use glam::{Mat4, Vec3, Vec4};
 
-/// Per joint, its extreme joint-space vertices.
+use super::blend::BlendMode;
+use super::dualquat::DualQuat;
+use super::{SkinVertex, VertexWeights};
+
+/// Per joint, its extreme joint-space vertices: the camera's framing (never larger than the
+/// rigid mesh's box; [`SkinBounds`] is the box that holds it).
 #[derive(Clone, Debug, Default)]
 pub struct SupportPoints {
     per_joint: Vec<Vec<Vec3>>,
@@ -81,9 +93,534 @@ impl SupportPoints {
     }
 }
 
+/// A box in one joint's space (or, for an influence set, in bind space), as its two corners.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LocalBox {
+    min: Vec3,
+    max: Vec3,
+}
+
+impl LocalBox {
+    const EMPTY: LocalBox = LocalBox {
+        min: Vec3::splat(f32::INFINITY),
+        max: Vec3::splat(f32::NEG_INFINITY),
+    };
+
+    fn add(&mut self, p: Vec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    fn is_empty(&self) -> bool {
+        self.min.x > self.max.x
+    }
+
+    /// The exact axis-aligned box of this box moved by the affine `m` (Arvo, "Transforming
+    /// axis-aligned bounding boxes", Graphics Gems 1990): the centre moves as a point, and the
+    /// half-extent along world axis `i` is `Σₖ |m[i][k]| · half[k]`, the most that the eight
+    /// corners `centre ± half` reach along it. One matrix–vector product and one with `|M|`:
+    /// cheaper than the eight corners, and the same box.
+    fn moved(&self, m: &Mat4) -> (Vec3, Vec3) {
+        let centre = (self.min + self.max) * 0.5;
+        let half = (self.max - self.min) * 0.5;
+        let c = m.transform_point3(centre);
+        let a = glam::Mat3::from_mat4(*m);
+        let h = glam::Mat3::from_cols(a.x_axis.abs(), a.y_axis.abs(), a.z_axis.abs()) * half;
+        (c - h, c + h)
+    }
+}
+
+/// The vertices of one combination of influences (the same joints with a weight above 0, the
+/// strongest first): what the dual quaternion bound needs besides the joints' boxes.
+#[derive(Clone, Debug, PartialEq)]
+struct InfluenceSet {
+    /// The joints, strongest first (`n` of them; the rest repeat the strongest).
+    joints: [u32; 4],
+    n: usize,
+    /// The box of these vertices in bind space, and the sphere around its centre holding them.
+    bind: LocalBox,
+    radius: f32,
+    /// The smallest strongest weight among them (at least 1/n, for the 16-bit codes too).
+    strongest: f32,
+}
+
+/// How much larger than the largest coordinate the boxes are made, for rounding: the box is
+/// computed by other products, in another order, than the skinning it holds (`world × (joint ×
+/// p)` against `(world × joint) × p`; a dual quaternion's rotation against its matrix), which
+/// differ by a few units in the last place of the coordinates (1e-7 of them); 1e-5 of the
+/// largest coordinate is a hundred times that.
+const ROUNDING: f32 = 1e-5;
+
+/// Per joint, the box (in that joint's space) of every vertex it moves: what bounds the skinned
+/// mesh at any pose from the palette alone.
+///
+/// **Rigid**: each vertex follows its one joint, so posing joint `j`'s box by `world[j]` holds
+/// all of `j`'s vertices, and the union of the J posed boxes holds the mesh.
+///
+/// **Linear**: a vertex with influences `jᵢ` and weights `wᵢ ≥ 0`, `Σ wᵢ = 1`, goes to
+/// `Σ wᵢ · palette[jᵢ] · v`: a *convex combination* of the points its influences alone would
+/// carry it to. Each of those points `palette[jᵢ] · v = world[jᵢ] · (joint_from_bind[jᵢ] · v)`
+/// lies in joint `jᵢ`'s posed box, because `joint_from_bind[jᵢ] · v` went into that box at bind
+/// time (every joint a vertex has a weight above 0 for, not only its strongest). A box is
+/// convex, and so is the union's box: it holds every convex combination of points inside it.
+///
+/// **Dual quaternions** blend rotations, not points, and the blend is *not* a convex
+/// combination: the vertex travels on the arc, outside the chord between its influences'
+/// points (the bulge at a bent knee that keeps its volume). The bound is the linear one plus,
+/// per combination of influences, a margin from the palette alone (see
+/// [`SkinBounds::world_box`] for the argument).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SkinBounds {
+    /// The blended palettes' `joint_from_bind` (the inverse bind pose), for the dual quaternions.
+    joint_from_bind: Vec<Mat4>,
+    /// Per joint, the box of the vertices bound to it rigidly (joint space).
+    rigid: Vec<LocalBox>,
+    /// Per joint, the box of every vertex it has a weight above 0 for (joint space).
+    weighted: Vec<LocalBox>,
+    /// The combinations of two or more influences, for the dual quaternion margin.
+    sets: Vec<InfluenceSet>,
+}
+
+impl SkinBounds {
+    /// The boxes at bind time: `vertices` are the rigid path's joint-space vertices
+    /// ([`super::cpu_skin::prepare`]), `positions` the same vertices in bind space with their
+    /// `weights` (the blended modes'), and `joint_from_bind` the inverse bind pose. A joint
+    /// without vertices has an empty box; a vertex naming a joint past the palette or with a
+    /// coordinate that is not finite is left out (no checked mesh has either).
+    pub fn new(
+        vertices: &[SkinVertex],
+        positions: &[Vec3],
+        weights: &[VertexWeights],
+        joint_from_bind: &[Mat4],
+    ) -> SkinBounds {
+        let joints = joint_from_bind.len();
+        let mut rigid = vec![LocalBox::EMPTY; joints];
+        for v in vertices {
+            let p = Vec3::from_array(v.position);
+            if let (Some(b), true) = (rigid.get_mut(v.joint as usize), p.is_finite()) {
+                b.add(p);
+            }
+        }
+        let mut weighted = vec![LocalBox::EMPTY; joints];
+        let mut index: HashMap<[u32; 4], usize> = HashMap::new();
+        let mut sets: Vec<InfluenceSet> = Vec::new();
+        let mut members: Vec<usize> = vec![usize::MAX; positions.len()];
+        for (k, (&p, w)) in positions.iter().zip(weights).enumerate() {
+            if !p.is_finite() || w.joints.iter().any(|&j| j as usize >= joints) {
+                continue;
+            }
+            let mut key = [w.joints[0]; 4];
+            let mut n = 0;
+            for (&j, &weight) in w.joints.iter().zip(&w.weights) {
+                // Every joint with a weight above 0 moves the vertex: its box must hold it.
+                if weight > 0.0 || n == 0 {
+                    weighted[j as usize].add(joint_from_bind[j as usize].transform_point3(p));
+                    key[n] = j;
+                    n += 1;
+                }
+            }
+            if n < 2 {
+                continue;
+            }
+            let s = *index.entry(key).or_insert_with(|| {
+                sets.push(InfluenceSet {
+                    joints: key,
+                    n,
+                    bind: LocalBox::EMPTY,
+                    radius: 0.0,
+                    strongest: 1.0,
+                });
+                sets.len() - 1
+            });
+            let set = &mut sets[s];
+            set.bind.add(p);
+            set.strongest = set.strongest.min(w.weights[0]);
+            members[k] = s;
+        }
+        for (&p, &s) in positions.iter().zip(&members) {
+            if let Some(set) = sets.get_mut(s) {
+                let centre = (set.bind.min + set.bind.max) * 0.5;
+                set.radius = set.radius.max(p.distance(centre));
+            }
+        }
+        for set in &mut sets {
+            // The strongest of n weights that sum to 1 is at least 1/n, and the 16-bit code of
+            // the strongest is what is left after the others are rounded down: never less than
+            // the weight (less a hair for the division).
+            set.strongest = set.strongest.max(1.0 / set.n as f32) * (1.0 - 1e-4);
+            set.radius *= 1.0 + 1e-5;
+        }
+        SkinBounds {
+            joint_from_bind: joint_from_bind.to_vec(),
+            rigid,
+            weighted,
+            sets,
+        }
+    }
+
+    /// Joints with at least one vertex (rigid, weighted).
+    pub fn joints_with_vertices(&self) -> (usize, usize) {
+        let count = |b: &[LocalBox]| b.iter().filter(|b| !b.is_empty()).count();
+        (count(&self.rigid), count(&self.weighted))
+    }
+
+    /// The combinations of two or more influences the dual quaternion bound visits per frame.
+    pub fn influence_sets(&self) -> usize {
+        self.sets.len()
+    }
+
+    /// A box (min, max) holding every vertex of the mesh skinned in `mode` at the pose `world`
+    /// (`world_from_joint`, the rig's palette, one matrix per joint): J box transforms (and for
+    /// dual quaternions, a few per combination of influences), no vertex work. `None` when no
+    /// joint has vertices or `world` is shorter than the skeleton.
+    ///
+    /// **Why the dual quaternion margin suffices.** A vertex `v` with influences `Tᵢ` (unit dual
+    /// quaternions, `T₀` the strongest, each flipped into `T₀`'s hemisphere as the skinning does)
+    /// and weights `wᵢ` goes to `T(v)`, the blend `b = Σ wᵢ Tᵢ` normalised by the length `L`
+    /// of its rotation part. Blending is invariant under a rigid change of frame on either side,
+    /// so take the frame centred at a point `m` and express the `Tᵢ` relative to `T₀`: each is
+    /// then a rotation `qᵢ` about `m` and a translation `uᵢ`, `|uᵢ| = |Tᵢ(m) − T₀(m)|`.
+    /// Writing the blend out (`θᵢ` the angle between `qᵢ` and the blended rotation, `αᵢⱼ`
+    /// between `qᵢ` and `qⱼ`):
+    ///
+    /// `T(v) = Σ λᵢ Tᵢ(v) + E_rot + E_move`, with `λᵢ = wᵢ cos θᵢ / L` (they sum to 1),
+    /// `|E_rot| ≤ |v − m| · Σᵢ<ⱼ 2 wᵢwⱼ sin²αᵢⱼ / L²` (the arc's bulge outside the chord), and
+    /// `|E_move| ≤ Σ (wᵢ / L) sin θᵢ |uᵢ|`.
+    ///
+    /// Per combination of influences this keeps the box and the sphere (centre `m`, radius
+    /// `ρ`) of its vertices in bind space. Per frame `c*`, the least `qᵢ · qⱼ` over its pairs,
+    /// bounds the rest: when `c* > 0`, every `cos θᵢ ≥ c*` (so `λᵢ ≥ 0`: the first term is a
+    /// convex combination of points inside the influences' posed boxes of the set's vertices),
+    /// `L² ≥ 1 − 2P(1 − c*)` with `P = (1 − 1/n)/2` the most `Σᵢ<ⱼ wᵢwⱼ` can be for `n`
+    /// weights, and so the margin is `ρ · 2P(1 − c*²)/L² + √(1 − c*²) · maxᵢ|uᵢ| / L`. When
+    /// `c* ≤ 0` (two influences more than 180° apart, or three spread wide) the `λᵢ` may be
+    /// negative; then, centred at `v` itself, `|T(v) − T₀(v)| ≤ maxᵢ |Tᵢ(v) − T₀(v)| / L` with
+    /// `L ≥ w₀` (every flipped `qᵢ · q₀ ≥ 0`), and `|Tᵢ(v) − T₀(v)| ≤ |uᵢ| + 2 sin(½ ∠ᵢ₀) ρ`:
+    /// a wider margin around the strongest joint's box, needed only in such poses.
+    pub fn world_box(&self, mode: BlendMode, world: &[Mat4]) -> Option<(Vec3, Vec3)> {
+        let joints = self.joint_from_bind.len();
+        if world.len() < joints {
+            return None;
+        }
+        let boxes = match mode {
+            BlendMode::Rigid => &self.rigid,
+            BlendMode::Linear | BlendMode::DualQuat => &self.weighted,
+        };
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        // POI 34: skinned bounds: each joint's bind-time box of the vertices it moves, posed by
+        // the palette alone (J box transforms); their union holds the rigid and linear meshes.
+        for (b, m) in boxes.iter().zip(world).filter(|(b, _)| !b.is_empty()) {
+            let (a, c) = b.moved(m);
+            lo = lo.min(a);
+            hi = hi.max(c);
+        }
+        if mode == BlendMode::DualQuat && !self.sets.is_empty() {
+            let palette: Vec<Mat4> = world
+                .iter()
+                .zip(&self.joint_from_bind)
+                .map(|(w, b)| *w * *b)
+                .collect();
+            let dq: Vec<DualQuat> = palette.iter().map(DualQuat::from_rigid).collect();
+            for set in &self.sets {
+                let (a, c) = set.world_box(&palette, &dq);
+                lo = lo.min(a);
+                hi = hi.max(c);
+            }
+        }
+        if lo.x > hi.x {
+            return None;
+        }
+        let slack = ROUNDING * lo.abs().max(hi.abs()).max_element();
+        Some((lo - Vec3::splat(slack), hi + Vec3::splat(slack)))
+    }
+}
+
+impl InfluenceSet {
+    /// The set's rotations at the pose `dq`, each flipped into the strongest one's hemisphere
+    /// as the skinning does.
+    fn rotations(&self, dq: &[DualQuat]) -> [Vec4; 4] {
+        let q0 = Vec4::from_array(dq[self.joints[0] as usize].real);
+        let mut q = [Vec4::ZERO; 4];
+        for (k, &j) in self.joints[..self.n].iter().enumerate() {
+            let r = Vec4::from_array(dq[j as usize].real);
+            q[k] = if q0.dot(r) < 0.0 { -r } else { r };
+        }
+        q
+    }
+
+    /// `c*`: the least dot product of two of the set's flipped rotations.
+    fn c_min(&self, dq: &[DualQuat]) -> f32 {
+        let q = self.rotations(dq);
+        let mut c_min = 1.0f32;
+        for i in 0..self.n {
+            for j in i + 1..self.n {
+                c_min = c_min.min(q[i].dot(q[j]));
+            }
+        }
+        c_min
+    }
+
+    /// The box of this set's vertices skinned by dual quaternions at the pose `palette` (the
+    /// linear palette) / `dq` (its dual quaternions): see [`SkinBounds::world_box`].
+    fn world_box(&self, palette: &[Mat4], dq: &[DualQuat]) -> (Vec3, Vec3) {
+        let joints = &self.joints[..self.n];
+        let q = self.rotations(dq);
+        let c_min = self.c_min(dq);
+        let centre = (self.bind.min + self.bind.max) * 0.5;
+        let m0 = dq[joints[0] as usize].transform_point3(centre);
+        let u = joints
+            .iter()
+            .map(|&j| dq[j as usize].transform_point3(centre).distance(m0))
+            .fold(0.0f32, f32::max);
+        let rho = self.radius;
+        let grow = |(a, b): (Vec3, Vec3), margin: f32| (a - margin, b + margin);
+        if c_min > 0.0 {
+            let c = c_min.min(1.0);
+            let p = (1.0 - 1.0 / self.n as f32) * 0.5;
+            let l2 = 1.0 - 2.0 * p * (1.0 - c);
+            let s2 = (1.0 - c * c).max(0.0);
+            let margin = rho * 2.0 * p * s2 / l2 + s2.sqrt() * u / l2.sqrt();
+            let mut lo = Vec3::splat(f32::INFINITY);
+            let mut hi = Vec3::splat(f32::NEG_INFINITY);
+            for &j in joints {
+                let (a, b) = self.bind.moved(&palette[j as usize]);
+                lo = lo.min(a);
+                hi = hi.max(b);
+            }
+            grow((lo, hi), margin)
+        } else {
+            let sin_max = q[..self.n]
+                .iter()
+                .map(|r| (1.0 - q[0].dot(*r).powi(2)).max(0.0).sqrt())
+                .fold(0.0f32, f32::max);
+            let margin = (u + 2.0 * sin_max * rho) / self.strongest;
+            grow(self.bind.moved(&palette[joints[0] as usize]), margin)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::mesh::blend::{linear_palette, prepare_blend, skin_linear};
+    use crate::mesh::dualquat::{dualquat_palette, skin_dualquat};
+    use glam::Quat;
+
+    /// A small mesh bound to `rest` (bind-space positions and weights): its joint-space
+    /// vertices, the bounds, and the mesh skinned in every mode at `world`, each checked to lie
+    /// in its box. Returns the boxes.
+    fn check(
+        positions: &[Vec3],
+        weights: &[VertexWeights],
+        rest: &[Mat4],
+        world: &[Mat4],
+    ) -> (SkinBounds, Vec<(Vec3, Vec3)>) {
+        let joint_from_bind: Vec<Mat4> = rest.iter().map(|m| m.inverse()).collect();
+        let vertices: Vec<SkinVertex> = positions
+            .iter()
+            .zip(weights)
+            .map(|(p, w)| SkinVertex {
+                position: joint_from_bind[w.joints[0] as usize]
+                    .transform_point3(*p)
+                    .to_array(),
+                joint: w.joints[0],
+            })
+            .collect();
+        let bounds = SkinBounds::new(&vertices, positions, weights, &joint_from_bind);
+        let blend = prepare_blend(positions, weights).unwrap();
+        let linear = linear_palette(world, &joint_from_bind);
+        let skinned = [
+            vertices
+                .iter()
+                .map(|v| world[v.joint as usize].transform_point3(Vec3::from_array(v.position)))
+                .collect::<Vec<_>>(),
+            skin_linear(&blend, &linear),
+            skin_dualquat(&blend, &dualquat_palette(&linear)),
+        ];
+        let boxes = BlendMode::ALL
+            .iter()
+            .zip(&skinned)
+            .map(|(&mode, points)| {
+                let (lo, hi) = bounds.world_box(mode, world).expect("a box");
+                assert!(lo.is_finite() && hi.is_finite(), "{mode:?}: {lo} {hi}");
+                for p in points {
+                    assert!(
+                        p.cmpge(lo).all() && p.cmple(hi).all(),
+                        "{mode:?}: {p} outside {lo}..{hi}"
+                    );
+                }
+                (lo, hi)
+            })
+            .collect();
+        (bounds, boxes)
+    }
+
+    fn two(a: u32, wa: f32, b: u32, wb: f32) -> VertexWeights {
+        VertexWeights::from_influences(&[(a, wa), (b, wb)]).unwrap()
+    }
+
+    /// A bone along +Y from the origin (joint 0) and one from (0, 1, 0) (joint 1), with a ring
+    /// of vertices around the joint blended between them.
+    fn limb() -> (Vec<Vec3>, Vec<VertexWeights>, Vec<Mat4>) {
+        let rest = vec![Mat4::IDENTITY, Mat4::from_translation(Vec3::Y)];
+        let mut positions = Vec::new();
+        let mut weights = Vec::new();
+        for k in 0..40 {
+            let y = k as f32 / 20.0;
+            for a in 0..12 {
+                let t = a as f32 * std::f32::consts::TAU / 12.0;
+                positions.push(Vec3::new(0.2 * t.cos(), y, 0.2 * t.sin()));
+                let w1 = ((y - 0.7) / 0.6).clamp(0.0, 1.0);
+                weights.push(if w1 <= 0.0 {
+                    VertexWeights::rigid(0)
+                } else if w1 >= 1.0 {
+                    VertexWeights::rigid(1)
+                } else {
+                    two(0, 1.0 - w1, 1, w1)
+                });
+            }
+        }
+        (positions, weights, rest)
+    }
+
+    #[test]
+    fn a_bent_and_a_twisted_limb_stay_inside_in_every_mode() {
+        let (positions, weights, rest) = limb();
+        for angle in [0.0f32, 30.0, 90.0, 135.0, 170.0, 180.0] {
+            let r = angle.to_radians();
+            for turn in [Quat::from_rotation_z(r), Quat::from_rotation_y(r)] {
+                // The bend (about Z) folds the limb; the twist (about the bone, Y) at 180°
+                // takes the two rotations exactly a hemisphere apart: the margin's other case.
+                let world = vec![
+                    Mat4::from_translation(Vec3::new(3.0, 0.5, -2.0)),
+                    Mat4::from_translation(Vec3::new(3.0, 1.5, -2.0)) * Mat4::from_quat(turn),
+                ];
+                check(&positions, &weights, &rest, &world);
+            }
+        }
+    }
+
+    #[test]
+    fn a_joint_without_vertices_a_single_vertex_and_zero_weights_are_bounded() {
+        let rest = vec![
+            Mat4::IDENTITY,
+            Mat4::from_translation(Vec3::X),
+            Mat4::from_translation(Vec3::Y),
+        ];
+        let world = vec![
+            Mat4::from_rotation_x(0.4),
+            Mat4::from_rotation_z(2.0) * Mat4::from_translation(Vec3::X),
+            Mat4::from_translation(Vec3::new(1e3, 0.0, 0.0)), // joint 2: nothing to move
+        ];
+        // Joint 1 moves one vertex; joint 2 is named with a weight of 0 only.
+        let positions = [
+            Vec3::new(0.1, 0.2, 0.3),
+            Vec3::new(1.5, 0.0, 0.0),
+            Vec3::ZERO,
+        ];
+        let weights = [
+            VertexWeights::rigid(0),
+            VertexWeights::rigid(1),
+            VertexWeights {
+                joints: [0, 2, 0, 0],
+                weights: [1.0, 0.0, 0.0, 0.0],
+            },
+        ];
+        let (bounds, boxes) = check(&positions, &weights, &rest, &world);
+        assert_eq!(bounds.joints_with_vertices(), (2, 2), "joint 2 has no box");
+        for (lo, hi) in boxes {
+            // The empty joint's far matrix adds nothing.
+            assert!(hi.x < 10.0, "{lo} {hi}");
+        }
+        // Joint 1's single vertex is a box of no size: alone, it is bounded exactly.
+        let single = world[1].transform_point3(Vec3::new(0.5, 0.0, 0.0));
+        let b = &bounds.rigid[1];
+        assert_eq!(b.min, b.max);
+        let (lo, hi) = b.moved(&world[1]);
+        assert!(lo.abs_diff_eq(single, 1e-6) && hi.abs_diff_eq(single, 1e-6));
+        let joint_from_bind: Vec<Mat4> = rest.iter().map(|m| m.inverse()).collect();
+        let none = SkinBounds::new(&[], &[], &[], &joint_from_bind);
+        assert_eq!(none.world_box(BlendMode::Linear, &world), None);
+        assert_eq!(bounds.world_box(BlendMode::Linear, &world[..2]), None);
+    }
+
+    #[test]
+    fn every_vertex_on_one_point_is_a_point_box_without_nan() {
+        let rest = vec![Mat4::IDENTITY, Mat4::from_translation(Vec3::Y)];
+        let p = Vec3::new(0.0, 1.0, 0.0);
+        let positions = vec![p; 8];
+        let weights = vec![two(0, 0.5, 1, 0.5); 8];
+        let world = vec![
+            Mat4::from_rotation_x(1.0),
+            Mat4::from_rotation_z(-2.5) * Mat4::from_translation(Vec3::Y),
+        ];
+        let (_, boxes) = check(&positions, &weights, &rest, &world);
+        // Rigidly the point stays a point; blended, the box spans the influences' two images
+        // of it (and for dual quaternions a margin around them).
+        let (lo, hi) = boxes[0];
+        assert!((hi - lo).max_element() < 1e-4, "{lo} {hi}");
+    }
+
+    /// Random skeletons of four joints, random poses far from the bind pose, random vertices
+    /// with up to four influences: every mode's skinned vertices inside its box.
+    #[test]
+    fn random_poses_and_weights_stay_inside() {
+        let mut k = 12345u32;
+        let mut next = || {
+            k = k.wrapping_mul(1664525).wrapping_add(1013904223);
+            (k >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let mut fallbacks = 0;
+        for _ in 0..200 {
+            let mut rest = Vec::new();
+            let mut world = Vec::new();
+            for _ in 0..4 {
+                let t = Vec3::new(next(), next(), next()) * 2.0 - 1.0;
+                rest.push(Mat4::from_translation(t));
+                let axis = (Vec3::new(next(), next(), next()) - 0.5).normalize_or(Vec3::X);
+                let q = Quat::from_axis_angle(axis, next() * 6.3);
+                world.push(Mat4::from_rotation_translation(q, t + Vec3::splat(next())));
+            }
+            let mut positions = Vec::new();
+            let mut weights = Vec::new();
+            for _ in 0..50 {
+                positions.push(Vec3::new(next(), next(), next()) * 2.0 - 1.0);
+                let n = 1 + (next() * 4.0) as u32 % 4;
+                let influences: Vec<(u32, f32)> = (0..n).map(|j| (j, 0.05 + next())).collect();
+                weights.push(VertexWeights::from_influences(&influences).unwrap());
+            }
+            let (bounds, _) = check(&positions, &weights, &rest, &world);
+            // Each combination's own box must hold its vertices by itself: the joints' boxes
+            // here are so large that they would hide a margin too small.
+            let joint_from_bind: Vec<Mat4> = rest.iter().map(|m| m.inverse()).collect();
+            let linear = linear_palette(&world, &joint_from_bind);
+            let dq = dualquat_palette(&linear);
+            let blend = prepare_blend(&positions, &weights).unwrap();
+            let skinned = skin_dualquat(&blend, &dq);
+            for (p, w) in skinned.iter().zip(&weights) {
+                let n = w.weights.iter().filter(|&&x| x > 0.0).count();
+                let Some(set) = bounds
+                    .sets
+                    .iter()
+                    .find(|s| s.n == n && s.joints[..n] == w.joints[..n])
+                else {
+                    assert_eq!(n, 1);
+                    continue;
+                };
+                let (lo, hi) = set.world_box(&linear, &dq);
+                let slack = 1e-5 * lo.abs().max(hi.abs()).max_element();
+                assert!(
+                    p.cmpge(lo - slack).all() && p.cmple(hi + slack).all(),
+                    "{p} outside {lo}..{hi} ({set:?})"
+                );
+                fallbacks += usize::from(set.c_min(&dq) <= 0.0);
+            }
+        }
+        // Both cases of the margin are met (wide spreads need the second).
+        assert!(fallbacks > 100, "{fallbacks}");
+    }
 
     #[test]
     fn box_of_a_turned_joint_matches_skinning_every_vertex() {

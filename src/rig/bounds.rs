@@ -1,11 +1,15 @@
-//! Where the figure is: its box at one pose (from support points, without skinning every
-//! vertex), over the whole clip, and the box a camera that follows it frames.
+//! Where the figure is: its box at one pose, over the whole clip, and the box a camera that
+//! follows it frames. Two boxes, neither skinning a vertex: [`Rig::box_at`], the figure's own
+//! box from support points (what the camera frames: the golden pictures are framed by it), and
+//! [`Rig::skinned_box`], a box that provably holds every skinned vertex in the mode drawn (what
+//! culling and `render --stats` use). See [`crate::mesh::bounds`] for why there are two.
 //!
 //! Read next: [`super::bones`], the bones overlay and what is bound to each joint.
 
 use glam::{Mat4, Vec3};
 
 use super::parts::Rig;
+use crate::mesh::blend::BlendMode;
 
 /// The clip's framing: the skinned figure's box over every frame, and the largest box the
 /// figure fills in any one frame (what a camera that follows it frames).
@@ -20,10 +24,25 @@ pub struct ClipBounds {
 }
 
 impl Rig {
-    /// The skinned mesh's box at the pose `palette`, without skinning every vertex; `None` for
-    /// a mesh without vertices.
+    /// The skinned mesh's box at the pose `palette`, without skinning every vertex, as the
+    /// camera frames it: within a few per cent of the rigid mesh's exact box, from inside;
+    /// `None` for a mesh without vertices. For a box that holds every vertex, see
+    /// [`Rig::skinned_box`].
     pub fn box_at(&self, palette: &[Mat4]) -> Option<(Vec3, Vec3)> {
         self.support.world_box(palette)
+    }
+
+    /// A box that holds every vertex of the mesh skinned in `mode` at the pose `palette` (a
+    /// [`Rig::palette_at_time`]), from the palette alone: each joint's bind-time box of the
+    /// vertices it moves, posed by its matrix ([`SkinBounds`](crate::mesh::bounds::SkinBounds)).
+    /// `None` for a mesh without vertices.
+    pub fn skinned_box(&self, palette: &[Mat4], mode: BlendMode) -> Option<(Vec3, Vec3)> {
+        self.skin_bounds.world_box(mode, palette)
+    }
+
+    /// The per-joint boxes [`Rig::skinned_box`] poses.
+    pub fn skin_bounds(&self) -> &crate::mesh::bounds::SkinBounds {
+        &self.skin_bounds
     }
 
     /// The skinned mesh's box at every frame of the clip (the rest pose for a clip without

@@ -16,7 +16,7 @@ use super::parts::Rig;
 use crate::anim::Clip;
 use crate::mesh::bind::{self, Binding, VertexWeights};
 use crate::mesh::blend;
-use crate::mesh::bounds::SupportPoints;
+use crate::mesh::bounds::{SkinBounds, SupportPoints};
 use crate::mesh::{cpu_skin, obj};
 
 /// The character's warnings (as the rig's), its notes (what the file held that vkskin ignores:
@@ -134,6 +134,7 @@ impl Rig {
         let joint_from_bind = blend::joint_from_bind(&rest_world);
         let indices = mesh.triangles.iter().flatten().copied().collect();
         let support = SupportPoints::new(&vertices, skeleton.len());
+        let skin_bounds = SkinBounds::new(&vertices, &mesh.positions, &weights, &joint_from_bind);
         Rig {
             name: name.to_string(),
             clip,
@@ -156,6 +157,7 @@ impl Rig {
             vertices,
             indices,
             support,
+            skin_bounds,
             warnings,
             bind_frame: None,
             bind_reason: "the character's own bind pose".to_string(),

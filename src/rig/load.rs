@@ -20,7 +20,7 @@ use super::parts::Rig;
 use crate::anim::{bvh, BindPose, Clip, PoseAt, Skeleton, UpAxis};
 use crate::mesh::bind::{self, BindSource, Binding, VertexWeights};
 use crate::mesh::blend;
-use crate::mesh::bounds::SupportPoints;
+use crate::mesh::bounds::{SkinBounds, SupportPoints};
 use crate::mesh::{cpu_skin, obj, Mesh};
 
 /// The mesh's height over its skeleton's (rest pose, joints and End Sites, in the mesh's frame)
@@ -204,6 +204,7 @@ impl Rig {
         let joint_from_bind = blend::joint_from_bind(&rest_world);
         let indices = mesh.triangles.iter().flatten().copied().collect();
         let support = SupportPoints::new(&vertices, skeleton.len());
+        let skin_bounds = SkinBounds::new(&vertices, &mesh.positions, &weights, &joint_from_bind);
         Ok(Rig {
             name: name.to_string(),
             clip,
@@ -218,6 +219,7 @@ impl Rig {
             vertices,
             indices,
             support,
+            skin_bounds,
             warnings,
             bind_frame: pose.frame,
             bind_reason: pose.reason,

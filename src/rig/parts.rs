@@ -9,7 +9,7 @@ use glam::Mat4;
 use super::error::RigWarning;
 use crate::anim::{Clip, Skeleton};
 use crate::mesh::bind::{Binding, VertexWeights};
-use crate::mesh::bounds::SupportPoints;
+use crate::mesh::bounds::{SkinBounds, SupportPoints};
 use crate::mesh::{Mesh, SkinVertex};
 
 /// A clip, its mesh bound and prepared, and how the BVH sits in the mesh's frame.
@@ -35,7 +35,10 @@ pub struct Rig {
     pub(super) joint_from_bind: Vec<Mat4>,
     pub(super) vertices: Vec<SkinVertex>,
     pub(super) indices: Vec<u32>,
+    /// The camera's framing box ([`Rig::box_at`]).
     pub(super) support: SupportPoints,
+    /// Per joint, the boxes that hold the skinned mesh ([`Rig::skinned_box`]).
+    pub(super) skin_bounds: SkinBounds,
     pub(super) warnings: Vec<RigWarning>,
     /// What a character file held that vkskin ignores (textures, materials, MakeHuman's
     /// helper geometry hidden), one line each; `render -v` prints them.
