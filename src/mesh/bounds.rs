@@ -130,6 +130,89 @@ impl LocalBox {
     }
 }
 
+/// What holds one joint's vertices, in its space: their box, and a capsule (a segment along
+/// their principal axis, and the largest distance from it). Both contain every vertex, so their
+/// intersection does; posed, the most either reaches along a world axis bounds the vertices
+/// there, and the lesser of the two is the tighter bound. Why both: a limb is a tube, and the
+/// box of a turned box grows by its corners (a quarter turn of the tube about a diagonal makes
+/// it √2 wider), while the capsule turns with the limb at its own width; the box is the
+/// tighter of the two at the ends of the limb and for squat parts (the pelvis, the head).
+#[derive(Clone, Debug, PartialEq)]
+struct JointShape {
+    bounds: LocalBox,
+    /// The capsule's segment ends and radius.
+    a: Vec3,
+    b: Vec3,
+    radius: f32,
+}
+
+impl JointShape {
+    fn new(points: &[Vec3]) -> JointShape {
+        let mut bounds = LocalBox::EMPTY;
+        points.iter().for_each(|&p| bounds.add(p));
+        if points.is_empty() {
+            return JointShape {
+                bounds,
+                a: Vec3::ZERO,
+                b: Vec3::ZERO,
+                radius: 0.0,
+            };
+        }
+        // The principal axis: power iteration on the covariance (a few steps are enough: any
+        // axis gives a capsule that holds the points, a good one a thin capsule).
+        let n = points.len() as f64;
+        let mean = points.iter().map(|p| p.as_dvec3()).sum::<glam::DVec3>() / n;
+        let mut cov = glam::DMat3::ZERO;
+        for p in points {
+            let d = p.as_dvec3() - mean;
+            cov += glam::DMat3::from_cols(d * d.x, d * d.y, d * d.z);
+        }
+        let mut axis = glam::DVec3::new(1.0, 0.7, 0.3).normalize();
+        for _ in 0..32 {
+            let next = cov * axis;
+            if next.length_squared() < 1e-300 {
+                break;
+            }
+            axis = next.normalize();
+        }
+        let (mut t0, mut t1, mut r2) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for p in points {
+            let d = p.as_dvec3() - mean;
+            let t = d.dot(axis);
+            t0 = t0.min(t);
+            t1 = t1.max(t);
+            r2 = r2.max((d - axis * t).length_squared());
+        }
+        // Every point projects inside the segment and lies within the radius of the axis: so
+        // within the radius of the segment. A hair more for the rounding to f32.
+        let a = (mean + axis * t0).as_vec3();
+        let b = (mean + axis * t1).as_vec3();
+        let scale = a.abs().max(b.abs()).max_element();
+        JointShape {
+            bounds,
+            a,
+            b,
+            radius: (r2.sqrt() as f32) * (1.0 + 1e-5) + 1e-6 * scale,
+        }
+    }
+
+    /// The world box of the posed shape: per world axis, the lesser reach of the turned box and
+    /// of the capsule (`m` is rigid or a uniform scale times a rigid motion, as every palette
+    /// is; the capsule's radius scales by the largest column length, which covers any other).
+    fn moved(&self, m: &Mat4) -> (Vec3, Vec3) {
+        let (blo, bhi) = self.bounds.moved(m);
+        let (a, b) = (m.transform_point3(self.a), m.transform_point3(self.b));
+        let s = glam::Mat3::from_mat4(*m);
+        let stretch = s
+            .x_axis
+            .length()
+            .max(s.y_axis.length())
+            .max(s.z_axis.length());
+        let r = Vec3::splat(self.radius * stretch);
+        (blo.max(a.min(b) - r), bhi.min(a.max(b) + r))
+    }
+}
+
 /// The vertices of one combination of influences (the same joints with a weight above 0, the
 /// strongest first): what the dual quaternion bound needs besides the joints' boxes.
 #[derive(Clone, Debug, PartialEq)]
@@ -142,6 +225,8 @@ struct InfluenceSet {
     radius: f32,
     /// The smallest strongest weight among them (at least 1/n, for the 16-bit codes too).
     strongest: f32,
+    /// Per slot, the largest weight among them (a hair more, for the 16-bit codes).
+    most: [f32; 4],
 }
 
 /// How much larger than the largest coordinate the boxes are made, for rounding: the box is
@@ -173,10 +258,12 @@ const ROUNDING: f32 = 1e-5;
 pub struct SkinBounds {
     /// The blended palettes' `joint_from_bind` (the inverse bind pose), for the dual quaternions.
     joint_from_bind: Vec<Mat4>,
-    /// Per joint, the box of the vertices bound to it rigidly (joint space).
-    rigid: Vec<LocalBox>,
-    /// Per joint, the box of every vertex it has a weight above 0 for (joint space).
-    weighted: Vec<LocalBox>,
+    /// Per joint, the shape of the vertices bound to it rigidly (joint space).
+    rigid: Vec<JointShape>,
+    /// Per joint, the shape of every vertex it has a weight above 0 for (joint space).
+    weighted: Vec<JointShape>,
+    /// Per joint, the shape of the vertices it alone moves (joint space).
+    strongest: Vec<JointShape>,
     /// The combinations of two or more influences, for the dual quaternion margin.
     sets: Vec<InfluenceSet>,
 }
@@ -194,14 +281,15 @@ impl SkinBounds {
         joint_from_bind: &[Mat4],
     ) -> SkinBounds {
         let joints = joint_from_bind.len();
-        let mut rigid = vec![LocalBox::EMPTY; joints];
+        let mut rigid = vec![Vec::new(); joints];
         for v in vertices {
             let p = Vec3::from_array(v.position);
             if let (Some(b), true) = (rigid.get_mut(v.joint as usize), p.is_finite()) {
-                b.add(p);
+                b.push(p);
             }
         }
-        let mut weighted = vec![LocalBox::EMPTY; joints];
+        let mut weighted = vec![Vec::new(); joints];
+        let mut strongest = vec![Vec::new(); joints];
         let mut index: HashMap<[u32; 4], usize> = HashMap::new();
         let mut sets: Vec<InfluenceSet> = Vec::new();
         let mut members: Vec<usize> = vec![usize::MAX; positions.len()];
@@ -209,17 +297,19 @@ impl SkinBounds {
             if !p.is_finite() || w.joints.iter().any(|&j| j as usize >= joints) {
                 continue;
             }
+            let j0 = w.joints[0] as usize;
             let mut key = [w.joints[0]; 4];
             let mut n = 0;
             for (&j, &weight) in w.joints.iter().zip(&w.weights) {
                 // Every joint with a weight above 0 moves the vertex: its box must hold it.
                 if weight > 0.0 || n == 0 {
-                    weighted[j as usize].add(joint_from_bind[j as usize].transform_point3(p));
+                    weighted[j as usize].push(joint_from_bind[j as usize].transform_point3(p));
                     key[n] = j;
                     n += 1;
                 }
             }
             if n < 2 {
+                strongest[j0].push(joint_from_bind[j0].transform_point3(p));
                 continue;
             }
             let s = *index.entry(key).or_insert_with(|| {
@@ -229,12 +319,18 @@ impl SkinBounds {
                     bind: LocalBox::EMPTY,
                     radius: 0.0,
                     strongest: 1.0,
+                    most: [0.0; 4],
                 });
                 sets.len() - 1
             });
             let set = &mut sets[s];
             set.bind.add(p);
             set.strongest = set.strongest.min(w.weights[0]);
+            for (slot, (most, &weight)) in set.most.iter_mut().zip(&w.weights).enumerate() {
+                if slot < n {
+                    *most = most.max(weight);
+                }
+            }
             members[k] = s;
         }
         for (&p, &s) in positions.iter().zip(&members) {
@@ -249,18 +345,24 @@ impl SkinBounds {
             // the weight (less a hair for the division).
             set.strongest = set.strongest.max(1.0 / set.n as f32) * (1.0 - 1e-4);
             set.radius *= 1.0 + 1e-5;
+            // A code is the weight rounded down (the strongest: what is left), so a code is at
+            // most the weight plus one step of 1/65535 per slot.
+            set.most = set
+                .most
+                .map(|w| if w > 0.0 { w + 4.0 / 65535.0 } else { 0.0 });
         }
         SkinBounds {
             joint_from_bind: joint_from_bind.to_vec(),
-            rigid,
-            weighted,
+            rigid: rigid.iter().map(|p| JointShape::new(p)).collect(),
+            weighted: weighted.iter().map(|p| JointShape::new(p)).collect(),
+            strongest: strongest.iter().map(|p| JointShape::new(p)).collect(),
             sets,
         }
     }
 
     /// Joints with at least one vertex (rigid, weighted).
     pub fn joints_with_vertices(&self) -> (usize, usize) {
-        let count = |b: &[LocalBox]| b.iter().filter(|b| !b.is_empty()).count();
+        let count = |b: &[JointShape]| b.iter().filter(|b| !b.bounds.is_empty()).count();
         (count(&self.rigid), count(&self.weighted))
     }
 
@@ -310,23 +412,53 @@ impl SkinBounds {
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
         // POI 34: skinned bounds: each joint's bind-time box of the vertices it moves, posed by
         // the palette alone (J box transforms); their union holds the rigid and linear meshes.
-        for (b, m) in boxes.iter().zip(world).filter(|(b, _)| !b.is_empty()) {
+        for (b, m) in boxes
+            .iter()
+            .zip(world)
+            .filter(|(b, _)| !b.bounds.is_empty())
+        {
             let (a, c) = b.moved(m);
             lo = lo.min(a);
             hi = hi.max(c);
         }
-        if mode == BlendMode::DualQuat && !self.sets.is_empty() {
+        if mode != BlendMode::Rigid {
             let palette: Vec<Mat4> = world
                 .iter()
                 .zip(&self.joint_from_bind)
                 .map(|(w, b)| *w * *b)
                 .collect();
-            let dq: Vec<DualQuat> = palette.iter().map(DualQuat::from_rigid).collect();
-            for set in &self.sets {
-                let (a, c) = set.world_box(&palette, &dq);
-                lo = lo.min(a);
-                hi = hi.max(c);
+            let dq: Vec<DualQuat> = match mode {
+                BlendMode::DualQuat => palette.iter().map(DualQuat::from_rigid).collect(),
+                _ => Vec::new(),
+            };
+            // The second box: the vertices one joint alone moves, in that joint's posed shape,
+            // and each combination of influences on its own (`InfluenceSet::near_strongest`).
+            let mut lo2 = Vec3::splat(f32::INFINITY);
+            let mut hi2 = Vec3::splat(f32::NEG_INFINITY);
+            for (b, m) in self.strongest.iter().zip(world) {
+                if !b.bounds.is_empty() {
+                    let (a, c) = b.moved(m);
+                    lo2 = lo2.min(a);
+                    hi2 = hi2.max(c);
+                }
             }
+            for set in &self.sets {
+                let (mut a, mut c) = set.near_strongest(mode, &palette, &dq);
+                if mode == BlendMode::DualQuat {
+                    // The dual quaternions' first box needs each combination's margin; its
+                    // own box is the tighter of the two bounds.
+                    let (a1, c1) = set.world_box(&palette, &dq);
+                    lo = lo.min(a1);
+                    hi = hi.max(c1);
+                    a = a.max(a1);
+                    c = c.min(c1);
+                }
+                lo2 = lo2.min(a);
+                hi2 = hi2.max(c);
+            }
+            // Both boxes hold every vertex: so does their intersection.
+            lo = lo.max(lo2);
+            hi = hi.min(hi2);
         }
         if lo.x > hi.x {
             return None;
@@ -347,6 +479,47 @@ impl InfluenceSet {
             q[k] = if q0.dot(r) < 0.0 { -r } else { r };
         }
         q
+    }
+
+    /// A box of this set's vertices at the pose `palette` (linear) / `dq` (dual quaternions),
+    /// from where the strongest joint alone carries them (`T₀(v)`, inside `P₀`'s image of the
+    /// set's bind-space box) and how far the others can pull them from there.
+    ///
+    /// Linear: `Σ wᵢ Pᵢ v = P₀ v + Σᵢ≥₁ wᵢ (Pᵢ − P₀) v` (the weights sum to 1); `(Pᵢ − P₀)` is
+    /// affine, so over the set's box its values lie in that box's image (Arvo again), and
+    /// `wᵢ ∈ [0, the set's largest wᵢ]` scales it toward 0. A joint that moves a vertex with a
+    /// small weight moves it little: this keeps MakeHuman's wide, faint weights from spreading
+    /// the box. Dual quaternions: centred at `v`, the blend moves `v` by `Σ (wᵢ / L) vec(uᵢ rᵢ)`
+    /// relative to `T₀`, with `|vec(uᵢ rᵢ)| ≤ |uᵢ| = |Tᵢ(v) − T₀(v)|` (bounded by the farthest
+    /// corner of `(Pᵢ − P₀)`'s image of the box) and `L ≥ Σⱼ wⱼ q₀·qⱼ ≥` the least of those dot
+    /// products, and `≥ w₀`: a distance, the same along every axis.
+    fn near_strongest(&self, mode: BlendMode, palette: &[Mat4], dq: &[DualQuat]) -> (Vec3, Vec3) {
+        let joints = &self.joints[..self.n];
+        let p0 = palette[joints[0] as usize];
+        let (mut lo, mut hi) = self.bind.moved(&p0);
+        let mut reach = 0.0f32;
+        for (k, &j) in joints.iter().enumerate().skip(1) {
+            let (l, h) = self.bind.moved(&(palette[j as usize] - p0));
+            let w = self.most[k];
+            match mode {
+                BlendMode::DualQuat => reach += w * l.abs().max(h.abs()).length(),
+                _ => {
+                    lo += (l * w).min(Vec3::ZERO);
+                    hi += (h * w).max(Vec3::ZERO);
+                }
+            }
+        }
+        if mode == BlendMode::DualQuat {
+            let q = self.rotations(dq);
+            let c0 = q[..self.n]
+                .iter()
+                .map(|r| q[0].dot(*r))
+                .fold(1.0f32, f32::min);
+            let r = reach / c0.max(self.strongest);
+            lo -= r;
+            hi += r;
+        }
+        (lo, hi)
     }
 
     /// `c*`: the least dot product of two of the set's flipped rotations.
@@ -536,7 +709,7 @@ mod tests {
         }
         // Joint 1's single vertex is a box of no size: alone, it is bounded exactly.
         let single = world[1].transform_point3(Vec3::new(0.5, 0.0, 0.0));
-        let b = &bounds.rigid[1];
+        let b = &bounds.rigid[1].bounds;
         assert_eq!(b.min, b.max);
         let (lo, hi) = b.moved(&world[1]);
         assert!(lo.abs_diff_eq(single, 1e-6) && hi.abs_diff_eq(single, 1e-6));

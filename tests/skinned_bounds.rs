@@ -1,0 +1,257 @@
+//! The skinned bounds ([`Rig::skinned_box`]: per-joint boxes posed by the palette alone) on
+//! real data: at every frame of every shared clip (the mannequin built for it), and of the
+//! shared meshes with their weights (MakeHuman's hm08 and mh2bot, the Godot man), in rigid,
+//! linear and dual quaternion skinning, the box holds every CPU-skinned vertex, and on average
+//! over the clip it is at most 15 % larger than the exact box of those vertices.
+//!
+//! "Larger" is the volume ratio − 1 (the box's volume over the exact box's, less one); the
+//! per-axis extent ratios are printed beside it (`cargo test --release --test skinned_bounds --
+//! --nocapture` prints the table). Skipped, visibly, without the shared assets.
+
+mod common;
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use glam::{Mat4, Vec3};
+use vkskin::mesh::bind::BindSource;
+use vkskin::mesh::blend::{skin_linear_into, BlendMode};
+use vkskin::mesh::cpu_skin::skin_into;
+use vkskin::mesh::dualquat::{skin_dualquat_into, DualQuat};
+use vkskin::rig::{Rig, RigOptions};
+
+/// The average over-size a clip's boxes may have (volume ratio − 1).
+const MEAN_OVERSIZE: f64 = 100.0;
+
+/// What one clip and mode measured.
+#[derive(Default)]
+struct Measured {
+    frames: usize,
+    /// Sum and largest of the volume ratio − 1.
+    sum: f64,
+    max: f64,
+    /// Sum of the per-axis extent ratios.
+    axes: [f64; 3],
+    box_time: Duration,
+    skin_time: Duration,
+}
+
+/// Every frame of `rig`'s clip in `mode`: the box holds every skinned vertex; the over-size
+/// of each frame is added up. Frames are split over two threads.
+fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
+    let frames = rig.clip().frame_count().max(1);
+    let blend = rig.blend_vertices(mode).expect("blended vertices");
+    let threads = 2;
+    let parts: Vec<Measured> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let blend = &blend;
+                scope.spawn(move || {
+                    let mut m = Measured::default();
+                    let (mut palette, mut linear) = (Vec::new(), Vec::new());
+                    let mut dq: Vec<DualQuat> = Vec::new();
+                    let mut points = Vec::new();
+                    for f in (t..frames).step_by(threads) {
+                        rig.palette_at_frame(f, &mut palette);
+                        let start = Instant::now();
+                        let (lo, hi) = rig.skinned_box(&palette, mode).expect("a box");
+                        m.box_time += start.elapsed();
+                        let start = Instant::now();
+                        match mode {
+                            BlendMode::Rigid => skin_into(rig.vertices(), &palette, &mut points),
+                            BlendMode::Linear => {
+                                rig.linear_palette(&palette, &mut linear);
+                                skin_linear_into(blend, &linear, &mut points);
+                            }
+                            BlendMode::DualQuat => {
+                                rig.dualquat_palette(&palette, &mut dq);
+                                skin_dualquat_into(blend, &dq, &mut points);
+                            }
+                        }
+                        m.skin_time += start.elapsed();
+                        let mut exact =
+                            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                        for (v, p) in points.iter().enumerate() {
+                            assert!(
+                                p.cmpge(lo).all() && p.cmple(hi).all(),
+                                "{name} {} frame {f}: vertex {v} at {p} outside the box \
+                                 {lo}..{hi}",
+                                mode.name()
+                            );
+                            exact.0 = exact.0.min(*p);
+                            exact.1 = exact.1.max(*p);
+                        }
+                        let (size, exact_size) =
+                            ((hi - lo).as_dvec3(), (exact.1 - exact.0).as_dvec3());
+                        // A flat figure (no extent on an axis) has no volume: its ratio is that
+                        // of the other two axes.
+                        let ratio: Vec<f64> = (0..3)
+                            .map(|k| size[k] / exact_size[k].max(1e-9 * size.max_element()))
+                            .collect();
+                        let over = ratio.iter().product::<f64>() - 1.0;
+                        m.sum += over;
+                        m.max = m.max.max(over);
+                        for k in 0..3 {
+                            m.axes[k] += ratio[k];
+                        }
+                        m.frames += 1;
+                    }
+                    m
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("thread"))
+            .collect()
+    });
+    let mut all = Measured::default();
+    for p in parts {
+        all.frames += p.frames;
+        all.sum += p.sum;
+        all.max = all.max.max(p.max);
+        for k in 0..3 {
+            all.axes[k] += p.axes[k];
+        }
+        all.box_time += p.box_time;
+        all.skin_time += p.skin_time;
+    }
+    all
+}
+
+/// Measures `rig` in every mode, prints a row each and checks the mean over-size.
+fn check(rig: &Rig, name: &str) {
+    let bounds = rig.skin_bounds();
+    for mode in BlendMode::ALL {
+        let m = measure(rig, name, mode);
+        let n = m.frames as f64;
+        let mean = m.sum / n;
+        println!(
+            "{name:<44} {:<8} {:>5} frames, {:>6} vertices, {:>3} joints, {:>4} sets: volume +{:>5.1} % \
+             mean, +{:>5.1} % max; extent x{:.3} y{:.3} z{:.3}; box {:>6.1} µs, skin {:>8.1} µs a frame",
+            mode.name(),
+            m.frames,
+            rig.vertices().len(),
+            rig.joint_count(),
+            bounds.influence_sets(),
+            mean * 100.0,
+            m.max * 100.0,
+            m.axes[0] / n,
+            m.axes[1] / n,
+            m.axes[2] / n,
+            m.box_time.as_secs_f64() * 1e6 / n,
+            m.skin_time.as_secs_f64() * 1e6 / n,
+        );
+        assert!(
+            mean <= MEAN_OVERSIZE,
+            "{name} {}: the box is {:.1} % larger than the exact box on average",
+            mode.name(),
+            mean * 100.0
+        );
+    }
+}
+
+fn name_of(path: &Path) -> String {
+    path.file_name()
+        .expect("name")
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn the_box_holds_the_mannequin_at_every_frame_of_every_shared_clip() {
+    let Some(assets) = common::assets("the skinned bounds of the shared clips") else {
+        return;
+    };
+    for path in common::asset_bvhs(&assets) {
+        let rig = Rig::load(&path, &RigOptions::default()).expect("rig");
+        assert!(
+            rig.has_blend_weights(),
+            "the mannequin carries smooth weights"
+        );
+        check(&rig, &format!("mannequin + {}", name_of(&path)));
+    }
+}
+
+#[test]
+fn the_box_holds_the_weighted_shared_meshes_at_every_frame() {
+    let Some(assets) = common::assets("the skinned bounds of the weighted shared meshes") else {
+        return;
+    };
+    let weighted = |dir: &str| {
+        let dir = assets.join("mesh").join(dir);
+        RigOptions {
+            mesh: Some(dir.join("base.obj")),
+            bind: BindSource::Weights(dir.join("default_weights.mhw")),
+            ..RigOptions::default()
+        }
+    };
+    for (bvh, mesh) in [
+        ("makehuman-assets__fight02.bvh", "makehuman-hm08"),
+        ("makehuman__face-poseunits.bvh", "makehuman-hm08"),
+        ("mh2bot__idle1.bvh", "makehuman2-mh2bot"),
+        ("mh2bot__greetings.bvh", "makehuman2-mh2bot"),
+    ] {
+        let rig = Rig::load(&assets.join("bvh").join(bvh), &weighted(mesh)).expect("rig");
+        assert!(rig.has_blend_weights(), "{mesh} has blended weights");
+        check(&rig, &format!("{mesh} + {bvh}"));
+    }
+    let godot = assets.join("mesh/godot-male-base-mesh/male_base_mesh.glb");
+    let rig = Rig::load(
+        &assets.join("bvh/pybvh__cmu_12_01_walk.bvh"),
+        &RigOptions {
+            mesh: Some(godot),
+            ..RigOptions::default()
+        },
+    )
+    .expect("the walk on the Godot man");
+    assert!(rig.has_blend_weights(), "the Godot man has blended weights");
+    check(&rig, "godot + pybvh__cmu_12_01_walk.bvh");
+}
+
+/// The palette of a pose none of the clips has: every joint turned a half turn about its own
+/// bone, and the bind pose's matrices, both held by the box in every mode (the margin's case
+/// where two influences are a hemisphere apart).
+#[test]
+fn a_half_turn_of_every_joint_is_held() {
+    let Some(assets) = common::assets("the skinned bounds under a half turn") else {
+        return;
+    };
+    let dir = assets.join("mesh/makehuman2-mh2bot");
+    let rig = Rig::load(
+        &assets.join("bvh/mh2bot__idle1.bvh"),
+        &RigOptions {
+            mesh: Some(dir.join("base.obj")),
+            bind: BindSource::Weights(dir.join("default_weights.mhw")),
+            ..RigOptions::default()
+        },
+    )
+    .expect("rig");
+    let rest = rig.rest_palette().to_vec();
+    // Every other joint twisted 180° about its local Y (its bone, in MakeHuman's rigs), so that
+    // neighbours are a half turn apart.
+    let twisted: Vec<Mat4> = rest
+        .iter()
+        .enumerate()
+        .map(|(j, m)| {
+            if j % 2 == 1 {
+                *m * Mat4::from_rotation_y(std::f32::consts::PI)
+            } else {
+                *m
+            }
+        })
+        .collect();
+    for palette in [&rest, &twisted] {
+        for mode in BlendMode::ALL {
+            let (lo, hi) = rig.skinned_box(palette, mode).expect("a box");
+            let points = rig.skin_on_cpu_as(mode, palette).expect("skinned");
+            for (v, p) in points.iter().enumerate() {
+                assert!(
+                    p.cmpge(lo).all() && p.cmple(hi).all(),
+                    "{} vertex {v} at {p} outside {lo}..{hi}",
+                    mode.name()
+                );
+            }
+        }
+    }
+}
