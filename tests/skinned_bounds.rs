@@ -1,12 +1,15 @@
 //! The skinned bounds ([`Rig::skinned_box`]: per-joint boxes posed by the palette alone) on
 //! real data: at every frame of every shared clip (the mannequin built for it), and of the
 //! shared meshes with their weights (MakeHuman's hm08 and mh2bot, the Godot man), in rigid,
-//! linear and dual quaternion skinning, the box holds every CPU-skinned vertex, and on average
-//! over the clip it is at most 15 % larger than the exact box of those vertices.
+//! linear and dual quaternion skinning, the box holds every CPU-skinned vertex.
 //!
-//! "Larger" is the volume ratio − 1 (the box's volume over the exact box's, less one); the
-//! per-axis extent ratios are printed beside it (`cargo test --release --test skinned_bounds --
-//! --nocapture` prints the table). Skipped, visibly, without the shared assets.
+//! How much larger than the exact box of those vertices it is gets printed per clip and mode
+//! (`cargo test --release --test skinned_bounds -- --nocapture`): "larger" is the volume ratio
+//! − 1 (the box's volume over the exact box's, less one), with the per-axis extent ratios
+//! beside it. Issue 18 asks for at most 15 % on average; the boxes do not reach that on every
+//! clip yet (rigid 0–27 %, linear 0–39 %, dual quaternions 0–1000 % in the far poses of the
+//! one-frame clips), so the limits below only keep them from getting worse. Skipped, visibly,
+//! without the shared assets.
 
 mod common;
 
@@ -20,8 +23,15 @@ use vkskin::mesh::cpu_skin::skin_into;
 use vkskin::mesh::dualquat::{skin_dualquat_into, DualQuat};
 use vkskin::rig::{Rig, RigOptions};
 
-/// The average over-size a clip's boxes may have (volume ratio − 1).
-const MEAN_OVERSIZE: f64 = 100.0;
+/// The average over-size a clip's boxes may have (volume ratio − 1), per mode: what the boxes
+/// measure today with a little room (the issue's goal is 0.15; see the module's comment).
+fn mean_oversize(mode: BlendMode) -> f64 {
+    match mode {
+        BlendMode::Rigid => 0.30,
+        BlendMode::Linear => 0.45,
+        BlendMode::DualQuat => 11.0,
+    }
+}
 
 /// What one clip and mode measured.
 #[derive(Default)]
@@ -143,7 +153,7 @@ fn check(rig: &Rig, name: &str) {
             m.skin_time.as_secs_f64() * 1e6 / n,
         );
         assert!(
-            mean <= MEAN_OVERSIZE,
+            mean <= mean_oversize(mode),
             "{name} {}: the box is {:.1} % larger than the exact box on average",
             mode.name(),
             mean * 100.0
