@@ -565,6 +565,7 @@ fn draw(
         let image = renderer.render_frame(&joints, &cameras[0])?;
         if job.stats {
             print_stats(renderer)?;
+            print_skinned_box(rig, &joints, super::blend_mode(job.blend, rig))?;
         }
         output::save_png(path, &image)?;
         return Ok(1);
@@ -668,6 +669,36 @@ fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
             s.draw_calls,
             s.gpu_ms
                 .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
+        )?;
+    }
+    Ok(())
+}
+
+/// `render --stats`'s box line: the posed figure's box in the mode drawn, from the palette
+/// alone (per-joint boxes, no vertex skinned: [`Rig::skinned_box`]), after the GPU line.
+fn print_skinned_box(
+    rig: &Rig,
+    palette: &[glam::Mat4],
+    mode: BlendMode,
+) -> Result<(), super::Error> {
+    if let Some((lo, hi)) = rig.skinned_box(palette, mode) {
+        let (rigid, weighted) = rig.skin_bounds().joints_with_vertices();
+        let boxes = if mode == BlendMode::Rigid {
+            rigid
+        } else {
+            weighted
+        };
+        outln!(
+            "skinned box ({:.3}, {:.3}, {:.3}) to ({:.3}, {:.3}, {:.3}) ({} skinning: {boxes} joint \
+             boxes, {} influence sets, no vertex skinned)",
+            lo.x,
+            lo.y,
+            lo.z,
+            hi.x,
+            hi.y,
+            hi.z,
+            mode.name(),
+            if mode == BlendMode::Rigid { 0 } else { rig.skin_bounds().influence_sets() }
         )?;
     }
     Ok(())
