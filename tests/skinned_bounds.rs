@@ -101,8 +101,8 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
                         let over = ratio.iter().product::<f64>() - 1.0;
                         m.sum += over;
                         m.max = m.max.max(over);
-                        for k in 0..3 {
-                            m.axes[k] += ratio[k];
+                        for (axis, r) in m.axes.iter_mut().zip(&ratio) {
+                            *axis += r;
                         }
                         m.frames += 1;
                     }
@@ -120,8 +120,8 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
         all.frames += p.frames;
         all.sum += p.sum;
         all.max = all.max.max(p.max);
-        for k in 0..3 {
-            all.axes[k] += p.axes[k];
+        for (axis, r) in all.axes.iter_mut().zip(&p.axes) {
+            *axis += r;
         }
         all.box_time += p.box_time;
         all.skin_time += p.skin_time;
