@@ -6,10 +6,12 @@
 //! How much larger than the exact box of those vertices it is gets printed per clip and mode
 //! (`cargo test --release --test skinned_bounds -- --nocapture`): "larger" is the volume ratio
 //! − 1 (the box's volume over the exact box's, less one), with the per-axis extent ratios
-//! beside it. Issue 18 asks for at most 15 % on average; the boxes do not reach that on every
-//! clip yet (rigid 0–27 %, linear 0–39 %, dual quaternions 0–1000 % in the far poses of the
-//! one-frame clips), so the limits below only keep them from getting worse. Skipped, visibly,
-//! without the shared assets.
+//! beside it. Issue 18 asks for at most 15 % on average. With the joints' 26-direction polytopes
+//! the rigid boxes reach it on every clip (0–14 % per clip), the linear ones on all but one
+//! (0–16 %, and 22 % on cmu_03_03_daz); dual quaternions do not (0–47 % on the clips, up to
+//! 1000 % in the far poses of the one-frame clips, where the margin for influences turned
+//! apart by more than a quarter turn is wide). The limits below hold what is measured. Skipped,
+//! visibly, without the shared assets.
 
 mod common;
 
@@ -27,8 +29,8 @@ use vkskin::rig::{Rig, RigOptions};
 /// measure today with a little room (the issue's goal is 0.15; see the module's comment).
 fn mean_oversize(mode: BlendMode) -> f64 {
     match mode {
-        BlendMode::Rigid => 0.30,
-        BlendMode::Linear => 0.45,
+        BlendMode::Rigid => 0.15,
+        BlendMode::Linear => 0.25,
         BlendMode::DualQuat => 11.0,
     }
 }

@@ -140,6 +140,9 @@ impl LocalBox {
 #[derive(Clone, Debug, PartialEq)]
 struct JointShape {
     bounds: LocalBox,
+    /// The points' support along the 26 directions of a 3×3×3 grid (`Dop::new`): a box with
+    /// its edges and corners cut off, which turns far better than the box.
+    dop: Dop,
     /// The capsule's segment ends and radius.
     a: Vec3,
     b: Vec3,
@@ -150,9 +153,11 @@ impl JointShape {
     fn new(points: &[Vec3]) -> JointShape {
         let mut bounds = LocalBox::EMPTY;
         points.iter().for_each(|&p| bounds.add(p));
+        let dop = Dop::new(points);
         if points.is_empty() {
             return JointShape {
                 bounds,
+                dop,
                 a: Vec3::ZERO,
                 b: Vec3::ZERO,
                 radius: 0.0,
@@ -190,6 +195,7 @@ impl JointShape {
         let scale = a.abs().max(b.abs()).max_element();
         JointShape {
             bounds,
+            dop,
             a,
             b,
             radius: (r2.sqrt() as f32) * (1.0 + 1e-5) + 1e-6 * scale,
@@ -209,7 +215,98 @@ impl JointShape {
             .max(s.y_axis.length())
             .max(s.z_axis.length());
         let r = Vec3::splat(self.radius * stretch);
-        (blo.max(a.min(b) - r), bhi.min(a.max(b) + r))
+        let (dlo, dhi) = self.dop.moved(m);
+        (
+            blo.max(a.min(b) - r).max(dlo),
+            bhi.min(a.max(b) + r).min(dhi),
+        )
+    }
+}
+
+/// A 26-sided "discrete oriented polytope" in a joint's space: for each direction `d` of the
+/// 3×3×3 grid but its centre (the box's 6 faces, 12 edges and 8 corners, *not* normalised), the
+/// support `h(d) = max over the points of d · p`. It is a box with its edges and corners
+/// bevelled, and it is what makes a turned joint's box tight.
+///
+/// **Why it bounds a turned joint.** Posed by an affine `m = (M, t)`, a point's world coordinate
+/// along axis `e` is `e · (M p + t) = (Mᵀ e) · p + e · t`, so the most any point reaches along
+/// `e` is `h(u) + e · t` with `u = Mᵀ e`: the support at a direction that is generally not on
+/// the grid. A support function is *sublinear* (`h(a + b) ≤ h(a) + h(b)`, `h(λa) = λ h(a)` for
+/// `λ ≥ 0`), so any way of writing `u` as a non-negative sum of grid directions bounds `h(u)`
+/// from above. With `|u|` sorted `a ≥ b ≥ c` along axes `i, j, k` (signs `s`):
+/// `u = (a − b)·sᵢeᵢ + (b − c)·(sᵢeᵢ + sⱼeⱼ) + c·(sᵢeᵢ + sⱼeⱼ + sₖeₖ)`: a face, an edge and a
+/// corner direction. Arvo's box rule is the same sum over faces alone, `a·h(sᵢeᵢ) + …`, and
+/// sublinearity makes this one never larger; where a joint turned by 45° brings an edge
+/// direction onto a world axis, it is exact where the box is √2 too wide.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Dop {
+    /// `h(d)` at index `(dx + 1)·9 + (dy + 1)·3 + (dz + 1)`; the centre (13, d = 0) is never
+    /// read. −∞ for a joint without points.
+    support: [f32; 27],
+}
+
+impl Dop {
+    const EMPTY: Dop = Dop {
+        support: [f32::NEG_INFINITY; 27],
+    };
+
+    fn new(points: &[Vec3]) -> Dop {
+        let mut dop = Dop::EMPTY;
+        points.iter().for_each(|&p| dop.add(p));
+        dop
+    }
+
+    fn add(&mut self, p: Vec3) {
+        for (i, h) in self.support.iter_mut().enumerate() {
+            *h = h.max(Self::direction(i).dot(p));
+        }
+    }
+
+    /// The grid direction at index `i` (0..27).
+    fn direction(i: usize) -> Vec3 {
+        let c = |k: usize| (k % 3) as f32 - 1.0;
+        Vec3::new(c(i / 9), c(i / 3), c(i))
+    }
+
+    fn h(&self, d: [i32; 3]) -> f32 {
+        self.support[((d[0] + 1) * 9 + (d[1] + 1) * 3 + (d[2] + 1)) as usize]
+    }
+
+    /// An upper bound of the points' support at any direction `u` (see the type's docs).
+    fn reach(&self, u: Vec3) -> f32 {
+        let a = u.abs().to_array();
+        let sign = |x: f32| if x < 0.0 { -1 } else { 1 };
+        let s = [sign(u.x), sign(u.y), sign(u.z)];
+        // The axes by |u|, largest first.
+        let mut order = [0usize, 1, 2];
+        order.sort_by(|&p, &q| a[q].total_cmp(&a[p]));
+        let [i, j, k] = order;
+        let mut face = [0i32; 3];
+        face[i] = s[i];
+        let mut edge = face;
+        edge[j] = s[j];
+        let mut corner = edge;
+        corner[k] = s[k];
+        (a[i] - a[j]) * self.h(face) + (a[j] - a[k]) * self.h(edge) + a[k] * self.h(corner)
+    }
+
+    /// The world box of the polytope posed by `m` (any affine map: `u = Mᵀ e` takes a scale
+    /// too), or the empty box for a joint without points.
+    fn moved(&self, m: &Mat4) -> (Vec3, Vec3) {
+        if self.support[0] == f32::NEG_INFINITY {
+            return (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        }
+        let rows = glam::Mat3::from_mat4(*m).transpose();
+        let t = m.w_axis.truncate();
+        let (mut lo, mut hi) = (Vec3::ZERO, Vec3::ZERO);
+        for (axis, u) in [rows.x_axis, rows.y_axis, rows.z_axis]
+            .into_iter()
+            .enumerate()
+        {
+            hi[axis] = self.reach(u) + t[axis];
+            lo[axis] = -self.reach(-u) + t[axis];
+        }
+        (lo, hi)
     }
 }
 
@@ -222,6 +319,8 @@ struct InfluenceSet {
     n: usize,
     /// The box of these vertices in bind space, and the sphere around its centre holding them.
     bind: LocalBox,
+    /// The same vertices' 26-direction polytope in bind space (posed like the box, tighter).
+    bind_dop: Dop,
     radius: f32,
     /// The smallest strongest weight among them (at least 1/n, for the 16-bit codes too).
     strongest: f32,
@@ -317,6 +416,7 @@ impl SkinBounds {
                     joints: key,
                     n,
                     bind: LocalBox::EMPTY,
+                    bind_dop: Dop::EMPTY,
                     radius: 0.0,
                     strongest: 1.0,
                     most: [0.0; 4],
@@ -325,6 +425,7 @@ impl SkinBounds {
             });
             let set = &mut sets[s];
             set.bind.add(p);
+            set.bind_dop.add(p);
             set.strongest = set.strongest.min(w.weights[0]);
             for (slot, (most, &weight)) in set.most.iter_mut().zip(&w.weights).enumerate() {
                 if slot < n {
@@ -469,6 +570,14 @@ impl SkinBounds {
 }
 
 impl InfluenceSet {
+    /// The set's vertices posed by the affine `m`: the tighter, axis by axis, of their box and
+    /// their polytope (both hold every vertex, so their intersection does).
+    fn bind_moved(&self, m: &Mat4) -> (Vec3, Vec3) {
+        let (a, b) = self.bind.moved(m);
+        let (c, d) = self.bind_dop.moved(m);
+        (a.max(c), b.min(d))
+    }
+
     /// The set's rotations at the pose `dq`, each flipped into the strongest one's hemisphere
     /// as the skinning does.
     fn rotations(&self, dq: &[DualQuat]) -> [Vec4; 4] {
@@ -496,10 +605,10 @@ impl InfluenceSet {
     fn near_strongest(&self, mode: BlendMode, palette: &[Mat4], dq: &[DualQuat]) -> (Vec3, Vec3) {
         let joints = &self.joints[..self.n];
         let p0 = palette[joints[0] as usize];
-        let (mut lo, mut hi) = self.bind.moved(&p0);
+        let (mut lo, mut hi) = self.bind_moved(&p0);
         let mut reach = 0.0f32;
         for (k, &j) in joints.iter().enumerate().skip(1) {
-            let (l, h) = self.bind.moved(&(palette[j as usize] - p0));
+            let (l, h) = self.bind_moved(&(palette[j as usize] - p0));
             let w = self.most[k];
             match mode {
                 BlendMode::DualQuat => reach += w * l.abs().max(h.abs()).length(),
@@ -557,7 +666,7 @@ impl InfluenceSet {
             let mut lo = Vec3::splat(f32::INFINITY);
             let mut hi = Vec3::splat(f32::NEG_INFINITY);
             for &j in joints {
-                let (a, b) = self.bind.moved(&palette[j as usize]);
+                let (a, b) = self.bind_moved(&palette[j as usize]);
                 lo = lo.min(a);
                 hi = hi.max(b);
             }
@@ -568,13 +677,63 @@ impl InfluenceSet {
                 .map(|r| (1.0 - q[0].dot(*r).powi(2)).max(0.0).sqrt())
                 .fold(0.0f32, f32::max);
             let margin = (u + 2.0 * sin_max * rho) / self.strongest;
-            grow(self.bind.moved(&palette[joints[0] as usize]), margin)
+            grow(self.bind_moved(&palette[joints[0] as usize]), margin)
         }
     }
 }
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_polytope_turns_with_a_round_limb_where_the_box_grows_by_its_corners() {
+        // A limb's cross-section, a unit circle, turned by 45° about its axis: its true reach
+        // along x is 1; the turned box reaches √2, the 26-direction polytope 1.
+        let circle: Vec<Vec3> = (0..64)
+            .map(|k| {
+                let a = k as f32 / 64.0 * std::f32::consts::TAU;
+                Vec3::new(a.cos(), a.sin(), 0.0)
+            })
+            .collect();
+        let m = Mat4::from_rotation_z(std::f32::consts::FRAC_PI_4);
+        let mut b = LocalBox::EMPTY;
+        circle.iter().for_each(|&p| b.add(p));
+        let (_, box_hi) = b.moved(&m);
+        let (dop_lo, dop_hi) = Dop::new(&circle).moved(&m);
+        let exact = circle
+            .iter()
+            .map(|p| m.transform_point3(*p).x)
+            .fold(f32::NEG_INFINITY, f32::max);
+        assert!(
+            (box_hi.x - std::f32::consts::SQRT_2).abs() < 1e-5,
+            "{box_hi}"
+        );
+        assert!(
+            dop_hi.x >= exact - 1e-6 && dop_hi.x < exact * 1.001,
+            "{dop_hi} vs {exact}"
+        );
+        assert!(
+            dop_lo.x <= -exact + 1e-6 && dop_lo.x > -exact * 1.001,
+            "{dop_lo}"
+        );
+        // Never above the box, whatever the turn (sublinearity), and always holding the points.
+        for k in 0..50 {
+            let t = k as f32 * 0.37;
+            let m = Mat4::from_rotation_x(t)
+                * Mat4::from_rotation_y(1.3 * t)
+                * Mat4::from_scale(Vec3::splat(2.0));
+            let (blo, bhi) = b.moved(&m);
+            let (lo, hi) = Dop::new(&circle).moved(&m);
+            assert!(hi.cmple(bhi + 1e-5).all() && lo.cmpge(blo - 1e-5).all());
+            for p in &circle {
+                let w = m.transform_point3(*p);
+                assert!(
+                    w.cmple(hi + 1e-5).all() && w.cmpge(lo - 1e-5).all(),
+                    "{w} {lo} {hi}"
+                );
+            }
+        }
+    }
     use super::*;
 
     use crate::mesh::blend::{linear_palette, prepare_blend, skin_linear};
