@@ -511,8 +511,9 @@ impl SkinBounds {
         };
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
-        // POI 34: skinned bounds: each joint's bind-time box of the vertices it moves, posed by
-        // the palette alone (J box transforms); their union holds the rigid and linear meshes.
+        // POI 37: skinned bounds: each joint's bind-time box and 26-direction polytope of the
+        // vertices it moves, posed by the palette alone (J transforms, no vertex skinned);
+        // their union holds the rigid and linear meshes.
         for (b, m) in boxes
             .iter()
             .zip(world)
