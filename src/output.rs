@@ -149,33 +149,74 @@ impl OutputPath {
         if written == 0 {
             return Ok(0);
         }
-        let manifest = dir.join(SEQUENCE_MANIFEST);
-        let mut removed = 0;
-        for (n, recorded) in read_manifest(&manifest) {
-            if n <= written as u64 {
-                continue;
-            }
-            let path = dir.join(frame_name(n as usize));
-            // `symlink_metadata`: a symlink put there since is not followed, and not ours.
-            let same = std::fs::symlink_metadata(&path)
-                .is_ok_and(|meta| meta.is_file() && FrameStamp::of(&meta) == recorded);
-            if !same {
-                continue;
-            }
-            std::fs::remove_file(&path).map_err(|e| {
-                error(
-                    &path,
-                    format!(
-                        "cannot remove this frame of an older, longer sequence ({e}); the \
-                         {written} new frames are in place"
-                    ),
-                )
-            })?;
-            removed += 1;
-        }
-        write_manifest(dir, &manifest, written)?;
-        Ok(removed)
+        remove_older(dir, &FRAMES, written)
     }
+
+    /// [`OutputPath::remove_older_frames`] for the motion pictures beside the frames
+    /// (`motion_0001.png`, `--motion-vectors`), with their own manifest: after a complete
+    /// sequence with `written` of them (0 for a sequence drawn without motion vectors), the
+    /// ones an earlier sequence left past them go, so that no motion picture stays beside a
+    /// frame it was not made for. Called after `remove_older_frames`, for the same sequence.
+    pub(crate) fn remove_older_motion(&self, written: usize) -> Result<usize, OutputError> {
+        let OutputPath::Folder(dir) = self else {
+            return Ok(0);
+        };
+        remove_older(dir, &MOTION, written)
+    }
+}
+
+/// What names one kind of file of a PNG sequence, and the manifest that lists those vkskin
+/// wrote.
+struct Numbered {
+    manifest: &'static str,
+    pattern: &'static str,
+    name: fn(usize) -> String,
+}
+
+/// The frames: `frame_0001.png`, listed in `.vkskin-sequence`.
+const FRAMES: Numbered = Numbered {
+    manifest: SEQUENCE_MANIFEST,
+    pattern: MANIFEST_PATTERN,
+    name: frame_name,
+};
+
+/// The motion pictures beside them: `motion_0001.png`, listed in `.vkskin-motion`.
+const MOTION: Numbered = Numbered {
+    manifest: ".vkskin-motion",
+    pattern: "pattern motion_%04d.png",
+    name: motion::motion_name,
+};
+
+/// The files of kind `kind` an earlier sequence left past `written` that are still exactly
+/// what its manifest recorded, removed; then the manifest rewritten for this sequence (see
+/// [`OutputPath::remove_older_frames`]).
+fn remove_older(dir: &Path, kind: &Numbered, written: usize) -> Result<usize, OutputError> {
+    let manifest = dir.join(kind.manifest);
+    let mut removed = 0;
+    for (n, recorded) in read_manifest(&manifest, kind.pattern) {
+        if n <= written as u64 {
+            continue;
+        }
+        let path = dir.join((kind.name)(n as usize));
+        // `symlink_metadata`: a symlink put there since is not followed, and not ours.
+        let same = std::fs::symlink_metadata(&path)
+            .is_ok_and(|meta| meta.is_file() && FrameStamp::of(&meta) == recorded);
+        if !same {
+            continue;
+        }
+        std::fs::remove_file(&path).map_err(|e| {
+            error(
+                &path,
+                format!(
+                    "cannot remove this frame of an older, longer sequence ({e}); the \
+                     {written} new frames are in place"
+                ),
+            )
+        })?;
+        removed += 1;
+    }
+    write_manifest(dir, &manifest, kind, written)?;
+    Ok(removed)
 }
 
 crate::testing_pub! {
@@ -234,7 +275,7 @@ impl FrameStamp {
 
 /// The frames a [`SEQUENCE_MANIFEST`] lists, with their stamps; empty when there is none or
 /// it is not exactly our format (then nothing is provably ours).
-fn read_manifest(path: &Path) -> Vec<(u64, FrameStamp)> {
+fn read_manifest(path: &Path, pattern: &str) -> Vec<(u64, FrameStamp)> {
     use std::io::Read;
     let Ok(file) = File::open(path) else {
         return Vec::new();
@@ -248,15 +289,15 @@ fn read_manifest(path: &Path) -> Vec<(u64, FrameStamp)> {
     {
         return Vec::new();
     }
-    parse_manifest(&text).unwrap_or_default()
+    parse_manifest(&text, pattern).unwrap_or_default()
 }
 
 /// The frames of a manifest's text, or `None` when any line is not as [`write_manifest`]
 /// writes it: the header, the pattern, the count, then frames numbered 1 to the count in
 /// increasing order (frames that were not regular files are left out).
-fn parse_manifest(text: &str) -> Option<Vec<(u64, FrameStamp)>> {
+fn parse_manifest(text: &str, pattern: &str) -> Option<Vec<(u64, FrameStamp)>> {
     let mut lines = text.lines();
-    if lines.next()? != MANIFEST_HEADER || lines.next()? != MANIFEST_PATTERN {
+    if lines.next()? != MANIFEST_HEADER || lines.next()? != pattern {
         return None;
     }
     let count: u64 = lines.next()?.strip_prefix("frames ")?.parse().ok()?;
@@ -282,11 +323,17 @@ fn parse_manifest(text: &str) -> Option<Vec<(u64, FrameStamp)>> {
 }
 
 /// Records the complete sequence of `written` frames in `dir` in its manifest, atomically.
-fn write_manifest(dir: &Path, manifest: &Path, written: usize) -> Result<(), OutputError> {
+fn write_manifest(
+    dir: &Path,
+    manifest: &Path,
+    kind: &Numbered,
+    written: usize,
+) -> Result<(), OutputError> {
     use std::fmt::Write as _;
-    let mut text = format!("{MANIFEST_HEADER}\n{MANIFEST_PATTERN}\nframes {written}\n");
+    let pattern = kind.pattern;
+    let mut text = format!("{MANIFEST_HEADER}\n{pattern}\nframes {written}\n");
     for n in 1..=written {
-        let Ok(meta) = std::fs::symlink_metadata(dir.join(frame_name(n))) else {
+        let Ok(meta) = std::fs::symlink_metadata(dir.join((kind.name)(n))) else {
             continue;
         };
         if meta.is_file() {
@@ -371,6 +418,15 @@ impl Staging {
             });
         };
         let made_dir = !dir.exists();
+        // `afile/` names no folder: stat of the name with its slash fails, so the name without
+        // it (the last component) is what says that a file is in the way.
+        let bare = dir.components().as_path();
+        if std::fs::metadata(bare).is_ok_and(|m| !m.is_dir()) {
+            return Err(error(
+                dir,
+                "cannot write frames there: it is a file, not a folder",
+            ));
+        }
         std::fs::create_dir_all(dir)
             .map_err(|e| error(dir, format!("cannot create the folder: {e}")))?;
         remove_stale_temporaries(dir);
@@ -452,6 +508,7 @@ impl Staging {
             }
         }
         let _deferred = signal::defer();
+        let mut motion_written = 0;
         for n in 1..=written {
             let name = frame_name(n);
             let to = dir.join(&name);
@@ -476,6 +533,7 @@ impl Staging {
                         format!("cannot move this motion picture into place ({e})"),
                     )
                 })?;
+                motion_written = n;
             }
         }
         // The renames reach the disk when the folder is synced (not every file system can).
@@ -485,7 +543,11 @@ impl Staging {
         self.folder = None;
         let _ = std::fs::remove_dir(&folder);
         signal::unregister_folder(slot);
-        self.named.remove_older_frames(written)
+        let removed = self.named.remove_older_frames(written)?;
+        // The motion pictures an older sequence left: past this one's, or all of them when
+        // this one was drawn without motion vectors.
+        self.named.remove_older_motion(motion_written)?;
+        Ok(removed)
     }
 }
 
@@ -1996,10 +2058,13 @@ mod tests {
             nanos,
         };
         assert_eq!(
-            parse_manifest(&good),
+            parse_manifest(&good, MANIFEST_PATTERN),
             Some(vec![(1, stamp(10, 20, 30, 40)), (3, stamp(11, 21, -1, 0))])
         );
-        assert_eq!(parse_manifest(&format!("{head}frames 0\n")), Some(vec![]));
+        assert_eq!(
+            parse_manifest(&format!("{head}frames 0\n"), MANIFEST_PATTERN),
+            Some(vec![])
+        );
         for bad in [
             String::new(),
             "vkskin-sequence 2\npattern frame_%04d.png\nframes 1\n1 1 1 1 1\n".to_string(),
@@ -2013,7 +2078,7 @@ mod tests {
             format!("{head}frames 1\n1  1 1 1 1\n"),
             format!("{head}frames 1\n1 -1 1 1 1\n"),
         ] {
-            assert_eq!(parse_manifest(&bad), None, "{bad:?}");
+            assert_eq!(parse_manifest(&bad, MANIFEST_PATTERN), None, "{bad:?}");
         }
     }
 

@@ -106,6 +106,11 @@ pub fn render(args: Args) -> Result<(), super::Error> {
     let camera = Camera::frame_box(lo, hi, UP, width as f32 / height as f32);
     let ground = job.ground.then(|| Ground::under_box(lo, hi, UP));
 
+    // A PNG sequence is written into a staging folder and moved into place only below, once
+    // complete and accepted: an older sequence stays whole until then (see `Staging`). Begun
+    // before the renderer: a folder that cannot be made is one line before any GPU work, and
+    // an error here drops no renderer undestroyed.
+    let staging = output::Staging::begin(&target)?;
     let mut renderer = Renderer::new(&job.gpu.options(width, height, Skinning::Gpu))?;
     if (job.gpu.verbose || job.stats) && !job.quiet {
         eprintln!(
@@ -116,9 +121,6 @@ pub fn render(args: Args) -> Result<(), super::Error> {
     super::render::shadows_note(&renderer, job.quiet);
     // The shadow map holds everybody's whole path (and its shadow on the ground).
     renderer.set_shadow_casters(lo, hi);
-    // A PNG sequence is written into a staging folder and moved into place only below, once
-    // complete and accepted: an older sequence stays whole until then (see `Staging`).
-    let staging = output::Staging::begin(&target)?;
     let result = draw(
         &job,
         &args.crowd,

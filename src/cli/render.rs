@@ -482,6 +482,11 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     let aspect = width as f32 / height as f32;
     let cameras = cameras(job, rig, &times, aspect);
 
+    // A PNG sequence is written into a staging folder and moved into place only below, once
+    // complete and accepted: an older sequence stays whole until then (see `Staging`). Begun
+    // before the renderer: a folder that cannot be made is one line before any GPU work, and
+    // an error here drops no renderer undestroyed.
+    let staging = output::Staging::begin(&target)?;
     let options = job.gpu.options(width, height, job.skinning);
     let mut renderer = if job.motion_vectors {
         Renderer::new_with_motion(&options, vkskin::gpu::motion::MotionFormat::Rg16Float)?
@@ -494,9 +499,6 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
     shadows_note(&renderer, job.quiet);
     // The shadow map is fitted to the whole clip's box (and its shadow on the ground).
     renderer.set_shadow_casters(bounds.min, bounds.max);
-    // A PNG sequence is written into a staging folder and moved into place only below, once
-    // complete and accepted: an older sequence stays whole until then (see `Staging`).
-    let staging = output::Staging::begin(&target)?;
     let result = draw(
         job,
         rig,
@@ -633,8 +635,13 @@ fn draw(
     }
     let progress = progress_bar(times.len(), job.quiet);
     let stats = job.stats;
+    let mode = super::blend_mode(job.blend, rig);
+    // The pictures come back in the order they were drawn: the k-th is at times[k].
+    let (mut picture, mut palette) = (0usize, Vec::new());
     let written = clip::draw_clip(renderer, rig, times, cameras, writer, |s| {
         progress.inc(1);
+        let t = times.get(picture).copied().unwrap_or(0.0);
+        picture += 1;
         if !stats {
             return Ok(());
         }
@@ -646,7 +653,9 @@ fn draw(
                 s.draw_calls,
                 s.gpu_ms
                     .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))
-            )
+            )?;
+            rig.palette_at_time(t, Wrap::Clamp, &mut palette);
+            print_skinned_box(rig, &palette, mode)
         })
     });
     progress.finish_and_clear();
@@ -706,15 +715,25 @@ pub(super) fn upload_blend(
 fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
     let stats = renderer.stats();
     if let Some(s) = stats.last {
-        // Rigid and linear write a matrix per joint, dual quaternions half that.
+        // Rigid and linear write a matrix per joint, dual quaternions half that; the CPU path
+        // writes every skinned vertex instead (16 bytes each).
         let per_joint = vkskin::skin::SkinPalette::joint_bytes(stats.blend);
+        let what = match renderer.pass().skinning() {
+            vkskin::gpu::Skinning::Cpu => {
+                let (vertices, _, _) = renderer.pass().mesh_size();
+                format!("{vertices} skinned vertices × 16 = {}", vertices * 16)
+            }
+            _ => format!(
+                "{} joints × {per_joint} = {}",
+                stats.joints,
+                stats.joints * per_joint
+            ),
+        };
         outln!(
-            "picture {}: {} bytes written to GPU memory ({} joints × {per_joint} = {}{}, {} \
-             skinning), {} draw call(s), GPU {}",
+            "picture {}: {} bytes written to GPU memory ({what}{}, {} skinning), {} draw \
+             call(s), GPU {}",
             s.frame,
             s.bytes_written,
-            stats.joints,
-            stats.joints * per_joint,
             shadow_bytes_note(renderer),
             stats.blend.name(),
             s.draw_calls,

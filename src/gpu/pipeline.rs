@@ -111,8 +111,7 @@ const FLAT_GEOM_MOTION: &[u8] = spirv!("flat.geom.motion");
 const LIT_FRAG_MOTION: &[u8] = spirv!("lit.frag.motion");
 const LIT_FRAG_DERIVATIVES_MOTION: &[u8] = spirv!("lit.frag.derivatives_motion");
 const LIT_FRAG_SHADOWS_MOTION: &[u8] = spirv!("lit.frag.shadows_motion");
-const LIT_FRAG_DERIVATIVES_SHADOWS_MOTION: &[u8] =
-    spirv!("lit.frag.derivatives_shadows_motion");
+const LIT_FRAG_DERIVATIVES_SHADOWS_MOTION: &[u8] = spirv!("lit.frag.derivatives_shadows_motion");
 
 /// The lit.frag variant a drawn pipeline takes: by normal path, with the key light's shadow
 /// map or not, with motion vectors or not (eight, each compiled by build.rs).
