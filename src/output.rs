@@ -192,6 +192,11 @@ const MOTION: Numbered = Numbered {
 /// [`OutputPath::remove_older_frames`]).
 fn remove_older(dir: &Path, kind: &Numbered, written: usize) -> Result<usize, OutputError> {
     let manifest = dir.join(kind.manifest);
+    // None of this kind now, and no manifest of an older sequence's: nothing to record (a
+    // folder of plain frames gets no motion manifest).
+    if written == 0 && std::fs::symlink_metadata(&manifest).is_err() {
+        return Ok(0);
+    }
     let mut removed = 0;
     for (n, recorded) in read_manifest(&manifest, kind.pattern) {
         if n <= written as u64 {
@@ -214,6 +219,12 @@ fn remove_older(dir: &Path, kind: &Numbered, written: usize) -> Result<usize, Ou
             )
         })?;
         removed += 1;
+    }
+    if written == 0 {
+        // None of this kind left: the manifest goes too (a file we wrote, under our name).
+        std::fs::remove_file(&manifest)
+            .map_err(|e| error(&manifest, format!("cannot remove this manifest ({e})")))?;
+        return Ok(removed);
     }
     write_manifest(dir, &manifest, kind, written)?;
     Ok(removed)

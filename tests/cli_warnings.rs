@@ -439,7 +439,8 @@ fn one_picture_frames_the_pose_and_fixed_camera_keeps_the_whole_path() {
             "--frames",
             "100..103",
         ];
-        args.extend(["--size", "320x180", "--quiet"]);
+        // The golden picture was drawn before shadows: compared without them.
+        args.extend(["--size", "320x180", "--quiet", "--shadows", "off"]);
         args.extend(extra);
         args.extend(["-o", folder.as_str()]);
         let o = run(&args);
