@@ -23,6 +23,9 @@
 #ifndef VKSKIN_MOTION_GLSL
 #define VKSKIN_MOTION_GLSL
 
+// cache.vert (the compute path) declares its own block, the header alone, at another binding,
+// and defines VKSKIN_MOTION_BLOCK.
+#ifndef VKSKIN_MOTION_BLOCK
 layout(std430, set = 3, binding = 0) readonly buffer Motion {
     mat4 previous_clip_from_world;
     vec4 viewport;
@@ -32,6 +35,7 @@ layout(std430, set = 3, binding = 0) readonly buffer Motion {
     mat4 previous_palette[];
 #endif
 } motion;
+#endif
 
 // The pixel position of the clip-space point `clip`, *times clip.w*, with clip.w beside it:
 // pixel = viewport.xy + (clip.xy / clip.w * 0.5 + 0.5) * viewport.zw. The division by w is left

@@ -32,7 +32,7 @@ pub(super) fn check(job: &Job, target: &OutputPath) -> Result<(), super::Error> 
         )
         .into());
     }
-    if job.skinning != Skinning::Gpu {
+    if !matches!(job.skinning, Skinning::Gpu | Skinning::Compute) {
         return Err(
             "--motion-vectors: the previous pose is skinned on the GPU; leave out --skinning cpu"
                 .into(),

@@ -111,12 +111,11 @@ const FLAT_GEOM_MOTION: &[u8] = spirv!("flat.geom.motion");
 const LIT_FRAG_MOTION: &[u8] = spirv!("lit.frag.motion");
 const LIT_FRAG_DERIVATIVES_MOTION: &[u8] = spirv!("lit.frag.derivatives_motion");
 const LIT_FRAG_SHADOWS_MOTION: &[u8] = spirv!("lit.frag.shadows_motion");
-const LIT_FRAG_DERIVATIVES_SHADOWS_MOTION: &[u8] =
-    spirv!("lit.frag.derivatives_shadows_motion");
+const LIT_FRAG_DERIVATIVES_SHADOWS_MOTION: &[u8] = spirv!("lit.frag.derivatives_shadows_motion");
 
 /// The lit.frag variant a drawn pipeline takes: by normal path, with the key light's shadow
 /// map or not, with motion vectors or not (eight, each compiled by build.rs).
-fn lit_frag(normals: NormalMode, shadows: bool, motion: bool) -> &'static [u8] {
+pub(crate) fn lit_frag(normals: NormalMode, shadows: bool, motion: bool) -> &'static [u8] {
     let derivatives = normals == NormalMode::Derivatives;
     match (derivatives, shadows, motion) {
         (false, false, false) => LIT_FRAG,

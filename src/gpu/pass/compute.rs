@@ -28,10 +28,11 @@ use gpu_allocator::MemoryLocation;
 
 use super::super::buffer::Buffer;
 use super::super::pipeline::{
-    graphics_pipeline, shader_module, Attachments, Raster, Shading, VertexInput, LIT_FRAG,
+    graphics_pipeline, lit_frag, shader_module, Attachments, NormalMode, Raster, Shading,
+    VertexInput,
 };
 use super::super::{as_bytes, Error, Result, VkResultExt, VERTEX_BYTES};
-use super::record::push_constants;
+use super::record::{push_constants, view_push};
 use super::{Lighting, SkinPass, Skinning, View};
 use crate::mesh::blend::BlendMode;
 
@@ -51,6 +52,17 @@ const SKIN_COMP: [&[u8]; 5] = [
 const FACE_NORMALS_COMP: &[u8] = spv!("face_normals.comp");
 /// cache.vert for `SkinVertex` sources (rigid) and `BlendVertex` sources (blended).
 const CACHE_VERT: [&[u8]; 2] = [spv!("cache.vert"), spv!("cache.vert.blended")];
+/// The same with motion vectors (the previous positions and camera, locations 3 and 4).
+const CACHE_VERT_MOTION: [&[u8]; 2] =
+    [spv!("cache.vert.motion"), spv!("cache.vert.blended_motion")];
+/// The shadow map's draw: positions and indices only, gl_Position only.
+const CACHE_VERT_DEPTH: &[u8] = spv!("cache.vert.depth");
+/// The set number of the skin cache in the draws (set 0 in the dispatches): after the pass's
+/// sets 0 to 2, so that the host's shadow map at set 2 stays bound (cache.vert's header).
+const CACHE_SET: u32 = 3;
+/// Bindings of the cache's set: 0 palette, 1 source, 2 positions, 3 indices, 4 normals,
+/// 5 second influences, 6 the previous frame's positions, 7 the slot's motion block.
+const BINDINGS: u32 = 8;
 
 /// skin.comp's and face_normals.comp's `local_size_x`.
 const GROUP: u32 = 64;
@@ -73,23 +85,36 @@ unsafe impl super::super::Plain for SecondInfluences {}
 /// The compute path's layouts and pipelines (made by [`SkinPass::new`] for
 /// [`Skinning::Compute`] only).
 pub(super) struct ComputePipelines {
-    /// Set 0 of both the dispatches and the draw: binding 0 the palette, 1 the source
+    /// Set 0 of the dispatches and set 3 of the draws: binding 0 the palette, 1 the source
     /// vertices, 2 the skinned positions, 3 the indices, 4 the normals, 5 the second four
-    /// influences (`shaders/skin.comp`'s header).
+    /// influences (`shaders/skin.comp`'s header), 6 the previous frame's positions and 7 the
+    /// slot's motion block (motion vectors only: cache.vert's `motion` variants).
     set_layout: vk::DescriptorSetLayout,
     /// The set and 8 bytes of push constants (vertex and triangle counts), compute stage.
     compute_layout: vk::PipelineLayout,
-    /// The set and `common.glsl`'s 128-byte `Push`, vertex and fragment stages.
+    /// The pass's sets 0 to 2 (the same layouts as the pass's pipeline layout: set 2 is the
+    /// host's shadow map), the cache at set 3, and `common.glsl`'s 128-byte `Push`, vertex and
+    /// fragment stages. Compatible with the pass's layout for sets 0 to 2, so a set 2 the host
+    /// bound through [`SkinPass::pipeline_layout`] stays bound across these draws.
     draw_layout: vk::PipelineLayout,
     /// skin.comp in the order of [`SKIN_COMP`].
     skin: [vk::Pipeline; 5],
     normals: vk::Pipeline,
     /// cache.vert → lit.frag: [rigid, blended] × [back faces culled, two-sided].
     draw: [[vk::Pipeline; 2]; 2],
+    /// With shadows: cache.vert's `depth` variant alone into the shadow map (null without).
+    depth: vk::Pipeline,
 }
 
+/// The pass's own set layouts (sets 0 to 2 of its pipeline layout), for the draw layout.
+pub(super) struct PassSets(pub(super) [vk::DescriptorSetLayout; 3]);
+
 impl ComputePipelines {
-    pub(super) fn new(device: &ash::Device, attachments: &Attachments) -> Result<Self> {
+    pub(super) fn new(
+        device: &ash::Device,
+        attachments: &Attachments,
+        pass_sets: &PassSets,
+    ) -> Result<Self> {
         let mut p = ComputePipelines {
             set_layout: vk::DescriptorSetLayout::null(),
             compute_layout: vk::PipelineLayout::null(),
@@ -97,8 +122,9 @@ impl ComputePipelines {
             skin: [vk::Pipeline::null(); 5],
             normals: vk::Pipeline::null(),
             draw: [[vk::Pipeline::null(); 2]; 2],
+            depth: vk::Pipeline::null(),
         };
-        match p.create(device, attachments) {
+        match p.create(device, attachments, pass_sets) {
             Ok(()) => Ok(p),
             Err(e) => {
                 p.destroy(device);
@@ -107,9 +133,14 @@ impl ComputePipelines {
         }
     }
 
-    fn create(&mut self, device: &ash::Device, attachments: &Attachments) -> Result<()> {
+    fn create(
+        &mut self,
+        device: &ash::Device,
+        attachments: &Attachments,
+        pass_sets: &PassSets,
+    ) -> Result<()> {
         use vk::ShaderStageFlags as S;
-        let bindings: Vec<_> = (0..6)
+        let bindings: Vec<_> = (0..BINDINGS)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
@@ -122,19 +153,20 @@ impl ComputePipelines {
         // SAFETY: a valid create-info.
         self.set_layout = unsafe { device.create_descriptor_set_layout(&info, None) }
             .vk("vkCreateDescriptorSetLayout")?;
-        let sets = [self.set_layout];
-        let layout = |stages: S, size: usize| {
+        let layout = |sets: &[vk::DescriptorSetLayout], stages: S, size: usize| {
             let push = [vk::PushConstantRange::default()
                 .stage_flags(stages)
                 .size(size as u32)];
             let info = vk::PipelineLayoutCreateInfo::default()
-                .set_layouts(&sets)
+                .set_layouts(sets)
                 .push_constant_ranges(&push);
             // SAFETY: a valid create-info.
             unsafe { device.create_pipeline_layout(&info, None) }.vk("vkCreatePipelineLayout")
         };
-        self.compute_layout = layout(S::COMPUTE, 8)?;
+        self.compute_layout = layout(&[self.set_layout], S::COMPUTE, 8)?;
+        let [joints, capture, shadow] = pass_sets.0;
         self.draw_layout = layout(
+            &[joints, capture, shadow, self.set_layout],
             S::VERTEX | S::FRAGMENT,
             std::mem::size_of::<super::super::pipeline::PushConstants>(),
         )?;
@@ -165,13 +197,24 @@ impl ComputePipelines {
                 self.skin[k] = compute(module(spv)?)?;
             }
             self.normals = compute(module(FACE_NORMALS_COMP)?)?;
-            // lit.frag's geometry variant: it takes flat.geom's outputs, which cache.vert makes.
+            // lit.frag's geometry variant: it takes flat.geom's outputs, which cache.vert makes;
+            // with shadows it reads the map at set 2, with motion vectors it writes attachment 1
+            // from inputs 3 and 4 (cache.vert's motion variant), as on the vertex path.
             let frag = match &attachments.shading {
-                Shading::Clay => Some(module(LIT_FRAG)?),
+                Shading::Clay => Some(module(lit_frag(
+                    NormalMode::Geometry,
+                    attachments.shadows,
+                    attachments.motion,
+                ))?),
                 Shading::Host(spv) => Some(module(spv)?),
                 Shading::DepthOnly => None,
             };
-            for (k, spv) in CACHE_VERT.iter().enumerate() {
+            let verts = if attachments.motion {
+                CACHE_VERT_MOTION
+            } else {
+                CACHE_VERT
+            };
+            for (k, spv) in verts.iter().enumerate() {
                 let mut stages = vec![(S::VERTEX, module(spv)?)];
                 stages.extend(frag.map(|f| (S::FRAGMENT, f)));
                 for (c, cull) in [vk::CullModeFlags::BACK, vk::CullModeFlags::NONE]
@@ -187,6 +230,21 @@ impl ComputePipelines {
                         VertexInput::Pulled,
                     )?;
                 }
+            }
+            if attachments.shadows {
+                // The shadow map's draw: the vertex stage alone, into the map's format, both
+                // faces and the slope-scaled bias (Raster::Shadow), as the vertex path's depth
+                // pipelines; it reads the same skin cache as the picture, and skins nothing.
+                let map = super::super::shadow::depth_attachments(attachments.cache);
+                let stages = [(S::VERTEX, module(CACHE_VERT_DEPTH)?)];
+                self.depth = graphics_pipeline(
+                    device,
+                    self.draw_layout,
+                    &map,
+                    &stages,
+                    Raster::Shadow,
+                    VertexInput::Pulled,
+                )?;
             }
             Ok(())
         })();
@@ -204,7 +262,7 @@ impl ComputePipelines {
             for p in self
                 .skin
                 .iter()
-                .chain([&self.normals])
+                .chain([&self.normals, &self.depth])
                 .chain(self.draw.iter().flatten())
             {
                 device.destroy_pipeline(*p, None);
@@ -224,6 +282,13 @@ pub(super) struct CacheSlot {
     /// One flat normal per triangle, octahedral, 8 bytes (face_normals.comp writes, cache.vert
     /// reads).
     normals: Option<Buffer>,
+    /// With motion vectors: the skinned positions of the frame before, copied in by this
+    /// frame's command buffer from the slot the previous frame wrote (record_skinning).
+    previous: Option<Buffer>,
+    /// The slot whose positions are this frame's previous ones (`None`: no frame before of
+    /// this mesh and mode, or motion vectors off; then binding 6 is this slot's own positions,
+    /// zero motion).
+    previous_from: Option<usize>,
     /// Vertices and triangles the set was last pointed for.
     counts: [u32; 2],
     /// The blend mode (and whether with eight influences) the set was last pointed for: the
@@ -235,13 +300,16 @@ pub(super) struct CacheSlot {
 pub(super) struct MeshCache {
     pool: vk::DescriptorPool,
     slots: Vec<CacheSlot>,
+    /// The slot the last frame was prepared in, with the counts and mode it was prepared for:
+    /// the next frame's previous positions, when they match (motion vectors).
+    last: Option<(usize, [u32; 2], BlendMode)>,
 }
 
 impl MeshCache {
     fn new(device: &ash::Device, layout: vk::DescriptorSetLayout, frames: usize) -> Result<Self> {
         let sizes = [vk::DescriptorPoolSize::default()
             .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(6 * frames as u32)];
+            .descriptor_count(BINDINGS * frames as u32)];
         let info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(frames as u32)
             .pool_sizes(&sizes);
@@ -251,6 +319,7 @@ impl MeshCache {
         let mut cache = MeshCache {
             pool,
             slots: Vec::with_capacity(frames),
+            last: None,
         };
         for _ in 0..frames {
             match super::allocate_set(device, pool, layout) {
@@ -258,6 +327,8 @@ impl MeshCache {
                     set,
                     positions: None,
                     normals: None,
+                    previous: None,
+                    previous_from: None,
                     counts: [0; 2],
                     ready: None,
                 }),
@@ -273,7 +344,7 @@ impl MeshCache {
 
     pub(super) fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
         for s in self.slots.into_iter().rev() {
-            for b in [s.normals, s.positions].into_iter().flatten() {
+            for b in [s.previous, s.normals, s.positions].into_iter().flatten() {
                 b.destroy(device, allocator);
             }
         }
@@ -316,6 +387,7 @@ fn fit(
     slot: &mut Option<Buffer>,
     name: &str,
     size: u64,
+    usage: vk::BufferUsageFlags,
 ) -> Result<()> {
     let size = size.max(12);
     if slot.as_ref().is_some_and(|b| b.size() == size) {
@@ -325,13 +397,14 @@ fn fit(
         old.destroy(device, allocator);
     }
     // Device-local: written and read only by the GPU, the CPU never maps it. TRANSFER_SRC for
-    // the capture (`Renderer::capture` on this path).
+    // the capture (`Renderer::capture` on this path) and the copy of the previous positions,
+    // TRANSFER_DST for that copy's destination.
     *slot = Some(Buffer::new(
         device,
         allocator,
         name,
         size,
-        vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+        vk::BufferUsageFlags::STORAGE_BUFFER | usage,
         MemoryLocation::GpuOnly,
     )?);
     Ok(())
@@ -341,8 +414,10 @@ impl SkinPass {
     /// Makes the compute path's pipelines (for [`Skinning::Compute`] only).
     pub(super) fn create_compute(&mut self, attachments: &Attachments) -> Result<()> {
         if self.skinning == Skinning::Compute {
+            let p = &self.pipelines;
+            let sets = PassSets([p.joints_layout, p.capture_layout, p.shadow_layout]);
             self.compute = Some(ComputeState {
-                pipelines: ComputePipelines::new(&self.device, attachments)?,
+                pipelines: ComputePipelines::new(&self.device, attachments, &sets)?,
                 meshes: Vec::new(),
             });
         }
@@ -375,8 +450,10 @@ impl SkinPass {
             meshes,
             device,
             frames,
+            motion,
             ..
         } = self;
+        let motion = *motion;
         let Some(compute) = compute.as_mut() else {
             return Err(Error::Usage(
                 "compute skinning without its pipelines".into(),
@@ -393,16 +470,27 @@ impl SkinPass {
         }
         let vertices = mesh.gpu.vertices.size() / VERTEX_BYTES;
         let triangles = mesh.gpu.index_count as u64 / 3;
-        let cache = compute.meshes[i]
+        let counts = [vertices as u32, triangles as u32];
+        let mesh_cache = &mut compute.meshes[i];
+        // Motion vectors: the frame before is the one last prepared, if it drew this mesh with
+        // the same counts and mode (else, as on the vertex path, zero motion, never a jump).
+        let previous_from = match mesh_cache.last {
+            Some((p, c, mode)) if motion && c == counts && mode == state.blend => Some(p),
+            _ => None,
+        };
+        mesh_cache.last = Some((slot, counts, state.blend));
+        let cache = mesh_cache
             .slots
             .get_mut(slot)
             .ok_or_else(|| Error::Usage(format!("frame slot {slot}, but {frames} slots")))?;
+        let src = vk::BufferUsageFlags::TRANSFER_SRC;
         fit(
             device,
             allocator,
             &mut cache.positions,
             &format!("frame {slot} skin cache positions"),
             vertices * POSITION_BYTES,
+            src,
         )?;
         fit(
             device,
@@ -410,7 +498,18 @@ impl SkinPass {
             &mut cache.normals,
             &format!("frame {slot} skin cache normals"),
             triangles * NORMAL_BYTES,
+            src,
         )?;
+        if motion {
+            fit(
+                device,
+                allocator,
+                &mut cache.previous,
+                &format!("frame {slot} skin cache previous positions"),
+                vertices * POSITION_BYTES,
+                vk::BufferUsageFlags::TRANSFER_DST,
+            )?;
+        }
         let blend = mesh.blend.as_ref();
         let (source, second) = match (state.blend, blend) {
             (BlendMode::Rigid, _) => (mesh.gpu.vertices.buffer(), None),
@@ -425,8 +524,16 @@ impl SkinPass {
             return Err(Error::Usage("the skin cache was not made".into()));
         };
         let palette = &state.palettes[slot].joints;
-        // Binding 5 is read only by the eight-influence variants; the others get the source
-        // again, so that every binding of the set is valid.
+        // Binding 6, the previous positions: the copy (made by record_skinning) when there was
+        // a frame before, else this frame's own positions (zero motion, and no copy).
+        let previous = match (previous_from, &cache.previous) {
+            (Some(_), Some(b)) => b.buffer(),
+            _ => positions.buffer(),
+        };
+        // Binding 7: the slot's motion block (its header, written by write_motion_view).
+        let motion_block = state.palettes[slot].motion.as_ref().map(|b| b.buffer());
+        // Binding 5 is read only by the eight-influence variants, 6 and 7 only by the motion
+        // ones; the others get buffers of the set again, so that every binding is valid.
         let buffers = [
             palette.buffer(),
             source,
@@ -434,6 +541,8 @@ impl SkinPass {
             mesh.gpu.indices.buffer(),
             normals.buffer(),
             second.unwrap_or(source),
+            previous,
+            motion_block.unwrap_or(palette.buffer()),
         ];
         let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
             .iter()
@@ -457,7 +566,8 @@ impl SkinPass {
         // SAFETY: the set is this slot's, and the host waited the slot's fence: no submitted
         // frame reads it.
         unsafe { device.update_descriptor_sets(&writes, &[]) };
-        cache.counts = [vertices as u32, triangles as u32];
+        cache.counts = counts;
+        cache.previous_from = previous_from.filter(|_| cache.previous.is_some());
         cache.ready = Some((state.blend, second.is_some()));
         Ok(())
     }
@@ -495,6 +605,7 @@ impl SkinPass {
         // before writing the slot's palette (and so before recording this), so every read of
         // frame N is complete: an execution dependency through the host, no barrier. The other
         // slots' buffers are their own.
+        self.record_previous_copies(cmd, slot);
         for (i, cache) in compute.meshes.iter().enumerate() {
             let state = &self.meshes[i];
             let written = state.palettes.get(slot).and_then(|p| p.written);
@@ -554,17 +665,183 @@ impl SkinPass {
             dispatched = true;
         }
         if dispatched {
-            // Hazard 2, read-after-write, compute → vertex shader: cache.vert reads both
-            // buffers in the draws of the rendering scope that follows. One memory barrier
-            // covers every mesh's positions and normals.
-            compute_barrier(
+            // Hazard 2, read-after-write, compute (and the copy of the previous positions) →
+            // vertex shader: cache.vert reads the buffers in the draws that follow. One memory
+            // barrier covers every mesh's positions, normals and previous positions, and every
+            // rendering scope after it in this command buffer: the shadow map's (its depth draw
+            // reads the positions in its vertex stage too, and the host records the map after
+            // this call, `Renderer::frame` step 4c) as much as the picture's. Both read in
+            // VERTEX_SHADER, the barrier's second scope, so no second barrier is needed.
+            barrier(
                 device,
                 cmd,
-                vk::PipelineStageFlags2::VERTEX_SHADER,
-                vk::AccessFlags2::SHADER_STORAGE_READ,
+                [
+                    vk::PipelineStageFlags2::COMPUTE_SHADER | vk::PipelineStageFlags2::COPY,
+                    vk::PipelineStageFlags2::VERTEX_SHADER,
+                ],
+                [
+                    vk::AccessFlags2::SHADER_STORAGE_WRITE | vk::AccessFlags2::TRANSFER_WRITE,
+                    vk::AccessFlags2::SHADER_STORAGE_READ,
+                ],
             );
         }
         Ok(())
+    }
+
+    /// Motion vectors: copies the positions the frame before skinned (slot `previous_from`'s)
+    /// into this slot's `previous` buffer, for every mesh whose slot has a frame before, before
+    /// this frame's dispatches overwrite anything. Why a copy into this slot, and the hazards:
+    ///
+    /// - Why not bind the previous slot's positions directly: the next frame (k = 2 frames in
+    ///   flight: slot `previous_from` again) is recorded after waiting *that* slot's fence, not
+    ///   this frame's, and may resize or free that slot's buffers (`fit`) while this frame still
+    ///   reads them. A slot's own buffers change only after its own fence (as motion.rs says of
+    ///   the palette). With one frame in flight the previous slot *is* this slot, and its
+    ///   positions are overwritten by this very frame: again a copy is needed.
+    /// - Read-after-write, compute → copy: the copy reads what the previous frame's skin.comp
+    ///   wrote, in an earlier submission on the same queue. A pipeline barrier's first scope is
+    ///   every command earlier in submission order, earlier submissions included: barrier A.
+    /// - Write-after-read, copy → compute: the positions the copy reads are overwritten by the
+    ///   next skin.comp into that slot (this frame's with one slot; the next frame's with two).
+    ///   An execution dependency suffices for a write after a read: barrier B, whose second
+    ///   scope is every later command in submission order, the next frame's too.
+    /// - Write-after-read on `previous` itself: frame N − k's draws read it; the host waited
+    ///   that frame's fence before writing this slot's palette (hazard 0').
+    /// - Read-after-write, copy → vertex shader: the final barrier of record_skinning.
+    ///
+    /// A host that prepares a slot (write_palette) must record and submit its record_skinning:
+    /// the next frame takes that slot's positions as its previous ones.
+    fn record_previous_copies(&self, cmd: vk::CommandBuffer, slot: usize) {
+        let Some(compute) = self.compute.as_ref() else {
+            return;
+        };
+        let copies: Vec<(vk::Buffer, vk::Buffer, u64)> = compute
+            .meshes
+            .iter()
+            .filter_map(|cache| {
+                let here = cache.slots.get(slot)?;
+                let from = cache.slots.get(here.previous_from?)?;
+                let (src, dst) = (from.positions.as_ref()?, here.previous.as_ref()?);
+                let size = src.size().min(dst.size());
+                Some((src.buffer(), dst.buffer(), size))
+            })
+            .collect();
+        if copies.is_empty() {
+            return;
+        }
+        let device = &self.device;
+        // Barrier A (see above).
+        barrier(
+            device,
+            cmd,
+            [
+                vk::PipelineStageFlags2::COMPUTE_SHADER,
+                vk::PipelineStageFlags2::COPY,
+            ],
+            [
+                vk::AccessFlags2::SHADER_STORAGE_WRITE,
+                vk::AccessFlags2::TRANSFER_READ,
+            ],
+        );
+        for (src, dst, size) in copies {
+            let region = [vk::BufferCopy::default().size(size)];
+            // SAFETY: outside rendering; both buffers outlive the submission (each changes
+            // only after its own slot's fence, and the next frame's barrier B orders it).
+            unsafe { device.cmd_copy_buffer(cmd, src, dst, &region) };
+        }
+        // Barrier B (see above): an execution dependency, no memory to make visible.
+        barrier(
+            device,
+            cmd,
+            [
+                vk::PipelineStageFlags2::COPY,
+                vk::PipelineStageFlags2::COMPUTE_SHADER,
+            ],
+            [vk::AccessFlags2::NONE, vk::AccessFlags2::NONE],
+        );
+    }
+
+    /// Motion vectors: the next frame has no frame before (zero motion; reset_motion).
+    pub(super) fn forget_previous_positions(&mut self) {
+        if let Some(c) = self.compute.as_mut() {
+            for m in &mut c.meshes {
+                m.last = None;
+            }
+        }
+    }
+
+    /// Mesh `i`'s shadow-map draw from its skin cache of slot `slot` (inside the shadow map's
+    /// rendering scope, after [`SkinPass::record_skinning`] before it), through `light`:
+    /// cache.vert's `depth` variant, non-indexed as the picture's draw. Nothing is skinned
+    /// again, and no vertex attribute is read. Returns the draw calls (1).
+    pub(super) fn record_cached_depth(
+        &self,
+        cmd: vk::CommandBuffer,
+        i: usize,
+        slot: usize,
+        light: &View,
+        unlit: &Lighting,
+    ) -> Result<u32> {
+        let Some(compute) = self.compute.as_ref() else {
+            return Err(Error::Usage(
+                "compute skinning without its pipelines".into(),
+            ));
+        };
+        let (cache, index_count) = self.ready_cache(compute, i, slot)?;
+        let p = &compute.pipelines;
+        push_constants(
+            &self.device,
+            cmd,
+            p.draw_layout,
+            &view_push(light, unlit, self.color, 1.0),
+        );
+        // SAFETY: cmd is recording inside the shadow map's rendering scope; the set and its
+        // buffers outlive the submission (see record_skinning).
+        unsafe {
+            self.device
+                .cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.depth);
+            self.device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                p.draw_layout,
+                CACHE_SET,
+                &[cache.set],
+                &[],
+            );
+            self.device.cmd_draw(cmd, index_count, 1, 0, 0);
+        }
+        Ok(1)
+    }
+
+    /// Mesh `i`'s skin cache of slot `slot`, checked to be made for the mode the pass draws,
+    /// and the mesh's index count.
+    fn ready_cache<'a>(
+        &self,
+        compute: &'a ComputeState,
+        i: usize,
+        slot: usize,
+    ) -> Result<(&'a CacheSlot, u32)> {
+        let state = &self.meshes[i];
+        let mesh = state
+            .mesh
+            .as_ref()
+            .ok_or_else(|| Error::Usage("record before upload_mesh".into()))?;
+        let written = state.palettes.get(slot).and_then(|p| p.written);
+        let cache = compute.meshes.get(i).and_then(|m| m.slots.get(slot));
+        let ready = cache.and_then(|c| c.ready.map(|(mode, _)| mode));
+        match (
+            cache,
+            written == Some(state.blend),
+            ready == Some(state.blend),
+        ) {
+            (Some(cache), true, true) => Ok((cache, mesh.gpu.index_count)),
+            _ => Err(Error::Usage(format!(
+                "frame slot {slot}'s skin cache was made for {}, but the pass draws {}: call \
+                 write_palette (after set_blend) and record_skinning before record",
+                ready.map_or("nothing", |m| m.name()),
+                state.blend.name()
+            ))),
+        }
     }
 
     /// Records mesh `i`'s draw from its skin cache of slot `slot` (inside the host's rendering
@@ -583,26 +860,12 @@ impl SkinPass {
                 "compute skinning without its pipelines".into(),
             ));
         };
+        let (cache, _) = self.ready_cache(compute, i, slot)?;
         let state = &self.meshes[i];
         let mesh = state
             .mesh
             .as_ref()
             .ok_or_else(|| Error::Usage("record before upload_mesh".into()))?;
-        let written = state.palettes.get(slot).and_then(|p| p.written);
-        let cache = compute.meshes.get(i).and_then(|m| m.slots.get(slot));
-        let ready = cache.and_then(|c| c.ready.map(|(mode, _)| mode));
-        let (Some(cache), true, true) = (
-            cache,
-            written == Some(state.blend),
-            ready == Some(state.blend),
-        ) else {
-            return Err(Error::Usage(format!(
-                "frame slot {slot}'s skin cache was made for {}, but the pass draws {}: call \
-                 write_palette (after set_blend) and record_skinning before record",
-                ready.map_or("nothing", |m| m.name()),
-                state.blend.name()
-            )));
-        };
         let p = &compute.pipelines;
         let blended = state.blend != BlendMode::Rigid;
         // Back faces culled only for a closed, consistently wound mesh (closed.rs).
@@ -622,7 +885,7 @@ impl SkinPass {
                 cmd,
                 vk::PipelineBindPoint::GRAPHICS,
                 p.draw_layout,
-                0,
+                CACHE_SET,
                 &[cache.set],
                 &[],
             );
@@ -696,6 +959,27 @@ pub(crate) fn oct_decode(p: [f32; 2]) -> [f32; 3] {
     v.x += if v.x >= 0.0 { -t } else { t };
     v.y += if v.y >= 0.0 { -t } else { t };
     v.normalize().to_array()
+}
+
+/// A memory barrier from `[src, dst]` stages to `[src, dst]` accesses.
+fn barrier(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    [src_stage, dst_stage]: [vk::PipelineStageFlags2; 2],
+    [src_access, dst_access]: [vk::AccessFlags2; 2],
+) {
+    let barrier = [vk::MemoryBarrier2::default()
+        .src_stage_mask(src_stage)
+        .src_access_mask(src_access)
+        .dst_stage_mask(dst_stage)
+        .dst_access_mask(dst_access)];
+    // SAFETY: cmd is recording, outside rendering.
+    unsafe {
+        device.cmd_pipeline_barrier2(
+            cmd,
+            &vk::DependencyInfo::default().memory_barriers(&barrier),
+        )
+    };
 }
 
 /// A memory barrier from the compute stage's storage writes to `dst`'s accesses.

@@ -3,8 +3,9 @@
 //!
 //! On the vertex path the figure is skinned again here: the same skin.vert / blend.vert as the
 //! picture, with no stage after it, reading the same slot's palette; nothing is stored between
-//! the two draws. (A compute path that skins once into a buffer draws that buffer here
-//! instead.) Read next: `gpu/shadow.rs` (the map, its barriers, and the light's fit).
+//! the two draws. On the compute path ([`Skinning::Compute`]) nothing is skinned here: the
+//! shadow map's draw is cache.vert's `depth` variant over the same slot's skin cache the
+//! picture reads (compute.rs, `record_cached_depth`), after the dispatches' barrier. Read next: `gpu/shadow.rs` (the map, its barriers, and the light's fit).
 
 use ash::vk;
 
@@ -46,7 +47,20 @@ impl SkinPass {
                 "record_depth on a pass made without PassOptions::shadows".into(),
             ));
         }
-        let figure = self.figure(self.index(mesh)?, slot)?;
+        let i = self.index(mesh)?;
+        // The vertex stage reads only the push block's clip_from_world: the light's.
+        let unlit = Lighting {
+            key: glam::Vec3::Y,
+            key_strength: 0.0,
+            fill: glam::Vec3::Y,
+            fill_strength: 0.0,
+            ambient: 0.0,
+        };
+        if self.skinning == Skinning::Compute {
+            // The skin cache record_skinning filled, drawn from the light.
+            return self.record_cached_depth(cmd, i, slot, light, &unlit);
+        }
+        let figure = self.figure(i, slot)?;
         let p = &self.pipelines;
         // The picture's draw with the depth-only pipeline of the same vertex stage: the same
         // sets, vertices and indices.
@@ -60,14 +74,6 @@ impl SkinPass {
             ..figure.draw
         };
         let layout = p.layout;
-        // The vertex stage reads only the push block's clip_from_world: the light's.
-        let unlit = Lighting {
-            key: glam::Vec3::Y,
-            key_strength: 0.0,
-            fill: glam::Vec3::Y,
-            fill_strength: 0.0,
-            ambient: 0.0,
-        };
         push_constants(
             &self.device,
             cmd,

@@ -52,6 +52,7 @@ pub(crate) struct History {
 /// Refuses motion vectors where the pass cannot make them: no second colour attachment of
 /// an RG float format, CPU (or no) skinning (the previous positions would need a second
 /// world-space vertex buffer per slot: not done), or a fragment stage that is not vkskin's.
+/// The compute path keeps its previous positions per slot (compute.rs).
 pub(crate) fn check_motion_state(options: &PassOptions) -> Result<()> {
     if !options.motion_vectors {
         return Ok(());
@@ -66,10 +67,12 @@ pub(crate) fn check_motion_state(options: &PassOptions) -> Result<()> {
             )))
         }
     }
-    if options.skinning != Skinning::Gpu {
+    // The vertex path skins the previous pose in the vertex shader; the compute path keeps
+    // the previous frame's skinned positions (compute.rs).
+    if !matches!(options.skinning, Skinning::Gpu | Skinning::Compute) {
         return Err(Error::Usage(
-            "motion vectors need GPU skinning (the previous pose is skinned in the vertex \
-             shader); CPU skinning has no previous vertices"
+            "motion vectors need GPU skinning (the vertex shader or the compute pass keeps \
+             the previous pose); CPU skinning has no previous vertices"
                 .into(),
         ));
     }
@@ -192,6 +195,7 @@ impl SkinPass {
         for state in &mut self.meshes {
             state.history = History::default();
         }
+        self.forget_previous_positions();
     }
 
     /// The per-vertex velocity capture of the first mesh: bytes of its buffer (a `vec4` per

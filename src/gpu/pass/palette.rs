@@ -252,7 +252,9 @@ impl SkinPass {
             }
         };
         // Motion vectors: this slot also keeps the palette the frame before had (motion.rs).
-        if palette.motion.is_some() {
+        // The compute path keeps the previous *positions* instead (compute.rs): it reads only
+        // the block's camera header, and no palette copy is written.
+        if palette.motion.is_some() && self.skinning == Skinning::Gpu {
             let current = match mode {
                 BlendMode::Rigid => as_bytes(joints),
                 BlendMode::Linear => as_bytes(&self.linear_scratch),
