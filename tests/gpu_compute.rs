@@ -32,6 +32,11 @@ const W: u32 = 160;
 const H: u32 = 120;
 
 fn renderer(skinning: Skinning, normals: NormalMode, msaa: u32) -> Renderer {
+    renderer_with(skinning, normals, msaa, false)
+}
+
+/// [`renderer`] with the key light's shadow map or without.
+fn renderer_with(skinning: Skinning, normals: NormalMode, msaa: u32, shadows: bool) -> Renderer {
     CountingLogger::install();
     let r = Renderer::new(&RendererOptions {
         validation: true,
@@ -40,6 +45,7 @@ fn renderer(skinning: Skinning, normals: NormalMode, msaa: u32) -> Renderer {
         msaa,
         normals: Some(normals),
         skinning,
+        shadows,
         ..RendererOptions::default()
     })
     .expect("a Vulkan device (run scripts/deps.sh)");
@@ -184,6 +190,72 @@ fn compute_pictures_equal_the_geometry_path_in_every_mode() {
     compute.finish().expect("finish");
     finish(geometry);
     finish(compute);
+}
+
+/// With shadows, the compute path draws the shadow map from the same skin cache the picture
+/// reads (cache.vert's depth variant, nothing skinned again) and its picture equals the vertex
+/// path's with shadows, in every blend mode, within the golden tolerance and a mean of 0.1;
+/// the shadow shows (the picture is not the one without shadows), and several frames of a
+/// clip with two frames in flight validate.
+#[test]
+fn compute_with_shadows_equals_the_vertex_path_with_shadows_in_every_mode() {
+    let rig = demo_rig();
+    let t = rig.clip().duration() * 0.4;
+    let mut vertex = renderer_with(Skinning::Gpu, NormalMode::Geometry, 4, true);
+    let mut compute = renderer_with(Skinning::Compute, NormalMode::Geometry, 4, true);
+    let mut unshadowed = renderer(Skinning::Compute, NormalMode::Geometry, 4);
+    assert!(
+        vertex.shadows() && compute.shadows(),
+        "lavapipe draws shadows"
+    );
+    let (camera, palette) = upload(&mut vertex, &rig, t, true);
+    upload(&mut compute, &rig, t, true);
+    upload(&mut unshadowed, &rig, t, true);
+    for mode in BlendMode::ALL {
+        for r in [&mut vertex, &mut compute, &mut unshadowed] {
+            r.set_blend(mode).expect("blend mode");
+        }
+        let a = vertex.render_frame(&palette, &camera).expect("render");
+        let b = compute.render_frame(&palette, &camera).expect("render");
+        let off = unshadowed.render_frame(&palette, &camera).expect("render");
+        let what = format!("compute-shadows-{}", mode.name());
+        let mean = assert_same_picture(&a, &b, &what);
+        assert!(mean <= 0.1, "{what}: mean {mean:.3}");
+        // The shadow: pixels of the ground (and the figure's far side) darker than without.
+        let darker = b
+            .pixels()
+            .zip(off.pixels())
+            .filter(|(p, q)| (q[1] as i32) - (p[1] as i32) > 20)
+            .count();
+        assert!(
+            darker > 300,
+            "{what}: only {darker} pixels darker with shadows: {}",
+            save(&b, &format!("{what}.png")).display()
+        );
+        // The figure shadows itself as on the vertex path (the whole picture's mean would
+        // hide a figure lit without its map: the ground's pipeline shadows the ground alone).
+        let self_shadowed = |img: &RgbaImage| {
+            img.pixels()
+                .zip(off.pixels())
+                .filter(|(p, q)| q[0] as i32 > q[2] as i32 + 25 && q[1] as i32 - p[1] as i32 > 20)
+                .count()
+        };
+        let (on_vertex, on_compute) = (self_shadowed(&a), self_shadowed(&b));
+        println!("{what}: figure pixels in shadow: vertex {on_vertex}, compute {on_compute}");
+        assert!(
+            on_vertex >= 5 && on_compute.abs_diff(on_vertex) * 10 <= on_vertex,
+            "{what}: figure pixels in shadow: vertex {on_vertex}, compute {on_compute}"
+        );
+    }
+    let mut p = Vec::new();
+    for k in 0..5 {
+        rig.palette_at_time(t + k as f64 * 0.05, Wrap::Clamp, &mut p);
+        compute.submit_frame(&p, &camera, false).expect("frame");
+    }
+    compute.finish().expect("finish");
+    finish(vertex);
+    finish(compute);
+    finish(unshadowed);
 }
 
 #[test]
@@ -589,6 +661,7 @@ fn render_takes_skinning_compute() {
         let err = String::from_utf8_lossy(&out.stderr).into_owned();
         (out.status.code(), err, png)
     };
+    // The CLI's default is shadows on: both pictures have the figure's shadow.
     let (code, err, gpu) = run("gpu");
     assert_eq!(code, Some(0), "{err}");
     let (code, err, compute) = run("compute");

@@ -42,8 +42,22 @@ fn options(normals: NormalMode, msaa: u32) -> RendererOptions {
 }
 
 fn renderer(normals: NormalMode, msaa: u32, format: MotionFormat) -> Renderer {
-    let r = Renderer::new_with_motion(&options(normals, msaa), format)
-        .expect("a Vulkan device (run scripts/deps.sh)");
+    renderer_with(
+        RendererOptions {
+            skinning: Skinning::Gpu,
+            ..options(normals, msaa)
+        },
+        Some(format),
+    )
+}
+
+/// A renderer made with `options`, with motion vectors of `format` (or none), under validation.
+fn renderer_with(options: RendererOptions, format: Option<MotionFormat>) -> Renderer {
+    let r = match format {
+        Some(format) => Renderer::new_with_motion(&options, format),
+        None => Renderer::new(&options),
+    }
+    .expect("a Vulkan device (run scripts/deps.sh)");
     assert!(
         r.validation_active(),
         "VK_LAYER_KHRONOS_validation must be installed for tests"
@@ -325,9 +339,20 @@ fn a_root_translation_moves_every_pixel_alike_in_every_mode_on_both_paths() {
         expected[0].hypot(expected[1]) > 1.0,
         "{expected:?}: too small to see"
     );
-    for normals in [NormalMode::Geometry, NormalMode::Derivatives] {
+    // The vertex path on both normal paths, and the compute path (its previous positions
+    // copied per slot; it always draws flat.geom's normals).
+    let paths = [
+        (Skinning::Gpu, NormalMode::Geometry),
+        (Skinning::Gpu, NormalMode::Derivatives),
+        (Skinning::Compute, NormalMode::Geometry),
+    ];
+    for (skinning, normals) in paths {
         for format in [MotionFormat::Rg32Float, MotionFormat::Rg16Float] {
-            let mut r = renderer(normals, 1, format);
+            let options = RendererOptions {
+                skinning,
+                ..options(normals, 1)
+            };
+            let mut r = renderer_with(options, Some(format));
             let arm = arm_renderer(&mut r);
             for mode in BlendMode::ALL {
                 r.set_blend(mode).expect("blend mode");
@@ -340,7 +365,7 @@ fn a_root_translation_moves_every_pixel_alike_in_every_mode_on_both_paths() {
                 };
                 let frames: Vec<_> = (0..4).map(|k| (at(k as f32), camera)).collect();
                 let pictures = render(&mut r, &frames);
-                let what = format!("{normals:?} {format:?} {}", mode.name());
+                let what = format!("{skinning:?} {normals:?} {format:?} {}", mode.name());
                 // The first frame has no previous one: exactly zero everywhere.
                 let first = &pictures[0].1;
                 assert!(
@@ -677,4 +702,131 @@ fn cpu_seconds() -> f64 {
     };
     let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
     t(usage.ru_utime) + t(usage.ru_stime)
+}
+
+/// Two fields' largest difference, and the largest difference beyond half-precision rounding
+/// of both (`2^-11` of the larger magnitude each, per component, plus 1e-3 for f32 rounding).
+fn field_difference(a: &MotionField, b: &MotionField) -> (f64, f64) {
+    assert_eq!(a.velocity.len(), b.velocity.len());
+    let (mut worst, mut beyond) = (0f64, 0f64);
+    for (p, q) in a.velocity.iter().zip(&b.velocity) {
+        for k in 0..2 {
+            let d = (p[k] as f64 - q[k] as f64).abs();
+            let m = (p[k].abs().max(q[k].abs())) as f64;
+            let allowed = 1e-3 + 2.0 * m * 2f64.powi(-11);
+            worst = worst.max(d);
+            beyond = beyond.max(d - allowed);
+        }
+    }
+    (worst, beyond)
+}
+
+/// The compute path's motion pictures (its previous *positions*, kept per slot) equal the
+/// vertex path's (its previous *palette*, skinned again) within half-precision rounding, in
+/// every blend mode, the first frame exactly zero; and shadows change neither picture: with
+/// both on (two frames in flight, 4× MSAA, under synchronization validation) the motion field
+/// is the one without shadows and the colour picture the one without motion vectors.
+#[test]
+fn compute_motion_equals_the_vertex_paths_with_and_without_shadows() {
+    let log = CountingLogger::install();
+    let (min, max) = (Vec3::new(-0.5, -0.7, -0.7), Vec3::new(2.5, 0.7, 0.7));
+    let camera = Camera::frame_box(min, max, Vec3::Y, W as f32 / H as f32);
+    let format = MotionFormat::Rg16Float;
+    let make = |skinning: Skinning, shadows: bool, motion: bool| {
+        let options = RendererOptions {
+            skinning,
+            shadows,
+            ..options(NormalMode::Geometry, 4)
+        };
+        let mut r = renderer_with(options, motion.then_some(format));
+        let arm = arm_renderer(&mut r);
+        r.set_ground(Some(&Ground::under_box(min, max, Vec3::Y)))
+            .expect("the ground");
+        (r, arm)
+    };
+    let mut fields: Vec<Vec<MotionField>> = Vec::new();
+    for mode in BlendMode::ALL {
+        fields.clear();
+        for skinning in [Skinning::Gpu, Skinning::Compute] {
+            let what = format!("{skinning:?} {}", mode.name());
+            let mut runs = Vec::new();
+            for (shadows, motion) in [(false, true), (true, true), (true, false)] {
+                let (mut r, arm) = make(skinning, shadows, motion);
+                r.set_blend(mode).expect("blend mode");
+                // The arm bends and twists, the camera moves: every pixel its own velocity.
+                let frames: Vec<_> = (0..4)
+                    .map(|k| {
+                        let t = k as f32;
+                        let pose = arm.pose(0.3 * t, 0.2 + 0.15 * t);
+                        (pose, moved(&camera, Vec3::new(0.02, 0.01, 0.0) * t))
+                    })
+                    .collect();
+                let pictures: Vec<(image::RgbaImage, Option<MotionField>)> = if motion {
+                    render(&mut r, &frames)
+                        .into_iter()
+                        .map(|(i, f)| (i, Some(f)))
+                        .collect()
+                } else {
+                    let mut out = Vec::new();
+                    for (pose, camera) in &frames {
+                        if let Some(f) = r.submit_frame(pose, camera, true).expect("a frame") {
+                            out.push((f.image.expect("the picture"), None));
+                        }
+                    }
+                    for f in r.finish().expect("the frames in flight") {
+                        out.push((f.image.expect("the picture"), None));
+                    }
+                    out
+                };
+                assert_eq!(pictures.len(), frames.len(), "{what}");
+                finish(r, log);
+                runs.push(pictures);
+            }
+            let [plain, both, shadowed] = [&runs[0], &runs[1], &runs[2]];
+            for k in 0..plain.len() {
+                let (a, b) = (
+                    plain[k].1.as_ref().expect("motion"),
+                    both[k].1.as_ref().expect("motion"),
+                );
+                if k == 0 {
+                    assert!(
+                        a.velocity
+                            .iter()
+                            .chain(&b.velocity)
+                            .all(|v| *v == [0.0, 0.0]),
+                        "{what}: the first frame moved"
+                    );
+                } else {
+                    assert!(a.max_speed() > 0.5, "{what}: frame {k} shows the motion");
+                }
+                assert_eq!(
+                    a.velocity, b.velocity,
+                    "{what}: frame {k}: shadows changed the motion field"
+                );
+                assert!(
+                    both[k].0 == shadowed[k].0,
+                    "{what}: frame {k}: motion vectors changed the shadowed picture"
+                );
+                assert!(
+                    both[k].0 != plain[k].0,
+                    "{what}: frame {k}: the shadow shows in the picture"
+                );
+            }
+            fields.push(runs[0].iter().filter_map(|(_, f)| f.clone()).collect());
+        }
+        // The compute path's velocities against the vertex path's, frame by frame.
+        for (k, (g, c)) in fields[0].iter().zip(&fields[1]).enumerate() {
+            let (worst, beyond) = field_difference(g, c);
+            println!(
+                "{} frame {k}: compute - vertex path: {worst:.2e} px",
+                mode.name()
+            );
+            assert!(
+                beyond <= 0.0,
+                "{} frame {k}: the compute path's velocity is {worst} px from the vertex \
+                 path's, {beyond} px beyond half-precision rounding",
+                mode.name()
+            );
+        }
+    }
 }
