@@ -678,3 +678,32 @@ fn render_takes_skinning_compute() {
         "{err}"
     );
 }
+
+/// `set_passes(N)` (`bench --passes N`): with shadows, pass 2 is the shadow map and passes 3
+/// to N are depth-only draws into it, so the picture is the one of pass 1 (and the map's own)
+/// and the frame has N − 2 more draws; without shadows the extra passes are depth-rejected
+/// redraws of the picture. On both skinning paths.
+#[test]
+fn extra_passes_are_depth_only_draws_into_the_shadow_map() {
+    let rig = demo_rig();
+    let t = rig.clip().duration() * 0.4;
+    for skinning in [Skinning::Gpu, Skinning::Compute] {
+        for shadows in [true, false] {
+            let mut r = renderer_with(skinning, NormalMode::Geometry, 1, shadows);
+            let (camera, palette) = upload(&mut r, &rig, t, true);
+            let mut draws = |r: &mut Renderer, passes: u32| {
+                r.set_passes(passes);
+                let img = r.render_frame(&palette, &camera).expect("render");
+                (img, r.stats().last.expect("a frame").draw_calls)
+            };
+            let (one, d1) = draws(&mut r, 1);
+            let (five, d5) = draws(&mut r, 5);
+            let what = format!("{skinning:?} shadows {shadows}");
+            assert!(one == five, "{what}: the extra passes changed the picture");
+            // With shadows: the map's draw (pass 2) in both, three more in five passes.
+            let extra = if shadows { 3 } else { 4 };
+            assert_eq!(d5, d1 + extra, "{what}: draws of 1 and 5 passes");
+            finish(r);
+        }
+    }
+}

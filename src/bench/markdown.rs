@@ -195,8 +195,18 @@ impl Report {
                   ratios, and the skin cache's bytes (per frame slot; per vertex):\n\n";
             let _ = writeln!(
                 s,
-                "Draws of the figure per frame (`--passes`): {}.\n",
-                o.passes
+                "Passes over the skinned figure per frame (`--passes`): {} ({}).\n",
+                o.passes,
+                match o.passes {
+                    1 if o.shadows => "the picture; the shadow map besides".to_string(),
+                    1 => "the picture alone".to_string(),
+                    2 => "the picture and the key light's shadow map, depth only".to_string(),
+                    n => format!(
+                        "the picture, the key light's shadow map, and {} more depth-only draws \
+                         into the map: a depth pre-pass's or more cascades' vertex work",
+                        n - 2
+                    ),
+                }
             );
             s += "| vertices | path | frame ms | CPU work ms | GPU ms | frame ÷ gpu | CPU work ÷ gpu | skin cache bytes | per vertex |\n";
             s += "|---:|---|---:|---:|---:|---:|---:|---:|---:|\n";

@@ -32,11 +32,11 @@ pub struct Options {
     /// The blend modes the GPU path is measured in (`gpu` is rigid; linear and dualquat add
     /// `gpu, linear` and `gpu, dualquat`).
     pub blends: Vec<BlendMode>,
-    /// Draws of the skinned figure per frame (`--passes N`, at least 1): the first shaded, the
-    /// other N − 1 with the same pipeline rejected by the depth test (equal depth against
-    /// `LESS`), so they cost what a depth pre-pass or a shadow pass over the mesh costs in
-    /// vertex work and rasterization. The vertex path skins again in each; the compute path
-    /// reads its skin cache.
+    /// Passes over the skinned figure per frame (`--passes N`, at least 1): 1 the shaded
+    /// picture, 2 the key light's shadow map (`shadows` is then on), 3 to N further depth-only
+    /// draws into the same map (`Renderer::set_passes`): what a depth pre-pass or more shadow
+    /// cascades cost in vertex work and rasterization. The vertex path skins again in each;
+    /// the compute path reads its skin cache.
     pub passes: u32,
     /// Draw every frame with the key light's shadow map (`--shadows on`; off by default, so
     /// the tables compare with the ones before shadows).

@@ -41,9 +41,10 @@ pub struct Args {
     /// and always measured.
     #[arg(long, value_delimiter = ',', value_name = "MODES")]
     pub blend: Vec<vkskin::mesh::blend::BlendMode>,
-    /// Draws of the figure per frame, 1 to 16: the first shaded, the others rejected by the depth
-    /// test, standing for a depth pre-pass or shadow passes over the same skinned mesh (the
-    /// vertex path skins again in each, the compute path reads its skin cache).
+    /// Passes over the skinned figure per frame, 1 to 16: 1 the picture, 2 the key light's
+    /// shadow map (2 or more turns --shadows on), 3 to N further depth-only draws into the map
+    /// (a depth pre-pass's or more cascades' vertex work). The vertex path skins again in
+    /// each, the compute path reads its skin cache. --shadows on counts as at least 2.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub passes: u32,
     /// The crowd benchmark instead: N members (default 1,10,100,1000,10000) on the
@@ -111,8 +112,13 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         } else {
             args.blend.clone()
         },
-        passes: args.passes,
-        shadows: args.shadows.0,
+        // Pass 2 *is* the shadow map: one without the other would not be the count it says.
+        passes: if args.shadows.0 {
+            args.passes.max(2)
+        } else {
+            args.passes
+        },
+        shadows: args.shadows.0 || args.passes >= 2,
         ..Options::default()
     };
     if cfg!(debug_assertions) {

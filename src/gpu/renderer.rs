@@ -382,6 +382,8 @@ impl Renderer {
         camera: &Camera,
         figure: bool,
     ) -> Result<(u64, u32)> {
+        // Passes 3 to N (set_passes): the figure drawn into the map again, depth only.
+        let again = self.passes.saturating_sub(2);
         let casters = self.caster_box();
         let ground = self.ground.as_ref().map(|g| g.ground);
         let Some(maps) = self.shadows.as_mut() else {
@@ -396,7 +398,9 @@ impl Renderer {
         let device = &self.ctx.device;
         maps.begin(device, cmd, slot);
         let drawn = match (figure, &self.crowd) {
-            (true, _) => self.pass.record_depth(cmd, slot, MeshId::FIRST, &light),
+            (true, _) => (0..=again).try_fold(0, |n, _| {
+                Ok::<u32, Error>(n + self.pass.record_depth(cmd, slot, MeshId::FIRST, &light)?)
+            }),
             (false, Some(crowd)) => crowd.record_depth(cmd, slot, &light),
             (false, None) => Ok(0),
         };
@@ -567,11 +571,14 @@ impl Renderer {
             .upload_blend8(&mut self.ctx.allocator, vertices, second, joint_from_bind)
     }
 
-    /// Draws the figure `passes` times a frame (at least 1; the benchmark's `--passes`): the
-    /// extra draws use the same pipeline and are rejected by the depth test, so they stand for
-    /// a depth pre-pass or a shadow pass over the same skinned mesh. The vertex path skins in
-    /// each; the compute path skins once ([`SkinPass::record_skinning`]) and every draw reads
-    /// the skin cache.
+    /// Passes over the skinned figure per frame (at least 1; the benchmark's `--passes`).
+    /// Pass 1 is the picture. With shadows ([`RendererOptions::shadows`]) pass 2 is the key
+    /// light's shadow map (drawn anyway), and passes 3 to N are further depth-only draws of the
+    /// figure into the same map (`SkinPass::record_depth` again: the vertex work of a depth
+    /// pre-pass or of more shadow cascades). Without shadows there is no depth-only target:
+    /// passes 2 to N redraw the picture's pipeline, rejected by the depth test. The vertex path
+    /// skins in each pass; the compute path skins once ([`SkinPass::record_skinning`]) and
+    /// every pass reads the skin cache.
     pub fn set_passes(&mut self, passes: u32) {
         self.passes = passes.max(1);
     }
@@ -809,7 +816,14 @@ impl Renderer {
             .pass
             .record_mesh(cmd, slot, MeshId::FIRST, &view, &lights)
             .and_then(|mut figure| {
-                for _ in 1..self.passes {
+                // Without a shadow map, passes 2 to N redraw the picture depth-rejected (with
+                // one, they went into the map: record_shadow_map).
+                let redraws = if self.shadows.is_some() {
+                    1
+                } else {
+                    self.passes
+                };
+                for _ in 1..redraws {
                     figure += self
                         .pass
                         .record_mesh(cmd, slot, MeshId::FIRST, &view, &lights)?;
