@@ -691,7 +691,7 @@ fn extra_passes_are_depth_only_draws_into_the_shadow_map() {
         for shadows in [true, false] {
             let mut r = renderer_with(skinning, NormalMode::Geometry, 1, shadows);
             let (camera, palette) = upload(&mut r, &rig, t, true);
-            let mut draws = |r: &mut Renderer, passes: u32| {
+            let draws = |r: &mut Renderer, passes: u32| {
                 r.set_passes(passes);
                 let img = r.render_frame(&palette, &camera).expect("render");
                 (img, r.stats().last.expect("a frame").draw_calls)
