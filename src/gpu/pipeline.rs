@@ -115,7 +115,7 @@ const LIT_FRAG_DERIVATIVES_SHADOWS_MOTION: &[u8] = spirv!("lit.frag.derivatives_
 
 /// The lit.frag variant a drawn pipeline takes: by normal path, with the key light's shadow
 /// map or not, with motion vectors or not (eight, each compiled by build.rs).
-fn lit_frag(normals: NormalMode, shadows: bool, motion: bool) -> &'static [u8] {
+pub(crate) fn lit_frag(normals: NormalMode, shadows: bool, motion: bool) -> &'static [u8] {
     let derivatives = normals == NormalMode::Derivatives;
     match (derivatives, shadows, motion) {
         (false, false, false) => LIT_FRAG,
