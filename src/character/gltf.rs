@@ -1408,6 +1408,8 @@ impl<'a> Doc<'a> {
                 skeleton,
                 mesh: mesh_out,
                 weights,
+                // JOINTS_1/WEIGHTS_1 are not read yet: a glTF vertex keeps its four.
+                eight: None,
                 warnings,
                 notes,
             },

@@ -313,6 +313,7 @@ fn node_tree(doc: &Doc, ai: usize) -> Result<(Character, Skin), CharacterError> 
         skeleton: super::bvh_skeleton(&joints, &tips),
         mesh: crate::mesh::Mesh::default(),
         weights: Vec::new(),
+        eight: None,
         warnings: Vec::new(),
         notes: vec![format!(
             "{}: no skinned mesh: {label} played on the node tree below {} ({} joints)",

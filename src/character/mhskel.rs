@@ -24,6 +24,7 @@ use serde_json::Value;
 
 use super::{bvh_skeleton, BindJoint, Character, CharacterError};
 use crate::input::{shown, shown_path};
+use crate::mesh::blend8::Influences8;
 use crate::mesh::{obj, VertexWeights};
 
 /// The groups of MakeHuman's base mesh that are not skin, hidden on load.
@@ -302,7 +303,7 @@ pub fn load(path: &Path, mesh: Option<&Path>) -> Result<Character, CharacterErro
     let skeleton = bvh_skeleton(&joints, &tips);
 
     let mut warnings = Vec::new();
-    let weights = weights(&rig, &dir, &file, &skeleton, &body, &mut warnings)?;
+    let (weights, eight) = weights(&rig, &dir, &file, &skeleton, &body, &mut warnings)?;
     let hidden_before = body.triangles.len();
     let patterns: Vec<String> = HELPER_GROUPS.iter().map(|s| s.to_string()).collect();
     obj::hide(&mut body, &patterns);
@@ -326,6 +327,7 @@ pub fn load(path: &Path, mesh: Option<&Path>) -> Result<Character, CharacterErro
         skeleton,
         mesh: body,
         weights,
+        eight,
         warnings,
         notes,
     })
@@ -362,7 +364,7 @@ fn weights(
     skeleton: &crate::anim::Skeleton,
     body: &crate::mesh::Mesh,
     warnings: &mut Vec<String>,
-) -> Result<Vec<VertexWeights>, CharacterError> {
+) -> Result<(Vec<VertexWeights>, Option<Vec<Influences8>>), CharacterError> {
     let n = body.positions.len();
     // bone name in the weight file -> joint of this skeleton.
     let mut take: HashMap<String, u32> = HashMap::new();
@@ -464,7 +466,7 @@ fn weights(
     let rest = skeleton.rest_world();
     let segs = crate::mesh::bind::segments(skeleton, &rest);
     let mut unweighted = 0;
-    let out = influences
+    let out: Vec<VertexWeights> = influences
         .iter()
         .enumerate()
         .map(|(v, list)| {
@@ -482,5 +484,8 @@ fn weights(
              {file}; they follow the nearest bone"
         ));
     }
-    Ok(out)
+    // hm08's weights give a vertex up to 12 influences: the eight strongest go beside the four
+    // for the compute path (None when no vertex has a fifth).
+    let eight = crate::mesh::bind::eight_influences(&influences, &out);
+    Ok((out, eight))
 }

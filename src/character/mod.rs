@@ -42,6 +42,10 @@ pub struct Character {
     /// One entry per mesh vertex: its up to four joints (indices into `skeleton.joints`) and
     /// their weights, strongest first, summing to 1.
     pub weights: Vec<VertexWeights>,
+    /// When the file gives some vertex more than four influences: every vertex's eight
+    /// strongest, renormalised over eight, for the compute path
+    /// ([`crate::mesh::bind::eight_influences`]); `None` when four say it all.
+    pub eight: Option<Vec<crate::mesh::blend8::Influences8>>,
     /// Things accepted but worth telling the user (a fifth influence dropped, ...), each one
     /// line naming the file.
     pub warnings: Vec<String>,

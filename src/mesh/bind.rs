@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 
+use super::blend8::Influences8;
 use super::obj::{bounds, Mesh};
 use super::{MeshError, Result};
 use crate::anim::{Skeleton, UpAxis};
@@ -229,6 +230,11 @@ pub struct Binding {
     /// With [`Source::Weights`] and [`Source::Smooth`]: each vertex's four strongest weights,
     /// normalized.
     pub weights: Option<Vec<VertexWeights>>,
+    /// With [`Source::Weights`], when some vertex of the file has more than four influences:
+    /// each vertex's eight strongest, renormalised over eight (one per vertex; a vertex with
+    /// four or fewer as its four). Only the compute path reads them
+    /// ([`crate::mesh::blend8`]); `None` when four say everything the file says.
+    pub eight: Option<Vec<Influences8>>,
     /// With [`Source::Weights`]: vertices the file gives no weight on any joint of this
     /// skeleton; with [`Source::Smooth`]: vertices in no triangle with an area, where heat
     /// cannot spread. Both fell back to the nearest bone.
@@ -252,6 +258,7 @@ pub fn bind(
         vertex_joint,
         source,
         weights: None,
+        eight: None,
         unweighted: 0,
         unknown_bones: Vec::new(),
     };
@@ -286,6 +293,7 @@ pub fn bind(
                 vertex_joint: heat.weights.iter().map(VertexWeights::strongest).collect(),
                 source: Source::Smooth,
                 weights: Some(heat.weights),
+                eight: None,
                 unweighted: heat.isolated,
                 unknown_bones: Vec::new(),
             })
@@ -597,12 +605,41 @@ fn by_weights(
         vertex_joint.push(vw.strongest());
         kept.push(vw);
     }
+    let eight = eight_influences(&influences, &kept);
     Ok(Binding {
         vertex_joint,
         source: Source::Weights,
         weights: Some(kept),
+        eight,
         unweighted,
         unknown_bones,
     })
 }
+}
+
+/// The eight strongest influences of every vertex, when some vertex has more than four (else
+/// `None`: the four in `four` are all there is). `influences[v]` is what the file gives vertex
+/// `v`; `four[v]` the four kept for the vertex path, which a vertex with no influence (bound
+/// rigidly to its nearest bone) keeps as its eight too.
+///
+/// Why keep both: the vertex shaders and the CPU path read four; only the compute path reads
+/// eight (`shaders/skin.comp`'s `EIGHT` variants). Eight renormalised over eight are *not* the
+/// four renormalised over four plus four more, so the two sets are made apart from the same
+/// list.
+pub fn eight_influences(
+    influences: &[Vec<(u32, f32)>],
+    four: &[VertexWeights],
+) -> Option<Vec<Influences8>> {
+    let eights: Vec<Influences8> = influences
+        .iter()
+        .zip(four)
+        .map(|(list, vw)| {
+            Influences8::from_influences(list).unwrap_or_else(|| Influences8::from_four(vw))
+        })
+        .collect();
+    // A fifth weight above 0 somewhere: eight say more than four.
+    eights
+        .iter()
+        .any(|e| e.weights[4] > 0.0)
+        .then_some(eights)
 }

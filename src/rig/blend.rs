@@ -10,6 +10,7 @@ use super::error::RigError;
 use super::parts::Rig;
 use crate::mesh::bind::VertexWeights;
 use crate::mesh::blend::{self, BlendMode, BlendVertex};
+use crate::mesh::blend8::{Influences8, SecondInfluences};
 use crate::mesh::dualquat::{self, DualQuat};
 
 impl Rig {
@@ -44,6 +45,46 @@ impl Rig {
             mode: mode.name(),
             message: e.to_string(),
         })
+    }
+
+    /// Whether the weights give some vertex more than four influences, which the compute path
+    /// reads ([`Rig::blend8_vertices`]); the vertex and CPU paths keep the four strongest.
+    pub fn has_eight_influences(&self) -> bool {
+        self.eight.is_some()
+    }
+
+    /// Every vertex's eight strongest influences, renormalised over eight, when some vertex has
+    /// more than four (else `None`): what the file gave, before the four were kept.
+    pub fn influences8(&self) -> Option<&[Influences8]> {
+        self.eight.as_deref()
+    }
+
+    /// The compute path's vertices with **eight** influences, when the weights give some vertex
+    /// more than four (else `None`: [`Rig::blend_vertices`] says it all): bind-space positions
+    /// with the first four in each [`BlendVertex`] and the next four in its
+    /// [`SecondInfluences`], the eight `unorm16` codes summing to 1 ([`Influences8::pack`]).
+    /// What `Renderer::upload_blend8` takes, with [`Rig::joint_from_bind`]. The four in such a
+    /// `BlendVertex` alone do not sum to 1: they are for the eight-influence path only.
+    #[allow(clippy::type_complexity)]
+    pub fn blend8_vertices(
+        &self,
+        mode: BlendMode,
+    ) -> Result<Option<(Vec<BlendVertex>, Vec<SecondInfluences>)>, RigError> {
+        let Some(eight) = &self.eight else {
+            return Ok(None);
+        };
+        let mut first = Vec::with_capacity(eight.len());
+        let mut second = Vec::with_capacity(eight.len());
+        for (e, &p) in eight.iter().zip(&self.mesh.positions) {
+            let (a, b) = e.pack(p).map_err(|message| RigError::Blend {
+                mesh: self.mesh_name.clone(),
+                mode: mode.name(),
+                message,
+            })?;
+            first.push(a);
+            second.push(b);
+        }
+        Ok(Some((first, second)))
     }
 
     /// `joint_from_bind`: the inverse of every joint's bind-pose matrix (in the mesh's frame),

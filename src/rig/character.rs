@@ -126,6 +126,7 @@ impl Rig {
             skeleton,
             mesh,
             weights,
+            eight,
             ..
         } = character;
         let rest_world = skeleton.rest_world();
@@ -146,6 +147,7 @@ impl Rig {
                 vertex_joint,
                 source: crate::mesh::Source::Weights,
                 weights: Some(weights.clone()),
+                eight: eight.clone(),
                 unweighted: 0,
                 unknown_bones: Vec::new(),
             },
@@ -153,6 +155,7 @@ impl Rig {
             // on a BVH skeleton stays rigid, with no warning that weights change nothing).
             weighted: weights.iter().any(|w| w.weights[1] > 0.0),
             weights,
+            eight,
             joint_from_bind,
             vertices,
             indices,
@@ -264,6 +267,7 @@ fn obj_on_bvh_skeleton(
         skeleton,
         mesh,
         weights,
+        eight: binding.eight,
         warnings: Vec::new(),
         notes: Vec::new(),
     })

@@ -201,6 +201,12 @@ impl Rig {
                 .map(|&j| VertexWeights::rigid(j))
                 .collect(),
         };
+        // The eight go with the file's weights only (the mannequin's and heat's have four).
+        let eight = if options.bind.is_weighted() {
+            binding.eight.clone()
+        } else {
+            None
+        };
         let joint_from_bind = blend::joint_from_bind(&rest_world);
         let indices = mesh.triangles.iter().flatten().copied().collect();
         let support = SupportPoints::new(&vertices, skeleton.len());
@@ -214,6 +220,7 @@ impl Rig {
             rest_world,
             binding,
             weights,
+            eight,
             weighted: options.bind.is_weighted(),
             joint_from_bind,
             vertices,

@@ -27,6 +27,10 @@ pub struct Rig {
     /// Up to four joints per vertex for the blended modes: the weight file's or bone heat's,
     /// the mannequin's own smooth weights, or else one joint of weight 1 (`binding`'s).
     pub(super) weights: Vec<VertexWeights>,
+    /// Beside `weights`, when the weights give some vertex more than four influences: every
+    /// vertex's eight strongest renormalised over eight, for the compute path only
+    /// ([`Rig::blend8_vertices`]).
+    pub(super) eight: Option<Vec<crate::mesh::blend8::Influences8>>,
     /// Whether the user asked for weights (`weights=FILE`, `smooth`): `--blend auto` is then
     /// linear.
     pub(super) weighted: bool,
