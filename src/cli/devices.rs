@@ -7,7 +7,9 @@
 //!
 //! Under each usable device, its limits for a skeleton: the most joints ([`DeviceInfo::max_joints`]:
 //! what one palette binding holds, and the blended modes' 16-bit joint indices), and the
-//! influences per vertex each path keeps.
+//! influences per vertex each path keeps: four on the vertex and CPU paths (a `BlendVertex`'s
+//! four), eight on the compute path (`shaders/skin.comp`'s `EIGHT` variants, with
+//! `mesh::blend8::SecondInfluences` beside the four), when the weights have them.
 //!
 //! [`DeviceInfo::max_joints`]: vkskin::gpu::DeviceInfo::max_joints
 
@@ -42,7 +44,8 @@ pub fn run(_args: Args) -> Result<(), super::Error> {
         if d.problem.is_none() {
             outln!(
                 "    limits: joints {} (rigid), {} (linear, dualquat: 16-bit indices); \
-                 maxStorageBufferRange {} bytes; influences per vertex: 4 strongest, renormalised",
+                 maxStorageBufferRange {} bytes; influences per vertex: the 4 strongest, renormalised, on the vertex and CPU paths, \
+                 the 8 strongest on the compute path",
                 group(d.max_joints(BlendMode::Rigid)),
                 group(
                     d.max_joints(BlendMode::Linear)

@@ -599,7 +599,7 @@ fn draw(
 ) -> Result<usize, super::Error> {
     // POI 5: the one-time upload of the joint-space vertices and the triangles.
     renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
-    upload_blend(renderer, rig, super::blend_mode(job.blend, rig))?;
+    let eight = upload_blend(renderer, rig, super::blend_mode(job.blend, rig))?;
     renderer.set_ground(ground.as_ref())?;
 
     if let OutputPath::Png(path) = target {
@@ -613,7 +613,7 @@ fn draw(
         }
         let image = renderer.render_frame(&joints, &cameras[0])?;
         if job.stats {
-            print_stats(renderer)?;
+            print_stats(renderer, eight)?;
             print_skinned_box(rig, &joints, super::blend_mode(job.blend, rig))?;
         }
         output::save_png(path, &image)?;
@@ -701,18 +701,34 @@ pub fn device_line(d: &vkskin::gpu::DeviceInfo) -> String {
 
 /// For a blended mode, the one-time upload of the blended vertices (bind space, four joints
 /// and weights each) next to the rigid ones, and the switch to that mode.
+/// Uploads the blended modes' vertices (nothing for rigid) and sets the mode. On the compute
+/// path, a rig whose weights give some vertex more than four influences (MakeHuman's hm08: up
+/// to 12) uploads its eight strongest ([`Rig::blend8_vertices`]): the compute shader blends
+/// eight, while the vertex shaders and the CPU path keep the four strongest. Returns whether
+/// eight went up (`--stats` says so).
 pub(super) fn upload_blend(
     renderer: &mut Renderer,
     rig: &Rig,
     mode: BlendMode,
-) -> Result<(), super::Error> {
+) -> Result<bool, super::Error> {
+    let mut eight = false;
     if mode != BlendMode::Rigid {
-        renderer.upload_blend(&rig.blend_vertices(mode)?, rig.joint_from_bind())?;
+        let compute = renderer.pass().skinning() == vkskin::gpu::Skinning::Compute;
+        match rig.blend8_vertices(mode)? {
+            Some((first, second)) if compute => {
+                renderer.upload_blend8(&first, &second, rig.joint_from_bind())?;
+                eight = true;
+            }
+            _ => renderer.upload_blend(&rig.blend_vertices(mode)?, rig.joint_from_bind())?,
+        }
     }
-    Ok(renderer.set_blend(mode)?)
+    renderer.set_blend(mode)?;
+    Ok(eight)
 }
 
-fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
+/// `render --stats`'s GPU line; `eight`: the compute path blends eight influences a vertex
+/// ([`upload_blend`]), which the line says.
+fn print_stats(renderer: &Renderer, eight: bool) -> Result<(), super::Error> {
     let stats = renderer.stats();
     if let Some(s) = stats.last {
         // Rigid and linear write a matrix per joint, dual quaternions half that; the CPU path
@@ -730,12 +746,13 @@ fn print_stats(renderer: &Renderer) -> Result<(), super::Error> {
             ),
         };
         outln!(
-            "picture {}: {} bytes written to GPU memory ({what}{}, {} skinning), {} draw \
+            "picture {}: {} bytes written to GPU memory ({what}{}, {} skinning{}), {} draw \
              call(s), GPU {}",
             s.frame,
             s.bytes_written,
             shadow_bytes_note(renderer),
             stats.blend.name(),
+            if eight { ", 8 influences a vertex" } else { "" },
             s.draw_calls,
             s.gpu_ms
                 .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"))

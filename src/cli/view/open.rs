@@ -61,11 +61,20 @@ impl App {
             // The blended vertices go up whatever the first mode, so that M can switch modes
             // without a new upload.
             // (A rig the blended format cannot hold, past 65,536 joints, stays rigid.)
-            let uploaded = match rig.blend_vertices(self.blend) {
-                Ok(v) => renderer
-                    .upload_blend(&v, rig.joint_from_bind())
+            // On the compute path, a rig with more than four influences on some vertex uploads
+            // its eight strongest (as `render`): the vertex path keeps four.
+            let compute = renderer.pass().skinning() == vkskin::gpu::Skinning::Compute;
+            let uploaded = match (compute, rig.blend8_vertices(self.blend)) {
+                (true, Ok(Some((first, second)))) => renderer
+                    .upload_blend8(&first, &second, rig.joint_from_bind())
                     .map_err(crate::cli::Error::from),
-                Err(e) => Err(e.into()),
+                (_, Err(e)) => Err(e.into()),
+                _ => match rig.blend_vertices(self.blend) {
+                    Ok(v) => renderer
+                        .upload_blend(&v, rig.joint_from_bind())
+                        .map_err(crate::cli::Error::from),
+                    Err(e) => Err(e.into()),
+                },
             };
             match uploaded {
                 Err(e) if self.blend != BlendMode::Rigid => return Err(e),
