@@ -231,6 +231,7 @@ pub fn mannequin_character(skeleton: &Skeleton, name: &str, triangles: usize) ->
         skeleton: skeleton.clone(),
         mesh,
         weights,
+        eight: None,
         warnings: Vec::new(),
         notes: Vec::new(),
     }
