@@ -638,8 +638,5 @@ pub fn eight_influences(
         })
         .collect();
     // A fifth weight above 0 somewhere: eight say more than four.
-    eights
-        .iter()
-        .any(|e| e.weights[4] > 0.0)
-        .then_some(eights)
+    eights.iter().any(|e| e.weights[4] > 0.0).then_some(eights)
 }
