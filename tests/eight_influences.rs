@@ -185,3 +185,58 @@ fn compute_draws_eight_influences_the_vertex_path_four() {
         );
     }
 }
+
+/// glTF: six influences over JOINTS_0/WEIGHTS_0 and JOINTS_1/WEIGHTS_1 give the character the
+/// four strongest renormalised over four (the vertex path) and, beside them, all six
+/// renormalised over six (`Character::eight`, the compute path); a file with four influences
+/// a vertex has no `eight`.
+#[test]
+fn gltf_joints_1_gives_the_eight() {
+    use common::gltf::{self as g, strip, Strip};
+    let s = Strip {
+        joints: 6,
+        ..Strip::default()
+    };
+    let plain = vkskin::character::gltf::parse(&strip(&s).glb(), "t.glb", None, None)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(plain.eight.is_none(), "four influences: no eight");
+    let mut gl = strip(&s);
+    let nv = 2 * (s.joints + 1);
+    let (mut j0, mut w0, mut j1, mut w1) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..nv {
+        j0.extend([0u32, 1, 2, 3]);
+        w0.extend([0.3f32, 0.04, 0.2, 0.15]);
+        j1.extend([4u32, 5, 0, 0]);
+        w1.extend([0.25f32, 0.06, 0.0, 0.0]);
+    }
+    let attrs = [
+        ("JOINTS_0", gl.uints(&j0, g::UNSIGNED_BYTE, "VEC4")),
+        ("WEIGHTS_0", gl.f32s(&w0, "VEC4")),
+        ("JOINTS_1", gl.uints(&j1, g::UNSIGNED_SHORT, "VEC4")),
+        ("WEIGHTS_1", gl.f32s(&w1, "VEC4")),
+    ];
+    for (name, a) in attrs {
+        gl.json["meshes"][0]["primitives"][0]["attributes"][name] = serde_json::json!(a);
+    }
+    let c = vkskin::character::gltf::parse(&gl.glb(), "t.glb", None, None)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let eight = c.eight.as_ref().expect("six influences: eight kept");
+    assert_eq!(eight.len(), c.weights.len());
+    let total = 0.3 + 0.25 + 0.2 + 0.15 + 0.06 + 0.04;
+    let want = [
+        (0, 0.3),
+        (4, 0.25),
+        (2, 0.2),
+        (3, 0.15),
+        (5, 0.06),
+        (1, 0.04),
+    ];
+    for (e, four) in eight.iter().zip(&c.weights) {
+        assert_eq!(four.joints, [0, 4, 2, 3], "the vertex path keeps four");
+        for (k, &(j, w)) in want.iter().enumerate() {
+            assert_eq!(e.joints[k], j, "{e:?}");
+            assert!((e.weights[k] - w / total).abs() < 1e-6, "{e:?}");
+        }
+        assert_eq!(&e.weights[6..], &[0.0, 0.0], "{e:?}");
+    }
+}

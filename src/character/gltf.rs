@@ -60,7 +60,9 @@
 //! - **Primitive modes**: `TRIANGLES` is read; any other mode (points, lines, strips, fans) is
 //!   skipped with one warning; a mesh left with no triangle primitive is an error.
 //! - **Weights**: finite and non-negative or an error; renormalised to sum to 1; up to four
-//!   strongest kept from all `JOINTS_n`/`WEIGHTS_n` sets (one warning when some are dropped);
+//!   strongest kept from all `JOINTS_n`/`WEIGHTS_n` sets (one warning when some are dropped),
+//!   and beside them the eight strongest when some vertex has more than four, for the compute
+//!   path (`Character::eight`);
 //!   integer weights are read as normalized whatever their `normalized` flag says (they are
 //!   renormalised anyway). A joint index past the skin is an error where its weight is above 0,
 //!   and ignored where the weight is 0 (exporters pad unused slots).
@@ -105,6 +107,7 @@ use gltf::json::Root;
 
 use super::{bvh_skeleton, BindJoint, Character, CharacterError};
 use crate::input::shown;
+use crate::mesh::blend8::Influences8;
 use crate::mesh::{Mesh, VertexWeights};
 
 /// The most joints a skin may have: `JOINTS_n` holds `u16` indices at most, and the blended
@@ -1357,7 +1360,7 @@ impl<'a> Doc<'a> {
             });
         }
         let mut warnings = Vec::new();
-        let (mesh_out, weights) =
+        let (mesh_out, weights, eight) =
             self.read_mesh(mi, mesh, &a, nj, &new_of, skin_index.value(), &mut warnings)?;
         let tips = leaf_tips(&joints, &mesh_out.positions, &weights);
         let skeleton = bvh_skeleton(&joints, &tips);
@@ -1408,8 +1411,7 @@ impl<'a> Doc<'a> {
                 skeleton,
                 mesh: mesh_out,
                 weights,
-                // JOINTS_1/WEIGHTS_1 are not read yet: a glTF vertex keeps its four.
-                eight: None,
+                eight,
                 warnings,
                 notes,
             },
@@ -1429,7 +1431,7 @@ impl<'a> Doc<'a> {
         new_of: &[u32],
         si: usize,
         warnings: &mut Vec<String>,
-    ) -> Result<(Mesh, Vec<VertexWeights>), CharacterError> {
+    ) -> Result<(Mesh, Vec<VertexWeights>, Option<Vec<Influences8>>), CharacterError> {
         use ComponentType::*;
         let mut out = Mesh {
             positions: Vec::new(),
@@ -1438,6 +1440,9 @@ impl<'a> Doc<'a> {
             triangle_group: Vec::new(),
         };
         let mut weights: Vec<VertexWeights> = Vec::new();
+        // Beside the four: every vertex's eight strongest (JOINTS_1/WEIGHTS_1), for the
+        // compute path; kept only when some vertex has more than four.
+        let mut eights: Vec<Influences8> = Vec::new();
         // A mirroring transform (negative determinant) turns counter-clockwise triangles
         // clockwise: swap two corners to keep them facing out.
         let flip = a.determinant() < 0.0;
@@ -1514,6 +1519,7 @@ impl<'a> Doc<'a> {
                     }
                     out.positions.reserve(nv);
                     weights.reserve(nv);
+                    eights.reserve(nv);
                     for (v, p) in pos.chunks_exact(3).enumerate() {
                         let p = Vec3::new(p[0], p[1], p[2]);
                         if !p.is_finite() {
@@ -1586,6 +1592,14 @@ impl<'a> Doc<'a> {
                                 "{at}: vertex {v} has all its weights 0 (WEIGHTS_0): it follows no joint"
                             )));
                         };
+                        // Four or fewer: the eight are the four exactly as the vertex path
+                        // has them.
+                        eights.push(if influences.len() <= 4 {
+                            Influences8::from_four(&vw)
+                        } else {
+                            Influences8::from_influences(&influences)
+                                .unwrap_or_else(|| Influences8::from_four(&vw))
+                        });
                         weights.push(vw);
                     }
                     shared.insert(key, (base, nv));
@@ -1648,10 +1662,12 @@ impl<'a> Doc<'a> {
         if dropped > 0 {
             warnings.push(format!(
                 "{}: {dropped} vertices have more than 4 joint influences (JOINTS_1/WEIGHTS_1); \
-                 the 4 strongest are kept, renormalised to sum 1",
+                 the 4 strongest are kept, renormalised to sum 1 (--skinning compute: the 8 \
+                 strongest)",
                 self.file
             ));
         }
-        Ok((out, weights))
+        let eight = eights.iter().any(|e| e.weights[4] > 0.0).then_some(eights);
+        Ok((out, weights, eight))
     }
 }
