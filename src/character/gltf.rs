@@ -110,6 +110,10 @@ use crate::input::shown;
 use crate::mesh::blend8::Influences8;
 use crate::mesh::{Mesh, VertexWeights};
 
+/// What `read_mesh` gives: the merged mesh, its four influences a vertex, and the eight beside
+/// them when some vertex has more than four.
+type MeshAndWeights = (Mesh, Vec<VertexWeights>, Option<Vec<Influences8>>);
+
 /// The most joints a skin may have: `JOINTS_n` holds `u16` indices at most, and the blended
 /// vertex format stores `u16` joints ([`crate::mesh::BlendVertex`]).
 pub const MAX_JOINTS: usize = 65_536;
@@ -1431,7 +1435,7 @@ impl<'a> Doc<'a> {
         new_of: &[u32],
         si: usize,
         warnings: &mut Vec<String>,
-    ) -> Result<(Mesh, Vec<VertexWeights>, Option<Vec<Influences8>>), CharacterError> {
+    ) -> Result<MeshAndWeights, CharacterError> {
         use ComponentType::*;
         let mut out = Mesh {
             positions: Vec::new(),
