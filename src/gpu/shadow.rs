@@ -7,7 +7,7 @@
 //! host-visible uniform buffer (the light's matrix, [`ShadowLight`]) and the set-2
 //! `VkDescriptorSet` that points at both; and once: the comparison `VkSampler` and the
 //! `VkDescriptorPool`. The set-2 *layout* is the skinning pass's (every pass pipeline is made
-//! with it: [`shadow_set_layout`]); the depth-only pipelines are the pass's too
+//! with it: `shadow_set_layout`); the depth-only pipelines are the pass's too
 //! ([`super::SkinPass::record_depth`]), so an engine that keeps its own shadow maps draws them
 //! with the pass and binds its own set 2.
 //!
@@ -15,12 +15,12 @@
 //!
 //! 1. [`fit_light`]: an orthographic projection along the key light that just holds the
 //!    figure's box and its shadow on the ground (pure glam), written into the slot's
-//!    [`ShadowLight`] ([`ShadowMaps::write_light`]).
-//! 2. [`ShadowMaps::begin`]: the barrier into a depth attachment, and a rendering scope of its
+//!    [`ShadowLight`] (`ShadowMaps::write_light`).
+//! 2. `ShadowMaps::begin`: the barrier into a depth attachment, and a rendering scope of its
 //!    own (depth only, cleared to 1.0).
 //! 3. The pass's depth-only draws of the figure: on the vertex path they skin again, in the same
 //!    skin.vert / blend.vert with no fragment stage.
-//! 4. [`ShadowMaps::end`]: the end of that scope, and the barrier from the depth writes to the
+//! 4. `ShadowMaps::end`: the end of that scope, and the barrier from the depth writes to the
 //!    main scope's fragment shader reads.
 //!
 //! # Why one map per frame slot
