@@ -547,54 +547,9 @@ impl Target {
     /// (host-visible, [`Target::readback_size`] bytes) followed by a barrier that makes it
     /// visible to the host.
     pub fn copy_to(&self, device: &ash::Device, cmd: vk::CommandBuffer, buffer: vk::Buffer) {
-        use vk::AccessFlags2 as A;
-        use vk::PipelineStageFlags2 as S;
         // COPY and BLIT: a window frame blits the same picture after this copy.
-        let to_copy = [vk::ImageMemoryBarrier2::default()
-            .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
-            .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
-            .dst_stage_mask(S::COPY | S::BLIT)
-            .dst_access_mask(A::TRANSFER_READ)
-            .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
-            .image(self.color.image)
-            .subresource_range(range(vk::ImageAspectFlags::COLOR))];
-        let region = [vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::COLOR)
-                    .layer_count(1),
-            )
-            .image_extent(vk::Extent3D {
-                width: self.extent.width,
-                height: self.extent.height,
-                depth: 1,
-            })];
-        let to_host = [vk::BufferMemoryBarrier2::default()
-            .src_stage_mask(S::COPY)
-            .src_access_mask(A::TRANSFER_WRITE)
-            .dst_stage_mask(S::HOST)
-            .dst_access_mask(A::HOST_READ)
-            .buffer(buffer)
-            .size(vk::WHOLE_SIZE)];
-        // SAFETY: cmd is recording outside rendering; buffer holds readback_size() bytes.
-        unsafe {
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().image_memory_barriers(&to_copy),
-            );
-            device.cmd_copy_image_to_buffer(
-                cmd,
-                self.color.image,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                buffer,
-                &region,
-            );
-            device.cmd_pipeline_barrier2(
-                cmd,
-                &vk::DependencyInfo::default().buffer_memory_barriers(&to_host),
-            );
-        }
+        let stages = vk::PipelineStageFlags2::COPY | vk::PipelineStageFlags2::BLIT;
+        self.copy_out(device, cmd, self.color.image, stages, buffer);
     }
 
     /// Records, after [`Target::end_rendering`], the copy of the velocity picture into `buffer`
@@ -602,20 +557,34 @@ impl Target {
     /// without a velocity attachment. The next frame's [`Target::to_attachments`] waits for
     /// the copy (its COPY source stage) before the image is written again.
     pub fn copy_motion_to(&self, device: &ash::Device, cmd: vk::CommandBuffer, buffer: vk::Buffer) {
+        if let Some((single, _, _)) = &self.motion {
+            let stages = vk::PipelineStageFlags2::COPY;
+            self.copy_out(device, cmd, single.image, stages, buffer);
+        }
+    }
+
+    /// The copy of one single-sampled attachment of the target's extent (the picture or the
+    /// velocity) into the host-visible `buffer`, with its two barriers. `read_stages`: the
+    /// stages that read the image in `TRANSFER_SRC_OPTIMAL` after it (the copy, and a blit).
+    fn copy_out(
+        &self,
+        device: &ash::Device,
+        cmd: vk::CommandBuffer,
+        image: vk::Image,
+        read_stages: vk::PipelineStageFlags2,
+        buffer: vk::Buffer,
+    ) {
         use vk::AccessFlags2 as A;
         use vk::PipelineStageFlags2 as S;
-        let Some((single, _, _)) = &self.motion else {
-            return;
-        };
-        // RAW: the velocity written (or resolved) as an attachment, then read by the copy.
+        // RAW: the image written (or resolved) as an attachment, then read by the copy.
         let to_copy = [vk::ImageMemoryBarrier2::default()
             .src_stage_mask(S::COLOR_ATTACHMENT_OUTPUT)
             .src_access_mask(A::COLOR_ATTACHMENT_WRITE)
-            .dst_stage_mask(S::COPY)
+            .dst_stage_mask(read_stages)
             .dst_access_mask(A::TRANSFER_READ)
             .old_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
-            .image(single.image)
+            .image(image)
             .subresource_range(range(vk::ImageAspectFlags::COLOR))];
         let region = [vk::BufferImageCopy::default()
             .image_subresource(
@@ -636,7 +605,8 @@ impl Target {
             .dst_access_mask(A::HOST_READ)
             .buffer(buffer)
             .size(vk::WHOLE_SIZE)];
-        // SAFETY: cmd is recording outside rendering; buffer holds motion_readback_size() bytes.
+        // SAFETY: cmd is recording outside rendering; buffer holds the image's readback size
+        // (readback_size or motion_readback_size, as the callers say).
         unsafe {
             device.cmd_pipeline_barrier2(
                 cmd,
@@ -644,7 +614,7 @@ impl Target {
             );
             device.cmd_copy_image_to_buffer(
                 cmd,
-                single.image,
+                image,
                 vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
                 buffer,
                 &region,
