@@ -71,17 +71,7 @@ impl VertexWeights {
     /// slots get weight 0 and repeat the strongest joint, so a shader reads all four slots
     /// unconditionally and a zero weight adds nothing. `None` when no weight is left.
     pub fn from_influences(influences: &[(u32, f32)]) -> Option<Self> {
-        let mut list: Vec<(u32, f64)> = Vec::with_capacity(influences.len());
-        for &(j, w) in influences {
-            if !(w.is_finite() && w > 0.0) {
-                continue;
-            }
-            match list.iter_mut().find(|(jj, _)| *jj == j) {
-                Some(entry) => entry.1 += w as f64,
-                None => list.push((j, w as f64)),
-            }
-        }
-        VertexWeights::strongest_four(&mut list)
+        VertexWeights::strongest_four(&mut merged_influences(influences))
     }
 
     /// The last steps of [`VertexWeights::from_influences`], for a list of distinct joints with
@@ -122,6 +112,60 @@ impl VertexWeights {
 
 /// The largest value of a `unorm16` weight: 1.0 (Vulkan reads `c` as `c / 65535`).
 pub const UNORM16_ONE: u16 = u16::MAX;
+
+/// Distinct joints with weights above 0, in `f64`, in the order first listed: weights that are
+/// not finite or not above 0 are dropped, and a joint listed twice has its weights added. The
+/// first step of [`VertexWeights::from_influences`] and of the eight-influence path's
+/// ([`super::blend8::Influences8::from_influences`]).
+pub(crate) fn merged_influences(influences: &[(u32, f32)]) -> Vec<(u32, f64)> {
+    let mut list: Vec<(u32, f64)> = Vec::with_capacity(influences.len());
+    for &(j, w) in influences {
+        if !(w.is_finite() && w > 0.0) {
+            continue;
+        }
+        match list.iter_mut().find(|(jj, _)| *jj == j) {
+            Some(entry) => entry.1 += w as f64,
+            None => list.push((j, w as f64)),
+        }
+    }
+    list
+}
+
+/// The joint indices as the blended vertex formats store them (`u16`); fails for one past it.
+pub(crate) fn joint_indices<const N: usize>(
+    joints: &[u32; N],
+) -> std::result::Result<[u16; N], String> {
+    let mut out = [0u16; N];
+    for (k, &j) in joints.iter().enumerate() {
+        out[k] = u16::try_from(j).map_err(|_| {
+            format!(
+                "joint index {j} does not fit the blended vertex format (at most {} joints)",
+                u16::MAX as u32 + 1
+            )
+        })?;
+    }
+    Ok(out)
+}
+
+/// Weights (summing to 1, strongest first) as `unorm16` codes: the others rounded down, the
+/// strongest what is left, so the codes sum to exactly [`UNORM16_ONE`] and the first stays the
+/// largest. Rounded down, so that what is left for the strongest is never less than any other's
+/// code (rounding to nearest would give 0.5/0.5 as 32767/32768): the shaders rely on the first
+/// weight being the largest.
+pub(crate) fn unorm16_codes<const N: usize>(weights: &[f32; N]) -> [u16; N] {
+    let mut codes = [0u16; N];
+    let mut rest = UNORM16_ONE as i32;
+    for (code, &weight) in codes.iter_mut().zip(weights).skip(1) {
+        let c = (weight.clamp(0.0, 1.0) * UNORM16_ONE as f32).floor() as i32;
+        let c = c.min(rest);
+        *code = c as u16;
+        rest -= c;
+    }
+    if let Some(first) = codes.first_mut() {
+        *first = rest as u16;
+    }
+    codes
+}
 
 /// A vertex as the GPU stores it for the blended modes (linear and dual quaternion): its
 /// position in **bind space** (the mesh's own frame, not a joint's: see [`linear_palette`] for
@@ -169,31 +213,10 @@ impl BlendVertex {
     /// first) become `unorm16` codes: the others rounded down, the strongest what is left, so
     /// the codes sum to exactly [`UNORM16_ONE`] and the first stays the largest. Fails for a joint index past `u16`.
     pub fn new(position: Vec3, w: &VertexWeights) -> std::result::Result<Self, String> {
-        let mut joints = [0u16; 4];
-        for (k, &j) in w.joints.iter().enumerate() {
-            joints[k] = u16::try_from(j).map_err(|_| {
-                format!(
-                    "joint index {j} does not fit the blended vertex format (at most {} joints)",
-                    u16::MAX as u32 + 1
-                )
-            })?;
-        }
-        let mut codes = [0u16; 4];
-        let mut rest = UNORM16_ONE as i32;
-        for (code, &weight) in codes.iter_mut().zip(&w.weights).skip(1) {
-            // Rounded down, so that what is left for the strongest is never less than any
-            // other's code (rounding to nearest would give 0.5/0.5 as 32767/32768): the
-            // shaders rely on the first weight being the largest.
-            let c = (weight.clamp(0.0, 1.0) * UNORM16_ONE as f32).floor() as i32;
-            let c = c.min(rest);
-            *code = c as u16;
-            rest -= c;
-        }
-        codes[0] = rest as u16;
         Ok(BlendVertex {
             position: position.to_array(),
-            joints,
-            weights: codes,
+            joints: joint_indices(&w.joints)?,
+            weights: unorm16_codes(&w.weights),
         })
     }
 

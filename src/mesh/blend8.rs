@@ -15,7 +15,7 @@
 use glam::{Mat4, Vec3, Vec4};
 
 use super::bind::VertexWeights;
-use super::blend::{BlendVertex, UNORM16_ONE};
+use super::blend::{joint_indices, merged_influences, unorm16_codes, BlendVertex, UNORM16_ONE};
 use super::dualquat::DualQuat;
 
 /// Influences 4..7 of a vertex: four joints and their `unorm16` weights (code / 65535), in the
@@ -81,24 +81,8 @@ impl Influences8 {
         &self,
         position: Vec3,
     ) -> std::result::Result<(BlendVertex, SecondInfluences), String> {
-        let mut joints = [0u16; 8];
-        for (k, &j) in self.joints.iter().enumerate() {
-            joints[k] = u16::try_from(j).map_err(|_| {
-                format!(
-                    "joint index {j} does not fit the blended vertex format (at most {} joints)",
-                    u16::MAX as u32 + 1
-                )
-            })?;
-        }
-        let mut codes = [0u16; 8];
-        let mut rest = UNORM16_ONE as i32;
-        for (code, &weight) in codes.iter_mut().zip(&self.weights).skip(1) {
-            let c = (weight.clamp(0.0, 1.0) * UNORM16_ONE as f32).floor() as i32;
-            let c = c.min(rest);
-            *code = c as u16;
-            rest -= c;
-        }
-        codes[0] = rest as u16;
+        let joints = joint_indices(&self.joints)?;
+        let codes = unorm16_codes(&self.weights);
         let first = BlendVertex {
             position: position.to_array(),
             joints: [joints[0], joints[1], joints[2], joints[3]],
@@ -114,16 +98,7 @@ impl Influences8 {
 
 /// Distinct joints with weights above 0, in f64, strongest first (ties: lower joint first).
 fn merged(influences: &[(u32, f32)]) -> Vec<(u32, f64)> {
-    let mut list: Vec<(u32, f64)> = Vec::with_capacity(influences.len());
-    for &(j, w) in influences {
-        if !(w.is_finite() && w > 0.0) {
-            continue;
-        }
-        match list.iter_mut().find(|(jj, _)| *jj == j) {
-            Some(entry) => entry.1 += w as f64,
-            None => list.push((j, w as f64)),
-        }
-    }
+    let mut list = merged_influences(influences);
     list.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
     list
 }
