@@ -21,6 +21,7 @@ use std::time::{Duration, Instant};
 use glam::{Mat4, Vec3};
 use vkskin::mesh::bind::BindSource;
 use vkskin::mesh::blend::{skin_linear_into, BlendMode};
+use vkskin::mesh::blend8::{skin_dualquat8, skin_linear8};
 use vkskin::mesh::cpu_skin::skin_into;
 use vkskin::mesh::dualquat::{skin_dualquat_into, DualQuat};
 use vkskin::rig::{Rig, RigOptions};
@@ -139,15 +140,18 @@ fn check(rig: &Rig, name: &str) {
         let n = m.frames as f64;
         let mean = m.sum / n;
         println!(
-            "{name:<44} {:<8} {:>5} frames, {:>6} vertices, {:>3} joints, {:>4} sets: volume +{:>5.1} % \
-             mean, +{:>5.1} % max; extent x{:.3} y{:.3} z{:.3}; box {:>6.1} µs, skin {:>8.1} µs a frame",
+            "{name:<44} {:<8} {:>5} frames, {:>6} vertices, {:>3} joints, {:>4} sets, {:>4} pieces: \
+             volume +{:>5.1} % mean, +{:>5.1} % max; extent x{:.3} mean (x{:.3} y{:.3} z{:.3}); \
+             box {:>6.1} µs, skin {:>8.1} µs a frame",
             mode.name(),
             m.frames,
             rig.vertices().len(),
             rig.joint_count(),
             bounds.influence_sets(),
+            bounds.pieces(),
             mean * 100.0,
             m.max * 100.0,
+            m.axes.iter().sum::<f64>() / (3.0 * n),
             m.axes[0] / n,
             m.axes[1] / n,
             m.axes[2] / n,
@@ -240,19 +244,7 @@ fn a_half_turn_of_every_joint_is_held() {
     )
     .expect("rig");
     let rest = rig.rest_palette().to_vec();
-    // Every other joint twisted 180° about its local Y (its bone, in MakeHuman's rigs), so that
-    // neighbours are a half turn apart.
-    let twisted: Vec<Mat4> = rest
-        .iter()
-        .enumerate()
-        .map(|(j, m)| {
-            if j % 2 == 1 {
-                *m * Mat4::from_rotation_y(std::f32::consts::PI)
-            } else {
-                *m
-            }
-        })
-        .collect();
+    let twisted = half_turn(&rest);
     for palette in [&rest, &twisted] {
         for mode in BlendMode::ALL {
             let (lo, hi) = rig.skinned_box(palette, mode).expect("a box");
@@ -266,4 +258,99 @@ fn a_half_turn_of_every_joint_is_held() {
             }
         }
     }
+}
+
+/// The compute path's eight influences (hm08's weights give a vertex up to 12; the rig keeps
+/// eight beside the vertex path's four): the rig's box holds the mesh skinned with eight
+/// (`skin_linear8`, `skin_dualquat8`, what `skin.comp` does) and with four, at every frame of
+/// two clips and in the half-turn pose, in both blended modes.
+#[test]
+fn the_box_holds_hm08_skinned_with_eight_influences() {
+    let Some(assets) = common::assets("the skinned bounds of eight influences") else {
+        return;
+    };
+    let dir = assets.join("mesh/makehuman-hm08");
+    let options = RigOptions {
+        mesh: Some(dir.join("base.obj")),
+        bind: BindSource::Weights(dir.join("default_weights.mhw")),
+        hide: vec!["helper-*".into(), "joint-*".into()],
+        ..RigOptions::default()
+    };
+    for bvh in [
+        "makehuman-assets__fight02.bvh",
+        "makehuman__face-poseunits.bvh",
+    ] {
+        let rig = Rig::load(&assets.join("bvh").join(bvh), &options).expect("rig");
+        assert!(rig.has_eight_influences(), "hm08 has more than four");
+        let mut palettes: Vec<Vec<Mat4>> = (0..rig.clip().frame_count().max(1))
+            .map(|f| {
+                let mut palette = Vec::new();
+                rig.palette_at_frame(f, &mut palette);
+                palette
+            })
+            .collect();
+        palettes.push(half_turn(rig.rest_palette()));
+        for mode in [BlendMode::Linear, BlendMode::DualQuat] {
+            let (first, second) = rig
+                .blend8_vertices(mode)
+                .expect("packs")
+                .expect("eight influences");
+            let (mut sum, mut most) = (0.0f64, 0.0f64);
+            for (f, palette) in palettes.iter().enumerate() {
+                let (lo, hi) = rig.skinned_box(palette, mode).expect("a box");
+                let mut linear = Vec::new();
+                rig.linear_palette(palette, &mut linear);
+                let eight = match mode {
+                    BlendMode::Linear => skin_linear8(&first, &second, &linear),
+                    _ => {
+                        let mut dq = Vec::new();
+                        rig.dualquat_palette(palette, &mut dq);
+                        skin_dualquat8(&first, &second, &dq)
+                    }
+                };
+                let four = rig.skin_on_cpu_as(mode, palette).expect("skinned");
+                let mut exact = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                for (which, points) in [("eight", &eight), ("four", &four)] {
+                    for (v, p) in points.iter().enumerate() {
+                        assert!(
+                            p.cmpge(lo).all() && p.cmple(hi).all(),
+                            "{bvh} {} frame {f}: vertex {v} skinned with {which} at {p} \
+                             outside {lo}..{hi}",
+                            mode.name()
+                        );
+                        if which == "eight" {
+                            exact = (exact.0.min(*p), exact.1.max(*p));
+                        }
+                    }
+                }
+                let over = ((hi - lo) / (exact.1 - exact.0)).as_dvec3();
+                let over = over.x * over.y * over.z - 1.0;
+                sum += over;
+                most = most.max(over);
+            }
+            println!(
+                "hm08 eight + {bvh:<36} {:<8} {:>4} poses (the half turn last): volume over the \
+                 eight's exact box +{:>5.1} % mean, +{:>5.1} % max",
+                mode.name(),
+                palettes.len(),
+                sum / palettes.len() as f64 * 100.0,
+                most * 100.0
+            );
+        }
+    }
+}
+
+/// Every other joint of `rest` twisted a half turn about its own local Y (the bone, in
+/// MakeHuman's rigs), so that neighbours are a half turn apart.
+fn half_turn(rest: &[Mat4]) -> Vec<Mat4> {
+    rest.iter()
+        .enumerate()
+        .map(|(j, m)| {
+            if j % 2 == 1 {
+                *m * Mat4::from_rotation_y(std::f32::consts::PI)
+            } else {
+                *m
+            }
+        })
+        .collect()
 }

@@ -18,7 +18,8 @@ use std::collections::HashMap;
 
 use glam::{Mat4, Vec3, Vec4};
 
-use super::blend::BlendMode;
+use super::blend::{BlendMode, BlendVertex, UNORM16_ONE};
+use super::blend8::Influences8;
 use super::dualquat::DualQuat;
 use super::{SkinVertex, VertexWeights};
 
@@ -310,22 +311,222 @@ impl Dop {
     }
 }
 
+/// The most influences a vertex has on any path: four on the vertex path, eight on the compute
+/// path ([`super::blend8`]).
+const MAX_INFLUENCES: usize = 8;
+
 /// The vertices of one combination of influences (the same joints with a weight above 0, the
-/// strongest first): what the dual quaternion bound needs besides the joints' boxes.
+/// strongest first): what the blended modes' bounds need besides the joints' boxes.
 #[derive(Clone, Debug, PartialEq)]
 struct InfluenceSet {
     /// The joints, strongest first (`n` of them; the rest repeat the strongest).
-    joints: [u32; 4],
+    joints: [u32; MAX_INFLUENCES],
     n: usize,
     /// The box of these vertices in bind space, and the sphere around its centre holding them.
     bind: LocalBox,
     /// The same vertices' 26-direction polytope in bind space (posed like the box, tighter).
     bind_dop: Dop,
     radius: f32,
-    /// The smallest strongest weight among them (at least 1/n, for the 16-bit codes too).
+    /// The smallest strongest weight among them (as the shader reads it).
     strongest: f32,
-    /// Per slot, the largest weight among them (a hair more, for the 16-bit codes).
-    most: [f32; 4],
+    /// Per slot, the largest weight among them (as the shader reads it).
+    most: [f32; MAX_INFLUENCES],
+    /// The same vertices split by their weights into pieces, each with the simplex of weights
+    /// that holds its vertices' (see [`Piece`]): the tight bound; the margins above are the
+    /// fallback for the rare pose it cannot bound.
+    pieces: Vec<Piece>,
+}
+
+/// Some vertices of an influence set whose weights are alike: their box and polytope in bind
+/// space, and a few *corner* weight vectors whose convex hull (a simplex) holds every one of
+/// their weight vectors (normalised to sum to 1).
+///
+/// **The corners.** With `lₖ` the least weight of slot `k ≥ 1` over the piece and `d` the most
+/// that `Σₖ≥₁ (wₖ − lₖ)` reaches, every weight vector is `w = c₀ + Σₖ λₖ (cₖ − c₀)` with
+/// `c₀ = (1 − Σ lₖ, l₁, l₂, …)`, `cₖ = c₀ + d (eₖ − e₀)` and `λₖ = (wₖ − lₖ)/d ≥ 0`,
+/// `Σ λₖ ≤ 1`: a convex combination of the corners. A slot whose weight does not vary needs no
+/// corner (its `λₖ` is 0), so a piece whose vertices all have the same weights has one.
+#[derive(Clone, Debug, PartialEq)]
+struct Piece {
+    bind: LocalBox,
+    dop: Dop,
+    /// The corners, each a weight per slot of the set (summing to 1).
+    corners: Vec<[f32; MAX_INFLUENCES]>,
+}
+
+/// How an influence set is cut into [`Piece`]s at bind time: halves at the median of the weight
+/// that varies most, while that weight spans more than [`PIECE_SPREAD`], each half keeps at
+/// least [`PIECE_MIN`] vertices, and at most [`PIECE_DEPTH`] times (so at most 8 pieces).
+/// Vertices with alike weights lie side by side (a band around the limb), so a piece is small
+/// in space too, and its corners are close in rotation.
+const PIECE_MIN: usize = 12;
+const PIECE_DEPTH: usize = 3;
+const PIECE_SPREAD: f64 = 0.04;
+
+/// The dual quaternion bound of a piece cuts its simplex of corners in two at the edge whose
+/// corners' rotations are farthest apart while their cosine ([`Piece`]'s `G` normalised) is
+/// below [`SPLIT_COS`], at most [`DQ_DEPTH`] times; a simplex whose corners stay below
+/// [`MIN_COS`] falls back to the set's margins.
+const SPLIT_COS: f32 = 0.99;
+const DQ_DEPTH: usize = 4;
+const MIN_COS: f32 = 0.05;
+
+impl Piece {
+    /// The piece of `members` (bind-space positions and weights normalised to sum to 1) of a set
+    /// of `n` influences.
+    fn new(members: &[(Vec3, [f64; MAX_INFLUENCES])], n: usize) -> Piece {
+        let mut bind = LocalBox::EMPTY;
+        let mut dop = Dop::EMPTY;
+        for (p, _) in members {
+            bind.add(*p);
+            dop.add(*p);
+        }
+        let mut lo = [f64::INFINITY; MAX_INFLUENCES];
+        let mut hi = [f64::NEG_INFINITY; MAX_INFLUENCES];
+        for (_, w) in members {
+            for k in 1..n {
+                lo[k] = lo[k].min(w[k]);
+                hi[k] = hi[k].max(w[k]);
+            }
+        }
+        let varying: Vec<usize> = (1..n).filter(|&k| hi[k] > lo[k]).collect();
+        let d = members
+            .iter()
+            .map(|(_, w)| varying.iter().map(|&k| w[k] - lo[k]).sum::<f64>())
+            .fold(0.0f64, f64::max);
+        let mut c0 = [0.0f64; MAX_INFLUENCES];
+        c0[1..n].copy_from_slice(&lo[1..n]);
+        c0[0] = 1.0 - lo[1..n].iter().sum::<f64>();
+        let to_f32 = |c: [f64; MAX_INFLUENCES]| c.map(|x| x as f32);
+        let mut corners = vec![to_f32(c0)];
+        if d > 0.0 {
+            for &k in &varying {
+                let mut c = c0;
+                c[k] += d;
+                c[0] -= d;
+                corners.push(to_f32(c));
+            }
+        }
+        Piece { bind, dop, corners }
+    }
+
+    /// Adds to the box `acc` this piece's vertices posed by the affine `m`: the tighter of their
+    /// turned box and polytope. When the turned box (cheap: Arvo's rule) already lies inside
+    /// `acc`, the polytope cannot widen it and is not computed: the result is the same.
+    fn add_moved(&self, m: &Mat4, acc: &mut (Vec3, Vec3)) {
+        add_moved(&self.bind, &self.dop, m, acc);
+    }
+}
+
+impl Piece {
+    /// Adds to `acc` the dual quaternion bound of this piece's vertices over the simplex of
+    /// `corners` (each corner's blended rotation and dual part, not unit): the union of the
+    /// pairs' affine images, after cutting the simplex at its widest edge while some pair's
+    /// cosine is below [`SPLIT_COS`] (see [`SkinBounds::world_box`]). `false` when some pair
+    /// stays below [`MIN_COS`]: then the caller bounds the set otherwise (what was added to
+    /// `acc` stays valid, merely not enough).
+    fn add_dualquat(&self, corners: &[(Vec4, Vec4)], depth: usize, acc: &mut (Vec3, Vec3)) -> bool {
+        let m = corners.len();
+        let (mut worst, mut edge) = (1.0f32, (0, 0));
+        for a in 0..m {
+            for b in a + 1..m {
+                let (qa, qb) = (corners[a].0, corners[b].0);
+                let cos = qa.dot(qb) / (qa.length() * qb.length());
+                // NaN (a corner of no length) is the worst of all.
+                if !(cos >= worst) {
+                    worst = cos;
+                    edge = (a, b);
+                }
+            }
+        }
+        if !(worst >= SPLIT_COS) && depth < DQ_DEPTH {
+            // The mid corner of the edge is the blend at the mid weights: the two halves of
+            // the simplex hold every weight vector the whole does.
+            let (a, b) = edge;
+            let mid = (
+                (corners[a].0 + corners[b].0) * 0.5,
+                (corners[a].1 + corners[b].1) * 0.5,
+            );
+            let mut half = [(Vec4::ZERO, Vec4::ZERO); MAX_INFLUENCES];
+            half[..m].copy_from_slice(corners);
+            half[a] = mid;
+            let first = self.add_dualquat(&half[..m], depth + 1, acc);
+            half[a] = corners[a];
+            half[b] = mid;
+            return first && self.add_dualquat(&half[..m], depth + 1, acc);
+        }
+        if !(worst > MIN_COS) || corners.iter().any(|c| !(c.0.length_squared() > 1e-12)) {
+            return false;
+        }
+        for a in 0..m {
+            for b in a..m {
+                self.add_moved(&pair_map(corners[a], corners[b]), acc);
+            }
+        }
+        true
+    }
+}
+
+/// See [`Piece::add_moved`].
+fn add_moved(bind: &LocalBox, dop: &Dop, m: &Mat4, acc: &mut (Vec3, Vec3)) {
+    let (a, b) = bind.moved(m);
+    if a.cmpge(acc.0).all() && b.cmple(acc.1).all() {
+        return;
+    }
+    let (c, d) = dop.moved(m);
+    acc.0 = acc.0.min(a.max(c));
+    acc.1 = acc.1.max(b.min(d));
+}
+
+/// Cuts `members` (one influence set's, `n` influences) into [`Piece`]s (see [`PIECE_MIN`]).
+fn split(
+    members: &mut [(Vec3, [f64; MAX_INFLUENCES])],
+    n: usize,
+    depth: usize,
+    out: &mut Vec<Piece>,
+) {
+    let mut widest = (0.0f64, 1usize);
+    for k in 1..n {
+        let (lo, hi) = members
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, w)| {
+                (a.min(w[k]), b.max(w[k]))
+            });
+        if hi - lo > widest.0 {
+            widest = (hi - lo, k);
+        }
+    }
+    if depth < PIECE_DEPTH && members.len() >= 2 * PIECE_MIN && widest.0 > PIECE_SPREAD {
+        let k = widest.1;
+        members.sort_by(|a, b| a.1[k].total_cmp(&b.1[k]));
+        let (a, b) = members.split_at_mut(members.len() / 2);
+        split(a, n, depth + 1, out);
+        split(b, n, depth + 1, out);
+    } else {
+        out.push(Piece::new(members, n));
+    }
+}
+
+/// The Hamilton product of two quaternions (x, y, z, w), of any length.
+fn qmul(a: Vec4, b: Vec4) -> Vec4 {
+    let (u, v) = (a.truncate(), b.truncate());
+    (a.w * v + b.w * u + u.cross(v)).extend(a.w * b.w - u.dot(v))
+}
+
+/// The conjugate of a quaternion.
+fn conj(a: Vec4) -> Vec4 {
+    Vec4::new(-a.x, -a.y, -a.z, a.w)
+}
+
+/// The affine map `v ↦ A_kl(v) / G_kl` of two blended dual quaternions `(Qₖ, Dₖ)`, `(Qₗ, Dₗ)`
+/// (not unit): `A_kl(v) = vec(Qₖ v Qₗ*) + vec(Dₖ Qₗ* + Dₗ Qₖ*)`, `G_kl = Qₖ · Qₗ` (see
+/// [`SkinBounds::world_box`]). For `k = l` and a unit `Qₖ` it is the rigid motion itself.
+fn pair_map(k: (Vec4, Vec4), l: (Vec4, Vec4)) -> Mat4 {
+    let g = k.0.dot(l.0);
+    let cl = conj(l.0);
+    let col = |e: Vec3| (qmul(qmul(k.0, e.extend(0.0)), cl).truncate() / g).extend(0.0);
+    let t = (qmul(k.1, cl) + qmul(l.1, conj(k.0))).truncate() / g;
+    Mat4::from_cols(col(Vec3::X), col(Vec3::Y), col(Vec3::Z), t.extend(1.0))
 }
 
 /// How much larger than the largest coordinate the boxes are made, for rounding: the box is
@@ -334,6 +535,56 @@ struct InfluenceSet {
 /// differ by a few units in the last place of the coordinates (1e-7 of them); 1e-5 of the
 /// largest coordinate is a hundred times that.
 const ROUNDING: f32 = 1e-5;
+
+/// One way a vertex is skinned: its joints and the weights the shader reads (the `unorm16`
+/// codes / 65535), strongest first; unused slots repeat the strongest joint with weight 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Influences {
+    joints: [u32; MAX_INFLUENCES],
+    weights: [f32; MAX_INFLUENCES],
+}
+
+impl Influences {
+    /// The vertex path's four, as [`BlendVertex::new`] codes them.
+    fn four(p: Vec3, w: &VertexWeights) -> Influences {
+        let mut out = Influences {
+            joints: [w.joints[0]; MAX_INFLUENCES],
+            weights: [0.0; MAX_INFLUENCES],
+        };
+        out.joints[..4].copy_from_slice(&w.joints);
+        let read = BlendVertex::new(p, w).map_or(w.weights, |b| b.weights());
+        out.weights[..4].copy_from_slice(&read);
+        out
+    }
+
+    /// The compute path's eight, as [`Influences8::pack`] codes them (`None` past `u16`
+    /// joints, which that path refuses).
+    fn eight(p: Vec3, e: &Influences8) -> Option<Influences> {
+        let (first, second) = e.pack(p).ok()?;
+        let mut weights = [0.0; MAX_INFLUENCES];
+        weights[..4].copy_from_slice(&first.weights());
+        for (w, &c) in weights[4..].iter_mut().zip(&second.weights) {
+            *w = c as f32 / UNORM16_ONE as f32;
+        }
+        Some(Influences {
+            joints: e.joints,
+            weights,
+        })
+    }
+
+    /// Whether both skin the vertex alike (the same joints with the same weights above 0).
+    fn same_as(&self, other: &Influences) -> bool {
+        let pairs = |i: &Influences| {
+            i.joints
+                .iter()
+                .zip(&i.weights)
+                .filter(|(_, &w)| w > 0.0)
+                .map(|(&j, &w)| (j, w.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        pairs(self) == pairs(other)
+    }
+}
 
 /// Per joint, the box (in that joint's space) of every vertex it moves: what bounds the skinned
 /// mesh at any pose from the palette alone.
@@ -379,6 +630,23 @@ impl SkinBounds {
         weights: &[VertexWeights],
         joint_from_bind: &[Mat4],
     ) -> SkinBounds {
+        SkinBounds::with_eight(vertices, positions, weights, None, joint_from_bind)
+    }
+
+    /// [`SkinBounds::new`] for a rig that also has eight influences a vertex (`eight`, one per
+    /// vertex: the compute path's, [`super::blend8`]): the boxes then hold the mesh skinned
+    /// with its four influences (the vertex path) *and* with its eight (the compute path), in
+    /// whichever the frame is drawn. Each vertex is bounded once per distinct way it is
+    /// skinned, with the very weights the shaders read (the `unorm16` codes / 65535, which the
+    /// four and the eight round differently): a vertex whose eight are its four is bounded
+    /// once.
+    pub fn with_eight(
+        vertices: &[SkinVertex],
+        positions: &[Vec3],
+        weights: &[VertexWeights],
+        eight: Option<&[Influences8]>,
+        joint_from_bind: &[Mat4],
+    ) -> SkinBounds {
         let joints = joint_from_bind.len();
         let mut rigid = vec![Vec::new(); joints];
         for v in vertices {
@@ -387,23 +655,37 @@ impl SkinBounds {
                 b.push(p);
             }
         }
+        // Every way a vertex is skinned: its four, and its eight where they differ.
+        let mut skinned: Vec<(Vec3, Influences)> = Vec::with_capacity(positions.len());
+        for (k, (&p, w)) in positions.iter().zip(weights).enumerate() {
+            let four = Influences::four(p, w);
+            let eight = eight
+                .and_then(|e| e.get(k))
+                .and_then(|e| Influences::eight(p, e))
+                .filter(|e| !e.same_as(&four));
+            skinned.push((p, four));
+            skinned.extend(eight.map(|e| (p, e)));
+        }
         let mut weighted = vec![Vec::new(); joints];
         let mut strongest = vec![Vec::new(); joints];
-        let mut index: HashMap<[u32; 4], usize> = HashMap::new();
+        let mut index: HashMap<[u32; MAX_INFLUENCES], usize> = HashMap::new();
         let mut sets: Vec<InfluenceSet> = Vec::new();
-        let mut members: Vec<usize> = vec![usize::MAX; positions.len()];
-        for (k, (&p, w)) in positions.iter().zip(weights).enumerate() {
+        let mut members: Vec<Vec<(Vec3, [f64; MAX_INFLUENCES])>> = Vec::new();
+        for (p, w) in &skinned {
+            let p = *p;
             if !p.is_finite() || w.joints.iter().any(|&j| j as usize >= joints) {
                 continue;
             }
             let j0 = w.joints[0] as usize;
-            let mut key = [w.joints[0]; 4];
+            let mut key = [w.joints[0]; MAX_INFLUENCES];
+            let mut slot_weights = [0.0f32; MAX_INFLUENCES];
             let mut n = 0;
             for (&j, &weight) in w.joints.iter().zip(&w.weights) {
                 // Every joint with a weight above 0 moves the vertex: its box must hold it.
                 if weight > 0.0 || n == 0 {
                     weighted[j as usize].push(joint_from_bind[j as usize].transform_point3(p));
                     key[n] = j;
+                    slot_weights[n] = weight;
                     n += 1;
                 }
             }
@@ -419,38 +701,39 @@ impl SkinBounds {
                     bind_dop: Dop::EMPTY,
                     radius: 0.0,
                     strongest: 1.0,
-                    most: [0.0; 4],
+                    most: [0.0; MAX_INFLUENCES],
+                    pieces: Vec::new(),
                 });
+                members.push(Vec::new());
                 sets.len() - 1
             });
             let set = &mut sets[s];
             set.bind.add(p);
             set.bind_dop.add(p);
-            set.strongest = set.strongest.min(w.weights[0]);
-            for (slot, (most, &weight)) in set.most.iter_mut().zip(&w.weights).enumerate() {
-                if slot < n {
-                    *most = most.max(weight);
-                }
+            set.strongest = set.strongest.min(slot_weights[0]);
+            for (most, &weight) in set.most.iter_mut().zip(&slot_weights) {
+                *most = most.max(weight);
             }
-            members[k] = s;
+            // The weights normalised (the dual quaternions do not mind their sum, and the
+            // linear blend's is 1 to the float division).
+            let total: f64 = slot_weights.iter().map(|&x| x as f64).sum();
+            members[s].push((p, slot_weights.map(|x| x as f64 / total)));
         }
-        for (&p, &s) in positions.iter().zip(&members) {
-            if let Some(set) = sets.get_mut(s) {
-                let centre = (set.bind.min + set.bind.max) * 0.5;
-                set.radius = set.radius.max(p.distance(centre));
-            }
-        }
-        for set in &mut sets {
-            // The strongest of n weights that sum to 1 is at least 1/n, and the 16-bit code of
-            // the strongest is what is left after the others are rounded down: never less than
-            // the weight (less a hair for the division).
+        for (set, members) in sets.iter_mut().zip(&mut members) {
+            let centre = (set.bind.min + set.bind.max) * 0.5;
+            set.radius = members
+                .iter()
+                .map(|(p, _)| p.distance(centre))
+                .fold(0.0f32, f32::max);
+            // The strongest of n weights that sum to 1 is at least 1/n; a hair less for the
+            // division.
             set.strongest = set.strongest.max(1.0 / set.n as f32) * (1.0 - 1e-4);
             set.radius *= 1.0 + 1e-5;
-            // A code is the weight rounded down (the strongest: what is left), so a code is at
-            // most the weight plus one step of 1/65535 per slot.
+            // A hair more than the largest weight, for the rounding.
             set.most = set
                 .most
-                .map(|w| if w > 0.0 { w + 4.0 / 65535.0 } else { 0.0 });
+                .map(|w| if w > 0.0 { w * (1.0 + 1e-5) } else { 0.0 });
+            split(members, set.n, 0, &mut set.pieces);
         }
         SkinBounds {
             joint_from_bind: joint_from_bind.to_vec(),
@@ -467,17 +750,55 @@ impl SkinBounds {
         (count(&self.rigid), count(&self.weighted))
     }
 
-    /// The combinations of two or more influences the dual quaternion bound visits per frame.
+    /// The combinations of two or more influences the blended bounds visit per frame.
     pub fn influence_sets(&self) -> usize {
         self.sets.len()
     }
 
+    /// The pieces those combinations are cut into by their weights ([`Piece`]).
+    pub fn pieces(&self) -> usize {
+        self.sets.iter().map(|s| s.pieces.len()).sum()
+    }
+
     /// A box (min, max) holding every vertex of the mesh skinned in `mode` at the pose `world`
-    /// (`world_from_joint`, the rig's palette, one matrix per joint): J box transforms (and for
-    /// dual quaternions, a few per combination of influences), no vertex work. `None` when no
-    /// joint has vertices or `world` is shorter than the skeleton.
+    /// (`world_from_joint`, the rig's palette, one matrix per joint): J box transforms and a few
+    /// per piece of each combination of influences, no vertex work. `None` when no joint has
+    /// vertices or `world` is shorter than the skeleton. For a rig with eight influences
+    /// ([`SkinBounds::with_eight`]), the box holds the four-influence and the eight-influence
+    /// skinning both.
     ///
-    /// **Why the dual quaternion margin suffices.** A vertex `v` with influences `Tᵢ` (unit dual
+    /// **Linear, per piece.** A vertex `v` of a piece with weights `w = Σₖ λₖ cₖ` (`λ ≥ 0`,
+    /// `Σ λₖ = 1`: the piece's corners, [`Piece`]) goes to `Σᵢ wᵢ Pᵢ v = Σₖ λₖ (Σᵢ cₖᵢ Pᵢ) v`:
+    /// a convex combination of the points that the corners' blended matrices `P(cₖ)` carry it
+    /// to, each inside `P(cₖ)`'s image of the piece's box (and polytope). A box is convex: the
+    /// box of those few images holds the vertex. For a piece whose weights do not vary it is
+    /// the exact image of its polytope.
+    ///
+    /// **Dual quaternions, per piece.** With `qᵢ`, `dᵢ` the rotation and dual parts of the
+    /// influences (flipped into the strongest one's hemisphere, as the skinning does), the
+    /// blend is `Q = Σ wᵢ qᵢ`, `D = Σ wᵢ dᵢ`, and the skinning (dualquat.rs's `transform` of the
+    /// normalised blend) puts `v` at `p = [vec(Q v Q*) + 2 vec(D Q*)] / |Q|²`. Write
+    /// `w = Σₖ λₖ cₖ` over the piece's corners and let `(Qₖ, Dₖ) = Σᵢ cₖᵢ (qᵢ, dᵢ)`, the corners'
+    /// blends (not unit). Both numerator and denominator are quadratic forms in `λ`:
+    /// `p = Σₖₗ λₖλₗ A_kl(v) / Σₖₗ λₖλₗ G_kl` with `G_kl = Qₖ · Qₗ` and
+    /// `A_kl(v) = vec(Qₖ v Qₗ*) + vec(Dₖ Qₗ* + Dₗ Qₖ*)` (symmetric: `vec(Qₗ v Qₖ*) =
+    /// vec(Qₖ v Qₗ*)` for a pure `v`). If every `G_kl > 0`, let `M` be the largest `x` of
+    /// `A_kl(v) / G_kl` over the pairs; then `A_kl,x − M G_kl ≤ 0` for every pair, and with
+    /// `λₖλₗ ≥ 0` the form `Σ λₖλₗ (A_kl,x − M G_kl) ≤ 0`: `p_x ≤ M`. Likewise from below, and
+    /// for `y` and `z`. `v ↦ A_kl(v) / G_kl` is affine ([`pair_map`]), so over the piece's
+    /// vertices it lies in that map's image of their box and polytope: the union over the
+    /// `m(m+1)/2` pairs of `m` corners holds every vertex of the piece, at whatever weights
+    /// inside its simplex. Nothing asks `λ` to sum to 1 (the form is homogeneous of degree 0), so
+    /// the weights' codes and their normalisation do not matter, only `w ≥ 0`. The pair `(k,
+    /// k)` is the rigid motion of corner `k`; the pair `(k, l)` is the *tangent* point of the
+    /// arc between them: for two rotations `θ` apart about an axis, `v` scaled away from the
+    /// axis by `1 / cos(θ/2)` and turned half way. So where the corners are far apart in
+    /// rotation the piece's simplex is cut in two at its widest edge (the mid corner is the
+    /// blend at the mid weights, so the halves cover it) until every `cos` is above
+    /// [`SPLIT_COS`]; where some `G_kl` stays near 0 or below (influences spread more than a
+    /// half turn apart, as no clip bends a limb), the set falls back to the margins below.
+    ///
+    /// **The margins (the fallback).** A vertex `v` with influences `Tᵢ` (unit dual
     /// quaternions, `T₀` the strongest, each flipped into `T₀`'s hemisphere as the skinning does)
     /// and weights `wᵢ` goes to `T(v)`, the blend `b = Σ wᵢ Tᵢ` normalised by the length `L`
     /// of its rotation part. Blending is invariant under a rigid change of frame on either side,
@@ -505,72 +826,121 @@ impl SkinBounds {
         if world.len() < joints {
             return None;
         }
-        let boxes = match mode {
-            BlendMode::Rigid => &self.rigid,
-            BlendMode::Linear | BlendMode::DualQuat => &self.weighted,
+        let empty = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        let union_of = |shapes: &[JointShape]| {
+            let mut acc = empty;
+            for (b, m) in shapes
+                .iter()
+                .zip(world)
+                .filter(|(b, _)| !b.bounds.is_empty())
+            {
+                let (a, c) = b.moved(m);
+                acc.0 = acc.0.min(a);
+                acc.1 = acc.1.max(c);
+            }
+            acc
         };
-        let mut lo = Vec3::splat(f32::INFINITY);
-        let mut hi = Vec3::splat(f32::NEG_INFINITY);
         // POI 37: skinned bounds: each joint's bind-time box and 26-direction polytope of the
         // vertices it moves, posed by the palette alone (J transforms, no vertex skinned);
-        // their union holds the rigid and linear meshes.
-        for (b, m) in boxes
-            .iter()
-            .zip(world)
-            .filter(|(b, _)| !b.bounds.is_empty())
-        {
-            let (a, c) = b.moved(m);
-            lo = lo.min(a);
-            hi = hi.max(c);
-        }
-        if mode != BlendMode::Rigid {
-            let palette: Vec<Mat4> = world
-                .iter()
-                .zip(&self.joint_from_bind)
-                .map(|(w, b)| *w * *b)
-                .collect();
-            let dq: Vec<DualQuat> = match mode {
-                BlendMode::DualQuat => palette.iter().map(DualQuat::from_rigid).collect(),
-                _ => Vec::new(),
-            };
-            // The second box: the vertices one joint alone moves, in that joint's posed shape,
-            // and each combination of influences on its own (`InfluenceSet::near_strongest`).
-            let mut lo2 = Vec3::splat(f32::INFINITY);
-            let mut hi2 = Vec3::splat(f32::NEG_INFINITY);
-            for (b, m) in self.strongest.iter().zip(world) {
-                if !b.bounds.is_empty() {
-                    let (a, c) = b.moved(m);
-                    lo2 = lo2.min(a);
-                    hi2 = hi2.max(c);
+        // their union holds the rigid mesh. The blended modes add each combination of
+        // influences, piece by piece (a few affine images of its polytope each).
+        let (mut lo, mut hi) = match mode {
+            BlendMode::Rigid => union_of(&self.rigid),
+            BlendMode::Linear | BlendMode::DualQuat => {
+                let palette: Vec<Mat4> = world
+                    .iter()
+                    .zip(&self.joint_from_bind)
+                    .map(|(w, b)| *w * *b)
+                    .collect();
+                let dq: Vec<DualQuat> = match mode {
+                    BlendMode::DualQuat => palette.iter().map(DualQuat::from_rigid).collect(),
+                    _ => Vec::new(),
+                };
+                // The vertices one joint alone moves, in that joint's posed shape, first: they
+                // make most of the box, so that most pieces' cheap turned boxes fall inside it
+                // and their polytopes need not be computed ([`Piece::add_moved`]).
+                let mut acc = union_of(&self.strongest);
+                for set in &self.sets {
+                    set.add_world_box(mode, &palette, &dq, &mut acc);
                 }
-            }
-            for set in &self.sets {
-                let (mut a, mut c) = set.near_strongest(mode, &palette, &dq);
-                if mode == BlendMode::DualQuat {
-                    // The dual quaternions' first box needs each combination's margin; its
-                    // own box is the tighter of the two bounds.
-                    let (a1, c1) = set.world_box(&palette, &dq);
-                    lo = lo.min(a1);
-                    hi = hi.max(c1);
-                    a = a.max(a1);
-                    c = c.min(c1);
+                if mode == BlendMode::Linear {
+                    // The box of every joint's posed shape of the vertices it has a weight for
+                    // holds the linear mesh too (a convex combination of points in it): so does
+                    // the intersection of the two.
+                    let (a, c) = union_of(&self.weighted);
+                    acc = (acc.0.max(a), acc.1.min(c));
                 }
-                lo2 = lo2.min(a);
-                hi2 = hi2.max(c);
+                acc
             }
-            // Both boxes hold every vertex: so does their intersection.
-            lo = lo.max(lo2);
-            hi = hi.min(hi2);
-        }
-        if lo.x > hi.x {
+        };
+        if !(lo.x <= hi.x) {
             return None;
         }
         let slack = ROUNDING * lo.abs().max(hi.abs()).max_element();
-        Some((lo - Vec3::splat(slack), hi + Vec3::splat(slack)))
+        lo -= Vec3::splat(slack);
+        hi += Vec3::splat(slack);
+        Some((lo, hi))
     }
 }
 
 impl InfluenceSet {
+    /// Adds to `acc` a box of this set's vertices at the pose `palette` (linear) / `dq` (its
+    /// dual quaternions), piece by piece (see [`SkinBounds::world_box`]); `false` where the
+    /// dual quaternions fell back to the margins.
+    fn add_world_box(
+        &self,
+        mode: BlendMode,
+        palette: &[Mat4],
+        dq: &[DualQuat],
+        acc: &mut (Vec3, Vec3),
+    ) -> bool {
+        let joints = &self.joints[..self.n];
+        match mode {
+            BlendMode::DualQuat => {
+                let mut parts = [(Vec4::ZERO, Vec4::ZERO); MAX_INFLUENCES];
+                for ((part, &j), s) in parts.iter_mut().zip(joints).zip(self.flips(dq)) {
+                    let d = &dq[j as usize];
+                    *part = (Vec4::from_array(d.real) * s, Vec4::from_array(d.dual) * s);
+                }
+                let mut ok = true;
+                for piece in &self.pieces {
+                    let mut corners = [(Vec4::ZERO, Vec4::ZERO); MAX_INFLUENCES];
+                    for (corner, c) in corners.iter_mut().zip(&piece.corners) {
+                        for (part, &w) in parts[..self.n].iter().zip(c) {
+                            corner.0 += part.0 * w;
+                            corner.1 += part.1 * w;
+                        }
+                    }
+                    ok &= piece.add_dualquat(&corners[..piece.corners.len()], 0, acc);
+                    if !ok {
+                        break;
+                    }
+                }
+                if !ok {
+                    // Some corners too far apart to bound (see `world_box`): the margins, the
+                    // tighter of the two.
+                    let (a, c) = self.near_strongest(mode, palette, dq);
+                    let (a1, c1) = self.world_box(palette, dq);
+                    acc.0 = acc.0.min(a.max(a1));
+                    acc.1 = acc.1.max(c.min(c1));
+                }
+                ok
+            }
+            _ => {
+                for piece in &self.pieces {
+                    for c in &piece.corners {
+                        let m = joints
+                            .iter()
+                            .zip(c)
+                            .fold(Mat4::ZERO, |m, (&j, &w)| m + palette[j as usize] * w);
+                        piece.add_moved(&m, acc);
+                    }
+                }
+                true
+            }
+        }
+    }
+
     /// The set's vertices posed by the affine `m`: the tighter, axis by axis, of their box and
     /// their polytope (both hold every vertex, so their intersection does).
     fn bind_moved(&self, m: &Mat4) -> (Vec3, Vec3) {
@@ -581,14 +951,31 @@ impl InfluenceSet {
 
     /// The set's rotations at the pose `dq`, each flipped into the strongest one's hemisphere
     /// as the skinning does.
-    fn rotations(&self, dq: &[DualQuat]) -> [Vec4; 4] {
-        let q0 = Vec4::from_array(dq[self.joints[0] as usize].real);
-        let mut q = [Vec4::ZERO; 4];
-        for (k, &j) in self.joints[..self.n].iter().enumerate() {
-            let r = Vec4::from_array(dq[j as usize].real);
-            q[k] = if q0.dot(r) < 0.0 { -r } else { r };
+    fn rotations(&self, dq: &[DualQuat]) -> [Vec4; MAX_INFLUENCES] {
+        let mut q = [Vec4::ZERO; MAX_INFLUENCES];
+        for (k, (&j, s)) in self
+            .joints
+            .iter()
+            .zip(self.flips(dq))
+            .enumerate()
+            .take(self.n)
+        {
+            q[k] = Vec4::from_array(dq[j as usize].real) * s;
         }
         q
+    }
+
+    /// Per slot, 1 or −1: whether the skinning flips that influence (its rotation and its dual
+    /// part) into the strongest one's hemisphere.
+    fn flips(&self, dq: &[DualQuat]) -> [f32; MAX_INFLUENCES] {
+        let q0 = Vec4::from_array(dq[self.joints[0] as usize].real);
+        let mut s = [1.0; MAX_INFLUENCES];
+        for (s, &j) in s.iter_mut().zip(&self.joints[..self.n]) {
+            if q0.dot(Vec4::from_array(dq[j as usize].real)) < 0.0 {
+                *s = -1.0;
+            }
+        }
+        s
     }
 
     /// A box of this set's vertices at the pose `palette` (linear) / `dq` (dual quaternions),
@@ -906,6 +1293,7 @@ mod tests {
             (k >> 8) as f32 / (1u32 << 24) as f32
         };
         let mut fallbacks = 0;
+        let (mut pieces, mut sets, mut piece_fallbacks) = (0, 0, 0);
         for _ in 0..200 {
             let mut rest = Vec::new();
             let mut world = Vec::new();
@@ -918,7 +1306,7 @@ mod tests {
             }
             let mut positions = Vec::new();
             let mut weights = Vec::new();
-            for _ in 0..50 {
+            for _ in 0..200 {
                 positions.push(Vec3::new(next(), next(), next()) * 2.0 - 1.0);
                 let n = 1 + (next() * 4.0) as u32 % 4;
                 let influences: Vec<(u32, f32)> = (0..n).map(|j| (j, 0.05 + next())).collect();
@@ -950,9 +1338,205 @@ mod tests {
                 );
                 fallbacks += usize::from(set.c_min(&dq) <= 0.0);
             }
+            // And each combination's pieces by themselves, in both blended modes (the linear
+            // and dual quaternion bounds over the corners' simplices).
+            let skinned_linear = skin_linear(&blend, &linear);
+            for (s, set) in bounds.sets.iter().enumerate() {
+                for (mode, points) in [
+                    (BlendMode::Linear, &skinned_linear),
+                    (BlendMode::DualQuat, &skinned),
+                ] {
+                    let mut acc = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                    let by_pieces = set.add_world_box(mode, &linear, &dq, &mut acc);
+                    if mode == BlendMode::DualQuat {
+                        piece_fallbacks += usize::from(!by_pieces);
+                        sets += 1;
+                    }
+                    pieces += set.pieces.len();
+                    let (lo, hi) = acc;
+                    let slack = 1e-5 * lo.abs().max(hi.abs()).max_element();
+                    for (p, w) in points.iter().zip(&weights) {
+                        let n = w.weights.iter().filter(|&&x| x > 0.0).count();
+                        if n == set.n && w.joints[..n] == set.joints[..n] {
+                            assert!(
+                                p.cmpge(lo - slack).all() && p.cmple(hi + slack).all(),
+                                "{mode:?}: {p} outside {lo}..{hi} of set {s}"
+                            );
+                        }
+                    }
+                }
+            }
         }
         // Both cases of the margin are met (wide spreads need the second).
         assert!(fallbacks > 100, "{fallbacks}");
+        // The sets were cut into pieces, and the pieces bound the dual quaternions in most of
+        // these wild poses by themselves.
+        assert!(pieces > 2 * sets, "{pieces} pieces of {sets} sets");
+        assert!(
+            piece_fallbacks * 4 < sets,
+            "{piece_fallbacks} of {sets} sets fell back"
+        );
+    }
+
+    /// A vertex with six influences whose 5th and 6th joints are carried far off: the bounds
+    /// of its four hold the vertex path (which drops them) but not the compute path's eight;
+    /// [`SkinBounds::with_eight`] holds both. Then random skeletons of eight joints in random
+    /// poses, vertices with up to eight influences: linear8 and dualquat8 inside.
+    #[test]
+    fn eight_influences_are_held_with_their_eight() {
+        use crate::mesh::blend8::{skin_dualquat8, skin_linear8, Influences8};
+        let mut k = 777u32;
+        let mut next = || {
+            k = k.wrapping_mul(1664525).wrapping_add(1013904223);
+            (k >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let mut missed_by_four = 0;
+        for round in 0..60 {
+            let joints = if round == 0 { 6 } else { 8 };
+            let mut rest = Vec::new();
+            let mut world = Vec::new();
+            for j in 0..joints {
+                let t = if round == 0 {
+                    Vec3::X * j as f32 * 0.3
+                } else {
+                    Vec3::new(next(), next(), next()) * 2.0 - 1.0
+                };
+                rest.push(Mat4::from_translation(t));
+                let axis = (Vec3::new(next(), next(), next()) - 0.5).normalize_or(Vec3::X);
+                let angle = if round == 0 {
+                    0.3 * j as f32
+                } else {
+                    next() * 6.3
+                };
+                let far = if round == 0 && j >= 4 {
+                    Vec3::Y * 5.0
+                } else {
+                    Vec3::ZERO
+                };
+                world.push(Mat4::from_rotation_translation(
+                    Quat::from_axis_angle(axis, angle),
+                    t + far + Vec3::splat(next() * 0.2),
+                ));
+            }
+            let mut positions = Vec::new();
+            let mut four = Vec::new();
+            let mut eight = Vec::new();
+            for _ in 0..120 {
+                positions.push(Vec3::new(next(), next(), next()) * 2.0 - 1.0);
+                let n = if round == 0 {
+                    6
+                } else {
+                    1 + (next() * joints as f32) as u32 % joints
+                };
+                let influences: Vec<(u32, f32)> = (0..n)
+                    .map(|j| {
+                        (
+                            j,
+                            if round == 0 {
+                                1.0 - 0.1 * j as f32
+                            } else {
+                                0.05 + next()
+                            },
+                        )
+                    })
+                    .collect();
+                four.push(VertexWeights::from_influences(&influences).unwrap());
+                eight.push(Influences8::from_influences(&influences).unwrap());
+            }
+            let joint_from_bind: Vec<Mat4> = rest.iter().map(|m| m.inverse()).collect();
+            let vertices: Vec<SkinVertex> = positions
+                .iter()
+                .zip(&four)
+                .map(|(p, w)| SkinVertex {
+                    position: joint_from_bind[w.joints[0] as usize]
+                        .transform_point3(*p)
+                        .to_array(),
+                    joint: w.joints[0],
+                })
+                .collect();
+            let only_four = SkinBounds::new(&vertices, &positions, &four, &joint_from_bind);
+            let both = SkinBounds::with_eight(
+                &vertices,
+                &positions,
+                &four,
+                Some(&eight),
+                &joint_from_bind,
+            );
+            let (first, second): (Vec<_>, Vec<_>) = eight
+                .iter()
+                .zip(&positions)
+                .map(|(e, &p)| e.pack(p).unwrap())
+                .unzip();
+            let blend = prepare_blend(&positions, &four).unwrap();
+            let linear = linear_palette(&world, &joint_from_bind);
+            let dq = dualquat_palette(&linear);
+            for mode in [BlendMode::Linear, BlendMode::DualQuat] {
+                let (eight_points, four_points) = match mode {
+                    BlendMode::Linear => (
+                        skin_linear8(&first, &second, &linear),
+                        skin_linear(&blend, &linear),
+                    ),
+                    _ => (
+                        skin_dualquat8(&first, &second, &dq),
+                        skin_dualquat(&blend, &dq),
+                    ),
+                };
+                let inside =
+                    |(lo, hi): (Vec3, Vec3), p: &Vec3| p.cmpge(lo).all() && p.cmple(hi).all();
+                let held = both.world_box(mode, &world).expect("a box");
+                for p in eight_points.iter().chain(&four_points) {
+                    assert!(
+                        inside(held, p),
+                        "{mode:?} round {round}: {p} outside {held:?}"
+                    );
+                }
+                let four_box = only_four.world_box(mode, &world).expect("a box");
+                assert!(four_points.iter().all(|p| inside(four_box, p)));
+                let out = eight_points.iter().filter(|p| !inside(four_box, p)).count();
+                if round == 0 {
+                    assert!(out > 0, "{mode:?}: the far 5th and 6th joints pull outside");
+                }
+                missed_by_four += out;
+            }
+        }
+        assert!(missed_by_four > 0);
+    }
+
+    /// The dual quaternion blend as a ratio of two quadratic forms in the weights, as
+    /// [`SkinBounds::world_box`] writes it: `Σ wₖwₗ A_kl(v) / Σ wₖwₗ G_kl` is the skinning.
+    #[test]
+    fn the_blend_is_a_ratio_of_quadratic_forms() {
+        let a = DualQuat::from_rigid(&Mat4::from_rotation_translation(
+            Quat::from_rotation_z(1.1),
+            Vec3::new(0.5, -1.0, 2.0),
+        ));
+        let b = DualQuat::from_rigid(&Mat4::from_rotation_translation(
+            Quat::from_axis_angle(Vec3::new(1.0, 2.0, 0.5).normalize(), -0.8),
+            Vec3::new(-0.3, 0.2, 1.0),
+        ));
+        let parts = [a, b].map(|d| (Vec4::from_array(d.real), Vec4::from_array(d.dual)));
+        let v = Vec3::new(0.7, -0.2, 1.3);
+        for w in [[0.7f32, 0.3], [0.5, 0.5], [0.9, 0.1], [2.0, 1.0]] {
+            let (mut num, mut den) = (Vec3::ZERO, 0.0);
+            for k in 0..2 {
+                for l in 0..2 {
+                    let g = parts[k].0.dot(parts[l].0);
+                    num += w[k] * w[l] * g * pair_map(parts[k], parts[l]).transform_point3(v);
+                    den += w[k] * w[l] * g;
+                }
+            }
+            let vertex = BlendVertex::new(
+                v,
+                &VertexWeights::from_influences(&[(0, w[0]), (1, w[1])]).unwrap(),
+            )
+            .unwrap();
+            let skinned = skin_dualquat(&[vertex], &[a, b])[0];
+            assert!(
+                (num / den).abs_diff_eq(skinned, 1e-4),
+                "{w:?}: {} vs {skinned}",
+                num / den
+            );
+        }
     }
 
     #[test]

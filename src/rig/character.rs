@@ -135,7 +135,15 @@ impl Rig {
         let joint_from_bind = blend::joint_from_bind(&rest_world);
         let indices = mesh.triangles.iter().flatten().copied().collect();
         let support = SupportPoints::new(&vertices, skeleton.len());
-        let skin_bounds = SkinBounds::new(&vertices, &mesh.positions, &weights, &joint_from_bind);
+        // The bounds hold the vertex path's four influences and, where the character has
+        // them, the compute path's eight.
+        let skin_bounds = SkinBounds::with_eight(
+            &vertices,
+            &mesh.positions,
+            &weights,
+            eight.as_deref(),
+            &joint_from_bind,
+        );
         Rig {
             name: name.to_string(),
             clip,
