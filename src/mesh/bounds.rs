@@ -278,10 +278,22 @@ impl Dop {
         let a = u.abs().to_array();
         let sign = |x: f32| if x < 0.0 { -1 } else { 1 };
         let s = [sign(u.x), sign(u.y), sign(u.z)];
-        // The axes by |u|, largest first.
-        let mut order = [0usize, 1, 2];
-        order.sort_by(|&p, &q| a[q].total_cmp(&a[p]));
-        let [i, j, k] = order;
+        // The axes by |u|, largest first (three comparisons; ties in either order).
+        let [i, j, k] = if a[0] >= a[1] {
+            if a[1] >= a[2] {
+                [0, 1, 2]
+            } else if a[0] >= a[2] {
+                [0, 2, 1]
+            } else {
+                [2, 0, 1]
+            }
+        } else if a[0] >= a[2] {
+            [1, 0, 2]
+        } else if a[1] >= a[2] {
+            [1, 2, 0]
+        } else {
+            [2, 1, 0]
+        };
         let mut face = [0i32; 3];
         face[i] = s[i];
         let mut edge = face;
@@ -521,12 +533,20 @@ fn conj(a: Vec4) -> Vec4 {
 /// The affine map `v ↦ A_kl(v) / G_kl` of two blended dual quaternions `(Qₖ, Dₖ)`, `(Qₗ, Dₗ)`
 /// (not unit): `A_kl(v) = vec(Qₖ v Qₗ*) + vec(Dₖ Qₗ* + Dₗ Qₖ*)`, `G_kl = Qₖ · Qₗ` (see
 /// [`SkinBounds::world_box`]). For `k = l` and a unit `Qₖ` it is the rigid motion itself.
+///
+/// The linear part written out (with `Qₖ = (a, s)`, `Qₗ = (b, t)`, vector and scalar parts):
+/// `vec(Qₖ v Qₗ*) = b (a·v) + a (b·v) + (st − a·b) v + (t a + s b) × v`, which for `Qₖ = Qₗ`
+/// unit is the rotation matrix `2aaᵀ + (s² − |a|²) I + 2s [a]×`.
 fn pair_map(k: (Vec4, Vec4), l: (Vec4, Vec4)) -> Mat4 {
     let g = k.0.dot(l.0);
-    let cl = conj(l.0);
-    let col = |e: Vec3| (qmul(qmul(k.0, e.extend(0.0)), cl).truncate() / g).extend(0.0);
-    let t = (qmul(k.1, cl) + qmul(l.1, conj(k.0))).truncate() / g;
-    Mat4::from_cols(col(Vec3::X), col(Vec3::Y), col(Vec3::Z), t.extend(1.0))
+    let (a, s) = (k.0.truncate(), k.0.w);
+    let (b, t) = (l.0.truncate(), l.0.w);
+    let diagonal = s * t - a.dot(b);
+    let turn = a * t + b * s;
+    let col =
+        |e: Vec3| ((b * a.dot(e) + a * b.dot(e) + e * diagonal + turn.cross(e)) / g).extend(0.0);
+    let shift = (qmul(k.1, conj(l.0)) + qmul(l.1, conj(k.0))).truncate() / g;
+    Mat4::from_cols(col(Vec3::X), col(Vec3::Y), col(Vec3::Z), shift.extend(1.0))
 }
 
 /// How much larger than the largest coordinate the boxes are made, for rounding: the box is
@@ -860,8 +880,40 @@ impl SkinBounds {
                 // make most of the box, so that most pieces' cheap turned boxes fall inside it
                 // and their polytopes need not be computed ([`Piece::add_moved`]).
                 let mut acc = union_of(&self.strongest);
-                for set in &self.sets {
-                    set.add_world_box(mode, &palette, &dq, &mut acc);
+                // Each combination's cheap box (a few point or box transforms) first; the
+                // combinations whose cheap box reaches farthest along each axis are bounded
+                // first, so that the box is nearly whole early and the many combinations inside
+                // it (whose cheap box lies in it) can be passed over: their bound could not
+                // widen it.
+                let cheap: Vec<Option<(Vec3, Vec3)>> = self
+                    .sets
+                    .iter()
+                    .map(|set| set.cheap_box(mode, &palette, &dq))
+                    .collect();
+                let mut extreme = [(f32::NEG_INFINITY, usize::MAX); 6];
+                for (s, b) in cheap.iter().enumerate() {
+                    let Some((a, c)) = b else { continue };
+                    for axis in 0..3 {
+                        for (slot, reach) in [(axis, -a[axis]), (axis + 3, c[axis])] {
+                            if reach > extreme[slot].0 {
+                                extreme[slot] = (reach, s);
+                            }
+                        }
+                    }
+                }
+                let mut done = vec![false; self.sets.len()];
+                for (_, s) in extreme {
+                    if let Some(set) = self.sets.get(s).filter(|_| !done[s]) {
+                        set.add_world_box(mode, &palette, &dq, &mut acc);
+                        done[s] = true;
+                    }
+                }
+                for ((set, b), done) in self.sets.iter().zip(&cheap).zip(&done) {
+                    let inside =
+                        |(a, c): &(Vec3, Vec3)| a.cmpge(acc.0).all() && c.cmple(acc.1).all();
+                    if !done && !b.as_ref().is_some_and(inside) {
+                        set.add_world_box(mode, &palette, &dq, &mut acc);
+                    }
                 }
                 if mode == BlendMode::Linear {
                     // The box of every joint's posed shape of the vertices it has a weight for
@@ -884,6 +936,51 @@ impl SkinBounds {
 }
 
 impl InfluenceSet {
+    /// A box of this set's vertices at the pose, cheaper and looser than
+    /// [`InfluenceSet::add_world_box`]'s, to pass over the sets inside the box: linear, the
+    /// union of the set's box turned by each influence (a convex combination of points inside
+    /// it); dual quaternions, where `c* > 0` (see [`SkinBounds::world_box`]), the blend of the
+    /// set's centre `m` lies within `√(1 − c*²) · maxᵢ|uᵢ| / L` of the box of the influences'
+    /// images of `m` (the margin's argument at `v = m`, where the bulge term is 0), and the
+    /// blend is a rigid motion, so every vertex lies within `ρ` of where it takes `m`. `None`
+    /// where `c* ≤ 0`.
+    fn cheap_box(
+        &self,
+        mode: BlendMode,
+        palette: &[Mat4],
+        dq: &[DualQuat],
+    ) -> Option<(Vec3, Vec3)> {
+        let joints = &self.joints[..self.n];
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        if mode != BlendMode::DualQuat {
+            for &j in joints {
+                let (a, b) = self.bind.moved(&palette[j as usize]);
+                lo = lo.min(a);
+                hi = hi.max(b);
+            }
+            return Some((lo, hi));
+        }
+        let c = self.c_min(dq);
+        if !(c > 0.0) {
+            return None;
+        }
+        let centre = (self.bind.min + self.bind.max) * 0.5;
+        let m0 = dq[joints[0] as usize].transform_point3(centre);
+        let mut u = 0.0f32;
+        for &j in joints {
+            let m = dq[j as usize].transform_point3(centre);
+            lo = lo.min(m);
+            hi = hi.max(m);
+            u = u.max(m.distance(m0));
+        }
+        let c = c.min(1.0);
+        let p = (1.0 - 1.0 / self.n as f32) * 0.5;
+        let l2 = 1.0 - 2.0 * p * (1.0 - c);
+        let margin = (1.0 - c * c).max(0.0).sqrt() * u / l2.sqrt() + self.radius;
+        Some((lo - margin, hi + margin))
+    }
+
     /// Adds to `acc` a box of this set's vertices at the pose `palette` (linear) / `dq` (its
     /// dual quaternions), piece by piece (see [`SkinBounds::world_box`]); `false` where the
     /// dual quaternions fell back to the margins.
@@ -1293,7 +1390,7 @@ mod tests {
             (k >> 8) as f32 / (1u32 << 24) as f32
         };
         let mut fallbacks = 0;
-        let (mut pieces, mut sets, mut piece_fallbacks) = (0, 0, 0);
+        let (mut pieces, mut sets, mut piece_fallbacks, mut cheap_ones) = (0, 0, 0, 0);
         for _ in 0..200 {
             let mut rest = Vec::new();
             let mut world = Vec::new();
@@ -1353,15 +1450,19 @@ mod tests {
                         sets += 1;
                     }
                     pieces += set.pieces.len();
-                    let (lo, hi) = acc;
-                    let slack = 1e-5 * lo.abs().max(hi.abs()).max_element();
-                    for (p, w) in points.iter().zip(&weights) {
-                        let n = w.weights.iter().filter(|&&x| x > 0.0).count();
-                        if n == set.n && w.joints[..n] == set.joints[..n] {
-                            assert!(
-                                p.cmpge(lo - slack).all() && p.cmple(hi + slack).all(),
-                                "{mode:?}: {p} outside {lo}..{hi} of set {s}"
-                            );
+                    // The cheap box that lets a set be passed over holds its vertices too.
+                    let cheap = set.cheap_box(mode, &linear, &dq);
+                    cheap_ones += usize::from(cheap.is_some());
+                    for (lo, hi) in std::iter::once(acc).chain(cheap) {
+                        let slack = 1e-5 * lo.abs().max(hi.abs()).max_element();
+                        for (p, w) in points.iter().zip(&weights) {
+                            let n = w.weights.iter().filter(|&&x| x > 0.0).count();
+                            if n == set.n && w.joints[..n] == set.joints[..n] {
+                                assert!(
+                                    p.cmpge(lo - slack).all() && p.cmple(hi + slack).all(),
+                                    "{mode:?}: {p} outside {lo}..{hi} of set {s}"
+                                );
+                            }
                         }
                     }
                 }
@@ -1376,6 +1477,8 @@ mod tests {
             piece_fallbacks * 4 < sets,
             "{piece_fallbacks} of {sets} sets fell back"
         );
+        // Linear always has a cheap box, dual quaternions mostly.
+        assert!(cheap_ones > sets + sets / 2, "{cheap_ones} of {}", 2 * sets);
     }
 
     /// A vertex with six influences whose 5th and 6th joints are carried far off: the bounds
