@@ -26,13 +26,11 @@ use vkskin::mesh::cpu_skin::skin_into;
 use vkskin::mesh::dualquat::{skin_dualquat_into, DualQuat};
 use vkskin::rig::{Rig, RigOptions};
 
-/// The average over-size a clip's boxes may have (volume ratio − 1), per mode: what the boxes
-/// measure today with a little room (the issue's goal is 0.15; see the module's comment).
+/// The average over-size a clip's boxes may have (volume ratio − 1), per mode: issue 18's 15 %
+/// in every mode (see the module's comment for what they measure).
 fn mean_oversize(mode: BlendMode) -> f64 {
     match mode {
-        BlendMode::Rigid => 0.15,
-        BlendMode::Linear => 0.25,
-        BlendMode::DualQuat => 11.0,
+        BlendMode::Rigid | BlendMode::Linear | BlendMode::DualQuat => 0.15,
     }
 }
 
@@ -353,4 +351,94 @@ fn half_turn(rest: &[Mat4]) -> Vec<Mat4> {
             }
         })
         .collect()
+}
+
+/// Poses no clip has: every joint of the rest pose turned by its own random rotation (up to a
+/// full turn, about a random axis), so that neighbours are turned apart anywhere up to a half
+/// turn and beyond (the dual quaternions' fallback included), on the mannequin, on mh2bot and on
+/// hm08 with its eight influences: every vertex inside in every mode, with four and with eight.
+#[test]
+fn random_far_poses_are_held() {
+    let Some(assets) = common::assets("the skinned bounds in random far poses") else {
+        return;
+    };
+    let weighted = |dir: &str, hide: bool| {
+        let dir = assets.join("mesh").join(dir);
+        RigOptions {
+            mesh: Some(dir.join("base.obj")),
+            bind: BindSource::Weights(dir.join("default_weights.mhw")),
+            hide: if hide {
+                vec!["helper-*".into(), "joint-*".into()]
+            } else {
+                Vec::new()
+            },
+            ..RigOptions::default()
+        }
+    };
+    let rigs = [
+        Rig::load(
+            &assets.join("bvh/pybvh__cmu_12_01_walk.bvh"),
+            &RigOptions::default(),
+        )
+        .expect("the mannequin"),
+        Rig::load(
+            &assets.join("bvh/mh2bot__idle1.bvh"),
+            &weighted("makehuman2-mh2bot", false),
+        )
+        .expect("mh2bot"),
+        Rig::load(
+            &assets.join("bvh/makehuman-assets__fight02.bvh"),
+            &weighted("makehuman-hm08", true),
+        )
+        .expect("hm08"),
+    ];
+    let mut k = 2024u32;
+    let mut next = move || {
+        k = k.wrapping_mul(1664525).wrapping_add(1013904223);
+        (k >> 8) as f32 / (1u32 << 24) as f32
+    };
+    for rig in &rigs {
+        for pose in 0..12 {
+            // The later poses turn less, the first ones anything up to a full turn.
+            let most = std::f32::consts::TAU / (1.0 + pose as f32 * 0.5);
+            let palette: Vec<Mat4> = rig
+                .rest_palette()
+                .iter()
+                .map(|m| {
+                    let axis = (Vec3::new(next(), next(), next()) - 0.5).normalize_or(Vec3::Y);
+                    *m * Mat4::from_axis_angle(axis, next() * most)
+                })
+                .collect();
+            let mut linear = Vec::new();
+            rig.linear_palette(&palette, &mut linear);
+            let mut dq = Vec::new();
+            rig.dualquat_palette(&palette, &mut dq);
+            for mode in BlendMode::ALL {
+                let (lo, hi) = rig.skinned_box(&palette, mode).expect("a box");
+                let mut sets = vec![("four", rig.skin_on_cpu_as(mode, &palette).expect("skinned"))];
+                if mode != BlendMode::Rigid {
+                    if let Some((first, second)) = rig.blend8_vertices(mode).expect("packs") {
+                        sets.push((
+                            "eight",
+                            match mode {
+                                BlendMode::Linear => skin_linear8(&first, &second, &linear),
+                                _ => skin_dualquat8(&first, &second, &dq),
+                            },
+                        ));
+                    }
+                }
+                for (which, points) in &sets {
+                    for (v, p) in points.iter().enumerate() {
+                        assert!(
+                            p.cmpge(lo).all() && p.cmple(hi).all(),
+                            "{} pose {pose} {}: vertex {v} skinned with {which} at {p} outside \
+                             {lo}..{hi}",
+                            rig.mesh_name(),
+                            mode.name()
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
