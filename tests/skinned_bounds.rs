@@ -5,13 +5,14 @@
 //!
 //! How much larger than the exact box of those vertices it is gets printed per clip and mode
 //! (`cargo test --release --test skinned_bounds -- --nocapture`): "larger" is the volume ratio
-//! − 1 (the box's volume over the exact box's, less one), with the per-axis extent ratios
-//! beside it. Issue 18 asks for at most 15 % on average. With the joints' 26-direction polytopes
-//! the rigid boxes reach it on every clip (0–14 % per clip), the linear ones on all but one
-//! (0–16 %, and 22 % on cmu_03_03_daz); dual quaternions do not (0–47 % on the clips, up to
-//! 1000 % in the far poses of the one-frame clips, where the margin for influences turned
-//! apart by more than a quarter turn is wide). The limits below hold what is measured. Skipped,
-//! visibly, without the shared assets.
+//! − 1 (the box's volume over the exact box's, less one), with the per-axis extent ratios (and
+//! their mean) beside it. Issue 18 asks for at most 15 % on average, and the limits below are
+//! that in every mode. Measured: rigid 0–14 % per clip (the joints' polytopes turned inside a
+//! box); linear and dual quaternions 0–4 % (each combination of influences cut by its weights
+//! into pieces, each piece bounded through the corners of the simplex of its weights: see
+//! `SkinBounds::world_box`). Also: hm08 with its eight influences (the compute path), and
+//! poses no clip has (a half turn of every other joint, every joint turned its own random way).
+//! Skipped, visibly, without the shared assets.
 
 mod common;
 

@@ -3,9 +3,13 @@
 //!
 //! - **Does anything of the figure lie outside this box?** ([`SkinBounds`]) Culling must never
 //!   drop a figure that shows, so its box must *contain* every skinned vertex. Per joint, the
-//!   box (in that joint's space) of every vertex it moves, computed once at bind time; per
-//!   frame J box transforms give the posed figure's box in the mode being drawn. It is larger
-//!   than the exact box (a box turned inside a box), by a few per cent on the shared clips
+//!   box, capsule and 26-direction polytope (in that joint's space) of every vertex it moves,
+//!   computed once at bind time; for the blended modes also, per combination of influences,
+//!   pieces of vertices with alike weights and the simplex of weights that holds theirs. Per
+//!   frame J shape transforms and a few affine images per piece (most pieces passed over: they
+//!   lie inside already) give the posed figure's box in the mode being drawn, the four- and
+//!   the eight-influence skinning both. It is larger than the exact box (a polytope turned
+//!   inside a box), by 0–14 % rigid and 0–4 % blended on the shared clips
 //!   (tests/skinned_bounds.rs measures it).
 //! - **Where does a camera look?** ([`SupportPoints`]) Framing wants the figure's own box, not
 //!   a safe one: for each joint, the handful of its joint-space vertices that lie furthest along
@@ -562,6 +566,9 @@ const ROUNDING: f32 = 1e-5;
 struct Influences {
     joints: [u32; MAX_INFLUENCES],
     weights: [f32; MAX_INFLUENCES],
+    /// How many leading slots the vertex's influence set takes even where their weight is 0
+    /// (see [`Influences::in_order_of`]).
+    slots: usize,
 }
 
 impl Influences {
@@ -570,6 +577,7 @@ impl Influences {
         let mut out = Influences {
             joints: [w.joints[0]; MAX_INFLUENCES],
             weights: [0.0; MAX_INFLUENCES],
+            slots: 0,
         };
         out.joints[..4].copy_from_slice(&w.joints);
         let read = BlendVertex::new(p, w).map_or(w.weights, |b| b.weights());
@@ -589,7 +597,32 @@ impl Influences {
         Some(Influences {
             joints: e.joints,
             weights,
+            slots: 0,
         })
+    }
+
+    /// These influences in the slots of `other`'s (the same vertex's eight), weight 0 in the
+    /// slots they lack, so that the vertex's four go into the set of its eight: one set, and
+    /// one simplex of weights, for both (a weight of 0 is a weight like any other, `w ≥ 0` is
+    /// all the bounds ask). `None` unless both have the same strongest joint (the dual
+    /// quaternions flip into its hemisphere) and `other` names every joint of these.
+    fn in_order_of(&self, other: &Influences) -> Option<Influences> {
+        let n = other.weights.iter().take_while(|&&w| w > 0.0).count();
+        if n < 2 || self.joints[0] != other.joints[0] {
+            return None;
+        }
+        let mut out = Influences {
+            joints: other.joints,
+            weights: [0.0; MAX_INFLUENCES],
+            slots: n,
+        };
+        for (&j, &w) in self.joints.iter().zip(&self.weights) {
+            if w > 0.0 {
+                let k = other.joints[..n].iter().position(|&o| o == j)?;
+                out.weights[k] += w;
+            }
+        }
+        Some(out)
     }
 
     /// Whether both skin the vertex alike (the same joints with the same weights above 0).
@@ -619,11 +652,16 @@ impl Influences {
 /// time (every joint a vertex has a weight above 0 for, not only its strongest). A box is
 /// convex, and so is the union's box: it holds every convex combination of points inside it.
 ///
+/// The tight linear bound is per combination of influences, piece by piece: a vertex's weights
+/// are a convex combination of its piece's corner weights, so it lies in the box of the
+/// corners' blended matrices' images of the piece; both bounds hold, so their intersection does.
+///
 /// **Dual quaternions** blend rotations, not points, and the blend is *not* a convex
 /// combination: the vertex travels on the arc, outside the chord between its influences'
-/// points (the bulge at a bent knee that keeps its volume). The bound is the linear one plus,
-/// per combination of influences, a margin from the palette alone (see
-/// [`SkinBounds::world_box`] for the argument).
+/// points (the bulge at a bent knee that keeps its volume). Written as a ratio of two quadratic
+/// forms in the weights, it is bounded, per piece, by a few affine images of the piece (the
+/// pairs of its corners), with a margin from the palette alone as the fallback for influences
+/// spread past a half turn (see [`SkinBounds::world_box`] for both arguments).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SkinBounds {
     /// The blended palettes' `joint_from_bind` (the inverse bind pose), for the dual quaternions.
@@ -634,8 +672,24 @@ pub struct SkinBounds {
     weighted: Vec<JointShape>,
     /// Per joint, the shape of the vertices it alone moves (joint space).
     strongest: Vec<JointShape>,
-    /// The combinations of two or more influences, for the dual quaternion margin.
+    /// The combinations of two or more influences, those with the same strongest joint side by
+    /// side.
     sets: Vec<InfluenceSet>,
+    /// The runs of `sets` with the same strongest joint.
+    groups: Vec<Group>,
+}
+
+/// The influence sets that share their strongest joint (a run of [`SkinBounds`]' `sets`): one
+/// cheap box for all of them ([`cheap_box`] over every joint they name), so that a region
+/// inside the box is passed over whole.
+#[derive(Clone, Debug, PartialEq)]
+struct Group {
+    sets: std::ops::Range<usize>,
+    /// Every joint its sets name, the strongest (the same for all) first.
+    joints: Vec<u32>,
+    /// The box of its vertices in bind space, and the sphere around its centre holding them.
+    bind: LocalBox,
+    radius: f32,
 }
 
 impl SkinBounds {
@@ -683,8 +737,13 @@ impl SkinBounds {
                 .and_then(|e| e.get(k))
                 .and_then(|e| Influences::eight(p, e))
                 .filter(|e| !e.same_as(&four));
-            skinned.push((p, four));
-            skinned.extend(eight.map(|e| (p, e)));
+            match eight {
+                Some(e) => {
+                    skinned.push((p, four.in_order_of(&e).unwrap_or(four)));
+                    skinned.push((p, e));
+                }
+                None => skinned.push((p, four)),
+            }
         }
         let mut weighted = vec![Vec::new(); joints];
         let mut strongest = vec![Vec::new(); joints];
@@ -700,10 +759,12 @@ impl SkinBounds {
             let mut key = [w.joints[0]; MAX_INFLUENCES];
             let mut slot_weights = [0.0f32; MAX_INFLUENCES];
             let mut n = 0;
-            for (&j, &weight) in w.joints.iter().zip(&w.weights) {
+            for (slot, (&j, &weight)) in w.joints.iter().zip(&w.weights).enumerate() {
                 // Every joint with a weight above 0 moves the vertex: its box must hold it.
                 if weight > 0.0 || n == 0 {
                     weighted[j as usize].push(joint_from_bind[j as usize].transform_point3(p));
+                }
+                if weight > 0.0 || n == 0 || slot < w.slots {
                     key[n] = j;
                     slot_weights[n] = weight;
                     n += 1;
@@ -755,12 +816,45 @@ impl SkinBounds {
                 .map(|w| if w > 0.0 { w * (1.0 + 1e-5) } else { 0.0 });
             split(members, set.n, 0, &mut set.pieces);
         }
+        sets.sort_by_key(|set| set.joints[0]);
+        let mut groups: Vec<Group> = Vec::new();
+        let mut start = 0;
+        while start < sets.len() {
+            let j0 = sets[start].joints[0];
+            let end = start + sets[start..].partition_point(|set| set.joints[0] == j0);
+            let run = &sets[start..end];
+            let mut joints = vec![j0];
+            let mut bind = LocalBox::EMPTY;
+            for set in run {
+                bind.add(set.bind.min);
+                bind.add(set.bind.max);
+                for &j in &set.joints[..set.n] {
+                    if !joints.contains(&j) {
+                        joints.push(j);
+                    }
+                }
+            }
+            let centre = (bind.min + bind.max) * 0.5;
+            let radius = run
+                .iter()
+                .map(|set| centre.distance((set.bind.min + set.bind.max) * 0.5) + set.radius)
+                .fold(0.0f32, f32::max)
+                * (1.0 + 1e-5);
+            groups.push(Group {
+                sets: start..end,
+                joints,
+                bind,
+                radius,
+            });
+            start = end;
+        }
         SkinBounds {
             joint_from_bind: joint_from_bind.to_vec(),
             rigid: rigid.iter().map(|p| JointShape::new(p)).collect(),
             weighted: weighted.iter().map(|p| JointShape::new(p)).collect(),
             strongest: strongest.iter().map(|p| JointShape::new(p)).collect(),
             sets,
+            groups,
         }
     }
 
@@ -880,39 +974,44 @@ impl SkinBounds {
                 // make most of the box, so that most pieces' cheap turned boxes fall inside it
                 // and their polytopes need not be computed ([`Piece::add_moved`]).
                 let mut acc = union_of(&self.strongest);
-                // Each combination's cheap box (a few point or box transforms) first; the
-                // combinations whose cheap box reaches farthest along each axis are bounded
-                // first, so that the box is nearly whole early and the many combinations inside
-                // it (whose cheap box lies in it) can be passed over: their bound could not
-                // widen it.
+                // Each group's cheap box (a few point or box transforms) first; the groups
+                // whose cheap box reaches farthest along each axis are bounded first, so that
+                // the box is nearly whole early, and the many groups and sets inside it (whose
+                // cheap box lies in it) can be passed over: their bound could not widen it.
                 let cheap: Vec<Option<(Vec3, Vec3)>> = self
-                    .sets
+                    .groups
                     .iter()
-                    .map(|set| set.cheap_box(mode, &palette, &dq))
+                    .map(|g| cheap_box(mode, &g.joints, &g.bind, g.radius, &palette, &dq))
                     .collect();
                 let mut extreme = [(f32::NEG_INFINITY, usize::MAX); 6];
-                for (s, b) in cheap.iter().enumerate() {
+                for (g, b) in cheap.iter().enumerate() {
                     let Some((a, c)) = b else { continue };
                     for axis in 0..3 {
                         for (slot, reach) in [(axis, -a[axis]), (axis + 3, c[axis])] {
                             if reach > extreme[slot].0 {
-                                extreme[slot] = (reach, s);
+                                extreme[slot] = (reach, g);
                             }
                         }
                     }
                 }
-                let mut done = vec![false; self.sets.len()];
-                for (_, s) in extreme {
-                    if let Some(set) = self.sets.get(s).filter(|_| !done[s]) {
-                        set.add_world_box(mode, &palette, &dq, &mut acc);
-                        done[s] = true;
+                let mut done = vec![false; self.groups.len()];
+                let order = extreme.iter().map(|&(_, g)| g).chain(0..self.groups.len());
+                for g in order {
+                    let Some(group) = self.groups.get(g) else {
+                        continue;
+                    };
+                    let inside = |acc: &(Vec3, Vec3), (a, c): &(Vec3, Vec3)| {
+                        a.cmpge(acc.0).all() && c.cmple(acc.1).all()
+                    };
+                    if done[g] || cheap[g].as_ref().is_some_and(|b| inside(&acc, b)) {
+                        continue;
                     }
-                }
-                for ((set, b), done) in self.sets.iter().zip(&cheap).zip(&done) {
-                    let inside =
-                        |(a, c): &(Vec3, Vec3)| a.cmpge(acc.0).all() && c.cmple(acc.1).all();
-                    if !done && !b.as_ref().is_some_and(inside) {
-                        set.add_world_box(mode, &palette, &dq, &mut acc);
+                    done[g] = true;
+                    for set in &self.sets[group.sets.clone()] {
+                        let b = set.cheap_box(mode, &palette, &dq);
+                        if !b.as_ref().is_some_and(|b| inside(&acc, b)) {
+                            set.add_world_box(mode, &palette, &dq, &mut acc);
+                        }
                     }
                 }
                 if mode == BlendMode::Linear {
@@ -935,6 +1034,63 @@ impl SkinBounds {
     }
 }
 
+/// A box of vertices with influences among `joints` (the strongest first, the same for all of
+/// them; any weights ≥ 0) inside `bind` and within `radius` of its centre, at the pose: see
+/// [`InfluenceSet::cheap_box`]. More joints than a vertex has do not matter: the others weigh
+/// 0, and `c*` over all their pairs is the least of any vertex's.
+fn cheap_box(
+    mode: BlendMode,
+    joints: &[u32],
+    bind: &LocalBox,
+    radius: f32,
+    palette: &[Mat4],
+    dq: &[DualQuat],
+) -> Option<(Vec3, Vec3)> {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    if mode != BlendMode::DualQuat {
+        for &j in joints {
+            let (a, b) = bind.moved(&palette[j as usize]);
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        return Some((lo, hi));
+    }
+    let q0 = Vec4::from_array(dq[joints[0] as usize].real);
+    let flipped = |j: u32| {
+        let r = Vec4::from_array(dq[j as usize].real);
+        if q0.dot(r) < 0.0 {
+            -r
+        } else {
+            r
+        }
+    };
+    let mut c = 1.0f32;
+    for (k, &a) in joints.iter().enumerate() {
+        let qa = flipped(a);
+        for &b in &joints[k + 1..] {
+            c = c.min(qa.dot(flipped(b)));
+        }
+    }
+    if !(c > 0.0) {
+        return None;
+    }
+    let centre = (bind.min + bind.max) * 0.5;
+    let m0 = dq[joints[0] as usize].transform_point3(centre);
+    let mut u = 0.0f32;
+    for &j in joints {
+        let m = dq[j as usize].transform_point3(centre);
+        lo = lo.min(m);
+        hi = hi.max(m);
+        u = u.max(m.distance(m0));
+    }
+    let c = c.min(1.0);
+    let p = (1.0 - 1.0 / joints.len() as f32) * 0.5;
+    let l2 = 1.0 - 2.0 * p * (1.0 - c);
+    let margin = (1.0 - c * c).max(0.0).sqrt() * u / l2.sqrt() + radius;
+    Some((lo - margin, hi + margin))
+}
+
 impl InfluenceSet {
     /// A box of this set's vertices at the pose, cheaper and looser than
     /// [`InfluenceSet::add_world_box`]'s, to pass over the sets inside the box: linear, the
@@ -950,35 +1106,14 @@ impl InfluenceSet {
         palette: &[Mat4],
         dq: &[DualQuat],
     ) -> Option<(Vec3, Vec3)> {
-        let joints = &self.joints[..self.n];
-        let mut lo = Vec3::splat(f32::INFINITY);
-        let mut hi = Vec3::splat(f32::NEG_INFINITY);
-        if mode != BlendMode::DualQuat {
-            for &j in joints {
-                let (a, b) = self.bind.moved(&palette[j as usize]);
-                lo = lo.min(a);
-                hi = hi.max(b);
-            }
-            return Some((lo, hi));
-        }
-        let c = self.c_min(dq);
-        if !(c > 0.0) {
-            return None;
-        }
-        let centre = (self.bind.min + self.bind.max) * 0.5;
-        let m0 = dq[joints[0] as usize].transform_point3(centre);
-        let mut u = 0.0f32;
-        for &j in joints {
-            let m = dq[j as usize].transform_point3(centre);
-            lo = lo.min(m);
-            hi = hi.max(m);
-            u = u.max(m.distance(m0));
-        }
-        let c = c.min(1.0);
-        let p = (1.0 - 1.0 / self.n as f32) * 0.5;
-        let l2 = 1.0 - 2.0 * p * (1.0 - c);
-        let margin = (1.0 - c * c).max(0.0).sqrt() * u / l2.sqrt() + self.radius;
-        Some((lo - margin, hi + margin))
+        cheap_box(
+            mode,
+            &self.joints[..self.n],
+            &self.bind,
+            self.radius,
+            palette,
+            dq,
+        )
     }
 
     /// Adds to `acc` a box of this set's vertices at the pose `palette` (linear) / `dq` (its
@@ -1391,6 +1526,7 @@ mod tests {
         };
         let mut fallbacks = 0;
         let (mut pieces, mut sets, mut piece_fallbacks, mut cheap_ones) = (0, 0, 0, 0);
+        let mut groups = 0;
         for _ in 0..200 {
             let mut rest = Vec::new();
             let mut world = Vec::new();
@@ -1438,6 +1574,33 @@ mod tests {
             // And each combination's pieces by themselves, in both blended modes (the linear
             // and dual quaternion bounds over the corners' simplices).
             let skinned_linear = skin_linear(&blend, &linear);
+            // Each group's cheap box holds the vertices of all its sets.
+            for group in &bounds.groups {
+                for (mode, points) in [
+                    (BlendMode::Linear, &skinned_linear),
+                    (BlendMode::DualQuat, &skinned),
+                ] {
+                    let Some((lo, hi)) =
+                        cheap_box(mode, &group.joints, &group.bind, group.radius, &linear, &dq)
+                    else {
+                        continue;
+                    };
+                    groups += 1;
+                    let slack = 1e-5 * lo.abs().max(hi.abs()).max_element();
+                    for (p, w) in points.iter().zip(&weights) {
+                        let n = w.weights.iter().filter(|&&x| x > 0.0).count();
+                        let member = bounds.sets[group.sets.clone()]
+                            .iter()
+                            .any(|set| n == set.n && w.joints[..n] == set.joints[..n]);
+                        if member {
+                            assert!(
+                                p.cmpge(lo - slack).all() && p.cmple(hi + slack).all(),
+                                "{mode:?}: {p} outside the group's {lo}..{hi}"
+                            );
+                        }
+                    }
+                }
+            }
             for (s, set) in bounds.sets.iter().enumerate() {
                 for (mode, points) in [
                     (BlendMode::Linear, &skinned_linear),
@@ -1470,6 +1633,7 @@ mod tests {
         }
         // Both cases of the margin are met (wide spreads need the second).
         assert!(fallbacks > 100, "{fallbacks}");
+        assert!(groups > 0);
         // The sets were cut into pieces, and the pieces bound the dual quaternions in most of
         // these wild poses by themselves.
         assert!(pieces > 2 * sets, "{pieces} pieces of {sets} sets");
