@@ -46,6 +46,18 @@ struct Measured {
     axes: [f64; 3],
     box_time: Duration,
     skin_time: Duration,
+    /// Each frame's time for the box and for skinning (their medians are printed: the machine
+    /// the tests run on is shared, and a mean takes every interruption in).
+    box_times: Vec<Duration>,
+    skin_times: Vec<Duration>,
+}
+
+/// The median of `times`, in µs.
+fn median_us(times: &mut [Duration]) -> f64 {
+    times.sort();
+    times
+        .get(times.len() / 2)
+        .map_or(0.0, |t| t.as_secs_f64() * 1e6)
 }
 
 /// Every frame of `rig`'s clip in `mode`: the box holds every skinned vertex; the over-size
@@ -67,7 +79,9 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
                         rig.palette_at_frame(f, &mut palette);
                         let start = Instant::now();
                         let (lo, hi) = rig.skinned_box(&palette, mode).expect("a box");
-                        m.box_time += start.elapsed();
+                        let took = start.elapsed();
+                        m.box_time += took;
+                        m.box_times.push(took);
                         let start = Instant::now();
                         match mode {
                             BlendMode::Rigid => skin_into(rig.vertices(), &palette, &mut points),
@@ -80,7 +94,9 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
                                 skin_dualquat_into(blend, &dq, &mut points);
                             }
                         }
-                        m.skin_time += start.elapsed();
+                        let took = start.elapsed();
+                        m.skin_time += took;
+                        m.skin_times.push(took);
                         let mut exact =
                             (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
                         for (v, p) in points.iter().enumerate() {
@@ -127,6 +143,8 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
         }
         all.box_time += p.box_time;
         all.skin_time += p.skin_time;
+        all.box_times.extend(p.box_times);
+        all.skin_times.extend(p.skin_times);
     }
     all
 }
@@ -135,13 +153,13 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
 fn check(rig: &Rig, name: &str) {
     let bounds = rig.skin_bounds();
     for mode in BlendMode::ALL {
-        let m = measure(rig, name, mode);
+        let mut m = measure(rig, name, mode);
         let n = m.frames as f64;
         let mean = m.sum / n;
         println!(
             "{name:<44} {:<8} {:>5} frames, {:>6} vertices, {:>3} joints, {:>4} sets, {:>4} pieces: \
              volume +{:>5.1} % mean, +{:>5.1} % max; extent x{:.3} mean (x{:.3} y{:.3} z{:.3}); \
-             box {:>6.1} µs, skin {:>8.1} µs a frame",
+             box {:>6.1} µs, skin {:>8.1} µs a frame (medians {:>6.1} and {:>8.1})",
             mode.name(),
             m.frames,
             rig.vertices().len(),
@@ -156,6 +174,8 @@ fn check(rig: &Rig, name: &str) {
             m.axes[2] / n,
             m.box_time.as_secs_f64() * 1e6 / n,
             m.skin_time.as_secs_f64() * 1e6 / n,
+            median_us(&mut m.box_times),
+            median_us(&mut m.skin_times),
         );
         assert!(
             mean <= mean_oversize(mode),
