@@ -5,13 +5,14 @@
 //!
 //! How much larger than the exact box of those vertices it is gets printed per clip and mode
 //! (`cargo test --release --test skinned_bounds -- --nocapture`): "larger" is the volume ratio
-//! − 1 (the box's volume over the exact box's, less one), with the per-axis extent ratios
-//! beside it. Issue 18 asks for at most 15 % on average. With the joints' 26-direction polytopes
-//! the rigid boxes reach it on every clip (0–14 % per clip), the linear ones on all but one
-//! (0–16 %, and 22 % on cmu_03_03_daz); dual quaternions do not (0–47 % on the clips, up to
-//! 1000 % in the far poses of the one-frame clips, where the margin for influences turned
-//! apart by more than a quarter turn is wide). The limits below hold what is measured. Skipped,
-//! visibly, without the shared assets.
+//! − 1 (the box's volume over the exact box's, less one), with the per-axis extent ratios (and
+//! their mean) beside it. Issue 18 asks for at most 15 % on average, and the limits below are
+//! that in every mode. Measured: rigid 0–14 % per clip (the joints' polytopes turned inside a
+//! box); linear and dual quaternions 0–4 % (each combination of influences cut by its weights
+//! into pieces, each piece bounded through the corners of the simplex of its weights: see
+//! `SkinBounds::world_box`). Also: hm08 with its eight influences (the compute path), and
+//! poses no clip has (a half turn of every other joint, every joint turned its own random way).
+//! Skipped, visibly, without the shared assets.
 
 mod common;
 
@@ -21,17 +22,16 @@ use std::time::{Duration, Instant};
 use glam::{Mat4, Vec3};
 use vkskin::mesh::bind::BindSource;
 use vkskin::mesh::blend::{skin_linear_into, BlendMode};
+use vkskin::mesh::blend8::{skin_dualquat8, skin_linear8};
 use vkskin::mesh::cpu_skin::skin_into;
 use vkskin::mesh::dualquat::{skin_dualquat_into, DualQuat};
 use vkskin::rig::{Rig, RigOptions};
 
-/// The average over-size a clip's boxes may have (volume ratio − 1), per mode: what the boxes
-/// measure today with a little room (the issue's goal is 0.15; see the module's comment).
+/// The average over-size a clip's boxes may have (volume ratio − 1), per mode: issue 18's 15 %
+/// in every mode (see the module's comment for what they measure).
 fn mean_oversize(mode: BlendMode) -> f64 {
     match mode {
-        BlendMode::Rigid => 0.15,
-        BlendMode::Linear => 0.25,
-        BlendMode::DualQuat => 11.0,
+        BlendMode::Rigid | BlendMode::Linear | BlendMode::DualQuat => 0.15,
     }
 }
 
@@ -46,6 +46,18 @@ struct Measured {
     axes: [f64; 3],
     box_time: Duration,
     skin_time: Duration,
+    /// Each frame's time for the box and for skinning (their medians are printed: the machine
+    /// the tests run on is shared, and a mean takes every interruption in).
+    box_times: Vec<Duration>,
+    skin_times: Vec<Duration>,
+}
+
+/// The median of `times`, in µs.
+fn median_us(times: &mut [Duration]) -> f64 {
+    times.sort();
+    times
+        .get(times.len() / 2)
+        .map_or(0.0, |t| t.as_secs_f64() * 1e6)
 }
 
 /// Every frame of `rig`'s clip in `mode`: the box holds every skinned vertex; the over-size
@@ -67,7 +79,9 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
                         rig.palette_at_frame(f, &mut palette);
                         let start = Instant::now();
                         let (lo, hi) = rig.skinned_box(&palette, mode).expect("a box");
-                        m.box_time += start.elapsed();
+                        let took = start.elapsed();
+                        m.box_time += took;
+                        m.box_times.push(took);
                         let start = Instant::now();
                         match mode {
                             BlendMode::Rigid => skin_into(rig.vertices(), &palette, &mut points),
@@ -80,7 +94,9 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
                                 skin_dualquat_into(blend, &dq, &mut points);
                             }
                         }
-                        m.skin_time += start.elapsed();
+                        let took = start.elapsed();
+                        m.skin_time += took;
+                        m.skin_times.push(took);
                         let mut exact =
                             (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
                         for (v, p) in points.iter().enumerate() {
@@ -127,6 +143,8 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
         }
         all.box_time += p.box_time;
         all.skin_time += p.skin_time;
+        all.box_times.extend(p.box_times);
+        all.skin_times.extend(p.skin_times);
     }
     all
 }
@@ -135,24 +153,29 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
 fn check(rig: &Rig, name: &str) {
     let bounds = rig.skin_bounds();
     for mode in BlendMode::ALL {
-        let m = measure(rig, name, mode);
+        let mut m = measure(rig, name, mode);
         let n = m.frames as f64;
         let mean = m.sum / n;
         println!(
-            "{name:<44} {:<8} {:>5} frames, {:>6} vertices, {:>3} joints, {:>4} sets: volume +{:>5.1} % \
-             mean, +{:>5.1} % max; extent x{:.3} y{:.3} z{:.3}; box {:>6.1} µs, skin {:>8.1} µs a frame",
+            "{name:<44} {:<8} {:>5} frames, {:>6} vertices, {:>3} joints, {:>4} sets, {:>4} pieces: \
+             volume +{:>5.1} % mean, +{:>5.1} % max; extent x{:.3} mean (x{:.3} y{:.3} z{:.3}); \
+             box {:>6.1} µs, skin {:>8.1} µs a frame (medians {:>6.1} and {:>8.1})",
             mode.name(),
             m.frames,
             rig.vertices().len(),
             rig.joint_count(),
             bounds.influence_sets(),
+            bounds.pieces(),
             mean * 100.0,
             m.max * 100.0,
+            m.axes.iter().sum::<f64>() / (3.0 * n),
             m.axes[0] / n,
             m.axes[1] / n,
             m.axes[2] / n,
             m.box_time.as_secs_f64() * 1e6 / n,
             m.skin_time.as_secs_f64() * 1e6 / n,
+            median_us(&mut m.box_times),
+            median_us(&mut m.skin_times),
         );
         assert!(
             mean <= mean_oversize(mode),
@@ -240,19 +263,7 @@ fn a_half_turn_of_every_joint_is_held() {
     )
     .expect("rig");
     let rest = rig.rest_palette().to_vec();
-    // Every other joint twisted 180° about its local Y (its bone, in MakeHuman's rigs), so that
-    // neighbours are a half turn apart.
-    let twisted: Vec<Mat4> = rest
-        .iter()
-        .enumerate()
-        .map(|(j, m)| {
-            if j % 2 == 1 {
-                *m * Mat4::from_rotation_y(std::f32::consts::PI)
-            } else {
-                *m
-            }
-        })
-        .collect();
+    let twisted = half_turn(&rest);
     for palette in [&rest, &twisted] {
         for mode in BlendMode::ALL {
             let (lo, hi) = rig.skinned_box(palette, mode).expect("a box");
@@ -263,6 +274,191 @@ fn a_half_turn_of_every_joint_is_held() {
                     "{} vertex {v} at {p} outside {lo}..{hi}",
                     mode.name()
                 );
+            }
+        }
+    }
+}
+
+/// The compute path's eight influences (hm08's weights give a vertex up to 12; the rig keeps
+/// eight beside the vertex path's four): the rig's box holds the mesh skinned with eight
+/// (`skin_linear8`, `skin_dualquat8`, what `skin.comp` does) and with four, at every frame of
+/// two clips and in the half-turn pose, in both blended modes.
+#[test]
+fn the_box_holds_hm08_skinned_with_eight_influences() {
+    let Some(assets) = common::assets("the skinned bounds of eight influences") else {
+        return;
+    };
+    let dir = assets.join("mesh/makehuman-hm08");
+    let options = RigOptions {
+        mesh: Some(dir.join("base.obj")),
+        bind: BindSource::Weights(dir.join("default_weights.mhw")),
+        hide: vec!["helper-*".into(), "joint-*".into()],
+        ..RigOptions::default()
+    };
+    for bvh in [
+        "makehuman-assets__fight02.bvh",
+        "makehuman__face-poseunits.bvh",
+    ] {
+        let rig = Rig::load(&assets.join("bvh").join(bvh), &options).expect("rig");
+        assert!(rig.has_eight_influences(), "hm08 has more than four");
+        let mut palettes: Vec<Vec<Mat4>> = (0..rig.clip().frame_count().max(1))
+            .map(|f| {
+                let mut palette = Vec::new();
+                rig.palette_at_frame(f, &mut palette);
+                palette
+            })
+            .collect();
+        palettes.push(half_turn(rig.rest_palette()));
+        for mode in [BlendMode::Linear, BlendMode::DualQuat] {
+            let (first, second) = rig
+                .blend8_vertices(mode)
+                .expect("packs")
+                .expect("eight influences");
+            let (mut sum, mut most) = (0.0f64, 0.0f64);
+            for (f, palette) in palettes.iter().enumerate() {
+                let (lo, hi) = rig.skinned_box(palette, mode).expect("a box");
+                let mut linear = Vec::new();
+                rig.linear_palette(palette, &mut linear);
+                let eight = match mode {
+                    BlendMode::Linear => skin_linear8(&first, &second, &linear),
+                    _ => {
+                        let mut dq = Vec::new();
+                        rig.dualquat_palette(palette, &mut dq);
+                        skin_dualquat8(&first, &second, &dq)
+                    }
+                };
+                let four = rig.skin_on_cpu_as(mode, palette).expect("skinned");
+                let mut exact = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                for (which, points) in [("eight", &eight), ("four", &four)] {
+                    for (v, p) in points.iter().enumerate() {
+                        assert!(
+                            p.cmpge(lo).all() && p.cmple(hi).all(),
+                            "{bvh} {} frame {f}: vertex {v} skinned with {which} at {p} \
+                             outside {lo}..{hi}",
+                            mode.name()
+                        );
+                        if which == "eight" {
+                            exact = (exact.0.min(*p), exact.1.max(*p));
+                        }
+                    }
+                }
+                let over = ((hi - lo) / (exact.1 - exact.0)).as_dvec3();
+                let over = over.x * over.y * over.z - 1.0;
+                sum += over;
+                most = most.max(over);
+            }
+            println!(
+                "hm08 eight + {bvh:<36} {:<8} {:>4} poses (the half turn last): volume over the \
+                 eight's exact box +{:>5.1} % mean, +{:>5.1} % max",
+                mode.name(),
+                palettes.len(),
+                sum / palettes.len() as f64 * 100.0,
+                most * 100.0
+            );
+        }
+    }
+}
+
+/// Every other joint of `rest` twisted a half turn about its own local Y (the bone, in
+/// MakeHuman's rigs), so that neighbours are a half turn apart.
+fn half_turn(rest: &[Mat4]) -> Vec<Mat4> {
+    rest.iter()
+        .enumerate()
+        .map(|(j, m)| {
+            if j % 2 == 1 {
+                *m * Mat4::from_rotation_y(std::f32::consts::PI)
+            } else {
+                *m
+            }
+        })
+        .collect()
+}
+
+/// Poses no clip has: every joint of the rest pose turned by its own random rotation (up to a
+/// full turn, about a random axis), so that neighbours are turned apart anywhere up to a half
+/// turn and beyond (the dual quaternions' fallback included), on the mannequin, on mh2bot and on
+/// hm08 with its eight influences: every vertex inside in every mode, with four and with eight.
+#[test]
+fn random_far_poses_are_held() {
+    let Some(assets) = common::assets("the skinned bounds in random far poses") else {
+        return;
+    };
+    let weighted = |dir: &str, hide: bool| {
+        let dir = assets.join("mesh").join(dir);
+        RigOptions {
+            mesh: Some(dir.join("base.obj")),
+            bind: BindSource::Weights(dir.join("default_weights.mhw")),
+            hide: if hide {
+                vec!["helper-*".into(), "joint-*".into()]
+            } else {
+                Vec::new()
+            },
+            ..RigOptions::default()
+        }
+    };
+    let rigs = [
+        Rig::load(
+            &assets.join("bvh/pybvh__cmu_12_01_walk.bvh"),
+            &RigOptions::default(),
+        )
+        .expect("the mannequin"),
+        Rig::load(
+            &assets.join("bvh/mh2bot__idle1.bvh"),
+            &weighted("makehuman2-mh2bot", false),
+        )
+        .expect("mh2bot"),
+        Rig::load(
+            &assets.join("bvh/makehuman-assets__fight02.bvh"),
+            &weighted("makehuman-hm08", true),
+        )
+        .expect("hm08"),
+    ];
+    let mut k = 2024u32;
+    let mut next = move || {
+        k = k.wrapping_mul(1664525).wrapping_add(1013904223);
+        (k >> 8) as f32 / (1u32 << 24) as f32
+    };
+    for rig in &rigs {
+        for pose in 0..12 {
+            // The later poses turn less, the first ones anything up to a full turn.
+            let most = std::f32::consts::TAU / (1.0 + pose as f32 * 0.5);
+            let palette: Vec<Mat4> = rig
+                .rest_palette()
+                .iter()
+                .map(|m| {
+                    let axis = (Vec3::new(next(), next(), next()) - 0.5).normalize_or(Vec3::Y);
+                    *m * Mat4::from_axis_angle(axis, next() * most)
+                })
+                .collect();
+            let mut linear = Vec::new();
+            rig.linear_palette(&palette, &mut linear);
+            let mut dq = Vec::new();
+            rig.dualquat_palette(&palette, &mut dq);
+            for mode in BlendMode::ALL {
+                let (lo, hi) = rig.skinned_box(&palette, mode).expect("a box");
+                let mut sets = vec![("four", rig.skin_on_cpu_as(mode, &palette).expect("skinned"))];
+                if mode != BlendMode::Rigid {
+                    if let Some((first, second)) = rig.blend8_vertices(mode).expect("packs") {
+                        sets.push((
+                            "eight",
+                            match mode {
+                                BlendMode::Linear => skin_linear8(&first, &second, &linear),
+                                _ => skin_dualquat8(&first, &second, &dq),
+                            },
+                        ));
+                    }
+                }
+                for (which, points) in &sets {
+                    for (v, p) in points.iter().enumerate() {
+                        assert!(
+                            p.cmpge(lo).all() && p.cmple(hi).all(),
+                            "{} pose {pose} {}: vertex {v} skinned with {which} at {p} outside \
+                             {lo}..{hi}",
+                            rig.mesh_name(),
+                            mode.name()
+                        );
+                    }
+                }
             }
         }
     }
