@@ -223,7 +223,7 @@ fn a_real_character_moves_on_the_gpu_as_on_the_cpu() {
     let blended = rig.blend_vertices(BlendMode::Linear).expect("u16 joints");
     r.upload_blend(&blended, rig.joint_from_bind())
         .expect("upload the blended vertices");
-    let b = rig.bounds();
+    let b = rig.bounds(&[BlendMode::Linear]);
     let camera = Camera::frame_box(b.min, b.max, Vec3::Y, W as f32 / H as f32);
     let (mut before, mut now) = (Vec::new(), Vec::new());
     let ft = rig.clip().frame_time();
@@ -644,7 +644,7 @@ fn motion_cost() {
         &vkskin::rig::RigOptions::default(),
     )
     .expect("the walk");
-    let b = rig.bounds();
+    let b = rig.bounds(&[BlendMode::Rigid]);
     let options = RendererOptions {
         width: 640,
         height: 360,

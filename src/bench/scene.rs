@@ -11,6 +11,7 @@ use super::options::{Error, Result};
 use super::FPS;
 use crate::anim::{Clip, Wrap};
 use crate::gpu::Camera;
+use crate::mesh::blend::BlendMode;
 use crate::mesh::{mannequin, SkinVertex};
 use crate::rig::{Rig, RigOptions, MIN_DETAIL, UP};
 
@@ -59,8 +60,10 @@ impl Scene {
                 joint: v.joint,
             })
             .collect();
-        // The camera frames the figure over the whole clip, as `vkskin render` does.
-        let bounds = rig.bounds();
+        // The camera frames the figure over the whole clip, as `vkskin render` does, by the box
+        // that holds it in every blend mode: one camera for every path measured (rigid, linear,
+        // dual quaternions), so that their pictures, and their pixel work, are alike.
+        let bounds = rig.bounds(&BlendMode::ALL);
         Ok(Scene {
             rig,
             world_vertices,

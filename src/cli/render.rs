@@ -472,15 +472,18 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         }
     }
 
-    // The ground lies under the whole clip; the camera follows the rule of `cameras`.
-    let bounds = rig.bounds();
+    // The ground lies under the whole clip; the camera follows the rule of `cameras`. Both are
+    // the box that holds every vertex as the mode drawn skins it (`Rig::bounds`); the warning
+    // `blend_mode` may print comes with the upload, once.
+    let mode = job.blend.resolve(rig);
+    let bounds = rig.bounds(&[mode]);
     let Size { width, height } = job.size.unwrap_or(if is_clip {
         Size::new(640, 360)
     } else {
         Size::new(1280, 720)
     });
     let aspect = width as f32 / height as f32;
-    let cameras = cameras(job, rig, &times, aspect);
+    let cameras = cameras(job, rig, mode, &times, aspect);
 
     // A PNG sequence is written into a staging folder and moved into place only below, once
     // complete and accepted: an older sequence stays whole until then (see `Staging`). Begun
@@ -565,7 +568,7 @@ pub(super) fn removed_note(removed: usize) -> String {
 
 /// The camera of every picture: [`vkskin::gpu::clip::cameras`]'s rule, with the flags'
 /// settings and about half a second of the clip either side to smooth a following camera.
-fn cameras(job: &Job, rig: &Rig, times: &[f64], aspect: f32) -> Vec<Camera> {
+fn cameras(job: &Job, rig: &Rig, mode: BlendMode, times: &[f64], aspect: f32) -> Vec<Camera> {
     let frame = match job.pictures {
         Pictures::Frame(f) => Some(f),
         _ => None,
@@ -577,6 +580,7 @@ fn cameras(job: &Job, rig: &Rig, times: &[f64], aspect: f32) -> Vec<Camera> {
     let smoothing = (0.5 * job.fps / job.speed).round() as usize;
     clip::cameras(
         rig,
+        mode,
         times,
         frame,
         job.pictures.is_clip(),

@@ -66,7 +66,8 @@ pub struct Baked {
     /// Clip by clip, frame by frame, joint by joint.
     pub keys: Vec<Key>,
     /// Per clip and frame, a sphere (centre xyz, radius w) in the clip's mesh space holding the
-    /// skinned figure at that frame *and up to the next*: the culling pass's bounds.
+    /// skinned figure at that frame *and up to the next*, every level of detail, as `mode`
+    /// skins it: the culling pass's bounds.
     pub spheres: Vec<[f32; 4]>,
 }
 
@@ -76,7 +77,8 @@ impl Baked {
     /// quaternion), as [`Key`]s. Refuses a skin transform that is not a rotation and a
     /// translation (a sheared `--scale`? it is uniform; a dual quaternion cannot scale at all).
     /// `names` name the clips in errors. Without `keys` only the spheres and the clip table are
-    /// made (all the palettes path needs: the culling's bounds).
+    /// made (all the palettes path needs: the culling's bounds). The spheres hold `rig`'s mesh;
+    /// for coarser levels of detail drawn beside it, see [`Baked::with_levels`].
     pub fn new(
         rig: &Rig,
         clips: &[&Clip],
@@ -84,6 +86,23 @@ impl Baked {
         mode: BlendMode,
         keys: bool,
     ) -> Result<Baked, CrowdError> {
+        Baked::with_levels(rig, &[], clips, names, mode, keys)
+    }
+
+    /// [`Baked::new`] for a crowd drawn at several levels of detail: `rig` the finest, and
+    /// `coarser` on the same skeleton and bind pose (the keys are `rig`'s and serve them all).
+    /// Each frame's sphere holds every level's mesh, whichever the culling picks.
+    pub fn with_levels(
+        rig: &Rig,
+        coarser: &[&Rig],
+        clips: &[&Clip],
+        names: &[String],
+        mode: BlendMode,
+        keys: bool,
+    ) -> Result<Baked, CrowdError> {
+        let levels: Vec<&Rig> = std::iter::once(rig)
+            .chain(coarser.iter().copied())
+            .collect();
         let joints = rig.joint_count();
         let mut out = Baked {
             mode,
@@ -152,7 +171,11 @@ impl Baked {
                     let seconds = f as f64 / rate;
                     rig.clip_palette_at_time(clip, seconds, Wrap::Clamp, &mut palette);
                 }
-                let (a, b) = rig.box_at(&palette).unwrap_or((Vec3::ZERO, Vec3::ZERO));
+                // The culling's bounds: the box that holds every vertex as the crowd draws it
+                // (the mode baked, four influences; every level), from the palette alone, and
+                // the sphere round it. A box estimated from inside could leave out a hand that
+                // shows, and the member would vanish with its hand in the picture.
+                let (a, b) = sphere_box(&levels, &palette, mode);
                 let centre = (a + b) * 0.5;
                 spheres.push((centre, (b - a).length() * 0.5));
                 if !keys {
@@ -233,6 +256,22 @@ impl Baked {
         }
         Key { a, b }
     }
+}
+
+/// The box that holds every level's mesh skinned in `mode` at the pose `palette` (a point at
+/// the root for meshes without vertices: a sphere of radius 0 there).
+fn sphere_box(levels: &[&Rig], palette: &[Mat4], mode: BlendMode) -> (Vec3, Vec3) {
+    let boxes: Vec<(Vec3, Vec3)> = levels
+        .iter()
+        .filter_map(|r| r.skinned_box(palette, mode))
+        .collect();
+    if boxes.is_empty() {
+        let root = palette.first().map_or(Vec3::ZERO, |m| m.w_axis.truncate());
+        return (root, root);
+    }
+    boxes
+        .iter()
+        .fold(boxes[0], |(lo, hi), (a, b)| (lo.min(*a), hi.max(*b)))
 }
 
 /// A skin transform as a baked key: rotation, translation and (rigid, linear) uniform scale.

@@ -549,11 +549,9 @@ impl CrowdRig {
         let (more_names, more): (Vec<String>, Vec<Clip>) = more.into_iter().unzip();
         names.extend(more_names);
         let crowd;
-        let baked;
         {
             let clips: Vec<&Clip> = std::iter::once(rig.clip()).chain(more.iter()).collect();
             crowd = Crowd::new(&rig, &clips, &names, options)?;
-            baked = Baked::new(&rig, &clips, &names, mode, path == CrowdPath::Baked)?;
         }
         let mut levels = vec![];
         if lod && rig_options.mesh.is_none() {
@@ -570,6 +568,20 @@ impl CrowdRig {
                     levels.push(level);
                 }
             }
+        }
+        // Baked once the levels are made: each frame's culling sphere holds all of them.
+        let baked;
+        {
+            let clips: Vec<&Clip> = std::iter::once(rig.clip()).chain(more.iter()).collect();
+            let coarser: Vec<&Rig> = levels.iter().collect();
+            baked = Baked::with_levels(
+                &rig,
+                &coarser,
+                &clips,
+                &names,
+                mode,
+                path == CrowdPath::Baked,
+            )?;
         }
         levels.insert(0, rig);
         Ok(CrowdRig {

@@ -19,6 +19,7 @@ use super::camera::Camera;
 use super::frame::FrameStats;
 use super::renderer::Renderer;
 use crate::anim::Wrap;
+use crate::mesh::blend::BlendMode;
 use crate::output::{ClipWriter, OutputError};
 use crate::rig::{ClipBounds, Rig, UP};
 
@@ -32,7 +33,7 @@ pub struct CameraRule {
     pub follow: bool,
 }
 
-/// The camera of every picture at `times` (seconds), by one rule:
+/// The camera of every picture at `times` (seconds) of `rig` skinned in `mode`, by one rule:
 ///
 /// - `rule.fixed`: the figure's whole path over the clip, the same for every picture;
 /// - one picture (`clip` false): the figure in that pose — a walk's figure fills the picture,
@@ -43,10 +44,14 @@ pub struct CameraRule {
 ///   second of the clip reads well) so it glides instead of jittering with every step;
 /// - any other clip: the whole path, fixed.
 ///
-/// `frame`: the one picture is this frame, not a time (no blending). Returns one camera per
-/// time (one camera for one picture).
+/// Every box framed is the skinned box in `mode` ([`Rig::figure_box`]): it holds every vertex
+/// as `mode` skins it (a dual quaternion knee bulges where a linear one does not), so no hand
+/// or foot leaves the picture. `frame`: the one picture is this frame, not a time (no
+/// blending). Returns one camera per time (one camera for one picture).
+#[allow(clippy::too_many_arguments)]
 pub fn cameras(
     rig: &Rig,
+    mode: BlendMode,
     times: &[f64],
     frame: Option<usize>,
     clip: bool,
@@ -54,7 +59,8 @@ pub fn cameras(
     smoothing: usize,
     aspect: f32,
 ) -> Vec<Camera> {
-    let bounds = rig.bounds();
+    let modes = [mode];
+    let bounds = rig.bounds(&modes);
     let whole = Camera::frame_box(bounds.min, bounds.max, UP, aspect);
     let mut palette = Vec::new();
     let pose_at = |i: usize, palette: &mut Vec<Mat4>| match frame {
@@ -66,7 +72,9 @@ pub fn cameras(
     }
     if !clip && !rule.follow {
         pose_at(0, &mut palette);
-        let (a, b) = rig.box_at(&palette).unwrap_or((bounds.min, bounds.max));
+        let (a, b) = rig
+            .figure_box(&palette, &modes)
+            .unwrap_or((bounds.min, bounds.max));
         return vec![Camera::frame_box(a, b, UP, aspect)];
     }
     if !(rule.follow || travels(&bounds)) {
@@ -76,7 +84,7 @@ pub fn cameras(
     let boxes: Vec<(Vec3, Vec3)> = (0..times.len())
         .map(|i| {
             pose_at(i, &mut palette);
-            rig.follow_box(&palette, &bounds)
+            rig.follow_box(&palette, &modes, &bounds)
         })
         .collect();
     let half = smoothing.min(boxes.len());

@@ -129,13 +129,15 @@ fn the_follow_box_has_the_largest_figure_size() {
         },
     )
     .expect("the demo rigs");
-    let bounds = rig.bounds();
-    assert!(bounds.min.cmplt(bounds.max).all());
-    let mut palette = Vec::new();
-    rig.palette_at_time(0.3, Wrap::Clamp, &mut palette);
-    let (a, b) = rig.follow_box(&palette, &bounds);
-    assert!((b - a).abs_diff_eq(bounds.figure_size, 1e-4));
-    assert!(((a.y + b.y) * 0.5 - (bounds.min.y + bounds.max.y) * 0.5).abs() < 1e-4);
+    for mode in crate::mesh::blend::BlendMode::ALL {
+        let bounds = rig.bounds(&[mode]);
+        assert!(bounds.min.cmplt(bounds.max).all());
+        let mut palette = Vec::new();
+        rig.palette_at_time(0.3, Wrap::Clamp, &mut palette);
+        let (a, b) = rig.follow_box(&palette, &[mode], &bounds);
+        assert!((b - a).abs_diff_eq(bounds.figure_size, 1e-4));
+        assert!(((a.y + b.y) * 0.5 - (bounds.min.y + bounds.max.y) * 0.5).abs() < 1e-4);
+    }
 }
 
 /// Names every variant, so that a new one fails to compile here until it is added to

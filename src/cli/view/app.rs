@@ -89,9 +89,15 @@ impl App {
         // The camera frames the whole path; the ground lies under all of it (as `render` does).
         // A crowd: everybody over the whole of the longest clip (the player's loop).
         let aspect = args.size.aspect();
+        let blend = match &shown {
+            Shown::Figure(rig) => crate::cli::blend_mode(args.blend, rig),
+            Shown::Crowd(c) => c.scene.baked.mode,
+        };
         let (min, max, whole, follow_distance) = match &shown {
             Shown::Figure(rig) => {
-                let bounds = rig.bounds();
+                // The box that holds every vertex in the first mode shown (as `render`); M
+                // switches modes without moving the camera, whose margin takes the difference.
+                let bounds = rig.bounds(&[blend]);
                 let (min, max) = (bounds.min, bounds.max);
                 let whole = Orbit::from_camera(&Camera::frame_box(min, max, UP, aspect));
                 let size = bounds.figure_size;
@@ -124,10 +130,6 @@ impl App {
         if !args.more.is_empty() {
             file_name.push_str(&format!(" + {} more", args.more.len()));
         }
-        let blend = match &shown {
-            Shown::Figure(rig) => crate::cli::blend_mode(args.blend, rig),
-            Shown::Crowd(c) => c.scene.baked.mode,
-        };
         let mut app = App {
             blend,
             player: Player {

@@ -94,7 +94,8 @@ impl App {
             // POI 17: per frame, only the joint matrices are computed (and written by the renderer).
             rig.palette_at_time(self.player.seconds, Wrap::Clamp, &mut self.joints);
             if self.follow {
-                if let Some((a, b)) = rig.box_at(&self.joints) {
+                // The box that holds the figure as the mode shown skins it, as `render` follows.
+                if let Some((a, b)) = rig.figure_box(&self.joints, &[self.blend]) {
                     let c = (a + b) * 0.5;
                     self.orbit.target = Vec3::new(c.x, self.whole.target.y, c.z);
                 }

@@ -149,7 +149,14 @@ impl App {
                     };
                     if let Some(run) = &mut self.running {
                         match run.renderer.set_blend(next) {
-                            Ok(()) => self.blend = next,
+                            Ok(()) => {
+                                self.blend = next;
+                                // The shadow map holds the figure as the new mode skins it.
+                                if let Shown::Figure(rig) = &self.shown {
+                                    let b = rig.bounds(&[next]);
+                                    run.renderer.set_shadow_casters(b.min, b.max);
+                                }
+                            }
                             // Not a reason to stop viewing: say so and stay in this mode.
                             Err(e) => {
                                 eprintln!("warning: {}", crate::cli::hint::message(&e))

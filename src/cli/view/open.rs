@@ -54,7 +54,8 @@ impl App {
             // the one-time upload of the joint-space vertices, the triangles and the bones.
             renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
             renderer.set_ground(self.ground.as_ref())?;
-            let bounds = rig.bounds();
+            // The shadow map is fitted to the whole clip in the mode shown (M fits it again).
+            let bounds = rig.bounds(&[self.blend]);
             renderer.set_shadow_casters(bounds.min, bounds.max);
             renderer.set_bones(Some(&rig.bone_lines()))?;
             renderer.show_bones(self.bones);
