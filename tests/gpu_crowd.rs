@@ -346,3 +346,118 @@ fn baked_bytes_per_frame_do_not_grow_with_the_joint_count() {
     );
     finish(r, log);
 }
+
+/// A member just outside the picture whose shadow falls into it casts that shadow: the culling
+/// keeps it for the shadow map (its sphere swept along the light meets the view) though the
+/// camera's lists leave it out. Before, the shadow pass drew the camera's lists, and the shadow
+/// of a member beside the picture was missing from it.
+#[test]
+fn a_member_outside_the_picture_casts_its_shadow_into_it() {
+    let log = CountingLogger::install();
+    let rig = Rig::from_clip(demo_clip(), "walk.bvh", &options(2_000)).expect("rig");
+    let s = scene(rig, Vec::new(), 1, BlendMode::Rigid, false);
+    let seconds = 0.25;
+    let (lo, hi) = s.box_over(&[seconds]);
+    let ground = vkskin::gpu::Ground::under_box(lo, hi, UP);
+    // The member's CPU vertices and where each one's shadow lands on the ground, along the key
+    // light (the same for every framing: it turns with the camera, whose angles are fixed).
+    let mut palettes = Vec::new();
+    let mut one = Vec::new();
+    s.palettes_at(seconds, &mut palettes, &mut one);
+    let rig = s.rig();
+    let vertices = rig.skin_on_cpu(&palettes);
+    let key = Camera::frame_box(lo, hi, UP, 1.5).key_light;
+    assert!(key.y > 0.3, "the key light is above: {key}");
+    let feet = Vec3::new((lo.x + hi.x) * 0.5, ground.height, (lo.z + hi.z) * 0.5);
+    let tip = vertices
+        .iter()
+        .map(|v| *v - key * ((v.y - ground.height) / key.y))
+        .max_by(|a, b| (*a - feet).length().total_cmp(&(*b - feet).length()))
+        .expect("vertices");
+    // A picture of the ground round the shadow's tip (the head's shadow), the member beside it.
+    let height = hi.y - lo.y;
+    let half = Vec3::new(0.2 * height, 0.0, 0.2 * height);
+    let camera = Camera::frame_box(tip - half, tip + half + UP * 0.05 * height, UP, 1.5);
+    // The member is outside the view: the CPU's frustum test of its sphere.
+    let p = s.crowd.placement(0, seconds);
+    let sp = s.baked.sphere(p.clip, p.clip_seconds as f32);
+    let c = p.rotation * Vec3::new(sp[0], sp[1], sp[2]) + p.offset;
+    let rows = camera.clip_from_world().transpose();
+    let planes = [
+        rows.w_axis + rows.x_axis,
+        rows.w_axis - rows.x_axis,
+        rows.w_axis + rows.y_axis,
+        rows.w_axis - rows.y_axis,
+        rows.z_axis,
+        rows.w_axis - rows.z_axis,
+    ];
+    let out_by = planes
+        .iter()
+        .map(|pl| -(pl.truncate().dot(c) + pl.w) / pl.truncate().length() - sp[3])
+        .fold(f32::NEG_INFINITY, f32::max);
+    assert!(
+        out_by > 0.0,
+        "the member's sphere is in the view ({out_by}): the test frames the wrong place"
+    );
+    // The same picture with shadows and without.
+    let picture = |shadows: bool| {
+        let mut r = Renderer::new(&RendererOptions {
+            validation: true,
+            width: 96,
+            height: 64,
+            msaa: 1,
+            normals: Some(NormalMode::Geometry),
+            shadows,
+            ..RendererOptions::default()
+        })
+        .expect("a Vulkan device (run scripts/deps.sh)");
+        assert_eq!(r.shadows(), shadows, "{:?}", r.shadows_off_reason());
+        r.set_ground(Some(&ground)).expect("ground");
+        r.set_shadow_casters(lo, hi);
+        upload_crowd(&mut r, &s, CrowdPath::Baked).expect("upload");
+        let mut scratch = CrowdScratch::default();
+        r.crowd_frame(
+            |pass, slot| write_crowd(pass, slot, &s, seconds, &mut scratch),
+            &camera,
+            true,
+            None,
+        )
+        .expect("a frame");
+        let done = r.finish().expect("finish");
+        let counts = done[0].stats.crowd.expect("crowd counts");
+        let image = done[0].image.clone().expect("the picture");
+        finish(r, log);
+        (image, counts)
+    };
+    let (off, counts_off) = picture(false);
+    assert_eq!(
+        (
+            counts_off.total_drawn(),
+            counts_off.culled,
+            counts_off.shadow_only
+        ),
+        (0, 1, 0),
+        "without shadows the member is culled"
+    );
+    let (on, counts_on) = picture(true);
+    // Its shadow darkens the ground in the picture.
+    let darker = on
+        .pixels()
+        .zip(off.pixels())
+        .filter(|(a, b)| (0..3).all(|k| b[k] as i32 - a[k] as i32 > 20))
+        .count();
+    let n = (on.width() * on.height()) as usize;
+    assert!(
+        darker * 50 > n,
+        "the shadow of the member beside the picture darkens only {darker} of {n} pixels"
+    );
+    assert_eq!(
+        (
+            counts_on.total_drawn(),
+            counts_on.culled,
+            counts_on.shadow_only
+        ),
+        (0, 1, 1),
+        "with shadows it is culled from the picture and kept for the map"
+    );
+}

@@ -9,7 +9,10 @@ use super::super::buffer;
 use super::super::camera::Camera;
 use super::super::pass::{push_constants, view_push};
 use super::super::{as_bytes, Error, Result};
-use super::layout::{CullPush, Draws, CULLED_OFFSET, DRAW_STRIDE, INSTANCE_COUNT_OFFSET};
+use super::layout::{
+    CullPush, Draws, CULLED_OFFSET, DRAW_STRIDE, INSTANCE_COUNT_OFFSET, SHADOW_LISTS,
+    SHADOW_ONLY_OFFSET,
+};
 use super::resources::LodMesh;
 use super::{CrowdCounts, CrowdPass, CrowdPath};
 use crate::crowd::{ClipInfo, Instance};
@@ -108,7 +111,9 @@ impl CrowdPass {
     /// Records the culling, **outside** a rendering scope: reset the indirect commands (every
     /// level's index count, no instances), dispatch cull.comp over the slot's members, a barrier
     /// to the indirect draws and the vertex shader, and a copy of the counts for the host.
-    /// `height` is the picture's height in pixels (for the level of detail).
+    /// `height` is the picture's height in pixels (for the level of detail). With shadows the
+    /// culling also makes the shadow map's lists: the members whose shadow, cast along
+    /// `camera.key_light`, can reach the view (see cull.comp), for [`CrowdPass::record_depth`].
     pub fn prepare(
         &self,
         cmd: vk::CommandBuffer,
@@ -128,17 +133,19 @@ impl CrowdPass {
                 s.members,
                 self.lods.len() as u32,
                 self.max_members as u32,
-                self.culling as u32,
+                self.culling as u32 | (self.has_shadows() as u32) << 1,
             ],
             lod_pixels: [self.lod_pixels[0], self.lod_pixels[1], 0.0, 0.0],
+            light: camera.key_light.extend(self.shadow_floor).to_array(),
         };
         // SAFETY: cmd is recording outside rendering; every handle outlives the submission.
         unsafe {
             // The commands start each frame with every level's index count and no instances:
-            // 64 bytes recorded into the command buffer (not per member).
+            // 128 bytes recorded into the command buffer (not per member).
             let mut header = Draws::default();
             for (l, lod) in self.lods.iter().enumerate() {
                 header.commands[l] = [lod.index_count, 0, 0, 0, 0];
+                header.commands[SHADOW_LISTS + l] = [lod.index_count, 0, 0, 0, 0];
             }
             device.cmd_update_buffer(
                 cmd,
@@ -294,6 +301,7 @@ impl CrowdPass {
             |i: usize| u32::from_ne_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
         let mut c = CrowdCounts {
             culled: word(CULLED_OFFSET as usize),
+            shadow_only: word(SHADOW_ONLY_OFFSET as usize),
             ..CrowdCounts::default()
         };
         for l in 0..self.lods.len() {

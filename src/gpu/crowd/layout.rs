@@ -17,21 +17,27 @@ use crate::mesh::blend::BlendMode;
 /// Bytes of one `VkDrawIndexedIndirectCommand` in [`Draws`], and where its instance count is.
 pub(super) const DRAW_STRIDE: u64 = std::mem::size_of::<[u32; 5]>() as u64;
 pub(super) const INSTANCE_COUNT_OFFSET: u64 = 4;
-/// Where [`Draws::culled`] is.
+/// Where [`Draws::culled`] and [`Draws::shadow_only`] are.
 pub(super) const CULLED_OFFSET: u64 = std::mem::offset_of!(Draws, culled) as u64;
+pub(super) const SHADOW_ONLY_OFFSET: u64 = std::mem::offset_of!(Draws, shadow_only) as u64;
+/// Where the shadow map's commands (and, × the most members, its visible lists) start:
+/// after the camera's [`MAX_LODS`].
+pub(super) const SHADOW_LISTS: usize = MAX_LODS;
 
-/// `VkDrawIndexedIndirectCommand` × 3 and the culled count: cull.comp's `Draws`, 64 bytes.
+/// `VkDrawIndexedIndirectCommand` × 3 for the camera, × 3 for the shadow map, the culled count
+/// and the count of members drawn only into the map: cull.comp's `Draws`, 128 bytes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct Draws {
-    pub(super) commands: [[u32; 5]; MAX_LODS],
+    pub(super) commands: [[u32; 5]; 2 * MAX_LODS],
     pub(super) culled: u32,
+    pub(super) shadow_only: u32,
 }
-const _: () = assert!(std::mem::size_of::<Draws>() == 64);
-// SAFETY: only u32s, 64 bytes (asserted): no padding.
+const _: () = assert!(std::mem::size_of::<Draws>() == 128);
+// SAFETY: only u32s, 128 bytes (asserted): no padding.
 unsafe impl Plain for Draws {}
 
-/// cull.comp's push constants, 112 bytes.
+/// cull.comp's push constants, 128 bytes (the least every device allows).
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub(super) struct CullPush {
@@ -39,9 +45,11 @@ pub(super) struct CullPush {
     pub(super) eye_scale: [f32; 4],
     pub(super) counts: [u32; 4],
     pub(super) lod_pixels: [f32; 4],
+    /// xyz: towards the key light; w: the lowest height a member reaches (its shadow's end).
+    pub(super) light: [f32; 4],
 }
-const _: () = assert!(std::mem::size_of::<CullPush>() == 112);
-// SAFETY: f32/u32 only, 112 bytes: no padding.
+const _: () = assert!(std::mem::size_of::<CullPush>() == 128);
+// SAFETY: f32/u32 only, 128 bytes: no padding.
 unsafe impl Plain for CullPush {}
 
 pub(super) const SET_BINDINGS: u32 = 4;

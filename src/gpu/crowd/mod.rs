@@ -111,6 +111,9 @@ pub struct CrowdPass {
     color: super::ColorMode,
     /// Whether members outside the view are culled (else all are drawn).
     pub culling: bool,
+    /// The lowest height (+Y) any member reaches, from the baked spheres: where a member's
+    /// shadow ends, for the shadow map's culling (`shadow.rs`).
+    shadow_floor: f32,
     /// The bounding sphere's diameter on screen, in pixels, from which level 0 and level 1 are
     /// drawn.
     pub lod_pixels: [f32; 2],
@@ -197,7 +200,7 @@ impl CrowdPass {
                  storage buffer: draw a shorter clip, or use --crowd-path palettes"
             )));
         }
-        let biggest = palettes.max(setup.max_members as u64 * 4 * MAX_LODS as u64);
+        let biggest = palettes.max(setup.max_members as u64 * 4 * 2 * MAX_LODS as u64);
         if biggest > max_range {
             return Err(Error::Usage(format!(
                 "{} members of {joints} joints need a {biggest}-byte storage buffer, but the \
@@ -234,6 +237,13 @@ impl CrowdPass {
             max_storage_buffer_range: max_range,
             color: options.color,
             culling: true,
+            shadow_floor: baked
+                .spheres
+                .iter()
+                .map(|s| s[1] - s[3])
+                .filter(|y| y.is_finite())
+                .fold(f32::INFINITY, f32::min)
+                .min(0.0),
             lod_pixels: DEFAULT_LOD_PIXELS,
             linear_scratch: Vec::new(),
             dualquat_scratch: Vec::new(),

@@ -239,9 +239,10 @@ impl CrowdPass {
                 vk::BufferUsageFlags::TRANSFER_DST,
                 MemoryLocation::GpuToCpu,
             )?;
+            // The camera's lists by level of detail, then the shadow map's.
             make(
                 "visible",
-                n * 4 * MAX_LODS as u64,
+                n * 4 * 2 * MAX_LODS as u64,
                 storage,
                 MemoryLocation::GpuOnly,
             )?;

@@ -55,6 +55,9 @@ pub struct CrowdCounts {
     pub drawn: [u32; MAX_LODS],
     /// Members left out: their bounding sphere lies outside the view.
     pub culled: u32,
+    /// Of the culled, those drawn into the shadow map all the same: their shadow can reach
+    /// into the view (0 without shadows).
+    pub shadow_only: u32,
 }
 
 impl CrowdCounts {

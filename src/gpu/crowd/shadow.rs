@@ -1,15 +1,17 @@
 //! The members' shadows: the crowd's indirect draws again, depth only, into the key light's
 //! shadow map (`gpu::shadow`), and the map's set bound for the crowd's lit draws.
 //!
-//! The draws reuse this frame's culling ([`CrowdPass::prepare`] ran first): a member outside
-//! the camera's view casts no shadow, even where its shadow would reach into the picture (a
-//! light-space culling pass would fix that edge; not done).
+//! The draws use this frame's culling ([`CrowdPass::prepare`] ran first), its second set of
+//! lists: every member in view, and every member outside it whose shadow can reach into it
+//! (cull.comp sweeps the member's sphere along the light down to the lowest height a member
+//! reaches). Culled by the camera's lists alone, a member just outside the picture cast no
+//! shadow, and a long evening shadow ended at the picture's edge.
 
 use ash::vk;
 
 use super::super::pass::{view_push, Lighting, View};
 use super::super::{Error, Result};
-use super::layout::DRAW_STRIDE;
+use super::layout::{DRAW_STRIDE, SHADOW_LISTS};
 use super::CrowdPass;
 
 impl CrowdPass {
@@ -33,20 +35,28 @@ impl CrowdPass {
         };
         let mut push = view_push(light, &unlit, self.color, 1.0);
         for (l, lod) in self.lods.iter().enumerate() {
-            push.crowd = [(l * self.max_members) as u32, 0];
+            // The shadow map's lists and commands, after the camera's.
+            let list = SHADOW_LISTS + l;
+            push.crowd = [(list * self.max_members) as u32, 0];
             self.bind(cmd, self.depth_pipeline, &push, &[s.set], lod);
             // SAFETY: cmd is recording inside the map's scope, with the level bound above.
             unsafe {
                 self.device.cmd_draw_indexed_indirect(
                     cmd,
                     s.draws.buffer(),
-                    l as u64 * DRAW_STRIDE,
+                    list as u64 * DRAW_STRIDE,
                     1,
                     DRAW_STRIDE as u32,
                 );
             }
         }
         Ok(self.lods.len() as u32)
+    }
+
+    /// Whether the pass was made with shadows (its depth-only pipeline): then the culling
+    /// makes the shadow map's lists too.
+    pub(super) fn has_shadows(&self) -> bool {
+        self.depth_pipeline != vk::Pipeline::null()
     }
 
     /// Binds `set` (made with the skinning pass's set-2 layout, which the crowd's is defined
