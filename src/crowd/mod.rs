@@ -790,6 +790,64 @@ mod tests {
         }
     }
 
+    /// The culling's spheres hold every vertex of every level of detail as the crowd draws it,
+    /// in every mode, at every time between baked frames (within 1e-3 of the figure's height:
+    /// the CPU pose between two baked frames is not quite their blend, see the module docs).
+    #[test]
+    fn the_culling_spheres_hold_every_level_in_every_mode() {
+        let (rig, _) = walk();
+        let options = RigOptions {
+            detail: 2_000,
+            ..RigOptions::default()
+        };
+        for mode in BlendMode::ALL {
+            let s = CrowdRig::new(
+                Rig::from_clip(rig.clip().clone(), "walk.bvh", &options).expect("binds"),
+                Vec::new(),
+                &options,
+                &CrowdOptions {
+                    count: 1,
+                    spread: None,
+                    seed: 1,
+                },
+                true,
+                mode,
+                CrowdPath::Baked,
+            )
+            .expect("a crowd");
+            assert!(s.levels.len() >= 2, "levels of detail");
+            let height = figure_height(s.rig());
+            let info = s.baked.clips[0];
+            let mut palette = Vec::new();
+            let mut worst = f32::NEG_INFINITY;
+            for f in 0..info.frames - 1 {
+                for part in [0.0f32, 0.5, 0.999] {
+                    let seconds = (f as f32 + part) / info.rate;
+                    let sphere = s.baked.sphere(0, seconds);
+                    let centre = Vec3::new(sphere[0], sphere[1], sphere[2]);
+                    s.rig().clip_palette_at_time(
+                        s.rig().clip(),
+                        seconds as f64,
+                        Wrap::Clamp,
+                        &mut palette,
+                    );
+                    for (l, level) in s.levels.iter().enumerate() {
+                        for v in level.skin_on_cpu_as(mode, &palette).expect("skins") {
+                            let out = (v - centre).length() - sphere[3];
+                            worst = worst.max(out / height);
+                            assert!(
+                                out <= 1e-3 * height,
+                                "{mode:?} level {l} at {seconds} s: a vertex {out} outside"
+                            );
+                        }
+                    }
+                }
+            }
+            println!("{mode:?}: worst {worst}");
+            assert!(worst < 0.0, "{mode:?}: a vertex on the sphere ({worst})");
+        }
+    }
+
     /// A clip whose keys would pass [`MAX_BAKED_BYTES`] is refused before anything is
     /// allocated, and still makes its bounds for the palettes path.
     #[test]
