@@ -1,9 +1,10 @@
 // cache.vert: the compute skinning path's draw: a plain vertex shader over the skin cache, no
 // vertex attributes and no index buffer (vertex pulling). The draw is non-indexed with three
 // vertices per triangle: vertex i is corner i % 3 of triangle i / 3, its mesh vertex the index
-// buffer's entry i (read as a storage buffer). Nothing is skinned here: skin.comp did it once
-// for the frame, face_normals.comp made the facet normals, so every draw of the frame (a depth
-// pre-pass, a shadow map, the picture) reads the same buffers.
+// buffer's entry i (read as a storage buffer); the `depth` variant alone is drawn indexed
+// (below). Nothing is skinned here: skin.comp did it once for the frame, face_normals.comp made
+// the facet normals, so every draw of the frame (a depth pre-pass, a shadow map, the picture)
+// reads the same buffers.
 //
 // variant: blended -DBLENDED
 // variant: motion -DMOTION_VECTORS
@@ -25,8 +26,13 @@
 //          binding 7, the slot's motion block (its header: the previous camera and the
 //          viewport, motion.glsl), and output at locations 3 and 4 what lit.frag's motion
 //          variant turns into a velocity, as skin.vert's motion variant does.
-//          The `depth` variant (the shadow map's draw) reads only bindings 2 and 3 and
-//          writes only gl_Position.
+//          The `depth` variant (the shadow map's draw) reads only binding 2 and writes only
+//          gl_Position. Its draw is INDEXED, through the mesh's index buffer: depth needs no
+//          per-triangle normal, only each vertex's position, which the cache holds per vertex,
+//          so gl_VertexIndex is the mesh vertex itself. The vertex shader then runs about once
+//          per vertex (the post-transform cache reuses a vertex its neighbours already ran),
+//          not once per corner (about six times per vertex on a closed mesh), and the depths
+//          are the same: the same positions through the same matrix (BENCHMARKS.md, issue 18).
 // Outputs: exactly flat.geom's, so lit.frag (its geometry variant) takes them unchanged:
 //          location 0 `g_world`, location 1 `g_joint` (flat), location 2 `g_normal` (flat).
 //          The normal is the same on all three corners, and flat: nothing is interpolated.
@@ -38,10 +44,10 @@
 layout(std430, set = 3, binding = 2) readonly buffer Positions {
     float skinned[];
 };
+#ifndef DEPTH_ONLY
 layout(std430, set = 3, binding = 3) readonly buffer Indices {
     uint indices[];
 };
-#ifndef DEPTH_ONLY
 layout(std430, set = 3, binding = 1) readonly buffer Source {
     uint source[];
 };
@@ -71,15 +77,18 @@ layout(location = 4) out vec3 v_pixel_before;
 #endif
 
 void main() {
+#ifdef DEPTH_ONLY
+    // The indexed draw: the index buffer already turned the corner into its mesh vertex.
+    uint v = uint(gl_VertexIndex);
+    vec3 world = vec3(skinned[3 * v], skinned[3 * v + 1], skinned[3 * v + 2]);
+    gl_Position = pc.clip_from_world * vec4(world, 1.0);
+#else
     // POI 34: vertex pulling: no geometry stage, yet a flat normal per triangle, because the
     // draw is non-indexed: vertex i knows its triangle (i / 3) and looks its corner up itself.
     uint i = uint(gl_VertexIndex);
     uint t = i / 3u;
     uint v = indices[i];
     vec3 world = vec3(skinned[3 * v], skinned[3 * v + 1], skinned[3 * v + 2]);
-#ifdef DEPTH_ONLY
-    gl_Position = pc.clip_from_world * vec4(world, 1.0);
-#else
 #ifdef MOTION_VECTORS
     // The same corner where the previous frame's dispatch put it, through the previous camera:
     // skin.vert's motion math, with the skinning already done (twice: once per frame).

@@ -294,6 +294,77 @@ fn a_bad_shadows_value_is_one_line_and_exit_2() {
     assert!(!Path::new("never.png").exists());
 }
 
+#[test]
+fn a_bad_shadow_map_side_is_one_line_and_exit_2() {
+    for bad in ["5", "8192"] {
+        let out = run(&["bench", "--shadows", "on", "--shadow-map", bad]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        let lines: Vec<&str> = stderr.trim_end().lines().collect();
+        assert_eq!(lines.len(), 1, "one line, before any work: {stderr}");
+        assert!(
+            lines[0].contains("--shadow-map") && lines[0].contains(bad) && lines[0].contains("64 to 4096"),
+            "names the flag, the value and what it takes: {stderr}"
+        );
+    }
+}
+
+/// The map is fitted to the picture (about a texel per pixel: 512 for 320×180, 2048 for
+/// 1280×720), and `set_shadow_map_size` remakes it at another side, which draws and validates;
+/// a side out of range is refused.
+#[test]
+fn the_map_is_fitted_to_the_picture_and_takes_another_side() {
+    CountingLogger::install();
+    let make = |w: u32, h: u32| {
+        let r = Renderer::new(&RendererOptions {
+            validation: true,
+            width: w,
+            height: h,
+            msaa: 1,
+            shadows: true,
+            ..RendererOptions::default()
+        })
+        .expect("a Vulkan device (run scripts/deps.sh)");
+        assert!(r.shadows(), "{:?}", r.shadows_off_reason());
+        r
+    };
+    let big = make(1280, 720);
+    assert_eq!(big.shadow_map_size(), Some(2048));
+    big.destroy();
+    let mut r = make(320, 180);
+    assert_eq!(r.shadow_map_size(), Some(512));
+    let (mut v, mut i) = (Vec::new(), Vec::new());
+    let (lo, hi) = (Vec3::new(-0.2, 0.0, -0.2), Vec3::new(0.2, 1.8, 0.2));
+    push_box(&mut v, &mut i, lo, hi);
+    r.upload_mesh(&v, &i, 1).expect("upload");
+    r.set_ground(Some(&Ground::under_box(lo, hi, Vec3::Y)))
+        .expect("ground");
+    r.set_shadow_casters(lo, hi);
+    let camera = Camera::frame_box(lo, hi, Vec3::Y, 320.0 / 180.0);
+    let fitted = r.render_frame(&[Mat4::IDENTITY], &camera).expect("render");
+    // A frame in flight when the map is remade: dropped, as by resize.
+    r.submit_frame(&[Mat4::IDENTITY], &camera, false)
+        .expect("frame");
+    r.set_shadow_map_size(2048).expect("a 2048² map");
+    assert_eq!(r.shadow_map_size(), Some(2048));
+    let sharp = r.render_frame(&[Mat4::IDENTITY], &camera).expect("render");
+    for bad in [0, 63, 4097] {
+        assert!(r.set_shadow_map_size(bad).is_err(), "{bad}");
+    }
+    assert_eq!(r.shadow_map_size(), Some(2048), "a refused side changes nothing");
+    let messages = r.validation_messages();
+    r.destroy();
+    assert_eq!(messages.load(Ordering::SeqCst), 0, "validation messages");
+    assert_eq!(CountingLogger::install().warnings(), 0, "logged warnings");
+    // The same shadow at either side, up to the softer edge of the coarser map.
+    let off = fitted
+        .pixels()
+        .zip(sharp.pixels())
+        .filter(|(a, b)| darkening(a, b).abs() > 48)
+        .count();
+    assert!(off * 400 <= fitted.pixels().len(), "{off} pixels far apart");
+}
+
 /// An axis-aligned box as 12 counter-clockwise (seen from outside) triangles, bound to joint 0.
 fn push_box(v: &mut Vec<SkinVertex>, i: &mut Vec<u32>, lo: Vec3, hi: Vec3) {
     let base = v.len() as u32;

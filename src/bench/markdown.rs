@@ -28,6 +28,26 @@ fn ratio(a: f64, b: f64) -> String {
 }
 
 impl Report {
+    /// The first line's word on the validation layer: what the renderers were made with, not
+    /// what was asked for (a layer that is not installed is asked for and absent).
+    fn validation_words(&self) -> &'static str {
+        match (self.validation, self.options.validation) {
+            (true, _) => "ON (the figures measure the layer too)",
+            (false, true) => "off (asked for, but the layer is not installed)",
+            (false, false) => "off",
+        }
+    }
+
+    /// The first line's word on shadows: on with the map's side, or off (and why, when they
+    /// were asked for).
+    fn shadow_words(&self) -> String {
+        match (&self.shadow_map, &self.shadows_off) {
+            (Some(size), _) => format!("shadows on ({size}² map)"),
+            (None, Some(why)) => format!("shadows off ({why})"),
+            (None, None) => "shadows off".to_string(),
+        }
+    }
+
     /// The report as Markdown tables, ready to paste into BENCHMARKS.md.
     pub fn to_markdown(&self) -> String {
         use std::fmt::Write as _;
@@ -35,13 +55,16 @@ impl Report {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "device: {}; {}×{}, {}× MSAA, validation off, no ground plane; clip: {} ({} joints), \
-             {FPS} pictures per clip second; medians of {} frames per path and size after {} \
-             warm-up frames, two frames in flight, paths taking turns in {} rounds; {:.0} s in all{}",
+            "device: {}; {}×{}, {}× MSAA, validation {}, {}, no ground plane; clip: {} ({} \
+             joints), {FPS} pictures per clip second; medians of {} frames per path and size \
+             after {} warm-up frames, two frames in flight, paths taking turns in {} rounds; \
+             {:.0} s in all{}",
             self.device,
             o.width,
             o.height,
             o.msaa,
+            self.validation_words(),
+            self.shadow_words(),
             self.figure,
             self.joints,
             o.frames,

@@ -41,6 +41,14 @@ pub struct Options {
     /// Draw every frame with the key light's shadow map (`--shadows on`; off by default, so
     /// the tables compare with the ones before shadows).
     pub shadows: bool,
+    /// The shadow map's side in texels (`--shadow-map N`, 64 to 4096); `None`: the renderer's
+    /// choice for the picture's size (`gpu::shadow::shadow_map_size`). `Some(2048)` is the
+    /// map every picture had before the map was fitted to the picture.
+    pub shadow_map: Option<u32>,
+    /// Renderers made with the validation layer (`VKSKIN_VALIDATION=1` for `vkskin bench`):
+    /// off by default, since it measures the layer, not the renderer. The report says whether
+    /// the layer was actually loaded.
+    pub validation: bool,
 }
 
 impl Default for Options {
@@ -59,6 +67,8 @@ impl Default for Options {
             blends: BlendMode::ALL.to_vec(),
             passes: 1,
             shadows: false,
+            shadow_map: None,
+            validation: false,
         }
     }
 }

@@ -1,4 +1,4 @@
-//! One renderer being measured: made with validation off, its mesh uploaded and its first
+//! One renderer being measured: made (validation off unless asked for), its mesh uploaded and its first
 //! frame drawn (each step timed), then frames posed and submitted with two in flight, each
 //! interval's frame, GPU, CPU-work, pose and submit times recorded.
 //!
@@ -24,30 +24,52 @@ pub(super) fn bench_renderer(
     skinning: Skinning,
     shadows: bool,
 ) -> Result<Renderer> {
-    bench_renderer_with(device, width, height, msaa, skinning, shadows, None)
+    Ok(Renderer::new(&renderer_options(
+        device, width, height, msaa, skinning, shadows,
+    ))?)
 }
 
-/// [`bench_renderer`] with a normal path (`None`: the device's choice).
-pub(super) fn bench_renderer_with(
+fn renderer_options(
     device: &Option<String>,
     width: u32,
     height: u32,
     msaa: u32,
     skinning: Skinning,
     shadows: bool,
-    normals: Option<gpu::NormalMode>,
-) -> Result<Renderer> {
-    Ok(Renderer::new(&RendererOptions {
+) -> RendererOptions {
+    RendererOptions {
         device: device.clone(),
         validation: false,
         width,
         height,
         msaa,
-        normals,
+        normals: None,
         color: gpu::ColorMode::Clay,
         skinning,
         timestamps: true,
         shadows,
+    }
+}
+
+/// The renderer of one path of `options`: [`bench_renderer`] with the path's normals (`None`:
+/// the device's choice), and the validation layer when [`Options::validation`] asks for it.
+fn path_renderer(
+    options: &Options,
+    skinning: Skinning,
+    normals: Option<gpu::NormalMode>,
+) -> Result<Renderer> {
+    let (w, h) = (options.width, options.height);
+    Ok(Renderer::new(&RendererOptions {
+        normals,
+        validation: options.validation,
+        ..renderer_options(
+            &options.device,
+            w,
+            h,
+            options.msaa,
+            skinning,
+            options.shadows,
+        )
     })?)
 }
 
@@ -70,18 +92,18 @@ impl PathRun {
     /// Creates the renderer, uploads, and draws the first frame, timing each step.
     pub(super) fn start(scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
         let t = Instant::now();
-        let renderer = bench_renderer_with(
-            &options.device,
-            options.width,
-            options.height,
-            options.msaa,
-            path.skinning(),
-            options.shadows,
-            path.normals(),
-        )?;
+        let renderer = path_renderer(options, path.skinning(), path.normals())?;
         let create = t.elapsed();
         let mut renderer = renderer;
         renderer.set_passes(options.passes);
+        // --shadow-map N: the map at that side instead of the one fitted to the picture (a
+        // one-time remake before the first frame; nothing to do without shadows).
+        if let Some(size) = options.shadow_map {
+            if let Err(e) = renderer.set_shadow_map_size(size) {
+                renderer.destroy();
+                return Err(e.into());
+            }
+        }
         let mut run = PathRun {
             path,
             renderer,

@@ -142,4 +142,11 @@ pub struct Report {
     pub(crate) cold: FirstFrame,
     pub(crate) sizes: Vec<SizeResult>,
     pub(crate) total: Duration,
+    /// Whether the validation layer was loaded (the first renderer's
+    /// `Renderer::validation_active`): asked for by [`Options::validation`], and present.
+    pub(crate) validation: bool,
+    /// The shadow map's side in texels when frames were drawn with shadows (`None`: off).
+    pub(crate) shadow_map: Option<u32>,
+    /// Why shadows were asked for and are off (the device cannot draw them).
+    pub(crate) shadows_off: Option<String>,
 }

@@ -36,6 +36,8 @@ pub fn run(
     let mut sizes = Vec::new();
     let mut cold = None;
     let mut device = String::new();
+    // What the renderers were really made with, for the report's first line.
+    let (mut validation, mut shadow_map, mut shadows_off) = (false, None, None);
     let joints = clip.skeleton.len();
     // Each size's rig takes the clip and gives it back: one parse for every size.
     let mut clip = Some(clip);
@@ -55,6 +57,9 @@ pub fn run(
             // The process's first renderer pays for loading the loader, the driver and LLVM.
             let run = PathRun::start(&scene, &options, Path::Gpu)?;
             device = run.renderer.device_info().name.clone();
+            validation = run.renderer.validation_active();
+            shadow_map = run.renderer.shadow_map_size();
+            shadows_off = run.renderer.shadows_off_reason().map(str::to_string);
             cold = Some(run.first);
             run.renderer.destroy();
         }
@@ -69,6 +74,9 @@ pub fn run(
         sizes,
         total: started.elapsed(),
         options,
+        validation,
+        shadow_map,
+        shadows_off,
     })
 }
 

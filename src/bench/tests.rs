@@ -61,3 +61,57 @@ fn summary_takes_quartiles() {
     assert_eq!((s.median, s.q1, s.q3, s.samples), (3.0, 2.0, 4.0, 5));
     assert!(Summary::of(&[]).is_none());
 }
+
+/// The report's first line tells what the renderers were made with: shadows on with the map's
+/// side (the one asked for, read back from the renderer) or off, and the validation layer on
+/// when it was asked for and loaded — it used to say "validation off" whatever was asked, and
+/// nothing of shadows.
+#[test]
+fn the_first_line_says_shadows_and_validation_as_they_were() {
+    use super::options::Options;
+    let text = crate::anim::demo::walk_bvh(1);
+    let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
+    let clip = || Clip::new(parsed.clone(), crate::anim::TranslationMode::Auto);
+    let small = Options {
+        width: 64,
+        height: 48,
+        msaa: 1,
+        frames: 10,
+        sizes: vec![500],
+        blends: vec![crate::mesh::blend::BlendMode::Rigid],
+        ..Options::default()
+    };
+    // What the layer really does on this machine, asked of a renderer of its own.
+    let layer = {
+        let r = crate::gpu::Renderer::new(&crate::gpu::RendererOptions {
+            validation: true,
+            width: 16,
+            height: 16,
+            msaa: 1,
+            ..crate::gpu::RendererOptions::default()
+        })
+        .expect("a Vulkan device (run scripts/deps.sh)");
+        let active = r.validation_active();
+        r.destroy();
+        active
+    };
+    let on = Options {
+        shadows: true,
+        shadow_map: Some(256),
+        validation: true,
+        ..small.clone()
+    };
+    let report = super::run(clip(), "demo walk", &on, |_| {}).expect("runs");
+    let md = report.to_markdown();
+    let first = md.lines().next().expect("a first line");
+    assert!(first.contains("shadows on (256² map)"), "{first}");
+    if layer {
+        assert!(first.contains("validation ON"), "{first}");
+    } else {
+        assert!(first.contains("validation off (asked for"), "{first}");
+    }
+    let report = super::run(clip(), "demo walk", &small, |_| {}).expect("runs");
+    let md = report.to_markdown();
+    let first = md.lines().next().expect("a first line");
+    assert!(first.contains("validation off, shadows off,"), "{first}");
+}

@@ -66,6 +66,11 @@ pub struct Args {
     /// tables of BENCHMARKS.md before shadows).
     #[arg(long, default_value = "off", value_name = "on|off")]
     pub shadows: vkskin::options::Shadows,
+    /// With shadows: the shadow map's side in texels, 64 to 4096 (default: fitted to --size,
+    /// about one texel per pixel: 1024 at 640x360, 2048 at 1280x720 and above). 2048 measures
+    /// the map every size had before.
+    #[arg(long, value_name = "N")]
+    pub shadow_map: Option<u32>,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
@@ -75,6 +80,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     let fewest = 2 * Options::default().rounds;
     super::check_range("--frames", args.frames, fewest..=100_000)?;
     super::check_range("--warmup", args.warmup, 3..=1000)?;
+    if let Some(n) = args.shadow_map {
+        super::check_range("--shadow-map", n, vkskin::gpu::shadow::SHADOW_SIZES)?;
+    }
     let (clip, name) = match &args.file {
         Some(path) => (
             super::load_clip(path, TranslationMode::Auto)?,
@@ -119,6 +127,10 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             args.passes
         },
         shadows: args.shadows.0 || args.passes >= 2,
+        shadow_map: args.shadow_map,
+        // VKSKIN_VALIDATION=1 measures under the layer (its figures are the layer's too: the
+        // report's first line says so); by default the bench measures without it.
+        validation: std::env::var("VKSKIN_VALIDATION").as_deref() == Ok("1"),
         ..Options::default()
     };
     if cfg!(debug_assertions) {

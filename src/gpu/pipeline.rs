@@ -326,6 +326,10 @@ pub(crate) enum Raster {
     Overlay(f32),
     /// The shadow map's triangles: both faces, with a slope-scaled depth bias (`gpu::shadow`).
     Shadow,
+    /// The skinning pass's shadow-map triangles: [`Raster::Shadow`], with the cull mode
+    /// dynamic (`vkCmdSetCullMode`, core in Vulkan 1.3), set before each draw: a closed mesh
+    /// draws only the faces towards the light, an open one both (`shadow::light_cull`).
+    ShadowCulled,
 }
 
 /// Which capture the capture pipeline does.
@@ -620,7 +624,8 @@ impl Pipelines {
                 // The shadow map's draws: the same vertex stage and nothing after it (the
                 // depth is all the map keeps), into the map's own format, one sample.
                 let map = super::shadow::depth_attachments(attachments.cache);
-                let (shadow, vertex_only) = (Raster::Shadow, [(S::VERTEX, plain_vert)]);
+                // Culled to the faces towards the light for a closed mesh (depth.rs).
+                let (shadow, vertex_only) = (Raster::ShadowCulled, [(S::VERTEX, plain_vert)]);
                 out.depth = self.graphics(device, &map, &vertex_only, shadow, input)?;
                 if let Some((v, _)) = static_verts {
                     let world_only = [(S::VERTEX, v)];
@@ -872,12 +877,14 @@ pub(crate) fn graphics_pipeline(
             1.0,
         ),
         // Both faces: an open mesh (and a closed one seen edge-on) still blocks the light.
-        Raster::Shadow => (
+        // ShadowCulled's cull mode is dynamic: NONE here is replaced before every draw.
+        Raster::Shadow | Raster::ShadowCulled => (
             vk::PrimitiveTopology::TRIANGLE_LIST,
             vk::CullModeFlags::NONE,
             1.0,
         ),
     };
+    let shadow = matches!(raster, Raster::Shadow | Raster::ShadowCulled);
     let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(topology);
     let viewport = vk::PipelineViewportStateCreateInfo::default()
         .viewport_count(1)
@@ -893,7 +900,7 @@ pub(crate) fn graphics_pipeline(
         .line_width(line_width);
     // The shadow map's slope-scaled bias: a triangle steep to the light is pushed further away,
     // by a fixed multiple of its depth slope, so that it does not shadow itself (gpu::shadow).
-    let rasterization = if raster == Raster::Shadow {
+    let rasterization = if shadow {
         rasterization
             .depth_bias_enable(true)
             .depth_bias_constant_factor(super::shadow::BIAS_CONSTANT)
@@ -930,8 +937,16 @@ pub(crate) fn graphics_pipeline(
         })
         .collect();
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+    let dynamic_states: &[vk::DynamicState] = if raster == Raster::ShadowCulled {
+        &[
+            vk::DynamicState::VIEWPORT,
+            vk::DynamicState::SCISSOR,
+            vk::DynamicState::CULL_MODE,
+        ]
+    } else {
+        &[vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR]
+    };
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(dynamic_states);
     // POI 26: the pipeline names the host's attachments exactly (every colour format, depth and
     // stencil), as dynamic rendering requires of every draw inside the host's scope.
     let mut rendering = vk::PipelineRenderingCreateInfo::default()

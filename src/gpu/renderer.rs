@@ -317,7 +317,9 @@ impl Renderer {
                 &mut self.ctx,
                 layout,
                 FRAMES_IN_FLIGHT,
-                shadow::DEFAULT_SHADOW_SIZE,
+                // Fitted to the picture (shadow_map_size says why); set_shadow_map_size
+                // changes it.
+                shadow::shadow_map_size(self.target.extent().width, self.target.extent().height),
                 linear,
             )?;
             self.shadows = Some(maps);
@@ -337,6 +339,36 @@ impl Renderer {
     /// Whether frames are drawn with shadows.
     pub fn shadows(&self) -> bool {
         self.shadows.is_some()
+    }
+
+    /// The shadow map's side in texels (`None` without shadows): by default fitted to the
+    /// picture's size when the renderer was made ([`crate::gpu::shadow::shadow_map_size`]).
+    pub fn shadow_map_size(&self) -> Option<u32> {
+        self.shadows.as_ref().map(ShadowMaps::size)
+    }
+
+    /// Re-creates the shadow maps `size × size` texels (64 to 4096; `vkskin bench
+    /// --shadow-map`). A one-time step, as [`Renderer::resize`]: waits for the device; frames
+    /// in flight are dropped. Without shadows, nothing to do.
+    pub fn set_shadow_map_size(&mut self, size: u32) -> Result<()> {
+        if !shadow::SHADOW_SIZES.contains(&size) {
+            return Err(Error::Usage(format!(
+                "a shadow map of {size} texels: the side must be 64 to 4096"
+            )));
+        }
+        let Some(linear) = self.shadows.as_ref().map(ShadowMaps::linear) else {
+            return Ok(());
+        };
+        if self.shadow_map_size() == Some(size) {
+            return Ok(());
+        }
+        self.drop_in_flight()?;
+        let layout = self.pass.shadow_set_layout();
+        let maps = ShadowMaps::new(&mut self.ctx, layout, FRAMES_IN_FLIGHT, size, linear)?;
+        if let Some(old) = self.shadows.replace(maps) {
+            old.destroy(&self.ctx.device, &mut self.ctx.allocator);
+        }
+        Ok(())
     }
 
     /// When [`RendererOptions::shadows`] asked for shadows and the device cannot draw them:

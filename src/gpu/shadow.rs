@@ -47,9 +47,37 @@ use super::{MustDestroy, Plain, Result, VkResultExt};
 /// compare against the shader's float depth (checked by [`shadow_support`]).
 pub const SHADOW_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
-/// The default side of the map, in texels (`--shadow-size` is not a flag: BENCHMARKS.md says
-/// what 1024 and 2048 cost on lavapipe).
+/// The side of the map before it was fitted to the picture, in texels: the largest
+/// [`shadow_map_size`] chooses, and what `vkskin bench --shadow-map 2048` measures.
 pub const DEFAULT_SHADOW_SIZE: u32 = 2048;
+/// The smallest side [`shadow_map_size`] chooses: below it a small picture's shadow edge would
+/// show the map's texels (PCF softens about two texels, not more).
+pub const MIN_SHADOW_SIZE: u32 = 512;
+/// The sides `Renderer::set_shadow_map_size` (and `--shadow-map`) take: 64 to 4096, the
+/// largest 2D image every Vulkan device makes (`maxImageDimension2D` ≥ 4096).
+pub const SHADOW_SIZES: std::ops::RangeInclusive<u32> = 64..=4096;
+
+/// The map's side for a picture of `width × height` pixels: about one texel per pixel where
+/// the figure stands, rounded up to a power of two, from [`MIN_SHADOW_SIZE`] to
+/// [`DEFAULT_SHADOW_SIZE`].
+///
+/// Why from the picture: the map is fitted to the figure and to its shadow on the ground
+/// ([`fit_light`]), which is about twice what the picture's shorter side spans when the camera
+/// frames the figure (the shadow falls beside it, and the light sees the figure's box from the
+/// side). Texels much smaller than the picture's pixels are drawn and never seen: PCF averages
+/// them away. And on lavapipe, where the map is CPU work, its size is most of what shadows
+/// cost: a 2048² map is 16 MiB to clear and store per frame, half the 32 MiB last-level cache
+/// of the machine BENCHMARKS.md measured on, and 2048 against 1024 doubled the frame time of
+/// shadows at 640×360 (BENCHMARKS.md, issue 18). 1280×720 keeps 2048; 640×360 gets 1024,
+/// 320×180 512.
+pub fn shadow_map_size(width: u32, height: u32) -> u32 {
+    let shorter = width.min(height).max(1);
+    shorter
+        .saturating_mul(2)
+        .checked_next_power_of_two()
+        .unwrap_or(DEFAULT_SHADOW_SIZE)
+        .clamp(MIN_SHADOW_SIZE, DEFAULT_SHADOW_SIZE)
+}
 
 /// The rasterizer's depth bias in the map's draws: a slope factor (times the triangle's
 /// largest depth slope per texel) and a constant (in units of the format's smallest step).
@@ -139,6 +167,36 @@ pub fn shadow_support(
         ));
     }
     Ok(f.contains(vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR))
+}
+
+/// The faces to cull in the map's draws of a mesh seen through `light_from_world` (the
+/// pipelines of [`super::pipeline::Raster::ShadowCulled`]): for a closed, consistently wound
+/// mesh (`closed`), the faces turned away from the light; for any other, none.
+///
+/// Why culling changes no depth: along any ray from the light, the first surface a closed
+/// mesh meets is where the ray enters it, a face turned towards the light; the map keeps the
+/// nearest depth, so the faces turned away never win, and drawing them only spends the
+/// rasterizer's time (half the triangles). An open mesh may show the light its inside: it
+/// draws both.
+///
+/// Which of Vulkan's faces those are depends on the matrix: Vulkan tells front from back by the
+/// winding in the framebuffer, and a projection that mirrors the picture (the sign of its
+/// determinant) mirrors the winding. The camera's projection flips y (camera.rs), so a face
+/// wound counter-clockwise seen from outside arrives COUNTER_CLOCKWISE, the pipelines' front
+/// face (pipeline.rs), and its turned-away faces are `BACK`. [`fit_light`]'s does not flip
+/// (its map's rows follow clip space's y, and shadow.glsl reads it the same way), which mirrors
+/// the winding: the faces towards the light arrive clockwise, and the ones to cull are `FRONT`.
+/// A host's light matrix may be either, hence the test rather than a constant. A matrix that
+/// flattens space (determinant 0, or not finite) culls nothing.
+pub fn light_cull(light_from_world: Mat4, closed: bool) -> vk::CullModeFlags {
+    let det = light_from_world.determinant();
+    if !closed || !det.is_finite() || det == 0.0 {
+        vk::CullModeFlags::NONE
+    } else if det < 0.0 {
+        vk::CullModeFlags::FRONT
+    } else {
+        vk::CullModeFlags::BACK
+    }
 }
 
 /// The key light's view-projection for a map of `size` texels: an orthographic box along
@@ -238,6 +296,8 @@ struct Slot {
 /// end with [`ShadowMaps::destroy`].
 pub(crate) struct ShadowMaps {
     size: u32,
+    /// Whether the sampler filters its comparisons (for a remake at another size).
+    linear: bool,
     sampler: vk::Sampler,
     pool: vk::DescriptorPool,
     slots: Vec<Slot>,
@@ -278,6 +338,7 @@ impl ShadowMaps {
         let sampler = unsafe { device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
         let mut maps = ShadowMaps {
             size,
+            linear,
             sampler,
             pool: vk::DescriptorPool::null(),
             slots: Vec::new(),
@@ -377,6 +438,16 @@ impl ShadowMaps {
             self.slots.push(Slot { map, light, set });
         }
         Ok(())
+    }
+
+    /// The map's side in texels.
+    pub(crate) fn size(&self) -> u32 {
+        self.size
+    }
+
+    /// Whether the sampler filters its comparisons linearly.
+    pub(crate) fn linear(&self) -> bool {
+        self.linear
     }
 
     /// Slot `slot`'s set 2, for the main scope's lit draws.
@@ -557,6 +628,83 @@ mod tests {
         assert!((a.truncate() - b.truncate()).length() < 1e-4, "{a} {b}");
         assert!(a.z < b.z, "the head is nearer to the light than its shadow");
         assert!(texel > 0.0 && texel < 0.01, "a texel of {texel} m");
+    }
+
+    /// Vulkan's facing rule (the spec's "Basic Polygon Rasterization"): the signed area of
+    /// the triangle's framebuffer corners, `a = -1/2 Σ x_i y_(i+1) - x_(i+1) y_i`, with
+    /// framebuffer y = clip y (down the image); with `FrontFace::COUNTER_CLOCKWISE` a positive
+    /// area is front-facing. Returns the face the rasterizer sees.
+    fn facing(m: Mat4, corners: [Vec3; 3]) -> vk::CullModeFlags {
+        let f: Vec<glam::Vec2> = corners
+            .iter()
+            .map(|c| m.project_point3(*c).truncate() * 0.5 + glam::Vec2::splat(0.5))
+            .collect();
+        let sum: f32 = (0..3)
+            .map(|i| {
+                let (p, q) = (f[i], f[(i + 1) % 3]);
+                p.x * q.y - q.x * p.y
+            })
+            .sum();
+        if -0.5 * sum > 0.0 {
+            vk::CullModeFlags::FRONT
+        } else {
+            vk::CullModeFlags::BACK
+        }
+    }
+
+    /// A triangle wound counter-clockwise seen from the side its normal `n` points to (an
+    /// outside face of a mesh wound as OBJ meshes are).
+    fn facing_towards(n: Vec3, at: Vec3) -> [Vec3; 3] {
+        let n = n.normalize();
+        let a = n.any_orthonormal_vector();
+        let b = n.cross(a);
+        [at, at + a * 0.1, at + b * 0.1]
+    }
+
+    #[test]
+    fn the_map_keeps_the_faces_towards_the_light_and_culls_the_others() {
+        let (lo, hi) = (Vec3::new(-0.3, 0.0, -0.2), Vec3::new(0.3, 1.8, 0.2));
+        let ground = Ground::under_box(lo, hi, Vec3::Y);
+        let at = Vec3::new(0.0, 1.0, 0.0);
+        for l in [key(), Vec3::Y, Vec3::new(0.3, 0.2, -0.9).normalize()] {
+            let (m, _) = fit_light(l, (lo, hi), Some(&ground), 1024);
+            let cull = light_cull(m, true);
+            let towards = facing(m, facing_towards(l, at));
+            let away = facing(m, facing_towards(-l, at));
+            assert_ne!(towards, away);
+            assert_ne!(cull, towards, "light {l}: the face towards the light is culled");
+            assert_eq!(cull, away, "light {l}: the face turned away is drawn");
+            assert_eq!(light_cull(m, false), vk::CullModeFlags::NONE, "open: both faces");
+        }
+        // The rule agrees with the picture's: through the camera's projection (y flipped), a
+        // face towards the eye is FRONT and BACK is culled, as pipeline.rs draws closed meshes.
+        let eye = Vec3::new(0.0, 1.0, 4.0);
+        let proj = {
+            let mut p = Mat4::perspective_rh(0.8, 16.0 / 9.0, 0.1, 100.0);
+            p.y_axis.y = -p.y_axis.y;
+            p
+        };
+        let camera = proj * Mat4::look_at_rh(eye, at, Vec3::Y);
+        assert_eq!(facing(camera, facing_towards(eye - at, at)), vk::CullModeFlags::FRONT);
+        assert_eq!(light_cull(camera, true), vk::CullModeFlags::BACK);
+        // A flipped light matrix (a host's) flips the answer with the winding.
+        let (m, _) = fit_light(key(), (lo, hi), Some(&ground), 1024);
+        let flipped = Mat4::from_scale(Vec3::new(1.0, -1.0, 1.0)) * m;
+        assert_eq!(light_cull(flipped, true), vk::CullModeFlags::BACK);
+        assert_eq!(facing(flipped, facing_towards(key(), at)), vk::CullModeFlags::FRONT);
+        assert_eq!(light_cull(Mat4::ZERO, true), vk::CullModeFlags::NONE);
+    }
+
+    #[test]
+    fn the_map_is_fitted_to_the_picture() {
+        assert_eq!(shadow_map_size(1280, 720), 2048);
+        assert_eq!(shadow_map_size(640, 360), 1024);
+        assert_eq!(shadow_map_size(360, 640), 1024);
+        assert_eq!(shadow_map_size(320, 180), 512);
+        assert_eq!(shadow_map_size(16, 16), MIN_SHADOW_SIZE);
+        assert_eq!(shadow_map_size(8192, 8192), DEFAULT_SHADOW_SIZE);
+        assert_eq!(shadow_map_size(u32::MAX, u32::MAX), DEFAULT_SHADOW_SIZE);
+        assert_eq!(shadow_map_size(0, 0), MIN_SHADOW_SIZE);
     }
 
     #[test]

@@ -232,9 +232,10 @@ impl ComputePipelines {
                 }
             }
             if attachments.shadows {
-                // The shadow map's draw: the vertex stage alone, into the map's format, both
-                // faces and the slope-scaled bias (Raster::Shadow), as the vertex path's depth
-                // pipelines; it reads the same skin cache as the picture, and skins nothing.
+                // The shadow map's draw: the vertex stage alone, into the map's format, the
+                // faces towards the light (both for an open mesh) and the slope-scaled bias
+                // (Raster::ShadowCulled), as the vertex path's depth pipelines; it reads the
+                // same skin cache as the picture, and skins nothing.
                 let map = super::super::shadow::depth_attachments(attachments.cache);
                 let stages = [(S::VERTEX, module(CACHE_VERT_DEPTH)?)];
                 self.depth = graphics_pipeline(
@@ -242,7 +243,7 @@ impl ComputePipelines {
                     self.draw_layout,
                     &map,
                     &stages,
-                    Raster::Shadow,
+                    Raster::ShadowCulled,
                     VertexInput::Pulled,
                 )?;
             }
@@ -771,9 +772,17 @@ impl SkinPass {
     }
 
     /// Mesh `i`'s shadow-map draw from its skin cache of slot `slot` (inside the shadow map's
-    /// rendering scope, after [`SkinPass::record_skinning`] before it), through `light`:
-    /// cache.vert's `depth` variant, non-indexed as the picture's draw. Nothing is skinned
-    /// again, and no vertex attribute is read. Returns the draw calls (1).
+    /// rendering scope, after [`SkinPass::record_skinning`] before it, the cull mode set),
+    /// through `light`: cache.vert's `depth` variant. Nothing is skinned again, and no vertex
+    /// attribute is read. Returns the draw calls (1).
+    ///
+    /// Indexed, unlike the picture's draw: the picture needs each corner to know its triangle
+    /// (for the triangle's normal), so it runs the vertex shader once per corner, about six
+    /// times per vertex; depth needs only the position, which the cache holds per vertex, so
+    /// the mesh's own index buffer draws it and the post-transform cache runs the shader about
+    /// once per vertex. The same positions through the same matrix: the same depths. On
+    /// lavapipe, where vertex work is one CPU thread, that was most of what the shadow map cost
+    /// the compute path over the vertex paths (BENCHMARKS.md, issue 18).
     pub(super) fn record_cached_depth(
         &self,
         cmd: vk::CommandBuffer,
@@ -788,6 +797,11 @@ impl SkinPass {
             ));
         };
         let (cache, index_count) = self.ready_cache(compute, i, slot)?;
+        let indices = self.meshes[i]
+            .mesh
+            .as_ref()
+            .map(|m| m.gpu.indices.buffer())
+            .ok_or_else(|| Error::Usage("record before upload_mesh".into()))?;
         let p = &compute.pipelines;
         push_constants(
             &self.device,
@@ -808,7 +822,11 @@ impl SkinPass {
                 &[cache.set],
                 &[],
             );
-            self.device.cmd_draw(cmd, index_count, 1, 0, 0);
+            // The mesh's index buffer (INDEX_BUFFER as well as STORAGE_BUFFER, upload.rs):
+            // gl_VertexIndex is then the mesh vertex whose cached position cache.vert reads.
+            self.device
+                .cmd_bind_index_buffer(cmd, indices, 0, vk::IndexType::UINT32);
+            self.device.cmd_draw_indexed(cmd, index_count, 1, 0, 0, 0);
         }
         Ok(1)
     }

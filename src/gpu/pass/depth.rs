@@ -5,7 +5,10 @@
 //! picture, with no stage after it, reading the same slot's palette; nothing is stored between
 //! the two draws. On the compute path ([`Skinning::Compute`]) nothing is skinned here: the
 //! shadow map's draw is cache.vert's `depth` variant over the same slot's skin cache the
-//! picture reads (compute.rs, `record_cached_depth`), after the dispatches' barrier. Read next: `gpu/shadow.rs` (the map, its barriers, and the light's fit).
+//! picture reads (compute.rs, `record_cached_depth`, an indexed draw), after the dispatches'
+//! barrier. On both paths a closed mesh draws only its faces towards the light
+//! (`shadow::light_cull`). Read next: `gpu/shadow.rs` (the map, its barriers, and the light's
+//! fit).
 
 use ash::vk;
 
@@ -33,7 +36,10 @@ impl SkinPass {
     /// map's rendering scope (a `D32_SFLOAT` depth attachment alone, one sample, cleared to 1.0,
     /// viewport and scissor set): the figure seen through `light` (the key light's
     /// `clip_from_world`, standard depth), reading slot `slot`'s palette as the picture's draw
-    /// does. Both faces are drawn, with a slope-scaled depth bias. Returns the draw calls (1).
+    /// does. With a slope-scaled depth bias; a closed mesh draws only its faces towards the
+    /// light, an open one both: the draw sets the cull mode itself (`vkCmdSetCullMode`, from
+    /// the handedness of `light`'s matrix: [`crate::gpu::shadow::light_cull`]), which a
+    /// host's pipelines without that dynamic state ignore. Returns the draw calls (1).
     /// Fails on a pass made without [`PassOptions::shadows`](super::PassOptions::shadows).
     pub fn record_depth(
         &self,
@@ -56,6 +62,15 @@ impl SkinPass {
             fill_strength: 0.0,
             ambient: 0.0,
         };
+        // Half the triangles of a closed mesh face away from the light and can never be the
+        // nearest thing it sees (light_cull says why): not drawing them halves the map's
+        // rasterization on every path, and changes no depth. The pipelines take the cull mode
+        // as dynamic state (Raster::ShadowCulled), as the light's matrix decides which it is.
+        let closed = self.meshes[i].mesh.as_ref().is_some_and(|m| m.gpu.closed);
+        let cull = crate::gpu::shadow::light_cull(light.clip_from_world, closed);
+        // SAFETY: cmd is recording inside the map's rendering scope; the pipelines bound below
+        // take the cull mode as dynamic state (core in Vulkan 1.3, which vkskin requires).
+        unsafe { self.device.cmd_set_cull_mode(cmd, cull) };
         if self.skinning == Skinning::Compute {
             // The skin cache record_skinning filled, drawn from the light.
             return self.record_cached_depth(cmd, i, slot, light, &unlit);
