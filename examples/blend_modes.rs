@@ -149,7 +149,10 @@ fn body(args: &[String]) -> Result<(), Error> {
         &mut palette,
     );
     let (w, h) = (360, 540);
-    let (min, max) = rig.box_at(&palette).ok_or("the mesh has no vertices")?;
+    // The box that holds every vertex in each of the three modes drawn.
+    let (min, max) = rig
+        .figure_box(&palette, &BlendMode::ALL)
+        .ok_or("the mesh has no vertices")?;
     let camera = Camera::frame_box(min, max, UP, w as f32 / h as f32);
     let ground = Ground::under_box(min, max, UP);
     let mut renderer = Renderer::new(&RendererOptions {

@@ -80,7 +80,10 @@ fn run(args: &[String]) -> Result<(), Error> {
             let rig = Rig::load(&clip, &options)?;
             let mut world = Vec::new();
             rig.palette_at_frame(frame, &mut world);
-            let (min, max) = rig.box_at(&world).ok_or("no vertices")?;
+            // The box that holds every vertex skinned as drawn (linear), from the palette alone.
+            let (min, max) = rig
+                .skinned_box(&world, BlendMode::Linear)
+                .ok_or("no vertices")?;
             let camera = Camera::frame_box_facing(min, max, UP, facing(&rig), w as f32 / h as f32);
             renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
             renderer.upload_blend(

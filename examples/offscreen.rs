@@ -15,6 +15,7 @@ use std::process::ExitCode;
 
 use vkskin::anim::Wrap;
 use vkskin::gpu::{Camera, Ground, Renderer, RendererOptions};
+use vkskin::mesh::blend::BlendMode;
 use vkskin::rig::{Rig, RigOptions, UP};
 
 const WIDTH: u32 = 640;
@@ -55,7 +56,11 @@ pub fn run(mut args: impl Iterator<Item = OsString>) -> Result<(), Box<dyn std::
     rig.palette_at_time(seconds, Wrap::Clamp, &mut palette);
 
     // 3. A camera that frames the posed figure, and the ground under it.
-    let (min, max) = rig.box_at(&palette).ok_or("the mesh has no vertices")?;
+    //    The box holds every skinned vertex (rigid, as drawn here), from the palette alone:
+    //    no vertex is skinned on the CPU to find it (mesh::bounds says how).
+    let (min, max) = rig
+        .skinned_box(&palette, BlendMode::Rigid)
+        .ok_or("the mesh has no vertices")?;
     let camera = Camera::frame_box(min, max, UP, WIDTH as f32 / HEIGHT as f32);
     let ground = Ground::under_box(min, max, UP);
 

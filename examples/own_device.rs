@@ -276,7 +276,9 @@ pub fn run(options: &HostOptions) -> Result<HostRun, Error> {
     let (mut min, mut max) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
     for frame in 0..FRAMES {
         rig.palette_at_frame(clip_frame(frame), &mut palette);
-        if let Some((lo, hi)) = rig.box_at(&palette) {
+        // The box that holds every vertex in both modes drawn (linear and dual quaternions).
+        let modes = [BlendMode::Linear, BlendMode::DualQuat];
+        if let Some((lo, hi)) = rig.figure_box(&palette, &modes) {
             (min, max) = (min.min(lo), max.max(hi));
         }
     }

@@ -147,8 +147,9 @@ pub fn run(mut args: impl Iterator<Item = String>) -> Result<bool, Error> {
     let frame_time = rig.clip().frame_time();
     let seconds = (rig.clip().frame_count() / 3) as f64 * frame_time;
     let pose = rig.pose_at_time(seconds, Wrap::Clamp);
+    // The box that holds every vertex in each mode drawn, from the palette alone.
     let (min, max) = rig
-        .box_at(pose.world_from_joint())
+        .figure_box(pose.world_from_joint(), &modes)
         .ok_or("the mesh has no vertices")?;
     let camera = Camera::frame_box(min, max, UP, WIDTH as f32 / HEIGHT as f32);
 
