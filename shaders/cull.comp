@@ -101,12 +101,20 @@ void main() {
     // depth range). A sphere is out when its centre lies more than its radius outside one.
     bool cull = (pc.counts.w & 1u) != 0u;
     bool shadows = (pc.counts.w & 2u) != 0u;
-    // The shadow's far end: the centre carried along the light down to the lowest height a
-    // member reaches. A light near the horizon (or below it) throws the shadow anywhere: the
-    // member is kept for the map.
+    // The shadow's far end: the centre carried along the light until the sphere's shadow has
+    // passed below the lowest height a member reaches (the floor: the lowest baked sphere, moved
+    // down with a member whose clip's cycle descends). The sphere's shadow is a cylinder along
+    // the light; a point of it at distance s from the centre, within the radius r of the axis,
+    // is at height centre.y - s * rise + (at most r), so every point of it above the floor has
+    // s <= (centre.y - floor + r) / rise: a capsule of radius r from the centre to there holds
+    // all of it (stopping where the centre meets the floor would miss the shadow's far tip when
+    // the light is lower than 45 degrees). A light near the horizon (or below it) throws the
+    // shadow anywhere: the member is kept for the map.
     float rise = pc.light.y;
     bool sweep = rise > 0.05;
-    vec3 far_end = centre - pc.light.xyz * (max(centre.y - pc.light.w, 0.0) / max(rise, 0.05));
+    float floor_y = pc.light.w + min(m.offset_time.y, 0.0);
+    vec3 far_end =
+        centre - pc.light.xyz * (max(centre.y - floor_y + radius, 0.0) / max(rise, 0.05));
     bool in_view = true;
     bool shadow_in_view = true;
     if (cull) {

@@ -303,9 +303,36 @@ fn a_bad_shadow_map_side_is_one_line_and_exit_2() {
         let lines: Vec<&str> = stderr.trim_end().lines().collect();
         assert_eq!(lines.len(), 1, "one line, before any work: {stderr}");
         assert!(
-            lines[0].contains("--shadow-map") && lines[0].contains(bad) && lines[0].contains("64 to 4096"),
+            lines[0].contains("--shadow-map")
+                && lines[0].contains(bad)
+                && lines[0].contains("64 to 4096"),
             "names the flag, the value and what it takes: {stderr}"
         );
+    }
+    // A side with nothing to size is refused, not ignored: without shadows, and with --crowd
+    // (whose benchmark draws no shadow map).
+    for args in [
+        &["bench", "--shadow-map", "1024"][..],
+        &[
+            "bench",
+            "--crowd",
+            "10",
+            "--shadows",
+            "on",
+            "--shadow-map",
+            "1024",
+        ][..],
+    ] {
+        let out = run(args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        let lines: Vec<&str> = stderr.trim_end().lines().collect();
+        assert_eq!(
+            lines.len(),
+            1,
+            "{args:?}: one line, before any work: {stderr}"
+        );
+        assert!(lines[0].contains("--shadow-map"), "{args:?}: {stderr}");
     }
 }
 
@@ -333,6 +360,11 @@ fn the_map_is_fitted_to_the_picture_and_takes_another_side() {
     big.destroy();
     let mut r = make(320, 180);
     assert_eq!(r.shadow_map_size(), Some(512));
+    // A resize fits the map to the new picture (a window made larger)...
+    r.resize(1280, 720).expect("resize");
+    assert_eq!(r.shadow_map_size(), Some(2048));
+    r.resize(320, 180).expect("resize");
+    assert_eq!(r.shadow_map_size(), Some(512));
     let (mut v, mut i) = (Vec::new(), Vec::new());
     let (lo, hi) = (Vec3::new(-0.2, 0.0, -0.2), Vec3::new(0.2, 1.8, 0.2));
     push_box(&mut v, &mut i, lo, hi);
@@ -351,7 +383,15 @@ fn the_map_is_fitted_to_the_picture_and_takes_another_side() {
     for bad in [0, 63, 4097] {
         assert!(r.set_shadow_map_size(bad).is_err(), "{bad}");
     }
-    assert_eq!(r.shadow_map_size(), Some(2048), "a refused side changes nothing");
+    assert_eq!(
+        r.shadow_map_size(),
+        Some(2048),
+        "a refused side changes nothing"
+    );
+    // ... until a side is set: then it stays through resizes.
+    r.resize(640, 360).expect("resize");
+    assert_eq!(r.shadow_map_size(), Some(2048), "a side set stays");
+    r.resize(320, 180).expect("resize");
     let messages = r.validation_messages();
     r.destroy();
     assert_eq!(messages.load(Ordering::SeqCst), 0, "validation messages");

@@ -68,7 +68,8 @@ pub struct Args {
     pub shadows: vkskin::options::Shadows,
     /// With shadows: the shadow map's side in texels, 64 to 4096 (default: fitted to --size,
     /// about one texel per pixel: 1024 at 640x360, 2048 at 1280x720 and above). 2048 measures
-    /// the map every size had before.
+    /// the map every size had before. Needs shadows (--shadows on or --passes 2 or more); not
+    /// with --crowd.
     #[arg(long, value_name = "N")]
     pub shadow_map: Option<u32>,
 }
@@ -82,6 +83,19 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     super::check_range("--warmup", args.warmup, 3..=1000)?;
     if let Some(n) = args.shadow_map {
         super::check_range("--shadow-map", n, vkskin::gpu::shadow::SHADOW_SIZES)?;
+        // A map's side without a map would be measured as nothing: refused, not ignored.
+        if args.crowd.is_some() {
+            return Err(format!(
+                "--shadow-map {n}: the crowd benchmark draws no shadow map (leave out --crowd)"
+            )
+            .into());
+        }
+        if !args.shadows.0 && args.passes < 2 {
+            return Err(format!(
+                "--shadow-map {n}: needs shadows (--shadows on, or --passes 2 or more)"
+            )
+            .into());
+        }
     }
     let (clip, name) = match &args.file {
         Some(path) => (

@@ -150,6 +150,9 @@ pub struct Renderer {
     passes: u32,
     /// The key light's shadow maps, one per frame slot, when shadows are on.
     shadows: Option<ShadowMaps>,
+    /// Whether [`Renderer::set_shadow_map_size`] chose the map's side; until then it follows
+    /// the picture's size ([`Renderer::resize`] fits it again).
+    shadow_size_set: bool,
     /// Why shadows were asked for and are off (the device cannot), for one line of the CLI.
     shadows_off: Option<String>,
     /// The box the shadow map is fitted to ([`Renderer::set_shadow_casters`]).
@@ -271,6 +274,7 @@ impl Renderer {
             ground: None,
             passes: 1,
             shadows: None,
+            shadow_size_set: false,
             shadows_off,
             casters: None,
             motion: None,
@@ -342,20 +346,30 @@ impl Renderer {
     }
 
     /// The shadow map's side in texels (`None` without shadows): by default fitted to the
-    /// picture's size when the renderer was made ([`crate::gpu::shadow::shadow_map_size`]).
+    /// picture's size ([`crate::gpu::shadow::shadow_map_size`], again at each
+    /// [`Renderer::resize`]) until [`Renderer::set_shadow_map_size`] sets it.
     pub fn shadow_map_size(&self) -> Option<u32> {
         self.shadows.as_ref().map(ShadowMaps::size)
     }
 
     /// Re-creates the shadow maps `size × size` texels (64 to 4096; `vkskin bench
-    /// --shadow-map`). A one-time step, as [`Renderer::resize`]: waits for the device; frames
-    /// in flight are dropped. Without shadows, nothing to do.
+    /// --shadow-map`), and keeps that side through later resizes. A one-time step, as
+    /// [`Renderer::resize`]: waits for the device; frames in flight are dropped. Without
+    /// shadows, nothing to do.
     pub fn set_shadow_map_size(&mut self, size: u32) -> Result<()> {
         if !shadow::SHADOW_SIZES.contains(&size) {
             return Err(Error::Usage(format!(
                 "a shadow map of {size} texels: the side must be 64 to 4096"
             )));
         }
+        self.remake_shadow_maps(size)?;
+        self.shadow_size_set = true;
+        Ok(())
+    }
+
+    /// The shadow maps remade at `size` texels when they are another size (frames in flight
+    /// dropped first); on failure the old maps stay.
+    fn remake_shadow_maps(&mut self, size: u32) -> Result<()> {
         let Some(linear) = self.shadows.as_ref().map(ShadowMaps::linear) else {
             return Ok(());
         };
@@ -513,6 +527,11 @@ impl Renderer {
         if let Some(m) = &mut self.motion {
             let size = self.target.motion_readback_size();
             m.resize(&mut self.ctx, FRAMES_IN_FLIGHT, size)?;
+        }
+        // The shadow map follows the picture (a window made larger gets the finer map it
+        // would have been made with), unless set_shadow_map_size chose its side.
+        if !self.shadow_size_set {
+            self.remake_shadow_maps(shadow::shadow_map_size(width, height))?;
         }
         Ok(())
     }

@@ -170,7 +170,7 @@ pub fn shadow_support(
 }
 
 /// The faces to cull in the map's draws of a mesh seen through `light_from_world` (the
-/// pipelines of [`super::pipeline::Raster::ShadowCulled`]): for a closed, consistently wound
+/// pipelines of `Raster::ShadowCulled`): for a closed, consistently wound
 /// mesh (`closed`), the faces turned away from the light; for any other, none.
 ///
 /// Why culling changes no depth: along any ray from the light, the first surface a closed
@@ -672,9 +672,16 @@ mod tests {
             let towards = facing(m, facing_towards(l, at));
             let away = facing(m, facing_towards(-l, at));
             assert_ne!(towards, away);
-            assert_ne!(cull, towards, "light {l}: the face towards the light is culled");
+            assert_ne!(
+                cull, towards,
+                "light {l}: the face towards the light is culled"
+            );
             assert_eq!(cull, away, "light {l}: the face turned away is drawn");
-            assert_eq!(light_cull(m, false), vk::CullModeFlags::NONE, "open: both faces");
+            assert_eq!(
+                light_cull(m, false),
+                vk::CullModeFlags::NONE,
+                "open: both faces"
+            );
         }
         // The rule agrees with the picture's: through the camera's projection (y flipped), a
         // face towards the eye is FRONT and BACK is culled, as pipeline.rs draws closed meshes.
@@ -685,13 +692,19 @@ mod tests {
             p
         };
         let camera = proj * Mat4::look_at_rh(eye, at, Vec3::Y);
-        assert_eq!(facing(camera, facing_towards(eye - at, at)), vk::CullModeFlags::FRONT);
+        assert_eq!(
+            facing(camera, facing_towards(eye - at, at)),
+            vk::CullModeFlags::FRONT
+        );
         assert_eq!(light_cull(camera, true), vk::CullModeFlags::BACK);
         // A flipped light matrix (a host's) flips the answer with the winding.
         let (m, _) = fit_light(key(), (lo, hi), Some(&ground), 1024);
         let flipped = Mat4::from_scale(Vec3::new(1.0, -1.0, 1.0)) * m;
         assert_eq!(light_cull(flipped, true), vk::CullModeFlags::BACK);
-        assert_eq!(facing(flipped, facing_towards(key(), at)), vk::CullModeFlags::FRONT);
+        assert_eq!(
+            facing(flipped, facing_towards(key(), at)),
+            vk::CullModeFlags::FRONT
+        );
         assert_eq!(light_cull(Mat4::ZERO, true), vk::CullModeFlags::NONE);
     }
 

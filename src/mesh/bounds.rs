@@ -11,12 +11,14 @@
 //!   the eight-influence skinning both. It is larger than the exact box (a polytope turned
 //!   inside a box), by 0–14 % rigid and 0–4 % blended on the shared clips
 //!   (tests/skinned_bounds.rs measures it).
-//! - **Where does a camera look?** ([`SupportPoints`]) Framing wants the figure's own box, not
-//!   a safe one: for each joint, the handful of its joint-space vertices that lie furthest along
-//!   26 directions (the box's faces, edges and corners). A rigid motion of a joint moves its
-//!   vertices together, so the box of those few points, moved by the joint's matrix, is the box
-//!   of all of them to within a small margin from inside, exact along the principal
-//!   directions. The golden pictures are framed by it.
+//!   vkskin frames its cameras by it too (`Rig::figure_box`): a camera framed by a box from
+//!   inside can cut a hand off.
+//! - **How big is the figure itself?** ([`SupportPoints`], `Rig::box_at`) For each joint, the
+//!   handful of its joint-space vertices that lie furthest along 26 directions (the box's
+//!   faces, edges and corners). A rigid motion of a joint moves its vertices together, so the
+//!   box of those few points, moved by the joint's matrix, is the box of all of them to within a
+//!   small margin *from inside*, exact along the principal directions: the figure's own size
+//!   (the crowd's height for its tolerances), never a box to cull or frame by.
 
 use std::collections::HashMap;
 
@@ -27,8 +29,8 @@ use super::blend8::Influences8;
 use super::dualquat::DualQuat;
 use super::{SkinVertex, VertexWeights};
 
-/// Per joint, its extreme joint-space vertices: the camera's framing (never larger than the
-/// rigid mesh's box; [`SkinBounds`] is the box that holds it).
+/// Per joint, its extreme joint-space vertices: the figure's own box from inside (never larger
+/// than the rigid mesh's box; [`SkinBounds`] is the box that holds it).
 #[derive(Clone, Debug, Default)]
 pub struct SupportPoints {
     per_joint: Vec<Vec<Vec3>>,
@@ -208,18 +210,16 @@ impl JointShape {
     }
 
     /// The world box of the posed shape: per world axis, the lesser reach of the turned box and
-    /// of the capsule (`m` is rigid or a uniform scale times a rigid motion, as every palette
-    /// is; the capsule's radius scales by the largest column length, which covers any other).
+    /// of the capsule. For any affine `m = (M, t)`: a ball of radius `r` posed by `m` reaches
+    /// along world axis `e` at most `r · |Mᵀ e|` from its centre (the largest `e · M u` over
+    /// `|u| ≤ r`), the length of `M`'s row `e`; for a rigid motion or a uniform scale of one,
+    /// as every palette is, each row's length is the scale. A shear stays bounded too.
     fn moved(&self, m: &Mat4) -> (Vec3, Vec3) {
         let (blo, bhi) = self.bounds.moved(m);
         let (a, b) = (m.transform_point3(self.a), m.transform_point3(self.b));
         let s = glam::Mat3::from_mat4(*m);
-        let stretch = s
-            .x_axis
-            .length()
-            .max(s.y_axis.length())
-            .max(s.z_axis.length());
-        let r = Vec3::splat(self.radius * stretch);
+        let rows = Vec3::new(s.row(0).length(), s.row(1).length(), s.row(2).length());
+        let r = rows * self.radius;
         let (dlo, dhi) = self.dop.moved(m);
         (
             blo.max(a.min(b) - r).max(dlo),
@@ -449,13 +449,13 @@ impl Piece {
                 let (qa, qb) = (corners[a].0, corners[b].0);
                 let cos = qa.dot(qb) / (qa.length() * qb.length());
                 // NaN (a corner of no length) is the worst of all.
-                if !(cos >= worst) {
+                if not_at_least(cos, worst) {
                     worst = cos;
                     edge = (a, b);
                 }
             }
         }
-        if !(worst >= SPLIT_COS) && depth < DQ_DEPTH {
+        if not_at_least(worst, SPLIT_COS) && depth < DQ_DEPTH {
             // The mid corner of the edge is the blend at the mid weights: the two halves of
             // the simplex hold every weight vector the whole does.
             let (a, b) = edge;
@@ -471,7 +471,11 @@ impl Piece {
             half[b] = mid;
             return first && self.add_dualquat(&half[..m], depth + 1, acc);
         }
-        if !(worst > MIN_COS) || corners.iter().any(|c| !(c.0.length_squared() > 1e-12)) {
+        if not_above(worst, MIN_COS)
+            || corners
+                .iter()
+                .any(|c| not_above(c.0.length_squared(), 1e-12))
+        {
             return false;
         }
         for a in 0..m {
@@ -869,7 +873,8 @@ impl SkinBounds {
         self.sets.len()
     }
 
-    /// The pieces those combinations are cut into by their weights ([`Piece`]).
+    /// The pieces those combinations are cut into by their weights (`Piece`, a private type:
+    /// its docs are in the source).
     pub fn pieces(&self) -> usize {
         self.sets.iter().map(|s| s.pieces.len()).sum()
     }
@@ -882,7 +887,7 @@ impl SkinBounds {
     /// skinning both.
     ///
     /// **Linear, per piece.** A vertex `v` of a piece with weights `w = Σₖ λₖ cₖ` (`λ ≥ 0`,
-    /// `Σ λₖ = 1`: the piece's corners, [`Piece`]) goes to `Σᵢ wᵢ Pᵢ v = Σₖ λₖ (Σᵢ cₖᵢ Pᵢ) v`:
+    /// `Σ λₖ = 1`: the piece's corners, `Piece`) goes to `Σᵢ wᵢ Pᵢ v = Σₖ λₖ (Σᵢ cₖᵢ Pᵢ) v`:
     /// a convex combination of the points that the corners' blended matrices `P(cₖ)` carry it
     /// to, each inside `P(cₖ)`'s image of the piece's box (and polytope). A box is convex: the
     /// box of those few images holds the vertex. For a piece whose weights do not vary it is
@@ -899,7 +904,7 @@ impl SkinBounds {
     /// vec(Qₖ v Qₗ*)` for a pure `v`). If every `G_kl > 0`, let `M` be the largest `x` of
     /// `A_kl(v) / G_kl` over the pairs; then `A_kl,x − M G_kl ≤ 0` for every pair, and with
     /// `λₖλₗ ≥ 0` the form `Σ λₖλₗ (A_kl,x − M G_kl) ≤ 0`: `p_x ≤ M`. Likewise from below, and
-    /// for `y` and `z`. `v ↦ A_kl(v) / G_kl` is affine ([`pair_map`]), so over the piece's
+    /// for `y` and `z`. `v ↦ A_kl(v) / G_kl` is affine (`pair_map`), so over the piece's
     /// vertices it lies in that map's image of their box and polytope: the union over the
     /// `m(m+1)/2` pairs of `m` corners holds every vertex of the piece, at whatever weights
     /// inside its simplex. Nothing asks `λ` to sum to 1 (the form is homogeneous of degree 0), so
@@ -909,7 +914,7 @@ impl SkinBounds {
     /// axis by `1 / cos(θ/2)` and turned half way. So where the corners are far apart in
     /// rotation the piece's simplex is cut in two at its widest edge (the mid corner is the
     /// blend at the mid weights, so the halves cover it) until every `cos` is above
-    /// [`SPLIT_COS`]; where some `G_kl` stays near 0 or below (influences spread more than a
+    /// `SPLIT_COS`; where some `G_kl` stays near 0 or below (influences spread more than a
     /// half turn apart, as no clip bends a limb), the set falls back to the margins below.
     ///
     /// **The margins (the fallback).** A vertex `v` with influences `Tᵢ` (unit dual
@@ -1024,7 +1029,7 @@ impl SkinBounds {
                 acc
             }
         };
-        if !(lo.x <= hi.x) {
+        if not_at_least(hi.x, lo.x) {
             return None;
         }
         let slack = ROUNDING * lo.abs().max(hi.abs()).max_element();
@@ -1072,7 +1077,7 @@ fn cheap_box(
             c = c.min(qa.dot(flipped(b)));
         }
     }
-    if !(c > 0.0) {
+    if not_above(c, 0.0) {
         return None;
     }
     let centre = (bind.min + bind.max) * 0.5;
@@ -1302,6 +1307,21 @@ impl InfluenceSet {
     }
 }
 
+/// Whether `a` is *not* known to be at least `b`: `a < b`, or either is NaN. The bounds treat
+/// a NaN (a corner of no length, a palette that is not finite) as the worst case, never as a
+/// pass: `!(a >= b)`, written so that it reads as meant.
+fn not_at_least(a: f32, b: f32) -> bool {
+    a.partial_cmp(&b)
+        .is_none_or(|o| o == std::cmp::Ordering::Less)
+}
+
+/// Whether `a` is *not* known to be above `b`: `a <= b`, or either is NaN (see
+/// [`not_at_least`]).
+fn not_above(a: f32, b: f32) -> bool {
+    a.partial_cmp(&b)
+        .is_none_or(|o| o != std::cmp::Ordering::Greater)
+}
+
 #[cfg(test)]
 mod tests {
 
@@ -1435,6 +1455,48 @@ mod tests {
             }
         }
         (positions, weights, rest)
+    }
+
+    /// A joint's shape posed by any affine map, a shear and a non-uniform scale included (no
+    /// palette of vkskin's is one, but `SkinBounds::world_box` takes any matrices): the box
+    /// holds every point. The capsule's radius once grew by the largest column's length, which a
+    /// shear's row can exceed (x' = x + y + z: the ball reaches √3 r along x, the columns say √2
+    /// r), and the capsule is the tightest of the three bounds on a thin limb.
+    #[test]
+    fn a_sheared_or_stretched_joint_is_still_held() {
+        // A long thin limb along y, where the capsule is the tight bound.
+        let points: Vec<Vec3> = (0..200)
+            .map(|k| {
+                let a = k as f32 * 0.7;
+                Vec3::new(0.1 * a.cos(), k as f32 / 100.0, 0.1 * a.sin())
+            })
+            .collect();
+        let shape = JointShape::new(&points);
+        let shears = [
+            // x' = x + y + z: row x is (1, 1, 1), √3 long, every column at most √2.
+            Mat4::from_cols_array(&[
+                1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+            ]),
+            Mat4::from_cols_array(&[
+                1.0, 0.0, 0.0, 0.0, 3.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+            ]),
+            Mat4::from_cols_array(&[
+                1.0, 0.0, 2.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -2.5, 1.0, 0.0, 0.5, 1.0, 0.0, 1.0,
+            ]),
+            Mat4::from_scale(Vec3::new(0.2, 3.0, 1.0)),
+            Mat4::from_rotation_x(0.7) * Mat4::from_scale(Vec3::new(5.0, 0.1, 1.0)),
+        ];
+        for m in shears {
+            let (lo, hi) = shape.moved(&m);
+            for p in &points {
+                let w = m.transform_point3(*p);
+                let slack = 1e-5 * w.abs().max_element().max(1.0);
+                assert!(
+                    w.cmpge(lo - slack).all() && w.cmple(hi + slack).all(),
+                    "{w} outside {lo}..{hi} under {m}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -39,7 +39,8 @@ pub struct Rig {
     pub(super) joint_from_bind: Vec<Mat4>,
     pub(super) vertices: Vec<SkinVertex>,
     pub(super) indices: Vec<u32>,
-    /// The camera's framing box ([`Rig::box_at`]).
+    /// The figure's own box from inside ([`Rig::box_at`]); the camera frames by
+    /// [`Rig::figure_box`].
     pub(super) support: SupportPoints,
     /// Per joint, the boxes that hold the skinned mesh ([`Rig::skinned_box`]).
     pub(super) skin_bounds: SkinBounds,

@@ -3,8 +3,8 @@
 //!
 //! The draws use this frame's culling ([`CrowdPass::prepare`] ran first), its second set of
 //! lists: every member in view, and every member outside it whose shadow can reach into it
-//! (cull.comp sweeps the member's sphere along the light down to the lowest height a member
-//! reaches). Culled by the camera's lists alone, a member just outside the picture cast no
+//! (cull.comp sweeps the member's sphere along the light until its shadow is below the lowest
+//! height a member reaches, so the shadow's far tip is in too). Culled by the camera's lists alone, a member just outside the picture cast no
 //! shadow, and a long evening shadow ended at the picture's edge.
 
 use ash::vk;
