@@ -16,13 +16,11 @@
 
 mod common;
 
-use std::path::Path;
 
 use glam::{Mat4, Vec3};
 use vkskin::anim::Wrap;
 use vkskin::gpu::camera::{Camera, MARGIN};
 use vkskin::gpu::clip::{cameras, CameraRule};
-use vkskin::mesh::bind::BindSource;
 use vkskin::mesh::blend::{skin_linear_into, BlendMode, BlendVertex};
 use vkskin::mesh::cpu_skin::skin_into;
 use vkskin::mesh::dualquat::{skin_dualquat_into, DualQuat};
@@ -198,13 +196,6 @@ fn check(rig: &Rig, name: &str) -> [f32; 3] {
     misses
 }
 
-fn name_of(path: &Path) -> String {
-    path.file_name()
-        .expect("name")
-        .to_string_lossy()
-        .into_owned()
-}
-
 #[test]
 fn the_camera_holds_the_mannequin_on_every_shared_clip() {
     let Some(assets) = common::assets("the framing of the shared clips") else {
@@ -213,7 +204,7 @@ fn the_camera_holds_the_mannequin_on_every_shared_clip() {
     let mut worst: f32 = 0.0;
     for path in common::asset_bvhs(&assets) {
         let rig = Rig::load(&path, &RigOptions::default()).expect("rig");
-        let misses = check(&rig, &format!("mannequin + {}", name_of(&path)));
+        let misses = check(&rig, &format!("mannequin + {}", common::file_name(&path)));
         worst = misses.into_iter().fold(worst, f32::max);
     }
     println!("the old framing's worst miss: {worst:.4} figure heights");
@@ -224,14 +215,7 @@ fn the_camera_holds_the_weighted_shared_meshes() {
     let Some(assets) = common::assets("the framing of the weighted shared meshes") else {
         return;
     };
-    let weighted = |dir: &str| {
-        let dir = assets.join("mesh").join(dir);
-        RigOptions {
-            mesh: Some(dir.join("base.obj")),
-            bind: BindSource::Weights(dir.join("default_weights.mhw")),
-            ..RigOptions::default()
-        }
-    };
+    let weighted = |dir: &str| common::weighted_mesh(&assets, dir);
     for (bvh, mesh) in [
         ("makehuman-assets__fight02.bvh", "makehuman-hm08"),
         ("mh2bot__greetings.bvh", "makehuman2-mh2bot"),

@@ -16,11 +16,9 @@
 
 mod common;
 
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use glam::{Mat4, Vec3};
-use vkskin::mesh::bind::BindSource;
 use vkskin::mesh::blend::{skin_linear_into, BlendMode};
 use vkskin::mesh::blend8::{skin_dualquat8, skin_linear8};
 use vkskin::mesh::cpu_skin::skin_into;
@@ -186,13 +184,6 @@ fn check(rig: &Rig, name: &str) {
     }
 }
 
-fn name_of(path: &Path) -> String {
-    path.file_name()
-        .expect("name")
-        .to_string_lossy()
-        .into_owned()
-}
-
 #[test]
 fn the_box_holds_the_mannequin_at_every_frame_of_every_shared_clip() {
     let Some(assets) = common::assets("the skinned bounds of the shared clips") else {
@@ -204,7 +195,7 @@ fn the_box_holds_the_mannequin_at_every_frame_of_every_shared_clip() {
             rig.has_blend_weights(),
             "the mannequin carries smooth weights"
         );
-        check(&rig, &format!("mannequin + {}", name_of(&path)));
+        check(&rig, &format!("mannequin + {}", common::file_name(&path)));
     }
 }
 
@@ -213,14 +204,7 @@ fn the_box_holds_the_weighted_shared_meshes_at_every_frame() {
     let Some(assets) = common::assets("the skinned bounds of the weighted shared meshes") else {
         return;
     };
-    let weighted = |dir: &str| {
-        let dir = assets.join("mesh").join(dir);
-        RigOptions {
-            mesh: Some(dir.join("base.obj")),
-            bind: BindSource::Weights(dir.join("default_weights.mhw")),
-            ..RigOptions::default()
-        }
-    };
+    let weighted = |dir: &str| common::weighted_mesh(&assets, dir);
     for (bvh, mesh) in [
         ("makehuman-assets__fight02.bvh", "makehuman-hm08"),
         ("makehuman__face-poseunits.bvh", "makehuman-hm08"),
@@ -252,14 +236,9 @@ fn a_half_turn_of_every_joint_is_held() {
     let Some(assets) = common::assets("the skinned bounds under a half turn") else {
         return;
     };
-    let dir = assets.join("mesh/makehuman2-mh2bot");
     let rig = Rig::load(
         &assets.join("bvh/mh2bot__idle1.bvh"),
-        &RigOptions {
-            mesh: Some(dir.join("base.obj")),
-            bind: BindSource::Weights(dir.join("default_weights.mhw")),
-            ..RigOptions::default()
-        },
+        &common::weighted_mesh(&assets, "makehuman2-mh2bot"),
     )
     .expect("rig");
     let rest = rig.rest_palette().to_vec();
@@ -288,12 +267,9 @@ fn the_box_holds_hm08_skinned_with_eight_influences() {
     let Some(assets) = common::assets("the skinned bounds of eight influences") else {
         return;
     };
-    let dir = assets.join("mesh/makehuman-hm08");
     let options = RigOptions {
-        mesh: Some(dir.join("base.obj")),
-        bind: BindSource::Weights(dir.join("default_weights.mhw")),
         hide: vec!["helper-*".into(), "joint-*".into()],
-        ..RigOptions::default()
+        ..common::weighted_mesh(&assets, "makehuman-hm08")
     };
     for bvh in [
         "makehuman-assets__fight02.bvh",
@@ -383,18 +359,13 @@ fn random_far_poses_are_held() {
     let Some(assets) = common::assets("the skinned bounds in random far poses") else {
         return;
     };
-    let weighted = |dir: &str, hide: bool| {
-        let dir = assets.join("mesh").join(dir);
-        RigOptions {
-            mesh: Some(dir.join("base.obj")),
-            bind: BindSource::Weights(dir.join("default_weights.mhw")),
-            hide: if hide {
-                vec!["helper-*".into(), "joint-*".into()]
-            } else {
-                Vec::new()
-            },
-            ..RigOptions::default()
-        }
+    let weighted = |dir: &str, hide: bool| RigOptions {
+        hide: if hide {
+            vec!["helper-*".into(), "joint-*".into()]
+        } else {
+            Vec::new()
+        },
+        ..common::weighted_mesh(&assets, dir)
     };
     let rigs = [
         Rig::load(

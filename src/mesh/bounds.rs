@@ -1375,10 +1375,38 @@ mod tests {
         }
     }
     use super::*;
-
     use crate::mesh::blend::{linear_palette, prepare_blend, skin_linear};
     use crate::mesh::dualquat::{dualquat_palette, skin_dualquat};
     use glam::Quat;
+
+    /// Each bind-space position in its strongest joint's space, as `cpu_skin::prepare` makes
+    /// the rigid path's vertices.
+    fn joint_space(
+        positions: &[Vec3],
+        weights: &[VertexWeights],
+        joint_from_bind: &[Mat4],
+    ) -> Vec<SkinVertex> {
+        positions
+            .iter()
+            .zip(weights)
+            .map(|(p, w)| SkinVertex {
+                position: joint_from_bind[w.joints[0] as usize]
+                    .transform_point3(*p)
+                    .to_array(),
+                joint: w.joints[0],
+            })
+            .collect()
+    }
+
+    /// A repeatable stream of numbers in [0, 1) from `seed` (a linear congruential generator:
+    /// the tests need variety, not quality).
+    fn uniform(seed: u32) -> impl FnMut() -> f32 {
+        let mut k = seed;
+        move || {
+            k = k.wrapping_mul(1664525).wrapping_add(1013904223);
+            (k >> 8) as f32 / (1u32 << 24) as f32
+        }
+    }
 
     /// A small mesh bound to `rest` (bind-space positions and weights): its joint-space
     /// vertices, the bounds, and the mesh skinned in every mode at `world`, each checked to lie
@@ -1390,16 +1418,7 @@ mod tests {
         world: &[Mat4],
     ) -> (SkinBounds, Vec<(Vec3, Vec3)>) {
         let joint_from_bind: Vec<Mat4> = rest.iter().map(|m| m.inverse()).collect();
-        let vertices: Vec<SkinVertex> = positions
-            .iter()
-            .zip(weights)
-            .map(|(p, w)| SkinVertex {
-                position: joint_from_bind[w.joints[0] as usize]
-                    .transform_point3(*p)
-                    .to_array(),
-                joint: w.joints[0],
-            })
-            .collect();
+        let vertices = joint_space(positions, weights, &joint_from_bind);
         let bounds = SkinBounds::new(&vertices, positions, weights, &joint_from_bind);
         let blend = prepare_blend(positions, weights).unwrap();
         let linear = linear_palette(world, &joint_from_bind);
@@ -1581,11 +1600,7 @@ mod tests {
     /// with up to four influences: every mode's skinned vertices inside its box.
     #[test]
     fn random_poses_and_weights_stay_inside() {
-        let mut k = 12345u32;
-        let mut next = || {
-            k = k.wrapping_mul(1664525).wrapping_add(1013904223);
-            (k >> 8) as f32 / (1u32 << 24) as f32
-        };
+        let mut next = uniform(12345);
         let mut fallbacks = 0;
         let (mut pieces, mut sets, mut piece_fallbacks, mut cheap_ones) = (0, 0, 0, 0);
         let mut groups = 0;
@@ -1714,11 +1729,7 @@ mod tests {
     #[test]
     fn eight_influences_are_held_with_their_eight() {
         use crate::mesh::blend8::{skin_dualquat8, skin_linear8, Influences8};
-        let mut k = 777u32;
-        let mut next = || {
-            k = k.wrapping_mul(1664525).wrapping_add(1013904223);
-            (k >> 8) as f32 / (1u32 << 24) as f32
-        };
+        let mut next = uniform(777);
         let mut missed_by_four = 0;
         for round in 0..60 {
             let joints = if round == 0 { 6 } else { 8 };
@@ -1773,16 +1784,7 @@ mod tests {
                 eight.push(Influences8::from_influences(&influences).unwrap());
             }
             let joint_from_bind: Vec<Mat4> = rest.iter().map(|m| m.inverse()).collect();
-            let vertices: Vec<SkinVertex> = positions
-                .iter()
-                .zip(&four)
-                .map(|(p, w)| SkinVertex {
-                    position: joint_from_bind[w.joints[0] as usize]
-                        .transform_point3(*p)
-                        .to_array(),
-                    joint: w.joints[0],
-                })
-                .collect();
+            let vertices = joint_space(&positions, &four, &joint_from_bind);
             let only_four = SkinBounds::new(&vertices, &positions, &four, &joint_from_bind);
             let both = SkinBounds::with_eight(
                 &vertices,

@@ -16,7 +16,6 @@ use super::parts::Rig;
 use crate::anim::Clip;
 use crate::mesh::bind::{self, Binding, VertexWeights};
 use crate::mesh::blend;
-use crate::mesh::bounds::{SkinBounds, SupportPoints};
 use crate::mesh::{cpu_skin, obj};
 
 /// The character's warnings (as the rig's), its notes (what the file held that vkskin ignores:
@@ -134,12 +133,9 @@ impl Rig {
         let vertices = cpu_skin::prepare(&mesh, &vertex_joint, &rest_world);
         let joint_from_bind = blend::joint_from_bind(&rest_world);
         let indices = mesh.triangles.iter().flatten().copied().collect();
-        let support = SupportPoints::new(&vertices, skeleton.len());
-        // The bounds hold the vertex path's four influences and, where the character has
-        // them, the compute path's eight.
-        let skin_bounds = SkinBounds::with_eight(
+        let (support, skin_bounds) = super::parts::bounds_of(
             &vertices,
-            &mesh.positions,
+            &mesh,
             &weights,
             eight.as_deref(),
             &joint_from_bind,

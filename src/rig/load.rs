@@ -20,7 +20,6 @@ use super::parts::Rig;
 use crate::anim::{bvh, BindPose, Clip, PoseAt, Skeleton, UpAxis};
 use crate::mesh::bind::{self, BindSource, Binding, VertexWeights};
 use crate::mesh::blend;
-use crate::mesh::bounds::{SkinBounds, SupportPoints};
 use crate::mesh::{cpu_skin, obj, Mesh};
 
 /// The mesh's height over its skeleton's (rest pose, joints and End Sites, in the mesh's frame)
@@ -209,12 +208,9 @@ impl Rig {
         };
         let joint_from_bind = blend::joint_from_bind(&rest_world);
         let indices = mesh.triangles.iter().flatten().copied().collect();
-        let support = SupportPoints::new(&vertices, skeleton.len());
-        // The bounds hold the vertex path's four influences and, where the rig has them, the
-        // compute path's eight.
-        let skin_bounds = SkinBounds::with_eight(
+        let (support, skin_bounds) = super::parts::bounds_of(
             &vertices,
-            &mesh.positions,
+            &mesh,
             &weights,
             eight.as_deref(),
             &joint_from_bind,

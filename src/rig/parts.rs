@@ -9,8 +9,25 @@ use glam::Mat4;
 use super::error::RigWarning;
 use crate::anim::{Clip, Skeleton};
 use crate::mesh::bind::{Binding, VertexWeights};
+use crate::mesh::blend8::Influences8;
 use crate::mesh::bounds::{SkinBounds, SupportPoints};
 use crate::mesh::{Mesh, SkinVertex};
+
+/// The two boxes a rig keeps of its skinned mesh, made once at bind time from the joint-space
+/// `vertices` (one joint each) and the bind-space `mesh`: the support points (the figure's own
+/// size) and the bounds that hold it in every mode, the vertex path's four influences
+/// (`weights`) and, where the weights have more, the compute path's eight (`eight`).
+pub(super) fn bounds_of(
+    vertices: &[SkinVertex],
+    mesh: &Mesh,
+    weights: &[VertexWeights],
+    eight: Option<&[Influences8]>,
+    joint_from_bind: &[Mat4],
+) -> (SupportPoints, SkinBounds) {
+    let support = SupportPoints::new(vertices, joint_from_bind.len());
+    let bounds = SkinBounds::with_eight(vertices, &mesh.positions, weights, eight, joint_from_bind);
+    (support, bounds)
+}
 
 /// A clip, its mesh bound and prepared, and how the BVH sits in the mesh's frame.
 pub struct Rig {

@@ -38,6 +38,25 @@ pub fn assets(what: &str) -> Option<PathBuf> {
     }
 }
 
+/// The rig options of a shared MakeHuman mesh `assets/mesh/DIR` with its own weights
+/// (`base.obj` and `default_weights.mhw`).
+pub fn weighted_mesh(assets: &std::path::Path, dir: &str) -> vkskin::rig::RigOptions {
+    let dir = assets.join("mesh").join(dir);
+    vkskin::rig::RigOptions {
+        mesh: Some(dir.join("base.obj")),
+        bind: vkskin::mesh::bind::BindSource::Weights(dir.join("default_weights.mhw")),
+        ..vkskin::rig::RigOptions::default()
+    }
+}
+
+/// The file name of `path`, for a test's printed lines.
+pub fn file_name(path: &std::path::Path) -> String {
+    path.file_name()
+        .expect("a file name")
+        .to_string_lossy()
+        .into_owned()
+}
+
 /// Every BVH file in the shared assets, sorted by name.
 pub fn asset_bvhs(assets: &std::path::Path) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(assets.join("bvh"))
