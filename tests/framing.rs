@@ -16,7 +16,6 @@
 
 mod common;
 
-
 use glam::{Mat4, Vec3};
 use vkskin::anim::Wrap;
 use vkskin::gpu::camera::{Camera, MARGIN};
@@ -33,9 +32,11 @@ const ASPECT: f32 = 16.0 / 9.0;
 const FPS: f64 = 30.0;
 const SMOOTHING: usize = 15;
 
-/// Skins `rig` at `palette` in `mode` on the CPU, into `out`.
+/// Skins `rig` at `palette` in `mode` on the CPU, into `out`: the vertices a drawn triangle
+/// uses (`--hide` keeps the others, unused, and nothing frames them).
 struct Skinner<'a> {
     rig: &'a Rig,
+    drawn: Vec<bool>,
     blend: Vec<BlendVertex>,
     linear: Vec<Mat4>,
     dq: Vec<DualQuat>,
@@ -55,6 +56,8 @@ impl Skinner<'_> {
                 skin_dualquat_into(&self.blend, &self.dq, out);
             }
         }
+        let mut drawn = self.drawn.iter();
+        out.retain(|_| *drawn.next().unwrap_or(&true));
     }
 }
 
@@ -90,6 +93,7 @@ const FRAMED: f32 = (1.0 - MARGIN) * (1.0 + 1e-4);
 fn check(rig: &Rig, name: &str) -> [f32; 3] {
     let mut skinner = Skinner {
         rig,
+        drawn: common::drawn(rig),
         blend: rig
             .blend_vertices(BlendMode::Linear)
             .expect("blended vertices"),

@@ -322,6 +322,8 @@ fn a_bad_shadow_map_side_is_one_line_and_exit_2() {
             "--shadow-map",
             "1024",
         ][..],
+        // Passes 2 and up are the shadow map's: an explicit off contradicts them.
+        &["bench", "--shadows", "off", "--passes", "3"][..],
     ] {
         let out = run(args);
         let stderr = String::from_utf8_lossy(&out.stderr);
@@ -332,7 +334,10 @@ fn a_bad_shadow_map_side_is_one_line_and_exit_2() {
             1,
             "{args:?}: one line, before any work: {stderr}"
         );
-        assert!(lines[0].contains("--shadow-map"), "{args:?}: {stderr}");
+        assert!(
+            lines[0].contains("--shadow-map") || lines[0].contains("--passes 3"),
+            "{args:?}: {stderr}"
+        );
     }
 }
 

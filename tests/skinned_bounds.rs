@@ -61,6 +61,8 @@ fn median_us(times: &mut [Duration]) -> f64 {
 /// Every frame of `rig`'s clip in `mode`: the box holds every skinned vertex; the over-size
 /// of each frame is added up. Frames are split over two threads.
 fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
+    // The vertices a drawn triangle uses (`--hide` keeps the others, unused).
+    let drawn = &common::drawn(rig);
     let frames = rig.clip().frame_count().max(1);
     let blend = rig.blend_vertices(mode).expect("blended vertices");
     let threads = 2;
@@ -97,7 +99,7 @@ fn measure(rig: &Rig, name: &str, mode: BlendMode) -> Measured {
                         m.skin_times.push(took);
                         let mut exact =
                             (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-                        for (v, p) in points.iter().enumerate() {
+                        for (v, p) in points.iter().enumerate().filter(|(v, _)| drawn[*v]) {
                             assert!(
                                 p.cmpge(lo).all() && p.cmple(hi).all(),
                                 "{name} {} frame {f}: vertex {v} at {p} outside the box \
@@ -241,13 +243,14 @@ fn a_half_turn_of_every_joint_is_held() {
         &common::weighted_mesh(&assets, "makehuman2-mh2bot"),
     )
     .expect("rig");
+    let drawn = common::drawn(&rig);
     let rest = rig.rest_palette().to_vec();
     let twisted = half_turn(&rest);
     for palette in [&rest, &twisted] {
         for mode in BlendMode::ALL {
             let (lo, hi) = rig.skinned_box(palette, mode).expect("a box");
             let points = rig.skin_on_cpu_as(mode, palette).expect("skinned");
-            for (v, p) in points.iter().enumerate() {
+            for (v, p) in points.iter().enumerate().filter(|(v, _)| drawn[*v]) {
                 assert!(
                     p.cmpge(lo).all() && p.cmple(hi).all(),
                     "{} vertex {v} at {p} outside {lo}..{hi}",
@@ -277,6 +280,7 @@ fn the_box_holds_hm08_skinned_with_eight_influences() {
     ] {
         let rig = Rig::load(&assets.join("bvh").join(bvh), &options).expect("rig");
         assert!(rig.has_eight_influences(), "hm08 has more than four");
+        let drawn = common::drawn(&rig);
         let mut palettes: Vec<Vec<Mat4>> = (0..rig.clip().frame_count().max(1))
             .map(|f| {
                 let mut palette = Vec::new();
@@ -306,7 +310,7 @@ fn the_box_holds_hm08_skinned_with_eight_influences() {
                 let four = rig.skin_on_cpu_as(mode, palette).expect("skinned");
                 let mut exact = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
                 for (which, points) in [("eight", &eight), ("four", &four)] {
-                    for (v, p) in points.iter().enumerate() {
+                    for (v, p) in points.iter().enumerate().filter(|(v, _)| drawn[*v]) {
                         assert!(
                             p.cmpge(lo).all() && p.cmple(hi).all(),
                             "{bvh} {} frame {f}: vertex {v} skinned with {which} at {p} \
@@ -390,6 +394,7 @@ fn random_far_poses_are_held() {
         (k >> 8) as f32 / (1u32 << 24) as f32
     };
     for rig in &rigs {
+        let drawn = common::drawn(rig);
         for pose in 0..12 {
             // The later poses turn less, the first ones anything up to a full turn.
             let most = std::f32::consts::TAU / (1.0 + pose as f32 * 0.5);
@@ -420,7 +425,7 @@ fn random_far_poses_are_held() {
                     }
                 }
                 for (which, points) in &sets {
-                    for (v, p) in points.iter().enumerate() {
+                    for (v, p) in points.iter().enumerate().filter(|(v, _)| drawn[*v]) {
                         assert!(
                             p.cmpge(lo).all() && p.cmple(hi).all(),
                             "{} pose {pose} {}: vertex {v} skinned with {which} at {p} outside \
@@ -433,4 +438,62 @@ fn random_far_poses_are_held() {
             }
         }
     }
+}
+
+/// Hidden groups do not widen the box: `--hide` drops their triangles and keeps their vertices,
+/// and the box (and so the ground under the figure and the camera's framing) holds the drawn
+/// ones alone. hm08's clothing helpers reach below its feet (in fight02, 6-9 % of the figure's
+/// height): with them in the box the ground lay that far under the soles, and the figure
+/// floated.
+#[test]
+fn hidden_groups_do_not_widen_the_box() {
+    let Some(assets) = common::assets("the skinned bounds of a mesh with hidden groups") else {
+        return;
+    };
+    let options = RigOptions {
+        hide: vec!["helper-*".into(), "joint-*".into()],
+        ..common::weighted_mesh(&assets, "makehuman-hm08")
+    };
+    let bvh = assets.join("bvh/makehuman-assets__fight02.bvh");
+    let rig = Rig::load(&bvh, &options).expect("rig");
+    let drawn = common::drawn(&rig);
+    assert!(drawn.iter().any(|d| !d), "some vertices are hidden");
+    let mut palette = Vec::new();
+    let mut lowest_hidden_below = 0.0f32;
+    for f in (0..rig.clip().frame_count()).step_by(25) {
+        rig.palette_at_frame(f, &mut palette);
+        for mode in BlendMode::ALL {
+            let (lo, hi) = rig.skinned_box(&palette, mode).expect("a box");
+            let points = rig.skin_on_cpu_as(mode, &palette).expect("skinned");
+            let low = |keep: bool| {
+                points
+                    .iter()
+                    .zip(&drawn)
+                    .filter(|(_, &d)| d || !keep)
+                    .map(|(p, _)| p.y)
+                    .fold(f32::INFINITY, f32::min)
+            };
+            let (drawn_low, all_low) = (low(true), low(false));
+            let height = hi.y - lo.y;
+            // The box's own slack (a posed polytope: up to a few per cent), not the hidden
+            // vertices' reach (below).
+            assert!(
+                lo.y >= drawn_low - 0.03 * height,
+                "{} frame {f}: the box's floor {} is {:.1} % of the height under the lowest \
+                 drawn vertex {drawn_low}",
+                mode.name(),
+                lo.y,
+                (drawn_low - lo.y) / height * 100.0
+            );
+            lowest_hidden_below = lowest_hidden_below.max((drawn_low - all_low) / height);
+        }
+    }
+    println!(
+        "the hidden vertices reach {:.1} % of the height lower",
+        lowest_hidden_below * 100.0
+    );
+    assert!(
+        lowest_hidden_below > 0.04,
+        "the hidden helpers reach below the feet (what the test is about)"
+    );
 }

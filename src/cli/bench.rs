@@ -64,8 +64,9 @@ pub struct Args {
     pub crowd_table_only: bool,
     /// Every frame with the key light's shadow map (on), or without (off, the default: the
     /// tables of BENCHMARKS.md before shadows).
-    #[arg(long, default_value = "off", value_name = "on|off")]
-    pub shadows: vkskin::options::Shadows,
+    /// (`off` with --passes 2 or more is refused: those passes are the shadow map's.)
+    #[arg(long, value_name = "on|off")]
+    pub shadows: Option<vkskin::options::Shadows>,
     /// With shadows: the shadow map's side in texels, 64 to 4096 (default: fitted to --size,
     /// about one texel per pixel: 1024 at 640x360, 2048 at 1280x720 and above). 2048 measures
     /// the map every size had before. Needs shadows (--shadows on or --passes 2 or more); not
@@ -75,6 +76,17 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
+    // Off by default (the tables before shadows); 2 or more passes draw the map, so they turn
+    // shadows on, and an explicit `--shadows off` with them is a contradiction, said at once.
+    if args.shadows == Some(vkskin::options::Shadows(false)) && args.passes >= 2 {
+        return Err(format!(
+            "--passes {}: passes 2 and up draw into the shadow map, which --shadows off \
+             turns off (leave out --shadows off)",
+            args.passes
+        )
+        .into());
+    }
+    let shadows_on = args.shadows.is_some_and(|s| s.0);
     // The lower limit is the library's (two frames in each of the rounds the paths take
     // turns in), checked here before any work so that --help, this check and the benchmark
     // agree.
@@ -90,7 +102,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             )
             .into());
         }
-        if !args.shadows.0 && args.passes < 2 {
+        if !shadows_on && args.passes < 2 {
             return Err(format!(
                 "--shadow-map {n}: needs shadows (--shadows on, or --passes 2 or more)"
             )
@@ -135,12 +147,12 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             args.blend.clone()
         },
         // Pass 2 *is* the shadow map: one without the other would not be the count it says.
-        passes: if args.shadows.0 {
+        passes: if shadows_on {
             args.passes.max(2)
         } else {
             args.passes
         },
-        shadows: args.shadows.0 || args.passes >= 2,
+        shadows: shadows_on || args.passes >= 2,
         shadow_map: args.shadow_map,
         // VKSKIN_VALIDATION=1 measures under the layer (its figures are the layer's too: the
         // report's first line says so); by default the bench measures without it.

@@ -48,7 +48,7 @@ pub struct RigArgs {
     #[arg(long, value_name = "NAME")]
     pub node: Option<String>,
     /// Where each vertex's joints come from: auto, groups, nearest, weights=FILE (a MakeHuman
-    /// .mhw: up to four weighted joints per vertex) or smooth (automatic weights by bone heat,
+    /// .mhw: four weighted joints per vertex, eight on --skinning compute) or smooth (automatic weights by bone heat,
     /// for any mesh). auto: groups when every vertex lies in a group named after a joint, else
     /// nearest. weights= and smooth make --blend auto blend linearly.
     #[arg(long, default_value = "auto")]

@@ -323,10 +323,10 @@ pub fn check_time(seconds: f64) -> Result<(), Error> {
 
 /// The help text of every `--blend` flag.
 pub const BLEND_HELP: &str = "How vertices follow joints: rigid (one joint per vertex, the \
-original article's method), linear (linear blend skinning of up to four weighted joints), \
-dualquat (dual quaternion skinning of the same weights: keeps volume under twist) or auto: \
-linear with --bind weights=FILE or --bind smooth, else rigid. The mannequin carries smooth \
-weights of its own for linear and dualquat.";
+original article's method), linear (linear blend skinning of up to four weighted joints, \
+eight with --skinning compute), dualquat (dual quaternion skinning of the same weights: keeps \
+volume under twist) or auto: linear with --bind weights=FILE or --bind smooth, else rigid. \
+The mannequin carries smooth weights of its own for linear and dualquat.";
 
 /// The blend mode `choice` means for `rig`, with a warning when a blended mode was asked for a
 /// rig whose every vertex has one joint (it then looks exactly like rigid). The warning says

@@ -94,7 +94,8 @@ pub struct Args {
     /// skinning only.
     #[arg(long)]
     pub motion_vectors: bool,
-    /// Print, per picture, the bytes written to GPU memory, draw calls and GPU time.
+    /// Print, per picture, the bytes written to GPU memory, draw calls and GPU time, and the
+    /// skinned box that holds every vertex (from the palette alone).
     #[arg(long)]
     pub stats: bool,
     /// No progress bar.

@@ -17,6 +17,12 @@ use crate::mesh::{Mesh, SkinVertex};
 /// `vertices` (one joint each) and the bind-space `mesh`: the support points (the figure's own
 /// size) and the bounds that hold it in every mode, the vertex path's four influences
 /// (`weights`) and, where the weights have more, the compute path's eight (`eight`).
+///
+/// Only the vertices a drawn triangle uses count: `--hide` drops triangles and keeps their
+/// vertices (the indices still name them), and a hidden helper's vertices would otherwise
+/// widen the box, lower the ground under the figure and shrink it in the picture (MakeHuman's
+/// hm08 has clothing helpers that reach below its feet, hidden with `--hide 'helper-*'`). A mesh whose triangles use none (nothing
+/// drawn) keeps every vertex: some box is better than none.
 pub(super) fn bounds_of(
     vertices: &[SkinVertex],
     mesh: &Mesh,
@@ -24,8 +30,40 @@ pub(super) fn bounds_of(
     eight: Option<&[Influences8]>,
     joint_from_bind: &[Mat4],
 ) -> (SupportPoints, SkinBounds) {
-    let support = SupportPoints::new(vertices, joint_from_bind.len());
-    let bounds = SkinBounds::with_eight(vertices, &mesh.positions, weights, eight, joint_from_bind);
+    let mut drawn = vec![false; vertices.len()];
+    for &v in mesh.triangles.iter().flatten() {
+        if let Some(d) = drawn.get_mut(v as usize) {
+            *d = true;
+        }
+    }
+    let joints = joint_from_bind.len();
+    if drawn.iter().all(|&d| d) || !drawn.iter().any(|&d| d) {
+        let support = SupportPoints::new(vertices, joints);
+        let bounds =
+            SkinBounds::with_eight(vertices, &mesh.positions, weights, eight, joint_from_bind);
+        return (support, bounds);
+    }
+    // The drawn vertices alone, in the same order (the bounds do not care which vertex is
+    // which, only where each one can go).
+    fn kept<T: Copy>(all: &[T], drawn: &[bool]) -> Vec<T> {
+        all.iter()
+            .zip(drawn)
+            .filter(|(_, &d)| d)
+            .map(|(x, _)| *x)
+            .collect()
+    }
+    let vertices = kept(vertices, &drawn);
+    let positions = kept(&mesh.positions, &drawn);
+    let weights = kept(weights, &drawn);
+    let eight = eight.map(|e| kept(e, &drawn));
+    let support = SupportPoints::new(&vertices, joints);
+    let bounds = SkinBounds::with_eight(
+        &vertices,
+        &positions,
+        &weights,
+        eight.as_deref(),
+        joint_from_bind,
+    );
     (support, bounds)
 }
 

@@ -49,6 +49,16 @@ pub fn weighted_mesh(assets: &std::path::Path, dir: &str) -> vkskin::rig::RigOpt
     }
 }
 
+/// Per vertex of `rig`, whether a drawn triangle uses it: `--hide` keeps a hidden group's
+/// vertices (unused), and the bounds and the framing hold the drawn ones.
+pub fn drawn(rig: &vkskin::rig::Rig) -> Vec<bool> {
+    let mut drawn = vec![false; rig.vertices().len()];
+    for &i in rig.indices() {
+        drawn[i as usize] = true;
+    }
+    drawn
+}
+
 /// The file name of `path`, for a test's printed lines.
 pub fn file_name(path: &std::path::Path) -> String {
     path.file_name()

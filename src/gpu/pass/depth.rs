@@ -39,7 +39,10 @@ impl SkinPass {
     /// does. With a slope-scaled depth bias; a closed mesh draws only its faces towards the
     /// light, an open one both: the draw sets the cull mode itself (`vkCmdSetCullMode`, from
     /// the handedness of `light`'s matrix: [`crate::gpu::shadow::light_cull`]), which a
-    /// host's pipelines without that dynamic state ignore. Returns the draw calls (1).
+    /// host's pipelines without that dynamic state ignore. The rule reads the matrix alone: a
+    /// host whose shadow map's viewport flips y (a negative height) flips the winding too, and
+    /// should flip its light matrix's y instead, or the wrong faces are culled. Returns the draw
+    /// calls (1).
     /// Fails on a pass made without [`PassOptions::shadows`](super::PassOptions::shadows).
     pub fn record_depth(
         &self,
