@@ -32,7 +32,7 @@ use super::super::pipeline::{
     VertexInput,
 };
 use super::super::{as_bytes, Error, Result, VkResultExt, VERTEX_BYTES};
-use super::record::{push_constants, view_push};
+use super::record::push_constants;
 use super::{Lighting, SkinPass, Skinning, View};
 use crate::mesh::blend::BlendMode;
 
@@ -791,37 +791,12 @@ impl SkinPass {
         light: &View,
         unlit: &Lighting,
     ) -> Result<u32> {
-        let Some(compute) = self.compute.as_ref() else {
-            return Err(Error::Usage(
-                "compute skinning without its pipelines".into(),
-            ));
-        };
-        let (cache, index_count) = self.ready_cache(compute, i, slot)?;
-        let indices = self.meshes[i]
-            .mesh
-            .as_ref()
-            .map(|m| m.gpu.indices.buffer())
-            .ok_or_else(|| Error::Usage("record before upload_mesh".into()))?;
-        let p = &compute.pipelines;
-        push_constants(
-            &self.device,
-            cmd,
-            p.draw_layout,
-            &view_push(light, unlit, self.color, 1.0),
-        );
-        // SAFETY: cmd is recording inside the shadow map's rendering scope; the set and its
-        // buffers outlive the submission (see record_skinning).
+        let (mesh, index_count) =
+            self.bind_cache_draw(cmd, i, slot, light, unlit, |p, _| p.depth)?;
+        let indices = mesh.gpu.indices.buffer();
+        // SAFETY: cmd is recording inside the shadow map's rendering scope (bind_cache_draw
+        // bound the pipeline and the cache's set).
         unsafe {
-            self.device
-                .cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, p.depth);
-            self.device.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                p.draw_layout,
-                CACHE_SET,
-                &[cache.set],
-                &[],
-            );
             // The mesh's index buffer (INDEX_BUFFER as well as STORAGE_BUFFER, upload.rs):
             // gl_VertexIndex is then the mesh vertex whose cached position cache.vert reads.
             self.device
@@ -873,29 +848,50 @@ impl SkinPass {
         view: &View,
         lights: &Lighting,
     ) -> Result<u32> {
+        let blended = self.meshes[i].blend != BlendMode::Rigid;
+        // Back faces culled only for a closed, consistently wound mesh (closed.rs).
+        let (_, index_count) = self.bind_cache_draw(cmd, i, slot, view, lights, |p, closed| {
+            p.draw[blended as usize][!closed as usize]
+        })?;
+        // SAFETY: cmd is recording inside rendering (bind_cache_draw bound the pipeline and the
+        // cache's set).
+        unsafe { self.device.cmd_draw(cmd, index_count, 1, 0, 0) };
+        Ok(1)
+    }
+
+    /// What both draws from mesh `i`'s skin cache of slot `slot` bind before drawing: the push
+    /// constants of `view` and `lights`, the pipeline `pick` chooses (from the compute path's
+    /// pipelines and whether the mesh is closed) and the cache's set. Returns the uploaded mesh
+    /// and its index count.
+    fn bind_cache_draw(
+        &self,
+        cmd: vk::CommandBuffer,
+        i: usize,
+        slot: usize,
+        view: &View,
+        lights: &Lighting,
+        pick: impl FnOnce(&ComputePipelines, bool) -> vk::Pipeline,
+    ) -> Result<(&super::upload::Mesh, u32)> {
         let Some(compute) = self.compute.as_ref() else {
             return Err(Error::Usage(
                 "compute skinning without its pipelines".into(),
             ));
         };
-        let (cache, _) = self.ready_cache(compute, i, slot)?;
-        let state = &self.meshes[i];
-        let mesh = state
+        let (cache, index_count) = self.ready_cache(compute, i, slot)?;
+        let mesh = self.meshes[i]
             .mesh
             .as_ref()
             .ok_or_else(|| Error::Usage("record before upload_mesh".into()))?;
         let p = &compute.pipelines;
-        let blended = state.blend != BlendMode::Rigid;
-        // Back faces culled only for a closed, consistently wound mesh (closed.rs).
-        let pipeline = p.draw[blended as usize][!mesh.gpu.closed as usize];
+        let pipeline = pick(p, mesh.gpu.closed);
         push_constants(
             &self.device,
             cmd,
             p.draw_layout,
             &self.push_constants(view, lights),
         );
-        // SAFETY: cmd is recording inside rendering; the set and its buffers outlive the
-        // submission (see record_skinning).
+        // SAFETY: cmd is recording inside a rendering scope; the set and its buffers outlive
+        // the submission (see record_skinning).
         unsafe {
             self.device
                 .cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
@@ -907,9 +903,8 @@ impl SkinPass {
                 &[cache.set],
                 &[],
             );
-            self.device.cmd_draw(cmd, mesh.gpu.index_count, 1, 0, 0);
         }
-        Ok(1)
+        Ok((mesh, index_count))
     }
 
     /// For the capture (`Renderer::capture` on this path): copies slot `slot`'s skin cache of
