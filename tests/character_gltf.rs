@@ -341,24 +341,7 @@ fn joints_1_keeps_the_four_strongest() {
         joints: 6,
         ..Strip::default()
     };
-    let mut gl = strip(&s);
-    let nv = 2 * (s.joints + 1);
-    let (mut j0, mut w0, mut j1, mut w1) = (vec![], vec![], vec![], vec![]);
-    for _ in 0..nv {
-        j0.extend([0u32, 1, 2, 3]);
-        w0.extend([0.3f32, 0.04, 0.2, 0.15]);
-        j1.extend([4u32, 5, 0, 0]);
-        w1.extend([0.25f32, 0.06, 0.0, 0.0]);
-    }
-    let attrs = [
-        ("JOINTS_0", gl.uints(&j0, g::UNSIGNED_BYTE, "VEC4")),
-        ("WEIGHTS_0", gl.f32s(&w0, "VEC4")),
-        ("JOINTS_1", gl.uints(&j1, g::UNSIGNED_SHORT, "VEC4")),
-        ("WEIGHTS_1", gl.f32s(&w1, "VEC4")),
-    ];
-    for (name, a) in attrs {
-        gl.json["meshes"][0]["primitives"][0]["attributes"][name] = json!(a);
-    }
+    let mut gl = common::gltf::strip_with_six_influences(&s);
     let c = read(&gl);
     assert_eq!(c.warnings.len(), 1, "{:?}", c.warnings);
     assert!(

@@ -6,16 +6,8 @@
 mod common;
 
 use std::path::PathBuf;
-use std::process::Command;
 
-fn vkskin(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_vkskin"))
-        .args(args)
-        .env("VKSKIN_VALIDATION", "1")
-        .env("VKSKIN_LOG", "warn")
-        .output()
-        .expect("run vkskin")
-}
+use common::vkskin;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli_crowd-{name}"));

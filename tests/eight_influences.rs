@@ -200,24 +200,7 @@ fn gltf_joints_1_gives_the_eight() {
     let plain = vkskin::character::gltf::parse(&strip(&s).glb(), "t.glb", None, None)
         .unwrap_or_else(|e| panic!("{e}"));
     assert!(plain.eight.is_none(), "four influences: no eight");
-    let mut gl = strip(&s);
-    let nv = 2 * (s.joints + 1);
-    let (mut j0, mut w0, mut j1, mut w1) = (vec![], vec![], vec![], vec![]);
-    for _ in 0..nv {
-        j0.extend([0u32, 1, 2, 3]);
-        w0.extend([0.3f32, 0.04, 0.2, 0.15]);
-        j1.extend([4u32, 5, 0, 0]);
-        w1.extend([0.25f32, 0.06, 0.0, 0.0]);
-    }
-    let attrs = [
-        ("JOINTS_0", gl.uints(&j0, g::UNSIGNED_BYTE, "VEC4")),
-        ("WEIGHTS_0", gl.f32s(&w0, "VEC4")),
-        ("JOINTS_1", gl.uints(&j1, g::UNSIGNED_SHORT, "VEC4")),
-        ("WEIGHTS_1", gl.f32s(&w1, "VEC4")),
-    ];
-    for (name, a) in attrs {
-        gl.json["meshes"][0]["primitives"][0]["attributes"][name] = serde_json::json!(a);
-    }
+    let gl = g::strip_with_six_influences(&s);
     let c = vkskin::character::gltf::parse(&gl.glb(), "t.glb", None, None)
         .unwrap_or_else(|e| panic!("{e}"));
     let eight = c.eight.as_ref().expect("six influences: eight kept");

@@ -15,7 +15,7 @@
 //! On a mismatch the actual picture is written under `target/golden-actual/`.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::atomic::Ordering;
 
 use glam::{Mat4, Vec3};
@@ -23,14 +23,8 @@ use vkskin::gpu::testing::CountingLogger;
 use vkskin::gpu::{Camera, Ground, Renderer, RendererOptions};
 use vkskin::mesh::SkinVertex;
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vkskin"))
-        .args(args)
-        .env("VKSKIN_VALIDATION", "1")
-        .env("VKSKIN_LOG", "warn")
-        .output()
-        .expect("run vkskin")
-}
+mod common;
+use common::vkskin as run;
 
 fn vkskin(args: &[&str]) -> Output {
     let out = run(args);

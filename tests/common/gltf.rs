@@ -512,3 +512,28 @@ impl Gltf {
         self.push("animations", anim)
     }
 }
+
+/// [`strip`] with six influences a vertex over `JOINTS_0`/`WEIGHTS_0` and `JOINTS_1`/`WEIGHTS_1`:
+/// joints 0, 1, 2, 3 weighing 0.3, 0.04, 0.2, 0.15, then 4, 5 weighing 0.25, 0.06 (the second
+/// set's joint indices `UNSIGNED_SHORT`, the first's `UNSIGNED_BYTE`).
+pub fn strip_with_six_influences(s: &Strip) -> Gltf {
+    let mut gl = strip(s);
+    let nv = 2 * (s.joints + 1);
+    let (mut j0, mut w0, mut j1, mut w1) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..nv {
+        j0.extend([0u32, 1, 2, 3]);
+        w0.extend([0.3f32, 0.04, 0.2, 0.15]);
+        j1.extend([4u32, 5, 0, 0]);
+        w1.extend([0.25f32, 0.06, 0.0, 0.0]);
+    }
+    let attrs = [
+        ("JOINTS_0", gl.uints(&j0, UNSIGNED_BYTE, "VEC4")),
+        ("WEIGHTS_0", gl.f32s(&w0, "VEC4")),
+        ("JOINTS_1", gl.uints(&j1, UNSIGNED_SHORT, "VEC4")),
+        ("WEIGHTS_1", gl.f32s(&w1, "VEC4")),
+    ];
+    for (name, a) in attrs {
+        gl.json["meshes"][0]["primitives"][0]["attributes"][name] = serde_json::json!(a);
+    }
+    gl
+}

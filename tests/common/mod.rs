@@ -67,6 +67,17 @@ pub fn file_name(path: &std::path::Path) -> String {
         .into_owned()
 }
 
+/// Runs the `vkskin` program with `args`, the validation layer on and vkskin's own notes quiet
+/// (`VKSKIN_LOG=warn`).
+pub fn vkskin(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_vkskin"))
+        .args(args)
+        .env("VKSKIN_VALIDATION", "1")
+        .env("VKSKIN_LOG", "warn")
+        .output()
+        .expect("run vkskin")
+}
+
 /// Every BVH file in the shared assets, sorted by name.
 pub fn asset_bvhs(assets: &std::path::Path) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(assets.join("bvh"))
