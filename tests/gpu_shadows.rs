@@ -318,6 +318,8 @@ fn a_bad_shadow_map_side_is_one_line_and_exit_2() {
         ][..],
         // Passes 2 and up are the shadow map's: an explicit off contradicts them.
         &["bench", "--shadows", "off", "--passes", "3"][..],
+        // --shadow-cost measures 1 pass against 2: more passes are another question.
+        &["bench", "--shadow-cost", "--passes", "3"][..],
     ] {
         let out = run(args);
         let stderr = String::from_utf8_lossy(&out.stderr);

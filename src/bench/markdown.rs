@@ -42,6 +42,9 @@ impl Report {
     /// were asked for).
     fn shadow_words(&self) -> String {
         match (&self.shadow_map, &self.shadows_off) {
+            (Some(size), _) if self.options.shadow_cost => {
+                format!("shadows off, and on ({size}² map) in each path's twin (--shadow-cost)")
+            }
             (Some(size), _) => format!("shadows on ({size}² map)"),
             (None, Some(why)) => format!("shadows off ({why})"),
             (None, None) => "shadows off".to_string(),
@@ -272,6 +275,9 @@ impl Report {
                 }
             }
         }
+        if self.sizes.iter().any(|z| !z.shadowed.is_empty()) {
+            s += &self.shadow_cost_table();
+        }
         s += "\nTime to first frame (ms): `Renderer::new`, `upload_mesh`, first frame submitted and collected:\n\n";
         s += "| vertices | path | create | upload | first frame | total |\n";
         s += "|---:|---|---:|---:|---:|---:|\n";
@@ -316,6 +322,50 @@ impl Report {
         }
         s.pop();
         s += ".\n";
+        s
+    }
+
+    /// `--shadow-cost`: each path without shadows and with them (the map's pass and the
+    /// picture's lookups), measured in the same rounds, and the ratios with ÷ without.
+    fn shadow_cost_table(&self) -> String {
+        use std::fmt::Write as _;
+        let mut s = format!(
+            "\nWhat shadows cost (`--shadow-cost`): every path drawn without shadows and with \
+             them ({}: the key light's depth-only pass and the picture's filtered lookups), the \
+             two taking turns in the same rounds, so a drift of the machine's speed falls on \
+             both; medians, and with ÷ without:\n\n",
+            self.shadow_map
+                .map_or("no map".to_string(), |n| format!("a {n}² map"))
+        );
+        s += "| vertices | path | frame ms off | on | on ÷ off | CPU work ms off | on | on ÷ off | GPU ms off | on | on ÷ off |\n";
+        s += "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        let gpu = |p: &PathResult| p.gpu_ms.map(|g| g.median);
+        let shown = |ms: Option<f64>| ms.map_or("n/a".to_string(), |m| format!("{m:.2}"));
+        for z in &self.sizes {
+            for off in &z.paths {
+                let Some(on) = z.shadowed(off.path) else {
+                    continue;
+                };
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.2} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {} | {} |",
+                    z.vertices,
+                    off.path.name(),
+                    off.frame_ms.median,
+                    on.frame_ms.median,
+                    ratio(on.frame_ms.median, off.frame_ms.median),
+                    off.work_ms.median,
+                    on.work_ms.median,
+                    ratio(on.work_ms.median, off.work_ms.median),
+                    shown(gpu(off)),
+                    shown(gpu(on)),
+                    match (gpu(on), gpu(off)) {
+                        (Some(a), Some(b)) => ratio(a, b),
+                        _ => "n/a".into(),
+                    },
+                );
+            }
+        }
         s
     }
 }

@@ -45,6 +45,13 @@ pub struct Options {
     /// choice for the picture's size (`gpu::shadow::shadow_map_size`). `Some(2048)` is the
     /// map every picture had before the map was fitted to the picture.
     pub shadow_map: Option<u32>,
+    /// Every path measured twice, without shadows and with them (the shadow map's pass and
+    /// the picture's lookups), the twins taking turns in the same rounds (`--shadow-cost`):
+    /// the report adds a table of what shadows cost each path, as ratios of the same run. A
+    /// shared machine's speed drifts by more than the shadow's cost between runs; in one run
+    /// the drift falls on both twins. The other tables are the runs without shadows; `shadows`
+    /// and `passes` (beyond 1) are then not used.
+    pub shadow_cost: bool,
     /// Renderers made with the validation layer (`VKSKIN_VALIDATION=1` for `vkskin bench`):
     /// off by default, since it measures the layer, not the renderer. The report says whether
     /// the layer was actually loaded.
@@ -68,6 +75,7 @@ impl Default for Options {
             passes: 1,
             shadows: false,
             shadow_map: None,
+            shadow_cost: false,
             validation: false,
         }
     }

@@ -57,25 +57,21 @@ fn path_renderer(
     options: &Options,
     skinning: Skinning,
     normals: Option<gpu::NormalMode>,
+    shadows: bool,
 ) -> Result<Renderer> {
     let (w, h) = (options.width, options.height);
     Ok(Renderer::new(&RendererOptions {
         normals,
         validation: options.validation,
-        ..renderer_options(
-            &options.device,
-            w,
-            h,
-            options.msaa,
-            skinning,
-            options.shadows,
-        )
+        ..renderer_options(&options.device, w, h, options.msaa, skinning, shadows)
     })?)
 }
 
 /// One renderer being measured, with what it has recorded so far.
 pub(super) struct PathRun {
     pub(super) path: Path,
+    /// Drawn with the key light's shadow map.
+    pub(super) shadows: bool,
     pub(super) renderer: Renderer,
     pub(super) first: FirstFrame,
     /// Pictures submitted, for the clip time.
@@ -89,16 +85,28 @@ pub(super) struct PathRun {
 }
 
 impl PathRun {
-    /// Creates the renderer, uploads, and draws the first frame, timing each step.
-    pub(super) fn start(scene: &Scene, options: &Options, path: Path) -> Result<PathRun> {
+    /// Creates the renderer, uploads, and draws the first frame, timing each step. `twin`:
+    /// the shadowed twin of `--shadow-cost` (shadows on, the picture and the map: 2 passes);
+    /// otherwise shadows and passes as `options` asks.
+    pub(super) fn start(
+        scene: &Scene,
+        options: &Options,
+        path: Path,
+        twin: bool,
+    ) -> Result<PathRun> {
+        let (shadows, passes) = match (twin, options.shadow_cost) {
+            (true, _) => (true, 2),
+            (false, true) => (false, 1),
+            (false, false) => (options.shadows, options.passes),
+        };
         let t = Instant::now();
-        let renderer = path_renderer(options, path.skinning(), path.normals())?;
+        let renderer = path_renderer(options, path.skinning(), path.normals(), shadows)?;
         let create = t.elapsed();
         let mut renderer = renderer;
-        renderer.set_passes(options.passes);
+        renderer.set_passes(passes);
         // --shadow-map N: the map at that side instead of the one fitted to the picture (a
         // one-time remake before the first frame; nothing to do without shadows).
-        if let Some(size) = options.shadow_map {
+        if let Some(size) = options.shadow_map.filter(|_| shadows) {
             if let Err(e) = renderer.set_shadow_map_size(size) {
                 renderer.destroy();
                 return Err(e.into());
@@ -106,6 +114,7 @@ impl PathRun {
         }
         let mut run = PathRun {
             path,
+            shadows,
             renderer,
             first: FirstFrame {
                 create,
@@ -232,6 +241,7 @@ impl PathRun {
         let empty = || Error::NothingMeasured { what: "frame" };
         Ok(PathResult {
             path: self.path,
+            shadows: self.shadows,
             first: self.first,
             bytes_per_frame: self.bytes.unwrap_or(0),
             frame_ms: Summary::of(&self.frame_ms).ok_or_else(empty)?,

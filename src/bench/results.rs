@@ -61,6 +61,8 @@ impl Summary {
 #[derive(Clone, Debug)]
 pub(crate) struct PathResult {
     pub(crate) path: Path,
+    /// Drawn with the key light's shadow map.
+    pub(crate) shadows: bool,
     pub(crate) first: FirstFrame,
     /// `FrameStats::bytes_written`, the same every frame (checked).
     pub(crate) bytes_per_frame: u64,
@@ -103,12 +105,20 @@ pub(crate) struct SizeResult {
     pub(crate) build: Duration,
     /// gpu, cpu, static.
     pub(crate) paths: Vec<PathResult>,
+    /// With [`Options::shadow_cost`]: each of `paths` again, drawn with shadows, measured
+    /// in the same rounds (empty otherwise).
+    pub(crate) shadowed: Vec<PathResult>,
     pub(crate) step: AnimationStep,
 }
 
 impl SizeResult {
     pub(crate) fn path(&self, path: Path) -> Option<&PathResult> {
         self.paths.iter().find(|p| p.path == path)
+    }
+
+    /// The shadowed twin of `path` ([`Options::shadow_cost`]).
+    pub(crate) fn shadowed(&self, path: Path) -> Option<&PathResult> {
+        self.shadowed.iter().find(|p| p.path == path)
     }
 
     /// Microseconds of application CPU time per frame in the render loop: pose +
@@ -145,7 +155,8 @@ pub struct Report {
     /// Whether the validation layer was loaded (the first renderer's
     /// `Renderer::validation_active`): asked for by [`Options::validation`], and present.
     pub(crate) validation: bool,
-    /// The shadow map's side in texels when frames were drawn with shadows (`None`: off).
+    /// The shadow map's side in texels when frames were drawn with shadows (`None`: off);
+    /// with [`Options::shadow_cost`], the shadowed twins' map.
     pub(crate) shadow_map: Option<u32>,
     /// Why shadows were asked for and are off (the device cannot draw them).
     pub(crate) shadows_off: Option<String>,

@@ -55,7 +55,9 @@ pub fn run(
         ));
         if cold.is_none() {
             // The process's first renderer pays for loading the loader, the driver and LLVM.
-            let run = PathRun::start(&scene, &options, Path::Gpu)?;
+            // With --shadow-cost it is a shadowed twin, so that the first line can say the
+            // twins' map.
+            let run = PathRun::start(&scene, &options, Path::Gpu, options.shadow_cost)?;
             device = run.renderer.device_info().name.clone();
             validation = run.renderer.validation_active();
             shadow_map = run.renderer.shadow_map_size();
@@ -91,14 +93,24 @@ fn measure_size(
         let paths = Path::ALL
             .into_iter()
             .filter(|p| p.blend() == BlendMode::Rigid || options.blends.contains(&p.blend()));
+        // --shadow-cost: each path's shadowed twin right after it, so that the two take
+        // their turns side by side.
+        let twins: &[bool] = if options.shadow_cost {
+            &[false, true]
+        } else {
+            &[false]
+        };
         for path in paths {
-            let run = PathRun::start(scene, options, path)?;
-            progress(&format!(
-                "{target} vertices: {}: first frame after {:.0} ms",
-                path.name(),
-                run.first.total().as_secs_f64() * 1e3
-            ));
-            runs.push(run);
+            for &twin in twins {
+                let run = PathRun::start(scene, options, path, twin)?;
+                progress(&format!(
+                    "{target} vertices: {}{}: first frame after {:.0} ms",
+                    path.name(),
+                    if twin { ", shadows" } else { "" },
+                    run.first.total().as_secs_f64() * 1e3
+                ));
+                runs.push(run);
+            }
         }
         let camera = scene.camera(options.width as f32 / options.height as f32);
         for round in 0..options.rounds {
@@ -119,7 +131,9 @@ fn measure_size(
     for run in runs {
         run.renderer.destroy();
     }
-    let paths = result?;
+    let (shadowed, paths) = result?
+        .into_iter()
+        .partition(|p| p.shadows && options.shadow_cost);
     progress(&format!(
         "{target} vertices: timing the animation step alone"
     ));
@@ -130,6 +144,7 @@ fn measure_size(
         triangles: scene.triangles(),
         build: scene.build,
         paths,
+        shadowed,
         step,
     })
 }

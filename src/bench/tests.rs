@@ -115,3 +115,85 @@ fn the_first_line_says_shadows_and_validation_as_they_were() {
     let first = md.lines().next().expect("a first line");
     assert!(first.contains("validation off, shadows off,"), "{first}");
 }
+
+/// `--shadow-cost` measures every path twice in the same rounds, without shadows and with
+/// them: the ordinary tables are the runs without, the shadow-cost table has one row per path
+/// with both medians and their ratio, and the first line says the twins' map. The twins draw
+/// under the validation layer when it is there (any message fails the renderer's frames).
+#[test]
+fn shadow_cost_measures_every_path_with_and_without_shadows_in_one_run() {
+    use super::options::Options;
+    use super::paths::Path;
+    let text = crate::anim::demo::walk_bvh(1);
+    let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
+    let clip = Clip::new(parsed, crate::anim::TranslationMode::Auto);
+    let options = Options {
+        width: 64,
+        height: 48,
+        msaa: 1,
+        frames: 10,
+        sizes: vec![500],
+        blends: vec![crate::mesh::blend::BlendMode::Rigid],
+        shadow_cost: true,
+        shadow_map: Some(128),
+        validation: true,
+        ..Options::default()
+    };
+    let report = super::run(clip, "demo walk", &options, |_| {}).expect("runs");
+    let z = &report.sizes[0];
+    let rigid: Vec<Path> = Path::ALL
+        .into_iter()
+        .filter(|p| p.blend() == crate::mesh::blend::BlendMode::Rigid)
+        .collect();
+    assert_eq!(
+        z.paths.iter().map(|p| p.path).collect::<Vec<_>>(),
+        rigid,
+        "the ordinary rows: every rigid path once"
+    );
+    assert!(
+        z.paths.iter().all(|p| !p.shadows),
+        "the ordinary rows are without shadows"
+    );
+    assert_eq!(z.shadowed.len(), rigid.len(), "a twin per path");
+    assert!(
+        z.shadowed.iter().all(|p| p.shadows),
+        "the twins are with shadows"
+    );
+    let md = report.to_markdown();
+    let first = md.lines().next().expect("a first line");
+    assert!(
+        first.contains("shadows off, and on (128² map) in each path's twin"),
+        "{first}"
+    );
+    let table: Vec<&str> = md
+        .lines()
+        .skip_while(|l| !l.starts_with("| vertices | path | frame ms off"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert_eq!(table.len(), rigid.len(), "{md}");
+    for (row, path) in table.iter().zip(&rigid) {
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(cells[2], path.name(), "{row}");
+        let (off, on) = (z.path(*path).expect("off"), z.shadowed(*path).expect("on"));
+        let number = |c: &str| c.parse::<f64>().expect("a number");
+        assert_eq!(
+            number(cells[3]),
+            (off.frame_ms.median * 100.0).round() / 100.0
+        );
+        assert_eq!(
+            number(cells[4]),
+            (on.frame_ms.median * 100.0).round() / 100.0
+        );
+        assert_eq!(
+            cells[5],
+            format!("{:.2}×", on.frame_ms.median / off.frame_ms.median),
+            "{row}"
+        );
+        assert_eq!(
+            cells[8],
+            format!("{:.2}×", on.work_ms.median / off.work_ms.median),
+            "{row}"
+        );
+    }
+}

@@ -73,6 +73,12 @@ pub struct Args {
     /// with --crowd.
     #[arg(long, value_name = "N")]
     pub shadow_map: Option<u32>,
+    /// Every path twice, without shadows and with them, taking turns in the same rounds, and a
+    /// table of what shadows cost each path (with ÷ without, frame, CPU work and GPU time):
+    /// the way to measure shadows on a machine whose speed drifts between runs. Takes
+    /// --shadow-map; not with --shadows, --passes or --crowd.
+    #[arg(long, conflicts_with_all = ["shadows", "crowd"])]
+    pub shadow_cost: bool,
 }
 
 pub fn run(args: Args) -> Result<(), super::Error> {
@@ -82,6 +88,14 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         return Err(format!(
             "--passes {}: passes 2 and up draw into the shadow map, which --shadows off \
              turns off (leave out --shadows off)",
+            args.passes
+        )
+        .into());
+    }
+    if args.shadow_cost && args.passes != 1 {
+        return Err(format!(
+            "--passes {}: --shadow-cost measures 1 pass against 2 (the picture, then the picture \
+             and the shadow map; leave out --passes)",
             args.passes
         )
         .into());
@@ -102,9 +116,10 @@ pub fn run(args: Args) -> Result<(), super::Error> {
             )
             .into());
         }
-        if !shadows_on && args.passes < 2 {
+        if !shadows_on && args.passes < 2 && !args.shadow_cost {
             return Err(format!(
-                "--shadow-map {n}: needs shadows (--shadows on, or --passes 2 or more)"
+                "--shadow-map {n}: needs shadows (--shadows on, --passes 2 or more, or \
+                 --shadow-cost)"
             )
             .into());
         }
@@ -154,6 +169,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         },
         shadows: shadows_on || args.passes >= 2,
         shadow_map: args.shadow_map,
+        shadow_cost: args.shadow_cost,
         // VKSKIN_VALIDATION=1 measures under the layer (its figures are the layer's too: the
         // report's first line says so); by default the bench measures without it.
         validation: std::env::var("VKSKIN_VALIDATION").as_deref() == Ok("1"),
