@@ -303,19 +303,13 @@ fn a_bad_shadow_map_side_is_one_line_and_exit_2() {
             "names the flag, the value and what it takes: {stderr}"
         );
     }
-    // A side with nothing to size is refused, not ignored: without shadows, and with --crowd
-    // (whose benchmark draws no shadow map).
+    // A side with nothing to size is refused, not ignored: without shadows, the crowd's too
+    // (its benchmark draws the members' map with --shadows on only).
     for args in [
         &["bench", "--shadow-map", "1024"][..],
-        &[
-            "bench",
-            "--crowd",
-            "10",
-            "--shadows",
-            "on",
-            "--shadow-map",
-            "1024",
-        ][..],
+        &["bench", "--crowd", "10", "--shadow-map", "1024"][..],
+        // The crowd draws each member once: no passes to add.
+        &["bench", "--crowd", "10", "--passes", "2"][..],
         // Passes 2 and up are the shadow map's: an explicit off contradicts them.
         &["bench", "--shadows", "off", "--passes", "3"][..],
         // --shadow-cost measures 1 pass against 2: more passes are another question.
@@ -331,7 +325,9 @@ fn a_bad_shadow_map_side_is_one_line_and_exit_2() {
             "{args:?}: one line, before any work: {stderr}"
         );
         assert!(
-            lines[0].contains("--shadow-map") || lines[0].contains("--passes 3"),
+            lines[0].contains("--shadow-map")
+                || lines[0].contains("--passes 3")
+                || lines[0].contains("--passes 2"),
             "{args:?}: {stderr}"
         );
     }

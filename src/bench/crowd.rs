@@ -54,6 +54,13 @@ pub struct CrowdBenchOptions {
     pub part: bool,
     /// Bisect for the largest N that keeps 30 fps, per path.
     pub bisect: bool,
+    /// Draw every frame with the key light's shadow map (`--crowd --shadows on`): the
+    /// members' depth draws from `cull.comp`'s lists, fitted to the box of every member over
+    /// the row. Off by default (the tables before shadows).
+    pub shadows: bool,
+    /// With shadows, the map's side in texels (`--shadow-map N`); `None`: fitted to the
+    /// picture.
+    pub shadow_map: Option<u32>,
 }
 
 impl Default for CrowdBenchOptions {
@@ -71,6 +78,8 @@ impl Default for CrowdBenchOptions {
             row_seconds: CROWD_ROW_SECONDS,
             part: true,
             bisect: true,
+            shadows: false,
+            shadow_map: None,
         }
     }
 }
@@ -166,4 +175,6 @@ pub struct CrowdReport {
     pub(crate) second: Option<SecondSkeleton>,
     pub(crate) build: Duration,
     pub(crate) total: Duration,
+    /// The shadow map's side when the frames were drawn with shadows (`None`: off).
+    pub(crate) shadow_map: Option<u32>,
 }

@@ -69,7 +69,7 @@ impl CrowdReport {
             .collect();
         let _ = writeln!(
             s,
-            "device: {}; {}×{}, {}× MSAA, validation off, no ground plane; clip: {} ({} joints) \
+            "device: {}; {}×{}, {}× MSAA, validation off, {}, no ground plane; clip: {} ({} joints) \
              on the mannequin, rigid skinning, {FPS} pictures per clip second; levels of detail \
              on ({}; level 0 from a {:.0}-pixel bounding sphere, level 1 from {:.0}), culling on; up to {} \
              measured frames per row after {} warm-up frames, a row stopping after {:.0} s of \
@@ -80,6 +80,11 @@ impl CrowdReport {
             o.width,
             o.height,
             o.msaa,
+            match (self.shadow_map, o.shadows) {
+                (Some(n), _) => format!("shadows on ({n}² map)"),
+                (None, true) => "shadows off (the device cannot draw them)".to_string(),
+                (None, false) => "shadows off".to_string(),
+            },
             self.figure,
             self.joints,
             levels.join(", "),

@@ -99,6 +99,11 @@ pub(super) fn measure_crowd(
         None => return Err(Error::Crowd("set_crowd made no crowd pass".into())),
     }
     let camera = crowd_camera(scene, which, warmup + frames, aspect);
+    // With shadows, the map holds every member over the row's pictures (a member outside a
+    // corner camera's view still casts its shadow into it), as `vkskin render --crowd` fits it.
+    let times: Vec<f64> = (0..=(warmup + frames) as u64).map(time_of).collect();
+    let (lo, hi) = scene.box_over(&times);
+    renderer.set_shadow_casters(lo, hi);
     let mut scratch = CrowdScratch::default();
     renderer.finish()?;
     let first_measured = renderer.stats().frames_submitted + warmup as u64;

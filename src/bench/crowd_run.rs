@@ -52,9 +52,16 @@ pub fn run_crowd(
         options.height,
         options.msaa,
         Skinning::Gpu,
-        false,
+        options.shadows,
     )?;
+    if let Some(size) = options.shadow_map.filter(|_| options.shadows) {
+        if let Err(e) = renderer.set_shadow_map_size(size) {
+            renderer.destroy();
+            return Err(e.into());
+        }
+    }
     let device = renderer.device_info().name.clone();
+    let shadow_map = renderer.shadow_map_size();
     let result = crowd_rows(&mut renderer, &mut scene, &counts, &options, &mut progress);
     let (lods, lod_pixels) = renderer
         .crowd()
@@ -86,6 +93,7 @@ pub fn run_crowd(
         second,
         build,
         total: started.elapsed(),
+        shadow_map,
     })
 }
 

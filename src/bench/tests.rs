@@ -197,3 +197,41 @@ fn shadow_cost_measures_every_path_with_and_without_shadows_in_one_run() {
         );
     }
 }
+
+/// `bench --crowd --shadows on` draws the members' shadow map (it used to ignore --shadows):
+/// the first line says so with the map's side, and each frame writes the light's block besides
+/// the members' data. Without it, the first line says shadows off.
+#[test]
+fn the_crowd_bench_draws_shadows_when_asked_and_says_so() {
+    let text = crate::anim::demo::walk_bvh(1);
+    let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
+    let clip = || Clip::new(parsed.clone(), crate::anim::TranslationMode::Auto);
+    let plain = CrowdBenchOptions {
+        width: 64,
+        height: 48,
+        msaa: 1,
+        counts: vec![3],
+        frames: 3,
+        part: false,
+        bisect: false,
+        ..CrowdBenchOptions::default()
+    };
+    let shadowed = CrowdBenchOptions {
+        shadows: true,
+        shadow_map: Some(128),
+        ..plain.clone()
+    };
+    let off = run_crowd(clip(), "demo walk", None, &plain, |_| {}).expect("runs");
+    let on = run_crowd(clip(), "demo walk", None, &shadowed, |_| {}).expect("runs");
+    let first = |r: &super::CrowdReport| r.to_markdown().lines().next().map(str::to_string);
+    let (first_off, first_on) = (first(&off).expect("a line"), first(&on).expect("a line"));
+    assert!(
+        first_off.contains("validation off, shadows off,"),
+        "{first_off}"
+    );
+    assert!(first_on.contains("shadows on (128² map)"), "{first_on}");
+    let light = std::mem::size_of::<crate::gpu::shadow::ShadowLight>() as u64;
+    for (a, b) in off.rows.iter().zip(&on.rows) {
+        assert_eq!(b.bytes_per_frame, a.bytes_per_frame + light, "{a:?} {b:?}");
+    }
+}

@@ -63,14 +63,14 @@ pub struct Args {
     #[arg(long, requires = "crowd")]
     pub crowd_table_only: bool,
     /// Every frame with the key light's shadow map (on), or without (off, the default: the
-    /// tables of BENCHMARKS.md before shadows).
+    /// tables of BENCHMARKS.md before shadows). With --crowd too: the members' shadows.
     /// (`off` with --passes 2 or more is refused: those passes are the shadow map's.)
     #[arg(long, value_name = "on|off")]
     pub shadows: Option<vkskin::options::Shadows>,
     /// With shadows: the shadow map's side in texels, 64 to 4096 (default: fitted to --size,
     /// about one texel per pixel: 1024 at 640x360, 2048 at 1280x720 and above). 2048 measures
-    /// the map every size had before. Needs shadows (--shadows on or --passes 2 or more); not
-    /// with --crowd.
+    /// the map every size had before. Needs shadows (--shadows on, --passes 2 or more, or
+    /// --shadow-cost; with --crowd, --shadows on).
     #[arg(long, value_name = "N")]
     pub shadow_map: Option<u32>,
     /// Every path twice, without shadows and with them, taking turns in the same rounds, and a
@@ -110,9 +110,9 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     if let Some(n) = args.shadow_map {
         super::check_range("--shadow-map", n, vkskin::gpu::shadow::SHADOW_SIZES)?;
         // A map's side without a map would be measured as nothing: refused, not ignored.
-        if args.crowd.is_some() {
+        if args.crowd.is_some() && !shadows_on {
             return Err(format!(
-                "--shadow-map {n}: the crowd benchmark draws no shadow map (leave out --crowd)"
+                "--shadow-map {n}: the crowd benchmark needs --shadows on to draw a shadow map"
             )
             .into());
         }
@@ -139,6 +139,16 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         }
     };
     if let Some(counts) = &args.crowd {
+        // Each member is drawn once (and once into the map with --shadows on): there are no
+        // further passes to count.
+        if args.passes != 1 {
+            return Err(format!(
+                "--passes {}: the crowd benchmark draws each member once (leave out --passes; \
+                 --shadows on adds the shadow map)",
+                args.passes
+            )
+            .into());
+        }
         return crowd(&args, clip, &name, counts);
     }
     let sizes = if args.quick {
@@ -212,6 +222,8 @@ fn crowd(args: &Args, clip: Clip, name: &str, counts: &[usize]) -> Result<(), su
         warmup: args.warmup,
         part: !args.crowd_table_only,
         bisect: !args.crowd_table_only,
+        shadows: args.shadows.is_some_and(|s| s.0),
+        shadow_map: args.shadow_map,
         ..bench::CrowdBenchOptions::default()
     };
     if cfg!(debug_assertions) {
