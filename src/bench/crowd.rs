@@ -177,4 +177,6 @@ pub struct CrowdReport {
     pub(crate) total: Duration,
     /// The shadow map's side when the frames were drawn with shadows (`None`: off).
     pub(crate) shadow_map: Option<u32>,
+    /// Why shadows were asked for and are off (the device cannot draw them).
+    pub(crate) shadows_off: Option<String>,
 }

@@ -80,10 +80,14 @@ impl CrowdReport {
             o.width,
             o.height,
             o.msaa,
-            match (self.shadow_map, o.shadows) {
-                (Some(n), _) => format!("shadows on ({n}² map)"),
-                (None, true) => "shadows off (the device cannot draw them)".to_string(),
-                (None, false) => "shadows off".to_string(),
+            match (self.shadow_map, &self.shadows_off) {
+                (Some(n), _) => format!(
+                    "shadows on ({n}² map; the light's {}-byte block a frame is not in the bytes \
+                     columns)",
+                    std::mem::size_of::<crate::gpu::shadow::ShadowLight>()
+                ),
+                (None, Some(why)) => format!("shadows off ({why})"),
+                (None, None) => "shadows off".to_string(),
             },
             self.figure,
             self.joints,

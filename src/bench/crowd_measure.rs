@@ -66,17 +66,24 @@ pub(super) fn crowd_scene(clip: Clip, name: &str, n: usize) -> Result<CrowdRig> 
     .map_err(crowd_error)
 }
 
-/// The camera of a row that draws pictures `0..pictures`.
-fn crowd_camera(scene: &CrowdRig, which: CrowdCamera, pictures: usize, aspect: f32) -> Camera {
+/// The camera of a row that draws pictures `0..pictures`, and the box of every member over
+/// them.
+fn crowd_camera(
+    scene: &CrowdRig,
+    which: CrowdCamera,
+    pictures: usize,
+    aspect: f32,
+) -> (Camera, (Vec3, Vec3)) {
     let times: Vec<f64> = (0..=pictures as u64).map(time_of).collect();
     let (lo, hi) = scene.box_over(&times);
-    match which {
+    let camera = match which {
         CrowdCamera::Whole => Camera::frame_box(lo, hi, UP, aspect),
         CrowdCamera::Part => {
             let part = lo + (hi - lo) * 0.3;
             Camera::frame_box(lo, Vec3::new(part.x, hi.y, part.z), UP, aspect)
         }
-    }
+    };
+    (camera, (lo, hi))
 }
 
 /// Uploads `scene` on `path` and measures up to `frames` frames after `warmup` (stopping after
@@ -93,16 +100,17 @@ pub(super) fn measure_crowd(
     aspect: f32,
 ) -> Result<CrowdRow> {
     upload_crowd(renderer, scene, path)?;
+    let light_bytes = renderer.shadow_map_size().map_or(0, |_| {
+        std::mem::size_of::<crate::gpu::shadow::ShadowLight>() as u64
+    });
     // Levels of detail at their defaults (DEFAULT_LOD_PIXELS), culling on.
     match renderer.crowd_mut() {
         Some(pass) => pass.culling = true,
         None => return Err(Error::Crowd("set_crowd made no crowd pass".into())),
     }
-    let camera = crowd_camera(scene, which, warmup + frames, aspect);
+    let (camera, (lo, hi)) = crowd_camera(scene, which, warmup + frames, aspect);
     // With shadows, the map holds every member over the row's pictures (a member outside a
     // corner camera's view still casts its shadow into it), as `vkskin render --crowd` fits it.
-    let times: Vec<f64> = (0..=(warmup + frames) as u64).map(time_of).collect();
-    let (lo, hi) = scene.box_over(&times);
     renderer.set_shadow_casters(lo, hi);
     let mut scratch = CrowdScratch::default();
     renderer.finish()?;
@@ -193,7 +201,10 @@ pub(super) fn measure_crowd(
         gpu_ms: Summary::of(&gpu_ms),
         write_us: Summary::of(&write_us).ok_or_else(empty)?,
         frame_cpu_us: Summary::of(&frame_cpu_us).ok_or_else(empty)?,
-        bytes_per_frame: bytes.unwrap_or(0),
+        // The members' bytes: with shadows the frame also writes the light's block, which is
+        // the same whatever the crowd (the first line says the map is on), and would make the
+        // bytes per member of a small crowd look like more than its instances.
+        bytes_per_frame: bytes.unwrap_or(0).saturating_sub(light_bytes),
         drawn: [median(&drawn[0]), median(&drawn[1]), median(&drawn[2])],
         culled: median(&culled),
     })

@@ -62,6 +62,7 @@ pub fn run_crowd(
     }
     let device = renderer.device_info().name.clone();
     let shadow_map = renderer.shadow_map_size();
+    let shadows_off = renderer.shadows_off_reason().map(str::to_string);
     let result = crowd_rows(&mut renderer, &mut scene, &counts, &options, &mut progress);
     let (lods, lod_pixels) = renderer
         .crowd()
@@ -94,6 +95,7 @@ pub fn run_crowd(
         build,
         total: started.elapsed(),
         shadow_map,
+        shadows_off,
     })
 }
 

@@ -286,8 +286,9 @@ impl Report {
             let c = &self.cold;
             let _ = writeln!(
                 s,
-                "| {} | gpu, first renderer of the process (cold) | {:.0} | {:.1} | {:.0} | {:.0} |",
+                "| {} | gpu{}, first renderer of the process (cold) | {:.0} | {:.1} | {:.0} | {:.0} |",
                 z.vertices,
+                if o.shadow_cost { ", shadows" } else { "" },
                 ms(c.create),
                 ms(c.upload),
                 ms(c.first_frame),

@@ -119,6 +119,12 @@ pub enum Error {
     /// The crowd could not be made (a count out of range, a clip that does not bind).
     #[error("crowd: {0}")]
     Crowd(String),
+    /// [`Options::shadow_cost`] on a device that draws no shadows: there is no cost to measure.
+    #[error("--shadow-cost: this device draws no shadows ({why})")]
+    NoShadows {
+        /// The renderer's reason (`Renderer::shadows_off_reason`).
+        why: String,
+    },
     /// A sample came out empty.
     #[error("no {what} was measured; measure more frames (Options::frames)")]
     NothingMeasured {

@@ -64,6 +64,13 @@ pub fn run(
             shadows_off = run.renderer.shadows_off_reason().map(str::to_string);
             cold = Some(run.first);
             run.renderer.destroy();
+            // A twin that cannot draw the map would measure the picture twice, not a shadow.
+            if options.shadow_cost && shadow_map.is_none() {
+                let why = shadows_off
+                    .clone()
+                    .unwrap_or_else(|| "no shadow map".into());
+                return Err(Error::NoShadows { why });
+            }
         }
         sizes.push(measure_size(&scene, &options, target, &mut progress)?);
         clip = Some(scene.rig.into_clip());

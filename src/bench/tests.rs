@@ -8,6 +8,13 @@ use crate::anim::Clip;
 use crate::crowd::INSTANCE_BYTES;
 use crate::gpu::crowd::CrowdPath;
 
+/// The demo walk, one cycle: the clip every benchmark test measures.
+fn demo_clip() -> Clip {
+    let text = crate::anim::demo::walk_bvh(1);
+    let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
+    Clip::new(parsed, crate::anim::TranslationMode::Auto)
+}
+
 #[test]
 fn counts_take_k_and_m() {
     let count = |s: &str| s.parse::<VertexCount>().map(|c| c.0);
@@ -23,9 +30,7 @@ fn counts_take_k_and_m() {
 /// 32 bytes a member, the goals stated.
 #[test]
 fn crowd_bench_runs_small() {
-    let text = crate::anim::demo::walk_bvh(1);
-    let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
-    let clip = Clip::new(parsed, crate::anim::TranslationMode::Auto);
+    let clip = demo_clip();
     let options = CrowdBenchOptions {
         width: 64,
         height: 48,
@@ -69,9 +74,7 @@ fn summary_takes_quartiles() {
 #[test]
 fn the_first_line_says_shadows_and_validation_as_they_were() {
     use super::options::Options;
-    let text = crate::anim::demo::walk_bvh(1);
-    let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
-    let clip = || Clip::new(parsed.clone(), crate::anim::TranslationMode::Auto);
+    let clip = demo_clip;
     let small = Options {
         width: 64,
         height: 48,
@@ -124,9 +127,7 @@ fn the_first_line_says_shadows_and_validation_as_they_were() {
 fn shadow_cost_measures_every_path_with_and_without_shadows_in_one_run() {
     use super::options::Options;
     use super::paths::Path;
-    let text = crate::anim::demo::walk_bvh(1);
-    let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
-    let clip = Clip::new(parsed, crate::anim::TranslationMode::Auto);
+    let clip = demo_clip();
     let options = Options {
         width: 64,
         height: 48,
@@ -150,15 +151,19 @@ fn shadow_cost_measures_every_path_with_and_without_shadows_in_one_run() {
         rigid,
         "the ordinary rows: every rigid path once"
     );
-    assert!(
-        z.paths.iter().all(|p| !p.shadows),
-        "the ordinary rows are without shadows"
-    );
     assert_eq!(z.shadowed.len(), rigid.len(), "a twin per path");
-    assert!(
-        z.shadowed.iter().all(|p| p.shadows),
-        "the twins are with shadows"
-    );
+    // What each twin drew, not what it was asked: its frames wrote the light's block besides
+    // what its path without shadows writes.
+    let light = std::mem::size_of::<crate::gpu::shadow::ShadowLight>() as u64;
+    for off in &z.paths {
+        let on = z.shadowed(off.path).expect("a twin");
+        assert_eq!(
+            on.bytes_per_frame,
+            off.bytes_per_frame + light,
+            "{}: the twin drew with the light's block",
+            off.path.name()
+        );
+    }
     let md = report.to_markdown();
     let first = md.lines().next().expect("a first line");
     assert!(
@@ -199,18 +204,17 @@ fn shadow_cost_measures_every_path_with_and_without_shadows_in_one_run() {
 }
 
 /// `bench --crowd --shadows on` draws the members' shadow map (it used to ignore --shadows):
-/// the first line says so with the map's side, and each frame writes the light's block besides
-/// the members' data. Without it, the first line says shadows off.
+/// the first line says so with the map's side. The bytes columns and the goals stay the
+/// members' own (the light's block is not counted: at one member it would read as four times
+/// the instance). Without it, the first line says shadows off.
 #[test]
 fn the_crowd_bench_draws_shadows_when_asked_and_says_so() {
-    let text = crate::anim::demo::walk_bvh(1);
-    let parsed = crate::anim::bvh::parse(text.as_bytes(), "demo walk").expect("parses");
-    let clip = || Clip::new(parsed.clone(), crate::anim::TranslationMode::Auto);
+    let clip = demo_clip;
     let plain = CrowdBenchOptions {
         width: 64,
         height: 48,
         msaa: 1,
-        counts: vec![3],
+        counts: vec![1, 3],
         frames: 3,
         part: false,
         bisect: false,
@@ -229,9 +233,14 @@ fn the_crowd_bench_draws_shadows_when_asked_and_says_so() {
         first_off.contains("validation off, shadows off,"),
         "{first_off}"
     );
-    assert!(first_on.contains("shadows on (128² map)"), "{first_on}");
-    let light = std::mem::size_of::<crate::gpu::shadow::ShadowLight>() as u64;
+    assert!(first_on.contains("shadows on (128² map;"), "{first_on}");
+    assert_eq!(off.rows.len(), 4);
     for (a, b) in off.rows.iter().zip(&on.rows) {
-        assert_eq!(b.bytes_per_frame, a.bytes_per_frame + light, "{a:?} {b:?}");
+        assert_eq!(b.bytes_per_frame, a.bytes_per_frame, "{a:?} {b:?}");
     }
+    let md = on.to_markdown();
+    assert!(
+        md.contains("baked bytes per frame ≤ 64 × N: **met**"),
+        "{md}"
+    );
 }

@@ -44,7 +44,8 @@ pub struct Args {
     /// Passes over the skinned figure per frame, 1 to 16: 1 the picture, 2 the key light's
     /// shadow map (2 or more turns --shadows on), 3 to N further depth-only draws into the map
     /// (a depth pre-pass's or more cascades' vertex work). The vertex path skins again in
-    /// each, the compute path reads its skin cache. --shadows on counts as at least 2.
+    /// each, the compute path reads its skin cache. --shadows on counts as at least 2. Not with
+    /// --crowd or --shadow-cost.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub passes: u32,
     /// The crowd benchmark instead: N members (default 1,10,100,1000,10000) on the
@@ -52,6 +53,7 @@ pub struct Args {
     /// camera over the whole crowd; then a corner of the largest crowd, and a bisection for
     /// the largest N that keeps 30 fps. --frames is the most frames per row (a row stops after
     /// 8 s of measuring once it has 3). Give FILE before --crowd (`bench walk.bvh --crowd`).
+    /// Takes --shadows on (the members' shadow map) and --shadow-map.
     #[arg(long, value_delimiter = ',', num_args = 0..=1, value_name = "N,...",
           default_missing_values = ["1", "10", "100", "1000", "10000"])]
     pub crowd: Option<Vec<usize>>,
@@ -100,6 +102,16 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         )
         .into());
     }
+    // Each crowd member is drawn once (and once into the map with --shadows on): there are no
+    // further passes to count.
+    if args.crowd.is_some() && args.passes != 1 {
+        return Err(format!(
+            "--passes {}: the crowd benchmark draws each member once (leave out --passes; \
+             --shadows on adds the shadow map)",
+            args.passes
+        )
+        .into());
+    }
     let shadows_on = args.shadows.is_some_and(|s| s.0);
     // The lower limit is the library's (two frames in each of the rounds the paths take
     // turns in), checked here before any work so that --help, this check and the benchmark
@@ -139,16 +151,6 @@ pub fn run(args: Args) -> Result<(), super::Error> {
         }
     };
     if let Some(counts) = &args.crowd {
-        // Each member is drawn once (and once into the map with --shadows on): there are no
-        // further passes to count.
-        if args.passes != 1 {
-            return Err(format!(
-                "--passes {}: the crowd benchmark draws each member once (leave out --passes; \
-                 --shadows on adds the shadow map)",
-                args.passes
-            )
-            .into());
-        }
         return crowd(&args, clip, &name, counts);
     }
     let sizes = if args.quick {
