@@ -997,14 +997,22 @@ pub fn check_writable(path: &Path) -> Result<(), OutputError> {
             };
             return Err(error(
                 path,
-                format!(
-                    "cannot write there: {} is not a folder{shown}",
-                    crate::input::shown_path(folder)
-                ),
+                format!("cannot write there: {}{shown}", folder_words(folder)),
             ));
         }
     }
     Ok(())
+}
+
+/// Why `folder`, which an output's parent should be, is not one, in words for a message:
+/// "`F` does not exist (make the folder first)" or "`F` is not a folder" (a file stands there).
+pub fn folder_words(folder: &Path) -> String {
+    let shown = crate::input::shown_path(folder);
+    if std::fs::symlink_metadata(folder).is_err() {
+        format!("{shown} does not exist (make the folder first)")
+    } else {
+        format!("{shown} is not a folder")
+    }
 }
 
 /// Whether standard output is where an output is being written (`-o /dev/stdout`, or a pipe

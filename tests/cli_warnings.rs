@@ -284,9 +284,24 @@ fn output_names_are_checked_first_and_a_folder_is_called_a_folder() {
     );
     let err = one_line_error(&["mannequin", &walk, "-o", isdir]);
     assert!(err.contains("is a folder"), "{err}");
+    // A folder that is not there is said to be missing; a file where a folder should be, not a
+    // folder.
     let missing = dir.join("no/such/x.png");
     let err = one_line_error(&["render", &walk, "-o", missing.to_str().expect("utf-8")]);
-    assert!(err.contains("is not a folder"), "{err}");
+    assert!(
+        err.contains("such does not exist (make the folder first)"),
+        "{err}"
+    );
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"not a folder").expect("write a file");
+    let under_file = file.join("x.png");
+    let err = one_line_error(&["render", &walk, "-o", under_file.to_str().expect("utf-8")]);
+    assert!(err.contains("a-file is not a folder"), "{err}");
+    let err = one_line_error(&["skin", &walk, "--rest", "-o", "no/such/x.obj"]);
+    assert!(
+        err.contains("does not exist (make the folder first)"),
+        "{err}"
+    );
     // Checked before the viewer opens (there need be no display for this).
     let err = one_line_error(&[
         "view",

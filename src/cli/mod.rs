@@ -279,9 +279,9 @@ pub fn check_output_file(path: &std::path::Path, what: &str) -> Result<(), Error
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         if !parent.is_dir() {
             return Err(format!(
-                "{}: cannot write there: {} is not a folder",
+                "{}: cannot write there: {}",
                 vkskin::input::shown_path(path),
-                vkskin::input::shown_path(parent)
+                vkskin::output::folder_words(parent)
             )
             .into());
         }
