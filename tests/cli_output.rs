@@ -796,7 +796,7 @@ fn output_errors_show_control_characters_escaped() {
     assert_eq!(ran.status.code(), Some(2), "{}", ran.stderr);
     assert!(!ran.stderr.contains('\u{1b}'), "{:?}", ran.stderr);
     assert!(
-        ran.stderr.contains("no\\x1bpe/x.obj: ") && ran.stderr.contains("no\\x1bpe is not"),
+        ran.stderr.contains("no\\x1bpe/x.obj: ") && ran.stderr.contains("no\\x1bpe does not exist"),
         "{}",
         ran.stderr
     );
