@@ -963,7 +963,7 @@ fn the_command_writes_atomically_and_refuses_in_one_line() {
     refused(
         &dir,
         &["export", "walk.bvh", "-o", "nowhere/walk.glb"],
-        "not a folder",
+        "nowhere does not exist",
     );
     refused(
         &dir,
