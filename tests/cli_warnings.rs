@@ -188,6 +188,35 @@ fn hide_warns_when_it_matches_nothing_and_works_on_the_mannequin() {
         "skin", &walk, "--detail", "500", "--rest", "--hide", "Left*", "-o", obj,
     ]);
     assert!(some < all && some > all / 3, "{some} of {all}");
+    // render's summary counts what it drew: hidden groups drop their vertices from it as well
+    // as their triangles (it used to count every vertex of the mesh).
+    let png = dir.join("x.png");
+    let png = png.to_str().expect("utf-8");
+    let summary = |hide: &[&str]| -> (usize, usize) {
+        let mut args = vec!["render", &walk, "--detail", "500", "--frame", "0"];
+        args.extend(["--size", "64x36", "-o", png]);
+        args.extend(hide);
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        let number = |word: &str| -> usize {
+            let at = text
+                .find(word)
+                .unwrap_or_else(|| panic!("{word} in {text}"));
+            let before = text[..at].trim_end();
+            let digits = before.rsplit(' ').next().unwrap_or("");
+            digits
+                .parse()
+                .unwrap_or_else(|_| panic!("a number before {word}: {text}"))
+        };
+        (number(" vertices"), number(" triangles"))
+    };
+    let (v_all, t_all) = summary(&[]);
+    let (v_some, t_some) = summary(&["--hide", "Left*"]);
+    assert!(
+        v_some < v_all && t_some < t_all,
+        "{v_some}/{v_all} vertices, {t_some}/{t_all}"
+    );
     // On an OBJ, the groups listed are the file's.
     let mesh = dir.join("tri.obj");
     std::fs::write(&mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\ng Hips\nf 1 2 3\n").expect("write");

@@ -530,12 +530,25 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         "wrote {} ({count} picture{}, {width}x{height}, {} vertices, {} triangles, in {:.2} s{})",
         vkskin::input::shown_path(&job.output),
         if count == 1 { "" } else { "s" },
-        rig.vertices().len(),
+        drawn_vertices(rig.indices(), rig.vertices().len()),
         rig.indices().len() / 3,
         started.elapsed().as_secs_f64(),
         removed_note(removed)
     )?;
     Ok(())
+}
+
+/// The vertices the drawn triangles use, of `count`: what the summary line says was drawn
+/// (`--hide`'s groups drop their triangles, not their vertices, so the mesh's own count would
+/// say more than was drawn, while the triangle count said less).
+fn drawn_vertices(indices: &[u32], count: usize) -> usize {
+    let mut used = vec![false; count];
+    for &i in indices {
+        if let Some(u) = used.get_mut(i as usize) {
+            *u = true;
+        }
+    }
+    used.into_iter().filter(|&u| u).count()
 }
 
 /// With shadows, the `--stats` note of the key light's block written every frame (its matrix
