@@ -8,6 +8,20 @@ use crate::anim::Clip;
 use crate::crowd::INSTANCE_BYTES;
 use crate::gpu::crowd::CrowdPath;
 
+/// The smallest renderer benchmark worth running: a 500-vertex mannequin, 64×48, one sample,
+/// 10 frames, rigid only.
+fn small_options() -> super::options::Options {
+    super::options::Options {
+        width: 64,
+        height: 48,
+        msaa: 1,
+        frames: 10,
+        sizes: vec![500],
+        blends: vec![crate::mesh::blend::BlendMode::Rigid],
+        ..super::options::Options::default()
+    }
+}
+
 /// The demo walk, one cycle: the clip every benchmark test measures.
 fn demo_clip() -> Clip {
     let text = crate::anim::demo::walk_bvh(1);
@@ -75,15 +89,7 @@ fn summary_takes_quartiles() {
 fn the_first_line_says_shadows_and_validation_as_they_were() {
     use super::options::Options;
     let clip = demo_clip;
-    let small = Options {
-        width: 64,
-        height: 48,
-        msaa: 1,
-        frames: 10,
-        sizes: vec![500],
-        blends: vec![crate::mesh::blend::BlendMode::Rigid],
-        ..Options::default()
-    };
+    let small = small_options();
     // What the layer really does on this machine, asked of a renderer of its own.
     let layer = {
         let r = crate::gpu::Renderer::new(&crate::gpu::RendererOptions {
@@ -129,16 +135,10 @@ fn shadow_cost_measures_every_path_with_and_without_shadows_in_one_run() {
     use super::paths::Path;
     let clip = demo_clip();
     let options = Options {
-        width: 64,
-        height: 48,
-        msaa: 1,
-        frames: 10,
-        sizes: vec![500],
-        blends: vec![crate::mesh::blend::BlendMode::Rigid],
         shadow_cost: true,
         shadow_map: Some(128),
         validation: true,
-        ..Options::default()
+        ..small_options()
     };
     let report = super::run(clip, "demo walk", &options, |_| {}).expect("runs");
     let z = &report.sizes[0];
