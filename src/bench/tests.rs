@@ -8,6 +8,17 @@ use crate::anim::Clip;
 use crate::crowd::INSTANCE_BYTES;
 use crate::gpu::crowd::CrowdPath;
 
+/// The tests here that make renderers take turns: several Vulkan instances made and torn
+/// down at once in one process (two of them with the validation layer) crashed the test
+/// process about one run in eight on lavapipe (SIGSEGV, 2026-12-21; not traced further).
+static GPU: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The GPU's turn for one test (a test that failed holding it does not block the others).
+fn gpu_turn() -> std::sync::MutexGuard<'static, ()> {
+    GPU.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// The smallest renderer benchmark worth running: a 500-vertex mannequin, 64×48, one sample,
 /// 10 frames, rigid only.
 fn small_options() -> super::options::Options {
@@ -44,6 +55,7 @@ fn counts_take_k_and_m() {
 /// 32 bytes a member, the goals stated.
 #[test]
 fn crowd_bench_runs_small() {
+    let _turn = gpu_turn();
     let clip = demo_clip();
     let options = CrowdBenchOptions {
         width: 64,
@@ -87,6 +99,7 @@ fn summary_takes_quartiles() {
 /// nothing of shadows.
 #[test]
 fn the_first_line_says_shadows_and_validation_as_they_were() {
+    let _turn = gpu_turn();
     use super::options::Options;
     let clip = demo_clip;
     let small = small_options();
@@ -131,6 +144,7 @@ fn the_first_line_says_shadows_and_validation_as_they_were() {
 /// under the validation layer when it is there (any message fails the renderer's frames).
 #[test]
 fn shadow_cost_measures_every_path_with_and_without_shadows_in_one_run() {
+    let _turn = gpu_turn();
     use super::options::Options;
     use super::paths::Path;
     let clip = demo_clip();
@@ -209,6 +223,7 @@ fn shadow_cost_measures_every_path_with_and_without_shadows_in_one_run() {
 /// the instance). Without it, the first line says shadows off.
 #[test]
 fn the_crowd_bench_draws_shadows_when_asked_and_says_so() {
+    let _turn = gpu_turn();
     let clip = demo_clip;
     let plain = CrowdBenchOptions {
         width: 64,
