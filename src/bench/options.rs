@@ -81,6 +81,14 @@ impl Default for Options {
     }
 }
 
+impl Options {
+    /// Whether any measured frame draws a shadow map: `--shadows on`, two passes or more, or
+    /// `--shadow-cost`'s shadowed twins.
+    pub(crate) fn draws_shadows(&self) -> bool {
+        self.shadows || self.passes >= 2 || self.shadow_cost
+    }
+}
+
 /// What a benchmark can fail with.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {

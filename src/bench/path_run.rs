@@ -104,6 +104,10 @@ impl PathRun {
         let create = t.elapsed();
         let mut renderer = renderer;
         renderer.set_passes(passes);
+        if let Err(e) = renderer.set_shadow_raster(path.shadow_raster()) {
+            renderer.destroy();
+            return Err(e.into());
+        }
         // --shadow-map N: the map at that side instead of the one fitted to the picture (a
         // one-time remake before the first frame; nothing to do without shadows).
         if let Some(size) = options.shadow_map.filter(|_| shadows) {

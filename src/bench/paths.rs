@@ -27,11 +27,15 @@ pub(crate) enum Path {
     ComputeLinear,
     /// Compute skinning, dual quaternions.
     ComputeDualQuat,
+    /// Compute skinning, rigid, with the shadow map rasterized in a compute shader from the
+    /// skin cache (`ShadowRaster::Compute`): measured only when the run draws shadows, since
+    /// without them it is [`Path::Compute`] exactly.
+    ComputeRaster,
 }
 
 impl Path {
     /// The paths, in the order they are created and reported.
-    pub(crate) const ALL: [Path; 10] = [
+    pub(crate) const ALL: [Path; 11] = [
         Path::Gpu,
         Path::Cpu,
         Path::Static,
@@ -42,6 +46,7 @@ impl Path {
         Path::Compute,
         Path::ComputeLinear,
         Path::ComputeDualQuat,
+        Path::ComputeRaster,
     ];
 
     pub(crate) fn skinning(self) -> Skinning {
@@ -49,7 +54,9 @@ impl Path {
             Path::Gpu | Path::GpuStaticPose | Path::Linear | Path::DualQuat | Path::Derivatives => {
                 Skinning::Gpu
             }
-            Path::Compute | Path::ComputeLinear | Path::ComputeDualQuat => Skinning::Compute,
+            Path::Compute | Path::ComputeLinear | Path::ComputeDualQuat | Path::ComputeRaster => {
+                Skinning::Compute
+            }
             Path::Cpu => Skinning::Cpu,
             Path::Static => Skinning::Static,
         }
@@ -70,6 +77,14 @@ impl Path {
         (self == Path::Derivatives).then_some(NormalMode::Derivatives)
     }
 
+    /// Who draws its shadow map.
+    pub(crate) fn shadow_raster(self) -> crate::gpu::shadow::ShadowRaster {
+        match self {
+            Path::ComputeRaster => crate::gpu::shadow::ShadowRaster::Compute,
+            _ => crate::gpu::shadow::ShadowRaster::Hardware,
+        }
+    }
+
     /// The report's name.
     pub(crate) fn name(self) -> &'static str {
         match self {
@@ -83,6 +98,7 @@ impl Path {
             Path::Compute => "compute",
             Path::ComputeLinear => "compute, linear",
             Path::ComputeDualQuat => "compute, dualquat",
+            Path::ComputeRaster => "compute, shadow raster",
         }
     }
 }

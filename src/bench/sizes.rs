@@ -99,7 +99,9 @@ fn measure_size(
     let result = (|| {
         let paths = Path::ALL
             .into_iter()
-            .filter(|p| p.blend() == BlendMode::Rigid || options.blends.contains(&p.blend()));
+            .filter(|p| p.blend() == BlendMode::Rigid || options.blends.contains(&p.blend()))
+            // The compute rasterizer only differs from `compute` when there is a map to draw.
+            .filter(|p| *p != Path::ComputeRaster || options.draws_shadows());
         // --shadow-cost: each path's shadowed twin right after it, so that the two take
         // their turns side by side.
         let twins: &[bool] = if options.shadow_cost {

@@ -190,6 +190,12 @@ pub struct GpuArgs {
     /// says so where it cannot) or off.
     #[arg(long, default_value = "on", value_name = "on|off")]
     pub shadows: vkskin::options::Shadows,
+    /// Who draws the figure's shadow map: hardware (a depth-only draw in a rendering scope of
+    /// its own, on every path) or compute (`--skinning compute` only: a compute shader
+    /// rasterizes the skin cache's triangles into the map, the same depths without the
+    /// rasterizer's triangle setup). Default: compute on the compute path, else hardware.
+    #[arg(long, value_name = "hardware|compute")]
+    pub shadow_raster: Option<vkskin::gpu::shadow::ShadowRaster>,
     /// Say which Vulkan device is used (one line on stderr; `render --stats` says it too,
     /// `--quiet` never). Without it an error is its one line, with no device line before it.
     #[arg(short, long)]
@@ -206,12 +212,33 @@ impl Default for GpuArgs {
             normals: None,
             color: ColorMode::Clay,
             shadows: vkskin::options::Shadows::default(),
+            shadow_raster: None,
             verbose: false,
         }
     }
 }
 
 impl GpuArgs {
+    /// Who draws the figure's shadow map on `skinning`'s path: `--shadow-raster`, or its
+    /// default (the compute rasterizer on the compute path). `--shadow-raster compute` on
+    /// another path is one line.
+    pub fn shadow_raster(
+        &self,
+        skinning: Skinning,
+    ) -> Result<vkskin::gpu::shadow::ShadowRaster, super::Error> {
+        use vkskin::gpu::shadow::ShadowRaster;
+        match (self.shadow_raster, skinning) {
+            (Some(ShadowRaster::Compute), Skinning::Compute) | (None, Skinning::Compute) => {
+                Ok(ShadowRaster::Compute)
+            }
+            (Some(ShadowRaster::Compute), _) => Err("--shadow-raster compute: the compute \
+                 rasterizer reads the compute path's skin cache; add --skinning compute, or \
+                 leave it out"
+                .into()),
+            (_, _) => Ok(ShadowRaster::Hardware),
+        }
+    }
+
     /// Renderer options for a picture of `width`×`height`, validation as the environment says.
     pub fn options(&self, width: u32, height: u32, skinning: Skinning) -> RendererOptions {
         RendererOptions {
@@ -352,6 +379,7 @@ pub(super) fn output_kind(job: &Job) -> Result<OutputPath, super::Error> {
         return Err(format!("--fps {}: must be above 0 and at most 100", job.fps).into());
     }
     super::check_range("--speed", job.speed, super::SPEEDS)?;
+    job.gpu.shadow_raster(job.skinning)?;
     // An existing folder named like a file (`-o isdir.png`) is a mistake, not a PNG sequence;
     // a folder is written into only when the name ends in / or has no extension.
     let text = job.output.to_string_lossy();
@@ -501,6 +529,15 @@ pub fn render_rig(job: &Job, rig: &Rig, started: Instant) -> Result<(), super::E
         eprintln!("vkskin: {}", device_line(renderer.device_info()));
     }
     shadows_note(&renderer, job.quiet);
+    // Checked before loading (output_kind): cannot fail here.
+    if let Err(e) = job
+        .gpu
+        .shadow_raster(job.skinning)
+        .and_then(|r| Ok(renderer.set_shadow_raster(r)?))
+    {
+        renderer.destroy();
+        return Err(e);
+    }
     // The shadow map is fitted to the whole clip's box (and its shadow on the ground).
     renderer.set_shadow_casters(bounds.min, bounds.max);
     let result = draw(

@@ -153,6 +153,8 @@ pub struct Renderer {
     /// Whether [`Renderer::set_shadow_map_size`] chose the map's side; until then it follows
     /// the picture's size ([`Renderer::resize`] fits it again).
     shadow_size_set: bool,
+    /// Who draws the figure's shadow map ([`Renderer::set_shadow_raster`]).
+    shadow_raster: shadow::ShadowRaster,
     /// Why shadows were asked for and are off (the device cannot), for one line of the CLI.
     shadows_off: Option<String>,
     /// The box the shadow map is fitted to ([`Renderer::set_shadow_casters`]).
@@ -275,6 +277,7 @@ impl Renderer {
             passes: 1,
             shadows: None,
             shadow_size_set: false,
+            shadow_raster: shadow::ShadowRaster::default(),
             shadows_off,
             casters: None,
             motion: None,
@@ -385,6 +388,29 @@ impl Renderer {
         Ok(())
     }
 
+    /// Who draws the figure's shadow map from the next frame on: the depth-only draw
+    /// ([`shadow::ShadowRaster::Hardware`], the default) or, on the compute path only, the
+    /// compute rasterizer over the skin cache ([`shadow::ShadowRaster::Compute`],
+    /// [`SkinPass::record_shadow_raster`]): the same depths, no rendering scope. Fails for
+    /// `Compute` on another path. Without shadows it is kept for when they are on, and changes
+    /// nothing. The crowd's map is always the depth-only draw's.
+    pub fn set_shadow_raster(&mut self, raster: shadow::ShadowRaster) -> Result<()> {
+        if raster == shadow::ShadowRaster::Compute && self.pass.skinning() != Skinning::Compute {
+            return Err(Error::Usage(format!(
+                "the compute shadow rasterizer reads the compute path's skin cache: it needs \
+                 compute skinning, not {:?}",
+                self.pass.skinning()
+            )));
+        }
+        self.shadow_raster = raster;
+        Ok(())
+    }
+
+    /// Who draws the figure's shadow map ([`Renderer::set_shadow_raster`]).
+    pub fn shadow_raster(&self) -> shadow::ShadowRaster {
+        self.shadow_raster
+    }
+
     /// When [`RendererOptions::shadows`] asked for shadows and the device cannot draw them:
     /// the sentence saying why.
     pub fn shadows_off_reason(&self) -> Option<&str> {
@@ -442,6 +468,29 @@ impl Renderer {
             up: camera.up,
         };
         let device = &self.ctx.device;
+        let raster = self.pass.shadow_raster_set_layout();
+        if let (true, shadow::ShadowRaster::Compute, Some(layout)) =
+            (figure, self.shadow_raster, raster)
+        {
+            // The compute rasterizer: the same map from the skin cache, in a dispatch rather
+            // than a rendering scope (shadow_raster.comp says why).
+            let size = maps.size();
+            let set = maps.begin_raster(device, &mut self.ctx.allocator, cmd, slot, layout)?;
+            let drawn = (0..=again).try_fold(0, |n, _| {
+                Ok::<u32, Error>(
+                    n + self.pass.record_shadow_raster(
+                        cmd,
+                        slot,
+                        MeshId::FIRST,
+                        &light,
+                        set,
+                        size,
+                    )?,
+                )
+            });
+            maps.end_raster(device, cmd, slot);
+            return Ok((bytes, drawn?));
+        }
         maps.begin(device, cmd, slot);
         let drawn = match (figure, &self.crowd) {
             (true, _) => (0..=again).try_fold(0, |n, _| {

@@ -285,11 +285,52 @@ fn light_block(light_from_world: Mat4, key: Vec3, texel: f32, size: u32) -> Shad
     }
 }
 
-/// One frame slot's map, light block and set.
+/// Which rasterizer draws the figure's shadow map (`--shadow-raster`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ShadowRaster {
+    /// The depth-only draw in a rendering scope of its own ([`super::SkinPass::record_depth`]):
+    /// the plain way, on every path.
+    #[default]
+    Hardware,
+    /// The compute path only: `shaders/shadow_raster.comp` writes the same depths from the skin
+    /// cache into a storage buffer, copied into the map
+    /// ([`super::SkinPass::record_shadow_raster`]); no rendering scope, no triangle setup.
+    Compute,
+}
+
+impl ShadowRaster {
+    /// `hardware` or `compute`, as the flag spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ShadowRaster::Hardware => "hardware",
+            ShadowRaster::Compute => "compute",
+        }
+    }
+}
+
+impl std::str::FromStr for ShadowRaster {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<ShadowRaster, String> {
+        match s {
+            "hardware" => Ok(ShadowRaster::Hardware),
+            "compute" => Ok(ShadowRaster::Compute),
+            _ => Err(format!("expected hardware or compute, found \"{s}\"")),
+        }
+    }
+}
+
+/// The bits of a 1.0 depth: what the compute rasterizer's buffer is cleared to (the depth-only
+/// scope's clear value).
+const CLEAR_BITS: u32 = 0x3F80_0000;
+const _: () = assert!(f32::from_bits(CLEAR_BITS) == 1.0);
+
+/// One frame slot's map, light block and set; with the compute rasterizer, also the map's
+/// depth bits as a storage buffer and the set that points at it (made on first use).
 struct Slot {
     map: Image,
     light: Buffer,
     set: vk::DescriptorSet,
+    raster: Option<(Buffer, vk::DescriptorSet)>,
 }
 
 /// The shadow maps of vkskin's harness, one per frame slot. Build with [`ShadowMaps::new`],
@@ -300,6 +341,8 @@ pub(crate) struct ShadowMaps {
     linear: bool,
     sampler: vk::Sampler,
     pool: vk::DescriptorPool,
+    /// The compute rasterizer's sets, one per slot (null until first used).
+    raster_pool: vk::DescriptorPool,
     slots: Vec<Slot>,
     guard: MustDestroy,
 }
@@ -341,6 +384,7 @@ impl ShadowMaps {
             linear,
             sampler,
             pool: vk::DescriptorPool::null(),
+            raster_pool: vk::DescriptorPool::null(),
             slots: Vec::new(),
             guard: MustDestroy::new("ShadowMaps"),
         };
@@ -385,7 +429,10 @@ impl ShadowMaps {
                 extent,
                 SHADOW_FORMAT,
                 vk::SampleCountFlags::TYPE_1,
-                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
+                // TRANSFER_DST: the compute rasterizer's depths are copied in.
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
+                    | vk::ImageUsageFlags::SAMPLED
+                    | vk::ImageUsageFlags::TRANSFER_DST,
                 vk::ImageAspectFlags::DEPTH,
             )?;
             // The light block changes every frame (the key light moves with the camera):
@@ -435,7 +482,12 @@ impl ShadowMaps {
             ];
             // SAFETY: the set is new and not in use; the view, sampler and buffer outlive it.
             unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
-            self.slots.push(Slot { map, light, set });
+            self.slots.push(Slot {
+                map,
+                light,
+                set,
+                raster: None,
+            });
         }
         Ok(())
     }
@@ -562,23 +614,199 @@ impl ShadowMaps {
         }
     }
 
+    /// The compute rasterizer's way in, instead of [`ShadowMaps::begin`] (outside any rendering
+    /// scope): slot `slot`'s depth bits (a storage buffer of `size²` u32, made on first use
+    /// with its set of `layout`, [`super::SkinPass::shadow_raster_set_layout`]) cleared to
+    /// 1.0, ready for the dispatch. Returns the set for
+    /// [`super::SkinPass::record_shadow_raster`]. The GPU must be done with the slot (its
+    /// fence).
+    pub(crate) fn begin_raster(
+        &mut self,
+        device: &ash::Device,
+        allocator: &mut Allocator,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        layout: vk::DescriptorSetLayout,
+    ) -> Result<vk::DescriptorSet> {
+        use vk::AccessFlags2 as A;
+        use vk::PipelineStageFlags2 as S;
+        if self.slots[slot].raster.is_none() {
+            self.make_raster(device, allocator, slot, layout)?;
+        }
+        let Some((bits, set)) = &self.slots[slot].raster else {
+            return Err(super::Error::Usage("the shadow raster's buffer".into()));
+        };
+        // Write-after-read: the last frame of this slot copied these bits into its map; its
+        // fence was waited for, and this execution dependency keeps the order on the GPU too.
+        // (vkCmdFillBuffer is a transfer command: ALL_TRANSFER covers it on every reading of
+        // the spec's CLEAR and COPY stages.)
+        let before = [vk::MemoryBarrier2::default()
+            .src_stage_mask(S::COPY)
+            .dst_stage_mask(S::ALL_TRANSFER)];
+        // Read-after-write (and write-after-write): the dispatch's atomics read and write
+        // what the fill wrote.
+        let after = [vk::MemoryBarrier2::default()
+            .src_stage_mask(S::ALL_TRANSFER)
+            .src_access_mask(A::TRANSFER_WRITE)
+            .dst_stage_mask(S::COMPUTE_SHADER)
+            .dst_access_mask(A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE)];
+        // SAFETY: cmd is recording outside rendering; the buffer outlives the submission.
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().memory_barriers(&before),
+            );
+            device.cmd_fill_buffer(cmd, bits.buffer(), 0, vk::WHOLE_SIZE, CLEAR_BITS);
+            device
+                .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&after));
+        }
+        Ok(*set)
+    }
+
+    /// The compute rasterizer's way out, instead of [`ShadowMaps::end`]: slot `slot`'s depth
+    /// bits copied into its map, and the map made readable by the main scope's fragment
+    /// shader.
+    pub(crate) fn end_raster(&self, device: &ash::Device, cmd: vk::CommandBuffer, slot: usize) {
+        use vk::AccessFlags2 as A;
+        use vk::PipelineStageFlags2 as S;
+        let s = &self.slots[slot];
+        let Some((bits, _)) = &s.raster else { return };
+        // Read-after-write: the copy reads what the dispatch's atomics wrote.
+        let memory = [vk::MemoryBarrier2::default()
+            .src_stage_mask(S::COMPUTE_SHADER)
+            .src_access_mask(A::SHADER_STORAGE_WRITE)
+            .dst_stage_mask(S::COPY)
+            .dst_access_mask(A::TRANSFER_READ)];
+        // Write-after-read on the map: the last frame of this slot sampled it in its fragment
+        // shader (fence waited; an execution dependency keeps the order). UNDEFINED: the copy
+        // replaces every texel.
+        let into = [vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(S::FRAGMENT_SHADER)
+            .dst_stage_mask(S::COPY)
+            .dst_access_mask(A::TRANSFER_WRITE)
+            .old_layout(vk::ImageLayout::UNDEFINED)
+            .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+            .image(s.map.image())
+            .subresource_range(depth_range())];
+        // Read-after-write: the fragment shader samples what the copy wrote, in the layout a
+        // sampled read needs.
+        let out = [vk::ImageMemoryBarrier2::default()
+            .src_stage_mask(S::COPY)
+            .src_access_mask(A::TRANSFER_WRITE)
+            .dst_stage_mask(S::FRAGMENT_SHADER)
+            .dst_access_mask(A::SHADER_SAMPLED_READ)
+            .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+            .new_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
+            .image(s.map.image())
+            .subresource_range(depth_range())];
+        // Tightly packed rows of `size` texels: the buffer's layout is the shader's.
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::DEPTH)
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.size,
+                height: self.size,
+                depth: 1,
+            })];
+        // SAFETY: cmd is recording outside rendering; the buffer and the map outlive it.
+        unsafe {
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default()
+                    .memory_barriers(&memory)
+                    .image_memory_barriers(&into),
+            );
+            device.cmd_copy_buffer_to_image(
+                cmd,
+                bits.buffer(),
+                s.map.image(),
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &region,
+            );
+            device.cmd_pipeline_barrier2(
+                cmd,
+                &vk::DependencyInfo::default().image_memory_barriers(&out),
+            );
+        }
+    }
+
+    /// Slot `slot`'s depth bits and their set (the pool made on the first slot's first use).
+    fn make_raster(
+        &mut self,
+        device: &ash::Device,
+        allocator: &mut Allocator,
+        slot: usize,
+        layout: vk::DescriptorSetLayout,
+    ) -> Result<()> {
+        if self.raster_pool == vk::DescriptorPool::null() {
+            let n = self.slots.len() as u32;
+            let sizes = [vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::STORAGE_BUFFER)
+                .descriptor_count(n)];
+            let info = vk::DescriptorPoolCreateInfo::default()
+                .max_sets(n)
+                .pool_sizes(&sizes);
+            // SAFETY: a valid create-info.
+            self.raster_pool = unsafe { device.create_descriptor_pool(&info, None) }
+                .vk("vkCreateDescriptorPool")?;
+        }
+        let bytes = u64::from(self.size) * u64::from(self.size) * 4;
+        let bits = Buffer::new(
+            device,
+            allocator,
+            &format!("shadow raster {slot}"),
+            bytes,
+            vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_SRC
+                | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+        )?;
+        let set = match super::pass::allocate_set(device, self.raster_pool, layout) {
+            Ok(set) => set,
+            Err(e) => {
+                bits.destroy(device, allocator);
+                return Err(e);
+            }
+        };
+        let info = [vk::DescriptorBufferInfo::default()
+            .buffer(bits.buffer())
+            .range(vk::WHOLE_SIZE)];
+        let write = [vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(0)
+            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+            .buffer_info(&info)];
+        // SAFETY: the set is new and not in use; the buffer outlives it.
+        unsafe { device.update_descriptor_sets(&write, &[]) };
+        self.slots[slot].raster = Some((bits, set));
+        Ok(())
+    }
+
     /// Destroys the slots, the pool (its sets with it) and the sampler. The GPU must be done
     /// with every frame that used them.
     pub(crate) fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
         let ShadowMaps {
             sampler,
             pool,
+            raster_pool,
             slots,
             guard,
             ..
         } = self;
         guard.defuse();
         for s in slots.into_iter().rev() {
+            if let Some((bits, _)) = s.raster {
+                bits.destroy(device, allocator);
+            }
             s.light.destroy(device, allocator);
             s.map.destroy(device, allocator);
         }
         // SAFETY: consumed; the caller waited for the GPU. Null handles are ignored.
         unsafe {
+            device.destroy_descriptor_pool(raster_pool, None);
             device.destroy_descriptor_pool(pool, None);
             device.destroy_sampler(sampler, None);
         }

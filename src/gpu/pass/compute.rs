@@ -104,6 +104,9 @@ pub(super) struct ComputePipelines {
     draw: [[vk::Pipeline; 2]; 2],
     /// With shadows: cache.vert's `depth` variant alone into the shadow map (null without).
     depth: vk::Pipeline,
+    /// With shadows: the shadow map rasterized in a compute shader instead (shadow_raster.rs;
+    /// null handles without).
+    pub(super) raster: super::shadow_raster::RasterPipeline,
 }
 
 /// The pass's own set layouts (sets 0 to 2 of its pipeline layout), for the draw layout.
@@ -123,6 +126,7 @@ impl ComputePipelines {
             normals: vk::Pipeline::null(),
             draw: [[vk::Pipeline::null(); 2]; 2],
             depth: vk::Pipeline::null(),
+            raster: Default::default(),
         };
         match p.create(device, attachments, pass_sets) {
             Ok(()) => Ok(p),
@@ -246,6 +250,10 @@ impl ComputePipelines {
                     Raster::ShadowCulled,
                     VertexInput::Pulled,
                 )?;
+                // The same map without a rendering scope: shadow_raster.comp over the same
+                // skin cache (set 0, its positions and indices).
+                self.raster
+                    .create(device, self.set_layout, attachments.cache)?;
             }
             Ok(())
         })();
@@ -268,6 +276,7 @@ impl ComputePipelines {
             {
                 device.destroy_pipeline(*p, None);
             }
+            self.raster.destroy(device);
             device.destroy_pipeline_layout(self.draw_layout, None);
             device.destroy_pipeline_layout(self.compute_layout, None);
             device.destroy_descriptor_set_layout(self.set_layout, None);
@@ -354,6 +363,13 @@ impl MeshCache {
     }
 }
 
+impl CacheSlot {
+    /// The slot's set: set 0 of the dispatches, set 3 of the draws.
+    pub(super) fn set(&self) -> vk::DescriptorSet {
+        self.set
+    }
+}
+
 /// The compute path's state in the pass.
 pub(super) struct ComputeState {
     pub(super) pipelines: ComputePipelines,
@@ -371,7 +387,7 @@ impl ComputeState {
 }
 
 /// Groups for `n` invocations of [`GROUP`]: up to 65535 in x, the rest in y.
-fn groups(n: u32) -> (u32, u32) {
+pub(super) fn groups(n: u32) -> (u32, u32) {
     let groups = n.div_ceil(GROUP);
     if groups <= MAX_GROUPS_X {
         (groups, 1)
@@ -808,7 +824,7 @@ impl SkinPass {
 
     /// Mesh `i`'s skin cache of slot `slot`, checked to be made for the mode the pass draws,
     /// and the mesh's index count.
-    fn ready_cache<'a>(
+    pub(super) fn ready_cache<'a>(
         &self,
         compute: &'a ComputeState,
         i: usize,

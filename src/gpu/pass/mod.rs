@@ -142,6 +142,7 @@ mod overlay;
 mod palette;
 mod record;
 mod retire;
+mod shadow_raster;
 mod upload;
 use super::pipeline::{Attachments, CaptureKind, ColorMode, NormalMode, Pipelines};
 use super::{Error, MustDestroy, Result, VkResultExt, JOINT_BYTES};

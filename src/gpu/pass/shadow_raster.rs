@@ -1,0 +1,207 @@
+//! The compute path's shadow map without a rendering scope ([`SkinPass::record_shadow_raster`],
+//! `--shadow-raster compute`): `shaders/shadow_raster.comp` rasterizes every triangle of the
+//! skin cache into a storage buffer of depth bits, one invocation a triangle, with an atomic
+//! minimum per texel. The host clears the buffer to 1.0 before and copies it into its
+//! `D32_SFLOAT` map after (vkskin's harness: `gpu::shadow`, `ShadowMaps::begin_raster` and
+//! `end_raster`); lit.frag samples the map exactly as it samples the one the depth-only draw
+//! ([`SkinPass::record_depth`]) makes, and the two maps hold the same depths
+//! (`tests/gpu_shadow_raster.rs`).
+//!
+//! Why: the depth-only draw is the plain way and stays the default everywhere but here. On the
+//! compute path the figure is already skinned, a figure's triangles are a texel or two in the
+//! map, and a hardware rasterizer spends most of its time on such triangles per triangle
+//! (setup and binning), not per texel. On lavapipe that setup is one CPU thread, and the
+//! shadow's second pass over the triangles was most of what shadows cost (BENCHMARKS.md,
+//! issue 18); this dispatch runs on every core. On a GPU the same holds for small triangles
+//! (Nanite rasterizes them in compute); a mesh of a few huge triangles is the case it does
+//! badly, one invocation looping over a large box.
+
+use ash::vk;
+
+use super::super::pipeline::shader_module;
+use super::super::{as_bytes, Error, Plain, Result, VkResultExt};
+use super::{MeshId, SkinPass, Skinning, View};
+
+const SHADOW_RASTER_COMP: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/shadow_raster.comp.spv"));
+
+/// `shadow_raster.comp`'s push block, 84 bytes.
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct RasterPush {
+    light_from_world: [f32; 16],
+    triangle_count: u32,
+    size: u32,
+    /// +1: cull a triangle whose texel-space area is positive (Vulkan's BACK), −1 negative
+    /// (FRONT), 0 none: `shadow::light_cull`'s choice, as the depth-only draw's cull mode.
+    cull_sign: f32,
+    bias_slope: f32,
+    bias_constant: f32,
+}
+const _: () = assert!(std::mem::size_of::<RasterPush>() == 84);
+// SAFETY: repr(C), 4-byte fields only, 84 bytes with no padding (asserted above).
+unsafe impl Plain for RasterPush {}
+
+/// The rasterizer's set layout (set 1: binding 0 the map's depth bits), pipeline layout (set 0
+/// the skin cache's layout, set 1 that; [`RasterPush`]) and pipeline. Null handles until
+/// made, for a pass without shadows.
+#[derive(Default)]
+pub(super) struct RasterPipeline {
+    pub(super) set_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+}
+
+impl RasterPipeline {
+    /// Makes the three; `cache_layout` is the skin cache's set layout (its bindings 2 and 3,
+    /// the positions and the indices, are what the shader reads). On failure, what was made is
+    /// left in `self` for [`RasterPipeline::destroy`].
+    pub(super) fn create(
+        &mut self,
+        device: &ash::Device,
+        cache_layout: vk::DescriptorSetLayout,
+        cache: vk::PipelineCache,
+    ) -> Result<()> {
+        let binding = [vk::DescriptorSetLayoutBinding::default()
+            .binding(0)
+            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::COMPUTE)];
+        let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&binding);
+        // SAFETY: a valid create-info.
+        self.set_layout = unsafe { device.create_descriptor_set_layout(&info, None) }
+            .vk("vkCreateDescriptorSetLayout")?;
+        let push = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            .size(std::mem::size_of::<RasterPush>() as u32)];
+        let sets = [cache_layout, self.set_layout];
+        let info = vk::PipelineLayoutCreateInfo::default()
+            .set_layouts(&sets)
+            .push_constant_ranges(&push);
+        // SAFETY: a valid create-info.
+        self.layout =
+            unsafe { device.create_pipeline_layout(&info, None) }.vk("vkCreatePipelineLayout")?;
+        let module = shader_module(device, SHADOW_RASTER_COMP)?;
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module)
+            .name(c"main");
+        let info = vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(self.layout);
+        // SAFETY: a valid create-info; the module lives until after the call.
+        let made = unsafe { device.create_compute_pipelines(cache, &[info], None) };
+        // SAFETY: the pipeline keeps what it needs.
+        unsafe { device.destroy_shader_module(module, None) };
+        self.pipeline = made.map(|p| p[0]).map_err(|(_, result)| Error::Vk {
+            call: "vkCreateComputePipelines",
+            result,
+        })?;
+        Ok(())
+    }
+
+    /// Destroys what was made (null handles are ignored). The GPU must be done with it.
+    pub(super) fn destroy(&self, device: &ash::Device) {
+        // SAFETY: the caller waited for every frame that used them.
+        unsafe {
+            device.destroy_pipeline(self.pipeline, None);
+            device.destroy_pipeline_layout(self.layout, None);
+            device.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
+
+impl SkinPass {
+    /// The layout of the set [`SkinPass::record_shadow_raster`] writes through: binding 0, one
+    /// storage buffer of `size × size` u32 (the map's depth bits, row-major), compute stage.
+    /// `None` unless the pass skins in compute ([`Skinning::Compute`]) and was made with
+    /// [`PassOptions::shadows`](super::PassOptions::shadows).
+    pub fn shadow_raster_set_layout(&self) -> Option<vk::DescriptorSetLayout> {
+        let layout = self.compute.as_ref()?.pipelines.raster.set_layout;
+        (layout != vk::DescriptorSetLayout::null()).then_some(layout)
+    }
+
+    /// Records the compute rasterizer of mesh `mesh`'s shadow into `cmd`, **outside any
+    /// rendering scope**, after [`SkinPass::record_skinning`] for slot `slot` in the same
+    /// command buffer: one dispatch that writes, for every texel centre of a `size × size` map
+    /// a triangle of the skin cache covers seen through `light` (the key light's
+    /// `clip_from_world`, standard depth, orthographic or with w positive over the figure), the
+    /// nearer of its biased depth and what the texel held (an atomic minimum of the float's
+    /// bits). `map` is a set of [`SkinPass::shadow_raster_set_layout`] pointing at a storage
+    /// buffer of `size²` u32.
+    ///
+    /// The host's part, which vkskin's harness does in `gpu::shadow`: before it, fill the
+    /// buffer with the bits of 1.0 (`0x3F80_0000`, the clear) and a barrier from that fill to
+    /// `COMPUTE_SHADER` storage reads and writes; after it, a barrier from `COMPUTE_SHADER`
+    /// storage writes to the copy, and `vkCmdCopyBufferToImage` into the `D32_SFLOAT` map's
+    /// depth aspect (a copy reads exactly these bits). The same faces are culled and the same
+    /// depth bias applied as in [`SkinPass::record_depth`]'s pipelines, so lit.frag reads
+    /// either map the same way. Returns the dispatches (1). Fails on a pass without the
+    /// compute path's shadows, or before the slot's skin cache was written.
+    pub fn record_shadow_raster(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        mesh: MeshId,
+        light: &View,
+        map: vk::DescriptorSet,
+        size: u32,
+    ) -> Result<u32> {
+        let layout = self.shadow_raster_set_layout();
+        let (Some(compute), Some(_), Skinning::Compute) = (&self.compute, layout, self.skinning)
+        else {
+            return Err(Error::Usage(
+                "record_shadow_raster on a pass without compute skinning and shadows".into(),
+            ));
+        };
+        if size == 0 {
+            return Err(Error::Usage(
+                "record_shadow_raster into a map of 0 texels".into(),
+            ));
+        }
+        let i = self.index(mesh)?;
+        let (cache, index_count) = self.ready_cache(compute, i, slot)?;
+        let closed = self.meshes[i].mesh.as_ref().is_some_and(|m| m.gpu.closed);
+        let cull = match crate::gpu::shadow::light_cull(light.clip_from_world, closed) {
+            vk::CullModeFlags::BACK => 1.0,
+            vk::CullModeFlags::FRONT => -1.0,
+            _ => 0.0,
+        };
+        let push = RasterPush {
+            light_from_world: light.clip_from_world.to_cols_array(),
+            triangle_count: index_count / 3,
+            size,
+            cull_sign: cull,
+            bias_slope: crate::gpu::shadow::BIAS_SLOPE,
+            bias_constant: crate::gpu::shadow::BIAS_CONSTANT,
+        };
+        let raster = &compute.pipelines.raster;
+        let (gx, gy) = super::compute::groups(push.triangle_count);
+        // Read-after-write on the positions: skin.comp wrote them in record_skinning, whose
+        // barrier after it (hazard 1, compute writes → compute reads) covers every later
+        // dispatch in the command buffer, this one too. The indices were uploaded once.
+        // SAFETY: cmd is recording outside rendering; the sets, the pipeline and the buffers
+        // behind them outlive the submission (the host waits its fence before changing them).
+        unsafe {
+            let d = &self.device;
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, raster.pipeline);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                raster.layout,
+                0,
+                &[cache.set(), map],
+                &[],
+            );
+            d.cmd_push_constants(
+                cmd,
+                raster.layout,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                as_bytes(std::slice::from_ref(&push)),
+            );
+            d.cmd_dispatch(cmd, gx, gy, 1);
+        }
+        Ok(1)
+    }
+}
