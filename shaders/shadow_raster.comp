@@ -11,11 +11,24 @@
 // and small triangles are where a hardware rasterizer spends its time on work per triangle
 // (setup, binning) rather than per texel: Nanite rasterizes its small triangles in compute for
 // that reason. On lavapipe the hardware path's triangle setup runs on one CPU thread; this
-// dispatch runs on all of them (BENCHMARKS.md, issue 18). A big triangle is one invocation's
-// loop over its box: correct, and slow on a GPU for a mesh of a few huge triangles (say so).
+// dispatch runs on all of them (BENCHMARKS.md, issue 18).
+//
+// Two dispatches, this file's two variants. The first (one invocation a triangle) rasterizes
+// every triangle whose box holds at most SMALL_TEXELS texel centres itself, and appends each
+// bigger one to a list, counting the second dispatch's workgroups into the list's head (its
+// VkDispatchIndirectCommand). The second (`big`, vkCmdDispatchIndirect) gives each listed
+// triangle one workgroup per STRIP rows of the map, its 64 invocations taking a column each.
+// Why not one loop per triangle, however big: on a GPU one invocation looping over a
+// million texels stalls its whole subgroup; and llvmpipe (lavapipe) stops any loop nest after
+// 65,535 iterations, which cut a 512 × 128 texel corner off a big triangle's depths here. So no
+// invocation of either dispatch iterates more than 4,096 times.
+//
+// variant: big -DBIG_TRIANGLES
 //
 // Inputs:  set 0 binding 2, the skinned positions (3 floats a vertex); binding 3, the indices
-//          (3 a counter-clockwise triangle): the skin cache's set, as in face_normals.comp.
+//          (3 a counter-clockwise triangle): the skin cache's set, as in face_normals.comp;
+//          binding 8, the list of big triangles (the first dispatch writes it, after the host
+//          zeroed its 16-byte head; the second reads it).
 //          push constants `Raster`: the light's clip_from_world (orthographic, or any matrix
 //          whose w stays positive over the figure: a triangle with a corner at w <= 0 is left
 //          out, where the hardware would clip it), the triangle count, the map's side, which
@@ -33,6 +46,16 @@ layout(std430, set = 0, binding = 2) readonly buffer Positions {
 };
 layout(std430, set = 0, binding = 3) readonly buffer Indices {
     uint indices[];
+};
+// The big triangles: the head is the second dispatch's VkDispatchIndirectCommand (x: the
+// listed triangles up to 65,535, y: the map's strips, z: how many times 65,535 triangles),
+// then the count, then the triangles' indices.
+layout(std430, set = 0, binding = 8) buffer Big {
+    uint groups_x;
+    uint groups_y;
+    uint groups_z;
+    uint big_count;
+    uint big[];
 };
 layout(std430, set = 1, binding = 0) buffer Map {
     uint depth_bits[];
@@ -52,15 +75,25 @@ layout(push_constant) uniform Raster {
     float bias_constant;
 } r;
 
+// The most texel centres a triangle's box may hold for the first dispatch to rasterize it.
+const int SMALL_TEXELS = 4096;
+// Rows of the map per workgroup of the second dispatch (64 columns at a time: at most
+// STRIP * 4096 / 64 = 1024 iterations an invocation on the largest map).
+const int STRIP = 16;
+// maxComputeWorkGroupCount[0] is at least 65,535 on every device.
+const uint MAX_GROUPS_X = 65535u;
+
 // A corner in the map's texel coordinates (x right, y down, texel centres at +0.5) and its
 // depth: the viewport transform of a (0, 0, size, size) viewport with depths 0 to 1.
-// Returns w <= 0 in .w for a corner the rasterizer would have to clip.
+// Returns w <= 0 in .w for a corner the rasterizer would have to clip. `precise`: both
+// dispatches (two pipelines) must compute a shared corner bit for bit the same (edge()).
 vec4 corner(uint v) {
     vec4 world = vec4(skinned[3 * v], skinned[3 * v + 1], skinned[3 * v + 2], 1.0);
-    vec4 clip = r.light_from_world * world;
-    vec3 ndc = clip.xyz / clip.w;
+    precise vec4 clip = r.light_from_world * world;
+    precise vec3 ndc = clip.xyz / clip.w;
     float side = float(r.size);
-    return vec4((ndc.xy * 0.5 + 0.5) * side, ndc.z, clip.w);
+    precise vec2 texel = (ndc.xy * 0.5 + 0.5) * side;
+    return vec4(texel, ndc.z, clip.w);
 }
 
 // POI 38: the edge function: twice the signed area of (a, b, p), positive on one side of the
@@ -81,69 +114,123 @@ float oriented(uint vi, vec2 pi, uint vj, vec2 pj, vec2 p) {
     return vi < vj ? edge(pi, pj, p) : -edge(pj, pi, p);
 }
 
-void main() {
-    uint t = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x
-           + gl_GlobalInvocationID.x;
-    if (t >= r.triangle_count) {
-        return;
-    }
-    uint i0 = indices[3 * t], i1 = indices[3 * t + 1], i2 = indices[3 * t + 2];
-    vec4 c0 = corner(i0), c1 = corner(i1), c2 = corner(i2);
-    if (c0.w <= 0.0 || c1.w <= 0.0 || c2.w <= 0.0) {
-        return;
+// One triangle, set up for its texels.
+struct Triangle {
+    uint i0, i1, i2;
+    vec4 c0, c1, c2;
+    float inv;   // 1 / s
+    float bias;
+    ivec2 lo, hi; // the texel centres inside its box, clipped to the map (empty: lo > hi)
+};
+
+// Sets triangle t up; false when it draws nothing (a corner to clip, zero area, culled, or
+// its box outside the map).
+bool set_up(uint t, out Triangle tri) {
+    tri.i0 = indices[3 * t];
+    tri.i1 = indices[3 * t + 1];
+    tri.i2 = indices[3 * t + 2];
+    tri.c0 = corner(tri.i0);
+    tri.c1 = corner(tri.i1);
+    tri.c2 = corner(tri.i2);
+    if (tri.c0.w <= 0.0 || tri.c1.w <= 0.0 || tri.c2.w <= 0.0) {
+        return false;
     }
     // Twice the signed area in texels (the edge function of edge 0 → 1 at corner 2): zero
     // draws nothing, and its sign is the face the light sees.
-    float s = edge(c0.xy, c1.xy, c2.xy);
+    float s = edge(tri.c0.xy, tri.c1.xy, tri.c2.xy);
     if (s == 0.0 || s * r.cull_sign > 0.0 || isnan(s) || isinf(s)) {
-        return;
+        return false;
     }
-    // The texel centres inside the triangle's box, clipped to the map.
-    vec2 lo = min(min(c0.xy, c1.xy), c2.xy);
-    vec2 hi = max(max(c0.xy, c1.xy), c2.xy);
+    tri.inv = 1.0 / s;
+    vec2 lo = min(min(tri.c0.xy, tri.c1.xy), tri.c2.xy);
+    vec2 hi = max(max(tri.c0.xy, tri.c1.xy), tri.c2.xy);
     float last = float(r.size) - 1.0;
-    int x0 = int(clamp(ceil(lo.x - 0.5), 0.0, last + 1.0));
-    int y0 = int(clamp(ceil(lo.y - 0.5), 0.0, last + 1.0));
-    int x1 = int(clamp(floor(hi.x - 0.5), -1.0, last));
-    int y1 = int(clamp(floor(hi.y - 0.5), -1.0, last));
+    tri.lo = ivec2(clamp(ceil(lo - 0.5), vec2(0.0), vec2(last + 1.0)));
+    tri.hi = ivec2(clamp(floor(hi - 0.5), vec2(-1.0), vec2(last)));
     // The depth's plane, for the slope: z = z0 + dzdx (x - x0) + dzdy (y - y0).
-    vec3 d1 = c1.xyz - c0.xyz, d2 = c2.xyz - c0.xyz;
+    vec3 d1 = tri.c1.xyz - tri.c0.xyz, d2 = tri.c2.xyz - tri.c0.xyz;
     float dzdx = (d1.z * d2.y - d2.z * d1.y) / s;
     float dzdy = (d2.z * d1.x - d1.z * d2.x) / s;
     // Vulkan's depth bias for a float depth format: m · slope + r · constant, with m the
     // largest depth slope (the max of the two, which the spec allows and lavapipe uses) and
     // r = 2^(e − 23), e the exponent of the triangle's largest depth.
-    float zmax = max(max(abs(c0.z), abs(c1.z)), abs(c2.z));
+    float zmax = max(max(abs(tri.c0.z), abs(tri.c1.z)), abs(tri.c2.z));
     int e;
     frexp(zmax, e); // zmax = m · 2^e with m in [0.5, 1): its exponent is e − 1
-    float bias = max(abs(dzdx), abs(dzdy)) * r.bias_slope
-               + (zmax > 0.0 ? ldexp(1.0, e - 24) : 0.0) * r.bias_constant;
-    float inv = 1.0 / s;
-    for (int y = y0; y <= y1; ++y) {
-        for (int x = x0; x <= x1; ++x) {
-            vec2 p = vec2(float(x) + 0.5, float(y) + 0.5);
-            // Each edge's function, oriented like s: all three share s's sign inside.
-            float w2 = oriented(i0, c0.xy, i1, c1.xy, p) * inv;
-            float w0 = oriented(i1, c1.xy, i2, c2.xy, p) * inv;
-            float w1 = oriented(i2, c2.xy, i0, c0.xy, p) * inv;
-            if (w0 < 0.0 || w1 < 0.0 || w2 < 0.0) {
-                continue;
-            }
-            // The depth at the texel centre, interpolated across the triangle (linear in the
-            // map for an orthographic light, as z/w is for any), then where the hardware
-            // would clip it (outside 0..1 before the bias), biased and clamped to the
-            // viewport's depth range.
-            float z = w0 * c0.z + w1 * c1.z + w2 * c2.z;
-            if (z < 0.0 || z > 1.0) {
-                continue;
-            }
-            float d = min(z + bias, 1.0);
-            // Not max(): -0.0 would come back as the largest uint of all.
-            if (!(d > 0.0)) {
-                d = 0.0;
-            }
-            // Positive floats order as their bits do: the smallest uint is the nearest depth.
-            atomicMin(depth_bits[uint(y) * r.size + uint(x)], floatBitsToUint(d));
+    tri.bias = max(abs(dzdx), abs(dzdy)) * r.bias_slope
+             + (zmax > 0.0 ? ldexp(1.0, e - 24) : 0.0) * r.bias_constant;
+    return all(lessThanEqual(tri.lo, tri.hi));
+}
+
+// The triangle's depth at texel (x, y), into the map where it is inside and nearer.
+void texel(Triangle tri, int x, int y) {
+    vec2 p = vec2(float(x) + 0.5, float(y) + 0.5);
+    // Each edge's function, oriented like s: all three share s's sign inside.
+    float w2 = oriented(tri.i0, tri.c0.xy, tri.i1, tri.c1.xy, p) * tri.inv;
+    float w0 = oriented(tri.i1, tri.c1.xy, tri.i2, tri.c2.xy, p) * tri.inv;
+    float w1 = oriented(tri.i2, tri.c2.xy, tri.i0, tri.c0.xy, p) * tri.inv;
+    if (w0 < 0.0 || w1 < 0.0 || w2 < 0.0) {
+        return;
+    }
+    // The depth at the texel centre, interpolated across the triangle (linear in the map for
+    // an orthographic light, as z/w is for any), then where the hardware would clip it
+    // (outside 0..1 before the bias), biased and clamped to the viewport's depth range.
+    float z = w0 * tri.c0.z + w1 * tri.c1.z + w2 * tri.c2.z;
+    if (z < 0.0 || z > 1.0) {
+        return;
+    }
+    float d = min(z + tri.bias, 1.0);
+    // Not max(): -0.0 would come back as the largest uint of all.
+    if (!(d > 0.0)) {
+        d = 0.0;
+    }
+    // Positive floats order as their bits do: the smallest uint is the nearest depth.
+    atomicMin(depth_bits[uint(y) * r.size + uint(x)], floatBitsToUint(d));
+}
+
+void main() {
+#ifndef BIG_TRIANGLES
+    uint t = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x
+           + gl_GlobalInvocationID.x;
+    if (t >= r.triangle_count) {
+        return;
+    }
+    Triangle tri;
+    if (!set_up(t, tri)) {
+        return;
+    }
+    ivec2 extent = tri.hi - tri.lo + 1;
+    if (extent.x * extent.y > SMALL_TEXELS) {
+        // Too big for one invocation: to the list, and one more workgroup row for the second
+        // dispatch (atomicMax, so that the head holds the largest of every writer's counts).
+        uint k = atomicAdd(big_count, 1u);
+        big[k] = t;
+        atomicMax(groups_x, min(k + 1u, MAX_GROUPS_X));
+        atomicMax(groups_y, (r.size + uint(STRIP) - 1u) / uint(STRIP));
+        atomicMax(groups_z, k / MAX_GROUPS_X + 1u);
+        return;
+    }
+    for (int y = tri.lo.y; y <= tri.hi.y; ++y) {
+        for (int x = tri.lo.x; x <= tri.hi.x; ++x) {
+            texel(tri, x, y);
         }
     }
+#else
+    // One listed triangle, STRIP rows of the map, 64 columns at a time.
+    uint k = gl_WorkGroupID.z * MAX_GROUPS_X + gl_WorkGroupID.x;
+    if (k >= big_count) {
+        return;
+    }
+    Triangle tri;
+    if (!set_up(big[k], tri)) {
+        return; // never: the first dispatch listed it after the same set-up
+    }
+    int y0 = max(tri.lo.y, int(gl_WorkGroupID.y) * STRIP);
+    int y1 = min(tri.hi.y, int(gl_WorkGroupID.y) * STRIP + STRIP - 1);
+    for (int y = y0; y <= y1; ++y) {
+        for (int x = tri.lo.x + int(gl_LocalInvocationID.x); x <= tri.hi.x; x += 64) {
+            texel(tri, x, y);
+        }
+    }
+#endif
 }

@@ -406,6 +406,21 @@ impl Renderer {
         Ok(())
     }
 
+    /// The key light's depths as the last submitted frame's shadow map holds them, after
+    /// waiting for every frame in flight (their pictures are dropped, as by
+    /// [`Renderer::finish`]): the map's side and its `side²` depths, row-major, 0 nearest the
+    /// light, 1.0 where the light saw nothing. `None` without shadows or before a frame. A
+    /// debugging aid, and how the tests compare the two rasterizers' maps.
+    pub fn read_shadow_map(&mut self) -> Result<Option<(u32, Vec<f32>)>> {
+        self.finish()?;
+        let (Some(maps), Some(last)) = (&self.shadows, self.frames_submitted.checked_sub(1)) else {
+            return Ok(None);
+        };
+        let slot = (last % FRAMES_IN_FLIGHT as u64) as usize;
+        let depths = maps.read(&mut self.ctx, self.command_pool, slot)?;
+        Ok(Some((maps.size(), depths)))
+    }
+
     /// Who draws the figure's shadow map ([`Renderer::set_shadow_raster`]).
     pub fn shadow_raster(&self) -> shadow::ShadowRaster {
         self.shadow_raster

@@ -430,9 +430,11 @@ impl ShadowMaps {
                 SHADOW_FORMAT,
                 vk::SampleCountFlags::TYPE_1,
                 // TRANSFER_DST: the compute rasterizer's depths are copied in.
+                // TRANSFER_SRC: Renderer::read_shadow_map.
                 vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
                     | vk::ImageUsageFlags::SAMPLED
-                    | vk::ImageUsageFlags::TRANSFER_DST,
+                    | vk::ImageUsageFlags::TRANSFER_DST
+                    | vk::ImageUsageFlags::TRANSFER_SRC,
                 vk::ImageAspectFlags::DEPTH,
             )?;
             // The light block changes every frame (the key light moves with the camera):
@@ -731,6 +733,104 @@ impl ShadowMaps {
                 &vk::DependencyInfo::default().image_memory_barriers(&out),
             );
         }
+    }
+
+    /// Slot `slot`'s map read back (row-major, `size²` depths), through a one-time command
+    /// buffer from `pool` that waits for its own fence. The frame that drew it must be
+    /// finished; the map is left as that frame left it (`SHADER_READ_ONLY_OPTIMAL`).
+    pub(crate) fn read(
+        &self,
+        ctx: &mut Context,
+        pool: vk::CommandPool,
+        slot: usize,
+    ) -> Result<Vec<f32>> {
+        use vk::AccessFlags2 as A;
+        use vk::PipelineStageFlags2 as S;
+        let map = &self.slots[slot].map;
+        let texels = self.size as usize * self.size as usize;
+        let out = Buffer::new(
+            &ctx.device,
+            &mut ctx.allocator,
+            "shadow map read-back",
+            texels as u64 * 4,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let device = &ctx.device;
+        let layouts = |from, to, src: (S, A), dst: (S, A)| {
+            [vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(src.0)
+                .src_access_mask(src.1)
+                .dst_stage_mask(dst.0)
+                .dst_access_mask(dst.1)
+                .old_layout(from)
+                .new_layout(to)
+                .image(map.image())
+                .subresource_range(depth_range())]
+        };
+        // Read-after-write: the map's last writer was the depth-only scope (depth writes) or
+        // the compute rasterizer's copy; and write-after-read on the layout change against the
+        // picture's lookups.
+        let written = (
+            S::LATE_FRAGMENT_TESTS | S::COPY | S::FRAGMENT_SHADER,
+            A::DEPTH_STENCIL_ATTACHMENT_WRITE | A::TRANSFER_WRITE,
+        );
+        let copy = (S::COPY, A::TRANSFER_READ);
+        let to_copy = layouts(
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            written,
+            copy,
+        );
+        let back = layouts(
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            (S::COPY, A::NONE),
+            (S::FRAGMENT_SHADER, A::SHADER_SAMPLED_READ),
+        );
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::DEPTH)
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.size,
+                height: self.size,
+                depth: 1,
+            })];
+        let submitted = super::buffer::one_time_submit(device, ctx.queue, pool, |cmd| {
+            // SAFETY: cmd is recording outside rendering; the map and the buffer outlive the
+            // wait inside one_time_submit.
+            unsafe {
+                device.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&to_copy),
+                );
+                device.cmd_copy_image_to_buffer(
+                    cmd,
+                    map.image(),
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    out.buffer(),
+                    &region,
+                );
+                device.cmd_pipeline_barrier2(
+                    cmd,
+                    &vk::DependencyInfo::default().image_memory_barriers(&back),
+                );
+            }
+            super::buffer::barrier_to_host(device, cmd, out.buffer(), (S::COPY, A::TRANSFER_WRITE));
+        });
+        let depths = submitted.and_then(|()| {
+            let bytes = out.mapped()?;
+            Ok(bytes
+                .chunks_exact(4)
+                .take(texels)
+                .map(|c| f32::from_ne_bytes([c[0], c[1], c[2], c[3]]))
+                .collect())
+        });
+        out.destroy(&ctx.device, &mut ctx.allocator);
+        depths
     }
 
     /// Slot `slot`'s depth bits and their set (the pool made on the first slot's first use).

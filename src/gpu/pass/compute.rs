@@ -61,8 +61,9 @@ const CACHE_VERT_DEPTH: &[u8] = spv!("cache.vert.depth");
 /// sets 0 to 2, so that the host's shadow map at set 2 stays bound (cache.vert's header).
 const CACHE_SET: u32 = 3;
 /// Bindings of the cache's set: 0 palette, 1 source, 2 positions, 3 indices, 4 normals,
-/// 5 second influences, 6 the previous frame's positions, 7 the slot's motion block.
-const BINDINGS: u32 = 8;
+/// 5 second influences, 6 the previous frame's positions, 7 the slot's motion block, 8 the
+/// compute shadow rasterizer's list of big triangles (shadow_raster.rs).
+const BINDINGS: u32 = 9;
 
 /// skin.comp's and face_normals.comp's `local_size_x`.
 const GROUP: u32 = 64;
@@ -88,8 +89,9 @@ pub(super) struct ComputePipelines {
     /// Set 0 of the dispatches and set 3 of the draws: binding 0 the palette, 1 the source
     /// vertices, 2 the skinned positions, 3 the indices, 4 the normals, 5 the second four
     /// influences (`shaders/skin.comp`'s header), 6 the previous frame's positions and 7 the
-    /// slot's motion block (motion vectors only: cache.vert's `motion` variants).
-    set_layout: vk::DescriptorSetLayout,
+    /// slot's motion block (motion vectors only: cache.vert's `motion` variants), 8 the
+    /// compute shadow rasterizer's big triangles (with shadows only: shadow_raster.comp).
+    pub(super) set_layout: vk::DescriptorSetLayout,
     /// The set and 8 bytes of push constants (vertex and triangle counts), compute stage.
     compute_layout: vk::PipelineLayout,
     /// The pass's sets 0 to 2 (the same layouts as the pass's pipeline layout: set 2 is the
@@ -295,6 +297,10 @@ pub(super) struct CacheSlot {
     /// With motion vectors: the skinned positions of the frame before, copied in by this
     /// frame's command buffer from the slot the previous frame wrote (record_skinning).
     previous: Option<Buffer>,
+    /// With shadows: the compute shadow rasterizer's list of the triangles too big for one
+    /// invocation, behind its indirect dispatch's arguments (shadow_raster.rs): 16 bytes and
+    /// 4 a triangle.
+    big: Option<Buffer>,
     /// The slot whose positions are this frame's previous ones (`None`: no frame before of
     /// this mesh and mode, or motion vectors off; then binding 6 is this slot's own positions,
     /// zero motion).
@@ -338,6 +344,7 @@ impl MeshCache {
                     positions: None,
                     normals: None,
                     previous: None,
+                    big: None,
                     previous_from: None,
                     counts: [0; 2],
                     ready: None,
@@ -354,7 +361,10 @@ impl MeshCache {
 
     pub(super) fn destroy(self, device: &ash::Device, allocator: &mut Allocator) {
         for s in self.slots.into_iter().rev() {
-            for b in [s.previous, s.normals, s.positions].into_iter().flatten() {
+            for b in [s.big, s.previous, s.normals, s.positions]
+                .into_iter()
+                .flatten()
+            {
                 b.destroy(device, allocator);
             }
         }
@@ -367,6 +377,11 @@ impl CacheSlot {
     /// The slot's set: set 0 of the dispatches, set 3 of the draws.
     pub(super) fn set(&self) -> vk::DescriptorSet {
         self.set
+    }
+
+    /// The compute shadow rasterizer's list of big triangles (with shadows only).
+    pub(super) fn big(&self) -> Option<&Buffer> {
+        self.big.as_ref()
     }
 }
 
@@ -517,6 +532,16 @@ impl SkinPass {
             triangles * NORMAL_BYTES,
             src,
         )?;
+        if compute.pipelines.raster.set_layout != vk::DescriptorSetLayout::null() {
+            fit(
+                device,
+                allocator,
+                &mut cache.big,
+                &format!("frame {slot} shadow raster's big triangles"),
+                super::shadow_raster::big_list_bytes(triangles),
+                vk::BufferUsageFlags::INDIRECT_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            )?;
+        }
         if motion {
             fit(
                 device,
@@ -550,7 +575,8 @@ impl SkinPass {
         // Binding 7: the slot's motion block (its header, written by write_motion_view).
         let motion_block = state.palettes[slot].motion.as_ref().map(|b| b.buffer());
         // Binding 5 is read only by the eight-influence variants, 6 and 7 only by the motion
-        // ones; the others get buffers of the set again, so that every binding is valid.
+        // ones, 8 only by the compute shadow rasterizer; the others get buffers of the set
+        // again, so that every binding is valid.
         let buffers = [
             palette.buffer(),
             source,
@@ -560,6 +586,7 @@ impl SkinPass {
             second.unwrap_or(source),
             previous,
             motion_block.unwrap_or(palette.buffer()),
+            cache.big.as_ref().map_or(palette.buffer(), Buffer::buffer),
         ];
         let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
             .iter()

@@ -22,8 +22,20 @@ use super::super::pipeline::shader_module;
 use super::super::{as_bytes, Error, Plain, Result, VkResultExt};
 use super::{MeshId, SkinPass, Skinning, View};
 
-const SHADOW_RASTER_COMP: &[u8] =
-    include_bytes!(concat!(env!("OUT_DIR"), "/shadow_raster.comp.spv"));
+/// The triangles, then the big ones (its `big` variant).
+const SHADOW_RASTER_COMP: [&[u8]; 2] = [
+    include_bytes!(concat!(env!("OUT_DIR"), "/shadow_raster.comp.spv")),
+    include_bytes!(concat!(env!("OUT_DIR"), "/shadow_raster.comp.big.spv")),
+];
+
+/// The head of the list of big triangles: `VkDispatchIndirectCommand` (12 bytes) and the count.
+const BIG_HEAD_BYTES: u64 = 16;
+
+/// Bytes of one slot's list of big triangles for a mesh of `triangles` (any of them may be
+/// big): the head, then 4 bytes a triangle.
+pub(super) fn big_list_bytes(triangles: u64) -> u64 {
+    BIG_HEAD_BYTES + 4 * triangles
+}
 
 /// `shadow_raster.comp`'s push block, 84 bytes.
 #[repr(C)]
@@ -43,13 +55,13 @@ const _: () = assert!(std::mem::size_of::<RasterPush>() == 84);
 unsafe impl Plain for RasterPush {}
 
 /// The rasterizer's set layout (set 1: binding 0 the map's depth bits), pipeline layout (set 0
-/// the skin cache's layout, set 1 that; [`RasterPush`]) and pipeline. Null handles until
-/// made, for a pass without shadows.
+/// the skin cache's layout, set 1 that; [`RasterPush`]) and pipelines (the triangles, then the
+/// big ones). Null handles until made, for a pass without shadows.
 #[derive(Default)]
 pub(super) struct RasterPipeline {
     pub(super) set_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
-    pipeline: vk::Pipeline,
+    pipelines: [vk::Pipeline; 2],
 }
 
 impl RasterPipeline {
@@ -81,22 +93,24 @@ impl RasterPipeline {
         // SAFETY: a valid create-info.
         self.layout =
             unsafe { device.create_pipeline_layout(&info, None) }.vk("vkCreatePipelineLayout")?;
-        let module = shader_module(device, SHADOW_RASTER_COMP)?;
-        let stage = vk::PipelineShaderStageCreateInfo::default()
-            .stage(vk::ShaderStageFlags::COMPUTE)
-            .module(module)
-            .name(c"main");
-        let info = vk::ComputePipelineCreateInfo::default()
-            .stage(stage)
-            .layout(self.layout);
-        // SAFETY: a valid create-info; the module lives until after the call.
-        let made = unsafe { device.create_compute_pipelines(cache, &[info], None) };
-        // SAFETY: the pipeline keeps what it needs.
-        unsafe { device.destroy_shader_module(module, None) };
-        self.pipeline = made.map(|p| p[0]).map_err(|(_, result)| Error::Vk {
-            call: "vkCreateComputePipelines",
-            result,
-        })?;
+        for (k, spv) in SHADOW_RASTER_COMP.iter().enumerate() {
+            let module = shader_module(device, spv)?;
+            let stage = vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::COMPUTE)
+                .module(module)
+                .name(c"main");
+            let info = vk::ComputePipelineCreateInfo::default()
+                .stage(stage)
+                .layout(self.layout);
+            // SAFETY: a valid create-info; the module lives until after the call.
+            let made = unsafe { device.create_compute_pipelines(cache, &[info], None) };
+            // SAFETY: the pipeline keeps what it needs.
+            unsafe { device.destroy_shader_module(module, None) };
+            self.pipelines[k] = made.map(|p| p[0]).map_err(|(_, result)| Error::Vk {
+                call: "vkCreateComputePipelines",
+                result,
+            })?;
+        }
         Ok(())
     }
 
@@ -104,7 +118,9 @@ impl RasterPipeline {
     pub(super) fn destroy(&self, device: &ash::Device) {
         // SAFETY: the caller waited for every frame that used them.
         unsafe {
-            device.destroy_pipeline(self.pipeline, None);
+            for p in self.pipelines {
+                device.destroy_pipeline(p, None);
+            }
             device.destroy_pipeline_layout(self.layout, None);
             device.destroy_descriptor_set_layout(self.set_layout, None);
         }
@@ -123,7 +139,8 @@ impl SkinPass {
 
     /// Records the compute rasterizer of mesh `mesh`'s shadow into `cmd`, **outside any
     /// rendering scope**, after [`SkinPass::record_skinning`] for slot `slot` in the same
-    /// command buffer: one dispatch that writes, for every texel centre of a `size × size` map
+    /// command buffer: two dispatches (the second indirect, for the triangles too big for one
+    /// invocation; shadow_raster.comp says why) that write, for every texel centre of a `size × size` map
     /// a triangle of the skin cache covers seen through `light` (the key light's
     /// `clip_from_world`, standard depth, orthographic or with w positive over the figure), the
     /// nearer of its biased depth and what the texel held (an atomic minimum of the float's
@@ -136,7 +153,7 @@ impl SkinPass {
     /// storage writes to the copy, and `vkCmdCopyBufferToImage` into the `D32_SFLOAT` map's
     /// depth aspect (a copy reads exactly these bits). The same faces are culled and the same
     /// depth bias applied as in [`SkinPass::record_depth`]'s pipelines, so lit.frag reads
-    /// either map the same way. Returns the dispatches (1). Fails on a pass without the
+    /// either map the same way. Returns the dispatches (2). Fails on a pass without the
     /// compute path's shadows, or before the slot's skin cache was written.
     pub fn record_shadow_raster(
         &self,
@@ -176,15 +193,61 @@ impl SkinPass {
             bias_constant: crate::gpu::shadow::BIAS_CONSTANT,
         };
         let raster = &compute.pipelines.raster;
+        let Some(big) = cache.big() else {
+            return Err(Error::Usage(
+                "record_shadow_raster before the slot's write_palette".into(),
+            ));
+        };
         let (gx, gy) = super::compute::groups(push.triangle_count);
+        use vk::AccessFlags2 as A;
+        use vk::PipelineStageFlags2 as S;
+        // The list's head zeroed before the first dispatch appends to it. Hazards, in order:
+        // - write-after-read and write-after-write against this slot's last use of the list (a
+        //   frame before, or the draw before this one in the same frame with --passes 3+): the
+        //   second dispatch's indirect read and storage reads, the first's writes;
+        // - read-after-write, fill → the first dispatch's atomics on the head;
+        // - read-after-write, the first dispatch's list and map writes → the indirect read of
+        //   the head and the second dispatch's reads and atomics.
         // Read-after-write on the positions: skin.comp wrote them in record_skinning, whose
         // barrier after it (hazard 1, compute writes → compute reads) covers every later
-        // dispatch in the command buffer, this one too. The indices were uploaded once.
-        // SAFETY: cmd is recording outside rendering; the sets, the pipeline and the buffers
+        // dispatch in the command buffer, these too. The indices were uploaded once.
+        let before_fill = vk::MemoryBarrier2::default()
+            .src_stage_mask(S::COMPUTE_SHADER | S::DRAW_INDIRECT)
+            .src_access_mask(A::SHADER_STORAGE_WRITE)
+            .dst_stage_mask(S::ALL_TRANSFER)
+            .dst_access_mask(A::TRANSFER_WRITE);
+        let after_fill = vk::MemoryBarrier2::default()
+            .src_stage_mask(S::ALL_TRANSFER)
+            .src_access_mask(A::TRANSFER_WRITE)
+            .dst_stage_mask(S::COMPUTE_SHADER)
+            .dst_access_mask(A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE);
+        let between = vk::MemoryBarrier2::default()
+            .src_stage_mask(S::COMPUTE_SHADER)
+            .src_access_mask(A::SHADER_STORAGE_WRITE)
+            .dst_stage_mask(S::DRAW_INDIRECT | S::COMPUTE_SHADER)
+            .dst_access_mask(
+                A::INDIRECT_COMMAND_READ | A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
+            );
+        let barrier = |b: vk::MemoryBarrier2| {
+            let b = [b];
+            // SAFETY: cmd is recording outside rendering.
+            unsafe {
+                self.device
+                    .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&b))
+            };
+        };
+        barrier(before_fill);
+        // SAFETY: cmd is recording outside rendering; the buffer outlives the submission.
+        unsafe {
+            self.device
+                .cmd_fill_buffer(cmd, big.buffer(), 0, BIG_HEAD_BYTES, 0)
+        };
+        barrier(after_fill);
+        // SAFETY: cmd is recording outside rendering; the sets, the pipelines and the buffers
         // behind them outlive the submission (the host waits its fence before changing them).
         unsafe {
             let d = &self.device;
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, raster.pipeline);
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, raster.pipelines[0]);
             d.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::COMPUTE,
@@ -202,6 +265,14 @@ impl SkinPass {
             );
             d.cmd_dispatch(cmd, gx, gy, 1);
         }
-        Ok(1)
+        barrier(between);
+        // SAFETY: as above; the sets and push constants stay bound across the pipeline change
+        // (same layout).
+        unsafe {
+            let d = &self.device;
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, raster.pipelines[1]);
+            d.cmd_dispatch_indirect(cmd, big.buffer(), 0);
+        }
+        Ok(2)
     }
 }
