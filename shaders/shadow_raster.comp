@@ -99,7 +99,7 @@ vec4 corner(uint v) {
 // POI 38: the edge function: twice the signed area of (a, b, p), positive on one side of the
 // line ab, zero on it. Evaluated the same way, with the same operands in the same order, by both
 // triangles that share an edge (the caller orders the edge's ends by vertex index and flips the
-// sign), and `precise` forbids the compiler to fuse or reorder it differently in the two: the
+// sign: canonical()), and `precise` forbids the compiler to fuse or reorder it differently in the two: the
 // two values are exact negatives, so a texel centre on the shared edge is inside one of them or
 // both, never neither. That is the rasterizer's watertightness, which hardware gets from
 // snapping corners to fixed point; an inclusive test (>= 0) is enough here, because drawing a
@@ -109,16 +109,27 @@ float edge(vec2 a, vec2 b, vec2 p) {
     return e;
 }
 
-// The edge from corner i to corner j, oriented i → j, evaluated canonically (see edge()).
-float oriented(uint vi, vec2 pi, uint vj, vec2 pj, vec2 p) {
-    return vi < vj ? edge(pi, pj, p) : -edge(pj, pi, p);
+// An edge as both triangles that share it evaluate it: from its end with the lower vertex index
+// to the other (see edge()), and the sign that orients it like its triangle's own i → j.
+struct Edge {
+    vec2 a, b;
+    float sign;
+};
+
+Edge canonical(uint vi, vec2 pi, uint vj, vec2 pj) {
+    Edge e;
+    bool forward = vi < vj;
+    e.a = forward ? pi : pj;
+    e.b = forward ? pj : pi;
+    e.sign = forward ? 1.0 : -1.0;
+    return e;
 }
 
 // One triangle, set up for its texels.
 struct Triangle {
-    uint i0, i1, i2;
-    vec4 c0, c1, c2;
-    float inv;   // 1 / s
+    Edge e01, e12, e20; // oriented 0 → 1, 1 → 2, 2 → 0
+    vec3 z;       // the corners' depths
+    float inv;    // 1 / s
     float bias;
     ivec2 lo, hi; // the texel centres inside its box, clipped to the map (empty: lo > hi)
 };
@@ -126,35 +137,35 @@ struct Triangle {
 // Sets triangle t up; false when it draws nothing (a corner to clip, zero area, culled, or
 // its box outside the map).
 bool set_up(uint t, out Triangle tri) {
-    tri.i0 = indices[3 * t];
-    tri.i1 = indices[3 * t + 1];
-    tri.i2 = indices[3 * t + 2];
-    tri.c0 = corner(tri.i0);
-    tri.c1 = corner(tri.i1);
-    tri.c2 = corner(tri.i2);
-    if (tri.c0.w <= 0.0 || tri.c1.w <= 0.0 || tri.c2.w <= 0.0) {
+    uint i0 = indices[3 * t], i1 = indices[3 * t + 1], i2 = indices[3 * t + 2];
+    vec4 c0 = corner(i0), c1 = corner(i1), c2 = corner(i2);
+    if (c0.w <= 0.0 || c1.w <= 0.0 || c2.w <= 0.0) {
         return false;
     }
     // Twice the signed area in texels (the edge function of edge 0 → 1 at corner 2): zero
     // draws nothing, and its sign is the face the light sees.
-    float s = edge(tri.c0.xy, tri.c1.xy, tri.c2.xy);
+    float s = edge(c0.xy, c1.xy, c2.xy);
     if (s == 0.0 || s * r.cull_sign > 0.0 || isnan(s) || isinf(s)) {
         return false;
     }
+    tri.e01 = canonical(i0, c0.xy, i1, c1.xy);
+    tri.e12 = canonical(i1, c1.xy, i2, c2.xy);
+    tri.e20 = canonical(i2, c2.xy, i0, c0.xy);
+    tri.z = vec3(c0.z, c1.z, c2.z);
     tri.inv = 1.0 / s;
-    vec2 lo = min(min(tri.c0.xy, tri.c1.xy), tri.c2.xy);
-    vec2 hi = max(max(tri.c0.xy, tri.c1.xy), tri.c2.xy);
+    vec2 lo = min(min(c0.xy, c1.xy), c2.xy);
+    vec2 hi = max(max(c0.xy, c1.xy), c2.xy);
     float last = float(r.size) - 1.0;
     tri.lo = ivec2(clamp(ceil(lo - 0.5), vec2(0.0), vec2(last + 1.0)));
     tri.hi = ivec2(clamp(floor(hi - 0.5), vec2(-1.0), vec2(last)));
     // The depth's plane, for the slope: z = z0 + dzdx (x - x0) + dzdy (y - y0).
-    vec3 d1 = tri.c1.xyz - tri.c0.xyz, d2 = tri.c2.xyz - tri.c0.xyz;
+    vec3 d1 = c1.xyz - c0.xyz, d2 = c2.xyz - c0.xyz;
     float dzdx = (d1.z * d2.y - d2.z * d1.y) / s;
     float dzdy = (d2.z * d1.x - d1.z * d2.x) / s;
     // Vulkan's depth bias for a float depth format: m · slope + r · constant, with m the
     // largest depth slope (the max of the two, which the spec allows and lavapipe uses) and
     // r = 2^(e − 23), e the exponent of the triangle's largest depth.
-    float zmax = max(max(abs(tri.c0.z), abs(tri.c1.z)), abs(tri.c2.z));
+    float zmax = max(max(abs(c0.z), abs(c1.z)), abs(c2.z));
     int e;
     frexp(zmax, e); // zmax = m · 2^e with m in [0.5, 1): its exponent is e − 1
     tri.bias = max(abs(dzdx), abs(dzdy)) * r.bias_slope
@@ -165,17 +176,18 @@ bool set_up(uint t, out Triangle tri) {
 // The triangle's depth at texel (x, y), into the map where it is inside and nearer.
 void texel(Triangle tri, int x, int y) {
     vec2 p = vec2(float(x) + 0.5, float(y) + 0.5);
-    // Each edge's function, oriented like s: all three share s's sign inside.
-    float w2 = oriented(tri.i0, tri.c0.xy, tri.i1, tri.c1.xy, p) * tri.inv;
-    float w0 = oriented(tri.i1, tri.c1.xy, tri.i2, tri.c2.xy, p) * tri.inv;
-    float w1 = oriented(tri.i2, tri.c2.xy, tri.i0, tri.c0.xy, p) * tri.inv;
+    // Each edge's function, oriented like s (all three share s's sign inside), over s: the
+    // barycentric weight of the corner opposite.
+    float w2 = tri.e01.sign * edge(tri.e01.a, tri.e01.b, p) * tri.inv;
+    float w0 = tri.e12.sign * edge(tri.e12.a, tri.e12.b, p) * tri.inv;
+    float w1 = tri.e20.sign * edge(tri.e20.a, tri.e20.b, p) * tri.inv;
     if (w0 < 0.0 || w1 < 0.0 || w2 < 0.0) {
         return;
     }
     // The depth at the texel centre, interpolated across the triangle (linear in the map for
     // an orthographic light, as z/w is for any), then where the hardware would clip it
     // (outside 0..1 before the bias), biased and clamped to the viewport's depth range.
-    float z = w0 * tri.c0.z + w1 * tri.c1.z + w2 * tri.c2.z;
+    float z = w0 * tri.z.x + w1 * tri.z.y + w2 * tri.z.z;
     if (z < 0.0 || z > 1.0) {
         return;
     }

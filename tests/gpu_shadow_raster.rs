@@ -232,6 +232,14 @@ fn the_compute_map_holds_the_hardware_maps_depths_on_the_mannequin_in_every_mode
     }
     let d = same_frame(&mut hw, &mut cs, &palette, &camera, "1024");
     assert!(d.disagree() * 1000 <= 3 * d.covered, "1024: {d:?}");
+    // Three passes: the figure rasterized into the map twice a frame (a cascade's or a depth
+    // pre-pass's work, `Renderer::set_passes`), the list of big triangles reused between the
+    // two: validated hazard by hazard, and the same map (a minimum taken twice).
+    for r in [&mut hw, &mut cs] {
+        r.set_passes(3);
+    }
+    let d = same_frame(&mut hw, &mut cs, &palette, &camera, "3 passes");
+    assert!(d.disagree() * 1000 <= 3 * d.covered, "3 passes: {d:?}");
     // Two frames in flight, each slot its own map and buffer.
     for k in 0..4 {
         rig.palette_at_time(k as f64 * 0.1, Wrap::Clamp, &mut palette);

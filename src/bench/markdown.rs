@@ -244,6 +244,7 @@ impl Report {
                     Path::Gpu,
                     Path::Derivatives,
                     Path::Compute,
+                    Path::ComputeRaster,
                     Path::Linear,
                     Path::ComputeLinear,
                     Path::DualQuat,

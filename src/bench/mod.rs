@@ -17,6 +17,11 @@
 //!   to four joints per vertex, `shaders/blend.vert`), the palette made from the same pose as
 //!   `gpu`'s: joints × 64 bytes per frame for linear blending, joints × 32 for dual quaternions.
 //!   `gpu` is the rigid mode of the same mesh.
+//! - `gpu, derivatives`, and `compute` (with `compute, linear` and `compute, dualquat`):
+//!   the flat normals from screen-space derivatives, and the compute path (skin.comp skins
+//!   once, a plain vertex shader draws); with shadows, `compute, shadow raster` too: the
+//!   compute path with its shadow map rasterized in a compute shader from the skin cache
+//!   (`ShadowRaster::Compute`), against `compute`'s depth-only draw.
 //!
 //! Each frame is posed by the hierarchy walk (60 pictures per second of clip time, blending
 //! between mocap frames) and submitted with two frames in flight, as the render loop does.

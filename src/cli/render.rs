@@ -239,6 +239,18 @@ impl GpuArgs {
         }
     }
 
+    /// For a crowd, whose shadow map is always the depth-only draw's (its members are not in a
+    /// skin cache): `--shadow-raster compute` is one line.
+    pub fn crowd_shadow_raster(&self) -> Result<(), super::Error> {
+        match self.shadow_raster {
+            Some(vkskin::gpu::shadow::ShadowRaster::Compute) => Err("--shadow-raster compute: \
+                 the crowd's shadow map is always drawn by the depth-only pass (its members are \
+                 not in a skin cache); leave it out"
+                .into()),
+            _ => Ok(()),
+        }
+    }
+
     /// Renderer options for a picture of `width`×`height`, validation as the environment says.
     pub fn options(&self, width: u32, height: u32, skinning: Skinning) -> RendererOptions {
         RendererOptions {
@@ -354,6 +366,7 @@ pub fn run(args: Args) -> Result<(), super::Error> {
     inputs.extend(args.more.iter().map(PathBuf::as_path));
     super::check_not_an_input(&args.output, &inputs)?;
     if args.crowd.crowd.is_some() {
+        args.gpu.crowd_shadow_raster()?;
         if args.motion_vectors {
             return Err("--motion-vectors: the crowd draws no motion vectors; leave it out".into());
         }

@@ -689,8 +689,9 @@ impl Renderer {
     /// Passes over the skinned figure per frame (at least 1; the benchmark's `--passes`).
     /// Pass 1 is the picture. With shadows ([`RendererOptions::shadows`]) pass 2 is the key
     /// light's shadow map (drawn anyway), and passes 3 to N are further depth-only draws of the
-    /// figure into the same map (`SkinPass::record_depth` again: the vertex work of a depth
-    /// pre-pass or of more shadow cascades). Without shadows there is no depth-only target:
+    /// figure into the same map (`SkinPass::record_depth` again, or
+    /// `SkinPass::record_shadow_raster` with [`shadow::ShadowRaster::Compute`]: the vertex work
+    /// of a depth pre-pass or of more shadow cascades). Without shadows there is no depth-only target:
     /// passes 2 to N redraw the picture's pipeline, rejected by the depth test. The vertex path
     /// skins in each pass; the compute path skins once ([`SkinPass::record_skinning`]) and
     /// every pass reads the skin cache.

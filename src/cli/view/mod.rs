@@ -75,6 +75,11 @@ pub fn run(args: Args) -> Result<(), crate::cli::Error> {
         }
         crate::cli::check_output_file(path, "a .png file")?;
     }
+    if args.crowd.crowd.is_some() {
+        args.gpu.crowd_shadow_raster()?;
+    } else {
+        args.gpu.shadow_raster(args.skinning)?;
+    }
     let shown = if args.crowd.crowd.is_some() {
         let scene = crate::cli::crowd::scene(&args.rig, &args.more, &args.crowd, args.blend)?;
         Shown::Crowd(Box::new(CrowdView {

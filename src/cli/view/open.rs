@@ -51,6 +51,8 @@ impl App {
                     return Ok(Swapchain::new(renderer.context(), size.width, size.height)?);
                 }
             };
+            // Who draws the shadow map (checked in `run`, before the window opened).
+            renderer.set_shadow_raster(self.args.gpu.shadow_raster(self.args.skinning)?)?;
             // the one-time upload of the joint-space vertices, the triangles and the bones.
             renderer.upload_mesh(rig.vertices(), rig.indices(), rig.joint_count())?;
             renderer.set_ground(self.ground.as_ref())?;
