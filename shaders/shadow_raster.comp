@@ -17,7 +17,7 @@
 // every triangle whose box holds at most SMALL_TEXELS texel centres itself, and appends each
 // bigger one to a list, counting the second dispatch's workgroups into the list's head (its
 // VkDispatchIndirectCommand). The second (`big`, vkCmdDispatchIndirect) gives each listed
-// triangle one workgroup per STRIP rows of the map, its 64 invocations taking a column each.
+// triangle one workgroup per STRIP of its rows, its 64 invocations taking a column each.
 // Why not one loop per triangle, however big: on a GPU one invocation looping over a
 // million texels stalls its whole subgroup; and llvmpipe (lavapipe) stops any loop nest after
 // 65,535 iterations, which cut a 512 × 128 texel corner off a big triangle's depths here. So no
@@ -48,7 +48,7 @@ layout(std430, set = 0, binding = 3) readonly buffer Indices {
     uint indices[];
 };
 // The big triangles: the head is the second dispatch's VkDispatchIndirectCommand (x: the
-// listed triangles up to 65,535, y: the map's strips, z: how many times 65,535 triangles),
+// listed triangles up to 65,535, y: the strips of the tallest, z: how many times 65,535),
 // then the count, then the triangles' indices.
 layout(std430, set = 0, binding = 8) buffer Big {
     uint groups_x;
@@ -80,6 +80,9 @@ const int SMALL_TEXELS = 4096;
 // Rows of the map per workgroup of the second dispatch (64 columns at a time: at most
 // STRIP * 4096 / 64 = 1024 iterations an invocation on the largest map).
 const int STRIP = 16;
+// The largest corner coordinate, in texels, the first dispatch takes (2^20: a thousand maps
+// of 1024 texels away, and still 1/8 texel of float precision).
+const float GUARD_BAND = 1048576.0;
 // maxComputeWorkGroupCount[0] is at least 65,535 on every device.
 const uint MAX_GROUPS_X = 65535u;
 
@@ -98,8 +101,8 @@ vec4 corner(uint v) {
 
 // POI 38: the edge function: twice the signed area of (a, b, p), positive on one side of the
 // line ab, zero on it. Evaluated the same way, with the same operands in the same order, by both
-// triangles that share an edge (the caller orders the edge's ends by vertex index and flips the
-// sign: canonical()), and `precise` forbids the compiler to fuse or reorder it differently in the two: the
+// triangles that share an edge (the caller orders the edge's ends by their place in the map and
+// flips the sign: canonical()), and `precise` forbids the compiler to fuse or reorder it differently in the two: the
 // two values are exact negatives, so a texel centre on the shared edge is inside one of them or
 // both, never neither. That is the rasterizer's watertightness, which hardware gets from
 // snapping corners to fixed point; an inclusive test (>= 0) is enough here, because drawing a
@@ -109,16 +112,19 @@ float edge(vec2 a, vec2 b, vec2 p) {
     return e;
 }
 
-// An edge as both triangles that share it evaluate it: from its end with the lower vertex index
-// to the other (see edge()), and the sign that orients it like its triangle's own i → j.
+// An edge as both triangles that share it evaluate it: from the end that comes first in the
+// map (the smaller x, then the smaller y) to the other (see edge()), and the sign that orients it
+// like its triangle's own i → j. Ordered by position rather than by vertex index, so that a seam
+// (the same corner twice in the vertex buffer, under two indices, as OBJ and glTF split
+// vertices by their texture coordinates) is watertight too.
 struct Edge {
     vec2 a, b;
     float sign;
 };
 
-Edge canonical(uint vi, vec2 pi, uint vj, vec2 pj) {
+Edge canonical(vec2 pi, vec2 pj) {
     Edge e;
-    bool forward = vi < vj;
+    bool forward = pi.x < pj.x || (pi.x == pj.x && pi.y < pj.y);
     e.a = forward ? pi : pj;
     e.b = forward ? pj : pi;
     e.sign = forward ? 1.0 : -1.0;
@@ -130,6 +136,7 @@ struct Triangle {
     Edge e01, e12, e20; // oriented 0 → 1, 1 → 2, 2 → 0
     vec3 z;       // the corners' depths
     float inv;    // 1 / s
+    float side;   // the sign of s
     float bias;
     ivec2 lo, hi; // the texel centres inside its box, clipped to the map (empty: lo > hi)
 };
@@ -142,17 +149,26 @@ bool set_up(uint t, out Triangle tri) {
     if (c0.w <= 0.0 || c1.w <= 0.0 || c2.w <= 0.0) {
         return false;
     }
+    // Outside the guard band, where a float no longer places a texel centre within a small
+    // fraction of a texel (and 1 / s may flush to zero), the hardware would clip; this leaves
+    // the triangle out. A light fitted to the figure (shadow::fit_light) puts every corner in
+    // the map.
+    vec2 far = max(max(abs(c0.xy), abs(c1.xy)), abs(c2.xy));
+    if (any(greaterThan(far, vec2(GUARD_BAND)))) {
+        return false;
+    }
     // Twice the signed area in texels (the edge function of edge 0 → 1 at corner 2): zero
     // draws nothing, and its sign is the face the light sees.
     float s = edge(c0.xy, c1.xy, c2.xy);
     if (s == 0.0 || s * r.cull_sign > 0.0 || isnan(s) || isinf(s)) {
         return false;
     }
-    tri.e01 = canonical(i0, c0.xy, i1, c1.xy);
-    tri.e12 = canonical(i1, c1.xy, i2, c2.xy);
-    tri.e20 = canonical(i2, c2.xy, i0, c0.xy);
+    tri.e01 = canonical(c0.xy, c1.xy);
+    tri.e12 = canonical(c1.xy, c2.xy);
+    tri.e20 = canonical(c2.xy, c0.xy);
     tri.z = vec3(c0.z, c1.z, c2.z);
     tri.inv = 1.0 / s;
+    tri.side = sign(s);
     vec2 lo = min(min(c0.xy, c1.xy), c2.xy);
     vec2 hi = max(max(c0.xy, c1.xy), c2.xy);
     float last = float(r.size) - 1.0;
@@ -164,8 +180,9 @@ bool set_up(uint t, out Triangle tri) {
     float dzdy = (d2.z * d1.x - d1.z * d2.x) / s;
     // Vulkan's depth bias for a float depth format: m · slope + r · constant, with m the
     // largest depth slope (the max of the two, which the spec allows and lavapipe uses) and
-    // r = 2^(e − 23), e the exponent of the triangle's largest depth.
-    float zmax = max(max(abs(c0.z), abs(c1.z)), abs(c2.z));
+    // r = 2^(e − 23), e the exponent of the largest depth of the triangle as the hardware
+    // draws it, clipped to 0..1.
+    float zmax = clamp(max(max(c0.z, c1.z), c2.z), 0.0, 1.0);
     int e;
     frexp(zmax, e); // zmax = m · 2^e with m in [0.5, 1): its exponent is e − 1
     tri.bias = max(abs(dzdx), abs(dzdy)) * r.bias_slope
@@ -176,22 +193,28 @@ bool set_up(uint t, out Triangle tri) {
 // The triangle's depth at texel (x, y), into the map where it is inside and nearer.
 void texel(Triangle tri, int x, int y) {
     vec2 p = vec2(float(x) + 0.5, float(y) + 0.5);
-    // Each edge's function, oriented like s (all three share s's sign inside), over s: the
-    // barycentric weight of the corner opposite.
-    float w2 = tri.e01.sign * edge(tri.e01.a, tri.e01.b, p) * tri.inv;
-    float w0 = tri.e12.sign * edge(tri.e12.a, tri.e12.b, p) * tri.inv;
-    float w1 = tri.e20.sign * edge(tri.e20.a, tri.e20.b, p) * tri.inv;
-    if (w0 < 0.0 || w1 < 0.0 || w2 < 0.0) {
+    // Each edge's function, oriented like s: all three share s's sign inside (tested on the
+    // functions themselves, so that no rounding of 1 / s decides it).
+    float e2 = tri.e01.sign * edge(tri.e01.a, tri.e01.b, p);
+    float e0 = tri.e12.sign * edge(tri.e12.a, tri.e12.b, p);
+    float e1 = tri.e20.sign * edge(tri.e20.a, tri.e20.b, p);
+    if (e0 * tri.side < 0.0 || e1 * tri.side < 0.0 || e2 * tri.side < 0.0) {
         return;
     }
-    // The depth at the texel centre, interpolated across the triangle (linear in the map for
-    // an orthographic light, as z/w is for any), then where the hardware would clip it
-    // (outside 0..1 before the bias), biased and clamped to the viewport's depth range.
-    float z = w0 * tri.z.x + w1 * tri.z.y + w2 * tri.z.z;
-    if (z < 0.0 || z > 1.0) {
+    // Over s, each is the barycentric weight of the corner opposite. The depth at the texel
+    // centre, interpolated across the triangle (linear in the map for an orthographic light, as
+    // z/w is for any), then where the hardware would clip it (outside 0..1 before the bias, or
+    // not a number: the hardware's LESS test would reject a NaN), biased and clamped to the
+    // viewport's depth range.
+    float z = (e0 * tri.z.x + e1 * tri.z.y + e2 * tri.z.z) * tri.inv;
+    if (!(z >= 0.0 && z <= 1.0)) {
         return;
     }
-    float d = min(z + tri.bias, 1.0);
+    float d = z + tri.bias;
+    if (isnan(d)) {
+        return;
+    }
+    d = min(d, 1.0);
     // Not max(): -0.0 would come back as the largest uint of all.
     if (!(d > 0.0)) {
         d = 0.0;
@@ -218,7 +241,7 @@ void main() {
         uint k = atomicAdd(big_count, 1u);
         big[k] = t;
         atomicMax(groups_x, min(k + 1u, MAX_GROUPS_X));
-        atomicMax(groups_y, (r.size + uint(STRIP) - 1u) / uint(STRIP));
+        atomicMax(groups_y, uint(extent.y + STRIP - 1) / uint(STRIP));
         atomicMax(groups_z, k / MAX_GROUPS_X + 1u);
         return;
     }
@@ -237,8 +260,9 @@ void main() {
     if (!set_up(big[k], tri)) {
         return; // never: the first dispatch listed it after the same set-up
     }
-    int y0 = max(tri.lo.y, int(gl_WorkGroupID.y) * STRIP);
-    int y1 = min(tri.hi.y, int(gl_WorkGroupID.y) * STRIP + STRIP - 1);
+    // Strips of the triangle's own rows: the head's y is the tallest listed triangle's count.
+    int y0 = tri.lo.y + int(gl_WorkGroupID.y) * STRIP;
+    int y1 = min(tri.hi.y, y0 + STRIP - 1);
     for (int y = y0; y <= y1; ++y) {
         for (int x = tri.lo.x + int(gl_LocalInvocationID.x); x <= tri.hi.x; x += 64) {
             texel(tri, x, y);

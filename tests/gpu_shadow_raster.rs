@@ -6,9 +6,11 @@
 //!   for a few on the figure's outlines (a texel centre that falls on an edge within the
 //!   hardware's sub-texel snapping), and the same depth, bias included, to ≤ 1e-5 of the
 //!   light's depth range, wherever both are covered but on those outlines (at most three texels
-//!   in a thousand disagree at all, 0.05–0.13 % on lavapipe; none on a box). In every blend mode, on the demo's
-//!   mannequin; on a closed box of twelve triangles each many texels across (one invocation
-//!   loops over each); on an open box (both faces drawn); and with the map fitted to a box
+//!   in a thousand disagree at all, 0.05–0.13 % on lavapipe; on a box, which has no
+//!   triangle over another, only outline texels, and a handful). In every blend mode, on the demo's
+//!   mannequin; on a closed box of twelve triangles each many texels across (the second,
+//!   indirect dispatch's big triangles); on an open box (both faces drawn); and with the map
+//!   fitted to a box
 //!   smaller than the figure, so that triangles cross the map's sides and the light's near and
 //!   far planes (where the hardware clips).
 //! - The pictures are the hardware map's within the golden tolerance, with a mean under 0.1.
@@ -226,9 +228,14 @@ fn the_compute_map_holds_the_hardware_maps_depths_on_the_mannequin_in_every_mode
             mode.name()
         );
     }
-    // A map of another side (the dispatch reads it from the push constants).
+    // A map of another side (the dispatch reads it from the push constants). Until a frame
+    // draws the new map there is nothing to read.
     for r in [&mut hw, &mut cs] {
         r.set_shadow_map_size(1024).expect("a 1024² map");
+        assert!(
+            r.read_shadow_map().expect("read back").is_none(),
+            "a map no frame drew"
+        );
     }
     let d = same_frame(&mut hw, &mut cs, &palette, &camera, "1024");
     assert!(d.disagree() * 1000 <= 3 * d.covered, "1024: {d:?}");
@@ -263,8 +270,8 @@ fn big_triangles_open_meshes_and_a_map_smaller_than_the_figure_agree_too() {
     let ground = Ground::under_box(lo, hi, Vec3::Y);
     // A slightly turned box, so that no face is square to the light.
     let palette = [Mat4::from_rotation_y(0.4) * Mat4::from_rotation_x(0.15)];
-    // The closed box: twelve triangles, each hundreds of texels across; its faces towards the
-    // light only.
+    // The closed box: twelve triangles, each hundreds of texels across (the big triangles'
+    // dispatch); its faces towards the light only.
     // The open box: its top face left out, so the light sees inside it: both faces drawn.
     let open = indices[..indices.len() - 6].to_vec();
     for (what, indices) in [("closed box", &indices), ("open box", &open)] {

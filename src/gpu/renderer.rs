@@ -392,8 +392,8 @@ impl Renderer {
     /// ([`shadow::ShadowRaster::Hardware`], the default) or, on the compute path only, the
     /// compute rasterizer over the skin cache ([`shadow::ShadowRaster::Compute`],
     /// [`SkinPass::record_shadow_raster`]): the same depths, no rendering scope. Fails for
-    /// `Compute` on another path. Without shadows it is kept for when they are on, and changes
-    /// nothing. The crowd's map is always the depth-only draw's.
+    /// `Compute` on another path. Without shadows (not asked for, or the device cannot) it is
+    /// kept and changes nothing. The crowd's map is always the depth-only draw's.
     pub fn set_shadow_raster(&mut self, raster: shadow::ShadowRaster) -> Result<()> {
         if raster == shadow::ShadowRaster::Compute && self.pass.skinning() != Skinning::Compute {
             return Err(Error::Usage(format!(
@@ -409,8 +409,9 @@ impl Renderer {
     /// The key light's depths as the last submitted frame's shadow map holds them, after
     /// waiting for every frame in flight (their pictures are dropped, as by
     /// [`Renderer::finish`]): the map's side and its `side²` depths, row-major, 0 nearest the
-    /// light, 1.0 where the light saw nothing. `None` without shadows or before a frame. A
-    /// debugging aid, and how the tests compare the two rasterizers' maps.
+    /// light, 1.0 where the light saw nothing. `None` without shadows, or before a frame drew
+    /// the map (after [`Renderer::set_shadow_map_size`] or a resize, too). A debugging aid, and
+    /// how the tests compare the two rasterizers' maps.
     pub fn read_shadow_map(&mut self) -> Result<Option<(u32, Vec<f32>)>> {
         self.finish()?;
         let (Some(maps), Some(last)) = (&self.shadows, self.frames_submitted.checked_sub(1)) else {
@@ -418,7 +419,7 @@ impl Renderer {
         };
         let slot = (last % FRAMES_IN_FLIGHT as u64) as usize;
         let depths = maps.read(&mut self.ctx, self.command_pool, slot)?;
-        Ok(Some((maps.size(), depths)))
+        Ok(depths.map(|d| (maps.size(), d)))
     }
 
     /// Who draws the figure's shadow map ([`Renderer::set_shadow_raster`]).
@@ -491,20 +492,14 @@ impl Renderer {
             // than a rendering scope (shadow_raster.comp says why).
             let size = maps.size();
             let set = maps.begin_raster(device, &mut self.ctx.allocator, cmd, slot, layout)?;
-            let drawn = (0..=again).try_fold(0, |n, _| {
-                Ok::<u32, Error>(
-                    n + self.pass.record_shadow_raster(
-                        cmd,
-                        slot,
-                        MeshId::FIRST,
-                        &light,
-                        set,
-                        size,
-                    )?,
-                )
+            let dispatched = (0..=again).try_for_each(|_| {
+                self.pass
+                    .record_shadow_raster(cmd, slot, MeshId::FIRST, &light, set, size)
+                    .map(|_| ())
             });
             maps.end_raster(device, cmd, slot);
-            return Ok((bytes, drawn?));
+            // Dispatches, not draw calls: the frame's draw count leaves them out.
+            return dispatched.map(|()| (bytes, 0));
         }
         maps.begin(device, cmd, slot);
         let drawn = match (figure, &self.crowd) {

@@ -5,8 +5,12 @@
 //!
 //! Owns, per frame slot: a `D32_SFLOAT` `VkImage` and its `VkImageView` (the map), a small
 //! host-visible uniform buffer (the light's matrix, [`ShadowLight`]) and the set-2
-//! `VkDescriptorSet` that points at both; and once: the comparison `VkSampler` and the
-//! `VkDescriptorPool`. The set-2 *layout* is the skinning pass's (every pass pipeline is made
+//! `VkDescriptorSet` that points at both; with the compute rasterizer
+//! ([`ShadowRaster::Compute`], made on first use), also a device-local storage buffer of the
+//! map's depth bits (`size² × 4` bytes more per slot) and its set; and once: the comparison
+//! `VkSampler` and the `VkDescriptorPool`s. The map is `TRANSFER_DST` (the compute rasterizer's
+//! copy) and `TRANSFER_SRC` (`Renderer::read_shadow_map`) on every path, which a GPU may pay
+//! for in depth compression; a host that keeps its own maps chooses its own usage. The set-2 *layout* is the skinning pass's (every pass pipeline is made
 //! with it: `shadow_set_layout`); the depth-only pipelines are the pass's too
 //! ([`super::SkinPass::record_depth`]), so an engine that keeps its own shadow maps draws them
 //! with the pass and binds its own set 2.
@@ -22,6 +26,11 @@
 //!    skin.vert / blend.vert with no fragment stage.
 //! 4. `ShadowMaps::end`: the end of that scope, and the barrier from the depth writes to the
 //!    main scope's fragment shader reads.
+//!
+//! With [`ShadowRaster::Compute`] (the compute path), 2 to 4 are `ShadowMaps::begin_raster`
+//! (the storage buffer cleared to 1.0), [`super::SkinPass::record_shadow_raster`] (the
+//! dispatches over the skin cache) and `ShadowMaps::end_raster` (the buffer copied into the
+//! map, and the same barrier to the fragment shader's reads): no rendering scope.
 //!
 //! # Why one map per frame slot
 //!
@@ -331,6 +340,8 @@ struct Slot {
     light: Buffer,
     set: vk::DescriptorSet,
     raster: Option<(Buffer, vk::DescriptorSet)>,
+    /// Whether a frame recorded this map since it was made (`read` has nothing to read before).
+    drawn: bool,
 }
 
 /// The shadow maps of vkskin's harness, one per frame slot. Build with [`ShadowMaps::new`],
@@ -489,6 +500,7 @@ impl ShadowMaps {
                 light,
                 set,
                 raster: None,
+                drawn: false,
             });
         }
         Ok(())
@@ -527,7 +539,8 @@ impl ShadowMaps {
 
     /// Before the frame's main rendering: slot `slot`'s map into a depth attachment, and a
     /// rendering scope of its own, cleared to 1.0, with the map's viewport and scissor.
-    pub(crate) fn begin(&self, device: &ash::Device, cmd: vk::CommandBuffer, slot: usize) {
+    pub(crate) fn begin(&mut self, device: &ash::Device, cmd: vk::CommandBuffer, slot: usize) {
+        self.slots[slot].drawn = true;
         use vk::AccessFlags2 as A;
         use vk::PipelineStageFlags2 as S;
         let map = &self.slots[slot].map;
@@ -635,6 +648,7 @@ impl ShadowMaps {
         if self.slots[slot].raster.is_none() {
             self.make_raster(device, allocator, slot, layout)?;
         }
+        self.slots[slot].drawn = true;
         let Some((bits, set)) = &self.slots[slot].raster else {
             return Err(super::Error::Usage("the shadow raster's buffer".into()));
         };
@@ -672,7 +686,11 @@ impl ShadowMaps {
         use vk::AccessFlags2 as A;
         use vk::PipelineStageFlags2 as S;
         let s = &self.slots[slot];
-        let Some((bits, _)) = &s.raster else { return };
+        let Some((bits, _)) = &s.raster else {
+            // begin_raster made it: never without.
+            debug_assert!(false, "end_raster without begin_raster");
+            return;
+        };
         // Read-after-write: the copy reads what the dispatch's atomics wrote.
         let memory = [vk::MemoryBarrier2::default()
             .src_stage_mask(S::COMPUTE_SHADER)
@@ -736,14 +754,18 @@ impl ShadowMaps {
     }
 
     /// Slot `slot`'s map read back (row-major, `size²` depths), through a one-time command
-    /// buffer from `pool` that waits for its own fence. The frame that drew it must be
-    /// finished; the map is left as that frame left it (`SHADER_READ_ONLY_OPTIMAL`).
+    /// buffer from `pool` that waits for its own fence; `None` when no frame drew it since the
+    /// maps were made (a new size, a resize). The frame that drew it must be finished; the map
+    /// is left as that frame left it (`SHADER_READ_ONLY_OPTIMAL`).
     pub(crate) fn read(
         &self,
         ctx: &mut Context,
         pool: vk::CommandPool,
         slot: usize,
-    ) -> Result<Vec<f32>> {
+    ) -> Result<Option<Vec<f32>>> {
+        if !self.slots[slot].drawn {
+            return Ok(None);
+        }
         use vk::AccessFlags2 as A;
         use vk::PipelineStageFlags2 as S;
         let map = &self.slots[slot].map;
@@ -830,7 +852,7 @@ impl ShadowMaps {
                 .collect())
         });
         out.destroy(&ctx.device, &mut ctx.allocator);
-        depths
+        depths.map(Some)
     }
 
     /// Slot `slot`'s depth bits and their set (the pool made on the first slot's first use).

@@ -146,13 +146,19 @@ impl ComputePipelines {
         pass_sets: &PassSets,
     ) -> Result<()> {
         use vk::ShaderStageFlags as S;
+        // Binding 8 (the shadow rasterizer's list) is the dispatches' alone: a binding visible
+        // to the vertex stage counts against its maxPerStageDescriptorStorageBuffers.
         let bindings: Vec<_> = (0..BINDINGS)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
                     .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
                     .descriptor_count(1)
-                    .stage_flags(S::COMPUTE | S::VERTEX)
+                    .stage_flags(if b == 8 {
+                        S::COMPUTE
+                    } else {
+                        S::COMPUTE | S::VERTEX
+                    })
             })
             .collect();
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
@@ -382,6 +388,11 @@ impl CacheSlot {
     /// The compute shadow rasterizer's list of big triangles (with shadows only).
     pub(super) fn big(&self) -> Option<&Buffer> {
         self.big.as_ref()
+    }
+
+    /// The triangles the slot was last prepared for (its buffers' sizes).
+    pub(super) fn triangles(&self) -> u32 {
+        self.counts[1]
     }
 }
 

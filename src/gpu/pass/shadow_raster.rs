@@ -1,7 +1,8 @@
 //! The compute path's shadow map without a rendering scope ([`SkinPass::record_shadow_raster`],
 //! `--shadow-raster compute`): `shaders/shadow_raster.comp` rasterizes every triangle of the
-//! skin cache into a storage buffer of depth bits, one invocation a triangle, with an atomic
-//! minimum per texel. The host clears the buffer to 1.0 before and copies it into its
+//! skin cache into a storage buffer of depth bits, with an atomic minimum per texel: one
+//! invocation a triangle, and a second, indirect dispatch for the few whose box is too big for
+//! one invocation (a workgroup per 16 of their rows). The host clears the buffer to 1.0 before and copies it into its
 //! `D32_SFLOAT` map after (vkskin's harness: `gpu::shadow`, `ShadowMaps::begin_raster` and
 //! `end_raster`); lit.frag samples the map exactly as it samples the one the depth-only draw
 //! ([`SkinPass::record_depth`]) makes, and the two maps hold the same depths
@@ -14,7 +15,7 @@
 //! shadow's second pass over the triangles was most of what shadows cost (BENCHMARKS.md,
 //! issue 18); this dispatch runs on every core. On a GPU the same holds for small triangles
 //! (Nanite rasterizes them in compute); a mesh of a few huge triangles is the case it does
-//! badly, one invocation looping over a large box.
+//! least well (a workgroup per 16 rows, 64 columns at a time, against a rasterizer's tiles).
 
 use ash::vk;
 
@@ -44,8 +45,10 @@ struct RasterPush {
     light_from_world: [f32; 16],
     triangle_count: u32,
     size: u32,
-    /// +1: cull a triangle whose texel-space area is positive (Vulkan's BACK), −1 negative
-    /// (FRONT), 0 none: `shadow::light_cull`'s choice, as the depth-only draw's cull mode.
+    /// +1: cull a triangle whose edge function s = (x1 − x0)(y2 − y0) − (y1 − y0)(x2 − x0) is
+    /// positive (s = −2a with a Vulkan's signed area: a back face, with the pipelines'
+    /// COUNTER_CLOCKWISE front), −1 negative (FRONT), 0 none: `shadow::light_cull`'s choice, as
+    /// the depth-only draw's cull mode.
     cull_sign: f32,
     bias_slope: f32,
     bias_constant: f32,
@@ -145,7 +148,8 @@ impl SkinPass {
     /// `clip_from_world`, standard depth, orthographic or with w positive over the figure), the
     /// nearer of its biased depth and what the texel held (an atomic minimum of the float's
     /// bits). `map` is a set of [`SkinPass::shadow_raster_set_layout`] pointing at a storage
-    /// buffer of `size²` u32.
+    /// buffer of at least `size²` u32; `size` is 64 to 4096 (`shadow::SHADOW_SIZES`). A corner
+    /// more than 2²⁰ texels outside the map leaves its triangle out (the shader's guard band).
     ///
     /// The host's part, which vkskin's harness does in `gpu::shadow`: before it, fill the
     /// buffer with the bits of 1.0 (`0x3F80_0000`, the clear) and a barrier from that fill to
@@ -171,13 +175,13 @@ impl SkinPass {
                 "record_shadow_raster on a pass without compute skinning and shadows".into(),
             ));
         };
-        if size == 0 {
-            return Err(Error::Usage(
-                "record_shadow_raster into a map of 0 texels".into(),
-            ));
+        if !crate::gpu::shadow::SHADOW_SIZES.contains(&size) {
+            return Err(Error::Usage(format!(
+                "record_shadow_raster into a map of {size} texels: the side must be 64 to 4096"
+            )));
         }
         let i = self.index(mesh)?;
-        let (cache, index_count) = self.ready_cache(compute, i, slot)?;
+        let (cache, _) = self.ready_cache(compute, i, slot)?;
         let closed = self.meshes[i].mesh.as_ref().is_some_and(|m| m.gpu.closed);
         let cull = match crate::gpu::shadow::light_cull(light.clip_from_world, closed) {
             vk::CullModeFlags::BACK => 1.0,
@@ -186,7 +190,8 @@ impl SkinPass {
         };
         let push = RasterPush {
             light_from_world: light.clip_from_world.to_cols_array(),
-            triangle_count: index_count / 3,
+            // The count the slot's list of big triangles was sized for (write_palette).
+            triangle_count: cache.triangles(),
             size,
             cull_sign: cull,
             bias_slope: crate::gpu::shadow::BIAS_SLOPE,
