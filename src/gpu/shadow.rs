@@ -700,37 +700,28 @@ impl ShadowMaps {
         // Write-after-read on the map: the last frame of this slot sampled it in its fragment
         // shader (fence waited; an execution dependency keeps the order). UNDEFINED: the copy
         // replaces every texel.
-        let into = [vk::ImageMemoryBarrier2::default()
-            .src_stage_mask(S::FRAGMENT_SHADER)
-            .dst_stage_mask(S::COPY)
-            .dst_access_mask(A::TRANSFER_WRITE)
-            .old_layout(vk::ImageLayout::UNDEFINED)
-            .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-            .image(s.map.image())
-            .subresource_range(depth_range())];
+        let into = layout_change(
+            s.map.image(),
+            [
+                vk::ImageLayout::UNDEFINED,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            ],
+            (S::FRAGMENT_SHADER, A::NONE),
+            (S::COPY, A::TRANSFER_WRITE),
+        );
         // Read-after-write: the fragment shader samples what the copy wrote, in the layout a
         // sampled read needs.
-        let out = [vk::ImageMemoryBarrier2::default()
-            .src_stage_mask(S::COPY)
-            .src_access_mask(A::TRANSFER_WRITE)
-            .dst_stage_mask(S::FRAGMENT_SHADER)
-            .dst_access_mask(A::SHADER_SAMPLED_READ)
-            .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-            .new_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
-            .image(s.map.image())
-            .subresource_range(depth_range())];
+        let out = layout_change(
+            s.map.image(),
+            [
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            ],
+            (S::COPY, A::TRANSFER_WRITE),
+            (S::FRAGMENT_SHADER, A::SHADER_SAMPLED_READ),
+        );
         // Tightly packed rows of `size` texels: the buffer's layout is the shader's.
-        let region = [vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::DEPTH)
-                    .layer_count(1),
-            )
-            .image_extent(vk::Extent3D {
-                width: self.size,
-                height: self.size,
-                depth: 1,
-            })];
+        let region = depth_region(self.size);
         // SAFETY: cmd is recording outside rendering; the buffer and the map outlive it.
         unsafe {
             device.cmd_pipeline_barrier2(
@@ -779,17 +770,8 @@ impl ShadowMaps {
             MemoryLocation::GpuToCpu,
         )?;
         let device = &ctx.device;
-        let layouts = |from, to, src: (S, A), dst: (S, A)| {
-            [vk::ImageMemoryBarrier2::default()
-                .src_stage_mask(src.0)
-                .src_access_mask(src.1)
-                .dst_stage_mask(dst.0)
-                .dst_access_mask(dst.1)
-                .old_layout(from)
-                .new_layout(to)
-                .image(map.image())
-                .subresource_range(depth_range())]
-        };
+        let layouts =
+            |from, to, src: (S, A), dst: (S, A)| layout_change(map.image(), [from, to], src, dst);
         // Read-after-write: the map's last writer was the depth-only scope (depth writes) or
         // the compute rasterizer's copy; and write-after-read on the layout change against the
         // picture's lookups.
@@ -810,17 +792,7 @@ impl ShadowMaps {
             (S::COPY, A::NONE),
             (S::FRAGMENT_SHADER, A::SHADER_SAMPLED_READ),
         );
-        let region = [vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::DEPTH)
-                    .layer_count(1),
-            )
-            .image_extent(vk::Extent3D {
-                width: self.size,
-                height: self.size,
-                depth: 1,
-            })];
+        let region = depth_region(self.size);
         let submitted = super::buffer::one_time_submit(device, ctx.queue, pool, |cmd| {
             // SAFETY: cmd is recording outside rendering; the map and the buffer outlive the
             // wait inside one_time_submit.
@@ -933,6 +905,40 @@ impl ShadowMaps {
             device.destroy_sampler(sampler, None);
         }
     }
+}
+
+/// One barrier that moves the map `image` from layout `[0]` to `[1]`, after `src` (stages,
+/// accesses) and before `dst`.
+fn layout_change(
+    image: vk::Image,
+    [from, to]: [vk::ImageLayout; 2],
+    src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+    dst: (vk::PipelineStageFlags2, vk::AccessFlags2),
+) -> [vk::ImageMemoryBarrier2<'static>; 1] {
+    [vk::ImageMemoryBarrier2::default()
+        .src_stage_mask(src.0)
+        .src_access_mask(src.1)
+        .dst_stage_mask(dst.0)
+        .dst_access_mask(dst.1)
+        .old_layout(from)
+        .new_layout(to)
+        .image(image)
+        .subresource_range(depth_range())]
+}
+
+/// A whole `size × size` map's depth aspect, to or from a buffer of tightly packed rows.
+fn depth_region(size: u32) -> [vk::BufferImageCopy; 1] {
+    [vk::BufferImageCopy::default()
+        .image_subresource(
+            vk::ImageSubresourceLayers::default()
+                .aspect_mask(vk::ImageAspectFlags::DEPTH)
+                .layer_count(1),
+        )
+        .image_extent(vk::Extent3D {
+            width: size,
+            height: size,
+            depth: 1,
+        })]
 }
 
 fn depth_range() -> vk::ImageSubresourceRange {
