@@ -350,6 +350,22 @@ fn the_flag_is_checked_in_one_line() {
         lines[0].contains("--shadow-raster compute") && lines[0].contains("--skinning compute"),
         "names the flag and what it needs: {stderr}"
     );
+    // A crowd's map is always the depth-only draw's.
+    let out = vkskin(&[
+        "render",
+        walk,
+        "--crowd",
+        "4",
+        "--shadow-raster",
+        "compute",
+        "-o",
+        png,
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let lines: Vec<&str> = stderr.trim_end().lines().collect();
+    assert_eq!(lines.len(), 1, "{stderr}");
+    assert!(lines[0].contains("crowd"), "{stderr}");
     // An unknown value: the error's one line, then the usage line every flag error ends with
     // (tests/cli_usage.rs).
     let args = [
