@@ -865,16 +865,8 @@ impl ShadowMaps {
                 return Err(e);
             }
         };
-        let info = [vk::DescriptorBufferInfo::default()
-            .buffer(bits.buffer())
-            .range(vk::WHOLE_SIZE)];
-        let write = [vk::WriteDescriptorSet::default()
-            .dst_set(set)
-            .dst_binding(0)
-            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-            .buffer_info(&info)];
-        // SAFETY: the set is new and not in use; the buffer outlives it.
-        unsafe { device.update_descriptor_sets(&write, &[]) };
+        // The set is new and not in use; the buffer outlives it.
+        super::pass::point_set_at(device, set, &bits);
         self.slots[slot].raster = Some((bits, set));
         Ok(())
     }

@@ -156,7 +156,7 @@ pub use meshes::MeshId;
 use meshes::MeshState;
 pub(crate) use options::check_render_state;
 pub use options::{DepthConvention, Lighting, PassOptions, View};
-pub(crate) use palette::allocate_set;
+pub(crate) use palette::{allocate_set, point_set_at};
 pub(crate) use record::{push_constants, view_push};
 use retire::Retired;
 use upload::Uploaded;

@@ -69,8 +69,9 @@ pub(crate) fn allocate_set(
     Ok(unsafe { device.allocate_descriptor_sets(&alloc) }.vk("vkAllocateDescriptorSets")?[0])
 }
 
-/// Points a palette's descriptor set at its joints buffer. The set must not be in use.
-pub(super) fn point_set_at(device: &ash::Device, set: vk::DescriptorSet, joints: &Buffer) {
+/// Points a set's binding 0 (one storage buffer: a palette's joints, the shadow rasterizer's
+/// depth bits) at `joints`. The set must not be in use.
+pub(crate) fn point_set_at(device: &ash::Device, set: vk::DescriptorSet, joints: &Buffer) {
     let info = [vk::DescriptorBufferInfo::default()
         .buffer(joints.buffer())
         .range(vk::WHOLE_SIZE)];
