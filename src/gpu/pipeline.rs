@@ -350,6 +350,29 @@ pub(crate) fn shader_module(device: &ash::Device, spv: &[u8]) -> Result<vk::Shad
     unsafe { device.create_shader_module(&info, None) }.vk("vkCreateShaderModule")
 }
 
+/// A compute pipeline of `module`'s `main` through `layout` (the module may go after the call).
+pub(crate) fn compute_pipeline(
+    device: &ash::Device,
+    cache: vk::PipelineCache,
+    layout: vk::PipelineLayout,
+    module: vk::ShaderModule,
+) -> Result<vk::Pipeline> {
+    let stage = vk::PipelineShaderStageCreateInfo::default()
+        .stage(vk::ShaderStageFlags::COMPUTE)
+        .module(module)
+        .name(c"main");
+    let info = vk::ComputePipelineCreateInfo::default()
+        .stage(stage)
+        .layout(layout);
+    // SAFETY: a valid create-info; the caller keeps the module alive until this returns.
+    unsafe { device.create_compute_pipelines(cache, &[info], None) }
+        .map(|p| p[0])
+        .map_err(|(_, result)| Error::Vk {
+            call: "vkCreateComputePipelines",
+            result,
+        })
+}
+
 pub(crate) fn storage_set_layout(device: &ash::Device) -> Result<vk::DescriptorSetLayout> {
     // POI 8: the joint palette is a storage buffer, not a uniform buffer: its size is the
     // skeleton's (maxStorageBufferRange allows millions of joints, maxUniformBufferRange 16 KiB).

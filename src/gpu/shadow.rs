@@ -307,16 +307,6 @@ pub enum ShadowRaster {
     Compute,
 }
 
-impl ShadowRaster {
-    /// `hardware` or `compute`, as the flag spells it.
-    pub fn name(self) -> &'static str {
-        match self {
-            ShadowRaster::Hardware => "hardware",
-            ShadowRaster::Compute => "compute",
-        }
-    }
-}
-
 impl std::str::FromStr for ShadowRaster {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<ShadowRaster, String> {

@@ -6,9 +6,9 @@ use ash::vk;
 
 use super::super::pass::{PassDevice, PassOptions};
 use super::super::pipeline::{
-    graphics_pipeline, shader_module, Attachments, NormalMode, Raster, VertexInput, CROWD_VERT,
-    CULL_COMP, FLAT_GEOM, LIT_FRAG, LIT_FRAG_DERIVATIVES, LIT_FRAG_DERIVATIVES_SHADOWS,
-    LIT_FRAG_SHADOWS,
+    compute_pipeline, graphics_pipeline, shader_module, Attachments, NormalMode, Raster,
+    VertexInput, CROWD_VERT, CULL_COMP, FLAT_GEOM, LIT_FRAG, LIT_FRAG_DERIVATIVES,
+    LIT_FRAG_DERIVATIVES_SHADOWS, LIT_FRAG_SHADOWS,
 };
 use super::super::{Error, Plain, Result, VkResultExt};
 use super::{CrowdPass, CrowdPath, MAX_LODS};
@@ -196,21 +196,8 @@ impl CrowdPass {
                 )?);
             }
             let comp = module(CULL_COMP)?;
-            let stage = vk::PipelineShaderStageCreateInfo::default()
-                .stage(S::COMPUTE)
-                .module(comp)
-                .name(c"main");
-            let info = vk::ComputePipelineCreateInfo::default()
-                .stage(stage)
-                .layout(self.cull_layout);
-            // SAFETY: a valid create-info; the module lives until after the call.
-            self.cull = unsafe {
-                device.create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
-            }
-            .map_err(|(_, result)| Error::Vk {
-                call: "vkCreateComputePipelines",
-                result,
-            })?[0];
+            self.cull =
+                compute_pipeline(device, vk::PipelineCache::null(), self.cull_layout, comp)?;
             Ok(())
         })();
         for m in modules {

@@ -28,8 +28,8 @@ use gpu_allocator::MemoryLocation;
 
 use super::super::buffer::Buffer;
 use super::super::pipeline::{
-    graphics_pipeline, lit_frag, shader_module, Attachments, NormalMode, Raster, Shading,
-    VertexInput,
+    compute_pipeline, graphics_pipeline, lit_frag, shader_module, Attachments, NormalMode, Raster,
+    Shading, VertexInput,
 };
 use super::super::{as_bytes, Error, Result, VkResultExt, VERTEX_BYTES};
 use super::record::push_constants;
@@ -189,21 +189,8 @@ impl ComputePipelines {
                 modules.push(m);
                 Ok(m)
             };
-            let compute = |module: vk::ShaderModule| -> Result<vk::Pipeline> {
-                let stage = vk::PipelineShaderStageCreateInfo::default()
-                    .stage(S::COMPUTE)
-                    .module(module)
-                    .name(c"main");
-                let info = vk::ComputePipelineCreateInfo::default()
-                    .stage(stage)
-                    .layout(self.compute_layout);
-                // SAFETY: a valid create-info; the module lives until after the call.
-                unsafe { device.create_compute_pipelines(attachments.cache, &[info], None) }
-                    .map(|p| p[0])
-                    .map_err(|(_, result)| Error::Vk {
-                        call: "vkCreateComputePipelines",
-                        result,
-                    })
+            let compute = |module: vk::ShaderModule| {
+                compute_pipeline(device, attachments.cache, self.compute_layout, module)
             };
             for (k, spv) in SKIN_COMP.iter().enumerate() {
                 self.skin[k] = compute(module(spv)?)?;
@@ -1029,7 +1016,7 @@ pub(crate) fn oct_decode(p: [f32; 2]) -> [f32; 3] {
 }
 
 /// A memory barrier from `[src, dst]` stages to `[src, dst]` accesses.
-fn barrier(
+pub(super) fn barrier(
     device: &ash::Device,
     cmd: vk::CommandBuffer,
     [src_stage, dst_stage]: [vk::PipelineStageFlags2; 2],

@@ -19,7 +19,7 @@
 
 use ash::vk;
 
-use super::super::pipeline::shader_module;
+use super::super::pipeline::{compute_pipeline, shader_module};
 use super::super::{as_bytes, Error, Plain, Result, VkResultExt};
 use super::{MeshId, SkinPass, Skinning, View};
 
@@ -98,21 +98,10 @@ impl RasterPipeline {
             unsafe { device.create_pipeline_layout(&info, None) }.vk("vkCreatePipelineLayout")?;
         for (k, spv) in SHADOW_RASTER_COMP.iter().enumerate() {
             let module = shader_module(device, spv)?;
-            let stage = vk::PipelineShaderStageCreateInfo::default()
-                .stage(vk::ShaderStageFlags::COMPUTE)
-                .module(module)
-                .name(c"main");
-            let info = vk::ComputePipelineCreateInfo::default()
-                .stage(stage)
-                .layout(self.layout);
-            // SAFETY: a valid create-info; the module lives until after the call.
-            let made = unsafe { device.create_compute_pipelines(cache, &[info], None) };
+            let made = compute_pipeline(device, cache, self.layout, module);
             // SAFETY: the pipeline keeps what it needs.
             unsafe { device.destroy_shader_module(module, None) };
-            self.pipelines[k] = made.map(|p| p[0]).map_err(|(_, result)| Error::Vk {
-                call: "vkCreateComputePipelines",
-                result,
-            })?;
+            self.pipelines[k] = made?;
         }
         Ok(())
     }
@@ -216,38 +205,24 @@ impl SkinPass {
         // Read-after-write on the positions: skin.comp wrote them in record_skinning, whose
         // barrier after it (hazard 1, compute writes → compute reads) covers every later
         // dispatch in the command buffer, these too. The indices were uploaded once.
-        let before_fill = vk::MemoryBarrier2::default()
-            .src_stage_mask(S::COMPUTE_SHADER | S::DRAW_INDIRECT)
-            .src_access_mask(A::SHADER_STORAGE_WRITE)
-            .dst_stage_mask(S::ALL_TRANSFER)
-            .dst_access_mask(A::TRANSFER_WRITE);
-        let after_fill = vk::MemoryBarrier2::default()
-            .src_stage_mask(S::ALL_TRANSFER)
-            .src_access_mask(A::TRANSFER_WRITE)
-            .dst_stage_mask(S::COMPUTE_SHADER)
-            .dst_access_mask(A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE);
-        let between = vk::MemoryBarrier2::default()
-            .src_stage_mask(S::COMPUTE_SHADER)
-            .src_access_mask(A::SHADER_STORAGE_WRITE)
-            .dst_stage_mask(S::DRAW_INDIRECT | S::COMPUTE_SHADER)
-            .dst_access_mask(
-                A::INDIRECT_COMMAND_READ | A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
-            );
-        let barrier = |b: vk::MemoryBarrier2| {
-            let b = [b];
-            // SAFETY: cmd is recording outside rendering.
-            unsafe {
-                self.device
-                    .cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&b))
-            };
-        };
-        barrier(before_fill);
+        let barrier =
+            |stages, accesses| super::compute::barrier(&self.device, cmd, stages, accesses);
+        barrier(
+            [S::COMPUTE_SHADER | S::DRAW_INDIRECT, S::ALL_TRANSFER],
+            [A::SHADER_STORAGE_WRITE, A::TRANSFER_WRITE],
+        );
         // SAFETY: cmd is recording outside rendering; the buffer outlives the submission.
         unsafe {
             self.device
                 .cmd_fill_buffer(cmd, big.buffer(), 0, BIG_HEAD_BYTES, 0)
         };
-        barrier(after_fill);
+        barrier(
+            [S::ALL_TRANSFER, S::COMPUTE_SHADER],
+            [
+                A::TRANSFER_WRITE,
+                A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
+            ],
+        );
         // SAFETY: cmd is recording outside rendering; the sets, the pipelines and the buffers
         // behind them outlive the submission (the host waits its fence before changing them).
         unsafe {
@@ -270,7 +245,13 @@ impl SkinPass {
             );
             d.cmd_dispatch(cmd, gx, gy, 1);
         }
-        barrier(between);
+        barrier(
+            [S::COMPUTE_SHADER, S::DRAW_INDIRECT | S::COMPUTE_SHADER],
+            [
+                A::SHADER_STORAGE_WRITE,
+                A::INDIRECT_COMMAND_READ | A::SHADER_STORAGE_READ | A::SHADER_STORAGE_WRITE,
+            ],
+        );
         // SAFETY: as above; the sets and push constants stay bound across the pipeline change
         // (same layout).
         unsafe {
